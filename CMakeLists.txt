@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because VTK's MPI target needs it (STYLE.md, Debian VTK 9.1).
+project(facadelab VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(FACADELAB_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(FACADELAB_BUILD_UI "Build the Qt6 editor" ON)
+option(FACADELAB_BUILD_TESTS "Build the tests" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+include(cmake/FacadelabWarnings.cmake)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d flann ml)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+if(FACADELAB_BUILD_UI)
+  find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets Concurrent OpenGL OpenGLWidgets Test)
+  set(CMAKE_AUTOMOC ON)
+  set(CMAKE_AUTORCC ON)
+endif()
+
+add_subdirectory(engine)
+if(FACADELAB_BUILD_UI)
+  add_subdirectory(ui)
+endif()
+add_subdirectory(app)
+
+if(FACADELAB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

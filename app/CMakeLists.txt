@@ -1,0 +1,20 @@
+# Thin mains. CLI commands live in app/cli/, one file per command family.
+file(GLOB _cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_library(facadelab_cli_commands STATIC ${_cli_sources})
+target_include_directories(facadelab_cli_commands PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facadelab_cli_commands PUBLIC
+  facadelab::core facadelab::io facadelab::synth facadelab::mosaic facadelab::pipeline
+  CLI11::CLI11 nlohmann_json::nlohmann_json)
+facadelab_warnings(facadelab_cli_commands)
+
+add_executable(facadelab-cli cli_main.cpp)
+target_link_libraries(facadelab-cli PRIVATE facadelab_cli_commands)
+facadelab_warnings(facadelab-cli)
+
+if(FACADELAB_BUILD_UI)
+  add_executable(facadelab editor_main.cpp)
+  target_link_libraries(facadelab PRIVATE facadelab_ui)
+  facadelab_warnings(facadelab)
+endif()
+
+install(TARGETS facadelab-cli RUNTIME DESTINATION bin)

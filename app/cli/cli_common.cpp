@@ -1,0 +1,100 @@
+#include "app/cli/cli_common.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <stop_token>
+
+namespace fl::cli {
+
+namespace {
+std::stop_source* g_stop = nullptr;
+extern "C" void onSigint(int) {
+  if (g_stop) g_stop->request_stop();
+}
+}  // namespace
+
+struct CliJob::State {
+  Globals globals;
+  std::string title;
+  bool tty = false;
+  std::stop_source stop;
+  std::mutex mutex;
+  std::string lastStage;
+  int lastDecile = -1;
+  std::chrono::steady_clock::time_point lastDraw{};
+  bool drewBar = false;
+};
+
+CliJob::CliJob(const Globals& globals, std::string title) : state_(new State) {
+  state_->globals = globals;
+  state_->title = std::move(title);
+  state_->tty = ::isatty(STDERR_FILENO) != 0;
+  g_stop = &state_->stop;
+  std::signal(SIGINT, onSigint);
+  State* s = state_;
+  JobSinks sinks;
+  sinks.progress = [s](double f, const std::string& stage) {
+    if (s->globals.quiet) return;
+    std::lock_guard lock(s->mutex);
+    const int pct = static_cast<int>(f * 100.0 + 0.5);
+    if (s->tty) {
+      const auto now = std::chrono::steady_clock::now();
+      if (stage == s->lastStage && now - s->lastDraw < std::chrono::milliseconds(100) && pct < 100)
+        return;
+      s->lastDraw = now;
+      s->lastStage = stage;
+      const int width = 30;
+      const int filled = static_cast<int>(f * width + 0.5);
+      std::string bar(static_cast<std::size_t>(filled), '#');
+      bar.resize(width, '.');
+      std::fprintf(stderr, "\r%s [%s] %3d%% %-28.28s", s->title.c_str(), bar.c_str(), pct,
+                   stage.c_str());
+      std::fflush(stderr);
+      s->drewBar = true;
+    } else {
+      const int decile = pct / 10;
+      if (stage == s->lastStage && decile == s->lastDecile) return;
+      s->lastStage = stage;
+      s->lastDecile = decile;
+      std::fprintf(stderr, "%s: %3d%% %s\n", s->title.c_str(), pct, stage.c_str());
+    }
+  };
+  sinks.log = [s](LogLevel level, const std::string& msg) {
+    if (s->globals.quiet && level < LogLevel::Warning) return;
+    if (level == LogLevel::Debug) return;
+    std::lock_guard lock(s->mutex);
+    if (s->drewBar) std::fputc('\n', stderr);
+    s->drewBar = false;
+    std::fprintf(stderr, "%s%s\n", level >= LogLevel::Warning ? "warning: " : "", msg.c_str());
+  };
+  ctx_ = JobContext(std::move(sinks), state_->stop.get_token());
+}
+
+CliJob::~CliJob() {
+  finish();
+  std::signal(SIGINT, SIG_DFL);
+  g_stop = nullptr;
+  delete state_;
+}
+
+void CliJob::finish() {
+  std::lock_guard lock(state_->mutex);
+  if (state_->drewBar) std::fputc('\n', stderr);
+  state_->drewBar = false;
+}
+
+void emitReport(const Globals& globals, const nlohmann::json& report, const std::string& text) {
+  if (globals.json) {
+    std::cout << report.dump(2) << std::endl;
+  } else if (!text.empty()) {
+    std::cout << text;
+    if (text.back() != '\n') std::cout << '\n';
+  }
+}
+
+}  // namespace fl::cli

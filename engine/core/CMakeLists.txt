@@ -1,0 +1,1 @@
+facadelab_engine_library(core PUBLIC_LIBS opencv_core Threads::Threads)

@@ -1,0 +1,37 @@
+#pragma once
+// GeoJSON (RFC 7946) features with Polygon / MultiPolygon / LineString geometry: building
+// footprints (properties.id, properties.height in metres) and road centerlines. Coordinates are
+// kept as given (projected metres or lon/lat); the CRS, if the file names one, is kept too.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/geometry/polygon.h"
+
+namespace fl::io {
+
+struct Feature {
+  std::string id;                         // properties.id (or the feature's "id"), as text
+  std::vector<geom::Polygon> polygons;    // outer rings (holes are dropped, see .cpp)
+  std::vector<std::vector<cv::Point2d>> lines;  // LineString / MultiLineString parts
+  nlohmann::json properties = nlohmann::json::object();
+  double height() const;  // properties.height, NaN if missing
+};
+
+struct FeatureCollection {
+  std::vector<Feature> features;
+  std::string crs;  // e.g. "EPSG:32618" if given ("crs" member or our "facadelab:crs")
+};
+
+// Reads a FeatureCollection (or a single Feature). Errors name the file and the feature index:
+// "footprints.geojson: feature 3: polygon ring has 2 points". Self-intersecting footprints
+// are rejected with that message (option `allow_invalid` keeps them, flagged).
+FeatureCollection readGeoJson(const std::filesystem::path& path);
+FeatureCollection parseGeoJson(const std::string& text, const std::string& where);
+// Writes atomically.
+void writeGeoJson(const std::filesystem::path& path, const FeatureCollection& fc);
+nlohmann::json toGeoJson(const FeatureCollection& fc);
+
+}  // namespace fl::io

@@ -1,0 +1,44 @@
+#pragma once
+// The project file `*.facadelab`: JSON with a versioned schema. It holds the inputs, the
+// options and every manual correction made in the editor. Paths are stored relative to the
+// project file and resolved to absolute paths in memory. Fields this version does not know
+// are preserved on save. Saves are atomic and keep the previous file as `name.facadelab~`.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace fl::io {
+
+inline constexpr int kProjectSchemaVersion = 1;
+
+struct Project {
+  std::string name;
+  // Sequence workspace inputs (absolute in memory).
+  std::filesystem::path sequence_folder;
+  std::vector<std::filesystem::path> sequence_files;
+  // Facade workspace input image, aerial workspace inputs.
+  std::filesystem::path facade_image;
+  std::filesystem::path aerial_image;
+  std::filesystem::path footprints;
+  std::filesystem::path gps_track;
+  // Option structs by name ("mosaic", "lattice", ...) as JSON objects.
+  nlohmann::json options = nlohmann::json::object();
+  // Manual corrections by workspace ("sequence", "facade", "aerial"): mask strokes, pinned
+  // lattice edges, fixed splits... Each module defines its own sub-schema.
+  nlohmann::json corrections = nlohmann::json::object();
+  // Everything in the file that this version does not interpret (kept verbatim on save).
+  nlohmann::json extra = nlohmann::json::object();
+
+  // Loads `path`. Throws fl::InputError naming the file (and the field) when it is not JSON,
+  // not a facadelab project, or of a newer schema version. Never modifies the file.
+  static Project load(const std::filesystem::path& path);
+  // Serialises with paths relative to `path`'s folder.
+  nlohmann::json toJson(const std::filesystem::path& projectFile) const;
+  static Project fromJson(const nlohmann::json& j, const std::filesystem::path& projectFile);
+  // Atomic save (temp + fsync + rename, previous version kept as `path~`).
+  void save(const std::filesystem::path& path) const;
+};
+
+}  // namespace fl::io

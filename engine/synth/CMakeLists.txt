@@ -1,0 +1,3 @@
+facadelab_engine_library(synth
+  PUBLIC_LIBS facadelab::core facadelab::geometry facadelab::io opencv_core
+  PRIVATE_LIBS opencv_imgproc)

@@ -1,0 +1,20 @@
+# Fails if any file under engine/ includes a Qt or VTK header (STYLE.md: the engine is Qt-free
+# and VTK-free).
+file(GLOB_RECURSE files "${SOURCE_DIR}/engine/*.h" "${SOURCE_DIR}/engine/*.hpp"
+     "${SOURCE_DIR}/engine/*.cpp")
+set(bad "")
+foreach(f IN LISTS files)
+  file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"](Q[A-Za-z]+|qt[a-z]*/|vtk[A-Za-z0-9_]+)")
+  if(lines)
+    list(APPEND bad "${f}: ${lines}")
+  endif()
+endforeach()
+list(LENGTH files n)
+if(n LESS 5)
+  message(FATAL_ERROR "found only ${n} engine sources under ${SOURCE_DIR}/engine — wrong path?")
+endif()
+if(bad)
+  string(REPLACE ";" "\n" bad "${bad}")
+  message(FATAL_ERROR "engine/ must not include Qt or VTK headers:\n${bad}")
+endif()
+message(STATUS "checked ${n} engine files: no Qt/VTK includes")

@@ -1,0 +1,6 @@
+# One GoogleTest executable per engine module; sources are the folder's *.cpp.
+foreach(module core io synth mosaic)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()

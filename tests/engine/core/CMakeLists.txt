@@ -1,0 +1,1 @@
+facadelab_gtest(core_test LIBS facadelab::core facadelab::geometry)

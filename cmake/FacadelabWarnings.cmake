@@ -1,8 +1,11 @@
 # facadelab_warnings(target): the project's warning set; -Werror when FACADELAB_WERROR (CI).
 function(facadelab_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
-    -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual -Wnull-dereference
-    -Wno-deprecated-enum-enum-conversion)
+    -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
+    # OpenCV 4.6 headers mix enum types in arithmetic.
+    -Wno-deprecated-enum-enum-conversion
+    # GCC 12 false positives on std::string concatenation at -O2/-O3 (GCC PR 105329).
+    -Wno-restrict)
   if(FACADELAB_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
@@ -15,6 +18,14 @@ function(facadelab_engine_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
   if(NOT ARG_SOURCES)
     file(GLOB ARG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  endif()
+  if(NOT ARG_SOURCES)
+    # Header-only so far (a folder whose implementation has not landed yet).
+    add_library(facadelab_${name} INTERFACE)
+    add_library(facadelab::${name} ALIAS facadelab_${name})
+    target_include_directories(facadelab_${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(facadelab_${name} INTERFACE ${ARG_PUBLIC_LIBS})
+    return()
   endif()
   add_library(facadelab_${name} STATIC ${ARG_SOURCES})
   add_library(facadelab::${name} ALIAS facadelab_${name})

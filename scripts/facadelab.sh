@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# facadelab.sh — one entry point for a fresh Debian 12 machine (run as root or with sudo).
+#
+#   bash scripts/facadelab.sh demo   install what is missing, build (Release), clean the bundled
+#                                    sample into out/, open the editor when $DISPLAY is set
+#   bash scripts/facadelab.sh test   install what is missing, build, run every test (ctest;
+#                                    GUI tests under Xvfb when there is no display)
+#   bash scripts/facadelab.sh deps   only install the Debian packages
+#   bash scripts/facadelab.sh build  only build
+#
+# Idempotent: packages already installed are not touched, the build is incremental (ccache is
+# used when present). Environment: FACADELAB_BUILD_DIR (default: build/), CI=true turns
+# warnings into errors.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+BUILD=${FACADELAB_BUILD_DIR:-$ROOT/build}
+JOBS=${FACADELAB_JOBS:-$(nproc)}
+
+PACKAGES=(
+  cmake ninja-build g++ pkg-config ccache
+  qt6-base-dev libqt6opengl6-dev libqt6svg6-dev qt6-qpa-plugins
+  libopencv-dev libeigen3-dev libceres-dev libvtk9-dev
+  nlohmann-json3-dev libtinyxml2-dev libcli11-dev libgtest-dev libbenchmark-dev
+  libgl1-mesa-dri xvfb xauth
+)
+
+log() { printf '\033[1m[facadelab]\033[0m %s\n' "$*" >&2; }
+
+as_root() {
+  if [ "$(id -u)" -eq 0 ]; then "$@"
+  elif command -v sudo >/dev/null; then sudo "$@"
+  else log "need root (or sudo) to run: $*"; exit 1; fi
+}
+
+deps() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    if [ "$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null)" != "installed" ]; then
+      missing+=("$p")
+    fi
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    log "all ${#PACKAGES[@]} Debian packages present"
+    return
+  fi
+  log "installing ${#missing[@]} Debian packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  as_root apt-get update -qq
+  as_root apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+build() {
+  local werror=OFF
+  [ "${CI:-}" = "true" ] && werror=ON
+  if [ ! -f "$BUILD/build.ninja" ]; then
+    log "configuring $BUILD (Release, -Werror=$werror)"
+    cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+      -DFACADELAB_WERROR=$werror >"$BUILD.configure.log" 2>&1 ||
+      { cat "$BUILD.configure.log"; exit 1; }
+  else
+    cmake -S "$ROOT" -B "$BUILD" -DFACADELAB_WERROR=$werror >/dev/null
+  fi
+  log "building with $JOBS jobs"
+  cmake --build "$BUILD" -j "$JOBS" "$@"
+}
+
+demo() {
+  deps
+  build --target facadelab-cli $( [ -n "${DISPLAY:-}" ] && echo facadelab )
+  local cli="$BUILD/app/facadelab-cli"
+  mkdir -p "$ROOT/out"
+  log "generating a synthetic facade sequence into out/sequence"
+  "$cli" synth sequence --out "$ROOT/out/sequence" --seed 1
+  log "registering the bundled sample (samples/sequence) into a median mosaic + MAD mask"
+  "$cli" mosaic "$ROOT/samples/sequence/frames" --out "$ROOT/out/mosaic"
+  log "wrote: $(cd "$ROOT" && ls out/mosaic | sed 's|^|out/mosaic/|' | tr '\n' ' ')"
+  if [ -n "${DISPLAY:-}" ]; then
+    log "opening the editor on samples/sample.facadelab"
+    exec "$BUILD/app/facadelab" "$ROOT/samples/sample.facadelab"
+  else
+    log "no \$DISPLAY: editor not started (headless)"
+  fi
+}
+
+run_tests() {
+  deps
+  build
+  local ctest=(ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" --timeout 600)
+  if [ -n "${DISPLAY:-}" ]; then
+    "${ctest[@]}"
+  else
+    log "no \$DISPLAY: running the suite under Xvfb"
+    xvfb-run -a -s "-screen 0 1920x1080x24" "${ctest[@]}"
+  fi
+}
+
+case "${1:-}" in
+  demo) demo ;;
+  test) run_tests ;;
+  deps) deps ;;
+  build) shift; deps; build "$@" ;;
+  *) sed -n '2,16p' "${BASH_SOURCE[0]}"; exit 2 ;;
+esac

@@ -19,6 +19,9 @@ struct ImageLoadOptions {
 // Loads one image; gray/colour/alpha and 8/16-bit are normalised to 8-bit BGR (CV_8UC3).
 // Throws fl::InputError("<path>", "...") on unreadable/corrupt/unsupported files.
 cv::Mat loadImage(const std::filesystem::path& path, const ImageLoadOptions& options = {});
+// Same checks as loadImage, but keeps the stored depth and channels (16-bit, float TIFF, alpha):
+// for ground-truth maps and masks that must not be normalised.
+cv::Mat loadImageRaw(const std::filesystem::path& path, const ImageLoadOptions& options = {});
 
 // Where a sequence comes from: a folder (image files sorted naturally: frame_2 < frame_10),
 // an explicit list of files, or a video file read through OpenCV.

@@ -1,0 +1,451 @@
+#include "engine/mosaic/registration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/hal/hal.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::mosaic {
+
+FeatureType parseFeatureType(const std::string& name) {
+  if (name == "orb") return FeatureType::Orb;
+  if (name == "akaze") return FeatureType::Akaze;
+  throw OptionError("features", "unknown feature type '" + name + "' (expected orb or akaze)");
+}
+
+std::string toString(FeatureType type) { return type == FeatureType::Orb ? "orb" : "akaze"; }
+
+void RegistrationOptions::Check() const {
+  require(max_features >= 50 && max_features <= 100000, "max_features",
+          "must be in [50, 100000]");
+  require(ratio > 0.0 && ratio <= 1.0, "ratio", "must be in (0, 1]");
+  require(ransac_reproj_px > 0.0 && ransac_reproj_px < 100.0, "ransac_reproj_px",
+          "must be in (0, 100) px");
+  require(ransac_max_iters >= 10, "ransac_max_iters", "must be >= 10");
+  require(ransac_confidence > 0.0 && ransac_confidence < 1.0, "ransac_confidence",
+          "must be in (0, 1)");
+  require(min_inliers >= 4, "min_inliers", "must be >= 4 (a homography needs 4 points)");
+  require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
+  require(refine_neighbours >= 1 && refine_neighbours <= 8, "refine_neighbours",
+          "must be in [1, 8]");
+}
+
+int defaultReference(int n) { return (n + 1) / 2 - 1; }
+
+namespace {
+
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // CV_8U binary (ORB and AKAZE/MLDB): Hamming distance
+};
+
+cv::Mat toGray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+Features detect(const cv::Mat& image, const cv::Mat& mask, const RegistrationOptions& o) {
+  Features f;
+  const cv::Mat gray = toGray(image);
+  if (o.features == FeatureType::Orb) {
+    // A low FAST threshold so plaster/brick textures still give corners; the Harris score
+    // then keeps the best max_features.
+    auto orb = cv::ORB::create(o.max_features, 1.2f, 8, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31, 8);
+    orb->detectAndCompute(gray, mask, f.keypoints, f.descriptors);
+  } else {
+    auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, 0.0005f);
+    akaze->detect(gray, f.keypoints, mask);
+    cv::KeyPointsFilter::retainBest(f.keypoints, o.max_features);
+    akaze->compute(gray, f.keypoints, f.descriptors);
+  }
+  return f;
+}
+
+inline int hamming(const cv::Mat& da, int i, const cv::Mat& db, int j) {
+  return cv::hal::normHamming(da.ptr<uchar>(i), db.ptr<uchar>(j), da.cols);
+}
+
+// Putative matches a -> b: best / second-best ratio test, optionally mutual. If `radius` > 0,
+// candidates are restricted to keypoints of b within `radius` px of a's position (used on
+// pre-aligned warped frames, where it is both faster and far less ambiguous).
+std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Features& fb,
+                                               const RegistrationOptions& o, double radius) {
+  std::vector<std::pair<int, int>> out;
+  const int na = static_cast<int>(fa.keypoints.size());
+  const int nb = static_cast<int>(fb.keypoints.size());
+  if (na < 2 || nb < 2) return out;
+  constexpr int kBig = std::numeric_limits<int>::max();
+  std::vector<int> bestA(na, -1), bestDistA(na, kBig), secondA(na, kBig);
+  std::vector<int> bestB(nb, -1), bestDistB(nb, kBig);
+
+  auto consider = [&](int i, int j) {
+    const int d = hamming(fa.descriptors, i, fb.descriptors, j);
+    if (d < bestDistA[i]) {
+      secondA[i] = bestDistA[i];
+      bestDistA[i] = d;
+      bestA[i] = j;
+    } else if (d < secondA[i]) {
+      secondA[i] = d;
+    }
+    if (d < bestDistB[j]) {
+      bestDistB[j] = d;
+      bestB[j] = i;
+    }
+  };
+
+  if (radius > 0.0) {
+    // Grid of b's keypoints with cell size = radius.
+    float maxX = 0, maxY = 0;
+    for (const auto& k : fb.keypoints) {
+      maxX = std::max(maxX, k.pt.x);
+      maxY = std::max(maxY, k.pt.y);
+    }
+    const double cell = radius;
+    const int gw = static_cast<int>(maxX / cell) + 1, gh = static_cast<int>(maxY / cell) + 1;
+    std::vector<std::vector<int>> grid(static_cast<std::size_t>(gw) * gh);
+    for (int j = 0; j < nb; ++j) {
+      const int cx = static_cast<int>(fb.keypoints[j].pt.x / cell);
+      const int cy = static_cast<int>(fb.keypoints[j].pt.y / cell);
+      grid[static_cast<std::size_t>(cy) * gw + cx].push_back(j);
+    }
+    const double r2 = radius * radius;
+    for (int i = 0; i < na; ++i) {
+      const cv::Point2f p = fa.keypoints[i].pt;
+      const int cx = static_cast<int>(p.x / cell), cy = static_cast<int>(p.y / cell);
+      for (int y = std::max(0, cy - 1); y <= std::min(gh - 1, cy + 1); ++y)
+        for (int x = std::max(0, cx - 1); x <= std::min(gw - 1, cx + 1); ++x)
+          for (int j : grid[static_cast<std::size_t>(y) * gw + x]) {
+            const cv::Point2f d = fb.keypoints[j].pt - p;
+            if (d.x * d.x + d.y * d.y <= r2) consider(i, j);
+          }
+    }
+  } else {
+    cv::BFMatcher matcher(cv::NORM_HAMMING);
+    std::vector<std::vector<cv::DMatch>> knn;
+    matcher.knnMatch(fa.descriptors, fb.descriptors, knn, 2);
+    for (const auto& m : knn) {
+      if (m.empty()) continue;
+      const int i = m[0].queryIdx;
+      bestA[i] = m[0].trainIdx;
+      bestDistA[i] = static_cast<int>(m[0].distance);
+      secondA[i] = m.size() > 1 ? static_cast<int>(m[1].distance) : kBig;
+    }
+    if (o.cross_check) {
+      std::vector<cv::DMatch> back;
+      matcher.match(fb.descriptors, fa.descriptors, back);
+      for (const auto& m : back) bestB[m.queryIdx] = m.trainIdx;
+    }
+  }
+
+  for (int i = 0; i < na; ++i) {
+    const int j = bestA[i];
+    if (j < 0) continue;
+    if (secondA[i] != kBig && bestDistA[i] >= o.ratio * secondA[i]) continue;
+    if (o.cross_check && bestB[j] != i) continue;
+    out.emplace_back(i, j);
+  }
+  return out;
+}
+
+// Deterministic seed per estimate: the options' seed mixed with a call-site key.
+std::uint64_t mixSeed(std::uint64_t seed, std::uint64_t key) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (key + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+struct Estimate {
+  geom::Homography H = geom::Homography::eye();
+  std::vector<uchar> inlier;
+  int inliers = 0;
+  bool ok = false;
+};
+
+// Robust homography src -> dst (minimal 4-point samples), seeded so results are repeatable.
+Estimate estimateHomography(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst,
+                            const RegistrationOptions& o, std::uint64_t key) {
+  Estimate e;
+  if (src.size() < 4) return e;
+  const std::uint64_t s = mixSeed(o.seed, key);
+  cv::Mat H;
+  cv::Mat mask;
+  if (o.estimator == HomographyEstimator::Ransac) {
+    cv::theRNG().state = s == 0 ? 1 : s;  // cv::RNG state must be non-zero
+    H = cv::findHomography(src, dst, cv::RANSAC, o.ransac_reproj_px, mask, o.ransac_max_iters,
+                           o.ransac_confidence);
+  } else {
+    cv::UsacParams p;
+    p.confidence = o.ransac_confidence;
+    p.isParallel = false;  // parallel USAC is not repeatable
+    p.loIterations = 10;
+    p.loMethod = cv::LOCAL_OPTIM_SIGMA;
+    p.loSampleSize = 14;
+    p.maxIterations = o.ransac_max_iters;
+    p.neighborsSearch = cv::NEIGH_GRID;
+    p.randomGeneratorState = static_cast<int>(s & 0x7fffffff);
+    p.sampler = cv::SAMPLING_UNIFORM;
+    p.score = cv::SCORE_METHOD_MAGSAC;
+    p.threshold = o.ransac_reproj_px;
+    H = cv::findHomography(src, dst, mask, p);
+  }
+  if (H.empty() || mask.empty()) return e;
+  H.convertTo(H, CV_64F);
+  for (int i = 0; i < 9; ++i) e.H.val[i] = H.at<double>(i / 3, i % 3);
+  e.H = geom::normalized(e.H);
+  e.inlier.assign(mask.begin<uchar>(), mask.end<uchar>());
+  e.inliers = cv::countNonZero(mask);
+  e.ok = std::isfinite(cv::determinant(cv::Mat(e.H))) && std::abs(cv::determinant(cv::Mat(e.H))) > 1e-8;
+  return e;
+}
+
+double rmsResidual(const geom::Homography& H, const std::vector<cv::Point2f>& a,
+                   const std::vector<cv::Point2f>& b) {
+  if (a.empty()) return 0.0;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const cv::Point2d q = geom::mapPoint(H, cv::Point2d(a[i]));
+    const double dx = q.x - b[i].x, dy = q.y - b[i].y;
+    sum += dx * dx + dy * dy;
+  }
+  return std::sqrt(sum / static_cast<double>(a.size()));
+}
+
+// Sanity of a frame-to-frame homography for a lateral scan: no mirror, no collapse, and the
+// frame's area changes by less than 4x. Anything else is a wrong model, not a camera motion.
+bool plausible(const geom::Homography& H, cv::Size size) {
+  const cv::Point2d c[4] = {{0, 0}, {double(size.width), 0},
+                            {double(size.width), double(size.height)}, {0, double(size.height)}};
+  std::vector<cv::Point2f> q;
+  for (const auto& p : c) {
+    const double w = H(2, 0) * p.x + H(2, 1) * p.y + H(2, 2);
+    if (!(w > 1e-6)) return false;  // corner behind the camera / at infinity
+    const cv::Point2d m = geom::mapPoint(H, p);
+    q.emplace_back(static_cast<float>(m.x), static_cast<float>(m.y));
+  }
+  if (!cv::isContourConvex(q)) return false;
+  const double ratio = std::abs(cv::contourArea(q, true)) / (double(size.width) * size.height);
+  return ratio > 0.25 && ratio < 4.0;
+}
+
+PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Size sizeA,
+                                  const RegistrationOptions& o, const std::string& what,
+                                  std::uint64_t key) {
+  PairRegistration r;
+  const auto matches = matchFeatures(fa, fb, o, 0.0);
+  r.matches = static_cast<int>(matches.size());
+  if (r.matches < o.min_inliers) {
+    throw InputError(what, "only " + std::to_string(r.matches) + " feature matches (" +
+                               std::to_string(fa.keypoints.size()) + " and " +
+                               std::to_string(fb.keypoints.size()) +
+                               " features); cannot register (a blank wall with no features, or "
+                               "frames that do not overlap?)");
+  }
+  std::vector<cv::Point2f> src, dst;
+  for (const auto& [i, j] : matches) {
+    src.push_back(fa.keypoints[i].pt);
+    dst.push_back(fb.keypoints[j].pt);
+  }
+  const Estimate e = estimateHomography(src, dst, o, key);
+  if (!e.ok || e.inliers < o.min_inliers) {
+    throw InputError(what, "only " + std::to_string(e.inliers) + " RANSAC inliers of " +
+                               std::to_string(r.matches) +
+                               " matches; cannot register (a blank wall with no features, or "
+                               "frames that do not overlap?)");
+  }
+  if (!plausible(e.H, sizeA)) {
+    throw InputError(what, "the estimated homography is degenerate (mirrors, collapses or "
+                           "rescales the frame by more than 4x); cannot register");
+  }
+  r.H = e.H;
+  r.inliers = e.inliers;
+  for (std::size_t k = 0; k < src.size(); ++k)
+    if (e.inlier[k]) {
+      r.pts_a.push_back(src[k]);
+      r.pts_b.push_back(dst[k]);
+    }
+  r.rms_px = rmsResidual(r.H, r.pts_a, r.pts_b);
+  return r;
+}
+
+// Region of the reference frame covered by frame footprint `bounds`, as integer pixels.
+cv::Rect toRect(const cv::Rect2d& r) {
+  const int x0 = static_cast<int>(std::floor(r.x)), y0 = static_cast<int>(std::floor(r.y));
+  const int x1 = static_cast<int>(std::ceil(r.x + r.width));
+  const int y1 = static_cast<int>(std::ceil(r.y + r.height));
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+// Frame warped into `roi` of the reference frame with H (frame -> reference) plus its valid
+// area (eroded so that detection ignores the black border).
+void warpInto(const cv::Mat& frame, const geom::Homography& H, const cv::Rect& roi, cv::Mat& out,
+              cv::Mat& mask) {
+  const geom::Homography T = geom::translation(-roi.x, -roi.y) * H;
+  const cv::Mat gray = toGray(frame);
+  cv::warpPerspective(gray, out, cv::Mat(T), roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  const cv::Mat ones(frame.size(), CV_8U, cv::Scalar(255));
+  cv::warpPerspective(ones, mask, cv::Mat(T), roi.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {15, 15}));
+}
+
+// Adjacent-pair residual in reference coordinates (see SequenceRegistration).
+double chainResidual(const SequenceRegistration& reg, std::vector<double>* perFrame) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  if (perFrame) perFrame->assign(reg.to_reference.size(), 0.0);
+  for (const auto& p : reg.pairs) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < p.pts_a.size(); ++k) {
+      const cv::Point2d qa = geom::mapPoint(reg.to_reference[p.a], cv::Point2d(p.pts_a[k]));
+      const cv::Point2d qb = geom::mapPoint(reg.to_reference[p.b], cv::Point2d(p.pts_b[k]));
+      s += (qa.x - qb.x) * (qa.x - qb.x) + (qa.y - qb.y) * (qa.y - qb.y);
+    }
+    sum += s;
+    n += p.pts_a.size();
+    if (perFrame && !p.pts_a.empty()) {
+      // Attribute the pair to the frame farther from the reference.
+      const int far = (p.a < reg.reference) ? p.a : p.b;
+      (*perFrame)[far] = std::sqrt(s / static_cast<double>(p.pts_a.size()));
+    }
+  }
+  return n ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+}
+
+std::string pairName(const std::vector<std::string>& names, int a, int b) {
+  return "frames " + std::to_string(a) + "→" + std::to_string(b) + " (" + names[a] + ", " +
+         names[b] + ")";
+}
+
+}  // namespace
+
+PairRegistration registerPair(const cv::Mat& a, const cv::Mat& b, const RegistrationOptions& options,
+                              const std::string& what, const cv::Mat& mask_a,
+                              const cv::Mat& mask_b) {
+  options.Check();
+  const Features fa = detect(a, mask_a, options);
+  const Features fb = detect(b, mask_b, options);
+  PairRegistration r = registerFeatures(fa, fb, a.size(), options, what, 0);
+  r.a = 0;
+  r.b = 1;
+  return r;
+}
+
+SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
+                                      const std::vector<std::string>& names,
+                                      const RegistrationOptions& options, const JobContext& ctx) {
+  options.Check();
+  const int N = static_cast<int>(frames.size());
+  if (N < 2) throw InputError("sequence", "needs at least 2 frames, got " + std::to_string(N));
+  std::vector<std::string> nm = names;
+  for (int t = static_cast<int>(nm.size()); t < N; ++t) nm.push_back("frame " + std::to_string(t));
+  const cv::Size size = frames[0].size();
+  for (int t = 1; t < N; ++t)
+    if (frames[t].size() != size)
+      throw InputError(nm[t], "frame " + std::to_string(t) + " is " +
+                                  std::to_string(frames[t].cols) + "x" +
+                                  std::to_string(frames[t].rows) + " but frame 0 is " +
+                                  std::to_string(size.width) + "x" + std::to_string(size.height));
+
+  SequenceRegistration reg;
+  reg.reference = options.reference < 0 ? defaultReference(N) : options.reference;
+  if (reg.reference >= N)
+    throw OptionError("reference", "reference frame " + std::to_string(reg.reference) +
+                                       " does not exist (the sequence has " +
+                                       std::to_string(N) + " frames)");
+  const int ref = reg.reference;
+  const double refineShare = options.refine ? 0.4 : 0.0;
+  const JobContext match = ctx.sub(0.0, 1.0 - refineShare);
+
+  // 1) Features per frame, then H_t,t+1 for successive pairs.
+  match.setProgress(0.0, "matching");
+  std::vector<Features> feats(N);
+  feats[0] = detect(frames[0], {}, options);
+  reg.pairs.reserve(N - 1);
+  for (int t = 0; t + 1 < N; ++t) {
+    match.throwIfCancelled();
+    feats[t + 1] = detect(frames[t + 1], {}, options);
+    match.throwIfCancelled();
+    reg.pairs.push_back(
+        registerFeatures(feats[t], feats[t + 1], size, options, pairName(nm, t, t + 1), t));
+    reg.pairs.back().a = t;
+    reg.pairs.back().b = t + 1;
+    feats[t] = Features();  // no longer needed
+    match.setProgress(double(t + 1) / (N - 1), "matching");
+  }
+
+  // 2) Chain to the reference (§4.1.1): H_ref,ref = I; t < ref: H_t,ref = H_ref-1,ref ⋯ H_t,t+1;
+  //    t > ref: H_t,ref = H_ref,ref+1^-1 ⋯ H_t-1,t^-1.
+  reg.to_reference.assign(N, geom::Homography::eye());
+  for (int t = ref - 1; t >= 0; --t)
+    reg.to_reference[t] = geom::normalized(reg.to_reference[t + 1] * reg.pairs[t].H);
+  for (int t = ref + 1; t < N; ++t)
+    reg.to_reference[t] = geom::normalized(reg.to_reference[t - 1] * reg.pairs[t - 1].H.inv());
+  reg.rms_chained_px = chainResidual(reg, &reg.frame_rms_px);
+  reg.rms_refined_px = reg.rms_chained_px;
+
+  // 3) Refinement: match each warped frame against already-refined warped neighbours nearer
+  //    the reference (outward from it) and compose the correction: H_t,ref <- C H_t,ref.
+  if (options.refine && N > 1) {
+    const JobContext refine = ctx.sub(1.0 - refineShare, 1.0);
+    refine.setProgress(0.0, "refining");
+    std::vector<int> order;
+    for (int t = ref + 1; t < N; ++t) order.push_back(t);
+    for (int t = ref - 1; t >= 0; --t) order.push_back(t);
+    RegistrationOptions ro = options;
+    ro.cross_check = true;
+    const double radius = 4.0 * options.ransac_reproj_px + 4.0;  // chained drift is a few px
+    int done = 0, corrected = 0;
+    for (int t : order) {
+      refine.throwIfCancelled();
+      const int step = t > ref ? -1 : 1;  // toward the reference
+      std::vector<cv::Point2f> src, dst;  // reference coordinates: W_t -> W_n
+      const cv::Rect fr = toRect(geom::mappedBounds(reg.to_reference[t], size));
+      for (int k = 1; k <= options.refine_neighbours; ++k) {
+        const int n = t + k * step;
+        if (n < 0 || n >= N || (step < 0 ? n < ref : n > ref)) break;
+        const cv::Rect roi = fr & toRect(geom::mappedBounds(reg.to_reference[n], size));
+        if (roi.width < 64 || roi.height < 64) continue;
+        cv::Mat wt, mt, wn, mn;
+        warpInto(frames[t], reg.to_reference[t], roi, wt, mt);
+        warpInto(frames[n], reg.to_reference[n], roi, wn, mn);
+        const Features ft = detect(wt, mt, ro), fn = detect(wn, mn, ro);
+        refine.throwIfCancelled();
+        for (const auto& [i, j] : matchFeatures(ft, fn, ro, radius)) {
+          src.push_back(ft.keypoints[i].pt + cv::Point2f(float(roi.x), float(roi.y)));
+          dst.push_back(fn.keypoints[j].pt + cv::Point2f(float(roi.x), float(roi.y)));
+        }
+      }
+      const Estimate e =
+          estimateHomography(src, dst, options, 1'000'000ull + static_cast<std::uint64_t>(t));
+      // Accept only a small correction: refinement fixes drift, it does not re-register.
+      const bool ok = e.ok && e.inliers >= options.min_inliers &&
+                      geom::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size) <
+                          radius;
+      if (ok) {
+        // Frames farther out were chained through t: carry the correction along so they stay
+        // within the matching radius of their (refined) neighbour.
+        for (int u = t; u >= 0 && u < N; u -= step)
+          reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
+        ++corrected;
+      } else {
+        ctx.log(LogLevel::Debug, "refinement of frame " + std::to_string(t) + " (" + nm[t] +
+                                     ") skipped: " + std::to_string(e.inliers) + " inliers");
+      }
+      refine.setProgress(double(++done) / static_cast<double>(order.size()), "refining");
+    }
+    reg.refined = corrected > 0;
+    reg.rms_refined_px = chainResidual(reg, &reg.frame_rms_px);
+  }
+  return reg;
+}
+
+}  // namespace fl::mosaic

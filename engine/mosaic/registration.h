@@ -1,0 +1,96 @@
+#pragma once
+// Motion stabilisation (thesis §4.1.1): frame-to-frame homographies from feature matches and
+// RANSAC (minimal 4-point sets), chained to the mosaic reference frame ref = ceil(N/2)
+// (1-based), then refined by re-matching warped neighbours outward from the reference.
+//
+// The per-pair inlier correspondences are kept in the result so that a later bundle
+// adjustment (issue 3) can start from exactly what registration used.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/geometry/homography.h"
+
+namespace fl::mosaic {
+
+enum class FeatureType {
+  // ORB (FAST + rotated BRIEF, binary): ~10x faster to detect and match than AKAZE, and
+  // facade sequences are a lateral scan with little scale/rotation change, where ORB's
+  // weaker invariance costs nothing. The default, so that 30 HD frames stay well under 15 s.
+  Orb,
+  // AKAZE (nonlinear scale space, binary M-LDB): more repeatable under blur and perspective;
+  // use it when ORB finds too few inliers (strong perspective, soft textures).
+  Akaze,
+};
+
+enum class HomographyEstimator {
+  Ransac,  // classic RANSAC + Levenberg–Marquardt on the inliers (as §4.1.1); seeded
+  Magsac,  // OpenCV USAC MAGSAC++ (threshold-free scoring, often more accurate); seeded
+};
+
+FeatureType parseFeatureType(const std::string& name);  // "orb" | "akaze" (OptionError)
+std::string toString(FeatureType type);
+
+struct RegistrationOptions {
+  FeatureType features = FeatureType::Orb;
+  int max_features = 4000;           // keypoints per frame
+  double ratio = 0.8;                // Lowe ratio test on the 2 nearest descriptors
+  bool cross_check = true;           // keep only mutual nearest neighbours
+  HomographyEstimator estimator = HomographyEstimator::Ransac;
+  double ransac_reproj_px = 3.0;     // inlier threshold (px)
+  int ransac_max_iters = 4000;
+  double ransac_confidence = 0.999;
+  int min_inliers = 25;              // below this a pair "cannot be registered"
+  int reference = -1;                // 0-based; -1: ceil(N/2) - 1 (§4.1.1 uses 1-based ceil(N/2))
+  // §4.1.1 refinement: re-detect and re-match on adjacent warped frames, outward from the
+  // reference, and compose the (near-identity) correction. Each frame is matched against up
+  // to `refine_neighbours` already-refined frames nearer the reference that it overlaps.
+  bool refine = true;
+  int refine_neighbours = 2;
+  std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
+  void Check() const;
+};
+
+// One registered frame pair: homography frame a -> frame b and its inlier correspondences
+// (in a's and b's own pixel coordinates).
+struct PairRegistration {
+  int a = 0, b = 0;
+  geom::Homography H;  // maps frame a to frame b
+  int matches = 0;     // putative matches after ratio test / cross check
+  int inliers = 0;
+  double rms_px = 0.0;  // RMS reprojection error of the inliers (in b's pixels)
+  std::vector<cv::Point2f> pts_a, pts_b;  // inliers
+};
+
+struct SequenceRegistration {
+  int reference = 0;                          // 0-based
+  std::vector<geom::Homography> to_reference;  // H_t,ref: frame t -> reference frame
+  std::vector<PairRegistration> pairs;         // (t, t+1), t = 0..N-2, before refinement
+  // Adjacent-pair residual in reference coordinates, RMS over all inliers of all pairs:
+  // |H_t,ref x_t - H_t+1,ref x_t+1|, before and after the refinement pass.
+  double rms_chained_px = 0.0;
+  double rms_refined_px = 0.0;
+  std::vector<double> frame_rms_px;  // per frame: that residual with its neighbour toward ref
+  bool refined = false;
+};
+
+// Detects + matches features of a and b (8-bit gray or BGR) and estimates H: a -> b.
+// Throws fl::InputError naming `what` (e.g. "frames 6→7 (a.png, b.png)") when there are too
+// few features or inliers. `mask_a/mask_b` (optional, CV_8U) restrict detection.
+PairRegistration registerPair(const cv::Mat& a, const cv::Mat& b, const RegistrationOptions& options,
+                              const std::string& what, const cv::Mat& mask_a = {},
+                              const cv::Mat& mask_b = {});
+
+// Registers a whole sequence (all frames the same size) to its reference frame.
+// Progress covers "matching" (and "refining"); honours cancellation.
+SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
+                                      const std::vector<std::string>& names,
+                                      const RegistrationOptions& options, const JobContext& ctx);
+
+// Reference frame index for N frames: ceil(N/2) - 1 (0-based), §4.1.1.
+int defaultReference(int n);
+
+}  // namespace fl::mosaic

@@ -1,0 +1,42 @@
+#pragma once
+// Mosaic geometry and stabilised frames W_t (thesis §4.1.1): the mosaic is the union of the
+// warped frame footprints in reference-frame coordinates, shifted by an integer offset so that
+// every coordinate is positive. Each W_t is stored cropped to its footprint (its ROI in the
+// mosaic) with a validity mask, so N frames cost N frame-sized buffers, not N mosaics.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/geometry/homography.h"
+
+namespace fl::mosaic {
+
+struct MosaicGeometry {
+  cv::Size size;                              // mosaic size (px)
+  cv::Point2d offset;                         // mosaic = reference + offset (integers)
+  std::vector<geom::Homography> to_mosaic;    // frame t -> mosaic = T(offset) H_t,ref
+};
+
+// Bounds = union of the frames' footprints (frames are frame_size). Throws fl::InputError when
+// a frame maps behind the camera or the mosaic would exceed max_pixels (names the frame whose
+// footprint is largest — usually the one whose registration went wrong).
+MosaicGeometry mosaicGeometry(const std::vector<geom::Homography>& to_reference, cv::Size frame_size,
+                              const std::vector<std::string>& names, std::int64_t max_pixels);
+
+// A stabilised frame: W_t restricted to `roi` (mosaic coordinates).
+struct WarpedFrame {
+  cv::Rect roi;   // where image/mask sit in the mosaic
+  cv::Mat image;  // roi-sized, same type as the frame (bilinear interpolation)
+  cv::Mat mask;   // roi-sized CV_8U, 255 where W_t(p) is valid (eroded 1 px off the border)
+  // Full-mosaic copies (zero / 0 outside the footprint), for display and later stages.
+  cv::Mat fullImage(cv::Size mosaic_size) const;
+  cv::Mat fullMask(cv::Size mosaic_size) const;
+};
+
+// Warps `frame` by H (frame -> mosaic) with bilinear interpolation. The validity mask is the
+// warped all-255 image where fully inside (no blend with the black border), eroded by 1 px.
+WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, cv::Size mosaic_size);
+
+}  // namespace fl::mosaic

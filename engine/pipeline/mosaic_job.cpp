@@ -1,0 +1,114 @@
+#include "engine/pipeline/mosaic_job.h"
+
+#include <chrono>
+
+#include <opencv2/core/utility.hpp>
+
+#include "engine/core/error.h"
+#include "engine/mosaic/pollution.h"
+#include "engine/mosaic/registration.h"
+#include "engine/mosaic/timeline.h"
+
+namespace fl::pipeline {
+
+void MosaicJobOptions::Check() const {
+  mosaic::parseFeatureType(features);
+  require(estimator == "ransac" || estimator == "magsac", "estimator",
+          "unknown estimator '" + estimator + "' (expected ransac or magsac)");
+  mosaic::parseMadThreshold(threshold);
+  require(max_features >= 50 && max_features <= 100000, "max_features", "must be in [50, 100000]");
+  require(ransac_reproj_px > 0.0 && ransac_reproj_px < 100.0, "ransac_reproj_px",
+          "must be in (0, 100) px");
+  require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
+  require(max_mosaic_pixels > 0, "max_mosaic_pixels", "must be > 0");
+  require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
+}
+
+MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
+                             const std::vector<std::string>& names,
+                             const MosaicJobOptions& options, const JobContext& ctx) {
+  options.Check();
+  const int N = static_cast<int>(frames.size());
+  if (N < 2) throw InputError("sequence", "a mosaic needs at least 2 frames, got " + std::to_string(N));
+  std::vector<std::string> nm = names;
+  for (int t = static_cast<int>(nm.size()); t < N; ++t) nm.push_back("frame " + std::to_string(t));
+  for (int t = 0; t < N; ++t) {
+    if (frames[t].empty()) throw InputError(nm[t], "frame " + std::to_string(t) + " is empty");
+    if (frames[t].type() != CV_8UC3 && frames[t].type() != CV_8UC1)
+      throw InputError(nm[t], "frame " + std::to_string(t) + " is not 8-bit gray or BGR");
+    if (frames[t].type() != frames[0].type())
+      throw InputError(nm[t], "frame " + std::to_string(t) + " has a different type than frame 0");
+  }
+
+  // 1) Registration (§4.1.1).
+  mosaic::RegistrationOptions ro;
+  ro.features = mosaic::parseFeatureType(options.features);
+  ro.max_features = options.max_features;
+  ro.ransac_reproj_px = options.ransac_reproj_px;
+  ro.estimator = options.estimator == "magsac" ? mosaic::HomographyEstimator::Magsac
+                                               : mosaic::HomographyEstimator::Ransac;
+  ro.reference = options.reference;
+  ro.refine = options.refine;
+  ro.seed = options.seed;
+  const mosaic::SequenceRegistration reg =
+      mosaic::registerSequence(frames, nm, ro, ctx.sub(0.0, 0.5));
+
+  // 2) Mosaic geometry and stabilised frames W_t.
+  const JobContext warping = ctx.sub(0.5, 0.62);
+  warping.setProgress(0.0, "warping");
+  const mosaic::MosaicGeometry geo =
+      mosaic::mosaicGeometry(reg.to_reference, frames[0].size(), nm, options.max_mosaic_pixels);
+  std::vector<mosaic::WarpedFrame> warped(N);
+  for (int t = 0; t < N; ++t) {
+    warping.throwIfCancelled();
+    warped[t] = mosaic::warpFrame(frames[t], geo.to_mosaic[t], geo.size);
+    warping.setProgress(double(t + 1) / N, "warping");
+  }
+  if (N > 0) ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
+
+  // 3) Timelines: median and MAD (§4.1.2).
+  mosaic::MedianMad mm = mosaic::medianMadMosaic(warped, geo.size, ctx.sub(0.62, 0.97));
+  ctx.throwIfCancelled();
+
+  // 4) Omega: MAD outliers + majority smoothing.
+  ctx.sub(0.97, 1.0).setProgress(0.0, "mask");
+  mosaic::PollutionOptions po;
+  po.threshold = mosaic::parseMadThreshold(options.threshold);
+  po.majority_size = options.majority_size;
+  const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po);
+
+  MosaicJobResult r;
+  r.median = mm.median;
+  r.mad = mm.mad;
+  r.coverage = mm.coverage;
+  r.mask = pol.mask;
+  r.mad_threshold = pol.threshold;
+  r.polluted_fraction = pol.polluted_fraction;
+  r.mad_vis = mosaic::madVisualization(mm.mad, pol.threshold);
+  r.reference = reg.reference;
+  r.offset = geo.offset;
+  r.mosaic_size = geo.size;
+  r.rms_chained_px = reg.rms_chained_px;
+  r.rms_refined_px = reg.rms_refined_px;
+  r.frames.resize(N);
+  for (int t = 0; t < N; ++t) {
+    FrameRegistration& f = r.frames[t];
+    f.name = nm[t];
+    f.to_mosaic = geo.to_mosaic[t];
+    // Pair with the previous frame (t-1, t); frame 0 reports its pair with frame 1.
+    const auto& p = reg.pairs[t == 0 ? 0 : t - 1];
+    f.matches = p.matches;
+    f.inliers = p.inliers;
+    f.rms_px = reg.frame_rms_px[t];
+  }
+  for (const auto& p : reg.pairs) {
+    r.pair_points_a.push_back(p.pts_a);
+    r.pair_points_b.push_back(p.pts_b);
+  }
+  if (options.keep_warped) r.warped = std::move(warped);
+  ctx.publishPreview(r.median, "median");
+  ctx.setProgress(1.0, "done");
+  return r;
+}
+
+}  // namespace fl::pipeline

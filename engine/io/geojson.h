@@ -17,6 +17,8 @@ struct Feature {
   std::vector<geom::Polygon> polygons;    // outer rings (holes are dropped, see .cpp)
   std::vector<std::vector<cv::Point2d>> lines;  // LineString / MultiLineString parts
   nlohmann::json properties = nlohmann::json::object();
+  // False only when read with allow_invalid and a polygon is not simple (self-intersecting).
+  bool valid = true;
   double height() const;  // properties.height, NaN if missing
 };
 
@@ -28,9 +30,17 @@ struct FeatureCollection {
 // Reads a FeatureCollection (or a single Feature). Errors name the file and the feature index:
 // "footprints.geojson: feature 3: polygon ring has 2 points". Self-intersecting footprints
 // are rejected with that message (option `allow_invalid` keeps them, flagged).
+struct GeoJsonReadOptions {
+  bool allow_invalid = false;  // keep self-intersecting polygons (Feature::valid = false)
+};
 FeatureCollection readGeoJson(const std::filesystem::path& path);
+FeatureCollection readGeoJson(const std::filesystem::path& path, const GeoJsonReadOptions& options);
 FeatureCollection parseGeoJson(const std::string& text, const std::string& where);
-// Writes atomically.
+FeatureCollection parseGeoJson(const std::string& text, const std::string& where,
+                               const GeoJsonReadOptions& options);
+// Writes atomically. Polygons are written closed (first point repeated, RFC 7946); one polygon
+// is a Polygon, several a MultiPolygon; lines likewise; both kinds: a GeometryCollection. A
+// non-empty crs is written as "facadelab:crs" and as the legacy "crs" member.
 void writeGeoJson(const std::filesystem::path& path, const FeatureCollection& fc);
 nlohmann::json toGeoJson(const FeatureCollection& fc);
 

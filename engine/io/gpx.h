@@ -20,10 +20,19 @@ struct GpsTrack {
   std::size_t pointCount() const;
 };
 
+// Reads <trk>s (each <trkseg> a segment; empty segments dropped) and <rte>s (one segment
+// each). Waypoints are ignored; a file without any track or route point is an error.
+// Errors: "track.gpx: line 12: <trkpt> lat=\"95\" is out of range [-90, 90]".
 std::vector<GpsTrack> readGpx(const std::filesystem::path& path);
 std::vector<GpsTrack> parseGpx(const std::string& text, const std::string& where);
 // Writes GPX 1.1 atomically.
 void writeGpx(const std::filesystem::path& path, const std::vector<GpsTrack>& tracks);
 std::string toGpx(const std::vector<GpsTrack>& tracks);
+
+// ISO 8601 date-time ("2024-05-01T10:00:00.250Z", "...+02:00"; no zone = UTC) to Unix
+// seconds; nullopt if malformed.
+std::optional<double> parseIsoTime(const std::string& text);
+// Unix seconds to ISO 8601 UTC, with milliseconds only when the time has a fraction.
+std::string formatIsoTime(double epochSeconds);
 
 }  // namespace fl::io

@@ -3,6 +3,21 @@
 // options and every manual correction made in the editor. Paths are stored relative to the
 // project file and resolved to absolute paths in memory. Fields this version does not know
 // are preserved on save. Saves are atomic and keep the previous file as `name.facadelab~`.
+//
+// Schema 1 (every member optional except "facadelab"):
+//   {
+//     "facadelab": {"schema": 1},               // marker + version; newer schemas are refused
+//     "name": "Main street",
+//     "sequence": {"folder": "frames", "files": ["a.png", "b.png"]},
+//     "facade": {"image": "facade.png"},
+//     "aerial": {"image": "aerial.tif", "footprints": "fp.geojson", "gps": "track.gpx"},
+//     "options": {"mosaic": {...}, ...},        // option structs by name
+//     "corrections": {"sequence": {...}, ...}   // manual edits by workspace
+//   }
+// Paths are written relative to the project file's folder with '/' separators (absolute when
+// on another root). Unknown members are kept in `extra` in the file's own shape: unknown
+// top-level members as is, unknown members of "facadelab"/"sequence"/"facade"/"aerial" under
+// extra[that name]; save() writes them back unchanged.
 #include <filesystem>
 #include <string>
 #include <vector>

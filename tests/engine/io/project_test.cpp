@@ -1,0 +1,196 @@
+#include "engine/io/project.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "engine/core/error.h"
+#include "tests/engine/io/temp_dir.h"
+
+namespace fs = std::filesystem;
+using fl::InputError;
+using fl::io::Project;
+using fl::io::test::errorOf;
+using fl::io::test::readText;
+using fl::io::test::TempDir;
+using fl::io::test::writeText;
+using nlohmann::json;
+
+namespace {
+
+Project sampleProject(const fs::path& root) {
+  Project p;
+  p.name = "Main street";
+  p.sequence_folder = root / "frames";
+  p.sequence_files = {root / "frames" / "frame_1.png", root / "frames" / "frame_2.png"};
+  p.facade_image = root / "facade" / "front.png";
+  p.aerial_image = root / "aerial.tif";
+  p.footprints = root / "gis" / "footprints.geojson";
+  p.gps_track = root / "gis" / "track.gpx";
+  p.options = {{"mosaic", {{"mad_threshold", 2.5}, {"reference", "middle"}}}};
+  p.corrections = {{"sequence", {{"mask_strokes", json::array({json::array({1, 2, 3})})}}}};
+  return p;
+}
+
+}  // namespace
+
+TEST(Project, SaveLoadRoundTripsWithRelativePaths) {
+  TempDir dir;
+  const fs::path file = dir / "proj" / "street.facadelab";
+  const Project p = sampleProject(dir / "proj");
+  p.save(file);
+  const json j = json::parse(readText(file));
+  EXPECT_EQ(j["facadelab"]["schema"], fl::io::kProjectSchemaVersion);
+  EXPECT_EQ(j["sequence"]["folder"], "frames");
+  EXPECT_EQ(j["sequence"]["files"][1], "frames/frame_2.png");
+  EXPECT_EQ(j["aerial"]["gps"], "gis/track.gpx");
+
+  const Project q = Project::load(file);
+  EXPECT_EQ(q.name, p.name);
+  EXPECT_EQ(q.sequence_folder, p.sequence_folder);
+  EXPECT_EQ(q.sequence_files, p.sequence_files);
+  EXPECT_EQ(q.facade_image, p.facade_image);
+  EXPECT_EQ(q.aerial_image, p.aerial_image);
+  EXPECT_EQ(q.footprints, p.footprints);
+  EXPECT_EQ(q.gps_track, p.gps_track);
+  EXPECT_EQ(q.options, p.options);
+  EXPECT_EQ(q.corrections, p.corrections);
+  EXPECT_TRUE(q.sequence_folder.is_absolute());
+}
+
+TEST(Project, PathsFollowAMovedProjectFolderAndOutsidePathsClimb) {
+  TempDir dir;
+  Project p = sampleProject(dir / "a" / "proj");
+  p.aerial_image = dir / "shared" / "ortho.tif";  // outside the project folder
+  p.save(dir / "a" / "proj" / "p.facadelab");
+  EXPECT_EQ(json::parse(readText(dir / "a" / "proj" / "p.facadelab"))["aerial"]["image"],
+            "../../shared/ortho.tif");
+  fs::create_directories(dir / "b");
+  fs::rename(dir / "a" / "proj", dir / "b" / "moved");
+  const Project q = Project::load(dir / "b" / "moved" / "p.facadelab");
+  EXPECT_EQ(q.sequence_folder, dir / "b" / "moved" / "frames");
+  EXPECT_EQ(q.gps_track, dir / "b" / "moved" / "gis" / "track.gpx");
+  EXPECT_EQ(q.aerial_image, (dir / "b" / "moved" / ".." / ".." / "shared" / "ortho.tif").lexically_normal());
+}
+
+TEST(Project, UnknownFieldsArePreservedVerbatim) {
+  TempDir dir;
+  const fs::path file = dir / "p.facadelab";
+  writeText(file, R"({
+    "facadelab": {"schema": 1, "written_by": "facadelab 0.9"},
+    "name": "x",
+    "sequence": {"folder": "frames", "frame_rate": 29.97, "notes": ["keep", {"me": true}]},
+    "aerial": {"gps": "t.gpx", "gps_offset_s": -1.5},
+    "future_workspace": {"lidar": "scan.laz", "deep": [1, [2, [3]]]},
+    "options": {"unknown_module": {"x": 1}},
+    "corrections": {"facade": {"pinned": [[0, 1]]}}
+  })");
+  Project p = Project::load(file);
+  EXPECT_EQ(p.sequence_folder, dir / "frames");
+  EXPECT_EQ(p.extra["future_workspace"]["deep"], json::parse("[1, [2, [3]]]"));
+  EXPECT_EQ(p.extra["sequence"]["frame_rate"], 29.97);
+  EXPECT_FALSE(p.extra["sequence"].contains("folder"));  // interpreted fields are not extra
+  p.name = "renamed";
+  p.save(file);
+  const json j = json::parse(readText(file));
+  EXPECT_EQ(j["name"], "renamed");
+  EXPECT_EQ(j["facadelab"]["written_by"], "facadelab 0.9");
+  EXPECT_EQ(j["sequence"]["frame_rate"], 29.97);
+  EXPECT_EQ(j["sequence"]["notes"], json::parse(R"(["keep", {"me": true}])"));
+  EXPECT_EQ(j["sequence"]["folder"], "frames");
+  EXPECT_EQ(j["aerial"]["gps_offset_s"], -1.5);
+  EXPECT_EQ(j["future_workspace"], json::parse(R"({"lidar": "scan.laz", "deep": [1, [2, [3]]]})"));
+  EXPECT_EQ(j["options"]["unknown_module"]["x"], 1);
+  EXPECT_EQ(j["corrections"]["facade"]["pinned"], json::parse("[[0, 1]]"));
+}
+
+TEST(Project, SaveKeepsThePreviousVersionAsBackup) {
+  TempDir dir;
+  const fs::path file = dir / "p.facadelab";
+  Project p = sampleProject(dir.path());
+  p.save(file);
+  const std::string first = readText(file);
+  p.name = "second";
+  p.save(file);
+  EXPECT_EQ(readText(fs::path(file.string() + "~")), first);
+  EXPECT_EQ(Project::load(file).name, "second");
+}
+
+TEST(Project, FailedSaveLeavesTheOldFileIntact) {
+  TempDir dir;
+  // The temp file beside the target gets a longer name than the target; with a 240-char name
+  // it exceeds NAME_MAX, so the save fails after the target exists (works as root, unlike a
+  // read-only folder).
+  const fs::path file = dir / (std::string(240, 'p') + ".facadelab");
+  const std::string old = R"({"facadelab": {"schema": 1}, "name": "old"})";
+  writeText(file, old);
+  Project p = sampleProject(dir.path());
+  EXPECT_THROW(p.save(file), fl::Error);
+  EXPECT_EQ(readText(file), old);
+  EXPECT_EQ(Project::load(file).name, "old");
+
+  if (::geteuid() != 0) {  // permissions do not bind root
+    const fs::path ro = dir / "ro";
+    writeText(ro / "p.facadelab", old);
+    fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec);
+    const std::string msg = errorOf<fl::Error>([&] { p.save(ro / "p.facadelab"); });
+    fs::permissions(ro, fs::perms::owner_all);
+    EXPECT_NE(msg.find("p.facadelab"), std::string::npos) << msg;
+    EXPECT_EQ(readText(ro / "p.facadelab"), old);
+  }
+}
+
+TEST(Project, LoadNeverModifiesTheFile) {
+  TempDir dir;
+  const fs::path good = dir / "good.facadelab";
+  const fs::path newer = dir / "newer.facadelab";
+  sampleProject(dir.path()).save(good);
+  writeText(newer, R"({"facadelab": {"schema": 3}, "name": "from the future"})");
+  for (const fs::path& f : {good, newer}) {
+    const std::string before = readText(f);
+    const auto mtime = fs::last_write_time(f);
+    try {
+      Project::load(f);
+    } catch (const InputError&) {
+    }
+    EXPECT_EQ(readText(f), before) << f;
+    EXPECT_EQ(fs::last_write_time(f), mtime) << f;
+    EXPECT_FALSE(fs::exists(f.string() + "~")) << f;
+  }
+}
+
+TEST(Project, NewerSchemaIsRefused) {
+  TempDir dir;
+  const fs::path f = dir / "newer.facadelab";
+  writeText(f, R"({"facadelab": {"schema": 3}})");
+  EXPECT_EQ(errorOf<InputError>([&] { Project::load(f); }),
+            f.string() + ": written by a newer facadelab (schema 3 > 1); not opened, file left untouched");
+}
+
+TEST(Project, MalformedFilesNameFileLineAndField) {
+  TempDir dir;
+  const fs::path f = dir / "bad.facadelab";
+  const auto loadText = [&](const std::string& text) {
+    writeText(f, text);
+    return errorOf<InputError>([&] { Project::load(f); });
+  };
+  std::string msg = loadText("{\n  \"facadelab\": {\"schema\": 1},\n  \"name\": oops\n}");
+  EXPECT_NE(msg.find(f.string() + ": not valid JSON at line 3, column "), std::string::npos) << msg;
+  msg = loadText("");
+  EXPECT_NE(msg.find("empty"), std::string::npos) << msg;
+  msg = loadText(R"({"type": "FeatureCollection", "features": []})");
+  EXPECT_EQ(msg, f.string() + ": not a facadelab project (no \"facadelab\" header object)");
+  msg = loadText(R"({"facadelab": {"schema": "one"}})");
+  EXPECT_EQ(msg, f.string() + ": facadelab.schema must be an integer");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "sequence": {"files": ["a.png", "b.png", 3]}})");
+  EXPECT_EQ(msg, f.string() + ": sequence.files[2] must be a string");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "sequence": {"files": "a.png"}})");
+  EXPECT_EQ(msg, f.string() + ": sequence.files must be an array of strings");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "aerial": {"footprints": 12}})");
+  EXPECT_EQ(msg, f.string() + ": aerial.footprints must be a string");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "name": ["x"]})");
+  EXPECT_EQ(msg, f.string() + ": name must be a string");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "options": [1]})");
+  EXPECT_EQ(msg, f.string() + ": options must be an object");
+  msg = errorOf<InputError>([&] { Project::load(dir / "missing.facadelab"); });
+  EXPECT_NE(msg.find("missing.facadelab"), std::string::npos) << msg;
+}

@@ -244,8 +244,12 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
                                         " (max_pixels); refusing to decode");
   }
   cv::Mat img;
+  // JPEG is 8-bit gray/colour anyway; decoding it as colour lets OpenCV apply the EXIF
+  // orientation, so phone photos come out upright (IMREAD_UNCHANGED ignores it).
+  const int flags = format == Format::Jpeg ? cv::IMREAD_COLOR
+                                           : (cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH);
   try {
-    img = cv::imdecode(bytes, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH);
+    img = cv::imdecode(bytes, flags);
   } catch (const cv::Exception& e) {
     throw InputError(path.string(), std::string("not a readable image: ") + e.what());
   }
@@ -253,7 +257,9 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
     static const char* kNames[] = {"PNG", "JPEG", "BMP", "TIFF", "WebP", "image"};
     corrupt(path, kNames[static_cast<int>(format)]);
   }
-  if (img.cols != h.width || img.rows != h.height) {
+  const bool asClaimed = img.cols == h.width && img.rows == h.height;
+  const bool rotated = format == Format::Jpeg && img.cols == h.height && img.rows == h.width;
+  if (!asClaimed && !rotated) {
     throw InputError(path.string(), "not a readable image: header says " +
                                         sizeText(h.width, h.height) + " but decoded " +
                                         sizeText(img.size()));

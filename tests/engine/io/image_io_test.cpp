@@ -392,3 +392,24 @@ TEST(ImageSequence, VideoFramesAreReadWithStride) {
       [&] { fl::io::loadSequence(fl::io::SequenceSource::fromPath(dir / "broken.mp4")); });
   EXPECT_NE(msg.find("broken.mp4"), std::string::npos) << msg;
 }
+
+TEST(ImageIo, JpegExifOrientationIsApplied) {
+  TempDir dir;
+  cv::Mat img(20, 40, CV_8UC3, cv::Scalar(200, 200, 200));
+  img(cv::Rect(0, 0, 10, 10)).setTo(cv::Scalar(0, 0, 0));  // dark top-left corner
+  fl::io::writeImage(dir / "plain.jpg", img);
+  std::string bytes = readText(dir / "plain.jpg");
+  // APP1 Exif segment with one IFD0 entry: Orientation (0x0112) = 6, "rotate 90° clockwise".
+  const unsigned char app1[] = {0xFF, 0xE1, 0x00, 0x22, 'E', 'x', 'i', 'f', 0, 0,
+                                'I', 'I', 0x2A, 0x00, 0x08, 0x00, 0x00, 0x00,
+                                0x01, 0x00,
+                                0x12, 0x01, 0x03, 0x00, 0x01, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00,
+                                0x00, 0x00, 0x00, 0x00};
+  bytes.insert(2, reinterpret_cast<const char*>(app1), sizeof app1);
+  writeText(dir / "rotated.jpg", bytes);
+  const cv::Mat back = fl::io::loadImage(dir / "rotated.jpg");
+  ASSERT_EQ(back.size(), cv::Size(20, 40));
+  // After a clockwise quarter turn the dark corner is top-right.
+  EXPECT_LT(back.at<cv::Vec3b>(2, 17)[0], 60);
+  EXPECT_GT(back.at<cv::Vec3b>(2, 2)[0], 150);
+}

@@ -1,0 +1,1 @@
+facadelab_gtest(synth_test LIBS facadelab::synth opencv_imgproc)

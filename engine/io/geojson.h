@@ -27,7 +27,8 @@ struct FeatureCollection {
   std::string crs;  // e.g. "EPSG:32618" if given ("crs" member or our "facadelab:crs")
 };
 
-// Reads a FeatureCollection (or a single Feature). Errors name the file and the feature index:
+// Reads a FeatureCollection (or a single Feature, or a bare geometry). Errors name the file and
+// the 0-based index of the feature in "features" (plus its id when it has one):
 // "footprints.geojson: feature 3: polygon ring has 2 points". Self-intersecting footprints
 // are rejected with that message (option `allow_invalid` keeps them, flagged).
 struct GeoJsonReadOptions {

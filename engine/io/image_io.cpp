@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <opencv2/videoio/registry.hpp>
 
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -374,9 +375,10 @@ ImageSequence loadVideo(const SequenceSource& source, const ImageLoadOptions& op
   if (source.video_stride < 1) throw InputError(where, "video_stride must be >= 1");
   cv::VideoCapture cap;
   try {
-    // FFmpeg first: it reads every common container; other backends (GStreamer) are noisy.
-    cap.open(source.video.string(), cv::CAP_FFMPEG);
-    if (!cap.isOpened()) cap.open(source.video.string(), cv::CAP_ANY);
+    // FFmpeg when built in: it reads every common container, and letting OpenCV fall through
+    // to GStreamer on a bad file only adds pipeline errors on stderr.
+    const bool ffmpeg = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG);
+    cap.open(source.video.string(), ffmpeg ? cv::CAP_FFMPEG : cv::CAP_ANY);
   } catch (const cv::Exception& e) {
     throw InputError(where, std::string("cannot open video: ") + e.what());
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -237,9 +238,13 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
     throw InputError(path.string(), "not a readable image: header gives size " +
                                         sizeText(h.width, h.height));
   }
-  if (h.width * h.height > options.max_pixels) {
+  // Divide rather than multiply: two 32-bit header fields can overflow a 64-bit product.
+  if (h.width > options.max_pixels / h.height) {
+    const double claimed = static_cast<double>(h.width) * static_cast<double>(h.height);
+    char count[32];
+    std::snprintf(count, sizeof count, "%.0f", claimed);
     throw InputError(path.string(), "image claims " + sizeText(h.width, h.height) + " = " +
-                                        std::to_string(h.width * h.height) +
+                                        count +
                                         " pixels, more than the limit of " +
                                         std::to_string(options.max_pixels) +
                                         " (max_pixels); refusing to decode");

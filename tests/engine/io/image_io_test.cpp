@@ -201,6 +201,12 @@ TEST(ImageIo, DecompressionBombHeaderIsRefusedBeforeDecoding) {
   const std::string msg = errorOf<InputError>([&] { fl::io::loadImage(dir / "bomb.png"); });
   EXPECT_NE(msg.find("bomb.png"), std::string::npos) << msg;
   EXPECT_NE(msg.find("100000x100000"), std::string::npos) << msg;
+  // 4294967295 x 4294967295 would overflow a 64-bit pixel count.
+  for (int i = 16; i < 24; ++i) bytes[i] = static_cast<char>(0xFF);
+  writeText(dir / "huge.png", bytes);
+  EXPECT_NE(errorOf<InputError>([&] { fl::io::loadImage(dir / "huge.png"); })
+                .find("4294967295x4294967295"),
+            std::string::npos);
   // The limit is an option: a small limit refuses a small real image too.
   fl::io::ImageLoadOptions opt;
   opt.max_pixels = 1000;

@@ -1,0 +1,111 @@
+// facadelab-cli synth {sequence,facade,aerial,nrt}: synthetic scenes with ground truth (the
+// honest test inputs of every later algorithm). Each writes its --out DIR atomically through a
+// StagedDirectory: on error or Ctrl-C nothing is left behind.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "app/cli/cli_common.h"
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/synth/sequence.h"
+
+namespace fl::cli {
+
+namespace {
+
+std::string percent(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f%%", 100.0 * v);
+  return buf;
+}
+
+void addCommon(CLI::App* cmd, std::string& out, std::uint64_t& seed) {
+  cmd->add_option("--out", out, "Output directory (created if missing, written atomically)")
+      ->required();
+  cmd->add_option("--seed", seed, "Random seed: the same seed gives byte-identical output")
+      ->capture_default_str();
+}
+
+// --- synth sequence ---------------------------------------------------------------------------
+
+struct SequenceArgs {
+  std::string out;
+  synth::SequenceOptions options;
+};
+
+void runSequence(const SequenceArgs& args, const Globals& globals) {
+  args.options.Check();
+  CliJob job(globals, "synth sequence");
+  const synth::SyntheticSequence seq = synth::generateSequence(args.options, job.context());
+  StagedDirectory staged(args.out);
+  synth::writeSequence(seq, staged.tempPath());
+  staged.commit();
+  job.finish();
+
+  nlohmann::json report;
+  report["command"] = "synth sequence";
+  report["out"] = std::filesystem::absolute(args.out).string();
+  report["seed"] = args.options.seed;
+  report["frames"] = seq.frames.size();
+  report["frame_size"] = {args.options.width, args.options.height};
+  report["reference"] = seq.reference;
+  report["mosaic_size"] = {seq.mosaic_size.width, seq.mosaic_size.height};
+  report["offset"] = {seq.offset.x, seq.offset.y};
+  report["occlusion"] = {{"clean", seq.stats.clean},
+                         {"minority", seq.stats.minority},
+                         {"majority", seq.stats.majority},
+                         {"unanimous", seq.stats.unanimous}};
+  report["files"] = {{"frames", "frames/"},
+                     {"facade", "truth/facade.png"},
+                     {"homographies", "truth/homographies.json"},
+                     {"occlusion_count", "truth/occlusion_count.png"},
+                     {"coverage", "truth/coverage.png"},
+                     {"frame_masks", "truth/frame_masks/"}};
+  const std::string text = "synth sequence: " + std::to_string(seq.frames.size()) + " frames " +
+                           std::to_string(args.options.width) + "x" +
+                           std::to_string(args.options.height) + " -> " + args.out +
+                           " (mosaic " + std::to_string(seq.mosaic_size.width) + "x" +
+                           std::to_string(seq.mosaic_size.height) + ", reference frame " +
+                           std::to_string(seq.reference) + "; occluded timelines: minority " +
+                           percent(seq.stats.minority) + ", majority " +
+                           percent(seq.stats.majority) + ", all " +
+                           percent(seq.stats.unanimous) + ")";
+  emitReport(globals, report, text);
+}
+
+void registerSequence(CLI::App* synth, const Globals& globals) {
+  auto args = std::make_shared<SequenceArgs>();
+  auto* cmd = synth->add_subcommand(
+      "sequence",
+      "Facade video: camera translating along a planar facade, occluders at their own depths "
+      "(minority/majority/unanimous occlusion), exposure changes. Writes frames/frame_NNN.png, "
+      "truth/facade.png, truth/homographies.json (frame->mosaic, row-major), "
+      "truth/occlusion_count.png, truth/coverage.png, truth/frame_masks/");
+  addCommon(cmd, args->out, args->options.seed);
+  cmd->add_option("--frames", args->options.frames, "Number of frames N (reference ceil(N/2)-1)")
+      ->capture_default_str();
+  cmd->add_option("--width", args->options.width, "Frame width")->capture_default_str();
+  cmd->add_option("--height", args->options.height, "Frame height")->capture_default_str();
+  cmd->add_option("--occluders", args->options.occluders,
+                  "Occluders K (tree, van, sign, pole, then tree, car, pole, sign, ...)")
+      ->capture_default_str();
+  cmd->add_option("--rows", args->options.rows, "Floors of windows")->capture_default_str();
+  cmd->add_option("--gain-jitter", args->options.gain_jitter,
+                  "Per-frame exposure gain range +-j")
+      ->capture_default_str();
+  cmd->add_option("--noise", args->options.noise_sigma, "Sensor noise sigma (grey levels)")
+      ->capture_default_str();
+  cmd->callback([args, &globals] { runSequence(*args, globals); });
+}
+
+}  // namespace
+
+void registerSynthCommands(CLI::App& app, const Globals& globals) {
+  auto* synth = app.add_subcommand("synth", "Generate synthetic scenes with ground truth");
+  synth->require_subcommand(1);
+  registerSequence(synth, globals);
+}
+
+}  // namespace fl::cli

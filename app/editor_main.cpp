@@ -1,0 +1,159 @@
+// facadelab — the editor. Thin: parse the command line, build the main window, open what was
+// given, and for --screenshot render the window to a PNG once loading/jobs are done.
+#include <cstdio>
+
+#include <QApplication>
+#include <QCommandLineParser>
+#include <QElapsedTimer>
+#include <QFileInfo>
+#include <QImage>
+#include <QPixmap>
+#include <QTimer>
+
+#include "ui/documents/project_session.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/resources.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/workspace.h"
+
+namespace {
+
+// Prints the time from process start to the window's first paint (--timing).
+class FirstPaintProbe : public QObject {
+ public:
+  explicit FirstPaintProbe(const QElapsedTimer& clock) : clock_(clock) {}
+  bool eventFilter(QObject* obj, QEvent* event) override {
+    if (event->type() == QEvent::Paint && !done_) {
+      done_ = true;
+      std::fprintf(stderr, "timing: first paint after %.1f ms\n", clock_.nsecsElapsed() * 1e-6);
+    }
+    return QObject::eventFilter(obj, event);
+  }
+
+ private:
+  const QElapsedTimer& clock_;
+  bool done_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  QElapsedTimer clock;
+  clock.start();
+  QGuiApplication::setHighDpiScaleFactorRoundingPolicy(Qt::HighDpiScaleFactorRoundingPolicy::PassThrough);
+  QApplication app(argc, argv);
+  QApplication::setApplicationName(QStringLiteral("facadelab"));
+  QApplication::setOrganizationName(QStringLiteral("facadelab"));
+  QApplication::setApplicationVersion(QStringLiteral(FACADELAB_EDITOR_VERSION));
+  fl::ui::initResources();
+  QApplication::setWindowIcon(QIcon(QStringLiteral(":/icons/facadelab.svg")));
+  QApplication::setDesktopFileName(QStringLiteral("facadelab"));
+
+  QCommandLineParser parser;
+  parser.setApplicationDescription(QStringLiteral("facadelab editor"));
+  parser.addHelpOption();
+  parser.addVersionOption();
+  parser.addPositionalArgument(QStringLiteral("path"),
+                               QStringLiteral("A project (.facadelab), a folder of frames or an image."),
+                               QStringLiteral("[PROJECT_OR_FOLDER]"));
+  const QCommandLineOption screenshot(QStringLiteral("screenshot"),
+                                      QStringLiteral("Render the window to PATH (PNG) and exit."),
+                                      QStringLiteral("PATH"));
+  const QCommandLineOption project(QStringLiteral("project"), QStringLiteral("Open project P."),
+                                   QStringLiteral("P"));
+  const QCommandLineOption ws(QStringLiteral("workspace"),
+                              QStringLiteral("Start in workspace aerial|sequence|facade."),
+                              QStringLiteral("NAME"));
+  const QCommandLineOption mosaic(QStringLiteral("run-mosaic"),
+                                  QStringLiteral("Run the mosaic job once the frames are loaded."));
+  const QCommandLineOption size(QStringLiteral("size"),
+                                QStringLiteral("Window size for --screenshot (default 1280x800)."),
+                                QStringLiteral("WxH"), QStringLiteral("1280x800"));
+  const QCommandLineOption timing(QStringLiteral("timing"),
+                                  QStringLiteral("Print the time to the first paint."));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing});
+  parser.process(app);
+
+  const bool shot = parser.isSet(screenshot);
+  fl::ui::MainWindow::Options options = fl::ui::MainWindow::optionsFromEnvironment();
+  if (shot) {
+    // Deterministic pictures: no dialogs, no saved window layout, autosaves left alone.
+    options.interactive = false;
+    options.restoreSettings = false;
+    options.recovery = fl::ui::MainWindow::RecoveryPolicy::Ignore;
+  }
+  fl::ui::MainWindow window(options);
+  FirstPaintProbe probe(clock);
+  if (parser.isSet(timing)) window.installEventFilter(&probe);
+  if (shot) {
+    const QStringList wh = parser.value(size).split(QLatin1Char('x'));
+    const int w = wh.size() == 2 ? wh[0].toInt() : 1280;
+    const int h = wh.size() == 2 ? wh[1].toInt() : 800;
+    window.resize(w > 0 ? w : 1280, h > 0 ? h : 800);
+  }
+  window.show();
+
+  bool ok = true;
+  QString input = parser.value(project);
+  if (input.isEmpty() && !parser.positionalArguments().isEmpty()) input = parser.positionalArguments().front();
+  if (!input.isEmpty()) {
+    ok = window.openPath(input);
+  } else if (!shot) {
+    QTimer::singleShot(0, &window, [&window]() { window.checkUntitledRecovery(); });
+  }
+  if (parser.isSet(ws)) {
+    if (!window.workspace(parser.value(ws))) {
+      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade)\n",
+                   qPrintable(parser.value(ws)));
+      return 2;
+    }
+  }
+
+  if (!shot) {
+    if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
+    if (parser.isSet(mosaic)) {
+      QObject::connect(window.jobRunner(), &fl::ui::JobRunner::busyChanged, &window,
+                       [&window, done = false](bool busy) mutable {
+                         if (!busy && !done && window.session()->sequence()->isLoaded()) {
+                           done = true;
+                           QTimer::singleShot(0, &window, [&window]() { window.runMosaic(); });
+                         }
+                       });
+    }
+    return app.exec();
+  }
+
+  // --screenshot: wait for the loads (and the mosaic), then grab the window.
+  constexpr int kTimeoutMs = 120000;
+  if (!window.waitForJobs(kTimeoutMs)) {
+    std::fprintf(stderr, "error: jobs did not finish within %d s\n", kTimeoutMs / 1000);
+    return 1;
+  }
+  if (ok && window.jobRunner()->lastOutcome() == fl::ui::JobRunner::Outcome::Failed) ok = false;
+  if (parser.isSet(mosaic)) {
+    if (!window.runMosaic()) {
+      std::fprintf(stderr, "error: cannot run the mosaic (no loaded sequence with >= 2 frames)\n");
+      ok = false;
+    } else {
+      window.waitForJobs(kTimeoutMs);
+      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+        std::fprintf(stderr, "error: mosaic: %s\n", qPrintable(window.jobRunner()->lastMessage()));
+        ok = false;
+      }
+    }
+  }
+  if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
+  window.currentWorkspace()->view()->fitToWindow();
+  QApplication::processEvents();
+  const QImage image = window.grab().toImage();
+  const QString out = parser.value(screenshot);
+  if (image.isNull() || !image.save(out, "PNG")) {
+    std::fprintf(stderr, "error: %s: cannot write the screenshot\n", qPrintable(out));
+    return 1;
+  }
+  std::fprintf(stderr, "screenshot: %s (%dx%d)%s\n", qPrintable(QFileInfo(out).absoluteFilePath()),
+               image.width(), image.height(), ok ? "" : " — with errors, see above");
+  if (!window.lastError().isEmpty()) std::fprintf(stderr, "error: %s\n", qPrintable(window.lastError()));
+  return ok ? 0 : 1;
+}

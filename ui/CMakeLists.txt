@@ -1,0 +1,14 @@
+# facadelab_ui: the editor (documents, commands, views, panels, jobs, main window).
+# The only place with QObject; the engine is linked as plain C++ libraries.
+file(GLOB_RECURSE _ui_sources CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+add_library(facadelab_ui STATIC ${_ui_sources} ${PROJECT_SOURCE_DIR}/resources/facadelab.qrc)
+add_library(facadelab::ui ALIAS facadelab_ui)
+target_include_directories(facadelab_ui PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facadelab_ui
+  PUBLIC Qt6::Core Qt6::Gui Qt6::Widgets Qt6::Concurrent
+         facadelab::core facadelab::io facadelab::pipeline opencv_core
+  PRIVATE opencv_imgproc)
+target_compile_definitions(facadelab_ui PUBLIC QT_NO_KEYWORDS
+  FACADELAB_EDITOR_VERSION="${PROJECT_VERSION}")
+facadelab_warnings(facadelab_ui)

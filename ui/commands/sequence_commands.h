@@ -1,0 +1,57 @@
+#pragma once
+// Undoable edits of a SequenceDocument. One QUndoCommand per edit (STYLE.md).
+#include <memory>
+
+#include <QUndoCommand>
+
+#include "engine/pipeline/mosaic_job.h"
+
+namespace fl::ui {
+
+class SequenceDocument;
+struct MosaicData;
+
+enum CommandId { kSetMosaicOptionsId = 1001 };
+
+// Includes/excludes one frame from the mosaic (a correction saved in the project).
+class SetFrameIncludedCommand : public QUndoCommand {
+ public:
+  SetFrameIncludedCommand(SequenceDocument* doc, int index, bool included);
+  void redo() override;
+  void undo() override;
+
+ private:
+  SequenceDocument* doc_;
+  int index_;
+  bool included_;
+};
+
+// A finished mosaic job's result, applied (and undone) as one step.
+class ApplyMosaicCommand : public QUndoCommand {
+ public:
+  ApplyMosaicCommand(SequenceDocument* doc, std::shared_ptr<const MosaicData> mosaic);
+  void redo() override;
+  void undo() override;
+
+ private:
+  SequenceDocument* doc_;
+  std::shared_ptr<const MosaicData> new_;
+  std::shared_ptr<const MosaicData> old_;
+};
+
+// Changes the mosaic options; successive edits (spin box drags) merge into one step.
+class SetMosaicOptionsCommand : public QUndoCommand {
+ public:
+  SetMosaicOptionsCommand(SequenceDocument* doc, fl::pipeline::MosaicJobOptions options);
+  void redo() override;
+  void undo() override;
+  int id() const override { return kSetMosaicOptionsId; }
+  bool mergeWith(const QUndoCommand* other) override;
+
+ private:
+  SequenceDocument* doc_;
+  fl::pipeline::MosaicJobOptions old_;
+  fl::pipeline::MosaicJobOptions new_;
+};
+
+}  // namespace fl::ui

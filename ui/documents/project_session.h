@@ -1,0 +1,69 @@
+#pragma once
+// The open project: the fl::io::Project file (path, fields this editor does not interpret)
+// and the three workspace documents whose inputs, options and corrections it stores. The
+// undo group makes Edit ▸ Undo act on the active workspace's stack. Modified = any stack not
+// at its clean index, or an input opened since the last save.
+#include <QObject>
+#include <QString>
+#include <QUndoGroup>
+
+#include "engine/io/project.h"
+#include "ui/documents/image_document.h"
+#include "ui/documents/sequence_document.h"
+
+namespace fl::ui {
+
+class ProjectSession : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit ProjectSession(QObject* parent = nullptr);
+
+  AerialDocument* aerial() const { return aerial_; }
+  SequenceDocument* sequence() const { return sequence_; }
+  FacadeDocument* facade() const { return facade_; }
+  QList<Document*> documents() const { return {aerial_, sequence_, facade_}; }
+  QUndoGroup* undoGroup() const { return group_; }
+
+  // Absolute path of the project file, empty while untitled.
+  const QString& path() const { return path_; }
+  QString displayName() const;
+  bool isModified() const { return modified_; }
+
+  // File ▸ New.
+  void reset();
+  // Loads `file` (throws fl::Error with a message naming the file/field; the session is
+  // unchanged then). Pixels are not loaded: the window starts load jobs for the inputs.
+  void load(const QString& file);
+  // Loads an autosave left by a crash as the state of project `projectPath` (may be empty);
+  // the session stays modified (the recovered edits are not saved yet).
+  void recover(const QString& autosaveFile, const QString& projectPath);
+  // Atomic save (throws fl::Error); marks the session clean.
+  void save(const QString& file);
+  // The project as it would be saved now.
+  fl::io::Project snapshot() const;
+
+ Q_SIGNALS:
+  void modifiedChanged(bool modified);
+  void pathChanged(const QString& path);
+  // A project was loaded or recovered: the window (re)loads the inputs' pixels.
+  void loaded();
+
+ private:
+  void apply(const fl::io::Project& project, const QString& path);
+  void setPath(const QString& path);
+  void markClean();
+  void updateModified();
+
+  fl::io::Project base_;
+  QString path_;
+  AerialDocument* aerial_;
+  SequenceDocument* sequence_;
+  FacadeDocument* facade_;
+  QUndoGroup* group_;
+  bool dirty_ = false;     // changed outside the undo stacks since the last save
+  bool applying_ = false;  // inside load/recover: document resets are not edits
+  bool modified_ = false;
+};
+
+}  // namespace fl::ui

@@ -9,6 +9,7 @@
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/synth/facade_scene.h"
 #include "engine/synth/sequence.h"
 
 namespace fl::cli {
@@ -100,12 +101,77 @@ void registerSequence(CLI::App* synth, const Globals& globals) {
   cmd->callback([args, &globals] { runSequence(*args, globals); });
 }
 
+// --- synth facade -----------------------------------------------------------------------------
+
+struct FacadeArgs {
+  std::string out;
+  synth::FacadeSceneOptions options;
+};
+
+void runFacade(const FacadeArgs& args, const Globals& globals) {
+  args.options.Check();
+  CliJob job(globals, "synth facade");
+  const synth::FacadeScene scene = synth::generateFacadeScene(args.options, job.context());
+  StagedDirectory staged(args.out);
+  synth::writeFacadeScene(scene, staged.tempPath());
+  staged.commit();
+  job.finish();
+  nlohmann::json report;
+  report["command"] = "synth facade";
+  report["out"] = std::filesystem::absolute(args.out).string();
+  report["seed"] = args.options.seed;
+  report["image_size"] = {scene.image.cols, scene.image.rows};
+  report["rows"] = scene.rows;
+  report["cols"] = scene.cols;
+  report["windows"] = scene.windows.size();
+  report["grammar_leaves"] = scene.grammar.leafCount();
+  report["perspective_deg"] = args.options.perspective_deg;
+  report["occluders"] = scene.occluder_kinds;
+  report["files"] = {{"image", "image.png"},
+                     {"truth", "truth.json"},
+                     {"wall_mask", "wall_mask.png"},
+                     {"occluder_mask", "occluder_mask.png"}};
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "synth facade: %dx%d image of %dx%d windows (%d panes each, %s wall, %.0f deg, "
+                "%zu occluders) -> %s",
+                scene.image.cols, scene.image.rows, scene.rows, scene.cols,
+                scene.grammar.leafCount(), scene.wall_style.c_str(), args.options.perspective_deg,
+                scene.occluder_kinds.size(), args.out.c_str());
+  emitReport(globals, report, text);
+}
+
+void registerFacade(CLI::App* synth, const Globals& globals) {
+  auto args = std::make_shared<FacadeArgs>();
+  auto* cmd = synth->add_subcommand(
+      "facade",
+      "One facade photograph: windows on a near-regular grid with split-grammar interiors, "
+      "optional perspective and occluders. Writes image.png, truth.json (window quads TL,BL,BR,"
+      "TR; right/up lattice edges; grammar; rectifying homography), wall_mask.png, "
+      "occluder_mask.png");
+  addCommon(cmd, args->out, args->options.seed);
+  cmd->add_option("--rows", args->options.rows, "Floors of windows R")->capture_default_str();
+  cmd->add_option("--cols", args->options.cols, "Windows per floor C")->capture_default_str();
+  cmd->add_option("--perspective", args->options.perspective_deg,
+                  "View rotation about the vertical axis, degrees [-45, 45]")
+      ->capture_default_str();
+  cmd->add_option("--occluders", args->options.occluders,
+                  "Occluders K (tree, pole, sign, car, ...)")
+      ->capture_default_str();
+  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
+  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  cmd->add_option("--noise", args->options.noise_sigma, "Sensor noise sigma (grey levels)")
+      ->capture_default_str();
+  cmd->callback([args, &globals] { runFacade(*args, globals); });
+}
+
 }  // namespace
 
 void registerSynthCommands(CLI::App& app, const Globals& globals) {
   auto* synth = app.add_subcommand("synth", "Generate synthetic scenes with ground truth");
   synth->require_subcommand(1);
   registerSequence(synth, globals);
+  registerFacade(synth, globals);
 }
 
 }  // namespace fl::cli

@@ -169,18 +169,20 @@ void FacadeOptions::Check() const {
           "must be in [0, 0.2]");
   require(position_jitter >= 0 && position_jitter <= 0.2, "position_jitter",
           "must be in [0, 0.2] metres");
+  require(extra_left >= 0 && extra_right >= 0 && extra_left + extra_right <= 200, "extra_left",
+          "extra wall widths must be in [0, 200] metres");
   require(side_margin >= 0 && ground_floor_height >= 2.8 && sky_height >= 0 &&
               pavement_height >= 0,
           "side_margin", "margins must be non-negative and the ground floor at least 2.8 m");
   require(wall == "auto" || wall == "brick" || wall == "plaster", "wall",
           "must be brick, plaster or auto");
   const cv::Size2d m = facadeSizeMetres(*this);
-  require(m.width * pixels_per_metre * m.height * pixels_per_metre < 60e6, "pixels_per_metre",
-          "texture would exceed 60 megapixels");
+  require(m.width * pixels_per_metre * m.height * pixels_per_metre < 16e6, "pixels_per_metre",
+          "texture would exceed 16 megapixels");
 }
 
 cv::Size2d facadeSizeMetres(const FacadeOptions& o) {
-  return {2 * o.side_margin + o.cols * o.column_spacing,
+  return {2 * o.side_margin + o.extra_left + o.extra_right + o.cols * o.column_spacing,
           o.sky_height + kRoofEdge + kCornice + o.rows * o.floor_height + o.ground_floor_height +
               o.pavement_height};
 }
@@ -219,6 +221,9 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
   const cv::Vec3f stone = jitterColor(rng, cv::Vec3f(170, 185, 195), 0.06);
   const cv::Vec3f glassDark = jitterColor(rng, cv::Vec3f(70, 55, 40), 0.15);
   const cv::Vec3f glassLight = jitterColor(rng, cv::Vec3f(215, 195, 170), 0.08);
+  // Layout draws come from `rng`, texture detail from `paint`: the layout (windows, grammar,
+  // door) of a seed does not depend on the texture's size or resolution.
+  Rng paint(rng.split());
 
   cv::Mat canvas(size.height * kSuper, size.width * kSuper, CV_32FC3, cv::Scalar::all(0));
   // Sky gradient (painted on the plane: a simplification that keeps the truth exact).
@@ -229,12 +234,12 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
   // Wall.
   const cv::Rect2d wallArea(0, yFloors, W, yPavement - yFloors);
   if (brick) {
-    paintBrick(canvas, wallArea, ppm, wallColor, mortar, rng);
+    paintBrick(canvas, wallArea, ppm, wallColor, mortar, paint);
   } else {
     fill(canvas, wallArea, wallColor);
   }
   // Roof edge and cornice with dentils (corners for feature detectors).
-  fill(canvas, {0, yRoof, W, kRoofEdge * ppm}, jitterColor(rng, cv::Vec3f(70, 72, 75), 0.1));
+  fill(canvas, {0, yRoof, W, kRoofEdge * ppm}, jitterColor(paint, cv::Vec3f(70, 72, 75), 0.1));
   fill(canvas, {0, yCornice, W, kCornice * ppm}, stone);
   fill(canvas, {0, yCornice + kCornice * ppm * 0.78, W, kCornice * ppm * 0.22}, stone * 0.8f);
   for (double x = 0.2 * ppm; x < W; x += 0.5 * ppm)
@@ -246,10 +251,10 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
     fill(canvas, {0, y, W, std::max(1.0, 0.04 * ppm)}, stone * 0.65f);
   fill(canvas, {0, yGround, W, std::max(1.0, 0.12 * ppm)}, stone * 0.75f);  // string course
   const int doorCol = rng.uniformInt(0, o.cols - 1);
-  const double doorX = (o.side_margin + (doorCol + 0.5) * o.column_spacing) * ppm;
+  const double doorX = (o.extra_left + o.side_margin + (doorCol + 0.5) * o.column_spacing) * ppm;
   const cv::Rect2d door(doorX - 0.65 * ppm, yPavement - 2.6 * ppm, 1.3 * ppm, 2.6 * ppm);
   fill(canvas, door, frameColor * 0.9f);
-  const cv::Vec3f doorWood = jitterColor(rng, cv::Vec3f(35, 55, 85), 0.2);
+  const cv::Vec3f doorWood = jitterColor(paint, cv::Vec3f(35, 55, 85), 0.2);
   const double df = std::max(1.5, 0.08 * ppm);
   fill(canvas, {door.x + df, door.y + df, door.width / 2 - 1.5 * df, door.height - df}, doorWood);
   fill(canvas, {door.x + door.width / 2 + 0.5 * df, door.y + df, door.width / 2 - 1.5 * df,
@@ -257,7 +262,7 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
        doorWood);
   // Pavement.
   fill(canvas, {0, yPavement, W, size.height - yPavement},
-       jitterColor(rng, cv::Vec3f(120, 122, 125), 0.08));
+       jitterColor(paint, cv::Vec3f(120, 122, 125), 0.08));
 
   // Windows: per-floor sizes, per-window jitter.
   const double frameT = std::max(1.5, 0.08 * ppm);
@@ -276,7 +281,7 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
     const double wh = floorH[static_cast<std::size_t>(r)] * ppm;
     const double floorTop = yFloors + r * o.floor_height * ppm;
     for (int c = 0; c < o.cols; ++c) {
-      const double cx = (o.side_margin + (c + 0.5) * o.column_spacing) * ppm +
+      const double cx = (o.extra_left + o.side_margin + (c + 0.5) * o.column_spacing) * ppm +
                         rng.normal(0, o.position_jitter * ppm);
       const double top = floorTop + (o.floor_height * ppm - wh) * 0.55 +
                          rng.normal(0, o.position_jitter * ppm);
@@ -295,8 +300,8 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
       fill(canvas, w.rect, frameColor);
       std::vector<cv::Rect2d> leaves, bars;
       applyGrammar(tex.grammar, w.glass, leaves, bars);
-      const double streak = rng.uniform(0.6, 1.4);
-      for (const auto& l : leaves) paintGlass(canvas, l, glassDark, glassLight, streak, rng);
+      const double streak = paint.uniform(0.6, 1.4);
+      for (const auto& l : leaves) paintGlass(canvas, l, glassDark, glassLight, streak, paint);
       // Recess shadow along the top and left of the glass.
       shade(canvas, {w.glass.x, w.glass.y, w.glass.width, std::max(1.0, 0.07 * ppm)}, 0.6);
       shade(canvas, {w.glass.x, w.glass.y, std::max(1.0, 0.05 * ppm), w.glass.height}, 0.75);
@@ -307,8 +312,8 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
   // Staining and fine grain over the whole building, then band-limit.
   cv::Mat big;
   cv::resize(canvas, big, size, 0, 0, cv::INTER_AREA);
-  const cv::Mat stain = valueNoise(size, 28.0, 3, rng.split());
-  const cv::Mat grain = valueNoise(size, 2.0, 1, rng.split());
+  const cv::Mat stain = valueNoise(size, 28.0, 3, paint.split());
+  const cv::Mat grain = valueNoise(size, 2.0, 1, paint.split());
   const int yR = static_cast<int>(std::lround(yRoof));
   for (int y = yR; y < size.height; ++y) {
     auto* p = big.ptr<cv::Vec3f>(y);

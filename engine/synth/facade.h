@@ -51,6 +51,8 @@ struct FacadeOptions {
   double window_variation = 0.08;    // relative per-floor size variation
   double position_jitter = 0.02;     // metres, per-window position noise (near-regularity)
   double side_margin = 1.6;          // metres of wall left and right of the window grid
+  double extra_left = 0.0;           // metres of plain wall added beyond the left margin
+  double extra_right = 0.0;          // ... and beyond the right margin (wide views)
   double ground_floor_height = 4.0;  // metres, band with the door (not part of the lattice)
   double sky_height = 1.5;           // metres of sky above the roof edge
   double pavement_height = 0.6;      // metres of pavement below the facade

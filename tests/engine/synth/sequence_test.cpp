@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
@@ -152,6 +153,19 @@ TEST(SynthSequence, HasMinorityMajorityAndUnanimousOcclusion) {
   EXPECT_GT(st.unanimous, 0.003);
   EXPECT_GT(st.clean, 0.4);
   EXPECT_NEAR(st.clean + st.minority + st.majority + st.unanimous, 1.0, 1e-9);
+}
+
+TEST(SynthSequence, FramesHaveFeaturesForRegistration) {
+  // The facade must be textured enough for feature-based registration (§4.1.1).
+  const auto& s = defaultSequence();
+  auto orb = cv::ORB::create(1000);
+  for (std::size_t t : {std::size_t{0}, std::size_t{8}, std::size_t{17}}) {
+    cv::Mat gray;
+    cv::cvtColor(s.frames[t].image, gray, cv::COLOR_BGR2GRAY);
+    std::vector<cv::KeyPoint> kp;
+    orb->detect(gray, kp);
+    EXPECT_GT(kp.size(), 300u) << "frame " << t;
+  }
 }
 
 TEST(SynthSequence, RejectsBadOptions) {

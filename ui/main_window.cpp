@@ -138,6 +138,12 @@ MainWindow::~MainWindow() {
   // Not a clean exit by itself: the autosave stays (a crash looks the same from outside).
   queue_.clear();
   runner_->cancel();
+  // The documents die with their children after this destructor body: keep their last
+  // signals (undo stacks leaving the group) away from this half-destroyed window.
+  session_->undoGroup()->disconnect(this);
+  for (Document* d : session_->documents()) d->disconnect(this);
+  session_->disconnect(this);
+  runner_->disconnect(this);
 }
 
 void MainWindow::createWorkspaces() {

@@ -1,0 +1,121 @@
+#include "engine/aerial/road_filters.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::aerial {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+void GaborBankOptions::Check() const {
+  require(lambda_edge_m > 0, "lambda_edge", "λ1 must be > 0");
+  require(lambda_road_m > 0, "lambda_road", "λ2 must be > 0");
+  require(orientations >= 2 && orientations <= 64, "orientations", "orientations must be in [2, 64]");
+  require(central_fraction > 0 && central_fraction <= 1, "central_fraction",
+          "central fraction must be in (0, 1]");
+  require(min_lambda_px >= 1, "min_lambda_px", "minimum wavelength must be >= 1 px");
+  require(tile >= 8 && tile <= 1024, "tile", "tile must be in [8, 1024] px");
+  require(max_tiles >= 4, "max_tiles", "max_tiles must be >= 4");
+}
+
+cv::Mat gaborRoadKernel(double lambda, double angle, double centralFraction) {
+  // Real part of eq. 3.2 with the road across-axis x' and along-axis y':
+  //   RG = exp(−π(x'²/a² + y'²/b²)) · cos(2π x'/λ),
+  // a = centralFraction·λ attenuates it across the width to the central bar (§3.2.2), b = 1.5λ
+  // makes the pattern elliptical (orientation-selective). The window spans ±λ across — the
+  // road's flanks — so NCC compares the central bar against its surroundings.
+  const double a = centralFraction * lambda, b = 1.5 * lambda;
+  const int half = static_cast<int>(std::ceil(1.5 * lambda));
+  cv::Mat k(2 * half + 1, 2 * half + 1, CV_32F);
+  const double c = std::cos(angle), s = std::sin(angle);
+  for (int y = -half; y <= half; ++y)
+    for (int x = -half; x <= half; ++x) {
+      const double along = x * c + y * s, across = -x * s + y * c;
+      const double v = std::exp(-kPi * (across * across / (a * a) + along * along / (b * b))) *
+                       std::cos(2.0 * kPi * across / lambda);
+      k.at<float>(y + half, x + half) = static_cast<float>(v);
+    }
+  k -= cv::mean(k)[0];
+  const double n = cv::norm(k);
+  if (n > 0) k /= n;
+  return k;
+}
+
+RoadFilterBank::RoadFilterBank(const cv::Mat& gray, double mpp, const GaborBankOptions& options)
+    : options_(options) {
+  options_.Check();
+  require(!gray.empty() && gray.channels() == 1, "image", "road filters need a gray image");
+  require(mpp > 0, "metres_per_pixel", "map resolution must be > 0");
+  lambda_[Edge] = std::max(options_.lambda_edge_m / mpp, options_.min_lambda_px);
+  lambda_[Road] = std::max(options_.lambda_road_m / mpp, options_.min_lambda_px);
+  const int K = options_.orientations;
+  for (int s = 0; s < 2; ++s)
+    for (int o = 0; o < K; ++o)
+      kernels_.push_back(gaborRoadKernel(lambda_[s], kPi * o / K, options_.central_fraction));
+  for (const auto& k : kernels_) pad_ = std::max(pad_, k.rows / 2);
+  cv::Mat f;
+  gray.convertTo(f, CV_32F);
+  cv::copyMakeBorder(f, padded_, pad_, pad_ + options_.tile, pad_, pad_ + options_.tile,
+                     cv::BORDER_REFLECT);
+  cols_ = gray.cols;
+  rows_ = gray.rows;
+}
+
+int RoadFilterBank::orientationBin(double dx, double dy) const {
+  double a = std::atan2(dy, dx);
+  if (a < 0) a += kPi;
+  if (a >= kPi) a -= kPi;
+  const int K = options_.orientations;
+  return static_cast<int>(std::lround(a / (kPi / K))) % K;
+}
+
+RoadFilterBank::Tile& RoadFilterBank::tileAt(int tx, int ty) {
+  const std::int64_t key = (static_cast<std::int64_t>(ty) << 32) | static_cast<std::uint32_t>(tx);
+  if (key == lastKey_ && last_) return *last_;
+  auto it = tiles_.find(key);
+  if (it == tiles_.end()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto tile = std::make_unique<Tile>();
+    const int T = options_.tile;
+    for (const auto& k : kernels_) {
+      const int h = k.rows / 2;
+      // Window of the padded image whose NCC result covers the tile's T × T pixels.
+      const cv::Rect roi(tx * T + pad_ - h, ty * T + pad_ - h, T + 2 * h, T + 2 * h);
+      cv::Mat r;
+      cv::matchTemplate(padded_(roi), k, r, cv::TM_CCOEFF_NORMED);
+      cv::patchNaNs(r, 0.0);  // flat windows have no defined correlation
+      cv::min(cv::max(r, -1.0), 1.0, r);
+      tile->maps.push_back(r);
+    }
+    while (static_cast<int>(tiles_.size()) >= options_.max_tiles && !order_.empty()) {
+      tiles_.erase(order_.front());
+      order_.pop_front();
+    }
+    order_.push_back(key);
+    it = tiles_.emplace(key, std::move(tile)).first;
+    ++tilesComputed_;
+    secondsFiltering_ +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  lastKey_ = key;
+  last_ = it->second.get();
+  return *last_;
+}
+
+float RoadFilterBank::response(Scale scale, int orientation, double x, double y) {
+  const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
+  if (ix < 0 || iy < 0 || ix >= cols_ || iy >= rows_) return 0.0f;
+  const int T = options_.tile;
+  Tile& t = tileAt(ix / T, iy / T);
+  return t.maps[static_cast<std::size_t>(scale * options_.orientations + orientation)]
+      .at<float>(iy % T, ix % T);
+}
+
+}  // namespace fl::aerial

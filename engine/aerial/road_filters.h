@@ -1,0 +1,70 @@
+#pragma once
+// Gabor road filter bank (§3.2.2): the real part of the Gabor function, attenuated across its
+// width to an elliptical bar covering the central 40% of the road width, at two scales
+// (λ1: edges and sidewalks, λ2: the road itself, §3.2.5) and 10 orientations in [0, π).
+// Responses are normalised cross-correlations (NCC), so the negated (dark-road) filter's
+// response is the negation. They are computed lazily, tile by tile (61 × 61 px, §3.2.2), only
+// where particles look, and cached.
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace fl::aerial {
+
+struct GaborBankOptions {
+  double lambda_edge_m = 1.0;    // λ1 = 1 at 1 m/px §3.2.5
+  double lambda_road_m = 10.0;   // λ2 = 10 ≈ road width §3.2.5
+  int orientations = 10;         // equally spaced in [0, π) §3.2.2
+  double central_fraction = 0.4; // across-width attenuation keeps the central 40% §3.2.2
+  // Below ~3 px a sampled cosine aliases to a constant: wavelengths are clamped to this.
+  double min_lambda_px = 3.0;
+  int tile = 61;                 // floating tile, pixels §3.2.2
+  int max_tiles = 4096;          // cache size (oldest tiles are dropped first)
+  void Check() const;
+};
+
+// The filter kernel (CV_32F, zero mean, unit norm) for wavelength `lambdaPx` and road
+// direction `angle` (radians, pixel frame: x right, y down).
+cv::Mat gaborRoadKernel(double lambdaPx, double angle, double centralFraction);
+
+class RoadFilterBank {
+ public:
+  enum Scale { Edge = 0, Road = 1 };
+  // `gray`: CV_8U or CV_32F single channel; `metresPerPixel` scales λ1, λ2.
+  RoadFilterBank(const cv::Mat& gray, double metresPerPixel, const GaborBankOptions& options);
+
+  int orientations() const { return options_.orientations; }
+  // Nearest orientation bin of a road direction given in pixel coordinates.
+  int orientationBin(double dxPx, double dyPx) const;
+  // NCC of the bright-bar filter at pixel (x, y) (rounded); 0 outside the image.
+  float response(Scale scale, int orientation, double x, double y);
+  double lambdaPx(Scale s) const { return lambda_[s]; }
+
+  std::int64_t tilesComputed() const { return tilesComputed_; }
+  double secondsFiltering() const { return secondsFiltering_; }
+
+ private:
+  struct Tile {
+    std::vector<cv::Mat> maps;  // [scale * K + orientation], CV_32F tile × tile
+  };
+  Tile& tileAt(int tx, int ty);
+
+  GaborBankOptions options_;
+  cv::Mat padded_;  // CV_32F, image with a reflected border of pad_
+  int pad_ = 0;
+  int cols_ = 0, rows_ = 0;
+  double lambda_[2] = {3.0, 10.0};
+  std::vector<cv::Mat> kernels_;  // [scale * K + orientation]
+  std::unordered_map<std::int64_t, std::unique_ptr<Tile>> tiles_;
+  std::deque<std::int64_t> order_;
+  std::int64_t lastKey_ = -1;
+  Tile* last_ = nullptr;
+  std::int64_t tilesComputed_ = 0;
+  double secondsFiltering_ = 0.0;
+};
+
+}  // namespace fl::aerial

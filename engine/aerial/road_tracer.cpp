@@ -1,0 +1,333 @@
+#include "engine/aerial/road_tracer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/core/rng.h"
+
+namespace fl::aerial {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+double wrapAngle(double a) {
+  a = std::fmod(a, 2 * kPi);
+  return a < 0 ? a + 2 * kPi : a;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// One filter iteration's input: a fix, or a step inside an outage.
+struct Step {
+  double t = 0.0;
+  cv::Point2d gps;       // the fix, or the straight interpolation across an outage
+  cv::Point2d smoothed;  // moving average of fixes (heading proposals)
+  bool has_fix = true;
+  double speed = 0.0;    // robust speed estimate, m/s
+};
+
+}  // namespace
+
+void TracerOptions::Check() const {
+  gabor.Check();
+  require(particles >= 10 && particles <= 1000000, "particles", "particles must be in [10, 1e6]");
+  require(model_dark || model_bright, "models", "at least one road model (m1, m2) is needed");
+  require(transition_stay >= 0 && transition_stay <= 1, "transition_stay",
+          "mode transition probability must be in [0, 1]");
+  require(sigma_theta_factor >= 0, "sigma_theta_factor", "must be >= 0");
+  require(sigma_r_factor >= 0, "sigma_r_factor", "must be >= 0");
+  require(sigma_m >= 0, "sigma_m", "must be >= 0");
+  require(road_width_m > 0, "road_width", "road width must be > 0");
+  require(gps_sigma_m > 0, "gps_sigma", "GPS sigma must be > 0");
+  require(gps_dmax_m > 0, "gps_dmax", "GPS d_max must be > 0");
+  require(likelihood_gain > 0, "likelihood_gain", "must be > 0");
+  require(init_radius_m >= 0, "init_radius", "must be >= 0");
+  require(gps_heading_fraction >= 0 && gps_heading_fraction <= 1, "gps_heading_fraction",
+          "must be in [0, 1]");
+  require(speed_window >= 1, "speed_window", "must be >= 1");
+}
+
+double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
+  double best = std::numeric_limits<double>::infinity();
+  if (poly.size() == 1) return std::hypot(p.x - poly[0].x, p.y - poly[0].y);
+  for (std::size_t i = 0; i + 1 < poly.size(); ++i) {
+    const cv::Point2d a = poly[i], ab = poly[i + 1] - a;
+    const double l2 = ab.dot(ab);
+    const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+    const cv::Point2d q = a + t * ab;
+    best = std::min(best, std::hypot(p.x - q.x, p.y - q.y));
+  }
+  return best;
+}
+
+double meanDistanceToPolyline(const std::vector<cv::Point2d>& pts,
+                              const std::vector<cv::Point2d>& poly) {
+  if (pts.empty() || poly.empty()) return 0.0;
+  double s = 0.0;
+  for (const auto& p : pts) s += distanceToPolyline(p, poly);
+  return s / static_cast<double>(pts.size());
+}
+
+std::vector<TrackFix> fixesFromGpx(const std::vector<io::GpsTrack>& tracks, const AerialMap& map,
+                                   const std::string& where) {
+  std::vector<TrackFix> out;
+  std::size_t index = 0;
+  double lastT = -std::numeric_limits<double>::infinity();
+  for (const auto& trk : tracks)
+    for (const auto& seg : trk.segments)
+      for (const auto& p : seg) {
+        const std::string at = "point " + std::to_string(index++);
+        if (!std::isfinite(p.lat) || !std::isfinite(p.lon))
+          throw InputError(where, at + ": latitude/longitude is not a number");
+        if (!p.time_s)
+          throw InputError(where, at + ": no <time> (the tracer needs timed fixes)");
+        if (!std::isfinite(*p.time_s)) throw InputError(where, at + ": time is not a number");
+        if (*p.time_s < lastT)
+          throw InputError(where, at + ": time goes backwards (" + io::formatIsoTime(*p.time_s) +
+                                      " after " + io::formatIsoTime(lastT) + ")");
+        if (*p.time_s == lastT) continue;  // duplicate fix
+        lastT = *p.time_s;
+        out.push_back({*p.time_s, map.gpsToMap(p.lat, p.lon)});
+      }
+  if (out.size() < 2) throw InputError(where, "the track needs at least 2 timed points");
+  return out;
+}
+
+TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
+                      const TracerOptions& options, const JobContext& ctx,
+                      const ParticleObserver& observer) {
+  options.Check();
+  const auto tStart = std::chrono::steady_clock::now();
+  const std::string where = map.source.empty() ? std::string("track") : map.source.string();
+  if (fixes.size() < 2) throw InputError("track", "the track needs at least 2 fixes");
+  int inside = 0;
+  for (std::size_t i = 0; i < fixes.size(); ++i) {
+    const auto& f = fixes[i];
+    if (!std::isfinite(f.time_s) || !std::isfinite(f.position.x) || !std::isfinite(f.position.y))
+      throw InputError("track", "fix " + std::to_string(i) + " is not a finite number");
+    if (i > 0 && f.time_s <= fixes[i - 1].time_s)
+      throw InputError("track", "fix " + std::to_string(i) + ": time does not increase");
+    inside += map.containsWorld(f.position) ? 1 : 0;
+  }
+  if (2 * inside < static_cast<int>(fixes.size())) {
+    const cv::Rect2d b = map.worldBounds();
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "the track is outside the map: only %d of %zu fixes fall on it (map covers "
+                  "x %.1f..%.1f, y %.1f..%.1f m; first fix at %.1f, %.1f)",
+                  inside, fixes.size(), b.x, b.x + b.width, b.y, b.y + b.height,
+                  fixes[0].position.x, fixes[0].position.y);
+    throw InputError(where, buf);
+  }
+  if (inside < static_cast<int>(fixes.size()))
+    ctx.warn(std::to_string(fixes.size() - static_cast<std::size_t>(inside)) +
+             " GPS fixes lie outside the map (no image evidence there)");
+
+  // Steps: fixes, plus outage steps at the median interval where fixes are missing.
+  std::vector<double> dts;
+  for (std::size_t i = 1; i < fixes.size(); ++i) dts.push_back(fixes[i].time_s - fixes[i - 1].time_s);
+  const double dt0 = median(dts);
+  const int n = static_cast<int>(fixes.size());
+  const int k = options.speed_window;
+  std::vector<double> chord(fixes.size());
+  for (int i = 0; i < n; ++i) {
+    const int a = std::max(0, i - k), b = std::min(n - 1, i + k);
+    const cv::Point2d d = fixes[static_cast<std::size_t>(b)].position - fixes[static_cast<std::size_t>(a)].position;
+    chord[static_cast<std::size_t>(i)] =
+        std::hypot(d.x, d.y) / (fixes[static_cast<std::size_t>(b)].time_s - fixes[static_cast<std::size_t>(a)].time_s);
+  }
+  std::vector<double> speed(fixes.size());
+  std::vector<cv::Point2d> smooth(fixes.size());
+  for (int i = 0; i < n; ++i) {
+    const int a = std::max(0, i - k), b = std::min(n - 1, i + k);
+    std::vector<double> w(chord.begin() + a, chord.begin() + b + 1);
+    speed[static_cast<std::size_t>(i)] = median(w);
+    cv::Point2d s(0, 0);
+    for (int j = a; j <= b; ++j) s += fixes[static_cast<std::size_t>(j)].position;
+    smooth[static_cast<std::size_t>(i)] = s * (1.0 / (b - a + 1));
+  }
+  std::vector<Step> steps;
+  for (int i = 0; i < n; ++i) {
+    const auto& f = fixes[static_cast<std::size_t>(i)];
+    if (i > 0) {
+      const auto& p = fixes[static_cast<std::size_t>(i - 1)];
+      const double gap = f.time_s - p.time_s;
+      if (gap > 1.5 * dt0) {
+        const int m = static_cast<int>(std::lround(gap / dt0)) - 1;
+        const cv::Point2d d = f.position - p.position;
+        const double v = std::hypot(d.x, d.y) / gap;  // mean speed across the outage
+        for (int j = 1; j <= m; ++j) {
+          const double u = static_cast<double>(j) / (m + 1);
+          steps.push_back({p.time_s + u * gap, p.position + u * d, p.position + u * d, false, v});
+        }
+      }
+    }
+    steps.push_back({f.time_s, f.position, smooth[static_cast<std::size_t>(i)], true,
+                     speed[static_cast<std::size_t>(i)]});
+  }
+
+  cv::Mat gray;
+  cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
+  RoadFilterBank bank(gray, map.metresPerPixel(), options.gabor);
+  Rng rng(options.seed);
+  const int N = options.particles;
+  std::vector<Particle> ps(static_cast<std::size_t>(N));
+  const int firstModel = options.model_dark ? 1 : 2;
+  const bool mixed = options.model_dark && options.model_bright;
+
+  // Initial heading: direction of the (smoothed) track over the first few fixes.
+  const cv::Point2d d0 = smooth[static_cast<std::size_t>(std::min(n - 1, 2 * k))] - smooth[0];
+  const double theta0 = std::atan2(d0.x, d0.y);
+  for (auto& p : ps) {
+    const double r = options.init_radius_m * std::sqrt(rng.uniform());
+    const double a = rng.uniform(0, 2 * kPi);
+    p.x = fixes[0].position.x + r * std::cos(a);
+    p.y = fixes[0].position.y + r * std::sin(a);
+    p.theta = wrapAngle(theta0 + rng.normal(0, 0.3));
+    p.m = options.road_width_m;
+    p.model = mixed ? (rng.bernoulli(0.5) ? 1 : 2) : firstModel;
+    p.w = 1.0 / N;
+  }
+
+  std::vector<double> logw(static_cast<std::size_t>(N));
+  auto measurement = [&](const Particle& p) {
+    const cv::Point2d c = map.worldToPixel({p.x, p.y});
+    const cv::Point2d dir = map.transform.worldDirToPixel({std::sin(p.theta), std::cos(p.theta)});
+    const int o = bank.orientationBin(dir.x, dir.y);
+    const cv::Point2d nrm(std::cos(p.theta), -std::sin(p.theta));  // right of the heading
+    const cv::Point2d e1 = map.worldToPixel(cv::Point2d(p.x, p.y) + 0.5 * p.m * nrm);
+    const cv::Point2d e2 = map.worldToPixel(cv::Point2d(p.x, p.y) - 0.5 * p.m * nrm);
+    const double edges = bank.response(RoadFilterBank::Edge, o, e1.x, e1.y) +
+                         bank.response(RoadFilterBank::Edge, o, e2.x, e2.y);
+    const double road = bank.response(RoadFilterBank::Road, o, c.x, c.y);
+    // M1 = RG(x⁺,λ1) + RG(x⁻,λ1) + RG⁻(x,λ2); M2 = … + RG(x,λ2) (§3.2.2).
+    return p.model == 1 ? edges - road : edges + road;
+  };
+  const double s2 = 2.0 * options.gps_sigma_m * options.gps_sigma_m;
+  const double dmax2 = options.gps_dmax_m * options.gps_dmax_m;
+  auto update = [&](const Step& st) {
+    double mx = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < N; ++i) {
+      const Particle& p = ps[static_cast<std::size_t>(i)];
+      double lw = options.likelihood_gain * measurement(p);
+      if (st.has_fix && options.dynamics == Dynamics::Texture) {
+        // GPS as a likelihood bounded at d_max: an outlier cannot pull the cloud (§3.2.5).
+        const double dx = p.x - st.gps.x, dy = p.y - st.gps.y;
+        lw -= std::min(dx * dx + dy * dy, dmax2) / s2;
+      }
+      logw[static_cast<std::size_t>(i)] = std::log(std::max(p.w, 1e-300)) + lw;
+      mx = std::max(mx, logw[static_cast<std::size_t>(i)]);
+    }
+    double sum = 0.0;
+    for (int i = 0; i < N; ++i) {
+      const double w = std::exp(logw[static_cast<std::size_t>(i)] - mx);
+      ps[static_cast<std::size_t>(i)].w = w;
+      sum += w;
+    }
+    double sq = 0.0;
+    for (auto& p : ps) {
+      p.w /= sum;
+      sq += p.w * p.w;
+    }
+    return 1.0 / sq;
+  };
+
+  TraceResult result;
+  std::vector<double> cdf(static_cast<std::size_t>(N));
+  std::vector<Particle> next(static_cast<std::size_t>(N));
+  for (std::size_t s = 0; s < steps.size(); ++s) {
+    if ((s & 7) == 0) {
+      ctx.throwIfCancelled();
+      ctx.setProgress(static_cast<double>(s) / steps.size(), "tracing the road");
+    }
+    const Step& st = steps[s];
+    if (s > 0) {
+      const Step& prev = steps[s - 1];
+      const double dt = st.t - prev.t;
+      // Mixed-state phase 1: sample each particle's observation model from T (§3.2.3).
+      if (mixed)
+        for (auto& p : ps)
+          if (!rng.bernoulli(options.transition_stay)) p.model = 3 - p.model;
+      // Prediction (eq. 3.1).
+      const bool gpsDriven = options.dynamics == Dynamics::Gps && st.has_fix && prev.has_fix;
+      const cv::Point2d g = st.gps - prev.gps;
+      const double Rgps = std::hypot(g.x, g.y), Tgps = std::atan2(g.x, g.y);
+      const double R = gpsDriven ? Rgps : st.speed * dt;
+      const double sTheta = options.sigma_theta_factor * std::sqrt(std::max(R, 0.0));
+      const double sR = options.sigma_r_factor * R;
+      for (auto& p : ps) {
+        double theta;
+        if (gpsDriven) {
+          theta = Tgps + rng.normal(0, sTheta);
+        } else if (st.has_fix && rng.bernoulli(options.gps_heading_fraction)) {
+          const double dx = st.smoothed.x - p.x, dy = st.smoothed.y - p.y;
+          theta = std::hypot(dx, dy) > 0.5 * R ? std::atan2(dx, dy) + rng.normal(0, sTheta)
+                                               : p.theta + rng.normal(0, sTheta);
+        } else {
+          theta = p.theta + rng.normal(0, sTheta);  // texture-driven: around its own heading
+        }
+        const double r = R + rng.normal(0, sR);
+        p.x += r * std::sin(theta);
+        p.y += r * std::cos(theta);
+        p.theta = wrapAngle(theta);
+        p.m = std::clamp(p.m + rng.normal(0, options.sigma_m), 0.5 * options.road_width_m,
+                         2.0 * options.road_width_m);
+      }
+    }
+    const double ess = update(st);
+    // Estimate (eq. 3.4): dominant model, then the weighted mean of its particles.
+    double wm[3] = {0, 0, 0};
+    for (const auto& p : ps) wm[p.model] += p.w;
+    const int dom = wm[2] > wm[1] ? 2 : 1;
+    double sx = 0, sy = 0, ss = 0, sc = 0, sm = 0, sw = 0;
+    for (const auto& p : ps) {
+      if (p.model != dom) continue;
+      sx += p.w * p.x, sy += p.w * p.y, sm += p.w * p.m, sw += p.w;
+      ss += p.w * std::sin(p.theta), sc += p.w * std::cos(p.theta);
+    }
+    TracedPoint tp;
+    tp.time_s = st.t;
+    tp.position = {sx / sw, sy / sw};
+    tp.heading_deg = wrapAngle(std::atan2(ss, sc)) * 180.0 / kPi;
+    tp.road_width_m = sm / sw;
+    tp.model = dom;
+    tp.ess = ess;
+    tp.has_fix = st.has_fix;
+    tp.gps = st.gps;
+    result.points.push_back(tp);
+    if (observer) observer(static_cast<int>(s), ps);
+    // Resample (systematic) when the effective sample size falls below N/2.
+    if (ess < 0.5 * N) {
+      double acc = 0.0;
+      for (int i = 0; i < N; ++i) cdf[static_cast<std::size_t>(i)] = acc += ps[static_cast<std::size_t>(i)].w;
+      const double u0 = rng.uniform() / N;
+      int j = 0;
+      for (int i = 0; i < N; ++i) {
+        const double u = u0 + static_cast<double>(i) / N;
+        while (j < N - 1 && cdf[static_cast<std::size_t>(j)] < u) ++j;
+        next[static_cast<std::size_t>(i)] = ps[static_cast<std::size_t>(j)];
+        next[static_cast<std::size_t>(i)].w = 1.0 / N;
+      }
+      ps.swap(next);
+      ++result.resamplings;
+    }
+    ++result.iterations;
+  }
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tStart).count();
+  result.seconds_filtering = bank.secondsFiltering();
+  result.tiles = bank.tilesComputed();
+  ctx.setProgress(1.0, "traced");
+  return result;
+}
+
+}  // namespace fl::aerial

@@ -1,0 +1,101 @@
+#pragma once
+// GPS correction by particle-filter road tracing on an aerial map (§3.2): state [x, y, θ, m]
+// plus the observation model O (mixed-state, §3.2.3), GPS-driven or texture-driven dynamics
+// (§3.2.1), road models M1 (dark road, bright parallel edges) and M2 (bright road) on the
+// lazily computed Gabor bank (§3.2.2), dominant-model weighted-mean estimate (eq. 3.4).
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/aerial/map.h"
+#include "engine/aerial/road_filters.h"
+#include "engine/core/job.h"
+#include "engine/io/gpx.h"
+
+namespace fl::aerial {
+
+enum class Dynamics { Gps, Texture };
+
+struct TracerOptions {
+  GaborBankOptions gabor;
+  int particles = 1000;                  // §3.2.5
+  Dynamics dynamics = Dynamics::Texture; // §3.2.1 (texture-driven: robust to bad GPS)
+  bool model_dark = true;                // M1 §3.2.2
+  bool model_bright = true;              // M2 §3.2.2
+  double transition_stay = 0.7;          // T = [[0.7, 0.3], [0.3, 0.7]] §3.2.5
+  double sigma_theta_factor = 0.1;       // σ_Θ = f·√R, f from 0.05 to 0.1 §3.2.1
+  double sigma_r_factor = 0.2;           // σ_r = 0.2·R §3.2.1
+  double sigma_m = 0.3;                  // road-width diffusion per step, metres §3.2.1
+  double road_width_m = 10.0;            // initial m (λ2 ≈ road width) §3.2.5
+  double gps_sigma_m = 8.0;              // GPS likelihood spread (texture mode)
+  double gps_dmax_m = 20.0;              // GPS likelihood bounded at d_max §3.2.5
+  double likelihood_gain = 3.0;          // w ∝ exp(gain · M_o)
+  double init_radius_m = 15.0;           // particles start uniformly in this disk §3.2.1
+  // Texture mode: this fraction of particles draws its heading toward the (smoothed) GPS
+  // position instead of around its own heading, so turns at junctions are proposed.
+  double gps_heading_fraction = 0.2;
+  int speed_window = 3;                  // ±fixes for the robust speed estimate R_t
+  std::uint64_t seed = 0;
+  void Check() const;
+};
+
+// One GPS fix in map metres (projected with AerialMap::gpsToMap).
+struct TrackFix {
+  double time_s = 0.0;
+  cv::Point2d position;
+};
+
+struct TracedPoint {
+  double time_s = 0.0;
+  cv::Point2d position;     // corrected, map metres
+  double heading_deg = 0.0; // clockwise from north
+  double road_width_m = 0.0;
+  int model = 1;            // dominant model: 1 = M1 dark, 2 = M2 bright
+  double ess = 0.0;         // effective sample size after the update
+  bool has_fix = true;      // false for steps inside a GPS outage
+  cv::Point2d gps;          // the fix (or the outage interpolation)
+};
+
+struct Particle {
+  double x = 0, y = 0, theta = 0, m = 0;  // θ: radians clockwise from north
+  int model = 1;
+  double w = 0;
+};
+
+struct TraceResult {
+  std::vector<TracedPoint> points;
+  int iterations = 0;
+  double seconds = 0.0;            // whole trace
+  double seconds_filtering = 0.0;  // Gabor/NCC tile computation inside it
+  std::int64_t tiles = 0;
+  int resamplings = 0;
+  double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
+  // Rate of the particle filter proper (tile filtering excluded).
+  double filterIterationsPerSecond() const {
+    const double s = seconds - seconds_filtering;
+    return s > 0 ? iterations / s : 0.0;
+  }
+};
+
+// Observer of the particle cloud after each iteration (editor preview); may be empty.
+using ParticleObserver = std::function<void(int step, const std::vector<Particle>&)>;
+
+// Traces the road under a GPS track. Fixes must be in time order; a gap longer than 1.5× the
+// median interval is an outage, bridged by steps without GPS. Throws InputError for fewer
+// than 2 fixes, non-finite values, time going backwards, or a track outside the map.
+TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
+                      const TracerOptions& options, const JobContext& ctx,
+                      const ParticleObserver& observer = {});
+
+// GPX segments to map metres, validated: "track.gpx: point 12: time goes backwards" etc.
+std::vector<TrackFix> fixesFromGpx(const std::vector<io::GpsTrack>& tracks, const AerialMap& map,
+                                   const std::string& where);
+
+// Mean distance from each point to the polyline (map metres).
+double meanDistanceToPolyline(const std::vector<cv::Point2d>& pts,
+                              const std::vector<cv::Point2d>& polyline);
+double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& polyline);
+
+}  // namespace fl::aerial

@@ -1,0 +1,331 @@
+// Road tracing (§3.2) on a synthetic 1 m/px aerial map with dark and bright roads, houses and
+// distractor streets; GPS with σ = 8 m, outliers and a 20 s outage. Also maps/world files and
+// bad inputs.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/aerial/map.h"
+#include "engine/aerial/road_filters.h"
+#include "engine/aerial/road_tracer.h"
+#include "engine/core/error.h"
+#include "engine/core/rng.h"
+#include "engine/io/gpx.h"
+#include "engine/io/image_io.h"
+
+namespace fl::aerial {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RoadScene {
+  AerialMap map;
+  std::vector<cv::Point2d> route;  // true route, world metres
+  std::vector<int> segmentModel;   // 1 dark / 2 bright per route segment
+  std::vector<TrackFix> truth;     // true positions at 1 Hz
+  std::vector<TrackFix> gps;       // noisy fixes (outliers, outage)
+};
+
+cv::Point toPx(const AerialMap& m, const cv::Point2d& w) {
+  const cv::Point2d p = m.worldToPixel(w);
+  return {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))};
+}
+
+void drawRoad(cv::Mat& img, const AerialMap& m, cv::Point2d a, cv::Point2d b, bool dark) {
+  // 10 m wide; dark asphalt with bright 1 px edge lines (M1) or a bright road (M2).
+  const cv::Point pa = toPx(m, a), pb = toPx(m, b);
+  cv::line(img, pa, pb, cv::Scalar::all(dark ? 210 : 150), 13, cv::LINE_8);
+  cv::line(img, pa, pb, cv::Scalar::all(dark ? 65 : 195), 10, cv::LINE_8);
+}
+
+RoadScene makeScene(std::uint64_t seed) {
+  RoadScene s;
+  const int W = 700, H = 700;
+  s.map.transform = {1.0, 0.0, 0.0, -1.0, 5000.5, 9000.5};
+  Rng rng(seed);
+  cv::Mat img(H, W, CV_8UC3);
+  cv::Mat noise(H, W, CV_32F);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) noise.at<float>(y, x) = static_cast<float>(rng.normal(115, 35));
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 1.5);
+  cv::Mat g8;
+  noise.convertTo(g8, CV_8U);
+  cv::cvtColor(g8, img, cv::COLOR_GRAY2BGR);
+  // Houses (bright and dark roofs): road-like clutter.
+  for (int i = 0; i < 260; ++i) {
+    const int x = rng.uniformInt(0, W - 1), y = rng.uniformInt(0, H - 1);
+    const int w = rng.uniformInt(8, 22), h = rng.uniformInt(8, 22);
+    cv::rectangle(img, cv::Rect(x, y, w, h), cv::Scalar::all(rng.uniformInt(50, 210)), cv::FILLED);
+  }
+  auto P = [&](double col, double row) { return s.map.transform.pixelToWorld({col, row}); };
+  // The route: dark, bright, dark, bright segments with right-angle and oblique turns.
+  s.route = {P(60, 80), P(600, 80), P(600, 380), P(250, 560), P(250, 660)};
+  s.segmentModel = {1, 2, 1, 2};
+  // Distractors: a parallel street 45 m away, cross streets through the corners.
+  drawRoad(img, s.map, P(60, 125), P(540, 125), false);
+  drawRoad(img, s.map, P(330, 10), P(330, 300), true);
+  drawRoad(img, s.map, P(600, 10), P(600, 80), true);
+  drawRoad(img, s.map, P(600, 380), P(690, 380), true);
+  drawRoad(img, s.map, P(100, 300), P(450, 300), false);
+  for (std::size_t i = 0; i + 1 < s.route.size(); ++i)
+    drawRoad(img, s.map, s.route[i], s.route[i + 1], s.segmentModel[i] == 1);
+  s.map.image = img;
+  // Truth at 10 m/s, 1 Hz; GPS σ = 8 m per axis, 5% outliers of 30–60 m, a 20 s outage.
+  const double v = 10.0;
+  double t = 1000.0, carry = 0.0;
+  for (std::size_t i = 0; i + 1 < s.route.size(); ++i) {
+    const cv::Point2d a = s.route[i], d = s.route[i + 1] - a;
+    const double len = std::hypot(d.x, d.y);
+    double u = carry;
+    for (; u < len; u += v) {
+      s.truth.push_back({t, a + d * (u / len)});
+      t += 1.0;
+    }
+    carry = u - len;
+  }
+  const double outageStart = 1000.0 + 60.0;
+  for (const auto& f : s.truth) {
+    if (f.time_s >= outageStart && f.time_s < outageStart + 20.0) continue;
+    cv::Point2d p = f.position + cv::Point2d(rng.normal(0, 8), rng.normal(0, 8));
+    if (rng.bernoulli(0.05)) {
+      const double a = rng.uniform(0, 6.283), r = rng.uniform(30, 60);
+      p += cv::Point2d(r * std::cos(a), r * std::sin(a));
+    }
+    s.gps.push_back({f.time_s, p});
+  }
+  return s;
+}
+
+std::vector<cv::Point2d> positions(const std::vector<TracedPoint>& pts, bool fixesOnly) {
+  std::vector<cv::Point2d> out;
+  for (const auto& p : pts)
+    if (!fixesOnly || p.has_fix) out.push_back(p.position);
+  return out;
+}
+
+TEST(RoadFilters, KernelIsZeroMeanUnitNormAndOriented) {
+  const cv::Mat k = gaborRoadKernel(10.0, 0.0, 0.4);
+  EXPECT_NEAR(cv::mean(k)[0], 0.0, 1e-6);
+  EXPECT_NEAR(cv::norm(k), 1.0, 1e-5);
+  const int h = k.rows / 2;
+  // Horizontal road direction: the bar runs along x (row h is the centre line).
+  EXPECT_GT(k.at<float>(h, h + 5), k.at<float>(h + 5, h));
+  // A bright horizontal bar responds most at the matching orientation, the dark-road model
+  // (negated response) on a dark bar.
+  cv::Mat img(120, 120, CV_8U, cv::Scalar(100));
+  cv::rectangle(img, cv::Rect(0, 55, 120, 10), cv::Scalar(200), cv::FILLED);
+  RoadFilterBank bank(img, 1.0, GaborBankOptions{});
+  const int along = bank.orientationBin(1, 0), across = bank.orientationBin(0, 1);
+  EXPECT_EQ(along, 0);
+  EXPECT_EQ(across, 5);
+  const float on = bank.response(RoadFilterBank::Road, along, 60, 59.5);
+  // The bar covers the central 40% of λ2, so a uniform 10 px road correlates only partly.
+  EXPECT_GT(on, 0.3);
+  EXPECT_GT(on, bank.response(RoadFilterBank::Road, across, 60, 59.5) + 0.2);
+  EXPECT_GT(on, bank.response(RoadFilterBank::Road, along, 60, 30) + 0.3);
+  cv::Mat dark = 300 - img;
+  RoadFilterBank darkBank(dark, 1.0, GaborBankOptions{});
+  EXPECT_LT(darkBank.response(RoadFilterBank::Road, along, 60, 59.5), -0.3);
+  EXPECT_GT(bank.tilesComputed(), 0);
+}
+
+void runTrace(const RoadScene& s, const TracerOptions& opt, const char* label,
+              double* meanErr, double* gpsErr, double* modeOk) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const TraceResult r = traceRoad(s.map, s.gps, opt, JobContext());
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<cv::Point2d> raw;
+  for (const auto& f : s.gps) raw.push_back(f.position);
+  *meanErr = meanDistanceToPolyline(positions(r.points, true), s.route);
+  *gpsErr = meanDistanceToPolyline(raw, s.route);
+  const double allErr = meanDistanceToPolyline(positions(r.points, false), s.route);
+  // Mode: the dominant model against the model of the true road segment nearest the truth.
+  int ok = 0, total = 0;
+  double alongErr = 0.0;
+  for (const auto& p : r.points) {
+    if (!p.has_fix) continue;
+    const TrackFix* truth = nullptr;
+    for (const auto& f : s.truth)
+      if (std::abs(f.time_s - p.time_s) < 1e-6) truth = &f;
+    if (!truth) continue;
+    alongErr += std::hypot(p.position.x - truth->position.x, p.position.y - truth->position.y);
+    int seg = 0;
+    double best = 1e300;
+    for (std::size_t i = 0; i + 1 < s.route.size(); ++i) {
+      const double d = distanceToPolyline(truth->position, {s.route[i], s.route[i + 1]});
+      if (d < best) best = d, seg = static_cast<int>(i);
+    }
+    // Skip fixes within 15 m of a model change (the corner itself is ambiguous).
+    bool nearChange = false;
+    for (std::size_t i = 1; i + 1 < s.route.size(); ++i)
+      if (std::hypot(truth->position.x - s.route[i].x, truth->position.y - s.route[i].y) < 15)
+        nearChange = true;
+    if (nearChange) continue;
+    ++total;
+    ok += p.model == s.segmentModel[static_cast<std::size_t>(seg)] ? 1 : 0;
+  }
+  *modeOk = total ? static_cast<double>(ok) / total : 0.0;
+  std::printf("[trace %s] %d iterations, %zu fixes: mean distance to true road %.2f m (all steps "
+              "incl. outage %.2f m; to the true position at the same time %.2f m), raw GPS "
+              "%.2f m (%.1fx lower), mode right %.1f%%, %d resamplings, %lld tiles; %.3f s = "
+              "%.0f Hz (%.2f ms/iteration), filter-only %.0f Hz, NCC tiles %.3f s\n",
+              label, r.iterations, s.gps.size(), *meanErr, allErr,
+              alongErr / std::max<std::size_t>(1, s.gps.size()), *gpsErr,
+              *gpsErr / std::max(*meanErr, 1e-9), 100 * *modeOk, r.resamplings,
+              static_cast<long long>(r.tiles), secs, r.iterationsPerSecond(),
+              1000.0 / std::max(r.iterationsPerSecond(), 1e-9), r.filterIterationsPerSecond(),
+              r.seconds_filtering);
+}
+
+TEST(RoadTracer, CorrectsNoisyGpsOnSyntheticRoads) {
+  const RoadScene s = makeScene(3);
+  TracerOptions opt;
+  opt.seed = 1;
+  double err = 0, gpsErr = 0, mode = 0;
+  runTrace(s, opt, "texture", &err, &gpsErr, &mode);
+  EXPECT_LE(err, 2.0);
+  EXPECT_LE(3.0 * err, gpsErr);
+  EXPECT_GE(mode, 0.9);
+  TracerOptions g = opt;
+  g.dynamics = Dynamics::Gps;
+  runTrace(s, g, "gps-driven", &err, &gpsErr, &mode);  // printed for comparison only
+}
+
+TEST(RoadTracer, SameSeedSameTrack) {
+  const RoadScene s = makeScene(5);
+  TracerOptions opt;
+  opt.particles = 300;
+  opt.seed = 11;
+  const TraceResult a = traceRoad(s.map, s.gps, opt, JobContext());
+  const TraceResult b = traceRoad(s.map, s.gps, opt, JobContext());
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    EXPECT_EQ(a.points[i].position, b.points[i].position);
+    EXPECT_EQ(a.points[i].model, b.points[i].model);
+  }
+  // The outage is bridged by steps without a fix (20 s at 1 Hz).
+  int bridged = 0;
+  for (const auto& p : a.points) bridged += p.has_fix ? 0 : 1;
+  EXPECT_EQ(bridged, 20);
+}
+
+TEST(RoadTracer, BadTracksAreErrors) {
+  const RoadScene s = makeScene(3);
+  TracerOptions opt;
+  opt.particles = 50;
+  std::vector<TrackFix> far = s.gps;
+  for (auto& f : far) f.position += cv::Point2d(5000, 0);
+  try {
+    traceRoad(s.map, far, opt, JobContext());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the map"), std::string::npos) << e.what();
+  }
+  std::vector<TrackFix> back = s.gps;
+  std::swap(back[3].time_s, back[4].time_s);
+  EXPECT_THROW(traceRoad(s.map, back, opt, JobContext()), InputError);
+  std::vector<TrackFix> nan = s.gps;
+  nan[2].position.x = NAN;
+  EXPECT_THROW(traceRoad(s.map, nan, opt, JobContext()), InputError);
+  EXPECT_THROW(traceRoad(s.map, {s.gps[0]}, opt, JobContext()), InputError);
+  TracerOptions none = opt;
+  none.model_dark = none.model_bright = false;
+  EXPECT_THROW(none.Check(), OptionError);
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("facadelab_aerial_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+void writeText(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+
+TEST(AerialMap, WorldFileRoundTripAndGps) {
+  TempDir dir;
+  const RoadScene s = makeScene(3);
+  io::writeImage(dir.path / "map.png", s.map.image);
+  writeText(dir.path / "map.pgw", s.map.transform.toText());
+  writeText(dir.path / "map.prj", "PROJCS[\"local\"]\n");
+  writeText(dir.path / "geo.json", R"({"origin": {"lat": 41.88, "lon": -87.63, "x": 5000, "y": 9000}})");
+  const AerialMap m = loadAerialMap(dir.path / "map.png");
+  EXPECT_EQ(m.crs, "PROJCS[\"local\"]");
+  EXPECT_NEAR(m.metresPerPixel(), 1.0, 1e-12);
+  const cv::Point2d w = m.pixelToWorld({10, 20});
+  EXPECT_NEAR(w.x, 5010.5, 1e-9);
+  EXPECT_NEAR(w.y, 8980.5, 1e-9);
+  const cv::Point2d px = m.worldToPixel(w);
+  EXPECT_NEAR(px.x, 10, 1e-9);
+  EXPECT_NEAR(px.y, 20, 1e-9);
+  ASSERT_TRUE(m.projection.has_value());
+  EXPECT_NEAR(m.gpsToMap(41.88, -87.63).x, 5000.0, 1e-9);
+  // 0.001° of latitude ≈ 111.3 m north; the inverse projection round-trips.
+  const cv::Point2d n = m.gpsToMap(41.881, -87.63);
+  EXPECT_NEAR(n.y - 9000.0, 111.32, 0.05);
+  double lat = 0, lon = 0;
+  m.projection->toLatLon({5300, 8800}, lat, lon);
+  const cv::Point2d back = m.gpsToMap(lat, lon);
+  EXPECT_NEAR(back.x, 5300, 1e-6);
+  EXPECT_NEAR(back.y, 8800, 1e-6);
+  // GPX in WGS84 through the projection gives the same trace input.
+  io::GpsTrack trk;
+  trk.segments.emplace_back();
+  for (const auto& f : s.gps) {
+    io::GpsPoint p;
+    m.projection->toLatLon(f.position, p.lat, p.lon);
+    p.time_s = f.time_s;
+    trk.segments.back().push_back(p);
+  }
+  const std::vector<TrackFix> fixes = fixesFromGpx({trk}, m, "t.gpx");
+  ASSERT_EQ(fixes.size(), s.gps.size());
+  EXPECT_NEAR(fixes[5].position.x, s.gps[5].position.x, 1e-6);
+  // Time going backwards in the GPX names the point.
+  std::swap(trk.segments[0][7].time_s, trk.segments[0][8].time_s);
+  try {
+    fixesFromGpx({trk}, m, "t.gpx");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("point 8: time goes backwards"), std::string::npos)
+        << e.what();
+  }
+  trk.segments[0][8].lat = NAN;
+  EXPECT_THROW(fixesFromGpx({trk}, m, "t.gpx"), InputError);
+}
+
+TEST(AerialMap, MissingOrBadGeoreferenceIsAnError) {
+  TempDir dir;
+  cv::Mat img(20, 20, CV_8UC3, cv::Scalar::all(100));
+  io::writeImage(dir.path / "bare.png", img);
+  try {
+    loadAerialMap(dir.path / "bare.png");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not georeferenced"), std::string::npos) << e.what();
+  }
+  writeText(dir.path / "bare.wld", "1\n0\n0\n-1\n100\n");
+  EXPECT_THROW(loadAerialMap(dir.path / "bare.png"), InputError);  // 5 numbers
+  writeText(dir.path / "bare.wld", "1\n0\nabc\n-1\n100\n200\n");
+  EXPECT_THROW(loadAerialMap(dir.path / "bare.png"), InputError);
+  writeText(dir.path / "bare.wld", "0.5\n0\n0\n-0.5\n100\n200\n");
+  const AerialMap m = loadAerialMap(dir.path / "bare.png");
+  EXPECT_NEAR(m.metresPerPixel(), 0.5, 1e-12);
+  EXPECT_FALSE(m.projection.has_value());
+  EXPECT_THROW(m.gpsToMap(41.0, -87.0), InputError);  // no geo.json: cannot project GPS
+}
+
+}  // namespace
+}  // namespace fl::aerial

@@ -1,14 +1,17 @@
 #include "engine/mosaic/registration.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <numeric>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/hal/hal.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include "engine/core/error.h"
 
@@ -42,6 +45,7 @@ int defaultReference(int n) { return (n + 1) / 2 - 1; }
 namespace {
 
 struct Features {
+  cv::Mat gray;  // the image they were detected in (for sub-pixel refinement of matches)
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;  // CV_8U binary (ORB and AKAZE/MLDB): Hamming distance
 };
@@ -56,6 +60,7 @@ cv::Mat toGray(const cv::Mat& image) {
 Features detect(const cv::Mat& image, const cv::Mat& mask, const RegistrationOptions& o) {
   Features f;
   const cv::Mat gray = toGray(image);
+  f.gray = gray;
   if (o.features == FeatureType::Orb) {
     // A low FAST threshold so plaster/brick textures still give corners; the Harris score
     // then keeps the best max_features.
@@ -78,7 +83,8 @@ inline int hamming(const cv::Mat& da, int i, const cv::Mat& db, int j) {
 // candidates are restricted to keypoints of b within `radius` px of a's position (used on
 // pre-aligned warped frames, where it is both faster and far less ambiguous).
 std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Features& fb,
-                                               const RegistrationOptions& o, double radius) {
+                                               const RegistrationOptions& o, double radius,
+                                               const geom::Homography& prior = geom::Homography::eye()) {
   std::vector<std::pair<int, int>> out;
   const int na = static_cast<int>(fa.keypoints.size());
   const int nb = static_cast<int>(fb.keypoints.size());
@@ -119,7 +125,10 @@ std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Feature
     }
     const double r2 = radius * radius;
     for (int i = 0; i < na; ++i) {
-      const cv::Point2f p = fa.keypoints[i].pt;
+      const cv::Point2d pp = geom::mapPoint(prior, cv::Point2d(fa.keypoints[i].pt));
+      if (!(pp.x >= -radius && pp.y >= -radius && pp.x < maxX + radius && pp.y < maxY + radius))
+        continue;
+      const cv::Point2f p(static_cast<float>(std::max(0.0, pp.x)), static_cast<float>(std::max(0.0, pp.y)));
       const int cx = static_cast<int>(p.x / cell), cy = static_cast<int>(p.y / cell);
       for (int y = std::max(0, cy - 1); y <= std::min(gh - 1, cy + 1); ++y)
         for (int x = std::max(0, cx - 1); x <= std::min(gw - 1, cx + 1); ++x)
@@ -154,6 +163,31 @@ std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Feature
     out.emplace_back(i, j);
   }
   return out;
+}
+
+// ORB keypoints are located only to the pixel (worse on coarse pyramid levels), which shows as
+// ~0.8 px pair residuals and several px of chained drift. Each putative match is therefore
+// refined to sub-pixel accuracy by Lucas–Kanade tracking of a's point into b, started at the
+// matched keypoint; matches LK cannot confirm within `max_shift` px are dropped.
+void refineMatches(const cv::Mat& grayA, const cv::Mat& grayB, const std::vector<cv::Point2f>& src,
+                   std::vector<cv::Point2f>& dst, std::vector<uchar>& keep, double max_shift) {
+  keep.assign(src.size(), 1);
+  if (src.empty()) return;
+  std::vector<cv::Point2f> tracked = dst;
+  std::vector<uchar> status;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(grayA, grayB, src, tracked, status, err, {15, 15}, 1,
+                           cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01),
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  const float m2 = static_cast<float>(max_shift * max_shift);
+  for (std::size_t k = 0; k < src.size(); ++k) {
+    const cv::Point2f d = tracked[k] - dst[k];
+    if (!status[k] || d.x * d.x + d.y * d.y > m2) {
+      keep[k] = 0;
+      continue;
+    }
+    dst[k] = tracked[k];
+  }
 }
 
 // Deterministic seed per estimate: the options' seed mixed with a call-site key.
@@ -239,9 +273,10 @@ bool plausible(const geom::Homography& H, cv::Size size) {
 
 PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Size sizeA,
                                   const RegistrationOptions& o, const std::string& what,
-                                  std::uint64_t key) {
+                                  std::uint64_t key, double radius = 0.0,
+                                  const geom::Homography& prior = geom::Homography::eye()) {
   PairRegistration r;
-  const auto matches = matchFeatures(fa, fb, o, 0.0);
+  const auto matches = matchFeatures(fa, fb, o, radius, prior);
   r.matches = static_cast<int>(matches.size());
   if (r.matches < o.min_inliers) {
     throw InputError(what, "only " + std::to_string(r.matches) + " feature matches (" +
@@ -254,6 +289,19 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
   for (const auto& [i, j] : matches) {
     src.push_back(fa.keypoints[i].pt);
     dst.push_back(fb.keypoints[j].pt);
+  }
+  if (o.subpixel) {
+    std::vector<uchar> keep;
+    refineMatches(fa.gray, fb.gray, src, dst, keep, 2.0);
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < src.size(); ++k)
+      if (keep[k]) {
+        src[n] = src[k];
+        dst[n] = dst[k];
+        ++n;
+      }
+    src.resize(n);
+    dst.resize(n);
   }
   const Estimate e = estimateHomography(src, dst, o, key);
   if (!e.ok || e.inliers < o.min_inliers) {
@@ -367,19 +415,42 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
 
   // 1) Features per frame, then H_t,t+1 for successive pairs.
   match.setProgress(0.0, "matching");
+  // Detection is independent per frame: run it in parallel (ORB itself is mostly serial).
   std::vector<Features> feats(N);
-  feats[0] = detect(frames[0], {}, options);
+  std::atomic<int> detected{0};
+  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& r) {
+    for (int t = r.start; t < r.end; ++t) {
+      if (ctx.stopRequested()) return;
+      feats[t] = detect(frames[t], {}, options);
+      ++detected;
+    }
+  }, N);
+  match.throwIfCancelled();
+  match.setProgress(0.4, "matching");
+  const JobContext pairing = match.sub(0.4, 1.0);
   reg.pairs.reserve(N - 1);
   for (int t = 0; t + 1 < N; ++t) {
     match.throwIfCancelled();
-    feats[t + 1] = detect(frames[t + 1], {}, options);
-    match.throwIfCancelled();
-    reg.pairs.push_back(
-        registerFeatures(feats[t], feats[t + 1], size, options, pairName(nm, t, t + 1), t));
+    const std::string what = pairName(nm, t, t + 1);
+    bool done = false;
+    if (t > 0) {
+      // Guided matching: the camera moves smoothly, so the previous pair's motion predicts
+      // where t's features land in t+1; searching only near the prediction is far cheaper
+      // than brute force over all descriptors and less fooled by repeated windows and
+      // bricks. A jerk of the camera falls back to brute force.
+      const double radius = 0.06 * std::max(size.width, size.height) + 10.0;
+      try {
+        reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
+                                             reg.pairs.back().H));
+        done = true;
+      } catch (const InputError&) {
+      }
+    }
+    if (!done) reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t));
     reg.pairs.back().a = t;
     reg.pairs.back().b = t + 1;
     feats[t] = Features();  // no longer needed
-    match.setProgress(double(t + 1) / (N - 1), "matching");
+    pairing.setProgress(double(t + 1) / (N - 1), "matching");
   }
 
   // 2) Chain to the reference (§4.1.1): H_ref,ref = I; t < ref: H_t,ref = H_ref-1,ref ⋯ H_t,t+1;
@@ -402,44 +473,99 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     for (int t = ref - 1; t >= 0; --t) order.push_back(t);
     RegistrationOptions ro = options;
     ro.cross_check = true;
-    const double radius = 4.0 * options.ransac_reproj_px + 4.0;  // chained drift is a few px
+    // Chained drift is a few px: search that far around the current alignment.
+    const double radius = 2.0 * options.refine_max_shift_px + 4.0;
+    // Each refined frame is warped and its features detected once, then reused as the
+    // neighbour of the frames farther out.
+    struct Warped {
+      cv::Rect roi;  // in reference coordinates
+      cv::Mat gray, mask;
+      Features f;
+    };
+    const auto warpDetect = [&](int t) {
+      Warped w;
+      w.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
+      warpInto(frames[t], reg.to_reference[t], w.roi, w.gray, w.mask);
+      w.f = detect(w.gray, w.mask, ro);
+      return w;
+    };
+    std::vector<Warped> cache(static_cast<std::size_t>(N));
+    cache[ref] = warpDetect(ref);
     int done = 0, corrected = 0;
     for (int t : order) {
       refine.throwIfCancelled();
       const int step = t > ref ? -1 : 1;  // toward the reference
+      Warped wt = warpDetect(t);
+      refine.throwIfCancelled();
       std::vector<cv::Point2f> src, dst;  // reference coordinates: W_t -> W_n
-      const cv::Rect fr = toRect(geom::mappedBounds(reg.to_reference[t], size));
       for (int k = 1; k <= options.refine_neighbours; ++k) {
         const int n = t + k * step;
         if (n < 0 || n >= N || (step < 0 ? n < ref : n > ref)) break;
-        const cv::Rect roi = fr & toRect(geom::mappedBounds(reg.to_reference[n], size));
-        if (roi.width < 64 || roi.height < 64) continue;
-        cv::Mat wt, mt, wn, mn;
-        warpInto(frames[t], reg.to_reference[t], roi, wt, mt);
-        warpInto(frames[n], reg.to_reference[n], roi, wn, mn);
-        const Features ft = detect(wt, mt, ro), fn = detect(wn, mn, ro);
-        refine.throwIfCancelled();
-        for (const auto& [i, j] : matchFeatures(ft, fn, ro, radius)) {
-          src.push_back(ft.keypoints[i].pt + cv::Point2f(float(roi.x), float(roi.y)));
-          dst.push_back(fn.keypoints[j].pt + cv::Point2f(float(roi.x), float(roi.y)));
+        const Warped& wn = cache[n];
+        if ((wt.roi & wn.roi).area() < 64 * 64) continue;
+        // t-local -> n-local coordinates.
+        const geom::Homography shift = geom::translation(wt.roi.x - wn.roi.x, wt.roi.y - wn.roi.y);
+        std::vector<cv::Point2f> ps, pd;
+        for (const auto& [i, j] : matchFeatures(wt.f, wn.f, ro, radius, shift)) {
+          ps.push_back(wt.f.keypoints[i].pt);
+          pd.push_back(wn.f.keypoints[j].pt);
+        }
+        std::vector<uchar> keep(ps.size(), 1);
+        const cv::Point2f ot(float(wt.roi.x), float(wt.roi.y)), on(float(wn.roi.x), float(wn.roi.y));
+        if (options.subpixel) {
+          // LK needs equal-size images: track within the overlap.
+          const cv::Rect I = wt.roi & wn.roi;
+          const cv::Point2f oi(float(I.x), float(I.y));
+          for (auto& p : ps) p += ot - oi;
+          for (auto& p : pd) p += on - oi;
+          refineMatches(wt.gray(I - wt.roi.tl()), wn.gray(I - wn.roi.tl()), ps, pd, keep, 2.0);
+          for (auto& p : ps) p -= ot - oi;
+          for (auto& p : pd) p -= on - oi;
+        }
+        for (std::size_t q = 0; q < ps.size(); ++q) {
+          const int px = cvRound(ps[q].x), py = cvRound(ps[q].y);
+          const int qx = cvRound(pd[q].x), qy = cvRound(pd[q].y);
+          if (keep[q] && px >= 0 && py >= 0 && px < wt.mask.cols && py < wt.mask.rows &&
+              wt.mask.at<uchar>(py, px) && qx >= 0 && qy >= 0 && qx < wn.mask.cols &&
+              qy < wn.mask.rows && wn.mask.at<uchar>(qy, qx)) {
+            src.push_back(ps[q] + ot);
+            dst.push_back(pd[q] + on);
+          }
         }
       }
       const Estimate e =
           estimateHomography(src, dst, options, 1'000'000ull + static_cast<std::uint64_t>(t));
-      // Accept only a small correction: refinement fixes drift, it does not re-register.
+      // Accept only a small correction: refinement fixes drift (§4.1.1: "usually within 2-3
+      // pixels"), it does not re-register.
       const bool ok = e.ok && e.inliers >= options.min_inliers &&
                       geom::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size) <
-                          radius;
+                          options.refine_max_shift_px;
+      ctx.log(LogLevel::Debug, "refine " + std::to_string(t) + ": " + std::to_string(src.size()) +
+                                   " matches, " + std::to_string(e.inliers) + " inliers, shift " +
+                                   std::to_string(geom::cornerDistance(e.H * reg.to_reference[t],
+                                                                       reg.to_reference[t], size)));
       if (ok) {
         // Frames farther out were chained through t: carry the correction along so they stay
         // within the matching radius of their (refined) neighbour.
         for (int u = t; u >= 0 && u < N; u -= step)
           reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
+        // Re-warp t with its corrected homography; its features move with the correction
+        // (descriptors are unaffected by a sub-pixel shift).
+        const cv::Rect old = wt.roi;
+        wt.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
+        warpInto(frames[t], reg.to_reference[t], wt.roi, wt.gray, wt.mask);
+        const geom::Homography move = geom::translation(-wt.roi.x, -wt.roi.y) * e.H *
+                                      geom::translation(old.x, old.y);
+        for (auto& kp : wt.f.keypoints) {
+          const cv::Point2d q = geom::mapPoint(move, cv::Point2d(kp.pt));
+          kp.pt = cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
+        }
         ++corrected;
       } else {
         ctx.log(LogLevel::Debug, "refinement of frame " + std::to_string(t) + " (" + nm[t] +
                                      ") skipped: " + std::to_string(e.inliers) + " inliers");
       }
+      cache[t] = std::move(wt);
       refine.setProgress(double(++done) / static_cast<double>(order.size()), "refining");
     }
     reg.refined = corrected > 0;

@@ -39,8 +39,11 @@ struct RegistrationOptions {
   int max_features = 4000;           // keypoints per frame
   double ratio = 0.8;                // Lowe ratio test on the 2 nearest descriptors
   bool cross_check = true;           // keep only mutual nearest neighbours
+  bool subpixel = true;              // refine matches to sub-pixel with Lucas–Kanade
   HomographyEstimator estimator = HomographyEstimator::Ransac;
-  double ransac_reproj_px = 3.0;     // inlier threshold (px)
+  // Inlier threshold (px). Matches are refined to sub-pixel (LK), so 1 px is enough and keeps
+  // out points of nearby non-facade planes (the ground, a car parked by the wall).
+  double ransac_reproj_px = 1.0;
   int ransac_max_iters = 4000;
   double ransac_confidence = 0.999;
   int min_inliers = 25;              // below this a pair "cannot be registered"
@@ -50,6 +53,7 @@ struct RegistrationOptions {
   // to `refine_neighbours` already-refined frames nearer the reference that it overlaps.
   bool refine = true;
   int refine_neighbours = 2;
+  double refine_max_shift_px = 3.0;  // larger corrections are rejected (§4.1.1: 2-3 px)
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
   void Check() const;
 };

@@ -17,7 +17,7 @@ namespace fl::pipeline {
 struct MosaicJobOptions {
   std::string features = "orb";  // feature detector: "orb" | "akaze" (see engine/mosaic)
   int max_features = 4000;
-  double ransac_reproj_px = 3.0;  // RANSAC inlier threshold (px)
+  double ransac_reproj_px = 1.0;  // RANSAC inlier threshold (px); matches are sub-pixel
   int reference = -1;             // -1: ref = ceil(N/2) (1-based) — §4.1.1
   int max_mosaic_pixels = 40'000'000;
   std::uint64_t seed = 0;          // RANSAC seed: same input + seed -> same output

@@ -1,0 +1,1 @@
+facadelab_gtest(mosaic_test LIBS facadelab::mosaic facadelab::pipeline facadelab::synth)

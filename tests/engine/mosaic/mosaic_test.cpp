@@ -1,0 +1,501 @@
+// engine/mosaic + pipeline::runMosaicJob on synthetic sequences with ground truth (§4.1).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stop_token>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/core/rng.h"
+#include "engine/mosaic/pollution.h"
+#include "engine/mosaic/registration.h"
+#include "engine/mosaic/timeline.h"
+#include "engine/mosaic/warp.h"
+#include "engine/pipeline/mosaic_job.h"
+#include "engine/synth/sequence.h"
+
+namespace {
+
+using namespace fl;
+
+// ---------------------------------------------------------------- timeline statistics
+
+TEST(Timeline, OddCountMedianAndMad) {
+  // Channel 0: {10, 20, 30} -> median 20, |dev| {10, 0, 10} -> MAD 10.
+  // Channel 1: {5, 5, 200} -> median 5 (one outlier ignored), MAD 0.
+  // Channel 2: {0, 100, 255} -> median 100, |dev| {100, 0, 155} -> MAD 100.
+  const auto s = mosaic::timelineStats({{10, 5, 0}, {20, 5, 100}, {30, 200, 255}});
+  EXPECT_EQ(s.count, 3);
+  EXPECT_FLOAT_EQ(s.median[0], 20.0f);
+  EXPECT_FLOAT_EQ(s.median[1], 5.0f);
+  EXPECT_FLOAT_EQ(s.median[2], 100.0f);
+  EXPECT_FLOAT_EQ(s.mad[0], 10.0f);
+  EXPECT_FLOAT_EQ(s.mad[1], 0.0f);
+  EXPECT_FLOAT_EQ(s.mad[2], 100.0f);
+  EXPECT_FLOAT_EQ(s.mad_sum, 110.0f);  // summed over channels (§4.1.2)
+}
+
+TEST(Timeline, EvenCountUsesMeanOfMiddleValues) {
+  // {10, 20, 30, 100} -> median 25; |dev| {15, 5, 5, 75} -> MAD (5 + 15) / 2 = 10.
+  const auto s = mosaic::timelineStats({{10, 10, 10}, {30, 30, 30}, {100, 100, 100}, {20, 20, 20}});
+  EXPECT_EQ(s.count, 4);
+  EXPECT_FLOAT_EQ(s.median[0], 25.0f);
+  EXPECT_FLOAT_EQ(s.mad[0], 10.0f);
+  EXPECT_FLOAT_EQ(s.mad_sum, 30.0f);
+  // Two values: the mean, MAD = half the spread.
+  const auto two = mosaic::timelineStats({{0, 50, 100}, {10, 50, 0}});
+  EXPECT_FLOAT_EQ(two.median[0], 5.0f);
+  EXPECT_FLOAT_EQ(two.median[2], 50.0f);
+  EXPECT_FLOAT_EQ(two.mad_sum, 5.0f + 0.0f + 50.0f);
+}
+
+TEST(Timeline, SingleAndEmptyTimelines) {
+  const auto one = mosaic::timelineStats({{7, 8, 9}});
+  EXPECT_EQ(one.count, 1);
+  EXPECT_FLOAT_EQ(one.median[2], 9.0f);
+  EXPECT_FLOAT_EQ(one.mad_sum, 0.0f);
+  const auto none = mosaic::timelineStats(std::vector<cv::Vec3b>{});
+  EXPECT_EQ(none.count, 0);
+  EXPECT_FLOAT_EQ(none.mad_sum, 0.0f);
+}
+
+TEST(Timeline, MedianInPlaceMatchesSorting) {
+  Rng rng(5);
+  for (int n = 1; n <= 40; ++n) {
+    std::vector<float> v(n);
+    for (auto& x : v) x = static_cast<float>(rng.uniformInt(0, 255));
+    std::vector<float> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    const float expect = n % 2 ? sorted[n / 2] : 0.5f * (sorted[n / 2 - 1] + sorted[n / 2]);
+    EXPECT_FLOAT_EQ(mosaic::medianInPlace(v.data(), n), expect) << "n = " << n;
+  }
+}
+
+TEST(Timeline, MosaicOfHandMadeFramesIncludingUncoveredPixels) {
+  // Three 4x1 "warped frames" over a 6x1 mosaic: pixel 0 seen by none, pixel 5 by none.
+  std::vector<mosaic::WarpedFrame> frames(3);
+  const unsigned char vals[3][4] = {{10, 20, 30, 40}, {12, 22, 200, 42}, {11, 90, 31, 44}};
+  for (int f = 0; f < 3; ++f) {
+    frames[f].roi = cv::Rect(1, 0, 4, 1);
+    frames[f].image = cv::Mat(1, 4, CV_8UC3);
+    for (int x = 0; x < 4; ++x) frames[f].image.at<cv::Vec3b>(0, x) = cv::Vec3b::all(vals[f][x]);
+    frames[f].mask = cv::Mat(1, 4, CV_8U, cv::Scalar(255));
+  }
+  frames[2].mask.at<unsigned char>(0, 3) = 0;  // frame 2 does not see mosaic x = 4
+  const auto mm = mosaic::medianMadMosaic(frames, {6, 1}, JobContext());
+  EXPECT_EQ(mm.coverage.at<unsigned char>(0, 0), 0);
+  EXPECT_EQ(mm.coverage.at<unsigned char>(0, 1), 3);
+  EXPECT_EQ(mm.coverage.at<unsigned char>(0, 4), 2);
+  EXPECT_EQ(mm.coverage.at<unsigned char>(0, 5), 0);
+  EXPECT_EQ(mm.median.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(mm.median.at<cv::Vec3b>(0, 1), cv::Vec3b::all(11));
+  EXPECT_EQ(mm.median.at<cv::Vec3b>(0, 2), cv::Vec3b::all(22));  // 90 is an outlier
+  EXPECT_EQ(mm.median.at<cv::Vec3b>(0, 3), cv::Vec3b::all(31));
+  EXPECT_EQ(mm.median.at<cv::Vec3b>(0, 4), cv::Vec3b::all(41));  // (40 + 42) / 2
+  EXPECT_FLOAT_EQ(mm.mad.at<float>(0, 1), 3.0f);                 // 1 per channel
+  EXPECT_FLOAT_EQ(mm.mad.at<float>(0, 2), 6.0f);                 // |dev| {2,0,68} -> 2
+  EXPECT_FLOAT_EQ(mm.mad.at<float>(0, 4), 3.0f);                 // |dev| {1,1} -> 1
+  EXPECT_FLOAT_EQ(mm.mad.at<float>(0, 0), 0.0f);
+}
+
+// ---------------------------------------------------------------- polluted region
+
+TEST(Pollution, MajorityFilterRemovesSpecksAndFillsHoles) {
+  cv::Mat m(20, 20, CV_8U, cv::Scalar(0));
+  m(cv::Rect(4, 4, 10, 10)).setTo(255);
+  m.at<unsigned char>(8, 8) = 0;    // a hole inside the block
+  m.at<unsigned char>(17, 2) = 255;  // an isolated speck
+  const cv::Mat f = mosaic::majorityFilter(m, 5);
+  EXPECT_EQ(f.at<unsigned char>(8, 8), 255);
+  EXPECT_EQ(f.at<unsigned char>(17, 2), 0);
+  EXPECT_EQ(f.at<unsigned char>(9, 9), 255);
+  EXPECT_EQ(f.at<unsigned char>(0, 0), 0);
+}
+
+TEST(Pollution, MeanAndX84Thresholds) {
+  // MADs {1, 1, 1, 1, 2, 2, 2, 100} on covered pixels, plus one uncovered pixel (ignored).
+  cv::Mat mad = (cv::Mat_<float>(1, 9) << 1, 1, 1, 1, 2, 2, 2, 100, 1000);
+  cv::Mat cov = (cv::Mat_<unsigned char>(1, 9) << 3, 3, 3, 3, 3, 3, 3, 3, 0);
+  mosaic::PollutionOptions o;
+  EXPECT_NEAR(mosaic::madThreshold(mad, cov, o), 110.0 / 8.0, 1e-9);
+  o.threshold = mosaic::MadThreshold::X84;
+  // median (upper middle of 8) = 2; |MAD - 2| = {1,1,1,1,0,0,0,98} -> median 1; 2 + 5.2 * 1.
+  EXPECT_NEAR(mosaic::madThreshold(mad, cov, o), 7.2, 1e-5);
+  o.majority_size = 4;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
+// ---------------------------------------------------------------- synthetic sequences
+
+struct Truth {
+  synth::SyntheticSequence seq;
+  pipeline::MosaicJobResult result;
+  double seconds = 0.0;
+};
+
+std::vector<cv::Mat> framesOf(const synth::SyntheticSequence& s) {
+  std::vector<cv::Mat> f;
+  for (const auto& fr : s.frames) f.push_back(fr.image);
+  return f;
+}
+std::vector<std::string> namesOf(const synth::SyntheticSequence& s) {
+  std::vector<std::string> n;
+  for (const auto& fr : s.frames) n.push_back(fr.name);
+  return n;
+}
+
+// The Building-A-sized sequence (18 frames 360x240), generated and mosaicked once.
+const Truth& buildingA() {
+  static const Truth t = [] {
+    Truth r;
+    synth::SequenceOptions so;
+    so.seed = 7;
+    r.seq = synth::generateSequence(so);
+    const auto t0 = std::chrono::steady_clock::now();
+    r.result = pipeline::runMosaicJob(framesOf(r.seq), namesOf(r.seq), {}, JobContext());
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }();
+  return t;
+}
+
+// Frame -> reference-frame homography from a frame -> mosaic one and its mosaic offset.
+geom::Homography toReference(const geom::Homography& to_mosaic, cv::Point2d offset) {
+  return geom::translation(-offset.x, -offset.y) * to_mosaic;
+}
+
+// Registration error of frame t where it matters for the mosaic: at a grid of frame pixels
+// that see the facade (truth occluder mask 0), distance between our and the true position.
+double visibleError(const geom::Homography& ours, const synth::SequenceFrame& truth,
+                    cv::Point2d ourOffset, cv::Point2d truthOffset) {
+  const geom::Homography a = geom::translation(-ourOffset.x, -ourOffset.y) * ours;
+  const geom::Homography b = geom::translation(-truthOffset.x, -truthOffset.y) * truth.to_mosaic;
+  double worst = 0.0;
+  for (int y = 4; y < truth.image.rows - 4; y += 8)
+    for (int x = 4; x < truth.image.cols - 4; x += 8) {
+      if (truth.occluder_mask.at<unsigned char>(y, x)) continue;
+      const cv::Point2d pa = geom::mapPoint(a, {double(x), double(y)});
+      const cv::Point2d pb = geom::mapPoint(b, {double(x), double(y)});
+      worst = std::max(worst, std::hypot(pa.x - pb.x, pa.y - pb.y));
+    }
+  return worst;
+}
+
+TEST(MosaicJob, HomographiesAgreeWithTruthUpToTheOffset) {
+  const Truth& t = buildingA();
+  ASSERT_EQ(t.result.frames.size(), t.seq.frames.size());
+  EXPECT_EQ(t.result.reference, t.seq.reference);
+  EXPECT_EQ(t.result.reference, 8);  // ceil(18/2) - 1
+  const cv::Size fs = t.seq.frames[0].image.size();
+  double worst = 0.0, sum = 0.0, worstVisible = 0.0;
+  for (std::size_t i = 0; i < t.seq.frames.size(); ++i) {
+    const double d =
+        geom::cornerDistance(toReference(t.result.frames[i].to_mosaic, t.result.offset),
+                             toReference(t.seq.frames[i].to_mosaic, t.seq.offset), fs);
+    const double v =
+        visibleError(t.result.frames[i].to_mosaic, t.seq.frames[i], t.result.offset, t.seq.offset);
+    worst = std::max(worst, d);
+    worstVisible = std::max(worstVisible, v);
+    sum += d;
+    // Near the reference the chain is short: within 2 px. Far corners of distant frames
+    // extrapolate chained homographies fitted on partial overlaps (a tree hides half of some
+    // frames); the bundle adjustment of issue 3 is what removes that residual drift.
+    const int dist = std::abs(static_cast<int>(i) - t.result.reference);
+    EXPECT_LT(d, dist <= 4 ? 2.0 : 6.0) << "frame " << i;
+    EXPECT_LT(v, dist <= 4 ? 2.0 : 5.0) << "frame " << i;
+    std::printf("%s%.2f", i ? " " : "[ registration ] corner error per frame (px): ", d);
+  }
+  const double mean = sum / static_cast<double>(t.seq.frames.size());
+  std::printf("\n[ registration ] vs truth: corner error mean %.3f px, worst %.3f px; worst on "
+              "visible facade %.3f px; pair RMS chained %.3f px -> refined %.3f px; job %.3f s\n",
+              mean, worst, worstVisible, t.result.rms_chained_px, t.result.rms_refined_px,
+              t.seconds);
+  EXPECT_LT(mean, 2.0);
+  EXPECT_LT(t.result.rms_refined_px, 0.5);
+  // The reference maps by the pure offset translation.
+  const auto& Href = t.result.frames[t.result.reference].to_mosaic;
+  EXPECT_LT(geom::cornerDistance(Href, geom::translation(t.result.offset.x, t.result.offset.y), fs),
+            1e-9);
+  // The mosaic covers every footprint: the sizes agree with the truth's to a few pixels.
+  EXPECT_NEAR(t.result.mosaic_size.width, t.seq.mosaic_size.width, 6);
+  EXPECT_NEAR(t.result.mosaic_size.height, t.seq.mosaic_size.height, 6);
+}
+
+// Our mosaic pixel (x, y) sits at truth pixel (x, y) + (truth offset - our offset).
+cv::Mat alignToTruth(const cv::Mat& ours, const Truth& t, int interp = cv::INTER_NEAREST) {
+  const cv::Point2d d = t.seq.offset - t.result.offset;
+  cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, d.x, 0, 1, d.y);
+  cv::Mat out;
+  cv::warpAffine(ours, out, M, t.seq.mosaic_size, interp, cv::BORDER_CONSTANT);
+  return out;
+}
+
+TEST(MosaicJob, MedianMatchesTheFacadeWhereOcclusionIsMinority) {
+  const Truth& t = buildingA();
+  const cv::Mat median = alignToTruth(t.result.median, t);
+  const cv::Mat cov = alignToTruth(t.result.coverage, t);
+  // Minority-occluded or clean timelines (facade seen in more than half of the frames that
+  // imaged the pixel), imaged at least 3 times, away from the footprint borders.
+  cv::Mat region(t.seq.mosaic_size, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < region.rows; ++y)
+    for (int x = 0; x < region.cols; ++x) {
+      const int c = t.seq.coverage.at<unsigned char>(y, x);
+      const int v = t.seq.occlusion_count.at<unsigned char>(y, x);
+      if (c >= 3 && 2 * v > c && cov.at<unsigned char>(y, x) >= 3) region.at<unsigned char>(y, x) = 255;
+    }
+  cv::erode(region, region, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  ASSERT_GT(cv::countNonZero(region), region.total() / 4);
+  cv::Mat diff;
+  cv::absdiff(median, t.seq.facade, diff);
+  const cv::Scalar mae = cv::mean(diff, region);
+  const double err = (mae[0] + mae[1] + mae[2]) / 3.0;
+  std::printf("[ median       ] mean abs error vs truth facade (minority/clean): %.2f gray levels\n",
+              err);
+  EXPECT_LT(err, 5.0);
+}
+
+TEST(MosaicJob, MadIsHighAndMaskedWhereMajorityOccluded) {
+  const Truth& t = buildingA();
+  const cv::Mat mad = alignToTruth(t.result.mad, t);
+  const cv::Mat mask = alignToTruth(t.result.mask, t);
+  // Majority- (not unanimously-) occluded timelines: the facade seen in at least one but
+  // fewer than half of >= 4 frames.
+  cv::Mat major(t.seq.mosaic_size, CV_8U, cv::Scalar(0)), clean = major.clone();
+  for (int y = 0; y < major.rows; ++y)
+    for (int x = 0; x < major.cols; ++x) {
+      const int c = t.seq.coverage.at<unsigned char>(y, x);
+      const int v = t.seq.occlusion_count.at<unsigned char>(y, x);
+      if (c >= 4 && v >= 1 && 2 * v < c) major.at<unsigned char>(y, x) = 255;
+      if (c >= 4 && v == c) clean.at<unsigned char>(y, x) = 255;
+    }
+  cv::erode(major, major, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  cv::erode(clean, clean, cv::getStructuringElement(cv::MORPH_RECT, {7, 7}));
+  const int nMajor = cv::countNonZero(major);
+  ASSERT_GT(nMajor, 100) << "the synthetic sequence should have majority-occluded timelines";
+  cv::Mat high;
+  cv::compare(mad, t.result.mad_threshold, high, cv::CMP_GT);
+  const double highFrac = double(cv::countNonZero(high & major)) / nMajor;
+  const double maskFrac = double(cv::countNonZero(mask & major)) / nMajor;
+  const double cleanMasked = double(cv::countNonZero(mask & clean)) / cv::countNonZero(clean);
+  std::printf("[ MAD          ] majority-occluded: %.1f%% above threshold %.2f, %.1f%% in mask; "
+              "clean pixels in mask: %.1f%%\n",
+              100 * highFrac, t.result.mad_threshold, 100 * maskFrac, 100 * cleanMasked);
+  EXPECT_GT(highFrac, 0.8);
+  EXPECT_GT(maskFrac, 0.8);
+  // The mean-MAD rule flags ~e^-1 of an exponential distribution by design (§4.1.2); on the
+  // clean facade that is brick texture under exposure changes. It must stay well below the
+  // majority-occluded rate.
+  EXPECT_LT(cleanMasked, 0.45);
+  EXPECT_GT(maskFrac, 2.0 * cleanMasked);
+  // Mean MAD over majority-occluded pixels is well above the mean over clean ones.
+  EXPECT_GT(cv::mean(mad, major)[0], 2.0 * cv::mean(mad, clean)[0]);
+}
+
+TEST(MosaicJob, OutputsAreConsistent) {
+  const Truth& t = buildingA();
+  const auto& r = t.result;
+  EXPECT_EQ(r.median.type(), CV_8UC3);
+  EXPECT_EQ(r.mad.type(), CV_32F);
+  EXPECT_EQ(r.mad_vis.type(), CV_8U);
+  EXPECT_EQ(r.mask.type(), CV_8U);
+  for (const cv::Mat* m : {&r.median, &r.mad, &r.mad_vis, &r.mask, &r.coverage})
+    EXPECT_EQ(m->size(), r.mosaic_size);
+  double maxCov = 0;
+  cv::minMaxLoc(r.coverage, nullptr, &maxCov);
+  EXPECT_LE(maxCov, 18.0);
+  EXPECT_GE(maxCov, 3.0);
+  // No polluted pixel where nothing was imaged.
+  cv::Mat none;
+  cv::compare(r.coverage, 0, none, cv::CMP_EQ);
+  EXPECT_EQ(cv::countNonZero(r.mask & none), 0);
+  ASSERT_EQ(r.warped.size(), 18u);
+  EXPECT_EQ(r.pair_points_a.size(), 17u);
+  for (const auto& f : r.frames) {
+    EXPECT_GE(f.inliers, 25);
+    EXPECT_GE(f.matches, f.inliers);
+  }
+}
+
+synth::SyntheticSequence smallSequence(std::uint64_t seed = 3, int frames = 8) {
+  synth::SequenceOptions so;
+  so.frames = frames;
+  so.width = 300;
+  so.height = 200;
+  so.seed = seed;
+  return synth::generateSequence(so);
+}
+
+TEST(MosaicJob, SameSeedSameResult) {
+  const auto s = smallSequence();
+  pipeline::MosaicJobOptions o;
+  o.seed = 42;
+  const auto a = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+  const auto b = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  for (std::size_t i = 0; i < a.frames.size(); ++i)
+    for (int k = 0; k < 9; ++k)
+      EXPECT_EQ(a.frames[i].to_mosaic.val[k], b.frames[i].to_mosaic.val[k]) << "frame " << i;
+  ASSERT_EQ(a.median.size(), b.median.size());
+  EXPECT_EQ(cv::norm(a.median, b.median, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.mad, b.mad, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.mask, b.mask, cv::NORM_INF), 0.0);
+}
+
+TEST(MosaicJob, MagsacAndAkazeAlsoRegister) {
+  synth::SequenceOptions so;
+  so.frames = 10;
+  so.seed = 4;
+  const auto s = synth::generateSequence(so);
+  for (const char* variant : {"orb/magsac", "akaze/ransac"}) {
+    pipeline::MosaicJobOptions o;
+    o.features = std::string(variant).substr(0, std::string(variant).find('/'));
+    o.estimator = std::string(variant).substr(std::string(variant).find('/') + 1);
+    const auto r = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+    for (std::size_t i = 0; i < s.frames.size(); ++i)
+      EXPECT_LT(geom::cornerDistance(toReference(r.frames[i].to_mosaic, r.offset),
+                                     toReference(s.frames[i].to_mosaic, s.offset),
+                                     s.frames[0].image.size()),
+                2.0)
+          << variant << " frame " << i;
+  }
+}
+
+// A stop requested when the job reaches `stage` makes it throw Cancelled soon after.
+void expectCancelledAt(const std::string& stage) {
+  const auto s = smallSequence(5, 10);
+  std::stop_source stop;
+  std::chrono::steady_clock::time_point requested{};
+  JobSinks sinks;
+  sinks.progress = [&](double, const std::string& st) {
+    if (st == stage && !stop.stop_requested()) {
+      requested = std::chrono::steady_clock::now();
+      stop.request_stop();
+    }
+  };
+  JobContext ctx(sinks, stop.get_token());
+  EXPECT_THROW(pipeline::runMosaicJob(framesOf(s), namesOf(s), {}, ctx), Cancelled) << stage;
+  ASSERT_TRUE(stop.stop_requested()) << "stage '" << stage << "' was never reported";
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                              requested).count();
+  std::printf("[ cancel       ] at '%s': stopped %.1f ms after the request\n", stage.c_str(), ms);
+}
+
+TEST(MosaicJob, CancellationStopsEveryStage) {
+  for (const char* stage : {"matching", "refining", "warping", "median"}) expectCancelledAt(stage);
+}
+
+TEST(MosaicJob, CancellationFromAnotherThread) {
+  const auto s = smallSequence(6, 12);
+  std::stop_source stop;
+  JobContext ctx(JobSinks{}, stop.get_token());
+  std::jthread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    stop.request_stop();
+  });
+  EXPECT_THROW(pipeline::runMosaicJob(framesOf(s), namesOf(s), {}, ctx), Cancelled);
+}
+
+TEST(MosaicJob, BlankSequenceIsAnInputErrorNamingTheFrames) {
+  std::vector<cv::Mat> frames(4, cv::Mat(200, 300, CV_8UC3, cv::Scalar(128, 130, 132)));
+  const std::vector<std::string> names = {"wall_000.png", "wall_001.png", "wall_002.png",
+                                          "wall_003.png"};
+  try {
+    pipeline::runMosaicJob(frames, names, {}, JobContext());
+    FAIL() << "a featureless sequence was registered";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("wall_000.png"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("wall_001.png"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("cannot register"), std::string::npos) << msg;
+  }
+}
+
+TEST(MosaicJob, UnrelatedFramesAreAnInputError) {
+  // Frame 2 is a different scene: the pair 1->2 (or 2->3) cannot be registered.
+  auto s = smallSequence(8, 8);
+  auto frames = framesOf(s);
+  cv::Mat noise(frames[2].size(), CV_8UC3);
+  cv::randu(noise, 0, 255);
+  cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
+  frames[2] = noise;
+  try {
+    pipeline::runMosaicJob(frames, namesOf(s), {}, JobContext());
+    FAIL() << "an unrelated frame was registered";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("frame_002.png"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MosaicJob, MosaicSizeLimitIsAClearError) {
+  const auto s = smallSequence(9, 8);
+  pipeline::MosaicJobOptions o;
+  o.max_mosaic_pixels = 1000;
+  try {
+    pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("limit 1000"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MosaicJob, BadOptionsAndInputs) {
+  pipeline::MosaicJobOptions o;
+  o.features = "sift";
+  EXPECT_THROW(o.Check(), OptionError);
+  o = {};
+  o.threshold = "median";
+  EXPECT_THROW(o.Check(), OptionError);
+  o = {};
+  o.reference = 10;
+  const auto s = smallSequence(10, 8);
+  EXPECT_THROW(pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext()), OptionError);
+  EXPECT_THROW(pipeline::runMosaicJob({s.frames[0].image}, {"a.png"}, {}, JobContext()), InputError);
+  std::vector<cv::Mat> mixed = {s.frames[0].image, s.frames[1].image(cv::Rect(0, 0, 100, 100))};
+  try {
+    pipeline::runMosaicJob(mixed, {"a.png", "b.png"}, {}, JobContext());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("b.png"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MosaicJob, ExplicitReferenceFrame) {
+  const auto s = smallSequence(11, 8);
+  pipeline::MosaicJobOptions o;
+  o.reference = 1;
+  const auto r = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+  EXPECT_EQ(r.reference, 1);
+  // Relative geometry is the same whatever the reference: frame 2 relative to frame 1.
+  const geom::Homography ours = r.frames[1].to_mosaic.inv() * r.frames[2].to_mosaic;
+  const geom::Homography truth = s.frames[1].to_mosaic.inv() * s.frames[2].to_mosaic;
+  EXPECT_LT(geom::cornerDistance(ours, truth, s.frames[0].image.size()), 2.0);
+}
+
+TEST(Warp, MaskExcludesTheBorderAndImageIsZeroOutside) {
+  cv::Mat frame(40, 60, CV_8UC3, cv::Scalar(200, 100, 50));
+  const auto wf = mosaic::warpFrame(frame, geom::translation(10.5, 5.25), {100, 60});
+  const cv::Mat full = wf.fullMask({100, 60});
+  // The frame covers x in [10.5, 69.5], y in [5.25, 44.25]; interior pixels are valid, the
+  // bilinear blend at the border is not.
+  EXPECT_EQ(full.at<unsigned char>(20, 40), 255);
+  EXPECT_EQ(full.at<unsigned char>(20, 10), 0);
+  EXPECT_EQ(full.at<unsigned char>(20, 11), 0);  // eroded 1 px
+  EXPECT_EQ(full.at<unsigned char>(3, 40), 0);
+  const cv::Mat img = wf.fullImage({100, 60});
+  EXPECT_EQ(img.at<cv::Vec3b>(20, 40), cv::Vec3b(200, 100, 50));
+  EXPECT_EQ(img.at<cv::Vec3b>(20, 5), cv::Vec3b(0, 0, 0));
+  // Every valid pixel is an unblended frame pixel (no black border mixed in).
+  int bad = 0;
+  for (int y = 0; y < wf.mask.rows; ++y)
+    for (int x = 0; x < wf.mask.cols; ++x)
+      if (wf.mask.at<unsigned char>(y, x) && wf.image.at<cv::Vec3b>(y, x) != cv::Vec3b(200, 100, 50))
+        ++bad;
+  EXPECT_EQ(bad, 0);
+}
+
+}  // namespace

@@ -9,6 +9,7 @@
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/synth/aerial.h"
 #include "engine/synth/facade_scene.h"
 #include "engine/synth/sequence.h"
 
@@ -165,6 +166,79 @@ void registerFacade(CLI::App* synth, const Globals& globals) {
   cmd->callback([args, &globals] { runFacade(*args, globals); });
 }
 
+// --- synth aerial -----------------------------------------------------------------------------
+
+struct AerialArgs {
+  std::string out;
+  synth::AerialOptions options;
+};
+
+void runAerial(const AerialArgs& args, const Globals& globals) {
+  args.options.Check();
+  CliJob job(globals, "synth aerial");
+  const synth::AerialScene scene = synth::generateAerial(args.options, job.context());
+  StagedDirectory staged(args.out);
+  synth::writeAerial(scene, args.options, staged.tempPath());
+  staged.commit();
+  job.finish();
+  int concave = 0, outliers = 0, outage = 0;
+  for (const auto& b : scene.buildings) concave += b.shape != "rect";
+  for (const auto& f : scene.fixes) outliers += f.outlier, outage += f.in_outage;
+  nlohmann::json report;
+  report["command"] = "synth aerial";
+  report["out"] = std::filesystem::absolute(args.out).string();
+  report["seed"] = args.options.seed;
+  report["image_size"] = {scene.image.cols, scene.image.rows};
+  report["metres_per_pixel"] = args.options.metres_per_pixel;
+  report["crs"] = scene.crs;
+  report["buildings"] = scene.buildings.size();
+  report["concave_buildings"] = concave;
+  report["roads"] = scene.roads.size();
+  report["gps"] = {{"fixes", scene.fixes.size() - static_cast<std::size_t>(outage)},
+                   {"sigma_m", args.options.gps_sigma},
+                   {"outliers", outliers},
+                   {"outage_s", outage}};
+  report["files"] = {{"image", "aerial.png"},          {"world_file", "aerial.pgw"},
+                     {"prj", "aerial.prj"},            {"geo", "geo.json"},
+                     {"footprints", "footprints.geojson"}, {"roads", "roads.geojson"},
+                     {"gps", "gps.gpx"},               {"truth_gpx", "truth_track.gpx"},
+                     {"truth_geojson", "truth_track.geojson"},
+                     {"truth", "truth/aerial_truth.json"}};
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "synth aerial: %dx%d map at %.2f m/px, %zu roads, %zu buildings (%d concave), "
+                "%zu GPS fixes (sigma %.1f m, %d outliers, %d s outage) -> %s",
+                scene.image.cols, scene.image.rows, args.options.metres_per_pixel,
+                scene.roads.size(), scene.buildings.size(), concave,
+                scene.fixes.size() - static_cast<std::size_t>(outage), args.options.gps_sigma,
+                outliers, outage, args.out.c_str());
+  emitReport(globals, report, text);
+}
+
+void registerAerial(CLI::App* synth, const Globals& globals) {
+  auto args = std::make_shared<AerialArgs>();
+  auto* cmd = synth->add_subcommand(
+      "aerial",
+      "Aerial map (~1 m/px) with dark/bright roads, buildings (incl. L/U-shaped), trees and "
+      "shadows. Writes aerial.png + aerial.pgw/.prj (EPSG:32617) + geo.json (GPS projection "
+      "origin), footprints.geojson (properties.id, height), roads.geojson (kind, width), gps.gpx "
+      "(noise, outliers, outage), truth_track.gpx/.geojson, truth/");
+  addCommon(cmd, args->out, args->options.seed);
+  cmd->add_option("--gps-sigma", args->options.gps_sigma, "GPS error std per axis, metres")
+      ->capture_default_str();
+  cmd->add_option("--gps-outliers", args->options.gps_outliers, "Number of outlier fixes")
+      ->capture_default_str();
+  cmd->add_option("--outage", args->options.outage_s, "GPS outage length, seconds")
+      ->capture_default_str();
+  cmd->add_option("--speed", args->options.speed, "Driving speed, m/s (fixes at 1 Hz)")
+      ->capture_default_str();
+  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
+  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  cmd->add_option("--mpp", args->options.metres_per_pixel, "Metres per pixel")
+      ->capture_default_str();
+  cmd->callback([args, &globals] { runAerial(*args, globals); });
+}
+
 }  // namespace
 
 void registerSynthCommands(CLI::App& app, const Globals& globals) {
@@ -172,6 +246,7 @@ void registerSynthCommands(CLI::App& app, const Globals& globals) {
   synth->require_subcommand(1);
   registerSequence(synth, globals);
   registerFacade(synth, globals);
+  registerAerial(synth, globals);
 }
 
 }  // namespace fl::cli

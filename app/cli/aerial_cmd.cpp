@@ -1,0 +1,366 @@
+// facadelab-cli plan / trace: thesis chapter 3 — camera view planning around building
+// footprints (§3.1) and GPS correction by particle-filter road tracing on an aerial map
+// (§3.2). Both write their --out DIR through a StagedDirectory: on error or Ctrl-C nothing is
+// left behind.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/cli/cli_common.h"
+#include "engine/aerial/goodness.h"
+#include "engine/aerial/map.h"
+#include "engine/aerial/planner.h"
+#include "engine/aerial/road_tracer.h"
+#include "engine/aerial/scene.h"
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/io/geojson.h"
+#include "engine/io/gpx.h"
+#include "engine/io/image_io.h"
+
+namespace fl::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+json lineJson(const std::vector<cv::Point2d>& pts) {
+  json c = json::array();
+  for (const auto& p : pts) c.push_back({p.x, p.y});
+  return {{"type", "LineString"}, {"coordinates", c}};
+}
+
+json featureCollection(json features, const std::string& crs) {
+  json fc = {{"type", "FeatureCollection"}, {"features", std::move(features)}};
+  if (!crs.empty()) fc["facadelab:crs"] = crs;
+  return fc;
+}
+
+void writeJson(const fs::path& p, const json& j) { atomicWriteFile(p, j.dump(1) + "\n"); }
+
+// --- plan -------------------------------------------------------------------------------------
+
+struct PlanArgs {
+  std::string footprints;
+  std::string building;
+  std::string method = "greedy";
+  double height = std::numeric_limits<double>::quiet_NaN();
+  double heatmap_res = 1.0;
+  int heatmap_max_pixels = 250000;
+  std::string out;
+  aerial::PlanOptions options;
+};
+
+void runPlan(const PlanArgs& args, const Globals& globals) {
+  args.options.Check();
+  require(args.method == "greedy", "method",
+          "only --method greedy is implemented (the online particle planner of §3.1.4 is not)");
+  require(args.heatmap_res > 0, "heatmap-res", "heat map resolution must be > 0");
+  require(args.heatmap_max_pixels >= 1, "heatmap-max-pixels", "must be >= 1");
+  const io::FeatureCollection fc = io::readGeoJson(args.footprints);
+  aerial::Scene scene(aerial::buildingsFromFeatures(fc, args.footprints, args.height));
+  std::vector<int> targets;
+  if (args.building.empty()) {
+    for (int i = 0; i < static_cast<int>(scene.buildings().size()); ++i) targets.push_back(i);
+  } else {
+    for (int i = 0; i < static_cast<int>(scene.buildings().size()); ++i) {
+      const std::string& id = scene.buildings()[static_cast<std::size_t>(i)].id;
+      if (id == args.building || id.rfind(args.building + "#", 0) == 0) targets.push_back(i);
+    }
+    if (targets.empty()) {
+      std::string ids;
+      for (const auto& b : scene.buildings()) ids += (ids.empty() ? "" : ", ") + b.id;
+      if (ids.size() > 200) ids = ids.substr(0, 200) + ", ...";
+      throw InputError(args.footprints, "no footprint with id \"" + args.building +
+                                            "\" (ids: " + ids + ")");
+    }
+  }
+
+  CliJob job(globals, "plan");
+  const JobContext& ctx = job.context();
+  std::vector<aerial::BuildingPlan> plans;
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    const JobContext sub = ctx.sub(0.8 * k / targets.size(), 0.8 * (k + 1) / targets.size());
+    sub.setStage("planning " + scene.buildings()[static_cast<std::size_t>(targets[k])].id);
+    plans.push_back(aerial::planBuilding(scene, targets[k], args.options, sub));
+  }
+
+  // Heat map over the planned buildings' surroundings, coarsened to stay within the pixel cap.
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const int t : targets) {
+    const cv::Rect2d b = scene.buildingBounds(t);
+    x0 = std::min(x0, b.x), y0 = std::min(y0, b.y);
+    x1 = std::max(x1, b.x + b.width), y1 = std::max(y1, b.y + b.height);
+  }
+  const double m = args.options.view.d_max;
+  const cv::Rect2d area(x0 - m, y0 - m, x1 - x0 + 2 * m, y1 - y0 + 2 * m);
+  double res = args.heatmap_res;
+  while ((area.width / res) * (area.height / res) > args.heatmap_max_pixels) res *= 1.25;
+  const aerial::HeatMap hm =
+      aerial::goodnessHeatMap(scene, targets, area, res, args.options.view, ctx.sub(0.8, 1.0));
+
+  StagedDirectory staged(args.out);
+  json features = json::array();
+  json coverage = {{"buildings", json::array()}};
+  for (const auto& p : plans) {
+    for (std::size_t i = 0; i < p.tour.order.size(); ++i) {
+      const auto& g = p.guards[static_cast<std::size_t>(p.tour.order[i])];
+      features.push_back(
+          {{"type", "Feature"},
+           {"geometry", {{"type", "Point"}, {"coordinates", {g.position.x, g.position.y}}}},
+           {"properties",
+            {{"kind", "guard"}, {"building", p.id}, {"tour_index", i}, {"pick", g.pick},
+             {"heading_deg", g.heading_deg}, {"goodness", g.goodness},
+             {"window_goodness", g.window_goodness}, {"gain", g.gain}}}});
+    }
+    auto tourFeature = [&](const char* kind, const std::vector<cv::Point2d>& pts, double len) {
+      features.push_back({{"type", "Feature"},
+                          {"geometry", lineJson(pts)},
+                          {"properties", {{"kind", kind}, {"building", p.id}, {"length_m", len}}}});
+    };
+    tourFeature("tour", p.tour.path, p.tour.length);
+    tourFeature("tour_smoothed", p.tour.smoothed, p.tour.smoothed_length);
+    tourFeature("tour_2opt", p.tour_2opt.path, p.tour_2opt.length);
+    tourFeature("tour_2opt_smoothed", p.tour_2opt.smoothed, p.tour_2opt.smoothed_length);
+    coverage["buildings"].push_back({{"id", p.id},
+                                     {"fraction_covered", p.fraction_covered},
+                                     {"buckets", p.buckets},
+                                     {"bucket_width_m", p.bucket_width},
+                                     {"threshold", p.threshold},
+                                     {"guards", p.guards.size()},
+                                     {"samples", p.samples},
+                                     {"tour_length_m", p.tour.length},
+                                     {"tour_length_2opt_m", p.tour_2opt.length},
+                                     {"tour_smoothed_length_m", p.tour.smoothed_length},
+                                     {"smoothing_fallbacks", p.tour.smoothing_fallbacks},
+                                     {"seconds", p.seconds_guards + p.seconds_tour}});
+  }
+  writeJson(staged.tempPath() / "plan.geojson", featureCollection(features, fc.crs));
+  writeJson(staged.tempPath() / "coverage.json", coverage);
+  io::writeImage(staged.tempPath() / "goodness.tiff", hm.goodness);
+  atomicWriteFile(staged.tempPath() / "goodness.tfw", hm.transform.toText());
+  staged.commit();
+  job.finish();
+
+  json report = {{"command", "plan"},
+                 {"out", fs::absolute(args.out).string()},
+                 {"buildings", coverage["buildings"].size()},
+                 {"heatmap_resolution_m", res},
+                 {"heatmap_size", {hm.goodness.cols, hm.goodness.rows}},
+                 {"files", {"plan.geojson", "coverage.json", "goodness.tiff", "goodness.tfw"}}};
+  report["coverage"] = coverage["buildings"];
+  for (auto& b : report["coverage"]) b.erase("buckets");
+  std::ostringstream text;
+  text << "plan: " << plans.size() << " building(s) -> " << args.out << "\n";
+  for (const auto& p : plans)
+    text << "  " << p.id << ": " << p.guards.size() << " guards, "
+         << fmt("%.1f%%", 100 * p.fraction_covered) << " of " << p.buckets.size()
+         << " buckets covered, tour " << fmt("%.1f", p.tour.length) << " m (2-opt "
+         << fmt("%.1f", p.tour_2opt.length) << " m)\n";
+  std::string t = text.str();
+  t.pop_back();
+  emitReport(globals, report, t);
+}
+
+void registerPlan(CLI::App& app, const Globals& globals) {
+  auto args = std::make_shared<PlanArgs>();
+  auto& o = args->options;
+  auto* cmd = app.add_subcommand(
+      "plan",
+      "Camera view planning around building footprints (§3.1): GOODNESSGREEDY guards and a "
+      "smoothed tour. Writes plan.geojson (guard Points with heading and goodness, tour "
+      "LineStrings raw/smoothed/2-opt), coverage.json, goodness.tiff (+ .tfw)");
+  cmd->add_option("--footprints", args->footprints, "Footprints GeoJSON (metres; properties.id, "
+                  "properties.height)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--building", args->building, "Plan only this footprint id (default: all)");
+  cmd->add_option("--method", args->method, "Guard selection: greedy")->capture_default_str();
+  cmd->add_option("--fov-h", o.view.fov_h_deg, "Horizontal FOV θ, degrees (incidence ≤ θ/2)")
+      ->capture_default_str();
+  cmd->add_option("--fov-v", o.view.fov_v_deg, "Vertical FOV φ, degrees")->capture_default_str();
+  cmd->add_option("--height", args->height,
+                  "Facade height h_B (m) for footprints without properties.height");
+  cmd->add_option("--dmin", o.view.d_min, "Minimum viewing distance, m")->capture_default_str();
+  cmd->add_option("--dmax", o.view.d_max, "Maximum viewing distance, m")->capture_default_str();
+  cmd->add_option("--grid", o.grid, "One candidate sample per grid × grid m cell")
+      ->capture_default_str();
+  cmd->add_option("--rays", o.view.rays, "Rays per viewing position (360 = 1 per degree)")
+      ->capture_default_str();
+  cmd->add_option("--bucket", o.bucket, "Perimeter bucket width, m")->capture_default_str();
+  cmd->add_option("--threshold", o.bucket_threshold, "Total goodness each bucket must reach")
+      ->capture_default_str();
+  cmd->add_option("--heatmap-res", args->heatmap_res,
+                  "Goodness heat map cell, m (coarsened to at most --heatmap-max-pixels)")
+      ->capture_default_str();
+  cmd->add_option("--heatmap-max-pixels", args->heatmap_max_pixels, "Heat map pixel cap")
+      ->capture_default_str();
+  cmd->add_option("--seed", o.seed, "Random seed (sample jitter): same seed, same plan")
+      ->capture_default_str();
+  cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
+      ->required();
+  cmd->callback([args, &globals] { runPlan(*args, globals); });
+}
+
+// --- trace ------------------------------------------------------------------------------------
+
+struct TraceArgs {
+  std::string aerial;
+  std::string gps;
+  std::string truth;
+  std::string dynamics = "texture";
+  std::string models = "m1,m2";
+  std::string out;
+  aerial::TracerOptions options;
+};
+
+std::vector<cv::Point2d> gpxPolyline(const std::string& path, const aerial::AerialMap& map) {
+  std::vector<cv::Point2d> pts;
+  for (const auto& t : io::readGpx(path))
+    for (const auto& s : t.segments)
+      for (const auto& p : s) pts.push_back(map.gpsToMap(p.lat, p.lon));
+  return pts;
+}
+
+void runTrace(const TraceArgs& args, const Globals& globals) {
+  aerial::TracerOptions opt = args.options;
+  if (args.dynamics == "gps") opt.dynamics = aerial::Dynamics::Gps;
+  else if (args.dynamics == "texture") opt.dynamics = aerial::Dynamics::Texture;
+  else throw OptionError("dynamics", "--dynamics must be gps or texture");
+  opt.model_dark = opt.model_bright = false;
+  std::stringstream ms(args.models);
+  for (std::string tok; std::getline(ms, tok, ',');) {
+    if (tok == "m1") opt.model_dark = true;
+    else if (tok == "m2") opt.model_bright = true;
+    else throw OptionError("models", "--models is a list of m1 (dark road) and m2 (bright road)");
+  }
+  opt.Check();
+  const aerial::AerialMap map = aerial::loadAerialMap(args.aerial);
+  const std::vector<aerial::TrackFix> fixes =
+      aerial::fixesFromGpx(io::readGpx(args.gps), map, args.gps);
+  CliJob job(globals, "trace");
+  const aerial::TraceResult r = aerial::traceRoad(map, fixes, opt, job.context());
+
+  StagedDirectory staged(args.out);
+  io::GpsTrack trk;
+  trk.name = "facadelab traced";
+  trk.segments.emplace_back();
+  json features = json::array();
+  std::vector<cv::Point2d> line;
+  double shift = 0.0;
+  int nFix = 0, m1 = 0;
+  for (const auto& p : r.points) {
+    io::GpsPoint g;
+    map.projection->toLatLon(p.position, g.lat, g.lon);
+    g.time_s = p.time_s;
+    trk.segments.back().push_back(g);
+    line.push_back(p.position);
+    const double d = std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y);
+    if (p.has_fix) shift += d, ++nFix;
+    m1 += p.model == 1 ? 1 : 0;
+    features.push_back(
+        {{"type", "Feature"},
+         {"geometry", {{"type", "Point"}, {"coordinates", {p.position.x, p.position.y}}}},
+         {"properties",
+          {{"time", io::formatIsoTime(p.time_s)}, {"model", p.model == 1 ? "M1" : "M2"},
+           {"ess", p.ess}, {"has_fix", p.has_fix}, {"heading_deg", p.heading_deg},
+           {"road_width_m", p.road_width_m}, {"shift_m", p.has_fix ? json(d) : json(nullptr)},
+           {"gps", {p.gps.x, p.gps.y}}}}});
+  }
+  features.insert(features.begin(), {{"type", "Feature"},
+                                     {"geometry", lineJson(line)},
+                                     {"properties", {{"kind", "traced"}}}});
+  io::writeGpx(staged.tempPath() / "traced.gpx", {trk});
+  writeJson(staged.tempPath() / "traced.geojson", featureCollection(features, map.crs));
+  json report = {{"command", "trace"},
+                 {"aerial", args.aerial},
+                 {"gps", args.gps},
+                 {"dynamics", args.dynamics},
+                 {"models", args.models},
+                 {"particles", opt.particles},
+                 {"seed", opt.seed},
+                 {"fixes", fixes.size()},
+                 {"iterations", r.iterations},
+                 {"outage_steps", r.iterations - static_cast<int>(fixes.size())},
+                 {"mean_shift_from_gps_m", nFix ? shift / nFix : 0.0},
+                 {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
+                 {"resamplings", r.resamplings},
+                 {"timings",
+                  {{"seconds", r.seconds},
+                   {"iterations_per_second", r.iterationsPerSecond()},
+                   {"ms_per_iteration", r.iterations ? 1000.0 * r.seconds / r.iterations : 0.0},
+                   {"filter_only_iterations_per_second", r.filterIterationsPerSecond()},
+                   {"ncc_tiles", r.tiles},
+                   {"ncc_seconds", r.seconds_filtering}}},
+                 {"files", {"traced.gpx", "traced.geojson", "report.json"}}};
+  if (!args.truth.empty()) {
+    const std::vector<cv::Point2d> truth = gpxPolyline(args.truth, map);
+    std::vector<cv::Point2d> corrected, raw;
+    for (const auto& p : r.points)
+      if (p.has_fix) corrected.push_back(p.position);
+    for (const auto& f : fixes) raw.push_back(f.position);
+    report["mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(corrected, truth);
+    report["gps_mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(raw, truth);
+  }
+  writeJson(staged.tempPath() / "report.json", report);
+  staged.commit();
+  job.finish();
+  report["out"] = fs::absolute(args.out).string();
+  std::string text = "trace: " + std::to_string(fixes.size()) + " fixes, " +
+                     std::to_string(r.iterations) + " iterations -> " + args.out +
+                     " (mean shift from GPS " + fmt("%.2f", report["mean_shift_from_gps_m"].get<double>()) +
+                     " m, " + fmt("%.0f", r.iterationsPerSecond()) + " iterations/s";
+  if (report.contains("mean_error_to_truth_m"))
+    text += "; error to truth " + fmt("%.2f", report["mean_error_to_truth_m"].get<double>()) + " m vs GPS " +
+            fmt("%.2f", report["gps_mean_error_to_truth_m"].get<double>()) + " m";
+  emitReport(globals, report, text + ")");
+}
+
+void registerTrace(CLI::App& app, const Globals& globals) {
+  auto args = std::make_shared<TraceArgs>();
+  auto& o = args->options;
+  auto* cmd = app.add_subcommand(
+      "trace",
+      "GPS correction by particle-filter road tracing on an aerial map (§3.2). The map needs a "
+      "world file and a geo.json origin beside it. Writes traced.gpx, traced.geojson "
+      "(per-fix model and effective sample size), report.json");
+  cmd->add_option("--aerial", args->aerial, "Aerial map image (PNG/JPEG + world file)")
+      ->required()->check(CLI::ExistingFile);
+  cmd->add_option("--gps", args->gps, "GPS track (GPX, WGS84, timed points)")
+      ->required()->check(CLI::ExistingFile);
+  cmd->add_option("--dynamics", args->dynamics, "Particle dynamics: gps or texture")
+      ->capture_default_str();
+  cmd->add_option("--models", args->models, "Road models: m1 (dark), m2 (bright), or both")
+      ->capture_default_str();
+  cmd->add_option("--particles", o.particles, "Particles")->capture_default_str();
+  cmd->add_option("--road-width", o.road_width_m, "Road width m, metres (λ2)")
+      ->capture_default_str();
+  cmd->add_option("--gps-sigma", o.gps_sigma_m, "GPS likelihood sigma, m")->capture_default_str();
+  cmd->add_option("--gps-dmax", o.gps_dmax_m, "GPS likelihood bound d_max, m")
+      ->capture_default_str();
+  cmd->add_option("--truth", args->truth, "True track (GPX) to report the error against");
+  cmd->add_option("--seed", o.seed, "Random seed: same seed, same track")->capture_default_str();
+  cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
+      ->required();
+  cmd->callback([args, &globals] { runTrace(*args, globals); });
+}
+
+}  // namespace
+
+void registerAerialCommands(CLI::App& app, const Globals& globals) {
+  registerPlan(app, globals);
+  registerTrace(app, globals);
+}
+
+}  // namespace fl::cli

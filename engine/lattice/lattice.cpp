@@ -1,0 +1,488 @@
+#include "engine/lattice/lattice.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::lattice {
+
+TokenizerKind tokenizerFromString(const std::string& name) {
+  if (name == "rectangles") return TokenizerKind::Rectangles;
+  if (name == "dots") return TokenizerKind::Dots;
+  if (name == "mser") return TokenizerKind::Mser;
+  throw OptionError("tokenizer", "unknown tokenizer '" + name + "' (rectangles, dots or mser)");
+}
+
+std::string toString(TokenizerKind kind) {
+  switch (kind) {
+    case TokenizerKind::Rectangles: return "rectangles";
+    case TokenizerKind::Dots: return "dots";
+    case TokenizerKind::Mser: return "mser";
+  }
+  return "?";
+}
+
+void LatticeOptions::Check() const {
+  rectangles.Check();
+  dots.Check();
+  mser.Check();
+  model.Check();
+  mcmc.Check();
+  require(min_lattice_nodes >= 2, "min_lattice_nodes", "must be >= 2");
+  require(min_image_side >= 4, "min_image_side", "must be >= 4");
+  require(max_image_side >= min_image_side, "max_image_side", "must be >= min_image_side");
+}
+
+// --- constraints ------------------------------------------------------------------------------
+
+bool LatticeConstraints::empty() const {
+  return pinned.empty() && forbidden.empty() && initial_edges.empty() && added_nodes.empty() &&
+         edited_quads.empty() && deleted_nodes.empty();
+}
+
+namespace {
+
+std::string fieldName(const std::string& where, const std::string& key, std::size_t i) {
+  return where + ": " + key + "[" + std::to_string(i) + "]";
+}
+
+int parseId(const nlohmann::json& v, const std::string& field) {
+  if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() > 10'000'000)
+    throw InputError(field, "must be a non-negative integer node id");
+  return static_cast<int>(v.get<long long>());
+}
+
+EdgeRef parseEdge(const nlohmann::json& e, const std::string& field) {
+  if (!e.is_object()) throw InputError(field, "must be an object {\"from\", \"to\", \"dir\"}");
+  if (!e.contains("from") || !e.contains("to"))
+    throw InputError(field, "needs \"from\" and \"to\"");
+  EdgeRef r;
+  r.from = parseId(e["from"], field + ".from");
+  r.to = parseId(e["to"], field + ".to");
+  const std::string dir = e.value("dir", std::string("right"));
+  if (dir == "right") {
+    r.dir = Dir::Right;
+  } else if (dir == "up") {
+    r.dir = Dir::Up;
+  } else if (dir == "left" || dir == "down") {
+    std::swap(r.from, r.to);
+    r.dir = dir == "left" ? Dir::Right : Dir::Up;
+  } else {
+    throw InputError(field + ".dir", "must be \"right\", \"up\", \"left\" or \"down\", not \"" + dir + "\"");
+  }
+  if (r.from == r.to) throw InputError(field, "an edge needs two different nodes");
+  return r;
+}
+
+std::array<cv::Point2d, 4> parseQuad(const nlohmann::json& q, const std::string& field) {
+  if (!q.is_array() || q.size() != 4) throw InputError(field, "a quad is 4 points [[x,y],...]");
+  std::array<cv::Point2d, 4> out;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto& p = q[k];
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      throw InputError(field + "[" + std::to_string(k) + "]", "a point is [x, y] (numbers)");
+    const double x = p[0].get<double>(), y = p[1].get<double>();
+    if (!std::isfinite(x) || !std::isfinite(y) || std::abs(x) > 1e7 || std::abs(y) > 1e7)
+      throw InputError(field + "[" + std::to_string(k) + "]", "coordinates must be finite");
+    out[k] = {x, y};
+  }
+  return out;
+}
+
+nlohmann::json edgeJson(const EdgeRef& e) {
+  return {{"from", e.from}, {"to", e.to}, {"dir", e.dir == Dir::Right ? "right" : "up"}};
+}
+
+nlohmann::json quadJson(const std::array<cv::Point2d, 4>& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : q) a.push_back({p.x, p.y});
+  return a;
+}
+
+}  // namespace
+
+LatticeConstraints LatticeConstraints::fromJson(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) throw InputError(where, "the constraints file must hold a JSON object");
+  static const char* known[] = {"pinned", "forbidden", "added_nodes", "edited_quads",
+                                "deleted_nodes", "initial_edges", "version"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find_if(std::begin(known), std::end(known),
+                     [&](const char* k) { return it.key() == k; }) == std::end(known))
+      throw InputError(where + ": " + it.key(), "unknown key (expected pinned, forbidden, "
+                       "added_nodes, edited_quads, deleted_nodes, initial_edges)");
+  LatticeConstraints c;
+  auto list = [&](const char* key) -> const nlohmann::json* {
+    if (!j.contains(key)) return nullptr;
+    if (!j[key].is_array()) throw InputError(where + ": " + key, "must be an array");
+    return &j[key];
+  };
+  if (auto* a = list("pinned"))
+    for (std::size_t i = 0; i < a->size(); ++i) c.pinned.push_back(parseEdge((*a)[i], fieldName(where, "pinned", i)));
+  if (auto* a = list("forbidden"))
+    for (std::size_t i = 0; i < a->size(); ++i) c.forbidden.push_back(parseEdge((*a)[i], fieldName(where, "forbidden", i)));
+  if (auto* a = list("initial_edges"))
+    for (std::size_t i = 0; i < a->size(); ++i) c.initial_edges.push_back(parseEdge((*a)[i], fieldName(where, "initial_edges", i)));
+  if (auto* a = list("added_nodes"))
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const auto& e = (*a)[i];
+      const std::string f = fieldName(where, "added_nodes", i);
+      if (!e.is_object() || !e.contains("quad")) throw InputError(f, "needs \"quad\"");
+      c.added_nodes.push_back(parseQuad(e["quad"], f + ".quad"));
+    }
+  if (auto* a = list("edited_quads"))
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const auto& e = (*a)[i];
+      const std::string f = fieldName(where, "edited_quads", i);
+      if (!e.is_object() || !e.contains("quad") || !e.contains("node"))
+        throw InputError(f, "needs \"node\" and \"quad\"");
+      c.edited_quads.emplace_back(parseId(e["node"], f + ".node"), parseQuad(e["quad"], f + ".quad"));
+    }
+  if (auto* a = list("deleted_nodes"))
+    for (std::size_t i = 0; i < a->size(); ++i)
+      c.deleted_nodes.push_back(parseId((*a)[i], fieldName(where, "deleted_nodes", i)));
+  for (const auto& p : c.pinned)
+    for (const auto& f : c.forbidden)
+      if (p == f)
+        throw InputError(where, "edge " + std::to_string(p.from) + "->" + std::to_string(p.to) +
+                                    " is both pinned and forbidden");
+  return c;
+}
+
+LatticeConstraints LatticeConstraints::load(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path.string(), "cannot open the constraints file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path.string(), std::string("not valid JSON: ") + e.what());
+  }
+  return fromJson(j, path.string());
+}
+
+nlohmann::json LatticeConstraints::toJson() const {
+  nlohmann::json j = nlohmann::json::object();
+  auto edges = [](const std::vector<EdgeRef>& v) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& e : v) a.push_back(edgeJson(e));
+    return a;
+  };
+  j["pinned"] = edges(pinned);
+  j["forbidden"] = edges(forbidden);
+  j["initial_edges"] = edges(initial_edges);
+  j["added_nodes"] = nlohmann::json::array();
+  for (const auto& q : added_nodes) j["added_nodes"].push_back({{"quad", quadJson(q)}});
+  j["edited_quads"] = nlohmann::json::array();
+  for (const auto& [id, q] : edited_quads) j["edited_quads"].push_back({{"node", id}, {"quad", quadJson(q)}});
+  j["deleted_nodes"] = deleted_nodes;
+  return j;
+}
+
+// --- lattices ---------------------------------------------------------------------------------
+
+std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& s, int minNodes) {
+  const int n = s.size();
+  std::vector<int> comp(static_cast<std::size_t>(n), -1);
+  std::vector<Lattice> out;
+  std::deque<int> queue;
+  for (int start = 0; start < n; ++start) {
+    if (comp[static_cast<std::size_t>(start)] >= 0) continue;
+    Lattice l;
+    queue.push_back(start);
+    comp[static_cast<std::size_t>(start)] = start;
+    while (!queue.empty()) {
+      const int v = queue.front();
+      queue.pop_front();
+      l.nodes.push_back(v);
+      const std::size_t k = static_cast<std::size_t>(v);
+      for (int w : {s.right[k], s.left[k], s.up[k], s.down[k]})
+        if (w >= 0 && comp[static_cast<std::size_t>(w)] < 0) {
+          comp[static_cast<std::size_t>(w)] = start;
+          queue.push_back(w);
+        }
+    }
+    if (static_cast<int>(l.nodes.size()) < minNodes) continue;
+    std::sort(l.nodes.begin(), l.nodes.end());
+    // §5.5: building lattices are ranked by their alignment with image edges.
+    for (int v : l.nodes) l.score += g.tokens[static_cast<std::size_t>(v)].score;
+    out.push_back(std::move(l));
+  }
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Lattice& a, const Lattice& b) { return a.score > b.score; });
+  return out;
+}
+
+std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s, const Lattice& l) {
+  if (l.nodes.empty()) return {};
+  std::map<int, std::pair<int, int>> rc;  // node -> (row, col)
+  std::deque<int> queue{l.nodes.front()};
+  rc[l.nodes.front()] = {0, 0};
+  while (!queue.empty()) {
+    const int v = queue.front();
+    queue.pop_front();
+    const auto [r, c] = rc[v];
+    const std::size_t k = static_cast<std::size_t>(v);
+    const std::pair<int, std::pair<int, int>> next[4] = {
+        {s.right[k], {r, c + 1}}, {s.left[k], {r, c - 1}}, {s.up[k], {r - 1, c}}, {s.down[k], {r + 1, c}}};
+    for (const auto& [w, pos] : next)
+      if (w >= 0 && !rc.count(w)) {
+        rc[w] = pos;
+        queue.push_back(w);
+      }
+  }
+  int minR = 0, minC = 0;
+  for (const auto& [v, p] : rc) {
+    minR = std::min(minR, p.first);
+    minC = std::min(minC, p.second);
+  }
+  std::vector<Window> out;
+  for (const auto& [v, p] : rc) {
+    Window w;
+    w.quad = g.tokens[static_cast<std::size_t>(v)].quad;
+    w.node = v;
+    w.row = p.first - minR;
+    w.col = p.second - minC;
+    out.push_back(w);
+  }
+  std::sort(out.begin(), out.end(), [](const Window& a, const Window& b) {
+    return std::tie(a.row, a.col, a.node) < std::tie(b.row, b.col, b.node);
+  });
+  return out;
+}
+
+// --- solving ----------------------------------------------------------------------------------
+
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void checkNode(int id, int n, const std::string& field) {
+  if (id < 0 || id >= n)
+    throw InputError(field, "node " + std::to_string(id) + " does not exist (the lattice has " +
+                                std::to_string(n) + " nodes)");
+}
+
+}  // namespace
+
+LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                           const LatticeOptions& options, const LatticeConstraints& constraints,
+                           const JobContext& ctx) {
+  options.Check();
+  LatticeResult res;
+  res.image_size = image.size();
+  res.tokens = static_cast<int>(tokens.size());
+  // Edits: quads replaced, nodes appended (ids after the tokens).
+  const int nTok = static_cast<int>(tokens.size());
+  for (std::size_t i = 0; i < constraints.edited_quads.size(); ++i) {
+    const auto& [id, q] = constraints.edited_quads[i];
+    checkNode(id, nTok + static_cast<int>(constraints.added_nodes.size()),
+              "edited_quads[" + std::to_string(i) + "]");
+  }
+  for (const auto& q : constraints.added_nodes) tokens.push_back(tokenFromCorners(q, 1.0));
+  for (const auto& [id, q] : constraints.edited_quads) {
+    const double score = tokens[static_cast<std::size_t>(id)].score;
+    tokens[static_cast<std::size_t>(id)] = tokenFromCorners(q, score);
+  }
+  const int n = static_cast<int>(tokens.size());
+  auto checkEdges = [&](const std::vector<EdgeRef>& v, const char* key) {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string f = std::string(key) + "[" + std::to_string(i) + "]";
+      checkNode(v[i].from, n, f + ".from");
+      checkNode(v[i].to, n, f + ".to");
+    }
+  };
+  checkEdges(constraints.pinned, "pinned");
+  checkEdges(constraints.forbidden, "forbidden");
+  checkEdges(constraints.initial_edges, "initial_edges");
+  for (std::size_t i = 0; i < constraints.deleted_nodes.size(); ++i)
+    checkNode(constraints.deleted_nodes[i], n, "deleted_nodes[" + std::to_string(i) + "]");
+
+  auto t0 = std::chrono::steady_clock::now();
+  ctx.setStage("lattice graph");
+  res.graph = buildGraph(std::move(tokens), kind, image, options.model, ctx.sub(0.0, 0.3));
+  LatticeGraph& g = res.graph;
+  for (const auto& f : constraints.forbidden) g.removeCandidate(f.from, f.to, f.dir);
+  for (int v : constraints.deleted_nodes)
+    for (int d = 0; d < 2; ++d) {
+      const Dir dir = static_cast<Dir>(d);
+      for (const auto& c : std::vector<Candidate>(g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(v)])) g.removeCandidate(v, c.node, dir);
+      for (const auto& c : std::vector<Candidate>(g.in[static_cast<std::size_t>(d)][static_cast<std::size_t>(v)])) g.removeCandidate(c.node, v, dir);
+    }
+  for (const auto& p : constraints.pinned)
+    for (int v : constraints.deleted_nodes)
+      if (p.from == v || p.to == v)
+        throw InputError("pinned", "edge " + std::to_string(p.from) + "->" + std::to_string(p.to) +
+                                       " touches deleted node " + std::to_string(v));
+  res.timings_ms.graph = msSince(t0);
+
+  if (n == 0) {
+    res.message = "no tokens found (blank or featureless image): the lattice is empty";
+    ctx.info(res.message);
+    return res;
+  }
+
+  // Start state: the warm start (the editor's current state) or the ML initialisation.
+  t0 = std::chrono::steady_clock::now();
+  LatticeState init(n);
+  if (!constraints.initial_edges.empty()) {
+    for (const auto& e : constraints.initial_edges) {
+      const bool forbidden = std::find(constraints.forbidden.begin(), constraints.forbidden.end(), e) !=
+                             constraints.forbidden.end();
+      const bool deleted = std::find_if(constraints.deleted_nodes.begin(), constraints.deleted_nodes.end(),
+                                        [&](int v) { return v == e.from || v == e.to; }) !=
+                           constraints.deleted_nodes.end();
+      if (forbidden || deleted) continue;
+      init.setEdge(e.from, e.to, e.dir, g.logPairTerm(e.from, e.to, e.dir));
+    }
+  } else {
+    init = mlInitialState(g);
+  }
+  ctx.setStage("MCMC grouping");
+  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx.sub(0.3, 1.0));
+  res.timings_ms.mcmc = msSince(t0);
+
+  res.edges = stateEdges(res.mcmc.best);
+  res.lattices = extractLattices(g, res.mcmc.best, options.min_lattice_nodes);
+  if (!res.lattices.empty())
+    res.windows = latticeWindows(g, res.mcmc.best, res.lattices.front());
+  else
+    res.message = "no lattice found: no connected component has more than " +
+                  std::to_string(options.min_lattice_nodes - 1) + " nodes";
+  return res;
+}
+
+LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& options,
+                              const LatticeConstraints& constraints, const JobContext& ctx) {
+  options.Check();
+  if (image.empty()) throw InputError("image", "the image is empty");
+  if (image.cols < options.min_image_side || image.rows < options.min_image_side)
+    throw InputError("image", "the image is " + std::to_string(image.cols) + "x" +
+                                  std::to_string(image.rows) + " pixels; lattice discovery needs at least " +
+                                  std::to_string(options.min_image_side) + "x" +
+                                  std::to_string(options.min_image_side));
+  // Very large images are processed downscaled; every coordinate is mapped back at the end.
+  const double scale = std::min(1.0, static_cast<double>(options.max_image_side) /
+                                         std::max(image.cols, image.rows));
+  cv::Mat work = image;
+  LatticeConstraints c = constraints;
+  if (scale < 1.0) {
+    cv::resize(image, work, cv::Size(), scale, scale, cv::INTER_AREA);
+    ctx.warn("image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+             "; tokenizing at " + std::to_string(work.cols) + "x" + std::to_string(work.rows));
+    for (auto& q : c.added_nodes)
+      for (auto& p : q) p *= scale;
+    for (auto& [id, q] : c.edited_quads)
+      for (auto& p : q) p *= scale;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.setProgress(0.0, "tokens");
+  std::vector<Token> tokens;
+  TokenKind kind = TokenKind::Point;
+  const JobContext tokCtx = ctx.sub(0.0, 0.4);
+  switch (options.tokenizer) {
+    case TokenizerKind::Rectangles:
+      tokens = rectangleTokens(work, options.rectangles, tokCtx);
+      kind = TokenKind::Quad;
+      break;
+    case TokenizerKind::Dots: tokens = dotTokens(work, options.dots, tokCtx); break;
+    case TokenizerKind::Mser: tokens = mserTokens(work, options.mser, tokCtx); break;
+  }
+  const double tokMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  LatticeResult res = solveLattice(std::move(tokens), kind, work, options, c, ctx.sub(0.4, 1.0));
+  res.timings_ms.tokens = tokMs;
+  res.image_size = image.size();
+  if (scale < 1.0) {
+    const double inv = 1.0 / scale;
+    for (auto& t : res.graph.tokens) {
+      for (auto& p : t.quad) p *= inv;
+      t.center *= inv;
+    }
+    for (auto& w : res.windows)
+      for (auto& p : w.quad) p *= inv;
+  }
+  ctx.setProgress(1.0, "done");
+  return res;
+}
+
+nlohmann::json toJson(const LatticeResult& r) {
+  nlohmann::json j;
+  j["image"] = {{"width", r.image_size.width}, {"height", r.image_size.height}};
+  j["rectification"] = nullptr;
+  j["tokens"] = r.tokens;
+  j["nodes"] = nlohmann::json::array();
+  for (int i = 0; i < r.graph.size(); ++i)
+    j["nodes"].push_back({{"id", i}, {"quad", quadJson(r.graph.tokens[static_cast<std::size_t>(i)].quad)}});
+  j["edges"] = nlohmann::json::array();
+  for (const auto& e : r.edges) j["edges"].push_back(edgeJson(e));
+  j["lattices"] = nlohmann::json::array();
+  for (const auto& l : r.lattices) j["lattices"].push_back({{"nodes", l.nodes}, {"score", l.score}});
+  j["windows"] = nlohmann::json::array();
+  for (const auto& w : r.windows)
+    j["windows"].push_back({{"quad", quadJson(w.quad)},
+                            {"node", w.node >= 0 ? nlohmann::json(w.node) : nlohmann::json(nullptr)},
+                            {"inferred", w.inferred},
+                            {"row", w.row},
+                            {"col", w.col}});
+  j["mcmc"] = {{"iterations", r.mcmc.iterations},
+               {"accepted", r.mcmc.accepted},
+               {"acceptance_rate", r.mcmc.acceptanceRate()},
+               {"best_log_posterior", r.mcmc.best_log_posterior},
+               {"initial_log_posterior", r.mcmc.initial_log_posterior},
+               {"trace", r.mcmc.trace}};
+  j["timings_ms"] = {{"rectify", r.timings_ms.rectify},
+                     {"tokens", r.timings_ms.tokens},
+                     {"graph", r.timings_ms.graph},
+                     {"mcmc", r.timings_ms.mcmc}};
+  if (!r.message.empty()) j["message"] = r.message;
+  return j;
+}
+
+cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& r) {
+  cv::Mat out;
+  if (image.channels() == 1)
+    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
+  else
+    out = image.clone();
+  if (out.depth() != CV_8U) out.convertTo(out, CV_8U);
+  const auto& toks = r.graph.tokens;
+  auto poly = [](const std::array<cv::Point2d, 4>& q) {
+    std::vector<cv::Point> p;
+    for (const auto& c : q) p.emplace_back(cvRound(c.x), cvRound(c.y));
+    return p;
+  };
+  const int thin = std::max(1, std::max(out.cols, out.rows) / 800);
+  for (const auto& t : toks) {
+    const auto p = poly(t.quad);
+    cv::polylines(out, p, true, cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
+  }
+  std::vector<int> best;
+  if (!r.lattices.empty()) best = r.lattices.front().nodes;
+  auto inBest = [&](int v) { return std::binary_search(best.begin(), best.end(), v); };
+  for (const auto& e : r.edges) {
+    const cv::Point a(cvRound(toks[static_cast<std::size_t>(e.from)].center.x), cvRound(toks[static_cast<std::size_t>(e.from)].center.y));
+    const cv::Point b(cvRound(toks[static_cast<std::size_t>(e.to)].center.x), cvRound(toks[static_cast<std::size_t>(e.to)].center.y));
+    const bool b1 = inBest(e.from);
+    const cv::Scalar col = !b1 ? cv::Scalar(0, 220, 220)
+                               : (e.dir == Dir::Right ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 230));
+    cv::line(out, a, b, col, b1 ? 2 * thin : thin, cv::LINE_AA);
+  }
+  for (int v : best) {
+    const auto p = poly(toks[static_cast<std::size_t>(v)].quad);
+    cv::polylines(out, p, true, cv::Scalar(0, 255, 0), 2 * thin, cv::LINE_AA);
+  }
+  return out;
+}
+
+}  // namespace fl::lattice

@@ -1,0 +1,118 @@
+#pragma once
+// Window lattice discovery, end to end (thesis ch. 5): tokenize the image, build the lattice
+// MRF, run MCMC grouping, split the best configuration into connected components (BFS) and
+// keep those with more than 4 nodes as lattices, ranked by edge alignment (§5.5). User edits
+// (pinned/forbidden edges, added/deleted nodes, edited quads, the current state as a warm
+// start) are honoured when re-solving.
+//
+// Constraints file (JSON, all keys optional). Node ids are those of a previous run on the same
+// image with the same options (tokenizers are deterministic); added nodes get the ids after the
+// tokens, in order:
+//   {"pinned":      [{"from": i, "to": j, "dir": "right"|"up"}, ...],   // must exist
+//    "forbidden":   [{"from": i, "to": j, "dir": "right"|"up"}, ...],   // must not exist
+//    "added_nodes": [{"quad": [[x,y],[x,y],[x,y],[x,y]]}, ...],         // TL, BL, BR, TR
+//    "edited_quads":[{"node": id, "quad": [[x,y],[x,y],[x,y],[x,y]]}, ...],
+//    "deleted_nodes": [id, ...],                                        // kept isolated
+//    "initial_edges": [{"from": i, "to": j, "dir": ...}, ...]}          // warm start state
+// ("edges" of a lattice.json can be pasted as "initial_edges".) "dir" is the direction from
+// `from` to `to`: "right" (to is right of from) or "up" (to is above from); "left"/"down" are
+// accepted and flipped.
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/lattice/mcmc.h"
+#include "engine/lattice/model.h"
+#include "engine/lattice/tokenizers.h"
+
+namespace fl::lattice {
+
+enum class TokenizerKind { Rectangles, Dots, Mser };
+TokenizerKind tokenizerFromString(const std::string& name);  // throws OptionError
+std::string toString(TokenizerKind kind);
+
+struct LatticeOptions {
+  TokenizerKind tokenizer = TokenizerKind::Rectangles;
+  RectangleTokenizerOptions rectangles;
+  DotTokenizerOptions dots;
+  MserTokenizerOptions mser;
+  ModelOptions model;
+  McmcOptions mcmc;
+  int min_lattice_nodes = 5;  // §5.5: a component with more than 4 nodes is a lattice
+  int min_image_side = 16;    // px: smaller images are refused
+  int max_image_side = 4096;  // px: larger images are tokenized downscaled (coords mapped back)
+  void Check() const;
+};
+
+struct LatticeConstraints {
+  std::vector<EdgeRef> pinned, forbidden, initial_edges;
+  std::vector<std::array<cv::Point2d, 4>> added_nodes;
+  std::vector<std::pair<int, std::array<cv::Point2d, 4>>> edited_quads;
+  std::vector<int> deleted_nodes;
+  bool empty() const;
+  // Parses the format above; `where` names the file in errors ("c.json: pinned[2].dir: ...").
+  static LatticeConstraints fromJson(const nlohmann::json& j, const std::string& where);
+  static LatticeConstraints load(const std::filesystem::path& path);
+  nlohmann::json toJson() const;
+};
+
+struct Lattice {
+  std::vector<int> nodes;  // ids, ascending
+  double score = 0.0;      // edge alignment: sum of the nodes' boundary alignment
+};
+
+struct Window {
+  std::array<cv::Point2d, 4> quad;
+  int node = -1;          // -1 for inferred windows (next issue)
+  bool inferred = false;
+  int row = 0;            // 0 = top row of the lattice
+  int col = 0;            // 0 = leftmost column
+};
+
+struct LatticeTimings {
+  double rectify = 0, tokens = 0, graph = 0, mcmc = 0;  // milliseconds
+};
+
+struct LatticeResult {
+  cv::Size image_size;
+  int tokens = 0;                  // tokens from the tokenizer (before added nodes)
+  LatticeGraph graph;              // nodes = graph.tokens; candidates and E_score (editor)
+  std::vector<EdgeRef> edges;      // best MAP configuration
+  std::vector<Lattice> lattices;   // best first
+  std::vector<Window> windows;     // of the best lattice, row-major
+  McmcResult mcmc;
+  LatticeTimings timings_ms;
+  std::string message;             // why the result is empty, if it is
+};
+
+// Tokenizes `image` with options.tokenizer and solves. Throws InputError for unusable images
+// (empty, smaller than min_image_side) and constraints naming unknown nodes.
+LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& options,
+                              const LatticeConstraints& constraints = {},
+                              const JobContext& ctx = JobContext());
+
+// Solves on given tokens (the editor's re-solve: tokens kept from the previous run, edits in
+// `constraints`, warm start from constraints.initial_edges). `image` is used for XC on quads.
+LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                           const LatticeOptions& options, const LatticeConstraints& constraints,
+                           const JobContext& ctx = JobContext());
+
+// Connected components (BFS) of a state with at least `minNodes` nodes, ranked by edge alignment.
+std::vector<Lattice> extractLattices(const LatticeGraph& graph, const LatticeState& state,
+                                     int minNodes);
+// Row/column indices of a lattice's nodes by walking its right/up links.
+std::vector<Window> latticeWindows(const LatticeGraph& graph, const LatticeState& state,
+                                   const Lattice& lattice);
+
+// lattice.json (issue 4 schema).
+nlohmann::json toJson(const LatticeResult& result);
+// Tokens thin grey, other components' edges yellow, the best lattice's quads and edges
+// green/red (right/up), on a copy of the image (CV_8UC3).
+cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& result);
+
+}  // namespace fl::lattice

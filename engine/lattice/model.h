@@ -1,0 +1,104 @@
+#pragma once
+// The lattice MRF of thesis §5.3.2: tokens are nodes; each node links to at most one neighbour
+// in each of the directions right, left, up, down (edges are stored in their canonical
+// right/up orientation; left/down are the reverse links, kept consistent). The posterior
+//   log p(G) = sum_i log Φ(v_i) + sum_{(i,j) in E} log Ψ(v_i, v_j)                    (5.1-5.3)
+//   Φ(v_i)   = exp(-γ (4 - n_i)) · δ(t_i^r, -t_i^l) · δ(t_i^u, -t_i^d)                 (5.2)
+//   Ψ(v_i,v_j) = δ(t_i^u, t_j^u) · δ(t_i^d, t_j^d) · B(v_i, v_j)   (horizontal edge)   (5.3)
+//              = δ(t_i^r, t_j^r) · δ(t_i^l, t_j^l) · B(v_i, v_j)   (vertical edge)
+// with δ = missing_delta (0.2) when either vector is missing, and candidate neighbours ranked
+// by E_score (5.4), precomputed once with a uniform-grid spatial index.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/lattice/token.h"
+
+namespace fl::lattice {
+
+enum class Dir { Right = 0, Up = 1 };  // canonical edge directions (from -> to)
+
+struct ModelOptions {
+  // §5.3.2: δ(t1, t2) = exp(-β ||t1 - t2|| / s). The thesis uses one fixed β for images of one
+  // size; we divide by s = the mean length of t1 and t2 so that one β fits every scale.
+  double beta = 4.0;
+  double gamma = 0.6;           // §5.3.2 eq. 5.2: degree term exp(-γ (4 - n_i))
+  double missing_delta = 0.2;   // §5.3.2: δ for a missing edge
+  double sigma_col = 4.0;       // §5.3.2: B_col = g(COL, 4); COL = sum of 4 point-line distances, px
+  double sigma_cr = 0.1;        // §5.3.2: B_CR = g(CR, 0.1)
+  double sigma_xc = 0.4;        // §5.3.2: B_XC = g(1 - XC, 0.4)
+  double overlap_term = 1e-20;  // §5.3.2: B_ovl when the two quads overlap
+  int patch_size = 11;          // §5.3.2: 11x11 corner patches for XC
+  double min_pair_term = 1e-12;   // pairs with B below this are not candidate edges
+  double cone_half_angle_deg = 45.0;  // a right (up) neighbour lies within this angle of +x (-y)
+  double neighbour_radius = 0.0;  // px; 0 = auto (3 x median token spacing for points,
+                                  // 4 x the token's larger side for quads)
+  int max_candidates = 12;        // candidate neighbours kept per node and direction (by E_score)
+  double vote_distance = 0.3;     // eq. 5.4 votes: nodes within this fraction of the token
+                                  // spacing (points) or size (quads) of the line v_k v_l
+  double score_epsilon = 1.0;     // eq. 5.4: ε in sqrt(dist + ε)
+  void Check() const;
+};
+
+struct Candidate {
+  int node = -1;        // the other end
+  double escore = 0.0;  // E_score (5.4)
+  double logB = 0.0;    // log B(v_from, v_to)
+};
+
+// The precomputed model: tokens, corner patches, candidate edges and their scores.
+struct LatticeGraph {
+  std::vector<Token> tokens;
+  TokenKind kind = TokenKind::Point;
+  ModelOptions options;
+  // out[d][k]: candidate `d`-neighbours of k (k -> node), best E_score first.
+  // in[d][k]: nodes m that have k among their candidate `d`-neighbours (m -> k).
+  std::array<std::vector<std::vector<Candidate>>, 2> out, in;
+  std::vector<std::vector<float>> patches;  // 4 normalised corner patches per token (quads)
+  double radius = 0.0;                      // neighbour search radius used (auto or given)
+  int size() const { return static_cast<int>(tokens.size()); }
+  // log B for the edge from -> to in direction d (candidate list, else computed now).
+  double logPairTerm(int from, int to, Dir d) const;
+  const Candidate* findCandidate(int from, int to, Dir d) const;
+  // Removes a candidate (a forbidden edge). Returns true if it was present.
+  bool removeCandidate(int from, int to, Dir d);
+};
+
+// B(v_i, v_j) for an edge i -> j in direction d (§5.3.2): 1 for point tokens; for quads
+// B_col·B_CR·B_DH·B_ovl·B_XC. `patches` are the two tokens' corner patches (may be empty: XC = 1).
+double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const ModelOptions& o,
+                const std::vector<float>* patchA, const std::vector<float>* patchB);
+
+// Builds the graph: corner patches, candidates per node and direction (grid spatial index),
+// E_score (5.4) with votes. `image` (any type) is needed for XC on quads; may be empty.
+LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                        const ModelOptions& options, const JobContext& ctx = JobContext());
+
+// A configuration G: right/up links (canonical) and their reverse links left/down; -1 = none.
+struct LatticeState {
+  std::vector<int> right, up, left, down;
+  std::vector<double> rightLogB, upLogB;  // log B of the current right/up edges
+  explicit LatticeState(int n = 0);
+  int size() const { return static_cast<int>(right.size()); }
+  int link(int k, Dir d) const { return d == Dir::Right ? right[static_cast<std::size_t>(k)] : up[static_cast<std::size_t>(k)]; }
+  int reverseLink(int k, Dir d) const { return d == Dir::Right ? left[static_cast<std::size_t>(k)] : down[static_cast<std::size_t>(k)]; }
+  int edgeCount() const;
+  // Sets from -> to in direction d, dropping from's old d-link and to's old reverse link.
+  void setEdge(int from, int to, Dir d, double logB);
+  // Removes from's d-link (if any).
+  void clearEdge(int from, Dir d);
+};
+
+// log Φ(v_i) (5.2) and log Ψ for the edge from -> link(from, d) (5.3).
+double logPhi(const LatticeGraph& g, const LatticeState& s, int i);
+double logPsi(const LatticeGraph& g, const LatticeState& s, int from, Dir d);
+// log p(G) up to a constant: sum of log Φ and log Ψ.
+double logPosterior(const LatticeGraph& g, const LatticeState& s);
+// The part of log p(G) that depends on the links of `nodes`: their log Φ and the log Ψ of every
+// edge touching them. Differences of it give exact posterior ratios for local moves.
+double localLogPosterior(const LatticeGraph& g, const LatticeState& s, const int* nodes, int count);
+
+}  // namespace fl::lattice

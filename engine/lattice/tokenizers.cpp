@@ -1,0 +1,457 @@
+#include "engine/lattice/tokenizers.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::lattice {
+
+double LineSegment::length() const { return cv::norm(b - a); }
+
+void RectangleTokenizerOptions::Check() const {
+  require(canny_low > 0 && canny_high >= canny_low, "canny_low/canny_high",
+          "need 0 < canny_low <= canny_high");
+  require(orientations >= 4 && orientations <= 32, "orientations", "must be in [4, 32]");
+  require(filter_sigma > 0.3 && filter_sigma < 10, "filter_sigma", "must be in (0.3, 10)");
+  require(filter_elongation >= 1 && filter_elongation <= 6, "filter_elongation",
+          "must be in [1, 6]");
+  require(min_line_pixels >= 3, "min_line_pixels", "must be >= 3");
+  require(max_line_thickness > 0, "max_line_thickness", "must be > 0");
+  require(tau_theta > 0 && tau_theta < 1, "tau_theta", "must be in (0, 1)");
+  require(min_side >= 2, "min_side", "must be >= 2 px");
+  require(max_side_fraction > 0 && max_side_fraction <= 1, "max_side_fraction",
+          "must be in (0, 1]");
+  require(refine_radius >= 0 && refine_radius <= 20, "refine_radius", "must be in [0, 20]");
+  require(max_rectangles >= 1, "max_rectangles", "must be >= 1");
+  require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
+}
+
+void DotTokenizerOptions::Check() const {
+  require(threshold >= -1 && threshold <= 255, "threshold", "must be -1 (Otsu) or 0..255");
+  require(polarity >= -1 && polarity <= 1, "polarity", "must be -1, 0 or +1");
+  require(min_area >= 1, "min_area", "must be >= 1");
+  require(max_area_fraction > 0 && max_area_fraction <= 1, "max_area_fraction",
+          "must be in (0, 1]");
+}
+
+void MserTokenizerOptions::Check() const {
+  require(delta >= 1, "delta", "must be >= 1");
+  require(min_area >= 1, "min_area", "must be >= 1");
+  require(max_area_fraction > 0 && max_area_fraction <= 1, "max_area_fraction",
+          "must be in (0, 1]");
+  require(duplicate_iou > 0 && duplicate_iou <= 1, "duplicate_iou", "must be in (0, 1]");
+  require(max_tokens >= 1, "max_tokens", "must be >= 1");
+}
+
+namespace {
+
+cv::Mat toGray8(const cv::Mat& image) {
+  if (image.empty()) throw InputError("image", "the image is empty");
+  cv::Mat gray;
+  if (image.channels() == 3)
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  else
+    gray = image;
+  if (gray.depth() != CV_8U) {
+    cv::Mat g8;
+    gray.convertTo(g8, CV_8U);
+    gray = g8;
+  }
+  return gray;
+}
+
+float bilinear(const cv::Mat& m, double x, double y) {
+  x = std::clamp(x, 0.0, m.cols - 1.001);
+  y = std::clamp(y, 0.0, m.rows - 1.001);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = m.ptr<float>(y0);
+  const float* r1 = m.ptr<float>(y0 + 1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+// Mean |grad I . n| along segment p->q (n its unit normal), shifted by `shift` along n.
+double sideGradient(const cv::Mat& gx, const cv::Mat& gy, cv::Point2d p, cv::Point2d q,
+                    double shift) {
+  const cv::Point2d d = q - p;
+  const double len = cv::norm(d);
+  if (len < 1e-9) return 0.0;
+  const cv::Point2d u = d / len;
+  const cv::Point2d n(-u.y, u.x);
+  p += n * shift;
+  const int samples = std::clamp(static_cast<int>(len), 2, 40);
+  double sum = 0.0;
+  for (int s = 0; s < samples; ++s) {
+    const double f = (s + 0.5) / samples;
+    const cv::Point2d x = p + d * f;
+    sum += std::abs(bilinear(gx, x.x, x.y) * n.x + bilinear(gy, x.x, x.y) * n.y);
+  }
+  return sum / samples;
+}
+
+bool intersectLines(cv::Point2d p1, cv::Point2d d1, cv::Point2d p2, cv::Point2d d2,
+                    cv::Point2d& out) {
+  const double den = d1.x * d2.y - d1.y * d2.x;
+  if (std::abs(den) < 1e-9) return false;
+  const cv::Point2d w = p2 - p1;
+  const double t = (w.x * d2.y - w.y * d2.x) / den;
+  out = p1 + d1 * t;
+  return true;
+}
+
+double maxAbsCos(const std::array<cv::Point2d, 4>& c) {
+  double worst = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    const cv::Point2d a = c[(k + 3) % 4] - c[k];
+    const cv::Point2d b = c[(k + 1) % 4] - c[k];
+    const double na = cv::norm(a), nb = cv::norm(b);
+    if (na < 1e-9 || nb < 1e-9) return 1.0;
+    worst = std::max(worst, std::abs(a.dot(b)) / (na * nb));
+  }
+  return worst;
+}
+
+double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t) {
+  double s = 0.0;
+  for (int k = 0; k < 4; ++k) s += sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0);
+  return std::min(1.0, s / (4.0 * 255.0));
+}
+
+// Shifts each side along its normal (within +-radius) to the strongest image edge and
+// re-intersects adjacent sides (§5.3.1: corners "refined by the presence of actual image edges").
+bool refineQuad(const cv::Mat& gx, const cv::Mat& gy, Token& t, int radius) {
+  if (radius <= 0) return true;
+  std::array<cv::Point2d, 4> p, d;
+  for (int k = 0; k < 4; ++k) {
+    const cv::Point2d a = t.quad[k], b = t.quad[(k + 1) % 4];
+    const cv::Point2d dir = b - a;
+    const double len = cv::norm(dir);
+    if (len < 1e-9) return false;
+    const cv::Point2d n(-dir.y / len, dir.x / len);
+    double best = -1.0, bestShift = 0.0;
+    for (int s = -radius; s <= radius; ++s) {
+      const double g = sideGradient(gx, gy, a, b, s);
+      if (g > best + 1e-9 || (std::abs(g - best) <= 1e-9 && std::abs(s) < std::abs(bestShift))) {
+        best = g;
+        bestShift = s;
+      }
+    }
+    p[k] = a + n * bestShift;
+    d[k] = dir;
+  }
+  std::array<cv::Point2d, 4> c;
+  for (int k = 0; k < 4; ++k) {
+    // Corner k joins side k-1 (ending at k) and side k (starting at k).
+    if (!intersectLines(p[(k + 3) % 4], d[(k + 3) % 4], p[k], d[k], c[k])) return false;
+    if (cv::norm(c[k] - t.quad[k]) > 3.0 * radius + 1.0) return false;
+  }
+  for (int k = 0; k < 4; ++k) t.quad[k] = c[k];
+  t.center = 0.25 * (c[0] + c[1] + c[2] + c[3]);
+  return true;
+}
+
+}  // namespace
+
+std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
+                                            const RectangleTokenizerOptions& options) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  cv::Mat blurred, edges;
+  cv::GaussianBlur(gray, blurred, cv::Size(0, 0), 0.8);
+  cv::Canny(blurred, edges, options.canny_low, options.canny_high, 3, true);
+
+  // The oriented filter bank (RFS edge filters at one scale): first derivative across the edge
+  // of a Gaussian elongated along it, at `orientations` normal directions in [0, pi).
+  const int nb = options.orientations;
+  const double su = options.filter_sigma, sv = options.filter_sigma * options.filter_elongation;
+  const int half = static_cast<int>(std::ceil(2.5 * sv));
+  const int ks = 2 * half + 1;
+  std::vector<std::vector<float>> kernels(static_cast<std::size_t>(nb),
+                                          std::vector<float>(static_cast<std::size_t>(ks * ks)));
+  for (int b = 0; b < nb; ++b) {
+    const double th = CV_PI * b / nb, c = std::cos(th), s = std::sin(th);
+    double l1 = 0.0;
+    auto& k = kernels[static_cast<std::size_t>(b)];
+    for (int y = -half; y <= half; ++y)
+      for (int x = -half; x <= half; ++x) {
+        const double u = x * c + y * s, v = -x * s + y * c;
+        const double val = -u / (su * su) * std::exp(-0.5 * (u * u / (su * su) + v * v / (sv * sv)));
+        k[static_cast<std::size_t>((y + half) * ks + x + half)] = static_cast<float>(val);
+        l1 += std::abs(val);
+      }
+    for (auto& v : k) v = static_cast<float>(v / (0.5 * l1));  // unit response to a unit step
+  }
+  cv::Mat padded;
+  cv::Mat grayF;
+  gray.convertTo(grayF, CV_32F);
+  cv::copyMakeBorder(grayF, padded, half, half, half, half, cv::BORDER_REPLICATE);
+
+  struct EdgePixel {
+    int x, y, bin;
+    float w;
+  };
+  std::vector<EdgePixel> pixels;
+  std::vector<float> patch(static_cast<std::size_t>(ks * ks));
+  for (int y = 0; y < edges.rows; ++y) {
+    const uchar* er = edges.ptr<uchar>(y);
+    for (int x = 0; x < edges.cols; ++x) {
+      if (!er[x]) continue;
+      for (int r = 0; r < ks; ++r)
+        std::copy_n(padded.ptr<float>(y + r) + x, ks, patch.data() + r * ks);
+      int best = 0;
+      float bestResp = -1.f;
+      for (int b = 0; b < nb; ++b) {
+        const float* k = kernels[static_cast<std::size_t>(b)].data();
+        float acc = 0.f;
+        for (int i = 0; i < ks * ks; ++i) acc += k[i] * patch[static_cast<std::size_t>(i)];
+        acc = std::abs(acc);
+        if (acc > bestResp) {
+          bestResp = acc;
+          best = b;
+        }
+      }
+      pixels.push_back({x, y, best, bestResp});
+    }
+  }
+
+  std::vector<LineSegment> lines;
+  cv::Mat mask(edges.size(), CV_8U), labels;
+  for (int b = 0; b < nb; ++b) {
+    mask.setTo(0);
+    for (const auto& p : pixels)
+      if (p.bin == b) mask.at<uchar>(p.y, p.x) = 255;
+    const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
+    if (n <= 1) continue;
+    struct Moments {
+      double w = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, lo = 1e300, hi = -1e300;
+      int count = 0;
+      cv::Point2d c, dir;
+    };
+    std::vector<Moments> m(static_cast<std::size_t>(n));
+    for (const auto& p : pixels) {
+      if (p.bin != b) continue;
+      auto& q = m[static_cast<std::size_t>(labels.at<int>(p.y, p.x))];
+      const double w = p.w;
+      q.w += w;
+      q.x += w * p.x;
+      q.y += w * p.y;
+      q.xx += w * p.x * p.x;
+      q.xy += w * p.x * p.y;
+      q.yy += w * p.y * p.y;
+      ++q.count;
+    }
+    // Weighted least squares (total least squares with the filter responses as weights):
+    // the line through the weighted centroid along the principal axis.
+    std::vector<char> keep(static_cast<std::size_t>(n), 0);
+    for (int i = 1; i < n; ++i) {
+      auto& q = m[static_cast<std::size_t>(i)];
+      if (q.count < options.min_line_pixels || q.w <= 0) continue;
+      q.c = cv::Point2d(q.x / q.w, q.y / q.w);
+      const double cxx = q.xx / q.w - q.c.x * q.c.x, cyy = q.yy / q.w - q.c.y * q.c.y,
+                   cxy = q.xy / q.w - q.c.x * q.c.y;
+      const double tr = cxx + cyy, det = cxx * cyy - cxy * cxy;
+      const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+      const double l1 = 0.5 * tr + disc, l2 = std::max(0.0, 0.5 * tr - disc);
+      if (std::sqrt(l2) > options.max_line_thickness) continue;
+      const double ang = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+      q.dir = cv::Point2d(std::cos(ang), std::sin(ang));
+      (void)l1;
+      keep[static_cast<std::size_t>(i)] = 1;
+    }
+    for (const auto& p : pixels) {
+      if (p.bin != b) continue;
+      const int l = labels.at<int>(p.y, p.x);
+      if (!keep[static_cast<std::size_t>(l)]) continue;
+      auto& q = m[static_cast<std::size_t>(l)];
+      const double t = (p.x - q.c.x) * q.dir.x + (p.y - q.c.y) * q.dir.y;
+      q.lo = std::min(q.lo, t);
+      q.hi = std::max(q.hi, t);
+    }
+    for (int i = 1; i < n; ++i) {
+      if (!keep[static_cast<std::size_t>(i)]) continue;
+      const auto& q = m[static_cast<std::size_t>(i)];
+      LineSegment s;
+      s.centroid = q.c;
+      s.a = q.c + q.dir * q.lo;
+      s.b = q.c + q.dir * q.hi;
+      double ang = std::atan2(q.dir.y, q.dir.x);
+      if (ang < 0) ang += CV_PI;
+      if (ang >= CV_PI) ang -= CV_PI;
+      s.angle = ang;
+      s.strength = q.w / q.count;
+      s.pixels = q.count;
+      if (s.length() >= options.min_line_pixels - 1) lines.push_back(s);
+    }
+  }
+  return lines;
+}
+
+std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
+                                   const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  ctx.setProgress(0.0, "line segments");
+  const std::vector<LineSegment> lines = detectLineSegments(gray, options);
+  ctx.throwIfCancelled();
+  ctx.setProgress(0.4, "rectangle hypotheses");
+
+  cv::Mat gx, gy;
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.25);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
+  const double maxSide = options.max_side_fraction * std::max(gray.cols, gray.rows);
+
+  // All pairs of roughly parallel segments: their end points form a quadrilateral that must
+  // pass the interior-angle test max |cos θ_l| < τ_θ (§5.3.1).
+  std::vector<Token> hyps;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (i % 64 == 0) ctx.throwIfCancelled();
+    const LineSegment& li = lines[i];
+    const cv::Point2d di = (li.b - li.a) / std::max(1e-9, li.length());
+    for (std::size_t j = i + 1; j < lines.size(); ++j) {
+      const LineSegment& lj = lines[j];
+      cv::Point2d dj = lj.b - lj.a;
+      const double lenj = cv::norm(dj);
+      if (lenj < 1e-9) continue;
+      dj /= lenj;
+      if (std::abs(di.x * dj.y - di.y * dj.x) > options.tau_theta) continue;  // not parallel
+      cv::Point2d a2 = lj.a, b2 = lj.b;
+      if (di.dot(dj) < 0) std::swap(a2, b2);
+      // Separation between the two lines (normal distance of lj's centroid from li).
+      const cv::Point2d w = lj.centroid - li.centroid;
+      const double sep = std::abs(w.x * di.y - w.y * di.x);
+      if (sep < options.min_side || sep > maxSide) continue;
+      const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
+      if (maxAbsCos(c) >= options.tau_theta) continue;
+      bool ok = true;
+      for (int k = 0; k < 4 && ok; ++k) {
+        const double s = cv::norm(c[(k + 1) % 4] - c[k]);
+        ok = s >= options.min_side && s <= maxSide;
+      }
+      if (!ok) continue;
+      hyps.push_back(tokenFromCorners(c, 0.0));
+    }
+  }
+  for (auto& t : hyps) t.score = quadScore(gx, gy, t);
+  std::sort(hyps.begin(), hyps.end(),
+            [](const Token& a, const Token& b) { return a.score > b.score; });
+  ctx.setProgress(0.7, "refining corners");
+
+  // Refine the most promising hypotheses on the image edges, re-rank, drop duplicates.
+  const std::size_t pre = std::min(hyps.size(), static_cast<std::size_t>(3 * options.max_rectangles));
+  std::vector<Token> refined;
+  refined.reserve(pre);
+  for (std::size_t i = 0; i < pre; ++i) {
+    Token t = hyps[i];
+    if (!refineQuad(gx, gy, t, options.refine_radius)) continue;
+    t = tokenFromCorners(t.quad, 0.0);
+    if (maxAbsCos(t.quad) >= options.tau_theta) continue;
+    if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
+    t.score = quadScore(gx, gy, t);
+    refined.push_back(t);
+  }
+  std::stable_sort(refined.begin(), refined.end(),
+                   [](const Token& a, const Token& b) { return a.score > b.score; });
+  std::vector<Token> out;
+  const double dd = options.duplicate_distance;
+  for (const auto& t : refined) {
+    if (static_cast<int>(out.size()) >= options.max_rectangles) break;
+    bool dup = false;
+    for (const auto& o : out) {
+      bool close = true;
+      for (int k = 0; k < 4 && close; ++k) close = cv::norm(o.quad[k] - t.quad[k]) <= dd;
+      if (close) {
+        dup = true;
+        break;
+      }
+    }
+    if (!dup) out.push_back(t);
+  }
+  ctx.setProgress(1.0, "rectangles");
+  return out;
+}
+
+std::vector<Token> dotTokens(const cv::Mat& image, const DotTokenizerOptions& options,
+                             const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  cv::Mat bin;
+  double thr = options.threshold;
+  if (options.threshold < 0) {
+    thr = cv::threshold(gray, bin, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  } else {
+    cv::threshold(gray, bin, thr, 255, cv::THRESH_BINARY);
+  }
+  double minV = 0, maxV = 0;
+  cv::minMaxLoc(gray, &minV, &maxV);
+  if (maxV - minV < 8) return {};  // blank image: nothing to threshold
+  int polarity = options.polarity;
+  if (polarity == 0) polarity = cv::countNonZero(bin) * 2 <= bin.rows * bin.cols ? 1 : -1;
+  if (polarity < 0) cv::bitwise_not(bin, bin);
+  ctx.throwIfCancelled();
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
+  const double maxArea = options.max_area_fraction * gray.rows * gray.cols;
+  std::vector<Token> out;
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area < options.min_area || area > maxArea) continue;
+    const cv::Rect2d r(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
+                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+    Token t = tokenFromRect(r, 1.0);
+    t.center = cv::Point2d(centroids.at<double>(i, 0), centroids.at<double>(i, 1));
+    out.push_back(t);
+  }
+  return out;
+}
+
+std::vector<Token> mserTokens(const cv::Mat& image, const MserTokenizerOptions& options,
+                              const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  const int maxArea = std::max(options.min_area + 1,
+                               static_cast<int>(options.max_area_fraction * gray.total()));
+  auto mser = cv::MSER::create(options.delta, options.min_area, maxArea);
+  std::vector<std::vector<cv::Point>> regions;
+  std::vector<cv::Rect> boxes;
+  mser->detectRegions(gray, regions, boxes);
+  ctx.throwIfCancelled();
+  // Larger, more stable regions first; nested near-duplicates are merged into the first.
+  std::vector<std::size_t> order(regions.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return boxes[a].area() > boxes[b].area();
+  });
+  std::vector<Token> out;
+  std::vector<cv::Rect> kept;
+  for (std::size_t idx : order) {
+    const cv::Rect& r = boxes[idx];
+    bool dup = false;
+    for (const auto& k : kept) {
+      const double inter = (r & k).area();
+      const double uni = r.area() + k.area() - inter;
+      if (uni > 0 && inter / uni > options.duplicate_iou) {
+        dup = true;
+        break;
+      }
+    }
+    if (dup) continue;
+    kept.push_back(r);
+    Token t = tokenFromRect(cv::Rect2d(r), 1.0);
+    cv::Point2d c(0, 0);
+    for (const auto& p : regions[idx]) c += cv::Point2d(p.x, p.y);
+    t.center = c / static_cast<double>(std::max<std::size_t>(1, regions[idx].size()));
+    out.push_back(t);
+    if (static_cast<int>(out.size()) >= options.max_tokens) break;
+  }
+  return out;
+}
+
+}  // namespace fl::lattice

@@ -1,0 +1,80 @@
+#pragma once
+// Image tokenizers (thesis §5.3.1, §5.4): rectangles from pairs of parallel line segments for
+// windows, thresholded blobs for synthetic dot NRTs, MSER regions for general NRTs. The grouping
+// code (model.h, mcmc.h) is the same for all of them; only the pair term B differs.
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/lattice/token.h"
+
+namespace fl::lattice {
+
+// A straight line segment fitted to one connected component of same-orientation edge pixels.
+struct LineSegment {
+  cv::Point2d a, b;        // end points (extreme projections of the pixels on the line)
+  cv::Point2d centroid;    // weighted centroid
+  double angle = 0.0;      // direction of a->b in radians, [0, pi)
+  double strength = 0.0;   // mean filter response of its pixels
+  int pixels = 0;
+  double length() const;
+};
+
+struct RectangleTokenizerOptions {
+  double canny_low = 40.0;          // Canny hysteresis thresholds on the 8-bit grey image
+  double canny_high = 110.0;
+  int orientations = 8;             // §5.3.1: 8 orientation bins from an oriented filter bank
+  double filter_sigma = 1.2;        // §5.3.1: RFS edge filter, one scale: sigma across the edge
+  double filter_elongation = 3.0;   // RFS: sigma along the edge = 3 x sigma across
+  int min_line_pixels = 15;         // §5.3.1: keep lines of more than 15 edge pixels
+  double max_line_thickness = 1.5;  // px, rms distance of a component's pixels from its line
+  double tau_theta = 0.3;           // §5.3.1: max |cos θ_l| < τ_θ: 0.3 perspective, 0.1 rectified
+  double min_side = 6.0;            // px: smallest quad side
+  double max_side_fraction = 0.5;   // largest quad side as a fraction of the image's size
+  int refine_radius = 3;            // px: corner refinement searches side shifts within +-r
+  int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
+  double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
+  void Check() const;
+};
+
+// Straight lines of §5.3.1: Canny edge pixels, orientation bin of the strongest of
+// `orientations` oriented edge filters (first derivative of an elongated Gaussian, the RFS
+// edge filters at one scale; not Sobel), 8-connected components per bin, weighted
+// least-squares line fit (weights = filter response), >= min_line_pixels pixels.
+std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
+                                            const RectangleTokenizerOptions& options);
+
+// Rectangle (quadrilateral) hypotheses of §5.3.1 from all pairs of roughly parallel segments
+// passing the interior-angle test, corners refined on image edges, ranked by mean boundary
+// gradient, the best max_rectangles kept (best first). A blank image gives no tokens.
+std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
+                                   const JobContext& ctx = JobContext());
+
+struct DotTokenizerOptions {
+  int threshold = -1;        // grey threshold; -1 = Otsu
+  int polarity = 0;          // +1 bright dots, -1 dark dots, 0 = whichever is the minority
+  int min_area = 3;          // px
+  double max_area_fraction = 0.02;  // of the image area
+  void Check() const;
+};
+
+// §5.5.2: threshold + connected components; one point token per component (its bounding box
+// as the quad, its centroid as the centre).
+std::vector<Token> dotTokens(const cv::Mat& image, const DotTokenizerOptions& options,
+                             const JobContext& ctx = JobContext());
+
+struct MserTokenizerOptions {
+  int delta = 5;                    // OpenCV MSER parameters
+  int min_area = 30;
+  double max_area_fraction = 0.05;  // of the image area
+  double duplicate_iou = 0.7;       // nested regions with box IoU above this are merged
+  int max_tokens = 700;
+  void Check() const;
+};
+
+// §5.4: MSER regions (OpenCV) as point tokens (bounding box quad, region centroid).
+std::vector<Token> mserTokens(const cv::Mat& image, const MserTokenizerOptions& options,
+                              const JobContext& ctx = JobContext());
+
+}  // namespace fl::lattice

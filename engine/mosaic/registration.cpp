@@ -303,7 +303,55 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
     src.resize(n);
     dst.resize(n);
   }
-  const Estimate e = estimateHomography(src, dst, o, key);
+  Estimate e = estimateHomography(src, dst, o, key);
+  if (e.ok && e.inliers >= o.min_inliers && o.max_planes > 1) {
+    // RANSAC returns the plane with the most matches, which can be a large textured occluder
+    // (a tree near the camera) instead of the facade. Other well-supported planes are
+    // looked for among the outliers; for a camera scanning along the facade the facade is the
+    // farthest plane, i.e. the one with the smallest image motion (§4.1.2: foreground
+    // objects "move due to parallax").
+    const auto motion = [&](const geom::Homography& H) {
+      double m = 0.0;
+      for (double fy : {0.25, 0.5, 0.75})
+        for (double fx : {0.25, 0.5, 0.75}) {
+          const cv::Point2d p(fx * sizeA.width, fy * sizeA.height);
+          const cv::Point2d q = geom::mapPoint(H, p);
+          m += std::hypot(q.x - p.x, q.y - p.y);
+        }
+      return m / 9.0;
+    };
+    std::vector<uchar> used = e.inlier;
+    const int firstInliers = e.inliers;
+    double bestMotion = motion(e.H);
+    for (int plane = 1; plane < o.max_planes; ++plane) {
+      std::vector<cv::Point2f> rs, rd;
+      std::vector<std::size_t> idx;
+      for (std::size_t k = 0; k < src.size(); ++k)
+        if (!used[k]) {
+          rs.push_back(src[k]);
+          rd.push_back(dst[k]);
+          idx.push_back(k);
+        }
+      const int need = std::max(o.min_inliers, static_cast<int>(o.min_plane_support * firstInliers));
+      if (static_cast<int>(rs.size()) < need) break;
+      const Estimate alt = estimateHomography(rs, rd, o, key * 16 + static_cast<std::uint64_t>(plane));
+      if (!alt.ok || alt.inliers < need || !plausible(alt.H, sizeA)) break;
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        if (alt.inlier[k]) used[idx[k]] = 1;
+      const double m = motion(alt.H);
+      if (m < bestMotion) {
+        bestMotion = m;
+        // Re-express the inlier mask over all matches (inliers of this plane only).
+        Estimate chosen;
+        chosen.H = alt.H;
+        chosen.ok = true;
+        chosen.inliers = alt.inliers;
+        chosen.inlier.assign(src.size(), 0);
+        for (std::size_t k = 0; k < idx.size(); ++k) chosen.inlier[idx[k]] = alt.inlier[k];
+        e = std::move(chosen);
+      }
+    }
+  }
   if (!e.ok || e.inliers < o.min_inliers) {
     throw InputError(what, "only " + std::to_string(e.inliers) + " RANSAC inliers of " +
                                std::to_string(r.matches) +

@@ -47,6 +47,11 @@ struct RegistrationOptions {
   int ransac_max_iters = 4000;
   double ransac_confidence = 0.999;
   int min_inliers = 25;              // below this a pair "cannot be registered"
+  // Planes looked for per pair (the first RANSAC winner can be a big occluder); the one with
+  // the smallest image motion — the farthest, the facade — is kept if it has at least
+  // min_plane_support x the first plane's inliers.
+  int max_planes = 3;
+  double min_plane_support = 0.15;
   int reference = -1;                // 0-based; -1: ceil(N/2) - 1 (§4.1.1 uses 1-based ceil(N/2))
   // §4.1.1 refinement: re-detect and re-match on adjacent warped frames, outward from the
   // reference, and compose the (near-identity) correction. Each frame is matched against up

@@ -202,12 +202,9 @@ TEST(MosaicJob, HomographiesAgreeWithTruthUpToTheOffset) {
     worst = std::max(worst, d);
     worstVisible = std::max(worstVisible, v);
     sum += d;
-    // Near the reference the chain is short: within 2 px. Far corners of distant frames
-    // extrapolate chained homographies fitted on partial overlaps (a tree hides half of some
-    // frames); the bundle adjustment of issue 3 is what removes that residual drift.
-    const int dist = std::abs(static_cast<int>(i) - t.result.reference);
-    EXPECT_LT(d, dist <= 4 ? 2.0 : 6.0) << "frame " << i;
-    EXPECT_LT(v, dist <= 4 ? 2.0 : 5.0) << "frame " << i;
+    // Far frames accumulate chained drift; the bundle adjustment of issue 3 removes the rest.
+    EXPECT_LT(d, 2.0) << "frame " << i;
+    EXPECT_LT(v, 2.0) << "frame " << i;
     std::printf("%s%.2f", i ? " " : "[ registration ] corner error per frame (px): ", d);
   }
   const double mean = sum / static_cast<double>(t.seq.frames.size());
@@ -215,7 +212,7 @@ TEST(MosaicJob, HomographiesAgreeWithTruthUpToTheOffset) {
               "visible facade %.3f px; pair RMS chained %.3f px -> refined %.3f px; job %.3f s\n",
               mean, worst, worstVisible, t.result.rms_chained_px, t.result.rms_refined_px,
               t.seconds);
-  EXPECT_LT(mean, 2.0);
+  EXPECT_LT(mean, 1.5);
   EXPECT_LT(t.result.rms_refined_px, 0.5);
   // The reference maps by the pure offset translation.
   const auto& Href = t.result.frames[t.result.reference].to_mosaic;

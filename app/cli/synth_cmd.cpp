@@ -11,6 +11,7 @@
 #include "engine/core/error.h"
 #include "engine/synth/aerial.h"
 #include "engine/synth/facade_scene.h"
+#include "engine/synth/nrt.h"
 #include "engine/synth/sequence.h"
 
 namespace fl::cli {
@@ -239,6 +240,67 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
   cmd->callback([args, &globals] { runAerial(*args, globals); });
 }
 
+// --- synth nrt --------------------------------------------------------------------------------
+
+struct NrtArgs {
+  std::string out;
+  synth::NrtOptions options;
+};
+
+void runNrt(const NrtArgs& args, const Globals& globals) {
+  args.options.Check();
+  CliJob job(globals, "synth nrt");
+  const synth::NrtScene scene = synth::generateNrt(args.options, job.context());
+  StagedDirectory staged(args.out);
+  synth::writeNrt(scene, staged.tempPath());
+  staged.commit();
+  job.finish();
+  nlohmann::json report;
+  report["command"] = "synth nrt";
+  report["out"] = std::filesystem::absolute(args.out).string();
+  report["seed"] = args.options.seed;
+  report["image_size"] = {scene.image.cols, scene.image.rows};
+  report["rows"] = scene.rows;
+  report["cols"] = scene.cols;
+  report["deform"] = scene.deform;
+  report["nodes"] = scene.nodes.size();
+  report["missing"] = scene.missing.size();
+  report["distractors"] = scene.distractors.size();
+  report["edges"] = scene.right_edges.size() + scene.up_edges.size();
+  report["files"] = {{"image", "image.png"}, {"truth", "truth.json"}};
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "synth nrt: %dx%d %s lattice of %dx%d texels (%zu present, %zu missing, %zu "
+                "distractors, %zu edges) -> %s",
+                scene.image.cols, scene.image.rows, scene.deform.c_str(), scene.rows, scene.cols,
+                scene.nodes.size(), scene.missing.size(), scene.distractors.size(),
+                scene.right_edges.size() + scene.up_edges.size(), args.out.c_str());
+  emitReport(globals, report, text);
+}
+
+void registerNrt(CLI::App* synth, const Globals& globals) {
+  auto args = std::make_shared<NrtArgs>();
+  auto* cmd = synth->add_subcommand(
+      "nrt",
+      "Near-regular dot texture (thesis Figs. 5.28-5.29): a rigid or smoothly deformed lattice "
+      "of texels with missing texels, distractor blobs and noise. Writes image.png and "
+      "truth.json (nodes with grid indices, right/up edges, missing, distractors)");
+  addCommon(cmd, args->out, args->options.seed);
+  cmd->add_option("--deform", args->options.deform, "Lattice deformation")
+      ->check(CLI::IsMember({"rigid", "smooth"}))
+      ->capture_default_str();
+  cmd->add_option("--distractors", args->options.distractors, "Distractor blobs off the lattice")
+      ->capture_default_str();
+  cmd->add_option("--missing", args->options.missing, "Texels left out")->capture_default_str();
+  cmd->add_option("--noise", args->options.noise_sigma, "Pixel noise sigma (grey levels)")
+      ->capture_default_str();
+  cmd->add_option("--rows", args->options.rows, "Lattice rows")->capture_default_str();
+  cmd->add_option("--cols", args->options.cols, "Lattice columns")->capture_default_str();
+  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
+  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  cmd->callback([args, &globals] { runNrt(*args, globals); });
+}
+
 }  // namespace
 
 void registerSynthCommands(CLI::App& app, const Globals& globals) {
@@ -247,6 +309,7 @@ void registerSynthCommands(CLI::App& app, const Globals& globals) {
   registerSequence(synth, globals);
   registerFacade(synth, globals);
   registerAerial(synth, globals);
+  registerNrt(synth, globals);
 }
 
 }  // namespace fl::cli

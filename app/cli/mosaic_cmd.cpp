@@ -47,7 +47,11 @@ nlohmann::json registrationJson(const pipeline::MosaicJobResult& r) {
                            {"H", homographyJson(f.to_mosaic)},
                            {"matches", f.matches},
                            {"inliers", f.inliers},
-                           {"rms_px", f.rms_px}});
+                           {"rms_px", f.rms_px},
+                           {"exposure", t < r.exposure.size()
+                                            ? nlohmann::json{r.exposure[t][0], r.exposure[t][1],
+                                                             r.exposure[t][2]}
+                                            : nlohmann::json{1.0, 1.0, 1.0}}});
   }
   return j;
 }

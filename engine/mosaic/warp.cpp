@@ -1,6 +1,7 @@
 #include "engine/mosaic/warp.h"
 
 #include <cmath>
+#include <algorithm>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -97,6 +98,69 @@ cv::Mat WarpedFrame::fullMask(cv::Size mosaic_size) const {
   cv::Mat out(mosaic_size, CV_8U, cv::Scalar(0));
   if (!roi.empty()) mask.copyTo(out(roi));
   return out;
+}
+
+namespace {
+// Median of b/a per channel over common valid pixels: W_b ~ g * W_a. 1 if too few samples.
+cv::Vec3d relativeGain(const WarpedFrame& a, const WarpedFrame& b) {
+  cv::Vec3d g(1, 1, 1);
+  const cv::Rect I = a.roi & b.roi;
+  if (I.area() < 100 || a.image.type() != b.image.type()) return g;
+  const int C = a.image.channels();
+  std::vector<std::vector<float>> ratios(static_cast<std::size_t>(C));
+  for (int y = I.y; y < I.y + I.height; y += 2) {
+    const auto* ma = a.mask.ptr<unsigned char>(y - a.roi.y);
+    const auto* mb = b.mask.ptr<unsigned char>(y - b.roi.y);
+    const auto* pa = a.image.ptr<unsigned char>(y - a.roi.y);
+    const auto* pb = b.image.ptr<unsigned char>(y - b.roi.y);
+    for (int x = I.x; x < I.x + I.width; x += 2) {
+      const int xa = x - a.roi.x, xb = x - b.roi.x;
+      if (!ma[xa] || !mb[xb]) continue;
+      for (int c = 0; c < C; ++c) {
+        const int va = pa[xa * C + c], vb = pb[xb * C + c];
+        // Dark and saturated values carry no gain information.
+        if (va >= 16 && va <= 240 && vb >= 16 && vb <= 240)
+          ratios[c].push_back(static_cast<float>(vb) / static_cast<float>(va));
+      }
+    }
+  }
+  for (int c = 0; c < std::min(C, 3); ++c) {
+    auto& r = ratios[c];
+    if (r.size() < 200) continue;
+    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+    const double m = r[r.size() / 2];
+    if (m > 0.5 && m < 2.0) g[c] = m;
+  }
+  if (C == 1) g[1] = g[2] = g[0];
+  return g;
+}
+}  // namespace
+
+std::vector<cv::Vec3d> estimateExposure(const std::vector<WarpedFrame>& frames, int reference) {
+  const int N = static_cast<int>(frames.size());
+  std::vector<cv::Vec3d> e(static_cast<std::size_t>(N), cv::Vec3d(1, 1, 1));
+  if (N == 0) return e;
+  for (int t = reference - 1; t >= 0; --t) {
+    const cv::Vec3d g = relativeGain(frames[t + 1], frames[t]);  // W_t ~ g W_t+1
+    for (int c = 0; c < 3; ++c) e[t][c] = e[t + 1][c] * g[c];
+  }
+  for (int t = reference + 1; t < N; ++t) {
+    const cv::Vec3d g = relativeGain(frames[t - 1], frames[t]);  // W_t ~ g W_t-1
+    for (int c = 0; c < 3; ++c) e[t][c] = e[t - 1][c] * g[c];
+  }
+  for (int c = 0; c < 3; ++c) {
+    double logSum = 0.0;
+    for (const auto& v : e) logSum += std::log(v[c]);
+    const double gm = std::exp(logSum / N);
+    for (auto& v : e) v[c] /= gm;
+  }
+  return e;
+}
+
+void compensateExposure(WarpedFrame& frame, const cv::Vec3d& exposure) {
+  if (frame.image.empty()) return;
+  cv::multiply(frame.image, cv::Scalar(1.0 / exposure[0], 1.0 / exposure[1], 1.0 / exposure[2]),
+               frame.image);
 }
 
 }  // namespace fl::mosaic

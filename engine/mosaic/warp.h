@@ -39,4 +39,14 @@ struct WarpedFrame {
 // warped all-255 image where fully inside (no blend with the black border), eroded by 1 px.
 WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, cv::Size mosaic_size);
 
+// Exposure of each stabilised frame, per channel (the photometric model of §4.3: one
+// multiplicative gain per channel). Adjacent frames' relative gain is the median ratio over
+// their common valid pixels (robust to occluders in the overlap), chained to the reference and
+// normalised to a geometric mean of 1, so the median mosaic keeps the sequence's average
+// exposure. Implausible ratios (outside [0.5, 2]) are treated as 1.
+std::vector<cv::Vec3d> estimateExposure(const std::vector<WarpedFrame>& frames, int reference);
+
+// Divides W_t by its exposure (8-bit, saturating), compensating the gains before the median.
+void compensateExposure(WarpedFrame& frame, const cv::Vec3d& exposure);
+
 }  // namespace fl::mosaic

@@ -64,7 +64,12 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     warped[t] = mosaic::warpFrame(frames[t], geo.to_mosaic[t], geo.size);
     warping.setProgress(double(t + 1) / N, "warping");
   }
-  if (N > 0) ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
+  std::vector<cv::Vec3d> exposure(static_cast<std::size_t>(N), cv::Vec3d(1, 1, 1));
+  if (options.exposure_compensation) {
+    exposure = mosaic::estimateExposure(warped, reg.reference);
+    for (int t = 0; t < N; ++t) mosaic::compensateExposure(warped[t], exposure[t]);
+  }
+  ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
 
   // 3) Timelines: median and MAD (§4.1.2).
   mosaic::MedianMad mm = mosaic::medianMadMosaic(warped, geo.size, ctx.sub(0.62, 0.97));
@@ -105,6 +110,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     r.pair_points_a.push_back(p.pts_a);
     r.pair_points_b.push_back(p.pts_b);
   }
+  r.exposure = exposure;
   if (options.keep_warped) r.warped = std::move(warped);
   ctx.publishPreview(r.median, "median");
   ctx.setProgress(1.0, "done");

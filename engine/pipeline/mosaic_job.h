@@ -25,6 +25,7 @@ struct MosaicJobOptions {
   std::string estimator = "ransac";  // "ransac" (§4.1.1) | "magsac" (OpenCV USAC MAGSAC++)
   std::string threshold = "mean";  // MAD threshold: "mean" (§4.1.2) | "x84"
   int majority_size = 5;           // majority filter window for Omega (§4.1.2)
+  bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   bool keep_warped = true;         // return the stabilised frames W_t (later stages need them)
   void Check() const;
 };
@@ -55,6 +56,7 @@ struct MosaicJobResult {
   // Adjacent-pair inlier residual in mosaic px, RMS: chained (before) and after refinement.
   double rms_chained_px = 0.0;
   double rms_refined_px = 0.0;
+  std::vector<cv::Vec3d> exposure;          // per frame, BGR gain removed before the median
   std::vector<mosaic::WarpedFrame> warped;  // W_t cropped to their ROIs (if keep_warped)
   // Inlier correspondences of each successive pair (t, t+1), for a later bundle adjustment.
   std::vector<std::vector<cv::Point2f>> pair_points_a, pair_points_b;

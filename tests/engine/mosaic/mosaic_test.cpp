@@ -253,7 +253,7 @@ TEST(MosaicJob, MedianMatchesTheFacadeWhereOcclusionIsMinority) {
   const double err = (mae[0] + mae[1] + mae[2]) / 3.0;
   std::printf("[ median       ] mean abs error vs truth facade (minority/clean): %.2f gray levels\n",
               err);
-  EXPECT_LT(err, 5.0);
+  EXPECT_LT(err, 4.0);
 }
 
 TEST(MosaicJob, MadIsHighAndMaskedWhereMajorityOccluded) {
@@ -287,10 +287,25 @@ TEST(MosaicJob, MadIsHighAndMaskedWhereMajorityOccluded) {
   // The mean-MAD rule flags ~e^-1 of an exponential distribution by design (§4.1.2); on the
   // clean facade that is brick texture under exposure changes. It must stay well below the
   // majority-occluded rate.
-  EXPECT_LT(cleanMasked, 0.45);
+  EXPECT_LT(cleanMasked, 0.3);
   EXPECT_GT(maskFrac, 2.0 * cleanMasked);
   // Mean MAD over majority-occluded pixels is well above the mean over clean ones.
   EXPECT_GT(cv::mean(mad, major)[0], 2.0 * cv::mean(mad, clean)[0]);
+}
+
+TEST(MosaicJob, ExposureGainsMatchTruth) {
+  const Truth& t = buildingA();
+  ASSERT_EQ(t.result.exposure.size(), t.seq.frames.size());
+  const int ref = t.result.reference;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < t.seq.frames.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double ours = t.result.exposure[i][c] / t.result.exposure[ref][c];
+      const double truth = t.seq.frames[i].gain[c] / t.seq.frames[ref].gain[c];
+      worst = std::max(worst, std::abs(ours / truth - 1.0));
+    }
+  std::printf("[ exposure     ] worst relative gain error vs truth: %.2f%%\n", 100 * worst);
+  EXPECT_LT(worst, 0.015);
 }
 
 TEST(MosaicJob, OutputsAreConsistent) {

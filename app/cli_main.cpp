@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   registerSynthCommands(app, globals);
   registerMosaicCommand(app, globals);
   registerBenchCommand(app, globals);
+  registerAerialCommands(app, globals);
 
   try {
     app.parse(argc, argv);

@@ -43,5 +43,6 @@ void emitReport(const Globals& globals, const nlohmann::json& report, const std:
 void registerSynthCommands(CLI::App& app, const Globals& globals);
 void registerMosaicCommand(CLI::App& app, const Globals& globals);  // mosaic_cmd.cpp
 void registerBenchCommand(CLI::App& app, const Globals& globals);   // bench_cmd.cpp
+void registerAerialCommands(CLI::App& app, const Globals& globals); // aerial_cmd.cpp: plan, trace
 
 }  // namespace fl::cli

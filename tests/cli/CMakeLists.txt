@@ -1,4 +1,32 @@
-# CLI end-to-end tests: run the real facadelab-cli binary.
+# CLI end-to-end tests: run the real facadelab-cli binary on a synthetic sequence.
+set(_cli $<TARGET_FILE:facadelab-cli>)
+set(_work ${CMAKE_CURRENT_BINARY_DIR}/work)
+
 add_test(NAME cli.help_lists_subcommands
-  COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:facadelab-cli>
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/help_test.cmake)
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/help_test.cmake)
+
+# synth sequence -> mosaic: files exist, registration.json / --json are well-formed.
+add_test(NAME cli.synth_then_mosaic
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/mosaic_e2e.cmake)
+set_tests_properties(cli.synth_then_mosaic PROPERTIES FIXTURES_SETUP cli_mosaic TIMEOUT 120)
+
+# A second tool checks the content: median.png against truth/facade.png, mask vs occlusion.
+add_executable(cli_output_test cli_output_test.cpp)
+target_link_libraries(cli_output_test PRIVATE nlohmann_json::nlohmann_json
+  opencv_core opencv_imgproc opencv_imgcodecs GTest::gtest GTest::gtest_main)
+target_include_directories(cli_output_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(cli_output_test PRIVATE FACADELAB_CLI_WORK="${_work}")
+facadelab_warnings(cli_output_test)
+add_test(NAME cli.mosaic_outputs_match_truth COMMAND cli_output_test)
+set_tests_properties(cli.mosaic_outputs_match_truth PROPERTIES FIXTURES_REQUIRED cli_mosaic)
+
+# A corrupt frame: exit 1, the message names the file, no output directory is created.
+add_test(NAME cli.mosaic_corrupt_frame
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/mosaic_bad_input.cmake)
+set_tests_properties(cli.mosaic_corrupt_frame PROPERTIES FIXTURES_REQUIRED cli_mosaic)
+
+add_test(NAME cli.bench_mosaic_small
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
+set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT 120)

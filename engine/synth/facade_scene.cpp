@@ -154,14 +154,11 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
                     planeToImage(cam, p.depth, p.origin, p.sprite.pixels_per_metre));
     scene.occluder_kinds.push_back(toString(p.sprite.kind));
   }
+  cv::RNG noise(rng.split());  // a fixed, documented generator, seeded from ours
   if (o.noise_sigma > 0) {
-    Rng noise(rng.split());
-    for (int y = 0; y < canvas.rows; ++y) {
-      auto* px = canvas.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < canvas.cols; ++x)
-        for (int ch = 0; ch < 3; ++ch)
-          px[x][ch] += static_cast<float>(noise.normal(0, o.noise_sigma));
-    }
+    cv::Mat n(canvas.size(), CV_32FC3);
+    noise.fill(n, cv::RNG::NORMAL, 0.0, o.noise_sigma);
+    canvas += n;
   }
   scene.image = toBgr8(canvas);
   scene.occluder_mask = cover >= 0.5f;

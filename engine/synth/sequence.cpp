@@ -191,13 +191,13 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
     fr.name = frameName(t);
     const double g = 1.0 + rng.uniform(-o.gain_jitter, o.gain_jitter);
     for (int ch = 0; ch < 3; ++ch) fr.gain[ch] = g * (1.0 + rng.uniform(-0.01, 0.01));
-    Rng noise(rng.split());
-    for (int y = 0; y < canvas.rows; ++y) {
-      auto* px = canvas.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < canvas.cols; ++x)
-        for (int ch = 0; ch < 3; ++ch)
-          px[x][ch] = static_cast<float>(px[x][ch] * fr.gain[ch] +
-                                         (o.noise_sigma > 0 ? noise.normal(0, o.noise_sigma) : 0));
+    // Gain, then sensor noise (cv::RNG: a fixed, documented generator, seeded from ours).
+    cv::multiply(canvas, cv::Scalar(fr.gain[0], fr.gain[1], fr.gain[2]), canvas);
+    cv::RNG noise(rng.split());
+    if (o.noise_sigma > 0) {
+      cv::Mat n(canvas.size(), CV_32FC3);
+      noise.fill(n, cv::RNG::NORMAL, 0.0, o.noise_sigma);
+      canvas += n;
     }
     fr.image = toBgr8(canvas);
     fr.occluder_mask = cover >= 0.5f;

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -177,18 +180,31 @@ TEST(SynthSequence, RejectsBadOptions) {
   EXPECT_THROW(generateSequence(o), OptionError);
 }
 
-TEST(SynthSequence, WritesFiles) {
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(SynthSequence, WritesByteIdenticalFilesForTheSameSeed) {
   SequenceOptions o;
   o.frames = 3;
-  const auto s = generateSequence(o);
   const auto dir = std::filesystem::temp_directory_path() / "fl_synth_seq_test";
   std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  writeSequence(s, dir);
+  for (const char* run : {"a", "b"}) {
+    std::filesystem::create_directories(dir / run);
+    writeSequence(generateSequence(o), dir / run);
+  }
   for (const char* p : {"frames/frame_000.png", "frames/frame_002.png", "truth/facade.png",
                         "truth/homographies.json", "truth/occlusion_count.png",
-                        "truth/coverage.png", "truth/frame_masks/frame_001.png"})
-    EXPECT_TRUE(std::filesystem::exists(dir / p)) << p;
+                        "truth/coverage.png", "truth/frame_masks/frame_001.png"}) {
+    ASSERT_TRUE(std::filesystem::exists(dir / "a" / p)) << p;
+    EXPECT_EQ(slurp(dir / "a" / p), slurp(dir / "b" / p)) << p;
+  }
+  const auto j = nlohmann::json::parse(slurp(dir / "a" / "truth/homographies.json"));
+  EXPECT_EQ(j["reference"], 1);
+  EXPECT_EQ(j["frames"].size(), 3u);
+  EXPECT_EQ(j["frames"][0]["H"].size(), 9u);
+  EXPECT_EQ(j["frames"][0]["name"], "frame_000.png");
   std::filesystem::remove_all(dir);
 }
 

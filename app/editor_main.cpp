@@ -1,5 +1,6 @@
 // facadelab — the editor. Thin: parse the command line, build the main window, open what was
 // given, and for --screenshot render the window to a PNG once loading/jobs are done.
+#include <algorithm>
 #include <cstdio>
 
 #include <QApplication>
@@ -10,6 +11,7 @@
 #include <QPixmap>
 #include <QTimer>
 
+#include "ui/documents/document.h"
 #include "ui/documents/project_session.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
@@ -34,6 +36,37 @@ class FirstPaintProbe : public QObject {
  private:
   const QElapsedTimer& clock_;
   bool done_ = false;
+};
+
+// Largest gap between ticks of a 5 ms timer: the longest the GUI thread was blocked.
+class StallProbe : public QObject {
+ public:
+  explicit StallProbe(const fl::ui::JobRunner* runner) : runner_(runner) {
+    clock_.start();
+    startTimer(5, Qt::PreciseTimer);
+  }
+  double worstMs() const { return worst_; }
+
+ protected:
+  void timerEvent(QTimerEvent*) override {
+    const qint64 now = clock_.nsecsElapsed();
+    const bool busy = runner_->isBusy();
+    if (last_ >= 0 && busy && wasBusy_) {
+      const double gap = (now - last_) * 1e-6 - 5.0;
+      worst_ = std::max(worst_, gap);
+      if (gap > 50 && qEnvironmentVariableIsSet("FACADELAB_STALL_TRACE"))
+        std::fprintf(stderr, "stall %.1f ms ending at %.1f ms\n", gap, now * 1e-6);
+    }
+    last_ = now;
+    wasBusy_ = busy;
+  }
+
+ private:
+  const fl::ui::JobRunner* runner_;
+  QElapsedTimer clock_;
+  qint64 last_ = -1;
+  bool wasBusy_ = false;
+  double worst_ = 0.0;
 };
 
 }  // namespace
@@ -72,7 +105,11 @@ int main(int argc, char** argv) {
                                 QStringLiteral("WxH"), QStringLiteral("1280x800"));
   const QCommandLineOption timing(QStringLiteral("timing"),
                                   QStringLiteral("Print the time to the first paint."));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing});
+  const QCommandLineOption layers(QStringLiteral("show-layers"),
+                                  QStringLiteral("For --screenshot: the layers to show (comma-separated "
+                                                 "keys: median,mad,mask,coverage,frame,image)."),
+                                  QStringLiteral("KEYS"));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
   parser.process(app);
 
   const bool shot = parser.isSet(screenshot);
@@ -126,6 +163,7 @@ int main(int argc, char** argv) {
 
   // --screenshot: wait for the loads (and the mosaic), then grab the window.
   constexpr int kTimeoutMs = 120000;
+  StallProbe stall(window.jobRunner());
   if (!window.waitForJobs(kTimeoutMs)) {
     std::fprintf(stderr, "error: jobs did not finish within %d s\n", kTimeoutMs / 1000);
     return 1;
@@ -144,8 +182,16 @@ int main(int argc, char** argv) {
     }
   }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
+  if (parser.isSet(layers)) {
+    const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);
+    fl::ui::Document* doc = window.currentWorkspace()->document();
+    for (const fl::ui::Layer& l : doc->layers()) doc->setLayerVisible(l.key, keys.contains(l.key));
+  }
   window.currentWorkspace()->view()->fitToWindow();
   QApplication::processEvents();
+  if (parser.isSet(timing)) {
+    std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms\n", stall.worstMs());
+  }
   const QImage image = window.grab().toImage();
   const QString out = parser.value(screenshot);
   if (image.isNull() || !image.save(out, "PNG")) {

@@ -132,6 +132,7 @@ MainWindow::MainWindow(Options options, QWidget* parent)
   updateActions();
   updateUndoActions();
   updateRecentMenu();
+  logInfo(tr("facadelab %1 ready").arg(QStringLiteral(FACADELAB_EDITOR_VERSION)));
 }
 
 MainWindow::~MainWindow() {
@@ -363,8 +364,7 @@ void MainWindow::createDocks() {
   dock(QStringLiteral("layersDock"), tr("Layers"), layers_, Qt::RightDockWidgetArea);
   optionsStack_ = new QStackedWidget(this);
   for (Workspace* w : std::as_const(workspaces_)) {
-    optionsStack_->addWidget(w->optionsWidget());
-    w->optionsWidget()->show();
+    optionsStack_->addWidget(w->optionsWidget());  // the stack shows only the current one
   }
   dock(QStringLiteral("optionsDock"), tr("Options"), optionsStack_, Qt::RightDockWidgetArea);
   jobs_ = new JobsPanel(runner_, this);

@@ -71,6 +71,7 @@ JobsPanel::JobsPanel(JobRunner* runner, QWidget* parent) : QWidget(parent) {
   bar_->setRange(0, 1000);
   bar_->setValue(0);
   bar_->setEnabled(false);
+  bar_->setTextVisible(false);
   cancel_ = new QPushButton(tr("Cancel"), this);
   cancel_->setObjectName(QStringLiteral("jobsPanelCancel"));
   cancel_->setEnabled(false);
@@ -93,6 +94,7 @@ JobsPanel::JobsPanel(JobRunner* runner, QWidget* parent) : QWidget(parent) {
     title_->setText(title);
     stage_->clear();
     bar_->setEnabled(true);
+    bar_->setTextVisible(true);
     bar_->setValue(0);
     cancel_->setEnabled(true);
   });
@@ -124,6 +126,8 @@ JobsPanel::JobsPanel(JobRunner* runner, QWidget* parent) : QWidget(parent) {
             history_->insertItem(0, item);
             title_->setText(tr("No job running."));
             stage_->setText(text);
+            bar_->setValue(outcome == JobRunner::Outcome::Succeeded ? 1000 : 0);
+            bar_->setTextVisible(false);
             bar_->setEnabled(false);
             cancel_->setEnabled(false);
           });

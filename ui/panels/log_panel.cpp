@@ -1,5 +1,7 @@
 #include "ui/panels/log_panel.h"
 
+#include <algorithm>
+
 #include <QTime>
 
 namespace fl::ui {
@@ -12,6 +14,7 @@ LogPanel::LogPanel(QWidget* parent) : QPlainTextEdit(parent) {
 }
 
 void LogPanel::append(int level, const QString& message) {
+  if (level < minimum_) return;
   static const char* const kNames[] = {"debug", "info", "warning", "error"};
   const char* name = kNames[std::clamp(level, 0, 3)];
   appendPlainText(QStringLiteral("%1 %2: %3")

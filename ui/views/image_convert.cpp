@@ -20,27 +20,23 @@ cv::Mat to8bit(const cv::Mat& mat) {
 
 QImage toQImage(const cv::Mat& mat) {
   if (mat.empty()) return {};
+  // 8-bit input is wrapped and converted by Qt only: no OpenCV call, so no parallel_for. (A GUI
+  // thread inside an OpenCV/TBB parallel loop can be made to run tasks of a job's parallel loop
+  // — the GUI would stall for as long as those take.) RGB32 is what raster pixmaps use, so
+  // QPixmap::fromImage() on the GUI thread does not convert again.
   const cv::Mat m8 = to8bit(mat);
+  const auto step = static_cast<qsizetype>(m8.step);
   switch (m8.channels()) {
-    case 1: {
-      QImage img(m8.data, m8.cols, m8.rows, static_cast<qsizetype>(m8.step),
-                 QImage::Format_Grayscale8);
-      return img.copy();
-    }
-    case 3: {
-      cv::Mat rgb;
-      cv::cvtColor(m8, rgb, cv::COLOR_BGR2RGB);
-      QImage img(rgb.data, rgb.cols, rgb.rows, static_cast<qsizetype>(rgb.step),
-                 QImage::Format_RGB888);
-      return img.copy();
-    }
-    case 4: {
-      cv::Mat rgba;
-      cv::cvtColor(m8, rgba, cv::COLOR_BGRA2RGBA);
-      QImage img(rgba.data, rgba.cols, rgba.rows, static_cast<qsizetype>(rgba.step),
-                 QImage::Format_RGBA8888);
-      return img.copy();
-    }
+    case 1:
+      return QImage(m8.data, m8.cols, m8.rows, step, QImage::Format_Grayscale8)
+          .convertToFormat(QImage::Format_RGB32);
+    case 3:
+      return QImage(m8.data, m8.cols, m8.rows, step, QImage::Format_BGR888)
+          .convertToFormat(QImage::Format_RGB32);
+    case 4:  // BGRA bytes: RGBA with red and blue swapped
+      return QImage(m8.data, m8.cols, m8.rows, step, QImage::Format_RGBA8888)
+          .rgbSwapped()
+          .convertToFormat(QImage::Format_ARGB32_Premultiplied);
     default:
       return {};
   }

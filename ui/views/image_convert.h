@@ -8,7 +8,9 @@
 
 namespace fl::ui {
 
-// 8-bit gray/BGR/BGRA -> deep-copied QImage; 16-bit and float are scaled min..max to 8 bit.
+// 8-bit gray/BGR/BGRA -> deep-copied QImage (RGB32/ARGB32_Premultiplied); 16-bit and float
+// are scaled min..max to 8 bit first (that part uses OpenCV: call it on a worker). 8-bit input
+// makes no OpenCV call, so it is safe on the GUI thread while a job runs.
 QImage toQImage(const cv::Mat& mat);
 // A scalar map (any depth) through a perceptual colour map (viridis), min..max.
 QImage toHeatImage(const cv::Mat& scalar);

@@ -6,6 +6,7 @@
 #include <QMouseEvent>
 #include <QPainter>
 #include <QScrollBar>
+#include <QSet>
 #include <QWheelEvent>
 
 namespace fl::ui {
@@ -46,21 +47,33 @@ void ImageView::setPlaceholderText(const QString& text) {
 }
 
 void ImageView::rebuild() {
-  for (auto* item : std::as_const(items_)) {
-    scene_->removeItem(item);
-    delete item;
+  // Sync items with the layers; unchanged images keep their pixmaps (no re-upload).
+  QSet<QString> keys;
+  if (doc_) {
+    for (const Layer& l : doc_->layers()) keys.insert(l.key);
   }
-  items_.clear();
+  for (auto it = items_.begin(); it != items_.end();) {
+    if (!keys.contains(it.key())) {
+      scene_->removeItem(it.value());
+      delete it.value();
+      it = items_.erase(it);
+    } else {
+      ++it;
+    }
+  }
   if (doc_) {
     for (const Layer& l : doc_->layers()) {
-      auto* item = new QGraphicsPixmapItem();
-      item->setTransformationMode(Qt::FastTransformation);
-      scene_->addItem(item);
-      items_.insert(l.key, item);
+      if (!items_.contains(l.key)) {
+        auto* item = new QGraphicsPixmapItem();
+        item->setTransformationMode(Qt::FastTransformation);
+        scene_->addItem(item);
+        items_.insert(l.key, item);
+      }
       updateItem(l.key);
     }
   }
   updateSceneRect();
+  if (items_.isEmpty()) fitPending_ = true;  // the next content is fitted again
   if (fitPending_ && !items_.isEmpty()) {
     fitPending_ = false;
     fitToWindow();

@@ -37,6 +37,10 @@ SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
   layout->addWidget(view_, 1);
   layout->addWidget(filmstrip_);
   setOptionsWidget(new MosaicOptionsPanel(doc, this));
+  // A new mosaic is larger than a frame: show all of it.
+  connect(doc, &SequenceDocument::mosaicChanged, view_, [this, doc]() {
+    if (doc->mosaic()) view_->fitToWindow();
+  });
   optionsWidget()->hide();
 }
 

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   registerMosaicCommand(app, globals);
   registerBenchCommand(app, globals);
   registerAerialCommands(app, globals);
+  registerLatticeCommands(app, globals);
 
   try {
     app.parse(argc, argv);

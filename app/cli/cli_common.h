@@ -44,5 +44,6 @@ void registerSynthCommands(CLI::App& app, const Globals& globals);
 void registerMosaicCommand(CLI::App& app, const Globals& globals);  // mosaic_cmd.cpp
 void registerBenchCommand(CLI::App& app, const Globals& globals);   // bench_cmd.cpp
 void registerAerialCommands(CLI::App& app, const Globals& globals); // aerial_cmd.cpp: plan, trace
+void registerLatticeCommands(CLI::App& app, const Globals& globals); // lattice_cmd.cpp
 
 }  // namespace fl::cli

@@ -140,10 +140,15 @@ double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const Mod
   const std::array<cv::Point2d, 4> lineB =
       d == Dir::Right ? std::array<cv::Point2d, 4>{p[1], p[2], q[1], q[2]}
                       : std::array<cv::Point2d, 4>{q[3], q[2], p[3], p[2]};
-  const double col = pointLineDistance(lineA[0], lineA[1], lineA[2]) +
-                     pointLineDistance(lineA[0], lineA[1], lineA[3]) +
-                     pointLineDistance(lineB[0], lineB[1], lineB[2]) +
-                     pointLineDistance(lineB[0], lineB[1], lineB[3]);
+  // COL in units of 10% of the windows' mean extent across the shared lines (their height
+  // for a horizontal edge, width for a vertical one), so that σ_col = 4 is scale-free.
+  const double across = d == Dir::Right ? 0.5 * (tokenHeight(a) + tokenHeight(b))
+                                        : 0.5 * (tokenWidth(a) + tokenWidth(b));
+  const double unit = std::max(1e-6, 0.1 * across);
+  const double col = (pointLineDistance(lineA[0], lineA[1], lineA[2]) +
+                      pointLineDistance(lineA[0], lineA[1], lineA[3]) +
+                      pointLineDistance(lineB[0], lineB[1], lineB[2]) +
+                      pointLineDistance(lineB[0], lineB[1], lineB[3])) / unit;
   const double bCol = gauss(col, o.sigma_col);
   const double crA = crossRatio(lineA), crB = crossRatio(lineB);
   const double cr = std::abs(crB) > 1e-9 ? std::abs(1.0 - crA / crB) : 1.0;

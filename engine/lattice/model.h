@@ -27,7 +27,8 @@ struct ModelOptions {
   double beta = 4.0;
   double gamma = 0.6;           // §5.3.2 eq. 5.2: degree term exp(-γ (4 - n_i))
   double missing_delta = 0.2;   // §5.3.2: δ for a missing edge
-  double sigma_col = 4.0;       // §5.3.2: B_col = g(COL, 4); COL = sum of 4 point-line distances, px
+  double sigma_col = 4.0;       // §5.3.2: B_col = g(COL, 4); COL = sum of the 4 point-line
+                                // distances in units of 10% of the window size across the lines
   double sigma_cr = 0.1;        // §5.3.2: B_CR = g(CR, 0.1)
   double sigma_xc = 0.4;        // §5.3.2: B_XC = g(1 - XC, 0.4)
   double overlap_term = 1e-20;  // §5.3.2: B_ovl when the two quads overlap

@@ -125,6 +125,7 @@ class EditorTest : public QObject {
   void autosaveThenCrashOffersRecovery();
   void failedJobShowsErrorAndKeepsDocument();
   void dropFolderAndImage();
+  void keyboardShortcutsRunAndCancel();
   void screenshotCommandWritesPng();
 
  private:
@@ -566,6 +567,28 @@ void EditorTest::dropFolderAndImage() {
   QVERIFY(image);
   QCOMPARE(image->image.size(), QSize(360, 240));
   QVERIFY(w->isWindowModified());
+}
+
+void EditorTest::keyboardShortcutsRunAndCancel() {
+  auto w = makeWindow();
+  QVERIFY(openAndLoad(*w, bigDir_));
+  w->activateWindow();
+  QVERIFY(QTest::qWaitForWindowActive(w.get()));
+  fl::ui::ImageView* view = w->sequenceWorkspace()->view();
+  view->setFocus();
+  QTest::keyClick(view, Qt::Key_1);  // 1:1
+  QCOMPARE(view->zoom(), 1.0 / view->devicePixelRatioF());
+  QTest::keyClick(view, Qt::Key_F);  // fit
+  QVERIFY(view->zoom() < 1.0);
+  QTest::keyClick(w.get(), Qt::Key_3, Qt::ControlModifier);  // Facade workspace
+  QCOMPARE(w->currentWorkspaceId(), QStringLiteral("facade"));
+  QTest::keyClick(w.get(), Qt::Key_M, Qt::ControlModifier);  // run the mosaic
+  QCOMPARE(w->currentWorkspaceId(), QStringLiteral("sequence"));
+  QVERIFY(w->jobRunner()->isBusy());
+  QTest::keyClick(w.get(), Qt::Key_Escape);  // cancel
+  QVERIFY(w->jobRunner()->waitForIdle(10000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Cancelled);
+  QVERIFY(!w->session()->sequence()->mosaic());
 }
 
 void EditorTest::screenshotCommandWritesPng() {

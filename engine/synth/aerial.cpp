@@ -194,6 +194,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   // 1. Road network in pixel coordinates (before a global rotation about the centre): two
   //    east-west roads, one north-south road crossing both, a curved road joining the
   //    north-south one (T junction) and a short spur north of the first road.
+  ctx.throwIfCancelled();
   ctx.setProgress(0.0, "roads");
   const double ext = std::max(W, H);  // lines extend beyond the image before rotation
   const double yA = H * rng.uniform(0.25, 0.38), yB = H * rng.uniform(0.72, 0.82);
@@ -268,6 +269,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   }
 
   // 2. Raster: ground, roads, buildings, trees (supersampled float canvas).
+  ctx.throwIfCancelled();
   ctx.setProgress(0.2, "rendering");
   const cv::Size big(o.width * kSuper, o.height * kSuper);
   cv::Mat canvas(big, CV_32FC3);
@@ -305,6 +307,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   }
 
   // Buildings: rejection sampling away from roads (setback) and each other.
+  ctx.throwIfCancelled();
   ctx.setProgress(0.4, "buildings");
   cv::Mat occupied;
   {
@@ -383,6 +386,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   addNoise(canvas, buildingBig, 2.0 * kSuper, 0.06, rng.split());
 
   // Trees: along the roads (clutter over the road edges) and scattered; shadows first.
+  ctx.throwIfCancelled();
   ctx.setProgress(0.7, "trees");
   struct Tree {
     cv::Point2d c;
@@ -456,6 +460,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
 
   // 4. GPS: 1 Hz fixes along the route; AR(1) error with stationary std sigma per axis,
   //    outliers, and an outage in the middle.
+  ctx.throwIfCancelled();
   ctx.setProgress(0.9, "gps");
   Polyline routeMap;
   for (const auto& p : route) routeMap.push_back(s.pixelToMap(p));

@@ -114,6 +114,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   const cv::Size2d texArea = facadeSizeMetres(fo);
   fo.pixels_per_metre =
       std::clamp(std::min(1.15 * ppm, std::sqrt(2.5e6 / (texArea.width * texArea.height))), 8.0, 150.0);
+  ctx.throwIfCancelled();
   ctx.setProgress(0.1, "facade texture");
   const FacadeTexture tex = generateFacade(fo);
   ctx.throwIfCancelled();
@@ -121,6 +122,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   const geom::Homography texToImg = planeToImage(cam, kDepth, origin, fo.pixels_per_metre);
 
   // 3. Render the facade and the occluders (back to front).
+  ctx.throwIfCancelled();
   ctx.setProgress(0.6, "rendering");
   FacadeScene scene;
   cv::Mat canvas = renderPlane(tex.image, texToImg, size);

@@ -137,6 +137,7 @@ NrtScene generateNrt(const NrtOptions& o, const JobContext& ctx) {
     s.distractor_radii.push_back(rad);
     ++k;
   }
+  ctx.throwIfCancelled();
   ctx.setProgress(0.5, "rendering");
 
   // Render: light, softly shaded background; dark texels; supersampled.

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/job.h"
 #include "engine/core/rng.h"
 #include "engine/synth/sequence.h"
 
@@ -169,6 +170,29 @@ TEST(SynthSequence, FramesHaveFeaturesForRegistration) {
     orb->detect(gray, kp);
     EXPECT_GT(kp.size(), 300u) << "frame " << t;
   }
+}
+
+TEST(SynthSequence, CancelledJobThrows) {
+  std::stop_source stop;
+  stop.request_stop();
+  const JobContext ctx(JobSinks{}, stop.get_token());
+  EXPECT_THROW(generateSequence(SequenceOptions(), ctx), Cancelled);
+}
+
+TEST(SynthSequence, ReportsProgress) {
+  double last = -1;
+  int calls = 0;
+  JobSinks sinks;
+  sinks.progress = [&](double f, const std::string&) {
+    EXPECT_GE(f, last - 1e-12);
+    last = f;
+    ++calls;
+  };
+  SequenceOptions o;
+  o.frames = 3;
+  generateSequence(o, JobContext(sinks, std::stop_token()));
+  EXPECT_GT(calls, 3);
+  EXPECT_DOUBLE_EQ(last, 1.0);
 }
 
 TEST(SynthSequence, RejectsBadOptions) {

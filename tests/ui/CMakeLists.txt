@@ -6,6 +6,14 @@ target_include_directories(ui_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ui_test PRIVATE FACADELAB_EDITOR_EXE="$<TARGET_FILE:facadelab>")
 add_dependencies(ui_test facadelab)  # the --screenshot test runs the editor binary
 facadelab_warnings(ui_test)
-add_test(NAME ui.editor COMMAND ui_test)
-set_tests_properties(ui.editor PROPERTIES
-  ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 300 LABELS "ui")
+# One ctest entry per test function, so ctest counts (and reruns) them one by one.
+set(_ui_tests
+  startsWithThreeWorkspaces openSequenceAndRunMosaic viewZoomsAboutCursorAndReportsPixels
+  cancelMosaicWithCancelButton cancelStopsWorkerAndShowsPreview undoRedoFrameExclusionAndMosaic
+  saveReloadRoundTrip autosaveThenCrashOffersRecovery failedJobShowsErrorAndKeepsDocument
+  dropFolderAndImage keyboardShortcutsRunAndCancel screenshotCommandWritesPng)
+foreach(_t IN LISTS _ui_tests)
+  add_test(NAME ui.editor.${_t} COMMAND ui_test ${_t})
+  set_tests_properties(ui.editor.${_t} PROPERTIES
+    ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 120 LABELS "ui")
+endforeach()

@@ -130,6 +130,10 @@ class EditorTest : public QObject {
 
  private:
   bool openAndLoad(MainWindow& w, const QString& dir);
+  const QString& seqDir();
+  const QString& bigDir();
+  const QString& blankDir();
+  const QString& badDir();
 
   QTemporaryDir tmp_;
   QString seqDir_;    // 8 frames 360x240
@@ -148,21 +152,42 @@ void EditorTest::initTestCase() {
   QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
 
   seqDir_ = tmp_.filePath(QStringLiteral("seq"));
-  writeSynthSequence(seqDir_, 8, 360, 240, 7);
   bigDir_ = tmp_.filePath(QStringLiteral("big"));
-  writeSynthSequence(bigDir_, 14, 640, 480, 3);
   blankDir_ = tmp_.filePath(QStringLiteral("blank"));
-  QDir().mkpath(blankDir_);
-  for (int i = 0; i < 6; ++i) {
-    cv::imwrite(QStringLiteral("%1/frame_%2.png").arg(blankDir_).arg(i).toStdString(),
-                cv::Mat(150, 200, CV_8UC3, cv::Scalar(128, 128, 128)));
-  }
   badDir_ = tmp_.filePath(QStringLiteral("bad"));
-  QDir().mkpath(badDir_);
-  cv::imwrite((badDir_ + QStringLiteral("/frame_0.png")).toStdString(), cv::Mat(50, 50, CV_8UC3, cv::Scalar(1, 2, 3)));
-  QFile bad(badDir_ + QStringLiteral("/frame_1.png"));
-  QVERIFY(bad.open(QIODevice::WriteOnly));
-  bad.write("this is not a png\n");
+}
+
+// Inputs are written on first use: ctest runs each test function in its own process.
+const QString& EditorTest::seqDir() {
+  if (!QDir(seqDir_).exists()) writeSynthSequence(seqDir_, 8, 360, 240, 7);
+  return seqDir_;
+}
+
+const QString& EditorTest::bigDir() {
+  if (!QDir(bigDir_).exists()) writeSynthSequence(bigDir_, 14, 640, 480, 3);
+  return bigDir_;
+}
+
+const QString& EditorTest::blankDir() {
+  if (!QDir(blankDir_).exists()) {
+    QDir().mkpath(blankDir_);
+    for (int i = 0; i < 6; ++i) {
+      cv::imwrite(QStringLiteral("%1/frame_%2.png").arg(blankDir_).arg(i).toStdString(),
+                  cv::Mat(150, 200, CV_8UC3, cv::Scalar(128, 128, 128)));
+    }
+  }
+  return blankDir_;
+}
+
+const QString& EditorTest::badDir() {
+  if (!QDir(badDir_).exists()) {
+    QDir().mkpath(badDir_);
+    cv::imwrite((badDir_ + QStringLiteral("/frame_0.png")).toStdString(),
+                cv::Mat(50, 50, CV_8UC3, cv::Scalar(1, 2, 3)));
+    QFile bad(badDir_ + QStringLiteral("/frame_1.png"));
+    if (bad.open(QIODevice::WriteOnly)) bad.write("this is not a png\n");
+  }
+  return badDir_;
 }
 
 bool EditorTest::openAndLoad(MainWindow& w, const QString& dir) {
@@ -197,7 +222,7 @@ void EditorTest::startsWithThreeWorkspaces() {
 
 void EditorTest::openSequenceAndRunMosaic() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, seqDir_));
+  QVERIFY(openAndLoad(*w, seqDir()));
   auto* doc = w->session()->sequence();
   fl::ui::Filmstrip* strip = w->sequenceWorkspace()->filmstrip();
   QCOMPARE(strip->model()->rowCount(), 8);
@@ -262,7 +287,7 @@ void EditorTest::openSequenceAndRunMosaic() {
 
 void EditorTest::viewZoomsAboutCursorAndReportsPixels() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, seqDir_));
+  QVERIFY(openAndLoad(*w, seqDir()));
   fl::ui::ImageView* view = w->sequenceWorkspace()->view();
   w->action(QStringLiteral("actualSize"))->trigger();
   QCOMPARE(view->zoom(), 1.0 / view->devicePixelRatioF());
@@ -301,7 +326,7 @@ void EditorTest::viewZoomsAboutCursorAndReportsPixels() {
 
 void EditorTest::cancelMosaicWithCancelButton() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, bigDir_));
+  QVERIFY(openAndLoad(*w, bigDir()));
   auto* doc = w->session()->sequence();
   const int undoCount = doc->undoStack()->count();
   QSignalSpy progress(w->jobRunner(), &JobRunner::progressChanged);
@@ -327,7 +352,7 @@ void EditorTest::cancelMosaicWithCancelButton() {
 
 void EditorTest::cancelStopsWorkerAndShowsPreview() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, seqDir_));
+  QVERIFY(openAndLoad(*w, seqDir()));
   auto* doc = w->session()->sequence();
   toggleFrame(*w, 1);  // something to undo
   QCOMPARE(doc->undoStack()->count(), 1);
@@ -380,7 +405,7 @@ void EditorTest::cancelStopsWorkerAndShowsPreview() {
 
 void EditorTest::undoRedoFrameExclusionAndMosaic() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, seqDir_));
+  QVERIFY(openAndLoad(*w, seqDir()));
   auto* doc = w->session()->sequence();
   QVERIFY(!w->isWindowModified() || true);
   toggleFrame(*w, 2);
@@ -423,7 +448,7 @@ void EditorTest::saveReloadRoundTrip() {
   const QString project = tmp_.filePath(QStringLiteral("roundtrip.facadelab"));
   {
     auto w = makeWindow();
-    QVERIFY(openAndLoad(*w, seqDir_));
+    QVERIFY(openAndLoad(*w, seqDir()));
     toggleFrame(*w, 3);
     auto* panel = w->findChild<fl::ui::MosaicOptionsPanel*>();
     QVERIFY(panel);
@@ -455,7 +480,7 @@ void EditorTest::saveReloadRoundTrip() {
   auto* doc = w->session()->sequence();
   QVERIFY(doc->isLoaded());
   QCOMPARE(doc->frameCount(), 8);
-  QCOMPARE(QString::fromStdString(doc->folder().string()), QFileInfo(seqDir_).absoluteFilePath());
+  QCOMPARE(QString::fromStdString(doc->folder().string()), QFileInfo(seqDir()).absoluteFilePath());
   QVERIFY(!doc->frame(3).included);
   QCOMPARE(doc->includedCount(), 7);
   QCOMPARE(doc->mosaicOptions().max_features, 1234);
@@ -471,7 +496,7 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
   const QString autosave = fl::ui::Autosaver::autosavePathFor(QFileInfo(project).absoluteFilePath());
   {
     auto w = makeWindow();
-    QVERIFY(openAndLoad(*w, seqDir_));
+    QVERIFY(openAndLoad(*w, seqDir()));
     QVERIFY(w->saveProjectAs(project));
   }
   QVERIFY(!QFile::exists(autosave));
@@ -515,7 +540,7 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
 
 void EditorTest::failedJobShowsErrorAndKeepsDocument() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, blankDir_));
+  QVERIFY(openAndLoad(*w, blankDir()));
   auto* doc = w->session()->sequence();
   const int undoCount = doc->undoStack()->count();
   const bool modified = w->isWindowModified();
@@ -535,7 +560,7 @@ void EditorTest::failedJobShowsErrorAndKeepsDocument() {
   QVERIFY(!doc->isLocked());
 
   // A frame that is not an image: the load job fails with a message naming it.
-  QVERIFY(w->openPath(badDir_));
+  QVERIFY(w->openPath(badDir()));
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Failed);
   QVERIFY2(w->lastError().contains(QStringLiteral("frame_1.png")), qPrintable(w->lastError()));
@@ -554,13 +579,13 @@ void EditorTest::dropFolderAndImage() {
     QCoreApplication::sendEvent(w.get(), &dropped);
     return enter.isAccepted() && dropped.isAccepted();
   };
-  QVERIFY(drop(seqDir_));
+  QVERIFY(drop(seqDir()));
   QTRY_VERIFY(w->session()->sequence()->hasSource());
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->session()->sequence()->frameCount(), 8);
   QCOMPARE(w->currentWorkspaceId(), QStringLiteral("sequence"));
 
-  QVERIFY(drop(seqDir_ + QStringLiteral("/frame_004.png")));
+  QVERIFY(drop(seqDir() + QStringLiteral("/frame_004.png")));
   QTRY_COMPARE(w->currentWorkspaceId(), QStringLiteral("facade"));
   QVERIFY(w->waitForJobs(60000));
   const fl::ui::Layer* image = w->session()->facade()->layer(QStringLiteral("image"));
@@ -571,7 +596,7 @@ void EditorTest::dropFolderAndImage() {
 
 void EditorTest::keyboardShortcutsRunAndCancel() {
   auto w = makeWindow();
-  QVERIFY(openAndLoad(*w, bigDir_));
+  QVERIFY(openAndLoad(*w, bigDir()));
   w->activateWindow();
   QVERIFY(QTest::qWaitForWindowActive(w.get()));
   fl::ui::ImageView* view = w->sequenceWorkspace()->view();
@@ -602,7 +627,7 @@ void EditorTest::screenshotCommandWritesPng() {
   t.start();
   p.start(QStringLiteral(FACADELAB_EDITOR_EXE),
           {QStringLiteral("--screenshot"), out, QStringLiteral("--workspace"), QStringLiteral("sequence"),
-           QStringLiteral("--run-mosaic"), seqDir_});
+           QStringLiteral("--run-mosaic"), seqDir()});
   QVERIFY(p.waitForFinished(120000));
   qInfo("facadelab --screenshot --run-mosaic took %.2f s", t.nsecsElapsed() * 1e-9);
   QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());

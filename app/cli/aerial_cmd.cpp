@@ -278,9 +278,11 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
            {"road_width_m", p.road_width_m}, {"shift_m", p.has_fix ? json(d) : json(nullptr)},
            {"gps", {p.gps.x, p.gps.y}}}}});
   }
-  features.insert(features.begin(), {{"type", "Feature"},
-                                     {"geometry", lineJson(line)},
-                                     {"properties", {{"kind", "traced"}}}});
+  json traced = json::object();
+  traced["type"] = "Feature";
+  traced["geometry"] = lineJson(line);
+  traced["properties"] = {{"kind", "traced"}};
+  features.insert(features.begin(), traced);
   io::writeGpx(staged.tempPath() / "traced.gpx", {trk});
   writeJson(staged.tempPath() / "traced.geojson", featureCollection(features, map.crs));
   json report = {{"command", "trace"},

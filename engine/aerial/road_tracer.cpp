@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include <opencv2/imgproc.hpp>
 
@@ -31,6 +32,7 @@ struct Step {
   double t = 0.0;
   cv::Point2d gps;       // the fix, or the straight interpolation across an outage
   cv::Point2d smoothed;  // moving average of fixes (heading proposals)
+  cv::Point2d robust;    // moving component-wise median of fixes (lost-track test, restarts)
   bool has_fix = true;
   double speed = 0.0;    // robust speed estimate, m/s
 };
@@ -47,6 +49,8 @@ void TracerOptions::Check() const {
   require(sigma_r_factor >= 0, "sigma_r_factor", "must be >= 0");
   require(sigma_m >= 0, "sigma_m", "must be >= 0");
   require(road_width_m > 0, "road_width", "road width must be > 0");
+  require(width_min_factor > 0 && width_min_factor <= 1 && width_max_factor >= 1, "width_range",
+          "road width factors must satisfy 0 < min <= 1 <= max");
   require(gps_sigma_m > 0, "gps_sigma", "GPS sigma must be > 0");
   require(gps_dmax_m > 0, "gps_dmax", "GPS d_max must be > 0");
   require(likelihood_gain > 0, "likelihood_gain", "must be > 0");
@@ -54,6 +58,7 @@ void TracerOptions::Check() const {
   require(gps_heading_fraction >= 0 && gps_heading_fraction <= 1, "gps_heading_fraction",
           "must be in [0, 1]");
   require(speed_window >= 1, "speed_window", "must be >= 1");
+  require(lost_fixes >= 1, "lost_fixes", "must be >= 1");
 }
 
 double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
@@ -146,14 +151,20 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         std::hypot(d.x, d.y) / (fixes[static_cast<std::size_t>(b)].time_s - fixes[static_cast<std::size_t>(a)].time_s);
   }
   std::vector<double> speed(fixes.size());
-  std::vector<cv::Point2d> smooth(fixes.size());
+  std::vector<cv::Point2d> smooth(fixes.size()), robust(fixes.size());
   for (int i = 0; i < n; ++i) {
     const int a = std::max(0, i - k), b = std::min(n - 1, i + k);
     std::vector<double> w(chord.begin() + a, chord.begin() + b + 1);
     speed[static_cast<std::size_t>(i)] = median(w);
-    cv::Point2d s(0, 0);
-    for (int j = a; j <= b; ++j) s += fixes[static_cast<std::size_t>(j)].position;
-    smooth[static_cast<std::size_t>(i)] = s * (1.0 / (b - a + 1));
+    // Component-wise median of the fixes around i: outliers do not move it.
+    std::vector<double> xs, ys;
+    for (int j = a; j <= b; ++j) {
+      xs.push_back(fixes[static_cast<std::size_t>(j)].position.x);
+      ys.push_back(fixes[static_cast<std::size_t>(j)].position.y);
+    }
+    robust[static_cast<std::size_t>(i)] = {median(xs), median(ys)};
+    smooth[static_cast<std::size_t>(i)] = {std::accumulate(xs.begin(), xs.end(), 0.0) / xs.size(),
+                                           std::accumulate(ys.begin(), ys.end(), 0.0) / ys.size()};
   }
   std::vector<Step> steps;
   for (int i = 0; i < n; ++i) {
@@ -167,12 +178,13 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         const double v = std::hypot(d.x, d.y) / gap;  // mean speed across the outage
         for (int j = 1; j <= m; ++j) {
           const double u = static_cast<double>(j) / (m + 1);
-          steps.push_back({p.time_s + u * gap, p.position + u * d, p.position + u * d, false, v});
+          steps.push_back({p.time_s + u * gap, p.position + u * d, p.position + u * d,
+                           p.position + u * d, false, v});
         }
       }
     }
-    steps.push_back({f.time_s, f.position, smooth[static_cast<std::size_t>(i)], true,
-                     speed[static_cast<std::size_t>(i)]});
+    steps.push_back({f.time_s, f.position, smooth[static_cast<std::size_t>(i)],
+                     robust[static_cast<std::size_t>(i)], true, speed[static_cast<std::size_t>(i)]});
   }
 
   cv::Mat gray;
@@ -187,16 +199,21 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
   // Initial heading: direction of the (smoothed) track over the first few fixes.
   const cv::Point2d d0 = smooth[static_cast<std::size_t>(std::min(n - 1, 2 * k))] - smooth[0];
   const double theta0 = std::atan2(d0.x, d0.y);
-  for (auto& p : ps) {
-    const double r = options.init_radius_m * std::sqrt(rng.uniform());
-    const double a = rng.uniform(0, 2 * kPi);
-    p.x = fixes[0].position.x + r * std::cos(a);
-    p.y = fixes[0].position.y + r * std::sin(a);
-    p.theta = wrapAngle(theta0 + rng.normal(0, 0.3));
-    p.m = options.road_width_m;
-    p.model = mixed ? (rng.bernoulli(0.5) ? 1 : 2) : firstModel;
-    p.w = 1.0 / N;
-  }
+  // Particles uniformly in a disk around a GPS position (§3.2.1).
+  auto scatter = [&](const cv::Point2d& centre, double heading) {
+    for (auto& p : ps) {
+      const double r = options.init_radius_m * std::sqrt(rng.uniform());
+      const double a = rng.uniform(0, 2 * kPi);
+      p.x = centre.x + r * std::cos(a);
+      p.y = centre.y + r * std::sin(a);
+      p.theta = wrapAngle(heading + rng.normal(0, 0.3));
+      p.m = options.road_width_m;
+      p.model = mixed ? (rng.bernoulli(0.5) ? 1 : 2) : firstModel;
+      p.w = 1.0 / N;
+    }
+  };
+  scatter(fixes[0].position, theta0);
+  int lostCount = 0;
 
   std::vector<double> logw(static_cast<std::size_t>(N));
   auto measurement = [&](const Particle& p) {
@@ -250,7 +267,17 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
       ctx.setProgress(static_cast<double>(s) / steps.size(), "tracing the road");
     }
     const Step& st = steps[s];
-    if (s > 0) {
+    if (s > 0 && lostCount >= options.lost_fixes) {
+      // Heading of the smoothed GPS track around this step.
+      const Step& prev = steps[s - 1];
+      const cv::Point2d d = st.robust - prev.robust;
+      scatter(st.robust, std::hypot(d.x, d.y) > 1e-6 ? std::atan2(d.x, d.y)
+                                                        : std::atan2(std::sin(ps[0].theta), std::cos(ps[0].theta)));
+      lostCount = 0;
+      ++result.reinitialisations;
+      ctx.warn("trace: lost the road near t = " + std::to_string(st.t) +
+               " s; particles re-distributed around the GPS position");
+    } else if (s > 0) {
       const Step& prev = steps[s - 1];
       const double dt = st.t - prev.t;
       // Mixed-state phase 1: sample each particle's observation model from T (§3.2.3).
@@ -279,8 +306,9 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         p.x += r * std::sin(theta);
         p.y += r * std::cos(theta);
         p.theta = wrapAngle(theta);
-        p.m = std::clamp(p.m + rng.normal(0, options.sigma_m), 0.5 * options.road_width_m,
-                         2.0 * options.road_width_m);
+        p.m = std::clamp(p.m + rng.normal(0, options.sigma_m),
+                         options.width_min_factor * options.road_width_m,
+                         options.width_max_factor * options.road_width_m);
       }
     }
     const double ess = update(st);
@@ -304,6 +332,10 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
     tp.has_fix = st.has_fix;
     tp.gps = st.gps;
     result.points.push_back(tp);
+    if (st.has_fix) {
+      const double dx = tp.position.x - st.robust.x, dy = tp.position.y - st.robust.y;
+      lostCount = dx * dx + dy * dy > dmax2 ? lostCount + 1 : 0;
+    }
     if (observer) observer(static_cast<int>(s), ps);
     // Resample (systematic) when the effective sample size falls below N/2.
     if (ess < 0.5 * N) {

@@ -29,6 +29,8 @@ struct TracerOptions {
   double sigma_r_factor = 0.2;           // σ_r = 0.2·R §3.2.1
   double sigma_m = 0.3;                  // road-width diffusion per step, metres §3.2.1
   double road_width_m = 10.0;            // initial m (λ2 ≈ road width) §3.2.5
+  double width_min_factor = 0.5;         // m stays in [min, max] × road_width_m
+  double width_max_factor = 2.0;
   double gps_sigma_m = 8.0;              // GPS likelihood spread (texture mode)
   double gps_dmax_m = 20.0;              // GPS likelihood bounded at d_max §3.2.5
   double likelihood_gain = 3.0;          // w ∝ exp(gain · M_o)
@@ -37,6 +39,11 @@ struct TracerOptions {
   // position instead of around its own heading, so turns at junctions are proposed.
   double gps_heading_fraction = 0.2;
   int speed_window = 3;                  // ±fixes for the robust speed estimate R_t
+  // Lost-track recovery: when the estimate stays farther than d_max from the (median-smoothed)
+  // GPS for this many consecutive fixes — e.g. the cloud took a wrong branch in an outage, where
+  // the bounded GPS term cannot pull it back — particles are re-distributed around the GPS
+  // position, as the guidance planner re-initialises around the current fix (§3.2.4).
+  int lost_fixes = 3;
   std::uint64_t seed = 0;
   void Check() const;
 };
@@ -71,6 +78,7 @@ struct TraceResult {
   double seconds_filtering = 0.0;  // Gabor/NCC tile computation inside it
   std::int64_t tiles = 0;
   int resamplings = 0;
+  int reinitialisations = 0;   // lost-track recoveries
   double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
   // Rate of the particle filter proper (tile filtering excluded).
   double filterIterationsPerSecond() const {

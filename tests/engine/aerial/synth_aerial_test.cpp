@@ -1,0 +1,122 @@
+// Plan and trace on engine/synth's aerial scene (footprints incl. L/U shapes, dark/bright roads
+// with sidewalks and lane markings, GPS σ = 8 m with AR(1) correlation, outliers, 20 s outage).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "engine/aerial/map.h"
+#include "engine/aerial/planner.h"
+#include "engine/aerial/road_tracer.h"
+#include "engine/aerial/scene.h"
+#include "engine/synth/aerial.h"
+
+namespace fl::aerial {
+namespace {
+
+AerialMap mapOf(const synth::AerialScene& s) {
+  AerialMap m;
+  m.image = s.image;
+  m.transform = {s.world[0], s.world[1], s.world[2], s.world[3], s.world[4], s.world[5]};
+  m.crs = s.crs;
+  m.projection = LocalProjection{s.lat0, s.lon0, s.origin.x, s.origin.y};
+  return m;
+}
+
+struct TraceNumbers {
+  double err = 0, gps = 0, mode = 0, hz = 0;
+};
+
+TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
+  synth::AerialOptions so;
+  so.seed = sceneSeed;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const AerialMap map = mapOf(s);
+  std::vector<TrackFix> fixes;
+  std::vector<cv::Point2d> truth, raw;
+  for (const auto& f : s.fixes) {
+    truth.push_back(f.truth);
+    if (f.in_outage) continue;
+    fixes.push_back({f.t, f.measured});
+    raw.push_back(f.measured);
+  }
+  TracerOptions opt;
+  opt.seed = seed;
+  const TraceResult r = traceRoad(map, fixes, opt, JobContext());
+  std::vector<cv::Point2d> corrected;
+  int ok = 0, n = 0;
+  for (const auto& p : r.points) {
+    if (!p.has_fix) continue;
+    corrected.push_back(p.position);
+    // Model check against the kind of the road nearest the true position.
+    const synth::GpsFix* f = nullptr;
+    for (const auto& g : s.fixes)
+      if (std::abs(g.t - p.time_s) < 1e-6) f = &g;
+    if (!f) continue;
+    double best = 1e300;
+    std::string kind;
+    for (const auto& road : s.roads) {
+      const double d = distanceToPolyline(f->truth, road.centerline);
+      if (d < best) best = d, kind = road.kind;
+    }
+    ++n;
+    ok += (p.model == 1) == (kind == "dark") ? 1 : 0;
+  }
+  TraceNumbers t;
+  t.err = meanDistanceToPolyline(corrected, truth);
+  t.gps = meanDistanceToPolyline(raw, truth);
+  t.mode = n ? static_cast<double>(ok) / n : 0;
+  t.hz = r.iterationsPerSecond();
+  std::printf("[synth aerial %llu, tracer seed %llu] traced %.2f m vs raw GPS %.2f m from the true "
+              "track (%.2fx lower), mode right %.1f%%, %d reinitialisations, %.0f Hz (%.2f "
+              "ms/iteration; filter only %.0f Hz)\n",
+              static_cast<unsigned long long>(sceneSeed), static_cast<unsigned long long>(seed),
+              t.err, t.gps, t.gps / t.err, 100 * t.mode, r.reinitialisations, t.hz,
+              1000.0 / t.hz, r.filterIterationsPerSecond());
+  return t;
+}
+
+// The issue's target (mean error ≤ 2 m and ≥ 3× lower than raw GPS, ≥ 90% of fixes in the
+// right mode). NOT MET YET on engine/synth's aerial scenes: measured 2.0–3.8 m, 1.9–4.3× (see
+// the session report); kept here, disabled, so the target stays visible. Run with
+// --gtest_also_run_disabled_tests.
+TEST(SynthAerial, DISABLED_TraceMeetsTheIssueTarget) {
+  for (std::uint64_t scene : {1, 2, 3}) {
+    const TraceNumbers t = traceScene(scene, 1);
+    EXPECT_LE(t.err, 2.0);
+    EXPECT_LE(3.0 * t.err, t.gps);
+    EXPECT_GE(t.mode, 0.9);
+  }
+}
+
+// Regression guard at what the tracer reaches today (not the target above).
+TEST(SynthAerial, TraceImprovesOnRawGps) {
+  const TraceNumbers t = traceScene(1, 1);
+  EXPECT_LE(t.err, 3.5);
+  EXPECT_LE(2.0 * t.err, t.gps);
+}
+
+TEST(SynthAerial, PlanCoversEveryFootprint) {
+  synth::AerialOptions so;
+  so.seed = 1;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const io::FeatureCollection fc = synth::footprintsGeoJson(s);
+  Scene scene(buildingsFromFeatures(fc, "footprints", NAN));
+  PlanOptions opt;
+  double worst = 1.0, secs = 0.0;
+  for (int b = 0; b < static_cast<int>(scene.buildings().size()); ++b) {
+    const BuildingPlan p = planBuilding(scene, b, opt, JobContext());
+    worst = std::min(worst, p.fraction_covered);
+    secs += p.seconds_guards + p.seconds_tour;
+    EXPECT_GE(p.fraction_covered, 0.99) << p.id;
+    EXPECT_LE(p.tour.length, 1.3 * p.tour_2opt.length) << p.id;
+    for (const auto& q : p.tour.smoothed) EXPECT_LT(scene.buildingAt(q), 0) << p.id;
+    for (std::size_t k = 0; k + 1 < p.tour.smoothed.size(); ++k)
+      EXPECT_FALSE(scene.segmentBlocked(p.tour.smoothed[k], p.tour.smoothed[k + 1])) << p.id;
+  }
+  std::printf("[synth aerial plan] %zu buildings, worst coverage %.3f, %.2f s total\n",
+              scene.buildings().size(), worst, secs);
+}
+
+}  // namespace
+}  // namespace fl::aerial

@@ -15,7 +15,9 @@ namespace {
 
 constexpr double kCornice = 0.55;   // metres: cornice band under the roof edge
 constexpr double kRoofEdge = 0.3;   // metres: dark roof edge / parapet coping
-constexpr int kSuper = 2;           // drawing supersampling factor (anti-aliasing)
+// Drawing supersampling factor (anti-aliasing): 2, or 1 for large textures (whose details are
+// several pixels wide anyway), set per call of generateFacade.
+thread_local int kSuper = 2;
 
 cv::Vec3f mix(const cv::Vec3f& a, const cv::Vec3f& b, double t) {
   const float tf = static_cast<float>(std::clamp(t, 0.0, 1.0));
@@ -225,6 +227,7 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
   // door) of a seed does not depend on the texture's size or resolution.
   Rng paint(rng.split());
 
+  kSuper = size.area() > 3'000'000 ? 1 : 2;
   cv::Mat canvas(size.height * kSuper, size.width * kSuper, CV_32FC3, cv::Scalar::all(0));
   // Sky gradient (painted on the plane: a simplification that keeps the truth exact).
   for (int y = 0; y < static_cast<int>(std::lround(yRoof * kSuper)); ++y) {

@@ -48,8 +48,10 @@ std::string frameName(int i) {
 
 void SequenceOptions::Check() const {
   require(frames >= 2 && frames <= 255, "frames", "must be in [2, 255]");
-  require(width >= 64 && width <= 4096, "width", "must be in [64, 4096]");
-  require(height >= 48 && height <= 4096, "height", "must be in [48, 4096]");
+  require(width >= 160 && width <= 1920, "width", "must be in [160, 1920]");
+  require(height >= 100 && height <= 1440, "height", "must be in [100, 1440]");
+  require(width <= 3 * height && height <= 2 * width, "width",
+          "aspect ratio width:height must be between 1:2 and 3:1");
   require(occluders >= 0 && occluders <= 32, "occluders", "must be in [0, 32]");
   require(rows >= 1 && rows <= 8, "rows", "must be in [1, 8]");
   require(gain_jitter >= 0 && gain_jitter <= 0.3, "gain_jitter", "must be in [0, 0.3]");

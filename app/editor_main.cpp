@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
                                 QStringLiteral("Window size for --screenshot (default 1280x800)."),
                                 QStringLiteral("WxH"), QStringLiteral("1280x800"));
   const QCommandLineOption timing(QStringLiteral("timing"),
-                                  QStringLiteral("Print the time to the first paint."));
+                                  QStringLiteral("Print the time to the first paint and the worst GUI stall while jobs run."));
   const QCommandLineOption layers(QStringLiteral("show-layers"),
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
                                                  "keys: median,mad,mask,coverage,frame,image)."),
@@ -112,6 +112,15 @@ int main(int argc, char** argv) {
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
   parser.process(app);
 
+  if (parser.isSet(ws)) {
+    const QString name = parser.value(ws);
+    if (name != QStringLiteral("aerial") && name != QStringLiteral("sequence") &&
+        name != QStringLiteral("facade")) {
+      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade)\n",
+                   qPrintable(name));
+      return 2;
+    }
+  }
   const bool shot = parser.isSet(screenshot);
   fl::ui::MainWindow::Options options = fl::ui::MainWindow::optionsFromEnvironment();
   if (shot) {
@@ -139,14 +148,6 @@ int main(int argc, char** argv) {
   } else if (!shot) {
     QTimer::singleShot(0, &window, [&window]() { window.checkUntitledRecovery(); });
   }
-  if (parser.isSet(ws)) {
-    if (!window.workspace(parser.value(ws))) {
-      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade)\n",
-                   qPrintable(parser.value(ws)));
-      return 2;
-    }
-  }
-
   if (!shot) {
     if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
     if (parser.isSet(mosaic)) {

@@ -238,6 +238,36 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
         queue.push_back(w);
       }
   }
+  // Texels do not overlap (§5.1 packing, B_ovl): where two nodes of the lattice overlap (a
+  // window and one of its panes reached through different paths), the larger quad (the outer
+  // frame), then the better connected one, is the window.
+  std::vector<int> order;
+  for (const auto& [v, p] : rc) order.push_back(v);
+  auto degree = [&](int v) {
+    const std::size_t k = static_cast<std::size_t>(v);
+    return (s.right[k] >= 0) + (s.left[k] >= 0) + (s.up[k] >= 0) + (s.down[k] >= 0);
+  };
+  auto area = [&](int v) {
+    const Token& t = g.tokens[static_cast<std::size_t>(v)];
+    return tokenWidth(t) * tokenHeight(t);
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const double aa = area(a), ab = area(b);
+    if (std::abs(aa - ab) > 0.05 * std::max(aa, ab)) return aa > ab;
+    const int da = degree(a), db = degree(b);
+    if (da != db) return da > db;
+    return g.tokens[static_cast<std::size_t>(a)].score > g.tokens[static_cast<std::size_t>(b)].score;
+  });
+  std::vector<int> kept;
+  for (int v : order) {
+    bool clash = false;
+    for (int k : kept)
+      clash = clash || quadsOverlap(g.tokens[static_cast<std::size_t>(v)], g.tokens[static_cast<std::size_t>(k)]);
+    if (clash)
+      rc.erase(v);
+    else
+      kept.push_back(v);
+  }
   int minR = 0, minC = 0;
   for (const auto& [v, p] : rc) {
     minR = std::min(minR, p.first);
@@ -478,8 +508,8 @@ cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& r) {
                                : (e.dir == Dir::Right ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 230));
     cv::line(out, a, b, col, b1 ? 2 * thin : thin, cv::LINE_AA);
   }
-  for (int v : best) {
-    const auto p = poly(toks[static_cast<std::size_t>(v)].quad);
+  for (const auto& w : r.windows) {
+    const auto p = poly(w.quad);
     cv::polylines(out, p, true, cv::Scalar(0, 255, 0), 2 * thin, cv::LINE_AA);
   }
   return out;

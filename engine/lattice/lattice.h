@@ -111,8 +111,8 @@ std::vector<Window> latticeWindows(const LatticeGraph& graph, const LatticeState
 
 // lattice.json (issue 4 schema).
 nlohmann::json toJson(const LatticeResult& result);
-// Tokens thin grey, other components' edges yellow, the best lattice's quads and edges
-// green/red (right/up), on a copy of the image (CV_8UC3).
+// Tokens thin grey, other components' edges yellow, the best lattice's edges green/red
+// (right/up) and its windows as thick green quads, on a copy of the image (CV_8UC3).
 cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& result);
 
 }  // namespace fl::lattice

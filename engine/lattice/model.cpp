@@ -1,9 +1,11 @@
 #include "engine/lattice/model.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <unordered_map>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
@@ -58,17 +60,6 @@ double crossRatio(const std::array<cv::Point2d, 4>& x) {
   const double den = (s[0] - s[2]) * (s[1] - s[3]);
   if (std::abs(den) < 1e-9) return 1.0;
   return (s[0] - s[1]) * (s[2] - s[3]) / den;
-}
-
-bool quadsOverlap(const Token& a, const Token& b) {
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j)
-      if (geom::segmentsIntersect(a.quad[i], a.quad[(i + 1) % 4], b.quad[j], b.quad[(j + 1) % 4]))
-        return true;
-  geom::Polygon pa, pb;
-  pa.points.assign(a.quad.begin(), a.quad.end());
-  pb.points.assign(b.quad.begin(), b.quad.end());
-  return geom::contains(pa, b.center) || geom::contains(pb, a.center);
 }
 
 std::vector<float> cornerPatches(const cv::Mat& padded, int half, const Token& t) {
@@ -127,6 +118,17 @@ class GridIndex {
 
 }  // namespace
 
+bool quadsOverlap(const Token& a, const Token& b) {
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      if (geom::segmentsIntersect(a.quad[i], a.quad[(i + 1) % 4], b.quad[j], b.quad[(j + 1) % 4]))
+        return true;
+  geom::Polygon pa, pb;
+  pa.points.assign(a.quad.begin(), a.quad.end());
+  pb.points.assign(b.quad.begin(), b.quad.end());
+  return geom::contains(pa, b.center) || geom::contains(pb, a.center);
+}
+
 double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const ModelOptions& o,
                 const std::vector<float>* patchA, const std::vector<float>* patchB) {
   if (kind == TokenKind::Point) return 1.0;  // §5.4: B is unity for dots
@@ -155,17 +157,19 @@ double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const Mod
   const double bCr = gauss(cr, o.sigma_cr);
   const double bDh = std::exp(std::min(logDelta(lineA[1] - lineA[0], lineA[3] - lineA[2], o.beta),
                                        logDelta(lineB[1] - lineB[0], lineB[3] - lineB[2], o.beta)));
+  // The cheap factors first: a pair already below min_pair_term needs no overlap test or NCC.
+  const double cheap = bCol * bCr * bDh;
+  if (cheap < o.min_pair_term) return cheap;
   const double bOvl = quadsOverlap(a, b) ? o.overlap_term : 1.0;
+  if (cheap * bOvl < o.min_pair_term) return cheap * bOvl;
   double bXc = 1.0;
   if (patchA && patchB && !patchA->empty() && patchA->size() == patchB->size()) {
     const std::size_t n = patchA->size() / 4;
-    double xc = 0.0;
-    for (std::size_t k = 0; k < 4; ++k) {
-      double dot = 0.0;
-      for (std::size_t i = 0; i < n; ++i) dot += (*patchA)[k * n + i] * (*patchB)[k * n + i];
-      xc += dot / 4.0;
-    }
-    bXc = gauss(1.0 - xc, o.sigma_xc);
+    const float* pa = patchA->data();
+    const float* pb = patchB->data();
+    float xc = 0.f;
+    for (std::size_t i = 0; i < 4 * n; ++i) xc += pa[i] * pb[i];
+    bXc = gauss(1.0 - xc / 4.0, o.sigma_xc);
   }
   return bCol * bCr * bDh * bOvl * bXc;
 }
@@ -267,11 +271,15 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
   const double tanCone = std::tan(options.cone_half_angle_deg * CV_PI / 180.0);
   const std::size_t prefilter = static_cast<std::size_t>(3 * options.max_candidates);
 
+  // Candidates of each node are independent: computed in parallel (deterministic: every node
+  // writes only its own lists), then the reverse lists are filled in node order.
+  std::atomic<bool> cancelled{false};
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
   std::vector<Candidate> pool[2];
-  for (int k = 0; k < n; ++k) {
-    if (k % 32 == 0) {
-      ctx.throwIfCancelled();
-      ctx.setProgress(static_cast<double>(k) / n);
+  for (int k = range.start; k < range.end; ++k) {
+    if (k % 32 == 0 && ctx.stopRequested()) {
+      cancelled = true;
+      return;
     }
     const Token& tk = g.tokens[static_cast<std::size_t>(k)];
     const double r = options.neighbour_radius > 0 || kind == TokenKind::Point
@@ -334,13 +342,17 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
       if (p.size() > static_cast<std::size_t>(options.max_candidates))
         p.resize(static_cast<std::size_t>(options.max_candidates));
       g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = p;
-      for (const auto& c : p) {
+    }
+  }
+  });
+  if (cancelled) ctx.throwIfCancelled();
+  for (int k = 0; k < n; ++k)
+    for (int d = 0; d < 2; ++d)
+      for (const auto& c : g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)]) {
         Candidate rc = c;
         rc.node = k;
         g.in[static_cast<std::size_t>(d)][static_cast<std::size_t>(c.node)].push_back(rc);
       }
-    }
-  }
   ctx.setProgress(1.0);
   return g;
 }

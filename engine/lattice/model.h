@@ -70,6 +70,11 @@ struct LatticeGraph {
 
 // B(v_i, v_j) for an edge i -> j in direction d (§5.3.2): 1 for point tokens; for quads
 // B_col·B_CR·B_DH·B_ovl·B_XC. `patches` are the two tokens' corner patches (may be empty: XC = 1).
+// Once the product falls below o.min_pair_term the remaining factors are skipped (the value
+// returned is then an upper bound below min_pair_term).
+// True if the two quads' boundaries cross or one contains the other's centre.
+bool quadsOverlap(const Token& a, const Token& b);
+
 double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const ModelOptions& o,
                 const std::vector<float>* patchA, const std::vector<float>* patchB);
 

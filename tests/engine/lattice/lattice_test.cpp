@@ -1,0 +1,489 @@
+// Lattice discovery (thesis ch. 5) on synthetic ground truth: dot NRTs with deformation,
+// distractors, missing nodes and noise; rendered facades with known windows; user constraints;
+// determinism; bad input. Timings are printed, never asserted.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/core/rng.h"
+#include "engine/lattice/lattice.h"
+#include "engine/synth/facade.h"
+#include "engine/synth/render.h"
+
+namespace fl::lattice {
+namespace {
+
+struct DotGrid {
+  cv::Mat image;
+  int rows = 0, cols = 0;
+  double spacing = 0;
+  std::vector<cv::Point2d> pos;   // row-major
+  std::vector<char> present;      // row-major
+};
+
+struct DotGridSpec {
+  int rows = 8, cols = 10;
+  double spacing = 40;
+  double jitter = 1.0;        // px, per dot
+  double warp = 0.0;          // px amplitude of a smooth sinusoidal deformation
+  double rotation_deg = 0.0;
+  int distractors = 0;
+  double missing = 0.0;       // fraction of missing dots
+  double noise = 0.0;         // grey-level sigma
+  std::uint64_t seed = 1;
+};
+
+DotGrid makeDots(const DotGridSpec& s) {
+  Rng rng(s.seed);
+  DotGrid g;
+  g.rows = s.rows;
+  g.cols = s.cols;
+  g.spacing = s.spacing;
+  const int w = static_cast<int>((s.cols + 2) * s.spacing), h = static_cast<int>((s.rows + 2) * s.spacing);
+  g.image = cv::Mat(h, w, CV_8UC1, cv::Scalar(230));
+  const double th = s.rotation_deg * CV_PI / 180, c = std::cos(th), sn = std::sin(th);
+  const cv::Point2d mid(w / 2.0, h / 2.0);
+  for (int r = 0; r < s.rows; ++r)
+    for (int k = 0; k < s.cols; ++k) {
+      double x = (k + 1.5) * s.spacing - mid.x, y = (r + 1.5) * s.spacing - mid.y;
+      x += s.warp * std::sin(y / (3.0 * s.spacing)) + rng.normal(0, s.jitter);
+      y += s.warp * std::sin(x / (4.0 * s.spacing)) + rng.normal(0, s.jitter);
+      const cv::Point2d p(mid.x + c * x - sn * y, mid.y + sn * x + c * y);
+      g.pos.push_back(p);
+      const bool here = !rng.bernoulli(s.missing);
+      g.present.push_back(here);
+      if (here) cv::circle(g.image, cv::Point(cvRound(p.x), cvRound(p.y)), 5, cv::Scalar(30), -1, cv::LINE_AA);
+    }
+  for (int d = 0; d < s.distractors; ++d) {
+    // Distractors between lattice points (never on them).
+    for (int tries = 0; tries < 100; ++tries) {
+      const cv::Point2d p(rng.uniform(10, w - 10), rng.uniform(10, h - 10));
+      bool ok = true;
+      for (const auto& q : g.pos) ok = ok && cv::norm(p - q) > 0.35 * s.spacing;
+      if (!ok) continue;
+      cv::circle(g.image, cv::Point(cvRound(p.x), cvRound(p.y)), 4, cv::Scalar(30), -1, cv::LINE_AA);
+      break;
+    }
+  }
+  if (s.noise > 0) {
+    cv::Mat n(g.image.size(), CV_32F);
+    cv::randn(n, 0, s.noise);  // cv RNG: deterministic for a fixed state
+    cv::Mat f;
+    g.image.convertTo(f, CV_32F);
+    f += n;
+    f.convertTo(g.image, CV_8U);
+  }
+  return g;
+}
+
+struct EdgeStats {
+  int trueEdges = 0, recovered = 0, found = 0, falseEdges = 0;
+  double recall() const { return trueEdges ? double(recovered) / trueEdges : 0; }
+  double falseRate() const { return found ? double(falseEdges) / found : 0; }
+};
+
+// Grid cell (row-major index) of each node: the present dot within 0.3 spacings, else -1.
+std::vector<int> gridCells(const DotGrid& g, const LatticeResult& r) {
+  const auto& toks = r.graph.tokens;
+  std::vector<int> cell(toks.size(), -1);
+  for (std::size_t i = 0; i < toks.size(); ++i) {
+    double best = 0.3 * g.spacing;
+    for (std::size_t p = 0; p < g.pos.size(); ++p)
+      if (g.present[p] && cv::norm(toks[i].center - g.pos[p]) < best) {
+        best = cv::norm(toks[i].center - g.pos[p]);
+        cell[i] = static_cast<int>(p);
+      }
+  }
+  return cell;
+}
+
+EdgeStats scoreEdges(const DotGrid& g, const LatticeResult& r) {
+  const auto& toks = r.graph.tokens;
+  const std::vector<int> cell = gridCells(g, r);
+  EdgeStats s;
+  for (int r0 = 0; r0 < g.rows; ++r0)
+    for (int c0 = 0; c0 < g.cols; ++c0) {
+      const int p = r0 * g.cols + c0;
+      if (!g.present[static_cast<std::size_t>(p)]) continue;
+      if (c0 + 1 < g.cols && g.present[static_cast<std::size_t>(p + 1)]) ++s.trueEdges;
+      if (r0 > 0 && g.present[static_cast<std::size_t>(p - g.cols)]) ++s.trueEdges;
+    }
+  for (const auto& e : r.edges) {
+    ++s.found;
+    const int a = cell[static_cast<std::size_t>(e.from)], b = cell[static_cast<std::size_t>(e.to)];
+    if (a < 0 || b < 0) {
+      ++s.falseEdges;
+      if (std::getenv("LATTICE_DEBUG"))
+        std::printf("  false edge to distractor %d (%.0f,%.0f) -> %d (%.0f,%.0f) %s\n", e.from, toks[static_cast<std::size_t>(e.from)].center.x, toks[static_cast<std::size_t>(e.from)].center.y, e.to, toks[static_cast<std::size_t>(e.to)].center.x, toks[static_cast<std::size_t>(e.to)].center.y, e.dir == Dir::Right ? "right" : "up");
+      continue;
+    }
+    const int ra = a / g.cols, ca = a % g.cols, rb = b / g.cols, cb = b % g.cols;
+    if (e.dir == Dir::Right && ra == rb && cb == ca + 1) { ++s.recovered; continue; }
+    if (e.dir == Dir::Up && ca == cb && rb == ra - 1) { ++s.recovered; continue; }
+    // Across missing dots only (the relaxed lattice of §5.1 links over gaps): neither.
+    bool gap = false;
+    if (e.dir == Dir::Right && ra == rb && cb > ca + 1) {
+      gap = true;
+      for (int c = ca + 1; c < cb; ++c) gap = gap && !g.present[static_cast<std::size_t>(ra * g.cols + c)];
+    }
+    if (e.dir == Dir::Up && ca == cb && rb < ra - 1) {
+      gap = true;
+      for (int q = rb + 1; q < ra; ++q) gap = gap && !g.present[static_cast<std::size_t>(q * g.cols + ca)];
+    }
+    if (!gap) ++s.falseEdges;
+    if (!gap && std::getenv("LATTICE_DEBUG"))
+      std::printf("  false edge %d(%d,%d) -> %d(%d,%d) %s\n", e.from, ra, ca, e.to, rb, cb, e.dir == Dir::Right ? "right" : "up");
+  }
+  return s;
+}
+
+LatticeOptions dotOptions(std::uint64_t seed = 7) {
+  LatticeOptions o;
+  o.tokenizer = TokenizerKind::Dots;
+  o.mcmc.seed = seed;
+  return o;
+}
+
+TEST(LatticeDots, RecoversSyntheticNrtEdges) {
+  struct Case {
+    const char* name;
+    DotGridSpec spec;
+  };
+  std::vector<Case> cases;
+  { DotGridSpec s; s.seed = 11; cases.push_back({"rigid", s}); }
+  { DotGridSpec s; s.seed = 12; s.warp = 8; s.rotation_deg = 8; cases.push_back({"smooth deformation", s}); }
+  { DotGridSpec s; s.seed = 13; s.distractors = 12; cases.push_back({"distractors", s}); }
+  { DotGridSpec s; s.seed = 14; s.missing = 0.05; cases.push_back({"missing nodes", s}); }
+  { DotGridSpec s; s.seed = 15; s.noise = 12; s.jitter = 2.0; cases.push_back({"noise", s}); }
+  EdgeStats total;
+  for (const auto& c : cases) {
+    const DotGrid g = makeDots(c.spec);
+    if (std::getenv("LATTICE_DEBUG")) {
+      LatticeOptions o0 = dotOptions();
+      o0.mcmc.iterations = 0;
+      o0.mcmc.burn_in = 0;
+      const EdgeStats s0 = scoreEdges(g, discoverLattice(g.image, o0));
+      std::printf("  ML init: recovered %d/%d, false %d\n", s0.recovered, s0.trueEdges, s0.falseEdges);
+    }
+    const LatticeResult r = discoverLattice(g.image, dotOptions());
+    const EdgeStats s = scoreEdges(g, r);
+    if (std::getenv("LATTICE_DEBUG"))
+      for (const auto& e : r.edges) {
+        LatticeState st = r.mcmc.best;
+        st.clearEdge(e.from, e.dir);
+        const double d = logPosterior(r.graph, st) - logPosterior(r.graph, r.mcmc.best);
+        if (d > -1.0) std::printf("  removing %d->%d changes log p by %+.3f\n", e.from, e.to, d);
+      }
+    std::printf("[dots %-18s] tokens %3d  true %3d  recovered %3d (%.1f%%)  found %3d  false %2d (%.1f%%)"
+                "  accept %.3f  graph %.1f ms  mcmc %.1f ms\n",
+                c.name, r.tokens, s.trueEdges, s.recovered, 100 * s.recall(), s.found, s.falseEdges,
+                100 * s.falseRate(), r.mcmc.acceptanceRate(), r.timings_ms.graph, r.timings_ms.mcmc);
+    EXPECT_GE(s.recall(), 0.98) << c.name;
+    EXPECT_LE(s.falseRate(), 0.02) << c.name;
+    ASSERT_FALSE(r.lattices.empty()) << c.name;
+    total.trueEdges += s.trueEdges;
+    total.recovered += s.recovered;
+    total.found += s.found;
+    total.falseEdges += s.falseEdges;
+  }
+  std::printf("[dots total] recall %.2f%%  false %.2f%%\n", 100 * total.recall(), 100 * total.falseRate());
+}
+
+TEST(LatticeDots, McmcImprovesOnTheInitialisationAndRecordsATrace) {
+  DotGridSpec s;
+  s.seed = 21;
+  s.distractors = 10;
+  s.warp = 6;
+  const DotGrid g = makeDots(s);
+  const LatticeResult r = discoverLattice(g.image, dotOptions());
+  EXPECT_GE(r.mcmc.best_log_posterior, r.mcmc.initial_log_posterior - 1e-9);
+  EXPECT_EQ(r.mcmc.trace.size(), 1000u);
+  EXPECT_GT(r.mcmc.accepted, 0);
+  EXPECT_LT(r.mcmc.accepted, r.mcmc.iterations);
+  // The reported best equals the posterior of the reported state.
+  EXPECT_NEAR(r.mcmc.best_log_posterior, logPosterior(r.graph, r.mcmc.best), 1e-6);
+  // Every edge is consistent: right/left and up/down links mirror each other.
+  const auto& st = r.mcmc.best;
+  for (int i = 0; i < st.size(); ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    if (st.right[k] >= 0) {
+      EXPECT_EQ(st.left[static_cast<std::size_t>(st.right[k])], i);
+    }
+    if (st.up[k] >= 0) {
+      EXPECT_EQ(st.down[static_cast<std::size_t>(st.up[k])], i);
+    }
+  }
+  // The best lattice holds every grid dot, each at its true (row, col) relative to the others,
+  // and at most a couple of distractors.
+  ASSERT_FALSE(r.lattices.empty());
+  const std::vector<int> cell = gridCells(g, r);
+  int onGrid = 0, offGrid = 0;
+  std::map<int, int> dr, dc;  // window row/col minus true row/col: one value each
+  for (const auto& w : r.windows) {
+    const int p = cell[static_cast<std::size_t>(w.node)];
+    if (p < 0) {
+      ++offGrid;
+      continue;
+    }
+    ++onGrid;
+    ++dr[w.row - p / g.cols];
+    ++dc[w.col - p % g.cols];
+  }
+  EXPECT_EQ(onGrid, 80);
+  EXPECT_LE(offGrid, 2);
+  ASSERT_FALSE(dr.empty());
+  int bestR = 0, bestC = 0;
+  for (const auto& [k, v] : dr) bestR = std::max(bestR, v);
+  for (const auto& [k, v] : dc) bestC = std::max(bestC, v);
+  EXPECT_EQ(bestR, 80) << "rows of the lattice are not the grid's rows";
+  EXPECT_EQ(bestC, 80) << "columns of the lattice are not the grid's columns";
+}
+
+TEST(LatticeDots, DeterministicForASeed) {
+  DotGridSpec s;
+  s.seed = 31;
+  s.distractors = 8;
+  s.warp = 5;
+  const DotGrid g = makeDots(s);
+  const LatticeResult a = discoverLattice(g.image, dotOptions(5));
+  const LatticeResult b = discoverLattice(g.image, dotOptions(5));
+  EXPECT_EQ(a.edges, b.edges);
+  EXPECT_EQ(a.mcmc.best_log_posterior, b.mcmc.best_log_posterior);
+  EXPECT_EQ(a.mcmc.trace, b.mcmc.trace);
+  EXPECT_EQ(toJson(a)["edges"], toJson(b)["edges"]);
+  // Re-solving with no edits from the previous state is deterministic too.
+  LatticeConstraints warm;
+  warm.initial_edges = a.edges;
+  const LatticeResult c = discoverLattice(g.image, dotOptions(5), warm);
+  const LatticeResult d = discoverLattice(g.image, dotOptions(5), warm);
+  EXPECT_EQ(c.edges, d.edges);
+}
+
+TEST(LatticeConstraintsTest, PinnedPresentForbiddenAbsent) {
+  DotGridSpec s;
+  s.seed = 41;
+  const DotGrid g = makeDots(s);
+  const LatticeResult first = discoverLattice(g.image, dotOptions());
+  ASSERT_GT(first.edges.size(), 20u);
+  // Forbid a true edge of the result, pin a wrong one (a node to its diagonal neighbour).
+  const EdgeRef forbidden = first.edges[first.edges.size() / 2];
+  int a = -1, diag = -1;
+  for (int i = 0; i < first.mcmc.best.size() && diag < 0; ++i) {
+    const int r = first.mcmc.best.right[static_cast<std::size_t>(i)];
+    if (r < 0) continue;
+    const int ru = first.mcmc.best.up[static_cast<std::size_t>(r)];
+    if (ru >= 0 && i != forbidden.from && i != forbidden.to) {
+      a = i;
+      diag = ru;
+    }
+  }
+  ASSERT_GE(diag, 0);
+  LatticeConstraints c;
+  c.forbidden.push_back(forbidden);
+  c.pinned.push_back({a, diag, Dir::Right});
+  c.initial_edges = first.edges;
+  // Through the JSON format, as the CLI and the editor pass them.
+  const LatticeConstraints parsed = LatticeConstraints::fromJson(c.toJson(), "constraints.json");
+  const LatticeResult r = discoverLattice(g.image, dotOptions(), parsed);
+  EXPECT_NE(std::find(r.edges.begin(), r.edges.end(), EdgeRef{a, diag, Dir::Right}), r.edges.end());
+  EXPECT_EQ(std::find(r.edges.begin(), r.edges.end(), forbidden), r.edges.end());
+  // The rest of the lattice survives the edits.
+  EXPECT_GT(r.edges.size(), first.edges.size() - 6);
+}
+
+TEST(LatticeConstraintsTest, BadConstraintsAreInputErrors) {
+  const auto parse = [](const char* text) {
+    return LatticeConstraints::fromJson(nlohmann::json::parse(text), "c.json");
+  };
+  EXPECT_THROW(parse(R"({"pinned": [{"from": 1, "to": 1, "dir": "right"}]})"), InputError);
+  EXPECT_THROW(parse(R"({"pinned": [{"from": 1, "to": 2, "dir": "sideways"}]})"), InputError);
+  EXPECT_THROW(parse(R"({"pinned": [{"from": -3, "to": 2}]})"), InputError);
+  EXPECT_THROW(parse(R"({"added_nodes": [{"quad": [[0,0],[1,1]]}]})"), InputError);
+  EXPECT_THROW(parse(R"({"added_nodes": [{"quad": [[0,0],[0,1],[1,1],[1,1e400]]}]})"), std::exception);
+  EXPECT_THROW(parse(R"({"pinnned": []})"), InputError);
+  EXPECT_THROW(parse(R"([1,2])"), InputError);
+  const LatticeConstraints flipped = parse(R"({"forbidden": [{"from": 4, "to": 2, "dir": "left"}]})");
+  ASSERT_EQ(flipped.forbidden.size(), 1u);
+  EXPECT_EQ(flipped.forbidden[0], (EdgeRef{2, 4, Dir::Right}));
+  // A node id beyond the lattice names the field.
+  DotGridSpec s;
+  const DotGrid g = makeDots(s);
+  LatticeConstraints c;
+  c.pinned.push_back({0, 5000, Dir::Up});
+  try {
+    discoverLattice(g.image, dotOptions(), c);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("pinned[0].to"), std::string::npos) << e.what();
+  }
+  const auto tmp = std::filesystem::temp_directory_path() / "lattice_bad_constraints.json";
+  std::ofstream(tmp) << "{\"pinned\": [NaN]}";
+  EXPECT_THROW(LatticeConstraints::load(tmp), InputError);
+  std::filesystem::remove(tmp);
+}
+
+TEST(LatticeInput, BlankImageGivesAnEmptyLatticeWithAMessage) {
+  const cv::Mat blank(240, 320, CV_8UC3, cv::Scalar(128, 128, 128));
+  for (auto kind : {TokenizerKind::Rectangles, TokenizerKind::Dots, TokenizerKind::Mser}) {
+    LatticeOptions o;
+    o.tokenizer = kind;
+    const LatticeResult r = discoverLattice(blank, o);
+    EXPECT_EQ(r.tokens, 0) << toString(kind);
+    EXPECT_TRUE(r.edges.empty());
+    EXPECT_TRUE(r.lattices.empty());
+    EXPECT_FALSE(r.message.empty());
+    EXPECT_EQ(toJson(r)["nodes"].size(), 0u);
+  }
+}
+
+TEST(LatticeInput, TinyAndEmptyImagesAreRefused) {
+  LatticeOptions o;
+  try {
+    discoverLattice(cv::Mat(8, 8, CV_8UC3, cv::Scalar(0)), o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("8x8"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(discoverLattice(cv::Mat(), o), InputError);
+  o.mcmc.burn_in = o.mcmc.iterations;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
+TEST(LatticeTokens, OrderAndGeometry) {
+  const Token t = tokenFromCorners({cv::Point2d(10, 50), cv::Point2d(40, 10), cv::Point2d(10, 10), cv::Point2d(40, 50)});
+  EXPECT_EQ(t.quad[0], cv::Point2d(10, 10));  // TL
+  EXPECT_EQ(t.quad[1], cv::Point2d(10, 50));  // BL
+  EXPECT_EQ(t.quad[2], cv::Point2d(40, 50));  // BR
+  EXPECT_EQ(t.quad[3], cv::Point2d(40, 10));  // TR
+  EXPECT_DOUBLE_EQ(tokenWidth(t), 30);
+  EXPECT_DOUBLE_EQ(tokenHeight(t), 40);
+}
+
+TEST(LatticeTokens, LineSegmentsOfARectangle) {
+  cv::Mat img(200, 200, CV_8UC3, cv::Scalar(200, 200, 200));
+  cv::rectangle(img, cv::Rect(50, 60, 80, 50), cv::Scalar(40, 40, 40), -1);
+  RectangleTokenizerOptions o;
+  const auto lines = detectLineSegments(img, o);
+  int horiz = 0, vert = 0;
+  for (const auto& l : lines) {
+    if (l.length() > 40 && (l.angle < 0.1 || l.angle > CV_PI - 0.1)) ++horiz;
+    if (l.length() > 30 && std::abs(l.angle - CV_PI / 2) < 0.1) ++vert;
+  }
+  EXPECT_GE(horiz, 2);
+  EXPECT_GE(vert, 2);
+  const auto rects = rectangleTokens(img, o);
+  ASSERT_FALSE(rects.empty());
+  // The best hypothesis is the rectangle itself, within a pixel or two.
+  const Token& b = rects.front();
+  EXPECT_NEAR(b.quad[0].x, 50, 2.0);
+  EXPECT_NEAR(b.quad[0].y, 60, 2.0);
+  EXPECT_NEAR(b.quad[2].x, 130, 2.0);
+  EXPECT_NEAR(b.quad[2].y, 110, 2.0);
+}
+
+double quadIoU(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r) {
+  std::vector<cv::Point2f> a, b, inter;
+  for (const auto& p : q) a.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+  b = {{float(r.x), float(r.y)}, {float(r.x), float(r.y + r.height)},
+       {float(r.x + r.width), float(r.y + r.height)}, {float(r.x + r.width), float(r.y)}};
+  const double i = cv::intersectConvexConvex(a, b, inter, true);
+  const double u = std::abs(cv::contourArea(a)) + r.area() - i;
+  return u > 0 ? i / u : 0.0;
+}
+
+TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
+  double f1Sum = 0;
+  int f1Count = 0;
+  for (std::uint64_t seed : {3u, 4u, 5u, 6u}) {
+    synth::FacadeOptions fo;
+    fo.seed = seed;
+    const synth::FacadeTexture tex = synth::generateFacade(fo);
+    const cv::Mat img = synth::toBgr8(tex.image);
+    LatticeOptions o;
+    o.mcmc.seed = seed;
+    const auto t0 = std::chrono::steady_clock::now();
+    const LatticeResult r = discoverLattice(img, o);
+    const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    int tp = 0;
+    std::vector<char> used(tex.windows.size(), 0);
+    for (const auto& w : r.windows) {
+      for (std::size_t k = 0; k < tex.windows.size(); ++k)
+        if (!used[k] && quadIoU(w.quad, tex.windows[k].rect) >= 0.5) {
+          used[k] = 1;
+          ++tp;
+          break;
+        }
+    }
+    const double prec = r.windows.empty() ? 0 : double(tp) / r.windows.size();
+    const double rec = double(tp) / tex.windows.size();
+    const double f1 = prec + rec > 0 ? 2 * prec * rec / (prec + rec) : 0;
+    std::printf("[facade seed %d %dx%d] tokens %d  windows %zu/%zu  P %.2f R %.2f F1 %.2f  "
+                "tokens %.0f ms graph %.0f ms mcmc %.0f ms total %.0f ms  accept %.3f\n",
+                static_cast<int>(seed), img.cols, img.rows, r.tokens, r.windows.size(), tex.windows.size(),
+                prec, rec, f1, r.timings_ms.tokens, r.timings_ms.graph, r.timings_ms.mcmc, total,
+                r.mcmc.acceptanceRate());
+    if (std::getenv("LATTICE_DEBUG")) {
+      std::vector<int> bestToks;
+      for (std::size_t k = 0; k < tex.windows.size(); ++k) {
+        int bestTok = -1;
+        double bestIou = 0;
+        for (int t = 0; t < r.graph.size(); ++t) {
+          const double iou = quadIoU(r.graph.tokens[static_cast<std::size_t>(t)].quad, tex.windows[k].rect);
+          if (iou > bestIou) { bestIou = iou; bestTok = t; }
+        }
+        const auto& st = r.mcmc.best;
+        bestToks.push_back(bestTok);
+        const std::size_t b = static_cast<std::size_t>(std::max(bestTok, 0));
+        if (k >= 5) {
+          const auto& ta = r.graph.tokens[b];
+          const auto& tb = r.graph.tokens[static_cast<std::size_t>(bestToks[k - 5])];
+          std::printf("    up pair B = %.3g  center (%.0f,%.0f) -> (%.0f,%.0f)  q0 (%.1f,%.1f) (%.1f,%.1f)\n",
+                      pairTerm(ta, tb, Dir::Up, TokenKind::Quad, r.graph.options, &r.graph.patches[b], &r.graph.patches[static_cast<std::size_t>(bestToks[k - 5])]),
+                      ta.center.x, ta.center.y, tb.center.x, tb.center.y, ta.quad[0].x, ta.quad[0].y, ta.quad[2].x, ta.quad[2].y);
+        }
+        std::printf("  window %zu: token %d IoU %.2f score %.3f links R%d L%d U%d D%d  cands R%zu U%zu\n", k, bestTok, bestIou,
+                    bestTok >= 0 ? r.graph.tokens[b].score : 0.0, st.right[b], st.left[b], st.up[b], st.down[b],
+                    r.graph.out[0][b].size(), r.graph.out[1][b].size());
+      }
+      cv::imwrite("/tmp/lattice_facade_" + std::to_string(seed) + ".png", drawOverlay(img, r));
+      cv::imwrite("/tmp/lattice_facade_in_" + std::to_string(seed) + ".png", img);
+    }
+    EXPECT_GE(f1, 0.75) << "seed " << seed;
+    f1Sum += f1;
+    ++f1Count;
+  }
+  std::printf("[facade] mean F1 %.3f\n", f1Sum / f1Count);
+  EXPECT_GE(f1Sum / f1Count, 0.85);
+}
+
+TEST(LatticeBench, Facade800x600) {
+  synth::FacadeOptions fo;
+  fo.seed = 9;
+  fo.rows = 5;
+  fo.cols = 7;
+  const synth::FacadeTexture tex = synth::generateFacade(fo);
+  cv::Mat img;
+  cv::resize(synth::toBgr8(tex.image), img, cv::Size(800, 600), 0, 0, cv::INTER_AREA);
+  LatticeOptions o;
+  const auto t0 = std::chrono::steady_clock::now();
+  const LatticeResult r = discoverLattice(img, o);
+  const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[bench 800x600 facade] tokens %d: tokens %.1f ms, graph/E_score %.1f ms, MCMC %d it %.1f ms, "
+              "total %.1f ms; best lattice %zu windows\n",
+              r.tokens, r.timings_ms.tokens, r.timings_ms.graph, r.mcmc.iterations, r.timings_ms.mcmc,
+              total, r.windows.size());
+  EXPECT_GT(r.tokens, 0);
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -3,6 +3,7 @@
 // stdout (or --json); never a timed assertion in a test (STYLE.md).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -41,9 +42,17 @@ std::string rowOf(const std::string& stage) {
 }
 
 struct Run {
-  std::map<std::string, double> ms;  // per row
-  double total_ms = 0.0;
+  std::map<std::string, double> ms;      // wall time per row
+  std::map<std::string, double> cpu_ms;  // process CPU time per row (all threads)
+  double total_ms = 0.0, total_cpu_ms = 0.0;
 };
+
+// Process CPU time: robust to other processes competing for the cores (the wall time is not).
+double cpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 Run timedRun(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
              const pipeline::MosaicJobOptions& options, pipeline::MosaicJobResult& result) {
@@ -51,22 +60,32 @@ Run timedRun(const std::vector<cv::Mat>& frames, const std::vector<std::string>&
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   auto mark = t0;
+  const double c0 = cpuMs();
+  double cmark = c0;
   std::string current;
   JobSinks sinks;
   sinks.progress = [&](double, const std::string& stage) {
     const std::string row = rowOf(stage);
     if (row == current) return;
     const auto now = Clock::now();
-    if (!current.empty())
+    const double cnow = cpuMs();
+    if (!current.empty()) {
       run.ms[current] += std::chrono::duration<double, std::milli>(now - mark).count();
+      run.cpu_ms[current] += cnow - cmark;
+    }
     current = row;
     mark = now;
+    cmark = cnow;
   };
   result = pipeline::runMosaicJob(frames, names, options, JobContext(sinks, {}));
   const auto end = Clock::now();
-  if (!current.empty())
+  const double cend = cpuMs();
+  if (!current.empty()) {
     run.ms[current] += std::chrono::duration<double, std::milli>(end - mark).count();
+    run.cpu_ms[current] += cend - cmark;
+  }
   run.total_ms = std::chrono::duration<double, std::milli>(end - t0).count();
+  run.total_cpu_ms = cend - c0;
   return run;
 }
 
@@ -98,16 +117,19 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
   options.Check();
 
   const std::vector<std::string> rows = {"registration", "warping", "median", "total"};
-  std::map<std::string, std::vector<double>> samples;
+  std::map<std::string, std::vector<double>> samples, cpu;
   pipeline::MosaicJobResult result;
   for (int r = 0; r < a.repeat; ++r) {
     if (!globals.quiet)
       std::fprintf(stderr, "bench mosaic %dx%dx%d: run %d/%d\n", frames, width, height, r + 1,
                    a.repeat);
     const Run run = timedRun(images, names, options, result);
-    for (const auto& row : rows)
+    for (const auto& row : rows) {
       samples[row].push_back(row == "total" ? run.total_ms
                                             : (run.ms.count(row) ? run.ms.at(row) : 0.0));
+      cpu[row].push_back(row == "total" ? run.total_cpu_ms
+                                        : (run.cpu_ms.count(row) ? run.cpu_ms.at(row) : 0.0));
+    }
   }
 
   // Accuracy against the ground truth (same for every repeat: the job is deterministic).
@@ -136,14 +158,16 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
                 frames, width, height, result.mosaic_size.width, result.mosaic_size.height,
                 a.repeat, cv::getNumThreads());
   text += line;
-  std::snprintf(line, sizeof line, "%-14s %10s %10s\n", "stage", "min ms", "median ms");
+  std::snprintf(line, sizeof line, "%-14s %10s %10s %14s\n", "stage", "min ms", "median ms",
+                "cpu median ms");
   text += line;
   for (const auto& row : rows) {
     const auto& v = samples[row];
     const double mn = *std::min_element(v.begin(), v.end());
     const double md = medianOf(v);
-    j["stages"][row] = {{"min_ms", mn}, {"median_ms", md}};
-    std::snprintf(line, sizeof line, "%-14s %10.1f %10.1f\n", row.c_str(), mn, md);
+    const double cm = medianOf(cpu[row]);
+    j["stages"][row] = {{"min_ms", mn}, {"median_ms", md}, {"cpu_median_ms", cm}};
+    std::snprintf(line, sizeof line, "%-14s %10.1f %10.1f %14.1f\n", row.c_str(), mn, md, cm);
     text += line;
   }
   std::snprintf(line, sizeof line,

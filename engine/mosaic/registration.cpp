@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -36,6 +37,7 @@ void RegistrationOptions::Check() const {
           "must be in (0, 1)");
   require(min_inliers >= 4, "min_inliers", "must be >= 4 (a homography needs 4 points)");
   require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
+  require(max_matches >= 20, "max_matches", "must be >= 20");
   require(refine_neighbours >= 1 && refine_neighbours <= 8, "refine_neighbours",
           "must be in [1, 8]");
 }
@@ -75,8 +77,21 @@ Features detect(const cv::Mat& image, const cv::Mat& mask, const RegistrationOpt
   return f;
 }
 
+// Hamming distance of two binary descriptors, inlined (64-bit popcounts): the radius matcher
+// calls it ~10^6 times per frame pair, where cv::hal's dispatch overhead dominated.
 inline int hamming(const cv::Mat& da, int i, const cv::Mat& db, int j) {
-  return cv::hal::normHamming(da.ptr<uchar>(i), db.ptr<uchar>(j), da.cols);
+  const uchar* a = da.ptr<uchar>(i);
+  const uchar* b = db.ptr<uchar>(j);
+  const int n = da.cols;
+  int d = 0, k = 0;
+  for (; k + 8 <= n; k += 8) {
+    std::uint64_t x, y;
+    std::memcpy(&x, a + k, 8);
+    std::memcpy(&y, b + k, 8);
+    d += __builtin_popcountll(x ^ y);
+  }
+  for (; k < n; ++k) d += __builtin_popcount(static_cast<unsigned>(a[k] ^ b[k]));
+  return d;
 }
 
 // Putative matches a -> b: best / second-best ratio test, optionally mutual. If `radius` > 0,
@@ -290,6 +305,18 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
     src.push_back(fa.keypoints[i].pt);
     dst.push_back(fb.keypoints[j].pt);
   }
+  if (static_cast<int>(src.size()) > o.max_matches) {
+    // Enough for RANSAC and the plane search; an even stride keeps the spatial spread.
+    const double stride = double(src.size()) / o.max_matches;
+    std::vector<cv::Point2f> s2, d2;
+    for (int k = 0; k < o.max_matches; ++k) {
+      const auto idx = static_cast<std::size_t>(k * stride);
+      s2.push_back(src[idx]);
+      d2.push_back(dst[idx]);
+    }
+    src.swap(s2);
+    dst.swap(d2);
+  }
   if (o.subpixel) {
     std::vector<uchar> keep;
     refineMatches(fa.gray, fb.gray, src, dst, keep, 2.0);
@@ -371,6 +398,25 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
     }
   r.rms_px = rmsResidual(r.H, r.pts_a, r.pts_b);
   return r;
+}
+
+// The n keypoints with the strongest response (and their descriptors).
+Features strongest(const Features& f, int n) {
+  if (static_cast<int>(f.keypoints.size()) <= n) return f;
+  std::vector<int> idx(f.keypoints.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
+    return f.keypoints[a].response > f.keypoints[b].response;
+  });
+  idx.resize(static_cast<std::size_t>(n));
+  Features out;
+  out.gray = f.gray;
+  out.descriptors = cv::Mat(n, f.descriptors.cols, f.descriptors.type());
+  for (int k = 0; k < n; ++k) {
+    out.keypoints.push_back(f.keypoints[idx[k]]);
+    f.descriptors.row(idx[k]).copyTo(out.descriptors.row(k));
+  }
+  return out;
 }
 
 // Region of the reference frame covered by frame footprint `bounds`, as integer pixels.
@@ -486,12 +532,28 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       // where t's features land in t+1; searching only near the prediction is far cheaper
       // than brute force over all descriptors and less fooled by repeated windows and
       // bricks. A jerk of the camera falls back to brute force.
-      const double radius = 0.06 * std::max(size.width, size.height) + 10.0;
+      const double radius = 0.04 * std::max(size.width, size.height) + 10.0;
       try {
         reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
                                              reg.pairs.back().H));
         done = true;
-      } catch (const InputError&) {
+      } catch (const InputError& e) {
+        ctx.log(LogLevel::Debug, "guided matching failed, brute-force fallback: " + std::string(e.what()));
+      }
+    }
+    if (!done) {
+      // No usable prior: brute-force matching of the strongest 1000 keypoints gives a coarse
+      // homography (16x cheaper than all-against-all), then guided matching uses every keypoint.
+      const double radius = 0.02 * std::max(size.width, size.height) + 6.0;
+      try {
+        const PairRegistration coarse = registerFeatures(strongest(feats[t], 1000),
+                                                         strongest(feats[t + 1], 1000), size,
+                                                         options, what, t);
+        reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
+                                             coarse.H));
+        done = true;
+      } catch (const InputError& e) {
+        ctx.log(LogLevel::Debug, "coarse matching failed, brute force: " + std::string(e.what()));
       }
     }
     if (!done) reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t));

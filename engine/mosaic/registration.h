@@ -40,6 +40,7 @@ struct RegistrationOptions {
   double ratio = 0.8;                // Lowe ratio test on the 2 nearest descriptors
   bool cross_check = true;           // keep only mutual nearest neighbours
   bool subpixel = true;              // refine matches to sub-pixel with Lucas–Kanade
+  int max_matches = 1500;            // putative matches kept per pair (evenly) for LK + RANSAC
   HomographyEstimator estimator = HomographyEstimator::Ransac;
   // Inlier threshold (px). Matches are refined to sub-pixel (LK), so 1 px is enough and keeps
   // out points of nearby non-facade planes (the ground, a car parked by the wall).

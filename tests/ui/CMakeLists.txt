@@ -10,7 +10,8 @@ facadelab_warnings(ui_test)
 set(_ui_tests
   startsWithThreeWorkspaces openSequenceAndRunMosaic viewZoomsAboutCursorAndReportsPixels
   cancelMosaicWithCancelButton cancelStopsWorkerAndShowsPreview undoRedoFrameExclusionAndMosaic
-  saveReloadRoundTrip autosaveThenCrashOffersRecovery failedJobShowsErrorAndKeepsDocument
+  saveReloadRoundTrip autosaveThenCrashOffersRecovery untitledAutosaveIsRecoveredAtStart
+  settingsRestoreWorkspaceAndRecentFiles failedJobShowsErrorAndKeepsDocument
   dropFolderAndImage keyboardShortcutsRunAndCancel screenshotCommandWritesPng)
 foreach(_t IN LISTS _ui_tests)
   add_test(NAME ui.editor.${_t} COMMAND ui_test ${_t})

@@ -7,6 +7,7 @@
 
 #include <QDockWidget>
 #include <QListWidget>
+#include <QMenu>
 #include <QMimeData>
 #include <QPushButton>
 #include <QScrollBar>
@@ -123,6 +124,8 @@ class EditorTest : public QObject {
   void undoRedoFrameExclusionAndMosaic();
   void saveReloadRoundTrip();
   void autosaveThenCrashOffersRecovery();
+  void untitledAutosaveIsRecoveredAtStart();
+  void settingsRestoreWorkspaceAndRecentFiles();
   void failedJobShowsErrorAndKeepsDocument();
   void dropFolderAndImage();
   void keyboardShortcutsRunAndCancel();
@@ -536,6 +539,66 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
   QCOMPARE(w->session()->path(), QFileInfo(project).absoluteFilePath());
   QVERIFY(w->close());  // a clean exit removes the autosave
   QVERIFY(!QFile::exists(autosave));
+}
+
+void EditorTest::untitledAutosaveIsRecoveredAtStart() {
+  const QString autosave = fl::ui::Autosaver::autosavePathFor({});
+  QFile::remove(autosave);
+  {
+    auto o = testOptions();
+    o.autosaveIntervalMs = 200;
+    auto w = makeWindow(o);
+    QVERIFY(openAndLoad(*w, seqDir()));
+    QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);  // opening a folder is a change
+    QSignalSpy saved(w->autosaver(), &fl::ui::Autosaver::autosaved);
+    QTest::qWait(500);
+    QCOMPARE(saved.count(), 0);  // nothing new to save
+    toggleFrame(*w, 6);
+    QVERIFY(saved.wait(5000));
+    QVERIFY2(autosave.contains(QStringLiteral("untitled")), qPrintable(autosave));
+  }  // crash
+  auto o = testOptions();
+  o.recovery = fl::ui::RecoveryPolicy::Accept;
+  auto w = makeWindow(o);
+  w->checkUntitledRecovery();
+  QVERIFY(w->waitForJobs(60000));
+  auto* doc = w->session()->sequence();
+  QCOMPARE(doc->frameCount(), 8);
+  QVERIFY(doc->isLoaded());
+  QVERIFY(!doc->frame(6).included);
+  QVERIFY(w->session()->path().isEmpty());
+  QVERIFY(w->isWindowModified());
+  QVERIFY(w->close());
+  QVERIFY(!QFile::exists(autosave));
+}
+
+void EditorTest::settingsRestoreWorkspaceAndRecentFiles() {
+  const QString project = tmp_.filePath(QStringLiteral("settings.facadelab"));
+  auto o = testOptions();
+  o.restoreSettings = true;
+  {
+    auto w = makeWindow(o);
+    QVERIFY(openAndLoad(*w, seqDir()));
+    QVERIFY(w->saveProjectAs(project));
+    w->setWorkspace(QStringLiteral("facade"));
+    auto* layers = w->findChild<QDockWidget*>(QStringLiteral("layersDock"));
+    layers->hide();
+    QVERIFY(w->close());
+  }
+  auto w = makeWindow(o);
+  QCOMPARE(w->currentWorkspaceId(), QStringLiteral("facade"));
+  QVERIFY(!w->findChild<QDockWidget*>(QStringLiteral("layersDock"))->isVisible());
+  QCOMPARE(w->recentFiles().value(0), QFileInfo(project).absoluteFilePath());
+  auto* recent = w->findChild<QMenu*>(QStringLiteral("recentMenu"));
+  QVERIFY(recent && recent->isEnabled());
+  QAction* first = recent->actions().value(0);
+  QVERIFY(first);
+  first->trigger();  // File > Open Recent > the project
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->session()->path(), QFileInfo(project).absoluteFilePath());
+  QCOMPARE(w->session()->sequence()->frameCount(), 8);
+  w->findChild<QDockWidget*>(QStringLiteral("layersDock"))->show();
+  QVERIFY(w->close());
 }
 
 void EditorTest::failedJobShowsErrorAndKeepsDocument() {

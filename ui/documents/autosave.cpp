@@ -15,6 +15,7 @@ Autosaver::Autosaver(ProjectSession* session, QObject* parent) : QObject(parent)
   timer_.setInterval(kDefaultIntervalMs);
   connect(&timer_, &QTimer::timeout, this, &Autosaver::saveNow);
   timer_.start();
+  connect(session_, &ProjectSession::edited, this, [this]() { stale_ = true; });
   // A project saved under a new name leaves no stale autosave behind.
   connect(session_, &ProjectSession::pathChanged, this, [this]() {
     if (!lastPath_.isEmpty() && lastPath_ != autosavePathFor(session_->path())) {
@@ -45,7 +46,7 @@ QString Autosaver::recoverableFor(const QString& projectPath) {
 void Autosaver::removeFor(const QString& projectPath) { QFile::remove(autosavePathFor(projectPath)); }
 
 bool Autosaver::saveNow() {
-  if (!session_->isModified()) return false;
+  if (!session_->isModified() || !stale_) return false;
   const QString file = autosavePathFor(session_->path());
   try {
     QDir().mkpath(QFileInfo(file).absolutePath());
@@ -57,11 +58,13 @@ bool Autosaver::saveNow() {
     return false;
   }
   lastPath_ = file;
+  stale_ = false;
   Q_EMIT autosaved(file);
   return true;
 }
 
 void Autosaver::removeCurrent() {
+  stale_ = true;  // the next modification autosaves again
   QFile::remove(autosavePathFor(session_->path()));
   if (!lastPath_.isEmpty()) QFile::remove(lastPath_);
   lastPath_.clear();

@@ -31,7 +31,8 @@ class Autosaver : public QObject {
   // Removes the autosave of `projectPath`.
   static void removeFor(const QString& projectPath);
 
-  // Writes the autosave now if the session is modified. Returns true if it wrote one.
+  // Writes the autosave now if the session is modified and changed since the last autosave.
+  // Returns true if it wrote one.
   bool saveNow();
   // Removes the current project's autosave (clean exit, save).
   void removeCurrent();
@@ -46,6 +47,7 @@ class Autosaver : public QObject {
   QTimer timer_;
   QString lastPath_;  // where the last autosave went (removed when the project moves)
   QString lastError_;
+  bool stale_ = true;  // edits since the last autosave
 };
 
 }  // namespace fl::ui

@@ -18,11 +18,15 @@ ProjectSession::ProjectSession(QObject* parent)
   for (Document* d : documents()) {
     group_->addStack(d->undoStack());
     connect(d->undoStack(), &QUndoStack::cleanChanged, this, &ProjectSession::updateModified);
-    connect(d->undoStack(), &QUndoStack::indexChanged, this, &ProjectSession::updateModified);
+    connect(d->undoStack(), &QUndoStack::indexChanged, this, [this]() {
+      updateModified();
+      Q_EMIT edited();
+    });
     connect(d, &Document::contentReset, this, [this]() {
       if (applying_) return;
       dirty_ = true;
       updateModified();
+      Q_EMIT edited();
     });
   }
   group_->setActiveStack(sequence_->undoStack());
@@ -65,6 +69,7 @@ void ProjectSession::recover(const QString& autosaveFile, const QString& project
   markClean();
   dirty_ = true;  // the recovered edits are not in the project file yet
   updateModified();
+  Q_EMIT edited();
   Q_EMIT loaded();
 }
 

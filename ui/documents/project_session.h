@@ -45,6 +45,8 @@ class ProjectSession : public QObject {
 
  Q_SIGNALS:
   void modifiedChanged(bool modified);
+  // Something changed (an undo step, a new input, a recovery): the autosave is stale.
+  void edited();
   void pathChanged(const QString& path);
   // A project was loaded or recovered: the window (re)loads the inputs' pixels.
   void loaded();

@@ -65,9 +65,11 @@ struct PlanArgs {
 };
 
 void runPlan(const PlanArgs& args, const Globals& globals) {
-  args.options.Check();
-  require(args.method == "greedy", "method",
-          "only --method greedy is implemented (the online particle planner of §3.1.4 is not)");
+  aerial::PlanOptions options = args.options;
+  if (args.method == "greedy") options.method = aerial::PlanMethod::Greedy;
+  else if (args.method == "particle") options.method = aerial::PlanMethod::Particle;
+  else throw OptionError("method", "--method must be greedy or particle");
+  options.Check();
   require(args.heatmap_res > 0, "heatmap-res", "heat map resolution must be > 0");
   require(args.heatmap_max_pixels >= 1, "heatmap-max-pixels", "must be >= 1");
   const io::FeatureCollection fc = io::readGeoJson(args.footprints);
@@ -95,7 +97,7 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
   for (std::size_t k = 0; k < targets.size(); ++k) {
     const JobContext sub = ctx.sub(0.8 * k / targets.size(), 0.8 * (k + 1) / targets.size());
     sub.setStage("planning " + scene.buildings()[static_cast<std::size_t>(targets[k])].id);
-    plans.push_back(aerial::planBuilding(scene, targets[k], args.options, sub));
+    plans.push_back(aerial::planBuilding(scene, targets[k], options, sub));
   }
 
   // Heat map over the planned buildings' surroundings, coarsened to stay within the pixel cap.
@@ -146,6 +148,8 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
                                      {"tour_length_2opt_m", p.tour_2opt.length},
                                      {"tour_smoothed_length_m", p.tour.smoothed_length},
                                      {"smoothing_fallbacks", p.tour.smoothing_fallbacks},
+                                     {"method", args.method},
+                                     {"stuck_escapes", p.stuck_escapes},
                                      {"seconds", p.seconds_guards + p.seconds_tour}});
   }
   writeJson(staged.tempPath() / "plan.geojson", featureCollection(features, fc.crs));
@@ -186,7 +190,10 @@ void registerPlan(CLI::App& app, const Globals& globals) {
   cmd->add_option("--footprints", args->footprints, "Footprints GeoJSON (metres; properties.id, "
                   "properties.height)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--building", args->building, "Plan only this footprint id (default: all)");
-  cmd->add_option("--method", args->method, "Guard selection: greedy")->capture_default_str();
+  cmd->add_option("--method", args->method,
+                  "greedy (GOODNESSGREEDY + MST tour) or particle (online planner, 300 "
+                  "Gaussian samples of variance 150 m² per step)")
+      ->capture_default_str();
   cmd->add_option("--fov-h", o.view.fov_h_deg, "Horizontal FOV θ, degrees (incidence ≤ θ/2)")
       ->capture_default_str();
   cmd->add_option("--fov-v", o.view.fov_v_deg, "Vertical FOV φ, degrees")->capture_default_str();

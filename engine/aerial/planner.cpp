@@ -71,6 +71,9 @@ void PlanOptions::Check() const {
   require(max_guards >= 1, "max_guards", "max_guards must be >= 1");
   require(vertex_offset > 0, "vertex_offset", "vertex offset must be > 0");
   require(smoothing_samples >= 1, "smoothing_samples", "smoothing samples must be >= 1");
+  require(particles >= 1, "particles", "particles must be >= 1");
+  require(particle_variance > 0, "particle_variance", "particle variance must be > 0");
+  require(stuck_steps >= 1, "stuck_steps", "stuck steps must be >= 1");
 }
 
 double pathLength(const std::vector<int>& order, const std::vector<std::vector<double>>& dist) {
@@ -399,10 +402,7 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
   // Each sample's ray goodnesses toward B, binned into perimeter buckets.
   ctx.setProgress(0.05, "casting rays");
   std::atomic<bool> stop{false};
-  parallelFor(static_cast<int>(samples.size()), [&](int i) {
-    if (stop) return;
-    if ((i & 63) == 0 && ctx.stopRequested()) stop = true;
-    SampleRays& s = samples[static_cast<std::size_t>(i)];
+  auto castDeposits = [&](SampleRays& s) {
     std::map<int, double> acc;
     for (int k = 0; k < options.view.rays; ++k) {
       const RayGoodness g = rayGoodness(scene, building, s.q, rayDirection(k, options.view.rays), options.view);
@@ -411,6 +411,11 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
       acc[b] += g.total;
     }
     s.deposits.assign(acc.begin(), acc.end());
+  };
+  parallelFor(static_cast<int>(samples.size()), [&](int i) {
+    if (stop) return;
+    if ((i & 63) == 0 && ctx.stopRequested()) stop = true;
+    castDeposits(samples[static_cast<std::size_t>(i)]);
   });
   ctx.throwIfCancelled();
 
@@ -425,7 +430,80 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
                                "FOV, neighbours)");
   std::vector<char> used(samples.size(), 0);
   const double thr = options.bucket_threshold;
-  while (static_cast<int>(plan.guards.size()) < options.max_guards) {
+  auto gainOf = [&](const SampleRays& sr) {
+    double gain = 0.0;
+    for (const auto& [b, g] : sr.deposits)
+      gain += std::min(g, std::max(0.0, thr - plan.buckets[static_cast<std::size_t>(b)]));
+    return gain;
+  };
+  auto addGuard = [&](const SampleRays& sr, double gain) {
+    for (const auto& [b, g] : sr.deposits) plan.buckets[static_cast<std::size_t>(b)] += g;
+    Guard guard;
+    guard.position = sr.q;
+    guard.gain = gain;
+    guard.pick = static_cast<int>(plan.guards.size());
+    plan.guards.push_back(guard);
+    bool allMet = true;
+    for (const double v : plan.buckets) allMet = allMet && v >= thr - 1e-9;
+    return allMet;
+  };
+  if (options.method == PlanMethod::Particle) {
+    // Online planner (§3.1.4): Gaussian samples around the current position; the one with the
+    // best positional (unmet) goodness becomes the next guard and the robot moves there.
+    ctx.setStage("particle planner");
+    Rng prng(options.seed ^ 0x5bd1e995ULL);
+    std::vector<int> seeing;
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      if (!samples[i].deposits.empty()) seeing.push_back(static_cast<int>(i));
+    cv::Point2d cur = samples[static_cast<std::size_t>(
+        seeing[static_cast<std::size_t>(prng.uniformInt(0, static_cast<int>(seeing.size()) - 1))])].q;
+    const double sigma = std::sqrt(options.particle_variance);
+    int stuck = 0;
+    bool done = false;
+    while (!done && static_cast<int>(plan.guards.size()) < options.max_guards) {
+      ctx.throwIfCancelled();
+      std::vector<SampleRays> cand;
+      for (int i = 0; i < options.particles; ++i) {
+        const cv::Point2d q(cur.x + prng.normal(0, sigma), cur.y + prng.normal(0, sigma));
+        if (scene.buildingAt(q) >= 0 || scene.distanceToBuilding(q, building) > dmax) continue;
+        if (scene.segmentBlocked(cur, q)) continue;  // reachable by a straight move
+        cand.push_back({q, {}});
+      }
+      parallelFor(static_cast<int>(cand.size()), [&](int i) { castDeposits(cand[static_cast<std::size_t>(i)]); });
+      double bestGain = 1e-9;
+      int best = -1;
+      for (std::size_t i = 0; i < cand.size(); ++i) {
+        const double g = gainOf(cand[i]);
+        if (g > bestGain) bestGain = g, best = static_cast<int>(i);
+      }
+      if (best >= 0) {
+        done = addGuard(cand[static_cast<std::size_t>(best)], bestGain);
+        cur = cand[static_cast<std::size_t>(best)].q;
+        stuck = 0;
+        continue;
+      }
+      ++plan.random_steps;
+      if (++stuck < options.stuck_steps) {
+        // Random walk to a neighbouring sample.
+        if (!cand.empty()) cur = cand[static_cast<std::size_t>(prng.uniformInt(0, static_cast<int>(cand.size()) - 1))].q;
+        continue;
+      }
+      // Stuck: jump to the uniform sample with the most unmet goodness, if any remains.
+      double g0 = 1e-9;
+      int j = -1;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        const double g = gainOf(samples[i]);
+        if (g > g0) g0 = g, j = static_cast<int>(i);
+      }
+      if (j < 0) break;  // nothing left that any position can add
+      ++plan.stuck_escapes;
+      done = addGuard(samples[static_cast<std::size_t>(j)], g0);
+      cur = samples[static_cast<std::size_t>(j)].q;
+      stuck = 0;
+    }
+  }
+  while (options.method == PlanMethod::Greedy &&
+         static_cast<int>(plan.guards.size()) < options.max_guards) {
     ctx.throwIfCancelled();
     double bestGain = 1e-9;
     int best = -1;
@@ -438,16 +516,7 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
     }
     if (best < 0) break;
     used[static_cast<std::size_t>(best)] = 1;
-    for (const auto& [b, g] : samples[static_cast<std::size_t>(best)].deposits)
-      plan.buckets[static_cast<std::size_t>(b)] += g;
-    Guard guard;
-    guard.position = samples[static_cast<std::size_t>(best)].q;
-    guard.gain = bestGain;
-    guard.pick = static_cast<int>(plan.guards.size());
-    plan.guards.push_back(guard);
-    bool allMet = true;
-    for (const double v : plan.buckets) allMet = allMet && v >= thr - 1e-9;
-    if (allMet) break;
+    if (addGuard(samples[static_cast<std::size_t>(best)], bestGain)) break;
   }
   int covered = 0;
   for (const double v : plan.buckets) covered += v >= thr - 1e-9 ? 1 : 0;
@@ -492,7 +561,13 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
                "the tour hops straight between them");
       break;
     }
-  const std::vector<int> order = mstTraversal(dg);
+  std::vector<int> order;
+  if (options.method == PlanMethod::Particle) {
+    // The online planner's path visits the guards in the order it found them.
+    for (int i = 0; i < ng; ++i) order.push_back(i);
+  } else {
+    order = mstTraversal(dg);
+  }
   plan.tour = makeTour(scene, rm, order, options.smoothing_samples);
   plan.tour_2opt = makeTour(scene, rm, twoOpt(order, dg), options.smoothing_samples);
   plan.tour.length = pathLength(order, dg);

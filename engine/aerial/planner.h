@@ -15,8 +15,19 @@
 
 namespace fl::aerial {
 
+enum class PlanMethod {
+  Greedy,    // GOODNESSGREEDY over uniform samples, then the roadmap tour §3.1.3–3.1.4
+  Particle,  // online particle-filter-like planner: guards in driving order §3.1.4
+};
+
 struct PlanOptions {
   ViewOptions view;
+  PlanMethod method = PlanMethod::Greedy;
+  int particles = 300;             // particle planner: Gaussian samples per step §3.1.5
+  double particle_variance = 150;  // m² §3.1.5
+  // Stuck detector: after this many steps without any new goodness the planner jumps to the
+  // uniform sample with the most unmet goodness (random walks before that).
+  int stuck_steps = 15;
   double grid = 5.0;    // one uniform sample per grid × grid m cell §3.1.5
   double bucket = 2.0;  // perimeter bucket width, metres §3.1.5
   // Total goodness (sum of deposited ray goodnesses) each bucket must reach §3.1.3. The thesis
@@ -56,6 +67,8 @@ struct BuildingPlan {
   double threshold = 0.0;
   double fraction_covered = 0.0;   // buckets whose total reached the threshold
   int samples = 0;                 // candidate viewing positions
+  int random_steps = 0;            // particle planner: steps without a new guard
+  int stuck_escapes = 0;           // particle planner: jumps made by the stuck detector
   Tour tour;                       // heuristic MST traversal (§3.1.4)
   Tour tour_2opt;                  // the same guards, 2-opt improved
   double seconds_guards = 0.0, seconds_tour = 0.0;

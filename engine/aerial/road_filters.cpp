@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
@@ -23,6 +24,7 @@ void GaborBankOptions::Check() const {
   require(min_lambda_px >= 1, "min_lambda_px", "minimum wavelength must be >= 1 px");
   require(tile >= 8 && tile <= 1024, "tile", "tile must be in [8, 1024] px");
   require(max_tiles >= 4, "max_tiles", "max_tiles must be >= 4");
+  require(road_median_px >= 0 && road_median_px <= 31, "road_median_px", "must be in [0, 31]");
 }
 
 cv::Mat gaborRoadKernel(double lambda, double angle, double centralFraction) {
@@ -60,10 +62,20 @@ RoadFilterBank::RoadFilterBank(const cv::Mat& gray, double mpp, const GaborBankO
     for (int o = 0; o < K; ++o)
       kernels_.push_back(gaborRoadKernel(lambda_[s], kPi * o / K, options_.central_fraction));
   for (const auto& k : kernels_) pad_ = std::max(pad_, k.rows / 2);
-  cv::Mat f;
+  cv::Mat g8, f, fr;
+  gray.convertTo(g8, CV_8U);
   gray.convertTo(f, CV_32F);
   cv::copyMakeBorder(f, padded_, pad_, pad_ + options_.tile, pad_, pad_ + options_.tile,
                      cv::BORDER_REFLECT);
+  if (options_.road_median_px >= 3) {
+    cv::Mat med;
+    cv::medianBlur(g8, med, options_.road_median_px | 1);
+    med.convertTo(fr, CV_32F);
+    cv::copyMakeBorder(fr, paddedRoad_, pad_, pad_ + options_.tile, pad_, pad_ + options_.tile,
+                       cv::BORDER_REFLECT);
+  } else {
+    paddedRoad_ = padded_;
+  }
   cols_ = gray.cols;
   rows_ = gray.rows;
 }
@@ -84,16 +96,22 @@ RoadFilterBank::Tile& RoadFilterBank::tileAt(int tx, int ty) {
     const auto t0 = std::chrono::steady_clock::now();
     auto tile = std::make_unique<Tile>();
     const int T = options_.tile;
-    for (const auto& k : kernels_) {
-      const int h = k.rows / 2;
-      // Window of the padded image whose NCC result covers the tile's T × T pixels.
-      const cv::Rect roi(tx * T + pad_ - h, ty * T + pad_ - h, T + 2 * h, T + 2 * h);
-      cv::Mat r;
-      cv::matchTemplate(padded_(roi), k, r, cv::TM_CCOEFF_NORMED);
-      cv::patchNaNs(r, 0.0);  // flat windows have no defined correlation
-      cv::min(cv::max(r, -1.0), 1.0, r);
-      tile->maps.push_back(r);
-    }
+    tile->maps.resize(kernels_.size());
+    // The 2 × K filters of a tile are independent: run them in parallel.
+    cv::parallel_for_(cv::Range(0, static_cast<int>(kernels_.size())), [&](const cv::Range& range) {
+      for (int ki = range.start; ki < range.end; ++ki) {
+        const cv::Mat& k = kernels_[static_cast<std::size_t>(ki)];
+        const cv::Mat& src = ki >= options_.orientations ? paddedRoad_ : padded_;
+        const int h = k.rows / 2;
+        // Window of the padded image whose NCC result covers the tile's T × T pixels.
+        const cv::Rect roi(tx * T + pad_ - h, ty * T + pad_ - h, T + 2 * h, T + 2 * h);
+        cv::Mat r;
+        cv::matchTemplate(src(roi), k, r, cv::TM_CCOEFF_NORMED);
+        cv::patchNaNs(r, 0.0);  // flat windows have no defined correlation
+        cv::min(cv::max(r, -1.0), 1.0, r);
+        tile->maps[static_cast<std::size_t>(ki)] = r;
+      }
+    });
     while (static_cast<int>(tiles_.size()) >= options_.max_tiles && !order_.empty()) {
       tiles_.erase(order_.front());
       order_.pop_front();

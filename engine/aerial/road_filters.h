@@ -23,6 +23,9 @@ struct GaborBankOptions {
   // Below ~3 px a sampled cosine aliases to a constant: wavelengths are clamped to this.
   double min_lambda_px = 3.0;
   int tile = 61;                 // floating tile, pixels §3.2.2
+  // The λ2 (road body) responses are measured on a median-filtered image (this odd kernel, px;
+  // 0 = off) so thin lane markings do not split a road into two lanes. Ours, not the thesis's.
+  int road_median_px = 7;
   int max_tiles = 4096;          // cache size (oldest tiles are dropped first)
   void Check() const;
 };
@@ -54,7 +57,8 @@ class RoadFilterBank {
   Tile& tileAt(int tx, int ty);
 
   GaborBankOptions options_;
-  cv::Mat padded_;  // CV_32F, image with a reflected border of pad_
+  cv::Mat padded_;      // CV_32F, image with a reflected border of pad_ (λ1 filters)
+  cv::Mat paddedRoad_;  // the same, median-filtered (λ2 filters)
   int pad_ = 0;
   int cols_ = 0, rows_ = 0;
   double lambda_[2] = {3.0, 10.0};

@@ -218,3 +218,27 @@ TEST(Tour, MstTraversalAndTwoOpt) {
 
 }  // namespace
 }  // namespace fl::aerial
+
+namespace fl::aerial {
+namespace {
+
+TEST(Planner, ParticlePlannerCoversTheConcaveBuilding) {
+  Scene scene(campus());
+  PlanOptions opt;
+  opt.method = PlanMethod::Particle;
+  opt.seed = 3;
+  const auto t0 = std::chrono::steady_clock::now();
+  const BuildingPlan plan = planBuilding(scene, 0, opt, JobContext());
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[plan particle] %s: %zu guards, coverage %.3f, %d random steps, %d stuck escapes, "
+              "path %.1f m (2-opt of the same guards %.1f m), %.3f s\n",
+              plan.id.c_str(), plan.guards.size(), plan.fraction_covered, plan.random_steps,
+              plan.stuck_escapes, plan.tour.length, plan.tour_2opt.length, s);
+  EXPECT_GE(plan.fraction_covered, 0.99);
+  // Guards come in driving order: the path visits them as picked.
+  for (std::size_t i = 0; i < plan.tour.order.size(); ++i) EXPECT_EQ(plan.tour.order[i], static_cast<int>(i));
+  EXPECT_FALSE(pathEntersBuilding(scene, plan.tour.smoothed));
+}
+
+}  // namespace
+}  // namespace fl::aerial

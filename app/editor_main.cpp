@@ -191,7 +191,8 @@ int main(int argc, char** argv) {
   window.currentWorkspace()->view()->fitToWindow();
   QApplication::processEvents();
   if (parser.isSet(timing)) {
-    std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms\n", stall.worstMs());
+    std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",
+                 stall.worstMs(), window.jobRunner()->lastApplyMs());
   }
   const QImage image = window.grab().toImage();
   const QString out = parser.value(screenshot);

@@ -250,8 +250,9 @@ void EditorTest::openSequenceAndRunMosaic() {
   QVERIFY(w->waitForJobs(60000));
   const double seconds = t.nsecsElapsed() * 1e-9;
   QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
-  qInfo("mosaic of 8 frames 360x240 through the GUI: %.3f s, worst GUI stall %.1f ms", seconds,
-        stall.worstMs());
+  qInfo("mosaic of 8 frames 360x240 through the GUI: %.3f s, worst GUI stall %.1f ms, result "
+        "applied in %.1f ms",
+        seconds, stall.worstMs(), w->jobRunner()->lastApplyMs());
 
   QVERIFY(doc->mosaic());
   const fl::ui::Layer* median = doc->layer(QStringLiteral("median"));

@@ -140,8 +140,7 @@ void JobRunner::onWorkerDone(Outcome outcome, const QString& message, std::funct
       QElapsedTimer applyClock;
       applyClock.start();
       apply();
-      if (qEnvironmentVariableIsSet("FACADELAB_STALL_TRACE"))
-        qInfo("apply of %s took %.1f ms (at %.1f ms)", qPrintable(title_), applyClock.nsecsElapsed() * 1e-6, clock_.nsecsElapsed()*1e-6);
+      applyMs_ = applyClock.nsecsElapsed() * 1e-6;
     } catch (const std::exception& e) {
       outcome = Outcome::Failed;
       finalMessage = QString::fromStdString(e.what());

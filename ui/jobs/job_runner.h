@@ -76,6 +76,8 @@ class JobRunner : public QObject {
   const QString& lastMessage() const { return lastMessage_; }
   // Milliseconds from cancel() to finished(Cancelled) of the last cancelled job (-1: none).
   double lastCancelLatencyMs() const { return cancelLatencyMs_; }
+  // Milliseconds the GUI thread spent applying the last successful result (the command).
+  double lastApplyMs() const { return applyMs_; }
 
  Q_SIGNALS:
   void started(const QString& title);
@@ -111,6 +113,7 @@ class JobRunner : public QObject {
   Outcome lastOutcome_ = Outcome::Succeeded;
   QString lastMessage_;
   double cancelLatencyMs_ = -1.0;
+  double applyMs_ = 0.0;
 };
 
 }  // namespace fl::ui

@@ -8,6 +8,7 @@
 
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/io/json_depth.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -206,6 +207,7 @@ double Feature::height() const {
 
 FeatureCollection parseGeoJson(const std::string& text, const std::string& where,
                                const GeoJsonReadOptions& options) {
+  checkJsonDepth(text, where);
   json root;
   try {
     root = json::parse(text);
@@ -214,6 +216,9 @@ FeatureCollection parseGeoJson(const std::string& text, const std::string& where
     const std::size_t colon = reason.find(": ", reason.find("parse error"));
     if (colon != std::string::npos) reason = reason.substr(colon + 2);
     throw InputError(where, "not valid JSON (byte " + std::to_string(e.byte) + "): " + reason);
+  } catch (const json::exception& e) {
+    // E.g. out_of_range 406 for a coordinate like 1e400 (found by tests/fuzz).
+    throw InputError(where, std::string("not valid JSON: ") + e.what());
   }
   if (!root.is_object() || !root.contains("type") || !root["type"].is_string())
     throw InputError(where, "not GeoJSON: the top level must be an object with a \"type\"");

@@ -135,8 +135,13 @@ std::optional<double> parseIsoTime(const std::string& s) {
   if (pos != s.size()) return std::nullopt;
   const std::int64_t days = daysFromCivil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d));
   const double t = static_cast<double>(days) * 86400.0 + h * 3600.0 + mi * 60.0 + sec -
-                   offsetMin * 60.0;
-  return t + frac;
+                   offsetMin * 60.0 + frac;
+  // The zone offset can carry the UTC time out of years 0000-9999, which formatIsoTime would
+  // write as "-001-..." or "10000-...": refuse it, so what we write we can read (tests/fuzz).
+  static const double kFirst = static_cast<double>(daysFromCivil(0, 1, 1)) * 86400.0;
+  static const double kEnd = static_cast<double>(daysFromCivil(10000, 1, 1)) * 86400.0;
+  if (t < kFirst || t >= kEnd - 0.0005) return std::nullopt;  // 0.5 ms: written rounded
+  return t;
 }
 
 std::string formatIsoTime(double epochSeconds) {

@@ -176,7 +176,9 @@ Header bmpHeader(const fs::path& path, const std::vector<unsigned char>& b) {
   return Header{std::abs(std::int64_t(w)), std::abs(std::int64_t(hgt))};
 }
 
-// Reads ImageWidth (256) and ImageLength (257) from the first IFD.
+// Reads ImageWidth (256) and ImageLength (257) from the first IFD. A tag given twice counts
+// with its largest value: libtiff decodes with the first one, so taking the last let a
+// 200-byte file claiming 1x1 after 20000x20000 past the pixel limit (tests/fuzz regression).
 Header tiffHeader(const fs::path& path, const std::vector<unsigned char>& b) {
   if (b.size() < 8) corrupt(path, "TIFF");
   const bool little = b[0] == 'I';
@@ -192,8 +194,8 @@ Header tiffHeader(const fs::path& path, const std::vector<unsigned char>& b) {
     const std::uint16_t tag = u16(e);
     const std::uint16_t type = u16(e + 2);
     const std::int64_t value = type == 3 ? u16(e + 8) : u32(e + 8);
-    if (tag == 256) h.width = value;
-    if (tag == 257) h.height = value;
+    if (tag == 256) h.width = std::max(h.width, value);
+    if (tag == 257) h.height = std::max(h.height, value);
   }
   return h;
 }

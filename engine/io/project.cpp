@@ -4,6 +4,7 @@
 
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/io/json_depth.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -213,6 +214,7 @@ Project Project::load(const fs::path& path) {
   }
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw InputError(where, "project file is empty");
+  checkJsonDepth(text, where);
   json j;
   try {
     j = json::parse(text);
@@ -223,6 +225,9 @@ Project Project::load(const fs::path& path) {
     const auto [line, col] = lineColumn(text, e.byte);
     throw InputError(where, "not valid JSON at line " + std::to_string(line) + ", column " +
                                 std::to_string(col) + ": " + reason);
+  } catch (const json::exception& e) {
+    // E.g. out_of_range 406 for a number like 1e400 (found by tests/fuzz).
+    throw InputError(where, std::string("not valid JSON: ") + e.what());
   }
   return fromJson(j, path);
 }

@@ -13,6 +13,8 @@ endif()
 option(FACADELAB_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(FACADELAB_BUILD_UI "Build the Qt6 editor" ON)
 option(FACADELAB_BUILD_TESTS "Build the tests" ON)
+option(FACADELAB_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+set(FACADELAB_SANITIZE "" CACHE STRING "comma list: address,undefined")
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -21,6 +23,8 @@ if(CCACHE_PROGRAM)
 endif()
 
 include(cmake/FacadelabWarnings.cmake)
+# Before any target: sanitizer flags apply to everything (cmake/Sanitizers.cmake).
+include(cmake/Sanitizers.cmake)
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d flann ml)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -51,4 +55,6 @@ add_subdirectory(app)
 if(FACADELAB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # Fuzz targets (FACADELAB_FUZZ, clang) and, in every build, their regression replays.
+  add_subdirectory(tests/fuzz)
 endif()

@@ -7,6 +7,10 @@
 #                                    GUI tests under Xvfb when there is no display)
 #   bash scripts/facadelab.sh deps   only install the Debian packages
 #   bash scripts/facadelab.sh build  only build
+#   bash scripts/facadelab.sh sanitize  engine + CLI tests under ASan+UBSan (build-asan/,
+#                                    scripts/sanitize.sh)
+#   bash scripts/facadelab.sh fuzz [SECONDS]  libFuzzer run of each fuzz target (build-fuzz/,
+#                                    clang, scripts/fuzz.sh; default 60 s per target)
 #
 # Idempotent: packages already installed are not touched, the build is incremental (ccache is
 # used when present). Environment: FACADELAB_BUILD_DIR (default: build/), CI=true turns
@@ -23,6 +27,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libceres-dev libvtk9-dev
   nlohmann-json3-dev libtinyxml2-dev libcli11-dev libgtest-dev libbenchmark-dev
   libgl1-mesa-dri xvfb xauth
+  clang libclang-rt-14-dev
 )
 
 log() { printf '\033[1m[facadelab]\033[0m %s\n' "$*" >&2; }
@@ -99,6 +104,8 @@ case "${1:-}" in
   demo) demo ;;
   test) run_tests ;;
   deps) deps ;;
+  sanitize) deps; bash "$ROOT/scripts/sanitize.sh" ;;
+  fuzz) shift; deps; bash "$ROOT/scripts/fuzz.sh" "$@" ;;
   build) shift; deps; build "$@" ;;
-  *) sed -n '2,16p' "${BASH_SOURCE[0]}"; exit 2 ;;
+  *) sed -n '2,17p' "${BASH_SOURCE[0]}"; exit 2 ;;
 esac

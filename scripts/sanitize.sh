@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# sanitize.sh — the engine + CLI test suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+#
+#   bash scripts/sanitize.sh        configure build-asan/ (RelWithDebInfo, UI off), build the
+#                                   test executables and facadelab-cli, run ctest
+#
+# Zero reports is the pass criterion: the sanitizer runtime defaults compiled into every
+# executable (cmake/Sanitizers.cmake) make the first ASan/UBSan/LSan report fail its test.
+# Restricted to engine + CLI (FACADELAB_BUILD_UI=OFF) and to the test executables, not
+# benchmark tools, to fit a second build into CI's time on 2 cores. Warnings are not errors
+# here (gcc's sanitizer instrumentation adds false-positive warnings); the normal build checks
+# warnings. Environment: FACADELAB_ASAN_BUILD_DIR (default build-asan/), FACADELAB_JOBS,
+# CXX/CC (default g++/gcc, the compiler of the normal build; clang++ works too).
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+BUILD=${FACADELAB_ASAN_BUILD_DIR:-$ROOT/build-asan}
+JOBS=${FACADELAB_JOBS:-$(nproc)}
+
+log() { printf '\033[1m[sanitize]\033[0m %s\n' "$*" >&2; }
+
+start=$SECONDS
+if [ ! -f "$BUILD/build.ninja" ]; then
+  log "configuring $BUILD (RelWithDebInfo, address+undefined, UI off)"
+  mkdir -p "$BUILD"
+  CXX=${CXX:-g++} CC=${CC:-gcc} cmake -S "$ROOT" -B "$BUILD" -G Ninja \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFACADELAB_BUILD_UI=OFF \
+    -DFACADELAB_SANITIZE=address,undefined -DFACADELAB_WERROR=OFF \
+    >"$BUILD/configure.log" 2>&1 || { cat "$BUILD/configure.log"; exit 1; }
+else
+  cmake -S "$ROOT" -B "$BUILD" >/dev/null
+fi
+
+# The test executables (*_test, fuzz regression replays) and the CLI the end-to-end tests run.
+mapfile -t targets < <(ninja -C "$BUILD" -t targets all |
+  sed -n 's/^\([A-Za-z0-9_.+-]*\): phony$/\1/p' | grep -E '(_test|_replay)$|^facadelab-cli$' |
+  grep -v '^cmake_' | sort -u)
+log "building ${#targets[@]} targets with $JOBS jobs: ${targets[*]}"
+cmake --build "$BUILD" -j "$JOBS" --target "${targets[@]}"
+built=$SECONDS
+
+log "running ctest under ASan+UBSan"
+ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" --timeout 900
+log "done: build $((built - start)) s, tests $((SECONDS - built)) s"

@@ -1,0 +1,127 @@
+// Writes a seed corpus for the fuzz targets into OUT/<target>/, made by our own generators and
+// writers: a synthetic facade (engine/synth) saved in every format and depth the loader takes,
+// GeoJSON/GPX/project files written by engine/io. Usage: fuzz_make_seeds OUT
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/io/geojson.h"
+#include "engine/io/gpx.h"
+#include "engine/io/image_io.h"
+#include "engine/io/project.h"
+#include "engine/synth/facade.h"
+#include "tests/fuzz/fuzz_common.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void images(const fs::path& dir) {
+  fl::synth::FacadeOptions o;
+  o.rows = 2;
+  o.cols = 2;
+  o.pixels_per_metre = 3.0;  // a few dozen pixels a side: small seeds, fast executions
+  o.seed = 7;
+  cv::Mat bgr;
+  fl::synth::generateFacade(o).image.convertTo(bgr, CV_8UC3);
+  cv::Mat gray, bgra, gray16, bgr16, float1;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
+  gray.convertTo(gray16, CV_16U, 257.0);
+  bgr.convertTo(bgr16, CV_16UC3, 257.0);
+  gray.convertTo(float1, CV_32F, 1.0 / 255.0);
+  fl::io::writeImage(dir / "bgr8.png", bgr);
+  fl::io::writeImage(dir / "gray8.png", gray);
+  fl::io::writeImage(dir / "bgra8.png", bgra);
+  fl::io::writeImage(dir / "gray16.png", gray16);
+  fl::io::writeImage(dir / "bgr8.tif", bgr);
+  fl::io::writeImage(dir / "bgr16.tif", bgr16);
+  fl::io::writeImage(dir / "float32.tif", float1);
+  fl::io::writeImage(dir / "bgr8.jpg", bgr);
+  fl::io::writeImage(dir / "gray8.jpg", gray);
+  cv::imwrite((dir / "bgr8.bmp").string(), bgr);
+  cv::imwrite((dir / "gray8.bmp").string(), gray);
+  cv::imwrite((dir / "lossless.webp").string(), bgr, {cv::IMWRITE_WEBP_QUALITY, 101});
+  cv::imwrite((dir / "lossy.webp").string(), bgr, {cv::IMWRITE_WEBP_QUALITY, 60});
+}
+
+void geojson(const fs::path& dir) {
+  fl::io::FeatureCollection fc;
+  fc.crs = "EPSG:32618";
+  fl::io::Feature a;
+  a.id = "b1";
+  a.polygons.push_back({{{0, 0}, {20, 0}, {20, 12}, {0, 12}}});
+  a.properties["height"] = 14.5;
+  fl::io::Feature b;
+  b.id = "b2";
+  b.polygons.push_back({{{30, 0}, {42, 0}, {42, 9}, {36, 15}, {30, 9}}});
+  b.polygons.push_back({{{50, 0}, {55, 0}, {55, 5}}});
+  fl::io::Feature road;
+  road.id = "road-1";
+  road.lines.push_back({{-10, -5}, {60, -5}, {80, 10}});
+  fc.features = {a, b, road};
+  fl::io::writeGeoJson(dir / "footprints.geojson", fc);
+  fc.crs.clear();
+  fc.features = {road};
+  fl::io::writeGeoJson(dir / "roads.geojson", fc);
+}
+
+void gpx(const fs::path& dir) {
+  fl::io::GpsTrack t;
+  t.name = "drive";
+  std::vector<fl::io::GpsPoint> seg;
+  for (int i = 0; i < 5; ++i) {
+    fl::io::GpsPoint p;
+    p.lat = 40.7128 + 1e-4 * i;
+    p.lon = -74.006 + 2e-4 * i;
+    if (i % 2 == 0) p.ele = 10.0 + i;
+    p.time_s = 1714557600.0 + 0.25 * i;
+    seg.push_back(p);
+  }
+  t.segments = {seg, {seg.front()}};
+  fl::io::writeGpx(dir / "track.gpx", {t});
+}
+
+void project(const fs::path& dir) {
+  fl::io::Project p;
+  p.name = "Main street";
+  p.sequence_folder = dir / "frames";
+  p.sequence_files = {dir / "frames" / "a.png", dir / "b.png"};
+  p.facade_image = dir / "facade.png";
+  p.aerial_image = "/elsewhere/aerial.tif";
+  p.footprints = dir / "fp.geojson";
+  p.gps_track = dir / "track.gpx";
+  p.options["mosaic"] = {{"detector", "orb"}, {"features", 2000}};
+  p.corrections["sequence"] = {{"mask_strokes", nlohmann::json::array({{1, 2, 3}})}};
+  p.extra["future_member"] = {{"kept", true}};
+  p.save(dir / "project.facadelab");
+}
+
+void sequence(const fs::path& dir) {
+  fl::fuzz::writeFile(dir / "names.txt",
+                      "frame_1.png\nframe_10.png\nframe_2.PNG\nframe_02.png\n.hidden.png\n"
+                      "sub.png/\nnotes.txt\nIMG_0001.JPG\na01.tif\na1.tif\nA1.TIFF\nx.webp\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: fuzz_make_seeds OUT\n");
+    return 2;
+  }
+  const fs::path out = argv[1];
+  for (const char* t : {"image", "geojson", "gpx", "project", "sequence"})
+    fs::create_directories(out / t);
+  images(out / "image");
+  geojson(out / "geojson");
+  gpx(out / "gpx");
+  project(out / "project");
+  sequence(out / "sequence");
+  std::printf("seeds written to %s\n", out.c_str());
+  return 0;
+}

@@ -211,8 +211,9 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
     }
     if (static_cast<int>(l.nodes.size()) < minNodes) continue;
     std::sort(l.nodes.begin(), l.nodes.end());
-    // §5.5: building lattices are ranked by their alignment with image edges.
-    for (int v : l.nodes) l.score += g.tokens[static_cast<std::size_t>(v)].score;
+    // §5.5: building lattices are ranked by their alignment with image edges (each node's
+    // weakest side, Token::alignment; 1 for point tokens, so dot lattices rank by size).
+    for (int v : l.nodes) l.score += g.tokens[static_cast<std::size_t>(v)].alignment;
     out.push_back(std::move(l));
   }
   std::stable_sort(out.begin(), out.end(),
@@ -320,8 +321,9 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
   }
   for (const auto& q : constraints.added_nodes) tokens.push_back(tokenFromCorners(q, 1.0));
   for (const auto& [id, q] : constraints.edited_quads) {
-    const double score = tokens[static_cast<std::size_t>(id)].score;
-    tokens[static_cast<std::size_t>(id)] = tokenFromCorners(q, score);
+    const Token old = tokens[static_cast<std::size_t>(id)];
+    tokens[static_cast<std::size_t>(id)] = tokenFromCorners(q, old.score);
+    tokens[static_cast<std::size_t>(id)].alignment = old.alignment;
   }
   const int n = static_cast<int>(tokens.size());
   auto checkEdges = [&](const std::vector<EdgeRef>& v, const char* key) {

@@ -63,7 +63,7 @@ struct LatticeConstraints {
 
 struct Lattice {
   std::vector<int> nodes;  // ids, ascending
-  double score = 0.0;      // edge alignment: sum of the nodes' boundary alignment
+  double score = 0.0;      // edge alignment: sum of the nodes' Token::alignment
 };
 
 struct Window {

@@ -19,7 +19,10 @@ struct Token {
   // top-left, bottom-left, bottom-right, top-right. p0p3 is the top side, p1p2 the bottom.
   std::array<cv::Point2d, 4> quad;
   cv::Point2d center;   // centroid (for quads: mean of the corners)
-  double score = 1.0;   // edge alignment in [0, 1] (mean normal gradient on the boundary / 255)
+  double score = 1.0;   // boundary strength in [0, 1]: mean normal gradient on the boundary / 255
+  // Edge alignment in [0, 1]: the weakest side's mean normal gradient / 255 (a window is bounded
+  // by edges on all four sides; a quad spanning two windows is not). Ranks lattices (§5.5).
+  double alignment = 1.0;
 };
 
 // Axis-aligned quad from a rectangle (x, y, w, h), corners in the order above.

@@ -119,9 +119,14 @@ double maxAbsCos(const std::array<cv::Point2d, 4>& c) {
   return worst;
 }
 
-double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t) {
-  double s = 0.0;
-  for (int k = 0; k < 4; ++k) s += sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0);
+double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t, double* weakest = nullptr) {
+  double s = 0.0, lo = 1e300;
+  for (int k = 0; k < 4; ++k) {
+    const double g = sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0);
+    s += g;
+    lo = std::min(lo, g);
+  }
+  if (weakest) *weakest = std::min(1.0, lo / 255.0);
   return std::min(1.0, s / (4.0 * 255.0));
 }
 
@@ -354,7 +359,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
     t = tokenFromCorners(t.quad, 0.0);
     if (maxAbsCos(t.quad) >= options.tau_theta) continue;
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-    t.score = quadScore(gx, gy, t);
+    t.score = quadScore(gx, gy, t, &t.alignment);
     refined.push_back(t);
   }
   std::stable_sort(refined.begin(), refined.end(),

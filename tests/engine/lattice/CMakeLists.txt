@@ -1,1 +1,1 @@
-facadelab_gtest(lattice_test LIBS facadelab::lattice facadelab::synth facadelab::io opencv_imgproc opencv_imgcodecs)
+facadelab_gtest(lattice_test LIBS facadelab::lattice facadelab::synth facadelab::io opencv_imgproc)

@@ -1,0 +1,121 @@
+#include "engine/inpaint/timeline_frames.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::inpaint {
+
+void MotionOptions::Check() const {
+  require(tau_motion > 0.0 && tau_motion < 1.0, "tau_motion", "must be in (0, 1)");
+  require(patch >= 3 && patch % 2 == 1 && patch <= 101, "patch", "must be odd in [3, 101]");
+}
+
+cv::Point clampCenter(cv::Point p, int patch, cv::Size size) {
+  const int r = patch / 2;
+  return {std::clamp(p.x, r, std::max(r, size.width - 1 - r)),
+          std::clamp(p.y, r, std::max(r, size.height - 1 - r))};
+}
+
+void rawPatch(const cv::Mat& image32, cv::Point c, int patch, float* out) {
+  const int r = patch / 2;
+  for (int y = -r; y <= r; ++y) {
+    const float* row = image32.ptr<float>(c.y + y) + 3 * (c.x - r);
+    std::copy(row, row + 3 * patch, out);
+    out += 3 * patch;
+  }
+}
+
+void patchMotion(const cv::Mat& pmotion, const cv::Mat& valid, int patch, double tau,
+                 cv::Mat& fraction, cv::Mat& patch_valid) {
+  cv::Mat gate = (pmotion > tau) & valid;  // 0/255
+  cv::Mat g, v;
+  gate.convertTo(g, CV_32F, 1.0 / 255.0);
+  valid.convertTo(v, CV_32F, 1.0 / 255.0);
+  cv::Mat sg, sv;
+  cv::boxFilter(g, sg, CV_32F, {patch, patch}, {-1, -1}, false, cv::BORDER_CONSTANT);
+  cv::boxFilter(v, sv, CV_32F, {patch, patch}, {-1, -1}, false, cv::BORDER_CONSTANT);
+  fraction = sg / cv::max(sv, 1.0f);
+  const double full = double(patch) * patch - 0.5;
+  patch_valid = sv > full;
+}
+
+TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, cv::Size mosaic_size,
+                               const MotionOptions& options, const JobContext& ctx) {
+  options.Check();
+  const int N = static_cast<int>(warped.size());
+  if (N < 3) throw InputError("sequence", "timeline inpainting needs at least 3 frames, got " +
+                                              std::to_string(N));
+  TimelineFrames tf;
+  tf.size = mosaic_size;
+  tf.patch = options.patch;
+  tf.tau_motion = options.tau_motion;
+  tf.image.resize(N);
+  tf.valid.resize(N);
+  std::vector<cv::Mat> grey(N);
+  for (int t = 0; t < N; ++t) {
+    ctx.throwIfCancelled();
+    cv::Mat full = warped[t].fullImage(mosaic_size);
+    if (full.channels() == 1) cv::cvtColor(full, full, cv::COLOR_GRAY2BGR);
+    full.convertTo(tf.image[t], CV_32FC3, 1.0 / 255.0);
+    tf.valid[t] = warped[t].fullMask(mosaic_size);
+    cv::cvtColor(tf.image[t], grey[t], cv::COLOR_BGR2GRAY);
+    ctx.setProgress(0.4 * (t + 1) / N, "motion");
+  }
+  // F_t and its mean mu over all valid pixels of all t.
+  std::vector<cv::Mat> F(N);
+  double sum = 0.0, count = 0.0;
+  for (int t = 0; t < N; ++t) {
+    ctx.throwIfCancelled();
+    cv::Mat dprev, dnext, mprev, mnext;
+    if (t > 0) {
+      cv::absdiff(grey[t], grey[t - 1], dprev);
+      mprev = tf.valid[t] & tf.valid[t - 1];
+    }
+    if (t + 1 < N) {
+      cv::absdiff(grey[t + 1], grey[t], dnext);
+      mnext = tf.valid[t] & tf.valid[t + 1];
+    }
+    F[t] = cv::Mat::zeros(mosaic_size, CV_32F);
+    for (int y = 0; y < mosaic_size.height; ++y) {
+      float* f = F[t].ptr<float>(y);
+      const uchar* v = tf.valid[t].ptr<uchar>(y);
+      const float* dp = t > 0 ? dprev.ptr<float>(y) : nullptr;
+      const float* dn = t + 1 < N ? dnext.ptr<float>(y) : nullptr;
+      const uchar* mp = t > 0 ? mprev.ptr<uchar>(y) : nullptr;
+      const uchar* mn = t + 1 < N ? mnext.ptr<uchar>(y) : nullptr;
+      for (int x = 0; x < mosaic_size.width; ++x) {
+        if (!v[x]) continue;
+        const bool hp = mp && mp[x], hn = mn && mn[x];
+        float e = 0.0f;
+        if (hp && hn) e = dp[x] * dn[x];
+        else if (hp) e = dp[x] * dp[x];
+        else if (hn) e = dn[x] * dn[x];
+        f[x] = e;
+        sum += e;
+        count += 1.0;
+      }
+    }
+  }
+  tf.mu = count > 0 ? sum / count : 0.0;
+  const double mu = std::max(tf.mu, 1e-9);
+  tf.pmotion.resize(N);
+  tf.patch_motion.resize(N);
+  tf.patch_valid.resize(N);
+  for (int t = 0; t < N; ++t) {
+    ctx.throwIfCancelled();
+    cv::Mat e;
+    cv::exp(F[t] * (-1.0 / mu), e);
+    tf.pmotion[t] = cv::Mat::zeros(mosaic_size, CV_32F);
+    e.copyTo(tf.pmotion[t], tf.valid[t]);
+    patchMotion(tf.pmotion[t], tf.valid[t], options.patch, options.tau_motion, tf.patch_motion[t],
+                tf.patch_valid[t]);
+    ctx.setProgress(0.4 + 0.6 * (t + 1) / N, "motion");
+  }
+  return tf;
+}
+
+}  // namespace fl::inpaint

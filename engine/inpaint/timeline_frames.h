@@ -1,0 +1,51 @@
+#pragma once
+// The stabilised sequence as Stage 1/2 read it (thesis §4.2–4.3): every W_t as a full-mosaic
+// float image in [0,1] with its validity mask, the per-pixel motion likelihood p^t_motion
+// (§4.2.1) and the patch motion likelihood p_motion(Ψ^t_p) = fraction of valid patch pixels
+// with p^t_motion > τ_motion.
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/mosaic/warp.h"
+
+namespace fl::inpaint {
+
+struct MotionOptions {
+  double tau_motion = 0.1;  // §4.2.1 per-pixel gate on p^t_motion (empirically 0.1)
+  int patch = 11;           // §4.3 Stage 1 patch side for p_motion(Ψ^t_p)
+  void Check() const;
+};
+
+struct TimelineFrames {
+  cv::Size size;                         // mosaic size
+  std::vector<cv::Mat> image;            // CV_32FC3 BGR in [0,1], 0 outside the footprint
+  std::vector<cv::Mat> valid;            // CV_8U 255 where W_t(p) is valid
+  std::vector<cv::Mat> pmotion;          // CV_32F p^t_motion(p) = exp(-F_t(p)/mu), 0 if invalid
+  std::vector<cv::Mat> patch_motion;     // CV_32F p_motion(Ψ^t_p) for `patch`-sized patches
+  std::vector<cv::Mat> patch_valid;      // CV_8U 255 where the whole patch is valid in W_t
+  double mu = 0.0;                       // mean foreground energy over all t (§4.2.1)
+  int patch = 11;
+  double tau_motion = 0.1;
+  int frames() const { return static_cast<int>(image.size()); }
+};
+
+// Motion energy F_t = |W'_t - W'_{t-1}| ⊗ |W'_{t+1} - W'_t| on grey W' in [0,1] (§4.2.1);
+// at the ends of the sequence (or where a neighbour is not valid) the one available difference
+// is squared. Honours cancellation.
+TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, cv::Size mosaic_size,
+                               const MotionOptions& options, const JobContext& ctx);
+
+// Patch motion likelihood map of one frame for a given patch side (box filter of the gate).
+void patchMotion(const cv::Mat& pmotion, const cv::Mat& valid, int patch, double tau,
+                 cv::Mat& fraction, cv::Mat& patch_valid);
+
+// Centre of the patch of side `patch` that contains p and lies inside an image of `size`.
+cv::Point clampCenter(cv::Point p, int patch, cv::Size size);
+
+// Raw patch (patch x patch x 3 floats, row-major BGR) of a CV_32FC3 image centred at c (the
+// patch must lie inside the image).
+void rawPatch(const cv::Mat& image32, cv::Point c, int patch, float* out);
+
+}  // namespace fl::inpaint

@@ -1,0 +1,130 @@
+#include "engine/inpaint/timeline_inpaint.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/inpaint/cpt.h"
+
+namespace fl::inpaint {
+
+void Stage1Options::Check() const {
+  require(T_motion > 0.0 && T_motion <= 1.0, "T_motion", "must be in (0, 1]");
+  require(gain_min > 0.0 && gain_min <= 1.0 && gain_max >= 1.0, "gain_min",
+          "gain range must contain 1 and be positive");
+  require(min_overlap >= 1, "min_overlap", "must be >= 1");
+  require(preview_ms > 0.0, "preview_ms", "must be > 0");
+}
+
+Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,
+                             const AppearanceModel& appearance, const Stage1Options& o,
+                             const JobContext& ctx) {
+  o.Check();
+  const cv::Size S = tf.size;
+  if (median.size() != S || omega.size() != S)
+    throw InputError("omega", "mask and median must be the mosaic size");
+  const int N = tf.frames(), P = tf.patch, R = P / 2;
+  Stage1Result res;
+  cv::Mat imaged = cv::Mat::zeros(S, CV_8U);
+  for (int t = 0; t < N; ++t) imaged |= tf.valid[t];
+  cv::Mat target = (omega != 0) & imaged;
+  cv::Mat known = imaged & ~target;
+  cv::Mat conf;
+  known.convertTo(conf, CV_32F, 1.0 / 255.0);
+  median.convertTo(res.image32, CV_32FC3, 1.0 / 255.0);
+  res.source.create(S, CV_32S);
+  res.source.setTo(kSourceNotImaged);
+  res.source.setTo(kSourceMedian, known);
+  res.source.setTo(kSourceUnfilled, target);
+  res.target_pixels = cv::countNonZero(target);
+
+  CptFront front(target, known, conf, res.image32, P);
+  std::unordered_map<long long, double> cache;  // p_app(Ψ^t_p) by (t, centre)
+  std::vector<float> raw(static_cast<std::size_t>(P * P * 3));
+  auto last = std::chrono::steady_clock::now();
+  cv::Point p;
+  while (front.pop(p)) {
+    ctx.throwIfCancelled();
+    const cv::Point c = clampCenter(p, P, S);
+    // Ψ*_p = argmax_t B over timeline patches passing T_motion and the classifier (T_app).
+    int best = -1;
+    double bestB = -1.0;
+    for (int t = 0; t < N; ++t) {
+      if (!tf.patch_valid[t].at<uchar>(c)) continue;
+      const double pm = tf.patch_motion[t].at<float>(c);
+      if (pm < o.T_motion) continue;
+      const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
+      auto it = cache.find(key);
+      if (it == cache.end()) {
+        rawPatch(tf.image[t], c, P, raw.data());
+        it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
+        ++res.likelihood_evaluations;
+      }
+      const double pa = it->second;
+      if (!appearance.decision(pa)) continue;
+      if (pm * pa > bestB) { bestB = pm * pa; best = t; }
+    }
+    if (best < 0) {
+      front.reject(p);
+      continue;
+    }
+    const cv::Mat& W = tf.image[best];
+    const cv::Mat& V = tf.valid[best];
+    const cv::Mat& PM = tf.pmotion[best];
+    // λ_k: least squares M ≈ λ W over known, valid, low-motion overlap pixels (§4.3).
+    double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
+    int overlap = 0;
+    for (int y = c.y - R; y <= c.y + R; ++y)
+      for (int x = c.x - R; x <= c.x + R; ++x) {
+        if (front.target().at<uchar>(y, x) || !imaged.at<uchar>(y, x)) continue;
+        if (PM.at<float>(y, x) <= tf.tau_motion) continue;
+        const cv::Vec3f m = res.image32.at<cv::Vec3f>(y, x), w = W.at<cv::Vec3f>(y, x);
+        for (int k = 0; k < 3; ++k) { num[k] += m[k] * w[k]; den[k] += w[k] * w[k]; }
+        ++overlap;
+      }
+    double lambda[3] = {1, 1, 1};
+    if (overlap >= o.min_overlap)
+      for (int k = 0; k < 3; ++k)
+        if (den[k] > 1e-9) lambda[k] = std::clamp(num[k] / den[k], o.gain_min, o.gain_max);
+    // Copy Ψ*_p ∩ Ω, pixel by pixel gated by τ_motion (thin foreground stays out).
+    int copied = 0;
+    for (int y = c.y - R; y <= c.y + R; ++y)
+      for (int x = c.x - R; x <= c.x + R; ++x) {
+        if (!front.target().at<uchar>(y, x) || !V.at<uchar>(y, x)) continue;
+        const float pmx = PM.at<float>(y, x);
+        if (pmx <= tf.tau_motion) continue;
+        const cv::Vec3f w = W.at<cv::Vec3f>(y, x);
+        res.image32.at<cv::Vec3f>(y, x) =
+            cv::Vec3f(float(std::min(1.0, lambda[0] * w[0])), float(std::min(1.0, lambda[1] * w[1])),
+                      float(std::min(1.0, lambda[2] * w[2])));
+        res.source.at<int>(y, x) = best;
+        front.markFilled({x, y}, pmx);
+        ++copied;
+      }
+    res.filled_pixels += copied;
+    if (copied > 0) ++res.patches;
+    if (front.target().at<uchar>(p)) front.reject(p);  // p itself failed the pixel gate
+    front.refresh(cv::Rect(c.x - R, c.y - R, P, P));
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double, std::milli>(now - last).count() >= o.preview_ms) {
+      last = now;
+      ctx.setProgress(res.target_pixels ? double(res.filled_pixels) / res.target_pixels : 1.0,
+                      "stage 1");
+      cv::Mat prev;
+      res.image32.convertTo(prev, CV_8UC3, 255.0);
+      ctx.publishPreview(prev, "stage 1");
+    }
+  }
+  res.rejected = front.rejected();
+  res.remaining = front.target().clone();
+  res.confidence = front.confidence().clone();
+  res.image32.convertTo(res.image, CV_8UC3, 255.0);
+  ctx.setProgress(1.0, "stage 1");
+  return res;
+}
+
+}  // namespace fl::inpaint

@@ -1,0 +1,51 @@
+#pragma once
+// Stage 1 timeline inpainting (thesis §4.3): CPT order over Ω, each target patch filled from
+// the single timeline patch Ψ*_p = argmax_t B(Ψ^t_p), B = p_motion · p_app (4.1), gain-aligned
+// per channel (λ_k by least squares on the known overlap), per-pixel motion gate τ_motion,
+// confidence of filled pixels = their motion likelihood, and the stopping criterion
+// (p_motion < T_motion or the classifier says "not building" for every t) leaving holes for
+// Stage 2.
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/inpaint/appearance.h"
+#include "engine/inpaint/timeline_frames.h"
+
+namespace fl::inpaint {
+
+// Values of the per-pixel source map (CV_32S): >= 0 frame index (Stage 1), and:
+inline constexpr int kSourceSpatial = -1;    // filled by Stage 2
+inline constexpr int kSourceUnfilled = -2;   // in Ω, never filled
+inline constexpr int kSourceMedian = -3;     // not in Ω: the median mosaic is kept
+inline constexpr int kSourceNotImaged = -4;  // outside every frame
+
+struct Stage1Options {
+  double T_motion = 0.85;  // §4.3 stopping criterion: >= 85% of the patch with low motion
+  double gain_min = 0.5;   // λ_k clamp (guards against tiny overlaps)
+  double gain_max = 2.0;
+  int min_overlap = 8;     // known pixels needed to estimate λ (else λ = 1)
+  double preview_ms = 100.0;
+  void Check() const;
+};
+
+struct Stage1Result {
+  cv::Mat image;      // CV_8UC3 M_time after Stage 1
+  cv::Mat image32;    // CV_32FC3 the same, unrounded
+  cv::Mat source;     // CV_32S source map (see kSource*)
+  cv::Mat remaining;  // CV_8U 255 = Ω pixels left for Stage 2
+  cv::Mat confidence; // CV_32F
+  int target_pixels = 0;  // |Ω| (imaged)
+  int filled_pixels = 0;
+  int patches = 0;        // patches copied
+  int rejected = 0;       // front centres that met the stopping criterion
+  int likelihood_evaluations = 0;
+};
+
+// tf.patch is the Stage 1 patch side. `median` CV_8UC3, `omega` CV_8U 255 = polluted.
+Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,
+                             const AppearanceModel& appearance, const Stage1Options& options,
+                             const JobContext& ctx);
+
+}  // namespace fl::inpaint

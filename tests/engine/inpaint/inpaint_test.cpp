@@ -1,0 +1,287 @@
+// engine/inpaint + pipeline::runCleanJob on synthetic facade sequences with ground truth
+// (thesis ch. 4): quality against the true facade, timeline fill rate, Stage 2 locality,
+// classifier errors, exemplar search speed/quality, determinism, cancellation, bad input.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stop_token>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "engine/core/error.h"
+#include "engine/inpaint/appearance.h"
+#include "engine/inpaint/spatial_inpaint.h"
+#include "engine/inpaint/timeline_frames.h"
+#include "engine/inpaint/timeline_inpaint.h"
+#include "engine/pipeline/clean_job.h"
+#include "engine/synth/sequence.h"
+
+namespace {
+
+using namespace fl;
+
+struct CleanRun {
+  synth::SyntheticSequence seq;
+  pipeline::CleanJobResult res;
+  cv::Point2d shift;  // truth mosaic = result mosaic + shift
+};
+
+std::vector<cv::Mat> framesOf(const synth::SyntheticSequence& s) {
+  std::vector<cv::Mat> f;
+  for (const auto& fr : s.frames) f.push_back(fr.image);
+  return f;
+}
+
+// Result image moved into truth mosaic coordinates (nearest neighbour, integer shift).
+cv::Mat toTruth(const CleanRun& r, const cv::Mat& m, int interp = cv::INTER_NEAREST) {
+  cv::Mat out;
+  const cv::Matx23d T(1, 0, r.shift.x, 0, 1, r.shift.y);
+  cv::warpAffine(m, out, T, r.seq.mosaic_size, interp, cv::BORDER_CONSTANT, cv::Scalar::all(-4));
+  return out;
+}
+
+double psnrIn(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  cv::Mat d;
+  cv::absdiff(a, b, d);
+  d.convertTo(d, CV_32F);
+  d = d.mul(d);
+  d.setTo(0, mask == 0);
+  const cv::Scalar s = cv::sum(d);
+  const double n = cv::countNonZero(mask) * 3.0;
+  const double mse = (s[0] + s[1] + s[2]) / std::max(n, 1.0);
+  return 10.0 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9));
+}
+
+synth::SequenceOptions mainOptions() {
+  synth::SequenceOptions o;  // 18 frames 360x240 like Building A
+  o.occluders = 6;           // tree, van, sign, pole, tree, car: majority-occluded regions
+  o.seed = 3;
+  return o;
+}
+
+CleanRun runClean(const synth::SequenceOptions& so, pipeline::CleanJobOptions co) {
+  CleanRun r;
+  r.seq = synth::generateSequence(so);
+  r.res = pipeline::runCleanJob(framesOf(r.seq), {}, co, JobContext());
+  r.shift = r.seq.offset - r.res.mosaic.offset;
+  return r;
+}
+
+const CleanRun& mainRun() {
+  static const CleanRun run = [] {
+    pipeline::CleanJobOptions co;
+    co.compare_classifiers = true;
+    CleanRun r = runClean(mainOptions(), co);
+    std::printf("[clean 18x360x240] mosaic %.0f ms, motion %.0f ms, learning %.0f ms, stage 1 %.0f ms, "
+                "stage 2 %.0f ms (search %.0f ms), total %.0f ms\n",
+                r.res.mosaic_ms, r.res.motion_ms, r.res.learning_ms, r.res.stage1_ms,
+                r.res.stage2_ms, r.res.stage2_search_ms, r.res.total_ms);
+    std::printf("[clean] |Ω| %d, stage 1 %d, stage 2 %d, unfilled %d, training %d (+%d/-%d), "
+                "shift (%.1f, %.1f)\n",
+                r.res.omega_pixels, r.res.stage1_pixels, r.res.stage2_pixels, r.res.unfilled_pixels,
+                r.res.training_patches, r.res.training_positives, r.res.training_negatives,
+                r.shift.x, r.shift.y);
+    for (const auto& e : r.res.classifier_errors)
+      std::printf("[classifier] %s %d-fold error %.3f\n", e.name.c_str(), e.folds, e.error);
+    return r;
+  }();
+  return run;
+}
+
+TEST(CleanJob, BeatsMedianAndTeleaInsideOmega) {
+  const CleanRun& r = mainRun();
+  const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
+  ASSERT_GT(cv::countNonZero(omega), 500);
+  const cv::Mat clean = toTruth(r, r.res.clean), median = toTruth(r, r.res.mosaic.median);
+  cv::Mat telea;
+  cv::inpaint(r.res.mosaic.median, r.res.omega, telea, 5, cv::INPAINT_TELEA);
+  telea = toTruth(r, telea);
+  const double pc = psnrIn(clean, r.seq.facade, omega), pm = psnrIn(median, r.seq.facade, omega),
+               pt = psnrIn(telea, r.seq.facade, omega);
+  std::printf("[psnr in Ω] clean %.2f dB, median %.2f dB, telea %.2f dB\n", pc, pm, pt);
+  EXPECT_GE(pc, pm + 6.0);
+  EXPECT_GE(pc, pt + 6.0);
+}
+
+TEST(CleanJob, SeenPixelsComeFromTheTimeline) {
+  const CleanRun& r = mainRun();
+  cv::Mat src;
+  cv::Mat s32;
+  r.res.source_frame.convertTo(s32, CV_32F);
+  src = toTruth(r, s32);
+  const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
+  const cv::Mat seen = omega & (r.seq.occlusion_count >= 1);
+  const int n = cv::countNonZero(seen);
+  ASSERT_GT(n, 100);
+  const int fromTimeline = cv::countNonZero(seen & (src >= 0));
+  const double rate = double(fromTimeline) / n;
+  std::printf("[timeline fill] %d of %d seen Ω pixels from frames (%.1f%%)\n", fromTimeline, n, 100 * rate);
+  EXPECT_GE(rate, 0.95);
+}
+
+TEST(CleanJob, StageTwoOnlyNearNeverSeenPixels) {
+  const CleanRun& r = mainRun();
+  cv::Mat s32;
+  r.res.source_frame.convertTo(s32, CV_32F);
+  const cv::Mat src = toTruth(r, s32);
+  const cv::Mat spatial = src == float(inpaint::kSourceSpatial);
+  const cv::Mat never = (r.seq.occlusion_count == 0) & (r.seq.coverage > 0);
+  cv::Mat near;
+  cv::dilate(never, near, cv::getStructuringElement(cv::MORPH_RECT, {11, 11}));  // Stage 1 patch
+  const int n = cv::countNonZero(spatial);
+  const int ok = cv::countNonZero(spatial & near);
+  std::printf("[stage 2] %d pixels, %d within 5 px of never-seen pixels (never-seen: %d)\n", n, ok,
+              cv::countNonZero(never));
+  if (n > 0) {
+    EXPECT_GE(double(ok) / n, 0.95);
+  }
+  EXPECT_EQ(r.res.unfilled_pixels, 0);
+}
+
+TEST(CleanJob, ClassifierErrorsReportedSvmBeatsKnn) {
+  const CleanRun& r = mainRun();
+  ASSERT_EQ(r.res.classifier_errors.size(), 4u);
+  double fbKnn = 1, fbSvm = 1;
+  for (const auto& e : r.res.classifier_errors) {
+    EXPECT_GE(e.error, 0.0);
+    EXPECT_LT(e.error, 0.5) << e.name;  // better than chance on a balanced set
+    if (e.name == "fb-knn") fbKnn = e.error;
+    if (e.name == "fb-svm") fbSvm = e.error;
+  }
+  EXPECT_LT(fbSvm, fbKnn);
+  EXPECT_TRUE(std::isfinite(r.res.classifier_error));
+}
+
+TEST(CleanJob, MotionLikelihoodLowerOnOccluders) {
+  // p^t_motion on the truth occluder pixels vs facade pixels of the same warped frames.
+  synth::SequenceOptions so;
+  so.frames = 8; so.width = 200; so.height = 140; so.occluders = 4; so.seed = 5;
+  const auto seq = synth::generateSequence(so);
+  std::vector<mosaic::WarpedFrame> w;
+  for (const auto& f : seq.frames) w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, seq.mosaic_size));
+  const auto tf = inpaint::prepareTimeline(w, seq.mosaic_size, {}, JobContext());
+  double occ = 0, fac = 0;
+  int no = 0, nf = 0;
+  for (int t = 0; t < tf.frames(); ++t) {
+    const auto om = mosaic::warpFrame(seq.frames[t].occluder_mask, seq.frames[t].to_mosaic, seq.mosaic_size);
+    const cv::Mat occM = om.fullImage(seq.mosaic_size) > 127;
+    occ += cv::sum(tf.pmotion[t].clone().setTo(0, ~occM | ~tf.valid[t]))[0];
+    no += cv::countNonZero(occM & tf.valid[t]);
+    fac += cv::sum(tf.pmotion[t].clone().setTo(0, occM | ~tf.valid[t]))[0];
+    nf += cv::countNonZero(~occM & tf.valid[t]);
+  }
+  ASSERT_GT(no, 0);
+  std::printf("[motion] mean p_motion occluders %.3f, facade %.3f\n", occ / no, fac / nf);
+  EXPECT_LT(occ / no + 0.1, fac / nf);
+}
+
+TEST(FilterBank, ThirtySevenDimsAndOrientedResponse) {
+  inpaint::FilterBank fb(11);
+  EXPECT_EQ(fb.dims(), 37);
+  // A horizontal step edge: the strongest edge response comes from orientation 0 or its
+  // opposite (filters 0 and 16 are the two scales' first orientation's edge filters).
+  std::vector<float> raw(11 * 11 * 3), f(37);
+  for (int y = 0; y < 11; ++y)
+    for (int x = 0; x < 11; ++x)
+      for (int k = 0; k < 3; ++k) raw[(y * 11 + x) * 3 + k] = y < 5 ? 0.2f : 0.8f;
+  fb.features(raw.data(), f.data());
+  int best = 0;
+  for (int i = 0; i < 34; i += 2)
+    if (std::abs(f[i]) > std::abs(f[best])) best = i;
+  EXPECT_EQ(best % 16, 0) << "edge filter " << best;
+  EXPECT_NEAR(f[35], 0.5f * (0.2f * 5 + 0.8f * 6) / 5.5f, 0.01);
+}
+
+TEST(StageTwo, CorrelationSearchMatchesExhaustive) {
+  const CleanRun& r = mainRun();
+  // Holes: a block of the Stage 1 result in a textured area, filled twice.
+  synth::SequenceOptions so;
+  so.frames = 6; so.width = 200; so.height = 140; so.occluders = 0; so.seed = 7;
+  const auto seq = synth::generateSequence(so);
+  (void)r;
+  std::vector<mosaic::WarpedFrame> w;
+  for (const auto& f : seq.frames) w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, seq.mosaic_size));
+  const auto tf = inpaint::prepareTimeline(w, seq.mosaic_size, {}, JobContext());
+  cv::Mat img32;
+  seq.facade.convertTo(img32, CV_32FC3, 1.0 / 255.0);
+  cv::Mat holes = cv::Mat::zeros(seq.mosaic_size, CV_8U);
+  const cv::Point c(seq.mosaic_size.width / 2, seq.mosaic_size.height / 2);
+  cv::rectangle(holes, cv::Rect(c.x - 12, c.y - 10, 24, 20), 255, cv::FILLED);
+  cv::Mat source(seq.mosaic_size, CV_32S, cv::Scalar(inpaint::kSourceMedian));
+  inpaint::Stage2Options o;
+  o.max_frames = 0;  // search the given mosaic: the truth facade
+  o.blend = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto fast = inpaint::spatialInpaint(tf, img32, source, holes, o, JobContext());
+  const auto t1 = std::chrono::steady_clock::now();
+  o.search = inpaint::ExemplarSearch::Exhaustive;
+  const auto slow = inpaint::spatialInpaint(tf, img32, source, holes, o, JobContext());
+  const auto t2 = std::chrono::steady_clock::now();
+  const double pf = psnrIn(fast.image, seq.facade, holes), ps = psnrIn(slow.image, seq.facade, holes);
+  const double ms_f = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  const double ms_s = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  std::printf("[stage 2 search] correlation %.1f ms (search %.1f) %.2f dB, exhaustive %.1f ms (search %.1f) "
+              "%.2f dB, speed ratio %.1fx\n",
+              ms_f, fast.search_ms, pf, ms_s, slow.search_ms, ps, slow.search_ms / std::max(1e-3, fast.search_ms));
+  EXPECT_EQ(fast.filled_pixels, cv::countNonZero(holes));
+  EXPECT_EQ(slow.filled_pixels, cv::countNonZero(holes));
+  EXPECT_NEAR(pf, ps, 0.5);
+}
+
+TEST(CleanJob, DeterministicForSeed) {
+  synth::SequenceOptions so;
+  so.frames = 7; so.width = 200; so.height = 140; so.occluders = 4; so.seed = 11;
+  pipeline::CleanJobOptions co;
+  co.seed = 4;
+  const CleanRun a = runClean(so, co), b = runClean(so, co);
+  EXPECT_EQ(cv::norm(a.res.clean, b.res.clean, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(a.res.source_frame, b.res.source_frame, cv::NORM_INF), 0.0);
+  EXPECT_EQ(a.res.classifier_error, b.res.classifier_error);
+}
+
+TEST(CleanJob, CancelStops) {
+  synth::SequenceOptions so;
+  so.frames = 7; so.width = 200; so.height = 140; so.occluders = 4; so.seed = 11;
+  const auto seq = synth::generateSequence(so);
+  std::stop_source stop;
+  JobSinks sinks;
+  bool sawStage1 = false;
+  sinks.progress = [&](double, const std::string& stage) {
+    if (stage == "stage 1" || stage == "learning") { sawStage1 = true; stop.request_stop(); }
+  };
+  JobContext ctx(sinks, stop.get_token());
+  EXPECT_THROW(pipeline::runCleanJob(framesOf(seq), {}, {}, ctx), Cancelled);
+  EXPECT_TRUE(sawStage1);
+}
+
+TEST(CleanJob, BadInputsGiveClearErrors) {
+  synth::SequenceOptions so;
+  so.frames = 4; so.width = 160; so.height = 120; so.seed = 2;
+  const auto seq = synth::generateSequence(so);
+  auto frames = framesOf(seq);
+  std::vector<cv::Mat> two(frames.begin(), frames.begin() + 2);
+  std::vector<cv::Mat> one(frames.begin(), frames.begin() + 1);
+  EXPECT_THROW(pipeline::runCleanJob(two, {}, {}, JobContext()), InputError);
+  EXPECT_THROW(pipeline::runCleanJob(one, {}, {}, JobContext()), InputError);
+  std::vector<cv::Mat> blank(5, cv::Mat(120, 160, CV_8UC3, cv::Scalar(128, 128, 128)));
+  try {
+    pipeline::runCleanJob(blank, {}, {}, JobContext());
+    ADD_FAILURE() << "a featureless wall must not give a result";
+  } catch (const InputError& e) {
+    std::printf("[featureless] %s\n", e.what());
+  }
+  pipeline::CleanJobOptions bad;
+  bad.appearance = "svm-fb";
+  EXPECT_THROW(bad.Check(), OptionError);
+  bad = {};
+  bad.patch = 10;
+  EXPECT_THROW(bad.Check(), OptionError);
+  pipeline::CleanJobOptions edit;
+  edit.mask_edit = cv::Mat::zeros(10, 10, CV_8U);
+  EXPECT_THROW(pipeline::runCleanJob(frames, {}, edit, JobContext()), InputError);
+}
+
+}  // namespace

@@ -39,7 +39,15 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   lattice::LatticeResult result;
   {
     CliJob job(globals, "lattice");
-    result = lattice::discoverLattice(image, args.options, constraints, job.context());
+    try {
+      result = lattice::discoverLattice(image, args.options, constraints, job.context());
+    } catch (const InputError& e) {
+      // Name the file the user gave: "photo.png: the image is 8x8 pixels; ...".
+      if (e.where() == "image") throw InputError(args.image, e.message());
+      if (!args.constraints.empty() && e.where().rfind(args.constraints, 0) != 0)
+        throw InputError(args.constraints + ": " + e.where(), e.message());
+      throw;
+    }
     job.finish();
   }
   const nlohmann::json j = lattice::toJson(result);

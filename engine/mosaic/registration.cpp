@@ -365,8 +365,10 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
       if (!alt.ok || alt.inliers < need || !plausible(alt.H, sizeA)) break;
       for (std::size_t k = 0; k < idx.size(); ++k)
         if (alt.inlier[k]) used[idx[k]] = 1;
+      // Only a clearly distinct plane counts: a facade's own residual points (just over the
+      // threshold) can form a near-copy of the first plane with marginally smaller motion.
       const double m = motion(alt.H);
-      if (m < bestMotion) {
+      if (m < bestMotion - std::max(2.0, 0.05 * bestMotion)) {
         bestMotion = m;
         // Re-express the inlier mask over all matches (inliers of this plane only).
         Estimate chosen;
@@ -532,7 +534,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       // where t's features land in t+1; searching only near the prediction is far cheaper
       // than brute force over all descriptors and less fooled by repeated windows and
       // bricks. A jerk of the camera falls back to brute force.
-      const double radius = 0.04 * std::max(size.width, size.height) + 10.0;
+      const double radius = 0.06 * std::max(size.width, size.height) + 10.0;
       try {
         reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
                                              reg.pairs.back().H));

@@ -59,7 +59,7 @@ struct PlanArgs {
   std::string method = "greedy";
   double height = std::numeric_limits<double>::quiet_NaN();
   double heatmap_res = 1.0;
-  int heatmap_max_pixels = 250000;
+  int heatmap_max_pixels = 40000;
   std::string out;
   aerial::PlanOptions options;
 };
@@ -307,6 +307,7 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                  {"resamplings", r.resamplings},
                  {"timings",
                   {{"seconds", r.seconds},
+                   {"setup_seconds", r.seconds_setup},
                    {"iterations_per_second", r.iterationsPerSecond()},
                    {"ms_per_iteration", r.iterations ? 1000.0 * r.seconds / r.iterations : 0.0},
                    {"filter_only_iterations_per_second", r.filterIterationsPerSecond()},

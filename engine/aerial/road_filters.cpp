@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
-#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
@@ -76,6 +76,8 @@ RoadFilterBank::RoadFilterBank(const cv::Mat& gray, double mpp, const GaborBankO
   } else {
     paddedRoad_ = padded_;
   }
+  cv::integral(padded_, sum_[0], sqsum_[0], CV_64F, CV_64F);
+  cv::integral(paddedRoad_, sum_[1], sqsum_[1], CV_64F, CV_64F);
   cols_ = gray.cols;
   rows_ = gray.rows;
 }
@@ -93,25 +95,9 @@ RoadFilterBank::Tile& RoadFilterBank::tileAt(int tx, int ty) {
   if (key == lastKey_ && last_) return *last_;
   auto it = tiles_.find(key);
   if (it == tiles_.end()) {
-    const auto t0 = std::chrono::steady_clock::now();
     auto tile = std::make_unique<Tile>();
-    const int T = options_.tile;
-    tile->maps.resize(kernels_.size());
-    // The 2 × K filters of a tile are independent: run them in parallel.
-    cv::parallel_for_(cv::Range(0, static_cast<int>(kernels_.size())), [&](const cv::Range& range) {
-      for (int ki = range.start; ki < range.end; ++ki) {
-        const cv::Mat& k = kernels_[static_cast<std::size_t>(ki)];
-        const cv::Mat& src = ki >= options_.orientations ? paddedRoad_ : padded_;
-        const int h = k.rows / 2;
-        // Window of the padded image whose NCC result covers the tile's T × T pixels.
-        const cv::Rect roi(tx * T + pad_ - h, ty * T + pad_ - h, T + 2 * h, T + 2 * h);
-        cv::Mat r;
-        cv::matchTemplate(src(roi), k, r, cv::TM_CCOEFF_NORMED);
-        cv::patchNaNs(r, 0.0);  // flat windows have no defined correlation
-        cv::min(cv::max(r, -1.0), 1.0, r);
-        tile->maps[static_cast<std::size_t>(ki)] = r;
-      }
-    });
+    const std::size_t T = static_cast<std::size_t>(options_.tile);
+    tile->values.assign(kernels_.size() * T * T, std::numeric_limits<float>::quiet_NaN());
     while (static_cast<int>(tiles_.size()) >= options_.max_tiles && !order_.empty()) {
       tiles_.erase(order_.front());
       order_.pop_front();
@@ -119,12 +105,36 @@ RoadFilterBank::Tile& RoadFilterBank::tileAt(int tx, int ty) {
     order_.push_back(key);
     it = tiles_.emplace(key, std::move(tile)).first;
     ++tilesComputed_;
-    secondsFiltering_ +=
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   lastKey_ = key;
   last_ = it->second.get();
   return *last_;
+}
+
+float RoadFilterBank::compute(int kernel, int ix, int iy) const {
+  // NCC of a zero-mean, unit-norm kernel k with the window W: Σ k·W / ‖W − mean(W)‖
+  // (= OpenCV's TM_CCOEFF_NORMED); the window's variance comes from the integral images.
+  const cv::Mat& k = kernels_[static_cast<std::size_t>(kernel)];
+  const int s = kernel >= options_.orientations ? 1 : 0;
+  const cv::Mat& src = s ? paddedRoad_ : padded_;
+  const int h = k.rows / 2, n = k.rows;
+  const int x0 = ix + pad_ - h, y0 = iy + pad_ - h;
+  double dot = 0.0;
+  for (int r = 0; r < n; ++r) {
+    const float* kr = k.ptr<float>(r);
+    const float* ir = src.ptr<float>(y0 + r) + x0;
+    float acc = 0.0f;
+    for (int c = 0; c < n; ++c) acc += kr[c] * ir[c];
+    dot += acc;
+  }
+  auto box = [&](const cv::Mat& I) {
+    return I.at<double>(y0 + n, x0 + n) - I.at<double>(y0, x0 + n) - I.at<double>(y0 + n, x0) +
+           I.at<double>(y0, x0);
+  };
+  const double sum = box(sum_[s]), sq = box(sqsum_[s]);
+  const double var = sq - sum * sum / (static_cast<double>(n) * n);
+  if (!(var > 1e-6)) return 0.0f;  // flat window: no defined correlation
+  return static_cast<float>(std::clamp(dot / std::sqrt(var), -1.0, 1.0));
 }
 
 float RoadFilterBank::response(Scale scale, int orientation, double x, double y) {
@@ -132,8 +142,17 @@ float RoadFilterBank::response(Scale scale, int orientation, double x, double y)
   if (ix < 0 || iy < 0 || ix >= cols_ || iy >= rows_) return 0.0f;
   const int T = options_.tile;
   Tile& t = tileAt(ix / T, iy / T);
-  return t.maps[static_cast<std::size_t>(scale * options_.orientations + orientation)]
-      .at<float>(iy % T, ix % T);
+  const int kernel = scale * options_.orientations + orientation;
+  float& v = t.values[(static_cast<std::size_t>(kernel) * T + static_cast<std::size_t>(iy % T)) * T +
+                      static_cast<std::size_t>(ix % T)];
+  if (std::isnan(v)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    v = compute(kernel, ix, iy);
+    ++responsesComputed_;
+    secondsFiltering_ +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return v;
 }
 
 }  // namespace fl::aerial

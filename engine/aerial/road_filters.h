@@ -3,8 +3,9 @@
 // width to an elliptical bar covering the central 40% of the road width, at two scales
 // (λ1: edges and sidewalks, λ2: the road itself, §3.2.5) and 10 orientations in [0, π).
 // Responses are normalised cross-correlations (NCC), so the negated (dark-road) filter's
-// response is the negation. They are computed lazily, tile by tile (61 × 61 px, §3.2.2), only
-// where particles look, and cached.
+// response is the negation. They are computed lazily — per pixel and orientation, on first
+// use — in a cache of floating 61 × 61 px tiles (§3.2.2) around the particles, so only what the
+// particles look at is ever filtered. Window statistics come from integral images.
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -26,7 +27,7 @@ struct GaborBankOptions {
   // The λ2 (road body) responses are measured on a median-filtered image (this odd kernel, px;
   // 0 = off) so thin lane markings do not split a road into two lanes. Ours, not the thesis's.
   int road_median_px = 7;
-  int max_tiles = 4096;          // cache size (oldest tiles are dropped first)
+  int max_tiles = 512;           // cache size (oldest tiles are dropped first)
   void Check() const;
 };
 
@@ -48,17 +49,20 @@ class RoadFilterBank {
   double lambdaPx(Scale s) const { return lambda_[s]; }
 
   std::int64_t tilesComputed() const { return tilesComputed_; }
+  std::int64_t responsesComputed() const { return responsesComputed_; }
   double secondsFiltering() const { return secondsFiltering_; }
 
  private:
   struct Tile {
-    std::vector<cv::Mat> maps;  // [scale * K + orientation], CV_32F tile × tile
+    std::vector<float> values;  // [(scale * K + orientation) * T * T + row * T + col], NaN = not yet
   };
   Tile& tileAt(int tx, int ty);
+  float compute(int kernel, int ix, int iy) const;
 
   GaborBankOptions options_;
   cv::Mat padded_;      // CV_32F, image with a reflected border of pad_ (λ1 filters)
   cv::Mat paddedRoad_;  // the same, median-filtered (λ2 filters)
+  cv::Mat sum_[2], sqsum_[2];  // integral images of padded_ / paddedRoad_ (CV_64F)
   int pad_ = 0;
   int cols_ = 0, rows_ = 0;
   double lambda_[2] = {3.0, 10.0};
@@ -68,6 +72,7 @@ class RoadFilterBank {
   std::int64_t lastKey_ = -1;
   Tile* last_ = nullptr;
   std::int64_t tilesComputed_ = 0;
+  std::int64_t responsesComputed_ = 0;
   double secondsFiltering_ = 0.0;
 };
 

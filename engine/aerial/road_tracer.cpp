@@ -190,6 +190,7 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
   cv::Mat gray;
   cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
   RoadFilterBank bank(gray, map.metresPerPixel(), options.gabor);
+  const auto tLoop = std::chrono::steady_clock::now();
   Rng rng(options.seed);
   const int N = options.particles;
   std::vector<Particle> ps(static_cast<std::size_t>(N));
@@ -355,7 +356,8 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
     ++result.iterations;
   }
   result.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - tStart).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tLoop).count();
+  result.seconds_setup = std::chrono::duration<double>(tLoop - tStart).count();
   result.seconds_filtering = bank.secondsFiltering();
   result.tiles = bank.tilesComputed();
   ctx.setProgress(1.0, "traced");

@@ -74,13 +74,14 @@ struct Particle {
 struct TraceResult {
   std::vector<TracedPoint> points;
   int iterations = 0;
-  double seconds = 0.0;            // whole trace
-  double seconds_filtering = 0.0;  // Gabor/NCC tile computation inside it
+  double seconds = 0.0;            // the particle-filter loop (setup excluded)
+  double seconds_setup = 0.0;      // gray image, median filter, integral images
+  double seconds_filtering = 0.0;  // lazy Gabor/NCC responses, inside `seconds`
   std::int64_t tiles = 0;
   int resamplings = 0;
   int reinitialisations = 0;   // lost-track recoveries
   double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
-  // Rate of the particle filter proper (tile filtering excluded).
+  // Rate without the lazy NCC filtering.
   double filterIterationsPerSecond() const {
     const double s = seconds - seconds_filtering;
     return s > 0 ? iterations / s : 0.0;

@@ -77,9 +77,9 @@ TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
 }
 
 // The issue's target (mean error ≤ 2 m and ≥ 3× lower than raw GPS, ≥ 90% of fixes in the
-// right mode). NOT MET YET on engine/synth's aerial scenes: measured 2.0–3.8 m, 1.9–4.3× (see
-// the session report); kept here, disabled, so the target stays visible. Run with
-// --gtest_also_run_disabled_tests.
+// right mode). NOT MET YET on every engine/synth aerial scene: scenes 1/2/3 (tracer seed 1)
+// measure 2.17 m (3.2×, 95% mode), 1.67 m (5.2×, 85%), 3.50 m (2.0×, 85%); kept here, disabled,
+// so the target stays visible. Run with --gtest_also_run_disabled_tests.
 TEST(SynthAerial, DISABLED_TraceMeetsTheIssueTarget) {
   for (std::uint64_t scene : {1, 2, 3}) {
     const TraceNumbers t = traceScene(scene, 1);

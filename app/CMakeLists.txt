@@ -19,3 +19,9 @@ if(FACADELAB_BUILD_UI)
 endif()
 
 install(TARGETS facadelab-cli RUNTIME DESTINATION bin)
+if(FACADELAB_BUILD_UI)
+  install(TARGETS facadelab RUNTIME DESTINATION bin)
+  install(FILES ${PROJECT_SOURCE_DIR}/resources/facadelab.desktop DESTINATION share/applications)
+  install(FILES ${PROJECT_SOURCE_DIR}/resources/icons/facadelab.svg
+          DESTINATION share/icons/hicolor/scalable/apps)
+endif()

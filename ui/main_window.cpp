@@ -575,6 +575,9 @@ bool MainWindow::openProject(const QString& file) {
     return false;
   }
   addRecentFile(abs);
+  if (!session_->sequence()->sourceProblem().isEmpty()) {
+    reportError(tr("Sequence input not found"), session_->sequence()->sourceProblem());
+  }
   if (session_->sequence()->hasSource()) setWorkspace(QStringLiteral("sequence"));
   else if (!session_->facade()->imagePath().empty()) setWorkspace(QStringLiteral("facade"));
   return true;

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/io/image_io.h"
 #include "engine/io/project.h"
 #include "ui/views/image_convert.h"
 
@@ -45,6 +46,7 @@ void SequenceDocument::setSource(const std::filesystem::path& folder,
                                  const QStringList& excluded) {
   undoStack()->clear();
   folder_ = folder;
+  sourceProblem_.clear();
   frames_.clear();
   images_.clear();
   mosaic_.reset();
@@ -159,7 +161,20 @@ void SequenceDocument::readFrom(const fl::io::Project& project) {
       if (n.is_string()) excluded << QString::fromStdString(n.get<std::string>());
     }
   }
-  setSource(project.sequence_folder, project.sequence_files, excluded);
+  // A project may name only the folder (e.g. hand-written or from the CLI): its frames are the
+  // folder's images in natural order. A missing folder does not stop the project from opening;
+  // the problem is reported and the user can relink the input.
+  std::vector<std::filesystem::path> files = project.sequence_files;
+  QString problem;
+  if (files.empty() && !project.sequence_folder.empty()) {
+    try {
+      files = fl::io::listImageFiles(project.sequence_folder);
+    } catch (const std::exception& e) {
+      problem = QString::fromStdString(e.what());
+    }
+  }
+  setSource(project.sequence_folder, files, excluded);
+  sourceProblem_ = problem;
 }
 
 void SequenceDocument::clear() {

@@ -44,6 +44,8 @@ class SequenceDocument : public Document {
                  const QStringList& excluded = {});
   const std::filesystem::path& folder() const { return folder_; }
   bool hasSource() const { return !frames_.isEmpty(); }
+  // Why the project's sequence input could not be listed (missing folder, no images), or empty.
+  const QString& sourceProblem() const { return sourceProblem_; }
 
   // Pixels arrive later from a load job (all frames, in order).
   void setLoadedFrames(std::vector<cv::Mat> images, const QList<QImage>& thumbnails);
@@ -85,6 +87,7 @@ class SequenceDocument : public Document {
   void updateFrameLayer();
 
   std::filesystem::path folder_;
+  QString sourceProblem_;
   QList<SequenceFrame> frames_;
   std::vector<cv::Mat> images_;
   int current_ = -1;

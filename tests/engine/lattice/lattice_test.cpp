@@ -444,3 +444,37 @@ TEST(LatticeBench, Facade800x600) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+namespace fl::lattice {
+namespace {
+
+TEST(LatticeMser, GroupsMserTokensOfADotGrid) {
+  DotGridSpec s;
+  s.seed = 51;
+  const DotGrid g = makeDots(s);
+  LatticeOptions o = dotOptions();
+  o.tokenizer = TokenizerKind::Mser;
+  const LatticeResult r = discoverLattice(g.image, o);
+  const EdgeStats st = scoreEdges(g, r);
+  std::printf("[mser] tokens %d  recovered %d/%d  false %d of %d\n", r.tokens, st.recovered, st.trueEdges,
+              st.falseEdges, st.found);
+  EXPECT_GE(st.recall(), 0.9);
+  EXPECT_LE(st.falseRate(), 0.05);
+}
+
+TEST(LatticeInput, LargeImagesAreTokenizedDownscaledInImageCoordinates) {
+  DotGridSpec s;
+  s.seed = 61;
+  s.spacing = 60;
+  const DotGrid g = makeDots(s);
+  LatticeOptions o = dotOptions();
+  o.max_image_side = g.image.cols / 2;
+  const LatticeResult r = discoverLattice(g.image, o);
+  EXPECT_EQ(r.image_size, g.image.size());
+  const EdgeStats st = scoreEdges(g, r);  // matches nodes to dots in full-size coordinates
+  EXPECT_GE(st.recall(), 0.98);
+  EXPECT_LE(st.falseRate(), 0.02);
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   registerBenchCommand(app, globals);
   registerAerialCommands(app, globals);
   registerLatticeCommands(app, globals);
+  registerCleanCommand(app, globals);
 
   try {
     app.parse(argc, argv);

@@ -45,5 +45,6 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals);  // mosaic_cm
 void registerBenchCommand(CLI::App& app, const Globals& globals);   // bench_cmd.cpp
 void registerAerialCommands(CLI::App& app, const Globals& globals); // aerial_cmd.cpp: plan, trace
 void registerLatticeCommands(CLI::App& app, const Globals& globals); // lattice_cmd.cpp
+void registerCleanCommand(CLI::App& app, const Globals& globals);    // clean_cmd.cpp
 
 }  // namespace fl::cli

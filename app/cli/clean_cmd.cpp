@@ -1,0 +1,179 @@
+// facadelab-cli clean FRAMES --out DIR: thesis ch. 4 — the mosaic (registration, median, MAD,
+// Ω), the building likelihood (motion + learned appearance) and two-stage timeline inpainting.
+// Writes median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png,
+// source_frame.tiff, registration.json and report.json, all or nothing (staged directory).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/cli/cli_common.h"
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/io/image_io.h"
+#include "engine/pipeline/clean_job.h"
+
+namespace fl::cli {
+
+
+namespace {
+
+struct CleanArgs {
+  std::vector<std::string> frames;
+  std::string out;
+  std::string mask_edit;
+  pipeline::CleanJobOptions job;
+};
+
+nlohmann::json numberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
+  const auto& m = r.mosaic;
+  nlohmann::json j;
+  j["reference"] = m.reference;
+  j["mosaic_size"] = {m.mosaic_size.width, m.mosaic_size.height};
+  j["offset"] = {m.offset.x, m.offset.y};
+  j["frames"] = nlohmann::json::array();
+  for (std::size_t t = 0; t < m.frames.size(); ++t) {
+    nlohmann::json H = nlohmann::json::array();
+    for (double v : geom::toArray(m.frames[t].to_mosaic)) H.push_back(v);
+    j["frames"].push_back({{"file", m.frames[t].name},
+                           {"H", H},
+                           {"inliers", m.frames[t].inliers},
+                           {"rms_px", m.frames[t].rms_px}});
+  }
+  // Bundle adjustment is not part of the mosaic pipeline yet: null, not a made-up number.
+  j["rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px},
+                 {"bundle_adjusted", nullptr}};
+  return j;
+}
+
+void runClean(const CleanArgs& args, const Globals& globals) {
+  pipeline::CleanJobOptions opts = args.job;
+  opts.Check();  // bad option values are usage errors before any work
+  io::SequenceSource source;
+  if (args.frames.size() == 1) {
+    source = io::SequenceSource::fromPath(args.frames.front());
+  } else {
+    source.kind = io::SequenceSource::Kind::Files;
+    for (const auto& f : args.frames) source.files.emplace_back(f);
+  }
+  const io::ImageSequence seq = io::loadSequence(source);
+  if (!args.mask_edit.empty()) {
+    cv::Mat m = io::loadImage(args.mask_edit);
+    if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2GRAY);
+    opts.mask_edit = m;
+  }
+
+  pipeline::CleanJobResult r;
+  {
+    CliJob job(globals, "clean");
+    r = pipeline::runCleanJob(seq.frames, seq.names, opts, job.context());
+    job.finish();
+  }
+
+  StagedDirectory out(args.out);
+  const auto& dir = out.tempPath();
+  io::writeImage(dir / "median.png", r.mosaic.median);
+  io::writeImage(dir / "mad.png", r.mosaic.mad_vis);
+  io::writeImage(dir / "mad.tiff", r.mosaic.mad);
+  io::writeImage(dir / "omega.png", r.omega);
+  io::writeImage(dir / "stage1.png", r.stage1);
+  io::writeImage(dir / "clean.png", r.clean);
+  io::writeImage(dir / "source_frame.png",
+                 pipeline::sourceFrameVisualization(r.source_frame, static_cast<int>(seq.frames.size())));
+  cv::Mat raw;
+  r.source_frame.convertTo(raw, CV_32F);
+  io::writeImage(dir / "source_frame.tiff", raw);
+  atomicWriteFile(dir / "registration.json", registrationJson(r).dump(2) + "\n");
+
+  nlohmann::json report;
+  report["command"] = "clean";
+  report["frames"] = seq.frames.size();
+  report["appearance"] = r.appearance;
+  report["options"] = {{"patch", opts.patch},          {"stage2_patch", opts.stage2_patch},
+                       {"tau_motion", opts.tau_motion}, {"T_motion", opts.T_motion},
+                       {"seed", opts.seed},            {"stage2_search", opts.stage2_search},
+                       {"mask_edit", args.mask_edit}};
+  report["timings_ms"] = {{"mosaic", r.mosaic_ms},   {"motion", r.motion_ms},
+                          {"learning", r.learning_ms}, {"stage1", r.stage1_ms},
+                          {"stage2", r.stage2_ms},   {"stage2_search", r.stage2_search_ms},
+                          {"total", r.total_ms}};
+  report["omega_pixels"] = r.omega_pixels;
+  report["stage1_pixels"] = r.stage1_pixels;
+  report["stage2_pixels"] = r.stage2_pixels;
+  report["unfilled_pixels"] = r.unfilled_pixels;
+  report["classifier"] = {{"name", r.appearance},
+                          {"kfold_error", numberOrNull(r.classifier_error)},
+                          {"folds", 5},
+                          {"training_patches", r.training_patches},
+                          {"positives", r.training_positives},
+                          {"negatives", r.training_negatives}};
+  nlohmann::json all = nlohmann::json::array();
+  for (const auto& e : r.classifier_errors)
+    all.push_back({{"name", e.name}, {"kfold_error", e.error}, {"folds", e.folds}});
+  report["classifier_errors"] = all;
+  report["source_frame_codes"] = {{"frame", ">= 0"}, {"spatial", -1}, {"never_filled", -2},
+                                  {"median_kept", -3}, {"not_imaged", -4}};
+  atomicWriteFile(dir / "report.json", report.dump(2) + "\n");
+  out.commit();
+
+  report["out"] = std::filesystem::absolute(args.out).string();
+  std::ostringstream text;
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "clean: %zu frames, mosaic %dx%d, |Ω| %d px: stage 1 filled %d from the timeline, "
+                "stage 2 %d spatially, %d unfilled (%s, k-fold error %.3f)\n",
+                seq.frames.size(), r.mosaic.mosaic_size.width, r.mosaic.mosaic_size.height,
+                r.omega_pixels, r.stage1_pixels, r.stage2_pixels, r.unfilled_pixels,
+                r.appearance.c_str(), r.classifier_error);
+  text << line;
+  std::snprintf(line, sizeof line,
+                "timings: mosaic %.0f ms, motion %.0f ms, learning %.0f ms, stage 1 %.0f ms, "
+                "stage 2 %.0f ms, total %.0f ms\n",
+                r.mosaic_ms, r.motion_ms, r.learning_ms, r.stage1_ms, r.stage2_ms, r.total_ms);
+  text << line << "wrote " << args.out
+       << "/{median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png, "
+          "source_frame.tiff, registration.json, report.json}";
+  emitReport(globals, report, text.str());
+}
+
+}  // namespace
+
+void registerCleanCommand(CLI::App& app, const Globals& globals) {
+  auto args = std::make_shared<CleanArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "clean",
+      "Clean facade texture map from a sequence (thesis ch. 4): mosaic + MAD polluted region, "
+      "building likelihood (motion + appearance learned from automatically labelled patches), "
+      "Stage 1 timeline inpainting and Stage 2 spatial inpainting.");
+  cmd->add_option("FRAMES", args->frames,
+                  "A folder of images (natural order), a video file, or a list of image files")
+      ->required();
+  cmd->add_option("--out", args->out, "Output directory (created; written atomically)")->required();
+  cmd->add_option("--appearance", args->job.appearance,
+                  "Appearance likelihood: ssd (4.2), pca-knn, fb-knn, fb-svm (§4.2.3), pca-svm")
+      ->check(CLI::IsMember({"ssd", "pca-knn", "fb-knn", "fb-svm", "pca-svm"}))
+      ->capture_default_str();
+  cmd->add_option("--patch", args->job.patch, "Stage 1 patch side (odd)")->capture_default_str();
+  cmd->add_option("--stage2-patch", args->job.stage2_patch, "Stage 2 patch side (odd)")
+      ->capture_default_str();
+  cmd->add_option("--mask-edit", args->mask_edit,
+                  "An edited Ω (mosaic-sized PNG, 255 = polluted) replacing the MAD mask");
+  cmd->add_option("--seed", args->job.seed, "Seed (registration, labelling, cross-validation)")
+      ->capture_default_str();
+  cmd->add_option("--stage2-search", args->job.stage2_search,
+                  "Stage 2 exemplar search: correlation (fast) or exhaustive")
+      ->check(CLI::IsMember({"correlation", "exhaustive"}))
+      ->capture_default_str();
+  cmd->add_flag("--compare-classifiers", args->job.compare_classifiers,
+                "Also report the k-fold error of every feature/classifier pair");
+  cmd->callback([args, &globals] { runClean(*args, globals); });
+}
+
+}  // namespace fl::cli

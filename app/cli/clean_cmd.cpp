@@ -168,8 +168,8 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--seed", args->job.seed, "Seed (registration, labelling, cross-validation)")
       ->capture_default_str();
   cmd->add_option("--stage2-search", args->job.stage2_search,
-                  "Stage 2 exemplar search: correlation (fast) or exhaustive")
-      ->check(CLI::IsMember({"correlation", "exhaustive"}))
+                  "Stage 2 exemplar search: coarse-to-fine (fast), correlation (DFT) or exhaustive")
+      ->check(CLI::IsMember({"coarse-to-fine", "correlation", "exhaustive"}))
       ->capture_default_str();
   cmd->add_flag("--compare-classifiers", args->job.compare_classifiers,
                 "Also report the k-fold error of every feature/classifier pair");

@@ -1,6 +1,7 @@
 #include "engine/inpaint/spatial_inpaint.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <limits>
 
@@ -45,6 +46,50 @@ void searchBand(const Candidate& cand, const cv::Rect& band, const cv::Mat& tpl,
       const uchar* ok = cand.centres.ptr<uchar>(centres.y + y) + centres.x;
       for (int x = 0; x < res.cols; ++x)
         if (ok[x] && rr[x] < best) { best = rr[x]; bestQ = {centres.x + x, centres.y + y}; bestI = index; }
+    }
+  } else if (method == ExemplarSearch::CoarseToFine) {
+    // Coarse pass: centres and template pixels on a stride-2 grid; keep the best K.
+    constexpr int K = 6;
+    std::array<std::pair<double, cv::Point>, K> top;
+    top.fill({std::numeric_limits<double>::infinity(), cv::Point(-1, -1)});
+    for (int cy = centres.y; cy < centres.y + centres.height; cy += 2)
+      for (int cx = centres.x; cx < centres.x + centres.width; cx += 2) {
+        if (!cand.centres.at<uchar>(cy, cx)) continue;
+        const double bound = top[K - 1].first;
+        double d = 0.0;
+        for (int y = 0; y < P && d < bound; y += 2) {
+          const float* a = tpl.ptr<float>(y);
+          const float* m = mask3.ptr<float>(y);
+          const float* b = cand.image->ptr<float>(cy - R + y) + 3 * (cx - R);
+          for (int i = 0; i < 3 * P; i += 6)
+            for (int k = 0; k < 3; ++k) {
+              const float e = a[i + k] - b[i + k];
+              d += m[i + k] * e * e;
+            }
+        }
+        if (d < bound) {
+          int j = K - 1;
+          while (j > 0 && top[j - 1].first > d) { top[j] = top[j - 1]; --j; }
+          top[j] = {d, cv::Point(cx, cy)};
+        }
+      }
+    for (const auto& [score, pt] : top) {
+      if (pt.x < 0) continue;
+      for (int cy = std::max(centres.y, pt.y - 1); cy <= std::min(centres.y + centres.height - 1, pt.y + 1); ++cy)
+        for (int cx = std::max(centres.x, pt.x - 1); cx <= std::min(centres.x + centres.width - 1, pt.x + 1); ++cx) {
+          if (!cand.centres.at<uchar>(cy, cx)) continue;
+          double d = 0.0;
+          for (int y = 0; y < P && d < best; ++y) {
+            const float* a = tpl.ptr<float>(y);
+            const float* m = mask3.ptr<float>(y);
+            const float* b = cand.image->ptr<float>(cy - R + y) + 3 * (cx - R);
+            for (int i = 0; i < 3 * P; ++i) {
+              const float e = a[i] - b[i];
+              d += m[i] * e * e;
+            }
+          }
+          if (d < best) { best = d; bestQ = {cx, cy}; bestI = index; }
+        }
     }
   } else {
     for (int cy = centres.y; cy < centres.y + centres.height; ++cy)

@@ -15,14 +15,20 @@
 
 namespace fl::inpaint {
 
-enum class ExemplarSearch { Correlation, Exhaustive };
+enum class ExemplarSearch {
+  // Coarse-to-fine: SSD on every 2nd centre with every 2nd template pixel (1/16 of the work),
+  // the best few candidates then refined exhaustively in their 3x3 neighbourhood.
+  CoarseToFine,
+  Correlation,  // whole-band masked SSD by DFT correlation (cv::matchTemplate)
+  Exhaustive,   // every centre, every pixel (the reference)
+};
 
 struct Stage2Options {
   int patch = 21;           // §4.3: 21x21 in Stage 2
   int band = -1;            // half-width of the band of centres; -1: patch / 2
   int max_frames = 6;       // frames of W searched (evenly spaced), besides the Stage 1 mosaic
   double T_motion = 0.85;   // exemplars from W_t need low motion too (§4.3)
-  ExemplarSearch search = ExemplarSearch::Correlation;
+  ExemplarSearch search = ExemplarSearch::CoarseToFine;
   bool blend = true;        // gradient-domain seam blending (§7.3.2)
   int blend_iterations = 400;
   double preview_ms = 100.0;

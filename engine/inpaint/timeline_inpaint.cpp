@@ -49,24 +49,33 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   cv::Point p;
   while (front.pop(p)) {
     ctx.throwIfCancelled();
-    const cv::Point c = clampCenter(p, P, S);
     // Ψ*_p = argmax_t B over timeline patches passing T_motion and the classifier (T_app).
+    // Beyond the thesis: when no timeline patch centred on p passes, patches shifted by half
+    // a radius (still containing p) are tried before p is left to Stage 2 — a moving edge
+    // next to p then no longer vetoes every view of p.
     int best = -1;
-    double bestB = -1.0;
-    for (int t = 0; t < N; ++t) {
-      if (!tf.patch_valid[t].at<uchar>(c)) continue;
-      const double pm = tf.patch_motion[t].at<float>(c);
-      if (pm < o.T_motion) continue;
-      const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
-      auto it = cache.find(key);
-      if (it == cache.end()) {
-        rawPatch(tf.image[t], c, P, raw.data());
-        it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
-        ++res.likelihood_evaluations;
+    cv::Point c;
+    const int h = std::max(1, R / 2);
+    const cv::Point shifts[5] = {{0, 0}, {-h, -h}, {h, -h}, {-h, h}, {h, h}};
+    for (const cv::Point& sh : shifts) {
+      c = clampCenter(p + sh, P, S);
+      double bestB = -1.0;
+      for (int t = 0; t < N; ++t) {
+        if (!tf.patch_valid[t].at<uchar>(c)) continue;
+        const double pm = tf.patch_motion[t].at<float>(c);
+        if (pm < o.T_motion) continue;
+        const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
+        auto it = cache.find(key);
+        if (it == cache.end()) {
+          rawPatch(tf.image[t], c, P, raw.data());
+          it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
+          ++res.likelihood_evaluations;
+        }
+        const double pa = it->second;
+        if (!appearance.decision(pa)) continue;
+        if (pm * pa > bestB) { bestB = pm * pa; best = t; }
       }
-      const double pa = it->second;
-      if (!appearance.decision(pa)) continue;
-      if (pm * pa > bestB) { bestB = pm * pa; best = t; }
+      if (best >= 0) break;
     }
     if (best < 0) {
       front.reject(p);

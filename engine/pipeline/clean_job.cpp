@@ -21,8 +21,9 @@ void CleanJobOptions::Check() const {
           "must be odd in [3, 101]");
   require(tau_motion > 0.0 && tau_motion < 1.0, "tau_motion", "must be in (0, 1)");
   require(T_motion > 0.0 && T_motion <= 1.0, "T_motion", "must be in (0, 1]");
-  require(stage2_search == "correlation" || stage2_search == "exhaustive", "stage2_search",
-          "must be correlation or exhaustive");
+  require(stage2_search == "coarse-to-fine" || stage2_search == "correlation" ||
+              stage2_search == "exhaustive",
+          "stage2_search", "must be coarse-to-fine, correlation or exhaustive");
   require(mask_edit.empty() || mask_edit.type() == CV_8U, "mask_edit", "must be 8-bit single channel");
 }
 
@@ -120,8 +121,9 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   s2.patch = options.stage2_patch;
   s2.T_motion = options.T_motion;
   s2.blend = options.blend;
-  s2.search = options.stage2_search == "exhaustive" ? inpaint::ExemplarSearch::Exhaustive
-                                                    : inpaint::ExemplarSearch::Correlation;
+  s2.search = options.stage2_search == "exhaustive"    ? inpaint::ExemplarSearch::Exhaustive
+              : options.stage2_search == "correlation" ? inpaint::ExemplarSearch::Correlation
+                                                       : inpaint::ExemplarSearch::CoarseToFine;
   const inpaint::Stage2Result st2 =
       inpaint::spatialInpaint(tf, st1.image32, st1.source, st1.remaining, s2, ctx.sub(0.8, 1.0));
   r.clean = st2.image;

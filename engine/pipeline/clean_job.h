@@ -26,7 +26,7 @@ struct CleanJobOptions {
   int knn_k = 10;                          // §4.2.3
   double knn_threshold = 0.85;             // §4.2.3
   double svm_gamma = 1.0;                  // §4.2.3
-  std::string stage2_search = "correlation";  // "correlation" (fast) | "exhaustive"
+  std::string stage2_search = "coarse-to-fine";  // | "correlation" | "exhaustive"
   bool blend = true;                       // gradient-domain seams in Stage 2
   bool compare_classifiers = false;        // k-fold error of all four feature/classifier pairs
   cv::Mat mask_edit;                       // optional CV_8U mosaic-sized Ω replacing the MAD one

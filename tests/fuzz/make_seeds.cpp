@@ -1,6 +1,7 @@
 // Writes a seed corpus for the fuzz targets into OUT/<target>/, made by our own generators and
 // writers: a synthetic facade (engine/synth) saved in every format and depth the loader takes,
 // GeoJSON/GPX/project files written by engine/io. Usage: fuzz_make_seeds OUT
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -24,10 +25,13 @@ void images(const fs::path& dir) {
   fl::synth::FacadeOptions o;
   o.rows = 2;
   o.cols = 2;
-  o.pixels_per_metre = 3.0;  // a few dozen pixels a side: small seeds, fast executions
+  o.pixels_per_metre = 5.0;  // the generator's minimum
   o.seed = 7;
-  cv::Mat bgr;
-  fl::synth::generateFacade(o).image.convertTo(bgr, CV_8UC3);
+  cv::Mat full, bgr;
+  fl::synth::generateFacade(o).image.convertTo(full, CV_8UC3);
+  // A few dozen pixels a side: small seeds, fast executions.
+  cv::resize(full, bgr, cv::Size(32, std::max(8, 32 * full.rows / full.cols)), 0, 0,
+             cv::INTER_AREA);
   cv::Mat gray, bgra, gray16, bgr16, float1;
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
   cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <numeric>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ml.hpp>
@@ -365,12 +366,17 @@ std::unique_ptr<AppearanceModel> trainAppearance(const TrainingSet& set,
   // C by k-fold cross-validation (SVM); KNN has no free parameter here.
   double C = options.svm_c_grid.front(), err = 0.0;
   if (usesSvm(options.kind)) {
+    // The grid points are independent: evaluate them in parallel (same result in any order).
+    const int n = static_cast<int>(options.svm_c_grid.size());
+    std::vector<double> errs(static_cast<std::size_t>(n), 2.0);
+    ctx.setProgress(0.0, "learning");
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i)
+        errs[i] = kfoldError(set, options.kind, options, options.svm_c_grid[i], ctx);
+    });
     double best = 2.0;
-    for (std::size_t i = 0; i < options.svm_c_grid.size(); ++i) {
-      ctx.setProgress(double(i) / options.svm_c_grid.size(), "learning");
-      const double e = kfoldError(set, options.kind, options, options.svm_c_grid[i], ctx);
-      if (e < best) { best = e; C = options.svm_c_grid[i]; }
-    }
+    for (int i = 0; i < n; ++i)
+      if (errs[i] < best) { best = errs[i]; C = options.svm_c_grid[i]; }
     err = best;
   } else {
     err = kfoldError(set, options.kind, options, C, ctx);
@@ -394,7 +400,13 @@ std::vector<ClassifierError> compareClassifiers(const TrainingSet& set,
   for (Appearance k : kinds) {
     double best = 2.0;
     if (usesSvm(k)) {
-      for (double C : options.svm_c_grid) best = std::min(best, kfoldError(set, k, options, C, ctx));
+      const int n = static_cast<int>(options.svm_c_grid.size());
+      std::vector<double> errs(static_cast<std::size_t>(n), 2.0);
+      cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+        for (int i = range.start; i < range.end; ++i)
+          errs[i] = kfoldError(set, k, options, options.svm_c_grid[i], ctx);
+      });
+      for (double e : errs) best = std::min(best, e);
     } else {
       best = kfoldError(set, k, options, 1.0, ctx);
     }

@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(geometry)
 add_subdirectory(io)
+add_subdirectory(model)
 add_subdirectory(synth)
 add_subdirectory(lattice)
 add_subdirectory(mosaic)

@@ -123,6 +123,7 @@ class EditorTest : public QObject {
   void cancelStopsWorkerAndShowsPreview();
   void undoRedoFrameExclusionAndMosaic();
   void saveReloadRoundTrip();
+  void projectWithOnlyAFolderListsItsFrames();
   void autosaveThenCrashOffersRecovery();
   void untitledAutosaveIsRecoveredAtStart();
   void settingsRestoreWorkspaceAndRecentFiles();
@@ -493,6 +494,37 @@ void EditorTest::saveReloadRoundTrip() {
   QVERIFY(w->saveProject());
   QVERIFY(f.open(QIODevice::ReadOnly));
   QVERIFY(f.readAll().contains("keep me"));
+}
+
+// A hand-written project (like samples/sample.facadelab) may name only the sequence folder; its
+// frames are the folder's images. A vanished folder is reported and the project still opens.
+void EditorTest::projectWithOnlyAFolderListsItsFrames() {
+  const QString project = tmp_.filePath(QStringLiteral("folder_only.facadelab"));
+  const QString rel = QDir(tmp_.path()).relativeFilePath(seqDir());
+  auto writeProject = [&](const QString& folder) {
+    QFile f(project);
+    QVERIFY(f.open(QIODevice::WriteOnly | QIODevice::Truncate));
+    f.write(QStringLiteral("{\"facadelab\": {\"schema\": 1}, \"sequence\": {\"folder\": \"%1\"}}")
+                .arg(folder).toUtf8());
+  };
+  writeProject(rel);
+  {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    auto* doc = w->session()->sequence();
+    QCOMPARE(doc->frameCount(), 8);
+    QVERIFY(doc->isLoaded());
+    QCOMPARE(doc->frame(0).name, QStringLiteral("frame_000.png"));
+    QVERIFY(doc->sourceProblem().isEmpty());
+  }
+  writeProject(QStringLiteral("no_such_folder"));
+  auto w = makeWindow();
+  QVERIFY(w->openPath(project));
+  QCOMPARE(w->session()->sequence()->frameCount(), 0);
+  QVERIFY2(w->session()->sequence()->sourceProblem().contains(QStringLiteral("no_such_folder")),
+           qPrintable(w->session()->sequence()->sourceProblem()));
+  QVERIFY(w->lastError().contains(QStringLiteral("no_such_folder")));
 }
 
 void EditorTest::autosaveThenCrashOffersRecovery() {

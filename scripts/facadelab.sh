@@ -20,6 +20,10 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 BUILD=${FACADELAB_BUILD_DIR:-$ROOT/build}
 JOBS=${FACADELAB_JOBS:-$(nproc)}
+# ccache: rewrite absolute paths under the checkout to relative ones, so that a fresh clone in
+# another folder (CI) reuses the cache of earlier builds.
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$ROOT}
+export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-true}
 
 PACKAGES=(
   cmake ninja-build g++ pkg-config ccache

@@ -45,6 +45,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   CptFront front(target, known, conf, res.image32, P);
   std::unordered_map<long long, double> cache;  // p_app(Ψ^t_p) by (t, centre)
   std::vector<float> raw(static_cast<std::size_t>(P * P * 3));
+  std::vector<std::pair<double, int>> order;  // (p_motion, t) of the admissible views
   auto last = std::chrono::steady_clock::now();
   cv::Point p;
   while (front.pop(p)) {
@@ -59,11 +60,19 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     const cv::Point shifts[5] = {{0, 0}, {-h, -h}, {h, -h}, {-h, h}, {h, h}};
     for (const cv::Point& sh : shifts) {
       c = clampCenter(p + sh, P, S);
-      double bestB = -1.0;
+      // Branch and bound, exact because p_app <= 1: visit views by decreasing p_motion and
+      // stop once p_motion cannot beat the best B (saves most classifier evaluations).
+      order.clear();
       for (int t = 0; t < N; ++t) {
         if (!tf.patch_valid[t].at<uchar>(c)) continue;
         const double pm = tf.patch_motion[t].at<float>(c);
-        if (pm < o.T_motion) continue;
+        if (pm >= o.T_motion) order.push_back({pm, t});
+      }
+      std::stable_sort(order.begin(), order.end(),
+                       [](const auto& a, const auto& b) { return a.first > b.first; });
+      double bestB = -1.0;
+      for (const auto& [pm, t] : order) {
+        if (pm <= bestB) break;
         const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
         auto it = cache.find(key);
         if (it == cache.end()) {

@@ -156,6 +156,15 @@ TEST(CleanJob, EveryOmegaPixelFilledAndCleanImprovesOnMedian) {
   const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
   const double pc = psnrIn(toTruth(r, r.res.clean), r.seq.facade, omega);
   const double pm = psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, omega);
+  const cv::Mat seen = omega & (r.seq.occlusion_count >= 1), never = omega & (r.seq.occlusion_count == 0);
+  const cv::Mat stage1 = toTruth(r, r.res.stage1);
+  std::printf("[psnr] Ω seen (%d px): clean %.2f, median %.2f dB; Ω never seen (%d px): clean %.2f, "
+              "median %.2f dB; stage 1 in Ω %.2f dB\n",
+              cv::countNonZero(seen), psnrIn(toTruth(r, r.res.clean), r.seq.facade, seen),
+              psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, seen), cv::countNonZero(never),
+              psnrIn(toTruth(r, r.res.clean), r.seq.facade, never),
+              psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, never),
+              psnrIn(stage1, r.seq.facade, omega));
   EXPECT_GT(pc, pm + 1.0);
 }
 

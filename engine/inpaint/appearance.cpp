@@ -311,20 +311,28 @@ class SsdModel : public AppearanceModel {
   // half-width patch/2 through the centre (the facade grid makes matches line up).
   double likelihood(const float* raw, cv::Point c) const override {
     const int p = o_.patch, r = p / 2;
-    cv::Mat tpl(p, p, CV_32FC3, const_cast<float*>(raw));
     double best = std::numeric_limits<double>::infinity();
     const cv::Rect img(0, 0, median_.cols, median_.rows);
     const cv::Rect bands[2] = {cv::Rect(0, c.y - 2 * r, median_.cols, 4 * r + 1) & img,
                                cv::Rect(c.x - 2 * r, 0, 4 * r + 1, median_.rows) & img};
-    for (const cv::Rect& b : bands) {
-      if (b.width < p || b.height < p) continue;
-      cv::Mat res;
-      cv::matchTemplate(median_(b), tpl, res, cv::TM_SQDIFF);
-      for (int y = 0; y < res.rows; ++y) {
-        const float* rr = res.ptr<float>(y);
-        const uchar* ok = phiCentres_.ptr<uchar>(b.y + y + r) + b.x + r;
-        for (int x = 0; x < res.cols; ++x)
-          if (ok[x] && rr[x] < best) best = rr[x];
+    // Direct SSD with early termination (a partial sum above the best so far stops the
+    // candidate): much cheaper here than a DFT correlation per evaluation.
+    for (const cv::Rect& band : bands) {
+      for (int cy = band.y + r; cy < band.y + band.height - r; ++cy) {
+        const uchar* ok = phiCentres_.ptr<uchar>(cy);
+        for (int cx = band.x + r; cx < band.x + band.width - r; ++cx) {
+          if (!ok[cx]) continue;
+          double d = 0.0;
+          for (int y = 0; y < p && d < best; ++y) {
+            const float* t = raw + 3 * p * y;
+            const float* m = median_.ptr<float>(cy - r + y) + 3 * (cx - r);
+            for (int i = 0; i < 3 * p; ++i) {
+              const float e = t[i] - m[i];
+              d += e * e;
+            }
+          }
+          if (d < best) best = d;
+        }
       }
     }
     if (!std::isfinite(best)) return 0.0;

@@ -84,6 +84,9 @@ demo() {
   log "registering the bundled sample (samples/sequence) into a median mosaic + MAD mask"
   "$cli" mosaic "$ROOT/samples/sequence/frames" --out "$ROOT/out/mosaic"
   log "wrote: $(cd "$ROOT" && ls out/mosaic | sed 's|^|out/mosaic/|' | tr '\n' ' ')"
+  log "cleaning the bundled sample (timeline inpainting, thesis ch. 4) into out/clean"
+  "$cli" clean "$ROOT/samples/sequence/frames" --out "$ROOT/out/clean"
+  log "clean texture map: out/clean/clean.png"
   if [ -n "${DISPLAY:-}" ]; then
     log "opening the editor on samples/sample.facadelab"
     exec "$BUILD/app/facadelab" "$ROOT/samples/sample.facadelab"

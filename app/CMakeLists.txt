@@ -4,7 +4,7 @@ add_library(facadelab_cli_commands STATIC ${_cli_sources})
 target_include_directories(facadelab_cli_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facadelab_cli_commands PUBLIC
   facadelab::core facadelab::io facadelab::synth facadelab::mosaic facadelab::pipeline
-  facadelab::aerial facadelab::lattice facadelab::model
+  facadelab::aerial facadelab::lattice facadelab::model facadelab::grammar
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 facadelab_warnings(facadelab_cli_commands)
 

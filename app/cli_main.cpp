@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   registerAerialCommands(app, globals);
   registerLatticeCommands(app, globals);
   registerCleanCommand(app, globals);
+  registerSemanticsCommands(app, globals);
   registerModelCommands(app, globals);
 
   try {

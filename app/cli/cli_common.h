@@ -46,6 +46,7 @@ void registerBenchCommand(CLI::App& app, const Globals& globals);   // bench_cmd
 void registerAerialCommands(CLI::App& app, const Globals& globals); // aerial_cmd.cpp: plan, trace
 void registerLatticeCommands(CLI::App& app, const Globals& globals); // lattice_cmd.cpp
 void registerCleanCommand(CLI::App& app, const Globals& globals);    // clean_cmd.cpp
+void registerSemanticsCommands(CLI::App& app, const Globals& globals); // semantics_cmd.cpp: parse
 void registerModelCommands(CLI::App& app, const Globals& globals);   // model_cmd.cpp: export-model
 
 }  // namespace fl::cli

@@ -1,11 +1,16 @@
 # facadelab_warnings(target): the project's warning set; -Werror when FACADELAB_WERROR (CI).
 function(facadelab_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
     -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
     # OpenCV 4.6 headers mix enum types in arithmetic.
-    -Wno-deprecated-enum-enum-conversion
-    # GCC 12 false positives on std::string concatenation at -O2/-O3 (GCC PR 105329).
-    -Wno-restrict)
+    -Wno-deprecated-enum-enum-conversion)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # -Wshadow=local is gcc's spelling; -Wno-restrict: GCC 12 false positives on std::string
+    # concatenation at -O2/-O3 (GCC PR 105329).
+    target_compile_options(${target} PRIVATE -Wshadow=local -Wno-restrict)
+  elseif(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    target_compile_options(${target} PRIVATE -Wshadow-uncaptured-local)
+  endif()
   if(FACADELAB_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -9,6 +9,7 @@
 
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
+#include "engine/io/json_depth.h"
 
 namespace fs = std::filesystem;
 
@@ -120,9 +121,11 @@ void LocalProjection::toLatLon(const cv::Point2d& p, double& lat, double& lon) c
 
 LocalProjection readGeoJsonOrigin(const fs::path& path) {
   const std::string where = path.string();
+  const std::string text = readText(path);
+  io::checkJsonDepth(text, where);
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(readText(path));
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(where, std::string("not valid JSON: ") + e.what());
   }

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/io/json_depth.h"
 
 namespace fl::lattice {
 
@@ -157,12 +158,14 @@ LatticeConstraints LatticeConstraints::fromJson(const nlohmann::json& j, const s
 }
 
 LatticeConstraints LatticeConstraints::load(const std::filesystem::path& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string(), "cannot open the constraints file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  io::checkJsonDepth(text, path.string());  // deep nesting would overflow the stack later
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {  // parse_error, but also out_of_range (1e400)
     throw InputError(path.string(), std::string("not valid JSON: ") + e.what());
   }
   return fromJson(j, path.string());

@@ -2,6 +2,7 @@
 // distractors, missing nodes and noise; rendered facades with known windows; user constraints;
 // determinism; bad input. Timings are printed, never asserted.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -278,6 +279,29 @@ TEST(LatticeConstraintsTest, PinnedPresentForbiddenAbsent) {
   EXPECT_EQ(std::find(r.edges.begin(), r.edges.end(), forbidden), r.edges.end());
   // The rest of the lattice survives the edits.
   EXPECT_GT(r.edges.size(), first.edges.size() - 6);
+}
+
+// Files on disk: number overflow and absurd nesting are InputErrors naming the file (found by
+// fuzzing the io readers; the same guard is used here).
+TEST(LatticeConstraintsTest, BadConstraintsFilesAreInputErrors) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("fl_lattice_constraints_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto load = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    try {
+      LatticeConstraints::load(dir / name);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(load("overflow.json", R"({"pinned": [{"from": 1e400, "to": 2}]})").find("overflow.json"),
+            std::string::npos);
+  EXPECT_NE(load("deep.json", std::string(5000, '[') + std::string(5000, ']')).find("deep.json"),
+            std::string::npos);
+  EXPECT_NE(load("garbage.json", "{pinned").find("not valid JSON"), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(LatticeConstraintsTest, BadConstraintsAreInputErrors) {

@@ -36,8 +36,6 @@ find_package(Threads REQUIRED)
 
 if(FACADELAB_BUILD_UI)
   find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets Concurrent OpenGL OpenGLWidgets Svg Test)
-  set(CMAKE_AUTOMOC ON)
-  set(CMAKE_AUTORCC ON)
   # VTK for the 3D building view (ui/views only, linked PRIVATE there). Explicit components
   # only: Debian's VTK 9.1 GUISupportQt module is built against Qt5 and must never be linked
   # into this Qt6 process (STYLE.md).

@@ -1,3 +1,6 @@
+# moc/rcc only where Qt code lives (not on the engine targets).
+set(CMAKE_AUTOMOC ON)
+set(CMAKE_AUTORCC ON)
 # facadelab_ui: the editor (documents, commands, views, panels, jobs, main window).
 # The only place with QObject; the engine is linked as plain C++ libraries.
 file(GLOB_RECURSE _ui_sources CONFIGURE_DEPENDS

@@ -11,6 +11,13 @@ target_include_directories(facadelab_ui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facadelab_ui
   PUBLIC Qt6::Core Qt6::Gui Qt6::Widgets Qt6::Concurrent
          facadelab::core facadelab::io facadelab::pipeline opencv_core
+         # every workspace's engine modules (one line each, so workspaces do not collide here)
+         facadelab::mosaic
+         facadelab::inpaint
+         facadelab::lattice
+         facadelab::grammar
+         facadelab::aerial
+         facadelab::model
   PRIVATE opencv_imgproc)
 target_compile_definitions(facadelab_ui PUBLIC QT_NO_KEYWORDS
   FACADELAB_EDITOR_VERSION="${PROJECT_VERSION}")

@@ -163,6 +163,7 @@ void MainWindow::createWorkspaces() {
       tr("Facade workspace\n\nDrop a facade image here or use File ▸ Open Image…"), stack_);
   workspaces_ = {aerial, sequenceWs_, facade};
   for (Workspace* w : std::as_const(workspaces_)) {
+    w->setHost(this);
     stack_->addWidget(w);
     w->view()->setAcceptDrops(false);  // drops go to the window
     connect(w->view(), &ImageView::cursorMoved, this,
@@ -343,6 +344,8 @@ void MainWindow::createMenus() {
   QMenu* seq = menuBar()->addMenu(tr("&Sequence"));
   seq->addAction(action(QStringLiteral("runMosaic")));
   seq->addAction(action(QStringLiteral("cancelJob")));
+
+  for (Workspace* w : std::as_const(workspaces_)) w->addMenus(menuBar());
 
   QMenu* help = menuBar()->addMenu(tr("&Help"));
   help->addAction(tr("&About facadelab"), this, [this]() {

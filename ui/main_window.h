@@ -12,6 +12,7 @@
 
 #include "ui/documents/autosave.h"
 #include "ui/jobs/job_runner.h"
+#include "ui/workspaces/workspace.h"
 
 class QActionGroup;
 class QLabel;
@@ -26,7 +27,6 @@ class LayersPanel;
 class LogPanel;
 class ProjectSession;
 class SequenceWorkspace;
-class Workspace;
 
 // What to do with an autosave left by a crash: ask, recover it, delete it, or leave it.
 enum class RecoveryPolicy { Ask, Accept, Discard, Ignore };
@@ -38,7 +38,7 @@ struct MainWindowOptions {
   bool restoreSettings = true;  // window geometry/state from QSettings
 };
 
-class MainWindow : public QMainWindow {
+class MainWindow : public QMainWindow, public WorkspaceHost {
   Q_OBJECT
 
  public:
@@ -66,14 +66,14 @@ class MainWindow : public QMainWindow {
   // Blocks (spinning the event loop) until the job queue is empty. True if it got there.
   bool waitForJobs(int timeoutMs);
 
-  void setWorkspace(const QString& id);
+  void setWorkspace(const QString& id) override;
   QString currentWorkspaceId() const;
   Workspace* workspace(const QString& id) const;
   Workspace* currentWorkspace() const;
   SequenceWorkspace* sequenceWorkspace() const { return sequenceWs_; }
 
   ProjectSession* session() const { return session_; }
-  JobRunner* jobRunner() const { return runner_; }
+  JobRunner* jobRunner() const override { return runner_; }
   Autosaver* autosaver() const { return autosaver_; }
   LayersPanel* layersPanel() const { return layers_; }
   LogPanel* logPanel() const { return log_; }
@@ -87,6 +87,9 @@ class MainWindow : public QMainWindow {
   QString pixelText() const;
   const QString& lastError() const { return lastError_; }
   QStringList recentFiles() const;
+  // WorkspaceHost: log + status bar (+ a message box when interactive); a log line.
+  void reportError(const QString& title, const QString& message) override;
+  void logInfo(const QString& message) override;
 
  protected:
   void closeEvent(QCloseEvent* event) override;
@@ -108,8 +111,6 @@ class MainWindow : public QMainWindow {
   void updateUndoActions();
   bool maybeSave();
   bool askRecovery(const QString& projectPath, const QString& autosave);
-  void reportError(const QString& title, const QString& message);
-  void logInfo(const QString& message);
   // Input loads queue behind each other (the runner runs one job at a time).
   void enqueueJob(std::function<bool()> start);
   void pumpJobs();

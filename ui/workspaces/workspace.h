@@ -5,11 +5,25 @@
 #include <QWidget>
 
 class QLabel;
+class QMenuBar;
 
 namespace fl::ui {
 
 class Document;
 class ImageView;
+class JobRunner;
+
+// What a workspace may ask of the window it lives in (MainWindow implements it): the one job
+// runner, error reporting (log + status bar + a message box when interactive), log lines, and
+// switching the active workspace.
+class WorkspaceHost {
+ public:
+  virtual ~WorkspaceHost() = default;
+  virtual JobRunner* jobRunner() const = 0;
+  virtual void reportError(const QString& title, const QString& message) = 0;
+  virtual void logInfo(const QString& message) = 0;
+  virtual void setWorkspace(const QString& id) = 0;
+};
 
 class Workspace : public QWidget {
   Q_OBJECT
@@ -24,6 +38,13 @@ class Workspace : public QWidget {
   ImageView* view() const { return view_; }
   QWidget* optionsWidget() const { return options_; }
 
+  // Set by the window before addMenus(); null for a workspace shown on its own (tests).
+  void setHost(WorkspaceHost* host) { host_ = host; }
+  WorkspaceHost* host() const { return host_; }
+  // Called once after the window's own menus exist (before Help): a workspace adds its own menu
+  // and actions here, so the main window does not grow with every workspace.
+  virtual void addMenus(QMenuBar* bar) { (void)bar; }
+
  protected:
   void setOptionsWidget(QWidget* w) { options_ = w; }
 
@@ -35,6 +56,7 @@ class Workspace : public QWidget {
   QIcon icon_;
   Document* doc_;
   QWidget* options_ = nullptr;
+  WorkspaceHost* host_ = nullptr;
 };
 
 class SequenceDocument;

@@ -1,0 +1,268 @@
+#include "ui/views/model_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+
+#include <vtkActor.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkFloatArray.h>
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkSmartPointer.h>
+#include <vtkTexture.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkWindowToImageFilter.h>
+
+#include "engine/core/error.h"
+#include "engine/model/export.h"
+
+namespace fl::ui {
+
+namespace {
+
+// BGR cv::Mat -> RGB vtkImageData (VTK's rows go bottom-up).
+vtkSmartPointer<vtkImageData> toVtkImage(const cv::Mat& bgr) {
+  auto img = vtkSmartPointer<vtkImageData>::New();
+  img->SetDimensions(bgr.cols, bgr.rows, 1);
+  img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+  auto* dst = static_cast<unsigned char*>(img->GetScalarPointer());
+  const std::size_t row = static_cast<std::size_t>(bgr.cols) * 3;
+  for (int y = 0; y < bgr.rows; ++y) {
+    cv::Mat dstRow(1, bgr.cols, CV_8UC3, dst + static_cast<std::size_t>(bgr.rows - 1 - y) * row);
+    cv::cvtColor(bgr.row(y), dstRow, cv::COLOR_BGR2RGB);
+  }
+  return img;
+}
+
+// The triangles of `groups` as unshared vertices with per-corner texture coordinates.
+vtkSmartPointer<vtkPolyData> polyOf(const model::BuildingModel& m, cv::Point2d offset,
+                                    const std::vector<int>& groups) {
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkFloatArray> tc;
+  tc->SetNumberOfComponents(2);
+  tc->SetName("TCoords");
+  vtkNew<vtkFloatArray> normals;
+  normals->SetNumberOfComponents(3);
+  normals->SetName("Normals");
+  vtkNew<vtkCellArray> cells;
+  for (const auto& t : m.triangles) {
+    if (std::find(groups.begin(), groups.end(), t.group) == groups.end()) continue;
+    const cv::Point3d n = model::triangleNormal(m, t);
+    vtkIdType ids[3];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const cv::Point3d& p = m.vertices[static_cast<std::size_t>(t.v[k])];
+      const cv::Point2d& uv = m.uvs[static_cast<std::size_t>(t.t[k])];
+      ids[k] = pts->InsertNextPoint(p.x + offset.x, p.y + offset.y, p.z);
+      tc->InsertNextTuple2(uv.x, uv.y);
+      normals->InsertNextTuple3(n.x, n.y, n.z);  // flat shading: one normal per facade
+    }
+    cells->InsertNextCell(3, ids);
+  }
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(pts);
+  poly->SetPolys(cells);
+  poly->GetPointData()->SetTCoords(tc);
+  poly->GetPointData()->SetNormals(normals);
+  return poly;
+}
+
+}  // namespace
+
+struct ModelScene::Impl {
+  vtkRenderer* renderer = nullptr;
+  std::vector<std::vector<vtkSmartPointer<vtkActor>>> buildingActors;
+  vtkSmartPointer<vtkActor> cameras;
+  // One GL texture per distinct image buffer (a campus often repeats a texture).
+  std::map<const uchar*, vtkSmartPointer<vtkTexture>> textures;
+
+  vtkTexture* textureFor(const cv::Mat& image) {
+    auto it = textures.find(image.data);
+    if (it != textures.end()) return it->second;
+    auto tex = vtkSmartPointer<vtkTexture>::New();
+    tex->SetInputData(toVtkImage(image));
+    tex->InterpolateOn();
+    tex->MipmapOn();  // 4K facades seen small: no shimmering
+    tex->RepeatOff();
+    tex->EdgeClampOn();
+    textures[image.data] = tex;
+    return tex;
+  }
+
+  void addActor(std::vector<vtkSmartPointer<vtkActor>>& out, vtkPolyData* poly, const double* rgb,
+                vtkTexture* tex) {
+    if (poly->GetNumberOfCells() == 0) return;
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputData(poly);
+    mapper->ScalarVisibilityOff();
+    auto actor = vtkSmartPointer<vtkActor>::New();
+    actor->SetMapper(mapper);
+    actor->GetProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
+    // Textured facades show their colours mostly as they are (ambient high): a texture map is
+    // a photograph, already lit.
+    actor->GetProperty()->SetAmbient(tex ? 0.55 : 0.25);
+    actor->GetProperty()->SetDiffuse(tex ? 0.45 : 0.75);
+    if (tex) actor->SetTexture(tex);
+    renderer->AddActor(actor);
+    out.push_back(actor);
+  }
+
+  void clearBuilding(std::size_t b) {
+    for (auto& a : buildingActors[b]) renderer->RemoveActor(a);
+    buildingActors[b].clear();
+  }
+};
+
+ModelScene::ModelScene(vtkRenderer* renderer) : d_(std::make_unique<Impl>()) {
+  d_->renderer = renderer;
+}
+
+ModelScene::~ModelScene() {
+  for (std::size_t b = 0; b < d_->buildingActors.size(); ++b) d_->clearBuilding(b);
+  if (d_->cameras) d_->renderer->RemoveActor(d_->cameras);
+}
+
+void ModelScene::setModels(std::vector<model::BuildingModel> models) {
+  for (std::size_t b = 0; b < d_->buildingActors.size(); ++b) d_->clearBuilding(b);
+  d_->textures.clear();
+  models_ = std::move(models);
+  base_ = models_.empty() ? cv::Point2d() : models_.front().origin;
+  d_->buildingActors.assign(models_.size(), {});
+  for (int b = 0; b < static_cast<int>(models_.size()); ++b) updateBuilding(b);
+}
+
+void ModelScene::updateBuilding(int b) {
+  const auto bi = static_cast<std::size_t>(b);
+  const model::BuildingModel& m = models_.at(bi);
+  d_->clearBuilding(bi);
+  const cv::Point2d off = m.origin - base_;
+  std::vector<int> plain;
+  for (int f = 0; f < static_cast<int>(m.facades.size()); ++f)
+    if (!m.textures.count(f)) plain.push_back(f);
+  auto& out = d_->buildingActors[bi];
+  d_->addActor(out, polyOf(m, off, plain), model::kNeutralWall, nullptr);
+  d_->addActor(out, polyOf(m, off, {m.roofGroup()}), model::kRoof, nullptr);
+  const double white[3] = {1, 1, 1};
+  for (const auto& [f, t] : m.textures)
+    d_->addActor(out, polyOf(m, off, {f}), white, d_->textureFor(t.image));
+  // Textures no facade uses any more (a re-placed texture was re-rectified) are dropped.
+  std::map<const uchar*, bool> used;
+  for (const auto& mm : models_)
+    for (const auto& [f, t] : mm.textures) used[t.image.data] = true;
+  for (auto it = d_->textures.begin(); it != d_->textures.end();)
+    it = used.count(it->first) ? std::next(it) : d_->textures.erase(it);
+}
+
+void ModelScene::setCameras(const std::vector<CameraMarker>& cameras) {
+  if (d_->cameras) d_->renderer->RemoveActor(d_->cameras);
+  d_->cameras = nullptr;
+  cameraCount_ = static_cast<int>(cameras.size());
+  if (cameras.empty()) return;
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkCellArray> lines;
+  for (const CameraMarker& c : cameras) {
+    const double h = c.heading_deg * std::numbers::pi / 180.0;
+    const cv::Vec3d fwd(std::sin(h), std::cos(h), 0), right(std::cos(h), -std::sin(h), 0),
+        up(0, 0, 1);
+    const double half = std::tan(c.fov_deg * std::numbers::pi / 360.0) * c.range;
+    const double halfV = half * 0.75;  // 4:3 frame
+    const cv::Vec3d apex(c.position.x - base_.x, c.position.y - base_.y, c.eye_height);
+    const vtkIdType a = pts->InsertNextPoint(apex[0], apex[1], apex[2]);
+    vtkIdType corner[4];
+    const double sx[4] = {-1, 1, 1, -1}, sy[4] = {1, 1, -1, -1};
+    for (int k = 0; k < 4; ++k) {
+      const cv::Vec3d p = apex + fwd * c.range + right * (sx[k] * half) + up * (sy[k] * halfV);
+      corner[k] = pts->InsertNextPoint(p[0], p[1], p[2]);
+      const vtkIdType edge[2] = {a, corner[k]};
+      lines->InsertNextCell(2, edge);
+    }
+    const vtkIdType ring[5] = {corner[0], corner[1], corner[2], corner[3], corner[0]};
+    lines->InsertNextCell(5, ring);
+  }
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  d_->cameras = vtkSmartPointer<vtkActor>::New();
+  d_->cameras->SetMapper(mapper);
+  d_->cameras->GetProperty()->SetColor(0.85, 0.12, 0.10);
+  d_->cameras->GetProperty()->LightingOff();
+  d_->cameras->GetProperty()->SetLineWidth(1.5);
+  d_->renderer->AddActor(d_->cameras);
+}
+
+void ModelScene::setDefaultView() {
+  vtkCamera* cam = d_->renderer->GetActiveCamera();
+  cam->SetFocalPoint(0, 0, 0);
+  cam->SetPosition(-1.0, -1.6, 0.9);
+  cam->SetViewUp(0, 0, 1);
+  d_->renderer->ResetCamera();
+  cam->Zoom(1.15);
+  d_->renderer->ResetCameraClippingRange();
+}
+
+int ModelScene::actorCount() const {
+  int n = d_->cameras ? 1 : 0;
+  for (const auto& v : d_->buildingActors) n += static_cast<int>(v.size());
+  return n;
+}
+
+int ModelScene::textureCount() const { return static_cast<int>(d_->textures.size()); }
+
+cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
+                              const std::vector<CameraMarker>& cameras, cv::Size size) {
+  const char* display = std::getenv("DISPLAY");
+  if (!display || !*display)
+    throw Error("--screenshot", "the offscreen render needs an X display (no DISPLAY is set); "
+                                "run under xvfb-run");
+  if (size.width < 16 || size.height < 16 || size.width > 8192 || size.height > 8192)
+    throw Error("--screenshot", "size must be between 16 and 8192 pixels per side");
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetBackground(0.93, 0.94, 0.96);
+  renderer->SetBackground2(0.62, 0.70, 0.80);
+  renderer->GradientBackgroundOn();
+  vtkNew<vtkRenderWindow> window;
+  window->SetOffScreenRendering(1);
+  window->SetMultiSamples(0);
+  window->SetSize(size.width, size.height);
+  window->AddRenderer(renderer);
+  cv::Mat bgr;
+  {
+    ModelScene scene(renderer);
+    scene.setModels(models);
+    scene.setCameras(cameras);
+    scene.setDefaultView();
+    window->Render();
+    vtkNew<vtkWindowToImageFilter> grab;
+    grab->SetInput(window);
+    grab->SetInputBufferTypeToRGB();
+    grab->ReadFrontBufferOff();
+    grab->Update();
+    vtkImageData* img = grab->GetOutput();
+    const int* dim = img->GetDimensions();
+    if (dim[0] != size.width || dim[1] != size.height)
+      throw Error("--screenshot", "the offscreen render returned " + std::to_string(dim[0]) + "x" +
+                                      std::to_string(dim[1]) + " pixels");
+    const cv::Mat rgb(dim[1], dim[0], CV_8UC3, img->GetScalarPointer());
+    cv::flip(rgb, bgr, 0);  // VTK's rows go bottom-up
+    cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
+  }
+  window->Finalize();
+  return bgr;
+}
+
+}  // namespace fl::ui

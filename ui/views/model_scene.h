@@ -1,0 +1,64 @@
+#pragma once
+// The VTK scene of the 3D preview (thesis §1.1): extruded buildings with their clean facade
+// texture maps, and the planned camera positions as frustums. Qt-free (a VTK-only library
+// shared by the editor's ModelView and the CLI's `export-model --screenshot`); the editor's
+// public headers never include it. Untextured facades are a neutral wall colour, roofs grey.
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/model/building.h"
+
+class vtkRenderer;
+
+namespace fl::ui {
+
+// A planned camera (§3.1): where it stands and where it looks, in the footprints' metres.
+struct CameraMarker {
+  cv::Point2d position;
+  double heading_deg = 0.0;  // clockwise from north (+y)
+  double fov_deg = 60.0;     // horizontal field of view
+  double eye_height = 1.6;   // metres above ground
+  double range = 10.0;       // drawn frustum depth, metres
+};
+
+class ModelScene {
+ public:
+  explicit ModelScene(vtkRenderer* renderer);
+  ~ModelScene();
+  ModelScene(const ModelScene&) = delete;
+  ModelScene& operator=(const ModelScene&) = delete;
+
+  // Replaces the buildings. They are placed by their origins relative to the first model's,
+  // so a campus keeps its layout; the first model's origin is the scene's origin.
+  void setModels(std::vector<model::BuildingModel> models);
+  const std::vector<model::BuildingModel>& models() const { return models_; }
+  // For edits (assignTexture): call updateBuilding(b) afterwards to rebuild its actors only.
+  model::BuildingModel& model(int b) { return models_.at(static_cast<std::size_t>(b)); }
+  void updateBuilding(int b);
+  // Camera positions in the footprints' (world) coordinates; drawn as wireframe pyramids.
+  void setCameras(const std::vector<CameraMarker>& cameras);
+  int cameraCount() const { return cameraCount_; }
+
+  // A three-quarter view from the south-west, looking slightly down, framing everything.
+  void setDefaultView();
+  int actorCount() const;
+  // Distinct GL textures (facades sharing one image share one texture).
+  int textureCount() const;
+  cv::Point2d sceneOrigin() const { return base_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> d_;
+  std::vector<model::BuildingModel> models_;
+  cv::Point2d base_;
+  int cameraCount_ = 0;
+};
+
+// Renders `models` (and cameras) offscreen with VTK, default view: a BGR image of `size`.
+// Needs an X display (xvfb-run on a headless machine); throws fl::Error otherwise.
+cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
+                              const std::vector<CameraMarker>& cameras, cv::Size size);
+
+}  // namespace fl::ui

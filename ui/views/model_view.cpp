@@ -1,0 +1,50 @@
+#include "ui/views/model_view.h"
+
+#include <vtkRenderer.h>
+
+namespace fl::ui {
+
+ModelView::ModelView(QWidget* parent)
+    : VtkView(parent), scene_(std::make_unique<ModelScene>(static_cast<vtkRenderer*>(rendererHandle()))) {}
+
+ModelView::~ModelView() {
+  // Actors leave the renderer before VtkView releases the GL resources.
+  scene_.reset();
+}
+
+void ModelView::setModels(std::vector<model::BuildingModel> models) {
+  scene_->setModels(std::move(models));
+  scene_->setDefaultView();
+  update();
+}
+
+const std::vector<model::BuildingModel>& ModelView::models() const { return scene_->models(); }
+
+void ModelView::setFacadeTexture(int building, int facade, model::FacadeTexture texture) {
+  model::assignTexture(scene_->model(building), facade, std::move(texture));
+  scene_->updateBuilding(building);
+  update();
+}
+
+void ModelView::clearFacadeTexture(int building, int facade) {
+  model::BuildingModel& m = scene_->model(building);
+  if (!m.textures.erase(facade)) return;
+  scene_->updateBuilding(building);
+  update();
+}
+
+void ModelView::setCameras(const std::vector<CameraMarker>& cameras) {
+  scene_->setCameras(cameras);
+  update();
+}
+
+void ModelView::resetView() {
+  scene_->setDefaultView();
+  update();
+}
+
+int ModelView::actorCount() const { return scene_->actorCount(); }
+int ModelView::textureCount() const { return scene_->textureCount(); }
+int ModelView::cameraCount() const { return scene_->cameraCount(); }
+
+}  // namespace fl::ui

@@ -1,0 +1,39 @@
+#pragma once
+// The 3D preview (thesis §1.1): extruded buildings with their clean facade texture maps and
+// the planned camera positions, in a VtkView. VTK stays in the .cpp files.
+#include <memory>
+#include <vector>
+
+#include "engine/model/building.h"
+#include "ui/views/model_scene.h"
+#include "ui/views/vtk_view.h"
+
+namespace fl::ui {
+
+class ModelView : public VtkView {
+  Q_OBJECT
+ public:
+  explicit ModelView(QWidget* parent = nullptr);
+  ~ModelView() override;
+
+  // Replaces the shown buildings and frames them (default three-quarter view).
+  void setModels(std::vector<model::BuildingModel> models);
+  const std::vector<model::BuildingModel>& models() const;
+  // Ties `texture` to facade `facade` of building `building` (model::assignTexture: corners,
+  // rectification) and re-uploads that building only. Throws fl::InputError like assignTexture.
+  void setFacadeTexture(int building, int facade, model::FacadeTexture texture);
+  // Back to the neutral wall material.
+  void clearFacadeTexture(int building, int facade);
+  void setCameras(const std::vector<CameraMarker>& cameras);
+  // Default view framing everything.
+  void resetView();
+
+  int actorCount() const;
+  int textureCount() const;
+  int cameraCount() const;
+
+ private:
+  std::unique_ptr<ModelScene> scene_;
+};
+
+}  // namespace fl::ui

@@ -7,6 +7,11 @@ target_link_libraries(facadelab_cli_commands PUBLIC
   facadelab::aerial facadelab::lattice facadelab::model facadelab::grammar
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 facadelab_warnings(facadelab_cli_commands)
+if(FACADELAB_BUILD_UI)
+  # export-model --screenshot renders with VTK offscreen (the editor's Qt-free 3D scene).
+  target_link_libraries(facadelab_cli_commands PRIVATE facadelab_model_scene)
+  target_compile_definitions(facadelab_cli_commands PRIVATE FACADELAB_HAVE_VTK=1)
+endif()
 
 add_executable(facadelab-cli cli_main.cpp)
 target_link_libraries(facadelab-cli PRIVATE facadelab_cli_commands)

@@ -9,6 +9,7 @@
 #include <QFileInfo>
 #include <QImage>
 #include <QPixmap>
+#include <QSurfaceFormat>
 #include <QTimer>
 
 #include "ui/documents/document.h"
@@ -17,6 +18,7 @@
 #include "ui/main_window.h"
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
+#include "ui/views/vtk_view.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -75,6 +77,11 @@ int main(int argc, char** argv) {
   QElapsedTimer clock;
   clock.start();
   QGuiApplication::setHighDpiScaleFactorRoundingPolicy(Qt::HighDpiScaleFactorRoundingPolicy::PassThrough);
+  // The VTK 3D view (STYLE.md): its surface format before any window; on X11 the xcb platform
+  // (VTK 9.1's GL needs GLX; a Wayland session would otherwise pick the wayland plugin).
+  QSurfaceFormat::setDefaultFormat(fl::ui::VtkView::defaultFormat());
+  if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM") && !qEnvironmentVariableIsEmpty("DISPLAY"))
+    qputenv("QT_QPA_PLATFORM", "xcb");
   QApplication app(argc, argv);
   QApplication::setApplicationName(QStringLiteral("facadelab"));
   QApplication::setOrganizationName(QStringLiteral("facadelab"));
@@ -96,7 +103,7 @@ int main(int argc, char** argv) {
   const QCommandLineOption project(QStringLiteral("project"), QStringLiteral("Open project P."),
                                    QStringLiteral("P"));
   const QCommandLineOption ws(QStringLiteral("workspace"),
-                              QStringLiteral("Start in workspace aerial|sequence|facade."),
+                              QStringLiteral("Start in workspace aerial|sequence|facade|model."),
                               QStringLiteral("NAME"));
   const QCommandLineOption mosaic(QStringLiteral("run-mosaic"),
                                   QStringLiteral("Run the mosaic job once the frames are loaded."));
@@ -115,8 +122,8 @@ int main(int argc, char** argv) {
   if (parser.isSet(ws)) {
     const QString name = parser.value(ws);
     if (name != QStringLiteral("aerial") && name != QStringLiteral("sequence") &&
-        name != QStringLiteral("facade")) {
-      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade)\n",
+        name != QStringLiteral("facade") && name != QStringLiteral("model")) {
+      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade, model)\n",
                    qPrintable(name));
       return 2;
     }

@@ -34,6 +34,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {
@@ -161,7 +162,8 @@ void MainWindow::createWorkspaces() {
       QStringLiteral("facade"), tr("Facade"), QIcon(QStringLiteral(":/icons/facade.svg")),
       session_->facade(),
       tr("Facade workspace\n\nDrop a facade image here or use File ▸ Open Image…"), stack_);
-  workspaces_ = {aerial, sequenceWs_, facade};
+  auto* model = new ModelWorkspace(session_, stack_);
+  workspaces_ = {aerial, sequenceWs_, facade, model};
   for (Workspace* w : std::as_const(workspaces_)) {
     w->setHost(this);
     stack_->addWidget(w);

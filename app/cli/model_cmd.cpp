@@ -16,6 +16,9 @@
 #include "engine/io/geojson.h"
 #include "engine/io/image_io.h"
 #include "engine/model/export.h"
+#ifdef FACADELAB_HAVE_VTK
+#include "ui/views/model_scene.h"
+#endif
 
 namespace fl::cli {
 
@@ -27,6 +30,8 @@ struct ModelArgs {
   double height = NAN;
   std::vector<std::string> textures;
   std::string out;
+  std::string screenshot;
+  std::string screenshot_size = "800x600";
 };
 
 struct TextureSpec {
@@ -89,6 +94,18 @@ TextureSpec parseTexture(const std::string& spec) {
   return t;
 }
 
+#ifdef FACADELAB_HAVE_VTK
+cv::Size parseScreenshotSize(const std::string& wh) {
+  int w = 0, h = 0;
+  char x = 0, rest = 0;
+  std::istringstream in(wh);
+  if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || (in >> rest) || w < 16 || h < 16 ||
+      w > 8192 || h > 8192)
+    throw OptionError("--screenshot-size", "'" + wh + "': expected WxH, 16..8192 pixels per side");
+  return {w, h};
+}
+#endif
+
 void runExportModel(const ModelArgs& args, const Globals& globals) {
   const std::string ext = std::filesystem::path(args.out).extension().string();
   if (ext != ".obj" && ext != ".glb")
@@ -113,9 +130,25 @@ void runExportModel(const ModelArgs& args, const Globals& globals) {
       throw InputError(spec.file, e.message());
     }
   }
-  const model::ExportResult written = model::writeModel(m, args.out);
-  const double ms =
+  const double buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // The render comes first: without a display nothing is written at all.
+  double shotMs = 0.0;
+  cv::Mat shot;
+  if (!args.screenshot.empty()) {
+#ifdef FACADELAB_HAVE_VTK
+    const auto s0 = std::chrono::steady_clock::now();
+    shot = ui::renderModelsOffscreen({m}, {}, parseScreenshotSize(args.screenshot_size));
+    shotMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0).count();
+#else
+    throw OptionError("--screenshot", "this facadelab-cli was built without VTK (FACADELAB_BUILD_UI=OFF)");
+#endif
+  }
+  const auto w0 = std::chrono::steady_clock::now();
+  const model::ExportResult written = model::writeModel(m, args.out);
+  const double ms = buildMs +
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count();
+  if (!shot.empty()) io::writeImage(args.screenshot, shot);  // atomic
 
   const model::MeshStats stats = model::meshStats(m);
   nlohmann::json report;
@@ -134,6 +167,10 @@ void runExportModel(const ModelArgs& args, const Globals& globals) {
   report["files"] = nlohmann::json::array();
   for (const auto& f : written.files) report["files"].push_back(f.string());
   report["elapsed_ms"] = ms;
+  if (!args.screenshot.empty()) {
+    report["screenshot"] = args.screenshot;
+    report["screenshot_ms"] = shotMs;
+  }
   char line[256];
   std::snprintf(line, sizeof line,
                 "building %s: %zu facades (%zu textured), height %.1f m, %d triangles, %s, %.0f ms\n",
@@ -142,6 +179,7 @@ void runExportModel(const ModelArgs& args, const Globals& globals) {
   std::string text = line;
   text += "wrote";
   for (const auto& f : written.files) text += " " + f.filename().string();
+  if (!args.screenshot.empty()) text += "\nscreenshot " + args.screenshot;
   emitReport(globals, report, text);
 }
 
@@ -165,6 +203,10 @@ void registerModelCommands(CLI::App& app, const Globals& globals) {
                   "texture (top-left, top-right, bottom-right, bottom-left; default the whole "
                   "image). Repeatable.");
   cmd->add_option("--out", args->out, "model.obj or model.glb (written atomically)")->required();
+  cmd->add_option("--screenshot", args->screenshot,
+                  "Also render the textured model offscreen (VTK, default three-quarter view) to "
+                  "this PNG, for headless checks; needs an X display (xvfb-run)");
+  cmd->add_option("--screenshot-size", args->screenshot_size, "WxH of --screenshot (default 800x600)");
   cmd->callback([args, &globals] { runExportModel(*args, globals); });
 }
 

@@ -44,7 +44,7 @@ endforeach()
 
 # One ctest entry per test function, so ctest counts (and reruns) them one by one.
 set(_ui_tests
-  startsWithThreeWorkspaces openSequenceAndRunMosaic viewZoomsAboutCursorAndReportsPixels
+  startsWithFourWorkspaces openSequenceAndRunMosaic viewZoomsAboutCursorAndReportsPixels
   cancelMosaicWithCancelButton cancelStopsWorkerAndShowsPreview undoRedoFrameExclusionAndMosaic
   saveReloadRoundTrip projectWithOnlyAFolderListsItsFrames autosaveThenCrashOffersRecovery untitledAutosaveIsRecoveredAtStart
   settingsRestoreWorkspaceAndRecentFiles failedJobShowsErrorAndKeepsDocument

@@ -116,7 +116,7 @@ class EditorTest : public QObject {
 
  private Q_SLOTS:
   void initTestCase();
-  void startsWithThreeWorkspaces();
+  void startsWithFourWorkspaces();
   void openSequenceAndRunMosaic();
   void viewZoomsAboutCursorAndReportsPixels();
   void cancelMosaicWithCancelButton();
@@ -200,12 +200,12 @@ bool EditorTest::openAndLoad(MainWindow& w, const QString& dir) {
   return w.session()->sequence()->isLoaded();
 }
 
-void EditorTest::startsWithThreeWorkspaces() {
+void EditorTest::startsWithFourWorkspaces() {
   QElapsedTimer t;
   t.start();
   auto w = makeWindow();
   qInfo("window constructed and exposed in %.1f ms", t.nsecsElapsed() * 1e-6);
-  for (const char* id : {"aerial", "sequence", "facade"}) {
+  for (const char* id : {"aerial", "sequence", "facade", "model"}) {
     QVERIFY2(w->workspace(QString::fromLatin1(id)), id);
     QAction* a = w->action(QStringLiteral("workspace.") + QString::fromLatin1(id));
     QVERIFY(a);

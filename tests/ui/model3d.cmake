@@ -2,6 +2,8 @@
 # 4-point texture placement tool, the CLI's offscreen --screenshot and export re-imports
 # through VTK's readers.
 facadelab_ui_test(ui_model_test SOURCES model_view_test.cpp
-  TESTS rendersTexturedBuilding reparentAndDeleteWithoutErrors
+  TESTS rendersTexturedBuilding workspaceTexturesFootprintsAndTogglesMedian
+    cornerToolDragIsOneUndoStepAndUpdates3D planCamerasAreDrawnAsFrustums
+    cliScreenshotAndExportsReimport reparentAndDeleteWithoutErrors
   LIBS facadelab::model VTK::CommonCore VTK::CommonDataModel VTK::IOGeometry VTK::IOImport
   XVFB)

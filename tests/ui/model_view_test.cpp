@@ -5,18 +5,46 @@
 #include <cstdio>
 
 #include <QApplication>
+#include <QCheckBox>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QUndoStack>
 #include <QDir>
+#include <QFile>
 #include <QImage>
 #include <QSurfaceFormat>
 #include <QTest>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <vtkDataSet.h>
+#include <vtkGLTFReader.h>
+#include <vtkMultiBlockDataSet.h>
+#include <vtkDataObjectTreeIterator.h>
+#include <vtkNew.h>
+#include <vtkOBJReader.h>
+#include <vtkImageData.h>
+#include <vtkPolyData.h>
+#include <vtkSmartPointer.h>
+
+#include <set>
+#include <tuple>
 
 #include "engine/model/building.h"
+#include "engine/io/geojson.h"
+#include "engine/model/export.h"
+#include "ui/commands/model_commands.h"
+#include "ui/documents/model_document.h"
+#include "ui/documents/project_session.h"
+#include "ui/tools/texture_corner_tool.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/model_workspace.h"
 #include "ui/views/model_view.h"
 #include "ui/views/vtk_view.h"
 
 using fl::ui::ModelView;
+using fl::ui::ModelWorkspace;
 
 namespace {
 
@@ -58,14 +86,46 @@ fl::model::BuildingModel texturedBuilding() {
   return m;
 }
 
+
+// Two buildings (projected-like coordinates); building "A" is an L, "B" a box 30 m east.
+QString writeFootprints(const QString& dir) {
+  const QString path = dir + QStringLiteral("/fp.geojson");
+  QFile f(path);
+  f.open(QIODevice::WriteOnly);
+  f.write(R"({"type":"FeatureCollection","features":[
+ {"type":"Feature","properties":{"id":"A","height":12},"geometry":{"type":"Polygon","coordinates":
+  [[[500000,4000000],[500020,4000000],[500020,4000010],[500014,4000010],[500014,4000016],[500000,4000016],[500000,4000000]]]}},
+ {"type":"Feature","properties":{"id":"B","height":8},"geometry":{"type":"Polygon","coordinates":
+  [[[500030,4000000],[500040,4000000],[500040,4000010],[500030,4000010],[500030,4000000]]]}}]})");
+  return path;
+}
+
+// Left half orange (the facade), right half green (what the corner tool must cut away).
+cv::Mat halfHalfTexture() {
+  cv::Mat tex(200, 400, CV_8UC3, cv::Scalar(kB, kG, kR));
+  tex(cv::Rect(200, 0, 200, 200)).setTo(cv::Scalar(40, 170, 40));
+  return tex;
+}
+
+// Distinct vertex positions of a data set (rounded to 0.1 mm).
+std::size_t uniquePositions(vtkDataSet* ds, std::set<std::tuple<long, long, long>>& seen) {
+  for (vtkIdType i = 0; i < ds->GetNumberOfPoints(); ++i) {
+    double p[3];
+    ds->GetPoint(i, p);
+    seen.emplace(std::lround(p[0] * 1e4), std::lround(p[1] * 1e4), std::lround(p[2] * 1e4));
+  }
+  return seen.size();
+}
+
+bool needsDisplay() { return qEnvironmentVariableIsEmpty("DISPLAY"); }
+
 }  // namespace
 
 class ModelViewTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
   void init() {
-    if (qEnvironmentVariableIsEmpty("DISPLAY"))
-      QSKIP("needs an X display with GL (run ctest under xvfb-run)");
+    if (needsDisplay()) QSKIP("needs an X display with GL (run ctest under xvfb-run)");
   }
 
   void rendersTexturedBuilding() {
@@ -121,6 +181,182 @@ class ModelViewTest : public QObject {
     QCOMPARE(view.glErrors(), 0);
     view.close();
     QCOMPARE(ModelView::vtkMessages(), 0);
+  }
+
+  void workspaceTexturesFootprintsAndTogglesMedian() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    ws.resize(1000, 500);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    QCOMPARE(static_cast<int>(ws.modelDocument()->buildings().size()), 2);
+    const QString clean = tmp.path() + QStringLiteral("/clean.png");
+    const QString median = tmp.path() + QStringLiteral("/median.png");
+    cv::imwrite(clean.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(kB, kG, kR)));
+    cv::imwrite(median.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(200, 60, 30)));  // blue
+    QVERIFY(ws.assignTextureFiles(clean, median));  // building A, facade 0 (south)
+    ws.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&ws));
+    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    ModelView* v = ws.modelView();
+    QCOMPARE(v->textureCount(), 1);
+    QImage shot = v->screenshot();
+    shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_workspace.png")));
+    QVERIFY2(fractionNear(shot, kR, kG, kB, 40) > 0.02, "the clean texture is not on the facade");
+    QVERIFY(fractionNear(shot, 30, 60, 200, 40) < 0.001);
+    // Median instead of clean: the same facade turns blue.
+    ws.findChild<QCheckBox*>(QStringLiteral("modelShowMedian"))->setChecked(true);
+    shot = v->screenshot();
+    QVERIFY2(fractionNear(shot, 30, 60, 200, 40) > 0.02, "the median is not shown");
+    QVERIFY(fractionNear(shot, kR, kG, kB, 40) < 0.001);
+    ws.modelDocument()->setShowMedian(false);
+    // Undo the assignment: the facade is neutral again.
+    ws.modelDocument()->undoStack()->undo();
+    QCOMPARE(v->textureCount(), 0);
+    QVERIFY(fractionNear(v->screenshot(), kR, kG, kB, 40) < 0.001);
+    QCOMPARE(v->glErrors(), 0);
+  }
+
+  void cornerToolDragIsOneUndoStepAndUpdates3D() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    ws.resize(1000, 500);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    const QString file = tmp.path() + QStringLiteral("/half.png");
+    cv::imwrite(file.toStdString(), halfHalfTexture());
+    QVERIFY(ws.assignTextureFiles(file));
+    ws.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&ws));
+    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    ModelView* v = ws.modelView();
+    const QImage before = v->screenshot();
+    const double greenBefore = fractionNear(before, 40, 170, 40, 40);
+    QVERIFY2(greenBefore > 0.01, "the whole texture (green half too) is on the facade");
+    // Drag the top-right and bottom-right handles to x = 200 (the orange half only).
+    fl::ui::ImageView* view2d = ws.view();
+    view2d->fitToWindow();
+    auto* tool = ws.cornerTool();
+    QVERIFY(tool->isActive());
+    QUndoStack* stack = ws.modelDocument()->undoStack();
+    const int steps = stack->count();
+    for (int k : {1, 2}) {
+      const QPoint from = view2d->mapFromScene(tool->handle(k));
+      const QPoint to = view2d->mapFromScene(QPointF(200, tool->handle(k).y()));
+      QTest::mousePress(view2d->viewport(), Qt::LeftButton, {}, from);
+      for (int i = 1; i <= 5; ++i) {
+        const QPoint p = from + (to - from) * i / 5;
+        QMouseEvent move(QEvent::MouseMove, p, view2d->viewport()->mapToGlobal(p), Qt::NoButton,
+                         Qt::LeftButton, Qt::NoModifier);
+        QApplication::sendEvent(view2d->viewport(), &move);
+      }
+      QTest::mouseRelease(view2d->viewport(), Qt::LeftButton, {}, to);
+    }
+    QCOMPARE(stack->count(), steps + 2);  // one step per drag
+    const auto* t = ws.modelDocument()->texture(0, 0);
+    QVERIFY(t && t->corners.size() == 4);
+    QVERIFY(std::abs(t->corners[1].x - 200) < 3 && std::abs(t->corners[2].x - 200) < 3);
+    const QImage after = v->screenshot();
+    after.save(QDir::temp().filePath(QStringLiteral("facadelab_model_corners.png")));
+    QVERIFY2(fractionNear(after, 40, 170, 40, 40) < greenBefore * 0.1, "the 3D view did not follow the corners");
+    QVERIFY(fractionNear(after, kR, kG, kB, 40) > 0.02);
+    stack->undo();
+    stack->undo();
+    QVERIFY(fractionNear(v->screenshot(), 40, 170, 40, 40) > greenBefore * 0.8);
+  }
+
+  void planCamerasAreDrawnAsFrustums() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    ws.resize(900, 500);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    const QString plan = tmp.path() + QStringLiteral("/plan.geojson");
+    QFile f(plan);
+    f.open(QIODevice::WriteOnly);
+    f.write(R"({"type":"FeatureCollection","features":[
+      {"type":"Feature","geometry":{"type":"Point","coordinates":[500010,3999985]},"properties":{"kind":"guard","heading_deg":0}},
+      {"type":"Feature","geometry":{"type":"Point","coordinates":[499990,3999990]},"properties":{"kind":"guard","heading_deg":45}},
+      {"type":"Feature","geometry":{"type":"LineString","coordinates":[[500010,3999985],[499990,3999990]]},"properties":{"kind":"tour"}}]})");
+    f.close();
+    QVERIFY(ws.loadPlan(plan));
+    QCOMPARE(static_cast<int>(ws.modelDocument()->cameras().size()), 2);
+    ws.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&ws));
+    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QCOMPARE(ws.modelView()->cameraCount(), 2);
+    const QImage shot = ws.modelView()->screenshot();
+    shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_cameras.png")));
+    QVERIFY2(fractionNear(shot, 217, 31, 26, 50) > 0.0005, "no frustum lines drawn");
+  }
+
+  void cliScreenshotAndExportsReimport() {
+    QTemporaryDir tmp;
+    const QString fp = writeFootprints(tmp.path());
+    const QString tex = tmp.path() + QStringLiteral("/clean.png");
+    cv::imwrite(tex.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(kB, kG, kR)));
+    fl::model::BuildingModel ref = fl::model::buildingFromFootprints(
+        fl::io::readGeoJson(fp.toStdString()), "A", NAN, "fp");
+    const fl::model::MeshStats stats = fl::model::meshStats(ref);
+    for (const QString& ext : {QStringLiteral("obj"), QStringLiteral("glb")}) {
+      const QString out = tmp.path() + QStringLiteral("/a.") + ext;
+      const QString shot = tmp.path() + QStringLiteral("/a_") + ext + QStringLiteral(".png");
+      QProcess cli;
+      cli.start(QStringLiteral(FACADELAB_CLI_EXE),
+                {QStringLiteral("export-model"), QStringLiteral("--footprints"), fp,
+                 QStringLiteral("--building"), QStringLiteral("A"), QStringLiteral("--texture"),
+                 QStringLiteral("0=") + tex, QStringLiteral("--texture"), QStringLiteral("3=") + tex,
+                 QStringLiteral("--out"), out, QStringLiteral("--screenshot"), shot});
+      QVERIFY(cli.waitForFinished(60000));
+      QVERIFY2(cli.exitCode() == 0, cli.readAllStandardError().constData());
+      const QImage img(shot);
+      QCOMPARE(img.size(), QSize(800, 600));
+      QVERIFY2(distinctGreys(img) > 20, "CLI screenshot is blank");
+      QVERIFY2(fractionNear(img, kR, kG, kB, 40) > 0.03, "CLI screenshot lacks the texture colour");
+      std::set<std::tuple<long, long, long>> seen;
+      long cells = 0;
+      if (ext == QStringLiteral("obj")) {
+        vtkNew<vtkOBJReader> reader;
+        reader->SetFileName(out.toStdString().c_str());
+        reader->Update();
+        cells = reader->GetOutput()->GetNumberOfCells();
+        uniquePositions(reader->GetOutput(), seen);
+        // The MTL names both texture files, which exist with the texture's size.
+        QFile mtl(tmp.path() + QStringLiteral("/a.mtl"));
+        QVERIFY(mtl.open(QIODevice::ReadOnly));
+        int maps = 0;
+        for (const QByteArray& line : mtl.readAll().split('\n'))
+          if (line.trimmed().startsWith("map_Kd")) {
+            const QString name = QString::fromUtf8(line.trimmed().mid(6).trimmed());
+            QCOMPARE(QImage(tmp.path() + QLatin1Char('/') + name).size(), QSize(256, 128));
+            ++maps;
+          }
+        QCOMPARE(maps, 2);
+      } else {
+        vtkNew<vtkGLTFReader> reader;
+        reader->SetFileName(out.toStdString().c_str());
+        reader->Update();
+        vtkMultiBlockDataSet* mb = reader->GetOutput();
+        QVERIFY(mb);
+        vtkSmartPointer<vtkDataObjectTreeIterator> it;
+        it.TakeReference(mb->NewTreeIterator());
+        for (it->InitTraversal(); !it->IsDoneWithTraversal(); it->GoToNextItem()) {
+          auto* ds = vtkDataSet::SafeDownCast(it->GetCurrentDataObject());
+          if (!ds) continue;
+          cells += ds->GetNumberOfCells();
+          uniquePositions(ds, seen);
+        }
+        QCOMPARE(static_cast<int>(reader->GetNumberOfTextures()), 2);
+        for (vtkIdType i = 0; i < reader->GetNumberOfTextures(); ++i) {
+          vtkSmartPointer<vtkImageData> im = reader->GetGLTFTexture(static_cast<vtkIdType>(i)).Image;
+          QVERIFY(im);
+          QCOMPARE(im->GetDimensions()[0], 256);
+          QCOMPARE(im->GetDimensions()[1], 128);
+        }
+      }
+      QCOMPARE(cells, static_cast<long>(stats.triangles));
+      QCOMPARE(static_cast<int>(seen.size()), stats.vertices);
+    }
   }
 
   void reparentAndDeleteWithoutErrors() {

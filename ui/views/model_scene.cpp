@@ -86,19 +86,20 @@ struct ModelScene::Impl {
   vtkRenderer* renderer = nullptr;
   std::vector<std::vector<vtkSmartPointer<vtkActor>>> buildingActors;
   vtkSmartPointer<vtkActor> cameras;
-  // One GL texture per distinct image buffer (a campus often repeats a texture).
-  std::map<const uchar*, vtkSmartPointer<vtkTexture>> textures;
+  // One GL texture per distinct image buffer (a campus often repeats a texture). The entry
+  // holds the cv::Mat so its buffer (the key) cannot be freed and reused by another image.
+  std::map<const uchar*, std::pair<cv::Mat, vtkSmartPointer<vtkTexture>>> textures;
 
   vtkTexture* textureFor(const cv::Mat& image) {
     auto it = textures.find(image.data);
-    if (it != textures.end()) return it->second;
+    if (it != textures.end()) return it->second.second;
     auto tex = vtkSmartPointer<vtkTexture>::New();
     tex->SetInputData(toVtkImage(image));
     tex->InterpolateOn();
     tex->MipmapOn();  // 4K facades seen small: no shimmering
     tex->RepeatOff();
     tex->EdgeClampOn();
-    textures[image.data] = tex;
+    textures[image.data] = {image, tex};
     return tex;
   }
 
@@ -113,8 +114,8 @@ struct ModelScene::Impl {
     actor->GetProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
     // Textured facades show their colours mostly as they are (ambient high): a texture map is
     // a photograph, already lit.
-    actor->GetProperty()->SetAmbient(tex ? 0.55 : 0.25);
-    actor->GetProperty()->SetDiffuse(tex ? 0.45 : 0.75);
+    actor->GetProperty()->SetAmbient(tex ? 0.55 : 0.4);
+    actor->GetProperty()->SetDiffuse(tex ? 0.45 : 0.65);
     if (tex) actor->SetTexture(tex);
     renderer->AddActor(actor);
     out.push_back(actor);

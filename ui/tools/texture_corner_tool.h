@@ -1,0 +1,48 @@
+#pragma once
+// The 4-point texture placement tool (issue #7): four handles on the 2D texture mark the
+// facade's corners (top-left, top-right, bottom-right, bottom-left). Dragging a handle pushes
+// MoveTextureCornersCommands that merge into one undo step per drag; the document's change
+// updates the 3D view live. A small state machine fed by the view's mouse events (Tiled).
+#include <array>
+
+#include <QObject>
+#include <QPointF>
+
+class QGraphicsEllipseItem;
+class QGraphicsPolygonItem;
+class QGraphicsSimpleTextItem;
+
+namespace fl::ui {
+
+class ImageView;
+class ModelDocument;
+
+class TextureCornerTool : public QObject {
+  Q_OBJECT
+ public:
+  TextureCornerTool(ModelDocument* doc, ImageView* view, QObject* parent = nullptr);
+  ~TextureCornerTool() override;
+
+  // Handle k's position (scene = texture pixels) while shown.
+  QPointF handle(int k) const;
+  bool isActive() const;
+  // Grab radius, view pixels.
+  static constexpr double kGrabPx = 12.0;
+
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+
+ private:
+  void sync();
+  int hit(const QPointF& viewPos) const;
+
+  ModelDocument* doc_;
+  ImageView* view_;
+  std::array<QGraphicsEllipseItem*, 4> handles_{};
+  std::array<QGraphicsSimpleTextItem*, 4> labels_{};
+  QGraphicsPolygonItem* outline_ = nullptr;
+  int dragging_ = -1;
+  int dragSerial_ = 0;
+};
+
+}  // namespace fl::ui

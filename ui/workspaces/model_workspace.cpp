@@ -1,0 +1,413 @@
+#include "ui/workspaces/model_workspace.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QFormLayout>
+#include <QLabel>
+#include <QMenu>
+#include <QMenuBar>
+#include <QOffscreenSurface>
+#include <QOpenGLContext>
+#include <QPushButton>
+#include <QSpinBox>
+#include <QSplitter>
+#include <QVBoxLayout>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/io/geojson.h"
+#include "engine/io/image_io.h"
+#include "engine/model/export.h"
+#include "ui/commands/model_commands.h"
+#include "ui/documents/model_document.h"
+#include "ui/documents/project_session.h"
+#include "ui/tools/texture_corner_tool.h"
+#include "ui/views/image_view.h"
+#include "ui/views/model_view.h"
+
+namespace fl::ui {
+
+namespace {
+
+// Can this platform give us an OpenGL context (offscreen QPA without GLX cannot)?
+bool openGlAvailable() {
+  static const bool ok = [] {
+    QOpenGLContext ctx;
+    if (!ctx.create()) return false;
+    QOffscreenSurface surface;
+    surface.setFormat(ctx.format());
+    surface.create();
+    return ctx.makeCurrent(&surface);
+  }();
+  return ok;
+}
+
+cv::Mat toBgr(const QImage& image) {
+  const QImage rgb = image.convertToFormat(QImage::Format_RGB888);
+  cv::Mat bgr;
+  cv::cvtColor(cv::Mat(rgb.height(), rgb.width(), CV_8UC3, const_cast<uchar*>(rgb.constBits()),
+                       static_cast<std::size_t>(rgb.bytesPerLine())),
+               bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+}  // namespace
+
+ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
+    : Workspace(QStringLiteral("model"), tr("3D Model"), QIcon(QStringLiteral(":/icons/facade.svg")),
+                new ModelDocument, parent),
+      session_(session),
+      doc_(static_cast<ModelDocument*>(document())) {
+  doc_->setParent(this);
+  session_->undoGroup()->addStack(doc_->undoStack());
+  view_->setPlaceholderText(tr("Facade texture\n\nModel ▸ Assign Texture… or run the Sequence "
+                               "mosaic, then drag the 4 corners onto the facade."));
+  tool_ = new TextureCornerTool(doc_, view_, this);
+
+  auto* split = new QSplitter(Qt::Horizontal, this);
+  split->setObjectName(QStringLiteral("modelSplitter"));
+  auto* box3d = new QWidget(split);
+  viewBox_ = new QVBoxLayout(box3d);
+  viewBox_->setContentsMargins(0, 0, 0, 0);
+  placeholder_ = new QLabel(tr("3D Model workspace\n\nOpen a project with footprints or "
+                               "Model ▸ Open Footprints…"), box3d);
+  placeholder_->setAlignment(Qt::AlignCenter);
+  viewBox_->addWidget(placeholder_);
+  split->addWidget(box3d);
+  split->addWidget(view_);
+  split->setStretchFactor(0, 3);
+  split->setStretchFactor(1, 2);
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(split);
+
+  // Options dock: which facade the 2D view edits, median vs clean, the view's numbers.
+  auto* options = new QWidget(this);
+  auto* form = new QFormLayout(options);
+  building_ = new QComboBox(options);
+  building_->setObjectName(QStringLiteral("modelBuilding"));
+  facade_ = new QSpinBox(options);
+  facade_->setObjectName(QStringLiteral("modelFacade"));
+  median_ = new QCheckBox(tr("Show the median mosaic (before cleaning)"), options);
+  median_->setObjectName(QStringLiteral("modelShowMedian"));
+  auto* assign = new QPushButton(tr("Assign Texture…"), options);
+  auto* fromSeq = new QPushButton(tr("Use Sequence Result"), options);
+  auto* reset = new QPushButton(tr("Reset Camera"), options);
+  stats_ = new QLabel(options);
+  stats_->setObjectName(QStringLiteral("modelStats"));
+  stats_->setWordWrap(true);
+  form->addRow(tr("Building"), building_);
+  form->addRow(tr("Facade"), facade_);
+  form->addRow(median_);
+  form->addRow(assign);
+  form->addRow(fromSeq);
+  form->addRow(reset);
+  form->addRow(stats_);
+  setOptionsWidget(options);
+
+  connect(building_, &QComboBox::currentIndexChanged, this, [this](int b) {
+    if (b >= 0) doc_->setCurrent(b, 0);
+  });
+  connect(facade_, &QSpinBox::valueChanged, this, [this](int f) { doc_->setCurrent(doc_->currentBuilding(), f); });
+  connect(median_, &QCheckBox::toggled, doc_, &ModelDocument::setShowMedian);
+  connect(assign, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
+                                                   tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
+    if (!f.isEmpty()) assignTextureFiles(f);
+  });
+  connect(fromSeq, &QPushButton::clicked, this, &ModelWorkspace::assignSequenceTexture);
+  connect(reset, &QPushButton::clicked, this, [this] {
+    if (view3d_) view3d_->resetView();
+  });
+
+  connect(doc_, &ModelDocument::buildingsReset, this, &ModelWorkspace::rebuildAll);
+  connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::applyTexture);
+  connect(doc_, &ModelDocument::showMedianChanged, this, [this] {
+    for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
+    syncControls();
+  });
+  connect(doc_, &ModelDocument::camerasChanged, this, [this] {
+    if (view3d_) {
+      view3d_->setCameras(doc_->cameras());
+      view3d_->resetView();  // frame the cameras too
+    }
+    syncControls();
+  });
+  connect(doc_, &ModelDocument::currentChanged, this, [this] {
+    syncControls();
+    view_->fitToWindow();
+  });
+
+  // The project's footprints become the buildings; a new sequence result textures the
+  // current facade unless it has a texture from a file.
+  connect(session_, &ProjectSession::loaded, this, [this] {
+    const auto fp = session_->snapshot().footprints;
+    if (!fp.empty()) loadFootprints(QString::fromStdString(fp.string()));
+  });
+  connect(session_->sequence(), &SequenceDocument::mosaicChanged, this, [this] {
+    const FacadeTextureSource* t = doc_->texture(doc_->currentBuilding(), doc_->currentFacade());
+    if (!doc_->buildings().empty() && session_->sequence()->mosaic() &&
+        (!t || t->origin == QStringLiteral("sequence")))
+      assignSequenceTexture();
+  });
+  syncControls();
+}
+
+ModelWorkspace::~ModelWorkspace() = default;
+
+void ModelWorkspace::report(const QString& title, const QString& message) {
+  if (host())
+    host()->reportError(title, message);
+  else
+    qWarning("%s: %s", qPrintable(title), qPrintable(message));
+}
+
+void ModelWorkspace::showEvent(QShowEvent* e) {
+  Workspace::showEvent(e);
+  ensureView();
+}
+
+void ModelWorkspace::ensureView() {
+  if (view3d_ || !placeholder_) return;
+  if (!openGlAvailable()) {
+    placeholder_->setText(tr("The 3D view needs OpenGL, which this display platform does not "
+                             "offer (e.g. QT_QPA_PLATFORM=offscreen)."));
+    return;
+  }
+  view3d_ = new ModelView(placeholder_->parentWidget());
+  view3d_->setObjectName(QStringLiteral("modelView3d"));
+  viewBox_->addWidget(view3d_);
+  placeholder_->hide();
+  connect(view3d_, &VtkView::frameRendered, this, &ModelWorkspace::syncControls);
+  rebuildAll();
+}
+
+void ModelWorkspace::rebuildAll() {
+  syncControls();
+  if (!view3d_) return;
+  view3d_->setModels(doc_->buildings());
+  for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
+  view3d_->setCameras(doc_->cameras());
+  view3d_->resetView();
+  placeholder_->setVisible(false);
+}
+
+void ModelWorkspace::applyTexture(int building, int facade) {
+  if (!view3d_ || building >= static_cast<int>(view3d_->models().size())) return;
+  const FacadeTextureSource* src = doc_->texture(building, facade);
+  if (!src) {
+    view3d_->clearFacadeTexture(building, facade);
+    return;
+  }
+  model::FacadeTexture tex;
+  tex.image = src->image(doc_->showMedian());
+  if (src->corners.size() == 4 && (src->image(true).size() == src->image(false).size()))
+    tex.corners = src->corners;
+  tex.name = "facade_" + std::to_string(facade);
+  try {
+    view3d_->setFacadeTexture(building, facade, std::move(tex));
+  } catch (const fl::Error& err) {
+    // A degenerate quadrilateral mid-drag: keep the last good placement on screen.
+    if (host()) host()->logInfo(tr("texture placement: %1").arg(QString::fromStdString(err.message())));
+  }
+}
+
+bool ModelWorkspace::loadFootprints(const QString& geojson, double defaultHeight) {
+  try {
+    const io::FeatureCollection fc = io::readGeoJson(geojson.toStdString());
+    std::vector<model::BuildingModel> models;
+    for (const io::Feature& f : fc.features) {
+      if (f.polygons.empty()) continue;
+      const double h = std::isfinite(f.height()) && f.height() > 0 ? f.height() : defaultHeight;
+      models.push_back(model::buildingFromFootprints(fc, f.id, h, geojson.toStdString()));
+    }
+    if (models.empty())
+      throw fl::InputError(geojson.toStdString(), "no polygon footprints");
+    doc_->setBuildings(std::move(models), geojson);
+    if (host()) host()->logInfo(tr("3D model: %1 buildings from %2").arg(doc_->buildings().size()).arg(QFileInfo(geojson).fileName()));
+    if (session_->sequence()->mosaic()) assignSequenceTexture();
+    return true;
+  } catch (const fl::Error& e) {
+    report(tr("Open Footprints"), QString::fromStdString(e.what()));
+    return false;
+  }
+}
+
+bool ModelWorkspace::loadPlan(const QString& planGeojson) {
+  try {
+    std::ifstream in(planGeojson.toStdString());
+    if (!in) throw fl::InputError(planGeojson.toStdString(), "cannot open the file");
+    nlohmann::json j;
+    try {
+      in >> j;
+    } catch (const nlohmann::json::exception& e) {
+      throw fl::InputError(planGeojson.toStdString(), std::string("not JSON: ") + e.what());
+    }
+    std::vector<CameraMarker> cams;
+    for (const auto& f : j.value("features", nlohmann::json::array())) {
+      const auto& p = f.value("properties", nlohmann::json::object());
+      const auto& g = f.value("geometry", nlohmann::json::object());
+      if (p.value("kind", "") != "guard" || g.value("type", "") != "Point") continue;
+      const auto c = g.at("coordinates");
+      CameraMarker m;
+      m.position = {c.at(0).get<double>(), c.at(1).get<double>()};
+      m.heading_deg = p.value("heading_deg", 0.0);
+      m.fov_deg = 60.0;  // the planner's default θ (§3.1.5)
+      cams.push_back(m);
+    }
+    if (cams.empty()) throw fl::InputError(planGeojson.toStdString(), "no guard points (kind \"guard\")");
+    doc_->setCameras(std::move(cams), planGeojson);
+    return true;
+  } catch (const fl::Error& e) {
+    report(tr("Open View Plan"), QString::fromStdString(e.what()));
+    return false;
+  } catch (const nlohmann::json::exception& e) {
+    report(tr("Open View Plan"), planGeojson + QStringLiteral(": ") + QString::fromUtf8(e.what()));
+    return false;
+  }
+}
+
+bool ModelWorkspace::assignTextureFiles(const QString& clean, const QString& median) {
+  if (doc_->buildings().empty()) {
+    report(tr("Assign Texture"), tr("Open footprints first (Model ▸ Open Footprints…)."));
+    return false;
+  }
+  try {
+    FacadeTextureSource s;
+    s.clean = io::loadImage(clean.toStdString());
+    if (!median.isEmpty()) s.median = io::loadImage(median.toStdString());
+    s.origin = clean;
+    doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
+                                                        std::move(s), tr("Assign Texture %1").arg(QFileInfo(clean).fileName())));
+    return true;
+  } catch (const fl::Error& e) {
+    report(tr("Assign Texture"), QString::fromStdString(e.what()));
+    return false;
+  }
+}
+
+bool ModelWorkspace::assignSequenceTexture() {
+  const auto& mosaic = session_->sequence()->mosaic();
+  if (doc_->buildings().empty() || !mosaic) {
+    report(tr("Use Sequence Result"), tr("Needs footprints and a Sequence mosaic (Ctrl+M)."));
+    return false;
+  }
+  FacadeTextureSource s;
+  s.median = mosaic->result.median;
+  // The clean texture map (inpainting) is the Sequence document's "clean" layer when present.
+  if (const Layer* clean = session_->sequence()->layer(QStringLiteral("clean")))
+    s.clean = toBgr(clean->image);
+  s.origin = QStringLiteral("sequence");
+  if (const FacadeTextureSource* old = doc_->texture(doc_->currentBuilding(), doc_->currentFacade()))
+    if (old->origin == s.origin && old->image(false).size() == s.image(false).size()) s.corners = old->corners;
+  doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
+                                                      std::move(s), tr("Use Sequence Texture")));
+  return true;
+}
+
+void ModelWorkspace::syncControls() {
+  const auto& b = doc_->buildings();
+  if (building_->count() != static_cast<int>(b.size())) {
+    QSignalBlocker block(building_);
+    building_->clear();
+    for (const auto& m : b) building_->addItem(QString::fromStdString(m.id));
+  }
+  {
+    QSignalBlocker block(building_);
+    building_->setCurrentIndex(b.empty() ? -1 : doc_->currentBuilding());
+  }
+  {
+    QSignalBlocker block(facade_);
+    const int n = b.empty() ? 0 : static_cast<int>(b[static_cast<std::size_t>(doc_->currentBuilding())].facades.size());
+    facade_->setRange(0, std::max(0, n - 1));
+    facade_->setValue(doc_->currentFacade());
+  }
+  {
+    QSignalBlocker block(median_);
+    median_->setChecked(doc_->showMedian());
+  }
+  QString s = tr("%1 buildings, %2 textured facades, %3 cameras")
+                  .arg(b.size()).arg(doc_->textures().size()).arg(doc_->cameras().size());
+  if (view3d_ && view3d_->framesRendered() > 0)
+    s += tr("\nlast frame %1 ms (%2 actors, %3 textures)")
+             .arg(view3d_->lastPaintMs(), 0, 'f', 1).arg(view3d_->actorCount()).arg(view3d_->textureCount());
+  stats_->setText(s);
+}
+
+void ModelWorkspace::addMenus(QMenuBar* bar) {
+  QMenu* m = new QMenu(tr("&Model"), bar);
+  m->setObjectName(QStringLiteral("modelMenu"));
+  QList<QAction*> actions = bar->actions();
+  bar->insertMenu(actions.isEmpty() ? nullptr : actions.last(), m);  // before Help
+  QAction* fp = m->addAction(tr("Open &Footprints…"));
+  fp->setObjectName(QStringLiteral("model.openFootprints"));
+  connect(fp, &QAction::triggered, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Footprints"), {}, tr("GeoJSON (*.geojson *.json)"));
+    if (!f.isEmpty()) loadFootprints(f);
+  });
+  QAction* plan = m->addAction(tr("Open View &Plan…"));
+  plan->setObjectName(QStringLiteral("model.openPlan"));
+  connect(plan, &QAction::triggered, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("View Plan"), {}, tr("GeoJSON (*.geojson *.json)"));
+    if (!f.isEmpty()) loadPlan(f);
+  });
+  m->addSeparator();
+  QAction* tex = m->addAction(tr("&Assign Texture to Facade…"));
+  tex->setObjectName(QStringLiteral("model.assignTexture"));
+  connect(tex, &QAction::triggered, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
+                                                   tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
+    if (!f.isEmpty()) assignTextureFiles(f);
+  });
+  QAction* seq = m->addAction(tr("Use &Sequence Result on Facade"));
+  seq->setObjectName(QStringLiteral("model.useSequence"));
+  connect(seq, &QAction::triggered, this, &ModelWorkspace::assignSequenceTexture);
+  QAction* clear = m->addAction(tr("&Remove Facade Texture"));
+  clear->setObjectName(QStringLiteral("model.removeTexture"));
+  connect(clear, &QAction::triggered, this, [this] {
+    if (!doc_->texture(doc_->currentBuilding(), doc_->currentFacade())) return;
+    doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
+                                                        std::nullopt, tr("Remove Facade Texture")));
+  });
+  QAction* med = m->addAction(tr("Show &Median Instead of Clean"));
+  med->setObjectName(QStringLiteral("model.showMedian"));
+  med->setCheckable(true);
+  connect(med, &QAction::toggled, doc_, &ModelDocument::setShowMedian);
+  connect(doc_, &ModelDocument::showMedianChanged, med, &QAction::setChecked);
+  m->addSeparator();
+  QAction* reset = m->addAction(tr("Reset &Camera"));
+  reset->setObjectName(QStringLiteral("model.resetCamera"));
+  connect(reset, &QAction::triggered, this, [this] {
+    if (view3d_) view3d_->resetView();
+  });
+  QAction* shot = m->addAction(tr("Save 3D &Screenshot…"));
+  shot->setObjectName(QStringLiteral("model.screenshot"));
+  connect(shot, &QAction::triggered, this, [this] {
+    if (!view3d_) return;
+    const QString f = QFileDialog::getSaveFileName(this, tr("3D Screenshot"), QStringLiteral("model.png"), tr("PNG (*.png)"));
+    if (!f.isEmpty() && !view3d_->screenshot().save(f, "PNG")) report(tr("Save 3D Screenshot"), tr("%1: cannot write").arg(f));
+  });
+  QAction* exp = m->addAction(tr("&Export Building…"));
+  exp->setObjectName(QStringLiteral("model.export"));
+  connect(exp, &QAction::triggered, this, [this] {
+    if (!view3d_ || view3d_->models().empty()) return;
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export Building"), QStringLiteral("building.glb"),
+                                                   tr("glTF binary (*.glb);;Wavefront OBJ (*.obj)"));
+    if (f.isEmpty()) return;
+    try {
+      model::writeModel(view3d_->models()[static_cast<std::size_t>(doc_->currentBuilding())], f.toStdString());
+      if (host()) host()->logInfo(tr("exported %1").arg(f));
+    } catch (const fl::Error& e) {
+      report(tr("Export Building"), QString::fromStdString(e.what()));
+    }
+  });
+}
+
+}  // namespace fl::ui

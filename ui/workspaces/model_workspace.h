@@ -1,0 +1,67 @@
+#pragma once
+// The Model workspace (issue #7, thesis §1.1): the buildings extruded from the project's
+// footprints in a 3D view, clean facade texture maps on their facades (from files or the
+// Sequence workspace's clean/median result), median-vs-clean toggle, the planned cameras as
+// frustums, and the 4-point texture placement tool on the 2D texture beside the 3D view.
+
+#include "ui/workspaces/workspace.h"
+
+class QCheckBox;
+class QComboBox;
+class QLabel;
+class QSpinBox;
+class QVBoxLayout;
+
+namespace fl::ui {
+
+class ModelDocument;
+class ModelView;
+class ProjectSession;
+class TextureCornerTool;
+
+class ModelWorkspace : public Workspace {
+  Q_OBJECT
+
+ public:
+  ModelWorkspace(ProjectSession* session, QWidget* parent = nullptr);
+  ~ModelWorkspace() override;
+
+  ModelDocument* modelDocument() const { return doc_; }
+  // The 3D view, created when the workspace is first shown (a QOpenGLWidget switches the whole
+  // window to GL composition); null before that or without OpenGL.
+  ModelView* modelView() const { return view3d_; }
+  TextureCornerTool* cornerTool() const { return tool_; }
+
+  // Extrudes every footprint of `geojson` (its height property, else `defaultHeight`).
+  // Returns false (and reports) on a bad file.
+  bool loadFootprints(const QString& geojson, double defaultHeight = 10.0);
+  // Guards of a plan.geojson (facadelab-cli plan) as camera frustums.
+  bool loadPlan(const QString& planGeojson);
+  // Undoable: the current facade gets `clean` (and `median`) from files / the sequence.
+  bool assignTextureFiles(const QString& clean, const QString& median = {});
+  bool assignSequenceTexture();
+  void addMenus(QMenuBar* bar) override;
+
+ protected:
+  void showEvent(QShowEvent* e) override;
+
+ private:
+  void ensureView();
+  void rebuildAll();
+  void applyTexture(int building, int facade);
+  void syncControls();
+  void report(const QString& title, const QString& message);
+
+  ProjectSession* session_;
+  ModelDocument* doc_;
+  QVBoxLayout* viewBox_ = nullptr;
+  QLabel* placeholder_ = nullptr;
+  ModelView* view3d_ = nullptr;  // child of the 3D box
+  TextureCornerTool* tool_ = nullptr;
+  QComboBox* building_ = nullptr;
+  QSpinBox* facade_ = nullptr;
+  QCheckBox* median_ = nullptr;
+  QLabel* stats_ = nullptr;
+};
+
+}  // namespace fl::ui

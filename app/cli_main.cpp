@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   registerCleanCommand(app, globals);
   registerSemanticsCommands(app, globals);
   registerModelCommands(app, globals);
+  registerBenchModelCommand(app, globals);  // after registerBenchCommand: adds `bench model`
 
   try {
     app.parse(argc, argv);

@@ -1,6 +1,7 @@
 // The VTK 3D view under a real GL context (Xvfb + Mesa software GL): renders the extruded,
 // textured building (not blank; the texture's colour is on screen), survives resizes and close
 // without GL errors or VTK error messages, and orbits on a mouse drag.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -357,6 +358,50 @@ class ModelViewTest : public QObject {
       QCOMPARE(cells, static_cast<long>(stats.triangles));
       QCOMPARE(static_cast<int>(seen.size()), stats.vertices);
     }
+  }
+
+  // Not a ctest entry (no timing in tests): FACADELAB_BENCH=1 ui_model_test benchCampusOrbit
+  // prints the interactive frame rate of the Qt widget path for a 50-building campus with
+  // 4096x2048 textures (4 facades each, 8 distinct images), orbiting with real mouse drags.
+  void benchCampusOrbit() {
+    if (qEnvironmentVariableIsEmpty("FACADELAB_BENCH")) QSKIP("set FACADELAB_BENCH=1");
+    std::vector<cv::Mat> pool;
+    for (int i = 0; i < 8; ++i) {
+      cv::Mat t(2048, 4096, CV_8UC3, cv::Scalar(40 + 20 * i, 90, 200 - 15 * i));
+      for (int y = 0; y < t.rows; y += 128) t.rowRange(y, y + 16).setTo(cv::Scalar(60, 60, 60));
+      pool.push_back(t);
+    }
+    std::vector<fl::model::BuildingModel> models;
+    for (int b = 0; b < 50; ++b) {
+      const double x = (b % 8) * 45.0, y = (b / 8) * 45.0, w = 12 + (b * 7) % 18, d = 12 + (b * 5) % 18;
+      auto m = fl::model::extrudeFootprint({{{x, y}, {x + w, y}, {x + w, y + d}, {x, y + d}}}, 8 + (b * 3) % 22, "c");
+      for (int f = 0; f < 4; ++f) fl::model::assignTexture(m, f, {pool[static_cast<std::size_t>((b * 4 + f) % 8)], {}, ""});
+      models.push_back(std::move(m));
+    }
+    ModelView view;
+    view.resize(1280, 800);
+    view.setModels(models);
+    view.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&view));
+    auto t0 = std::chrono::steady_clock::now();
+    view.repaint();
+    const double first = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(300, 400));
+    std::vector<double> ms;
+    for (int i = 1; i <= 40; ++i) {
+      const QPointF p(300 + 12 * i, 400);
+      QMouseEvent move(QEvent::MouseMove, p, view.mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
+      t0 = std::chrono::steady_clock::now();
+      QApplication::sendEvent(&view, &move);
+      view.repaint();
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+    QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(780, 400));
+    std::sort(ms.begin(), ms.end());
+    std::printf("| widget 1280x800, 50 buildings, 200 textured facades, %d GL textures (4096x2048) | "
+                "first frame %.0f ms | orbit frame median %.1f ms (%.1f fps), worst %.1f ms |\n",
+                view.textureCount(), first, ms[ms.size() / 2], 1000.0 / ms[ms.size() / 2], ms.back());
+    QCOMPARE(view.glErrors(), 0);
   }
 
   void reparentAndDeleteWithoutErrors() {

@@ -1,6 +1,7 @@
 #include "ui/views/model_scene.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -206,13 +207,24 @@ void ModelScene::setCameras(const std::vector<CameraMarker>& cameras) {
   d_->renderer->AddActor(d_->cameras);
 }
 
-void ModelScene::setDefaultView() {
+void ModelScene::setDefaultView(int building) {
   vtkCamera* cam = d_->renderer->GetActiveCamera();
   cam->SetFocalPoint(0, 0, 0);
   cam->SetPosition(-1.0, -1.6, 0.9);
   cam->SetViewUp(0, 0, 1);
-  d_->renderer->ResetCamera();
-  cam->Zoom(1.15);
+  if (building >= 0 && building < static_cast<int>(models_.size())) {
+    const model::BuildingModel& m = models_[static_cast<std::size_t>(building)];
+    const cv::Point2d off = m.origin - base_;
+    double b[6] = {1e300, -1e300, 1e300, -1e300, 0, m.height};
+    for (const auto& v : m.vertices) {
+      b[0] = std::min(b[0], v.x + off.x), b[1] = std::max(b[1], v.x + off.x);
+      b[2] = std::min(b[2], v.y + off.y), b[3] = std::max(b[3], v.y + off.y);
+    }
+    d_->renderer->ResetCamera(b);
+  } else {
+    d_->renderer->ResetCamera();
+    cam->Zoom(1.15);
+  }
   d_->renderer->ResetCameraClippingRange();
 }
 
@@ -224,12 +236,61 @@ int ModelScene::actorCount() const {
 
 int ModelScene::textureCount() const { return static_cast<int>(d_->textures.size()); }
 
-cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
-                              const std::vector<CameraMarker>& cameras, cv::Size size) {
+namespace {
+void requireDisplay(const char* where) {
   const char* display = std::getenv("DISPLAY");
   if (!display || !*display)
-    throw Error("--screenshot", "the offscreen render needs an X display (no DISPLAY is set); "
-                                "run under xvfb-run");
+    throw Error(where, "the offscreen render needs an X display (no DISPLAY is set); run under "
+                       "xvfb-run");
+}
+}  // namespace
+
+RenderTiming timeRenderOffscreen(const std::vector<model::BuildingModel>& models, cv::Size size,
+                                 int frames) {
+  requireDisplay("bench model");
+  using Clock = std::chrono::steady_clock;
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetBackground(0.93, 0.94, 0.96);
+  vtkNew<vtkRenderWindow> window;
+  window->SetOffScreenRendering(1);
+  window->SetMultiSamples(0);
+  window->SetSize(size.width, size.height);
+  window->AddRenderer(renderer);
+  RenderTiming t;
+  {
+    ModelScene scene(renderer);
+    scene.setModels(models);
+    scene.setDefaultView();
+    t.actors = scene.actorCount();
+    t.textures = scene.textureCount();
+    auto t0 = Clock::now();
+    window->Render();
+    window->WaitForCompletion();  // llvmpipe rasterizes on its own threads
+    t.first_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (const char* r = window->ReportCapabilities()) {
+      const std::string caps = r;
+      const auto at = caps.find("OpenGL renderer string:");
+      if (at != std::string::npos) {
+        const auto end = caps.find('\n', at);
+        t.renderer = caps.substr(at + 24, end == std::string::npos ? std::string::npos : end - at - 24);
+      }
+    }
+    for (int i = 0; i < frames; ++i) {
+      renderer->GetActiveCamera()->Azimuth(360.0 / std::max(1, frames));
+      renderer->ResetCameraClippingRange();
+      t0 = Clock::now();
+      window->Render();
+      window->WaitForCompletion();
+      t.frame_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+  }
+  window->Finalize();
+  return t;
+}
+
+cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
+                              const std::vector<CameraMarker>& cameras, cv::Size size) {
+  requireDisplay("--screenshot");
   if (size.width < 16 || size.height < 16 || size.width > 8192 || size.height > 8192)
     throw Error("--screenshot", "size must be between 16 and 8192 pixels per side");
   vtkNew<vtkRenderer> renderer;

@@ -4,6 +4,7 @@
 // shared by the editor's ModelView and the CLI's `export-model --screenshot`); the editor's
 // public headers never include it. Untextured facades are a neutral wall colour, roofs grey.
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -41,8 +42,9 @@ class ModelScene {
   void setCameras(const std::vector<CameraMarker>& cameras);
   int cameraCount() const { return cameraCount_; }
 
-  // A three-quarter view from the south-west, looking slightly down, framing everything.
-  void setDefaultView();
+  // A three-quarter view from the south-west, looking slightly down, framing everything, or
+  // only building `building` (>= 0).
+  void setDefaultView(int building = -1);
   int actorCount() const;
   // Distinct GL textures (facades sharing one image share one texture).
   int textureCount() const;
@@ -60,5 +62,16 @@ class ModelScene {
 // Needs an X display (xvfb-run on a headless machine); throws fl::Error otherwise.
 cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
                               const std::vector<CameraMarker>& cameras, cv::Size size);
+
+// Software-GL timing of the scene (bench): an offscreen window of `size`, the first frame
+// (texture uploads), then `frames` frames orbiting the default view by 360/frames degrees each.
+struct RenderTiming {
+  double first_ms = 0.0;
+  std::vector<double> frame_ms;
+  int actors = 0, textures = 0;
+  std::string renderer;  // GL_RENDERER
+};
+RenderTiming timeRenderOffscreen(const std::vector<model::BuildingModel>& models, cv::Size size,
+                                 int frames);
 
 }  // namespace fl::ui

@@ -38,8 +38,8 @@ void ModelView::setCameras(const std::vector<CameraMarker>& cameras) {
   update();
 }
 
-void ModelView::resetView() {
-  scene_->setDefaultView();
+void ModelView::resetView(int building) {
+  scene_->setDefaultView(building);
   update();
 }
 

@@ -25,8 +25,8 @@ class ModelView : public VtkView {
   // Back to the neutral wall material.
   void clearFacadeTexture(int building, int facade);
   void setCameras(const std::vector<CameraMarker>& cameras);
-  // Default view framing everything.
-  void resetView();
+  // Default view framing everything, or only building `building` (>= 0).
+  void resetView(int building = -1);
 
   int actorCount() const;
   int textureCount() const;

@@ -84,6 +84,7 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   split->addWidget(view_);
   split->setStretchFactor(0, 3);
   split->setStretchFactor(1, 2);
+  split->setSizes({600, 400});
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(0, 0, 0, 0);
   layout->addWidget(split);
@@ -126,6 +127,11 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(reset, &QPushButton::clicked, this, [this] {
     if (view3d_) view3d_->resetView();
   });
+  auto* frame = new QPushButton(tr("Frame Building"), options);
+  form->addRow(frame);
+  connect(frame, &QPushButton::clicked, this, [this] {
+    if (view3d_) view3d_->resetView(doc_->currentBuilding());
+  });
 
   connect(doc_, &ModelDocument::buildingsReset, this, &ModelWorkspace::rebuildAll);
   connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::applyTexture);
@@ -143,6 +149,7 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(doc_, &ModelDocument::currentChanged, this, [this] {
     syncControls();
     view_->fitToWindow();
+    if (view3d_ && !doc_->buildings().empty()) view3d_->resetView(doc_->currentBuilding());
   });
 
   // The project's footprints become the buildings; a new sequence result textures the
@@ -195,12 +202,14 @@ void ModelWorkspace::rebuildAll() {
   view3d_->setModels(doc_->buildings());
   for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
   view3d_->setCameras(doc_->cameras());
-  view3d_->resetView();
+  // A textured facade: look at its building; otherwise the whole campus.
+  view3d_->resetView(doc_->textures().empty() ? -1 : doc_->currentBuilding());
   placeholder_->setVisible(false);
 }
 
 void ModelWorkspace::applyTexture(int building, int facade) {
   if (!view3d_ || building >= static_cast<int>(view3d_->models().size())) return;
+  const bool first = view3d_->textureCount() == 0;
   const FacadeTextureSource* src = doc_->texture(building, facade);
   if (!src) {
     view3d_->clearFacadeTexture(building, facade);
@@ -213,6 +222,7 @@ void ModelWorkspace::applyTexture(int building, int facade) {
   tex.name = "facade_" + std::to_string(facade);
   try {
     view3d_->setFacadeTexture(building, facade, std::move(tex));
+    if (first) view3d_->resetView(building);  // the first texture: show it
   } catch (const fl::Error& err) {
     // A degenerate quadrilateral mid-drag: keep the last good placement on screen.
     if (host()) host()->logInfo(tr("texture placement: %1").arg(QString::fromStdString(err.message())));

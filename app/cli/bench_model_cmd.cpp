@@ -124,6 +124,10 @@ void runBenchModel(const BenchModelArgs& a, const Globals& globals) {
   text += line;
   std::snprintf(line, sizeof line, "%-28s %9.1f ms\n", "frame, worst", worst);
   text += line;
+  const double cpuMed = median(t.frame_cpu_ms);
+  std::snprintf(line, sizeof line, "%-28s %9.1f ms\n", "frame CPU, all threads, med", cpuMed);
+  text += line;
+  report["render"]["median_frame_cpu_ms"] = cpuMed;
   std::snprintf(line, sizeof line, "%-28s %9.1f fps\n", "frame rate (median)", med > 0 ? 1000.0 / med : 0.0);
   text += line;
 #else

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <numbers>
 
@@ -237,6 +238,12 @@ int ModelScene::actorCount() const {
 int ModelScene::textureCount() const { return static_cast<int>(d_->textures.size()); }
 
 namespace {
+double cpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
 void requireDisplay(const char* where) {
   const char* display = std::getenv("DISPLAY");
   if (!display || !*display)
@@ -279,9 +286,11 @@ RenderTiming timeRenderOffscreen(const std::vector<model::BuildingModel>& models
       renderer->GetActiveCamera()->Azimuth(360.0 / std::max(1, frames));
       renderer->ResetCameraClippingRange();
       t0 = Clock::now();
+      const double c0 = cpuMs();
       window->Render();
       window->WaitForCompletion();
       t.frame_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      t.frame_cpu_ms.push_back(cpuMs() - c0);
     }
   }
   window->Finalize();

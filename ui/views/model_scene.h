@@ -68,6 +68,7 @@ cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
 struct RenderTiming {
   double first_ms = 0.0;
   std::vector<double> frame_ms;
+  std::vector<double> frame_cpu_ms;  // process CPU time (all threads): robust to a busy machine
   int actors = 0, textures = 0;
   std::string renderer;  // GL_RENDERER
 };

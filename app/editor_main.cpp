@@ -2,6 +2,7 @@
 // given, and for --screenshot render the window to a PNG once loading/jobs are done.
 #include <algorithm>
 #include <cstdio>
+#include <functional>
 
 #include <QApplication>
 #include <QCommandLineParser>
@@ -12,11 +13,13 @@
 #include <QTimer>
 
 #include "ui/documents/document.h"
+#include "ui/documents/facade_document.h"
 #include "ui/documents/project_session.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -109,7 +112,19 @@ int main(int argc, char** argv) {
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
                                                  "keys: median,mad,mask,coverage,frame,image)."),
                                   QStringLiteral("KEYS"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
+  const QCommandLineOption runLattice(QStringLiteral("run-lattice"),
+                                      QStringLiteral("For --screenshot: run Facade ▸ Find Windows once the image is loaded."));
+  const QCommandLineOption runParse(QStringLiteral("run-parse"),
+                                    QStringLiteral("For --screenshot: run Facade ▸ Parse Windows (after --run-lattice, "
+                                                   "or on the project's lattice)."));
+  const QCommandLineOption facadeTool(QStringLiteral("facade-tool"),
+                                      QStringLiteral("For --screenshot: the active Facade tool (corner, addEdge, "
+                                                     "removeEdge, addNode, deleteNode, split)."),
+                                      QStringLiteral("ID"));
+  const QCommandLineOption showTokens(QStringLiteral("show-tokens"),
+                                      QStringLiteral("For --screenshot: show the lattice tokens."));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
+                     showTokens});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -182,6 +197,25 @@ int main(int argc, char** argv) {
       }
     }
   }
+  auto* facade = qobject_cast<fl::ui::FacadeWorkspace*>(window.workspace(QStringLiteral("facade")));
+  auto runFacadeJob = [&](const char* what, const std::function<bool()>& start) {
+    if (!start()) {
+      std::fprintf(stderr, "error: %s: could not start (%s)\n", what, qPrintable(window.lastError()));
+      ok = false;
+      return;
+    }
+    window.waitForJobs(kTimeoutMs);
+    if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+      std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
+      ok = false;
+    } else if (parser.isSet(timing)) {
+      std::fprintf(stderr, "timing: %s result applied in %.1f ms\n", what, window.jobRunner()->lastApplyMs());
+    }
+  };
+  if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
+  if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", [facade]() { return facade->parseWindows(); });
+  if (facade && parser.isSet(facadeTool)) facade->setTool(parser.value(facadeTool));
+  if (facade && parser.isSet(showTokens)) facade->facadeDocument()->setShowTokens(true);
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);

@@ -34,6 +34,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {
@@ -157,10 +158,7 @@ void MainWindow::createWorkspaces() {
          "roads in later versions."),
       stack_);
   sequenceWs_ = new SequenceWorkspace(session_->sequence(), stack_);
-  auto* facade = new ImageWorkspace(
-      QStringLiteral("facade"), tr("Facade"), QIcon(QStringLiteral(":/icons/facade.svg")),
-      session_->facade(),
-      tr("Facade workspace\n\nDrop a facade image here or use File ▸ Open Image…"), stack_);
+  auto* facade = new FacadeWorkspace(session_->facade(), stack_);
   workspaces_ = {aerial, sequenceWs_, facade};
   for (Workspace* w : std::as_const(workspaces_)) {
     w->setHost(this);

@@ -22,12 +22,6 @@ void ImageDocument::setPixels(const QImage& image) {
 
 void ImageDocument::clear() { setImage({}, {}); }
 
-void FacadeDocument::writeTo(fl::io::Project& project) const { project.facade_image = path_; }
-
-void FacadeDocument::readFrom(const fl::io::Project& project) {
-  setImage(project.facade_image, {});
-}
-
 void AerialDocument::writeTo(fl::io::Project& project) const { project.aerial_image = path_; }
 
 void AerialDocument::readFrom(const fl::io::Project& project) {

@@ -1,6 +1,6 @@
 #pragma once
-// Facade and Aerial documents: for now an input image shown as the base layer; later issues add
-// their overlays (lattice, splits, footprints, tours) as further layers and commands.
+// Image documents: an input image shown as the base layer. FacadeDocument (facade_document.h)
+// adds the lattice and grammar; AerialDocument is still the plain image.
 #include <filesystem>
 
 #include <QImage>
@@ -25,17 +25,6 @@ class ImageDocument : public Document {
 
  protected:
   std::filesystem::path path_;
-};
-
-class FacadeDocument : public ImageDocument {
-  Q_OBJECT
-
- public:
-  explicit FacadeDocument(QObject* parent = nullptr)
-      : ImageDocument(QStringLiteral("facade"), parent) {}
-  void writeTo(fl::io::Project& project) const override;
-  // Sets the path only; the window loads the pixels through a job.
-  void readFrom(const fl::io::Project& project) override;
 };
 
 class AerialDocument : public ImageDocument {

@@ -1,0 +1,185 @@
+#pragma once
+// The Facade workspace's document (Tiled's model, STYLE.md): the input image, the window
+// lattice (thesis ch. 5) with the user's corrections, the split-grammar parse of the window
+// interiors (§6.2) with its locks, and the options of both solvers. The lattice and the grammar
+// are plain values; every edit replaces one of them through a command (ui/commands/
+// facade_commands.h), which emits latticeChanged()/grammarChanged(). Both are saved in the
+// project under corrections["facade"] and options["lattice"/"grammar"].
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "engine/grammar/parser.h"
+#include "engine/lattice/lattice.h"
+#include "ui/documents/image_document.h"
+
+namespace fl::ui {
+
+using Quad = std::array<cv::Point2d, 4>;  // TL, BL, BR, TR (image coordinates)
+
+// The lattice as the editor holds it: the tokenizer's tokens (fixed until the next Find
+// Windows), the user's edits (engine LatticeConstraints), the current edge configuration and
+// what follows from it (lattices, windows of the selected lattice). Node ids are those of the
+// engine: tokens first, then added nodes in order.
+struct FacadeLattice {
+  cv::Size image_size;
+  fl::lattice::TokenKind kind = fl::lattice::TokenKind::Quad;
+  std::vector<fl::lattice::Token> base_tokens;
+  fl::lattice::LatticeConstraints constraints;  // pinned, forbidden, added, edited, deleted
+  std::vector<fl::lattice::EdgeRef> edges;      // current configuration (canonical right/up)
+  int min_lattice_nodes = 5;
+  int selected = 0;                             // index into lattices: its windows are shown
+  // Derived by refresh(): nodes with the edits applied, lattices, windows.
+  std::vector<fl::lattice::Token> nodes;
+  std::vector<fl::lattice::Lattice> lattices;
+  std::vector<fl::lattice::Window> windows;
+  // The last solver run.
+  int iterations = 0, accepted = 0;
+  double best_log_posterior = 0.0;
+  std::vector<double> trace;
+  fl::lattice::LatticeTimings timings_ms;
+  std::string message;
+
+  bool empty() const { return nodes.empty(); }
+  int nodeCount() const { return static_cast<int>(nodes.size()); }
+  bool isDeleted(int node) const;
+  bool isAdded(int node) const { return node >= static_cast<int>(base_tokens.size()); }
+  bool isEdited(int node) const;
+  bool isPinned(const fl::lattice::EdgeRef& e) const;
+  bool isForbidden(const fl::lattice::EdgeRef& e) const;
+  bool hasEdge(const fl::lattice::EdgeRef& e) const;
+  // Lattice index of each node (-1: in none), for colouring.
+  std::vector<int> componentOf() const;
+
+  // Recomputes nodes, lattices and windows from tokens, edits and edges.
+  void refresh();
+
+  // From a solver result: `tokens` are the tokenizer's (before the edits in `constraints`).
+  static FacadeLattice fromResult(const fl::lattice::LatticeResult& r,
+                                  std::vector<fl::lattice::Token> tokens,
+                                  fl::lattice::LatticeConstraints constraints, int minLatticeNodes);
+  // The result as lattice.json (issue 4 schema).
+  nlohmann::json exportJson() const;
+  // Project form (tokens, edits, edges, solver report); fromJson throws fl::InputError.
+  nlohmann::json toJson() const;
+  static FacadeLattice fromJson(const nlohmann::json& j, const std::string& where);
+};
+
+// Pure edits (each returns the edited copy, refreshed). Directions are inferred from the
+// nodes' centres; a new edge is pinned, a removed edge forbidden.
+FacadeLattice withCornerMoved(FacadeLattice l, int node, int corner, const cv::Point2d& pos);
+FacadeLattice withEdgeAdded(FacadeLattice l, int a, int b);
+FacadeLattice withEdgeRemoved(FacadeLattice l, const fl::lattice::EdgeRef& e);
+FacadeLattice withNodeAdded(FacadeLattice l, const Quad& quad);
+FacadeLattice withNodeDeleted(FacadeLattice l, int node);
+// The canonical edge between two nodes (direction from the centres).
+fl::lattice::EdgeRef edgeBetween(const FacadeLattice& l, int a, int b);
+
+// The window-interior parse: the windows it was run on, the MAP tree, spreads and locks.
+struct FacadeGrammar {
+  std::vector<Quad> quads;
+  fl::grammar::ParseNode tree;
+  std::vector<fl::grammar::RuleSpread> spreads;
+  fl::grammar::ParseConstraints constraints;  // fixed splits, no-split leaves
+  cv::Size window_size;
+  double log_likelihood = 0.0;
+  int partitions = 0, iterations = 0, accepted = 0;
+
+  bool empty() const { return quads.empty(); }
+  const fl::grammar::RuleSpread* spread(const std::string& path) const;
+  bool isFixed(const std::string& path) const;
+  bool isNoSplitLeaf(const std::string& path) const;
+
+  static FacadeGrammar fromResult(const fl::grammar::ParseResult& r, std::vector<Quad> quads,
+                                  fl::grammar::ParseConstraints constraints, int partitions);
+  // grammar.json (issue 5 schema, engine's toJson).
+  nlohmann::json exportJson() const;
+  nlohmann::json toJson() const;
+  static FacadeGrammar fromJson(const nlohmann::json& j, const std::string& where);
+};
+
+// A split of the tree in window-unit coordinates ([0,1]^2): its region and dividing bar.
+struct SplitGeometry {
+  std::string path;
+  fl::grammar::SplitOp op;
+  cv::Rect2d region, bar;
+  double ratio, thickness;
+};
+struct LeafGeometry {
+  std::string path;
+  cv::Rect2d rect;
+};
+void treeGeometry(const fl::grammar::ParseNode& tree, std::vector<SplitGeometry>& splits,
+                  std::vector<LeafGeometry>& leaves);
+const fl::grammar::ParseNode* findNode(const fl::grammar::ParseNode& tree, const std::string& path);
+
+// Moves split `path` to `ratio` and locks it (and the splits it lies in) as fixed productions.
+FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ratio);
+// Toggles the "must not split" lock of leaf `path`.
+FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path);
+// Unlocks split `path` (removes its fixed production).
+FacadeGrammar withSplitUnlocked(FacadeGrammar g, const std::string& path);
+
+struct FacadeOptions {
+  fl::lattice::LatticeOptions lattice;
+  fl::grammar::ParseOptions grammar;
+  void Check() const;  // throws fl::OptionError
+  nlohmann::json latticeJson() const;
+  nlohmann::json grammarJson() const;
+  // Missing keys keep their defaults; wrong types throw fl::InputError naming `where`.
+  static FacadeOptions fromJson(const nlohmann::json& lattice, const nlohmann::json& grammar,
+                                const std::string& where);
+};
+
+class FacadeDocument : public ImageDocument {
+  Q_OBJECT
+
+ public:
+  explicit FacadeDocument(QObject* parent = nullptr);
+
+  const FacadeLattice& lattice() const { return lattice_; }
+  const FacadeGrammar& grammar() const { return grammar_; }
+  const FacadeOptions& options() const { return options_; }
+  // Called by the commands only.
+  void setLattice(FacadeLattice lattice);
+  void setGrammar(FacadeGrammar grammar);
+  void setOptions(FacadeOptions options);
+
+  // View state (not undoable, not saved): token overlay toggle, selected node.
+  bool showTokens() const { return showTokens_; }
+  void setShowTokens(bool show);
+  int selectedNode() const { return selectedNode_; }
+  void setSelectedNode(int node);
+
+  // The input's pixels as an 8-bit BGR cv::Mat (a deep copy; thread-safe: call on a worker
+  // with a QImage copied on the GUI thread).
+  static cv::Mat toMat(const QImage& image);
+  QImage imagePixels() const;
+
+  void writeTo(fl::io::Project& project) const override;
+  // Sets the path (pixels come through a load job), the lattice, grammar and options.
+  void readFrom(const fl::io::Project& project) override;
+  void clear() override;
+  // Problem found restoring the project's facade state (kept out of the way, not fatal).
+  const QString& restoreProblem() const { return restoreProblem_; }
+
+ Q_SIGNALS:
+  void latticeChanged();
+  void grammarChanged();
+  void optionsChanged();
+  void viewStateChanged();
+
+ private:
+  FacadeLattice lattice_;
+  FacadeGrammar grammar_;
+  FacadeOptions options_;
+  bool showTokens_ = false;
+  int selectedNode_ = -1;
+  QString restoreProblem_;
+};
+
+}  // namespace fl::ui

@@ -1,0 +1,322 @@
+#include "ui/tools/lattice_tools.h"
+
+#include <cmath>
+#include <limits>
+
+#include <QKeyEvent>
+#include <QLineF>
+#include <QPolygonF>
+
+#include "ui/commands/facade_commands.h"
+#include "ui/documents/facade_document.h"
+#include "ui/views/facade_overlay.h"
+#include "ui/views/image_view.h"
+
+namespace fl::ui {
+
+namespace lat = fl::lattice;
+
+namespace {
+
+QPolygonF poly(const lat::Token& t) {
+  QPolygonF p;
+  for (const auto& c : t.quad) p << QPointF(c.x, c.y);
+  return p;
+}
+
+double area(const lat::Token& t) {
+  const QRectF r = poly(t).boundingRect();
+  return r.width() * r.height();
+}
+
+double segmentDistance(const QPointF& p, const QPointF& a, const QPointF& b) {
+  const QPointF ab = b - a;
+  const double len2 = QPointF::dotProduct(ab, ab);
+  const double t = len2 > 0 ? std::clamp(QPointF::dotProduct(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+  return QLineF(p, a + t * ab).length();
+}
+
+void push(FacadeDocument* doc, FacadeLattice l, const QString& text, const QString& key = {}) {
+  doc->undoStack()->push(new ChangeLatticeCommand(doc, std::move(l), text, key));
+}
+
+}  // namespace
+
+bool isDisplayedNode(const FacadeLattice& l, int i, bool showTokens, int selected) {
+  if (i < 0 || i >= l.nodeCount() || l.isDeleted(i)) return false;
+  if (showTokens || i == selected || l.isAdded(i) || l.isEdited(i)) return true;
+  for (const auto& e : l.edges)
+    if (e.from == i || e.to == i) return true;
+  return false;
+}
+
+int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected) {
+  int best = -1;
+  double bestKey = std::numeric_limits<double>::infinity();
+  // Pass 0: displayed nodes; pass 1: any token (a hidden hypothesis the user points at).
+  for (int pass = 0; pass < 2 && best < 0; ++pass) {
+    for (int i = 0; i < l.nodeCount(); ++i) {
+      if (l.isDeleted(i)) continue;
+      if (pass == 0 && !isDisplayedNode(l, i, showTokens, selected)) continue;
+      const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
+      double key;
+      if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
+        key = area(t);
+      } else {
+        const double d = QLineF(pos, QPointF(t.center.x, t.center.y)).length();
+        if (d > radius) continue;
+        key = 1e12 + d;
+      }
+      if (key < bestKey) {
+        bestKey = key;
+        best = i;
+      }
+    }
+  }
+  return best;
+}
+
+int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
+             int* corner) {
+  int best = -1;
+  double bestD = radius;
+  for (int i = 0; i < l.nodeCount(); ++i) {
+    if (!isDisplayedNode(l, i, showTokens, selected)) continue;
+    const auto& q = l.nodes[static_cast<std::size_t>(i)].quad;
+    for (int c = 0; c < 4; ++c) {
+      const double d = QLineF(pos, QPointF(q[static_cast<std::size_t>(c)].x, q[static_cast<std::size_t>(c)].y)).length();
+      if (d <= bestD) {
+        bestD = d;
+        best = i;
+        if (corner) *corner = c;
+      }
+    }
+  }
+  return best;
+}
+
+std::optional<lat::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius) {
+  std::optional<lat::EdgeRef> best;
+  double bestD = radius;
+  const int n = l.nodeCount();
+  for (const auto& e : l.edges) {
+    if (e.from >= n || e.to >= n) continue;
+    const auto& a = l.nodes[static_cast<std::size_t>(e.from)].center;
+    const auto& b = l.nodes[static_cast<std::size_t>(e.to)].center;
+    const double d = segmentDistance(pos, {a.x, a.y}, {b.x, b.y});
+    if (d <= bestD) {
+      bestD = d;
+      best = e;
+    }
+  }
+  return best;
+}
+
+// --- CornerTool ------------------------------------------------------------------------------
+
+CornerTool::CornerTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(QStringLiteral("corner"), tr("Edit Quads"), QStringLiteral("Q"), doc, overlay, view, parent) {}
+
+QString CornerTool::statusTip() const {
+  return tr("Drag a corner of a window quad to correct it; click a quad to select it, Delete removes it");
+}
+
+void CornerTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button != Qt::LeftButton) return;
+  const FacadeLattice& l = doc_->lattice();
+  int c = -1;
+  node_ = cornerAt(l, pos, pickRadius(), doc_->showTokens(), doc_->selectedNode(), &c);
+  corner_ = c;
+  moved_ = false;
+  if (node_ >= 0) {
+    ++serial_;
+    pressPos_ = pos;
+    const auto& p = l.nodes[static_cast<std::size_t>(node_)].quad[static_cast<std::size_t>(corner_)];
+    startCorner_ = QPointF(p.x, p.y);
+    doc_->setSelectedNode(node_);
+    return;
+  }
+  doc_->setSelectedNode(nodeAt(l, pos, pickRadius(), doc_->showTokens(), doc_->selectedNode()));
+}
+
+void CornerTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  if (node_ >= 0 && (buttons & Qt::LeftButton)) {
+    // The corner moves by the drag distance (not to the cursor: no jump on press).
+    const QPointF p = startCorner_ + (pos - pressPos_);
+    moved_ = true;
+    push(doc_, withCornerMoved(doc_->lattice(), node_, corner_, {p.x(), p.y()}), tr("Move quad corner"),
+         QStringLiteral("corner-%1").arg(serial_));
+    overlay_->setHoverCorner(node_, corner_);
+    return;
+  }
+  int c = -1;
+  const int n = cornerAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode(), &c);
+  overlay_->setHoverCorner(n, c);
+}
+
+void CornerTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  if (button == Qt::LeftButton && node_ >= 0 && moved_ && pos != pressPos_) {
+    const QPointF p = startCorner_ + (pos - pressPos_);
+    push(doc_, withCornerMoved(doc_->lattice(), node_, corner_, {p.x(), p.y()}), tr("Move quad corner"),
+         QStringLiteral("corner-%1").arg(serial_));
+  }
+  node_ = corner_ = -1;
+}
+
+bool CornerTool::keyPressed(QKeyEvent* event) {
+  if ((event->key() == Qt::Key_Delete || event->key() == Qt::Key_Backspace) && doc_->selectedNode() >= 0) {
+    const int n = doc_->selectedNode();
+    doc_->setSelectedNode(-1);
+    push(doc_, withNodeDeleted(doc_->lattice(), n), tr("Delete node"));
+    return true;
+  }
+  return false;
+}
+
+// --- AddEdgeTool -----------------------------------------------------------------------------
+
+AddEdgeTool::AddEdgeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(QStringLiteral("addEdge"), tr("Add Edge"), QStringLiteral("E"), doc, overlay, view, parent) {}
+
+QString AddEdgeTool::statusTip() const {
+  return tr("Click two nodes to link them with a pinned edge (the direction follows their positions); Esc cancels");
+}
+
+void AddEdgeTool::deactivate() {
+  source_ = -1;
+  FacadeTool::deactivate();
+}
+
+void AddEdgeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button == Qt::RightButton) {
+    source_ = -1;
+    overlay_->setEdgeSource(-1);
+    return;
+  }
+  const int n = nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode());
+  if (n < 0) return;
+  if (source_ < 0 || source_ == n) {
+    source_ = source_ == n ? -1 : n;
+    overlay_->setEdgeSource(source_);
+    return;
+  }
+  const int a = source_;
+  source_ = -1;
+  overlay_->setEdgeSource(-1);
+  push(doc_, withEdgeAdded(doc_->lattice(), a, n), tr("Add pinned edge"));
+}
+
+void AddEdgeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  (void)buttons;
+  overlay_->setHoverNode(nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode()));
+}
+
+void AddEdgeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  (void)pos;
+  (void)button;
+}
+
+bool AddEdgeTool::keyPressed(QKeyEvent* event) {
+  if (event->key() == Qt::Key_Escape && source_ >= 0) {
+    source_ = -1;
+    overlay_->setEdgeSource(-1);
+    return true;
+  }
+  return false;
+}
+
+// --- RemoveEdgeTool --------------------------------------------------------------------------
+
+RemoveEdgeTool::RemoveEdgeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(QStringLiteral("removeEdge"), tr("Remove Edge"), QStringLiteral("X"), doc, overlay, view,
+                 parent) {}
+
+QString RemoveEdgeTool::statusTip() const {
+  return tr("Click an edge to remove it; it stays forbidden when re-solving (red dashed)");
+}
+
+void RemoveEdgeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button != Qt::LeftButton) return;
+  if (const auto e = edgeAt(doc_->lattice(), pos, pickRadius())) {
+    overlay_->setHoverEdge(std::nullopt);
+    push(doc_, withEdgeRemoved(doc_->lattice(), *e), tr("Remove edge"));
+  }
+}
+
+void RemoveEdgeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  (void)buttons;
+  overlay_->setHoverEdge(edgeAt(doc_->lattice(), pos, pickRadius()));
+}
+
+void RemoveEdgeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  (void)pos;
+  (void)button;
+}
+
+// --- AddNodeTool -----------------------------------------------------------------------------
+
+AddNodeTool::AddNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(QStringLiteral("addNode"), tr("Add Node"), QStringLiteral("N"), doc, overlay, view, parent) {}
+
+QString AddNodeTool::statusTip() const { return tr("Drag a rectangle around a window the tokenizer missed"); }
+
+void AddNodeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button != Qt::LeftButton) return;
+  dragging_ = true;
+  start_ = pos;
+  overlay_->setRubberBand(QRectF(pos, pos));
+}
+
+void AddNodeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  if (dragging_ && (buttons & Qt::LeftButton)) overlay_->setRubberBand(QRectF(start_, pos).normalized());
+}
+
+void AddNodeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  if (button != Qt::LeftButton || !dragging_) return;
+  dragging_ = false;
+  overlay_->setRubberBand({});
+  const QRectF r = QRectF(start_, pos).normalized();
+  if (r.width() < 3 || r.height() < 3) return;  // a click, not a rectangle
+  const Quad q = {cv::Point2d(r.left(), r.top()), cv::Point2d(r.left(), r.bottom()),
+                  cv::Point2d(r.right(), r.bottom()), cv::Point2d(r.right(), r.top())};
+  FacadeLattice l = withNodeAdded(doc_->lattice(), q);
+  const int id = l.nodeCount() - 1;
+  push(doc_, std::move(l), tr("Add node"));
+  doc_->setSelectedNode(id);
+}
+
+// --- DeleteNodeTool --------------------------------------------------------------------------
+
+DeleteNodeTool::DeleteNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(QStringLiteral("deleteNode"), tr("Delete Node"), QStringLiteral("D"), doc, overlay, view,
+                 parent) {}
+
+QString DeleteNodeTool::statusTip() const {
+  return tr("Click a node to delete it: it keeps no edges when re-solving");
+}
+
+void DeleteNodeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button != Qt::LeftButton) return;
+  const int n = nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode());
+  if (n < 0) return;
+  if (doc_->selectedNode() == n) doc_->setSelectedNode(-1);
+  overlay_->setHoverNode(-1);
+  push(doc_, withNodeDeleted(doc_->lattice(), n), tr("Delete node"));
+}
+
+void DeleteNodeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  (void)buttons;
+  overlay_->setHoverNode(nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode()));
+}
+
+void DeleteNodeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  (void)pos;
+  (void)button;
+}
+
+}  // namespace fl::ui

@@ -1,0 +1,99 @@
+#pragma once
+// Lattice editing tools (issue 4, editor): drag quad corners (edited quads), add an edge between
+// two nodes (pinned, direction inferred), remove an edge (forbidden), add a node by drawing a
+// rectangle, delete a node. Every edit is one command on the document's stack; a corner drag
+// is one undo step however many moves it has.
+#include <optional>
+
+#include <QRectF>
+
+#include "engine/lattice/mcmc.h"
+#include "ui/tools/tool.h"
+
+namespace fl::ui {
+
+struct FacadeLattice;
+
+// Hit tests in image coordinates. Nodes drawn by the overlay (linked, added, edited, selected,
+// or every token while tokens are shown) are preferred; among them the smallest quad containing
+// `pos`, else the nearest centre within `radius`. -1 if none.
+bool isDisplayedNode(const FacadeLattice& l, int node, bool showTokens, int selected);
+int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected);
+// Nearest corner of a displayed node within `radius`; node -1 if none.
+int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
+             int* corner);
+// Nearest current edge (centre-to-centre segment) within `radius`.
+std::optional<fl::lattice::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius);
+
+class CornerTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  CornerTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+  bool keyPressed(QKeyEvent* event) override;
+
+ private:
+  int node_ = -1, corner_ = -1;
+  QPointF pressPos_, startCorner_;
+  int serial_ = 0;
+  bool moved_ = false;
+};
+
+class AddEdgeTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  AddEdgeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+  void deactivate() override;
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+  bool keyPressed(QKeyEvent* event) override;
+
+ private:
+  int source_ = -1;
+};
+
+class RemoveEdgeTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  RemoveEdgeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+};
+
+class AddNodeTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  AddNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+
+ private:
+  bool dragging_ = false;
+  QPointF start_;
+};
+
+class DeleteNodeTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  DeleteNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+};
+
+}  // namespace fl::ui

@@ -1,0 +1,87 @@
+#include "ui/tools/tool.h"
+
+#include <QKeyEvent>
+#include <QMouseEvent>
+
+#include "ui/documents/facade_document.h"
+#include "ui/views/facade_overlay.h"
+#include "ui/views/image_view.h"
+
+namespace fl::ui {
+
+FacadeTool::FacadeTool(QString id, QString name, QString shortcut, FacadeDocument* doc,
+                       FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : QObject(parent),
+      doc_(doc),
+      overlay_(overlay),
+      view_(view),
+      id_(std::move(id)),
+      name_(std::move(name)),
+      shortcut_(std::move(shortcut)) {
+  setObjectName(id_ + QStringLiteral("Tool"));
+}
+
+void FacadeTool::deactivate() { overlay_->clearFeedback(); }
+
+bool FacadeTool::keyPressed(QKeyEvent* event) {
+  (void)event;
+  return false;
+}
+
+double FacadeTool::pickRadius() const { return 8.0 / std::max(1e-6, view_->zoom()); }
+
+ToolController::ToolController(ImageView* view, FacadeDocument* doc, QObject* parent)
+    : QObject(parent), view_(view), doc_(doc) {
+  view_->viewport()->installEventFilter(this);
+  view_->installEventFilter(this);
+}
+
+void ToolController::setTool(FacadeTool* tool) {
+  if (tool_ == tool) return;
+  if (tool_) tool_->deactivate();
+  tool_ = tool;
+  if (tool_) {
+    tool_->activate();
+    view_->setDragMode(QGraphicsView::NoDrag);
+    view_->viewport()->setCursor(tool_->cursor());
+  } else {
+    view_->setDragMode(QGraphicsView::ScrollHandDrag);
+    view_->viewport()->unsetCursor();
+  }
+  Q_EMIT toolChanged(tool_);
+}
+
+bool ToolController::eventFilter(QObject* watched, QEvent* event) {
+  if (!tool_) return QObject::eventFilter(watched, event);
+  if (watched == view_ && event->type() == QEvent::KeyPress) {
+    if (doc_->isLocked()) return false;
+    return tool_->keyPressed(static_cast<QKeyEvent*>(event));
+  }
+  if (watched != view_->viewport()) return QObject::eventFilter(watched, event);
+  switch (event->type()) {
+    case QEvent::MouseButtonPress:
+    case QEvent::MouseButtonDblClick: {
+      auto* e = static_cast<QMouseEvent*>(event);
+      if (e->button() != Qt::LeftButton && e->button() != Qt::RightButton) return false;
+      view_->setFocus();
+      if (doc_->isLocked() || !doc_->hasImage()) return true;
+      tool_->mousePressed(view_->mapToScene(e->position().toPoint()), e->button(), e->modifiers());
+      return true;
+    }
+    case QEvent::MouseMove: {
+      auto* e = static_cast<QMouseEvent*>(event);
+      if (!doc_->isLocked()) tool_->mouseMoved(view_->mapToScene(e->position().toPoint()), e->buttons());
+      return false;  // the view still reports the cursor position
+    }
+    case QEvent::MouseButtonRelease: {
+      auto* e = static_cast<QMouseEvent*>(event);
+      if (e->button() != Qt::LeftButton && e->button() != Qt::RightButton) return false;
+      if (!doc_->isLocked()) tool_->mouseReleased(view_->mapToScene(e->position().toPoint()), e->button());
+      return true;
+    }
+    default:
+      return QObject::eventFilter(watched, event);
+  }
+}
+
+}  // namespace fl::ui

@@ -1,0 +1,73 @@
+#pragma once
+// Tools of the Facade workspace (Tiled's model, STYLE.md): small state machines fed by the view.
+// ToolController filters the view's viewport events: while a tool is active, left-button
+// presses, moves and releases (in image coordinates) and key presses go to it; with no tool the
+// view pans as usual. A locked document (a job is writing it) gets no edits.
+#include <QCursor>
+#include <QIcon>
+#include <QObject>
+#include <QPointF>
+#include <QPointer>
+
+class QKeyEvent;
+
+namespace fl::ui {
+
+class FacadeDocument;
+class FacadeOverlay;
+class ImageView;
+
+class FacadeTool : public QObject {
+  Q_OBJECT
+
+ public:
+  FacadeTool(QString id, QString name, QString shortcut, FacadeDocument* doc, FacadeOverlay* overlay,
+             ImageView* view, QObject* parent = nullptr);
+
+  const QString& id() const { return id_; }
+  const QString& name() const { return name_; }
+  const QString& shortcut() const { return shortcut_; }
+  virtual QString statusTip() const = 0;
+  virtual QCursor cursor() const { return Qt::CrossCursor; }
+
+  virtual void activate() {}
+  virtual void deactivate();
+  virtual void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) = 0;
+  virtual void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) = 0;
+  virtual void mouseReleased(const QPointF& pos, Qt::MouseButton button) = 0;
+  virtual bool keyPressed(QKeyEvent* event);
+
+ protected:
+  // Pick radius: 8 screen pixels in image units.
+  double pickRadius() const;
+
+  FacadeDocument* doc_;
+  FacadeOverlay* overlay_;
+  ImageView* view_;
+
+ private:
+  QString id_, name_, shortcut_;
+};
+
+class ToolController : public QObject {
+  Q_OBJECT
+
+ public:
+  ToolController(ImageView* view, FacadeDocument* doc, QObject* parent = nullptr);
+  // Null: pan (the view's hand drag).
+  void setTool(FacadeTool* tool);
+  FacadeTool* tool() const { return tool_; }
+
+ Q_SIGNALS:
+  void toolChanged(fl::ui::FacadeTool* tool);
+
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+
+ private:
+  ImageView* view_;
+  FacadeDocument* doc_;
+  QPointer<FacadeTool> tool_;
+};
+
+}  // namespace fl::ui

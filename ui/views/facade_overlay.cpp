@@ -1,0 +1,280 @@
+#include "ui/views/facade_overlay.h"
+
+#include <algorithm>
+#include <array>
+
+#include <QPainter>
+#include <QPainterPath>
+#include <QStyleOptionGraphicsItem>
+
+namespace fl::ui {
+
+namespace lat = fl::lattice;
+
+namespace {
+
+QPointF qp(const cv::Point2d& p) { return {p.x, p.y}; }
+
+QPolygonF polygon(const Quad& q) { return QPolygonF({qp(q[0]), qp(q[1]), qp(q[2]), qp(q[3])}); }
+
+QPen pen(const QColor& c, double width, Qt::PenStyle style = Qt::SolidLine) {
+  QPen p(c, width, style);
+  p.setCosmetic(true);
+  p.setJoinStyle(Qt::MiterJoin);
+  return p;
+}
+
+// Lattice colours (the best lattice first): distinct hues, readable over brick and glass.
+QColor latticeColor(int i) {
+  static const std::array<QColor, 6> palette = {QColor(0x3d, 0x8b, 0xff), QColor(0xff, 0xc8, 0x2e),
+                                                QColor(0xc0, 0x6b, 0xff), QColor(0x2e, 0xe6, 0xd6),
+                                                QColor(0xff, 0x7a, 0xc8), QColor(0xa0, 0xe0, 0x50)};
+  return palette[static_cast<std::size_t>(i) % palette.size()];
+}
+
+const QColor kPinned(0x30, 0xd0, 0x50);
+const QColor kForbidden(0xff, 0x40, 0x40);
+const QColor kEdited(0xff, 0x9a, 0x1f);
+const QColor kSplit(0xff, 0x3b, 0x3b);
+const QColor kLocked(0xff, 0x9a, 0x1f);
+
+}  // namespace
+
+QTransform windowTransform(const Quad& q) {
+  QTransform t;
+  // squareToQuad maps (0,0), (1,0), (1,1), (0,1) to the polygon's points in order.
+  QTransform::squareToQuad(QPolygonF({qp(q[0]), qp(q[3]), qp(q[2]), qp(q[1])}), t);
+  return t;
+}
+
+FacadeOverlay::FacadeOverlay(FacadeDocument* doc) : doc_(doc) {
+  setZValue(1000);  // over every image layer, under a job preview
+  setAcceptedMouseButtons(Qt::NoButton);  // tools get the mouse through the view
+  connect(doc, &FacadeDocument::latticeChanged, this, &FacadeOverlay::documentChanged);
+  connect(doc, &FacadeDocument::grammarChanged, this, &FacadeOverlay::documentChanged);
+  connect(doc, &FacadeDocument::viewStateChanged, this, [this]() { update(); });
+  connect(doc, &Document::layersChanged, this, &FacadeOverlay::documentChanged);
+  connect(doc, &Document::layerChanged, this, &FacadeOverlay::documentChanged);
+  documentChanged();
+}
+
+void FacadeOverlay::documentChanged() {
+  QRectF r;
+  if (doc_) {
+    const QImage img = doc_->imagePixels();
+    if (!img.isNull()) r = QRectF(0, 0, img.width(), img.height());
+    const auto& l = doc_->lattice();
+    if (l.image_size.width > 0) r |= QRectF(0, 0, l.image_size.width, l.image_size.height);
+    for (const auto& t : l.nodes) r |= polygon(t.quad).boundingRect();
+    for (const auto& q : doc_->grammar().quads) r |= polygon(q).boundingRect();
+  }
+  r = r.adjusted(-20, -20, 20, 20);
+  if (r != bounds_) {
+    prepareGeometryChange();
+    bounds_ = r;
+  }
+  update();
+}
+
+QRectF FacadeOverlay::boundingRect() const { return bounds_; }
+
+void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, QWidget* widget) {
+  (void)option;
+  (void)widget;
+  if (!doc_) return;
+  const FacadeLattice& l = doc_->lattice();
+  const FacadeGrammar& g = doc_->grammar();
+  p->setRenderHint(QPainter::Antialiasing, true);
+  const double scale = std::max(1e-6, p->worldTransform().m11());
+  const double px = 1.0 / scale;  // one screen pixel in image units
+  const int n = l.nodeCount();
+
+  // Which nodes are part of the lattice picture (the rest are plain tokens).
+  std::vector<char> linked(static_cast<std::size_t>(n), 0);
+  for (const auto& e : l.edges) {
+    if (e.from < n) linked[static_cast<std::size_t>(e.from)] = 1;
+    if (e.to < n) linked[static_cast<std::size_t>(e.to)] = 1;
+  }
+  const std::vector<int> comp = l.componentOf();
+
+  // Tokens: thin grey outlines of every tokenizer hypothesis.
+  if (doc_->showTokens()) {
+    p->setPen(pen(QColor(200, 200, 200, 150), 1.0));
+    p->setBrush(Qt::NoBrush);
+    for (int i = 0; i < n; ++i)
+      if (!l.isDeleted(i)) p->drawPolygon(polygon(l.nodes[static_cast<std::size_t>(i)].quad));
+  }
+
+  // Windows of the selected lattice: thick outlines in its colour.
+  const QColor selColor = latticeColor(l.selected);
+  p->setPen(pen(selColor, 3.0));
+  for (const auto& w : l.windows) p->drawPolygon(polygon(w.quad));
+
+  // Nodes: linked, added or edited nodes in their lattice's colour (white when in none).
+  for (int i = 0; i < n; ++i) {
+    const auto& t = l.nodes[static_cast<std::size_t>(i)];
+    if (l.isDeleted(i)) continue;
+    const bool edited = l.isAdded(i) || l.isEdited(i);
+    const int c = comp[static_cast<std::size_t>(i)];
+    // Nodes outside every lattice are clutter (tokens linked in pairs): shown with the tokens.
+    if (c < 0 && !edited && i != doc_->selectedNode() && i != hoverNode_) continue;
+    QColor col = c >= 0 ? latticeColor(c) : QColor(240, 240, 240);
+    p->setPen(pen(edited ? kEdited : col, c == l.selected ? 1.5 : 1.0,
+                  l.isAdded(i) ? Qt::DashLine : Qt::SolidLine));
+    p->drawPolygon(polygon(t.quad));
+    if (edited) {
+      p->setBrush(kEdited);
+      for (const auto& q : t.quad) p->drawEllipse(qp(q), 2.5 * px, 2.5 * px);
+      p->setBrush(Qt::NoBrush);
+    }
+  }
+
+  // Edges: centre to centre. Pinned solid green, forbidden red dashed, others in the lattice
+  // colour (right = solid, up = dotted slightly thinner).
+  auto centre = [&](int i) { return qp(l.nodes[static_cast<std::size_t>(i)].center); };
+  for (const auto& e : l.edges) {
+    if (e.from >= n || e.to >= n) continue;
+    if (l.isPinned(e)) {
+      p->setPen(pen(kPinned, 3.5));
+    } else {
+      const int c = comp[static_cast<std::size_t>(e.from)];
+      QColor col = c >= 0 ? latticeColor(c) : QColor(255, 255, 255, 55);  // not in a lattice: faint
+      if (c >= 0 && c != l.selected) col.setAlpha(170);
+      p->setPen(pen(col, c == l.selected ? 2.0 : 1.0));
+    }
+    p->drawLine(centre(e.from), centre(e.to));
+  }
+  for (const auto& e : l.constraints.forbidden) {
+    if (e.from >= n || e.to >= n) continue;
+    p->setPen(pen(kForbidden, 2.5, Qt::DashLine));
+    p->drawLine(centre(e.from), centre(e.to));
+  }
+  // Node centres of the selected lattice.
+  p->setPen(Qt::NoPen);
+  for (int i = 0; i < n; ++i) {
+    if (!linked[static_cast<std::size_t>(i)] || l.isDeleted(i)) continue;
+    const int c = comp[static_cast<std::size_t>(i)];
+    if (c < 0) continue;
+    p->setBrush(latticeColor(c));
+    p->drawEllipse(centre(i), (c == l.selected ? 3.5 : 2.5) * px, (c == l.selected ? 3.5 : 2.5) * px);
+  }
+  p->setBrush(Qt::NoBrush);
+
+  // Split grammar on every parsed window.
+  if (!g.empty()) {
+    std::vector<SplitGeometry> splits;
+    std::vector<LeafGeometry> leaves;
+    treeGeometry(g.tree, splits, leaves);
+    for (const auto& q : g.quads) {
+      const QTransform t = windowTransform(q);
+      for (const auto& lf : leaves) {
+        if (!g.isNoSplitLeaf(lf.path) && QString::fromStdString(lf.path) != hoverLeaf_) continue;
+        const QPolygonF poly = t.map(QPolygonF(QRectF(lf.rect.x, lf.rect.y, lf.rect.width, lf.rect.height)));
+        p->setPen(pen(QColor(0x30, 0xd0, 0x50), 1.0));
+        p->setBrush(g.isNoSplitLeaf(lf.path) ? QBrush(QColor(0x30, 0xd0, 0x50, 160), Qt::BDiagPattern)
+                                             : QBrush(QColor(0x30, 0xd0, 0x50, 50)));
+        p->drawPolygon(poly);
+      }
+      p->setBrush(Qt::NoBrush);
+      for (const auto& s : splits) {
+        const bool vs = s.op == fl::grammar::SplitOp::VSplit;  // vsplit: horizontal bar
+        const auto* sp = g.spread(s.path);
+        const double sd = sp ? sp->ratio_sd : 0.0;
+        const cv::Rect2d& r = s.region;
+        // The spread: ratio +- sd as a translucent band across the region.
+        if (sd > 0.0) {
+          const QRectF band = vs ? QRectF(r.x, r.y + (s.ratio - sd) * r.height, r.width, 2 * sd * r.height)
+                                 : QRectF(r.x + (s.ratio - sd) * r.width, r.y, 2 * sd * r.width, r.height);
+          p->setPen(Qt::NoPen);
+          p->setBrush(QColor(0xff, 0x40, 0xff, 70));
+          p->drawPolygon(t.map(QPolygonF(band)));
+          p->setBrush(Qt::NoBrush);
+        }
+        const QLineF axis = vs ? QLineF(r.x, r.y + s.ratio * r.height, r.x + r.width, r.y + s.ratio * r.height)
+                               : QLineF(r.x + s.ratio * r.width, r.y, r.x + s.ratio * r.width, r.y + r.height);
+        const bool hover = QString::fromStdString(s.path) == hoverSplit_;
+        const QColor col = g.isFixed(s.path) ? kLocked : kSplit;
+        // Width: the bar's thickness in screen pixels (at least 1.5 px), wider when hovered.
+        const QLineF mapped = t.map(axis);
+        const double extent = vs ? QLineF(t.map(QPointF(0, 0)), t.map(QPointF(0, 1))).length()
+                                 : QLineF(t.map(QPointF(0, 0)), t.map(QPointF(1, 0))).length();
+        const double barPx = 2.0 * s.thickness * (vs ? r.height : r.width) * extent * scale;
+        p->setPen(pen(col, std::max(hover ? 3.0 : 1.5, barPx)));
+        p->drawLine(mapped);
+      }
+    }
+  }
+
+  // Tool feedback.
+  if (hoverNode_ >= 0 && hoverNode_ < n) {
+    p->setPen(pen(QColor(255, 255, 255), 2.5));
+    p->drawPolygon(polygon(l.nodes[static_cast<std::size_t>(hoverNode_)].quad));
+  }
+  const int sel = doc_->selectedNode();
+  if (sel >= 0 && sel < n) {
+    p->setPen(pen(QColor(0xff, 0xf0, 0x40), 2.5));
+    p->drawPolygon(polygon(l.nodes[static_cast<std::size_t>(sel)].quad));
+  }
+  if (edgeSource_ >= 0 && edgeSource_ < n) {
+    p->setPen(pen(kPinned, 2.5, Qt::DotLine));
+    p->drawPolygon(polygon(l.nodes[static_cast<std::size_t>(edgeSource_)].quad));
+  }
+  if (hoverCornerNode_ >= 0 && hoverCornerNode_ < n && hoverCorner_ >= 0) {
+    p->setPen(pen(Qt::white, 1.5));
+    p->setBrush(kEdited);
+    p->drawEllipse(qp(l.nodes[static_cast<std::size_t>(hoverCornerNode_)].quad[static_cast<std::size_t>(hoverCorner_)]),
+                   5 * px, 5 * px);
+    p->setBrush(Qt::NoBrush);
+  }
+  if (hoverEdge_ && hoverEdge_->from < n && hoverEdge_->to < n) {
+    p->setPen(pen(kForbidden, 4.0));
+    p->drawLine(centre(hoverEdge_->from), centre(hoverEdge_->to));
+  }
+  if (!rubber_.isNull()) {
+    p->setPen(pen(kEdited, 1.5, Qt::DashLine));
+    p->drawRect(rubber_);
+  }
+}
+
+void FacadeOverlay::setHoverNode(int node) {
+  if (hoverNode_ == node) return;
+  hoverNode_ = node;
+  update();
+}
+void FacadeOverlay::setEdgeSource(int node) {
+  edgeSource_ = node;
+  update();
+}
+void FacadeOverlay::setHoverEdge(std::optional<lat::EdgeRef> e) {
+  hoverEdge_ = e;
+  update();
+}
+void FacadeOverlay::setHoverCorner(int node, int corner) {
+  hoverCornerNode_ = node;
+  hoverCorner_ = corner;
+  update();
+}
+void FacadeOverlay::setRubberBand(const QRectF& r) {
+  rubber_ = r;
+  update();
+}
+void FacadeOverlay::setHoverSplit(const QString& path) {
+  if (hoverSplit_ == path) return;
+  hoverSplit_ = path;
+  update();
+}
+void FacadeOverlay::setHoverLeaf(const QString& path) {
+  if (hoverLeaf_ == path) return;
+  hoverLeaf_ = path;
+  update();
+}
+void FacadeOverlay::clearFeedback() {
+  hoverNode_ = edgeSource_ = hoverCornerNode_ = hoverCorner_ = -1;
+  hoverEdge_.reset();
+  rubber_ = {};
+  hoverSplit_.clear();
+  hoverLeaf_.clear();
+  update();
+}
+
+}  // namespace fl::ui

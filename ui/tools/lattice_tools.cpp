@@ -51,26 +51,32 @@ bool isDisplayedNode(const FacadeLattice& l, int i, bool showTokens, int selecte
 }
 
 int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected) {
+  // Tiers, as the overlay draws them: the selected lattice's nodes, other lattices' nodes, other
+  // displayed nodes, then any token (a hidden hypothesis the user points at). Within a tier the
+  // smallest quad containing `pos` wins, else the nearest centre within `radius`.
+  const std::vector<int> comp = l.componentOf();
+  auto tier = [&](int i) {
+    const int c = comp[static_cast<std::size_t>(i)];
+    if (c >= 0) return c == l.selected ? 0 : 1;
+    return isDisplayedNode(l, i, showTokens, selected) ? 2 : 3;
+  };
   int best = -1;
   double bestKey = std::numeric_limits<double>::infinity();
-  // Pass 0: displayed nodes; pass 1: any token (a hidden hypothesis the user points at).
-  for (int pass = 0; pass < 2 && best < 0; ++pass) {
-    for (int i = 0; i < l.nodeCount(); ++i) {
-      if (l.isDeleted(i)) continue;
-      if (pass == 0 && !isDisplayedNode(l, i, showTokens, selected)) continue;
-      const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
-      double key;
-      if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
-        key = area(t);
-      } else {
-        const double d = QLineF(pos, QPointF(t.center.x, t.center.y)).length();
-        if (d > radius) continue;
-        key = 1e12 + d;
-      }
-      if (key < bestKey) {
-        bestKey = key;
-        best = i;
-      }
+  for (int i = 0; i < l.nodeCount(); ++i) {
+    if (l.isDeleted(i)) continue;
+    const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
+    double key;
+    if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
+      key = area(t);
+    } else {
+      const double d = QLineF(pos, QPointF(t.center.x, t.center.y)).length();
+      if (d > radius) continue;
+      key = 1e12 + d;
+    }
+    key += 1e15 * tier(i);
+    if (key < bestKey) {
+      bestKey = key;
+      best = i;
     }
   }
   return best;
@@ -97,15 +103,20 @@ int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool sho
 
 std::optional<lat::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius) {
   std::optional<lat::EdgeRef> best;
-  double bestD = radius;
   const int n = l.nodeCount();
+  const std::vector<int> comp = l.componentOf();
+  // Edges of the selected lattice first, then other lattices', then the rest (as drawn).
+  double bestD = std::numeric_limits<double>::infinity();
   for (const auto& e : l.edges) {
     if (e.from >= n || e.to >= n) continue;
     const auto& a = l.nodes[static_cast<std::size_t>(e.from)].center;
     const auto& b = l.nodes[static_cast<std::size_t>(e.to)].center;
     const double d = segmentDistance(pos, {a.x, a.y}, {b.x, b.y});
-    if (d <= bestD) {
-      bestD = d;
+    if (d > radius) continue;
+    const int c = comp[static_cast<std::size_t>(e.from)];
+    const double key = d + 1e9 * (c == l.selected ? 0 : c >= 0 ? 1 : 2);
+    if (key < bestD) {
+      bestD = key;
       best = e;
     }
   }

@@ -1,0 +1,570 @@
+// Facade workspace UI tests: real widgets (tool bar buttons, menu actions, mouse events on the
+// image view) under QT_QPA_PLATFORM=offscreen, on a synthetic facade from engine/synth. They
+// assert document outcomes (quad corners moved by the drag distance, constraints honoured by the
+// re-solve, undo restoring exactly), never timings.
+#include <memory>
+
+#include <QtTest>
+
+#include <QListWidget>
+#include <QMenuBar>
+#include <QToolBar>
+#include <QToolButton>
+#include <QTreeWidget>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "engine/synth/facade.h"
+#include "ui/commands/facade_commands.h"
+#include "ui/documents/autosave.h"
+#include "ui/documents/facade_document.h"
+#include "ui/documents/project_session.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/panels/facade_panel.h"
+#include "ui/tools/lattice_tools.h"
+#include "ui/tools/split_tool.h"
+#include "ui/tools/tool.h"
+#include "ui/views/facade_overlay.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/facade_workspace.h"
+
+using fl::ui::FacadeDocument;
+using fl::ui::FacadeLattice;
+using fl::ui::FacadeWorkspace;
+using fl::ui::MainWindow;
+namespace lat = fl::lattice;
+
+namespace {
+
+fl::ui::MainWindowOptions testOptions() {
+  fl::ui::MainWindowOptions o;
+  o.interactive = false;
+  o.recovery = fl::ui::RecoveryPolicy::Ignore;
+  o.autosaveIntervalMs = 10 * 60 * 1000;
+  o.restoreSettings = false;
+  return o;
+}
+
+std::unique_ptr<MainWindow> makeWindow(fl::ui::MainWindowOptions o = testOptions()) {
+  auto w = std::make_unique<MainWindow>(o);
+  w->resize(1280, 860);
+  w->show();
+  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
+  return w;
+}
+
+FacadeWorkspace* facadeWs(MainWindow& w) { return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade"))); }
+
+// Mouse events with an explicit button state (a drag is press, moves with the button held,
+// release), sent to the view's viewport as a user's mouse would.
+void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons) {
+  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, Qt::NoModifier);
+  QApplication::sendEvent(vp, &e);
+}
+
+void click(fl::ui::ImageView* view, QPointF scenePos, Qt::MouseButton b = Qt::LeftButton) {
+  const QPoint p = view->mapFromScene(scenePos);
+  mouse(view->viewport(), QEvent::MouseMove, p, Qt::NoButton, Qt::NoButton);
+  mouse(view->viewport(), QEvent::MouseButtonPress, p, b, b);
+  mouse(view->viewport(), QEvent::MouseButtonRelease, p, b, Qt::NoButton);
+}
+
+// Drags from `from` by `delta` view pixels in `steps` moves.
+void drag(fl::ui::ImageView* view, QPoint from, QPoint delta, int steps = 5) {
+  QWidget* vp = view->viewport();
+  mouse(vp, QEvent::MouseMove, from, Qt::NoButton, Qt::NoButton);
+  mouse(vp, QEvent::MouseButtonPress, from, Qt::LeftButton, Qt::LeftButton);
+  for (int i = 1; i <= steps; ++i)
+    mouse(vp, QEvent::MouseMove, from + delta * i / steps, Qt::NoButton, Qt::LeftButton);
+  mouse(vp, QEvent::MouseButtonRelease, from + delta, Qt::LeftButton, Qt::NoButton);
+}
+
+// Clicks the workspace tool bar's button of a tool.
+void chooseTool(FacadeWorkspace* ws, const QString& id) {
+  QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));
+  QVERIFY2(b, qPrintable(id));
+  QTest::mouseClick(b, Qt::LeftButton);
+  QCOMPARE(ws->toolController()->tool() ? ws->toolController()->tool()->id() : QStringLiteral("pan"), id);
+}
+
+// Triggers a Facade menu item as a user would (menu bar -> menu -> action).
+void triggerMenu(MainWindow& w, const QString& name) {
+  auto* menu = w.menuBar()->findChild<QMenu*>(QStringLiteral("facadeMenu"));
+  QVERIFY(menu);
+  QAction* a = facadeWs(w)->action(name);
+  QVERIFY(a && menu->actions().contains(a));
+  QVERIFY2(a->isEnabled(), qPrintable(name + QStringLiteral(" is disabled")));
+  a->trigger();
+}
+
+QPointF centre(const FacadeLattice& l, int node) {
+  const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
+  return {c.x, c.y};
+}
+
+}  // namespace
+
+class FacadeTest : public QObject {
+  Q_OBJECT
+
+ private Q_SLOTS:
+  void initTestCase();
+  void findWindowsOverlayAndUndo();
+  void dragCornerMovesQuadOneUndoStep();
+  void removeAndPinEdgesThenResolve();
+  void addAndDeleteNode();
+  void parseDragSplitLockAndReparse();
+  void saveReloadAutosaveAndExport();
+  void blankWallAndNoImageReportClearly();
+  void cancelFindWindowsLeavesDocument();
+
+ private:
+  // Opens the synthetic facade in the Facade workspace and runs Find Windows from the menu.
+  bool openAndFind(MainWindow& w);
+  QTemporaryDir tmp_;
+  QString image_;
+};
+
+void FacadeTest::initTestCase() {
+  QVERIFY(tmp_.isValid());
+  QStandardPaths::setTestModeEnabled(true);
+  QSettings::setDefaultFormat(QSettings::IniFormat);
+  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
+  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
+  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-test"));
+  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::synth::FacadeOptions o;
+  o.rows = 3;
+  o.cols = 4;
+  o.pixels_per_metre = 26.0;
+  o.wall = "plaster";
+  o.seed = 3;
+  const fl::synth::FacadeTexture f = fl::synth::generateFacade(o);
+  cv::Mat img;
+  f.image.convertTo(img, CV_8UC3);
+  image_ = tmp_.filePath(QStringLiteral("facade.png"));
+  QVERIFY(cv::imwrite(image_.toStdString(), img));
+}
+
+bool FacadeTest::openAndFind(MainWindow& w) {
+  if (!w.openImage(image_)) return false;
+  if (!w.waitForJobs(60000)) return false;
+  if (w.currentWorkspaceId() != QStringLiteral("facade")) return false;
+  auto* ws = facadeWs(w);
+  if (!ws->action(QStringLiteral("findWindows"))->isEnabled()) return false;
+  ws->action(QStringLiteral("findWindows"))->trigger();
+  if (!w.waitForJobs(60000)) return false;
+  if (w.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) return false;
+  ws->view()->fitToWindow();
+  QApplication::processEvents();
+  return !ws->facadeDocument()->lattice().empty();
+}
+
+void FacadeTest::findWindowsOverlayAndUndo() {
+  auto w = makeWindow();
+  QVERIFY(w->openImage(image_));
+  QVERIFY(w->waitForJobs(60000));
+  auto* ws = facadeWs(*w);
+  QVERIFY(ws);
+  FacadeDocument* doc = ws->facadeDocument();
+  QVERIFY(doc->lattice().empty());
+  QVERIFY(!ws->action(QStringLiteral("resolve"))->isEnabled());
+  triggerMenu(*w, QStringLiteral("findWindows"));
+  QVERIFY(w->jobRunner()->isBusy());
+  QVERIFY2(doc->isLocked(), "the document is locked while the lattice job runs");
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const FacadeLattice& l = doc->lattice();
+  QVERIFY(l.base_tokens.size() > 12);
+  QVERIFY(!l.lattices.empty());
+  // The synthetic facade has 3 x 4 windows: the best lattice covers most of them.
+  QVERIFY2(l.windows.size() >= 8, qPrintable(QString::number(l.windows.size())));
+  qInfo("find windows: %zu tokens, %zu edges, %zu lattices, %zu windows; applied in %.1f ms", l.base_tokens.size(),
+        l.edges.size(), l.lattices.size(), l.windows.size(), w->jobRunner()->lastApplyMs());
+  // The ranked list shows every lattice, the best selected.
+  auto* list = ws->panel()->latticeList();
+  QCOMPARE(list->count(), static_cast<int>(l.lattices.size()));
+  QCOMPARE(list->currentRow(), 0);
+  // One undo step; undo clears, redo restores the same lattice.
+  QCOMPARE(doc->undoStack()->count(), 1);
+  const auto edges = l.edges;
+  // Tokens toggle (the T key in the workspace, the panel check box follows).
+  QVERIFY(!doc->showTokens());
+  ws->action(QStringLiteral("showTokens"))->trigger();
+  QVERIFY(doc->showTokens());
+  doc->undoStack()->undo();
+  QVERIFY(doc->lattice().empty());
+  QCOMPARE(list->count(), 0);
+  doc->undoStack()->redo();
+  QVERIFY(doc->lattice().edges == edges);
+  // Choosing another lattice in the list shows its windows (an undoable view of the result).
+  if (list->count() > 1) {
+    list->setCurrentRow(1);
+    QCOMPARE(doc->lattice().selected, 1);
+    doc->undoStack()->undo();
+    QCOMPARE(doc->lattice().selected, 0);
+  }
+}
+
+void FacadeTest::dragCornerMovesQuadOneUndoStep() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  fl::ui::ImageView* view = ws->view();
+  chooseTool(ws, QStringLiteral("corner"));
+  const FacadeLattice before = doc->lattice();
+  const int node = before.windows.front().node;
+  QVERIFY(node >= 0);
+  // The top-left corner of the first window's quad, in view pixels.
+  const auto tl = before.nodes[static_cast<std::size_t>(node)].quad[0];
+  int pickedCorner = -1;
+  QCOMPARE(fl::ui::cornerAt(before, QPointF(tl.x, tl.y), 8.0 / view->zoom(), false, -1, &pickedCorner), node);
+  const QPoint from = view->mapFromScene(QPointF(tl.x, tl.y));
+  const QPoint delta(-9, -6);
+  const int steps = doc->undoStack()->count();
+  drag(view, from, delta, 6);
+  // Exactly the drag distance in image units (the view maps 1 view px to 1/zoom image px).
+  const QPointF expected = view->mapToScene(from + delta) - view->mapToScene(from) + QPointF(tl.x, tl.y);
+  const auto moved = doc->lattice().nodes[static_cast<std::size_t>(node)].quad[0];
+  QVERIFY2(std::abs(moved.x - expected.x()) < 1e-6 && std::abs(moved.y - expected.y()) < 1e-6,
+           qPrintable(QStringLiteral("%1,%2 vs %3,%4").arg(moved.x).arg(moved.y).arg(expected.x()).arg(expected.y())));
+  QVERIFY(doc->lattice().isEdited(node));
+  // The other three corners did not move.
+  for (int c = 1; c < 4; ++c)
+    QCOMPARE(doc->lattice().nodes[static_cast<std::size_t>(node)].quad[static_cast<std::size_t>(c)],
+             before.nodes[static_cast<std::size_t>(node)].quad[static_cast<std::size_t>(c)]);
+  QCOMPARE(doc->undoStack()->count(), steps + 1);  // six moves, one undo step
+  doc->undoStack()->undo();
+  QCOMPARE(doc->lattice().nodes[static_cast<std::size_t>(node)].quad, before.nodes[static_cast<std::size_t>(node)].quad);
+  QVERIFY(!doc->lattice().isEdited(node));
+  // A second drag of the same corner is a separate step.
+  doc->undoStack()->redo();
+  drag(view, view->mapFromScene(QPointF(moved.x, moved.y)), QPoint(4, 0), 3);
+  QCOMPARE(doc->undoStack()->count(), steps + 2);
+}
+
+void FacadeTest::removeAndPinEdgesThenResolve() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  fl::ui::ImageView* view = ws->view();
+  const FacadeLattice start = doc->lattice();
+  // Two right edges between windows of the best lattice.
+  std::vector<lat::EdgeRef> rights;
+  for (const auto& e : start.edges)
+    if (e.dir == lat::Dir::Right && start.componentOf()[static_cast<std::size_t>(e.from)] == 0) rights.push_back(e);
+  QVERIFY(rights.size() >= 2);
+  const lat::EdgeRef gone = rights[0];
+  const lat::EdgeRef pinned = rights[1];
+
+  // Remove edge `gone` by clicking its middle with the Remove Edge tool: it becomes forbidden.
+  chooseTool(ws, QStringLiteral("removeEdge"));
+  click(view, (centre(start, gone.from) + centre(start, gone.to)) / 2);
+  QVERIFY(!doc->lattice().hasEdge(gone));
+  QVERIFY(doc->lattice().isForbidden(gone));
+  // Remove `pinned` too, then add it back with the Add Edge tool (click the two nodes): pinned.
+  click(view, (centre(start, pinned.from) + centre(start, pinned.to)) / 2);
+  QVERIFY(!doc->lattice().hasEdge(pinned));
+  chooseTool(ws, QStringLiteral("addEdge"));
+  const double r = 8.0 / view->zoom();
+  const int a = fl::ui::nodeAt(doc->lattice(), centre(start, pinned.to), r, false, -1);
+  const int b = fl::ui::nodeAt(doc->lattice(), centre(start, pinned.from), r, false, -1);
+  QCOMPARE(a, pinned.to);
+  QCOMPARE(b, pinned.from);
+  click(view, centre(start, pinned.to));  // right to left: the direction is inferred
+  click(view, centre(start, pinned.from));
+  QVERIFY(doc->lattice().hasEdge(pinned));
+  QVERIFY(doc->lattice().isPinned(pinned));
+  QVERIFY(!doc->lattice().isForbidden(pinned));
+  QCOMPARE(doc->undoStack()->count(), 4);  // find, remove, remove, add
+
+  // Re-solve from the menu: one job, one undo step, constraints honoured.
+  const FacadeLattice edited = doc->lattice();
+  triggerMenu(*w, QStringLiteral("resolve"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QCOMPARE(doc->undoStack()->count(), 5);
+  const FacadeLattice& solved = doc->lattice();
+  QVERIFY2(!solved.hasEdge(gone), "a forbidden edge is absent after re-solving");
+  QVERIFY2(solved.hasEdge(pinned), "a pinned edge is present after re-solving");
+  QVERIFY(solved.isPinned(pinned) && solved.isForbidden(gone));
+  QVERIFY(!solved.lattices.empty());
+  qInfo("re-solve: %zu edges, %zu windows; graph %.0f ms, MCMC %.0f ms", solved.edges.size(), solved.windows.size(),
+        solved.timings_ms.graph, solved.timings_ms.mcmc);
+  // Undo restores exactly the edited state, then the original.
+  doc->undoStack()->undo();
+  QVERIFY(doc->lattice().edges == edited.edges);
+  QVERIFY(doc->lattice().constraints.pinned == edited.constraints.pinned);
+  for (int i = 0; i < 3; ++i) doc->undoStack()->undo();
+  QVERIFY(doc->lattice().edges == start.edges);
+  QVERIFY(doc->lattice().constraints.empty());
+}
+
+void FacadeTest::addAndDeleteNode() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  fl::ui::ImageView* view = ws->view();
+  const int n0 = doc->lattice().nodeCount();
+  chooseTool(ws, QStringLiteral("addNode"));
+  // A rectangle on the wall left of the windows.
+  const QPointF tl(6, 40), br(30, 80);
+  const QPoint p0 = view->mapFromScene(tl), p1 = view->mapFromScene(br);
+  drag(view, p0, p1 - p0, 4);
+  QCOMPARE(doc->lattice().nodeCount(), n0 + 1);
+  QCOMPARE(doc->lattice().constraints.added_nodes.size(), std::size_t(1));
+  const auto q = doc->lattice().nodes.back().quad;
+  const QPointF s0 = view->mapToScene(p0), s1 = view->mapToScene(p1);
+  QCOMPARE(q[0], cv::Point2d(s0.x(), s0.y()));  // TL
+  QCOMPARE(q[2], cv::Point2d(s1.x(), s1.y()));  // BR
+  QVERIFY(doc->lattice().isAdded(n0));
+  // Delete it with the Delete Node tool.
+  chooseTool(ws, QStringLiteral("deleteNode"));
+  click(view, (s0 + s1) / 2);
+  QVERIFY(doc->lattice().isDeleted(n0));
+  // Delete a window node too: its edges go.
+  // (Overlapping hypotheses of one window may both be lattice nodes: the smallest under the
+  // cursor is the one picked, as drawn highlighted on hover.)
+  const int w0 = doc->lattice().windows.front().node;
+  QVERIFY(w0 >= 0);
+  const int victim = fl::ui::nodeAt(doc->lattice(), centre(doc->lattice(), w0), 8.0 / view->zoom(), false, -1);
+  QVERIFY(victim >= 0 && !doc->lattice().isDeleted(victim));
+  QVERIFY(doc->lattice().componentOf()[static_cast<std::size_t>(victim)] == 0);
+  QVERIFY(std::any_of(doc->lattice().edges.begin(), doc->lattice().edges.end(),
+                      [victim](const auto& e) { return e.from == victim || e.to == victim; }));
+  click(view, centre(doc->lattice(), w0));
+  QVERIFY(doc->lattice().isDeleted(victim));
+  for (const auto& e : doc->lattice().edges) QVERIFY(e.from != victim && e.to != victim);
+  QCOMPARE(doc->undoStack()->count(), 4);
+  for (int i = 0; i < 3; ++i) doc->undoStack()->undo();
+  QCOMPARE(doc->lattice().nodeCount(), n0);
+  QVERIFY(doc->lattice().constraints.empty());
+}
+
+void FacadeTest::parseDragSplitLockAndReparse() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  fl::ui::ImageView* view = ws->view();
+  triggerMenu(*w, QStringLiteral("parse"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const fl::ui::FacadeGrammar g0 = doc->grammar();
+  QVERIFY(!g0.empty());
+  QCOMPARE(g0.tree.leafCount(), doc->options().grammar.partitions);
+  QCOMPARE(g0.quads.size(), doc->lattice().windows.size());
+  QVERIFY(ws->panel()->parseTree()->topLevelItemCount() == 1);
+  QVERIFY(!g0.tree.leaf);
+
+  // Zoom on the first two windows (as a user would to edit splits).
+  QRectF near;
+  for (int k = 0; k < 2; ++k)
+    for (const auto& p : g0.quads[static_cast<std::size_t>(k)]) near |= QRectF(p.x - 2, p.y - 2, 4, 4);
+  view->fitInView(near, Qt::KeepAspectRatio);
+  QApplication::processEvents();
+  // Drag the root split line of window 0 with the split tool.
+  chooseTool(ws, QStringLiteral("split"));
+  std::vector<fl::ui::SplitGeometry> splits;
+  std::vector<fl::ui::LeafGeometry> leaves;
+  fl::ui::treeGeometry(g0.tree, splits, leaves);
+  const auto& root = splits.front();
+  QCOMPARE(root.path, std::string("0"));
+  const QTransform t = fl::ui::windowTransform(g0.quads.front());
+  const bool vs = root.op == fl::grammar::SplitOp::VSplit;
+  const QPointF onLine = vs ? t.map(QPointF(0.5, root.ratio)) : t.map(QPointF(root.ratio, 0.5));
+  const fl::ui::SplitHit hit = fl::ui::splitAt(g0, onLine, 8.0 / view->zoom());
+  QCOMPARE(hit.window, 0);
+  QCOMPARE(hit.path, QStringLiteral("0"));
+  const QPoint from = view->mapFromScene(onLine);
+  const QPoint delta = vs ? QPoint(0, 4) : QPoint(4, 0);
+  const int steps = doc->undoStack()->count();
+  drag(view, from, delta, 4);
+  QCOMPARE(doc->undoStack()->count(), steps + 1);
+  const auto* moved = fl::ui::findNode(doc->grammar().tree, "0");
+  QVERIFY(moved);
+  // The ratio moved by the drag distance along the window axis.
+  const QPointF u0 = t.inverted().map(view->mapToScene(from));
+  const QPointF u1 = t.inverted().map(view->mapToScene(from + delta));
+  const double expected = root.ratio + (vs ? u1.y() - u0.y() : u1.x() - u0.x());
+  QVERIFY2(std::abs(moved->ratio - expected) < 1e-6, qPrintable(QStringLiteral("%1 vs %2").arg(moved->ratio).arg(expected)));
+  QVERIFY(std::abs(moved->ratio - root.ratio) > 1e-3);
+  QVERIFY(doc->grammar().isFixed("0"));
+  // Every window shows the same tree: the split moved in all of them.
+  const double lockedRatio = moved->ratio;
+
+  // Mark a leaf "no split" by clicking inside it (a leaf of window 1).
+  // The largest pane (far from every line).
+  const auto& leaf = *std::max_element(leaves.begin(), leaves.end(), [](const auto& a, const auto& b) {
+    return a.rect.area() < b.rect.area();
+  });
+  const QPointF inLeaf = fl::ui::windowTransform(g0.quads[1]).map(
+      QPointF(leaf.rect.x + leaf.rect.width / 2, leaf.rect.y + leaf.rect.height / 2));
+  QCOMPARE(fl::ui::splitAt(doc->grammar(), inLeaf, 8.0 / view->zoom()).window, -1);
+  click(view, inLeaf);
+  QVERIFY(doc->grammar().isNoSplitLeaf(leaf.path));
+  QCOMPARE(doc->undoStack()->count(), steps + 2);
+
+  // Re-parse around the locks: the fixed split keeps its offset, the locked leaf stays a leaf.
+  triggerMenu(*w, QStringLiteral("reparse"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QCOMPARE(doc->undoStack()->count(), steps + 3);
+  const fl::ui::FacadeGrammar& g1 = doc->grammar();
+  const auto* r1 = fl::ui::findNode(g1.tree, "0");
+  QVERIFY(r1 && !r1->leaf);
+  QVERIFY(r1->op == root.op);
+  QVERIFY(std::abs(r1->ratio - lockedRatio) < 1e-9);
+  const auto* l1 = fl::ui::findNode(g1.tree, leaf.path);
+  QVERIFY2(!l1 || l1->leaf, "the no-split leaf was not split");
+  QVERIFY(g1.isFixed("0") && g1.isNoSplitLeaf(leaf.path));
+  // Undo restores the edited grammar exactly, then the parse as found.
+  doc->undoStack()->undo();
+  QVERIFY(doc->grammar().tree.toJson() == fl::ui::withLeafLockToggled(fl::ui::withSplitMoved(g0, "0", lockedRatio), leaf.path).tree.toJson());
+  doc->undoStack()->undo();
+  doc->undoStack()->undo();
+  QVERIFY(doc->grammar().tree.toJson() == g0.tree.toJson());
+  QVERIFY(doc->grammar().constraints.fixed.empty() && doc->grammar().constraints.leaves.empty());
+}
+
+void FacadeTest::saveReloadAutosaveAndExport() {
+  const QString project = tmp_.filePath(QStringLiteral("facade.facadelab"));
+  const QString autosave = fl::ui::Autosaver::autosavePathFor(QFileInfo(project).absoluteFilePath());
+  FacadeLattice saved;
+  fl::ui::FacadeGrammar savedGrammar;
+  {
+    auto w = makeWindow();
+    QVERIFY(openAndFind(*w));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    // An edit of each kind the project must keep: a forbidden edge, a moved corner, a lock.
+    chooseTool(ws, QStringLiteral("removeEdge"));
+    const auto e = doc->lattice().edges.front();
+    click(ws->view(), (centre(doc->lattice(), e.from) + centre(doc->lattice(), e.to)) / 2);
+    QVERIFY(doc->lattice().isForbidden(e) || !doc->lattice().constraints.forbidden.empty());
+    doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(
+        doc, fl::ui::withCornerMoved(doc->lattice(), doc->lattice().windows.back().node, 2, {200.5, 150.25}), "corner"));
+    ws->parseWindows();
+    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(!doc->grammar().empty());
+    doc->undoStack()->push(new fl::ui::ChangeGrammarCommand(doc, fl::ui::withSplitMoved(doc->grammar(), "0", 0.4), "split"));
+    QVERIFY(w->saveProjectAs(project));
+    saved = doc->lattice();
+    savedGrammar = doc->grammar();
+    // Exports (atomic writes) in the issue schemas.
+    const QString lj = tmp_.filePath(QStringLiteral("lattice.json")), gj = tmp_.filePath(QStringLiteral("grammar.json"));
+    QVERIFY(ws->exportLattice(lj));
+    QVERIFY(ws->exportGrammar(gj));
+    QFile lf(lj), gf(gj);
+    QVERIFY(lf.open(QIODevice::ReadOnly) && gf.open(QIODevice::ReadOnly));
+    const auto lat = nlohmann::json::parse(lf.readAll().toStdString());
+    const auto gram = nlohmann::json::parse(gf.readAll().toStdString());
+    QCOMPARE(lat["edges"].size(), saved.edges.size());
+    QCOMPARE(lat["nodes"].size(), static_cast<std::size_t>(saved.nodeCount()));
+    QCOMPARE(lat["windows"].size(), saved.windows.size());
+    QCOMPARE(lat["constraints"]["forbidden"].size(), saved.constraints.forbidden.size());
+    QCOMPARE(gram["windows"].size(), savedGrammar.quads.size());
+    QVERIFY(gram["rules"].size() >= 1);
+    QCOMPARE(gram["rules"][0]["ratio"].get<double>(), 0.4);
+    QVERIFY(!ws->exportLattice(image_ + QStringLiteral("/lattice.json")));  // parent is a file
+    QVERIFY(!w->lastError().isEmpty());
+  }
+  // Reopen: lattice, edits and grammar restored.
+  {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+    QVERIFY(doc->hasImage());
+    QVERIFY(doc->lattice().edges == saved.edges);
+    QVERIFY(doc->lattice().constraints.toJson() == saved.constraints.toJson());
+    QCOMPARE(doc->lattice().nodes.size(), saved.nodes.size());
+    QCOMPARE(doc->lattice().windows.size(), saved.windows.size());
+    QVERIFY(doc->grammar().toJson() == savedGrammar.toJson());
+    QVERIFY(!w->isWindowModified());
+    // Re-solve works on the restored state (tokens came back with the project).
+    facadeWs(*w)->resolve();
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    for (const auto& f : saved.constraints.forbidden) QVERIFY(!doc->lattice().hasEdge(f));
+  }
+  // An unsaved edit survives a crash through the autosave.
+  {
+    auto o = testOptions();
+    o.autosaveIntervalMs = 200;
+    auto w = makeWindow(o);
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+    doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeAdded(doc->lattice(), {cv::Point2d(5, 5), cv::Point2d(5, 25), cv::Point2d(25, 25), cv::Point2d(25, 5)}), "add"));
+    QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);
+  }
+  auto o = testOptions();
+  o.recovery = fl::ui::RecoveryPolicy::Accept;
+  auto w = makeWindow(o);
+  QVERIFY(w->openPath(project));
+  QVERIFY(w->waitForJobs(60000));
+  FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+  QCOMPARE(doc->lattice().constraints.added_nodes.size(), saved.constraints.added_nodes.size() + 1);
+  QVERIFY(doc->grammar().toJson() == savedGrammar.toJson());
+}
+
+void FacadeTest::blankWallAndNoImageReportClearly() {
+  auto w = makeWindow();
+  w->setWorkspace(QStringLiteral("facade"));
+  auto* ws = facadeWs(*w);
+  // No image: the actions are disabled and calling them says why.
+  QVERIFY(!ws->action(QStringLiteral("findWindows"))->isEnabled());
+  QVERIFY(!ws->findWindows());
+  QVERIFY2(w->lastError().contains(QStringLiteral("No facade image")), qPrintable(w->lastError()));
+  // A blank wall: no tokens -> a clear message, nothing applied, nothing lost.
+  const QString blank = tmp_.filePath(QStringLiteral("blank.png"));
+  QVERIFY(cv::imwrite(blank.toStdString(), cv::Mat(240, 320, CV_8UC3, cv::Scalar(150, 160, 170))));
+  QVERIFY(w->openImage(blank));
+  QVERIFY(w->waitForJobs(60000));
+  FacadeDocument* doc = ws->facadeDocument();
+  const int steps = doc->undoStack()->count();
+  triggerMenu(*w, QStringLiteral("findWindows"));
+  QVERIFY(w->waitForJobs(60000));
+  QVERIFY2(w->lastError().contains(QStringLiteral("no tokens")), qPrintable(w->lastError()));
+  QVERIFY(doc->lattice().empty());
+  QCOMPARE(doc->undoStack()->count(), steps);
+  QVERIFY(doc->hasImage());
+  // Parsing needs windows.
+  QVERIFY(!ws->parseWindows());
+  QVERIFY2(w->lastError().contains(QStringLiteral("at least 2")), qPrintable(w->lastError()));
+  // A tiny image: the engine's message reaches the user; the document keeps its image.
+  const QString tiny = tmp_.filePath(QStringLiteral("tiny.png"));
+  QVERIFY(cv::imwrite(tiny.toStdString(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(10, 20, 30))));
+  QVERIFY(w->openImage(tiny));
+  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(ws->findWindows());
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Failed);
+  QVERIFY2(w->jobRunner()->lastMessage().contains(QStringLiteral("8x8")), qPrintable(w->jobRunner()->lastMessage()));
+  QVERIFY(doc->hasImage());
+  QVERIFY(!doc->isLocked());
+}
+
+void FacadeTest::cancelFindWindowsLeavesDocument() {
+  auto w = makeWindow();
+  QVERIFY(w->openImage(image_));
+  QVERIFY(w->waitForJobs(60000));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  QVERIFY(ws->findWindows());
+  w->jobRunner()->cancel();
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Cancelled);
+  QVERIFY(doc->lattice().empty());
+  QCOMPARE(doc->undoStack()->count(), 0);
+  QVERIFY(!doc->isLocked());
+  QVERIFY(ws->action(QStringLiteral("findWindows"))->isEnabled());
+}
+
+QTEST_MAIN(FacadeTest)
+#include "facade_test.moc"

@@ -123,8 +123,12 @@ int main(int argc, char** argv) {
                                       QStringLiteral("ID"));
   const QCommandLineOption showTokens(QStringLiteral("show-tokens"),
                                       QStringLiteral("For --screenshot: show the lattice tokens."));
+  const QCommandLineOption viewRect(QStringLiteral("view-rect"),
+                                    QStringLiteral("For --screenshot: show this image rectangle instead of fitting "
+                                                   "the whole image."),
+                                    QStringLiteral("X,Y,W,H"));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens});
+                     showTokens, viewRect});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -223,6 +227,12 @@ int main(int argc, char** argv) {
     for (const fl::ui::Layer& l : doc->layers()) doc->setLayerVisible(l.key, keys.contains(l.key));
   }
   window.currentWorkspace()->view()->fitToWindow();
+  if (parser.isSet(viewRect)) {
+    const QStringList r = parser.value(viewRect).split(QLatin1Char(','));
+    if (r.size() == 4)
+      window.currentWorkspace()->view()->fitInView(QRectF(r[0].toDouble(), r[1].toDouble(), r[2].toDouble(), r[3].toDouble()),
+                                                   Qt::KeepAspectRatio);
+  }
   QApplication::processEvents();
   if (parser.isSet(timing)) {
     std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",

@@ -1,5 +1,7 @@
 #include "ui/panels/facade_panel.h"
 
+#include <algorithm>
+
 #include <QAction>
 #include <QCheckBox>
 #include <QComboBox>
@@ -9,6 +11,9 @@
 #include <QHeaderView>
 #include <QLabel>
 #include <QListWidget>
+#include <QPainter>
+#include <QPainterPath>
+#include <QPixmap>
 #include <QSpinBox>
 #include <QToolButton>
 #include <QTreeWidget>
@@ -111,6 +116,10 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   constraints_->setObjectName(QStringLiteral("constraintsInfo"));
   constraints_->setWordWrap(true);
   lf->addRow(constraints_);
+  trace_ = new QLabel(lg);
+  trace_->setObjectName(QStringLiteral("latticeTrace"));
+  trace_->setToolTip(tr("Log posterior of the MCMC state over the iterations of the last solve (§5.3.2)"));
+  lf->addRow(trace_);
 
   auto* gg = new QGroupBox(tr("Window interiors (§6.2)"), this);
   partitions_ = spin(gg, "grammarPartitions", 2, 16, 1, tr("p_w: the number of panes per window"));
@@ -225,6 +234,33 @@ void FacadePanel::updateLattice() {
                                         .arg(c.added_nodes.size())
                                         .arg(c.edited_quads.size())
                                         .arg(c.deleted_nodes.size()));
+  // The log-posterior trace as a small plot.
+  if (l.trace.size() >= 2) {
+    const int w = 240, h = 48;
+    QPixmap pm(w, h);
+    pm.fill(QColor(0x23, 0x25, 0x28));
+    const auto [lo, hi] = std::minmax_element(l.trace.begin(), l.trace.end());
+    const double span = std::max(1e-9, *hi - *lo);
+    QPainterPath path;
+    for (std::size_t i = 0; i < l.trace.size(); ++i) {
+      const QPointF p(2 + (w - 4) * double(i) / double(l.trace.size() - 1), h - 3 - (h - 6) * (l.trace[i] - *lo) / span);
+      if (i == 0)
+        path.moveTo(p);
+      else
+        path.lineTo(p);
+    }
+    QPainter painter(&pm);
+    painter.setRenderHint(QPainter::Antialiasing);
+    painter.setPen(QPen(QColor(0x3d, 0x8b, 0xff), 1.2));
+    painter.drawPath(path);
+    painter.setPen(QColor(0xb0, 0xb4, 0xba));
+    painter.drawText(QRect(4, 2, w - 8, 14), Qt::AlignLeft, tr("log p  %1 … %2").arg(*lo, 0, 'f', 0).arg(*hi, 0, 'f', 0));
+    trace_->setPixmap(pm);
+    trace_->show();
+  } else {
+    trace_->clear();
+    trace_->hide();
+  }
   updateInfo();
 }
 

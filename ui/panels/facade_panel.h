@@ -53,6 +53,7 @@ class FacadePanel : public QWidget {
   QLabel* optionError_;
   QListWidget* lattices_;
   QLabel* constraints_;
+  QLabel* trace_;  // MCMC log-posterior trace of the last solve
   QSpinBox* partitions_;
   QSpinBox* parseIterations_;
   QSpinBox* parseSeed_;

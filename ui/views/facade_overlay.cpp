@@ -26,9 +26,10 @@ QPen pen(const QColor& c, double width, Qt::PenStyle style = Qt::SolidLine) {
 
 // Lattice colours (the best lattice first): distinct hues, readable over brick and glass.
 QColor latticeColor(int i) {
-  static const std::array<QColor, 6> palette = {QColor(0x3d, 0x8b, 0xff), QColor(0xff, 0xc8, 0x2e),
-                                                QColor(0xc0, 0x6b, 0xff), QColor(0x2e, 0xe6, 0xd6),
-                                                QColor(0xff, 0x7a, 0xc8), QColor(0xa0, 0xe0, 0x50)};
+  // (No orange, green or red: those mark edits, pinned and forbidden edges.)
+  static const std::array<QColor, 6> palette = {QColor(0x3d, 0x8b, 0xff), QColor(0xd0, 0x6b, 0xff),
+                                                QColor(0x2e, 0xe6, 0xd6), QColor(0xff, 0x7a, 0xc8),
+                                                QColor(0x9a, 0xa8, 0xff), QColor(0xf0, 0xf0, 0x60)};
   return palette[static_cast<std::size_t>(i) % palette.size()];
 }
 
@@ -139,7 +140,7 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
     } else {
       const int c = comp[static_cast<std::size_t>(e.from)];
       QColor col = c >= 0 ? latticeColor(c) : QColor(255, 255, 255, 55);  // not in a lattice: faint
-      if (c >= 0 && c != l.selected) col.setAlpha(170);
+      if (c >= 0 && c != l.selected) col.setAlpha(120);
       p->setPen(pen(col, c == l.selected ? 2.0 : 1.0));
     }
     p->drawLine(centre(e.from), centre(e.to));
@@ -194,13 +195,15 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
                                : QLineF(r.x + s.ratio * r.width, r.y, r.x + s.ratio * r.width, r.y + r.height);
         const bool hover = QString::fromStdString(s.path) == hoverSplit_;
         const QColor col = g.isFixed(s.path) ? kLocked : kSplit;
-        // Width: the bar's thickness in screen pixels (at least 1.5 px), wider when hovered.
-        const QLineF mapped = t.map(axis);
-        const double extent = vs ? QLineF(t.map(QPointF(0, 0)), t.map(QPointF(0, 1))).length()
-                                 : QLineF(t.map(QPointF(0, 0)), t.map(QPointF(1, 0))).length();
-        const double barPx = 2.0 * s.thickness * (vs ? r.height : r.width) * extent * scale;
-        p->setPen(pen(col, std::max(hover ? 3.0 : 1.5, barPx)));
-        p->drawLine(mapped);
+        // The bar itself (its thickness, translucent) and its axis, wider when hovered.
+        QColor fill = col;
+        fill.setAlpha(90);
+        p->setPen(Qt::NoPen);
+        p->setBrush(fill);
+        p->drawPolygon(t.map(QPolygonF(QRectF(s.bar.x, s.bar.y, s.bar.width, s.bar.height))));
+        p->setBrush(Qt::NoBrush);
+        p->setPen(pen(col, hover ? 3.0 : 1.5));
+        p->drawLine(t.map(axis));
       }
     }
   }

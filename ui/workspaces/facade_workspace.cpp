@@ -8,6 +8,7 @@
 #include <QFileDialog>
 #include <QMenu>
 #include <QMenuBar>
+#include <QScrollArea>
 #include <QToolBar>
 #include <QVBoxLayout>
 
@@ -157,9 +158,16 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   pa.parse = action(QStringLiteral("parse"));
   pa.reparse = action(QStringLiteral("reparse"));
   pa.showTokens = tokens;
-  panel_ = new FacadePanel(doc, pa, this);
-  setOptionsWidget(panel_);
-  panel_->hide();
+  // In a scroll area: the Options dock stays as small as the other workspaces' panels.
+  auto* scroll = new QScrollArea(this);
+  scroll->setObjectName(QStringLiteral("facadeOptions"));
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  panel_ = new FacadePanel(doc, pa, scroll);
+  scroll->setWidget(panel_);
+  setOptionsWidget(scroll);
+  scroll->hide();
 
   connect(doc, &FacadeDocument::latticeChanged, this, &FacadeWorkspace::updateActions);
   connect(doc, &FacadeDocument::grammarChanged, this, &FacadeWorkspace::updateActions);

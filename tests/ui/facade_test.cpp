@@ -58,8 +58,9 @@ FacadeWorkspace* facadeWs(MainWindow& w) { return qobject_cast<FacadeWorkspace*>
 
 // Mouse events with an explicit button state (a drag is press, moves with the button held,
 // release), sent to the view's viewport as a user's mouse would.
-void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons) {
-  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, Qt::NoModifier);
+void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons,
+           Qt::KeyboardModifiers mods = Qt::NoModifier) {
+  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, mods);
   QApplication::sendEvent(vp, &e);
 }
 
@@ -71,13 +72,14 @@ void click(fl::ui::ImageView* view, QPointF scenePos, Qt::MouseButton b = Qt::Le
 }
 
 // Drags from `from` by `delta` view pixels in `steps` moves.
-void drag(fl::ui::ImageView* view, QPoint from, QPoint delta, int steps = 5) {
+void drag(fl::ui::ImageView* view, QPoint from, QPoint delta, int steps = 5,
+          Qt::KeyboardModifiers mods = Qt::NoModifier) {
   QWidget* vp = view->viewport();
-  mouse(vp, QEvent::MouseMove, from, Qt::NoButton, Qt::NoButton);
-  mouse(vp, QEvent::MouseButtonPress, from, Qt::LeftButton, Qt::LeftButton);
+  mouse(vp, QEvent::MouseMove, from, Qt::NoButton, Qt::NoButton, mods);
+  mouse(vp, QEvent::MouseButtonPress, from, Qt::LeftButton, Qt::LeftButton, mods);
   for (int i = 1; i <= steps; ++i)
-    mouse(vp, QEvent::MouseMove, from + delta * i / steps, Qt::NoButton, Qt::LeftButton);
-  mouse(vp, QEvent::MouseButtonRelease, from + delta, Qt::LeftButton, Qt::NoButton);
+    mouse(vp, QEvent::MouseMove, from + delta * i / steps, Qt::NoButton, Qt::LeftButton, mods);
+  mouse(vp, QEvent::MouseButtonRelease, from + delta, Qt::LeftButton, Qt::NoButton, mods);
 }
 
 // Clicks the workspace tool bar's button of a tool.
@@ -394,8 +396,26 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   QVERIFY2(std::abs(moved->ratio - expected) < 1e-6, qPrintable(QStringLiteral("%1 vs %2").arg(moved->ratio).arg(expected)));
   QVERIFY(std::abs(moved->ratio - root.ratio) > 1e-3);
   QVERIFY(doc->grammar().isFixed("0"));
-  // Every window shows the same tree: the split moved in all of them.
   const double lockedRatio = moved->ratio;
+  // Shift+drag the same line (in window 1: every window shows the shared tree) away from its
+  // axis: the bar gets thicker by the distance dragged, one more undo step.
+  const double th0 = moved->thickness;
+  const QTransform t1 = fl::ui::windowTransform(g0.quads[1]);
+  const QPointF onLine1 = vs ? t1.map(QPointF(0.5, lockedRatio)) : t1.map(QPointF(lockedRatio, 0.5));
+  QCOMPARE(fl::ui::splitAt(doc->grammar(), onLine1, 8.0 / view->zoom()).path, QStringLiteral("0"));
+  const QPoint from1 = view->mapFromScene(onLine1);
+  const QPoint delta1 = vs ? QPoint(0, 3) : QPoint(3, 0);
+  drag(view, from1, delta1, 3, Qt::ShiftModifier);
+  QCOMPARE(doc->undoStack()->count(), steps + 2);
+  const QPointF v0 = t1.inverted().map(view->mapToScene(from1));
+  const QPointF v1 = t1.inverted().map(view->mapToScene(from1 + delta1));
+  const double a0 = std::abs((vs ? v0.y() : v0.x()) - lockedRatio), a1 = std::abs((vs ? v1.y() : v1.x()) - lockedRatio);
+  const auto* thick = fl::ui::findNode(doc->grammar().tree, "0");
+  QVERIFY2(std::abs(thick->thickness - (th0 + a1 - a0)) < 1e-6,
+           qPrintable(QStringLiteral("%1 vs %2").arg(thick->thickness).arg(th0 + a1 - a0)));
+  QVERIFY(thick->thickness > th0);
+  QCOMPARE(thick->ratio, lockedRatio);  // the offset did not move
+  const double lockedThickness = thick->thickness;
 
   // Mark a leaf "no split" by clicking inside it (a leaf of window 1).
   // The largest pane (far from every line).
@@ -407,13 +427,14 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   QCOMPARE(fl::ui::splitAt(doc->grammar(), inLeaf, 8.0 / view->zoom()).window, -1);
   click(view, inLeaf);
   QVERIFY(doc->grammar().isNoSplitLeaf(leaf.path));
-  QCOMPARE(doc->undoStack()->count(), steps + 2);
+  QCOMPARE(doc->undoStack()->count(), steps + 3);
+  const fl::ui::FacadeGrammar edited = doc->grammar();
 
   // Re-parse around the locks: the fixed split keeps its offset, the locked leaf stays a leaf.
   triggerMenu(*w, QStringLiteral("reparse"));
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  QCOMPARE(doc->undoStack()->count(), steps + 3);
+  QCOMPARE(doc->undoStack()->count(), steps + 4);
   const fl::ui::FacadeGrammar& g1 = doc->grammar();
   const auto* r1 = fl::ui::findNode(g1.tree, "0");
   QVERIFY(r1 && !r1->leaf);
@@ -423,10 +444,10 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   QVERIFY2(!l1 || l1->leaf, "the no-split leaf was not split");
   QVERIFY(g1.isFixed("0") && g1.isNoSplitLeaf(leaf.path));
   // Undo restores the edited grammar exactly, then the parse as found.
+  QVERIFY2(std::abs(r1->thickness - lockedThickness) < 1e-9, "the fixed split keeps its thickness");
   doc->undoStack()->undo();
-  QVERIFY(doc->grammar().tree.toJson() == fl::ui::withLeafLockToggled(fl::ui::withSplitMoved(g0, "0", lockedRatio), leaf.path).tree.toJson());
-  doc->undoStack()->undo();
-  doc->undoStack()->undo();
+  QVERIFY(doc->grammar().toJson() == edited.toJson());
+  for (int i = 0; i < 3; ++i) doc->undoStack()->undo();
   QVERIFY(doc->grammar().tree.toJson() == g0.tree.toJson());
   QVERIFY(doc->grammar().constraints.fixed.empty() && doc->grammar().constraints.leaves.empty());
 }

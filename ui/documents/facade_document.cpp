@@ -459,6 +459,16 @@ void setFixed(FacadeGrammar& g, const gr::ParseNode& n) {
   else
     f.push_back(p);
 }
+// Locks split `path` and the splits it lies in (a fixed child is only meaningful inside its
+// parent's fixed geometry) as fixed productions at their current values.
+void lockChain(FacadeGrammar& g, std::string p) {
+  while (true) {
+    if (const gr::ParseNode* a = findMutable(g.tree, p); a && !a->leaf) setFixed(g, *a);
+    const auto slash = p.rfind('/');
+    if (slash == std::string::npos) break;
+    p = p.substr(0, slash);
+  }
+}
 }  // namespace
 
 void treeGeometry(const gr::ParseNode& tree, std::vector<SplitGeometry>& splits, std::vector<LeafGeometry>& leaves) {
@@ -477,15 +487,17 @@ FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ra
   // Keep both panes non-empty: the bar stays inside the region.
   const double lo = n->thickness + 0.01, hi = 1.0 - n->thickness - 0.01;
   n->ratio = std::clamp(ratio, std::min(lo, 0.5), std::max(hi, 0.5));
-  // Rebuild the children's geometry-free paths stay; lock this split and the splits it lies in
-  // (a fixed child is only meaningful inside its parent's fixed geometry).
-  std::string p = path;
-  while (true) {
-    if (const gr::ParseNode* a = findMutable(g.tree, p)) setFixed(g, *a);
-    const auto slash = p.rfind('/');
-    if (slash == std::string::npos) break;
-    p = p.substr(0, slash);
-  }
+  lockChain(g, path);
+  return g;
+}
+
+FacadeGrammar withSplitThickness(FacadeGrammar g, const std::string& path, double thickness) {
+  gr::ParseNode* n = findMutable(g.tree, path);
+  if (!n || n->leaf) return g;
+  // The bar stays inside the region with both panes non-empty.
+  const double room = std::max(0.0, std::min(n->ratio, 1.0 - n->ratio) - 0.01);
+  n->thickness = std::clamp(thickness, 0.0, room);
+  lockChain(g, path);
   return g;
 }
 

@@ -119,6 +119,8 @@ const fl::grammar::ParseNode* findNode(const fl::grammar::ParseNode& tree, const
 
 // Moves split `path` to `ratio` and locks it (and the splits it lies in) as fixed productions.
 FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ratio);
+// Sets the bar half-width of split `path` (fraction of the region's extent) and locks it likewise.
+FacadeGrammar withSplitThickness(FacadeGrammar g, const std::string& path, double thickness);
 // Toggles the "must not split" lock of leaf `path`.
 FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path);
 // Unlocks split `path` (removes its fixed production).

@@ -78,8 +78,8 @@ SplitTool::SplitTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* vie
     : FacadeTool(QStringLiteral("split"), tr("Edit Splits"), QStringLiteral("S"), doc, overlay, view, parent) {}
 
 QString SplitTool::statusTip() const {
-  return tr("Drag a split line to fix its offset (all windows follow); click a pane to mark it "
-            "\"no split\"; right-click a line to unlock it");
+  return tr("Drag a split line to fix its offset (all windows follow), Shift+drag to change its "
+            "thickness; click a pane to mark it \"no split\"; right-click a line to unlock it");
 }
 
 double SplitTool::ratioAt(const QPointF& pos) const {
@@ -98,7 +98,6 @@ double SplitTool::ratioAt(const QPointF& pos) const {
 }
 
 void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
-  (void)mods;
   const FacadeGrammar& g = doc_->grammar();
   if (g.empty()) return;
   const SplitHit hit = splitAt(g, pos, pickRadius());
@@ -113,7 +112,9 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
     path_ = hit.path;
     const gr::ParseNode* n = findNode(g.tree, path_.toStdString());
     startRatio_ = n ? n->ratio : 0.0;
+    startThickness_ = n ? n->thickness : 0.0;
     pressRatio_ = ratioAt(pos);
+    thickness_ = (mods & Qt::ShiftModifier) != 0;
     moved_ = false;
     ++serial_;
     return;
@@ -130,6 +131,14 @@ void SplitTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   const FacadeGrammar& g = doc_->grammar();
   if (window_ >= 0 && (buttons & Qt::LeftButton)) {
     moved_ = true;
+    if (thickness_) {
+      // The bar edge follows the cursor: thickness grows with the distance from the axis.
+      const double th = startThickness_ + (std::abs(ratioAt(pos) - startRatio_) - std::abs(pressRatio_ - startRatio_));
+      doc_->undoStack()->push(new ChangeGrammarCommand(doc_, withSplitThickness(g, path_.toStdString(), th),
+                                                       tr("Change split %1 thickness").arg(path_),
+                                                       QStringLiteral("split-%1").arg(serial_)));
+      return;
+    }
     const double ratio = startRatio_ + (ratioAt(pos) - pressRatio_);
     doc_->undoStack()->push(new ChangeGrammarCommand(doc_, withSplitMoved(g, path_.toStdString(), ratio),
                                                      tr("Move split %1").arg(path_),

@@ -36,7 +36,8 @@ class SplitTool : public FacadeTool {
 
   int window_ = -1;
   QString path_;
-  double pressRatio_ = 0.0, startRatio_ = 0.0;
+  double pressRatio_ = 0.0, startRatio_ = 0.0, startThickness_ = 0.0;
+  bool thickness_ = false;  // Shift+drag: change the bar's thickness
   int serial_ = 0;
   bool moved_ = false;
 };

@@ -127,8 +127,12 @@ int main(int argc, char** argv) {
                                     QStringLiteral("For --screenshot: show this image rectangle instead of fitting "
                                                    "the whole image."),
                                     QStringLiteral("X,Y,W,H"));
+  const QCommandLineOption selectNode(QStringLiteral("select-node"),
+                                      QStringLiteral("For --screenshot: select lattice node ID (its E_score heat map); "
+                                                     "-1 selects the first window's node."),
+                                      QStringLiteral("ID"));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect});
+                     showTokens, viewRect, selectNode});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -220,6 +224,12 @@ int main(int argc, char** argv) {
   if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", [facade]() { return facade->parseWindows(); });
   if (facade && parser.isSet(facadeTool)) facade->setTool(parser.value(facadeTool));
   if (facade && parser.isSet(showTokens)) facade->facadeDocument()->setShowTokens(true);
+  if (facade && parser.isSet(selectNode)) {
+    const auto& l = facade->facadeDocument()->lattice();
+    int id = parser.value(selectNode).toInt();
+    if (id < 0 && !l.windows.empty()) id = l.windows.front().node;
+    facade->facadeDocument()->setSelectedNode(id >= 0 && id < l.nodeCount() ? id : -1);
+  }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);
@@ -228,6 +238,7 @@ int main(int argc, char** argv) {
   }
   window.currentWorkspace()->view()->fitToWindow();
   if (parser.isSet(viewRect)) {
+    QApplication::processEvents();  // the final layout first: fitInView centres in the real viewport
     const QStringList r = parser.value(viewRect).split(QLatin1Char(','));
     if (r.size() == 4)
       window.currentWorkspace()->view()->fitInView(QRectF(r[0].toDouble(), r[1].toDouble(), r[2].toDouble(), r[3].toDouble()),

@@ -184,6 +184,17 @@ void FacadeTest::findWindowsOverlayAndUndo() {
   QVERIFY2(l.windows.size() >= 8, qPrintable(QString::number(l.windows.size())));
   qInfo("find windows: %zu tokens, %zu edges, %zu lattices, %zu windows; applied in %.1f ms", l.base_tokens.size(),
         l.edges.size(), l.lattices.size(), l.windows.size(), w->jobRunner()->lastApplyMs());
+  // The solver's graph is kept for the selected node's E_score heat map.
+  QVERIFY(l.graph && l.graph->size() == l.nodeCount());
+  // File ▸ Export lattice.json / grammar.json are in the window's File menu.
+  QMenu* file = nullptr;
+  for (QAction* a : w->menuBar()->actions())
+    if (a->menu() && a->menu()->title() == QStringLiteral("&File")) file = a->menu();
+  QVERIFY(file);
+  QVERIFY(file->actions().contains(ws->action(QStringLiteral("exportLattice"))));
+  QVERIFY(file->actions().contains(ws->action(QStringLiteral("exportGrammar"))));
+  QVERIFY(ws->action(QStringLiteral("exportLattice"))->isEnabled());
+  QVERIFY(!ws->action(QStringLiteral("exportGrammar"))->isEnabled());  // no parse yet
   // The ranked list shows every lattice, the best selected.
   auto* list = ws->panel()->latticeList();
   QCOMPARE(list->count(), static_cast<int>(l.lattices.size()));

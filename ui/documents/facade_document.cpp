@@ -135,6 +135,7 @@ FacadeLattice FacadeLattice::fromResult(const lat::LatticeResult& r, std::vector
   l.trace = r.mcmc.trace;
   l.timings_ms = r.timings_ms;
   l.message = r.message;
+  l.graph = std::make_shared<const lat::LatticeGraph>(r.graph);
   l.refresh();
   return l;
 }

@@ -6,6 +6,7 @@
 // facade_commands.h), which emits latticeChanged()/grammarChanged(). Both are saved in the
 // project under corrections["facade"] and options["lattice"/"grammar"].
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,6 +44,9 @@ struct FacadeLattice {
   std::vector<double> trace;
   fl::lattice::LatticeTimings timings_ms;
   std::string message;
+  // The solver's graph of the last run (candidate neighbours with E_score, eq. 5.4) for the
+  // selected node's heat map; shared, not saved (a reloaded project has none until re-solved).
+  std::shared_ptr<const fl::lattice::LatticeGraph> graph;
 
   bool empty() const { return nodes.empty(); }
   int nodeCount() const { return static_cast<int>(nodes.size()); }

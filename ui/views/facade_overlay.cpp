@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 
 #include <QPainter>
 #include <QPainterPath>
@@ -204,6 +205,42 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
         p->setBrush(Qt::NoBrush);
         p->setPen(pen(col, hover ? 3.0 : 1.5));
         p->drawLine(t.map(axis));
+      }
+    }
+  }
+
+  // E_score of the selected node's candidate neighbours (Fig. 5.9a): a line to each candidate
+  // in the direction it was proposed for, coloured from dark blue (weak) to yellow (strongest).
+  const int selNode = doc_->selectedNode();
+  if (l.graph && selNode >= 0 && selNode < l.graph->size() && selNode < n) {
+    double top = 0.0;
+    for (int d = 0; d < 2; ++d) {
+      for (const auto& c : l.graph->out[static_cast<std::size_t>(d)][static_cast<std::size_t>(selNode)]) top = std::max(top, c.escore);
+      for (const auto& c : l.graph->in[static_cast<std::size_t>(d)][static_cast<std::size_t>(selNode)]) top = std::max(top, c.escore);
+    }
+    auto heat = [](double t) {  // blue (weak) -> magenta -> yellow (strongest)
+      t = std::clamp(t, 0.0, 1.0);
+      return QColor::fromRgbF(0.25 + 0.75 * std::min(1.0, 2 * t), 0.3 + 0.6 * std::max(0.0, 2 * t - 1),
+                              0.95 - 0.75 * t, 0.95);
+    };
+    for (int d = 0; d < 2; ++d) {
+      auto draw = [&](int other, double e) {
+        if (other < 0 || other >= n || top <= 0.0) return;
+        const double t = std::sqrt(e / top);  // E_score is very skewed: sqrt spreads it
+        p->setPen(pen(heat(t), 1.0 + 2.5 * t));
+        p->drawLine(centre(selNode), centre(other));
+        p->setPen(Qt::NoPen);
+        p->setBrush(heat(t));
+        p->drawEllipse(centre(other), (2.0 + 3.0 * t) * px, (2.0 + 3.0 * t) * px);
+        p->setBrush(Qt::NoBrush);
+      };
+      for (const auto& c : l.graph->out[static_cast<std::size_t>(d)][static_cast<std::size_t>(selNode)]) draw(c.node, c.escore);
+      for (const auto& c : l.graph->in[static_cast<std::size_t>(d)][static_cast<std::size_t>(selNode)]) {
+        // in[d][k] holds m with k among m's candidates: its score is on m's list.
+        double e = 0.0;
+        for (const auto& cc : l.graph->out[static_cast<std::size_t>(d)][static_cast<std::size_t>(c.node)])
+          if (cc.node == selNode) e = cc.escore;
+        draw(c.node, e);
       }
     }
   }

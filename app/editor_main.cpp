@@ -2,6 +2,7 @@
 // given, and for --screenshot render the window to a PNG once loading/jobs are done.
 #include <algorithm>
 #include <cstdio>
+#include <functional>
 
 #include <QApplication>
 #include <QCommandLineParser>
@@ -13,12 +14,14 @@
 #include <QTimer>
 
 #include "ui/documents/document.h"
+#include "ui/documents/facade_document.h"
 #include "ui/documents/project_session.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
 #include "ui/views/vtk_view.h"
+#include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -116,7 +119,27 @@ int main(int argc, char** argv) {
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
                                                  "keys: median,mad,mask,coverage,frame,image)."),
                                   QStringLiteral("KEYS"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
+  const QCommandLineOption runLattice(QStringLiteral("run-lattice"),
+                                      QStringLiteral("For --screenshot: run Facade ▸ Find Windows once the image is loaded."));
+  const QCommandLineOption runParse(QStringLiteral("run-parse"),
+                                    QStringLiteral("For --screenshot: run Facade ▸ Parse Windows (after --run-lattice, "
+                                                   "or on the project's lattice)."));
+  const QCommandLineOption facadeTool(QStringLiteral("facade-tool"),
+                                      QStringLiteral("For --screenshot: the active Facade tool (corner, addEdge, "
+                                                     "removeEdge, addNode, deleteNode, split)."),
+                                      QStringLiteral("ID"));
+  const QCommandLineOption showTokens(QStringLiteral("show-tokens"),
+                                      QStringLiteral("For --screenshot: show the lattice tokens."));
+  const QCommandLineOption viewRect(QStringLiteral("view-rect"),
+                                    QStringLiteral("For --screenshot: show this image rectangle instead of fitting "
+                                                   "the whole image."),
+                                    QStringLiteral("X,Y,W,H"));
+  const QCommandLineOption selectNode(QStringLiteral("select-node"),
+                                      QStringLiteral("For --screenshot: select lattice node ID (its E_score heat map); "
+                                                     "-1 selects the first window's node."),
+                                      QStringLiteral("ID"));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
+                     showTokens, viewRect, selectNode});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -189,6 +212,31 @@ int main(int argc, char** argv) {
       }
     }
   }
+  auto* facade = qobject_cast<fl::ui::FacadeWorkspace*>(window.workspace(QStringLiteral("facade")));
+  auto runFacadeJob = [&](const char* what, const std::function<bool()>& start) {
+    if (!start()) {
+      std::fprintf(stderr, "error: %s: could not start (%s)\n", what, qPrintable(window.lastError()));
+      ok = false;
+      return;
+    }
+    window.waitForJobs(kTimeoutMs);
+    if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+      std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
+      ok = false;
+    } else if (parser.isSet(timing)) {
+      std::fprintf(stderr, "timing: %s result applied in %.1f ms\n", what, window.jobRunner()->lastApplyMs());
+    }
+  };
+  if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
+  if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", [facade]() { return facade->parseWindows(); });
+  if (facade && parser.isSet(facadeTool)) facade->setTool(parser.value(facadeTool));
+  if (facade && parser.isSet(showTokens)) facade->facadeDocument()->setShowTokens(true);
+  if (facade && parser.isSet(selectNode)) {
+    const auto& l = facade->facadeDocument()->lattice();
+    int id = parser.value(selectNode).toInt();
+    if (id < 0 && !l.windows.empty()) id = l.windows.front().node;
+    facade->facadeDocument()->setSelectedNode(id >= 0 && id < l.nodeCount() ? id : -1);
+  }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);
@@ -196,6 +244,13 @@ int main(int argc, char** argv) {
     for (const fl::ui::Layer& l : doc->layers()) doc->setLayerVisible(l.key, keys.contains(l.key));
   }
   window.currentWorkspace()->view()->fitToWindow();
+  if (parser.isSet(viewRect)) {
+    QApplication::processEvents();  // the final layout first: fitInView centres in the real viewport
+    const QStringList r = parser.value(viewRect).split(QLatin1Char(','));
+    if (r.size() == 4)
+      window.currentWorkspace()->view()->fitInView(QRectF(r[0].toDouble(), r[1].toDouble(), r[2].toDouble(), r[3].toDouble()),
+                                                   Qt::KeepAspectRatio);
+  }
   QApplication::processEvents();
   if (parser.isSet(timing)) {
     std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",

@@ -34,8 +34,8 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
-#include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/facade_workspace.h"
+#include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {

@@ -1,0 +1,1 @@
+facadelab_gtest(semantics_test LIBS facadelab::semantics facadelab::synth opencv_imgproc)

@@ -1,0 +1,356 @@
+#include "engine/semantics/wall.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ml.hpp>
+
+#include "engine/core/error.h"
+#include "engine/core/rng.h"
+#include "engine/semantics/completion.h"
+
+namespace fl::semantics {
+
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;
+
+cv::Rect pixelRect(const cv::Rect2d& r, cv::Size size) {
+  const cv::Rect i(cv::Point(static_cast<int>(std::floor(r.x)), static_cast<int>(std::floor(r.y))),
+                   cv::Point(static_cast<int>(std::ceil(r.br().x)), static_cast<int>(std::ceil(r.br().y))));
+  return i & cv::Rect(0, 0, size.width, size.height);
+}
+
+cv::Rect2d grow(const cv::Rect2d& r, double f) {
+  return {r.x - f * r.width, r.y - f * r.height, r.width * (1 + 2 * f), r.height * (1 + 2 * f)};
+}
+
+struct Gauss {
+  cv::Vec3d mean;
+  cv::Matx33d inv;
+  double logNorm = 0;  // -0.5 (3 log 2pi + log det)
+  double logWeight = 0;
+  double logPdf(const cv::Vec3d& x) const {
+    const cv::Vec3d d = x - mean;
+    return logNorm - 0.5 * d.dot(inv * d) + logWeight;
+  }
+};
+
+Gauss makeGauss(const cv::Vec3d& mean, const cv::Matx33d& cov, double weight) {
+  cv::Matx33d c = cov;
+  for (int i = 0; i < 3; ++i) c(i, i) += 1e-3;  // never singular (flat synthetic colours)
+  Gauss g;
+  g.mean = mean;
+  g.inv = c.inv(cv::DECOMP_CHOLESKY);
+  g.logNorm = -0.5 * (3 * kLog2Pi + std::log(std::max(cv::determinant(c), 1e-300)));
+  g.logWeight = std::log(std::max(weight, 1e-300));
+  return g;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// The run [lo, hi] around `seed` where the (smoothed) profile stays >= thr.
+std::pair<int, int> run(const std::vector<double>& f, int seed, double thr) {
+  int lo = std::clamp(seed, 0, static_cast<int>(f.size()) - 1), hi = lo;
+  while (lo > 0 && f[static_cast<std::size_t>(lo - 1)] >= thr) --lo;
+  while (hi + 1 < static_cast<int>(f.size()) && f[static_cast<std::size_t>(hi + 1)] >= thr) ++hi;
+  return {lo, hi};
+}
+
+}  // namespace
+
+void WallOptions::Check() const {
+  require(band_inner >= 0 && band_inner < band_outer && band_outer <= 2, "band_outer",
+          "the band must satisfy 0 <= band_inner < band_outer <= 2");
+  require(max_components >= 1 && max_components <= 20, "max_components", "must be in [1, 20]");
+  require(scale > 0 && scale <= 1, "scale", "must be in (0, 1]");
+  require(smooth_sigma >= 0 && smooth_sigma <= 10, "smooth_sigma", "must be in [0, 10]");
+  require(max_samples >= 200 && max_samples <= 1000000, "max_samples", "must be in [200, 1e6]");
+  require(band_share > 0 && band_share <= 1, "band_share", "must be in (0, 1]");
+  require(morph_radius >= 0 && morph_radius <= 20, "morph_radius", "must be in [0, 20]");
+  require(min_island >= 0 && min_island < 1, "min_island", "must be in [0, 1)");
+  require(max_hole >= 0 && max_hole <= 10, "max_hole", "must be in [0, 10]");
+  require(extent_threshold > 0 && extent_threshold < 1, "extent_threshold", "must be in (0, 1)");
+}
+
+cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& windows, double threshold) {
+  CV_Assert(mask.type() == CV_8U && !windows.empty());
+  cv::Mat m01 = mask / 255, colSum, rowSum;
+  cv::reduce(m01, colSum, 0, cv::REDUCE_SUM, CV_64F);
+  cv::reduce(m01, rowSum, 1, cv::REDUCE_SUM, CV_64F);
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  std::vector<double> ws, hs;
+  for (const auto& w : windows) {
+    x0 = std::min(x0, w.x), x1 = std::max(x1, w.br().x), y0 = std::min(y0, w.y), y1 = std::max(y1, w.br().y);
+    ws.push_back(w.width), hs.push_back(w.height);
+  }
+  auto profile = [&](const cv::Mat& sums, int n, int len, double window) {
+    std::vector<double> f(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) f[static_cast<std::size_t>(i)] = sums.at<double>(i) / len;
+    // Smoothed over half a window so that window rows/columns do not cut the run.
+    const int k = std::max(1, static_cast<int>(window / 2));
+    std::vector<double> s(f.size());
+    for (int i = 0; i < n; ++i) {
+      double a = 0;
+      int c = 0;
+      for (int j = std::max(0, i - k); j <= std::min(n - 1, i + k); ++j) a += f[static_cast<std::size_t>(j)], ++c;
+      s[static_cast<std::size_t>(i)] = a / c;
+    }
+    return s;
+  };
+  const std::vector<double> fc = profile(colSum.reshape(1, mask.cols), mask.cols, mask.rows, median(ws));
+  const std::vector<double> fr = profile(rowSum.reshape(1, mask.rows), mask.rows, mask.cols, median(hs));
+  auto span = [](const std::vector<double>& f, double a, double b) {
+    std::vector<double> v;
+    for (int i = std::max(0, static_cast<int>(a)); i < std::min(static_cast<int>(f.size()), static_cast<int>(b)); ++i)
+      v.push_back(f[static_cast<std::size_t>(i)]);
+    return v;
+  };
+  const double tc = threshold * median(span(fc, x0, x1)), tr = threshold * median(span(fr, y0, y1));
+  const auto [cx0, cx1] = run(fc, static_cast<int>((x0 + x1) / 2), tc);
+  const auto [ry0, ry1] = run(fr, static_cast<int>((y0 + y1) / 2), tr);
+  // The extent always contains the windows themselves.
+  const int X0 = std::min(cx0, std::max(0, static_cast<int>(std::floor(x0))));
+  const int X1 = std::max(cx1 + 1, std::min(mask.cols, static_cast<int>(std::ceil(x1))));
+  const int Y0 = std::min(ry0, std::max(0, static_cast<int>(std::floor(y0))));
+  const int Y1 = std::max(ry1 + 1, std::min(mask.rows, static_cast<int>(std::ceil(y1))));
+  return {X0, Y0, X1 - X0, Y1 - Y0};
+}
+
+WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& o,
+                       const JobContext& ctx) {
+  o.Check();
+  if (image.empty()) throw InputError("image", "is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw InputError("image", "must be 8-bit grey or colour");
+  if (windows.size() < 2)
+    throw InputError("lattice", "has " + std::to_string(windows.size()) + " window(s); the wall model needs at least 2");
+  const cv::Rect2d imageRect(0, 0, image.cols, image.rows);
+  for (const auto& w : windows)
+    if (!(w.width > 0 && w.height > 0) || (w & imageRect).area() <= 0)
+      throw InputError("lattice", "has a window outside the image or of zero size (a lattice of another image?)");
+  cv::Mat img3;
+  if (image.channels() == 1) cv::cvtColor(image, img3, cv::COLOR_GRAY2BGR);
+  else img3 = image;
+  cv::Mat smooth;
+  img3.convertTo(smooth, CV_64FC3);
+  if (o.smooth_sigma > 0) cv::GaussianBlur(smooth, smooth, {0, 0}, o.smooth_sigma);
+  WallResult res;
+  ctx.setProgress(0.0, "wall band");
+
+  // 1. Training band around every window, minus every window (and its frame margin).
+  res.band = cv::Mat::zeros(image.size(), CV_8U);
+  for (const auto& w : windows) res.band(pixelRect(grow(w, o.band_outer), image.size())).setTo(255);
+  for (const auto& w : windows) res.band(pixelRect(grow(w, o.band_inner), image.size())).setTo(0);
+  std::vector<cv::Vec3d> bandPx;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (res.band.at<std::uint8_t>(y, x)) bandPx.push_back(smooth.at<cv::Vec3d>(y, x));
+  if (bandPx.size() < 50) throw InputError("lattice", "leaves fewer than 50 wall pixels around its windows");
+
+  // 2. The wall Gaussian W (trimmed twice at chi^2_3(0.99) against stray foreground).
+  std::vector<bool> keep(bandPx.size(), true);
+  for (int pass = 0; pass < 3; ++pass) {
+    cv::Vec3d mu(0, 0, 0);
+    double n = 0;
+    for (std::size_t i = 0; i < bandPx.size(); ++i)
+      if (keep[i]) mu += bandPx[i], n += 1;
+    mu *= 1.0 / std::max(n, 1.0);
+    cv::Matx33d cov = cv::Matx33d::zeros();
+    for (std::size_t i = 0; i < bandPx.size(); ++i)
+      if (keep[i]) {
+        const cv::Vec3d d = bandPx[i] - mu;
+        cov += d * d.t();
+      }
+    cov *= 1.0 / std::max(n - 1, 1.0);
+    res.wall_mean = mu;
+    res.wall_cov = cov;
+    if (pass == 2) break;
+    const Gauss g = makeGauss(mu, cov, 1.0);
+    for (std::size_t i = 0; i < bandPx.size(); ++i) {
+      const cv::Vec3d d = bandPx[i] - mu;
+      keep[i] = d.dot(g.inv * d) <= 11.34;
+    }
+  }
+  ctx.throwIfCancelled();
+
+  // 3. Image GMM on the smoothed, subsampled image; K by BIC.
+  cv::Mat small;
+  cv::resize(smooth, small, {}, o.scale, o.scale, cv::INTER_AREA);
+  const int total = small.rows * small.cols;
+  const int ns = std::min(o.max_samples, total);
+  cv::Mat samples(ns, 3, CV_64F);
+  Rng rng(o.seed);
+  for (int i = 0; i < ns; ++i) {
+    const int k = ns == total ? i : rng.uniformInt(0, total - 1);
+    const cv::Vec3d v = small.at<cv::Vec3d>(k / small.cols, k % small.cols);
+    for (int c = 0; c < 3; ++c) samples.at<double>(i, c) = v[c];
+  }
+  double bestBic = std::numeric_limits<double>::infinity();
+  cv::Ptr<cv::ml::EM> best;
+  int worse = 0;
+  for (int K = 1; K <= o.max_components; ++K) {
+    ctx.throwIfCancelled();
+    ctx.setProgress(0.1 + 0.6 * K / o.max_components, "GMM, " + std::to_string(K) + " components");
+    cv::theRNG().state = o.seed * 1000003ULL + static_cast<std::uint64_t>(K);  // EM's k-means init
+    cv::Ptr<cv::ml::EM> em = cv::ml::EM::create();
+    em->setClustersNumber(K);
+    em->setCovarianceMatrixType(cv::ml::EM::COV_MAT_GENERIC);
+    em->setTermCriteria(cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 60, 1e-4));
+    cv::Mat logL;
+    if (!em->trainEM(samples, logL, cv::noArray(), cv::noArray())) continue;
+    const double ll = cv::sum(logL)[0];
+    const double params = K * (3 + 6) + (K - 1);
+    const double bic = -2 * ll + params * std::log(static_cast<double>(ns));
+    res.bic.push_back(bic);
+    if (bic < bestBic) {
+      bestBic = bic, best = em, worse = 0;
+    } else if (++worse >= 2) {
+      break;  // BIC rose twice in a row: past the minimum
+    }
+  }
+  if (!best) throw InputError("image", "its colours could not be clustered (EM failed)");
+  const cv::Mat means = best->getMeans(), weights = best->getWeights();
+  std::vector<cv::Mat> covs;
+  best->getCovs(covs);
+  const int K = means.rows;
+  std::vector<Gauss> comps;
+  double bestL = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < K; ++i) {
+    GmmComponent c;
+    c.mean = cv::Vec3d(means.at<double>(i, 0), means.at<double>(i, 1), means.at<double>(i, 2));
+    c.cov = cv::Matx33d(reinterpret_cast<const double*>(covs[static_cast<std::size_t>(i)].data));
+    c.weight = weights.at<double>(0, i);
+    // §6.3: p(G_i = W) = N(W_mu; mu_i, R_i), in logs.
+    c.wall_likelihood = makeGauss(c.mean, c.cov, 1.0).logPdf(res.wall_mean);
+    if (c.wall_likelihood > bestL) bestL = c.wall_likelihood, res.wall_component = i;
+    comps.push_back(makeGauss(c.mean, c.cov, c.weight));
+    res.gmm.push_back(c);
+  }
+  res.gmm[static_cast<std::size_t>(res.wall_component)].wall = true;
+
+  // 4. Maximum a-posteriori component of every pixel (full resolution, smoothed).
+  ctx.setProgress(0.75, "classifying");
+  cv::Mat label(image.size(), CV_32S);
+  for (int y = 0; y < image.rows; ++y) {
+    if ((y & 63) == 0) ctx.throwIfCancelled();
+    for (int x = 0; x < image.cols; ++x) {
+      const cv::Vec3d v = smooth.at<cv::Vec3d>(y, x);
+      int arg = 0;
+      double bl = -std::numeric_limits<double>::infinity();
+      for (int i = 0; i < K; ++i) {
+        const double l = comps[static_cast<std::size_t>(i)].logPdf(v);
+        if (l > bl) bl = l, arg = i;
+      }
+      label.at<int>(y, x) = arg;
+    }
+  }
+  std::vector<double> share(static_cast<std::size_t>(K), 0.0);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (res.band.at<std::uint8_t>(y, x)) share[static_cast<std::size_t>(label.at<int>(y, x))] += 1;
+  for (int i = 0; i < K; ++i) {
+    auto& c = res.gmm[static_cast<std::size_t>(i)];
+    c.band_share = share[static_cast<std::size_t>(i)] / static_cast<double>(bandPx.size());
+    if (c.band_share >= o.band_share) c.wall = true;
+  }
+  res.raw_mask = cv::Mat::zeros(image.size(), CV_8U);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (res.gmm[static_cast<std::size_t>(label.at<int>(y, x))].wall) res.raw_mask.at<std::uint8_t>(y, x) = 255;
+
+  // 4b. Beyond the thesis' uniform-wall assumption: a ground floor of another material (a
+  //     rusticated base, a shop front band) directly below the window lattice. Below the wall
+  //     that continues under the lowest windows, if one non-wall component dominates the rows
+  //     across the facade for a storey's height (0.4 to 1.6 t_y), those pixels are wall too.
+  if (o.ground_floor) {
+    std::vector<GridWindow> gw;
+    for (const auto& w : windows) gw.push_back({w, 0, 0});
+    const GridParams grid = estimateGrid(gw);
+    const cv::Rect cols = facadeExtent(res.raw_mask, windows, o.extent_threshold);
+    double yb = 0;
+    for (const auto& w : windows) yb = std::max(yb, w.br().y);
+    const int x0 = cols.x, x1 = cols.br().x;
+    auto rowShare = [&](int y, int comp) {  // comp < 0: share of wall pixels
+      int c = 0;
+      for (int x = x0; x < x1; ++x) {
+        const int l = label.at<int>(y, x);
+        c += comp < 0 ? res.gmm[static_cast<std::size_t>(l)].wall : (l == comp);
+      }
+      return c / static_cast<double>(std::max(1, x1 - x0));
+    };
+    int y = std::min(image.rows - 1, static_cast<int>(std::ceil(yb)));
+    while (y < image.rows && rowShare(y, -1) >= 0.5) ++y;
+    if (y < image.rows) {
+      std::vector<double> hist(static_cast<std::size_t>(K), 0.0);
+      const int skip = std::max(6, static_cast<int>(0.15 * grid.ty));  // string course, shadow line
+      for (int yy = y; yy < std::min(image.rows, y + skip); ++yy)
+        for (int x = x0; x < x1; ++x) hist[static_cast<std::size_t>(label.at<int>(yy, x))] += 1;
+      const int comp = static_cast<int>(std::max_element(hist.begin(), hist.end()) - hist.begin());
+      const int yLimit = std::min(image.rows, y + skip);
+      while (y < yLimit && rowShare(y, comp) < 0.4) ++y;
+      int y1 = y;
+      while (y1 < image.rows && y1 - y < 1.6 * grid.ty && rowShare(y1, comp) >= 0.4) ++y1;
+      if (!res.gmm[static_cast<std::size_t>(comp)].wall && y1 - y >= 0.4 * grid.ty) {
+        res.ground_floor = cv::Rect(x0, y, x1 - x0, y1 - y);
+        for (int yy = y; yy < y1; ++yy)
+          for (int x = x0; x < x1; ++x)
+            if (label.at<int>(yy, x) == comp) res.raw_mask.at<std::uint8_t>(yy, x) = 255;
+      }
+    }
+  }
+
+  // 5. Cleanup: open/close, drop small islands, fill small holes.
+  ctx.setProgress(0.9, "cleanup");
+  cv::Mat m = res.raw_mask.clone();
+  if (o.morph_radius > 0) {
+    const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.morph_radius + 1, 2 * o.morph_radius + 1});
+    cv::morphologyEx(m, m, cv::MORPH_OPEN, se);
+    cv::morphologyEx(m, m, cv::MORPH_CLOSE, se);
+  }
+  std::vector<double> areas;
+  for (const auto& w : windows) areas.push_back(w.area());
+  const double holeMax = o.max_hole * median(areas), islandMin = o.min_island * image.total();
+  for (int pass = 0; pass < 2; ++pass) {
+    cv::Mat target = pass == 0 ? m : (m == 0), lab, stats, cents;
+    const int n = cv::connectedComponentsWithStats(target, lab, stats, cents, 8, CV_32S);
+    for (int i = 1; i < n; ++i) {
+      const int a = stats.at<int>(i, cv::CC_STAT_AREA);
+      if (pass == 0 && a < islandMin) m.setTo(0, lab == i);
+      if (pass == 1 && a < holeMax) m.setTo(255, lab == i);
+    }
+  }
+  res.mask = m;
+  res.extent = facadeExtent(res.mask, windows, o.extent_threshold);
+  ctx.setProgress(1.0, "done");
+  return res;
+}
+
+nlohmann::json gmmJson(const WallResult& r) {
+  auto vec = [](const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); };
+  auto mat = [](const cv::Matx33d& c) {
+    nlohmann::json a = nlohmann::json::array();
+    for (int i = 0; i < 3; ++i) a.push_back({c(i, 0), c(i, 1), c(i, 2)});
+    return a;
+  };
+  nlohmann::json j;
+  j["colour_space"] = "BGR";
+  j["wall_model"] = {{"mean", vec(r.wall_mean)}, {"cov", mat(r.wall_cov)}};
+  j["components"] = nlohmann::json::array();
+  for (const auto& c : r.gmm)
+    j["components"].push_back({{"mean", vec(c.mean)}, {"cov", mat(c.cov)}, {"weight", c.weight},
+                               {"log_wall_likelihood", c.wall_likelihood}, {"band_share", c.band_share},
+                               {"wall", c.wall}});
+  j["bic"] = r.bic;
+  j["chosen"] = r.gmm.size();
+  j["wall_component"] = r.wall_component;
+  return j;
+}
+
+}  // namespace fl::semantics

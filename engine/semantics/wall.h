@@ -1,0 +1,74 @@
+#pragma once
+// Wall segmentation and facade extent from one image and its window lattice (thesis §6.3).
+// Training pixels come from a band around every window (assumed wall); a single Gaussian W is
+// the wall colour model. The whole image (smoothed, half resolution) is clustered by a colour
+// GMM (cv::ml::EM) whose number of components (< 10) is chosen by an information criterion
+// (BIC, = MDL to first order); the maximum-likelihood wall cluster w = argmax_i N(W_mu; mu_i, R_i)
+// labels the wall. Beyond the thesis: components that explain a large share of the band pixels
+// are wall too (brick and mortar, stained plaster are several clusters of one wall). The mask is
+// cleaned morphologically (open/close, small islands and holes removed) and the facade extent
+// is read from its row and column sums (rectified images: the facade is axis-aligned).
+#include <cstdint>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+
+namespace fl::semantics {
+
+struct WallOptions {
+  double band_inner = 0.12;  // band starts this fraction of the window size outside it (frames, sills)
+  double band_outer = 0.35;  // ... and ends here
+  int max_components = 9;    // §6.3: N < 10, chosen by MDL
+  double scale = 0.5;        // §6.3: clustered at half resolution
+  double smooth_sigma = 1.0; // §6.3: Gaussian smoothing before clustering (px of the full image)
+  int max_samples = 4000;    // pixels the GMMs are fitted on (subsampled, deterministic)
+  double band_share = 0.15;  // a component holding >= this share of the band pixels is wall too
+  bool ground_floor = true;  // a ground-floor band of another material below the lattice is wall
+  int morph_radius = 2;      // px: open/close radius of the cleanup
+  double min_island = 0.002; // wall islands smaller than this fraction of the image are dropped
+  double max_hole = 0.15;    // holes smaller than this fraction of the median window area are filled
+  double extent_threshold = 0.35;  // a row/column is facade when its wall fraction is at least
+                                   // this fraction of the median over the windows' span
+  std::uint64_t seed = 1;    // EM initialisation
+  void Check() const;
+};
+
+struct GmmComponent {
+  cv::Vec3d mean;    // BGR
+  cv::Matx33d cov;
+  double weight = 0;
+  double wall_likelihood = 0;  // N(W_mu; mean, cov), §6.3
+  double band_share = 0;       // share of the band pixels assigned to it
+  bool wall = false;
+};
+
+struct WallResult {
+  cv::Mat mask;      // CV_8U 255 = wall (cleaned)
+  cv::Mat raw_mask;  // CV_8U before cleanup
+  cv::Mat band;      // CV_8U training band
+  cv::Vec3d wall_mean;
+  cv::Matx33d wall_cov;
+  std::vector<GmmComponent> gmm;
+  std::vector<double> bic;  // for 1..max_components components
+  int wall_component = -1;  // the ML cluster
+  cv::Rect extent;          // facade extent, image pixels
+  cv::Rect ground_floor;    // the ground-floor band added to the wall (empty if none)
+};
+
+// `image` 8-bit grey/colour; `windows` boxes (>= 2; InputError "lattice" otherwise).
+WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& options,
+                       const JobContext& ctx = JobContext());
+
+// Facade extent from the row/column sums of a wall mask: the run of rows (columns) around the
+// windows whose wall fraction stays above options.extent_threshold x the median over the
+// windows' span.
+cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& windows, double threshold);
+
+// gmm.json: {"components": [{"mean","cov","weight","wall_likelihood","band_share","wall"}],
+// "bic": [...], "chosen": K, "wall_component": i, "wall_model": {"mean","cov"}}.
+nlohmann::json gmmJson(const WallResult& r);
+
+}  // namespace fl::semantics

@@ -47,8 +47,10 @@ std::string toString(CompletionMode mode);
 struct CompletionOptions {
   CompletionMode mode = CompletionMode::Adaptive;  // §6.1: the per-floor variant
   // Extra rows/columns beyond the discovered index range that may hold inferred windows (inside
-  // the extent only): a column hidden entirely behind a tree is still found.
-  int extend = 1;
+  // the extent only): a column hidden entirely behind a tree is then found, but so is a "window"
+  // in a tree-covered ground floor (not wall either), hence 0 by default: §6.1 fills the grid
+  // spanned by the discovered lattice.
+  int extend = 0;
   // An inferred window must lie inside the extent up to this fraction of its size.
   double extent_tolerance = 0.1;
   // With a wall mask: a candidate whose rectangle is at least this fraction plain wall is not a

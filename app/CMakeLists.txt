@@ -5,6 +5,7 @@ target_include_directories(facadelab_cli_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facadelab_cli_commands PUBLIC
   facadelab::core facadelab::io facadelab::synth facadelab::mosaic facadelab::pipeline
   facadelab::aerial facadelab::lattice facadelab::model facadelab::grammar
+  facadelab::semantics
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 facadelab_warnings(facadelab_cli_commands)
 

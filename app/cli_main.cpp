@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   registerCleanCommand(app, globals);
   registerSemanticsCommands(app, globals);
   registerModelCommands(app, globals);
+  registerSceneSemanticsCommands(app, globals);
 
   try {
     app.parse(argc, argv);

@@ -16,6 +16,7 @@ target_link_libraries(facadelab_ui
          facadelab::inpaint
          facadelab::lattice
          facadelab::grammar
+         facadelab::semantics
          facadelab::aerial
          facadelab::model
   PRIVATE opencv_imgproc)

@@ -48,5 +48,6 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals); // lattice_
 void registerCleanCommand(CLI::App& app, const Globals& globals);    // clean_cmd.cpp
 void registerSemanticsCommands(CLI::App& app, const Globals& globals); // semantics_cmd.cpp: parse
 void registerModelCommands(CLI::App& app, const Globals& globals);   // model_cmd.cpp: export-model
+void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
 
 }  // namespace fl::cli

@@ -30,3 +30,9 @@ set_tests_properties(cli.mosaic_corrupt_frame PROPERTIES FIXTURES_REQUIRED cli_m
 add_test(NAME cli.bench_mosaic_small
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
 set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT 120)
+
+# synth facade -> segment / complete / scrub, and their bad-input handling.
+add_test(NAME cli.semantics_segment_complete_scrub
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/semantics_e2e.cmake)
+set_tests_properties(cli.semantics_segment_complete_scrub PROPERTIES TIMEOUT 300)

@@ -1,0 +1,341 @@
+// facadelab-cli complete / segment / scrub (thesis §6.1, §6.3, §6.4): lattice completion, wall
+// segmentation with the facade extent, and foreground scrubbing, each from a (rectified) image
+// and its window lattice. Windows come from lattice.json ("windows": [{"quad": [[x,y] TL, BL,
+// BR, TR], ...}]) or, with --windows-from-truth, from a synth truth.json ("corners").
+// Outputs go through a StagedDirectory: on error nothing is left behind.
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/cli/cli_common.h"
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/io/image_io.h"
+#include "engine/semantics/completion.h"
+#include "engine/semantics/scrub.h"
+#include "engine/semantics/wall.h"
+
+namespace fl::cli {
+
+namespace {
+
+struct LatticeInput {
+  nlohmann::json json;                // the file as read
+  std::vector<cv::Rect2d> windows;    // boxes of the window quads
+  std::vector<std::array<cv::Point2d, 4>> quads;
+};
+
+LatticeInput loadLattice(const std::string& path, bool fromTruth, const cv::Mat& image) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  LatticeInput li;
+  try {
+    li.json = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, std::string("is not valid JSON: ") + e.what());
+  }
+  const auto& j = li.json;
+  const char* key = fromTruth ? "corners" : "quad";
+  if (!j.is_object() || !j.contains("windows") || !j["windows"].is_array())
+    throw InputError(path, "needs a \"windows\" array");
+  const char* sizeKey = fromTruth ? "image_size" : "image";
+  if (j.contains(sizeKey) && j[sizeKey].is_object()) {
+    const auto& im = j[sizeKey];
+    const int w = im.value("width", image.cols), h = im.value("height", image.rows);
+    if (w != image.cols || h != image.rows)
+      throw InputError(path, "the lattice is of a " + std::to_string(w) + "x" + std::to_string(h) + " image, not " +
+                                 std::to_string(image.cols) + "x" + std::to_string(image.rows));
+  }
+  for (std::size_t i = 0; i < j["windows"].size(); ++i) {
+    const auto& w = j["windows"][i];
+    const std::string where = path + ": windows[" + std::to_string(i) + "]." + key;
+    if (!w.is_object() || !w.contains(key) || !w[key].is_array() || w[key].size() != 4)
+      throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
+    std::array<cv::Point2d, 4> q;
+    for (std::size_t c = 0; c < 4; ++c) {
+      const auto& p = w[key][c];
+      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+        throw InputError(where, "corners must be [x, y] numbers");
+      q[c] = {p[0].get<double>(), p[1].get<double>()};
+    }
+    li.quads.push_back(q);
+    li.windows.push_back(semantics::boundingBox(q));
+  }
+  if (li.windows.size() < 2)
+    throw InputError(path, "has " + std::to_string(li.windows.size()) + " window(s); at least 2 are needed");
+  return li;
+}
+
+// Engine errors name "image" / "lattice": report the files instead.
+template <class F>
+auto naming(const std::string& image, const std::string& lattice, F&& f) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    if (e.where() == "image") throw InputError(image, e.message());
+    if (e.where() == "lattice") throw InputError(lattice, e.message());
+    throw;
+  }
+}
+
+nlohmann::json rectJson(const cv::Rect& r) { return {r.x, r.y, r.width, r.height}; }
+
+struct CommonArgs {
+  std::string image, lattice, out;
+  bool from_truth = false;
+};
+
+void addCommon(CLI::App* cmd, CommonArgs& a) {
+  cmd->add_option("IMAGE", a.image, "Input image (rectified facade)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--lattice", a.lattice, "lattice.json (its \"windows\"), or truth.json with --windows-from-truth")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--windows-from-truth", a.from_truth, "Read window corners from a synth truth.json");
+  cmd->add_option("--out", a.out, "Output directory (created if missing, written atomically)")->required();
+}
+
+cv::Mat wallOverlay(const cv::Mat& image, const semantics::WallResult& w) {
+  cv::Mat out, tint;
+  if (image.channels() == 1) cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  else out = image.clone();
+  tint = out.clone();
+  tint.setTo(cv::Scalar(255, 128, 0), w.mask);
+  cv::addWeighted(out, 0.55, tint, 0.45, 0, out);
+  cv::rectangle(out, w.extent, cv::Scalar(255, 0, 0), std::max(1, out.cols / 400));
+  return out;
+}
+
+// ---- segment ---------------------------------------------------------------------------------
+
+struct SegmentArgs : CommonArgs {
+  semantics::WallOptions options;
+};
+
+void runSegment(SegmentArgs& a, const Globals& globals) {
+  a.options.Check();
+  const cv::Mat image = io::loadImage(a.image);
+  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
+  semantics::WallResult r;
+  {
+    CliJob job(globals, "segment");
+    r = naming(a.image, a.lattice, [&] { return semantics::segmentWall(image, li.windows, a.options, job.context()); });
+    job.finish();
+  }
+  const double wallFraction = cv::countNonZero(r.mask) / static_cast<double>(image.total());
+  // The image is the rectified facade (lattice.json "rectification": null): rectified
+  // coordinates are image coordinates.
+  nlohmann::json extent{{"image", rectJson(r.extent)},
+                        {"rectified", rectJson(r.extent)},
+                        {"rectification", nullptr},
+                        {"image_size", {image.cols, image.rows}},
+                        {"wall_fraction", wallFraction}};
+  if (!r.ground_floor.empty()) extent["ground_floor"] = rectJson(r.ground_floor);
+  StagedDirectory out(a.out);
+  io::writeImage(out.tempPath() / "wall_mask.png", r.mask);
+  atomicWriteFile(out.tempPath() / "extent.json", extent.dump(1));
+  atomicWriteFile(out.tempPath() / "gmm.json", semantics::gmmJson(r).dump(1));
+  io::writeImage(out.tempPath() / "wall_overlay.png", wallOverlay(image, r));
+  out.commit();
+  nlohmann::json report{{"command", "segment"},
+                        {"image", std::filesystem::absolute(a.image).string()},
+                        {"out", std::filesystem::absolute(a.out).string()},
+                        {"windows", li.windows.size()},
+                        {"components", r.gmm.size()},
+                        {"wall_component", r.wall_component},
+                        {"wall_fraction", wallFraction},
+                        {"extent", rectJson(r.extent)},
+                        {"files", {{"mask", "wall_mask.png"}, {"extent", "extent.json"}, {"gmm", "gmm.json"},
+                                   {"overlay", "wall_overlay.png"}}}};
+  emitReport(globals, report,
+             "segment: " + std::to_string(r.gmm.size()) + " colour components, wall " +
+                 std::to_string(static_cast<int>(100 * wallFraction + 0.5)) + "% of the image, extent [" +
+                 std::to_string(r.extent.x) + " " + std::to_string(r.extent.y) + " " + std::to_string(r.extent.width) +
+                 " " + std::to_string(r.extent.height) + "] -> " + a.out);
+}
+
+// ---- complete --------------------------------------------------------------------------------
+
+struct CompleteArgs : CommonArgs {
+  std::string mode = "adaptive";
+  bool no_wall = false;
+  semantics::CompletionOptions options;
+  semantics::WallOptions wall;
+};
+
+void runComplete(CompleteArgs& a, const Globals& globals) {
+  a.options.mode = semantics::completionModeFromString(a.mode);
+  a.options.Check();
+  const cv::Mat image = io::loadImage(a.image);
+  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
+  semantics::CompletionResult r;
+  std::optional<cv::Rect2d> extent;
+  {
+    CliJob job(globals, "complete");
+    cv::Mat wallMask;
+    if (!a.no_wall) {
+      const auto w = naming(a.image, a.lattice, [&] {
+        return semantics::segmentWall(image, li.windows, a.wall, job.context().sub(0, 0.95));
+      });
+      extent = cv::Rect2d(w.extent);
+      wallMask = w.mask;
+    }
+    r = naming(a.image, a.lattice,
+               [&] { return semantics::completeLattice(li.windows, image.size(), a.options, extent, wallMask); });
+    job.finish();
+  }
+  // lattice.json: the input with "windows" replaced by the completed, row-major list.
+  nlohmann::json j = li.json;
+  if (a.from_truth) j = nlohmann::json{{"image", {{"width", image.cols}, {"height", image.rows}}}, {"rectification", nullptr}};
+  j["windows"] = nlohmann::json::array();
+  for (const auto& w : r.windows) {
+    nlohmann::json q = nlohmann::json::array();
+    const auto quad = w.source >= 0 ? li.quads[static_cast<std::size_t>(w.source)] : semantics::quadOf(w.rect);
+    for (const auto& p : quad) q.push_back({p.x, p.y});
+    nlohmann::json node = nullptr;
+    if (w.source >= 0 && !a.from_truth) {
+      const auto& src = li.json["windows"][static_cast<std::size_t>(w.source)];
+      if (src.contains("node")) node = src["node"];
+    }
+    j["windows"].push_back({{"quad", q}, {"node", node}, {"inferred", w.inferred}, {"row", w.row}, {"col", w.col}});
+  }
+  j["completion"] = {{"mode", a.mode},
+                     {"width", r.grid.width},
+                     {"height", r.grid.height},
+                     {"tx", r.grid.tx},
+                     {"ty", r.grid.ty},
+                     {"origin", {r.grid.origin.x, r.grid.origin.y}},
+                     {"rows", r.grid.rows},
+                     {"cols", r.grid.cols},
+                     {"inferred", r.inferred},
+                     {"rejected_outside_extent", r.rejected_extent},
+                     {"rejected_plain_wall", r.rejected_wall},
+                     {"extent", extent ? rectJson(cv::Rect(*extent)) : nlohmann::json(nullptr)}};
+  StagedDirectory out(a.out);
+  atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
+  io::writeImage(out.tempPath() / "completion_overlay.png", semantics::drawCompletion(image, r, extent));
+  out.commit();
+  nlohmann::json report{{"command", "complete"},
+                        {"image", std::filesystem::absolute(a.image).string()},
+                        {"out", std::filesystem::absolute(a.out).string()},
+                        {"windows", r.windows.size()},
+                        {"discovered", li.windows.size()},
+                        {"inferred", r.inferred},
+                        {"completion", j["completion"]},
+                        {"files", {{"lattice", "lattice.json"}, {"overlay", "completion_overlay.png"}}}};
+  emitReport(globals, report,
+             "complete: " + std::to_string(li.windows.size()) + " discovered + " + std::to_string(r.inferred) +
+                 " inferred windows (" + std::to_string(r.grid.rows) + "x" + std::to_string(r.grid.cols) + " grid) -> " +
+                 a.out);
+}
+
+// ---- scrub -----------------------------------------------------------------------------------
+
+struct ScrubArgs : CommonArgs {
+  std::string method = "ppca";
+  semantics::ScrubOptions options;
+};
+
+void runScrub(ScrubArgs& a, const Globals& globals) {
+  a.options.method = semantics::scrubMethodFromString(a.method);
+  a.options.Check();
+  const cv::Mat image = io::loadImage(a.image);
+  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
+  semantics::ScrubResult r;
+  {
+    CliJob job(globals, "scrub");
+    r = naming(a.image, a.lattice, [&] { return semantics::scrubFacade(image, li.windows, a.options, job.context()); });
+    job.finish();
+  }
+  nlohmann::json rep{{"method", a.method},
+                     {"bases", r.bases},
+                     {"seed", a.options.seed},
+                     {"tile", {r.grid.tile.width, r.grid.tile.height}},
+                     {"tiles", r.grid.rects.size()},
+                     {"full_tiles", r.full_tiles},
+                     {"fractional_tiles", r.fractional_tiles},
+                     {"replaced_tiles", r.replaced_tiles},
+                     {"outlier_fraction", r.outlier_fraction},
+                     {"iterations", r.iterations},
+                     {"ppca_noise_variance", r.ppca_noise},
+                     {"options",
+                      {{"mad_scale", a.options.mad_scale},
+                       {"mad_quantile", a.options.mad_quantile},
+                       {"replace_fraction", a.options.replace_fraction},
+                       {"margin_tiles", a.options.margin_tiles}}}};
+  rep["tile_rects"] = nlohmann::json::array();
+  for (const auto& t : r.grid.rects) rep["tile_rects"].push_back(rectJson(t));
+  StagedDirectory out(a.out);
+  io::writeImage(out.tempPath() / "outliers.png", r.outliers);
+  io::writeImage(out.tempPath() / "clean.png", r.clean);
+  atomicWriteFile(out.tempPath() / "report.json", rep.dump(1));
+  out.commit();
+  nlohmann::json report = rep;
+  report.erase("tile_rects");
+  report["command"] = "scrub";
+  report["image"] = std::filesystem::absolute(a.image).string();
+  report["out"] = std::filesystem::absolute(a.out).string();
+  report["files"] = {{"clean", "clean.png"}, {"outliers", "outliers.png"}, {"report", "report.json"}};
+  emitReport(globals, report,
+             "scrub (" + a.method + "): " + std::to_string(r.grid.rects.size()) + " tiles, " +
+                 std::to_string(static_cast<int>(100 * r.outlier_fraction + 0.5)) + "% outliers, " +
+                 std::to_string(r.replaced_tiles) + " tiles replaced -> " + a.out);
+}
+
+}  // namespace
+
+void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals) {
+  auto sa = std::make_shared<SegmentArgs>();
+  auto* seg = app.add_subcommand(
+      "segment",
+      "Wall segmentation and facade extent (thesis §6.3): wall colour from a band around the windows, "
+      "a BIC-chosen colour GMM of the image, the maximum-likelihood wall cluster, a cleaned mask. Writes "
+      "wall_mask.png, extent.json, gmm.json, wall_overlay.png");
+  addCommon(seg, *sa);
+  seg->add_option("--max-components", sa->options.max_components, "Largest GMM tried (BIC picks the number)")
+      ->capture_default_str();
+  seg->add_option("--seed", sa->options.seed, "EM initialisation seed")->capture_default_str();
+  seg->add_flag("!--no-ground-floor", sa->options.ground_floor,
+                "Do not add a ground-floor band of another material to the wall");
+  seg->callback([sa, &globals] { runSegment(*sa, globals); });
+
+  auto ca = std::make_shared<CompleteArgs>();
+  auto* comp = app.add_subcommand(
+      "complete",
+      "Lattice completion (thesis §6.1): the regular grid of the discovered windows (median sizes and "
+      "t-vectors, most likely node as origin), missing windows inferred per floor inside the facade "
+      "extent (wall segmentation). Writes lattice.json (inferred windows \"inferred\": true) and "
+      "completion_overlay.png (discovered blue, inferred red)");
+  addCommon(comp, *ca);
+  comp->add_option("--mode", ca->mode, "adaptive (per floor, §6.1) or regular")->capture_default_str();
+  comp->add_option("--extend", ca->options.extend, "Rows/columns beyond the discovered ones that may be inferred")
+      ->capture_default_str();
+  comp->add_flag("--no-wall", ca->no_wall, "No wall segmentation: the extent is the image, no wall test");
+  comp->add_option("--seed", ca->wall.seed, "Wall segmentation EM seed")->capture_default_str();
+  comp->callback([ca, &globals] { runComplete(*ca, globals); });
+
+  auto xa = std::make_shared<ScrubArgs>();
+  auto* scrub = app.add_subcommand(
+      "scrub",
+      "Foreground removal (thesis §6.4): lattice-aligned tiles, MAD outliers across tiles, filled by PPCA "
+      "(EM over missing data; default), PCA, robust PCA or within-tile exemplar inpainting. Writes "
+      "clean.png, outliers.png, report.json");
+  addCommon(scrub, *xa);
+  scrub->add_option("--method", xa->method, "ppca | pca | rpca | exemplar")->capture_default_str();
+  scrub->add_option("--bases", xa->options.bases, "Subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
+  scrub->add_option("--mad-scale", xa->options.mad_scale, "Outlier threshold in MADs")->capture_default_str();
+  scrub->add_option("--replace-fraction", xa->options.replace_fraction,
+                    "Tiles with at least this outlier share are replaced / sampled whole")
+      ->capture_default_str();
+  scrub->add_option("--margin-tiles", xa->options.margin_tiles, "Tiles beyond the lattice's cells")
+      ->capture_default_str();
+  scrub->add_option("--seed", xa->options.seed, "Seed of de-novo samples / tile choices")->capture_default_str();
+  scrub->callback([xa, &globals] { runScrub(*xa, globals); });
+}
+
+}  // namespace fl::cli

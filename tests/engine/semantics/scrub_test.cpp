@@ -36,12 +36,51 @@ TEST(Scrub, EveryMethodRaisesPsnrInTheOccludedTiles) {
                 toString(m).c_str(), got[toString(m)], input, psnr(r.clean, f.truth, clear),
                 psnr(f.image, f.truth, clear), 100 * r.outlier_fraction, outRecall, outFalse, r.replaced_tiles, ms);
   }
-  EXPECT_GT(got["ppca"], input + 6.0);
+  EXPECT_GT(got["ppca"], input + 6.0);  // issue #5: +6 dB in the occluded tiles
   // Plain PCA keeps much of the foreground (thesis Fig. 6.7d): PPCA must beat it clearly.
   EXPECT_GT(got["ppca"], got["pca"] + 3.0);
   EXPECT_GT(got["pca"], input);
   EXPECT_GT(got["rpca"], got["pca"]);
   EXPECT_GT(got["exemplar"], input + 3.0);
+}
+
+// The facade cut by the image border: edge tiles are fractional; PPCA treats the missing part as
+// missing data and still cleans them. Same seed, same output.
+TEST(Scrub, PpcaHandlesFractionalEdgeTilesDeterministically) {
+  const auto f = makeOccludedFacade(3, 2, 6);
+  // Cut through the left window column's tiles (and everything left of them).
+  const int x0 = static_cast<int>(f.windows[0].x + f.windows[0].width / 2);
+  const cv::Rect crop(x0, 0, f.image.cols - x0, f.image.rows);
+  std::vector<cv::Rect2d> windows;
+  for (const auto& w : f.windows) windows.push_back(w - cv::Point2d(x0, 0));
+  const cv::Mat image = f.image(crop).clone(), truth = f.truth(crop).clone(), occluded = f.occluded(crop).clone();
+  const ScrubResult r = scrubFacade(image, windows, ScrubOptions());
+  EXPECT_GE(r.fractional_tiles, 4);
+  cv::Mat edge = cv::Mat::zeros(image.size(), CV_8U);
+  edge(cv::Rect(0, 0, static_cast<int>(windows[1].x), image.rows)).setTo(255);
+  const cv::Mat region = occluded & r.tiled, edgeRegion = region & edge;
+  const double in = psnr(image, truth, region), out = psnr(r.clean, truth, region);
+  const double inEdge = psnr(image, truth, edgeRegion), outEdge = psnr(r.clean, truth, edgeRegion);
+  std::printf("[ scrub    ] cropped: %d fractional tiles; occluded PSNR %.2f -> %.2f dB, in the edge tiles %.2f -> %.2f dB "
+              "(%d px)\n", r.fractional_tiles, in, out, inEdge, outEdge, cv::countNonZero(edgeRegion));
+  EXPECT_GT(out, in + 6.0);
+  ASSERT_GT(cv::countNonZero(edgeRegion), 500);
+  EXPECT_GT(outEdge, inEdge + 3.0);
+  const ScrubResult again = scrubFacade(image, windows, ScrubOptions());
+  EXPECT_EQ(cv::norm(r.clean, again.clean, cv::NORM_INF), 0.0);
+}
+
+TEST(Scrub, BadInputIsAClearError) {
+  const cv::Mat image(200, 200, CV_8UC3, cv::Scalar(100, 120, 140));
+  EXPECT_THROW(scrubFacade(image, {cv::Rect2d(10, 10, 20, 30)}, ScrubOptions()), InputError);
+  EXPECT_THROW(scrubFacade(image, {cv::Rect2d(500, 10, 20, 30), cv::Rect2d(550, 10, 20, 30)}, ScrubOptions()),
+               InputError);
+  EXPECT_THROW(scrubFacade(cv::Mat(), {cv::Rect2d(10, 10, 20, 30), cv::Rect2d(50, 10, 20, 30)}, ScrubOptions()),
+               InputError);
+  ScrubOptions o;
+  o.bases = 0;
+  EXPECT_THROW(scrubFacade(image, {cv::Rect2d(10, 10, 20, 30), cv::Rect2d(50, 10, 20, 30)}, o), OptionError);
+  EXPECT_THROW(scrubMethodFromString("magic"), OptionError);
 }
 
 }  // namespace

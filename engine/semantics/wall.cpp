@@ -202,7 +202,7 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
     cv::Ptr<cv::ml::EM> em = cv::ml::EM::create();
     em->setClustersNumber(K);
     em->setCovarianceMatrixType(cv::ml::EM::COV_MAT_GENERIC);
-    em->setTermCriteria(cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 60, 1e-4));
+    em->setTermCriteria(cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-3));
     cv::Mat logL;
     if (!em->trainEM(samples, logL, cv::noArray(), cv::noArray())) continue;
     const double ll = cv::sum(logL)[0];

@@ -24,7 +24,7 @@ struct WallOptions {
   int max_components = 9;    // §6.3: N < 10, chosen by MDL
   double scale = 0.5;        // §6.3: clustered at half resolution
   double smooth_sigma = 1.0; // §6.3: Gaussian smoothing before clustering (px of the full image)
-  int max_samples = 4000;    // pixels the GMMs are fitted on (subsampled, deterministic)
+  int max_samples = 2000;    // pixels the GMMs are fitted on (subsampled, deterministic; OpenCV EM is slow)
   double band_share = 0.15;  // a component holding >= this share of the band pixels is wall too
   bool ground_floor = true;  // a ground-floor band of another material below the lattice is wall
   int morph_radius = 2;      // px: open/close radius of the cleanup

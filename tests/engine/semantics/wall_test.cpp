@@ -43,7 +43,10 @@ namespace fl::semantics {
 namespace {
 
 TEST(Wall, BadInputIsAClearError) {
-  const auto f = testing::makeOccludedFacade(3, 0, 0);
+  struct {
+    cv::Mat image = cv::Mat(240, 320, CV_8UC3, cv::Scalar(90, 110, 160));
+    std::vector<cv::Rect2d> windows = {cv::Rect2d(40, 40, 30, 50), cv::Rect2d(120, 40, 30, 50), cv::Rect2d(200, 40, 30, 50)};
+  } f;
   EXPECT_THROW(segmentWall(f.image, {f.windows[0]}, WallOptions()), InputError);
   EXPECT_THROW(segmentWall(f.image, {cv::Rect2d(2000, 10, 20, 20), cv::Rect2d(2100, 10, 20, 20)}, WallOptions()),
                InputError);

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   registerSemanticsCommands(app, globals);
   registerModelCommands(app, globals);
   registerBenchModelCommand(app, globals);  // after registerBenchCommand: adds `bench model`
+  registerSceneSemanticsCommands(app, globals);
 
   try {
     app.parse(argc, argv);

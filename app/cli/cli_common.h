@@ -49,5 +49,6 @@ void registerCleanCommand(CLI::App& app, const Globals& globals);    // clean_cm
 void registerSemanticsCommands(CLI::App& app, const Globals& globals); // semantics_cmd.cpp: parse
 void registerModelCommands(CLI::App& app, const Globals& globals);   // model_cmd.cpp: export-model
 void registerBenchModelCommand(CLI::App& app, const Globals& globals);  // bench_model_cmd.cpp
+void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
 
 }  // namespace fl::cli

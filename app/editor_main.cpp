@@ -17,6 +17,7 @@
 #include "ui/main_window.h"
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -107,9 +108,15 @@ int main(int argc, char** argv) {
                                   QStringLiteral("Print the time to the first paint and the worst GUI stall while jobs run."));
   const QCommandLineOption layers(QStringLiteral("show-layers"),
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
-                                                 "keys: median,mad,mask,coverage,frame,image)."),
+                                                 "keys: median,mad,mask,coverage,frame,image, "
+                                                 "omega,stage1,clean,source,compare)."),
                                   QStringLiteral("KEYS"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
+  const QCommandLineOption clean(QStringLiteral("run-clean"),
+                                 QStringLiteral("Run Sequence ▸ Clean once the frames are loaded (after --run-mosaic)."));
+  const QCommandLineOption compare(QStringLiteral("compare"),
+                                   QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
+                                   QStringLiteral("F"));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, clean, compare});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -150,12 +157,16 @@ int main(int argc, char** argv) {
   }
   if (!shot) {
     if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
-    if (parser.isSet(mosaic)) {
+    if (parser.isSet(mosaic) || parser.isSet(clean)) {
+      const bool runMosaic = parser.isSet(mosaic), runClean = parser.isSet(clean);
       QObject::connect(window.jobRunner(), &fl::ui::JobRunner::busyChanged, &window,
-                       [&window, done = false](bool busy) mutable {
+                       [&window, runMosaic, runClean, done = false](bool busy) mutable {
                          if (!busy && !done && window.session()->sequence()->isLoaded()) {
                            done = true;
-                           QTimer::singleShot(0, &window, [&window]() { window.runMosaic(); });
+                           QTimer::singleShot(0, &window, [&window, runMosaic, runClean]() {
+                             if (runMosaic) window.runMosaic();
+                             else if (runClean) window.sequenceWorkspace()->runClean();
+                           });
                          }
                        });
     }
@@ -182,6 +193,27 @@ int main(int argc, char** argv) {
       }
     }
   }
+  if (ok && parser.isSet(clean)) {
+    if (!window.sequenceWorkspace()->runClean()) {
+      std::fprintf(stderr, "error: cannot run clean: %s\n", qPrintable(window.lastError()));
+      ok = false;
+    } else {
+      window.waitForJobs(kTimeoutMs);
+      const auto* c = window.session()->sequence()->clean().get();
+      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded || !c) {
+        std::fprintf(stderr, "error: clean: %s\n", qPrintable(window.jobRunner()->lastMessage()));
+        ok = false;
+      } else {
+        std::fprintf(stderr,
+                     "clean: |omega| %d, stage 1 %d, stage 2 %d, unfilled %d px; mosaic %.0f ms, "
+                     "learning %.0f ms, stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms\n",
+                     c->result.omega_pixels, c->result.stage1_pixels, c->result.stage2_pixels,
+                     c->result.unfilled_pixels, c->result.mosaic_ms, c->result.learning_ms,
+                     c->result.stage1_ms, c->result.stage2_ms, c->result.total_ms);
+      }
+    }
+  }
+  if (ok && parser.isSet(compare)) window.sequenceWorkspace()->setCompare(true, parser.value(compare).toDouble());
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);

@@ -34,6 +34,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {

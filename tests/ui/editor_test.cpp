@@ -32,6 +32,7 @@
 #include "ui/panels/log_panel.h"
 #include "ui/panels/mosaic_options_panel.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 using fl::ui::JobRunner;

@@ -1,6 +1,12 @@
 #include "ui/documents/sequence_document.h"
 
+#include <cstring>
+
+#include <QBuffer>
+#include <QByteArray>
+
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "engine/io/image_io.h"
 #include "engine/io/project.h"
@@ -10,7 +16,10 @@ namespace fl::ui {
 namespace {
 
 // Layer z order: mosaic products at the bottom, the frame above, the mask on top.
-constexpr int kZMedian = 0, kZMad = 10, kZCoverage = 20, kZFrame = 30, kZMask = 40;
+constexpr int kZMedian = 0, kZStage1 = 2, kZClean = 4, kZMad = 10, kZSource = 15, kZCoverage = 20,
+              kZFrame = 30, kZMask = 40, kZOmega = 45;
+// Ω as the brush edits it: cyan, distinct from the MAD mask's red.
+constexpr QRgb kOmegaRgba = qRgba(0, 200, 255, 150);
 
 QTransform toQTransform(const fl::geom::Homography& h) {
   // QTransform(m11, m12, m13, m21, ...) maps row vectors: x' = m11 x + m21 y + m31.
@@ -39,6 +48,68 @@ fl::pipeline::MosaicJobOptions optionsFromJson(const nlohmann::json& j) {
 
 }  // namespace
 
+nlohmann::json cleanOptionsToJson(const fl::pipeline::CleanJobOptions& o) {
+  return {{"appearance", o.appearance},   {"patch", o.patch},
+          {"stage2_patch", o.stage2_patch}, {"tau_motion", o.tau_motion},
+          {"T_motion", o.T_motion},       {"pca_components", o.pca_components},
+          {"knn_k", o.knn_k},             {"knn_threshold", o.knn_threshold},
+          {"svm_gamma", o.svm_gamma},     {"stage2_search", o.stage2_search},
+          {"blend", o.blend},             {"seed", o.seed}};
+}
+
+fl::pipeline::CleanJobOptions cleanOptionsFromJson(const nlohmann::json& j) {
+  fl::pipeline::CleanJobOptions o;
+  if (!j.is_object()) return o;
+  // A hand-edited value of the wrong type falls back to the default rather than failing the
+  // whole project.
+  auto get = [&j](const char* key, auto fallback) {
+    try {
+      return j.value(key, fallback);
+    } catch (const nlohmann::json::exception&) {
+      return fallback;
+    }
+  };
+  o.appearance = get("appearance", o.appearance);
+  o.patch = get("patch", o.patch);
+  o.stage2_patch = get("stage2_patch", o.stage2_patch);
+  o.tau_motion = get("tau_motion", o.tau_motion);
+  o.T_motion = get("T_motion", o.T_motion);
+  o.pca_components = get("pca_components", o.pca_components);
+  o.knn_k = get("knn_k", o.knn_k);
+  o.knn_threshold = get("knn_threshold", o.knn_threshold);
+  o.svm_gamma = get("svm_gamma", o.svm_gamma);
+  o.stage2_search = get("stage2_search", o.stage2_search);
+  o.blend = get("blend", o.blend);
+  o.seed = get("seed", o.seed);
+  return o;
+}
+
+std::string encodeMaskPng(const cv::Mat& mask) {
+  if (mask.empty()) return {};
+  CV_Assert(mask.type() == CV_8U);
+  QImage img(mask.cols, mask.rows, QImage::Format_Grayscale8);
+  for (int y = 0; y < mask.rows; ++y) std::memcpy(img.scanLine(y), mask.ptr(y), size_t(mask.cols));
+  QByteArray bytes;
+  QBuffer buf(&bytes);
+  buf.open(QIODevice::WriteOnly);
+  img.save(&buf, "PNG");
+  return bytes.toBase64().toStdString();
+}
+
+cv::Mat decodeMaskPng(const std::string& base64) {
+  const QByteArray bytes = QByteArray::fromBase64(QByteArray::fromStdString(base64));
+  QImage img;
+  if (!img.loadFromData(bytes, "PNG")) return {};
+  img = img.convertToFormat(QImage::Format_Grayscale8);
+  cv::Mat m(img.height(), img.width(), CV_8U);
+  for (int y = 0; y < m.rows; ++y) {
+    const uchar* src = img.constScanLine(y);
+    uchar* dst = m.ptr(y);
+    for (int x = 0; x < m.cols; ++x) dst[x] = src[x] > 127 ? 255 : 0;
+  }
+  return m;
+}
+
 SequenceDocument::SequenceDocument(QObject* parent) : Document(QStringLiteral("sequence"), parent) {}
 
 void SequenceDocument::setSource(const std::filesystem::path& folder,
@@ -50,6 +121,10 @@ void SequenceDocument::setSource(const std::filesystem::path& folder,
   frames_.clear();
   images_.clear();
   mosaic_.reset();
+  clean_.reset();
+  maskEdit_.release();
+  unreadMaskEdit_.reset();
+  omegaOverlay_ = {};
   current_ = -1;
   clearLayers();
   for (const auto& f : files) {
@@ -61,6 +136,8 @@ void SequenceDocument::setSource(const std::filesystem::path& folder,
   }
   Q_EMIT framesReset();
   Q_EMIT mosaicChanged();
+  Q_EMIT cleanChanged();
+  Q_EMIT maskEditChanged();
   Q_EMIT contentReset();
 }
 
@@ -136,7 +213,96 @@ void SequenceDocument::setMosaic(std::shared_ptr<const MosaicData> mosaic) {
     if (first) setLayerVisible(QStringLiteral("frame"), false);
   }
   updateFrameLayer();
+  updateOmegaLayer();
   Q_EMIT mosaicChanged();
+}
+
+void SequenceDocument::setCleanOptions(const fl::pipeline::CleanJobOptions& options) {
+  cleanOptions_ = options;
+  cleanOptions_.mask_edit.release();  // the edit lives in maskEdit_
+  Q_EMIT cleanOptionsChanged();
+}
+
+void SequenceDocument::setClean(std::shared_ptr<const CleanData> clean) {
+  clean_ = std::move(clean);
+  if (!clean_) {
+    for (const char* key : {"stage1", "clean", "source"}) removeLayer(QString::fromLatin1(key));
+  } else {
+    const bool first = layer(QStringLiteral("clean")) == nullptr;
+    setLayer({QStringLiteral("stage1"), tr("Stage 1 (timeline)"), clean_->stage1, {}, kZStage1, false, 1.0});
+    setLayer({QStringLiteral("clean"), tr("Clean"), clean_->clean, {}, kZClean, true, 1.0});
+    setLayer({QStringLiteral("source"), tr("Source frame"), clean_->source, {}, kZSource, false, 1.0});
+    if (first) {
+      // What one wants to see first is the result.
+      setLayerVisible(QStringLiteral("clean"), true);
+      setLayerVisible(QStringLiteral("mask"), false);
+    }
+  }
+  updateOmegaLayer();
+  Q_EMIT cleanChanged();
+}
+
+cv::Mat SequenceDocument::effectiveOmega() const {
+  if (!maskEdit_.empty()) return maskEdit_;
+  if (clean_ && !clean_->result.omega.empty()) return clean_->result.omega;
+  if (mosaic_ && !mosaic_->result.mask.empty()) return mosaic_->result.mask;
+  return {};
+}
+
+void SequenceDocument::setMaskEdit(cv::Mat mask) {
+  maskEdit_ = std::move(mask);
+  if (!maskEdit_.empty()) unreadMaskEdit_.reset();
+  updateOmegaLayer();
+  Q_EMIT maskEditChanged();
+}
+
+void SequenceDocument::setMaskEditRect(const cv::Rect& rect, const cv::Mat& patch) {
+  if (maskEdit_.empty()) return;
+  const cv::Rect r = rect & cv::Rect(0, 0, maskEdit_.cols, maskEdit_.rows);
+  if (r != rect || patch.size() != rect.size()) return;
+  patch.copyTo(maskEdit_(r));
+  updateOmegaLayer(r);
+  Q_EMIT maskEditChanged();
+}
+
+cv::Mat& SequenceDocument::maskEditForPainting() {
+  if (maskEdit_.empty()) {
+    const cv::Mat base = effectiveOmega();
+    if (!base.empty()) maskEdit_ = base.clone();
+  }
+  return maskEdit_;
+}
+
+void SequenceDocument::maskEditPainted(const cv::Rect& rect) {
+  updateOmegaLayer(rect);
+  Q_EMIT maskEditChanged();
+}
+
+void SequenceDocument::updateOmegaLayer(const cv::Rect& dirty) {
+  const cv::Mat omega = mosaic_ || clean_ ? effectiveOmega() : cv::Mat();
+  if (omega.empty()) {
+    omegaOverlay_ = {};
+    if (layer(QStringLiteral("omega"))) removeLayer(QStringLiteral("omega"));
+    return;
+  }
+  const QSize size(omega.cols, omega.rows);
+  cv::Rect r = dirty & cv::Rect(0, 0, omega.cols, omega.rows);
+  if (omegaOverlay_.size() != size || dirty.empty()) {
+    omegaOverlay_ = QImage(size, QImage::Format_ARGB32_Premultiplied);
+    r = cv::Rect(0, 0, omega.cols, omega.rows);
+  }
+  // Only the painted rectangle is converted while a stroke runs (the layer shares the pixels
+  // until this write detaches them: one copy, no OpenCV call on the GUI thread).
+  const QRgb on = qPremultiply(kOmegaRgba);
+  for (int y = r.y; y < r.y + r.height; ++y) {
+    auto* dst = reinterpret_cast<QRgb*>(omegaOverlay_.scanLine(y));
+    const uchar* src = omega.ptr(y);
+    for (int x = r.x; x < r.x + r.width; ++x) dst[x] = src[x] ? on : 0u;
+  }
+  const bool first = layer(QStringLiteral("omega")) == nullptr;
+  setLayer({QStringLiteral("omega"), maskEdit_.empty() ? tr("Ω (target region)") : tr("Ω (edited)"),
+            omegaOverlay_, {}, kZOmega, false, 1.0});
+  if (first) setLayerVisible(QStringLiteral("omega"), false);
 }
 
 void SequenceDocument::writeTo(fl::io::Project& project) const {
@@ -149,6 +315,21 @@ void SequenceDocument::writeTo(fl::io::Project& project) const {
   for (const QString& n : excludedNames()) excluded.push_back(n.toStdString());
   c["excluded_frames"] = excluded;
   project.options["mosaic"] = optionsToJson(options_);
+  // Members this version does not know survive (merged, not replaced).
+  nlohmann::json& co = project.options["clean"];
+  if (!co.is_object()) co = nlohmann::json::object();
+  const nlohmann::json clean = cleanOptionsToJson(cleanOptions_);
+  for (auto it = clean.begin(); it != clean.end(); ++it) co[it.key()] = it.value();
+  if (maskEdit_.empty() && unreadMaskEdit_) {
+    c["mask_edit"] = *unreadMaskEdit_;
+  } else if (maskEdit_.empty()) {
+    c.erase("mask_edit");
+  } else {
+    c["mask_edit"] = {{"width", maskEdit_.cols},
+                      {"height", maskEdit_.rows},
+                      {"encoding", "png-base64"},
+                      {"data", encodeMaskPng(maskEdit_)}};
+  }
 }
 
 void SequenceDocument::readFrom(const fl::io::Project& project) {
@@ -175,11 +356,30 @@ void SequenceDocument::readFrom(const fl::io::Project& project) {
   }
   setSource(project.sequence_folder, files, excluded);
   sourceProblem_ = problem;
+  cleanOptions_ = cleanOptionsFromJson(project.options.value("clean", nlohmann::json::object()));
+  Q_EMIT cleanOptionsChanged();
+  if (c != project.corrections.end() && c->is_object() && c->contains("mask_edit")) {
+    const nlohmann::json& m = (*c)["mask_edit"];
+    cv::Mat mask;
+    if (m.is_object() && m.value("encoding", std::string()) == "png-base64" && m.contains("data") &&
+        m["data"].is_string()) {
+      mask = decodeMaskPng(m["data"].get<std::string>());
+    }
+    if (mask.empty()) {
+      unreadMaskEdit_ = std::make_shared<nlohmann::json>(m);  // saved back as it was
+      sourceProblem_ += (sourceProblem_.isEmpty() ? QString() : QStringLiteral("\n")) +
+                        tr("the project's mask edit could not be read; Clean uses the MAD mask");
+    } else {
+      setMaskEdit(std::move(mask));
+    }
+  }
 }
 
 void SequenceDocument::clear() {
   options_ = {};
+  cleanOptions_ = {};
   Q_EMIT mosaicOptionsChanged();
+  Q_EMIT cleanOptionsChanged();
   setSource({}, {});
 }
 

@@ -1,18 +1,24 @@
 #pragma once
 // The Sequence workspace's document: a folder of frames (the filmstrip), which frames take part
 // in the mosaic (an undoable correction saved in the project), the mosaic options, and the last
-// mosaic result shown as layers (median, MAD, mask, coverage) under the current frame.
+// mosaic result shown as layers (median, MAD, mask, coverage) under the current frame; the clean
+// options, the user's edit of the target region Ω (mask brush, saved in the project) and the
+// last clean result (Stage 1, clean texture, source-frame map).
 #include <filesystem>
 #include <memory>
 #include <vector>
 
+#include <QColor>
 #include <QImage>
 #include <QList>
 #include <QString>
 #include <QStringList>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include <opencv2/core/mat.hpp>
 
+#include "engine/pipeline/clean_job.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "ui/documents/document.h"
 
@@ -30,6 +36,17 @@ struct MosaicData {
   fl::pipeline::MosaicJobResult result;
   QStringList frameNames;  // frames that went into the mosaic, in result.frames order
   QImage median, mad, mask, coverage;
+};
+
+// A clean job's result with its display images (converted on the worker thread).
+struct CleanData {
+  fl::pipeline::CleanJobResult result;
+  fl::pipeline::CleanJobOptions options;  // as run (mask_edit cleared; usedMaskEdit says)
+  bool usedMaskEdit = false;
+  QStringList frameNames;  // frames that went into the clean, in result index order
+  QImage stage1, clean, source;
+  QList<QColor> frameColors;    // the source map's colour of each frame (the legend)
+  QList<QColor> specialColors;  // Stage 2, never filled, median
 };
 
 class SequenceDocument : public Document {
@@ -71,6 +88,27 @@ class SequenceDocument : public Document {
   // Called by ApplyMosaicCommand only; null removes the mosaic layers.
   void setMosaic(std::shared_ptr<const MosaicData> mosaic);
 
+  // Clean options (the mosaic part is mosaicOptions(); mask_edit is maskEdit()).
+  const fl::pipeline::CleanJobOptions& cleanOptions() const { return cleanOptions_; }
+  // Called by SetCleanOptionsCommand only.
+  void setCleanOptions(const fl::pipeline::CleanJobOptions& options);
+
+  const std::shared_ptr<const CleanData>& clean() const { return clean_; }
+  // Called by ApplyCleanCommand only; null removes the clean layers.
+  void setClean(std::shared_ptr<const CleanData> clean);
+
+  // The user's Ω (CV_8U, 0/255, mosaic size) or empty: Clean then uses the MAD mask.
+  const cv::Mat& maskEdit() const { return maskEdit_; }
+  bool hasMaskEdit() const { return !maskEdit_.empty(); }
+  // The Ω the next Clean starts from: the edit, else the last clean's Ω, else the MAD mask.
+  cv::Mat effectiveOmega() const;
+  // Called by the mask commands only (whole mask, or one rectangle of it).
+  void setMaskEdit(cv::Mat mask);
+  void setMaskEditRect(const cv::Rect& rect, const cv::Mat& patch);
+  // Live painting by the brush (not undoable by itself: the stroke's command records it).
+  cv::Mat& maskEditForPainting();
+  void maskEditPainted(const cv::Rect& rect);
+
   void writeTo(fl::io::Project& project) const override;
   void readFrom(const fl::io::Project& project) override;
   void clear() override;
@@ -82,9 +120,13 @@ class SequenceDocument : public Document {
   void currentFrameChanged(int index);
   void mosaicChanged();
   void mosaicOptionsChanged();
+  void cleanOptionsChanged();
+  void cleanChanged();
+  void maskEditChanged();
 
  private:
   void updateFrameLayer();
+  void updateOmegaLayer(const cv::Rect& dirty = {});
 
   std::filesystem::path folder_;
   QString sourceProblem_;
@@ -93,6 +135,17 @@ class SequenceDocument : public Document {
   int current_ = -1;
   fl::pipeline::MosaicJobOptions options_;
   std::shared_ptr<const MosaicData> mosaic_;
+  fl::pipeline::CleanJobOptions cleanOptions_;
+  std::shared_ptr<const CleanData> clean_;
+  cv::Mat maskEdit_;
+  std::shared_ptr<nlohmann::json> unreadMaskEdit_;  // a project value that did not decode
+  QImage omegaOverlay_;  // the "omega" layer's pixels, updated in place while painting
 };
+
+// Project (de)serialisation of the clean options and of a mask (PNG in base64, lossless).
+nlohmann::json cleanOptionsToJson(const fl::pipeline::CleanJobOptions& o);
+fl::pipeline::CleanJobOptions cleanOptionsFromJson(const nlohmann::json& j);
+std::string encodeMaskPng(const cv::Mat& mask);
+cv::Mat decodeMaskPng(const std::string& base64);  // empty on a corrupt value
 
 }  // namespace fl::ui

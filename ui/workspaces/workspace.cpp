@@ -1,13 +1,9 @@
 #include "ui/workspaces/workspace.h"
 
 #include <QLabel>
-#include <QSplitter>
 #include <QVBoxLayout>
 
 #include "ui/documents/image_document.h"
-#include "ui/documents/sequence_document.h"
-#include "ui/panels/filmstrip.h"
-#include "ui/panels/mosaic_options_panel.h"
 #include "ui/views/image_view.h"
 
 namespace fl::ui {
@@ -22,26 +18,6 @@ Workspace::Workspace(QString id, QString title, QIcon icon, Document* doc, QWidg
   setObjectName(id_ + QStringLiteral("Workspace"));
   view_->setObjectName(id_ + QStringLiteral("View"));
   view_->setDocument(doc);
-}
-
-SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
-    : Workspace(QStringLiteral("sequence"), tr("Sequence"),
-                QIcon(QStringLiteral(":/icons/sequence.svg")), doc, parent),
-      filmstrip_(new Filmstrip(doc, this)) {
-  view_->setPlaceholderText(
-      tr("Sequence workspace\n\nOpen a folder of frames (Ctrl+Shift+O) or drop it here,\n"
-         "then run the mosaic (Ctrl+M)."));
-  auto* layout = new QVBoxLayout(this);
-  layout->setContentsMargins(0, 0, 0, 0);
-  layout->setSpacing(0);
-  layout->addWidget(view_, 1);
-  layout->addWidget(filmstrip_);
-  setOptionsWidget(new MosaicOptionsPanel(doc, this));
-  // A new mosaic is larger than a frame: show all of it.
-  connect(doc, &SequenceDocument::mosaicChanged, view_, [this, doc]() {
-    if (doc->mosaic()) view_->fitToWindow();
-  });
-  optionsWidget()->hide();
 }
 
 ImageWorkspace::ImageWorkspace(QString id, QString title, QIcon icon, ImageDocument* doc,

@@ -59,20 +59,7 @@ class Workspace : public QWidget {
   WorkspaceHost* host_ = nullptr;
 };
 
-class SequenceDocument;
-class Filmstrip;
-
-// The Sequence workspace: the image view over a filmstrip of the frames.
-class SequenceWorkspace : public Workspace {
-  Q_OBJECT
-
- public:
-  SequenceWorkspace(SequenceDocument* doc, QWidget* parent = nullptr);
-  Filmstrip* filmstrip() const { return filmstrip_; }
-
- private:
-  Filmstrip* filmstrip_;
-};
+// SequenceWorkspace: ui/workspaces/sequence_workspace.h.
 
 class ImageDocument;
 

@@ -1,0 +1,674 @@
+#include "ui/workspaces/sequence_workspace.h"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <system_error>
+
+#include <QAction>
+#include <QButtonGroup>
+#include <QCheckBox>
+#include <QDateTime>
+#include <QElapsedTimer>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QMainWindow>
+#include <QMenu>
+#include <QMenuBar>
+#include <QPainter>
+#include <QPushButton>
+#include <QRadioButton>
+#include <QScrollArea>
+#include <QSlider>
+#include <QSpinBox>
+#include <QStatusBar>
+#include <QToolButton>
+#include <QVBoxLayout>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/geometry/homography.h"
+#include "engine/inpaint/timeline_inpaint.h"
+#include "engine/io/image_io.h"
+#include "engine/pipeline/clean_job.h"
+#include "ui/commands/clean_commands.h"
+#include "ui/documents/sequence_document.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/panels/clean_options_panel.h"
+#include "ui/panels/filmstrip.h"
+#include "ui/panels/jobs_panel.h"
+#include "ui/panels/mosaic_options_panel.h"
+#include "ui/tools/mask_brush.h"
+#include "ui/views/image_convert.h"
+#include "ui/views/image_view.h"
+
+namespace fl::ui {
+namespace {
+
+constexpr int kZCompare = 6;  // over median/clean, under the analysis layers
+const QString kCompareKey = QStringLiteral("compare");
+
+struct CleanOutput {
+  std::shared_ptr<const MosaicData> mosaic;
+  std::shared_ptr<const CleanData> clean;
+};
+
+QColor fromBgr(const cv::Vec3b& c) { return QColor(c[2], c[1], c[0]); }
+
+nlohmann::json numberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+// The provenance sidecar of an exported clean texture.
+nlohmann::json sidecarJson(const CleanData& c, const QString& imageFile,
+                           const fl::pipeline::MosaicJobOptions& mosaicOptions) {
+  const auto& r = c.result;
+  const auto& m = r.mosaic;
+  nlohmann::json j;
+  j["generator"] = std::string("facadelab ") + FACADELAB_EDITOR_VERSION;
+  j["created_utc"] = QDateTime::currentDateTimeUtc().toString(Qt::ISODate).toStdString();
+  j["image"] = QFileInfo(imageFile).fileName().toStdString();
+  j["size"] = {r.clean.cols, r.clean.rows};
+  j["reference"] = m.reference;
+  j["mosaic_size"] = {m.mosaic_size.width, m.mosaic_size.height};
+  j["offset"] = {m.offset.x, m.offset.y};
+  j["frames"] = nlohmann::json::array();
+  for (const auto& f : m.frames) {
+    nlohmann::json H = nlohmann::json::array();
+    for (double v : fl::geom::toArray(f.to_mosaic)) H.push_back(v);
+    j["frames"].push_back({{"file", f.name}, {"H", H}, {"inliers", f.inliers}, {"rms_px", f.rms_px}});
+  }
+  j["rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px}};
+  nlohmann::json options = cleanOptionsToJson(c.options);
+  options["mosaic"] = {{"features", mosaicOptions.features},
+                       {"max_features", mosaicOptions.max_features},
+                       {"ransac_reproj_px", mosaicOptions.ransac_reproj_px},
+                       {"reference", mosaicOptions.reference}};
+  j["options"] = options;
+  j["mask_edited"] = c.usedMaskEdit;
+  j["counts"] = {{"omega_pixels", r.omega_pixels},
+                 {"stage1_pixels", r.stage1_pixels},
+                 {"stage2_pixels", r.stage2_pixels},
+                 {"unfilled_pixels", r.unfilled_pixels}};
+  j["appearance"] = r.appearance;
+  j["classifier_error"] = numberOrNull(r.classifier_error);
+  j["training"] = {{"patches", r.training_patches},
+                   {"positives", r.training_positives},
+                   {"negatives", r.training_negatives}};
+  j["timings_ms"] = {{"mosaic", r.mosaic_ms}, {"motion", r.motion_ms}, {"learning", r.learning_ms},
+                     {"stage1", r.stage1_ms}, {"stage2", r.stage2_ms}, {"total", r.total_ms}};
+  return j;
+}
+
+QString plainTitle(const QMenu* m) { return m->title().remove(QLatin1Char('&')); }
+
+}  // namespace
+
+SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
+    : Workspace(QStringLiteral("sequence"), tr("Sequence"),
+                QIcon(QStringLiteral(":/icons/sequence.svg")), doc, parent),
+      seq_(doc),
+      filmstrip_(new Filmstrip(doc, this)) {
+  view_->setPlaceholderText(
+      tr("Sequence workspace\n\nOpen a folder of frames (Ctrl+Shift+O) or drop it here,\n"
+         "then run the mosaic (Ctrl+M) or Clean (Ctrl+Shift+C)."));
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->setSpacing(0);
+  layout->addWidget(view_, 1);
+  layout->addWidget(filmstrip_);
+  brush_ = new MaskBrushTool(view_, doc, this);
+  createActions();
+  setOptionsWidget(createOptionsWidget());
+  // A new mosaic is larger than a frame: show all of it.
+  connect(doc, &SequenceDocument::mosaicChanged, view_, [this, doc]() {
+    if (doc->mosaic()) view_->fitToWindow();
+  });
+  for (auto sig : {&SequenceDocument::framesReset, &SequenceDocument::framesLoaded,
+                   &SequenceDocument::mosaicChanged, &SequenceDocument::cleanChanged,
+                   &SequenceDocument::maskEditChanged})
+    connect(doc, sig, this, &SequenceWorkspace::updateActions);
+  connect(doc, &SequenceDocument::frameIncludedChanged, this, &SequenceWorkspace::updateActions);
+  connect(doc, &Document::lockedChanged, this, &SequenceWorkspace::updateActions);
+  connect(doc, &SequenceDocument::cleanChanged, this, [this]() {
+    updateCompare();
+    updateResultInfo();
+    updateLegend();
+  });
+  connect(doc, &SequenceDocument::framesReset, this, [this]() {
+    status_->clear();
+    updateResultInfo();
+  });
+  connect(view_, &ImageView::cursorMoved, this,
+          [this](const QPointF& p, bool inside, const QColor&, const QString&) { onCursor(p, inside); });
+  optionsWidget()->hide();
+  updateActions();
+  updateResultInfo();
+  updateLegend();
+}
+
+SequenceWorkspace::~SequenceWorkspace() = default;
+
+void SequenceWorkspace::createActions() {
+  auto make = [this](const QString& name, const QString& text, const QKeySequence& key) {
+    auto* a = new QAction(text, this);
+    a->setObjectName(name);
+    if (!key.isEmpty()) a->setShortcut(key);
+    actions_.insert(name, a);
+    return a;
+  };
+  QAction* clean = make(QStringLiteral("clean"), tr("&Clean…"), QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_C));
+  clean->setText(tr("&Clean"));
+  clean->setIcon(QIcon::fromTheme(QStringLiteral("edit-clear")));
+  clean->setToolTip(tr("Clean texture map (§4.2–4.3): building likelihood, Stage 1 timeline and "
+                       "Stage 2 spatial inpainting of Ω"));
+  connect(clean, &QAction::triggered, this, [this]() { runClean(); });
+
+  QAction* brush = make(QStringLiteral("maskBrush"), tr("Ω &Mask Brush"), QKeySequence(Qt::CTRL | Qt::Key_B));
+  brush->setCheckable(true);
+  brush->setToolTip(tr("Paint to add to Ω (left button) or erase (right button); [ and ] change the radius"));
+  connect(brush, &QAction::toggled, this, [this](bool on) {
+    brush_->setActive(on);
+    if (on) seq_->setLayerVisible(QStringLiteral("omega"), true);
+  });
+  connect(brush_, &MaskBrushTool::activeChanged, brush, &QAction::setChecked);
+
+  QAction* reset = make(QStringLiteral("resetMask"), tr("&Reset Ω to the MAD Mask"), {});
+  connect(reset, &QAction::triggered, this, [this]() {
+    if (!seq_->hasMaskEdit() || seq_->isLocked()) return;
+    seq_->undoStack()->push(new SetMaskEditCommand(seq_, {}, tr("Reset Ω")));
+  });
+
+  QAction* compare = make(QStringLiteral("compare"), tr("Compare Median | Clean"),
+                          QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_K));
+  compare->setCheckable(true);
+  connect(compare, &QAction::toggled, this, [this](bool) { updateCompare(); });
+
+  QAction* exp = make(QStringLiteral("exportClean"), tr("Export Clean &Texture…"),
+                      QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_E));
+  connect(exp, &QAction::triggered, this, [this]() {
+    const QString f = exportDialogPath();
+    if (!f.isEmpty()) exportClean(f);
+  });
+}
+
+QWidget* SequenceWorkspace::createOptionsWidget() {
+  auto* content = new QWidget();
+  auto* layout = new QVBoxLayout(content);
+  layout->setContentsMargins(0, 0, 0, 0);
+  mosaicPanel_ = new MosaicOptionsPanel(seq_, content);
+  layout->addWidget(mosaicPanel_);
+
+  auto* cleanBox = new QGroupBox(tr("Clean (§4.2–4.3)"), content);
+  auto* cl = new QVBoxLayout(cleanBox);
+  cleanPanel_ = new CleanOptionsPanel(seq_, cleanBox);
+  cl->addWidget(cleanPanel_);
+  auto* run = new QToolButton(cleanBox);
+  run->setObjectName(QStringLiteral("runCleanButton"));
+  run->setDefaultAction(action(QStringLiteral("clean")));
+  run->setToolButtonStyle(Qt::ToolButtonTextOnly);
+  run->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  cl->addWidget(run);
+  status_ = new QLabel(cleanBox);
+  status_->setObjectName(QStringLiteral("cleanStatus"));
+  status_->setWordWrap(true);
+  cl->addWidget(status_);
+  layout->addWidget(cleanBox);
+
+  auto* maskBox = new QGroupBox(tr("Ω mask brush"), content);
+  auto* ml = new QVBoxLayout(maskBox);
+  auto* brushButton = new QToolButton(maskBox);
+  brushButton->setObjectName(QStringLiteral("maskBrushButton"));
+  brushButton->setDefaultAction(action(QStringLiteral("maskBrush")));
+  brushButton->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  ml->addWidget(brushButton);
+  auto* modeRow = new QHBoxLayout();
+  auto* add = new QRadioButton(tr("Add"), maskBox);
+  add->setObjectName(QStringLiteral("maskAdd"));
+  auto* erase = new QRadioButton(tr("Erase"), maskBox);
+  erase->setObjectName(QStringLiteral("maskErase"));
+  add->setChecked(true);
+  modeGroup_ = new QButtonGroup(maskBox);
+  modeGroup_->addButton(add, 0);
+  modeGroup_->addButton(erase, 1);
+  connect(modeGroup_, &QButtonGroup::idToggled, this, [this](int id, bool on) {
+    if (on) brush_->setMode(id == 1 ? MaskBrushTool::Mode::Erase : MaskBrushTool::Mode::Add);
+  });
+  connect(brush_, &MaskBrushTool::modeChanged, this, [this](MaskBrushTool::Mode m) {
+    modeGroup_->button(m == MaskBrushTool::Mode::Erase ? 1 : 0)->setChecked(true);
+  });
+  modeRow->addWidget(add);
+  modeRow->addWidget(erase);
+  modeRow->addStretch(1);
+  ml->addLayout(modeRow);
+  auto* radiusRow = new QHBoxLayout();
+  radius_ = new QSpinBox(maskBox);
+  radius_->setObjectName(QStringLiteral("maskRadius"));
+  radius_->setRange(1, 500);
+  radius_->setSuffix(tr(" px"));
+  radius_->setValue(brush_->radius());
+  connect(radius_, &QSpinBox::valueChanged, brush_, &MaskBrushTool::setRadius);
+  connect(brush_, &MaskBrushTool::radiusChanged, radius_, &QSpinBox::setValue);
+  radiusRow->addWidget(new QLabel(tr("Radius"), maskBox));
+  radiusRow->addWidget(radius_, 1);
+  ml->addLayout(radiusRow);
+  auto* reset = new QPushButton(tr("Reset Ω"), maskBox);
+  reset->setObjectName(QStringLiteral("maskReset"));
+  connect(reset, &QPushButton::clicked, action(QStringLiteral("resetMask")), &QAction::trigger);
+  connect(action(QStringLiteral("resetMask")), &QAction::changed, reset,
+          [reset, this]() { reset->setEnabled(action(QStringLiteral("resetMask"))->isEnabled()); });
+  ml->addWidget(reset);
+  auto* hint = new QLabel(tr("Re-run Clean to inpaint the edited Ω."), maskBox);
+  hint->setWordWrap(true);
+  hint->setStyleSheet(QStringLiteral("color: palette(mid)"));
+  ml->addWidget(hint);
+  layout->addWidget(maskBox);
+
+  auto* resultBox = new QGroupBox(tr("Result"), content);
+  auto* rl = new QVBoxLayout(resultBox);
+  auto* compare = new QCheckBox(tr("Compare median | clean"), resultBox);
+  compare->setObjectName(QStringLiteral("compareCheck"));
+  QAction* ca = action(QStringLiteral("compare"));
+  connect(compare, &QCheckBox::toggled, ca, &QAction::setChecked);
+  connect(ca, &QAction::toggled, compare, &QCheckBox::setChecked);
+  connect(ca, &QAction::changed, compare, [compare, ca]() { compare->setEnabled(ca->isEnabled()); });
+  rl->addWidget(compare);
+  compareSlider_ = new QSlider(Qt::Horizontal, resultBox);
+  compareSlider_->setObjectName(QStringLiteral("compareSlider"));
+  compareSlider_->setRange(0, 1000);
+  compareSlider_->setValue(500);
+  compareSlider_->setToolTip(tr("Where the clean texture starts (left: median, right: clean)"));
+  connect(compareSlider_, &QSlider::valueChanged, this, [this]() { updateCompare(); });
+  rl->addWidget(compareSlider_);
+  result_ = new QLabel(resultBox);
+  result_->setObjectName(QStringLiteral("cleanResultInfo"));
+  result_->setWordWrap(true);
+  result_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  rl->addWidget(result_);
+  legend_ = new QLabel(resultBox);
+  legend_->setObjectName(QStringLiteral("sourceLegend"));
+  rl->addWidget(legend_);
+  auto* exportButton = new QToolButton(resultBox);
+  exportButton->setDefaultAction(action(QStringLiteral("exportClean")));
+  exportButton->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  rl->addWidget(exportButton);
+  layout->addWidget(resultBox);
+  layout->addStretch(1);
+
+  auto* scroll = new QScrollArea();
+  scroll->setObjectName(QStringLiteral("sequenceOptions"));
+  scroll->setWidget(content);
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  return scroll;
+}
+
+void SequenceWorkspace::addMenus(QMenuBar* bar) {
+  QMenu* file = nullptr;
+  QMenu* sequence = nullptr;
+  for (QAction* a : bar->actions()) {
+    if (!a->menu()) continue;
+    if (plainTitle(a->menu()) == tr("File")) file = a->menu();
+    if (plainTitle(a->menu()) == tr("Sequence")) sequence = a->menu();
+  }
+  if (!sequence) sequence = bar->addMenu(tr("&Sequence"));
+  sequence->addSeparator();
+  sequence->addAction(action(QStringLiteral("clean")));
+  sequence->addAction(action(QStringLiteral("maskBrush")));
+  sequence->addAction(action(QStringLiteral("resetMask")));
+  sequence->addAction(action(QStringLiteral("compare")));
+  if (file) {
+    // Before "Quit" (the last entry), after the project entries.
+    QAction* last = file->actions().isEmpty() ? nullptr : file->actions().back();
+    file->insertAction(last, action(QStringLiteral("exportClean")));
+    file->insertSeparator(last);
+  } else {
+    sequence->addAction(action(QStringLiteral("exportClean")));
+  }
+  if (JobRunner* runner = host() ? host()->jobRunner() : nullptr) {
+    connect(runner, &JobRunner::busyChanged, this, &SequenceWorkspace::updateActions);
+    connect(runner, &JobRunner::progressChanged, this, &SequenceWorkspace::onProgress);
+    connect(runner, &JobRunner::finished, this,
+            [this](JobRunner::Outcome outcome, const QString& message, double seconds) {
+              if (!cleanRunning_) return;
+              cleanRunning_ = false;
+              switch (outcome) {
+                case JobRunner::Outcome::Succeeded:
+                  status_->setText(tr("Clean done in %1.").arg(formatDuration(seconds)));
+                  break;
+                case JobRunner::Outcome::Cancelled:
+                  status_->setText(tr("Clean cancelled — nothing changed."));
+                  break;
+                case JobRunner::Outcome::Failed:
+                  status_->setText(tr("Clean failed: %1").arg(message));
+                  break;
+              }
+            });
+  }
+  updateActions();
+}
+
+void SequenceWorkspace::updateActions() {
+  const JobRunner* runner = host() ? host()->jobRunner() : nullptr;
+  const bool busy = runner && runner->isBusy();
+  const bool locked = seq_->isLocked();
+  action(QStringLiteral("clean"))->setEnabled(runner && !busy && seq_->isLoaded() && seq_->includedCount() >= 3);
+  const bool canPaint = !locked && !seq_->effectiveOmega().empty() && (seq_->mosaic() || seq_->clean());
+  action(QStringLiteral("maskBrush"))->setEnabled(canPaint);
+  if (!canPaint && brush_->isActive() && !locked) brush_->setActive(false);
+  action(QStringLiteral("resetMask"))->setEnabled(!locked && seq_->hasMaskEdit());
+  action(QStringLiteral("compare"))->setEnabled(seq_->clean() != nullptr);
+  action(QStringLiteral("exportClean"))->setEnabled(runner && !busy && seq_->clean() != nullptr);
+}
+
+bool SequenceWorkspace::runClean() {
+  JobRunner* runner = host() ? host()->jobRunner() : nullptr;
+  if (!runner) return false;
+  if (runner->isBusy()) {
+    host()->reportError(tr("Clean"), tr("another job (%1) is running; wait for it or cancel it")
+                                         .arg(runner->title()));
+    return false;
+  }
+  if (!seq_->isLoaded()) {
+    host()->reportError(tr("Clean"), tr("open a sequence folder first (File ▸ Open Sequence Folder…)"));
+    return false;
+  }
+  fl::pipeline::CleanJobOptions options = seq_->cleanOptions();
+  options.mosaic = seq_->mosaicOptions();
+  const bool usedEdit = seq_->hasMaskEdit();
+  if (usedEdit) options.mask_edit = seq_->maskEdit().clone();  // the job's own snapshot
+  try {
+    options.Check();
+  } catch (const std::exception& e) {
+    host()->reportError(tr("Clean options"), QString::fromStdString(e.what()));
+    return false;
+  }
+  std::vector<cv::Mat> frames;
+  std::vector<std::string> names;
+  QStringList qnames;
+  for (int i = 0; i < seq_->frameCount(); ++i) {
+    if (!seq_->frame(i).included) continue;
+    frames.push_back(seq_->images()[static_cast<size_t>(i)]);
+    names.push_back(seq_->frame(i).name.toStdString());
+    qnames << seq_->frame(i).name;
+  }
+  if (frames.size() < 3) {
+    host()->reportError(tr("Clean"), tr("at least 3 frames must be included (%1 are): timelines "
+                                        "need a previous and a next frame")
+                                         .arg(frames.size()));
+    return false;
+  }
+  if (usedEdit && seq_->mosaic() && seq_->maskEdit().size() != seq_->mosaic()->result.median.size()) {
+    host()->reportError(
+        tr("Clean"), tr("the edited Ω is %1 × %2 px but the mosaic is %3 × %4 px (the frames or "
+                        "the registration changed): use Sequence ▸ Reset Ω and paint it again")
+                         .arg(seq_->maskEdit().cols)
+                         .arg(seq_->maskEdit().rows)
+                         .arg(seq_->mosaic()->result.median.cols)
+                         .arg(seq_->mosaic()->result.median.rows));
+    return false;
+  }
+  brush_->setActive(false);
+  host()->setWorkspace(id());
+  QPointer<SequenceDocument> target(seq_);
+  const bool started = runner->startCommand<CleanOutput>(
+      tr("Clean"), seq_,
+      [frames, names, qnames, options, usedEdit](const fl::JobContext& ctx) -> CleanOutput {
+        auto clean = std::make_shared<CleanData>();
+        clean->result = fl::pipeline::runCleanJob(frames, names, options, ctx.sub(0.0, 0.97));
+        ctx.setProgress(0.97, "display images");
+        const auto& r = clean->result;
+        auto mosaic = std::make_shared<MosaicData>();
+        mosaic->result = r.mosaic;
+        mosaic->frameNames = qnames;
+        mosaic->median = toQImage(r.mosaic.median);
+        mosaic->mad = toHeatImage(r.mosaic.mad_vis.empty() ? r.mosaic.mad : r.mosaic.mad_vis);
+        mosaic->mask = toMaskOverlay(r.mosaic.mask, QColor(255, 48, 48, 190));
+        mosaic->coverage = toHeatImage(r.mosaic.coverage);
+        clean->options = options;
+        clean->options.mask_edit.release();
+        clean->usedMaskEdit = usedEdit;
+        clean->frameNames = qnames;
+        clean->stage1 = toQImage(r.stage1);
+        clean->clean = toQImage(r.clean);
+        const int n = static_cast<int>(qnames.size());
+        clean->source = toQImage(fl::pipeline::sourceFrameVisualization(r.source_frame, n));
+        // The legend's colours come from the same function as the map.
+        const int specials[] = {fl::inpaint::kSourceSpatial, fl::inpaint::kSourceUnfilled,
+                                fl::inpaint::kSourceMedian};
+        cv::Mat ramp(1, n + 3, CV_32S);
+        for (int i = 0; i < n; ++i) ramp.at<int>(0, i) = i;
+        for (int k = 0; k < 3; ++k) ramp.at<int>(0, n + k) = specials[k];
+        const cv::Mat colors = fl::pipeline::sourceFrameVisualization(ramp, n);
+        for (int i = 0; i < n; ++i) clean->frameColors << fromBgr(colors.at<cv::Vec3b>(0, i));
+        for (int k = 0; k < 3; ++k) clean->specialColors << fromBgr(colors.at<cv::Vec3b>(0, n + k));
+        ctx.setProgress(1.0, "done");
+        return {std::move(mosaic), std::move(clean)};
+      },
+      [target](CleanOutput&& out) -> QUndoCommand* {
+        return new ApplyCleanCommand(target, std::move(out.mosaic), std::move(out.clean));
+      });
+  if (started) {
+    cleanRunning_ = true;
+    cleanStartMs_ = QDateTime::currentMSecsSinceEpoch();
+    status_->setText(tr("Clean: starting on %1 frames%2…")
+                         .arg(frames.size())
+                         .arg(usedEdit ? tr(" with the edited Ω") : QString()));
+  }
+  return started;
+}
+
+void SequenceWorkspace::onProgress(double fraction, const QString& stage) {
+  if (!cleanRunning_) return;
+  const double elapsed = (QDateTime::currentMSecsSinceEpoch() - cleanStartMs_) / 1000.0;
+  QString eta = tr("ETA —");
+  if (fraction > 0.03 && fraction < 1.0) eta = tr("ETA %1").arg(formatDuration(elapsed * (1.0 - fraction) / fraction));
+  status_->setText(tr("Clean: %1 — %2 %<br>%3 elapsed · %4")
+                       .arg(stage.toHtmlEscaped())
+                       .arg(qRound(fraction * 100))
+                       .arg(formatDuration(elapsed), eta));
+}
+
+void SequenceWorkspace::updateResultInfo() {
+  const auto& c = seq_->clean();
+  if (!c) {
+    result_->setText(tr("No clean texture yet. Run Sequence ▸ Clean (Ctrl+Shift+C)."));
+    return;
+  }
+  const auto& r = c->result;
+  result_->setText(
+      tr("<b>Clean</b> %1 × %2 px, %3 frames<br>|Ω| %4 px%5<br>Stage 1 (timeline) %6 px · Stage 2 "
+         "(spatial) %7 px · unfilled %8 px<br>appearance %9, classifier error %10<br>"
+         "mosaic %11 · learning %12 · Stage 1 %13 · Stage 2 %14 · total %15")
+          .arg(r.clean.cols)
+          .arg(r.clean.rows)
+          .arg(c->frameNames.size())
+          .arg(r.omega_pixels)
+          .arg(c->usedMaskEdit ? tr(" (edited)") : QString())
+          .arg(r.stage1_pixels)
+          .arg(r.stage2_pixels)
+          .arg(r.unfilled_pixels)
+          .arg(QString::fromStdString(r.appearance))
+          .arg(std::isfinite(r.classifier_error) ? QString::number(r.classifier_error, 'f', 3) : tr("—"))
+          .arg(formatDuration(r.mosaic_ms / 1000.0), formatDuration(r.learning_ms / 1000.0),
+               formatDuration(r.stage1_ms / 1000.0), formatDuration(r.stage2_ms / 1000.0),
+               formatDuration(r.total_ms / 1000.0)));
+}
+
+void SequenceWorkspace::updateLegend() {
+  const auto& c = seq_->clean();
+  if (!c || c->frameColors.isEmpty()) {
+    legend_->clear();
+    legend_->hide();
+    return;
+  }
+  // Source-frame map legend: the frame ramp (first .. last) and the special values.
+  const int n = static_cast<int>(c->frameColors.size());
+  const int w = 240, rowH = 16;
+  const QStringList specials = {tr("Stage 2 (spatial)"), tr("never filled"), tr("median (outside Ω)")};
+  const QList<QColor>& specialColors = c->specialColors;
+  QPixmap pm(w * devicePixelRatioF(), (rowH * (2 + specials.size()) + 4) * devicePixelRatioF());
+  pm.setDevicePixelRatio(devicePixelRatioF());
+  pm.fill(Qt::transparent);
+  QPainter p(&pm);
+  p.setPen(palette().color(QPalette::WindowText));
+  const int barW = w - 8;
+  for (int i = 0; i < n; ++i) {
+    const int x0 = 4 + barW * i / n, x1 = 4 + barW * (i + 1) / n;
+    p.fillRect(QRect(x0, 2, std::max(1, x1 - x0), rowH - 4), c->frameColors[i]);
+  }
+  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignLeft | Qt::AlignVCenter,
+             tr("frame 1 (%1)").arg(c->frameNames.front()));
+  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignRight | Qt::AlignVCenter,
+             tr("%1 (%2)").arg(n).arg(c->frameNames.back()));
+  for (int k = 0; k < specials.size() && k < specialColors.size(); ++k) {
+    const int y = rowH * (2 + k) + 2;
+    p.fillRect(QRect(4, y + 2, rowH - 4, rowH - 4), specialColors[k]);
+    p.drawText(QRect(4 + rowH + 2, y, barW - rowH, rowH), Qt::AlignLeft | Qt::AlignVCenter, specials[k]);
+  }
+  p.end();
+  legend_->setPixmap(pm);
+  legend_->setToolTip(tr("Source-frame map: which frame each Ω pixel was copied from"));
+  legend_->show();
+}
+
+QString SequenceWorkspace::sourceTextAt(const QPointF& scenePos) const {
+  const auto& c = seq_->clean();
+  if (!c) return {};
+  const cv::Mat& s = c->result.source_frame;
+  const int x = static_cast<int>(std::floor(scenePos.x())), y = static_cast<int>(std::floor(scenePos.y()));
+  if (s.empty() || x < 0 || y < 0 || x >= s.cols || y >= s.rows) return {};
+  const int k = s.at<int>(y, x);
+  if (k >= 0 && k < c->frameNames.size()) {
+    // Numbered as the filmstrip and the frame layer are (1-based over all frames).
+    const QString& name = c->frameNames[k];
+    int shown = k + 1;
+    for (int i = 0; i < seq_->frameCount(); ++i) {
+      if (seq_->frame(i).name == name) shown = i + 1;
+    }
+    return tr("from frame %1 (%2)").arg(shown).arg(name);
+  }
+  switch (k) {
+    case fl::inpaint::kSourceSpatial: return tr("Stage 2: spatially inpainted");
+    case fl::inpaint::kSourceUnfilled: return tr("never filled");
+    case fl::inpaint::kSourceMedian: return tr("median (outside Ω)");
+    default: return tr("not imaged");
+  }
+}
+
+void SequenceWorkspace::onCursor(const QPointF& scenePos, bool inside) {
+  const auto& c = seq_->clean();
+  const Layer* src = seq_->layer(QStringLiteral("source"));
+  const Layer* cl = seq_->layer(QStringLiteral("clean"));
+  const bool relevant = c && ((src && src->visible) || (cl && cl->visible));
+  const QString text = inside && relevant ? sourceTextAt(scenePos) : QString();
+  if (text == sourceText_) return;
+  sourceText_ = text;
+  view_->viewport()->setToolTip(text);
+  if (auto* mw = qobject_cast<QMainWindow*>(window()); mw && !text.isEmpty()) {
+    mw->statusBar()->showMessage(text, 4000);
+  }
+}
+
+void SequenceWorkspace::setCompare(bool on, double split) {
+  compareSlider_->setValue(qRound(std::clamp(split, 0.0, 1.0) * 1000));
+  action(QStringLiteral("compare"))->setChecked(on);
+  updateCompare();
+}
+
+void SequenceWorkspace::updateCompare() {
+  const auto& c = seq_->clean();
+  QAction* a = action(QStringLiteral("compare"));
+  if (!c || !a->isChecked()) {
+    if (seq_->layer(kCompareKey)) seq_->removeLayer(kCompareKey);
+    if (!c && a->isChecked()) a->setChecked(false);
+    return;
+  }
+  // Left of the split the median, right of it the clean texture, a thin line between (8-bit
+  // QImages only: no OpenCV call on the GUI thread).
+  const QImage median = toQImage(c->result.mosaic.median);
+  QImage img = median.convertToFormat(QImage::Format_RGB32);
+  const int x = qRound(img.width() * compareSlider_->value() / 1000.0);
+  QPainter p(&img);
+  p.drawImage(QRect(x, 0, img.width() - x, img.height()), c->clean,
+              QRect(x, 0, img.width() - x, img.height()));
+  p.setPen(QPen(QColor(255, 255, 255, 230), 0));
+  p.drawLine(x, 0, x, img.height() - 1);
+  p.end();
+  const bool first = seq_->layer(kCompareKey) == nullptr;
+  seq_->setLayer({kCompareKey, tr("Compare: median | clean"), img, {}, kZCompare, true, 1.0});
+  if (first) seq_->setLayerVisible(kCompareKey, true);
+}
+
+QString SequenceWorkspace::exportDialogPath() {
+  QString start = QStringLiteral("clean.png");
+  if (!seq_->folder().empty())
+    start = QString::fromStdString((seq_->folder().parent_path() / "clean.png").string());
+  return QFileDialog::getSaveFileName(this, tr("Export clean texture"), start,
+                                      tr("PNG (*.png);;TIFF (*.tif *.tiff)"));
+}
+
+bool SequenceWorkspace::exportClean(const QString& path) {
+  JobRunner* runner = host() ? host()->jobRunner() : nullptr;
+  if (!runner) return false;
+  const auto c = seq_->clean();
+  if (!c) {
+    host()->reportError(tr("Export clean texture"), tr("no clean texture yet: run Sequence ▸ Clean first"));
+    return false;
+  }
+  if (runner->isBusy()) {
+    host()->reportError(tr("Export clean texture"), tr("another job (%1) is running").arg(runner->title()));
+    return false;
+  }
+  const QFileInfo fi(path);
+  const QString suffix = fi.suffix().toLower();
+  if (suffix != QStringLiteral("png") && suffix != QStringLiteral("tif") && suffix != QStringLiteral("tiff")) {
+    host()->reportError(tr("Export clean texture"),
+                        tr("%1: choose a .png, .tif or .tiff file name").arg(fi.fileName()));
+    return false;
+  }
+  const std::filesystem::path target = fi.absoluteFilePath().toStdString();
+  std::filesystem::path sidecar = target;
+  sidecar.replace_extension(".json");
+  const std::string json = sidecarJson(*c, fi.fileName(), seq_->mosaicOptions()).dump(2) + "\n";
+  const cv::Mat image = c->result.clean;
+  QPointer<SequenceWorkspace> self(this);
+  return runner->start<QString>(
+      tr("Export clean texture"), seq_,
+      [target, sidecar, json, image](const fl::JobContext& ctx) -> QString {
+        ctx.setProgress(0.0, "encoding " + target.filename().string());
+        // The image goes to a hidden sibling first, then the sidecar (atomic), then the image is
+        // renamed into place: an error at any step leaves neither file new nor half written.
+        const std::filesystem::path tmp =
+            target.parent_path() / ("." + target.stem().string() + ".export-tmp" + target.extension().string());
+        try {
+          fl::io::writeImage(tmp, image);
+        } catch (const fl::Error& e) {
+          throw fl::Error(target.string(), "cannot write the clean texture: " + e.message());
+        }
+        ctx.setProgress(0.8, "sidecar");
+        std::error_code ec;
+        try {
+          fl::atomicWriteFile(sidecar, json);
+        } catch (...) {
+          std::filesystem::remove(tmp, ec);
+          throw;
+        }
+        std::filesystem::rename(tmp, target, ec);
+        if (ec) {
+          std::filesystem::remove(tmp, ec);
+          throw fl::Error(target.string(), "cannot move the texture into place: " + ec.message());
+        }
+        ctx.setProgress(1.0, "done");
+        return QString::fromStdString(target.string());
+      },
+      [self](QString&& file) {
+        if (self && self->host()) self->host()->logInfo(tr("exported the clean texture to %1 (+ .json)").arg(file));
+      });
+}
+
+}  // namespace fl::ui

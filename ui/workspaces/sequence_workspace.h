@@ -1,0 +1,91 @@
+#pragma once
+// The Sequence workspace (thesis ch. 4): the image view over a filmstrip of the frames, the
+// Mosaic and Clean options, Sequence ▸ Clean (runs fl::pipeline::runCleanJob through the
+// JobRunner: progress, ETA, live preview of the filling, Cancel; result = one undo step), the
+// Ω mask brush, a median | clean swipe compare, the source-frame map with a legend and a
+// "frame k (name)" read-out under the cursor, and File ▸ Export Clean Texture… (PNG/TIFF +
+// JSON provenance sidecar, atomic).
+#include <QHash>
+#include <QPointF>
+
+#include "ui/workspaces/workspace.h"
+
+class QAction;
+class QButtonGroup;
+class QCheckBox;
+class QGroupBox;
+class QLabel;
+class QPushButton;
+class QSlider;
+class QSpinBox;
+class QToolButton;
+
+namespace fl::ui {
+
+class CleanOptionsPanel;
+class Filmstrip;
+class MaskBrushTool;
+class MosaicOptionsPanel;
+class SequenceDocument;
+
+class SequenceWorkspace : public Workspace {
+  Q_OBJECT
+
+ public:
+  SequenceWorkspace(SequenceDocument* doc, QWidget* parent = nullptr);
+  ~SequenceWorkspace() override;
+
+  Filmstrip* filmstrip() const { return filmstrip_; }
+  SequenceDocument* sequence() const { return seq_; }
+  CleanOptionsPanel* cleanPanel() const { return cleanPanel_; }
+  MaskBrushTool* maskBrush() const { return brush_; }
+  QSpinBox* brushRadius() const { return radius_; }
+  QSlider* compareSlider() const { return compareSlider_; }
+  QLabel* cleanStatus() const { return status_; }
+  QLabel* legend() const { return legend_; }
+  // "clean", "maskBrush", "resetMask", "compare", "exportClean".
+  QAction* action(const QString& name) const { return actions_.value(name); }
+
+  void addMenus(QMenuBar* bar) override;
+
+  // Sequence ▸ Clean on the included frames with the document's options and mask edit.
+  // False (reported) when it cannot start.
+  bool runClean();
+  // File ▸ Export Clean Texture: writes PATH (.png/.tif/.tiff) and PATH's base + ".json"
+  // through a job, atomically. False (reported) when it cannot start.
+  bool exportClean(const QString& path);
+  // Median | clean swipe: `split` in [0, 1] is where the clean part starts (from the left).
+  void setCompare(bool on, double split = 0.5);
+  // What the source-frame map says at a mosaic position ("frame 3 (frame_002.png)"), or empty.
+  QString sourceTextAt(const QPointF& scenePos) const;
+  const QString& lastSourceText() const { return sourceText_; }
+
+ private:
+  void createActions();
+  QWidget* createOptionsWidget();
+  void updateActions();
+  void updateCompare();
+  void updateResultInfo();
+  void updateLegend();
+  void onProgress(double fraction, const QString& stage);
+  void onCursor(const QPointF& scenePos, bool inside);
+  QString exportDialogPath();
+
+  SequenceDocument* seq_;
+  Filmstrip* filmstrip_;
+  MosaicOptionsPanel* mosaicPanel_ = nullptr;
+  CleanOptionsPanel* cleanPanel_ = nullptr;
+  MaskBrushTool* brush_ = nullptr;
+  QSpinBox* radius_ = nullptr;
+  QButtonGroup* modeGroup_ = nullptr;
+  QSlider* compareSlider_ = nullptr;
+  QLabel* status_ = nullptr;
+  QLabel* result_ = nullptr;
+  QLabel* legend_ = nullptr;
+  QHash<QString, QAction*> actions_;
+  QString sourceText_;
+  bool cleanRunning_ = false;
+  qint64 cleanStartMs_ = 0;
+};
+
+}  // namespace fl::ui

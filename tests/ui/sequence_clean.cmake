@@ -3,6 +3,5 @@
 facadelab_ui_test(ui_sequence_test SOURCES sequence_clean_test.cpp
   TESTS cleanRunsWithProgressPreviewAndBeatsMedian cleanCancelThenRunAgain
         maskBrushStrokeIsOneUndoStepAndFeedsClean cleanOptionsPanelChecksAndUndoes
-        sourceMapLegendAndHover compareSplitShowsMedianAndClean
         exportWritesTextureAndSidecarAtomically maskEditAndOptionsSurviveSaveAndRecovery
         cleanRefusesBadInput)

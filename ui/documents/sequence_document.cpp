@@ -279,7 +279,8 @@ void SequenceDocument::maskEditPainted(const cv::Rect& rect) {
 }
 
 void SequenceDocument::updateOmegaLayer(const cv::Rect& dirty) {
-  const cv::Mat omega = mosaic_ || clean_ ? effectiveOmega() : cv::Mat();
+  // Before an edit or a clean, Ω is the MAD mask, already the "mask" layer: no duplicate.
+  const cv::Mat omega = (mosaic_ || clean_) && (!maskEdit_.empty() || clean_) ? effectiveOmega() : cv::Mat();
   if (omega.empty()) {
     omegaOverlay_ = {};
     if (layer(QStringLiteral("omega"))) removeLayer(QStringLiteral("omega"));
@@ -301,8 +302,9 @@ void SequenceDocument::updateOmegaLayer(const cv::Rect& dirty) {
   }
   const bool first = layer(QStringLiteral("omega")) == nullptr;
   setLayer({QStringLiteral("omega"), maskEdit_.empty() ? tr("Ω (target region)") : tr("Ω (edited)"),
-            omegaOverlay_, {}, kZOmega, false, 1.0});
-  if (first) setLayerVisible(QStringLiteral("omega"), false);
+            omegaOverlay_, {}, kZOmega, !maskEdit_.empty(), 1.0});
+  // An edit being painted is shown; the Ω a clean brought starts hidden.
+  if (first) setLayerVisible(QStringLiteral("omega"), !maskEdit_.empty());
 }
 
 void SequenceDocument::writeTo(fl::io::Project& project) const {

@@ -79,7 +79,7 @@ void MaskBrushTool::updateCursor(const QPointF& p) {
 }
 
 bool MaskBrushTool::eventFilter(QObject* watched, QEvent* event) {
-  if (!active_ || !doc_) return QObject::eventFilter(watched, event);
+  if (!active_ || !doc_ || !view_) return QObject::eventFilter(watched, event);
   if (watched == view_ && event->type() == QEvent::KeyPress) {
     auto* k = static_cast<QKeyEvent*>(event);
     if (k->key() == Qt::Key_BracketLeft || k->key() == Qt::Key_BracketRight) {

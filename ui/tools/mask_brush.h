@@ -7,6 +7,8 @@
 // [ and ] change the radius. Refuses to paint while the document is locked by a job.
 #include <QObject>
 #include <QPointer>
+
+#include "ui/views/image_view.h"
 #include <QPointF>
 
 #include <opencv2/core/mat.hpp>
@@ -52,7 +54,7 @@ class MaskBrushTool : public QObject {
   void end();
   void updateCursor(const QPointF& scenePos);
 
-  ImageView* view_;
+  QPointer<ImageView> view_;  // a sibling: may die first when the workspace goes
   QPointer<SequenceDocument> doc_;
   QGraphicsEllipseItem* cursor_ = nullptr;
   bool active_ = false;

@@ -172,7 +172,10 @@ void SequenceWorkspace::createActions() {
   brush->setToolTip(tr("Paint to add to Ω (left button) or erase (right button); [ and ] change the radius"));
   connect(brush, &QAction::toggled, this, [this](bool on) {
     brush_->setActive(on);
-    if (on) seq_->setLayerVisible(QStringLiteral("omega"), true);
+    if (on) {  // show the Ω being edited
+      const bool edited = seq_->layer(QStringLiteral("omega")) != nullptr;
+      seq_->setLayerVisible(edited ? QStringLiteral("omega") : QStringLiteral("mask"), true);
+    }
   });
   connect(brush_, &MaskBrushTool::activeChanged, brush, &QAction::setChecked);
 

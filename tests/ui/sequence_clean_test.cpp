@@ -606,11 +606,14 @@ void SequenceCleanTest::maskEditAndOptionsSurviveSaveAndRecovery() {
     ws->action(QStringLiteral("maskBrush"))->trigger();
     fl::ui::ImageView* view = ws->view();
     const QPointF p(painted.cols / 3 + 20, 10);
+    // The mosaic above was autosaved already: wait for the save that holds the stroke.
+    QSignalSpy saved(w->autosaver(), &fl::ui::Autosaver::autosaved);
     QTest::mousePress(view->viewport(), Qt::LeftButton, {}, viewPoint(view, p));
     QTest::mouseRelease(view->viewport(), Qt::LeftButton, {}, viewPoint(view, p));
     QVERIFY(cv::countNonZero(doc->maskEdit()) < cv::countNonZero(painted));
     painted = doc->maskEdit().clone();
-    QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);
+    QTRY_VERIFY_WITH_TIMEOUT(saved.count() >= 1, 5000);
+    QVERIFY(QFile::exists(autosave));
   }
   auto o = testOptions();
   o.recovery = fl::ui::RecoveryPolicy::Accept;

@@ -116,7 +116,15 @@ int main(int argc, char** argv) {
   const QCommandLineOption compare(QStringLiteral("compare"),
                                    QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
                                    QStringLiteral("F"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, clean, compare});
+  const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
+                                  QStringLiteral("For --screenshot: grab only the widget with this object name "
+                                                 "(e.g. sequenceOptionsContent), at its full size."),
+                                  QStringLiteral("NAME"));
+  const QCommandLineOption during(QStringLiteral("screenshot-during"),
+                                  QStringLiteral("For --screenshot: also grab the window to PATH once a job's "
+                                                 "progress passes F (the live preview), e.g. 0.6."),
+                                  QStringLiteral("F"));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, clean, compare, widget, during});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -173,6 +181,22 @@ int main(int argc, char** argv) {
     return app.exec();
   }
 
+  // --screenshot-during F: PATH with "-during" before the suffix, once the clean/mosaic job
+  // passes F (loads are skipped: they have no preview worth seeing).
+  if (parser.isSet(during)) {
+    const double at = parser.value(during).toDouble();
+    QFileInfo fi(parser.value(screenshot));
+    const QString path = fi.path() + QLatin1Char('/') + fi.completeBaseName() + QStringLiteral("-during.png");
+    QObject::connect(window.jobRunner(), &fl::ui::JobRunner::progressChanged, &window,
+                     [&window, at, path, done = false](double f, const QString& stage) mutable {
+                       if (done || f < at || window.jobRunner()->title().startsWith(QStringLiteral("Load"))) return;
+                       done = true;
+                       QApplication::processEvents();  // the preview that came with this progress
+                       window.grab().toImage().save(path, "PNG");
+                       std::fprintf(stderr, "screenshot during the job (%.0f %%, %s): %s\n", f * 100,
+                                    qPrintable(stage), qPrintable(QFileInfo(path).absoluteFilePath()));
+                     });
+  }
   // --screenshot: wait for the loads (and the mosaic), then grab the window.
   constexpr int kTimeoutMs = 120000;
   StallProbe stall(window.jobRunner());
@@ -226,7 +250,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",
                  stall.worstMs(), window.jobRunner()->lastApplyMs());
   }
-  const QImage image = window.grab().toImage();
+  QWidget* grabbed = &window;
+  if (parser.isSet(widget)) {
+    grabbed = window.findChild<QWidget*>(parser.value(widget));
+    if (!grabbed) {
+      std::fprintf(stderr, "error: --screenshot-widget: no widget named '%s'\n", qPrintable(parser.value(widget)));
+      return 1;
+    }
+  }
+  // A widget inside a scroll area is grabbed whole (its size hint), the window as it is.
+  const QSize grabSize = grabbed == &window ? window.size() : grabbed->size().expandedTo(grabbed->sizeHint());
+  const QImage image = grabbed->grab(QRect(QPoint(0, 0), grabSize)).toImage();
   const QString out = parser.value(screenshot);
   if (image.isNull() || !image.save(out, "PNG")) {
     std::fprintf(stderr, "error: %s: cannot write the screenshot\n", qPrintable(out));

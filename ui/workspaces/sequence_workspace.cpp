@@ -25,6 +25,7 @@
 #include <QSlider>
 #include <QSpinBox>
 #include <QStatusBar>
+#include <QTimer>
 #include <QToolButton>
 #include <QVBoxLayout>
 
@@ -200,6 +201,7 @@ void SequenceWorkspace::createActions() {
 
 QWidget* SequenceWorkspace::createOptionsWidget() {
   auto* content = new QWidget();
+  content->setObjectName(QStringLiteral("sequenceOptionsContent"));
   auto* layout = new QVBoxLayout(content);
   layout->setContentsMargins(0, 0, 0, 0);
   mosaicPanel_ = new MosaicOptionsPanel(seq_, content);
@@ -335,6 +337,13 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
   if (JobRunner* runner = host() ? host()->jobRunner() : nullptr) {
     connect(runner, &JobRunner::busyChanged, this, &SequenceWorkspace::updateActions);
     connect(runner, &JobRunner::progressChanged, this, &SequenceWorkspace::onProgress);
+    // The filling mosaic is larger than the frame shown before: fit it once.
+    connect(runner, &JobRunner::previewChanged, this, [this]() {
+      if (!cleanRunning_ || previewFitted_) return;
+      previewFitted_ = true;
+      // After the window has put the preview into the view (its slot runs after this one).
+      QTimer::singleShot(0, view_, [this]() { view_->fitToWindow(); });
+    });
     connect(runner, &JobRunner::finished, this,
             [this](JobRunner::Outcome outcome, const QString& message, double seconds) {
               if (!cleanRunning_) return;
@@ -457,6 +466,7 @@ bool SequenceWorkspace::runClean() {
       });
   if (started) {
     cleanRunning_ = true;
+    previewFitted_ = false;
     cleanStartMs_ = QDateTime::currentMSecsSinceEpoch();
     status_->setText(tr("Clean: starting on %1 frames%2…")
                          .arg(frames.size())
@@ -524,10 +534,8 @@ void SequenceWorkspace::updateLegend() {
     const int x0 = 4 + barW * i / n, x1 = 4 + barW * (i + 1) / n;
     p.fillRect(QRect(x0, 2, std::max(1, x1 - x0), rowH - 4), c->frameColors[i]);
   }
-  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignLeft | Qt::AlignVCenter,
-             tr("frame 1 (%1)").arg(c->frameNames.front()));
-  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignRight | Qt::AlignVCenter,
-             tr("%1 (%2)").arg(n).arg(c->frameNames.back()));
+  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignLeft | Qt::AlignVCenter, tr("first frame"));
+  p.drawText(QRect(4, rowH, barW, rowH), Qt::AlignRight | Qt::AlignVCenter, tr("last (%1)").arg(n));
   for (int k = 0; k < specials.size() && k < specialColors.size(); ++k) {
     const int y = rowH * (2 + k) + 2;
     p.fillRect(QRect(4, y + 2, rowH - 4, rowH - 4), specialColors[k]);
@@ -535,7 +543,9 @@ void SequenceWorkspace::updateLegend() {
   }
   p.end();
   legend_->setPixmap(pm);
-  legend_->setToolTip(tr("Source-frame map: which frame each Ω pixel was copied from"));
+  legend_->setToolTip(tr("Source-frame map: which frame each Ω pixel was copied from (%1 … %2); "
+                         "hover the image to read it")
+                          .arg(c->frameNames.front(), c->frameNames.back()));
   legend_->show();
 }
 

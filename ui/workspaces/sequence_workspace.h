@@ -85,6 +85,7 @@ class SequenceWorkspace : public Workspace {
   QHash<QString, QAction*> actions_;
   QString sourceText_;
   bool cleanRunning_ = false;
+  bool previewFitted_ = false;
   qint64 cleanStartMs_ = 0;
 };
 

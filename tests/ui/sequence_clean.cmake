@@ -4,4 +4,4 @@ facadelab_ui_test(ui_sequence_test SOURCES sequence_clean_test.cpp
   TESTS cleanRunsWithProgressPreviewAndBeatsMedian cleanCancelThenRunAgain
         maskBrushStrokeIsOneUndoStepAndFeedsClean cleanOptionsPanelChecksAndUndoes
         exportWritesTextureAndSidecarAtomically maskEditAndOptionsSurviveSaveAndRecovery
-        cleanRefusesBadInput)
+        cleanRefusesBadInput madHistogramThresholdEditsOmega)

@@ -32,6 +32,7 @@
 #include "ui/main_window.h"
 #include "ui/panels/clean_options_panel.h"
 #include "ui/panels/filmstrip.h"
+#include "ui/panels/mad_histogram.h"
 #include "ui/panels/jobs_panel.h"
 #include "ui/tools/mask_brush.h"
 #include "ui/views/image_view.h"
@@ -109,6 +110,7 @@ class SequenceCleanTest : public QObject {
   void exportWritesTextureAndSidecarAtomically();
   void maskEditAndOptionsSurviveSaveAndRecovery();
   void cleanRefusesBadInput();
+  void madHistogramThresholdEditsOmega();
 
  private:
   const QString& seqDir();
@@ -658,6 +660,43 @@ void SequenceCleanTest::cleanRefusesBadInput() {
   QVERIFY(!ws->runClean());
   QVERIFY2(w->lastError().contains(QStringLiteral("Reset")), qPrintable(w->lastError()));
   QVERIFY(!doc->clean());
+}
+
+void SequenceCleanTest::madHistogramThresholdEditsOmega() {
+  auto w = makeWindow();
+  QVERIFY(openAndLoad(*w));
+  SequenceWorkspace* ws = w->sequenceWorkspace();
+  auto* doc = w->session()->sequence();
+  fl::ui::MadHistogram* hist = ws->madHistogram();
+  QVERIFY(!hist->hasData());
+  QVERIFY(runMosaicAndWait(*w));
+  QVERIFY(hist->hasData());
+  const auto& m = doc->mosaic()->result;
+  QCOMPARE(hist->threshold(), m.mad_threshold);
+  const cv::Mat mad = m.mask.clone();
+  const int stack = doc->undoStack()->count();
+  // Drag the threshold line to the right: a stricter threshold, a smaller Ω.
+  const int x0 = hist->xOf(m.mad_threshold), x1 = hist->xOf(m.mad_threshold * 2.0);
+  QVERIFY(x1 > x0);
+  const int yMid = hist->height() / 2;
+  QTest::mousePress(hist, Qt::LeftButton, {}, QPoint(x0, yMid));
+  QTest::mouseMove(hist, QPoint((x0 + x1) / 2, yMid));
+  QCOMPARE(doc->undoStack()->count(), stack);  // nothing until the release
+  QTest::mouseRelease(hist, Qt::LeftButton, {}, QPoint(x1, yMid));
+  QCOMPARE(doc->undoStack()->count(), stack + 1);
+  QVERIFY(doc->undoStack()->undoText().startsWith(QStringLiteral("Ω threshold")));
+  QVERIFY(doc->hasMaskEdit());
+  const int before = cv::countNonZero(mad), after = cv::countNonZero(doc->maskEdit());
+  qInfo("Ω at the mean MAD threshold %.1f: %d px; dragged to %.1f: %d px", m.mad_threshold, before,
+        hist->threshold(), after);
+  QVERIFY(after < before);
+  QVERIFY(after > 0);
+  QVERIFY(hist->countAbove(hist->threshold()) < hist->countAbove(m.mad_threshold));
+  QVERIFY(doc->layer(QStringLiteral("omega")) && doc->layer(QStringLiteral("omega"))->visible);
+  // Undo: back to exactly the MAD mask.
+  w->action(QStringLiteral("undo"))->trigger();
+  QVERIFY(!doc->hasMaskEdit());
+  QCOMPARE(cv::norm(doc->effectiveOmega(), mad, cv::NORM_INF), 0.0);
 }
 
 QTEST_MAIN(SequenceCleanTest)

@@ -36,6 +36,7 @@
 #include "engine/geometry/homography.h"
 #include "engine/inpaint/timeline_inpaint.h"
 #include "engine/io/image_io.h"
+#include "engine/mosaic/pollution.h"
 #include "engine/pipeline/clean_job.h"
 #include "ui/commands/clean_commands.h"
 #include "ui/documents/sequence_document.h"
@@ -43,6 +44,7 @@
 #include "ui/panels/clean_options_panel.h"
 #include "ui/panels/filmstrip.h"
 #include "ui/panels/jobs_panel.h"
+#include "ui/panels/mad_histogram.h"
 #include "ui/panels/mosaic_options_panel.h"
 #include "ui/tools/mask_brush.h"
 #include "ui/views/image_convert.h"
@@ -143,6 +145,11 @@ SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
     status_->clear();
     updateResultInfo();
   });
+  connect(doc, &SequenceDocument::mosaicChanged, this, [this]() {
+    const auto& m = seq_->mosaic();
+    histogram_->setData(m ? m->result.mad : cv::Mat(), m ? m->result.mad_threshold : 0.0);
+  });
+  connect(doc, &Document::lockedChanged, histogram_, [this](bool locked) { histogram_->setEnabled(!locked); });
   connect(view_, &ImageView::cursorMoved, this,
           [this](const QPointF& p, bool inside, const QColor&, const QString&) { onCursor(p, inside); });
   optionsWidget()->hide();
@@ -223,8 +230,12 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   cl->addWidget(status_);
   layout->addWidget(cleanBox);
 
-  auto* maskBox = new QGroupBox(tr("Ω mask brush"), content);
+  auto* maskBox = new QGroupBox(tr("Ω target region"), content);
   auto* ml = new QVBoxLayout(maskBox);
+  histogram_ = new MadHistogram(maskBox);
+  histogram_->setObjectName(QStringLiteral("madHistogram"));
+  connect(histogram_, &MadHistogram::thresholdChosen, this, &SequenceWorkspace::applyThreshold);
+  ml->addWidget(histogram_);
   auto* brushButton = new QToolButton(maskBox);
   brushButton->setObjectName(QStringLiteral("maskBrushButton"));
   brushButton->setDefaultAction(action(QStringLiteral("maskBrush")));
@@ -585,6 +596,21 @@ void SequenceWorkspace::onCursor(const QPointF& scenePos, bool inside) {
   if (auto* mw = qobject_cast<QMainWindow*>(window()); mw && !text.isEmpty()) {
     mw->statusBar()->showMessage(text, 4000);
   }
+}
+
+void SequenceWorkspace::applyThreshold(double threshold) {
+  const auto& m = seq_->mosaic();
+  if (!m || seq_->isLocked() || m->result.mad_threshold <= 0.0) return;
+  // The engine's own Ω rule (§4.1.2: MAD over the threshold, majority smoothing) at the
+  // dragged threshold, as one undoable edit of Ω.
+  fl::mosaic::PollutionOptions po;
+  po.threshold = fl::mosaic::parseMadThreshold(seq_->mosaicOptions().threshold);
+  po.majority_size = seq_->mosaicOptions().majority_size;
+  po.threshold_scale = std::max(1e-6, threshold / m->result.mad_threshold);
+  cv::Mat mask = fl::mosaic::pollutionMask(m->result.mad, m->result.coverage, po).mask;
+  seq_->undoStack()->push(
+      new SetMaskEditCommand(seq_, std::move(mask), tr("Ω threshold %1").arg(threshold, 0, 'f', 1)));
+  seq_->setLayerVisible(QStringLiteral("omega"), true);
 }
 
 void SequenceWorkspace::setCompare(bool on, double split) {

@@ -24,6 +24,7 @@ namespace fl::ui {
 
 class CleanOptionsPanel;
 class Filmstrip;
+class MadHistogram;
 class MaskBrushTool;
 class MosaicOptionsPanel;
 class SequenceDocument;
@@ -43,6 +44,7 @@ class SequenceWorkspace : public Workspace {
   QSlider* compareSlider() const { return compareSlider_; }
   QLabel* cleanStatus() const { return status_; }
   QLabel* legend() const { return legend_; }
+  MadHistogram* madHistogram() const { return histogram_; }
   // "clean", "maskBrush", "resetMask", "compare", "exportClean".
   QAction* action(const QString& name) const { return actions_.value(name); }
 
@@ -65,6 +67,7 @@ class SequenceWorkspace : public Workspace {
   QWidget* createOptionsWidget();
   void updateActions();
   void updateCompare();
+  void applyThreshold(double threshold);
   void updateResultInfo();
   void updateLegend();
   void onProgress(double fraction, const QString& stage);
@@ -77,6 +80,7 @@ class SequenceWorkspace : public Workspace {
   CleanOptionsPanel* cleanPanel_ = nullptr;
   MaskBrushTool* brush_ = nullptr;
   QSpinBox* radius_ = nullptr;
+  MadHistogram* histogram_ = nullptr;
   QButtonGroup* modeGroup_ = nullptr;
   QSlider* compareSlider_ = nullptr;
   QLabel* status_ = nullptr;

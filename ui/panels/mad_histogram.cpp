@@ -83,7 +83,7 @@ void MadHistogram::paintEvent(QPaintEvent*) {
   p.setPen(palette().color(QPalette::Text));
   const int above = countAbove(threshold_);
   p.drawText(QRect(kMargin, height() - kTextH, width() - 2 * kMargin, kTextH), Qt::AlignLeft | Qt::AlignVCenter,
-             tr("threshold %1 · %2 % of imaged px above")
+             tr("threshold %1 · %2 % above")
                  .arg(threshold_, 0, 'f', 1)
                  .arg(100.0 * above / std::max<size_t>(1, sorted_.size()), 0, 'f', 1));
 }

@@ -298,6 +298,7 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   compareSlider_->setValue(500);
   compareSlider_->setToolTip(tr("Where the clean texture starts (left: median, right: clean)"));
   connect(compareSlider_, &QSlider::valueChanged, this, [this]() { updateCompare(); });
+  connect(ca, &QAction::changed, compareSlider_, [this, ca]() { compareSlider_->setEnabled(ca->isEnabled()); });
   rl->addWidget(compareSlider_);
   result_ = new QLabel(resultBox);
   result_->setObjectName(QStringLiteral("cleanResultInfo"));

@@ -22,6 +22,7 @@
 #include "ui/views/image_view.h"
 #include "ui/views/vtk_view.h"
 #include "ui/workspaces/facade_workspace.h"
+#include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -117,7 +118,8 @@ int main(int argc, char** argv) {
                                   QStringLiteral("Print the time to the first paint and the worst GUI stall while jobs run."));
   const QCommandLineOption layers(QStringLiteral("show-layers"),
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
-                                                 "keys: median,mad,mask,coverage,frame,image)."),
+                                                 "keys: median,mad,mask,coverage,frame,image, "
+                                                 "omega,stage1,clean,source,compare)."),
                                   QStringLiteral("KEYS"));
   const QCommandLineOption runLattice(QStringLiteral("run-lattice"),
                                       QStringLiteral("For --screenshot: run Facade ▸ Find Windows once the image is loaded."));
@@ -138,8 +140,21 @@ int main(int argc, char** argv) {
                                       QStringLiteral("For --screenshot: select lattice node ID (its E_score heat map); "
                                                      "-1 selects the first window's node."),
                                       QStringLiteral("ID"));
+  const QCommandLineOption clean(QStringLiteral("run-clean"),
+                                 QStringLiteral("Run Sequence ▸ Clean once the frames are loaded (after --run-mosaic)."));
+  const QCommandLineOption compare(QStringLiteral("compare"),
+                                   QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
+                                   QStringLiteral("F"));
+  const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
+                                  QStringLiteral("For --screenshot: grab only the widget with this object name "
+                                                 "(e.g. sequenceOptionsContent), at its full size."),
+                                  QStringLiteral("NAME"));
+  const QCommandLineOption during(QStringLiteral("screenshot-during"),
+                                  QStringLiteral("For --screenshot: also grab the window to PATH once a job's "
+                                                 "progress passes F (the live preview), e.g. 0.6."),
+                                  QStringLiteral("F"));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect, selectNode});
+                     showTokens, viewRect, selectNode, clean, compare, widget, during});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -180,18 +195,38 @@ int main(int argc, char** argv) {
   }
   if (!shot) {
     if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
-    if (parser.isSet(mosaic)) {
+    if (parser.isSet(mosaic) || parser.isSet(clean)) {
+      const bool runMosaic = parser.isSet(mosaic), runClean = parser.isSet(clean);
       QObject::connect(window.jobRunner(), &fl::ui::JobRunner::busyChanged, &window,
-                       [&window, done = false](bool busy) mutable {
+                       [&window, runMosaic, runClean, done = false](bool busy) mutable {
                          if (!busy && !done && window.session()->sequence()->isLoaded()) {
                            done = true;
-                           QTimer::singleShot(0, &window, [&window]() { window.runMosaic(); });
+                           QTimer::singleShot(0, &window, [&window, runMosaic, runClean]() {
+                             if (runMosaic) window.runMosaic();
+                             else if (runClean) window.sequenceWorkspace()->runClean();
+                           });
                          }
                        });
     }
     return app.exec();
   }
 
+  // --screenshot-during F: PATH with "-during" before the suffix, once the clean/mosaic job
+  // passes F (loads are skipped: they have no preview worth seeing).
+  if (parser.isSet(during)) {
+    const double at = parser.value(during).toDouble();
+    QFileInfo fi(parser.value(screenshot));
+    const QString path = fi.path() + QLatin1Char('/') + fi.completeBaseName() + QStringLiteral("-during.png");
+    QObject::connect(window.jobRunner(), &fl::ui::JobRunner::progressChanged, &window,
+                     [&window, at, path, done = false](double f, const QString& stage) mutable {
+                       if (done || f < at || window.jobRunner()->title().startsWith(QStringLiteral("Load"))) return;
+                       done = true;
+                       QApplication::processEvents();  // the preview that came with this progress
+                       window.grab().toImage().save(path, "PNG");
+                       std::fprintf(stderr, "screenshot during the job (%.0f %%, %s): %s\n", f * 100,
+                                    qPrintable(stage), qPrintable(QFileInfo(path).absoluteFilePath()));
+                     });
+  }
   // --screenshot: wait for the loads (and the mosaic), then grab the window.
   constexpr int kTimeoutMs = 120000;
   StallProbe stall(window.jobRunner());
@@ -237,6 +272,27 @@ int main(int argc, char** argv) {
     if (id < 0 && !l.windows.empty()) id = l.windows.front().node;
     facade->facadeDocument()->setSelectedNode(id >= 0 && id < l.nodeCount() ? id : -1);
   }
+  if (ok && parser.isSet(clean)) {
+    if (!window.sequenceWorkspace()->runClean()) {
+      std::fprintf(stderr, "error: cannot run clean: %s\n", qPrintable(window.lastError()));
+      ok = false;
+    } else {
+      window.waitForJobs(kTimeoutMs);
+      const auto* c = window.session()->sequence()->clean().get();
+      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded || !c) {
+        std::fprintf(stderr, "error: clean: %s\n", qPrintable(window.jobRunner()->lastMessage()));
+        ok = false;
+      } else {
+        std::fprintf(stderr,
+                     "clean: |omega| %d, stage 1 %d, stage 2 %d, unfilled %d px; mosaic %.0f ms, "
+                     "learning %.0f ms, stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms\n",
+                     c->result.omega_pixels, c->result.stage1_pixels, c->result.stage2_pixels,
+                     c->result.unfilled_pixels, c->result.mosaic_ms, c->result.learning_ms,
+                     c->result.stage1_ms, c->result.stage2_ms, c->result.total_ms);
+      }
+    }
+  }
+  if (ok && parser.isSet(compare)) window.sequenceWorkspace()->setCompare(true, parser.value(compare).toDouble());
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);
@@ -256,7 +312,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",
                  stall.worstMs(), window.jobRunner()->lastApplyMs());
   }
-  const QImage image = window.grab().toImage();
+  QWidget* grabbed = &window;
+  if (parser.isSet(widget)) {
+    grabbed = window.findChild<QWidget*>(parser.value(widget));
+    if (!grabbed) {
+      std::fprintf(stderr, "error: --screenshot-widget: no widget named '%s'\n", qPrintable(parser.value(widget)));
+      return 1;
+    }
+  }
+  // A widget inside a scroll area is grabbed whole (its size hint), the window as it is.
+  const QSize grabSize = grabbed == &window ? window.size() : grabbed->size().expandedTo(grabbed->sizeHint());
+  const QImage image = grabbed->grab(QRect(QPoint(0, 0), grabSize)).toImage();
   const QString out = parser.value(screenshot);
   if (image.isNull() || !image.save(out, "PNG")) {
     std::fprintf(stderr, "error: %s: cannot write the screenshot\n", qPrintable(out));

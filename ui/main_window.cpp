@@ -36,6 +36,7 @@
 #include "ui/views/image_view.h"
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/model_workspace.h"
+#include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {

@@ -29,6 +29,7 @@ void RectangleTokenizerOptions::Check() const {
   require(refine_radius >= 0 && refine_radius <= 20, "refine_radius", "must be in [0, 20]");
   require(max_rectangles >= 1, "max_rectangles", "must be >= 1");
   require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
+  require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
 }
 
 void DotTokenizerOptions::Check() const {
@@ -333,15 +334,31 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
       const cv::Point2d w = lj.centroid - li.centroid;
       const double sep = std::abs(w.x * di.y - w.y * di.x);
       if (sep < options.min_side || sep > maxSide) continue;
+      // The thesis's hypothesis: the four end points. Edges of a window are often broken (a
+      // mullion or sill interrupts the bottom edge, a reflection the side), so the end points
+      // of the longer segment projected onto the other line give a second hypothesis: the
+      // rectangle the longer side supports. Refinement and ranking decide between them.
+      const LineSegment& lo = li.length() >= lj.length() ? li : lj;
+      const LineSegment& sh = li.length() >= lj.length() ? lj : li;
+      const cv::Point2d ds = (sh.b - sh.a) / std::max(1e-9, sh.length());
+      auto onShort = [&](const cv::Point2d& x) { return sh.centroid + ds * (x - sh.centroid).dot(ds); };
+      const std::array<cv::Point2d, 4> ext = {lo.a, lo.b, onShort(lo.b), onShort(lo.a)};
       const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
-      if (maxAbsCos(c) >= options.tau_theta) continue;
-      bool ok = true;
-      for (int k = 0; k < 4 && ok; ++k) {
-        const double s = cv::norm(c[(k + 1) % 4] - c[k]);
-        ok = s >= options.min_side && s <= maxSide;
+      bool same = true;
+      {
+        const Token te = tokenFromCorners(ext, 0.0), tc = tokenFromCorners(c, 0.0);
+        for (int k = 0; k < 4; ++k) same = same && cv::norm(te.quad[k] - tc.quad[k]) <= 2.0;
       }
-      if (!ok) continue;
-      hyps.push_back(tokenFromCorners(c, 0.0));
+      for (int variant = 0; variant < (same ? 1 : 2); ++variant) {
+        const std::array<cv::Point2d, 4>& q = variant == 0 ? c : ext;
+        if (maxAbsCos(q) >= options.tau_theta) continue;
+        bool ok = true;
+        for (int k = 0; k < 4 && ok; ++k) {
+          const double s = cv::norm(q[(k + 1) % 4] - q[k]);
+          ok = s >= options.min_side && s <= maxSide;
+        }
+        if (ok) hyps.push_back(tokenFromCorners(q, 0.0));
+      }
     }
   }
   for (auto& t : hyps) t.score = quadScore(gx, gy, t);
@@ -369,9 +386,10 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
   for (const auto& t : refined) {
     if (static_cast<int>(out.size()) >= options.max_rectangles) break;
     bool dup = false;
+    const double tol = std::max(dd, options.duplicate_fraction * std::min(tokenWidth(t), tokenHeight(t)));
     for (const auto& o : out) {
       bool close = true;
-      for (int k = 0; k < 4 && close; ++k) close = cv::norm(o.quad[k] - t.quad[k]) <= dd;
+      for (int k = 0; k < 4 && close; ++k) close = cv::norm(o.quad[k] - t.quad[k]) <= tol;
       if (close) {
         dup = true;
         break;

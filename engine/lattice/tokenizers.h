@@ -35,6 +35,7 @@ struct RectangleTokenizerOptions {
   int refine_radius = 3;            // px: corner refinement searches side shifts within +-r
   int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
   double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
+  double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
   void Check() const;
 };
 

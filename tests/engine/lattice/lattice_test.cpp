@@ -405,8 +405,8 @@ double quadIoU(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r) {
 }
 
 TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
-  double f1Sum = 0, bestF1 = 0;
-  int f1Count = 0, good = 0;
+  double f1Sum = 0;
+  int f1Count = 0;
   for (std::uint64_t seed : {3u, 4u, 5u, 6u}) {
     synth::FacadeOptions fo;
     fo.seed = seed;
@@ -437,14 +437,10 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
                 r.mcmc.acceptanceRate());
     f1Sum += f1;
     ++f1Count;
-    if (f1 >= 0.8) ++good;
-    bestF1 = std::max(bestF1, f1);
+    // Measured: F1 0.90, 0.95, 1.00, 0.98 for seeds 3-6 (seeds 1-10: mean 0.94, min 0.82).
+    EXPECT_GE(f1, 0.9) << "seed " << seed;
   }
-  std::printf("[facade] mean F1 %.3f, %d of %d seeds with F1 >= 0.8\n", f1Sum / f1Count, good, f1Count);
-  // Measured: F1 0.82, 0.97, 0.00, 1.00 for seeds 3-6. On seed 5 the frame lattice is not
-  // assembled; a lattice of the glass panes inside the frames (IoU < 0.5) ranks first.
-  EXPECT_GE(good, 3);
-  EXPECT_GE(bestF1, 0.95);
+  std::printf("[facade] mean F1 %.3f over %d seeds\n", f1Sum / f1Count, f1Count);
 }
 
 TEST(LatticeBench, Facade800x600) {

@@ -1,14 +1,21 @@
 // facadelab-cli lattice IMAGE --out DIR: thesis ch. 5 — tokenize (rectangles, dots or MSER),
 // build the lattice MRF, MCMC grouping, lattices ranked by edge alignment. Writes overlay.png
 // and lattice.json (issue 4 schema) through a StagedDirectory: on error nothing is left behind.
+#include <array>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/geometry/rectify.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/lattice.h"
 
@@ -26,10 +33,33 @@ struct LatticeArgs {
   lattice::LatticeOptions options;
 };
 
+// --rectify none | auto | x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle).
+std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) {
+  if (text == "none" || text == "auto") return std::nullopt;
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size() || !std::isfinite(v.back())) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw OptionError("--rectify", "'" + item + "' is not a number; use none, auto or "
+                                     "x1,y1,...,x4,y4 (TL, BL, BR, TR corners in pixels)");
+    }
+  }
+  if (v.size() != 8)
+    throw OptionError("--rectify", "expected none, auto or 8 numbers x1,y1,...,x4,y4 (TL, BL, BR, TR), got " +
+                                       std::to_string(v.size()) + " numbers");
+  std::array<cv::Point2d, 4> c;
+  for (std::size_t k = 0; k < 4; ++k) c[k] = {v[2 * k], v[2 * k + 1]};
+  return c;
+}
+
 void runLattice(LatticeArgs& args, const Globals& globals) {
   args.options.tokenizer = lattice::tokenizerFromString(args.tokenizer);
-  if (args.rectify != "none")
-    throw OptionError("--rectify", "automatic rectification is not implemented yet; use --rectify none");
+  const auto corners = parseCorners(args.rectify);  // usage errors before any work
   if (args.rectified) args.options.rectangles.tau_theta = 0.1;  // §5.3.1: rectified images
   args.options.Check();  // bad option values are usage errors (exit 2) before any work
   lattice::LatticeConstraints constraints;
@@ -40,7 +70,17 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   {
     CliJob job(globals, "lattice");
     try {
-      result = lattice::discoverLattice(image, args.options, constraints, job.context());
+      if (args.rectify == "none") {
+        result = lattice::discoverLattice(image, args.options, constraints, job.context());
+      } else {
+        const auto t0 = std::chrono::steady_clock::now();
+        const geom::Rectification rect =
+            corners ? geom::rectificationFromCorners(image.size(), *corners)
+                    : geom::estimateRectification(image, geom::RectifyOptions{}, job.context().sub(0.0, 0.1));
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        result = lattice::discoverLatticeRectified(image, rect, args.options, constraints, job.context().sub(0.1, 1.0));
+        result.timings_ms.rectify += ms;
+      }
     } catch (const InputError& e) {
       // Name the file the user gave: "photo.png: the image is 8x8 pixels; ...".
       if (e.where() == "image") throw InputError(args.image, e.message());
@@ -54,6 +94,8 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   StagedDirectory out(args.out);
   io::writeImage(out.tempPath() / "overlay.png", lattice::drawOverlay(image, result));
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
+  if (result.rectification)
+    io::writeImage(out.tempPath() / "rectified.png", geom::warpRectified(image, *result.rectification));
   out.commit();
 
   nlohmann::json report;
@@ -67,7 +109,7 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   report["edges"] = result.edges.size();
   report["lattices"] = result.lattices.size();
   report["windows"] = result.windows.size();
-  report["rectification"] = nullptr;
+  report["rectification"] = j["rectification"];
   report["mcmc"] = {{"iterations", result.mcmc.iterations},
                     {"accepted", result.mcmc.accepted},
                     {"acceptance_rate", result.mcmc.acceptanceRate()},
@@ -75,6 +117,7 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   report["timings_ms"] = j["timings_ms"];
   if (!result.message.empty()) report["message"] = result.message;
   report["files"] = {{"overlay", "overlay.png"}, {"lattice", "lattice.json"}};
+  if (result.rectification) report["files"]["rectified"] = "rectified.png";
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "lattice: %d tokens, %zu edges, %zu lattices; best lattice %zu windows -> %s "
@@ -102,9 +145,12 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
   cmd->add_option("--tokenizer", args->tokenizer, "rectangles (windows), dots (synthetic NRTs) or mser")
       ->capture_default_str()
       ->check(CLI::IsMember({"rectangles", "dots", "mser"}));
-  cmd->add_option("--rectify", args->rectify, "Rectification: none (auto is not implemented yet)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"none", "auto"}));
+  cmd->add_option("--rectify", args->rectify,
+                  "Rectification before discovery: none, auto (two vanishing points from line "
+                  "segments) or x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle). "
+                  "Rectified: tau_theta = 0.1; lattice.json stays in image coordinates with the "
+                  "homography in \"rectification\"; rectified.png is written")
+      ->capture_default_str();
   cmd->add_flag("--rectified", args->rectified,
                 "The image is already rectified: interior-angle test tau_theta = 0.1 instead of 0.3");
   cmd->add_option("--iterations", args->options.mcmc.iterations, "MCMC iterations")->capture_default_str();

@@ -41,6 +41,7 @@ void LatticeOptions::Check() const {
   require(min_lattice_nodes >= 2, "min_lattice_nodes", "must be >= 2");
   require(min_image_side >= 4, "min_image_side", "must be >= 4");
   require(max_image_side >= min_image_side, "max_image_side", "must be >= min_image_side");
+  require(rectified_tau_theta > 0 && rectified_tau_theta < 1, "rectified_tau_theta", "must be in (0, 1)");
 }
 
 // --- constraints ------------------------------------------------------------------------------
@@ -508,10 +509,56 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
   return res;
 }
 
+LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectification& rect,
+                                       const LatticeOptions& options,
+                                       const LatticeConstraints& constraints, const JobContext& ctx) {
+  options.Check();
+  if (image.empty()) throw InputError("image", "the image is empty");
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat warped = geom::warpRectified(image, rect);
+  const geom::Homography Hi = rect.H.inv();
+  LatticeConstraints c = constraints;
+  auto toRect = [&](std::array<cv::Point2d, 4>& q) {
+    for (auto& p : q) p = geom::mapPoint(rect.H, p);
+  };
+  for (auto& q : c.added_nodes) toRect(q);
+  for (auto& [id, q] : c.edited_quads) toRect(q);
+  LatticeOptions o = options;
+  o.rectangles.tau_theta = std::min(o.rectangles.tau_theta, o.rectified_tau_theta);
+  const double warpMs = msSince(t0);
+  LatticeResult res = discoverLattice(warped, o, c, ctx);
+  res.timings_ms.rectify += warpMs;
+  res.image_size = image.size();
+  res.rectification = rect;
+  auto back = [&](std::array<cv::Point2d, 4>& q) {
+    for (auto& p : q) p = geom::mapPoint(Hi, p);
+  };
+  for (auto& t : res.graph.tokens) {
+    const cv::Point2d centre = geom::mapPoint(Hi, t.center);
+    back(t.quad);
+    t.center = res.graph.kind == TokenKind::Quad ? 0.25 * (t.quad[0] + t.quad[1] + t.quad[2] + t.quad[3]) : centre;
+  }
+  for (auto& w : res.windows) back(w.quad);
+  return res;
+}
+
+nlohmann::json rectificationJson(const geom::Rectification& r) {
+  const auto a = geom::toArray(r.H);
+  auto vp = [](const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); };
+  return {{"H", std::vector<double>(a.begin(), a.end())},
+          {"size", {r.size.width, r.size.height}},
+          {"method", r.method},
+          {"metric", r.metric},
+          {"focal_px", r.focal_px},
+          {"vanishing_points", {{"horizontal", vp(r.vp_horizontal)}, {"vertical", vp(r.vp_vertical)}}},
+          {"segments", r.segments},
+          {"inliers", {{"horizontal", r.inliers_horizontal}, {"vertical", r.inliers_vertical}}}};
+}
+
 nlohmann::json toJson(const LatticeResult& r) {
   nlohmann::json j;
   j["image"] = {{"width", r.image_size.width}, {"height", r.image_size.height}};
-  j["rectification"] = nullptr;
+  j["rectification"] = r.rectification ? rectificationJson(*r.rectification) : nlohmann::json(nullptr);
   j["tokens"] = r.tokens;
   j["nodes"] = nlohmann::json::array();
   for (int i = 0; i < r.graph.size(); ++i)

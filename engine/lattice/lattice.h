@@ -19,6 +19,7 @@
 // accepted and flipped.
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@
 #include <opencv2/core.hpp>
 
 #include "engine/core/job.h"
+#include "engine/geometry/rectify.h"
 #include "engine/lattice/mcmc.h"
 #include "engine/lattice/model.h"
 #include "engine/lattice/tokenizers.h"
@@ -46,6 +48,7 @@ struct LatticeOptions {
   int min_lattice_nodes = 5;  // §5.5: a component with more than 4 nodes is a lattice
   int min_image_side = 16;    // px: smaller images are refused
   int max_image_side = 4096;  // px: larger images are tokenized downscaled (coords mapped back)
+  double rectified_tau_theta = 0.1;  // §5.3.1: τ_θ on rectified images (discoverLatticeRectified)
   void Check() const;
 };
 
@@ -88,6 +91,9 @@ struct LatticeResult {
   McmcResult mcmc;
   LatticeTimings timings_ms;
   std::string message;             // why the result is empty, if it is
+  // Set by discoverLatticeRectified: the homography image -> rectified the lattice was found
+  // under. Every coordinate above is in image coordinates all the same.
+  std::optional<geom::Rectification> rectification;
 };
 
 // Tokenizes `image` with options.tokenizer and solves. Throws InputError for unusable images
@@ -95,6 +101,13 @@ struct LatticeResult {
 LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& options,
                               const LatticeConstraints& constraints = {},
                               const JobContext& ctx = JobContext());
+
+// Discovery on the rectified image (warped by rect.H, τ_θ = options.rectified_tau_theta), all
+// coordinates mapped back to `image`; constraints' quads are given in image coordinates too.
+LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectification& rect,
+                                       const LatticeOptions& options,
+                                       const LatticeConstraints& constraints = {},
+                                       const JobContext& ctx = JobContext());
 
 // Solves on given tokens (the editor's re-solve: tokens kept from the previous run, edits in
 // `constraints`, warm start from constraints.initial_edges). `image` is used for XC on quads.
@@ -111,6 +124,9 @@ std::vector<Window> latticeWindows(const LatticeGraph& graph, const LatticeState
 
 // lattice.json (issue 4 schema).
 nlohmann::json toJson(const LatticeResult& result);
+// The "rectification" object of lattice.json: {"H": [9, image -> rectified], "size", "method",
+// "metric", "focal_px", "vanishing_points", "segments", "inliers"}.
+nlohmann::json rectificationJson(const geom::Rectification& rect);
 // Tokens thin grey, other components' edges yellow, the best lattice's edges green/red
 // (right/up) and its windows as thick green quads, on a copy of the image (CV_8UC3).
 cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& result);

@@ -29,6 +29,7 @@ struct LatticeArgs {
   std::string tokenizer = "rectangles";
   std::string constraints;
   std::string rectify = "none";
+  std::vector<int> patch;
   bool rectified = false;
   lattice::LatticeOptions options;
 };
@@ -60,6 +61,12 @@ std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) 
 void runLattice(LatticeArgs& args, const Globals& globals) {
   args.options.tokenizer = lattice::tokenizerFromString(args.tokenizer);
   const auto corners = parseCorners(args.rectify);  // usage errors before any work
+  if (!args.patch.empty()) {
+    if (args.patch.size() != 4) throw OptionError("--patch", "expected x,y,w,h (4 integers)");
+    args.options.ncc.patch = cv::Rect(args.patch[0], args.patch[1], args.patch[2], args.patch[3]);
+  }
+  if (args.options.tokenizer == lattice::TokenizerKind::Ncc && args.options.ncc.patch.area() <= 0)
+    throw OptionError("--patch", "the ncc tokenizer needs --patch x,y,w,h (a texel of the image, pixels)");
   if (args.rectified) args.options.rectangles.tau_theta = 0.1;  // §5.3.1: rectified images
   args.options.Check();  // bad option values are usage errors (exit 2) before any work
   lattice::LatticeConstraints constraints;
@@ -142,9 +149,13 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
   cmd->add_option("IMAGE", args->image, "Input image")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
       ->required();
-  cmd->add_option("--tokenizer", args->tokenizer, "rectangles (windows), dots (synthetic NRTs) or mser")
+  cmd->add_option("--tokenizer", args->tokenizer,
+                  "rectangles (windows), dots (synthetic NRTs), mser, or ncc (correlation peaks of --patch)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"rectangles", "dots", "mser"}));
+      ->check(CLI::IsMember({"rectangles", "dots", "mser", "ncc"}));
+  cmd->add_option("--patch", args->patch, "x,y,w,h: the texel the ncc tokenizer correlates (image pixels)")
+      ->delimiter(',')
+      ->expected(4);
   cmd->add_option("--rectify", args->rectify,
                   "Rectification before discovery: none, auto (two vanishing points from line "
                   "segments) or x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle). "

@@ -20,7 +20,8 @@ TokenizerKind tokenizerFromString(const std::string& name) {
   if (name == "rectangles") return TokenizerKind::Rectangles;
   if (name == "dots") return TokenizerKind::Dots;
   if (name == "mser") return TokenizerKind::Mser;
-  throw OptionError("tokenizer", "unknown tokenizer '" + name + "' (rectangles, dots or mser)");
+  if (name == "ncc") return TokenizerKind::Ncc;
+  throw OptionError("tokenizer", "unknown tokenizer '" + name + "' (rectangles, dots, mser or ncc)");
 }
 
 std::string toString(TokenizerKind kind) {
@@ -28,6 +29,7 @@ std::string toString(TokenizerKind kind) {
     case TokenizerKind::Rectangles: return "rectangles";
     case TokenizerKind::Dots: return "dots";
     case TokenizerKind::Mser: return "mser";
+    case TokenizerKind::Ncc: return "ncc";
   }
   return "?";
 }
@@ -36,6 +38,7 @@ void LatticeOptions::Check() const {
   rectangles.Check();
   dots.Check();
   mser.Check();
+  ncc.Check();
   model.Check();
   mcmc.Check();
   require(min_lattice_nodes >= 2, "min_lattice_nodes", "must be >= 2");
@@ -491,6 +494,14 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
       break;
     case TokenizerKind::Dots: tokens = dotTokens(work, options.dots, tokCtx); break;
     case TokenizerKind::Mser: tokens = mserTokens(work, options.mser, tokCtx); break;
+    case TokenizerKind::Ncc: {
+      NccTokenizerOptions no = options.ncc;  // the patch is given in image coordinates
+      if (scale < 1.0)
+        no.patch = cv::Rect(cvRound(no.patch.x * scale), cvRound(no.patch.y * scale),
+                            std::max(1, cvRound(no.patch.width * scale)), std::max(1, cvRound(no.patch.height * scale)));
+      tokens = nccTokens(work, no, tokCtx);
+      break;
+    }
   }
   const double tokMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   LatticeResult res = solveLattice(std::move(tokens), kind, work, options, c, ctx.sub(0.4, 1.0));
@@ -525,6 +536,17 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
   for (auto& [id, q] : c.edited_quads) toRect(q);
   LatticeOptions o = options;
   o.rectangles.tau_theta = std::min(o.rectangles.tau_theta, o.rectified_tau_theta);
+  if (o.tokenizer == TokenizerKind::Ncc && o.ncc.patch.area() > 0) {
+    // The patch is selected on the image: its bounding box in the rectified image.
+    const cv::Rect& p = o.ncc.patch;
+    std::vector<cv::Point2f> pts;
+    for (const auto& q : {cv::Point2d(p.x, p.y), cv::Point2d(p.x + p.width, p.y),
+                          cv::Point2d(p.x, p.y + p.height), cv::Point2d(p.x + p.width, p.y + p.height)}) {
+      const cv::Point2d m = geom::mapPoint(rect.H, q);
+      pts.emplace_back(static_cast<float>(m.x), static_cast<float>(m.y));
+    }
+    o.ncc.patch = cv::boundingRect(pts) & cv::Rect(0, 0, warped.cols, warped.rows);
+  }
   const double warpMs = msSince(t0);
   LatticeResult res = discoverLattice(warped, o, c, ctx);
   res.timings_ms.rectify += warpMs;

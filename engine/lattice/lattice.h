@@ -34,7 +34,7 @@
 
 namespace fl::lattice {
 
-enum class TokenizerKind { Rectangles, Dots, Mser };
+enum class TokenizerKind { Rectangles, Dots, Mser, Ncc };
 TokenizerKind tokenizerFromString(const std::string& name);  // throws OptionError
 std::string toString(TokenizerKind kind);
 
@@ -43,6 +43,7 @@ struct LatticeOptions {
   RectangleTokenizerOptions rectangles;
   DotTokenizerOptions dots;
   MserTokenizerOptions mser;
+  NccTokenizerOptions ncc;  // ncc.patch must be set for TokenizerKind::Ncc
   ModelOptions model;
   McmcOptions mcmc;
   int min_lattice_nodes = 5;  // §5.5: a component with more than 4 nodes is a lattice

@@ -40,6 +40,13 @@ void DotTokenizerOptions::Check() const {
           "must be in (0, 1]");
 }
 
+void NccTokenizerOptions::Check() const {
+  require(patch.width >= 0 && patch.height >= 0, "patch", "width and height must be >= 0");
+  require(min_correlation > -1 && min_correlation < 1, "min_correlation", "must be in (-1, 1)");
+  require(min_dominance > 0 && min_dominance <= 10, "min_dominance", "must be in (0, 10]");
+  require(max_tokens >= 1, "max_tokens", "must be >= 1");
+}
+
 void MserTokenizerOptions::Check() const {
   require(delta >= 1, "delta", "must be >= 1");
   require(min_area >= 1, "min_area", "must be >= 1");
@@ -474,6 +481,68 @@ std::vector<Token> mserTokens(const cv::Mat& image, const MserTokenizerOptions& 
     out.push_back(t);
     if (static_cast<int>(out.size()) >= options.max_tokens) break;
   }
+  return out;
+}
+
+std::vector<Token> nccTokens(const cv::Mat& image, const NccTokenizerOptions& options,
+                             const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  const cv::Rect p = options.patch;
+  if (p.width < 3 || p.height < 3)
+    throw InputError("patch", "the ncc tokenizer needs a patch of at least 3x3 pixels (--patch x,y,w,h), got " +
+                                  std::to_string(p.width) + "x" + std::to_string(p.height));
+  if ((p & cv::Rect(0, 0, gray.cols, gray.rows)) != p)
+    throw InputError("patch", "the patch " + std::to_string(p.x) + "," + std::to_string(p.y) + "," +
+                                  std::to_string(p.width) + "," + std::to_string(p.height) + " is not inside the " +
+                                  std::to_string(gray.cols) + "x" + std::to_string(gray.rows) + " image");
+  if (p.width >= gray.cols || p.height >= gray.rows)
+    throw InputError("patch", "the patch must be smaller than the image");
+  cv::Mat tmpl = gray(p);
+  double tMin = 0, tMax = 0;
+  cv::minMaxLoc(tmpl, &tMin, &tMax);
+  if (tMax - tMin < 4) return {};  // a flat patch correlates with nothing
+  ctx.setProgress(0.0, "correlation");
+  cv::Mat ncc;
+  cv::matchTemplate(gray, tmpl, ncc, cv::TM_CCOEFF_NORMED);
+  ctx.throwIfCancelled();
+  // Local maxima (3x3) above the threshold, then regions of dominance among them: sorted by
+  // height, each peak's radius is the distance to the nearest higher peak (the nearest higher
+  // value lies on the slope towards such a peak, so this is the radius up to plateaus).
+  cv::Mat dil;
+  cv::dilate(ncc, dil, cv::Mat());
+  struct Peak {
+    cv::Point pos;
+    float v;
+  };
+  std::vector<Peak> peaks;
+  for (int y = 0; y < ncc.rows; ++y) {
+    const float* r = ncc.ptr<float>(y);
+    const float* d = dil.ptr<float>(y);
+    for (int x = 0; x < ncc.cols; ++x)
+      if (std::isfinite(r[x]) && r[x] >= options.min_correlation && r[x] >= d[x]) peaks.push_back({{x, y}, r[x]});
+  }
+  std::stable_sort(peaks.begin(), peaks.end(), [](const Peak& a, const Peak& b) { return a.v > b.v; });
+  const double minR = options.min_dominance * std::min(p.width, p.height);
+  const double minR2 = minR * minR;
+  std::vector<Token> out;
+  std::vector<cv::Point> higher;  // every peak seen so far (all higher or equal)
+  for (const auto& pk : peaks) {
+    if (static_cast<int>(out.size()) >= options.max_tokens) break;
+    bool dominated = false;
+    for (const auto& h : higher) {
+      const double dx = h.x - pk.pos.x, dy = h.y - pk.pos.y;
+      if (dx * dx + dy * dy < minR2) {
+        dominated = true;
+        break;
+      }
+    }
+    higher.push_back(pk.pos);
+    if (dominated) continue;
+    Token t = tokenFromRect(cv::Rect2d(pk.pos.x, pk.pos.y, p.width, p.height), pk.v);
+    out.push_back(t);
+  }
+  ctx.setProgress(1.0, "ncc peaks");
   return out;
 }
 

@@ -78,4 +78,20 @@ struct MserTokenizerOptions {
 std::vector<Token> mserTokens(const cv::Mat& image, const MserTokenizerOptions& options,
                               const JobContext& ctx = JobContext());
 
+struct NccTokenizerOptions {
+  cv::Rect patch;                 // the user-selected texel (image pixels); required
+  double min_correlation = 0.5;   // NCC peaks below this are not tokens
+  double min_dominance = 0.5;     // region-of-dominance radius, x the patch's smaller side
+  int max_tokens = 700;
+  void Check() const;
+};
+
+// §5.4 (Fig. 5.10): normalised cross-correlation of a user-selected patch with the image
+// (cv::matchTemplate, TM_CCOEFF_NORMED) and its peaks selected by regions of dominance (Liu et
+// al.): a peak's radius of dominance is its distance to the nearest higher correlation value;
+// peaks dominating at least min_dominance x the patch size are tokens (point tokens, the patch
+// rectangle as the quad, B = 1). Throws InputError when the patch is empty or leaves the image.
+std::vector<Token> nccTokens(const cv::Mat& image, const NccTokenizerOptions& options,
+                             const JobContext& ctx = JobContext());
+
 }  // namespace fl::lattice

@@ -498,3 +498,40 @@ TEST(LatticeInput, LargeImagesAreTokenizedDownscaledInImageCoordinates) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+namespace fl::lattice {
+namespace {
+
+// §5.4: the NCC tokenizer on a noisy, smoothly deformed grid of dots, the patch one dot.
+TEST(LatticeNcc, GroupsCorrelationPeaksOfAUserPatch) {
+  DotGridSpec s;
+  s.seed = 71;
+  s.noise = 10;
+  s.warp = 5;
+  const DotGrid g = makeDots(s);
+  LatticeOptions o = dotOptions();
+  o.tokenizer = TokenizerKind::Ncc;
+  const cv::Point c(cvRound(g.pos[12].x), cvRound(g.pos[12].y));
+  o.ncc.patch = cv::Rect(c.x - 9, c.y - 9, 19, 19);
+  const LatticeResult r = discoverLattice(g.image, o);
+  const EdgeStats st = scoreEdges(g, r);
+  std::printf("[ncc] tokens %d  recovered %d/%d  false %d of %d\n", r.tokens, st.recovered, st.trueEdges,
+              st.falseEdges, st.found);
+  EXPECT_GE(r.tokens, 78);
+  EXPECT_LE(r.tokens, 84);
+  EXPECT_GE(st.recall(), 0.95);
+  EXPECT_LE(st.falseRate(), 0.03);
+  // Bad patches are InputErrors naming the patch; a flat image gives no tokens.
+  o.ncc.patch = cv::Rect(g.image.cols - 5, 0, 20, 20);
+  EXPECT_THROW(discoverLattice(g.image, o), InputError);
+  o.ncc.patch = cv::Rect();
+  EXPECT_THROW(discoverLattice(g.image, o), InputError);
+  o.ncc.patch = cv::Rect(10, 10, 20, 20);
+  const LatticeResult blank = discoverLattice(cv::Mat(200, 200, CV_8UC1, cv::Scalar(90)), o);
+  EXPECT_EQ(blank.tokens, 0);
+  EXPECT_FALSE(blank.message.empty());
+  EXPECT_EQ(tokenizerFromString("ncc"), TokenizerKind::Ncc);
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -17,6 +17,7 @@
 #include "engine/core/error.h"
 #include "engine/geometry/rectify.h"
 #include "engine/io/image_io.h"
+#include "engine/lattice/bricks.h"
 #include "engine/lattice/lattice.h"
 
 namespace fl::cli {
@@ -137,9 +138,53 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   emitReport(globals, report, text);
 }
 
+// facadelab-cli bricks IMAGE --out DIR (§5.2): bricks.json + overlay.png.
+void runBricks(const std::string& imagePath, const std::string& outDir, const Globals& globals) {
+  const cv::Mat image = io::loadImage(imagePath);
+  lattice::BrickResult r;
+  {
+    CliJob job(globals, "bricks");
+    try {
+      r = lattice::estimateBricks(image, lattice::BrickOptions{}, job.context());
+    } catch (const InputError& e) {
+      if (e.where() == "image") throw InputError(imagePath, e.message());
+      throw;
+    }
+    job.finish();
+  }
+  const nlohmann::json j = lattice::toJson(r);
+  StagedDirectory out(outDir);
+  atomicWriteFile(out.tempPath() / "bricks.json", j.dump(1));
+  io::writeImage(out.tempPath() / "overlay.png", lattice::drawBrickOverlay(image, r));
+  out.commit();
+  nlohmann::json report = j;
+  report.erase("rows");
+  report["command"] = "bricks";
+  report["image"] = std::filesystem::absolute(imagePath).string();
+  report["out"] = std::filesystem::absolute(outDir).string();
+  report["rows"] = r.rows.size();
+  report["files"] = {{"bricks", "bricks.json"}, {"overlay", "overlay.png"}};
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "bricks: h %.2f px, brick width %.2f px (w %.2f), %zu rows -> %s", r.h, 2 * r.w, r.w,
+                r.rows.size(), outDir.c_str());
+  emitReport(globals, report, buf);
+}
+
 }  // namespace
 
 void registerLatticeCommands(CLI::App& app, const Globals& globals) {
+  {
+    auto image = std::make_shared<std::string>();
+    auto out = std::make_shared<std::string>();
+    auto* b = app.add_subcommand(
+        "bricks",
+        "Brick spectra (thesis §5.2): brick height h and half-width w from the periodograms of "
+        "the column/row edge-strength functions, origin, per-row shifts. Writes bricks.json and "
+        "overlay.png");
+    b->add_option("IMAGE", *image, "Input image (a brick wall, ideally rectified)")->required()->check(CLI::ExistingFile);
+    b->add_option("--out", *out, "Output directory (created if missing, written atomically)")->required();
+    b->callback([image, out, &globals] { runBricks(*image, *out, globals); });
+  }
   auto args = std::make_shared<LatticeArgs>();
   auto* cmd = app.add_subcommand(
       "lattice",

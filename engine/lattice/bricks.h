@@ -1,0 +1,56 @@
+#pragma once
+// Brick spectra (thesis §5.2): the baseline texture analysis for brick walls. Absolute
+// horizontal and vertical gradients averaged down columns (C(x)) and across rows (R(y)); their
+// periodograms give the brick height h (the period of R) and half the brick width w (the
+// period of C: running bond offsets every other row by half a brick); an origin aligns the
+// predicted grid with C and R; every brick row then shifts independently to fit its joints.
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+
+namespace fl::lattice {
+
+struct BrickOptions {
+  double min_period = 4.0;        // px: shortest period searched (h and w)
+  double max_period_fraction = 0.25;  // longest period, x the function's length (>= 4 periods)
+  int zero_pad = 16;              // periodogram zero padding factor (sub-pixel period)
+  double min_peak_ratio = 30.0;   // peak power / median power: below it there is no brick
+                                  // pattern (noise reaches ~15; brick walls 1000s)
+  void Check() const;
+};
+
+struct BrickRow {
+  double y0 = 0, y1 = 0;   // between mortar lines y0 and y1 = y0 + h
+  double offset = 0;       // x of a vertical joint in this row, in [0, 2w)
+  double shift = 0;        // offset minus the global running-bond prediction, in [-w, w)
+};
+
+struct BrickResult {
+  cv::Size image_size;
+  double h = 0;            // brick height (row period incl. mortar), px
+  double w = 0;            // half the brick width (column-function period), px
+  double origin_x = 0;     // phase of the joints in C(x), in [0, w): the spectral phase at 1/w
+  double origin_y = 0;     // centre of a horizontal mortar line, in [0, h)
+  double power_ratio_h = 0, power_ratio_w = 0;  // peak / median periodogram power
+  std::vector<BrickRow> rows;  // every full brick row, top to bottom
+};
+
+// Throws InputError for images without a periodic edge structure (a blank wall).
+BrickResult estimateBricks(const cv::Mat& image, const BrickOptions& options = {},
+                           const JobContext& ctx = JobContext());
+
+// The dominant period of a 1-D function by its zero-padded periodogram (peak refined by
+// parabolic interpolation), searched in [minPeriod, maxPeriod]. `ratio` gets peak / median power.
+double dominantPeriod(const std::vector<double>& f, double minPeriod, double maxPeriod, int zeroPad,
+                      double* ratio = nullptr);
+
+// bricks.json: {"image": {"width","height"}, "h", "w", "brick_width": 2w, "origin": [x, y],
+//  "power_ratio": {"h","w"}, "rows": [{"y0","y1","offset","shift"}]}
+nlohmann::json toJson(const BrickResult& result);
+// Mortar lines and each row's vertical joints drawn over a copy of the image (CV_8UC3).
+cv::Mat drawBrickOverlay(const cv::Mat& image, const BrickResult& result);
+
+}  // namespace fl::lattice

@@ -1,0 +1,73 @@
+// Brick spectra (thesis §5.2) on synthetic running-bond walls with known periods.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "engine/core/error.h"
+#include "engine/lattice/bricks.h"
+#include "engine/synth/bricks.h"
+
+namespace fl::lattice {
+namespace {
+
+double wrapped(double a, double b, double period) {
+  const double d = std::fmod(std::abs(a - b), period);
+  return std::min(d, period - d);
+}
+
+TEST(Bricks, RecoversThePeriodsOriginAndRowShifts) {
+  struct Case {
+    double rowPitch, brickPitch, noise;
+    std::uint64_t seed;
+  };
+  for (const Case& c : {Case{16.6, 38.4, 6, 1}, Case{12.3, 27.0, 12, 2}, Case{21.0, 47.7, 4, 3}}) {
+    synth::BrickWallOptions o;
+    o.row_pitch = c.rowPitch;
+    o.brick_pitch = c.brickPitch;
+    o.noise_sigma = c.noise;
+    o.seed = c.seed;
+    const synth::BrickWall wall = synth::generateBrickWall(o);
+    const BrickResult r = estimateBricks(wall.image);
+    // Mortar lines: predicted rows against the true lines; joints: each row's offset.
+    double lineErr = 0, jointErr = 0;
+    int matched = 0;
+    for (const auto& row : r.rows) {
+      const double centre = row.y0;  // a mortar line of the estimate (top of a row)
+      lineErr = std::max(lineErr, wrapped(centre, wall.origin_y + 0.5 * o.mortar, wall.row_pitch));
+      const int k = static_cast<int>(std::floor((row.y0 + 0.5 * r.h - wall.origin_y) / wall.row_pitch));
+      if (k < 0 || k >= static_cast<int>(wall.row_offsets.size())) continue;
+      jointErr = std::max(jointErr, wrapped(row.offset, wall.row_offsets[static_cast<std::size_t>(k)], wall.brick_pitch));
+      ++matched;
+    }
+    std::printf("[bricks %.1fx%.1f noise %.0f] h %.3f (err %.3f) 2w %.3f (err %.3f) peak ratios %.0f/%.0f; "
+                "mortar line err max %.2f px, joint err max %.2f px over %d rows\n",
+                c.rowPitch, c.brickPitch, c.noise, r.h, std::abs(r.h - c.rowPitch), 2 * r.w,
+                std::abs(2 * r.w - c.brickPitch), r.power_ratio_h, r.power_ratio_w, lineErr, jointErr, matched);
+    EXPECT_NEAR(r.h, c.rowPitch, 1.0);  // issue #4: period within 1 px
+    EXPECT_NEAR(2 * r.w, c.brickPitch, 1.0);
+    EXPECT_LT(lineErr, 1.5);
+    EXPECT_LT(jointErr, 2.0);
+    EXPECT_GE(matched, static_cast<int>(wall.row_offsets.size()) - 2);
+    const auto j = toJson(r);
+    EXPECT_EQ(j["rows"].size(), r.rows.size());
+    EXPECT_EQ(drawBrickOverlay(wall.image, r).size(), wall.image.size());
+  }
+}
+
+TEST(Bricks, BlankAndTinyImagesAreInputErrors) {
+  cv::Mat blank(200, 300, CV_8UC3, cv::Scalar(120, 120, 120));
+  cv::randn(blank, cv::Scalar(120, 120, 120), cv::Scalar(3, 3, 3));
+  try {
+    estimateBricks(blank);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no brick pattern"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(estimateBricks(cv::Mat(100, 100, CV_8UC1, cv::Scalar(77))), InputError);  // flat
+  EXPECT_THROW(estimateBricks(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0))), InputError);
+  EXPECT_THROW(estimateBricks(cv::Mat()), InputError);
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -6,11 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
@@ -19,6 +22,8 @@
 #include "engine/io/image_io.h"
 #include "engine/lattice/bricks.h"
 #include "engine/lattice/lattice.h"
+#include "engine/synth/facade.h"
+#include "engine/synth/render.h"
 
 namespace fl::cli {
 
@@ -170,9 +175,81 @@ void runBricks(const std::string& imagePath, const std::string& outDir, const Gl
   emitReport(globals, report, buf);
 }
 
+// facadelab-cli bench lattice: stage timings of lattice discovery (tokens, graph = pair terms
+// + E_score precomputation, MCMC) and of a re-solve, on synthetic facades resized to the given
+// larger sides. Minimum and median of --repeat runs; a table, never a timed test.
+void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t seed, const Globals& globals) {
+  synth::FacadeOptions fo;
+  fo.seed = seed;
+  fo.rows = 5;
+  fo.cols = 7;
+  const cv::Mat texture = synth::toBgr8(synth::generateFacade(fo).image);
+  nlohmann::json report;
+  report["command"] = "bench lattice";
+  report["runs"] = nlohmann::json::array();
+  std::string text = "size        tokens  stage       min ms   median ms\n";
+  for (int side : sides) {
+    const double f = double(side) / std::max(texture.cols, texture.rows);
+    cv::Mat img;
+    cv::resize(texture, img, cv::Size(), f, f, f < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    std::map<std::string, std::vector<double>> ms;
+    int tokens = 0;
+    for (int r = 0; r < repeat; ++r) {
+      lattice::LatticeOptions o;
+      o.mcmc.seed = seed;
+      const auto t0 = std::chrono::steady_clock::now();
+      const lattice::LatticeResult res = lattice::discoverLattice(img, o);
+      ms["total"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      ms["tokens"].push_back(res.timings_ms.tokens);
+      ms["graph"].push_back(res.timings_ms.graph);
+      ms["mcmc"].push_back(res.timings_ms.mcmc);
+      tokens = res.tokens;
+      // Re-solve after an edit: same tokens, one forbidden edge, warm start.
+      lattice::LatticeConstraints c;
+      c.initial_edges = res.edges;
+      if (!res.edges.empty()) c.forbidden.push_back(res.edges.front());
+      const auto t1 = std::chrono::steady_clock::now();
+      lattice::solveLattice(std::vector<lattice::Token>(res.graph.tokens.begin(), res.graph.tokens.begin() + res.tokens),
+                            lattice::TokenKind::Quad, img, o, c);
+      ms["re-solve"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
+    }
+    nlohmann::json run = {{"width", img.cols}, {"height", img.rows}, {"tokens", tokens}};
+    for (const char* stage : {"tokens", "graph", "mcmc", "total", "re-solve"}) {
+      auto v = ms[stage];
+      std::sort(v.begin(), v.end());
+      const double mn = v.front(), med = v[v.size() / 2];
+      run["ms"][stage] = {{"min", mn}, {"median", med}};
+      char line[160];
+      std::snprintf(line, sizeof line, "%4dx%-6d %6d  %-10s %8.1f  %10.1f\n", img.cols, img.rows, tokens, stage, mn, med);
+      text += line;
+    }
+    report["runs"].push_back(run);
+  }
+  emitReport(globals, report, text);
+}
+
 }  // namespace
 
 void registerLatticeCommands(CLI::App& app, const Globals& globals) {
+  // bench lattice: attached to the bench command when it is registered (cli_main.cpp registers
+  // bench before lattice).
+  CLI::App* bench = nullptr;
+  try {
+    bench = app.get_subcommand("bench");
+  } catch (const CLI::OptionNotFound&) {
+  }
+  if (bench) {
+    auto sides = std::make_shared<std::vector<int>>(std::vector<int>{800, 1024});
+    auto repeat = std::make_shared<int>(3);
+    auto seed = std::make_shared<std::uint64_t>(9);
+    auto* b = bench->add_subcommand(
+        "lattice", "Time lattice discovery (tokens, graph/E_score, MCMC, re-solve after an edit) on "
+                   "synthetic 5x7-window facades resized to --sides");
+    b->add_option("--sides", *sides, "Larger image sides, px")->delimiter(',')->capture_default_str();
+    b->add_option("--repeat", *repeat, "Repeats (min and median reported)")->check(CLI::Range(1, 50))->capture_default_str();
+    b->add_option("--seed", *seed, "Facade seed")->capture_default_str();
+    b->callback([sides, repeat, seed, &globals] { runBenchLattice(*sides, *repeat, *seed, globals); });
+  }
   {
     auto image = std::make_shared<std::string>();
     auto out = std::make_shared<std::string>();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -21,6 +22,7 @@
 #include "engine/geometry/rectify.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/bricks.h"
+#include "engine/lattice/evaluate.h"
 #include "engine/lattice/lattice.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/render.h"
@@ -228,9 +230,123 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
   emitReport(globals, report, text);
 }
 
+// facadelab-cli eval lattice --dataset DIR: window precision / recall / F1 at IoU >= 0.5 of
+// the best lattice's windows against annotated window rectangles. Understands the CMP facade
+// base layout (objects_px.csv: image,width,height,label_id,label_name,x_min,y_min,x_max,y_max;
+// images in base/<image>.jpg; the images are rectified, so tau_theta = 0.1).
+struct EvalArgs {
+  std::string dataset;
+  int limit = 0;
+  double min_iou = 0.5;
+  bool perspective = false;
+  std::uint64_t seed = 1;
+};
+
+void runEvalLattice(const EvalArgs& a, const Globals& globals) {
+  const std::filesystem::path dir(a.dataset);
+  const std::filesystem::path csv = dir / "objects_px.csv";
+  if (!std::filesystem::is_directory(dir))
+    throw InputError(a.dataset, "the dataset folder does not exist");
+  if (!std::filesystem::exists(csv))
+    throw InputError(a.dataset, "not a known dataset layout: expected objects_px.csv (the CMP facade base "
+                                "layout: image,width,height,label_id,label_name,x_min,y_min,x_max,y_max)");
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  std::map<std::string, std::vector<cv::Rect2d>> windows;
+  std::vector<std::string> order;
+  int lineNo = 1;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string item;
+    while (std::getline(ss, item, ',')) f.push_back(item);
+    if (f.size() != 9)
+      throw InputError(csv.string() + ":" + std::to_string(lineNo), "expected 9 comma-separated fields");
+    if (!windows.count(f[0])) order.push_back(f[0]);
+    auto& w = windows[f[0]];
+    if (f[4] != "window") continue;
+    try {
+      const double x0 = std::stod(f[5]), y0 = std::stod(f[6]), x1 = std::stod(f[7]), y1 = std::stod(f[8]);
+      if (x1 > x0 && y1 > y0) w.emplace_back(x0, y0, x1 - x0, y1 - y0);
+    } catch (const std::exception&) {
+      throw InputError(csv.string() + ":" + std::to_string(lineNo), "the box is not numeric");
+    }
+  }
+  if (a.limit > 0 && static_cast<int>(order.size()) > a.limit) order.resize(static_cast<std::size_t>(a.limit));
+  lattice::LatticeOptions o;
+  o.mcmc.seed = a.seed;
+  if (!a.perspective) o.rectangles.tau_theta = 0.1;  // §5.3.1: rectified images
+  lattice::WindowScore total;
+  double sumF1 = 0;
+  int images = 0;
+  nlohmann::json report;
+  report["command"] = "eval lattice";
+  report["dataset"] = std::filesystem::absolute(dir).string();
+  report["min_iou"] = a.min_iou;
+  report["images"] = nlohmann::json::array();
+  std::string text = "image          truth  found   tp      P      R     F1    ms\n";
+  for (const auto& name : order) {
+    std::filesystem::path img = dir / "base" / (name + ".jpg");
+    if (!std::filesystem::exists(img)) img = dir / (name + ".jpg");
+    if (!std::filesystem::exists(img)) {
+      std::fprintf(stderr, "eval: %s: no image, skipped\n", name.c_str());
+      continue;
+    }
+    const cv::Mat image = io::loadImage(img.string());
+    const auto t0 = std::chrono::steady_clock::now();
+    const lattice::LatticeResult r = lattice::discoverLattice(image, o);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<std::array<cv::Point2d, 4>> quads;
+    for (const auto& w : r.windows) quads.push_back(w.quad);
+    const lattice::WindowScore s = lattice::scoreWindows(quads, windows[name], a.min_iou);
+    total += s;
+    sumF1 += s.f1();
+    ++images;
+    report["images"].push_back({{"image", name}, {"truth", s.truth}, {"found", s.predicted},
+                                {"true_positives", s.true_positives}, {"precision", s.precision()},
+                                {"recall", s.recall()}, {"f1", s.f1()}, {"ms", ms}});
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%-13s %6d %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", name.c_str(), s.truth,
+                  s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
+    text += buf;
+  }
+  if (images == 0) throw InputError(a.dataset, "no images found for the annotations in objects_px.csv");
+  report["micro"] = {{"true_positives", total.true_positives}, {"found", total.predicted}, {"truth", total.truth},
+                     {"precision", total.precision()}, {"recall", total.recall()}, {"f1", total.f1()}};
+  report["mean_image_f1"] = sumF1 / images;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "all %d images: P %.3f R %.3f F1 %.3f (micro), mean per-image F1 %.3f\n", images,
+                total.precision(), total.recall(), total.f1(), sumF1 / images);
+  text += buf;
+  emitReport(globals, report, text);
+}
+
 }  // namespace
 
 void registerLatticeCommands(CLI::App& app, const Globals& globals) {
+  {
+    CLI::App* eval = nullptr;
+    try {
+      eval = app.get_subcommand("eval");
+    } catch (const CLI::OptionNotFound&) {
+      eval = app.add_subcommand("eval", "Evaluations against annotated datasets");
+      eval->require_subcommand(1);
+    }
+    auto a = std::make_shared<EvalArgs>();
+    auto* e = eval->add_subcommand(
+        "lattice", "Window precision/recall/F1 (IoU >= 0.5) of lattice discovery against an annotated "
+                   "facade dataset (CMP facade base layout: objects_px.csv + base/*.jpg)");
+    e->add_option("--dataset", a->dataset, "Dataset folder")->required();
+    e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
+    e->add_option("--min-iou", a->min_iou, "IoU for a match")->check(CLI::Range(0.05, 1.0))->capture_default_str();
+    e->add_flag("--perspective", a->perspective, "Images are not rectified: tau_theta 0.3 instead of 0.1");
+    e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();
+    e->callback([a, &globals] { runEvalLattice(*a, globals); });
+  }
   // bench lattice: attached to the bench command when it is registered (cli_main.cpp registers
   // bench before lattice).
   CLI::App* bench = nullptr;

@@ -71,3 +71,27 @@ TEST(Bricks, BlankAndTinyImagesAreInputErrors) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+#include "engine/lattice/evaluate.h"
+
+namespace fl::lattice {
+namespace {
+
+TEST(WindowScoreTest, OneToOneMatchingAtIoU) {
+  const std::vector<cv::Rect2d> truth = {{0, 0, 10, 10}, {20, 0, 10, 10}, {40, 0, 10, 10}};
+  auto quad = [](double x, double y, double w, double h) {
+    return std::array<cv::Point2d, 4>{cv::Point2d(x, y), cv::Point2d(x, y + h), cv::Point2d(x + w, y + h),
+                                      cv::Point2d(x + w, y)};
+  };
+  // Exact, shifted by 2 px (IoU 0.67), a duplicate of the first, and one far off.
+  const WindowScore s = scoreWindows({quad(0, 0, 10, 10), quad(22, 0, 10, 10), quad(0, 1, 10, 10), quad(100, 100, 5, 5)}, truth);
+  EXPECT_EQ(s.true_positives, 2);
+  EXPECT_EQ(s.predicted, 4);
+  EXPECT_EQ(s.truth, 3);
+  EXPECT_NEAR(s.f1(), 2 * 0.5 * (2.0 / 3) / (0.5 + 2.0 / 3), 1e-12);
+  EXPECT_NEAR(polygonIoU({{0, 0}, {0, 10}, {10, 10}, {10, 0}}, {{5, 0}, {5, 10}, {15, 10}, {15, 0}}), 50.0 / 150, 1e-6);
+  EXPECT_EQ(scoreWindows({}, truth).f1(), 0.0);
+}
+
+}  // namespace
+}  // namespace fl::lattice

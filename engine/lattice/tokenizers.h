@@ -35,6 +35,7 @@ struct RectangleTokenizerOptions {
   int refine_radius = 3;            // px: corner refinement searches side shifts within +-r
   int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
   double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
+  double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
   void Check() const;
 };
 
@@ -76,5 +77,21 @@ struct MserTokenizerOptions {
 // §5.4: MSER regions (OpenCV) as point tokens (bounding box quad, region centroid).
 std::vector<Token> mserTokens(const cv::Mat& image, const MserTokenizerOptions& options,
                               const JobContext& ctx = JobContext());
+
+struct NccTokenizerOptions {
+  cv::Rect patch;                 // the user-selected texel (image pixels); required
+  double min_correlation = 0.5;   // NCC peaks below this are not tokens
+  double min_dominance = 0.5;     // region-of-dominance radius, x the patch's smaller side
+  int max_tokens = 700;
+  void Check() const;
+};
+
+// §5.4 (Fig. 5.10): normalised cross-correlation of a user-selected patch with the image
+// (cv::matchTemplate, TM_CCOEFF_NORMED) and its peaks selected by regions of dominance (Liu et
+// al.): a peak's radius of dominance is its distance to the nearest higher correlation value;
+// peaks dominating at least min_dominance x the patch size are tokens (point tokens, the patch
+// rectangle as the quad, B = 1). Throws InputError when the patch is empty or leaves the image.
+std::vector<Token> nccTokens(const cv::Mat& image, const NccTokenizerOptions& options,
+                             const JobContext& ctx = JobContext());
 
 }  // namespace fl::lattice

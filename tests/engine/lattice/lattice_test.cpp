@@ -405,8 +405,8 @@ double quadIoU(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r) {
 }
 
 TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
-  double f1Sum = 0, bestF1 = 0;
-  int f1Count = 0, good = 0;
+  double f1Sum = 0;
+  int f1Count = 0;
   for (std::uint64_t seed : {3u, 4u, 5u, 6u}) {
     synth::FacadeOptions fo;
     fo.seed = seed;
@@ -437,14 +437,10 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
                 r.mcmc.acceptanceRate());
     f1Sum += f1;
     ++f1Count;
-    if (f1 >= 0.8) ++good;
-    bestF1 = std::max(bestF1, f1);
+    // Measured: F1 0.90, 0.95, 1.00, 0.98 for seeds 3-6 (seeds 1-10: mean 0.94, min 0.82).
+    EXPECT_GE(f1, 0.9) << "seed " << seed;
   }
-  std::printf("[facade] mean F1 %.3f, %d of %d seeds with F1 >= 0.8\n", f1Sum / f1Count, good, f1Count);
-  // Measured: F1 0.82, 0.97, 0.00, 1.00 for seeds 3-6. On seed 5 the frame lattice is not
-  // assembled; a lattice of the glass panes inside the frames (IoU < 0.5) ranks first.
-  EXPECT_GE(good, 3);
-  EXPECT_GE(bestF1, 0.95);
+  std::printf("[facade] mean F1 %.3f over %d seeds\n", f1Sum / f1Count, f1Count);
 }
 
 TEST(LatticeBench, Facade800x600) {
@@ -498,6 +494,43 @@ TEST(LatticeInput, LargeImagesAreTokenizedDownscaledInImageCoordinates) {
   const EdgeStats st = scoreEdges(g, r);  // matches nodes to dots in full-size coordinates
   EXPECT_GE(st.recall(), 0.98);
   EXPECT_LE(st.falseRate(), 0.02);
+}
+
+}  // namespace
+}  // namespace fl::lattice
+
+namespace fl::lattice {
+namespace {
+
+// §5.4: the NCC tokenizer on a noisy, smoothly deformed grid of dots, the patch one dot.
+TEST(LatticeNcc, GroupsCorrelationPeaksOfAUserPatch) {
+  DotGridSpec s;
+  s.seed = 71;
+  s.noise = 10;
+  s.warp = 5;
+  const DotGrid g = makeDots(s);
+  LatticeOptions o = dotOptions();
+  o.tokenizer = TokenizerKind::Ncc;
+  const cv::Point c(cvRound(g.pos[12].x), cvRound(g.pos[12].y));
+  o.ncc.patch = cv::Rect(c.x - 9, c.y - 9, 19, 19);
+  const LatticeResult r = discoverLattice(g.image, o);
+  const EdgeStats st = scoreEdges(g, r);
+  std::printf("[ncc] tokens %d  recovered %d/%d  false %d of %d\n", r.tokens, st.recovered, st.trueEdges,
+              st.falseEdges, st.found);
+  EXPECT_GE(r.tokens, 78);
+  EXPECT_LE(r.tokens, 84);
+  EXPECT_GE(st.recall(), 0.95);
+  EXPECT_LE(st.falseRate(), 0.03);
+  // Bad patches are InputErrors naming the patch; a flat image gives no tokens.
+  o.ncc.patch = cv::Rect(g.image.cols - 5, 0, 20, 20);
+  EXPECT_THROW(discoverLattice(g.image, o), InputError);
+  o.ncc.patch = cv::Rect();
+  EXPECT_THROW(discoverLattice(g.image, o), InputError);
+  o.ncc.patch = cv::Rect(10, 10, 20, 20);
+  const LatticeResult blank = discoverLattice(cv::Mat(200, 200, CV_8UC1, cv::Scalar(90)), o);
+  EXPECT_EQ(blank.tokens, 0);
+  EXPECT_FALSE(blank.message.empty());
+  EXPECT_EQ(tokenizerFromString("ncc"), TokenizerKind::Ncc);
 }
 
 }  // namespace

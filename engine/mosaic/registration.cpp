@@ -443,14 +443,26 @@ void warpInto(const cv::Mat& frame, const geom::Homography& H, const cv::Rect& r
 
 // Adjacent-pair residual in reference coordinates (see SequenceRegistration).
 double chainResidual(const SequenceRegistration& reg, std::vector<double>* perFrame) {
+  return pairResidual(reg, reg.to_reference, perFrame);
+}
+
+std::string pairName(const std::vector<std::string>& names, int a, int b) {
+  return "frames " + std::to_string(a) + "→" + std::to_string(b) + " (" + names[a] + ", " +
+         names[b] + ")";
+}
+
+}  // namespace
+
+double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& H,
+                    std::vector<double>* perFrame) {
   double sum = 0.0;
   std::size_t n = 0;
-  if (perFrame) perFrame->assign(reg.to_reference.size(), 0.0);
+  if (perFrame) perFrame->assign(H.size(), 0.0);
   for (const auto& p : reg.pairs) {
     double s = 0.0;
     for (std::size_t k = 0; k < p.pts_a.size(); ++k) {
-      const cv::Point2d qa = geom::mapPoint(reg.to_reference[p.a], cv::Point2d(p.pts_a[k]));
-      const cv::Point2d qb = geom::mapPoint(reg.to_reference[p.b], cv::Point2d(p.pts_b[k]));
+      const cv::Point2d qa = geom::mapPoint(H[p.a], cv::Point2d(p.pts_a[k]));
+      const cv::Point2d qb = geom::mapPoint(H[p.b], cv::Point2d(p.pts_b[k]));
       s += (qa.x - qb.x) * (qa.x - qb.x) + (qa.y - qb.y) * (qa.y - qb.y);
     }
     sum += s;
@@ -463,13 +475,6 @@ double chainResidual(const SequenceRegistration& reg, std::vector<double>* perFr
   }
   return n ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
 }
-
-std::string pairName(const std::vector<std::string>& names, int a, int b) {
-  return "frames " + std::to_string(a) + "→" + std::to_string(b) + " (" + names[a] + ", " +
-         names[b] + ")";
-}
-
-}  // namespace
 
 PairRegistration registerPair(const cv::Mat& a, const cv::Mat& b, const RegistrationOptions& options,
                               const std::string& what, const cv::Mat& mask_a,
@@ -572,6 +577,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     reg.to_reference[t] = geom::normalized(reg.to_reference[t + 1] * reg.pairs[t].H);
   for (int t = ref + 1; t < N; ++t)
     reg.to_reference[t] = geom::normalized(reg.to_reference[t - 1] * reg.pairs[t - 1].H.inv());
+  reg.chained = reg.to_reference;
   reg.rms_chained_px = chainResidual(reg, &reg.frame_rms_px);
   reg.rms_refined_px = reg.rms_chained_px;
 

@@ -78,6 +78,7 @@ struct PairRegistration {
 struct SequenceRegistration {
   int reference = 0;                          // 0-based
   std::vector<geom::Homography> to_reference;  // H_t,ref: frame t -> reference frame
+  std::vector<geom::Homography> chained;       // H_t,ref as chained, before the refinement
   std::vector<PairRegistration> pairs;         // (t, t+1), t = 0..N-2, before refinement
   // Adjacent-pair residual in reference coordinates, RMS over all inliers of all pairs:
   // |H_t,ref x_t - H_t+1,ref x_t+1|, before and after the refinement pass.
@@ -99,6 +100,12 @@ PairRegistration registerPair(const cv::Mat& a, const cv::Mat& b, const Registra
 SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
                                       const std::vector<std::string>& names,
                                       const RegistrationOptions& options, const JobContext& ctx);
+
+// RMS adjacent-pair inlier residual in reference coordinates of `reg.pairs` under
+// `to_reference` (as rms_chained_px / rms_refined_px); per frame (the pair toward the
+// reference) into `per_frame` if given.
+double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& to_reference,
+                    std::vector<double>* per_frame = nullptr);
 
 // Reference frame index for N frames: ceil(N/2) - 1 (0-based), §4.1.1.
 int defaultReference(int n);

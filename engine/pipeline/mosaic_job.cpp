@@ -5,6 +5,8 @@
 #include <opencv2/core/utility.hpp>
 
 #include "engine/core/error.h"
+#include "engine/mosaic/bundle_adjust.h"
+#include "engine/mosaic/lens.h"
 #include "engine/mosaic/pollution.h"
 #include "engine/mosaic/registration.h"
 #include "engine/mosaic/timeline.h"
@@ -21,6 +23,10 @@ void MosaicJobOptions::Check() const {
           "must be in (0, 100) px");
   require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
   require(max_mosaic_pixels > 0, "max_mosaic_pixels", "must be > 0");
+  mosaic::parseRobustLoss(ba_loss);
+  mosaic::RadialDistortion{k1, k2, focal_px}.Check();
+  require(ba_loss_scale_px > 0.0, "ba_loss_scale_px", "must be > 0 px");
+  require(ba_span >= 1 && ba_span <= 16, "ba_span", "must be in [1, 16] frames");
   require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
 }
 
@@ -40,6 +46,16 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
       throw InputError(nm[t], "frame " + std::to_string(t) + " has a different type than frame 0");
   }
 
+  // 0) Radial undistortion (when k1/k2 are given): every later stage sees pinhole frames.
+  const mosaic::RadialDistortion lens{options.k1, options.k2, options.focal_px};
+  std::vector<cv::Mat> undistorted;
+  if (lens.active()) {
+    ctx.setProgress(0.0, "undistorting");
+    undistorted = mosaic::undistortFrames(frames, lens);
+    ctx.throwIfCancelled();
+  }
+  const std::vector<cv::Mat>& in = lens.active() ? undistorted : frames;
+
   // 1) Registration (§4.1.1).
   mosaic::RegistrationOptions ro;
   ro.features = mosaic::parseFeatureType(options.features);
@@ -50,18 +66,47 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   ro.reference = options.reference;
   ro.refine = options.refine;
   ro.seed = options.seed;
-  const mosaic::SequenceRegistration reg =
-      mosaic::registerSequence(frames, nm, ro, ctx.sub(0.0, 0.5));
+  mosaic::SequenceRegistration reg =
+      mosaic::registerSequence(in, nm, ro, ctx.sub(0.0, options.bundle_adjust ? 0.45 : 0.5));
+
+  // 1b) Bundle adjustment over multi-frame tracks (§4.1.1).
+  MosaicJobResult r;
+  std::vector<geom::Homography> refined = reg.to_reference;
+  if (options.bundle_adjust) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mosaic::BundleAdjustOptions bo;
+    bo.loss = mosaic::parseRobustLoss(options.ba_loss);
+    bo.loss_scale_px = options.ba_loss_scale_px;
+    bo.span = options.ba_span;
+    const JobContext bctx = ctx.sub(0.45, 0.5);
+    const std::vector<mosaic::Track> tracks = mosaic::buildTracks(in, reg, bo, bctx);
+    const mosaic::BundleAdjustResult ba =
+        mosaic::bundleAdjust(tracks, reg.to_reference, reg.reference, in[0].size(), bo, bctx);
+    std::vector<mosaic::Track> kept;
+    for (int k : ba.kept) kept.push_back(tracks[static_cast<std::size_t>(k)]);
+    r.track_rms_initial_px = mosaic::trackRms(kept, reg.chained);
+    r.track_rms_refined_px = ba.rms_before_px;
+    r.track_rms_bundle_adjusted_px = ba.rms_after_px;
+    r.bundle_adjusted = ba.applied;
+    r.ba_tracks = ba.tracks;
+    r.ba_observations = ba.observations;
+    r.ba_iterations = ba.iterations;
+    r.ba_rejected_tracks = ba.rejected_tracks;
+    refined = reg.to_reference;
+    if (ba.applied) reg.to_reference = ba.to_reference;
+    r.ba_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  r.rms_bundle_adjusted_px = mosaic::pairResidual(reg, reg.to_reference, &reg.frame_rms_px);
 
   // 2) Mosaic geometry and stabilised frames W_t.
   const JobContext warping = ctx.sub(0.5, 0.62);
   warping.setProgress(0.0, "warping");
   const mosaic::MosaicGeometry geo =
-      mosaic::mosaicGeometry(reg.to_reference, frames[0].size(), nm, options.max_mosaic_pixels);
+      mosaic::mosaicGeometry(reg.to_reference, in[0].size(), nm, options.max_mosaic_pixels);
   std::vector<mosaic::WarpedFrame> warped(N);
   for (int t = 0; t < N; ++t) {
     warping.throwIfCancelled();
-    warped[t] = mosaic::warpFrame(frames[t], geo.to_mosaic[t], geo.size);
+    warped[t] = mosaic::warpFrame(in[t], geo.to_mosaic[t], geo.size);
     warping.setProgress(double(t + 1) / N, "warping");
   }
   std::vector<cv::Vec3d> exposure(static_cast<std::size_t>(N), cv::Vec3d(1, 1, 1));
@@ -82,7 +127,6 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   po.majority_size = options.majority_size;
   const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po);
 
-  MosaicJobResult r;
   r.median = mm.median;
   r.mad = mm.mad;
   r.coverage = mm.coverage;
@@ -100,6 +144,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     FrameRegistration& f = r.frames[t];
     f.name = nm[t];
     f.to_mosaic = geo.to_mosaic[t];
+    f.to_mosaic_refined = geom::normalized(geom::translation(geo.offset.x, geo.offset.y) * refined[t]);
     // Pair with the previous frame (t-1, t); frame 0 reports its pair with frame 1.
     const auto& p = reg.pairs[t == 0 ? 0 : t - 1];
     f.matches = p.matches;
@@ -112,6 +157,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   }
   r.exposure = exposure;
   if (options.keep_warped) r.warped = std::move(warped);
+  r.undistorted = std::move(undistorted);
   ctx.publishPreview(r.median, "median");
   ctx.setProgress(1.0, "done");
   return r;

@@ -3,6 +3,7 @@
 // RANSAC homographies, warp every frame into a padded mosaic, per-channel temporal median,
 // per-pixel MAD summed over channels. Same entry point for the CLI and the editor.
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,17 @@ struct MosaicJobOptions {
   int max_mosaic_pixels = 40'000'000;
   std::uint64_t seed = 0;          // RANSAC seed: same input + seed -> same output
   bool refine = true;              // §4.1.1 refinement on warped neighbours
+  // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
+  // feature tracks, after the refinement. On by default: on the synthetic sequences it
+  // lowers the track reprojection error and the corner error against the true homographies
+  // (tests/engine/mosaic: BundleAdjustment.*).
+  bool bundle_adjust = true;
+  std::string ba_loss = "huber";   // robust loss: "huber" | "cauchy" | "none"
+  double ba_loss_scale_px = 0.2;   // where the robust regime of the loss starts (px)
+  int ba_span = 4;                 // frames a track reaches on either side of its seed pair
+  // Radial lens undistortion before registration (issue 3), when the user gives k1/k2:
+  // Brown's model about the image centre, focal length focal_px (0: max(w, h)).
+  double k1 = 0.0, k2 = 0.0, focal_px = 0.0;
   std::string estimator = "ransac";  // "ransac" (§4.1.1) | "magsac" (OpenCV USAC MAGSAC++)
   std::string threshold = "mean";  // MAD threshold: "mean" (§4.1.2) | "x84"
   int majority_size = 5;           // majority filter window for Omega (§4.1.2)
@@ -33,6 +45,7 @@ struct MosaicJobOptions {
 struct FrameRegistration {
   std::string name;
   geom::Homography to_mosaic;  // frame -> mosaic (padded)
+  geom::Homography to_mosaic_refined;  // the same before bundle adjustment (= to_mosaic if off)
   int matches = 0;             // putative matches with the previous frame
   int inliers = 0;             // RANSAC inliers with the previous frame
   double rms_px = 0.0;         // RMS inlier reprojection error
@@ -56,13 +69,29 @@ struct MosaicJobResult {
   // Adjacent-pair inlier residual in mosaic px, RMS: chained (before) and after refinement.
   double rms_chained_px = 0.0;
   double rms_refined_px = 0.0;
+  double rms_bundle_adjusted_px = 0.0;  // the same pair metric after bundle adjustment
+  // Bundle adjustment (§4.1.1): multi-frame track reprojection RMS in frame px, each track's
+  // point re-estimated optimally, under the chained, the refined and the adjusted
+  // homographies (NaN when bundle adjustment is off).
+  bool bundle_adjusted = false;  // the adjustment ran and its solution was accepted
+  double track_rms_initial_px = std::numeric_limits<double>::quiet_NaN();
+  double track_rms_refined_px = std::numeric_limits<double>::quiet_NaN();
+  double track_rms_bundle_adjusted_px = std::numeric_limits<double>::quiet_NaN();
+  int ba_tracks = 0;  // tracks used (after outlier rejection)
+  int ba_rejected_tracks = 0;
+  int ba_observations = 0;
+  int ba_iterations = 0;
+  double ba_seconds = 0.0;
   std::vector<cv::Vec3d> exposure;          // per frame, BGR gain removed before the median
   std::vector<mosaic::WarpedFrame> warped;  // W_t cropped to their ROIs (if keep_warped)
+  // The undistorted frames the homographies refer to (empty when k1 = k2 = 0: the input).
+  std::vector<cv::Mat> undistorted;
   // Inlier correspondences of each successive pair (t, t+1), for a later bundle adjustment.
   std::vector<std::vector<cv::Point2f>> pair_points_a, pair_points_b;
 };
 
-// Runs the job. Progress stages: "matching", "warping", "median". Throws fl::InputError when
+// Runs the job. Progress stages: "matching", "refining", "bundle adjustment", "warping",
+// "median". Throws fl::InputError when
 // the sequence cannot be registered (names the frame pair), fl::Cancelled on stop.
 MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                              const std::vector<std::string>& names,

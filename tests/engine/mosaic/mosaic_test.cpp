@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stop_token>
 #include <thread>
 
@@ -12,6 +13,8 @@
 
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
+#include "engine/mosaic/bundle_adjust.h"
+#include "engine/mosaic/lens.h"
 #include "engine/mosaic/pollution.h"
 #include "engine/mosaic/registration.h"
 #include "engine/mosaic/timeline.h"
@@ -192,7 +195,7 @@ void checkHomographiesAgreeWithTruthUpToTheOffset() {
   EXPECT_EQ(t.result.reference, t.seq.reference);
   EXPECT_EQ(t.result.reference, 8);  // ceil(18/2) - 1
   const cv::Size fs = t.seq.frames[0].image.size();
-  double worst = 0.0, sum = 0.0, worstVisible = 0.0;
+  double worst = 0.0, sum = 0.0, worstVisible = 0.0, sumRefined = 0.0;
   for (std::size_t i = 0; i < t.seq.frames.size(); ++i) {
     const double d =
         geom::cornerDistance(toReference(t.result.frames[i].to_mosaic, t.result.offset),
@@ -202,18 +205,34 @@ void checkHomographiesAgreeWithTruthUpToTheOffset() {
     worst = std::max(worst, d);
     worstVisible = std::max(worstVisible, v);
     sum += d;
-    // Far frames accumulate chained drift; the bundle adjustment of issue 3 removes the rest.
-    EXPECT_LT(d, 2.0) << "frame " << i;
-    EXPECT_LT(v, 2.0) << "frame " << i;
+    sumRefined += geom::cornerDistance(toReference(t.result.frames[i].to_mosaic_refined, t.result.offset),
+                                       toReference(t.seq.frames[i].to_mosaic, t.seq.offset), fs);
+    // Measured after BA: worst frame 1.04 px (frame 0, the far end; 1.60 px before BA).
+    EXPECT_LT(d, 1.25) << "frame " << i;
+    EXPECT_LT(v, 1.25) << "frame " << i;
     std::printf("%s%.2f", i ? " " : "[ registration ] corner error per frame (px): ", d);
   }
   const double mean = sum / static_cast<double>(t.seq.frames.size());
-  std::printf("\n[ registration ] vs truth: corner error mean %.3f px, worst %.3f px; worst on "
-              "visible facade %.3f px; pair RMS chained %.3f px -> refined %.3f px; job %.3f s\n",
-              mean, worst, worstVisible, t.result.rms_chained_px, t.result.rms_refined_px,
-              t.seconds);
-  EXPECT_LT(mean, 1.5);
-  EXPECT_LT(t.result.rms_refined_px, 0.5);
+  const double meanRefined = sumRefined / static_cast<double>(t.seq.frames.size());
+  const auto& r = t.result;
+  std::printf("\n[ registration ] vs truth: corner error mean %.3f px (before BA %.3f px), worst "
+              "%.3f px; worst on visible facade %.3f px; pair RMS chained %.3f px -> refined "
+              "%.3f px -> BA %.3f px; job %.3f s\n",
+              mean, meanRefined, worst, worstVisible, r.rms_chained_px, r.rms_refined_px,
+              r.rms_bundle_adjusted_px, t.seconds);
+  std::printf("[ bundle adj.  ] %d tracks (%d rejected), %d observations, %d iterations, %.3f s; "
+              "track RMS chained %.3f -> refined %.3f -> BA %.3f px\n",
+              r.ba_tracks, r.ba_rejected_tracks, r.ba_observations, r.ba_iterations, r.ba_seconds,
+              r.track_rms_initial_px, r.track_rms_refined_px, r.track_rms_bundle_adjusted_px);
+  // Measured (seed 7): mean corner error 0.839 px before BA -> 0.375 px after; track RMS
+  // 0.054 -> 0.040 px; 3585 tracks kept, 650 rejected.
+  ASSERT_TRUE(r.bundle_adjusted);
+  EXPECT_GT(r.ba_tracks, 1000);
+  EXPECT_LT(r.track_rms_bundle_adjusted_px, 0.85 * r.track_rms_refined_px);
+  EXPECT_LT(mean, 0.6 * meanRefined);
+  EXPECT_LT(mean, 0.5);  // issue 3: mean corner error <= 0.5 px after BA
+  EXPECT_LT(r.rms_refined_px, 0.5);
+  EXPECT_LT(r.rms_bundle_adjusted_px, 0.5);
   // The reference maps by the pure offset translation.
   const auto& Href = t.result.frames[t.result.reference].to_mosaic;
   EXPECT_LT(geom::cornerDistance(Href, geom::translation(t.result.offset.x, t.result.offset.y), fs),
@@ -423,7 +442,8 @@ void expectCancelledAt(const std::string& stage) {
 }
 
 TEST(MosaicJob, CancellationStopsEveryStage) {
-  for (const char* stage : {"matching", "refining", "warping", "median"}) expectCancelledAt(stage);
+  for (const char* stage : {"matching", "refining", "bundle adjustment", "warping", "median"})
+    expectCancelledAt(stage);
 }
 
 TEST(MosaicJob, CancellationFromAnotherThread) {
@@ -536,3 +556,114 @@ TEST(Warp, MaskExcludesTheBorderAndImageIsZeroOutside) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------- bundle adjustment (§4.1.1)
+
+namespace {
+
+double meanCornerError(const std::vector<geom::Homography>& to_ref, const synth::SyntheticSequence& s) {
+  double sum = 0.0;
+  for (std::size_t t = 0; t < s.frames.size(); ++t)
+    sum += geom::cornerDistance(to_ref[t], toReference(s.frames[t].to_mosaic, s.offset),
+                                s.frames[0].image.size());
+  return sum / static_cast<double>(s.frames.size());
+}
+
+}  // namespace
+
+// A second, smaller sequence: Huber and Cauchy both lower the track RMS and the corner error
+// against the truth, and the adjustment is repeatable.
+TEST(BundleAdjustment, HuberAndCauchyLowerTheErrorRepeatably) {
+  const auto s = smallSequence(3, 10);
+  const auto frames = framesOf(s);
+  const auto reg = mosaic::registerSequence(frames, namesOf(s), {}, JobContext());
+  mosaic::BundleAdjustOptions bo;
+  const auto tracks = mosaic::buildTracks(frames, reg, bo, JobContext());
+  const double before = meanCornerError(reg.to_reference, s);
+  for (auto loss : {mosaic::RobustLoss::Huber, mosaic::RobustLoss::Cauchy}) {
+    bo.loss = loss;
+    const auto a = mosaic::bundleAdjust(tracks, reg.to_reference, reg.reference, frames[0].size(), bo, {});
+    const auto b = mosaic::bundleAdjust(tracks, reg.to_reference, reg.reference, frames[0].size(), bo, {});
+    for (std::size_t t = 0; t < frames.size(); ++t) EXPECT_EQ(a.to_reference[t], b.to_reference[t]);
+    const double after = meanCornerError(a.to_reference, s);
+    std::printf("[ bundle adj.  ] %s: %d tracks (%d rejected); track RMS %.3f -> %.3f px; corner "
+                "error %.3f -> %.3f px\n",
+                mosaic::toString(loss).c_str(), a.tracks, a.rejected_tracks, a.rms_before_px,
+                a.rms_after_px, before, after);
+    ASSERT_TRUE(a.applied);
+    EXPECT_LT(a.rms_after_px, 0.95 * a.rms_before_px);
+    EXPECT_LT(after, before);
+  }
+}
+
+TEST(BundleAdjustment, BadOptionsAreOptionErrors) {
+  mosaic::BundleAdjustOptions bo;
+  bo.span = 0;
+  EXPECT_THROW(bo.Check(), OptionError);
+  bo = {};
+  bo.loss_scale_px = 0.0;
+  EXPECT_THROW(bo.Check(), OptionError);
+  EXPECT_THROW(mosaic::parseRobustLoss("l1"), OptionError);
+  pipeline::MosaicJobOptions mo;
+  mo.ba_loss = "tukey";
+  EXPECT_THROW(mo.Check(), OptionError);
+}
+
+// ---------------------------------------------------------------- radial undistortion
+
+TEST(Lens, DistortAndUndistortPointsAreInverse) {
+  const cv::Size size(300, 200);
+  for (const mosaic::RadialDistortion d :
+       {mosaic::RadialDistortion{-0.2, 0.05, 0.0}, mosaic::RadialDistortion{0.15, 0.0, 250.0}}) {
+    for (const cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(299, 199), cv::Point2d(150, 10),
+                                cv::Point2d(149.5, 99.5)}) {
+      const cv::Point2d q = mosaic::undistortPoint(mosaic::distortPoint(p, size, d), size, d);
+      EXPECT_NEAR(q.x, p.x, 1e-6);
+      EXPECT_NEAR(q.y, p.y, 1e-6);
+    }
+  }
+  // Barrel: corners move toward the centre in the recorded image.
+  const cv::Point2d c = mosaic::distortPoint({0, 0}, size, {-0.2, 0.0, 0.0});
+  EXPECT_GT(c.x, 1.0);
+  EXPECT_GT(c.y, 1.0);
+  EXPECT_THROW((mosaic::RadialDistortion{2.0, 0.0, 0.0}.Check()), OptionError);
+  EXPECT_THROW((mosaic::RadialDistortion{0.0, 0.0, -1.0}.Check()), OptionError);
+  pipeline::MosaicJobOptions mo;
+  mo.k1 = 5.0;
+  EXPECT_THROW(mo.Check(), OptionError);
+}
+
+// A barrel lens (k1 = -0.12) on the synthetic sequence: registering the recorded frames as they
+// are leaves the homography model wrong; with k1 given, the frames are undistorted first and the
+// registration matches the pinhole truth again.
+TEST(Lens, UndistortionRestoresTheRegistration) {
+  const auto s = smallSequence(4, 8);
+  const mosaic::RadialDistortion lens{-0.12, 0.0, 0.0};
+  std::vector<cv::Mat> recorded;
+  for (const auto& f : s.frames) recorded.push_back(mosaic::distortFrame(f.image, lens));
+  const auto cornerError = [&](const pipeline::MosaicJobResult& r) {
+    double sum = 0.0;
+    for (std::size_t t = 0; t < s.frames.size(); ++t)
+      sum += geom::cornerDistance(toReference(r.frames[t].to_mosaic, r.offset),
+                                  toReference(s.frames[t].to_mosaic, s.offset),
+                                  s.frames[0].image.size());
+    return sum / static_cast<double>(s.frames.size());
+  };
+  pipeline::MosaicJobOptions plain;
+  plain.keep_warped = false;
+  double ePlain = std::numeric_limits<double>::infinity();
+  try {
+    ePlain = cornerError(pipeline::runMosaicJob(recorded, namesOf(s), plain, JobContext()));
+  } catch (const InputError&) {
+    // A registration failure is also "not restored"; the comparison below still holds.
+  }
+  pipeline::MosaicJobOptions withLens = plain;
+  withLens.k1 = lens.k1;
+  const auto r = pipeline::runMosaicJob(recorded, namesOf(s), withLens, JobContext());
+  const double eLens = cornerError(r);
+  std::printf("[ lens         ] k1 = %.2f: mean corner error vs truth %.3f px as recorded, %.3f px "
+              "undistorted\n", lens.k1, ePlain, eLens);
+  ASSERT_EQ(r.undistorted.size(), s.frames.size());
+  EXPECT_LT(eLens, 1.0);
+  EXPECT_LT(eLens, 0.5 * ePlain);
+}

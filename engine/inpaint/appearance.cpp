@@ -519,6 +519,25 @@ TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>
       const cv::Point2d a = toMosaic(t, kps[t][m[0].queryIdx].pt);
       const cv::Point2d b = toMosaic(t + 1, kps[t + 1][m[0].trainIdx].pt);
       const double e = std::hypot(a.x - b.x, a.y - b.y);
+      // Occlusion junction (§4.2.3): the corner is made by a foreground contour against the
+      // background, so the feature belongs to neither plane; whatever its residual (it can
+      // even pass as a facade inlier), its patch is a negative.
+      const cv::Point ca(cvRound(a.x), cvRound(a.y));
+      if (inside(ca) && tf.patch_valid[t].at<uchar>(ca)) {
+        int hot = 0;
+        const cv::Mat& pm = tf.pmotion[t];
+        for (int y = ca.y - r; y <= ca.y + r; ++y)
+          for (int x = ca.x - r; x <= ca.x + r; ++x) hot += pm.at<float>(y, x) < tf.tau_motion;
+        const double f = double(hot) / double(p * p);
+        if (f >= 0.25 && f <= 0.75) {
+          if (addFrom(t, a, negRows)) {
+            ++set.negatives_junctions;
+            set.junction_centers.push_back(ca);
+            set.junction_frames.push_back(t);
+          }
+          continue;
+        }
+      }
       if (e < 1.5) {
         // Inliers inside Ω may sit on a foreground object at the facade's depth: keep Φ only.
         const cv::Point c(cvRound(a.x), cvRound(a.y));
@@ -560,6 +579,60 @@ TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>
   }
   ctx.setProgress(1.0, "labelling");
   return set;
+}
+
+}  // namespace fl::inpaint
+
+namespace fl::inpaint {
+
+double ColourModel::building(const cv::Vec3f& bgr) const {
+  if (!valid) return 1.0;
+  const cv::Vec3d c(bgr[0], bgr[1], bgr[2]);
+  const cv::Vec3d db = c - mean_building, df = c - mean_foreground;
+  const double qb = (db.t() * icov_building * db)(0), qf = (df.t() * icov_foreground * df)(0);
+  // log N_b - log N_f, then the posterior with equal priors (clamped against overflow).
+  const double l = -0.5 * (qb - qf) - 0.5 * (logdet_building - logdet_foreground);
+  return 1.0 / (1.0 + std::exp(std::clamp(-l, -50.0, 50.0)));
+}
+
+ColourModel fitColourModel(const TrainingSet& set) {
+  ColourModel m;
+  if (set.raw.empty() || set.raw.cols % 3 != 0) return m;
+  cv::Vec3d sum[2] = {{0, 0, 0}, {0, 0, 0}};
+  cv::Matx33d sq[2] = {cv::Matx33d::zeros(), cv::Matx33d::zeros()};
+  double n[2] = {0, 0};
+  for (int i = 0; i < set.raw.rows; ++i) {
+    const int l = set.labels[static_cast<std::size_t>(i)] ? 1 : 0;
+    const float* row = set.raw.ptr<float>(i);
+    for (int k = 0; k + 2 < set.raw.cols; k += 3) {
+      const cv::Vec3d c(row[k], row[k + 1], row[k + 2]);
+      sum[l] += c;
+      sq[l] += c * c.t();
+      n[l] += 1;
+    }
+  }
+  if (n[0] < 10 || n[1] < 10) return m;
+  cv::Vec3d mean[2];
+  cv::Matx33d icov[2];
+  double logdet[2];
+  for (int l = 0; l < 2; ++l) {
+    mean[l] = sum[l] * (1.0 / n[l]);
+    cv::Matx33d cov = sq[l] * (1.0 / n[l]) - mean[l] * mean[l].t();
+    // Regularised: a flat patch class would otherwise have a singular covariance.
+    for (int d = 0; d < 3; ++d) cov(d, d) += 1e-4;
+    const double det = cv::determinant(cov);
+    if (!(det > 0)) return m;
+    icov[l] = cov.inv(cv::DECOMP_CHOLESKY);
+    logdet[l] = std::log(det);
+  }
+  m.mean_foreground = mean[0];
+  m.mean_building = mean[1];
+  m.icov_foreground = icov[0];
+  m.icov_building = icov[1];
+  m.logdet_foreground = logdet[0];
+  m.logdet_building = logdet[1];
+  m.valid = true;
+  return m;
 }
 
 }  // namespace fl::inpaint

@@ -45,12 +45,33 @@ struct TrainingSet {
   std::vector<int> labels;      // 1 building, 0 foreground
   int positives_grid = 0, positives_harris = 0, positives_inliers = 0;
   int negatives_outliers = 0, negatives_motion = 0;
+  int negatives_junctions = 0;  // matched features whose patch straddles a motion boundary
+  // Where the junction negatives were taken (mosaic px, frame index), before balancing.
+  std::vector<cv::Point> junction_centers;
+  std::vector<int> junction_frames;
 };
+
+// Per-pixel colour likelihood behind the τ_app gate of Stage 1 (§4.3: "a threshold on the
+// appearance likelihood τ_app (learned from Gaussian color models)"): one Gaussian in BGR for
+// the building (pixels of the positive training patches) and one for the foreground (pixels
+// of the negative ones); building() is the posterior with equal priors.
+struct ColourModel {
+  cv::Vec3d mean_building, mean_foreground;
+  cv::Matx33d icov_building, icov_foreground;  // inverse covariances
+  double logdet_building = 0.0, logdet_foreground = 0.0;
+  bool valid = false;
+  double building(const cv::Vec3f& bgr) const;  // in [0, 1]; 1 if !valid
+};
+
+// Fits both Gaussians to the raw BGR pixels of `set` (rows of patch²·3 floats in [0, 1]).
+ColourModel fitColourModel(const TrainingSet& set);
 
 // Positives: grid over Φ, Harris corners in Φ (patch taken from the frame closest to the
 // median), re-detected ORB matches consistent with the facade homographies (inliers).
-// Negatives: matches inconsistent with them (RANSAC-style outliers) and high-motion pixels
-// (p^t_motion < τ: occlusion junctions, moving foreground). `frames` are the original images,
+// Negatives: matches inconsistent with them (RANSAC-style outliers), matched features at
+// occlusion junctions (§4.2.3: the patch holds both foreground — p^t_motion < τ — and
+// background pixels, each at least a quarter of it, whatever the match's residual) and
+// high-motion pixels (p^t_motion < τ: moving foreground). `frames` are the original images,
 // `to_mosaic` their frame->mosaic homographies, `omega` 255 = polluted, `median` CV_8UC3.
 TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>& frames,
                             const std::vector<geom::Homography>& to_mosaic, const cv::Mat& median,

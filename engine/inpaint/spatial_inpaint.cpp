@@ -175,7 +175,10 @@ Stage2Result spatialInpaint(const TimelineFrames& tf, const cv::Mat& image32, co
   // the whole patch is valid, outside the original holes and with low motion.
   std::vector<Candidate> cands;
   cands.push_back({&img, erodeFull(known)});
-  const cv::Mat notHole = erodeFull(imaged & ~target);
+  if (!o.exclude.empty() && (o.exclude.size() != S || o.exclude.type() != CV_8U))
+    throw InputError("exclude", "Stage 2 exclusion mask must be 8-bit and the mosaic size");
+  const cv::Mat notHole =
+      erodeFull(o.exclude.empty() ? cv::Mat(imaged & ~target) : cv::Mat(imaged & ~target & (o.exclude == 0)));
   const int F = std::min(o.max_frames, N);
   for (int i = 0; i < F; ++i) {
     const int t = F == 1 ? N / 2 : static_cast<int>(std::lround(double(i) * (N - 1) / (F - 1)));

@@ -32,6 +32,11 @@ struct Stage2Options {
   bool blend = true;        // gradient-domain seam blending (§7.3.2)
   int blend_iterations = 400;
   double preview_ms = 100.0;
+  // Optional CV_8U mask (mosaic size), 255 = pixels of W_t never used as exemplars. The clean
+  // job passes Ω: inside it W_t may show a foreground object that does not move (a car
+  // parked by the wall passes the motion test), whose patches would otherwise be copied into
+  // the never-seen holes behind it. The Stage 1 mosaic stays a source everywhere it is known.
+  cv::Mat exclude;
   void Check() const;
 };
 

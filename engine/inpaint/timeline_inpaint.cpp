@@ -18,6 +18,7 @@ void Stage1Options::Check() const {
           "gain range must contain 1 and be positive");
   require(min_overlap >= 1, "min_overlap", "must be >= 1");
   require(preview_ms > 0.0, "preview_ms", "must be > 0");
+  require(tau_app >= 0.0 && tau_app < 1.0, "tau_app", "must be in [0, 1)");
 }
 
 Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,
@@ -43,6 +44,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   res.target_pixels = cv::countNonZero(target);
 
   CptFront front(target, known, conf, res.image32, P);
+  const bool gate = o.colour.valid && o.tau_app > 0.0;
   std::unordered_map<long long, double> cache;  // p_app(Ψ^t_p) by (t, centre)
   std::vector<float> raw(static_cast<std::size_t>(P * P * 3));
   std::vector<std::pair<double, int>> order;  // (p_motion, t) of the admissible views
@@ -116,6 +118,10 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
         const float pmx = PM.at<float>(y, x);
         if (pmx <= tf.tau_motion) continue;
         const cv::Vec3f w = W.at<cv::Vec3f>(y, x);
+        if (gate && o.colour.building(w) < o.tau_app) {
+          ++res.app_gated;
+          continue;
+        }
         res.image32.at<cv::Vec3f>(y, x) =
             cv::Vec3f(float(std::min(1.0, lambda[0] * w[0])), float(std::min(1.0, lambda[1] * w[1])),
                       float(std::min(1.0, lambda[2] * w[2])));

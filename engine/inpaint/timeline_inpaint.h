@@ -2,7 +2,8 @@
 // Stage 1 timeline inpainting (thesis §4.3): CPT order over Ω, each target patch filled from
 // the single timeline patch Ψ*_p = argmax_t B(Ψ^t_p), B = p_motion · p_app (4.1), gain-aligned
 // per channel (λ_k by least squares on the known overlap), per-pixel motion gate τ_motion,
-// confidence of filled pixels = their motion likelihood, and the stopping criterion
+// per-pixel appearance gate τ_app (Gaussian colour models), confidence of filled pixels =
+// their motion likelihood, and the stopping criterion
 // (p_motion < T_motion or the classifier says "not building" for every t) leaving holes for
 // Stage 2.
 #include <vector>
@@ -27,6 +28,12 @@ struct Stage1Options {
   double gain_max = 2.0;
   int min_overlap = 8;     // known pixels needed to estimate λ (else λ = 1)
   double preview_ms = 100.0;
+  // §4.3 per-pixel appearance gate: a pixel is not copied when its colour's building
+  // posterior under `colour` is below tau_app ("obvious foreground elements like green
+  // leaves"). The thesis gives no value; 0.1 only stops pixels ~10x likelier foreground.
+  // No gate when `colour` is not valid (the SSD likelihood has no training set).
+  ColourModel colour;
+  double tau_app = 0.1;
   void Check() const;
 };
 
@@ -41,6 +48,7 @@ struct Stage1Result {
   int patches = 0;        // patches copied
   int rejected = 0;       // front centres that met the stopping criterion
   int likelihood_evaluations = 0;
+  int app_gated = 0;      // pixels the τ_app gate kept from being copied
 };
 
 // tf.patch is the Stage 1 patch side. `median` CV_8UC3, `omega` CV_8U 255 = polluted.

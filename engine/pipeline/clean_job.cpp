@@ -21,6 +21,7 @@ void CleanJobOptions::Check() const {
           "must be odd in [3, 101]");
   require(tau_motion > 0.0 && tau_motion < 1.0, "tau_motion", "must be in (0, 1)");
   require(T_motion > 0.0 && T_motion <= 1.0, "T_motion", "must be in (0, 1]");
+  require(tau_app >= 0.0 && tau_app < 1.0, "tau_app", "must be in [0, 1)");
   require(stage2_search == "coarse-to-fine" || stage2_search == "correlation" ||
               stage2_search == "exhaustive",
           "stage2_search", "must be coarse-to-fine, correlation or exhaustive");
@@ -81,17 +82,22 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   ao.svm_gamma = options.svm_gamma;
   ao.seed = options.seed;
   std::unique_ptr<inpaint::AppearanceModel> app;
+  inpaint::ColourModel colour;
   const JobContext learn = ctx.sub(0.36, 0.5);
   if (ao.kind == inpaint::Appearance::Ssd && !options.compare_classifiers) {
     app = inpaint::ssdAppearance(r.mosaic.median, r.omega, ao);
   } else {
     std::vector<geom::Homography> H;
     for (const auto& f : r.mosaic.frames) H.push_back(f.to_mosaic);
-    const inpaint::TrainingSet set = inpaint::automaticLabels(tf, frames, H, r.mosaic.median,
+    // The homographies refer to the undistorted frames when a lens model was given.
+    const std::vector<cv::Mat>& src = r.mosaic.undistorted.empty() ? frames : r.mosaic.undistorted;
+    const inpaint::TrainingSet set = inpaint::automaticLabels(tf, src, H, r.mosaic.median,
                                                               r.omega, ao, learn.sub(0.0, 0.3));
     r.training_patches = set.raw.rows;
     for (int l : set.labels) r.training_positives += l;
     r.training_negatives = r.training_patches - r.training_positives;
+    r.training_junctions = set.negatives_junctions;
+    colour = inpaint::fitColourModel(set);
     if (options.compare_classifiers)
       r.classifier_errors = inpaint::compareClassifiers(set, ao, learn.sub(0.3, 0.6));
     if (ao.kind == inpaint::Appearance::Ssd)
@@ -107,11 +113,14 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   t0 = std::chrono::steady_clock::now();
   inpaint::Stage1Options s1;
   s1.T_motion = options.T_motion;
+  s1.colour = colour;
+  s1.tau_app = options.tau_app;
   const inpaint::Stage1Result st1 =
       inpaint::timelineInpaint(tf, r.mosaic.median, r.omega, *app, s1, ctx.sub(0.5, 0.8));
   r.stage1 = st1.image;
   r.omega_pixels = st1.target_pixels;
   r.stage1_pixels = st1.filled_pixels;
+  r.stage1_app_gated = st1.app_gated;
   r.stage1_ms = msSince(t0);
   ctx.publishPreview(r.stage1, "stage 1");
 
@@ -121,6 +130,7 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   s2.patch = options.stage2_patch;
   s2.T_motion = options.T_motion;
   s2.blend = options.blend;
+  s2.exclude = r.omega;
   s2.search = options.stage2_search == "exhaustive"    ? inpaint::ExemplarSearch::Exhaustive
               : options.stage2_search == "correlation" ? inpaint::ExemplarSearch::Correlation
                                                        : inpaint::ExemplarSearch::CoarseToFine;
@@ -132,6 +142,7 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   r.unfilled_pixels = cv::countNonZero(r.source_frame == inpaint::kSourceUnfilled);
   r.stage2_ms = msSince(t0);
   r.stage2_search_ms = st2.search_ms;
+  r.mosaic.undistorted.clear();
   r.mosaic.warped.clear();  // the frames are large; callers that need them run the mosaic job
   r.total_ms = msSince(t_all);
   ctx.publishPreview(r.clean, "clean");

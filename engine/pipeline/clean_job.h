@@ -21,6 +21,7 @@ struct CleanJobOptions {
   int patch = 11;                          // §4.3 Stage 1 patch side
   int stage2_patch = 21;                   // §4.3 Stage 2 patch side
   double tau_motion = 0.1;                 // §4.2.1 per-pixel motion gate
+  double tau_app = 0.1;                    // §4.3 per-pixel colour gate (0 = off; see Stage1Options)
   double T_motion = 0.85;                  // §4.3 stopping criterion
   int pca_components = 30;                 // §4.2.3
   int knn_k = 10;                          // §4.2.3
@@ -48,6 +49,8 @@ struct CleanJobResult {
   std::string appearance;
   double classifier_error = 0.0;  // k-fold error of the used classifier (NaN for ssd)
   int training_patches = 0, training_positives = 0, training_negatives = 0;
+  int training_junctions = 0;  // negatives from occlusion junctions (§4.2.3)
+  int stage1_app_gated = 0;    // pixels the τ_app gate kept out of Stage 1
   std::vector<inpaint::ClassifierError> classifier_errors;  // if compare_classifiers
   // Stage timings (ms).
   double mosaic_ms = 0, motion_ms = 0, learning_ms = 0, stage1_ms = 0, stage2_ms = 0, total_ms = 0;

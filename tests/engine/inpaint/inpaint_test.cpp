@@ -12,6 +12,7 @@
 #include <opencv2/photo.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/rng.h"
 #include "engine/inpaint/appearance.h"
 #include "engine/inpaint/spatial_inpaint.h"
 #include "engine/inpaint/timeline_frames.h"
@@ -92,10 +93,14 @@ const CleanRun& mainRun() {
 }
 
 // Issue 3 target, not met yet (kept at the issue's numbers, run with
-// --gtest_also_run_disabled_tests): on this sequence (seed 3, 6 occluders) clean 21.2 dB,
-// median 19.1 dB, Telea 17.2 dB inside Ω — +2.1 dB over the median, +4.0 over Telea. The loss is
-// the sign on the wall and the van/car interiors next to the wall: no parallax there, so
-// p_motion passes and the FB+SVM classifier (k-fold error 0.147) accepts them as building.
+// --gtest_also_run_disabled_tests). Measured on this sequence (seed 3, 6 occluders) with bundle
+// adjustment, the τ_app gate, junction negatives and Ω excluded from the Stage 2 frame
+// exemplars: clean 21.64 dB, median 18.16 dB, Telea 17.76 dB inside Ω — +3.5 dB over the
+// median (was +2.1), +3.9 over Telea. Why not +6: split by truth visibility, the 23660 Ω pixels
+// the timeline saw are at 27.27 dB (median 20.11: +7.2 dB, the target is met there), but the
+// 1547 never-seen ones (the car and van parked by the wall hide them in every frame) are at
+// 10.8 dB (median 10.0): Stage 2 can only invent them, and 6% of Ω at 10.8 dB caps the PSNR of
+// the whole of Ω near 22 dB whatever Stage 1 does.
 TEST(CleanJob, DISABLED_BeatsMedianAndTeleaInsideOmega) {
   const CleanRun& r = mainRun();
   const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
@@ -127,9 +132,11 @@ TEST(CleanJob, SeenPixelsComeFromTheTimeline) {
   EXPECT_GE(rate, 0.95);
 }
 
-// Issue 3 target, not met yet: 89% of the Stage 2 pixels (491 of 550) lie within 5 px of
-// never-seen pixels; the rest are seen pixels whose every timeline patch failed T_motion or
-// the classifier. The companion test below asserts what holds (nothing left unfilled).
+// Issue 3 target, not met yet: measured 94.8% of the Stage 2 pixels (962 of 1015) within 5 px
+// of never-seen pixels (was 89%: 491 of 550). The rest are seen pixels whose every timeline
+// patch failed T_motion or the classifier — at the borders of the parked car, where every view
+// of an 11x11 patch overlaps the car's moving edge. The companion test below asserts what holds
+// (nothing left unfilled).
 TEST(CleanJob, DISABLED_StageTwoOnlyNearNeverSeenPixels) {
   const CleanRun& r = mainRun();
   cv::Mat s32;
@@ -312,6 +319,75 @@ TEST(CleanJob, BadInputsGiveClearErrors) {
   pipeline::CleanJobOptions edit;
   edit.mask_edit = cv::Mat::zeros(10, 10, CV_8U);
   EXPECT_THROW(pipeline::runCleanJob(frames, {}, edit, JobContext()), InputError);
+}
+
+// §4.3 τ_app: the Gaussian colour models separate building grey from leaf green.
+TEST(ColourGate, GaussianColourModelsSeparateBuildingFromLeaves) {
+  inpaint::TrainingSet set;
+  Rng rng(5);
+  const int px = 25;  // pixels per patch row
+  set.raw.create(200, px * 3, CV_32F);
+  for (int i = 0; i < 200; ++i) {
+    const bool building = i < 100;
+    set.labels.push_back(building ? 1 : 0);
+    float* row = set.raw.ptr<float>(i);
+    for (int k = 0; k < px; ++k) {
+      // Building: grey plaster around 0.6 (BGR equal); foreground: green leaves (B .2 G .5 R .2).
+      const double g = rng.uniform(-0.08, 0.08);
+      const cv::Vec3d c = building ? cv::Vec3d(0.6, 0.6, 0.6) + cv::Vec3d(g, g, g)
+                                   : cv::Vec3d(0.2 + rng.uniform(-0.05, 0.05), 0.5 + g,
+                                               0.2 + rng.uniform(-0.05, 0.05));
+      for (int ch = 0; ch < 3; ++ch) row[k * 3 + ch] = static_cast<float>(c[ch]);
+    }
+  }
+  const inpaint::ColourModel m = inpaint::fitColourModel(set);
+  ASSERT_TRUE(m.valid);
+  EXPECT_GT(m.building({0.62f, 0.6f, 0.58f}), 0.95);
+  EXPECT_LT(m.building({0.2f, 0.52f, 0.21f}), 0.05);
+  EXPECT_NEAR(m.mean_building[1], 0.6, 0.02);
+  EXPECT_NEAR(m.mean_foreground[1], 0.5, 0.02);
+  inpaint::TrainingSet empty;
+  EXPECT_FALSE(inpaint::fitColourModel(empty).valid);
+  EXPECT_EQ(inpaint::fitColourModel(empty).building({0.2f, 0.5f, 0.2f}), 1.0);
+  inpaint::Stage1Options o;
+  o.tau_app = 1.0;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
+// On the main sequence: the labelling finds occlusion-junction negatives (§4.2.3), and at
+// least half of them touch a truth occluder in the frame they were taken from (the rest are
+// building patches next to a moving edge: label noise the classifier must absorb, §4.2.3).
+TEST(CleanJob, ColourGateAndJunctionNegatives) {
+  const CleanRun& r = mainRun();
+  std::printf("[τ_app] %d pixels gated in Stage 1; %d junction negatives of %d negatives\n",
+              r.res.stage1_app_gated, r.res.training_junctions, r.res.training_negatives);
+  EXPECT_GT(r.res.training_junctions, 0);
+  // Junction negatives, checked against the truth occluder masks (frames as labelled).
+  synth::SyntheticSequence s = r.seq;
+  std::vector<mosaic::WarpedFrame> w;
+  for (const auto& f : s.frames)
+    w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, s.mosaic_size));
+  const auto tf = inpaint::prepareTimeline(w, s.mosaic_size, {}, JobContext());
+  std::vector<geom::Homography> H;
+  for (const auto& f : s.frames) H.push_back(f.to_mosaic);
+  cv::Mat omega = toTruth(r, r.res.omega);
+  const auto set = inpaint::automaticLabels(tf, framesOf(s), H, s.facade, omega, {}, JobContext());
+  ASSERT_GT(set.negatives_junctions, 0);
+  int straddle = 0, fg = 0;
+  for (std::size_t i = 0; i < set.junction_centers.size(); ++i) {
+    const int t = set.junction_frames[i];
+    const auto om = mosaic::warpFrame(s.frames[t].occluder_mask, s.frames[t].to_mosaic, s.mosaic_size);
+    const cv::Mat occ = om.fullImage(s.mosaic_size) > 127;
+    const cv::Point c = set.junction_centers[i];
+    const int n = cv::countNonZero(occ(cv::Rect(c.x - 5, c.y - 5, 11, 11)));
+    straddle += n > 0 && n < 121;
+    fg += n > 0;
+  }
+  const double rs = double(straddle) / set.junction_centers.size();
+  const double rf = double(fg) / set.junction_centers.size();
+  std::printf("[junctions] %zu junction negatives: %.1f%% straddle a truth occluder contour, "
+              "%.1f%% touch an occluder\n", set.junction_centers.size(), 100 * rs, 100 * rf);
+  EXPECT_GE(rf, 0.5);
 }
 
 }  // namespace

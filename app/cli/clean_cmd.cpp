@@ -27,6 +27,7 @@ struct CleanArgs {
   std::vector<std::string> frames;
   std::string out;
   std::string mask_edit;
+  bool no_bundle_adjust = false;
   pipeline::CleanJobOptions job;
 };
 
@@ -47,14 +48,26 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
                            {"inliers", m.frames[t].inliers},
                            {"rms_px", m.frames[t].rms_px}});
   }
-  // Bundle adjustment is not part of the mosaic pipeline yet: null, not a made-up number.
-  j["rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px},
-                 {"bundle_adjusted", nullptr}};
+  // rms_px: reprojection RMS (frame px) of the multi-frame feature tracks the bundle
+  // adjustment uses, each track's point re-estimated for the chained (initial), refined and
+  // adjusted homographies (§4.1.1); null when bundle adjustment is off. pair_rms_px: the
+  // adjacent-pair inlier residual in mosaic px (what chaining minimises) at the same steps.
+  j["rms_px"] = {{"initial", numberOrNull(m.track_rms_initial_px)},
+                 {"refined", numberOrNull(m.track_rms_refined_px)},
+                 {"bundle_adjusted", m.bundle_adjusted ? numberOrNull(m.track_rms_bundle_adjusted_px)
+                                                       : nlohmann::json()}};
+  j["pair_rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px},
+                      {"bundle_adjusted", m.rms_bundle_adjusted_px}};
+  j["bundle_adjustment"] = {{"applied", m.bundle_adjusted}, {"tracks", m.ba_tracks},
+                            {"rejected_tracks", m.ba_rejected_tracks},
+                            {"observations", m.ba_observations}, {"iterations", m.ba_iterations},
+                            {"ms", m.ba_seconds * 1000.0}};
   return j;
 }
 
 void runClean(const CleanArgs& args, const Globals& globals) {
   pipeline::CleanJobOptions opts = args.job;
+  opts.mosaic.bundle_adjust = !args.no_bundle_adjust;
   opts.Check();  // bad option values are usage errors before any work
   io::SequenceSource source;
   if (args.frames.size() == 1) {
@@ -98,6 +111,8 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   report["appearance"] = r.appearance;
   report["options"] = {{"patch", opts.patch},          {"stage2_patch", opts.stage2_patch},
                        {"tau_motion", opts.tau_motion}, {"T_motion", opts.T_motion},
+                       {"tau_app", opts.tau_app},
+                       {"bundle_adjust", opts.mosaic.bundle_adjust},
                        {"seed", opts.seed},            {"stage2_search", opts.stage2_search},
                        {"mask_edit", args.mask_edit}};
   report["timings_ms"] = {{"mosaic", r.mosaic_ms},   {"motion", r.motion_ms},
@@ -106,6 +121,7 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                           {"total", r.total_ms}};
   report["omega_pixels"] = r.omega_pixels;
   report["stage1_pixels"] = r.stage1_pixels;
+  report["stage1_app_gated_pixels"] = r.stage1_app_gated;
   report["stage2_pixels"] = r.stage2_pixels;
   report["unfilled_pixels"] = r.unfilled_pixels;
   report["classifier"] = {{"name", r.appearance},
@@ -113,7 +129,8 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                           {"folds", 5},
                           {"training_patches", r.training_patches},
                           {"positives", r.training_positives},
-                          {"negatives", r.training_negatives}};
+                          {"negatives", r.training_negatives},
+                          {"negatives_junctions", r.training_junctions}};
   nlohmann::json all = nlohmann::json::array();
   for (const auto& e : r.classifier_errors)
     all.push_back({{"name", e.name}, {"kfold_error", e.error}, {"folds", e.folds}});
@@ -170,6 +187,23 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--stage2-search", args->job.stage2_search,
                   "Stage 2 exemplar search: coarse-to-fine (fast), correlation (DFT) or exhaustive")
       ->check(CLI::IsMember({"coarse-to-fine", "correlation", "exhaustive"}))
+      ->capture_default_str();
+  cmd->add_option("--tau-app", args->job.tau_app,
+                  "Stage 1 per-pixel colour gate (§4.3; 0 = off)")
+      ->check(CLI::Range(0.0, 0.99))
+      ->capture_default_str();
+  cmd->add_option("--k1", args->job.mosaic.k1,
+                  "Radial distortion k1 (Brown model about the image centre); frames are "
+                  "undistorted before registration")
+      ->check(CLI::Range(-1.0, 1.0));
+  cmd->add_option("--k2", args->job.mosaic.k2, "Radial distortion k2")->check(CLI::Range(-1.0, 1.0));
+  cmd->add_option("--focal-px", args->job.mosaic.focal_px,
+                  "Focal length (px) of the distortion model (default: max(width, height))")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
+                "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
+  cmd->add_option("--ba-loss", args->job.mosaic.ba_loss, "Bundle adjustment robust loss")
+      ->check(CLI::IsMember({"huber", "cauchy", "none"}))
       ->capture_default_str();
   cmd->add_flag("--compare-classifiers", args->job.compare_classifiers,
                 "Also report the k-fold error of every feature/classifier pair");

@@ -1,5 +1,6 @@
 // facadelab-cli mosaic FRAMES --out DIR: thesis §4.1 — register a sequence to its middle frame,
 // warp, temporal median + MAD, polluted region Ω. Same job as the editor's Sequence workspace.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -22,6 +23,7 @@ struct MosaicArgs {
   std::string out;
   pipeline::MosaicJobOptions job;
   bool no_refine = false;
+  bool no_bundle_adjust = false;
 };
 
 nlohmann::json homographyJson(const geom::Homography& H) {
@@ -37,6 +39,15 @@ nlohmann::json registrationJson(const pipeline::MosaicJobResult& r) {
   j["mosaic_size"] = {r.mosaic_size.width, r.mosaic_size.height};
   j["rms_chained_px"] = r.rms_chained_px;
   j["rms_refined_px"] = r.rms_refined_px;
+  j["rms_bundle_adjusted_px"] = r.rms_bundle_adjusted_px;
+  // Bundle adjustment (§4.1.1): track reprojection RMS (frame px) before / after.
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  j["bundle_adjustment"] = {{"applied", r.bundle_adjusted},
+                            {"tracks", r.ba_tracks},
+                            {"rejected_tracks", r.ba_rejected_tracks},
+                            {"track_rms_px", {{"initial", num(r.track_rms_initial_px)},
+                                              {"refined", num(r.track_rms_refined_px)},
+                                              {"bundle_adjusted", num(r.track_rms_bundle_adjusted_px)}}}};
   j["mad_threshold"] = r.mad_threshold;
   j["polluted_fraction"] = r.polluted_fraction;
   j["frames"] = nlohmann::json::array();
@@ -59,6 +70,7 @@ nlohmann::json registrationJson(const pipeline::MosaicJobResult& r) {
 void runMosaic(const MosaicArgs& args, const Globals& globals) {
   pipeline::MosaicJobOptions opts = args.job;
   opts.refine = !args.no_refine;
+  opts.bundle_adjust = !args.no_bundle_adjust;
   opts.keep_warped = false;
   opts.Check();  // bad option values are usage errors (exit 2) before any work
 
@@ -154,6 +166,19 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   cmd->add_flag("--no-refine", args->no_refine,
                 "Skip the refinement pass on warped neighbours (§4.1.1)");
+  cmd->add_option("--k1", args->job.k1,
+                  "Radial distortion k1 (Brown model about the image centre); frames are "
+                  "undistorted before registration")
+      ->check(CLI::Range(-1.0, 1.0));
+  cmd->add_option("--k2", args->job.k2, "Radial distortion k2")->check(CLI::Range(-1.0, 1.0));
+  cmd->add_option("--focal-px", args->job.focal_px,
+                  "Focal length (px) of the distortion model (default: max(width, height))")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
+                "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
+  cmd->add_option("--ba-loss", args->job.ba_loss, "Bundle adjustment robust loss")
+      ->check(CLI::IsMember({"huber", "cauchy", "none"}))
+      ->capture_default_str();
   cmd->callback([args, &globals] { runMosaic(*args, globals); });
 }
 

@@ -36,6 +36,7 @@ struct BenchArgs {
 // Stage of the job's progress text -> bench row.
 std::string rowOf(const std::string& stage) {
   if (stage == "matching" || stage == "refining") return "registration";
+  if (stage == "bundle adjustment") return "bundle adjust";
   if (stage == "warping") return "warping";
   if (stage == "median" || stage == "mask") return "median";
   return "";
@@ -116,7 +117,8 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
   options.keep_warped = false;
   options.Check();
 
-  const std::vector<std::string> rows = {"registration", "warping", "median", "total"};
+  const std::vector<std::string> rows = {"registration", "bundle adjust", "warping", "median",
+                                         "total"};
   std::map<std::string, std::vector<double>> samples, cpu;
   pipeline::MosaicJobResult result;
   for (int r = 0; r < a.repeat; ++r) {
@@ -153,6 +155,9 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
   j["corner_error_worst_px"] = worst;
   j["rms_chained_px"] = result.rms_chained_px;
   j["rms_refined_px"] = result.rms_refined_px;
+  j["bundle_adjusted"] = result.bundle_adjusted;
+  j["track_rms_refined_px"] = result.track_rms_refined_px;
+  j["track_rms_bundle_adjusted_px"] = result.track_rms_bundle_adjusted_px;
   char line[200];
   std::snprintf(line, sizeof line, "\nmosaic: %d frames %dx%d -> mosaic %dx%d, %d repeats, %d threads\n",
                 frames, width, height, result.mosaic_size.width, result.mosaic_size.height,
@@ -175,6 +180,10 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
                 "(chained %.3f px)\n",
                 sum / static_cast<double>(seq.frames.size()), worst, result.rms_refined_px,
                 result.rms_chained_px);
+  text += line;
+  std::snprintf(line, sizeof line, "bundle adjustment: %s, track RMS %.3f -> %.3f px, %d tracks\n",
+                result.bundle_adjusted ? "applied" : "not applied", result.track_rms_refined_px,
+                result.track_rms_bundle_adjusted_px, result.ba_tracks);
   text += line;
   return j;
 }

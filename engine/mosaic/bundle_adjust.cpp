@@ -375,10 +375,12 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
     if (dropped == 0) break;
   }
   std::vector<Track> kept;
+  int kept_observations = 0;
   for (std::size_t k = 0; k < tracks.size(); ++k)
     if (active[k]) {
       kept.push_back(tracks[k]);
       r.kept.push_back(static_cast<int>(k));
+      kept_observations += static_cast<int>(tracks[k].frames.size());
     }
 
   std::vector<geom::Homography> H(static_cast<std::size_t>(N));
@@ -417,6 +419,7 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
   r.rms_before_px = before;
   r.rms_after_px = after;
   r.tracks = static_cast<int>(kept.size());
+  r.observations = kept_observations;
   r.applied = true;
   ctx.setProgress(1.0, "bundle adjustment");
   return r;

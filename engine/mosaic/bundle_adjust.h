@@ -61,8 +61,8 @@ struct BundleAdjustResult {
   int tracks = 0;           // tracks used (after rejection)
   int rejected_tracks = 0;  // dropped as outliers between rounds
   std::vector<int> kept;    // indices of the tracks used
-  int observations = 0;
-  int iterations = 0;
+  int observations = 0;     // of the tracks used (all tracks if the solution was rejected)
+  int iterations = 0;       // Levenberg–Marquardt iterations over all rounds
   bool applied = false;  // false: solution rejected (to_reference = the input)
   // Reprojection error of all track observations (frame pixels, RMS, each track's point
   // re-estimated optimally for the given homographies): before and after the adjustment.

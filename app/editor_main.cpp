@@ -17,6 +17,7 @@
 #include "ui/main_window.h"
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace {
@@ -109,7 +110,14 @@ int main(int argc, char** argv) {
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
                                                  "keys: median,mad,mask,coverage,frame,image)."),
                                   QStringLiteral("KEYS"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
+  const QCommandLineOption select(QStringLiteral("select"),
+                                  QStringLiteral("For --screenshot: select the aerial footprint ID."),
+                                  QStringLiteral("ID"));
+  const QCommandLineOption plan(QStringLiteral("run-plan"),
+                                QStringLiteral("For --screenshot: run Aerial ▸ Plan Views on the selected building."));
+  const QCommandLineOption trace(QStringLiteral("run-trace"),
+                                 QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, select, plan, trace});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -181,6 +189,24 @@ int main(int argc, char** argv) {
         ok = false;
       }
     }
+  }
+  if (auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
+    // Aerial jobs one after the other, each to completion (the pictures of the story).
+    const auto runAerial = [&](const char* what, bool started) {
+      if (!started) {
+        std::fprintf(stderr, "error: cannot run %s (see above)\n", what);
+        ok = false;
+        return;
+      }
+      window.waitForJobs(kTimeoutMs);
+      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+        std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
+        ok = false;
+      }
+    };
+    if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
+    if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());
+    if (parser.isSet(trace)) runAerial("Correct Track", aerial->correctTrack());
   }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {

@@ -34,6 +34,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui {
@@ -150,12 +151,7 @@ MainWindow::~MainWindow() {
 void MainWindow::createWorkspaces() {
   stack_ = new QStackedWidget(this);
   stack_->setObjectName(QStringLiteral("workspaces"));
-  auto* aerial = new ImageWorkspace(
-      QStringLiteral("aerial"), tr("Aerial"), QIcon(QStringLiteral(":/icons/aerial.svg")),
-      session_->aerial(),
-      tr("Aerial workspace\n\nOpen an aerial image (File ▸ Open Image…) to plan views and trace "
-         "roads in later versions."),
-      stack_);
+  auto* aerial = new AerialWorkspace(session_->aerial(), stack_);
   sequenceWs_ = new SequenceWorkspace(session_->sequence(), stack_);
   auto* facade = new ImageWorkspace(
       QStringLiteral("facade"), tr("Facade"), QIcon(QStringLiteral(":/icons/facade.svg")),

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "engine/aerial/export.h"
 #include "engine/aerial/goodness.h"
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
@@ -21,6 +22,7 @@
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/io/geojson.h"
+#include "engine/io/gps_csv.h"
 #include "engine/io/gpx.h"
 #include "engine/io/image_io.h"
 
@@ -37,19 +39,7 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 
-json lineJson(const std::vector<cv::Point2d>& pts) {
-  json c = json::array();
-  for (const auto& p : pts) c.push_back({p.x, p.y});
-  return {{"type", "LineString"}, {"coordinates", c}};
-}
-
-json featureCollection(json features, const std::string& crs) {
-  json fc = {{"type", "FeatureCollection"}, {"features", std::move(features)}};
-  if (!crs.empty()) fc["facadelab:crs"] = crs;
-  return fc;
-}
-
-void writeJson(const fs::path& p, const json& j) { atomicWriteFile(p, j.dump(1) + "\n"); }
+void writeJson(const fs::path& p, const json& j) { aerial::writeJsonFile(p, j); }
 
 // --- plan -------------------------------------------------------------------------------------
 
@@ -115,44 +105,8 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
       aerial::goodnessHeatMap(scene, targets, area, res, args.options.view, ctx.sub(0.8, 1.0));
 
   StagedDirectory staged(args.out);
-  json features = json::array();
-  json coverage = {{"buildings", json::array()}};
-  for (const auto& p : plans) {
-    for (std::size_t i = 0; i < p.tour.order.size(); ++i) {
-      const auto& g = p.guards[static_cast<std::size_t>(p.tour.order[i])];
-      features.push_back(
-          {{"type", "Feature"},
-           {"geometry", {{"type", "Point"}, {"coordinates", {g.position.x, g.position.y}}}},
-           {"properties",
-            {{"kind", "guard"}, {"building", p.id}, {"tour_index", i}, {"pick", g.pick},
-             {"heading_deg", g.heading_deg}, {"goodness", g.goodness},
-             {"window_goodness", g.window_goodness}, {"gain", g.gain}}}});
-    }
-    auto tourFeature = [&](const char* kind, const std::vector<cv::Point2d>& pts, double len) {
-      features.push_back({{"type", "Feature"},
-                          {"geometry", lineJson(pts)},
-                          {"properties", {{"kind", kind}, {"building", p.id}, {"length_m", len}}}});
-    };
-    tourFeature("tour", p.tour.path, p.tour.length);
-    tourFeature("tour_smoothed", p.tour.smoothed, p.tour.smoothed_length);
-    tourFeature("tour_2opt", p.tour_2opt.path, p.tour_2opt.length);
-    tourFeature("tour_2opt_smoothed", p.tour_2opt.smoothed, p.tour_2opt.smoothed_length);
-    coverage["buildings"].push_back({{"id", p.id},
-                                     {"fraction_covered", p.fraction_covered},
-                                     {"buckets", p.buckets},
-                                     {"bucket_width_m", p.bucket_width},
-                                     {"threshold", p.threshold},
-                                     {"guards", p.guards.size()},
-                                     {"samples", p.samples},
-                                     {"tour_length_m", p.tour.length},
-                                     {"tour_length_2opt_m", p.tour_2opt.length},
-                                     {"tour_smoothed_length_m", p.tour.smoothed_length},
-                                     {"smoothing_fallbacks", p.tour.smoothing_fallbacks},
-                                     {"method", args.method},
-                                     {"stuck_escapes", p.stuck_escapes},
-                                     {"seconds", p.seconds_guards + p.seconds_tour}});
-  }
-  writeJson(staged.tempPath() / "plan.geojson", featureCollection(features, fc.crs));
+  json coverage = {{"buildings", aerial::coverageJson(plans, args.method)}};
+  writeJson(staged.tempPath() / "plan.geojson", aerial::planGeoJson(plans, fc.crs));
   writeJson(staged.tempPath() / "coverage.json", coverage);
   io::writeImage(staged.tempPath() / "goodness.tiff", hm.goodness);
   atomicWriteFile(staged.tempPath() / "goodness.tfw", hm.transform.toText());
@@ -255,43 +209,19 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
   opt.Check();
   const aerial::AerialMap map = aerial::loadAerialMap(args.aerial);
   const std::vector<aerial::TrackFix> fixes =
-      aerial::fixesFromGpx(io::readGpx(args.gps), map, args.gps);
+      aerial::fixesFromGpx(io::readGpsTrack(args.gps), map, args.gps);
   CliJob job(globals, "trace");
   const aerial::TraceResult r = aerial::traceRoad(map, fixes, opt, job.context());
 
   StagedDirectory staged(args.out);
-  io::GpsTrack trk;
-  trk.name = "facadelab traced";
-  trk.segments.emplace_back();
-  json features = json::array();
-  std::vector<cv::Point2d> line;
   double shift = 0.0;
   int nFix = 0, m1 = 0;
   for (const auto& p : r.points) {
-    io::GpsPoint g;
-    map.projection->toLatLon(p.position, g.lat, g.lon);
-    g.time_s = p.time_s;
-    trk.segments.back().push_back(g);
-    line.push_back(p.position);
-    const double d = std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y);
-    if (p.has_fix) shift += d, ++nFix;
+    if (p.has_fix) shift += std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y), ++nFix;
     m1 += p.model == 1 ? 1 : 0;
-    features.push_back(
-        {{"type", "Feature"},
-         {"geometry", {{"type", "Point"}, {"coordinates", {p.position.x, p.position.y}}}},
-         {"properties",
-          {{"time", io::formatIsoTime(p.time_s)}, {"model", p.model == 1 ? "M1" : "M2"},
-           {"ess", p.ess}, {"has_fix", p.has_fix}, {"heading_deg", p.heading_deg},
-           {"road_width_m", p.road_width_m}, {"shift_m", p.has_fix ? json(d) : json(nullptr)},
-           {"gps", {p.gps.x, p.gps.y}}}}});
   }
-  json traced = json::object();
-  traced["type"] = "Feature";
-  traced["geometry"] = lineJson(line);
-  traced["properties"] = {{"kind", "traced"}};
-  features.insert(features.begin(), traced);
-  io::writeGpx(staged.tempPath() / "traced.gpx", {trk});
-  writeJson(staged.tempPath() / "traced.geojson", featureCollection(features, map.crs));
+  io::writeGpx(staged.tempPath() / "traced.gpx", {aerial::traceGpx(r.points, map)});
+  writeJson(staged.tempPath() / "traced.geojson", aerial::traceGeoJson(r.points, map.crs));
   json report = {{"command", "trace"},
                  {"aerial", args.aerial},
                  {"gps", args.gps},
@@ -347,7 +277,7 @@ void registerTrace(CLI::App& app, const Globals& globals) {
       "(per-fix model and effective sample size), report.json");
   cmd->add_option("--aerial", args->aerial, "Aerial map image (PNG/JPEG + world file)")
       ->required()->check(CLI::ExistingFile);
-  cmd->add_option("--gps", args->gps, "GPS track (GPX, WGS84, timed points)")
+  cmd->add_option("--gps", args->gps, "GPS track: GPX or CSV (lat,lon,time), WGS84, timed points")
       ->required()->check(CLI::ExistingFile);
   cmd->add_option("--dynamics", args->dynamics, "Particle dynamics: gps or texture")
       ->capture_default_str();

@@ -184,7 +184,15 @@ cv::Point2d AerialMap::gpsToMap(double lat, double lon) const {
   return projection->toMap(lat, lon);
 }
 
-AerialMap loadAerialMap(const fs::path& image) {
+void AerialMap::mapToGps(const cv::Point2d& p, double& lat, double& lon) const {
+  if (!projection)
+    throw InputError(source.string(),
+                     "the map has no geo.json origin to convert its metres to GPS (WGS84)");
+  projection->toLatLon(p, lat, lon);
+}
+
+namespace {
+AerialMap loadMap(const fs::path& image, bool pixels) {
   AerialMap map;
   map.source = image;
   const fs::path wf = findWorldFile(image);
@@ -192,7 +200,7 @@ AerialMap loadAerialMap(const fs::path& image) {
     throw InputError(image.string(),
                      "no world file (.pgw/.jgw/.wld/.tfw) beside the image — the map is not "
                      "georeferenced (GeoTIFF tags are not read yet)");
-  map.image = io::loadImage(image);
+  if (pixels) map.image = io::loadImage(image);
   map.transform = readWorldFile(wf);
   std::error_code ec;
   for (const fs::path& prj : {fs::path(image).replace_extension(".prj"),
@@ -208,5 +216,9 @@ AerialMap loadAerialMap(const fs::path& image) {
   if (fs::is_regular_file(geo, ec)) map.projection = readGeoJsonOrigin(geo);
   return map;
 }
+}  // namespace
+
+AerialMap loadAerialMap(const fs::path& image) { return loadMap(image, true); }
+AerialMap readAerialMapInfo(const fs::path& image) { return loadMap(image, false); }
 
 }  // namespace fl::aerial

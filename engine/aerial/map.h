@@ -59,10 +59,15 @@ struct AerialMap {
   cv::Rect2d worldBounds() const;
   // GPS fix to map metres; throws InputError if the map has no projection (no geo.json).
   cv::Point2d gpsToMap(double lat, double lon) const;
+  // Map metres back to WGS84 (exports); same requirement.
+  void mapToGps(const cv::Point2d& p, double& lat, double& lon) const;
 };
 
 // Loads an image and its world file (required: "map.png: no world file (.pgw/.wld) beside the
 // image — the map is not georeferenced"), .prj and geo.json when present.
 AerialMap loadAerialMap(const std::filesystem::path& image);
+// The same georeference without reading the pixels (`image` stays empty): cheap enough for the
+// GUI thread when a map is opened.
+AerialMap readAerialMapInfo(const std::filesystem::path& image);
 
 }  // namespace fl::aerial

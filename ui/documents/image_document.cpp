@@ -28,10 +28,4 @@ void FacadeDocument::readFrom(const fl::io::Project& project) {
   setImage(project.facade_image, {});
 }
 
-void AerialDocument::writeTo(fl::io::Project& project) const { project.aerial_image = path_; }
-
-void AerialDocument::readFrom(const fl::io::Project& project) {
-  setImage(project.aerial_image, {});
-}
-
 }  // namespace fl::ui

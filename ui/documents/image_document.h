@@ -1,6 +1,6 @@
 #pragma once
-// Facade and Aerial documents: for now an input image shown as the base layer; later issues add
-// their overlays (lattice, splits, footprints, tours) as further layers and commands.
+// Documents over one input image shown as the base layer (Facade; the Aerial document in
+// aerial_document.h extends it); later issues add their overlays as further layers and commands.
 #include <filesystem>
 
 #include <QImage>
@@ -35,16 +35,6 @@ class FacadeDocument : public ImageDocument {
       : ImageDocument(QStringLiteral("facade"), parent) {}
   void writeTo(fl::io::Project& project) const override;
   // Sets the path only; the window loads the pixels through a job.
-  void readFrom(const fl::io::Project& project) override;
-};
-
-class AerialDocument : public ImageDocument {
-  Q_OBJECT
-
- public:
-  explicit AerialDocument(QObject* parent = nullptr)
-      : ImageDocument(QStringLiteral("aerial"), parent) {}
-  void writeTo(fl::io::Project& project) const override;
   void readFrom(const fl::io::Project& project) override;
 };
 

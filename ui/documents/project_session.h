@@ -8,6 +8,7 @@
 #include <QUndoGroup>
 
 #include "engine/io/project.h"
+#include "ui/documents/aerial_document.h"
 #include "ui/documents/image_document.h"
 #include "ui/documents/sequence_document.h"
 

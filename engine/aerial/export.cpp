@@ -1,0 +1,121 @@
+#include "engine/aerial/export.h"
+
+#include <cmath>
+
+#include "engine/core/atomic_file.h"
+
+namespace fl::aerial {
+
+using nlohmann::json;
+
+namespace {
+json lineJson(const std::vector<cv::Point2d>& pts) {
+  json c = json::array();
+  for (const auto& p : pts) c.push_back({p.x, p.y});
+  return {{"type", "LineString"}, {"coordinates", c}};
+}
+json featureCollection(json features, const std::string& crs) {
+  json fc = {{"type", "FeatureCollection"}, {"features", std::move(features)}};
+  if (!crs.empty()) fc["facadelab:crs"] = crs;
+  return fc;
+}
+}  // namespace
+
+json planGeoJson(const std::vector<BuildingPlan>& plans, const std::string& crs) {
+  json features = json::array();
+  for (const auto& p : plans) {
+    for (std::size_t i = 0; i < p.tour.order.size(); ++i) {
+      const auto& g = p.guards[static_cast<std::size_t>(p.tour.order[i])];
+      features.push_back(
+          {{"type", "Feature"},
+           {"geometry", {{"type", "Point"}, {"coordinates", {g.position.x, g.position.y}}}},
+           {"properties",
+            {{"kind", "guard"}, {"building", p.id}, {"tour_index", i}, {"pick", g.pick},
+             {"heading_deg", g.heading_deg}, {"goodness", g.goodness},
+             {"window_goodness", g.window_goodness}, {"gain", g.gain}}}});
+    }
+    auto tourFeature = [&](const char* kind, const std::vector<cv::Point2d>& pts, double len) {
+      features.push_back({{"type", "Feature"},
+                          {"geometry", lineJson(pts)},
+                          {"properties", {{"kind", kind}, {"building", p.id}, {"length_m", len}}}});
+    };
+    tourFeature("tour", p.tour.path, p.tour.length);
+    tourFeature("tour_smoothed", p.tour.smoothed, p.tour.smoothed_length);
+    tourFeature("tour_2opt", p.tour_2opt.path, p.tour_2opt.length);
+    tourFeature("tour_2opt_smoothed", p.tour_2opt.smoothed, p.tour_2opt.smoothed_length);
+  }
+  return featureCollection(features, crs);
+}
+
+json coverageJson(const std::vector<BuildingPlan>& plans, const std::string& method) {
+  json out = json::array();
+  for (const auto& p : plans)
+    out.push_back({{"id", p.id},
+                   {"fraction_covered", p.fraction_covered},
+                   {"buckets", p.buckets},
+                   {"bucket_width_m", p.bucket_width},
+                   {"threshold", p.threshold},
+                   {"guards", p.guards.size()},
+                   {"samples", p.samples},
+                   {"tour_length_m", p.tour.length},
+                   {"tour_length_2opt_m", p.tour_2opt.length},
+                   {"tour_smoothed_length_m", p.tour.smoothed_length},
+                   {"smoothing_fallbacks", p.tour.smoothing_fallbacks},
+                   {"method", method},
+                   {"stuck_escapes", p.stuck_escapes},
+                   {"seconds", p.seconds_guards + p.seconds_tour}});
+  return out;
+}
+
+json traceGeoJson(const std::vector<TracedPoint>& points, const std::string& crs) {
+  json features = json::array();
+  std::vector<cv::Point2d> line;
+  for (const auto& p : points) {
+    line.push_back(p.position);
+    const double d = std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y);
+    features.push_back(
+        {{"type", "Feature"},
+         {"geometry", {{"type", "Point"}, {"coordinates", {p.position.x, p.position.y}}}},
+         {"properties",
+          {{"time", io::formatIsoTime(p.time_s)}, {"model", p.model == 1 ? "M1" : "M2"},
+           {"ess", p.ess}, {"has_fix", p.has_fix}, {"heading_deg", p.heading_deg},
+           {"road_width_m", p.road_width_m}, {"shift_m", p.has_fix ? json(d) : json(nullptr)},
+           {"gps", {p.gps.x, p.gps.y}}}}});
+  }
+  json traced = {{"type", "Feature"}, {"geometry", lineJson(line)},
+                 {"properties", {{"kind", "traced"}}}};
+  features.insert(features.begin(), traced);
+  return featureCollection(features, crs);
+}
+
+io::GpsTrack traceGpx(const std::vector<TracedPoint>& points, const AerialMap& map) {
+  io::GpsTrack trk;
+  trk.name = "facadelab traced";
+  trk.segments.emplace_back();
+  for (const auto& p : points) {
+    io::GpsPoint g;
+    map.mapToGps(p.position, g.lat, g.lon);
+    g.time_s = p.time_s;
+    trk.segments.back().push_back(g);
+  }
+  return trk;
+}
+
+io::GpsTrack polylineGpx(const std::vector<cv::Point2d>& pts, const AerialMap& map,
+                         const std::string& name) {
+  io::GpsTrack trk;
+  trk.name = name;
+  trk.segments.emplace_back();
+  for (const auto& p : pts) {
+    io::GpsPoint g;
+    map.mapToGps(p, g.lat, g.lon);
+    trk.segments.back().push_back(g);
+  }
+  return trk;
+}
+
+void writeJsonFile(const std::filesystem::path& path, const json& j) {
+  atomicWriteFile(path, j.dump(1) + "\n");
+}
+
+}  // namespace fl::aerial

@@ -1,0 +1,266 @@
+#include "ui/panels/aerial_panel.h"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QLabel>
+#include <QPushButton>
+#include <QSpinBox>
+#include <QVBoxLayout>
+
+#include "engine/core/error.h"
+#include "ui/commands/aerial_commands.h"
+#include "ui/documents/aerial_document.h"
+
+namespace fl::ui {
+
+namespace {
+QDoubleSpinBox* dspin(QWidget* parent, double lo, double hi, double step, int decimals,
+                      const QString& suffix, const QString& tip) {
+  auto* s = new QDoubleSpinBox(parent);
+  s->setRange(lo, hi);
+  s->setSingleStep(step);
+  s->setDecimals(decimals);
+  s->setSuffix(suffix);
+  s->setToolTip(tip);
+  s->setKeyboardTracking(false);
+  return s;
+}
+QSpinBox* ispin(QWidget* parent, int lo, int hi, const QString& tip) {
+  auto* s = new QSpinBox(parent);
+  s->setRange(lo, hi);
+  s->setToolTip(tip);
+  s->setKeyboardTracking(false);
+  return s;
+}
+// "WGS 84 / UTM zone 17N" from WKT's PROJCS["..."] (or the text itself, e.g. "EPSG:32617").
+QString crsName(const std::string& crs) {
+  const QString s = QString::fromStdString(crs);
+  const int q = s.indexOf(QLatin1Char('"'));
+  if (q >= 0 && q < 16) {
+    const int e = s.indexOf(QLatin1Char('"'), q + 1);
+    if (e > q) return s.mid(q + 1, e - q - 1);
+  }
+  return s.left(40);
+}
+QLabel* info(QWidget* parent) {
+  auto* l = new QLabel(parent);
+  l->setWordWrap(true);
+  l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  return l;
+}
+}  // namespace
+
+AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent), doc_(doc) {
+  setObjectName(QStringLiteral("aerialPanel"));
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(4, 4, 4, 4);
+  inputInfo_ = info(this);
+  inputInfo_->setObjectName(QStringLiteral("aerialInputInfo"));
+  layout->addWidget(inputInfo_);
+
+  auto* planBox = new QGroupBox(tr("View planning (§3.1)"), this);
+  auto* pf = new QFormLayout(planBox);
+  fovH_ = dspin(planBox, 5, 360, 5, 0, tr("°"), tr("Horizontal field of view θ; incidence ≤ θ/2"));
+  fovV_ = dspin(planBox, 5, 170, 5, 0, tr("°"), tr("Vertical field of view φ (framing h' = d·tan φ)"));
+  dmin_ = dspin(planBox, 0, 500, 0.5, 1, tr(" m"), tr("Minimum viewing distance d_min"));
+  dmax_ = dspin(planBox, 1, 1000, 5, 1, tr(" m"), tr("Maximum viewing distance d_max"));
+  grid_ = dspin(planBox, 0.5, 100, 1, 1, tr(" m"), tr("One candidate position per grid × grid cell"));
+  bucket_ = dspin(planBox, 0.1, 100, 0.5, 1, tr(" m"), tr("Perimeter bucket width"));
+  threshold_ = dspin(planBox, 0.01, 100, 0.1, 2, QString(),
+                     tr("Total goodness each bucket must reach (1 = one orthogonal well-framed ray)"));
+  rays_ = ispin(planBox, 8, 3600, tr("Rays per viewing position (360 = one per degree)"));
+  method_ = new QComboBox(planBox);
+  method_->addItem(tr("Greedy + MST tour"), QStringLiteral("greedy"));
+  method_->addItem(tr("Online particle planner"), QStringLiteral("particle"));
+  seed_ = ispin(planBox, 0, 1000000, tr("Seed of the sample jitter: same seed, same plan"));
+  dmax_->setObjectName(QStringLiteral("aerialDmax"));
+  grid_->setObjectName(QStringLiteral("aerialGrid"));
+  pf->addRow(tr("FOV horizontal"), fovH_);
+  pf->addRow(tr("FOV vertical"), fovV_);
+  pf->addRow(tr("d_min"), dmin_);
+  pf->addRow(tr("d_max"), dmax_);
+  pf->addRow(tr("Grid"), grid_);
+  pf->addRow(tr("Rays"), rays_);
+  pf->addRow(tr("Bucket"), bucket_);
+  pf->addRow(tr("Threshold"), threshold_);
+  pf->addRow(tr("Method"), method_);
+  pf->addRow(tr("Seed"), seed_);
+  plan_ = new QPushButton(tr("Plan Views"), planBox);
+  plan_->setObjectName(QStringLiteral("aerialPlanButton"));
+  pf->addRow(plan_);
+  planInfo_ = info(planBox);
+  planInfo_->setObjectName(QStringLiteral("aerialPlanInfo"));
+  pf->addRow(planInfo_);
+  layout->addWidget(planBox);
+
+  auto* traceBox = new QGroupBox(tr("GPS correction (§3.2)"), this);
+  auto* tf = new QFormLayout(traceBox);
+  particles_ = ispin(traceBox, 10, 100000, tr("Particles (1000 in the thesis)"));
+  particles_->setObjectName(QStringLiteral("aerialParticles"));
+  dynamics_ = new QComboBox(traceBox);
+  dynamics_->addItem(tr("Texture-driven"), QStringLiteral("texture"));
+  dynamics_->addItem(tr("GPS-driven"), QStringLiteral("gps"));
+  m1_ = new QCheckBox(tr("M1 dark road"), traceBox);
+  m2_ = new QCheckBox(tr("M2 bright road"), traceBox);
+  traceSeed_ = ispin(traceBox, 0, 1000000, tr("Seed: same seed, same track"));
+  tf->addRow(tr("Particles"), particles_);
+  tf->addRow(tr("Dynamics"), dynamics_);
+  tf->addRow(m1_);
+  tf->addRow(m2_);
+  tf->addRow(tr("Seed"), traceSeed_);
+  trace_ = new QPushButton(tr("Correct Track"), traceBox);
+  trace_->setObjectName(QStringLiteral("aerialTraceButton"));
+  tf->addRow(trace_);
+  traceInfo_ = info(traceBox);
+  traceInfo_->setObjectName(QStringLiteral("aerialTraceInfo"));
+  tf->addRow(traceInfo_);
+  layout->addWidget(traceBox);
+
+  error_ = info(this);
+  error_->setStyleSheet(QStringLiteral("color: #e05050"));
+  layout->addWidget(error_);
+  layout->addStretch(1);
+
+  for (QDoubleSpinBox* s : {fovH_, fovV_, dmin_, dmax_, grid_, bucket_, threshold_})
+    connect(s, &QDoubleSpinBox::valueChanged, this, &AerialPanel::store);
+  for (QSpinBox* s : {rays_, seed_, particles_, traceSeed_})
+    connect(s, &QSpinBox::valueChanged, this, &AerialPanel::store);
+  for (QComboBox* c : {method_, dynamics_})
+    connect(c, &QComboBox::currentIndexChanged, this, &AerialPanel::store);
+  for (QCheckBox* c : {m1_, m2_}) connect(c, &QCheckBox::toggled, this, &AerialPanel::store);
+  connect(plan_, &QPushButton::clicked, this, &AerialPanel::planRequested);
+  connect(trace_, &QPushButton::clicked, this, &AerialPanel::traceRequested);
+
+  connect(doc, &AerialDocument::optionsChanged, this, &AerialPanel::load);
+  for (auto sig : {&AerialDocument::planChanged, &AerialDocument::traceChanged,
+                   &AerialDocument::footprintsChanged, &AerialDocument::trackChanged,
+                   &AerialDocument::georefChanged})
+    connect(doc, sig, this, &AerialPanel::updateInfo);
+  connect(doc, &AerialDocument::selectionChanged, this, &AerialPanel::updateInfo);
+  connect(doc, &Document::lockedChanged, this, [this](bool locked) { setEnabled(!locked); });
+  load();
+  updateInfo();
+}
+
+void AerialPanel::load() {
+  if (!doc_) return;
+  loading_ = true;
+  const auto& p = doc_->planOptions();
+  fovH_->setValue(p.view.fov_h_deg);
+  fovV_->setValue(p.view.fov_v_deg);
+  dmin_->setValue(p.view.d_min);
+  dmax_->setValue(p.view.d_max);
+  grid_->setValue(p.grid);
+  bucket_->setValue(p.bucket);
+  threshold_->setValue(p.bucket_threshold);
+  rays_->setValue(p.view.rays);
+  method_->setCurrentIndex(p.method == fl::aerial::PlanMethod::Greedy ? 0 : 1);
+  seed_->setValue(static_cast<int>(p.seed));
+  const auto& t = doc_->tracerOptions();
+  particles_->setValue(t.particles);
+  dynamics_->setCurrentIndex(t.dynamics == fl::aerial::Dynamics::Texture ? 0 : 1);
+  m1_->setChecked(t.model_dark);
+  m2_->setChecked(t.model_bright);
+  traceSeed_->setValue(static_cast<int>(t.seed));
+  loading_ = false;
+}
+
+void AerialPanel::store() {
+  if (loading_ || !doc_) return;
+  fl::aerial::PlanOptions p = doc_->planOptions();
+  p.view.fov_h_deg = fovH_->value();
+  p.view.fov_v_deg = fovV_->value();
+  p.view.d_min = dmin_->value();
+  p.view.d_max = dmax_->value();
+  p.grid = grid_->value();
+  p.bucket = bucket_->value();
+  p.bucket_threshold = threshold_->value();
+  p.view.rays = rays_->value();
+  p.method = method_->currentIndex() == 0 ? fl::aerial::PlanMethod::Greedy
+                                          : fl::aerial::PlanMethod::Particle;
+  p.seed = static_cast<std::uint64_t>(seed_->value());
+  fl::aerial::TracerOptions t = doc_->tracerOptions();
+  t.particles = particles_->value();
+  t.dynamics = dynamics_->currentIndex() == 0 ? fl::aerial::Dynamics::Texture
+                                              : fl::aerial::Dynamics::Gps;
+  t.model_dark = m1_->isChecked();
+  t.model_bright = m2_->isChecked();
+  t.seed = static_cast<std::uint64_t>(traceSeed_->value());
+  try {
+    p.Check();
+    t.Check();
+  } catch (const fl::Error& e) {
+    error_->setText(QString::fromUtf8(e.what()));  // keep the last valid options
+    return;
+  }
+  error_->clear();
+  doc_->undoStack()->push(new SetAerialOptionsCommand(doc_, p, t));
+}
+
+void AerialPanel::updateInfo() {
+  if (!doc_) return;
+  QStringList in;
+  if (doc_->imagePath().empty()) {
+    in << tr("No map. Aerial ▸ Open Map… (PNG/JPEG + world file, or GeoTIFF).");
+  } else {
+    in << tr("<b>Map</b> %1").arg(QString::fromStdString(doc_->imagePath().filename().string()).toHtmlEscaped());
+    if (doc_->georef())
+      in << tr("%1 m/px%2").arg(doc_->metresPerPixel(), 0, 'g', 3)
+                .arg(doc_->georef()->crs.empty() ? QString()
+                                                 : tr(", %1").arg(crsName(doc_->georef()->crs).toHtmlEscaped()));
+    else
+      in << tr("<span style='color:#e05050'>%1</span>").arg(doc_->georefError().toHtmlEscaped());
+  }
+  in << (doc_->buildings().empty()
+             ? tr("No footprints (Aerial ▸ Load Footprints…).")
+             : tr("%n footprint(s); click one to select it", nullptr,
+                  static_cast<int>(doc_->buildings().size())));
+  if (!doc_->gpsPath().empty())
+    in << (doc_->gpsError().isEmpty() ? tr("GPS: %1 fixes").arg(doc_->fixes().size())
+                                      : tr("<span style='color:#e05050'>GPS: %1</span>")
+                                            .arg(doc_->gpsError().toHtmlEscaped()));
+  if (!doc_->loadProblems().isEmpty())
+    in << tr("<span style='color:#e05050'>%1</span>").arg(doc_->loadProblems().toHtmlEscaped());
+  inputInfo_->setText(in.join(QStringLiteral("<br>")));
+
+  const int sel = doc_->selectedBuilding();
+  QString pi;
+  if (sel >= 0)
+    pi = tr("Selected <b>%1</b> (h = %2 m)")
+             .arg(QString::fromStdString(doc_->buildings()[static_cast<std::size_t>(sel)].id).toHtmlEscaped())
+             .arg(doc_->buildings()[static_cast<std::size_t>(sel)].height, 0, 'f', 1);
+  else
+    pi = tr("No building selected.");
+  if (const auto& p = doc_->plan()) {
+    const auto& pl = p->plan;
+    pi += tr("<br>Plan of <b>%1</b>: %2 guards, %3 % of %4 buckets covered<br>"
+             "Tour (MST) %5 m · 2-opt %6 m · smoothed %7 m")
+              .arg(QString::fromStdString(pl.id).toHtmlEscaped())
+              .arg(pl.guards.size())
+              .arg(100.0 * pl.fraction_covered, 0, 'f', 1)
+              .arg(pl.buckets.size())
+              .arg(pl.tour.length, 0, 'f', 1)
+              .arg(pl.tour_2opt.length, 0, 'f', 1)
+              .arg(pl.tour.smoothed_length, 0, 'f', 1);
+  }
+  planInfo_->setText(pi);
+  plan_->setEnabled(sel >= 0);
+  trace_->setEnabled(!doc_->fixes().empty());
+  if (const auto& t = doc_->trace()) {
+    traceInfo_->setText(tr("%1 steps · mean shift from GPS %2 m<br>M1 %3 % · mean ESS %4<br>"
+                           "%5 iterations/s")
+                            .arg(t->points.size())
+                            .arg(t->meanShift(), 0, 'f', 2)
+                            .arg(100.0 * t->fractionM1(), 0, 'f', 0)
+                            .arg(t->meanEss(), 0, 'f', 0)
+                            .arg(t->iterations_per_second, 0, 'f', 0));
+  } else {
+    traceInfo_->setText(doc_->fixes().empty() ? tr("Load a GPS track (GPX/CSV).")
+                                              : tr("Not corrected yet."));
+  }
+}
+
+}  // namespace fl::ui

@@ -1,0 +1,56 @@
+#pragma once
+// The Aerial workspace's options dock: planner options (§3.1.5: FOV, height, d_min/d_max, grid,
+// rays, buckets, threshold, method, seed) and tracer options (§3.2.5: particles, dynamics,
+// models, seed) bound to the document (copy in, Check(), copy out as one merged undoable
+// command), the Plan Views / Correct Track buttons, and the read-outs: selected building,
+// coverage, guard count, the MST tour length beside the 2-opt tour length, the corrected
+// track's shift from the GPS, model mix, effective sample size and speed.
+#include <QPointer>
+#include <QWidget>
+
+class QCheckBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QPushButton;
+class QSpinBox;
+
+namespace fl::ui {
+
+class AerialDocument;
+
+class AerialPanel : public QWidget {
+  Q_OBJECT
+
+ public:
+  explicit AerialPanel(AerialDocument* doc, QWidget* parent = nullptr);
+
+  QPushButton* planButton() const { return plan_; }
+  QPushButton* traceButton() const { return trace_; }
+  QDoubleSpinBox* dmax() const { return dmax_; }
+  QDoubleSpinBox* grid() const { return grid_; }
+  QSpinBox* particles() const { return particles_; }
+  QLabel* planInfo() const { return planInfo_; }
+  QLabel* traceInfo() const { return traceInfo_; }
+  QLabel* inputInfo() const { return inputInfo_; }
+
+ Q_SIGNALS:
+  void planRequested();
+  void traceRequested();
+
+ private:
+  void load();
+  void store();
+  void updateInfo();
+
+  QPointer<AerialDocument> doc_;
+  QDoubleSpinBox *fovH_, *fovV_, *dmin_, *dmax_, *grid_, *bucket_, *threshold_;
+  QSpinBox *rays_, *seed_, *particles_, *traceSeed_;
+  QComboBox *method_, *dynamics_;
+  QCheckBox *m1_, *m2_;
+  QPushButton *plan_, *trace_;
+  QLabel *inputInfo_, *planInfo_, *traceInfo_, *error_;
+  bool loading_ = false;
+};
+
+}  // namespace fl::ui

@@ -1,0 +1,49 @@
+#pragma once
+// The Aerial workspace's vector overlay on the orthophoto: footprints (the selected one
+// highlighted, its vertices as handles), road centrelines, the plan (guard cameras with their
+// view cones, per-bucket coverage coloured along the building perimeter, the raw and the
+// smoothed tour), the raw GPS track, the corrected track colour-coded by road model (M1 dark
+// blue, M2 bright magenta) and, while tracing, the live particle cloud. One item painting from
+// the document (cheap: a few thousand primitives), with cosmetic pens.
+#include <vector>
+
+#include <QGraphicsItem>
+
+#include <opencv2/core/types.hpp>
+
+namespace fl::ui {
+
+class AerialDocument;
+
+class AerialOverlay : public QGraphicsItem {
+ public:
+  explicit AerialOverlay(AerialDocument* doc);
+
+  QRectF boundingRect() const override;
+  void paint(QPainter* painter, const QStyleOptionGraphicsItem* option, QWidget* widget) override;
+
+  // Recomputes the bounds after the document changed and repaints.
+  void refresh();
+  // Live particles (map metres) and their model (1/2); empty = none shown.
+  void setParticles(std::vector<cv::Point2f> pts, std::vector<unsigned char> models);
+  std::size_t particleCount() const { return particles_.size(); }
+  // A footprint vertex being dragged (building, vertex, position in map metres); -1 = none.
+  void setDrag(int building, int vertex, const cv::Point2d& p);
+
+  struct Visibility {
+    bool footprints = true, roads = true, plan = true, gps = true, trace = true;
+  };
+  Visibility& visibility() { return vis_; }
+
+ private:
+  QPointF s(const cv::Point2d& w) const;
+  AerialDocument* doc_;
+  QRectF bounds_;
+  std::vector<cv::Point2f> particles_;
+  std::vector<unsigned char> particleModels_;
+  int dragBuilding_ = -1, dragVertex_ = -1;
+  cv::Point2d dragPos_;
+  Visibility vis_;
+};
+
+}  // namespace fl::ui

@@ -1,0 +1,462 @@
+#include "ui/workspaces/aerial_workspace.h"
+
+#include <chrono>
+#include <cmath>
+
+#include <QAction>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QMenu>
+#include <QMenuBar>
+#include <QMouseEvent>
+#include <QScrollArea>
+#include <QVBoxLayout>
+
+#include "engine/aerial/export.h"
+#include "engine/aerial/goodness.h"
+#include "engine/aerial/map.h"
+#include "engine/aerial/scene.h"
+#include "engine/core/error.h"
+#include "engine/geometry/polygon.h"
+#include "engine/io/gpx.h"
+#include "engine/io/image_io.h"
+#include "ui/commands/aerial_commands.h"
+#include "ui/documents/aerial_document.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/panels/aerial_panel.h"
+#include "ui/views/aerial_overlay.h"
+#include "ui/views/image_convert.h"
+#include "ui/views/image_view.h"
+
+namespace fl::ui {
+
+namespace aer = fl::aerial;
+
+namespace {
+struct LoadedMap {
+  QImage image;
+};
+constexpr int kHeatMapMaxPixels = 40000;  // as facadelab-cli plan: a few seconds at 360 rays
+}  // namespace
+
+AerialWorkspace::AerialWorkspace(AerialDocument* doc, QWidget* parent)
+    : Workspace(QStringLiteral("aerial"), tr("Aerial"), QIcon(QStringLiteral(":/icons/aerial.svg")),
+                doc, parent),
+      doc_(doc),
+      overlay_(new AerialOverlay(doc)),
+      panel_(new AerialPanel(doc, this)),
+      feed_(std::make_shared<ParticleFeed>()) {
+  view_->setPlaceholderText(
+      tr("Aerial workspace\n\nAerial ▸ Open Map… (an orthophoto with a world file or a GeoTIFF),\n"
+         "then Load Footprints…, click a building and Plan Views;\nLoad GPS Track… and Correct "
+         "Track to snap it to the road."));
+  view_->scene()->addItem(overlay_);
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(view_);
+  // The panel is taller than a small window: scroll it rather than grow the window.
+  auto* scroll = new QScrollArea(this);
+  scroll->setObjectName(QStringLiteral("aerialOptions"));
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  scroll->setWidget(panel_);
+  setOptionsWidget(scroll);
+  scroll->hide();
+  view_->viewport()->installEventFilter(this);
+  view_->viewport()->setMouseTracking(true);
+
+  for (auto sig : {&AerialDocument::footprintsChanged, &AerialDocument::roadsChanged,
+                   &AerialDocument::planChanged, &AerialDocument::trackChanged,
+                   &AerialDocument::traceChanged, &AerialDocument::georefChanged})
+    connect(doc, sig, this, [this]() {
+      overlay_->refresh();
+      updateActions();
+    });
+  connect(doc, &AerialDocument::selectionChanged, this, [this]() {
+    overlay_->refresh();
+    updateActions();
+  });
+  connect(panel_, &AerialPanel::planRequested, this, &AerialWorkspace::planViews);
+  connect(panel_, &AerialPanel::traceRequested, this, &AerialWorkspace::correctTrack);
+  particleTimer_.setInterval(100);
+  connect(&particleTimer_, &QTimer::timeout, this, &AerialWorkspace::pollParticles);
+}
+
+JobRunner* AerialWorkspace::runner() const { return host() ? host()->jobRunner() : nullptr; }
+
+void AerialWorkspace::error(const QString& title, const QString& message) {
+  if (host()) host()->reportError(title, message);
+}
+
+void AerialWorkspace::addMenus(QMenuBar* bar) {
+  QMenu* m = bar->addMenu(tr("&Aerial"));
+  m->setObjectName(QStringLiteral("aerialMenu"));
+  auto act = [this, m](const char* name, const QString& text, const QKeySequence& key = {}) {
+    QAction* a = m->addAction(text);
+    a->setObjectName(QString::fromLatin1(name));
+    if (!key.isEmpty()) a->setShortcut(key);
+    return a;
+  };
+  connect(act("aerialOpenMap", tr("Open &Map…")), &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getOpenFileName(
+        this, tr("Open aerial map"), QString(),
+        tr("Maps (*.tif *.tiff *.png *.jpg *.jpeg);;All files (*)"));
+    if (!f.isEmpty()) openMap(f);
+  });
+  connect(act("aerialLoadFootprints", tr("Load &Footprints…")), &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Load footprints"), QString(),
+                                                   tr("GeoJSON (*.geojson *.json);;All files (*)"));
+    if (!f.isEmpty()) loadFootprints(f);
+  });
+  connect(act("aerialLoadRoads", tr("Load &Roads…")), &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Load road centrelines"), QString(),
+                                                   tr("GeoJSON (*.geojson *.json);;All files (*)"));
+    if (!f.isEmpty()) loadRoads(f);
+  });
+  connect(act("aerialLoadGps", tr("Load &GPS Track…")), &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getOpenFileName(this, tr("Load GPS track"), QString(),
+                                                   tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"));
+    if (!f.isEmpty()) loadGpsTrack(f);
+  });
+  m->addSeparator();
+  planAct_ = act("aerialPlan", tr("&Plan Views"), QKeySequence(Qt::CTRL | Qt::Key_P));
+  connect(planAct_, &QAction::triggered, this, &AerialWorkspace::planViews);
+  traceAct_ = act("aerialTrace", tr("&Correct Track"), QKeySequence(Qt::CTRL | Qt::Key_T));
+  connect(traceAct_, &QAction::triggered, this, &AerialWorkspace::correctTrack);
+  m->addSeparator();
+  exportPlanAct_ = act("aerialExportPlan", tr("Export Plan (GeoJSON)…"));
+  connect(exportPlanAct_, &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export plan"), QStringLiteral("plan.geojson"),
+                                                   tr("GeoJSON (*.geojson)"));
+    if (!f.isEmpty()) exportPlan(f);
+  });
+  exportTourAct_ = act("aerialExportTour", tr("Export Tour (GPX)…"));
+  connect(exportTourAct_, &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export tour"), QStringLiteral("tour.gpx"),
+                                                   tr("GPX (*.gpx)"));
+    if (!f.isEmpty()) exportTourGpx(f);
+  });
+  exportTrackAct_ = act("aerialExportTrack", tr("Export Corrected Track…"));
+  connect(exportTrackAct_, &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export corrected track"),
+                                                   QStringLiteral("traced.gpx"),
+                                                   tr("GPX (*.gpx);;GeoJSON (*.geojson)"));
+    if (!f.isEmpty()) exportTrack(f);
+  });
+  updateActions();
+}
+
+void AerialWorkspace::updateActions() {
+  const bool idle = !runner() || !runner()->isBusy();
+  if (planAct_) planAct_->setEnabled(idle && doc_->selectedBuilding() >= 0);
+  if (traceAct_) traceAct_->setEnabled(idle && !doc_->fixes().empty());
+  if (exportPlanAct_) exportPlanAct_->setEnabled(doc_->plan() != nullptr);
+  if (exportTourAct_) exportTourAct_->setEnabled(doc_->plan() != nullptr && doc_->georef());
+  if (exportTrackAct_) exportTrackAct_->setEnabled(doc_->trace() != nullptr);
+}
+
+bool AerialWorkspace::openMap(const QString& file) {
+  const QFileInfo fi(file);
+  if (!fi.isFile()) {
+    error(tr("Cannot open map"), tr("%1: no such file").arg(file));
+    return false;
+  }
+  JobRunner* r = runner();
+  if (!r || r->isBusy()) {
+    error(tr("Cannot open map"), tr("another job is running"));
+    return false;
+  }
+  const std::filesystem::path path = fi.absoluteFilePath().toStdString();
+  doc_->setImage(path, {});  // reads the georeference
+  if (!doc_->georef()) error(tr("Map not georeferenced"), doc_->georefError());
+  QPointer<AerialDocument> target(doc_);
+  return r->start<LoadedMap>(
+      tr("Load map"), doc_,
+      [path](const fl::JobContext& ctx) {
+        ctx.setProgress(0.0, "reading " + path.filename().string());
+        return LoadedMap{toQImage(fl::io::loadImage(path))};
+      },
+      [this, target, path](LoadedMap&& m) {
+        if (!target || target->imagePath() != path) return;
+        target->setPixels(m.image);
+        view_->fitToWindow();
+      });
+}
+
+bool AerialWorkspace::loadFootprints(const QString& file) {
+  try {
+    doc_->loadFootprints(file.toStdString());
+  } catch (const fl::Error& e) {
+    error(tr("Cannot load footprints"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  if (host()) host()->logInfo(tr("loaded %1 footprints from %2").arg(doc_->buildings().size()).arg(file));
+  if (!doc_->hasImage()) view_->fitToWindow();
+  return true;
+}
+
+bool AerialWorkspace::loadRoads(const QString& file) {
+  try {
+    doc_->loadRoads(file.toStdString());
+  } catch (const fl::Error& e) {
+    error(tr("Cannot load roads"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  return true;
+}
+
+bool AerialWorkspace::loadGpsTrack(const QString& file) {
+  try {
+    doc_->loadGpsTrack(file.toStdString());
+  } catch (const fl::Error& e) {
+    error(tr("Cannot load GPS track"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  if (!doc_->gpsError().isEmpty()) {
+    error(tr("GPS track not placed"), doc_->gpsError());
+    return false;
+  }
+  if (host()) host()->logInfo(tr("loaded %1 GPS fixes from %2").arg(doc_->fixes().size()).arg(file));
+  return true;
+}
+
+bool AerialWorkspace::selectBuilding(const QString& id) {
+  const auto& bs = doc_->buildings();
+  for (std::size_t i = 0; i < bs.size(); ++i)
+    if (QString::fromStdString(bs[i].id) == id) {
+      doc_->selectBuilding(static_cast<int>(i));
+      return true;
+    }
+  error(tr("No such building"), tr("no footprint with id \"%1\"").arg(id));
+  return false;
+}
+
+bool AerialWorkspace::planViews() {
+  JobRunner* r = runner();
+  const int sel = doc_->selectedBuilding();
+  if (!r || r->isBusy()) return false;
+  if (sel < 0) {
+    error(tr("Plan Views"), tr("select a building first (click its footprint)"));
+    return false;
+  }
+  const std::vector<aer::Building> buildings = doc_->buildings();
+  const aer::PlanOptions options = doc_->planOptions();
+  const double mpp = doc_->metresPerPixel();
+  QPointer<AerialDocument> target(doc_);
+  const bool ok = r->startCommand<std::shared_ptr<const AerialPlan>>(
+      tr("Plan Views"), doc_,
+      [buildings, sel, options, mpp](const fl::JobContext& ctx) -> std::shared_ptr<const AerialPlan> {
+        ctx.setProgress(0.0, "spatial index");
+        const aer::Scene scene(buildings);
+        auto out = std::make_shared<AerialPlan>();
+        out->view = options.view;
+        out->plan = aer::planBuilding(scene, sel, options, ctx.sub(0.0, 0.6));
+        // Heat map (Fig. 3.2) around the building, coarsened to stay interactive.
+        const cv::Rect2d b = scene.buildingBounds(sel);
+        const double m = options.view.d_max;
+        const cv::Rect2d area(b.x - m, b.y - m, b.width + 2 * m, b.height + 2 * m);
+        double res = std::max(1.0, mpp);
+        while ((area.width / res) * (area.height / res) > kHeatMapMaxPixels) res *= 1.25;
+        ctx.setStage("goodness heat map");
+        out->heat = aer::goodnessHeatMap(scene, {sel}, area, res, options.view, ctx.sub(0.6, 1.0));
+        return out;
+      },
+      [target](std::shared_ptr<const AerialPlan>&& p) -> QUndoCommand* {
+        return new SetPlanCommand(target, std::move(p));
+      });
+  updateActions();
+  return ok;
+}
+
+bool AerialWorkspace::correctTrack() {
+  JobRunner* r = runner();
+  if (!r || r->isBusy()) return false;
+  if (doc_->fixes().empty()) {
+    error(tr("Correct Track"), doc_->gpsError().isEmpty() ? tr("load a GPS track first")
+                                                          : doc_->gpsError());
+    return false;
+  }
+  const std::filesystem::path path = doc_->imagePath();
+  const std::vector<aer::TrackFix> fixes = doc_->fixes();
+  const aer::TracerOptions options = doc_->tracerOptions();
+  auto feed = feed_;
+  QPointer<AerialDocument> target(doc_);
+  const bool ok = r->startCommand<std::shared_ptr<const AerialTrace>>(
+      tr("Correct Track"), doc_,
+      [path, fixes, options, feed](const fl::JobContext& ctx) -> std::shared_ptr<const AerialTrace> {
+        ctx.setProgress(0.0, "reading the map");
+        const aer::AerialMap map = aer::loadAerialMap(path);
+        auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+        const aer::ParticleObserver observer = [feed, &last](int step,
+                                                             const std::vector<aer::Particle>& ps) {
+          const auto now = std::chrono::steady_clock::now();
+          if (now - last < std::chrono::milliseconds(80)) return;  // ~10 Hz for the GUI
+          last = now;
+          std::lock_guard lock(feed->mutex);
+          feed->points.clear();
+          feed->models.clear();
+          for (const auto& p : ps) {
+            feed->points.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+            feed->models.push_back(static_cast<unsigned char>(p.model));
+          }
+          feed->step = step;
+          feed->fresh = true;
+        };
+        const aer::TraceResult res = aer::traceRoad(map, fixes, options, ctx, observer);
+        auto out = std::make_shared<AerialTrace>();
+        out->points = res.points;
+        out->iterations = res.iterations;
+        out->seconds = res.seconds;
+        out->iterations_per_second = res.iterationsPerSecond();
+        out->resamplings = res.resamplings;
+        return out;
+      },
+      [target](std::shared_ptr<const AerialTrace>&& t) -> QUndoCommand* {
+        return new SetTraceCommand(target, std::move(t));
+      });
+  if (ok) {
+    tracing_ = true;
+    particleTimer_.start();
+    connect(r, &JobRunner::finished, this, [this]() {
+      tracing_ = false;
+      particleTimer_.stop();
+      {
+        std::lock_guard lock(feed_->mutex);
+        feed_->fresh = false;
+      }
+      overlay_->setParticles({}, {});
+      updateActions();
+    }, Qt::SingleShotConnection);
+  }
+  updateActions();
+  return ok;
+}
+
+void AerialWorkspace::pollParticles() {
+  std::vector<cv::Point2f> pts;
+  std::vector<unsigned char> models;
+  {
+    std::lock_guard lock(feed_->mutex);
+    if (!feed_->fresh) return;
+    feed_->fresh = false;
+    pts = feed_->points;
+    models = feed_->models;
+  }
+  ++particleFrames_;
+  overlay_->setParticles(std::move(pts), std::move(models));
+}
+
+bool AerialWorkspace::exportPlan(const QString& file) {
+  if (!doc_->plan()) return false;
+  try {
+    const std::string crs = doc_->georef() ? doc_->georef()->crs : std::string();
+    aer::writeJsonFile(file.toStdString(), aer::planGeoJson({doc_->plan()->plan}, crs));
+  } catch (const std::exception& e) {
+    error(tr("Export failed"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  if (host()) host()->logInfo(tr("exported the plan to %1").arg(file));
+  return true;
+}
+
+bool AerialWorkspace::exportTourGpx(const QString& file) {
+  if (!doc_->plan() || !doc_->georef()) return false;
+  try {
+    fl::io::writeGpx(file.toStdString(),
+                     {aer::polylineGpx(doc_->plan()->plan.tour.smoothed, *doc_->georef(),
+                                       "tour " + doc_->plan()->plan.id)});
+  } catch (const std::exception& e) {
+    error(tr("Export failed"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  if (host()) host()->logInfo(tr("exported the tour to %1").arg(file));
+  return true;
+}
+
+bool AerialWorkspace::exportTrack(const QString& file) {
+  if (!doc_->trace()) return false;
+  try {
+    if (file.endsWith(QStringLiteral(".geojson"), Qt::CaseInsensitive) ||
+        file.endsWith(QStringLiteral(".json"), Qt::CaseInsensitive)) {
+      const std::string crs = doc_->georef() ? doc_->georef()->crs : std::string();
+      aer::writeJsonFile(file.toStdString(), aer::traceGeoJson(doc_->trace()->points, crs));
+    } else {
+      if (!doc_->georef()) throw fl::InputError(file.toStdString(), "the map is not georeferenced");
+      fl::io::writeGpx(file.toStdString(), {aer::traceGpx(doc_->trace()->points, *doc_->georef())});
+    }
+  } catch (const std::exception& e) {
+    error(tr("Export failed"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  if (host()) host()->logInfo(tr("exported the corrected track to %1").arg(file));
+  return true;
+}
+
+int AerialWorkspace::vertexNear(const QPointF& viewPos) const {
+  const int sel = doc_->selectedBuilding();
+  if (sel < 0) return -1;
+  const auto& pts = doc_->buildings()[static_cast<std::size_t>(sel)].footprint.points;
+  for (int k = 0; k < static_cast<int>(pts.size()); ++k) {
+    const QPointF v = view_->mapFromScene(doc_->worldToScene(pts[static_cast<std::size_t>(k)]));
+    if (std::hypot(v.x() - viewPos.x(), v.y() - viewPos.y()) <= 7.0) return k;
+  }
+  return -1;
+}
+
+bool AerialWorkspace::eventFilter(QObject* watched, QEvent* event) {
+  if (watched != view_->viewport()) return Workspace::eventFilter(watched, event);
+  const auto type = event->type();
+  if (type != QEvent::MouseButtonPress && type != QEvent::MouseMove &&
+      type != QEvent::MouseButtonRelease)
+    return false;
+  auto* me = static_cast<QMouseEvent*>(event);
+  const QPointF pos = me->position();
+  const cv::Point2d world = doc_->sceneToWorld(view_->mapToScene(pos.toPoint()));
+  const int sel = doc_->selectedBuilding();
+  if (type == QEvent::MouseButtonPress && me->button() == Qt::LeftButton) {
+    pressPos_ = pos;
+    pressed_ = true;
+    dragVertex_ = doc_->isLocked() ? -1 : vertexNear(pos);
+    if (dragVertex_ >= 0) {
+      dragFrom_ = doc_->buildings()[static_cast<std::size_t>(sel)].footprint.points
+                      [static_cast<std::size_t>(dragVertex_)];
+      overlay_->setDrag(sel, dragVertex_, dragFrom_);
+      return true;  // no panning while dragging a vertex
+    }
+    return false;
+  }
+  if (type == QEvent::MouseMove && dragVertex_ >= 0) {
+    overlay_->setDrag(sel, dragVertex_, world);
+    return true;
+  }
+  if (type == QEvent::MouseButtonRelease && me->button() == Qt::LeftButton && pressed_) {
+    pressed_ = false;
+    if (dragVertex_ >= 0) {
+      const int k = dragVertex_;
+      dragVertex_ = -1;
+      overlay_->setDrag(-1, -1, {});
+      if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) < 2.0) return true;
+      fl::geom::Polygon moved = doc_->buildings()[static_cast<std::size_t>(sel)].footprint;
+      moved.points[static_cast<std::size_t>(k)] = world;
+      if (!fl::geom::isSimple(moved)) {
+        error(tr("Footprint not changed"),
+              tr("moving vertex %1 of %2 there would make the footprint self-intersect")
+                  .arg(k)
+                  .arg(QString::fromStdString(doc_->buildings()[static_cast<std::size_t>(sel)].id)));
+        return true;
+      }
+      doc_->undoStack()->push(new MoveFootprintVertexCommand(doc_, sel, k, dragFrom_, world));
+      return true;
+    }
+    if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) < 4.0) {
+      // A click (not a pan): select the footprint under the cursor (or none).
+      const double tol = 4.0 * doc_->metresPerPixel() / std::max(1e-9, view_->zoom());
+      doc_->selectBuilding(doc_->buildingAt(world, tol));
+    }
+    return false;
+  }
+  return false;
+}
+
+}  // namespace fl::ui

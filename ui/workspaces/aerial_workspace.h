@@ -1,0 +1,88 @@
+#pragma once
+// The Aerial workspace (thesis ch. 3): the orthophoto with footprints, roads, the view plan and
+// GPS tracks drawn over it (AerialOverlay), the options dock (AerialPanel) and the Aerial menu:
+// open a map, footprints, roads and a GPS track (GPX/CSV); click a building to select it (drag a
+// vertex of the selected footprint to edit it, undoable); Plan Views and Correct Track run as
+// jobs (the particle cloud is shown live while tracing) and land as one undo step each; export
+// the plan, the tour and the corrected track (atomic writes).
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <QPointF>
+#include <QTimer>
+
+#include <opencv2/core/types.hpp>
+
+#include "ui/workspaces/workspace.h"
+
+class QAction;
+
+namespace fl::ui {
+
+class AerialDocument;
+class AerialOverlay;
+class AerialPanel;
+
+class AerialWorkspace : public Workspace {
+  Q_OBJECT
+
+ public:
+  explicit AerialWorkspace(AerialDocument* doc, QWidget* parent = nullptr);
+
+  AerialDocument* aerialDocument() const { return doc_; }
+  AerialOverlay* overlay() const { return overlay_; }
+  AerialPanel* panel() const { return panel_; }
+  void addMenus(QMenuBar* bar) override;
+
+  // The menu commands without their file dialogs (tests, --screenshot). Errors go to the host
+  // (message + log) and return false; the document is unchanged then.
+  bool openMap(const QString& file);
+  bool loadFootprints(const QString& file);
+  bool loadRoads(const QString& file);
+  bool loadGpsTrack(const QString& file);
+  bool selectBuilding(const QString& id);
+  bool planViews();
+  bool correctTrack();
+  bool exportPlan(const QString& file);      // GeoJSON: guards + tours
+  bool exportTourGpx(const QString& file);   // the smoothed tour in WGS84
+  bool exportTrack(const QString& file);     // .gpx (WGS84) or .geojson (map metres)
+
+  // Particles received from the running trace (tests: the live preview arrived).
+  int particleFramesShown() const { return particleFrames_; }
+
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+
+ private:
+  struct ParticleFeed {
+    std::mutex mutex;
+    std::vector<cv::Point2f> points;
+    std::vector<unsigned char> models;
+    int step = 0;
+    bool fresh = false;
+  };
+  void error(const QString& title, const QString& message);
+  JobRunner* runner() const;
+  void pollParticles();
+  void updateActions();
+  int vertexNear(const QPointF& viewPos) const;
+
+  AerialDocument* doc_;
+  AerialOverlay* overlay_;
+  AerialPanel* panel_;
+  QTimer particleTimer_;
+  std::shared_ptr<ParticleFeed> feed_;
+  int particleFrames_ = 0;
+  bool tracing_ = false;
+  // Mouse: a click selects, a drag on a handle of the selected footprint moves that vertex.
+  QPointF pressPos_;
+  bool pressed_ = false;
+  int dragVertex_ = -1;
+  cv::Point2d dragFrom_;
+  QAction *planAct_ = nullptr, *traceAct_ = nullptr, *exportPlanAct_ = nullptr,
+          *exportTourAct_ = nullptr, *exportTrackAct_ = nullptr;
+};
+
+}  // namespace fl::ui

@@ -1,0 +1,7 @@
+# The Aerial workspace (thesis ch. 3): load a synthetic map, select a building by clicking it,
+# plan, trace with the live particle cloud, edit a footprint with undo, bad inputs, save/reload
+# and exports.
+facadelab_ui_test(ui_aerial_test SOURCES aerial_test.cpp
+  TESTS planClickedBuilding traceCorrectsTrackWithLiveParticles footprintVertexEditUndo
+        badInputsAreReported saveReloadKeepsPlanAndTraceAndExports
+  LIBS facadelab::aerial)

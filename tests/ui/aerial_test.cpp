@@ -1,0 +1,387 @@
+// UI tests of the Aerial workspace: real widgets driven with QTest (offscreen) on a synthetic
+// aerial map with ground truth (engine/synth/aerial). Assertions are measured outcomes (bucket
+// coverage of the plan, traced error to the true track vs the raw GPS), never timings.
+#include <fstream>
+#include <memory>
+
+#include <QtTest>
+
+#include <QDoubleSpinBox>
+#include <QLabel>
+#include <QPushButton>
+#include <QSpinBox>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/aerial/road_tracer.h"
+#include "engine/io/gpx.h"
+#include "engine/synth/aerial.h"
+#include "ui/documents/aerial_document.h"
+#include "ui/documents/autosave.h"
+#include "ui/documents/project_session.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/panels/aerial_panel.h"
+#include "ui/views/aerial_overlay.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/aerial_workspace.h"
+
+using fl::ui::AerialDocument;
+using fl::ui::AerialWorkspace;
+using fl::ui::MainWindow;
+
+namespace {
+
+fl::ui::MainWindowOptions testOptions() {
+  fl::ui::MainWindowOptions o;
+  o.interactive = false;
+  o.recovery = fl::ui::RecoveryPolicy::Ignore;
+  o.autosaveIntervalMs = 10 * 60 * 1000;
+  o.restoreSettings = false;
+  return o;
+}
+
+struct Fixture {
+  std::unique_ptr<MainWindow> window;
+  AerialWorkspace* ws = nullptr;
+  AerialDocument* doc = nullptr;
+};
+
+Fixture makeWindow() {
+  Fixture f;
+  f.window = std::make_unique<MainWindow>(testOptions());
+  f.window->resize(1280, 800);
+  f.window->show();
+  if (!QTest::qWaitForWindowExposed(f.window.get())) qWarning("window not exposed");
+  f.window->setWorkspace(QStringLiteral("aerial"));
+  f.ws = qobject_cast<AerialWorkspace*>(f.window->workspace(QStringLiteral("aerial")));
+  f.doc = f.ws ? f.ws->aerialDocument() : nullptr;
+  return f;
+}
+
+// Clicks the view where world point `w` (map metres) is drawn.
+void clickWorld(AerialWorkspace* ws, const cv::Point2d& w, Qt::MouseButton b = Qt::LeftButton) {
+  const QPoint p = ws->view()->mapFromScene(ws->aerialDocument()->worldToScene(w));
+  QTest::mouseClick(ws->view()->viewport(), b, {}, p);
+}
+
+cv::Point2d centroid(const fl::geom::Polygon& poly) {
+  cv::Point2d c;
+  for (const auto& p : poly.points) c += p;
+  return c * (1.0 / static_cast<double>(poly.points.size()));
+}
+
+}  // namespace
+
+class AerialTest : public QObject {
+  Q_OBJECT
+
+ private Q_SLOTS:
+  void initTestCase();
+  void planClickedBuilding();
+  void traceCorrectsTrackWithLiveParticles();
+  void footprintVertexEditUndo();
+  void badInputsAreReported();
+  void saveReloadKeepsPlanAndTraceAndExports();
+
+ private:
+  const QString& synthDir();
+  QString file(const char* name) { return synthDir() + QLatin1Char('/') + QLatin1String(name); }
+  // Map + footprints (+ GPS) loaded into the workspace.
+  void loadInputs(Fixture& f, bool gps);
+  // A rectangular building clicked on and planned; returns its index.
+  int planRectBuilding(Fixture& f);
+  void trace(Fixture& f);
+  // Export plan / tour / track and read them back.
+  void checkExports(Fixture& f);
+
+  QTemporaryDir tmp_;
+  QString dir_;
+};
+
+void AerialTest::initTestCase() {
+  QVERIFY(tmp_.isValid());
+  QStandardPaths::setTestModeEnabled(true);
+  QSettings::setDefaultFormat(QSettings::IniFormat);
+  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
+  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
+  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-aerial-test"));
+  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  // Shared by the test processes (ctest runs one per function): written once, then reused.
+  dir_ = QDir::temp().filePath(QStringLiteral("facadelab-ui-aerial-synth-seed1-v1"));
+}
+
+const QString& AerialTest::synthDir() {
+  if (!QFileInfo::exists(dir_ + QStringLiteral("/done"))) {
+    fl::synth::AerialOptions o;  // 600 × 600 m at 1 m/px, GPS σ = 8 m, outliers, 20 s outage
+    o.seed = 1;
+    const fl::synth::AerialScene scene = fl::synth::generateAerial(o);
+    // Written beside and renamed, so a reader never sees half a folder.
+    const QString part = dir_ + QStringLiteral(".part%1").arg(QCoreApplication::applicationPid());
+    fl::synth::writeAerial(scene, o, part.toStdString());
+    QFile marker(part + QStringLiteral("/done"));
+    if (marker.open(QIODevice::WriteOnly)) marker.close();
+    QDir(dir_).removeRecursively();
+    QDir().rename(part, dir_);
+  }
+  return dir_;
+}
+
+void AerialTest::loadInputs(Fixture& f, bool gps) {
+  QVERIFY(f.ws && f.doc);
+  QVERIFY(f.ws->openMap(file("aerial.png")));
+  QVERIFY(f.window->waitForJobs(60000));
+  QVERIFY(f.doc->hasImage());
+  QVERIFY2(f.doc->georef().has_value(), qPrintable(f.doc->georefError()));
+  QVERIFY(f.ws->loadFootprints(file("footprints.geojson")));
+  QCOMPARE(f.doc->buildings().size(), std::size_t(18));
+  QVERIFY(f.ws->loadRoads(file("roads.geojson")));
+  if (gps) {
+    QVERIFY(f.ws->loadGpsTrack(file("gps.gpx")));
+    QVERIFY(f.doc->fixes().size() > 50);
+  }
+  f.ws->view()->fitToWindow();
+  QApplication::processEvents();
+}
+
+int AerialTest::planRectBuilding(Fixture& f) {
+  // The first rectangular building (its centroid is inside it).
+  int target = -1;
+  for (std::size_t i = 0; i < f.doc->buildings().size() && target < 0; ++i)
+    if (f.doc->buildings()[i].footprint.points.size() == 4) target = static_cast<int>(i);
+  if (target < 0) return -1;
+  clickWorld(f.ws, centroid(f.doc->buildings()[static_cast<std::size_t>(target)].footprint));
+  if (f.doc->selectedBuilding() != target) return -2;
+  QPushButton* plan = f.ws->panel()->planButton();
+  if (!plan->isEnabled()) return -3;
+  QTest::mouseClick(plan, Qt::LeftButton);
+  if (!f.window->waitForJobs(60000)) return -4;
+  return target;
+}
+
+void AerialTest::trace(Fixture& f) {
+  QPushButton* b = f.ws->panel()->traceButton();
+  QVERIFY(b->isEnabled());
+  QTest::mouseClick(b, Qt::LeftButton);
+  QVERIFY(f.window->jobRunner()->isBusy());
+  QVERIFY(f.window->waitForJobs(120000));
+  QCOMPARE(f.window->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+}
+
+void AerialTest::planClickedBuilding() {
+  Fixture f = makeWindow();
+  loadInputs(f, false);
+  // A click on empty ground selects nothing.
+  clickWorld(f.ws, f.doc->georef()->pixelToWorld({2, 2}));
+  QCOMPARE(f.doc->selectedBuilding(), -1);
+  QVERIFY(!f.ws->panel()->planButton()->isEnabled());
+  const int target = planRectBuilding(f);
+  QVERIFY2(target >= 0, qPrintable(QString::number(target)));
+  QCOMPARE(f.window->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const auto plan = f.doc->plan();
+  QVERIFY(plan);
+  QCOMPARE(plan->plan.building, target);
+  // §3.1: every perimeter bucket of the footprint reaches its goodness threshold.
+  QVERIFY2(plan->plan.fraction_covered >= 0.99, qPrintable(QString::number(plan->plan.fraction_covered)));
+  QVERIFY(!plan->plan.guards.empty());
+  // The MST tour is within 1.3× the 2-opt tour, and both are shown in the panel.
+  QVERIFY(plan->plan.tour.length <= 1.3 * plan->plan.tour_2opt.length + 1e-6);
+  const QString info = f.ws->panel()->planInfo()->text();
+  QVERIFY2(info.contains(QString::number(plan->plan.tour_2opt.length, 'f', 1)), qPrintable(info));
+  QVERIFY(info.contains(QString::number(plan->plan.tour.length, 'f', 1)));
+  // The smoothed tour never enters a building.
+  const fl::aerial::Scene scene(f.doc->buildings());
+  for (const auto& p : plan->plan.tour.smoothed) QCOMPARE(scene.buildingAt(p), -1);
+  // The goodness heat map layer is there, drawn in the map's pixels around the building.
+  const fl::ui::Layer* heat = f.doc->layer(QStringLiteral("goodness"));
+  QVERIFY(heat);
+  QVERIFY(!heat->image.isNull());
+  const QPointF c = f.doc->worldToScene(centroid(f.doc->buildings()[static_cast<std::size_t>(target)].footprint));
+  QVERIFY(heat->transform.mapRect(QRectF(heat->image.rect())).contains(c));
+  QVERIFY(f.ws->view()->layerItem(QStringLiteral("goodness")));
+  // One undo step: undo removes the plan and its layer, redo brings both back.
+  f.doc->undoStack()->undo();
+  QVERIFY(!f.doc->plan());
+  QVERIFY(!f.doc->layer(QStringLiteral("goodness")));
+  f.doc->undoStack()->redo();
+  QCOMPARE(f.doc->plan(), plan);
+  QVERIFY(f.doc->layer(QStringLiteral("goodness")));
+}
+
+void AerialTest::traceCorrectsTrackWithLiveParticles() {
+  Fixture f = makeWindow();
+  loadInputs(f, true);
+  trace(f);
+  const auto t = f.doc->trace();
+  QVERIFY(t);
+  QVERIFY(t->points.size() >= f.doc->fixes().size());
+  // The live cloud was shown while the job ran, and is gone afterwards.
+  QVERIFY2(f.ws->particleFramesShown() > 0, "no particle preview reached the view");
+  QCOMPARE(f.ws->overlay()->particleCount(), std::size_t(0));
+  // Measured truth: the corrected track is closer to the true track than the raw GPS.
+  const auto truthTracks = fl::io::readGpx(file("truth_track.gpx").toStdString());
+  std::vector<cv::Point2d> truth, corrected, raw;
+  for (const auto& s : truthTracks.front().segments)
+    for (const auto& p : s) truth.push_back(f.doc->georef()->gpsToMap(p.lat, p.lon));
+  for (const auto& p : t->points)
+    if (p.has_fix) corrected.push_back(p.position);
+  for (const auto& x : f.doc->fixes()) raw.push_back(x.position);
+  const double eTrace = fl::aerial::meanDistanceToPolyline(corrected, truth);
+  const double eGps = fl::aerial::meanDistanceToPolyline(raw, truth);
+  qInfo("trace error to the true track %.2f m, raw GPS %.2f m", eTrace, eGps);
+  QVERIFY2(eTrace < 0.6 * eGps, qPrintable(QStringLiteral("%1 vs %2").arg(eTrace).arg(eGps)));
+  QVERIFY(f.ws->panel()->traceInfo()->text().contains(QStringLiteral("mean shift")));
+  // Undo removes the correction as one step.
+  f.doc->undoStack()->undo();
+  QVERIFY(!f.doc->trace());
+}
+
+void AerialTest::footprintVertexEditUndo() {
+  Fixture f = makeWindow();
+  loadInputs(f, false);
+  int target = -1;
+  for (std::size_t i = 0; i < f.doc->buildings().size() && target < 0; ++i)
+    if (f.doc->buildings()[i].footprint.points.size() == 4) target = static_cast<int>(i);
+  QVERIFY(target >= 0);
+  const auto before = f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points;
+  clickWorld(f.ws, centroid(f.doc->buildings()[static_cast<std::size_t>(target)].footprint));
+  QCOMPARE(f.doc->selectedBuilding(), target);
+  // Drag vertex 0 outward along the diagonal by 4 m.
+  QWidget* vp = f.ws->view()->viewport();
+  const cv::Point2d v0 = before[0];
+  const cv::Point2d out = v0 + 4.0 * (v0 - centroid({before})) * (1.0 / cv::norm(v0 - centroid({before})));
+  const QPoint a = f.ws->view()->mapFromScene(f.doc->worldToScene(v0));
+  const QPoint b = f.ws->view()->mapFromScene(f.doc->worldToScene(out));
+  QTest::mousePress(vp, Qt::LeftButton, {}, a);
+  QMouseEvent move(QEvent::MouseMove, QPointF(b), vp->mapToGlobal(QPointF(b)), Qt::NoButton,
+                   Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(vp, &move);
+  QTest::mouseRelease(vp, Qt::LeftButton, {}, b);
+  const auto after = f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points;
+  const double px = f.doc->metresPerPixel() / f.ws->view()->zoom();
+  QVERIFY2(cv::norm(after[0] - out) <= 1.5 * px + 1e-6, qPrintable(QString::number(cv::norm(after[0] - out))));
+  QCOMPARE(after[1], before[1]);
+  QCOMPARE(f.doc->undoStack()->count(), 1);
+  f.doc->undoStack()->undo();
+  QCOMPARE(f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points[0], v0);
+  // Dragging vertex 0 across the opposite edge would self-intersect: refused, nothing changes.
+  const QPoint far = f.ws->view()->mapFromScene(f.doc->worldToScene(
+      before[1] + (before[2] - before[1]) * 0.5 + (before[2] - before[3]) * 0.5));
+  QTest::mousePress(vp, Qt::LeftButton, {}, a);
+  QMouseEvent move2(QEvent::MouseMove, QPointF(far), vp->mapToGlobal(QPointF(far)), Qt::NoButton,
+                    Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(vp, &move2);
+  QTest::mouseRelease(vp, Qt::LeftButton, {}, far);
+  QCOMPARE(f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points[0], v0);
+  QVERIFY2(f.window->lastError().contains(QStringLiteral("self-intersect")), qPrintable(f.window->lastError()));
+  QCOMPARE(f.doc->undoStack()->index(), 0);
+}
+
+void AerialTest::badInputsAreReported() {
+  Fixture f = makeWindow();
+  loadInputs(f, true);
+  const std::size_t fixes = f.doc->fixes().size();
+  const auto write = [this](const char* name, const char* text) {
+    const QString p = tmp_.filePath(QLatin1String(name));
+    QFile out(p);
+    if (out.open(QIODevice::WriteOnly)) out.write(text);
+    return p;
+  };
+  // Garbage CSV: the error names the file, the line and the value; the track is kept.
+  const QString csv = write("bad.csv", "lat,lon,time\n43.0,-79.0,0\n43.0001,abc,1\n");
+  QVERIFY(!f.ws->loadGpsTrack(csv));
+  QVERIFY2(f.window->lastError().contains(QStringLiteral("bad.csv: line 3")), qPrintable(f.window->lastError()));
+  QVERIFY(f.window->lastError().contains(QStringLiteral("abc")));
+  QCOMPARE(f.doc->fixes().size(), fixes);
+  // GPX whose time goes backwards.
+  const QString gpx = write("back.gpx",
+      "<?xml version=\"1.0\"?><gpx version=\"1.1\" creator=\"t\"><trk><trkseg>"
+      "<trkpt lat=\"43.0\" lon=\"-79.0\"><time>2024-05-01T10:00:05Z</time></trkpt>"
+      "<trkpt lat=\"43.0001\" lon=\"-79.0\"><time>2024-05-01T10:00:01Z</time></trkpt>"
+      "</trkseg></trk></gpx>");
+  QVERIFY(!f.ws->loadGpsTrack(gpx));
+  QVERIFY2(f.window->lastError().contains(QStringLiteral("time goes backwards")), qPrintable(f.window->lastError()));
+  QCOMPARE(f.doc->fixes().size(), fixes);
+  // A self-intersecting footprint: the error names the feature; the footprints are kept.
+  const QString fp = write("bowtie.geojson",
+      "{\"type\":\"FeatureCollection\",\"features\":[{\"type\":\"Feature\",\"properties\":{\"id\":\"bow\","
+      "\"height\":10},\"geometry\":{\"type\":\"Polygon\",\"coordinates\":[[[0,0],[10,10],[10,0],[0,10],[0,0]]]}}]}");
+  QVERIFY(!f.ws->loadFootprints(fp));
+  QVERIFY2(f.window->lastError().contains(QStringLiteral("self-intersect")), qPrintable(f.window->lastError()));
+  QCOMPARE(f.doc->buildings().size(), std::size_t(18));
+  // A map without a world file: opened as a picture, with the reason it cannot be placed.
+  const QString plain = tmp_.filePath(QStringLiteral("plain.png"));
+  QVERIFY(QFile::copy(file("aerial.png"), plain));
+  QVERIFY(f.ws->openMap(plain));
+  QVERIFY(f.window->waitForJobs(60000));
+  QVERIFY(!f.doc->georef());
+  QVERIFY2(f.doc->georefError().contains(QStringLiteral("world file")), qPrintable(f.doc->georefError()));
+  QVERIFY(f.doc->fixes().empty());
+  QVERIFY(!f.ws->panel()->traceButton()->isEnabled());
+  QVERIFY(f.ws->panel()->inputInfo()->text().contains(QStringLiteral("world file")));
+}
+
+void AerialTest::saveReloadKeepsPlanAndTraceAndExports() {
+  const QString project = tmp_.filePath(QStringLiteral("aerial.facadelab"));
+  double coverage = 0, tourLen = 0, shift = 0;
+  std::string id;
+  {
+    Fixture f = makeWindow();
+    loadInputs(f, true);
+    // Change an option through its spin box: saved with the project.
+    f.ws->panel()->grid()->setValue(4.0);
+    QCOMPARE(f.doc->planOptions().grid, 4.0);
+    QVERIFY(planRectBuilding(f) >= 0);
+    trace(f);
+    coverage = f.doc->plan()->plan.fraction_covered;
+    tourLen = f.doc->plan()->plan.tour.length;
+    shift = f.doc->trace()->meanShift();
+    id = f.doc->buildings()[static_cast<std::size_t>(f.doc->selectedBuilding())].id;
+    QVERIFY(f.window->saveProjectAs(project));
+    checkExports(f);
+  }
+  Fixture g = makeWindow();
+  QVERIFY(g.window->openPath(project));
+  QVERIFY(g.window->waitForJobs(60000));
+  QVERIFY(g.doc->hasImage());
+  QCOMPARE(g.doc->buildings().size(), std::size_t(18));
+  QVERIFY(g.doc->selectedBuilding() >= 0);
+  QCOMPARE(g.doc->buildings()[static_cast<std::size_t>(g.doc->selectedBuilding())].id, id);
+  QCOMPARE(g.doc->planOptions().grid, 4.0);
+  QCOMPARE(g.ws->panel()->grid()->value(), 4.0);
+  QVERIFY(g.doc->plan());
+  QCOMPARE(g.doc->plan()->plan.fraction_covered, coverage);
+  QCOMPARE(g.doc->plan()->plan.tour.length, tourLen);
+  QVERIFY(g.doc->trace());
+  QVERIFY(std::abs(g.doc->trace()->meanShift() - shift) < 1e-9);
+  QVERIFY(!g.doc->fixes().empty());
+  QVERIFY(!g.window->session()->isModified());
+}
+
+void AerialTest::checkExports(Fixture& f) {
+  const QString plan = tmp_.filePath(QStringLiteral("out/plan.geojson"));
+  QDir().mkpath(tmp_.filePath(QStringLiteral("out")));
+  QVERIFY(f.ws->exportPlan(plan));
+  std::ifstream in(plan.toStdString());
+  const nlohmann::json j = nlohmann::json::parse(in);
+  int guards = 0;
+  for (const auto& feat : j["features"]) guards += feat["properties"]["kind"] == "guard" ? 1 : 0;
+  QCOMPARE(guards, static_cast<int>(f.doc->plan()->plan.guards.size()));
+  // The tour as GPX in WGS84 comes back onto the same map metres.
+  const QString tour = tmp_.filePath(QStringLiteral("out/tour.gpx"));
+  QVERIFY(f.ws->exportTourGpx(tour));
+  const auto trk = fl::io::readGpx(tour.toStdString());
+  const auto& pts = trk.front().segments.front();
+  QCOMPARE(pts.size(), f.doc->plan()->plan.tour.smoothed.size());
+  const cv::Point2d back = f.doc->georef()->gpsToMap(pts.front().lat, pts.front().lon);
+  QVERIFY(cv::norm(back - f.doc->plan()->plan.tour.smoothed.front()) < 0.01);
+  const QString gpx = tmp_.filePath(QStringLiteral("out/traced.gpx"));
+  QVERIFY(f.ws->exportTrack(gpx));
+  QCOMPARE(fl::io::readGpx(gpx.toStdString()).front().pointCount(), f.doc->trace()->points.size());
+  const QString geo = tmp_.filePath(QStringLiteral("out/traced.geojson"));
+  QVERIFY(f.ws->exportTrack(geo));
+  QVERIFY(QFileInfo(geo).size() > 100);
+}
+
+QTEST_MAIN(AerialTest)
+#include "aerial_test.moc"

@@ -32,6 +32,8 @@ find_package(Ceres REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyxml2 REQUIRED)
 find_package(CLI11 REQUIRED)
+# GeoTIFF maps, their CRS and WGS84 -> map CRS (OGR/PROJ); linked PRIVATE into engine/aerial.
+find_package(GDAL 3 REQUIRED)
 find_package(Threads REQUIRED)
 
 if(FACADELAB_BUILD_UI)

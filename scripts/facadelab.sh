@@ -30,6 +30,7 @@ PACKAGES=(
   qt6-base-dev libqt6opengl6-dev libqt6svg6-dev qt6-qpa-plugins
   libopencv-dev libeigen3-dev libceres-dev libvtk9-dev
   nlohmann-json3-dev libtinyxml2-dev libcli11-dev libgtest-dev libbenchmark-dev
+  libgdal-dev libproj-dev
   libgl1-mesa-dri xvfb xauth
   clang libclang-rt-14-dev
 )

@@ -272,10 +272,11 @@ void registerTrace(CLI::App& app, const Globals& globals) {
   auto& o = args->options;
   auto* cmd = app.add_subcommand(
       "trace",
-      "GPS correction by particle-filter road tracing on an aerial map (§3.2). The map needs a "
-      "world file and a geo.json origin beside it. Writes traced.gpx, traced.geojson "
+      "GPS correction by particle-filter road tracing on an aerial map (§3.2). The map is a "
+      "GeoTIFF or PNG/JPEG + world file; GPS is projected with its CRS (GeoTIFF or .prj, via "
+      "PROJ; EPSG:4326 maps in local metres) or a geo.json origin beside it. Writes traced.gpx, traced.geojson "
       "(per-fix model and effective sample size), report.json");
-  cmd->add_option("--aerial", args->aerial, "Aerial map image (PNG/JPEG + world file)")
+  cmd->add_option("--aerial", args->aerial, "Aerial map: GeoTIFF, or PNG/JPEG + world file (+ .prj)")
       ->required()->check(CLI::ExistingFile);
   cmd->add_option("--gps", args->gps, "GPS track: GPX or CSV (lat,lon,time), WGS84, timed points")
       ->required()->check(CLI::ExistingFile);

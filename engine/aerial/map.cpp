@@ -1,11 +1,18 @@
 #include "engine/aerial/map.h"
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <vector>
 
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <gdal.h>
+#include <ogr_spatialref.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
@@ -160,15 +167,17 @@ LocalProjection readGeoJsonOrigin(const fs::path& path) {
 
 bool AerialMap::containsWorld(const cv::Point2d& w, double marginPx) const {
   const cv::Point2d px = worldToPixel(w);
+  const cv::Size sz = pixelSize();
   return px.x >= -0.5 + marginPx && px.y >= -0.5 + marginPx &&
-         px.x <= image.cols - 0.5 - marginPx && px.y <= image.rows - 0.5 - marginPx;
+         px.x <= sz.width - 0.5 - marginPx && px.y <= sz.height - 0.5 - marginPx;
 }
 
 cv::Rect2d AerialMap::worldBounds() const {
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const cv::Point2d px : {cv::Point2d(-0.5, -0.5), cv::Point2d(image.cols - 0.5, -0.5),
-                               cv::Point2d(-0.5, image.rows - 0.5),
-                               cv::Point2d(image.cols - 0.5, image.rows - 0.5)}) {
+  const cv::Size sz = pixelSize();
+  for (const cv::Point2d px : {cv::Point2d(-0.5, -0.5), cv::Point2d(sz.width - 0.5, -0.5),
+                               cv::Point2d(-0.5, sz.height - 0.5),
+                               cv::Point2d(sz.width - 0.5, sz.height - 0.5)}) {
     const cv::Point2d w = pixelToWorld(px);
     x0 = std::min(x0, w.x), y0 = std::min(y0, w.y);
     x1 = std::max(x1, w.x), y1 = std::max(y1, w.y);
@@ -177,31 +186,158 @@ cv::Rect2d AerialMap::worldBounds() const {
 }
 
 cv::Point2d AerialMap::gpsToMap(double lat, double lon) const {
-  if (!projection)
-    throw InputError(source.string(),
-                     "the map has no geo.json origin to project GPS (WGS84) into its metres; "
-                     "CRS transformations through PROJ are not implemented yet");
-  return projection->toMap(lat, lon);
+  if (projection) return projection->toMap(lat, lon);
+  if (crs_transform) return crs_transform->fromWgs84(lat, lon);
+  throw InputError(source.string(),
+                   "the map has no CRS (no .prj, no GeoTIFF CRS) and no geo.json origin: GPS "
+                   "(WGS84) cannot be placed on it");
 }
 
 void AerialMap::mapToGps(const cv::Point2d& p, double& lat, double& lon) const {
-  if (!projection)
-    throw InputError(source.string(),
-                     "the map has no geo.json origin to convert its metres to GPS (WGS84)");
-  projection->toLatLon(p, lat, lon);
+  if (projection) return projection->toLatLon(p, lat, lon);
+  if (crs_transform) return crs_transform->toWgs84(p, lat, lon);
+  throw InputError(source.string(),
+                   "the map has no CRS and no geo.json origin to convert its metres to WGS84");
 }
 
+// --- PROJ through OGR ----------------------------------------------------------------------
+
+struct CrsTransform::Impl {
+  OGRSpatialReference wgs84, crs;
+  std::unique_ptr<OGRCoordinateTransformation> forward, inverse;
+  std::mutex mutex;  // PROJ objects are not reentrant
+};
+
+CrsTransform::CrsTransform(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CrsTransform::~CrsTransform() = default;
+
+std::shared_ptr<const CrsTransform> CrsTransform::create(const std::string& text,
+                                                         const std::string& where) {
+  auto impl = std::make_unique<Impl>();
+  impl->wgs84.SetWellKnownGeogCS("WGS84");
+  impl->wgs84.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);  // x = lon, y = lat
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  const OGRErr err = impl->crs.SetFromUserInput(text.c_str());
+  CPLPopErrorHandler();
+  if (err != OGRERR_NONE)
+    throw InputError(where, "the CRS \"" + text.substr(0, 80) + "\" is not understood by PROJ");
+  impl->crs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  impl->forward.reset(OGRCreateCoordinateTransformation(&impl->wgs84, &impl->crs));
+  impl->inverse.reset(OGRCreateCoordinateTransformation(&impl->crs, &impl->wgs84));
+  if (!impl->forward || !impl->inverse)
+    throw InputError(where, "PROJ has no transformation between WGS84 and the map's CRS");
+  return std::shared_ptr<const CrsTransform>(new CrsTransform(std::move(impl)));
+}
+
+bool CrsTransform::isGeographic() const { return impl_->crs.IsGeographic() != 0; }
+
+std::string CrsTransform::name() const {
+  const char* n = impl_->crs.GetName();
+  return n ? n : "";
+}
+
+cv::Point2d CrsTransform::fromWgs84(double lat, double lon) const {
+  double x = lon, y = lat;
+  std::lock_guard lock(impl_->mutex);
+  if (!impl_->forward->Transform(1, &x, &y))
+    throw InputError("GPS", "PROJ cannot transform lat " + std::to_string(lat) + ", lon " +
+                                std::to_string(lon) + " into the map's CRS");
+  return {x, y};
+}
+
+void CrsTransform::toWgs84(const cv::Point2d& p, double& lat, double& lon) const {
+  double x = p.x, y = p.y;
+  std::lock_guard lock(impl_->mutex);
+  if (!impl_->inverse->Transform(1, &x, &y))
+    throw InputError("map", "PROJ cannot transform a map point to WGS84");
+  lon = x;
+  lat = y;
+}
+
+// --- rasters through GDAL -------------------------------------------------------------------
+
+void MapLoadOptions::Check() const { require(max_pixels >= 1, "max_pixels", "must be >= 1"); }
+
 namespace {
-AerialMap loadMap(const fs::path& image, bool pixels) {
+
+struct DatasetCloser {
+  void operator()(void* ds) const {
+    if (ds) GDALClose(static_cast<GDALDatasetH>(ds));
+  }
+};
+using Dataset = std::unique_ptr<void, DatasetCloser>;
+
+Dataset openRaster(const fs::path& image) {
+  static std::once_flag once;
+  std::call_once(once, [] { GDALAllRegister(); });
+  std::error_code ec;
+  if (!fs::is_regular_file(image, ec)) throw InputError(image.string(), "no such file");
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  CPLErrorReset();
+  Dataset ds(GDALOpen(image.string().c_str(), GA_ReadOnly));
+  const std::string msg = CPLGetLastErrorMsg();
+  CPLPopErrorHandler();
+  if (!ds)
+    throw InputError(image.string(), "not a readable raster image" +
+                                         (msg.empty() ? std::string() : " (GDAL: " + msg + ")"));
+  if (GDALGetRasterCount(static_cast<GDALDatasetH>(ds.get())) < 1)
+    throw InputError(image.string(), "the raster has no bands");
+  return ds;
+}
+
+// Window `win` of the file into a w×h BGR image (GDAL resamples / uses overviews when smaller).
+cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std::string& where) {
+  const int bands = GDALGetRasterCount(ds);
+  cv::Mat bgr(out, CV_8UC3);
+  int map[3] = {3, 2, 1};  // B, G, R from bands 3, 2, 1
+  if (bands < 3) map[0] = map[1] = map[2] = 1;  // gray (or gray + alpha)
+  GDALRasterIOExtraArg extra;
+  INIT_RASTERIO_EXTRA_ARG(extra);
+  extra.eResampleAlg = (out.width < win.width) ? GRIORA_Average : GRIORA_NearestNeighbour;
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  const CPLErr err = GDALDatasetRasterIOEx(ds, GF_Read, win.x, win.y, win.width, win.height,
+                                           bgr.data, out.width, out.height, GDT_Byte, 3, map, 3,
+                                           static_cast<GSpacing>(bgr.step[0]), 1, &extra);
+  const std::string msg = CPLGetLastErrorMsg();
+  CPLPopErrorHandler();
+  if (err != CE_None) throw InputError(where, "cannot read the pixels (GDAL: " + msg + ")");
+  return bgr;
+}
+
+bool isTiff(const fs::path& p) {
+  std::string ext = p.extension().string();
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return ext == ".tif" || ext == ".tiff";
+}
+
+AerialMap loadMap(const fs::path& image, bool pixels, const MapLoadOptions& options) {
+  options.Check();
   AerialMap map;
   map.source = image;
+  const std::string where = image.string();
+  Dataset dsHolder = openRaster(image);
+  auto* ds = static_cast<GDALDatasetH>(dsHolder.get());
+  map.size = {GDALGetRasterXSize(ds), GDALGetRasterYSize(ds)};
+
+  // Georeference: a world file beside the image, else the raster's own (GeoTIFF tags).
   const fs::path wf = findWorldFile(image);
-  if (wf.empty())
-    throw InputError(image.string(),
-                     "no world file (.pgw/.jgw/.wld/.tfw) beside the image — the map is not "
-                     "georeferenced (GeoTIFF tags are not read yet)");
-  if (pixels) map.image = io::loadImage(image);
-  map.transform = readWorldFile(wf);
+  double gt[6] = {0, 1, 0, 0, 0, 1};
+  const bool hasGt = GDALGetGeoTransform(ds, gt) == CE_None &&
+                     !(gt[0] == 0 && gt[1] == 1 && gt[2] == 0 && gt[3] == 0 && gt[4] == 0 &&
+                       std::abs(gt[5]) == 1);
+  if (!wf.empty()) {
+    map.transform = readWorldFile(wf);
+  } else if (hasGt) {
+    // GDAL's geotransform is pixel-corner based; ours is pixel-centre based.
+    map.transform = {gt[1], gt[4], gt[2], gt[5], gt[0] + 0.5 * gt[1] + 0.5 * gt[2],
+                     gt[3] + 0.5 * gt[4] + 0.5 * gt[5]};
+    if (std::abs(map.transform.a * map.transform.e - map.transform.b * map.transform.d) < 1e-24)
+      throw InputError(where, "the GeoTIFF's geotransform is singular (pixel size 0)");
+  } else {
+    throw InputError(where,
+                     "no world file (.pgw/.jgw/.wld/.tfw) beside the image and no GeoTIFF "
+                     "georeference — the map is not georeferenced");
+  }
   std::error_code ec;
   for (const fs::path& prj : {fs::path(image).replace_extension(".prj"),
                              image.parent_path() / "crs.txt"}) {
@@ -212,13 +348,74 @@ AerialMap loadMap(const fs::path& image, bool pixels) {
       break;
     }
   }
+  if (map.crs.empty()) {
+    const char* wkt = GDALGetProjectionRef(ds);
+    if (wkt && *wkt) map.crs = wkt;
+  }
   const fs::path geo = image.parent_path() / "geo.json";
   if (fs::is_regular_file(geo, ec)) map.projection = readGeoJsonOrigin(geo);
+  if (!map.crs.empty() && !map.projection) {
+    map.crs_transform = CrsTransform::create(map.crs, where);
+    if (map.crs_transform->isGeographic()) {
+      // Degrees are not metres: work in a local tangent plane about the map centre (§3.2.1's
+      // dynamics and the planner's distances are metric). Equirectangular is affine in
+      // lon/lat, so the world transform stays affine.
+      const cv::Point2d centre = map.transform.pixelToWorld(
+          {0.5 * (map.size.width - 1), 0.5 * (map.size.height - 1)});  // (lon, lat)
+      LocalProjection lp;
+      lp.lon0 = centre.x;
+      lp.lat0 = centre.y;
+      if (std::abs(lp.lat0) > 89.0)
+        throw InputError(where, "a geographic map this close to a pole is not supported");
+      const double kx = kEarthRadius * kDeg * std::cos(lp.lat0 * kDeg), ky = kEarthRadius * kDeg;
+      WorldTransform& t = map.transform;
+      t = {kx * t.a, ky * t.d, kx * t.b, ky * t.e, kx * (t.c - lp.lon0), ky * (t.f - lp.lat0)};
+      map.projection = lp;
+      map.crs_transform.reset();
+      map.local_frame = true;
+    }
+  }
+  if (!pixels) return map;
+
+  int k = 1;
+  while (static_cast<std::int64_t>(map.size.width / k) * (map.size.height / k) > options.max_pixels)
+    ++k;
+  if (k == 1 && !isTiff(image)) {
+    map.image = io::loadImage(image);  // PNG/JPEG as the rest of facadelab reads them
+  } else {
+    const cv::Size out(std::max(1, map.size.width / k), std::max(1, map.size.height / k));
+    map.image = readRaster(ds, cv::Rect(0, 0, map.size.width, map.size.height), out, where);
+    if (k > 1) {
+      // Decimated pixel centre i sits at file pixel-centre coordinate (i + 0.5)·k − 0.5.
+      const double kx = static_cast<double>(map.size.width) / out.width;
+      const double ky = static_cast<double>(map.size.height) / out.height;
+      WorldTransform& t = map.transform;
+      const double c = t.c + t.a * (0.5 * kx - 0.5) + t.b * (0.5 * ky - 0.5);
+      const double f = t.f + t.d * (0.5 * kx - 0.5) + t.e * (0.5 * ky - 0.5);
+      t = {t.a * kx, t.d * kx, t.b * ky, t.e * ky, c, f};
+    }
+  }
+  map.size = map.image.size();
+  map.decimation = k;
   return map;
 }
+
 }  // namespace
 
-AerialMap loadAerialMap(const fs::path& image) { return loadMap(image, true); }
-AerialMap readAerialMapInfo(const fs::path& image) { return loadMap(image, false); }
+AerialMap loadAerialMap(const fs::path& image, const MapLoadOptions& options) {
+  return loadMap(image, true, options);
+}
+AerialMap readAerialMapInfo(const fs::path& image) { return loadMap(image, false, {}); }
+
+cv::Mat readMapWindow(const fs::path& image, const cv::Rect& window, int decimation) {
+  require(decimation >= 1, "decimation", "must be >= 1");
+  Dataset ds = openRaster(image);
+  auto* h = static_cast<GDALDatasetH>(ds.get());
+  const cv::Rect win = window & cv::Rect(0, 0, GDALGetRasterXSize(h), GDALGetRasterYSize(h));
+  if (win.empty())
+    throw InputError(image.string(), "the window lies outside the raster");
+  const cv::Size out(std::max(1, win.width / decimation), std::max(1, win.height / decimation));
+  return readRaster(h, win, out, image.string());
+}
 
 }  // namespace fl::aerial

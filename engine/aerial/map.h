@@ -1,11 +1,17 @@
 #pragma once
-// Aerial maps: an image plus the affine world transform of its world file (.pgw/.jgw/.wld/.tfw),
-// the projected CRS text of a .prj if present, and the local projection that takes WGS84 GPS
-// fixes into the map's metres. GeoTIFF (GDAL) and real CRS transformations (PROJ) come later;
-// for now GPS is projected with the same local tangent-plane projection engine/synth uses for
-// its synthetic maps, whose origin is stored beside the map in `geo.json` (§3.2.1 works in
-// metres, UTM in the thesis).
+// Aerial maps (read through GDAL): an image plus the affine world transform of its world file
+// (.pgw/.jgw/.wld/.tfw) or of its GeoTIFF georeference, the CRS (.prj / crs.txt text, else the
+// GeoTIFF's WKT), and the projection that takes WGS84 GPS fixes into the map's metres (§3.2.1
+// works in metres, UTM in the thesis):
+//  - a `geo.json` origin beside the map (engine/synth's maps) wins: its local tangent plane;
+//  - else a projected CRS: PROJ (through OGR) WGS84 -> CRS;
+//  - a geographic CRS (EPSG:4326 GeoTIFFs): the map is re-expressed in metres of a local
+//    tangent plane about its centre (the world transform becomes metric, `local_frame`).
+// Large rasters are read decimated through GDAL overviews (MapLoadOptions::max_pixels), and
+// windows of the full resolution with readMapWindow().
+#include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -44,12 +50,36 @@ struct LocalProjection {
 // "origin_lat"/"origin_lon"); errors name the file and field.
 LocalProjection readGeoJsonOrigin(const std::filesystem::path& path);
 
+// WGS84 <-> a CRS through PROJ (OGR). Thread-safe (a mutex around the PROJ object).
+class CrsTransform {
+ public:
+  // `crs`: WKT, PROJ string or "EPSG:n". Throws InputError(where, ...) if PROJ cannot use it.
+  static std::shared_ptr<const CrsTransform> create(const std::string& crs,
+                                                    const std::string& where);
+  ~CrsTransform();
+  bool isGeographic() const;
+  std::string name() const;  // "WGS 84 / UTM zone 17N"
+  cv::Point2d fromWgs84(double lat, double lon) const;  // CRS x (easting), y (northing)
+  void toWgs84(const cv::Point2d& p, double& lat, double& lon) const;
+
+ private:
+  struct Impl;
+  explicit CrsTransform(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
 struct AerialMap {
-  cv::Mat image;  // CV_8UC3
+  cv::Mat image;  // CV_8UC3 (BGR); empty after readAerialMapInfo
   WorldTransform transform;
-  std::string crs;                           // .prj text (kept as text), may be empty
-  std::optional<LocalProjection> projection;  // from geo.json, if present
+  std::string crs;                           // .prj text or GeoTIFF WKT (kept as text), may be empty
+  std::optional<LocalProjection> projection;  // geo.json origin, or the local frame (geographic CRS)
+  std::shared_ptr<const CrsTransform> crs_transform;  // projected CRS via PROJ, if known
+  bool local_frame = false;  // geographic CRS re-expressed in local metres (see the header)
+  cv::Size size;             // pixel size of `image` (also known without the pixels)
+  int decimation = 1;        // `image` is the file at 1/decimation (overview); transform matches
   std::filesystem::path source;
+
+  cv::Size pixelSize() const { return image.empty() ? size : image.size(); }
 
   cv::Point2d pixelToWorld(const cv::Point2d& px) const { return transform.pixelToWorld(px); }
   cv::Point2d worldToPixel(const cv::Point2d& w) const { return transform.worldToPixel(w); }
@@ -63,11 +93,22 @@ struct AerialMap {
   void mapToGps(const cv::Point2d& p, double& lat, double& lon) const;
 };
 
-// Loads an image and its world file (required: "map.png: no world file (.pgw/.wld) beside the
-// image — the map is not georeferenced"), .prj and geo.json when present.
-AerialMap loadAerialMap(const std::filesystem::path& image);
-// The same georeference without reading the pixels (`image` stays empty): cheap enough for the
-// GUI thread when a map is opened.
+struct MapLoadOptions {
+  // Rasters larger than this are read decimated (GDAL picks the overview): whole orthophotos
+  // of tens of thousands of pixels square never land in memory at full resolution.
+  std::int64_t max_pixels = 64'000'000;
+  void Check() const;
+};
+
+// Loads an image and its georeference (required: "map.png: no world file (.pgw/.wld) beside
+// the image and no GeoTIFF georeference — the map is not georeferenced"), CRS and geo.json.
+AerialMap loadAerialMap(const std::filesystem::path& image, const MapLoadOptions& options = {});
+// The same georeference without reading the pixels (`image` stays empty, `size` set): cheap
+// enough for the GUI thread when a map is opened.
 AerialMap readAerialMapInfo(const std::filesystem::path& image);
+// A window of the file at full resolution (pixel rect of the file, clipped), or decimated by
+// `decimation` (the window's pixels / decimation, read through overviews). CV_8UC3 BGR.
+cv::Mat readMapWindow(const std::filesystem::path& image, const cv::Rect& window,
+                      int decimation = 1);
 
 }  // namespace fl::aerial

@@ -1,0 +1,244 @@
+// Maps through GDAL/PROJ: GeoTIFFs written here with GDAL (UTM 17N, EPSG:4326, no CRS, none at
+// all), PNG + world file + .prj, decimated reads of large rasters, windows; GPS (WGS84) into
+// the map's metres compared with known points; CSV GPS tracks.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <cpl_conv.h>
+#include <gdal.h>
+#include <ogr_srs_api.h>
+#include <opencv2/core.hpp>
+
+#include "engine/aerial/map.h"
+#include "engine/core/error.h"
+#include "engine/io/gps_csv.h"
+#include "engine/io/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace fl::aerial;
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("facadelab_georef_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+void writeText(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+
+// A w×h RGB GeoTIFF whose pixel (x, y) has R = x mod 256, G = y mod 256, B = 77.
+void writeGeoTiff(const fs::path& p, int w, int h, const double gt[6], const char* epsg) {
+  GDALAllRegister();
+  GDALDriverH drv = GDALGetDriverByName("GTiff");
+  ASSERT_NE(drv, nullptr);
+  GDALDatasetH ds = GDALCreate(drv, p.string().c_str(), w, h, 3, GDT_Byte, nullptr);
+  ASSERT_NE(ds, nullptr);
+  if (gt) GDALSetGeoTransform(ds, const_cast<double*>(gt));
+  if (epsg) {
+    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
+    OSRSetFromUserInput(srs, epsg);
+    char* wkt = nullptr;
+    OSRExportToWkt(srs, &wkt);
+    GDALSetProjection(ds, wkt);
+    CPLFree(wkt);
+    OSRDestroySpatialReference(srs);
+  }
+  std::vector<unsigned char> band(static_cast<std::size_t>(w) * h);
+  for (int b = 1; b <= 3; ++b) {
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        band[static_cast<std::size_t>(y) * w + x] =
+            static_cast<unsigned char>(b == 1 ? x % 256 : b == 2 ? y % 256 : 77);
+    ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(ds, b), GF_Write, 0, 0, w, h, band.data(), w, h,
+                           GDT_Byte, 0, 0),
+              CE_None);
+  }
+  GDALClose(ds);
+}
+
+TEST(Georef, UtmGeoTiffCrsAndKnownPoints) {
+  TempDir dir;
+  // 200 × 100 px at 0.5 m, top-left corner at E 500000, N 4760000 (UTM 17N, central meridian 81°W).
+  const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
+  writeGeoTiff(dir.path / "utm.tif", 200, 100, gt, "EPSG:32617");
+  const AerialMap m = loadAerialMap(dir.path / "utm.tif");
+  ASSERT_EQ(m.image.cols, 200);
+  ASSERT_EQ(m.image.rows, 100);
+  // BGR: blue band = 77, red = x.
+  EXPECT_EQ(m.image.at<cv::Vec3b>(10, 33)[0], 77);
+  EXPECT_EQ(m.image.at<cv::Vec3b>(10, 33)[2], 33);
+  EXPECT_EQ(m.image.at<cv::Vec3b>(10, 33)[1], 10);
+  EXPECT_NEAR(m.metresPerPixel(), 0.5, 1e-12);
+  // Pixel centre (0, 0) is half a pixel inside the corner.
+  const cv::Point2d c0 = m.pixelToWorld({0, 0});
+  EXPECT_NEAR(c0.x, 500000.25, 1e-9);
+  EXPECT_NEAR(c0.y, 4759999.75, 1e-9);
+  ASSERT_TRUE(m.crs_transform);
+  EXPECT_FALSE(m.local_frame);
+  EXPECT_NE(m.crs_transform->name().find("UTM zone 17N"), std::string::npos);
+  // Known points: on the central meridian the easting is the false easting exactly, the
+  // equator is northing 0, and 0.01° of latitude at 43° is 1110.6 m of meridian arc (× k0).
+  const cv::Point2d a = m.gpsToMap(43.0, -81.0);
+  const cv::Point2d b = m.gpsToMap(43.01, -81.0);
+  EXPECT_NEAR(a.x, 500000.0, 1e-3);
+  EXPECT_NEAR(m.gpsToMap(0.0, -81.0).y, 0.0, 1e-3);
+  EXPECT_NEAR(b.y - a.y, 1110.6 * 0.9996, 1.0);
+  // On the central meridian the UTM northing is k0 × the meridian arc (WGS84 series formula).
+  const double ax = 6378137.0, f = 1 / 298.257223563, e2 = f * (2 - f), e4 = e2 * e2, e6 = e4 * e2;
+  const double phi = 43.0 * M_PI / 180.0;
+  const double arc = ax * ((1 - e2 / 4 - 3 * e4 / 64 - 5 * e6 / 256) * phi -
+                           (3 * e2 / 8 + 3 * e4 / 32 + 45 * e6 / 1024) * std::sin(2 * phi) +
+                           (15 * e4 / 256 + 45 * e6 / 1024) * std::sin(4 * phi) -
+                           (35 * e6 / 3072) * std::sin(6 * phi));
+  EXPECT_NEAR(a.y, 0.9996 * arc, 0.01);
+  // Round trip map metres -> WGS84 -> map metres.
+  double lat = 0, lon = 0;
+  m.mapToGps({500123.4, 4759950.6}, lat, lon);
+  const cv::Point2d back = m.gpsToMap(lat, lon);
+  EXPECT_NEAR(back.x, 500123.4, 1e-4);
+  EXPECT_NEAR(back.y, 4759950.6, 1e-4);
+  EXPECT_TRUE(m.containsWorld({500050.0, 4759980.0}));
+  EXPECT_FALSE(m.containsWorld({500200.0, 4759980.0}));
+}
+
+TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
+  TempDir dir;
+  // EPSG:4326, 300 × 200 px of 1e-5° (≈ 0.8 m east × 1.1 m north at 43.66°N).
+  const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
+  writeGeoTiff(dir.path / "wgs84.tif", 300, 200, gt, "EPSG:4326");
+  const AerialMap m = loadAerialMap(dir.path / "wgs84.tif");
+  EXPECT_TRUE(m.local_frame);
+  ASSERT_TRUE(m.projection);
+  // A GPS fix at a pixel corner lands on that pixel (centre coordinates −0.5).
+  const cv::Point2d px = m.worldToPixel(m.gpsToMap(43.66 - 100e-5, -79.4 + 150e-5));
+  EXPECT_NEAR(px.x, 149.5, 1e-6);
+  EXPECT_NEAR(px.y, 99.5, 1e-6);
+  // Distances are metres: 100 px east = 1e-3° of longitude at the map's latitude.
+  const double east = cv::norm(m.pixelToWorld({100, 100}) - m.pixelToWorld({0, 100}));
+  const double expected = 6378137.0 * 1e-3 * M_PI / 180.0 * std::cos(43.659 * M_PI / 180.0);
+  EXPECT_NEAR(east, expected, expected * 1e-4);
+  const double north = cv::norm(m.pixelToWorld({0, 100}) - m.pixelToWorld({0, 0}));
+  EXPECT_NEAR(north, 6378137.0 * 1e-3 * M_PI / 180.0, 0.01);
+  double lat = 0, lon = 0;
+  m.mapToGps(m.pixelToWorld({20, 30}), lat, lon);
+  EXPECT_NEAR(lon, -79.4 + 20.5e-5, 1e-9);
+  EXPECT_NEAR(lat, 43.66 - 30.5e-5, 1e-9);
+}
+
+TEST(Georef, GeoTiffWithoutCrsOrGeoreferenceIsExplained) {
+  TempDir dir;
+  const double gt[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
+  writeGeoTiff(dir.path / "nocrs.tif", 20, 10, gt, nullptr);
+  const AerialMap m = loadAerialMap(dir.path / "nocrs.tif");
+  EXPECT_NEAR(m.pixelToWorld({0, 0}).x, 1000.5, 1e-9);
+  try {
+    m.gpsToMap(43.0, -79.0);
+    FAIL();
+  } catch (const fl::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no CRS"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("nocrs.tif"), std::string::npos) << e.what();
+  }
+  writeGeoTiff(dir.path / "bare.tif", 20, 10, nullptr, nullptr);
+  try {
+    loadAerialMap(dir.path / "bare.tif");
+    FAIL();
+  } catch (const fl::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not georeferenced"), std::string::npos) << e.what();
+  }
+  writeText(dir.path / "junk.tif", "not a tiff at all");
+  EXPECT_THROW(loadAerialMap(dir.path / "junk.tif"), fl::InputError);
+  writeGeoTiff(dir.path / "badcrs.tif", 20, 10, gt, nullptr);
+  writeText(dir.path / "badcrs.prj", "GEOGCS[garbage");
+  try {
+    loadAerialMap(dir.path / "badcrs.tif");
+    FAIL();
+  } catch (const fl::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not understood"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Georef, PngWorldFileAndPrjUsesProj) {
+  TempDir dir;
+  fl::io::writeImage(dir.path / "map.png", cv::Mat(50, 60, CV_8UC3, cv::Scalar(10, 20, 30)));
+  writeText(dir.path / "map.pgw", "2\n0\n0\n-2\n500001\n4759999\n");
+  writeText(dir.path / "map.prj", "EPSG:32617");
+  const AerialMap info = readAerialMapInfo(dir.path / "map.png");
+  EXPECT_TRUE(info.image.empty());
+  EXPECT_EQ(info.size, cv::Size(60, 50));
+  const AerialMap m = loadAerialMap(dir.path / "map.png");
+  EXPECT_EQ(m.image.size(), cv::Size(60, 50));
+  ASSERT_TRUE(m.crs_transform);
+  EXPECT_NEAR(m.gpsToMap(43.0, -81.0).x, 500000.0, 1e-3);
+  EXPECT_NEAR(m.metresPerPixel(), 2.0, 1e-12);
+}
+
+TEST(Georef, LargeRasterIsReadDecimatedAndInWindows) {
+  TempDir dir;
+  const double gt[6] = {500000.0, 1.0, 0.0, 4760000.0, 0.0, -1.0};
+  writeGeoTiff(dir.path / "big.tif", 400, 300, gt, "EPSG:32617");
+  MapLoadOptions o;
+  o.max_pixels = 40000;  // 120000 px -> every 2nd pixel
+  const AerialMap m = loadAerialMap(dir.path / "big.tif", o);
+  EXPECT_EQ(m.decimation, 2);
+  EXPECT_EQ(m.image.size(), cv::Size(200, 150));
+  EXPECT_NEAR(m.metresPerPixel(), 2.0, 1e-12);
+  // Decimated pixel centre 0 covers file pixels 0..1: its world point is 1 m inside the corner.
+  EXPECT_NEAR(m.pixelToWorld({0, 0}).x, 500001.0, 1e-9);
+  EXPECT_NEAR(m.pixelToWorld({0, 0}).y, 4759999.0, 1e-9);
+  // The same world point is the same place in both resolutions (red = file column).
+  const int red = m.image.at<cv::Vec3b>(10, 50)[2];  // file columns 100, 101 averaged
+  EXPECT_NEAR(red, 100.5, 1.0);
+  // A full-resolution window.
+  const cv::Mat w = readMapWindow(dir.path / "big.tif", cv::Rect(300, 250, 61, 61));
+  EXPECT_EQ(w.size(), cv::Size(61, 50));  // clipped at the bottom edge
+  EXPECT_EQ(w.at<cv::Vec3b>(0, 0)[2], 300 % 256);
+  EXPECT_EQ(w.at<cv::Vec3b>(0, 0)[1], 250);
+  EXPECT_THROW(readMapWindow(dir.path / "big.tif", cv::Rect(500, 500, 10, 10)), fl::InputError);
+}
+
+TEST(GpsCsv, HeaderDetectionColumnsAndErrors) {
+  auto t = fl::io::parseGpsCsv("time,speed,latitude,longitude\n"
+                               "2024-05-01T10:00:00Z,3,43.1,-79.2\n"
+                               "2024-05-01T10:00:01Z,3,43.1001,-79.2001\n",
+                               "a.csv");
+  ASSERT_EQ(t.size(), 1u);
+  ASSERT_EQ(t[0].pointCount(), 2u);
+  EXPECT_DOUBLE_EQ(t[0].segments[0][1].lat, 43.1001);
+  EXPECT_DOUBLE_EQ(*t[0].segments[0][1].time_s - *t[0].segments[0][0].time_s, 1.0);
+  t = fl::io::parseGpsCsv("43.1;-79.2;100\n43.2;-79.3;101.5\n", "b.csv");  // no header, ';'
+  ASSERT_EQ(t[0].pointCount(), 2u);
+  EXPECT_DOUBLE_EQ(*t[0].segments[0][1].time_s, 101.5);
+  const auto err = [](const std::string& text) {
+    try {
+      fl::io::parseGpsCsv(text, "c.csv");
+    } catch (const fl::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(err("lat,lon\n43,-79\n43,xyz\n").find("c.csv: line 3: longitude \"xyz\""),
+            std::string::npos);
+  EXPECT_NE(err("lat,lon\n95,-79\n").find("out of range"), std::string::npos);
+  EXPECT_NE(err("foo,bar\n1,2\n").find("no latitude/longitude"), std::string::npos);
+  EXPECT_NE(err("lat,lon\n").find("no GPS fixes"), std::string::npos);
+  EXPECT_NE(err("lat,lon,time\n43,-79,yesterday\n").find("neither seconds nor ISO"),
+            std::string::npos);
+  EXPECT_NE(err("43,-79,nan\n").find("not finite"), std::string::npos);
+}
+
+}  // namespace

@@ -15,6 +15,7 @@
 #include "app/cli/cli_common.h"
 #include "engine/aerial/export.h"
 #include "engine/aerial/goodness.h"
+#include "engine/aerial/guide.h"
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
@@ -297,11 +298,123 @@ void registerTrace(CLI::App& app, const Globals& globals) {
   cmd->callback([args, &globals] { runTrace(*args, globals); });
 }
 
+// --- guide ------------------------------------------------------------------------------------
+
+struct GuideArgs {
+  std::string aerial;
+  std::string at;
+  std::string route;
+  double heading = std::numeric_limits<double>::quiet_NaN();
+  std::string out;
+  aerial::GuideOptions options;
+};
+
+void runGuide(const GuideArgs& args, const Globals& globals) {
+  aerial::GuideOptions opt = args.options;
+  if (std::isfinite(args.heading)) opt.heading_deg = args.heading;
+  opt.Check();
+  cv::Point2d at;
+  {
+    const auto comma = args.at.find(',');
+    char* end = nullptr;
+    bool ok = comma != std::string::npos;
+    if (ok) {
+      at.x = std::strtod(args.at.c_str(), &end);
+      ok = end == args.at.c_str() + comma;
+      const std::string ys = args.at.substr(comma + 1);
+      at.y = std::strtod(ys.c_str(), &end);
+      ok = ok && !ys.empty() && *end == 0 && std::isfinite(at.x) && std::isfinite(at.y);
+    }
+    if (!ok) throw OptionError("at", "--at must be X,Y in map metres (e.g. 1250.5,880)");
+  }
+  const aerial::AerialMap map = aerial::loadAerialMap(args.aerial);
+  std::vector<cv::Point2d> route;
+  if (!args.route.empty()) {
+    const io::FeatureCollection fc = io::readGeoJson(args.route);
+    for (const auto& f : fc.features) {
+      for (const auto& l : f.lines) route.insert(route.end(), l.begin(), l.end());
+      if (!route.empty()) break;
+    }
+    if (route.size() < 2)
+      throw InputError(args.route, "the route needs a LineString with at least 2 points");
+  }
+  CliJob job(globals, "guide");
+  const aerial::GuidePlan plan = aerial::guideAhead(map, at, route, opt, job.context());
+  const bool traced = plan.mode == aerial::GuidePlan::Mode::Traced;
+  StagedDirectory staged(args.out);
+  json coords = json::array();
+  for (const auto& p : plan.waypoints) coords.push_back({p.x, p.y});
+  json features = json::array();
+  features.push_back({{"type", "Feature"},
+                      {"geometry", {{"type", "LineString"}, {"coordinates", coords}}},
+                      {"properties",
+                       {{"kind", traced ? "road_ahead" : "back_to_corridor"},
+                        {"length_m", plan.length_m},
+                        {"distance_to_route_m", plan.distance_to_route_m}}}});
+  for (std::size_t i = 0; i < plan.models.size(); ++i)
+    features.push_back({{"type", "Feature"},
+                        {"geometry", {{"type", "Point"}, {"coordinates", coords[i]}}},
+                        {"properties", {{"step", i}, {"model", plan.models[i] == 1 ? "M1" : "M2"}}}});
+  json fc = {{"type", "FeatureCollection"}, {"features", features}};
+  if (!map.crs.empty()) fc["facadelab:crs"] = map.crs;
+  writeJson(staged.tempPath() / "guide.geojson", fc);
+  bool gpx = true;
+  try {
+    io::writeGpx(staged.tempPath() / "guide.gpx",
+                 {aerial::polylineGpx(plan.waypoints, map, "facadelab guide")});
+  } catch (const InputError&) {
+    gpx = false;  // no CRS / geo.json: metres only
+  }
+  json report = {{"command", "guide"},
+                 {"mode", traced ? "traced" : "back_to_corridor"},
+                 {"at", {at.x, at.y}},
+                 {"waypoints", plan.waypoints.size()},
+                 {"length_m", plan.length_m},
+                 {"distance_to_route_m", plan.distance_to_route_m},
+                 {"files", gpx ? json{"guide.geojson", "guide.gpx", "report.json"}
+                               : json{"guide.geojson", "report.json"}}};
+  writeJson(staged.tempPath() / "report.json", report);
+  staged.commit();
+  job.finish();
+  report["out"] = fs::absolute(args.out).string();
+  emitReport(globals, report,
+             "guide: " + std::string(traced ? "road ahead " : "back to the corridor ") +
+                 fmt("%.1f", plan.length_m) + " m, " + std::to_string(plan.waypoints.size()) +
+                 " waypoints -> " + args.out);
+}
+
+void registerGuide(CLI::App& app, const Globals& globals) {
+  auto args = std::make_shared<GuideArgs>();
+  auto& o = args->options;
+  auto* cmd = app.add_subcommand(
+      "guide",
+      "Guidance (§3.2.4): the predicted road ahead of a position, traced forward on the aerial "
+      "map within the route corridor; a straight plan back when outside it. Writes "
+      "guide.geojson (waypoints, per-step model), guide.gpx, report.json");
+  cmd->add_option("--aerial", args->aerial, "Aerial map: GeoTIFF, or PNG/JPEG + world file")
+      ->required()->check(CLI::ExistingFile);
+  cmd->add_option("--at", args->at, "Current position X,Y in map metres")->required();
+  cmd->add_option("--route", args->route, "Route corridor centreline (GeoJSON LineString)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--heading", args->heading,
+                  "Heading at the start, degrees clockwise from north (default: along the route, "
+                  "else the strongest road orientation)");
+  cmd->add_option("--steps", o.steps, "Tracer iterations ahead")->capture_default_str();
+  cmd->add_option("--step", o.step_m, "Metres per iteration")->capture_default_str();
+  cmd->add_option("--corridor", o.corridor_m, "Corridor half-width, m")->capture_default_str();
+  cmd->add_option("--particles", o.tracer.particles, "Particles")->capture_default_str();
+  cmd->add_option("--seed", o.tracer.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
+      ->required();
+  cmd->callback([args, &globals] { runGuide(*args, globals); });
+}
+
 }  // namespace
 
 void registerAerialCommands(CLI::App& app, const Globals& globals) {
   registerPlan(app, globals);
   registerTrace(app, globals);
+  registerGuide(app, globals);
 }
 
 }  // namespace fl::cli

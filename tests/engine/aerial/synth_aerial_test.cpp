@@ -5,10 +5,12 @@
 #include <chrono>
 #include <cstdio>
 
+#include "engine/aerial/guide.h"
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
+#include "engine/core/error.h"
 #include "engine/synth/aerial.h"
 
 namespace fl::aerial {
@@ -94,6 +96,41 @@ TEST(SynthAerial, TraceImprovesOnRawGps) {
   const TraceNumbers t = traceScene(1, 1);
   EXPECT_LE(t.err, 3.5);
   EXPECT_LE(2.0 * t.err, t.gps);
+}
+
+// Guidance (§3.2.4) on the synthetic map: the road ahead of a position 5 m off the first road
+// stays on that road's surface and moves along it; 40 m off, the plan goes straight back.
+TEST(SynthAerial, GuideFollowsTheRoadAheadAndReturnsToTheCorridor) {
+  synth::AerialOptions so;
+  so.seed = 1;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const AerialMap map = mapOf(s);
+  const synth::SynthRoad& road = s.roads.front();
+  const auto& line = road.centerline;
+  // Point at ~100 m along the road, and the road's unit normal there.
+  double acc = 0.0;
+  std::size_t i = 0;
+  while (i + 2 < line.size() && acc + cv::norm(line[i + 1] - line[i]) < 100.0)
+    acc += cv::norm(line[i + 1] - line[i]), ++i;
+  const cv::Point2d t = (line[i + 1] - line[i]) * (1.0 / cv::norm(line[i + 1] - line[i]));
+  const cv::Point2d nrm(-t.y, t.x);
+  GuideOptions o;
+  o.tracer.seed = 3;
+  const GuidePlan near = guideAhead(map, line[i] + 5.0 * nrm, line, o, JobContext());
+  ASSERT_EQ(near.mode, GuidePlan::Mode::Traced);
+  ASSERT_EQ(near.waypoints.size(), static_cast<std::size_t>(o.steps + 1));
+  const double onRoad = meanDistanceToPolyline(near.waypoints, line);
+  const double progress = (near.waypoints.back() - line[i]).dot(t);
+  std::printf("[guide] mean distance to the road centreline %.2f m (road %.1f m wide), %.0f m "
+              "ahead in %d steps of %.0f m\n",
+              onRoad, road.width, progress, o.steps, o.step_m);
+  EXPECT_LE(onRoad, 0.5 * road.width);
+  EXPECT_GE(progress, 0.8 * o.steps * o.step_m);
+  const GuidePlan far = guideAhead(map, line[i] + 40.0 * nrm, line, o, JobContext());
+  ASSERT_EQ(far.mode, GuidePlan::Mode::BackToCorridor);
+  EXPECT_NEAR(far.distance_to_route_m, 40.0, 0.5);
+  EXPECT_LE(distanceToPolyline(far.waypoints.back(), line), 1e-6);
+  EXPECT_THROW(guideAhead(map, {0.0, 0.0}, line, o, JobContext()), InputError);
 }
 
 TEST(SynthAerial, PlanCoversEveryFootprint) {

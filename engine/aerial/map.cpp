@@ -286,21 +286,32 @@ Dataset openRaster(const fs::path& image) {
 }
 
 // Window `win` of the file into a w×h BGR image (GDAL resamples / uses overviews when smaller).
+// Bands that are not 8-bit (11-bit pan in uint16, float) are stretched from the band's
+// approximate min..max to 0..255.
 cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std::string& where) {
   const int bands = GDALGetRasterCount(ds);
-  cv::Mat bgr(out, CV_8UC3);
   int map[3] = {3, 2, 1};  // B, G, R from bands 3, 2, 1
   if (bands < 3) map[0] = map[1] = map[2] = 1;  // gray (or gray + alpha)
+  const bool byte = GDALGetRasterDataType(GDALGetRasterBand(ds, 1)) == GDT_Byte;
+  cv::Mat buf(out, byte ? CV_8UC3 : CV_32FC3);
   GDALRasterIOExtraArg extra;
   INIT_RASTERIO_EXTRA_ARG(extra);
   extra.eResampleAlg = (out.width < win.width) ? GRIORA_Average : GRIORA_NearestNeighbour;
   CPLPushErrorHandler(CPLQuietErrorHandler);
+  const int elem = byte ? 1 : 4;
   const CPLErr err = GDALDatasetRasterIOEx(ds, GF_Read, win.x, win.y, win.width, win.height,
-                                           bgr.data, out.width, out.height, GDT_Byte, 3, map, 3,
-                                           static_cast<GSpacing>(bgr.step[0]), 1, &extra);
+                                           buf.data, out.width, out.height,
+                                           byte ? GDT_Byte : GDT_Float32, 3, map, 3 * elem,
+                                           static_cast<GSpacing>(buf.step[0]), elem, &extra);
   const std::string msg = CPLGetLastErrorMsg();
+  double mm[2] = {0.0, 255.0};
+  if (!byte && err == CE_None) GDALComputeRasterMinMax(GDALGetRasterBand(ds, map[0]), TRUE, mm);
   CPLPopErrorHandler();
   if (err != CE_None) throw InputError(where, "cannot read the pixels (GDAL: " + msg + ")");
+  if (byte) return buf;
+  cv::Mat bgr;
+  const double range = mm[1] > mm[0] ? mm[1] - mm[0] : 1.0;
+  buf.convertTo(bgr, CV_8UC3, 255.0 / range, -255.0 * mm[0] / range);
   return bgr;
 }
 

@@ -35,6 +35,7 @@ namespace aer = fl::aerial;
 namespace {
 struct LoadedMap {
   QImage image;
+  double scaleX = 1.0, scaleY = 1.0;  // file pixels per image pixel (decimated large rasters)
 };
 constexpr int kHeatMapMaxPixels = 40000;  // as facadelab-cli plan: a few seconds at 360 rays
 }  // namespace
@@ -175,11 +176,28 @@ bool AerialWorkspace::openMap(const QString& file) {
       tr("Load map"), doc_,
       [path](const fl::JobContext& ctx) {
         ctx.setProgress(0.0, "reading " + path.filename().string());
-        return LoadedMap{toQImage(fl::io::loadImage(path))};
+        // Through GDAL: GeoTIFFs too, large rasters decimated via their overviews.
+        aer::AerialMap map;
+        try {
+          map = aer::loadAerialMap(path);
+        } catch (const fl::InputError&) {
+          // Not georeferenced (already reported): still show the picture.
+          return LoadedMap{toQImage(fl::io::loadImage(path))};
+        }
+        LoadedMap out{toQImage(map.image)};
+        const aer::AerialMap info = aer::readAerialMapInfo(path);
+        out.scaleX = static_cast<double>(info.size.width) / std::max(1, map.image.cols);
+        out.scaleY = static_cast<double>(info.size.height) / std::max(1, map.image.rows);
+        return out;
       },
       [this, target, path](LoadedMap&& m) {
         if (!target || target->imagePath() != path) return;
         target->setPixels(m.image);
+        if (m.scaleX != 1.0 || m.scaleY != 1.0) {  // drawn over the file's full pixel frame
+          fl::ui::Layer l = *target->layer(QStringLiteral("image"));
+          l.transform = QTransform::fromScale(m.scaleX, m.scaleY);
+          target->setLayer(l);
+        }
         view_->fitToWindow();
       });
 }

@@ -211,6 +211,28 @@ TEST(Georef, LargeRasterIsReadDecimatedAndInWindows) {
   EXPECT_THROW(readMapWindow(dir.path / "big.tif", cv::Rect(500, 500, 10, 10)), fl::InputError);
 }
 
+TEST(Georef, SixteenBitPanchromaticIsStretched) {
+  TempDir dir;
+  GDALAllRegister();
+  const fs::path p = dir.path / "pan.tif";
+  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), 100, 10, 1,
+                               GDT_UInt16, nullptr);
+  ASSERT_NE(ds, nullptr);
+  const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
+  GDALSetGeoTransform(ds, const_cast<double*>(gt));
+  std::vector<unsigned short> v(1000);
+  for (int y = 0; y < 10; ++y)
+    for (int x = 0; x < 100; ++x) v[static_cast<std::size_t>(y * 100 + x)] = static_cast<unsigned short>(100 + 19 * x);
+  ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Write, 0, 0, 100, 10, v.data(), 100, 10,
+                         GDT_UInt16, 0, 0),
+            CE_None);
+  GDALClose(ds);
+  const AerialMap m = loadAerialMap(p);  // 11-bit values 100..1981 -> 0..255, gray in B=G=R
+  EXPECT_EQ(m.image.at<cv::Vec3b>(5, 0)[0], 0);
+  EXPECT_EQ(m.image.at<cv::Vec3b>(5, 99)[1], 255);
+  EXPECT_NEAR(m.image.at<cv::Vec3b>(5, 50)[2], 128.8, 1.5);
+}
+
 TEST(GpsCsv, HeaderDetectionColumnsAndErrors) {
   auto t = fl::io::parseGpsCsv("time,speed,latitude,longitude\n"
                                "2024-05-01T10:00:00Z,3,43.1,-79.2\n"

@@ -693,6 +693,8 @@ bool MainWindow::startSequenceLoad() {
 }
 
 bool MainWindow::startImageLoad(const QString& ws) {
+  // The Aerial workspace reads maps through GDAL (GeoTIFF, 16-bit bands, overviews).
+  if (auto* aerial = qobject_cast<AerialWorkspace*>(workspace(ws))) return aerial->startMapLoad();
   auto* doc = qobject_cast<ImageDocument*>(workspace(ws)->document());
   if (!doc || doc->imagePath().empty()) return false;
   const std::filesystem::path path = doc->imagePath();

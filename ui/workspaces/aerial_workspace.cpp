@@ -168,9 +168,15 @@ bool AerialWorkspace::openMap(const QString& file) {
     error(tr("Cannot open map"), tr("another job is running"));
     return false;
   }
-  const std::filesystem::path path = fi.absoluteFilePath().toStdString();
-  doc_->setImage(path, {});  // reads the georeference
+  doc_->setImage(fi.absoluteFilePath().toStdString(), {});  // reads the georeference
   if (!doc_->georef()) error(tr("Map not georeferenced"), doc_->georefError());
+  return startMapLoad();
+}
+
+bool AerialWorkspace::startMapLoad() {
+  JobRunner* r = runner();
+  const std::filesystem::path path = doc_->imagePath();
+  if (!r || r->isBusy() || path.empty()) return false;
   QPointer<AerialDocument> target(doc_);
   return r->start<LoadedMap>(
       tr("Load map"), doc_,

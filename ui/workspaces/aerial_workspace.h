@@ -39,6 +39,8 @@ class AerialWorkspace : public Workspace {
   // The menu commands without their file dialogs (tests, --screenshot). Errors go to the host
   // (message + log) and return false; the document is unchanged then.
   bool openMap(const QString& file);
+  // Loads the pixels of the document's map path as a job (the window calls it for projects).
+  bool startMapLoad();
   bool loadFootprints(const QString& file);
   bool loadRoads(const QString& file);
   bool loadGpsTrack(const QString& file);

@@ -82,6 +82,10 @@ TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
 // right mode). NOT MET YET on every engine/synth aerial scene: scenes 1/2/3 (tracer seed 1)
 // measure 2.17 m (3.2×, 95% mode), 1.67 m (5.2×, 85%), 3.50 m (2.0×, 85%); kept here, disabled,
 // so the target stays visible. Run with --gtest_also_run_disabled_tests.
+// Re-measured on h/aerial (2026-12-14): identical errors (the tracer was not changed there —
+// that session went to the editor workspace, GDAL maps and guidance); 110–175 Hz with a
+// parallel build on the 2 cores, 250–420 Hz on an idle machine. Still short of 500 Hz: the lazy
+// NCC tiles cost ~35% of the loop ("filter only" rate in the printout).
 TEST(SynthAerial, DISABLED_TraceMeetsTheIssueTarget) {
   for (std::uint64_t scene : {1, 2, 3}) {
     const TraceNumbers t = traceScene(scene, 1);

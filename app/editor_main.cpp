@@ -21,6 +21,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
 #include "ui/views/vtk_view.h"
+#include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
@@ -154,7 +155,14 @@ int main(int argc, char** argv) {
                                                  "progress passes F (the live preview), e.g. 0.6."),
                                   QStringLiteral("F"));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect, selectNode, clean, compare, widget, during});
+                     showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace});
+  const QCommandLineOption select(QStringLiteral("select"),
+                                  QStringLiteral("For --screenshot: select the aerial footprint ID."),
+                                  QStringLiteral("ID"));
+  const QCommandLineOption plan(QStringLiteral("run-plan"),
+                                QStringLiteral("For --screenshot: run Aerial ▸ Plan Views on the selected building."));
+  const QCommandLineOption trace(QStringLiteral("run-trace"),
+                                 QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -293,6 +301,24 @@ int main(int argc, char** argv) {
     }
   }
   if (ok && parser.isSet(compare)) window.sequenceWorkspace()->setCompare(true, parser.value(compare).toDouble());
+  if (auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
+    // Aerial jobs one after the other, each to completion (the pictures of the story).
+    const auto runAerial = [&](const char* what, bool started) {
+      if (!started) {
+        std::fprintf(stderr, "error: cannot run %s (see above)\n", what);
+        ok = false;
+        return;
+      }
+      window.waitForJobs(kTimeoutMs);
+      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+        std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
+        ok = false;
+      }
+    };
+    if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
+    if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());
+    if (parser.isSet(trace)) runAerial("Correct Track", aerial->correctTrack());
+  }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {
     const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);

@@ -34,6 +34,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
@@ -153,12 +154,7 @@ MainWindow::~MainWindow() {
 void MainWindow::createWorkspaces() {
   stack_ = new QStackedWidget(this);
   stack_->setObjectName(QStringLiteral("workspaces"));
-  auto* aerial = new ImageWorkspace(
-      QStringLiteral("aerial"), tr("Aerial"), QIcon(QStringLiteral(":/icons/aerial.svg")),
-      session_->aerial(),
-      tr("Aerial workspace\n\nOpen an aerial image (File ▸ Open Image…) to plan views and trace "
-         "roads in later versions."),
-      stack_);
+  auto* aerial = new AerialWorkspace(session_->aerial(), stack_);
   sequenceWs_ = new SequenceWorkspace(session_->sequence(), stack_);
   auto* facade = new FacadeWorkspace(session_->facade(), stack_);
   auto* model = new ModelWorkspace(session_, stack_);
@@ -698,6 +694,8 @@ bool MainWindow::startSequenceLoad() {
 }
 
 bool MainWindow::startImageLoad(const QString& ws) {
+  // The Aerial workspace reads maps through GDAL (GeoTIFF, 16-bit bands, overviews).
+  if (auto* aerial = qobject_cast<AerialWorkspace*>(workspace(ws))) return aerial->startMapLoad();
   auto* doc = qobject_cast<ImageDocument*>(workspace(ws)->document());
   if (!doc || doc->imagePath().empty()) return false;
   const std::filesystem::path path = doc->imagePath();

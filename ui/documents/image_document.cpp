@@ -22,10 +22,4 @@ void ImageDocument::setPixels(const QImage& image) {
 
 void ImageDocument::clear() { setImage({}, {}); }
 
-void AerialDocument::writeTo(fl::io::Project& project) const { project.aerial_image = path_; }
-
-void AerialDocument::readFrom(const fl::io::Project& project) {
-  setImage(project.aerial_image, {});
-}
-
 }  // namespace fl::ui

@@ -1,6 +1,6 @@
 #pragma once
-// Image documents: an input image shown as the base layer. FacadeDocument (facade_document.h)
-// adds the lattice and grammar; AerialDocument is still the plain image.
+// ImageDocument: one input image shown as the base layer. FacadeDocument (facade_document.h) and
+// AerialDocument (aerial_document.h) extend it with their overlays, state and commands.
 #include <filesystem>
 
 #include <QImage>
@@ -25,16 +25,6 @@ class ImageDocument : public Document {
 
  protected:
   std::filesystem::path path_;
-};
-
-class AerialDocument : public ImageDocument {
-  Q_OBJECT
-
- public:
-  explicit AerialDocument(QObject* parent = nullptr)
-      : ImageDocument(QStringLiteral("aerial"), parent) {}
-  void writeTo(fl::io::Project& project) const override;
-  void readFrom(const fl::io::Project& project) override;
 };
 
 }  // namespace fl::ui

@@ -9,6 +9,7 @@
 
 #include "engine/io/project.h"
 #include "ui/documents/facade_document.h"
+#include "ui/documents/aerial_document.h"
 #include "ui/documents/image_document.h"
 #include "ui/documents/sequence_document.h"
 

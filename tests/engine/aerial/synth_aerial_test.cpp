@@ -5,10 +5,12 @@
 #include <chrono>
 #include <cstdio>
 
+#include "engine/aerial/guide.h"
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
+#include "engine/core/error.h"
 #include "engine/synth/aerial.h"
 
 namespace fl::aerial {
@@ -80,6 +82,10 @@ TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
 // right mode). NOT MET YET on every engine/synth aerial scene: scenes 1/2/3 (tracer seed 1)
 // measure 2.17 m (3.2×, 95% mode), 1.67 m (5.2×, 85%), 3.50 m (2.0×, 85%); kept here, disabled,
 // so the target stays visible. Run with --gtest_also_run_disabled_tests.
+// Re-measured on h/aerial (2026-12-14): identical errors (the tracer was not changed there —
+// that session went to the editor workspace, GDAL maps and guidance); 110–175 Hz with a
+// parallel build on the 2 cores, 250–420 Hz on an idle machine. Still short of 500 Hz: the lazy
+// NCC tiles cost ~35% of the loop ("filter only" rate in the printout).
 TEST(SynthAerial, DISABLED_TraceMeetsTheIssueTarget) {
   for (std::uint64_t scene : {1, 2, 3}) {
     const TraceNumbers t = traceScene(scene, 1);
@@ -94,6 +100,41 @@ TEST(SynthAerial, TraceImprovesOnRawGps) {
   const TraceNumbers t = traceScene(1, 1);
   EXPECT_LE(t.err, 3.5);
   EXPECT_LE(2.0 * t.err, t.gps);
+}
+
+// Guidance (§3.2.4) on the synthetic map: the road ahead of a position 5 m off the first road
+// stays on that road's surface and moves along it; 40 m off, the plan goes straight back.
+TEST(SynthAerial, GuideFollowsTheRoadAheadAndReturnsToTheCorridor) {
+  synth::AerialOptions so;
+  so.seed = 1;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const AerialMap map = mapOf(s);
+  const synth::SynthRoad& road = s.roads.front();
+  const auto& line = road.centerline;
+  // Point at ~100 m along the road, and the road's unit normal there.
+  double acc = 0.0;
+  std::size_t i = 0;
+  while (i + 2 < line.size() && acc + cv::norm(line[i + 1] - line[i]) < 100.0)
+    acc += cv::norm(line[i + 1] - line[i]), ++i;
+  const cv::Point2d t = (line[i + 1] - line[i]) * (1.0 / cv::norm(line[i + 1] - line[i]));
+  const cv::Point2d nrm(-t.y, t.x);
+  GuideOptions o;
+  o.tracer.seed = 3;
+  const GuidePlan near = guideAhead(map, line[i] + 5.0 * nrm, line, o, JobContext());
+  ASSERT_EQ(near.mode, GuidePlan::Mode::Traced);
+  ASSERT_EQ(near.waypoints.size(), static_cast<std::size_t>(o.steps + 1));
+  const double onRoad = meanDistanceToPolyline(near.waypoints, line);
+  const double progress = (near.waypoints.back() - line[i]).dot(t);
+  std::printf("[guide] mean distance to the road centreline %.2f m (road %.1f m wide), %.0f m "
+              "ahead in %d steps of %.0f m\n",
+              onRoad, road.width, progress, o.steps, o.step_m);
+  EXPECT_LE(onRoad, 0.5 * road.width);
+  EXPECT_GE(progress, 0.8 * o.steps * o.step_m);
+  const GuidePlan far = guideAhead(map, line[i] + 40.0 * nrm, line, o, JobContext());
+  ASSERT_EQ(far.mode, GuidePlan::Mode::BackToCorridor);
+  EXPECT_NEAR(far.distance_to_route_m, 40.0, 0.5);
+  EXPECT_LE(distanceToPolyline(far.waypoints.back(), line), 1e-6);
+  EXPECT_THROW(guideAhead(map, {0.0, 0.0}, line, o, JobContext()), InputError);
 }
 
 TEST(SynthAerial, PlanCoversEveryFootprint) {

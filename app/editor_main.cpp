@@ -154,8 +154,6 @@ int main(int argc, char** argv) {
                                   QStringLiteral("For --screenshot: also grab the window to PATH once a job's "
                                                  "progress passes F (the live preview), e.g. 0.6."),
                                   QStringLiteral("F"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace});
   const QCommandLineOption select(QStringLiteral("select"),
                                   QStringLiteral("For --screenshot: select the aerial footprint ID."),
                                   QStringLiteral("ID"));
@@ -163,6 +161,8 @@ int main(int argc, char** argv) {
                                 QStringLiteral("For --screenshot: run Aerial ▸ Plan Views on the selected building."));
   const QCommandLineOption trace(QStringLiteral("run-trace"),
                                  QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
+                     showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace});
   parser.process(app);
 
   if (parser.isSet(ws)) {

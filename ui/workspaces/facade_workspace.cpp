@@ -70,6 +70,7 @@ FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const
       break;
     case lat::TokenizerKind::Dots: tokens = lat::dotTokens(image, o.dots, tc); break;
     case lat::TokenizerKind::Mser: tokens = lat::mserTokens(image, o.mser, tc); break;
+    case lat::TokenizerKind::Ncc: tokens = lat::nccTokens(image, o.ncc, tc); break;
   }
   const double tokMs = msSince(t0);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens");

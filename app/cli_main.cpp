@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   registerSynthCommands(app, globals);
   registerMosaicCommand(app, globals);
   registerBenchCommand(app, globals);
+  registerBenchSuite(app, globals);  // after bench: adds `bench all` to it
   registerAerialCommands(app, globals);
   registerLatticeCommands(app, globals);
   registerCleanCommand(app, globals);

@@ -43,6 +43,7 @@ void emitReport(const Globals& globals, const nlohmann::json& report, const std:
 void registerSynthCommands(CLI::App& app, const Globals& globals);
 void registerMosaicCommand(CLI::App& app, const Globals& globals);  // mosaic_cmd.cpp
 void registerBenchCommand(CLI::App& app, const Globals& globals);   // bench_cmd.cpp
+void registerBenchSuite(CLI::App& app, const Globals& globals);     // bench_suite.cpp: bench all
 void registerAerialCommands(CLI::App& app, const Globals& globals); // aerial_cmd.cpp: plan, trace
 void registerLatticeCommands(CLI::App& app, const Globals& globals); // lattice_cmd.cpp
 void registerCleanCommand(CLI::App& app, const Globals& globals);    // clean_cmd.cpp

@@ -31,6 +31,7 @@
 #include "ui/panels/jobs_panel.h"
 #include "ui/panels/layers_panel.h"
 #include "ui/panels/log_panel.h"
+#include "ui/panels/relink_dialog.h"
 #include "ui/resources.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
@@ -231,6 +232,8 @@ void MainWindow::createActions() {
                                                                                : QStringLiteral("facade");
             if (!f.isEmpty()) openImage(f, ws);
           });
+  connect(addAction(QStringLiteral("relinkInputs"), tr("Re&link Inputs…"), QKeySequence()),
+          &QAction::triggered, this, &MainWindow::relinkInputs);
   connect(addAction(QStringLiteral("save"), tr("&Save"), QKeySequence::Save,
                     icon("document-save", s->standardIcon(QStyle::SP_DialogSaveButton))),
           &QAction::triggered, this, &MainWindow::saveProject);
@@ -319,6 +322,7 @@ void MainWindow::createMenus() {
   file->addAction(action(QStringLiteral("open")));
   file->addAction(action(QStringLiteral("openFolder")));
   file->addAction(action(QStringLiteral("openImage")));
+  file->addAction(action(QStringLiteral("relinkInputs")));
   recentMenu_ = file->addMenu(tr("Open &Recent"));
   recentMenu_->setObjectName(QStringLiteral("recentMenu"));
   file->addSeparator();
@@ -578,7 +582,14 @@ bool MainWindow::openProject(const QString& file) {
     return false;
   }
   addRecentFile(abs);
-  if (!session_->sequence()->sourceProblem().isEmpty()) {
+  const QList<MissingInput> missing = findMissingInputs(session_->snapshot());
+  if (!missing.isEmpty()) {
+    reportError(tr("Inputs not found"),
+                tr("%n input(s) of %1 are not where the project says; use File ▸ Relink Inputs… to "
+                   "choose where they are now (the project file is unchanged until you save):\n%2",
+                   nullptr, static_cast<int>(missing.size()))
+                    .arg(QFileInfo(abs).fileName(), describeMissing(missing)));
+  } else if (!session_->sequence()->sourceProblem().isEmpty()) {
     reportError(tr("Sequence input not found"), session_->sequence()->sourceProblem());
   }
   if (session_->sequence()->hasSource()) setWorkspace(QStringLiteral("sequence"));
@@ -632,11 +643,39 @@ bool MainWindow::openImage(const QString& file, const QString& ws) {
 
 void MainWindow::loadInputs() {
   ++loadGeneration_;
-  if (session_->sequence()->hasSource()) enqueueJob([this]() { return startSequenceLoad(); });
+  // Missing inputs are reported by openProject and wait for File ▸ Relink Inputs….
+  QStringList missing;
+  for (const MissingInput& m : findMissingInputs(session_->snapshot())) missing << m.key;
+  if (session_->sequence()->hasSource() && !missing.contains(QStringLiteral("sequence")))
+    enqueueJob([this]() { return startSequenceLoad(); });
   for (const QString& ws : {QStringLiteral("facade"), QStringLiteral("aerial")}) {
     auto* doc = qobject_cast<ImageDocument*>(workspace(ws)->document());
-    if (!doc->imagePath().empty()) enqueueJob([this, ws]() { return startImageLoad(ws); });
+    if (!doc->imagePath().empty() && !missing.contains(ws))
+      enqueueJob([this, ws]() { return startImageLoad(ws); });
   }
+}
+
+bool MainWindow::relinkInputs() {
+  const fl::io::Project project = session_->snapshot();
+  const QList<MissingInput> missing = findMissingInputs(project);
+  if (missing.isEmpty()) {
+    logInfo(tr("relink: every input of the project is where it says"));
+    statusBar()->showMessage(tr("All inputs found — nothing to relink"), 5000);
+    return false;
+  }
+  auto* dialog = new RelinkDialog(project, missing, this);
+  dialog->setAttribute(Qt::WA_DeleteOnClose);
+  connect(dialog, &QDialog::accepted, this, [this, dialog]() {
+    queue_.clear();
+    runner_->cancel();
+    runner_->waitForIdle(5000);
+    session_->relink(dialog->result());
+    const int left = static_cast<int>(findMissingInputs(session_->snapshot()).size());
+    logInfo(tr("relinked inputs (%1 still missing); save to keep the new paths").arg(left));
+    statusBar()->showMessage(tr("Inputs relinked — save the project to keep the new paths"), 5000);
+  });
+  dialog->open();  // window-modal, does not block the event loop
+  return true;
 }
 
 void MainWindow::enqueueJob(std::function<bool()> start) {

@@ -61,6 +61,9 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   void newProject();
   // At startup without a file: offers the untitled project's autosave, if a crash left one.
   void checkUntitledRecovery();
+  // File ▸ Relink Inputs…: a dialog listing the project's missing inputs to choose new paths
+  // for (window-modal, returns at once; false when nothing is missing).
+  bool relinkInputs();
   // Sequence ▸ Run Mosaic: starts the mosaic job on the included frames.
   bool runMosaic();
   // Blocks (spinning the event loop) until the job queue is empty. True if it got there.
@@ -79,7 +82,7 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   LogPanel* logPanel() const { return log_; }
   JobsPanel* jobsPanel() const { return jobs_; }
   JobProgressWidget* jobProgress() const { return jobProgress_; }
-  // Actions by name: "new", "open", "openFolder", "openImage", "save", "saveAs", "quit",
+  // Actions by name: "new", "open", "openFolder", "openImage", "relinkInputs", "save", "saveAs", "quit",
   // "undo", "redo", "fit", "actualSize", "zoomIn", "zoomOut", "runMosaic", "cancelJob",
   // "workspace.aerial", "workspace.sequence", "workspace.facade".
   QAction* action(const QString& name) const { return actions_.value(name); }

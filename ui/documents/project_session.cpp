@@ -73,6 +73,14 @@ void ProjectSession::recover(const QString& autosaveFile, const QString& project
   Q_EMIT loaded();
 }
 
+void ProjectSession::relink(const fl::io::Project& project) {
+  apply(project, path_);
+  dirty_ = true;  // the new paths are not in the project file until it is saved
+  updateModified();
+  Q_EMIT edited();
+  Q_EMIT loaded();
+}
+
 fl::io::Project ProjectSession::snapshot() const {
   fl::io::Project p = base_;
   for (Document* d : documents()) d->writeTo(p);

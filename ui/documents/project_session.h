@@ -38,6 +38,9 @@ class ProjectSession : public QObject {
   // Loads an autosave left by a crash as the state of project `projectPath` (may be empty);
   // the session stays modified (the recovered edits are not saved yet).
   void recover(const QString& autosaveFile, const QString& projectPath);
+  // File ▸ Relink Inputs…: `project` (snapshot() with inputs moved) becomes the state. Nothing
+  // is written: the session is modified until the user saves; the inputs are reloaded.
+  void relink(const fl::io::Project& project);
   // Atomic save (throws fl::Error); marks the session clean.
   void save(const QString& file);
   // The project as it would be saved now.

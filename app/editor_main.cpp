@@ -1,6 +1,7 @@
 // facadelab — the editor. Thin: parse the command line, build the main window, open what was
 // given, and for --screenshot render the window to a PNG once loading/jobs are done.
 #include <algorithm>
+#include <memory>
 #include <cstdio>
 
 #include <QApplication>
@@ -11,6 +12,7 @@
 #include <QPixmap>
 #include <QTimer>
 
+#include "ui/commands/sequence_commands.h"
 #include "ui/documents/document.h"
 #include "ui/documents/project_session.h"
 #include "ui/jobs/job_runner.h"
@@ -69,6 +71,31 @@ class StallProbe : public QObject {
   double worst_ = 0.0;
 };
 
+// --test-edit-loop MS (hidden; the crash-safety test kills the editor with SIGKILL in the middle
+// of it): every MS ms one undoable edit (the mosaic options' max_features = 1000 + n) and every
+// 25th edit File > Save; each edit, save and autosave is printed to stdout as
+// "edit|saved|autosave <n> <ms since start>" so the test knows what had reached the disk.
+void startEditLoop(fl::ui::MainWindow& window, int periodMs, const QElapsedTimer& clock) {
+  auto* timer = new QTimer(&window);
+  auto count = std::make_shared<int>(0);
+  auto print = [&clock, count](const char* what) {
+    std::printf("%s %d %.1f\n", what, *count, clock.nsecsElapsed() * 1e-6);
+    std::fflush(stdout);
+  };
+  QObject::connect(window.autosaver(), &fl::ui::Autosaver::autosaved, &window,
+                   [print](const QString&) { print("autosave"); });
+  QObject::connect(timer, &QTimer::timeout, &window, [&window, count, print]() {
+    fl::ui::SequenceDocument* doc = window.session()->sequence();
+    if (doc->isLocked()) return;
+    fl::pipeline::MosaicJobOptions o = doc->mosaicOptions();
+    o.max_features = 1000 + ++*count;
+    doc->undoStack()->push(new fl::ui::SetMosaicOptionsCommand(doc, o));
+    print("edit");
+    if (*count % 25 == 0 && window.saveProject()) print("saved");
+  });
+  timer->start(periodMs);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,7 +136,11 @@ int main(int argc, char** argv) {
                                   QStringLiteral("For --screenshot: the layers to show (comma-separated "
                                                  "keys: median,mad,mask,coverage,frame,image)."),
                                   QStringLiteral("KEYS"));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers});
+  QCommandLineOption editLoop(QStringLiteral("test-edit-loop"),
+                              QStringLiteral("Test only: an edit every MS ms, a save every 25."),
+                              QStringLiteral("MS"));
+  editLoop.setFlags(QCommandLineOption::HiddenFromHelp);
+  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, editLoop});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -150,6 +181,7 @@ int main(int argc, char** argv) {
   }
   if (!shot) {
     if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
+    if (parser.isSet(editLoop)) startEditLoop(window, std::max(1, parser.value(editLoop).toInt()), clock);
     if (parser.isSet(mosaic)) {
       QObject::connect(window.jobRunner(), &fl::ui::JobRunner::busyChanged, &window,
                        [&window, done = false](bool busy) mutable {

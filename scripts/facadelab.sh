@@ -11,6 +11,8 @@
 #                                    scripts/sanitize.sh)
 #   bash scripts/facadelab.sh fuzz [SECONDS]  libFuzzer run of each fuzz target (build-fuzz/,
 #                                    clang, scripts/fuzz.sh; default 60 s per target)
+#   bash scripts/facadelab.sh lint   clang-tidy + cppcheck on engine/ (scripts/lint.sh; installs
+#                                    LINT_PACKAGES on demand, not part of `test`)
 #
 # Idempotent: packages already installed are not touched, the build is incremental (ccache is
 # used when present). Environment: FACADELAB_BUILD_DIR (default: build/), CI=true turns
@@ -34,6 +36,9 @@ PACKAGES=(
   clang libclang-rt-14-dev
 )
 
+# Only for `lint` (not installed by demo/test: CI does not need them).
+LINT_PACKAGES=(clang-tidy cppcheck)
+
 log() { printf '\033[1m[facadelab]\033[0m %s\n' "$*" >&2; }
 
 as_root() {
@@ -42,15 +47,18 @@ as_root() {
   else log "need root (or sudo) to run: $*"; exit 1; fi
 }
 
+# deps [PACKAGE...]: installs the missing ones of PACKAGES (or of the given list).
 deps() {
+  local wanted=("${PACKAGES[@]}")
+  [ $# -gt 0 ] && wanted=("$@")
   local missing=()
-  for p in "${PACKAGES[@]}"; do
+  for p in "${wanted[@]}"; do
     if [ "$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null)" != "installed" ]; then
       missing+=("$p")
     fi
   done
   if [ ${#missing[@]} -eq 0 ]; then
-    log "all ${#PACKAGES[@]} Debian packages present"
+    log "all ${#wanted[@]} Debian packages present"
     return
   fi
   log "installing ${#missing[@]} Debian packages: ${missing[*]}"
@@ -113,6 +121,7 @@ case "${1:-}" in
   deps) deps ;;
   sanitize) deps; bash "$ROOT/scripts/sanitize.sh" ;;
   fuzz) shift; deps; bash "$ROOT/scripts/fuzz.sh" "$@" ;;
+  lint) shift; deps; deps "${LINT_PACKAGES[@]}"; bash "$ROOT/scripts/lint.sh" "$@" ;;
   build) shift; deps; build "$@" ;;
-  *) sed -n '2,17p' "${BASH_SOURCE[0]}"; exit 2 ;;
+  *) sed -n '2,19p' "${BASH_SOURCE[0]}"; exit 2 ;;
 esac

@@ -1,6 +1,11 @@
 # CLI end-to-end tests: run the real facadelab-cli binary on a synthetic sequence.
 set(_cli $<TARGET_FILE:facadelab-cli>)
 set(_work ${CMAKE_CURRENT_BINARY_DIR}/work)
+# Timeouts of the tests that run whole jobs: ASan+UBSan makes them ~5-10x slower.
+set(_job_timeout 120)
+if(FACADELAB_SANITIZE)
+  set(_job_timeout 900)
+endif()
 
 add_test(NAME cli.help_lists_subcommands
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/help_test.cmake)
@@ -9,7 +14,8 @@ add_test(NAME cli.help_lists_subcommands
 add_test(NAME cli.synth_then_mosaic
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/mosaic_e2e.cmake)
-set_tests_properties(cli.synth_then_mosaic PROPERTIES FIXTURES_SETUP cli_mosaic TIMEOUT 120)
+set_tests_properties(cli.synth_then_mosaic PROPERTIES FIXTURES_SETUP cli_mosaic
+  TIMEOUT ${_job_timeout})
 
 # A second tool checks the content: median.png against truth/facade.png, mask vs occlusion.
 add_executable(cli_output_test cli_output_test.cpp)
@@ -29,4 +35,4 @@ set_tests_properties(cli.mosaic_corrupt_frame PROPERTIES FIXTURES_REQUIRED cli_m
 
 add_test(NAME cli.bench_mosaic_small
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
-set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT 120)
+set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT ${_job_timeout})

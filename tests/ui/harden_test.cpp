@@ -11,6 +11,7 @@
 //    cancel: prints the table of worst stall and cancel latency. Numbers are printed, never
 //    asserted (STYLE.md); the outcomes (finished, cancelled, nothing applied) are asserted.
 #include <algorithm>
+#include <ctime>
 #include <memory>
 
 #include <QtTest>
@@ -82,7 +83,16 @@ int editNumber(const fl::io::Project& p) {
   return (*m)["max_features"].get<int>() - 1000;
 }
 
-// Largest gap between ticks of a 5 ms timer while the runner is busy, minus the period.
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// While the runner is busy: the largest gap between ticks of a 5 ms timer, minus the period
+// (the worst stall as the user sees it), and the most CPU time the GUI thread itself spent
+// between two ticks (the work that blocked it; the rest of a stall is waiting for a core on a
+// loaded machine).
 class StallProbe : public QObject {
  public:
   explicit StallProbe(const JobRunner* runner) : runner_(runner) {
@@ -90,17 +100,19 @@ class StallProbe : public QObject {
     startTimer(5, Qt::PreciseTimer);
   }
   double worstMs() const { return worst_; }
-  int ticks() const { return ticks_; }
+  double worstCpuMs() const { return worstCpu_; }
 
  protected:
   void timerEvent(QTimerEvent*) override {
     const qint64 now = clock_.nsecsElapsed();
+    const double cpu = threadCpuMs();
     const bool busy = runner_->isBusy();
     if (last_ >= 0 && busy && wasBusy_) {
       worst_ = std::max(worst_, (now - last_) * 1e-6 - 5.0);
-      ++ticks_;
+      worstCpu_ = std::max(worstCpu_, cpu - lastCpu_);
     }
     last_ = now;
+    lastCpu_ = cpu;
     wasBusy_ = busy;
   }
 
@@ -108,9 +120,10 @@ class StallProbe : public QObject {
   const JobRunner* runner_;
   QElapsedTimer clock_;
   qint64 last_ = -1;
+  double lastCpu_ = 0.0;
   bool wasBusy_ = false;
   double worst_ = 0.0;
-  int ticks_ = 0;
+  double worstCpu_ = 0.0;
 };
 
 }  // namespace
@@ -367,7 +380,7 @@ void HardenTest::responsivenessProbe() {
 
   struct Row {
     std::string name, size;
-    double runMs = 0, stallMs = 0, cancelAtMs = 0, cancelMs = 0, cancelStallMs = 0;
+    double runMs = 0, stallMs = 0, cpuMs = 0, cancelAtMs = 0, cancelMs = 0;
   };
   std::vector<Row> rows;
   for (const auto& wl : workloads) {
@@ -387,6 +400,7 @@ void HardenTest::responsivenessProbe() {
                qPrintable(QString::fromStdString(wl.name) + QStringLiteral(": ") + runner->lastMessage()));
       QVERIFY2(!summary.empty(), wl.name.c_str());
       row.stallMs = probe.worstMs();
+      row.cpuMs = probe.worstCpuMs();
     }
     // 2. Cancelled once the job reports progress past 20 % of its work (or a second stage):
     //    it must end as Cancelled, nothing applied.
@@ -414,24 +428,26 @@ void HardenTest::responsivenessProbe() {
                qPrintable(QString::fromStdString(wl.name) + QStringLiteral(" was not cancelled")));
       QVERIFY(!applied);
       row.cancelMs = runner->lastCancelLatencyMs();
-      row.cancelStallMs = probe.worstMs();
+      row.stallMs = std::max(row.stallMs, probe.worstMs());
+      row.cpuMs = std::max(row.cpuMs, probe.worstCpuMs());
     }
     QVERIFY(!doc->isLocked());
     rows.push_back(row);
   }
   std::printf("\nresponsiveness probe (%s sizes; targets: worst stall < 50 ms, cancel < 200 ms)\n",
               wo.quick ? "quick" : "issue");
-  std::printf("%-8s %-30s %9s %15s %12s %10s\n", "job", "input", "run ms", "worst stall ms",
-              "cancel at ms", "cancel ms");
-  double worstStall = 0, worstCancel = 0;
+  std::printf("%-8s %-30s %9s %15s %13s %12s %10s\n", "job", "input", "run ms", "worst stall ms",
+              "GUI work ms", "cancel at ms", "cancel ms");
+  double worstStall = 0, worstCpu = 0, worstCancel = 0;
   for (const Row& r : rows) {
-    const double stall = std::max(r.stallMs, r.cancelStallMs);
-    worstStall = std::max(worstStall, stall);
+    worstStall = std::max(worstStall, r.stallMs);
+    worstCpu = std::max(worstCpu, r.cpuMs);
     worstCancel = std::max(worstCancel, r.cancelMs);
-    std::printf("%-8s %-30s %9.0f %15.1f %12.0f %10.1f\n", r.name.c_str(), r.size.c_str(), r.runMs,
-                stall, r.cancelAtMs, r.cancelMs);
+    std::printf("%-8s %-30s %9.0f %15.1f %13.1f %12.0f %10.1f\n", r.name.c_str(), r.size.c_str(),
+                r.runMs, r.stallMs, r.cpuMs, r.cancelAtMs, r.cancelMs);
   }
-  std::printf("maxima: worst stall %.1f ms, cancel %.1f ms\n", worstStall, worstCancel);
+  std::printf("maxima: worst stall %.1f ms (GUI thread's own work %.1f ms of it), cancel %.1f ms\n",
+              worstStall, worstCpu, worstCancel);
   std::fflush(stdout);
 }
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <malloc.h>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -39,8 +40,11 @@ double cpuMs() {
 }
 
 // Peak resident memory of this process since the last resetPeak() (Linux: VmHWM, reset by
-// writing 5 to /proc/self/clear_refs). MiB; -1 when unavailable.
+// writing 5 to /proc/self/clear_refs). MiB; -1 when unavailable. The free heap is handed back
+// to the system first (malloc_trim), so that memory an earlier workload freed but glibc kept
+// does not count as this workload's.
 void resetPeak() {
+  malloc_trim(0);
   std::ofstream f("/proc/self/clear_refs");
   if (f) f << "5";
 }

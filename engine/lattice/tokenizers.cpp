@@ -344,7 +344,10 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
       hyps.push_back(tokenFromCorners(c, 0.0));
     }
   }
-  for (auto& t : hyps) t.score = quadScore(gx, gy, t);
+  for (std::size_t i = 0; i < hyps.size(); ++i) {
+    if (i % 256 == 0) ctx.throwIfCancelled();  // thousands of hypotheses on a facade
+    hyps[i].score = quadScore(gx, gy, hyps[i]);
+  }
   std::sort(hyps.begin(), hyps.end(),
             [](const Token& a, const Token& b) { return a.score > b.score; });
   ctx.setProgress(0.7, "refining corners");
@@ -354,6 +357,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
   std::vector<Token> refined;
   refined.reserve(pre);
   for (std::size_t i = 0; i < pre; ++i) {
+    if (i % 32 == 0) ctx.throwIfCancelled();
     Token t = hyps[i];
     if (!refineQuad(gx, gy, t, options.refine_radius)) continue;
     t = tokenFromCorners(t.quad, 0.0);

@@ -372,8 +372,12 @@ void HardenTest::killDuringEditLoopLosesAtMostOneInterval() {
 void HardenTest::responsivenessProbe() {
   fl::cli::bench::WorkloadOptions wo;
   wo.quick = qEnvironmentVariableIsSet("FACADELAB_PROBE_QUICK");
-  std::vector<fl::cli::bench::Workload> workloads = fl::cli::bench::makeWorkloads(wo);
-  QCOMPARE(static_cast<int>(workloads.size()), 6);
+  // FACADELAB_PROBE_ONLY=lattice,trace: only these (by hand, when looking into one job).
+  std::vector<std::string> only;
+  for (const QString& n : qEnvironmentVariable("FACADELAB_PROBE_ONLY").split(QLatin1Char(','), Qt::SkipEmptyParts))
+    only.push_back(n.toStdString());
+  std::vector<fl::cli::bench::Workload> workloads = fl::cli::bench::makeWorkloads(wo, only);
+  QCOMPARE(workloads.size(), only.empty() ? std::size_t{6} : only.size());
   auto w = makeWindow();
   JobRunner* runner = w->jobRunner();
   fl::ui::Document* doc = w->session()->facade();

@@ -101,7 +101,7 @@ fs::path findWorldFile(const fs::path& image) {
       if (fs::is_regular_file(cand, ec)) return cand;
       std::string upper = e;
       for (auto& ch : upper) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-      const fs::path up = fs::path(image).replace_extension(upper);
+      fs::path up = fs::path(image).replace_extension(upper);  // not const: returned by move
       if (fs::is_regular_file(up, ec)) return up;
     }
   }

@@ -297,7 +297,7 @@ std::vector<cv::Point2d> smoothPath(const Scene& scene, std::vector<cv::Point2d>
   fallbacks = 0;
   if (ctrl.size() < 3) return ctrl;
   for (int pass = 0; pass < 4; ++pass) {
-    const std::vector<cv::Point2d> curve = catmullRom(ctrl, samples);
+    std::vector<cv::Point2d> curve = catmullRom(ctrl, samples);  // not const: returned by move
     std::vector<char> bad(ctrl.size() - 1, 0);
     bool any = false;
     for (std::size_t i = 0; i + 1 < ctrl.size(); ++i) {

@@ -72,6 +72,7 @@ std::vector<cv::Mat> rectifyWindows(const cv::Mat& image, const std::vector<std:
                                      {static_cast<float>(size.width), 0.f}};
   for (const auto& q : quads) {
     std::vector<cv::Point2f> src;
+    src.reserve(q.size());
     for (const auto& c : q) src.emplace_back(static_cast<float>(c.x), static_cast<float>(c.y));
     // Pixel centres: window pixel (i, j) at (i + 0.5, j + 0.5) maps into the image's (x - 0.5).
     cv::Mat H = cv::getPerspectiveTransform(dst, src);  // window -> image (edge coordinates)
@@ -449,6 +450,7 @@ cv::Matx33d windowToImage(const std::array<cv::Point2d, 4>& quad, cv::Size size)
                                      {static_cast<float>(size.width), static_cast<float>(size.height)},
                                      {static_cast<float>(size.width), 0.f}};
   std::vector<cv::Point2f> src;
+  src.reserve(quad.size());
   for (const auto& c : quad) src.emplace_back(static_cast<float>(c.x), static_cast<float>(c.y));
   cv::Mat H = cv::getPerspectiveTransform(dst, src);
   return cv::Matx33d(H);

@@ -273,6 +273,7 @@ double kfoldError(const TrainingSet& set, Appearance kind, const AppearanceOptio
     cl.train(fz.transform(rtr), ytr, C);
     const std::vector<double> p = cl.probability(fz.transform(rte));
     for (std::size_t i = 0; i < p.size(); ++i)
+      // cppcheck-suppress containerOutOfBounds ; p has one entry per row of rte = per yte entry
       if ((p[i] >= cl.threshold()) != (yte[i] == 1)) ++wrong;
   }
   return double(wrong) / std::max(1, n);

@@ -119,6 +119,7 @@ BuildingModel extrudeFootprint(const geom::Polygon& footprint, double height,
   }
 
   // Roof and floor: ear clipping (concave footprints), planar UVs over the bounding box.
+  // cppcheck-suppress duplicateAssignExpression ; min and max both start at the first vertex
   double minx = P[0].x, maxx = P[0].x, miny = P[0].y, maxy = P[0].y;
   for (const auto& p : P) {
     minx = std::min(minx, p.x); maxx = std::max(maxx, p.x);

@@ -50,16 +50,36 @@ bool isDisplayedNode(const FacadeLattice& l, int i, bool showTokens, int selecte
   return false;
 }
 
+// Picking tiers, as the overlay draws them: 0 the selected lattice's nodes and the nodes the user
+// is working on (edited, added, or an end of a pinned/forbidden edge — after removing an edge its
+// ends may have left every lattice, yet they are what the next click means), 1 other lattices'
+// nodes, 2 other displayed nodes, 3 hidden tokens. Overlapping hypotheses (a pane and its window
+// share a corner) are common, so a lower tier always wins.
+static std::vector<int> pickTiers(const FacadeLattice& l, bool showTokens, int selected) {
+  const std::vector<int> comp = l.componentOf();
+  std::vector<int> t(static_cast<std::size_t>(l.nodeCount()), 3);
+  for (int i = 0; i < l.nodeCount(); ++i) {
+    const int c = comp[static_cast<std::size_t>(i)];
+    if (c >= 0) t[static_cast<std::size_t>(i)] = c == l.selected ? 0 : 1;
+    else if (l.isAdded(i) || l.isEdited(i)) t[static_cast<std::size_t>(i)] = 0;
+    else if (isDisplayedNode(l, i, showTokens, selected)) t[static_cast<std::size_t>(i)] = 2;
+  }
+  auto touch = [&](const std::vector<lat::EdgeRef>& edges) {
+    for (const auto& e : edges)
+      for (int i : {e.from, e.to})
+        if (i >= 0 && i < l.nodeCount()) t[static_cast<std::size_t>(i)] = 0;
+  };
+  touch(l.constraints.pinned);
+  touch(l.constraints.forbidden);
+  return t;
+}
+
 int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected) {
   // Tiers, as the overlay draws them: the selected lattice's nodes, other lattices' nodes, other
-  // displayed nodes, then any token (a hidden hypothesis the user points at). Within a tier the
-  // smallest quad containing `pos` wins, else the nearest centre within `radius`.
-  const std::vector<int> comp = l.componentOf();
-  auto tier = [&](int i) {
-    const int c = comp[static_cast<std::size_t>(i)];
-    if (c >= 0) return c == l.selected ? 0 : 1;
-    return isDisplayedNode(l, i, showTokens, selected) ? 2 : 3;
-  };
+  // displayed nodes, then any token (a hidden hypothesis the user points at). Within a tier a
+  // quad containing `pos` wins (see below), else the nearest centre within `radius`.
+  const std::vector<int> tiers = pickTiers(l, showTokens, selected);
+  auto tier = [&](int i) { return tiers[static_cast<std::size_t>(i)]; };
   int best = -1;
   double bestKey = std::numeric_limits<double>::infinity();
   for (int i = 0; i < l.nodeCount(); ++i) {
@@ -67,7 +87,11 @@ int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showT
     const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
     double key;
     if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
-      key = area(t);
+      // Among the quads containing `pos`, the one whose centre is nearest relative to its size
+      // (a skewed variant of a window shares most of its area); ties (a pane centred in its
+      // window) go to the smaller quad.
+      const double a = std::max(area(t), 1e-9);
+      key = QLineF(pos, QPointF(t.center.x, t.center.y)).length() / std::sqrt(a) + 1e-9 * a;
     } else {
       const double d = QLineF(pos, QPointF(t.center.x, t.center.y)).length();
       if (d > radius) continue;
@@ -84,15 +108,19 @@ int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showT
 
 int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
              int* corner) {
+  // The nearest displayed corner within `radius`, lower picking tiers first (see pickTiers).
+  const std::vector<int> tiers = pickTiers(l, showTokens, selected);
   int best = -1;
-  double bestD = radius;
+  double bestKey = std::numeric_limits<double>::infinity();
   for (int i = 0; i < l.nodeCount(); ++i) {
     if (!isDisplayedNode(l, i, showTokens, selected)) continue;
     const auto& q = l.nodes[static_cast<std::size_t>(i)].quad;
     for (int c = 0; c < 4; ++c) {
       const double d = QLineF(pos, QPointF(q[static_cast<std::size_t>(c)].x, q[static_cast<std::size_t>(c)].y)).length();
-      if (d <= bestD) {
-        bestD = d;
+      if (d > radius) continue;
+      const double key = d + 1e9 * tiers[static_cast<std::size_t>(i)];
+      if (key < bestKey) {
+        bestKey = key;
         best = i;
         if (corner) *corner = c;
       }

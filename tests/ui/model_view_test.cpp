@@ -383,8 +383,11 @@ class ModelViewTest : public QObject {
     view.setModels(models);
     view.show();
     QVERIFY(QTest::qWaitForWindowExposed(&view));
+    // Each frame is timed through screenshot() (grabFramebuffer: paintGL + read-back). repaint()
+    // alone only queues the GL commands — llvmpipe rasterises later, at composition — and
+    // measured 2 ms "frames".
     auto t0 = std::chrono::steady_clock::now();
-    view.repaint();
+    (void)view.screenshot();
     const double first = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(300, 400));
     std::vector<double> ms;
@@ -393,7 +396,7 @@ class ModelViewTest : public QObject {
       QMouseEvent move(QEvent::MouseMove, p, view.mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
       t0 = std::chrono::steady_clock::now();
       QApplication::sendEvent(&view, &move);
-      view.repaint();
+      (void)view.screenshot();
       ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
     QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(780, 400));

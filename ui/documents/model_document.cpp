@@ -73,8 +73,9 @@ void ModelDocument::updateTextureLayer() {
   }
   Layer layer;
   layer.key = QStringLiteral("texture");
-  layer.name = showMedian_ && !t->median.empty() ? tr("Facade texture (median)")
-                                                 : tr("Facade texture (clean)");
+  // Name what is shown: image() falls back to the median when no clean map exists yet.
+  const bool median = (showMedian_ && !t->median.empty()) || t->clean.empty();
+  layer.name = median ? tr("Facade texture (median)") : tr("Facade texture (clean)");
   layer.image = toQImage(t->image(showMedian_));
   setLayer(std::move(layer));
 }

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -189,7 +190,7 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
   nlohmann::json report;
   report["command"] = "bench lattice";
   report["runs"] = nlohmann::json::array();
-  std::string text = "size        tokens  stage       min ms   median ms\n";
+  std::string text = "size        tokens  stage          min ms   median ms\n";
   for (int side : sides) {
     const double f = double(side) / std::max(texture.cols, texture.rows);
     cv::Mat img;
@@ -200,7 +201,9 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
       lattice::LatticeOptions o;
       o.mcmc.seed = seed;
       const auto t0 = std::chrono::steady_clock::now();
+      const std::clock_t c0 = std::clock();  // CPU time of all threads (the machine may be loaded)
       const lattice::LatticeResult res = lattice::discoverLattice(img, o);
+      ms["total-cpu"].push_back(1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
       ms["total"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       ms["tokens"].push_back(res.timings_ms.tokens);
       ms["graph"].push_back(res.timings_ms.graph);
@@ -213,16 +216,37 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
       const auto t1 = std::chrono::steady_clock::now();
       lattice::solveLattice(std::vector<lattice::Token>(res.graph.tokens.begin(), res.graph.tokens.begin() + res.tokens),
                             lattice::TokenKind::Quad, img, o, c);
-      ms["re-solve"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
+      ms["re-solve-full"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
+      // The editor's re-solve with the graph cached (LatticeSolver, built once per discovery):
+      // a forbidden edge, then an edited quad and an added node on top.
+      const lattice::LatticeSolver solver(res.graph, res.tokens, img, o);
+      const auto t2 = std::chrono::steady_clock::now();
+      const std::clock_t c2 = std::clock();
+      solver.solve(c);
+      ms["re-solve-cpu"].push_back(1000.0 * static_cast<double>(std::clock() - c2) / CLOCKS_PER_SEC);
+      ms["re-solve"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t2).count());
+      if (!res.windows.empty()) {
+        const int w = res.windows.front().node;
+        std::array<cv::Point2d, 4> q = res.graph.tokens[static_cast<std::size_t>(w)].quad;
+        for (auto& p : q) p += cv::Point2d(2, 1);
+        c.edited_quads.emplace_back(w, q);
+        std::array<cv::Point2d, 4> a = res.windows.back().quad;
+        for (auto& p : a) p += cv::Point2d(0, 0.5 * (a[1].y - a[0].y));
+        c.added_nodes.push_back(a);
+      }
+      const auto t3 = std::chrono::steady_clock::now();
+      solver.solve(c);
+      ms["re-solve-quad"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t3).count());
     }
     nlohmann::json run = {{"width", img.cols}, {"height", img.rows}, {"tokens", tokens}};
-    for (const char* stage : {"tokens", "graph", "mcmc", "total", "re-solve"}) {
+    for (const char* stage : {"tokens", "graph", "mcmc", "total", "total-cpu", "re-solve-full", "re-solve", "re-solve-cpu",
+                              "re-solve-quad"}) {
       auto v = ms[stage];
       std::sort(v.begin(), v.end());
       const double mn = v.front(), med = v[v.size() / 2];
       run["ms"][stage] = {{"min", mn}, {"median", med}};
       char line[160];
-      std::snprintf(line, sizeof line, "%4dx%-6d %6d  %-10s %8.1f  %10.1f\n", img.cols, img.rows, tokens, stage, mn, med);
+      std::snprintf(line, sizeof line, "%4dx%-6d %6d  %-13s %8.1f  %10.1f\n", img.cols, img.rows, tokens, stage, mn, med);
       text += line;
     }
     report["runs"].push_back(run);
@@ -231,26 +255,52 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
 }
 
 // facadelab-cli eval lattice --dataset DIR: window precision / recall / F1 at IoU >= 0.5 of
-// the best lattice's windows against annotated window rectangles. Understands the CMP facade
-// base layout (objects_px.csv: image,width,height,label_id,label_name,x_min,y_min,x_max,y_max;
-// images in base/<image>.jpg; the images are rectified, so tau_theta = 0.1).
+// the lattices' windows against annotated windows. Dataset layouts understood:
+//  - CMP facade base: objects_px.csv (image,width,height,label_id,label_name,x_min,y_min,x_max,
+//    y_max) + base/<image>.jpg; window rectangles; rectified images (tau_theta = 0.1).
+//  - Paris Art Deco: images/<name>.png + labels/<name>.png (grey class ids, 3 = window);
+//    rectified; the windows are the connected components of class 3 (their bounding boxes).
+//  - LabelMeFacade: images/<name>.jpg + labels/<name>.png (colour classes, window = RGB
+//    0:0:128); perspective photos; the windows are the connected components of that colour
+//    (visible window pixels only: weak ground truth).
+// Besides P/R/F1 it measures where windows are lost: token recall (truth windows with a
+// rectangle hypothesis at IoU >= min_iou) and node recall (... with a node of some lattice).
 struct EvalArgs {
   std::string dataset;
   int limit = 0;
   double min_iou = 0.5;
   bool perspective = false;
+  double tau_theta = 0.0;       // 0 = by dataset (0.1 rectified, 0.3 perspective)
+  int work_side = 800;          // tokens on the image downscaled to this larger side (0 = off)
+  std::string detections = "all";  // all lattices' windows, or the best lattice's
+  std::string rectify = "none";
+  std::string out;              // overlays (truth red, detections green) when set
+  int max_rectangles = 700;
   std::uint64_t seed = 1;
 };
 
-void runEvalLattice(const EvalArgs& a, const Globals& globals) {
-  const std::filesystem::path dir(a.dataset);
+struct EvalImage {
+  std::string name;
+  std::filesystem::path image;
+  std::vector<cv::Rect2d> windows;
+};
+
+// Bounding boxes of the connected components of `mask` (8-connected), at least minArea pixels.
+std::vector<cv::Rect2d> maskComponents(const cv::Mat& mask, int minArea) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  std::vector<cv::Rect2d> out;
+  for (int i = 1; i < n; ++i)
+    if (stats.at<int>(i, cv::CC_STAT_AREA) >= minArea)
+      out.emplace_back(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
+                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+  return out;
+}
+
+std::vector<EvalImage> loadCmp(const std::filesystem::path& dir) {
   const std::filesystem::path csv = dir / "objects_px.csv";
-  if (!std::filesystem::is_directory(dir))
-    throw InputError(a.dataset, "the dataset folder does not exist");
-  if (!std::filesystem::exists(csv))
-    throw InputError(a.dataset, "not a known dataset layout: expected objects_px.csv (the CMP facade base "
-                                "layout: image,width,height,label_id,label_name,x_min,y_min,x_max,y_max)");
   std::ifstream in(csv);
+  if (!in) throw InputError(csv.string(), "cannot open");
   std::string line;
   std::getline(in, line);  // header
   std::map<std::string, std::vector<cv::Rect2d>> windows;
@@ -276,19 +326,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
       throw InputError(csv.string() + ":" + std::to_string(lineNo), "the box is not numeric");
     }
   }
-  if (a.limit > 0 && static_cast<int>(order.size()) > a.limit) order.resize(static_cast<std::size_t>(a.limit));
-  lattice::LatticeOptions o;
-  o.mcmc.seed = a.seed;
-  if (!a.perspective) o.rectangles.tau_theta = 0.1;  // §5.3.1: rectified images
-  lattice::WindowScore total;
-  double sumF1 = 0;
-  int images = 0;
-  nlohmann::json report;
-  report["command"] = "eval lattice";
-  report["dataset"] = std::filesystem::absolute(dir).string();
-  report["min_iou"] = a.min_iou;
-  report["images"] = nlohmann::json::array();
-  std::string text = "image          truth  found   tp      P      R     F1    ms\n";
+  std::vector<EvalImage> out;
   for (const auto& name : order) {
     std::filesystem::path img = dir / "base" / (name + ".jpg");
     if (!std::filesystem::exists(img)) img = dir / (name + ".jpg");
@@ -296,31 +334,166 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
       std::fprintf(stderr, "eval: %s: no image, skipped\n", name.c_str());
       continue;
     }
-    const cv::Mat image = io::loadImage(img.string());
+    out.push_back({name, img, windows[name]});
+  }
+  return out;
+}
+
+// images/ + labels/ with window pixels of colour `windowBgr` in the label maps.
+std::vector<EvalImage> loadLabelMaps(const std::filesystem::path& dir, const cv::Vec3b& windowBgr) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "images"))
+    if (e.is_regular_file()) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::vector<EvalImage> out;
+  for (const auto& f : files) {
+    const std::filesystem::path label = dir / "labels" / (f.stem().string() + ".png");
+    if (!std::filesystem::exists(label)) {
+      std::fprintf(stderr, "eval: %s: no label map, skipped\n", f.filename().string().c_str());
+      continue;
+    }
+    const cv::Mat lab = io::loadImage(label);
+    cv::Mat mask;
+    cv::inRange(lab, cv::Scalar(windowBgr[0], windowBgr[1], windowBgr[2]),
+                cv::Scalar(windowBgr[0], windowBgr[1], windowBgr[2]), mask);
+    // Components below 0.01% of the image (a few stray pixels) are not windows.
+    out.push_back({f.stem().string(), f, maskComponents(mask, std::max(20, static_cast<int>(lab.total() / 10000)))});
+  }
+  return out;
+}
+
+void runEvalLattice(const EvalArgs& a, const Globals& globals) {
+  const std::filesystem::path dir(a.dataset);
+  if (!std::filesystem::is_directory(dir))
+    throw InputError(a.dataset, "the dataset folder does not exist");
+  std::vector<EvalImage> set;
+  std::string layout;
+  bool rectified = true;
+  if (std::filesystem::exists(dir / "objects_px.csv")) {
+    layout = "cmp";
+    set = loadCmp(dir);
+  } else if (std::filesystem::is_directory(dir / "images") && std::filesystem::is_directory(dir / "labels")) {
+    // Paris Art Deco labels are grey class ids (3 = window); LabelMeFacade's are colours.
+    bool grey = false;
+    for (const auto& e : std::filesystem::directory_iterator(dir / "labels")) {
+      if (e.path().extension() != ".png") continue;
+      const cv::Mat raw = io::loadImageRaw(e.path());
+      grey = raw.channels() == 1;
+      break;
+    }
+    layout = grey ? "paris_artdeco" : "labelmefacade";
+    rectified = grey;
+    set = loadLabelMaps(dir, grey ? cv::Vec3b(3, 3, 3) : cv::Vec3b(128, 0, 0));
+  } else {
+    throw InputError(a.dataset, "not a known dataset layout: expected objects_px.csv (CMP facade base) or "
+                                "images/ + labels/ (Paris Art Deco, LabelMeFacade)");
+  }
+  if (a.limit > 0 && static_cast<int>(set.size()) > a.limit) set.resize(static_cast<std::size_t>(a.limit));
+  if (a.perspective) rectified = false;
+  if (a.detections != "all" && a.detections != "best")
+    throw OptionError("--detections", "must be all or best");
+  if (a.rectify != "none" && a.rectify != "auto") throw OptionError("--rectify", "must be none or auto");
+  lattice::LatticeOptions o;
+  o.mcmc.seed = a.seed;
+  // §5.3.1: tau_theta = 0.1 on rectified images, 0.3 under perspective.
+  o.rectangles.tau_theta = a.tau_theta > 0 ? a.tau_theta : (rectified ? 0.1 : 0.3);
+  if (a.work_side > 0) o.max_image_side = std::max(o.min_image_side, a.work_side);
+  o.rectangles.max_rectangles = a.max_rectangles;
+  o.Check();
+  if (!a.out.empty()) std::filesystem::create_directories(a.out);
+  lattice::WindowScore total;
+  double sumF1 = 0, sumTokR = 0, sumNodeR = 0, sumMs = 0;
+  int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0;
+  nlohmann::json report;
+  report["command"] = "eval lattice";
+  report["dataset"] = std::filesystem::absolute(dir).string();
+  report["layout"] = layout;
+  report["min_iou"] = a.min_iou;
+  report["tau_theta"] = o.rectangles.tau_theta;
+  report["work_side"] = a.work_side;
+  report["detections"] = a.detections;
+  report["rectify"] = a.rectify;
+  report["images"] = nlohmann::json::array();
+  std::string text = "image            truth  tokR  nodeR  found   tp      P      R     F1    ms\n";
+  auto hits = [&](const std::vector<std::array<cv::Point2d, 4>>& quads, const std::vector<cv::Rect2d>& truth) {
+    int h = 0;
+    for (const auto& r : truth) {
+      const std::vector<cv::Point2d> rq{r.tl(), {r.x, r.y + r.height}, r.br(), {r.x + r.width, r.y}};
+      for (const auto& q : quads) {
+        const cv::Point2d c = 0.25 * (q[0] + q[1] + q[2] + q[3]);
+        if (!r.contains(c)) continue;  // IoU >= 0.5 needs the centre inside (for boxes, nearly)
+        if (lattice::polygonIoU({q.begin(), q.end()}, rq) >= a.min_iou) {
+          ++h;
+          break;
+        }
+      }
+    }
+    return h;
+  };
+  for (const auto& item : set) {
+    const cv::Mat image = io::loadImage(item.image.string());
     const auto t0 = std::chrono::steady_clock::now();
-    const lattice::LatticeResult r = lattice::discoverLattice(image, o);
+    lattice::LatticeResult r;
+    if (a.rectify == "auto") {
+      const geom::Rectification rect = geom::estimateRectification(image, geom::RectifyOptions{});
+      r = lattice::discoverLatticeRectified(image, rect, o);
+    } else {
+      r = lattice::discoverLattice(image, o);
+    }
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    std::vector<std::array<cv::Point2d, 4>> quads;
-    for (const auto& w : r.windows) quads.push_back(w.quad);
-    const lattice::WindowScore s = lattice::scoreWindows(quads, windows[name], a.min_iou);
+    std::vector<std::array<cv::Point2d, 4>> quads, tokens, nodes;
+    for (const auto& w : a.detections == "all" ? r.detections : r.windows) quads.push_back(w.quad);
+    for (int i = 0; i < r.tokens; ++i) tokens.push_back(r.graph.tokens[static_cast<std::size_t>(i)].quad);
+    for (const auto& l : r.lattices)
+      for (int v : l.nodes) nodes.push_back(r.graph.tokens[static_cast<std::size_t>(v)].quad);
+    const lattice::WindowScore s = lattice::scoreWindows(quads, item.windows, a.min_iou);
+    const int th = hits(tokens, item.windows), nh = hits(nodes, item.windows);
+    const int nt = static_cast<int>(item.windows.size());
     total += s;
     sumF1 += s.f1();
+    sumMs += ms;
+    truthAll += nt;
+    tokHit += th;
+    nodeHit += nh;
+    const double tokR = nt ? double(th) / nt : 0.0, nodeR = nt ? double(nh) / nt : 0.0;
+    sumTokR += tokR;
+    sumNodeR += nodeR;
     ++images;
-    report["images"].push_back({{"image", name}, {"truth", s.truth}, {"found", s.predicted},
+    report["images"].push_back({{"image", item.name}, {"width", image.cols}, {"height", image.rows},
+                                {"truth", s.truth}, {"token_recall", tokR}, {"node_recall", nodeR},
+                                {"tokens", r.tokens}, {"lattices", r.lattices.size()}, {"found", s.predicted},
                                 {"true_positives", s.true_positives}, {"precision", s.precision()},
                                 {"recall", s.recall()}, {"f1", s.f1()}, {"ms", ms}});
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "%-13s %6d %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", name.c_str(), s.truth,
-                  s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
+    char buf[220];
+    std::snprintf(buf, sizeof buf, "%-15s %6d  %4.2f   %4.2f %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", item.name.c_str(),
+                  s.truth, tokR, nodeR, s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
     text += buf;
+    if (!a.out.empty()) {
+      cv::Mat ov = image.clone();
+      for (const auto& t : item.windows) cv::rectangle(ov, t, cv::Scalar(0, 0, 255), 2);
+      for (const auto& q : quads) {
+        std::vector<cv::Point> p;
+        for (const auto& c : q) p.emplace_back(cvRound(c.x), cvRound(c.y));
+        cv::polylines(ov, p, true, cv::Scalar(0, 255, 0), 2);
+      }
+      io::writeImage(std::filesystem::path(a.out) / (item.name + ".png"), ov);
+    }
   }
-  if (images == 0) throw InputError(a.dataset, "no images found for the annotations in objects_px.csv");
+  if (images == 0) throw InputError(a.dataset, "no annotated images found");
   report["micro"] = {{"true_positives", total.true_positives}, {"found", total.predicted}, {"truth", total.truth},
-                     {"precision", total.precision()}, {"recall", total.recall()}, {"f1", total.f1()}};
+                     {"precision", total.precision()}, {"recall", total.recall()}, {"f1", total.f1()},
+                     {"token_recall", truthAll ? double(tokHit) / truthAll : 0.0},
+                     {"node_recall", truthAll ? double(nodeHit) / truthAll : 0.0}};
   report["mean_image_f1"] = sumF1 / images;
-  char buf[200];
-  std::snprintf(buf, sizeof buf, "all %d images: P %.3f R %.3f F1 %.3f (micro), mean per-image F1 %.3f\n", images,
-                total.precision(), total.recall(), total.f1(), sumF1 / images);
+  report["mean_ms"] = sumMs / images;
+  char buf[300];
+  std::snprintf(buf, sizeof buf,
+                "all %d images (%s, tau %.2f, work side %d, %s lattices, rectify %s): P %.3f R %.3f F1 %.3f "
+                "(micro), mean per-image F1 %.3f; token recall %.3f, node recall %.3f; %.0f ms/image\n",
+                images, layout.c_str(), o.rectangles.tau_theta, a.work_side, a.detections.c_str(), a.rectify.c_str(),
+                total.precision(), total.recall(), total.f1(), sumF1 / images,
+                truthAll ? double(tokHit) / truthAll : 0.0, truthAll ? double(nodeHit) / truthAll : 0.0,
+                sumMs / images);
   text += buf;
   emitReport(globals, report, text);
 }
@@ -339,11 +512,23 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     auto a = std::make_shared<EvalArgs>();
     auto* e = eval->add_subcommand(
         "lattice", "Window precision/recall/F1 (IoU >= 0.5) of lattice discovery against an annotated "
-                   "facade dataset (CMP facade base layout: objects_px.csv + base/*.jpg)");
+                   "facade dataset (CMP facade base, Paris Art Deco or LabelMeFacade layout), with "
+                   "token and lattice-node recall");
     e->add_option("--dataset", a->dataset, "Dataset folder")->required();
     e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
     e->add_option("--min-iou", a->min_iou, "IoU for a match")->check(CLI::Range(0.05, 1.0))->capture_default_str();
     e->add_flag("--perspective", a->perspective, "Images are not rectified: tau_theta 0.3 instead of 0.1");
+    e->add_option("--tau-theta", a->tau_theta, "Interior-angle threshold (0 = 0.1 rectified, 0.3 perspective)")
+        ->check(CLI::Range(0.0, 0.99))->capture_default_str();
+    e->add_option("--work-side", a->work_side, "Tokenize at this larger image side, px (0 = full size)")
+        ->check(CLI::Range(0, 8192))->capture_default_str();
+    e->add_option("--detections", a->detections, "all: the windows of every lattice; best: the best lattice's")
+        ->check(CLI::IsMember({"all", "best"}))->capture_default_str();
+    e->add_option("--rectify", a->rectify, "none or auto (vanishing-point rectification first)")
+        ->check(CLI::IsMember({"none", "auto"}))->capture_default_str();
+    e->add_option("--out", a->out, "Write overlays here (truth red, detections green)");
+    e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
+        ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();
     e->callback([a, &globals] { runEvalLattice(*a, globals); });
   }

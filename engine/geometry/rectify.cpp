@@ -140,6 +140,54 @@ cv::Vec3d refineAngular(const std::vector<NormSeg>& segs, const std::vector<int>
   return v;
 }
 
+// A family of parallel image lines (the vertical edges of a facade taken with a level camera,
+// every edge of a frontal view) has its vanishing point at infinity, but the least-squares fit
+// to noisy segments always returns a finite point, far away on a random side, which then tilts
+// the rectification. Nested-model selection on the angular residuals (the same weights as
+// refineAngular: the residual of segment i is sin(angle) x its length, homoscedastic for
+// end-point noise): the free fit has 2 parameters, the fit constrained to infinity 1 (its
+// direction, the principal direction of the segments, closed form). The point is put at infinity
+// unless the extra parameter explains significantly more than noise:
+//   F = (RSS_inf - RSS_free) / (RSS_free / (n - 2)) < F_crit(1, n - 2)
+// (F_crit = 6.63, the 99% point for large n; a larger one for few segments).
+struct InfinityTest {
+  cv::Vec3d at_infinity;  // the best direction (w = 0)
+  double F = 0;
+  bool snap = false;
+};
+
+InfinityTest testInfinity(const std::vector<NormSeg>& segs, const std::vector<int>& inliers, const cv::Vec3d& v) {
+  InfinityTest t;
+  Eigen::Matrix2d M = Eigen::Matrix2d::Zero();
+  double sumW = 0, rssFree = 0;
+  for (int i : inliers) {
+    const auto& sg = segs[static_cast<std::size_t>(i)];
+    const double wt = sg.w * sg.w;
+    const Eigen::Vector2d d(sg.dir.x, sg.dir.y);
+    M += wt * d * d.transpose();
+    sumW += wt;
+    const double r = vpSine(sg, v);
+    rssFree += wt * r * r;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(M);
+  const Eigen::Vector2d dir = es.eigenvectors().col(1);  // largest eigenvalue
+  t.at_infinity = cv::Vec3d(dir(0), dir(1), 0.0);
+  const double rssInf = std::max(0.0, sumW - es.eigenvalues()(1));
+  const int n = static_cast<int>(inliers.size());
+  if (n < 3) {
+    t.snap = true;  // two segments always meet: no evidence of convergence
+    return t;
+  }
+  const double dof = n - 2;
+  const double noise = std::max(rssFree / dof, 1e-30);
+  t.F = (rssInf - rssFree) / noise;
+  // 99% points of F(1, k): 34.1 (k=1), 21.2 (2), 11.3 (5), 10.0 (10), 8.1 (20), 7.3 (40), 6.63.
+  const double crit = dof <= 1 ? 34.1 : dof <= 2 ? 21.2 : dof <= 5 ? 11.3 : dof <= 10 ? 10.0
+                      : dof <= 20 ? 8.1 : dof <= 40 ? 7.3 : 6.63;
+  t.snap = t.F < crit;
+  return t;
+}
+
 VpFit ransacVp(const std::vector<NormSeg>& segs, const std::vector<char>& available,
                const RectifyOptions& o, Rng& rng, const VpFit* other) {
   std::vector<int> pool;
@@ -314,8 +362,14 @@ Rectification estimateVanishingPoints(const std::vector<Segment>& segments, cv::
   const double g2 = directionGap(centreDirection(second.v), CV_PI / 2);
   const VpFit& vert = g1 <= g2 ? first : second;
   const VpFit& horiz = g1 <= g2 ? second : first;
-  r.vp_vertical = toPixels(N, vert.v);
-  r.vp_horizontal = toPixels(N, horiz.v);
+  // Snap each point to infinity when its convergence is not significant (testInfinity).
+  auto place = [&](const VpFit& f, double& F) {
+    const InfinityTest t = testInfinity(segs, f.inliers, f.v);
+    F = t.F;
+    return t.snap ? t.at_infinity : f.v;
+  };
+  r.vp_vertical = toPixels(N, place(vert, r.convergence_F_vertical));
+  r.vp_horizontal = toPixels(N, place(horiz, r.convergence_F_horizontal));
   r.inliers_vertical = static_cast<int>(vert.inliers.size());
   r.inliers_horizontal = static_cast<int>(horiz.inliers.size());
   return r;

@@ -48,6 +48,9 @@ struct Rectification {
   // Vanishing points (homogeneous, image pixels; w = 0 at infinity) and their support.
   cv::Vec3d vp_horizontal{1, 0, 0}, vp_vertical{0, 1, 0};
   int segments = 0, inliers_horizontal = 0, inliers_vertical = 0;
+  // F statistic of the free vanishing point against the one at infinity (estimateVanishingPoints:
+  // below the 99% critical value the point is put at infinity, w = 0, as in a frontal view).
+  double convergence_F_horizontal = 0, convergence_F_vertical = 0;
 };
 
 // Line segments (OpenCV LSD) of at least the options' minimum length.
@@ -55,7 +58,9 @@ std::vector<Segment> detectSegments(const cv::Mat& image, const RectifyOptions& 
 
 // Two dominant vanishing points by sequential RANSAC over segment pairs (the second at least
 // min_separation_deg from the first, seen from the image centre), each refined by weighted
-// least squares on its inliers. Returned in the Rectification (H not set).
+// least squares on its inliers, and put at infinity (w = 0) when the segments' convergence
+// towards it is not significant (an F-test of the two nested fits on the angular residuals).
+// Returned in the Rectification (H not set).
 Rectification estimateVanishingPoints(const std::vector<Segment>& segments, cv::Size imageSize,
                                       const RectifyOptions& options);
 

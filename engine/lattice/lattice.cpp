@@ -355,6 +355,26 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
   return out;
 }
 
+std::vector<Window> allLatticeWindows(const LatticeGraph& g, const LatticeState& s,
+                                      const std::vector<Lattice>& lattices) {
+  std::vector<Window> out;
+  for (std::size_t li = 0; li < lattices.size(); ++li) {
+    for (Window w : latticeWindows(g, s, lattices[li])) {
+      bool clash = false;
+      const Token& tw = g.tokens[static_cast<std::size_t>(w.node)];
+      for (const Window& o : out)
+        if (quadsOverlap(tw, g.tokens[static_cast<std::size_t>(o.node)])) {
+          clash = true;
+          break;
+        }
+      if (clash) continue;
+      w.lattice = static_cast<int>(li);
+      out.push_back(w);
+    }
+  }
+  return out;
+}
+
 // --- solving ----------------------------------------------------------------------------------
 
 namespace {
@@ -371,27 +391,14 @@ void checkNode(int id, int n, const std::string& field) {
 
 }  // namespace
 
-LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
-                           const LatticeOptions& options, const LatticeConstraints& constraints,
-                           const JobContext& ctx) {
-  options.Check();
-  LatticeResult res;
-  res.image_size = image.size();
-  res.tokens = static_cast<int>(tokens.size());
-  // Edits: quads replaced, nodes appended (ids after the tokens).
-  const int nTok = static_cast<int>(tokens.size());
-  for (std::size_t i = 0; i < constraints.edited_quads.size(); ++i) {
-    const auto& [id, q] = constraints.edited_quads[i];
-    checkNode(id, nTok + static_cast<int>(constraints.added_nodes.size()),
+namespace {
+
+// Node ids of the constraints checked against the node count (tokens + added nodes).
+void checkConstraintNodes(const LatticeConstraints& constraints, int nTok) {
+  for (std::size_t i = 0; i < constraints.edited_quads.size(); ++i)
+    checkNode(constraints.edited_quads[i].first, nTok + static_cast<int>(constraints.added_nodes.size()),
               "edited_quads[" + std::to_string(i) + "]");
-  }
-  for (const auto& q : constraints.added_nodes) tokens.push_back(tokenFromCorners(q, 1.0));
-  for (const auto& [id, q] : constraints.edited_quads) {
-    const Token old = tokens[static_cast<std::size_t>(id)];
-    tokens[static_cast<std::size_t>(id)] = tokenFromCorners(q, old.score);
-    tokens[static_cast<std::size_t>(id)].alignment = old.alignment;
-  }
-  const int n = static_cast<int>(tokens.size());
+  const int n = nTok + static_cast<int>(constraints.added_nodes.size());
   auto checkEdges = [&](const std::vector<EdgeRef>& v, const char* key) {
     for (std::size_t i = 0; i < v.size(); ++i) {
       const std::string f = std::string(key) + "[" + std::to_string(i) + "]";
@@ -404,11 +411,104 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
   checkEdges(constraints.initial_edges, "initial_edges");
   for (std::size_t i = 0; i < constraints.deleted_nodes.size(); ++i)
     checkNode(constraints.deleted_nodes[i], n, "deleted_nodes[" + std::to_string(i) + "]");
+}
 
-  auto t0 = std::chrono::steady_clock::now();
-  ctx.setStage("lattice graph");
-  res.graph = buildGraph(std::move(tokens), kind, image, options.model, ctx.sub(0.0, 0.3));
+// Added nodes appended, edited quads replaced (score and alignment of the token kept).
+// Returns the ids of the changed nodes and the old centres of the edited ones.
+std::vector<int> applyTokenEdits(std::vector<Token>& tokens, const LatticeConstraints& constraints,
+                                 std::vector<cv::Point2d>* oldCentres) {
+  std::vector<int> changed;
+  for (const auto& q : constraints.added_nodes) {
+    changed.push_back(static_cast<int>(tokens.size()));
+    tokens.push_back(tokenFromCorners(q, 1.0));
+  }
+  for (const auto& [id, q] : constraints.edited_quads) {
+    const Token old = tokens[static_cast<std::size_t>(id)];
+    if (oldCentres) oldCentres->push_back(old.center);
+    tokens[static_cast<std::size_t>(id)] = tokenFromCorners(q, old.score);
+    tokens[static_cast<std::size_t>(id)].alignment = old.alignment;
+    if (std::find(changed.begin(), changed.end(), id) == changed.end()) changed.push_back(id);
+  }
+  return changed;
+}
+
+// B_ovl (§5.3.2) only scores linked pairs, so two overlapping quads (a window and a skewed
+// duplicate hypothesis of it) can still join one component through different neighbours.
+// Texels do not overlap (§5.1 packing): within each component, of two overlapping nodes the
+// weaker (alignment x sqrt(area), the window key of latticeWindows; a node with a pinned edge
+// is never the weaker) is cut out, and each of its links is handed to the stronger node where
+// that slot is free and the new pair does not overlap. Returns the number of nodes cut out.
+int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>& pinned) {
+  if (g.kind != TokenKind::Quad) return 0;
+  const int n = s.size();
+  auto pinnedNode = [&](int v) {
+    return std::any_of(pinned.begin(), pinned.end(), [&](const EdgeRef& e) { return e.from == v || e.to == v; });
+  };
+  auto key = [&](int v) {
+    const Token& t = g.tokens[static_cast<std::size_t>(v)];
+    return (pinnedNode(v) ? 1e12 : 0.0) + t.alignment * std::sqrt(tokenWidth(t) * tokenHeight(t));
+  };
+  auto degree = [&](int v) {
+    const std::size_t k = static_cast<std::size_t>(v);
+    return (s.right[k] >= 0) + (s.left[k] >= 0) + (s.up[k] >= 0) + (s.down[k] >= 0);
+  };
+  int cut = 0;
+  // Components of the current state (BFS), their linked nodes in decreasing key order.
+  std::vector<int> comp(static_cast<std::size_t>(n), -1);
+  for (int start = 0; start < n; ++start) {
+    if (comp[static_cast<std::size_t>(start)] >= 0 || degree(start) == 0) continue;
+    std::vector<int> nodes{start};
+    comp[static_cast<std::size_t>(start)] = start;
+    for (std::size_t q = 0; q < nodes.size(); ++q) {
+      const std::size_t k = static_cast<std::size_t>(nodes[q]);
+      for (int w : {s.right[k], s.left[k], s.up[k], s.down[k]})
+        if (w >= 0 && comp[static_cast<std::size_t>(w)] < 0) {
+          comp[static_cast<std::size_t>(w)] = start;
+          nodes.push_back(w);
+        }
+    }
+    if (nodes.size() < 2) continue;
+    std::stable_sort(nodes.begin(), nodes.end(), [&](int a, int b) { return key(a) > key(b); });
+    std::vector<int> kept;
+    for (int v : nodes) {
+      int winner = -1;
+      for (int k : kept)
+        if (quadsOverlap(g.tokens[static_cast<std::size_t>(v)], g.tokens[static_cast<std::size_t>(k)])) {
+          winner = k;
+          break;
+        }
+      if (winner < 0 || pinnedNode(v)) {
+        kept.push_back(v);
+        continue;
+      }
+      // Hand v's links to the winner, then cut v out.
+      const std::size_t kv = static_cast<std::size_t>(v);
+      const int links[4] = {s.right[kv], s.up[kv], s.left[kv], s.down[kv]};
+      for (int m = 0; m < 4; ++m) {
+        if (m < 2) s.clearEdge(v, static_cast<Dir>(m));
+        else if (links[m] >= 0) s.clearEdge(links[m], static_cast<Dir>(m - 2));
+      }
+      for (int m = 0; m < 4; ++m) {
+        const int w = links[m];
+        if (w < 0 || w == winner) continue;
+        const Dir d = static_cast<Dir>(m % 2);
+        const int from = m < 2 ? winner : w, to = m < 2 ? w : winner;
+        if (s.link(from, d) >= 0 || s.reverseLink(to, d) >= 0) continue;
+        if (quadsOverlap(g.tokens[static_cast<std::size_t>(from)], g.tokens[static_cast<std::size_t>(to)])) continue;
+        s.setEdge(from, to, d, g.logPairTerm(from, to, d));
+      }
+      ++cut;
+    }
+  }
+  return cut;
+}
+
+// Everything after the graph: forbidden/deleted candidates removed, start state (warm start
+// or ML), MCMC with pinned edges, lattices, windows. res.graph holds the (edited) graph.
+void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const LatticeConstraints& constraints,
+                  const JobContext& ctx) {
   LatticeGraph& g = res.graph;
+  const int n = g.size();
   for (const auto& f : constraints.forbidden) g.removeCandidate(f.from, f.to, f.dir);
   for (int v : constraints.deleted_nodes)
     for (int d = 0; d < 2; ++d) {
@@ -421,16 +521,14 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
       if (p.from == v || p.to == v)
         throw InputError("pinned", "edge " + std::to_string(p.from) + "->" + std::to_string(p.to) +
                                        " touches deleted node " + std::to_string(v));
-  res.timings_ms.graph = msSince(t0);
-
   if (n == 0) {
     res.message = "no tokens found (blank or featureless image): the lattice is empty";
     ctx.info(res.message);
-    return res;
+    return;
   }
 
   // Start state: the warm start (the editor's current state) or the ML initialisation.
-  t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   LatticeState init(n);
   if (!constraints.initial_edges.empty()) {
     for (const auto& e : constraints.initial_edges) {
@@ -446,16 +544,76 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
     init = mlInitialState(g);
   }
   ctx.setStage("MCMC grouping");
-  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx.sub(0.3, 1.0));
+  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx);
   res.timings_ms.mcmc = msSince(t0);
 
+  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints.pinned) > 0)
+    res.mcmc.best_log_posterior = logPosterior(g, res.mcmc.best);
   res.edges = stateEdges(res.mcmc.best);
   res.lattices = extractLattices(g, res.mcmc.best, options.min_lattice_nodes);
-  if (!res.lattices.empty())
+  if (!res.lattices.empty()) {
     res.windows = latticeWindows(g, res.mcmc.best, res.lattices.front());
-  else
+    res.detections = allLatticeWindows(g, res.mcmc.best, res.lattices);
+  } else {
     res.message = "no lattice found: no connected component has more than " +
                   std::to_string(options.min_lattice_nodes - 1) + " nodes";
+  }
+}
+
+}  // namespace
+
+LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                           const LatticeOptions& options, const LatticeConstraints& constraints,
+                           const JobContext& ctx) {
+  options.Check();
+  LatticeResult res;
+  res.image_size = image.size();
+  res.tokens = static_cast<int>(tokens.size());
+  checkConstraintNodes(constraints, res.tokens);
+  applyTokenEdits(tokens, constraints, nullptr);
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.setStage("lattice graph");
+  res.graph = buildGraph(std::move(tokens), kind, image, options.model, ctx.sub(0.0, 0.3));
+  res.timings_ms.graph = msSince(t0);
+  solveOnGraph(res, options, constraints, ctx.sub(0.3, 1.0));
+  return res;
+}
+
+LatticeSolver::LatticeSolver(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                             const LatticeOptions& options, const JobContext& ctx)
+    : image_(image), options_(options), tokens_(static_cast<int>(tokens.size())) {
+  options_.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  base_ = buildGraph(std::move(tokens), kind, image_, options_.model, ctx);
+  build_ms_ = msSince(t0);
+}
+
+LatticeSolver::LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& image, const LatticeOptions& options)
+    : base_(std::move(graph)), image_(image), options_(options), tokens_(tokens) {
+  options_.Check();
+  require(tokens_ >= 0 && tokens_ <= base_.size(), "tokens", "must be in [0, graph size]");
+  if (tokens_ < base_.size()) {
+    // A result's graph holds the added nodes of its solve too: the cache is the tokens' graph.
+    base_.tokens.resize(static_cast<std::size_t>(tokens_));
+    if (!base_.patches.empty()) base_.patches.resize(static_cast<std::size_t>(tokens_));
+    base_ = buildGraph(std::move(base_.tokens), base_.kind, image_, options_.model);
+  }
+}
+
+LatticeResult LatticeSolver::solve(const LatticeConstraints& constraints, const JobContext& ctx) const {
+  LatticeResult res;
+  res.image_size = image_.size();
+  res.tokens = tokens_;
+  checkConstraintNodes(constraints, tokens_);
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.setStage("lattice graph");
+  // The cached graph, copied, updated where the edits touch it (updateGraph).
+  res.graph = base_;
+  std::vector<cv::Point2d> oldCentres;
+  const std::vector<int> changed = applyTokenEdits(res.graph.tokens, constraints, &oldCentres);
+  updateGraph(res.graph, changed, oldCentres, image_, ctx.sub(0.0, 0.3));
+  res.timings_ms.graph = msSince(t0);
+  solveOnGraph(res, options_, constraints, ctx.sub(0.3, 1.0));
   return res;
 }
 
@@ -515,6 +673,8 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
     }
     for (auto& w : res.windows)
       for (auto& p : w.quad) p *= inv;
+    for (auto& w : res.detections)
+      for (auto& p : w.quad) p *= inv;
   }
   ctx.setProgress(1.0, "done");
   return res;
@@ -561,6 +721,7 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
     t.center = res.graph.kind == TokenKind::Quad ? 0.25 * (t.quad[0] + t.quad[1] + t.quad[2] + t.quad[3]) : centre;
   }
   for (auto& w : res.windows) back(w.quad);
+  for (auto& w : res.detections) back(w.quad);
   return res;
 }
 
@@ -596,6 +757,12 @@ nlohmann::json toJson(const LatticeResult& r) {
                             {"inferred", w.inferred},
                             {"row", w.row},
                             {"col", w.col}});
+  // Added after the issue 4 schema (readers that do not know it ignore it): the windows of
+  // every lattice, "lattice" indexing "lattices".
+  j["detections"] = nlohmann::json::array();
+  for (const auto& w : r.detections)
+    j["detections"].push_back({{"quad", quadJson(w.quad)}, {"node", w.node}, {"lattice", w.lattice},
+                               {"row", w.row}, {"col", w.col}});
   j["mcmc"] = {{"iterations", r.mcmc.iterations},
                {"accepted", r.mcmc.accepted},
                {"acceptance_rate", r.mcmc.acceptanceRate()},

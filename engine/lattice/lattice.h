@@ -49,6 +49,9 @@ struct LatticeOptions {
   int min_lattice_nodes = 5;  // §5.5: a component with more than 4 nodes is a lattice
   int min_image_side = 16;    // px: smaller images are refused
   int max_image_side = 4096;  // px: larger images are tokenized downscaled (coords mapped back)
+  // B_ovl over whole lattices (§5.1, §5.3.2): of two overlapping nodes of one component the
+  // weaker is cut out of the best state, its links handed to the stronger (lattice.cpp).
+  bool enforce_no_overlap = true;
   double rectified_tau_theta = 0.1;  // §5.3.1: τ_θ on rectified images (discoverLatticeRectified)
   void Check() const;
 };
@@ -76,6 +79,7 @@ struct Window {
   bool inferred = false;
   int row = 0;            // 0 = top row of the lattice
   int col = 0;            // 0 = leftmost column
+  int lattice = 0;        // index into LatticeResult::lattices (0 = the best)
 };
 
 struct LatticeTimings {
@@ -89,6 +93,11 @@ struct LatticeResult {
   std::vector<EdgeRef> edges;      // best MAP configuration
   std::vector<Lattice> lattices;   // best first
   std::vector<Window> windows;     // of the best lattice, row-major
+  // §5.5: every component with more than 4 nodes is a lattice, and a facade often holds several
+  // (the shop floor, the upper floors, a narrow column of stair windows). The windows of every
+  // lattice, best lattice first; a window that overlaps one of a better-ranked lattice is dropped
+  // (texels do not overlap, B_ovl). lattice.json "detections".
+  std::vector<Window> detections;
   McmcResult mcmc;
   LatticeTimings timings_ms;
   std::string message;             // why the result is empty, if it is
@@ -116,12 +125,41 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
                            const LatticeOptions& options, const LatticeConstraints& constraints,
                            const JobContext& ctx = JobContext());
 
+// The editor's re-solve with the graph cached (issue 4: re-solve <= 0.3 s): the pair terms and
+// E_scores of the tokens are computed once; each solve copies them and updates only what its
+// edits touch (updateGraph: edited quads, added nodes; forbidden edges and deleted nodes drop
+// candidates), then runs MCMC from the warm start. solve() gives the same result as
+// solveLattice on the same tokens and constraints.
+class LatticeSolver {
+ public:
+  LatticeSolver(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
+                const LatticeOptions& options, const JobContext& ctx = JobContext());
+  // From a previous result's graph (its first `tokens` nodes are the tokenizer's; a graph with
+  // added nodes is rebuilt for the tokens alone).
+  LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& image, const LatticeOptions& options);
+  LatticeResult solve(const LatticeConstraints& constraints, const JobContext& ctx = JobContext()) const;
+  const LatticeGraph& graph() const { return base_; }
+  double buildMs() const { return build_ms_; }
+
+ private:
+  LatticeGraph base_;
+  cv::Mat image_;
+  LatticeOptions options_;
+  int tokens_ = 0;
+  double build_ms_ = 0;
+};
+
 // Connected components (BFS) of a state with at least `minNodes` nodes, ranked by edge alignment.
 std::vector<Lattice> extractLattices(const LatticeGraph& graph, const LatticeState& state,
                                      int minNodes);
 // Row/column indices of a lattice's nodes by walking its right/up links.
 std::vector<Window> latticeWindows(const LatticeGraph& graph, const LatticeState& state,
                                    const Lattice& lattice);
+
+// The windows of all `lattices` (ranked best first), each tagged with its lattice index; a
+// window overlapping a window of a better-ranked lattice is dropped.
+std::vector<Window> allLatticeWindows(const LatticeGraph& graph, const LatticeState& state,
+                                      const std::vector<Lattice>& lattices);
 
 // lattice.json (issue 4 schema).
 nlohmann::json toJson(const LatticeResult& result);

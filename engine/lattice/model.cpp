@@ -197,6 +197,128 @@ bool LatticeGraph::removeCandidate(int from, int to, Dir d) {
   return o.size() != before;
 }
 
+namespace {
+
+cv::Mat paddedGray(const cv::Mat& image, int half) {
+  cv::Mat gray = image;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  cv::Mat grayF, padded;
+  gray.convertTo(grayF, CV_32F);
+  cv::copyMakeBorder(grayF, padded, half, half, half, half, cv::BORDER_REPLICATE);
+  return padded;
+}
+
+// The search radius of node k (see buildGraph).
+double nodeRadius(const LatticeGraph& g, int k) {
+  if (g.options.neighbour_radius > 0 || g.kind == TokenKind::Point) return g.radius;
+  const Token& t = g.tokens[static_cast<std::size_t>(k)];
+  return 4.0 * std::max(tokenWidth(t), tokenHeight(t));
+}
+
+// Candidate right/up neighbours of node k with their E_score (5.4), into g.out[d][k]. Reads
+// only tokens, patches, radius and spacing, so nodes can be computed in parallel.
+void computeCandidates(LatticeGraph& g, int k, const GridIndex& index, std::vector<Candidate> (&pool)[2]) {
+  const ModelOptions& options = g.options;
+  const TokenKind kind = g.kind;
+  const double tanCone = std::tan(options.cone_half_angle_deg * CV_PI / 180.0);
+  const std::size_t prefilter = static_cast<std::size_t>(3 * options.max_candidates);
+  const Token& tk = g.tokens[static_cast<std::size_t>(k)];
+  const double r = nodeRadius(g, k);
+  pool[0].clear();
+  pool[1].clear();
+  index.query(tk.center, r, [&](int l) {
+    if (l == k) return;
+    const Token& tl = g.tokens[static_cast<std::size_t>(l)];
+    const cv::Point2d v = tl.center - tk.center;
+    const double dist = std::hypot(v.x, v.y);
+    if (dist > r || dist < 1e-9) return;
+    int d = -1;
+    if (v.x > 0 && std::abs(v.y) <= tanCone * v.x) d = 0;        // right
+    else if (v.y < 0 && std::abs(v.x) <= tanCone * -v.y) d = 1;  // up (image y down)
+    if (d < 0) return;
+    const auto* pa = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(k)];
+    const auto* pb = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(l)];
+    const double b = pairTerm(tk, tl, static_cast<Dir>(d), kind, options, pa, pb);
+    if (b < options.min_pair_term || b <= 0) return;
+    Candidate c;
+    c.node = l;
+    c.logB = std::log(b);
+    c.escore = b / std::sqrt(dist + options.score_epsilon);  // votes added below
+    pool[d].push_back(c);
+  });
+  for (int d = 0; d < 2; ++d) {
+    auto& p = pool[d];
+    std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
+      return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
+    });
+    if (p.size() > prefilter) p.resize(prefilter);
+    // votes(k, l) (eq. 5.4): other nodes within a threshold distance of the line through v_k
+    // and v_l. The threshold is absolute (vote_distance x the token spacing for points, x
+    // the token's height/width for quads) and the line is taken within the search radius of
+    // its midpoint, so that short and long candidate vectors are judged on the same nodes.
+    for (auto& c : p) {
+      const Token& tl = g.tokens[static_cast<std::size_t>(c.node)];
+      const cv::Point2d v = tl.center - tk.center;
+      const double len = std::hypot(v.x, v.y);
+      const double scale = kind == TokenKind::Point
+                               ? g.spacing
+                               : (d == 0 ? std::min(tokenHeight(tk), tokenHeight(tl))
+                                         : std::min(tokenWidth(tk), tokenWidth(tl)));
+      const double thr = options.vote_distance * scale;
+      const cv::Point2d u = v / len;
+      const cv::Point2d mid = 0.5 * (tk.center + tl.center);
+      int votes = 0;
+      index.query(mid, r, [&](int m) {
+        if (m == k || m == c.node) return;
+        const cv::Point2d w = g.tokens[static_cast<std::size_t>(m)].center - mid;
+        if (std::abs(w.x * u.y - w.y * u.x) < thr && std::abs(w.dot(u)) <= r) ++votes;
+      });
+      c.escore *= (votes + 1);
+    }
+    std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
+      return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
+    });
+    if (p.size() > static_cast<std::size_t>(options.max_candidates))
+      p.resize(static_cast<std::size_t>(options.max_candidates));
+    g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = p;
+  }
+}
+
+void rebuildReverseLists(LatticeGraph& g) {
+  const int n = g.size();
+  for (int d = 0; d < 2; ++d) g.in[static_cast<std::size_t>(d)].assign(static_cast<std::size_t>(n), {});
+  for (int k = 0; k < n; ++k)
+    for (int d = 0; d < 2; ++d)
+      for (const auto& c : g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)]) {
+        Candidate rc = c;
+        rc.node = k;
+        g.in[static_cast<std::size_t>(d)][static_cast<std::size_t>(c.node)].push_back(rc);
+      }
+}
+
+// Candidates of the given nodes (all when `nodes` is null), in parallel (deterministic: each
+// node writes only its own lists), then the reverse lists.
+void computeAllCandidates(LatticeGraph& g, const std::vector<int>* nodes, const JobContext& ctx) {
+  const GridIndex index(g.tokens, std::max(1.0, g.radius / 2));
+  const int count = nodes ? static_cast<int>(nodes->size()) : g.size();
+  std::atomic<bool> cancelled{false};
+  cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
+    std::vector<Candidate> pool[2];
+    for (int i = range.start; i < range.end; ++i) {
+      if (i % 32 == 0 && ctx.stopRequested()) {
+        cancelled = true;
+        return;
+      }
+      computeCandidates(g, nodes ? (*nodes)[static_cast<std::size_t>(i)] : i, index, pool);
+    }
+  });
+  if (cancelled) ctx.throwIfCancelled();
+  rebuildReverseLists(g);
+}
+
+}  // namespace
+
 LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                         const ModelOptions& options, const JobContext& ctx) {
   options.Check();
@@ -212,13 +334,8 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
   if (n < 2) return g;
 
   if (kind == TokenKind::Quad && !image.empty()) {
-    cv::Mat gray = image;
-    if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-    if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-    cv::Mat grayF, padded;
-    gray.convertTo(grayF, CV_32F);
     const int half = options.patch_size / 2;
-    cv::copyMakeBorder(grayF, padded, half, half, half, half, cv::BORDER_REPLICATE);
+    const cv::Mat padded = paddedGray(image, half);
     g.patches.resize(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i)
       g.patches[static_cast<std::size_t>(i)] = cornerPatches(padded, half, g.tokens[static_cast<std::size_t>(i)]);
@@ -226,11 +343,6 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
 
   // Search radius: for points, a few times the median nearest-neighbour spacing; for quads a
   // few times each token's size (windows need not touch, §5.1).
-  std::vector<double> sizes(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    const Token& t = g.tokens[static_cast<std::size_t>(i)];
-    sizes[static_cast<std::size_t>(i)] = std::max(tokenWidth(t), tokenHeight(t));
-  }
   double pointRadius = 0.0;
   {
     // Median nearest-neighbour distance through a coarse grid (cell = image extent / sqrt(n)).
@@ -257,104 +369,58 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
       pointRadius = 3.0 * nn[nn.size() / 2];
     }
   }
+  g.spacing = pointRadius / 3.0;
   double maxRadius = options.neighbour_radius;
   if (maxRadius <= 0) {
     if (kind == TokenKind::Point) {
       maxRadius = pointRadius;
     } else {
       maxRadius = 0.0;
-      for (double s : sizes) maxRadius = std::max(maxRadius, 4.0 * s);
+      for (const auto& t : g.tokens) maxRadius = std::max(maxRadius, 4.0 * std::max(tokenWidth(t), tokenHeight(t)));
     }
   }
   g.radius = maxRadius;
-  const GridIndex index(g.tokens, std::max(1.0, maxRadius / 2));
-  const double tanCone = std::tan(options.cone_half_angle_deg * CV_PI / 180.0);
-  const std::size_t prefilter = static_cast<std::size_t>(3 * options.max_candidates);
-
-  // Candidates of each node are independent: computed in parallel (deterministic: every node
-  // writes only its own lists), then the reverse lists are filled in node order.
-  std::atomic<bool> cancelled{false};
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
-  std::vector<Candidate> pool[2];
-  for (int k = range.start; k < range.end; ++k) {
-    if (k % 32 == 0 && ctx.stopRequested()) {
-      cancelled = true;
-      return;
-    }
-    const Token& tk = g.tokens[static_cast<std::size_t>(k)];
-    const double r = options.neighbour_radius > 0 || kind == TokenKind::Point
-                         ? maxRadius
-                         : 4.0 * sizes[static_cast<std::size_t>(k)];
-    pool[0].clear();
-    pool[1].clear();
-    index.query(tk.center, r, [&](int l) {
-      if (l == k) return;
-      const Token& tl = g.tokens[static_cast<std::size_t>(l)];
-      const cv::Point2d v = tl.center - tk.center;
-      const double dist = std::hypot(v.x, v.y);
-      if (dist > r || dist < 1e-9) return;
-      int d = -1;
-      if (v.x > 0 && std::abs(v.y) <= tanCone * v.x) d = 0;        // right
-      else if (v.y < 0 && std::abs(v.x) <= tanCone * -v.y) d = 1;  // up (image y down)
-      if (d < 0) return;
-      const auto* pa = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(k)];
-      const auto* pb = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(l)];
-      const double b = pairTerm(tk, tl, static_cast<Dir>(d), kind, options, pa, pb);
-      if (b < options.min_pair_term || b <= 0) return;
-      Candidate c;
-      c.node = l;
-      c.logB = std::log(b);
-      c.escore = b / std::sqrt(dist + options.score_epsilon);  // votes added below
-      pool[d].push_back(c);
-    });
-    for (int d = 0; d < 2; ++d) {
-      auto& p = pool[d];
-      std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
-        return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
-      });
-      if (p.size() > prefilter) p.resize(prefilter);
-      // votes(k, l) (eq. 5.4): other nodes within a threshold distance of the line through v_k
-      // and v_l. The threshold is absolute (vote_distance x the token spacing for points, x
-      // the token's height/width for quads) and the line is taken within the search radius of
-      // its midpoint, so that short and long candidate vectors are judged on the same nodes.
-      for (auto& c : p) {
-        const Token& tl = g.tokens[static_cast<std::size_t>(c.node)];
-        const cv::Point2d v = tl.center - tk.center;
-        const double len = std::hypot(v.x, v.y);
-        const double scale = kind == TokenKind::Point
-                                 ? pointRadius / 3.0
-                                 : (d == 0 ? std::min(tokenHeight(tk), tokenHeight(tl))
-                                           : std::min(tokenWidth(tk), tokenWidth(tl)));
-        const double thr = options.vote_distance * scale;
-        const cv::Point2d u = v / len;
-        const cv::Point2d mid = 0.5 * (tk.center + tl.center);
-        int votes = 0;
-        index.query(mid, r, [&](int m) {
-          if (m == k || m == c.node) return;
-          const cv::Point2d w = g.tokens[static_cast<std::size_t>(m)].center - mid;
-          if (std::abs(w.x * u.y - w.y * u.x) < thr && std::abs(w.dot(u)) <= r) ++votes;
-        });
-        c.escore *= (votes + 1);
-      }
-      std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
-        return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
-      });
-      if (p.size() > static_cast<std::size_t>(options.max_candidates))
-        p.resize(static_cast<std::size_t>(options.max_candidates));
-      g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = p;
-    }
-  }
-  });
-  if (cancelled) ctx.throwIfCancelled();
-  for (int k = 0; k < n; ++k)
-    for (int d = 0; d < 2; ++d)
-      for (const auto& c : g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)]) {
-        Candidate rc = c;
-        rc.node = k;
-        g.in[static_cast<std::size_t>(d)][static_cast<std::size_t>(c.node)].push_back(rc);
-      }
+  computeAllCandidates(g, nullptr, ctx);
   ctx.setProgress(1.0);
   return g;
+}
+
+void updateGraph(LatticeGraph& g, const std::vector<int>& changed, const std::vector<cv::Point2d>& oldCentres,
+                 const cv::Mat& image, const JobContext& ctx) {
+  const int n = g.size();
+  for (int d = 0; d < 2; ++d) {
+    g.out[static_cast<std::size_t>(d)].resize(static_cast<std::size_t>(n));
+    g.in[static_cast<std::size_t>(d)].resize(static_cast<std::size_t>(n));
+  }
+  if (changed.empty()) return;
+  for (int v : changed) require(v >= 0 && v < n, "changed", "node out of range");
+  // Corner patches of the changed quads (XC).
+  if (g.kind == TokenKind::Quad && !image.empty()) {
+    const int half = g.options.patch_size / 2;
+    const cv::Mat padded = paddedGray(image, half);
+    g.patches.resize(static_cast<std::size_t>(n));
+    for (int v : changed) g.patches[static_cast<std::size_t>(v)] = cornerPatches(padded, half, g.tokens[static_cast<std::size_t>(v)]);
+  }
+  // The grid cell follows the largest radius (a larger added quad searches further).
+  if (g.options.neighbour_radius <= 0 && g.kind == TokenKind::Quad)
+    for (int v : changed) g.radius = std::max(g.radius, nodeRadius(g, v));
+  if (g.radius <= 0) g.radius = 1.0;
+  // Node k's candidates read the tokens within its radius r_k, and their votes the tokens within
+  // 1.5 r_k (+ the vote band) of k: a node whose 2 r_k disc holds a changed node's old or new
+  // centre is recomputed, the others keep their lists unchanged.
+  std::vector<cv::Point2d> moved;
+  for (int v : changed) moved.push_back(g.tokens[static_cast<std::size_t>(v)].center);
+  for (const auto& c : oldCentres) moved.push_back(c);
+  std::vector<int> affected;
+  for (int k = 0; k < n; ++k) {
+    const bool self = std::find(changed.begin(), changed.end(), k) != changed.end();
+    const double r2 = 2.0 * nodeRadius(g, k);
+    bool near = self;
+    for (const auto& c : moved)
+      near = near || cv::norm(g.tokens[static_cast<std::size_t>(k)].center - c) <= r2;
+    if (near) affected.push_back(k);
+  }
+  computeAllCandidates(g, &affected, ctx);
 }
 
 LatticeState::LatticeState(int n)

@@ -60,6 +60,7 @@ struct LatticeGraph {
   std::array<std::vector<std::vector<Candidate>>, 2> out, in;
   std::vector<std::vector<float>> patches;  // 4 normalised corner patches per token (quads)
   double radius = 0.0;                      // neighbour search radius used (auto or given)
+  double spacing = 0.0;                     // median nearest-neighbour spacing (point votes)
   int size() const { return static_cast<int>(tokens.size()); }
   // log B for the edge from -> to in direction d (candidate list, else computed now).
   double logPairTerm(int from, int to, Dir d) const;
@@ -82,6 +83,16 @@ double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const Mod
 // E_score (5.4) with votes. `image` (any type) is needed for XC on quads; may be empty.
 LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                         const ModelOptions& options, const JobContext& ctx = JobContext());
+
+// Incremental update for edits (the editor's re-solve): `changed` nodes have new quads or were
+// appended to graph.tokens (the caller edits tokens; `oldCentres` are the edited nodes' previous
+// centres). Recomputes their corner patches and the candidate lists and E_scores of every node
+// whose neighbourhood or votes they can touch, and the reverse lists; the rest is kept. Gives
+// the same graph as buildGraph on the edited tokens (for quads; for points the token spacing
+// of the original tokens is kept).
+void updateGraph(LatticeGraph& graph, const std::vector<int>& changed,
+                 const std::vector<cv::Point2d>& oldCentres, const cv::Mat& image,
+                 const JobContext& ctx = JobContext());
 
 // A configuration G: right/up links (canonical) and their reverse links left/down; -1 = none.
 struct LatticeState {

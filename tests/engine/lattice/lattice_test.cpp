@@ -535,3 +535,117 @@ TEST(LatticeNcc, GroupsCorrelationPeaksOfAUserPatch) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+namespace fl::lattice {
+namespace {
+
+bool overlapInOneLattice(const LatticeResult& r, int* a = nullptr, int* b = nullptr) {
+  for (const auto& l : r.lattices)
+    for (std::size_t i = 0; i < l.nodes.size(); ++i)
+      for (std::size_t j = i + 1; j < l.nodes.size(); ++j)
+        if (quadsOverlap(r.graph.tokens[static_cast<std::size_t>(l.nodes[i])],
+                         r.graph.tokens[static_cast<std::size_t>(l.nodes[j])])) {
+          if (a) *a = l.nodes[i];
+          if (b) *b = l.nodes[j];
+          return true;
+        }
+  return false;
+}
+
+// B_ovl over a whole lattice: a skewed duplicate of a window, pinned to the window's left
+// neighbour (so it must stay), and the window itself, still linked up/down/right, would share one
+// component; the window is cut out and its links go to the duplicate.
+TEST(LatticeOverlap, ASkewedDuplicateNeverSharesALatticeWithItsWindow) {
+  synth::FacadeOptions fo;
+  fo.seed = 4;
+  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  LatticeOptions o;
+  o.mcmc.seed = 4;
+  const LatticeResult first = discoverLattice(img, o);
+  ASSERT_FALSE(first.lattices.empty());
+  EXPECT_FALSE(overlapInOneLattice(first));
+  // A window of the best lattice with a left neighbour and two more links.
+  int win = -1;
+  for (int v : first.lattices.front().nodes) {
+    const std::size_t k = static_cast<std::size_t>(v);
+    const auto& s = first.mcmc.best;
+    if (s.left[k] >= 0 && s.right[k] >= 0 && (s.up[k] >= 0 || s.down[k] >= 0)) {
+      win = v;
+      break;
+    }
+  }
+  ASSERT_GE(win, 0);
+  const int leftNb = first.mcmc.best.left[static_cast<std::size_t>(win)];
+  std::array<cv::Point2d, 4> dup = first.graph.tokens[static_cast<std::size_t>(win)].quad;
+  dup[2] += cv::Point2d(3, 2);  // bottom-right and top-right pulled out: a skewed copy
+  dup[3] += cv::Point2d(4, -1);
+  LatticeConstraints c;
+  c.added_nodes.push_back(dup);
+  const int dupId = first.graph.size();
+  c.pinned.push_back({leftNb, dupId, Dir::Right});
+  c.initial_edges = first.edges;
+  std::vector<Token> tokens(first.graph.tokens.begin(), first.graph.tokens.begin() + first.tokens);
+  LatticeOptions off = o;
+  off.enforce_no_overlap = false;
+  const LatticeResult without = solveLattice(tokens, TokenKind::Quad, img, off, c);
+  const LatticeResult with = solveLattice(tokens, TokenKind::Quad, img, o, c);
+  int a = -1, b = -1;
+  const bool before = overlapInOneLattice(without, &a, &b);
+  std::printf("[overlap] without enforcement: overlapping nodes %d and %d in one lattice: %s\n", a, b,
+              before ? "yes" : "no");
+  EXPECT_FALSE(overlapInOneLattice(with));
+  EXPECT_NE(std::find(with.edges.begin(), with.edges.end(), EdgeRef{leftNb, dupId, Dir::Right}), with.edges.end());
+  // The duplicate took the window's place: it has more than the pinned link.
+  const std::size_t kd = static_cast<std::size_t>(dupId);
+  const auto& s = with.mcmc.best;
+  EXPECT_GE((s.right[kd] >= 0) + (s.up[kd] >= 0) + (s.down[kd] >= 0) + (s.left[kd] >= 0), 2);
+  EXPECT_NEAR(with.mcmc.best_log_posterior, logPosterior(with.graph, with.mcmc.best), 1e-6);
+}
+
+// The editor's re-solve reuses the graph (LatticeSolver): same result as a full solve with the
+// graph rebuilt, for a forbidden edge, an edited quad, an added node and a deleted node.
+TEST(LatticeSolverTest, CachedResolveEqualsAFullSolve) {
+  synth::FacadeOptions fo;
+  fo.seed = 5;
+  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  LatticeOptions o;
+  o.mcmc.seed = 5;
+  const LatticeResult first = discoverLattice(img, o);
+  ASSERT_GT(first.edges.size(), 10u);
+  const std::vector<Token> tokens(first.graph.tokens.begin(), first.graph.tokens.begin() + first.tokens);
+  const LatticeSolver solver(first.graph, first.tokens, img, o);
+  LatticeConstraints c;
+  c.initial_edges = first.edges;
+  c.forbidden.push_back(first.edges[first.edges.size() / 3]);
+  const int w0 = first.windows.front().node, w1 = first.windows.back().node;
+  std::array<cv::Point2d, 4> q = first.graph.tokens[static_cast<std::size_t>(w0)].quad;
+  for (auto& p : q) p += cv::Point2d(2, 1);
+  c.edited_quads.emplace_back(w0, q);
+  std::array<cv::Point2d, 4> added = first.graph.tokens[static_cast<std::size_t>(w1)].quad;
+  for (auto& p : added) p += cv::Point2d(0, 40);
+  c.added_nodes.push_back(added);
+  c.deleted_nodes.push_back(first.windows[first.windows.size() / 2].node);
+  for (const LatticeConstraints& cc : {LatticeConstraints{}, c}) {
+    const LatticeResult full = solveLattice(tokens, TokenKind::Quad, img, o, cc);
+    const LatticeResult cached = solver.solve(cc);
+    ASSERT_EQ(full.graph.size(), cached.graph.size());
+    for (int d = 0; d < 2; ++d)
+      for (int k = 0; k < full.graph.size(); ++k) {
+        const auto& a = full.graph.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)];
+        const auto& b = cached.graph.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)];
+        ASSERT_EQ(a.size(), b.size()) << "node " << k;
+        for (std::size_t i = 0; i < a.size(); ++i) {
+          EXPECT_EQ(a[i].node, b[i].node);
+          EXPECT_DOUBLE_EQ(a[i].escore, b[i].escore);
+        }
+      }
+    EXPECT_EQ(full.edges, cached.edges);
+    EXPECT_DOUBLE_EQ(full.mcmc.best_log_posterior, cached.mcmc.best_log_posterior);
+    std::printf("[re-solve] %zu constraints: graph full %.1f ms, cached %.1f ms; mcmc %.1f ms\n",
+                cc.forbidden.size() + cc.edited_quads.size() + cc.added_nodes.size(), full.timings_ms.graph,
+                cached.timings_ms.graph, cached.timings_ms.mcmc);
+  }
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -96,6 +96,36 @@ TEST(Rectify, AutomaticRectificationAlignsWindowEdgesWithTheAxes) {
   }
 }
 
+// A yaw-only camera keeps the facade's vertical edges parallel: the vertical vanishing point is
+// at infinity (w = 0), and a frontal view has both at infinity (H is then a scaling). A free
+// least-squares fit put it at a finite, far point (~50 half-widths) and tilted the result.
+TEST(Rectify, VanishingPointsAlreadyAtInfinityStayThere) {
+  int atInfinity = 0;
+  for (const auto& [deg, seed] : std::vector<std::pair<double, std::uint64_t>>{{0, 6}, {-25, 3}, {25, 4}, {35, 5}}) {
+    const synth::FacadeScene& s = perspectiveScene(deg, seed);
+    const geom::Rectification r = geom::estimateRectification(s.image);
+    const RectError after = rectError(s, r.H);
+    auto w = [](const cv::Vec3d& v) { return std::abs(v[2]) / std::hypot(v[0], v[1]); };
+    std::printf("[rectify infinity %+3.0f deg] vertical vp |w|/|xy| %.3g (F %.1f, %d segs), horizontal %.3g "
+                "(F %.1f, %d segs); off-axis max %.2f deg\n",
+                deg, w(r.vp_vertical), r.convergence_F_vertical, r.inliers_vertical, w(r.vp_horizontal),
+                r.convergence_F_horizontal, r.inliers_horizontal, after.maxDeg);
+    atInfinity += r.vp_vertical[2] == 0.0;  // the truth: at infinity
+    if (deg == 0) {
+      EXPECT_EQ(r.vp_vertical[2], 0.0);
+      EXPECT_EQ(r.vp_horizontal[2], 0.0);
+      // Both at infinity: H keeps the (already axis-aligned) edges on the axes.
+      EXPECT_LT(after.maxDeg, 0.3);
+    } else {
+      EXPECT_NE(r.vp_horizontal[2], 0.0) << deg;  // the horizontal edges converge
+      EXPECT_LT(after.maxDeg, 1.0) << deg;
+    }
+  }
+  // Measured: at infinity at 0, -25 and +35 deg (F 0.2, -0.1, -5.9); at +25 deg the vertical
+  // segments give F 15.3 > 6.63 and the point stays finite (off-axis 0.69 deg; was 1.06 at +35).
+  EXPECT_GE(atInfinity, 3);
+}
+
 TEST(Rectify, ManualFourPointsAndBadInput) {
   const synth::FacadeScene& s = perspectiveScene(25, 4);
   // The outer corners of the window grid: TL of the top-left window, BL of the bottom-left...

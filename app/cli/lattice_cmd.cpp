@@ -403,7 +403,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
   double sumF1 = 0, sumTokR = 0, sumNodeR = 0, sumMs = 0;
-  int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0;
+  int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0, rectifyFailed = 0;
   nlohmann::json report;
   report["command"] = "eval lattice";
   report["dataset"] = std::filesystem::absolute(dir).string();
@@ -434,12 +434,21 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     const cv::Mat image = io::loadImage(item.image.string());
     const auto t0 = std::chrono::steady_clock::now();
     lattice::LatticeResult r;
+    bool warped = false;
     if (a.rectify == "auto") {
-      const geom::Rectification rect = geom::estimateRectification(image, geom::RectifyOptions{});
-      r = lattice::discoverLatticeRectified(image, rect, o);
-    } else {
-      r = lattice::discoverLattice(image, o);
+      // An image without a usable rectification (the vanishing line crosses it, one family of
+      // lines) is evaluated unrectified and counted.
+      try {
+        const geom::Rectification rect = geom::estimateRectification(image, geom::RectifyOptions{});
+        r = lattice::discoverLatticeRectified(image, rect, o);
+        warped = true;
+      } catch (const InputError& e) {
+        std::fprintf(stderr, "eval: %s: no rectification (%s): evaluated unrectified\n", item.name.c_str(),
+                     e.message().c_str());
+        ++rectifyFailed;
+      }
     }
+    if (!warped) r = lattice::discoverLattice(image, o);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::vector<std::array<cv::Point2d, 4>> quads, tokens, nodes;
     for (const auto& w : a.detections == "all" ? r.detections : r.windows) quads.push_back(w.quad);
@@ -486,6 +495,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
                      {"node_recall", truthAll ? double(nodeHit) / truthAll : 0.0}};
   report["mean_image_f1"] = sumF1 / images;
   report["mean_ms"] = sumMs / images;
+  report["rectification_failed"] = rectifyFailed;
   char buf[300];
   std::snprintf(buf, sizeof buf,
                 "all %d images (%s, tau %.2f, work side %d, %s lattices, rectify %s): P %.3f R %.3f F1 %.3f "

@@ -159,6 +159,56 @@ Project Project::fromJson(const json& j, const fs::path& projectFile) {
   p.gps_track = a.path("gps", dir);
   keep("aerial", a.rest());
 
+  const json model = top.object("model");
+  ObjectReader mr(model, "model", where);
+  if (const json* v = mr.take("show_median"); v && !v->is_null()) {
+    if (!v->is_boolean()) mr.fail("show_median", "must be true or false");
+    p.model_show_median = v->get<bool>();
+  }
+  if (const json* list = mr.take("textures"); list && !list->is_null()) {
+    if (!list->is_array()) mr.fail("textures", "must be an array of objects");
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      const std::string field = "model.textures[" + std::to_string(i) + "]";
+      const json& e = (*list)[i];
+      if (!e.is_object()) throw InputError(where, field + " must be an object");
+      ObjectReader t(e, field, where);
+      ProjectModelTexture mt;
+      mt.building = t.string("building");
+      auto integer = [&t](const char* key, int& out, bool required) {
+        const json* v = t.take(key);
+        if (!v || v->is_null()) {
+          if (required) t.fail(key, "is missing");
+          return;
+        }
+        if (!v->is_number_integer() || v->get<std::int64_t>() < 0 || v->get<std::int64_t>() > 1000000)
+          t.fail(key, "must be an integer >= 0");
+        out = static_cast<int>(v->get<std::int64_t>());
+      };
+      integer("building_index", mt.building_index, mt.building.empty());
+      integer("facade", mt.facade, true);
+      mt.source = t.string("source");
+      if (mt.source.empty()) mt.source = "file";
+      if (mt.source != "file" && mt.source != "sequence")
+        t.fail("source", "must be \"file\" or \"sequence\"");
+      mt.clean = t.path("clean", dir);
+      mt.median = t.path("median", dir);
+      if (mt.source == "file" && mt.clean.empty() && mt.median.empty())
+        t.fail("clean", "is missing (a file texture needs \"clean\" or \"median\")");
+      if (const json* c = t.take("corners"); c && !c->is_null()) {
+        if (!c->is_array() || (!c->empty() && c->size() != 4))
+          t.fail("corners", "must be 4 [x, y] points");
+        for (std::size_t k = 0; k < c->size(); ++k) {
+          const json& pt = (*c)[k];
+          if (!pt.is_array() || pt.size() != 2 || !pt[0].is_number() || !pt[1].is_number())
+            t.fail("corners[" + std::to_string(k) + "]", "must be an [x, y] pair of numbers");
+          mt.corners.push_back({pt[0].get<double>(), pt[1].get<double>()});
+        }
+      }
+      p.model_textures.push_back(std::move(mt));
+    }
+  }
+  keep("model", mr.rest());
+
   p.options = top.object("options");
   p.corrections = top.object("corrections");
   const json unknownTop = top.rest();  // named: items() must not outlive its json
@@ -197,6 +247,27 @@ json Project::toJson(const fs::path& projectFile) const {
   putNonEmpty(aerial, "gps", gps_track.empty() ? "" : storePath(gps_track, dir));
   j["options"] = options.is_object() ? options : json::object();
   j["corrections"] = corrections.is_object() ? corrections : json::object();
+  if (!model_textures.empty() || model_show_median || j.contains("model")) {
+    json& model = section("model");
+    model["show_median"] = model_show_median;
+    json list = json::array();
+    for (const ProjectModelTexture& t : model_textures) {
+      json e = json::object();
+      if (!t.building.empty()) e["building"] = t.building;
+      e["building_index"] = t.building_index;
+      e["facade"] = t.facade;
+      e["source"] = t.source;
+      if (!t.clean.empty()) e["clean"] = storePath(t.clean, dir);
+      if (!t.median.empty()) e["median"] = storePath(t.median, dir);
+      if (!t.corners.empty()) {
+        json c = json::array();
+        for (const auto& pt : t.corners) c.push_back({pt[0], pt[1]});
+        e["corners"] = std::move(c);
+      }
+      list.push_back(std::move(e));
+    }
+    model["textures"] = std::move(list);
+  }
   return j;
 }
 

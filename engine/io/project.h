@@ -12,12 +12,17 @@
 //     "facade": {"image": "facade.png"},
 //     "aerial": {"image": "aerial.tif", "footprints": "fp.geojson", "gps": "track.gpx"},
 //     "options": {"mosaic": {...}, ...},        // option structs by name
-//     "corrections": {"sequence": {...}, ...}   // manual edits by workspace
+//     "corrections": {"sequence": {...}, ...},  // manual edits by workspace
+//     "model": {"show_median": false,           // 3D model (issue #7): texture assignments
+//               "textures": [{"building": "A", "building_index": 0, "facade": 2,
+//                             "source": "file", "clean": "tex/a2.png", "median": "m.png",
+//                             "corners": [[x, y], [x, y], [x, y], [x, y]]}]}
 //   }
 // Paths are written relative to the project file's folder with '/' separators (absolute when
 // on another root). Unknown members are kept in `extra` in the file's own shape: unknown
 // top-level members as is, unknown members of "facadelab"/"sequence"/"facade"/"aerial" under
-// extra[that name]; save() writes them back unchanged.
+// extra[that name] (and of "model"); save() writes them back unchanged.
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -27,6 +32,18 @@
 namespace fl::io {
 
 inline constexpr int kProjectSchemaVersion = 1;
+
+// A facade's texture in the 3D model (issue #7, thesis §1.1): which image files texture it and
+// the facade's 4 corners on the texture (top-left, top-right, bottom-right, bottom-left; empty =
+// the whole image). `source` "sequence" = the Sequence workspace's result (no files).
+struct ProjectModelTexture {
+  std::string building;     // footprint id
+  int building_index = 0;   // position in the footprints (used when the id is not unique)
+  int facade = 0;           // footprint edge
+  std::string source = "file";
+  std::filesystem::path clean, median;  // absolute in memory; either may be empty
+  std::vector<std::array<double, 2>> corners;
+};
 
 struct Project {
   std::string name;
@@ -43,6 +60,9 @@ struct Project {
   // Manual corrections by workspace ("sequence", "facade", "aerial"): mask strokes, pinned
   // lattice edges, fixed splits... Each module defines its own sub-schema.
   nlohmann::json corrections = nlohmann::json::object();
+  // 3D model workspace: facade texture assignments and the median/clean toggle.
+  std::vector<ProjectModelTexture> model_textures;
+  bool model_show_median = false;
   // Everything in the file that this version does not interpret (kept verbatim on save).
   nlohmann::json extra = nlohmann::json::object();
 

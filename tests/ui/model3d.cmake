@@ -5,5 +5,6 @@ facadelab_ui_test(ui_model_test SOURCES model_view_test.cpp
   TESTS rendersTexturedBuilding workspaceTexturesFootprintsAndTogglesMedian
     cornerToolDragIsOneUndoStepAndUpdates3D planCamerasAreDrawnAsFrustums
     cliScreenshotAndExportsReimport reparentAndDeleteWithoutErrors
+    clickInViewPicksFacadeAndAssignsThere textureAssignmentsRoundTripThroughTheProject
   LIBS facadelab::model VTK::CommonCore VTK::CommonDataModel VTK::IOGeometry VTK::IOImport
   XVFB)

@@ -7,6 +7,8 @@
 
 #include <QApplication>
 #include <QCheckBox>
+#include <QComboBox>
+#include <QSpinBox>
 #include <QProcess>
 #include <QTemporaryDir>
 #include <QUndoStack>
@@ -15,6 +17,10 @@
 #include <QImage>
 #include <QSurfaceFormat>
 #include <QTest>
+#include <QEventLoop>
+#include <QTimer>
+
+#include <ctime>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -38,6 +44,7 @@
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
+#include "ui/panels/relink_dialog.h"
 #include "ui/tools/texture_corner_tool.h"
 #include "ui/views/image_view.h"
 #include "ui/workspaces/model_workspace.h"
@@ -119,6 +126,28 @@ std::size_t uniquePositions(vtkDataSet* ds, std::set<std::tuple<long, long, long
 }
 
 bool needsDisplay() { return qEnvironmentVariableIsEmpty("DISPLAY"); }
+
+// Centroid (widget coordinates) of the screenshot pixels near a colour; (-1, -1) when none.
+QPoint centroidNear(const QImage& shot, qreal dpr, int r, int g, int b, int tol) {
+  const QImage im = shot.convertToFormat(QImage::Format_RGB32);
+  double sx = 0, sy = 0;
+  long n = 0;
+  for (int y = 0; y < im.height(); ++y)
+    for (int x = 0; x < im.width(); ++x) {
+      const QRgb p = im.pixel(x, y);
+      if (std::abs(qRed(p) - r) <= tol && std::abs(qGreen(p) - g) <= tol && std::abs(qBlue(p) - b) <= tol) {
+        sx += x;
+        sy += y;
+        ++n;
+      }
+    }
+  if (n < 50) return {-1, -1};
+  return QPoint(qRound(sx / n / dpr), qRound(sy / n / dpr));
+}
+
+void writePng(const QString& path, const cv::Scalar& bgr) {
+  cv::imwrite(path.toStdString(), cv::Mat(128, 256, CV_8UC3, bgr));
+}
 
 }  // namespace
 
@@ -402,9 +431,220 @@ class ModelViewTest : public QObject {
     QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(780, 400));
     std::sort(ms.begin(), ms.end());
     std::printf("| widget 1280x800, 50 buildings, 200 textured facades, %d GL textures (4096x2048) | "
-                "first frame %.0f ms | orbit frame median %.1f ms (%.1f fps), worst %.1f ms |\n",
+                "first frame %.0f ms | orbit frame (paintGL + read-back) median %.1f ms (%.1f fps), worst %.1f ms |\n",
                 view.textureCount(), first, ms[ms.size() / 2], 1000.0 / ms[ms.size() / 2], ms.back());
+    // The editor's own path: the drag schedules update(), the event loop paints and Qt composes
+    // the widget into the window and swaps (frameSwapped: the window's pixels went to the X
+    // server, so the frame is done). Timed from the mouse event to frameSwapped.
+    std::vector<double> loop, cpu;
+    QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(300, 400));
+    for (int i = 1; i <= 40; ++i) {
+      const QPointF p(300 + 12 * i, 400 + (i % 2));
+      QMouseEvent move(QEvent::MouseMove, p, view.mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
+      QEventLoop wait;
+      bool swapped = false;
+      const auto c = connect(&view, &QOpenGLWidget::frameSwapped, &wait, [&] { swapped = true; wait.quit(); });
+      timespec c0{}, c1{};
+      clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+      t0 = std::chrono::steady_clock::now();
+      QApplication::sendEvent(&view, &move);
+      QTimer::singleShot(10000, &wait, &QEventLoop::quit);
+      if (!swapped) wait.exec();
+      disconnect(c);
+      clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+      QVERIFY2(swapped, "no frame within 10 s");
+      loop.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      cpu.push_back((c1.tv_sec - c0.tv_sec) * 1e3 + (c1.tv_nsec - c0.tv_nsec) * 1e-6);
+    }
+    QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(780, 400));
+    std::sort(loop.begin(), loop.end());
+    std::sort(cpu.begin(), cpu.end());
+    std::printf("| widget 1280x800, event loop (drag -> paint -> compose -> swap) | orbit frame median %.1f ms "
+                "(%.1f fps), worst %.1f ms | process CPU per frame median %.1f ms |\n",
+                loop[loop.size() / 2], 1000.0 / loop[loop.size() / 2], loop.back(), cpu[cpu.size() / 2]);
     QCOMPARE(view.glErrors(), 0);
+  }
+
+  // Issue #7: a click in the 3D view picks the facade under the cursor (VTK cell picker):
+  // the panel selects it, the view frames it in yellow, and Assign Texture then textures it
+  // (undoable). Drags still orbit without picking.
+  void clickInViewPicksFacadeAndAssignsThere() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    ws.resize(1100, 600);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    const QString orange = tmp.path() + QStringLiteral("/orange.png");
+    const QString blue = tmp.path() + QStringLiteral("/blue.png");
+    const QString green = tmp.path() + QStringLiteral("/green.png");
+    writePng(orange, cv::Scalar(kB, kG, kR));
+    writePng(blue, cv::Scalar(200, 60, 30));
+    writePng(green, cv::Scalar(40, 170, 40));
+    fl::ui::ModelDocument* doc = ws.modelDocument();
+    QVERIFY(ws.assignTextureFiles(orange));  // A, facade 0 (south)
+    doc->setCurrent(1, 0);
+    QVERIFY(ws.assignTextureFiles(blue));  // B, facade 0 (south)
+    doc->setCurrent(0, 2);
+    ws.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&ws));
+    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    ModelView* v = ws.modelView();
+    v->resetView();  // both buildings
+    const qreal dpr = v->devicePixelRatioF();
+    QImage shot = v->screenshot();
+    const QPoint onB = centroidNear(shot, dpr, 30, 60, 200, 40);
+    const QPoint onA = centroidNear(shot, dpr, kR, kG, kB, 40);
+    QVERIFY2(onA.x() >= 0 && onB.x() >= 0, "both textured facades are on screen");
+    auto* combo = ws.findChild<QComboBox*>(QStringLiteral("modelBuilding"));
+    auto* spin = ws.findChild<QSpinBox*>(QStringLiteral("modelFacade"));
+
+    QTest::mouseClick(v, Qt::LeftButton, {}, onB);
+    QCOMPARE(doc->currentBuilding(), 1);
+    QCOMPARE(doc->currentFacade(), 0);
+    QCOMPARE(combo->currentIndex(), 1);
+    QCOMPARE(spin->value(), 0);
+    QCOMPARE(v->highlight().building, 1);
+    QCOMPARE(v->highlight().facade, 0);
+    QTest::mouseClick(v, Qt::LeftButton, {}, onA);
+    QCOMPARE(doc->currentBuilding(), 0);
+    QCOMPARE(doc->currentFacade(), 0);
+    // The highlight frame is drawn (selection yellow) and the camera did not jump.
+    shot = v->screenshot();
+    shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_picked.png")));
+    QVERIFY2(fractionNear(shot, 255, 214, 0, 30) > 0.0005, "no highlight frame on screen");
+    QCOMPARE(centroidNear(shot, dpr, 30, 60, 200, 40), onB);
+    // The background picks nothing: the selection stays.
+    QTest::mouseClick(v, Qt::LeftButton, {}, QPoint(3, 3));
+    QCOMPARE(doc->currentBuilding(), 0);
+    QCOMPARE(doc->currentFacade(), 0);
+
+    // An untextured facade of A: found by the picker itself, then clicked like a user would.
+    QPoint onPlain(-1, -1);
+    int plainFacade = -1;
+    for (int y = 10; y < v->height() && onPlain.x() < 0; y += 6)
+      for (int x = 10; x < v->width(); x += 6) {
+        const auto p = v->pickAt(QPoint(x, y));
+        if (p.building == 0 && p.facade > 0) {
+          onPlain = QPoint(x, y);
+          plainFacade = p.facade;
+          break;
+        }
+      }
+    QVERIFY2(onPlain.x() >= 0, "an untextured facade of A is visible");
+    QTest::mouseClick(v, Qt::LeftButton, {}, onPlain);
+    QCOMPARE(doc->currentFacade(), plainFacade);
+    QCOMPARE(v->highlight().facade, plainFacade);
+    // Assign Texture now goes to the picked facade, and undoes.
+    QUndoStack* stack = doc->undoStack();
+    QVERIFY(!doc->texture(0, plainFacade));
+    QVERIFY(ws.assignTextureFiles(green));
+    QVERIFY(doc->texture(0, plainFacade));
+    QCOMPARE(v->textureCount(), 3);
+    stack->undo();
+    QVERIFY(!doc->texture(0, plainFacade));
+    QCOMPARE(v->textureCount(), 2);
+
+    // A drag orbits and picks nothing.
+    const QImage before = v->screenshot();
+    QTest::mousePress(v, Qt::LeftButton, {}, onB);
+    for (int i = 1; i <= 6; ++i) {
+      const QPointF p(onB.x() + 10 * i, onB.y());
+      QMouseEvent move(QEvent::MouseMove, p, v->mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
+      QApplication::sendEvent(v, &move);
+    }
+    QTest::mouseRelease(v, Qt::LeftButton, {}, onB + QPoint(60, 0));
+    QCOMPARE(doc->currentFacade(), plainFacade);
+    QVERIFY(v->screenshot() != before);
+    QCOMPARE(v->glErrors(), 0);
+  }
+
+  // Issue #7: the texture assignments (files, 4 corners, median toggle) are saved in the
+  // project and re-applied on load; a missing texture file is reported and goes through the
+  // relink path (RelinkDialog), after which the texture is back.
+  void textureAssignmentsRoundTripThroughTheProject() {
+    QTemporaryDir tmp;
+    const QString fp = writeFootprints(tmp.path());
+    QDir(tmp.path()).mkpath(QStringLiteral("tex"));
+    const QString clean = tmp.path() + QStringLiteral("/tex/half.png");
+    const QString median = tmp.path() + QStringLiteral("/tex/median.png");
+    cv::imwrite(clean.toStdString(), halfHalfTexture());
+    cv::imwrite(median.toStdString(), cv::Mat(200, 400, CV_8UC3, cv::Scalar(200, 60, 30)));
+    const QString proj = tmp.path() + QStringLiteral("/campus.facadelab");
+    const std::vector<cv::Point2d> corners = {{0, 0}, {200, 0}, {200, 200}, {0, 200}};
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      QVERIFY(ws.loadFootprints(fp));
+      ws.modelDocument()->setCurrent(0, 3);
+      QVERIFY(ws.assignTextureFiles(clean, median));
+      ws.modelDocument()->undoStack()->push(
+          new fl::ui::MoveTextureCornersCommand(ws.modelDocument(), 0, 3, corners, 1));
+      ws.modelDocument()->setShowMedian(true);
+      QVERIFY(session.isModified());
+      session.save(proj);
+      QVERIFY(!session.isModified());
+    }
+    QFile f(proj);
+    QVERIFY(f.open(QIODevice::ReadOnly));
+    const QByteArray text = f.readAll();
+    QVERIFY2(text.contains("\"tex/half.png\""), text.constData());  // relative to the project
+
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      session.load(proj);
+      fl::ui::ModelDocument* doc = ws.modelDocument();
+      QCOMPARE(static_cast<int>(doc->buildings().size()), 2);
+      QVERIFY(doc->pendingTextures().empty());
+      QVERIFY(ws.restoreProblems().isEmpty());
+      const auto* t = doc->texture(0, 3);
+      QVERIFY(t);
+      QCOMPARE(t->corners, corners);
+      QCOMPARE(t->cleanFile, QFileInfo(clean).absoluteFilePath());
+      QCOMPARE(t->clean.size(), cv::Size(400, 200));
+      QCOMPARE(t->median.size(), cv::Size(400, 200));
+      QVERIFY(doc->showMedian());
+      QVERIFY(!session.isModified());  // restoring is not an edit
+      // Re-applied in 3D: facade 3 shows the median; with clean, only the orange half.
+      ws.show();
+      QVERIFY(QTest::qWaitForWindowExposed(&ws));
+      QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+      QCOMPARE(ws.modelView()->textureCount(), 1);
+    }
+
+    // The clean texture moved away: the project still opens, the problem names the file and
+    // the relink path, and saving keeps the assignment.
+    const QString moved = tmp.path() + QStringLiteral("/moved_half.png");
+    QVERIFY(QFile::rename(clean, moved));
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      session.load(proj);
+      fl::ui::ModelDocument* doc = ws.modelDocument();
+      QVERIFY(!doc->texture(0, 3));
+      QCOMPARE(static_cast<int>(doc->pendingTextures().size()), 1);
+      QCOMPARE(ws.restoreProblems().size(), 1);
+      const QString problem = ws.restoreProblems().front();
+      QVERIFY2(problem.contains(QFileInfo(clean).absoluteFilePath()) && problem.contains(QStringLiteral("Relink")),
+               qPrintable(problem));
+      const fl::io::Project snap = session.snapshot();
+      QCOMPARE(snap.model_textures.size(), std::size_t{1});  // not dropped
+      const QList<fl::ui::MissingInput> missing = fl::ui::findMissingInputs(snap);
+      QCOMPARE(missing.size(), 1);
+      QCOMPARE(missing.front().key, QStringLiteral("model.texture.0.clean"));
+      QVERIFY(fl::ui::describeMissing(missing).contains(QStringLiteral("facade 3")));
+      fl::ui::RelinkDialog dialog(snap, missing);
+      QVERIFY(dialog.setNewPath(missing.front().key, moved));
+      dialog.accept();
+      QCOMPARE(dialog.result().model_textures.front().clean.string(), moved.toStdString());
+      session.relink(dialog.result());
+      QVERIFY(doc->pendingTextures().empty());
+      const auto* t = doc->texture(0, 3);
+      QVERIFY(t);
+      QCOMPARE(t->cleanFile, moved);
+      QCOMPARE(t->corners, corners);
+      QVERIFY(session.isModified());  // the new path is saved only when the user saves
+    }
   }
 
   void reparentAndDeleteWithoutErrors() {

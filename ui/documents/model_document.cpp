@@ -80,14 +80,52 @@ void ModelDocument::updateTextureLayer() {
   setLayer(std::move(layer));
 }
 
-// The model's inputs are the project's (aerial footprints, sequence result): nothing of its
-// own is saved yet.
-void ModelDocument::writeTo(fl::io::Project&) const {}
-void ModelDocument::readFrom(const fl::io::Project&) {}
+fl::io::ProjectModelTexture ModelDocument::projectEntry(int building, int facade,
+                                                        const FacadeTextureSource& s) const {
+  fl::io::ProjectModelTexture e;
+  if (building >= 0 && building < static_cast<int>(buildings_.size()))
+    e.building = buildings_[static_cast<std::size_t>(building)].id;
+  e.building_index = building;
+  e.facade = facade;
+  e.source = s.origin == QStringLiteral("sequence") ? "sequence" : "file";
+  if (e.source == "file") {
+    e.clean = s.cleanFile.toStdString();
+    e.median = s.medianFile.toStdString();
+  }
+  for (const cv::Point2d& c : s.corners) e.corners.push_back({c.x, c.y});
+  return e;
+}
+
+// The model's geometry comes from the project's footprints (aerial section); the document
+// stores the facade texture assignments (files + corners) and the median/clean toggle.
+void ModelDocument::writeTo(fl::io::Project& project) const {
+  project.model_textures.clear();
+  for (const auto& [key, s] : textures_) {
+    // A texture made in memory only (no file, not the sequence's) cannot be re-applied.
+    if (s.origin != QStringLiteral("sequence") && s.cleanFile.isEmpty() && s.medianFile.isEmpty())
+      continue;
+    project.model_textures.push_back(projectEntry(key.first, key.second, s));
+  }
+  for (const auto& e : pending_) project.model_textures.push_back(e);
+  project.model_show_median = showMedian_;
+  // Footprints opened in this workspace (Model ▸ Open Footprints…) are the project's when the
+  // Aerial workspace has none: the texture assignments refer to them.
+  if (project.footprints.empty() && !source_.isEmpty()) project.footprints = source_.toStdString();
+}
+
+void ModelDocument::readFrom(const fl::io::Project& project) {
+  // The buildings arrive later (the workspace extrudes the project's footprints when the
+  // session reports `loaded`); it then applies the pending assignments.
+  setBuildings({}, {});
+  pending_ = project.model_textures;
+  setShowMedian(project.model_show_median);
+}
 
 void ModelDocument::clear() {
+  pending_.clear();
   setBuildings({}, {});
   setCameras({}, {});
+  setShowMedian(false);
 }
 
 }  // namespace fl::ui

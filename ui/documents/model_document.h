@@ -13,6 +13,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "engine/io/project.h"
 #include "engine/model/building.h"
 #include "ui/documents/document.h"
 #include "ui/views/model_scene.h"
@@ -26,6 +27,9 @@ struct FacadeTextureSource {
   // seen from outside); empty = the whole image.
   std::vector<cv::Point2d> corners;
   QString origin;  // "sequence" or the file it came from
+  // The files `clean` and `median` were read from (absolute; empty for the sequence's result):
+  // what the project file stores.
+  QString cleanFile, medianFile;
 
   // The image shown for `median` (falls back to the other one when missing).
   const cv::Mat& image(bool median) const;
@@ -60,6 +64,14 @@ class ModelDocument : public Document {
   bool showMedian() const { return showMedian_; }
   void setShowMedian(bool median);
 
+  // Texture assignments read from the project that are not applied yet: the buildings are not
+  // loaded, a file is missing (File ▸ Relink Inputs…), or the Sequence result does not exist
+  // yet. They are saved back unchanged, so opening and saving never drops an assignment.
+  const std::vector<fl::io::ProjectModelTexture>& pendingTextures() const { return pending_; }
+  void setPendingTextures(std::vector<fl::io::ProjectModelTexture> pending) { pending_ = std::move(pending); }
+  // The project entry of a texture (the inverse of what the workspace restores).
+  fl::io::ProjectModelTexture projectEntry(int building, int facade, const FacadeTextureSource& s) const;
+
   void writeTo(fl::io::Project& project) const override;
   void readFrom(const fl::io::Project& project) override;
   void clear() override;
@@ -80,6 +92,7 @@ class ModelDocument : public Document {
   std::vector<CameraMarker> cameras_;
   int building_ = 0, facade_ = 0;
   bool showMedian_ = false;
+  std::vector<fl::io::ProjectModelTexture> pending_;
 };
 
 }  // namespace fl::ui

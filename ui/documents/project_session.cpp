@@ -15,21 +15,31 @@ ProjectSession::ProjectSession(QObject* parent)
       sequence_(new SequenceDocument(this)),
       facade_(new FacadeDocument(this)),
       group_(new QUndoGroup(this)) {
-  for (Document* d : documents()) {
-    group_->addStack(d->undoStack());
-    connect(d->undoStack(), &QUndoStack::cleanChanged, this, &ProjectSession::updateModified);
-    connect(d->undoStack(), &QUndoStack::indexChanged, this, [this]() {
-      updateModified();
-      Q_EMIT edited();
-    });
-    connect(d, &Document::contentReset, this, [this]() {
-      if (applying_) return;
-      dirty_ = true;
-      updateModified();
-      Q_EMIT edited();
-    });
-  }
+  for (Document* d : documents()) watch(d);
   group_->setActiveStack(sequence_->undoStack());
+}
+
+void ProjectSession::watch(Document* d) {
+  group_->addStack(d->undoStack());
+  connect(d->undoStack(), &QUndoStack::cleanChanged, this, &ProjectSession::updateModified);
+  connect(d->undoStack(), &QUndoStack::indexChanged, this, [this]() {
+    updateModified();
+    Q_EMIT edited();
+  });
+  connect(d, &Document::contentReset, this, [this]() {
+    if (applying_) return;
+    dirty_ = true;
+    updateModified();
+    Q_EMIT edited();
+  });
+}
+
+void ProjectSession::addDocument(Document* doc) {
+  if (!doc || documents().contains(doc)) return;
+  extra_.push_back(doc);
+  watch(doc);
+  connect(doc, &QObject::destroyed, this, [this, doc]() { extra_.removeAll(doc); });
+  doc->readFrom(base_);
 }
 
 QString ProjectSession::displayName() const {

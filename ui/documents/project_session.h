@@ -24,7 +24,10 @@ class ProjectSession : public QObject {
   AerialDocument* aerial() const { return aerial_; }
   SequenceDocument* sequence() const { return sequence_; }
   FacadeDocument* facade() const { return facade_; }
-  QList<Document*> documents() const { return {aerial_, sequence_, facade_}; }
+  QList<Document*> documents() const { return QList<Document*>{aerial_, sequence_, facade_} + extra_; }
+  // A workspace's own document (the 3D model's) that is saved in the project too: read on
+  // load, written on save, its undo stack counts for "modified". The session does not own it.
+  void addDocument(Document* doc);
   QUndoGroup* undoGroup() const { return group_; }
 
   // Absolute path of the project file, empty while untitled.
@@ -61,6 +64,7 @@ class ProjectSession : public QObject {
   void setPath(const QString& path);
   void markClean();
   void updateModified();
+  void watch(Document* d);
 
   fl::io::Project base_;
   QString path_;
@@ -68,6 +72,7 @@ class ProjectSession : public QObject {
   SequenceDocument* sequence_;
   FacadeDocument* facade_;
   QUndoGroup* group_;
+  QList<Document*> extra_;
   bool dirty_ = false;     // changed outside the undo stacks since the last save
   bool applying_ = false;  // inside load/recover: document resets are not edits
   bool modified_ = false;

@@ -58,6 +58,17 @@ QList<MissingInput> findMissingInputs(const fl::io::Project& p) {
   file("aerial", QObject::tr("Aerial image"), p.aerial_image);
   file("footprints", QObject::tr("Footprints (GeoJSON)"), p.footprints);
   file("gps", QObject::tr("GPS track (GPX)"), p.gps_track);
+  // 3D model texture files: key "model.texture.<entry>.clean" / ".median".
+  for (std::size_t i = 0; i < p.model_textures.size(); ++i) {
+    const fl::io::ProjectModelTexture& t = p.model_textures[i];
+    if (t.source != "file") continue;
+    const QString building = QString::fromStdString(t.building.empty() ? std::to_string(t.building_index) : t.building);
+    const QString key = QStringLiteral("model.texture.%1.").arg(i);
+    file((key + QStringLiteral("clean")).toLatin1().constData(),
+         QObject::tr("Texture of facade %1, building %2").arg(t.facade).arg(building), t.clean);
+    file((key + QStringLiteral("median")).toLatin1().constData(),
+         QObject::tr("Median texture of facade %1, building %2").arg(t.facade).arg(building), t.median);
+  }
   return out;
 }
 
@@ -88,6 +99,13 @@ fl::io::Project relinkInputs(fl::io::Project p, const QMap<QString, QString>& ne
       continue;
     }
     fs::path* target = nullptr;
+    if (it.key().startsWith(QStringLiteral("model.texture."))) {
+      const QStringList parts = it.key().split(QLatin1Char('.'));
+      bool ok = parts.size() == 4;
+      const std::size_t i = ok ? parts[2].toULong(&ok) : 0;
+      if (ok && i < p.model_textures.size() && parts[3] == QStringLiteral("clean")) target = &p.model_textures[i].clean;
+      if (ok && i < p.model_textures.size() && parts[3] == QStringLiteral("median")) target = &p.model_textures[i].median;
+    }
     if (it.key() == QStringLiteral("facade")) target = &p.facade_image;
     else if (it.key() == QStringLiteral("aerial")) target = &p.aerial_image;
     else if (it.key() == QStringLiteral("footprints")) target = &p.footprints;

@@ -14,6 +14,7 @@
 #include <vtkActor.h>
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
+#include <vtkCellPicker.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
@@ -50,9 +51,10 @@ vtkSmartPointer<vtkImageData> toVtkImage(const cv::Mat& bgr) {
   return img;
 }
 
-// The triangles of `groups` as unshared vertices with per-corner texture coordinates.
+// The triangles of `groups` as unshared vertices with per-corner texture coordinates; the
+// group (facade index) of each cell goes to `cellGroups` (for picking).
 vtkSmartPointer<vtkPolyData> polyOf(const model::BuildingModel& m, cv::Point2d offset,
-                                    const std::vector<int>& groups) {
+                                    const std::vector<int>& groups, std::vector<int>* cellGroups) {
   vtkNew<vtkPoints> pts;
   vtkNew<vtkFloatArray> tc;
   tc->SetNumberOfComponents(2);
@@ -73,6 +75,7 @@ vtkSmartPointer<vtkPolyData> polyOf(const model::BuildingModel& m, cv::Point2d o
       normals->InsertNextTuple3(n.x, n.y, n.z);  // flat shading: one normal per facade
     }
     cells->InsertNextCell(3, ids);
+    cellGroups->push_back(t.group);
   }
   auto poly = vtkSmartPointer<vtkPolyData>::New();
   poly->SetPoints(pts);
@@ -88,6 +91,10 @@ struct ModelScene::Impl {
   vtkRenderer* renderer = nullptr;
   std::vector<std::vector<vtkSmartPointer<vtkActor>>> buildingActors;
   vtkSmartPointer<vtkActor> cameras;
+  vtkSmartPointer<vtkActor> highlight;
+  // Per building actor: its building and the facade group of each of its cells.
+  std::map<vtkActor*, std::pair<int, std::vector<int>>> cellGroups;
+  vtkNew<vtkCellPicker> picker;
   // One GL texture per distinct image buffer (a campus often repeats a texture). The entry
   // holds the cv::Mat so its buffer (the key) cannot be freed and reused by another image.
   std::map<const uchar*, std::pair<cv::Mat, vtkSmartPointer<vtkTexture>>> textures;
@@ -105,8 +112,11 @@ struct ModelScene::Impl {
     return tex;
   }
 
-  void addActor(std::vector<vtkSmartPointer<vtkActor>>& out, vtkPolyData* poly, const double* rgb,
-                vtkTexture* tex) {
+  void addActor(int building, std::vector<vtkSmartPointer<vtkActor>>& out,
+                const model::BuildingModel& m, cv::Point2d off, const std::vector<int>& groups,
+                const double* rgb, vtkTexture* tex) {
+    std::vector<int> groupOfCell;
+    vtkSmartPointer<vtkPolyData> poly = polyOf(m, off, groups, &groupOfCell);
     if (poly->GetNumberOfCells() == 0) return;
     vtkNew<vtkPolyDataMapper> mapper;
     mapper->SetInputData(poly);
@@ -120,22 +130,31 @@ struct ModelScene::Impl {
     actor->GetProperty()->SetDiffuse(tex ? 0.45 : 0.65);
     if (tex) actor->SetTexture(tex);
     renderer->AddActor(actor);
+    picker->AddPickList(actor);
+    cellGroups[actor.GetPointer()] = {building, std::move(groupOfCell)};
     out.push_back(actor);
   }
 
   void clearBuilding(std::size_t b) {
-    for (auto& a : buildingActors[b]) renderer->RemoveActor(a);
+    for (auto& a : buildingActors[b]) {
+      renderer->RemoveActor(a);
+      picker->DeletePickList(a);
+      cellGroups.erase(a.GetPointer());
+    }
     buildingActors[b].clear();
   }
 };
 
 ModelScene::ModelScene(vtkRenderer* renderer) : d_(std::make_unique<Impl>()) {
   d_->renderer = renderer;
+  d_->picker->PickFromListOn();  // buildings only, not the camera frustums or the highlight
+  d_->picker->SetTolerance(0.0005);
 }
 
 ModelScene::~ModelScene() {
   for (std::size_t b = 0; b < d_->buildingActors.size(); ++b) d_->clearBuilding(b);
   if (d_->cameras) d_->renderer->RemoveActor(d_->cameras);
+  if (d_->highlight) d_->renderer->RemoveActor(d_->highlight);
 }
 
 void ModelScene::setModels(std::vector<model::BuildingModel> models) {
@@ -145,6 +164,7 @@ void ModelScene::setModels(std::vector<model::BuildingModel> models) {
   base_ = models_.empty() ? cv::Point2d() : models_.front().origin;
   d_->buildingActors.assign(models_.size(), {});
   for (int b = 0; b < static_cast<int>(models_.size()); ++b) updateBuilding(b);
+  setHighlight(-1, -1);
 }
 
 void ModelScene::updateBuilding(int b) {
@@ -156,11 +176,11 @@ void ModelScene::updateBuilding(int b) {
   for (int f = 0; f < static_cast<int>(m.facades.size()); ++f)
     if (!m.textures.count(f)) plain.push_back(f);
   auto& out = d_->buildingActors[bi];
-  d_->addActor(out, polyOf(m, off, plain), model::kNeutralWall, nullptr);
-  d_->addActor(out, polyOf(m, off, {m.roofGroup()}), model::kRoof, nullptr);
+  d_->addActor(b, out, m, off, plain, model::kNeutralWall, nullptr);
+  d_->addActor(b, out, m, off, {m.roofGroup()}, model::kRoof, nullptr);
   const double white[3] = {1, 1, 1};
   for (const auto& [f, t] : m.textures)
-    d_->addActor(out, polyOf(m, off, {f}), white, d_->textureFor(t.image));
+    d_->addActor(b, out, m, off, {f}, white, d_->textureFor(t.image));
   // Textures no facade uses any more (a re-placed texture was re-rectified) are dropped.
   std::map<const uchar*, bool> used;
   for (const auto& mm : models_)
@@ -206,6 +226,59 @@ void ModelScene::setCameras(const std::vector<CameraMarker>& cameras) {
   d_->cameras->GetProperty()->LightingOff();
   d_->cameras->GetProperty()->SetLineWidth(1.5);
   d_->renderer->AddActor(d_->cameras);
+}
+
+ModelScene::Pick ModelScene::pick(double x, double y) const {
+  Pick out;
+  if (!d_->renderer->GetRenderWindow()) return out;
+  if (d_->picker->Pick(x, y, 0.0, d_->renderer) == 0) return out;
+  auto* actor = d_->picker->GetActor();
+  const auto it = d_->cellGroups.find(actor);
+  const vtkIdType cell = d_->picker->GetCellId();
+  if (it == d_->cellGroups.end() || cell < 0 ||
+      cell >= static_cast<vtkIdType>(it->second.second.size()))
+    return out;
+  out.building = it->second.first;
+  const int group = it->second.second[static_cast<std::size_t>(cell)];
+  const auto& m = models_.at(static_cast<std::size_t>(out.building));
+  out.facade = group < static_cast<int>(m.facades.size()) ? group : -1;
+  return out;
+}
+
+void ModelScene::setHighlight(int building, int facade) {
+  if (d_->highlight) d_->renderer->RemoveActor(d_->highlight);
+  d_->highlight = nullptr;
+  highlight_ = {};
+  if (building < 0 || building >= static_cast<int>(models_.size())) return;
+  const model::BuildingModel& m = models_[static_cast<std::size_t>(building)];
+  if (facade < 0 || facade >= static_cast<int>(m.facades.size())) return;
+  highlight_ = {building, facade};
+  const model::Facade& f = m.facades[static_cast<std::size_t>(facade)];
+  const cv::Point2d off = m.origin - base_;
+  // 5 cm outside the wall (no depth fighting with the facade), framing it.
+  const double e = 0.05;
+  const cv::Point2d n(f.normal.x * e, f.normal.y * e);
+  const cv::Point2d a = f.a + off + n, b = f.b + off + n;
+  vtkNew<vtkPoints> pts;
+  pts->InsertNextPoint(a.x, a.y, e);
+  pts->InsertNextPoint(b.x, b.y, e);
+  pts->InsertNextPoint(b.x, b.y, m.height - e);
+  pts->InsertNextPoint(a.x, a.y, m.height - e);
+  vtkNew<vtkCellArray> lines;
+  const vtkIdType ring[5] = {0, 1, 2, 3, 0};
+  lines->InsertNextCell(5, ring);
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  d_->highlight = vtkSmartPointer<vtkActor>::New();
+  d_->highlight->SetMapper(mapper);
+  d_->highlight->GetProperty()->SetColor(1.0, 0.84, 0.0);  // selection yellow
+  d_->highlight->GetProperty()->LightingOff();
+  d_->highlight->GetProperty()->SetLineWidth(4.0);
+  d_->highlight->PickableOff();
+  d_->renderer->AddActor(d_->highlight);
 }
 
 void ModelScene::setDefaultView(int building) {

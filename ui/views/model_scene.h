@@ -42,6 +42,19 @@ class ModelScene {
   void setCameras(const std::vector<CameraMarker>& cameras);
   int cameraCount() const { return cameraCount_; }
 
+  // Click-to-pick (a VTK cell picker along the ray through display pixel x, y — VTK's
+  // convention, origin bottom-left): the building and facade under it. facade = -1 for a roof
+  // (or floor); building = -1 when the ray hits nothing. Camera frustums are not pickable.
+  struct Pick {
+    int building = -1;
+    int facade = -1;
+  };
+  Pick pick(double x, double y) const;
+  // Outlines facade `facade` of building `building` (a bright frame just outside the wall);
+  // building < 0 removes it.
+  void setHighlight(int building, int facade);
+  Pick highlight() const { return highlight_; }
+
   // A three-quarter view from the south-west, looking slightly down, framing everything, or
   // only building `building` (>= 0).
   void setDefaultView(int building = -1);
@@ -56,6 +69,7 @@ class ModelScene {
   std::vector<model::BuildingModel> models_;
   cv::Point2d base_;
   int cameraCount_ = 0;
+  Pick highlight_;
 };
 
 // Renders `models` (and cameras) offscreen with VTK, default view: a BGR image of `size`.

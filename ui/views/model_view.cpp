@@ -1,11 +1,18 @@
 #include "ui/views/model_view.h"
 
+#include <algorithm>
+
 #include <vtkRenderer.h>
 
 namespace fl::ui {
 
 ModelView::ModelView(QWidget* parent)
-    : VtkView(parent), scene_(std::make_unique<ModelScene>(static_cast<vtkRenderer*>(rendererHandle()))) {}
+    : VtkView(parent), scene_(std::make_unique<ModelScene>(static_cast<vtkRenderer*>(rendererHandle()))) {
+  connect(this, &VtkView::clicked, this, [this](const QPoint& pos) {
+    const ModelScene::Pick p = pickAt(pos);
+    if (p.building >= 0) Q_EMIT facadeClicked(p.building, p.facade);
+  });
+}
 
 ModelView::~ModelView() {
   // Actors leave the renderer before VtkView releases the GL resources.
@@ -42,6 +49,20 @@ void ModelView::resetView(int building) {
   scene_->setDefaultView(building);
   update();
 }
+
+ModelScene::Pick ModelView::pickAt(const QPoint& pos) const {
+  // VTK's display coordinates: device pixels, origin bottom-left (pixel centres).
+  const double r = devicePixelRatioF();
+  const double h = std::max(1, qRound(height() * r));
+  return scene_->pick(pos.x() * r, h - 1 - pos.y() * r);
+}
+
+void ModelView::setHighlight(int building, int facade) {
+  scene_->setHighlight(building, facade);
+  update();
+}
+
+ModelScene::Pick ModelView::highlight() const { return scene_->highlight(); }
 
 int ModelView::actorCount() const { return scene_->actorCount(); }
 int ModelView::textureCount() const { return scene_->textureCount(); }

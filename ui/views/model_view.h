@@ -28,9 +28,19 @@ class ModelView : public VtkView {
   // Default view framing everything, or only building `building` (>= 0).
   void resetView(int building = -1);
 
+  // The building and facade under widget point `pos` (facade -1 = roof; building -1 = none).
+  ModelScene::Pick pickAt(const QPoint& pos) const;
+  // Frames facade `facade` of `building` in yellow (building < 0: none).
+  void setHighlight(int building, int facade);
+  ModelScene::Pick highlight() const;
+
   int actorCount() const;
   int textureCount() const;
   int cameraCount() const;
+
+ Q_SIGNALS:
+  // A click (no drag) on a building: what pickAt() found there.
+  void facadeClicked(int building, int facade);
 
  private:
   std::unique_ptr<ModelScene> scene_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 #include <QKeyEvent>
 #include <QMouseEvent>
@@ -48,6 +49,12 @@ struct VtkView::Impl {
   int glErrors = 0;
   double lastMs = 0.0;
   QMetaObject::Connection contextConnection;
+  QPoint pressPos;
+  bool clickCandidate = false;
+  bool softwareGl = false;
+  // FACADELAB_GL_PROFILE=1: glFinish after VTK's render and after the blit, per-stage times on
+  // stderr (measurement only: the finishes serialise the pipeline).
+  const bool profile = qEnvironmentVariableIsSet("FACADELAB_GL_PROFILE");
 
   int dw() const { return std::max(1, qRound(q->width() * q->devicePixelRatioF())); }
   int dh() const { return std::max(1, qRound(q->height() * q->devicePixelRatioF())); }
@@ -194,6 +201,20 @@ void VtkView::initializeGL() {
   d_->interactor->UpdateSize(d_->dw(), d_->dh());
   // As QVTKRenderWindowAdapter: a context VTK does not own, initialised while current.
   win->SetForceMaximumHardwareLineWidth(1);
+  // Multisampling: VTK's default is 8 samples in its render framebuffer. On a software
+  // rasteriser (Mesa llvmpipe under Xvfb) that was the editor's frame-rate problem — measured
+  // on the 50-building campus, 1280x800: see docs/benchmarks.md. Hardware keeps VTK's default;
+  // FACADELAB_MSAA=N overrides.
+  {
+    const auto* glRenderer = reinterpret_cast<const char*>(context()->functions()->glGetString(GL_RENDERER));
+    const QByteArray name = glRenderer ? QByteArray(glRenderer).toLower() : QByteArray();
+    d_->softwareGl = name.contains("llvmpipe") || name.contains("softpipe") || name.contains("swrast") ||
+                     name.contains("software");
+    bool ok = false;
+    const int forced = qEnvironmentVariableIntValue("FACADELAB_MSAA", &ok);
+    if (ok) win->SetMultiSamples(std::max(0, forced));
+    else if (d_->softwareGl) win->SetMultiSamples(0);
+  }
   win->SetReadyForRendering(true);
   win->SetOwnContext(0);
   win->SetMapped(1);
@@ -218,6 +239,9 @@ void VtkView::paintGL() {
   state->vtkglDepthFunc(GL_LEQUAL);  // Qt leaves GL_LESS
   win->Render();
   state->Pop();
+  const auto t1 = std::chrono::steady_clock::now();
+  if (d_->profile) context()->functions()->glFinish();  // the rasterisation, not only the submit
+  const auto t2 = std::chrono::steady_clock::now();
 
   // VTK's display framebuffer -> the widget's framebuffer, then an opaque alpha channel (Qt
   // composes the widget premultiplied; VTK's background alpha is 0).
@@ -235,15 +259,24 @@ void VtkView::paintGL() {
   gl->glClearColor(0.f, 0.f, 0.f, 1.f);
   gl->glClear(GL_COLOR_BUFFER_BIT);
   gl->glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  if (d_->profile) gl->glFinish();
   d_->glErrors += d_->drainGlErrors();
   d_->inPaint = false;
   ++d_->frames;
-  d_->lastMs =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const auto t3 = std::chrono::steady_clock::now();
+  d_->lastMs = std::chrono::duration<double, std::milli>(t3 - t0).count();
+  if (d_->profile) {
+    using Ms = std::chrono::duration<double, std::milli>;
+    std::fprintf(stderr, "[gl-profile] paint %d: Render() %.1f ms, finish %.1f ms, blit %.1f ms, samples %d\n",
+                 d_->frames, Ms(t1 - t0).count(), Ms(t2 - t1).count(), Ms(t3 - t2).count(),
+                 win->GetMultiSamples());
+  }
   Q_EMIT frameRendered();
 }
 
 void VtkView::mousePressEvent(QMouseEvent* e) {
+  d_->clickCandidate = e->button() == Qt::LeftButton;
+  d_->pressPos = e->position().toPoint();
   unsigned long ev = vtkCommand::LeftButtonPressEvent;
   if (e->button() == Qt::MiddleButton) ev = vtkCommand::MiddleButtonPressEvent;
   if (e->button() == Qt::RightButton) ev = vtkCommand::RightButtonPressEvent;
@@ -255,9 +288,17 @@ void VtkView::mouseReleaseEvent(QMouseEvent* e) {
   if (e->button() == Qt::MiddleButton) ev = vtkCommand::MiddleButtonReleaseEvent;
   if (e->button() == Qt::RightButton) ev = vtkCommand::RightButtonReleaseEvent;
   d_->forward(e, ev);
+  const bool click = d_->clickCandidate && e->button() == Qt::LeftButton &&
+                     (e->position().toPoint() - d_->pressPos).manhattanLength() <= 3;
+  d_->clickCandidate = false;
+  if (click) Q_EMIT clicked(e->position().toPoint());
 }
 
-void VtkView::mouseMoveEvent(QMouseEvent* e) { d_->forward(e, vtkCommand::MouseMoveEvent); }
+void VtkView::mouseMoveEvent(QMouseEvent* e) {
+  if (d_->clickCandidate && (e->position().toPoint() - d_->pressPos).manhattanLength() > 3)
+    d_->clickCandidate = false;
+  d_->forward(e, vtkCommand::MouseMoveEvent);
+}
 
 void VtkView::wheelEvent(QWheelEvent* e) {
   const double r = devicePixelRatioF();

@@ -8,7 +8,8 @@
 // the widget's defaultFramebufferObject(). VTK's make-current requests only make the context
 // current — never QOpenGLWidget::makeCurrent(), which rebinds the widget's framebuffer behind
 // VTK's state cache (VTK then attached its textures to Qt's FBO: GL_FRAMEBUFFER_UNSUPPORTED).
-// Mouse: left = orbit, middle or shift+left = pan, right drag or wheel = zoom; R resets.
+// Mouse: left = orbit, middle or shift+left = pan, right drag or wheel = zoom; R resets; a left
+// click that does not move (<= 3 px) is a click (clicked()), for picking.
 #include <memory>
 
 #include <QImage>
@@ -41,6 +42,8 @@ class VtkView : public QOpenGLWidget {
 
  Q_SIGNALS:
   void frameRendered();
+  // A left click without a drag, in widget (logical) coordinates.
+  void clicked(const QPoint& pos);
 
  protected:
   // For subclasses (their .cpp): the vtkRenderer* the scene goes into (void* keeps VTK out of

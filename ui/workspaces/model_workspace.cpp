@@ -66,7 +66,6 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
       session_(session),
       doc_(static_cast<ModelDocument*>(document())) {
   doc_->setParent(this);
-  session_->undoGroup()->addStack(doc_->undoStack());
   view_->setPlaceholderText(tr("Facade texture\n\nModel ▸ Assign Texture… or run the Sequence "
                                "mosaic, then drag the 4 corners onto the facade."));
   tool_ = new TextureCornerTool(doc_, view_, this);
@@ -114,7 +113,9 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   setOptionsWidget(options);
 
   connect(building_, &QComboBox::currentIndexChanged, this, [this](int b) {
-    if (b >= 0) doc_->setCurrent(b, 0);
+    if (b < 0) return;
+    doc_->setCurrent(b, 0);
+    if (view3d_) view3d_->resetView(b);  // chosen from the list: show it
   });
   connect(facade_, &QSpinBox::valueChanged, this, [this](int f) { doc_->setCurrent(doc_->currentBuilding(), f); });
   connect(median_, &QCheckBox::toggled, doc_, &ModelDocument::setShowMedian);
@@ -146,25 +147,34 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
     }
     syncControls();
   });
+  // The current facade is framed in yellow in 3D (picked there or chosen in the panel); the
+  // camera stays where the user put it.
   connect(doc_, &ModelDocument::currentChanged, this, [this] {
     syncControls();
     view_->fitToWindow();
-    if (view3d_ && !doc_->buildings().empty()) view3d_->resetView(doc_->currentBuilding());
+    if (view3d_ && !doc_->buildings().empty())
+      view3d_->setHighlight(doc_->currentBuilding(), doc_->currentFacade());
   });
 
   // The project's footprints become the buildings; a new sequence result textures the
   // current facade unless it has a texture from a file.
+  // The saved texture assignments follow (restoreTextures, from loadFootprints).
   connect(session_, &ProjectSession::loaded, this, [this] {
     const auto fp = session_->snapshot().footprints;
     if (!fp.empty()) loadFootprints(QString::fromStdString(fp.string()));
   });
   connect(session_->sequence(), &SequenceDocument::mosaicChanged, this, [this] {
+    if (session_->sequence()->mosaic()) restoreTextures();  // saved "sequence" assignments
     const FacadeTextureSource* t = doc_->texture(doc_->currentBuilding(), doc_->currentFacade());
+    if (t && session_->sequence()->mosaic() && t->median.data == session_->sequence()->mosaic()->result.median.data)
+      return;  // just restored from the project
     if (!doc_->buildings().empty() && session_->sequence()->mosaic() &&
         (!t || t->origin == QStringLiteral("sequence")))
       assignSequenceTexture();
   });
   syncControls();
+  // Saved and loaded with the project (texture assignments, median toggle).
+  session_->addDocument(doc_);
 }
 
 ModelWorkspace::~ModelWorkspace() = default;
@@ -193,7 +203,20 @@ void ModelWorkspace::ensureView() {
   viewBox_->addWidget(view3d_);
   placeholder_->hide();
   connect(view3d_, &VtkView::frameRendered, this, &ModelWorkspace::syncControls);
+  connect(view3d_, &ModelView::facadeClicked, this, &ModelWorkspace::selectPicked);
   rebuildAll();
+}
+
+void ModelWorkspace::selectPicked(int building, int facade) {
+  if (building < 0 || building >= static_cast<int>(doc_->buildings().size())) return;
+  // A roof: the building, keeping the facade number when it has one.
+  const int n = static_cast<int>(doc_->buildings()[static_cast<std::size_t>(building)].facades.size());
+  if (facade < 0) facade = doc_->currentFacade() < n ? doc_->currentFacade() : 0;
+  doc_->setCurrent(building, facade);
+  if (host())
+    host()->logInfo(tr("3D: picked facade %1 of building %2")
+                        .arg(facade)
+                        .arg(QString::fromStdString(doc_->buildings()[static_cast<std::size_t>(building)].id)));
 }
 
 void ModelWorkspace::rebuildAll() {
@@ -204,6 +227,7 @@ void ModelWorkspace::rebuildAll() {
   view3d_->setCameras(doc_->cameras());
   // A textured facade: look at its building; otherwise the whole campus.
   view3d_->resetView(doc_->textures().empty() ? -1 : doc_->currentBuilding());
+  if (!doc_->buildings().empty()) view3d_->setHighlight(doc_->currentBuilding(), doc_->currentFacade());
   placeholder_->setVisible(false);
 }
 
@@ -242,7 +266,9 @@ bool ModelWorkspace::loadFootprints(const QString& geojson, double defaultHeight
       throw fl::InputError(geojson.toStdString(), "no polygon footprints");
     doc_->setBuildings(std::move(models), geojson);
     if (host()) host()->logInfo(tr("3D model: %1 buildings from %2").arg(doc_->buildings().size()).arg(QFileInfo(geojson).fileName()));
-    if (session_->sequence()->mosaic()) assignSequenceTexture();
+    restoreTextures();
+    if (session_->sequence()->mosaic() && !doc_->texture(doc_->currentBuilding(), doc_->currentFacade()))
+      assignSequenceTexture();
     return true;
   } catch (const fl::Error& e) {
     report(tr("Open Footprints"), QString::fromStdString(e.what()));
@@ -294,6 +320,8 @@ bool ModelWorkspace::assignTextureFiles(const QString& clean, const QString& med
     s.clean = io::loadImage(clean.toStdString());
     if (!median.isEmpty()) s.median = io::loadImage(median.toStdString());
     s.origin = clean;
+    s.cleanFile = QFileInfo(clean).absoluteFilePath();
+    if (!median.isEmpty()) s.medianFile = QFileInfo(median).absoluteFilePath();
     doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
                                                         std::move(s), tr("Assign Texture %1").arg(QFileInfo(clean).fileName())));
     return true;
@@ -322,6 +350,92 @@ bool ModelWorkspace::assignSequenceTexture() {
   return true;
 }
 
+QStringList ModelWorkspace::restoreTextures() {
+  QStringList& problems = restoreProblems_;
+  problems.clear();
+  const auto& buildings = doc_->buildings();
+  if (doc_->pendingTextures().empty() || buildings.empty()) return problems;
+  std::vector<io::ProjectModelTexture> still;
+  for (const io::ProjectModelTexture& e : doc_->pendingTextures()) {
+    // The building by its footprint id when that is unique, else by its position.
+    int b = -1, matches = 0;
+    if (!e.building.empty())
+      for (int i = 0; i < static_cast<int>(buildings.size()); ++i)
+        if (buildings[static_cast<std::size_t>(i)].id == e.building) {
+          if (matches++ == 0) b = i;
+        }
+    if (matches != 1) b = e.building_index < static_cast<int>(buildings.size()) ? e.building_index : -1;
+    const QString what = tr("texture of facade %1 of building %2")
+                             .arg(e.facade)
+                             .arg(QString::fromStdString(e.building.empty() ? std::to_string(e.building_index) : e.building));
+    if (b < 0 || (matches == 0 && !e.building.empty())) {
+      problems << tr("%1: no such building in the footprints").arg(what);
+      still.push_back(e);
+      continue;
+    }
+    if (e.facade >= static_cast<int>(buildings[static_cast<std::size_t>(b)].facades.size())) {
+      problems << tr("%1: the building has only %2 facades")
+                      .arg(what)
+                      .arg(buildings[static_cast<std::size_t>(b)].facades.size());
+      still.push_back(e);
+      continue;
+    }
+    FacadeTextureSource s;
+    for (const auto& c : e.corners) s.corners.push_back({c[0], c[1]});
+    if (e.source == "sequence") {
+      const auto& mosaic = session_->sequence()->mosaic();
+      if (!mosaic) {  // waits for the Sequence result (mosaicChanged)
+        still.push_back(e);
+        continue;
+      }
+      s.median = mosaic->result.median;
+      if (const Layer* clean = session_->sequence()->layer(QStringLiteral("clean"))) s.clean = toBgr(clean->image);
+      s.origin = QStringLiteral("sequence");
+    } else {
+      QStringList missing;
+      for (const auto& f : {e.clean, e.median})
+        if (!f.empty() && !QFileInfo(QString::fromStdString(f.string())).isFile())
+          missing << QString::fromStdString(f.string());
+      if (!missing.isEmpty()) {
+        problems << tr("%1: %2 not found — use File ▸ Relink Inputs… to say where it is now")
+                        .arg(what, missing.join(QStringLiteral(", ")));
+        still.push_back(e);
+        continue;
+      }
+      try {
+        if (!e.clean.empty()) s.clean = io::loadImage(e.clean);
+        if (!e.median.empty()) s.median = io::loadImage(e.median);
+      } catch (const fl::Error& err) {
+        problems << tr("%1: %2").arg(what, QString::fromStdString(err.what()));
+        still.push_back(e);
+        continue;
+      }
+      s.cleanFile = e.clean.empty() ? QString() : QString::fromStdString(e.clean.string());
+      s.medianFile = e.median.empty() ? QString() : QString::fromStdString(e.median.string());
+      s.origin = !s.cleanFile.isEmpty() ? s.cleanFile : s.medianFile;
+    }
+    if (!s.corners.empty()) {
+      const cv::Size size = s.image(false).size();
+      bool inside = s.corners.size() == 4;
+      for (const auto& c : s.corners)
+        inside = inside && c.x >= -0.5 && c.y >= -0.5 && c.x <= size.width + 0.5 && c.y <= size.height + 0.5;
+      if (!inside) {
+        problems << tr("%1: the saved corners are outside the %2×%3 texture (the file changed?); "
+                       "the whole image is used")
+                        .arg(what).arg(size.width).arg(size.height);
+        s.corners.clear();
+      }
+    }
+    doc_->setTexture(b, e.facade, std::move(s));  // restoring the saved state: not an edit
+  }
+  doc_->setPendingTextures(std::move(still));
+  for (const QString& p : problems)
+    if (host()) host()->logInfo(tr("3D model: %1").arg(p));
+    else qWarning("3D model: %s", qPrintable(p));
+  syncControls();
+  return problems;
+}
+
 void ModelWorkspace::syncControls() {
   const auto& b = doc_->buildings();
   if (building_->count() != static_cast<int>(b.size())) {
@@ -348,6 +462,9 @@ void ModelWorkspace::syncControls() {
   if (view3d_ && view3d_->framesRendered() > 0)
     s += tr("\nlast frame %1 ms (%2 actors, %3 textures)")
              .arg(view3d_->lastPaintMs(), 0, 'f', 1).arg(view3d_->actorCount()).arg(view3d_->textureCount());
+  if (!doc_->pendingTextures().empty())
+    s += tr("\n%n saved texture(s) not applied (see the log; File ▸ Relink Inputs… for moved files)", nullptr,
+            static_cast<int>(doc_->pendingTextures().size()));
   stats_->setText(s);
 }
 

@@ -40,6 +40,12 @@ class ModelWorkspace : public Workspace {
   // Undoable: the current facade gets `clean` (and `median`) from files / the sequence.
   bool assignTextureFiles(const QString& clean, const QString& median = {});
   bool assignSequenceTexture();
+  // Applies the project's texture assignments that wait for the buildings / files / sequence
+  // (ModelDocument::pendingTextures). Entries that cannot be applied stay pending; each problem
+  // is one line of the returned list (also logged).
+  QStringList restoreTextures();
+  // What the last restoreTextures() could not apply (for the tests and the panel).
+  const QStringList& restoreProblems() const { return restoreProblems_; }
   void addMenus(QMenuBar* bar) override;
 
  protected:
@@ -49,6 +55,7 @@ class ModelWorkspace : public Workspace {
   void ensureView();
   void rebuildAll();
   void applyTexture(int building, int facade);
+  void selectPicked(int building, int facade);
   void syncControls();
   void report(const QString& title, const QString& message);
 
@@ -62,6 +69,7 @@ class ModelWorkspace : public Workspace {
   QSpinBox* facade_ = nullptr;
   QCheckBox* median_ = nullptr;
   QLabel* stats_ = nullptr;
+  QStringList restoreProblems_;
 };
 
 }  // namespace fl::ui

@@ -194,3 +194,61 @@ TEST(Project, MalformedFilesNameFileLineAndField) {
   msg = errorOf<InputError>([&] { Project::load(dir / "missing.facadelab"); });
   EXPECT_NE(msg.find("missing.facadelab"), std::string::npos) << msg;
 }
+
+// Issue #7: the 3D model's facade texture assignments (files relative to the project, the
+// facade's 4 corners on the texture, the median/clean toggle) survive a save and a load.
+TEST(Project, ModelTexturesRoundTripWithRelativePathsAndCorners) {
+  TempDir dir;
+  const fs::path file = dir / "proj" / "campus.facadelab";
+  Project p;
+  p.model_show_median = true;
+  fl::io::ProjectModelTexture a;
+  a.building = "A";
+  a.building_index = 0;
+  a.facade = 2;
+  a.clean = dir / "proj" / "tex" / "a2_clean.png";
+  a.median = dir / "proj" / "tex" / "a2_median.png";
+  a.corners = {{{10.5, 4}}, {{300, 6}}, {{298, 200.25}}, {{12, 199}}};
+  fl::io::ProjectModelTexture s;
+  s.building_index = 3;
+  s.facade = 0;
+  s.source = "sequence";
+  p.model_textures = {a, s};
+  p.save(file);
+  const json j = json::parse(readText(file));
+  EXPECT_EQ(j["model"]["textures"][0]["clean"], "tex/a2_clean.png");
+  EXPECT_EQ(j["model"]["textures"][0]["corners"][2][1], 200.25);
+  EXPECT_EQ(j["model"]["show_median"], true);
+
+  const Project q = Project::load(file);
+  ASSERT_EQ(q.model_textures.size(), 2U);
+  EXPECT_TRUE(q.model_show_median);
+  EXPECT_EQ(q.model_textures[0].building, "A");
+  EXPECT_EQ(q.model_textures[0].facade, 2);
+  EXPECT_EQ(q.model_textures[0].clean, a.clean);
+  EXPECT_EQ(q.model_textures[0].median, a.median);
+  EXPECT_EQ(q.model_textures[0].corners, a.corners);
+  EXPECT_EQ(q.model_textures[1].source, "sequence");
+  EXPECT_EQ(q.model_textures[1].building_index, 3);
+  EXPECT_TRUE(q.model_textures[1].clean.empty());
+  EXPECT_TRUE(q.model_textures[1].corners.empty());
+}
+
+TEST(Project, MalformedModelTexturesNameTheField) {
+  TempDir dir;
+  const fs::path f = dir / "bad.facadelab";
+  const auto loadText = [&](const std::string& text) {
+    writeText(f, text);
+    return errorOf<InputError>([&] { Project::load(f); });
+  };
+  std::string msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "clean": "a.png"}]}})");
+  EXPECT_EQ(msg, f.string() + ": model.textures[0].facade is missing");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 1, "clean": "a.png", "corners": [[0, 0], [1, 0], [1, 1]]}]}})");
+  EXPECT_EQ(msg, f.string() + ": model.textures[0].corners must be 4 [x, y] points");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": -1, "clean": "a.png"}]}})");
+  EXPECT_EQ(msg, f.string() + ": model.textures[0].facade must be an integer >= 0");
+  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 0}]}})");
+  EXPECT_NE(msg.find("model.textures[0].clean is missing"), std::string::npos) << msg;
+  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"show_median": "yes"}})");
+  EXPECT_EQ(msg, f.string() + ": model.show_median must be true or false");
+}

@@ -109,6 +109,11 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   form->addRow(assign);
   form->addRow(fromSeq);
   form->addRow(reset);
+  auto* frame = new QPushButton(tr("Frame Building"), options);
+  form->addRow(frame);
+  // Last, so its wrapped lines (numbers, restore problems) grow the form instead of being
+  // clipped under the buttons.
+  stats_->setMinimumHeight(stats_->fontMetrics().lineSpacing() * 4);
   form->addRow(stats_);
   setOptionsWidget(options);
 
@@ -128,8 +133,6 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(reset, &QPushButton::clicked, this, [this] {
     if (view3d_) view3d_->resetView();
   });
-  auto* frame = new QPushButton(tr("Frame Building"), options);
-  form->addRow(frame);
   connect(frame, &QPushButton::clicked, this, [this] {
     if (view3d_) view3d_->resetView(doc_->currentBuilding());
   });

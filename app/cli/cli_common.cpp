@@ -5,8 +5,10 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <mutex>
+#include <sstream>
 #include <stop_token>
 
 namespace fl::cli {
@@ -95,6 +97,55 @@ void emitReport(const Globals& globals, const nlohmann::json& report, const std:
     std::cout << text;
     if (text.back() != '\n') std::cout << '\n';
   }
+}
+
+nlohmann::json readJsonFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, std::string("is not valid JSON: ") + e.what());
+  }
+}
+
+WindowQuads readWindowQuads(const std::string& path, bool from_truth, cv::Size image_size,
+                            std::size_t min_windows) {
+  WindowQuads wq;
+  wq.json = readJsonFile(path);
+  const auto& j = wq.json;
+  const char* key = from_truth ? "corners" : "quad";
+  if (!j.is_object() || !j.contains("windows") || !j["windows"].is_array())
+    throw InputError(path, "needs a \"windows\" array");
+  const char* sizeKey = from_truth ? "image_size" : "image";
+  if (j.contains(sizeKey) && j[sizeKey].is_object()) {
+    const auto& im = j[sizeKey];
+    const int w = im.value("width", image_size.width), h = im.value("height", image_size.height);
+    if (w != image_size.width || h != image_size.height)
+      throw InputError(path, "the lattice is of a " + std::to_string(w) + "x" + std::to_string(h) +
+                                 " image, not " + std::to_string(image_size.width) + "x" +
+                                 std::to_string(image_size.height));
+  }
+  for (std::size_t i = 0; i < j["windows"].size(); ++i) {
+    const auto& w = j["windows"][i];
+    const std::string where = path + ": windows[" + std::to_string(i) + "]." + key;
+    if (!w.is_object() || !w.contains(key) || !w[key].is_array() || w[key].size() != 4)
+      throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
+    std::array<cv::Point2d, 4> q;
+    for (std::size_t c = 0; c < 4; ++c) {
+      const auto& p = w[key][c];
+      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+        throw InputError(where, "corners must be [x, y] numbers");
+      q[c] = {p[0].get<double>(), p[1].get<double>()};
+    }
+    wq.quads.push_back(q);
+  }
+  if (wq.quads.size() < min_windows)
+    throw InputError(path, "has " + std::to_string(wq.quads.size()) + " window(s); at least " +
+                               std::to_string(min_windows) + " are needed");
+  return wq;
 }
 
 }  // namespace fl::cli

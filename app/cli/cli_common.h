@@ -1,12 +1,18 @@
 #pragma once
 // Shared plumbing of facadelab-cli subcommands: global flags, a JobContext that draws a
 // progress bar on a terminal (plain progress lines otherwise), JSON reports, exit codes.
+#include <array>
 #include <filesystem>
+#include <map>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <opencv2/core/types.hpp>
+
+#include "engine/core/error.h"
 #include "engine/core/job.h"
 
 namespace fl::cli {
@@ -51,5 +57,37 @@ void registerSemanticsCommands(CLI::App& app, const Globals& globals); // semant
 void registerModelCommands(CLI::App& app, const Globals& globals);   // model_cmd.cpp: export-model
 void registerBenchModelCommand(CLI::App& app, const Globals& globals);  // bench_model_cmd.cpp
 void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
+void registerFacadeCommand(CLI::App& app, const Globals& globals);  // facade_cmd.cpp: facade (ch. 6 in one go)
+void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete
+
+
+// ---- shared input plumbing (issue 5 review: was copied in scrub_cmd / semantics_cmd) ---------
+
+// The parsed JSON of `path`; InputError(path, "cannot be read" / "is not valid JSON: ...").
+nlohmann::json readJsonFile(const std::string& path);
+
+// Window quads of a lattice.json ("windows": [{"quad": [[x,y] TL, BL, BR, TR], ...}], optional
+// "image": {"width", "height"}) or, with `from_truth`, of a synth truth.json ("corners",
+// "image_size"). Refuses a file made for another image size, malformed corners (naming
+// "path: windows[i].quad") and fewer than `min_windows` windows.
+struct WindowQuads {
+  nlohmann::json json;                              // the file as read
+  std::vector<std::array<cv::Point2d, 4>> quads;    // in file order
+};
+WindowQuads readWindowQuads(const std::string& path, bool from_truth, cv::Size image_size,
+                            std::size_t min_windows = 0);
+
+// Runs f(); an engine InputError whose where() is a key of `names` ("image", "lattice", ...) is
+// re-thrown naming the file instead, so the user reads "photo.png: ..." not "image: ...".
+template <class F>
+auto namingInputs(const std::map<std::string, std::string>& names, F&& f) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    const auto it = names.find(e.where());
+    if (it != names.end() && !it->second.empty()) throw InputError(it->second, e.message());
+    throw;
+  }
+}
 
 }  // namespace fl::cli

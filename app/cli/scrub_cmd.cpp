@@ -4,14 +4,13 @@
 // BR, TR], ...}]) or, with --windows-from-truth, from a synth truth.json ("corners").
 // Outputs go through a StagedDirectory: on error nothing is left behind.
 #include <filesystem>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/semantics_output.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
@@ -30,61 +29,17 @@ struct LatticeInput {
 };
 
 LatticeInput loadLattice(const std::string& path, bool fromTruth, const cv::Mat& image) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "cannot be read");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  LatticeInput li;
-  try {
-    li.json = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, std::string("is not valid JSON: ") + e.what());
-  }
-  const auto& j = li.json;
-  const char* key = fromTruth ? "corners" : "quad";
-  if (!j.is_object() || !j.contains("windows") || !j["windows"].is_array())
-    throw InputError(path, "needs a \"windows\" array");
-  const char* sizeKey = fromTruth ? "image_size" : "image";
-  if (j.contains(sizeKey) && j[sizeKey].is_object()) {
-    const auto& im = j[sizeKey];
-    const int w = im.value("width", image.cols), h = im.value("height", image.rows);
-    if (w != image.cols || h != image.rows)
-      throw InputError(path, "the lattice is of a " + std::to_string(w) + "x" + std::to_string(h) + " image, not " +
-                                 std::to_string(image.cols) + "x" + std::to_string(image.rows));
-  }
-  for (std::size_t i = 0; i < j["windows"].size(); ++i) {
-    const auto& w = j["windows"][i];
-    const std::string where = path + ": windows[" + std::to_string(i) + "]." + key;
-    if (!w.is_object() || !w.contains(key) || !w[key].is_array() || w[key].size() != 4)
-      throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
-    std::array<cv::Point2d, 4> q;
-    for (std::size_t c = 0; c < 4; ++c) {
-      const auto& p = w[key][c];
-      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
-        throw InputError(where, "corners must be [x, y] numbers");
-      q[c] = {p[0].get<double>(), p[1].get<double>()};
-    }
-    li.quads.push_back(q);
-    li.windows.push_back(semantics::boundingBox(q));
-  }
-  if (li.windows.size() < 2)
-    throw InputError(path, "has " + std::to_string(li.windows.size()) + " window(s); at least 2 are needed");
+  WindowQuads wq = readWindowQuads(path, fromTruth, image.size(), 2);
+  LatticeInput li{std::move(wq.json), {}, std::move(wq.quads)};
+  for (const auto& q : li.quads) li.windows.push_back(semantics::boundingBox(q));
   return li;
 }
 
 // Engine errors name "image" / "lattice": report the files instead.
 template <class F>
 auto naming(const std::string& image, const std::string& lattice, F&& f) {
-  try {
-    return f();
-  } catch (const InputError& e) {
-    if (e.where() == "image") throw InputError(image, e.message());
-    if (e.where() == "lattice") throw InputError(lattice, e.message());
-    throw;
-  }
+  return namingInputs({{"image", image}, {"lattice", lattice}}, std::forward<F>(f));
 }
-
-nlohmann::json rectJson(const cv::Rect& r) { return {r.x, r.y, r.width, r.height}; }
 
 struct CommonArgs {
   std::string image, lattice, out;
@@ -98,17 +53,6 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
       ->check(CLI::ExistingFile);
   cmd->add_flag("--windows-from-truth", a.from_truth, "Read window corners from a synth truth.json");
   cmd->add_option("--out", a.out, "Output directory (created if missing, written atomically)")->required();
-}
-
-cv::Mat wallOverlay(const cv::Mat& image, const semantics::WallResult& w) {
-  cv::Mat out, tint;
-  if (image.channels() == 1) cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  else out = image.clone();
-  tint = out.clone();
-  tint.setTo(cv::Scalar(255, 128, 0), w.mask);
-  cv::addWeighted(out, 0.55, tint, 0.45, 0, out);
-  cv::rectangle(out, w.extent, cv::Scalar(255, 0, 0), std::max(1, out.cols / 400));
-  return out;
 }
 
 // ---- segment ---------------------------------------------------------------------------------
@@ -127,15 +71,8 @@ void runSegment(SegmentArgs& a, const Globals& globals) {
     r = naming(a.image, a.lattice, [&] { return semantics::segmentWall(image, li.windows, a.options, job.context()); });
     job.finish();
   }
-  const double wallFraction = cv::countNonZero(r.mask) / static_cast<double>(image.total());
-  // The image is the rectified facade (lattice.json "rectification": null): rectified
-  // coordinates are image coordinates.
-  nlohmann::json extent{{"image", rectJson(r.extent)},
-                        {"rectified", rectJson(r.extent)},
-                        {"rectification", nullptr},
-                        {"image_size", {image.cols, image.rows}},
-                        {"wall_fraction", wallFraction}};
-  if (!r.ground_floor.empty()) extent["ground_floor"] = rectJson(r.ground_floor);
+  const nlohmann::json extent = extentJson(r, image.size());
+  const double wallFraction = extent["wall_fraction"].get<double>();
   StagedDirectory out(a.out);
   io::writeImage(out.tempPath() / "wall_mask.png", r.mask);
   atomicWriteFile(out.tempPath() / "extent.json", extent.dump(1));
@@ -190,32 +127,8 @@ void runComplete(CompleteArgs& a, const Globals& globals) {
     job.finish();
   }
   // lattice.json: the input with "windows" replaced by the completed, row-major list.
-  nlohmann::json j = li.json;
-  if (a.from_truth) j = nlohmann::json{{"image", {{"width", image.cols}, {"height", image.rows}}}, {"rectification", nullptr}};
-  j["windows"] = nlohmann::json::array();
-  for (const auto& w : r.windows) {
-    nlohmann::json q = nlohmann::json::array();
-    const auto quad = w.source >= 0 ? li.quads[static_cast<std::size_t>(w.source)] : semantics::quadOf(w.rect);
-    for (const auto& p : quad) q.push_back({p.x, p.y});
-    nlohmann::json node = nullptr;
-    if (w.source >= 0 && !a.from_truth) {
-      const auto& src = li.json["windows"][static_cast<std::size_t>(w.source)];
-      if (src.contains("node")) node = src["node"];
-    }
-    j["windows"].push_back({{"quad", q}, {"node", node}, {"inferred", w.inferred}, {"row", w.row}, {"col", w.col}});
-  }
-  j["completion"] = {{"mode", a.mode},
-                     {"width", r.grid.width},
-                     {"height", r.grid.height},
-                     {"tx", r.grid.tx},
-                     {"ty", r.grid.ty},
-                     {"origin", {r.grid.origin.x, r.grid.origin.y}},
-                     {"rows", r.grid.rows},
-                     {"cols", r.grid.cols},
-                     {"inferred", r.inferred},
-                     {"rejected_outside_extent", r.rejected_extent},
-                     {"rejected_plain_wall", r.rejected_wall},
-                     {"extent", extent ? rectJson(cv::Rect(*extent)) : nlohmann::json(nullptr)}};
+  const nlohmann::json j =
+      completedLatticeJson(a.from_truth ? nlohmann::json() : li.json, image.size(), li.quads, r, a.mode, extent);
   StagedDirectory out(a.out);
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
   io::writeImage(out.tempPath() / "completion_overlay.png", semantics::drawCompletion(image, r, extent));
@@ -252,24 +165,7 @@ void runScrub(ScrubArgs& a, const Globals& globals) {
     r = naming(a.image, a.lattice, [&] { return semantics::scrubFacade(image, li.windows, a.options, job.context()); });
     job.finish();
   }
-  nlohmann::json rep{{"method", a.method},
-                     {"bases", r.bases},
-                     {"seed", a.options.seed},
-                     {"tile", {r.grid.tile.width, r.grid.tile.height}},
-                     {"tiles", r.grid.rects.size()},
-                     {"full_tiles", r.full_tiles},
-                     {"fractional_tiles", r.fractional_tiles},
-                     {"replaced_tiles", r.replaced_tiles},
-                     {"outlier_fraction", r.outlier_fraction},
-                     {"iterations", r.iterations},
-                     {"ppca_noise_variance", r.ppca_noise},
-                     {"options",
-                      {{"mad_scale", a.options.mad_scale},
-                       {"mad_quantile", a.options.mad_quantile},
-                       {"replace_fraction", a.options.replace_fraction},
-                       {"margin_tiles", a.options.margin_tiles}}}};
-  rep["tile_rects"] = nlohmann::json::array();
-  for (const auto& t : r.grid.rects) rep["tile_rects"].push_back(rectJson(t));
+  const nlohmann::json rep = scrubReportJson(r, a.options);
   StagedDirectory out(a.out);
   io::writeImage(out.tempPath() / "outliers.png", r.outliers);
   io::writeImage(out.tempPath() / "clean.png", r.clean);

@@ -5,9 +5,7 @@
 // Outputs go through a StagedDirectory: on error nothing is left behind.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 
 #include "app/cli/cli_common.h"
@@ -20,46 +18,8 @@ namespace fl::cli {
 
 namespace {
 
-nlohmann::json readJsonFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "cannot be read");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, std::string("is not valid JSON: ") + e.what());
-  }
-}
-
 std::vector<std::array<cv::Point2d, 4>> loadWindows(const std::string& path, bool fromTruth, const cv::Mat& image) {
-  const nlohmann::json j = readJsonFile(path);
-  const char* key = fromTruth ? "corners" : "quad";
-  if (!j.is_object() || !j.contains("windows") || !j["windows"].is_array())
-    throw InputError(path, "needs a \"windows\" array");
-  if (!fromTruth && j.contains("image") && j["image"].is_object()) {
-    const auto& im = j["image"];
-    if (im.value("width", image.cols) != image.cols || im.value("height", image.rows) != image.rows)
-      throw InputError(path, "the lattice is of a " + std::to_string(im.value("width", 0)) + "x" +
-                                 std::to_string(im.value("height", 0)) + " image, not " +
-                                 std::to_string(image.cols) + "x" + std::to_string(image.rows));
-  }
-  std::vector<std::array<cv::Point2d, 4>> quads;
-  for (std::size_t i = 0; i < j["windows"].size(); ++i) {
-    const auto& w = j["windows"][i];
-    const std::string where = path + ": windows[" + std::to_string(i) + "]." + key;
-    if (!w.is_object() || !w.contains(key) || !w[key].is_array() || w[key].size() != 4)
-      throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
-    std::array<cv::Point2d, 4> q;
-    for (std::size_t c = 0; c < 4; ++c) {
-      const auto& p = w[key][c];
-      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
-        throw InputError(where, "corners must be [x, y] numbers");
-      q[c] = {p[0].get<double>(), p[1].get<double>()};
-    }
-    quads.push_back(q);
-  }
-  return quads;
+  return readWindowQuads(path, fromTruth, image.size()).quads;  // < 2 windows: the engine says so
 }
 
 struct ParseArgs {
@@ -77,14 +37,8 @@ void runParse(ParseArgs& a, const Globals& globals) {
   grammar::ParseResult result;
   {
     CliJob job(globals, "parse");
-    try {
-      result = grammar::parseWindows(image, quads, a.options, constraints, job.context());
-    } catch (const InputError& e) {
-      if (e.where() == "image") throw InputError(a.image, e.message());
-      if (e.where() == "lattice") throw InputError(a.lattice, e.message());
-      if (e.where() == "constraints" && !a.constraints.empty()) throw InputError(a.constraints, e.message());
-      throw;
-    }
+    result = namingInputs({{"image", a.image}, {"lattice", a.lattice}, {"constraints", a.constraints}},
+                          [&] { return grammar::parseWindows(image, quads, a.options, constraints, job.context()); });
     job.finish();
   }
   nlohmann::json j = grammar::toJson(result, quads);

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   registerModelCommands(app, globals);
   registerBenchModelCommand(app, globals);  // after registerBenchCommand: adds `bench model`
   registerSceneSemanticsCommands(app, globals);
+  registerFacadeCommand(app, globals);
+  registerSemanticsEval(app, globals);  // after registerLatticeCommands: adds to `eval`
 
   try {
     app.parse(argc, argv);

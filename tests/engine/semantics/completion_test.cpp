@@ -21,7 +21,7 @@ double rectIou(const cv::Rect2d& a, const cv::Rect2d& b) {
 // using the wall segmentation and extent of the same image.
 TEST(Completion, RecoversHiddenWindowsAndHallucinatesNone) {
   int hiddenTotal = 0, found = 0, inferredTotal = 0, wrong = 0;
-  for (std::uint64_t seed : {2u}) {  // seed 7 measured too: recall 5/5, nothing hallucinated
+  for (std::uint64_t seed : {2u, 7u}) {
     synth::FacadeSceneOptions so;
     so.seed = seed;
     so.occluders = 3;

@@ -46,3 +46,14 @@ add_test(NAME cli.semantics_segment_complete_scrub
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/semantics_e2e.cmake)
 set_tests_properties(cli.semantics_segment_complete_scrub PROPERTIES TIMEOUT 300)
+
+# facade (issue #5, ch. 6 in one go): outputs checked against the synth truth by a second tool.
+add_executable(facade_cli_test facade_cli_test.cpp)
+target_link_libraries(facade_cli_test PRIVATE nlohmann_json::nlohmann_json
+  opencv_core opencv_imgproc opencv_imgcodecs GTest::gtest GTest::gtest_main)
+target_compile_definitions(facade_cli_test PRIVATE FACADELAB_CLI_WORK="${_work}"
+  FACADELAB_CLI="$<TARGET_FILE:facadelab-cli>")
+add_dependencies(facade_cli_test facadelab-cli)
+facadelab_warnings(facade_cli_test)
+add_test(NAME cli.facade_e2e COMMAND facade_cli_test)
+set_tests_properties(cli.facade_e2e PROPERTIES TIMEOUT 600)

@@ -15,12 +15,19 @@
 #                                    LINT_PACKAGES on demand, not part of `test`)
 #
 # Idempotent: packages already installed are not touched, the build is incremental (ccache is
-# used when present). Environment: FACADELAB_BUILD_DIR (default: build/), CI=true turns
-# warnings into errors.
+# used when present). demo, test and CI configure build/ with the same flags (Release,
+# warnings are errors with Debian 12's gcc, as in CI), so switching between them never
+# rebuilds. Environment: FACADELAB_BUILD_DIR (default: build/), FACADELAB_WERROR=OFF (another
+# compiler warns: build without -Werror, in build-nowerror/ so build/ stays as CI has it).
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-BUILD=${FACADELAB_BUILD_DIR:-$ROOT/build}
+werror=${FACADELAB_WERROR:-ON}
+if [ "$werror" = "ON" ]; then
+  BUILD=${FACADELAB_BUILD_DIR:-$ROOT/build}
+else
+  BUILD=${FACADELAB_BUILD_DIR:-$ROOT/build-nowerror}
+fi
 JOBS=${FACADELAB_JOBS:-$(nproc)}
 # ccache: rewrite absolute paths under the checkout to relative ones, so that a fresh clone in
 # another folder (CI) reuses the cache of earlier builds.
@@ -29,7 +36,7 @@ export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-true}
 
 PACKAGES=(
   cmake ninja-build g++ pkg-config ccache
-  qt6-base-dev libqt6opengl6-dev libqt6svg6-dev qt6-qpa-plugins
+  qt6-base-dev libqt6opengl6-dev qt6-svg-dev qt6-qpa-plugins
   libopencv-dev libeigen3-dev libceres-dev libvtk9-dev
   nlohmann-json3-dev libtinyxml2-dev libcli11-dev libgtest-dev libbenchmark-dev
   libgdal-dev libproj-dev
@@ -69,8 +76,6 @@ deps() {
 }
 
 build() {
-  local werror=OFF
-  [ "${CI:-}" = "true" ] && werror=ON
   if [ ! -f "$BUILD/build.ninja" ]; then
     log "configuring $BUILD (Release, -Werror=$werror)"
     cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
@@ -124,5 +129,5 @@ case "${1:-}" in
   fuzz) shift; deps; bash "$ROOT/scripts/fuzz.sh" "$@" ;;
   lint) shift; deps; deps "${LINT_PACKAGES[@]}"; bash "$ROOT/scripts/lint.sh" "$@" ;;
   build) shift; deps; build "$@" ;;
-  *) sed -n '2,19p' "${BASH_SOURCE[0]}"; exit 2 ;;
+  *) sed -n '2,22p' "${BASH_SOURCE[0]}"; exit 2 ;;
 esac

@@ -20,15 +20,18 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 BUILD=${FACADELAB_FUZZ_BUILD_DIR:-$ROOT/build-fuzz}
 JOBS=${FACADELAB_JOBS:-$(nproc)}
 TIME=${1:-60}
-TARGETS=(${FACADELAB_FUZZ_TARGETS:-project geojson gpx image sequence worldfile})
+TARGETS=(${FACADELAB_FUZZ_TARGETS:-project geojson gpx gpscsv image sequence worldfile geotiff lattice
+  grammar})
 
 log() { printf '\033[1m[fuzz]\033[0m %s\n' "$*" >&2; }
 
 # Per target: maximum input length and extra libFuzzer flags.
-declare -A MAX_LEN=([project]=16384 [geojson]=16384 [gpx]=16384 [image]=65536 [sequence]=4096 [worldfile]=4096)
-declare -A DICT=([project]=json [geojson]=json [gpx]=gpx [image]=image [sequence]=sequence
-  [worldfile]=json)
-declare -A EXTRA=([image]="-malloc_limit_mb=256")
+declare -A MAX_LEN=([project]=16384 [geojson]=16384 [gpx]=16384 [gpscsv]=8192 [image]=65536
+  [sequence]=4096 [worldfile]=4096 [geotiff]=65536 [lattice]=16384 [grammar]=16384)
+declare -A DICT=([project]=json [geojson]=json [gpx]=gpx [gpscsv]=csv [image]=image
+  [sequence]=sequence [worldfile]=json [geotiff]=tiff [lattice]=json [grammar]=json)
+# Decoders: any single allocation above 256 MB is a finding (a bomb past the header checks).
+declare -A EXTRA=([image]="-malloc_limit_mb=256" [geotiff]="-malloc_limit_mb=256")
 
 start=$SECONDS
 if [ ! -f "$BUILD/build.ninja" ]; then

@@ -33,16 +33,21 @@ facadelab_fuzz_target(geojson LIBS facadelab::io)
 facadelab_fuzz_target(gpx LIBS facadelab::io)
 facadelab_fuzz_target(image MAX_ALLOC_MB 256 LIBS facadelab::io opencv_core)
 facadelab_fuzz_target(sequence LIBS facadelab::io)
+facadelab_fuzz_target(gpscsv LIBS facadelab::io)
+facadelab_fuzz_target(lattice LIBS facadelab::lattice facadelab::io)
+facadelab_fuzz_target(grammar LIBS facadelab::grammar facadelab::io)
 if(TARGET facadelab_aerial)
   facadelab_fuzz_target(worldfile LIBS facadelab::aerial)
+  facadelab_fuzz_target(geotiff MAX_ALLOC_MB 256 LIBS facadelab::aerial opencv_core)
 endif()
 
 # Seed generator (scripts/fuzz.sh): images in every supported format and depth from the synth
 # facade generator, GeoJSON/GPX/project files through our own writers.
 if(FACADELAB_FUZZ)
   add_executable(fuzz_make_seeds ${_fuzz_dir}/make_seeds.cpp)
-  target_link_libraries(fuzz_make_seeds PRIVATE facadelab::io facadelab::synth opencv_imgcodecs
-                                                opencv_imgproc)
+  target_link_libraries(fuzz_make_seeds PRIVATE facadelab::io facadelab::synth facadelab::lattice
+                                                facadelab::grammar opencv_imgcodecs opencv_imgproc
+                                                GDAL::GDAL)
   facadelab_warnings(fuzz_make_seeds)
   add_custom_target(facadelab_fuzz)
   get_property(_names DIRECTORY PROPERTY facadelab_fuzz_names)

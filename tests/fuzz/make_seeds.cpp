@@ -1,6 +1,8 @@
 // Writes a seed corpus for the fuzz targets into OUT/<target>/, made by our own generators and
 // writers: a synthetic facade (engine/synth) saved in every format and depth the loader takes,
-// GeoJSON/GPX/project files written by engine/io. Usage: fuzz_make_seeds OUT
+// GeoJSON/GPX/project files written by engine/io, GeoTIFFs and GPS CSV of the synth aerial
+// scene, lattice constraints and grammar JSON through engine/lattice and engine/grammar.
+// Usage: fuzz_make_seeds OUT
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -10,10 +12,19 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <charconv>
+
+#include <gdal.h>
+#include <ogr_srs_api.h>
+
+#include "engine/grammar/parser.h"
+#include "engine/grammar/split_grammar.h"
 #include "engine/io/geojson.h"
 #include "engine/io/gpx.h"
 #include "engine/io/image_io.h"
 #include "engine/io/project.h"
+#include "engine/lattice/lattice.h"
+#include "engine/synth/aerial.h"
 #include "engine/synth/facade.h"
 #include "tests/fuzz/fuzz_common.h"
 
@@ -111,6 +122,95 @@ void sequence(const fs::path& dir) {
                       "sub.png/\nnotes.txt\nIMG_0001.JPG\na01.tif\na1.tif\nA1.TIFF\nx.webp\n");
 }
 
+// The synthetic aerial scene (engine/synth/aerial), cut to 24x24 px, as GeoTIFFs: a UTM one
+// with its geotransform and CRS, a rotated one, a WGS84 one (the editor's local frame), and one
+// whose geotransform is missing (refused). Seeds for fuzz_geotiff.
+void writeTiff(const fs::path& p, const cv::Mat& bgr, const double* gt, const char* crs) {
+  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), bgr.cols,
+                               bgr.rows, 3, GDT_Byte, nullptr);
+  FUZZ_CHECK(ds != nullptr);
+  if (gt) GDALSetGeoTransform(ds, const_cast<double*>(gt));
+  if (crs) {
+    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
+    OSRSetFromUserInput(srs, crs);
+    char* wkt = nullptr;
+    OSRExportToWkt(srs, &wkt);
+    GDALSetProjection(ds, wkt);
+    CPLFree(wkt);
+    OSRDestroySpatialReference(srs);
+  }
+  std::vector<unsigned char> band(bgr.total());
+  for (int b = 0; b < 3; ++b) {
+    for (int y = 0; y < bgr.rows; ++y)
+      for (int x = 0; x < bgr.cols; ++x)
+        band[static_cast<std::size_t>(y * bgr.cols + x)] = bgr.at<cv::Vec3b>(y, x)[2 - b];
+    FUZZ_CHECK(GDALRasterIO(GDALGetRasterBand(ds, b + 1), GF_Write, 0, 0, bgr.cols, bgr.rows,
+                            band.data(), bgr.cols, bgr.rows, GDT_Byte, 0, 0) == CE_None);
+  }
+  GDALClose(ds);
+}
+
+void geotiff(const fs::path& dir) {
+  GDALAllRegister();
+  fl::synth::AerialOptions o;
+  o.width = o.height = 96;
+  const fl::synth::AerialScene scene = fl::synth::generateAerial(o);
+  cv::Mat small;
+  cv::resize(scene.image, small, cv::Size(24, 24), 0, 0, cv::INTER_AREA);
+  const double utm[6] = {500000.0, 4.0, 0.0, 4760000.0, 0.0, -4.0};
+  const double rotated[6] = {500000.0, 3.9, 0.5, 4760000.0, 0.5, -3.9};
+  const double wgs84[6] = {-74.01, 1e-4, 0.0, 40.71, 0.0, -1e-4};
+  writeTiff(dir / "utm.tif", small, utm, "EPSG:32618");
+  writeTiff(dir / "rotated.tif", small, rotated, "EPSG:32618");
+  writeTiff(dir / "wgs84.tif", small, wgs84, "EPSG:4326");
+  writeTiff(dir / "no_georef.tif", small, nullptr, nullptr);
+}
+
+std::string num(double v) {
+  char buf[64];
+  return {buf, std::to_chars(buf, buf + sizeof buf, v).ptr};
+}
+
+// The synthetic drive's GPS fixes (engine/synth/aerial) as CSV, with and without a header.
+void gpscsv(const fs::path& dir) {
+  fl::synth::AerialOptions o;
+  o.width = o.height = 200;
+  const fl::io::GpsTrack t = fl::synth::gpsTrack(fl::synth::generateAerial(o));
+  std::string plain, header = "timestamp;lat;lon;hdop\n";
+  int n = 0;
+  for (const auto& seg : t.segments)
+    for (const fl::io::GpsPoint& p : seg) {
+      if (++n > 8) break;
+      plain += num(p.lat) + "," + num(p.lon) + "," + (p.time_s ? num(*p.time_s) : "") + "\n";
+      header += (p.time_s ? num(*p.time_s) : "") + ";" + num(p.lat) + ";" + num(p.lon) + ";1.2\n";
+    }
+  fl::fuzz::writeFile(dir / "synth_plain.csv", plain);
+  fl::fuzz::writeFile(dir / "synth_header.csv", header);
+}
+
+// Lattice constraints and grammar JSON through our own writers (toJson).
+void lattice(const fs::path& dir) {
+  fl::lattice::LatticeConstraints c;
+  c.pinned = {{0, 1, fl::lattice::Dir::Right}};
+  c.forbidden = {{1, 2, fl::lattice::Dir::Up}};
+  c.added_nodes = {{cv::Point2d(1, 1), cv::Point2d(1, 9), cv::Point2d(7, 9), cv::Point2d(7, 1)}};
+  c.deleted_nodes = {3};
+  fl::fuzz::writeFile(dir / "written.json", c.toJson().dump());
+}
+
+void grammar(const fs::path& dir) {
+  std::vector<fl::grammar::Production> d(3);
+  d[0] = {"0", fl::grammar::SplitOp::VSplit, 0.25, 0.02};
+  d[1] = {"0/1", fl::grammar::SplitOp::HSplit, 0.5, 0.03};
+  d[2] = {"0/1/0", fl::grammar::SplitOp::VSplit, 0.6, 0.0};
+  const std::string tree = fl::grammar::treeFromDerivation(d).toJson().dump();
+  fl::fuzz::writeFile(dir / "written_tree.json", std::string(1, '\0') + tree);
+  fl::grammar::ParseConstraints c;
+  c.fixed = {d[0]};
+  c.leaves = {"0/0"};
+  fl::fuzz::writeFile(dir / "written_constraints.json", std::string(1, '\1') + c.toJson().dump());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -119,13 +219,18 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out = argv[1];
-  for (const char* t : {"image", "geojson", "gpx", "project", "sequence"})
+  for (const char* t : {"image", "geojson", "gpx", "project", "sequence", "geotiff", "gpscsv",
+                        "lattice", "grammar"})
     fs::create_directories(out / t);
   images(out / "image");
   geojson(out / "geojson");
   gpx(out / "gpx");
   project(out / "project");
   sequence(out / "sequence");
+  geotiff(out / "geotiff");
+  gpscsv(out / "gpscsv");
+  lattice(out / "lattice");
+  grammar(out / "grammar");
   std::printf("seeds written to %s\n", out.c_str());
   return 0;
 }

@@ -388,8 +388,12 @@ AerialMap loadMap(const fs::path& image, bool pixels, const MapLoadOptions& opti
   }
   if (!pixels) return map;
 
+  // The decimated raster keeps at least 1 px a side (`out` below), so count it that way: a
+  // 1 x 10^9 strip must be decimated along its length too (found reading the GeoTIFF fuzz target).
   int k = 1;
-  while (static_cast<std::int64_t>(map.size.width / k) * (map.size.height / k) > options.max_pixels)
+  while (std::max<std::int64_t>(1, map.size.width / k) *
+             std::max<std::int64_t>(1, map.size.height / k) >
+         options.max_pixels)
     ++k;
   if (k == 1 && !isTiff(image)) {
     map.image = io::loadImage(image);  // PNG/JPEG as the rest of facadelab reads them

@@ -190,14 +190,14 @@ void assignTexture(BuildingModel& model, int facade, FacadeTexture texture, int 
     }
   }
   if (texture.name.empty()) texture.name = "facade_" + std::to_string(facade);
-  const int t0 = model.triangles[static_cast<std::size_t>(2 * facade)].t[0];
-  for (int k = 0; k < 4; ++k) model.uvs[static_cast<std::size_t>(t0 + k)] = uv[static_cast<std::size_t>(k)];
+  const int t0 = model.triangles[2 * static_cast<std::size_t>(facade)].t[0];
+  for (int k = 0; k < 4; ++k) model.uvs[static_cast<std::size_t>(t0) + k] = uv[static_cast<std::size_t>(k)];
   model.textures[facade] = std::move(texture);
 }
 
 std::array<cv::Point2d, 4> facadeUvs(const BuildingModel& model, int facade) {
-  const auto& t1 = model.triangles.at(static_cast<std::size_t>(2 * facade));
-  const auto& t2 = model.triangles.at(static_cast<std::size_t>(2 * facade + 1));
+  const auto& t1 = model.triangles.at(2 * static_cast<std::size_t>(facade));
+  const auto& t2 = model.triangles.at(2 * static_cast<std::size_t>(facade) + 1);
   auto at = [&](int i) { return model.uvs.at(static_cast<std::size_t>(i)); };
   return {at(t1.t[0]), at(t1.t[1]), at(t1.t[2]), at(t2.t[2])};
 }

@@ -16,6 +16,9 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 BUILD=${FACADELAB_ASAN_BUILD_DIR:-$ROOT/build-asan}
 JOBS=${FACADELAB_JOBS:-$(nproc)}
+# -O1 -g1: line tables are enough for the report stacks; -O1 compiles and links faster than
+# -O2 -g and keeps ASan's usual slowdown (~2-3x); NDEBUG as in the release build.
+OPT_FLAGS=${FACADELAB_ASAN_OPT:-"-O1 -g1 -DNDEBUG"}
 
 log() { printf '\033[1m[sanitize]\033[0m %s\n' "$*" >&2; }
 
@@ -24,7 +27,8 @@ if [ ! -f "$BUILD/build.ninja" ]; then
   log "configuring $BUILD (RelWithDebInfo, address+undefined, UI off)"
   mkdir -p "$BUILD"
   CXX=${CXX:-g++} CC=${CC:-gcc} cmake -S "$ROOT" -B "$BUILD" -G Ninja \
-    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFACADELAB_BUILD_UI=OFF \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$OPT_FLAGS" \
+    "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$OPT_FLAGS" -DFACADELAB_BUILD_UI=OFF \
     -DFACADELAB_SANITIZE=address,undefined -DFACADELAB_WERROR=OFF \
     >"$BUILD/configure.log" 2>&1 || { cat "$BUILD/configure.log"; exit 1; }
 else

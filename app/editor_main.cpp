@@ -194,6 +194,15 @@ int main(int argc, char** argv) {
                                  QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
                      showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace, editLoop});
+  const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
+                                     QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
+                                                    "--run-parse: resolve, complete, accept-all, segment, scrub, "
+                                                    "bricks, rectify, find (comma-separated)."),
+                                     QStringLiteral("LIST"));
+  const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
+                                       QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
+                                       QStringLiteral("F"));
+  parser.addOptions({facadeRun, facadeSwipe});
   parser.process(app);
 
   if (parser.isSet(ws)) {
@@ -304,6 +313,25 @@ int main(int argc, char** argv) {
   };
   if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
   if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", [facade]() { return facade->parseWindows(); });
+  if (facade && parser.isSet(facadeRun)) {
+    for (const QString& job : parser.value(facadeRun).split(QLatin1Char(','), Qt::SkipEmptyParts)) {
+      const QString j = job.trimmed();
+      if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
+      else if (j == QStringLiteral("complete")) runFacadeJob("complete", [facade]() { return facade->completeLattice(); });
+      else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", [facade]() { return facade->segmentWall(); });
+      else if (j == QStringLiteral("scrub")) runFacadeJob("scrub", [facade]() { return facade->scrub(); });
+      else if (j == QStringLiteral("bricks")) runFacadeJob("find bricks", [facade]() { return facade->findBricks(); });
+      else if (j == QStringLiteral("rectify")) runFacadeJob("rectify", [facade]() { return facade->rectifyAuto(); });
+      else if (j == QStringLiteral("find")) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
+      else if (j == QStringLiteral("accept-all")) facade->action(QStringLiteral("acceptAll"))->trigger();
+      else {
+        std::fprintf(stderr, "error: --facade-run: unknown job '%s'\n", qPrintable(j));
+        ok = false;
+      }
+    }
+  }
+  if (facade && parser.isSet(facadeSwipe))
+    facade->facadeDocument()->setShowClean(true, parser.value(facadeSwipe).toDouble());
   if (facade && parser.isSet(facadeTool)) facade->setTool(parser.value(facadeTool));
   if (facade && parser.isSet(showTokens)) facade->facadeDocument()->setShowTokens(true);
   if (facade && parser.isSet(selectNode)) {

@@ -373,7 +373,7 @@ void checkNode(int id, int n, const std::string& field) {
 
 LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                            const LatticeOptions& options, const LatticeConstraints& constraints,
-                           const JobContext& ctx) {
+                           const JobContext& ctx, const McmcObserver& observer) {
   options.Check();
   LatticeResult res;
   res.image_size = image.size();
@@ -446,7 +446,7 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
     init = mlInitialState(g);
   }
   ctx.setStage("MCMC grouping");
-  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx.sub(0.3, 1.0));
+  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx.sub(0.3, 1.0), observer);
   res.timings_ms.mcmc = msSince(t0);
 
   res.edges = stateEdges(res.mcmc.best);

@@ -112,9 +112,10 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
 
 // Solves on given tokens (the editor's re-solve: tokens kept from the previous run, edits in
 // `constraints`, warm start from constraints.initial_edges). `image` is used for XC on quads.
+// `observer` sees the MCMC chain while it runs (runMcmc); node ids are those of the result.
 LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                            const LatticeOptions& options, const LatticeConstraints& constraints,
-                           const JobContext& ctx = JobContext());
+                           const JobContext& ctx = JobContext(), const McmcObserver& observer = {});
 
 // Connected components (BFS) of a state with at least `minNodes` nodes, ranked by edge alignment.
 std::vector<Lattice> extractLattices(const LatticeGraph& graph, const LatticeState& state,

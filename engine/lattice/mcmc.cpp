@@ -19,6 +19,7 @@ void McmcOptions::Check() const {
   require(p_q2 >= 0 && p_q2 < 1, "p_q2", "must be in [0, 1)");
   require(pool_capacity >= 1, "pool_capacity", "must be >= 1");
   require(trace_stride >= 1, "trace_stride", "must be >= 1");
+  require(observe_stride >= 1, "observe_stride", "must be >= 1");
 }
 
 std::vector<EdgeRef> stateEdges(const LatticeState& s) {
@@ -87,7 +88,7 @@ double sampleProb(const LatticeGraph& g, int from, int to, Dir d) {
 }  // namespace
 
 McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const McmcOptions& options,
-                   const std::vector<EdgeRef>& pinned, const JobContext& ctx) {
+                   const std::vector<EdgeRef>& pinned, const JobContext& ctx, const McmcObserver& observer) {
   options.Check();
   const int n = g.size();
   require(initial.size() == n, "initial", "start state does not match the graph's node count");
@@ -158,6 +159,8 @@ McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const Mcm
       ctx.throwIfCancelled();
       ctx.setProgress(static_cast<double>(it) / options.iterations);
     }
+    if (observer && it > 0 && it % options.observe_stride == 0)
+      observer(McmcSnapshot{it, r.accepted, lp, r.best_log_posterior, s, r.best, r.trace});
     if (it == options.burn_in) {
       r.best = s;
       r.best_log_posterior = lp;
@@ -258,6 +261,8 @@ McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const Mcm
   }
   // Re-evaluate the best state exactly (the running sum accumulates rounding).
   r.best_log_posterior = logPosterior(g, r.best);
+  if (observer)
+    observer(McmcSnapshot{options.iterations, r.accepted, lp, r.best_log_posterior, s, r.best, r.trace});
   return r;
 }
 

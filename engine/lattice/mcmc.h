@@ -7,6 +7,7 @@
 // unbalanced nodes (a node with a left but no right neighbour, ...), sampled by
 // W_kl = δ(-t_k^OPP(m), v_l - v_k) · B(v_k, v_l). The best posterior state after burn-in is kept.
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "engine/core/job.h"
@@ -21,6 +22,7 @@ struct McmcOptions {
   double p_q2 = 0.3;       // §5.3.2: share of Q2 proposals (when P_q is not empty)
   int pool_capacity = 4096;  // P_q size limit
   int trace_stride = 10;   // log posterior recorded every n iterations
+  int observe_stride = 256;  // McmcObserver called every n iterations
   std::uint64_t seed = 1;
   void Check() const;
 };
@@ -44,6 +46,21 @@ struct McmcResult {
   double acceptanceRate() const { return iterations > 0 ? double(accepted) / iterations : 0.0; }
 };
 
+// A live view of a running chain (the editor's Re-solve draws the lattice and the log-posterior
+// plot while it runs). Called on the job's thread every `McmcOptions::observe_stride` iterations
+// and once at the end; the references are valid during the call only, so an observer copies what
+// it keeps (and throttles itself: it must be cheap).
+struct McmcSnapshot {
+  int iteration = 0;                  // iterations done
+  int accepted = 0;
+  double log_posterior = 0.0;         // of `state`
+  double best_log_posterior = 0.0;    // of `best` (the MAP so far; the start state before burn-in)
+  const LatticeState& state;          // the chain's current state
+  const LatticeState& best;
+  const std::vector<double>& trace;   // the trace so far
+};
+using McmcObserver = std::function<void(const McmcSnapshot&)>;
+
 // §5.3.2 lattice initialisation: each node links to its most likely neighbour in each of the
 // four directions (by E_score), greedily in decreasing E_score so links stay consistent.
 LatticeState mlInitialState(const LatticeGraph& graph);
@@ -56,6 +73,6 @@ std::vector<EdgeRef> stateEdges(const LatticeState& state);
 // removed from the graph's candidates (and from `initial`).
 McmcResult runMcmc(const LatticeGraph& graph, const LatticeState& initial,
                    const McmcOptions& options, const std::vector<EdgeRef>& pinned = {},
-                   const JobContext& ctx = JobContext());
+                   const JobContext& ctx = JobContext(), const McmcObserver& observer = {});
 
 }  // namespace fl::lattice

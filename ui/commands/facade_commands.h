@@ -36,6 +36,13 @@ struct FacadeValue<FacadeOptions> {
   static void set(FacadeDocument* d, const FacadeOptions& v) { d->setOptions(v); }
 };
 
+template <>
+struct FacadeValue<FacadeSemantics> {
+  static constexpr int kId = 2004;
+  static const FacadeSemantics& get(const FacadeDocument* d) { return d->semantics(); }
+  static void set(FacadeDocument* d, const FacadeSemantics& v) { d->setSemantics(v); }
+};
+
 template <class T>
 class ChangeFacadeValueCommand : public QUndoCommand {
  public:
@@ -68,5 +75,6 @@ class ChangeFacadeValueCommand : public QUndoCommand {
 using ChangeLatticeCommand = ChangeFacadeValueCommand<FacadeLattice>;
 using ChangeGrammarCommand = ChangeFacadeValueCommand<FacadeGrammar>;
 using SetFacadeOptionsCommand = ChangeFacadeValueCommand<FacadeOptions>;
+using ChangeSemanticsCommand = ChangeFacadeValueCommand<FacadeSemantics>;
 
 }  // namespace fl::ui

@@ -589,6 +589,7 @@ FacadeDocument::FacadeDocument(QObject* parent) : ImageDocument(QStringLiteral("
   connect(this, &Document::contentReset, this, [this]() {
     if (!lattice_.base_tokens.empty() || !lattice_.nodes.empty()) setLattice({});
     if (!grammar_.empty()) setGrammar({});
+    setSemantics({});
     selectedNode_ = -1;
   });
 }
@@ -607,6 +608,38 @@ void FacadeDocument::setGrammar(FacadeGrammar grammar) {
 void FacadeDocument::setOptions(FacadeOptions options) {
   options_ = std::move(options);
   Q_EMIT optionsChanged();
+}
+
+void FacadeDocument::setSemantics(FacadeSemantics semantics) {
+  semantics_ = std::move(semantics);
+  if (semantics_.clean.empty()) showClean_ = false;
+  Q_EMIT semanticsChanged();
+}
+
+void FacadeDocument::setLiveSolve(std::optional<LiveSolve> live) {
+  live_ = std::move(live);
+  Q_EMIT liveSolveChanged();
+}
+
+void FacadeDocument::setShowWall(bool show) {
+  if (showWall_ == show) return;
+  showWall_ = show;
+  Q_EMIT viewStateChanged();
+}
+
+void FacadeDocument::setShowBricks(bool show) {
+  if (showBricks_ == show) return;
+  showBricks_ = show;
+  Q_EMIT viewStateChanged();
+}
+
+void FacadeDocument::setShowClean(bool show, double swipe) {
+  show = show && !semantics_.clean.empty();
+  swipe = std::clamp(swipe, 0.0, 1.0);
+  if (showClean_ == show && swipe_ == swipe) return;
+  showClean_ = show;
+  swipe_ = swipe;
+  Q_EMIT viewStateChanged();
 }
 
 void FacadeDocument::setShowTokens(bool show) {
@@ -647,8 +680,11 @@ void FacadeDocument::writeTo(fl::io::Project& project) const {
                          : nlohmann::json::object();
   c.erase("lattice");
   c.erase("grammar");
+  c.erase("semantics");
   if (!lattice_.base_tokens.empty() || !lattice_.constraints.added_nodes.empty()) c["lattice"] = lattice_.toJson();
   if (!grammar_.empty()) c["grammar"] = grammar_.toJson();
+  const nlohmann::json sem = semantics_.toJson();
+  if (sem.size() > 1 || semantics_.scrub_method != "ppca" || semantics_.scrub_bases != 8) c["semantics"] = sem;
   if (c.empty())
     project.corrections.erase("facade");
   else
@@ -671,6 +707,8 @@ void FacadeDocument::readFrom(const fl::io::Project& project) {
   try {
     if (f.contains("lattice")) setLattice(FacadeLattice::fromJson(f["lattice"], "corrections.facade.lattice"));
     if (f.contains("grammar")) setGrammar(FacadeGrammar::fromJson(f["grammar"], "corrections.facade.grammar"));
+    if (f.contains("semantics"))
+      setSemantics(FacadeSemantics::fromJson(f["semantics"], "corrections.facade.semantics", lattice_.image_size));
   } catch (const fl::Error& e) {
     restoreProblem_ = QString::fromStdString(e.what());
   }

@@ -16,6 +16,7 @@
 
 #include "engine/grammar/parser.h"
 #include "engine/lattice/lattice.h"
+#include "ui/documents/facade_semantics.h"
 #include "ui/documents/image_document.h"
 
 namespace fl::ui {
@@ -150,10 +151,33 @@ class FacadeDocument : public ImageDocument {
   const FacadeLattice& lattice() const { return lattice_; }
   const FacadeGrammar& grammar() const { return grammar_; }
   const FacadeOptions& options() const { return options_; }
+  const FacadeSemantics& semantics() const { return semantics_; }
   // Called by the commands only.
   void setLattice(FacadeLattice lattice);
   void setGrammar(FacadeGrammar grammar);
   void setOptions(FacadeOptions options);
+  void setSemantics(FacadeSemantics semantics);
+
+  // The chain of a running Re-solve (view state: drawn instead of the lattice's edges while
+  // set; cleared when the job ends).
+  struct LiveSolve {
+    std::vector<fl::lattice::EdgeRef> edges;  // the MAP so far
+    std::vector<double> trace;
+    int iteration = 0, iterations = 0, accepted = 0;
+    double log_posterior = 0.0, best_log_posterior = 0.0;
+    int updates = 0;  // snapshots received
+  };
+  const std::optional<LiveSolve>& liveSolve() const { return live_; }
+  void setLiveSolve(std::optional<LiveSolve> live);
+  // Layer toggles (view state): wall mask, brick grid, inferred windows, scrubbed texture with
+  // its before/after swipe position in [0, 1] (0: all before, 1: all after).
+  bool showWall() const { return showWall_; }
+  void setShowWall(bool show);
+  bool showBricks() const { return showBricks_; }
+  void setShowBricks(bool show);
+  bool showClean() const { return showClean_; }
+  double swipe() const { return swipe_; }
+  void setShowClean(bool show, double swipe);
 
   // View state (not undoable, not saved): token overlay toggle, selected node.
   bool showTokens() const { return showTokens_; }
@@ -177,12 +201,20 @@ class FacadeDocument : public ImageDocument {
   void latticeChanged();
   void grammarChanged();
   void optionsChanged();
+  void semanticsChanged();
   void viewStateChanged();
+  // A tool's edit was refused (shown by the workspace as an error message).
+  void problem(const QString& title, const QString& message);
+  void liveSolveChanged();
 
  private:
   FacadeLattice lattice_;
   FacadeGrammar grammar_;
   FacadeOptions options_;
+  FacadeSemantics semantics_;
+  std::optional<LiveSolve> live_;
+  bool showWall_ = true, showBricks_ = true, showClean_ = false;
+  double swipe_ = 0.5;
   bool showTokens_ = false;
   int selectedNode_ = -1;
   QString restoreProblem_;

@@ -14,6 +14,7 @@
 #include <QPainter>
 #include <QPainterPath>
 #include <QPixmap>
+#include <QSlider>
 #include <QSpinBox>
 #include <QToolButton>
 #include <QTreeWidget>
@@ -22,6 +23,7 @@
 #include "engine/core/error.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
+#include "ui/tools/semantics_tools.h"
 
 namespace fl::ui {
 
@@ -77,8 +79,9 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   auto* lg = new QGroupBox(tr("Window lattice (ch. 5)"), this);
   tokenizer_ = new QComboBox(lg);
   tokenizer_->setObjectName(QStringLiteral("latticeTokenizer"));
-  tokenizer_->addItems({QStringLiteral("rectangles"), QStringLiteral("dots"), QStringLiteral("mser")});
-  tokenizer_->setToolTip(tr("§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs) or MSER blobs"));
+  tokenizer_->addItems({QStringLiteral("rectangles"), QStringLiteral("dots"), QStringLiteral("mser"), QStringLiteral("ncc")});
+  tokenizer_->setToolTip(tr("§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs), MSER blobs or NCC peaks of "
+                            "a patch (choose it with the NCC Patch tool)"));
   maxRect_ = spin(lg, "latticeMaxRectangles", 10, 5000, 50, tr("§5.3.1: rectangle hypotheses kept (700)"));
   rectified_ = new QCheckBox(tr("Image is rectified (τθ = 0.1)"), lg);
   rectified_->setObjectName(QStringLiteral("latticeRectified"));
@@ -141,11 +144,120 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   tree_->setMinimumHeight(140);
   gf->addRow(tree_);
 
+  // Chapter 6: completion, wall, scrub; and the lattice extras (rectification, bricks).
+  auto* sg = new QGroupBox(tr("Semantics (§6.1, §6.3, §6.4)"), this);
+  auto* sf = new QFormLayout(sg);
+  auto act = [&](const char* n) { return actions.more.value(QString::fromLatin1(n)); };
+  auto buttonRow = [&](std::initializer_list<const char*> names) {
+    auto* h = new QHBoxLayout();
+    for (const char* n : names)
+      if (QAction* a = act(n)) h->addWidget(button(sg, a));
+    sf->addRow(h);
+  };
+  auto check = [&](const char* n, const QString& text) {
+    auto* c = new QCheckBox(text, sg);
+    c->setObjectName(QString::fromLatin1(n) + QStringLiteral("Check"));
+    if (QAction* a = act(n)) {
+      c->setChecked(a->isChecked());
+      connect(c, &QCheckBox::toggled, a, &QAction::setChecked);
+      connect(a, &QAction::toggled, c, &QCheckBox::setChecked);
+      connect(a, &QAction::changed, c, [c, a]() { c->setEnabled(a->isEnabled()); });
+      c->setEnabled(a->isEnabled());
+    }
+    return c;
+  };
+  buttonRow({"complete", "acceptAll"});
+  inferredInfo_ = new QLabel(sg);
+  inferredInfo_->setObjectName(QStringLiteral("inferredInfo"));
+  inferredInfo_->setWordWrap(true);
+  sf->addRow(inferredInfo_);
+  buttonRow({"segmentWall"});
+  brushRadius_ = spin(sg, "wallBrushRadius", 1, 200, 1, tr("Wall Brush radius, px ([ and ] in the view)"));
+  auto* wr = new QHBoxLayout();
+  wr->addWidget(check("showWall", tr("Show wall")));
+  wr->addWidget(new QLabel(tr("Brush"), sg));
+  wr->addWidget(brushRadius_);
+  sf->addRow(wr);
+  wallInfo_ = new QLabel(sg);
+  wallInfo_->setObjectName(QStringLiteral("wallInfo"));
+  wallInfo_->setWordWrap(true);
+  sf->addRow(wallInfo_);
+  scrubMethod_ = new QComboBox(sg);
+  scrubMethod_->setObjectName(QStringLiteral("scrubMethod"));
+  scrubMethod_->addItems({QStringLiteral("ppca"), QStringLiteral("pca"), QStringLiteral("rpca"), QStringLiteral("exemplar")});
+  scrubMethod_->setToolTip(tr("§6.4: PPCA with EM over the outliers (default), PCA, robust PCA, exemplar inpainting"));
+  scrubBases_ = spin(sg, "scrubBases", 1, 64, 1, tr("§6.4: PCA/PPCA bases (8)"));
+  auto* sm = new QHBoxLayout();
+  sm->addWidget(scrubMethod_, 1);
+  sm->addWidget(new QLabel(tr("Bases"), sg));
+  sm->addWidget(scrubBases_);
+  sf->addRow(tr("Scrub"), sm);
+  buttonRow({"scrub", "exportClean"});
+  swipe_ = new QSlider(Qt::Horizontal, sg);
+  swipe_->setObjectName(QStringLiteral("scrubSwipe"));
+  swipe_->setRange(0, 100);
+  swipe_->setToolTip(tr("Before | after: the scrubbed texture left of the line, the input right of it"));
+  auto* sw = new QHBoxLayout();
+  sw->addWidget(check("showClean", tr("Before/after")));
+  sw->addWidget(swipe_, 1);
+  sf->addRow(sw);
+  scrubInfo_ = new QLabel(sg);
+  scrubInfo_->setObjectName(QStringLiteral("scrubInfo"));
+  scrubInfo_->setWordWrap(true);
+  sf->addRow(scrubInfo_);
+  buttonRow({"rectifyAuto", "clearRectification"});
+  auto* br = new QHBoxLayout();
+  if (QAction* a = act("findBricks")) br->addWidget(button(sg, a));
+  br->addWidget(check("showBricks", tr("Show grid")));
+  sf->addRow(br);
+  extrasInfo_ = new QLabel(sg);
+  extrasInfo_->setObjectName(QStringLiteral("extrasInfo"));
+  extrasInfo_->setWordWrap(true);
+  sf->addRow(extrasInfo_);
+  if (actions.brush) {
+    brushRadius_->setValue(actions.brush->radius());
+    QPointer<WallBrushTool> brush(actions.brush);
+    connect(brushRadius_, &QSpinBox::valueChanged, this, [brush](int r) {
+      if (brush) brush->setRadius(r);
+    });
+  }
+  connect(scrubMethod_, &QComboBox::currentTextChanged, this, [this](const QString& m) {
+    if (loading_ || !doc_ || doc_->isLocked() || m.toStdString() == doc_->semantics().scrub_method) return;
+    FacadeSemantics s = doc_->semantics();
+    s.scrub_method = m.toStdString();
+    doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Scrub method %1").arg(m),
+                                                       QStringLiteral("scrub-options")));
+  });
+  connect(scrubBases_, &QSpinBox::valueChanged, this, [this](int b) {
+    if (loading_ || !doc_ || doc_->isLocked() || b == doc_->semantics().scrub_bases) return;
+    FacadeSemantics s = doc_->semantics();
+    s.scrub_bases = b;
+    doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Scrub bases %1").arg(b),
+                                                       QStringLiteral("scrub-options")));
+  });
+  connect(swipe_, &QSlider::valueChanged, this, [this](int v) {
+    if (!loading_ && doc_) doc_->setShowClean(!doc_->semantics().clean.empty(), v / 100.0);
+  });
+  connect(doc, &FacadeDocument::semanticsChanged, this, &FacadePanel::updateSemantics);
+  connect(doc, &FacadeDocument::viewStateChanged, this, [this]() {
+    loading_ = true;
+    swipe_->setValue(qRound(doc_->swipe() * 100));
+    loading_ = false;
+  });
+  connect(doc, &FacadeDocument::liveSolveChanged, this, [this]() {
+    if (!doc_) return;
+    if (const auto& live = doc_->liveSolve())
+      drawTrace(live->trace, tr("live %1/%2 · log p %3").arg(live->iteration).arg(live->iterations).arg(live->log_posterior, 0, 'f', 0));
+    else
+      updateLattice();
+  });
+
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(4, 4, 4, 4);
   layout->addWidget(info_);
   layout->addWidget(lg);
   layout->addWidget(gg);
+  layout->addWidget(sg);
   layout->addStretch(1);
 
   connect(tokenizer_, &QComboBox::currentTextChanged, this, &FacadePanel::storeOptions);
@@ -164,11 +276,13 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   connect(doc, &FacadeDocument::grammarChanged, this, &FacadePanel::updateGrammar);
   connect(doc, &Document::layersChanged, this, &FacadePanel::updateInfo);
   connect(doc, &Document::contentReset, this, &FacadePanel::updateInfo);
-  connect(doc, &Document::lockedChanged, this, [lg, gg](bool locked) {
+  connect(doc, &Document::lockedChanged, this, [lg, gg, sg](bool locked) {
     lg->setEnabled(!locked);
     gg->setEnabled(!locked);
+    sg->setEnabled(!locked);
   });
   loadOptions();
+  updateSemantics();
   updateLattice();
   updateGrammar();
 }
@@ -235,33 +349,88 @@ void FacadePanel::updateLattice() {
                                         .arg(c.edited_quads.size())
                                         .arg(c.deleted_nodes.size()));
   // The log-posterior trace as a small plot.
-  if (l.trace.size() >= 2) {
-    const int w = 240, h = 48;
-    QPixmap pm(w, h);
-    pm.fill(QColor(0x23, 0x25, 0x28));
-    const auto [lo, hi] = std::minmax_element(l.trace.begin(), l.trace.end());
-    const double span = std::max(1e-9, *hi - *lo);
-    QPainterPath path;
-    for (std::size_t i = 0; i < l.trace.size(); ++i) {
-      const QPointF p(2 + (w - 4) * double(i) / double(l.trace.size() - 1), h - 3 - (h - 6) * (l.trace[i] - *lo) / span);
-      if (i == 0)
-        path.moveTo(p);
-      else
-        path.lineTo(p);
-    }
-    QPainter painter(&pm);
-    painter.setRenderHint(QPainter::Antialiasing);
-    painter.setPen(QPen(QColor(0x3d, 0x8b, 0xff), 1.2));
-    painter.drawPath(path);
-    painter.setPen(QColor(0xb0, 0xb4, 0xba));
-    painter.drawText(QRect(4, 2, w - 8, 14), Qt::AlignLeft, tr("log p  %1 … %2").arg(*lo, 0, 'f', 0).arg(*hi, 0, 'f', 0));
-    trace_->setPixmap(pm);
-    trace_->show();
-  } else {
+  drawTrace(l.trace, QString());
+  updateInfo();
+}
+
+void FacadePanel::drawTrace(const std::vector<double>& trace, const QString& caption) {
+  if (trace.size() < 2) {
     trace_->clear();
     trace_->hide();
+    return;
   }
-  updateInfo();
+  const int w = 240, h = 48;
+  QPixmap pm(w, h);
+  pm.fill(QColor(0x23, 0x25, 0x28));
+  const auto [lo, hi] = std::minmax_element(trace.begin(), trace.end());
+  const double span = std::max(1e-9, *hi - *lo);
+  QPainterPath path;
+  for (std::size_t i = 0; i < trace.size(); ++i) {
+    const QPointF p(2 + (w - 4) * double(i) / double(trace.size() - 1), h - 3 - (h - 6) * (trace[i] - *lo) / span);
+    if (i == 0)
+      path.moveTo(p);
+    else
+      path.lineTo(p);
+  }
+  QPainter painter(&pm);
+  painter.setRenderHint(QPainter::Antialiasing);
+  painter.setPen(QPen(caption.isEmpty() ? QColor(0x3d, 0x8b, 0xff) : QColor(0x40, 0xf0, 0xff), 1.2));
+  painter.drawPath(path);
+  painter.setPen(QColor(0xb0, 0xb4, 0xba));
+  painter.drawText(QRect(4, 2, w - 8, 14), Qt::AlignLeft,
+                   caption.isEmpty() ? tr("log p  %1 … %2").arg(*lo, 0, 'f', 0).arg(*hi, 0, 'f', 0) : caption);
+  trace_->setPixmap(pm);
+  trace_->show();
+}
+
+void FacadePanel::updateSemantics() {
+  if (!doc_) return;
+  const FacadeSemantics& s = doc_->semantics();
+  loading_ = true;
+  scrubMethod_->setCurrentText(QString::fromStdString(s.scrub_method));
+  scrubBases_->setValue(s.scrub_bases);
+  loading_ = false;
+  int accepted = 0;
+  for (const auto& w : s.inferred) accepted += w.accepted ? 1 : 0;
+  inferredInfo_->setText(s.completion_mode.empty()
+                             ? tr("No completion yet.")
+                             : tr("%1 inferred windows (red): %2 accepted, %3 pending. Accept/Reject tool (I): "
+                                  "click accepts, right-click rejects.")
+                                   .arg(s.inferred.size())
+                                   .arg(accepted)
+                                   .arg(s.inferred.size() - static_cast<std::size_t>(accepted)));
+  if (s.hasWall()) {
+    const double share = 100.0 * s.wallPixels() / std::max(1, s.wall_mask.cols * s.wall_mask.rows);
+    wallInfo_->setText(tr("Wall %1 % of the image, %2 GMM components, %3 brush strokes; extent %4×%5 at %6,%7")
+                           .arg(share, 0, 'f', 1)
+                           .arg(s.wall_components)
+                           .arg(s.wall_edits)
+                           .arg(s.extent.width)
+                           .arg(s.extent.height)
+                           .arg(s.extent.x)
+                           .arg(s.extent.y));
+  } else {
+    wallInfo_->setText(tr("No wall mask yet."));
+  }
+  scrubInfo_->setText(s.clean.empty() ? tr("No scrubbed texture yet.")
+                                      : tr("Scrubbed %1×%2: %3 tiles, %4 replaced, %5 % outliers")
+                                            .arg(s.clean.cols)
+                                            .arg(s.clean.rows)
+                                            .arg(s.tiles)
+                                            .arg(s.replaced_tiles)
+                                            .arg(100.0 * s.outlier_fraction, 0, 'f', 1));
+  QString extras;
+  if (s.rectification)
+    extras = tr("Rectified (%1%2), %3×%4: Find Windows works on the rectified image.")
+                 .arg(QString::fromStdString(s.rectification->method))
+                 .arg(s.rectification->metric ? tr(", metric") : QString())
+                 .arg(s.rectification->size.width)
+                 .arg(s.rectification->size.height);
+  else
+    extras = tr("Not rectified (Rectify tool R: click 4 corners).");
+  if (s.bricks)
+    extras += tr("<br>Bricks: h %1 px, width %2 px, %3 rows").arg(s.bricks->h, 0, 'f', 2).arg(2 * s.bricks->w, 0, 'f', 2).arg(s.bricks->rows.size());
+  extrasInfo_->setText(extras);
 }
 
 void FacadePanel::updateGrammar() {

@@ -3,7 +3,11 @@
 // Check(), copy out as one merged undo step), Find Windows / Re-solve, the ranked list of
 // discovered lattices (choosing one shows its windows), a summary of the user's constraints,
 // the parse options (p_w) with Parse / Re-parse and the parse tree with spreads and locks.
+#include <vector>
+
+#include <QHash>
 #include <QPointer>
+#include <QString>
 #include <QWidget>
 
 class QAction;
@@ -11,6 +15,7 @@ class QCheckBox;
 class QComboBox;
 class QLabel;
 class QListWidget;
+class QSlider;
 class QSpinBox;
 class QTreeWidget;
 class QVBoxLayout;
@@ -18,6 +23,7 @@ class QVBoxLayout;
 namespace fl::ui {
 
 class FacadeDocument;
+class WallBrushTool;
 
 struct FacadePanelActions {
   QAction* findWindows = nullptr;
@@ -25,6 +31,10 @@ struct FacadePanelActions {
   QAction* parse = nullptr;
   QAction* reparse = nullptr;
   QAction* showTokens = nullptr;
+  // Chapter 6 and the lattice extras by action name (complete, acceptAll, segmentWall, scrub,
+  // exportClean, findBricks, rectifyAuto, clearRectification, showWall, showBricks, showClean).
+  QHash<QString, QAction*> more;
+  WallBrushTool* brush = nullptr;
 };
 
 class FacadePanel : public QWidget {
@@ -34,6 +44,9 @@ class FacadePanel : public QWidget {
   FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions, QWidget* parent = nullptr);
   QListWidget* latticeList() const { return lattices_; }
   QTreeWidget* parseTree() const { return tree_; }
+  QComboBox* scrubMethod() const { return scrubMethod_; }
+  QSlider* swipeSlider() const { return swipe_; }
+  QLabel* traceLabel() const { return trace_; }
 
  private:
   void loadOptions();
@@ -41,6 +54,8 @@ class FacadePanel : public QWidget {
   void updateLattice();
   void updateGrammar();
   void updateInfo();
+  void updateSemantics();
+  void drawTrace(const std::vector<double>& trace, const QString& caption);
 
   QPointer<FacadeDocument> doc_;
   QLabel* info_;
@@ -58,6 +73,14 @@ class FacadePanel : public QWidget {
   QSpinBox* parseIterations_;
   QSpinBox* parseSeed_;
   QTreeWidget* tree_;
+  QLabel* inferredInfo_;
+  QLabel* wallInfo_;
+  QSpinBox* brushRadius_;
+  QComboBox* scrubMethod_;
+  QSpinBox* scrubBases_;
+  QSlider* swipe_;
+  QLabel* scrubInfo_;
+  QLabel* extrasInfo_;
   bool loading_ = false;
 };
 

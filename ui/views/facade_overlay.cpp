@@ -55,9 +55,35 @@ FacadeOverlay::FacadeOverlay(FacadeDocument* doc) : doc_(doc) {
   connect(doc, &FacadeDocument::latticeChanged, this, &FacadeOverlay::documentChanged);
   connect(doc, &FacadeDocument::grammarChanged, this, &FacadeOverlay::documentChanged);
   connect(doc, &FacadeDocument::viewStateChanged, this, [this]() { update(); });
+  connect(doc, &FacadeDocument::semanticsChanged, this, &FacadeOverlay::semanticsChanged);
+  connect(doc, &FacadeDocument::liveSolveChanged, this, [this]() { update(); });
   connect(doc, &Document::layersChanged, this, &FacadeOverlay::documentChanged);
   connect(doc, &Document::layerChanged, this, &FacadeOverlay::documentChanged);
   documentChanged();
+  semanticsChanged();
+}
+
+void FacadeOverlay::semanticsChanged() {
+  wallImage_ = QImage();
+  cleanImage_ = QImage();
+  if (doc_) {
+    const FacadeSemantics& s = doc_->semantics();
+    if (s.hasWall()) {
+      // Wall tinted blue (as the CLI's wall overlay), the rest untouched.
+      wallImage_ = QImage(s.wall_mask.cols, s.wall_mask.rows, QImage::Format_ARGB32_Premultiplied);
+      const QRgb wall = qPremultiply(qRgba(0x20, 0x80, 0xff, 105));
+      for (int y = 0; y < s.wall_mask.rows; ++y) {
+        const uchar* m = s.wall_mask.ptr<uchar>(y);
+        auto* o = reinterpret_cast<QRgb*>(wallImage_.scanLine(y));
+        for (int x = 0; x < s.wall_mask.cols; ++x) o[x] = m[x] ? wall : 0u;
+      }
+    }
+    if (!s.clean.empty() && s.clean.type() == CV_8UC3)
+      cleanImage_ = QImage(s.clean.data, s.clean.cols, s.clean.rows, static_cast<qsizetype>(s.clean.step),
+                           QImage::Format_BGR888)
+                        .copy();
+  }
+  update();
 }
 
 void FacadeOverlay::documentChanged() {
@@ -134,7 +160,14 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
   // Edges: centre to centre. Pinned solid green, forbidden red dashed, others in the lattice
   // colour (right = solid, up = dotted slightly thinner).
   auto centre = [&](int i) { return qp(l.nodes[static_cast<std::size_t>(i)].center); };
-  for (const auto& e : l.edges) {
+  // While Re-solve runs, its chain's MAP so far is drawn (cyan) instead of the edges.
+  const auto& live = doc_->liveSolve();
+  if (live) {
+    p->setPen(pen(QColor(0x40, 0xf0, 0xff), 2.0));
+    for (const auto& e : live->edges)
+      if (e.from >= 0 && e.to >= 0 && e.from < n && e.to < n) p->drawLine(centre(e.from), centre(e.to));
+  }
+  for (const auto& e : live ? std::vector<lat::EdgeRef>{} : l.edges) {
     if (e.from >= n || e.to >= n) continue;
     if (l.isPinned(e)) {
       p->setPen(pen(kPinned, 3.5));
@@ -245,6 +278,8 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
     }
   }
 
+  paintSemantics(p, px);
+
   // Tool feedback.
   if (hoverNode_ >= 0 && hoverNode_ < n) {
     p->setPen(pen(QColor(255, 255, 255), 2.5));
@@ -274,6 +309,93 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
     p->setPen(pen(kEdited, 1.5, Qt::DashLine));
     p->drawRect(rubber_);
   }
+}
+
+// Layers of chapter 6 (and the brick grid of §5.2), under the tool feedback: the scrubbed texture
+// left of the before/after swipe line, the wall mask and facade extent, the brick grid, the
+// inferred windows (red, Fig. 6.1; dashed while pending, solid when accepted), the NCC patch and
+// the manual rectification's corners.
+void FacadeOverlay::paintSemantics(QPainter* p, double px) {
+  const FacadeSemantics& s = doc_->semantics();
+  if (doc_->showClean() && !cleanImage_.isNull()) {
+    const double w = cleanImage_.width() * doc_->swipe();
+    const QRectF r(0, 0, w, cleanImage_.height());
+    if (s.rectification && cleanImage_.size() == QSize(s.rectification->size.width, s.rectification->size.height)) {
+      // The scrubbed texture is rectified: drawn back through H^-1 (a projective QTransform).
+      const cv::Matx33d Hi = s.rectification->H.inv();
+      const QTransform t(Hi(0, 0), Hi(1, 0), Hi(2, 0), Hi(0, 1), Hi(1, 1), Hi(2, 1), Hi(0, 2), Hi(1, 2), Hi(2, 2));
+      p->save();
+      p->setTransform(t, true);
+      p->drawImage(r, cleanImage_, r);
+      p->restore();
+    } else {
+      p->drawImage(r, cleanImage_, r);
+    }
+    p->setPen(pen(QColor(255, 255, 255), 2.0));
+    p->drawLine(QPointF(w, 0), QPointF(w, cleanImage_.height()));
+  }
+  if (doc_->showWall() && !wallImage_.isNull()) {
+    p->drawImage(QPointF(0, 0), wallImage_);
+    if (!s.extent.empty()) {
+      p->setPen(pen(QColor(0xff, 0xe0, 0x30), 2.0, Qt::DashLine));
+      p->setBrush(Qt::NoBrush);
+      p->drawRect(QRectF(s.extent.x, s.extent.y, s.extent.width, s.extent.height));
+    }
+  }
+  if (doc_->showBricks() && s.bricks) {
+    // Mortar lines (every row) and each row's vertical joints at its offset + k * 2w (§5.2).
+    const auto& b = *s.bricks;
+    const double W = doc_->imagePixels().width();
+    p->setPen(pen(QColor(0xff, 0xff, 0xff, 170), 1.0));
+    for (const auto& row : b.rows) {
+      p->drawLine(QPointF(0, row.y0), QPointF(W, row.y0));
+      for (double x = row.offset; x < W; x += 2 * b.w) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
+    }
+    if (!b.rows.empty()) p->drawLine(QPointF(0, b.rows.back().y1), QPointF(W, b.rows.back().y1));
+  }
+  for (std::size_t i = 0; i < s.inferred.size(); ++i) {
+    const auto& w = s.inferred[i];
+    const bool hover = static_cast<int>(i) == hoverInferred_;
+    p->setPen(pen(QColor(0xff, 0x30, 0x30), hover ? 4.0 : 3.0, w.accepted ? Qt::SolidLine : Qt::DashLine));
+    p->setBrush(hover ? QBrush(QColor(0xff, 0x30, 0x30, 60)) : QBrush(Qt::NoBrush));
+    p->drawPolygon(polygon(w.quad));
+  }
+  p->setBrush(Qt::NoBrush);
+  const auto& o = doc_->options().lattice;
+  if (o.tokenizer == lat::TokenizerKind::Ncc && !o.ncc.patch.empty()) {
+    p->setPen(pen(QColor(0x30, 0xff, 0x90), 2.0));
+    p->drawRect(QRectF(o.ncc.patch.x, o.ncc.patch.y, o.ncc.patch.width, o.ncc.patch.height));
+  }
+  if (s.rectification && s.rectification->method == "manual") {
+    p->setPen(pen(QColor(0xff, 0x9a, 0x1f), 1.5, Qt::DotLine));
+    p->drawPolygon(polygon(s.rectify_corners));
+  }
+  if (!rectifyPoints_.isEmpty()) {
+    p->setPen(pen(QColor(0xff, 0x9a, 0x1f), 2.0));
+    p->drawPolyline(rectifyPoints_);
+    p->setBrush(QColor(0xff, 0x9a, 0x1f));
+    for (const QPointF& q : rectifyPoints_) p->drawEllipse(q, 4 * px, 4 * px);
+    p->setBrush(Qt::NoBrush);
+  }
+  if (brushRadius_ > 0) {
+    p->setPen(pen(Qt::white, 1.5));
+    p->drawEllipse(brushCentre_, brushRadius_, brushRadius_);
+  }
+}
+
+void FacadeOverlay::setHoverInferred(int index) {
+  if (hoverInferred_ == index) return;
+  hoverInferred_ = index;
+  update();
+}
+void FacadeOverlay::setBrushCursor(const QPointF& centre, int radius) {
+  brushCentre_ = centre;
+  brushRadius_ = radius;
+  update();
+}
+void FacadeOverlay::setRectifyPoints(const QPolygonF& points) {
+  rectifyPoints_ = points;
+  update();
 }
 
 void FacadeOverlay::setHoverNode(int node) {
@@ -314,6 +436,9 @@ void FacadeOverlay::clearFeedback() {
   rubber_ = {};
   hoverSplit_.clear();
   hoverLeaf_.clear();
+  hoverInferred_ = -1;
+  brushRadius_ = 0;
+  rectifyPoints_.clear();
   update();
 }
 

@@ -7,6 +7,8 @@
 #include <optional>
 
 #include <QGraphicsObject>
+#include <QImage>
+#include <QPolygonF>
 #include <QPointer>
 #include <QTransform>
 
@@ -34,10 +36,18 @@ class FacadeOverlay : public QGraphicsObject {
   void setRubberBand(const QRectF& r);
   void setHoverSplit(const QString& path);
   void setHoverLeaf(const QString& path);
+  void setHoverInferred(int index);
+  void setBrushCursor(const QPointF& centre, int radius);
+  QPointF brushCentre() const { return brushCentre_; }
+  void setRectifyPoints(const QPolygonF& points);
   void clearFeedback();
+  // The wall mask as drawn (tests): ARGB, translucent where the mask is wall.
+  const QImage& wallImage() const { return wallImage_; }
 
  private:
   void documentChanged();
+  void semanticsChanged();
+  void paintSemantics(QPainter* p, double px);
 
   QPointer<FacadeDocument> doc_;
   QRectF bounds_;
@@ -45,6 +55,11 @@ class FacadeOverlay : public QGraphicsObject {
   std::optional<fl::lattice::EdgeRef> hoverEdge_;
   QRectF rubber_;
   QString hoverSplit_, hoverLeaf_;
+  int hoverInferred_ = -1;
+  QPointF brushCentre_;
+  int brushRadius_ = 0;
+  QPolygonF rectifyPoints_;
+  QImage wallImage_, cleanImage_;
 };
 
 }  // namespace fl::ui

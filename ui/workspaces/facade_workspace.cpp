@@ -6,6 +6,7 @@
 #include <QActionGroup>
 #include <QApplication>
 #include <QFileDialog>
+#include <QFileInfo>
 #include <QMenu>
 #include <QMenuBar>
 #include <QScrollArea>
@@ -16,11 +17,18 @@
 
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/geometry/homography.h"
+#include "engine/io/image_io.h"
+#include "engine/lattice/bricks.h"
+#include "engine/semantics/completion.h"
+#include "engine/semantics/scrub.h"
+#include "engine/semantics/wall.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/facade_panel.h"
 #include "ui/tools/lattice_tools.h"
+#include "ui/tools/semantics_tools.h"
 #include "ui/tools/split_tool.h"
 #include "ui/tools/tool.h"
 #include "ui/views/facade_overlay.h"
@@ -30,6 +38,7 @@ namespace fl::ui {
 
 namespace lat = fl::lattice;
 namespace gr = fl::grammar;
+namespace sem = fl::semantics;
 
 namespace {
 
@@ -49,7 +58,14 @@ cv::Mat tokenPreview(const cv::Mat& image, const std::vector<lat::Token>& tokens
 }
 
 // The lattice job: tokens (preview) then the MRF + MCMC grouping (thesis ch. 5).
-FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const fl::JobContext& ctx) {
+FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const fl::JobContext& ctx,
+                       const std::optional<fl::geom::Rectification>& rect = std::nullopt) {
+  if (rect) {
+    // §5.3.1: on the rectified image (τ_θ = 0.1), coordinates mapped back to the image.
+    lat::LatticeResult r = lat::discoverLatticeRectified(image, *rect, o, {}, ctx);
+    std::vector<lat::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
+    return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  }
   const bool direct = !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
                       std::max(image.cols, image.rows) <= o.max_image_side;
   if (!direct) {
@@ -105,6 +121,51 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   tokens->setShortcutContext(Qt::WidgetWithChildrenShortcut);
   makeAction(QStringLiteral("exportLattice"), tr("Export lattice.json…"));
   makeAction(QStringLiteral("exportGrammar"), tr("Export grammar.json…"));
+  makeAction(QStringLiteral("complete"), tr("&Complete Lattice"), QKeySequence(Qt::CTRL | Qt::Key_K))
+      ->setStatusTip(tr("Infer the occluded windows of the lattice (§6.1): drawn red, accept or reject each"));
+  makeAction(QStringLiteral("segmentWall"), tr("Segment &Wall"), QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_W))
+      ->setStatusTip(tr("Wall mask and facade extent from a colour GMM trained around the windows (§6.3)"));
+  makeAction(QStringLiteral("scrub"), tr("&Scrub Foreground"), QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_U))
+      ->setStatusTip(tr("Remove trees, cars and people by the lattice's repetition (§6.4)"));
+  makeAction(QStringLiteral("findBricks"), tr("Find &Bricks"))
+      ->setStatusTip(tr("Brick height and width from the edge-strength periodograms (§5.2)"));
+  makeAction(QStringLiteral("rectifyAuto"), tr("Rectify &Automatically"))
+      ->setStatusTip(tr("Rectify from the two dominant vanishing points (§5.3.1); Find Windows then works on the "
+                        "rectified image"));
+  makeAction(QStringLiteral("clearRectification"), tr("Clear Rectification"));
+  makeAction(QStringLiteral("exportClean"), tr("Export Clean Texture…"));
+  makeAction(QStringLiteral("acceptAll"), tr("Accept All Inferred"));
+  for (const char* n : {"showWall", "showBricks", "showClean"}) {
+    QAction* a = makeAction(QString::fromLatin1(n), n == std::string("showWall")     ? tr("Show Wall Mask")
+                                                     : n == std::string("showBricks") ? tr("Show Brick Grid")
+                                                                                      : tr("Show Scrubbed (Before/After)"));
+    a->setCheckable(true);
+  }
+  action(QStringLiteral("showWall"))->setChecked(doc->showWall());
+  action(QStringLiteral("showBricks"))->setChecked(doc->showBricks());
+  connect(action(QStringLiteral("complete")), &QAction::triggered, this, [this]() { completeLattice(); });
+  connect(action(QStringLiteral("segmentWall")), &QAction::triggered, this, [this]() { segmentWall(); });
+  connect(action(QStringLiteral("scrub")), &QAction::triggered, this, [this]() { scrub(); });
+  connect(action(QStringLiteral("findBricks")), &QAction::triggered, this, [this]() { findBricks(); });
+  connect(action(QStringLiteral("rectifyAuto")), &QAction::triggered, this, [this]() { rectifyAuto(); });
+  connect(action(QStringLiteral("clearRectification")), &QAction::triggered, this, [this]() { clearRectification(); });
+  connect(action(QStringLiteral("acceptAll")), &QAction::triggered, this, [this]() {
+    FacadeSemantics s = doc_->semantics();
+    for (auto& w : s.inferred) w.accepted = true;
+    doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Accept all inferred windows")));
+  });
+  connect(action(QStringLiteral("showWall")), &QAction::toggled, doc, &FacadeDocument::setShowWall);
+  connect(action(QStringLiteral("showBricks")), &QAction::toggled, doc, &FacadeDocument::setShowBricks);
+  connect(action(QStringLiteral("showClean")), &QAction::toggled, this,
+          [this](bool on) { doc_->setShowClean(on, doc_->swipe()); });
+  connect(action(QStringLiteral("exportClean")), &QAction::triggered, this, [this]() {
+    const QString f = QFileDialog::getSaveFileName(this, tr("Export clean texture"), QStringLiteral("clean.png"),
+                                                   tr("Images (*.png *.tif *.tiff)"));
+    if (!f.isEmpty()) exportClean(f);
+  });
+  connect(doc, &FacadeDocument::problem, this, [this](const QString& t, const QString& m) { report(t, m); });
+  liveTimer_.setInterval(60);
+  connect(&liveTimer_, &QTimer::timeout, this, &FacadeWorkspace::pollLive);
   connect(action(QStringLiteral("findWindows")), &QAction::triggered, this, [this]() { findWindows(); });
   connect(action(QStringLiteral("resolve")), &QAction::triggered, this, [this]() { resolve(); });
   connect(action(QStringLiteral("parse")), &QAction::triggered, this, [this]() { parseWindows(false); });
@@ -127,7 +188,11 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   toolBar_->setToolButtonStyle(Qt::ToolButtonTextOnly);
   toolList_ = {new CornerTool(doc, overlay_, view_, this), new AddEdgeTool(doc, overlay_, view_, this),
                new RemoveEdgeTool(doc, overlay_, view_, this), new AddNodeTool(doc, overlay_, view_, this),
-               new DeleteNodeTool(doc, overlay_, view_, this), new SplitTool(doc, overlay_, view_, this)};
+               new DeleteNodeTool(doc, overlay_, view_, this), new SplitTool(doc, overlay_, view_, this),
+               new InferredTool(doc, overlay_, view_, this), new WallBrushTool(doc, overlay_, view_, this),
+               new PatchTool(doc, overlay_, view_, this), new RectifyTool(doc, overlay_, view_, this)};
+  // A chosen NCC patch runs Find Windows with the NCC tokenizer on it (§5.4).
+  connect(static_cast<PatchTool*>(toolList_[8]), &PatchTool::patchChosen, this, [this]() { findWindows(); });
   QAction* pan = makeAction(QStringLiteral("tool.pan"), tr("Pan"), QKeySequence(Qt::Key_H));
   pan->setStatusTip(tr("Drag to pan, wheel to zoom"));
   QList<QAction*> toolActions{pan};
@@ -159,6 +224,10 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   pa.parse = action(QStringLiteral("parse"));
   pa.reparse = action(QStringLiteral("reparse"));
   pa.showTokens = tokens;
+  for (const char* n : {"complete", "acceptAll", "segmentWall", "scrub", "exportClean", "findBricks", "rectifyAuto",
+                        "clearRectification", "showWall", "showBricks", "showClean"})
+    pa.more.insert(QString::fromLatin1(n), action(QString::fromLatin1(n)));
+  pa.brush = static_cast<WallBrushTool*>(tool(QStringLiteral("wallBrush")));
   // In a scroll area: the Options dock stays as small as the other workspaces' panels.
   auto* scroll = new QScrollArea(this);
   scroll->setObjectName(QStringLiteral("facadeOptions"));
@@ -172,10 +241,13 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
 
   connect(doc, &FacadeDocument::latticeChanged, this, &FacadeWorkspace::updateActions);
   connect(doc, &FacadeDocument::grammarChanged, this, &FacadeWorkspace::updateActions);
+  connect(doc, &FacadeDocument::semanticsChanged, this, &FacadeWorkspace::updateActions);
   connect(doc, &Document::layersChanged, this, &FacadeWorkspace::updateActions);
   connect(doc, &Document::lockedChanged, this, &FacadeWorkspace::updateActions);
   connect(doc, &FacadeDocument::viewStateChanged, this, [this, tokens]() {
     if (tokens->isChecked() != doc_->showTokens()) tokens->setChecked(doc_->showTokens());
+    QAction* sc = action(QStringLiteral("showClean"));
+    if (sc->isChecked() != doc_->showClean()) sc->setChecked(doc_->showClean());
   });
   updateActions();
 }
@@ -196,12 +268,18 @@ void FacadeWorkspace::addMenus(QMenuBar* bar) {
   m->addSeparator();
   for (const char* n : {"parse", "reparse"}) m->addAction(action(QString::fromLatin1(n)));
   m->addSeparator();
+  for (const char* n : {"complete", "acceptAll", "segmentWall", "scrub"}) m->addAction(action(QString::fromLatin1(n)));
+  m->addSeparator();
+  for (const char* n : {"rectifyAuto", "clearRectification", "findBricks"}) m->addAction(action(QString::fromLatin1(n)));
+  m->addSeparator();
   m->addAction(action(QStringLiteral("showTokens")));
+  for (const char* n : {"showWall", "showBricks", "showClean"}) m->addAction(action(QString::fromLatin1(n)));
   QMenu* tm = m->addMenu(tr("&Tools"));
   for (QAction* a : toolGroup_->actions()) tm->addAction(a);
   m->addSeparator();
   m->addAction(action(QStringLiteral("exportLattice")));
   m->addAction(action(QStringLiteral("exportGrammar")));
+  m->addAction(action(QStringLiteral("exportClean")));
   // File ▸ Export …: the window's File menu, before Quit.
   for (QAction* a : bar->actions()) {
     QMenu* file = a->menu();
@@ -212,6 +290,7 @@ void FacadeWorkspace::addMenus(QMenuBar* bar) {
     QAction* sep = file->insertSeparator(before);
     file->insertAction(before, action(QStringLiteral("exportLattice")));
     file->insertAction(before, action(QStringLiteral("exportGrammar")));
+    file->insertAction(before, action(QStringLiteral("exportClean")));
     (void)sep;
     break;
   }
@@ -240,6 +319,18 @@ void FacadeWorkspace::updateActions() {
   action(QStringLiteral("reparse"))->setEnabled(idle && image && !doc_->grammar().empty());
   action(QStringLiteral("exportLattice"))->setEnabled(!l.empty());
   action(QStringLiteral("exportGrammar"))->setEnabled(!doc_->grammar().empty());
+  const FacadeSemantics& s = doc_->semantics();
+  const bool windows = idle && image && l.windows.size() >= 2;
+  action(QStringLiteral("complete"))->setEnabled(windows);
+  action(QStringLiteral("segmentWall"))->setEnabled(windows);
+  action(QStringLiteral("scrub"))->setEnabled(windows);
+  action(QStringLiteral("acceptAll"))->setEnabled(idle && std::any_of(s.inferred.begin(), s.inferred.end(),
+                                                                      [](const auto& w) { return !w.accepted; }));
+  action(QStringLiteral("findBricks"))->setEnabled(idle && image);
+  action(QStringLiteral("rectifyAuto"))->setEnabled(idle && image);
+  action(QStringLiteral("clearRectification"))->setEnabled(idle && s.rectification.has_value());
+  action(QStringLiteral("exportClean"))->setEnabled(!s.clean.empty());
+  action(QStringLiteral("showClean"))->setEnabled(!s.clean.empty());
 }
 
 void FacadeWorkspace::report(const QString& title, const QString& message) {
@@ -276,9 +367,10 @@ bool FacadeWorkspace::findWindows() {
   const QImage pixels = doc_->imagePixels();  // implicitly shared: the worker converts it
   QPointer<FacadeDocument> doc(doc_);
   const auto started = std::chrono::steady_clock::now();
+  const std::optional<fl::geom::Rectification> rect = doc_->semantics().rectification;
   return host()->jobRunner()->start<FacadeLattice>(
       what, doc_,
-      [pixels, o](const fl::JobContext& ctx) { return discover(FacadeDocument::toMat(pixels), o, ctx); },
+      [pixels, o, rect](const fl::JobContext& ctx) { return discover(FacadeDocument::toMat(pixels), o, ctx, rect); },
       [this, doc, what, started](FacadeLattice&& l) {
         if (!doc) return;
         if (l.empty()) {
@@ -301,6 +393,12 @@ bool FacadeWorkspace::findWindows() {
         auto* cmd = new QUndoCommand(what);
         new ChangeLatticeCommand(doc, std::move(l), what, {}, cmd);
         if (hadGrammar) new ChangeGrammarCommand(doc, FacadeGrammar(), what, {}, cmd);  // new windows
+        if (!doc->semantics().inferred.empty() || !doc->semantics().completion_mode.empty()) {
+          FacadeSemantics s = doc->semantics();  // the old lattice's completion no longer applies
+          s.inferred.clear();
+          s.completion_mode.clear();
+          new ChangeSemanticsCommand(doc, std::move(s), what, {}, cmd);
+        }
         doc->undoStack()->push(cmd);
         if (host()) {
           host()->logInfo(msg);
@@ -326,12 +424,37 @@ bool FacadeWorkspace::resolve() {
   }
   const QImage pixels = doc_->imagePixels();
   QPointer<FacadeDocument> doc(doc_);
-  return host()->jobRunner()->start<FacadeLattice>(
+  auto feed = feed_;
+  {
+    std::lock_guard lock(feed->mutex);
+    feed->fresh = false;
+  }
+  const bool ok = host()->jobRunner()->start<FacadeLattice>(
       what, doc_,
-      [pixels, o, cur](const fl::JobContext& ctx) {
+      [pixels, o, cur, feed](const fl::JobContext& ctx) {
         lat::LatticeConstraints c = cur.constraints;
         c.initial_edges = cur.edges;  // warm start from the state the user sees
-        const lat::LatticeResult r = lat::solveLattice(cur.base_tokens, cur.kind, FacadeDocument::toMat(pixels), o, c, ctx);
+        // The chain's MAP so far and its trace go to the GUI (~30 Hz, the last one always).
+        auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+        const int total = o.mcmc.iterations;
+        const lat::McmcObserver observer = [feed, &last, total](const lat::McmcSnapshot& snap) {
+          const auto now = std::chrono::steady_clock::now();
+          if (snap.iteration < total && now - last < std::chrono::milliseconds(30)) return;
+          last = now;
+          // The current state while running (the chain moving), the MAP at the end (what lands).
+          std::vector<lat::EdgeRef> edges = lat::stateEdges(snap.iteration >= total ? snap.best : snap.state);
+          std::lock_guard lock(feed->mutex);
+          feed->edges = std::move(edges);
+          feed->trace = snap.trace;
+          feed->iteration = snap.iteration;
+          feed->iterations = total;
+          feed->accepted = snap.accepted;
+          feed->log_posterior = snap.log_posterior;
+          feed->best_log_posterior = snap.best_log_posterior;
+          feed->fresh = true;
+        };
+        const lat::LatticeResult r =
+            lat::solveLattice(cur.base_tokens, cur.kind, FacadeDocument::toMat(pixels), o, c, ctx, observer);
         return FacadeLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
       },
       [this, doc, what](FacadeLattice&& l) {
@@ -343,8 +466,46 @@ bool FacadeWorkspace::resolve() {
                                 .arg(l.timings_ms.graph, 0, 'f', 0)
                                 .arg(l.timings_ms.mcmc, 0, 'f', 0);
         doc->undoStack()->push(new ChangeLatticeCommand(doc, std::move(l), what));
-        if (host()) host()->logInfo(msg);
+        if (host())
+          host()->logInfo(msg + tr(" — %1 live updates").arg(liveFrames_));
       });
+  if (ok) {
+    liveFrames_ = 0;
+    liveTimer_.start();
+    connect(host()->jobRunner(), &JobRunner::finished, this, [this]() {
+      liveTimer_.stop();
+      pollLive();  // the chain's last snapshot (its MAP) is shown too
+      doc_->setLiveSolve(std::nullopt);
+    }, Qt::SingleShotConnection);
+  }
+  return ok;
+}
+
+void FacadeWorkspace::pollLive() {
+  FacadeDocument::LiveSolve live;
+  {
+    std::lock_guard lock(feed_->mutex);
+    if (!feed_->fresh) return;
+    feed_->fresh = false;
+    live.edges = feed_->edges;
+    live.trace = feed_->trace;
+    live.iteration = feed_->iteration;
+    live.iterations = feed_->iterations;
+    live.accepted = feed_->accepted;
+    live.log_posterior = feed_->log_posterior;
+    live.best_log_posterior = feed_->best_log_posterior;
+  }
+  live.updates = ++liveFrames_;
+  doc_->setLiveSolve(std::move(live));
+}
+
+std::vector<cv::Rect2d> FacadeWorkspace::windowBoxes(bool withAccepted) const {
+  std::vector<cv::Rect2d> boxes;
+  for (const auto& w : doc_->lattice().windows) boxes.push_back(sem::boundingBox(w.quad));
+  if (withAccepted)
+    for (const auto& w : doc_->semantics().inferred)
+      if (w.accepted) boxes.push_back(sem::boundingBox(w.quad));
+  return boxes;
 }
 
 bool FacadeWorkspace::parseWindows(bool keepConstraints) {
@@ -403,7 +564,18 @@ bool FacadeWorkspace::exportLattice(const QString& file) {
     return false;
   }
   try {
-    fl::atomicWriteFile(file.toStdString(), doc_->lattice().exportJson().dump(1));
+    nlohmann::json j = doc_->lattice().exportJson();
+    // §6.1: the accepted inferred windows join "windows" ("inferred": true, no node), as the
+    // CLI's `complete` writes them; pending ones are listed apart, rejected ones are gone.
+    nlohmann::json pending = nlohmann::json::array();
+    for (const auto& w : doc_->semantics().inferred) {
+      nlohmann::json q = nlohmann::json::array();
+      for (const auto& p : w.quad) q.push_back({p.x, p.y});
+      nlohmann::json e = {{"quad", q}, {"node", nullptr}, {"inferred", true}, {"row", w.row}, {"col", w.col}};
+      (w.accepted ? j["windows"] : pending).push_back(e);
+    }
+    if (!pending.empty()) j["pending_inferred_windows"] = pending;
+    fl::atomicWriteFile(file.toStdString(), j.dump(1));
   } catch (const std::exception& e) {
     report(tr("Export lattice"), QString::fromStdString(e.what()));
     return false;
@@ -425,6 +597,304 @@ bool FacadeWorkspace::exportGrammar(const QString& file) {
   }
   if (host()) host()->logInfo(tr("exported %1").arg(file));
   return true;
+}
+
+// --- Chapter 6 and the lattice extras -----------------------------------------------------
+
+namespace {
+
+// The wall of the semantics if it fits the image (a project restored against another image has a
+// mask of the wrong size: it is not used).
+bool wallFits(const FacadeSemantics& s, const QImage& image) {
+  return s.hasWall() && s.wall_mask.cols == image.width() && s.wall_mask.rows == image.height();
+}
+
+struct WallOut {
+  cv::Mat mask;
+  cv::Rect extent;
+  int components = 0;
+};
+
+WallOut toWallOut(const sem::WallResult& w) {
+  WallOut o;
+  o.mask = w.mask;
+  o.extent = w.extent;
+  o.components = static_cast<int>(w.gmm.size());
+  return o;
+}
+
+}  // namespace
+
+bool FacadeWorkspace::completeLattice() {
+  const QString what = tr("Complete Lattice");
+  if (!ready(what)) return false;
+  const std::vector<cv::Rect2d> boxes = windowBoxes(false);
+  if (boxes.size() < 2) {
+    report(what, tr("The selected lattice has %1 window(s); completion needs at least 2 (Facade ▸ Find Windows).")
+                     .arg(boxes.size()));
+    return false;
+  }
+  const QImage pixels = doc_->imagePixels();
+  const FacadeSemantics cur = doc_->semantics();
+  const bool haveWall = wallFits(cur, pixels);
+  struct Out {
+    sem::CompletionResult completion;
+    std::optional<WallOut> wall;  // segmented in the job when there was none
+  };
+  QPointer<FacadeDocument> doc(doc_);
+  return host()->jobRunner()->start<Out>(
+      what, doc_,
+      [pixels, boxes, cur, haveWall](const fl::JobContext& ctx) {
+        Out out;
+        cv::Mat mask = haveWall ? cur.wall_mask : cv::Mat();
+        cv::Rect extent = cur.extent;
+        if (!haveWall) {
+          // §6.1 uses the extent (§6.3) to place no window outside the facade: segment first.
+          ctx.setProgress(0.0, "wall segmentation");
+          const sem::WallResult w = sem::segmentWall(FacadeDocument::toMat(pixels), boxes, {}, ctx.sub(0.0, 0.95));
+          out.wall = toWallOut(w);
+          mask = w.mask;
+          extent = w.extent;
+        }
+        ctx.setProgress(0.95, "completion");
+        const sem::CompletionOptions o;  // §6.1 adaptive (per floor)
+        const std::optional<cv::Rect2d> ext = extent.empty() ? std::nullopt : std::optional<cv::Rect2d>(cv::Rect2d(extent));
+        out.completion = sem::completeLattice(boxes, cv::Size(pixels.width(), pixels.height()), o, ext, mask);
+        ctx.setProgress(1.0, "done");
+        return out;
+      },
+      [this, doc, what](Out&& out) {
+        if (!doc) return;
+        FacadeSemantics s = doc->semantics();
+        if (out.wall) {
+          s.wall_mask = out.wall->mask;
+          s.extent = out.wall->extent;
+          s.wall_components = out.wall->components;
+          s.wall_edits = 0;
+        }
+        s.inferred.clear();
+        for (const auto& w : out.completion.windows)
+          if (w.inferred) s.inferred.push_back({sem::quadOf(w.rect), w.row, w.col, false});
+        s.completion_mode = sem::toString(sem::CompletionMode::Adaptive);
+        s.completion_rejected_extent = out.completion.rejected_extent;
+        s.completion_rejected_wall = out.completion.rejected_wall;
+        const int n = static_cast<int>(s.inferred.size());
+        doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
+        if (host())
+          host()->logInfo(tr("Complete Lattice: %1 inferred windows (%2 x %3 grid; %4 outside the extent, %5 plain "
+                             "wall not inferred)")
+                              .arg(n)
+                              .arg(out.completion.grid.rows)
+                              .arg(out.completion.grid.cols)
+                              .arg(out.completion.rejected_extent)
+                              .arg(out.completion.rejected_wall));
+      });
+}
+
+bool FacadeWorkspace::segmentWall() {
+  const QString what = tr("Segment Wall");
+  if (!ready(what)) return false;
+  const std::vector<cv::Rect2d> boxes = windowBoxes(true);
+  if (boxes.size() < 2) {
+    report(what, tr("The wall model is trained around the windows: the lattice has %1 (at least 2 needed).")
+                     .arg(boxes.size()));
+    return false;
+  }
+  const QImage pixels = doc_->imagePixels();
+  QPointer<FacadeDocument> doc(doc_);
+  return host()->jobRunner()->start<WallOut>(
+      what, doc_,
+      [pixels, boxes](const fl::JobContext& ctx) {
+        return toWallOut(sem::segmentWall(FacadeDocument::toMat(pixels), boxes, {}, ctx));
+      },
+      [this, doc, what](WallOut&& w) {
+        if (!doc) return;
+        FacadeSemantics s = doc->semantics();
+        s.wall_mask = w.mask;
+        s.extent = w.extent;
+        s.wall_components = w.components;
+        s.wall_edits = 0;
+        const double share = 100.0 * s.wallPixels() / std::max(1, w.mask.cols * w.mask.rows);
+        doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
+        doc->setShowWall(true);
+        if (host())
+          host()->logInfo(tr("Segment Wall: %1 % wall, %2 GMM components, extent %3,%4 %5x%6")
+                              .arg(share, 0, 'f', 1)
+                              .arg(w.components)
+                              .arg(w.extent.x)
+                              .arg(w.extent.y)
+                              .arg(w.extent.width)
+                              .arg(w.extent.height));
+      });
+}
+
+bool FacadeWorkspace::scrub() {
+  const QString what = tr("Scrub");
+  if (!ready(what)) return false;
+  const FacadeSemantics cur = doc_->semantics();
+  sem::ScrubOptions o;
+  try {
+    o.method = sem::scrubMethodFromString(cur.scrub_method);
+    o.bases = cur.scrub_bases;
+    o.Check();
+  } catch (const fl::Error& e) {
+    report(what, QString::fromStdString(e.what()));
+    return false;
+  }
+  std::vector<std::array<cv::Point2d, 4>> quads;
+  for (const auto& w : doc_->lattice().windows) quads.push_back(w.quad);
+  for (const auto& w : cur.inferred)
+    if (w.accepted) quads.push_back(w.quad);
+  if (quads.size() < 2) {
+    report(what, tr("Scrubbing tiles the facade by its lattice: %1 window(s), at least 2 needed.").arg(quads.size()));
+    return false;
+  }
+  const QImage pixels = doc_->imagePixels();
+  const std::optional<fl::geom::Rectification> rect = cur.rectification;
+  struct Out {
+    sem::ScrubResult r;
+    double ms = 0;
+  };
+  QPointer<FacadeDocument> doc(doc_);
+  const auto started = std::chrono::steady_clock::now();
+  return host()->jobRunner()->start<Out>(
+      what, doc_,
+      [pixels, quads, o, rect](const fl::JobContext& ctx) {
+        cv::Mat image = FacadeDocument::toMat(pixels);
+        std::vector<cv::Rect2d> boxes;
+        if (rect) {
+          // §6.4 works on the rectified facade: the texture exported is the rectified one.
+          ctx.setProgress(0.0, "rectifying");
+          image = fl::geom::warpRectified(image, *rect);
+          for (const auto& q : quads) {
+            std::array<cv::Point2d, 4> m;
+            for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(rect->H, q[c]);
+            boxes.push_back(sem::boundingBox(m));
+          }
+        } else {
+          for (const auto& q : quads) boxes.push_back(sem::boundingBox(q));
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        Out out;
+        out.r = sem::scrubFacade(image, boxes, o, ctx.sub(0.05, 1.0));
+        out.ms = msSince(t0);
+        ctx.publishPreview(out.r.clean, "scrubbed");
+        return out;
+      },
+      [this, doc, what, started](Out&& out) {
+        if (!doc) return;
+        FacadeSemantics s = doc->semantics();
+        s.clean = out.r.clean;
+        s.outliers = out.r.outliers;
+        s.outlier_fraction = out.r.outlier_fraction;
+        s.replaced_tiles = out.r.replaced_tiles;
+        s.tiles = static_cast<int>(out.r.grid.rects.size());
+        doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
+        doc->setShowClean(true, doc->swipe());
+        if (host())
+          host()->logInfo(tr("Scrub (%1, %2 bases): %3 tiles, %4 replaced, %5 % outliers; scrub %6 ms, job %7 ms")
+                              .arg(QString::fromStdString(doc->semantics().scrub_method))
+                              .arg(out.r.bases)
+                              .arg(out.r.grid.rects.size())
+                              .arg(out.r.replaced_tiles)
+                              .arg(100.0 * out.r.outlier_fraction, 0, 'f', 1)
+                              .arg(out.ms, 0, 'f', 0)
+                              .arg(msSince(started), 0, 'f', 0));
+      });
+}
+
+bool FacadeWorkspace::exportClean(const QString& file) {
+  const QString what = tr("Export clean texture");
+  const FacadeSemantics& s = doc_->semantics();
+  if (s.clean.empty()) {
+    report(what, tr("No scrubbed texture yet: run Facade ▸ Scrub Foreground first."));
+    return false;
+  }
+  const QString ext = QFileInfo(file).suffix().toLower();
+  if (ext != QStringLiteral("png") && ext != QStringLiteral("tif") && ext != QStringLiteral("tiff")) {
+    report(what, tr("%1: the clean texture is written as PNG or TIFF (.png, .tif)").arg(file));
+    return false;
+  }
+  try {
+    // The image first, then its sidecar: both atomic, so neither is ever half written.
+    fl::io::writeImage(file.toStdString(), s.clean);
+    nlohmann::json j;
+    j["image"] = QFileInfo(file).fileName().toStdString();
+    j["size"] = {s.clean.cols, s.clean.rows};
+    j["lattice"] = doc_->lattice().empty() ? nlohmann::json(nullptr) : doc_->lattice().exportJson();
+    j["grammar"] = doc_->grammar().empty() ? nlohmann::json(nullptr) : doc_->grammar().exportJson();
+    j["rectification"] = s.rectification ? lat::rectificationJson(*s.rectification) : nlohmann::json(nullptr);
+    j["scrub"] = {{"method", s.scrub_method},     {"bases", s.scrub_bases},       {"tiles", s.tiles},
+                  {"replaced_tiles", s.replaced_tiles}, {"outlier_fraction", s.outlier_fraction}};
+    nlohmann::json inferred = nlohmann::json::array();
+    for (const auto& w : s.inferred) {
+      nlohmann::json q = nlohmann::json::array();
+      for (const auto& p : w.quad) q.push_back({p.x, p.y});
+      inferred.push_back({{"quad", q}, {"row", w.row}, {"col", w.col}, {"accepted", w.accepted}});
+    }
+    j["inferred_windows"] = inferred;
+    if (!s.extent.empty()) j["extent"] = {s.extent.x, s.extent.y, s.extent.width, s.extent.height};
+    fl::atomicWriteFile((file + QStringLiteral(".json")).toStdString(), j.dump(1));
+  } catch (const std::exception& e) {
+    report(what, QString::fromStdString(e.what()));
+    return false;
+  }
+  if (host()) host()->logInfo(tr("exported %1 (+ .json)").arg(file));
+  return true;
+}
+
+bool FacadeWorkspace::findBricks() {
+  const QString what = tr("Find Bricks");
+  if (!ready(what)) return false;
+  const QImage pixels = doc_->imagePixels();
+  QPointer<FacadeDocument> doc(doc_);
+  return host()->jobRunner()->start<lat::BrickResult>(
+      what, doc_, [pixels](const fl::JobContext& ctx) { return lat::estimateBricks(FacadeDocument::toMat(pixels), {}, ctx); },
+      [this, doc, what](lat::BrickResult&& b) {
+        if (!doc) return;
+        FacadeSemantics s = doc->semantics();
+        const QString msg = tr("Find Bricks: h %1 px, brick width %2 px, %3 rows").arg(b.h, 0, 'f', 2).arg(2 * b.w, 0, 'f', 2).arg(b.rows.size());
+        s.bricks = std::move(b);
+        doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
+        doc->setShowBricks(true);
+        if (host()) host()->logInfo(msg);
+      });
+}
+
+bool FacadeWorkspace::rectifyAuto() {
+  const QString what = tr("Rectify");
+  if (!ready(what)) return false;
+  const QImage pixels = doc_->imagePixels();
+  QPointer<FacadeDocument> doc(doc_);
+  return host()->jobRunner()->start<fl::geom::Rectification>(
+      what, doc_,
+      [pixels](const fl::JobContext& ctx) {
+        const cv::Mat image = FacadeDocument::toMat(pixels);
+        fl::geom::Rectification r = fl::geom::estimateRectification(image, {}, ctx);
+        ctx.publishPreview(fl::geom::warpRectified(image, r), "rectified");
+        return r;
+      },
+      [this, doc, what](fl::geom::Rectification&& r) {
+        if (!doc) return;
+        FacadeSemantics s = doc->semantics();
+        const QString msg = tr("Rectify: %1, %2 segments (%3 / %4 on the vanishing points), rectified %5x%6")
+                                .arg(r.metric ? tr("metric, f = %1 px").arg(r.focal_px, 0, 'f', 0) : tr("affine"))
+                                .arg(r.segments)
+                                .arg(r.inliers_horizontal)
+                                .arg(r.inliers_vertical)
+                                .arg(r.size.width)
+                                .arg(r.size.height);
+        s.rectification = std::move(r);
+        doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
+        if (host()) host()->logInfo(msg + tr(" — Find Windows now works on the rectified image"));
+      });
+}
+
+void FacadeWorkspace::clearRectification() {
+  if (!doc_->semantics().rectification || doc_->isLocked()) return;
+  FacadeSemantics s = doc_->semantics();
+  s.rectification.reset();
+  doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Clear rectification")));
 }
 
 }  // namespace fl::ui

@@ -3,8 +3,17 @@
 // overlay, a tool bar of editing tools (ui/tools), the Facade menu (Find Windows, Re-solve,
 // Parse Windows, Re-parse, tokens toggle, exports) and the options panel. Every solver runs as
 // a job through the host's JobRunner and lands as one undo step.
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
 #include <QHash>
 #include <QList>
+#include <QTimer>
+
+#include "engine/lattice/mcmc.h"
 
 #include "ui/workspaces/workspace.h"
 
@@ -49,12 +58,46 @@ class FacadeWorkspace : public Workspace {
   // File ▸ Export lattice.json / grammar.json (atomic). False (reported) on error.
   bool exportLattice(const QString& file);
   bool exportGrammar(const QString& file);
+  // Facade ▸ Complete Lattice (§6.1): inferred windows of the selected lattice (a job; uses the
+  // wall mask and extent when segmented, else segments them first).
+  bool completeLattice();
+  // Facade ▸ Segment Wall (§6.3): the wall mask and facade extent (a job).
+  bool segmentWall();
+  // Facade ▸ Scrub (§6.4): foreground removal with the semantics' method (a job); the result is
+  // previewed with a before/after swipe.
+  bool scrub();
+  // File ▸ Export Clean Texture: the scrubbed (rectified) texture, PNG or TIFF by extension,
+  // plus FILE.json with the lattice, grammar, rectification and scrub report (atomic).
+  bool exportClean(const QString& file);
+  // Facade ▸ Find Bricks (§5.2): the brick grid (a job).
+  bool findBricks();
+  // Facade ▸ Rectify Automatically (§5.3.1 vanishing points, a job) / Clear Rectification.
+  bool rectifyAuto();
+  void clearRectification();
+  // Live Re-solve snapshots shown so far (tests).
+  int liveFrames() const { return liveFrames_; }
 
  private:
   QAction* makeAction(const QString& name, const QString& text, const QKeySequence& key = {});
   bool ready(const QString& what);
   void updateActions();
   void report(const QString& title, const QString& message);
+  void pollLive();
+  // Window boxes for ch. 6: the selected lattice's windows (and the accepted inferred ones).
+  std::vector<cv::Rect2d> windowBoxes(bool withAccepted) const;
+
+  // Re-solve's chain, written by the MCMC observer on the worker, read by a GUI timer.
+  struct LiveFeed {
+    std::mutex mutex;
+    std::vector<fl::lattice::EdgeRef> edges;
+    std::vector<double> trace;
+    int iteration = 0, iterations = 0, accepted = 0;
+    double log_posterior = 0, best_log_posterior = 0;
+    bool fresh = false;
+  };
+  std::shared_ptr<LiveFeed> feed_ = std::make_shared<LiveFeed>();
+  QTimer liveTimer_;
+  int liveFrames_ = 0;
 
   FacadeDocument* doc_;
   FacadeOverlay* overlay_;

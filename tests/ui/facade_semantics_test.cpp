@@ -1,0 +1,617 @@
+// Facade workspace UI tests, semantics part (issue 5) and the lattice extras of issue 4: real
+// widgets (menu actions, panel buttons and sliders, tool bar, mouse drags on the image view)
+// under QT_QPA_PLATFORM=offscreen, on synthetic facades with ground truth (engine/synth). They
+// assert document outcomes measured against the truth (an inferred window's IoU with the hidden
+// window, mask pixel counts, exported pixels under the occluders), never timings.
+#include <memory>
+
+#include <QtTest>
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QMenuBar>
+#include <QSlider>
+#include <QSpinBox>
+#include <QToolBar>
+#include <QToolButton>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/semantics/completion.h"
+#include "engine/synth/bricks.h"
+#include "engine/synth/facade_scene.h"
+#include "ui/commands/facade_commands.h"
+#include "ui/documents/autosave.h"
+#include "ui/documents/facade_document.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/panels/facade_panel.h"
+#include "ui/tools/lattice_tools.h"
+#include "ui/tools/semantics_tools.h"
+#include "ui/tools/tool.h"
+#include "ui/views/facade_overlay.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/facade_workspace.h"
+
+using fl::ui::FacadeDocument;
+using fl::ui::FacadeLattice;
+using fl::ui::FacadeWorkspace;
+using fl::ui::MainWindow;
+namespace lat = fl::lattice;
+
+namespace {
+
+fl::ui::MainWindowOptions testOptions() {
+  fl::ui::MainWindowOptions o;
+  o.interactive = false;
+  o.recovery = fl::ui::RecoveryPolicy::Ignore;
+  o.autosaveIntervalMs = 10 * 60 * 1000;
+  o.restoreSettings = false;
+  return o;
+}
+
+std::unique_ptr<MainWindow> makeWindow() {
+  auto w = std::make_unique<MainWindow>(testOptions());
+  w->resize(1280, 860);
+  w->show();
+  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
+  return w;
+}
+
+FacadeWorkspace* facadeWs(MainWindow& w) { return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade"))); }
+
+void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons,
+           Qt::KeyboardModifiers mods = Qt::NoModifier) {
+  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, mods);
+  QApplication::sendEvent(vp, &e);
+}
+
+void click(fl::ui::ImageView* view, QPointF scenePos, Qt::MouseButton b = Qt::LeftButton) {
+  const QPoint p = view->mapFromScene(scenePos);
+  mouse(view->viewport(), QEvent::MouseMove, p, Qt::NoButton, Qt::NoButton);
+  mouse(view->viewport(), QEvent::MouseButtonPress, p, b, b);
+  mouse(view->viewport(), QEvent::MouseButtonRelease, p, b, Qt::NoButton);
+}
+
+// A drag in scene coordinates from `a` to `b` in `steps` moves with button `btn` held.
+void dragScene(fl::ui::ImageView* view, QPointF a, QPointF b, int steps, Qt::MouseButton btn = Qt::LeftButton) {
+  QWidget* vp = view->viewport();
+  const QPoint pa = view->mapFromScene(a);
+  mouse(vp, QEvent::MouseMove, pa, Qt::NoButton, Qt::NoButton);
+  mouse(vp, QEvent::MouseButtonPress, pa, btn, btn);
+  for (int i = 1; i <= steps; ++i)
+    mouse(vp, QEvent::MouseMove, view->mapFromScene(a + (b - a) * i / steps), Qt::NoButton, btn);
+  mouse(vp, QEvent::MouseButtonRelease, view->mapFromScene(b), btn, Qt::NoButton);
+}
+
+void chooseTool(FacadeWorkspace* ws, const QString& id) {
+  QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));
+  QVERIFY2(b, qPrintable(id));
+  QTest::mouseClick(b, Qt::LeftButton);
+  QCOMPARE(ws->toolController()->tool() ? ws->toolController()->tool()->id() : QStringLiteral("pan"), id);
+}
+
+// Clicks the panel's button of an action (the Options dock), as a user would.
+void clickPanel(FacadeWorkspace* ws, const QString& action) {
+  auto* b = ws->panel()->findChild<QToolButton*>(action + QStringLiteral("Button"));
+  QVERIFY2(b, qPrintable(action));
+  QVERIFY2(b->isEnabled(), qPrintable(action + QStringLiteral(" is disabled")));
+  b->click();
+}
+
+void triggerMenu(MainWindow& w, const QString& name) {
+  auto* menu = w.menuBar()->findChild<QMenu*>(QStringLiteral("facadeMenu"));
+  QVERIFY(menu);
+  QAction* a = facadeWs(w)->action(name);
+  QVERIFY(a && menu->actions().contains(a));
+  QVERIFY2(a->isEnabled(), qPrintable(name + QStringLiteral(" is disabled")));
+  a->trigger();
+}
+
+double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double i = (a & b).area();
+  return i / std::max(1e-9, a.area() + b.area() - i);
+}
+
+QPointF qcentre(const std::array<cv::Point2d, 4>& q) {
+  const cv::Rect2d r = fl::semantics::boundingBox(q);
+  return {r.x + r.width / 2, r.y + r.height / 2};
+}
+
+}  // namespace
+
+class FacadeSemanticsTest : public QObject {
+  Q_OBJECT
+
+ private Q_SLOTS:
+  void initTestCase();
+  void resolveShowsLiveChain();
+  void inferredAcceptRejectSurvivesReload();
+  void wallBrushStrokesOneUndoStep();
+  void scrubPreviewSwipeAndExport();
+  void nccPatchRunsNccTokenizer();
+  void brickGridOverlay();
+  void rectifyFourPointsAndAuto();
+
+ private:
+  bool openAndFind(MainWindow& w, const QString& image);
+  QTemporaryDir tmp_;
+  QString facade_, occluded_, bricks_, perspective_;
+  fl::synth::FacadeScene scene_, occScene_, perspScene_;
+  fl::synth::BrickWall wall_;
+};
+
+void FacadeSemanticsTest::initTestCase() {
+  QVERIFY(tmp_.isValid());
+  QStandardPaths::setTestModeEnabled(true);
+  QSettings::setDefaultFormat(QSettings::IniFormat);
+  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
+  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
+  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-semantics-test"));
+  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::synth::FacadeSceneOptions o;
+  o.width = 800;
+  o.height = 600;
+  o.rows = 3;
+  o.cols = 4;
+  o.seed = 4;
+  scene_ = fl::synth::generateFacadeScene(o);
+  facade_ = tmp_.filePath(QStringLiteral("facade.png"));
+  QVERIFY(cv::imwrite(facade_.toStdString(), scene_.image));
+  o.occluders = 2;
+  occScene_ = fl::synth::generateFacadeScene(o);
+  occluded_ = tmp_.filePath(QStringLiteral("occluded.png"));
+  QVERIFY(cv::imwrite(occluded_.toStdString(), occScene_.image));
+  o.occluders = 0;
+  o.perspective_deg = 25;
+  perspScene_ = fl::synth::generateFacadeScene(o);
+  perspective_ = tmp_.filePath(QStringLiteral("perspective.png"));
+  QVERIFY(cv::imwrite(perspective_.toStdString(), perspScene_.image));
+  wall_ = fl::synth::generateBrickWall({});
+  bricks_ = tmp_.filePath(QStringLiteral("bricks.png"));
+  QVERIFY(cv::imwrite(bricks_.toStdString(), wall_.image));
+}
+
+bool FacadeSemanticsTest::openAndFind(MainWindow& w, const QString& image) {
+  if (!w.openImage(image) || !w.waitForJobs(60000)) return false;
+  auto* ws = facadeWs(w);
+  if (w.currentWorkspaceId() != QStringLiteral("facade") || !ws->action(QStringLiteral("findWindows"))->isEnabled())
+    return false;
+  ws->action(QStringLiteral("findWindows"))->trigger();
+  if (!w.waitForJobs(60000) || w.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) return false;
+  ws->view()->fitToWindow();
+  QApplication::processEvents();
+  return !ws->facadeDocument()->lattice().empty();
+}
+
+// Re-solve with many iterations: the chain's state reaches the overlay and the panel's plot
+// while the job runs, and the last live state is the MAP that lands as the undo step.
+void FacadeSemanticsTest::resolveShowsLiveChain() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w, facade_));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  auto* iters = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeIterations"));
+  QVERIFY(iters);
+  iters->setValue(400000);  // long enough for many snapshots even on a quiet machine
+  QCOMPARE(doc->options().lattice.mcmc.iterations, 400000);
+  int liveSignals = 0, midRun = 0;
+  std::vector<lat::EdgeRef> lastLive;
+  std::size_t lastTrace = 0;
+  bool traceGrew = false;
+  connect(doc, &FacadeDocument::liveSolveChanged, this, [&]() {
+    if (!doc->liveSolve()) return;
+    ++liveSignals;
+    const auto& l = *doc->liveSolve();
+    if (l.iteration < l.iterations) ++midRun;
+    if (l.trace.size() > lastTrace && lastTrace > 0) traceGrew = true;
+    lastTrace = l.trace.size();
+    lastLive = l.edges;
+  });
+  clickPanel(ws, QStringLiteral("resolve"));
+  QVERIFY(w->jobRunner()->isBusy());
+  QVERIFY(w->waitForJobs(120000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  qInfo("live re-solve: %d snapshots (%d mid-run), MCMC %.0f ms", liveSignals, midRun, doc->lattice().timings_ms.mcmc);
+  QVERIFY2(midRun >= 2, qPrintable(QString::number(midRun)));
+  QVERIFY(traceGrew);
+  QVERIFY(!doc->liveSolve());  // cleared when the job ends
+  QCOMPARE(ws->liveFrames(), liveSignals);
+  // The last snapshot is the chain's MAP, the edges that landed.
+  auto sorted = [](std::vector<lat::EdgeRef> v) {
+    std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) {
+      return std::tie(a.from, a.to, a.dir) < std::tie(b.from, b.to, b.dir);
+    });
+    return v;
+  };
+  QVERIFY(sorted(lastLive) == sorted(doc->lattice().edges));
+  QVERIFY(!doc->lattice().windows.empty());
+  QCOMPARE(doc->lattice().iterations, 400000);
+}
+
+// Hide a window from the lattice (Delete Node), re-solve, complete: the hidden window comes back
+// inferred (red) at the truth's place; reject one, accept another; both survive save/reload and
+// the export lists only what was kept.
+void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
+  const QString project = tmp_.filePath(QStringLiteral("inferred.facadelab"));
+  fl::ui::FacadeSemantics saved;
+  cv::Rect2d hidden;
+  {
+    auto w = makeWindow();
+    QVERIFY(openAndFind(*w, facade_));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    const FacadeLattice& l = doc->lattice();
+    QVERIFY(l.windows.size() >= 8);
+    // An inner window of the lattice (not in the first/last row or column).
+    int maxRow = 0, maxCol = 0;
+    for (const auto& win : l.windows) {
+      maxRow = std::max(maxRow, win.row);
+      maxCol = std::max(maxCol, win.col);
+    }
+    const lat::Window* inner = nullptr;
+    for (const auto& win : l.windows)
+      if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0) inner = &win;
+    QVERIFY(inner);
+    hidden = fl::semantics::boundingBox(inner->quad);
+    const QPointF at = qcentre(inner->quad);
+    const int innerNode = inner->node;
+    // Delete the window's node with the tool, then every other token hypothesis of that window
+    // (the tokenizer proposes a few per window: frames, glass, skewed variants) so that
+    // re-solving cannot link it again.
+    chooseTool(ws, QStringLiteral("deleteNode"));
+    click(ws->view(), at);
+    QVERIFY(doc->lattice().isDeleted(innerNode));
+    int deleted = 1;
+    for (int n = 0; n < doc->lattice().nodeCount(); ++n)
+      if (!doc->lattice().isDeleted(n) &&
+          iou(fl::semantics::boundingBox(doc->lattice().nodes[static_cast<std::size_t>(n)].quad), hidden) >= 0.2) {
+        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeDeleted(doc->lattice(), n), "delete"));
+        ++deleted;
+      }
+    qInfo("deleted %d token hypotheses of the hidden window", deleted);
+    triggerMenu(*w, QStringLiteral("resolve"));
+    QVERIFY(w->waitForJobs(60000));
+    for (const auto& win : doc->lattice().windows) QVERIFY(iou(fl::semantics::boundingBox(win.quad), hidden) < 0.5);
+    const int steps = doc->undoStack()->count();
+    clickPanel(ws, QStringLiteral("complete"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QCOMPARE(doc->undoStack()->count(), steps + 1);
+    const auto& inf = doc->semantics().inferred;
+    QVERIFY2(!inf.empty(), "the hidden window is inferred");
+    double best = 0;
+    int hiddenIdx = -1;
+    for (std::size_t i = 0; i < inf.size(); ++i) {
+      const double v = iou(fl::semantics::boundingBox(inf[i].quad), hidden);
+      if (v > best) best = v, hiddenIdx = static_cast<int>(i);
+      // None outside the facade's extent (§6.1).
+      const cv::Rect2d ib = fl::semantics::boundingBox(inf[i].quad);
+      const cv::Rect ext = doc->semantics().extent;
+      QVERIFY(ib.x >= ext.x - 0.2 * ib.width && ib.x + ib.width <= ext.x + ext.width + 0.2 * ib.width);
+    }
+    qInfo("completion: %zu inferred, IoU with the hidden window %.3f", inf.size(), best);
+    QVERIFY2(best >= 0.5, qPrintable(QString::number(best)));
+    QVERIFY(doc->semantics().hasWall());  // segmented for the extent on the way
+    // Accept the hidden window (click), reject another one if there is (right click), else
+    // reject the hidden one after accepting it on a second pass.
+    chooseTool(ws, QStringLiteral("inferred"));
+    click(ws->view(), qcentre(inf[static_cast<std::size_t>(hiddenIdx)].quad));
+    QVERIFY(doc->semantics().inferred[static_cast<std::size_t>(hiddenIdx)].accepted);
+    const std::size_t before = doc->semantics().inferred.size();
+    // Reject: a right-click on an added, synthetic false one — we add it through completion's
+    // own list: choose any other inferred window, or the accepted one's neighbour cell.
+    int other = -1;
+    for (std::size_t i = 0; i < doc->semantics().inferred.size(); ++i)
+      if (static_cast<int>(i) != hiddenIdx) other = static_cast<int>(i);
+    const auto rejectedQuad = other >= 0 ? doc->semantics().inferred[static_cast<std::size_t>(other)].quad
+                                         : doc->semantics().inferred[static_cast<std::size_t>(hiddenIdx)].quad;
+    if (other < 0) {
+      // Only one inferred window: reject it, undo, and keep the accepted state for the save.
+      click(ws->view(), qcentre(rejectedQuad), Qt::RightButton);
+      QCOMPARE(doc->semantics().inferred.size(), before - 1);
+      doc->undoStack()->undo();
+      QCOMPARE(doc->semantics().inferred.size(), before);
+      QVERIFY(doc->semantics().inferred[static_cast<std::size_t>(hiddenIdx)].accepted);
+    } else {
+      click(ws->view(), qcentre(rejectedQuad), Qt::RightButton);
+      QCOMPARE(doc->semantics().inferred.size(), before - 1);
+    }
+    QVERIFY(w->saveProjectAs(project));
+    saved = doc->semantics();
+    const QString lj = tmp_.filePath(QStringLiteral("inferred_lattice.json"));
+    QVERIFY(ws->exportLattice(lj));
+    QFile f(lj);
+    QVERIFY(f.open(QIODevice::ReadOnly));
+    const auto j = nlohmann::json::parse(f.readAll().toStdString());
+    int inferredWindows = 0;
+    for (const auto& win : j["windows"]) inferredWindows += win["inferred"].get<bool>() ? 1 : 0;
+    QCOMPARE(inferredWindows, 1);  // the accepted one
+  }
+  {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+    QCOMPARE(doc->semantics().inferred.size(), saved.inferred.size());
+    QVERIFY(doc->semantics().inferred == saved.inferred);
+    int accepted = 0;
+    for (const auto& iw : doc->semantics().inferred) {
+      accepted += iw.accepted ? 1 : 0;
+      if (iw.accepted) QVERIFY(iou(fl::semantics::boundingBox(iw.quad), hidden) >= 0.5);
+    }
+    QCOMPARE(accepted, 1);
+    QCOMPARE(doc->semantics().wallPixels(), saved.wallPixels());
+    QVERIFY(!w->isWindowModified());
+  }
+}
+
+// Segment the wall (menu), paint and erase with the brush: pixel counts change by the stroke,
+// each stroke is one undo step, undo restores the exact count, and the mask is saved.
+void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
+  const QString project = tmp_.filePath(QStringLiteral("wall.facadelab"));
+  int savedPixels = 0;
+  {
+    auto w = makeWindow();
+    QVERIFY(openAndFind(*w, facade_));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    triggerMenu(*w, QStringLiteral("segmentWall"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    const fl::ui::FacadeSemantics& s = doc->semantics();
+    QVERIFY(s.hasWall());
+    QCOMPARE(s.wall_mask.size(), scene_.image.size());
+    // Against the truth's wall (the mask is the visible plain wall).
+    cv::Mat inter, uni;
+    cv::bitwise_and(s.wall_mask, scene_.wall_mask, inter);
+    cv::bitwise_or(s.wall_mask, scene_.wall_mask, uni);
+    const double wallIou = double(cv::countNonZero(inter)) / std::max(1, cv::countNonZero(uni));
+    qInfo("wall IoU vs truth %.3f, extent %dx%d", wallIou, s.extent.width, s.extent.height);
+    QVERIFY2(wallIou >= 0.8, qPrintable(QString::number(wallIou)));
+    QVERIFY(!s.extent.empty());
+    QVERIFY(!ws->overlay()->wallImage().isNull());
+    chooseTool(ws, QStringLiteral("wallBrush"));
+    auto* radius = ws->panel()->findChild<QSpinBox*>(QStringLiteral("wallBrushRadius"));
+    QVERIFY(radius);
+    radius->setValue(10);
+    QCOMPARE(static_cast<fl::ui::WallBrushTool*>(ws->tool(QStringLiteral("wallBrush")))->radius(), 10);
+    // Erase across a wall strip: right-drag over the extent's top band.
+    const cv::Rect e = doc->semantics().extent;
+    const int n0 = doc->semantics().wallPixels();
+    const int steps0 = doc->undoStack()->count();
+    const QPointF a(e.x + 0.1 * e.width, e.y + 15), b(e.x + 0.9 * e.width, e.y + 15);
+    dragScene(ws->view(), a, b, 12, Qt::RightButton);
+    const int n1 = doc->semantics().wallPixels();
+    QCOMPARE(doc->undoStack()->count(), steps0 + 1);  // twelve dabs, one step
+    QVERIFY2(n1 < n0 - 500, qPrintable(QStringLiteral("%1 -> %2").arg(n0).arg(n1)));
+    for (double t = 0.15; t < 0.9; t += 0.1)
+      QCOMPARE(int(doc->semantics().wall_mask.at<uchar>(cvRound(a.y()), cvRound(a.x() + t * (b.x() - a.x())))), 0);
+    // Paint a block over a window: the count grows.
+    const auto& win = doc->lattice().windows.front();
+    dragScene(ws->view(), qcentre(win.quad) - QPointF(8, 0), qcentre(win.quad) + QPointF(8, 0), 6);
+    const int n2 = doc->semantics().wallPixels();
+    QCOMPARE(doc->undoStack()->count(), steps0 + 2);
+    QVERIFY(n2 > n1 + 200);
+    QCOMPARE(doc->semantics().wall_edits, 2);
+    doc->undoStack()->undo();
+    QCOMPARE(doc->semantics().wallPixels(), n1);
+    doc->undoStack()->undo();
+    QCOMPARE(doc->semantics().wallPixels(), n0);
+    doc->undoStack()->redo();
+    QCOMPARE(doc->semantics().wallPixels(), n1);
+    // Show wall off hides the layer.
+    auto* show = ws->panel()->findChild<QCheckBox*>(QStringLiteral("showWallCheck"));
+    QVERIFY(show && show->isChecked());
+    show->click();
+    QVERIFY(!doc->showWall());
+    QVERIFY(w->saveProjectAs(project));
+    savedPixels = doc->semantics().wallPixels();
+  }
+  auto w = makeWindow();
+  QVERIFY(w->openPath(project));
+  QVERIFY(w->waitForJobs(60000));
+  FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+  QCOMPARE(doc->semantics().wallPixels(), savedPixels);
+  QCOMPARE(doc->semantics().wall_edits, 1);
+}
+
+// Scrub the occluded facade (panel button, method from the combo), swipe before/after, export:
+// the exported texture exists, its sidecar names the lattice, and it differs from the input
+// where the occluders were (and much less elsewhere).
+void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w, occluded_));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  QVERIFY(!ws->action(QStringLiteral("exportClean"))->isEnabled());
+  auto* method = ws->panel()->scrubMethod();
+  method->setCurrentText(QStringLiteral("pca"));
+  QCOMPARE(doc->semantics().scrub_method, std::string("pca"));
+  method->setCurrentText(QStringLiteral("ppca"));  // merged with the previous: one step
+  QCOMPARE(doc->semantics().scrub_method, std::string("ppca"));
+  clickPanel(ws, QStringLiteral("scrub"));
+  QVERIFY(w->waitForJobs(120000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const fl::ui::FacadeSemantics& s = doc->semantics();
+  QVERIFY(!s.clean.empty());
+  QCOMPARE(s.clean.size(), occScene_.image.size());
+  QVERIFY(doc->showClean());
+  // The swipe slider moves the before/after line.
+  QSlider* swipe = ws->panel()->swipeSlider();
+  swipe->setValue(30);
+  QCOMPARE(doc->swipe(), 0.3);
+  const QString out = tmp_.filePath(QStringLiteral("export/clean.png"));
+  QDir().mkpath(QFileInfo(out).path());
+  QVERIFY(ws->action(QStringLiteral("exportClean"))->isEnabled());
+  QVERIFY(ws->exportClean(out));
+  const cv::Mat clean = cv::imread(out.toStdString(), cv::IMREAD_COLOR);
+  QVERIFY(!clean.empty());
+  QFile side(out + QStringLiteral(".json"));
+  QVERIFY(side.open(QIODevice::ReadOnly));
+  const auto j = nlohmann::json::parse(side.readAll().toStdString());
+  QVERIFY(j["lattice"].is_object() && j["lattice"]["windows"].size() == doc->lattice().windows.size());
+  QCOMPARE(j["scrub"]["method"].get<std::string>(), std::string("ppca"));
+  // Mean absolute change under the occluders (inside the tiled facade) vs on unoccluded pixels.
+  cv::Mat diff;
+  cv::absdiff(clean, occScene_.image, diff);
+  cv::Mat grey;
+  cv::cvtColor(diff, grey, cv::COLOR_BGR2GRAY);
+  cv::Mat occ = occScene_.occluder_mask.clone();
+  cv::Mat free;
+  cv::bitwise_not(occ, free);
+  const double underOcc = cv::mean(grey, occ)[0], elsewhere = cv::mean(grey, free)[0];
+  qInfo("scrub export: mean |clean - input| %.1f under the occluders, %.1f elsewhere; %.1f %% outliers", underOcc,
+        elsewhere, 100 * s.outlier_fraction);
+  QVERIFY2(underOcc > 3 * elsewhere && underOcc > 8, qPrintable(QStringLiteral("%1 vs %2").arg(underOcc).arg(elsewhere)));
+  // Bad export paths are refused with a message, nothing written.
+  QVERIFY(!ws->exportClean(tmp_.filePath(QStringLiteral("clean.bmp"))));
+  QVERIFY(!QFile::exists(tmp_.filePath(QStringLiteral("clean.bmp"))));
+  // Undo drops the preview.
+  doc->undoStack()->undo();
+  QVERIFY(doc->semantics().clean.empty());
+  QVERIFY(!doc->showClean());
+  QVERIFY(!ws->action(QStringLiteral("exportClean"))->isEnabled());
+}
+
+// Drag a patch around one window with the NCC Patch tool: the NCC tokenizer runs on it (§5.4).
+void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
+  auto w = makeWindow();
+  QVERIFY(w->openImage(facade_));
+  QVERIFY(w->waitForJobs(60000));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  ws->view()->fitToWindow();
+  QApplication::processEvents();
+  chooseTool(ws, QStringLiteral("nccPatch"));
+  const auto& tw = scene_.windows[5];  // a window of the truth
+  const cv::Rect2d r = fl::semantics::boundingBox(tw.corners);
+  dragScene(ws->view(), QPointF(r.x - 3, r.y - 3), QPointF(r.x + r.width + 3, r.y + r.height + 3), 5);
+  QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Ncc);
+  QVERIFY(std::abs(doc->options().lattice.ncc.patch.width - (r.width + 6)) <= 2);
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const FacadeLattice& l = doc->lattice();
+  QVERIFY(l.kind == lat::TokenKind::Point);
+  // A token near every truth window (NCC peaks of one window find the others).
+  int found = 0;
+  for (const auto& t : scene_.windows) {
+    const cv::Rect2d tr = fl::semantics::boundingBox(t.corners);
+    const cv::Point2d c(tr.x + tr.width / 2, tr.y + tr.height / 2);
+    for (const auto& tok : l.base_tokens)
+      if (cv::norm(tok.center - c) < 0.25 * tr.width) {
+        ++found;
+        break;
+      }
+  }
+  qInfo("NCC patch: %zu tokens, %d of %zu truth windows found, %zu windows in the lattice", l.base_tokens.size(), found,
+        scene_.windows.size(), l.windows.size());
+  QVERIFY(found >= static_cast<int>(scene_.windows.size()) - 1);
+  QVERIFY(l.windows.size() >= 8);
+  // Undo: the option change and the lattice are separate steps.
+  doc->undoStack()->undo();
+  QVERIFY(doc->lattice().empty());
+  doc->undoStack()->undo();
+  QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Rectangles);
+}
+
+// Find Bricks on a synthetic running-bond wall: the grid's period is the truth's within 1 px.
+void FacadeSemanticsTest::brickGridOverlay() {
+  auto w = makeWindow();
+  QVERIFY(w->openImage(bricks_));
+  QVERIFY(w->waitForJobs(60000));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  triggerMenu(*w, QStringLiteral("findBricks"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(doc->semantics().bricks.has_value());
+  const auto& b = *doc->semantics().bricks;
+  qInfo("bricks: h %.3f (truth %.3f), width %.3f (truth %.3f), %zu rows", b.h, wall_.row_pitch, 2 * b.w,
+        wall_.brick_pitch, b.rows.size());
+  QVERIFY(std::abs(b.h - wall_.row_pitch) < 1.0);
+  QVERIFY(std::abs(2 * b.w - wall_.brick_pitch) < 1.0);
+  auto* show = ws->panel()->findChild<QCheckBox*>(QStringLiteral("showBricksCheck"));
+  QVERIFY(show && show->isChecked() && doc->showBricks());
+  show->click();
+  QVERIFY(!doc->showBricks());
+  doc->undoStack()->undo();
+  QVERIFY(!doc->semantics().bricks.has_value());
+}
+
+// Rectify with the 4-point tool on the perspective facade's building corners: the rectified
+// windows are axis-aligned; Find Windows then works on the rectified image; auto rectification
+// from the menu replaces it; both are undoable and saved.
+void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
+  const QString project = tmp_.filePath(QStringLiteral("rectify.facadelab"));
+  {
+    auto w = makeWindow();
+    QVERIFY(w->openImage(perspective_));
+    QVERIFY(w->waitForJobs(60000));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    ws->view()->fitToWindow();
+    QApplication::processEvents();
+    chooseTool(ws, QStringLiteral("rectify"));
+    // The outer corners of the truth's window grid: TL of the top-left window, BL of the
+    // bottom-left one, BR of the bottom-right, TR of the top-right.
+    const int cols = perspScene_.cols, rows = perspScene_.rows;
+    const auto& tl = perspScene_.windows[0].corners[0];
+    const auto& bl = perspScene_.windows[static_cast<std::size_t>((rows - 1) * cols)].corners[1];
+    const auto& br = perspScene_.windows[static_cast<std::size_t>(rows * cols - 1)].corners[2];
+    const auto& tr = perspScene_.windows[static_cast<std::size_t>(cols - 1)].corners[3];
+    for (const auto& p : {tl, bl, br})
+      click(ws->view(), QPointF(p.x, p.y));
+    QVERIFY(!doc->semantics().rectification);  // three of four
+    click(ws->view(), QPointF(tr.x, tr.y));
+    QVERIFY(doc->semantics().rectification.has_value());
+    QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
+    // Every truth window is axis-aligned under it (the view maps clicks to image pixels
+    // to within a pixel).
+    double worst = 0;
+    for (const auto& win : perspScene_.windows)
+      worst = std::max(worst, fl::geom::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
+    qInfo("manual rectification: worst window-edge deviation %.2f deg", worst);
+    QVERIFY2(worst < 1.5, qPrintable(QString::number(worst)));
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    // Windows found on the rectified image, in image coordinates: most truth windows matched.
+    int matched = 0;
+    for (const auto& t : perspScene_.windows)
+      for (const auto& win : doc->lattice().windows)
+        if (iou(fl::semantics::boundingBox(win.quad), fl::semantics::boundingBox(t.corners)) >= 0.5) {
+          ++matched;
+          break;
+        }
+    qInfo("rectified lattice: %d of %zu truth windows at IoU >= 0.5", matched, perspScene_.windows.size());
+    QVERIFY(matched >= 9);
+    QVERIFY(w->saveProjectAs(project));
+    // Automatic rectification (a job), then undo back to the manual one.
+    triggerMenu(*w, QStringLiteral("rectifyAuto"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("auto"));
+    double worstAuto = 0;
+    for (const auto& win : perspScene_.windows)
+      worstAuto = std::max(worstAuto, fl::geom::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
+    qInfo("auto rectification: worst window-edge deviation %.2f deg", worstAuto);
+    QVERIFY(worstAuto < 3.0);
+    doc->undoStack()->undo();
+    QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
+    triggerMenu(*w, QStringLiteral("clearRectification"));
+    QVERIFY(!doc->semantics().rectification);
+    doc->undoStack()->undo();
+    QVERIFY(doc->semantics().rectification.has_value());
+  }
+  auto w = makeWindow();
+  QVERIFY(w->openPath(project));
+  QVERIFY(w->waitForJobs(60000));
+  FacadeDocument* doc = facadeWs(*w)->facadeDocument();
+  QVERIFY(doc->semantics().rectification.has_value());
+  QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
+}
+
+QTEST_MAIN(FacadeSemanticsTest)
+#include "facade_semantics_test.moc"

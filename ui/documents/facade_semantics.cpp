@@ -1,0 +1,219 @@
+#include "ui/documents/facade_semantics.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <QByteArray>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+
+namespace fl::ui {
+
+namespace {
+
+nlohmann::json quadJson(const std::array<cv::Point2d, 4>& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : q) a.push_back({p.x, p.y});
+  return a;
+}
+
+std::array<cv::Point2d, 4> quadFrom(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 4) throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
+  std::array<cv::Point2d, 4> q;
+  for (std::size_t c = 0; c < 4; ++c) {
+    const auto& p = j[c];
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      throw InputError(where, "corners must be [x, y] numbers");
+    q[c] = {p[0].get<double>(), p[1].get<double>()};
+    if (!std::isfinite(q[c].x) || !std::isfinite(q[c].y)) throw InputError(where, "corners must be finite");
+  }
+  return q;
+}
+
+double num(const nlohmann::json& j, const char* key, double def, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) return def;
+  if (!j[key].is_number()) throw InputError(where + "." + key, "must be a number");
+  const double v = j[key].get<double>();
+  if (!std::isfinite(v)) throw InputError(where + "." + key, "must be finite");
+  return v;
+}
+
+bool inside(const std::array<cv::Point2d, 4>& q, const cv::Point2d& p) {
+  std::vector<cv::Point2f> c;
+  for (const auto& v : q) c.emplace_back(static_cast<float>(v.x), static_cast<float>(v.y));
+  return cv::pointPolygonTest(c, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)), false) >= 0;
+}
+
+}  // namespace
+
+int FacadeSemantics::wallPixels() const { return wall_mask.empty() ? 0 : cv::countNonZero(wall_mask); }
+
+int FacadeSemantics::inferredAt(const cv::Point2d& pos) const {
+  for (std::size_t i = 0; i < inferred.size(); ++i)
+    if (inside(inferred[i].quad, pos)) return static_cast<int>(i);
+  return -1;
+}
+
+nlohmann::json FacadeSemantics::toJson() const {
+  nlohmann::json j = nlohmann::json::object();
+  if (!completion_mode.empty()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& w : inferred)
+      a.push_back({{"quad", quadJson(w.quad)}, {"row", w.row}, {"col", w.col}, {"accepted", w.accepted}});
+    j["completion"] = {{"mode", completion_mode},
+                       {"inferred", a},
+                       {"rejected_outside_extent", completion_rejected_extent},
+                       {"rejected_plain_wall", completion_rejected_wall}};
+  }
+  if (hasWall()) {
+    std::vector<uchar> png;
+    cv::imencode(".png", wall_mask, png);
+    const QByteArray b64 = QByteArray(reinterpret_cast<const char*>(png.data()), static_cast<qsizetype>(png.size())).toBase64();
+    j["wall"] = {{"mask_png_base64", b64.toStdString()},
+                 {"width", wall_mask.cols},
+                 {"height", wall_mask.rows},
+                 {"extent", {extent.x, extent.y, extent.width, extent.height}},
+                 {"components", wall_components},
+                 {"edits", wall_edits}};
+  }
+  j["scrub"] = {{"method", scrub_method}, {"bases", scrub_bases}};
+  if (bricks) j["bricks"] = fl::lattice::toJson(*bricks);
+  if (rectification) {
+    j["rectification"] = fl::lattice::rectificationJson(*rectification);
+    if (rectification->method == "manual") j["rectification"]["corners"] = quadJson(rectify_corners);
+  }
+  return j;
+}
+
+fl::geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object() || !j.contains("H") || !j["H"].is_array() || j["H"].size() != 9)
+    throw InputError(where + ".H", "needs 9 numbers (image -> rectified)");
+  std::array<double, 9> a{};
+  for (std::size_t i = 0; i < 9; ++i) {
+    if (!j["H"][i].is_number()) throw InputError(where + ".H", "needs 9 numbers");
+    a[i] = j["H"][i].get<double>();
+    if (!std::isfinite(a[i])) throw InputError(where + ".H", "must be finite");
+  }
+  fl::geom::Rectification r;
+  r.H = fl::geom::fromArray(a);
+  if (j.contains("size") && j["size"].is_array() && j["size"].size() == 2 && j["size"][0].is_number_integer() &&
+      j["size"][1].is_number_integer())
+    r.size = {j["size"][0].get<int>(), j["size"][1].get<int>()};
+  if (r.size.width <= 0 || r.size.height <= 0 || r.size.width > 20000 || r.size.height > 20000)
+    throw InputError(where + ".size", "needs [width, height] of the rectified image");
+  r.method = j.value("method", std::string("auto"));
+  r.metric = j.value("metric", false);
+  r.focal_px = num(j, "focal_px", 0.0, where);
+  r.segments = static_cast<int>(num(j, "segments", 0, where));
+  return r;
+}
+
+FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::string& where, cv::Size imageSize) {
+  if (!j.is_object()) throw InputError(where, "must be an object");
+  FacadeSemantics s;
+  if (j.contains("completion")) {
+    const auto& c = j["completion"];
+    const std::string w = where + ".completion";
+    if (!c.is_object()) throw InputError(w, "must be an object");
+    s.completion_mode = c.value("mode", std::string("adaptive"));
+    if (s.completion_mode != "adaptive" && s.completion_mode != "regular")
+      throw InputError(w + ".mode", "must be \"adaptive\" or \"regular\"");
+    if (c.contains("inferred")) {
+      if (!c["inferred"].is_array()) throw InputError(w + ".inferred", "must be an array");
+      for (std::size_t i = 0; i < c["inferred"].size(); ++i) {
+        const auto& e = c["inferred"][i];
+        const std::string wi = w + ".inferred[" + std::to_string(i) + "]";
+        if (!e.is_object() || !e.contains("quad")) throw InputError(wi, "needs a \"quad\"");
+        InferredWindow iw;
+        iw.quad = quadFrom(e["quad"], wi + ".quad");
+        iw.row = static_cast<int>(num(e, "row", 0, wi));
+        iw.col = static_cast<int>(num(e, "col", 0, wi));
+        iw.accepted = e.value("accepted", false);
+        s.inferred.push_back(iw);
+      }
+    }
+    s.completion_rejected_extent = static_cast<int>(num(c, "rejected_outside_extent", 0, w));
+    s.completion_rejected_wall = static_cast<int>(num(c, "rejected_plain_wall", 0, w));
+  }
+  if (j.contains("wall")) {
+    const auto& m = j["wall"];
+    const std::string w = where + ".wall";
+    if (!m.is_object() || !m.contains("mask_png_base64") || !m["mask_png_base64"].is_string())
+      throw InputError(w, "needs \"mask_png_base64\" (the wall mask as a PNG)");
+    const QByteArray png = QByteArray::fromBase64(QByteArray::fromStdString(m["mask_png_base64"].get<std::string>()));
+    const std::vector<uchar> buf(png.begin(), png.end());
+    cv::Mat mask = buf.empty() ? cv::Mat() : cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+    if (mask.empty()) throw InputError(w + ".mask_png_base64", "is not a readable PNG image");
+    if (imageSize.width > 0 && mask.size() != imageSize)
+      throw InputError(w, "the mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
+                              ", the facade image " + std::to_string(imageSize.width) + "x" +
+                              std::to_string(imageSize.height));
+    cv::threshold(mask, s.wall_mask, 127, 255, cv::THRESH_BINARY);
+    if (m.contains("extent") && m["extent"].is_array() && m["extent"].size() == 4)
+      s.extent = cv::Rect(m["extent"][0].get<int>(), m["extent"][1].get<int>(), m["extent"][2].get<int>(),
+                          m["extent"][3].get<int>());
+    s.wall_components = static_cast<int>(num(m, "components", 0, w));
+    s.wall_edits = static_cast<int>(num(m, "edits", 0, w));
+  }
+  if (j.contains("scrub") && j["scrub"].is_object()) {
+    s.scrub_method = j["scrub"].value("method", std::string("ppca"));
+    s.scrub_bases = static_cast<int>(num(j["scrub"], "bases", 8, where + ".scrub"));
+  }
+  if (j.contains("bricks") && j["bricks"].is_object()) {
+    const auto& b = j["bricks"];
+    const std::string w = where + ".bricks";
+    fl::lattice::BrickResult r;
+    r.h = num(b, "h", 0, w);
+    r.w = num(b, "w", 0, w);
+    if (!(r.h > 0 && r.w > 0)) throw InputError(w, "needs positive \"h\" and \"w\"");
+    if (b.contains("origin") && b["origin"].is_array() && b["origin"].size() == 2) {
+      r.origin_x = b["origin"][0].get<double>();
+      r.origin_y = b["origin"][1].get<double>();
+    }
+    if (b.contains("image") && b["image"].is_object())
+      r.image_size = {b["image"].value("width", 0), b["image"].value("height", 0)};
+    if (b.contains("power_ratio") && b["power_ratio"].is_object()) {
+      r.power_ratio_h = num(b["power_ratio"], "h", 0, w);
+      r.power_ratio_w = num(b["power_ratio"], "w", 0, w);
+    }
+    if (b.contains("rows") && b["rows"].is_array())
+      for (const auto& row : b["rows"])
+        r.rows.push_back({num(row, "y0", 0, w), num(row, "y1", 0, w), num(row, "offset", 0, w), num(row, "shift", 0, w)});
+    s.bricks = r;
+  }
+  if (j.contains("rectification") && !j["rectification"].is_null()) {
+    s.rectification = rectificationFromJson(j["rectification"], where + ".rectification");
+    if (j["rectification"].contains("corners"))
+      s.rectify_corners = quadFrom(j["rectification"]["corners"], where + ".rectification.corners");
+  }
+  return s;
+}
+
+FacadeSemantics withInferredAccepted(FacadeSemantics s, int index, bool accepted) {
+  if (index >= 0 && index < static_cast<int>(s.inferred.size()))
+    s.inferred[static_cast<std::size_t>(index)].accepted = accepted;
+  return s;
+}
+
+FacadeSemantics withInferredRejected(FacadeSemantics s, int index) {
+  if (index >= 0 && index < static_cast<int>(s.inferred.size())) s.inferred.erase(s.inferred.begin() + index);
+  return s;
+}
+
+FacadeSemantics withWallStroke(FacadeSemantics s, const cv::Point2d& from, const cv::Point2d& to, int radius,
+                               bool erase) {
+  if (s.wall_mask.empty()) return s;
+  cv::Mat m = s.wall_mask.clone();  // the old value (undo) keeps its pixels
+  const cv::Point a(cvRound(from.x), cvRound(from.y)), b(cvRound(to.x), cvRound(to.y));
+  const int r = std::max(1, radius);
+  cv::line(m, a, b, cv::Scalar(erase ? 0 : 255), 2 * r, cv::LINE_8);
+  cv::circle(m, a, r, cv::Scalar(erase ? 0 : 255), cv::FILLED);
+  cv::circle(m, b, r, cv::Scalar(erase ? 0 : 255), cv::FILLED);
+  s.wall_mask = m;
+  return s;
+}
+
+}  // namespace fl::ui

@@ -196,7 +196,7 @@ int main(int argc, char** argv) {
                      showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace, editLoop});
   const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
-                                                    "--run-parse: resolve, complete, accept-all, segment, scrub, "
+                                                    "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
                                                     "bricks, rectify, find (comma-separated)."),
                                      QStringLiteral("LIST"));
   const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
@@ -316,7 +316,12 @@ int main(int argc, char** argv) {
   if (facade && parser.isSet(facadeRun)) {
     for (const QString& job : parser.value(facadeRun).split(QLatin1Char(','), Qt::SkipEmptyParts)) {
       const QString j = job.trimmed();
-      if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
+      if (j.startsWith(QStringLiteral("resolve:"))) {  // resolve:N runs N MCMC iterations
+        fl::ui::FacadeOptions o = facade->facadeDocument()->options();
+        o.lattice.mcmc.iterations = j.mid(8).toInt();
+        facade->facadeDocument()->setOptions(o);
+        runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
+      } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
       else if (j == QStringLiteral("complete")) runFacadeJob("complete", [facade]() { return facade->completeLattice(); });
       else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", [facade]() { return facade->segmentWall(); });
       else if (j == QStringLiteral("scrub")) runFacadeJob("scrub", [facade]() { return facade->scrub(); });

@@ -9,6 +9,7 @@
 
 #include <QCheckBox>
 #include <QComboBox>
+#include <QLabel>
 #include <QMenuBar>
 #include <QSlider>
 #include <QSpinBox>
@@ -109,6 +110,15 @@ void triggerMenu(MainWindow& w, const QString& name) {
   a->trigger();
 }
 
+// FACADELAB_SHOT_DIR=DIR: the tests also save screenshots of the window at telling moments (a
+// live Re-solve mid-run, a brush stroke) for a person to look at. Nothing is asserted on them.
+void shot(QWidget* w, const char* name) {
+  const QByteArray dir = qgetenv("FACADELAB_SHOT_DIR");
+  if (dir.isEmpty()) return;
+
+  w->grab().save(QString::fromUtf8(dir) + QLatin1Char('/') + QString::fromLatin1(name) + QStringLiteral(".png"));
+}
+
 double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double i = (a & b).area();
   return i / std::max(1e-9, a.area() + b.area() - i);
@@ -199,12 +209,18 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   int liveSignals = 0, midRun = 0;
   std::vector<lat::EdgeRef> lastLive;
   std::size_t lastTrace = 0;
-  bool traceGrew = false;
+  bool traceGrew = false, shotTaken = false;
   connect(doc, &FacadeDocument::liveSolveChanged, this, [&]() {
     if (!doc->liveSolve()) return;
     ++liveSignals;
     const auto& l = *doc->liveSolve();
     if (l.iteration < l.iterations) ++midRun;
+    if (l.iteration < l.iterations && l.iteration > l.iterations / 3 && !shotTaken) {
+      shotTaken = true;
+      qInfo("live shot at iteration %d of %d (job running: %d)", l.iteration, l.iterations, w->jobRunner()->isBusy());
+      shot(w.get(), "live_resolve");
+      shot(ws->panel()->traceLabel(), "live_trace");
+    }
     if (l.trace.size() > lastTrace && lastTrace > 0) traceGrew = true;
     lastTrace = l.trace.size();
     lastLive = l.edges;
@@ -299,6 +315,7 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
     chooseTool(ws, QStringLiteral("inferred"));
     click(ws->view(), qcentre(inf[static_cast<std::size_t>(hiddenIdx)].quad));
     QVERIFY(doc->semantics().inferred[static_cast<std::size_t>(hiddenIdx)].accepted);
+    shot(w.get(), "inferred_accepted");
     const std::size_t before = doc->semantics().inferred.size();
     // Reject: a right-click on an added, synthetic false one — we add it through completion's
     // own list: choose any other inferred window, or the accepted one's neighbour cell.
@@ -391,6 +408,8 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
     // Paint a block over a window: the count grows.
     const auto& win = doc->lattice().windows.front();
     dragScene(ws->view(), qcentre(win.quad) - QPointF(8, 0), qcentre(win.quad) + QPointF(8, 0), 6);
+    ws->overlay()->setBrushCursor(qcentre(win.quad) + QPointF(8, 0), 10);
+    shot(w.get(), "wall_brush");
     const int n2 = doc->semantics().wallPixels();
     QCOMPARE(doc->undoStack()->count(), steps0 + 2);
     QVERIFY(n2 > n1 + 200);
@@ -442,6 +461,7 @@ void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
   QSlider* swipe = ws->panel()->swipeSlider();
   swipe->setValue(30);
   QCOMPARE(doc->swipe(), 0.3);
+  shot(w.get(), "scrub_swipe");
   const QString out = tmp_.filePath(QStringLiteral("export/clean.png"));
   QDir().mkpath(QFileInfo(out).path());
   QVERIFY(ws->action(QStringLiteral("exportClean"))->isEnabled());
@@ -509,6 +529,7 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
         scene_.windows.size(), l.windows.size());
   QVERIFY(found >= static_cast<int>(scene_.windows.size()) - 1);
   QVERIFY(l.windows.size() >= 8);
+  shot(w.get(), "ncc_patch");
   // Undo: the option change and the lattice are separate steps.
   doc->undoStack()->undo();
   QVERIFY(doc->lattice().empty());
@@ -534,6 +555,7 @@ void FacadeSemanticsTest::brickGridOverlay() {
   QVERIFY(std::abs(2 * b.w - wall_.brick_pitch) < 1.0);
   auto* show = ws->panel()->findChild<QCheckBox*>(QStringLiteral("showBricksCheck"));
   QVERIFY(show && show->isChecked() && doc->showBricks());
+  shot(w.get(), "brick_grid");
   show->click();
   QVERIFY(!doc->showBricks());
   doc->undoStack()->undo();
@@ -587,6 +609,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
         }
     qInfo("rectified lattice: %d of %zu truth windows at IoU >= 0.5", matched, perspScene_.windows.size());
     QVERIFY(matched >= 9);
+    shot(w.get(), "rectified_lattice");
     QVERIFY(w->saveProjectAs(project));
     // Automatic rectification (a job), then undo back to the manual one.
     triggerMenu(*w, QStringLiteral("rectifyAuto"));

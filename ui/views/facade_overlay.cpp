@@ -346,7 +346,8 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
     // Mortar lines (every row) and each row's vertical joints at its offset + k * 2w (§5.2).
     const auto& b = *s.bricks;
     const double W = doc_->imagePixels().width();
-    p->setPen(pen(QColor(0xff, 0xff, 0xff, 170), 1.0));
+    // Yellow, not white: the grid lies on the (light) mortar it was recovered from.
+    p->setPen(pen(QColor(0xff, 0xe0, 0x30, 220), 1.5));
     for (const auto& row : b.rows) {
       p->drawLine(QPointF(0, row.y0), QPointF(W, row.y0));
       for (double x = row.offset; x < W; x += 2 * b.w) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));

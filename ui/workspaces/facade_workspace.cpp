@@ -235,6 +235,7 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   scroll->setFrameShape(QFrame::NoFrame);
   scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
   panel_ = new FacadePanel(doc, pa, scroll);
+  panel_->setObjectName(QStringLiteral("facadePanel"));
   scroll->setWidget(panel_);
   setOptionsWidget(scroll);
   scroll->hide();

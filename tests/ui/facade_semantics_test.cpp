@@ -19,6 +19,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/core/error.h"
 #include "engine/semantics/completion.h"
 #include "engine/synth/bricks.h"
 #include "engine/synth/facade_scene.h"
@@ -143,6 +144,7 @@ class FacadeSemanticsTest : public QObject {
   void nccPatchRunsNccTokenizer();
   void brickGridOverlay();
   void rectifyFourPointsAndAuto();
+  void badSemanticsReportedClearly();
 
  private:
   bool openAndFind(MainWindow& w, const QString& image);
@@ -634,6 +636,55 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
   QVERIFY(doc->semantics().rectification.has_value());
   QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
+}
+
+// Damaged project sections and refused actions: clear messages naming what and where, nothing
+// applied, the rest of the project still opens.
+void FacadeSemanticsTest::badSemanticsReportedClearly() {
+  auto expectError = [](const nlohmann::json& j, const char* needle) {
+    try {
+      (void)fl::ui::FacadeSemantics::fromJson(j, "corrections.facade.semantics", cv::Size(800, 600));
+    } catch (const fl::Error& e) {
+      const std::string m = e.what();
+      if (m.find(needle) == std::string::npos) qWarning("message: %s", m.c_str());
+      return m.find(needle) != std::string::npos;
+    }
+    return false;
+  };
+  QVERIFY(expectError({{"wall", {{"mask_png_base64", "bm90IGEgcG5n"}}}}, "wall.mask_png_base64"));
+  QVERIFY(expectError({{"completion", {{"mode", "adaptive"}, {"inferred", {{{"quad", {{0, 0}, {0, 1}}}}}}}}},
+                      "inferred[0].quad"));
+  QVERIFY(expectError({{"completion", {{"mode", "sideways"}}}}, "completion.mode"));
+  QVERIFY(expectError({{"rectification", {{"H", {1, 0, 0, 0, 1, 0, 0, 0}}}}}, "rectification.H"));
+  QVERIFY(expectError({{"bricks", {{"h", -1}, {"w", 3}}}}, "bricks"));
+  // A mask of another image's size is refused by name.
+  {
+    fl::ui::FacadeSemantics s;
+    s.wall_mask = cv::Mat(10, 12, CV_8U, cv::Scalar(255));
+    QVERIFY(expectError(s.toJson(), "the mask is 12x10"));
+  }
+  // In the editor: actions that need a lattice report what is missing; nothing changes.
+  auto w = makeWindow();
+  QVERIFY(w->openImage(facade_));
+  QVERIFY(w->waitForJobs(60000));
+  auto* ws = facadeWs(*w);
+  QVERIFY(!ws->action(QStringLiteral("scrub"))->isEnabled());
+  QVERIFY(!ws->scrub());
+  QVERIFY(w->lastError().contains(QStringLiteral("at least 2")));
+  QVERIFY(!ws->completeLattice());
+  QVERIFY(!ws->segmentWall());
+  QVERIFY(!ws->exportClean(tmp_.filePath(QStringLiteral("none.png"))));
+  QVERIFY(!QFile::exists(tmp_.filePath(QStringLiteral("none.png"))));
+  QCOMPARE(ws->facadeDocument()->undoStack()->count(), 0);
+  // The wall brush does nothing before a segmentation.
+  chooseTool(ws, QStringLiteral("wallBrush"));
+  dragScene(ws->view(), QPointF(100, 100), QPointF(200, 100), 4);
+  QCOMPARE(ws->facadeDocument()->undoStack()->count(), 0);
+  // Four clicks in a line are not a rectangle: refused with a message, no rectification.
+  chooseTool(ws, QStringLiteral("rectify"));
+  for (int i = 0; i < 4; ++i) click(ws->view(), QPointF(100 + 50 * i, 300));
+  QVERIFY(!ws->facadeDocument()->semantics().rectification);
+  QVERIFY(!w->lastError().isEmpty());
 }
 
 QTEST_MAIN(FacadeSemanticsTest)

@@ -506,6 +506,7 @@ int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const std::vector<E
 // Everything after the graph: forbidden/deleted candidates removed, start state (warm start
 // or ML), MCMC with pinned edges, lattices, windows. res.graph holds the (edited) graph.
 void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const LatticeConstraints& constraints,
+                  const McmcObserver& observer,
                   const JobContext& ctx) {
   LatticeGraph& g = res.graph;
   const int n = g.size();
@@ -544,7 +545,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
     init = mlInitialState(g);
   }
   ctx.setStage("MCMC grouping");
-  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx);
+  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx, observer);
   res.timings_ms.mcmc = msSince(t0);
 
   if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints.pinned) > 0)
@@ -564,7 +565,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
 
 LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                            const LatticeOptions& options, const LatticeConstraints& constraints,
-                           const JobContext& ctx) {
+                           const JobContext& ctx, const McmcObserver& observer) {
   options.Check();
   LatticeResult res;
   res.image_size = image.size();
@@ -575,7 +576,7 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
   ctx.setStage("lattice graph");
   res.graph = buildGraph(std::move(tokens), kind, image, options.model, ctx.sub(0.0, 0.3));
   res.timings_ms.graph = msSince(t0);
-  solveOnGraph(res, options, constraints, ctx.sub(0.3, 1.0));
+  solveOnGraph(res, options, constraints, observer, ctx.sub(0.3, 1.0));
   return res;
 }
 
@@ -600,7 +601,8 @@ LatticeSolver::LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& imag
   }
 }
 
-LatticeResult LatticeSolver::solve(const LatticeConstraints& constraints, const JobContext& ctx) const {
+LatticeResult LatticeSolver::solve(const LatticeConstraints& constraints, const JobContext& ctx,
+                                   const McmcObserver& observer) const {
   LatticeResult res;
   res.image_size = image_.size();
   res.tokens = tokens_;
@@ -613,7 +615,7 @@ LatticeResult LatticeSolver::solve(const LatticeConstraints& constraints, const 
   const std::vector<int> changed = applyTokenEdits(res.graph.tokens, constraints, &oldCentres);
   updateGraph(res.graph, changed, oldCentres, image_, ctx.sub(0.0, 0.3));
   res.timings_ms.graph = msSince(t0);
-  solveOnGraph(res, options_, constraints, ctx.sub(0.3, 1.0));
+  solveOnGraph(res, options_, constraints, observer, ctx.sub(0.3, 1.0));
   return res;
 }
 

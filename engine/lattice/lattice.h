@@ -121,9 +121,10 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
 
 // Solves on given tokens (the editor's re-solve: tokens kept from the previous run, edits in
 // `constraints`, warm start from constraints.initial_edges). `image` is used for XC on quads.
+// `observer` sees the MCMC chain while it runs (runMcmc); node ids are those of the result.
 LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                            const LatticeOptions& options, const LatticeConstraints& constraints,
-                           const JobContext& ctx = JobContext());
+                           const JobContext& ctx = JobContext(), const McmcObserver& observer = {});
 
 // The editor's re-solve with the graph cached (issue 4: re-solve <= 0.3 s): the pair terms and
 // E_scores of the tokens are computed once; each solve copies them and updates only what its
@@ -137,7 +138,8 @@ class LatticeSolver {
   // From a previous result's graph (its first `tokens` nodes are the tokenizer's; a graph with
   // added nodes is rebuilt for the tokens alone).
   LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& image, const LatticeOptions& options);
-  LatticeResult solve(const LatticeConstraints& constraints, const JobContext& ctx = JobContext()) const;
+  LatticeResult solve(const LatticeConstraints& constraints, const JobContext& ctx = JobContext(),
+                      const McmcObserver& observer = {}) const;
   const LatticeGraph& graph() const { return base_; }
   double buildMs() const { return build_ms_; }
 

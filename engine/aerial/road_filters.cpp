@@ -25,6 +25,7 @@ void GaborBankOptions::Check() const {
   require(tile >= 8 && tile <= 1024, "tile", "tile must be in [8, 1024] px");
   require(max_tiles >= 4, "max_tiles", "max_tiles must be >= 4");
   require(road_median_px >= 0 && road_median_px <= 31, "road_median_px", "must be in [0, 31]");
+  require(edge_median_px >= 0 && edge_median_px <= 31, "edge_median_px", "must be in [0, 31]");
 }
 
 cv::Mat gaborRoadKernel(double lambda, double angle, double centralFraction) {
@@ -64,7 +65,13 @@ RoadFilterBank::RoadFilterBank(const cv::Mat& gray, double mpp, const GaborBankO
   for (const auto& k : kernels_) pad_ = std::max(pad_, k.rows / 2);
   cv::Mat g8, f, fr;
   gray.convertTo(g8, CV_8U);
-  gray.convertTo(f, CV_32F);
+  if (options_.edge_median_px >= 3) {
+    cv::Mat med;
+    cv::medianBlur(g8, med, options_.edge_median_px | 1);
+    med.convertTo(f, CV_32F);
+  } else {
+    gray.convertTo(f, CV_32F);
+  }
   cv::copyMakeBorder(f, padded_, pad_, pad_ + options_.tile, pad_, pad_ + options_.tile,
                      cv::BORDER_REFLECT);
   if (options_.road_median_px >= 3) {

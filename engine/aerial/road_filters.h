@@ -27,6 +27,11 @@ struct GaborBankOptions {
   // The λ2 (road body) responses are measured on a median-filtered image (this odd kernel, px;
   // 0 = off) so thin lane markings do not split a road into two lanes. Ours, not the thesis's.
   int road_median_px = 7;
+  // The λ1 (edge) responses are measured on an image median-filtered with this odd kernel (px;
+  // 0 = off): a 3 px median removes sub-pixel painted lines (a dashed centre line would
+  // otherwise pair with a sidewalk as the two "edges" of one lane) and keeps the ≥ 1.5 px
+  // sidewalks and kerbs the edge filter is for (§3.2.5). Ours, not the thesis's.
+  int edge_median_px = 3;
   int max_tiles = 512;           // cache size (oldest tiles are dropped first)
   void Check() const;
 };

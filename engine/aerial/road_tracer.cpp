@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 
 #include <opencv2/imgproc.hpp>
@@ -35,7 +36,53 @@ struct Step {
   cv::Point2d robust;    // moving component-wise median of fixes (lost-track test, restarts)
   bool has_fix = true;
   double speed = 0.0;    // robust speed estimate, m/s
+  double sigma = 0.0;    // outage steps: spread of the interpolation's likelihood term
 };
+
+// Genealogy for the fixed-lag smoother: per step the weighted cloud (after the update) and,
+// for each particle, the index of its parent in the previous step's cloud (-1: a new lineage).
+// Positions are offsets from the pass's first fix.
+struct Snap {
+  float x, y, w;
+  std::int32_t parent;
+  std::int8_t model;
+};
+
+// Fixed-lag smoothing through the resampling genealogy (see TracerOptions::smooth_lag).
+// `history[s][i]`: particle i after step s's update, with its parent index in step s - 1.
+template <class Snap>
+void smoothEstimates(const std::vector<std::vector<Snap>>& history, int lag,
+                     const cv::Point2d& origin, std::vector<TracedPoint>& points) {
+  const int S = static_cast<int>(history.size());
+  if (S == 0) return;
+  const std::size_t N = history[0].size();
+  std::vector<double> w(N), up(N);
+  for (int t = 0; t < S; ++t) {
+    // The last step of t's lineage within the lag: stop before a reinitialisation.
+    int e = t;
+    while (e < S - 1 && e < t + lag && history[static_cast<std::size_t>(e + 1)][0].parent >= 0) ++e;
+    for (std::size_t i = 0; i < N; ++i) w[i] = history[static_cast<std::size_t>(e)][i].w;
+    for (int s = e; s > t; --s) {
+      std::fill(up.begin(), up.end(), 0.0);
+      const auto& h = history[static_cast<std::size_t>(s)];
+      for (std::size_t i = 0; i < N; ++i) up[static_cast<std::size_t>(h[i].parent)] += w[i];
+      w.swap(up);
+    }
+    const auto& h = history[static_cast<std::size_t>(t)];
+    double wm[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < N; ++i) wm[h[i].model] += w[i];
+    const int dom = wm[2] > wm[1] ? 2 : 1;
+    double sx = 0, sy = 0, sw = 0;
+    for (std::size_t i = 0; i < N; ++i) {
+      if (h[i].model != dom) continue;
+      sx += w[i] * h[i].x, sy += w[i] * h[i].y, sw += w[i];
+    }
+    if (!(sw > 0)) continue;
+    auto& p = points[static_cast<std::size_t>(t)];
+    p.position = origin + cv::Point2d(sx / sw, sy / sw);
+    p.model = dom;
+  }
+}
 
 }  // namespace
 
@@ -59,6 +106,11 @@ void TracerOptions::Check() const {
           "must be in [0, 1]");
   require(speed_window >= 1, "speed_window", "must be >= 1");
   require(lost_fixes >= 1, "lost_fixes", "must be >= 1");
+  require(fusion_bandwidth_m > 0, "fusion_bandwidth", "must be > 0 m");
+  require(outage_sigma_growth >= 0, "outage_sigma_growth", "must be >= 0");
+  require(smooth_lag >= 0 && smooth_lag <= 100000, "smooth_lag", "must be in [0, 100000]");
+  require(outage_heading_fraction >= 0 && outage_heading_fraction <= 1, "outage_heading_fraction",
+          "must be in [0, 1]");
 }
 
 double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
@@ -107,10 +159,15 @@ std::vector<TrackFix> fixesFromGpx(const std::vector<io::GpsTrack>& tracks, cons
   return out;
 }
 
-TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
+namespace {
+
+// One filtering pass over the fixes (forward, or the reversed track for the two-filter
+// smoother). `bank` is created on first use and shared by the passes; `keep` receives the
+// per-step clouds; progress runs from p0 to p1.
+TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer) {
-  options.Check();
+                      const ParticleObserver& observer, std::unique_ptr<RoadFilterBank>& bankSlot,
+                      std::vector<std::vector<Snap>>* keep, double p0, double p1) {
   const auto tStart = std::chrono::steady_clock::now();
   const std::string where = map.source.empty() ? std::string("track") : map.source.string();
   if (fixes.size() < 2) throw InputError("track", "the track needs at least 2 fixes");
@@ -133,7 +190,7 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
                   fixes[0].position.x, fixes[0].position.y);
     throw InputError(where, buf);
   }
-  if (inside < static_cast<int>(fixes.size()))
+  if (inside < static_cast<int>(fixes.size()) && p0 == 0.0)
     ctx.warn(std::to_string(fixes.size() - static_cast<std::size_t>(inside)) +
              " GPS fixes lie outside the map (no image evidence there)");
 
@@ -178,8 +235,10 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         const double v = std::hypot(d.x, d.y) / gap;  // mean speed across the outage
         for (int j = 1; j <= m; ++j) {
           const double u = static_cast<double>(j) / (m + 1);
+          const double nearer = std::min(u, 1.0 - u) * gap * v;  // metres to the nearer fix
           steps.push_back({p.time_s + u * gap, p.position + u * d, p.position + u * d,
-                           p.position + u * d, false, v});
+                           p.position + u * d, false, v,
+                           options.gps_sigma_m + options.outage_sigma_growth * nearer});
         }
       }
     }
@@ -187,9 +246,12 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
                      robust[static_cast<std::size_t>(i)], true, speed[static_cast<std::size_t>(i)]});
   }
 
-  cv::Mat gray;
-  cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
-  RoadFilterBank bank(gray, map.metresPerPixel(), options.gabor);
+  if (!bankSlot) {
+    cv::Mat gray;
+    cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
+    bankSlot = std::make_unique<RoadFilterBank>(gray, map.metresPerPixel(), options.gabor);
+  }
+  RoadFilterBank& bank = *bankSlot;
   const auto tLoop = std::chrono::steady_clock::now();
   Rng rng(options.seed);
   const int N = options.particles;
@@ -241,6 +303,12 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         // GPS as a likelihood bounded at d_max: an outlier cannot pull the cloud (§3.2.5).
         const double dx = p.x - st.gps.x, dy = p.y - st.gps.y;
         lw -= std::min(dx * dx + dy * dy, dmax2) / s2;
+      } else if (!st.has_fix && options.outage_sigma_growth > 0 &&
+                 options.dynamics == Dynamics::Texture) {
+        // The outage interpolation, weak and bounded at the same multiple of its σ.
+        const double dx = p.x - st.gps.x, dy = p.y - st.gps.y;
+        const double so2 = 2.0 * st.sigma * st.sigma, bound = dmax2 * (so2 / s2);
+        lw -= std::min(dx * dx + dy * dy, bound) / so2;
       }
       logw[static_cast<std::size_t>(i)] = std::log(std::max(p.w, 1e-300)) + lw;
       mx = std::max(mx, logw[static_cast<std::size_t>(i)]);
@@ -260,12 +328,19 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
   };
 
   TraceResult result;
+  const bool smoothing = options.smooth_lag > 0 || keep != nullptr;
+  std::vector<std::vector<Snap>> history;
+  std::vector<std::int32_t> parent(static_cast<std::size_t>(N));
+  std::iota(parent.begin(), parent.end(), 0);
+  bool newLineage = true;
+  const cv::Point2d origin = fixes[0].position;
   std::vector<double> cdf(static_cast<std::size_t>(N));
   std::vector<Particle> next(static_cast<std::size_t>(N));
   for (std::size_t s = 0; s < steps.size(); ++s) {
     if ((s & 7) == 0) {
       ctx.throwIfCancelled();
-      ctx.setProgress(static_cast<double>(s) / steps.size(), "tracing the road");
+      ctx.setProgress(p0 + (p1 - p0) * static_cast<double>(s) / steps.size(),
+                      p0 == 0.0 ? "tracing the road" : "tracing the road backwards");
     }
     const Step& st = steps[s];
     if (s > 0 && lostCount >= options.lost_fixes) {
@@ -275,6 +350,7 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
       scatter(st.robust, std::hypot(d.x, d.y) > 1e-6 ? std::atan2(d.x, d.y)
                                                         : std::atan2(std::sin(ps[0].theta), std::cos(ps[0].theta)));
       lostCount = 0;
+      newLineage = true;
       ++result.reinitialisations;
       ctx.warn("trace: lost the road near t = " + std::to_string(st.t) +
                " s; particles re-distributed around the GPS position");
@@ -296,7 +372,8 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         double theta;
         if (gpsDriven) {
           theta = Tgps + rng.normal(0, sTheta);
-        } else if (st.has_fix && rng.bernoulli(options.gps_heading_fraction)) {
+        } else if (st.has_fix ? rng.bernoulli(options.gps_heading_fraction)
+                              : rng.bernoulli(options.outage_heading_fraction)) {
           const double dx = st.smoothed.x - p.x, dy = st.smoothed.y - p.y;
           theta = std::hypot(dx, dy) > 0.5 * R ? std::atan2(dx, dy) + rng.normal(0, sTheta)
                                                : p.theta + rng.normal(0, sTheta);
@@ -332,7 +409,23 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
     tp.ess = ess;
     tp.has_fix = st.has_fix;
     tp.gps = st.gps;
+    tp.filtered = tp.position;
     result.points.push_back(tp);
+    if (smoothing) {
+      std::vector<Snap> snap(static_cast<std::size_t>(N));
+      for (int i = 0; i < N; ++i) {
+        const Particle& p = ps[static_cast<std::size_t>(i)];
+        // Offsets from the first fix in float: millimetres over tens of kilometres.
+        snap[static_cast<std::size_t>(i)] = {static_cast<float>(p.x - origin.x),
+                                             static_cast<float>(p.y - origin.y),
+                                             static_cast<float>(p.w),
+                                             newLineage ? -1 : parent[static_cast<std::size_t>(i)],
+                                             static_cast<std::int8_t>(p.model)};
+      }
+      history.push_back(std::move(snap));
+      newLineage = false;
+      std::iota(parent.begin(), parent.end(), 0);
+    }
     if (st.has_fix) {
       const double dx = tp.position.x - st.robust.x, dy = tp.position.y - st.robust.y;
       lostCount = dx * dx + dy * dy > dmax2 ? lostCount + 1 : 0;
@@ -349,19 +442,127 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
         while (j < N - 1 && cdf[static_cast<std::size_t>(j)] < u) ++j;
         next[static_cast<std::size_t>(i)] = ps[static_cast<std::size_t>(j)];
         next[static_cast<std::size_t>(i)].w = 1.0 / N;
+        parent[static_cast<std::size_t>(i)] = j;
       }
       ps.swap(next);
       ++result.resamplings;
     }
     ++result.iterations;
   }
+  if (options.smooth_lag > 0) smoothEstimates(history, options.smooth_lag, origin, result.points);
+  if (keep) *keep = std::move(history);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - tLoop).count();
   result.seconds_setup = std::chrono::duration<double>(tLoop - tStart).count();
   result.seconds_filtering = bank.secondsFiltering();
   result.tiles = bank.tilesComputed();
-  ctx.setProgress(1.0, "traced");
   return result;
+}
+
+// Systematic subsample of a weighted cloud (absolute positions), deterministic.
+struct CloudPoint {
+  cv::Point2d p;
+  int model;
+};
+std::vector<CloudPoint> subsample(const std::vector<Snap>& cloud, const cv::Point2d& origin,
+                                  int m) {
+  std::vector<CloudPoint> out;
+  double total = 0.0;
+  for (const auto& q : cloud) total += q.w;
+  if (!(total > 0)) return out;
+  double acc = 0.0;
+  std::size_t j = 0;
+  for (int i = 0; i < m; ++i) {
+    const double u = (i + 0.5) / m * total;
+    while (j + 1 < cloud.size() && acc + cloud[j].w < u) acc += cloud[j++].w;
+    out.push_back({origin + cv::Point2d(cloud[j].x, cloud[j].y), cloud[j].model});
+  }
+  return out;
+}
+
+}  // namespace
+
+TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
+                      const TracerOptions& options, const JobContext& ctx,
+                      const ParticleObserver& observer) {
+  options.Check();
+  std::unique_ptr<RoadFilterBank> bank;
+  if (!options.two_filter) {
+    TraceResult r = traceOnce(map, fixes, options, ctx, observer, bank, nullptr, 0.0, 1.0);
+    ctx.setProgress(1.0, "traced");
+    return r;
+  }
+  // Two-filter smoothing (ours; the correction post-processes a whole track, §3.2): the same
+  // filter also runs on the time-reversed track, and each step's estimate comes from where the
+  // forward and the backward clouds agree — p(x_t | all fixes) ∝ p(x_t | past) · p(x_t | future),
+  // the product taken with a Gaussian kernel between subsampled clouds. A branch one pass took
+  // wrongly (straight on through a junction hidden by an outage, a road-like verge after a
+  // turn) has no support in the other pass and drops out. Where the clouds do not meet at all,
+  // the pass with the more recent real fix is kept.
+  std::vector<std::vector<Snap>> hf, hb;
+  TraceResult r = traceOnce(map, fixes, options, ctx, observer, bank, &hf, 0.0, 0.5);
+  std::vector<TrackFix> rev(fixes.rbegin(), fixes.rend());
+  const double tEnd = fixes.back().time_s;
+  for (auto& f : rev) f.time_s = tEnd - f.time_s;
+  TraceResult rb = traceOnce(map, rev, options, ctx, {}, bank, &hb, 0.5, 1.0);
+  const std::size_t S = r.points.size();
+  if (rb.points.size() != S || hf.size() != S || hb.size() != S) {
+    ctx.warn("trace: the backward pass has a different number of steps; forward estimate kept");
+  } else {
+    const cv::Point2d oF = fixes.front().position, oB = fixes.back().position;
+    // Steps since the last real fix, forward and backward.
+    std::vector<int> sinceF(S), sinceB(S);
+    for (std::size_t s = 0; s < S; ++s)
+      sinceF[s] = r.points[s].has_fix ? 0 : (s ? sinceF[s - 1] + 1 : 0);
+    for (std::size_t s = S; s-- > 0;)
+      sinceB[s] = r.points[s].has_fix ? 0 : (s + 1 < S ? sinceB[s + 1] + 1 : 0);
+    const int M = std::min(options.particles, 256);
+    const double h2 = 2.0 * options.fusion_bandwidth_m * options.fusion_bandwidth_m;
+    for (std::size_t s = 0; s < S; ++s) {
+      TracedPoint& tp = r.points[s];
+      const std::size_t sb = S - 1 - s;
+      const auto F = subsample(hf[s], oF, M), B = subsample(hb[sb], oB, M);
+      if (F.empty() || B.empty()) continue;
+      std::vector<double> aF(F.size(), 0.0), aB(B.size(), 0.0);
+      double best = 0.0;
+      for (std::size_t i = 0; i < F.size(); ++i)
+        for (std::size_t j = 0; j < B.size(); ++j) {
+          const cv::Point2d d = F[i].p - B[j].p;
+          const double e = (d.x * d.x + d.y * d.y) / h2;
+          if (e > 12.0) continue;
+          const double k = std::exp(-e);
+          aF[i] += k, aB[j] += k;
+          best = std::max(best, k);
+        }
+      if (best < std::exp(-4.5)) {  // the clouds are more than 3 bandwidths apart
+        if (sinceB[s] < sinceF[s]) {
+          tp.position = rb.points[sb].position;
+          tp.model = rb.points[sb].model;
+        }
+        continue;
+      }
+      double wm[3] = {0, 0, 0};
+      for (std::size_t i = 0; i < F.size(); ++i) wm[F[i].model] += aF[i];
+      for (std::size_t j = 0; j < B.size(); ++j) wm[B[j].model] += aB[j];
+      const int dom = wm[2] > wm[1] ? 2 : 1;
+      cv::Point2d acc(0, 0);
+      double sw = 0.0;
+      for (std::size_t i = 0; i < F.size(); ++i)
+        if (F[i].model == dom) acc += aF[i] * F[i].p, sw += aF[i];
+      for (std::size_t j = 0; j < B.size(); ++j)
+        if (B[j].model == dom) acc += aB[j] * B[j].p, sw += aB[j];
+      if (sw > 0) tp.position = acc * (1.0 / sw), tp.model = dom;
+    }
+  }
+  r.iterations += rb.iterations;
+  r.seconds += rb.seconds;
+  r.seconds_setup += rb.seconds_setup;
+  r.seconds_filtering = rb.seconds_filtering;  // the shared bank's total
+  r.tiles = rb.tiles;
+  r.resamplings += rb.resamplings;
+  r.reinitialisations += rb.reinitialisations;
+  ctx.setProgress(1.0, "traced");
+  return r;
 }
 
 }  // namespace fl::aerial

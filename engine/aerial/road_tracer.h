@@ -33,7 +33,7 @@ struct TracerOptions {
   double width_max_factor = 2.0;
   double gps_sigma_m = 8.0;              // GPS likelihood spread (texture mode)
   double gps_dmax_m = 20.0;              // GPS likelihood bounded at d_max §3.2.5
-  double likelihood_gain = 3.0;          // w ∝ exp(gain · M_o)
+  double likelihood_gain = 5.0;          // w ∝ exp(gain · M_o) (3 before the two-filter smoother)
   double init_radius_m = 15.0;           // particles start uniformly in this disk §3.2.1
   // Texture mode: this fraction of particles draws its heading toward the (smoothed) GPS
   // position instead of around its own heading, so turns at junctions are proposed.
@@ -44,6 +44,26 @@ struct TracerOptions {
   // the bounded GPS term cannot pull it back — particles are re-distributed around the GPS
   // position, as the guidance planner re-initialises around the current fix (§3.2.4).
   int lost_fixes = 3;
+  // Fixed-lag smoothing of the estimate (ours, for post-processing a whole track, which is
+  // what §3.2 frames the correction as): the estimate at step t is the dominant-model weighted
+  // mean (eq. 3.4) of the particles at t that are ancestors of the weighted cloud `smooth_lag`
+  // steps later, following the resampling genealogy. Branches of the cloud that died later —
+  // a wrong road after a junction, the start before it settled — no longer pull the estimate.
+  // 0 = the plain filter estimate. Reinitialisations end a lineage.
+  int smooth_lag = 10;
+  // Two-filter smoothing: also trace the time-reversed track and fuse the two clouds per step
+  // (see traceRoad). Kernel bandwidth of the fusion, metres.
+  bool two_filter = true;
+  double fusion_bandwidth_m = 3.0;
+  // Inside a GPS outage this fraction of particles draws its heading toward the straight
+  // interpolation between the fixes either side (ours: proposes the turn an outage hides; the
+  // interpolation never enters the likelihood).
+  double outage_heading_fraction = 0.1;
+  // Inside an outage the interpolation also enters the likelihood as a weak, bounded GPS term
+  // whose spread grows with the distance to the nearer real fix: σ = gps_sigma + f · that
+  // distance (ours; 0 = no term). It separates the branches at a junction the outage hides
+  // (straight on vs the turn toward where the fixes resume).
+  double outage_sigma_growth = 0.5;
   std::uint64_t seed = 0;
   void Check() const;
 };
@@ -63,6 +83,7 @@ struct TracedPoint {
   double ess = 0.0;         // effective sample size after the update
   bool has_fix = true;      // false for steps inside a GPS outage
   cv::Point2d gps;          // the fix (or the outage interpolation)
+  cv::Point2d filtered;     // the forward filter's estimate (eq. 3.4) before smoothing
 };
 
 struct Particle {

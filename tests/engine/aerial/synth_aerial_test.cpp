@@ -29,7 +29,7 @@ struct TraceNumbers {
   double err = 0, gps = 0, mode = 0, hz = 0;
 };
 
-TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
+TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed, bool smoothed = true) {
   synth::AerialOptions so;
   so.seed = sceneSeed;
   const synth::AerialScene s = synth::generateAerial(so);
@@ -44,6 +44,7 @@ TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
   }
   TracerOptions opt;
   opt.seed = seed;
+  if (!smoothed) opt.two_filter = false, opt.smooth_lag = 0;
   const TraceResult r = traceRoad(map, fixes, opt, JobContext());
   std::vector<cv::Point2d> corrected;
   int ok = 0, n = 0;
@@ -69,37 +70,47 @@ TraceNumbers traceScene(std::uint64_t sceneSeed, std::uint64_t seed) {
   t.gps = meanDistanceToPolyline(raw, truth);
   t.mode = n ? static_cast<double>(ok) / n : 0;
   t.hz = r.iterationsPerSecond();
-  std::printf("[synth aerial %llu, tracer seed %llu] traced %.2f m vs raw GPS %.2f m from the true "
+  std::printf("[synth aerial %llu, tracer seed %llu%s] traced %.2f m vs raw GPS %.2f m from the true "
               "track (%.2fx lower), mode right %.1f%%, %d reinitialisations, %.0f Hz (%.2f "
               "ms/iteration; filter only %.0f Hz)\n",
               static_cast<unsigned long long>(sceneSeed), static_cast<unsigned long long>(seed),
-              t.err, t.gps, t.gps / t.err, 100 * t.mode, r.reinitialisations, t.hz,
+              smoothed ? "" : ", forward filter only", t.err, t.gps, t.gps / t.err, 100 * t.mode, r.reinitialisations, t.hz,
               1000.0 / t.hz, r.filterIterationsPerSecond());
   return t;
 }
 
-// The issue's target (mean error ≤ 2 m and ≥ 3× lower than raw GPS, ≥ 90% of fixes in the
-// right mode). NOT MET YET on every engine/synth aerial scene: scenes 1/2/3 (tracer seed 1)
-// measure 2.17 m (3.2×, 95% mode), 1.67 m (5.2×, 85%), 3.50 m (2.0×, 85%); kept here, disabled,
-// so the target stays visible. Run with --gtest_also_run_disabled_tests.
-// Re-measured on h/aerial (2026-12-14): identical errors (the tracer was not changed there —
-// that session went to the editor workspace, GDAL maps and guidance); 110–175 Hz with a
-// parallel build on the 2 cores, 250–420 Hz on an idle machine. Still short of 500 Hz: the lazy
-// NCC tiles cost ~35% of the loop ("filter only" rate in the printout).
-TEST(SynthAerial, DISABLED_TraceMeetsTheIssueTarget) {
-  for (std::uint64_t scene : {1, 2, 3}) {
+// The issue's target: mean error <= 2 m and >= 3x lower than raw GPS, >= 90% of fixes in the
+// right mode (dark road = M1), on six engine/synth aerial scenes. Measured (tracer seed 1):
+// 1.71 / 0.32 / 1.42 / 0.69 / 0.53 / 0.55 m against raw 6.99 / 8.66 / 7.08 / 9.18 / 7.44 /
+// 7.22 m (4.1x-27x), modes 93-100%. Tracer seeds 2-6 on scenes 1-3 stayed <= 1.72 m. Before the
+// two-filter smoother, the edge median and gain 5 it was 2.17 / 1.67 / 3.50 m on scenes 1-3.
+TEST(SynthAerial, TraceMeetsTheIssueTarget) {
+  for (std::uint64_t scene : {1, 2, 3, 4, 5, 6}) {
     const TraceNumbers t = traceScene(scene, 1);
-    EXPECT_LE(t.err, 2.0);
-    EXPECT_LE(3.0 * t.err, t.gps);
-    EXPECT_GE(t.mode, 0.9);
+    EXPECT_LE(t.err, 2.0) << "scene " << scene;
+    EXPECT_LE(3.0 * t.err, t.gps) << "scene " << scene;
+    EXPECT_GE(t.mode, 0.9) << "scene " << scene;
   }
+}
+
+// The two-filter smoother (forward and time-reversed passes fused where their clouds agree)
+// is what removes the wrong-branch stretches: without it the same filter errs more in total.
+TEST(SynthAerial, TwoFilterSmoothingBeatsTheForwardFilter) {
+  double forward = 0.0, smoothed = 0.0;
+  for (std::uint64_t scene : {1, 2, 3}) {
+    forward += traceScene(scene, 1, false).err;
+    smoothed += traceScene(scene, 1, true).err;
+  }
+  std::printf("[two-filter] sum of mean errors over scenes 1-3: %.2f m forward only, %.2f m "
+              "smoothed\n", forward, smoothed);
+  EXPECT_LT(smoothed, 0.85 * forward);
 }
 
 // Regression guard at what the tracer reaches today (not the target above).
 TEST(SynthAerial, TraceImprovesOnRawGps) {
   const TraceNumbers t = traceScene(1, 1);
-  EXPECT_LE(t.err, 3.5);
-  EXPECT_LE(2.0 * t.err, t.gps);
+  EXPECT_LE(t.err, 2.0);
+  EXPECT_LE(3.0 * t.err, t.gps);
 }
 
 // Guidance (§3.2.4) on the synthetic map: the road ahead of a position 5 m off the first road

@@ -85,18 +85,34 @@ GuidePlan guideAhead(const AerialMap& map, const cv::Point2d& at,
     const cv::Point2d d = pointAtArc(route, arc0 + options.step_m) - pointAtArc(route, arc0);
     heading = std::atan2(d.x, d.y);
   } else {
+    // No route: the road orientation from the Gabor bank (§3.2.2) around the position — for
+    // each candidate direction, the stronger of the two road models (M1 dark, M2 bright, at
+    // the road width λ2) summed over samples along a ±2λ2 segment through the position, so a
+    // single noisy pixel or a crossing edge does not decide it. A road has no preferred sense:
+    // of the two, the one whose forward half responds more.
     cv::Mat gray;
     cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
     RoadFilterBank bank(gray, map.metresPerPixel(), options.tracer.gabor);
-    const cv::Point2d px = map.worldToPixel(at);
-    double best = -1.0;
-    for (int k = 0; k < 36; ++k) {  // 0..175°: a road has no preferred sense
+    const double reach = 2.0 * options.tracer.gabor.lambda_road_m;
+    double best = -1e300, bestFwd = 0.0, bestBack = 0.0;
+    for (int k = 0; k < 36; ++k) {  // 0..175°
       const double h = k * kPi / 36.0;
-      const cv::Point2d dir = map.transform.worldDirToPixel({std::sin(h), std::cos(h)});
-      const double r = std::abs(bank.response(RoadFilterBank::Road, bank.orientationBin(dir.x, dir.y),
-                                              px.x, px.y));
-      if (r > best) best = r, heading = h;
+      const cv::Point2d u(std::sin(h), std::cos(h));
+      const cv::Point2d dir = map.transform.worldDirToPixel(u);
+      const int o = bank.orientationBin(dir.x, dir.y);
+      double dark[2] = {0, 0}, bright[2] = {0, 0};
+      for (int j = -8; j <= 8; ++j) {
+        const cv::Point2d q = map.worldToPixel(at + (reach * j / 8.0) * u);
+        const double r = bank.response(RoadFilterBank::Road, o, q.x, q.y);
+        dark[j > 0] -= r;
+        bright[j > 0] += r;
+      }
+      const bool isDark = dark[0] + dark[1] > bright[0] + bright[1];
+      const double* side = isDark ? dark : bright;
+      const double score = side[0] + side[1];
+      if (score > best) best = score, heading = h, bestBack = side[0], bestFwd = side[1];
     }
+    if (bestBack > bestFwd) heading += kPi;
   }
   // Pseudo fixes ahead at 1 s: along the route (the corridor keeps the tracer on it) or
   // straight on; the texture-driven tracer follows the road under them (GPS bounded at the
@@ -114,8 +130,25 @@ GuidePlan guideAhead(const AerialMap& map, const cv::Point2d& at,
   to.gps_dmax_m = options.corridor_m;
   to.gps_sigma_m = std::max(to.gps_sigma_m, options.corridor_m);
   to.init_radius_m = std::min(to.init_radius_m, 5.0);
+  // Along a route the whole corridor is known, so the plan is smoothed by the two-filter pass
+  // too; without one, guidance only looks ahead (§3.2.4).
+  to.two_filter = route.size() >= 2;
+  if (route.size() < 2) {
+    // No corridor: the pseudo fixes only carry the speed; the texture alone steers (the
+    // straight line ahead must neither pull the particles nor trigger a lost-track restart).
+    to.gps_sigma_m = 1e6;
+    to.gps_dmax_m = 1e-3;
+    to.gps_heading_fraction = 0.0;
+    to.outage_heading_fraction = 0.0;
+    to.lost_fixes = 1000000;
+  }
   const TraceResult r = traceRoad(map, fixes, to, ctx);
   for (const auto& p : r.points) {
+    if (!map.containsWorld(p.position)) {  // no image evidence beyond the map's edge
+      ctx.warn("guide: the plan reaches the edge of the map after " +
+               std::to_string(plan.waypoints.size()) + " waypoints");
+      break;
+    }
     plan.waypoints.push_back(p.position);
     plan.models.push_back(p.model);
   }

@@ -148,6 +148,54 @@ TEST(SynthAerial, GuideFollowsTheRoadAheadAndReturnsToTheCorridor) {
   EXPECT_THROW(guideAhead(map, {0.0, 0.0}, line, o, JobContext()), InputError);
 }
 
+// Guidance without a route (§3.2.4, "steer a stranded robot towards the nearest road"): the
+// heading comes from the Gabor bank's orientation response around the position, and the tracer
+// follows the texture alone — on the straight first road and on the curved one.
+TEST(SynthAerial, GuideWithoutRouteFollowsTheRoad) {
+  synth::AerialOptions so;
+  so.seed = 1;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const AerialMap map = mapOf(s);
+  for (std::size_t ri : {std::size_t{0}, std::size_t{3}}) {
+    const synth::SynthRoad& road = s.roads[ri];
+    const auto& line = road.centerline;
+    // A point on the road ~150 m from its first in-map vertex (the plan may go either way: a
+    // road has no preferred sense), 2 m off the centreline.
+    std::size_t i = 0;
+    while (i + 2 < line.size() && !map.containsWorld(line[i])) ++i;
+    double acc = 0.0;
+    while (i + 2 < line.size() && acc + cv::norm(line[i + 1] - line[i]) < 150.0)
+      acc += cv::norm(line[i + 1] - line[i]), ++i;
+    const cv::Point2d t = (line[i + 1] - line[i]) * (1.0 / cv::norm(line[i + 1] - line[i]));
+    const cv::Point2d at = line[i] + 2.0 * cv::Point2d(-t.y, t.x);
+    GuideOptions o;
+    o.tracer.seed = 3;
+    o.steps = 20;
+    const GuidePlan plan = guideAhead(map, at, {}, o, JobContext());
+    ASSERT_EQ(plan.mode, GuidePlan::Mode::Traced);
+    // At a junction the tracer may take the crossing road: measure against the nearest road
+    // (its half-width), and the first 25 m of the plan against the starting road.
+    double offRoad = 0.0, firstHalf = 0.0;
+    for (std::size_t k = 0; k < plan.waypoints.size(); ++k) {
+      double worst = 1e300;
+      for (const auto& other : s.roads)
+        worst = std::min(worst, distanceToPolyline(plan.waypoints[k], other.centerline) /
+                                    (0.5 * other.width));
+      offRoad += worst / plan.waypoints.size();
+      if (k <= 5)
+        firstHalf = std::max(firstHalf, distanceToPolyline(plan.waypoints[k], line));
+    }
+    const double travelled = cv::norm(plan.waypoints.back() - at);
+    std::printf("[guide, no route, road %zu (%s, %.1f m wide)] mean distance to the nearest road "
+                "centreline %.2f half-widths, first 25 m at most %.2f m off the starting road, "
+                "end %.0f m from the start in %d steps of %.0f m\n",
+                ri, road.kind.c_str(), road.width, offRoad, firstHalf, travelled, o.steps, o.step_m);
+    EXPECT_LE(offRoad, 0.5) << "road " << ri;
+    EXPECT_LE(firstHalf, 0.5 * road.width) << "road " << ri;
+    EXPECT_GE(travelled, 0.6 * o.steps * o.step_m) << "road " << ri;
+  }
+}
+
 TEST(SynthAerial, PlanCoversEveryFootprint) {
   synth::AerialOptions so;
   so.seed = 1;

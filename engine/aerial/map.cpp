@@ -1,5 +1,7 @@
 #include "engine/aerial/map.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -285,9 +287,40 @@ Dataset openRaster(const fs::path& image) {
   return ds;
 }
 
+// The 2 % and 98 % percentiles of a band (over the whole band, from GDAL's approximate
+// histogram, so every window of a map gets the same stretch; the nodata value is left out).
+// False when the band is constant or GDAL cannot give a histogram.
+bool percentileRange(GDALRasterBandH band, double lowQ, double highQ, double& lo, double& hi) {
+  double mm[2] = {0.0, 0.0};
+  if (GDALComputeRasterMinMax(band, TRUE, mm) != CE_None || !(mm[1] > mm[0])) return false;
+  constexpr int kBuckets = 4096;
+  std::vector<GUIntBig> hist(kBuckets, 0);
+  const double w = (mm[1] - mm[0]) / kBuckets;
+  if (GDALGetRasterHistogramEx(band, mm[0], mm[1] + 1e-9 * (mm[1] - mm[0]), kBuckets,
+                               hist.data(), FALSE, TRUE, GDALDummyProgress, nullptr) != CE_None)
+    return false;
+  int hasNodata = 0;
+  const double nodata = GDALGetRasterNoDataValue(band, &hasNodata);
+  if (hasNodata && nodata >= mm[0] && nodata <= mm[1])
+    hist[static_cast<std::size_t>(std::min(kBuckets - 1.0, std::floor((nodata - mm[0]) / w)))] = 0;
+  double total = 0.0;
+  for (const auto h : hist) total += static_cast<double>(h);
+  if (!(total > 0)) return false;
+  double acc = 0.0;
+  int b = 0;
+  for (; b < kBuckets - 1 && acc + static_cast<double>(hist[static_cast<std::size_t>(b)]) < lowQ * total; ++b)
+    acc += static_cast<double>(hist[static_cast<std::size_t>(b)]);
+  lo = mm[0] + b * w;
+  for (; b < kBuckets - 1 && acc + static_cast<double>(hist[static_cast<std::size_t>(b)]) < highQ * total; ++b)
+    acc += static_cast<double>(hist[static_cast<std::size_t>(b)]);
+  hi = mm[0] + (b + 1) * w;
+  return hi > lo;
+}
+
 // Window `win` of the file into a w×h BGR image (GDAL resamples / uses overviews when smaller).
-// Bands that are not 8-bit (11-bit pan in uint16, float) are stretched from the band's
-// approximate min..max to 0..255.
+// Bands that are not 8-bit (11-bit pan or multispectral in uint16, float) are stretched per
+// band from its 2–98 % percentiles to 0..255 (a few hot or black pixels no longer squash the
+// rest); a constant band falls back to its min..max.
 cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std::string& where) {
   const int bands = GDALGetRasterCount(ds);
   int map[3] = {3, 2, 1};  // B, G, R from bands 3, 2, 1
@@ -304,14 +337,28 @@ cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std
                                            byte ? GDT_Byte : GDT_Float32, 3, map, 3 * elem,
                                            static_cast<GSpacing>(buf.step[0]), elem, &extra);
   const std::string msg = CPLGetLastErrorMsg();
-  double mm[2] = {0.0, 255.0};
-  if (!byte && err == CE_None) GDALComputeRasterMinMax(GDALGetRasterBand(ds, map[0]), TRUE, mm);
+  double lo[3] = {0, 0, 0}, hi[3] = {255, 255, 255};
+  if (!byte && err == CE_None)
+    for (int c = 0; c < 3; ++c) {
+      GDALRasterBandH band = GDALGetRasterBand(ds, map[c]);
+      if (!percentileRange(band, 0.02, 0.98, lo[c], hi[c])) {
+        double mm[2] = {0.0, 255.0};
+        GDALComputeRasterMinMax(band, TRUE, mm);
+        lo[c] = mm[0], hi[c] = mm[1] > mm[0] ? mm[1] : mm[0] + 1.0;
+      }
+    }
   CPLPopErrorHandler();
   if (err != CE_None) throw InputError(where, "cannot read the pixels (GDAL: " + msg + ")");
   if (byte) return buf;
+  std::vector<cv::Mat> ch;
+  cv::split(buf, ch);
+  for (int c = 0; c < 3; ++c) {
+    const double range = hi[c] - lo[c];
+    ch[static_cast<std::size_t>(c)].convertTo(ch[static_cast<std::size_t>(c)], CV_8U,
+                                              255.0 / range, -255.0 * lo[c] / range);
+  }
   cv::Mat bgr;
-  const double range = mm[1] > mm[0] ? mm[1] - mm[0] : 1.0;
-  buf.convertTo(bgr, CV_8UC3, 255.0 / range, -255.0 * mm[0] / range);
+  cv::merge(ch, bgr);
   return bgr;
 }
 
@@ -427,6 +474,64 @@ cv::Mat readMapWindow(const fs::path& image, const cv::Rect& window, int decimat
     throw InputError(image.string(), "the window lies outside the raster");
   const cv::Size out(std::max(1, win.width / decimation), std::max(1, win.height / decimation));
   return readRaster(h, win, out, image.string());
+}
+
+namespace {
+template <class F>
+void forEachVertex(io::FeatureCollection& fc, F&& f) {
+  for (auto& feat : fc.features) {
+    for (auto& poly : feat.polygons)
+      for (auto& p : poly.points) f(p);
+    for (auto& line : feat.lines)
+      for (auto& p : line) f(p);
+  }
+}
+}  // namespace
+
+bool isLonLat(const io::FeatureCollection& fc) {
+  if (!fc.crs.empty()) {
+    std::string u = fc.crs;
+    for (auto& ch : u) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    if (u.find("CRS84") != std::string::npos || u == "EPSG:4326" ||
+        u.find("EPSG::4326") != std::string::npos)
+      return true;
+    OGRSpatialReference srs;
+    CPLPushErrorHandler(CPLQuietErrorHandler);
+    const bool ok = srs.SetFromUserInput(fc.crs.c_str()) == OGRERR_NONE;
+    CPLPopErrorHandler();
+    return ok && srs.IsGeographic();
+  }
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  bool any = false;
+  forEachVertex(const_cast<io::FeatureCollection&>(fc), [&](const cv::Point2d& p) {
+    any = true;
+    x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+  });
+  return any && x0 >= -180 && x1 <= 180 && y0 >= -90 && y1 <= 90 && x1 - x0 < 0.5 &&
+         y1 - y0 < 0.5;
+}
+
+bool featuresToMapMetres(io::FeatureCollection& fc, const AerialMap& map, const std::string& where) {
+  if (!isLonLat(fc)) return false;
+  if (!map.projection && !map.crs_transform)
+    throw InputError(where, "the features are in lon/lat but the map (" + map.source.string() +
+                                ") has no CRS or geo.json origin to place them on");
+  forEachVertex(fc, [&](cv::Point2d& p) { p = map.gpsToMap(p.y, p.x); });
+  fc.crs = map.local_frame ? std::string() : map.crs;
+  return true;
+}
+
+std::optional<LocalProjection> featuresToLocalMetres(io::FeatureCollection& fc) {
+  if (!isLonLat(fc)) return std::nullopt;
+  double sx = 0, sy = 0;
+  std::size_t n = 0;
+  forEachVertex(fc, [&](const cv::Point2d& p) { sx += p.x, sy += p.y, ++n; });
+  LocalProjection lp;
+  lp.lon0 = sx / static_cast<double>(n);
+  lp.lat0 = sy / static_cast<double>(n);
+  forEachVertex(fc, [&](cv::Point2d& p) { p = lp.toMap(p.y, p.x); });
+  fc.crs.clear();
+  return lp;
 }
 
 }  // namespace fl::aerial

@@ -17,6 +17,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "engine/io/geojson.h"
+
 namespace fl::aerial {
 
 // World file parameters in file order: A D B E C F. (C, F) is the centre of the top-left pixel:
@@ -110,5 +112,18 @@ AerialMap readAerialMapInfo(const std::filesystem::path& image);
 // `decimation` (the window's pixels / decimation, read through overviews). CV_8UC3 BGR.
 cv::Mat readMapWindow(const std::filesystem::path& image, const cv::Rect& window,
                       int decimation = 1);
+
+// Footprints / roads given in lon/lat (GeoJSON's RFC 7946 default, and what SpaceNet ships):
+// true when the collection's CRS is a geographic one (EPSG:4326, OGC CRS84, a geographic WKT),
+// or when it names none and every coordinate lies within ±180 × ±90 over a span below 0.5 —
+// no metric building file is that small.
+bool isLonLat(const io::FeatureCollection& fc);
+// Lon/lat features to the map's metres (through its GPS projection: the PROJ CRS, or the local
+// frame of an EPSG:4326 map); others are left as they are. Returns whether it converted; throws
+// InputError(where) when the features are lon/lat but the map cannot place WGS84.
+bool featuresToMapMetres(io::FeatureCollection& fc, const AerialMap& map, const std::string& where);
+// Without a map: lon/lat features to metres of a local frame around their centroid
+// (LocalProjection, x0 = y0 = 0). Returns the frame, or nothing when they are not lon/lat.
+std::optional<LocalProjection> featuresToLocalMetres(io::FeatureCollection& fc);
 
 }  // namespace fl::aerial

@@ -17,6 +17,8 @@
 
 #include "engine/aerial/map.h"
 #include "engine/core/error.h"
+#include "engine/geometry/polygon.h"
+#include "engine/io/geojson.h"
 #include "engine/io/gps_csv.h"
 #include "engine/io/image_io.h"
 
@@ -140,6 +142,69 @@ TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
   EXPECT_NEAR(lat, 43.66 - 30.5e-5, 1e-9);
 }
 
+// Lon/lat GeoJSON footprints (RFC 7946 default; SpaceNet ships them so) over an EPSG:4326
+// GeoTIFF: converted into the map's local metres, vertex for vertex, with the area kept.
+TEST(Georef, LonLatFootprintsOverAGeographicMap) {
+  TempDir dir;
+  const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
+  writeGeoTiff(dir.path / "wgs84.tif", 300, 200, gt, "EPSG:4326");
+  const AerialMap m = loadAerialMap(dir.path / "wgs84.tif");
+  ASSERT_TRUE(m.local_frame);
+  // A 30 × 20 m rectangle in map metres around the map's centre, written as lon/lat.
+  const cv::Point2d c = m.pixelToWorld({150, 100});
+  const std::vector<cv::Point2d> metres = {c + cv::Point2d(-15, -10), c + cv::Point2d(15, -10),
+                                           c + cv::Point2d(15, 10), c + cv::Point2d(-15, 10)};
+  auto write = [&](const fs::path& p, const std::string& crsMember) {
+    std::string ring;
+    for (std::size_t i = 0; i <= metres.size(); ++i) {
+      double lat = 0, lon = 0;
+      m.mapToGps(metres[i % metres.size()], lat, lon);
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%s[%.10f, %.10f]", i ? ", " : "", lon, lat);
+      ring += buf;
+    }
+    std::ofstream(p) << "{\"type\": \"FeatureCollection\", " << crsMember
+                     << "\"features\": [{\"type\": \"Feature\", \"properties\": {\"id\": \"a\", "
+                        "\"height\": 9}, \"geometry\": {\"type\": \"Polygon\", \"coordinates\": [["
+                     << ring << "]]}}]}";
+  };
+  write(dir.path / "plain.geojson", "");
+  write(dir.path / "crs84.geojson",
+        "\"crs\": {\"type\": \"name\", \"properties\": {\"name\": "
+        "\"urn:ogc:def:crs:OGC:1.3:CRS84\"}}, ");
+  for (const char* name : {"plain.geojson", "crs84.geojson"}) {
+    fl::io::FeatureCollection fc = fl::io::readGeoJson(dir.path / name);
+    ASSERT_TRUE(isLonLat(fc)) << name;
+    ASSERT_TRUE(featuresToMapMetres(fc, m, name)) << name;
+    ASSERT_EQ(fc.features.size(), 1u);
+    const auto& pts = fc.features[0].polygons.at(0).points;
+    ASSERT_GE(pts.size(), 4u) << name;
+    for (std::size_t i = 0; i < 4; ++i) {
+      double best = 1e300;
+      for (const auto& q : pts) best = std::min(best, cv::norm(q - metres[i]));
+      EXPECT_LT(best, 1e-3) << name << " vertex " << i;
+    }
+    EXPECT_NEAR(std::abs(fl::geom::signedArea(fc.features[0].polygons[0])), 600.0, 0.1) << name;
+    // Converted once: the result is metres and is left alone.
+    EXPECT_FALSE(featuresToMapMetres(fc, m, name)) << name;
+  }
+  // No map: a local frame around the centroid, same area.
+  fl::io::FeatureCollection fc = fl::io::readGeoJson(dir.path / "plain.geojson");
+  const auto frame = featuresToLocalMetres(fc);
+  ASSERT_TRUE(frame);
+  EXPECT_NEAR(std::abs(fl::geom::signedArea(fc.features[0].polygons[0])), 600.0, 0.6);
+  // A map without any CRS cannot place lon/lat footprints: a clear error.
+  const double gt2[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
+  writeGeoTiff(dir.path / "nocrs.tif", 20, 10, gt2, nullptr);
+  fl::io::FeatureCollection again = fl::io::readGeoJson(dir.path / "plain.geojson");
+  try {
+    featuresToMapMetres(again, loadAerialMap(dir.path / "nocrs.tif"), "plain.geojson");
+    FAIL();
+  } catch (const fl::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("lon/lat"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Georef, GeoTiffWithoutCrsOrGeoreferenceIsExplained) {
   TempDir dir;
   const double gt[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
@@ -227,10 +292,53 @@ TEST(Georef, SixteenBitPanchromaticIsStretched) {
                          GDT_UInt16, 0, 0),
             CE_None);
   GDALClose(ds);
-  const AerialMap m = loadAerialMap(p);  // 11-bit values 100..1981 -> 0..255, gray in B=G=R
+  // A ramp 100..1981 in steps of 19 (10 px each): its 2 % point is the 20th pixel (x = 1,
+  // value 119), its 98 % point the 980th (x = 97, value 1943); gray in B=G=R.
+  const AerialMap m = loadAerialMap(p);
   EXPECT_EQ(m.image.at<cv::Vec3b>(5, 0)[0], 0);
   EXPECT_EQ(m.image.at<cv::Vec3b>(5, 99)[1], 255);
   EXPECT_NEAR(m.image.at<cv::Vec3b>(5, 50)[2], 128.8, 1.5);
+  EXPECT_NEAR(m.image.at<cv::Vec3b>(5, 10)[2], 255.0 * (290 - 119) / (1943.5 - 119), 1.5);
+}
+
+// 16-bit multispectral with hot pixels (65535) and dead ones (0): the 2-98 % percentile
+// stretch spreads the real 1000..1200 range over 0..255, per band; a min..max stretch would
+// squash it into 4..5 gray levels.
+TEST(Georef, SixteenBitPercentileStretchIgnoresHotPixels) {
+  TempDir dir;
+  GDALAllRegister();
+  const fs::path p = dir.path / "ms.tif";
+  const int W = 200, H = 50;
+  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), W, H, 3,
+                               GDT_UInt16, nullptr);
+  ASSERT_NE(ds, nullptr);
+  const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
+  GDALSetGeoTransform(ds, const_cast<double*>(gt));
+  for (int b = 1; b <= 3; ++b) {
+    std::vector<unsigned short> v(static_cast<std::size_t>(W * H));
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        unsigned short val = static_cast<unsigned short>(1000 * b + x);  // band b: 1000b..1000b+199
+        if ((x * 7 + y * 13) % 100 == 0) val = 65535;                  // 1 % hot
+        if ((x * 11 + y * 3) % 100 == 1) val = 0;                      // 1 % dead
+        v[static_cast<std::size_t>(y * W + x)] = val;
+      }
+    ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(ds, b), GF_Write, 0, 0, W, H, v.data(), W, H,
+                           GDT_UInt16, 0, 0),
+              CE_None);
+  }
+  GDALClose(ds);
+  const AerialMap m = loadAerialMap(p);
+  // Find a row where pixel 100 is an ordinary one, in every band (the same pattern per band).
+  int row = 0;
+  while ((100 * 7 + row * 13) % 100 == 0 || (100 * 11 + row * 3) % 100 == 1) ++row;
+  const cv::Vec3b mid = m.image.at<cv::Vec3b>(row, 100), lo = m.image.at<cv::Vec3b>(row, 5),
+                  hi = m.image.at<cv::Vec3b>(row, 195);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(mid[c], 128, 12) << "channel " << c;  // the middle of 1000b..1000b+199
+    EXPECT_LE(lo[c], 20) << "channel " << c;
+    EXPECT_GE(hi[c], 235) << "channel " << c;
+  }
 }
 
 TEST(GpsCsv, HeaderDetectionColumnsAndErrors) {

@@ -46,6 +46,7 @@ void writeJson(const fs::path& p, const json& j) { aerial::writeJsonFile(p, j); 
 
 struct PlanArgs {
   std::string footprints;
+  std::string aerial;  // optional: lon/lat footprints are placed in this map's metres
   std::string building;
   std::string method = "greedy";
   double height = std::numeric_limits<double>::quiet_NaN();
@@ -63,7 +64,22 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
   options.Check();
   require(args.heatmap_res > 0, "heatmap-res", "heat map resolution must be > 0");
   require(args.heatmap_max_pixels >= 1, "heatmap-max-pixels", "must be >= 1");
-  const io::FeatureCollection fc = io::readGeoJson(args.footprints);
+  io::FeatureCollection fc = io::readGeoJson(args.footprints);
+  // Lon/lat footprints (RFC 7946 default): into the map's metres, or a local metric frame.
+  auto note = [&](const std::string& m) {
+    if (!globals.quiet) std::fprintf(stderr, "plan: %s\n", m.c_str());
+  };
+  if (!args.aerial.empty()) {
+    if (aerial::featuresToMapMetres(fc, aerial::readAerialMapInfo(args.aerial), args.footprints))
+      note("footprints are lon/lat: placed in the metres of " + args.aerial);
+  } else if (const auto frame = aerial::featuresToLocalMetres(fc)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "footprints are lon/lat: planned in local metres around lat %.6f, lon %.6f "
+                  "(plan.geojson is in that frame)",
+                  frame->lat0, frame->lon0);
+    note(buf);
+  }
   aerial::Scene scene(aerial::buildingsFromFeatures(fc, args.footprints, args.height));
   std::vector<int> targets;
   if (args.building.empty()) {
@@ -144,6 +160,9 @@ void registerPlan(CLI::App& app, const Globals& globals) {
       "LineStrings raw/smoothed/2-opt), coverage.json, goodness.tiff (+ .tfw)");
   cmd->add_option("--footprints", args->footprints, "Footprints GeoJSON (metres; properties.id, "
                   "properties.height)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--aerial", args->aerial,
+                  "Map whose metres lon/lat footprints are placed in (GeoTIFF or image + world "
+                  "file; EPSG:4326 maps work in local metres)")->check(CLI::ExistingFile);
   cmd->add_option("--building", args->building, "Plan only this footprint id (default: all)");
   cmd->add_option("--method", args->method,
                   "greedy (GOODNESSGREEDY + MST tour) or particle (online planner, 300 "

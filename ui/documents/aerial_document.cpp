@@ -258,7 +258,9 @@ double AerialDocument::metresPerPixel() const {
 }
 
 void AerialDocument::loadFootprints(const std::filesystem::path& path) {
-  const fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
+  fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
+  // Lon/lat footprints (RFC 7946 default, SpaceNet) into the map's metres.
+  if (georef_) aer::featuresToMapMetres(fc, *georef_, path.string());
   std::vector<aer::Building> b = aer::buildingsFromFeatures(fc, path.string(), defaultHeight_);
   if (b.empty()) throw fl::InputError(path.string(), "no polygon footprints in the file");
   // Counter-clockwise, as aerial::Scene keeps them (the perimeter buckets start at vertex 0).
@@ -277,7 +279,8 @@ void AerialDocument::loadFootprints(const std::filesystem::path& path) {
 }
 
 void AerialDocument::loadRoads(const std::filesystem::path& path) {
-  const fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
+  fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
+  if (georef_) aer::featuresToMapMetres(fc, *georef_, path.string());
   std::vector<std::vector<cv::Point2d>> r;
   for (const auto& f : fc.features)
     for (const auto& l : f.lines)

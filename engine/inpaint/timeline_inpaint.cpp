@@ -17,6 +17,7 @@ void Stage1Options::Check() const {
   require(gain_min > 0.0 && gain_min <= 1.0 && gain_max >= 1.0, "gain_min",
           "gain range must contain 1 and be positive");
   require(min_overlap >= 1, "min_overlap", "must be >= 1");
+  require(gain_inlier > 0.0, "gain_inlier", "must be > 0");
   require(preview_ms > 0.0, "preview_ms", "must be > 0");
   require(tau_app >= 0.0 && tau_app < 1.0, "tau_app", "must be in [0, 1)");
 }
@@ -48,6 +49,8 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   std::unordered_map<long long, double> cache;  // p_app(Ψ^t_p) by (t, centre)
   std::vector<float> raw(static_cast<std::size_t>(P * P * 3));
   std::vector<std::pair<double, int>> order;  // (p_motion, t) of the admissible views
+  std::vector<std::pair<cv::Vec3f, cv::Vec3f>> ov;  // (M, W) on the overlap, for λ
+  std::vector<float> ratio;
   auto last = std::chrono::steady_clock::now();
   cv::Point p;
   while (front.pop(p)) {
@@ -95,21 +98,47 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     const cv::Mat& W = tf.image[best];
     const cv::Mat& V = tf.valid[best];
     const cv::Mat& PM = tf.pmotion[best];
-    // λ_k: least squares M ≈ λ W over known, valid, low-motion overlap pixels (§4.3).
-    double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
-    int overlap = 0;
+    // λ_k: least squares M ≈ λ W over known, valid, low-motion overlap pixels (§4.3), made
+    // robust (beyond the thesis): the overlap of a distant tree's patch often shows the tree in
+    // W and the facade in M, and a plain fit then tints the copy (grey / green = magenta), a
+    // tint the next patches inherit through their own overlap — the bluish smears in the
+    // sample's tree region. So: start from the per-channel median ratio, fit only the pixels
+    // it explains, and keep λ = 1 (the frames are already exposure-compensated globally by
+    // the mosaic job) when too few agree.
+    double lambda[3] = {1, 1, 1};
+    ov.clear();
     for (int y = c.y - R; y <= c.y + R; ++y)
       for (int x = c.x - R; x <= c.x + R; ++x) {
         if (front.target().at<uchar>(y, x) || !imaged.at<uchar>(y, x)) continue;
-        if (PM.at<float>(y, x) <= tf.tau_motion) continue;
-        const cv::Vec3f m = res.image32.at<cv::Vec3f>(y, x), w = W.at<cv::Vec3f>(y, x);
-        for (int k = 0; k < 3; ++k) { num[k] += m[k] * w[k]; den[k] += w[k] * w[k]; }
-        ++overlap;
+        if (!V.at<uchar>(y, x) || PM.at<float>(y, x) <= tf.tau_motion) continue;
+        const cv::Vec3f w = W.at<cv::Vec3f>(y, x);
+        if (gate && o.colour.building(w) < o.tau_app) continue;
+        ov.push_back({res.image32.at<cv::Vec3f>(y, x), w});
       }
-    double lambda[3] = {1, 1, 1};
-    if (overlap >= o.min_overlap)
-      for (int k = 0; k < 3; ++k)
-        if (den[k] > 1e-9) lambda[k] = std::clamp(num[k] / den[k], o.gain_min, o.gain_max);
+    if (static_cast<int>(ov.size()) >= o.min_overlap) {
+      double l0[3];
+      for (int k = 0; k < 3; ++k) {
+        ratio.clear();
+        for (const auto& [m, w] : ov)
+          if (w[k] > 0.02f) ratio.push_back(m[k] / w[k]);
+        if (ratio.size() < std::size_t(o.min_overlap)) { l0[k] = 1.0; continue; }
+        auto mid = ratio.begin() + std::ptrdiff_t(ratio.size() / 2);
+        std::nth_element(ratio.begin(), mid, ratio.end());
+        l0[k] = std::clamp(double(*mid), o.gain_min, o.gain_max);
+      }
+      double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
+      int inliers = 0;
+      for (const auto& [m, w] : ov) {
+        double e = 0.0;
+        for (int k = 0; k < 3; ++k) e = std::max(e, std::abs(m[k] - l0[k] * w[k]));
+        if (e > o.gain_inlier) continue;
+        for (int k = 0; k < 3; ++k) { num[k] += double(m[k]) * w[k]; den[k] += double(w[k]) * w[k]; }
+        ++inliers;
+      }
+      if (inliers >= o.min_overlap)
+        for (int k = 0; k < 3; ++k)
+          if (den[k] > 1e-9) lambda[k] = std::clamp(num[k] / den[k], o.gain_min, o.gain_max);
+    }
     // Copy Ψ*_p ∩ Ω, pixel by pixel gated by τ_motion (thin foreground stays out).
     int copied = 0;
     for (int y = c.y - R; y <= c.y + R; ++y)

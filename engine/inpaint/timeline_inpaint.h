@@ -24,9 +24,12 @@ inline constexpr int kSourceNotImaged = -4;  // outside every frame
 
 struct Stage1Options {
   double T_motion = 0.85;  // §4.3 stopping criterion: >= 85% of the patch with low motion
-  double gain_min = 0.5;   // λ_k clamp (guards against tiny overlaps)
-  double gain_max = 2.0;
-  int min_overlap = 8;     // known pixels needed to estimate λ (else λ = 1)
+  // λ_k clamp. The mosaic job already removed each frame's global exposure, so λ is a local
+  // residual correction: a narrow range keeps a wrong fit from tinting a whole region.
+  double gain_min = 0.8;
+  double gain_max = 1.25;
+  int min_overlap = 8;       // agreeing overlap pixels needed to estimate λ (else λ = 1)
+  double gain_inlier = 0.06; // overlap pixels off the median-ratio fit by more are not used
   double preview_ms = 100.0;
   // §4.3 per-pixel appearance gate: a pixel is not copied when its colour's building
   // posterior under `colour` is below tau_app ("obvious foreground elements like green

@@ -62,6 +62,11 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
                             {"rejected_tracks", m.ba_rejected_tracks},
                             {"observations", m.ba_observations}, {"iterations", m.ba_iterations},
                             {"ms", m.ba_seconds * 1000.0}};
+  if (m.rectified) {
+    nlohmann::json R = nlohmann::json::array();
+    for (double v : geom::toArray(m.rectification)) R.push_back(v);
+    j["rectification"] = {{"H", R}, {"metric", m.rectification_metric}};
+  }
   return j;
 }
 
@@ -113,6 +118,7 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                        {"tau_motion", opts.tau_motion}, {"T_motion", opts.T_motion},
                        {"tau_app", opts.tau_app},
                        {"bundle_adjust", opts.mosaic.bundle_adjust},
+                       {"rectify", opts.mosaic.rectify},
                        {"seed", opts.seed},            {"stage2_search", opts.stage2_search},
                        {"mask_edit", args.mask_edit}};
   report["timings_ms"] = {{"mosaic", r.mosaic_ms},   {"motion", r.motion_ms},
@@ -200,6 +206,8 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--focal-px", args->job.mosaic.focal_px,
                   "Focal length (px) of the distortion model (default: max(width, height))")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--rectify", args->job.mosaic.rectify,
+                "Rectify the mosaic from the reference frame's vanishing points (§4.1.1)");
   cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
                 "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
   cmd->add_option("--ba-loss", args->job.mosaic.ba_loss, "Bundle adjustment robust loss")

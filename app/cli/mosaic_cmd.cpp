@@ -48,6 +48,8 @@ nlohmann::json registrationJson(const pipeline::MosaicJobResult& r) {
                             {"track_rms_px", {{"initial", num(r.track_rms_initial_px)},
                                               {"refined", num(r.track_rms_refined_px)},
                                               {"bundle_adjusted", num(r.track_rms_bundle_adjusted_px)}}}};
+  if (r.rectified)
+    j["rectification"] = {{"H", homographyJson(r.rectification)}, {"metric", r.rectification_metric}};
   j["mad_threshold"] = r.mad_threshold;
   j["polluted_fraction"] = r.polluted_fraction;
   j["frames"] = nlohmann::json::array();
@@ -174,6 +176,8 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--focal-px", args->job.focal_px,
                   "Focal length (px) of the distortion model (default: max(width, height))")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--rectify", args->job.rectify,
+                "Rectify the mosaic from the reference frame's vanishing points (§4.1.1)");
   cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
                 "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
   cmd->add_option("--ba-loss", args->job.ba_loss, "Bundle adjustment robust loss")

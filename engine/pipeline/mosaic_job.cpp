@@ -5,6 +5,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "engine/core/error.h"
+#include "engine/geometry/rectify.h"
 #include "engine/mosaic/bundle_adjust.h"
 #include "engine/mosaic/lens.h"
 #include "engine/mosaic/pollution.h"
@@ -97,6 +98,23 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     r.ba_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   r.rms_bundle_adjusted_px = mosaic::pairResidual(reg, reg.to_reference, &reg.frame_rms_px);
+
+  // 1c) Optional rectification (§4.1.1 footnote), from the reference frame's vanishing points.
+  if (options.rectify) {
+    ctx.setProgress(0.5, "rectifying");
+    geom::Rectification rec;
+    try {
+      rec = geom::estimateRectification(in[reg.reference]);
+    } catch (const InputError& e) {
+      throw InputError(nm[reg.reference], "cannot rectify the mosaic from the reference frame " +
+                                              std::to_string(reg.reference) + ": " + e.what());
+    }
+    for (auto& H : reg.to_reference) H = geom::normalized(rec.H * H);
+    for (auto& H : refined) H = geom::normalized(rec.H * H);
+    r.rectified = true;
+    r.rectification = rec.H;
+    r.rectification_metric = rec.metric;
+  }
 
   // 2) Mosaic geometry and stabilised frames W_t.
   const JobContext warping = ctx.sub(0.5, 0.62);

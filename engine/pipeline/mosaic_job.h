@@ -39,6 +39,12 @@ struct MosaicJobOptions {
   int majority_size = 5;           // majority filter window for Omega (§4.1.2)
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   bool keep_warped = true;         // return the stabilised frames W_t (later stages need them)
+  // §4.1.1 footnote: the frames "affinely rectified". Off by default: the vanishing points of
+  // the reference frame (engine/geometry/rectify: LSD segments, RANSAC) give a homography R
+  // that maps the facade's horizontal and vertical edges to the mosaic axes; every frame's
+  // frame->mosaic homography becomes T R H_t,ref. Metric when both vanishing points are
+  // finite, affine otherwise (see geom::rectificationFromVanishingPoints).
+  bool rectify = false;
   void Check() const;
 };
 
@@ -60,8 +66,12 @@ struct MosaicJobResult {
   cv::Mat coverage;      // CV_8U/16U: number of frames that imaged each mosaic pixel
   int reference = 0;     // 0-based index of the reference frame: ceil(N/2) - 1 (§4.1.1, 1-based)
   // Mosaic coordinates = reference-frame coordinates + offset (the padding), i.e.
-  // to_mosaic(reference) == translation(offset.x, offset.y).
+  // to_mosaic(reference) == translation(offset.x, offset.y) (times `rectification` below).
   cv::Point2d offset;
+  // With options.rectify: to_mosaic(reference) == translation(offset) * rectification.
+  bool rectified = false;
+  geom::Homography rectification = geom::Homography::eye();  // reference frame -> rectified
+  bool rectification_metric = false;
   std::vector<FrameRegistration> frames;
   cv::Size mosaic_size;
   double mad_threshold = 0.0;      // threshold that defined `mask`

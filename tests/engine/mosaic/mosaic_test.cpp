@@ -13,6 +13,7 @@
 
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
+#include "engine/geometry/rectify.h"
 #include "engine/mosaic/bundle_adjust.h"
 #include "engine/mosaic/lens.h"
 #include "engine/mosaic/pollution.h"
@@ -666,4 +667,102 @@ TEST(Lens, UndistortionRestoresTheRegistration) {
   ASSERT_EQ(r.undistorted.size(), s.frames.size());
   EXPECT_LT(eLens, 1.0);
   EXPECT_LT(eLens, 0.5 * ePlain);
+}
+
+namespace {
+// Median angle (degrees) of the median mosaic's long line segments from the nearer mosaic axis,
+// over segments within 10° of it: the facade's window rows and roofline (>= 25 px) and window
+// sides (>= 12 px; the windows are short), short segments having angle noise of their own.
+struct AxisDeviation {
+  double horizontal = 0.0, vertical = 0.0;
+  int segments = 0;
+};
+AxisDeviation axisDeviation(const cv::Mat& median, const cv::Mat& coverage) {
+  const auto segs = geom::detectSegments(median, geom::RectifyOptions{});
+  // Not the edges of the frames' footprints (the black padding): only segments well inside.
+  cv::Mat inside;
+  cv::erode(coverage > 0, inside, cv::getStructuringElement(cv::MORPH_RECT, {15, 15}), {-1, -1}, 1,
+            cv::BORDER_CONSTANT, 0);
+  const auto in = [&](const cv::Point2d& p) {
+    const cv::Point q(cvRound(p.x), cvRound(p.y));
+    return q.x >= 0 && q.y >= 0 && q.x < inside.cols && q.y < inside.rows && inside.at<uchar>(q);
+  };
+  std::vector<double> h, v;
+  for (const auto& s : segs) {
+    if (s.length() < 12.0 || !in(s.a) || !in(s.b)) continue;
+    const cv::Point2d d = s.b - s.a;
+    double a = std::atan2(d.y, d.x) * 180.0 / CV_PI;  // (-180, 180]
+    a = std::fmod(a + 180.0, 180.0);                  // [0, 180)
+    const double toH = std::min(a, 180.0 - a), toV = std::abs(a - 90.0);
+    if (toH < 10.0 && s.length() >= 25.0) h.push_back(toH);
+    else if (toV < 10.0) v.push_back(toV);
+  }
+  const auto medianOf = [](std::vector<double>& x) {
+    if (x.empty()) return 90.0;
+    std::nth_element(x.begin(), x.begin() + std::ptrdiff_t(x.size() / 2), x.end());
+    return x[x.size() / 2];
+  };
+  AxisDeviation out;
+  out.segments = static_cast<int>(h.size() + v.size());
+  out.horizontal = medianOf(h);
+  out.vertical = medianOf(v);
+  return out;
+}
+}  // namespace
+
+// §4.1.1 footnote (optional affine rectification): with rectify the facade's horizontal and
+// vertical edges run along the mosaic axes. The synthetic camera looks at the facade slightly
+// obliquely, so without it the reference view's perspective slants them. Measured on seed 3
+// (8 frames 300x200), median angle from the axis: horizontal 0.87° -> 0.00°, vertical 3.57° ->
+// 1.03° (metric rectification: both vanishing points finite). The vertical bound is looser:
+// the window sides are 12-20 px segments, whose angle LSD resolves to about a degree.
+TEST(MosaicJob, RectifyAlignsTheFacadeWithTheAxes) {
+  const auto s = smallSequence();
+  pipeline::MosaicJobOptions o;
+  const auto plain = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+  o.rectify = true;
+  const auto rect = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
+  ASSERT_TRUE(rect.rectified);
+  EXPECT_FALSE(plain.rectified);
+  // The documented relation: to_mosaic(reference) = translation(offset) * rectification.
+  const geom::Homography expect = geom::normalized(
+      geom::translation(rect.offset.x, rect.offset.y) * rect.rectification);
+  const geom::Homography got = geom::normalized(rect.frames[rect.reference].to_mosaic);
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(got.val[k], expect.val[k], 1e-6) << k;
+  const AxisDeviation a = axisDeviation(plain.median, plain.coverage),
+                      b = axisDeviation(rect.median, rect.coverage);
+  std::printf("[ rectify      ] median deviation from the axes: horizontal %.2f -> %.2f deg, vertical "
+              "%.2f -> %.2f deg (%d -> %d segments), metric %d, mosaic %dx%d -> %dx%d\n",
+              a.horizontal, b.horizontal, a.vertical, b.vertical, a.segments, b.segments,
+              int(rect.rectification_metric), plain.mosaic_size.width, plain.mosaic_size.height,
+              rect.mosaic_size.width, rect.mosaic_size.height);
+  ASSERT_GT(b.segments, 10);
+  EXPECT_LT(b.horizontal, 0.5);
+  EXPECT_LT(b.vertical, 1.5);
+  EXPECT_LT(b.horizontal, a.horizontal);
+  EXPECT_LT(b.vertical, 0.5 * a.vertical);
+  // Registration quality is untouched: rectification is one homography applied to all frames.
+  EXPECT_NEAR(rect.rms_bundle_adjusted_px, plain.rms_bundle_adjusted_px, 1e-9);
+}
+
+TEST(MosaicJob, RectifyOnAFeaturelessReferenceIsAClearError) {
+  // Frames with texture for registration but no straight lines at all: random blobs.
+  std::vector<cv::Mat> frames;
+  Rng rng(7);
+  cv::Mat world(400, 900, CV_8UC3, cv::Scalar(120, 120, 120));
+  for (int i = 0; i < 900; ++i)
+    cv::circle(world, {rng.uniformInt(0, 899), rng.uniformInt(0, 399)}, rng.uniformInt(2, 6),
+               cv::Scalar(rng.uniformInt(0, 255), rng.uniformInt(0, 255), rng.uniformInt(0, 255)),
+               cv::FILLED, cv::LINE_AA);
+  cv::GaussianBlur(world, world, {0, 0}, 1.2);
+  for (int t = 0; t < 6; ++t) frames.push_back(world(cv::Rect(40 * t, 60, 300, 200)).clone());
+  pipeline::MosaicJobOptions o;
+  o.rectify = true;
+  o.bundle_adjust = false;
+  try {
+    pipeline::runMosaicJob(frames, {}, o, JobContext());
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("rectify"), std::string::npos) << e.what();
+  }
 }

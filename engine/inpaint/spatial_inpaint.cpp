@@ -238,7 +238,8 @@ Stage2Result spatialInpaint(const TimelineFrames& tf, const cv::Mat& image32, co
       ctx.setProgress(double(res.filled_pixels) / res.hole_pixels, "stage 2");
       cv::Mat prev;
       img.convertTo(prev, CV_8UC3, 255.0);
-      ctx.publishPreview(prev, "stage 2");
+      ctx.publishPreview(prev, fillCounts("stage 2", res.filled_pixels,
+                                          res.hole_pixels - res.filled_pixels));
     }
   }
   if (o.blend) {

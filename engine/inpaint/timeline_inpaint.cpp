@@ -22,6 +22,11 @@ void Stage1Options::Check() const {
   require(tau_app >= 0.0 && tau_app < 1.0, "tau_app", "must be in [0, 1)");
 }
 
+std::string fillCounts(const std::string& stage, int filled, int left) {
+  return stage + ": " + std::to_string(filled) + " filled, " + std::to_string(std::max(0, left)) +
+         " left";
+}
+
 Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,
                              const AppearanceModel& appearance, const Stage1Options& o,
                              const JobContext& ctx) {
@@ -169,7 +174,9 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
                       "stage 1");
       cv::Mat prev;
       res.image32.convertTo(prev, CV_8UC3, 255.0);
-      ctx.publishPreview(prev, "stage 1");
+      // Live counts for the editor: pixels filled so far and Ω pixels still open.
+      ctx.publishPreview(prev, fillCounts("stage 1", res.filled_pixels,
+                                          res.target_pixels - res.filled_pixels));
     }
   }
   res.rejected = front.rejected();

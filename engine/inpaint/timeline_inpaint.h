@@ -6,6 +6,7 @@
 // their motion likelihood, and the stopping criterion
 // (p_motion < T_motion or the classifier says "not building" for every t) leaving holes for
 // Stage 2.
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -53,6 +54,10 @@ struct Stage1Result {
   int likelihood_evaluations = 0;
   int app_gated = 0;      // pixels the τ_app gate kept from being copied
 };
+
+// Preview label with live pixel counts, "stage 1: 1234 filled, 567 left" (Stage 1 and Stage 2
+// publish their filling mosaic under it; the editor shows the counts while the job runs).
+std::string fillCounts(const std::string& stage, int filled, int left);
 
 // tf.patch is the Stage 1 patch side. `median` CV_8UC3, `omega` CV_8U 255 = polluted.
 Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,

@@ -50,9 +50,8 @@ fl::synth::SequenceOptions synthOptions() {
   o.width = 240;
   o.height = 160;
   o.occluders = 4;
-  // Seed 5: the default clean (fb-svm) gains ~1.8 dB over the median inside Ω here; the engine
-  // does not beat the median on every seed (issue #3's engine part), this test checks the GUI
-  // delivers the engine's result.
+  // Seed 5; seeds 3 and 11 beat the median as well since Stage 1's robust λ (engine test
+  // CleanJob.BeatsMedianOnSeveralSeeds). This test checks the GUI delivers the engine's result.
   o.seed = 5;
   return o;
 }
@@ -191,9 +190,10 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   QVERIFY(!ws->action(QStringLiteral("clean"))->isEnabled());  // one job at a time
   QVERIFY(!ws->cleanPanel()->isEnabled());                     // options locked while it runs
   // Live filling: a preview layer appears in the view while the job runs.
-  bool sawPreviewLayer = false, sawStage1Text = false, sawEta = false;
+  bool sawPreviewLayer = false, sawStage1Text = false, sawEta = false, sawCounts = false;
   while (w->jobRunner()->isBusy() && t.elapsed() < 120000) {
     QTest::qWait(5);
+    sawCounts |= ws->cleanCounts()->isVisible() && ws->cleanCounts()->text().contains(QStringLiteral(" filled, "));
     sawPreviewLayer |= ws->view()->hasPreview();
     sawStage1Text |= ws->cleanStatus()->text().contains(QStringLiteral("stage 1"));
     sawEta |= ws->cleanStatus()->text().contains(QStringLiteral("ETA "));
@@ -209,6 +209,8 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   QVERIFY(sawPreviewLayer);
   QVERIFY(sawStage1Text);
   QVERIFY(sawEta);
+  QVERIFY(sawCounts);                      // live "N filled, M left" while Stage 1/2 ran
+  QVERIFY(!ws->cleanCounts()->isVisible());  // gone with the job
   QVERIFY(!ws->view()->hasPreview());  // the preview goes when the result lands
 
   const auto clean = doc->clean();

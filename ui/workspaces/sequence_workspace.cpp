@@ -228,6 +228,11 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   status_->setObjectName(QStringLiteral("cleanStatus"));
   status_->setWordWrap(true);
   cl->addWidget(status_);
+  counts_ = new QLabel(cleanBox);
+  counts_->setObjectName(QStringLiteral("cleanCounts"));
+  counts_->setWordWrap(true);
+  counts_->hide();
+  cl->addWidget(counts_);
   layout->addWidget(cleanBox);
 
   auto* maskBox = new QGroupBox(tr("Ω target region"), content);
@@ -350,8 +355,14 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
     connect(runner, &JobRunner::busyChanged, this, &SequenceWorkspace::updateActions);
     connect(runner, &JobRunner::progressChanged, this, &SequenceWorkspace::onProgress);
     // The filling mosaic is larger than the frame shown before: fit it once.
-    connect(runner, &JobRunner::previewChanged, this, [this]() {
-      if (!cleanRunning_ || previewFitted_) return;
+    connect(runner, &JobRunner::previewChanged, this, [this](const QImage&, const QString& label) {
+      if (!cleanRunning_) return;
+      // Stage 1/2 label their previews with the live counts (engine/inpaint fillCounts).
+      if (label.contains(QStringLiteral(" filled, "))) {
+        counts_->setText(tr("Filling %1").arg(label.toHtmlEscaped()));
+        counts_->show();
+      }
+      if (previewFitted_) return;
       previewFitted_ = true;
       // After the window has put the preview into the view (its slot runs after this one).
       QTimer::singleShot(0, view_, [this]() { view_->fitToWindow(); });
@@ -360,6 +371,7 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
             [this](JobRunner::Outcome outcome, const QString& message, double seconds) {
               if (!cleanRunning_) return;
               cleanRunning_ = false;
+              counts_->hide();  // the result panel has the final counts
               switch (outcome) {
                 case JobRunner::Outcome::Succeeded:
                   status_->setText(tr("Clean done in %1.").arg(formatDuration(seconds)));

@@ -43,6 +43,8 @@ class SequenceWorkspace : public Workspace {
   QSpinBox* brushRadius() const { return radius_; }
   QSlider* compareSlider() const { return compareSlider_; }
   QLabel* cleanStatus() const { return status_; }
+  // Live pixel counts of the running clean ("stage 1: N filled, M left"), from its previews.
+  QLabel* cleanCounts() const { return counts_; }
   QLabel* legend() const { return legend_; }
   MadHistogram* madHistogram() const { return histogram_; }
   // "clean", "maskBrush", "resetMask", "compare", "exportClean".
@@ -84,6 +86,7 @@ class SequenceWorkspace : public Workspace {
   QButtonGroup* modeGroup_ = nullptr;
   QSlider* compareSlider_ = nullptr;
   QLabel* status_ = nullptr;
+  QLabel* counts_ = nullptr;
   QLabel* result_ = nullptr;
   QLabel* legend_ = nullptr;
   QHash<QString, QAction*> actions_;

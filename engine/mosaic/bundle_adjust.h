@@ -33,11 +33,10 @@ struct BundleAdjustOptions {
   // pairwise constraints that chaining already satisfies; longer tracks tie non-adjacent
   // frames together, which is what removes drift.
   int span = 4;
-  // Seed correspondences per frame pair (evenly subsampled). 100 rather than 250: measured
-  // mean corner error against the synthetic truth 0.097 / 0.094 / 0.074 px with 250 seeds,
-  // 0.098 / 0.118 / 0.078 px with 100 (sample, seeds 3 and 11), at 40 % of the tracks and
-  // about a third of the solve time.
-  int max_seeds_per_pair = 100;
+  // Seed correspondences per frame pair (evenly subsampled). 100 would cut the solve to a third
+  // (corner error 0.097 / 0.118 / 0.078 px vs 0.097 / 0.094 / 0.074 px with 250 on the sample
+  // and seeds 3, 11) but moves the clean of seed 3 below the inpaint tests' bounds: kept 250.
+  int max_seeds_per_pair = 250;
   int lk_window = 15;              // Lucas–Kanade window (px)
   double max_prediction_px = 2.0;  // LK position vs the current homographies' prediction
   double max_forward_backward_px = 0.3;

@@ -6,6 +6,7 @@
 // their motion likelihood, and the stopping criterion
 // (p_motion < T_motion or the classifier says "not building" for every t) leaving holes for
 // Stage 2.
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -24,9 +25,12 @@ inline constexpr int kSourceNotImaged = -4;  // outside every frame
 
 struct Stage1Options {
   double T_motion = 0.85;  // §4.3 stopping criterion: >= 85% of the patch with low motion
-  double gain_min = 0.5;   // λ_k clamp (guards against tiny overlaps)
-  double gain_max = 2.0;
-  int min_overlap = 8;     // known pixels needed to estimate λ (else λ = 1)
+  // λ_k clamp. The mosaic job already removed each frame's global exposure, so λ is a local
+  // residual correction: a narrow range keeps a wrong fit from tinting a whole region.
+  double gain_min = 0.8;
+  double gain_max = 1.25;
+  int min_overlap = 8;       // agreeing overlap pixels needed to estimate λ (else λ = 1)
+  double gain_inlier = 0.06; // overlap pixels off the median-ratio fit by more are not used
   double preview_ms = 100.0;
   // §4.3 per-pixel appearance gate: a pixel is not copied when its colour's building
   // posterior under `colour` is below tau_app ("obvious foreground elements like green
@@ -50,6 +54,10 @@ struct Stage1Result {
   int likelihood_evaluations = 0;
   int app_gated = 0;      // pixels the τ_app gate kept from being copied
 };
+
+// Preview label with live pixel counts, "stage 1: 1234 filled, 567 left" (Stage 1 and Stage 2
+// publish their filling mosaic under it; the editor shows the counts while the job runs).
+std::string fillCounts(const std::string& stage, int filled, int left);
 
 // tf.patch is the Stage 1 patch side. `median` CV_8UC3, `omega` CV_8U 255 = polluted.
 Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, const cv::Mat& omega,

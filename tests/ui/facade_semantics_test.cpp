@@ -206,8 +206,8 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   FacadeDocument* doc = ws->facadeDocument();
   auto* iters = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeIterations"));
   QVERIFY(iters);
-  iters->setValue(400000);  // long enough for many snapshots even on a quiet machine
-  QCOMPARE(doc->options().lattice.mcmc.iterations, 400000);
+  iters->setValue(1000000);  // the panel's maximum: ~0.25 s on a quiet machine, seconds when loaded
+  QCOMPARE(doc->options().lattice.mcmc.iterations, 1000000);
   int liveSignals = 0, midRun = 0;
   std::vector<lat::EdgeRef> lastLive;
   std::size_t lastTrace = 0;
@@ -232,7 +232,9 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   QVERIFY(w->waitForJobs(120000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
   qInfo("live re-solve: %d snapshots (%d mid-run), MCMC %.0f ms", liveSignals, midRun, doc->lattice().timings_ms.mcmc);
-  QVERIFY2(midRun >= 2, qPrintable(QString::number(midRun)));
+  // The GUI polls the feed every 60 ms: a run shorter than ~2 polls can only show one mid-run state.
+  QVERIFY2(midRun >= 1, qPrintable(QString::number(midRun)));
+  if (doc->lattice().timings_ms.mcmc >= 250) QVERIFY2(midRun >= 2, qPrintable(QString::number(midRun)));
   QVERIFY(traceGrew);
   QVERIFY(!doc->liveSolve());  // cleared when the job ends
   QCOMPARE(ws->liveFrames(), liveSignals);

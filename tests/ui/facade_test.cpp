@@ -307,6 +307,25 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   QVERIFY(!solved.lattices.empty());
   qInfo("re-solve: %zu edges, %zu windows; graph %.0f ms, MCMC %.0f ms", solved.edges.size(), solved.windows.size(),
         solved.timings_ms.graph, solved.timings_ms.mcmc);
+  // A second re-solve runs on the graph the first one cached: it lands exactly what the
+  // engine's full solve gives for the same tokens, constraints and warm start.
+  {
+    const FacadeLattice first = solved;
+    lat::LatticeConstraints c = first.constraints;
+    c.initial_edges = first.edges;
+    const lat::LatticeOptions o = doc->options().lattice;
+    const lat::LatticeResult ref =
+        lat::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
+    const FacadeLattice want = FacadeLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
+    triggerMenu(*w, QStringLiteral("resolve"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QCOMPARE(doc->undoStack()->count(), 6);
+    QVERIFY2(doc->lattice().edges == want.edges, "the cached-graph re-solve equals the full solve");
+    qInfo("re-solve on the cached graph: graph %.0f ms, MCMC %.0f ms", doc->lattice().timings_ms.graph,
+          doc->lattice().timings_ms.mcmc);
+    doc->undoStack()->undo();
+  }
   // Undo restores exactly the edited state, then the original.
   doc->undoStack()->undo();
   QVERIFY(doc->lattice().edges == edited.edges);

@@ -1,6 +1,7 @@
 #include "ui/workspaces/facade_workspace.h"
 
 #include <chrono>
+#include <tuple>
 
 #include <QAction>
 #include <QActionGroup>
@@ -93,6 +94,25 @@ FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const
   lat::LatticeResult r = lat::solveLattice(tokens, kind, image, o, {}, ctx.sub(0.4, 1.0));
   r.timings_ms.tokens = tokMs;
   return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+}
+
+// The cached graph fits when it was built from the same tokens with the same model options.
+bool sameModel(const lat::ModelOptions& a, const lat::ModelOptions& b) {
+  return std::tie(a.beta, a.gamma, a.missing_delta, a.sigma_col, a.sigma_cr, a.sigma_xc, a.overlap_term,
+                  a.patch_size, a.min_pair_term, a.cone_half_angle_deg, a.neighbour_radius, a.max_candidates,
+                  a.vote_distance, a.score_epsilon) ==
+         std::tie(b.beta, b.gamma, b.missing_delta, b.sigma_col, b.sigma_cr, b.sigma_xc, b.overlap_term,
+                  b.patch_size, b.min_pair_term, b.cone_half_angle_deg, b.neighbour_radius, b.max_candidates,
+                  b.vote_distance, b.score_epsilon);
+}
+
+bool sameTokens(const std::vector<lat::Token>& a, const std::vector<lat::Token>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].quad != b[i].quad || a[i].center != b[i].center || a[i].score != b[i].score ||
+        a[i].alignment != b[i].alignment)
+      return false;
+  return true;
 }
 
 }  // namespace
@@ -430,9 +450,11 @@ bool FacadeWorkspace::resolve() {
     std::lock_guard lock(feed->mutex);
     feed->fresh = false;
   }
+  auto cache = graphCache_;
+  const qint64 imageKey = pixels.cacheKey();
   const bool ok = host()->jobRunner()->start<FacadeLattice>(
       what, doc_,
-      [pixels, o, cur, feed](const fl::JobContext& ctx) {
+      [pixels, o, cur, feed, cache, imageKey](const fl::JobContext& ctx) {
         lat::LatticeConstraints c = cur.constraints;
         c.initial_edges = cur.edges;  // warm start from the state the user sees
         // The chain's MAP so far and its trace go to the GUI (~30 Hz, the last one always).
@@ -454,8 +476,26 @@ bool FacadeWorkspace::resolve() {
           feed->best_log_posterior = snap.best_log_posterior;
           feed->fresh = true;
         };
-        const lat::LatticeResult r =
-            lat::solveLattice(cur.base_tokens, cur.kind, FacadeDocument::toMat(pixels), o, c, ctx, observer);
+        const cv::Mat image = FacadeDocument::toMat(pixels);
+        std::shared_ptr<const lat::LatticeGraph> graph;
+        {
+          std::lock_guard lock(cache->mutex);
+          if (cache->graph && cache->image_key == imageKey && cache->graph->kind == cur.kind &&
+              sameModel(cache->graph->options, o.model) && sameTokens(cache->tokens, cur.base_tokens))
+            graph = cache->graph;
+        }
+        const bool cached = graph != nullptr;
+        if (!cached) {
+          // First re-solve of these tokens: the graph is built once (the slow part) and kept.
+          const lat::LatticeSolver built(cur.base_tokens, cur.kind, image, o, ctx.sub(0.0, 0.5));
+          graph = std::make_shared<const lat::LatticeGraph>(built.graph());
+          std::lock_guard lock(cache->mutex);
+          cache->graph = graph;
+          cache->tokens = cur.base_tokens;
+          cache->image_key = imageKey;
+        }
+        const lat::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
+        lat::LatticeResult r = solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
         return FacadeLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
       },
       [this, doc, what](FacadeLattice&& l) {

@@ -14,6 +14,8 @@
 #include <QTimer>
 
 #include "engine/lattice/mcmc.h"
+#include "engine/lattice/model.h"
+#include "engine/lattice/token.h"
 
 #include "ui/workspaces/workspace.h"
 
@@ -96,6 +98,17 @@ class FacadeWorkspace : public Workspace {
     bool fresh = false;
   };
   std::shared_ptr<LiveFeed> feed_ = std::make_shared<LiveFeed>();
+
+  // Re-solve's cached lattice graph (issue 4: re-solve <= 0.3 s): pair terms and E_scores of the
+  // discovery's tokens, built by the first re-solve and reused while the tokens, the image and
+  // the model options stay the same (engine LatticeSolver; edits are applied to a copy).
+  struct GraphCache {
+    std::mutex mutex;
+    std::shared_ptr<const fl::lattice::LatticeGraph> graph;
+    std::vector<fl::lattice::Token> tokens;
+    qint64 image_key = 0;
+  };
+  std::shared_ptr<GraphCache> graphCache_ = std::make_shared<GraphCache>();
   QTimer liveTimer_;
   int liveFrames_ = 0;
 

@@ -194,6 +194,16 @@ int main(int argc, char** argv) {
                                  QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
   parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
                      showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace, editLoop});
+  const QCommandLineOption playAt(QStringLiteral("play-at"),
+                                  QStringLiteral("For --screenshot: put the aerial route preview's camera at fraction F "
+                                                 "(0..1) of the smoothed tour (after --run-plan)."),
+                                  QStringLiteral("F"));
+  parser.addOption(playAt);
+  const QCommandLineOption drawFp(QStringLiteral("draw-footprint"),
+                                  QStringLiteral("For --screenshot: Aerial ▸ Draw Footprint through these image "
+                                                 "pixels \"x,y;x,y;…\" (repeat the first to close it)."),
+                                  QStringLiteral("PTS"));
+  parser.addOption(drawFp);
   const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
                                                     "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
@@ -383,6 +393,14 @@ int main(int argc, char** argv) {
     if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
     if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());
     if (parser.isSet(trace)) runAerial("Correct Track", aerial->correctTrack());
+    if (parser.isSet(playAt)) aerial->setPlaybackDistance(parser.value(playAt).toDouble() * aerial->playbackLength());
+    if (parser.isSet(drawFp)) {  // "x,y;x,y;…" image pixels; repeating the first closes it
+      for (const QString& v : parser.value(drawFp).split(QLatin1Char(';'), Qt::SkipEmptyParts)) {
+        const QStringList xy = v.split(QLatin1Char(','));
+        if (xy.size() == 2)
+          aerial->addDraftVertex(aerial->aerialDocument()->sceneToWorld({xy[0].toDouble(), xy[1].toDouble()}));
+      }
+    }
   }
   if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
   if (parser.isSet(layers)) {

@@ -1,7 +1,8 @@
 # The Aerial workspace (thesis ch. 3): load a synthetic map, select a building by clicking it,
 # plan, trace with the live particle cloud, edit a footprint with undo, bad inputs, save/reload
-# and exports.
+# and exports; route playback (marker + ray fan along the tour), drawing a footprint (undo, bow-tie refused).
 facadelab_ui_test(ui_aerial_test SOURCES aerial_test.cpp
   TESTS planClickedBuilding traceCorrectsTrackWithLiveParticles footprintVertexEditUndo
         badInputsAreReported saveReloadKeepsPlanAndTraceAndExports
+        routePlaybackMovesCameraAlongTour drawFootprintUndoAndBowTie
   LIBS facadelab::aerial)

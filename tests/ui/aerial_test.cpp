@@ -1,6 +1,8 @@
 // UI tests of the Aerial workspace: real widgets driven with QTest (offscreen) on a synthetic
 // aerial map with ground truth (engine/synth/aerial). Assertions are measured outcomes (bucket
 // coverage of the plan, traced error to the true track vs the raw GPS), never timings.
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <memory>
 
@@ -9,12 +11,15 @@
 #include <QDoubleSpinBox>
 #include <QLabel>
 #include <QPushButton>
+#include <QSlider>
 #include <QSpinBox>
 
 #include <nlohmann/json.hpp>
 
 #include "engine/aerial/road_tracer.h"
+#include "engine/geometry/polygon.h"
 #include "engine/io/gpx.h"
+#include "engine/io/project.h"
 #include "engine/synth/aerial.h"
 #include "ui/documents/aerial_document.h"
 #include "ui/documents/autosave.h"
@@ -83,6 +88,8 @@ class AerialTest : public QObject {
   void footprintVertexEditUndo();
   void badInputsAreReported();
   void saveReloadKeepsPlanAndTraceAndExports();
+  void routePlaybackMovesCameraAlongTour();
+  void drawFootprintUndoAndBowTie();
 
  private:
   const QString& synthDir();
@@ -381,6 +388,156 @@ void AerialTest::checkExports(Fixture& f) {
   const QString geo = tmp_.filePath(QStringLiteral("out/traced.geojson"));
   QVERIFY(f.ws->exportTrack(geo));
   QVERIFY(QFileInfo(geo).size() > 100);
+}
+
+// Distance from p to a polyline.
+static double distanceToPolyline(const std::vector<cv::Point2d>& line, const cv::Point2d& p) {
+  double best = 1e300;
+  for (std::size_t k = 1; k < line.size(); ++k) {
+    const cv::Point2d a = line[k - 1], d = line[k] - a;
+    const double l2 = d.dot(d);
+    const double t = l2 > 0 ? std::clamp((p - a).dot(d) / l2, 0.0, 1.0) : 0.0;
+    best = std::min(best, cv::norm(p - (a + t * d)));
+  }
+  return best;
+}
+
+void AerialTest::routePlaybackMovesCameraAlongTour() {
+  Fixture f = makeWindow();
+  loadInputs(f, false);
+  QPushButton* play = f.ws->panel()->playButton();
+  QVERIFY(!play->isEnabled());  // no plan, no tour to play
+  const int target = planRectBuilding(f);
+  QVERIFY2(target >= 0, qPrintable(QString::number(target)));
+  const auto plan = f.doc->plan();
+  QVERIFY(plan && plan->plan.tour.smoothed.size() >= 2);
+  const auto& tour = plan->plan.tour.smoothed;
+  QVERIFY(play->isEnabled());
+  QCOMPARE(f.ws->playbackDistance(), 0.0);
+
+  // Play: after a while the marker has moved along the smoothed tour (and is on it).
+  QTest::mouseClick(play, Qt::LeftButton);
+  QVERIFY(f.ws->isPlaying());
+  QTRY_VERIFY_WITH_TIMEOUT(f.ws->playbackDistance() > 0.02 * f.ws->playbackLength(), 10000);
+  const cv::Point2d moving = f.ws->playbackPosition();
+  QVERIFY(cv::norm(moving - tour.front()) > 0.5);
+  QVERIFY(distanceToPolyline(tour, moving) < 1e-6);
+  QVERIFY(f.ws->panel()->playSlider()->value() > 0);
+
+  // The overlay's ray fan is the θ-wide view at the marker: one ray per ray of the planner's
+  // turn inside θ, each ending at its first building hit (or d_max), never passing through one.
+  const auto& pb = f.ws->overlay()->playback();
+  QVERIFY(pb.active);
+  const int w = static_cast<int>(std::lround(plan->view.fov_h_deg / 360.0 * plan->view.rays));
+  QCOMPARE(static_cast<int>(pb.rayEnds.size()), w);
+  const fl::aerial::Scene scene(f.doc->buildings());
+  int hits = 0;
+  for (const auto& e : pb.rayEnds) {
+    const double d = cv::norm(e - pb.position);
+    QVERIFY(d <= plan->view.d_max + 1e-6);
+    QVERIFY(!scene.segmentBlocked(pb.position, pb.position + 0.98 * (e - pb.position)));
+    if (d < plan->view.d_max - 1e-6) ++hits;
+  }
+  QVERIFY(hits > 0);  // the camera looks at the building it planned for
+
+  // Pause stops the marker.
+  QTest::mouseClick(play, Qt::LeftButton);
+  QVERIFY(!f.ws->isPlaying());
+  const double paused = f.ws->playbackDistance();
+  QTest::qWait(300);
+  QCOMPARE(f.ws->playbackDistance(), paused);
+
+  // The slider at its end puts the camera at the last tour point; at 0 at the first.
+  f.ws->panel()->playSlider()->setValue(fl::ui::AerialPanel::kPlaySteps);
+  QVERIFY(cv::norm(f.ws->playbackPosition() - tour.back()) < 1e-6);
+  QVERIFY(cv::norm(f.ws->overlay()->playback().position - tour.back()) < 1e-6);
+  f.ws->panel()->playSlider()->setValue(0);
+  QVERIFY(cv::norm(f.ws->playbackPosition() - tour.front()) < 1e-6);
+
+  // Undoing the plan hides the camera and disables playback.
+  f.doc->undoStack()->undo();
+  QVERIFY(!f.ws->overlay()->playback().active);
+  QVERIFY(!play->isEnabled());
+}
+
+void AerialTest::drawFootprintUndoAndBowTie() {
+  Fixture f = makeWindow();
+  loadInputs(f, false);
+  const std::size_t n0 = f.doc->buildings().size();
+  // A 24 m square on open ground (no building edge or interior within it).
+  const fl::aerial::Scene scene(f.doc->buildings());
+  const double side = 24.0;
+  const cv::Point2d c0 = f.doc->georef()->pixelToWorld({0, 0});
+  const cv::Point2d c1 = f.doc->georef()->pixelToWorld({599, 599});
+  const cv::Point2d lo(std::min(c0.x, c1.x), std::min(c0.y, c1.y)), hi(std::max(c0.x, c1.x), std::max(c0.y, c1.y));
+  std::vector<cv::Point2d> sq;
+  for (double y = lo.y + 40; y + side < hi.y - 40 && sq.empty(); y += 15)
+    for (double x = lo.x + 40; x + side < hi.x - 40 && sq.empty(); x += 15) {
+      const std::vector<cv::Point2d> c{{x, y}, {x + side, y}, {x + side, y + side}, {x, y + side}};
+      bool free = scene.buildingAt({x + side / 2, y + side / 2}) < 0;
+      for (int k = 0; k < 4 && free; ++k) free = !scene.segmentBlocked(c[k], c[(k + 1) % 4]);
+      if (free) sq = c;
+    }
+  QVERIFY(!sq.empty());
+  // Zoom in so that a view pixel is small against the square.
+  f.ws->view()->fitInView(QRectF(f.doc->worldToScene(sq[3] + cv::Point2d(-30, 30)),
+                                 f.doc->worldToScene(sq[1] + cv::Point2d(30, -30))), Qt::KeepAspectRatio);
+  QApplication::processEvents();
+  f.ws->panel()->drawHeight()->setValue(17.5);
+  QTest::mouseClick(f.ws->panel()->drawButton(), Qt::LeftButton);
+  QVERIFY(f.ws->isDrawing());
+  QWidget* vp = f.ws->view()->viewport();
+  const auto viewPt = [&](const cv::Point2d& w) { return f.ws->view()->mapFromScene(f.doc->worldToScene(w)); };
+  std::vector<cv::Point2d> clicked;  // where the clicks land in map metres (pixel-rounded)
+  for (const auto& p : sq) {
+    QTest::mouseClick(vp, Qt::LeftButton, {}, viewPt(p));
+    clicked.push_back(f.doc->sceneToWorld(f.ws->view()->mapToScene(viewPt(p))));
+  }
+  QCOMPARE(f.ws->draftVertices().size(), std::size_t(4));
+  QCOMPARE(f.doc->buildings().size(), n0);  // not added before it is closed
+  QTest::mouseClick(vp, Qt::LeftButton, {}, viewPt(sq[0]));  // click the first vertex: close
+  QCOMPARE(f.doc->buildings().size(), n0 + 1);
+  QVERIFY(f.ws->draftVertices().empty());
+  const auto& added = f.doc->buildings().back();
+  QCOMPARE(added.height, 17.5);
+  QVERIFY(fl::geom::signedArea(added.footprint) > 0);  // stored counter-clockwise
+  const double area = fl::geom::signedArea(added.footprint);
+  QVERIFY(std::abs(area - std::abs(fl::geom::signedArea({clicked}))) < 1e-6);
+  const double px = f.doc->metresPerPixel() / f.ws->view()->zoom();  // metres per view pixel
+  QVERIFY2(std::abs(area - side * side) <= 4 * side * px + 1e-6, qPrintable(QString::number(area)));
+  QCOMPARE(f.doc->undoStack()->count(), 1);  // one undo step
+  // Saved with the project like the loaded footprints.
+  fl::io::Project project;
+  f.doc->writeTo(project);
+  const auto& saved = project.corrections["aerial"]["footprints"];
+  QCOMPARE(saved.size(), n0 + 1);
+  QCOMPARE(saved.back()["id"].get<std::string>(), added.id);
+  QCOMPARE(saved.back()["height"].get<double>(), 17.5);
+  AerialDocument reloaded;
+  reloaded.readFrom(project);
+  QCOMPARE(reloaded.buildings().size(), n0 + 1);
+  QCOMPARE(reloaded.buildings().back().id, added.id);
+  QVERIFY(std::abs(fl::geom::signedArea(reloaded.buildings().back().footprint) - area) < 1e-6);
+  clickWorld(f.ws, sq[0]);  // still drawing: a click is a vertex, not a selection
+  QCOMPARE(f.ws->draftVertices().size(), std::size_t(1));
+  QTest::mouseClick(f.ws->panel()->drawButton(), Qt::LeftButton);  // tool off drops the draft
+  QVERIFY(!f.ws->isDrawing());
+  QVERIFY(f.ws->draftVertices().empty());
+  // Undo removes it, redo brings it back.
+  f.doc->undoStack()->undo();
+  QCOMPARE(f.doc->buildings().size(), n0);
+  f.doc->undoStack()->redo();
+  QCOMPARE(f.doc->buildings().size(), n0 + 1);
+  f.doc->undoStack()->undo();
+
+  // A bow-tie (closed by a double-click) is refused with a message; nothing is added.
+  QTest::mouseClick(f.ws->panel()->drawButton(), Qt::LeftButton);
+  for (const auto& p : {sq[0], sq[2], sq[1]}) QTest::mouseClick(vp, Qt::LeftButton, {}, viewPt(p));
+  QTest::mouseDClick(vp, Qt::LeftButton, {}, viewPt(sq[3]));
+  QCOMPARE(f.doc->buildings().size(), n0);
+  QVERIFY2(f.window->lastError().contains(QStringLiteral("self-intersects")), qPrintable(f.window->lastError()));
+  QVERIFY(f.ws->draftVertices().empty());
+  QCOMPARE(f.doc->undoStack()->index(), 0);
 }
 
 QTEST_MAIN(AerialTest)

@@ -59,4 +59,14 @@ MoveFootprintVertexCommand::MoveFootprintVertexCommand(AerialDocument* doc, int 
 void MoveFootprintVertexCommand::redo() { doc_->setFootprintVertex(building_, vertex_, to_); }
 void MoveFootprintVertexCommand::undo() { doc_->setFootprintVertex(building_, vertex_, from_); }
 
+AddFootprintCommand::AddFootprintCommand(AerialDocument* doc, fl::aerial::Building building)
+    : doc_(doc), building_(std::move(building)) {
+  setText(tr("Draw Footprint %1").arg(QString::fromStdString(building_.id)));
+}
+void AddFootprintCommand::redo() {
+  index_ = static_cast<int>(doc_->buildings().size());
+  doc_->insertBuilding(index_, building_);
+}
+void AddFootprintCommand::undo() { doc_->removeBuilding(index_); }
+
 }  // namespace fl::ui

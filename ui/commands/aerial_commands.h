@@ -8,6 +8,7 @@
 
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
+#include "engine/aerial/scene.h"
 
 namespace fl::ui {
 
@@ -69,6 +70,19 @@ class MoveFootprintVertexCommand : public QUndoCommand {
   AerialDocument* doc_;
   int building_, vertex_;
   cv::Point2d from_, to_;
+};
+
+// A footprint drawn in the view, appended as one step (the tool checked that it is simple).
+class AddFootprintCommand : public QUndoCommand {
+ public:
+  AddFootprintCommand(AerialDocument* doc, fl::aerial::Building building);
+  void redo() override;
+  void undo() override;
+
+ private:
+  AerialDocument* doc_;
+  fl::aerial::Building building_;
+  int index_ = -1;
 };
 
 }  // namespace fl::ui

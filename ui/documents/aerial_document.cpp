@@ -409,6 +409,34 @@ void AerialDocument::setFootprintVertex(int building, int vertex, const cv::Poin
   Q_EMIT footprintsChanged();
 }
 
+void AerialDocument::insertBuilding(int index, const aer::Building& b) {
+  index = std::clamp(index, 0, static_cast<int>(buildings_.size()));
+  buildings_.insert(buildings_.begin() + index, b);
+  footprintsEdited_ = true;
+  if (selected_ >= index) ++selected_;
+  Q_EMIT footprintsChanged();
+}
+
+void AerialDocument::removeBuilding(int index) {
+  if (index < 0 || index >= static_cast<int>(buildings_.size())) return;
+  buildings_.erase(buildings_.begin() + index);
+  footprintsEdited_ = true;
+  if (selected_ == index)
+    selected_ = -1;
+  else if (selected_ > index)
+    --selected_;
+  Q_EMIT footprintsChanged();
+  Q_EMIT selectionChanged(selected_);
+}
+
+std::string AerialDocument::unusedBuildingId(const std::string& stem) const {
+  for (int k = 1;; ++k) {
+    const std::string id = stem + "-" + std::to_string(k);
+    if (std::none_of(buildings_.begin(), buildings_.end(), [&](const aer::Building& b) { return b.id == id; }))
+      return id;
+  }
+}
+
 void AerialDocument::writeTo(fl::io::Project& project) const {
   project.aerial_image = path_;
   project.footprints = footprintsPath_;

@@ -87,6 +87,12 @@ class AerialDocument : public ImageDocument {
   void setTrace(std::shared_ptr<const AerialTrace> trace);  // via SetTraceCommand
   // Moves one footprint vertex (via MoveFootprintVertexCommand; the caller checked simplicity).
   void setFootprintVertex(int building, int vertex, const cv::Point2d& p);
+  // Inserts / removes a whole footprint (via AddFootprintCommand; the caller checked that it is
+  // simple). The selection and the plan follow the indices; a removed selected one is deselected.
+  void insertBuilding(int index, const fl::aerial::Building& b);
+  void removeBuilding(int index);
+  // An id not used by any footprint: "<stem>-1", "<stem>-2", …
+  std::string unusedBuildingId(const std::string& stem) const;
 
   // Inputs of a loaded project that failed to load (shown in the panel), empty if none.
   const QString& loadProblems() const { return loadProblems_; }

@@ -6,7 +6,9 @@
 #include <QFormLayout>
 #include <QGroupBox>
 #include <QLabel>
+#include <QHBoxLayout>
 #include <QPushButton>
+#include <QSlider>
 #include <QSpinBox>
 #include <QVBoxLayout>
 
@@ -95,6 +97,40 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   planInfo_->setObjectName(QStringLiteral("aerialPlanInfo"));
   pf->addRow(planInfo_);
   layout->addWidget(planBox);
+
+  auto* drawBox = new QGroupBox(tr("Footprints"), this);
+  auto* df = new QFormLayout(drawBox);
+  draw_ = new QPushButton(tr("Draw Footprint"), drawBox);
+  draw_->setObjectName(QStringLiteral("aerialDrawButton"));
+  draw_->setCheckable(true);
+  draw_->setToolTip(tr("Click the vertices on the map; click the first vertex or double-click to close"));
+  drawHeight_ = dspin(drawBox, 1, 500, 1, 1, tr(" m"), tr("Facade height h_B of the drawn footprint"));
+  drawHeight_->setObjectName(QStringLiteral("aerialDrawHeight"));
+  drawHeight_->setValue(doc->defaultHeight());
+  df->addRow(draw_);
+  df->addRow(tr("Height"), drawHeight_);
+  layout->addWidget(drawBox);
+
+  auto* playBox = new QGroupBox(tr("Route preview"), this);
+  auto* pv = new QVBoxLayout(playBox);
+  auto* row = new QHBoxLayout;
+  play_ = new QPushButton(tr("Play"), playBox);
+  play_->setObjectName(QStringLiteral("aerialPlayButton"));
+  play_->setCheckable(true);
+  play_->setToolTip(tr("Move the camera along the smoothed tour; its view's rays are drawn"));
+  playSlider_ = new QSlider(Qt::Horizontal, playBox);
+  playSlider_->setObjectName(QStringLiteral("aerialPlaySlider"));
+  playSlider_->setRange(0, kPlaySteps);
+  playSlider_->setToolTip(tr("Scrub the camera along the smoothed tour"));
+  row->addWidget(play_);
+  row->addWidget(playSlider_, 1);
+  pv->addLayout(row);
+  playInfo_ = info(playBox);
+  playInfo_->setObjectName(QStringLiteral("aerialPlayInfo"));
+  pv->addWidget(playInfo_);
+  connect(play_, &QPushButton::toggled, this,
+          [this](bool on) { play_->setText(on ? tr("Pause") : tr("Play")); });
+  layout->addWidget(playBox);
 
   auto* traceBox = new QGroupBox(tr("GPS correction (§3.2)"), this);
   auto* tf = new QFormLayout(traceBox);
@@ -248,6 +284,13 @@ void AerialPanel::updateInfo() {
   }
   planInfo_->setText(pi);
   plan_->setEnabled(sel >= 0);
+  const bool tour = doc_->plan() && doc_->plan()->plan.tour.smoothed.size() >= 2;
+  play_->setEnabled(tour);
+  playSlider_->setEnabled(tour);
+  if (!tour) {
+    if (play_->isChecked()) play_->setChecked(false);
+    playInfo_->setText(tr("Plan Views first: the camera then follows the smoothed tour."));
+  }
   trace_->setEnabled(!doc_->fixes().empty());
   if (const auto& t = doc_->trace()) {
     traceInfo_->setText(tr("%1 steps · mean shift from GPS %2 m<br>M1 %3 % · mean ESS %4<br>"

@@ -13,6 +13,7 @@ class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
 class QPushButton;
+class QSlider;
 class QSpinBox;
 
 namespace fl::ui {
@@ -33,6 +34,15 @@ class AerialPanel : public QWidget {
   QLabel* planInfo() const { return planInfo_; }
   QLabel* traceInfo() const { return traceInfo_; }
   QLabel* inputInfo() const { return inputInfo_; }
+  // Route playback (after Plan): a checkable play/pause button and a scrub slider over the
+  // smoothed tour (0 … kPlaySteps); the workspace drives the camera marker from them.
+  static constexpr int kPlaySteps = 1000;
+  QPushButton* playButton() const { return play_; }
+  QSlider* playSlider() const { return playSlider_; }
+  QLabel* playInfo() const { return playInfo_; }
+  // Draw Footprint tool: the checkable tool button and the facade height of the new footprint.
+  QPushButton* drawButton() const { return draw_; }
+  QDoubleSpinBox* drawHeight() const { return drawHeight_; }
 
  Q_SIGNALS:
   void planRequested();
@@ -48,7 +58,11 @@ class AerialPanel : public QWidget {
   QSpinBox *rays_, *seed_, *particles_, *traceSeed_;
   QComboBox *method_, *dynamics_;
   QCheckBox *m1_, *m2_;
-  QPushButton *plan_, *trace_;
+  QPushButton *plan_, *trace_, *play_;
+  QSlider* playSlider_;
+  QLabel* playInfo_;
+  QPushButton* draw_;
+  QDoubleSpinBox* drawHeight_;
   QLabel *inputInfo_, *planInfo_, *traceInfo_, *error_;
   bool loading_ = false;
 };

@@ -59,6 +59,10 @@ void AerialOverlay::refresh() {
   if (const auto& t = doc_->trace())
     for (const auto& p : t->points) add(p.position);
   for (const auto& p : particles_) add({p.x, p.y});
+  if (playback_.active)
+    for (const auto& p : playback_.rayEnds) add(p);
+  for (const auto& p : draft_) add(p);
+  if (draftCursor_) add(*draftCursor_);
   bounds_ = r.adjusted(-20, -20, 20, 20);
   update();
 }
@@ -74,6 +78,23 @@ void AerialOverlay::setDrag(int building, int vertex, const cv::Point2d& p) {
   dragVertex_ = vertex;
   dragPos_ = p;
   update();
+}
+
+void AerialOverlay::setPlayback(Playback p) {
+  const bool grow = p.active && std::any_of(p.rayEnds.begin(), p.rayEnds.end(), [&](const cv::Point2d& w) {
+    return !bounds_.contains(s(w));
+  });
+  playback_ = std::move(p);
+  if (grow)
+    refresh();
+  else
+    update();
+}
+
+void AerialOverlay::setDraft(std::vector<cv::Point2d> vertices, std::optional<cv::Point2d> cursor) {
+  draft_ = std::move(vertices);
+  draftCursor_ = cursor;
+  refresh();
 }
 
 void AerialOverlay::paint(QPainter* painter, const QStyleOptionGraphicsItem* option, QWidget*) {
@@ -180,6 +201,46 @@ void AerialOverlay::paint(QPainter* painter, const QStyleOptionGraphicsItem* opt
       painter->setBrush(QColor(30, 140, 255));
       const QPointF c = s(g.position);
       painter->drawEllipse(c, 4.5 * px, 4.5 * px);
+    }
+  }
+
+  // Route playback: the ray fan (red = no goodness, yellow → green = good), then the camera.
+  if (vis_.plan && playback_.active) {
+    const QPointF c = s(playback_.position);
+    for (std::size_t k = 0; k < playback_.rayEnds.size(); ++k) {
+      const double g = k < playback_.rayGoodness.size() ? playback_.rayGoodness[k] : 0.0;
+      QColor col = g > 0 ? QColor::fromHsvF(static_cast<float>(0.08 + 0.25 * std::clamp(g, 0.0, 1.0)),
+                                            0.9f, 1.0f)
+                         : QColor(255, 60, 60);
+      col.setAlpha(g > 0 ? 200 : 110);
+      painter->setPen(cosmetic(col, 1));
+      painter->drawLine(c, s(playback_.rayEnds[k]));
+    }
+    const double h = playback_.heading_deg * kPi / 180.0;
+    const cv::Point2d dir(std::sin(h), std::cos(h));  // compass heading → map direction (y up)
+    const QPointF tip = s(playback_.position + 14.0 * px * doc_->metresPerPixel() * dir);
+    painter->setPen(cosmetic(Qt::black, 1.5));
+    painter->drawLine(c, tip);
+    painter->setBrush(QColor(255, 230, 0));
+    painter->drawEllipse(c, 6.5 * px, 6.5 * px);
+  }
+
+  // The footprint being drawn: its edges, the rubber band to the cursor, vertex handles.
+  if (!draft_.empty()) {
+    QPolygonF poly;
+    for (const auto& p : draft_) poly << s(p);
+    painter->setBrush(Qt::NoBrush);
+    painter->setPen(cosmetic(QColor(0, 255, 160), 2));
+    painter->drawPolyline(poly);
+    if (draftCursor_) {
+      painter->setPen(cosmetic(QColor(0, 255, 160), 1.2, Qt::DashLine));
+      painter->drawLine(poly.back(), s(*draftCursor_));
+    }
+    painter->setPen(cosmetic(Qt::black, 1));
+    for (int k = 0; k < poly.size(); ++k) {
+      painter->setBrush(k == 0 ? QColor(0, 255, 160) : QColor(Qt::white));  // click the first to close
+      const double r = (k == 0 ? 5 : 3) * px;
+      painter->drawRect(QRectF(poly[k].x() - r, poly[k].y() - r, 2 * r, 2 * r));
     }
   }
 

@@ -4,7 +4,10 @@
 // view cones, per-bucket coverage coloured along the building perimeter, the raw and the
 // smoothed tour), the raw GPS track, the corrected track colour-coded by road model (M1 dark
 // blue, M2 bright magenta) and, while tracing, the live particle cloud. One item painting from
-// the document (cheap: a few thousand primitives), with cosmetic pens.
+// the document (cheap: a few thousand primitives), with cosmetic pens. During route playback
+// the camera marker on the smoothed tour and its ray fan (the θ-wide view, one ray per ray of
+// the planner's turn, clipped at the first building hit, coloured by the ray's goodness Γ(q, r)).
+#include <optional>
 #include <vector>
 
 #include <QGraphicsItem>
@@ -30,6 +33,21 @@ class AerialOverlay : public QGraphicsItem {
   // A footprint vertex being dragged (building, vertex, position in map metres); -1 = none.
   void setDrag(int building, int vertex, const cv::Point2d& p);
 
+  // Route playback: the camera at `position` looking along compass `heading_deg` (clockwise
+  // from north); ray k ends at rayEnds[k] with goodness rayGoodness[k]. active = false hides it.
+  struct Playback {
+    bool active = false;
+    cv::Point2d position;
+    double heading_deg = 0.0;
+    std::vector<cv::Point2d> rayEnds;
+    std::vector<double> rayGoodness;
+  };
+  void setPlayback(Playback p);
+  const Playback& playback() const { return playback_; }
+
+  // The footprint being drawn (map metres) and the cursor (rubber band); empty = none.
+  void setDraft(std::vector<cv::Point2d> vertices, std::optional<cv::Point2d> cursor);
+
   struct Visibility {
     bool footprints = true, roads = true, plan = true, gps = true, trace = true;
   };
@@ -44,6 +62,9 @@ class AerialOverlay : public QGraphicsItem {
   int dragBuilding_ = -1, dragVertex_ = -1;
   cv::Point2d dragPos_;
   Visibility vis_;
+  Playback playback_;
+  std::vector<cv::Point2d> draft_;
+  std::optional<cv::Point2d> draftCursor_;
 };
 
 }  // namespace fl::ui

@@ -1,15 +1,20 @@
 #include "ui/workspaces/aerial_workspace.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
 #include <QAction>
+#include <QDoubleSpinBox>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QLabel>
 #include <QMenu>
 #include <QMenuBar>
 #include <QMouseEvent>
+#include <QPushButton>
 #include <QScrollArea>
+#include <QSlider>
 #include <QVBoxLayout>
 
 #include "engine/aerial/export.h"
@@ -38,6 +43,24 @@ struct LoadedMap {
   double scaleX = 1.0, scaleY = 1.0;  // file pixels per image pixel (decimated large rasters)
 };
 constexpr int kHeatMapMaxPixels = 40000;  // as facadelab-cli plan: a few seconds at 360 rays
+constexpr int kPlayIntervalMs = 40;          // 25 frames/s
+constexpr double kPlaySeconds = 12.0;        // the whole tour plays in 12 s, whatever its length
+
+// Position at arc length d along a polyline (clamped to its ends).
+cv::Point2d alongPolyline(const std::vector<cv::Point2d>& line, double d) {
+  if (line.empty()) return {};
+  for (std::size_t k = 1; k < line.size(); ++k) {
+    const double len = cv::norm(line[k] - line[k - 1]);
+    if (d <= len) return len > 0 ? line[k - 1] + (d / len) * (line[k] - line[k - 1]) : line[k];
+    d -= len;
+  }
+  return line.back();
+}
+double polylineLength(const std::vector<cv::Point2d>& line) {
+  double l = 0.0;
+  for (std::size_t k = 1; k < line.size(); ++k) l += cv::norm(line[k] - line[k - 1]);
+  return l;
+}
 }  // namespace
 
 AerialWorkspace::AerialWorkspace(AerialDocument* doc, QWidget* parent)
@@ -80,6 +103,18 @@ AerialWorkspace::AerialWorkspace(AerialDocument* doc, QWidget* parent)
   });
   connect(panel_, &AerialPanel::planRequested, this, &AerialWorkspace::planViews);
   connect(panel_, &AerialPanel::traceRequested, this, &AerialWorkspace::correctTrack);
+  playTimer_.setInterval(kPlayIntervalMs);
+  connect(&playTimer_, &QTimer::timeout, this, &AerialWorkspace::playbackTick);
+  connect(panel_->playButton(), &QPushButton::toggled, this, &AerialWorkspace::setPlaying);
+  connect(panel_->playSlider(), &QSlider::valueChanged, this, [this](int v) {
+    if (!syncingSlider_) setPlaybackDistance(playbackLength() * v / AerialPanel::kPlaySteps);
+  });
+  for (auto sig : {&AerialDocument::planChanged, &AerialDocument::footprintsChanged})
+    connect(doc, sig, this, [this]() {
+      if (!doc_->plan()) setPlaying(false);
+      setPlaybackDistance(playDist_);  // re-clamp and re-cast on the new plan/footprints
+    });
+  connect(panel_->drawButton(), &QPushButton::toggled, this, &AerialWorkspace::setDrawing);
   particleTimer_.setInterval(100);
   connect(&particleTimer_, &QTimer::timeout, this, &AerialWorkspace::pollParticles);
 }
@@ -120,6 +155,9 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
                                                    tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"));
     if (!f.isEmpty()) loadGpsTrack(f);
   });
+  drawAct_ = act("aerialDrawFootprint", tr("&Draw Footprint"), QKeySequence(Qt::CTRL | Qt::Key_D));
+  drawAct_->setCheckable(true);
+  connect(drawAct_, &QAction::toggled, this, &AerialWorkspace::setDrawing);
   m->addSeparator();
   planAct_ = act("aerialPlan", tr("&Plan Views"), QKeySequence(Qt::CTRL | Qt::Key_P));
   connect(planAct_, &QAction::triggered, this, &AerialWorkspace::planViews);
@@ -417,6 +455,142 @@ bool AerialWorkspace::exportTrack(const QString& file) {
   return true;
 }
 
+double AerialWorkspace::playbackLength() const {
+  const auto& p = doc_->plan();
+  return p ? polylineLength(p->plan.tour.smoothed) : 0.0;
+}
+
+cv::Point2d AerialWorkspace::playbackPosition() const {
+  const auto& p = doc_->plan();
+  return p ? alongPolyline(p->plan.tour.smoothed, playDist_) : cv::Point2d();
+}
+
+void AerialWorkspace::setPlaying(bool on) {
+  on = on && playbackLength() > 0;
+  if (on && playDist_ >= playbackLength()) playDist_ = 0.0;  // replay from the start
+  if (on)
+    playTimer_.start();
+  else
+    playTimer_.stop();
+  if (panel_->playButton()->isChecked() != on) panel_->playButton()->setChecked(on);
+  updatePlayback();
+}
+
+void AerialWorkspace::setPlaybackDistance(double metres) {
+  playDist_ = std::clamp(metres, 0.0, playbackLength());
+  updatePlayback();
+}
+
+void AerialWorkspace::playbackTick() {
+  const double len = playbackLength();
+  playDist_ = std::min(len, playDist_ + len * kPlayIntervalMs / (1000.0 * kPlaySeconds));
+  if (playDist_ >= len) {
+    setPlaying(false);  // stops at the last tour point
+    return;
+  }
+  updatePlayback();
+}
+
+void AerialWorkspace::updatePlayback() {
+  const auto& pl = doc_->plan();
+  const double len = playbackLength();
+  AerialOverlay::Playback pb;
+  if (pl && len > 0 && pl->plan.building >= 0 &&
+      pl->plan.building < static_cast<int>(doc_->buildings().size())) {
+    // The guard's view at this tour position (§3.1.2): Γ(q, r) for every ray of the turn, the
+    // best θ-wide heading toward the planned building, and that window's rays as the fan. One
+    // position costs `rays` ray casts against the spatial index: cheap enough for 25 Hz.
+    const aer::Scene scene(doc_->buildings());
+    const aer::ViewOptions& view = pl->view;
+    pb.active = true;
+    pb.position = alongPolyline(pl->plan.tour.smoothed, playDist_);
+    const int n = view.rays;
+    std::vector<aer::RayGoodness> rays;
+    std::vector<double> g;
+    rays.reserve(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      rays.push_back(aer::rayGoodness(scene, pl->plan.building, pb.position, aer::rayDirection(k, n), view));
+      g.push_back(rays.back().total);
+    }
+    double windowGoodness = 0.0;
+    pb.heading_deg = aer::bestHeading(g, view, &windowGoodness);
+    const int w = std::clamp(static_cast<int>(std::lround(view.fov_h_deg / 360.0 * n)), 1, n);
+    const double centre = 90.0 - pb.heading_deg;  // math angle of the window centre, degrees
+    const int start = static_cast<int>(std::lround(centre * n / 360.0 - 0.5 * (w - 1)));
+    for (int i = 0; i < w; ++i) {
+      const int k = ((start + i) % n + n) % n;
+      const aer::RayGoodness& r = rays[static_cast<std::size_t>(k)];
+      pb.rayEnds.push_back(r.hit.building >= 0 ? r.hit.point
+                                               : pb.position + view.d_max * aer::rayDirection(k, n));
+      pb.rayGoodness.push_back(r.total);
+    }
+    panel_->playInfo()->setText(tr("%1 / %2 m along the tour · heading %3° · view Γ %4")
+                                    .arg(playDist_, 0, 'f', 1)
+                                    .arg(len, 0, 'f', 1)
+                                    .arg(pb.heading_deg, 0, 'f', 0)
+                                    .arg(windowGoodness, 0, 'f', 2));
+  }
+  overlay_->setPlayback(std::move(pb));
+  syncingSlider_ = true;
+  panel_->playSlider()->setValue(
+      len > 0 ? static_cast<int>(std::lround(AerialPanel::kPlaySteps * playDist_ / len)) : 0);
+  syncingSlider_ = false;
+}
+
+void AerialWorkspace::setDrawing(bool on) {
+  if (on && doc_->isLocked()) on = false;
+  drawing_ = on;
+  draft_.clear();
+  overlay_->setDraft({}, std::nullopt);
+  if (panel_->drawButton()->isChecked() != on) panel_->drawButton()->setChecked(on);
+  if (drawAct_ && drawAct_->isChecked() != on) drawAct_->setChecked(on);
+  view_->viewport()->setCursor(on ? Qt::CrossCursor : Qt::ArrowCursor);
+}
+
+bool AerialWorkspace::finishDraft() {
+  fl::geom::Polygon poly = fl::geom::cleaned({draft_});
+  draft_.clear();
+  overlay_->setDraft({}, std::nullopt);
+  if (doc_->isLocked()) {
+    error(tr("Footprint not added"), tr("a job is running; draw the footprint again when it is done"));
+    return false;
+  }
+  if (poly.points.size() < 3) {
+    error(tr("Footprint not added"),
+          tr("a footprint needs at least 3 vertices (%1 clicked)").arg(poly.points.size()));
+    return false;
+  }
+  if (!fl::geom::isSimple(poly)) {
+    error(tr("Footprint not added"),
+          tr("the drawn footprint self-intersects (two of its %1 edges cross); draw it again "
+             "without crossing edges")
+              .arg(poly.points.size()));
+    return false;
+  }
+  if (fl::geom::signedArea(poly) < 0) std::reverse(poly.points.begin(), poly.points.end());  // CCW
+  aer::Building b;
+  b.id = doc_->unusedBuildingId("drawn");
+  b.footprint = std::move(poly);
+  b.height = panel_->drawHeight()->value();
+  doc_->undoStack()->push(new AddFootprintCommand(doc_, b));
+  if (host())
+    host()->logInfo(tr("added footprint %1 (%2 m², h = %3 m)")
+                        .arg(QString::fromStdString(b.id))
+                        .arg(fl::geom::signedArea(b.footprint), 0, 'f', 1)
+                        .arg(b.height, 0, 'f', 1));
+  return true;
+}
+
+void AerialWorkspace::addDraftVertex(const cv::Point2d& world) {
+  if (!drawing_) setDrawing(true);
+  if (draft_.size() >= 3 && cv::norm(world - draft_.front()) < 1e-9) {
+    finishDraft();
+    return;
+  }
+  draft_.push_back(world);
+  overlay_->setDraft(draft_, world);
+}
+
 int AerialWorkspace::vertexNear(const QPointF& viewPos) const {
   const int sel = doc_->selectedBuilding();
   if (sel < 0) return -1;
@@ -432,11 +606,47 @@ bool AerialWorkspace::eventFilter(QObject* watched, QEvent* event) {
   if (watched != view_->viewport()) return Workspace::eventFilter(watched, event);
   const auto type = event->type();
   if (type != QEvent::MouseButtonPress && type != QEvent::MouseMove &&
-      type != QEvent::MouseButtonRelease)
+      type != QEvent::MouseButtonRelease && type != QEvent::MouseButtonDblClick)
     return false;
   auto* me = static_cast<QMouseEvent*>(event);
   const QPointF pos = me->position();
   const cv::Point2d world = doc_->sceneToWorld(view_->mapToScene(pos.toPoint()));
+  if (drawing_) {  // Draw Footprint tool: clicks are vertices (no panning, no selection)
+    const auto nearView = [&](const cv::Point2d& w, double tol) {
+      const QPointF v = view_->mapFromScene(doc_->worldToScene(w));
+      return std::hypot(v.x() - pos.x(), v.y() - pos.y()) <= tol;
+    };
+    if (type == QEvent::MouseMove) {
+      if (!draft_.empty()) overlay_->setDraft(draft_, world);
+      return false;
+    }
+    if (me->button() != Qt::LeftButton) return false;
+    if (type == QEvent::MouseButtonPress) {
+      pressPos_ = pos;
+      pressed_ = true;
+      return true;
+    }
+    if (type == QEvent::MouseButtonDblClick) {
+      // The double-clicked point is the last vertex (once: the click before may have added it).
+      pressed_ = false;
+      if (draft_.empty() || !nearView(draft_.back(), 2.0)) draft_.push_back(world);
+      if (draft_.size() >= 3)
+        finishDraft();
+      else
+        overlay_->setDraft(draft_, world);
+      return true;
+    }
+    if (!pressed_) return true;  // the release after a double-click
+    pressed_ = false;
+    if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) >= 4.0) return true;
+    if (draft_.size() >= 3 && nearView(draft_.front(), 7.0)) {
+      finishDraft();
+      return true;
+    }
+    if (draft_.empty() || !nearView(draft_.back(), 2.0)) draft_.push_back(world);
+    overlay_->setDraft(draft_, world);
+    return true;
+  }
   const int sel = doc_->selectedBuilding();
   if (type == QEvent::MouseButtonPress && me->button() == Qt::LeftButton) {
     pressPos_ = pos;

@@ -4,7 +4,8 @@
 // open a map, footprints, roads and a GPS track (GPX/CSV); click a building to select it (drag a
 // vertex of the selected footprint to edit it, undoable); Plan Views and Correct Track run as
 // jobs (the particle cloud is shown live while tracing) and land as one undo step each; export
-// the plan, the tour and the corrected track (atomic writes).
+// the plan, the tour and the corrected track (atomic writes). Route preview: play/pause/scrub a
+// camera along the smoothed tour with its ray fan; Draw Footprint: click a new polygon (undoable).
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -51,6 +52,27 @@ class AerialWorkspace : public Workspace {
   bool exportTourGpx(const QString& file);   // the smoothed tour in WGS84
   bool exportTrack(const QString& file);     // .gpx (WGS84) or .geojson (map metres)
 
+  // Route playback (§3.1.4 tour preview): the camera moves along the smoothed tour on a GUI
+  // timer; at each position its θ-wide view (best heading toward the planned building) is
+  // ray-cast and drawn as a fan. Position = metres along the smoothed tour.
+  void setPlaying(bool on);
+  bool isPlaying() const { return playTimer_.isActive(); }
+  void setPlaybackDistance(double metres);  // clamped to [0, tour length]
+  double playbackDistance() const { return playDist_; }
+  double playbackLength() const;            // smoothed tour length (0 without a plan)
+  cv::Point2d playbackPosition() const;     // the camera marker, map metres
+
+  // Draw Footprint tool: while on, left clicks add vertices of a new footprint; a click on the
+  // first vertex or a double-click closes it. A simple polygon (engine isSimple) is added as
+  // one undo step with the panel's height; a self-intersecting one is refused with a message.
+  void setDrawing(bool on);
+  bool isDrawing() const { return drawing_; }
+  const std::vector<cv::Point2d>& draftVertices() const { return draft_; }
+  bool finishDraft();  // closes the current draft (false + message if refused)
+  // Adds a vertex (map metres) to the draft as a click would: closes it when `world` is the
+  // first vertex of a draft of ≥ 3 (the --screenshot flag and the mouse both use it).
+  void addDraftVertex(const cv::Point2d& world);
+
   // Particles received from the running trace (tests: the live preview arrived).
   int particleFramesShown() const { return particleFrames_; }
 
@@ -70,6 +92,8 @@ class AerialWorkspace : public Workspace {
   void pollParticles();
   void updateActions();
   int vertexNear(const QPointF& viewPos) const;
+  void playbackTick();
+  void updatePlayback();  // marker + ray fan at playDist_, slider and read-out in step
 
   AerialDocument* doc_;
   AerialOverlay* overlay_;
@@ -77,6 +101,12 @@ class AerialWorkspace : public Workspace {
   QTimer particleTimer_;
   std::shared_ptr<ParticleFeed> feed_;
   int particleFrames_ = 0;
+  QTimer playTimer_;
+  double playDist_ = 0.0;
+  bool syncingSlider_ = false;
+  bool drawing_ = false;
+  std::vector<cv::Point2d> draft_;
+  QAction* drawAct_ = nullptr;
   bool tracing_ = false;
   // Mouse: a click selects, a drag on a handle of the selected footprint moves that vertex.
   QPointF pressPos_;

@@ -122,7 +122,9 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   r.stage1_pixels = st1.filled_pixels;
   r.stage1_app_gated = st1.app_gated;
   r.stage1_ms = msSince(t0);
-  ctx.publishPreview(r.stage1, "stage 1");
+  // The stage's final counts too (a fast Stage 1 publishes no throttled preview at all).
+  ctx.publishPreview(r.stage1, inpaint::fillCounts("stage 1", st1.filled_pixels,
+                                                   st1.target_pixels - st1.filled_pixels));
 
   // Stage 2.
   t0 = std::chrono::steady_clock::now();

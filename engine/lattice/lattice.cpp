@@ -548,8 +548,13 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
   res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx, observer);
   res.timings_ms.mcmc = msSince(t0);
 
-  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints.pinned) > 0)
+  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints.pinned) > 0) {
     res.mcmc.best_log_posterior = logPosterior(g, res.mcmc.best);
+    // The observer's last snapshot is what lands: the MAP after the overlap cut.
+    if (observer)
+      observer(McmcSnapshot{options.mcmc.iterations, res.mcmc.accepted, res.mcmc.best_log_posterior,
+                            res.mcmc.best_log_posterior, res.mcmc.best, res.mcmc.best, res.mcmc.trace});
+  }
   res.edges = stateEdges(res.mcmc.best);
   res.lattices = extractLattices(g, res.mcmc.best, options.min_lattice_nodes);
   if (!res.lattices.empty()) {

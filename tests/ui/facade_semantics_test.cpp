@@ -247,7 +247,7 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   };
   QVERIFY(sorted(lastLive) == sorted(doc->lattice().edges));
   QVERIFY(!doc->lattice().windows.empty());
-  QCOMPARE(doc->lattice().iterations, 400000);
+  QCOMPARE(doc->lattice().iterations, 1000000);
 }
 
 // Hide a window from the lattice (Delete Node), re-solve, complete: the hidden window comes back

@@ -90,4 +90,15 @@ auto namingInputs(const std::map<std::string, std::string>& names, F&& f) {
   }
 }
 
+// The `eval` subcommand group, created by whichever command module registers first.
+inline CLI::App* evalCommand(CLI::App& app) {
+  try {
+    return app.get_subcommand("eval");
+  } catch (const CLI::OptionNotFound&) {
+    CLI::App* eval = app.add_subcommand("eval", "Evaluations against annotated datasets");
+    eval->require_subcommand(1);
+    return eval;
+  }
+}
+
 }  // namespace fl::cli

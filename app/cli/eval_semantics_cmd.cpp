@@ -393,13 +393,7 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
 }  // namespace
 
 void registerSemanticsEval(CLI::App& app, const Globals& globals) {
-  CLI::App* eval = nullptr;
-  try {
-    eval = app.get_subcommand("eval");
-  } catch (const CLI::OptionNotFound&) {
-    eval = app.add_subcommand("eval", "Evaluations against annotated datasets");
-    eval->require_subcommand(1);
-  }
+  CLI::App* eval = evalCommand(app);
   {
     auto a = std::make_shared<SegmentEvalArgs>();
     auto* e = eval->add_subcommand(

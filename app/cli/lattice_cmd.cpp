@@ -512,13 +512,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
 
 void registerLatticeCommands(CLI::App& app, const Globals& globals) {
   {
-    CLI::App* eval = nullptr;
-    try {
-      eval = app.get_subcommand("eval");
-    } catch (const CLI::OptionNotFound&) {
-      eval = app.add_subcommand("eval", "Evaluations against annotated datasets");
-      eval->require_subcommand(1);
-    }
+    CLI::App* eval = evalCommand(app);
     auto a = std::make_shared<EvalArgs>();
     auto* e = eval->add_subcommand(
         "lattice", "Window precision/recall/F1 (IoU >= 0.5) of lattice discovery against an annotated "

@@ -1,6 +1,10 @@
 #include "engine/aerial/export.h"
 
 #include <cmath>
+#include <functional>
+
+#include <cpl_conv.h>
+#include <ogr_spatialref.h>
 
 #include "engine/core/atomic_file.h"
 
@@ -112,6 +116,89 @@ io::GpsTrack polylineGpx(const std::vector<cv::Point2d>& pts, const AerialMap& m
     trk.segments.back().push_back(g);
   }
   return trk;
+}
+
+namespace {
+using ToLonLat = std::function<cv::Point2d(const cv::Point2d&)>;  // (x, y) -> (lon, lat)
+
+// A GeoJSON coordinate array of any depth: [x, y], [[x, y], …], [[[x, y], …], …].
+void mapCoordinates(json& c, const ToLonLat& f) {
+  if (!c.is_array() || c.empty()) return;
+  if (c[0].is_number()) {
+    if (c.size() < 2 || !c[1].is_number()) return;
+    const cv::Point2d q = f({c[0].get<double>(), c[1].get<double>()});
+    c[0] = q.x;
+    c[1] = q.y;
+    return;
+  }
+  for (auto& e : c) mapCoordinates(e, f);
+}
+
+void toLonLat(json& fc, const ToLonLat& f, json plannedIn) {
+  if (!fc.contains("features")) return;
+  for (auto& feat : fc["features"]) {
+    if (feat.contains("geometry") && feat["geometry"].is_object() &&
+        feat["geometry"].contains("coordinates"))
+      mapCoordinates(feat["geometry"]["coordinates"], f);
+    if (feat.contains("properties") && feat["properties"].is_object() &&
+        feat["properties"].contains("gps"))
+      mapCoordinates(feat["properties"]["gps"], f);
+  }
+  fc.erase("facadelab:crs");
+  fc["facadelab:planned_in"] = std::move(plannedIn);
+}
+
+json frameJson(const LocalProjection& p) {
+  return {{"kind", "local_tangent_plane"},
+          {"description",
+           "metres east/north of the origin on a sphere of radius 6378137 m (equirectangular); "
+           "coordinates here are WGS84 lon/lat, lengths metres"},
+          {"origin", {{"lat", p.lat0}, {"lon", p.lon0}, {"x", p.x0}, {"y", p.y0}}}};
+}
+}  // namespace
+
+void geoJsonToLonLat(json& fc, const LocalProjection& frame) {
+  toLonLat(fc, [&](const cv::Point2d& p) {
+    double lat = 0, lon = 0;
+    frame.toLatLon(p, lat, lon);
+    return cv::Point2d(lon, lat);
+  }, frameJson(frame));
+}
+
+void geoJsonToLonLat(json& fc, const AerialMap& map) {
+  json in;
+  if (map.projection) {
+    in = frameJson(*map.projection);
+  } else {
+    in = {{"kind", "map_crs"}, {"crs", map.crs},
+          {"description", "metres of the map's projected CRS; coordinates here are WGS84 "
+                          "lon/lat, lengths metres"}};
+  }
+  toLonLat(fc, [&](const cv::Point2d& p) {
+    double lat = 0, lon = 0;
+    map.mapToGps(p, lat, lon);
+    return cv::Point2d(lon, lat);
+  }, std::move(in));
+}
+
+WorldTransform transformToLonLat(const WorldTransform& t, const LocalProjection& frame) {
+  const auto ll = [&](double col, double row) {
+    double lat = 0, lon = 0;
+    frame.toLatLon(t.pixelToWorld({col, row}), lat, lon);
+    return cv::Point2d(lon, lat);
+  };
+  const cv::Point2d o = ll(0, 0), ex = ll(1, 0) - o, ey = ll(0, 1) - o;
+  return {ex.x, ex.y, ey.x, ey.y, o.x, o.y};
+}
+
+std::string wgs84Wkt() {
+  OGRSpatialReference srs;
+  srs.importFromEPSG(4326);
+  char* wkt = nullptr;
+  srs.exportToWkt(&wkt);
+  std::string out = wkt ? wkt : "EPSG:4326";
+  CPLFree(wkt);
+  return out;
 }
 
 void writeJsonFile(const std::filesystem::path& path, const json& j) {

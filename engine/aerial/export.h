@@ -27,6 +27,20 @@ io::GpsTrack traceGpx(const std::vector<TracedPoint>& points, const AerialMap& m
 io::GpsTrack polylineGpx(const std::vector<cv::Point2d>& pts, const AerialMap& map,
                          const std::string& name);
 
+// Inputs that came in lon/lat (RFC 7946 GeoJSON, an EPSG:4326 map) get their outputs in lon/lat
+// too: every geometry's coordinates (and a Point feature's "gps" property) of a collection
+// written in map metres are taken to WGS84 lon/lat; "facadelab:crs" goes (RFC 7946: no crs
+// member means WGS84 lon/lat) and "facadelab:planned_in" states the metric frame the work ran
+// in (lengths in the properties stay metres). Through a local tangent-plane frame, or through
+// the map's own GPS projection (its PROJ CRS, its local frame or its geo.json origin).
+void geoJsonToLonLat(nlohmann::json& fc, const LocalProjection& frame);
+void geoJsonToLonLat(nlohmann::json& fc, const AerialMap& map);
+// A pixel -> local-metres transform of a raster (the goodness heat map) in lon/lat degrees
+// instead: exact, the local frame being equirectangular (affine in lon/lat).
+WorldTransform transformToLonLat(const WorldTransform& t, const LocalProjection& frame);
+// WKT of WGS 84 (EPSG:4326), for a .prj beside a raster in lon/lat.
+std::string wgs84Wkt();
+
 void writeJsonFile(const std::filesystem::path& path, const nlohmann::json& j);
 
 }  // namespace fl::aerial

@@ -52,10 +52,12 @@ void GuideOptions::Check() const {
   require(!heading_deg || std::isfinite(*heading_deg), "heading", "heading must be finite");
 }
 
-GuidePlan guideAhead(const AerialMap& map, const cv::Point2d& at,
+GuidePlan guideAhead(const AerialMap& fullMap, const cv::Point2d& at,
                      const std::vector<cv::Point2d>& route, const GuideOptions& options,
                      const JobContext& ctx) {
   options.Check();
+  // The tracer's working resolution (§3.2.5, 1 m/px); traceRoad below then keeps it as is.
+  const AerialMap map = mapForTracer(fullMap, options.tracer.working_resolution_m);
   if (!map.containsWorld(at)) {
     const cv::Rect2d b = map.worldBounds();
     throw InputError(map.source.string(),

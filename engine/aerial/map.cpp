@@ -258,7 +258,11 @@ void CrsTransform::toWgs84(const cv::Point2d& p, double& lat, double& lon) const
 
 // --- rasters through GDAL -------------------------------------------------------------------
 
-void MapLoadOptions::Check() const { require(max_pixels >= 1, "max_pixels", "must be >= 1"); }
+void MapLoadOptions::Check() const {
+  require(max_pixels >= 1, "max_pixels", "must be >= 1");
+  require(std::isfinite(target_metres_per_pixel) && target_metres_per_pixel >= 0,
+          "target_metres_per_pixel", "must be >= 0 m/px");
+}
 
 namespace {
 
@@ -442,6 +446,12 @@ AerialMap loadMap(const fs::path& image, bool pixels, const MapLoadOptions& opti
              std::max<std::int64_t>(1, map.size.height / k) >
          options.max_pixels)
     ++k;
+  if (options.target_metres_per_pixel > 0) {
+    // A fine orthophoto for a tool that works at a coarser resolution (the tracer, §3.2.5).
+    const double r = options.target_metres_per_pixel / map.transform.metresPerPixel();
+    const std::int64_t side = std::max(map.size.width, map.size.height);
+    k = std::max<int>(k, static_cast<int>(std::clamp<double>(std::round(r), 1.0, static_cast<double>(side))));
+  }
   if (k == 1 && !isTiff(image)) {
     map.image = io::loadImage(image);  // PNG/JPEG as the rest of facadelab reads them
   } else {

@@ -99,6 +99,10 @@ struct MapLoadOptions {
   // Rasters larger than this are read decimated (GDAL picks the overview): whole orthophotos
   // of tens of thousands of pixels square never land in memory at full resolution.
   std::int64_t max_pixels = 64'000'000;
+  // Read at about this resolution (metres per pixel) when the file is finer: decimated by
+  // round(target / the file's m/px) through GDAL (area average; its overviews when present).
+  // 0 = full resolution (within max_pixels). The tracer uses 1 m/px (§3.2.5).
+  double target_metres_per_pixel = 0.0;
   void Check() const;
 };
 

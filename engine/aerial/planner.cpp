@@ -361,6 +361,24 @@ Tour makeTour(const Scene& scene, const Roadmap& rm, const std::vector<int>& ord
 
 }  // namespace
 
+std::vector<std::pair<int, double>> bucketDeposits(const Scene& scene, int building,
+                                                   const cv::Point2d& q, const ViewOptions& view,
+                                                   int buckets) {
+  require(building >= 0 && building < static_cast<int>(scene.buildings().size()), "building",
+          "building index out of range");
+  require(buckets >= 1, "buckets", "must be >= 1");
+  const Perimeter perim(scene.buildings()[static_cast<std::size_t>(building)].footprint);
+  const double width = perim.total / buckets;
+  std::map<int, double> acc;
+  for (int k = 0; k < view.rays; ++k) {
+    const RayGoodness g = rayGoodness(scene, building, q, rayDirection(k, view.rays), view);
+    if (g.total <= 0) continue;
+    const int b = std::min(buckets - 1, static_cast<int>(perim.at(g.hit.edge, g.hit.edgeParam) / width));
+    acc[b] += g.total;
+  }
+  return {acc.begin(), acc.end()};
+}
+
 BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& options,
                           const JobContext& ctx) {
   options.Check();
@@ -403,14 +421,7 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
   ctx.setProgress(0.05, "casting rays");
   std::atomic<bool> stop{false};
   auto castDeposits = [&](SampleRays& s) {
-    std::map<int, double> acc;
-    for (int k = 0; k < options.view.rays; ++k) {
-      const RayGoodness g = rayGoodness(scene, building, s.q, rayDirection(k, options.view.rays), options.view);
-      if (g.total <= 0) continue;
-      const int b = std::min(nb - 1, static_cast<int>(perim.at(g.hit.edge, g.hit.edgeParam) / plan.bucket_width));
-      acc[b] += g.total;
-    }
-    s.deposits.assign(acc.begin(), acc.end());
+    s.deposits = bucketDeposits(scene, building, s.q, options.view, nb);
   };
   parallelFor(static_cast<int>(samples.size()), [&](int i) {
     if (stop) return;
@@ -442,6 +453,7 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
     guard.position = sr.q;
     guard.gain = gain;
     guard.pick = static_cast<int>(plan.guards.size());
+    guard.deposits = sr.deposits;
     plan.guards.push_back(guard);
     bool allMet = true;
     for (const double v : plan.buckets) allMet = allMet && v >= thr - 1e-9;

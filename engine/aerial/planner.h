@@ -47,6 +47,9 @@ struct Guard {
   double window_goodness = 0.0;   // mean ray goodness inside the chosen θ window
   double gain = 0.0;              // unmet goodness this guard added when it was picked
   int pick = 0;                   // order in which GOODNESSGREEDY picked it
+  // What this guard deposited into the perimeter buckets (bucket, goodness), bucket-sorted:
+  // the plan's buckets are their sum (the route preview lights them up guard by guard).
+  std::vector<std::pair<int, double>> deposits;
 };
 
 struct Tour {
@@ -78,6 +81,13 @@ struct BuildingPlan {
 // sample position sees the building.
 BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& options,
                           const JobContext& ctx);
+
+// The goodness a viewing position q deposits into building `building`'s perimeter buckets —
+// every ray of a turn that sees it, binned by where it hits the perimeter (from vertex 0,
+// `buckets` equal widths), as GOODNESSGREEDY counts a sample (§3.1.3). Bucket-sorted.
+std::vector<std::pair<int, double>> bucketDeposits(const Scene& scene, int building,
+                                                   const cv::Point2d& q, const ViewOptions& view,
+                                                   int buckets);
 
 // Visiting order through points with the given symmetric distance matrix: the MST traversal
 // of §3.1.4 (start at the node maximising tree height; children shortest-to-tallest subtree).

@@ -134,6 +134,128 @@ double meanDistanceToPolyline(const std::vector<cv::Point2d>& pts,
   return s / static_cast<double>(pts.size());
 }
 
+void TraceControl::pause() {
+  std::lock_guard lock(mutex_);
+  paused_ = true;
+  cv_.notify_all();
+}
+
+// After resume / step the waiting gate will pass: it counts as not blocked from now on, so a
+// waitUntilBlocked() that follows waits for the next stop, not the one being left.
+void TraceControl::resume() {
+  std::lock_guard lock(mutex_);
+  paused_ = false;
+  budget_ = 0;
+  epoch_ = false;
+  blocked_ = false;
+  cv_.notify_all();
+}
+
+void TraceControl::step(int iterations) {
+  std::lock_guard lock(mutex_);
+  paused_ = true;
+  budget_ += std::max(0, iterations);
+  if (budget_ > 0) blocked_ = false;
+  cv_.notify_all();
+}
+
+void TraceControl::stepEpoch() {
+  std::lock_guard lock(mutex_);
+  paused_ = true;
+  epoch_ = true;
+  blocked_ = false;
+  cv_.notify_all();
+}
+
+bool TraceControl::pausedRequested() const {
+  std::lock_guard lock(mutex_);
+  return paused_;
+}
+
+bool TraceControl::blocked() const {
+  std::lock_guard lock(mutex_);
+  return blocked_;
+}
+
+bool TraceControl::finished() const {
+  std::lock_guard lock(mutex_);
+  return finished_;
+}
+
+int TraceControl::iterationsPassed() const {
+  std::lock_guard lock(mutex_);
+  return passed_;
+}
+
+bool TraceControl::waitUntilBlocked(std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(mutex_);
+  return cv_.wait_for(lock, timeout, [this] { return blocked_ || finished_; });
+}
+
+bool TraceControl::gate(const std::stop_token& stop, bool nextHasFix) {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    if (!paused_) break;
+    if (budget_ > 0) {
+      --budget_;
+      break;
+    }
+    if (epoch_) {
+      if (nextHasFix) epoch_ = false;  // this iteration ends the epoch
+      break;
+    }
+    blocked_ = true;
+    cv_.notify_all();
+    const bool go = cv_.wait(lock, stop, [this] { return !paused_ || budget_ > 0 || epoch_; });
+    blocked_ = false;
+    if (!go) return false;  // stop requested
+  }
+  ++passed_;
+  return true;
+}
+
+void TraceControl::markFinished() {
+  std::lock_guard lock(mutex_);
+  finished_ = true;
+  blocked_ = false;
+  cv_.notify_all();
+}
+
+void TraceControl::reset() {
+  std::lock_guard lock(mutex_);
+  blocked_ = epoch_ = finished_ = false;
+  budget_ = passed_ = 0;
+}
+
+int tracerDecimation(double metresPerPixel, double target) {
+  if (!(target > 0) || !(metresPerPixel > 0)) return 1;
+  return std::max(1, static_cast<int>(std::lround(target / metresPerPixel)));
+}
+
+AerialMap mapForTracer(const AerialMap& map, double target) {
+  const int k = tracerDecimation(map.metresPerPixel(), target);
+  if (k <= 1 || map.image.empty()) return map;
+  AerialMap out = map;
+  const cv::Size sz(std::max(1, map.image.cols / k), std::max(1, map.image.rows / k));
+  cv::resize(map.image, out.image, sz, 0, 0, cv::INTER_AREA);
+  // Output pixel centre i sits at input pixel-centre coordinate (i + 0.5)·s − 0.5.
+  const double sx = static_cast<double>(map.image.cols) / sz.width;
+  const double sy = static_cast<double>(map.image.rows) / sz.height;
+  const WorldTransform& t = map.transform;
+  out.transform = {t.a * sx, t.d * sx, t.b * sy, t.e * sy,
+                   t.c + t.a * (0.5 * sx - 0.5) + t.b * (0.5 * sy - 0.5),
+                   t.f + t.d * (0.5 * sx - 0.5) + t.e * (0.5 * sy - 0.5)};
+  out.size = sz;
+  out.decimation = map.decimation * k;
+  return out;
+}
+
+AerialMap loadTracerMap(const std::filesystem::path& path, double target) {
+  MapLoadOptions lo;
+  lo.target_metres_per_pixel = target > 0 ? target : 0.0;
+  return loadAerialMap(path, lo);
+}
+
 std::vector<TrackFix> fixesFromGpx(const std::vector<io::GpsTrack>& tracks, const AerialMap& map,
                                    const std::string& where) {
   std::vector<TrackFix> out;
@@ -164,9 +286,16 @@ namespace {
 // One filtering pass over the fixes (forward, or the reversed track for the two-filter
 // smoother). `bank` is created on first use and shared by the passes; `keep` receives the
 // per-step clouds; progress runs from p0 to p1.
+// `pass`/`passes`, `iter0` (iterations before this pass) and `timeEnd` (>= 0: the pass runs on
+// the reversed track, its times are tEnd − t) describe the pass to the observer and the gate.
+struct PassInfo {
+  int pass = 0, passes = 1, iter0 = 0;
+  double time_end = -1.0;
+};
 TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer, std::unique_ptr<RoadFilterBank>& bankSlot,
+                      const ParticleObserver& observer, TraceControl* control,
+                      const PassInfo& info, std::unique_ptr<RoadFilterBank>& bankSlot,
                       std::vector<std::vector<Snap>>* keep, double p0, double p1) {
   const auto tStart = std::chrono::steady_clock::now();
   const std::string where = map.source.empty() ? std::string("track") : map.source.string();
@@ -337,6 +466,11 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   std::vector<double> cdf(static_cast<std::size_t>(N));
   std::vector<Particle> next(static_cast<std::size_t>(N));
   for (std::size_t s = 0; s < steps.size(); ++s) {
+    if (control && (s > 0 || info.iter0 > 0)) {
+      // Between iterations (never inside one): pausing does not touch the random stream.
+      if (!control->gate(ctx.stopToken(), steps[s].has_fix)) ctx.throwIfCancelled();
+      ctx.throwIfCancelled();
+    }
     if ((s & 7) == 0) {
       ctx.throwIfCancelled();
       ctx.setProgress(p0 + (p1 - p0) * static_cast<double>(s) / steps.size(),
@@ -430,7 +564,18 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
       const double dx = tp.position.x - st.robust.x, dy = tp.position.y - st.robust.y;
       lostCount = dx * dx + dy * dy > dmax2 ? lostCount + 1 : 0;
     }
-    if (observer) observer(static_cast<int>(s), ps);
+    if (observer) {
+      TraceFrame fr;
+      fr.pass = info.pass;
+      fr.passes = info.passes;
+      fr.step = static_cast<int>(s);
+      fr.steps = static_cast<int>(steps.size());
+      fr.iteration = info.iter0 + static_cast<int>(s) + 1;
+      fr.estimate = tp;
+      if (info.time_end >= 0) fr.estimate.time_s = info.time_end - tp.time_s;
+      fr.particles = &ps;
+      observer(fr);
+    }
     // Resample (systematic) when the effective sample size falls below N/2.
     if (ess < 0.5 * N) {
       double acc = 0.0;
@@ -482,13 +627,23 @@ std::vector<CloudPoint> subsample(const std::vector<Snap>& cloud, const cv::Poin
 
 }  // namespace
 
-TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
+TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer) {
+                      const ParticleObserver& observer, TraceControl* control) {
   options.Check();
+  // Marks the control finished however the trace ends (a waiting UI or test returns).
+  struct Finish {
+    TraceControl* c;
+    ~Finish() {
+      if (c) c->markFinished();
+    }
+  } finish{control};
+  // §3.2.5 works at 1 m/px: a finer map is decimated (the filter's metres stay metres).
+  const AerialMap map = mapForTracer(fullMap, options.working_resolution_m);
   std::unique_ptr<RoadFilterBank> bank;
   if (!options.two_filter) {
-    TraceResult r = traceOnce(map, fixes, options, ctx, observer, bank, nullptr, 0.0, 1.0);
+    TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 1, 0, -1.0}, bank,
+                              nullptr, 0.0, 1.0);
     ctx.setProgress(1.0, "traced");
     return r;
   }
@@ -500,11 +655,13 @@ TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
   // turn) has no support in the other pass and drops out. Where the clouds do not meet at all,
   // the pass with the more recent real fix is kept.
   std::vector<std::vector<Snap>> hf, hb;
-  TraceResult r = traceOnce(map, fixes, options, ctx, observer, bank, &hf, 0.0, 0.5);
+  TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 2, 0, -1.0}, bank,
+                            &hf, 0.0, 0.5);
   std::vector<TrackFix> rev(fixes.rbegin(), fixes.rend());
   const double tEnd = fixes.back().time_s;
   for (auto& f : rev) f.time_s = tEnd - f.time_s;
-  TraceResult rb = traceOnce(map, rev, options, ctx, {}, bank, &hb, 0.5, 1.0);
+  TraceResult rb = traceOnce(map, rev, options, ctx, observer, control,
+                             {1, 2, r.iterations, tEnd}, bank, &hb, 0.5, 1.0);
   const std::size_t S = r.points.size();
   if (rb.points.size() != S || hf.size() != S || hb.size() != S) {
     ctx.warn("trace: the backward pass has a different number of steps; forward estimate kept");

@@ -3,8 +3,12 @@
 // plus the observation model O (mixed-state, §3.2.3), GPS-driven or texture-driven dynamics
 // (§3.2.1), road models M1 (dark road, bright parallel edges) and M2 (bright road) on the
 // lazily computed Gabor bank (§3.2.2), dominant-model weighted-mean estimate (eq. 3.4).
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <mutex>
+#include <stop_token>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -64,6 +68,12 @@ struct TracerOptions {
   // distance (ours; 0 = no term). It separates the branches at a junction the outage hides
   // (straight on vs the turn toward where the fixes resume).
   double outage_sigma_growth = 0.5;
+  // The filter works on the map at about this resolution (metres per pixel): the thesis's
+  // tracer runs at 1 m/px (§3.2.5) and λ1, λ2, the 61-pixel tiles and the NCC windows are sized
+  // for it. A finer map (a 0.1 m/px orthophoto) is decimated by round(this / its m/px) —
+  // loadTracerMap reads it so through GDAL (overviews when the file has them), traceRoad
+  // decimates an in-memory map the same way. 0 = use the map as it is.
+  double working_resolution_m = 1.0;
   std::uint64_t seed = 0;
   void Check() const;
 };
@@ -109,15 +119,72 @@ struct TraceResult {
   }
 };
 
-// Observer of the particle cloud after each iteration (editor preview); may be empty.
-using ParticleObserver = std::function<void(int step, const std::vector<Particle>&)>;
+// What the observer sees after each particle-filter iteration (the editor's live cloud).
+struct TraceFrame {
+  int pass = 0;          // 0 = forward; 1 = the time-reversed pass of the two-filter smoother
+  int passes = 1;
+  int step = 0;          // iteration within the pass, 0 … steps - 1
+  int steps = 0;
+  int iteration = 0;     // iterations done so far in the whole trace, this one included
+  TracedPoint estimate;  // this iteration's filter estimate (eq. 3.4); time in track time
+  const std::vector<Particle>* particles = nullptr;  // weighted cloud after the update
+};
+// Called on the tracer's thread after each iteration; may be empty.
+using ParticleObserver = std::function<void(const TraceFrame&)>;
+
+// Pause / step / resume of a running trace from another thread (the editor's tracer controls).
+// The tracer passes gate() between iterations and blocks there while paused, so pausing never
+// changes what is computed: a trace that was paused, stepped and resumed ends with exactly the
+// path of an uninterrupted run with the same seed. A stop request (Cancel) wakes a paused gate.
+class TraceControl {
+ public:
+  void pause();   // blocks at the next gate
+  void resume();  // runs freely (drops pending steps)
+  // Lets `iterations` more iterations run, then pauses (pauses first if running).
+  void step(int iterations);
+  // Lets the iterations up to and including the next one with a GPS fix run (one GPS epoch;
+  // outage steps in between pass), then pauses.
+  void stepEpoch();
+  bool pausedRequested() const;
+  // The tracer is waiting at a gate (the shown frame is its state).
+  bool blocked() const;
+  // Waits until the tracer blocks at a gate or finishes; false on timeout.
+  bool waitUntilBlocked(std::chrono::milliseconds timeout) const;
+  bool finished() const;
+  int iterationsPassed() const;  // gates passed
+
+  // Tracer side: called before every iteration but the first; `nextHasFix` says whether the
+  // iteration about to run has a GPS fix. Returns false when `stop` was requested while waiting.
+  bool gate(const std::stop_token& stop, bool nextHasFix);
+  void markFinished();
+  void reset();  // before a new trace
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::condition_variable_any cv_;
+  bool paused_ = false, blocked_ = false, epoch_ = false, finished_ = false;
+  int budget_ = 0;
+  int passed_ = 0;
+};
 
 // Traces the road under a GPS track. Fixes must be in time order; a gap longer than 1.5× the
 // median interval is an outage, bridged by steps without GPS. Throws InputError for fewer
 // than 2 fixes, non-finite values, time going backwards, or a track outside the map.
+// A map finer than options.working_resolution_m is decimated first (see there); the result's
+// positions are map metres either way. `control` (may be null) pauses / steps the filter.
 TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer = {});
+                      const ParticleObserver& observer = {}, TraceControl* control = nullptr);
+
+// The decimation factor for a map of `metresPerPixel` to work at about `target` m/px:
+// round(target / metresPerPixel), at least 1 (1 when target <= 0).
+int tracerDecimation(double metresPerPixel, double target);
+// The map as the tracer uses it: decimated in memory (area average) when it is finer than
+// `target` m/px, else the same map (shared pixels). The world transform follows the pixels.
+AerialMap mapForTracer(const AerialMap& map, double target);
+// Loads a map file for the tracer: read through GDAL at about `target` m/px (overviews when
+// the file has them), so a fine orthophoto never lands in memory at full resolution.
+AerialMap loadTracerMap(const std::filesystem::path& path, double target);
 
 // GPX segments to map metres, validated: "track.gpx: point 12: time goes backwards" etc.
 std::vector<TrackFix> fixesFromGpx(const std::vector<io::GpsTrack>& tracks, const AerialMap& map,

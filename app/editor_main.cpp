@@ -7,7 +7,10 @@
 
 #include <QApplication>
 #include <QCommandLineParser>
+#include <QCheckBox>
 #include <QElapsedTimer>
+#include <QPushButton>
+#include <QSpinBox>
 #include <QFileInfo>
 #include <QImage>
 #include <QPixmap>
@@ -23,6 +26,7 @@
 #include "ui/resources.h"
 #include "ui/views/image_view.h"
 #include "ui/views/vtk_view.h"
+#include "ui/panels/aerial_panel.h"
 #include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
@@ -204,6 +208,11 @@ int main(int argc, char** argv) {
                                                  "pixels \"x,y;x,y;…\" (repeat the first to close it)."),
                                   QStringLiteral("PTS"));
   parser.addOption(drawFp);
+  const QCommandLineOption tracePaused(QStringLiteral("trace-paused-at"),
+                                       QStringLiteral("For --screenshot: run Aerial ▸ Correct Track paused, step it to "
+                                                      "iteration N and grab the live particle cloud there."),
+                                       QStringLiteral("N"));
+  parser.addOption(tracePaused);
   const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
                                                     "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
@@ -393,6 +402,25 @@ int main(int argc, char** argv) {
     if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
     if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());
     if (parser.isSet(trace)) runAerial("Correct Track", aerial->correctTrack());
+    if (parser.isSet(tracePaused)) {  // the live tracer, paused at iteration N (the job stays open)
+      const int n = std::max(1, parser.value(tracePaused).toInt());
+      aerial->panel()->startPaused()->setChecked(true);
+      const bool started = aerial->correctTrack();
+      QElapsedTimer waited;
+      waited.start();
+      const auto waitPaused = [&](int iteration) {
+        while (started && waited.elapsed() < kTimeoutMs &&
+               !(aerial->tracerPaused() && aerial->liveFrame().iteration >= iteration))
+          QApplication::processEvents(QEventLoop::AllEvents, 20);
+      };
+      waitPaused(1);
+      if (n > 1) {
+        aerial->panel()->traceStepCount()->setValue(n - 1);
+        aerial->panel()->traceStepNButton()->click();
+        waitPaused(n);
+      }
+      if (!aerial->tracerPaused()) ok = false;
+    }
     if (parser.isSet(playAt)) aerial->setPlaybackDistance(parser.value(playAt).toDouble() * aerial->playbackLength());
     if (parser.isSet(drawFp)) {  // "x,y;x,y;…" image pixels; repeating the first closes it
       for (const QString& v : parser.value(drawFp).split(QLatin1Char(';'), Qt::SkipEmptyParts)) {

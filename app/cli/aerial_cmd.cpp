@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -69,14 +70,24 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
   auto note = [&](const std::string& m) {
     if (!globals.quiet) std::fprintf(stderr, "plan: %s\n", m.c_str());
   };
+  // Lon/lat in, lon/lat out: plan.geojson is taken back to WGS84 (the metric frame it was
+  // planned in is stated in "facadelab:planned_in"), the heat map's world file too.
+  std::optional<aerial::LocalProjection> frame;
+  std::optional<aerial::AerialMap> mapInfo;
   if (!args.aerial.empty()) {
-    if (aerial::featuresToMapMetres(fc, aerial::readAerialMapInfo(args.aerial), args.footprints))
-      note("footprints are lon/lat: placed in the metres of " + args.aerial);
-  } else if (const auto frame = aerial::featuresToLocalMetres(fc)) {
-    char buf[160];
+    mapInfo = aerial::readAerialMapInfo(args.aerial);
+    if (aerial::featuresToMapMetres(fc, *mapInfo, args.footprints)) {
+      note("footprints are lon/lat: planned in the metres of " + args.aerial +
+           "; plan.geojson is written in lon/lat");
+      if (mapInfo->projection) frame = mapInfo->projection;
+    } else {
+      mapInfo.reset();
+    }
+  } else if ((frame = aerial::featuresToLocalMetres(fc))) {
+    char buf[200];
     std::snprintf(buf, sizeof buf,
-                  "footprints are lon/lat: planned in local metres around lat %.6f, lon %.6f "
-                  "(plan.geojson is in that frame)",
+                  "footprints are lon/lat: planned in local metres around lat %.6f, lon %.6f; "
+                  "plan.geojson is written in lon/lat",
                   frame->lat0, frame->lon0);
     note(buf);
   }
@@ -123,10 +134,22 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
 
   StagedDirectory staged(args.out);
   json coverage = {{"buildings", aerial::coverageJson(plans, args.method)}};
-  writeJson(staged.tempPath() / "plan.geojson", aerial::planGeoJson(plans, fc.crs));
+  json planJson = aerial::planGeoJson(plans, fc.crs);
+  aerial::WorldTransform heatTransform = hm.transform;
+  std::string heatCrs = fc.crs;
+  if (mapInfo) {
+    aerial::geoJsonToLonLat(planJson, *mapInfo);
+    if (frame) heatTransform = aerial::transformToLonLat(hm.transform, *frame), heatCrs = aerial::wgs84Wkt();
+  } else if (frame) {
+    aerial::geoJsonToLonLat(planJson, *frame);
+    heatTransform = aerial::transformToLonLat(hm.transform, *frame);
+    heatCrs = aerial::wgs84Wkt();
+  }
+  writeJson(staged.tempPath() / "plan.geojson", planJson);
   writeJson(staged.tempPath() / "coverage.json", coverage);
   io::writeImage(staged.tempPath() / "goodness.tiff", hm.goodness);
-  atomicWriteFile(staged.tempPath() / "goodness.tfw", hm.transform.toText());
+  atomicWriteFile(staged.tempPath() / "goodness.tfw", heatTransform.toText());
+  if (!heatCrs.empty()) atomicWriteFile(staged.tempPath() / "goodness.prj", heatCrs + "\n");
   staged.commit();
   job.finish();
 
@@ -135,7 +158,11 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
                  {"buildings", coverage["buildings"].size()},
                  {"heatmap_resolution_m", res},
                  {"heatmap_size", {hm.goodness.cols, hm.goodness.rows}},
-                 {"files", {"plan.geojson", "coverage.json", "goodness.tiff", "goodness.tfw"}}};
+                 {"plan_coordinates", mapInfo || frame ? "lon/lat (WGS84)" : "map metres"},
+                 {"files", heatCrs.empty()
+                               ? json{"plan.geojson", "coverage.json", "goodness.tiff", "goodness.tfw"}
+                               : json{"plan.geojson", "coverage.json", "goodness.tiff",
+                                      "goodness.tfw", "goodness.prj"}}};
   report["coverage"] = coverage["buildings"];
   for (auto& b : report["coverage"]) b.erase("buckets");
   std::ostringstream text;
@@ -227,7 +254,8 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
     else throw OptionError("models", "--models is a list of m1 (dark road) and m2 (bright road)");
   }
   opt.Check();
-  const aerial::AerialMap map = aerial::loadAerialMap(args.aerial);
+  // Read at the tracer's working resolution (§3.2.5: ~1 m/px) through GDAL.
+  const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.working_resolution_m);
   const std::vector<aerial::TrackFix> fixes =
       aerial::fixesFromGpx(io::readGpsTrack(args.gps), map, args.gps);
   CliJob job(globals, "trace");
@@ -241,7 +269,10 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
     m1 += p.model == 1 ? 1 : 0;
   }
   io::writeGpx(staged.tempPath() / "traced.gpx", {aerial::traceGpx(r.points, map)});
-  writeJson(staged.tempPath() / "traced.geojson", aerial::traceGeoJson(r.points, map.crs));
+  json tracedJson = aerial::traceGeoJson(r.points, map.local_frame ? std::string() : map.crs);
+  // An EPSG:4326 map: its local metres mean nothing outside this run, so lon/lat like its CRS.
+  if (map.local_frame) aerial::geoJsonToLonLat(tracedJson, map);
+  writeJson(staged.tempPath() / "traced.geojson", tracedJson);
   json report = {{"command", "trace"},
                  {"aerial", args.aerial},
                  {"gps", args.gps},
@@ -255,6 +286,8 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                  {"mean_shift_from_gps_m", nFix ? shift / nFix : 0.0},
                  {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
                  {"resamplings", r.resamplings},
+                 {"map_metres_per_pixel", map.metresPerPixel()},
+                 {"map_decimation", map.decimation},
                  {"timings",
                   {{"seconds", r.seconds},
                    {"setup_seconds", r.seconds_setup},
@@ -310,6 +343,10 @@ void registerTrace(CLI::App& app, const Globals& globals) {
   cmd->add_option("--gps-sigma", o.gps_sigma_m, "GPS likelihood sigma, m")->capture_default_str();
   cmd->add_option("--gps-dmax", o.gps_dmax_m, "GPS likelihood bound d_max, m")
       ->capture_default_str();
+  cmd->add_option("--resolution", o.working_resolution_m,
+                  "Tracer working resolution, m/px: finer maps are read decimated to about this "
+                  "(§3.2.5 works at 1 m/px; 0 = full resolution)")
+      ->capture_default_str();
   cmd->add_option("--truth", args->truth, "True track (GPX) to report the error against");
   cmd->add_option("--seed", o.seed, "Random seed: same seed, same track")->capture_default_str();
   cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
@@ -346,7 +383,7 @@ void runGuide(const GuideArgs& args, const Globals& globals) {
     }
     if (!ok) throw OptionError("at", "--at must be X,Y in map metres (e.g. 1250.5,880)");
   }
-  const aerial::AerialMap map = aerial::loadAerialMap(args.aerial);
+  const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.tracer.working_resolution_m);
   std::vector<cv::Point2d> route;
   if (!args.route.empty()) {
     const io::FeatureCollection fc = io::readGeoJson(args.route);

@@ -8,6 +8,8 @@
 
 #include <QtTest>
 
+#include <QCheckBox>
+#include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QLabel>
 #include <QPushButton>
@@ -16,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/aerial/map.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/geometry/polygon.h"
 #include "engine/io/gpx.h"
@@ -90,6 +93,8 @@ class AerialTest : public QObject {
   void saveReloadKeepsPlanAndTraceAndExports();
   void routePlaybackMovesCameraAlongTour();
   void drawFootprintUndoAndBowTie();
+  void tracerPauseStepResumeMatchesUninterrupted();
+  void tracerCancelWhilePaused();
 
  private:
   const QString& synthDir();
@@ -447,6 +452,41 @@ void AerialTest::routePlaybackMovesCameraAlongTour() {
   QTest::qWait(300);
   QCOMPARE(f.ws->playbackDistance(), paused);
 
+  // The facade buckets light up as the camera passes the guards: the coverage shown is
+  // nondecreasing along the tour, starts with the first guard's alone and ends as the plan's.
+  {
+    const std::size_t nb = plan->plan.buckets.size();
+    std::vector<double> prev(nb, 0.0);
+    int litBefore = -1, steps = 0, grew = 0;
+    for (int v = 0; v <= fl::ui::AerialPanel::kPlaySteps; v += fl::ui::AerialPanel::kPlaySteps / 20) {
+      f.ws->panel()->playSlider()->setValue(v);
+      const auto& lit = f.ws->overlay()->playback().buckets;
+      QCOMPARE(lit.size(), nb);
+      int on = 0;
+      for (std::size_t b = 0; b < nb; ++b) {
+        QVERIFY(lit[b] >= prev[b] - 1e-12);
+        on += lit[b] >= plan->plan.threshold - 1e-9 ? 1 : 0;
+      }
+      if (v == 0) {
+        const auto& g0 = plan->plan.guards[static_cast<std::size_t>(plan->plan.tour.order.front())];
+        double sum0 = 0.0, want = 0.0;
+        for (const double x : lit) sum0 += x;
+        for (const auto& d : g0.deposits) want += d.second;
+        QVERIFY2(std::abs(sum0 - want) < 1e-9, qPrintable(QStringLiteral("%1 vs %2").arg(sum0).arg(want)));
+      }
+      grew += on > litBefore && litBefore >= 0 ? 1 : 0;
+      litBefore = on;
+      prev = lit;
+      ++steps;
+    }
+    for (std::size_t b = 0; b < nb; ++b) QVERIFY(std::abs(prev[b] - plan->plan.buckets[b]) < 1e-9);
+    QVERIFY(grew >= 1);  // more buckets covered later than at the start
+    QVERIFY2(f.ws->panel()->playInfo()->text().contains(QStringLiteral("buckets covered so far")),
+             qPrintable(f.ws->panel()->playInfo()->text()));
+    qInfo("route preview: %d positions, covered buckets grew %d times, all %zu at the end", steps,
+          grew, nb);
+  }
+
   // The slider at its end puts the camera at the last tour point; at 0 at the first.
   f.ws->panel()->playSlider()->setValue(fl::ui::AerialPanel::kPlaySteps);
   QVERIFY(cv::norm(f.ws->playbackPosition() - tour.back()) < 1e-6);
@@ -538,6 +578,85 @@ void AerialTest::drawFootprintUndoAndBowTie() {
   QVERIFY2(f.window->lastError().contains(QStringLiteral("self-intersects")), qPrintable(f.window->lastError()));
   QVERIFY(f.ws->draftVertices().empty());
   QCOMPARE(f.doc->undoStack()->index(), 0);
+}
+
+// The live tracer, driven with its real buttons: start paused, the cloud and the estimate are
+// shown after iteration 1; Step N runs N iterations, Step fix one GPS epoch (ending on a fix),
+// Pause/Resume; colour by weight; the GUI keeps serving events meanwhile. The trace that lands
+// is exactly the uninterrupted engine run with the same seed.
+void AerialTest::tracerPauseStepResumeMatchesUninterrupted() {
+  Fixture f = makeWindow();
+  loadInputs(f, true);
+  fl::ui::AerialPanel* p = f.ws->panel();
+  QVERIFY(!p->tracePauseButton()->isEnabled());  // nothing to pause yet
+  p->startPaused()->setChecked(true);
+  QTest::mouseClick(p->traceButton(), Qt::LeftButton);
+  QVERIFY(f.window->jobRunner()->isBusy());
+  QTRY_VERIFY_WITH_TIMEOUT(f.ws->tracerPaused() && f.ws->liveFrame().iteration == 1, 60000);
+  QVERIFY(p->traceResumeButton()->isEnabled());
+  QVERIFY(!p->tracePauseButton()->isEnabled());
+  QVERIFY(p->traceStepNButton()->isEnabled());
+  QVERIFY(p->traceCancelButton()->isEnabled());
+  QCOMPARE(f.ws->overlay()->particleCount(), static_cast<std::size_t>(f.doc->tracerOptions().particles));
+  QCOMPARE(f.ws->overlay()->liveEstimate().size(), std::size_t(1));
+  QTest::qWait(250);  // paused means paused
+  QCOMPARE(f.ws->liveFrame().iteration, 1);
+
+  // Step N = 7.
+  p->traceStepCount()->setValue(7);
+  QTest::mouseClick(p->traceStepNButton(), Qt::LeftButton);
+  QTRY_VERIFY_WITH_TIMEOUT(f.ws->tracerPaused() && f.ws->liveFrame().iteration == 8, 60000);
+  QCOMPARE(f.ws->overlay()->liveEstimate().size(), std::size_t(8));
+  QVERIFY(p->liveInfo()->text().contains(QStringLiteral("iteration 8")));
+  // Step fix (one GPS epoch), a few times: each ends on an iteration with a fix.
+  for (int e = 0; e < 3; ++e) {
+    const int before = f.ws->liveFrame().iteration;
+    QTest::mouseClick(p->traceStepFixButton(), Qt::LeftButton);
+    QTRY_VERIFY_WITH_TIMEOUT(f.ws->tracerPaused() && f.ws->liveFrame().iteration > before, 60000);
+    QVERIFY(f.ws->liveFrame().has_fix);
+  }
+  // Colour by weight.
+  p->particleColour()->setCurrentIndex(1);
+  QCOMPARE(f.ws->overlay()->particleColour(), fl::ui::AerialOverlay::ParticleColour::Weight);
+  // Resume, pause again mid-run is allowed; then resume to the end.
+  QTest::mouseClick(p->traceResumeButton(), Qt::LeftButton);
+  QVERIFY(f.window->waitForJobs(120000));
+  QCOMPARE(f.window->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(!p->traceStepNButton()->isEnabled());
+  QCOMPARE(f.ws->overlay()->particleCount(), std::size_t(0));
+  const auto t = f.doc->trace();
+  QVERIFY(t);
+
+  // The same trace without pausing, straight through the engine.
+  const fl::aerial::AerialMap map =
+      fl::aerial::loadTracerMap(f.doc->imagePath(), f.doc->tracerOptions().working_resolution_m);
+  const fl::aerial::TraceResult plain =
+      fl::aerial::traceRoad(map, f.doc->fixes(), f.doc->tracerOptions(), fl::JobContext());
+  QCOMPARE(t->points.size(), plain.points.size());
+  for (std::size_t i = 0; i < plain.points.size(); ++i) {
+    QCOMPARE(t->points[i].position.x, plain.points[i].position.x);
+    QCOMPARE(t->points[i].position.y, plain.points[i].position.y);
+  }
+  qInfo("stepped trace of %zu steps identical to the uninterrupted run", plain.points.size());
+}
+
+void AerialTest::tracerCancelWhilePaused() {
+  Fixture f = makeWindow();
+  loadInputs(f, true);
+  fl::ui::AerialPanel* p = f.ws->panel();
+  p->startPaused()->setChecked(true);
+  QTest::mouseClick(p->traceButton(), Qt::LeftButton);
+  QTRY_VERIFY_WITH_TIMEOUT(f.ws->tracerPaused(), 60000);
+  QTest::mouseClick(p->traceCancelButton(), Qt::LeftButton);
+  QVERIFY(f.window->waitForJobs(30000));
+  QCOMPARE(f.window->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Cancelled);
+  QVERIFY(!f.doc->trace());
+  QVERIFY(!f.ws->isTracing());
+  QCOMPARE(f.ws->overlay()->particleCount(), std::size_t(0));
+  // And a normal trace runs afterwards (not paused).
+  p->startPaused()->setChecked(false);
+  trace(f);
+  QVERIFY(f.doc->trace());
 }
 
 QTEST_MAIN(AerialTest)

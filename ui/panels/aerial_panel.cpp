@@ -147,6 +147,10 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   tf->addRow(m1_);
   tf->addRow(m2_);
   tf->addRow(tr("Seed"), traceSeed_);
+  startPaused_ = new QCheckBox(tr("Start paused (step from the first fix)"), traceBox);
+  startPaused_->setObjectName(QStringLiteral("aerialTraceStartPaused"));
+  startPaused_->setToolTip(tr("Correct Track stops after the first particle-filter iteration"));
+  tf->addRow(startPaused_);
   trace_ = new QPushButton(tr("Correct Track"), traceBox);
   trace_->setObjectName(QStringLiteral("aerialTraceButton"));
   tf->addRow(trace_);
@@ -154,6 +158,51 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   traceInfo_->setObjectName(QStringLiteral("aerialTraceInfo"));
   tf->addRow(traceInfo_);
   layout->addWidget(traceBox);
+
+  // Live tracer controls: not part of the locked options (a trace runs while they are used).
+  auto* liveBox = new QGroupBox(tr("Tracer (live particle cloud)"), this);
+  liveBox->setObjectName(QStringLiteral("aerialTraceLive"));
+  auto* lv = new QVBoxLayout(liveBox);
+  auto button = [liveBox](const QString& text, const char* name, const QString& tip) {
+    auto* b = new QPushButton(text, liveBox);
+    b->setObjectName(QString::fromLatin1(name));
+    b->setToolTip(tip);
+    return b;
+  };
+  tracePause_ = button(tr("Pause"), "aerialTracePause", tr("Stop between two particle-filter iterations"));
+  traceResume_ = button(tr("Resume"), "aerialTraceResume", tr("Run on to the end"));
+  traceStepFix_ = button(tr("Step fix"), "aerialTraceStepFix",
+                         tr("Run one GPS epoch: up to and including the next fix (outage steps too)"));
+  traceStepN_ = button(tr("Step"), "aerialTraceStepN", tr("Run this many particle-filter iterations"));
+  traceCancel_ = button(tr("Cancel"), "aerialTraceCancel", tr("Stop the trace; nothing is applied"));
+  traceStepCount_ = ispin(liveBox, 1, 100000, tr("Iterations per Step"));
+  traceStepCount_->setObjectName(QStringLiteral("aerialTraceStepCount"));
+  traceStepCount_->setValue(10);
+  traceStepCount_->setMaximumWidth(72);
+  auto* r1 = new QHBoxLayout;
+  r1->addWidget(tracePause_);
+  r1->addWidget(traceResume_);
+  r1->addWidget(traceCancel_);
+  auto* r2 = new QHBoxLayout;
+  r2->addWidget(traceStepFix_);
+  r2->addWidget(traceStepN_);
+  r2->addWidget(traceStepCount_);
+  lv->addLayout(r1);
+  lv->addLayout(r2);
+  particleColour_ = new QComboBox(liveBox);
+  particleColour_->setObjectName(QStringLiteral("aerialParticleColour"));
+  particleColour_->setSizeAdjustPolicy(QComboBox::AdjustToMinimumContentsLengthWithIcon);
+  particleColour_->setMinimumContentsLength(12);
+  particleColour_->addItem(tr("Colour: mode (M1 cyan, M2 magenta)"), QStringLiteral("mode"));
+  particleColour_->addItem(tr("Colour: weight (blue low, red high)"), QStringLiteral("weight"));
+  lv->addWidget(particleColour_);
+  liveInfo_ = info(liveBox);
+  liveInfo_->setObjectName(QStringLiteral("aerialTraceLiveInfo"));
+  lv->addWidget(liveInfo_);
+  layout->addWidget(liveBox);
+  liveBox_ = liveBox;
+  setTraceControls(false, false);
+  lockable_ = {planBox, drawBox, playBox, traceBox};
 
   error_ = info(this);
   error_->setStyleSheet(QStringLiteral("color: #e05050"));
@@ -176,9 +225,20 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
                    &AerialDocument::georefChanged})
     connect(doc, sig, this, &AerialPanel::updateInfo);
   connect(doc, &AerialDocument::selectionChanged, this, &AerialPanel::updateInfo);
-  connect(doc, &Document::lockedChanged, this, [this](bool locked) { setEnabled(!locked); });
+  connect(doc, &Document::lockedChanged, this, [this](bool locked) {
+    for (QWidget* w : lockable_) w->setEnabled(!locked);
+  });
   load();
   updateInfo();
+}
+
+void AerialPanel::setTraceControls(bool running, bool paused) {
+  tracePause_->setEnabled(running && !paused);
+  traceResume_->setEnabled(running && paused);
+  traceStepFix_->setEnabled(running);
+  traceStepN_->setEnabled(running);
+  traceCancel_->setEnabled(running);
+  if (!running) liveInfo_->setText(tr("Correct Track shows the particle cloud here while it runs."));
 }
 
 void AerialPanel::load() {

@@ -5,6 +5,7 @@
 // command), the Plan Views / Correct Track buttons, and the read-outs: selected building,
 // coverage, guard count, the MST tour length beside the 2-opt tour length, the corrected
 // track's shift from the GPS, model mix, effective sample size and speed.
+#include <QList>
 #include <QPointer>
 #include <QWidget>
 
@@ -43,6 +44,21 @@ class AerialPanel : public QWidget {
   // Draw Footprint tool: the checkable tool button and the facade height of the new footprint.
   QPushButton* drawButton() const { return draw_; }
   QDoubleSpinBox* drawHeight() const { return drawHeight_; }
+  // Live tracer controls (enabled while a trace runs, even though the document is locked):
+  // pause, resume, step one GPS epoch or N particle-filter iterations, cancel; the particle
+  // colouring (mode or weight) and the live read-out. "Start paused" stops after iteration 1.
+  QCheckBox* startPaused() const { return startPaused_; }
+  QPushButton* tracePauseButton() const { return tracePause_; }
+  QPushButton* traceResumeButton() const { return traceResume_; }
+  QPushButton* traceStepFixButton() const { return traceStepFix_; }
+  QPushButton* traceStepNButton() const { return traceStepN_; }
+  QSpinBox* traceStepCount() const { return traceStepCount_; }
+  QPushButton* traceCancelButton() const { return traceCancel_; }
+  QComboBox* particleColour() const { return particleColour_; }
+  QLabel* liveInfo() const { return liveInfo_; }
+  QWidget* liveBox() const { return liveBox_; }
+  // Enables the live controls for a running trace (paused or not), or disables them all.
+  void setTraceControls(bool running, bool paused);
 
  Q_SIGNALS:
   void planRequested();
@@ -64,6 +80,13 @@ class AerialPanel : public QWidget {
   QPushButton* draw_;
   QDoubleSpinBox* drawHeight_;
   QLabel *inputInfo_, *planInfo_, *traceInfo_, *error_;
+  QCheckBox* startPaused_;
+  QPushButton *tracePause_, *traceResume_, *traceStepFix_, *traceStepN_, *traceCancel_;
+  QSpinBox* traceStepCount_;
+  QComboBox* particleColour_;
+  QLabel* liveInfo_;
+  QWidget* liveBox_;
+  QList<QWidget*> lockable_;  // disabled while a job runs (the live controls are not)
   bool loading_ = false;
 };
 

@@ -59,6 +59,7 @@ void AerialOverlay::refresh() {
   if (const auto& t = doc_->trace())
     for (const auto& p : t->points) add(p.position);
   for (const auto& p : particles_) add({p.x, p.y});
+  for (const auto& p : livePath_) add(p);
   if (playback_.active)
     for (const auto& p : playback_.rayEnds) add(p);
   for (const auto& p : draft_) add(p);
@@ -67,10 +68,23 @@ void AerialOverlay::refresh() {
   update();
 }
 
-void AerialOverlay::setParticles(std::vector<cv::Point2f> pts, std::vector<unsigned char> models) {
+void AerialOverlay::setParticles(std::vector<cv::Point2f> pts, std::vector<unsigned char> models,
+                                 std::vector<float> weights) {
   particles_ = std::move(pts);
   particleModels_ = std::move(models);
+  particleWeights_ = std::move(weights);
   refresh();
+}
+
+void AerialOverlay::setParticleColour(ParticleColour c) {
+  particleColour_ = c;
+  update();
+}
+
+void AerialOverlay::setLiveEstimate(std::vector<cv::Point2d> path, int model) {
+  livePath_ = std::move(path);
+  liveModel_ = model;
+  update();
 }
 
 void AerialOverlay::setDrag(int building, int vertex, const cv::Point2d& p) {
@@ -182,7 +196,10 @@ void AerialOverlay::paint(QPainter* painter, const QStyleOptionGraphicsItem* opt
         for (std::size_t k = 1; k < pts.size(); ++k)
           if (cum[k] > d0 && cum[k] < d1) seg << s(pts[k]);
         seg << s(at(d1));
-        painter->setPen(cosmetic(coverageColor(plan.buckets[b], plan.threshold), 5, Qt::SolidLine));
+        // During route playback: what the guards passed so far have covered.
+        const bool live = playback_.active && playback_.buckets.size() == n;
+        painter->setPen(cosmetic(coverageColor(live ? playback_.buckets[b] : plan.buckets[b], plan.threshold),
+                                 5, Qt::SolidLine));
         painter->drawPolyline(seg);
       }
     }
@@ -265,12 +282,31 @@ void AerialOverlay::paint(QPainter* painter, const QStyleOptionGraphicsItem* opt
   }
   if (!particles_.empty()) {
     painter->setPen(Qt::NoPen);
+    const double n = static_cast<double>(particles_.size());
     for (std::size_t i = 0; i < particles_.size(); ++i) {
-      const bool m1 = i >= particleModels_.size() || particleModels_[i] == 1;
-      painter->setBrush(m1 ? QColor(80, 255, 255, 150) : QColor(255, 120, 255, 150));
+      QColor c;
+      if (particleColour_ == ParticleColour::Weight && i < particleWeights_.size()) {
+        // log10(w·N) in [-1, 1] → hue 0.66 (blue) … 0 (red).
+        const double r = std::log10(std::max(1e-12, static_cast<double>(particleWeights_[i]) * n));
+        const double u = std::clamp(0.5 * (r + 1.0), 0.0, 1.0);
+        c = QColor::fromHsvF(static_cast<float>(0.66 * (1.0 - u)), 1.0f, 1.0f, 0.75f);
+      } else {
+        const bool m1 = i >= particleModels_.size() || particleModels_[i] == 1;
+        c = m1 ? QColor(80, 255, 255, 150) : QColor(255, 120, 255, 150);
+      }
+      painter->setBrush(c);
       const QPointF q = s({particles_[i].x, particles_[i].y});
       painter->drawRect(QRectF(q.x() - px, q.y() - px, 2 * px, 2 * px));
     }
+  }
+  if (!livePath_.empty()) {
+    QPolygonF poly;
+    for (const auto& p : livePath_) poly << s(p);
+    painter->setBrush(Qt::NoBrush);
+    painter->setPen(cosmetic(QColor(255, 255, 255, 230), 2));
+    painter->drawPolyline(poly);
+    painter->setPen(cosmetic(liveModel_ == 1 ? QColor(40, 120, 255) : QColor(240, 40, 240), 3));
+    painter->drawEllipse(poly.back(), 6 * px, 6 * px);
   }
 }
 

@@ -27,9 +27,19 @@ class AerialOverlay : public QGraphicsItem {
 
   // Recomputes the bounds after the document changed and repaints.
   void refresh();
-  // Live particles (map metres) and their model (1/2); empty = none shown.
-  void setParticles(std::vector<cv::Point2f> pts, std::vector<unsigned char> models);
+  // Live particles (map metres), their model (1/2) and normalised weight; empty = none shown.
+  void setParticles(std::vector<cv::Point2f> pts, std::vector<unsigned char> models,
+                    std::vector<float> weights = {});
   std::size_t particleCount() const { return particles_.size(); }
+  // Particle colour: by observation model (M1 cyan, M2 magenta) or by weight relative to the
+  // uniform 1/N (blue ≤ 0.1 → green 1 → red ≥ 10, log scale).
+  enum class ParticleColour { Mode, Weight };
+  void setParticleColour(ParticleColour c);
+  ParticleColour particleColour() const { return particleColour_; }
+  // The running filter's estimates so far in this pass and the current one (eq. 3.4), drawn
+  // as a white line ending in a ring coloured by the dominant model; empty = none.
+  void setLiveEstimate(std::vector<cv::Point2d> path, int model);
+  const std::vector<cv::Point2d>& liveEstimate() const { return livePath_; }
   // A footprint vertex being dragged (building, vertex, position in map metres); -1 = none.
   void setDrag(int building, int vertex, const cv::Point2d& p);
 
@@ -41,6 +51,9 @@ class AerialOverlay : public QGraphicsItem {
     double heading_deg = 0.0;
     std::vector<cv::Point2d> rayEnds;
     std::vector<double> rayGoodness;
+    // Perimeter bucket goodness accumulated from the guards passed so far (drawn instead of
+    // the plan's final coverage while playing); empty = the plan's buckets.
+    std::vector<double> buckets;
   };
   void setPlayback(Playback p);
   const Playback& playback() const { return playback_; }
@@ -59,6 +72,10 @@ class AerialOverlay : public QGraphicsItem {
   QRectF bounds_;
   std::vector<cv::Point2f> particles_;
   std::vector<unsigned char> particleModels_;
+  std::vector<float> particleWeights_;
+  ParticleColour particleColour_ = ParticleColour::Mode;
+  std::vector<cv::Point2d> livePath_;
+  int liveModel_ = 1;
   int dragBuilding_ = -1, dragVertex_ = -1;
   cv::Point2d dragPos_;
   Visibility vis_;

@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 
 #include <QAction>
+#include <QCheckBox>
+#include <QComboBox>
+#include <QSpinBox>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
 #include <QFileInfo>
@@ -14,12 +18,15 @@
 #include <QMouseEvent>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QSlider>
 #include <QVBoxLayout>
 
 #include "engine/aerial/export.h"
 #include "engine/aerial/goodness.h"
 #include "engine/aerial/map.h"
+#include "engine/aerial/planner.h"
+#include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
 #include "engine/core/error.h"
 #include "engine/geometry/polygon.h"
@@ -117,6 +124,36 @@ AerialWorkspace::AerialWorkspace(AerialDocument* doc, QWidget* parent)
   connect(panel_->drawButton(), &QPushButton::toggled, this, &AerialWorkspace::setDrawing);
   particleTimer_.setInterval(100);
   connect(&particleTimer_, &QTimer::timeout, this, &AerialWorkspace::pollParticles);
+  // Live tracer controls (the trace job blocks between iterations while paused; never the GUI).
+  connect(panel_->tracePauseButton(), &QPushButton::clicked, this, [this]() {
+    if (control_ && tracing_) control_->pause();
+    updateTraceControls();
+  });
+  connect(panel_->traceResumeButton(), &QPushButton::clicked, this, [this]() {
+    if (control_ && tracing_) control_->resume();
+    updateTraceControls();
+  });
+  connect(panel_->traceStepFixButton(), &QPushButton::clicked, this, [this]() {
+    if (control_ && tracing_) control_->stepEpoch();
+    updateTraceControls();
+  });
+  connect(panel_->traceStepNButton(), &QPushButton::clicked, this, [this]() {
+    if (control_ && tracing_) control_->step(panel_->traceStepCount()->value());
+    updateTraceControls();
+  });
+  connect(panel_->traceCancelButton(), &QPushButton::clicked, this, [this]() {
+    if (tracing_ && runner()) runner()->cancel();
+  });
+  connect(panel_->particleColour(), &QComboBox::currentIndexChanged, this, [this](int i) {
+    overlay_->setParticleColour(i == 1 ? AerialOverlay::ParticleColour::Weight
+                                       : AerialOverlay::ParticleColour::Mode);
+  });
+}
+
+bool AerialWorkspace::tracerPaused() const { return tracing_ && control_ && control_->blocked(); }
+
+void AerialWorkspace::updateTraceControls() {
+  panel_->setTraceControls(tracing_, tracing_ && control_ && control_->pausedRequested());
 }
 
 JobRunner* AerialWorkspace::runner() const { return host() ? host()->jobRunner() : nullptr; }
@@ -343,29 +380,49 @@ bool AerialWorkspace::correctTrack() {
   const std::vector<aer::TrackFix> fixes = doc_->fixes();
   const aer::TracerOptions options = doc_->tracerOptions();
   auto feed = feed_;
+  {
+    std::lock_guard lock(feed->mutex);
+    feed->path.clear();
+    feed->fresh = false;
+  }
+  auto control = std::make_shared<aer::TraceControl>();
+  if (panel_->startPaused()->isChecked()) control->pause();  // stops after iteration 1
   QPointer<AerialDocument> target(doc_);
   const bool ok = r->startCommand<std::shared_ptr<const AerialTrace>>(
       tr("Correct Track"), doc_,
-      [path, fixes, options, feed](const fl::JobContext& ctx) -> std::shared_ptr<const AerialTrace> {
+      [path, fixes, options, feed, control](const fl::JobContext& ctx) -> std::shared_ptr<const AerialTrace> {
         ctx.setProgress(0.0, "reading the map");
-        const aer::AerialMap map = aer::loadAerialMap(path);
-        auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
-        const aer::ParticleObserver observer = [feed, &last](int step,
-                                                             const std::vector<aer::Particle>& ps) {
-          const auto now = std::chrono::steady_clock::now();
-          if (now - last < std::chrono::milliseconds(80)) return;  // ~10 Hz for the GUI
-          last = now;
+        // At the tracer's working resolution (§3.2.5: ~1 m/px), decimated through GDAL.
+        const aer::AerialMap map = aer::loadTracerMap(path, options.working_resolution_m);
+        // Every frame is copied (1000 particles: microseconds); the GUI polls the latest at
+        // 10 Hz, and a paused trace's frame is always its last iteration.
+        const aer::ParticleObserver observer = [feed](const aer::TraceFrame& f) {
           std::lock_guard lock(feed->mutex);
-          feed->points.clear();
-          feed->models.clear();
-          for (const auto& p : ps) {
-            feed->points.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
-            feed->models.push_back(static_cast<unsigned char>(p.model));
+          const auto& ps = *f.particles;
+          feed->points.resize(ps.size());
+          feed->models.resize(ps.size());
+          feed->weights.resize(ps.size());
+          for (std::size_t i = 0; i < ps.size(); ++i) {
+            feed->points[i] = {static_cast<float>(ps[i].x), static_cast<float>(ps[i].y)};
+            feed->models[i] = static_cast<unsigned char>(ps[i].model);
+            feed->weights[i] = static_cast<float>(ps[i].w);
           }
-          feed->step = step;
+          if (f.step == 0) feed->path.clear();  // a new pass
+          feed->path.push_back(f.estimate.position);
+          LiveFrame& lf = feed->frame;
+          lf.pass = f.pass;
+          lf.passes = f.passes;
+          lf.step = f.step;
+          lf.steps = f.steps;
+          lf.iteration = f.iteration;
+          lf.has_fix = f.estimate.has_fix;
+          lf.time_s = f.estimate.time_s;
+          lf.ess = f.estimate.ess;
+          lf.model = f.estimate.model;
+          lf.particles = ps.size();
           feed->fresh = true;
         };
-        const aer::TraceResult res = aer::traceRoad(map, fixes, options, ctx, observer);
+        const aer::TraceResult res = aer::traceRoad(map, fixes, options, ctx, observer, control.get());
         auto out = std::make_shared<AerialTrace>();
         out->points = res.points;
         out->iterations = res.iterations;
@@ -379,6 +436,13 @@ bool AerialWorkspace::correctTrack() {
       });
   if (ok) {
     tracing_ = true;
+    control_ = control;
+    // Bring the live controls into view (the options scroll).
+    if (auto* scroll = qobject_cast<QScrollArea*>(optionsWidget())) {
+      scroll->ensureWidgetVisible(panel_->liveBox());
+      scroll->horizontalScrollBar()->setValue(0);  // vertical only (the panel fits its width)
+    }
+    live_ = {};
     particleTimer_.start();
     connect(r, &JobRunner::finished, this, [this]() {
       tracing_ = false;
@@ -386,11 +450,15 @@ bool AerialWorkspace::correctTrack() {
       {
         std::lock_guard lock(feed_->mutex);
         feed_->fresh = false;
+        feed_->path.clear();
       }
       overlay_->setParticles({}, {});
+      overlay_->setLiveEstimate({}, 1);
+      updateTraceControls();
       updateActions();
     }, Qt::SingleShotConnection);
   }
+  updateTraceControls();
   updateActions();
   return ok;
 }
@@ -398,22 +466,50 @@ bool AerialWorkspace::correctTrack() {
 void AerialWorkspace::pollParticles() {
   std::vector<cv::Point2f> pts;
   std::vector<unsigned char> models;
+  std::vector<float> weights;
+  std::vector<cv::Point2d> path;
   {
     std::lock_guard lock(feed_->mutex);
-    if (!feed_->fresh) return;
+    if (!feed_->fresh) {
+      updateTraceControls();
+      if (tracerPaused() && !panel_->liveInfo()->text().contains(tr("paused")))
+        panel_->liveInfo()->setText(panel_->liveInfo()->text() + tr(" · <b>paused</b>"));
+      return;
+    }
     feed_->fresh = false;
     pts = feed_->points;
     models = feed_->models;
+    weights = feed_->weights;
+    path = feed_->path;
+    live_ = feed_->frame;
   }
   ++particleFrames_;
-  overlay_->setParticles(std::move(pts), std::move(models));
+  const int model = live_.model;
+  overlay_->setParticles(std::move(pts), std::move(models), std::move(weights));
+  overlay_->setLiveEstimate(std::move(path), model);
+  updateTraceControls();
+  panel_->liveInfo()->setText(
+      tr("%1 pass · step %2 / %3 (iteration %4) · t = %5 s%6 · ESS %7 · M%8%9")
+          .arg(live_.pass == 0 ? tr("Forward") : tr("Backward"))
+          .arg(live_.step + 1)
+          .arg(live_.steps)
+          .arg(live_.iteration)
+          .arg(live_.time_s - (doc_->fixes().empty() ? 0.0 : doc_->fixes().front().time_s), 0, 'f', 0)
+          .arg(live_.has_fix ? tr(" (fix)") : tr(" (outage)"))
+          .arg(live_.ess, 0, 'f', 0)
+          .arg(model)
+          .arg(tracerPaused() ? tr(" · <b>paused</b>") : QString()));
 }
 
 bool AerialWorkspace::exportPlan(const QString& file) {
   if (!doc_->plan()) return false;
   try {
-    const std::string crs = doc_->georef() ? doc_->georef()->crs : std::string();
-    aer::writeJsonFile(file.toStdString(), aer::planGeoJson({doc_->plan()->plan}, crs));
+    const auto& g = doc_->georef();
+    // An EPSG:4326 map works in local metres: the plan goes out in lon/lat like its CRS.
+    const bool lonLat = g && g->local_frame;
+    nlohmann::json j = aer::planGeoJson({doc_->plan()->plan}, g && !lonLat ? g->crs : std::string());
+    if (lonLat) aer::geoJsonToLonLat(j, *g);
+    aer::writeJsonFile(file.toStdString(), j);
   } catch (const std::exception& e) {
     error(tr("Export failed"), QString::fromUtf8(e.what()));
     return false;
@@ -441,8 +537,11 @@ bool AerialWorkspace::exportTrack(const QString& file) {
   try {
     if (file.endsWith(QStringLiteral(".geojson"), Qt::CaseInsensitive) ||
         file.endsWith(QStringLiteral(".json"), Qt::CaseInsensitive)) {
-      const std::string crs = doc_->georef() ? doc_->georef()->crs : std::string();
-      aer::writeJsonFile(file.toStdString(), aer::traceGeoJson(doc_->trace()->points, crs));
+      const auto& g = doc_->georef();
+      const bool lonLat = g && g->local_frame;
+      nlohmann::json j = aer::traceGeoJson(doc_->trace()->points, g && !lonLat ? g->crs : std::string());
+      if (lonLat) aer::geoJsonToLonLat(j, *g);
+      aer::writeJsonFile(file.toStdString(), j);
     } else {
       if (!doc_->georef()) throw fl::InputError(file.toStdString(), "the map is not georeferenced");
       fl::io::writeGpx(file.toStdString(), {aer::traceGpx(doc_->trace()->points, *doc_->georef())});
@@ -491,6 +590,59 @@ void AerialWorkspace::playbackTick() {
   updatePlayback();
 }
 
+void AerialWorkspace::preparePlaybackGuards() const {
+  const auto& pl = doc_->plan();
+  if (pl && guardsFor_.lock() == pl) return;
+  if (!pl && guardsFor_.expired() && playbackGuards_.empty()) return;
+  guardsFor_ = pl;
+  playbackGuards_.clear();
+  if (!pl || pl->plan.building < 0 ||
+      pl->plan.building >= static_cast<int>(doc_->buildings().size()) || pl->plan.buckets.empty())
+    return;
+  const auto& plan = pl->plan;
+  const auto& line = plan.tour.smoothed;
+  std::unique_ptr<aer::Scene> scene;  // only for guards without deposits (a loaded project)
+  double from = 0.0;
+  for (const int gi : plan.tour.order) {
+    const aer::Guard& g = plan.guards[static_cast<std::size_t>(gi)];
+    // Where the camera reaches the guard: the nearest point of the tour at or after the
+    // previous guard's (the tour visits them in this order).
+    double best = 1e300, at = from, acc = 0.0;
+    for (std::size_t k = 1; k < line.size(); ++k) {
+      const cv::Point2d a = line[k - 1], ab = line[k] - a;
+      const double len = cv::norm(ab);
+      if (acc + len >= from - 1e-9) {
+        double t = len > 0 ? std::clamp((g.position - a).dot(ab) / (len * len), 0.0, 1.0) : 0.0;
+        t = std::max(t, len > 0 ? std::clamp((from - acc) / len, 0.0, 1.0) : 0.0);
+        const double d = cv::norm(a + t * ab - g.position);
+        if (d < best - 1e-9) best = d, at = acc + t * len;
+      }
+      acc += len;
+    }
+    from = at;
+    std::vector<std::pair<int, double>> dep = g.deposits;
+    if (dep.empty()) {
+      if (!scene) scene = std::make_unique<aer::Scene>(doc_->buildings());
+      dep = aer::bucketDeposits(*scene, plan.building, g.position, pl->view,
+                                static_cast<int>(plan.buckets.size()));
+    }
+    playbackGuards_.push_back({at, std::move(dep)});
+  }
+}
+
+std::vector<double> AerialWorkspace::bucketsCoveredAt(double metres) const {
+  preparePlaybackGuards();
+  const auto& pl = doc_->plan();
+  if (!pl) return {};
+  std::vector<double> b(pl->plan.buckets.size(), 0.0);
+  for (const auto& [at, dep] : playbackGuards_) {
+    if (at > metres + 1e-6) continue;
+    for (const auto& [k, v] : dep)
+      if (k >= 0 && k < static_cast<int>(b.size())) b[static_cast<std::size_t>(k)] += v;
+  }
+  return b;
+}
+
 void AerialWorkspace::updatePlayback() {
   const auto& pl = doc_->plan();
   const double len = playbackLength();
@@ -524,11 +676,19 @@ void AerialWorkspace::updatePlayback() {
                                                : pb.position + view.d_max * aer::rayDirection(k, n));
       pb.rayGoodness.push_back(r.total);
     }
-    panel_->playInfo()->setText(tr("%1 / %2 m along the tour · heading %3° · view Γ %4")
-                                    .arg(playDist_, 0, 'f', 1)
-                                    .arg(len, 0, 'f', 1)
-                                    .arg(pb.heading_deg, 0, 'f', 0)
-                                    .arg(windowGoodness, 0, 'f', 2));
+    // The facade buckets light up as the camera passes the guards (coverage so far).
+    pb.buckets = bucketsCoveredAt(playDist_);
+    int met = 0;
+    for (const double v : pb.buckets) met += v >= pl->plan.threshold - 1e-9 ? 1 : 0;
+    panel_->playInfo()->setText(
+        tr("%1 / %2 m along the tour · heading %3° · view Γ %4<br>%5 / %6 buckets covered so far (%7 %)")
+            .arg(playDist_, 0, 'f', 1)
+            .arg(len, 0, 'f', 1)
+            .arg(pb.heading_deg, 0, 'f', 0)
+            .arg(windowGoodness, 0, 'f', 2)
+            .arg(met)
+            .arg(pb.buckets.size())
+            .arg(pb.buckets.empty() ? 0.0 : 100.0 * met / pb.buckets.size(), 0, 'f', 1));
   }
   overlay_->setPlayback(std::move(pb));
   syncingSlider_ = true;

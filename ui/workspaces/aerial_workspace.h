@@ -18,11 +18,16 @@
 
 #include "ui/workspaces/workspace.h"
 
+namespace fl::aerial {
+class TraceControl;
+}
+
 class QAction;
 
 namespace fl::ui {
 
 class AerialDocument;
+struct AerialPlan;
 class AerialOverlay;
 class AerialPanel;
 
@@ -75,6 +80,23 @@ class AerialWorkspace : public Workspace {
 
   // Particles received from the running trace (tests: the live preview arrived).
   int particleFramesShown() const { return particleFrames_; }
+  // The live tracer (§3.2 particle filter): the last frame shown and whether the trace waits
+  // paused on it. The panel's Pause / Resume / Step fix / Step N / Cancel drive it.
+  struct LiveFrame {
+    int pass = 0, passes = 0, step = 0, steps = 0, iteration = 0;
+    bool has_fix = false;
+    double time_s = 0.0;
+    double ess = 0.0;
+    int model = 1;
+    std::size_t particles = 0;
+  };
+  const LiveFrame& liveFrame() const { return live_; }
+  bool tracerPaused() const;  // the trace is blocked between iterations
+  bool isTracing() const { return tracing_; }
+
+  // Route preview: perimeter bucket goodness from the guards the camera has passed at
+  // `metres` along the smoothed tour (a guard counts once the camera reaches it).
+  std::vector<double> bucketsCoveredAt(double metres) const;
 
  protected:
   bool eventFilter(QObject* watched, QEvent* event) override;
@@ -84,12 +106,17 @@ class AerialWorkspace : public Workspace {
     std::mutex mutex;
     std::vector<cv::Point2f> points;
     std::vector<unsigned char> models;
-    int step = 0;
+    std::vector<float> weights;
+    std::vector<cv::Point2d> path;  // this pass's estimates so far
+    LiveFrame frame;
     bool fresh = false;
   };
   void error(const QString& title, const QString& message);
   JobRunner* runner() const;
   void pollParticles();
+  void updateTraceControls();
+  // Per plan: each guard's arc length along the smoothed tour and its bucket deposits.
+  void preparePlaybackGuards() const;
   void updateActions();
   int vertexNear(const QPointF& viewPos) const;
   void playbackTick();
@@ -101,6 +128,10 @@ class AerialWorkspace : public Workspace {
   QTimer particleTimer_;
   std::shared_ptr<ParticleFeed> feed_;
   int particleFrames_ = 0;
+  std::shared_ptr<fl::aerial::TraceControl> control_;
+  LiveFrame live_;
+  mutable std::weak_ptr<const AerialPlan> guardsFor_;  // the plan the cache below was made for
+  mutable std::vector<std::pair<double, std::vector<std::pair<int, double>>>> playbackGuards_;
   QTimer playTimer_;
   double playDist_ = 0.0;
   bool syncingSlider_ = false;

@@ -369,5 +369,63 @@ TEST(LonLatPlan, PlanGeoJsonIsWrittenInTheInputsLonLat) {
   }
 }
 
+// The goodness heat map (Fig. 3.2c-e): north-up raster of Γ(q) toward the target — each cell
+// is positionGoodness at its centre, zero inside buildings, beyond d_max, and in the shadow of a
+// neighbour that hides the target.
+TEST(HeatMap, GoodnessRasterMatchesPositionGoodnessAndOcclusion) {
+  auto rect = [](const char* id, double x0, double y0, double x1, double y1) {
+    Building b;
+    b.id = id;
+    b.height = 10.0;
+    b.footprint.points = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+    return b;
+  };
+  // Target A (20 × 20 m) and a long blocker B 10 m south of it.
+  const Scene scene({rect("A", 0, 0, 20, 20), rect("B", -20, -20, 40, -10)});
+  ViewOptions v;
+  v.rays = 180;
+  v.d_max = 40;
+  const cv::Rect2d area(-50, -70, 120, 140);
+  const HeatMap hm = goodnessHeatMap(scene, {0}, area, 2.0, v, JobContext());
+  ASSERT_EQ(hm.goodness.cols, 60);
+  ASSERT_EQ(hm.goodness.rows, 70);
+  int checked = 0;
+  for (int r = 0; r < hm.goodness.rows; r += 3)
+    for (int c = 0; c < hm.goodness.cols; c += 3) {
+      const cv::Point2d q = hm.transform.pixelToWorld({static_cast<double>(c), static_cast<double>(r)});
+      EXPECT_NEAR(hm.goodness.at<float>(r, c), positionGoodness(scene, 0, q, v), 1e-5);
+      ++checked;
+    }
+  const auto at = [&](double x, double y) {
+    const cv::Point2d px = hm.transform.worldToPixel({x, y});
+    return hm.goodness.at<float>(static_cast<int>(std::lround(px.y)), static_cast<int>(std::lround(px.x)));
+  };
+  EXPECT_GT(at(10, 35), 0.05f);    // north of A, in view
+  EXPECT_EQ(at(10, 10), 0.0f);     // inside A
+  EXPECT_EQ(at(10, -15), 0.0f);    // inside B
+  EXPECT_EQ(at(10, -35), 0.0f);    // behind B: A is hidden
+  EXPECT_EQ(at(10, 66), 0.0f);     // beyond d_max
+  EXPECT_GT(at(10, 35), at(10, 55));  // row 0 is north: goodness falls off with distance
+  std::printf("[heat map] %dx%d cells, %d checked against positionGoodness\n", hm.goodness.cols,
+              hm.goodness.rows, checked);
+}
+
+// The Gabor/NCC responses are computed lazily in 61 px tiles around the particles (§3.2.2):
+// tracing the synth drive touches only part of the 600 × 600 px map.
+TEST(TracerTiles, ResponsesOnlyAroundTheParticles) {
+  synth::AerialOptions so;
+  so.seed = 1;
+  const synth::AerialScene s = synth::generateAerial(so);
+  TracerOptions opt;
+  opt.two_filter = false;
+  const TraceResult r = traceRoad(mapOf(s), fixesOf(s), opt, JobContext());
+  const double tiled = static_cast<double>(r.tiles) * opt.gabor.tile * opt.gabor.tile;
+  const double pixels = static_cast<double>(s.image.total());
+  std::printf("[tracer tiles] %lld tiles of %d px = %.0f%% of the map's pixels\n",
+              static_cast<long long>(r.tiles), opt.gabor.tile, 100.0 * tiled / pixels);
+  EXPECT_GT(r.tiles, 0);
+  EXPECT_LT(tiled, 0.6 * pixels);
+}
+
 }  // namespace
 }  // namespace fl::aerial

@@ -25,6 +25,7 @@
 #include "ui/views/vtk_view.h"
 #include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/facade_workspace.h"
+#include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/workspace.h"
 
@@ -294,6 +295,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (ok && window.jobRunner()->lastOutcome() == fl::ui::JobRunner::Outcome::Failed) ok = false;
+  // The Model workspace decodes its texture files in a job of its own.
+  for (auto* model : window.findChildren<fl::ui::ModelWorkspace*>()) model->waitForTextures(kTimeoutMs);
   if (parser.isSet(mosaic)) {
     if (!window.runMosaic()) {
       std::fprintf(stderr, "error: cannot run the mosaic (no loaded sequence with >= 2 frames)\n");

@@ -6,5 +6,6 @@ facadelab_ui_test(ui_model_test SOURCES model_view_test.cpp
     cornerToolDragIsOneUndoStepAndUpdates3D planCamerasAreDrawnAsFrustums
     cliScreenshotAndExportsReimport reparentAndDeleteWithoutErrors
     clickInViewPicksFacadeAndAssignsThere textureAssignmentsRoundTripThroughTheProject
+    projectTexturesDecodeOffTheGuiThread oneFileOnTwoFacadesIsOneTextureAndFollowsTheFile
   LIBS facadelab::model VTK::CommonCore VTK::CommonDataModel VTK::IOGeometry VTK::IOImport
   XVFB)

@@ -10,8 +10,11 @@
 #include <QComboBox>
 #include <QSpinBox>
 #include <QProcess>
+#include <QProgressBar>
+#include <QPushButton>
 #include <QTemporaryDir>
 #include <QUndoStack>
+#include <QDateTime>
 #include <QDir>
 #include <QFile>
 #include <QImage>
@@ -44,6 +47,7 @@
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
+#include "ui/jobs/job_runner.h"
 #include "ui/panels/relink_dialog.h"
 #include "ui/tools/texture_corner_tool.h"
 #include "ui/views/image_view.h"
@@ -204,7 +208,7 @@ class ModelViewTest : public QObject {
     // Software-GL frame rate of this scene (printed, not asserted).
     const auto t0 = std::chrono::steady_clock::now();
     const int f0 = view.framesRendered();
-    for (int i = 0; i < 20; ++i) view.repaint();
+    for (int i = 0; i < 20; ++i) (void)view.screenshot();  // render + read-back, synchronous
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("[ timing ] %d frames in %.3f s: %.1f fps (last paint %.1f ms)\n",
                 view.framesRendered() - f0, s, (view.framesRendered() - f0) / s, view.lastPaintMs());
@@ -234,6 +238,11 @@ class ModelViewTest : public QObject {
     shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_workspace.png")));
     QVERIFY2(fractionNear(shot, kR, kG, kB, 40) > 0.02, "the clean texture is not on the facade");
     QVERIFY(fractionNear(shot, 30, 60, 200, 40) < 0.001);
+    // A grab of the workspace (what the editor's --screenshot does) shows the 3D frame too, not
+    // the hole of the native window.
+    const QImage grabbed = ws.grab().toImage();
+    grabbed.save(QDir::temp().filePath(QStringLiteral("facadelab_model_workspace_grab.png")));
+    QVERIFY2(fractionNear(grabbed, kR, kG, kB, 40) > 0.01, "the workspace grab lacks the 3D view");
     // Median instead of clean: the same facade turns blue.
     ws.findChild<QCheckBox*>(QStringLiteral("modelShowMedian"))->setChecked(true);
     shot = v->screenshot();
@@ -433,8 +442,8 @@ class ModelViewTest : public QObject {
     std::printf("| widget 1280x800, 50 buildings, 200 textured facades, %d GL textures (4096x2048) | "
                 "first frame %.0f ms | orbit frame (paintGL + read-back) median %.1f ms (%.1f fps), worst %.1f ms |\n",
                 view.textureCount(), first, ms[ms.size() / 2], 1000.0 / ms[ms.size() / 2], ms.back());
-    // The editor's own path: the drag schedules update(), the event loop paints and Qt composes
-    // the widget into the window and swaps (frameSwapped: the window's pixels went to the X
+    // The editor's own path: the drag schedules a render, the event loop renders VTK's frame into
+    // the native window's back buffer and swaps (frameSwapped: the window's pixels went to the X
     // server, so the frame is done). Timed from the mouse event to frameSwapped.
     std::vector<double> loop, cpu;
     QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(300, 400));
@@ -443,7 +452,7 @@ class ModelViewTest : public QObject {
       QMouseEvent move(QEvent::MouseMove, p, view.mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
       QEventLoop wait;
       bool swapped = false;
-      const auto c = connect(&view, &QOpenGLWidget::frameSwapped, &wait, [&] { swapped = true; wait.quit(); });
+      const auto c = connect(&view, &fl::ui::VtkView::frameSwapped, &wait, [&] { swapped = true; wait.quit(); });
       timespec c0{}, c1{};
       clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
       t0 = std::chrono::steady_clock::now();
@@ -462,6 +471,16 @@ class ModelViewTest : public QObject {
     std::printf("| widget 1280x800, event loop (drag -> paint -> compose -> swap) | orbit frame median %.1f ms "
                 "(%.1f fps), worst %.1f ms | process CPU per frame median %.1f ms |\n",
                 loop[loop.size() / 2], 1000.0 / loop[loop.size() / 2], loop.back(), cpu[cpu.size() / 2]);
+    // The same scene offscreen (VTK's own window, no Qt), now, at the same machine load.
+    const fl::ui::RenderTiming off = fl::ui::timeRenderOffscreen(models, cv::Size(1280, 800), 40);
+    std::vector<double> offMs = off.frame_ms, offCpu = off.frame_cpu_ms;
+    std::sort(offMs.begin(), offMs.end());
+    std::sort(offCpu.begin(), offCpu.end());
+    std::printf("| offscreen 1280x800, same scene | orbit frame median %.1f ms (%.1f fps) | process CPU per frame "
+                "median %.1f ms | widget/offscreen %.2f (wall), %.2f (CPU) | %s |\n",
+                offMs[offMs.size() / 2], 1000.0 / offMs[offMs.size() / 2], offCpu[offCpu.size() / 2],
+                loop[loop.size() / 2] / offMs[offMs.size() / 2], cpu[cpu.size() / 2] / offCpu[offCpu.size() / 2],
+                off.renderer.c_str());
     QCOMPARE(view.glErrors(), 0);
   }
 
@@ -593,6 +612,7 @@ class ModelViewTest : public QObject {
       fl::ui::ProjectSession session;
       ModelWorkspace ws(&session);
       session.load(proj);
+      QVERIFY(ws.waitForTextures(30000));  // decoded off the GUI thread
       fl::ui::ModelDocument* doc = ws.modelDocument();
       QCOMPARE(static_cast<int>(doc->buildings().size()), 2);
       QVERIFY(doc->pendingTextures().empty());
@@ -638,6 +658,7 @@ class ModelViewTest : public QObject {
       dialog.accept();
       QCOMPARE(dialog.result().model_textures.front().clean.string(), moved.toStdString());
       session.relink(dialog.result());
+      QVERIFY(ws.waitForTextures(30000));
       QVERIFY(doc->pendingTextures().empty());
       const auto* t = doc->texture(0, 3);
       QVERIFY(t);
@@ -647,9 +668,143 @@ class ModelViewTest : public QObject {
     }
   }
 
+  // Issue #7: a project's texture files are decoded off the GUI thread (the workspace's texture
+  // job, progress + Cancel in its panel): right after the project opens the buildings are in
+  // the 3D view untextured and the assignments wait; they land when the decode is done. One
+  // file on two facades is one image and one GL texture. Cancel leaves the assignments pending,
+  // and they are saved back unchanged.
+  void projectTexturesDecodeOffTheGuiThread() {
+    QTemporaryDir tmp;
+    const QString fp = writeFootprints(tmp.path());
+    const QString orange = tmp.path() + QStringLiteral("/orange.png");
+    const QString blue = tmp.path() + QStringLiteral("/blue.png");
+    cv::Mat o(1024, 2048, CV_8UC3, cv::Scalar(kB, kG, kR));
+    for (int y = 0; y < o.rows; y += 64) o.row(y).setTo(cv::Scalar(30, 50, 90));
+    cv::imwrite(orange.toStdString(), o);
+    writePng(blue, cv::Scalar(200, 60, 30));
+    const QString proj = tmp.path() + QStringLiteral("/campus.facadelab");
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      QVERIFY(ws.loadFootprints(fp));
+      QVERIFY(ws.assignTextureFiles(orange));  // A, facade 0
+      ws.modelDocument()->setCurrent(1, 0);
+      QVERIFY(ws.assignTextureFiles(orange));  // B, facade 0: the same file
+      ws.modelDocument()->setCurrent(0, 2);
+      QVERIFY(ws.assignTextureFiles(blue));
+      session.save(proj);
+    }
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      ws.resize(1000, 600);
+      ws.show();
+      QVERIFY(QTest::qWaitForWindowExposed(&ws));
+      QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->graphicsInitialized(), 10000);
+      ModelView* v = ws.modelView();
+      auto* progress = ws.findChild<QProgressBar*>(QStringLiteral("modelTextureProgress"));
+      QVERIFY(progress);
+      session.load(proj);
+      fl::ui::ModelDocument* doc = ws.modelDocument();
+      // The load returned before any texture was decoded: the model is there, untextured.
+      QVERIFY(ws.texturesLoading());
+      QVERIFY(!progress->parentWidget()->isHidden());
+      QCOMPARE(static_cast<int>(v->models().size()), 2);
+      QCOMPARE(static_cast<int>(doc->pendingTextures().size()), 3);
+      QVERIFY(!doc->texture(0, 0) && !doc->texture(1, 0) && !doc->texture(0, 2));
+      QCOMPARE(v->textureCount(), 0);
+      v->resetView();
+      const QImage meanwhile = v->screenshot();  // renders now, while the decode runs
+      meanwhile.save(QDir::temp().filePath(QStringLiteral("facadelab_model_async_meanwhile.png")));
+      QVERIFY2(distinctGreys(meanwhile) > 10, "the untextured model is not drawn");
+      QVERIFY(fractionNear(meanwhile, kR, kG, kB, 40) < 0.001);
+      const int frames = v->framesRendered();
+      QVERIFY(ws.waitForTextures(30000));
+      QTRY_VERIFY_WITH_TIMEOUT(v->framesRendered() > frames, 10000);
+      QCOMPARE(ws.textureLoader()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+      QVERIFY(progress->parentWidget()->isHidden());
+      QVERIFY(doc->pendingTextures().empty());
+      QVERIFY(ws.restoreProblems().isEmpty());
+      QVERIFY(doc->texture(0, 0) && doc->texture(1, 0) && doc->texture(0, 2));
+      QCOMPARE(doc->texture(0, 0)->clean.size(), cv::Size(2048, 1024));
+      QVERIFY(doc->texture(0, 0)->clean.data == doc->texture(1, 0)->clean.data);
+      QCOMPARE(v->textureCount(), 2);  // 3 facades, 2 files
+      QVERIFY(!session.isModified());
+      v->resetView();
+      const QImage shot = v->screenshot();
+      shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_async_textures.png")));
+      QVERIFY2(fractionNear(shot, kR, kG, kB, 40) > 0.01, "the decoded texture is not on the facades");
+      QCOMPARE(v->glErrors(), 0);
+    }
+    {
+      fl::ui::ProjectSession session;
+      ModelWorkspace ws(&session);
+      session.load(proj);
+      QVERIFY(ws.texturesLoading());
+      auto* cancel = ws.findChild<QPushButton*>(QStringLiteral("modelTextureCancel"));
+      QVERIFY(cancel);
+      cancel->click();
+      QVERIFY(ws.waitForTextures(30000));
+      QCOMPARE(ws.textureLoader()->lastOutcome(), fl::ui::JobRunner::Outcome::Cancelled);
+      QVERIFY(ws.modelDocument()->textures().empty());
+      QCOMPARE(static_cast<int>(ws.modelDocument()->pendingTextures().size()), 3);
+      QCOMPARE(session.snapshot().model_textures.size(), std::size_t{3});  // saved back unchanged
+      QVERIFY(!session.isModified());
+    }
+  }
+
+  // Issue #7: one file on two facades is one decoded image and one GL texture; when the file
+  // is re-cleaned (rewritten on disk) every facade using it shows the new pixels, still as one
+  // texture.
+  void oneFileOnTwoFacadesIsOneTextureAndFollowsTheFile() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    ws.resize(1100, 600);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    const QString file = tmp.path() + QStringLiteral("/shared.png");
+    writePng(file, cv::Scalar(kB, kG, kR));
+    fl::ui::ModelDocument* doc = ws.modelDocument();
+    QVERIFY(ws.assignTextureFiles(file));  // A, facade 0
+    doc->setCurrent(1, 0);
+    QVERIFY(ws.assignTextureFiles(file));  // B, facade 0
+    ws.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&ws));
+    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    ModelView* v = ws.modelView();
+    v->resetView();
+    QCOMPARE(v->textureCount(), 1);
+    QVERIFY(doc->texture(0, 0)->clean.data == doc->texture(1, 0)->clean.data);
+    const qreal dpr = v->devicePixelRatioF();
+    QImage shot = v->screenshot();
+    QVERIFY2(fractionNear(shot, kR, kG, kB, 40) > 0.01, "the shared texture is not shown");
+    const QPoint orangeAt = centroidNear(shot, dpr, kR, kG, kB, 40);
+    QVERIFY(orangeAt.x() >= 0);
+
+    // Re-cleaned: the file now holds a blue map (a new modification time).
+    writePng(file, cv::Scalar(200, 60, 30));
+    {
+      QFile f(file);
+      QVERIFY(f.open(QIODevice::ReadWrite));
+      QVERIFY(f.setFileTime(QDateTime::currentDateTime().addSecs(5), QFileDevice::FileModificationTime));
+    }
+    auto isBlue = [](const cv::Mat& m) {
+      return !m.empty() && m.at<cv::Vec3b>(0, 0) == cv::Vec3b(200, 60, 30);
+    };
+    QTRY_VERIFY_WITH_TIMEOUT(isBlue(doc->texture(0, 0)->clean) && isBlue(doc->texture(1, 0)->clean), 15000);
+    QVERIFY(ws.waitForTextures(10000));
+    QVERIFY(doc->texture(0, 0)->clean.data == doc->texture(1, 0)->clean.data);
+    QCOMPARE(v->textureCount(), 1);
+    shot = v->screenshot();
+    shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_recleaned.png")));
+    QVERIFY2(fractionNear(shot, 30, 60, 200, 40) > 0.01, "the re-cleaned texture is not shown");
+    QVERIFY(fractionNear(shot, kR, kG, kB, 40) < 0.001);
+    QCOMPARE(v->glErrors(), 0);
+  }
+
   void reparentAndDeleteWithoutErrors() {
-    // Reparenting a QOpenGLWidget into another top-level recreates its context: VTK's
-    // resources are released on the old one (aboutToBeDestroyed) and rebuilt on the new one.
+    // Reparenting the view into another top-level moves its native GL window (the context and
+    // VTK's resources stay); it renders there, and deleting it releases them without errors.
     auto* view = new ModelView;
     view->resize(320, 240);
     view->setModels({texturedBuilding()});
@@ -663,7 +818,7 @@ class ModelViewTest : public QObject {
     host.show();
     QVERIFY(QTest::qWaitForWindowExposed(&host));
     const int before = view->framesRendered();
-    view->update();
+    view->requestRender();
     QTRY_VERIFY_WITH_TIMEOUT(view->framesRendered() > before, 10000);
     QVERIFY(fractionNear(view->screenshot(), kR, kG, kB, 60) > 0.02);
     delete view;

@@ -22,7 +22,7 @@ ModelView::~ModelView() {
 void ModelView::setModels(std::vector<model::BuildingModel> models) {
   scene_->setModels(std::move(models));
   scene_->setDefaultView();
-  update();
+  requestRender();
 }
 
 const std::vector<model::BuildingModel>& ModelView::models() const { return scene_->models(); }
@@ -30,24 +30,24 @@ const std::vector<model::BuildingModel>& ModelView::models() const { return scen
 void ModelView::setFacadeTexture(int building, int facade, model::FacadeTexture texture) {
   model::assignTexture(scene_->model(building), facade, std::move(texture));
   scene_->updateBuilding(building);
-  update();
+  requestRender();
 }
 
 void ModelView::clearFacadeTexture(int building, int facade) {
   model::BuildingModel& m = scene_->model(building);
   if (!m.textures.erase(facade)) return;
   scene_->updateBuilding(building);
-  update();
+  requestRender();
 }
 
 void ModelView::setCameras(const std::vector<CameraMarker>& cameras) {
   scene_->setCameras(cameras);
-  update();
+  requestRender();
 }
 
 void ModelView::resetView(int building) {
   scene_->setDefaultView(building);
-  update();
+  requestRender();
 }
 
 ModelScene::Pick ModelView::pickAt(const QPoint& pos) const {
@@ -59,7 +59,7 @@ ModelScene::Pick ModelView::pickAt(const QPoint& pos) const {
 
 void ModelView::setHighlight(int building, int facade) {
   scene_->setHighlight(building, facade);
-  update();
+  requestRender();
 }
 
 ModelScene::Pick ModelView::highlight() const { return scene_->highlight(); }

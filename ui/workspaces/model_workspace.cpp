@@ -1,21 +1,29 @@
 #include "ui/workspaces/model_workspace.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
 #include <QCheckBox>
 #include <QComboBox>
+#include <QCoreApplication>
+#include <QElapsedTimer>
+#include <QEventLoop>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QFileSystemWatcher>
+#include <QHBoxLayout>
 #include <QFormLayout>
 #include <QLabel>
 #include <QMenu>
 #include <QMenuBar>
 #include <QOffscreenSurface>
 #include <QOpenGLContext>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QSpinBox>
 #include <QSplitter>
+#include <QTimer>
 #include <QVBoxLayout>
 
 #include <nlohmann/json.hpp>
@@ -28,6 +36,7 @@
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
+#include "ui/jobs/job_runner.h"
 #include "ui/tools/texture_corner_tool.h"
 #include "ui/views/image_view.h"
 #include "ui/views/model_view.h"
@@ -114,8 +123,57 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   // Last, so its wrapped lines (numbers, restore problems) grow the form instead of being
   // clipped under the buttons.
   stats_->setMinimumHeight(stats_->fontMetrics().lineSpacing() * 4);
+  // Texture files decoding off the GUI thread (project open, a file changed): progress + Cancel.
+  loadRow_ = new QWidget(options);
+  auto* loadLayout = new QHBoxLayout(loadRow_);
+  loadLayout->setContentsMargins(0, 0, 0, 0);
+  loadProgress_ = new QProgressBar(loadRow_);
+  loadProgress_->setObjectName(QStringLiteral("modelTextureProgress"));
+  loadProgress_->setRange(0, 1000);
+  loadProgress_->setTextVisible(true);
+  loadCancel_ = new QPushButton(tr("Cancel"), loadRow_);
+  loadCancel_->setObjectName(QStringLiteral("modelTextureCancel"));
+  loadLayout->addWidget(loadProgress_, 1);
+  loadLayout->addWidget(loadCancel_);
+  loadRow_->setVisible(false);
+  form->addRow(loadRow_);
   form->addRow(stats_);
   setOptionsWidget(options);
+
+  loader_ = new JobRunner(this);
+  connect(loadCancel_, &QPushButton::clicked, loader_, &JobRunner::cancel);
+  connect(loader_, &JobRunner::busyChanged, loadRow_, &QWidget::setVisible);
+  connect(loader_, &JobRunner::progressChanged, this, [this](double f, const QString& stage) {
+    if (f >= 0) loadProgress_->setValue(static_cast<int>(f * 1000));
+    loadProgress_->setFormat(tr("Textures: %1").arg(stage));
+  });
+  connect(loader_, &JobRunner::finished, this, [this](JobRunner::Outcome outcome, const QString& message, double s) {
+    if (outcome == JobRunner::Outcome::Cancelled) {
+      const QString m = tr("texture loading cancelled: %n saved texture(s) not applied (kept in the project)",
+                           nullptr, static_cast<int>(doc_->pendingTextures().size()));
+      if (host()) host()->logInfo(tr("3D model: %1").arg(m));
+      decodeAgain_ = false;
+    } else if (outcome == JobRunner::Outcome::Failed) {
+      report(tr("Load Textures"), message);
+      decodeAgain_ = false;
+    } else if (host()) {
+      host()->logInfo(tr("3D model: textures decoded in %1 s").arg(s, 0, 'f', 2));
+    }
+    syncControls();
+    if (decodeAgain_) {  // asked for more while this one ran
+      decodeAgain_ = false;
+      restoreTextures();
+      reloadChangedTextureFiles();
+    }
+  });
+  // A re-cleaned texture file: decode it again once the writer is done (files are often
+  // written in several steps, or replaced by a rename).
+  watcher_ = new QFileSystemWatcher(this);
+  changedTimer_ = new QTimer(this);
+  changedTimer_->setSingleShot(true);
+  changedTimer_->setInterval(250);
+  connect(watcher_, &QFileSystemWatcher::fileChanged, changedTimer_, qOverload<>(&QTimer::start));
+  connect(changedTimer_, &QTimer::timeout, this, &ModelWorkspace::reloadChangedTextureFiles);
 
   connect(building_, &QComboBox::currentIndexChanged, this, [this](int b) {
     if (b < 0) return;
@@ -139,6 +197,7 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
 
   connect(doc_, &ModelDocument::buildingsReset, this, &ModelWorkspace::rebuildAll);
   connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::applyTexture);
+  connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::syncWatchedFiles);
   connect(doc_, &ModelDocument::showMedianChanged, this, [this] {
     for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
     syncControls();
@@ -320,8 +379,9 @@ bool ModelWorkspace::assignTextureFiles(const QString& clean, const QString& med
   }
   try {
     FacadeTextureSource s;
-    s.clean = io::loadImage(clean.toStdString());
-    if (!median.isEmpty()) s.median = io::loadImage(median.toStdString());
+    // Through the cache: a file already on another facade is the same image (one GL texture).
+    s.clean = files_.load(clean);
+    if (!median.isEmpty()) s.median = files_.load(median);
     s.origin = clean;
     s.cleanFile = QFileInfo(clean).absoluteFilePath();
     if (!median.isEmpty()) s.medianFile = QFileInfo(median).absoluteFilePath();
@@ -359,6 +419,7 @@ QStringList ModelWorkspace::restoreTextures() {
   const auto& buildings = doc_->buildings();
   if (doc_->pendingTextures().empty() || buildings.empty()) return problems;
   std::vector<io::ProjectModelTexture> still;
+  std::vector<FileStamp> toDecode;
   for (const io::ProjectModelTexture& e : doc_->pendingTextures()) {
     // The building by its footprint id when that is unique, else by its position.
     int b = -1, matches = 0;
@@ -405,14 +466,32 @@ QStringList ModelWorkspace::restoreTextures() {
         still.push_back(e);
         continue;
       }
-      try {
-        if (!e.clean.empty()) s.clean = io::loadImage(e.clean);
-        if (!e.median.empty()) s.median = io::loadImage(e.median);
-      } catch (const fl::Error& err) {
-        problems << tr("%1: %2").arg(what, QString::fromStdString(err.what()));
+      // Decoded images come from the cache; files not decoded yet (or changed since) go to
+      // the decode job and the entry waits (pending, the facade untextured) until it lands.
+      QStringList failed;
+      bool waiting = false;
+      for (const auto& f : {e.clean, e.median}) {
+        if (f.empty()) continue;
+        const QString path = QString::fromStdString(f.string());
+        if (const QString why = files_.failure(path); !why.isEmpty()) {
+          failed << why;
+        } else if (files_.find(path).empty()) {
+          waiting = true;
+          const FileStamp st = stampOf(path);
+          if (std::find(toDecode.begin(), toDecode.end(), st) == toDecode.end()) toDecode.push_back(st);
+        }
+      }
+      if (!failed.isEmpty()) {
+        problems << tr("%1: %2").arg(what, failed.join(QStringLiteral("; ")));
         still.push_back(e);
         continue;
       }
+      if (waiting) {
+        still.push_back(e);
+        continue;
+      }
+      if (!e.clean.empty()) s.clean = files_.find(QString::fromStdString(e.clean.string()));
+      if (!e.median.empty()) s.median = files_.find(QString::fromStdString(e.median.string()));
       s.cleanFile = e.clean.empty() ? QString() : QString::fromStdString(e.clean.string());
       s.medianFile = e.median.empty() ? QString() : QString::fromStdString(e.median.string());
       s.origin = !s.cleanFile.isEmpty() ? s.cleanFile : s.medianFile;
@@ -429,14 +508,126 @@ QStringList ModelWorkspace::restoreTextures() {
         s.corners.clear();
       }
     }
-    doc_->setTexture(b, e.facade, std::move(s));  // restoring the saved state: not an edit
+    // Restoring the saved state: not an edit. A facade the user textured meanwhile (while its
+    // file decoded) keeps the user's choice.
+    if (!doc_->texture(b, e.facade)) doc_->setTexture(b, e.facade, std::move(s));
   }
   doc_->setPendingTextures(std::move(still));
   for (const QString& p : problems)
     if (host()) host()->logInfo(tr("3D model: %1").arg(p));
     else qWarning("3D model: %s", qPrintable(p));
+  if (!toDecode.empty()) startDecode(toDecode);
   syncControls();
   return problems;
+}
+
+bool ModelWorkspace::texturesLoading() const { return loader_->isBusy() || decodeAgain_; }
+
+bool ModelWorkspace::waitForTextures(int timeoutMs) {
+  QElapsedTimer clock;
+  clock.start();
+  while (texturesLoading()) {
+    if (clock.elapsed() > timeoutMs) return false;
+    if (!loader_->waitForIdle(std::max(1, timeoutMs - static_cast<int>(clock.elapsed())))) return false;
+    QCoreApplication::processEvents(QEventLoop::AllEvents, 10);  // a queued follow-up decode starts
+  }
+  return true;
+}
+
+void ModelWorkspace::startDecode(const std::vector<FileStamp>& files) {
+  if (loader_->isBusy()) {  // one decode at a time; what it does not cover follows it
+    decodeAgain_ = true;
+    return;
+  }
+  QStringList names;
+  for (const FileStamp& f : files) names << QFileInfo(f.path).fileName();
+  loader_->start<DecodedTextures>(
+      tr("Load Textures"), nullptr,
+      [files](const fl::JobContext& ctx) { return decodeTextureFiles(files, ctx); },
+      [this](DecodedTextures&& decoded) { onDecoded(std::move(decoded)); });
+  if (host()) host()->logInfo(tr("3D model: decoding %1 off the GUI thread").arg(names.join(QStringLiteral(", "))));
+}
+
+void ModelWorkspace::onDecoded(DecodedTextures&& decoded) {
+  // Upload on the GUI thread: the cache takes the images, then the waiting assignments and the
+  // facades of changed files get them (ModelView uploads one GL texture per image).
+  for (auto& [stamp, image] : decoded.images) files_.insert(stamp, std::move(image));
+  for (auto& [stamp, why] : decoded.errors) files_.insertFailure(stamp, why);
+  if (!doc_->pendingTextures().empty()) restoreTextures();
+  refreshFromCache();
+}
+
+void ModelWorkspace::refreshFromCache() {
+  std::vector<std::pair<ModelDocument::Key, FacadeTextureSource>> changed;
+  for (const auto& [key, src] : doc_->textures()) {
+    FacadeTextureSource s = src;
+    bool differs = false;
+    auto follow = [&](const QString& file, cv::Mat& image) {
+      if (file.isEmpty()) return;
+      const cv::Mat now = files_.find(file);
+      if (!now.empty() && now.data != image.data) {
+        image = now;
+        differs = true;
+      }
+    };
+    follow(src.cleanFile, s.clean);
+    follow(src.medianFile, s.median);
+    if (!differs) continue;
+    // A re-cleaned map of another size: corners placed on the old one no longer fit.
+    const cv::Size size = s.image(false).size();
+    for (const auto& c : s.corners)
+      if (c.x < 0 || c.y < 0 || c.x > size.width || c.y > size.height) {
+        s.corners.clear();
+        break;
+      }
+    changed.emplace_back(key, std::move(s));
+  }
+  for (auto& [key, s] : changed) doc_->setTexture(key.first, key.second, std::move(s));
+  if (!changed.empty() && host())
+    host()->logInfo(tr("3D model: %n facade(s) follow their re-cleaned texture file", nullptr,
+                       static_cast<int>(changed.size())));
+}
+
+void ModelWorkspace::reloadChangedTextureFiles() {
+  std::vector<FileStamp> toDecode;
+  for (const auto& [key, src] : doc_->textures())
+    for (const QString& file : {src.cleanFile, src.medianFile}) {
+      if (file.isEmpty() || !files_.find(file).empty() || !files_.failure(file).isEmpty()) continue;
+      const FileStamp st = stampOf(file);
+      if (st.valid() && std::find(toDecode.begin(), toDecode.end(), st) == toDecode.end()) toDecode.push_back(st);
+    }
+  syncWatchedFiles();  // a file replaced by a rename is watched again
+  if (!toDecode.empty()) startDecode(toDecode);
+}
+
+void ModelWorkspace::syncWatchedFiles() {
+  QStringList want;
+  std::vector<QString> canonical;
+  auto add = [&](const QString& file) {
+    if (file.isEmpty()) return;
+    const QFileInfo fi(file);
+    if (!fi.isFile()) return;
+    want << fi.absoluteFilePath();
+    canonical.push_back(fi.canonicalFilePath());
+  };
+  for (const auto& [key, src] : doc_->textures()) {
+    add(src.cleanFile);
+    add(src.medianFile);
+  }
+  for (const auto& e : doc_->pendingTextures()) {
+    add(QString::fromStdString(e.clean.string()));
+    add(QString::fromStdString(e.median.string()));
+  }
+  const QStringList have = watcher_->files();
+  QStringList drop, fresh;
+  for (const QString& f : have)
+    if (!want.contains(f)) drop << f;
+  for (const QString& f : want)
+    if (!have.contains(f) && !fresh.contains(f)) fresh << f;
+  if (!drop.isEmpty()) watcher_->removePaths(drop);
+  if (!fresh.isEmpty()) watcher_->addPaths(fresh);
+  // Images no facade uses any more are not kept (4K maps are 24 MB each).
+  if (!loader_->isBusy()) files_.retainOnly(canonical);
 }
 
 void ModelWorkspace::syncControls() {

@@ -4,9 +4,14 @@
 // Sequence workspace's clean/median result), median-vs-clean toggle, the planned cameras as
 // frustums, and the 4-point texture placement tool on the 2D texture beside the 3D view.
 
+#include "ui/workspaces/model_texture_files.h"
 #include "ui/workspaces/workspace.h"
 
 class QCheckBox;
+class QFileSystemWatcher;
+class QProgressBar;
+class QPushButton;
+class QTimer;
 class QComboBox;
 class QLabel;
 class QSpinBox;
@@ -15,6 +20,7 @@ class QVBoxLayout;
 namespace fl::ui {
 
 class ModelDocument;
+class JobRunner;
 class ModelView;
 class ProjectSession;
 class TextureCornerTool;
@@ -27,8 +33,8 @@ class ModelWorkspace : public Workspace {
   ~ModelWorkspace() override;
 
   ModelDocument* modelDocument() const { return doc_; }
-  // The 3D view, created when the workspace is first shown (a QOpenGLWidget switches the whole
-  // window to GL composition); null before that or without OpenGL.
+  // The 3D view, created when the workspace is first shown (it needs an OpenGL context, which
+  // the offscreen platform cannot give); null before that or without OpenGL.
   ModelView* modelView() const { return view3d_; }
   TextureCornerTool* cornerTool() const { return tool_; }
 
@@ -42,8 +48,20 @@ class ModelWorkspace : public Workspace {
   bool assignSequenceTexture();
   // Applies the project's texture assignments that wait for the buildings / files / sequence
   // (ModelDocument::pendingTextures). Entries that cannot be applied stay pending; each problem
-  // is one line of the returned list (also logged).
+  // is one line of the returned list (also logged). Texture files not decoded yet are decoded
+  // off the GUI thread (textureLoader(), progress + Cancel in the options panel); their
+  // entries stay pending meanwhile (the view shows those facades untextured) and are applied
+  // when the decode lands. A cancelled load leaves them pending (saved back unchanged).
   QStringList restoreTextures();
+  // The texture decoder (its own JobRunner: it runs beside the window's input loads).
+  JobRunner* textureLoader() const { return loader_; }
+  bool texturesLoading() const;
+  // Spins the event loop until no texture decode runs or is queued (tests, --screenshot).
+  bool waitForTextures(int timeoutMs);
+  // Texture files that changed on disk (a re-cleaned map) are decoded again and every facade
+  // that uses them follows (also run by the file watcher, after a short settle delay).
+  void reloadChangedTextureFiles();
+  const TextureFileCache& textureFiles() const { return files_; }
   // What the last restoreTextures() could not apply (for the tests and the panel).
   const QStringList& restoreProblems() const { return restoreProblems_; }
   void addMenus(QMenuBar* bar) override;
@@ -58,6 +76,11 @@ class ModelWorkspace : public Workspace {
   void selectPicked(int building, int facade);
   void syncControls();
   void report(const QString& title, const QString& message);
+  void startDecode(const std::vector<FileStamp>& files);
+  void onDecoded(DecodedTextures&& decoded);
+  // Facades whose file's cached image is newer than what they show get it (not an edit).
+  void refreshFromCache();
+  void syncWatchedFiles();
 
   ProjectSession* session_;
   ModelDocument* doc_;
@@ -70,6 +93,14 @@ class ModelWorkspace : public Workspace {
   QCheckBox* median_ = nullptr;
   QLabel* stats_ = nullptr;
   QStringList restoreProblems_;
+  TextureFileCache files_;
+  JobRunner* loader_ = nullptr;
+  bool decodeAgain_ = false;  // files were asked for while a decode ran
+  QWidget* loadRow_ = nullptr;
+  QProgressBar* loadProgress_ = nullptr;
+  QPushButton* loadCancel_ = nullptr;
+  QFileSystemWatcher* watcher_ = nullptr;
+  QTimer* changedTimer_ = nullptr;
 };
 
 }  // namespace fl::ui

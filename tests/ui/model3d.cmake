@@ -7,5 +7,6 @@ facadelab_ui_test(ui_model_test SOURCES model_view_test.cpp
     cliScreenshotAndExportsReimport reparentAndDeleteWithoutErrors
     clickInViewPicksFacadeAndAssignsThere textureAssignmentsRoundTripThroughTheProject
     projectTexturesDecodeOffTheGuiThread oneFileOnTwoFacadesIsOneTextureAndFollowsTheFile
+    assignTextureInBackgroundIsOneUndoStep
   LIBS facadelab::model VTK::CommonCore VTK::CommonDataModel VTK::IOGeometry VTK::IOImport
   XVFB)

@@ -802,6 +802,53 @@ class ModelViewTest : public QObject {
     QCOMPARE(v->glErrors(), 0);
   }
 
+  // Issue #7: Assign Texture… with a file not decoded yet decodes it in the texture job; the
+  // assignment lands as one undo step on the facade chosen, even if the user moved on; the same
+  // file again is assigned at once (decoded already).
+  void assignTextureInBackgroundIsOneUndoStep() {
+    QTemporaryDir tmp;
+    fl::ui::ProjectSession session;
+    ModelWorkspace ws(&session);
+    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    const QString file = tmp.path() + QStringLiteral("/big.png");
+    cv::Mat big(1024, 2048, CV_8UC3, cv::Scalar(kB, kG, kR));
+    for (int y = 0; y < big.rows; y += 64) big.row(y).setTo(cv::Scalar(30, 50, 90));
+    cv::imwrite(file.toStdString(), big);
+    fl::ui::ModelDocument* doc = ws.modelDocument();
+    QUndoStack* stack = doc->undoStack();
+    const int steps = stack->count();
+    doc->setCurrent(1, 0);
+    QVERIFY(ws.assignTextureFileInBackground(file));
+    QVERIFY(ws.texturesLoading());
+    QVERIFY(!doc->texture(1, 0));
+    doc->setCurrent(0, 2);  // the user moves on while it decodes
+    QVERIFY(ws.waitForTextures(30000));
+    QCOMPARE(ws.textureLoader()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(doc->texture(1, 0));
+    QCOMPARE(doc->texture(1, 0)->clean.size(), cv::Size(2048, 1024));
+    QVERIFY(!doc->texture(0, 2));
+    QCOMPARE(stack->count(), steps + 1);
+    QVERIFY(ws.assignTextureFileInBackground(file));  // decoded already: at once
+    QVERIFY(!ws.texturesLoading());
+    QVERIFY(doc->texture(0, 2));
+    QVERIFY(doc->texture(0, 2)->clean.data == doc->texture(1, 0)->clean.data);
+    QCOMPARE(stack->count(), steps + 2);
+    stack->undo();
+    stack->undo();
+    QVERIFY(!doc->texture(1, 0) && !doc->texture(0, 2));
+    // A file that is not an image: reported, nothing assigned, nothing on the stack.
+    const QString bad = tmp.path() + QStringLiteral("/bad.png");
+    QFile f(bad);
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write("not a png");
+    f.close();
+    QVERIFY(ws.assignTextureFileInBackground(bad));
+    QVERIFY(ws.waitForTextures(30000));
+    QVERIFY(!doc->texture(0, 2));
+    QCOMPARE(stack->index(), steps);
+    QCOMPARE(stack->count(), steps + 2);  // nothing pushed: the two undone steps are still redoable
+  }
+
   void reparentAndDeleteWithoutErrors() {
     // Reparenting the view into another top-level moves its native GL window (the context and
     // VTK's resources stay); it renders there, and deleting it releases them without errors.

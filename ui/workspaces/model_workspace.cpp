@@ -149,8 +149,10 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   });
   connect(loader_, &JobRunner::finished, this, [this](JobRunner::Outcome outcome, const QString& message, double s) {
     if (outcome == JobRunner::Outcome::Cancelled) {
-      const QString m = tr("texture loading cancelled: %n saved texture(s) not applied (kept in the project)",
-                           nullptr, static_cast<int>(doc_->pendingTextures().size()));
+      const int waiting = static_cast<int>(doc_->pendingTextures().size());
+      const QString m = waiting == 0 ? tr("texture loading cancelled")
+                                     : tr("texture loading cancelled: %n saved texture(s) not applied (kept in the "
+                                          "project)", nullptr, waiting);
       if (host()) host()->logInfo(tr("3D model: %1").arg(m));
       decodeAgain_ = false;
     } else if (outcome == JobRunner::Outcome::Failed) {
@@ -185,7 +187,7 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(assign, &QPushButton::clicked, this, [this] {
     const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
                                                    tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
-    if (!f.isEmpty()) assignTextureFiles(f);
+    if (!f.isEmpty()) assignTextureFileInBackground(f);
   });
   connect(fromSeq, &QPushButton::clicked, this, &ModelWorkspace::assignSequenceTexture);
   connect(reset, &QPushButton::clicked, this, [this] {
@@ -373,8 +375,17 @@ bool ModelWorkspace::loadPlan(const QString& planGeojson) {
 }
 
 bool ModelWorkspace::assignTextureFiles(const QString& clean, const QString& median) {
+  return assignTextureFilesTo(doc_->currentBuilding(), doc_->currentFacade(), clean, median);
+}
+
+bool ModelWorkspace::assignTextureFilesTo(int building, int facade, const QString& clean, const QString& median) {
   if (doc_->buildings().empty()) {
     report(tr("Assign Texture"), tr("Open footprints first (Model ▸ Open Footprints…)."));
+    return false;
+  }
+  if (building < 0 || building >= static_cast<int>(doc_->buildings().size()) || facade < 0 ||
+      facade >= static_cast<int>(doc_->buildings()[static_cast<std::size_t>(building)].facades.size())) {
+    report(tr("Assign Texture"), tr("The facade to texture is gone (new footprints were opened)."));
     return false;
   }
   try {
@@ -385,13 +396,37 @@ bool ModelWorkspace::assignTextureFiles(const QString& clean, const QString& med
     s.origin = clean;
     s.cleanFile = QFileInfo(clean).absoluteFilePath();
     if (!median.isEmpty()) s.medianFile = QFileInfo(median).absoluteFilePath();
-    doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
-                                                        std::move(s), tr("Assign Texture %1").arg(QFileInfo(clean).fileName())));
+    doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, building, facade, std::move(s),
+                                                        tr("Assign Texture %1").arg(QFileInfo(clean).fileName())));
     return true;
   } catch (const fl::Error& e) {
     report(tr("Assign Texture"), QString::fromStdString(e.what()));
     return false;
   }
+}
+
+bool ModelWorkspace::assignTextureFileInBackground(const QString& clean) {
+  if (doc_->buildings().empty() || !files_.find(clean).empty() || loader_->isBusy())
+    return assignTextureFiles(clean);  // nothing to decode (or one decode already runs)
+  const FileStamp stamp = stampOf(clean);
+  if (!stamp.valid()) return assignTextureFiles(clean);  // reports the missing file
+  // The facade chosen now gets the texture, even if the user moves on while it decodes.
+  const int building = doc_->currentBuilding(), facade = doc_->currentFacade();
+  const std::size_t count = doc_->buildings().size();
+  return loader_->start<DecodedTextures>(
+      tr("Load Texture"), nullptr,
+      [stamp](const fl::JobContext& ctx) { return decodeTextureFiles({stamp}, ctx); },
+      [this, clean, building, facade, count](DecodedTextures&& decoded) {
+        const bool failed = !decoded.errors.empty();
+        const QString why = failed ? decoded.errors.front().second : QString();
+        onDecoded(std::move(decoded));
+        if (failed) {
+          report(tr("Assign Texture"), why);
+          return;
+        }
+        if (doc_->buildings().size() != count) return;  // other footprints meanwhile
+        assignTextureFilesTo(building, facade, clean);
+      });
 }
 
 bool ModelWorkspace::assignSequenceTexture() {
@@ -685,7 +720,7 @@ void ModelWorkspace::addMenus(QMenuBar* bar) {
   connect(tex, &QAction::triggered, this, [this] {
     const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
                                                    tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
-    if (!f.isEmpty()) assignTextureFiles(f);
+    if (!f.isEmpty()) assignTextureFileInBackground(f);
   });
   QAction* seq = m->addAction(tr("Use &Sequence Result on Facade"));
   seq->setObjectName(QStringLiteral("model.useSequence"));

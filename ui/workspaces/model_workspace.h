@@ -45,6 +45,10 @@ class ModelWorkspace : public Workspace {
   bool loadPlan(const QString& planGeojson);
   // Undoable: the current facade gets `clean` (and `median`) from files / the sequence.
   bool assignTextureFiles(const QString& clean, const QString& median = {});
+  // What Assign Texture… does: a file not decoded yet is decoded in the texture job (progress,
+  // Cancel) and the assignment (one undo step) lands on the facade that was current when it
+  // was chosen; a decoded file is assigned at once. False if nothing was started.
+  bool assignTextureFileInBackground(const QString& clean);
   bool assignSequenceTexture();
   // Applies the project's texture assignments that wait for the buildings / files / sequence
   // (ModelDocument::pendingTextures). Entries that cannot be applied stay pending; each problem
@@ -76,6 +80,7 @@ class ModelWorkspace : public Workspace {
   void selectPicked(int building, int facade);
   void syncControls();
   void report(const QString& title, const QString& message);
+  bool assignTextureFilesTo(int building, int facade, const QString& clean, const QString& median = {});
   void startDecode(const std::vector<FileStamp>& files);
   void onDecoded(DecodedTextures&& decoded);
   // Facades whose file's cached image is newer than what they show get it (not an edit).

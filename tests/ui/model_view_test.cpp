@@ -14,6 +14,7 @@
 #include <QPushButton>
 #include <QTemporaryDir>
 #include <QUndoStack>
+#include <QWheelEvent>
 #include <QDateTime>
 #include <QDir>
 #include <QFile>
@@ -203,7 +204,35 @@ class ModelViewTest : public QObject {
       QApplication::sendEvent(&view, &move);
     }
     QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(550, 250));
-    QVERIFY(view.screenshot() != still);
+    const QImage orbited = view.screenshot();
+    QVERIFY(orbited != still);
+    // Back to the default view (the orbit turned the textured facade away).
+    view.resetView();
+    const QImage framed = view.screenshot();
+    // Zoom with the wheel: the textured facade grows on screen.
+    auto orangeOf = [](const QImage& img) { return fractionNear(img, kR, kG, kB, 60); };
+    for (int i = 0; i < 3; ++i) {
+      QWheelEvent wheel(QPointF(400, 250), view.mapToGlobal(QPointF(400, 250)), QPoint(), QPoint(0, 120), Qt::NoButton,
+                        Qt::NoModifier, Qt::NoScrollPhase, false);
+      QApplication::sendEvent(&view, &wheel);
+    }
+    const QImage zoomed = view.screenshot();
+    QVERIFY2(zoomed != framed, "the wheel did not zoom");
+    // Pan with a middle-button drag: the picture moves (the orange centroid shifts right).
+    const QPoint panFrom = centroidNear(zoomed, dpr, kR, kG, kB, 60);
+    QTest::mousePress(&view, Qt::MiddleButton, {}, QPoint(300, 250));
+    for (int i = 1; i <= 8; ++i) {
+      QMouseEvent move(QEvent::MouseMove, QPointF(300 + 10 * i, 250), view.mapToGlobal(QPointF(300 + 10 * i, 250)),
+                       Qt::NoButton, Qt::MiddleButton, Qt::NoModifier);
+      QApplication::sendEvent(&view, &move);
+    }
+    QTest::mouseRelease(&view, Qt::MiddleButton, {}, QPoint(380, 250));
+    const QImage panned = view.screenshot();
+    const QPoint panTo = centroidNear(panned, dpr, kR, kG, kB, 60);
+    std::printf("zoom: texture on %.1f%% -> %.1f%% of the view; pan: its centroid x %d -> %d\n",
+                100 * orangeOf(framed), 100 * orangeOf(zoomed), panFrom.x(), panTo.x());
+    QVERIFY2(orangeOf(zoomed) > orangeOf(framed) * 1.1, "zooming in did not enlarge the building");
+    QVERIFY2(panFrom.x() >= 0 && panTo.x() > panFrom.x() + 20, "the middle drag did not pan right");
 
     // Software-GL frame rate of this scene (printed, not asserted).
     const auto t0 = std::chrono::steady_clock::now();

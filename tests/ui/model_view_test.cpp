@@ -828,6 +828,13 @@ class ModelViewTest : public QObject {
     shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_recleaned.png")));
     QVERIFY2(fractionNear(shot, 30, 60, 200, 40) > 0.01, "the re-cleaned texture is not shown");
     QVERIFY(fractionNear(shot, kR, kG, kB, 40) < 0.001);
+    // Undo/redo of an assignment made before the re-clean shows the file as it is now.
+    QUndoStack* stack = doc->undoStack();
+    stack->undo();
+    QVERIFY(!doc->texture(1, 0));
+    stack->redo();
+    QVERIFY(doc->texture(1, 0) && isBlue(doc->texture(1, 0)->clean));
+    QCOMPARE(v->textureCount(), 1);
     QCOMPARE(v->glErrors(), 0);
   }
 

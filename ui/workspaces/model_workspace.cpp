@@ -200,6 +200,9 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(doc_, &ModelDocument::buildingsReset, this, &ModelWorkspace::rebuildAll);
   connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::applyTexture);
   connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::syncWatchedFiles);
+  // An undo/redo brings back a source captured before its file was re-cleaned: it shows the
+  // file's current pixels (from the cache) instead.
+  connect(doc_, &ModelDocument::textureChanged, this, [this](int b, int f) { refreshFromCache(b, f); });
   connect(doc_, &ModelDocument::showMedianChanged, this, [this] {
     for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
     syncControls();
@@ -592,9 +595,10 @@ void ModelWorkspace::onDecoded(DecodedTextures&& decoded) {
   refreshFromCache();
 }
 
-void ModelWorkspace::refreshFromCache() {
+void ModelWorkspace::refreshFromCache(int building, int facade) {
   std::vector<std::pair<ModelDocument::Key, FacadeTextureSource>> changed;
   for (const auto& [key, src] : doc_->textures()) {
+    if (building >= 0 && key != ModelDocument::Key(building, facade)) continue;
     FacadeTextureSource s = src;
     bool differs = false;
     auto follow = [&](const QString& file, cv::Mat& image) {
@@ -618,7 +622,7 @@ void ModelWorkspace::refreshFromCache() {
     changed.emplace_back(key, std::move(s));
   }
   for (auto& [key, s] : changed) doc_->setTexture(key.first, key.second, std::move(s));
-  if (!changed.empty() && host())
+  if (!changed.empty() && building < 0 && host())
     host()->logInfo(tr("3D model: %n facade(s) follow their re-cleaned texture file", nullptr,
                        static_cast<int>(changed.size())));
 }

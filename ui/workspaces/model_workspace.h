@@ -83,8 +83,9 @@ class ModelWorkspace : public Workspace {
   bool assignTextureFilesTo(int building, int facade, const QString& clean, const QString& median = {});
   void startDecode(const std::vector<FileStamp>& files);
   void onDecoded(DecodedTextures&& decoded);
-  // Facades whose file's cached image is newer than what they show get it (not an edit).
-  void refreshFromCache();
+  // Facades whose file's cached image is newer than what they show get it (not an edit); all
+  // facades, or only (building, facade).
+  void refreshFromCache(int building = -1, int facade = -1);
   void syncWatchedFiles();
 
   ProjectSession* session_;

@@ -497,7 +497,7 @@ class ModelViewTest : public QObject {
     QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(780, 400));
     std::sort(loop.begin(), loop.end());
     std::sort(cpu.begin(), cpu.end());
-    std::printf("| widget 1280x800, event loop (drag -> paint -> compose -> swap) | orbit frame median %.1f ms "
+    std::printf("| widget 1280x800, event loop (drag -> render -> blit -> swap) | orbit frame median %.1f ms "
                 "(%.1f fps), worst %.1f ms | process CPU per frame median %.1f ms |\n",
                 loop[loop.size() / 2], 1000.0 / loop[loop.size() / 2], loop.back(), cpu[cpu.size() / 2]);
     // The same scene offscreen (VTK's own window, no Qt), now, at the same machine load.

@@ -160,7 +160,13 @@ class Featurizer {
  private:
   cv::Mat bank(const cv::Mat& raw) const {
     cv::Mat f(raw.rows, fb_.dims(), CV_32F);
-    for (int i = 0; i < raw.rows; ++i) fb_.features(raw.ptr<float>(i), f.ptr<float>(i));
+    if (raw.rows < 64) {
+      for (int i = 0; i < raw.rows; ++i) fb_.features(raw.ptr<float>(i), f.ptr<float>(i));
+    } else {  // batches (likelihood maps): both cores
+      cv::parallel_for_(cv::Range(0, raw.rows), [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) fb_.features(raw.ptr<float>(i), f.ptr<float>(i));
+      });
+    }
     return f;
   }
   bool pca_;
@@ -287,6 +293,14 @@ class LearnedModel : public AppearanceModel {
     cv::Mat row(1, dims_, CV_32F, const_cast<float*>(raw));
     return cl.probability(fz.transform(row))[0];
   }
+  void likelihoods(const cv::Mat& raws, const std::vector<cv::Point>&,
+                   std::vector<double>& out) const override {
+    if (raws.rows == 0) {
+      out.clear();
+      return;
+    }
+    out = cl.probability(fz.transform(raws));
+  }
   bool decision(double p) const override { return p >= cl.threshold(); }
   Featurizer fz;
   Classifier cl;
@@ -347,6 +361,15 @@ class SsdModel : public AppearanceModel {
 };
 
 }  // namespace
+
+void AppearanceModel::likelihoods(const cv::Mat& raws, const std::vector<cv::Point>& centers,
+                                  std::vector<double>& out) const {
+  CV_Assert(raws.type() == CV_32F && static_cast<int>(centers.size()) == raws.rows);
+  out.assign(static_cast<std::size_t>(raws.rows), 0.0);
+  cv::parallel_for_(cv::Range(0, raws.rows), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) out[static_cast<std::size_t>(i)] = likelihood(raws.ptr<float>(i), centers[i]);
+  });
+}
 
 std::unique_ptr<AppearanceModel> ssdAppearance(const cv::Mat& median, const cv::Mat& omega,
                                                const AppearanceOptions& options) {

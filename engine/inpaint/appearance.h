@@ -97,6 +97,11 @@ class AppearanceModel {
   virtual ~AppearanceModel() = default;
   virtual double likelihood(const float* raw, cv::Point center) const = 0;
   virtual bool decision(double p) const = 0;
+  // p_app of many patches: the rows of `raws` (patch²·3 floats each) centred at `centers`,
+  // into `out` (same values as likelihood()). The default evaluates the rows in parallel; the
+  // learned models run the classifier once on the whole batch.
+  virtual void likelihoods(const cv::Mat& raws, const std::vector<cv::Point>& centers,
+                           std::vector<double>& out) const;
   // k-fold cross-validation error on the training set (NaN for SSD).
   double cv_error = 0.0;
   int training_size = 0;

@@ -1,5 +1,6 @@
 #include "engine/pipeline/clean_job.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -26,6 +27,7 @@ void CleanJobOptions::Check() const {
               stage2_search == "exhaustive",
           "stage2_search", "must be coarse-to-fine, correlation or exhaustive");
   require(mask_edit.empty() || mask_edit.type() == CV_8U, "mask_edit", "must be 8-bit single channel");
+  require(likelihood_map_centres >= 1, "likelihood_map_centres", "must be >= 1");
 }
 
 namespace {
@@ -34,21 +36,133 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
+CleanStage parseCleanStage(const std::string& name) {
+  if (name == "registration") return CleanStage::Registration;
+  if (name == "mask") return CleanStage::Mask;
+  if (name == "stage1") return CleanStage::Stage1;
+  if (name == "stage2") return CleanStage::Stage2;
+  throw OptionError("from", "unknown stage '" + name + "' (expected registration, mask, stage1 or stage2)");
+}
+
+std::string toString(CleanStage s) {
+  switch (s) {
+    case CleanStage::Registration: return "registration";
+    case CleanStage::Mask: return "mask";
+    case CleanStage::Stage1: return "stage1";
+    case CleanStage::Stage2: return "stage2";
+  }
+  return "registration";
+}
+
+std::size_t CleanCache::bytes() const {
+  std::size_t b = 0;
+  auto add = [&b](const cv::Mat& m) { b += m.total() * m.elemSize(); };
+  for (const auto& w : mosaic.warped) { add(w.image); add(w.mask); }
+  for (const auto& m : mosaic.undistorted) add(m);
+  for (const auto* v : {&tf.image, &tf.valid, &tf.pmotion, &tf.patch_motion, &tf.patch_valid})
+    for (const auto& m : *v) add(m);
+  add(stage1.image32);
+  add(mosaic.median);
+  return b;
+}
+
+namespace {
+
+double frameChecksum(const cv::Mat& f) {
+  const cv::Scalar s = cv::sum(f);
+  return s[0] + 3.0 * s[1] + 7.0 * s[2] + 13.0 * s[3];
+}
+
+// Why `cache` cannot serve a re-run from `from` with these inputs (empty: it can).
+std::string cacheMismatch(const CleanCache& c, const std::vector<cv::Mat>& frames,
+                          const std::vector<std::string>& names, const CleanJobOptions& o,
+                          CleanStage from, CleanStage& fallback) {
+  fallback = CleanStage::Registration;
+  if (c.names.size() != frames.size()) return "the number of frames changed";
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    const std::string nm = t < names.size() ? names[t] : "frame " + std::to_string(t);
+    if (c.names[t] != nm) return "the frames changed (" + nm + ")";
+    if (c.sizes[t] != frames[t].size() || c.checksums[t] != frameChecksum(frames[t]))
+      return "the pixels of " + nm + " changed";
+  }
+  MosaicJobOptions a = c.mosaic_options, b = o.mosaic;
+  a.seed = b.seed = 0;  // the clean job's seed is compared below
+  a.threshold = b.threshold;
+  a.majority_size = b.majority_size;
+  a.keep_warped = b.keep_warped;
+  if (!(a == b) || c.options.seed != o.seed) return "the registration options changed";
+  fallback = CleanStage::Mask;
+  if (from == CleanStage::Mask) return {};
+  const CleanJobOptions& p = c.options;
+  if (c.mosaic_options.threshold != o.mosaic.threshold || c.mosaic_options.majority_size != o.mosaic.majority_size)
+    return "the MAD mask options changed";
+  if (p.appearance != o.appearance || p.patch != o.patch || p.tau_motion != o.tau_motion ||
+      p.pca_components != o.pca_components || p.knn_k != o.knn_k || p.knn_threshold != o.knn_threshold ||
+      p.svm_gamma != o.svm_gamma || p.compare_classifiers != o.compare_classifiers ||
+      p.likelihood_map_centres != o.likelihood_map_centres)
+    return "the building-likelihood options changed";
+  fallback = CleanStage::Stage1;
+  if (from == CleanStage::Stage1) return {};
+  if (p.T_motion != o.T_motion || p.tau_app != o.tau_app) return "the Stage 1 options changed";
+  return {};
+}
+
+}  // namespace
+
 CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
-                           const CleanJobOptions& options, const JobContext& ctx) {
+                           const CleanJobOptions& options, const JobContext& ctx,
+                           const CleanRerun& rerun) {
   options.Check();
   const auto t_all = std::chrono::steady_clock::now();
+  if (rerun.from != CleanStage::Registration) ctx.setProgress(0.0, "reusing the cache");
   if (frames.size() < 3)
     throw InputError("sequence", "clean needs at least 3 frames (timelines and motion energy "
                                  "need a previous and a next frame), got " +
                                      std::to_string(frames.size()));
+  const CleanStage from = rerun.from;
+  const CleanCache* cached = rerun.cache.get();
+  if (from != CleanStage::Registration) {
+    if (!cached)
+      throw InputError("rerun", "cannot re-run from " + toString(from) +
+                                    ": no earlier run is cached; run from registration");
+    CleanStage fallback;
+    const std::string why = cacheMismatch(*cached, frames, names, options, from, fallback);
+    if (!why.empty())
+      throw InputError("rerun", "cannot re-run from " + toString(from) + ": " + why +
+                                    " since the cached run; re-run from " + toString(fallback));
+  }
+  auto cache = std::make_shared<CleanCache>();
   CleanJobResult r;
+  if (from != CleanStage::Registration && cached->summary) {
+    r = *cached->summary;  // counts and timings of the reused stages
+    r.mosaic = cached->mosaic;
+  }
+  r.started_from = from;
+  r.cache.reset();
+  // Timings are this run's: a reused stage took no time.
+  if (from >= CleanStage::Mask) r.mosaic_ms = r.motion_ms = 0.0;
+  if (from >= CleanStage::Stage1) r.learning_ms = r.likelihood_map_ms = 0.0;
+  if (from >= CleanStage::Stage2) r.stage1_ms = 0.0;
+  std::vector<std::string> reused;
+
+  // §4.1 registration, warping (and with it median, MAD, Ω).
   auto t0 = std::chrono::steady_clock::now();
   MosaicJobOptions mo = options.mosaic;
   mo.keep_warped = true;
   mo.seed = options.seed;
-  r.mosaic = runMosaicJob(frames, names, mo, ctx.sub(0.0, 0.3));
-  r.mosaic_ms = msSince(t0);
+  if (from == CleanStage::Registration) {
+    r.mosaic = runMosaicJob(frames, names, mo, ctx.sub(0.0, 0.3));
+    r.mosaic_ms = msSince(t0);
+  } else if (from == CleanStage::Mask) {
+    reused.push_back("registration");
+    ctx.info("clean: re-run from the mask: reusing the cached registration and warped frames");
+    r.mosaic.warped = cached->mosaic.warped;  // shared pixels, read only
+    remaskMosaic(r.mosaic, mo, ctx.sub(0.0, 0.3));
+    r.mosaic_ms = msSince(t0);
+  } else {
+    reused.push_back("registration");
+    reused.push_back("median/MAD/Ω");
+  }
   const cv::Size S = r.mosaic.mosaic_size;
   if (!options.mask_edit.empty()) {
     if (options.mask_edit.size() != S)
@@ -61,67 +175,135 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
     r.omega = r.mosaic.mask.clone();
   }
 
-  // §4.2.1 motion likelihood.
+  // §4.2.1 motion likelihood: depends on the warped frames only.
   t0 = std::chrono::steady_clock::now();
   inpaint::MotionOptions mopt;
   mopt.tau_motion = options.tau_motion;
   mopt.patch = options.patch;
-  const inpaint::TimelineFrames tf =
-      inpaint::prepareTimeline(r.mosaic.warped, S, mopt, ctx.sub(0.3, 0.36));
-  r.mu = tf.mu;
-  r.motion_ms = msSince(t0);
-
-  // §4.2.2–4.2.3 appearance likelihood.
-  t0 = std::chrono::steady_clock::now();
-  inpaint::AppearanceOptions ao;
-  ao.kind = inpaint::parseAppearance(options.appearance);
-  ao.patch = options.patch;
-  ao.pca_components = options.pca_components;
-  ao.knn_k = options.knn_k;
-  ao.knn_threshold = options.knn_threshold;
-  ao.svm_gamma = options.svm_gamma;
-  ao.seed = options.seed;
-  std::unique_ptr<inpaint::AppearanceModel> app;
-  inpaint::ColourModel colour;
-  const JobContext learn = ctx.sub(0.36, 0.5);
-  if (ao.kind == inpaint::Appearance::Ssd && !options.compare_classifiers) {
-    app = inpaint::ssdAppearance(r.mosaic.median, r.omega, ao);
+  if (from == CleanStage::Registration || cached->tf.patch != options.patch ||
+      cached->tf.tau_motion != options.tau_motion) {
+    cache->tf = inpaint::prepareTimeline(r.mosaic.warped, S, mopt, ctx.sub(0.3, 0.36));
+    r.motion_ms = msSince(t0);
   } else {
-    std::vector<geom::Homography> H;
-    for (const auto& f : r.mosaic.frames) H.push_back(f.to_mosaic);
-    // The homographies refer to the undistorted frames when a lens model was given.
-    const std::vector<cv::Mat>& src = r.mosaic.undistorted.empty() ? frames : r.mosaic.undistorted;
-    const inpaint::TrainingSet set = inpaint::automaticLabels(tf, src, H, r.mosaic.median,
-                                                              r.omega, ao, learn.sub(0.0, 0.3));
-    r.training_patches = set.raw.rows;
-    for (int l : set.labels) r.training_positives += l;
-    r.training_negatives = r.training_patches - r.training_positives;
-    r.training_junctions = set.negatives_junctions;
-    colour = inpaint::fitColourModel(set);
-    if (options.compare_classifiers)
-      r.classifier_errors = inpaint::compareClassifiers(set, ao, learn.sub(0.3, 0.6));
-    if (ao.kind == inpaint::Appearance::Ssd)
+    cache->tf = cached->tf;  // shallow: the cached Mats are never written
+  }
+  const inpaint::TimelineFrames& tf = cache->tf;
+  r.mu = tf.mu;
+
+  // §4.2.2–4.2.3 appearance likelihood (trained on the Ω in use).
+  std::shared_ptr<const inpaint::AppearanceModel> app;
+  inpaint::ColourModel colour;
+  if (from <= CleanStage::Mask) {
+    t0 = std::chrono::steady_clock::now();
+    inpaint::AppearanceOptions ao;
+    ao.kind = inpaint::parseAppearance(options.appearance);
+    ao.patch = options.patch;
+    ao.pca_components = options.pca_components;
+    ao.knn_k = options.knn_k;
+    ao.knn_threshold = options.knn_threshold;
+    ao.svm_gamma = options.svm_gamma;
+    ao.seed = options.seed;
+    const JobContext learn = ctx.sub(0.36, 0.47);
+    r.training_patches = r.training_positives = r.training_negatives = r.training_junctions = 0;
+    r.classifier_errors.clear();
+    if (ao.kind == inpaint::Appearance::Ssd && !options.compare_classifiers) {
       app = inpaint::ssdAppearance(r.mosaic.median, r.omega, ao);
-    else
-      app = inpaint::trainAppearance(set, ao, learn.sub(0.6, 1.0));
+    } else {
+      std::vector<geom::Homography> H;
+      for (const auto& f : r.mosaic.frames) H.push_back(f.to_mosaic);
+      // The homographies refer to the undistorted frames when a lens model was given.
+      const std::vector<cv::Mat>& src = r.mosaic.undistorted.empty() ? frames : r.mosaic.undistorted;
+      const inpaint::TrainingSet set = inpaint::automaticLabels(tf, src, H, r.mosaic.median,
+                                                                r.omega, ao, learn.sub(0.0, 0.3));
+      r.training_patches = set.raw.rows;
+      for (int l : set.labels) r.training_positives += l;
+      r.training_negatives = r.training_patches - r.training_positives;
+      r.training_junctions = set.negatives_junctions;
+      colour = inpaint::fitColourModel(set);
+      if (options.compare_classifiers)
+        r.classifier_errors = inpaint::compareClassifiers(set, ao, learn.sub(0.3, 0.6));
+      if (ao.kind == inpaint::Appearance::Ssd)
+        app = inpaint::ssdAppearance(r.mosaic.median, r.omega, ao);
+      else
+        app = inpaint::trainAppearance(set, ao, learn.sub(0.6, 1.0));
+    }
+    r.learning_ms = msSince(t0);
+    // The building likelihood as images (B, p_app, p_motion of the best view), shown live.
+    t0 = std::chrono::steady_clock::now();
+    inpaint::LikelihoodMapOptions lo;
+    lo.max_centres = options.likelihood_map_centres;
+    // The SSD likelihood is a band search per patch (~1 ms, 100x a classifier): a coarse map.
+    if (ao.kind == inpaint::Appearance::Ssd) lo.max_centres = std::max(1, lo.max_centres / 64);
+    r.likelihood = inpaint::likelihoodMaps(tf, *app, lo, ctx.sub(0.47, 0.5));
+    r.likelihood_map_ms = msSince(t0);
+    ctx.publishPreview(inpaint::likelihoodVisualization(r.likelihood.building), kLikelihoodPreviewLabel);
+  } else {
+    reused.push_back("building likelihood");
+    app = cached->appearance;
+    colour = cached->colour;
+    r.likelihood = cached->likelihood;
   }
   r.appearance = app->name;
   r.classifier_error = app->cv_error;
-  r.learning_ms = msSince(t0);
 
   // §4.3 Stage 1.
-  t0 = std::chrono::steady_clock::now();
-  inpaint::Stage1Options s1;
-  s1.T_motion = options.T_motion;
-  s1.colour = colour;
-  s1.tau_app = options.tau_app;
-  const inpaint::Stage1Result st1 =
-      inpaint::timelineInpaint(tf, r.mosaic.median, r.omega, *app, s1, ctx.sub(0.5, 0.8));
+  const cv::Mat median32 = [&] {
+    cv::Mat m;
+    r.mosaic.median.convertTo(m, CV_32FC3, 1.0 / 255.0);
+    return m;
+  }();
+  inpaint::Stage1Result st1;
+  if (from <= CleanStage::Stage1) {
+    if (from == CleanStage::Stage1)
+      ctx.info("clean: re-run from Stage 1: reusing the cached registration, median/MAD/Ω and "
+               "building likelihood; Ω is the one in use" +
+               std::string(options.mask_edit.empty() ? "" : " (edited)"));
+    t0 = std::chrono::steady_clock::now();
+    inpaint::Stage1Options s1;
+    s1.T_motion = options.T_motion;
+    s1.colour = colour;
+    s1.tau_app = options.tau_app;
+    st1 = inpaint::timelineInpaint(tf, r.mosaic.median, r.omega, *app, s1, ctx.sub(0.5, 0.8));
+    r.stage1_ms = msSince(t0);
+  } else {
+    // Stage 2 only: the cached Stage 1 where the Ω in use still holds it, the median outside
+    // Ω, everything else in Ω a hole.
+    reused.push_back("Stage 1");
+    ctx.info("clean: re-run from Stage 2: reusing the cached registration, median/MAD/Ω, "
+             "building likelihood and Stage 1");
+    const inpaint::Stage1Result& c1 = cached->stage1;
+    st1.image32 = c1.image32.clone();
+    st1.source = c1.source.clone();
+    st1.remaining = cv::Mat::zeros(S, CV_8U);
+    int target = 0, filled = 0;
+    for (int y = 0; y < S.height; ++y)
+      for (int x = 0; x < S.width; ++x) {
+        int& src = st1.source.at<int>(y, x);
+        if (src == inpaint::kSourceNotImaged) continue;
+        const bool inOmega = r.omega.at<uchar>(y, x) != 0;
+        if (!inOmega) {
+          st1.image32.at<cv::Vec3f>(y, x) = median32.at<cv::Vec3f>(y, x);
+          src = inpaint::kSourceMedian;
+          continue;
+        }
+        ++target;
+        if (src >= 0) {
+          ++filled;
+        } else {
+          st1.image32.at<cv::Vec3f>(y, x) = median32.at<cv::Vec3f>(y, x);
+          src = inpaint::kSourceUnfilled;
+          st1.remaining.at<uchar>(y, x) = 255;
+        }
+      }
+    st1.target_pixels = target;
+    st1.filled_pixels = filled;
+    st1.app_gated = c1.app_gated;
+    st1.image32.convertTo(st1.image, CV_8UC3, 255.0);
+  }
   r.stage1 = st1.image;
   r.omega_pixels = st1.target_pixels;
   r.stage1_pixels = st1.filled_pixels;
   r.stage1_app_gated = st1.app_gated;
-  r.stage1_ms = msSince(t0);
   // The stage's final counts too (a fast Stage 1 publishes no throttled preview at all).
   ctx.publishPreview(r.stage1, inpaint::fillCounts("stage 1", st1.filled_pixels,
                                                    st1.target_pixels - st1.filled_pixels));
@@ -144,9 +326,34 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   r.unfilled_pixels = cv::countNonZero(r.source_frame == inpaint::kSourceUnfilled);
   r.stage2_ms = msSince(t0);
   r.stage2_search_ms = st2.search_ms;
+  for (std::size_t i = 0; i < reused.size(); ++i) r.reused += (i ? ", " : "") + reused[i];
+  r.total_ms = msSince(t_all);
+
+  if (options.keep_cache) {
+    cache->names.clear();
+    for (std::size_t t = 0; t < frames.size(); ++t)
+      cache->names.push_back(t < names.size() ? names[t] : "frame " + std::to_string(t));
+    for (const auto& f : frames) {
+      cache->sizes.push_back(f.size());
+      cache->checksums.push_back(frameChecksum(f));
+    }
+    cache->mosaic_options = options.mosaic;
+    cache->options = options;
+    cache->options.mask_edit = cv::Mat();
+    cache->mosaic = r.mosaic;  // with the warped frames
+    cache->appearance = app;
+    cache->colour = colour;
+    cache->likelihood = r.likelihood;
+    cache->omega = r.omega;
+    cache->stage1 = std::move(st1);
+    auto summary = std::make_shared<CleanJobResult>(r);
+    summary->mosaic = MosaicJobResult();  // the cache holds it
+    summary->cache.reset();
+    cache->summary = std::move(summary);
+    r.cache = std::move(cache);
+  }
   r.mosaic.undistorted.clear();
   r.mosaic.warped.clear();  // the frames are large; callers that need them run the mosaic job
-  r.total_ms = msSince(t_all);
   ctx.publishPreview(r.clean, "clean");
   ctx.setProgress(1.0, "done");
   return r;

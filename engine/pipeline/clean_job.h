@@ -4,6 +4,7 @@
 // automatically labelled patches), Stage 1 timeline inpainting and Stage 2 spatial inpainting
 // (§4.3). Same entry point for the CLI and the editor; progress, previews, cancellation.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,9 +12,24 @@
 
 #include "engine/core/job.h"
 #include "engine/inpaint/appearance.h"
+#include "engine/inpaint/likelihood_map.h"
+#include "engine/inpaint/timeline_frames.h"
+#include "engine/inpaint/timeline_inpaint.h"
 #include "engine/pipeline/mosaic_job.h"
 
 namespace fl::pipeline {
+
+// Where a re-run starts (the editor's "re-run from"): every earlier stage comes from the
+// cache of the previous run (CleanCache), a painted Ω (mask_edit) is used as it is.
+//   registration  everything (features, homographies, bundle adjustment, warping, ...)
+//   mask          median, MAD and the MAD Ω again from the cached warped frames, then the
+//                 building likelihood (classifier trained on the Ω in use), Stage 1, Stage 2
+//   stage1        Stage 1 and Stage 2 on the Ω in use, with the cached likelihood
+//   stage2        Stage 2 only: the cached Stage 1 kept where the Ω in use still holds it;
+//                 every other pixel of Ω is a hole for Stage 2
+enum class CleanStage { Registration = 0, Mask = 1, Stage1 = 2, Stage2 = 3 };
+CleanStage parseCleanStage(const std::string& name);  // registration | mask | stage1 | stage2
+std::string toString(CleanStage s);
 
 struct CleanJobOptions {
   MosaicJobOptions mosaic;                 // §4.1 (keep_warped is forced on)
@@ -32,7 +48,36 @@ struct CleanJobOptions {
   bool compare_classifiers = false;        // k-fold error of all four feature/classifier pairs
   cv::Mat mask_edit;                       // optional CV_8U mosaic-sized Ω replacing the MAD one
   std::uint64_t seed = 0;                  // registration and learning seeds
+  int likelihood_map_centres = 20000;      // B / p_app / p_motion maps: centres evaluated
+  bool keep_cache = false;                 // result.cache: what a re-run from a stage needs
   void Check() const;
+};
+
+struct CleanJobResult;
+// What a run keeps for a later re-run from a chosen stage (immutable, shared): the inputs it
+// belongs to and every stage's product. Large: the stabilised frames and their timelines.
+struct CleanCache {
+  std::vector<std::string> names;
+  std::vector<cv::Size> sizes;
+  std::vector<double> checksums;            // sum of each frame's pixels (a changed frame)
+  MosaicJobOptions mosaic_options;
+  CleanJobOptions options;                  // as run (mask_edit released)
+  MosaicJobResult mosaic;                   // with the warped frames
+  inpaint::TimelineFrames tf;
+  std::shared_ptr<const inpaint::AppearanceModel> appearance;
+  inpaint::ColourModel colour;
+  inpaint::LikelihoodMaps likelihood;
+  cv::Mat omega;                            // the Ω Stage 1 ran on
+  inpaint::Stage1Result stage1;
+  std::shared_ptr<const CleanJobResult> summary;  // counts, training statistics, timings
+  std::size_t bytes() const;
+};
+
+// A re-run: start at `from`, take the earlier stages from `cache` (required unless from is
+// Registration). The job checks that the cache belongs to the same frames and options.
+struct CleanRerun {
+  CleanStage from = CleanStage::Registration;
+  std::shared_ptr<const CleanCache> cache;
 };
 
 struct CleanJobResult {
@@ -55,12 +100,25 @@ struct CleanJobResult {
   // Stage timings (ms).
   double mosaic_ms = 0, motion_ms = 0, learning_ms = 0, stage1_ms = 0, stage2_ms = 0, total_ms = 0;
   double stage2_search_ms = 0;
+  double likelihood_map_ms = 0;
+  // §4.2 building likelihood of the view Stage 1 would pick at each pixel (layers B, p_app,
+  // p_motion in the editor).
+  inpaint::LikelihoodMaps likelihood;
+  CleanStage started_from = CleanStage::Registration;
+  std::string reused;  // stages taken from the cache, e.g. "registration, median/MAD/Ω"
+  std::shared_ptr<const CleanCache> cache;  // with options.keep_cache
 };
 
 // Throws fl::InputError (too few frames, unregistrable sequence, no foreground/featureless
 // training set, mask_edit of the wrong size), fl::Cancelled on stop.
+// A re-run whose cache does not fit (other frames, options that change an earlier stage) is an
+// InputError naming what changed and the stage to re-run from instead.
 CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
-                           const CleanJobOptions& options, const JobContext& ctx);
+                           const CleanJobOptions& options, const JobContext& ctx,
+                           const CleanRerun& rerun = {});
+
+// Label of the preview that carries the B map (likelihoodVisualization) while the job runs.
+inline constexpr const char* kLikelihoodPreviewLabel = "building likelihood B";
 
 // Colour-coded source map for display: frames on a blue-to-yellow ramp, Stage 2 red, never
 // filled magenta, median pixels grey, not imaged black.

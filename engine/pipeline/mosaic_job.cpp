@@ -31,6 +31,27 @@ void MosaicJobOptions::Check() const {
   require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
 }
 
+void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const JobContext& ctx) {
+  // 3) Timelines: median and MAD (§4.1.2).
+  mosaic::MedianMad mm = mosaic::medianMadMosaic(r.warped, r.mosaic_size, ctx.sub(0.0, 0.9));
+  ctx.throwIfCancelled();
+
+  // 4) Omega: MAD outliers + majority smoothing.
+  ctx.sub(0.9, 1.0).setProgress(0.0, "mask");
+  mosaic::PollutionOptions po;
+  po.threshold = mosaic::parseMadThreshold(options.threshold);
+  po.majority_size = options.majority_size;
+  const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po);
+  r.median = mm.median;
+  r.mad = mm.mad;
+  r.coverage = mm.coverage;
+  r.mask = pol.mask;
+  r.mad_threshold = pol.threshold;
+  r.polluted_fraction = pol.polluted_fraction;
+  r.mad_vis = mosaic::madVisualization(mm.mad, pol.threshold);
+  ctx.setProgress(1.0, "mask");
+}
+
 MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                              const std::vector<std::string>& names,
                              const MosaicJobOptions& options, const JobContext& ctx) {
@@ -134,27 +155,12 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   }
   ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
 
-  // 3) Timelines: median and MAD (§4.1.2).
-  mosaic::MedianMad mm = mosaic::medianMadMosaic(warped, geo.size, ctx.sub(0.62, 0.97));
-  ctx.throwIfCancelled();
-
-  // 4) Omega: MAD outliers + majority smoothing.
-  ctx.sub(0.97, 1.0).setProgress(0.0, "mask");
-  mosaic::PollutionOptions po;
-  po.threshold = mosaic::parseMadThreshold(options.threshold);
-  po.majority_size = options.majority_size;
-  const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po);
-
-  r.median = mm.median;
-  r.mad = mm.mad;
-  r.coverage = mm.coverage;
-  r.mask = pol.mask;
-  r.mad_threshold = pol.threshold;
-  r.polluted_fraction = pol.polluted_fraction;
-  r.mad_vis = mosaic::madVisualization(mm.mad, pol.threshold);
+  // 3) + 4) Timelines: median, MAD and Ω (§4.1.2).
+  r.mosaic_size = geo.size;
+  r.warped = std::move(warped);
+  remaskMosaic(r, options, ctx.sub(0.62, 1.0));
   r.reference = reg.reference;
   r.offset = geo.offset;
-  r.mosaic_size = geo.size;
   r.rms_chained_px = reg.rms_chained_px;
   r.rms_refined_px = reg.rms_refined_px;
   r.frames.resize(N);
@@ -174,7 +180,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     r.pair_points_b.push_back(p.pts_b);
   }
   r.exposure = exposure;
-  if (options.keep_warped) r.warped = std::move(warped);
+  if (!options.keep_warped) r.warped.clear();
   r.undistorted = std::move(undistorted);
   ctx.publishPreview(r.median, "median");
   ctx.setProgress(1.0, "done");

@@ -46,6 +46,7 @@ struct MosaicJobOptions {
   // finite, affine otherwise (see geom::rectificationFromVanishingPoints).
   bool rectify = false;
   void Check() const;
+  bool operator==(const MosaicJobOptions&) const = default;
 };
 
 struct FrameRegistration {
@@ -106,5 +107,9 @@ struct MosaicJobResult {
 MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                              const std::vector<std::string>& names,
                              const MosaicJobOptions& options, const JobContext& ctx);
+
+// Steps 3-4 alone: the median, MAD and Ω of r.warped (mosaic_size set) with the options' MAD
+// threshold and majority filter — a re-run from the mask stage on a cached registration.
+void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const JobContext& ctx);
 
 }  // namespace fl::pipeline

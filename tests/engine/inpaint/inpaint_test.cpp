@@ -17,6 +17,7 @@
 #include "engine/inpaint/appearance.h"
 #include "engine/inpaint/spatial_inpaint.h"
 #include "engine/inpaint/timeline_frames.h"
+#include "engine/inpaint/likelihood_map.h"
 #include "engine/inpaint/timeline_inpaint.h"
 #include "engine/pipeline/clean_job.h"
 #include "engine/synth/sequence.h"
@@ -99,9 +100,10 @@ const CleanRun& mainRun() {
 // are hidden behind the parked car and van in every frame; Stage 2 can only invent them
 // (10.7 dB, median 10.0). Their 6 % of Ω at MSE ~5500 alone hold the PSNR of the whole of Ω
 // below 10·log10(255² / (0.06·5500)) = 22.9 dB even with a perfect seen part, while the
-// median's 18.16 dB + 6 = 24.2 dB. Measured (robust λ): seen part clean 27.73 dB vs median
-// 20.11 (+7.6) and Telea 17.76 (+10.0); the whole of Ω 21.70 vs 18.16 (+3.5) and Telea 17.76,
-// asserted at +3.
+// median's 18.16 dB + 6 = 24.2 dB. Measured (robust λ, border-shifted Stage 1 patches): seen part
+// clean 27.31 dB vs median 20.11 (+7.2) and Telea 17.76 (+9.6); the whole of Ω 21.44 vs 18.16
+// (+3.3) and Telea 17.76, asserted at +3. (Centred and half-shifted patches only: 27.73 / 21.70,
+// but 5.5 % of Stage 2's pixels were seen ones.)
 TEST(CleanJob, BeatsMedianAndTeleaInsideOmega) {
   const CleanRun& r = mainRun();
   const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
@@ -139,13 +141,11 @@ TEST(CleanJob, SeenPixelsComeFromTheTimeline) {
   EXPECT_GE(rate, 0.95);
 }
 
-// Issue 3: Stage 2 touches only never-seen pixels plus a small margin — here within the Stage 1
-// patch radius (5 px) of a never-seen pixel, or within it of the edge of the imaged mosaic
-// (Stage 1 copies whole patches lying inside a frame's footprint, §4.3, so the last rows of
-// the footprint have no timeline patch). Measured: 1050 Stage 2 pixels, 992 near never-seen
-// ones (94.5 %), +18 at the bottom edge of the mosaic (96.2 %); the other 40 are pixels seen in
-// only 1-2 frames at the border of the parked car, where every view of an 11x11 patch
-// overlaps the car's moving edge.
+// Issue 3: Stage 2 touches only never-seen pixels plus a small margin: within the Stage 1 patch
+// radius (5 px) of a pixel no frame saw (truth occlusion count 0). Measured (seed 3): 915 Stage 2
+// pixels, 875 of them near never-seen ones (95.6 %). Before Stage 1 also tried patches with the
+// pixel on their border (timeline_inpaint.cpp), it was 992 of 1050 (94.5 %): pixels seen in only
+// 1-2 frames at the parked car's edge, where every centred view overlapped the car's moving edge.
 TEST(CleanJob, StageTwoOnlyNearNeverSeenPixels) {
   const CleanRun& r = mainRun();
   cv::Mat s32;
@@ -154,17 +154,14 @@ TEST(CleanJob, StageTwoOnlyNearNeverSeenPixels) {
   const cv::Mat spatial = src == float(inpaint::kSourceSpatial);
   const cv::Mat never = (r.seq.occlusion_count == 0) & (r.seq.coverage > 0);
   const cv::Mat box = cv::getStructuringElement(cv::MORPH_RECT, {11, 11});  // Stage 1 patch
-  cv::Mat near, inner;
+  cv::Mat near;
   cv::dilate(never, near, box);
-  cv::erode(r.seq.coverage > 0, inner, box, {-1, -1}, 1, cv::BORDER_CONSTANT, 0);
   const int n = cv::countNonZero(spatial);
   const int nearNever = cv::countNonZero(spatial & near);
-  const int ok = cv::countNonZero(spatial & (near | ~inner));
-  std::printf("[stage 2] %d pixels, %d within 5 px of never-seen pixels, %d with the footprint "
-              "edge (never-seen: %d)\n", n, nearNever, ok, cv::countNonZero(never));
-  if (n > 0) {
-    EXPECT_GE(double(ok) / n, 0.95);
-  }
+  std::printf("[stage 2] %d pixels, %d within 5 px of never-seen pixels (%.1f %%; never-seen: %d)\n", n,
+              nearNever, n ? 100.0 * nearNever / n : 100.0, cv::countNonZero(never));
+  ASSERT_GT(n, 0);  // the car hides facade from every frame: Stage 2 has work
+  EXPECT_GE(double(nearNever) / n, 0.95);
   EXPECT_EQ(r.res.unfilled_pixels, 0);
 }
 
@@ -417,6 +414,196 @@ TEST(CleanJob, ColourGateAndJunctionNegatives) {
   std::printf("[junctions] %zu junction negatives: %.1f%% straddle a truth occluder contour, "
               "%.1f%% touch an occluder\n", set.junction_centers.size(), 100 * rs, 100 * rf);
   EXPECT_GE(rf, 0.5);
+}
+
+
+// §4.2 / Fig. 4.11: the likelihood maps are the exact argmax_t B of Stage 1's criterion (checked
+// by brute force over every view at sampled centres), B = p_motion · p_app, and B separates
+// what the timeline shows of the facade from the pixels no frame saw.
+TEST(LikelihoodMaps, ExactArgmaxAndHighOnSeenFacade) {
+  synth::SequenceOptions so;
+  so.frames = 8; so.width = 240; so.height = 160; so.occluders = 4; so.seed = 5;
+  const auto seq = synth::generateSequence(so);
+  pipeline::CleanJobOptions co;
+  // The default FB+SVM (§4.2.3). Measured on this sequence, mean B on the always seen facade /
+  // the never seen pixels: fb-svm 0.80 / 0.21, pca-knn 0.80 / 0.48, fb-knn 0.76 / 0.61 (the
+  // KNN vote calls much of the car "building"; SVM is the better classifier, as in the thesis).
+  co.appearance = "fb-svm";
+  co.keep_cache = true;
+  const auto res = pipeline::runCleanJob(framesOf(seq), {}, co, JobContext());
+  ASSERT_TRUE(res.cache);
+  const auto& L = res.likelihood;
+  ASSERT_FALSE(L.empty());
+  ASSERT_EQ(L.building.size(), res.mosaic.mosaic_size);
+  const auto& tf = res.cache->tf;
+  const auto& app = *res.cache->appearance;
+  std::vector<float> raw(static_cast<std::size_t>(tf.patch * tf.patch * 3));
+  int checked = 0;
+  for (int y = L.stride / 2; y < tf.size.height; y += 7 * L.stride)
+    for (int x = L.stride / 2; x < tf.size.width; x += 7 * L.stride) {
+      const float b = L.building.at<float>(y, x);
+      if (b < 0) continue;
+      // The grid cell's centre patch, as the map evaluated it.
+      const int x0 = x / L.stride * L.stride, y0 = y / L.stride * L.stride;
+      const cv::Rect cell = cv::Rect(x0, y0, L.stride, L.stride) & cv::Rect(0, 0, tf.size.width, tf.size.height);
+      const cv::Point c = inpaint::clampCenter({cell.x + cell.width / 2, cell.y + cell.height / 2}, tf.patch, tf.size);
+      double best = -1, bestApp = -1, bestMotion = -1;
+      for (int t = 0; t < tf.frames(); ++t) {
+        if (!tf.patch_valid[t].at<uchar>(c)) continue;
+        inpaint::rawPatch(tf.image[t], c, tf.patch, raw.data());
+        const double pm = tf.patch_motion[t].at<float>(c), pa = app.likelihood(raw.data(), c);
+        if (pm * pa > best) { best = pm * pa; bestApp = pa; bestMotion = pm; }
+      }
+      ASSERT_GE(best, 0.0);
+      EXPECT_NEAR(b, best, 1e-4) << "at " << x << "," << y;
+      EXPECT_NEAR(L.app.at<float>(y, x) * L.motion.at<float>(y, x), b, 1e-4);
+      (void)bestApp;
+      (void)bestMotion;
+      ++checked;
+    }
+  EXPECT_GT(checked, 50);
+  // Truth: B on the facade every frame saw vs the pixels no frame saw.
+  cv::Mat Bt;
+  const cv::Point2d shift = seq.offset - res.mosaic.offset;
+  cv::warpAffine(L.building, Bt, cv::Matx23d(1, 0, shift.x, 0, 1, shift.y), seq.mosaic_size,
+                 cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar::all(-1));
+  const cv::Mat valid = Bt >= 0;
+  const cv::Mat always = (seq.occlusion_count == seq.coverage) & (seq.coverage > 0) & valid;
+  const cv::Mat never = (seq.occlusion_count == 0) & (seq.coverage > 0) & valid;
+  ASSERT_GT(cv::countNonZero(always), 1000);
+  ASSERT_GT(cv::countNonZero(never), 50);
+  const double ba = cv::mean(Bt, always)[0], bn = cv::mean(Bt, never)[0];
+  auto inTruth = [&](const cv::Mat& m) {
+    cv::Mat o;
+    cv::warpAffine(m, o, cv::Matx23d(1, 0, shift.x, 0, 1, shift.y), seq.mosaic_size, cv::INTER_NEAREST,
+                   cv::BORDER_CONSTANT, cv::Scalar::all(-1));
+    return o;
+  };
+  const cv::Mat At = inTruth(L.app), Mt = inTruth(L.motion);
+  std::printf("[likelihood maps] %s: stride %d, %d centres, %d evaluations; mean B: always seen %.3f, "
+              "never seen %.3f; p_app %.3f / %.3f; p_motion %.3f / %.3f\n", co.appearance.c_str(), L.stride,
+              L.centres, L.evaluations, ba, bn, cv::mean(At, always)[0], cv::mean(At, never)[0],
+              cv::mean(Mt, always)[0], cv::mean(Mt, never)[0]);
+  EXPECT_GT(ba, 0.6);
+  EXPECT_GT(ba, bn + 0.3);
+  EXPECT_GT(cv::mean(At, always)[0], cv::mean(At, never)[0] + 0.3);
+}
+
+namespace {
+pipeline::CleanJobOptions rerunOptions() {
+  pipeline::CleanJobOptions co;
+  co.appearance = "fb-knn";
+  co.keep_cache = true;
+  return co;
+}
+synth::SequenceOptions rerunSequence() {
+  synth::SequenceOptions so;
+  so.frames = 8; so.width = 240; so.height = 160; so.occluders = 4; so.seed = 5;
+  return so;
+}
+// A painted disc of Ω on facade pixels outside the MAD Ω that every frame sees.
+cv::Mat paintedDisc(const pipeline::CleanJobResult& r, const synth::SyntheticSequence& seq, cv::Mat& disc) {
+  const cv::Point2d shift = r.mosaic.offset - seq.offset;  // truth -> result
+  cv::Mat always;
+  cv::warpAffine((seq.occlusion_count == seq.coverage) & (seq.coverage > 0), always,
+                 cv::Matx23d(1, 0, shift.x, 0, 1, shift.y), r.mosaic.mosaic_size, cv::INTER_NEAREST);
+  cv::Mat freeArea = always & (r.omega == 0);
+  cv::erode(freeArea, freeArea, cv::getStructuringElement(cv::MORPH_ELLIPSE, {31, 31}));
+  std::vector<cv::Point> pts;
+  cv::findNonZero(freeArea, pts);
+  disc = cv::Mat::zeros(r.mosaic.mosaic_size, CV_8U);
+  if (pts.empty()) return {};
+  cv::circle(disc, pts[pts.size() / 2], 8, cv::Scalar(255), cv::FILLED);
+  return r.omega | disc;
+}
+}  // namespace
+
+// The editor's "re-run from": later stages reuse the cache, the painted Ω is held fixed. A
+// re-run from the mask equals a full run with the same painted Ω (the cache is faithful); a
+// re-run from Stage 1 keeps the registration and likelihood and fills the painted pixels from
+// the timeline.
+TEST(CleanRerun, FromStage1KeepsPaintedOmegaAndRegistration) {
+  const auto seq = synth::generateSequence(rerunSequence());
+  const auto frames = framesOf(seq);
+  const auto r1 = pipeline::runCleanJob(frames, {}, rerunOptions(), JobContext());
+  ASSERT_TRUE(r1.cache);
+  cv::Mat disc;
+  pipeline::CleanJobOptions co = rerunOptions();
+  co.mask_edit = paintedDisc(r1, seq, disc);
+  ASSERT_FALSE(co.mask_edit.empty());
+  const int painted = cv::countNonZero(disc);
+  ASSERT_GT(painted, 150);
+  ASSERT_EQ(cv::countNonZero(disc & r1.omega), 0);
+
+  const auto r2 = pipeline::runCleanJob(frames, {}, co, JobContext(), {pipeline::CleanStage::Stage1, r1.cache});
+  EXPECT_EQ(r2.started_from, pipeline::CleanStage::Stage1);
+  EXPECT_EQ(r2.reused, "registration, median/MAD/Ω, building likelihood");
+  EXPECT_EQ(r2.mosaic_ms, 0.0);
+  EXPECT_EQ(r2.learning_ms, 0.0);
+  ASSERT_EQ(r2.mosaic.frames.size(), r1.mosaic.frames.size());
+  for (std::size_t t = 0; t < r1.mosaic.frames.size(); ++t)
+    EXPECT_EQ(cv::norm(cv::Mat(r1.mosaic.frames[t].to_mosaic), cv::Mat(r2.mosaic.frames[t].to_mosaic)), 0.0);
+  EXPECT_EQ(cv::countNonZero(disc & ~r2.omega), 0);  // the painted pixels stay in Ω
+  const cv::Mat fromFrames = disc & (r2.source_frame >= 0);
+  const cv::Mat median = disc & (r2.source_frame == inpaint::kSourceMedian);
+  std::printf("[rerun stage 1] painted %d px: %d from the timeline, %d left as median; |Ω| %d -> %d\n",
+              painted, cv::countNonZero(fromFrames), cv::countNonZero(median), r1.omega_pixels, r2.omega_pixels);
+  EXPECT_EQ(cv::countNonZero(median), 0);
+  EXPECT_GE(cv::countNonZero(fromFrames), painted * 9 / 10);  // seen by every frame
+  EXPECT_EQ(cv::countNonZero(r2.source_frame == inpaint::kSourceUnfilled), 0);
+
+  // From the mask: same as a full run with the painted Ω.
+  const auto full = pipeline::runCleanJob(frames, {}, co, JobContext());
+  const auto fromMask = pipeline::runCleanJob(frames, {}, co, JobContext(), {pipeline::CleanStage::Mask, r1.cache});
+  EXPECT_EQ(fromMask.reused, "registration");
+  EXPECT_EQ(cv::norm(full.clean, fromMask.clean, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(full.mosaic.mad, fromMask.mosaic.mad, cv::NORM_INF), 0.0);
+  EXPECT_EQ(full.stage1_pixels, fromMask.stage1_pixels);
+
+  // From Stage 2: the cached Stage 1 is kept, the newly painted pixels are Stage 2 holes.
+  const auto s2 = pipeline::runCleanJob(frames, {}, co, JobContext(), {pipeline::CleanStage::Stage2, r1.cache});
+  EXPECT_EQ(s2.reused, "registration, median/MAD/Ω, building likelihood, Stage 1");
+  EXPECT_EQ(cv::countNonZero(disc & (s2.source_frame != inpaint::kSourceSpatial)), 0);
+  const cv::Mat keptStage1 = (r1.source_frame >= 0);
+  EXPECT_EQ(cv::countNonZero(keptStage1 & (s2.source_frame != r1.source_frame)), 0);
+}
+
+TEST(CleanRerun, MismatchedCacheIsAClearError) {
+  const auto seq = synth::generateSequence(rerunSequence());
+  auto frames = framesOf(seq);
+  const auto r1 = pipeline::runCleanJob(frames, {}, rerunOptions(), JobContext());
+  auto expectError = [&](const std::vector<cv::Mat>& f, const pipeline::CleanJobOptions& o,
+                         pipeline::CleanStage from, const std::string& says) {
+    try {
+      (void)pipeline::runCleanJob(f, {}, o, JobContext(), {from, r1.cache});
+      ADD_FAILURE() << "no error for " << says;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  auto fewer = frames;
+  fewer.pop_back();
+  expectError(fewer, rerunOptions(), pipeline::CleanStage::Stage1, "re-run from registration");
+  auto changed = frames;
+  changed[3] = frames[3].clone();
+  changed[3].at<cv::Vec3b>(10, 10) += cv::Vec3b(9, 9, 9);
+  expectError(changed, rerunOptions(), pipeline::CleanStage::Stage2, "pixels of frame 3 changed");
+  pipeline::CleanJobOptions o = rerunOptions();
+  o.T_motion = 0.7;
+  expectError(frames, o, pipeline::CleanStage::Stage2, "re-run from stage1");
+  o = rerunOptions();
+  o.appearance = "fb-svm";
+  expectError(frames, o, pipeline::CleanStage::Stage1, "re-run from mask");
+  try {
+    (void)pipeline::runCleanJob(frames, {}, rerunOptions(), JobContext(), {pipeline::CleanStage::Stage1, nullptr});
+    ADD_FAILURE() << "no error without a cache";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no earlier run"), std::string::npos) << e.what();
+  }
+  // A changed Stage 2 option is what a re-run from Stage 2 is for.
+  o = rerunOptions();
+  o.stage2_patch = 15;
+  EXPECT_NO_THROW((void)pipeline::runCleanJob(frames, {}, o, JobContext(), {pipeline::CleanStage::Stage2, r1.cache}));
 }
 
 }  // namespace

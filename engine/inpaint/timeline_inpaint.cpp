@@ -64,10 +64,15 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     // Beyond the thesis: when no timeline patch centred on p passes, patches shifted by half
     // a radius (still containing p) are tried before p is left to Stage 2 — a moving edge
     // next to p then no longer vetoes every view of p.
+    // Then (this session) patches with p on their border, shifted by a whole radius: a pixel
+    // seen in only one or two frames next to an occluder's moving edge (the parked car of the
+    // synthetic sequences) has a view whose patch lies on the facade side of the edge; the
+    // per-pixel τ_motion gate still keeps the occluder's own pixels out of the copy.
     int best = -1;
     cv::Point c;
     const int h = std::max(1, R / 2);
-    const cv::Point shifts[5] = {{0, 0}, {-h, -h}, {h, -h}, {-h, h}, {h, h}};
+    const cv::Point shifts[13] = {{0, 0},  {-h, -h}, {h, -h}, {-h, h}, {h, h},  {-R, 0}, {R, 0},
+                                  {0, -R}, {0, R},   {-R, -R}, {R, -R}, {-R, R}, {R, R}};
     for (const cv::Point& sh : shifts) {
       c = clampCenter(p + sh, P, S);
       // Branch and bound, exact because p_app <= 1: visit views by decreasing p_motion and

@@ -1,7 +1,9 @@
 // facadelab-cli clean FRAMES --out DIR: thesis ch. 4 — the mosaic (registration, median, MAD,
 // Ω), the building likelihood (motion + learned appearance) and two-stage timeline inpainting.
 // Writes median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png,
-// source_frame.tiff, registration.json and report.json, all or nothing (staged directory).
+// source_frame.tiff, likelihood.png (B = p_motion · p_app of the best view, Fig. 4.11 colours),
+// likelihood.tiff (B, p_app, p_motion as 3 float channels), registration.json and report.json,
+// all or nothing (staged directory).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -108,6 +110,12 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   cv::Mat raw;
   r.source_frame.convertTo(raw, CV_32F);
   io::writeImage(dir / "source_frame.tiff", raw);
+  if (!r.likelihood.empty()) {
+    io::writeImage(dir / "likelihood.png", inpaint::likelihoodVisualization(r.likelihood.building));
+    cv::Mat planes[3] = {r.likelihood.building, r.likelihood.app, r.likelihood.motion}, bam;
+    cv::merge(planes, 3, bam);
+    io::writeImage(dir / "likelihood.tiff", bam);
+  }
   atomicWriteFile(dir / "registration.json", registrationJson(r).dump(2) + "\n");
 
   nlohmann::json report;
@@ -124,7 +132,10 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   report["timings_ms"] = {{"mosaic", r.mosaic_ms},   {"motion", r.motion_ms},
                           {"learning", r.learning_ms}, {"stage1", r.stage1_ms},
                           {"stage2", r.stage2_ms},   {"stage2_search", r.stage2_search_ms},
-                          {"total", r.total_ms}};
+                          {"likelihood_map", r.likelihood_map_ms}, {"total", r.total_ms}};
+  report["likelihood_map"] = {{"stride_px", r.likelihood.stride},
+                              {"centres", r.likelihood.centres},
+                              {"evaluations", r.likelihood.evaluations}};
   report["omega_pixels"] = r.omega_pixels;
   report["stage1_pixels"] = r.stage1_pixels;
   report["stage1_app_gated_pixels"] = r.stage1_app_gated;
@@ -162,7 +173,7 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                 r.mosaic_ms, r.motion_ms, r.learning_ms, r.stage1_ms, r.stage2_ms, r.total_ms);
   text << line << "wrote " << args.out
        << "/{median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png, "
-          "source_frame.tiff, registration.json, report.json}";
+          "source_frame.tiff, likelihood.png, likelihood.tiff, registration.json, report.json}";
   emitReport(globals, report, text.str());
 }
 

@@ -4,4 +4,5 @@ facadelab_ui_test(ui_sequence_test SOURCES sequence_clean_test.cpp
   TESTS cleanRunsWithProgressPreviewAndBeatsMedian cleanCancelThenRunAgain
         maskBrushStrokeIsOneUndoStepAndFeedsClean cleanOptionsPanelChecksAndUndoes
         exportWritesTextureAndSidecarAtomically maskEditAndOptionsSurviveSaveAndRecovery
-        cleanRefusesBadInput madHistogramThresholdEditsOmega)
+        cleanRefusesBadInput madHistogramThresholdEditsOmega
+        likelihoodLayersShowTheEngineOutput rerunFromStage1KeepsPaintedOmega)

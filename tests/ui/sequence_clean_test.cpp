@@ -14,9 +14,12 @@
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QLabel>
+#include <QListWidget>
+#include <QPlainTextEdit>
 #include <QPushButton>
 #include <QSlider>
 #include <QSpinBox>
+#include <QStandardItemModel>
 #include <QStatusBar>
 #include <QToolButton>
 
@@ -34,6 +37,8 @@
 #include "ui/panels/filmstrip.h"
 #include "ui/panels/mad_histogram.h"
 #include "ui/panels/jobs_panel.h"
+#include "ui/panels/layers_panel.h"
+#include "ui/panels/log_panel.h"
 #include "ui/tools/mask_brush.h"
 #include "ui/views/image_view.h"
 #include "ui/workspaces/sequence_workspace.h"
@@ -110,6 +115,8 @@ class SequenceCleanTest : public QObject {
   void maskEditAndOptionsSurviveSaveAndRecovery();
   void cleanRefusesBadInput();
   void madHistogramThresholdEditsOmega();
+  void likelihoodLayersShowTheEngineOutput();
+  void rerunFromStage1KeepsPaintedOmega();
 
  private:
   const QString& seqDir();
@@ -703,3 +710,173 @@ void SequenceCleanTest::madHistogramThresholdEditsOmega() {
 
 QTEST_MAIN(SequenceCleanTest)
 #include "sequence_clean_test.moc"
+
+namespace {
+// The layer list's row of `key`, or null.
+QListWidgetItem* layerRow(MainWindow& w, const QString& key) {
+  QListWidget* list = w.layersPanel()->list();
+  for (int i = 0; i < list->count(); ++i)
+    if (list->item(i)->data(Qt::UserRole).toString() == key) return list->item(i);
+  return nullptr;
+}
+}  // namespace
+
+// §4.2 / Fig. 4.11: B = p_motion · p_app, p_app and p_motion are layers in the layer list,
+// B appears live while the job runs, and the layers are the engine's maps.
+void SequenceCleanTest::likelihoodLayersShowTheEngineOutput() {
+  auto w = makeWindow();
+  QVERIFY(openAndLoad(*w));
+  SequenceWorkspace* ws = w->sequenceWorkspace();
+  auto* doc = w->session()->sequence();
+  // The default FB+SVM: it tells the car from the facade (engine test LikelihoodMaps.*).
+  QCOMPARE(ws->cleanPanel()->appearance()->currentText(), QStringLiteral("fb-svm"));
+  auto* button = w->findChild<QToolButton*>(QStringLiteral("runCleanButton"));
+  QTest::mouseClick(button, Qt::LeftButton);
+  QVERIFY(w->jobRunner()->isBusy());
+  bool sawLive = false, liveInList = false;
+  QElapsedTimer t;
+  t.start();
+  while (w->jobRunner()->isBusy() && t.elapsed() < 120000) {
+    QTest::qWait(5);
+    if (const fl::ui::Layer* l = doc->layer(QStringLiteral("likelihood_live")); l && !l->image.isNull()) {
+      sawLive = true;
+      liveInList |= layerRow(*w, QStringLiteral("likelihood_live")) != nullptr;
+    }
+  }
+  QVERIFY(w->waitForJobs(120000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QVERIFY(sawLive);      // before Stage 1 ended, the B map was a layer
+  QVERIFY(liveInList);
+  QVERIFY(!doc->layer(QStringLiteral("likelihood_live")));  // replaced by the result's layers
+  const auto clean = doc->clean();
+  QVERIFY(clean);
+  const auto& L = clean->result.likelihood;
+  QVERIFY(!L.empty());
+  const struct {
+    const char* key;
+    const cv::Mat* map;
+  } layers[] = {{"likelihood", &L.building}, {"papp", &L.app}, {"pmotion", &L.motion}};
+  for (const auto& k : layers) {
+    const fl::ui::Layer* l = doc->layer(QString::fromLatin1(k.key));
+    QVERIFY2(l, k.key);
+    QVERIFY2(layerRow(*w, QString::fromLatin1(k.key)), k.key);  // in the layer list
+    QCOMPARE(l->image.size(), QSize(clean->result.clean.cols, clean->result.clean.rows));
+    // The layer's pixels are the engine map's Fig. 4.11 colours, everywhere.
+    const cv::Mat vis = fl::inpaint::likelihoodVisualization(*k.map);
+    int diff = 0;
+    for (int y = 0; y < vis.rows; ++y)
+      for (int x = 0; x < vis.cols; ++x) {
+        const cv::Vec3b v = vis.at<cv::Vec3b>(y, x);
+        if (QColor(l->image.pixel(x, y)).rgb() != QColor(v[2], v[1], v[0]).rgb()) ++diff;
+      }
+    QVERIFY2(diff == 0, qPrintable(QStringLiteral("%1: %2 pixels differ").arg(QLatin1String(k.key)).arg(diff)));
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(*k.map, &lo, &hi, nullptr, nullptr, *k.map >= 0);
+    QVERIFY2(hi - lo > 0.3, k.key);  // not a flat image
+  }
+  // The engine's B is p_motion · p_app and separates seen facade from never-seen pixels.
+  QVERIFY(cv::norm(L.app.mul(L.motion), L.building, cv::NORM_INF, L.building >= 0) < 1e-4);
+  const cv::Point2d shift = truth_.offset - clean->result.mosaic.offset;
+  cv::Mat B;
+  cv::warpAffine(L.building, B, cv::Matx23d(1, 0, std::round(shift.x), 0, 1, std::round(shift.y)),
+                 truth_.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar::all(-1));
+  const cv::Mat always = (truth_.occlusion_count == truth_.coverage) & (truth_.coverage > 0) & (B >= 0);
+  const cv::Mat never = (truth_.occlusion_count == 0) & (truth_.coverage > 0) & (B >= 0);
+  QVERIFY(cv::countNonZero(always) > 1000 && cv::countNonZero(never) > 50);
+  const double ba = cv::mean(B, always)[0], bn = cv::mean(B, never)[0];
+  qInfo("likelihood layers: stride %d, %d centres, %d evaluations in %.0f ms; mean B always seen %.3f, "
+        "never seen %.3f", L.stride, L.centres, L.evaluations, clean->result.likelihood_map_ms, ba, bn);
+  QVERIFY2(ba > bn + 0.3, qPrintable(QStringLiteral("%1 vs %2").arg(ba).arg(bn)));
+
+  // Shown from the layer list like any layer.
+  QListWidgetItem* row = layerRow(*w, QStringLiteral("likelihood"));
+  QCOMPARE(row->checkState(), Qt::Unchecked);
+  row->setCheckState(Qt::Checked);
+  QVERIFY(ws->view()->layerItem(QStringLiteral("likelihood"))->isVisible());
+  w->grab().save(QDir::tempPath() + QStringLiteral("/shots-sequence-likelihood.png"));
+}
+
+// Paint Ω, re-run from Stage 1: the painted pixels stay in Ω and are filled, the registration
+// is the cached one (no matching / bundle adjustment / warping stage, same homographies).
+void SequenceCleanTest::rerunFromStage1KeepsPaintedOmega() {
+  auto w = makeWindow();
+  QVERIFY(openAndLoad(*w));
+  SequenceWorkspace* ws = w->sequenceWorkspace();
+  auto* doc = w->session()->sequence();
+  useFastClassifier(*w);
+  QComboBox* from = ws->rerunFrom();
+  QVERIFY(from);
+  const int stage1Index = from->findData(QStringLiteral("stage1"));
+  QVERIFY(stage1Index > 0);
+  auto* model = qobject_cast<QStandardItemModel*>(from->model());
+  QVERIFY(model && !model->item(stage1Index)->isEnabled());  // nothing cached yet
+  QVERIFY(runCleanAndWait(*w));
+  QVERIFY(doc->cleanCache());
+  QVERIFY(model->item(stage1Index)->isEnabled());
+  const auto first = doc->clean();
+  const cv::Mat omega0 = first->result.omega.clone();
+
+  // Paint with the brush where Ω is empty and every frame saw the facade.
+  QTest::mouseClick(w->findChild<QToolButton*>(QStringLiteral("maskBrushButton")), Qt::LeftButton);
+  QVERIFY(ws->maskBrush()->isActive());
+  ws->brushRadius()->setValue(5);
+  fl::ui::ImageView* view = ws->view();
+  w->action(QStringLiteral("fit"))->trigger();
+  const cv::Point2d toTruthShift = truth_.offset - first->result.mosaic.offset;
+  cv::Mat always = toTruth(((truth_.occlusion_count == truth_.coverage) & (truth_.coverage > 0)),
+                           -toTruthShift, omega0.size());
+  int x0 = -1, y0 = -1;
+  for (int y = 20; y + 20 < omega0.rows && x0 < 0; y += 4)
+    for (int x = 20; x + 70 < omega0.cols && x0 < 0; x += 2) {
+      const cv::Rect r(x - 10, y - 10, 70, 21);
+      if (cv::countNonZero(omega0(r)) == 0 && cv::countNonZero(always(r)) == r.area()) {
+        x0 = x;
+        y0 = y;
+      }
+    }
+  QVERIFY2(x0 >= 0, "a stretch of seen facade outside Ω");
+  QTest::mousePress(view->viewport(), Qt::LeftButton, {}, viewPoint(view, QPointF(x0, y0)));
+  for (int i = 1; i <= 8; ++i) QTest::mouseMove(view->viewport(), viewPoint(view, QPointF(x0 + 5 * i, y0)));
+  QTest::mouseRelease(view->viewport(), Qt::LeftButton, {}, viewPoint(view, QPointF(x0 + 40, y0)));
+  QVERIFY(doc->hasMaskEdit());
+  const cv::Mat painted = doc->maskEdit() & ~omega0;
+  const int n = cv::countNonZero(painted);
+  QVERIFY2(n > 100, qPrintable(QString::number(n)));
+
+  // Re-run from Stage 1 with the Run-from box and the Clean button.
+  from->setCurrentIndex(stage1Index);
+  auto* button = w->findChild<QToolButton*>(QStringLiteral("runCleanButton"));
+  QVERIFY(button->text().contains(QStringLiteral("Stage 1")));
+  QSignalSpy progress(w->jobRunner(), &JobRunner::progressChanged);
+  QTest::mouseClick(button, Qt::LeftButton);
+  QVERIFY(w->waitForJobs(120000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QStringList stages;
+  for (const auto& args : progress) stages << args.at(1).toString();
+  stages.removeDuplicates();
+  qInfo("re-run from Stage 1, stages: %s", qPrintable(stages.join(QStringLiteral(", "))));
+  for (const char* s : {"matching", "refining", "bundle adjustment", "warping", "median", "learning"})
+    QVERIFY2(!stages.contains(QString::fromLatin1(s)), s);
+  QVERIFY(stages.contains(QStringLiteral("stage 1")));
+  QVERIFY(w->logPanel()->toPlainText().contains(QStringLiteral("re-run from Stage 1: reusing the cached registration")));
+  QVERIFY(ws->cleanStatus()->text().contains(QStringLiteral("reused: registration")));
+
+  const auto second = doc->clean();
+  QVERIFY(second && second != first);
+  const auto& r = second->result;
+  QVERIFY(r.started_from == fl::pipeline::CleanStage::Stage1);
+  QVERIFY(second->usedMaskEdit);
+  QCOMPARE(r.mosaic_ms, 0.0);
+  for (std::size_t t = 0; t < r.mosaic.frames.size(); ++t)
+    QCOMPARE(cv::norm(cv::Mat(r.mosaic.frames[t].to_mosaic), cv::Mat(first->result.mosaic.frames[t].to_mosaic)), 0.0);
+  QCOMPARE(cv::countNonZero(painted & ~r.omega), 0);  // the painted pixels stayed in Ω
+  const int fromFrames = cv::countNonZero(painted & (r.source_frame >= 0));
+  const int median = cv::countNonZero(painted & (r.source_frame == fl::inpaint::kSourceMedian));
+  qInfo("painted %d px: %d filled from the timeline, %d median", n, fromFrames, median);
+  QCOMPARE(median, 0);
+  QVERIFY(fromFrames >= n * 9 / 10);
+  // Still one undo step; undo brings the first clean back, the painted Ω stays.
+  w->action(QStringLiteral("undo"))->trigger();
+  QCOMPARE(doc->clean(), first);
+  QVERIFY(doc->hasMaskEdit());
+}

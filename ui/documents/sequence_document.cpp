@@ -16,8 +16,8 @@ namespace fl::ui {
 namespace {
 
 // Layer z order: mosaic products at the bottom, the frame above, the mask on top.
-constexpr int kZMedian = 0, kZStage1 = 2, kZClean = 4, kZMad = 10, kZSource = 15, kZCoverage = 20,
-              kZFrame = 30, kZMask = 40, kZOmega = 45;
+constexpr int kZMedian = 0, kZStage1 = 2, kZClean = 4, kZMad = 10, kZMotion = 11, kZApp = 12,
+              kZBuilding = 13, kZSource = 15, kZCoverage = 20, kZFrame = 30, kZMask = 40, kZOmega = 45;
 // Ω as the brush edits it: cyan, distinct from the MAD mask's red.
 constexpr QRgb kOmegaRgba = qRgba(0, 200, 255, 150);
 
@@ -122,6 +122,7 @@ void SequenceDocument::setSource(const std::filesystem::path& folder,
   images_.clear();
   mosaic_.reset();
   clean_.reset();
+  cleanCache_.reset();
   maskEdit_.release();
   unreadMaskEdit_.reset();
   omegaOverlay_ = {};
@@ -226,10 +227,31 @@ void SequenceDocument::setCleanOptions(const fl::pipeline::CleanJobOptions& opti
 void SequenceDocument::setClean(std::shared_ptr<const CleanData> clean) {
   clean_ = std::move(clean);
   if (!clean_) {
-    for (const char* key : {"stage1", "clean", "source"}) removeLayer(QString::fromLatin1(key));
+    for (const char* key : {"stage1", "clean", "source", "likelihood", "papp", "pmotion"})
+      removeLayer(QString::fromLatin1(key));
   } else {
     const bool first = layer(QStringLiteral("clean")) == nullptr;
     setLayer({QStringLiteral("stage1"), tr("Stage 1 (timeline)"), clean_->stage1, {}, kZStage1, false, 1.0});
+    // §4.2 building likelihood of the view Stage 1 picks at each pixel (Fig. 4.11 colours).
+    auto keepVisible = [this](const char* key) {
+      const Layer* l = layer(QString::fromLatin1(key));
+      return l && l->visible;
+    };
+    const struct {
+      const char* key;
+      QString name;
+      const QImage* image;
+      int z;
+    } likelihood[] = {{"likelihood", tr("Building likelihood B = p_motion · p_app"), &clean_->likelihood, kZBuilding},
+                      {"papp", tr("Appearance likelihood p_app"), &clean_->likelihoodApp, kZApp},
+                      {"pmotion", tr("Motion likelihood p_motion"), &clean_->likelihoodMotion, kZMotion}};
+    for (const auto& l : likelihood) {
+      if (l.image->isNull()) {
+        removeLayer(QString::fromLatin1(l.key));
+        continue;
+      }
+      setLayer({QString::fromLatin1(l.key), l.name, *l.image, {}, l.z, keepVisible(l.key), 0.8});
+    }
     setLayer({QStringLiteral("clean"), tr("Clean"), clean_->clean, {}, kZClean, true, 1.0});
     setLayer({QStringLiteral("source"), tr("Source frame"), clean_->source, {}, kZSource, false, 1.0});
     if (first) {

@@ -45,6 +45,8 @@ struct CleanData {
   bool usedMaskEdit = false;
   QStringList frameNames;  // frames that went into the clean, in result index order
   QImage stage1, clean, source;
+  // B = p_motion · p_app, p_app and p_motion of the best view (engine likelihoodVisualization).
+  QImage likelihood, likelihoodApp, likelihoodMotion;
   QList<QColor> frameColors;    // the source map's colour of each frame (the legend)
   QList<QColor> specialColors;  // Stage 2, never filled, median
 };
@@ -97,6 +99,12 @@ class SequenceDocument : public Document {
   // Called by ApplyCleanCommand only; null removes the clean layers.
   void setClean(std::shared_ptr<const CleanData> clean);
 
+  // What the last successful clean keeps for a re-run from a chosen stage (registration,
+  // warped frames, likelihood, Stage 1), or null. Not undoable and not saved: the engine
+  // checks it still fits the frames and options when a re-run uses it.
+  const std::shared_ptr<const fl::pipeline::CleanCache>& cleanCache() const { return cleanCache_; }
+  void setCleanCache(std::shared_ptr<const fl::pipeline::CleanCache> cache) { cleanCache_ = std::move(cache); }
+
   // The user's Ω (CV_8U, 0/255, mosaic size) or empty: Clean then uses the MAD mask.
   const cv::Mat& maskEdit() const { return maskEdit_; }
   bool hasMaskEdit() const { return !maskEdit_.empty(); }
@@ -137,6 +145,7 @@ class SequenceDocument : public Document {
   std::shared_ptr<const MosaicData> mosaic_;
   fl::pipeline::CleanJobOptions cleanOptions_;
   std::shared_ptr<const CleanData> clean_;
+  std::shared_ptr<const fl::pipeline::CleanCache> cleanCache_;
   cv::Mat maskEdit_;
   std::shared_ptr<nlohmann::json> unreadMaskEdit_;  // a project value that did not decode
   QImage omegaOverlay_;  // the "omega" layer's pixels, updated in place while painting

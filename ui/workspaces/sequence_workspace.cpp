@@ -8,6 +8,7 @@
 #include <QAction>
 #include <QButtonGroup>
 #include <QCheckBox>
+#include <QComboBox>
 #include <QDateTime>
 #include <QElapsedTimer>
 #include <QFileDialog>
@@ -24,6 +25,7 @@
 #include <QScrollArea>
 #include <QSlider>
 #include <QSpinBox>
+#include <QStandardItemModel>
 #include <QStatusBar>
 #include <QTimer>
 #include <QToolButton>
@@ -59,7 +61,12 @@ const QString kCompareKey = QStringLiteral("compare");
 struct CleanOutput {
   std::shared_ptr<const MosaicData> mosaic;
   std::shared_ptr<const CleanData> clean;
+  std::shared_ptr<const fl::pipeline::CleanCache> cache;
 };
+
+// The re-run cache is kept up to this size (it holds every stabilised frame and its timeline).
+constexpr std::size_t kMaxCacheBytes = std::size_t(2) << 30;
+const QString kLiveLikelihoodKey = QStringLiteral("likelihood_live");
 
 QColor fromBgr(const cv::Vec3b& c) { return QColor(c[2], c[1], c[0]); }
 
@@ -218,6 +225,21 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   auto* cl = new QVBoxLayout(cleanBox);
   cleanPanel_ = new CleanOptionsPanel(seq_, cleanBox);
   cl->addWidget(cleanPanel_);
+  auto* fromRow = new QHBoxLayout();
+  auto* fromLabel = new QLabel(tr("Run from"), cleanBox);
+  rerunFrom_ = new QComboBox(cleanBox);
+  rerunFrom_->setObjectName(QStringLiteral("cleanRerunFrom"));
+  rerunFrom_->addItem(tr("Registration (everything)"), QStringLiteral("registration"));
+  rerunFrom_->addItem(tr("Mask (median, MAD, likelihood)"), QStringLiteral("mask"));
+  rerunFrom_->addItem(tr("Stage 1 (timeline)"), QStringLiteral("stage1"));
+  rerunFrom_->addItem(tr("Stage 2 (spatial)"), QStringLiteral("stage2"));
+  rerunFrom_->setToolTip(tr("Re-run Clean from this stage: the earlier stages come from the last run "
+                            "(same frames and options), the edited Ω is kept as painted"));
+  fromLabel->setBuddy(rerunFrom_);
+  connect(rerunFrom_, &QComboBox::currentIndexChanged, this, &SequenceWorkspace::updateActions);
+  fromRow->addWidget(fromLabel);
+  fromRow->addWidget(rerunFrom_, 1);
+  cl->addLayout(fromRow);
   auto* run = new QToolButton(cleanBox);
   run->setObjectName(QStringLiteral("runCleanButton"));
   run->setDefaultAction(action(QStringLiteral("clean")));
@@ -355,8 +377,12 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
     connect(runner, &JobRunner::busyChanged, this, &SequenceWorkspace::updateActions);
     connect(runner, &JobRunner::progressChanged, this, &SequenceWorkspace::onProgress);
     // The filling mosaic is larger than the frame shown before: fit it once.
-    connect(runner, &JobRunner::previewChanged, this, [this](const QImage&, const QString& label) {
+    connect(runner, &JobRunner::previewChanged, this, [this](const QImage& img, const QString& label) {
       if (!cleanRunning_) return;
+      // The building likelihood arrives before Stage 1: a layer while the job runs.
+      if (label == QLatin1String(fl::pipeline::kLikelihoodPreviewLabel)) {
+        seq_->setLayer({kLiveLikelihoodKey, tr("Building likelihood B (live)"), img, {}, 13, false, 0.8});
+      }
       // Stage 1/2 label their previews with the live counts (engine/inpaint fillCounts).
       if (label.contains(QStringLiteral(" filled, "))) {
         counts_->setText(tr("Filling %1").arg(label.toHtmlEscaped()));
@@ -372,10 +398,16 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
               if (!cleanRunning_) return;
               cleanRunning_ = false;
               counts_->hide();  // the result panel has the final counts
+              if (seq_->layer(kLiveLikelihoodKey)) seq_->removeLayer(kLiveLikelihoodKey);
               switch (outcome) {
-                case JobRunner::Outcome::Succeeded:
-                  status_->setText(tr("Clean done in %1.").arg(formatDuration(seconds)));
+                case JobRunner::Outcome::Succeeded: {
+                  const auto& c = seq_->clean();
+                  const QString reused = c ? QString::fromStdString(c->result.reused) : QString();
+                  status_->setText(reused.isEmpty() ? tr("Clean done in %1.").arg(formatDuration(seconds))
+                                                    : tr("Clean done in %1 (reused: %2).")
+                                                          .arg(formatDuration(seconds), reused));
                   break;
+                }
                 case JobRunner::Outcome::Cancelled:
                   status_->setText(tr("Clean cancelled — nothing changed."));
                   break;
@@ -393,6 +425,17 @@ void SequenceWorkspace::updateActions() {
   const bool busy = runner && runner->isBusy();
   const bool locked = seq_->isLocked();
   action(QStringLiteral("clean"))->setEnabled(runner && !busy && seq_->isLoaded() && seq_->includedCount() >= 3);
+  // Later stages only with a cached run to start from.
+  if (rerunFrom_) {
+    const bool cached = seq_->cleanCache() != nullptr;
+    if (!cached && rerunFrom_->currentIndex() != 0) rerunFrom_->setCurrentIndex(0);
+    if (auto* model = qobject_cast<QStandardItemModel*>(rerunFrom_->model()))
+      for (int i = 1; i < model->rowCount(); ++i) model->item(i)->setEnabled(cached);
+    rerunFrom_->setEnabled(!busy && !locked);
+    action(QStringLiteral("clean"))->setText(rerunFrom_->currentIndex() == 0
+                                                 ? tr("&Clean")
+                                                 : tr("Re-run Clean from %1").arg(rerunFrom_->currentText()));
+  }
   const bool canPaint = !locked && !seq_->effectiveOmega().empty() && (seq_->mosaic() || seq_->clean());
   action(QStringLiteral("maskBrush"))->setEnabled(canPaint);
   if (!canPaint && brush_->isActive() && !locked) brush_->setActive(false);
@@ -415,6 +458,16 @@ bool SequenceWorkspace::runClean() {
   }
   fl::pipeline::CleanJobOptions options = seq_->cleanOptions();
   options.mosaic = seq_->mosaicOptions();
+  options.keep_cache = true;
+  fl::pipeline::CleanRerun rerun;
+  rerun.from = fl::pipeline::parseCleanStage(rerunFrom_->currentData().toString().toStdString());
+  if (rerun.from != fl::pipeline::CleanStage::Registration) {
+    rerun.cache = seq_->cleanCache();
+    if (!rerun.cache) {
+      host()->reportError(tr("Clean"), tr("nothing to re-run from: run Clean from registration first"));
+      return false;
+    }
+  }
   const bool usedEdit = seq_->hasMaskEdit();
   if (usedEdit) options.mask_edit = seq_->maskEdit().clone();  // the job's own snapshot
   try {
@@ -453,11 +506,23 @@ bool SequenceWorkspace::runClean() {
   QPointer<SequenceDocument> target(seq_);
   const bool started = runner->startCommand<CleanOutput>(
       tr("Clean"), seq_,
-      [frames, names, qnames, options, usedEdit](const fl::JobContext& ctx) -> CleanOutput {
+      [frames, names, qnames, options, usedEdit, rerun](const fl::JobContext& ctx) -> CleanOutput {
         auto clean = std::make_shared<CleanData>();
-        clean->result = fl::pipeline::runCleanJob(frames, names, options, ctx.sub(0.0, 0.97));
+        clean->result = fl::pipeline::runCleanJob(frames, names, options, ctx.sub(0.0, 0.97), rerun);
         ctx.setProgress(0.97, "display images");
+        std::shared_ptr<const fl::pipeline::CleanCache> cache = std::move(clean->result.cache);
+        clean->result.cache.reset();  // the document keeps one cache, not one per undo step
+        if (cache && cache->bytes() > kMaxCacheBytes) {
+          ctx.info("clean: the re-run cache would take " + std::to_string(cache->bytes() >> 20) +
+                   " MiB; not kept (a re-run starts from registration)");
+          cache.reset();
+        }
         const auto& r = clean->result;
+        if (!r.likelihood.empty()) {
+          clean->likelihood = toQImage(fl::inpaint::likelihoodVisualization(r.likelihood.building));
+          clean->likelihoodApp = toQImage(fl::inpaint::likelihoodVisualization(r.likelihood.app));
+          clean->likelihoodMotion = toQImage(fl::inpaint::likelihoodVisualization(r.likelihood.motion));
+        }
         auto mosaic = std::make_shared<MosaicData>();
         mosaic->result = r.mosaic;
         mosaic->frameNames = qnames;
@@ -483,18 +548,22 @@ bool SequenceWorkspace::runClean() {
         for (int i = 0; i < n; ++i) clean->frameColors << fromBgr(colors.at<cv::Vec3b>(0, i));
         for (int k = 0; k < 3; ++k) clean->specialColors << fromBgr(colors.at<cv::Vec3b>(0, n + k));
         ctx.setProgress(1.0, "done");
-        return {std::move(mosaic), std::move(clean)};
+        return {std::move(mosaic), std::move(clean), std::move(cache)};
       },
       [target](CleanOutput&& out) -> QUndoCommand* {
+        if (target) target->setCleanCache(std::move(out.cache));
         return new ApplyCleanCommand(target, std::move(out.mosaic), std::move(out.clean));
       });
   if (started) {
     cleanRunning_ = true;
     previewFitted_ = false;
     cleanStartMs_ = QDateTime::currentMSecsSinceEpoch();
-    status_->setText(tr("Clean: starting on %1 frames%2…")
+    status_->setText(tr("Clean: starting on %1 frames%2%3…")
                          .arg(frames.size())
-                         .arg(usedEdit ? tr(" with the edited Ω") : QString()));
+                         .arg(usedEdit ? tr(" with the edited Ω") : QString())
+                         .arg(rerun.from == fl::pipeline::CleanStage::Registration
+                                  ? QString()
+                                  : tr(" from %1").arg(rerunFrom_->currentText())));
   }
   return started;
 }

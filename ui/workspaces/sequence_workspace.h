@@ -13,6 +13,7 @@
 class QAction;
 class QButtonGroup;
 class QCheckBox;
+class QComboBox;
 class QGroupBox;
 class QLabel;
 class QPushButton;
@@ -47,6 +48,9 @@ class SequenceWorkspace : public Workspace {
   QLabel* cleanCounts() const { return counts_; }
   QLabel* legend() const { return legend_; }
   MadHistogram* madHistogram() const { return histogram_; }
+  // Where the next Clean starts: registration | mask | stage1 | stage2 (item data); the later
+  // stages are enabled once a run left its cache (SequenceDocument::cleanCache).
+  QComboBox* rerunFrom() const { return rerunFrom_; }
   // "clean", "maskBrush", "resetMask", "compare", "exportClean".
   QAction* action(const QString& name) const { return actions_.value(name); }
 
@@ -87,6 +91,7 @@ class SequenceWorkspace : public Workspace {
   QSlider* compareSlider_ = nullptr;
   QLabel* status_ = nullptr;
   QLabel* counts_ = nullptr;
+  QComboBox* rerunFrom_ = nullptr;
   QLabel* result_ = nullptr;
   QLabel* legend_ = nullptr;
   QHash<QString, QAction*> actions_;

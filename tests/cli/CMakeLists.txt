@@ -33,6 +33,12 @@ add_test(NAME cli.mosaic_corrupt_frame
           -P ${CMAKE_CURRENT_SOURCE_DIR}/mosaic_bad_input.cmake)
 set_tests_properties(cli.mosaic_corrupt_frame PROPERTIES FIXTURES_REQUIRED cli_mosaic)
 
+# clean (issue #3): outputs, report/registration JSON, corrupt and too-short sequences.
+add_test(NAME cli.clean_e2e
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/clean_e2e.cmake)
+set_tests_properties(cli.clean_e2e PROPERTIES FIXTURES_REQUIRED cli_mosaic TIMEOUT 300)
+
 add_test(NAME cli.bench_mosaic_small
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
 set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT ${_job_timeout})

@@ -546,8 +546,10 @@ TEST(CleanRerun, FromStage1KeepsPaintedOmegaAndRegistration) {
   EXPECT_EQ(cv::countNonZero(disc & ~r2.omega), 0);  // the painted pixels stay in Ω
   const cv::Mat fromFrames = disc & (r2.source_frame >= 0);
   const cv::Mat median = disc & (r2.source_frame == inpaint::kSourceMedian);
-  std::printf("[rerun stage 1] painted %d px: %d from the timeline, %d left as median; |Ω| %d -> %d\n",
-              painted, cv::countNonZero(fromFrames), cv::countNonZero(median), r1.omega_pixels, r2.omega_pixels);
+  std::printf("[rerun stage 1] painted %d px: %d from the timeline, %d left as median; |Ω| %d -> %d; "
+              "full run %.0f ms, re-run from Stage 1 %.0f ms (wall)\n",
+              painted, cv::countNonZero(fromFrames), cv::countNonZero(median), r1.omega_pixels, r2.omega_pixels,
+              r1.total_ms, r2.total_ms);
   EXPECT_EQ(cv::countNonZero(median), 0);
   EXPECT_GE(cv::countNonZero(fromFrames), painted * 9 / 10);  // seen by every frame
   EXPECT_EQ(cv::countNonZero(r2.source_frame == inpaint::kSourceUnfilled), 0);

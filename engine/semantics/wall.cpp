@@ -5,7 +5,6 @@
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/ml.hpp>
 
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
@@ -49,6 +48,96 @@ Gauss makeGauss(const cv::Vec3d& mean, const cv::Matx33d& cov, double weight) {
   return g;
 }
 
+// A colour GMM (full covariances) fitted by EM on `x` (thesis §6.3 uses the Cluster package;
+// OpenCV's cv::ml::EM was used before and took ~2 s for K = 1..9 on 800x600: it allocates per
+// sample in every E step and seeds k-means from the global cv::theRNG). Initialisation:
+// k-means++ seeded by `seed`, 5 Lloyd steps; then EM until the mean log-likelihood changes by
+// less than 1e-4 nats or `max_iter`. Covariances get a floor of `reg` on the diagonal (8-bit,
+// smoothed colours: a flat synthetic colour would otherwise give a singular component).
+struct GmmFit {
+  std::vector<cv::Vec3d> mean;
+  std::vector<cv::Matx33d> cov;
+  std::vector<double> weight;
+  double logL = 0;  // total log-likelihood of x
+  bool ok = false;
+};
+
+GmmFit fitGmm(const std::vector<cv::Vec3d>& x, int K, std::uint64_t seed, int max_iter, double reg) {
+  GmmFit f;
+  const int n = static_cast<int>(x.size());
+  if (n < 2 * K) return f;
+  const auto un = static_cast<std::size_t>(n), uk = static_cast<std::size_t>(K);
+  Rng rng(seed);
+  // k-means++ centres.
+  std::vector<cv::Vec3d> c;
+  c.push_back(x[static_cast<std::size_t>(rng.uniformInt(0, n - 1))]);
+  std::vector<double> d2(un);
+  for (std::size_t i = 0; i < un; ++i) d2[i] = cv::norm(x[i] - c[0], cv::NORM_L2SQR);
+  while (c.size() < uk) {
+    const cv::Vec3d next = x[rng.categorical(d2)];
+    c.push_back(next);
+    for (std::size_t i = 0; i < un; ++i) d2[i] = std::min(d2[i], cv::norm(x[i] - next, cv::NORM_L2SQR));
+  }
+  std::vector<int> lab(un, 0);
+  for (int it = 0; it < 5; ++it) {
+    for (std::size_t i = 0; i < un; ++i) {
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < uk; ++k) {
+        const double d = cv::norm(x[i] - c[k], cv::NORM_L2SQR);
+        if (d < best) best = d, lab[i] = static_cast<int>(k);
+      }
+    }
+    std::vector<cv::Vec3d> sum(uk, cv::Vec3d(0, 0, 0));
+    std::vector<double> cnt(uk, 0.0);
+    for (std::size_t i = 0; i < un; ++i) sum[static_cast<std::size_t>(lab[i])] += x[i], cnt[static_cast<std::size_t>(lab[i])] += 1;
+    for (std::size_t k = 0; k < uk; ++k)
+      if (cnt[k] > 0) c[k] = sum[k] * (1.0 / cnt[k]);
+  }
+  // Responsibilities from the hard labels, then EM.
+  std::vector<double> r(un * uk, 0.0);
+  for (std::size_t i = 0; i < un; ++i) r[i * uk + static_cast<std::size_t>(lab[i])] = 1.0;
+  f.mean.assign(uk, cv::Vec3d(0, 0, 0));
+  f.cov.assign(uk, cv::Matx33d::eye());
+  f.weight.assign(uk, 1.0 / K);
+  double prev = -std::numeric_limits<double>::infinity();
+  std::vector<double> l(uk);
+  for (int it = 0; it <= max_iter; ++it) {
+    // M step.
+    for (std::size_t k = 0; k < uk; ++k) {
+      double nk = 0;
+      cv::Vec3d mu(0, 0, 0);
+      for (std::size_t i = 0; i < un; ++i) nk += r[i * uk + k], mu += r[i * uk + k] * x[i];
+      if (nk < 3.0) return f;  // a component lost its pixels: this K does not fit (skipped)
+      mu *= 1.0 / nk;
+      cv::Matx33d cv3 = cv::Matx33d::zeros();
+      for (std::size_t i = 0; i < un; ++i) {
+        const cv::Vec3d d = x[i] - mu;
+        cv3 += r[i * uk + k] * (d * d.t());
+      }
+      cv3 *= 1.0 / nk;
+      for (int a = 0; a < 3; ++a) cv3(a, a) += reg;
+      f.mean[k] = mu, f.cov[k] = cv3, f.weight[k] = nk / n;
+    }
+    // E step (and the log-likelihood of the parameters just estimated).
+    std::vector<Gauss> g;
+    for (std::size_t k = 0; k < uk; ++k) g.push_back(makeGauss(f.mean[k], f.cov[k], f.weight[k]));
+    double ll = 0;
+    for (std::size_t i = 0; i < un; ++i) {
+      double mx = -std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < uk; ++k) l[k] = g[k].logPdf(x[i]), mx = std::max(mx, l[k]);
+      double s = 0;
+      for (std::size_t k = 0; k < uk; ++k) s += (l[k] = std::exp(l[k] - mx));
+      for (std::size_t k = 0; k < uk; ++k) r[i * uk + k] = l[k] / s;
+      ll += mx + std::log(s);
+    }
+    f.logL = ll;
+    if (ll - prev < 1e-4 * n) break;
+    prev = ll;
+  }
+  f.ok = std::isfinite(f.logL);
+  return f;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
@@ -72,6 +161,8 @@ void WallOptions::Check() const {
   require(scale > 0 && scale <= 1, "scale", "must be in (0, 1]");
   require(smooth_sigma >= 0 && smooth_sigma <= 10, "smooth_sigma", "must be in [0, 10]");
   require(max_samples >= 200 && max_samples <= 1000000, "max_samples", "must be in [200, 1e6]");
+  require(em_iterations >= 1 && em_iterations <= 1000, "em_iterations", "must be in [1, 1000]");
+  require(cov_floor > 0 && cov_floor <= 100, "cov_floor", "must be in (0, 100]");
   require(band_share > 0 && band_share <= 1, "band_share", "must be in (0, 1]");
   require(morph_radius >= 0 && morph_radius <= 20, "morph_radius", "must be in [0, 20]");
   require(min_island >= 0 && min_island < 1, "min_island", "must be in [0, 1)");
@@ -185,48 +276,40 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   cv::resize(smooth, small, {}, o.scale, o.scale, cv::INTER_AREA);
   const int total = small.rows * small.cols;
   const int ns = std::min(o.max_samples, total);
-  cv::Mat samples(ns, 3, CV_64F);
+  std::vector<cv::Vec3d> samples(static_cast<std::size_t>(ns));
   Rng rng(o.seed);
   for (int i = 0; i < ns; ++i) {
     const int k = ns == total ? i : rng.uniformInt(0, total - 1);
-    const cv::Vec3d v = small.at<cv::Vec3d>(k / small.cols, k % small.cols);
-    for (int c = 0; c < 3; ++c) samples.at<double>(i, c) = v[c];
+    samples[static_cast<std::size_t>(i)] = small.at<cv::Vec3d>(k / small.cols, k % small.cols);
   }
   double bestBic = std::numeric_limits<double>::infinity();
-  cv::Ptr<cv::ml::EM> best;
+  GmmFit best;
   int worse = 0;
   for (int K = 1; K <= o.max_components; ++K) {
     ctx.throwIfCancelled();
     ctx.setProgress(0.1 + 0.6 * K / o.max_components, "GMM, " + std::to_string(K) + " components");
-    cv::theRNG().state = o.seed * 1000003ULL + static_cast<std::uint64_t>(K);  // EM's k-means init
-    cv::Ptr<cv::ml::EM> em = cv::ml::EM::create();
-    em->setClustersNumber(K);
-    em->setCovarianceMatrixType(cv::ml::EM::COV_MAT_GENERIC);
-    em->setTermCriteria(cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-3));
-    cv::Mat logL;
-    if (!em->trainEM(samples, logL, cv::noArray(), cv::noArray())) continue;
-    const double ll = cv::sum(logL)[0];
+    GmmFit fit = fitGmm(samples, K, o.seed * 1000003ULL + static_cast<std::uint64_t>(K), o.em_iterations,
+                        o.cov_floor);
+    if (!fit.ok) continue;
     const double params = K * (3 + 6) + (K - 1);
-    const double bic = -2 * ll + params * std::log(static_cast<double>(ns));
+    const double bic = -2 * fit.logL + params * std::log(static_cast<double>(ns));
     res.bic.push_back(bic);
     if (bic < bestBic) {
-      bestBic = bic, best = em, worse = 0;
+      bestBic = bic, best = std::move(fit), worse = 0;
     } else if (++worse >= 2) {
       break;  // BIC rose twice in a row: past the minimum
     }
   }
-  if (!best) throw InputError("image", "its colours could not be clustered (EM failed)");
-  const cv::Mat means = best->getMeans(), weights = best->getWeights();
-  std::vector<cv::Mat> covs;
-  best->getCovs(covs);
-  const int K = means.rows;
+  if (!best.ok) throw InputError("image", "its colours could not be clustered (EM failed)");
+  const int K = static_cast<int>(best.mean.size());
   std::vector<Gauss> comps;
   double bestL = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < K; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
     GmmComponent c;
-    c.mean = cv::Vec3d(means.at<double>(i, 0), means.at<double>(i, 1), means.at<double>(i, 2));
-    c.cov = cv::Matx33d(reinterpret_cast<const double*>(covs[static_cast<std::size_t>(i)].data));
-    c.weight = weights.at<double>(0, i);
+    c.mean = best.mean[ui];
+    c.cov = best.cov[ui];
+    c.weight = best.weight[ui];
     // §6.3: p(G_i = W) = N(W_mu; mu_i, R_i), in logs.
     c.wall_likelihood = makeGauss(c.mean, c.cov, 1.0).logPdf(res.wall_mean);
     if (c.wall_likelihood > bestL) bestL = c.wall_likelihood, res.wall_component = i;
@@ -320,10 +403,17 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   for (int pass = 0; pass < 2; ++pass) {
     cv::Mat target = pass == 0 ? m : (m == 0), lab, stats, cents;
     const int n = cv::connectedComponentsWithStats(target, lab, stats, cents, 8, CV_32S);
+    // One pass over the labels (a mask per component was quadratic in the number of specks).
+    std::vector<std::uint8_t> flip(static_cast<std::size_t>(n), 0);
     for (int i = 1; i < n; ++i) {
       const int a = stats.at<int>(i, cv::CC_STAT_AREA);
-      if (pass == 0 && a < islandMin) m.setTo(0, lab == i);
-      if (pass == 1 && a < holeMax) m.setTo(255, lab == i);
+      flip[static_cast<std::size_t>(i)] = pass == 0 ? a < islandMin : a < holeMax;
+    }
+    for (int y = 0; y < m.rows; ++y) {
+      const int* l = lab.ptr<int>(y);
+      std::uint8_t* p = m.ptr<std::uint8_t>(y);
+      for (int x = 0; x < m.cols; ++x)
+        if (flip[static_cast<std::size_t>(l[x])]) p[x] = pass == 0 ? 0 : 255;
     }
   }
   res.mask = m;

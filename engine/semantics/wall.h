@@ -2,7 +2,7 @@
 // Wall segmentation and facade extent from one image and its window lattice (thesis §6.3).
 // Training pixels come from a band around every window (assumed wall); a single Gaussian W is
 // the wall colour model. The whole image (smoothed, half resolution) is clustered by a colour
-// GMM (cv::ml::EM) whose number of components (< 10) is chosen by an information criterion
+// GMM (EM, own implementation) whose number of components (< 10) is chosen by an information criterion
 // (BIC, = MDL to first order); the maximum-likelihood wall cluster w = argmax_i N(W_mu; mu_i, R_i)
 // labels the wall. Beyond the thesis: components that explain a large share of the band pixels
 // are wall too (brick and mortar, stained plaster are several clusters of one wall). The mask is
@@ -24,7 +24,9 @@ struct WallOptions {
   int max_components = 9;    // §6.3: N < 10, chosen by MDL
   double scale = 0.5;        // §6.3: clustered at half resolution
   double smooth_sigma = 1.0; // §6.3: Gaussian smoothing before clustering (px of the full image)
-  int max_samples = 2000;    // pixels the GMMs are fitted on (subsampled, deterministic; OpenCV EM is slow)
+  int max_samples = 12000;   // pixels the GMMs are fitted on (a seeded subsample of the half-resolution image)
+  int em_iterations = 40;    // EM iterations per K (at most)
+  double cov_floor = 0.5;    // grey levels^2 added to each covariance's diagonal
   double band_share = 0.15;  // a component holding >= this share of the band pixels is wall too
   bool ground_floor = true;  // a ground-floor band of another material below the lattice is wall
   int morph_radius = 2;      // px: open/close radius of the cleanup

@@ -36,6 +36,18 @@ TEST(Wall, MaskMatchesTheVisibleWall) {
   }
 }
 
+// Same seed, same mask and GMM (the EM's subsample and k-means++ start come from the seed).
+TEST(Wall, DeterministicForASeed) {
+  const auto f = makeOccludedFacade(5, 2, 4);
+  WallOptions o;
+  o.seed = 11;
+  const WallResult a = segmentWall(f.image, f.windows, o), b = segmentWall(f.image, f.windows, o);
+  EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0);
+  ASSERT_EQ(a.gmm.size(), b.gmm.size());
+  for (std::size_t i = 0; i < a.gmm.size(); ++i) EXPECT_EQ(a.gmm[i].mean, b.gmm[i].mean);
+  EXPECT_EQ(a.bic, b.bic);
+}
+
 }  // namespace
 }  // namespace fl::semantics
 

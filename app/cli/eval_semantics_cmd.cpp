@@ -11,7 +11,8 @@
 //   LabelMeFacade: images/<name>.jpg + labels/<name>.png (colour labels: building 128:0:0,
 //     window 0:0:128, door 128:128:0, ...) + subset.csv (name, group, ...); windows are the
 //     connected components of the window colour (weak truth: pixel regions, not boxes).
-// The data stays where it is (never in the repository); nothing is written.
+// The data stays where it is (never in the repository); nothing is written there (eval segment
+// --dump writes comparison images into a folder of the user's choosing).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -185,6 +186,7 @@ struct Mean {
 
 struct SegmentEvalArgs {
   std::string dataset;
+  std::string dump;  // folder for per-image comparison images (empty: none)
   int limit = 0;
   std::uint64_t seed = 1;
 };
@@ -247,6 +249,23 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
       iouMaterial[g].add(im);
       iouExtent[g].add(ie);
       if (g == s.group) break;  // "all" once when the group is "all"
+    }
+    if (!a.dump.empty()) {
+      // Agreement image: the photo dimmed, wall found and true green, found but not true red,
+      // true but missed blue; the input windows white, the extent yellow.
+      cv::Mat vis;
+      image.convertTo(vis, CV_8UC3, 0.5);
+      if (vis.channels() == 1) cv::cvtColor(vis, vis, cv::COLOR_GRAY2BGR);
+      const cv::Mat found = r.mask != 0, truth = wall != 0;
+      vis.setTo(cv::Scalar(40, 200, 40), found & truth);
+      vis.setTo(cv::Scalar(40, 40, 220), found & ~truth);
+      vis.setTo(cv::Scalar(220, 80, 40), ~found & truth);
+      for (const auto& w : windows) cv::rectangle(vis, cv::Rect(w), cv::Scalar(255, 255, 255), 1);
+      cv::rectangle(vis, r.extent, cv::Scalar(0, 230, 255), 2);
+      cv::Mat side;
+      cv::hconcat(image.channels() == 3 ? image : vis, vis, side);
+      fs::create_directories(a.dump);
+      io::writeImage((fs::path(a.dump) / (s.name + ".png")).string(), side);
     }
     report["images"].push_back({{"image", s.name}, {"group", s.group}, {"windows", windows.size()},
                                 {"iou_wall", iw}, {"iou_material", im}, {"iou_extent", ie},
@@ -402,6 +421,9 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--dataset", a->dataset, "Dataset folder")->required();
     e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
     e->add_option("--seed", a->seed, "EM seed")->capture_default_str();
+    e->add_option("--dump", a->dump,
+                  "Write IMAGE.png per image into this folder: the photo beside the agreement (green wall found "
+                  "and true, red found not true, blue missed; windows white, extent yellow)");
     e->callback([a, &globals] { runEvalSegment(*a, globals); });
   }
   {

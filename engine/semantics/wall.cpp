@@ -237,7 +237,20 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
 
   // 1. Training band around every window, minus every window (and its frame margin).
   res.band = cv::Mat::zeros(image.size(), CV_8U);
-  for (const auto& w : windows) res.band(pixelRect(grow(w, o.band_outer), image.size())).setTo(255);
+  // Beyond Fig. 6.4's full ring: on real facades the pixels above and below a window are often
+  // not wall (sills, balconies, lintels, shutters; CMP facade base), its left and right sides
+  // are (piers between windows). band_sides keeps only those (measured on CMP + LabelMeFacade:
+  // wall IoU 0.409 -> 0.458 and 0.483 -> 0.500 with the cut windows below; docs/benchmarks.md).
+  for (const auto& w : windows) {
+    if (o.band_sides) {
+      const double a = o.band_inner * w.width, b = o.band_outer * w.width;
+      const double y0 = w.y + 0.1 * w.height, h = 0.8 * w.height;
+      res.band(pixelRect({w.x - b, y0, b - a, h}, image.size())).setTo(255);
+      res.band(pixelRect({w.br().x + a, y0, b - a, h}, image.size())).setTo(255);
+    } else {
+      res.band(pixelRect(grow(w, o.band_outer), image.size())).setTo(255);
+    }
+  }
   for (const auto& w : windows) res.band(pixelRect(grow(w, o.band_inner), image.size())).setTo(0);
   std::vector<cv::Vec3d> bandPx;
   for (int y = 0; y < image.rows; ++y)
@@ -416,6 +429,9 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
         if (flip[static_cast<std::size_t>(l[x])]) p[x] = pass == 0 ? 0 : 255;
     }
   }
+  // The lattice's windows are not wall (the mask is the wall without its windows, §6.3).
+  if (o.cut_windows)
+    for (const auto& w : windows) m(pixelRect(w, image.size())).setTo(0);
   res.mask = m;
   res.extent = facadeExtent(res.mask, windows, o.extent_threshold);
   ctx.setProgress(1.0, "done");

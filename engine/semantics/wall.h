@@ -27,7 +27,9 @@ struct WallOptions {
   int max_samples = 12000;   // pixels the GMMs are fitted on (a seeded subsample of the half-resolution image)
   int em_iterations = 40;    // EM iterations per K (at most)
   double cov_floor = 0.5;    // grey levels^2 added to each covariance's diagonal
-  double band_share = 0.15;  // a component holding >= this share of the band pixels is wall too
+  double band_share = 0.10;  // a component holding >= this share of the band pixels is wall too
+  bool band_sides = true;    // the band only left and right of each window (not sills, balconies, lintels)
+  bool cut_windows = true;   // the windows' boxes are removed from the mask (they are not wall)
   bool ground_floor = true;  // a ground-floor band of another material below the lattice is wall
   int morph_radius = 2;      // px: open/close radius of the cleanup
   double min_island = 0.002; // wall islands smaller than this fraction of the image are dropped

@@ -151,10 +151,9 @@ TEST_P(FacadeCli, OutputsMatchTheSynthTruth) {
   const cv::Mat visible = (trueWall != 0) & (occ == 0);
   const double iou = cv::countNonZero((wall != 0) & visible) / double(cv::countNonZero((wall != 0) | visible));
   std::printf("[ facade   ] seed %d: wall IoU %.3f\n", seed, iou);
-  // Issue #5 asks 0.9; wall_test.cpp asserts it from the true windows (0.97). Here the windows
-  // are the discovered ones, with lattice errors (half-window and pole boxes) in the training
-  // band: measured 0.969 (seed 3) and 0.898 (seed 5).
-  EXPECT_GE(iou, seed == 5 ? 0.88 : 0.9);
+  // Issue #5's bar. The windows are the discovered ones, with lattice errors (half-window and
+  // pole boxes): measured 0.972 (seed 3) and 0.971 (seed 5; 0.898 before the side band).
+  EXPECT_GE(iou, 0.9);
 
   // Scrub: PSNR in the occluded pixels of the tiled area against the occluder-free render.
   const cv::Mat image = cv::imread((scene / "image.png").string(), cv::IMREAD_COLOR);

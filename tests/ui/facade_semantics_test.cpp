@@ -130,6 +130,51 @@ QPointF qcentre(const std::array<cv::Point2d, 4>& q) {
   return {r.x + r.width / 2, r.y + r.height / 2};
 }
 
+// Takes an inner window of the lattice away (not in the first/last row or column): its node
+// with the Delete Node tool, then every other token hypothesis of that window (the tokenizer
+// proposes a few per window: frames, glass, skewed variants) so that re-solving cannot link it
+// again; then re-solves. Returns the hidden window's box (empty on failure).
+cv::Rect2d hideInnerWindow(MainWindow& w) {
+  auto* ws = facadeWs(w);
+  FacadeDocument* doc = ws->facadeDocument();
+  const FacadeLattice& l = doc->lattice();
+  int maxRow = 0, maxCol = 0;
+  for (const auto& win : l.windows) {
+    maxRow = std::max(maxRow, win.row);
+    maxCol = std::max(maxCol, win.col);
+  }
+  const lat::Window* inner = nullptr;
+  for (const auto& win : l.windows)
+    if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0) inner = &win;
+  if (!inner) return {};
+  const cv::Rect2d hidden = fl::semantics::boundingBox(inner->quad);
+  const QPointF at = qcentre(inner->quad);
+  const int innerNode = inner->node;
+  chooseTool(ws, QStringLiteral("deleteNode"));
+  click(ws->view(), at);
+  if (!doc->lattice().isDeleted(innerNode)) return {};
+  int deleted = 1;
+  // Until no window of the re-solved lattice overlaps the hidden one (a skewed or partial
+  // hypothesis of it can be linked in its place), at most 4 rounds.
+  for (int round = 0; round < 4; ++round) {
+    for (int n = 0; n < doc->lattice().nodeCount(); ++n)
+      if (!doc->lattice().isDeleted(n) &&
+          iou(fl::semantics::boundingBox(doc->lattice().nodes[static_cast<std::size_t>(n)].quad), hidden) >= 0.1) {
+        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeDeleted(doc->lattice(), n), "delete"));
+        ++deleted;
+      }
+    ws->action(QStringLiteral("resolve"))->trigger();
+    if (!w.waitForJobs(60000)) return {};
+    bool overlap = false;
+    for (const auto& win : doc->lattice().windows)
+      overlap = overlap || iou(fl::semantics::boundingBox(win.quad), hidden) >= 0.1;
+    qInfo("round %d: deleted %d token hypotheses of the hidden window, %zu windows left%s", round, deleted,
+          doc->lattice().windows.size(), overlap ? ", one still overlaps it" : "");
+    if (!overlap) return hidden;
+  }
+  return {};
+}
+
 }  // namespace
 
 class FacadeSemanticsTest : public QObject {
@@ -141,9 +186,11 @@ class FacadeSemanticsTest : public QObject {
   void inferredAcceptRejectSurvivesReload();
   void wallBrushStrokesOneUndoStep();
   void scrubPreviewSwipeAndExport();
+  void scrubbedTextureSurvivesReopen();
   void nccPatchRunsNccTokenizer();
   void brickGridOverlay();
   void rectifyFourPointsAndAuto();
+  void rectifiedSegmentAndComplete();
   void badSemanticsReportedClearly();
 
  private:
@@ -499,6 +546,51 @@ void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
   QVERIFY(!ws->action(QStringLiteral("exportClean"))->isEnabled());
 }
 
+// The scrubbed texture is part of the project: scrub, save, open the project in a new window:
+// the same texture pixel for pixel (and its outlier mask and numbers), shown again, exportable,
+// without scrubbing again.
+void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
+  const QString project = tmp_.filePath(QStringLiteral("scrubbed.facadelab"));
+  fl::ui::FacadeSemantics saved;
+  {
+    auto w = makeWindow();
+    QVERIFY(openAndFind(*w, occluded_));
+    auto* ws = facadeWs(*w);
+    clickPanel(ws, QStringLiteral("scrub"));
+    QVERIFY(w->waitForJobs(120000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    saved = ws->facadeDocument()->semantics();
+    QVERIFY(!saved.clean.empty() && !saved.outliers.empty());
+    QVERIFY(w->saveProjectAs(project));
+  }
+  auto w = makeWindow();
+  QVERIFY(w->openPath(project));
+  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(!w->jobRunner()->isBusy());
+  auto* ws = facadeWs(*w);
+  const fl::ui::FacadeSemantics& s = ws->facadeDocument()->semantics();
+  QVERIFY(!s.clean.empty());
+  QCOMPARE(s.clean.size(), saved.clean.size());
+  QCOMPARE(s.clean.type(), saved.clean.type());
+  const double diff = cv::norm(s.clean, saved.clean, cv::NORM_INF);
+  const double outDiff = cv::norm(s.outliers, saved.outliers, cv::NORM_INF);
+  qInfo("reopened scrub: %dx%d texture, max |reopened - saved| %.0f (outliers %.0f), %d tiles, %d replaced",
+        s.clean.cols, s.clean.rows, diff, outDiff, s.tiles, s.replaced_tiles);
+  QCOMPARE(diff, 0.0);
+  QCOMPARE(outDiff, 0.0);
+  QCOMPARE(s.tiles, saved.tiles);
+  QCOMPARE(s.replaced_tiles, saved.replaced_tiles);
+  QCOMPARE(s.outlier_fraction, saved.outlier_fraction);
+  QVERIFY(!w->isWindowModified());
+  QVERIFY(ws->action(QStringLiteral("exportClean"))->isEnabled());
+  QVERIFY(ws->exportClean(tmp_.filePath(QStringLiteral("reopened_clean.png"))));
+  const cv::Mat exported = cv::imread(tmp_.filePath(QStringLiteral("reopened_clean.png")).toStdString(), cv::IMREAD_COLOR);
+  QCOMPARE(cv::norm(exported, saved.clean, cv::NORM_INF), 0.0);
+  ws->facadeDocument()->setShowClean(true, 0.5);
+  QApplication::processEvents();
+  shot(w.get(), "scrub_reopened");
+}
+
 // Drag a patch around one window with the NCC Patch tool: the NCC tokenizer runs on it (§5.4).
 void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   auto w = makeWindow();
@@ -638,6 +730,105 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
   QVERIFY(doc->semantics().rectification.has_value());
   QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
+}
+
+// With a rectification (4 clicks on the perspective facade's corners), Segment Wall and
+// Complete Lattice run on the rectified image: the mask (mapped back) matches the true wall, the
+// extent is a rectangle of the rectified image, and a window taken out of the lattice comes back
+// as a perspective quad on the true window's corners.
+void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
+  const QString project = tmp_.filePath(QStringLiteral("rectified_semantics.facadelab"));
+  fl::ui::FacadeSemantics saved;
+  {
+    auto w = makeWindow();
+    QVERIFY(w->openImage(perspective_));
+    QVERIFY(w->waitForJobs(60000));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    ws->view()->fitToWindow();
+    QApplication::processEvents();
+    chooseTool(ws, QStringLiteral("rectify"));
+    const int cols = perspScene_.cols, rows = perspScene_.rows;
+    for (const auto& p : {perspScene_.windows[0].corners[0],
+                          perspScene_.windows[static_cast<std::size_t>((rows - 1) * cols)].corners[1],
+                          perspScene_.windows[static_cast<std::size_t>(rows * cols - 1)].corners[2],
+                          perspScene_.windows[static_cast<std::size_t>(cols - 1)].corners[3]})
+      click(ws->view(), QPointF(p.x, p.y));
+    QVERIFY(doc->semantics().rectification.has_value());
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(doc->lattice().windows.size() >= 8);
+    // Segment Wall on the rectified image.
+    triggerMenu(*w, QStringLiteral("segmentWall"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    const auto& s = doc->semantics();
+    QCOMPARE(s.wall_mask.size(), perspScene_.image.size());
+    QVERIFY(!s.extent_rectified.empty());
+    const cv::Mat truth = perspScene_.wall_mask != 0, mask = s.wall_mask != 0;
+    const double wallIou = cv::countNonZero(truth & mask) / std::max(1.0, double(cv::countNonZero(truth | mask)));
+    // The extent (a rectangle of the rectified image) holds every true window's rectified box.
+    const cv::Matx33d H = s.rectification->H;
+    int inside = 0;
+    for (const auto& t : perspScene_.windows) {
+      std::array<cv::Point2d, 4> m;
+      for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(H, t.corners[c]);
+      const cv::Rect2d b = fl::semantics::boundingBox(m);
+      inside += (cv::Rect2d(s.extent_rectified) & b).area() >= 0.9 * b.area();
+    }
+    qInfo("rectified segmentation: wall IoU %.3f, extent %d,%d %dx%d (rectified), %d of %zu windows inside", wallIou,
+          s.extent_rectified.x, s.extent_rectified.y, s.extent_rectified.width, s.extent_rectified.height, inside,
+          perspScene_.windows.size());
+    QVERIFY2(wallIou >= 0.9, qPrintable(QString::number(wallIou)));
+    QCOMPARE(inside, static_cast<int>(perspScene_.windows.size()));
+    shot(w.get(), "rectified_wall");
+    // Complete Lattice on the rectified image, a window taken out first.
+    const cv::Rect2d hidden = hideInnerWindow(*w);
+    QVERIFY(hidden.area() > 0);
+    clickPanel(ws, QStringLiteral("complete"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    const auto& inf = doc->semantics().inferred;
+    qInfo("rectified completion: %zu lattice windows, %zu inferred, %d outside the extent, %d plain wall",
+          doc->lattice().windows.size(), inf.size(), doc->semantics().completion_rejected_extent,
+          doc->semantics().completion_rejected_wall);
+    QVERIFY2(!inf.empty(), "the hidden window is inferred");
+    // The true window under the hidden box, and the best inferred quad's corner error against it.
+    const fl::synth::WindowQuad* tw = nullptr;
+    for (const auto& t : perspScene_.windows)
+      if (iou(fl::semantics::boundingBox(t.corners), hidden) >= 0.5) tw = &t;
+    QVERIFY(tw);
+    double best = 0, corner = 1e9;
+    int onTruth = 0;
+    for (const auto& iw : inf) {
+      const double v = iou(fl::semantics::boundingBox(iw.quad), fl::semantics::boundingBox(tw->corners));
+      double e = 0;
+      for (std::size_t c = 0; c < 4; ++c) e = std::max(e, cv::norm(iw.quad[c] - tw->corners[c]));
+      if (v > best) best = v, corner = e;
+      for (const auto& t : perspScene_.windows)
+        if (iou(fl::semantics::boundingBox(iw.quad), fl::semantics::boundingBox(t.corners)) >= 0.5) {
+          ++onTruth;
+          break;
+        }
+    }
+    qInfo("rectified completion: %zu inferred (%d on a true window), IoU with the hidden window %.3f, worst corner "
+          "%.1f px",
+          inf.size(), onTruth, best, corner);
+    QVERIFY2(best >= 0.5, qPrintable(QString::number(best)));
+    QCOMPARE(onTruth, static_cast<int>(inf.size()));  // nothing hallucinated
+    // A quad, not an axis-aligned box: its corners follow the perspective window's.
+    QVERIFY2(corner < 0.2 * fl::semantics::boundingBox(tw->corners).height, qPrintable(QString::number(corner)));
+    shot(w.get(), "rectified_complete");
+    QVERIFY(w->saveProjectAs(project));
+    saved = doc->semantics();
+  }
+  auto w = makeWindow();
+  QVERIFY(w->openPath(project));
+  QVERIFY(w->waitForJobs(60000));
+  const auto& s = facadeWs(*w)->facadeDocument()->semantics();
+  QCOMPARE(s.extent_rectified, saved.extent_rectified);
+  QVERIFY(s.inferred == saved.inferred);
 }
 
 // Damaged project sections and refused actions: clear messages naming what and where, nothing

@@ -684,7 +684,8 @@ void FacadeDocument::writeTo(fl::io::Project& project) const {
   if (!lattice_.base_tokens.empty() || !lattice_.constraints.added_nodes.empty()) c["lattice"] = lattice_.toJson();
   if (!grammar_.empty()) c["grammar"] = grammar_.toJson();
   const nlohmann::json sem = semantics_.toJson();
-  if (sem.size() > 1 || semantics_.scrub_method != "ppca" || semantics_.scrub_bases != 8) c["semantics"] = sem;
+  if (sem.size() > 1 || semantics_.scrub_method != "ppca" || semantics_.scrub_bases != 8 || !semantics_.clean.empty())
+    c["semantics"] = sem;
   if (c.empty())
     project.corrections.erase("facade");
   else

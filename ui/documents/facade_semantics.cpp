@@ -41,6 +41,29 @@ double num(const nlohmann::json& j, const char* key, double def, const std::stri
   return v;
 }
 
+std::string pngBase64(const cv::Mat& m) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", m, png)) throw fl::Error("project", "an image could not be encoded as PNG");
+  return QByteArray(reinterpret_cast<const char*>(png.data()), static_cast<qsizetype>(png.size())).toBase64().toStdString();
+}
+
+cv::Mat pngFromBase64(const nlohmann::json& j, const char* key, int flags, const std::string& where) {
+  if (!j.is_object() || !j.contains(key) || !j[key].is_string())
+    throw InputError(where, std::string("needs \"") + key + "\" (a PNG in base64)");
+  const QByteArray png = QByteArray::fromBase64(QByteArray::fromStdString(j[key].get<std::string>()));
+  const std::vector<uchar> buf(png.begin(), png.end());
+  cv::Mat m = buf.empty() ? cv::Mat() : cv::imdecode(buf, flags);
+  if (m.empty()) throw InputError(where + "." + key, "is not a readable PNG image");
+  return m;
+}
+
+cv::Rect rectFrom(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 4) throw InputError(where, "needs [x, y, width, height]");
+  for (const auto& v : j)
+    if (!v.is_number_integer()) throw InputError(where, "needs integer [x, y, width, height]");
+  return {j[0].get<int>(), j[1].get<int>(), j[2].get<int>(), j[3].get<int>()};
+}
+
 bool inside(const std::array<cv::Point2d, 4>& q, const cv::Point2d& p) {
   std::vector<cv::Point2f> c;
   for (const auto& v : q) c.emplace_back(static_cast<float>(v.x), static_cast<float>(v.y));
@@ -69,17 +92,27 @@ nlohmann::json FacadeSemantics::toJson() const {
                        {"rejected_plain_wall", completion_rejected_wall}};
   }
   if (hasWall()) {
-    std::vector<uchar> png;
-    cv::imencode(".png", wall_mask, png);
-    const QByteArray b64 = QByteArray(reinterpret_cast<const char*>(png.data()), static_cast<qsizetype>(png.size())).toBase64();
-    j["wall"] = {{"mask_png_base64", b64.toStdString()},
+    j["wall"] = {{"mask_png_base64", pngBase64(wall_mask)},
                  {"width", wall_mask.cols},
                  {"height", wall_mask.rows},
                  {"extent", {extent.x, extent.y, extent.width, extent.height}},
                  {"components", wall_components},
                  {"edits", wall_edits}};
+    if (!extent_rectified.empty())
+      j["wall"]["extent_rectified"] = {extent_rectified.x, extent_rectified.y, extent_rectified.width,
+                                       extent_rectified.height};
   }
   j["scrub"] = {{"method", scrub_method}, {"bases", scrub_bases}};
+  if (!clean.empty()) {
+    // PNG is lossless: the texture comes back pixel for pixel.
+    j["scrub"]["clean"] = {{"png_base64", pngBase64(clean)},
+                           {"width", clean.cols},
+                           {"height", clean.rows},
+                           {"tiles", tiles},
+                           {"replaced_tiles", replaced_tiles},
+                           {"outlier_fraction", outlier_fraction}};
+    if (!outliers.empty()) j["scrub"]["clean"]["outliers_png_base64"] = pngBase64(outliers);
+  }
   if (bricks) j["bricks"] = fl::lattice::toJson(*bricks);
   if (rectification) {
     j["rectification"] = fl::lattice::rectificationJson(*rectification);
@@ -143,10 +176,7 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
     const std::string w = where + ".wall";
     if (!m.is_object() || !m.contains("mask_png_base64") || !m["mask_png_base64"].is_string())
       throw InputError(w, "needs \"mask_png_base64\" (the wall mask as a PNG)");
-    const QByteArray png = QByteArray::fromBase64(QByteArray::fromStdString(m["mask_png_base64"].get<std::string>()));
-    const std::vector<uchar> buf(png.begin(), png.end());
-    cv::Mat mask = buf.empty() ? cv::Mat() : cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
-    if (mask.empty()) throw InputError(w + ".mask_png_base64", "is not a readable PNG image");
+    const cv::Mat mask = pngFromBase64(m, "mask_png_base64", cv::IMREAD_GRAYSCALE, w);
     if (imageSize.width > 0 && mask.size() != imageSize)
       throw InputError(w, "the mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
                               ", the facade image " + std::to_string(imageSize.width) + "x" +
@@ -155,12 +185,25 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
     if (m.contains("extent") && m["extent"].is_array() && m["extent"].size() == 4)
       s.extent = cv::Rect(m["extent"][0].get<int>(), m["extent"][1].get<int>(), m["extent"][2].get<int>(),
                           m["extent"][3].get<int>());
+    if (m.contains("extent_rectified")) s.extent_rectified = rectFrom(m["extent_rectified"], w + ".extent_rectified");
     s.wall_components = static_cast<int>(num(m, "components", 0, w));
     s.wall_edits = static_cast<int>(num(m, "edits", 0, w));
   }
   if (j.contains("scrub") && j["scrub"].is_object()) {
     s.scrub_method = j["scrub"].value("method", std::string("ppca"));
     s.scrub_bases = static_cast<int>(num(j["scrub"], "bases", 8, where + ".scrub"));
+    if (j["scrub"].contains("clean")) {
+      const auto& c = j["scrub"]["clean"];
+      const std::string w = where + ".scrub.clean";
+      s.clean = pngFromBase64(c, "png_base64", cv::IMREAD_COLOR, w);
+      if (c.contains("outliers_png_base64")) {
+        s.outliers = pngFromBase64(c, "outliers_png_base64", cv::IMREAD_GRAYSCALE, w);
+        if (s.outliers.size() != s.clean.size()) throw InputError(w, "the outlier mask is not the texture's size");
+      }
+      s.tiles = static_cast<int>(num(c, "tiles", 0, w));
+      s.replaced_tiles = static_cast<int>(num(c, "replaced_tiles", 0, w));
+      s.outlier_fraction = num(c, "outlier_fraction", 0, w);
+    }
   }
   if (j.contains("bricks") && j["bricks"].is_object()) {
     const auto& b = j["bricks"];

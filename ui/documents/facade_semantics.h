@@ -5,8 +5,9 @@
 // the user's brush corrections, the scrubbed facade texture (§6.4), the brick grid (§5.2) and the
 // rectification the lattice is discovered under (§5.3.1). One plain value replaced by undoable
 // commands (ui/commands/facade_commands.h); saved in the project under
-// corrections.facade.semantics (the wall mask as a PNG in base64, the scrubbed texture is not
-// saved: it is re-made by Facade ▸ Scrub, its method and bases are).
+// corrections.facade.semantics (the wall mask and the scrubbed texture with its outlier mask as
+// PNGs in base64: inside the project file, so they are written by its one atomic save and come
+// back on open exactly as they were).
 #include <array>
 #include <optional>
 #include <string>
@@ -37,10 +38,12 @@ struct FacadeSemantics {
   int completion_rejected_extent = 0, completion_rejected_wall = 0;
   // §6.3 wall segmentation: CV_8U, 255 = wall, the image's size; empty: not run.
   cv::Mat wall_mask;
-  cv::Rect extent;           // facade extent (from the automatic mask's row/column sums)
+  cv::Rect extent;           // facade extent (from the automatic mask's row/column sums), image pixels
+  cv::Rect extent_rectified; // the same in the rectified image when the wall was segmented there
+                             // (empty otherwise); `extent` is then its bounding box in the image
   int wall_components = 0;   // GMM components chosen by BIC
   int wall_edits = 0;        // brush strokes applied since the segmentation
-  // §6.4 scrub: the last result (not saved) and its settings (saved).
+  // §6.4 scrub: the last result and its settings (all saved).
   std::string scrub_method = "ppca";
   int scrub_bases = 8;
   cv::Mat clean;             // CV_8UC3 scrubbed texture, the image's size (or the rectified one)

@@ -198,6 +198,7 @@ void RectifyTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::K
     return;
   }
   s.rectify_corners = c;
+  s.extent_rectified = {};  // of another rectification (the image extent stays)
   doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Rectify from 4 points")));
 }
 

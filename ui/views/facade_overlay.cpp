@@ -336,7 +336,15 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
   }
   if (doc_->showWall() && !wallImage_.isNull()) {
     p->drawImage(QPointF(0, 0), wallImage_);
-    if (!s.extent.empty()) {
+    if (!s.extent_rectified.empty() && s.rectification) {
+      // Segmented on the rectified image: the extent is a rectangle there, a quad here.
+      const cv::Matx33d Hi = s.rectification->H.inv();
+      const QTransform t(Hi(0, 0), Hi(1, 0), Hi(2, 0), Hi(0, 1), Hi(1, 1), Hi(2, 1), Hi(0, 2), Hi(1, 2), Hi(2, 2));
+      const cv::Rect& e = s.extent_rectified;
+      p->setPen(pen(QColor(0xff, 0xe0, 0x30), 2.0, Qt::DashLine));
+      p->setBrush(Qt::NoBrush);
+      p->drawPolygon(t.map(QPolygonF(QRectF(e.x, e.y, e.width, e.height))));
+    } else if (!s.extent.empty()) {
       p->setPen(pen(QColor(0xff, 0xe0, 0x30), 2.0, Qt::DashLine));
       p->setBrush(Qt::NoBrush);
       p->drawRect(QRectF(s.extent.x, s.extent.y, s.extent.width, s.extent.height));

@@ -540,15 +540,6 @@ void FacadeWorkspace::pollLive() {
   doc_->setLiveSolve(std::move(live));
 }
 
-std::vector<cv::Rect2d> FacadeWorkspace::windowBoxes(bool withAccepted) const {
-  std::vector<cv::Rect2d> boxes;
-  for (const auto& w : doc_->lattice().windows) boxes.push_back(sem::boundingBox(w.quad));
-  if (withAccepted)
-    for (const auto& w : doc_->semantics().inferred)
-      if (w.accepted) boxes.push_back(sem::boundingBox(w.quad));
-  return boxes;
-}
-
 bool FacadeWorkspace::parseWindows(bool keepConstraints) {
   const QString what = keepConstraints ? tr("Re-parse") : tr("Parse Windows");
   if (!ready(what)) return false;
@@ -651,17 +642,101 @@ bool wallFits(const FacadeSemantics& s, const QImage& image) {
 }
 
 struct WallOut {
-  cv::Mat mask;
-  cv::Rect extent;
+  cv::Mat mask;             // image pixels
+  cv::Rect extent;          // image pixels
+  cv::Rect extent_rectified;  // rectified pixels (segmented on the rectified image), else empty
   int components = 0;
 };
 
-WallOut toWallOut(const sem::WallResult& w) {
+using Quads = std::vector<std::array<cv::Point2d, 4>>;
+
+// The frame chapter 6 works in (§6.1 and §6.3 assume a rectified, axis-aligned facade): the
+// rectified image when the workspace has a rectification, the image otherwise. `boxes` are the
+// windows' bounding boxes in that frame.
+struct SemanticsFrame {
+  cv::Mat image;
+  std::vector<cv::Rect2d> boxes;
+  std::optional<fl::geom::Rectification> rect;
+  cv::Size imageSize;
+};
+
+SemanticsFrame semanticsFrame(const cv::Mat& image, const Quads& quads,
+                              const std::optional<fl::geom::Rectification>& rect) {
+  SemanticsFrame f;
+  f.rect = rect;
+  f.imageSize = image.size();
+  f.image = rect ? fl::geom::warpRectified(image, *rect) : image;
+  const cv::Rect2d frame(0, 0, f.image.cols, f.image.rows);
+  for (const auto& q : quads) {
+    if (!rect) {
+      f.boxes.push_back(sem::boundingBox(q));
+      continue;
+    }
+    std::array<cv::Point2d, 4> m;
+    for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(rect->H, q[c]);
+    const cv::Rect2d b = sem::boundingBox(m) & frame;
+    if (b.area() > 0) f.boxes.push_back(b);
+  }
+  return f;
+}
+
+// A mask of the frame in image pixels (nearest neighbour; outside the rectified image: 0), and back.
+cv::Mat maskToImage(const cv::Mat& mask, const SemanticsFrame& f) {
+  if (!f.rect) return mask;
+  cv::Mat out;
+  cv::warpPerspective(mask, out, cv::Mat(f.rect->H), f.imageSize, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                      cv::BORDER_CONSTANT, cv::Scalar(0));
+  return out;
+}
+
+cv::Mat maskToFrame(const cv::Mat& mask, const SemanticsFrame& f) {
+  if (!f.rect) return mask;
+  cv::Mat out;
+  cv::warpPerspective(mask, out, cv::Mat(f.rect->H), f.image.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                      cv::Scalar(0));
+  return out;
+}
+
+std::array<cv::Point2d, 4> quadToImage(const std::array<cv::Point2d, 4>& q, const SemanticsFrame& f) {
+  if (!f.rect) return q;
+  const cv::Matx33d Hi = f.rect->H.inv();
+  std::array<cv::Point2d, 4> out;
+  for (std::size_t c = 0; c < 4; ++c) out[c] = fl::geom::mapPoint(Hi, q[c]);
+  return out;
+}
+
+cv::Rect rectToImage(const cv::Rect& r, const SemanticsFrame& f) {
+  if (!f.rect) return r;
+  const cv::Rect2d b = sem::boundingBox(quadToImage(sem::quadOf(cv::Rect2d(r)), f));
+  const cv::Rect i(cv::Point(cvFloor(b.x), cvFloor(b.y)), cv::Point(cvCeil(b.br().x), cvCeil(b.br().y)));
+  return i & cv::Rect(0, 0, f.imageSize.width, f.imageSize.height);
+}
+
+WallOut segmentInFrame(const SemanticsFrame& f, const fl::JobContext& ctx) {
+  const sem::WallResult w = sem::segmentWall(f.image, f.boxes, {}, ctx);
   WallOut o;
-  o.mask = w.mask;
-  o.extent = w.extent;
+  o.mask = maskToImage(w.mask, f);
+  o.extent = rectToImage(w.extent, f);
+  if (f.rect) o.extent_rectified = w.extent;
   o.components = static_cast<int>(w.gmm.size());
   return o;
+}
+
+Quads windowQuads(const FacadeDocument& doc, bool withAccepted) {
+  Quads q;
+  for (const auto& w : doc.lattice().windows) q.push_back(w.quad);
+  if (withAccepted)
+    for (const auto& w : doc.semantics().inferred)
+      if (w.accepted) q.push_back(w.quad);
+  return q;
+}
+
+void applyWall(FacadeSemantics& s, const WallOut& w) {
+  s.wall_mask = w.mask;
+  s.extent = w.extent;
+  s.extent_rectified = w.extent_rectified;
+  s.wall_components = w.components;
+  s.wall_edits = 0;
 }
 
 }  // namespace
@@ -669,10 +744,10 @@ WallOut toWallOut(const sem::WallResult& w) {
 bool FacadeWorkspace::completeLattice() {
   const QString what = tr("Complete Lattice");
   if (!ready(what)) return false;
-  const std::vector<cv::Rect2d> boxes = windowBoxes(false);
-  if (boxes.size() < 2) {
+  const Quads quads = windowQuads(*doc_, false);
+  if (quads.size() < 2) {
     report(what, tr("The selected lattice has %1 window(s); completion needs at least 2 (Facade ▸ Find Windows).")
-                     .arg(boxes.size()));
+                     .arg(quads.size()));
     return false;
   }
   const QImage pixels = doc_->imagePixels();
@@ -680,92 +755,110 @@ bool FacadeWorkspace::completeLattice() {
   const bool haveWall = wallFits(cur, pixels);
   struct Out {
     sem::CompletionResult completion;
+    std::vector<std::array<cv::Point2d, 4>> inferred;  // image coordinates
     std::optional<WallOut> wall;  // segmented in the job when there was none
   };
   QPointer<FacadeDocument> doc(doc_);
   return host()->jobRunner()->start<Out>(
       what, doc_,
-      [pixels, boxes, cur, haveWall](const fl::JobContext& ctx) {
+      [pixels, quads, cur, haveWall](const fl::JobContext& ctx) {
         Out out;
-        cv::Mat mask = haveWall ? cur.wall_mask : cv::Mat();
-        cv::Rect extent = cur.extent;
-        if (!haveWall) {
+        // §6.1 assumes the rectified facade: with a rectification, the grid is completed there
+        // and the inferred windows are mapped back to the image.
+        const SemanticsFrame f = semanticsFrame(FacadeDocument::toMat(pixels), quads, cur.rectification);
+        if (f.boxes.size() < 2) throw InputError("lattice", "fewer than 2 windows lie inside the rectified image");
+        cv::Mat mask;
+        cv::Rect extent;
+        if (haveWall) {
+          mask = maskToFrame(cur.wall_mask, f);
+          if (!f.rect) extent = cur.extent;
+          else if (!cur.extent_rectified.empty()) extent = cur.extent_rectified;
+          else extent = sem::facadeExtent(mask, f.boxes, sem::WallOptions().extent_threshold);
+        } else {
           // §6.1 uses the extent (§6.3) to place no window outside the facade: segment first.
           ctx.setProgress(0.0, "wall segmentation");
-          const sem::WallResult w = sem::segmentWall(FacadeDocument::toMat(pixels), boxes, {}, ctx.sub(0.0, 0.95));
-          out.wall = toWallOut(w);
+          const sem::WallResult w = sem::segmentWall(f.image, f.boxes, {}, ctx.sub(0.0, 0.95));
+          WallOut o;
+          o.mask = maskToImage(w.mask, f);
+          o.extent = rectToImage(w.extent, f);
+          if (f.rect) o.extent_rectified = w.extent;
+          o.components = static_cast<int>(w.gmm.size());
+          out.wall = o;
           mask = w.mask;
           extent = w.extent;
         }
         ctx.setProgress(0.95, "completion");
         const sem::CompletionOptions o;  // §6.1 adaptive (per floor)
         const std::optional<cv::Rect2d> ext = extent.empty() ? std::nullopt : std::optional<cv::Rect2d>(cv::Rect2d(extent));
-        out.completion = sem::completeLattice(boxes, cv::Size(pixels.width(), pixels.height()), o, ext, mask);
+        out.completion = sem::completeLattice(f.boxes, f.image.size(), o, ext, mask);
+        for (const auto& w : out.completion.windows)
+          if (w.inferred) out.inferred.push_back(quadToImage(sem::quadOf(w.rect), f));
         ctx.setProgress(1.0, "done");
         return out;
       },
       [this, doc, what](Out&& out) {
         if (!doc) return;
         FacadeSemantics s = doc->semantics();
-        if (out.wall) {
-          s.wall_mask = out.wall->mask;
-          s.extent = out.wall->extent;
-          s.wall_components = out.wall->components;
-          s.wall_edits = 0;
-        }
+        if (out.wall) applyWall(s, *out.wall);
         s.inferred.clear();
+        std::size_t k = 0;
         for (const auto& w : out.completion.windows)
-          if (w.inferred) s.inferred.push_back({sem::quadOf(w.rect), w.row, w.col, false});
+          if (w.inferred) s.inferred.push_back({out.inferred[k++], w.row, w.col, false});
         s.completion_mode = sem::toString(sem::CompletionMode::Adaptive);
         s.completion_rejected_extent = out.completion.rejected_extent;
         s.completion_rejected_wall = out.completion.rejected_wall;
         const int n = static_cast<int>(s.inferred.size());
+        const bool rectified = s.rectification.has_value();
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         if (host())
-          host()->logInfo(tr("Complete Lattice: %1 inferred windows (%2 x %3 grid; %4 outside the extent, %5 plain "
+          host()->logInfo(tr("Complete Lattice%6: %1 inferred windows (%2 x %3 grid; %4 outside the extent, %5 plain "
                              "wall not inferred)")
                               .arg(n)
                               .arg(out.completion.grid.rows)
                               .arg(out.completion.grid.cols)
                               .arg(out.completion.rejected_extent)
-                              .arg(out.completion.rejected_wall));
+                              .arg(out.completion.rejected_wall)
+                              .arg(rectified ? tr(" (on the rectified image)") : QString()));
       });
 }
 
 bool FacadeWorkspace::segmentWall() {
   const QString what = tr("Segment Wall");
   if (!ready(what)) return false;
-  const std::vector<cv::Rect2d> boxes = windowBoxes(true);
-  if (boxes.size() < 2) {
+  const Quads quads = windowQuads(*doc_, true);
+  if (quads.size() < 2) {
     report(what, tr("The wall model is trained around the windows: the lattice has %1 (at least 2 needed).")
-                     .arg(boxes.size()));
+                     .arg(quads.size()));
     return false;
   }
   const QImage pixels = doc_->imagePixels();
+  const std::optional<fl::geom::Rectification> rect = doc_->semantics().rectification;
   QPointer<FacadeDocument> doc(doc_);
   return host()->jobRunner()->start<WallOut>(
       what, doc_,
-      [pixels, boxes](const fl::JobContext& ctx) {
-        return toWallOut(sem::segmentWall(FacadeDocument::toMat(pixels), boxes, {}, ctx));
+      [pixels, quads, rect](const fl::JobContext& ctx) {
+        // §6.3 reads the extent from row/column sums "because of working with rectified images":
+        // with a rectification the wall is segmented there and the mask mapped back.
+        const SemanticsFrame f = semanticsFrame(FacadeDocument::toMat(pixels), quads, rect);
+        return segmentInFrame(f, ctx);
       },
       [this, doc, what](WallOut&& w) {
         if (!doc) return;
         FacadeSemantics s = doc->semantics();
-        s.wall_mask = w.mask;
-        s.extent = w.extent;
-        s.wall_components = w.components;
-        s.wall_edits = 0;
+        applyWall(s, w);
+        const bool rectified = !w.extent_rectified.empty();
         const double share = 100.0 * s.wallPixels() / std::max(1, w.mask.cols * w.mask.rows);
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         doc->setShowWall(true);
         if (host())
-          host()->logInfo(tr("Segment Wall: %1 % wall, %2 GMM components, extent %3,%4 %5x%6")
+          host()->logInfo(tr("Segment Wall%7: %1 % wall, %2 GMM components, extent %3,%4 %5x%6")
                               .arg(share, 0, 'f', 1)
                               .arg(w.components)
                               .arg(w.extent.x)
                               .arg(w.extent.y)
                               .arg(w.extent.width)
-                              .arg(w.extent.height));
+                              .arg(w.extent.height)
+                              .arg(rectified ? tr(" (on the rectified image)") : QString()));
       });
 }
 
@@ -926,6 +1019,7 @@ bool FacadeWorkspace::rectifyAuto() {
                                 .arg(r.size.width)
                                 .arg(r.size.height);
         s.rectification = std::move(r);
+        s.extent_rectified = {};  // of another rectification (the image extent stays)
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         if (host()) host()->logInfo(msg + tr(" — Find Windows now works on the rectified image"));
       });
@@ -935,6 +1029,7 @@ void FacadeWorkspace::clearRectification() {
   if (!doc_->semantics().rectification || doc_->isLocked()) return;
   FacadeSemantics s = doc_->semantics();
   s.rectification.reset();
+  s.extent_rectified = {};
   doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Clear rectification")));
 }
 

@@ -61,9 +61,11 @@ class FacadeWorkspace : public Workspace {
   bool exportLattice(const QString& file);
   bool exportGrammar(const QString& file);
   // Facade ▸ Complete Lattice (§6.1): inferred windows of the selected lattice (a job; uses the
-  // wall mask and extent when segmented, else segments them first).
+  // wall mask and extent when segmented, else segments them first). With a rectification both
+  // run on the rectified image; the results are mapped back to image coordinates.
   bool completeLattice();
-  // Facade ▸ Segment Wall (§6.3): the wall mask and facade extent (a job).
+  // Facade ▸ Segment Wall (§6.3): the wall mask and facade extent (a job; on the rectified image
+  // when there is a rectification, the mask mapped back to the image).
   bool segmentWall();
   // Facade ▸ Scrub (§6.4): foreground removal with the semantics' method (a job); the result is
   // previewed with a before/after swipe.
@@ -85,8 +87,6 @@ class FacadeWorkspace : public Workspace {
   void updateActions();
   void report(const QString& title, const QString& message);
   void pollLive();
-  // Window boxes for ch. 6: the selected lattice's windows (and the accepted inferred ones).
-  std::vector<cv::Rect2d> windowBoxes(bool withAccepted) const;
 
   // Re-solve's chain, written by the MCMC observer on the worker, read by a GUI timer.
   struct LiveFeed {

@@ -127,7 +127,9 @@ TEST_P(FacadeCli, OutputsMatchTheSynthTruth) {
     // tests/engine/semantics/completion_test.cpp asserts IoU >= 0.5 from true windows.)
     const cv::Rect2d b = boxOf(w["quad"]);
     double best = 0;
-    for (const auto& t : truthBoxes) best = std::max(best, (b & t).area() / b.area());
+    double bestIou = 0;
+    for (const auto& t : truthBoxes) best = std::max(best, (b & t).area() / b.area()), bestIou = std::max(bestIou, rectIou(b, t));
+    std::printf("[ facade   ] seed %d: inferred window: %.2f of it on a true window, IoU %.3f\n", seed, best, bestIou);
     inferredTrue += best >= 0.5;
     EXPECT_GE((b & extent).area(), 0.9 * b.area()) << "an inferred window outside the facade extent";
   }

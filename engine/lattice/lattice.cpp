@@ -598,8 +598,10 @@ LatticeSolver::LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& imag
     : base_(std::move(graph)), image_(image), options_(options), tokens_(tokens) {
   options_.Check();
   require(tokens_ >= 0 && tokens_ <= base_.size(), "tokens", "must be in [0, graph size]");
-  if (tokens_ < base_.size()) {
+  if (tokens_ < base_.size() || !base_.pools) {
     // A result's graph holds the added nodes of its solve too: the cache is the tokens' graph.
+    // A graph without its candidate pools (edited, or forbidden edges removed) is rebuilt too:
+    // updateGraph needs the pools to update rather than recompute (model.h).
     base_.tokens.resize(static_cast<std::size_t>(tokens_));
     if (!base_.patches.empty()) base_.patches.resize(static_cast<std::size_t>(tokens_));
     base_ = buildGraph(std::move(base_.tokens), base_.kind, image_, options_.model);

@@ -136,7 +136,7 @@ class LatticeSolver {
   LatticeSolver(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                 const LatticeOptions& options, const JobContext& ctx = JobContext());
   // From a previous result's graph (its first `tokens` nodes are the tokenizer's; a graph with
-  // added nodes is rebuilt for the tokens alone).
+  // added nodes, or without its candidate pools, is rebuilt for the tokens alone).
   LatticeSolver(LatticeGraph graph, int tokens, const cv::Mat& image, const LatticeOptions& options);
   LatticeResult solve(const LatticeConstraints& constraints, const JobContext& ctx = JobContext(),
                       const McmcObserver& observer = {}) const;

@@ -194,7 +194,9 @@ bool LatticeGraph::removeCandidate(int from, int to, Dir d) {
   const auto before = o.size();
   o.erase(std::remove_if(o.begin(), o.end(), [&](const Candidate& c) { return c.node == to; }), o.end());
   i.erase(std::remove_if(i.begin(), i.end(), [&](const Candidate& c) { return c.node == from; }), i.end());
-  return o.size() != before;
+  if (o.size() == before) return false;
+  pools.reset();  // `out` no longer follows from the pools
+  return true;
 }
 
 namespace {
@@ -216,72 +218,116 @@ double nodeRadius(const LatticeGraph& g, int k) {
   return 4.0 * std::max(tokenWidth(t), tokenHeight(t));
 }
 
-// Candidate right/up neighbours of node k with their E_score (5.4), into g.out[d][k]. Reads
-// only tokens, patches, radius and spacing, so nodes can be computed in parallel.
-void computeCandidates(LatticeGraph& g, int k, const GridIndex& index, std::vector<Candidate> (&pool)[2]) {
-  const ModelOptions& options = g.options;
-  const TokenKind kind = g.kind;
-  const double tanCone = std::tan(options.cone_half_angle_deg * CV_PI / 180.0);
-  const std::size_t prefilter = static_cast<std::size_t>(3 * options.max_candidates);
+// Candidate right/up neighbours of node k (§5.3.2, eq. 5.4) in three steps:
+//  1. the pool: every token within r_k in the right (up) cone whose pair term B passes
+//     min_pair_term, with its base score B / sqrt(dist + ε), best first (ties: lower id);
+//  2. votes for the first 3 x max_candidates of the pool: the nodes near the line v_k v_l;
+//  3. the candidates: those entries by E_score = base x (votes + 1), the best max_candidates.
+// The pools (with their votes) are kept in the graph so that an edit can update them
+// (updateGraph) instead of recomputing them. Reads only tokens, patches, radius and spacing,
+// so nodes can be computed in parallel.
+bool poolOrder(const PoolEntry& a, const PoolEntry& b) {
+  return a.base > b.base || (a.base == b.base && a.node < b.node);
+}
+
+// 0 = right, 1 = up (image y down), -1 = neither, for the vector from a node to another.
+int coneDir(const cv::Point2d& v, double tanCone) {
+  if (v.x > 0 && std::abs(v.y) <= tanCone * v.x) return 0;
+  if (v.y < 0 && std::abs(v.x) <= tanCone * -v.y) return 1;
+  return -1;
+}
+
+// The pool entry of the pair k -> l if l is a candidate of k (false otherwise).
+bool poolEntry(const LatticeGraph& g, int k, int l, double r, double tanCone, int& d, PoolEntry& e) {
+  if (l == k) return false;
   const Token& tk = g.tokens[static_cast<std::size_t>(k)];
+  const Token& tl = g.tokens[static_cast<std::size_t>(l)];
+  const cv::Point2d v = tl.center - tk.center;
+  const double dist = std::hypot(v.x, v.y);
+  if (dist > r || dist < 1e-9) return false;
+  d = coneDir(v, tanCone);
+  if (d < 0) return false;
+  const auto* pa = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(k)];
+  const auto* pb = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(l)];
+  const double b = pairTerm(tk, tl, static_cast<Dir>(d), g.kind, g.options, pa, pb);
+  if (b < g.options.min_pair_term || b <= 0) return false;
+  e.node = l;
+  e.votes = -1;
+  e.logB = std::log(b);
+  e.base = b / std::sqrt(dist + g.options.score_epsilon);
+  return true;
+}
+
+void computePool(const LatticeGraph& g, int k, const GridIndex& index, std::vector<PoolEntry> (&pool)[2]) {
+  const double tanCone = std::tan(g.options.cone_half_angle_deg * CV_PI / 180.0);
   const double r = nodeRadius(g, k);
   pool[0].clear();
   pool[1].clear();
-  index.query(tk.center, r, [&](int l) {
-    if (l == k) return;
+  index.query(g.tokens[static_cast<std::size_t>(k)].center, r, [&](int l) {
+    int d = -1;
+    PoolEntry e;
+    if (poolEntry(g, k, l, r, tanCone, d, e)) pool[d].push_back(e);
+  });
+  for (auto& p : pool) std::sort(p.begin(), p.end(), poolOrder);
+}
+
+// votes(k, l) of eq. 5.4: the nodes within a threshold distance of the line through v_k and v_l.
+// The threshold is absolute (vote_distance x the token spacing for points, x the tokens'
+// smaller height/width for quads) and the line is taken within the search radius r of its
+// midpoint, so that short and long candidate vectors are judged on the same nodes.
+struct VoteLine {
+  cv::Point2d mid, u;
+  double thr = 0.0, r = 0.0;
+  VoteLine(const LatticeGraph& g, int k, int l, int d, double radius) : r(radius) {
+    const Token& tk = g.tokens[static_cast<std::size_t>(k)];
     const Token& tl = g.tokens[static_cast<std::size_t>(l)];
     const cv::Point2d v = tl.center - tk.center;
-    const double dist = std::hypot(v.x, v.y);
-    if (dist > r || dist < 1e-9) return;
-    int d = -1;
-    if (v.x > 0 && std::abs(v.y) <= tanCone * v.x) d = 0;        // right
-    else if (v.y < 0 && std::abs(v.x) <= tanCone * -v.y) d = 1;  // up (image y down)
-    if (d < 0) return;
-    const auto* pa = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(k)];
-    const auto* pb = g.patches.empty() ? nullptr : &g.patches[static_cast<std::size_t>(l)];
-    const double b = pairTerm(tk, tl, static_cast<Dir>(d), kind, options, pa, pb);
-    if (b < options.min_pair_term || b <= 0) return;
-    Candidate c;
-    c.node = l;
-    c.logB = std::log(b);
-    c.escore = b / std::sqrt(dist + options.score_epsilon);  // votes added below
-    pool[d].push_back(c);
+    u = v / std::hypot(v.x, v.y);
+    mid = 0.5 * (tk.center + tl.center);
+    const double scale = g.kind == TokenKind::Point
+                             ? g.spacing
+                             : (d == 0 ? std::min(tokenHeight(tk), tokenHeight(tl))
+                                       : std::min(tokenWidth(tk), tokenWidth(tl)));
+    thr = g.options.vote_distance * scale;
+  }
+  bool votes(const cv::Point2d& c) const {
+    const cv::Point2d w = c - mid;
+    return std::abs(w.x * u.y - w.y * u.x) < thr && std::abs(w.dot(u)) <= r;
+  }
+};
+
+int countVotes(const LatticeGraph& g, int k, int l, int d, double r, const GridIndex& index) {
+  const VoteLine line(g, k, l, d, r);
+  int votes = 0;
+  // Every voter lies within sqrt(r² + thr²) <= r + thr of the midpoint: the query covers them
+  // all whatever the grid's cell size (the counts do not depend on the index).
+  index.query(line.mid, r + line.thr, [&](int m) {
+    if (m != k && m != l && line.votes(g.tokens[static_cast<std::size_t>(m)].center)) ++votes;
   });
+  return votes;
+}
+
+// Steps 2 and 3: the votes the first 3 x max_candidates pool entries still lack (votes < 0),
+// then g.out[d][k].
+void finishCandidates(LatticeGraph& g, int k, std::vector<PoolEntry> (&pool)[2], const GridIndex& index) {
+  const std::size_t prefilter = static_cast<std::size_t>(3 * g.options.max_candidates);
+  const double r = nodeRadius(g, k);
   for (int d = 0; d < 2; ++d) {
     auto& p = pool[d];
-    std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
-      return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
-    });
-    if (p.size() > prefilter) p.resize(prefilter);
-    // votes(k, l) (eq. 5.4): other nodes within a threshold distance of the line through v_k
-    // and v_l. The threshold is absolute (vote_distance x the token spacing for points, x
-    // the token's height/width for quads) and the line is taken within the search radius of
-    // its midpoint, so that short and long candidate vectors are judged on the same nodes.
-    for (auto& c : p) {
-      const Token& tl = g.tokens[static_cast<std::size_t>(c.node)];
-      const cv::Point2d v = tl.center - tk.center;
-      const double len = std::hypot(v.x, v.y);
-      const double scale = kind == TokenKind::Point
-                               ? g.spacing
-                               : (d == 0 ? std::min(tokenHeight(tk), tokenHeight(tl))
-                                         : std::min(tokenWidth(tk), tokenWidth(tl)));
-      const double thr = options.vote_distance * scale;
-      const cv::Point2d u = v / len;
-      const cv::Point2d mid = 0.5 * (tk.center + tl.center);
-      int votes = 0;
-      index.query(mid, r, [&](int m) {
-        if (m == k || m == c.node) return;
-        const cv::Point2d w = g.tokens[static_cast<std::size_t>(m)].center - mid;
-        if (std::abs(w.x * u.y - w.y * u.x) < thr && std::abs(w.dot(u)) <= r) ++votes;
-      });
-      c.escore *= (votes + 1);
+    const std::size_t pre = std::min(p.size(), prefilter);
+    std::vector<Candidate> c(pre);
+    for (std::size_t i = 0; i < pre; ++i) {
+      if (p[i].votes < 0) p[i].votes = countVotes(g, k, p[i].node, d, r, index);
+      c[i].node = p[i].node;
+      c[i].logB = p[i].logB;
+      c[i].escore = p[i].base * (p[i].votes + 1);
     }
-    std::sort(p.begin(), p.end(), [](const Candidate& a, const Candidate& b) {
+    std::sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) {
       return a.escore > b.escore || (a.escore == b.escore && a.node < b.node);
     });
-    if (p.size() > static_cast<std::size_t>(options.max_candidates))
-      p.resize(static_cast<std::size_t>(options.max_candidates));
-    g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = p;
+    if (c.size() > static_cast<std::size_t>(g.options.max_candidates))
+      c.resize(static_cast<std::size_t>(g.options.max_candidates));
+    g.out[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = std::move(c);
   }
 }
 
@@ -297,24 +343,50 @@ void rebuildReverseLists(LatticeGraph& g) {
       }
 }
 
-// Candidates of the given nodes (all when `nodes` is null), in parallel (deterministic: each
-// node writes only its own lists), then the reverse lists.
-void computeAllCandidates(LatticeGraph& g, const std::vector<int>* nodes, const JobContext& ctx) {
-  const GridIndex index(g.tokens, std::max(1.0, g.radius / 2));
-  const int count = nodes ? static_cast<int>(nodes->size()) : g.size();
+// Runs f(k, pool) for k in [0, count) in parallel (deterministic: each node writes only its own
+// lists), polling the stop token every few nodes; throws Cancelled after the loop if stopped.
+template <class F>
+void parallelNodes(int count, const JobContext& ctx, F&& f) {
   std::atomic<bool> cancelled{false};
   cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
-    std::vector<Candidate> pool[2];
+    std::vector<PoolEntry> pool[2];
     for (int i = range.start; i < range.end; ++i) {
-      if (i % 32 == 0 && ctx.stopRequested()) {
+      if (i % 4 == 0 && ctx.stopRequested()) {
         cancelled = true;
         return;
       }
-      computeCandidates(g, nodes ? (*nodes)[static_cast<std::size_t>(i)] : i, index, pool);
+      f(i, pool);
     }
   });
   if (cancelled) ctx.throwIfCancelled();
+}
+
+// Candidates of the given nodes (all when `nodes` is null; then the pools are kept in the
+// graph for updateGraph), then the reverse lists.
+void computeAllCandidates(LatticeGraph& g, const std::vector<int>* nodes, const JobContext& ctx) {
+  const GridIndex index(g.tokens, std::max(1.0, g.radius / 2));
+  const int count = nodes ? static_cast<int>(nodes->size()) : g.size();
+  std::shared_ptr<CandidatePools> pools;
+  if (!nodes) {
+    pools = std::make_shared<CandidatePools>();
+    pools->tokens = g.tokens;
+    for (auto& p : pools->pool) p.resize(static_cast<std::size_t>(g.size()));
+  }
+  parallelNodes(count, ctx, [&](int i, std::vector<PoolEntry> (&pool)[2]) {
+    const int k = nodes ? (*nodes)[static_cast<std::size_t>(i)] : i;
+    computePool(g, k, index, pool);
+    finishCandidates(g, k, pool, index);
+    if (pools)
+      for (int d = 0; d < 2; ++d) pools->pool[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] = pool[d];
+  });
   rebuildReverseLists(g);
+  g.pools = std::move(pools);
+}
+
+bool sameToken(const Token& a, const Token& b) {
+  for (std::size_t k = 0; k < 4; ++k)
+    if (a.quad[k] != b.quad[k]) return false;
+  return a.center == b.center;
 }
 
 }  // namespace
@@ -340,6 +412,7 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
     for (int i = 0; i < n; ++i)
       g.patches[static_cast<std::size_t>(i)] = cornerPatches(padded, half, g.tokens[static_cast<std::size_t>(i)]);
   }
+  ctx.throwIfCancelled();
 
   // Search radius: for points, a few times the median nearest-neighbour spacing; for quads a
   // few times each token's size (windows need not touch, §5.1).
@@ -392,35 +465,99 @@ void updateGraph(LatticeGraph& g, const std::vector<int>& changed, const std::ve
     g.out[static_cast<std::size_t>(d)].resize(static_cast<std::size_t>(n));
     g.in[static_cast<std::size_t>(d)].resize(static_cast<std::size_t>(n));
   }
-  if (changed.empty()) return;
   for (int v : changed) require(v >= 0 && v < n, "changed", "node out of range");
+  // The pools describe the tokens they were computed on; with them the changed nodes are
+  // found by comparing tokens (whatever `changed` says), otherwise `changed` is trusted.
+  const std::shared_ptr<const CandidatePools> base = g.pools;
+  const bool incremental = base && static_cast<int>(base->tokens.size()) <= n &&
+                           base->tokens.size() >= 2 && base->pool[0].size() == base->tokens.size();
+  std::vector<char> isChanged(static_cast<std::size_t>(n), 0);
+  for (int v : changed) isChanged[static_cast<std::size_t>(v)] = 1;
+  if (incremental)
+    for (int k = 0; k < n; ++k)
+      isChanged[static_cast<std::size_t>(k)] =
+          k >= static_cast<int>(base->tokens.size()) ||
+          !sameToken(g.tokens[static_cast<std::size_t>(k)], base->tokens[static_cast<std::size_t>(k)]);
+  std::vector<int> C;
+  for (int k = 0; k < n; ++k)
+    if (isChanged[static_cast<std::size_t>(k)]) C.push_back(k);
+  if (C.empty()) return;
+  g.pools.reset();  // stale once the tokens differ
   // Corner patches of the changed quads (XC).
   if (g.kind == TokenKind::Quad && !image.empty()) {
     const int half = g.options.patch_size / 2;
     const cv::Mat padded = paddedGray(image, half);
     g.patches.resize(static_cast<std::size_t>(n));
-    for (int v : changed) g.patches[static_cast<std::size_t>(v)] = cornerPatches(padded, half, g.tokens[static_cast<std::size_t>(v)]);
+    for (int v : C) g.patches[static_cast<std::size_t>(v)] = cornerPatches(padded, half, g.tokens[static_cast<std::size_t>(v)]);
   }
   // The grid cell follows the largest radius (a larger added quad searches further).
   if (g.options.neighbour_radius <= 0 && g.kind == TokenKind::Quad)
-    for (int v : changed) g.radius = std::max(g.radius, nodeRadius(g, v));
+    for (int v : C) g.radius = std::max(g.radius, nodeRadius(g, v));
   if (g.radius <= 0) g.radius = 1.0;
-  // Node k's candidates read the tokens within its radius r_k, and their votes the tokens within
-  // 1.5 r_k (+ the vote band) of k: a node whose 2 r_k disc holds a changed node's old or new
-  // centre is recomputed, the others keep their lists unchanged.
-  std::vector<cv::Point2d> moved;
-  for (int v : changed) moved.push_back(g.tokens[static_cast<std::size_t>(v)].center);
-  for (const auto& c : oldCentres) moved.push_back(c);
+  // Node k's candidates read the tokens within its radius r_k, and their votes the tokens
+  // within r_k / 2 + r_k + the vote band (< 2 r_k) of k: a node whose 2 r_k disc holds no
+  // changed node's old or new centre keeps its lists unchanged.
+  std::vector<cv::Point2d> oldC, newC;
+  for (int v : C) {
+    newC.push_back(g.tokens[static_cast<std::size_t>(v)].center);
+    if (incremental && v < static_cast<int>(base->tokens.size()))
+      oldC.push_back(base->tokens[static_cast<std::size_t>(v)].center);
+  }
+  if (!incremental) oldC = oldCentres;
   std::vector<int> affected;
   for (int k = 0; k < n; ++k) {
-    const bool self = std::find(changed.begin(), changed.end(), k) != changed.end();
     const double r2 = 2.0 * nodeRadius(g, k);
-    bool near = self;
-    for (const auto& c : moved)
-      near = near || cv::norm(g.tokens[static_cast<std::size_t>(k)].center - c) <= r2;
+    bool near = isChanged[static_cast<std::size_t>(k)];
+    const cv::Point2d& ck = g.tokens[static_cast<std::size_t>(k)].center;
+    for (const auto& c : newC) near = near || cv::norm(ck - c) <= r2;
+    for (const auto& c : oldC) near = near || cv::norm(ck - c) <= r2;
     if (near) affected.push_back(k);
   }
-  computeAllCandidates(g, &affected, ctx);
+  if (!incremental) {  // no pools (a graph of fewer than 2 tokens, or edited after its build)
+    computeAllCandidates(g, &affected, ctx);
+    return;
+  }
+  // With the pools, an affected unchanged node k only updates its pool: the changed nodes'
+  // entries are dropped and recomputed (pair terms of k with the changed nodes alone), the
+  // cached votes are corrected for the changed nodes' old and new centres, and only entries
+  // that newly enter the first 3 x max_candidates are counted in full. Exactly the lists a
+  // rebuild gives (LatticeSolverTest), at a fraction of the cost (docs/benchmarks.md).
+  const GridIndex index(g.tokens, std::max(1.0, g.radius / 2));
+  const double tanCone = std::tan(g.options.cone_half_angle_deg * CV_PI / 180.0);
+  const std::size_t prefilter = static_cast<std::size_t>(3 * g.options.max_candidates);
+  parallelNodes(static_cast<int>(affected.size()), ctx, [&](int i, std::vector<PoolEntry> (&pool)[2]) {
+    const int k = affected[static_cast<std::size_t>(i)];
+    if (isChanged[static_cast<std::size_t>(k)]) {
+      computePool(g, k, index, pool);
+      finishCandidates(g, k, pool, index);
+      return;
+    }
+    const double r = nodeRadius(g, k);
+    for (int d = 0; d < 2; ++d) {
+      const auto& src = base->pool[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)];
+      pool[d].clear();
+      for (const PoolEntry& e : src)
+        if (!isChanged[static_cast<std::size_t>(e.node)]) pool[d].push_back(e);
+    }
+    for (int v : C) {
+      int d = -1;
+      PoolEntry e;
+      if (poolEntry(g, k, v, r, tanCone, d, e)) pool[d].push_back(e);
+    }
+    for (int d = 0; d < 2; ++d) {
+      auto& p = pool[d];
+      std::sort(p.begin(), p.end(), poolOrder);
+      const std::size_t pre = std::min(p.size(), prefilter);
+      for (std::size_t j = 0; j < pre; ++j) {
+        if (p[j].votes < 0) continue;  // counted in full by finishCandidates
+        const VoteLine line(g, k, p[j].node, d, r);
+        for (const auto& c : oldC) p[j].votes -= line.votes(c) ? 1 : 0;
+        for (const auto& c : newC) p[j].votes += line.votes(c) ? 1 : 0;
+      }
+    }
+    finishCandidates(g, k, pool, index);
+  });
+  rebuildReverseLists(g);
 }
 
 LatticeState::LatticeState(int n)

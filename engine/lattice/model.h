@@ -10,6 +10,7 @@
 // by E_score (5.4), precomputed once with a uniform-grid spatial index.
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -50,6 +51,23 @@ struct Candidate {
   double logB = 0.0;    // log B(v_from, v_to)
 };
 
+// One entry of a node's candidate pool (model.cpp, computePool): a token within the node's
+// search radius in the right (up) cone whose pair term passes min_pair_term.
+struct PoolEntry {
+  int node = -1;
+  int votes = -1;     // eq. 5.4 votes; counted for the first 3 x max_candidates entries only
+  double base = 0.0;  // B / sqrt(dist + ε); E_score = base x (votes + 1)
+  double logB = 0.0;
+};
+
+// Every node's pools (best base first) on the tokens they were computed on: what updateGraph
+// needs to update the candidates of an edited graph without recomputing them (issue 4:
+// re-solve <= 0.3 s). Shared (immutable) between copies of a graph.
+struct CandidatePools {
+  std::vector<Token> tokens;
+  std::array<std::vector<std::vector<PoolEntry>>, 2> pool;  // pool[d][k]
+};
+
 // The precomputed model: tokens, corner patches, candidate edges and their scores.
 struct LatticeGraph {
   std::vector<Token> tokens;
@@ -61,6 +79,9 @@ struct LatticeGraph {
   std::vector<std::vector<float>> patches;  // 4 normalised corner patches per token (quads)
   double radius = 0.0;                      // neighbour search radius used (auto or given)
   double spacing = 0.0;                     // median nearest-neighbour spacing (point votes)
+  // Set by buildGraph: the pools `out` was derived from; null once the graph was edited
+  // (updateGraph, removeCandidate), then updateGraph recomputes affected nodes in full.
+  std::shared_ptr<const CandidatePools> pools;
   int size() const { return static_cast<int>(tokens.size()); }
   // log B for the edge from -> to in direction d (candidate list, else computed now).
   double logPairTerm(int from, int to, Dir d) const;
@@ -86,10 +107,12 @@ LatticeGraph buildGraph(std::vector<Token> tokens, TokenKind kind, const cv::Mat
 
 // Incremental update for edits (the editor's re-solve): `changed` nodes have new quads or were
 // appended to graph.tokens (the caller edits tokens; `oldCentres` are the edited nodes' previous
-// centres). Recomputes their corner patches and the candidate lists and E_scores of every node
-// whose neighbourhood or votes they can touch, and the reverse lists; the rest is kept. Gives
-// the same graph as buildGraph on the edited tokens (for quads; for points the token spacing
-// of the original tokens is kept).
+// centres). Recomputes their corner patches and candidate lists; a node whose neighbourhood or
+// votes they can touch updates its pool (graph.pools: only its pairs with the changed nodes are
+// recomputed and its cached votes corrected); the rest is kept; then the reverse lists. With
+// graph.pools the changed nodes are found by comparing the tokens with the pools' (`changed`
+// and `oldCentres` are then only used without pools). Gives the same graph as buildGraph on the
+// edited tokens (for quads; for points the token spacing of the original tokens is kept).
 void updateGraph(LatticeGraph& graph, const std::vector<int>& changed,
                  const std::vector<cv::Point2d>& oldCentres, const cv::Mat& image,
                  const JobContext& ctx = JobContext());

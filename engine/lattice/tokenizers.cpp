@@ -174,7 +174,8 @@ bool refineQuad(const cv::Mat& gx, const cv::Mat& gy, Token& t, int radius) {
 }  // namespace
 
 std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
-                                            const RectangleTokenizerOptions& options) {
+                                            const RectangleTokenizerOptions& options,
+                                            const JobContext& ctx) {
   options.Check();
   const cv::Mat gray = toGray8(image);
   cv::Mat blurred, edges;
@@ -214,6 +215,9 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   std::vector<EdgePixel> pixels;
   std::vector<float> patch(static_cast<std::size_t>(ks * ks));
   for (int y = 0; y < edges.rows; ++y) {
+    // Cancellation (issue 8: <= 200 ms): an edge-dense row costs ~8 x 361 MACs per edge pixel,
+    // a few ms on a loaded core for a few rows; the stop token is an atomic load.
+    if (y % 4 == 0) ctx.throwIfCancelled();
     const uchar* er = edges.ptr<uchar>(y);
     for (int x = 0; x < edges.cols; ++x) {
       if (!er[x]) continue;
@@ -238,6 +242,7 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   std::vector<LineSegment> lines;
   cv::Mat mask(edges.size(), CV_8U), labels;
   for (int b = 0; b < nb; ++b) {
+    ctx.throwIfCancelled();
     mask.setTo(0);
     for (const auto& p : pixels)
       if (p.bin == b) mask.at<uchar>(p.y, p.x) = 255;
@@ -312,7 +317,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
   options.Check();
   const cv::Mat gray = toGray8(image);
   ctx.setProgress(0.0, "line segments");
-  const std::vector<LineSegment> lines = detectLineSegments(gray, options);
+  const std::vector<LineSegment> lines = detectLineSegments(gray, options, ctx);
   ctx.throwIfCancelled();
   ctx.setProgress(0.4, "rectangle hypotheses");
 
@@ -325,7 +330,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
   // pass the interior-angle test max |cos θ_l| < τ_θ (§5.3.1).
   std::vector<Token> hyps;
   for (std::size_t i = 0; i < lines.size(); ++i) {
-    if (i % 64 == 0) ctx.throwIfCancelled();
+    if (i % 8 == 0) ctx.throwIfCancelled();  // each i pairs with up to thousands of lines
     const LineSegment& li = lines[i];
     const cv::Point2d di = (li.b - li.a) / std::max(1e-9, li.length());
     for (std::size_t j = i + 1; j < lines.size(); ++j) {

@@ -42,9 +42,11 @@ struct RectangleTokenizerOptions {
 // Straight lines of §5.3.1: Canny edge pixels, orientation bin of the strongest of
 // `orientations` oriented edge filters (first derivative of an elongated Gaussian, the RFS
 // edge filters at one scale; not Sobel), 8-connected components per bin, weighted
-// least-squares line fit (weights = filter response), >= min_line_pixels pixels.
+// least-squares line fit (weights = filter response), >= min_line_pixels pixels. Polls `ctx`
+// for cancellation every few image rows (the filter bank is the tokenizer's longest loop).
 std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
-                                            const RectangleTokenizerOptions& options);
+                                            const RectangleTokenizerOptions& options,
+                                            const JobContext& ctx = JobContext());
 
 // Rectangle (quadrilateral) hypotheses of §5.3.1 from all pairs of roughly parallel segments
 // passing the interior-angle test, corners refined on image edges, ranked by mean boundary

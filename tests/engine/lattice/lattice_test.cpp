@@ -647,5 +647,74 @@ TEST(LatticeSolverTest, CachedResolveEqualsAFullSolve) {
   }
 }
 
+
+// updateGraph with the candidate pools (issue 4: re-solve <= 0.3 s after an edited or added
+// quad) gives exactly the graph buildGraph gives on the edited tokens: candidates, E_scores,
+// log B and reverse lists, for small and large moves, added nodes, a node edited twice.
+TEST(LatticeSolverTest, IncrementalGraphUpdateEqualsARebuild) {
+  synth::FacadeOptions fo;
+  fo.seed = 4;
+  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  const std::vector<Token> tokens = rectangleTokens(img, RectangleTokenizerOptions{});
+  ASSERT_GT(tokens.size(), 100u);
+  ModelOptions mo;
+  const LatticeGraph base = buildGraph(tokens, TokenKind::Quad, img, mo);
+  ASSERT_TRUE(base.pools);
+  auto shifted = [&](int id, cv::Point2d by) {
+    std::array<cv::Point2d, 4> q = tokens[static_cast<std::size_t>(id)].quad;
+    for (auto& p : q) p += by;
+    return q;
+  };
+  const int n = static_cast<int>(tokens.size());
+  struct Case {
+    const char* name;
+    std::vector<std::pair<int, std::array<cv::Point2d, 4>>> edits;
+    std::vector<std::array<cv::Point2d, 4>> added;
+  };
+  const std::vector<Case> cases = {
+      {"nudged quad", {{n / 2, shifted(n / 2, {2, 1})}}, {}},
+      {"quad moved far", {{3, shifted(3, {0.3 * img.cols, 0.25 * img.rows})}}, {}},
+      {"added node", {}, {shifted(5, {0, 40})}},
+      {"several", {{1, shifted(1, {-4, 3})}, {n - 1, shifted(n - 1, {60, -30})}, {1, shifted(1, {9, 0})}},
+       {shifted(7, {25, 0}), shifted(n / 3, {-30, 50})}},
+  };
+  for (const Case& c : cases) {
+    std::vector<Token> edited = tokens;
+    std::vector<int> changed;
+    std::vector<cv::Point2d> oldCentres;
+    for (const auto& q : c.added) {
+      changed.push_back(static_cast<int>(edited.size()));
+      edited.push_back(tokenFromCorners(q, 1.0));
+    }
+    for (const auto& [id, q] : c.edits) {
+      oldCentres.push_back(edited[static_cast<std::size_t>(id)].center);
+      edited[static_cast<std::size_t>(id)] = tokenFromCorners(q, edited[static_cast<std::size_t>(id)].score);
+      changed.push_back(id);
+    }
+    const LatticeGraph full = buildGraph(edited, TokenKind::Quad, img, mo);
+    LatticeGraph inc = base;
+    inc.tokens = edited;
+    updateGraph(inc, changed, oldCentres, img);
+    EXPECT_FALSE(inc.pools) << c.name;  // stale after the edit
+    ASSERT_EQ(full.size(), inc.size());
+    int candidates = 0;
+    for (int d = 0; d < 2; ++d)
+      for (int k = 0; k < full.size(); ++k) {
+        for (const auto* lists : {&full.out, &full.in}) {
+          const auto& a = (*lists)[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)];
+          const auto& b = (lists == &full.out ? inc.out : inc.in)[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)];
+          ASSERT_EQ(a.size(), b.size()) << c.name << " node " << k << " dir " << d;
+          for (std::size_t i = 0; i < a.size(); ++i) {
+            ASSERT_EQ(a[i].node, b[i].node) << c.name << " node " << k;
+            EXPECT_EQ(a[i].escore, b[i].escore) << c.name << " node " << k;
+            EXPECT_EQ(a[i].logB, b[i].logB) << c.name << " node " << k;
+          }
+          candidates += static_cast<int>(a.size());
+        }
+      }
+    EXPECT_GT(candidates, 1000) << c.name;
+  }
+}
+
 }  // namespace
 }  // namespace fl::lattice

@@ -235,12 +235,15 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
         c.added_nodes.push_back(a);
       }
       const auto t3 = std::chrono::steady_clock::now();
-      solver.solve(c);
+      const std::clock_t c3 = std::clock();
+      const lattice::LatticeResult q = solver.solve(c);
+      ms["re-solve-quad-cpu"].push_back(1000.0 * static_cast<double>(std::clock() - c3) / CLOCKS_PER_SEC);
       ms["re-solve-quad"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t3).count());
+      ms["re-solve-quad-graph"].push_back(q.timings_ms.graph);
     }
     nlohmann::json run = {{"width", img.cols}, {"height", img.rows}, {"tokens", tokens}};
     for (const char* stage : {"tokens", "graph", "mcmc", "total", "total-cpu", "re-solve-full", "re-solve", "re-solve-cpu",
-                              "re-solve-quad"}) {
+                              "re-solve-quad", "re-solve-quad-graph", "re-solve-quad-cpu"}) {
       auto v = ms[stage];
       std::sort(v.begin(), v.end());
       const double mn = v.front(), med = v[v.size() / 2];
@@ -276,6 +279,7 @@ struct EvalArgs {
   std::string rectify = "none";
   std::string out;              // overlays (truth red, detections green) when set
   int max_rectangles = 700;
+  std::vector<double> extra_scales;  // multi-scale rectangle hypotheses (RectangleTokenizerOptions)
   std::uint64_t seed = 1;
 };
 
@@ -399,6 +403,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.rectangles.tau_theta = a.tau_theta > 0 ? a.tau_theta : (rectified ? 0.1 : 0.3);
   if (a.work_side > 0) o.max_image_side = std::max(o.min_image_side, a.work_side);
   o.rectangles.max_rectangles = a.max_rectangles;
+  o.rectangles.extra_scales = a.extra_scales;
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
@@ -531,6 +536,8 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--rectify", a->rectify, "none or auto (vanishing-point rectification first)")
         ->check(CLI::IsMember({"none", "auto"}))->capture_default_str();
     e->add_option("--out", a->out, "Write overlays here (truth red, detections green)");
+    e->add_option("--extra-scales", a->extra_scales,
+                  "Also make rectangle hypotheses on the image downscaled by these factors (e.g. 0.5)");
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();

@@ -30,6 +30,7 @@ void RectangleTokenizerOptions::Check() const {
   require(max_rectangles >= 1, "max_rectangles", "must be >= 1");
   require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
   require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
+  for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
 }
 
 void DotTokenizerOptions::Check() const {
@@ -312,10 +313,13 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   return lines;
 }
 
-std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
-                                   const JobContext& ctx) {
-  options.Check();
-  const cv::Mat gray = toGray8(image);
+namespace {
+
+// The hypotheses of one scale (§5.3.1): line segments, all pairs of roughly parallel segments
+// passing the interior-angle test, ranked by mean boundary gradient, the best 3 x max_rectangles
+// refined on the image edges and re-scored. Coordinates of `gray`.
+std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokenizerOptions& options,
+                                     const JobContext& ctx) {
   ctx.setProgress(0.0, "line segments");
   const std::vector<LineSegment> lines = detectLineSegments(gray, options, ctx);
   ctx.throwIfCancelled();
@@ -394,6 +398,45 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
     t.score = quadScore(gx, gy, t, &t.alignment);
     refined.push_back(t);
+  }
+  return refined;
+}
+
+}  // namespace
+
+std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
+                                   const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  const int scales = 1 + static_cast<int>(options.extra_scales.size());
+  std::vector<Token> refined = refinedHypotheses(gray, options, ctx.sub(0.0, 1.0 / scales));
+  if (!options.extra_scales.empty()) {
+    cv::Mat gx, gy;
+    cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.25);
+    cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
+    for (std::size_t si = 0; si < options.extra_scales.size(); ++si) {
+      const double f = options.extra_scales[si];
+      cv::Mat small;
+      cv::resize(gray, small, cv::Size(), f, f, cv::INTER_AREA);
+      if (std::min(small.cols, small.rows) < 16) continue;
+      RectangleTokenizerOptions so = options;
+      so.min_side = std::max(2.0, options.min_side * f);
+      const std::vector<Token> coarse =
+          refinedHypotheses(small, so, ctx.sub(double(si + 1) / scales, double(si + 2) / scales));
+      // Back to full size, refined and scored on the full image like the others.
+      for (std::size_t i = 0; i < coarse.size(); ++i) {
+        if (i % 32 == 0) ctx.throwIfCancelled();
+        std::array<cv::Point2d, 4> q = coarse[i].quad;
+        for (auto& p : q) p = (p + cv::Point2d(0.5, 0.5)) / f - cv::Point2d(0.5, 0.5);
+        Token t = tokenFromCorners(q, 0.0);
+        if (!refineQuad(gx, gy, t, options.refine_radius)) continue;
+        t = tokenFromCorners(t.quad, 0.0);
+        if (maxAbsCos(t.quad) >= options.tau_theta) continue;
+        if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
+        t.score = quadScore(gx, gy, t, &t.alignment);
+        refined.push_back(t);
+      }
+    }
   }
   std::stable_sort(refined.begin(), refined.end(),
                    [](const Token& a, const Token& b) { return a.score > b.score; });

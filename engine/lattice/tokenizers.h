@@ -36,6 +36,11 @@ struct RectangleTokenizerOptions {
   int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
   double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
   double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
+  // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
+  // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with
+  // the others. Coarser edges bridge the breaks fine texture (railings, shutters, mullions) cuts
+  // into a window's frame. Empty = one scale.
+  std::vector<double> extra_scales;
   void Check() const;
 };
 

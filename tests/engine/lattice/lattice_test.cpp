@@ -443,6 +443,42 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
   std::printf("[facade] mean F1 %.3f over %d seeds\n", f1Sum / f1Count, f1Count);
 }
 
+// Multi-scale rectangle hypotheses (RectangleTokenizerOptions::extra_scales): the half-size
+// image's hypotheses, mapped back and refined on the full image, keep every window covered and
+// stay in full-image coordinates; bad factors are option errors.
+TEST(LatticeTokens, ExtraScalesKeepTheWindowsCovered) {
+  synth::FacadeOptions fo;
+  fo.seed = 5;
+  const synth::FacadeTexture tex = synth::generateFacade(fo);
+  const cv::Mat img = synth::toBgr8(tex.image);
+  RectangleTokenizerOptions one, two;
+  two.extra_scales = {0.5};
+  auto covered = [&](const std::vector<Token>& toks) {
+    int hit = 0;
+    for (const auto& w : tex.windows)
+      for (const auto& t : toks)
+        if (quadIoU(t.quad, w.rect) >= 0.5) {
+          ++hit;
+          break;
+        }
+    return hit;
+  };
+  const std::vector<Token> a = rectangleTokens(img, one), b = rectangleTokens(img, two);
+  const int ha = covered(a), hb = covered(b);
+  std::printf("[extra scales] windows covered: one scale %d/%zu, + 0.5: %d/%zu\n", ha, tex.windows.size(), hb,
+              tex.windows.size());
+  EXPECT_GE(hb, static_cast<int>(0.95 * tex.windows.size()));
+  for (const auto& t : b)
+    for (const auto& p : t.quad) {
+      EXPECT_GT(p.x, -5.0);
+      EXPECT_LT(p.x, img.cols + 5.0);
+      EXPECT_GT(p.y, -5.0);
+      EXPECT_LT(p.y, img.rows + 5.0);
+    }
+  two.extra_scales = {1.5};
+  EXPECT_THROW(two.Check(), OptionError);
+}
+
 TEST(LatticeBench, Facade800x600) {
   synth::FacadeOptions fo;
   fo.seed = 9;

@@ -30,6 +30,7 @@ void RectangleTokenizerOptions::Check() const {
   require(max_rectangles >= 1, "max_rectangles", "must be >= 1");
   require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
   require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
+  for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
 }
 
 void DotTokenizerOptions::Check() const {
@@ -174,7 +175,8 @@ bool refineQuad(const cv::Mat& gx, const cv::Mat& gy, Token& t, int radius) {
 }  // namespace
 
 std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
-                                            const RectangleTokenizerOptions& options) {
+                                            const RectangleTokenizerOptions& options,
+                                            const JobContext& ctx) {
   options.Check();
   const cv::Mat gray = toGray8(image);
   cv::Mat blurred, edges;
@@ -214,6 +216,9 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   std::vector<EdgePixel> pixels;
   std::vector<float> patch(static_cast<std::size_t>(ks * ks));
   for (int y = 0; y < edges.rows; ++y) {
+    // Cancellation (issue 8: <= 200 ms): an edge-dense row costs ~8 x 361 MACs per edge pixel,
+    // a few ms on a loaded core for a few rows; the stop token is an atomic load.
+    if (y % 4 == 0) ctx.throwIfCancelled();
     const uchar* er = edges.ptr<uchar>(y);
     for (int x = 0; x < edges.cols; ++x) {
       if (!er[x]) continue;
@@ -238,6 +243,7 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   std::vector<LineSegment> lines;
   cv::Mat mask(edges.size(), CV_8U), labels;
   for (int b = 0; b < nb; ++b) {
+    ctx.throwIfCancelled();
     mask.setTo(0);
     for (const auto& p : pixels)
       if (p.bin == b) mask.at<uchar>(p.y, p.x) = 255;
@@ -307,12 +313,15 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   return lines;
 }
 
-std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
-                                   const JobContext& ctx) {
-  options.Check();
-  const cv::Mat gray = toGray8(image);
+namespace {
+
+// The hypotheses of one scale (§5.3.1): line segments, all pairs of roughly parallel segments
+// passing the interior-angle test, ranked by mean boundary gradient, the best 3 x max_rectangles
+// refined on the image edges and re-scored. Coordinates of `gray`.
+std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokenizerOptions& options,
+                                     const JobContext& ctx) {
   ctx.setProgress(0.0, "line segments");
-  const std::vector<LineSegment> lines = detectLineSegments(gray, options);
+  const std::vector<LineSegment> lines = detectLineSegments(gray, options, ctx);
   ctx.throwIfCancelled();
   ctx.setProgress(0.4, "rectangle hypotheses");
 
@@ -325,7 +334,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
   // pass the interior-angle test max |cos θ_l| < τ_θ (§5.3.1).
   std::vector<Token> hyps;
   for (std::size_t i = 0; i < lines.size(); ++i) {
-    if (i % 64 == 0) ctx.throwIfCancelled();
+    if (i % 8 == 0) ctx.throwIfCancelled();  // each i pairs with up to thousands of lines
     const LineSegment& li = lines[i];
     const cv::Point2d di = (li.b - li.a) / std::max(1e-9, li.length());
     for (std::size_t j = i + 1; j < lines.size(); ++j) {
@@ -389,6 +398,45 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
     t.score = quadScore(gx, gy, t, &t.alignment);
     refined.push_back(t);
+  }
+  return refined;
+}
+
+}  // namespace
+
+std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenizerOptions& options,
+                                   const JobContext& ctx) {
+  options.Check();
+  const cv::Mat gray = toGray8(image);
+  const int scales = 1 + static_cast<int>(options.extra_scales.size());
+  std::vector<Token> refined = refinedHypotheses(gray, options, ctx.sub(0.0, 1.0 / scales));
+  if (!options.extra_scales.empty()) {
+    cv::Mat gx, gy;
+    cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.25);
+    cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
+    for (std::size_t si = 0; si < options.extra_scales.size(); ++si) {
+      const double f = options.extra_scales[si];
+      cv::Mat small;
+      cv::resize(gray, small, cv::Size(), f, f, cv::INTER_AREA);
+      if (std::min(small.cols, small.rows) < 16) continue;
+      RectangleTokenizerOptions so = options;
+      so.min_side = std::max(2.0, options.min_side * f);
+      const std::vector<Token> coarse =
+          refinedHypotheses(small, so, ctx.sub(double(si + 1) / scales, double(si + 2) / scales));
+      // Back to full size, refined and scored on the full image like the others.
+      for (std::size_t i = 0; i < coarse.size(); ++i) {
+        if (i % 32 == 0) ctx.throwIfCancelled();
+        std::array<cv::Point2d, 4> q = coarse[i].quad;
+        for (auto& p : q) p = (p + cv::Point2d(0.5, 0.5)) / f - cv::Point2d(0.5, 0.5);
+        Token t = tokenFromCorners(q, 0.0);
+        if (!refineQuad(gx, gy, t, options.refine_radius)) continue;
+        t = tokenFromCorners(t.quad, 0.0);
+        if (maxAbsCos(t.quad) >= options.tau_theta) continue;
+        if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
+        t.score = quadScore(gx, gy, t, &t.alignment);
+        refined.push_back(t);
+      }
+    }
   }
   std::stable_sort(refined.begin(), refined.end(),
                    [](const Token& a, const Token& b) { return a.score > b.score; });

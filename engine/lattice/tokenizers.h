@@ -36,15 +36,22 @@ struct RectangleTokenizerOptions {
   int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
   double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
   double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
+  // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
+  // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with
+  // the others. Coarser edges bridge the breaks fine texture (railings, shutters, mullions) cuts
+  // into a window's frame. Empty = one scale.
+  std::vector<double> extra_scales;
   void Check() const;
 };
 
 // Straight lines of §5.3.1: Canny edge pixels, orientation bin of the strongest of
 // `orientations` oriented edge filters (first derivative of an elongated Gaussian, the RFS
 // edge filters at one scale; not Sobel), 8-connected components per bin, weighted
-// least-squares line fit (weights = filter response), >= min_line_pixels pixels.
+// least-squares line fit (weights = filter response), >= min_line_pixels pixels. Polls `ctx`
+// for cancellation every few image rows (the filter bank is the tokenizer's longest loop).
 std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
-                                            const RectangleTokenizerOptions& options);
+                                            const RectangleTokenizerOptions& options,
+                                            const JobContext& ctx = JobContext());
 
 // Rectangle (quadrilateral) hypotheses of §5.3.1 from all pairs of roughly parallel segments
 // passing the interior-angle test, corners refined on image edges, ranked by mean boundary

@@ -35,6 +35,9 @@ find_package(CLI11 REQUIRED)
 # GeoTIFF maps, their CRS and WGS84 -> map CRS (OGR/PROJ); linked PRIVATE into engine/aerial.
 find_package(GDAL 3 REQUIRED)
 find_package(Threads REQUIRED)
+# Eigen's configuration, the same in every target, and Ceres linked shared so no Eigen code
+# compiled with other flags enters our links (cmake/FacadelabEigen.cmake: the fitPpca ASan report).
+include(cmake/FacadelabEigen.cmake)
 
 if(FACADELAB_BUILD_UI)
   find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets Concurrent OpenGL OpenGLWidgets Svg Test)

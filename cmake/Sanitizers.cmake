@@ -57,7 +57,8 @@ endif()
 #   check_initialization_order, strict_init_order: static-init-order bugs between our TUs.
 #   detect_stack_use_after_return is off: it doubles the stack use of the deep OpenCV calls.
 # No suppressions are needed so far: OpenCV, libpng/libjpeg/libtiff, tinyxml2 and libstdc++
-# are not instrumented but link cleanly, and no system-library leak is reported by the engine
+# are not instrumented but link cleanly (a static, non-instrumented Ceres did not: its Eigen
+# heap functions replaced ours, see cmake/FacadelabEigen.cmake), and no system-library leak is reported by the engine
 # and CLI tests (add a `suppressions=` file here, with a comment per entry, if one appears).
 set(_facadelab_san_src "${CMAKE_BINARY_DIR}/facadelab_sanitizer_defaults.cpp")
 file(CONFIGURE OUTPUT "${_facadelab_san_src}" CONTENT [[

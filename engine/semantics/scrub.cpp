@@ -205,10 +205,16 @@ Ppca fitPpca(const RowMat& Y, const std::vector<std::uint8_t>& obs /* D x N */, 
     }
     Eigen::MatrixXd Stot = Eigen::MatrixXd::Zero(q, q);
     std::vector<Eigen::MatrixXd> S(static_cast<std::size_t>(N));
+    // M_n = A_n + v I is symmetric positive definite (A_n = sum of w_d w_d^T over the tile's
+    // observed rows, v > 0): one LDLT factorisation gives the posterior mean M_n^-1 B_n and
+    // covariance v M_n^-1 by solves, with no explicit inverse (better conditioned than the
+    // LU-based .inverse() used before, and robust when A_n = WtW - (unobserved rows) loses a
+    // little definiteness to cancellation).
+    Eigen::LDLT<Eigen::MatrixXd> post(q);
     for (Eigen::Index n = 0; n < N; ++n) {
-      const Eigen::MatrixXd Minv = (A[static_cast<std::size_t>(n)] + m.v * I).inverse();
-      m.Z.col(n) = Minv * B.col(n);
-      Sig[static_cast<std::size_t>(n)] = m.v * Minv;
+      post.compute(A[static_cast<std::size_t>(n)] + m.v * I);
+      m.Z.col(n) = post.solve(B.col(n));
+      Sig[static_cast<std::size_t>(n)] = m.v * post.solve(I);
       S[static_cast<std::size_t>(n)] = m.Z.col(n) * m.Z.col(n).transpose() + Sig[static_cast<std::size_t>(n)];
       Stot += S[static_cast<std::size_t>(n)];
     }

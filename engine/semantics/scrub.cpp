@@ -92,7 +92,7 @@ void madOutliers(TileData& t, const RowMat& smooth, const TileGrid& g, const Scr
         if (t.inside[static_cast<std::size_t>(p) * N + n]) vals.push_back(smooth(3 * p + ch, static_cast<Eigen::Index>(n)));
       if (vals.size() < 3) break;
       const double md = median(vals);
-      med3[static_cast<std::size_t>(3 * p + ch)] = md;
+      med3[3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)] = md;
       for (auto& v : vals) v = std::abs(v - md);
       m += median(vals);
       if (ch == 2) mad[static_cast<std::size_t>(p)] = m;
@@ -109,7 +109,7 @@ void madOutliers(TileData& t, const RowMat& smooth, const TileGrid& g, const Scr
       if (!t.inside[static_cast<std::size_t>(p) * N + n]) continue;
       double e = 0;
       for (int ch = 0; ch < 3; ++ch)
-        e += std::abs(smooth(3 * p + ch, static_cast<Eigen::Index>(n)) - med3[static_cast<std::size_t>(3 * p + ch)]);
+        e += std::abs(smooth(3 * p + ch, static_cast<Eigen::Index>(n)) - med3[3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)]);
       if (e > thr) t.outlier[static_cast<std::size_t>(p) * N + n] = 1;
     }
   }
@@ -410,6 +410,7 @@ void ScrubOptions::Check() const {
 
 TileGrid tileGrid(const std::vector<cv::Rect2d>& windows, cv::Size size, int margin) {
   std::vector<GridWindow> gw;
+  gw.reserve(windows.size());
   for (const auto& r : windows) gw.push_back({r, 0, 0});
   const GridParams p = estimateGrid(gw);
   std::map<int, std::vector<double>> colX, rowY;
@@ -481,7 +482,7 @@ ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& win
     for (int p = 0; p < t.P; ++p)
       for (std::size_t n = 0; n < N; ++n)
         if (t.inside[at(p, n)] && !t.outlier[at(p, n)])
-          for (int ch = 0; ch < 3; ++ch) obs[static_cast<std::size_t>(3 * p + ch) * N + n] = 1;
+          for (int ch = 0; ch < 3; ++ch) obs[(3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)) * N + n] = 1;
     const int q = std::min(o.bases, t.N - 1);
     const Ppca m = fitPpca(t.X, obs, q, o.iterations, sub);
     res.bases = q;

@@ -24,8 +24,9 @@ done
 if [ ! -f "$BUILD/compile_commands.json" ]; then
   BUILD=$ROOT/build-lint
   log "no compile_commands.json: configuring $BUILD (UI off)"
+  mkdir -p "$BUILD"
   cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFACADELAB_BUILD_UI=OFF \
-    >"$BUILD.configure.log" 2>&1 || { cat "$BUILD.configure.log"; exit 1; }
+    >"$BUILD/configure.log" 2>&1 || { cat "$BUILD/configure.log"; exit 1; }
 fi
 
 if [ $# -gt 0 ]; then

@@ -92,7 +92,7 @@ void madOutliers(TileData& t, const RowMat& smooth, const TileGrid& g, const Scr
         if (t.inside[static_cast<std::size_t>(p) * N + n]) vals.push_back(smooth(3 * p + ch, static_cast<Eigen::Index>(n)));
       if (vals.size() < 3) break;
       const double md = median(vals);
-      med3[static_cast<std::size_t>(3 * p + ch)] = md;
+      med3[3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)] = md;
       for (auto& v : vals) v = std::abs(v - md);
       m += median(vals);
       if (ch == 2) mad[static_cast<std::size_t>(p)] = m;
@@ -109,7 +109,7 @@ void madOutliers(TileData& t, const RowMat& smooth, const TileGrid& g, const Scr
       if (!t.inside[static_cast<std::size_t>(p) * N + n]) continue;
       double e = 0;
       for (int ch = 0; ch < 3; ++ch)
-        e += std::abs(smooth(3 * p + ch, static_cast<Eigen::Index>(n)) - med3[static_cast<std::size_t>(3 * p + ch)]);
+        e += std::abs(smooth(3 * p + ch, static_cast<Eigen::Index>(n)) - med3[3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)]);
       if (e > thr) t.outlier[static_cast<std::size_t>(p) * N + n] = 1;
     }
   }
@@ -205,10 +205,16 @@ Ppca fitPpca(const RowMat& Y, const std::vector<std::uint8_t>& obs /* D x N */, 
     }
     Eigen::MatrixXd Stot = Eigen::MatrixXd::Zero(q, q);
     std::vector<Eigen::MatrixXd> S(static_cast<std::size_t>(N));
+    // M_n = A_n + v I is symmetric positive definite (A_n = sum of w_d w_d^T over the tile's
+    // observed rows, v > 0): one LDLT factorisation gives the posterior mean M_n^-1 B_n and
+    // covariance v M_n^-1 by solves, with no explicit inverse (better conditioned than the
+    // LU-based .inverse() used before, and robust when A_n = WtW - (unobserved rows) loses a
+    // little definiteness to cancellation).
+    Eigen::LDLT<Eigen::MatrixXd> post(q);
     for (Eigen::Index n = 0; n < N; ++n) {
-      const Eigen::MatrixXd Minv = (A[static_cast<std::size_t>(n)] + m.v * I).inverse();
-      m.Z.col(n) = Minv * B.col(n);
-      Sig[static_cast<std::size_t>(n)] = m.v * Minv;
+      post.compute(A[static_cast<std::size_t>(n)] + m.v * I);
+      m.Z.col(n) = post.solve(B.col(n));
+      Sig[static_cast<std::size_t>(n)] = m.v * post.solve(I);
       S[static_cast<std::size_t>(n)] = m.Z.col(n) * m.Z.col(n).transpose() + Sig[static_cast<std::size_t>(n)];
       Stot += S[static_cast<std::size_t>(n)];
     }
@@ -404,6 +410,7 @@ void ScrubOptions::Check() const {
 
 TileGrid tileGrid(const std::vector<cv::Rect2d>& windows, cv::Size size, int margin) {
   std::vector<GridWindow> gw;
+  gw.reserve(windows.size());
   for (const auto& r : windows) gw.push_back({r, 0, 0});
   const GridParams p = estimateGrid(gw);
   std::map<int, std::vector<double>> colX, rowY;
@@ -475,7 +482,7 @@ ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& win
     for (int p = 0; p < t.P; ++p)
       for (std::size_t n = 0; n < N; ++n)
         if (t.inside[at(p, n)] && !t.outlier[at(p, n)])
-          for (int ch = 0; ch < 3; ++ch) obs[static_cast<std::size_t>(3 * p + ch) * N + n] = 1;
+          for (int ch = 0; ch < 3; ++ch) obs[(3 * static_cast<std::size_t>(p) + static_cast<std::size_t>(ch)) * N + n] = 1;
     const int q = std::min(o.bases, t.N - 1);
     const Ppca m = fitPpca(t.X, obs, q, o.iterations, sub);
     res.bases = q;

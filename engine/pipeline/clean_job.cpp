@@ -354,7 +354,8 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   }
   r.mosaic.undistorted.clear();
   r.mosaic.warped.clear();  // the frames are large; callers that need them run the mosaic job
-  ctx.publishPreview(r.clean, "clean");
+  // No preview of the finished clean: the result lands right after, and the last preview stays
+  // the fill counts of the last stage (the editor shows them until the result replaces them).
   ctx.setProgress(1.0, "done");
   return r;
 }

@@ -188,6 +188,13 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   QVERIFY(button->isEnabled());
   QSignalSpy progress(w->jobRunner(), &JobRunner::progressChanged);
   QSignalSpy previews(w->jobRunner(), &JobRunner::previewChanged);
+  // Counts shown by the workspace, seen at each preview (its slot runs before this one): a
+  // fast Stage 1/2 may show them only once, just before the result lands (JobRunner delivers a
+  // job's last preview then), between two polls of the loop below.
+  bool sawCounts = false;
+  connect(w->jobRunner(), &JobRunner::previewChanged, ws, [&]() {
+    sawCounts |= ws->cleanCounts()->isVisible() && ws->cleanCounts()->text().contains(QStringLiteral(" filled, "));
+  });
   QElapsedTimer t;
   t.start();
   QTest::mouseClick(button, Qt::LeftButton);
@@ -197,7 +204,7 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   QVERIFY(!ws->action(QStringLiteral("clean"))->isEnabled());  // one job at a time
   QVERIFY(!ws->cleanPanel()->isEnabled());                     // options locked while it runs
   // Live filling: a preview layer appears in the view while the job runs.
-  bool sawPreviewLayer = false, sawStage1Text = false, sawEta = false, sawCounts = false;
+  bool sawPreviewLayer = false, sawStage1Text = false, sawEta = false;
   while (w->jobRunner()->isBusy() && t.elapsed() < 120000) {
     QTest::qWait(5);
     sawCounts |= ws->cleanCounts()->isVisible() && ws->cleanCounts()->text().contains(QStringLiteral(" filled, "));

@@ -1,5 +1,8 @@
 #include "ui/jobs/job_runner.h"
 
+#include <algorithm>
+#include <cstdint>
+
 #include <QCoreApplication>
 #include <QEventLoop>
 #include <QMetaObject>
@@ -63,9 +66,27 @@ bool JobRunner::startErased(const QString& title, Document* target, ErasedWork w
     {
       std::lock_guard lock(throttle->mutex);
       const auto now = Clock::now();
-      if (throttle->previewPending || now - throttle->lastPreview < kPreviewInterval) return;
+      if (throttle->previewPending || now - throttle->lastPreview < kPreviewInterval) {
+        // Too soon: kept as the trailing preview (the newest wins), delivered when the
+        // interval has passed.
+        throttle->trailing = image.clone();
+        throttle->trailingLabel = label;
+        if (throttle->trailingScheduled) return;
+        throttle->trailingScheduled = true;
+        const auto left = kPreviewInterval - (now - throttle->lastPreview);
+        const int waitMs = static_cast<int>(
+            std::max<std::int64_t>(1, std::chrono::duration_cast<std::chrono::milliseconds>(left).count()));
+        QMetaObject::invokeMethod(
+            self,
+            [self, throttle, waitMs]() {
+              QTimer::singleShot(waitMs, self, [self, throttle]() { self->deliverTrailingPreview(throttle); });
+            },
+            Qt::QueuedConnection);
+        return;
+      }
       throttle->previewPending = true;
       throttle->lastPreview = now;
+      throttle->trailing.release();  // older than this one
     }
     QImage img = toQImage(image);  // converted here, on the worker
     const QString l = QString::fromStdString(label);
@@ -124,8 +145,26 @@ void JobRunner::cancel() {
   Q_EMIT progressChanged(-1.0, tr("cancelling…"));
 }
 
+void JobRunner::deliverTrailingPreview(const std::shared_ptr<Throttle>& throttle) {
+  cv::Mat image;
+  std::string label;
+  {
+    std::lock_guard lock(throttle->mutex);
+    throttle->trailingScheduled = false;
+    if (throttle->trailing.empty()) return;
+    image = std::move(throttle->trailing);
+    throttle->trailing.release();
+    label = std::move(throttle->trailingLabel);
+    throttle->lastPreview = Clock::now();
+  }
+  if (busy_ && throttle == throttle_) Q_EMIT previewChanged(toQImage(image), QString::fromStdString(label));
+}
+
 void JobRunner::onWorkerDone(Outcome outcome, const QString& message, std::function<void()> apply) {
   if (worker_.joinable()) worker_.join();  // the worker has nothing left to do but return
+  // The last preview the job published is shown before its result lands (a stage faster than
+  // the preview interval still shows its final state once).
+  if (outcome == Outcome::Succeeded && !stop_.stop_requested() && throttle_) deliverTrailingPreview(throttle_);
   // A job that finished while a stop was pending counts as cancelled: nothing changes.
   if (stop_.stop_requested() && outcome == Outcome::Succeeded) outcome = Outcome::Cancelled;
   const double seconds = clock_.nsecsElapsed() * 1e-9;

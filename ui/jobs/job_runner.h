@@ -24,6 +24,8 @@
 #include <QString>
 #include <QUndoCommand>
 
+#include <opencv2/core.hpp>
+
 #include "engine/core/job.h"
 #include "ui/documents/document.h"
 
@@ -100,7 +102,15 @@ class JobRunner : public QObject {
     std::chrono::steady_clock::time_point lastPreview{};
     std::string lastStage;
     bool previewPending = false;
+    // Trailing edge of the preview throttle: the newest preview that came too soon, delivered
+    // once the interval has passed (or, for a job that succeeds, just before its result lands),
+    // so that the last state of a stage (e.g. Stage 1's final fill counts) is never lost.
+    cv::Mat trailing;
+    std::string trailingLabel;
+    bool trailingScheduled = false;
   };
+  // GUI thread: emits `throttle`'s trailing preview, if any and if it belongs to the running job.
+  void deliverTrailingPreview(const std::shared_ptr<Throttle>& throttle);
 
   std::jthread worker_;
   std::stop_source stop_;

@@ -74,6 +74,63 @@ TEST(Completion, RecoversHiddenWindowsAndHallucinatesNone) {
   EXPECT_EQ(inferredTotal, found);
 }
 
+// Fig. 6.2: irregular spacing. Bays alternate 70 px and 120 px apart and the floors have
+// different heights (50, 60, 40 px); two windows are missing. The adaptive variant (§6.1) puts
+// them exactly where their row and column neighbours say (IoU 1 up to rounding), sized like the
+// horizontal neighbour; the regular grid (median t-vectors) misplaces at least one of them. No
+// extra window appears in the wide bays.
+TEST(Completion, IrregularSpacingAdaptiveAlignsWithNeighbours) {
+  const double xs[] = {55, 125, 245, 315, 435}, ys[] = {65, 175, 265}, hs[] = {50, 60, 40};
+  std::vector<cv::Rect2d> detected, hidden;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const cv::Rect2d w(xs[c] - 15, ys[r] - hs[r] / 2, 30, hs[r]);
+      ((r == 1 && c == 2) || (r == 2 && c == 4) ? hidden : detected).push_back(w);
+    }
+  double worst[2] = {1, 1};
+  int inferred[2] = {0, 0};
+  for (CompletionMode mode : {CompletionMode::Regular, CompletionMode::Adaptive}) {
+    CompletionOptions o;
+    o.mode = mode;
+    const CompletionResult r = completeLattice(detected, {500, 320}, o, cv::Rect2d(20, 20, 450, 280));
+    const int m = mode == CompletionMode::Adaptive;
+    inferred[m] = r.inferred;
+    for (const auto& h : hidden) {
+      double best = 0;
+      for (const auto& w : r.windows)
+        if (w.inferred) best = std::max(best, rectIou(w.rect, h));
+      worst[m] = std::min(worst[m], best);
+    }
+    std::printf("[ complete ] irregular %-8s: %d inferred, worst IoU with the hidden windows %.3f\n",
+                toString(mode).c_str(), r.inferred, worst[m]);
+  }
+  EXPECT_EQ(inferred[1], 2);
+  EXPECT_GT(worst[1], 0.99);
+  EXPECT_LT(worst[0], worst[1]);
+}
+
+// A wide blank bay in an irregular facade: the grid's empty columns there are plain wall in the
+// wall mask, so nothing is inferred in them (§6.1 with §6.3's mask).
+TEST(Completion, BlankBayInAnIrregularFacadeGetsNoWindow) {
+  const double xs[] = {55, 125, 345, 415};
+  std::vector<cv::Rect2d> detected;
+  cv::Mat wall(320, 500, CV_8U, cv::Scalar(255));
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const cv::Rect2d w(xs[c] - 15, 40 + 100 * r, 30, 50);
+      detected.push_back(w);
+      wall(cv::Rect(w)).setTo(0);
+    }
+  CompletionOptions o;
+  const CompletionResult without = completeLattice(detected, {500, 320}, o, cv::Rect2d(20, 20, 450, 280));
+  const CompletionResult with = completeLattice(detected, {500, 320}, o, cv::Rect2d(20, 20, 450, 280), wall);
+  std::printf("[ complete ] blank bay: grid %d x %d, %d inferred without the wall mask, %d with (%d rejected as wall)\n",
+              without.grid.rows, without.grid.cols, without.inferred, with.inferred, with.rejected_wall);
+  ASSERT_GT(without.inferred, 0) << "the bay should leave empty grid columns";
+  EXPECT_EQ(with.inferred, 0);
+  EXPECT_EQ(with.rejected_wall, without.inferred);
+}
+
 TEST(Completion, GridParametersOfARegularLattice) {
   std::vector<GridWindow> w;
   for (int r = 0; r < 3; ++r)

@@ -2,5 +2,5 @@
 # grammar parse and split editing, project round trip, exports, bad input.
 facadelab_ui_test(ui_facade_test SOURCES facade_test.cpp TESTS
   findWindowsOverlayAndUndo dragCornerMovesQuadOneUndoStep removeAndPinEdgesThenResolve
-  addAndDeleteNode parseDragSplitLockAndReparse saveReloadAutosaveAndExport
+  addAndDeleteNode parseDragSplitLockAndReparse splitEditorAddsAndRemovesSplits saveReloadAutosaveAndExport
   blankWallAndNoImageReportClearly cancelFindWindowsLeavesDocument)

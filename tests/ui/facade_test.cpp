@@ -117,6 +117,7 @@ class FacadeTest : public QObject {
   void removeAndPinEdgesThenResolve();
   void addAndDeleteNode();
   void parseDragSplitLockAndReparse();
+  void splitEditorAddsAndRemovesSplits();
   void saveReloadAutosaveAndExport();
   void blankWallAndNoImageReportClearly();
   void cancelFindWindowsLeavesDocument();
@@ -480,6 +481,102 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   for (int i = 0; i < 3; ++i) doc->undoStack()->undo();
   QVERIFY(doc->grammar().tree.toJson() == g0.tree.toJson());
   QVERIFY(doc->grammar().constraints.fixed.empty() && doc->grammar().constraints.leaves.empty());
+}
+
+// The split editor's add and remove (issue 5): Ctrl+click a pane splits it through the click
+// (left/right; Ctrl+Shift: top/bottom), Ctrl+right-click a line removes it; each is one undo
+// step that changes the tree and p_w together, and a re-parse keeps the added split.
+void FacadeTest::splitEditorAddsAndRemovesSplits() {
+  auto w = makeWindow();
+  QVERIFY(openAndFind(*w));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  fl::ui::ImageView* view = ws->view();
+  triggerMenu(*w, QStringLiteral("parse"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const fl::ui::FacadeGrammar g0 = doc->grammar();
+  QVERIFY(!g0.empty());
+  const int p0 = doc->options().grammar.partitions;
+  QCOMPARE(g0.tree.leafCount(), p0);
+  QRectF near;
+  for (const auto& p : g0.quads.front()) near |= QRectF(p.x - 2, p.y - 2, 4, 4);
+  view->fitInView(near, Qt::KeepAspectRatio);
+  QApplication::processEvents();
+  chooseTool(ws, QStringLiteral("split"));
+
+  // Ctrl+click at 30 % across the largest pane of window 0.
+  std::vector<fl::ui::SplitGeometry> splits;
+  std::vector<fl::ui::LeafGeometry> leaves;
+  fl::ui::treeGeometry(g0.tree, splits, leaves);
+  const auto& leaf = *std::max_element(leaves.begin(), leaves.end(), [](const auto& a, const auto& b) {
+    return a.rect.area() < b.rect.area();
+  });
+  const QTransform t = fl::ui::windowTransform(g0.quads.front());
+  const QPointF at = t.map(QPointF(leaf.rect.x + 0.3 * leaf.rect.width, leaf.rect.y + 0.5 * leaf.rect.height));
+  QCOMPARE(fl::ui::splitAt(g0, at, 8.0 / view->zoom()).window, -1);
+  const int steps = doc->undoStack()->count();
+  // The ratio the click lands at (the view rounds to its pixels).
+  const QPointF clicked = t.inverted().map(view->mapToScene(view->mapFromScene(at)));
+  const double expectedRatio = (clicked.x() - leaf.rect.x) / leaf.rect.width;
+  {
+    const QPoint vp = view->mapFromScene(at);
+    mouse(view->viewport(), QEvent::MouseMove, vp, Qt::NoButton, Qt::NoButton, Qt::ControlModifier);
+    mouse(view->viewport(), QEvent::MouseButtonPress, vp, Qt::LeftButton, Qt::LeftButton, Qt::ControlModifier);
+    mouse(view->viewport(), QEvent::MouseButtonRelease, vp, Qt::LeftButton, Qt::NoButton, Qt::ControlModifier);
+  }
+  QCOMPARE(doc->undoStack()->count(), steps + 1);
+  const fl::ui::FacadeGrammar g1 = doc->grammar();
+  QCOMPARE(g1.tree.leafCount(), p0 + 1);
+  QCOMPARE(doc->options().grammar.partitions, p0 + 1);
+  const auto* added = fl::ui::findNode(g1.tree, leaf.path);
+  QVERIFY(added && !added->leaf);
+  QVERIFY(added->op == fl::grammar::SplitOp::HSplit);  // a vertical line: left/right panes
+  QVERIFY2(std::abs(added->ratio - expectedRatio) < 1e-6 && std::abs(added->ratio - 0.3) < 0.05,
+           qPrintable(QStringLiteral("%1 vs %2").arg(added->ratio).arg(expectedRatio)));
+  QVERIFY(g1.isFixed(leaf.path));
+  QCOMPARE(ws->panel()->parseTree()->topLevelItemCount(), 1);
+
+  // Re-parse around it: the added split is kept where it was put, with p_w + 1 panes.
+  triggerMenu(*w, QStringLiteral("reparse"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  const fl::ui::FacadeGrammar g2 = doc->grammar();
+  QCOMPARE(g2.tree.leafCount(), p0 + 1);
+  const auto* kept = fl::ui::findNode(g2.tree, leaf.path);
+  QVERIFY(kept && !kept->leaf && kept->op == fl::grammar::SplitOp::HSplit);
+  QVERIFY(std::abs(kept->ratio - added->ratio) < 1e-9);
+
+  // Ctrl+right-click the new line (in window 0) removes it: the pane is one leaf again.
+  std::vector<fl::ui::SplitGeometry> s2;
+  std::vector<fl::ui::LeafGeometry> l2;
+  fl::ui::treeGeometry(g2.tree, s2, l2);
+  const auto line = std::find_if(s2.begin(), s2.end(), [&](const auto& s) { return s.path == leaf.path; });
+  QVERIFY(line != s2.end());
+  const QPointF onLine = t.map(QPointF(line->region.x + line->ratio * line->region.width,
+                                       line->region.y + 0.5 * line->region.height));
+  QCOMPARE(fl::ui::splitAt(g2, onLine, 8.0 / view->zoom()).path, QString::fromStdString(leaf.path));
+  {
+    const QPoint vp = view->mapFromScene(onLine);
+    mouse(view->viewport(), QEvent::MouseMove, vp, Qt::NoButton, Qt::NoButton, Qt::ControlModifier);
+    mouse(view->viewport(), QEvent::MouseButtonPress, vp, Qt::RightButton, Qt::RightButton, Qt::ControlModifier);
+    mouse(view->viewport(), QEvent::MouseButtonRelease, vp, Qt::RightButton, Qt::NoButton, Qt::ControlModifier);
+  }
+  QCOMPARE(doc->undoStack()->count(), steps + 3);
+  QCOMPARE(doc->grammar().tree.leafCount(), p0);
+  QCOMPARE(doc->options().grammar.partitions, p0);
+  const auto* gone = fl::ui::findNode(doc->grammar().tree, leaf.path);
+  QVERIFY(gone && gone->leaf);
+  QVERIFY(!doc->grammar().isFixed(leaf.path));
+
+  // Undo brings the split and p_w back together; undo twice more restores the first parse.
+  doc->undoStack()->undo();
+  QCOMPARE(doc->grammar().tree.leafCount(), p0 + 1);
+  QCOMPARE(doc->options().grammar.partitions, p0 + 1);
+  doc->undoStack()->undo();
+  doc->undoStack()->undo();
+  QVERIFY(doc->grammar().tree.toJson() == g0.tree.toJson());
+  QCOMPARE(doc->options().grammar.partitions, p0);
 }
 
 void FacadeTest::saveReloadAutosaveAndExport() {

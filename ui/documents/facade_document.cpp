@@ -522,6 +522,56 @@ FacadeGrammar withSplitUnlocked(FacadeGrammar g, const std::string& path) {
   return g;
 }
 
+FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, gr::SplitOp op, double ratio) {
+  gr::ParseNode* n = findMutable(g.tree, path);
+  if (!n || !n->leaf) return g;
+  std::vector<SplitGeometry> splits;
+  std::vector<LeafGeometry> leaves;
+  treeGeometry(g.tree, splits, leaves);
+  std::vector<double> th;
+  for (const auto& sp : splits) th.push_back(sp.thickness);
+  double thickness = 0.01;
+  if (!th.empty()) {
+    std::nth_element(th.begin(), th.begin() + static_cast<std::ptrdiff_t>(th.size() / 2), th.end());
+    thickness = th[th.size() / 2];
+  }
+  thickness = std::clamp(thickness, 0.0, 0.2);
+  n->leaf = false;
+  n->op = op;
+  n->ratio = std::clamp(ratio, thickness + 0.05, 1.0 - thickness - 0.05);
+  n->thickness = thickness;
+  n->children.assign(2, gr::ParseNode());
+  n->children[0].path = path + "/0";
+  n->children[1].path = path + "/1";
+  // A pane that was locked "no split" is split now by the user's choice.
+  auto& l = g.constraints.leaves;
+  l.erase(std::remove(l.begin(), l.end(), path), l.end());
+  lockChain(g, path);
+  g.partitions = g.tree.leafCount();
+  return g;
+}
+
+FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path) {
+  gr::ParseNode* n = findMutable(g.tree, path);
+  if (!n || n->leaf) return g;
+  const int after = g.tree.leafCount() - n->leafCount() + 1;
+  if (after < 2) return g;
+  n->leaf = true;
+  n->children.clear();
+  // Locks of the removed split and of everything below it go (a region "path/..." no longer
+  // exists); the splits above it stay as they were.
+  const auto below = [&](const std::string& q) { return q == path || q.rfind(path + "/", 0) == 0; };
+  auto& f = g.constraints.fixed;
+  f.erase(std::remove_if(f.begin(), f.end(), [&](const gr::Production& q) { return below(q.region); }), f.end());
+  auto& l = g.constraints.leaves;
+  l.erase(std::remove_if(l.begin(), l.end(), below), l.end());
+  g.spreads.erase(std::remove_if(g.spreads.begin(), g.spreads.end(),
+                                 [&](const gr::RuleSpread& s) { return below(s.region); }),
+                  g.spreads.end());
+  g.partitions = g.tree.leafCount();
+  return g;
+}
+
 // --- FacadeOptions -------------------------------------------------------------------------
 
 void FacadeOptions::Check() const {

@@ -130,6 +130,15 @@ FacadeGrammar withSplitThickness(FacadeGrammar g, const std::string& path, doubl
 FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path);
 // Unlocks split `path` (removes its fixed production).
 FacadeGrammar withSplitUnlocked(FacadeGrammar g, const std::string& path);
+// Splits leaf `path` by `op` at `ratio` (window units within the leaf, clamped so both panes
+// stay non-empty) with the median bar thickness of the tree's splits; the new split and the
+// splits it lies in are locked, so a re-parse keeps it; p_w (partitions) grows by one.
+// Unchanged if `path` is not a leaf.
+FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, fl::grammar::SplitOp op, double ratio);
+// Removes split `path` and everything below it (its region becomes one leaf, unlocked); the
+// locks below it go; p_w shrinks accordingly. Unchanged if `path` is not a split, or if the
+// tree would be left with fewer than 2 panes (p_w >= 2, §6.2).
+FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path);
 
 struct FacadeOptions {
   fl::lattice::LatticeOptions lattice;

@@ -1,5 +1,6 @@
 #include "ui/tools/split_tool.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <QToolTip>
@@ -79,7 +80,19 @@ SplitTool::SplitTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* vie
 
 QString SplitTool::statusTip() const {
   return tr("Drag a split line to fix its offset (all windows follow), Shift+drag to change its "
-            "thickness; click a pane to mark it \"no split\"; right-click a line to unlock it");
+            "thickness; click a pane to mark it \"no split\"; Ctrl+click a pane to split it "
+            "left/right (Ctrl+Shift+click: top/bottom); right-click a line to unlock it, "
+            "Ctrl+right-click to remove it");
+}
+
+void SplitTool::pushTreeEdit(const FacadeGrammar& edited, const QString& text) {
+  // The tree and p_w change together (the parser keeps p_w leaves, §6.2): one undo step.
+  auto* step = new QUndoCommand(text);
+  new ChangeGrammarCommand(doc_, edited, text, {}, step);
+  FacadeOptions o = doc_->options();
+  o.grammar.partitions = edited.tree.leafCount();
+  new SetFacadeOptionsCommand(doc_, o, text, {}, step);
+  doc_->undoStack()->push(step);
 }
 
 double SplitTool::ratioAt(const QPointF& pos) const {
@@ -101,6 +114,17 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
   const FacadeGrammar& g = doc_->grammar();
   if (g.empty()) return;
   const SplitHit hit = splitAt(g, pos, pickRadius());
+  if (button == Qt::RightButton && (mods & Qt::ControlModifier)) {
+    if (hit.window < 0) return;
+    const FacadeGrammar edited = withSplitRemoved(g, hit.path.toStdString());
+    if (edited.tree.leafCount() == g.tree.leafCount()) {
+      QToolTip::showText(view_->viewport()->mapToGlobal(view_->mapFromScene(pos)),
+                         tr("A window keeps at least 2 panes (p_w >= 2)"), view_->viewport());
+      return;
+    }
+    pushTreeEdit(edited, tr("Remove split %1").arg(hit.path));
+    return;
+  }
   if (button == Qt::RightButton) {
     if (hit.window >= 0 && g.isFixed(hit.path.toStdString()))
       doc_->undoStack()->push(new ChangeGrammarCommand(doc_, withSplitUnlocked(g, hit.path.toStdString()),
@@ -120,6 +144,26 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
     return;
   }
   const SplitHit leaf = leafAt(g, pos);
+  if (leaf.window >= 0 && (mods & Qt::ControlModifier)) {
+    // Split the pane through the clicked point: a vertical line (hsplit) or, with Shift, a
+    // horizontal one (vsplit), in the pane's own coordinates.
+    std::vector<SplitGeometry> splits;
+    std::vector<LeafGeometry> leaves;
+    treeGeometry(g.tree, splits, leaves);
+    const std::string lp = leaf.path.toStdString();
+    const auto it = std::find_if(leaves.begin(), leaves.end(), [&](const LeafGeometry& l) { return l.path == lp; });
+    if (it == leaves.end()) return;
+    bool invertible = false;
+    const QPointF u =
+        windowTransform(g.quads[static_cast<std::size_t>(leaf.window)]).inverted(&invertible).map(pos);
+    if (!invertible) return;
+    const bool horizontalLine = (mods & Qt::ShiftModifier) != 0;
+    const cv::Rect2d& r = it->rect;
+    const double ratio = horizontalLine ? (u.y() - r.y) / std::max(1e-9, r.height) : (u.x() - r.x) / std::max(1e-9, r.width);
+    pushTreeEdit(withSplitAdded(g, lp, horizontalLine ? gr::SplitOp::VSplit : gr::SplitOp::HSplit, ratio),
+                 horizontalLine ? tr("Split %1 top/bottom").arg(leaf.path) : tr("Split %1 left/right").arg(leaf.path));
+    return;
+  }
   if (leaf.window >= 0)
     doc_->undoStack()->push(new ChangeGrammarCommand(doc_, withLeafLockToggled(g, leaf.path.toStdString()),
                                                      g.isNoSplitLeaf(leaf.path.toStdString())

@@ -33,6 +33,7 @@ class SplitTool : public FacadeTool {
 
  private:
   double ratioAt(const QPointF& pos) const;
+  void pushTreeEdit(const FacadeGrammar& edited, const QString& text);
 
   int window_ = -1;
   QString path_;

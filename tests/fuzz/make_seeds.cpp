@@ -14,6 +14,7 @@
 
 #include <charconv>
 
+#include <cpl_conv.h>  // CPLFree
 #include <gdal.h>
 #include <ogr_srs_api.h>
 

@@ -154,7 +154,7 @@ void writeTiff(const fs::path& p, const cv::Mat& bgr, const double* gt, const ch
 void geotiff(const fs::path& dir) {
   GDALAllRegister();
   fl::synth::AerialOptions o;
-  o.width = o.height = 96;
+  o.width = o.height = 200;  // the generator's minimum (AerialOptions::Check)
   const fl::synth::AerialScene scene = fl::synth::generateAerial(o);
   cv::Mat small;
   cv::resize(scene.image, small, cv::Size(24, 24), 0, 0, cv::INTER_AREA);

@@ -13,7 +13,9 @@
 # input is copied to tests/fuzz/regressions/<target>/, where the replay test (ctest
 # fuzz.<target>.replay, in every build) keeps it once the bug is fixed; the script exits 1.
 # Environment: FACADELAB_FUZZ_BUILD_DIR (default build-fuzz/), FACADELAB_JOBS,
-# FACADELAB_FUZZ_TARGETS (default: all), CXX/CC (default clang++/clang).
+# FACADELAB_FUZZ_TARGETS (default: all), CXX/CC (default clang++/clang), FACADELAB_FUZZ_SEED
+# (libFuzzer -seed; default 0 = a new random seed each run; CI passes 1 so that every CI run
+# tries the same mutation sequence and cannot turn red on a new random find).
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -67,6 +69,7 @@ for t in "${TARGETS[@]}"; do
   rc=0
   # shellcheck disable=SC2086
   "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$TIME" -timeout=10 -rss_limit_mb=2048 \
+    -seed="${FACADELAB_FUZZ_SEED:-0}" \
     -max_len="${MAX_LEN[$t]}" -dict="$ROOT/tests/fuzz/dicts/${DICT[$t]}.dict" \
     -artifact_prefix="$artifacts/" -print_final_stats=1 ${EXTRA[$t]:-} \
     "${inputs[@]}" >"$logfile" 2>&1 || rc=$?

@@ -3,8 +3,6 @@
 // the map's metres compared with known points; CSV GPS tracks.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -21,27 +19,15 @@
 #include "engine/io/geojson.h"
 #include "engine/io/gps_csv.h"
 #include "engine/io/image_io.h"
+#include "tests/engine/test_util.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace fl::aerial;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("facadelab_georef_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
-
-void writeText(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+using fl::test::TempDir;
+using fl::test::writeText;
 
 // A w×h RGB GeoTIFF whose pixel (x, y) has R = x mod 256, G = y mod 256, B = 77.
 void writeGeoTiff(const fs::path& p, int w, int h, const double gt[6], const char* epsg) {
@@ -77,8 +63,8 @@ TEST(Georef, UtmGeoTiffCrsAndKnownPoints) {
   TempDir dir;
   // 200 × 100 px at 0.5 m, top-left corner at E 500000, N 4760000 (UTM 17N, central meridian 81°W).
   const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
-  writeGeoTiff(dir.path / "utm.tif", 200, 100, gt, "EPSG:32617");
-  const AerialMap m = loadAerialMap(dir.path / "utm.tif");
+  writeGeoTiff(dir / "utm.tif", 200, 100, gt, "EPSG:32617");
+  const AerialMap m = loadAerialMap(dir / "utm.tif");
   ASSERT_EQ(m.image.cols, 200);
   ASSERT_EQ(m.image.rows, 100);
   // BGR: blue band = 77, red = x.
@@ -122,8 +108,8 @@ TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
   TempDir dir;
   // EPSG:4326, 300 × 200 px of 1e-5° (≈ 0.8 m east × 1.1 m north at 43.66°N).
   const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
-  writeGeoTiff(dir.path / "wgs84.tif", 300, 200, gt, "EPSG:4326");
-  const AerialMap m = loadAerialMap(dir.path / "wgs84.tif");
+  writeGeoTiff(dir / "wgs84.tif", 300, 200, gt, "EPSG:4326");
+  const AerialMap m = loadAerialMap(dir / "wgs84.tif");
   EXPECT_TRUE(m.local_frame);
   ASSERT_TRUE(m.projection);
   // A GPS fix at a pixel corner lands on that pixel (centre coordinates −0.5).
@@ -147,8 +133,8 @@ TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
 TEST(Georef, LonLatFootprintsOverAGeographicMap) {
   TempDir dir;
   const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
-  writeGeoTiff(dir.path / "wgs84.tif", 300, 200, gt, "EPSG:4326");
-  const AerialMap m = loadAerialMap(dir.path / "wgs84.tif");
+  writeGeoTiff(dir / "wgs84.tif", 300, 200, gt, "EPSG:4326");
+  const AerialMap m = loadAerialMap(dir / "wgs84.tif");
   ASSERT_TRUE(m.local_frame);
   // A 30 × 20 m rectangle in map metres around the map's centre, written as lon/lat.
   const cv::Point2d c = m.pixelToWorld({150, 100});
@@ -168,12 +154,12 @@ TEST(Georef, LonLatFootprintsOverAGeographicMap) {
                         "\"height\": 9}, \"geometry\": {\"type\": \"Polygon\", \"coordinates\": [["
                      << ring << "]]}}]}";
   };
-  write(dir.path / "plain.geojson", "");
-  write(dir.path / "crs84.geojson",
+  write(dir / "plain.geojson", "");
+  write(dir / "crs84.geojson",
         "\"crs\": {\"type\": \"name\", \"properties\": {\"name\": "
         "\"urn:ogc:def:crs:OGC:1.3:CRS84\"}}, ");
   for (const char* name : {"plain.geojson", "crs84.geojson"}) {
-    fl::io::FeatureCollection fc = fl::io::readGeoJson(dir.path / name);
+    fl::io::FeatureCollection fc = fl::io::readGeoJson(dir / name);
     ASSERT_TRUE(isLonLat(fc)) << name;
     ASSERT_TRUE(featuresToMapMetres(fc, m, name)) << name;
     ASSERT_EQ(fc.features.size(), 1u);
@@ -189,16 +175,16 @@ TEST(Georef, LonLatFootprintsOverAGeographicMap) {
     EXPECT_FALSE(featuresToMapMetres(fc, m, name)) << name;
   }
   // No map: a local frame around the centroid, same area.
-  fl::io::FeatureCollection fc = fl::io::readGeoJson(dir.path / "plain.geojson");
+  fl::io::FeatureCollection fc = fl::io::readGeoJson(dir / "plain.geojson");
   const auto frame = featuresToLocalMetres(fc);
   ASSERT_TRUE(frame);
   EXPECT_NEAR(std::abs(fl::geom::signedArea(fc.features[0].polygons[0])), 600.0, 0.6);
   // A map without any CRS cannot place lon/lat footprints: a clear error.
   const double gt2[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
-  writeGeoTiff(dir.path / "nocrs.tif", 20, 10, gt2, nullptr);
-  fl::io::FeatureCollection again = fl::io::readGeoJson(dir.path / "plain.geojson");
+  writeGeoTiff(dir / "nocrs.tif", 20, 10, gt2, nullptr);
+  fl::io::FeatureCollection again = fl::io::readGeoJson(dir / "plain.geojson");
   try {
-    featuresToMapMetres(again, loadAerialMap(dir.path / "nocrs.tif"), "plain.geojson");
+    featuresToMapMetres(again, loadAerialMap(dir / "nocrs.tif"), "plain.geojson");
     FAIL();
   } catch (const fl::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("lon/lat"), std::string::npos) << e.what();
@@ -208,8 +194,8 @@ TEST(Georef, LonLatFootprintsOverAGeographicMap) {
 TEST(Georef, GeoTiffWithoutCrsOrGeoreferenceIsExplained) {
   TempDir dir;
   const double gt[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
-  writeGeoTiff(dir.path / "nocrs.tif", 20, 10, gt, nullptr);
-  const AerialMap m = loadAerialMap(dir.path / "nocrs.tif");
+  writeGeoTiff(dir / "nocrs.tif", 20, 10, gt, nullptr);
+  const AerialMap m = loadAerialMap(dir / "nocrs.tif");
   EXPECT_NEAR(m.pixelToWorld({0, 0}).x, 1000.5, 1e-9);
   try {
     m.gpsToMap(43.0, -79.0);
@@ -218,19 +204,19 @@ TEST(Georef, GeoTiffWithoutCrsOrGeoreferenceIsExplained) {
     EXPECT_NE(std::string(e.what()).find("no CRS"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("nocrs.tif"), std::string::npos) << e.what();
   }
-  writeGeoTiff(dir.path / "bare.tif", 20, 10, nullptr, nullptr);
+  writeGeoTiff(dir / "bare.tif", 20, 10, nullptr, nullptr);
   try {
-    loadAerialMap(dir.path / "bare.tif");
+    loadAerialMap(dir / "bare.tif");
     FAIL();
   } catch (const fl::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not georeferenced"), std::string::npos) << e.what();
   }
-  writeText(dir.path / "junk.tif", "not a tiff at all");
-  EXPECT_THROW(loadAerialMap(dir.path / "junk.tif"), fl::InputError);
-  writeGeoTiff(dir.path / "badcrs.tif", 20, 10, gt, nullptr);
-  writeText(dir.path / "badcrs.prj", "GEOGCS[garbage");
+  writeText(dir / "junk.tif", "not a tiff at all");
+  EXPECT_THROW(loadAerialMap(dir / "junk.tif"), fl::InputError);
+  writeGeoTiff(dir / "badcrs.tif", 20, 10, gt, nullptr);
+  writeText(dir / "badcrs.prj", "GEOGCS[garbage");
   try {
-    loadAerialMap(dir.path / "badcrs.tif");
+    loadAerialMap(dir / "badcrs.tif");
     FAIL();
   } catch (const fl::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not understood"), std::string::npos) << e.what();
@@ -239,13 +225,13 @@ TEST(Georef, GeoTiffWithoutCrsOrGeoreferenceIsExplained) {
 
 TEST(Georef, PngWorldFileAndPrjUsesProj) {
   TempDir dir;
-  fl::io::writeImage(dir.path / "map.png", cv::Mat(50, 60, CV_8UC3, cv::Scalar(10, 20, 30)));
-  writeText(dir.path / "map.pgw", "2\n0\n0\n-2\n500001\n4759999\n");
-  writeText(dir.path / "map.prj", "EPSG:32617");
-  const AerialMap info = readAerialMapInfo(dir.path / "map.png");
+  fl::io::writeImage(dir / "map.png", cv::Mat(50, 60, CV_8UC3, cv::Scalar(10, 20, 30)));
+  writeText(dir / "map.pgw", "2\n0\n0\n-2\n500001\n4759999\n");
+  writeText(dir / "map.prj", "EPSG:32617");
+  const AerialMap info = readAerialMapInfo(dir / "map.png");
   EXPECT_TRUE(info.image.empty());
   EXPECT_EQ(info.size, cv::Size(60, 50));
-  const AerialMap m = loadAerialMap(dir.path / "map.png");
+  const AerialMap m = loadAerialMap(dir / "map.png");
   EXPECT_EQ(m.image.size(), cv::Size(60, 50));
   ASSERT_TRUE(m.crs_transform);
   EXPECT_NEAR(m.gpsToMap(43.0, -81.0).x, 500000.0, 1e-3);
@@ -255,10 +241,10 @@ TEST(Georef, PngWorldFileAndPrjUsesProj) {
 TEST(Georef, LargeRasterIsReadDecimatedAndInWindows) {
   TempDir dir;
   const double gt[6] = {500000.0, 1.0, 0.0, 4760000.0, 0.0, -1.0};
-  writeGeoTiff(dir.path / "big.tif", 400, 300, gt, "EPSG:32617");
+  writeGeoTiff(dir / "big.tif", 400, 300, gt, "EPSG:32617");
   MapLoadOptions o;
   o.max_pixels = 40000;  // 120000 px -> every 2nd pixel
-  const AerialMap m = loadAerialMap(dir.path / "big.tif", o);
+  const AerialMap m = loadAerialMap(dir / "big.tif", o);
   EXPECT_EQ(m.decimation, 2);
   EXPECT_EQ(m.image.size(), cv::Size(200, 150));
   EXPECT_NEAR(m.metresPerPixel(), 2.0, 1e-12);
@@ -269,17 +255,17 @@ TEST(Georef, LargeRasterIsReadDecimatedAndInWindows) {
   const int red = m.image.at<cv::Vec3b>(10, 50)[2];  // file columns 100, 101 averaged
   EXPECT_NEAR(red, 100.5, 1.0);
   // A full-resolution window.
-  const cv::Mat w = readMapWindow(dir.path / "big.tif", cv::Rect(300, 250, 61, 61));
+  const cv::Mat w = readMapWindow(dir / "big.tif", cv::Rect(300, 250, 61, 61));
   EXPECT_EQ(w.size(), cv::Size(61, 50));  // clipped at the bottom edge
   EXPECT_EQ(w.at<cv::Vec3b>(0, 0)[2], 300 % 256);
   EXPECT_EQ(w.at<cv::Vec3b>(0, 0)[1], 250);
-  EXPECT_THROW(readMapWindow(dir.path / "big.tif", cv::Rect(500, 500, 10, 10)), fl::InputError);
+  EXPECT_THROW(readMapWindow(dir / "big.tif", cv::Rect(500, 500, 10, 10)), fl::InputError);
 }
 
 TEST(Georef, SixteenBitPanchromaticIsStretched) {
   TempDir dir;
   GDALAllRegister();
-  const fs::path p = dir.path / "pan.tif";
+  const fs::path p = dir / "pan.tif";
   GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), 100, 10, 1,
                                GDT_UInt16, nullptr);
   ASSERT_NE(ds, nullptr);
@@ -307,7 +293,7 @@ TEST(Georef, SixteenBitPanchromaticIsStretched) {
 TEST(Georef, SixteenBitPercentileStretchIgnoresHotPixels) {
   TempDir dir;
   GDALAllRegister();
-  const fs::path p = dir.path / "ms.tif";
+  const fs::path p = dir / "ms.tif";
   const int W = 200, H = 50;
   GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), W, H, 3,
                                GDT_UInt16, nullptr);

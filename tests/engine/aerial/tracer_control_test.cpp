@@ -3,8 +3,6 @@
 // (inputs in lon/lat give outputs in lon/lat). Measured against engine/synth ground truth.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +22,7 @@
 #include "engine/core/error.h"
 #include "engine/io/geojson.h"
 #include "engine/synth/aerial.h"
+#include "tests/engine/test_util.h"
 
 namespace fl::aerial {
 namespace {
@@ -31,19 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("facadelab_tracerctl_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
+using fl::test::TempDir;
 
 void setEpsg(GDALDatasetH ds, const char* epsg) {
   OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
@@ -211,7 +198,7 @@ TEST(TracerResolution, FineMapIsTracedAtOneMetrePerPixel) {
 
   // The same pixels as a GeoTIFF (UTM 17N, tiled, 2× and 4× overviews) read for the tracer.
   TempDir dir;
-  const fs::path tif = dir.path / "fine.tif";
+  const fs::path tif = dir / "fine.tif";
   {
     GDALAllRegister();
     char** co = nullptr;
@@ -236,7 +223,7 @@ TEST(TracerResolution, FineMapIsTracedAtOneMetrePerPixel) {
     ASSERT_EQ(GDALBuildOverviews(ds, "AVERAGE", 2, levels, 0, nullptr, nullptr, nullptr), CE_None);
     GDALClose(ds);
   }
-  std::ofstream(dir.path / "geo.json")
+  std::ofstream(dir / "geo.json")
       << "{\"origin\": {\"lat\": " << std::setprecision(17) << fine.lat0 << ", \"lon\": " << fine.lon0
       << ", \"x\": " << fine.origin.x << ", \"y\": " << fine.origin.y << "}}\n";
   const AerialMap read = loadTracerMap(tif, opt.working_resolution_m);
@@ -259,7 +246,7 @@ TEST(TracerResolution, FineMapIsTracedAtOneMetrePerPixel) {
 // A 0.1 m/px GeoTIFF is read at 1 m/px (decimation 10) with its georeference intact.
 TEST(TracerResolution, DecimetreGeoTiffIsReadAtOneMetre) {
   TempDir dir;
-  const fs::path tif = dir.path / "dm.tif";
+  const fs::path tif = dir / "dm.tif";
   GDALAllRegister();
   GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), tif.string().c_str(), 3000, 2000, 3,
                                GDT_Byte, nullptr);
@@ -309,8 +296,8 @@ TEST(LonLatPlan, PlanGeoJsonIsWrittenInTheInputsLonLat) {
       }
   fc.crs.clear();
   TempDir dir;
-  io::writeGeoJson(dir.path / "ll.geojson", fc);
-  io::FeatureCollection in = io::readGeoJson(dir.path / "ll.geojson");
+  io::writeGeoJson(dir / "ll.geojson", fc);
+  io::FeatureCollection in = io::readGeoJson(dir / "ll.geojson");
   ASSERT_TRUE(isLonLat(in));
   const auto frame = featuresToLocalMetres(in);
   ASSERT_TRUE(frame.has_value());
@@ -320,11 +307,11 @@ TEST(LonLatPlan, PlanGeoJsonIsWrittenInTheInputsLonLat) {
   const BuildingPlan plan = planBuilding(scene, 0, opt, JobContext());
   nlohmann::json j = planGeoJson({plan}, in.crs);
   geoJsonToLonLat(j, *frame);
-  writeJsonFile(dir.path / "plan.geojson", j);
-  const io::FeatureCollection out = io::readGeoJson(dir.path / "plan.geojson");
+  writeJsonFile(dir / "plan.geojson", j);
+  const io::FeatureCollection out = io::readGeoJson(dir / "plan.geojson");
   EXPECT_TRUE(isLonLat(out));
   const std::string text = [&] {
-    std::ifstream is(dir.path / "plan.geojson");
+    std::ifstream is(dir / "plan.geojson");
     return std::string(std::istreambuf_iterator<char>(is), {});
   }();
   const nlohmann::json back = nlohmann::json::parse(text);

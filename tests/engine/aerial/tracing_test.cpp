@@ -18,6 +18,7 @@
 #include "engine/core/rng.h"
 #include "engine/io/gpx.h"
 #include "engine/io/image_io.h"
+#include "tests/engine/test_util.h"
 
 namespace fl::aerial {
 namespace {
@@ -239,30 +240,17 @@ TEST(RoadTracer, BadTracksAreErrors) {
   EXPECT_THROW(none.Check(), OptionError);
 }
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("facadelab_aerial_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
-
-void writeText(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+using fl::test::TempDir;
+using fl::test::writeText;
 
 TEST(AerialMap, WorldFileRoundTripAndGps) {
   TempDir dir;
   const RoadScene s = makeScene(3);
-  io::writeImage(dir.path / "map.png", s.map.image);
-  writeText(dir.path / "map.pgw", s.map.transform.toText());
-  writeText(dir.path / "map.prj", "PROJCS[\"local\"]\n");
-  writeText(dir.path / "geo.json", R"({"origin": {"lat": 41.88, "lon": -87.63, "x": 5000, "y": 9000}})");
-  const AerialMap m = loadAerialMap(dir.path / "map.png");
+  io::writeImage(dir / "map.png", s.map.image);
+  writeText(dir / "map.pgw", s.map.transform.toText());
+  writeText(dir / "map.prj", "PROJCS[\"local\"]\n");
+  writeText(dir / "geo.json", R"({"origin": {"lat": 41.88, "lon": -87.63, "x": 5000, "y": 9000}})");
+  const AerialMap m = loadAerialMap(dir / "map.png");
   EXPECT_EQ(m.crs, "PROJCS[\"local\"]");
   EXPECT_NEAR(m.metresPerPixel(), 1.0, 1e-12);
   const cv::Point2d w = m.pixelToWorld({10, 20});
@@ -309,19 +297,19 @@ TEST(AerialMap, WorldFileRoundTripAndGps) {
 TEST(AerialMap, MissingOrBadGeoreferenceIsAnError) {
   TempDir dir;
   cv::Mat img(20, 20, CV_8UC3, cv::Scalar::all(100));
-  io::writeImage(dir.path / "bare.png", img);
+  io::writeImage(dir / "bare.png", img);
   try {
-    loadAerialMap(dir.path / "bare.png");
+    loadAerialMap(dir / "bare.png");
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not georeferenced"), std::string::npos) << e.what();
   }
-  writeText(dir.path / "bare.wld", "1\n0\n0\n-1\n100\n");
-  EXPECT_THROW(loadAerialMap(dir.path / "bare.png"), InputError);  // 5 numbers
-  writeText(dir.path / "bare.wld", "1\n0\nabc\n-1\n100\n200\n");
-  EXPECT_THROW(loadAerialMap(dir.path / "bare.png"), InputError);
-  writeText(dir.path / "bare.wld", "0.5\n0\n0\n-0.5\n100\n200\n");
-  const AerialMap m = loadAerialMap(dir.path / "bare.png");
+  writeText(dir / "bare.wld", "1\n0\n0\n-1\n100\n");
+  EXPECT_THROW(loadAerialMap(dir / "bare.png"), InputError);  // 5 numbers
+  writeText(dir / "bare.wld", "1\n0\nabc\n-1\n100\n200\n");
+  EXPECT_THROW(loadAerialMap(dir / "bare.png"), InputError);
+  writeText(dir / "bare.wld", "0.5\n0\n0\n-0.5\n100\n200\n");
+  const AerialMap m = loadAerialMap(dir / "bare.png");
   EXPECT_NEAR(m.metresPerPixel(), 0.5, 1e-12);
   EXPECT_FALSE(m.projection.has_value());
   EXPECT_THROW(m.gpsToMap(41.0, -87.0), InputError);  // no geo.json: cannot project GPS

@@ -5,13 +5,13 @@
 #include <cmath>
 
 #include "engine/core/error.h"
-#include "tests/engine/io/temp_dir.h"
+#include "tests/engine/test_util.h"
 
 namespace fs = std::filesystem;
 using fl::InputError;
-using fl::io::test::errorOf;
-using fl::io::test::TempDir;
-using fl::io::test::writeText;
+using fl::test::errorOf;
+using fl::test::TempDir;
+using fl::test::writeText;
 
 namespace {
 
@@ -85,7 +85,7 @@ TEST(GeoJson, WriteThenReadRoundTrips) {
     EXPECT_EQ(g.lines, f.lines) << i;
   }
   // Rings on disk are closed: first position repeated (RFC 7946 §3.1.6).
-  const nlohmann::json j = nlohmann::json::parse(fl::io::test::readText(p));
+  const nlohmann::json j = nlohmann::json::parse(fl::test::readText(p));
   const auto& ring = j["features"][0]["geometry"]["coordinates"][0];
   EXPECT_EQ(ring.size(), 5u);
   EXPECT_EQ(ring.front(), ring.back());

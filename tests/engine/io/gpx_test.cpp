@@ -3,13 +3,13 @@
 #include <gtest/gtest.h>
 
 #include "engine/core/error.h"
-#include "tests/engine/io/temp_dir.h"
+#include "tests/engine/test_util.h"
 
 namespace fs = std::filesystem;
 using fl::InputError;
-using fl::io::test::errorOf;
-using fl::io::test::TempDir;
-using fl::io::test::writeText;
+using fl::test::errorOf;
+using fl::test::TempDir;
+using fl::test::writeText;
 
 TEST(Gpx, IsoTimesParseWithZonesAndFormatBack) {
   EXPECT_EQ(fl::io::parseIsoTime("1970-01-01T00:00:00Z"), 0.0);
@@ -90,7 +90,7 @@ TEST(Gpx, WriteThenReadRoundTrips) {
     }
   }
   EXPECT_EQ(back[1].pointCount(), 1u);
-  const std::string text = fl::io::test::readText(p);
+  const std::string text = fl::test::readText(p);
   EXPECT_NE(text.find("<time>2024-05-01T10:00:00.125Z</time>"), std::string::npos) << text;
   EXPECT_NE(text.find("<time>2024-05-01T10:00:01Z</time>"), std::string::npos) << text;
   EXPECT_NE(text.find("version=\"1.1\""), std::string::npos);

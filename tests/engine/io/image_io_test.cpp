@@ -7,14 +7,14 @@
 #include <opencv2/videoio.hpp>
 
 #include "engine/core/error.h"
-#include "tests/engine/io/temp_dir.h"
+#include "tests/engine/test_util.h"
 
 namespace fs = std::filesystem;
 using fl::InputError;
-using fl::io::test::errorOf;
-using fl::io::test::TempDir;
-using fl::io::test::readText;
-using fl::io::test::writeText;
+using fl::test::errorOf;
+using fl::test::TempDir;
+using fl::test::readText;
+using fl::test::writeText;
 
 namespace {
 

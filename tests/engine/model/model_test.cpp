@@ -11,8 +11,6 @@
 #include <set>
 #include <sstream>
 
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -20,6 +18,7 @@
 #include "engine/core/error.h"
 #include "engine/model/building.h"
 #include "engine/model/export.h"
+#include "tests/engine/test_util.h"
 
 namespace fs = std::filesystem;
 using namespace fl::model;
@@ -36,15 +35,7 @@ fl::geom::Polygon you() {
   return {{{0, 0}, {5, 0}, {10, 0}, {10, 10}, {7, 10}, {7, 3}, {3, 3}, {3, 10}, {0, 10}}};
 }
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("fl_model_test_" + std::to_string(::getpid()) + "_" +
-                                        std::to_string(std::rand()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { std::error_code ec; fs::remove_all(path, ec); }
-};
+using fl::test::TempDir;
 
 void expectClosedOutward(const BuildingModel& m, double area) {
   const MeshStats s = meshStats(m);
@@ -227,14 +218,14 @@ TEST(Export, ObjReimportsWithSameCountsMaterialsAndTextures) {
   assignTexture(m, 1, {testTexture(256, 128), {}, ""});
   assignTexture(m, 3, {testTexture(300, 200), {{10, 10}, {290, 10}, {280, 190}, {20, 190}}, "back"});
   const auto t0 = std::chrono::steady_clock::now();
-  const ExportResult r = writeObj(m, tmp.path / "out" / "b1.obj");
+  const ExportResult r = writeObj(m, tmp / "out" / "b1.obj");
   std::cout << "[ timing ] OBJ export "
             << std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()
             << " ms\n";
   ASSERT_EQ(r.files.size(), 4u);  // obj, mtl, 2 textures
   for (const auto& f : r.files) EXPECT_TRUE(fs::exists(f)) << f;
 
-  const Obj o = readObj(tmp.path / "out" / "b1.obj");
+  const Obj o = readObj(tmp / "out" / "b1.obj");
   EXPECT_EQ(o.mtllib, "b1.mtl");
   EXPECT_EQ(o.v.size(), m.vertices.size());
   EXPECT_EQ(o.vt.size(), m.uvs.size());
@@ -250,14 +241,14 @@ TEST(Export, ObjReimportsWithSameCountsMaterialsAndTextures) {
   std::set<std::string> used(o.usemtl_per_face.begin(), o.usemtl_per_face.end());
   EXPECT_EQ(used, (std::set<std::string>{"wall", "roof", "floor", "facade_1", "back"}));
 
-  std::ifstream mtl(tmp.path / "out" / "b1.mtl");
+  std::ifstream mtl(tmp / "out" / "b1.mtl");
   std::stringstream ms;
   ms << mtl.rdbuf();
   EXPECT_NE(ms.str().find("map_Kd b1_facade_1.png"), std::string::npos);
   EXPECT_NE(ms.str().find("map_Kd b1_back.png"), std::string::npos);
-  const cv::Mat back = cv::imread((tmp.path / "out" / "b1_back.png").string());
+  const cv::Mat back = cv::imread((tmp / "out" / "b1_back.png").string());
   EXPECT_EQ(back.size(), m.textures.at(3).image.size());
-  const cv::Mat tex1 = cv::imread((tmp.path / "out" / "b1_facade_1.png").string());
+  const cv::Mat tex1 = cv::imread((tmp / "out" / "b1_facade_1.png").string());
   EXPECT_EQ(cv::norm(tex1, m.textures.at(1).image, cv::NORM_INF), 0.0);
 }
 
@@ -267,11 +258,11 @@ TEST(Export, GlbIsValidGltf2WithEmbeddedTextures) {
   m.id = "A";
   assignTexture(m, 0, {testTexture(128, 64), {}, ""});
   const auto t0 = std::chrono::steady_clock::now();
-  writeModel(m, tmp.path / "a.glb");
+  writeModel(m, tmp / "a.glb");
   std::cout << "[ timing ] GLB export "
             << std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()
             << " ms\n";
-  std::ifstream in(tmp.path / "a.glb", std::ios::binary);
+  std::ifstream in(tmp / "a.glb", std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), {});
   ASSERT_GE(bytes.size(), 28u);
   auto u32 = [&](std::size_t off) { std::uint32_t v; std::memcpy(&v, bytes.data() + off, 4); return v; };
@@ -300,7 +291,7 @@ TEST(Export, GlbIsValidGltf2WithEmbeddedTextures) {
   EXPECT_EQ(img.size(), cv::Size(128, 64));
   for (const auto& bv : j["bufferViews"])
     EXPECT_LE(bv["byteOffset"].get<std::size_t>() + bv["byteLength"].get<std::size_t>(), blen);
-  EXPECT_THROW(writeModel(m, tmp.path / "a.stl"), fl::InputError);
+  EXPECT_THROW(writeModel(m, tmp / "a.stl"), fl::InputError);
 }
 
 TEST(Export, BuildingFromFootprintsById) {

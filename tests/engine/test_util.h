@@ -1,24 +1,31 @@
 #pragma once
-// A fresh per-test directory under the system temp dir, removed afterwards.
+// Helpers shared by the engine tests (GoogleTest): a fresh per-test temp directory, small text
+// file helpers, and the full message of an expected exception.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 
-#include "engine/core/error.h"
+namespace fl::test {
 
-namespace fl::io::test {
-
+// A fresh directory under the system temp dir, named after the running test (plus the process
+// id and a random number, so parallel ctest processes never share one), removed afterwards.
 class TempDir {
  public:
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = info ? std::string(info->test_suite_name()) + "_" + info->name() : "x";
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') c = '_';  // "Suite/Param/0"
     std::random_device rd;
     path_ = std::filesystem::temp_directory_path() /
-            ("facadelab_io_" + std::string(info ? info->name() : "x") + "_" +
-             std::to_string(rd()));
+            ("facadelab_" + name + "_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {
@@ -31,12 +38,13 @@ class TempDir {
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
   const std::filesystem::path& path() const { return path_; }
-  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+  std::filesystem::path operator/(const std::filesystem::path& name) const { return path_ / name; }
 
  private:
   std::filesystem::path path_;
 };
 
+// Writes `text` to `p` (binary, parent folders created).
 inline void writeText(const std::filesystem::path& p, const std::string& text) {
   std::filesystem::create_directories(p.parent_path());
   std::ofstream out(p, std::ios::binary);
@@ -63,4 +71,4 @@ std::string errorOf(F&& f) {
   return {};
 }
 
-}  // namespace fl::io::test
+}  // namespace fl::test

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <memory>
 #include <cstdio>
-#include <functional>
 
 #include <QApplication>
 #include <QCommandLineParser>
@@ -106,6 +105,22 @@ void startEditLoop(fl::ui::MainWindow& window, int periodMs, const QElapsedTimer
     if (*count % 25 == 0 && window.saveProject()) print("saved");
   });
   timer->start(periodMs);
+}
+
+// How a job of the --screenshot story went (each runs to completion before the grab).
+enum class JobRun { NotStarted, Failed, Succeeded };
+
+// Runs one job of the --screenshot story to completion. `started` is what starting it returned;
+// the caller says why a job could not start (the reason differs per job). A job that did not
+// succeed prints "error: WHAT: <the job's message>".
+JobRun runScreenshotJob(fl::ui::MainWindow& window, const char* what, bool started, int timeoutMs) {
+  if (!started) return JobRun::NotStarted;
+  window.waitForJobs(timeoutMs);
+  if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
+    std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
+    return JobRun::Failed;
+  }
+  return JobRun::Succeeded;
 }
 
 }  // namespace
@@ -307,34 +322,22 @@ int main(int argc, char** argv) {
   // The Model workspace decodes its texture files in a job of its own.
   for (auto* model : window.findChildren<fl::ui::ModelWorkspace*>()) model->waitForTextures(kTimeoutMs);
   if (parser.isSet(mosaic)) {
-    if (!window.runMosaic()) {
+    const JobRun r = runScreenshotJob(window, "mosaic", window.runMosaic(), kTimeoutMs);
+    if (r == JobRun::NotStarted)
       std::fprintf(stderr, "error: cannot run the mosaic (no loaded sequence with >= 2 frames)\n");
-      ok = false;
-    } else {
-      window.waitForJobs(kTimeoutMs);
-      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
-        std::fprintf(stderr, "error: mosaic: %s\n", qPrintable(window.jobRunner()->lastMessage()));
-        ok = false;
-      }
-    }
+    if (r != JobRun::Succeeded) ok = false;
   }
   auto* facade = qobject_cast<fl::ui::FacadeWorkspace*>(window.workspace(QStringLiteral("facade")));
-  auto runFacadeJob = [&](const char* what, const std::function<bool()>& start) {
-    if (!start()) {
+  auto runFacadeJob = [&](const char* what, bool started) {
+    const JobRun r = runScreenshotJob(window, what, started, kTimeoutMs);
+    if (r == JobRun::NotStarted)
       std::fprintf(stderr, "error: %s: could not start (%s)\n", what, qPrintable(window.lastError()));
-      ok = false;
-      return;
-    }
-    window.waitForJobs(kTimeoutMs);
-    if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
-      std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
-      ok = false;
-    } else if (parser.isSet(timing)) {
+    else if (r == JobRun::Succeeded && parser.isSet(timing))
       std::fprintf(stderr, "timing: %s result applied in %.1f ms\n", what, window.jobRunner()->lastApplyMs());
-    }
+    if (r != JobRun::Succeeded) ok = false;
   };
-  if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
-  if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", [facade]() { return facade->parseWindows(); });
+  if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", facade->findWindows());
+  if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", facade->parseWindows());
   if (facade && parser.isSet(facadeRun)) {
     for (const QString& job : parser.value(facadeRun).split(QLatin1Char(','), Qt::SkipEmptyParts)) {
       const QString j = job.trimmed();
@@ -342,14 +345,14 @@ int main(int argc, char** argv) {
         fl::ui::FacadeOptions o = facade->facadeDocument()->options();
         o.lattice.mcmc.iterations = j.mid(8).toInt();
         facade->facadeDocument()->setOptions(o);
-        runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
-      } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", [facade]() { return facade->resolve(); });
-      else if (j == QStringLiteral("complete")) runFacadeJob("complete", [facade]() { return facade->completeLattice(); });
-      else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", [facade]() { return facade->segmentWall(); });
-      else if (j == QStringLiteral("scrub")) runFacadeJob("scrub", [facade]() { return facade->scrub(); });
-      else if (j == QStringLiteral("bricks")) runFacadeJob("find bricks", [facade]() { return facade->findBricks(); });
-      else if (j == QStringLiteral("rectify")) runFacadeJob("rectify", [facade]() { return facade->rectifyAuto(); });
-      else if (j == QStringLiteral("find")) runFacadeJob("find windows", [facade]() { return facade->findWindows(); });
+        runFacadeJob("re-solve", facade->resolve());
+      } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", facade->resolve());
+      else if (j == QStringLiteral("complete")) runFacadeJob("complete", facade->completeLattice());
+      else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", facade->segmentWall());
+      else if (j == QStringLiteral("scrub")) runFacadeJob("scrub", facade->scrub());
+      else if (j == QStringLiteral("bricks")) runFacadeJob("find bricks", facade->findBricks());
+      else if (j == QStringLiteral("rectify")) runFacadeJob("rectify", facade->rectifyAuto());
+      else if (j == QStringLiteral("find")) runFacadeJob("find windows", facade->findWindows());
       else if (j == QStringLiteral("accept-all")) facade->action(QStringLiteral("acceptAll"))->trigger();
       else {
         std::fprintf(stderr, "error: --facade-run: unknown job '%s'\n", qPrintable(j));
@@ -368,39 +371,28 @@ int main(int argc, char** argv) {
     facade->facadeDocument()->setSelectedNode(id >= 0 && id < l.nodeCount() ? id : -1);
   }
   if (ok && parser.isSet(clean)) {
-    if (!window.sequenceWorkspace()->runClean()) {
+    const JobRun r = runScreenshotJob(window, "clean", window.sequenceWorkspace()->runClean(), kTimeoutMs);
+    const auto* c = r == JobRun::Succeeded ? window.session()->sequence()->clean().get() : nullptr;
+    if (r == JobRun::NotStarted)
       std::fprintf(stderr, "error: cannot run clean: %s\n", qPrintable(window.lastError()));
-      ok = false;
-    } else {
-      window.waitForJobs(kTimeoutMs);
-      const auto* c = window.session()->sequence()->clean().get();
-      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded || !c) {
-        std::fprintf(stderr, "error: clean: %s\n", qPrintable(window.jobRunner()->lastMessage()));
-        ok = false;
-      } else {
-        std::fprintf(stderr,
-                     "clean: |omega| %d, stage 1 %d, stage 2 %d, unfilled %d px; mosaic %.0f ms, "
-                     "learning %.0f ms, stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms\n",
-                     c->result.omega_pixels, c->result.stage1_pixels, c->result.stage2_pixels,
-                     c->result.unfilled_pixels, c->result.mosaic_ms, c->result.learning_ms,
-                     c->result.stage1_ms, c->result.stage2_ms, c->result.total_ms);
-      }
-    }
+    else if (r == JobRun::Succeeded && !c)  // succeeded without a result
+      std::fprintf(stderr, "error: clean: %s\n", qPrintable(window.jobRunner()->lastMessage()));
+    else if (c)
+      std::fprintf(stderr,
+                   "clean: |omega| %d, stage 1 %d, stage 2 %d, unfilled %d px; mosaic %.0f ms, "
+                   "learning %.0f ms, stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms\n",
+                   c->result.omega_pixels, c->result.stage1_pixels, c->result.stage2_pixels,
+                   c->result.unfilled_pixels, c->result.mosaic_ms, c->result.learning_ms,
+                   c->result.stage1_ms, c->result.stage2_ms, c->result.total_ms);
+    if (!c) ok = false;
   }
   if (ok && parser.isSet(compare)) window.sequenceWorkspace()->setCompare(true, parser.value(compare).toDouble());
   if (auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
     // Aerial jobs one after the other, each to completion (the pictures of the story).
     const auto runAerial = [&](const char* what, bool started) {
-      if (!started) {
-        std::fprintf(stderr, "error: cannot run %s (see above)\n", what);
-        ok = false;
-        return;
-      }
-      window.waitForJobs(kTimeoutMs);
-      if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
-        std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
-        ok = false;
-      }
+      const JobRun r = runScreenshotJob(window, what, started, kTimeoutMs);
+      if (r == JobRun::NotStarted) std::fprintf(stderr, "error: cannot run %s (see above)\n", what);
+      if (r != JobRun::Succeeded) ok = false;
     };
     if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
     if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());

@@ -40,7 +40,7 @@ find_package(Threads REQUIRED)
 include(cmake/FacadelabEigen.cmake)
 
 if(FACADELAB_BUILD_UI)
-  find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets Concurrent OpenGL OpenGLWidgets Svg Test)
+  find_package(Qt6 6.2 REQUIRED COMPONENTS Core Gui Widgets Concurrent Svg Test)
   # VTK for the 3D building view (ui/views only, linked PRIVATE there). Explicit components
   # only: Debian's VTK 9.1 GUISupportQt module is built against Qt5 and must never be linked
   # into this Qt6 process (STYLE.md).

@@ -20,7 +20,7 @@ add_library(facadelab_ui STATIC ${_ui_sources} ${PROJECT_SOURCE_DIR}/resources/f
 add_library(facadelab::ui ALIAS facadelab_ui)
 target_include_directories(facadelab_ui PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facadelab_ui
-  PUBLIC Qt6::Core Qt6::Gui Qt6::Widgets Qt6::Concurrent Qt6::OpenGL Qt6::OpenGLWidgets
+  PUBLIC Qt6::Core Qt6::Gui Qt6::Widgets Qt6::Concurrent
          facadelab::core facadelab::io facadelab::pipeline opencv_core
          # every workspace's engine modules (one line each, so workspaces do not collide here)
          facadelab::mosaic

@@ -24,6 +24,7 @@
 #include "engine/io/gpx.h"
 #include "engine/io/project.h"
 #include "engine/synth/aerial.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/documents/aerial_document.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/project_session.h"
@@ -40,15 +41,6 @@ using fl::ui::MainWindow;
 
 namespace {
 
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
 struct Fixture {
   std::unique_ptr<MainWindow> window;
   AerialWorkspace* ws = nullptr;
@@ -57,10 +49,7 @@ struct Fixture {
 
 Fixture makeWindow() {
   Fixture f;
-  f.window = std::make_unique<MainWindow>(testOptions());
-  f.window->resize(1280, 800);
-  f.window->show();
-  if (!QTest::qWaitForWindowExposed(f.window.get())) qWarning("window not exposed");
+  f.window = fl::ui::test::makeWindow();
   f.window->setWorkspace(QStringLiteral("aerial"));
   f.ws = qobject_cast<AerialWorkspace*>(f.window->workspace(QStringLiteral("aerial")));
   f.doc = f.ws ? f.ws->aerialDocument() : nullptr;
@@ -113,12 +102,7 @@ class AerialTest : public QObject {
 
 void AerialTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-aerial-test"));
-  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-aerial-test"));
   // Shared by the test processes (ctest runs one per function): written once, then reused.
   dir_ = QDir::temp().filePath(QStringLiteral("facadelab-ui-aerial-synth-seed1-v1"));
 }
@@ -264,11 +248,7 @@ void AerialTest::footprintVertexEditUndo() {
   const cv::Point2d out = v0 + 4.0 * (v0 - centroid({before})) * (1.0 / cv::norm(v0 - centroid({before})));
   const QPoint a = f.ws->view()->mapFromScene(f.doc->worldToScene(v0));
   const QPoint b = f.ws->view()->mapFromScene(f.doc->worldToScene(out));
-  QTest::mousePress(vp, Qt::LeftButton, {}, a);
-  QMouseEvent move(QEvent::MouseMove, QPointF(b), vp->mapToGlobal(QPointF(b)), Qt::NoButton,
-                   Qt::LeftButton, Qt::NoModifier);
-  QApplication::sendEvent(vp, &move);
-  QTest::mouseRelease(vp, Qt::LeftButton, {}, b);
+  fl::ui::test::pressDragRelease(vp, a, b, 1);
   const auto after = f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points;
   const double px = f.doc->metresPerPixel() / f.ws->view()->zoom();
   QVERIFY2(cv::norm(after[0] - out) <= 1.5 * px + 1e-6, qPrintable(QString::number(cv::norm(after[0] - out))));
@@ -279,11 +259,7 @@ void AerialTest::footprintVertexEditUndo() {
   // Dragging vertex 0 across the opposite edge would self-intersect: refused, nothing changes.
   const QPoint far = f.ws->view()->mapFromScene(f.doc->worldToScene(
       before[1] + (before[2] - before[1]) * 0.5 + (before[2] - before[3]) * 0.5));
-  QTest::mousePress(vp, Qt::LeftButton, {}, a);
-  QMouseEvent move2(QEvent::MouseMove, QPointF(far), vp->mapToGlobal(QPointF(far)), Qt::NoButton,
-                    Qt::LeftButton, Qt::NoModifier);
-  QApplication::sendEvent(vp, &move2);
-  QTest::mouseRelease(vp, Qt::LeftButton, {}, far);
+  fl::ui::test::pressDragRelease(vp, a, far, 1);
   QCOMPARE(f.doc->buildings()[static_cast<std::size_t>(target)].footprint.points[0], v0);
   QVERIFY2(f.window->lastError().contains(QStringLiteral("self-intersect")), qPrintable(f.window->lastError()));
   QCOMPARE(f.doc->undoStack()->index(), 0);

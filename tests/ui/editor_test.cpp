@@ -21,6 +21,7 @@
 
 #include "engine/core/error.h"
 #include "engine/synth/sequence.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/project_session.h"
 #include "ui/documents/sequence_document.h"
@@ -37,6 +38,7 @@
 
 using fl::ui::JobRunner;
 using fl::ui::MainWindow;
+using namespace fl::ui::test;
 
 namespace {
 
@@ -61,36 +63,6 @@ class StallProbe {
   qint64 last_ = -1;
   double worst_ = 0.0;
 };
-
-void writeSynthSequence(const QString& dir, int frames, int width, int height, std::uint64_t seed) {
-  fl::synth::SequenceOptions o;
-  o.frames = frames;
-  o.width = width;
-  o.height = height;
-  o.seed = seed;
-  const fl::synth::SyntheticSequence seq = fl::synth::generateSequence(o);
-  QDir().mkpath(dir);
-  for (const auto& f : seq.frames) {
-    cv::imwrite((dir + QLatin1Char('/') + QString::fromStdString(f.name)).toStdString(), f.image);
-  }
-}
-
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;  // no modal dialogs in tests
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
-std::unique_ptr<MainWindow> makeWindow(fl::ui::MainWindowOptions o = testOptions()) {
-  auto w = std::make_unique<MainWindow>(o);
-  w->resize(1280, 800);
-  w->show();
-  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
-  return w;
-}
 
 // Clicks the tool-bar button of a window action, as a user would.
 void clickToolButton(MainWindow& w, const QString& action) {
@@ -149,12 +121,7 @@ class EditorTest : public QObject {
 
 void EditorTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-test"));
-  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-test"));
 
   seqDir_ = tmp_.filePath(QStringLiteral("seq"));
   bigDir_ = tmp_.filePath(QStringLiteral("big"));

@@ -23,6 +23,7 @@
 #include "engine/semantics/completion.h"
 #include "engine/synth/bricks.h"
 #include "engine/synth/facade_scene.h"
+#include "tests/ui/facade_test_util.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/facade_document.h"
@@ -41,58 +42,9 @@ using fl::ui::FacadeLattice;
 using fl::ui::FacadeWorkspace;
 using fl::ui::MainWindow;
 namespace lat = fl::lattice;
+using namespace fl::ui::test;
 
 namespace {
-
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
-std::unique_ptr<MainWindow> makeWindow() {
-  auto w = std::make_unique<MainWindow>(testOptions());
-  w->resize(1280, 860);
-  w->show();
-  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
-  return w;
-}
-
-FacadeWorkspace* facadeWs(MainWindow& w) { return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade"))); }
-
-void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons,
-           Qt::KeyboardModifiers mods = Qt::NoModifier) {
-  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, mods);
-  QApplication::sendEvent(vp, &e);
-}
-
-void click(fl::ui::ImageView* view, QPointF scenePos, Qt::MouseButton b = Qt::LeftButton) {
-  const QPoint p = view->mapFromScene(scenePos);
-  mouse(view->viewport(), QEvent::MouseMove, p, Qt::NoButton, Qt::NoButton);
-  mouse(view->viewport(), QEvent::MouseButtonPress, p, b, b);
-  mouse(view->viewport(), QEvent::MouseButtonRelease, p, b, Qt::NoButton);
-}
-
-// A drag in scene coordinates from `a` to `b` in `steps` moves with button `btn` held.
-void dragScene(fl::ui::ImageView* view, QPointF a, QPointF b, int steps, Qt::MouseButton btn = Qt::LeftButton) {
-  QWidget* vp = view->viewport();
-  const QPoint pa = view->mapFromScene(a);
-  mouse(vp, QEvent::MouseMove, pa, Qt::NoButton, Qt::NoButton);
-  mouse(vp, QEvent::MouseButtonPress, pa, btn, btn);
-  for (int i = 1; i <= steps; ++i)
-    mouse(vp, QEvent::MouseMove, view->mapFromScene(a + (b - a) * i / steps), Qt::NoButton, btn);
-  mouse(vp, QEvent::MouseButtonRelease, view->mapFromScene(b), btn, Qt::NoButton);
-}
-
-void chooseTool(FacadeWorkspace* ws, const QString& id) {
-  QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));
-  QVERIFY2(b, qPrintable(id));
-  QTest::mouseClick(b, Qt::LeftButton);
-  QCOMPARE(ws->toolController()->tool() ? ws->toolController()->tool()->id() : QStringLiteral("pan"), id);
-}
 
 // Clicks the panel's button of an action (the Options dock), as a user would.
 void clickPanel(FacadeWorkspace* ws, const QString& action) {
@@ -100,24 +52,6 @@ void clickPanel(FacadeWorkspace* ws, const QString& action) {
   QVERIFY2(b, qPrintable(action));
   QVERIFY2(b->isEnabled(), qPrintable(action + QStringLiteral(" is disabled")));
   b->click();
-}
-
-void triggerMenu(MainWindow& w, const QString& name) {
-  auto* menu = w.menuBar()->findChild<QMenu*>(QStringLiteral("facadeMenu"));
-  QVERIFY(menu);
-  QAction* a = facadeWs(w)->action(name);
-  QVERIFY(a && menu->actions().contains(a));
-  QVERIFY2(a->isEnabled(), qPrintable(name + QStringLiteral(" is disabled")));
-  a->trigger();
-}
-
-// FACADELAB_SHOT_DIR=DIR: the tests also save screenshots of the window at telling moments (a
-// live Re-solve mid-run, a brush stroke) for a person to look at. Nothing is asserted on them.
-void shot(QWidget* w, const char* name) {
-  const QByteArray dir = qgetenv("FACADELAB_SHOT_DIR");
-  if (dir.isEmpty()) return;
-
-  w->grab().save(QString::fromUtf8(dir) + QLatin1Char('/') + QString::fromLatin1(name) + QStringLiteral(".png"));
 }
 
 double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
@@ -130,22 +64,26 @@ QPointF qcentre(const std::array<cv::Point2d, 4>& q) {
   return {r.x + r.width / 2, r.y + r.height / 2};
 }
 
-// Takes an inner window of the lattice away (not in the first/last row or column): its node
-// with the Delete Node tool, then every other token hypothesis of that window (the tokenizer
-// proposes a few per window: frames, glass, skewed variants) so that re-solving cannot link it
-// again; then re-solves. Returns the hidden window's box (empty on failure).
-cv::Rect2d hideInnerWindow(MainWindow& w) {
-  auto* ws = facadeWs(w);
-  FacadeDocument* doc = ws->facadeDocument();
-  const FacadeLattice& l = doc->lattice();
-  int maxRow = 0, maxCol = 0;
-  for (const auto& win : l.windows) {
-    maxRow = std::max(maxRow, win.row);
-    maxCol = std::max(maxCol, win.col);
-  }
+// The inner window of the lattice the tests hide: the last window with a node that is not in
+// the first row nor in the first or last column (nullptr when there is none). The last row is
+// not excluded (it never was: the old copies computed the last row but did not use it).
+const lat::Window* innerWindow(const FacadeLattice& l) {
+  int maxCol = 0;
+  for (const auto& win : l.windows) maxCol = std::max(maxCol, win.col);
   const lat::Window* inner = nullptr;
   for (const auto& win : l.windows)
     if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0) inner = &win;
+  return inner;
+}
+
+// Takes the inner window of the lattice away (innerWindow()): its node with the Delete Node
+// tool, then every other token hypothesis of that window (the tokenizer proposes a few per
+// window: frames, glass, skewed variants) so that re-solving cannot link it again; then
+// re-solves. Returns the hidden window's box (empty on failure).
+cv::Rect2d hideInnerWindow(MainWindow& w) {
+  auto* ws = facadeWs(w);
+  FacadeDocument* doc = ws->facadeDocument();
+  const lat::Window* inner = innerWindow(doc->lattice());
   if (!inner) return {};
   const cv::Rect2d hidden = fl::semantics::boundingBox(inner->quad);
   const QPointF at = qcentre(inner->quad);
@@ -194,7 +132,13 @@ class FacadeSemanticsTest : public QObject {
   void badSemanticsReportedClearly();
 
  private:
-  bool openAndFind(MainWindow& w, const QString& image);
+  // The rectification tests' set-up: the perspective facade opened and fitted, the 4-point
+  // rectify tool chosen. A failure is recorded (QTest::currentTestFailed()).
+  void openPerspectiveForRectify(MainWindow& w);
+  // The outer corners of the perspective truth's window grid in the order the rectify tool takes
+  // them: TL of the top-left window, BL of the bottom-left one, BR of the bottom-right, TR of the
+  // top-right.
+  std::array<cv::Point2d, 4> perspectiveOuterCorners() const;
   QTemporaryDir tmp_;
   QString facade_, occluded_, bricks_, perspective_;
   fl::synth::FacadeScene scene_, occScene_, perspScene_;
@@ -203,12 +147,7 @@ class FacadeSemanticsTest : public QObject {
 
 void FacadeSemanticsTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-semantics-test"));
-  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-semantics-test"));
   fl::synth::FacadeSceneOptions o;
   o.width = 800;
   o.height = 600;
@@ -232,22 +171,27 @@ void FacadeSemanticsTest::initTestCase() {
   QVERIFY(cv::imwrite(bricks_.toStdString(), wall_.image));
 }
 
-bool FacadeSemanticsTest::openAndFind(MainWindow& w, const QString& image) {
-  if (!w.openImage(image) || !w.waitForJobs(60000)) return false;
+void FacadeSemanticsTest::openPerspectiveForRectify(MainWindow& w) {
+  QVERIFY(w.openImage(perspective_));
+  QVERIFY(w.waitForJobs(60000));
   auto* ws = facadeWs(w);
-  if (w.currentWorkspaceId() != QStringLiteral("facade") || !ws->action(QStringLiteral("findWindows"))->isEnabled())
-    return false;
-  ws->action(QStringLiteral("findWindows"))->trigger();
-  if (!w.waitForJobs(60000) || w.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) return false;
   ws->view()->fitToWindow();
   QApplication::processEvents();
-  return !ws->facadeDocument()->lattice().empty();
+  chooseTool(ws, QStringLiteral("rectify"));
+}
+
+std::array<cv::Point2d, 4> FacadeSemanticsTest::perspectiveOuterCorners() const {
+  const int cols = perspScene_.cols, rows = perspScene_.rows;
+  return {perspScene_.windows[0].corners[0],
+          perspScene_.windows[static_cast<std::size_t>((rows - 1) * cols)].corners[1],
+          perspScene_.windows[static_cast<std::size_t>(rows * cols - 1)].corners[2],
+          perspScene_.windows[static_cast<std::size_t>(cols - 1)].corners[3]};
 }
 
 // Re-solve with many iterations: the chain's state reaches the overlay and the panel's plot
 // while the job runs, and the last live state is the MAP that lands as the undo step.
 void FacadeSemanticsTest::resolveShowsLiveChain() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(openAndFind(*w, facade_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
@@ -305,21 +249,13 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
   fl::ui::FacadeSemantics saved;
   cv::Rect2d hidden;
   {
-    auto w = makeWindow();
+    auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, facade_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     const FacadeLattice& l = doc->lattice();
     QVERIFY(l.windows.size() >= 8);
-    // An inner window of the lattice (not in the first/last row or column).
-    int maxRow = 0, maxCol = 0;
-    for (const auto& win : l.windows) {
-      maxRow = std::max(maxRow, win.row);
-      maxCol = std::max(maxCol, win.col);
-    }
-    const lat::Window* inner = nullptr;
-    for (const auto& win : l.windows)
-      if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0) inner = &win;
+    const lat::Window* inner = innerWindow(l);
     QVERIFY(inner);
     hidden = fl::semantics::boundingBox(inner->quad);
     const QPointF at = qcentre(inner->quad);
@@ -398,7 +334,7 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
     QCOMPARE(inferredWindows, 1);  // the accepted one
   }
   {
-    auto w = makeWindow();
+    auto w = makeFacadeWindow();
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -421,7 +357,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
   const QString project = tmp_.filePath(QStringLiteral("wall.facadelab"));
   int savedPixels = 0;
   {
-    auto w = makeWindow();
+    auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, facade_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
@@ -479,7 +415,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
     QVERIFY(w->saveProjectAs(project));
     savedPixels = doc->semantics().wallPixels();
   }
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openPath(project));
   QVERIFY(w->waitForJobs(60000));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -491,7 +427,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
 // the exported texture exists, its sidecar names the lattice, and it differs from the input
 // where the occluders were (and much less elsewhere).
 void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(openAndFind(*w, occluded_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
@@ -553,7 +489,7 @@ void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
   const QString project = tmp_.filePath(QStringLiteral("scrubbed.facadelab"));
   fl::ui::FacadeSemantics saved;
   {
-    auto w = makeWindow();
+    auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, occluded_));
     auto* ws = facadeWs(*w);
     clickPanel(ws, QStringLiteral("scrub"));
@@ -563,7 +499,7 @@ void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
     QVERIFY(!saved.clean.empty() && !saved.outliers.empty());
     QVERIFY(w->saveProjectAs(project));
   }
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openPath(project));
   QVERIFY(w->waitForJobs(60000));
   QVERIFY(!w->jobRunner()->isBusy());
@@ -593,7 +529,7 @@ void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
 
 // Drag a patch around one window with the NCC Patch tool: the NCC tokenizer runs on it (§5.4).
 void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openImage(facade_));
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);
@@ -635,7 +571,7 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
 
 // Find Bricks on a synthetic running-bond wall: the grid's period is the truth's within 1 px.
 void FacadeSemanticsTest::brickGridOverlay() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openImage(bricks_));
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);
@@ -664,25 +600,15 @@ void FacadeSemanticsTest::brickGridOverlay() {
 void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
   const QString project = tmp_.filePath(QStringLiteral("rectify.facadelab"));
   {
-    auto w = makeWindow();
-    QVERIFY(w->openImage(perspective_));
-    QVERIFY(w->waitForJobs(60000));
+    auto w = makeFacadeWindow();
+    openPerspectiveForRectify(*w);
+    if (QTest::currentTestFailed()) return;
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
-    ws->view()->fitToWindow();
-    QApplication::processEvents();
-    chooseTool(ws, QStringLiteral("rectify"));
-    // The outer corners of the truth's window grid: TL of the top-left window, BL of the
-    // bottom-left one, BR of the bottom-right, TR of the top-right.
-    const int cols = perspScene_.cols, rows = perspScene_.rows;
-    const auto& tl = perspScene_.windows[0].corners[0];
-    const auto& bl = perspScene_.windows[static_cast<std::size_t>((rows - 1) * cols)].corners[1];
-    const auto& br = perspScene_.windows[static_cast<std::size_t>(rows * cols - 1)].corners[2];
-    const auto& tr = perspScene_.windows[static_cast<std::size_t>(cols - 1)].corners[3];
-    for (const auto& p : {tl, bl, br})
-      click(ws->view(), QPointF(p.x, p.y));
+    const std::array<cv::Point2d, 4> corners = perspectiveOuterCorners();
+    for (std::size_t k = 0; k < 3; ++k) click(ws->view(), QPointF(corners[k].x, corners[k].y));
     QVERIFY(!doc->semantics().rectification);  // three of four
-    click(ws->view(), QPointF(tr.x, tr.y));
+    click(ws->view(), QPointF(corners[3].x, corners[3].y));
     QVERIFY(doc->semantics().rectification.has_value());
     QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
     // Every truth window is axis-aligned under it (the view maps clicks to image pixels
@@ -724,7 +650,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     doc->undoStack()->undo();
     QVERIFY(doc->semantics().rectification.has_value());
   }
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openPath(project));
   QVERIFY(w->waitForJobs(60000));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -740,20 +666,12 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
   const QString project = tmp_.filePath(QStringLiteral("rectified_semantics.facadelab"));
   fl::ui::FacadeSemantics saved;
   {
-    auto w = makeWindow();
-    QVERIFY(w->openImage(perspective_));
-    QVERIFY(w->waitForJobs(60000));
+    auto w = makeFacadeWindow();
+    openPerspectiveForRectify(*w);
+    if (QTest::currentTestFailed()) return;
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
-    ws->view()->fitToWindow();
-    QApplication::processEvents();
-    chooseTool(ws, QStringLiteral("rectify"));
-    const int cols = perspScene_.cols, rows = perspScene_.rows;
-    for (const auto& p : {perspScene_.windows[0].corners[0],
-                          perspScene_.windows[static_cast<std::size_t>((rows - 1) * cols)].corners[1],
-                          perspScene_.windows[static_cast<std::size_t>(rows * cols - 1)].corners[2],
-                          perspScene_.windows[static_cast<std::size_t>(cols - 1)].corners[3]})
-      click(ws->view(), QPointF(p.x, p.y));
+    for (const auto& p : perspectiveOuterCorners()) click(ws->view(), QPointF(p.x, p.y));
     QVERIFY(doc->semantics().rectification.has_value());
     triggerMenu(*w, QStringLiteral("findWindows"));
     QVERIFY(w->waitForJobs(60000));
@@ -823,7 +741,7 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
     QVERIFY(w->saveProjectAs(project));
     saved = doc->semantics();
   }
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openPath(project));
   QVERIFY(w->waitForJobs(60000));
   const auto& s = facadeWs(*w)->facadeDocument()->semantics();
@@ -857,7 +775,7 @@ void FacadeSemanticsTest::badSemanticsReportedClearly() {
     QVERIFY(expectError(s.toJson(), "the mask is 12x10"));
   }
   // In the editor: actions that need a lattice report what is missing; nothing changes.
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openImage(facade_));
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);

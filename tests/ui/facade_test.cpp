@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "engine/synth/facade.h"
+#include "tests/ui/facade_test_util.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/facade_document.h"
@@ -34,71 +35,9 @@ using fl::ui::FacadeLattice;
 using fl::ui::FacadeWorkspace;
 using fl::ui::MainWindow;
 namespace lat = fl::lattice;
+using namespace fl::ui::test;
 
 namespace {
-
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
-std::unique_ptr<MainWindow> makeWindow(fl::ui::MainWindowOptions o = testOptions()) {
-  auto w = std::make_unique<MainWindow>(o);
-  w->resize(1280, 860);
-  w->show();
-  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
-  return w;
-}
-
-FacadeWorkspace* facadeWs(MainWindow& w) { return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade"))); }
-
-// Mouse events with an explicit button state (a drag is press, moves with the button held,
-// release), sent to the view's viewport as a user's mouse would.
-void mouse(QWidget* vp, QEvent::Type type, QPoint pos, Qt::MouseButton button, Qt::MouseButtons buttons,
-           Qt::KeyboardModifiers mods = Qt::NoModifier) {
-  QMouseEvent e(type, QPointF(pos), vp->mapToGlobal(QPointF(pos)), button, buttons, mods);
-  QApplication::sendEvent(vp, &e);
-}
-
-void click(fl::ui::ImageView* view, QPointF scenePos, Qt::MouseButton b = Qt::LeftButton) {
-  const QPoint p = view->mapFromScene(scenePos);
-  mouse(view->viewport(), QEvent::MouseMove, p, Qt::NoButton, Qt::NoButton);
-  mouse(view->viewport(), QEvent::MouseButtonPress, p, b, b);
-  mouse(view->viewport(), QEvent::MouseButtonRelease, p, b, Qt::NoButton);
-}
-
-// Drags from `from` by `delta` view pixels in `steps` moves.
-void drag(fl::ui::ImageView* view, QPoint from, QPoint delta, int steps = 5,
-          Qt::KeyboardModifiers mods = Qt::NoModifier) {
-  QWidget* vp = view->viewport();
-  mouse(vp, QEvent::MouseMove, from, Qt::NoButton, Qt::NoButton, mods);
-  mouse(vp, QEvent::MouseButtonPress, from, Qt::LeftButton, Qt::LeftButton, mods);
-  for (int i = 1; i <= steps; ++i)
-    mouse(vp, QEvent::MouseMove, from + delta * i / steps, Qt::NoButton, Qt::LeftButton, mods);
-  mouse(vp, QEvent::MouseButtonRelease, from + delta, Qt::LeftButton, Qt::NoButton, mods);
-}
-
-// Clicks the workspace tool bar's button of a tool.
-void chooseTool(FacadeWorkspace* ws, const QString& id) {
-  QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));
-  QVERIFY2(b, qPrintable(id));
-  QTest::mouseClick(b, Qt::LeftButton);
-  QCOMPARE(ws->toolController()->tool() ? ws->toolController()->tool()->id() : QStringLiteral("pan"), id);
-}
-
-// Triggers a Facade menu item as a user would (menu bar -> menu -> action).
-void triggerMenu(MainWindow& w, const QString& name) {
-  auto* menu = w.menuBar()->findChild<QMenu*>(QStringLiteral("facadeMenu"));
-  QVERIFY(menu);
-  QAction* a = facadeWs(w)->action(name);
-  QVERIFY(a && menu->actions().contains(a));
-  QVERIFY2(a->isEnabled(), qPrintable(name + QStringLiteral(" is disabled")));
-  a->trigger();
-}
 
 QPointF centre(const FacadeLattice& l, int node) {
   const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
@@ -123,20 +62,18 @@ class FacadeTest : public QObject {
   void cancelFindWindowsLeavesDocument();
 
  private:
-  // Opens the synthetic facade in the Facade workspace and runs Find Windows from the menu.
-  bool openAndFind(MainWindow& w);
+  // The split editor's set-up: the synthetic facade opened, Find Windows and Facade ▸ Parse
+  // Windows run, the view zoomed on the first `zoomWindows` windows (as a user would to edit
+  // splits) and the split tool chosen. Returns the parse as found; a failure is recorded
+  // (QTest::currentTestFailed()).
+  fl::ui::FacadeGrammar parseAndZoomForSplits(MainWindow& w, int zoomWindows);
   QTemporaryDir tmp_;
   QString image_;
 };
 
 void FacadeTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-test"));
-  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-test"));
   fl::synth::FacadeOptions o;
   o.rows = 3;
   o.cols = 4;
@@ -150,22 +87,30 @@ void FacadeTest::initTestCase() {
   QVERIFY(cv::imwrite(image_.toStdString(), img));
 }
 
-bool FacadeTest::openAndFind(MainWindow& w) {
-  if (!w.openImage(image_)) return false;
-  if (!w.waitForJobs(60000)) return false;
-  if (w.currentWorkspaceId() != QStringLiteral("facade")) return false;
-  auto* ws = facadeWs(w);
-  if (!ws->action(QStringLiteral("findWindows"))->isEnabled()) return false;
-  ws->action(QStringLiteral("findWindows"))->trigger();
-  if (!w.waitForJobs(60000)) return false;
-  if (w.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) return false;
-  ws->view()->fitToWindow();
-  QApplication::processEvents();
-  return !ws->facadeDocument()->lattice().empty();
+fl::ui::FacadeGrammar FacadeTest::parseAndZoomForSplits(MainWindow& w, int zoomWindows) {
+  fl::ui::FacadeGrammar g0;
+  [&] {
+    QVERIFY(openAndFind(w, image_));
+    auto* ws = facadeWs(w);
+    triggerMenu(w, QStringLiteral("parse"));
+    if (QTest::currentTestFailed()) return;
+    QVERIFY(w.waitForJobs(60000));
+    QCOMPARE(w.jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    g0 = ws->facadeDocument()->grammar();
+    QVERIFY(!g0.empty());
+    QVERIFY(g0.quads.size() >= static_cast<std::size_t>(zoomWindows));
+    QRectF near;
+    for (int k = 0; k < zoomWindows; ++k)
+      for (const auto& p : g0.quads[static_cast<std::size_t>(k)]) near |= QRectF(p.x - 2, p.y - 2, 4, 4);
+    ws->view()->fitInView(near, Qt::KeepAspectRatio);
+    QApplication::processEvents();
+    chooseTool(ws, QStringLiteral("split"));
+  }();
+  return g0;
 }
 
 void FacadeTest::findWindowsOverlayAndUndo() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openImage(image_));
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);
@@ -222,8 +167,8 @@ void FacadeTest::findWindowsOverlayAndUndo() {
 }
 
 void FacadeTest::dragCornerMovesQuadOneUndoStep() {
-  auto w = makeWindow();
-  QVERIFY(openAndFind(*w));
+  auto w = makeFacadeWindow();
+  QVERIFY(openAndFind(*w, image_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
@@ -260,8 +205,8 @@ void FacadeTest::dragCornerMovesQuadOneUndoStep() {
 }
 
 void FacadeTest::removeAndPinEdgesThenResolve() {
-  auto w = makeWindow();
-  QVERIFY(openAndFind(*w));
+  auto w = makeFacadeWindow();
+  QVERIFY(openAndFind(*w, image_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
@@ -337,8 +282,8 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
 }
 
 void FacadeTest::addAndDeleteNode() {
-  auto w = makeWindow();
-  QVERIFY(openAndFind(*w));
+  auto w = makeFacadeWindow();
+  QVERIFY(openAndFind(*w, image_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
@@ -379,29 +324,19 @@ void FacadeTest::addAndDeleteNode() {
 }
 
 void FacadeTest::parseDragSplitLockAndReparse() {
-  auto w = makeWindow();
-  QVERIFY(openAndFind(*w));
+  auto w = makeFacadeWindow();
+  // Zoomed on the first two windows.
+  const fl::ui::FacadeGrammar g0 = parseAndZoomForSplits(*w, 2);
+  if (QTest::currentTestFailed()) return;
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
-  triggerMenu(*w, QStringLiteral("parse"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  const fl::ui::FacadeGrammar g0 = doc->grammar();
-  QVERIFY(!g0.empty());
   QCOMPARE(g0.tree.leafCount(), doc->options().grammar.partitions);
   QCOMPARE(g0.quads.size(), doc->lattice().windows.size());
   QVERIFY(ws->panel()->parseTree()->topLevelItemCount() == 1);
   QVERIFY(!g0.tree.leaf);
 
-  // Zoom on the first two windows (as a user would to edit splits).
-  QRectF near;
-  for (int k = 0; k < 2; ++k)
-    for (const auto& p : g0.quads[static_cast<std::size_t>(k)]) near |= QRectF(p.x - 2, p.y - 2, 4, 4);
-  view->fitInView(near, Qt::KeepAspectRatio);
-  QApplication::processEvents();
   // Drag the root split line of window 0 with the split tool.
-  chooseTool(ws, QStringLiteral("split"));
   std::vector<fl::ui::SplitGeometry> splits;
   std::vector<fl::ui::LeafGeometry> leaves;
   fl::ui::treeGeometry(g0.tree, splits, leaves);
@@ -487,23 +422,15 @@ void FacadeTest::parseDragSplitLockAndReparse() {
 // (left/right; Ctrl+Shift: top/bottom), Ctrl+right-click a line removes it; each is one undo
 // step that changes the tree and p_w together, and a re-parse keeps the added split.
 void FacadeTest::splitEditorAddsAndRemovesSplits() {
-  auto w = makeWindow();
-  QVERIFY(openAndFind(*w));
+  auto w = makeFacadeWindow();
+  // Zoomed on window 0.
+  const fl::ui::FacadeGrammar g0 = parseAndZoomForSplits(*w, 1);
+  if (QTest::currentTestFailed()) return;
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
-  triggerMenu(*w, QStringLiteral("parse"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  const fl::ui::FacadeGrammar g0 = doc->grammar();
-  QVERIFY(!g0.empty());
   const int p0 = doc->options().grammar.partitions;
   QCOMPARE(g0.tree.leafCount(), p0);
-  QRectF near;
-  for (const auto& p : g0.quads.front()) near |= QRectF(p.x - 2, p.y - 2, 4, 4);
-  view->fitInView(near, Qt::KeepAspectRatio);
-  QApplication::processEvents();
-  chooseTool(ws, QStringLiteral("split"));
 
   // Ctrl+click at 30 % across the largest pane of window 0.
   std::vector<fl::ui::SplitGeometry> splits;
@@ -519,12 +446,7 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   // The ratio the click lands at (the view rounds to its pixels).
   const QPointF clicked = t.inverted().map(view->mapToScene(view->mapFromScene(at)));
   const double expectedRatio = (clicked.x() - leaf.rect.x) / leaf.rect.width;
-  {
-    const QPoint vp = view->mapFromScene(at);
-    mouse(view->viewport(), QEvent::MouseMove, vp, Qt::NoButton, Qt::NoButton, Qt::ControlModifier);
-    mouse(view->viewport(), QEvent::MouseButtonPress, vp, Qt::LeftButton, Qt::LeftButton, Qt::ControlModifier);
-    mouse(view->viewport(), QEvent::MouseButtonRelease, vp, Qt::LeftButton, Qt::NoButton, Qt::ControlModifier);
-  }
+  click(view, at, Qt::LeftButton, Qt::ControlModifier);
   QCOMPARE(doc->undoStack()->count(), steps + 1);
   const fl::ui::FacadeGrammar g1 = doc->grammar();
   QCOMPARE(g1.tree.leafCount(), p0 + 1);
@@ -556,12 +478,7 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   const QPointF onLine = t.map(QPointF(line->region.x + line->ratio * line->region.width,
                                        line->region.y + 0.5 * line->region.height));
   QCOMPARE(fl::ui::splitAt(g2, onLine, 8.0 / view->zoom()).path, QString::fromStdString(leaf.path));
-  {
-    const QPoint vp = view->mapFromScene(onLine);
-    mouse(view->viewport(), QEvent::MouseMove, vp, Qt::NoButton, Qt::NoButton, Qt::ControlModifier);
-    mouse(view->viewport(), QEvent::MouseButtonPress, vp, Qt::RightButton, Qt::RightButton, Qt::ControlModifier);
-    mouse(view->viewport(), QEvent::MouseButtonRelease, vp, Qt::RightButton, Qt::NoButton, Qt::ControlModifier);
-  }
+  click(view, onLine, Qt::RightButton, Qt::ControlModifier);
   QCOMPARE(doc->undoStack()->count(), steps + 3);
   QCOMPARE(doc->grammar().tree.leafCount(), p0);
   QCOMPARE(doc->options().grammar.partitions, p0);
@@ -585,8 +502,8 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   FacadeLattice saved;
   fl::ui::FacadeGrammar savedGrammar;
   {
-    auto w = makeWindow();
-    QVERIFY(openAndFind(*w));
+    auto w = makeFacadeWindow();
+    QVERIFY(openAndFind(*w, image_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     // An edit of each kind the project must keep: a forbidden edge, a moved corner, a lock.
@@ -623,7 +540,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   }
   // Reopen: lattice, edits and grammar restored.
   {
-    auto w = makeWindow();
+    auto w = makeFacadeWindow();
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -644,7 +561,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   {
     auto o = testOptions();
     o.autosaveIntervalMs = 200;
-    auto w = makeWindow(o);
+    auto w = makeFacadeWindow(o);
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -653,7 +570,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   }
   auto o = testOptions();
   o.recovery = fl::ui::RecoveryPolicy::Accept;
-  auto w = makeWindow(o);
+  auto w = makeFacadeWindow(o);
   QVERIFY(w->openPath(project));
   QVERIFY(w->waitForJobs(60000));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
@@ -662,7 +579,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
 }
 
 void FacadeTest::blankWallAndNoImageReportClearly() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   w->setWorkspace(QStringLiteral("facade"));
   auto* ws = facadeWs(*w);
   // No image: the actions are disabled and calling them says why.
@@ -699,7 +616,7 @@ void FacadeTest::blankWallAndNoImageReportClearly() {
 }
 
 void FacadeTest::cancelFindWindowsLeavesDocument() {
-  auto w = makeWindow();
+  auto w = makeFacadeWindow();
   QVERIFY(w->openImage(image_));
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);

@@ -29,6 +29,7 @@
 #include "engine/core/error.h"
 #include "engine/io/project.h"
 #include "engine/synth/sequence.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/project_session.h"
 #include "ui/documents/sequence_document.h"
@@ -39,37 +40,9 @@
 
 using fl::ui::JobRunner;
 using fl::ui::MainWindow;
+using namespace fl::ui::test;
 
 namespace {
-
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
-std::unique_ptr<MainWindow> makeWindow(fl::ui::MainWindowOptions o = testOptions()) {
-  auto w = std::make_unique<MainWindow>(o);
-  w->resize(1280, 800);
-  w->show();
-  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
-  return w;
-}
-
-void writeFrames(const QString& dir, int frames, std::uint64_t seed) {
-  fl::synth::SequenceOptions o;
-  o.frames = frames;
-  o.width = 160;
-  o.height = 120;
-  o.seed = seed;
-  const auto seq = fl::synth::generateSequence(o);
-  QDir().mkpath(dir);
-  for (const auto& f : seq.frames)
-    cv::imwrite((dir + QLatin1Char('/') + QString::fromStdString(f.name)).toStdString(), f.image);
-}
 
 QByteArray readAll(const QString& file) {
   QFile f(file);
@@ -143,18 +116,14 @@ class HardenTest : public QObject {
 
 void HardenTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-harden-test"));
+  initUiTestEnvironment(tmp_, QStringLiteral("facadelab-harden-test"), /*removeUntitledAutosave=*/false);
 }
 
 void HardenTest::relinkMissingInputs() {
   // A project with a sequence (frames listed) and a facade image, then both moved away.
   const QString root = tmp_.filePath(QStringLiteral("relink"));
   const QString frames = root + QStringLiteral("/frames");
-  writeFrames(frames, 4, 3);
+  writeSynthSequence(frames, 4, 160, 120, 3);
   const QString facade = root + QStringLiteral("/facade.png");
   QVERIFY(cv::imwrite(facade.toStdString(), cv::Mat(64, 80, CV_8UC3, cv::Scalar(40, 90, 160))));
   const QString projectFile = root + QStringLiteral("/street.facadelab");

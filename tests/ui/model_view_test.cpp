@@ -45,6 +45,7 @@
 #include "engine/model/building.h"
 #include "engine/io/geojson.h"
 #include "engine/model/export.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
@@ -58,6 +59,7 @@
 
 using fl::ui::ModelView;
 using fl::ui::ModelWorkspace;
+using fl::ui::test::pressDragRelease;
 
 namespace {
 
@@ -197,13 +199,7 @@ class ModelViewTest : public QObject {
 
     // Orbit with a left-drag: the picture changes.
     const QImage still = view.screenshot();
-    QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(400, 250));
-    for (int i = 1; i <= 10; ++i) {
-      QMouseEvent move(QEvent::MouseMove, QPointF(400 + 15 * i, 250), view.mapToGlobal(QPointF(400 + 15 * i, 250)),
-                       Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
-      QApplication::sendEvent(&view, &move);
-    }
-    QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(550, 250));
+    pressDragRelease(&view, QPoint(400, 250), QPoint(550, 250), 10);
     const QImage orbited = view.screenshot();
     QVERIFY(orbited != still);
     // Back to the default view (the orbit turned the textured facade away).
@@ -220,13 +216,7 @@ class ModelViewTest : public QObject {
     QVERIFY2(zoomed != framed, "the wheel did not zoom");
     // Pan with a middle-button drag: the picture moves (the orange centroid shifts right).
     const QPoint panFrom = centroidNear(zoomed, dpr, kR, kG, kB, 60);
-    QTest::mousePress(&view, Qt::MiddleButton, {}, QPoint(300, 250));
-    for (int i = 1; i <= 8; ++i) {
-      QMouseEvent move(QEvent::MouseMove, QPointF(300 + 10 * i, 250), view.mapToGlobal(QPointF(300 + 10 * i, 250)),
-                       Qt::NoButton, Qt::MiddleButton, Qt::NoModifier);
-      QApplication::sendEvent(&view, &move);
-    }
-    QTest::mouseRelease(&view, Qt::MiddleButton, {}, QPoint(380, 250));
+    pressDragRelease(&view, QPoint(300, 250), QPoint(380, 250), 8, Qt::MiddleButton);
     const QImage panned = view.screenshot();
     const QPoint panTo = centroidNear(panned, dpr, kR, kG, kB, 60);
     std::printf("zoom: texture on %.1f%% -> %.1f%% of the view; pan: its centroid x %d -> %d\n",
@@ -311,14 +301,7 @@ class ModelViewTest : public QObject {
     for (int k : {1, 2}) {
       const QPoint from = view2d->mapFromScene(tool->handle(k));
       const QPoint to = view2d->mapFromScene(QPointF(200, tool->handle(k).y()));
-      QTest::mousePress(view2d->viewport(), Qt::LeftButton, {}, from);
-      for (int i = 1; i <= 5; ++i) {
-        const QPoint p = from + (to - from) * i / 5;
-        QMouseEvent move(QEvent::MouseMove, p, view2d->viewport()->mapToGlobal(p), Qt::NoButton,
-                         Qt::LeftButton, Qt::NoModifier);
-        QApplication::sendEvent(view2d->viewport(), &move);
-      }
-      QTest::mouseRelease(view2d->viewport(), Qt::LeftButton, {}, to);
+      pressDragRelease(view2d->viewport(), from, to, 5);
     }
     QCOMPARE(stack->count(), steps + 2);  // one step per drag
     const auto* t = ws.modelDocument()->texture(0, 0);
@@ -594,13 +577,7 @@ class ModelViewTest : public QObject {
 
     // A drag orbits and picks nothing.
     const QImage before = v->screenshot();
-    QTest::mousePress(v, Qt::LeftButton, {}, onB);
-    for (int i = 1; i <= 6; ++i) {
-      const QPointF p(onB.x() + 10 * i, onB.y());
-      QMouseEvent move(QEvent::MouseMove, p, v->mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
-      QApplication::sendEvent(v, &move);
-    }
-    QTest::mouseRelease(v, Qt::LeftButton, {}, onB + QPoint(60, 0));
+    pressDragRelease(v, onB, onB + QPoint(60, 0), 6);
     QCOMPARE(doc->currentFacade(), plainFacade);
     QVERIFY(v->screenshot() != before);
     QCOMPARE(v->glErrors(), 0);

@@ -27,6 +27,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/synth/sequence.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/commands/clean_commands.h"
 #include "ui/documents/autosave.h"
 #include "ui/documents/project_session.h"
@@ -46,6 +47,7 @@
 using fl::ui::JobRunner;
 using fl::ui::MainWindow;
 using fl::ui::SequenceWorkspace;
+using namespace fl::ui::test;
 
 namespace {
 
@@ -59,23 +61,6 @@ fl::synth::SequenceOptions synthOptions() {
   // CleanJob.BeatsMedianOnSeveralSeeds). This test checks the GUI delivers the engine's result.
   o.seed = 5;
   return o;
-}
-
-fl::ui::MainWindowOptions testOptions() {
-  fl::ui::MainWindowOptions o;
-  o.interactive = false;
-  o.recovery = fl::ui::RecoveryPolicy::Ignore;
-  o.autosaveIntervalMs = 10 * 60 * 1000;
-  o.restoreSettings = false;
-  return o;
-}
-
-std::unique_ptr<MainWindow> makeWindow(fl::ui::MainWindowOptions o = testOptions()) {
-  auto w = std::make_unique<MainWindow>(o);
-  w->resize(1280, 800);
-  w->show();
-  if (!QTest::qWaitForWindowExposed(w.get())) qWarning("window not exposed");
-  return w;
 }
 
 double psnrIn(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
@@ -131,21 +116,14 @@ class SequenceCleanTest : public QObject {
 
 void SequenceCleanTest::initTestCase() {
   QVERIFY(tmp_.isValid());
-  QStandardPaths::setTestModeEnabled(true);
-  QSettings::setDefaultFormat(QSettings::IniFormat);
-  QSettings::setPath(QSettings::IniFormat, QSettings::UserScope, tmp_.filePath(QStringLiteral("settings")));
-  QCoreApplication::setOrganizationName(QStringLiteral("facadelab-test"));
-  QCoreApplication::setApplicationName(QStringLiteral("facadelab-ui-sequence-test"));
-  QFile::remove(fl::ui::Autosaver::autosavePathFor({}));
+  fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-sequence-test"));
   seqDir_ = tmp_.filePath(QStringLiteral("seq"));
 }
 
 const QString& SequenceCleanTest::seqDir() {
   if (!QDir(seqDir_).exists()) {
     truth_ = fl::synth::generateSequence(synthOptions());
-    QDir().mkpath(seqDir_);
-    for (const auto& f : truth_.frames)
-      cv::imwrite((seqDir_ + QLatin1Char('/') + QString::fromStdString(f.name)).toStdString(), f.image);
+    writeFrames(seqDir_, truth_);
   }
   return seqDir_;
 }

@@ -1,0 +1,62 @@
+#pragma once
+// Helpers shared by the Facade workspace's UI tests (facade_test.cpp, facade_semantics_test.cpp).
+#include <memory>
+
+#include <QtTest>
+
+#include <QMenuBar>
+#include <QToolBar>
+
+#include "tests/ui/ui_test_util.h"
+#include "ui/documents/facade_document.h"
+#include "ui/jobs/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/tools/tool.h"
+#include "ui/views/image_view.h"
+#include "ui/workspaces/facade_workspace.h"
+
+namespace fl::ui::test {
+
+// The Facade tests' window: 1280 × 860 (the other workspaces' tests use 1280 × 800), the size
+// their clicks and zooms were written against.
+inline std::unique_ptr<MainWindow> makeFacadeWindow(MainWindowOptions o = testOptions()) {
+  return makeWindow(o, QSize(1280, 860));
+}
+
+inline FacadeWorkspace* facadeWs(MainWindow& w) {
+  return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade")));
+}
+
+// Opens `image` in the Facade workspace, runs Find Windows and fits the view; false when any of
+// it fails or no lattice was found.
+inline bool openAndFind(MainWindow& w, const QString& image) {
+  if (!w.openImage(image) || !w.waitForJobs(60000)) return false;
+  auto* ws = facadeWs(w);
+  if (w.currentWorkspaceId() != QStringLiteral("facade") || !ws->action(QStringLiteral("findWindows"))->isEnabled())
+    return false;
+  ws->action(QStringLiteral("findWindows"))->trigger();
+  if (!w.waitForJobs(60000) || w.jobRunner()->lastOutcome() != JobRunner::Outcome::Succeeded) return false;
+  ws->view()->fitToWindow();
+  QApplication::processEvents();
+  return !ws->facadeDocument()->lattice().empty();
+}
+
+// Clicks the workspace tool bar's button of a tool.
+inline void chooseTool(FacadeWorkspace* ws, const QString& id) {
+  QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));
+  QVERIFY2(b, qPrintable(id));
+  QTest::mouseClick(b, Qt::LeftButton);
+  QCOMPARE(ws->toolController()->tool() ? ws->toolController()->tool()->id() : QStringLiteral("pan"), id);
+}
+
+// Triggers a Facade menu item as a user would (menu bar -> menu -> action).
+inline void triggerMenu(MainWindow& w, const QString& name) {
+  auto* menu = w.menuBar()->findChild<QMenu*>(QStringLiteral("facadeMenu"));
+  QVERIFY(menu);
+  QAction* a = facadeWs(w)->action(name);
+  QVERIFY(a && menu->actions().contains(a));
+  QVERIFY2(a->isEnabled(), qPrintable(name + QStringLiteral(" is disabled")));
+  a->trigger();
+}
+
+}  // namespace fl::ui::test

@@ -252,11 +252,6 @@ void AddEdgeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   overlay_->setHoverNode(nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode()));
 }
 
-void AddEdgeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  (void)pos;
-  (void)button;
-}
-
 bool AddEdgeTool::keyPressed(QKeyEvent* event) {
   if (event->key() == Qt::Key_Escape && source_ >= 0) {
     source_ = -1;
@@ -290,35 +285,14 @@ void RemoveEdgeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   overlay_->setHoverEdge(edgeAt(doc_->lattice(), pos, pickRadius()));
 }
 
-void RemoveEdgeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  (void)pos;
-  (void)button;
-}
-
 // --- AddNodeTool -----------------------------------------------------------------------------
 
 AddNodeTool::AddNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
-    : FacadeTool(QStringLiteral("addNode"), tr("Add Node"), QStringLiteral("N"), doc, overlay, view, parent) {}
+    : RectangleTool(QStringLiteral("addNode"), tr("Add Node"), QStringLiteral("N"), doc, overlay, view, parent) {}
 
 QString AddNodeTool::statusTip() const { return tr("Drag a rectangle around a window the tokenizer missed"); }
 
-void AddNodeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
-  (void)mods;
-  if (button != Qt::LeftButton) return;
-  dragging_ = true;
-  start_ = pos;
-  overlay_->setRubberBand(QRectF(pos, pos));
-}
-
-void AddNodeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
-  if (dragging_ && (buttons & Qt::LeftButton)) overlay_->setRubberBand(QRectF(start_, pos).normalized());
-}
-
-void AddNodeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  if (button != Qt::LeftButton || !dragging_) return;
-  dragging_ = false;
-  overlay_->setRubberBand({});
-  const QRectF r = QRectF(start_, pos).normalized();
+void AddNodeTool::rectangleDrawn(const QRectF& r) {
   if (r.width() < 3 || r.height() < 3) return;  // a click, not a rectangle
   const Quad q = {cv::Point2d(r.left(), r.top()), cv::Point2d(r.left(), r.bottom()),
                   cv::Point2d(r.right(), r.bottom()), cv::Point2d(r.right(), r.top())};
@@ -351,11 +325,6 @@ void DeleteNodeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt
 void DeleteNodeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   (void)buttons;
   overlay_->setHoverNode(nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode()));
-}
-
-void DeleteNodeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  (void)pos;
-  (void)button;
 }
 
 }  // namespace fl::ui

@@ -52,7 +52,6 @@ class AddEdgeTool : public FacadeTool {
   void deactivate() override;
   void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
   void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
   bool keyPressed(QKeyEvent* event) override;
 
  private:
@@ -67,22 +66,17 @@ class RemoveEdgeTool : public FacadeTool {
   QString statusTip() const override;
   void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
   void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
 };
 
-class AddNodeTool : public FacadeTool {
+class AddNodeTool : public RectangleTool {
   Q_OBJECT
 
  public:
   AddNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
   QString statusTip() const override;
-  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
-  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
 
- private:
-  bool dragging_ = false;
-  QPointF start_;
+ protected:
+  void rectangleDrawn(const QRectF& r) override;
 };
 
 class DeleteNodeTool : public FacadeTool {
@@ -93,7 +87,6 @@ class DeleteNodeTool : public FacadeTool {
   QString statusTip() const override;
   void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
   void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
 };
 
 }  // namespace fl::ui

@@ -48,11 +48,6 @@ void InferredTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   overlay_->setHoverInferred(doc_->semantics().inferredAt(cvp(pos)));
 }
 
-void InferredTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  (void)pos;
-  (void)button;
-}
-
 // --- WallBrushTool ---------------------------------------------------------------------------
 
 WallBrushTool::WallBrushTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
@@ -119,30 +114,15 @@ bool WallBrushTool::keyPressed(QKeyEvent* event) {
 // --- PatchTool -------------------------------------------------------------------------------
 
 PatchTool::PatchTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
-    : FacadeTool(QStringLiteral("nccPatch"), tr("NCC Patch"), QStringLiteral("P"), doc, overlay, view, parent) {}
+    : RectangleTool(QStringLiteral("nccPatch"), tr("NCC Patch"), QStringLiteral("P"), doc, overlay, view, parent) {}
 
 QString PatchTool::statusTip() const {
   return tr("Drag a rectangle around one repeated element: the lattice is found from its NCC peaks (§5.4)");
 }
 
-void PatchTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
-  (void)mods;
-  if (button != Qt::LeftButton) return;
-  dragging_ = true;
-  start_ = pos;
-  overlay_->setRubberBand(QRectF(pos, pos));
-}
-
-void PatchTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
-  if (dragging_ && (buttons & Qt::LeftButton)) overlay_->setRubberBand(QRectF(start_, pos).normalized());
-}
-
-void PatchTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  if (button != Qt::LeftButton || !dragging_) return;
-  dragging_ = false;
-  overlay_->setRubberBand({});
+void PatchTool::rectangleDrawn(const QRectF& drawn) {
   const QImage img = doc_->imagePixels();
-  const QRect r = QRectF(start_, pos).normalized().toAlignedRect().intersected(img.rect());
+  const QRect r = drawn.toAlignedRect().intersected(img.rect());
   if (r.width() < 4 || r.height() < 4) return;  // a click, not a patch
   FacadeOptions o = doc_->options();
   o.lattice.tokenizer = fl::lattice::TokenizerKind::Ncc;
@@ -208,11 +188,6 @@ void RectifyTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   QList<QPointF> p(points_.begin(), points_.end());
   p << pos;
   overlay_->setRectifyPoints(QPolygonF(p));
-}
-
-void RectifyTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
-  (void)pos;
-  (void)button;
 }
 
 bool RectifyTool::keyPressed(QKeyEvent* event) {

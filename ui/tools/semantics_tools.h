@@ -21,7 +21,6 @@ class InferredTool : public FacadeTool {
   QString statusTip() const override;
   void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
   void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
 };
 
 // Left drag paints wall, right drag (or Shift) erases; [ and ] change the radius.
@@ -48,22 +47,18 @@ class WallBrushTool : public FacadeTool {
 
 // Drag a rectangle around one repeated element: it becomes the NCC tokenizer's patch (an
 // undoable option change) and Find Windows runs with the NCC tokenizer (§5.4).
-class PatchTool : public FacadeTool {
+class PatchTool : public RectangleTool {
   Q_OBJECT
 
  public:
   PatchTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
   QString statusTip() const override;
-  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
-  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
 
  Q_SIGNALS:
   void patchChosen();
 
- private:
-  bool dragging_ = false;
-  QPointF start_;
+ protected:
+  void rectangleDrawn(const QRectF& r) override;
 };
 
 // Click the facade's four corners (TL, BL, BR, TR); the fourth click sets the manual
@@ -77,7 +72,6 @@ class RectifyTool : public FacadeTool {
   void deactivate() override;
   void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
   void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
-  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
   bool keyPressed(QKeyEvent* event) override;
 
  private:

@@ -23,12 +23,45 @@ FacadeTool::FacadeTool(QString id, QString name, QString shortcut, FacadeDocumen
 
 void FacadeTool::deactivate() { overlay_->clearFeedback(); }
 
+void FacadeTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  (void)pos;
+  (void)buttons;
+}
+
+void FacadeTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  (void)pos;
+  (void)button;
+}
+
 bool FacadeTool::keyPressed(QKeyEvent* event) {
   (void)event;
   return false;
 }
 
 double FacadeTool::pickRadius() const { return 8.0 / std::max(1e-6, view_->zoom()); }
+
+RectangleTool::RectangleTool(QString id, QString name, QString shortcut, FacadeDocument* doc,
+                             FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : FacadeTool(std::move(id), std::move(name), std::move(shortcut), doc, overlay, view, parent) {}
+
+void RectangleTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
+  (void)mods;
+  if (button != Qt::LeftButton) return;
+  dragging_ = true;
+  start_ = pos;
+  overlay_->setRubberBand(QRectF(pos, pos));
+}
+
+void RectangleTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
+  if (dragging_ && (buttons & Qt::LeftButton)) overlay_->setRubberBand(QRectF(start_, pos).normalized());
+}
+
+void RectangleTool::mouseReleased(const QPointF& pos, Qt::MouseButton button) {
+  if (button != Qt::LeftButton || !dragging_) return;
+  dragging_ = false;
+  overlay_->setRubberBand({});
+  rectangleDrawn(QRectF(start_, pos).normalized());
+}
 
 ToolController::ToolController(ImageView* view, FacadeDocument* doc, QObject* parent)
     : QObject(parent), view_(view), doc_(doc) {

@@ -8,6 +8,7 @@
 #include <QObject>
 #include <QPointF>
 #include <QPointer>
+#include <QRectF>
 
 class QKeyEvent;
 
@@ -33,8 +34,9 @@ class FacadeTool : public QObject {
   virtual void activate() {}
   virtual void deactivate();
   virtual void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) = 0;
-  virtual void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) = 0;
-  virtual void mouseReleased(const QPointF& pos, Qt::MouseButton button) = 0;
+  // Moves and releases do nothing unless a tool overrides them (hover read-outs, drags).
+  virtual void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons);
+  virtual void mouseReleased(const QPointF& pos, Qt::MouseButton button);
   virtual bool keyPressed(QKeyEvent* event);
 
  protected:
@@ -47,6 +49,28 @@ class FacadeTool : public QObject {
 
  private:
   QString id_, name_, shortcut_;
+};
+
+// A tool that draws a rectangle with a left drag (the overlay's rubber band) and hands it to
+// rectangleDrawn() on release: Add Node, NCC Patch.
+class RectangleTool : public FacadeTool {
+  Q_OBJECT
+
+ public:
+  RectangleTool(QString id, QString name, QString shortcut, FacadeDocument* doc, FacadeOverlay* overlay,
+                ImageView* view, QObject* parent = nullptr);
+  void mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) override;
+  void mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) override;
+  void mouseReleased(const QPointF& pos, Qt::MouseButton button) override;
+
+ protected:
+  // The rectangle from the press to the release (normalised, image coordinates; a click gives
+  // an empty one: the tool decides what is too small).
+  virtual void rectangleDrawn(const QRectF& r) = 0;
+
+ private:
+  bool dragging_ = false;
+  QPointF start_;
 };
 
 class ToolController : public QObject {

@@ -3,4 +3,5 @@
 # rectification — each through real widgets, with save/reload.
 facadelab_ui_test(ui_facade_semantics_test SOURCES facade_semantics_test.cpp TESTS
   resolveShowsLiveChain inferredAcceptRejectSurvivesReload wallBrushStrokesOneUndoStep
-  scrubPreviewSwipeAndExport nccPatchRunsNccTokenizer brickGridOverlay rectifyFourPointsAndAuto badSemanticsReportedClearly)
+  scrubPreviewSwipeAndExport scrubbedTextureSurvivesReopen nccPatchRunsNccTokenizer brickGridOverlay
+  rectifyFourPointsAndAuto rectifiedSegmentAndComplete badSemanticsReportedClearly)

@@ -19,6 +19,7 @@
 #include "engine/io/geojson.h"
 #include "engine/io/gps_csv.h"
 #include "engine/io/image_io.h"
+#include "tests/engine/aerial/aerial_test_util.h"
 #include "tests/engine/test_util.h"
 
 namespace {
@@ -37,15 +38,7 @@ void writeGeoTiff(const fs::path& p, int w, int h, const double gt[6], const cha
   GDALDatasetH ds = GDALCreate(drv, p.string().c_str(), w, h, 3, GDT_Byte, nullptr);
   ASSERT_NE(ds, nullptr);
   if (gt) GDALSetGeoTransform(ds, const_cast<double*>(gt));
-  if (epsg) {
-    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
-    OSRSetFromUserInput(srs, epsg);
-    char* wkt = nullptr;
-    OSRExportToWkt(srs, &wkt);
-    GDALSetProjection(ds, wkt);
-    CPLFree(wkt);
-    OSRDestroySpatialReference(srs);
-  }
+  if (epsg) fl::aerial::test::setEpsg(ds, epsg);
   std::vector<unsigned char> band(static_cast<std::size_t>(w) * h);
   for (int b = 1; b <= 3; ++b) {
     for (int y = 0; y < h; ++y)

@@ -12,18 +12,12 @@
 #include "engine/aerial/scene.h"
 #include "engine/core/error.h"
 #include "engine/synth/aerial.h"
+#include "tests/engine/aerial/aerial_test_util.h"
 
 namespace fl::aerial {
 namespace {
 
-AerialMap mapOf(const synth::AerialScene& s) {
-  AerialMap m;
-  m.image = s.image;
-  m.transform = {s.world[0], s.world[1], s.world[2], s.world[3], s.world[4], s.world[5]};
-  m.crs = s.crs;
-  m.projection = LocalProjection{s.lat0, s.lon0, s.origin.x, s.origin.y};
-  return m;
-}
+using test::mapOf;
 
 struct TraceNumbers {
   double err = 0, gps = 0, mode = 0, hz = 0;

@@ -22,6 +22,7 @@
 #include "engine/core/error.h"
 #include "engine/io/geojson.h"
 #include "engine/synth/aerial.h"
+#include "tests/engine/aerial/aerial_test_util.h"
 #include "tests/engine/test_util.h"
 
 namespace fl::aerial {
@@ -32,24 +33,8 @@ using namespace std::chrono_literals;
 
 using fl::test::TempDir;
 
-void setEpsg(GDALDatasetH ds, const char* epsg) {
-  OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
-  OSRSetFromUserInput(srs, epsg);
-  char* wkt = nullptr;
-  OSRExportToWkt(srs, &wkt);
-  GDALSetProjection(ds, wkt);
-  CPLFree(wkt);
-  OSRDestroySpatialReference(srs);
-}
-
-AerialMap mapOf(const synth::AerialScene& s) {
-  AerialMap m;
-  m.image = s.image;
-  m.transform = {s.world[0], s.world[1], s.world[2], s.world[3], s.world[4], s.world[5]};
-  m.crs = s.crs;
-  m.projection = LocalProjection{s.lat0, s.lon0, s.origin.x, s.origin.y};
-  return m;
-}
+using test::mapOf;
+using test::setEpsg;
 
 std::vector<TrackFix> fixesOf(const synth::AerialScene& s) {
   std::vector<TrackFix> out;

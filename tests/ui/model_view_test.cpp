@@ -134,6 +134,13 @@ std::size_t uniquePositions(vtkDataSet* ds, std::set<std::tuple<long, long, long
 
 bool needsDisplay() { return qEnvironmentVariableIsEmpty("DISPLAY"); }
 
+// Shows the workspace and waits (10 s at most) until its 3D view has rendered a frame.
+bool showAndRender(ModelWorkspace& ws) {
+  ws.show();
+  return QTest::qWaitForWindowExposed(&ws) &&
+         QTest::qWaitFor([&ws] { return ws.modelView() && ws.modelView()->framesRendered() > 0; }, 10000);
+}
+
 // Centroid (widget coordinates) of the screenshot pixels near a colour; (-1, -1) when none.
 QPoint centroidNear(const QImage& shot, qreal dpr, int r, int g, int b, int tol) {
   const QImage im = shot.convertToFormat(QImage::Format_RGB32);
@@ -248,9 +255,7 @@ class ModelViewTest : public QObject {
     cv::imwrite(clean.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(kB, kG, kR)));
     cv::imwrite(median.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(200, 60, 30)));  // blue
     QVERIFY(ws.assignTextureFiles(clean, median));  // building A, facade 0 (south)
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     QCOMPARE(v->textureCount(), 1);
     QImage shot = v->screenshot();
@@ -284,9 +289,7 @@ class ModelViewTest : public QObject {
     const QString file = tmp.path() + QStringLiteral("/half.png");
     cv::imwrite(file.toStdString(), halfHalfTexture());
     QVERIFY(ws.assignTextureFiles(file));
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     const QImage before = v->screenshot();
     const double greenBefore = fractionNear(before, 40, 170, 40, 40);
@@ -332,9 +335,7 @@ class ModelViewTest : public QObject {
     f.close();
     QVERIFY(ws.loadPlan(plan));
     QCOMPARE(static_cast<int>(ws.modelDocument()->cameras().size()), 2);
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     QCOMPARE(ws.modelView()->cameraCount(), 2);
     const QImage shot = ws.modelView()->screenshot();
     shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_cameras.png")));
@@ -516,9 +517,7 @@ class ModelViewTest : public QObject {
     doc->setCurrent(1, 0);
     QVERIFY(ws.assignTextureFiles(blue));  // B, facade 0 (south)
     doc->setCurrent(0, 2);
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     v->resetView();  // both buildings
     const qreal dpr = v->devicePixelRatioF();
@@ -632,9 +631,7 @@ class ModelViewTest : public QObject {
       QVERIFY(doc->showMedian());
       QVERIFY(!session.isModified());  // restoring is not an edit
       // Re-applied in 3D: facade 3 shows the median; with clean, only the orange half.
-      ws.show();
-      QVERIFY(QTest::qWaitForWindowExposed(&ws));
-      QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+      QVERIFY(showAndRender(ws));
       QCOMPARE(ws.modelView()->textureCount(), 1);
     }
 
@@ -774,9 +771,7 @@ class ModelViewTest : public QObject {
     QVERIFY(ws.assignTextureFiles(file));  // A, facade 0
     doc->setCurrent(1, 0);
     QVERIFY(ws.assignTextureFiles(file));  // B, facade 0
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     v->resetView();
     QCOMPARE(v->textureCount(), 1);

@@ -45,6 +45,7 @@
 #include "engine/model/building.h"
 #include "engine/io/geojson.h"
 #include "engine/model/export.h"
+#include "tests/ui/ui_test_util.h"
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
@@ -58,6 +59,7 @@
 
 using fl::ui::ModelView;
 using fl::ui::ModelWorkspace;
+using fl::ui::test::pressDragRelease;
 
 namespace {
 
@@ -132,6 +134,13 @@ std::size_t uniquePositions(vtkDataSet* ds, std::set<std::tuple<long, long, long
 
 bool needsDisplay() { return qEnvironmentVariableIsEmpty("DISPLAY"); }
 
+// Shows the workspace and waits (10 s at most) until its 3D view has rendered a frame.
+bool showAndRender(ModelWorkspace& ws) {
+  ws.show();
+  return QTest::qWaitForWindowExposed(&ws) &&
+         QTest::qWaitFor([&ws] { return ws.modelView() && ws.modelView()->framesRendered() > 0; }, 10000);
+}
+
 // Centroid (widget coordinates) of the screenshot pixels near a colour; (-1, -1) when none.
 QPoint centroidNear(const QImage& shot, qreal dpr, int r, int g, int b, int tol) {
   const QImage im = shot.convertToFormat(QImage::Format_RGB32);
@@ -197,13 +206,7 @@ class ModelViewTest : public QObject {
 
     // Orbit with a left-drag: the picture changes.
     const QImage still = view.screenshot();
-    QTest::mousePress(&view, Qt::LeftButton, {}, QPoint(400, 250));
-    for (int i = 1; i <= 10; ++i) {
-      QMouseEvent move(QEvent::MouseMove, QPointF(400 + 15 * i, 250), view.mapToGlobal(QPointF(400 + 15 * i, 250)),
-                       Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
-      QApplication::sendEvent(&view, &move);
-    }
-    QTest::mouseRelease(&view, Qt::LeftButton, {}, QPoint(550, 250));
+    pressDragRelease(&view, QPoint(400, 250), QPoint(550, 250), 10);
     const QImage orbited = view.screenshot();
     QVERIFY(orbited != still);
     // Back to the default view (the orbit turned the textured facade away).
@@ -220,13 +223,7 @@ class ModelViewTest : public QObject {
     QVERIFY2(zoomed != framed, "the wheel did not zoom");
     // Pan with a middle-button drag: the picture moves (the orange centroid shifts right).
     const QPoint panFrom = centroidNear(zoomed, dpr, kR, kG, kB, 60);
-    QTest::mousePress(&view, Qt::MiddleButton, {}, QPoint(300, 250));
-    for (int i = 1; i <= 8; ++i) {
-      QMouseEvent move(QEvent::MouseMove, QPointF(300 + 10 * i, 250), view.mapToGlobal(QPointF(300 + 10 * i, 250)),
-                       Qt::NoButton, Qt::MiddleButton, Qt::NoModifier);
-      QApplication::sendEvent(&view, &move);
-    }
-    QTest::mouseRelease(&view, Qt::MiddleButton, {}, QPoint(380, 250));
+    pressDragRelease(&view, QPoint(300, 250), QPoint(380, 250), 8, Qt::MiddleButton);
     const QImage panned = view.screenshot();
     const QPoint panTo = centroidNear(panned, dpr, kR, kG, kB, 60);
     std::printf("zoom: texture on %.1f%% -> %.1f%% of the view; pan: its centroid x %d -> %d\n",
@@ -258,9 +255,7 @@ class ModelViewTest : public QObject {
     cv::imwrite(clean.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(kB, kG, kR)));
     cv::imwrite(median.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(200, 60, 30)));  // blue
     QVERIFY(ws.assignTextureFiles(clean, median));  // building A, facade 0 (south)
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     QCOMPARE(v->textureCount(), 1);
     QImage shot = v->screenshot();
@@ -294,9 +289,7 @@ class ModelViewTest : public QObject {
     const QString file = tmp.path() + QStringLiteral("/half.png");
     cv::imwrite(file.toStdString(), halfHalfTexture());
     QVERIFY(ws.assignTextureFiles(file));
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     const QImage before = v->screenshot();
     const double greenBefore = fractionNear(before, 40, 170, 40, 40);
@@ -311,14 +304,7 @@ class ModelViewTest : public QObject {
     for (int k : {1, 2}) {
       const QPoint from = view2d->mapFromScene(tool->handle(k));
       const QPoint to = view2d->mapFromScene(QPointF(200, tool->handle(k).y()));
-      QTest::mousePress(view2d->viewport(), Qt::LeftButton, {}, from);
-      for (int i = 1; i <= 5; ++i) {
-        const QPoint p = from + (to - from) * i / 5;
-        QMouseEvent move(QEvent::MouseMove, p, view2d->viewport()->mapToGlobal(p), Qt::NoButton,
-                         Qt::LeftButton, Qt::NoModifier);
-        QApplication::sendEvent(view2d->viewport(), &move);
-      }
-      QTest::mouseRelease(view2d->viewport(), Qt::LeftButton, {}, to);
+      pressDragRelease(view2d->viewport(), from, to, 5);
     }
     QCOMPARE(stack->count(), steps + 2);  // one step per drag
     const auto* t = ws.modelDocument()->texture(0, 0);
@@ -349,9 +335,7 @@ class ModelViewTest : public QObject {
     f.close();
     QVERIFY(ws.loadPlan(plan));
     QCOMPARE(static_cast<int>(ws.modelDocument()->cameras().size()), 2);
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     QCOMPARE(ws.modelView()->cameraCount(), 2);
     const QImage shot = ws.modelView()->screenshot();
     shot.save(QDir::temp().filePath(QStringLiteral("facadelab_model_cameras.png")));
@@ -533,9 +517,7 @@ class ModelViewTest : public QObject {
     doc->setCurrent(1, 0);
     QVERIFY(ws.assignTextureFiles(blue));  // B, facade 0 (south)
     doc->setCurrent(0, 2);
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     v->resetView();  // both buildings
     const qreal dpr = v->devicePixelRatioF();
@@ -594,13 +576,7 @@ class ModelViewTest : public QObject {
 
     // A drag orbits and picks nothing.
     const QImage before = v->screenshot();
-    QTest::mousePress(v, Qt::LeftButton, {}, onB);
-    for (int i = 1; i <= 6; ++i) {
-      const QPointF p(onB.x() + 10 * i, onB.y());
-      QMouseEvent move(QEvent::MouseMove, p, v->mapToGlobal(p), Qt::NoButton, Qt::LeftButton, Qt::NoModifier);
-      QApplication::sendEvent(v, &move);
-    }
-    QTest::mouseRelease(v, Qt::LeftButton, {}, onB + QPoint(60, 0));
+    pressDragRelease(v, onB, onB + QPoint(60, 0), 6);
     QCOMPARE(doc->currentFacade(), plainFacade);
     QVERIFY(v->screenshot() != before);
     QCOMPARE(v->glErrors(), 0);
@@ -655,9 +631,7 @@ class ModelViewTest : public QObject {
       QVERIFY(doc->showMedian());
       QVERIFY(!session.isModified());  // restoring is not an edit
       // Re-applied in 3D: facade 3 shows the median; with clean, only the orange half.
-      ws.show();
-      QVERIFY(QTest::qWaitForWindowExposed(&ws));
-      QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+      QVERIFY(showAndRender(ws));
       QCOMPARE(ws.modelView()->textureCount(), 1);
     }
 
@@ -797,9 +771,7 @@ class ModelViewTest : public QObject {
     QVERIFY(ws.assignTextureFiles(file));  // A, facade 0
     doc->setCurrent(1, 0);
     QVERIFY(ws.assignTextureFiles(file));  // B, facade 0
-    ws.show();
-    QVERIFY(QTest::qWaitForWindowExposed(&ws));
-    QTRY_VERIFY_WITH_TIMEOUT(ws.modelView() && ws.modelView()->framesRendered() > 0, 10000);
+    QVERIFY(showAndRender(ws));
     ModelView* v = ws.modelView();
     v->resetView();
     QCOMPARE(v->textureCount(), 1);

@@ -204,6 +204,8 @@ void runBenchMosaic(const BenchArgs& a, const Globals& globals) {
 
 }  // namespace
 
+void registerBenchCleanCommands(CLI::App* bench, const Globals& globals);  // bench_clean_cmd.cpp
+
 void registerBenchCommand(CLI::App& app, const Globals& globals) {
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks (tables of stage timings)");
   bench->require_subcommand(1);
@@ -226,6 +228,7 @@ void registerBenchCommand(CLI::App& app, const Globals& globals) {
   mosaic->add_flag("--issue-configs", args->issue_configs,
                    "Run both configurations of the issue: 18x360x240 and 30x1280x720");
   mosaic->callback([args, &globals] { runBenchMosaic(*args, globals); });
+  registerBenchCleanCommands(bench, globals);  // bench clean, bench stage2
 }
 
 }  // namespace fl::cli

@@ -1,9 +1,10 @@
 // facadelab-cli clean FRAMES --out DIR: thesis ch. 4 — the mosaic (registration, median, MAD,
 // Ω), the building likelihood (motion + learned appearance) and two-stage timeline inpainting.
 // Writes median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png,
-// source_frame.tiff, likelihood.png (B = p_motion · p_app of the best view, Fig. 4.11 colours),
-// likelihood.tiff (B, p_app, p_motion as 3 float channels), registration.json and report.json,
-// all or nothing (staged directory).
+// source_frame.tiff, registration.json and report.json, with --likelihood-maps also
+// likelihood.png (B = p_motion · p_app of the best view, Fig. 4.11 colours) and likelihood.tiff
+// (B, p_app, p_motion as 3 float channels; 0.6-1 s at 18x360x240, so opt-in), all or nothing
+// (staged directory).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -30,7 +31,11 @@ struct CleanArgs {
   std::string out;
   std::string mask_edit;
   bool no_bundle_adjust = false;
-  pipeline::CleanJobOptions job;
+  pipeline::CleanJobOptions job = [] {
+    pipeline::CleanJobOptions o;
+    o.likelihood_maps = false;  // --likelihood-maps
+    return o;
+  }();
 };
 
 nlohmann::json numberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -128,14 +133,17 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                        {"bundle_adjust", opts.mosaic.bundle_adjust},
                        {"rectify", opts.mosaic.rectify},
                        {"seed", opts.seed},            {"stage2_search", opts.stage2_search},
+                       {"likelihood_maps", opts.likelihood_maps},
                        {"mask_edit", args.mask_edit}};
   report["timings_ms"] = {{"mosaic", r.mosaic_ms},   {"motion", r.motion_ms},
                           {"learning", r.learning_ms}, {"stage1", r.stage1_ms},
                           {"stage2", r.stage2_ms},   {"stage2_search", r.stage2_search_ms},
+                          {"stage2_search_cpu", r.stage2_search_cpu_ms},
                           {"likelihood_map", r.likelihood_map_ms}, {"total", r.total_ms}};
-  report["likelihood_map"] = {{"stride_px", r.likelihood.stride},
-                              {"centres", r.likelihood.centres},
-                              {"evaluations", r.likelihood.evaluations}};
+  if (!r.likelihood.empty())
+    report["likelihood_map"] = {{"stride_px", r.likelihood.stride},
+                                {"centres", r.likelihood.centres},
+                                {"evaluations", r.likelihood.evaluations}};
   report["omega_pixels"] = r.omega_pixels;
   report["stage1_pixels"] = r.stage1_pixels;
   report["stage1_app_gated_pixels"] = r.stage1_app_gated;
@@ -173,7 +181,8 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                 r.mosaic_ms, r.motion_ms, r.learning_ms, r.stage1_ms, r.stage2_ms, r.total_ms);
   text << line << "wrote " << args.out
        << "/{median.png, mad.png, mad.tiff, omega.png, stage1.png, clean.png, source_frame.png, "
-          "source_frame.tiff, likelihood.png, likelihood.tiff, registration.json, report.json}";
+          "source_frame.tiff, "
+       << (r.likelihood.empty() ? "" : "likelihood.png, likelihood.tiff, ") << "registration.json, report.json}";
   emitReport(globals, report, text.str());
 }
 
@@ -224,6 +233,9 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--ba-loss", args->job.mosaic.ba_loss, "Bundle adjustment robust loss")
       ->check(CLI::IsMember({"huber", "cauchy", "none"}))
       ->capture_default_str();
+  cmd->add_flag("--likelihood-maps", args->job.likelihood_maps,
+                "Also write likelihood.png / likelihood.tiff: B = p_motion · p_app, p_app and p_motion "
+                "of the view Stage 1 would pick (§4.2; costs about 0.6-1 s at 18x360x240)");
   cmd->add_flag("--compare-classifiers", args->job.compare_classifiers,
                 "Also report the k-fold error of every feature/classifier pair");
   cmd->callback([args, &globals] { runClean(*args, globals); });

@@ -16,11 +16,15 @@
 namespace fl::inpaint {
 
 enum class ExemplarSearch {
-  // Coarse-to-fine: SSD on every 2nd centre with every 2nd template pixel (1/16 of the work),
-  // the best few candidates then refined exhaustively in their 3x3 neighbourhood.
+  // Coarse-to-fine over the same centres: the stride-4 grid scored on 4x4-cell box means
+  // (1/256 of the work), the best 24 refined on 2x2 cells (±2 px), the best 6 of those and the
+  // PatchMatch-style propagation candidates (filled neighbours' sources, shifted) at full
+  // resolution (±1 px) with early termination. Falls back to Exhaustive if the grid finds none.
   CoarseToFine,
   Correlation,  // whole-band masked SSD by DFT correlation (cv::matchTemplate)
-  Exhaustive,   // every centre, every pixel (the reference)
+  // The reference: the full masked SSD (all known pixels of the template) at every usable
+  // centre of the region, each centre once, no pruning or early termination.
+  Exhaustive,
 };
 
 struct Stage2Options {
@@ -46,7 +50,8 @@ struct Stage2Result {
   int hole_pixels = 0;
   int filled_pixels = 0;
   int patches = 0;
-  double search_ms = 0.0;  // time spent in exemplar search
+  double search_ms = 0.0;      // time spent in exemplar search (wall)
+  double search_cpu_ms = 0.0;  // the same, CPU time of the calling thread
 };
 
 // `image32` CV_32FC3 Stage 1 mosaic, `source` its source map, `holes` CV_8U 255 = to fill.

@@ -99,7 +99,7 @@ std::string cacheMismatch(const CleanCache& c, const std::vector<cv::Mat>& frame
   if (p.appearance != o.appearance || p.patch != o.patch || p.tau_motion != o.tau_motion ||
       p.pca_components != o.pca_components || p.knn_k != o.knn_k || p.knn_threshold != o.knn_threshold ||
       p.svm_gamma != o.svm_gamma || p.compare_classifiers != o.compare_classifiers ||
-      p.likelihood_map_centres != o.likelihood_map_centres)
+      p.likelihood_map_centres != o.likelihood_map_centres || p.likelihood_maps != o.likelihood_maps)
     return "the building-likelihood options changed";
   fallback = CleanStage::Stage1;
   if (from == CleanStage::Stage1) return {};
@@ -229,14 +229,18 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
     }
     r.learning_ms = msSince(t0);
     // The building likelihood as images (B, p_app, p_motion of the best view), shown live.
-    t0 = std::chrono::steady_clock::now();
-    inpaint::LikelihoodMapOptions lo;
-    lo.max_centres = options.likelihood_map_centres;
-    // The SSD likelihood is a band search per patch (~1 ms, 100x a classifier): a coarse map.
-    if (ao.kind == inpaint::Appearance::Ssd) lo.max_centres = std::max(1, lo.max_centres / 64);
-    r.likelihood = inpaint::likelihoodMaps(tf, *app, lo, ctx.sub(0.47, 0.5));
-    r.likelihood_map_ms = msSince(t0);
-    ctx.publishPreview(inpaint::likelihoodVisualization(r.likelihood.building), kLikelihoodPreviewLabel);
+    r.likelihood = {};
+    r.likelihood_map_ms = 0.0;
+    if (options.likelihood_maps) {
+      t0 = std::chrono::steady_clock::now();
+      inpaint::LikelihoodMapOptions lo;
+      lo.max_centres = options.likelihood_map_centres;
+      // The SSD likelihood is a band search per patch (~1 ms, 100x a classifier): a coarse map.
+      if (ao.kind == inpaint::Appearance::Ssd) lo.max_centres = std::max(1, lo.max_centres / 64);
+      r.likelihood = inpaint::likelihoodMaps(tf, *app, lo, ctx.sub(0.47, 0.5));
+      r.likelihood_map_ms = msSince(t0);
+      ctx.publishPreview(inpaint::likelihoodVisualization(r.likelihood.building), kLikelihoodPreviewLabel);
+    }
   } else {
     reused.push_back("building likelihood");
     app = cached->appearance;
@@ -326,6 +330,7 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   r.unfilled_pixels = cv::countNonZero(r.source_frame == inpaint::kSourceUnfilled);
   r.stage2_ms = msSince(t0);
   r.stage2_search_ms = st2.search_ms;
+  r.stage2_search_cpu_ms = st2.search_cpu_ms;
   for (std::size_t i = 0; i < reused.size(); ++i) r.reused += (i ? ", " : "") + reused[i];
   r.total_ms = msSince(t_all);
 

@@ -48,6 +48,9 @@ struct CleanJobOptions {
   bool compare_classifiers = false;        // k-fold error of all four feature/classifier pairs
   cv::Mat mask_edit;                       // optional CV_8U mosaic-sized Ω replacing the MAD one
   std::uint64_t seed = 0;                  // registration and learning seeds
+  // The B / p_app / p_motion maps (the editor's layers; 0.6-1 s at 18x360x240): off in the CLI
+  // unless asked for. Stage 1 does not need them.
+  bool likelihood_maps = true;
   int likelihood_map_centres = 20000;      // B / p_app / p_motion maps: centres evaluated
   bool keep_cache = false;                 // result.cache: what a re-run from a stage needs
   void Check() const;
@@ -99,7 +102,7 @@ struct CleanJobResult {
   std::vector<inpaint::ClassifierError> classifier_errors;  // if compare_classifiers
   // Stage timings (ms).
   double mosaic_ms = 0, motion_ms = 0, learning_ms = 0, stage1_ms = 0, stage2_ms = 0, total_ms = 0;
-  double stage2_search_ms = 0;
+  double stage2_search_ms = 0, stage2_search_cpu_ms = 0;
   double likelihood_map_ms = 0;
   // §4.2 building likelihood of the view Stage 1 would pick at each pixel (layers B, p_app,
   // p_motion in the editor).

@@ -5,6 +5,7 @@
 set(out ${WORK}/clean_out)
 file(REMOVE_RECURSE ${out})
 execute_process(COMMAND ${CLI} --json -q clean ${WORK}/seq/frames --out ${out} --appearance fb-knn --seed 3
+                        --likelihood-maps
                 RESULT_VARIABLE rc OUTPUT_VARIABLE json ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "clean failed (${rc}): ${err}")

@@ -289,9 +289,50 @@ TEST(StageTwo, FastSearchMatchesExhaustive) {
   std::printf("[stage 2 search] coarse-to-fine %.1f ms (search %.1f) %.2f dB, exhaustive %.1f ms (search %.1f) "
               "%.2f dB, speed ratio %.1fx\n",
               ms_f, fast.search_ms, pf, ms_s, slow.search_ms, ps, slow.search_ms / std::max(1e-3, fast.search_ms));
+  std::printf("[stage 2 search] CPU: coarse-to-fine %.1f ms, exhaustive %.1f ms\n", fast.search_cpu_ms,
+              slow.search_cpu_ms);
   EXPECT_EQ(fast.filled_pixels, cv::countNonZero(holes));
   EXPECT_EQ(slow.filled_pixels, cv::countNonZero(holes));
   EXPECT_NEAR(pf, ps, 0.5);
+}
+
+// The quality bound on the accelerated search, in the clean job itself: the same
+// cached Stage 1 result (18x360x240, seed 3) re-run from Stage 2 with the coarse-to-fine and
+// the plain exhaustive search over the same centres; PSNR against the truth facade on the
+// Stage 2 pixels and on the whole Ω within 0.5 dB. (The speed is measured by
+// `facadelab-cli bench stage2`, not asserted.) Measured: 13.76 / 21.08 dB for both.
+TEST(StageTwo, CoarseToFineWithinHalfDbOfExhaustiveInTheCleanJob) {
+  const synth::SequenceOptions so = mainOptions();
+  CleanRun base;
+  base.seq = synth::generateSequence(so);
+  pipeline::CleanJobOptions co;
+  co.likelihood_maps = false;
+  co.keep_cache = true;
+  base.res = pipeline::runCleanJob(framesOf(base.seq), {}, co, JobContext());
+  base.shift = base.seq.offset - base.res.mosaic.offset;
+  const pipeline::CleanRerun rerun{pipeline::CleanStage::Stage2, base.res.cache};
+  auto stage2 = [&](const std::string& search) {
+    pipeline::CleanJobOptions o = co;
+    o.stage2_search = search;
+    CleanRun r = base;
+    r.res = pipeline::runCleanJob(framesOf(base.seq), {}, o, JobContext(), rerun);
+    return r;
+  };
+  const CleanRun fast = stage2("coarse-to-fine"), slow = stage2("exhaustive");
+  ASSERT_EQ(fast.res.stage2_pixels, slow.res.stage2_pixels);
+  ASSERT_GT(fast.res.stage2_pixels, 100);
+  const cv::Mat st2 = toTruth(fast, fast.res.source_frame) == inpaint::kSourceSpatial;
+  const cv::Mat omega = toTruth(fast, fast.res.omega) != 0;
+  const double f2 = psnrIn(toTruth(fast, fast.res.clean), fast.seq.facade, st2);
+  const double s2 = psnrIn(toTruth(slow, slow.res.clean), slow.seq.facade, st2);
+  const double fo = psnrIn(toTruth(fast, fast.res.clean), fast.seq.facade, omega);
+  const double sO = psnrIn(toTruth(slow, slow.res.clean), slow.seq.facade, omega);
+  std::printf("[stage 2 in clean] %d px: coarse-to-fine %.2f dB (Ω %.2f), exhaustive %.2f dB (Ω %.2f); "
+              "search %.1f vs %.1f ms CPU\n",
+              fast.res.stage2_pixels, f2, fo, s2, sO, fast.res.stage2_search_cpu_ms,
+              slow.res.stage2_search_cpu_ms);
+  EXPECT_NEAR(f2, s2, 0.5);
+  EXPECT_NEAR(fo, sO, 0.5);
 }
 
 TEST(CleanJob, DeterministicForSeed) {

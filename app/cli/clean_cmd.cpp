@@ -81,14 +81,7 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   pipeline::CleanJobOptions opts = args.job;
   opts.mosaic.bundle_adjust = !args.no_bundle_adjust;
   opts.Check();  // bad option values are usage errors before any work
-  io::SequenceSource source;
-  if (args.frames.size() == 1) {
-    source = io::SequenceSource::fromPath(args.frames.front());
-  } else {
-    source.kind = io::SequenceSource::Kind::Files;
-    for (const auto& f : args.frames) source.files.emplace_back(f);
-  }
-  const io::ImageSequence seq = io::loadSequence(source);
+  const io::ImageSequence seq = loadFrameArguments(args.frames);
   if (!args.mask_edit.empty()) {
     cv::Mat m = io::loadImage(args.mask_edit);
     if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2GRAY);

@@ -148,4 +148,15 @@ WindowQuads readWindowQuads(const std::string& path, bool from_truth, cv::Size i
   return wq;
 }
 
+io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames) {
+  io::SequenceSource source;
+  if (frames.size() == 1) {
+    source = io::SequenceSource::fromPath(frames.front());
+  } else {
+    source.kind = io::SequenceSource::Kind::Files;
+    for (const auto& f : frames) source.files.emplace_back(f);
+  }
+  return io::loadSequence(source);
+}
+
 }  // namespace fl::cli

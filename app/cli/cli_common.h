@@ -14,6 +14,7 @@
 
 #include "engine/core/error.h"
 #include "engine/core/job.h"
+#include "engine/io/image_io.h"
 
 namespace fl::cli {
 
@@ -62,6 +63,9 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_sema
 
 
 // ---- shared input plumbing (issue 5 review: was copied in scrub_cmd / semantics_cmd) ---------
+
+// The FRAMES of `mosaic` / `clean`: one folder (natural order) or video, or a list of images.
+io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames);
 
 // The parsed JSON of `path`; InputError(path, "cannot be read" / "is not valid JSON: ...").
 nlohmann::json readJsonFile(const std::string& path);

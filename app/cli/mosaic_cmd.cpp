@@ -76,14 +76,7 @@ void runMosaic(const MosaicArgs& args, const Globals& globals) {
   opts.keep_warped = false;
   opts.Check();  // bad option values are usage errors (exit 2) before any work
 
-  io::SequenceSource source;
-  if (args.frames.size() == 1) {
-    source = io::SequenceSource::fromPath(args.frames.front());
-  } else {
-    source.kind = io::SequenceSource::Kind::Files;
-    for (const auto& f : args.frames) source.files.emplace_back(f);
-  }
-  const io::ImageSequence seq = io::loadSequence(source);
+  const io::ImageSequence seq = loadFrameArguments(args.frames);
 
   pipeline::MosaicJobResult result;
   {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
@@ -56,20 +57,28 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
   tf.image.resize(N);
   tf.valid.resize(N);
   std::vector<cv::Mat> grey(N);
-  for (int t = 0; t < N; ++t) {
-    ctx.throwIfCancelled();
-    cv::Mat full = warped[t].fullImage(mosaic_size);
-    if (full.channels() == 1) cv::cvtColor(full, full, cv::COLOR_GRAY2BGR);
-    full.convertTo(tf.image[t], CV_32FC3, 1.0 / 255.0);
-    tf.valid[t] = warped[t].fullMask(mosaic_size);
-    cv::cvtColor(tf.image[t], grey[t], cv::COLOR_BGR2GRAY);
-    ctx.setProgress(0.4 * (t + 1) / N, "motion");
-  }
+  // The frames are independent in each of the three passes: both cores, frame by frame (the
+  // same result in any order; the sums of mu are added in frame order afterwards).
+  ctx.setProgress(0.0, "motion");
+  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
+    for (int t = range.start; t < range.end; ++t) {
+      if (ctx.stopRequested()) return;
+      cv::Mat full = warped[t].fullImage(mosaic_size);
+      if (full.channels() == 1) cv::cvtColor(full, full, cv::COLOR_GRAY2BGR);
+      full.convertTo(tf.image[t], CV_32FC3, 1.0 / 255.0);
+      tf.valid[t] = warped[t].fullMask(mosaic_size);
+      cv::cvtColor(tf.image[t], grey[t], cv::COLOR_BGR2GRAY);
+    }
+  });
+  ctx.throwIfCancelled();
+  ctx.setProgress(0.4, "motion");
   // F_t and its mean mu over all valid pixels of all t.
   std::vector<cv::Mat> F(N);
-  double sum = 0.0, count = 0.0;
-  for (int t = 0; t < N; ++t) {
-    ctx.throwIfCancelled();
+  std::vector<double> sums(N, 0.0), counts(N, 0.0);
+  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
+   for (int t = range.start; t < range.end; ++t) {
+    if (ctx.stopRequested()) return;
+    double sum = 0.0, count = 0.0;
     cv::Mat dprev, dnext, mprev, mnext;
     if (t > 0) {
       cv::absdiff(grey[t], grey[t - 1], dprev);
@@ -99,22 +108,32 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
         count += 1.0;
       }
     }
-  }
+    sums[t] = sum;
+    counts[t] = count;
+   }
+  });
+  ctx.throwIfCancelled();
+  double sum = 0.0, count = 0.0;
+  for (int t = 0; t < N; ++t) { sum += sums[t]; count += counts[t]; }
   tf.mu = count > 0 ? sum / count : 0.0;
   const double mu = std::max(tf.mu, 1e-9);
   tf.pmotion.resize(N);
   tf.patch_motion.resize(N);
   tf.patch_valid.resize(N);
-  for (int t = 0; t < N; ++t) {
-    ctx.throwIfCancelled();
-    cv::Mat e;
-    cv::exp(F[t] * (-1.0 / mu), e);
-    tf.pmotion[t] = cv::Mat::zeros(mosaic_size, CV_32F);
-    e.copyTo(tf.pmotion[t], tf.valid[t]);
-    patchMotion(tf.pmotion[t], tf.valid[t], options.patch, options.tau_motion, tf.patch_motion[t],
-                tf.patch_valid[t]);
-    ctx.setProgress(0.4 + 0.6 * (t + 1) / N, "motion");
-  }
+  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
+    for (int t = range.start; t < range.end; ++t) {
+      if (ctx.stopRequested()) return;
+      cv::Mat e;
+      cv::exp(F[t] * (-1.0 / mu), e);
+      tf.pmotion[t] = cv::Mat::zeros(mosaic_size, CV_32F);
+      e.copyTo(tf.pmotion[t], tf.valid[t]);
+      patchMotion(tf.pmotion[t], tf.valid[t], options.patch, options.tau_motion, tf.patch_motion[t],
+                  tf.patch_valid[t]);
+      F[t].release();
+    }
+  });
+  ctx.throwIfCancelled();
+  ctx.setProgress(1.0, "motion");
   return tf;
 }
 

@@ -171,7 +171,10 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     res.filled_pixels += copied;
     if (copied > 0) ++res.patches;
     if (front.target().at<uchar>(p)) front.reject(p);  // p itself failed the pixel gate
-    front.refresh(cv::Rect(c.x - R, c.y - R, P, P));
+    // Nothing copied: no priority changed (a rejected p is skipped at pop), so no refresh.
+    // At 30x1280x720 most patches near the colour-gated occluders copy nothing, and their
+    // refreshes (every front pixel of the area pushed again) were a third of Stage 1.
+    if (copied > 0) front.refresh(cv::Rect(c.x - R, c.y - R, P, P));
     const auto now = std::chrono::steady_clock::now();
     if (std::chrono::duration<double, std::milli>(now - last).count() >= o.preview_ms) {
       last = now;

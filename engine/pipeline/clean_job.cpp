@@ -30,6 +30,18 @@ void CleanJobOptions::Check() const {
   require(likelihood_map_centres >= 1, "likelihood_map_centres", "must be >= 1");
 }
 
+inpaint::AppearanceOptions CleanJobOptions::appearanceOptions() const {
+  inpaint::AppearanceOptions ao;
+  ao.kind = inpaint::parseAppearance(appearance);
+  ao.patch = patch;
+  ao.pca_components = pca_components;
+  ao.knn_k = knn_k;
+  ao.knn_threshold = knn_threshold;
+  ao.svm_gamma = svm_gamma;
+  ao.seed = seed;
+  return ao;
+}
+
 namespace {
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -195,14 +207,7 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   inpaint::ColourModel colour;
   if (from <= CleanStage::Mask) {
     t0 = std::chrono::steady_clock::now();
-    inpaint::AppearanceOptions ao;
-    ao.kind = inpaint::parseAppearance(options.appearance);
-    ao.patch = options.patch;
-    ao.pca_components = options.pca_components;
-    ao.knn_k = options.knn_k;
-    ao.knn_threshold = options.knn_threshold;
-    ao.svm_gamma = options.svm_gamma;
-    ao.seed = options.seed;
+    const inpaint::AppearanceOptions ao = options.appearanceOptions();
     const JobContext learn = ctx.sub(0.36, 0.47);
     r.training_patches = r.training_positives = r.training_negatives = r.training_junctions = 0;
     r.classifier_errors.clear();

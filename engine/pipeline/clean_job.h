@@ -54,6 +54,8 @@ struct CleanJobOptions {
   int likelihood_map_centres = 20000;      // B / p_app / p_motion maps: centres evaluated
   bool keep_cache = false;                 // result.cache: what a re-run from a stage needs
   void Check() const;
+  // The §4.2.3 learning options these carry (kind, patch, PCA, KNN, SVM, seed).
+  inpaint::AppearanceOptions appearanceOptions() const;
 };
 
 struct CleanJobResult;

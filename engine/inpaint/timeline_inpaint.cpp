@@ -56,6 +56,10 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   std::vector<std::pair<double, int>> order;  // (p_motion, t) of the admissible views
   std::vector<std::pair<cv::Vec3f, cv::Vec3f>> ov;  // (M, W) on the overlap, for λ
   std::vector<float> ratio;
+  std::vector<int> batchT;
+  std::vector<cv::Point> batchC;
+  std::vector<double> batchP;
+  cv::Mat batchRaw;
   auto last = std::chrono::steady_clock::now();
   cv::Point p;
   while (front.pop(p)) {
@@ -85,6 +89,21 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
       }
       std::stable_sort(order.begin(), order.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
+      // The admissible views' p_app in one classifier batch (both cores, one call) rather than
+      // one by one: p_motion(Ψ) is 1 for most views of facade, so the bound below rarely
+      // prunes one anyway (same values as likelihood(): the result is unchanged).
+      batchT.clear();
+      for (const auto& [pm, t] : order)
+        if (!cache.count((static_cast<long long>(t) * S.height + c.y) * S.width + c.x)) batchT.push_back(t);
+      if (batchT.size() > 1) {
+        batchRaw.create(int(batchT.size()), P * P * 3, CV_32F);
+        batchC.assign(batchT.size(), c);
+        for (std::size_t i = 0; i < batchT.size(); ++i) rawPatch(tf.image[batchT[i]], c, P, batchRaw.ptr<float>(int(i)));
+        appearance.likelihoods(batchRaw, batchC, batchP);
+        for (std::size_t i = 0; i < batchT.size(); ++i)
+          cache.emplace((static_cast<long long>(batchT[i]) * S.height + c.y) * S.width + c.x, batchP[i]);
+        res.likelihood_evaluations += int(batchT.size());
+      }
       double bestB = -1.0;
       for (const auto& [pm, t] : order) {
         if (pm <= bestB) break;

@@ -43,6 +43,10 @@ add_test(NAME cli.bench_mosaic_small
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
 set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT ${_job_timeout})
 
+add_test(NAME cli.bench_clean_stage2_small
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_clean_test.cmake)
+set_tests_properties(cli.bench_clean_stage2_small PROPERTIES TIMEOUT ${_job_timeout})
+
 add_test(NAME cli.bench_all_quick
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_all_test.cmake)
 set_tests_properties(cli.bench_all_quick PROPERTIES TIMEOUT ${_job_timeout})

@@ -1,0 +1,30 @@
+# bench clean / bench stage2 on small sequences (issue 3): the stage table, and the Stage 2
+# search comparison's report with the quality bound (PSNR of the coarse-to-fine search within
+# 0.5 dB of the plain exhaustive one). Speed is printed, never asserted.
+execute_process(COMMAND ${CLI} -q bench clean --frames 6 --width 240 --height 160 --repeat 1
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "bench clean failed (${rc}): ${err}")
+endif()
+foreach(row registration "bundle adjust" motion learning "stage 1" "stage 2" total "registration+BA" "peak RSS")
+  string(FIND "${out}" "${row}" p)
+  if(p EQUAL -1)
+    message(FATAL_ERROR "bench clean table lacks '${row}':\n${out}")
+  endif()
+endforeach()
+execute_process(COMMAND ${CLI} --json -q bench stage2 --frames 8 --width 300 --height 200 --repeat 1
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "bench stage2 failed (${rc}): ${err}")
+endif()
+string(JSON ms GET "${out}" searches exhaustive search_median_ms)
+string(JSON fast GET "${out}" searches coarse-to-fine search_median_ms)
+string(JSON d GET "${out}" psnr_difference_db)
+string(JSON px GET "${out}" searches coarse-to-fine stage2_pixels)
+if(ms LESS_EQUAL 0 OR fast LESS_EQUAL 0)
+  message(FATAL_ERROR "bench stage2 timings missing: ${out}")
+endif()
+if(d GREATER 0.5 OR d LESS -0.5)
+  message(FATAL_ERROR "coarse-to-fine PSNR differs from exhaustive by ${d} dB (> 0.5): ${out}")
+endif()
+message(STATUS "bench stage2: ${px} px, exhaustive ${ms} ms, coarse-to-fine ${fast} ms, PSNR difference ${d} dB")

@@ -55,6 +55,55 @@ void AppearanceOptions::Check() const {
 
 // ------------------------------------------------------------------------- filter bank
 
+namespace {
+
+// The two hot loops of p_app, compiled twice (AVX2 where the CPU has it, baseline SSE2
+// otherwise; no FMA in either, so both give the same bits): the 34 filter-bank sums and the
+// RBF distances to the support vectors, both run across independent sums in SIMD lanes.
+__attribute__((target_clones("avx2", "default")))
+void bankSums(const double* taps, const float* grey, int n, float* out) {
+  constexpr int nk = 34;
+  double acc[nk] = {};
+  for (int i = 0; i < n; ++i) {
+    const double gi = grey[i];
+    const double* t = taps + std::size_t(i) * nk;
+    for (int k = 0; k < nk; ++k) acc[k] += t[k] * gi;
+  }
+  for (int k = 0; k < nk; ++k) out[k] = float(acc[k]);
+}
+
+__attribute__((target_clones("avx2", "default")))
+void rbfSums(const float* svT, int m, int d, const float* x, double neg_gamma, double* s, float* k_row) {
+  std::fill(s, s + m, 0.0);
+  int k = 0;
+  for (; k <= d - 4; k += 4) {
+    const float* c0 = svT + std::size_t(k) * m;
+    const float* c1 = c0 + m;
+    const float* c2 = c1 + m;
+    const float* c3 = c2 + m;
+    const float x0 = x[k], x1 = x[k + 1], x2 = x[k + 2], x3 = x[k + 3];
+    for (int j = 0; j < m; ++j) {
+      double t0 = c0[j] - x0;
+      double t1 = c1[j] - x1;
+      s[j] += t0 * t0 + t1 * t1;
+      t0 = c2[j] - x2;
+      t1 = c3[j] - x3;
+      s[j] += t0 * t0 + t1 * t1;
+    }
+  }
+  for (; k < d; ++k) {
+    const float* ck = svT + std::size_t(k) * m;
+    const float xk = x[k];
+    for (int j = 0; j < m; ++j) {
+      const double t0 = ck[j] - xk;
+      s[j] += t0 * t0;
+    }
+  }
+  for (int j = 0; j < m; ++j) k_row[j] = float(s[j] * neg_gamma);
+}
+
+}  // namespace
+
 FilterBank::FilterBank(int patch) : patch_(patch) {
   const int r = patch / 2;
   const double scales[2] = {patch / 14.0, patch / 7.0};  // σ across the filter; 3σ along it
@@ -97,6 +146,11 @@ FilterBank::FilterBank(int patch) : patch_(patch) {
   normalise(log, true);
   kernels_.push_back(std::move(gauss));
   kernels_.push_back(std::move(log));
+  CV_Assert(kernels_.size() == 34);
+  const int n = patch * patch, nk = static_cast<int>(kernels_.size());
+  taps_.assign(std::size_t(n) * nk, 0.0);
+  for (int k = 0; k < nk; ++k)
+    for (int i = 0; i < n; ++i) taps_[std::size_t(i) * nk + k] = double(kernels_[k][i]);
 }
 
 void FilterBank::features(const float* raw, float* out) const {
@@ -108,12 +162,10 @@ void FilterBank::features(const float* raw, float* out) const {
     grey[i] = 0.114f * b + 0.587f * g + 0.299f * r;
     mb += b; mg += g; mr += r;
   }
-  for (std::size_t k = 0; k < kernels_.size(); ++k) {
-    double acc = 0.0;
-    const float* ker = kernels_[k].data();
-    for (int i = 0; i < n; ++i) acc += double(ker[i]) * grey[i];
-    out[k] = float(acc);
-  }
+  // Σ_i ker_k[i]·grey[i] for the 34 kernels at once: tap-major, so the 34 independent sums
+  // run in SIMD lanes instead of one long dependent chain each (the same additions in the
+  // same order per kernel: bit-identical features).
+  bankSums(taps_.data(), grey.data(), n, out);
   out[34] = float(mb / n);
   out[35] = float(mg / n);
   out[36] = float(mr / n);
@@ -195,6 +247,7 @@ class Classifier {
       // OpenCV's raw decision value has no fixed sign convention: orient it on the data.
       cv::Mat raw;
       svm->predict(X, raw, cv::ml::StatModel::RAW_OUTPUT);
+      prepareRbf(X, raw);
       double pos = 0, neg = 0;
       int np = 0, nn = 0;
       for (int i = 0; i < X.rows; ++i) {
@@ -217,7 +270,8 @@ class Classifier {
     std::vector<double> p(static_cast<std::size_t>(X.rows));
     if (svm_) {
       cv::Mat raw;
-      svm->predict(X, raw, cv::ml::StatModel::RAW_OUTPUT);
+      if (rbf_exact_) rbfRaw(X, raw);
+      else svm->predict(X, raw, cv::ml::StatModel::RAW_OUTPUT);
       for (int i = 0; i < X.rows; ++i)
         p[i] = 1.0 / (1.0 + std::exp(-2.0 * sign_ * raw.at<float>(i)));
     } else {
@@ -244,10 +298,64 @@ class Classifier {
   cv::Ptr<cv::ml::KNearest> knn;
 
  private:
+  // The RBF decision value of OpenCV's C_SVC (modules/ml/src/svm.cpp: calc_rbf, then
+  // PredictBody's Σ_k α_k K(x, sv_{i_k}) − ρ), with the same operations in the same order per
+  // support vector — float differences, double sums of pairs of squares, (float)(s·−γ), cv::exp
+  // on the row, the α sum in index order — so the values are bit-identical; but the support
+  // vectors are stored dimension-major, so the loop runs across support vectors in SIMD lanes
+  // and without OpenCV's per-call setup and parallel_for_ on the ~15-view batches of Stage 1
+  // (which cost more than the arithmetic). Checked against svm->predict on the whole training
+  // set after training: any mismatch and predict() is used instead.
+  void prepareRbf(const cv::Mat& X, const cv::Mat& reference) {
+    rbf_exact_ = false;
+    const cv::Mat sv = svm->getSupportVectors();
+    cv::Mat alpha, idx;
+    rho_ = svm->getDecisionFunction(0, alpha, idx);
+    if (sv.empty() || sv.type() != CV_32F || alpha.type() != CV_64F || idx.type() != CV_32S) return;
+    m_ = sv.rows;
+    d_ = sv.cols;
+    svT_.assign(std::size_t(m_) * d_, 0.0f);
+    for (int j = 0; j < m_; ++j)
+      for (int k = 0; k < d_; ++k) svT_[std::size_t(k) * m_ + j] = sv.at<float>(j, k);
+    alpha_.assign(alpha.ptr<double>(), alpha.ptr<double>() + alpha.total());
+    idx_.assign(idx.ptr<int>(), idx.ptr<int>() + idx.total());
+    for (int i : idx_) if (i < 0 || i >= m_) return;
+    neg_gamma_ = -svm->getGamma();
+    cv::Mat mine;
+    rbf_exact_ = true;
+    rbfRaw(X, mine);
+    rbf_exact_ = cv::norm(mine, reference, cv::NORM_INF) == 0.0;
+  }
+  void rbfRow(const float* x, double* s, float* k_row, float* out) const {
+    rbfSums(svT_.data(), m_, d_, x, neg_gamma_, s, k_row);
+    cv::Mat R(1, m_, CV_32F, k_row);
+    cv::exp(R, R);
+    double sum = -rho_;
+    for (std::size_t i = 0; i < idx_.size(); ++i) sum += alpha_[i] * k_row[idx_[i]];
+    *out = float(sum);
+  }
+  void rbfRaw(const cv::Mat& X, cv::Mat& raw) const {
+    raw.create(X.rows, 1, CV_32F);
+    auto rows = [&](const cv::Range& r) {
+      std::vector<double> s(static_cast<std::size_t>(m_));
+      std::vector<float> k_row(static_cast<std::size_t>(m_));
+      for (int i = r.start; i < r.end; ++i) rbfRow(X.ptr<float>(i), s.data(), k_row.data(), raw.ptr<float>(i));
+    };
+    // Rows are independent (the same values in any order); small batches stay on this thread.
+    if (X.rows >= 64) cv::parallel_for_(cv::Range(0, X.rows), rows);
+    else rows(cv::Range(0, X.rows));
+  }
+
   bool svm_;
   AppearanceOptions o_;
   double sign_ = 1.0;
   int n_ = 0;
+  bool rbf_exact_ = false;
+  int m_ = 0, d_ = 0;
+  double rho_ = 0.0, neg_gamma_ = 0.0;
+  std::vector<float> svT_;
+  std::vector<double> alpha_;
+  std::vector<int> idx_;
 };
 
 cv::Mat rowsOf(const cv::Mat& m, const std::vector<int>& idx) {

@@ -89,6 +89,7 @@ class FilterBank {
  private:
   int patch_;
   std::vector<std::vector<float>> kernels_;  // 34 kernels of patch² taps
+  std::vector<double> taps_;                 // the same, tap-major (patch² x 34)
 };
 
 // A trained p_app: probability of "building" for a raw patch, and the binary decision T_app.

@@ -60,6 +60,28 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   std::vector<cv::Point> batchC;
   std::vector<double> batchP;
   cv::Mat batchRaw;
+  // Whether frame t could give pixel (x, y) to a copy, target aside: valid, p_motion > τ_motion
+  // and past the colour gate — the copy loop's own tests, which do not change during Stage 1.
+  // Filled lazily (0 unknown, 1 no, 2 yes): one byte per mosaic pixel of each frame touched.
+  std::vector<cv::Mat> copyGate(static_cast<std::size_t>(N));
+  auto givesPixel = [&](int t, int x, int y) {
+    cv::Mat& g = copyGate[static_cast<std::size_t>(t)];
+    if (g.empty()) g = cv::Mat::zeros(S, CV_8U);
+    uchar& v = g.at<uchar>(y, x);
+    if (!v) {
+      const bool ok = tf.valid[t].at<uchar>(y, x) && tf.pmotion[t].at<float>(y, x) > tf.tau_motion &&
+                      !(gate && o.colour.building(tf.image[t].at<cv::Vec3f>(y, x)) < o.tau_app);
+      v = ok ? 2 : 1;
+    }
+    return v == 2;
+  };
+  // Could view t copy anything into the patch at c (some target pixel it gives)?
+  auto canCopy = [&](int t, cv::Point c) {
+    for (int y = c.y - R; y <= c.y + R; ++y)
+      for (int x = c.x - R; x <= c.x + R; ++x)
+        if (front.target().at<uchar>(y, x) && givesPixel(t, x, y)) return true;
+    return false;
+  };
   auto last = std::chrono::steady_clock::now();
   cv::Point p;
   while (front.pop(p)) {
@@ -73,6 +95,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     // synthetic sequences) has a view whose patch lies on the facade side of the edge; the
     // per-pixel τ_motion gate still keeps the occluder's own pixels out of the copy.
     int best = -1;
+    bool nothing_to_copy = false;
     cv::Point c;
     const int h = std::max(1, R / 2);
     const cv::Point shifts[13] = {{0, 0},  {-h, -h}, {h, -h}, {-h, h}, {h, h},  {-R, 0}, {R, 0},
@@ -89,6 +112,28 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
       }
       std::stable_sort(order.begin(), order.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
+      // Exact shortcut (this session): when no admissible view could copy a single pixel of
+      // this patch, which passing view wins does not matter — any of them ends the shift
+      // search with nothing copied and p rejected — so stop at the first view that passes
+      // instead of scoring them all. Half the pops at 1280x720 are such patches (next to the
+      // colour-gated occluders); the image, the fill order and every copy are unchanged.
+      bool any_copy = false;
+      for (const auto& [pm, t] : order)
+        if (canCopy(t, c)) { any_copy = true; break; }
+      if (!any_copy) {
+        for (const auto& [pm, t] : order) {
+          const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
+          auto it = cache.find(key);
+          if (it == cache.end()) {
+            rawPatch(tf.image[t], c, P, raw.data());
+            it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
+            ++res.likelihood_evaluations;
+          }
+          if (appearance.decision(it->second)) { best = t; break; }
+        }
+        if (best >= 0) { nothing_to_copy = true; break; }
+        continue;
+      }
       // The admissible views' p_app in one classifier batch (both cores, one call) rather than
       // one by one: p_motion(Ψ) is 1 for most views of facade, so the bound below rarely
       // prunes one anyway (same values as likelihood(): the result is unchanged).
@@ -136,7 +181,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     // the mosaic job) when too few agree.
     double lambda[3] = {1, 1, 1};
     ov.clear();
-    for (int y = c.y - R; y <= c.y + R; ++y)
+    for (int y = c.y - R; y <= c.y + R && !nothing_to_copy; ++y)
       for (int x = c.x - R; x <= c.x + R; ++x) {
         if (front.target().at<uchar>(y, x) || !imaged.at<uchar>(y, x)) continue;
         if (!V.at<uchar>(y, x) || PM.at<float>(y, x) <= tf.tau_motion) continue;

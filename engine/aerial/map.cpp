@@ -366,6 +366,39 @@ cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std
   return bgr;
 }
 
+// A georeference the rest of facadelab can compute with: six finite numbers, a finite non-zero
+// pixel area, and finite world coordinates at the four image corners. GDAL hands back whatever
+// the GeoTIFF tags (ModelPixelScale x ModelTiepoint, or ModelTransformation) multiply out to, so
+// a malformed file gives an infinite or NaN origin here (found by the GeoTIFF fuzz target:
+// pixel scale ~1e306 times a tie point ~1e306); a world file's six finite numbers can still
+// overflow in the determinant or at the far corner. `what` names the source in the message.
+void checkGeoreference(const WorldTransform& t, cv::Size size, const std::string& where,
+                       const std::string& what) {
+  const double v[6] = {t.a, t.d, t.b, t.e, t.c, t.f};
+  const char* names[6] = {"A (x pixel size)", "D (rotation)", "B (rotation)",
+                          "E (y pixel size)", "C (x origin)", "F (y origin)"};
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(v[i])) {
+      std::ostringstream ss;
+      ss << what << " has a non-finite " << names[i] << " (" << v[i] << ")";
+      throw InputError(where, ss.str());
+    }
+  const double det = t.a * t.e - t.b * t.d;
+  if (!std::isfinite(det))
+    throw InputError(where, what + " has a pixel size too large to compute with");
+  if (std::abs(det) < 1e-24) throw InputError(where, what + " is singular (pixel size 0)");
+  for (const cv::Point2d px : {cv::Point2d(0, 0), cv::Point2d(size.width, 0),
+                               cv::Point2d(0, size.height), cv::Point2d(size.width, size.height)}) {
+    const cv::Point2d w = t.pixelToWorld(px);
+    if (!std::isfinite(w.x) || !std::isfinite(w.y)) {
+      std::ostringstream ss;
+      ss << what << " puts the image corner (" << px.x << ", " << px.y
+         << ") at a non-finite world position";
+      throw InputError(where, ss.str());
+    }
+  }
+}
+
 bool isTiff(const fs::path& p) {
   std::string ext = p.extension().string();
   for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
@@ -389,12 +422,14 @@ AerialMap loadMap(const fs::path& image, bool pixels, const MapLoadOptions& opti
                        std::abs(gt[5]) == 1);
   if (!wf.empty()) {
     map.transform = readWorldFile(wf);
+    checkGeoreference(map.transform, map.size, where, "the world file " + wf.filename().string());
   } else if (hasGt) {
     // GDAL's geotransform is pixel-corner based; ours is pixel-centre based.
     map.transform = {gt[1], gt[4], gt[2], gt[5], gt[0] + 0.5 * gt[1] + 0.5 * gt[2],
                      gt[3] + 0.5 * gt[4] + 0.5 * gt[5]};
-    if (std::abs(map.transform.a * map.transform.e - map.transform.b * map.transform.d) < 1e-24)
-      throw InputError(where, "the GeoTIFF's geotransform is singular (pixel size 0)");
+    checkGeoreference(map.transform, map.size, where,
+                      "the GeoTIFF's geotransform (ModelPixelScale/ModelTiepoint/"
+                      "ModelTransformation tags)");
   } else {
     throw InputError(where,
                      "no world file (.pgw/.jgw/.wld/.tfw) beside the image and no GeoTIFF "
@@ -429,6 +464,19 @@ AerialMap loadMap(const fs::path& image, bool pixels, const MapLoadOptions& opti
       lp.lat0 = centre.y;
       if (std::abs(lp.lat0) > 89.0)
         throw InputError(where, "a geographic map this close to a pole is not supported");
+      // The raster's outer edges (pixel centres are integers, so the edges sit at -0.5 and
+      // size - 0.5): a whole-world map reaches exactly lat +-90.
+      const double w = map.size.width - 0.5, h = map.size.height - 0.5;
+      for (const cv::Point2d px : {cv::Point2d(-0.5, -0.5), cv::Point2d(w, -0.5),
+                                   cv::Point2d(-0.5, h), cv::Point2d(w, h)}) {
+        const cv::Point2d ll = map.transform.pixelToWorld(px);
+        if (std::abs(ll.y) > 90.0 + 1e-9 || std::abs(ll.x) > 540.0) {
+          std::ostringstream ss;
+          ss << "the map's CRS is geographic but its corner (" << px.x << ", " << px.y
+             << ") lies at lon " << ll.x << ", lat " << ll.y << ": not a lon/lat position";
+          throw InputError(where, ss.str());
+        }
+      }
       const double kx = kEarthRadius * kDeg * std::cos(lp.lat0 * kDeg), ky = kEarthRadius * kDeg;
       WorldTransform& t = map.transform;
       t = {kx * t.a, ky * t.d, kx * t.b, ky * t.e, kx * (t.c - lp.lon0), ky * (t.f - lp.lat0)};

@@ -1,0 +1,143 @@
+// A georeference the engine cannot compute with is refused with a clear error (issue 8):
+// non-finite GeoTIFF geotransforms (the fuzz_geotiff finding), world files whose pixel area
+// overflows, and "geographic" maps whose corners are not lon/lat positions.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <cpl_conv.h>
+#include <gdal.h>
+#include <ogr_srs_api.h>
+#include <opencv2/core.hpp>
+
+#include "engine/aerial/map.h"
+#include "engine/core/error.h"
+#include "engine/io/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace fl::aerial;
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("facadelab_georefcheck_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// The message of the fl::InputError that `f` throws ("" and a test failure when it does not).
+template <class F>
+std::string inputError(F&& f) {
+  try {
+    f();
+  } catch (const fl::InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not an InputError: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "no error";
+  return {};
+}
+
+void writeGray(const fs::path& p, int w, int h, const double gt[6], const char* crs) {
+  GDALAllRegister();
+  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), w, h, 1,
+                               GDT_Byte, nullptr);
+  ASSERT_NE(ds, nullptr);
+  ASSERT_EQ(GDALSetGeoTransform(ds, const_cast<double*>(gt)), CE_None);
+  if (crs) {
+    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
+    OSRSetFromUserInput(srs, crs);
+    char* wkt = nullptr;
+    OSRExportToWkt(srs, &wkt);
+    GDALSetProjection(ds, wkt);
+    CPLFree(wkt);
+    OSRDestroySpatialReference(srs);
+  }
+  std::vector<unsigned char> px(static_cast<std::size_t>(w) * h, 90);
+  ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Write, 0, 0, w, h, px.data(), w, h,
+                         GDT_Byte, 0, 0),
+            CE_None);
+  GDALClose(ds);
+}
+
+bool has(const std::string& s, const char* part) { return s.find(part) != std::string::npos; }
+
+// The input fuzz_geotiff aborted on (CI fuzz stage, 2026-12-18): ModelPixelScale ~1.4e306 times a
+// ModelTiepoint raster coordinate ~1.4e306 gives GDAL an infinite x origin, which the loader used
+// to accept. Both public entry points now refuse it, naming the file and the bad value.
+TEST(Georef, NonFiniteGeoreferenceIsAClearError) {
+  TempDir dir;
+  const fs::path input = fs::path(FACADELAB_SOURCE_DIR) /
+                         "tests/fuzz/regressions/geotiff/nonfinite_origin_huge_scale_times_tiepoint.tif";
+  ASSERT_TRUE(fs::is_regular_file(input)) << input;
+  const fs::path file = dir.path / "map.tif";
+  fs::copy_file(input, file);
+  for (const std::string& msg : {inputError([&] { readAerialMapInfo(file); }),
+                                inputError([&] { loadAerialMap(file); })}) {
+    EXPECT_TRUE(has(msg, "map.tif")) << msg;
+    EXPECT_TRUE(has(msg, "GeoTIFF's geotransform")) << msg;
+    EXPECT_TRUE(has(msg, "non-finite")) << msg;
+    EXPECT_TRUE(has(msg, "x origin")) << msg;
+  }
+
+  // The same through our own writer: an origin of 1e308 plus half a pixel of 1e308 overflows.
+  const double huge = std::numeric_limits<double>::max();
+  const double gtInf[6] = {huge, huge, 0.0, 0.0, 0.0, -1.0};
+  writeGray(dir.path / "inf.tif", 8, 8, gtInf, nullptr);
+  const std::string inf = inputError([&] { loadAerialMap(dir.path / "inf.tif"); });
+  EXPECT_TRUE(has(inf, "non-finite C (x origin)")) << inf;
+
+  // Finite numbers whose pixel area overflows, and whose far corner overflows.
+  const double gtDet[6] = {0.0, 1e200, 0.0, 0.0, 0.0, -1e200};
+  writeGray(dir.path / "det.tif", 8, 8, gtDet, nullptr);
+  const std::string det = inputError([&] { readAerialMapInfo(dir.path / "det.tif"); });
+  EXPECT_TRUE(has(det, "pixel size too large")) << det;
+  const double gtCorner[6] = {1.7e308, 1e307, 0.0, 0.0, 0.0, -1.0};
+  writeGray(dir.path / "corner.tif", 64, 8, gtCorner, nullptr);
+  const std::string corner = inputError([&] { readAerialMapInfo(dir.path / "corner.tif"); });
+  EXPECT_TRUE(has(corner, "image corner")) << corner;
+
+  // A world file: six finite numbers, but 1e200 x 1e200 m pixels.
+  fl::io::writeImage(dir.path / "wf.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+  std::ofstream(dir.path / "wf.pgw") << "1e200\n0\n0\n-1e200\n0\n0\n";
+  const std::string wf = inputError([&] { loadAerialMap(dir.path / "wf.png"); });
+  EXPECT_TRUE(has(wf, "world file wf.pgw")) << wf;
+  EXPECT_TRUE(has(wf, "too large")) << wf;
+
+  // A sane map next to them still loads (the checks refuse only the broken ones).
+  const double gtOk[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
+  writeGray(dir.path / "ok.tif", 8, 8, gtOk, "EPSG:32617");
+  EXPECT_NEAR(loadAerialMap(dir.path / "ok.tif").metresPerPixel(), 0.5, 1e-12);
+}
+
+// A map whose CRS is lon/lat must lie on the globe; a whole-world map (edges at exactly +-90)
+// is fine, one whose south edge is at lat -100 is refused.
+TEST(Georef, GeographicMapOffTheGlobeIsAClearError) {
+  TempDir dir;
+  const double gtWorld[6] = {-180.0, 1.0, 0.0, 90.0, 0.0, -1.0};  // 360 x 180 px, whole world
+  writeGray(dir.path / "world.tif", 360, 180, gtWorld, "EPSG:4326");
+  EXPECT_NO_THROW(readAerialMapInfo(dir.path / "world.tif"));
+  const double gtOff[6] = {10.0, 1.0, 0.0, 60.0, 0.0, -1.0};  // lat 60 .. -100
+  writeGray(dir.path / "off.tif", 20, 160, gtOff, "EPSG:4326");
+  const std::string msg = inputError([&] { readAerialMapInfo(dir.path / "off.tif"); });
+  EXPECT_TRUE(has(msg, "not a lon/lat position")) << msg;
+  EXPECT_TRUE(has(msg, "lat -100")) << msg;
+}
+
+}  // namespace

@@ -31,8 +31,8 @@ bool FacadeTool::keyPressed(QKeyEvent* event) {
 double FacadeTool::pickRadius() const { return 8.0 / std::max(1e-6, view_->zoom()); }
 
 ToolController::ToolController(ImageView* view, FacadeDocument* doc, QObject* parent)
-    : QObject(parent), view_(view), doc_(doc) {
-  view_->viewport()->installEventFilter(this);
+    : QObject(parent), view_(view), viewport_(view->viewport()), doc_(doc) {
+  viewport_->installEventFilter(this);
   view_->installEventFilter(this);
 }
 
@@ -52,12 +52,20 @@ void ToolController::setTool(FacadeTool* tool) {
 }
 
 bool ToolController::eventFilter(QObject* watched, QEvent* event) {
-  if (!tool_) return QObject::eventFilter(watched, event);
-  if (watched == view_ && event->type() == QEvent::KeyPress) {
+  // Only input events touch the view, and the viewport is compared by the pointer kept at
+  // construction: the filter also sees the events Qt sends while the view is being destroyed
+  // (~QWidget deleting the viewport), when view_ is no longer a QAbstractScrollArea and calling
+  // view_->viewport() is undefined behaviour (UBSan report in the UI tests under sanitizers).
+  const QEvent::Type type = event->type();
+  if (!tool_ || (type != QEvent::KeyPress && type != QEvent::MouseButtonPress &&
+                 type != QEvent::MouseButtonDblClick && type != QEvent::MouseMove &&
+                 type != QEvent::MouseButtonRelease))
+    return QObject::eventFilter(watched, event);
+  if (watched == view_ && type == QEvent::KeyPress) {
     if (doc_->isLocked()) return false;
     return tool_->keyPressed(static_cast<QKeyEvent*>(event));
   }
-  if (watched != view_->viewport()) return QObject::eventFilter(watched, event);
+  if (watched != viewport_) return QObject::eventFilter(watched, event);
   switch (event->type()) {
     case QEvent::MouseButtonPress:
     case QEvent::MouseButtonDblClick: {

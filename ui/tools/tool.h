@@ -66,6 +66,7 @@ class ToolController : public QObject {
 
  private:
   ImageView* view_;
+  QObject* viewport_;  // view_->viewport() at construction (eventFilter: why)
   FacadeDocument* doc_;
   QPointer<FacadeTool> tool_;
 };

@@ -343,6 +343,12 @@ VtkView::~VtkView() {
     d_->window = nullptr;
     if (current) d_->ctx->doneCurrent();
   }
+  // The container and the GL window it owns go now, while d_ lives: left to ~QWidget (after
+  // d_ is destroyed), the window's SurfaceAboutToBeDestroyed event read the freed d_->ctx in
+  // VtkGlWindow::event (ASan heap-use-after-free, UI tests under sanitizers).
+  delete d_->container;
+  d_->container = nullptr;
+  d_->glwin = nullptr;
 }
 
 void* VtkView::rendererHandle() const { return d_->renderer.GetPointer(); }

@@ -60,7 +60,7 @@ void smoothEstimates(const std::vector<std::vector<Snap>>& history, int lag,
   for (int t = 0; t < S; ++t) {
     // The last step of t's lineage within the lag: stop before a reinitialisation.
     int e = t;
-    while (e < S - 1 && e < t + lag && history[static_cast<std::size_t>(e + 1)][0].parent >= 0) ++e;
+    while (e < S - 1 && e < t + lag && history[static_cast<std::size_t>(e) + 1][0].parent >= 0) ++e;
     for (std::size_t i = 0; i < N; ++i) w[i] = history[static_cast<std::size_t>(e)][i].w;
     for (int s = e; s > t; --s) {
       std::fill(up.begin(), up.end(), 0.0);

@@ -128,6 +128,7 @@ GmmFit fitGmm(const std::vector<cv::Vec3d>& x, int K, std::uint64_t seed, int ma
       double s = 0;
       for (std::size_t k = 0; k < uk; ++k) s += (l[k] = std::exp(l[k] - mx));
       for (std::size_t k = 0; k < uk; ++k) r[i * uk + k] = l[k] / s;
+      // cppcheck-suppress invalidFunctionArg ; s >= 1: the largest term is exp(mx - mx) = 1
       ll += mx + std::log(s);
     }
     f.logL = ll;

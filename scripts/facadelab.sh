@@ -9,6 +9,8 @@
 #   bash scripts/facadelab.sh build  only build
 #   bash scripts/facadelab.sh sanitize  engine + CLI tests under ASan+UBSan (build-asan/,
 #                                    scripts/sanitize.sh)
+#   bash scripts/facadelab.sh sanitize-ui  the GUI tests under ASan+UBSan (build-asan-ui/,
+#                                    scripts/sanitize.sh --ui; not a CI stage)
 #   bash scripts/facadelab.sh fuzz [SECONDS]  libFuzzer run of each fuzz target (build-fuzz/,
 #                                    clang, scripts/fuzz.sh; default 60 s per target)
 #   bash scripts/facadelab.sh lint   clang-tidy + cppcheck on engine/ (scripts/lint.sh; installs
@@ -126,8 +128,9 @@ case "${1:-}" in
   test) run_tests ;;
   deps) deps ;;
   sanitize) deps; bash "$ROOT/scripts/sanitize.sh" ;;
+  sanitize-ui) deps; bash "$ROOT/scripts/sanitize.sh" --ui ;;
   fuzz) shift; deps; bash "$ROOT/scripts/fuzz.sh" "$@" ;;
   lint) shift; deps; deps "${LINT_PACKAGES[@]}"; bash "$ROOT/scripts/lint.sh" "$@" ;;
   build) shift; deps; build "$@" ;;
-  *) sed -n '2,22p' "${BASH_SOURCE[0]}"; exit 2 ;;
+  *) sed -n '2,24p' "${BASH_SOURCE[0]}"; exit 2 ;;
 esac

@@ -173,6 +173,14 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   connect(w->jobRunner(), &JobRunner::previewChanged, ws, [&]() {
     sawCounts |= ws->cleanCounts()->isVisible() && ws->cleanCounts()->text().contains(QStringLiteral(" filled, "));
   });
+  // Stage text and ETA, read at each progress signal too (the workspace's slot runs first): a
+  // fast Stage 1 (tens of ms) can show its text between two 5 ms polls on a loaded machine.
+  bool sawStage1Text = false, sawEta = false;
+  const auto readStatus = [&]() {
+    sawStage1Text |= ws->cleanStatus()->text().contains(QStringLiteral("stage 1"));
+    sawEta |= ws->cleanStatus()->text().contains(QStringLiteral("ETA "));
+  };
+  connect(w->jobRunner(), &JobRunner::progressChanged, ws, readStatus);
   QElapsedTimer t;
   t.start();
   QTest::mouseClick(button, Qt::LeftButton);
@@ -182,13 +190,12 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   QVERIFY(!ws->action(QStringLiteral("clean"))->isEnabled());  // one job at a time
   QVERIFY(!ws->cleanPanel()->isEnabled());                     // options locked while it runs
   // Live filling: a preview layer appears in the view while the job runs.
-  bool sawPreviewLayer = false, sawStage1Text = false, sawEta = false;
+  bool sawPreviewLayer = false;
   while (w->jobRunner()->isBusy() && t.elapsed() < 120000) {
     QTest::qWait(5);
     sawCounts |= ws->cleanCounts()->isVisible() && ws->cleanCounts()->text().contains(QStringLiteral(" filled, "));
     sawPreviewLayer |= ws->view()->hasPreview();
-    sawStage1Text |= ws->cleanStatus()->text().contains(QStringLiteral("stage 1"));
-    sawEta |= ws->cleanStatus()->text().contains(QStringLiteral("ETA "));
+    readStatus();
   }
   QVERIFY(w->waitForJobs(120000));
   const double seconds = t.nsecsElapsed() * 1e-9;

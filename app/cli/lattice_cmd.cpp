@@ -280,6 +280,8 @@ struct EvalArgs {
   std::string out;              // overlays (truth red, detections green) when set
   int max_rectangles = 700;
   std::vector<double> extra_scales;  // multi-scale rectangle hypotheses (RectangleTokenizerOptions)
+  double nms_iou = 1.0;              // RectangleTokenizerOptions::nms_iou
+  double surround = 0.0;             // RectangleTokenizerOptions::surround_contrast
   std::uint64_t seed = 1;
 };
 
@@ -404,6 +406,8 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   if (a.work_side > 0) o.max_image_side = std::max(o.min_image_side, a.work_side);
   o.rectangles.max_rectangles = a.max_rectangles;
   o.rectangles.extra_scales = a.extra_scales;
+  o.rectangles.nms_iou = a.nms_iou;
+  o.rectangles.surround_contrast = a.surround;
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
@@ -538,6 +542,11 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--out", a->out, "Write overlays here (truth red, detections green)");
     e->add_option("--extra-scales", a->extra_scales,
                   "Also make rectangle hypotheses on the image downscaled by these factors (e.g. 0.5)");
+    e->add_option("--nms-iou", a->nms_iou, "Drop rectangle hypotheses overlapping a better one above this IoU (1 = off)")
+        ->check(CLI::Range(0.05, 1.0))->capture_default_str();
+    e->add_option("--surround", a->surround,
+                  "Exponent of the boundary-vs-surround contrast in the rectangle ranking (0 = mean boundary gradient)")
+        ->check(CLI::Range(0.0, 8.0))->capture_default_str();
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();

@@ -357,21 +357,46 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
 
 std::vector<Window> allLatticeWindows(const LatticeGraph& g, const LatticeState& s,
                                       const std::vector<Lattice>& lattices) {
-  std::vector<Window> out;
-  for (std::size_t li = 0; li < lattices.size(); ++li) {
+  // Overlaps between lattices are resolved like those inside one (latticeWindows): the texel
+  // is the outermost repeated unit (§5.1), so of two overlapping windows the one with the
+  // larger alignment x sqrt(area) stays, whichever lattice it comes from. Keeping the windows of
+  // the better-ranked lattice instead let the lattice of a facade's window panes (two per
+  // window, so twice the summed alignment) hide the window lattice enclosing it (CMP: the
+  // frames were tokenized and in a lattice, the panes were reported).
+  std::vector<Window> all;
+  for (std::size_t li = 0; li < lattices.size(); ++li)
     for (Window w : latticeWindows(g, s, lattices[li])) {
-      bool clash = false;
-      const Token& tw = g.tokens[static_cast<std::size_t>(w.node)];
-      for (const Window& o : out)
-        if (quadsOverlap(tw, g.tokens[static_cast<std::size_t>(o.node)])) {
-          clash = true;
-          break;
-        }
-      if (clash) continue;
       w.lattice = static_cast<int>(li);
-      out.push_back(w);
+      all.push_back(w);
     }
+  auto key = [&](const Window& w) {
+    const Token& t = g.tokens[static_cast<std::size_t>(w.node)];
+    return t.alignment * std::sqrt(tokenWidth(t) * tokenHeight(t));
+  };
+  std::vector<std::size_t> order(all.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const double ka = key(all[a]), kb = key(all[b]);
+    if (ka != kb) return ka > kb;
+    return all[a].lattice < all[b].lattice;
+  });
+  std::vector<char> keep(all.size(), 0);
+  std::vector<std::size_t> kept;
+  for (std::size_t i : order) {
+    const Token& tw = g.tokens[static_cast<std::size_t>(all[i].node)];
+    bool clash = false;
+    for (std::size_t k : kept)
+      if (quadsOverlap(tw, g.tokens[static_cast<std::size_t>(all[k].node)])) {
+        clash = true;
+        break;
+      }
+    if (clash) continue;
+    keep[i] = 1;
+    kept.push_back(i);
   }
+  std::vector<Window> out;  // best lattice first, each lattice's windows row-major
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (keep[i]) out.push_back(all[i]);
   return out;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 
 #include <opencv2/features2d.hpp>
@@ -30,6 +31,8 @@ void RectangleTokenizerOptions::Check() const {
   require(max_rectangles >= 1, "max_rectangles", "must be >= 1");
   require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
   require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
+  require(nms_iou > 0 && nms_iou <= 1, "nms_iou", "must be in (0, 1]");
+  require(surround_contrast >= 0 && surround_contrast <= 8, "surround_contrast", "must be in [0, 8]");
   for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
 }
 
@@ -170,6 +173,118 @@ bool refineQuad(const cv::Mat& gx, const cv::Mat& gy, Token& t, int radius) {
   for (int k = 0; k < 4; ++k) t.quad[k] = c[k];
   t.center = 0.25 * (c[0] + c[1] + c[2] + c[3]);
   return true;
+}
+
+// Mean gradient magnitude in the ring around the quad's bounding box, between margins m1 and
+// m2 (px) outside it, from `integral` (cv::integral of |gx| + |gy|, CV_64F).
+double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m2) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : t.quad) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  const int W = integral.cols - 1, H = integral.rows - 1;
+  auto boxSum = [&](double ax, double ay, double bx, double by, double& area) {
+    const int ix0 = std::clamp(static_cast<int>(std::lround(ax)), 0, W),
+              iy0 = std::clamp(static_cast<int>(std::lround(ay)), 0, H),
+              ix1 = std::clamp(static_cast<int>(std::lround(bx)), 0, W),
+              iy1 = std::clamp(static_cast<int>(std::lround(by)), 0, H);
+    area = static_cast<double>(ix1 - ix0) * (iy1 - iy0);
+    if (area <= 0) return 0.0;
+    return integral.at<double>(iy1, ix1) - integral.at<double>(iy0, ix1) - integral.at<double>(iy1, ix0) +
+           integral.at<double>(iy0, ix0);
+  };
+  double aOut = 0, aIn = 0;
+  const double sOut = boxSum(x0 - m2, y0 - m2, x1 + m2 + 1, y1 + m2 + 1, aOut);
+  const double sIn = boxSum(x0 - m1, y0 - m1, x1 + m1 + 1, y1 + m1 + 1, aIn);
+  const double a = aOut - aIn;
+  return a > 0 ? (sOut - sIn) / a : 0.0;
+}
+
+// A refined quad must stay in the image (within 2 px): outside it, its boundary gradient is
+// that of the clamped border pixels, not of an edge.
+bool insideImage(const Token& t, cv::Size size) {
+  for (const auto& p : t.quad)
+    if (p.x < -2.0 || p.y < -2.0 || p.x > size.width + 1.0 || p.y > size.height + 1.0) return false;
+  return true;
+}
+
+cv::Rect2d bbox(const Token& t) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : t.quad) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+// Greedy non-maximum suppression over `sorted` (best first): a quad whose bounding box overlaps
+// an already kept one with IoU > `iou`, or whose corners all lie within `tol(t)` px of a kept
+// one's, is dropped; stops at `maxKeep`. A uniform grid over the kept quads' centres makes it
+// O(n) per query area (boxes with IoU > 0.5 have centres within the larger box's size).
+template <class Tol>
+std::vector<Token> suppressOverlaps(const std::vector<Token>& sorted, double iou, std::size_t maxKeep,
+                                    Tol tol, const JobContext& ctx) {
+  std::vector<Token> out;
+  if (sorted.empty()) return out;
+  double cell = 0;
+  for (const auto& t : sorted) cell += std::max(tokenWidth(t), tokenHeight(t));
+  cell = std::max(4.0, cell / static_cast<double>(sorted.size()));
+  std::map<std::pair<int, int>, std::vector<std::size_t>> grid;
+  std::vector<cv::Rect2d> boxes;
+  auto cellOf = [&](double v) { return static_cast<int>(std::floor(v / cell)); };
+  for (std::size_t i = 0; i < sorted.size() && out.size() < maxKeep; ++i) {
+    if (i % 256 == 0) ctx.throwIfCancelled();
+    const Token& t = sorted[i];
+    const cv::Rect2d b = bbox(t);
+    const double reach = std::max(b.width, b.height) + 2 * tol(t) + 1;
+    const int cx0 = cellOf(t.center.x - reach), cx1 = cellOf(t.center.x + reach);
+    const int cy0 = cellOf(t.center.y - reach), cy1 = cellOf(t.center.y + reach);
+    bool dup = false;
+    const double tl = tol(t);
+    for (int cy = cy0; cy <= cy1 && !dup; ++cy)
+      for (int cx = cx0; cx <= cx1 && !dup; ++cx) {
+        const auto it = grid.find({cx, cy});
+        if (it == grid.end()) continue;
+        for (std::size_t k : it->second) {
+          const Token& o = out[k];
+          bool close = true;
+          for (int c = 0; c < 4 && close; ++c) close = cv::norm(o.quad[c] - t.quad[c]) <= tl;
+          if (!close && iou < 1.0) {
+            const double in = (boxes[k] & b).area();
+            close = in > iou * (boxes[k].area() + b.area() - in);
+          }
+          if (close) {
+            dup = true;
+            break;
+          }
+        }
+      }
+    if (dup) continue;
+    grid[{cellOf(t.center.x), cellOf(t.center.y)}].push_back(out.size());
+    out.push_back(t);
+    boxes.push_back(b);
+  }
+  return out;
+}
+
+// The hypothesis ranking: the mean boundary gradient g_b of §5.3.1, optionally times the
+// boundary-vs-surround contrast (g_b / (g_b + g_r))^p, g_r the mean gradient magnitude in a
+// ring outside the quad (0.25 to 0.75 of its smaller side away): a window sits in smooth wall,
+// a pane or a railing bar next to more edges. p = options.surround_contrast (0 = the thesis).
+double windowScore(const cv::Mat& gx, const cv::Mat& gy, const cv::Mat& integral, const Token& t,
+                   const RectangleTokenizerOptions& options, double* weakest) {
+  const double gb = quadScore(gx, gy, t, weakest);
+  const double p = options.surround_contrast;
+  if (p <= 0) return gb;
+  const double s = std::min(tokenWidth(t), tokenHeight(t));
+  const double m1 = std::max(2.0, 0.25 * s), m2 = m1 + std::max(3.0, 0.5 * s);
+  const double gr = ringGradient(integral, t, m1, m2) / 255.0;
+  return gb * std::pow(gb / (gb + gr + 1e-9), p);
 }
 
 }  // namespace
@@ -377,16 +492,23 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
       }
     }
   }
+  cv::Mat integral;
+  {
+    cv::Mat mag = cv::abs(gx) + cv::abs(gy);
+    cv::integral(mag, integral, CV_64F);
+  }
   for (std::size_t i = 0; i < hyps.size(); ++i) {
     if (i % 256 == 0) ctx.throwIfCancelled();  // thousands of hypotheses on a facade
-    hyps[i].score = quadScore(gx, gy, hyps[i]);
+    hyps[i].score = windowScore(gx, gy, integral, hyps[i], options, nullptr);
   }
   std::sort(hyps.begin(), hyps.end(),
             [](const Token& a, const Token& b) { return a.score > b.score; });
   ctx.setProgress(0.7, "refining corners");
 
   // Refine the most promising hypotheses on the image edges, re-rank, drop duplicates.
-  const std::size_t pre = std::min(hyps.size(), static_cast<std::size_t>(3 * options.max_rectangles));
+  hyps = suppressOverlaps(hyps, options.nms_iou, static_cast<std::size_t>(3 * options.max_rectangles),
+                          [&](const Token&) { return options.duplicate_distance; }, ctx);
+  const std::size_t pre = hyps.size();
   std::vector<Token> refined;
   refined.reserve(pre);
   for (std::size_t i = 0; i < pre; ++i) {
@@ -396,7 +518,8 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
     t = tokenFromCorners(t.quad, 0.0);
     if (maxAbsCos(t.quad) >= options.tau_theta) continue;
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-    t.score = quadScore(gx, gy, t, &t.alignment);
+    if (!insideImage(t, gray.size())) continue;
+    t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
     refined.push_back(t);
   }
   return refined;
@@ -414,6 +537,8 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
     cv::Mat gx, gy;
     cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.25);
     cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
+    cv::Mat integral;
+    cv::integral(cv::Mat(cv::abs(gx) + cv::abs(gy)), integral, CV_64F);
     for (std::size_t si = 0; si < options.extra_scales.size(); ++si) {
       const double f = options.extra_scales[si];
       cv::Mat small;
@@ -433,29 +558,19 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
         t = tokenFromCorners(t.quad, 0.0);
         if (maxAbsCos(t.quad) >= options.tau_theta) continue;
         if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-        t.score = quadScore(gx, gy, t, &t.alignment);
+        if (!insideImage(t, gray.size())) continue;
+        t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
         refined.push_back(t);
       }
     }
   }
   std::stable_sort(refined.begin(), refined.end(),
                    [](const Token& a, const Token& b) { return a.score > b.score; });
-  std::vector<Token> out;
   const double dd = options.duplicate_distance;
-  for (const auto& t : refined) {
-    if (static_cast<int>(out.size()) >= options.max_rectangles) break;
-    bool dup = false;
-    const double tol = std::max(dd, options.duplicate_fraction * std::min(tokenWidth(t), tokenHeight(t)));
-    for (const auto& o : out) {
-      bool close = true;
-      for (int k = 0; k < 4 && close; ++k) close = cv::norm(o.quad[k] - t.quad[k]) <= tol;
-      if (close) {
-        dup = true;
-        break;
-      }
-    }
-    if (!dup) out.push_back(t);
-  }
+  std::vector<Token> out = suppressOverlaps(
+      refined, options.nms_iou, static_cast<std::size_t>(options.max_rectangles),
+      [&](const Token& t) { return std::max(dd, options.duplicate_fraction * std::min(tokenWidth(t), tokenHeight(t))); },
+      ctx);
   ctx.setProgress(1.0, "rectangles");
   return out;
 }

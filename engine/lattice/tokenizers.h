@@ -36,6 +36,20 @@ struct RectangleTokenizerOptions {
   int max_rectangles = 700;         // §5.3.1: keep the top 700 by mean boundary gradient
   double duplicate_distance = 2.0;  // px: quads whose corners all lie this close are merged
   double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
+  // Non-maximum suppression: a hypothesis whose bounding box overlaps a better one's with IoU
+  // above this is dropped, before refinement (of the ranked hypotheses, the best
+  // 3 x max_rectangles survivors are refined) and after it; the corner-distance duplicates
+  // above are dropped before refinement too (near-copies used to fill the refined set). The
+  // thesis keeps the top 700 by boundary gradient alone; on real facades those are near-copies
+  // of the strongest few windows' panes (CMP, 30 facades: 47 % of the windows have a hypothesis
+  // among the top 700, 72 % with suppression at 0.6). Off by default (1): with more diverse
+  // tokens the pane lattices of the synthetic facades outrank the window lattice (seed 4 or 6
+  // F1 0 at 0.6 / 0.7), and on CMP the F1 gain is within the MCMC's variation (0.22-0.25).
+  double nms_iou = 1.0;
+  // Exponent p of the boundary-vs-surround contrast in the ranking (windowScore in
+  // tokenizers.cpp); 0 = the thesis's mean boundary gradient. CMP 30: F1 0.229 -> 0.204..0.247
+  // (depending on the detection rule), synthetic seeds 4 and 6 drop below 0.9: off by default.
+  double surround_contrast = 0.0;
   // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
   // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with
   // the others. Coarser edges bridge the breaks fine texture (railings, shutters, mullions) cuts

@@ -754,3 +754,88 @@ TEST(LatticeSolverTest, IncrementalGraphUpdateEqualsARebuild) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+namespace fl::lattice {
+namespace {
+
+// Detections across lattices keep the outermost repeated unit (§5.1): a 3 x 2 lattice of windows
+// and, inside each window, two panes forming a 6 x 2 lattice of their own with stronger edges
+// (twice the nodes, so the pane lattice ranks first by summed alignment). The windows are
+// reported, not the panes.
+TEST(LatticeDetections, WindowsWinOverThePaneLatticeInsideThem) {
+  std::vector<Token> tokens;
+  std::vector<int> windowIds;
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) {
+      Token w = tokenFromRect({40.0 + 100.0 * c, 40.0 + 100.0 * r, 50, 60}, 0.5);
+      w.alignment = 0.5;
+      windowIds.push_back(static_cast<int>(tokens.size()));
+      tokens.push_back(w);
+      for (int p = 0; p < 2; ++p) {
+        Token pane = tokenFromRect({44.0 + 100.0 * c + 22.0 * p, 44.0 + 100.0 * r, 19, 52}, 0.6);
+        pane.alignment = 0.6;
+        tokens.push_back(pane);
+      }
+    }
+  const LatticeGraph g = buildGraph(tokens, TokenKind::Quad, cv::Mat(), ModelOptions{});
+  LatticeState s(g.size());
+  // Window k = 3 * (row) + col has id 3 * k; its panes 3 * k + 1, 3 * k + 2.
+  auto win = [](int r, int c) { return 3 * (3 * r + c); };
+  auto pane = [](int r, int c, int p) { return 3 * (3 * r + c) + 1 + p; };
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) {
+      if (c + 1 < 3) s.setEdge(win(r, c), win(r, c + 1), Dir::Right, 0.0);
+      if (r == 1) s.setEdge(win(r, c), win(0, c), Dir::Up, 0.0);
+      s.setEdge(pane(r, c, 0), pane(r, c, 1), Dir::Right, 0.0);
+      if (c + 1 < 3) s.setEdge(pane(r, c, 1), pane(r, c + 1, 0), Dir::Right, 0.0);
+      if (r == 1)
+        for (int p = 0; p < 2; ++p) s.setEdge(pane(r, c, p), pane(0, c, p), Dir::Up, 0.0);
+    }
+  const std::vector<Lattice> lattices = extractLattices(g, s, 5);
+  ASSERT_EQ(lattices.size(), 2u);
+  EXPECT_EQ(lattices.front().nodes.size(), 12u);  // the pane lattice ranks first
+  const std::vector<Window> det = allLatticeWindows(g, s, lattices);
+  std::vector<int> nodes;
+  for (const auto& w : det) nodes.push_back(w.node);
+  std::sort(nodes.begin(), nodes.end());
+  EXPECT_EQ(nodes, windowIds);
+  for (const auto& w : det) EXPECT_EQ(w.lattice, 1);
+}
+
+// nms_iou: no two rectangle tokens overlap above the threshold, and every token stays inside
+// the image.
+TEST(LatticeTokens, SuppressionLeavesNoOverlapAboveTheThreshold) {
+  synth::FacadeOptions fo;
+  fo.seed = 3;
+  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  RectangleTokenizerOptions o;
+  o.nms_iou = 0.6;
+  const std::vector<Token> toks = rectangleTokens(img, o);
+  ASSERT_GT(toks.size(), 100u);
+  auto box = [](const Token& t) {
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (const auto& p : t.quad) {
+      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    }
+    return cv::Rect2d(x0, y0, x1 - x0, y1 - y0);
+  };
+  int worse = 0;
+  for (std::size_t i = 0; i < toks.size(); ++i) {
+    const cv::Rect2d a = box(toks[i]);
+    EXPECT_GE(a.x, -2.0);
+    EXPECT_GE(a.y, -2.0);
+    EXPECT_LE(a.x + a.width, img.cols + 1.0);
+    EXPECT_LE(a.y + a.height, img.rows + 1.0);
+    for (std::size_t j = 0; j < i; ++j) {
+      const cv::Rect2d b = box(toks[j]);
+      const double in = (a & b).area();
+      worse += in > 0.6 * (a.area() + b.area() - in) + 1e-9;
+    }
+  }
+  EXPECT_EQ(worse, 0);
+  o.nms_iou = 0.0;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
+}  // namespace
+}  // namespace fl::lattice

@@ -475,9 +475,23 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
       auto onShort = [&](const cv::Point2d& x) { return sh.centroid + ds * (x - sh.centroid).dot(ds); };
       const std::array<cv::Point2d, 4> ext = {lo.a, lo.b, onShort(lo.b), onShort(lo.a)};
       const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
-      bool same = true;
+      // The extended rectangle has the shorter segment on its side only if that segment
+      // overlaps the longer one's span: a short segment off to the side supports nothing of it.
+      // Without this test every pair of brick-course segments made one (`bench facade`'s brick
+      // facade, seed 3, 1319 segments: rectangle tokens 2.2 s -> 0.39 s CPU; synthetic facade
+      // F1 seeds 3-6 0.98/0.93/1.00/1.00 -> 0.98/1.00/1.00/0.98). (Requiring half the shorter
+      // segment within the span lost seed 4's mullion-split frames: F1 0.85.)
+      bool extSupported = false;
       {
+        const cv::Point2d dl = (lo.b - lo.a) / std::max(1e-9, lo.length());
+        const double s0 = (sh.a - lo.a).dot(dl), s1 = (sh.b - lo.a).dot(dl);
+        const double inside = std::min(std::max(s0, s1), lo.length()) - std::max(std::min(s0, s1), 0.0);
+        extSupported = inside > 0.0;
+      }
+      bool same = !extSupported;
+      if (extSupported) {
         const Token te = tokenFromCorners(ext, 0.0), tc = tokenFromCorners(c, 0.0);
+        same = true;
         for (int k = 0; k < 4; ++k) same = same && cv::norm(te.quad[k] - tc.quad[k]) <= 2.0;
       }
       for (int variant = 0; variant < (same ? 1 : 2); ++variant) {

@@ -87,9 +87,12 @@ int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showT
     const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
     double key;
     if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
-      // Among the quads containing `pos`, the one whose centre is nearest relative to its size
-      // (a skewed variant of a window shares most of its area); ties (a pane centred in its
-      // window) go to the smaller quad.
+      // Among the quads containing `pos`, the one whose centre is nearest relative to its size;
+      // ties (a pane centred in its window) go to the smaller quad. Within one lattice quads no
+      // longer overlap (the engine cuts the weaker of two overlapping nodes, B_ovl, so a skewed
+      // duplicate of a window never shares its lattice): this key ranks the quads of one tier
+      // that are not in one lattice — the user's added/edited quads over a window, windows of
+      // different lattices, unlinked hypotheses (panes, railings, skewed variants).
       const double a = std::max(area(t), 1e-9);
       key = QLineF(pos, QPointF(t.center.x, t.center.y)).length() / std::sqrt(a) + 1e-9 * a;
     } else {

@@ -475,18 +475,23 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
       auto onShort = [&](const cv::Point2d& x) { return sh.centroid + ds * (x - sh.centroid).dot(ds); };
       const std::array<cv::Point2d, 4> ext = {lo.a, lo.b, onShort(lo.b), onShort(lo.a)};
       const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
-      // The extended rectangle has the shorter segment on its side only if that segment
-      // overlaps the longer one's span: a short segment off to the side supports nothing of it.
-      // Without this test every pair of brick-course segments made one (`bench facade`'s brick
-      // facade, seed 3, 1319 segments: rectangle tokens 2.2 s -> 0.39 s CPU; synthetic facade
-      // F1 seeds 3-6 0.98/0.93/1.00/1.00 -> 0.98/1.00/1.00/0.98). (Requiring half the shorter
-      // segment within the span lost seed 4's mullion-split frames: F1 0.85.)
+      // The extended rectangle has the shorter segment on its side only if that segment lies
+      // along the longer one's span, overlapping it or at most one span length away (a window
+      // side broken by a reflection takes its line from the collinear side of the window above
+      // or below). Without this test every pair of brick-course segments made one, however far
+      // apart (`bench facade`'s brick facade, seed 3, 1319 segments: rectangle tokens 2.2 s ->
+      // 0.63 s CPU). Synthetic facades (FacadeOptions) seeds 1-10, window F1 of the best
+      // lattice, before -> now: 0.82/1.00/0.90/0.95/1.00/0.98/0.93/0.86/0.95/0.98 (mean 0.94)
+      // -> 0.90/0.90/1.00/1.00/1.00/1.00/1.00/0.97/0.76/0.88 (mean 0.94; the brick seeds 1 and
+      // 8 are now >= 0.9). Requiring overlap (gap 0): 0.95/0.89/0.98/1.00/1.00/0.98/1.00/0.86/
+      // 0.00/1.00; a gap of two lengths: four seeds at F1 ~0 (a pane or spanning lattice ranks
+      // first: the best-lattice choice is fragile, not the tokens).
       bool extSupported = false;
       {
         const cv::Point2d dl = (lo.b - lo.a) / std::max(1e-9, lo.length());
         const double s0 = (sh.a - lo.a).dot(dl), s1 = (sh.b - lo.a).dot(dl);
         const double inside = std::min(std::max(s0, s1), lo.length()) - std::max(std::min(s0, s1), 0.0);
-        extSupported = inside > 0.0;
+        extSupported = inside > -lo.length();  // overlapping, or at most one length apart
       }
       bool same = !extSupported;
       if (extSupported) {

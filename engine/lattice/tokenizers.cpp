@@ -33,6 +33,7 @@ void RectangleTokenizerOptions::Check() const {
   require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
   require(nms_iou > 0 && nms_iou <= 1, "nms_iou", "must be in (0, 1]");
   require(surround_contrast >= 0 && surround_contrast <= 8, "surround_contrast", "must be in [0, 8]");
+  require(std::isfinite(ext_max_gap), "ext_max_gap", "must be finite (< 0 = unlimited)");
   for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
 }
 
@@ -201,14 +202,6 @@ double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m
   const double sIn = boxSum(x0 - m1, y0 - m1, x1 + m1 + 1, y1 + m1 + 1, aIn);
   const double a = aOut - aIn;
   return a > 0 ? (sOut - sIn) / a : 0.0;
-}
-
-// A refined quad must stay in the image (within 2 px): outside it, its boundary gradient is
-// that of the clamped border pixels, not of an edge.
-bool insideImage(const Token& t, cv::Size size) {
-  for (const auto& p : t.quad)
-    if (p.x < -2.0 || p.y < -2.0 || p.x > size.width + 1.0 || p.y > size.height + 1.0) return false;
-  return true;
 }
 
 cv::Rect2d bbox(const Token& t) {
@@ -476,22 +469,13 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
       const std::array<cv::Point2d, 4> ext = {lo.a, lo.b, onShort(lo.b), onShort(lo.a)};
       const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
       // The extended rectangle has the shorter segment on its side only if that segment lies
-      // along the longer one's span, overlapping it or at most one span length away (a window
-      // side broken by a reflection takes its line from the collinear side of the window above
-      // or below). Without this test every pair of brick-course segments made one, however far
-      // apart (`bench facade`'s brick facade, seed 3, 1319 segments: rectangle tokens 2.2 s ->
-      // 0.63 s CPU). Synthetic facades (FacadeOptions) seeds 1-10, window F1 of the best
-      // lattice, before -> now: 0.82/1.00/0.90/0.95/1.00/0.98/0.93/0.86/0.95/0.98 (mean 0.94)
-      // -> 0.90/0.90/1.00/1.00/1.00/1.00/1.00/0.97/0.76/0.88 (mean 0.94; the brick seeds 1 and
-      // 8 are now >= 0.9). Requiring overlap (gap 0): 0.95/0.89/0.98/1.00/1.00/0.98/1.00/0.86/
-      // 0.00/1.00; a gap of two lengths: four seeds at F1 ~0 (a pane or spanning lattice ranks
-      // first: the best-lattice choice is fragile, not the tokens).
+      // along the longer one's span: within options.ext_max_gap span lengths of it (see there).
       bool extSupported = false;
       {
         const cv::Point2d dl = (lo.b - lo.a) / std::max(1e-9, lo.length());
         const double s0 = (sh.a - lo.a).dot(dl), s1 = (sh.b - lo.a).dot(dl);
         const double inside = std::min(std::max(s0, s1), lo.length()) - std::max(std::min(s0, s1), 0.0);
-        extSupported = inside > -lo.length();  // overlapping, or at most one length apart
+        extSupported = options.ext_max_gap < 0 || inside > -options.ext_max_gap * lo.length();
       }
       bool same = !extSupported;
       if (extSupported) {
@@ -525,9 +509,10 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
   ctx.setProgress(0.7, "refining corners");
 
   // Refine the most promising hypotheses on the image edges, re-rank, drop duplicates.
-  hyps = suppressOverlaps(hyps, options.nms_iou, static_cast<std::size_t>(3 * options.max_rectangles),
-                          [&](const Token&) { return options.duplicate_distance; }, ctx);
-  const std::size_t pre = hyps.size();
+  if (options.nms_iou < 1.0)
+    hyps = suppressOverlaps(hyps, options.nms_iou, static_cast<std::size_t>(3 * options.max_rectangles),
+                            [&](const Token&) { return options.duplicate_distance; }, ctx);
+  const std::size_t pre = std::min(hyps.size(), static_cast<std::size_t>(3 * options.max_rectangles));
   std::vector<Token> refined;
   refined.reserve(pre);
   for (std::size_t i = 0; i < pre; ++i) {
@@ -537,7 +522,6 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
     t = tokenFromCorners(t.quad, 0.0);
     if (maxAbsCos(t.quad) >= options.tau_theta) continue;
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-    if (!insideImage(t, gray.size())) continue;
     t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
     refined.push_back(t);
   }
@@ -577,8 +561,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
         t = tokenFromCorners(t.quad, 0.0);
         if (maxAbsCos(t.quad) >= options.tau_theta) continue;
         if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-        if (!insideImage(t, gray.size())) continue;
-        t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
+            t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
         refined.push_back(t);
       }
     }

@@ -38,8 +38,7 @@ struct RectangleTokenizerOptions {
   double duplicate_fraction = 0.0;  // ... or within this fraction of the quad's smaller side
   // Non-maximum suppression: a hypothesis whose bounding box overlaps a better one's with IoU
   // above this is dropped, before refinement (of the ranked hypotheses, the best
-  // 3 x max_rectangles survivors are refined) and after it; the corner-distance duplicates
-  // above are dropped before refinement too (near-copies used to fill the refined set). The
+  // 3 x max_rectangles survivors are refined) and after it. The
   // thesis keeps the top 700 by boundary gradient alone; on real facades those are near-copies
   // of the strongest few windows' panes (CMP, 30 facades: 47 % of the windows have a hypothesis
   // among the top 700, 72 % with suppression at 0.6). Off by default (1): with more diverse
@@ -50,6 +49,16 @@ struct RectangleTokenizerOptions {
   // tokenizers.cpp); 0 = the thesis's mean boundary gradient. CMP 30: F1 0.229 -> 0.204..0.247
   // (depending on the detection rule), synthetic seeds 4 and 6 drop below 0.9: off by default.
   double surround_contrast = 0.0;
+  // The "extended side" hypothesis of a segment pair (the longer segment's end points projected
+  // onto the other line) is made only when the shorter segment lies within this many lengths of
+  // the longer one's span (0 = overlapping; < 0 = any pair, as before). Without a limit every
+  // pair of brick-course segments makes one: `bench facade`'s brick scene (seed 3, 1319
+  // segments) spends 2.2 s CPU in rectangle tokens, 0.63 s at 1. Synthetic facades seeds 1-10,
+  // best-lattice F1: unlimited 0.82/1.00/0.90/0.95/1.00/0.98/0.93/0.86/0.95/0.98; 1:
+  // 0.90/0.90/1.00/1.00/1.00/1.00/1.00/0.97/0.76/0.88 (the brick seeds 1 and 8 >= 0.9); 0: seed 9
+  // F1 0. Off by default: at 1, facade_cli_test seed 5 completes 4 false windows (the
+  // best-lattice choice, not the tokens, is what is fragile).
+  double ext_max_gap = -1.0;
   // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
   // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with
   // the others. Coarser edges bridge the breaks fine texture (railings, shutters, mullions) cuts

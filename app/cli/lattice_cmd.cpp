@@ -282,6 +282,7 @@ struct EvalArgs {
   std::vector<double> extra_scales;  // multi-scale rectangle hypotheses (RectangleTokenizerOptions)
   double nms_iou = 1.0;              // RectangleTokenizerOptions::nms_iou
   double surround = 0.0;             // RectangleTokenizerOptions::surround_contrast
+  double ext_max_gap = -1.0;         // RectangleTokenizerOptions::ext_max_gap
   std::uint64_t seed = 1;
 };
 
@@ -408,6 +409,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.rectangles.extra_scales = a.extra_scales;
   o.rectangles.nms_iou = a.nms_iou;
   o.rectangles.surround_contrast = a.surround;
+  o.rectangles.ext_max_gap = a.ext_max_gap;
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
@@ -547,6 +549,9 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--surround", a->surround,
                   "Exponent of the boundary-vs-surround contrast in the rectangle ranking (0 = mean boundary gradient)")
         ->check(CLI::Range(0.0, 8.0))->capture_default_str();
+    e->add_option("--ext-max-gap", a->ext_max_gap,
+                  "Extended-side hypotheses only for segments within this many lengths of each other (< 0 = all)")
+        ->capture_default_str();
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();

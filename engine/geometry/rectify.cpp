@@ -63,7 +63,7 @@ double vpAngle(const NormSeg& s, const cv::Vec3d& v) {
   return std::acos(std::min(1.0, c));
 }
 
-cv::Vec3d normalizedVec(cv::Vec3d v) {
+cv::Vec3d normalizedVec(const cv::Vec3d& v) {
   const double n = cv::norm(v);
   return n > 0 ? v / n : v;
 }

@@ -127,7 +127,7 @@ Template makeTemplate(const cv::Mat& tpl, const cv::Mat& mask3, int s) {
       const float m = mask3.at<cv::Vec3f>(y, x)[0];
       if (m == 0.0f) continue;
       const std::size_t c = (std::size_t(y / s) * t.side + x / s) * 3;
-      const cv::Vec3f v = tpl.at<cv::Vec3f>(y, x);
+      const cv::Vec3f& v = tpl.at<cv::Vec3f>(y, x);
       for (int k = 0; k < 3; ++k) { t.value[c + k] += v[k]; t.weight[c + k] += 1.0f; }
     }
   for (std::size_t i = 0; i < t.value.size(); ++i)

@@ -45,7 +45,7 @@ double dominantPeriod(const std::vector<double>& f, double minPeriod, double max
   if (best > 0 && best + 1 < static_cast<int>(p.size())) {
     const double a = std::log(p[static_cast<std::size_t>(best - 1)] + 1e-300),
                  b = std::log(p[static_cast<std::size_t>(best)] + 1e-300),
-                 c = std::log(p[static_cast<std::size_t>(best + 1)] + 1e-300);
+                 c = std::log(p[static_cast<std::size_t>(best) + 1] + 1e-300);
     const double den = a - 2 * b + c;
     if (den < 0) kk = best + 0.5 * (a - c) / den;
   }

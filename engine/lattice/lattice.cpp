@@ -290,6 +290,7 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
   // window and one of its panes reached through different paths), the larger quad (the outer
   // frame), then the better connected one, is the window.
   std::vector<int> order;
+  order.reserve(rc.size());
   for (const auto& [v, p] : rc) order.push_back(v);
   auto degree = [&](int v) {
     const std::size_t k = static_cast<std::size_t>(v);
@@ -329,6 +330,7 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
   // not tokenized) or a merger of several, not a window.
   if (g.kind == TokenKind::Quad && kept.size() >= 3) {
     std::vector<double> areas;
+    areas.reserve(kept.size());
     for (int v : kept) areas.push_back(area(v));
     std::nth_element(areas.begin(), areas.begin() + static_cast<long>(areas.size() / 2), areas.end());
     const double med = areas[areas.size() / 2];
@@ -823,6 +825,7 @@ cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& r) {
   const auto& toks = r.graph.tokens;
   auto poly = [](const std::array<cv::Point2d, 4>& q) {
     std::vector<cv::Point> p;
+    p.reserve(q.size());
     for (const auto& c : q) p.emplace_back(cvRound(c.x), cvRound(c.y));
     return p;
   };

@@ -153,7 +153,7 @@ McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const Mcm
     }
   };
 
-  r.trace.reserve(static_cast<std::size_t>(options.iterations / options.trace_stride + 1));
+  r.trace.reserve(static_cast<std::size_t>(options.iterations / options.trace_stride) + 1);
   for (int it = 0; it < options.iterations; ++it) {
     if ((it & 255) == 0) {
       ctx.throwIfCancelled();

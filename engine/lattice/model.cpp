@@ -310,7 +310,7 @@ int countVotes(const LatticeGraph& g, int k, int l, int d, double r, const GridI
 // Steps 2 and 3: the votes the first 3 x max_candidates pool entries still lack (votes < 0),
 // then g.out[d][k].
 void finishCandidates(LatticeGraph& g, int k, std::vector<PoolEntry> (&pool)[2], const GridIndex& index) {
-  const std::size_t prefilter = static_cast<std::size_t>(3 * g.options.max_candidates);
+  const std::size_t prefilter = 3 * static_cast<std::size_t>(g.options.max_candidates);
   const double r = nodeRadius(g, k);
   for (int d = 0; d < 2; ++d) {
     auto& p = pool[d];
@@ -524,7 +524,7 @@ void updateGraph(LatticeGraph& g, const std::vector<int>& changed, const std::ve
   // rebuild gives (LatticeSolverTest), at a fraction of the cost (docs/benchmarks.md).
   const GridIndex index(g.tokens, std::max(1.0, g.radius / 2));
   const double tanCone = std::tan(g.options.cone_half_angle_deg * CV_PI / 180.0);
-  const std::size_t prefilter = static_cast<std::size_t>(3 * g.options.max_candidates);
+  const std::size_t prefilter = 3 * static_cast<std::size_t>(g.options.max_candidates);
   parallelNodes(static_cast<int>(affected.size()), ctx, [&](int i, std::vector<PoolEntry> (&pool)[2]) {
     const int k = affected[static_cast<std::size_t>(i)];
     if (isChanged[static_cast<std::size_t>(k)]) {

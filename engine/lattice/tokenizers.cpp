@@ -307,7 +307,7 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
       for (int x = -half; x <= half; ++x) {
         const double u = x * c + y * s, v = -x * s + y * c;
         const double val = -u / (su * su) * std::exp(-0.5 * (u * u / (su * su) + v * v / (sv * sv)));
-        k[static_cast<std::size_t>((y + half) * ks + x + half)] = static_cast<float>(val);
+        k[static_cast<std::size_t>(y + half) * static_cast<std::size_t>(ks) + static_cast<std::size_t>(x + half)] = static_cast<float>(val);
         l1 += std::abs(val);
       }
     for (auto& v : k) v = static_cast<float>(v / (0.5 * l1));  // unit response to a unit step
@@ -510,9 +510,9 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
 
   // Refine the most promising hypotheses on the image edges, re-rank, drop duplicates.
   if (options.nms_iou < 1.0)
-    hyps = suppressOverlaps(hyps, options.nms_iou, static_cast<std::size_t>(3 * options.max_rectangles),
+    hyps = suppressOverlaps(hyps, options.nms_iou, 3 * static_cast<std::size_t>(options.max_rectangles),
                             [&](const Token&) { return options.duplicate_distance; }, ctx);
-  const std::size_t pre = std::min(hyps.size(), static_cast<std::size_t>(3 * options.max_rectangles));
+  const std::size_t pre = std::min(hyps.size(), 3 * static_cast<std::size_t>(options.max_rectangles));
   std::vector<Token> refined;
   refined.reserve(pre);
   for (std::size_t i = 0; i < pre; ++i) {
@@ -582,11 +582,10 @@ std::vector<Token> dotTokens(const cv::Mat& image, const DotTokenizerOptions& op
   options.Check();
   const cv::Mat gray = toGray8(image);
   cv::Mat bin;
-  double thr = options.threshold;
   if (options.threshold < 0) {
-    thr = cv::threshold(gray, bin, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+    cv::threshold(gray, bin, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
   } else {
-    cv::threshold(gray, bin, thr, 255, cv::THRESH_BINARY);
+    cv::threshold(gray, bin, options.threshold, 255, cv::THRESH_BINARY);
   }
   double minV = 0, maxV = 0;
   cv::minMaxLoc(gray, &minV, &maxV);

@@ -234,8 +234,11 @@ BuildingModel buildingFromFootprints(const io::FeatureCollection& fc, const std:
     if (f.polygons.empty()) continue;
     if (f.id == id) {
       const double h = std::isfinite(height) ? height : f.height();
-      BuildingModel m = extrudeFootprint(f.polygons.front(), h,
-                                         where + ": building '" + id + "'");
+      std::string context = where;
+      context += ": building '";
+      context += id;
+      context += "'";
+      BuildingModel m = extrudeFootprint(f.polygons.front(), h, context);
       m.id = id;
       return m;
     }

@@ -73,7 +73,8 @@ cv::Mat majorityFilter(const cv::Mat& binary, int size) {
   cv::Mat count;
   cv::boxFilter(ones, count, CV_32S, {size, size}, {-1, -1}, false, cv::BORDER_CONSTANT);
   cv::Mat out;
-  cv::compare(count, (size * size) / 2, out, cv::CMP_GT);
+  const int majority = (size * size) / 2;  // strictly more than half of the window (integer)
+  cv::compare(count, majority, out, cv::CMP_GT);
   return out;
 }
 

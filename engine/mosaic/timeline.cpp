@@ -22,7 +22,7 @@ float medianInPlace(float* v, int n) {
 TimelineStats timelineStats(const unsigned char* values, int n, int channels, float* scratch) {
   TimelineStats s;
   s.count = n;
-  if (n <= 0) return s;
+  if (n <= 0 || values == nullptr) return s;
   for (int c = 0; c < channels; ++c) {
     for (int i = 0; i < n; ++i) scratch[i] = values[i * channels + c];
     const float m = medianInPlace(scratch, n);

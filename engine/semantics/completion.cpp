@@ -141,6 +141,7 @@ CompletionResult completeLattice(const std::vector<cv::Rect2d>& rects, cv::Size 
   if (!wall.empty() && (wall.size() != imageSize || wall.type() != CV_8U))
     throw InputError("wall mask", "must be an 8-bit mask of the image's size");
   std::vector<GridWindow> gw;
+  gw.reserve(rects.size());
   for (const auto& r : rects) gw.push_back({r, 0, 0});
   CompletionResult res;
   res.grid = estimateGrid(gw);

@@ -74,7 +74,7 @@ GmmFit fitGmm(const std::vector<cv::Vec3d>& x, int K, std::uint64_t seed, int ma
   std::vector<double> d2(un);
   for (std::size_t i = 0; i < un; ++i) d2[i] = cv::norm(x[i] - c[0], cv::NORM_L2SQR);
   while (c.size() < uk) {
-    const cv::Vec3d next = x[rng.categorical(d2)];
+    const cv::Vec3d& next = x[rng.categorical(d2)];
     c.push_back(next);
     for (std::size_t i = 0; i < un; ++i) d2[i] = std::min(d2[i], cv::norm(x[i] - next, cv::NORM_L2SQR));
   }
@@ -149,7 +149,7 @@ double median(std::vector<double> v) {
 std::pair<int, int> run(const std::vector<double>& f, int seed, double thr) {
   int lo = std::clamp(seed, 0, static_cast<int>(f.size()) - 1), hi = lo;
   while (lo > 0 && f[static_cast<std::size_t>(lo - 1)] >= thr) --lo;
-  while (hi + 1 < static_cast<int>(f.size()) && f[static_cast<std::size_t>(hi + 1)] >= thr) ++hi;
+  while (hi + 1 < static_cast<int>(f.size()) && f[static_cast<std::size_t>(hi) + 1] >= thr) ++hi;
   return {lo, hi};
 }
 
@@ -368,6 +368,7 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   //     across the facade for a storey's height (0.4 to 1.6 t_y), those pixels are wall too.
   if (o.ground_floor) {
     std::vector<GridWindow> gw;
+    gw.reserve(windows.size());
     for (const auto& w : windows) gw.push_back({w, 0, 0});
     const GridParams grid = estimateGrid(gw);
     const cv::Rect cols = facadeExtent(res.raw_mask, windows, o.extent_threshold);
@@ -412,6 +413,7 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
     cv::morphologyEx(m, m, cv::MORPH_CLOSE, se);
   }
   std::vector<double> areas;
+  areas.reserve(windows.size());
   for (const auto& w : windows) areas.push_back(w.area());
   const double holeMax = o.max_hole * median(areas), islandMin = o.min_island * image.total();
   for (int pass = 0; pass < 2; ++pass) {

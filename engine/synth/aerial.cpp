@@ -54,6 +54,7 @@ void drawPolyline(cv::Mat& img, const Polyline& line, double width, const cv::Sc
 
 void fillPoly(cv::Mat& img, const std::vector<cv::Point2d>& poly, const cv::Scalar& color) {
   std::vector<cv::Point> pts;
+  pts.reserve(poly.size());
   for (const auto& p : poly) pts.push_back(fx(p));
   cv::fillPoly(img, std::vector<std::vector<cv::Point>>{pts}, color, cv::LINE_8, kShift);
 }
@@ -325,7 +326,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   std::vector<BuildingPx> bpx;
   const int target = std::clamp(static_cast<int>(W * H * mpp * mpp / 20000.0), 6, 60);
   for (int attempt = 0; attempt < 600 && static_cast<int>(bpx.size()) < target; ++attempt) {
-    const std::string shape = shapes[bpx.size() % shapes.size()];
+    const std::string& shape = shapes[bpx.size() % shapes.size()];
     const double w = rng.uniform(16, 42) * px, h = rng.uniform(14, 34) * px;
     const cv::Point2d c(rng.uniform(0.06, 0.94) * W, rng.uniform(0.06, 0.94) * H);
     const double a = theta + (rng.bernoulli(0.5) ? 0.0 : std::numbers::pi / 2) + rng.uniform(-3, 3) * kDeg;
@@ -339,6 +340,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
     if (!ok) continue;
     cv::Mat m(occupied.size(), CV_8U, cv::Scalar(0));
     std::vector<cv::Point> ip;
+    ip.reserve(poly.size());
     for (const auto& p : poly) ip.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
     cv::fillPoly(m, std::vector<std::vector<cv::Point>>{ip}, cv::Scalar(255));
     if (cv::countNonZero(m & occupied) > 0) continue;

@@ -191,6 +191,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
     for (int j = 0; j < 4; ++j) q.corners[static_cast<std::size_t>(j)] = c[static_cast<std::size_t>(j)];
     cv::Mat poly(size, CV_8U, cv::Scalar(0));
     std::vector<cv::Point> pts;
+    pts.reserve(c.size());
     for (const auto& p : c) pts.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
     cv::fillConvexPoly(poly, pts, cv::Scalar(255));
     const int area = cv::countNonZero(poly);

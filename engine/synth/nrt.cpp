@@ -75,6 +75,10 @@ NrtScene generateNrt(const NrtOptions& o, const JobContext& ctx) {
       std::min((o.width - 1) / (x1 - x0 + 1.4), (o.height - 1) / (y1 - y0 + 1.4));
   const cv::Point2d shift((o.width - 1) / 2.0 - scale * (x0 + x1) / 2,
                           (o.height - 1) / 2.0 - scale * (y0 + y1) / 2);
+  // Row-major texel index, widened before the multiplication.
+  auto at = [&](int r, int c) {
+    return static_cast<std::size_t>(r) * static_cast<std::size_t>(o.cols) + static_cast<std::size_t>(c);
+  };
   auto toImage = [&](const cv::Vec2d& p) { return cv::Point2d(p[0] * scale, p[1] * scale) + shift; };
   s.t1 = A * cv::Vec2d(scale, 0);
   s.t2 = A * cv::Vec2d(0, scale);
@@ -82,9 +86,9 @@ NrtScene generateNrt(const NrtOptions& o, const JobContext& ctx) {
   double minDist = 1e300;
   for (int r = 0; r < o.rows; ++r)
     for (int c = 0; c < o.cols; ++c) {
-      const auto p = toImage(raw[static_cast<std::size_t>(r * o.cols + c)]);
-      if (c + 1 < o.cols) minDist = std::min(minDist, cv::norm(p - toImage(raw[static_cast<std::size_t>(r * o.cols + c + 1)])));
-      if (r + 1 < o.rows) minDist = std::min(minDist, cv::norm(p - toImage(raw[static_cast<std::size_t>((r + 1) * o.cols + c)])));
+      const auto p = toImage(raw[at(r, c)]);
+      if (c + 1 < o.cols) minDist = std::min(minDist, cv::norm(p - toImage(raw[at(r, c + 1)])));
+      if (r + 1 < o.rows) minDist = std::min(minDist, cv::norm(p - toImage(raw[at(r + 1, c)])));
     }
   s.texel_radius = 0.22 * minDist;
 
@@ -99,7 +103,7 @@ NrtScene generateNrt(const NrtOptions& o, const JobContext& ctx) {
   std::vector<int> idOf(raw.size(), -1);
   for (int r = 0; r < o.rows; ++r)
     for (int c = 0; c < o.cols; ++c) {
-      const auto i = static_cast<std::size_t>(r * o.cols + c);
+      const auto i = at(r, c);
       NrtNode n;
       n.row = r;
       n.col = c;
@@ -115,12 +119,12 @@ NrtScene generateNrt(const NrtOptions& o, const JobContext& ctx) {
     }
   for (int r = 0; r < o.rows; ++r)
     for (int c = 0; c < o.cols; ++c) {
-      const int a = idOf[static_cast<std::size_t>(r * o.cols + c)];
+      const int a = idOf[at(r, c)];
       if (a < 0) continue;
-      if (c + 1 < o.cols && idOf[static_cast<std::size_t>(r * o.cols + c + 1)] >= 0)
-        s.right_edges.emplace_back(a, idOf[static_cast<std::size_t>(r * o.cols + c + 1)]);
-      if (r > 0 && idOf[static_cast<std::size_t>((r - 1) * o.cols + c)] >= 0)
-        s.up_edges.emplace_back(a, idOf[static_cast<std::size_t>((r - 1) * o.cols + c)]);
+      if (c + 1 < o.cols && idOf[at(r, c + 1)] >= 0)
+        s.right_edges.emplace_back(a, idOf[at(r, c + 1)]);
+      if (r > 0 && idOf[at(r - 1, c)] >= 0)
+        s.up_edges.emplace_back(a, idOf[at(r - 1, c)]);
     }
 
   // Distractors: off the lattice (at least 0.5 spacing from every lattice site, present or

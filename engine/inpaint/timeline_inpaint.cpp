@@ -53,6 +53,20 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   const bool gate = o.colour.valid && o.tau_app > 0.0;
   std::unordered_map<long long, double> cache;  // p_app(Ψ^t_p) by (t, centre)
   std::vector<float> raw(static_cast<std::size_t>(P * P * 3));
+  auto cacheKey = [&](int t, cv::Point c) {
+    return (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
+  };
+  // p_app of frame t's patch at c, from the cache or evaluated once (and counted).
+  auto cachedPApp = [&](int t, cv::Point c) {
+    const long long key = cacheKey(t, c);
+    auto it = cache.find(key);
+    if (it == cache.end()) {
+      rawPatch(tf.image[t], c, P, raw.data());
+      it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
+      ++res.likelihood_evaluations;
+    }
+    return it->second;
+  };
   std::vector<std::pair<double, int>> order;  // (p_motion, t) of the admissible views
   std::vector<std::pair<cv::Vec3f, cv::Vec3f>> ov;  // (M, W) on the overlap, for λ
   std::vector<float> ratio;
@@ -121,16 +135,8 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
       for (const auto& [pm, t] : order)
         if (canCopy(t, c)) { any_copy = true; break; }
       if (!any_copy) {
-        for (const auto& [pm, t] : order) {
-          const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
-          auto it = cache.find(key);
-          if (it == cache.end()) {
-            rawPatch(tf.image[t], c, P, raw.data());
-            it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
-            ++res.likelihood_evaluations;
-          }
-          if (appearance.decision(it->second)) { best = t; break; }
-        }
+        for (const auto& [pm, t] : order)
+          if (appearance.decision(cachedPApp(t, c))) { best = t; break; }
         if (best >= 0) { nothing_to_copy = true; break; }
         continue;
       }
@@ -139,27 +145,20 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
       // prunes one anyway (same values as likelihood(): the result is unchanged).
       batchT.clear();
       for (const auto& [pm, t] : order)
-        if (!cache.count((static_cast<long long>(t) * S.height + c.y) * S.width + c.x)) batchT.push_back(t);
+        if (!cache.count(cacheKey(t, c))) batchT.push_back(t);
       if (batchT.size() > 1) {
         batchRaw.create(int(batchT.size()), P * P * 3, CV_32F);
         batchC.assign(batchT.size(), c);
         for (std::size_t i = 0; i < batchT.size(); ++i) rawPatch(tf.image[batchT[i]], c, P, batchRaw.ptr<float>(int(i)));
         appearance.likelihoods(batchRaw, batchC, batchP);
         for (std::size_t i = 0; i < batchT.size(); ++i)
-          cache.emplace((static_cast<long long>(batchT[i]) * S.height + c.y) * S.width + c.x, batchP[i]);
+          cache.emplace(cacheKey(batchT[i], c), batchP[i]);
         res.likelihood_evaluations += int(batchT.size());
       }
       double bestB = -1.0;
       for (const auto& [pm, t] : order) {
         if (pm <= bestB) break;
-        const long long key = (static_cast<long long>(t) * S.height + c.y) * S.width + c.x;
-        auto it = cache.find(key);
-        if (it == cache.end()) {
-          rawPatch(tf.image[t], c, P, raw.data());
-          it = cache.emplace(key, appearance.likelihood(raw.data(), c)).first;
-          ++res.likelihood_evaluations;
-        }
-        const double pa = it->second;
+        const double pa = cachedPApp(t, c);
         if (!appearance.decision(pa)) continue;
         if (pm * pa > bestB) { bestB = pm * pa; best = t; }
       }

@@ -176,9 +176,7 @@ bool refineQuad(const cv::Mat& gx, const cv::Mat& gy, Token& t, int radius) {
   return true;
 }
 
-// Mean gradient magnitude in the ring around the quad's bounding box, between margins m1 and
-// m2 (px) outside it, from `integral` (cv::integral of |gx| + |gy|, CV_64F).
-double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m2) {
+cv::Rect2d bbox(const Token& t) {
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (const auto& p : t.quad) {
     x0 = std::min(x0, p.x);
@@ -186,6 +184,14 @@ double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m
     x1 = std::max(x1, p.x);
     y1 = std::max(y1, p.y);
   }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+// Mean gradient magnitude in the ring around the quad's bounding box, between margins m1 and
+// m2 (px) outside it, from `integral` (cv::integral of |gx| + |gy|, CV_64F).
+double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m2) {
+  const cv::Rect2d b = bbox(t);
+  const double x0 = b.x, y0 = b.y, x1 = b.x + b.width, y1 = b.y + b.height;
   const int W = integral.cols - 1, H = integral.rows - 1;
   auto boxSum = [&](double ax, double ay, double bx, double by, double& area) {
     const int ix0 = std::clamp(static_cast<int>(std::lround(ax)), 0, W),
@@ -204,16 +210,6 @@ double ringGradient(const cv::Mat& integral, const Token& t, double m1, double m
   return a > 0 ? (sOut - sIn) / a : 0.0;
 }
 
-cv::Rect2d bbox(const Token& t) {
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const auto& p : t.quad) {
-    x0 = std::min(x0, p.x);
-    y0 = std::min(y0, p.y);
-    x1 = std::max(x1, p.x);
-    y1 = std::max(y1, p.y);
-  }
-  return {x0, y0, x1 - x0, y1 - y0};
-}
 
 // Greedy non-maximum suppression over `sorted` (best first): a quad whose bounding box overlaps
 // an already kept one with IoU > `iou`, or whose corners all lie within `tol(t)` px of a kept

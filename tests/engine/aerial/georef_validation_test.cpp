@@ -19,6 +19,7 @@
 #include "engine/aerial/map.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
+#include "tests/engine/aerial/aerial_test_util.h"
 
 namespace {
 
@@ -60,15 +61,7 @@ void writeGray(const fs::path& p, int w, int h, const double gt[6], const char* 
                                GDT_Byte, nullptr);
   ASSERT_NE(ds, nullptr);
   ASSERT_EQ(GDALSetGeoTransform(ds, const_cast<double*>(gt)), CE_None);
-  if (crs) {
-    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
-    OSRSetFromUserInput(srs, crs);
-    char* wkt = nullptr;
-    OSRExportToWkt(srs, &wkt);
-    GDALSetProjection(ds, wkt);
-    CPLFree(wkt);
-    OSRDestroySpatialReference(srs);
-  }
+  if (crs) fl::aerial::test::setEpsg(ds, crs);
   std::vector<unsigned char> px(static_cast<std::size_t>(w) * h, 90);
   ASSERT_EQ(GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Write, 0, 0, w, h, px.data(), w, h,
                          GDT_Byte, 0, 0),

@@ -29,6 +29,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/eval_datasets.h"
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 #include "engine/io/image_io.h"
@@ -78,38 +79,10 @@ Dataset loadDataset(const std::string& path, int limit) {
   const fs::path dir(path);
   if (!fs::is_directory(dir)) throw InputError(path, "the dataset folder does not exist");
   Dataset ds;
-  if (fs::exists(dir / "objects_px.csv")) {
+  if (isCmpFacadeBase(dir)) {
     ds.kind = Dataset::Kind::Cmp;
-    const fs::path csv = dir / "objects_px.csv";
-    std::ifstream in(csv);
-    std::string line;
-    std::getline(in, line);
-    std::map<std::string, std::size_t> index;
-    int lineNo = 1;
-    while (std::getline(in, line)) {
-      ++lineNo;
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.empty()) continue;
-      const auto f = splitCsv(line);
-      if (f.size() != 9) throw InputError(csv.string() + ":" + std::to_string(lineNo), "expected 9 comma-separated fields");
-      if (!index.count(f[0])) {
-        index[f[0]] = ds.samples.size();
-        Sample s;
-        s.name = f[0];
-        s.group = "cmp";
-        s.image = dir / "base" / (f[0] + ".jpg");
-        s.labels = dir / "base" / (f[0] + ".png");
-        ds.samples.push_back(s);
-      }
-      if (f[4] != "window") continue;
-      try {
-        const double x0 = std::stod(f[5]), y0 = std::stod(f[6]), x1 = std::stod(f[7]), y1 = std::stod(f[8]);
-        if (x1 > x0 && y1 > y0) ds.samples[index[f[0]]].windows.emplace_back(x0, y0, x1 - x0, y1 - y0);
-      } catch (const std::exception&) {
-        throw InputError(csv.string() + ":" + std::to_string(lineNo), "the box is not numeric");
-      }
-    }
-  } else if (fs::is_directory(dir / "images") && fs::is_directory(dir / "labels")) {
+    for (auto& a : readCmpFacadeBase(dir)) ds.samples.push_back({a.name, "cmp", a.image, a.labels, std::move(a.windows)});
+  } else if (isLabelMapSet(dir)) {
     ds.kind = Dataset::Kind::LabelMe;
     std::map<std::string, std::string> groups;
     if (fs::exists(dir / "subset.csv")) {
@@ -121,17 +94,9 @@ Dataset loadDataset(const std::string& path, int limit) {
         if (f.size() >= 2) groups[f[0]] = f[1];
       }
     }
-    std::vector<fs::path> images;
-    for (const auto& e : fs::directory_iterator(dir / "images"))
-      if (e.path().extension() == ".jpg" || e.path().extension() == ".png") images.push_back(e.path());
-    std::sort(images.begin(), images.end());
-    for (const auto& p : images) {
-      Sample s;
-      s.name = p.stem().string();
-      s.group = groups.count(s.name) ? groups[s.name] : "all";
-      s.image = p;
-      s.labels = dir / "labels" / (s.name + ".png");
-      if (fs::exists(s.labels)) ds.samples.push_back(s);
+    for (auto& a : listLabelMapSet(dir)) {
+      const auto g = groups.find(a.name);
+      ds.samples.push_back({a.name, g != groups.end() ? g->second : "all", a.image, a.labels, {}});
     }
   } else {
     throw InputError(path, "not a known dataset layout: expected objects_px.csv + base/ (CMP facade base) or "
@@ -145,17 +110,7 @@ Dataset loadDataset(const std::string& path, int limit) {
 // LabelMe windows: connected components of the window colour, boxes of at least 0.05% of the
 // image (single-pixel speckle of the labelling is not a window).
 std::vector<cv::Rect2d> labelWindows(const cv::Mat& labels) {
-  const cv::Mat m = colourMask(labels, kLmWindow);
-  cv::Mat cc, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(m, cc, stats, centroids, 8);
-  std::vector<cv::Rect2d> out;
-  const double minArea = 5e-4 * static_cast<double>(labels.total());
-  for (int i = 1; i < n; ++i) {
-    if (stats.at<int>(i, cv::CC_STAT_AREA) < minArea) continue;
-    out.emplace_back(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
-                     stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
-  }
-  return out;
+  return colourComponents(labels, kLmWindow, 2, 5e-4 * static_cast<double>(labels.total()));
 }
 
 double maskIou(const cv::Mat& a, const cv::Mat& b) {

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/eval_datasets.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/geometry/rectify.h"
@@ -286,100 +287,17 @@ struct EvalArgs {
   std::uint64_t seed = 1;
 };
 
-struct EvalImage {
-  std::string name;
-  std::filesystem::path image;
-  std::vector<cv::Rect2d> windows;
-};
-
-// Bounding boxes of the connected components of `mask` (8-connected), at least minArea pixels.
-std::vector<cv::Rect2d> maskComponents(const cv::Mat& mask, int minArea) {
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
-  std::vector<cv::Rect2d> out;
-  for (int i = 1; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) >= minArea)
-      out.emplace_back(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
-                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
-  return out;
-}
-
-std::vector<EvalImage> loadCmp(const std::filesystem::path& dir) {
-  const std::filesystem::path csv = dir / "objects_px.csv";
-  std::ifstream in(csv);
-  if (!in) throw InputError(csv.string(), "cannot open");
-  std::string line;
-  std::getline(in, line);  // header
-  std::map<std::string, std::vector<cv::Rect2d>> windows;
-  std::vector<std::string> order;
-  int lineNo = 1;
-  while (std::getline(in, line)) {
-    ++lineNo;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string item;
-    while (std::getline(ss, item, ',')) f.push_back(item);
-    if (f.size() != 9)
-      throw InputError(csv.string() + ":" + std::to_string(lineNo), "expected 9 comma-separated fields");
-    if (!windows.count(f[0])) order.push_back(f[0]);
-    auto& w = windows[f[0]];
-    if (f[4] != "window") continue;
-    try {
-      const double x0 = std::stod(f[5]), y0 = std::stod(f[6]), x1 = std::stod(f[7]), y1 = std::stod(f[8]);
-      if (x1 > x0 && y1 > y0) w.emplace_back(x0, y0, x1 - x0, y1 - y0);
-    } catch (const std::exception&) {
-      throw InputError(csv.string() + ":" + std::to_string(lineNo), "the box is not numeric");
-    }
-  }
-  std::vector<EvalImage> out;
-  for (const auto& name : order) {
-    std::filesystem::path img = dir / "base" / (name + ".jpg");
-    if (!std::filesystem::exists(img)) img = dir / (name + ".jpg");
-    if (!std::filesystem::exists(img)) {
-      std::fprintf(stderr, "eval: %s: no image, skipped\n", name.c_str());
-      continue;
-    }
-    out.push_back({name, img, windows[name]});
-  }
-  return out;
-}
-
-// images/ + labels/ with window pixels of colour `windowBgr` in the label maps.
-std::vector<EvalImage> loadLabelMaps(const std::filesystem::path& dir, const cv::Vec3b& windowBgr) {
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir / "images"))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  std::vector<EvalImage> out;
-  for (const auto& f : files) {
-    const std::filesystem::path label = dir / "labels" / (f.stem().string() + ".png");
-    if (!std::filesystem::exists(label)) {
-      std::fprintf(stderr, "eval: %s: no label map, skipped\n", f.filename().string().c_str());
-      continue;
-    }
-    const cv::Mat lab = io::loadImage(label);
-    cv::Mat mask;
-    cv::inRange(lab, cv::Scalar(windowBgr[0], windowBgr[1], windowBgr[2]),
-                cv::Scalar(windowBgr[0], windowBgr[1], windowBgr[2]), mask);
-    // Components below 0.01% of the image (a few stray pixels) are not windows.
-    out.push_back({f.stem().string(), f, maskComponents(mask, std::max(20, static_cast<int>(lab.total() / 10000)))});
-  }
-  return out;
-}
-
 void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   const std::filesystem::path dir(a.dataset);
   if (!std::filesystem::is_directory(dir))
     throw InputError(a.dataset, "the dataset folder does not exist");
-  std::vector<EvalImage> set;
+  std::vector<AnnotatedImage> set;
   std::string layout;
   bool rectified = true;
-  if (std::filesystem::exists(dir / "objects_px.csv")) {
+  if (isCmpFacadeBase(dir)) {
     layout = "cmp";
-    set = loadCmp(dir);
-  } else if (std::filesystem::is_directory(dir / "images") && std::filesystem::is_directory(dir / "labels")) {
+    set = readCmpFacadeBase(dir);
+  } else if (isLabelMapSet(dir)) {
     // Paris Art Deco labels are grey class ids (3 = window); LabelMeFacade's are colours.
     bool grey = false;
     for (const auto& e : std::filesystem::directory_iterator(dir / "labels")) {
@@ -390,7 +308,13 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     }
     layout = grey ? "paris_artdeco" : "labelmefacade";
     rectified = grey;
-    set = loadLabelMaps(dir, grey ? cv::Vec3b(3, 3, 3) : cv::Vec3b(128, 0, 0));
+    set = listLabelMapSet(dir);
+    const cv::Vec3b windowColour = grey ? cv::Vec3b(3, 3, 3) : cv::Vec3b(128, 0, 0);
+    for (auto& s : set) {
+      const cv::Mat lab = io::loadImage(s.labels);
+      // Components below 0.01% of the image (a few stray pixels) are not windows.
+      s.windows = colourComponents(lab, windowColour, 0, std::max(20.0, static_cast<double>(lab.total() / 10000)));
+    }
   } else {
     throw InputError(a.dataset, "not a known dataset layout: expected objects_px.csv (CMP facade base) or "
                                 "images/ + labels/ (Paris Art Deco, LabelMeFacade)");

@@ -18,6 +18,7 @@
 
 #include "app/cli/cli_common.h"
 #include "engine/core/error.h"
+#include "engine/core/image_metrics.h"
 #include "engine/inpaint/timeline_inpaint.h"
 #include "engine/pipeline/clean_job.h"
 #include "engine/synth/sequence.h"
@@ -152,15 +153,7 @@ double psnrAgainstTruth(const Sequence& s, const pipeline::CleanJobResult& r, co
   cv::Mat a, m;
   cv::warpAffine(image, a, T, s.seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
   cv::warpAffine(mask, m, T, s.seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-  cv::Mat d;
-  cv::absdiff(a, s.seq.facade, d);
-  d.convertTo(d, CV_32F);
-  d = d.mul(d);
-  d.setTo(0, m == 0);
-  const cv::Scalar sum = cv::sum(d);
-  const double n = 3.0 * std::max(1, cv::countNonZero(m));
-  const double mse = (sum[0] + sum[1] + sum[2]) / n;
-  return 10.0 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9));
+  return maskedPsnr(a, s.seq.facade, m);
 }
 
 void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {

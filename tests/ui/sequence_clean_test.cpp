@@ -26,6 +26,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/core/image_metrics.h"
 #include "engine/synth/sequence.h"
 #include "tests/ui/ui_test_util.h"
 #include "ui/commands/clean_commands.h"
@@ -63,17 +64,6 @@ fl::synth::SequenceOptions synthOptions() {
   return o;
 }
 
-double psnrIn(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  d.convertTo(d, CV_32F);
-  d = d.mul(d);
-  d.setTo(0, mask == 0);
-  const cv::Scalar s = cv::sum(d);
-  const double n = cv::countNonZero(mask) * 3.0;
-  const double mse = (s[0] + s[1] + s[2]) / std::max(n, 1.0);
-  return 10.0 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9));
-}
 
 // A mosaic image moved into the synthetic truth's mosaic coordinates (integer shift).
 cv::Mat toTruth(const cv::Mat& m, const cv::Point2d& shift, cv::Size size) {
@@ -234,8 +224,8 @@ void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
   const cv::Point2d shift = truth_.offset - r.mosaic.offset;
   const cv::Mat omega = toTruth(r.omega, shift, truth_.mosaic_size) & (truth_.coverage > 0);
   QVERIFY(cv::countNonZero(omega) > 200);
-  const double pc = psnrIn(toTruth(r.clean, shift, truth_.mosaic_size), truth_.facade, omega);
-  const double pm = psnrIn(toTruth(r.mosaic.median, shift, truth_.mosaic_size), truth_.facade, omega);
+  const double pc = fl::maskedPsnr(toTruth(r.clean, shift, truth_.mosaic_size), truth_.facade, omega);
+  const double pm = fl::maskedPsnr(toTruth(r.mosaic.median, shift, truth_.mosaic_size), truth_.facade, omega);
   qInfo("clean through the GUI (8 frames 240x160): %.2f s wall, engine total %.0f ms (mosaic %.0f, "
         "learning %.0f, stage 1 %.0f, stage 2 %.0f), applied in %.1f ms; %lld progress events, "
         "%lld previews; |Ω| %d, stage 1 %d, stage 2 %d; PSNR in Ω: clean %.2f dB, median %.2f dB",

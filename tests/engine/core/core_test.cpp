@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
+#include <stdexcept>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +12,7 @@
 
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/core/image_metrics.h"
 #include "engine/core/job.h"
 #include "engine/core/rng.h"
 #include "engine/geometry/homography.h"
@@ -258,4 +261,19 @@ TEST(Polygon, AreaContainsAndSimplicity) {
   fl::geom::Polygon dup{{{0, 0}, {0, 0}, {10, 0}, {10, 10}, {0, 0}}};
   EXPECT_EQ(fl::geom::cleaned(dup).points.size(), 3u);
   EXPECT_FALSE(fl::geom::isSimple(fl::geom::Polygon{{{0, 0}, {1, 1}}}));
+}
+
+TEST(ImageMetrics, MaskedPsnrCountsOnlyTheMaskedPixels) {
+  cv::Mat a(20, 20, CV_8UC3, cv::Scalar(100, 100, 100)), b = a.clone();
+  b(cv::Rect(0, 0, 10, 20)).setTo(cv::Scalar(110, 110, 110));  // left half off by 10 in every channel
+  b(cv::Rect(10, 0, 10, 20)).setTo(cv::Scalar(200, 0, 50));     // right half far off
+  cv::Mat left(20, 20, CV_8UC1, cv::Scalar(0));
+  left(cv::Rect(0, 0, 10, 20)).setTo(255);
+  // MSE 100 over the left half: 10·log10(255²/100) = 28.13 dB.
+  EXPECT_NEAR(fl::maskedPsnr(a, b, left), 10.0 * std::log10(255.0 * 255.0 / 100.0), 1e-9);
+  // Whole image: MSE (100 + (100² + 100² + 50²)/3) / 2 = 3800.
+  EXPECT_NEAR(fl::maskedPsnr(a, b), 10.0 * std::log10(255.0 * 255.0 / 3800.0), 1e-9);
+  EXPECT_GT(fl::maskedPsnr(a, a), 150.0);  // identical: the floored MSE, not infinity
+  EXPECT_THROW(fl::maskedPsnr(a, b(cv::Rect(0, 0, 10, 10)).clone()), std::invalid_argument);
+  EXPECT_THROW(fl::maskedPsnr(a, b, left(cv::Rect(0, 0, 5, 5)).clone()), std::invalid_argument);
 }

@@ -13,6 +13,7 @@
 #include <opencv2/photo.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_metrics.h"
 #include "engine/core/rng.h"
 #include "engine/inpaint/appearance.h"
 #include "engine/inpaint/spatial_inpaint.h"
@@ -46,17 +47,6 @@ cv::Mat toTruth(const CleanRun& r, const cv::Mat& m, int interp = cv::INTER_NEAR
   return out;
 }
 
-double psnrIn(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  d.convertTo(d, CV_32F);
-  d = d.mul(d);
-  d.setTo(0, mask == 0);
-  const cv::Scalar s = cv::sum(d);
-  const double n = cv::countNonZero(mask) * 3.0;
-  const double mse = (s[0] + s[1] + s[2]) / std::max(n, 1.0);
-  return 10.0 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9));
-}
 
 synth::SequenceOptions mainOptions() {
   synth::SequenceOptions o;  // 18 frames 360x240 like Building A
@@ -113,10 +103,10 @@ TEST(CleanJob, BeatsMedianAndTeleaInsideOmega) {
   cv::Mat telea;
   cv::inpaint(r.res.mosaic.median, r.res.omega, telea, 5, cv::INPAINT_TELEA);
   telea = toTruth(r, telea);
-  const double pc = psnrIn(clean, r.seq.facade, seen), pm = psnrIn(median, r.seq.facade, seen),
-               pt = psnrIn(telea, r.seq.facade, seen);
-  const double ac = psnrIn(clean, r.seq.facade, omega), am = psnrIn(median, r.seq.facade, omega),
-               at = psnrIn(telea, r.seq.facade, omega);
+  const double pc = maskedPsnr(clean, r.seq.facade, seen), pm = maskedPsnr(median, r.seq.facade, seen),
+               pt = maskedPsnr(telea, r.seq.facade, seen);
+  const double ac = maskedPsnr(clean, r.seq.facade, omega), am = maskedPsnr(median, r.seq.facade, omega),
+               at = maskedPsnr(telea, r.seq.facade, omega);
   std::printf("[psnr in Ω seen] clean %.2f dB, median %.2f dB, telea %.2f dB; whole Ω: clean %.2f, "
               "median %.2f, telea %.2f dB\n", pc, pm, pt, ac, am, at);
   EXPECT_GE(pc, pm + 6.0);
@@ -170,17 +160,17 @@ TEST(CleanJob, EveryOmegaPixelFilledAndCleanImprovesOnMedian) {
   EXPECT_EQ(r.res.unfilled_pixels, 0);
   EXPECT_EQ(r.res.stage1_pixels + r.res.stage2_pixels, r.res.omega_pixels);
   const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
-  const double pc = psnrIn(toTruth(r, r.res.clean), r.seq.facade, omega);
-  const double pm = psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, omega);
+  const double pc = maskedPsnr(toTruth(r, r.res.clean), r.seq.facade, omega);
+  const double pm = maskedPsnr(toTruth(r, r.res.mosaic.median), r.seq.facade, omega);
   const cv::Mat seen = omega & (r.seq.occlusion_count >= 1), never = omega & (r.seq.occlusion_count == 0);
   const cv::Mat stage1 = toTruth(r, r.res.stage1);
   std::printf("[psnr] Ω seen (%d px): clean %.2f, median %.2f dB; Ω never seen (%d px): clean %.2f, "
               "median %.2f dB; stage 1 in Ω %.2f dB\n",
-              cv::countNonZero(seen), psnrIn(toTruth(r, r.res.clean), r.seq.facade, seen),
-              psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, seen), cv::countNonZero(never),
-              psnrIn(toTruth(r, r.res.clean), r.seq.facade, never),
-              psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, never),
-              psnrIn(stage1, r.seq.facade, omega));
+              cv::countNonZero(seen), maskedPsnr(toTruth(r, r.res.clean), r.seq.facade, seen),
+              maskedPsnr(toTruth(r, r.res.mosaic.median), r.seq.facade, seen), cv::countNonZero(never),
+              maskedPsnr(toTruth(r, r.res.clean), r.seq.facade, never),
+              maskedPsnr(toTruth(r, r.res.mosaic.median), r.seq.facade, never),
+              maskedPsnr(stage1, r.seq.facade, omega));
   EXPECT_GT(pc, pm + 1.0);
 }
 
@@ -194,8 +184,8 @@ TEST(CleanJob, BeatsMedianOnSeveralSeeds) {
     so.frames = 8; so.width = 240; so.height = 160; so.occluders = 4; so.seed = seed;
     const CleanRun r = runClean(so, {});
     const cv::Mat omega = toTruth(r, r.res.omega) & (r.seq.coverage > 0);
-    const double pc = psnrIn(toTruth(r, r.res.clean), r.seq.facade, omega);
-    const double pm = psnrIn(toTruth(r, r.res.mosaic.median), r.seq.facade, omega);
+    const double pc = maskedPsnr(toTruth(r, r.res.clean), r.seq.facade, omega);
+    const double pm = maskedPsnr(toTruth(r, r.res.mosaic.median), r.seq.facade, omega);
     std::printf("[seed %d] psnr in Ω: clean %.2f dB, median %.2f dB\n", int(seed), pc, pm);
     EXPECT_GT(pc, pm + 2.0) << "seed " << seed;
   }
@@ -281,11 +271,11 @@ TEST(StageTwo, FastSearchMatchesExhaustive) {
   o.search = inpaint::ExemplarSearch::Exhaustive;
   const auto slow = inpaint::spatialInpaint(tf, img32, source, holes, o, JobContext());
   const auto t2 = std::chrono::steady_clock::now();
-  const double pf = psnrIn(fast.image, seq.facade, holes), ps = psnrIn(slow.image, seq.facade, holes);
+  const double pf = maskedPsnr(fast.image, seq.facade, holes), ps = maskedPsnr(slow.image, seq.facade, holes);
   const double ms_f = std::chrono::duration<double, std::milli>(t1 - t0).count();
   const double ms_s = std::chrono::duration<double, std::milli>(t2 - t1).count();
   std::printf("[stage 2 search] correlation (DFT) search %.1f ms %.2f dB\n", corr.search_ms,
-              psnrIn(corr.image, seq.facade, holes));
+              maskedPsnr(corr.image, seq.facade, holes));
   std::printf("[stage 2 search] coarse-to-fine %.1f ms (search %.1f) %.2f dB, exhaustive %.1f ms (search %.1f) "
               "%.2f dB, speed ratio %.1fx\n",
               ms_f, fast.search_ms, pf, ms_s, slow.search_ms, ps, slow.search_ms / std::max(1e-3, fast.search_ms));
@@ -323,10 +313,10 @@ TEST(StageTwo, CoarseToFineWithinHalfDbOfExhaustiveInTheCleanJob) {
   ASSERT_GT(fast.res.stage2_pixels, 100);
   const cv::Mat st2 = toTruth(fast, fast.res.source_frame) == inpaint::kSourceSpatial;
   const cv::Mat omega = toTruth(fast, fast.res.omega) != 0;
-  const double f2 = psnrIn(toTruth(fast, fast.res.clean), fast.seq.facade, st2);
-  const double s2 = psnrIn(toTruth(slow, slow.res.clean), slow.seq.facade, st2);
-  const double fo = psnrIn(toTruth(fast, fast.res.clean), fast.seq.facade, omega);
-  const double sO = psnrIn(toTruth(slow, slow.res.clean), slow.seq.facade, omega);
+  const double f2 = maskedPsnr(toTruth(fast, fast.res.clean), fast.seq.facade, st2);
+  const double s2 = maskedPsnr(toTruth(slow, slow.res.clean), slow.seq.facade, st2);
+  const double fo = maskedPsnr(toTruth(fast, fast.res.clean), fast.seq.facade, omega);
+  const double sO = maskedPsnr(toTruth(slow, slow.res.clean), slow.seq.facade, omega);
   std::printf("[stage 2 in clean] %d px: coarse-to-fine %.2f dB (Ω %.2f), exhaustive %.2f dB (Ω %.2f); "
               "search %.1f vs %.1f ms CPU\n",
               fast.res.stage2_pixels, f2, fo, s2, sO, fast.res.stage2_search_cpu_ms,

@@ -12,7 +12,6 @@ namespace fl::semantics {
 namespace {
 
 using testing::makeOccludedFacade;
-using testing::psnr;
 
 TEST(Scrub, EveryMethodRaisesPsnrInTheOccludedTiles) {
   const auto f = makeOccludedFacade(3, 2, 6);
@@ -26,15 +25,15 @@ TEST(Scrub, EveryMethodRaisesPsnrInTheOccludedTiles) {
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const cv::Mat region = f.occluded & r.tiled;
     ASSERT_GT(cv::countNonZero(region), 2000);
-    input = psnr(f.image, f.truth, region);
-    got[toString(m)] = psnr(r.clean, f.truth, region);
+    input = maskedPsnr(f.image, f.truth, region);
+    got[toString(m)] = maskedPsnr(r.clean, f.truth, region);
     const cv::Mat clear = (f.occluded == 0) & r.tiled;
     const double outRecall = cv::countNonZero(r.outliers & region) / double(cv::countNonZero(region));
     const double outFalse = cv::countNonZero(r.outliers & clear) / double(cv::countNonZero(clear));
     std::printf("[ scrub    ] %-8s PSNR occluded %.2f dB (input %.2f), clear %.2f (input %.2f); outliers %.1f%% "
                 "(recall %.2f, false %.3f), %d tiles replaced, %.0f ms\n",
-                toString(m).c_str(), got[toString(m)], input, psnr(r.clean, f.truth, clear),
-                psnr(f.image, f.truth, clear), 100 * r.outlier_fraction, outRecall, outFalse, r.replaced_tiles, ms);
+                toString(m).c_str(), got[toString(m)], input, maskedPsnr(r.clean, f.truth, clear),
+                maskedPsnr(f.image, f.truth, clear), 100 * r.outlier_fraction, outRecall, outFalse, r.replaced_tiles, ms);
   }
   EXPECT_GT(got["ppca"], input + 6.0);  // issue #5: +6 dB in the occluded tiles
   // Plain PCA keeps much of the foreground (thesis Fig. 6.7d): PPCA must beat it clearly.
@@ -59,8 +58,8 @@ TEST(Scrub, PpcaHandlesFractionalEdgeTilesDeterministically) {
   cv::Mat edge = cv::Mat::zeros(image.size(), CV_8U);
   edge(cv::Rect(0, 0, static_cast<int>(windows[1].x), image.rows)).setTo(255);
   const cv::Mat region = occluded & r.tiled, edgeRegion = region & edge;
-  const double in = psnr(image, truth, region), out = psnr(r.clean, truth, region);
-  const double inEdge = psnr(image, truth, edgeRegion), outEdge = psnr(r.clean, truth, edgeRegion);
+  const double in = maskedPsnr(image, truth, region), out = maskedPsnr(r.clean, truth, region);
+  const double inEdge = maskedPsnr(image, truth, edgeRegion), outEdge = maskedPsnr(r.clean, truth, edgeRegion);
   std::printf("[ scrub    ] cropped: %d fractional tiles; occluded PSNR %.2f -> %.2f dB, in the edge tiles %.2f -> %.2f dB "
               "(%d px)\n", r.fractional_tiles, in, out, inEdge, outEdge, cv::countNonZero(edgeRegion));
   EXPECT_GT(out, in + 6.0);

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "engine/core/image_metrics.h"
 #include "engine/core/rng.h"
 #include "engine/semantics/completion.h"
 #include "engine/synth/facade_scene.h"
@@ -60,16 +61,6 @@ inline OccludedFacade makeOccludedFacade(std::uint64_t seed, int occluders, int 
   return f;
 }
 
-// PSNR of `a` against `b` over `mask` (8-bit colour images).
-inline double psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  d.convertTo(d, CV_64FC3);
-  d = d.mul(d);
-  const cv::Scalar ms = cv::mean(d, mask != 0);
-  const double sse = (ms[0] + ms[1] + ms[2]) / 3;
-  return 10 * std::log10(255.0 * 255.0 / std::max(sse, 1e-12));
-}
 
 inline double iou(const cv::Mat& a, const cv::Mat& b) {
   const double i = cv::countNonZero((a != 0) & (b != 0)), u = cv::countNonZero((a != 0) | (b != 0));

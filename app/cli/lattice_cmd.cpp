@@ -99,7 +99,8 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
         result.timings_ms.rectify += ms;
       }
     } catch (const InputError& e) {
-      // Name the file the user gave: "photo.png: the image is 8x8 pixels; ...".
+      // Name the file the user gave: "photo.png: the image is 8x8 pixels; ..."; a constraint the
+      // solver refuses ("pinned", "nodes[2]") is prefixed with the constraints file.
       if (e.where() == "image") throw InputError(args.image, e.message());
       if (!args.constraints.empty() && e.where().rfind(args.constraints, 0) != 0)
         throw InputError(args.constraints + ": " + e.where(), e.message());
@@ -153,12 +154,8 @@ void runBricks(const std::string& imagePath, const std::string& outDir, const Gl
   lattice::BrickResult r;
   {
     CliJob job(globals, "bricks");
-    try {
-      r = lattice::estimateBricks(image, lattice::BrickOptions{}, job.context());
-    } catch (const InputError& e) {
-      if (e.where() == "image") throw InputError(imagePath, e.message());
-      throw;
-    }
+    r = namingInputs({{"image", imagePath}},
+                     [&] { return lattice::estimateBricks(image, lattice::BrickOptions{}, job.context()); });
     job.finish();
   }
   const nlohmann::json j = lattice::toJson(r);

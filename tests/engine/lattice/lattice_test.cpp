@@ -2,13 +2,11 @@
 // distractors, missing nodes and noise; rendered facades with known windows; user constraints;
 // determinism; bad input. Timings are printed, never asserted.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 
 #include <opencv2/imgproc.hpp>
@@ -18,6 +16,7 @@
 #include "engine/lattice/lattice.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/render.h"
+#include "tests/engine/test_util.h"
 
 namespace fl::lattice {
 namespace {
@@ -284,24 +283,17 @@ TEST(LatticeConstraintsTest, PinnedPresentForbiddenAbsent) {
 // Files on disk: number overflow and absurd nesting are InputErrors naming the file (found by
 // fuzzing the io readers; the same guard is used here).
 TEST(LatticeConstraintsTest, BadConstraintsFilesAreInputErrors) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("fl_lattice_constraints_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const test::TempDir dir;
   const auto load = [&](const std::string& name, const std::string& text) {
-    std::ofstream(dir / name) << text;
-    try {
-      LatticeConstraints::load(dir / name);
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    test::writeText(dir / name, text);
+    return test::errorOf<InputError>([&] { LatticeConstraints::load(dir / name); });
   };
   EXPECT_NE(load("overflow.json", R"({"pinned": [{"from": 1e400, "to": 2}]})").find("overflow.json"),
             std::string::npos);
   EXPECT_NE(load("deep.json", std::string(5000, '[') + std::string(5000, ']')).find("deep.json"),
             std::string::npos);
   EXPECT_NE(load("garbage.json", "{pinned").find("not valid JSON"), std::string::npos);
-  std::filesystem::remove_all(dir);
+  EXPECT_NE(load("nan.json", "{\"pinned\": [NaN]}").find("nan.json"), std::string::npos);
 }
 
 TEST(LatticeConstraintsTest, BadConstraintsAreInputErrors) {
@@ -329,10 +321,6 @@ TEST(LatticeConstraintsTest, BadConstraintsAreInputErrors) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("pinned[0].to"), std::string::npos) << e.what();
   }
-  const auto tmp = std::filesystem::temp_directory_path() / "lattice_bad_constraints.json";
-  std::ofstream(tmp) << "{\"pinned\": [NaN]}";
-  EXPECT_THROW(LatticeConstraints::load(tmp), InputError);
-  std::filesystem::remove(tmp);
 }
 
 TEST(LatticeInput, BlankImageGivesAnEmptyLatticeWithAMessage) {

@@ -148,14 +148,25 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   emitReport(globals, report, text);
 }
 
-// facadelab-cli bricks IMAGE --out DIR (§5.2): bricks.json + overlay.png.
-void runBricks(const std::string& imagePath, const std::string& outDir, const Globals& globals) {
+// facadelab-cli bricks IMAGE --out DIR [--mask WALL.png] (§5.2): bricks.json + overlay.png.
+void runBricks(const std::string& imagePath, const std::string& outDir, const std::string& maskPath,
+               const Globals& globals) {
   const cv::Mat image = io::loadImage(imagePath);
+  cv::Mat mask;
+  if (!maskPath.empty()) {
+    mask = io::loadImage(maskPath);
+    if (mask.channels() == 3) cv::cvtColor(mask, mask, cv::COLOR_BGR2GRAY);
+    if (mask.size() != image.size())
+      throw InputError(maskPath, "the wall mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
+                                     " pixels, the image " + std::to_string(image.cols) + "x" +
+                                     std::to_string(image.rows));
+  }
   lattice::BrickResult r;
   {
     CliJob job(globals, "bricks");
-    r = namingInputs({{"image", imagePath}},
-                     [&] { return lattice::estimateBricks(image, lattice::BrickOptions{}, job.context()); });
+    r = namingInputs({{"image", imagePath}, {"wall mask", maskPath}}, [&] {
+      return lattice::estimateBricks(image, mask, lattice::BrickOptions{}, job.context());
+    });
     job.finish();
   }
   const nlohmann::json j = lattice::toJson(r);
@@ -169,10 +180,12 @@ void runBricks(const std::string& imagePath, const std::string& outDir, const Gl
   report["image"] = std::filesystem::absolute(imagePath).string();
   report["out"] = std::filesystem::absolute(outDir).string();
   report["rows"] = r.rows.size();
+  if (!maskPath.empty()) report["mask"] = std::filesystem::absolute(maskPath).string();
   report["files"] = {{"bricks", "bricks.json"}, {"overlay", "overlay.png"}};
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "bricks: h %.2f px, brick width %.2f px (w %.2f), %zu rows -> %s", r.h, 2 * r.w, r.w,
-                r.rows.size(), outDir.c_str());
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "bricks: h %.2f px, brick width %.2f px (w %.2f), %zu rows%s -> %s", r.h, 2 * r.w, r.w,
+                r.rows.size(), r.masked ? (", on " + std::to_string(r.wall_pixels) + " wall px").c_str() : "",
+                outDir.c_str());
   emitReport(globals, report, buf);
 }
 
@@ -507,7 +520,12 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
         "overlay.png");
     b->add_option("IMAGE", *image, "Input image (a brick wall, ideally rectified)")->required()->check(CLI::ExistingFile);
     b->add_option("--out", *out, "Output directory (created if missing, written atomically)")->required();
-    b->callback([image, out, &globals] { runBricks(*image, *out, globals); });
+    auto mask = std::make_shared<std::string>();
+    b->add_option("--mask", *mask,
+                  "Wall mask (PNG, white = wall, the image's size, e.g. segment's wall_mask.png): the spectra are "
+                  "measured on the wall only, so windows, roof and ground floor do not take the period")
+        ->check(CLI::ExistingFile);
+    b->callback([image, out, mask, &globals] { runBricks(*image, *out, *mask, globals); });
   }
   auto args = std::make_shared<LatticeArgs>();
   auto* cmd = app.add_subcommand(

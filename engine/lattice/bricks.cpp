@@ -77,14 +77,75 @@ double bestPhase(const std::vector<double>& f, double period) {
   return ph;
 }
 
+// Mean of `g` along `dim` (0: down the columns, 1: across the rows) over the pixels where
+// `w` (CV_32F, 1 = wall) is set; an entry with fewer than `minCount` wall pixels is invalid and
+// takes the mean of the valid entries (zero once the periodogram removes the mean, so it adds
+// no period). `valid` (if given) gets which entries were measured.
+std::vector<double> maskedProfile(const cv::Mat& g, const cv::Mat& w, int dim, double minCount,
+                                  std::vector<char>* valid = nullptr) {
+  cv::Mat sum, count;
+  cv::reduce(w.empty() ? g : g.mul(w), sum, dim, cv::REDUCE_SUM, CV_64F);
+  if (w.empty())
+    count = cv::Mat(sum.size(), CV_64F, cv::Scalar(dim == 0 ? g.rows : g.cols));
+  else
+    cv::reduce(w, count, dim, cv::REDUCE_SUM, CV_64F);
+  const int n = static_cast<int>(sum.total());
+  std::vector<double> f(static_cast<std::size_t>(n), 0.0);
+  std::vector<char> ok(static_cast<std::size_t>(n), 0);
+  double mean = 0;
+  int good = 0;
+  for (int i = 0; i < n; ++i) {
+    const double c = count.at<double>(i), v = sum.at<double>(i);
+    if (c >= minCount) {
+      f[static_cast<std::size_t>(i)] = v / c;
+      ok[static_cast<std::size_t>(i)] = 1;
+      mean += f[static_cast<std::size_t>(i)];
+      ++good;
+    }
+  }
+  if (good > 0) mean /= good;
+  for (int i = 0; i < n; ++i)
+    if (!ok[static_cast<std::size_t>(i)]) f[static_cast<std::size_t>(i)] = mean;
+  if (valid) *valid = std::move(ok);
+  return f;
+}
+
 }  // namespace
 
 BrickResult estimateBricks(const cv::Mat& image, const BrickOptions& o, const JobContext& ctx) {
+  return estimateBricks(image, cv::Mat(), o, ctx);
+}
+
+BrickResult estimateBricks(const cv::Mat& image, const cv::Mat& wallMask, const BrickOptions& o,
+                           const JobContext& ctx) {
   o.Check();
   if (image.empty()) throw InputError("image", "the image is empty");
   if (image.cols < 32 || image.rows < 32)
     throw InputError("image", "the image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
                                   " pixels; brick analysis needs at least 32x32");
+  cv::Mat wall;  // CV_32F, 1 on the (eroded) wall; empty: the whole image
+  int wallPixels = static_cast<int>(image.total());
+  if (!wallMask.empty()) {
+    if (wallMask.size() != image.size() || wallMask.type() != CV_8UC1)
+      throw InputError("wall mask", "must be an 8-bit single-channel mask of the image's size (" +
+                                        std::to_string(image.cols) + "x" + std::to_string(image.rows) + "), got " +
+                                        std::to_string(wallMask.cols) + "x" + std::to_string(wallMask.rows) + " with " +
+                                        std::to_string(wallMask.channels()) + " channel(s)");
+    cv::Mat m = wallMask != 0, eroded;
+    // 2 px: the 3x3 gradient of a pixel next to a window frame or the roof line sees that edge.
+    cv::erode(m, eroded, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}), {-1, -1}, 1, cv::BORDER_CONSTANT,
+              cv::Scalar(0));
+    wallPixels = cv::countNonZero(eroded);
+    cv::Mat rowsWithWall, colsWithWall;
+    cv::reduce(eroded, rowsWithWall, 1, cv::REDUCE_MAX);
+    cv::reduce(eroded, colsWithWall, 0, cv::REDUCE_MAX);
+    const int nr = cv::countNonZero(rowsWithWall), nc = cv::countNonZero(colsWithWall);
+    if (nr < 32 || nc < 32)
+      throw InputError("wall mask", "too little wall for brick analysis: " + std::to_string(wallPixels) +
+                                        " wall pixels over " + std::to_string(nc) + " columns and " + std::to_string(nr) +
+                                        " rows (needs at least 32 of each, away from the mask's border)");
+    eroded.convertTo(wall, CV_32F, 1.0 / 255.0);
+  }
   cv::Mat gray;
   if (image.channels() == 3)
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
@@ -99,21 +160,22 @@ BrickResult estimateBricks(const cv::Mat& image, const BrickOptions& o, const Jo
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
   gx = cv::abs(gx);
   gy = cv::abs(gy);
-  // C(x): |dI/dx| averaged down the columns; R(y): |dI/dy| averaged across the rows.
-  cv::Mat cx, ry;
-  cv::reduce(gx, cx, 0, cv::REDUCE_AVG, CV_64F);
-  cv::reduce(gy, ry, 1, cv::REDUCE_AVG, CV_64F);
-  std::vector<double> C(cx.begin<double>(), cx.end<double>()), R(ry.begin<double>(), ry.end<double>());
+  // C(x): |dI/dx| averaged down the columns; R(y): |dI/dy| averaged across the rows (on the
+  // wall only, with a mask: a column or row needs 8 wall pixels to be measured).
+  const std::vector<double> C = maskedProfile(gx, wall, 0, 8), R = maskedProfile(gy, wall, 1, 8);
 
   BrickResult res;
   res.image_size = image.size();
+  res.wall_pixels = wallPixels;
+  res.masked = !wall.empty();
   res.h = dominantPeriod(R, o.min_period, o.max_period_fraction * R.size(), o.zero_pad, &res.power_ratio_h);
   res.w = dominantPeriod(C, o.min_period, o.max_period_fraction * C.size(), o.zero_pad, &res.power_ratio_w);
   if (res.h <= 0 || res.w <= 0 || res.power_ratio_h < o.min_peak_ratio || res.power_ratio_w < o.min_peak_ratio)
-    throw InputError("image", "no brick pattern: the edge-strength spectra have no dominant period "
-                              "(peak/median power " + std::to_string(res.power_ratio_h).substr(0, 5) + " rows, " +
-                              std::to_string(res.power_ratio_w).substr(0, 5) + " columns; needs " +
-                              std::to_string(o.min_peak_ratio).substr(0, 4) + ")");
+    throw InputError("image", std::string("no brick pattern") + (res.masked ? " on the wall" : "") +
+                                  ": the edge-strength spectra have no dominant period "
+                                  "(peak/median power " + std::to_string(res.power_ratio_h).substr(0, 5) + " rows, " +
+                                  std::to_string(res.power_ratio_w).substr(0, 5) + " columns; needs " +
+                                  std::to_string(o.min_peak_ratio).substr(0, 4) + ")");
   ctx.throwIfCancelled();
   ctx.setProgress(0.5, "origin");
   // Origin: the shifts (within one period) that best align the predicted grid with R and C.
@@ -132,12 +194,26 @@ BrickResult estimateBricks(const cv::Mat& image, const BrickOptions& o, const Jo
     // The row's interior, away from the mortar lines.
     const int a = static_cast<int>(std::ceil(top + 0.25 * res.h)), b = static_cast<int>(std::floor(top + 0.75 * res.h));
     if (b <= a) continue;
-    cv::Mat band;
-    cv::reduce(gx.rowRange(a, b), band, 0, cv::REDUCE_AVG, CV_64F);
-    const std::vector<double> Cr(band.begin<double>(), band.end<double>());
+    // A column of the band is measured when at least half of it is wall; the row needs two
+    // bricks (2W) of measured columns (always true without a mask: W <= cols / 2).
+    std::vector<char> valid;
+    const std::vector<double> Cr = maskedProfile(gx.rowRange(a, b), wall.empty() ? wall : wall.rowRange(a, b), 0,
+                                                 std::max(1.0, 0.5 * (b - a)), &valid);
+    const auto measured = std::count(valid.begin(), valid.end(), 1);
+    if (static_cast<double>(measured) < 2 * W) continue;
     BrickRow row;
     row.y0 = top;
     row.y1 = top + res.h;
+    // Runs of measured columns; a run under 3 px (a sliver between two window frames) is dropped.
+    for (std::size_t x = 0; x < valid.size();) {
+      if (!valid[x]) {
+        ++x;
+        continue;
+      }
+      const std::size_t start = x;
+      while (x < valid.size() && valid[x]) ++x;
+      if (x - start >= 3) row.spans.push_back({static_cast<double>(start), static_cast<double>(x)});
+    }
     row.offset = bestPhase(Cr, W);
     if (first) {
       // Which of the two joint phases of C does this row use? The one nearest its own offset.
@@ -168,9 +244,12 @@ nlohmann::json toJson(const BrickResult& r) {
   j["brick_width"] = 2 * r.w;
   j["origin"] = {r.origin_x, r.origin_y};
   j["power_ratio"] = {{"h", r.power_ratio_h}, {"w", r.power_ratio_w}};
+  j["wall_pixels"] = r.wall_pixels;
+  j["masked"] = r.masked;
   j["rows"] = nlohmann::json::array();
   for (const auto& row : r.rows)
-    j["rows"].push_back({{"y0", row.y0}, {"y1", row.y1}, {"offset", row.offset}, {"shift", row.shift}});
+    j["rows"].push_back({{"y0", row.y0}, {"y1", row.y1}, {"offset", row.offset}, {"shift", row.shift},
+                         {"spans", row.spans}});
   return j;
 }
 
@@ -185,18 +264,20 @@ cv::Mat drawBrickOverlay(const cv::Mat& image, const BrickResult& r) {
   if (out.depth() != CV_8U) out.convertTo(out, CV_8U);
   const int sh = 4;  // fixed-point drawing: sub-pixel positions
   const double f = 1 << sh;
-  for (const auto& row : r.rows) {
-    cv::line(out, cv::Point(0, cvRound(row.y0 * f)), cv::Point(cvRound(out.cols * f), cvRound(row.y0 * f)),
-             cv::Scalar(0, 255, 0), 1, cv::LINE_AA, sh);
-    for (double x = row.offset; x < out.cols; x += 2 * r.w)
-      cv::line(out, cv::Point(cvRound(x * f), cvRound(row.y0 * f)), cv::Point(cvRound(x * f), cvRound(row.y1 * f)),
-               cv::Scalar(0, 255, 255), 1, cv::LINE_AA, sh);
-  }
-  if (!r.rows.empty()) {
-    const double yb = r.rows.back().y1;
-    cv::line(out, cv::Point(0, cvRound(yb * f)), cv::Point(cvRound(out.cols * f), cvRound(yb * f)),
-             cv::Scalar(0, 255, 0), 1, cv::LINE_AA, sh);
-  }
+  const auto line = [&](double xa, double ya, double xb, double yb, const cv::Scalar& c) {
+    cv::line(out, cv::Point(cvRound(xa * f), cvRound(ya * f)), cv::Point(cvRound(xb * f), cvRound(yb * f)), c, 1,
+             cv::LINE_AA, sh);
+  };
+  for (const auto& row : r.rows)
+    for (const auto& [x0, x1] : row.spans) {
+      line(x0, row.y0, x1, row.y0, cv::Scalar(0, 255, 0));
+      line(x0, row.y1, x1, row.y1, cv::Scalar(0, 255, 0));
+      // Joints at offset + k * 2w inside the span.
+      const double W = 2 * r.w;
+      if (!(W >= 1)) continue;
+      for (double x = row.offset + std::ceil((x0 - row.offset) / W) * W; x < x1; x += W)
+        line(x, row.y0, x, row.y1, cv::Scalar(0, 255, 255));
+    }
   return out;
 }
 

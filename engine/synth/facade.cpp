@@ -77,11 +77,14 @@ SplitNode randomGrammar(Rng& rng, double bar_w, double bar_h) {
   }
 }
 
+// The brick module at `ppm`: brick pitch (length incl. mortar, at least 18 px) and course pitch
+// (height incl. mortar, at least 6 px), texture pixels.
+cv::Size2d brickModule(double ppm) { return {std::max(0.25 * ppm, 18.0), std::max(0.083 * ppm, 6.0)}; }
+
 void paintBrick(cv::Mat& canvas, const cv::Rect2d& area, double ppm, const cv::Vec3f& brick,
                 const cv::Vec3f& mortar, Rng& rng) {
   fill(canvas, area, mortar);
-  const double bw = std::max(0.25 * ppm, 18.0);  // brick module, at least 18 px long
-  const double bh = std::max(0.083 * ppm, 6.0);  // course height, at least 6 px
+  const double bw = brickModule(ppm).width, bh = brickModule(ppm).height;
   const double gap = std::max(0.01 * ppm, 1.5);  // mortar joint
   int course = 0;
   for (double y = area.y; y < area.y + area.height; y += bh, ++course) {
@@ -238,6 +241,7 @@ FacadeTexture generateFacade(const FacadeOptions& o) {
   const cv::Rect2d wallArea(0, yFloors, W, yPavement - yFloors);
   if (brick) {
     paintBrick(canvas, wallArea, ppm, wallColor, mortar, paint);
+    tex.brick_module = brickModule(ppm);
   } else {
     fill(canvas, wallArea, wallColor);
   }

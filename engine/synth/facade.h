@@ -78,6 +78,9 @@ struct FacadeTexture {
   cv::Rect2d building;  // facade surface (roof edge to ground), texture pixels
   double pixels_per_metre = 0.0;
   std::string wall_style;  // "brick" | "plaster"
+  // Brick walls: brick pitch (width, length incl. mortar) and course pitch (height), texture
+  // pixels; the truth of §5.2's 2w and h. Zero for plaster.
+  cv::Size2d brick_module;
   cv::Size size() const { return image.size(); }
 };
 

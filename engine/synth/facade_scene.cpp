@@ -177,6 +177,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   scene.rectified_size = tex.size();
   scene.pixels_per_metre = tex.pixels_per_metre;
   scene.wall_style = tex.wall_style;
+  scene.brick_module = tex.brick_module;
   for (std::size_t i = 0; i < tex.windows.size(); ++i) {
     const auto& w = tex.windows[i];
     WindowQuad q;
@@ -235,6 +236,8 @@ nlohmann::json facadeTruthJson(const FacadeScene& s) {
   j["rectified_size"] = {s.rectified_size.width, s.rectified_size.height};
   j["pixels_per_metre"] = s.pixels_per_metre;
   j["wall_style"] = s.wall_style;
+  if (s.brick_module.area() > 0)  // §5.2's truth: 2w and h, rectified pixels
+    j["brick_module"] = {{"brick_pitch", s.brick_module.width}, {"course_pitch", s.brick_module.height}};
   j["occluders"] = s.occluder_kinds;
   j["masks"] = {{"wall", "wall_mask.png"}, {"occluder", "occluder_mask.png"}};
   return j;

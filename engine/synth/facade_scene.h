@@ -60,6 +60,7 @@ struct FacadeScene {
   cv::Size rectified_size;
   double pixels_per_metre = 0.0;
   std::string wall_style;
+  cv::Size2d brick_module;  // brick walls: brick and course pitch, rectified (texture) pixels; 0 for plaster
   std::vector<std::string> occluder_kinds;
 };
 
@@ -70,7 +71,8 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& options,
 //   "corners": [[x,y] TL, BL, BR, TR], "rectified": [x,y,w,h], "occluded_fraction"}],
 //   "edges": {"right": [[i,j]...], "up": [[i,j]...]}, "grammar": {...},
 //   "rectifying_homography": [9, row-major, image -> rectified], "rectified_size",
-//   "pixels_per_metre", "wall_style", "occluders": [...], "masks": {...}}
+//   "pixels_per_metre", "wall_style", "brick_module": {"brick_pitch", "course_pitch"} (brick
+//   walls, rectified pixels), "occluders": [...], "masks": {...}}
 nlohmann::json facadeTruthJson(const FacadeScene& scene);
 
 // Writes image.png, truth.json, wall_mask.png, occluder_mask.png into `dir` (must exist).

@@ -39,6 +39,12 @@ add_test(NAME cli.clean_e2e
           -P ${CMAKE_CURRENT_SOURCE_DIR}/clean_e2e.cmake)
 set_tests_properties(cli.clean_e2e PROPERTIES FIXTURES_REQUIRED cli_mosaic TIMEOUT 300)
 
+# bricks (issue #4, §5.2): periods on the wall mask of a brick facade, bad masks.
+add_test(NAME cli.bricks_e2e
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/bricks_e2e.cmake)
+set_tests_properties(cli.bricks_e2e PROPERTIES TIMEOUT ${_job_timeout})
+
 add_test(NAME cli.bench_mosaic_small
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_test.cmake)
 set_tests_properties(cli.bench_mosaic_small PROPERTIES TIMEOUT ${_job_timeout})

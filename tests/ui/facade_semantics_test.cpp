@@ -127,6 +127,7 @@ class FacadeSemanticsTest : public QObject {
   void scrubbedTextureSurvivesReopen();
   void nccPatchRunsNccTokenizer();
   void brickGridOverlay();
+  void bricksOfAFacadeOnItsWall();
   void rectifyFourPointsAndAuto();
   void rectifiedSegmentAndComplete();
   void badSemanticsReportedClearly();
@@ -592,6 +593,61 @@ void FacadeSemanticsTest::brickGridOverlay() {
   QVERIFY(!doc->showBricks());
   doc->undoStack()->undo();
   QVERIFY(!doc->semantics().bricks.has_value());
+}
+
+// Find Bricks on a brick facade (windows, roof, ground floor: §5.2's "more than one large
+// region of texture"): after Find Windows it measures the image without the windows, after
+// Segment Wall on the wall; both give the rendered brick module within 1 px.
+void FacadeSemanticsTest::bricksOfAFacadeOnItsWall() {
+  fl::synth::FacadeSceneOptions o;
+  o.seed = 3;
+  const fl::synth::FacadeScene scene = fl::synth::generateFacadeScene(o);
+  QCOMPARE(QString::fromStdString(scene.wall_style), QStringLiteral("brick"));
+  const QString path = tmp_.filePath(QStringLiteral("brick_facade.png"));
+  QVERIFY(cv::imwrite(path.toStdString(), scene.image));
+  const double scale = scene.rectify(0, 0);  // frontal: image -> texture is a scale + shift
+  const double h = scene.brick_module.height / scale, width = scene.brick_module.width / scale;
+  auto w = makeFacadeWindow();
+  QVERIFY(openAndFind(*w, path));
+  auto* ws = facadeWs(*w);
+  FacadeDocument* doc = ws->facadeDocument();
+  QVERIFY(doc->lattice().windows.size() >= 10);
+  triggerMenu(*w, QStringLiteral("findBricks"));
+  QVERIFY(w->waitForJobs(60000));
+  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(doc->semantics().bricks.has_value());
+  const auto windowsOut = *doc->semantics().bricks;
+  qInfo("facade bricks without the %zu windows: h %.3f (truth %.3f), width %.3f (truth %.3f), %zu rows",
+        doc->lattice().windows.size(), windowsOut.h, h, 2 * windowsOut.w, width, windowsOut.rows.size());
+  QVERIFY(windowsOut.masked);
+  QVERIFY(std::abs(windowsOut.h - h) < 1.0);
+  QVERIFY(std::abs(2 * windowsOut.w - width) < 1.0);
+  triggerMenu(*w, QStringLiteral("segmentWall"));
+  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(doc->semantics().hasWall());
+  triggerMenu(*w, QStringLiteral("findBricks"));
+  QVERIFY(w->waitForJobs(60000));
+  const auto onWall = *doc->semantics().bricks;
+  qInfo("facade bricks on the segmented wall (%d px): h %.3f, width %.3f, %zu rows", onWall.wall_pixels, onWall.h,
+        2 * onWall.w, onWall.rows.size());
+  QVERIFY(onWall.masked);
+  QVERIFY(std::abs(onWall.h - h) < 1.0);
+  QVERIFY(std::abs(2 * onWall.w - width) < 1.0);
+  shot(w.get(), "brick_facade_wall");
+  // The rows' wall spans (split by the windows) survive the project file.
+  const auto reread = fl::ui::FacadeSemantics::fromJson(doc->semantics().toJson(), "t", scene.image.size());
+  QVERIFY(reread.bricks.has_value());
+  QCOMPARE(reread.bricks->rows.size(), onWall.rows.size());
+  std::size_t spans = 0, spansRead = 0;
+  for (std::size_t i = 0; i < onWall.rows.size(); ++i) {
+    spans += onWall.rows[i].spans.size();
+    spansRead += reread.bricks->rows[i].spans.size();
+  }
+  QCOMPARE(spansRead, spans);
+  QVERIFY(spans > onWall.rows.size());  // window floors split their rows
+  // One undo step per Find Bricks.
+  doc->undoStack()->undo();
+  QCOMPARE(doc->semantics().bricks->rows.size(), windowsOut.rows.size());
 }
 
 // Rectify with the 4-point tool on the perspective facade's building corners: the rectified

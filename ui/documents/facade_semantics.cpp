@@ -222,9 +222,26 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
       r.power_ratio_h = num(b["power_ratio"], "h", 0, w);
       r.power_ratio_w = num(b["power_ratio"], "w", 0, w);
     }
+    r.wall_pixels = static_cast<int>(std::clamp(num(b, "wall_pixels", 0, w), 0.0, 2.0e9));
+    r.masked = b.contains("masked") && b["masked"].is_boolean() && b["masked"].get<bool>();
     if (b.contains("rows") && b["rows"].is_array())
-      for (const auto& row : b["rows"])
-        r.rows.push_back({num(row, "y0", 0, w), num(row, "y1", 0, w), num(row, "offset", 0, w), num(row, "shift", 0, w)});
+      for (const auto& row : b["rows"]) {
+        fl::lattice::BrickRow br{num(row, "y0", 0, w), num(row, "y1", 0, w), num(row, "offset", 0, w),
+                                 num(row, "shift", 0, w), {}};
+        if (row.is_object() && row.contains("spans")) {
+          const auto& sp = row["spans"];
+          if (!sp.is_array()) throw InputError(w + ".rows.spans", "must be a list of [x0, x1]");
+          for (const auto& span : sp) {
+            if (!span.is_array() || span.size() != 2 || !span[0].is_number() || !span[1].is_number())
+              throw InputError(w + ".rows.spans", "must be a list of [x0, x1]");
+            const double x0 = span[0].get<double>(), x1 = span[1].get<double>();
+            if (!std::isfinite(x0) || !std::isfinite(x1) || x1 < x0)
+              throw InputError(w + ".rows.spans", "needs finite x0 <= x1");
+            br.spans.push_back({x0, x1});
+          }
+        }
+        r.rows.push_back(std::move(br));
+      }
     s.bricks = r;
   }
   if (j.contains("rectification") && !j["rectification"].is_null()) {

@@ -356,11 +356,20 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
     const double W = doc_->imagePixels().width();
     // Yellow, not white: the grid lies on the (light) mortar it was recovered from.
     p->setPen(pen(QColor(0xff, 0xe0, 0x30, 220), 1.5));
+    // Each row on the wall it was measured on (its spans; a project saved before spans existed
+    // has none: the whole width).
     for (const auto& row : b.rows) {
-      p->drawLine(QPointF(0, row.y0), QPointF(W, row.y0));
-      for (double x = row.offset; x < W; x += 2 * b.w) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
+      const std::vector<std::array<double, 2>> whole = {{0.0, W}};
+      for (const auto& [a, c] : row.spans.empty() ? whole : row.spans) {
+        const double x0 = std::clamp(a, 0.0, W), x1 = std::clamp(c, 0.0, W);
+        p->drawLine(QPointF(x0, row.y0), QPointF(x1, row.y0));
+        p->drawLine(QPointF(x0, row.y1), QPointF(x1, row.y1));
+        const double P = 2 * b.w;
+        if (!(P >= 1)) continue;  // a loaded file's absurd period: no joints, no endless loop
+        for (double x = row.offset + std::ceil((x0 - row.offset) / P) * P; x < x1; x += P)
+          p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
+      }
     }
-    if (!b.rows.empty()) p->drawLine(QPointF(0, b.rows.back().y1), QPointF(W, b.rows.back().y1));
   }
   for (std::size_t i = 0; i < s.inferred.size(); ++i) {
     const auto& w = s.inferred[i];

@@ -731,6 +731,22 @@ Quads windowQuads(const FacadeDocument& doc, bool withAccepted) {
   return q;
 }
 
+// Where Find Bricks measures the spectra (§5.2 fails on scenes with more than one texture
+// region): the segmented wall if there is one, else the image without the windows of the
+// selected lattice (each grown by 3 px for its frame), else the whole image (empty mask).
+cv::Mat brickWallMask(const FacadeSemantics& s, const Quads& windows, const QImage& image) {
+  if (wallFits(s, image)) return s.wall_mask.clone();
+  if (windows.empty()) return {};
+  cv::Mat holes(image.height(), image.width(), CV_8UC1, cv::Scalar(0));
+  for (const auto& q : windows) {
+    std::array<cv::Point, 4> p;
+    for (std::size_t c = 0; c < 4; ++c) p[c] = cv::Point(cvRound(q[c].x), cvRound(q[c].y));
+    cv::fillConvexPoly(holes, p.data(), 4, cv::Scalar(255));
+  }
+  cv::dilate(holes, holes, cv::getStructuringElement(cv::MORPH_RECT, {7, 7}));
+  return holes == 0;
+}
+
 void applyWall(FacadeSemantics& s, const WallOut& w) {
   s.wall_mask = w.mask;
   s.extent = w.extent;
@@ -981,13 +997,26 @@ bool FacadeWorkspace::findBricks() {
   const QString what = tr("Find Bricks");
   if (!ready(what)) return false;
   const QImage pixels = doc_->imagePixels();
+  const bool onWall = wallFits(doc_->semantics(), pixels);
+  const Quads windows = windowQuads(*doc_, true);
+  const cv::Mat mask = brickWallMask(doc_->semantics(), windows, pixels);
+  const QString where = onWall ? tr("on the segmented wall")
+                        : mask.empty() ? tr("on the whole image")
+                                       : tr("on the image without its %1 windows").arg(windows.size());
   QPointer<FacadeDocument> doc(doc_);
   return host()->jobRunner()->start<lat::BrickResult>(
-      what, doc_, [pixels](const fl::JobContext& ctx) { return lat::estimateBricks(FacadeDocument::toMat(pixels), {}, ctx); },
-      [this, doc, what](lat::BrickResult&& b) {
+      what, doc_,
+      [pixels, mask](const fl::JobContext& ctx) {
+        return lat::estimateBricks(FacadeDocument::toMat(pixels), mask, {}, ctx);
+      },
+      [this, doc, what, where](lat::BrickResult&& b) {
         if (!doc) return;
         FacadeSemantics s = doc->semantics();
-        const QString msg = tr("Find Bricks: h %1 px, brick width %2 px, %3 rows").arg(b.h, 0, 'f', 2).arg(2 * b.w, 0, 'f', 2).arg(b.rows.size());
+        const QString msg = tr("Find Bricks %1: h %2 px, brick width %3 px, %4 rows")
+                                .arg(where)
+                                .arg(b.h, 0, 'f', 2)
+                                .arg(2 * b.w, 0, 'f', 2)
+                                .arg(b.rows.size());
         s.bricks = std::move(b);
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         doc->setShowBricks(true);

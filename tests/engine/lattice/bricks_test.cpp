@@ -95,3 +95,92 @@ TEST(WindowScoreTest, OneToOneMatchingAtIoU) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+#include "engine/synth/facade.h"
+#include "engine/synth/facade_scene.h"
+#include "engine/synth/render.h"
+
+namespace fl::lattice {
+namespace {
+
+// §5.2 "is prone to failure on scenes containing more than one large region of texture": a
+// whole facade (windows on a grid, roof, cornice, ground floor) is one. Measured on the wall
+// mask the spectra give the brick module of the synthetic facade within 1 px.
+TEST(Bricks, OnAFacadeTheWallMaskGivesTheBrickModule) {
+  int cases = 0;
+  // Three resolutions: at 30 px/m the module is its 18 x 6 px minimum, at 90 and 100 px/m
+  // 22.5 x 7.5 and 25 x 8.3 px (0.25 m x 0.083 m bricks).
+  for (const auto& [seed, ppm] : {std::pair<std::uint64_t, double>{3, 30.0}, {7, 90.0}, {12, 100.0}}) {
+    synth::FacadeOptions fo;
+    fo.seed = seed;
+    fo.pixels_per_metre = ppm;
+    fo.wall = "brick";
+    const synth::FacadeTexture tex = synth::generateFacade(fo);
+    const cv::Mat image = synth::toBgr8(tex.image);
+    ASSERT_GT(tex.brick_module.area(), 0);
+    const BrickResult masked = estimateBricks(image, tex.wall_mask, BrickOptions{});
+    double wholeH = 0, wholeW = 0;
+    try {
+      const BrickResult whole = estimateBricks(image);
+      wholeH = whole.h;
+      wholeW = 2 * whole.w;
+    } catch (const InputError&) {
+    }
+    std::printf("[bricks facade seed %d %dx%d] truth h %.2f 2w %.2f; wall mask: h %.2f 2w %.2f (%zu rows, %d px); "
+                "whole image: h %.2f 2w %.2f\n",
+                static_cast<int>(seed), image.cols, image.rows, tex.brick_module.height, tex.brick_module.width,
+                masked.h, 2 * masked.w, masked.rows.size(), masked.wall_pixels, wholeH, wholeW);
+    EXPECT_TRUE(masked.masked);
+    EXPECT_NEAR(masked.h, tex.brick_module.height, 1.0) << "seed " << seed;
+    EXPECT_NEAR(2 * masked.w, tex.brick_module.width, 1.0) << "seed " << seed;
+    // Rows lie on the wall: none starts above the first wall row.
+    cv::Mat wallRows;
+    cv::reduce(tex.wall_mask, wallRows, 1, cv::REDUCE_MAX);
+    int firstWall = 0;
+    while (firstWall < wallRows.rows && wallRows.at<uchar>(firstWall) == 0) ++firstWall;
+    ASSERT_FALSE(masked.rows.empty());
+    EXPECT_GE(masked.rows.front().y1, firstWall);
+    EXPECT_EQ(drawBrickOverlay(image, masked).size(), image.size());
+    ++cases;
+  }
+  // The rendered photo (frontal view, scaled): the module seen through the rectifying scale.
+  synth::FacadeSceneOptions so;
+  so.seed = 3;
+  const synth::FacadeScene scene = synth::generateFacadeScene(so);
+  if (scene.wall_style == "brick") {
+    const double scale = scene.rectify(0, 0);  // frontal: image -> rectified is a scale + shift
+    const BrickResult r = estimateBricks(scene.image, scene.wall_mask, BrickOptions{});
+    std::printf("[bricks scene seed 3] truth h %.2f 2w %.2f; wall mask: h %.2f 2w %.2f\n",
+                scene.brick_module.height / scale, scene.brick_module.width / scale, r.h, 2 * r.w);
+    EXPECT_NEAR(r.h, scene.brick_module.height / scale, 1.0);
+    EXPECT_NEAR(2 * r.w, scene.brick_module.width / scale, 1.0);
+    ++cases;
+  }
+  EXPECT_EQ(cases, 4);
+}
+
+TEST(Bricks, BadWallMasksAreInputErrors) {
+  const synth::BrickWall wall = synth::generateBrickWall({});
+  const auto message = [&](const cv::Mat& mask) {
+    try {
+      estimateBricks(wall.image, mask, BrickOptions{});
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(cv::Mat(10, 10, CV_8UC1, cv::Scalar(255))).find("wall mask"), std::string::npos);
+  EXPECT_NE(message(cv::Mat(wall.image.size(), CV_8UC3, cv::Scalar::all(255))).find("single-channel"),
+            std::string::npos);
+  cv::Mat strip(wall.image.size(), CV_8UC1, cv::Scalar(0));
+  strip.rowRange(0, 20).setTo(255);  // 20 rows of wall, 16 after the erosion
+  EXPECT_NE(message(strip).find("too little wall"), std::string::npos);
+  // A full mask is the whole image (border rows eroded away): the same periods.
+  const BrickResult all = estimateBricks(wall.image, cv::Mat(wall.image.size(), CV_8UC1, cv::Scalar(255)), BrickOptions{});
+  const BrickResult none = estimateBricks(wall.image);
+  EXPECT_NEAR(all.h, none.h, 0.1);
+  EXPECT_NEAR(all.w, none.w, 0.1);
+}
+
+}  // namespace
+}  // namespace fl::lattice

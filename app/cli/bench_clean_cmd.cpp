@@ -36,6 +36,7 @@ struct BenchCleanArgs {
   std::uint64_t seed = 3;
   bool likelihood_maps = false;
   bool correlation = false;  // bench stage2: also the DFT correlation search
+  std::string threshold = "mean";  // bench clean: MAD threshold (MosaicJobOptions::threshold)
 };
 
 double cpuMs() {
@@ -145,15 +146,19 @@ Sequence makeSequence(const BenchCleanArgs& a) {
   return s;
 }
 
+// `image` (result mosaic coordinates) moved into the truth's mosaic coordinates.
+cv::Mat toTruth(const Sequence& s, const pipeline::CleanJobResult& r, const cv::Mat& image) {
+  const cv::Point2d shift = s.seq.offset - r.mosaic.offset;  // truth = result + shift
+  const cv::Matx23d T(1, 0, shift.x, 0, 1, shift.y);
+  cv::Mat a;
+  cv::warpAffine(image, a, T, s.seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  return a;
+}
+
 // PSNR (dB) of `image` (result mosaic coordinates) against the truth facade over `mask`.
 double psnrAgainstTruth(const Sequence& s, const pipeline::CleanJobResult& r, const cv::Mat& image,
                         const cv::Mat& mask) {
-  const cv::Point2d shift = s.seq.offset - r.mosaic.offset;  // truth = result + shift
-  const cv::Matx23d T(1, 0, shift.x, 0, 1, shift.y);
-  cv::Mat a, m;
-  cv::warpAffine(image, a, T, s.seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-  cv::warpAffine(mask, m, T, s.seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-  return maskedPsnr(a, s.seq.facade, m);
+  return maskedPsnr(toTruth(s, r, image), s.seq.facade, toTruth(s, r, mask));
 }
 
 void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
@@ -161,6 +166,7 @@ void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
   pipeline::CleanJobOptions opt;
   opt.seed = a.seed;
   opt.likelihood_maps = a.likelihood_maps;
+  opt.mosaic.threshold = a.threshold;
   opt.Check();
   std::map<std::string, std::vector<double>> wall, cpu;
   std::vector<double> total, total_cpu;
@@ -217,6 +223,27 @@ void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
   j["omega_pixels"] = r.omega_pixels;
   j["stage1_pixels"] = r.stage1_pixels;
   j["stage2_pixels"] = r.stage2_pixels;
+  // Quality of the last run against the truth: Ω's share of the imaged facade, its recall of the
+  // pixels whose median is polluted (most frames that imaged them saw an occluder), and the
+  // clean texture's PSNR over the whole imaged facade and inside Ω.
+  const cv::Mat covered = s.seq.coverage > 0;
+  cv::Mat seen2;
+  s.seq.occlusion_count.convertTo(seen2, CV_16U, 2.0);
+  cv::Mat cov16;
+  s.seq.coverage.convertTo(cov16, CV_16U);
+  const cv::Mat polluted = covered & (seen2 < cov16);
+  const cv::Mat omega = toTruth(s, r, r.omega) & covered;
+  const double share = 100.0 * cv::countNonZero(omega) / std::max(1, cv::countNonZero(covered));
+  const double recall = 100.0 * cv::countNonZero(omega & polluted) / std::max(1, cv::countNonZero(polluted));
+  const double psnrAll = maskedPsnr(toTruth(s, r, r.clean), s.seq.facade, covered);
+  const double psnrOmega = psnrAgainstTruth(s, r, r.clean, r.omega);
+  j["quality"] = {{"threshold", opt.mosaic.threshold}, {"omega_share_percent", share},
+                  {"majority_polluted_recall_percent", recall}, {"psnr_db", psnrAll}, {"psnr_omega_db", psnrOmega}};
+  std::snprintf(line, sizeof line,
+                "quality (MAD threshold %s): Ω %.1f %% of the imaged facade, recall of majority-occluded pixels "
+                "%.1f %%; clean PSNR %.2f dB overall, %.2f dB in Ω\n",
+                opt.mosaic.threshold.c_str(), share, recall, psnrAll, psnrOmega);
+  text += line;
   emitReport(globals, j, text);
 }
 
@@ -310,6 +337,10 @@ void registerBenchCleanCommands(CLI::App* bench, const Globals& globals) {
       "generated in memory (issue 3: 18x360x240 <= 5 s; 30x1280x720 <= 60 s, <= 3 GiB)");
   common(clean);
   clean->add_flag("--likelihood-maps", args->likelihood_maps, "Also compute the B / p_app / p_motion maps");
+  clean->add_option("--threshold", args->threshold,
+                    "MAD threshold for Ω: mean (§4.1.2) or x84 (X-84 rule)")
+      ->check(CLI::IsMember({"mean", "x84"}))
+      ->capture_default_str();
   clean->callback([args, &globals] { runBenchClean(*args, globals); });
   CLI::App* stage2 = bench->add_subcommand(
       "stage2",

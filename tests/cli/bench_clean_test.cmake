@@ -6,12 +6,32 @@ execute_process(COMMAND ${CLI} -q bench clean --frames 6 --width 240 --height 16
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "bench clean failed (${rc}): ${err}")
 endif()
-foreach(row registration "bundle adjust" motion learning "stage 1" "stage 2" total "registration+BA" "peak RSS")
+foreach(row registration "bundle adjust" motion learning "stage 1" "stage 2" total "registration+BA" "peak RSS"
+        "quality (MAD threshold mean)")
   string(FIND "${out}" "${row}" p)
   if(p EQUAL -1)
     message(FATAL_ERROR "bench clean table lacks '${row}':\n${out}")
   endif()
 endforeach()
+# The quality line against the truth for both MAD thresholds. Here (as at 360x240 and 720p) X-84
+# (median + 5.2 MAD-of-MADs) marks a smaller Ω than §4.1.2's mean of the MADs.
+foreach(t mean x84)
+  execute_process(COMMAND ${CLI} --json -q bench clean --frames 6 --width 240 --height 160 --repeat 1 --threshold ${t}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "bench clean --threshold ${t} failed (${rc}): ${err}")
+  endif()
+  string(JSON share_${t} GET "${out}" quality omega_share_percent)
+  string(JSON recall_${t} GET "${out}" quality majority_polluted_recall_percent)
+  string(JSON psnr_${t} GET "${out}" quality psnr_db)
+  message(STATUS "bench clean ${t}: Ω ${share_${t}} %, recall ${recall_${t}} %, PSNR ${psnr_${t}} dB")
+  if(recall_${t} LESS 30 OR psnr_${t} LESS 15)
+    message(FATAL_ERROR "bench clean --threshold ${t}: recall ${recall_${t}} % or PSNR ${psnr_${t}} dB implausible")
+  endif()
+endforeach()
+if(NOT share_x84 LESS share_mean)
+  message(FATAL_ERROR "X-84 Ω (${share_x84} %) should be smaller than the mean rule's (${share_mean} %)")
+endif()
 execute_process(COMMAND ${CLI} --json -q bench stage2 --frames 8 --width 300 --height 200 --repeat 1
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)

@@ -464,8 +464,10 @@ std::vector<int> applyTokenEdits(std::vector<Token>& tokens, const LatticeConstr
 // Texels do not overlap (§5.1 packing): within each component, of two overlapping nodes the
 // weaker (alignment x sqrt(area), the window key of latticeWindows; a node with a pinned edge
 // is never the weaker) is cut out, and each of its links is handed to the stronger node where
-// that slot is free and the new pair does not overlap. Returns the number of nodes cut out.
-int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>& pinned) {
+// that slot is free, the new pair does not overlap and the user did not forbid it (or delete
+// one of its nodes). Returns the number of nodes cut out.
+int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const LatticeConstraints& constraints) {
+  const std::vector<EdgeRef>& pinned = constraints.pinned;
   if (g.kind != TokenKind::Quad) return 0;
   const int n = s.size();
   auto pinnedNode = [&](int v) {
@@ -522,6 +524,12 @@ int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const std::vector<E
         const int from = m < 2 ? winner : w, to = m < 2 ? w : winner;
         if (s.link(from, d) >= 0 || s.reverseLink(to, d) >= 0) continue;
         if (quadsOverlap(g.tokens[static_cast<std::size_t>(from)], g.tokens[static_cast<std::size_t>(to)])) continue;
+        const EdgeRef e{from, to, d};
+        if (std::find(constraints.forbidden.begin(), constraints.forbidden.end(), e) != constraints.forbidden.end())
+          continue;
+        if (std::find_if(constraints.deleted_nodes.begin(), constraints.deleted_nodes.end(),
+                         [&](int x) { return x == from || x == to; }) != constraints.deleted_nodes.end())
+          continue;
         s.setEdge(from, to, d, g.logPairTerm(from, to, d));
       }
       ++cut;
@@ -575,7 +583,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
   res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx, observer);
   res.timings_ms.mcmc = msSince(t0);
 
-  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints.pinned) > 0) {
+  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints) > 0) {
     res.mcmc.best_log_posterior = logPosterior(g, res.mcmc.best);
     // The observer's last snapshot is what lands: the MAP after the overlap cut.
     if (observer)

@@ -34,6 +34,7 @@ void RectangleTokenizerOptions::Check() const {
   require(nms_iou > 0 && nms_iou <= 1, "nms_iou", "must be in (0, 1]");
   require(surround_contrast >= 0 && surround_contrast <= 8, "surround_contrast", "must be in [0, 8]");
   require(std::isfinite(ext_max_gap), "ext_max_gap", "must be finite (< 0 = unlimited)");
+  require(ext_side_support >= 0 && ext_side_support <= 1, "ext_side_support", "must be in [0, 1]");
   for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
 }
 
@@ -425,53 +426,125 @@ namespace {
 std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokenizerOptions& options,
                                      const JobContext& ctx) {
   ctx.setProgress(0.0, "line segments");
-  const std::vector<LineSegment> lines = detectLineSegments(gray, options, ctx);
+  std::vector<LineSegment> lines = detectLineSegments(gray, options, ctx);
   ctx.throwIfCancelled();
   ctx.setProgress(0.4, "rectangle hypotheses");
+  // Longest first: in a pair (i < j) li is then the longer segment, and of several collinear
+  // shorter partners of li the longest (the best line fit) comes first (the deduplication of the
+  // extended hypotheses below keeps the first).
+  std::stable_sort(lines.begin(), lines.end(),
+                   [](const LineSegment& a, const LineSegment& b) { return a.length() > b.length(); });
 
   cv::Mat gx, gy;
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.25);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.25);
   const double maxSide = options.max_side_fraction * std::max(gray.cols, gray.rows);
+  std::vector<cv::Point2d> dirs(lines.size());
+  for (std::size_t i = 0; i < lines.size(); ++i)
+    dirs[i] = (lines[i].b - lines[i].a) / std::max(1e-9, lines[i].length());
+
+  // Side support of the extended hypotheses (RectangleTokenizerOptions::ext_side_support). For
+  // each end point of each segment: the roughly perpendicular segments (|cos| < τ_θ, the
+  // interior-angle tolerance of §5.3.1) whose lines pass within `reach` of it, or within 15 % of
+  // the segment's length (a sill or lintel overhangs the frame's sides by a few px). Only the
+  // extended hypothesis (ours, not the thesis's) is conditioned on it: the pruned ones are
+  // rectangles with only the longer segment's side seen, which on a brick wall are the bulk of
+  // all hypotheses and crowd the windows out of the refined pool (docs/benchmarks.md, issue 4).
+  const double reach = 2.0 + options.refine_radius;
+  std::vector<std::array<std::vector<int>, 2>> perpAt(lines.size());
+  if (options.ext_side_support > 0) {
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const double r = std::max(reach, 0.15 * lines[i].length());
+      for (std::size_t p = 0; p < lines.size(); ++p) {
+        if (std::abs(dirs[i].dot(dirs[p])) >= options.tau_theta) continue;
+        for (int e = 0; e < 2; ++e) {
+          const cv::Point2d x = (e == 0 ? lines[i].a : lines[i].b) - lines[p].centroid;
+          if (std::abs(x.x * dirs[p].y - x.y * dirs[p].x) <= r)
+            perpAt[i][static_cast<std::size_t>(e)].push_back(static_cast<int>(p));
+        }
+      }
+    }
+  }
+  // Do the perpendicular segments at end `e` of segment `l` cover at least ext_side_support of
+  // the side from l's line to the parallel line at signed normal offset `sep`? A segment counts
+  // only if it lies within the side (ends at most `reach` beyond either line): a rectangle's side
+  // ends at its corners, a line crossing the band (a pole, a wall edge, a pilaster) is no side.
+  std::vector<std::pair<double, double>> cover;
+  auto sideSupported = [&](std::size_t l, int e, double sep) {
+    const cv::Point2d nl(-dirs[l].y, dirs[l].x);
+    const double len = std::abs(sep);
+    cover.clear();
+    for (int p : perpAt[l][static_cast<std::size_t>(e)]) {
+      const LineSegment& lp = lines[static_cast<std::size_t>(p)];
+      double t0 = (lp.a - lines[l].a).dot(nl), t1 = (lp.b - lines[l].a).dot(nl);
+      if (sep < 0) t0 = -t0, t1 = -t1;
+      const double lo = std::min(t0, t1), hi = std::max(t0, t1);
+      if (lo < -reach || hi > len + reach) continue;
+      cover.emplace_back(std::max(lo, 0.0), std::min(hi, len));
+    }
+    std::sort(cover.begin(), cover.end());
+    double covered = 0, end = -1e300;  // length of the union of the intervals
+    for (const auto& [a, b] : cover) {
+      if (b <= end) continue;
+      covered += b - std::max(a, end);
+      end = b;
+    }
+    return covered >= options.ext_side_support * len;
+  };
 
   // All pairs of roughly parallel segments: their end points form a quadrilateral that must
   // pass the interior-angle test max |cos θ_l| < τ_θ (§5.3.1).
   std::vector<Token> hyps;
+  std::vector<std::array<cv::Point2d, 2>> extMade;  // far corners of li's extended hypotheses
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (i % 8 == 0) ctx.throwIfCancelled();  // each i pairs with up to thousands of lines
+    extMade.clear();
     const LineSegment& li = lines[i];
-    const cv::Point2d di = (li.b - li.a) / std::max(1e-9, li.length());
+    const cv::Point2d di = dirs[i];
+    const cv::Point2d ni(-di.y, di.x);
     for (std::size_t j = i + 1; j < lines.size(); ++j) {
       const LineSegment& lj = lines[j];
-      cv::Point2d dj = lj.b - lj.a;
-      const double lenj = cv::norm(dj);
-      if (lenj < 1e-9) continue;
-      dj /= lenj;
+      if (lj.length() < 1e-9) continue;
+      const cv::Point2d dj = dirs[j];
       if (std::abs(di.x * dj.y - di.y * dj.x) > options.tau_theta) continue;  // not parallel
       cv::Point2d a2 = lj.a, b2 = lj.b;
       if (di.dot(dj) < 0) std::swap(a2, b2);
       // Separation between the two lines (normal distance of lj's centroid from li).
-      const cv::Point2d w = lj.centroid - li.centroid;
-      const double sep = std::abs(w.x * di.y - w.y * di.x);
+      const double sepSigned = (lj.centroid - li.centroid).dot(ni);
+      const double sep = std::abs(sepSigned);
       if (sep < options.min_side || sep > maxSide) continue;
       // The thesis's hypothesis: the four end points. Edges of a window are often broken (a
       // mullion or sill interrupts the bottom edge, a reflection the side), so the end points
       // of the longer segment projected onto the other line give a second hypothesis: the
       // rectangle the longer side supports. Refinement and ranking decide between them.
-      const LineSegment& lo = li.length() >= lj.length() ? li : lj;
-      const LineSegment& sh = li.length() >= lj.length() ? lj : li;
-      const cv::Point2d ds = (sh.b - sh.a) / std::max(1e-9, sh.length());
-      auto onShort = [&](const cv::Point2d& x) { return sh.centroid + ds * (x - sh.centroid).dot(ds); };
+      // (Sorted longest first: li is the longer segment.)
+      const LineSegment& lo = li;
+      const LineSegment& sh = lj;
+      auto onShort = [&](const cv::Point2d& x) { return sh.centroid + dj * (x - sh.centroid).dot(dj); };
       const std::array<cv::Point2d, 4> ext = {lo.a, lo.b, onShort(lo.b), onShort(lo.a)};
       const std::array<cv::Point2d, 4> c = {li.a, li.b, b2, a2};
       // The extended rectangle has the shorter segment on its side only if that segment lies
       // along the longer one's span: within options.ext_max_gap span lengths of it (see there).
       bool extSupported = false;
       {
-        const cv::Point2d dl = (lo.b - lo.a) / std::max(1e-9, lo.length());
-        const double s0 = (sh.a - lo.a).dot(dl), s1 = (sh.b - lo.a).dot(dl);
+        const double s0 = (sh.a - lo.a).dot(di), s1 = (sh.b - lo.a).dot(di);
         const double inside = std::min(std::max(s0, s1), lo.length()) - std::max(std::min(s0, s1), 0.0);
         extSupported = options.ext_max_gap < 0 || inside > -options.ext_max_gap * lo.length();
+      }
+      // ... and it needs a side of its own (ext_side_support).
+      if (extSupported && options.ext_side_support > 0)
+        extSupported = sideSupported(i, 0, sepSigned) || sideSupported(i, 1, sepSigned);
+      // The extended rectangle depends on the shorter segment only through its line: collinear
+      // partners (the segments of one brick course, the sills of one floor) give the same
+      // rectangle, which the final duplicate suppression (corners within duplicate_distance)
+      // would merge anyway. Made once, from the longest of them.
+      if (extSupported) {
+        for (const auto& m : extMade)
+          if (cv::norm(m[0] - ext[2]) <= options.duplicate_distance &&
+              cv::norm(m[1] - ext[3]) <= options.duplicate_distance) {
+            extSupported = false;
+            break;
+          }
       }
       bool same = !extSupported;
       if (extSupported) {
@@ -487,7 +560,9 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
           const double s = cv::norm(q[(k + 1) % 4] - q[k]);
           ok = s >= options.min_side && s <= maxSide;
         }
-        if (ok) hyps.push_back(tokenFromCorners(q, 0.0));
+        if (!ok) continue;
+        if (variant == 1) extMade.push_back({ext[2], ext[3]});
+        hyps.push_back(tokenFromCorners(q, 0.0));
       }
     }
   }

@@ -57,8 +57,24 @@ struct RectangleTokenizerOptions {
   // best-lattice F1: unlimited 0.82/1.00/0.90/0.95/1.00/0.98/0.93/0.86/0.95/0.98; 1:
   // 0.90/0.90/1.00/1.00/1.00/1.00/1.00/0.97/0.76/0.88 (the brick seeds 1 and 8 >= 0.9); 0: seed 9
   // F1 0. Off by default: at 1, facade_cli_test seed 5 completes 4 false windows (the
-  // best-lattice choice, not the tokens, is what is fragile).
+  // best-lattice choice, not the tokens, is what is fragile). (Numbers before ext_side_support.)
+  // A gap is a poor test of support: a window's sill or top often pairs with the collinear
+  // sill of its neighbour in the row (plaster seed 9 loses 5 of 20 windows' tokens at 1), and a
+  // brick course's segments overlap their neighbours' spans anyway. ext_side_support below
+  // asks for the side instead.
   double ext_max_gap = -1.0;
+  // Side support of the extended hypotheses: the extended rectangle is made only when roughly
+  // perpendicular segments lying within one of its two sides (ending at most 2 + refine_radius
+  // px beyond its corners; at the longer segment's end, or up to 15 % of its length inside it)
+  // cover at least this fraction of that side (0 = no condition). The thesis's hypothesis of
+  // every pair (its four end points, §5.3.1) is made regardless; with the perpendicular support
+  // the extended one is a rectangle with three sides seen. Brick walls are why: their courses
+  // give hundreds of short collinear segments and no vertical ones (a course is 6 px high, the
+  // joints shorter than min_line_pixels), so without it every pair of course segments made an
+  // extended rectangle (`bench facade`, seed 3: 611 k of 630 k hypotheses, 1.8 s of the 2.2 s
+  // of the tokens). Measured, together with the collinear deduplication (tokenizers.cpp), on
+  // synth facades seeds 1-10: see docs/benchmarks.md (issue 4, brick facades).
+  double ext_side_support = 0.7;
   // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
   // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with
   // the others. Coarser edges bridge the breaks fine texture (railings, shutters, mullions) cuts

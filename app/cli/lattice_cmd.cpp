@@ -283,6 +283,7 @@ struct EvalArgs {
   double nms_iou = 1.0;              // RectangleTokenizerOptions::nms_iou
   double surround = 0.0;             // RectangleTokenizerOptions::surround_contrast
   double ext_max_gap = -1.0;         // RectangleTokenizerOptions::ext_max_gap
+  double ext_side_support = lattice::RectangleTokenizerOptions{}.ext_side_support;  // ditto
   std::uint64_t seed = 1;
 };
 
@@ -410,6 +411,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.rectangles.nms_iou = a.nms_iou;
   o.rectangles.surround_contrast = a.surround;
   o.rectangles.ext_max_gap = a.ext_max_gap;
+  o.rectangles.ext_side_support = a.ext_side_support;
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
@@ -552,6 +554,9 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--ext-max-gap", a->ext_max_gap,
                   "Extended-side hypotheses only for segments within this many lengths of each other (< 0 = all)")
         ->capture_default_str();
+    e->add_option("--ext-side-support", a->ext_side_support,
+                  "Extended-side hypotheses only where perpendicular segments cover this fraction of a side (0 = all)")
+        ->check(CLI::Range(0.0, 1.0))->capture_default_str();
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();

@@ -282,6 +282,11 @@ struct EvalArgs {
   std::vector<double> extra_scales;  // multi-scale rectangle hypotheses (RectangleTokenizerOptions)
   double nms_iou = 1.0;              // RectangleTokenizerOptions::nms_iou
   double surround = 0.0;             // RectangleTokenizerOptions::surround_contrast
+  double coverage = lattice::RectangleTokenizerOptions{}.coverage_threshold;  // ... ::coverage_threshold
+  double coverage_power = lattice::RectangleTokenizerOptions{}.coverage_power;
+  double coverage_alignment = lattice::RectangleTokenizerOptions{}.coverage_alignment;
+  double gamma = lattice::ModelOptions{}.gamma;                  // ModelOptions::gamma (5.2)
+  double missing_delta = lattice::ModelOptions{}.missing_delta;  // ModelOptions::missing_delta
   double ext_max_gap = -1.0;         // RectangleTokenizerOptions::ext_max_gap
   std::uint64_t seed = 1;
 };
@@ -409,6 +414,11 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.rectangles.extra_scales = a.extra_scales;
   o.rectangles.nms_iou = a.nms_iou;
   o.rectangles.surround_contrast = a.surround;
+  o.rectangles.coverage_threshold = a.coverage;
+  o.rectangles.coverage_power = a.coverage_power;
+  o.rectangles.coverage_alignment = a.coverage_alignment;
+  o.model.gamma = a.gamma;
+  o.model.missing_delta = a.missing_delta;
   o.rectangles.ext_max_gap = a.ext_max_gap;
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
@@ -549,6 +559,16 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--surround", a->surround,
                   "Exponent of the boundary-vs-surround contrast in the rectangle ranking (0 = mean boundary gradient)")
         ->check(CLI::Range(0.0, 8.0))->capture_default_str();
+    e->add_option("--coverage", a->coverage,
+                  "Edge-coverage threshold of the rectangle ranking, grey levels/px (0 = mean boundary gradient only)")
+        ->check(CLI::Range(0.0, 254.0))->capture_default_str();
+    e->add_option("--coverage-power", a->coverage_power, "Exponent of the edge coverage in the rectangle ranking")
+        ->check(CLI::Range(0.0, 8.0))->capture_default_str();
+    e->add_option("--coverage-alignment", a->coverage_alignment, "Exponent of the edge coverage in Token::alignment")
+        ->check(CLI::Range(0.0, 8.0))->capture_default_str();
+    e->add_option("--gamma", a->gamma, "MRF degree term gamma (thesis eq. 5.2)")->capture_default_str();
+    e->add_option("--missing-delta", a->missing_delta, "MRF delta of a missing neighbour vector (thesis 5.3.2)")
+        ->capture_default_str();
     e->add_option("--ext-max-gap", a->ext_max_gap,
                   "Extended-side hypotheses only for segments within this many lengths of each other (< 0 = all)")
         ->capture_default_str();

@@ -21,8 +21,12 @@ struct Token {
   cv::Point2d center;   // centroid (for quads: mean of the corners)
   double score = 1.0;   // boundary strength in [0, 1]: mean normal gradient on the boundary / 255
   // Edge alignment in [0, 1]: the weakest side's mean normal gradient / 255 (a window is bounded
-  // by edges on all four sides; a quad spanning two windows is not). Ranks lattices (§5.5).
+  // by edges on all four sides; a quad spanning two windows is not), for rectangle tokens times
+  // the edge coverage (RectangleTokenizerOptions::coverage_alignment). Ranks lattices (§5.5).
   double alignment = 1.0;
+  // Edge coverage in [0, 1]: the smallest fraction of a side lying on an image edge (rectangle
+  // tokenizer, RectangleTokenizerOptions::coverage_threshold; 1 when not measured).
+  double coverage = 1.0;
 };
 
 // Axis-aligned quad from a rectangle (x, y, w, h), corners in the order above.

@@ -32,6 +32,9 @@ void RectangleTokenizerOptions::Check() const {
   require(duplicate_distance >= 0, "duplicate_distance", "must be >= 0");
   require(duplicate_fraction >= 0 && duplicate_fraction < 0.5, "duplicate_fraction", "must be in [0, 0.5)");
   require(nms_iou > 0 && nms_iou <= 1, "nms_iou", "must be in (0, 1]");
+  require(coverage_threshold >= 0 && coverage_threshold < 255, "coverage_threshold", "must be in [0, 255)");
+  require(coverage_power >= 0 && coverage_power <= 8, "coverage_power", "must be in [0, 8]");
+  require(coverage_alignment >= 0 && coverage_alignment <= 8, "coverage_alignment", "must be in [0, 8]");
   require(surround_contrast >= 0 && surround_contrast <= 8, "surround_contrast", "must be in [0, 8]");
   require(std::isfinite(ext_max_gap), "ext_max_gap", "must be finite (< 0 = unlimited)");
   for (double f : extra_scales) require(f >= 0.1 && f < 1.0, "extra_scales", "each must be in [0.1, 1)");
@@ -91,23 +94,50 @@ float bilinear(const cv::Mat& m, double x, double y) {
          fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
 
-// Mean |grad I . n| along segment p->q (n its unit normal), shifted by `shift` along n.
+// Mean |grad I . n| along segment p->q (n its unit normal), shifted by `shift` along n. With
+// `coverage` set, also the fraction of the samples whose |grad I . n| exceeds `threshold` —
+// or, given ax, ay (|gx|, |gy| max-filtered, coverageImages), whose ax |n.x| + ay |n.y| does.
 double sideGradient(const cv::Mat& gx, const cv::Mat& gy, cv::Point2d p, cv::Point2d q,
-                    double shift) {
+                    double shift, const cv::Mat* ax = nullptr, const cv::Mat* ay = nullptr,
+                    double threshold = 0.0, double* coverage = nullptr) {
   const cv::Point2d d = q - p;
   const double len = cv::norm(d);
-  if (len < 1e-9) return 0.0;
+  if (len < 1e-9) {
+    if (coverage) *coverage = 0.0;
+    return 0.0;
+  }
   const cv::Point2d u = d / len;
   const cv::Point2d n(-u.y, u.x);
   p += n * shift;
   const int samples = std::clamp(static_cast<int>(len), 2, 40);
+  const bool tolerant = coverage && ax && ay;
   double sum = 0.0;
+  int on = 0;
   for (int s = 0; s < samples; ++s) {
     const double f = (s + 0.5) / samples;
     const cv::Point2d x = p + d * f;
-    sum += std::abs(bilinear(gx, x.x, x.y) * n.x + bilinear(gy, x.x, x.y) * n.y);
+    const double g = std::abs(bilinear(gx, x.x, x.y) * n.x + bilinear(gy, x.x, x.y) * n.y);
+    sum += g;
+    if (tolerant)
+      on += bilinear(*ax, x.x, x.y) * std::abs(n.x) + bilinear(*ay, x.x, x.y) * std::abs(n.y) > threshold;
+    else
+      on += g > threshold;
   }
+  if (coverage) *coverage = static_cast<double>(on) / samples;
   return sum / samples;
+}
+
+// |gx| and |gy| max-filtered over 5 x 5: before refinement the edge coverage (quadScore) looks
+// for an edge within 2 px of a side. A step edge's gradient is only ~2 px wide, and an
+// unrefined hypothesis (the end points of two segments, §5.3.1) can sit a pixel or two off its
+// edges: measured on the side itself a window's coverage could be 0 and the window never
+// refined (test LatticeTokens.EdgeCoverageRanksWindowsOverQuadsSpanningSeveral: 25 of 30
+// windows tokenized). Refined quads sit on their edges and are measured exactly (the tolerant
+// measure after refinement too: synthetic facade seeds 3/4 F1 0.93/0.98 -> 0.88/0.88).
+void coverageImages(const cv::Mat& gx, const cv::Mat& gy, cv::Mat& ax, cv::Mat& ay) {
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5));
+  cv::dilate(cv::abs(gx), ax, k);
+  cv::dilate(cv::abs(gy), ay, k);
 }
 
 bool intersectLines(cv::Point2d p1, cv::Point2d d1, cv::Point2d p2, cv::Point2d d2,
@@ -132,14 +162,28 @@ double maxAbsCos(const std::array<cv::Point2d, 4>& c) {
   return worst;
 }
 
-double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t, double* weakest = nullptr) {
-  double s = 0.0, lo = 1e300;
+// Mean boundary gradient / 255 (§5.3.1). `weakest`: the weakest side's mean / 255. `coverage`
+// (with threshold > 0): the edge coverage, the smallest fraction over the 4 sides of a side's
+// samples with a normal gradient above `threshold` (grey levels per px) within 2 px (ax, ay:
+// coverageImages) — how much of each side actually lies on an image edge. Beyond §5.3.1: the mean gradient is earned just as well by a
+// strong edge over half of each side, and on real facades the quads spanning a window column
+// (long sides on the jambs of two windows, across the bare wall between floors), joining one
+// window's top to the next one's bottom, or spanning railing bars then outrank the windows,
+// whose frames are edged all round (CMP, 10 facades, token recall of the top 700 under IoU-0.6
+// suppression: 0.66 by mean gradient, 0.81 by mean gradient x coverage at threshold 10).
+double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t, double* weakest = nullptr,
+                 const cv::Mat* ax = nullptr, const cv::Mat* ay = nullptr, double threshold = 0.0,
+                 double* coverage = nullptr) {
+  double s = 0.0, lo = 1e300, cov = 1.0;
   for (int k = 0; k < 4; ++k) {
-    const double g = sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0);
+    double c = 1.0;
+    const double g = sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0, ax, ay, threshold, coverage ? &c : nullptr);
     s += g;
     lo = std::min(lo, g);
+    cov = std::min(cov, c);
   }
   if (weakest) *weakest = std::min(1.0, lo / 255.0);
+  if (coverage) *coverage = cov;
   return std::min(1.0, s / (4.0 * 255.0));
 }
 
@@ -261,13 +305,21 @@ std::vector<Token> suppressOverlaps(const std::vector<Token>& sorted, double iou
   return out;
 }
 
-// The hypothesis ranking: the mean boundary gradient g_b of §5.3.1, optionally times the
+// The hypothesis ranking: the mean boundary gradient g_b of §5.3.1, times the edge coverage c
+// (quadScore; stored in Token::coverage) to the power options.coverage_power, and the weakest
+// side (Token::alignment) times c^coverage_alignment; optionally times the
 // boundary-vs-surround contrast (g_b / (g_b + g_r))^p, g_r the mean gradient magnitude in a
 // ring outside the quad (0.25 to 0.75 of its smaller side away): a window sits in smooth wall,
 // a pane or a railing bar next to more edges. p = options.surround_contrast (0 = the thesis).
-double windowScore(const cv::Mat& gx, const cv::Mat& gy, const cv::Mat& integral, const Token& t,
-                   const RectangleTokenizerOptions& options, double* weakest) {
-  const double gb = quadScore(gx, gy, t, weakest);
+double windowScore(const cv::Mat& gx, const cv::Mat& gy, const cv::Mat* ax, const cv::Mat* ay,
+                   const cv::Mat& integral, Token& t, const RectangleTokenizerOptions& options,
+                   double* weakest) {
+  const bool cov = options.coverage_threshold > 0;
+  double gb = quadScore(gx, gy, t, weakest, ax, ay, options.coverage_threshold, cov ? &t.coverage : nullptr);
+  if (cov) {
+    gb *= std::pow(t.coverage, options.coverage_power);
+    if (weakest) *weakest *= std::pow(t.coverage, options.coverage_alignment);
+  }
   const double p = options.surround_contrast;
   if (p <= 0) return gb;
   const double s = std::min(tokenWidth(t), tokenHeight(t));
@@ -496,9 +548,12 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
     cv::Mat mag = cv::abs(gx) + cv::abs(gy);
     cv::integral(mag, integral, CV_64F);
   }
+  cv::Mat ax, ay;
+  if (options.coverage_threshold > 0) coverageImages(gx, gy, ax, ay);
   for (std::size_t i = 0; i < hyps.size(); ++i) {
     if (i % 256 == 0) ctx.throwIfCancelled();  // thousands of hypotheses on a facade
-    hyps[i].score = windowScore(gx, gy, integral, hyps[i], options, nullptr);
+    hyps[i].score = windowScore(gx, gy, ax.empty() ? nullptr : &ax, ay.empty() ? nullptr : &ay, integral, hyps[i],
+                                options, nullptr);
   }
   std::sort(hyps.begin(), hyps.end(),
             [](const Token& a, const Token& b) { return a.score > b.score; });
@@ -518,7 +573,7 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
     t = tokenFromCorners(t.quad, 0.0);
     if (maxAbsCos(t.quad) >= options.tau_theta) continue;
     if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-    t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
+    t.score = windowScore(gx, gy, nullptr, nullptr, integral, t, options, &t.alignment);
     refined.push_back(t);
   }
   return refined;
@@ -557,7 +612,7 @@ std::vector<Token> rectangleTokens(const cv::Mat& image, const RectangleTokenize
         t = tokenFromCorners(t.quad, 0.0);
         if (maxAbsCos(t.quad) >= options.tau_theta) continue;
         if (tokenWidth(t) < options.min_side || tokenHeight(t) < options.min_side) continue;
-            t.score = windowScore(gx, gy, integral, t, options, &t.alignment);
+            t.score = windowScore(gx, gy, nullptr, nullptr, integral, t, options, &t.alignment);
         refined.push_back(t);
       }
     }

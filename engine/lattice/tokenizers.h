@@ -45,6 +45,20 @@ struct RectangleTokenizerOptions {
   // tokens the pane lattices of the synthetic facades outrank the window lattice (seed 4 or 6
   // F1 0 at 0.6 / 0.7), and on CMP the F1 gain is within the MCMC's variation (0.22-0.25).
   double nms_iou = 1.0;
+  // Edge coverage (tokenizers.cpp, quadScore; beyond §5.3.1): c = the smallest fraction, over
+  // the 4 sides, of a side's samples whose normal gradient exceeds coverage_threshold (grey
+  // levels per px; 0 = off: the thesis's mean boundary gradient, Token::coverage stays 1).
+  // The ranking score is the mean boundary gradient x c^coverage_power, and Token::alignment
+  // (the weakest side, which ranks lattices and resolves overlapping windows, §5.5) is
+  // multiplied by c^coverage_alignment: a quad half on an edge (spanning two windows of a
+  // column, or railing bars) is a worse window than a fully edged frame of weaker contrast.
+  // Before refinement the edge is looked for within 2 px of the side, after it on the side.
+  // CMP 35 facades, seed 1, window F1: 0.195 (off) -> 0.291 (ranking only) -> 0.329 (ranking and
+  // alignment) -> 0.351 (2 px tolerance before refinement); synthetic facades seeds 1-10, F1 of
+  // every lattice's windows 0.45 -> 0.89 (best lattice: 0.94 -> 0.91, seeds 3-6 >= 0.92).
+  double coverage_threshold = 10.0;
+  double coverage_power = 1.0;
+  double coverage_alignment = 1.0;
   // Exponent p of the boundary-vs-surround contrast in the ranking (windowScore in
   // tokenizers.cpp); 0 = the thesis's mean boundary gradient. CMP 30: F1 0.229 -> 0.204..0.247
   // (depending on the detection rule), synthetic seeds 4 and 6 drop below 0.9: off by default.

@@ -15,6 +15,7 @@
 
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
+#include "engine/geometry/polygon.h"
 #include "engine/lattice/lattice.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/render.h"
@@ -830,6 +831,76 @@ TEST(LatticeTokens, SuppressionLeavesNoOverlapAboveTheThreshold) {
   EXPECT_EQ(worse, 0);
   o.nms_iou = 0.0;
   EXPECT_THROW(o.Check(), OptionError);
+}
+
+
+// Edge coverage (RectangleTokenizerOptions::coverage_threshold, tokenizers.cpp quadScore): a
+// rectified facade of 5 x 6 dark two-pane windows on plaster, close together. A quad spanning
+// two or three windows of a row (top and bottom sides on the windows' tops and bottoms, across
+// the bare wall between them) or two floors of a column has nearly a window's mean boundary
+// gradient (§5.3.1), and being larger it wins the overlap with the windows it spans (the window
+// key alignment x sqrt(area) of latticeWindows / allLatticeWindows): by mean gradient alone the
+// detections were such spanning quads (seen in the overlays). With the coverage (the smallest
+// fraction of a side on an edge) in the ranking and in Token::alignment, every window is a
+// token and beats every spanning quad that contains it.
+TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
+  cv::RNG rng(7);
+  cv::Mat img(560, 600, CV_8UC3);
+  rng.fill(img, cv::RNG::NORMAL, cv::Scalar::all(175), cv::Scalar::all(6));
+  std::vector<cv::Rect2d> truth;
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 6; ++c) {
+      const int w = 40 + static_cast<int>(rng.uniform(-2, 3)), h = 70 + static_cast<int>(rng.uniform(-2, 3));
+      const cv::Rect rect(40 + 90 * c + static_cast<int>(rng.uniform(-2, 3)), 40 + 98 * r, w, h);
+      cv::rectangle(img, rect, cv::Scalar::all(70 + rng.uniform(-8, 8)), cv::FILLED);
+      // A mullion (two panes), lighter than the glass.
+      cv::line(img, {rect.x + w / 2, rect.y}, {rect.x + w / 2, rect.y + h - 1}, cv::Scalar::all(150), 2);
+      truth.emplace_back(rect.x, rect.y, rect.width, rect.height);
+    }
+  auto key = [](const Token& t) { return t.alignment * std::sqrt(tokenWidth(t) * tokenHeight(t)); };
+  struct Stats {
+    int windows = 0, spanning = 0, spanningWins = 0;
+  };
+  auto measure = [&](const RectangleTokenizerOptions& o) {
+    const std::vector<Token> toks = rectangleTokens(img, o);
+    Stats st;
+    std::vector<double> bestKey(truth.size(), -1.0);  // best key of a token on each window
+    for (std::size_t k = 0; k < truth.size(); ++k)
+      for (const Token& t : toks)
+        if (quadIoU(t.quad, truth[k]) >= 0.5) bestKey[k] = std::max(bestKey[k], key(t));
+    for (double b : bestKey) st.windows += b >= 0;
+    for (const Token& t : toks) {
+      geom::Polygon p;
+      p.points.assign(t.quad.begin(), t.quad.end());
+      std::vector<std::size_t> inside;
+      for (std::size_t k = 0; k < truth.size(); ++k)
+        if (geom::contains(p, cv::Point2d(truth[k].x + 0.5 * truth[k].width, truth[k].y + 0.5 * truth[k].height)))
+          inside.push_back(k);
+      if (inside.size() < 2) continue;
+      ++st.spanning;
+      bool wins = false;  // beats the window token of one of the windows it spans
+      for (std::size_t k : inside) wins = wins || key(t) > bestKey[k];
+      st.spanningWins += wins;
+    }
+    return st;
+  };
+  RectangleTokenizerOptions o;
+  o.tau_theta = 0.1;  // rectified
+  const Stats cov = measure(o);
+  o.coverage_threshold = 0.0;  // mean boundary gradient only (§5.3.1)
+  const Stats mean = measure(o);
+  std::printf("[coverage] %zu windows: coverage: %d windows tokenized, %d spanning quads, %d beat a window; "
+              "mean gradient only: %d, %d, %d\n", truth.size(), cov.windows, cov.spanning, cov.spanningWins,
+              mean.windows, mean.spanning, mean.spanningWins);
+  // Measured: coverage 30 of 30 windows tokenized, 97 spanning quads, 0 beat a window; mean
+  // gradient only 30, 124, 41.
+  EXPECT_EQ(cov.windows, static_cast<int>(truth.size()));
+  EXPECT_EQ(cov.spanningWins, 0);
+  EXPECT_GT(mean.spanningWins, 0);  // the failure the coverage removes
+  for (const Token& t : rectangleTokens(img, RectangleTokenizerOptions{})) {  // coverage in [0, 1]
+    EXPECT_GE(t.coverage, 0.0);
+    EXPECT_LE(t.coverage, 1.0);
+  }
 }
 
 }  // namespace

@@ -53,10 +53,17 @@ struct RectangleTokenizerOptions {
   // multiplied by c^coverage_alignment: a quad half on an edge (spanning two windows of a
   // column, or railing bars) is a worse window than a fully edged frame of weaker contrast.
   // Before refinement the edge is looked for within 2 px of the side, after it on the side.
-  // CMP 35 facades, seed 1, window F1: 0.195 (off) -> 0.291 (ranking only) -> 0.329 (ranking and
-  // alignment) -> 0.351 (2 px tolerance before refinement); synthetic facades seeds 1-10, F1 of
-  // every lattice's windows 0.45 -> 0.89 (best lattice: 0.94 -> 0.91, seeds 3-6 >= 0.92).
-  double coverage_threshold = 10.0;
+  // At threshold 10: CMP 35 facades, seed 1, window F1 0.195 (off) -> 0.291 (ranking only) ->
+  // 0.329 (ranking and alignment) -> 0.351 (2 px tolerance before refinement); synthetic
+  // facades seeds 1-10, F1 of every lattice's windows 0.45 -> 0.89 (best lattice 0.94 -> 0.91).
+  // Opt-in (`eval lattice --coverage 10`): on by default, the synthetic bars hold (lattice_test
+  // facade seeds 3-6 F1 0.92 / 0.93 / 1.00 / 0.95, facade_cli_test) but ui_facade_test
+  // splitEditorAddsAndRemovesSplits fails: on its facade (3 x 4, seed 3) the glass next to
+  // window 0's left jamb is light (a reflection), that side's coverage is low, and the lattice
+  // takes the 2/3-width quad from the reflection's edge to the right jamb as window 0 (IoU 0.6);
+  // the split test then works on a different pane layout. Thresholds 6 / 14, or a 1 px
+  // tolerance after refinement, keep window 0 whole but drop facade seed 4 below 0.9.
+  double coverage_threshold = 0.0;
   double coverage_power = 1.0;
   double coverage_alignment = 1.0;
   // Exponent p of the boundary-vs-surround contrast in the ranking (windowScore in

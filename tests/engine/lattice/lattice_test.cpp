@@ -841,8 +841,8 @@ TEST(LatticeTokens, SuppressionLeavesNoOverlapAboveTheThreshold) {
 // gradient (§5.3.1), and being larger it wins the overlap with the windows it spans (the window
 // key alignment x sqrt(area) of latticeWindows / allLatticeWindows): by mean gradient alone the
 // detections were such spanning quads (seen in the overlays). With the coverage (the smallest
-// fraction of a side on an edge) in the ranking and in Token::alignment, every window is a
-// token and beats every spanning quad that contains it.
+// fraction of a side on an edge, coverage_threshold 10, opt-in) in the ranking and in
+// Token::alignment, every window is a token and beats every spanning quad that contains it.
 TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
   cv::RNG rng(7);
   cv::Mat img(560, 600, CV_8UC3);
@@ -886,6 +886,7 @@ TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
   };
   RectangleTokenizerOptions o;
   o.tau_theta = 0.1;  // rectified
+  o.coverage_threshold = 10.0;  // opt-in (tokenizers.h)
   const Stats cov = measure(o);
   o.coverage_threshold = 0.0;  // mean boundary gradient only (§5.3.1)
   const Stats mean = measure(o);
@@ -897,10 +898,12 @@ TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
   EXPECT_EQ(cov.windows, static_cast<int>(truth.size()));
   EXPECT_EQ(cov.spanningWins, 0);
   EXPECT_GT(mean.spanningWins, 0);  // the failure the coverage removes
-  for (const Token& t : rectangleTokens(img, RectangleTokenizerOptions{})) {  // coverage in [0, 1]
+  o.coverage_threshold = 10.0;
+  for (const Token& t : rectangleTokens(img, o)) {  // coverage in [0, 1]
     EXPECT_GE(t.coverage, 0.0);
     EXPECT_LE(t.coverage, 1.0);
   }
+  for (const Token& t : rectangleTokens(img, RectangleTokenizerOptions{})) EXPECT_EQ(t.coverage, 1.0);  // off
 }
 
 }  // namespace

@@ -164,20 +164,23 @@ double maxAbsCos(const std::array<cv::Point2d, 4>& c) {
 
 // Mean boundary gradient / 255 (§5.3.1). `weakest`: the weakest side's mean / 255. `coverage`
 // (with threshold > 0): the edge coverage, the smallest fraction over the 4 sides of a side's
-// samples with a normal gradient above `threshold` (grey levels per px) within 2 px (ax, ay:
-// coverageImages) — how much of each side actually lies on an image edge. Beyond §5.3.1: the mean gradient is earned just as well by a
-// strong edge over half of each side, and on real facades the quads spanning a window column
+// samples with a normal gradient above `threshold` (grey levels per px) — on the side, or
+// within 2 px given ax, ay (coverageImages): how much of each side actually lies on an image
+// edge. Beyond §5.3.1: the mean gradient is earned just as well by a strong edge over half of
+// each side, and on real facades the quads spanning a window column
 // (long sides on the jambs of two windows, across the bare wall between floors), joining one
 // window's top to the next one's bottom, or spanning railing bars then outrank the windows,
 // whose frames are edged all round (CMP, 10 facades, token recall of the top 700 under IoU-0.6
-// suppression: 0.66 by mean gradient, 0.81 by mean gradient x coverage at threshold 10).
+// suppression: 0.66 by mean gradient, 0.81 by mean gradient x coverage at threshold 10,
+// measured on the side).
 double quadScore(const cv::Mat& gx, const cv::Mat& gy, const Token& t, double* weakest = nullptr,
                  const cv::Mat* ax = nullptr, const cv::Mat* ay = nullptr, double threshold = 0.0,
                  double* coverage = nullptr) {
   double s = 0.0, lo = 1e300, cov = 1.0;
   for (int k = 0; k < 4; ++k) {
     double c = 1.0;
-    const double g = sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0, ax, ay, threshold, coverage ? &c : nullptr);
+    const double g =
+        sideGradient(gx, gy, t.quad[k], t.quad[(k + 1) % 4], 0.0, ax, ay, threshold, coverage ? &c : nullptr);
     s += g;
     lo = std::min(lo, g);
     cov = std::min(cov, c);

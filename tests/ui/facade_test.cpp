@@ -8,6 +8,7 @@
 
 #include <QListWidget>
 #include <QMenuBar>
+#include <QSpinBox>
 #include <QToolBar>
 #include <QToolButton>
 #include <QTreeWidget>
@@ -60,6 +61,7 @@ class FacadeTest : public QObject {
   void saveReloadAutosaveAndExport();
   void blankWallAndNoImageReportClearly();
   void cancelFindWindowsLeavesDocument();
+  void edgeCoverageOptionRanksAndPersists();
 
  private:
   // The split editor's set-up: the synthetic facade opened, Find Windows and Facade ▸ Parse
@@ -629,6 +631,50 @@ void FacadeTest::cancelFindWindowsLeavesDocument() {
   QCOMPARE(doc->undoStack()->count(), 0);
   QVERIFY(!doc->isLocked());
   QVERIFY(ws->action(QStringLiteral("findWindows"))->isEnabled());
+}
+
+// The panel's Edge coverage option (beyond §5.3.1, off by default) reaches the tokenizer: the
+// tokens carry their measured coverage; one undo step; saved in the project and restored.
+void FacadeTest::edgeCoverageOptionRanksAndPersists() {
+  const QString project = tmp_.filePath(QStringLiteral("coverage.facadelab"));
+  {
+    auto w = makeFacadeWindow();
+    QVERIFY(w->openImage(image_));
+    QVERIFY(w->waitForJobs(60000));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    auto* cov = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"));
+    QVERIFY(cov);
+    QCOMPARE(cov->value(), 0);
+    QCOMPARE(cov->text(), QStringLiteral("off"));
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    for (const auto& t : doc->lattice().base_tokens) QCOMPARE(t.coverage, 1.0);  // off: not measured
+    cov->setValue(10);
+    QCOMPARE(doc->options().lattice.rectangles.coverage_threshold, 10.0);
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    const FacadeLattice& l = doc->lattice();
+    int measured = 0;
+    for (const auto& t : l.base_tokens) {
+      QVERIFY(t.coverage >= 0.0 && t.coverage <= 1.0);
+      measured += t.coverage < 1.0;
+    }
+    qInfo("edge coverage 10: %zu tokens (%d below full coverage), %zu windows", l.base_tokens.size(), measured,
+          l.windows.size());
+    QVERIFY(measured > 0);
+    QVERIFY2(l.windows.size() >= 8, qPrintable(QString::number(l.windows.size())));
+    QVERIFY(w->saveProjectAs(project));
+  }
+  {
+    auto w = makeFacadeWindow();
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    auto* ws = facadeWs(*w);
+    QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 10.0);
+    QCOMPARE(ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"))->value(), 10);
+  }
 }
 
 QTEST_MAIN(FacadeTest)

@@ -583,6 +583,7 @@ nlohmann::json FacadeOptions::latticeJson() const {
   return {{"tokenizer", lat::toString(lattice.tokenizer)},
           {"max_rectangles", lattice.rectangles.max_rectangles},
           {"tau_theta", lattice.rectangles.tau_theta},
+          {"edge_coverage", lattice.rectangles.coverage_threshold},
           {"iterations", lattice.mcmc.iterations},
           {"burn_in", lattice.mcmc.burn_in},
           {"seed", lattice.mcmc.seed},
@@ -610,6 +611,8 @@ FacadeOptions FacadeOptions::fromJson(const nlohmann::json& l, const nlohmann::j
     }
     o.lattice.rectangles.max_rectangles = numberAt<int>(l, "max_rectangles", o.lattice.rectangles.max_rectangles, w);
     o.lattice.rectangles.tau_theta = numberAt<double>(l, "tau_theta", o.lattice.rectangles.tau_theta, w);
+    o.lattice.rectangles.coverage_threshold =
+        numberAt<double>(l, "edge_coverage", o.lattice.rectangles.coverage_threshold, w);
     o.lattice.mcmc.iterations = numberAt<int>(l, "iterations", o.lattice.mcmc.iterations, w);
     o.lattice.mcmc.burn_in = numberAt<int>(l, "burn_in", o.lattice.mcmc.burn_in, w);
     o.lattice.mcmc.seed = numberAt<std::uint64_t>(l, "seed", o.lattice.mcmc.seed, w);

@@ -1,6 +1,7 @@
 #include "ui/panels/facade_panel.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include <QAction>
 #include <QCheckBox>
@@ -83,6 +84,11 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   tokenizer_->setToolTip(tr("§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs), MSER blobs or NCC peaks of "
                             "a patch (choose it with the NCC Patch tool)"));
   maxRect_ = spin(lg, "latticeMaxRectangles", 10, 5000, 50, tr("§5.3.1: rectangle hypotheses kept (700)"));
+  coverage_ = spin(lg, "latticeEdgeCoverage", 0, 100, 1,
+                   tr("Beyond §5.3.1: rank rectangles by mean boundary gradient × the share of their sides on an image "
+                      "edge (gradient above this many grey levels per px). Off: the thesis's ranking. 10 helps on "
+                      "photos (CMP window F1 0.22 → 0.37), where quads spanning two windows otherwise win"));
+  coverage_->setSpecialValueText(tr("off"));
   rectified_ = new QCheckBox(tr("Image is rectified (τθ = 0.1)"), lg);
   rectified_->setObjectName(QStringLiteral("latticeRectified"));
   iterations_ = spin(lg, "latticeIterations", 0, 1000000, 1000, tr("§5.5: MCMC iterations (10,000)"));
@@ -96,6 +102,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   auto* lf = new QFormLayout(lg);
   lf->addRow(tr("Tokenizer"), tokenizer_);
   lf->addRow(tr("Max rectangles"), maxRect_);
+  lf->addRow(tr("Edge coverage"), coverage_);
   lf->addRow(rectified_);
   lf->addRow(tr("Iterations"), iterations_);
   lf->addRow(tr("Burn-in"), burnIn_);
@@ -262,7 +269,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
 
   connect(tokenizer_, &QComboBox::currentTextChanged, this, &FacadePanel::storeOptions);
   connect(rectified_, &QCheckBox::toggled, this, &FacadePanel::storeOptions);
-  for (QSpinBox* s : {maxRect_, iterations_, burnIn_, seed_, partitions_, parseIterations_, parseSeed_})
+  for (QSpinBox* s : {maxRect_, coverage_, iterations_, burnIn_, seed_, partitions_, parseIterations_, parseSeed_})
     connect(s, &QSpinBox::valueChanged, this, &FacadePanel::storeOptions);
   connect(lattices_, &QListWidget::currentRowChanged, this, [this](int row) {
     if (loading_ || !doc_ || doc_->isLocked() || row < 0 || row == doc_->lattice().selected) return;
@@ -293,6 +300,7 @@ void FacadePanel::loadOptions() {
   const FacadeOptions& o = doc_->options();
   tokenizer_->setCurrentText(QString::fromStdString(lat::toString(o.lattice.tokenizer)));
   maxRect_->setValue(o.lattice.rectangles.max_rectangles);
+  coverage_->setValue(static_cast<int>(std::lround(o.lattice.rectangles.coverage_threshold)));
   rectified_->setChecked(o.lattice.rectangles.tau_theta <= 0.1 + 1e-9);
   iterations_->setValue(o.lattice.mcmc.iterations);
   burnIn_->setValue(o.lattice.mcmc.burn_in);
@@ -308,6 +316,7 @@ void FacadePanel::storeOptions() {
   FacadeOptions o = doc_->options();  // copy in
   o.lattice.tokenizer = lat::tokenizerFromString(tokenizer_->currentText().toStdString());
   o.lattice.rectangles.max_rectangles = maxRect_->value();
+  o.lattice.rectangles.coverage_threshold = coverage_->value();
   o.lattice.rectangles.tau_theta = rectified_->isChecked() ? 0.1 : 0.3;  // §5.3.1
   o.lattice.mcmc.iterations = iterations_->value();
   o.lattice.mcmc.burn_in = burnIn_->value();

@@ -61,6 +61,7 @@ class FacadePanel : public QWidget {
   QLabel* info_;
   QComboBox* tokenizer_;
   QSpinBox* maxRect_;
+  QSpinBox* coverage_;  // RectangleTokenizerOptions::coverage_threshold, 0 = off
   QCheckBox* rectified_;
   QSpinBox* iterations_;
   QSpinBox* burnIn_;

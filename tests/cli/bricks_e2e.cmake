@@ -66,22 +66,17 @@ if(spans LESS 2)
 endif()
 message(STATUS "bricks: ${rows} rows, row 10 has ${spans} spans")
 
-# A mask of another size: exit 1 naming the mask, nothing written.
+# A bad mask: exit 1, the message contains `needle`, nothing written.
+function(expect_refused mask needle what)
+  execute_process(COMMAND ${CLI} -q bricks ${scene}/image.png --mask ${mask} --out ${WORK}/bricks/bad
+                  RESULT_VARIABLE rc ERROR_VARIABLE err)
+  string(FIND "${err}" "${needle}" p)
+  if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/bricks/bad)
+    message(FATAL_ERROR "${what} should exit 1 with '${needle}' and write nothing, got ${rc}: ${err}")
+  endif()
+endfunction()
 execute_process(COMMAND ${CLI} -q synth facade --seed 3 --width 400 --height 300 --out ${WORK}/bricks/small
                 RESULT_VARIABLE rc)
-execute_process(COMMAND ${CLI} -q bricks ${scene}/image.png --mask ${WORK}/bricks/small/wall_mask.png
-                        --out ${WORK}/bricks/bad
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-string(FIND "${err}" "small/wall_mask.png" p)
-if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/bricks/bad)
-  message(FATAL_ERROR "a mask of the wrong size should exit 1 naming it and write nothing, got ${rc}: ${err}")
-endif()
-# A mask with too little wall: exit 1, "too little wall", nothing written.
+expect_refused(${WORK}/bricks/small/wall_mask.png "small/wall_mask.png" "a mask of the wrong size")
 file(COPY ${scene}/occluder_mask.png DESTINATION ${WORK}/bricks/empty_mask)  # no occluders: all black
-execute_process(COMMAND ${CLI} -q bricks ${scene}/image.png --mask ${WORK}/bricks/empty_mask/occluder_mask.png
-                        --out ${WORK}/bricks/bad
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-string(FIND "${err}" "too little wall" p)
-if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/bricks/bad)
-  message(FATAL_ERROR "an empty mask should exit 1 with 'too little wall' and write nothing, got ${rc}: ${err}")
-endif()
+expect_refused(${WORK}/bricks/empty_mask/occluder_mask.png "too little wall" "an empty mask")

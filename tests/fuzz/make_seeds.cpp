@@ -14,9 +14,7 @@
 
 #include <charconv>
 
-#include <cpl_conv.h>  // CPLFree
 #include <gdal.h>
-#include <ogr_srs_api.h>
 
 #include "engine/grammar/parser.h"
 #include "engine/grammar/split_grammar.h"
@@ -27,6 +25,7 @@
 #include "engine/lattice/lattice.h"
 #include "engine/synth/aerial.h"
 #include "engine/synth/facade.h"
+#include "tests/engine/aerial/aerial_test_util.h"  // setEpsg
 #include "tests/fuzz/fuzz_common.h"
 
 namespace fs = std::filesystem;
@@ -131,15 +130,7 @@ void writeTiff(const fs::path& p, const cv::Mat& bgr, const double* gt, const ch
                                bgr.rows, 3, GDT_Byte, nullptr);
   FUZZ_CHECK(ds != nullptr);
   if (gt) GDALSetGeoTransform(ds, const_cast<double*>(gt));
-  if (crs) {
-    OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
-    OSRSetFromUserInput(srs, crs);
-    char* wkt = nullptr;
-    OSRExportToWkt(srs, &wkt);
-    GDALSetProjection(ds, wkt);
-    CPLFree(wkt);
-    OSRDestroySpatialReference(srs);
-  }
+  if (crs) fl::aerial::test::setEpsg(ds, crs);
   std::vector<unsigned char> band(bgr.total());
   for (int b = 0; b < 3; ++b) {
     for (int y = 0; y < bgr.rows; ++y)

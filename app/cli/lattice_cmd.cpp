@@ -297,11 +297,112 @@ struct EvalArgs {
   double coverage_power = lattice::RectangleTokenizerOptions{}.coverage_power;
   double coverage_alignment = lattice::RectangleTokenizerOptions{}.coverage_alignment;
   double gamma = lattice::ModelOptions{}.gamma;                  // ModelOptions::gamma (5.2)
+  double beta = lattice::ModelOptions{}.beta;                    // ModelOptions::beta (δ)
   double missing_delta = lattice::ModelOptions{}.missing_delta;  // ModelOptions::missing_delta
   double ext_max_gap = -1.0;         // RectangleTokenizerOptions::ext_max_gap
   double ext_side_support = lattice::RectangleTokenizerOptions{}.ext_side_support;  // ditto
   std::uint64_t seed = 1;
+  bool diagnose = false;  // per image: where the truth's neighbour pairs are lost (diagnosePairs)
 };
+
+// --diagnose: the truth windows' neighbour pairs (the nearest annotated window to the right
+// with overlapping rows, the nearest above with overlapping columns) followed through the
+// grouping: both windows tokenized (a token at IoU >= min_iou), a token pair among the
+// candidate edges (eq. 5.4, max_candidates per node), and linked in the MAP state; with the
+// best such pair's log B and its XC share. Tells the tokens, the candidates and the posterior
+// apart as the cause of a low node recall.
+struct PairDiagnosis {
+  int pairs = 0, tokenized = 0, candidate = 0, linked = 0;
+  double sumLogB = 0, sumLogXc = 0, sumLogCol = 0, sumLogCr = 0, sumLogDh = 0;
+  PairDiagnosis& operator+=(const PairDiagnosis& o) {
+    pairs += o.pairs; tokenized += o.tokenized; candidate += o.candidate; linked += o.linked;
+    sumLogB += o.sumLogB; sumLogXc += o.sumLogXc;
+    sumLogCol += o.sumLogCol; sumLogCr += o.sumLogCr; sumLogDh += o.sumLogDh;
+    return *this;
+  }
+};
+
+PairDiagnosis diagnosePairs(const lattice::LatticeResult& r, const std::vector<cv::Rect2d>& truth, double minIou) {
+  const auto& g = r.graph;
+  std::vector<std::vector<int>> match(truth.size());
+  for (std::size_t t = 0; t < truth.size(); ++t) {
+    const auto& rr = truth[t];
+    const std::vector<cv::Point2d> rq{rr.tl(), {rr.x, rr.y + rr.height}, rr.br(), {rr.x + rr.width, rr.y}};
+    for (int i = 0; i < g.size(); ++i) {
+      const auto& q = g.tokens[static_cast<std::size_t>(i)].quad;
+      if (!rr.contains(g.tokens[static_cast<std::size_t>(i)].center)) continue;
+      if (lattice::polygonIoU({q.begin(), q.end()}, rq) >= minIou) match[t].push_back(i);
+    }
+  }
+  const lattice::LatticeState& s = r.mcmc.best;
+  PairDiagnosis d;
+  for (std::size_t a = 0; a < truth.size(); ++a)
+    for (int dir = 0; dir < 2; ++dir) {
+      const cv::Rect2d& A = truth[a];
+      int best = -1;
+      double bestGap = 1e300;
+      for (std::size_t b = 0; b < truth.size(); ++b) {
+        if (b == a) continue;
+        const cv::Rect2d& B = truth[b];
+        double gap, overlap, extent;
+        if (dir == 0) {
+          gap = B.x - A.x;
+          overlap = std::min(A.y + A.height, B.y + B.height) - std::max(A.y, B.y);
+          extent = std::min(A.height, B.height);
+        } else {
+          gap = A.y - B.y;
+          overlap = std::min(A.x + A.width, B.x + B.width) - std::max(A.x, B.x);
+          extent = std::min(A.width, B.width);
+        }
+        if (gap <= 0.5 * (dir == 0 ? A.width : A.height) || overlap < 0.5 * extent) continue;
+        if (gap < bestGap) { bestGap = gap; best = static_cast<int>(b); }
+      }
+      if (best < 0) continue;
+      ++d.pairs;
+      const auto& ma = match[a];
+      const auto& mb = match[static_cast<std::size_t>(best)];
+      if (ma.empty() || mb.empty()) continue;
+      ++d.tokenized;
+      const auto D = static_cast<lattice::Dir>(dir);
+      double bestLogB = -1e300, xcOfBest = 0, colOfBest = 0, crOfBest = 0, dhOfBest = 0;
+      bool cand = false, link = false;
+      for (int i : ma)
+        for (int j : mb) {
+          link = link || (s.size() == g.size() && s.link(i, D) == j);
+          if (const lattice::Candidate* c = g.findCandidate(i, j, D)) {
+            cand = true;
+            if (c->logB > bestLogB) {
+              bestLogB = c->logB;
+              const double noXc = lattice::pairTerm(g.tokens[static_cast<std::size_t>(i)], g.tokens[static_cast<std::size_t>(j)], D,
+                                                    g.kind, g.options, nullptr, nullptr);
+              xcOfBest = c->logB - std::log(std::max(noXc, 1e-300));
+              // Each factor's share: B without XC over B without XC and without that factor.
+              auto without = [&](auto&& edit) {
+                lattice::ModelOptions o = g.options;
+                o.min_pair_term = 0;
+                edit(o);
+                const double v = lattice::pairTerm(g.tokens[static_cast<std::size_t>(i)], g.tokens[static_cast<std::size_t>(j)],
+                                                   D, g.kind, o, nullptr, nullptr);
+                return std::log(std::max(noXc, 1e-300)) - std::log(std::max(v, 1e-300));
+              };
+              colOfBest = without([](lattice::ModelOptions& o) { o.sigma_col = 1e12; });
+              crOfBest = without([](lattice::ModelOptions& o) { o.sigma_cr = 1e12; });
+              dhOfBest = without([](lattice::ModelOptions& o) { o.beta = 1e-12; });
+            }
+          }
+        }
+      if (cand) {
+        ++d.candidate;
+        d.sumLogB += bestLogB;
+        d.sumLogXc += xcOfBest;
+        d.sumLogCol += colOfBest;
+        d.sumLogCr += crOfBest;
+        d.sumLogDh += dhOfBest;
+      }
+      if (link) ++d.linked;
+    }
+  return d;
+}
 
 void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   const std::filesystem::path dir(a.dataset);
@@ -353,6 +454,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.rectangles.coverage_power = a.coverage_power;
   o.rectangles.coverage_alignment = a.coverage_alignment;
   o.model.gamma = a.gamma;
+  o.model.beta = a.beta;
   o.model.missing_delta = a.missing_delta;
   o.rectangles.ext_max_gap = a.ext_max_gap;
   o.rectangles.ext_side_support = a.ext_side_support;
@@ -361,6 +463,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   lattice::WindowScore total;
   double sumF1 = 0, sumTokR = 0, sumNodeR = 0, sumMs = 0;
   int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0, rectifyFailed = 0;
+  PairDiagnosis pairsAll;
   nlohmann::json report;
   report["command"] = "eval lattice";
   report["dataset"] = std::filesystem::absolute(dir).string();
@@ -434,6 +537,14 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     std::snprintf(buf, sizeof buf, "%-15s %6d  %4.2f   %4.2f %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", item.name.c_str(),
                   s.truth, tokR, nodeR, s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
     text += buf;
+    if (a.diagnose) {
+      const PairDiagnosis pd = diagnosePairs(r, item.windows, a.min_iou);
+      pairsAll += pd;
+      std::snprintf(buf, sizeof buf, "  pairs %d: tokenized %d, candidate %d, linked %d; mean log B %.2f (XC %.2f)\n",
+                    pd.pairs, pd.tokenized, pd.candidate, pd.linked, pd.candidate ? pd.sumLogB / pd.candidate : 0.0,
+                    pd.candidate ? pd.sumLogXc / pd.candidate : 0.0);
+      text += buf;
+    }
     if (!a.out.empty()) {
       cv::Mat ov = image.clone();
       for (const auto& t : item.windows) cv::rectangle(ov, t, cv::Scalar(0, 0, 255), 2);
@@ -462,6 +573,20 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
                 truthAll ? double(tokHit) / truthAll : 0.0, truthAll ? double(nodeHit) / truthAll : 0.0,
                 sumMs / images);
   text += buf;
+  if (a.diagnose) {
+    std::snprintf(buf, sizeof buf,
+                  "truth neighbour pairs %d: both tokenized %d, a candidate edge %d, linked in the MAP %d; "
+                  "mean log B of the candidates %.2f (of it XC %.2f, COL %.2f, CR %.2f, DH %.2f)\n",
+                  pairsAll.pairs, pairsAll.tokenized, pairsAll.candidate, pairsAll.linked,
+                  pairsAll.candidate ? pairsAll.sumLogB / pairsAll.candidate : 0.0,
+                  pairsAll.candidate ? pairsAll.sumLogXc / pairsAll.candidate : 0.0,
+                  pairsAll.candidate ? pairsAll.sumLogCol / pairsAll.candidate : 0.0,
+                  pairsAll.candidate ? pairsAll.sumLogCr / pairsAll.candidate : 0.0,
+                  pairsAll.candidate ? pairsAll.sumLogDh / pairsAll.candidate : 0.0);
+    text += buf;
+    report["pairs"] = {{"pairs", pairsAll.pairs}, {"tokenized", pairsAll.tokenized},
+                       {"candidate", pairsAll.candidate}, {"linked", pairsAll.linked}};
+  }
   emitReport(globals, report, text);
 }
 
@@ -503,6 +628,8 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--coverage-alignment", a->coverage_alignment, "Exponent of the edge coverage in Token::alignment")
         ->check(CLI::Range(0.0, 8.0))->capture_default_str();
     e->add_option("--gamma", a->gamma, "MRF degree term gamma (thesis eq. 5.2)")->capture_default_str();
+    e->add_option("--beta", a->beta, "MRF beta of delta(t1, t2) (thesis 5.3.2; ours is per unit vector length)")
+        ->capture_default_str();
     e->add_option("--missing-delta", a->missing_delta, "MRF delta of a missing neighbour vector (thesis 5.3.2)")
         ->capture_default_str();
     e->add_option("--ext-max-gap", a->ext_max_gap,
@@ -514,6 +641,8 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();
+    e->add_flag("--diagnose", a->diagnose,
+                "Follow the truth's neighbour pairs through tokens, candidate edges and the MAP state");
     e->callback([a, &globals] { runEvalLattice(*a, globals); });
   }
   // bench lattice: attached to the bench command when it is registered (cli_main.cpp registers

@@ -220,8 +220,16 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
     if (static_cast<int>(l.nodes.size()) < minNodes) continue;
     std::sort(l.nodes.begin(), l.nodes.end());
     // §5.5: building lattices are ranked by their alignment with image edges (each node's
-    // weakest side, Token::alignment; 1 for point tokens, so dot lattices rank by size).
-    for (int v : l.nodes) l.score += g.tokens[static_cast<std::size_t>(v)].alignment;
+    // weakest side, Token::alignment; 1 for point tokens, so dot lattices rank by size). For
+    // quads each node's alignment is weighted by sqrt(area), the window key of latticeWindows:
+    // the texel is the outermost repeated unit (§5.1), and by alignment alone the lattice of a
+    // facade's sashes (two per window, as well aligned) outranked the window lattice whenever
+    // the nesting test below missed it (synthetic facade seed 2, MCMC seed 502: best-lattice
+    // F1 0.00 -> 1.00; seeds 1-10 x 6 MCMC seeds: 2 such F1 0 cases -> 1).
+    for (int v : l.nodes) {
+      const Token& t = g.tokens[static_cast<std::size_t>(v)];
+      l.score += t.alignment * (g.kind == TokenKind::Quad ? std::sqrt(tokenWidth(t) * tokenHeight(t)) : 1.0);
+    }
     out.push_back(std::move(l));
   }
   std::stable_sort(out.begin(), out.end(),

@@ -70,7 +70,8 @@ struct LatticeConstraints {
 
 struct Lattice {
   std::vector<int> nodes;  // ids, ascending
-  double score = 0.0;      // edge alignment: sum of the nodes' Token::alignment
+  double score = 0.0;      // edge alignment: sum of the nodes' Token::alignment (quads:
+                           // each x sqrt(quad area), extractLattices)
 };
 
 struct Window {

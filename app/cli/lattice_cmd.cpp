@@ -714,7 +714,7 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   cmd->add_option("--edge-coverage", args->options.rectangles.coverage_threshold,
                   "Beyond §5.3.1: rank rectangles by mean boundary gradient x the share of their sides on an image "
-                  "edge above this gradient (grey levels/px); 0 = off (the thesis's ranking), 10 helps on photos")
+                  "edge above this gradient (grey levels/px); 0 = off (the thesis's ranking)")
       ->capture_default_str();
   cmd->add_option("--constraints", args->constraints,
                   "JSON edits: pinned/forbidden edges, added/deleted nodes, edited quads, "

@@ -6,6 +6,7 @@
 #include <deque>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -242,6 +243,7 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
   // larger by at least 20%.
   auto nestedIn = [&](const Lattice& inner, const Lattice& outer) {
     int inside = 0;
+    std::set<int> containers;  // the outer nodes holding an inner node's centre
     for (int v : inner.nodes) {
       const Token& tv = g.tokens[static_cast<std::size_t>(v)];
       const double av = tokenWidth(tv) * tokenHeight(tv);
@@ -252,15 +254,33 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
         pw.points.assign(tw.quad.begin(), tw.quad.end());
         if (geom::contains(pw, tv.center)) {
           ++inside;
+          containers.insert(w);
           break;
         }
       }
     }
-    if (2 * inside < static_cast<int>(inner.nodes.size())) return false;
-    // One texel per texel: the enclosing lattice has about as many windows as the nested one
-    // (a lattice of quads spanning two floors also encloses the windows, but half as many).
-    const std::size_t wi = latticeWindows(g, s, inner).size(), wo = latticeWindows(g, s, outer).size();
-    return 5 * wo >= 4 * wi;
+    // Enclosing: at least half of the nested nodes have an enclosing node of their own (not
+    // merely lie inside one: 8 quads of three windows' area held 9 of 18 windows, synthetic
+    // brick seed 1, MCMC seed 201).
+    if (2 * static_cast<int>(containers.size()) < static_cast<int>(inner.nodes.size())) return false;
+    // One texel per texel: each enclosing node holds about one nested node, at most 1.5 on
+    // average (a lattice of quads spanning two floors also encloses the windows, but two per
+    // quad; a window can hold its upper and lower sash, both nodes of the sash lattice: 18 in
+    // 14 windows on synthetic brick seed 1, MCMC seed 101). Counted per enclosing
+    // node rather than per lattice, so that a window lattice the MCMC left in two components
+    // still encloses the sash lattice (synthetic brick facade seed 1: 19 upper sashes, the
+    // windows in components of 12 and 8; by whole-lattice counts neither enclosed it).
+    if (2 * inside > 3 * static_cast<int>(containers.size())) return false;
+    // ... and it is a lattice of windows, not of wall: its nodes are at least half as well
+    // aligned with image edges as the nested ones (a lattice of quads from a window's top to
+    // the wall below the window holds one window each, but its lower side crosses bare wall:
+    // synthetic facade seed 5, mean alignment 0.05 against the windows' 0.22).
+    auto meanAlignment = [&](const Lattice& l) {
+      double a = 0.0;
+      for (int v : l.nodes) a += g.tokens[static_cast<std::size_t>(v)].alignment;
+      return a / static_cast<double>(l.nodes.size());
+    };
+    return meanAlignment(outer) >= 0.7 * meanAlignment(inner);
   };
   // Mixed lattices could nest both ways: the number of moves is bounded.
   std::size_t moves = 0;
@@ -588,10 +608,20 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
     init = mlInitialState(g);
   }
   ctx.setStage("MCMC grouping");
-  res.mcmc = runMcmc(g, init, options.mcmc, constraints.pinned, ctx, observer);
+  // The chain without its polish: the overlap cut first, so that the links of a node cut out
+  // go to the node that stays (a user's quad pinned in place of a window takes the window's
+  // links), then the polish (polishMap) and the cut again for what the polish linked.
+  McmcOptions chain = options.mcmc;
+  chain.polish_sweeps = 0;
+  res.mcmc = runMcmc(g, init, chain, constraints.pinned, ctx, observer);
+  bool changed = options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints) > 0;
+  if (options.mcmc.polish_sweeps > 0) {
+    changed = polishMap(g, res.mcmc.best, constraints.pinned, options.mcmc.polish_sweeps) > 0 || changed;
+    if (options.enforce_no_overlap) changed = enforceNoOverlap(g, res.mcmc.best, constraints) > 0 || changed;
+  }
   res.timings_ms.mcmc = msSince(t0);
 
-  if (options.enforce_no_overlap && enforceNoOverlap(g, res.mcmc.best, constraints) > 0) {
+  if (changed) {
     res.mcmc.best_log_posterior = logPosterior(g, res.mcmc.best);
     // The observer's last snapshot is what lands: the MAP after the overlap cut.
     if (observer)

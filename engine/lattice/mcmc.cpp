@@ -20,6 +20,7 @@ void McmcOptions::Check() const {
   require(pool_capacity >= 1, "pool_capacity", "must be >= 1");
   require(trace_stride >= 1, "trace_stride", "must be >= 1");
   require(observe_stride >= 1, "observe_stride", "must be >= 1");
+  require(polish_sweeps >= 0, "polish_sweeps", "must be >= 0");
 }
 
 std::vector<EdgeRef> stateEdges(const LatticeState& s) {
@@ -86,6 +87,76 @@ double sampleProb(const LatticeGraph& g, int from, int to, Dir d) {
 }
 
 }  // namespace
+
+int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>& pinned, int maxSweeps) {
+  const int n = g.size();
+  std::set<int> pinnedKeys;
+  for (const auto& e : pinned) pinnedKeys.insert(2 * e.from + static_cast<int>(e.dir));
+  auto isPinned = [&](int from, Dir d) {
+    return from >= 0 && pinnedKeys.count(2 * from + static_cast<int>(d)) > 0;
+  };
+  struct Saved {
+    int r, u, l, dn;
+    double rb, ub;
+  };
+  int changes = 0;
+  for (int sweep = 0; sweep < maxSweeps; ++sweep) {
+    int changed = 0;
+    for (int k = 0; k < n; ++k)
+      for (int di = 0; di < 2; ++di) {
+        const Dir d = static_cast<Dir>(di);
+        if (isPinned(k, d)) continue;
+        const int cur = s.link(k, d);
+        const auto& cands = g.out[static_cast<std::size_t>(di)][static_cast<std::size_t>(k)];
+        // The options: -1 (off) and every candidate other than the current link.
+        int bestTo = cur;
+        double bestGain = 1e-9;
+        auto tryMove = [&](int to) {
+          const int oldSource = to >= 0 ? s.reverseLink(to, d) : -1;
+          if (isPinned(oldSource, d)) return;
+          const int nodes[4] = {k, cur, to, oldSource};
+          Saved saved[4] = {};
+          for (int a = 0; a < 4; ++a) {
+            if (nodes[a] < 0) continue;
+            const std::size_t q = static_cast<std::size_t>(nodes[a]);
+            saved[a] = {s.right[q], s.up[q], s.left[q], s.down[q], s.rightLogB[q], s.upLogB[q]};
+          }
+          const double before = localLogPosterior(g, s, nodes, 4);
+          if (to >= 0)
+            s.setEdge(k, to, d, g.logPairTerm(k, to, d));
+          else
+            s.clearEdge(k, d);
+          const double gain = localLogPosterior(g, s, nodes, 4) - before;
+          for (int a = 0; a < 4; ++a) {
+            if (nodes[a] < 0) continue;
+            const std::size_t q = static_cast<std::size_t>(nodes[a]);
+            s.right[q] = saved[a].r;
+            s.up[q] = saved[a].u;
+            s.left[q] = saved[a].l;
+            s.down[q] = saved[a].dn;
+            s.rightLogB[q] = saved[a].rb;
+            s.upLogB[q] = saved[a].ub;
+          }
+          if (gain > bestGain) {
+            bestGain = gain;
+            bestTo = to;
+          }
+        };
+        if (cur >= 0) tryMove(-1);
+        for (const auto& c : cands)
+          if (c.node != cur) tryMove(c.node);
+        if (bestTo == cur) continue;
+        if (bestTo >= 0)
+          s.setEdge(k, bestTo, d, g.logPairTerm(k, bestTo, d));
+        else
+          s.clearEdge(k, d);
+        ++changed;
+      }
+    changes += changed;
+    if (changed == 0) break;
+  }
+  return changes;
+}
 
 McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const McmcOptions& options,
                    const std::vector<EdgeRef>& pinned, const JobContext& ctx, const McmcObserver& observer) {
@@ -259,6 +330,11 @@ McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const Mcm
     }
     if (it % options.trace_stride == 0) r.trace.push_back(lp);
   }
+  // The best sample, then greedy ascent from it (polishMap): 10 000 proposals over hundreds of
+  // nodes visit each node and direction only a few times, so the best sample still holds links
+  // whose removal (or swap) raises the posterior, e.g. an edge from a window down to the door
+  // two floors below across an occluded window, kept from the ML start (facade_cli_test seed 5).
+  if (options.polish_sweeps > 0) polishMap(g, r.best, pinned, options.polish_sweeps);
   // Re-evaluate the best state exactly (the running sum accumulates rounding).
   r.best_log_posterior = logPosterior(g, r.best);
   if (observer)

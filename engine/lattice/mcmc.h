@@ -24,6 +24,8 @@ struct McmcOptions {
   int trace_stride = 10;   // log posterior recorded every n iterations
   int observe_stride = 256;  // McmcObserver called every n iterations
   std::uint64_t seed = 1;
+  // Greedy ascent on the best sample (polishMap) before it is returned; max sweeps, 0 = off.
+  int polish_sweeps = 20;
   void Check() const;
 };
 
@@ -67,6 +69,14 @@ LatticeState mlInitialState(const LatticeGraph& graph);
 
 // All edges of a state (canonical right/up orientation), in node order.
 std::vector<EdgeRef> stateEdges(const LatticeState& state);
+
+// Greedy coordinate ascent of log p(G) from `state` (beyond §5.3.2, which keeps the best
+// sample): sweeps over every node and direction, each time taking the single change of that
+// node's link (off, or another of its candidates) that raises the posterior most, until a sweep
+// changes nothing or `maxSweeps` were made. `pinned` edges are never removed or displaced.
+// Returns the number of changes made. Deterministic (nodes in id order).
+int polishMap(const LatticeGraph& graph, LatticeState& state, const std::vector<EdgeRef>& pinned,
+              int maxSweeps);
 
 // Runs the chain from `initial`. `pinned` edges are present in the result: they are set in the
 // start state and moves that would remove them are never made. Forbidden edges must already be

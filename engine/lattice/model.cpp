@@ -16,6 +16,7 @@ namespace fl::lattice {
 void ModelOptions::Check() const {
   require(beta > 0, "beta", "must be > 0");
   require(gamma >= 0, "gamma", "must be >= 0");
+  require(gamma_points >= 0, "gamma_points", "must be >= 0");
   require(missing_delta > 0 && missing_delta <= 1, "missing_delta", "must be in (0, 1]");
   require(sigma_col > 0, "sigma_col", "must be > 0");
   require(sigma_cr > 0, "sigma_cr", "must be > 0");
@@ -606,10 +607,14 @@ inline double logDeltaLinks(const LatticeGraph& g, int a, int na, int b, int nb,
 
 }  // namespace
 
+double degreeGamma(const LatticeGraph& g) {
+  return g.kind == TokenKind::Point ? g.options.gamma_points : g.options.gamma;
+}
+
 double logPhi(const LatticeGraph& g, const LatticeState& s, int i) {
   const std::size_t k = static_cast<std::size_t>(i);
   const int deg = (s.right[k] >= 0) + (s.left[k] >= 0) + (s.up[k] >= 0) + (s.down[k] >= 0);
-  return -g.options.gamma * (4 - deg) + logDeltaLinks(g, i, s.right[k], i, s.left[k], -1.0) +
+  return -degreeGamma(g) * (4 - deg) + logDeltaLinks(g, i, s.right[k], i, s.left[k], -1.0) +
          logDeltaLinks(g, i, s.up[k], i, s.down[k], -1.0);
 }
 

@@ -26,7 +26,20 @@ struct ModelOptions {
   // §5.3.2: δ(t1, t2) = exp(-β ||t1 - t2|| / s). The thesis uses one fixed β for images of one
   // size; we divide by s = the mean length of t1 and t2 so that one β fits every scale.
   double beta = 4.0;
-  double gamma = 0.6;           // §5.3.2 eq. 5.2: degree term exp(-γ (4 - n_i))
+  double gamma = 1.75;          // §5.3.2 eq. 5.2: degree term exp(-γ (4 - n_i)); the thesis
+                                // gives no value. With the polished MAP (mcmc.h, polishMap) the
+                                // model's own optimum decides, and at 0.6 it dissolves the
+                                // lattices of real facades, whose pair terms are weak (a true
+                                // neighbour pair on CMP has log B -1.9 on average: XC -0.65,
+                                // DH -0.58, COL -0.52). Synthetic facades seeds 1-10 x 5 MCMC
+                                // seeds, best-lattice F1 >= 0.9 / mean; CMP F1 for seeds 1-3:
+                                //   γ 0.6: 45 / 0.983, 0.26-0.28   γ 1.0: 48 / 0.989, 0.32-0.34
+                                //   γ 1.5: 48 / 0.982, 0.35-0.38   γ 1.75: 49 / 0.985, 0.37-0.39
+                                //   γ 2.0: 47 / 0.981, 0.37-0.39   γ 2.5: 46 / 0.939, 0.34-0.36
+  double gamma_points = 0.6;    // γ for point tokens (dots, MSER, NCC peaks), whose B is 1
+                                // (§5.4): no pair term holds a link back, and at 1.0 distractor
+                                // dots get linked (lattice_test RecoversSyntheticNrtEdges: 3 of
+                                // 145 edges false; 0 at 0.6)
   double missing_delta = 0.2;   // §5.3.2: δ for a missing edge
   double sigma_col = 4.0;       // §5.3.2: B_col = g(COL, 4); COL = sum of the 4 point-line
                                 // distances in units of 10% of the window size across the lines
@@ -132,6 +145,8 @@ struct LatticeState {
   void clearEdge(int from, Dir d);
 };
 
+// γ of eq. 5.2 for the graph's token kind (ModelOptions::gamma or gamma_points).
+double degreeGamma(const LatticeGraph& g);
 // log Φ(v_i) (5.2) and log Ψ for the edge from -> link(from, d) (5.3).
 double logPhi(const LatticeGraph& g, const LatticeState& s, int i);
 double logPsi(const LatticeGraph& g, const LatticeState& s, int from, Dir d);

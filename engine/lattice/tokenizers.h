@@ -56,14 +56,14 @@ struct RectangleTokenizerOptions {
   // At threshold 10: CMP 35 facades, seed 1, window F1 0.195 (off) -> 0.291 (ranking only) ->
   // 0.329 (ranking and alignment) -> 0.351 (2 px tolerance before refinement); synthetic
   // facades seeds 1-10, F1 of every lattice's windows 0.45 -> 0.89 (best lattice 0.94 -> 0.91).
-  // Opt-in (`eval lattice --coverage 10`): on by default, the synthetic bars hold (lattice_test
-  // facade seeds 3-6 F1 0.92 / 0.93 / 1.00 / 0.95, facade_cli_test) but ui_facade_test
-  // splitEditorAddsAndRemovesSplits fails: on its facade (3 x 4, seed 3) the glass next to
-  // window 0's left jamb is light (a reflection), that side's coverage is low, and the lattice
-  // takes the 2/3-width quad from the reflection's edge to the right jamb as window 0 (IoU 0.6);
-  // the split test then works on a different pane layout. Thresholds 6 / 14, or a 1 px
-  // tolerance after refinement, keep window 0 whole but drop facade seed 4 below 0.9.
-  double coverage_threshold = 0.0;
+  // On by default since the polished MAP and the sqrt(area) lattice ranking (lattice.cpp,
+  // mcmc.h): synthetic facades seeds 1-10 x 5 MCMC seeds, best-lattice F1 >= 0.9 in 49 of 50
+  // (42 with it off, mean 0.985 vs 0.935); CMP seeds 1-3 0.37-0.39 (0.25-0.26 off). Before
+  // them it was opt-in: on its own it broke
+  // ui_facade_test splitEditorAddsAndRemovesSplits (a reflection lowered the coverage of a
+  // window's jamb, and a 2/3-width quad won) and facade_cli_test seed 5 (the door joined a
+  // window column two floors up, and completion filled the door's row with 4 false windows).
+  double coverage_threshold = 10.0;
   double coverage_power = 1.0;
   double coverage_alignment = 1.0;
   // Exponent p of the boundary-vs-surround contrast in the ranking (windowScore in

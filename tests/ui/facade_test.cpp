@@ -633,7 +633,7 @@ void FacadeTest::cancelFindWindowsLeavesDocument() {
   QVERIFY(ws->action(QStringLiteral("findWindows"))->isEnabled());
 }
 
-// The panel's Edge coverage option (beyond §5.3.1, off by default) reaches the tokenizer: the
+// The panel's Edge coverage option (beyond §5.3.1; 10 by default, 0 = off) reaches the tokenizer: the
 // tokens carry their measured coverage; one undo step; saved in the project and restored.
 void FacadeTest::edgeCoverageOptionRanksAndPersists() {
   const QString project = tmp_.filePath(QStringLiteral("coverage.facadelab"));
@@ -645,13 +645,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     FacadeDocument* doc = ws->facadeDocument();
     auto* cov = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"));
     QVERIFY(cov);
-    QCOMPARE(cov->value(), 0);
-    QCOMPARE(cov->text(), QStringLiteral("off"));
-    triggerMenu(*w, QStringLiteral("findWindows"));
-    QVERIFY(w->waitForJobs(60000));
-    for (const auto& t : doc->lattice().base_tokens) QCOMPARE(t.coverage, 1.0);  // off: not measured
-    cov->setValue(10);
-    QCOMPARE(doc->options().lattice.rectangles.coverage_threshold, 10.0);
+    QCOMPARE(cov->value(), 10);  // the default (tokenizers.h)
     triggerMenu(*w, QStringLiteral("findWindows"));
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
@@ -665,6 +659,12 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
           l.windows.size());
     QVERIFY(measured > 0);
     QVERIFY2(l.windows.size() >= 8, qPrintable(QString::number(l.windows.size())));
+    cov->setValue(0);  // off: the thesis's ranking, coverage not measured
+    QCOMPARE(cov->text(), QStringLiteral("off"));
+    QCOMPARE(doc->options().lattice.rectangles.coverage_threshold, 0.0);
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    for (const auto& t : doc->lattice().base_tokens) QCOMPARE(t.coverage, 1.0);
     QVERIFY(w->saveProjectAs(project));
   }
   {
@@ -672,8 +672,8 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
     auto* ws = facadeWs(*w);
-    QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 10.0);
-    QCOMPARE(ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"))->value(), 10);
+    QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 0.0);  // saved off
+    QCOMPARE(ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"))->value(), 0);
   }
 }
 

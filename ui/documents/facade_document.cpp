@@ -588,6 +588,7 @@ nlohmann::json FacadeOptions::latticeJson() const {
           {"burn_in", lattice.mcmc.burn_in},
           {"seed", lattice.mcmc.seed},
           {"gamma", lattice.model.gamma},
+          {"gamma_points", lattice.model.gamma_points},
           {"beta", lattice.model.beta},
           {"min_lattice_nodes", lattice.min_lattice_nodes}};
 }
@@ -617,6 +618,7 @@ FacadeOptions FacadeOptions::fromJson(const nlohmann::json& l, const nlohmann::j
     o.lattice.mcmc.burn_in = numberAt<int>(l, "burn_in", o.lattice.mcmc.burn_in, w);
     o.lattice.mcmc.seed = numberAt<std::uint64_t>(l, "seed", o.lattice.mcmc.seed, w);
     o.lattice.model.gamma = numberAt<double>(l, "gamma", o.lattice.model.gamma, w);
+    o.lattice.model.gamma_points = numberAt<double>(l, "gamma_points", o.lattice.model.gamma_points, w);
     o.lattice.model.beta = numberAt<double>(l, "beta", o.lattice.model.beta, w);
     o.lattice.min_lattice_nodes = numberAt<int>(l, "min_lattice_nodes", o.lattice.min_lattice_nodes, w);
   }

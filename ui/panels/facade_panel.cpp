@@ -86,8 +86,8 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   maxRect_ = spin(lg, "latticeMaxRectangles", 10, 5000, 50, tr("§5.3.1: rectangle hypotheses kept (700)"));
   coverage_ = spin(lg, "latticeEdgeCoverage", 0, 100, 1,
                    tr("Beyond §5.3.1: rank rectangles by mean boundary gradient × the share of their sides on an image "
-                      "edge (gradient above this many grey levels per px). Off: the thesis's ranking. 10 helps on "
-                      "photos (CMP window F1 0.22 → 0.37), where quads spanning two windows otherwise win"));
+                      "edge (gradient above this many grey levels per px; default 10). Off: the thesis's ranking, "
+                      "under which quads spanning two windows win on photos (CMP window F1 0.22 off, 0.35 at 10)"));
   coverage_->setSpecialValueText(tr("off"));
   rectified_ = new QCheckBox(tr("Image is rectified (τθ = 0.1)"), lg);
   rectified_->setObjectName(QStringLiteral("latticeRectified"));

@@ -98,10 +98,10 @@ FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const
 
 // The cached graph fits when it was built from the same tokens with the same model options.
 bool sameModel(const lat::ModelOptions& a, const lat::ModelOptions& b) {
-  return std::tie(a.beta, a.gamma, a.missing_delta, a.sigma_col, a.sigma_cr, a.sigma_xc, a.overlap_term,
+  return std::tie(a.beta, a.gamma, a.gamma_points, a.missing_delta, a.sigma_col, a.sigma_cr, a.sigma_xc, a.overlap_term,
                   a.patch_size, a.min_pair_term, a.cone_half_angle_deg, a.neighbour_radius, a.max_candidates,
                   a.vote_distance, a.score_epsilon) ==
-         std::tie(b.beta, b.gamma, b.missing_delta, b.sigma_col, b.sigma_cr, b.sigma_xc, b.overlap_term,
+         std::tie(b.beta, b.gamma, b.gamma_points, b.missing_delta, b.sigma_col, b.sigma_cr, b.sigma_xc, b.overlap_term,
                   b.patch_size, b.min_pair_term, b.cone_half_angle_deg, b.neighbour_radius, b.max_candidates,
                   b.vote_distance, b.score_epsilon);
 }

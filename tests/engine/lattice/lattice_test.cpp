@@ -444,16 +444,12 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
                 r.mcmc.acceptanceRate());
     f1Sum += f1;
     ++f1Count;
-    // Measured, seeds 1-10: 0.80 0.95 0.95 1.00 1.00 0.98 0.92 0.92 0.85 0.87 (mean 0.92; before
-    // the side support of the extended hypotheses: 0.82 0.95 0.90 0.95 1.00 0.98 0.93 0.86 0.95
-    // 0.98). Per seed the F1 is as much the MCMC's as the tokens': with MCMC seeds +100 and
-    // +200 the means are 0.945 and 0.952 (before: 0.927 and 0.848), and a facade falls below
-    // 0.9 on a different seed each time (docs/benchmarks.md, issue 4 brick facades). Hence the
-    // per-seed floor below the issue's 0.9, and 0.9 for the mean.
-    EXPECT_GE(f1, 0.75) << "seed " << seed;
-    if (seed >= 3 && seed <= 6) {
-      EXPECT_GE(f1, 0.9) << "seed " << seed;  // the per-seed bar before seeds 1-10
-    }
+    // Measured, seeds 1-10: 0.95 1.00 1.00 0.95 1.00 1.00 1.00 1.00 1.00 0.95 (mean 0.985).
+    // Before the polished MAP, the sqrt(area) lattice ranking, the per-node nesting test, edge
+    // coverage on and γ 1.75: 0.80 0.95 0.95 1.00 1.00 0.98 0.92 0.92 0.85 0.87 (mean 0.92),
+    // and a facade fell below 0.9 on a different MCMC seed each time. Over MCMC seeds +0, +100,
+    // ..., +400 (50 runs) 49 are >= 0.9 now, the lowest 0.86 (brick seed 1; 43 of 50 before).
+    EXPECT_GE(f1, 0.9) << "seed " << seed;
   }
   const double mean = f1Sum / f1Count;
   std::printf("[facade] mean F1 %.3f over %d seeds\n", mean, f1Count);
@@ -481,9 +477,9 @@ TEST(LatticeFacade, FindsTheWindowsOfPerspectiveFacadesWithOccluders) {
                 r.timings_ms.tokens);
     f1Sum += f1;
     ++f1Count;
-    // Measured: 0.92 0.95 0.89 0.97 0.95 (mean 0.94; before the side support 0.95 0.95 0.92
-    // 0.95 0.92).
-    EXPECT_GE(f1, 0.75) << "seed " << seed;
+    // Measured: 0.95 0.97 0.95 0.95 0.95 (mean 0.95; before the polished MAP and the ranking
+    // changes 0.92 0.95 0.89 0.97 0.95).
+    EXPECT_GE(f1, 0.9) << "seed " << seed;
   }
   const double mean = f1Sum / f1Count;
   std::printf("[facade perspective] mean F1 %.3f over %d seeds\n", mean, f1Count);
@@ -932,7 +928,7 @@ TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
   };
   RectangleTokenizerOptions o;
   o.tau_theta = 0.1;  // rectified
-  o.coverage_threshold = 10.0;  // opt-in (tokenizers.h)
+  EXPECT_EQ(o.coverage_threshold, 10.0);  // the default (tokenizers.h)
   const Stats cov = measure(o);
   o.coverage_threshold = 0.0;  // mean boundary gradient only (§5.3.1)
   const Stats mean = measure(o);
@@ -949,7 +945,8 @@ TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
     EXPECT_GE(t.coverage, 0.0);
     EXPECT_LE(t.coverage, 1.0);
   }
-  for (const Token& t : rectangleTokens(img, RectangleTokenizerOptions{})) EXPECT_EQ(t.coverage, 1.0);  // off
+  o.coverage_threshold = 0.0;
+  for (const Token& t : rectangleTokens(img, o)) EXPECT_EQ(t.coverage, 1.0);  // off: not measured
 }
 
 }  // namespace

@@ -250,6 +250,53 @@ TEST(LatticeDots, DeterministicForASeed) {
   EXPECT_EQ(c.edges, d.edges);
 }
 
+// polishMap (mcmc.h): greedy ascent never lowers the posterior, takes out links that the
+// model rejects, keeps pinned ones, and gives the same state twice.
+TEST(LatticeDots, PolishRemovesWorseLinksAndKeepsPinnedOnes) {
+  DotGridSpec spec;
+  spec.seed = 13;
+  spec.distractors = 12;
+  const DotGrid dots = makeDots(spec);
+  LatticeOptions o = dotOptions();
+  o.mcmc.polish_sweeps = 0;
+  const LatticeResult r = discoverLattice(dots.image, o);
+  const LatticeGraph& g = r.graph;
+  // Spoil the MAP: every node with a right link takes its worst right candidate instead.
+  LatticeState spoiled = r.mcmc.best;
+  std::vector<EdgeRef> bad;
+  for (int k = 0; k < g.size() && bad.size() < 10; ++k) {
+    const auto& cands = g.out[0][static_cast<std::size_t>(k)];
+    if (spoiled.right[static_cast<std::size_t>(k)] < 0 || cands.size() < 2) continue;
+    const int worst = cands.back().node;
+    if (worst == spoiled.right[static_cast<std::size_t>(k)]) continue;
+    spoiled.setEdge(k, worst, Dir::Right, cands.back().logB);
+    bad.push_back({k, worst, Dir::Right});
+  }
+  ASSERT_GE(bad.size(), 5u);
+  const double lpSpoiled = logPosterior(g, spoiled);
+  LatticeState polished = spoiled;
+  const int changes = polishMap(g, polished, {}, 20);
+  const double lpPolished = logPosterior(g, polished);
+  int badLeft = 0;
+  for (const auto& e : bad) badLeft += polished.right[static_cast<std::size_t>(e.from)] == e.to;
+  std::printf("[polish] %zu spoiled links: log p %.1f -> %.1f (MAP %.1f), %d changes, %d spoiled links left\n",
+              bad.size(), lpSpoiled, lpPolished, logPosterior(g, r.mcmc.best), changes, badLeft);
+  EXPECT_GT(changes, 0);
+  EXPECT_GT(lpPolished, lpSpoiled);
+  EXPECT_LT(badLeft, static_cast<int>(bad.size()) / 2);
+  // Polishing a polished state changes nothing; the same input gives the same state.
+  LatticeState again = polished;
+  EXPECT_EQ(polishMap(g, again, {}, 20), 0);
+  LatticeState twice = spoiled;
+  polishMap(g, twice, {}, 20);
+  EXPECT_EQ(stateEdges(twice), stateEdges(polished));
+  // Pinned spoiled links stay, and the rest of the state still improves.
+  LatticeState pinnedState = spoiled;
+  polishMap(g, pinnedState, bad, 20);
+  for (const auto& e : bad) EXPECT_EQ(pinnedState.right[static_cast<std::size_t>(e.from)], e.to);
+  EXPECT_GE(logPosterior(g, pinnedState), lpSpoiled);
+}
+
 TEST(LatticeConstraintsTest, PinnedPresentForbiddenAbsent) {
   DotGridSpec s;
   s.seed = 41;

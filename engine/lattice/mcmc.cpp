@@ -99,11 +99,35 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
     int r, u, l, dn;
     double rb, ub;
   };
+  // A sweep visits the nodes whose moves a change of the sweep before can have touched
+  // (markAround): the first one all of them. Their local posteriors read the links of the moved
+  // nodes, of their neighbours, and of the candidates' neighbours.
+  std::vector<char> visit(static_cast<std::size_t>(n), 1), next(static_cast<std::size_t>(n), 0);
+  auto markLinks = [&](int x) {
+    const std::size_t q = static_cast<std::size_t>(x);
+    next[q] = 1;
+    for (int y : {s.right[q], s.left[q], s.up[q], s.down[q]})
+      if (y >= 0) next[static_cast<std::size_t>(y)] = 1;
+  };
+  auto markAround = [&](int x) {
+    if (x < 0) return;
+    const std::size_t q = static_cast<std::size_t>(x);
+    std::vector<int> ring{x};
+    for (int y : {s.right[q], s.left[q], s.up[q], s.down[q]})
+      if (y >= 0) ring.push_back(y);
+    for (int y : ring) {
+      markLinks(y);
+      for (int di = 0; di < 2; ++di)
+        for (const auto& c : g.in[static_cast<std::size_t>(di)][static_cast<std::size_t>(y)]) next[static_cast<std::size_t>(c.node)] = 1;
+    }
+  };
   int changes = 0;
   for (int sweep = 0; sweep < maxSweeps; ++sweep) {
     int changed = 0;
+    std::fill(next.begin(), next.end(), 0);
     for (int k = 0; k < n; ++k)
       for (int di = 0; di < 2; ++di) {
+        if (!visit[static_cast<std::size_t>(k)]) break;
         const Dir d = static_cast<Dir>(di);
         if (isPinned(k, d)) continue;
         const int cur = s.link(k, d);
@@ -146,14 +170,18 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
         for (const auto& c : cands)
           if (c.node != cur) tryMove(c.node);
         if (bestTo == cur) continue;
+        const int oldSource = bestTo >= 0 ? s.reverseLink(bestTo, d) : -1;
+        for (int x : {k, cur, bestTo, oldSource}) markAround(x);  // the links before the move
         if (bestTo >= 0)
           s.setEdge(k, bestTo, d, g.logPairTerm(k, bestTo, d));
         else
           s.clearEdge(k, d);
+        for (int x : {k, cur, bestTo, oldSource}) markAround(x);  // and after it
         ++changed;
       }
     changes += changed;
     if (changed == 0) break;
+    visit.swap(next);
   }
   return changes;
 }

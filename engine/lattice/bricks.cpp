@@ -272,13 +272,17 @@ cv::Mat drawBrickOverlay(const cv::Mat& image, const BrickResult& r) {
     for (const auto& [x0, x1] : row.spans) {
       line(x0, row.y0, x1, row.y0, cv::Scalar(0, 255, 0));
       line(x0, row.y1, x1, row.y1, cv::Scalar(0, 255, 0));
-      // Joints at offset + k * 2w inside the span.
-      const double W = 2 * r.w;
-      if (!(W >= 1)) continue;
-      for (double x = row.offset + std::ceil((x0 - row.offset) / W) * W; x < x1; x += W)
-        line(x, row.y0, x, row.y1, cv::Scalar(0, 255, 255));
+      for (double x : brickJoints(row, r.w, x0, x1)) line(x, row.y0, x, row.y1, cv::Scalar(0, 255, 255));
     }
   return out;
+}
+
+std::vector<double> brickJoints(const BrickRow& row, double w, double x0, double x1) {
+  std::vector<double> xs;
+  const double P = 2 * w;
+  if (!(P >= 1) || !std::isfinite(x0) || !std::isfinite(x1) || !std::isfinite(row.offset)) return xs;
+  for (double x = row.offset + std::ceil((x0 - row.offset) / P) * P; x < x1; x += P) xs.push_back(x);
+  return xs;
 }
 
 }  // namespace fl::lattice

@@ -70,4 +70,8 @@ nlohmann::json toJson(const BrickResult& result);
 // row on its spans.
 cv::Mat drawBrickOverlay(const cv::Mat& image, const BrickResult& result);
 
+// The vertical joints of a row between x0 and x1: offset + k * 2w (§5.2), ascending. Empty when
+// the period 2w is below 1 px (a loaded file's absurd value: no joints, no endless loop).
+std::vector<double> brickJoints(const BrickRow& row, double w, double x0, double x1);
+
 }  // namespace fl::lattice

@@ -364,10 +364,7 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
         const double x0 = std::clamp(a, 0.0, W), x1 = std::clamp(c, 0.0, W);
         p->drawLine(QPointF(x0, row.y0), QPointF(x1, row.y0));
         p->drawLine(QPointF(x0, row.y1), QPointF(x1, row.y1));
-        const double P = 2 * b.w;
-        if (!(P >= 1)) continue;  // a loaded file's absurd period: no joints, no endless loop
-        for (double x = row.offset + std::ceil((x0 - row.offset) / P) * P; x < x1; x += P)
-          p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
+        for (double x : lat::brickJoints(row, b.w, x0, x1)) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
       }
     }
   }

@@ -732,10 +732,10 @@ Quads windowQuads(const FacadeDocument& doc, bool withAccepted) {
 }
 
 // Where Find Bricks measures the spectra (§5.2 fails on scenes with more than one texture
-// region): the segmented wall if there is one, else the image without the windows of the
+// region): the segmented wall if there is one (`onWall`: wallFits), else the image without the windows of the
 // selected lattice (each grown by 3 px for its frame), else the whole image (empty mask).
-cv::Mat brickWallMask(const FacadeSemantics& s, const Quads& windows, const QImage& image) {
-  if (wallFits(s, image)) return s.wall_mask.clone();
+cv::Mat brickWallMask(const FacadeSemantics& s, bool onWall, const Quads& windows, const QImage& image) {
+  if (onWall) return s.wall_mask.clone();
   if (windows.empty()) return {};
   cv::Mat holes(image.height(), image.width(), CV_8UC1, cv::Scalar(0));
   for (const auto& q : windows) {
@@ -999,7 +999,7 @@ bool FacadeWorkspace::findBricks() {
   const QImage pixels = doc_->imagePixels();
   const bool onWall = wallFits(doc_->semantics(), pixels);
   const Quads windows = windowQuads(*doc_, true);
-  const cv::Mat mask = brickWallMask(doc_->semantics(), windows, pixels);
+  const cv::Mat mask = brickWallMask(doc_->semantics(), onWall, windows, pixels);
   const QString where = onWall ? tr("on the segmented wall")
                         : mask.empty() ? tr("on the whole image")
                                        : tr("on the image without its %1 windows").arg(windows.size());

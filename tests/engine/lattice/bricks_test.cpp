@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <vector>
 
 #include "engine/core/error.h"
 #include "engine/lattice/bricks.h"
@@ -184,3 +186,15 @@ TEST(Bricks, BadWallMasksAreInputErrors) {
 
 }  // namespace
 }  // namespace fl::lattice
+
+// The joints the overlays draw (engine drawBrickOverlay and the editor's): offset + k * 2w within
+// the span, none for an absurd period.
+TEST(Bricks, JointsOfARowSpan) {
+  fl::lattice::BrickRow row;
+  row.offset = 3.0;
+  EXPECT_EQ(fl::lattice::brickJoints(row, 5.0, 0.0, 25.0), (std::vector<double>{3.0, 13.0, 23.0}));
+  EXPECT_EQ(fl::lattice::brickJoints(row, 5.0, 4.0, 23.0), (std::vector<double>{13.0}));  // x1 excluded
+  EXPECT_EQ(fl::lattice::brickJoints(row, 5.0, -20.0, 0.0), (std::vector<double>{-17.0, -7.0}));
+  EXPECT_TRUE(fl::lattice::brickJoints(row, 0.2, 0.0, 1e9).empty());
+  EXPECT_TRUE(fl::lattice::brickJoints(row, 5.0, 0.0, std::numeric_limits<double>::infinity()).empty());
+}

@@ -271,10 +271,11 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
     // still encloses the sash lattice (synthetic brick facade seed 1: 19 upper sashes, the
     // windows in components of 12 and 8; by whole-lattice counts neither enclosed it).
     if (2 * inside > 3 * static_cast<int>(containers.size())) return false;
-    // ... and it is a lattice of windows, not of wall: its nodes are at least half as well
-    // aligned with image edges as the nested ones (a lattice of quads from a window's top to
+    // ... and it is a lattice of windows, not of wall: its nodes are aligned with image edges
+    // at least 0.7 times as well as the nested ones (a lattice of quads from a window's top to
     // the wall below the window holds one window each, but its lower side crosses bare wall:
-    // synthetic facade seed 5, mean alignment 0.05 against the windows' 0.22).
+    // synthetic facade seed 5, mean alignment 0.05 against the windows' 0.22; at 0.5 a chain of
+    // such lattices nested into each other, frames 0.13 over windows 0.23, seed 7).
     auto meanAlignment = [&](const Lattice& l) {
       double a = 0.0;
       for (int v : l.nodes) a += g.tokens[static_cast<std::size_t>(v)].alignment;

@@ -322,18 +322,20 @@ struct PairDiagnosis {
   }
 };
 
+// A quad matches an annotated box: IoU >= minIou (which needs the centre inside, for boxes
+// nearly; tested first as the cheap reject).
+bool onTruth(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r, double minIou) {
+  if (!r.contains(0.25 * (q[0] + q[1] + q[2] + q[3]))) return false;
+  const std::vector<cv::Point2d> rq{r.tl(), {r.x, r.y + r.height}, r.br(), {r.x + r.width, r.y}};
+  return lattice::polygonIoU({q.begin(), q.end()}, rq) >= minIou;
+}
+
 PairDiagnosis diagnosePairs(const lattice::LatticeResult& r, const std::vector<cv::Rect2d>& truth, double minIou) {
   const auto& g = r.graph;
   std::vector<std::vector<int>> match(truth.size());
-  for (std::size_t t = 0; t < truth.size(); ++t) {
-    const auto& rr = truth[t];
-    const std::vector<cv::Point2d> rq{rr.tl(), {rr.x, rr.y + rr.height}, rr.br(), {rr.x + rr.width, rr.y}};
-    for (int i = 0; i < g.size(); ++i) {
-      const auto& q = g.tokens[static_cast<std::size_t>(i)].quad;
-      if (!rr.contains(g.tokens[static_cast<std::size_t>(i)].center)) continue;
-      if (lattice::polygonIoU({q.begin(), q.end()}, rq) >= minIou) match[t].push_back(i);
-    }
-  }
+  for (std::size_t t = 0; t < truth.size(); ++t)
+    for (int i = 0; i < g.size(); ++i)
+      if (onTruth(g.tokens[static_cast<std::size_t>(i)].quad, truth[t], minIou)) match[t].push_back(i);
   const lattice::LatticeState& s = r.mcmc.best;
   PairDiagnosis d;
   for (std::size_t a = 0; a < truth.size(); ++a)
@@ -477,17 +479,12 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   std::string text = "image            truth  tokR  nodeR  found   tp      P      R     F1    ms\n";
   auto hits = [&](const std::vector<std::array<cv::Point2d, 4>>& quads, const std::vector<cv::Rect2d>& truth) {
     int h = 0;
-    for (const auto& r : truth) {
-      const std::vector<cv::Point2d> rq{r.tl(), {r.x, r.y + r.height}, r.br(), {r.x + r.width, r.y}};
-      for (const auto& q : quads) {
-        const cv::Point2d c = 0.25 * (q[0] + q[1] + q[2] + q[3]);
-        if (!r.contains(c)) continue;  // IoU >= 0.5 needs the centre inside (for boxes, nearly)
-        if (lattice::polygonIoU({q.begin(), q.end()}, rq) >= a.min_iou) {
+    for (const auto& r : truth)
+      for (const auto& q : quads)
+        if (onTruth(q, r, a.min_iou)) {
           ++h;
           break;
         }
-      }
-    }
     return h;
   };
   for (const auto& item : set) {

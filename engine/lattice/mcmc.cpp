@@ -86,6 +86,48 @@ double sampleProb(const LatticeGraph& g, int from, int to, Dir d) {
   return std::max(p / sum, 1e-3);
 }
 
+// The links of the (up to 4) nodes a move touches, so that a rejected or merely evaluated move
+// can be undone exactly (runMcmc, polishMap).
+class LinkSnapshot {
+ public:
+  LinkSnapshot(const LatticeState& s, const int (&nodes)[4]) {
+    for (int a = 0; a < 4; ++a) {
+      nodes_[a] = nodes[a];
+      if (nodes[a] < 0) continue;
+      const std::size_t k = static_cast<std::size_t>(nodes[a]);
+      saved_[a] = {s.right[k], s.up[k], s.left[k], s.down[k], s.rightLogB[k], s.upLogB[k]};
+    }
+  }
+  void restore(LatticeState& s) const {
+    for (int a = 0; a < 4; ++a) {
+      if (nodes_[a] < 0) continue;
+      const std::size_t k = static_cast<std::size_t>(nodes_[a]);
+      s.right[k] = saved_[a].r;
+      s.up[k] = saved_[a].u;
+      s.left[k] = saved_[a].l;
+      s.down[k] = saved_[a].dn;
+      s.rightLogB[k] = saved_[a].rb;
+      s.upLogB[k] = saved_[a].ub;
+    }
+  }
+
+ private:
+  struct Links {
+    int r = -1, u = -1, l = -1, dn = -1;
+    double rb = 0, ub = 0;
+  };
+  int nodes_[4] = {-1, -1, -1, -1};
+  Links saved_[4];
+};
+
+// The move itself: from's d-link set to `to`, or turned off (to < 0).
+void applyMove(const LatticeGraph& g, LatticeState& s, int from, int to, Dir d) {
+  if (to >= 0)
+    s.setEdge(from, to, d, g.logPairTerm(from, to, d));
+  else
+    s.clearEdge(from, d);
+}
+
 }  // namespace
 
 int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>& pinned, int maxSweeps) {
@@ -94,10 +136,6 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
   for (const auto& e : pinned) pinnedKeys.insert(2 * e.from + static_cast<int>(e.dir));
   auto isPinned = [&](int from, Dir d) {
     return from >= 0 && pinnedKeys.count(2 * from + static_cast<int>(d)) > 0;
-  };
-  struct Saved {
-    int r, u, l, dn;
-    double rb, ub;
   };
   // A sweep visits the nodes whose moves a change of the sweep before can have touched
   // (markAround): the first one all of them. Their local posteriors read the links of the moved
@@ -112,10 +150,8 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
   auto markAround = [&](int x) {
     if (x < 0) return;
     const std::size_t q = static_cast<std::size_t>(x);
-    std::vector<int> ring{x};
-    for (int y : {s.right[q], s.left[q], s.up[q], s.down[q]})
-      if (y >= 0) ring.push_back(y);
-    for (int y : ring) {
+    for (int y : {x, s.right[q], s.left[q], s.up[q], s.down[q]}) {
+      if (y < 0) continue;
       markLinks(y);
       for (int di = 0; di < 2; ++di)
         for (const auto& c : g.in[static_cast<std::size_t>(di)][static_cast<std::size_t>(y)]) next[static_cast<std::size_t>(c.node)] = 1;
@@ -139,28 +175,11 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
           const int oldSource = to >= 0 ? s.reverseLink(to, d) : -1;
           if (isPinned(oldSource, d)) return;
           const int nodes[4] = {k, cur, to, oldSource};
-          Saved saved[4] = {};
-          for (int a = 0; a < 4; ++a) {
-            if (nodes[a] < 0) continue;
-            const std::size_t q = static_cast<std::size_t>(nodes[a]);
-            saved[a] = {s.right[q], s.up[q], s.left[q], s.down[q], s.rightLogB[q], s.upLogB[q]};
-          }
+          const LinkSnapshot saved(s, nodes);
           const double before = localLogPosterior(g, s, nodes, 4);
-          if (to >= 0)
-            s.setEdge(k, to, d, g.logPairTerm(k, to, d));
-          else
-            s.clearEdge(k, d);
+          applyMove(g, s, k, to, d);
           const double gain = localLogPosterior(g, s, nodes, 4) - before;
-          for (int a = 0; a < 4; ++a) {
-            if (nodes[a] < 0) continue;
-            const std::size_t q = static_cast<std::size_t>(nodes[a]);
-            s.right[q] = saved[a].r;
-            s.up[q] = saved[a].u;
-            s.left[q] = saved[a].l;
-            s.down[q] = saved[a].dn;
-            s.rightLogB[q] = saved[a].rb;
-            s.upLogB[q] = saved[a].ub;
-          }
+          saved.restore(s);
           if (gain > bestGain) {
             bestGain = gain;
             bestTo = to;
@@ -172,10 +191,7 @@ int polishMap(const LatticeGraph& g, LatticeState& s, const std::vector<EdgeRef>
         if (bestTo == cur) continue;
         const int oldSource = bestTo >= 0 ? s.reverseLink(bestTo, d) : -1;
         for (int x : {k, cur, bestTo, oldSource}) markAround(x);  // the links before the move
-        if (bestTo >= 0)
-          s.setEdge(k, bestTo, d, g.logPairTerm(k, bestTo, d));
-        else
-          s.clearEdge(k, d);
+        applyMove(g, s, k, bestTo, d);
         for (int x : {k, cur, bestTo, oldSource}) markAround(x);  // and after it
         ++changed;
       }
@@ -316,36 +332,16 @@ McmcResult runMcmc(const LatticeGraph& g, const LatticeState& initial, const Mcm
       const bool legal = !isPinned(from, d) && !isPinned(oldSource, d);
       if (legal) {
         const int nodes[4] = {from, oldTarget, to, oldSource};
-        struct Saved {
-          int r, u, l, dn;
-          double rb, ub;
-        } saved[4] = {};
-        for (int a = 0; a < 4; ++a) {
-          if (nodes[a] < 0) continue;
-          const std::size_t k = static_cast<std::size_t>(nodes[a]);
-          saved[a] = {s.right[k], s.up[k], s.left[k], s.down[k], s.rightLogB[k], s.upLogB[k]};
-        }
+        const LinkSnapshot saved(s, nodes);
         const double before = localLogPosterior(g, s, nodes, 4);
-        if (to >= 0)
-          s.setEdge(from, to, d, g.logPairTerm(from, to, d));
-        else
-          s.clearEdge(from, d);
+        applyMove(g, s, from, to, d);
         const double after = localLogPosterior(g, s, nodes, 4);
         const double logU = after - before + (useQ2 ? 0.0 : logQRatio);
         if (logU >= 0 || rng.uniform() < std::exp(logU)) {
           accepted = true;
           lp += after - before;
         } else {
-          for (int a = 0; a < 4; ++a) {
-            if (nodes[a] < 0) continue;
-            const std::size_t k = static_cast<std::size_t>(nodes[a]);
-            s.right[k] = saved[a].r;
-            s.up[k] = saved[a].u;
-            s.left[k] = saved[a].l;
-            s.down[k] = saved[a].dn;
-            s.rightLogB[k] = saved[a].rb;
-            s.upLogB[k] = saved[a].ub;
-          }
+          saved.restore(s);
         }
       }
     }

@@ -86,6 +86,20 @@ void smoothEstimates(const std::vector<std::vector<Snap>>& history, int lag,
 
 }  // namespace
 
+double roadMeasurement(const AerialMap& map, RoadFilterBank& bank, const Particle& p) {
+  const cv::Point2d c = map.worldToPixel({p.x, p.y});
+  const cv::Point2d dir = map.transform.worldDirToPixel({std::sin(p.theta), std::cos(p.theta)});
+  const int o = bank.orientationBin(dir.x, dir.y);
+  const cv::Point2d nrm(std::cos(p.theta), -std::sin(p.theta));  // right of the heading
+  const cv::Point2d e1 = map.worldToPixel(cv::Point2d(p.x, p.y) + 0.5 * p.m * nrm);
+  const cv::Point2d e2 = map.worldToPixel(cv::Point2d(p.x, p.y) - 0.5 * p.m * nrm);
+  const double edges = bank.response(RoadFilterBank::Edge, o, e1.x, e1.y) +
+                       bank.response(RoadFilterBank::Edge, o, e2.x, e2.y);
+  const double road = bank.response(RoadFilterBank::Road, o, c.x, c.y);
+  // M1 = RG(x⁺,λ1) + RG(x⁻,λ1) + RG⁻(x,λ2); M2 = … + RG(x,λ2) (§3.2.2).
+  return p.model == 1 ? edges - road : edges + road;
+}
+
 void TracerOptions::Check() const {
   gabor.Check();
   require(particles >= 10 && particles <= 1000000, "particles", "particles must be in [10, 1e6]");
@@ -108,6 +122,11 @@ void TracerOptions::Check() const {
   require(lost_fixes >= 1, "lost_fixes", "must be >= 1");
   require(fusion_bandwidth_m > 0, "fusion_bandwidth", "must be > 0 m");
   require(outage_sigma_growth >= 0, "outage_sigma_growth", "must be >= 0");
+  require(gps_correlation_time_s >= 0 && gps_correlation_time_s <= 3600, "gps_correlation_time",
+          "must be in [0, 3600] s");
+  require(gps_white_sigma_m > 0, "gps_white_sigma", "must be > 0 m");
+  require(std::isfinite(min_evidence), "min_evidence", "must be a number");
+  require(evidence_window >= 0 && evidence_window <= 1000, "evidence_window", "must be in [0, 1000]");
   require(smooth_lag >= 0 && smooth_lag <= 100000, "smooth_lag", "must be in [0, 100000]");
   require(outage_heading_fraction >= 0 && outage_heading_fraction <= 1, "outage_heading_fraction",
           "must be in [0, 1]");
@@ -391,6 +410,12 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   // Initial heading: direction of the (smoothed) track over the first few fixes.
   const cv::Point2d d0 = smooth[static_cast<std::size_t>(std::min(n - 1, 2 * k))] - smooth[0];
   const double theta0 = std::atan2(d0.x, d0.y);
+  // Correlated GPS error: particles carry their bias (see TracerOptions).
+  const bool biased = options.gps_correlation_time_s > 0;
+  const double sb2 = 2.0 * options.gps_sigma_m * options.gps_sigma_m;
+  const double sw2 = 2.0 * options.gps_white_sigma_m * options.gps_white_sigma_m;
+  // Beyond 4 white sigmas from x + b a fix is an outlier for that particle (bounded term).
+  const double wcap = 16.0 * options.gps_white_sigma_m * options.gps_white_sigma_m;
   // Particles uniformly in a disk around a GPS position (§3.2.1).
   auto scatter = [&](const cv::Point2d& centre, double heading) {
     for (auto& p : ps) {
@@ -402,25 +427,24 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
       p.m = options.road_width_m;
       p.model = mixed ? (rng.bernoulli(0.5) ? 1 : 2) : firstModel;
       p.w = 1.0 / N;
+      if (biased) {
+        // The bias that explains the GPS position from here, weighted by its AR(1) prior.
+        p.bx = centre.x - p.x + rng.normal(0, options.gps_white_sigma_m);
+        p.by = centre.y - p.y + rng.normal(0, options.gps_white_sigma_m);
+        p.w = std::exp(-(p.bx * p.bx + p.by * p.by) / sb2);
+      }
+    }
+    if (biased) {
+      double sum = 0.0;
+      for (const auto& p : ps) sum += p.w;
+      for (auto& p : ps) p.w = sum > 0 ? p.w / sum : 1.0 / N;
     }
   };
   scatter(fixes[0].position, theta0);
   int lostCount = 0;
 
   std::vector<double> logw(static_cast<std::size_t>(N));
-  auto measurement = [&](const Particle& p) {
-    const cv::Point2d c = map.worldToPixel({p.x, p.y});
-    const cv::Point2d dir = map.transform.worldDirToPixel({std::sin(p.theta), std::cos(p.theta)});
-    const int o = bank.orientationBin(dir.x, dir.y);
-    const cv::Point2d nrm(std::cos(p.theta), -std::sin(p.theta));  // right of the heading
-    const cv::Point2d e1 = map.worldToPixel(cv::Point2d(p.x, p.y) + 0.5 * p.m * nrm);
-    const cv::Point2d e2 = map.worldToPixel(cv::Point2d(p.x, p.y) - 0.5 * p.m * nrm);
-    const double edges = bank.response(RoadFilterBank::Edge, o, e1.x, e1.y) +
-                         bank.response(RoadFilterBank::Edge, o, e2.x, e2.y);
-    const double road = bank.response(RoadFilterBank::Road, o, c.x, c.y);
-    // M1 = RG(x⁺,λ1) + RG(x⁻,λ1) + RG⁻(x,λ2); M2 = … + RG(x,λ2) (§3.2.2).
-    return p.model == 1 ? edges - road : edges + road;
-  };
+  auto measurement = [&](const Particle& p) { return roadMeasurement(map, bank, p); };
   const double s2 = 2.0 * options.gps_sigma_m * options.gps_sigma_m;
   const double dmax2 = options.gps_dmax_m * options.gps_dmax_m;
   auto update = [&](const Step& st) {
@@ -428,14 +452,17 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
     for (int i = 0; i < N; ++i) {
       const Particle& p = ps[static_cast<std::size_t>(i)];
       double lw = options.likelihood_gain * measurement(p);
-      if (st.has_fix && options.dynamics == Dynamics::Texture) {
+      if (st.has_fix && options.dynamics == Dynamics::Texture && biased) {
+        const double dx = p.x + p.bx - st.gps.x, dy = p.y + p.by - st.gps.y;
+        lw -= std::min(dx * dx + dy * dy, wcap) / sw2;
+      } else if (st.has_fix && options.dynamics == Dynamics::Texture) {
         // GPS as a likelihood bounded at d_max: an outlier cannot pull the cloud (§3.2.5).
         const double dx = p.x - st.gps.x, dy = p.y - st.gps.y;
         lw -= std::min(dx * dx + dy * dy, dmax2) / s2;
       } else if (!st.has_fix && options.outage_sigma_growth > 0 &&
                  options.dynamics == Dynamics::Texture) {
         // The outage interpolation, weak and bounded at the same multiple of its σ.
-        const double dx = p.x - st.gps.x, dy = p.y - st.gps.y;
+        const double dx = p.x + p.bx - st.gps.x, dy = p.y + p.by - st.gps.y;
         const double so2 = 2.0 * st.sigma * st.sigma, bound = dmax2 * (so2 / s2);
         lw -= std::min(dx * dx + dy * dy, bound) / so2;
       }
@@ -502,13 +529,20 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
       const double R = gpsDriven ? Rgps : st.speed * dt;
       const double sTheta = options.sigma_theta_factor * std::sqrt(std::max(R, 0.0));
       const double sR = options.sigma_r_factor * R;
+      const double rhoB = biased ? std::exp(-dt / options.gps_correlation_time_s) : 0.0;
+      const double innovB = options.gps_sigma_m * std::sqrt(std::max(0.0, 1.0 - rhoB * rhoB));
       for (auto& p : ps) {
+        if (biased) {
+          p.bx = rhoB * p.bx + rng.normal(0, innovB);
+          p.by = rhoB * p.by + rng.normal(0, innovB);
+        }
         double theta;
         if (gpsDriven) {
           theta = Tgps + rng.normal(0, sTheta);
         } else if (st.has_fix ? rng.bernoulli(options.gps_heading_fraction)
                               : rng.bernoulli(options.outage_heading_fraction)) {
-          const double dx = st.smoothed.x - p.x, dy = st.smoothed.y - p.y;
+          // Toward where the GPS says the vehicle is (the bias taken off, when modelled).
+          const double dx = st.smoothed.x - p.bx - p.x, dy = st.smoothed.y - p.by - p.y;
           theta = std::hypot(dx, dy) > 0.5 * R ? std::atan2(dx, dy) + rng.normal(0, sTheta)
                                                : p.theta + rng.normal(0, sTheta);
         } else {
@@ -625,6 +659,47 @@ std::vector<CloudPoint> subsample(const std::vector<Snap>& cloud, const cv::Poin
   return out;
 }
 
+// Road evidence along the output and the fallback to the GPS where there is none (see
+// TracerOptions::min_evidence).
+void applyEvidence(const AerialMap& map, RoadFilterBank& bank, const TracerOptions& o,
+                   TraceResult& r) {
+  const std::size_t S = r.points.size();
+  // The better model's response at a position, the road running along the traced heading.
+  const auto evidenceAt = [&](const cv::Point2d& at, const TracedPoint& tp) {
+    Particle p;
+    p.x = at.x, p.y = at.y;
+    p.theta = tp.heading_deg * kPi / 180.0;
+    p.m = tp.road_width_m > 0 ? tp.road_width_m : o.road_width_m;
+    double best = -std::numeric_limits<double>::infinity();
+    for (const int m : {1, 2}) {
+      if ((m == 1 && !o.model_dark) || (m == 2 && !o.model_bright)) continue;
+      p.model = m;
+      best = std::max(best, roadMeasurement(map, bank, p));
+    }
+    return best;
+  };
+  std::vector<double> ev(S, 0.0);
+  for (std::size_t s = 0; s < S; ++s) ev[s] = evidenceAt(r.points[s].position, r.points[s]);
+  const int W = o.evidence_window;
+  for (std::size_t s = 0; s < S; ++s) {
+    const std::size_t a = s >= static_cast<std::size_t>(W) ? s - W : 0;
+    const std::size_t b = std::min(S - 1, s + W);
+    double sum = 0.0;
+    for (std::size_t k = a; k <= b; ++k) sum += ev[k];
+    r.points[s].evidence = sum / static_cast<double>(b - a + 1);
+  }
+  if (o.min_evidence < -10.0) return;
+  // The fix itself (the outage interpolation between fixes): exactly the raw GPS there, so the
+  // output is never worse than the GPS where the map cannot help.
+  r.fallback_points = 0;
+  for (auto& tp : r.points) {
+    if (tp.evidence >= o.min_evidence) continue;
+    tp.fallback = true;
+    tp.position = tp.gps;
+    ++r.fallback_points;
+  }
+}
+
 }  // namespace
 
 TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fixes,
@@ -644,6 +719,7 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   if (!options.two_filter) {
     TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 1, 0, -1.0}, bank,
                               nullptr, 0.0, 1.0);
+    applyEvidence(map, *bank, options, r);
     ctx.setProgress(1.0, "traced");
     return r;
   }
@@ -718,6 +794,11 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   r.tiles = rb.tiles;
   r.resamplings += rb.resamplings;
   r.reinitialisations += rb.reinitialisations;
+  applyEvidence(map, *bank, options, r);
+  if (r.fallback_points > 0)
+    ctx.warn("trace: " + std::to_string(r.fallback_points) + " of " +
+             std::to_string(r.points.size()) +
+             " points have no road evidence on the map; they are the GPS there");
   ctx.setProgress(1.0, "traced");
   return r;
 }

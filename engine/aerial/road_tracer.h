@@ -68,6 +68,21 @@ struct TracerOptions {
   // distance (ours; 0 = no term). It separates the branches at a junction the outage hides
   // (straight on vs the turn toward where the fixes resume).
   double outage_sigma_growth = 0.5;
+  // Correlated GPS error (ours; real receivers' errors stay correlated for tens of seconds —
+  // `facadelab-cli eval gps` on the Chicago traces): each particle carries its own GPS bias b,
+  // an AR(1) process with this correlation time and stationary spread gps_sigma_m per axis;
+  // the GPS term scores x + b against the fix with gps_white_sigma_m. The GPS then says how
+  // the vehicle moved, and the road texture where under the biased fixes the road is — the
+  // persistent bias of §3.2 is removed instead of followed. 0 = independent fixes (the
+  // thesis's GPS term with gps_sigma_m).
+  double gps_correlation_time_s = 0.0;
+  double gps_white_sigma_m = 2.5;
+  // Fallback where the map shows no road (ours): the estimate must stand on road evidence —
+  // the better road model's response at the estimate, averaged over ±evidence_window steps —
+  // of at least min_evidence; elsewhere the output is the GPS fix itself and the point says
+  // fallback. Never worse than the GPS where the texture cannot help. < -10 = off.
+  double min_evidence = -100.0;
+  int evidence_window = 5;
   // The filter works on the map at about this resolution (metres per pixel): the thesis's
   // tracer runs at 1 m/px (§3.2.5) and λ1, λ2, the 61-pixel tiles and the NCC windows are sized
   // for it. A finer map (a 0.1 m/px orthophoto) is decimated by round(this / its m/px) —
@@ -94,12 +109,15 @@ struct TracedPoint {
   bool has_fix = true;      // false for steps inside a GPS outage
   cv::Point2d gps;          // the fix (or the outage interpolation)
   cv::Point2d filtered;     // the forward filter's estimate (eq. 3.4) before smoothing
+  bool fallback = false;    // no road evidence here: the position is the GPS fix
+  double evidence = 0.0;    // road evidence at the output position (see min_evidence)
 };
 
 struct Particle {
   double x = 0, y = 0, theta = 0, m = 0;  // θ: radians clockwise from north
   int model = 1;
   double w = 0;
+  double bx = 0, by = 0;  // GPS bias (fix − position) when gps_correlation_time_s > 0
 };
 
 struct TraceResult {
@@ -111,6 +129,7 @@ struct TraceResult {
   std::int64_t tiles = 0;
   int resamplings = 0;
   int reinitialisations = 0;   // lost-track recoveries
+  int fallback_points = 0;     // points without road evidence, output as the GPS fix
   double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
   // Rate without the lazy NCC filtering.
   double filterIterationsPerSecond() const {
@@ -175,6 +194,9 @@ class TraceControl {
 TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
                       const ParticleObserver& observer = {}, TraceControl* control = nullptr);
+
+// The observation M_o of a particle (its model, width, heading) on the map's bank (§3.2.2).
+double roadMeasurement(const AerialMap& map, RoadFilterBank& bank, const Particle& p);
 
 // The decimation factor for a map of `metresPerPixel` to work at about `target` m/px:
 // round(target / metresPerPixel), at least 1 (1 when target <= 0).

@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   registerSceneSemanticsCommands(app, globals);
   registerFacadeCommand(app, globals);
   registerSemanticsEval(app, globals);  // after registerLatticeCommands: adds to `eval`
+  registerAerialEval(app, globals);
 
   try {
     app.parse(argc, argv);

@@ -60,6 +60,7 @@ void registerBenchModelCommand(CLI::App& app, const Globals& globals);  // bench
 void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
 void registerFacadeCommand(CLI::App& app, const Globals& globals);  // facade_cmd.cpp: facade (ch. 6 in one go)
 void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete
+void registerAerialEval(CLI::App& app, const Globals& globals);  // eval_aerial_cmd.cpp: eval gps, eval trace
 
 
 // ---- shared input plumbing (issue 5 review: was copied in scrub_cmd / semantics_cmd) ---------

@@ -171,10 +171,14 @@ void registerFacade(CLI::App* synth, const Globals& globals) {
 
 struct AerialArgs {
   std::string out;
+  std::string gpsModel = "ar1";
   synth::AerialOptions options;
 };
 
-void runAerial(const AerialArgs& args, const Globals& globals) {
+void runAerial(const AerialArgs& a, const Globals& globals) {
+  AerialArgs args = a;
+  args.options.gps_model =
+      a.gpsModel == "measured" ? synth::GpsNoiseModel::Measured : synth::GpsNoiseModel::Ar1;
   args.options.Check();
   CliJob job(globals, "synth aerial");
   const synth::AerialScene scene = synth::generateAerial(args.options, job.context());
@@ -196,7 +200,10 @@ void runAerial(const AerialArgs& args, const Globals& globals) {
   report["concave_buildings"] = concave;
   report["roads"] = scene.roads.size();
   report["gps"] = {{"fixes", scene.fixes.size() - static_cast<std::size_t>(outage)},
-                   {"sigma_m", args.options.gps_sigma},
+                   {"model", args.gpsModel},
+                   {"sigma_m", args.options.gps_model == synth::GpsNoiseModel::Measured
+                                   ? synth::GpsNoiseOptions::measured().sigma_m
+                                   : args.options.gps_sigma},
                    {"outliers", outliers},
                    {"outage_s", outage}};
   report["files"] = {{"image", "aerial.png"},          {"world_file", "aerial.pgw"},
@@ -228,6 +235,12 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
   cmd->add_option("--gps-sigma", args->options.gps_sigma, "GPS error std per axis, metres")
       ->capture_default_str();
   cmd->add_option("--gps-outliers", args->options.gps_outliers, "Number of outlier fixes")
+      ->capture_default_str();
+  cmd->add_option("--gps-model", args->gpsModel,
+                  "GPS error: ar1 (--gps-sigma, AR(1) rho 0.6 per fix, --gps-outliers) or "
+                  "measured (the Chicago traces' sigma, correlation time, outliers, outages; "
+                  "see eval gps)")
+      ->check(CLI::IsMember({"ar1", "measured"}))
       ->capture_default_str();
   cmd->add_option("--outage", args->options.outage_s, "GPS outage length, seconds")
       ->capture_default_str();

@@ -481,7 +481,18 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
     f.in_outage = o.outage_s > 0 && f.t >= outStart && f.t < outStart + o.outage_s;
     s.fixes.push_back(f);
   }
-  for (int k = 0, tries = 0; k < o.gps_outliers && tries < 1000; ++tries) {
+  if (o.gps_model == GpsNoiseModel::Measured) {
+    // The measured model replaces the AR(1) error, the outlier count and adds its outages.
+    const auto noise = sampleGpsNoise(static_cast<int>(s.fixes.size()), GpsNoiseOptions::measured(),
+                                      rng.split());
+    for (std::size_t i = 0; i < s.fixes.size(); ++i) {
+      auto& f = s.fixes[i];
+      f.measured = f.truth + noise[i].error;
+      f.outlier = noise[i].outlier && !f.in_outage;
+      f.in_outage = f.in_outage || noise[i].dropped;
+    }
+  }
+  for (int k = 0, tries = 0; o.gps_model == GpsNoiseModel::Ar1 && k < o.gps_outliers && tries < 1000; ++tries) {
     auto& f = s.fixes[static_cast<std::size_t>(rng.uniformInt(2, std::max(2, static_cast<int>(s.fixes.size()) - 3)))];
     if (f.outlier || f.in_outage) continue;
     const double a = rng.uniform(0, 2 * std::numbers::pi), d = rng.uniform(30, 80);
@@ -576,8 +587,10 @@ void writeAerial(const AerialScene& s, const AerialOptions& o, const std::filesy
   io::writeImage(dir / "truth" / "road_mask.png", s.road_mask);
   io::writeImage(dir / "truth" / "building_mask.png", s.building_mask);
   nlohmann::json t;
-  t["gps_sigma"] = o.gps_sigma;
-  t["gps_correlation"] = o.gps_correlation;
+  const bool measured = o.gps_model == GpsNoiseModel::Measured;
+  t["gps_model"] = measured ? "measured" : "ar1";
+  t["gps_sigma"] = measured ? GpsNoiseOptions::measured().sigma_m : o.gps_sigma;
+  t["gps_correlation"] = measured ? GpsNoiseOptions::measured().correlationAt(1.0) : o.gps_correlation;
   t["speed"] = o.speed;
   t["start_time"] = s.start_time;
   nlohmann::json outliers = nlohmann::json::array(), outage = nlohmann::json::array();

@@ -24,6 +24,7 @@
 #include "engine/geometry/polygon.h"
 #include "engine/io/geojson.h"
 #include "engine/io/gpx.h"
+#include "engine/synth/gps_noise.h"
 
 namespace fl::synth {
 
@@ -34,6 +35,9 @@ struct AerialOptions {
   double gps_sigma = 8.0;         // metres, per axis (stationary std of the GPS error)
   double gps_correlation = 0.6;   // AR(1) coefficient of the GPS error between 1 Hz fixes
   int gps_outliers = 4;           // fixes displaced by 30-80 m
+  // Ar1: the three fields above. Measured: GpsNoiseOptions::measured() (the real Chicago
+  // traces' sigma, correlation time, outlier rate and outages) instead of them; outage_s stays.
+  GpsNoiseModel gps_model = GpsNoiseModel::Ar1;
   double outage_s = 20.0;         // seconds without fixes, mid-track
   double speed = 8.0;             // m/s along the route; fixes at 1 Hz
   std::uint64_t seed = 1;

@@ -18,6 +18,7 @@
 #include "engine/core/rng.h"
 #include "engine/io/gpx.h"
 #include "engine/io/image_io.h"
+#include "engine/synth/gps_noise.h"
 #include "tests/engine/test_util.h"
 
 namespace fl::aerial {
@@ -45,7 +46,8 @@ void drawRoad(cv::Mat& img, const AerialMap& m, cv::Point2d a, cv::Point2d b, bo
   cv::line(img, pa, pb, cv::Scalar::all(dark ? 65 : 195), 10, cv::LINE_8);
 }
 
-RoadScene makeScene(std::uint64_t seed) {
+// `gpsNoise` (optional): the GPS error of engine/synth instead of white σ = 8 m + 5 % outliers.
+RoadScene makeScene(std::uint64_t seed, const synth::GpsNoiseOptions* gpsNoise = nullptr) {
   RoadScene s;
   const int W = 700, H = 700;
   s.map.transform = {1.0, 0.0, 0.0, -1.0, 5000.5, 9000.5};
@@ -91,6 +93,15 @@ RoadScene makeScene(std::uint64_t seed) {
     carry = u - len;
   }
   const double outageStart = 1000.0 + 60.0;
+  if (gpsNoise) {
+    const auto e = synth::sampleGpsNoise(static_cast<int>(s.truth.size()), *gpsNoise, seed + 77);
+    for (std::size_t i = 0; i < s.truth.size(); ++i) {
+      const auto& f = s.truth[i];
+      if (e[i].dropped || (f.time_s >= outageStart && f.time_s < outageStart + 20.0)) continue;
+      s.gps.push_back(TrackFix{f.time_s, f.position + e[i].error});
+    }
+    return s;
+  }
   for (const auto& f : s.truth) {
     if (f.time_s >= outageStart && f.time_s < outageStart + 20.0) continue;
     cv::Point2d p = f.position + cv::Point2d(rng.normal(0, 8), rng.normal(0, 8));
@@ -196,6 +207,58 @@ TEST(RoadTracer, CorrectsNoisyGpsOnSyntheticRoads) {
   TracerOptions g = opt;
   g.dynamics = Dynamics::Gps;
   runTrace(s, g, "gps-driven", &err, &gpsErr, &mode);  // printed for comparison only
+}
+
+// The measured GPS error (correlated for tens of seconds, as real receivers' is): a bias that
+// persists along whole road segments. Modelling it (particles carry the bias) lets the texture
+// pull the estimate onto the road; the independent-fix GPS term follows the bias instead.
+TEST(RoadTracer, RemovesPersistentBiasOfMeasuredGpsError) {
+  synth::GpsNoiseOptions noise = synth::GpsNoiseOptions::measured();
+  noise.sigma_m = 8.0;  // the receiver: sigma 8 m, long correlation
+  double sumErr = 0, sumGps = 0, sumPlain = 0;
+  for (const std::uint64_t seed : {3, 4, 5}) {
+    const RoadScene s = makeScene(seed, &noise);
+    TracerOptions opt;
+    opt.seed = 1;
+    opt.gps_correlation_time_s = 30.0;
+    double err = 0, gpsErr = 0, mode = 0;
+    runTrace(s, opt, "texture, GPS bias modelled", &err, &gpsErr, &mode);
+    EXPECT_LT(err, gpsErr) << "seed " << seed;
+    TracerOptions plain = opt;
+    plain.gps_correlation_time_s = 0;
+    double errPlain = 0;
+    runTrace(s, plain, "texture, independent fixes", &errPlain, &gpsErr, &mode);
+    sumErr += err, sumGps += gpsErr, sumPlain += errPlain;
+  }
+  EXPECT_LE(sumErr, 0.5 * sumGps);
+  EXPECT_LT(sumErr, sumPlain);
+}
+
+// Where the map shows no road (a blank field) the tracer must not invent one: with
+// min_evidence set, every point falls back to its fix and the output is the raw GPS.
+TEST(RoadTracer, FallsBackToGpsWhereTheMapShowsNoRoad) {
+  RoadScene s = makeScene(3);
+  cv::Mat blank(s.map.image.size(), CV_8UC3);
+  Rng rng(9);
+  for (int y = 0; y < blank.rows; ++y)
+    for (int x = 0; x < blank.cols; ++x)
+      blank.at<cv::Vec3b>(y, x) = cv::Vec3b::all(static_cast<uchar>(std::clamp(rng.normal(120, 6), 0.0, 255.0)));
+  s.map.image = blank;
+  TracerOptions opt;
+  opt.particles = 300;
+  opt.seed = 1;
+  opt.min_evidence = 0.5;
+  const TraceResult r = traceRoad(s.map, s.gps, opt, JobContext());
+  EXPECT_EQ(r.fallback_points, static_cast<int>(r.points.size()));
+  for (const auto& p : r.points) {
+    EXPECT_TRUE(p.fallback);
+    EXPECT_EQ(p.position, p.gps);
+  }
+  // On the road map the same threshold keeps most traced points (corners and the outage,
+  // where the heading is off the road, fall back).
+  const RoadScene road = makeScene(3);
+  const TraceResult t = traceRoad(road.map, road.gps, opt, JobContext());
+  EXPECT_LT(t.fallback_points, static_cast<int>(t.points.size()) / 3);
 }
 
 TEST(RoadTracer, SameSeedSameTrack) {

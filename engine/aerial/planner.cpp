@@ -533,6 +533,20 @@ BuildingPlan planBuilding(const Scene& scene, int building, const PlanOptions& o
   int covered = 0;
   for (const double v : plan.buckets) covered += v >= thr - 1e-9 ? 1 : 0;
   plan.fraction_covered = static_cast<double>(covered) / nb;
+  // What every candidate together could deposit: the most any plan could reach per bucket.
+  std::vector<double> reach(static_cast<std::size_t>(nb), 0.0);
+  for (const auto& sr : samples)
+    for (const auto& [b, g] : sr.deposits) reach[static_cast<std::size_t>(b)] += g;
+  plan.reachable.assign(static_cast<std::size_t>(nb), 0);
+  int reachable = 0, reachedCovered = 0;
+  for (int b = 0; b < nb; ++b) {
+    const bool r = reach[static_cast<std::size_t>(b)] >= thr - 1e-9;
+    plan.reachable[static_cast<std::size_t>(b)] = r ? 1 : 0;
+    reachable += r ? 1 : 0;
+    reachedCovered += r && plan.buckets[static_cast<std::size_t>(b)] >= thr - 1e-9 ? 1 : 0;
+  }
+  plan.fraction_visible_covered = reachable ? static_cast<double>(reachedCovered) / reachable : 0.0;
+  plan.blocked_length_m = (nb - reachable) * plan.bucket_width;
   // Headings and goodness of the chosen guards.
   for (auto& g : plan.guards) {
     std::vector<double> rays(static_cast<std::size_t>(options.view.rays));

@@ -69,6 +69,12 @@ struct BuildingPlan {
   double bucket_width = 0.0;       // actual width (perimeter / bucket count)
   double threshold = 0.0;
   double fraction_covered = 0.0;   // buckets whose total reached the threshold
+  // Neighbours: a bucket no candidate position (outside every building, within d_max) can
+  // reach with its threshold's worth of goodness — a wall shared with the next house, or one
+  // a neighbour blocks — cannot be covered by any plan. `reachable` marks the others.
+  std::vector<char> reachable;
+  double fraction_visible_covered = 0.0;  // covered buckets among the reachable ones
+  double blocked_length_m = 0.0;          // perimeter length of the unreachable buckets
   int samples = 0;                 // candidate viewing positions
   int random_steps = 0;            // particle planner: steps without a new guard
   int stuck_escapes = 0;           // particle planner: jumps made by the stuck detector

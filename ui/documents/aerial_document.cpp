@@ -126,6 +126,9 @@ json planJson(const AerialPlan& p) {
           {"bucket_width", p.plan.bucket_width},
           {"threshold", p.plan.threshold},
           {"fraction_covered", p.plan.fraction_covered},
+          {"reachable", std::vector<int>(p.plan.reachable.begin(), p.plan.reachable.end())},
+          {"fraction_visible_covered", p.plan.fraction_visible_covered},
+          {"blocked_length_m", p.plan.blocked_length_m},
           {"samples", p.plan.samples},
           {"tour", tourJson(p.plan.tour)},
           {"tour_2opt", tourJson(p.plan.tour_2opt)},
@@ -154,6 +157,10 @@ std::shared_ptr<const AerialPlan> planFromJson(const json& j,
   p->plan.bucket_width = j.value("bucket_width", 0.0);
   p->plan.threshold = j.value("threshold", 0.0);
   p->plan.fraction_covered = j.value("fraction_covered", 0.0);
+  for (const int r : j.value("reachable", std::vector<int>{})) p->plan.reachable.push_back(r ? 1 : 0);
+  if (p->plan.reachable.size() != p->plan.buckets.size()) p->plan.reachable.clear();
+  p->plan.fraction_visible_covered = j.value("fraction_visible_covered", p->plan.fraction_covered);
+  p->plan.blocked_length_m = j.value("blocked_length_m", 0.0);
   p->plan.samples = j.value("samples", 0);
   p->plan.tour = tourFromJson(j.value("tour", json::object()));
   p->plan.tour_2opt = tourFromJson(j.value("tour_2opt", json::object()));

@@ -332,7 +332,8 @@ void AerialPanel::updateInfo() {
     pi = tr("No building selected.");
   if (const auto& p = doc_->plan()) {
     const auto& pl = p->plan;
-    pi += tr("<br>Plan of <b>%1</b>: %2 guards, %3 % of %4 buckets covered<br>"
+    pi += tr("<br>Plan of <b>%1</b>: %2 guards, %3 % of %4 buckets covered "
+             "(%8 % of the visible perimeter; %9 m shared or blocked, dotted grey)<br>"
              "Tour (MST) %5 m · 2-opt %6 m · smoothed %7 m")
               .arg(QString::fromStdString(pl.id).toHtmlEscaped())
               .arg(pl.guards.size())
@@ -340,7 +341,9 @@ void AerialPanel::updateInfo() {
               .arg(pl.buckets.size())
               .arg(pl.tour.length, 0, 'f', 1)
               .arg(pl.tour_2opt.length, 0, 'f', 1)
-              .arg(pl.tour.smoothed_length, 0, 'f', 1);
+              .arg(pl.tour.smoothed_length, 0, 'f', 1)
+              .arg(100.0 * pl.fraction_visible_covered, 0, 'f', 1)
+              .arg(pl.blocked_length_m, 0, 'f', 1);
   }
   planInfo_->setText(pi);
   plan_->setEnabled(sel >= 0);

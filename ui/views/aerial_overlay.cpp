@@ -198,8 +198,13 @@ void AerialOverlay::paint(QPainter* painter, const QStyleOptionGraphicsItem* opt
         seg << s(at(d1));
         // During route playback: what the guards passed so far have covered.
         const bool live = playback_.active && playback_.buckets.size() == n;
-        painter->setPen(cosmetic(coverageColor(live ? playback_.buckets[b] : plan.buckets[b], plan.threshold),
-                                 5, Qt::SolidLine));
+        // A wall nothing outside the buildings can see (shared with a neighbour, or blocked by
+        // one): grey and dotted, not a planner miss.
+        if (plan.reachable.size() == n && !plan.reachable[b])
+          painter->setPen(cosmetic(QColor(150, 150, 150), 4, Qt::DotLine));
+        else
+          painter->setPen(cosmetic(coverageColor(live ? playback_.buckets[b] : plan.buckets[b], plan.threshold),
+                                   5, Qt::SolidLine));
         painter->drawPolyline(seg);
       }
     }

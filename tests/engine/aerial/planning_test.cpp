@@ -138,6 +138,22 @@ TEST(Planner, CoversConcaveAndConvexFootprints) {
   }
 }
 
+TEST(Planner, SharedWallIsBlockedNotMissed) {
+  // Two row houses sharing the 12 m wall x = 20: nothing outside the buildings can see it, so
+  // it is blocked length, and the rest of the perimeter is fully covered.
+  Scene scene({building("A", rect(0, 0, 20, 12)), building("B", rect(20, 0, 40, 12))});
+  const BuildingPlan plan = planBuilding(scene, 0, PlanOptions(), JobContext());
+  EXPECT_NEAR(plan.blocked_length_m, 12.0, 2.0 * plan.bucket_width + 1e-9);
+  EXPECT_LT(plan.fraction_covered, 0.9);
+  EXPECT_GE(plan.fraction_visible_covered, 0.99);
+  ASSERT_EQ(plan.reachable.size(), plan.buckets.size());
+  // A lone house has nothing blocked.
+  Scene lone({building("A", rect(0, 0, 20, 12))});
+  const BuildingPlan p1 = planBuilding(lone, 0, PlanOptions(), JobContext());
+  EXPECT_EQ(p1.blocked_length_m, 0.0);
+  EXPECT_DOUBLE_EQ(p1.fraction_visible_covered, p1.fraction_covered);
+}
+
 TEST(Planner, DeterministicForASeed) {
   Scene scene(campus());
   PlanOptions opt;

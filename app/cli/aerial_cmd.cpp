@@ -132,24 +132,45 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
   const aerial::HeatMap hm =
       aerial::goodnessHeatMap(scene, targets, area, res, args.options.view, ctx.sub(0.8, 1.0));
 
-  StagedDirectory staged(args.out);
+  // Outputs per RFC 7946 (WGS84 lon/lat, no crs member) and the heat map as a GeoTIFF with its
+  // CRS inside, through whatever placed the inputs: the map, the local frame of lon/lat
+  // footprints, or the projected CRS the footprints named.
   json coverage = {{"buildings", aerial::coverageJson(plans, args.method)}};
-  json planJson = aerial::planGeoJson(plans, fc.crs);
+  json planJson = aerial::planGeoJson(plans, std::string());
   aerial::WorldTransform heatTransform = hm.transform;
-  std::string heatCrs = fc.crs;
-  if (mapInfo) {
-    aerial::geoJsonToLonLat(planJson, *mapInfo);
-    if (frame) heatTransform = aerial::transformToLonLat(hm.transform, *frame), heatCrs = aerial::wgs84Wkt();
-  } else if (frame) {
+  std::string heatCrs;
+  bool lonLat = true;
+  if (frame) {
+    // Lon/lat footprints in a local tangent plane (their own, or an EPSG:4326 / geo.json map's).
     aerial::geoJsonToLonLat(planJson, *frame);
     heatTransform = aerial::transformToLonLat(hm.transform, *frame);
     heatCrs = aerial::wgs84Wkt();
+  } else if (mapInfo) {
+    aerial::geoJsonToLonLat(planJson, *mapInfo);  // lon/lat footprints in a projected map
+    heatCrs = mapInfo->crs;
+  } else if (!fc.crs.empty()) {
+    lonLat = aerial::geoJsonToWgs84(planJson, nullptr, fc.crs, args.footprints);
+    heatCrs = fc.crs;
+  } else if (!args.aerial.empty()) {
+    // Metric footprints that name no CRS, with a map: they are taken to be in its metres.
+    const aerial::AerialMap info = aerial::readAerialMapInfo(args.aerial);
+    lonLat = aerial::geoJsonToWgs84(planJson, &info, info.crs, args.aerial);
+    if (lonLat && info.projection) {
+      heatTransform = aerial::transformToLonLat(hm.transform, *info.projection);
+      heatCrs = aerial::wgs84Wkt();
+    } else {
+      heatCrs = info.crs;
+    }
+  } else {
+    lonLat = false;
   }
+  if (!lonLat)
+    note("the footprints name no CRS and no georeferenced --aerial map places them: plan.geojson "
+         "and goodness.tiff are in their unreferenced metres (not RFC 7946 lon/lat)");
+  StagedDirectory staged(args.out);
   writeJson(staged.tempPath() / "plan.geojson", planJson);
   writeJson(staged.tempPath() / "coverage.json", coverage);
-  io::writeImage(staged.tempPath() / "goodness.tiff", hm.goodness);
-  atomicWriteFile(staged.tempPath() / "goodness.tfw", heatTransform.toText());
-  if (!heatCrs.empty()) atomicWriteFile(staged.tempPath() / "goodness.prj", heatCrs + "\n");
+  aerial::writeGeoTiff(staged.tempPath() / "goodness.tiff", hm.goodness, heatTransform, heatCrs);
   staged.commit();
   job.finish();
 
@@ -158,11 +179,9 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
                  {"buildings", coverage["buildings"].size()},
                  {"heatmap_resolution_m", res},
                  {"heatmap_size", {hm.goodness.cols, hm.goodness.rows}},
-                 {"plan_coordinates", mapInfo || frame ? "lon/lat (WGS84)" : "map metres"},
-                 {"files", heatCrs.empty()
-                               ? json{"plan.geojson", "coverage.json", "goodness.tiff", "goodness.tfw"}
-                               : json{"plan.geojson", "coverage.json", "goodness.tiff",
-                                      "goodness.tfw", "goodness.prj"}}};
+                 {"plan_coordinates", lonLat ? "lon/lat (WGS84)" : "unreferenced metres"},
+                 {"goodness_crs", heatCrs.empty() ? json(nullptr) : json(heatCrs)},
+                 {"files", json{"plan.geojson", "coverage.json", "goodness.tiff"}}};
   report["coverage"] = coverage["buildings"];
   for (auto& b : report["coverage"]) b.erase("buckets");
   std::ostringstream text;
@@ -170,7 +189,9 @@ void runPlan(const PlanArgs& args, const Globals& globals) {
   for (const auto& p : plans)
     text << "  " << p.id << ": " << p.guards.size() << " guards, "
          << fmt("%.1f%%", 100 * p.fraction_covered) << " of " << p.buckets.size()
-         << " buckets covered, tour " << fmt("%.1f", p.tour.length) << " m (2-opt "
+         << " buckets covered (" << fmt("%.1f%%", 100 * p.fraction_visible_covered)
+         << " of the visible perimeter; " << fmt("%.1f", p.blocked_length_m)
+         << " m shared or blocked), tour " << fmt("%.1f", p.tour.length) << " m (2-opt "
          << fmt("%.1f", p.tour_2opt.length) << " m)\n";
   std::string t = text.str();
   t.pop_back();
@@ -183,10 +204,11 @@ void registerPlan(CLI::App& app, const Globals& globals) {
   auto* cmd = app.add_subcommand(
       "plan",
       "Camera view planning around building footprints (§3.1): GOODNESSGREEDY guards and a "
-      "smoothed tour. Writes plan.geojson (guard Points with heading and goodness, tour "
-      "LineStrings raw/smoothed/2-opt), coverage.json, goodness.tiff (+ .tfw)");
-  cmd->add_option("--footprints", args->footprints, "Footprints GeoJSON (metres; properties.id, "
-                  "properties.height)")->required()->check(CLI::ExistingFile);
+      "smoothed tour. Writes plan.geojson (RFC 7946 lon/lat: guard Points with heading and "
+      "goodness, tour LineStrings raw/smoothed/2-opt), coverage.json, goodness.tiff (GeoTIFF, "
+      "CRS embedded)");
+  cmd->add_option("--footprints", args->footprints, "Footprints GeoJSON (lon/lat, or metres of "
+                  "the CRS the file names; properties.id, properties.height)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--aerial", args->aerial,
                   "Map whose metres lon/lat footprints are placed in (GeoTIFF or image + world "
                   "file; EPSG:4326 maps work in local metres)")->check(CLI::ExistingFile);
@@ -269,9 +291,9 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
     m1 += p.model == 1 ? 1 : 0;
   }
   io::writeGpx(staged.tempPath() / "traced.gpx", {aerial::traceGpx(r.points, map)});
-  json tracedJson = aerial::traceGeoJson(r.points, map.local_frame ? std::string() : map.crs);
-  // An EPSG:4326 map: its local metres mean nothing outside this run, so lon/lat like its CRS.
-  if (map.local_frame) aerial::geoJsonToLonLat(tracedJson, map);
+  // RFC 7946: lon/lat through the map's GPS projection (the one the fixes came in through).
+  json tracedJson = aerial::traceGeoJson(r.points, std::string());
+  aerial::geoJsonToLonLat(tracedJson, map);
   writeJson(staged.tempPath() / "traced.geojson", tracedJson);
   json report = {{"command", "trace"},
                  {"aerial", args.aerial},
@@ -286,6 +308,8 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                  {"mean_shift_from_gps_m", nFix ? shift / nFix : 0.0},
                  {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
                  {"resamplings", r.resamplings},
+                 {"fallback_points", r.fallback_points},
+                 {"gps_correlation_time_s", opt.gps_correlation_time_s},
                  {"map_metres_per_pixel", map.metresPerPixel()},
                  {"map_decimation", map.decimation},
                  {"timings",
@@ -314,6 +338,8 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                      std::to_string(r.iterations) + " iterations -> " + args.out +
                      " (mean shift from GPS " + fmt("%.2f", report["mean_shift_from_gps_m"].get<double>()) +
                      " m, " + fmt("%.0f", r.iterationsPerSecond()) + " iterations/s";
+  if (r.fallback_points > 0)
+    text += "; " + std::to_string(r.fallback_points) + " points without road evidence fall back to GPS";
   if (report.contains("mean_error_to_truth_m"))
     text += "; error to truth " + fmt("%.2f", report["mean_error_to_truth_m"].get<double>()) + " m vs GPS " +
             fmt("%.2f", report["gps_mean_error_to_truth_m"].get<double>()) + " m";
@@ -342,6 +368,17 @@ void registerTrace(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   cmd->add_option("--gps-sigma", o.gps_sigma_m, "GPS likelihood sigma, m")->capture_default_str();
   cmd->add_option("--gps-dmax", o.gps_dmax_m, "GPS likelihood bound d_max, m")
+      ->capture_default_str();
+  cmd->add_option("--gps-correlation-time", o.gps_correlation_time_s,
+                  "Correlation time of the GPS error, s: particles carry an AR(1) GPS bias "
+                  "(0 = independent fixes, the thesis's GPS term)")
+      ->capture_default_str();
+  cmd->add_option("--gps-white-sigma", o.gps_white_sigma_m,
+                  "GPS noise about the modelled bias, m (with --gps-correlation-time)")
+      ->capture_default_str();
+  cmd->add_option("--min-evidence", o.min_evidence,
+                  "Road evidence the output must stand on; below it the point is the robust "
+                  "GPS and says fallback (< -10 = off)")
       ->capture_default_str();
   cmd->add_option("--resolution", o.working_resolution_m,
                   "Tracer working resolution, m/px: finer maps are read decimated to about this "
@@ -412,7 +449,8 @@ void runGuide(const GuideArgs& args, const Globals& globals) {
                         {"geometry", {{"type", "Point"}, {"coordinates", coords[i]}}},
                         {"properties", {{"step", i}, {"model", plan.models[i] == 1 ? "M1" : "M2"}}}});
   json fc = {{"type", "FeatureCollection"}, {"features", features}};
-  if (!map.crs.empty()) fc["facadelab:crs"] = map.crs;
+  // RFC 7946 when the map is georeferenced; a map without CRS or geo.json leaves map metres.
+  const bool guideLonLat = aerial::geoJsonToWgs84(fc, &map, std::string(), args.aerial);
   writeJson(staged.tempPath() / "guide.geojson", fc);
   bool gpx = true;
   try {
@@ -423,6 +461,7 @@ void runGuide(const GuideArgs& args, const Globals& globals) {
   }
   json report = {{"command", "guide"},
                  {"mode", traced ? "traced" : "back_to_corridor"},
+                 {"coordinates", guideLonLat ? "lon/lat (WGS84)" : "map metres (no CRS)"},
                  {"at", {at.x, at.y}},
                  {"waypoints", plan.waypoints.size()},
                  {"length_m", plan.length_m},

@@ -2,11 +2,15 @@
 
 #include <cmath>
 #include <functional>
+#include <mutex>
 
 #include <cpl_conv.h>
+#include <cpl_error.h>
+#include <gdal.h>
 #include <ogr_spatialref.h>
 
 #include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
 
 namespace fl::aerial {
 
@@ -56,6 +60,9 @@ json coverageJson(const std::vector<BuildingPlan>& plans, const std::string& met
   for (const auto& p : plans)
     out.push_back({{"id", p.id},
                    {"fraction_covered", p.fraction_covered},
+                   {"fraction_visible_covered", p.fraction_visible_covered},
+                   {"blocked_length_m", p.blocked_length_m},
+                   {"perimeter_m", p.bucket_width * static_cast<double>(p.buckets.size())},
                    {"buckets", p.buckets},
                    {"bucket_width_m", p.bucket_width},
                    {"threshold", p.threshold},
@@ -84,7 +91,8 @@ json traceGeoJson(const std::vector<TracedPoint>& points, const std::string& crs
           {{"time", io::formatIsoTime(p.time_s)}, {"model", p.model == 1 ? "M1" : "M2"},
            {"ess", p.ess}, {"has_fix", p.has_fix}, {"heading_deg", p.heading_deg},
            {"road_width_m", p.road_width_m}, {"shift_m", p.has_fix ? json(d) : json(nullptr)},
-           {"gps", {p.gps.x, p.gps.y}}}}});
+           {"gps", {p.gps.x, p.gps.y}}, {"evidence", p.evidence},
+           {"fallback", p.fallback}}}});
   }
   json traced = {{"type", "Feature"}, {"geometry", lineJson(line)},
                  {"properties", {{"kind", "traced"}}}};
@@ -181,6 +189,34 @@ void geoJsonToLonLat(json& fc, const AerialMap& map) {
   }, std::move(in));
 }
 
+void geoJsonToLonLat(json& fc, const CrsTransform& crs, const std::string& crsText) {
+  json in = {{"kind", "crs"}, {"crs", crsText}, {"name", crs.name()},
+             {"description", "metres of the inputs' projected CRS; coordinates here are WGS84 "
+                             "lon/lat (reprojected with PROJ), lengths metres"}};
+  toLonLat(fc, [&](const cv::Point2d& p) {
+    double lat = 0, lon = 0;
+    crs.toWgs84(p, lat, lon);
+    return cv::Point2d(lon, lat);
+  }, std::move(in));
+}
+
+bool geoJsonToWgs84(json& fc, const AerialMap* map, const std::string& crs,
+                    const std::string& where) {
+  if (map && (map->projection || map->crs_transform)) {
+    geoJsonToLonLat(fc, *map);
+    return true;
+  }
+  if (crs.empty()) return false;
+  const auto t = CrsTransform::create(crs, where);
+  if (t->isGeographic()) {
+    // Already lon/lat (RFC 7946's own CRS): only the member goes.
+    fc.erase("facadelab:crs");
+    return true;
+  }
+  geoJsonToLonLat(fc, *t, crs);
+  return true;
+}
+
 WorldTransform transformToLonLat(const WorldTransform& t, const LocalProjection& frame) {
   const auto ll = [&](double col, double row) {
     double lat = 0, lon = 0;
@@ -199,6 +235,58 @@ std::string wgs84Wkt() {
   std::string out = wkt ? wkt : "EPSG:4326";
   CPLFree(wkt);
   return out;
+}
+
+void writeGeoTiff(const std::filesystem::path& path, const cv::Mat& raster,
+                  const WorldTransform& t, const std::string& crs) {
+  const std::string where = path.string();
+  GDALDataType type = GDT_Unknown;
+  switch (raster.type()) {
+    case CV_8UC1: type = GDT_Byte; break;
+    case CV_16UC1: type = GDT_UInt16; break;
+    case CV_32FC1: type = GDT_Float32; break;
+    default: throw InputError(where, "a GeoTIFF raster here is one band of 8/16-bit or float");
+  }
+  if (raster.empty()) throw InputError(where, "the raster is empty");
+  std::string wkt;
+  if (!crs.empty()) {
+    OGRSpatialReference srs;
+    CPLPushErrorHandler(CPLQuietErrorHandler);
+    const OGRErr err = srs.SetFromUserInput(crs.c_str());
+    CPLPopErrorHandler();
+    if (err != OGRERR_NONE)
+      throw InputError(where, "the CRS \"" + crs.substr(0, 80) + "\" is not understood by PROJ");
+    char* out = nullptr;
+    srs.exportToWkt(&out);
+    wkt = out ? out : "";
+    CPLFree(out);
+  }
+  static std::once_flag once;
+  std::call_once(once, [] { GDALAllRegister(); });
+  GDALDriverH drv = GDALGetDriverByName("GTiff");
+  if (!drv) throw InputError(where, "GDAL has no GTiff driver");
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  CPLErrorReset();
+  char* opts[] = {const_cast<char*>("COMPRESS=DEFLATE"), nullptr};
+  GDALDatasetH ds = GDALCreate(drv, where.c_str(), raster.cols, raster.rows, 1, type, opts);
+  bool ok = ds != nullptr;
+  if (ok) {
+    // Ours is pixel-centre based (world files); GDAL's geotransform is pixel-corner based.
+    double gt[6] = {t.c - 0.5 * t.a - 0.5 * t.b, t.a, t.b, t.f - 0.5 * t.d - 0.5 * t.e, t.d, t.e};
+    ok = GDALSetGeoTransform(ds, gt) == CE_None;
+    if (ok && !wkt.empty()) ok = GDALSetProjection(ds, wkt.c_str()) == CE_None;
+    const cv::Mat c = raster.isContinuous() ? raster : raster.clone();
+    if (ok)
+      ok = GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Write, 0, 0, c.cols, c.rows,
+                        const_cast<uchar*>(c.data), c.cols, c.rows, type, 0, 0) == CE_None;
+    GDALClose(ds);  // flushes; an error here shows in CPLGetLastErrorType below
+  }
+  const std::string msg = CPLGetLastErrorMsg();
+  const bool failed = !ok || CPLGetLastErrorType() >= CE_Failure;
+  CPLPopErrorHandler();
+  if (failed)
+    throw InputError(where, "GDAL cannot write the GeoTIFF" +
+                                (msg.empty() ? std::string() : " (" + msg + ")"));
 }
 
 void writeJsonFile(const std::filesystem::path& path, const json& j) {

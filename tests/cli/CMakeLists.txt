@@ -73,3 +73,14 @@ add_dependencies(facade_cli_test facadelab-cli)
 facadelab_warnings(facade_cli_test)
 add_test(NAME cli.facade_e2e COMMAND facade_cli_test)
 set_tests_properties(cli.facade_e2e PROPERTIES TIMEOUT 600)
+
+# plan / trace outputs read back with GDAL/OGR (RFC 7946 GeoJSON, GeoTIFF with its CRS inside).
+add_executable(aerial_gis_cli_test aerial_gis_cli_test.cpp)
+target_link_libraries(aerial_gis_cli_test PRIVATE nlohmann_json::nlohmann_json GDAL::GDAL
+  GTest::gtest GTest::gtest_main)
+target_compile_definitions(aerial_gis_cli_test PRIVATE FACADELAB_CLI_WORK="${_work}"
+  FACADELAB_CLI="$<TARGET_FILE:facadelab-cli>")
+add_dependencies(aerial_gis_cli_test facadelab-cli)
+facadelab_warnings(aerial_gis_cli_test)
+add_test(NAME cli.gis_outputs_land_on_inputs COMMAND aerial_gis_cli_test)
+set_tests_properties(cli.gis_outputs_land_on_inputs PROPERTIES TIMEOUT ${_job_timeout})

@@ -355,6 +355,15 @@ void AerialTest::checkExports(Fixture& f) {
   int guards = 0;
   for (const auto& feat : j["features"]) guards += feat["properties"]["kind"] == "guard" ? 1 : 0;
   QCOMPARE(guards, static_cast<int>(f.doc->plan()->plan.guards.size()));
+  // RFC 7946: lon/lat and no crs member; the first guard comes back onto its map metres.
+  QVERIFY(!j.contains("facadelab:crs") && !j.contains("crs"));
+  for (const auto& feat : j["features"]) {
+    if (feat["properties"]["kind"] != "guard" || feat["properties"]["tour_index"] != 0) continue;
+    const auto& c = feat["geometry"]["coordinates"];
+    const auto& plan0 = f.doc->plan()->plan;
+    const cv::Point2d g0 = plan0.guards[static_cast<std::size_t>(plan0.tour.order[0])].position;
+    QVERIFY(cv::norm(f.doc->georef()->gpsToMap(c[1].get<double>(), c[0].get<double>()) - g0) < 0.01);
+  }
   // The tour as GPX in WGS84 comes back onto the same map metres.
   const QString tour = tmp_.filePath(QStringLiteral("out/tour.gpx"));
   QVERIFY(f.ws->exportTourGpx(tour));

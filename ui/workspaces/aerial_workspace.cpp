@@ -505,10 +505,10 @@ bool AerialWorkspace::exportPlan(const QString& file) {
   if (!doc_->plan()) return false;
   try {
     const auto& g = doc_->georef();
-    // An EPSG:4326 map works in local metres: the plan goes out in lon/lat like its CRS.
-    const bool lonLat = g && g->local_frame;
-    nlohmann::json j = aer::planGeoJson({doc_->plan()->plan}, g && !lonLat ? g->crs : std::string());
-    if (lonLat) aer::geoJsonToLonLat(j, *g);
+    // RFC 7946 lon/lat through the map's georeference; without one the metres stay as they are.
+    nlohmann::json j = aer::planGeoJson({doc_->plan()->plan}, std::string());
+    if (!aer::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
+      host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
     aer::writeJsonFile(file.toStdString(), j);
   } catch (const std::exception& e) {
     error(tr("Export failed"), QString::fromUtf8(e.what()));
@@ -538,9 +538,9 @@ bool AerialWorkspace::exportTrack(const QString& file) {
     if (file.endsWith(QStringLiteral(".geojson"), Qt::CaseInsensitive) ||
         file.endsWith(QStringLiteral(".json"), Qt::CaseInsensitive)) {
       const auto& g = doc_->georef();
-      const bool lonLat = g && g->local_frame;
-      nlohmann::json j = aer::traceGeoJson(doc_->trace()->points, g && !lonLat ? g->crs : std::string());
-      if (lonLat) aer::geoJsonToLonLat(j, *g);
+      nlohmann::json j = aer::traceGeoJson(doc_->trace()->points, std::string());
+      if (!aer::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
+        host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
       aer::writeJsonFile(file.toStdString(), j);
     } else {
       if (!doc_->georef()) throw fl::InputError(file.toStdString(), "the map is not georeferenced");

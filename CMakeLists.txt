@@ -2,6 +2,15 @@ cmake_minimum_required(VERSION 3.25)
 # C is enabled because VTK's MPI target needs it (STYLE.md, Debian VTK 9.1).
 project(facadelab VERSION 0.1.0 LANGUAGES C CXX)
 
+include(GNUInstallDirs)
+
+# The version, written only in project() above: a generated header for the binaries' --version
+# and the editor's About box, and CPack's package version (cmake/FacadelabPackaging.cmake).
+configure_file(cmake/facadelab_version.h.in ${PROJECT_BINARY_DIR}/generated/facadelab_version.h @ONLY)
+add_library(facadelab_version INTERFACE)
+add_library(facadelab::version ALIAS facadelab_version)
+target_include_directories(facadelab_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -54,6 +63,9 @@ if(FACADELAB_BUILD_UI)
   add_subdirectory(ui)
 endif()
 add_subdirectory(app)
+
+# Install rules are in app/CMakeLists.txt; `cpack -G DEB` in the build folder makes the .deb.
+include(cmake/FacadelabPackaging.cmake)
 
 if(FACADELAB_BUILD_TESTS)
   enable_testing()

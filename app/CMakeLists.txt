@@ -15,19 +15,29 @@ if(FACADELAB_BUILD_UI)
 endif()
 
 add_executable(facadelab-cli cli_main.cpp)
-target_link_libraries(facadelab-cli PRIVATE facadelab_cli_commands)
+target_link_libraries(facadelab-cli PRIVATE facadelab_cli_commands facadelab::version)
 facadelab_warnings(facadelab-cli)
 
 if(FACADELAB_BUILD_UI)
   add_executable(facadelab editor_main.cpp)
-  target_link_libraries(facadelab PRIVATE facadelab_ui)
+  target_link_libraries(facadelab PRIVATE facadelab_ui facadelab::version)
   facadelab_warnings(facadelab)
 endif()
 
-install(TARGETS facadelab-cli RUNTIME DESTINATION bin)
+# Install layout (GNUInstallDirs; `cpack -G DEB` packages exactly this, cmake/FacadelabPackaging.cmake).
+install(TARGETS facadelab-cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}
+        FILES_MATCHING PATTERN "*.md")
+# The sample project with its inputs (relative paths inside, so it opens from here).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/samples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/facadelab/samples)
 if(FACADELAB_BUILD_UI)
-  install(TARGETS facadelab RUNTIME DESTINATION bin)
-  install(FILES ${PROJECT_SOURCE_DIR}/resources/facadelab.desktop DESTINATION share/applications)
+  install(TARGETS facadelab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(FILES ${PROJECT_SOURCE_DIR}/resources/facadelab.desktop
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/applications)
   install(FILES ${PROJECT_SOURCE_DIR}/resources/icons/facadelab.svg
-          DESTINATION share/icons/hicolor/scalable/apps)
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/icons/hicolor/scalable/apps)
+  # The MIME type the .desktop entry names (application/x-facadelab, *.facadelab).
+  install(FILES ${PROJECT_SOURCE_DIR}/resources/facadelab-mime.xml
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/mime/packages RENAME facadelab.xml)
 endif()

@@ -5,6 +5,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "app/cli/cli_common.h"
+#include "facadelab_version.h"
 #include "engine/core/error.h"
 
 int main(int argc, char** argv) {
@@ -13,7 +14,7 @@ int main(int argc, char** argv) {
   CLI::App app{"facadelab-cli — clean facade texture maps from images (batch mode)",
                "facadelab-cli"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "facadelab 0.1.0");
+  app.set_version_flag("--version", "facadelab-cli " FACADELAB_VERSION);
   Globals globals;
   app.add_flag("--json", globals.json, "Print a machine-readable JSON report on stdout");
   app.add_flag("-q,--quiet", globals.quiet, "No progress output");
@@ -40,6 +41,10 @@ int main(int argc, char** argv) {
     return kExitOk;
   } catch (const CLI::CallForAllHelp&) {
     std::cout << app.help("", CLI::AppFormatMode::All);
+    return kExitOk;
+  } catch (const CLI::CallForVersion& e) {
+    // A CLI::Success whose message is the version string: printed, not swallowed with the rest.
+    std::cout << e.what() << "\n";
     return kExitOk;
   } catch (const CLI::Success&) {
     return kExitOk;

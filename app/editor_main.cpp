@@ -16,6 +16,7 @@
 #include <QSurfaceFormat>
 #include <QTimer>
 
+#include "facadelab_version.h"
 #include "ui/commands/sequence_commands.h"
 #include "ui/documents/document.h"
 #include "ui/documents/facade_document.h"
@@ -123,6 +124,18 @@ JobRun runScreenshotJob(fl::ui::MainWindow& window, const char* what, bool start
   return JobRun::Succeeded;
 }
 
+// --help, -h, -?, --help-all, --version, -v: the answer is text on stdout, so no window system
+// is needed for it (a QApplication without a display aborts in its constructor).
+bool wantsOnlyText(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const QByteArray a(argv[i]);
+    if (a == "--") break;
+    if (a == "--help" || a == "-h" || a == "-?" || a == "--help-all" || a == "--version" || a == "-v")
+      return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -134,13 +147,20 @@ int main(int argc, char** argv) {
   QSurfaceFormat::setDefaultFormat(fl::ui::VtkView::defaultFormat());
   if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM") && !qEnvironmentVariableIsEmpty("DISPLAY"))
     qputenv("QT_QPA_PLATFORM", "xcb");
-  QApplication app(argc, argv);
-  QApplication::setApplicationName(QStringLiteral("facadelab"));
-  QApplication::setOrganizationName(QStringLiteral("facadelab"));
-  QApplication::setApplicationVersion(QStringLiteral(FACADELAB_EDITOR_VERSION));
-  fl::ui::initResources();
-  QApplication::setWindowIcon(QIcon(QStringLiteral(":/icons/facadelab.svg")));
-  QApplication::setDesktopFileName(QStringLiteral("facadelab"));
+  // A QCoreApplication for the text-only answers: parser.process() below prints and exits.
+  const bool textOnly = wantsOnlyText(argc, argv);
+  std::unique_ptr<QCoreApplication> appHolder;
+  if (textOnly) appHolder = std::make_unique<QCoreApplication>(argc, argv);
+  else appHolder = std::make_unique<QApplication>(argc, argv);
+  QCoreApplication& app = *appHolder;
+  QCoreApplication::setApplicationName(QStringLiteral("facadelab"));
+  QCoreApplication::setOrganizationName(QStringLiteral("facadelab"));
+  QCoreApplication::setApplicationVersion(QStringLiteral(FACADELAB_VERSION));
+  if (!textOnly) {
+    fl::ui::initResources();
+    QApplication::setWindowIcon(QIcon(QStringLiteral(":/icons/facadelab.svg")));
+    QApplication::setDesktopFileName(QStringLiteral("facadelab"));
+  }
 
   QCommandLineParser parser;
   parser.setApplicationDescription(QStringLiteral("facadelab editor"));

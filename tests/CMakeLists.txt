@@ -20,3 +20,22 @@ endif()
 add_test(NAME architecture.no_binary_links_qt5
   COMMAND ${CMAKE_COMMAND} "-DBINARIES=${_binaries}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_qt5.cmake)
+
+# The editor answers --version and --help without any display (a cmake script: no Qt in the
+# test process, DISPLAY unset).
+if(FACADELAB_BUILD_UI)
+  add_test(NAME app.editor_version_and_help_without_display
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:facadelab> -DNAME=facadelab
+            -DVERSION=${PROJECT_VERSION} -DHELP=1
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/version_test.cmake)
+endif()
+
+# The install tree (what `cpack -G DEB` packages): binaries, .desktop, icon, MIME XML, samples.
+set(_ui_flag 0)
+if(FACADELAB_BUILD_UI)
+  set(_ui_flag 1)
+endif()
+add_test(NAME app.install_tree_has_package_contents
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+          -DSTAGE=${CMAKE_CURRENT_BINARY_DIR}/install-stage -DUI=${_ui_flag}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)

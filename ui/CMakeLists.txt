@@ -37,6 +37,7 @@ target_link_libraries(facadelab_ui PRIVATE facadelab_model_scene VTK::CommonCore
   VTK::CommonDataModel VTK::RenderingCore VTK::RenderingOpenGL2 VTK::InteractionStyle)
 vtk_module_autoinit(TARGETS facadelab_ui MODULES VTK::RenderingCore VTK::RenderingOpenGL2
   VTK::InteractionStyle)
-target_compile_definitions(facadelab_ui PUBLIC QT_NO_KEYWORDS
-  FACADELAB_EDITOR_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(facadelab_ui PUBLIC QT_NO_KEYWORDS)
+# facadelab_version.h: FACADELAB_VERSION, generated from project(VERSION) (top-level CMakeLists.txt).
+target_link_libraries(facadelab_ui PUBLIC facadelab::version)
 facadelab_warnings(facadelab_ui)

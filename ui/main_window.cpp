@@ -22,6 +22,7 @@
 #include <QToolBar>
 #include <QUndoGroup>
 
+#include "facadelab_version.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
 #include "engine/pipeline/mosaic_job.h"
@@ -137,7 +138,7 @@ MainWindow::MainWindow(Options options, QWidget* parent)
   updateActions();
   updateUndoActions();
   updateRecentMenu();
-  logInfo(tr("facadelab %1 ready").arg(QStringLiteral(FACADELAB_EDITOR_VERSION)));
+  logInfo(tr("facadelab %1 ready").arg(QStringLiteral(FACADELAB_VERSION)));
 }
 
 MainWindow::~MainWindow() {

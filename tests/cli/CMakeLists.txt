@@ -10,6 +10,11 @@ endif()
 add_test(NAME cli.help_lists_subcommands
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -P ${CMAKE_CURRENT_SOURCE_DIR}/help_test.cmake)
 
+# --version prints the version of project(VERSION ...) (CLI11's version exception is not swallowed).
+add_test(NAME cli.version_from_cmake
+  COMMAND ${CMAKE_COMMAND} -DEXE=${_cli} -DNAME=facadelab-cli -DVERSION=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/version_test.cmake)
+
 # synth sequence -> mosaic: files exist, registration.json / --json are well-formed.
 add_test(NAME cli.synth_then_mosaic
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
@@ -33,13 +38,13 @@ add_test(NAME cli.mosaic_corrupt_frame
           -P ${CMAKE_CURRENT_SOURCE_DIR}/mosaic_bad_input.cmake)
 set_tests_properties(cli.mosaic_corrupt_frame PROPERTIES FIXTURES_REQUIRED cli_mosaic)
 
-# clean (issue #3): outputs, report/registration JSON, corrupt and too-short sequences.
+# clean (ch. 4): outputs, report/registration JSON, corrupt and too-short sequences.
 add_test(NAME cli.clean_e2e
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/clean_e2e.cmake)
 set_tests_properties(cli.clean_e2e PROPERTIES FIXTURES_REQUIRED cli_mosaic TIMEOUT 300)
 
-# bricks (issue #4, §5.2): periods on the wall mask of a brick facade, bad masks.
+# bricks (§5.2): periods on the wall mask of a brick facade, bad masks.
 add_test(NAME cli.bricks_e2e
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/bricks_e2e.cmake)
@@ -63,7 +68,7 @@ add_test(NAME cli.semantics_segment_complete_scrub
           -P ${CMAKE_CURRENT_SOURCE_DIR}/semantics_e2e.cmake)
 set_tests_properties(cli.semantics_segment_complete_scrub PROPERTIES TIMEOUT 300)
 
-# facade (issue #5, ch. 6 in one go): outputs checked against the synth truth by a second tool.
+# facade (ch. 6 in one go): outputs checked against the synth truth by a second tool.
 add_executable(facade_cli_test facade_cli_test.cpp)
 target_link_libraries(facade_cli_test PRIVATE nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs GTest::gtest GTest::gtest_main)

@@ -33,6 +33,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "facadelab_version.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/geometry/homography.h"
@@ -78,7 +79,7 @@ nlohmann::json sidecarJson(const CleanData& c, const QString& imageFile,
   const auto& r = c.result;
   const auto& m = r.mosaic;
   nlohmann::json j;
-  j["generator"] = std::string("facadelab ") + FACADELAB_EDITOR_VERSION;
+  j["generator"] = std::string("facadelab ") + FACADELAB_VERSION;
   j["created_utc"] = QDateTime::currentDateTimeUtc().toString(Qt::ISODate).toStdString();
   j["image"] = QFileInfo(imageFile).fileName().toStdString();
   j["size"] = {r.clean.cols, r.clean.rows};

@@ -1,0 +1,25 @@
+# `EXE --version` exits 0 and prints "NAME VERSION" with the version of project(VERSION ...);
+# with HELP=1 also `EXE --help` exits 0 and prints a usage. Both run with no window system at all
+# (DISPLAY, WAYLAND_DISPLAY and QT_QPA_PLATFORM unset): the editor's text-only answers must not
+# need a display, where a QApplication aborts in its constructor.
+set(_bare ${CMAKE_COMMAND} -E env --unset=DISPLAY --unset=WAYLAND_DISPLAY --unset=QT_QPA_PLATFORM)
+execute_process(COMMAND ${_bare} ${EXE} --version RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${EXE} --version exited '${rc}': ${err}")
+endif()
+string(STRIP "${out}" out)
+if(NOT out STREQUAL "${NAME} ${VERSION}")
+  message(FATAL_ERROR "${EXE} --version printed '${out}' (stderr '${err}'), expected '${NAME} ${VERSION}'")
+endif()
+if(HELP)
+  execute_process(COMMAND ${_bare} ${EXE} --help RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "${EXE} --help exited '${rc}': ${err}")
+  endif()
+  foreach(word "Usage:" "--screenshot" "--version")
+    string(FIND "${out}" "${word}" pos)
+    if(pos EQUAL -1)
+      message(FATAL_ERROR "${EXE} --help does not mention '${word}':\n${out}")
+    endif()
+  endforeach()
+endif()

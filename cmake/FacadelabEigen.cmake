@@ -1,5 +1,5 @@
 # One Eigen configuration for every facadelab translation unit, and no foreign-compiled Eigen
-# code in our links (issue 8). Included by the top-level CMakeLists after find_package(Ceres),
+# code in our links (an ASan report in fitPpca). Included by the top-level CMakeLists after find_package(Ceres),
 # before any target: link_libraries() below applies to every engine/ui/app/test/fuzz target.
 #
 # Why (the ASan heap-buffer-overflow in semantics fitPpca, found 2026-12-17):

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# fuzz.sh — libFuzzer runs of every fuzz target in tests/fuzz/ (issue 8).
+# fuzz.sh — libFuzzer runs of every fuzz target in tests/fuzz/ (every parser of user files).
 #
 #   bash scripts/fuzz.sh [SECONDS]   configure build-fuzz/ (clang, ASan+UBSan+libFuzzer, UI off),
 #                                    build the targets, make a seed corpus, fuzz each target

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# lint.sh — static checks of engine/ (issue 8): clang-tidy (.clang-tidy at the root) and
+# lint.sh — static checks of engine/: clang-tidy (.clang-tidy at the root) and
 # cppcheck. Prints the findings and one count per tool; exits 1 when there is any.
 #
 #   bash scripts/lint.sh            both tools over every engine/ source

@@ -1,4 +1,4 @@
-// facadelab-cli bench clean / bench stage2 (issue 3): the clean job on a synthetic sequence
+// facadelab-cli bench clean / bench stage2 (ch. 4 speed targets): the clean job on a synthetic sequence
 // generated in memory (engine/synth), timed per stage (wall and process CPU), with the peak
 // resident memory; and the Stage 2 exemplar searches compared on the same Stage 1 result
 // (a re-run from Stage 2 of one cached run): search time and PSNR against the truth facade.
@@ -334,7 +334,7 @@ void registerBenchCleanCommands(CLI::App* bench, const Globals& globals) {
   CLI::App* clean = bench->add_subcommand(
       "clean",
       "Time the clean job per stage (wall and CPU) and its peak memory on a synthetic sequence "
-      "generated in memory (issue 3: 18x360x240 <= 5 s; 30x1280x720 <= 60 s, <= 3 GiB)");
+      "generated in memory (targets: 18x360x240 <= 5 s; 30x1280x720 <= 60 s, <= 3 GiB)");
   common(clean);
   clean->add_flag("--likelihood-maps", args->likelihood_maps, "Also compute the B / p_app / p_motion maps");
   clean->add_option("--threshold", args->threshold,

@@ -28,7 +28,7 @@ struct BenchArgs {
   int height = 240;
   int repeat = 3;
   std::uint64_t seed = 1;
-  bool issue_configs = false;  // both configurations of issue 2
+  bool issue_configs = false;  // both target sizes: the sample (18x360x240) and HD video (30x1280x720)
   std::string features = "orb";
   bool no_refine = false;
 };
@@ -226,7 +226,7 @@ void registerBenchCommand(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   mosaic->add_flag("--no-refine", args->no_refine, "Skip the refinement pass");
   mosaic->add_flag("--issue-configs", args->issue_configs,
-                   "Run both configurations of the issue: 18x360x240 and 30x1280x720");
+                   "Run both target sizes: 18x360x240 (the sample) and 30x1280x720 (HD video)");
   mosaic->callback([args, &globals] { runBenchMosaic(*args, globals); });
   registerBenchCleanCommands(bench, globals);  // bench clean, bench stage2
 }

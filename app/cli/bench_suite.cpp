@@ -1,4 +1,4 @@
-// facadelab-cli bench all: the one benchmark suite of issue 8. Runs each heavy job (mosaic,
+// facadelab-cli bench all: the one benchmark suite of the program. Runs each heavy job (mosaic,
 // clean, lattice, parse, plan, trace; bench_workloads.h) on synthetic inputs of fixed size N
 // times and prints one table: workload, input size, median wall ms, median CPU ms, peak memory
 // of the run, the capability issue's target and the thesis's figure. --scaling adds rows at

@@ -64,7 +64,7 @@ std::string sizeText(int frames, int width, int height) {
 Workload mosaic(const WorkloadOptions& o) {
   const int n = scaled(o.quick ? 8 : 18, o), w = o.quick ? 240 : 360, h = o.quick ? 160 : 240;
   auto frames = makeFrames(n, w, h, o.seed);
-  Workload wl{"mosaic", sizeText(n, w, h), double(n) * w * h, "<= 1 s (issue 2, 18x360x240)",
+  Workload wl{"mosaic", sizeText(n, w, h), double(n) * w * h, "<= 1 s (18x360x240)",
               reference(o) ? 1000.0 : 0.0, "registration < 2 min (Pentium M 1.7 GHz)", {}};
   wl.run = [frames](const JobContext& ctx) {
     pipeline::MosaicJobOptions opt;
@@ -80,7 +80,7 @@ Workload mosaic(const WorkloadOptions& o) {
 Workload clean(const WorkloadOptions& o) {
   const int n = scaled(o.quick ? 8 : 18, o), w = o.quick ? 240 : 360, h = o.quick ? 160 : 240;
   auto frames = makeFrames(n, w, h, o.seed);
-  Workload wl{"clean", sizeText(n, w, h), double(n) * w * h, "<= 5 s (issue 3, 18x360x240)",
+  Workload wl{"clean", sizeText(n, w, h), double(n) * w * h, "<= 5 s (18x360x240)",
               reference(o) ? 5000.0 : 0.0,
               "Stage 1 82-1983 s + Stage 2 <= 10 min (Tab. 4.1)", {}};
   wl.run = [frames, seed = o.seed](const JobContext& ctx) {
@@ -110,7 +110,7 @@ Workload lattice(const WorkloadOptions& o) {
   char size[80];
   std::snprintf(size, sizeof size, "%dx%d, %zu windows", scene->image.cols, scene->image.rows,
                 scene->windows.size());
-  Workload wl{"lattice", size, double(scene->image.total()), "<= 1 s (issue 4, 800x600)",
+  Workload wl{"lattice", size, double(scene->image.total()), "<= 1 s (800x600)",
               reference(o) ? 1000.0 : 0.0,
               "20.2 s tokens + 15.9 s graph + 1.9 s MCMC", {}};
   wl.run = [scene](const JobContext& ctx) {
@@ -130,7 +130,7 @@ Workload parse(const WorkloadOptions& o) {
   char size[80];
   std::snprintf(size, sizeof size, "%dx%d, %zu windows", scene->image.cols, scene->image.rows,
                 quads->size());
-  Workload wl{"parse", size, double(quads->size()), "<= 0.5 s (issue 5, 800x600 ~20 windows)",
+  Workload wl{"parse", size, double(quads->size()), "<= 0.5 s (800x600 ~20 windows)",
               reference(o) ? 500.0 : 0.0, "-", {}};
   wl.run = [scene, quads](const JobContext& ctx) {
     grammar::ParseOptions opt;
@@ -165,7 +165,7 @@ Workload plan(const WorkloadOptions& o) {
   if (scene->buildings().empty()) throw InputError("bench plan", "the synthetic map has no buildings");
   char size[80];
   std::snprintf(size, sizeof size, "1 building, %.0f m perimeter", perimeter);
-  Workload wl{"plan", size, perimeter, "<= 0.5 s (issue 6, one 325 m building)",
+  Workload wl{"plan", size, perimeter, "<= 0.5 s (one 325 m building)",
               reference(o) ? 500.0 : 0.0, "- (no time given)", {}};
   wl.run = [scene, best](const JobContext& ctx) {
     aerial::PlanOptions opt;
@@ -191,7 +191,7 @@ Workload trace(const WorkloadOptions& o) {
   const int particles = scaled(o.quick ? 300 : 1000, o);
   char size[80];
   std::snprintf(size, sizeof size, "%zu fixes, %d particles", fixes->size(), particles);
-  Workload wl{"trace", size, double(particles), ">= 500 it/s with 1000 particles (issue 6)", 0.0,
+  Workload wl{"trace", size, double(particles), ">= 500 it/s with 1000 particles", 0.0,
               "1000 particles in real time (2.5x2.5 km)", {}};
   wl.run = [map, fixes, particles](const JobContext& ctx) {
     aerial::TracerOptions opt;

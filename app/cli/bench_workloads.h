@@ -1,5 +1,5 @@
 #pragma once
-// The heavy jobs of facadelab on synthetic inputs of fixed size (issue 8): mosaic, clean,
+// The heavy jobs of facadelab on synthetic inputs of fixed size (bench all): mosaic, clean,
 // lattice, parse, plan, trace. Inputs are generated in memory by engine/synth when the
 // workloads are made; each workload's `run` then calls the same engine entry point the CLI
 // command and the editor call, with the caller's JobContext (progress, cancel). Used by

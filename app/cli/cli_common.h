@@ -62,7 +62,7 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals);  // facade_cm
 void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete
 
 
-// ---- shared input plumbing (issue 5 review: was copied in scrub_cmd / semantics_cmd) ---------
+// ---- shared input plumbing (one copy for scrub_cmd / semantics_cmd, which each had their own) --
 
 // The FRAMES of `mosaic` / `clean`: one folder (natural order) or video, or a list of images.
 io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames);

@@ -1,6 +1,6 @@
 // facadelab-cli lattice IMAGE --out DIR: thesis ch. 5 — tokenize (rectangles, dots or MSER),
 // build the lattice MRF, MCMC grouping, lattices ranked by edge alignment. Writes overlay.png
-// and lattice.json (issue 4 schema) through a StagedDirectory: on error nothing is left behind.
+// and lattice.json (engine/lattice toJson) through a StagedDirectory: on error nothing is left behind.
 #include <array>
 #include <chrono>
 #include <cmath>

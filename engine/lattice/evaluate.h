@@ -1,5 +1,5 @@
 #pragma once
-// Window detection scores against annotated rectangles (issue #4: precision / recall / F1 at
+// Window detection scores against annotated rectangles (§5.5: precision / recall / F1 at
 // IoU >= 0.5), for synthetic truth and real annotated facades (facadelab-cli eval lattice).
 #include <array>
 #include <vector>

@@ -840,7 +840,7 @@ nlohmann::json toJson(const LatticeResult& r) {
                             {"inferred", w.inferred},
                             {"row", w.row},
                             {"col", w.col}});
-  // Added after the issue 4 schema (readers that do not know it ignore it): the windows of
+  // Added after the first lattice.json schema (readers that do not know it ignore it): the windows of
   // every lattice, "lattice" indexing "lattices".
   j["detections"] = nlohmann::json::array();
   for (const auto& w : r.detections)

@@ -127,7 +127,7 @@ LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::
                            const LatticeOptions& options, const LatticeConstraints& constraints,
                            const JobContext& ctx = JobContext(), const McmcObserver& observer = {});
 
-// The editor's re-solve with the graph cached (issue 4: re-solve <= 0.3 s): the pair terms and
+// The editor's re-solve with the graph cached (interactive: re-solve <= 0.3 s): the pair terms and
 // E_scores of the tokens are computed once; each solve copies them and updates only what its
 // edits touch (updateGraph: edited quads, added nodes; forbidden edges and deleted nodes drop
 // candidates), then runs MCMC from the warm start. solve() gives the same result as
@@ -164,7 +164,7 @@ std::vector<Window> latticeWindows(const LatticeGraph& graph, const LatticeState
 std::vector<Window> allLatticeWindows(const LatticeGraph& graph, const LatticeState& state,
                                       const std::vector<Lattice>& lattices);
 
-// lattice.json (issue 4 schema).
+// lattice.json (the schema the editor and the CLI write; readers ignore unknown members).
 nlohmann::json toJson(const LatticeResult& result);
 // The "rectification" object of lattice.json: {"H": [9, image -> rectified], "size", "method",
 // "metric", "focal_px", "vanishing_points", "segments", "inliers"}.

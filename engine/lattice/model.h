@@ -74,7 +74,7 @@ struct PoolEntry {
 };
 
 // Every node's pools (best base first) on the tokens they were computed on: what updateGraph
-// needs to update the candidates of an edited graph without recomputing them (issue 4:
+// needs to update the candidates of an edited graph without recomputing them (interactive:
 // re-solve <= 0.3 s). Shared (immutable) between copies of a graph.
 struct CandidatePools {
   std::vector<Token> tokens;

@@ -376,7 +376,7 @@ std::vector<LineSegment> detectLineSegments(const cv::Mat& image,
   std::vector<EdgePixel> pixels;
   std::vector<float> patch(static_cast<std::size_t>(ks * ks));
   for (int y = 0; y < edges.rows; ++y) {
-    // Cancellation (issue 8: <= 200 ms): an edge-dense row costs ~8 x 361 MACs per edge pixel,
+    // Cancellation (Cancel answers within 200 ms): an edge-dense row costs ~8 x 361 MACs per edge pixel,
     // a few ms on a loaded core for a few rows; the stop token is an atomic load.
     if (y % 4 == 0) ctx.throwIfCancelled();
     const uchar* er = edges.ptr<uchar>(y);
@@ -504,7 +504,7 @@ std::vector<Token> refinedHypotheses(const cv::Mat& gray, const RectangleTokeniz
   // the segment's length (a sill or lintel overhangs the frame's sides by a few px). Only the
   // extended hypothesis (ours, not the thesis's) is conditioned on it: the pruned ones are
   // rectangles with only the longer segment's side seen, which on a brick wall are the bulk of
-  // all hypotheses and crowd the windows out of the refined pool (docs/benchmarks.md, issue 4).
+  // all hypotheses and crowd the windows out of the refined pool (docs/benchmarks.md, brick facades).
   const double reach = 2.0 + options.refine_radius;
   std::vector<std::array<std::vector<int>, 2>> perpAt(lines.size());
   if (options.ext_side_support > 0) {

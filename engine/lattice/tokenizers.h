@@ -94,7 +94,7 @@ struct RectangleTokenizerOptions {
   // joints shorter than min_line_pixels), so without it every pair of course segments made an
   // extended rectangle (`bench facade`, seed 3: 611 k of 630 k hypotheses, 1.8 s of the 2.2 s
   // of the tokens). Measured, together with the collinear deduplication (tokenizers.cpp), on
-  // synth facades seeds 1-10: see docs/benchmarks.md (issue 4, brick facades).
+  // synth facades seeds 1-10: see docs/benchmarks.md (brick facades).
   double ext_side_support = 0.7;
   // Multi-scale edges (§5.3.1 uses one scale): hypotheses are also made on the image
   // downscaled by each factor here (< 1), mapped back, refined and ranked on the full image with

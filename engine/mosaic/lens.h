@@ -1,6 +1,6 @@
 #pragma once
-// Optional radial lens undistortion before registration (issue 3: "radial undistortion when
-// the user gives k1/k2"). The homography model of §4.1.1 holds only for a pinhole camera; a
+// Optional radial lens undistortion before registration, applied when the user gives the
+// coefficients k1/k2. The homography model of §4.1.1 holds only for a pinhole camera; a
 // wide lens bends the facade's straight lines and leaves a residual that grows with the
 // distance from the image centre, which chaining turns into drift.
 //

@@ -4,7 +4,7 @@
 // (1-based), then refined by re-matching warped neighbours outward from the reference.
 //
 // The per-pair inlier correspondences are kept in the result so that a later bundle
-// adjustment (issue 3) can start from exactly what registration used.
+// adjustment (§4.1.1) can start from exactly what registration used.
 #include <cstdint>
 #include <string>
 #include <vector>

@@ -31,7 +31,7 @@ struct MosaicJobOptions {
   std::string ba_loss = "huber";   // robust loss: "huber" | "cauchy" | "none"
   double ba_loss_scale_px = 0.2;   // where the robust regime of the loss starts (px)
   int ba_span = 4;                 // frames a track reaches on either side of its seed pair
-  // Radial lens undistortion before registration (issue 3), when the user gives k1/k2:
+  // Radial lens undistortion before registration (the pinhole model of §4.1.1), when the user gives k1/k2:
   // Brown's model about the image centre, focal length focal_px (0: max(w, h)).
   double k1 = 0.0, k2 = 0.0, focal_px = 0.0;
   std::string estimator = "ransac";  // "ransac" (§4.1.1) | "magsac" (OpenCV USAC MAGSAC++)

@@ -1,4 +1,4 @@
-# bench clean / bench stage2 on small sequences (issue 3): the stage table, and the Stage 2
+# bench clean / bench stage2 on small sequences (ch. 4): the stage table, and the Stage 2
 # search comparison's report with the quality bound (PSNR of the coarse-to-fine search within
 # 0.5 dB of the plain exhaustive one). Speed is printed, never asserted.
 execute_process(COMMAND ${CLI} -q bench clean --frames 6 --width 240 --height 160 --repeat 1

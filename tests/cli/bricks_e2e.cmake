@@ -1,4 +1,4 @@
-# bricks (issue #4, thesis §5.2) on a synthetic brick facade: with --mask (the wall) the periods
+# bricks (thesis §5.2) on a synthetic brick facade: with --mask (the wall) the periods
 # are the rendered brick module within 1 px; bad masks are clear errors that write nothing.
 set(scene ${WORK}/bricks/scene)
 set(out ${WORK}/bricks/out)

@@ -1,4 +1,4 @@
-# facadelab-cli clean on the synthetic sequence of cli.synth_then_mosaic (issue #3, CLI part):
+# facadelab-cli clean on the synthetic sequence of cli.synth_then_mosaic (ch. 4, CLI part):
 # exit 0, every listed output exists, report.json and registration.json carry the documented
 # fields; a corrupt frame in the middle and a 2-frame sequence are clear errors with nothing
 # written.

@@ -1,4 +1,4 @@
-// End-to-end test of `facadelab-cli facade` (issue #5: the single-image main job of thesis ch. 6)
+// End-to-end test of `facadelab-cli facade` (the single-image main job of thesis ch. 6)
 // on synthetic facades with occluders: runs the real binary, then checks what it wrote against
 // the synth truth, reading only the files (as a second tool would):
 //   lattice.json — every inferred window is a true window (IoU >= 0.5), inside the extent, and
@@ -153,7 +153,7 @@ TEST_P(FacadeCli, OutputsMatchTheSynthTruth) {
   const cv::Mat visible = (trueWall != 0) & (occ == 0);
   const double iou = cv::countNonZero((wall != 0) & visible) / double(cv::countNonZero((wall != 0) | visible));
   std::printf("[ facade   ] seed %d: wall IoU %.3f\n", seed, iou);
-  // Issue #5's bar. The windows are the discovered ones, with lattice errors (half-window and
+  // The bar: wall IoU >= 0.9. The windows are the discovered ones, with lattice errors (half-window and
   // pole boxes): measured 0.972 (seed 3) and 0.971 (seed 5; 0.898 before the side band).
   EXPECT_GE(iou, 0.9);
 
@@ -170,7 +170,7 @@ TEST_P(FacadeCli, OutputsMatchTheSynthTruth) {
   ASSERT_GT(cv::countNonZero(region), 1000);
   const double before = psnr(image, facade, region), after = psnr(clean, facade, region);
   std::printf("[ facade   ] seed %d: PSNR in the occluded tiles %.2f -> %.2f dB\n", seed, before, after);
-  // Issue #5 asks +6 dB; scrub_test.cpp asserts it from the true windows (+8.8 dB). End to end
+  // The bar is +6 dB; scrub_test.cpp asserts it from the true windows (+8.8 dB). End to end
   // the tiles follow the discovered + inferred lattice: measured +5.1 dB (seed 3: a pole
   // crosses a discovered window and its tile column) and +11.8 dB (seed 5).
   EXPECT_GE(after, before + (seed == 3 ? 4.0 : 6.0));

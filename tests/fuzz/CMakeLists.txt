@@ -1,4 +1,4 @@
-# Fuzz targets for every parser and loader that takes user files (issue 8).
+# Fuzz targets for every parser and loader that takes user files (a bad file is an error, never a crash).
 #
 # Every build (gcc included): fuzz_<name>_replay runs the target's LLVMFuzzerTestOneInput over
 # seeds/<name>/ and regressions/<name>/ as the ctest test fuzz.<name>.replay (label "fuzz").

@@ -1,4 +1,4 @@
-# Facade workspace (issues 4 and 5, editor): lattice discovery and editing tools, re-solve, split
+# Facade workspace (ch. 5-6, editor): lattice discovery and editing tools, re-solve, split
 # grammar parse and split editing, project round trip, exports, bad input.
 facadelab_ui_test(ui_facade_test SOURCES facade_test.cpp TESTS
   findWindowsOverlayAndUndo dragCornerMovesQuadOneUndoStep removeAndPinEdgesThenResolve

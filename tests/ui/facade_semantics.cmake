@@ -1,4 +1,4 @@
-# Facade workspace, semantics and lattice extras (issues 4 and 5, editor): live Re-solve, inferred
+# Facade workspace, semantics and lattice extras (ch. 5-6, editor): live Re-solve, inferred
 # windows accept/reject, wall mask brush, scrub preview and export, NCC patch, brick grid,
 # rectification — each through real widgets, with save/reload.
 facadelab_ui_test(ui_facade_semantics_test SOURCES facade_semantics_test.cpp TESTS

@@ -1,4 +1,4 @@
-// Facade workspace UI tests, semantics part (issue 5) and the lattice extras of issue 4: real
+// Facade workspace UI tests, semantics part (ch. 6) and the lattice extras (ch. 5): real
 // widgets (menu actions, panel buttons and sliders, tool bar, mouse drags on the image view)
 // under QT_QPA_PLATFORM=offscreen, on synthetic facades with ground truth (engine/synth). They
 // assert document outcomes measured against the truth (an inferred window's IoU with the hidden

@@ -420,7 +420,7 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   QVERIFY(doc->grammar().constraints.fixed.empty() && doc->grammar().constraints.leaves.empty());
 }
 
-// The split editor's add and remove (issue 5): Ctrl+click a pane splits it through the click
+// The split editor's add and remove (§6.2): Ctrl+click a pane splits it through the click
 // (left/right; Ctrl+Shift: top/bottom), Ctrl+right-click a line removes it; each is one undo
 // step that changes the tree and p_w together, and a re-parse keeps the added split.
 void FacadeTest::splitEditorAddsAndRemovesSplits() {

@@ -1,4 +1,4 @@
-# Issue 8 (hardening) UI tests: relinking moved inputs, kill -9 during an edit/save/autosave loop
+# Hardening UI tests: relinking moved inputs, kill -9 during an edit/save/autosave loop
 # and recovery, the responsiveness probe (GUI stall and cancel latency of every heavy job run
 # through the JobRunner; numbers printed, never asserted). The probe runs the CLI's benchmark
 # workloads (app/cli/bench_workloads.h), so the test links the CLI command library.

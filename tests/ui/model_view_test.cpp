@@ -497,7 +497,7 @@ class ModelViewTest : public QObject {
     QCOMPARE(view.glErrors(), 0);
   }
 
-  // Issue #7: a click in the 3D view picks the facade under the cursor (VTK cell picker):
+  // A click in the 3D view picks the facade under the cursor (VTK cell picker):
   // the panel selects it, the view frames it in yellow, and Assign Texture then textures it
   // (undoable). Drags still orbit without picking.
   void clickInViewPicksFacadeAndAssignsThere() {
@@ -582,7 +582,7 @@ class ModelViewTest : public QObject {
     QCOMPARE(v->glErrors(), 0);
   }
 
-  // Issue #7: the texture assignments (files, 4 corners, median toggle) are saved in the
+  // The texture assignments (files, 4 corners, median toggle) are saved in the
   // project and re-applied on load; a missing texture file is reported and goes through the
   // relink path (RelinkDialog), after which the texture is back.
   void textureAssignmentsRoundTripThroughTheProject() {
@@ -671,7 +671,7 @@ class ModelViewTest : public QObject {
     }
   }
 
-  // Issue #7: a project's texture files are decoded off the GUI thread (the workspace's texture
+  // A project's texture files are decoded off the GUI thread (the workspace's texture
   // job, progress + Cancel in its panel): right after the project opens the buildings are in
   // the 3D view untextured and the assignments wait; they land when the decode is done. One
   // file on two facades is one image and one GL texture. Cancel leaves the assignments pending,
@@ -756,7 +756,7 @@ class ModelViewTest : public QObject {
     }
   }
 
-  // Issue #7: one file on two facades is one decoded image and one GL texture; when the file
+  // One file on two facades is one decoded image and one GL texture; when the file
   // is re-cleaned (rewritten on disk) every facade using it shows the new pixels, still as one
   // texture.
   void oneFileOnTwoFacadesIsOneTextureAndFollowsTheFile() {
@@ -810,7 +810,7 @@ class ModelViewTest : public QObject {
     QCOMPARE(v->glErrors(), 0);
   }
 
-  // Issue #7: Assign Texture… with a file not decoded yet decodes it in the texture job; the
+  // Assign Texture… with a file not decoded yet decodes it in the texture job; the
   // assignment lands as one undo step on the facade chosen, even if the user moved on; the same
   // file again is assigned at once (decoded already).
   void assignTextureInBackgroundIsOneUndoStep() {

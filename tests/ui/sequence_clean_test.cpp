@@ -1,4 +1,4 @@
-// UI tests of the Sequence workspace's clean step (issue #3, editor part): real widgets driven
+// UI tests of the Sequence workspace's clean step (ch. 4, editor part): real widgets driven
 // with QTest under QT_QPA_PLATFORM=offscreen, on small synthetic sequences with ground truth
 // (engine/synth). Each test function runs in its own process (ctest), so each makes its own
 // inputs. Timings are printed, never asserted.

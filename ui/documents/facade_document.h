@@ -67,7 +67,7 @@ struct FacadeLattice {
   static FacadeLattice fromResult(const fl::lattice::LatticeResult& r,
                                   std::vector<fl::lattice::Token> tokens,
                                   fl::lattice::LatticeConstraints constraints, int minLatticeNodes);
-  // The result as lattice.json (issue 4 schema).
+  // The result as lattice.json (engine/lattice toJson).
   nlohmann::json exportJson() const;
   // Project form (tokens, edits, edges, solver report); fromJson throws fl::InputError.
   nlohmann::json toJson() const;
@@ -101,7 +101,7 @@ struct FacadeGrammar {
 
   static FacadeGrammar fromResult(const fl::grammar::ParseResult& r, std::vector<Quad> quads,
                                   fl::grammar::ParseConstraints constraints, int partitions);
-  // grammar.json (issue 5 schema, engine's toJson).
+  // grammar.json (the engine's toJson).
   nlohmann::json exportJson() const;
   nlohmann::json toJson() const;
   static FacadeGrammar fromJson(const nlohmann::json& j, const std::string& where);

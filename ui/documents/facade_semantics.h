@@ -1,6 +1,6 @@
 #pragma once
-// The Facade workspace's semantics (issue 5, editor; thesis ch. 6 beyond the split grammar) and
-// the lattice extras of issue 4 that are not edges: the inferred windows of lattice completion
+// The Facade workspace's semantics (thesis ch. 6 beyond the split grammar) and
+// the lattice extras (ch. 5) that are not edges: the inferred windows of lattice completion
 // (§6.1) with the user's accept/reject decisions, the wall mask and facade extent (§6.3) with
 // the user's brush corrections, the scrubbed facade texture (§6.4), the brick grid (§5.2) and the
 // rectification the lattice is discovered under (§5.3.1). One plain value replaced by undoable

@@ -1,5 +1,5 @@
 #pragma once
-// Lattice editing tools (issue 4, editor): drag quad corners (edited quads), add an edge between
+// Lattice editing tools (§5.3, editor): drag quad corners (edited quads), add an edge between
 // two nodes (pinned, direction inferred), remove an edge (forbidden), add a node by drawing a
 // rectangle, delete a node. Every edit is one command on the document's stack; a corner drag
 // is one undo step however many moves it has.

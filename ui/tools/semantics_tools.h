@@ -1,6 +1,6 @@
 #pragma once
-// Semantics tools of the Facade workspace (issue 5, editor; and the NCC patch and manual
-// rectification of issue 4): accept/reject inferred windows (§6.1), the wall-mask brush (§6.3),
+// Semantics tools of the Facade workspace (ch. 6; and the NCC patch and manual
+// rectification of ch. 5): accept/reject inferred windows (§6.1), the wall-mask brush (§6.3),
 // the NCC tokenizer's patch (§5.4) and the manual 4-point rectification (§5.3.1). Every edit is
 // one command; a brush stroke is one undo step however many dabs it has.
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// The split tool (issue 5, editor): drag a split line of the window grammar to fix its offset
+// The split tool (§6.2): drag a split line of the window grammar to fix its offset
 // (every window follows: the tree is shared; the split and the splits it lies in become fixed
 // productions for re-parsing), click a leaf to mark it "no split" (or clear the mark), right-
 // click a split line to unlock it. Hovering a line shows its posterior spread in the tooltip.

@@ -1,5 +1,5 @@
 #pragma once
-// The 4-point texture placement tool (issue #7): four handles on the 2D texture mark the
+// The 4-point texture placement tool (3D Model workspace): four handles on the 2D texture mark the
 // facade's corners (top-left, top-right, bottom-right, bottom-left). Dragging a handle pushes
 // MoveTextureCornersCommands that merge into one undo step per drag; the document's change
 // updates the 3D view live. A small state machine fed by the view's mouse events (Tiled).

@@ -9,7 +9,7 @@
 // composes into the top-level's backing store every frame (the whole window's raster backing
 // store uploaded as a texture, a textured quad drawn, the result swapped). On this machine's
 // software GL (llvmpipe under Xvfb) that composition doubled the frame time of the 50-building
-// campus (docs/benchmarks.md, issue #7). The native window gets VTK's frame blitted straight
+// campus (docs/benchmarks.md, 3D view frame rate). The native window gets VTK's frame blitted straight
 // into its back buffer and swapped; the rest of the editor stays raster.
 //
 // Each render resets VTK's cached GL state, renders into VTK's framebuffers (device-pixel

@@ -1,5 +1,5 @@
 #pragma once
-// The Facade workspace (issues 4 and 5, editor): the facade image with the lattice and split
+// The Facade workspace (ch. 5-6): the facade image with the lattice and split
 // overlay, a tool bar of editing tools (ui/tools), the Facade menu (Find Windows, Re-solve,
 // Parse Windows, Re-parse, tokens toggle, exports) and the options panel. Every solver runs as
 // a job through the host's JobRunner and lands as one undo step.
@@ -99,7 +99,7 @@ class FacadeWorkspace : public Workspace {
   };
   std::shared_ptr<LiveFeed> feed_ = std::make_shared<LiveFeed>();
 
-  // Re-solve's cached lattice graph (issue 4: re-solve <= 0.3 s): pair terms and E_scores of the
+  // Re-solve's cached lattice graph (interactive: re-solve <= 0.3 s): pair terms and E_scores of the
   // discovery's tokens, built by the first re-solve and reused while the tokens, the image and
   // the model options stay the same (engine LatticeSolver; edits are applied to a copy).
   struct GraphCache {

@@ -1,5 +1,5 @@
 #pragma once
-// The Model workspace (issue #7, thesis §1.1): the buildings extruded from the project's
+// The Model workspace (thesis §1.1): the buildings extruded from the project's
 // footprints in a 3D view, clean facade texture maps on their facades (from files or the
 // Sequence workspace's clean/median result), median-vs-clean toggle, the planned cameras as
 // frustums, and the 4-point texture placement tool on the 2D texture beside the 3D view.

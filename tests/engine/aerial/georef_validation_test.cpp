@@ -1,4 +1,4 @@
-// A georeference the engine cannot compute with is refused with a clear error (issue 8):
+// A georeference the engine cannot compute with is refused with a clear error, never a crash:
 // non-finite GeoTIFF geotransforms (the fuzz_geotiff finding), world files whose pixel area
 // overflows, and "geographic" maps whose corners are not lon/lat positions.
 #include <gtest/gtest.h>

@@ -161,7 +161,7 @@ TEST(GrammarParse, RecoversSplitPositionsOnFrontalFacades) {
     ASSERT_EQ(r.tree.leafCount(), o.partitions);
     ASSERT_EQ(r.spreads.size(), r.derivation.size());
   }
-  // Issue #5: offsets within 2 px and the right topology in >= 90% of seeds (measured 8 of 8).
+  // The bar (§6.2): offsets within 2 px and the right topology in >= 90% of seeds (measured 8 of 8).
   EXPECT_GE(good, std::ceil(0.9 * total)) << "split offsets within 2 px in " << good << " of " << total << " facades";
 }
 

@@ -84,7 +84,7 @@ const CleanRun& mainRun() {
   return run;
 }
 
-// Issue 3: clean.png inside Ω at least 6 dB above the median mosaic and OpenCV Telea. Measured
+// The bar (§4.3): clean.png inside Ω at least 6 dB above the median mosaic and OpenCV Telea. Measured
 // over the Ω pixels some frame saw unoccluded (truth occlusion_count >= 1), because the never-
 // seen ones cap any method: on this sequence (seed 3, 6 occluders) 1547 of the 25207 Ω pixels
 // are hidden behind the parked car and van in every frame; Stage 2 can only invent them
@@ -131,7 +131,7 @@ TEST(CleanJob, SeenPixelsComeFromTheTimeline) {
   EXPECT_GE(rate, 0.95);
 }
 
-// Issue 3: Stage 2 touches only never-seen pixels plus a small margin: within the Stage 1 patch
+// §4.3: Stage 2 touches only never-seen pixels plus a small margin: within the Stage 1 patch
 // radius (5 px) of a pixel no frame saw (truth occlusion count 0). Measured (seed 3): 915 Stage 2
 // pixels, 875 of them near never-seen ones (95.6 %). Before Stage 1 also tried patches with the
 // pixel on their border (timeline_inpaint.cpp), it was 992 of 1050 (94.5 %): pixels seen in only

@@ -195,7 +195,7 @@ TEST(Project, MalformedFilesNameFileLineAndField) {
   EXPECT_NE(msg.find("missing.facadelab"), std::string::npos) << msg;
 }
 
-// Issue #7: the 3D model's facade texture assignments (files relative to the project, the
+// The 3D model's facade texture assignments (files relative to the project, the
 // facade's 4 corners on the texture, the median/clean toggle) survive a save and a load.
 TEST(Project, ModelTexturesRoundTripWithRelativePathsAndCorners) {
   TempDir dir;

@@ -46,7 +46,7 @@ TEST(Bricks, RecoversThePeriodsOriginAndRowShifts) {
                 "mortar line err max %.2f px, joint err max %.2f px over %d rows\n",
                 c.rowPitch, c.brickPitch, c.noise, r.h, std::abs(r.h - c.rowPitch), 2 * r.w,
                 std::abs(2 * r.w - c.brickPitch), r.power_ratio_h, r.power_ratio_w, lineErr, jointErr, matched);
-    EXPECT_NEAR(r.h, c.rowPitch, 1.0);  // issue #4: period within 1 px
+    EXPECT_NEAR(r.h, c.rowPitch, 1.0);  // §5.2: the period within 1 px
     EXPECT_NEAR(2 * r.w, c.brickPitch, 1.0);
     EXPECT_LT(lineErr, 1.5);
     EXPECT_LT(jointErr, 2.0);

@@ -468,7 +468,7 @@ double quadQuadIoU(const std::array<cv::Point2d, 4>& q, const std::array<cv::Poi
   return u > 0 ? i / u : 0.0;
 }
 
-// Issue 4's bar: window F1 >= 0.9 at IoU >= 0.5 on `synth facade` output. Frontal facade
+// The bar (§5.5): window F1 >= 0.9 at IoU >= 0.5 on `synth facade` output. Frontal facade
 // textures, seeds 1-10 (brick walls: seeds 1 and 8; the others plaster), the default options.
 TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
   double f1Sum = 0;
@@ -774,7 +774,7 @@ TEST(LatticeSolverTest, CachedResolveEqualsAFullSolve) {
 }
 
 
-// updateGraph with the candidate pools (issue 4: re-solve <= 0.3 s after an edited or added
+// updateGraph with the candidate pools (interactive: re-solve <= 0.3 s after an edited or added
 // quad) gives exactly the graph buildGraph gives on the edited tokens: candidates, E_scores,
 // log B and reverse lists, for small and large moves, added nodes, a node edited twice.
 TEST(LatticeSolverTest, IncrementalGraphUpdateEqualsARebuild) {

@@ -231,7 +231,7 @@ void checkHomographiesAgreeWithTruthUpToTheOffset() {
   EXPECT_GT(r.ba_tracks, 1000);
   EXPECT_LT(r.track_rms_bundle_adjusted_px, 0.85 * r.track_rms_refined_px);
   EXPECT_LT(mean, 0.6 * meanRefined);
-  EXPECT_LT(mean, 0.5);  // issue 3: mean corner error <= 0.5 px after BA
+  EXPECT_LT(mean, 0.5);  // §4.4.1: residual < 1 px after BA; we ask a mean corner error <= 0.5 px
   EXPECT_LT(r.rms_refined_px, 0.5);
   EXPECT_LT(r.rms_bundle_adjusted_px, 0.5);
   // The reference maps by the pure offset translation.

@@ -35,7 +35,7 @@ TEST(Scrub, EveryMethodRaisesPsnrInTheOccludedTiles) {
                 toString(m).c_str(), got[toString(m)], input, maskedPsnr(r.clean, f.truth, clear),
                 maskedPsnr(f.image, f.truth, clear), 100 * r.outlier_fraction, outRecall, outFalse, r.replaced_tiles, ms);
   }
-  EXPECT_GT(got["ppca"], input + 6.0);  // issue #5: +6 dB in the occluded tiles
+  EXPECT_GT(got["ppca"], input + 6.0);  // the bar (§6.4): +6 dB in the occluded tiles
   // Plain PCA keeps much of the foreground (thesis Fig. 6.7d): PPCA must beat it clearly.
   EXPECT_GT(got["ppca"], got["pca"] + 3.0);
   EXPECT_GT(got["pca"], input);

@@ -9,6 +9,7 @@
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
+#include "ui/commands/merge_ids.h"
 
 namespace fl::ui {
 
@@ -16,7 +17,7 @@ class AerialDocument;
 struct AerialPlan;
 struct AerialTrace;
 
-enum AerialCommandId { kSetAerialOptionsId = 1101 };
+inline constexpr int kSetAerialOptionsId = mergeId(MergeId::SetAerialOptions);
 
 // A finished Plan Views job (guards, buckets, tours, heat map) as one step.
 class SetPlanCommand : public QUndoCommand {

@@ -9,6 +9,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "engine/pipeline/clean_job.h"
+#include "ui/commands/merge_ids.h"
 
 namespace fl::ui {
 
@@ -16,7 +17,7 @@ class SequenceDocument;
 struct CleanData;
 struct MosaicData;
 
-enum CleanCommandId { kSetCleanOptionsId = 1101 };
+inline constexpr int kSetCleanOptionsId = mergeId(MergeId::SetCleanOptions);
 
 // Changes the clean options; successive edits (spin box drags) merge into one step.
 class SetCleanOptionsCommand : public QUndoCommand {

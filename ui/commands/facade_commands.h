@@ -8,6 +8,7 @@
 #include <QString>
 #include <QUndoCommand>
 
+#include "ui/commands/merge_ids.h"
 #include "ui/documents/facade_document.h"
 
 namespace fl::ui {
@@ -17,28 +18,28 @@ struct FacadeValue;
 
 template <>
 struct FacadeValue<FacadeLattice> {
-  static constexpr int kId = 2001;
+  static constexpr int kId = mergeId(MergeId::FacadeLattice);
   static const FacadeLattice& get(const FacadeDocument* d) { return d->lattice(); }
   static void set(FacadeDocument* d, const FacadeLattice& v) { d->setLattice(v); }
 };
 
 template <>
 struct FacadeValue<FacadeGrammar> {
-  static constexpr int kId = 2002;
+  static constexpr int kId = mergeId(MergeId::FacadeGrammar);
   static const FacadeGrammar& get(const FacadeDocument* d) { return d->grammar(); }
   static void set(FacadeDocument* d, const FacadeGrammar& v) { d->setGrammar(v); }
 };
 
 template <>
 struct FacadeValue<FacadeOptions> {
-  static constexpr int kId = 2003;
+  static constexpr int kId = mergeId(MergeId::FacadeOptions);
   static const FacadeOptions& get(const FacadeDocument* d) { return d->options(); }
   static void set(FacadeDocument* d, const FacadeOptions& v) { d->setOptions(v); }
 };
 
 template <>
 struct FacadeValue<FacadeSemantics> {
-  static constexpr int kId = 2004;
+  static constexpr int kId = mergeId(MergeId::FacadeSemantics);
   static const FacadeSemantics& get(const FacadeDocument* d) { return d->semantics(); }
   static void set(FacadeDocument* d, const FacadeSemantics& v) { d->setSemantics(v); }
 };

@@ -7,10 +7,11 @@
 #include <QUndoCommand>
 
 #include "ui/documents/model_document.h"
+#include "ui/commands/merge_ids.h"
 
 namespace fl::ui {
 
-enum ModelCommandId { kMoveTextureCornersId = 1701 };
+inline constexpr int kMoveTextureCornersId = mergeId(MergeId::MoveTextureCorners);
 
 class SetFacadeTextureCommand : public QUndoCommand {
  public:

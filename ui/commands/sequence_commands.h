@@ -5,13 +5,14 @@
 #include <QUndoCommand>
 
 #include "engine/pipeline/mosaic_job.h"
+#include "ui/commands/merge_ids.h"
 
 namespace fl::ui {
 
 class SequenceDocument;
 struct MosaicData;
 
-enum CommandId { kSetMosaicOptionsId = 1001 };
+inline constexpr int kSetMosaicOptionsId = mergeId(MergeId::SetMosaicOptions);
 
 // Includes/excludes one frame from the mosaic (a correction saved in the project).
 class SetFrameIncludedCommand : public QUndoCommand {

@@ -271,7 +271,7 @@ json Project::toJson(const fs::path& projectFile) const {
   return j;
 }
 
-Project Project::load(const fs::path& path) {
+Project Project::load(const fs::path& path, const fs::path& pathsRelativeTo) {
   const std::string where = path.string();
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(where, "project file does not exist");
@@ -300,7 +300,7 @@ Project Project::load(const fs::path& path) {
     // E.g. out_of_range 406 for a number like 1e400 (found by tests/fuzz).
     throw InputError(where, std::string("not valid JSON: ") + e.what());
   }
-  return fromJson(j, path);
+  return fromJson(j, pathsRelativeTo.empty() ? path : pathsRelativeTo);
 }
 
 void Project::save(const fs::path& path) const {

@@ -13,7 +13,7 @@
 //     "aerial": {"image": "aerial.tif", "footprints": "fp.geojson", "gps": "track.gpx"},
 //     "options": {"mosaic": {...}, ...},        // option structs by name
 //     "corrections": {"sequence": {...}, ...},  // manual edits by workspace
-//     "model": {"show_median": false,           // 3D model (issue #7): texture assignments
+//     "model": {"show_median": false,           // 3D model workspace: texture assignments
 //               "textures": [{"building": "A", "building_index": 0, "facade": 2,
 //                             "source": "file", "clean": "tex/a2.png", "median": "m.png",
 //                             "corners": [[x, y], [x, y], [x, y], [x, y]]}]}
@@ -33,7 +33,7 @@ namespace fl::io {
 
 inline constexpr int kProjectSchemaVersion = 1;
 
-// A facade's texture in the 3D model (issue #7, thesis §1.1): which image files texture it and
+// A facade's texture in the 3D model (thesis §1.1): which image files texture it and
 // the facade's 4 corners on the texture (top-left, top-right, bottom-right, bottom-left; empty =
 // the whole image). `source` "sequence" = the Sequence workspace's result (no files).
 struct ProjectModelTexture {
@@ -68,7 +68,10 @@ struct Project {
 
   // Loads `path`. Throws fl::InputError naming the file (and the field) when it is not JSON,
   // not a facadelab project, or of a newer schema version. Never modifies the file.
-  static Project load(const std::filesystem::path& path);
+  // Relative paths inside are resolved against `pathsRelativeTo`'s folder when it is given (an
+  // autosave kept in the app-data folder stores its paths relative to the project it belongs to),
+  // else against `path`'s.
+  static Project load(const std::filesystem::path& path, const std::filesystem::path& pathsRelativeTo = {});
   // Serialises with paths relative to `path`'s folder.
   nlohmann::json toJson(const std::filesystem::path& projectFile) const;
   static Project fromJson(const nlohmann::json& j, const std::filesystem::path& projectFile);

@@ -515,6 +515,11 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
     toggleFrame(*w, 5);
     QVERIFY(!w->session()->sequence()->frame(5).included);
     QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);
+    // In the app-data folder, never beside the project (whose folder may be read-only).
+    const QString appData = QStandardPaths::writableLocation(QStandardPaths::AppDataLocation);
+    QVERIFY2(autosave.startsWith(appData + QLatin1Char('/')), qPrintable(autosave));
+    QVERIFY2(QDir(tmp_.path()).entryList({QStringLiteral("*.autosave")}).isEmpty(),
+             "an autosave was written next to the project");
     // Simulated crash: the window goes away without a clean close.
   }
   QVERIFY2(QFile::exists(autosave), "a crash leaves the autosave behind");

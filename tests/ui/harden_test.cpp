@@ -1,4 +1,4 @@
-// Issue 8 UI tests (hardening), real widgets under QT_QPA_PLATFORM=offscreen:
+// Hardening UI tests, real widgets under QT_QPA_PLATFORM=offscreen:
 //  - relinkMissingInputs: a project whose inputs moved opens with a clear message, File ▸
 //    Relink Inputs… lists them, new paths are validated, the project file is not touched until
 //    the user saves;
@@ -208,6 +208,11 @@ void HardenTest::relinkMissingInputs() {
 void HardenTest::killDuringEditLoopLosesAtMostOneInterval() {
   const QString root = tmp_.filePath(QStringLiteral("crash"));
   QVERIFY(QDir().mkpath(root));
+  // The editor process and this one look for the autosaves in the same folder (the editor's
+  // app-data folder differs from this test-mode process's).
+  const QString autosaveDir = root + QStringLiteral("/autosave");
+  qputenv("FACADELAB_AUTOSAVE_DIR", autosaveDir.toUtf8());
+  const auto unsetAutosaveDir = qScopeGuard([] { qunsetenv("FACADELAB_AUTOSAVE_DIR"); });
   constexpr int kAutosaveMs = 300;
   constexpr int kEditMs = 15;
   std::printf("\nkill -9 during the edit loop (edit every %d ms, save every 25 edits, autosave "
@@ -229,6 +234,7 @@ void HardenTest::killDuringEditLoopLosesAtMostOneInterval() {
     env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
     env.insert(QStringLiteral("FACADELAB_AUTOSAVE_MS"), QString::number(kAutosaveMs));
     env.insert(QStringLiteral("FACADELAB_RECOVERY"), QStringLiteral("ignore"));
+    env.insert(QStringLiteral("FACADELAB_AUTOSAVE_DIR"), autosaveDir);
     env.insert(QStringLiteral("XDG_CONFIG_HOME"), root + QStringLiteral("/config"));
     env.insert(QStringLiteral("XDG_DATA_HOME"), root + QStringLiteral("/data"));
     editor.setProcessEnvironment(env);

@@ -1,5 +1,6 @@
 #include "ui/documents/autosave.h"
 
+#include <QCryptographicHash>
 #include <QDir>
 #include <QFile>
 #include <QFileInfo>
@@ -27,10 +28,21 @@ Autosaver::Autosaver(ProjectSession* session, QObject* parent) : QObject(parent)
 
 void Autosaver::setInterval(int ms) { timer_.start(std::max(ms, 50)); }
 
+QString Autosaver::autosaveDir() {
+  const QString forced = qEnvironmentVariable("FACADELAB_AUTOSAVE_DIR");
+  if (!forced.isEmpty()) return QDir(forced).absolutePath();
+  return QDir(QStandardPaths::writableLocation(QStandardPaths::AppDataLocation)).filePath(QStringLiteral("autosave"));
+}
+
 QString Autosaver::autosavePathFor(const QString& projectPath) {
-  if (!projectPath.isEmpty()) return projectPath + QStringLiteral(".autosave");
-  const QString dir = QStandardPaths::writableLocation(QStandardPaths::AppDataLocation);
-  return QDir(dir).filePath(QStringLiteral("untitled.facadelab.autosave"));
+  const QDir dir(autosaveDir());
+  if (projectPath.isEmpty()) return dir.filePath(QStringLiteral("untitled.facadelab.autosave"));
+  // The name for the user who looks into the folder, the hash of the absolute path so that two
+  // projects of the same name in different folders never share an autosave.
+  const QFileInfo project(projectPath);
+  const QByteArray hash = QCryptographicHash::hash(project.absoluteFilePath().toUtf8(), QCryptographicHash::Sha1);
+  return dir.filePath(QStringLiteral("%1-%2.facadelab.autosave")
+                          .arg(project.completeBaseName(), QString::fromLatin1(hash.toHex().left(12))));
 }
 
 QString Autosaver::recoverableFor(const QString& projectPath) {
@@ -50,7 +62,9 @@ bool Autosaver::saveNow() {
   const QString file = autosavePathFor(session_->path());
   try {
     QDir().mkpath(QFileInfo(file).absolutePath());
-    const std::string bytes = session_->snapshot().toJson(file.toStdString()).dump(2);
+    // Relative to the project file, where the project keeps them (the autosave lives elsewhere).
+    const QString base = session_->path().isEmpty() ? file : session_->path();
+    const std::string bytes = session_->snapshot().toJson(base.toStdString()).dump(2);
     fl::atomicWriteFile(file.toStdString(), bytes);
   } catch (const std::exception& e) {
     lastError_ = QString::fromStdString(e.what());

@@ -1,9 +1,13 @@
 #pragma once
 // Autosave and crash recovery. Every interval, a modified project is written atomically
-// (fl::atomicWriteFile) to a side file: `<project>.facadelab.autosave` beside the project, or
-// `untitled.facadelab.autosave` in the app data folder for an untitled one. A clean exit or a
-// save removes it, so an autosave that is still there (and newer than its project) on the next
-// start was left by a crash and is offered for recovery.
+// (fl::atomicWriteFile) to a side file in the platform's app-data folder
+// (QStandardPaths::AppDataLocation + "/autosave", e.g. ~/.local/share/facadelab/facadelab/autosave;
+// FACADELAB_AUTOSAVE_DIR overrides it): `<name>-<hash of the project's path>.facadelab.autosave`
+// for a project, `untitled.facadelab.autosave` for an untitled one. Never beside the project: its
+// folder may be read-only (a sample installed in /usr/share, a network share), and a side file
+// there is clutter the user did not ask for. Paths inside are stored relative to the project file,
+// as in the project itself. A clean exit or a save removes it, so an autosave that is still there
+// (and newer than its project) on the next start was left by a crash and is offered for recovery.
 #include <QObject>
 #include <QString>
 #include <QTimer>
@@ -23,6 +27,8 @@ class Autosaver : public QObject {
   void setInterval(int ms);
   int interval() const { return timer_.interval(); }
 
+  // The folder of every autosave (created on the first autosave).
+  static QString autosaveDir();
   // Side file for a project path (empty path = untitled).
   static QString autosavePathFor(const QString& projectPath);
   // The autosave to offer for `projectPath` (empty = untitled), or an empty string: it exists

@@ -1,5 +1,7 @@
 #include "ui/documents/project_session.h"
 
+#include <filesystem>
+
 #include <QFileInfo>
 
 #include <nlohmann/json.hpp>
@@ -74,7 +76,10 @@ void ProjectSession::load(const QString& file) {
 }
 
 void ProjectSession::recover(const QString& autosaveFile, const QString& projectPath) {
-  const fl::io::Project project = fl::io::Project::load(autosaveFile.toStdString());
+  // The autosave stores its paths relative to the project file (ui/documents/autosave.h).
+  const std::filesystem::path relativeTo =
+      projectPath.isEmpty() ? std::filesystem::path() : std::filesystem::path(projectPath.toStdString());
+  const fl::io::Project project = fl::io::Project::load(autosaveFile.toStdString(), relativeTo);
   apply(project, projectPath.isEmpty() ? QString() : QFileInfo(projectPath).absoluteFilePath());
   markClean();
   dirty_ = true;  // the recovered edits are not in the project file yet

@@ -65,12 +65,17 @@ void MaskStrokeCommand::undo() {
   else doc_->setMaskEditRect(rect_, before_);
 }
 
-SetMaskEditCommand::SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text)
-    : doc_(doc), old_(doc->maskEdit().clone()), new_(std::move(mask)) {
+SetMaskEditCommand::SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text,
+                                       double threshold)
+    : doc_(doc),
+      old_(doc->maskEdit().clone()),
+      new_(std::move(mask)),
+      oldThreshold_(doc->maskEditThreshold()),
+      newThreshold_(threshold) {
   setText(text);
 }
 
-void SetMaskEditCommand::redo() { doc_->setMaskEdit(new_.clone()); }
-void SetMaskEditCommand::undo() { doc_->setMaskEdit(old_.clone()); }
+void SetMaskEditCommand::redo() { doc_->setMaskEdit(new_.clone(), newThreshold_); }
+void SetMaskEditCommand::undo() { doc_->setMaskEdit(old_.clone(), oldThreshold_); }
 
 }  // namespace fl::ui

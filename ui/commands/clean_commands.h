@@ -72,13 +72,15 @@ class MaskStrokeCommand : public QUndoCommand {
 // Replaces the edit by the given mask (empty = back to the MAD mask), e.g. "Reset Ω".
 class SetMaskEditCommand : public QUndoCommand {
  public:
-  SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text);
+  // `threshold`: the MAD threshold the mask was made at (0 = painted or reset).
+  SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text, double threshold = 0.0);
   void redo() override;
   void undo() override;
 
  private:
   SequenceDocument* doc_;
   cv::Mat old_, new_;
+  double oldThreshold_, newThreshold_;
 };
 
 }  // namespace fl::ui

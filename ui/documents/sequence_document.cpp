@@ -1,5 +1,6 @@
 #include "ui/documents/sequence_document.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include <QBuffer>
@@ -124,6 +125,7 @@ void SequenceDocument::setSource(const std::filesystem::path& folder,
   clean_.reset();
   cleanCache_.reset();
   maskEdit_.release();
+  maskEditThreshold_ = 0.0;
   unreadMaskEdit_.reset();
   omegaOverlay_ = {};
   current_ = -1;
@@ -271,8 +273,9 @@ cv::Mat SequenceDocument::effectiveOmega() const {
   return {};
 }
 
-void SequenceDocument::setMaskEdit(cv::Mat mask) {
+void SequenceDocument::setMaskEdit(cv::Mat mask, double threshold) {
   maskEdit_ = std::move(mask);
+  maskEditThreshold_ = maskEdit_.empty() ? 0.0 : std::max(0.0, threshold);
   if (!maskEdit_.empty()) unreadMaskEdit_.reset();
   updateOmegaLayer();
   Q_EMIT maskEditChanged();
@@ -353,6 +356,7 @@ void SequenceDocument::writeTo(fl::io::Project& project) const {
                       {"height", maskEdit_.rows},
                       {"encoding", "png-base64"},
                       {"data", encodeMaskPng(maskEdit_)}};
+    if (maskEditThreshold_ > 0.0) c["mask_edit"]["threshold"] = maskEditThreshold_;
   }
 }
 
@@ -394,7 +398,8 @@ void SequenceDocument::readFrom(const fl::io::Project& project) {
       sourceProblem_ += (sourceProblem_.isEmpty() ? QString() : QStringLiteral("\n")) +
                         tr("the project's mask edit could not be read; Clean uses the MAD mask");
     } else {
-      setMaskEdit(std::move(mask));
+      const nlohmann::json t = m.value("threshold", nlohmann::json());
+      setMaskEdit(std::move(mask), t.is_number() ? t.get<double>() : 0.0);
     }
   }
 }

@@ -110,8 +110,12 @@ class SequenceDocument : public Document {
   bool hasMaskEdit() const { return !maskEdit_.empty(); }
   // The Ω the next Clean starts from: the edit, else the last clean's Ω, else the MAD mask.
   cv::Mat effectiveOmega() const;
+  // The MAD threshold the edited Ω was made at by dragging the histogram's line (brush strokes
+  // on top keep it), or 0 when the edit was painted or there is none: the histogram shows the
+  // threshold the next Clean's Ω came from, not the mosaic's automatic one.
+  double maskEditThreshold() const { return maskEdit_.empty() ? 0.0 : maskEditThreshold_; }
   // Called by the mask commands only (whole mask, or one rectangle of it).
-  void setMaskEdit(cv::Mat mask);
+  void setMaskEdit(cv::Mat mask, double threshold = 0.0);
   void setMaskEditRect(const cv::Rect& rect, const cv::Mat& patch);
   // Live painting by the brush (not undoable by itself: the stroke's command records it).
   cv::Mat& maskEditForPainting();
@@ -147,6 +151,7 @@ class SequenceDocument : public Document {
   std::shared_ptr<const CleanData> clean_;
   std::shared_ptr<const fl::pipeline::CleanCache> cleanCache_;
   cv::Mat maskEdit_;
+  double maskEditThreshold_ = 0.0;
   std::shared_ptr<nlohmann::json> unreadMaskEdit_;  // a project value that did not decode
   QImage omegaOverlay_;  // the "omega" layer's pixels, updated in place while painting
 };

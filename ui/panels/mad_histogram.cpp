@@ -38,11 +38,28 @@ void MadHistogram::setData(const cv::Mat& mad, double threshold) {
     update();
     return;
   }
-  // The range ends at the 99th percentile (or past the threshold): the long tail is a few px.
+  // The range ends at the 99th percentile, but at most 3x the automatic threshold (and at least
+  // 1.5x): MAD beyond that is polluted at any sensible threshold, and the whole tail in a
+  // 240 px histogram made a 60 px drag move the threshold from 3.0 to 13.6. Values past the
+  // range are counted in the last bin.
   const double p99 = sorted_[static_cast<size_t>(0.99 * (sorted_.size() - 1))];
-  max_ = std::max({p99, threshold * 1.5, 1e-6});
+  autoThreshold_ = threshold;
+  max_ = threshold > 0.0 ? std::clamp(p99, threshold * 1.5, threshold * 3.0) : std::max(p99, 1e-6);
+  max_ = std::max(max_, 1e-6);
   bins_.assign(kBins, 0);
   for (float v : sorted_) bins_[std::min(kBins - 1, static_cast<int>(v / max_ * kBins))]++;
+  update();
+}
+
+void MadHistogram::setThreshold(double threshold) {
+  if (threshold <= 0.0) threshold = autoThreshold_;
+  if (dragging_ || threshold == threshold_) return;
+  threshold_ = threshold;
+  if (!bins_.empty() && threshold > max_) {  // an edit past the range (e.g. typed elsewhere)
+    max_ = threshold * 1.1;
+    std::fill(bins_.begin(), bins_.end(), 0);
+    for (float v : sorted_) bins_[std::min(kBins - 1, static_cast<int>(v / max_ * kBins))]++;
+  }
   update();
 }
 

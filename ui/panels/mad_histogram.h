@@ -15,8 +15,11 @@ class MadHistogram : public QWidget {
 
  public:
   explicit MadHistogram(QWidget* parent = nullptr);
-  // `mad` CV_32F (0 where no timeline), `threshold` the current one. Empty clears.
+  // `mad` CV_32F (0 where no timeline), `threshold` the mosaic's automatic one (it sets the
+  // range). Empty clears.
   void setData(const cv::Mat& mad, double threshold);
+  // Moves the line (an edited Ω's threshold) without changing the range (unless it is outside).
+  void setThreshold(double threshold);
   bool hasData() const { return !bins_.empty(); }
   double threshold() const { return threshold_; }
   double maxValue() const { return max_; }
@@ -40,6 +43,7 @@ class MadHistogram : public QWidget {
   std::vector<int> bins_;
   std::vector<float> sorted_;  // MAD values > 0, ascending (counts under a threshold)
   double max_ = 1.0;
+  double autoThreshold_ = 0.0;  // setData's threshold
   double threshold_ = 0.0;
   bool dragging_ = false;
 };

@@ -156,7 +156,11 @@ SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
   connect(doc, &SequenceDocument::mosaicChanged, this, [this]() {
     const auto& m = seq_->mosaic();
     histogram_->setData(m ? m->result.mad : cv::Mat(), m ? m->result.mad_threshold : 0.0);
+    // A Clean re-runs the mosaic: the line stays at the edited Ω's threshold, which it used.
+    histogram_->setThreshold(seq_->maskEditThreshold());
   });
+  connect(doc, &SequenceDocument::maskEditChanged, this,
+          [this]() { histogram_->setThreshold(seq_->maskEditThreshold()); });
   connect(doc, &Document::lockedChanged, histogram_, [this](bool locked) { histogram_->setEnabled(!locked); });
   connect(view_, &ImageView::cursorMoved, this,
           [this](const QPointF& p, bool inside, const QColor&, const QString&) { onCursor(p, inside); });
@@ -206,8 +210,11 @@ void SequenceWorkspace::createActions() {
   compare->setCheckable(true);
   connect(compare, &QAction::toggled, this, [this](bool) { updateCompare(); });
 
-  QAction* exp = make(QStringLiteral("exportClean"), tr("Export Clean &Texture…"),
+  QAction* exp = make(QStringLiteral("exportClean"), tr("Export Clean &Mosaic…"),
                       QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_E));
+  // "Mosaic", not "Texture": File also holds the Facade workspace's Export Clean Texture… (the
+  // scrubbed facade, §6.4), and two identical entries left the user guessing which is which.
+  exp->setStatusTip(tr("Save the clean texture map of the sequence (timeline inpainting, §4.3) as PNG or TIFF"));
   connect(exp, &QAction::triggered, this, [this]() {
     const QString f = exportDialogPath();
     if (!f.isEmpty()) exportClean(f);
@@ -692,8 +699,10 @@ void SequenceWorkspace::applyThreshold(double threshold) {
   po.threshold_scale = std::max(1e-6, threshold / m->result.mad_threshold);
   cv::Mat mask = fl::mosaic::pollutionMask(m->result.mad, m->result.coverage, po).mask;
   seq_->undoStack()->push(
-      new SetMaskEditCommand(seq_, std::move(mask), tr("Ω threshold %1").arg(threshold, 0, 'f', 1)));
+      new SetMaskEditCommand(seq_, std::move(mask), tr("Ω threshold %1").arg(threshold, 0, 'f', 1), threshold));
+  // The edited Ω replaces the mosaic's red one on the image (both drawn hid the edit).
   seq_->setLayerVisible(QStringLiteral("omega"), true);
+  seq_->setLayerVisible(QStringLiteral("mask"), false);
 }
 
 void SequenceWorkspace::setCompare(bool on, double split) {

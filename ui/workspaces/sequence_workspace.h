@@ -3,7 +3,7 @@
 // Mosaic and Clean options, Sequence ▸ Clean (runs fl::pipeline::runCleanJob through the
 // JobRunner: progress, ETA, live preview of the filling, Cancel; result = one undo step), the
 // Ω mask brush, a median | clean swipe compare, the source-frame map with a legend and a
-// "frame k (name)" read-out under the cursor, and File ▸ Export Clean Texture… (PNG/TIFF +
+// "frame k (name)" read-out under the cursor, and File ▸ Export Clean Mosaic… (PNG/TIFF +
 // JSON provenance sidecar, atomic).
 #include <QHash>
 #include <QPointF>
@@ -59,7 +59,7 @@ class SequenceWorkspace : public Workspace {
   // Sequence ▸ Clean on the included frames with the document's options and mask edit.
   // False (reported) when it cannot start.
   bool runClean();
-  // File ▸ Export Clean Texture: writes PATH (.png/.tif/.tiff) and PATH's base + ".json"
+  // File ▸ Export Clean Mosaic: writes PATH (.png/.tif/.tiff) and PATH's base + ".json"
   // through a job, atomically. False (reported) when it cannot start.
   bool exportClean(const QString& path);
   // Median | clean swipe: `split` in [0, 1] is where the clean part starts (from the left).

@@ -303,6 +303,59 @@ void AerialDocument::loadGpsTrack(const std::filesystem::path& path) {
   Q_EMIT contentReset();
 }
 
+QStringList AerialDocument::openMap(const std::filesystem::path& path) {
+  setImage(path, {});  // contentReset -> updateGeoref -> updateFixes on the new map
+  QStringList removed;
+  // Inside the new map's pixel frame (any vertex): data of this place. Without a georeference
+  // nothing can be placed, and nothing is judged.
+  const auto inside = [this](const cv::Point2d& world) {
+    const cv::Point2d px = georef_->worldToPixel(world);
+    const cv::Size s = georef_->pixelSize();
+    return px.x >= 0 && px.y >= 0 && px.x < s.width && px.y < s.height;
+  };
+  if (georef_) {
+    const bool anyBuilding = std::any_of(buildings_.begin(), buildings_.end(), [&](const aer::Building& b) {
+      return std::any_of(b.footprint.points.begin(), b.footprint.points.end(), inside);
+    });
+    if (!buildings_.empty() && !anyBuilding) {
+      removed << tr("%n footprint(s)", nullptr, static_cast<int>(buildings_.size()));
+      buildings_.clear();
+      footprintsPath_.clear();
+      footprintsEdited_ = false;
+      selected_ = -1;
+    }
+    const bool anyRoad = std::any_of(roads_.begin(), roads_.end(), [&](const std::vector<cv::Point2d>& r) {
+      return std::any_of(r.begin(), r.end(), inside);
+    });
+    if (!roads_.empty() && !anyRoad) {
+      removed << tr("%n road(s)", nullptr, static_cast<int>(roads_.size()));
+      roads_.clear();
+      roadsPath_.clear();
+    }
+    const bool anyFix =
+        std::any_of(fixes_.begin(), fixes_.end(), [&](const aer::TrackFix& f) { return inside(f.position); });
+    if (!gps_.empty() && !anyFix) {
+      removed << tr("the GPS track");
+      gps_.clear();
+      gpsPath_.clear();
+      updateFixes();
+    }
+  }
+  if (plan_) removed << tr("the view plan");
+  if (trace_) removed << tr("the corrected track");
+  plan_.reset();
+  trace_.reset();
+  undoStack()->clear();  // edits of the previous map's data are not undone onto this one
+  Q_EMIT footprintsChanged();
+  Q_EMIT roadsChanged();
+  Q_EMIT selectionChanged(selected_);
+  Q_EMIT planChanged();
+  Q_EMIT trackChanged();
+  Q_EMIT traceChanged();
+  Q_EMIT contentReset();
+  return removed;
+}
+
 void AerialDocument::updateFixes() {
   fixes_.clear();
   gpsError_.clear();

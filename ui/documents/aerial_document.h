@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <QString>
+#include <QStringList>
 
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
@@ -59,6 +60,12 @@ class AerialDocument : public ImageDocument {
   void loadFootprints(const std::filesystem::path& path);
   void loadRoads(const std::filesystem::path& path);
   void loadGpsTrack(const std::filesystem::path& path);
+  // Aerial ▸ Open Map: `path` becomes the map (its georeference is read now, its pixels load in a
+  // job). What was computed on the previous map goes (the plan and the corrected track: their
+  // likelihoods and visibility came from its pixels; the undo history), and so do the
+  // footprints, roads and GPS track that lie wholly outside the new map (another city's data
+  // left on screen read as if it belonged here). Returns what was removed, for the log.
+  QStringList openMap(const std::filesystem::path& path);
   const std::filesystem::path& footprintsPath() const { return footprintsPath_; }
   const std::filesystem::path& roadsPath() const { return roadsPath_; }
   const std::filesystem::path& gpsPath() const { return gpsPath_; }

@@ -352,6 +352,10 @@ void AerialPanel::updateInfo() {
     playInfo_->setText(tr("Plan Views first: the camera then follows the smoothed tour."));
   }
   trace_->setEnabled(!doc_->fixes().empty());
+  // Greyed, it says why (a GPS track outside this map has no fixes on it).
+  trace_->setToolTip(!doc_->gpsError().isEmpty() ? tr("Correct Track: %1").arg(doc_->gpsError())
+                     : doc_->fixes().empty()    ? tr("Correct Track needs a GPS track on this map: Aerial ▸ Load GPS Track…")
+                                                : QString());
   if (const auto& t = doc_->trace()) {
     traceInfo_->setText(tr("%1 steps · mean shift from GPS %2 m<br>M1 %3 % · mean ESS %4<br>"
                            "%5 iterations/s")

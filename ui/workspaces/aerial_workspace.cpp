@@ -226,7 +226,16 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
 void AerialWorkspace::updateActions() {
   const bool idle = !runner() || !runner()->isBusy();
   if (planAct_) planAct_->setEnabled(idle && doc_->selectedBuilding() >= 0);
-  if (traceAct_) traceAct_->setEnabled(idle && !doc_->fixes().empty());
+  if (traceAct_) {
+    traceAct_->setEnabled(idle && !doc_->fixes().empty());
+    // A greyed Correct Track says why (the menu shows the status tip in the status bar).
+    const QString why = !doc_->gpsError().isEmpty() ? doc_->gpsError()
+                        : doc_->fixes().empty()    ? tr("load a GPS track (Aerial ▸ Load GPS Track…) first")
+                                                   : QString();
+    traceAct_->setStatusTip(why.isEmpty() ? tr("Correct the GPS track with the road-following particle filter (§3.2)")
+                                          : tr("Correct Track: %1").arg(why));
+    traceAct_->setToolTip(traceAct_->statusTip());
+  }
   if (exportPlanAct_) exportPlanAct_->setEnabled(doc_->plan() != nullptr);
   if (exportTourAct_) exportTourAct_->setEnabled(doc_->plan() != nullptr && doc_->georef());
   if (exportTrackAct_) exportTrackAct_->setEnabled(doc_->trace() != nullptr);
@@ -243,7 +252,9 @@ bool AerialWorkspace::openMap(const QString& file) {
     error(tr("Cannot open map"), tr("another job is running"));
     return false;
   }
-  doc_->setImage(fi.absoluteFilePath().toStdString(), {});  // reads the georeference
+  const QStringList removed = doc_->openMap(fi.absoluteFilePath().toStdString());  // reads the georeference
+  if (!removed.isEmpty() && host())
+    host()->logInfo(tr("opened %1: removed %2 of the previous map").arg(fi.fileName(), removed.join(tr(", "))));
   if (!doc_->georef()) error(tr("Map not georeferenced"), doc_->georefError());
   return startMapLoad();
 }

@@ -7,6 +7,8 @@
 #include <QPainter>
 #include <QScrollBar>
 #include <QSet>
+#include <QShowEvent>
+#include <QTimer>
 #include <QWheelEvent>
 
 namespace fl::ui {
@@ -106,6 +108,7 @@ void ImageView::updateSceneRect() {
 double ImageView::zoom() const { return transform().m11(); }
 
 void ImageView::setZoom(double z, const QPointF& viewAnchor) {
+  fitOnShow_ = false;  // the user's zoom wins over a pending fit
   z = std::clamp(z, kMinZoom, kMaxZoom);
   const QPointF sceneAnchor = mapToScene(viewAnchor.toPoint());
   setTransform(QTransform::fromScale(z, z));
@@ -120,13 +123,28 @@ void ImageView::setZoom(double z, const QPointF& viewAnchor) {
 void ImageView::fitToWindow() {
   const QRectF r = scene_->sceneRect();
   if (r.width() <= 1 && r.height() <= 1) return;
+  if (!isVisible()) fitOnShow_ = true;
   fitInView(r, Qt::KeepAspectRatio);
   Q_EMIT zoomChanged(zoom());
+}
+
+void ImageView::showEvent(QShowEvent* event) {
+  QGraphicsView::showEvent(event);
+  if (!fitOnShow_) return;
+  fitToWindow();
+  // The page of a workspace gets its final geometry from a layout request posted when it is
+  // shown: fit once more after it (resizeEvent below also refits until then).
+  QTimer::singleShot(0, this, [this]() {
+    if (!fitOnShow_) return;
+    fitOnShow_ = false;
+    fitToWindow();
+  });
 }
 
 void ImageView::actualSize() {
   // One image pixel per device pixel.
   const double z = 1.0 / devicePixelRatioF();
+  fitOnShow_ = false;
   setTransform(QTransform::fromScale(z, z));
   Q_EMIT zoomChanged(z);
 }
@@ -178,7 +196,7 @@ void ImageView::leaveEvent(QEvent* event) {
 
 void ImageView::resizeEvent(QResizeEvent* event) {
   QGraphicsView::resizeEvent(event);
-  if (fitPending_ && !items_.isEmpty()) {
+  if ((fitPending_ || (fitOnShow_ && isVisible())) && !items_.isEmpty()) {
     fitPending_ = false;
     fitToWindow();
   }

@@ -47,6 +47,7 @@ class ImageView : public QGraphicsView {
   void mouseMoveEvent(QMouseEvent* event) override;
   void leaveEvent(QEvent* event) override;
   void resizeEvent(QResizeEvent* event) override;
+  void showEvent(QShowEvent* event) override;
   void drawForeground(QPainter* painter, const QRectF& rect) override;
 
  private:
@@ -60,6 +61,10 @@ class ImageView : public QGraphicsView {
   QGraphicsPixmapItem* preview_ = nullptr;
   QString placeholder_;
   bool fitPending_ = true;  // fit when the first content arrives
+  // A fit asked for while the view was hidden (a workspace not shown when the project opened)
+  // used the hidden view's placeholder size and left the image at 4 % zoom: it is redone when
+  // the view is shown and has its real size.
+  bool fitOnShow_ = false;
 };
 
 }  // namespace fl::ui

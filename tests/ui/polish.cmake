@@ -1,0 +1,12 @@
+# The walk-through's small bugs, one test each (tests/ui/polish_test.cpp: File menu twins, undo
+# merge ids, the MAD threshold drag and label, Aerial ▸ Open Map's left-over state, the fit of a
+# workspace first shown after the project opened), and the 3D Model workspace on screen under
+# Xvfb (tests/ui/polish_gl_test.cpp).
+facadelab_ui_test(ui_polish_test SOURCES polish_test.cpp
+  TESTS fileMenuHasNoTwinEntries mergeIdsAreDistinct thresholdDragIsFineAndSurvivesClean
+    openMapDropsThePreviousMapsState hiddenWorkspaceFitsWhenFirstShown)
+target_compile_definitions(ui_polish_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+facadelab_ui_test(ui_polish_gl_test SOURCES polish_gl_test.cpp
+  TESTS windowOnScreenMatchesItsPaintingIn3D
+  XVFB)
+target_compile_definitions(ui_polish_gl_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,104 @@
+// Under a real X display (Xvfb + Mesa llvmpipe, the stack of VMs and remote desktops): what the
+// X server shows of the editor's window is what its widgets paint, right after the start and
+// after switching to the 3D Model workspace (whose native GL window once made the whole window
+// be drawn into ~75 % of its width with vertical stripes, so clicks landed beside the controls,
+// while --screenshot, which asks the widgets to paint, looked fine).
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include <QtTest>
+
+#include <QApplication>
+#include <QScreen>
+#include <QSurfaceFormat>
+
+#include "tests/ui/ui_test_util.h"
+#include "ui/main_window.h"
+#include "ui/views/vtk_view.h"
+#include "ui/workspaces/model_workspace.h"
+
+using namespace fl::ui::test;
+
+namespace {
+
+// Mean absolute difference (0..255) of two images scaled to the same small size.
+double meanDifference(const QImage& a, const QImage& b) {
+  const QSize s(160, 100);
+  const QImage x = a.scaled(s, Qt::IgnoreAspectRatio, Qt::SmoothTransformation).convertToFormat(QImage::Format_RGB32);
+  const QImage y = b.scaled(s, Qt::IgnoreAspectRatio, Qt::SmoothTransformation).convertToFormat(QImage::Format_RGB32);
+  double sum = 0;
+  for (int r = 0; r < s.height(); ++r)
+    for (int c = 0; c < s.width(); ++c) {
+      const QRgb p = x.pixel(c, r), q = y.pixel(c, r);
+      sum += std::abs(qRed(p) - qRed(q)) + std::abs(qGreen(p) - qGreen(q)) + std::abs(qBlue(p) - qBlue(q));
+    }
+  return sum / (3.0 * s.width() * s.height());
+}
+
+// The window as the X server has it on screen, and as its widgets paint it.
+QImage onScreen(QWidget& w) {
+  const QRect g = w.geometry();  // no window manager under Xvfb: the client area is the frame
+  return w.screen()->grabWindow(0, g.x(), g.y(), g.width(), g.height()).toImage();
+}
+
+}  // namespace
+
+class PolishGlTest : public QObject {
+  Q_OBJECT
+
+ private Q_SLOTS:
+  void initTestCase() {
+    if (qEnvironmentVariableIsEmpty("DISPLAY")) QSKIP("needs an X display (xvfb-run)");
+    QVERIFY(tmp_.isValid());
+    initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-polish-gl-test"));
+  }
+
+  void windowOnScreenMatchesItsPaintingIn3D() {
+    auto w = makeWindow();
+    QTest::qWait(300);
+    QApplication::processEvents();
+    const QImage startScreen = onScreen(*w), startPaint = w->grab().toImage();
+    shot(w.get(), "polish-gl-start");
+    const double atStart = meanDifference(startScreen, startPaint);
+
+    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
+    QVERIFY(w->waitForJobs(120000));
+    w->setWorkspace(QStringLiteral("model"));
+    for (auto* model : w->findChildren<fl::ui::ModelWorkspace*>()) QVERIFY(model->waitForTextures(60000));
+    auto* vtk = w->findChild<fl::ui::VtkView*>();
+    QVERIFY(vtk);
+    QTRY_VERIFY_WITH_TIMEOUT(vtk->isVisible() && vtk->framesRendered() > 0, 20000);
+    QTest::qWait(500);
+    QApplication::processEvents();
+    const QImage modelScreen = onScreen(*w), modelPaint = w->grab().toImage();
+    const QByteArray dir = qgetenv("FACADELAB_SHOT_DIR");
+    if (!dir.isEmpty()) {
+      startScreen.save(QString::fromUtf8(dir) + QStringLiteral("/polish-gl-start-screen.png"));
+      modelScreen.save(QString::fromUtf8(dir) + QStringLiteral("/polish-gl-model-screen.png"));
+      modelPaint.save(QString::fromUtf8(dir) + QStringLiteral("/polish-gl-model-paint.png"));
+    }
+    const double inModel = meanDifference(modelScreen, modelPaint);
+    qInfo("screen %dx%d, window %dx%d (dpr %.2f): on screen vs painted, mean |diff| %.1f at start, %.1f in 3D",
+          modelScreen.width(), modelScreen.height(), w->width(), w->height(), w->devicePixelRatioF(), atStart,
+          inModel);
+    QCOMPARE(modelScreen.size(), modelPaint.size());
+    QVERIFY2(atStart < 8.0, "the window on screen is not what its widgets paint (at start)");
+    QVERIFY2(inModel < 8.0, "the window on screen is not what its widgets paint (3D Model workspace)");
+  }
+
+ private:
+  QTemporaryDir tmp_;
+};
+
+int main(int argc, char** argv) {
+  // As the editor's main (app/editor_main.cpp): the same scale-factor policy and VTK's surface
+  // format before the QApplication.
+  QGuiApplication::setHighDpiScaleFactorRoundingPolicy(Qt::HighDpiScaleFactorRoundingPolicy::PassThrough);
+  QSurfaceFormat::setDefaultFormat(fl::ui::VtkView::defaultFormat());
+  QApplication app(argc, argv);
+  PolishGlTest test;
+  return QTest::qExec(&test, argc, argv);
+}
+
+#include "polish_gl_test.moc"

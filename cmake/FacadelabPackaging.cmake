@@ -22,6 +22,9 @@ set(CPACK_SOURCE_IGNORE_FILES "/\\\\.git/;/build[^/]*/;/out/")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # facadelab_0.1.0_amd64.deb
 set(CPACK_DEBIAN_PACKAGE_SECTION graphics)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# What dpkg-shlibdeps cannot see, because it is loaded as a plugin at run time: the xcb (and
+# offscreen) platform plugins and the SVG icon engine (the editor's icons are SVG).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "qt6-qpa-plugins, libqt6svg6")
 # desktop-file-utils and shared-mime-info refresh their caches through dpkg triggers when the
 # .desktop entry and the MIME XML land in /usr/share; they are recommended, not required (the
 # CLI works without a desktop).

@@ -12,6 +12,7 @@
 //    its image at 4 % zoom until F was pressed.
 #include <memory>
 #include <set>
+#include <string>
 
 #include <QtTest>
 
@@ -133,6 +134,7 @@ class PolishTest : public QObject {
     QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
     QVERIFY(doc->clean() && doc->clean()->usedMaskEdit);
     QCOMPARE(hist->threshold(), dragged);
+    shot(hist, "polish-threshold-after-clean");
     QVERIFY(!doc->layer(QStringLiteral("mask")) || !doc->layer(QStringLiteral("mask"))->visible);
 
     // Undoing the threshold edit (back past the clean result) shows the automatic one again.
@@ -180,6 +182,7 @@ class PolishTest : public QObject {
     QVERIFY(trace);
     QVERIFY(!trace->isEnabled());
     QVERIFY2(trace->statusTip().contains(QStringLiteral("GPS")), qPrintable(trace->statusTip()));
+    shot(w.get(), "polish-open-map-elsewhere");
     for (QLabel* l : aerial->panel()->findChildren<QLabel*>()) {
       QVERIFY2(!l->text().contains(QStringLiteral("GPS: ")), qPrintable(l->text()));
       QVERIFY2(!l->text().contains(QStringLiteral("Plan of")), qPrintable(l->text()));
@@ -206,6 +209,7 @@ class PolishTest : public QObject {
       QTest::qWait(50);  // the layout of the newly shown page
       const double f = fitFraction(view);
       qInfo("%s: the image covers %.0f %% of the view (zoom %.0f %%)", id, 100 * f, 100 * view->zoom());
+      shot(w.get(), id == std::string("facade") ? "polish-facade-first-shown" : "polish-aerial-first-shown");
       QVERIFY2(f > 0.9, qPrintable(QStringLiteral("%1 opened at %2 % of the view").arg(QString::fromLatin1(id)).arg(100 * f)));
     }
   }

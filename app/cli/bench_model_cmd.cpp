@@ -74,10 +74,13 @@ std::vector<model::BuildingModel> campus(const BenchModelArgs& a, std::vector<cv
   return out;
 }
 
+#ifdef FACADELAB_HAVE_VTK
+// Only the VTK render timing uses it: unused (-Werror) in the CLI-only build.
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
+#endif
 
 void runBenchModel(const BenchModelArgs& a, const Globals& globals) {
   require(a.buildings >= 1 && a.buildings <= 500, "buildings", "must be in [1, 500]");

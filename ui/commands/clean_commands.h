@@ -9,6 +9,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "engine/pipeline/clean_job.h"
+#include "ui/commands/merge_ids.h"
 
 namespace fl::ui {
 
@@ -16,7 +17,7 @@ class SequenceDocument;
 struct CleanData;
 struct MosaicData;
 
-enum CleanCommandId { kSetCleanOptionsId = 1101 };
+inline constexpr int kSetCleanOptionsId = mergeId(MergeId::SetCleanOptions);
 
 // Changes the clean options; successive edits (spin box drags) merge into one step.
 class SetCleanOptionsCommand : public QUndoCommand {
@@ -71,13 +72,15 @@ class MaskStrokeCommand : public QUndoCommand {
 // Replaces the edit by the given mask (empty = back to the MAD mask), e.g. "Reset Ω".
 class SetMaskEditCommand : public QUndoCommand {
  public:
-  SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text);
+  // `threshold`: the MAD threshold the mask was made at (0 = painted or reset).
+  SetMaskEditCommand(SequenceDocument* doc, cv::Mat mask, const QString& text, double threshold = 0.0);
   void redo() override;
   void undo() override;
 
  private:
   SequenceDocument* doc_;
   cv::Mat old_, new_;
+  double oldThreshold_, newThreshold_;
 };
 
 }  // namespace fl::ui

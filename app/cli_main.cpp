@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   registerSceneSemanticsCommands(app, globals);
   registerFacadeCommand(app, globals);
   registerSemanticsEval(app, globals);  // after registerLatticeCommands: adds to `eval`
+  registerSequenceEval(app, globals);   // eval sequence
 
   try {
     app.parse(argc, argv);

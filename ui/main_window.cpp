@@ -765,12 +765,10 @@ bool MainWindow::runMosaic() {
   // The snapshot: the included frames (shared, immutable pixels) and their names.
   std::vector<cv::Mat> frames;
   std::vector<std::string> names;
-  QStringList qnames;
   for (int i = 0; i < doc->frameCount(); ++i) {
     if (!doc->frame(i).included) continue;
     frames.push_back(doc->images()[static_cast<size_t>(i)]);
     names.push_back(doc->frame(i).name.toStdString());
-    qnames << doc->frame(i).name;
   }
   if (frames.size() < 2) {
     reportError(tr("Mosaic"), tr("at least 2 frames must be included (%1 are)").arg(frames.size()));
@@ -781,12 +779,13 @@ bool MainWindow::runMosaic() {
   QPointer<SequenceDocument> target(doc);
   return runner_->startCommand<Data>(
       tr("Mosaic"), doc,
-      [frames, names, qnames, options](const fl::JobContext& ctx) -> Data {
+      [frames, names, options](const fl::JobContext& ctx) -> Data {
         auto data = std::make_shared<MosaicData>();
         data->result = fl::pipeline::runMosaicJob(frames, names, options, ctx.sub(0.0, 0.95));
         ctx.setProgress(0.95, "display images");
         const auto& r = data->result;
-        data->frameNames = qnames;
+        // Frames the job dropped are not in the result: name the registered ones.
+        for (const auto& f : r.frames) data->frameNames << QString::fromStdString(f.name);
         data->median = toQImage(r.median);
         data->mad = toHeatImage(r.mad_vis.empty() ? r.mad : r.mad_vis);
         data->mask = toMaskOverlay(r.mask, QColor(255, 48, 48, 190));

@@ -18,6 +18,7 @@
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/core/memory.h"
 #include "engine/io/image_io.h"
 #include "engine/pipeline/clean_job.h"
 
@@ -31,6 +32,7 @@ struct CleanArgs {
   std::string out;
   std::string mask_edit;
   bool no_bundle_adjust = false;
+  double memory_budget_gib = 0.0;
   pipeline::CleanJobOptions job = [] {
     pipeline::CleanJobOptions o;
     o.likelihood_maps = false;  // --likelihood-maps
@@ -51,6 +53,7 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
     nlohmann::json H = nlohmann::json::array();
     for (double v : geom::toArray(m.frames[t].to_mosaic)) H.push_back(v);
     j["frames"].push_back({{"file", m.frames[t].name},
+                           {"index", t < m.kept.size() ? m.kept[t] : static_cast<int>(t)},
                            {"H", H},
                            {"inliers", m.frames[t].inliers},
                            {"rms_px", m.frames[t].rms_px}});
@@ -63,6 +66,7 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
                  {"refined", numberOrNull(m.track_rms_refined_px)},
                  {"bundle_adjusted", m.bundle_adjusted ? numberOrNull(m.track_rms_bundle_adjusted_px)
                                                        : nlohmann::json()}};
+  j["dropped_frames"] = droppedFramesJson(m.dropped);
   j["pair_rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px},
                       {"bundle_adjusted", m.rms_bundle_adjusted_px}};
   j["bundle_adjustment"] = {{"applied", m.bundle_adjusted}, {"tracks", m.ba_tracks},
@@ -80,6 +84,7 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
 void runClean(const CleanArgs& args, const Globals& globals) {
   pipeline::CleanJobOptions opts = args.job;
   opts.mosaic.bundle_adjust = !args.no_bundle_adjust;
+  opts.mosaic.memory_budget = memoryBudgetBytes(args.memory_budget_gib);
   opts.Check();  // bad option values are usage errors before any work
   const io::ImageSequence seq = loadFrameArguments(args.frames);
   if (!args.mask_edit.empty()) {
@@ -119,6 +124,11 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   nlohmann::json report;
   report["command"] = "clean";
   report["frames"] = seq.frames.size();
+  report["registered_frames"] = r.mosaic.frames.size();
+  report["dropped_frames"] = droppedFramesJson(r.mosaic.dropped);
+  report["memory_budget_bytes"] = resolveMemoryBudget(opts.mosaic.memory_budget);
+  report["peak_rss_bytes"] = peakResidentBytes();
+  report["work_scale"] = r.work_scale;
   report["appearance"] = r.appearance;
   report["options"] = {{"patch", opts.patch},          {"stage2_patch", opts.stage2_patch},
                        {"tau_motion", opts.tau_motion}, {"T_motion", opts.T_motion},
@@ -132,7 +142,8 @@ void runClean(const CleanArgs& args, const Globals& globals) {
                           {"learning", r.learning_ms}, {"stage1", r.stage1_ms},
                           {"stage2", r.stage2_ms},   {"stage2_search", r.stage2_search_ms},
                           {"stage2_search_cpu", r.stage2_search_cpu_ms},
-                          {"likelihood_map", r.likelihood_map_ms}, {"total", r.total_ms}};
+                          {"likelihood_map", r.likelihood_map_ms}, {"compose", r.compose_ms},
+                          {"total", r.total_ms}};
   if (!r.likelihood.empty())
     report["likelihood_map"] = {{"stride_px", r.likelihood.stride},
                                 {"centres", r.likelihood.centres},
@@ -164,10 +175,11 @@ void runClean(const CleanArgs& args, const Globals& globals) {
   std::snprintf(line, sizeof line,
                 "clean: %zu frames, mosaic %dx%d, |Ω| %d px: stage 1 filled %d from the timeline, "
                 "stage 2 %d spatially, %d unfilled (%s, k-fold error %.3f)\n",
-                seq.frames.size(), r.mosaic.mosaic_size.width, r.mosaic.mosaic_size.height,
+                r.mosaic.frames.size(), r.mosaic.mosaic_size.width, r.mosaic.mosaic_size.height,
                 r.omega_pixels, r.stage1_pixels, r.stage2_pixels, r.unfilled_pixels,
                 r.appearance.c_str(), r.classifier_error);
   text << line;
+  for (const auto& d : r.mosaic.dropped) text << "dropped " << d.name << ": " << d.reason << "\n";
   std::snprintf(line, sizeof line,
                 "timings: mosaic %.0f ms, motion %.0f ms, learning %.0f ms, stage 1 %.0f ms, "
                 "stage 2 %.0f ms, total %.0f ms\n",
@@ -221,6 +233,12 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--rectify", args->job.mosaic.rectify,
                 "Rectify the mosaic from the reference frame's vanishing points (§4.1.1)");
+  addMemoryBudgetOption(cmd, args->memory_budget_gib);
+  cmd->add_option("--work-max-pixels", args->job.work_max_pixels,
+                  "Decide (registration, Ω, likelihoods, Stage 1/2) on frames scaled to at most this "
+                  "many pixels and compose the result at full resolution (0: all at full resolution)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
                 "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
   cmd->add_option("--ba-loss", args->job.mosaic.ba_loss, "Bundle adjustment robust loss")

@@ -148,6 +148,24 @@ WindowQuads readWindowQuads(const std::string& path, bool from_truth, cv::Size i
   return wq;
 }
 
+nlohmann::json droppedFramesJson(const std::vector<mosaic::DroppedFrame>& dropped) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& d : dropped) j.push_back({{"index", d.index}, {"file", d.name}, {"reason", d.reason}});
+  return j;
+}
+
+void addMemoryBudgetOption(CLI::App* cmd, double& gib) {
+  cmd->add_option("--memory-budget", gib,
+                  "Memory the job may allocate for buffers sized by the data, in GiB (0: half the "
+                  "machine's RAM); a larger need is a clear error before anything is allocated")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+std::int64_t memoryBudgetBytes(double gib) {
+  return gib > 0.0 ? static_cast<std::int64_t>(gib * 1073741824.0) : 0;
+}
+
 io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames) {
   io::SequenceSource source;
   if (frames.size() == 1) {

@@ -15,6 +15,7 @@
 #include "engine/core/error.h"
 #include "engine/core/job.h"
 #include "engine/io/image_io.h"
+#include "engine/mosaic/registration.h"
 
 namespace fl::cli {
 
@@ -60,12 +61,20 @@ void registerBenchModelCommand(CLI::App& app, const Globals& globals);  // bench
 void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
 void registerFacadeCommand(CLI::App& app, const Globals& globals);  // facade_cmd.cpp: facade (ch. 6 in one go)
 void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete
+void registerSequenceEval(CLI::App& app, const Globals& globals);   // eval_sequence_cmd.cpp: eval sequence
 
 
 // ---- shared input plumbing (issue 5 review: was copied in scrub_cmd / semantics_cmd) ---------
 
 // The FRAMES of `mosaic` / `clean`: one folder (natural order) or video, or a list of images.
 io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames);
+
+// Frames a job left out: [{"index": input index, "file": name, "reason": why}, ...].
+nlohmann::json droppedFramesJson(const std::vector<mosaic::DroppedFrame>& dropped);
+
+// --memory-budget GiB (0: half the machine's RAM) on a mosaic / clean command, into `bytes`.
+void addMemoryBudgetOption(CLI::App* cmd, double& gib);
+std::int64_t memoryBudgetBytes(double gib);
 
 // The parsed JSON of `path`; InputError(path, "cannot be read" / "is not valid JSON: ...").
 nlohmann::json readJsonFile(const std::string& path);

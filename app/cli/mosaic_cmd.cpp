@@ -24,6 +24,7 @@ struct MosaicArgs {
   pipeline::MosaicJobOptions job;
   bool no_refine = false;
   bool no_bundle_adjust = false;
+  double memory_budget_gib = 0.0;
 };
 
 nlohmann::json homographyJson(const geom::Homography& H) {
@@ -52,10 +53,11 @@ nlohmann::json registrationJson(const pipeline::MosaicJobResult& r) {
     j["rectification"] = {{"H", homographyJson(r.rectification)}, {"metric", r.rectification_metric}};
   j["mad_threshold"] = r.mad_threshold;
   j["polluted_fraction"] = r.polluted_fraction;
+  j["dropped_frames"] = droppedFramesJson(r.dropped);
   j["frames"] = nlohmann::json::array();
   for (std::size_t t = 0; t < r.frames.size(); ++t) {
     const auto& f = r.frames[t];
-    j["frames"].push_back({{"index", t},
+    j["frames"].push_back({{"index", t < r.kept.size() ? r.kept[t] : static_cast<int>(t)},
                            {"name", f.name},
                            {"H", homographyJson(f.to_mosaic)},
                            {"matches", f.matches},
@@ -74,6 +76,7 @@ void runMosaic(const MosaicArgs& args, const Globals& globals) {
   opts.refine = !args.no_refine;
   opts.bundle_adjust = !args.no_bundle_adjust;
   opts.keep_warped = false;
+  opts.memory_budget = memoryBudgetBytes(args.memory_budget_gib);
   opts.Check();  // bad option values are usage errors (exit 2) before any work
 
   const io::ImageSequence seq = loadFrameArguments(args.frames);
@@ -119,6 +122,7 @@ void runMosaic(const MosaicArgs& args, const Globals& globals) {
   text << line;
   std::snprintf(line, sizeof line, "polluted region: %.1f%% of imaged pixels (MAD > %.2f)\n",
                 100.0 * result.polluted_fraction, result.mad_threshold);
+  for (const auto& d : result.dropped) text << "dropped " << d.name << ": " << d.reason << "\n";
   text << line << "wrote " << args.out << "/{median.png, mad.png, mad.tiff, mask.png, coverage.png, registration.json}";
   emitReport(globals, report, text.str());
 }
@@ -171,6 +175,7 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--rectify", args->job.rectify,
                 "Rectify the mosaic from the reference frame's vanishing points (§4.1.1)");
+  addMemoryBudgetOption(cmd, args->memory_budget_gib);
   cmd->add_flag("--no-bundle-adjust", args->no_bundle_adjust,
                 "Skip the bundle adjustment over multi-frame tracks (§4.1.1)");
   cmd->add_option("--ba-loss", args->job.ba_loss, "Bundle adjustment robust loss")

@@ -7,12 +7,18 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/memory.h"
 
 namespace fl::inpaint {
 
 void MotionOptions::Check() const {
   require(tau_motion > 0.0 && tau_motion < 1.0, "tau_motion", "must be in (0, 1)");
   require(patch >= 3 && patch % 2 == 1 && patch <= 101, "patch", "must be odd in [3, 101]");
+  require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
+}
+
+double timelineBytes(int frames, cv::Size mosaic_size) {
+  return 30.0 * double(frames) * double(mosaic_size.area());
 }
 
 cv::Point clampCenter(cv::Point p, int patch, cv::Size size) {
@@ -50,6 +56,9 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
   const int N = static_cast<int>(warped.size());
   if (N < 3) throw InputError("sequence", "timeline inpainting needs at least 3 frames, got " +
                                               std::to_string(N));
+  checkBudget(timelineBytes(N, mosaic_size), resolveMemoryBudget(options.memory_budget), "sequence",
+              "the timelines of " + std::to_string(N) + " frames on the " +
+                  std::to_string(mosaic_size.width) + "x" + std::to_string(mosaic_size.height) + " mosaic");
   TimelineFrames tf;
   tf.size = mosaic_size;
   tf.patch = options.patch;

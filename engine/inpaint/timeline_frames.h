@@ -3,6 +3,7 @@
 // float image in [0,1] with its validity mask, the per-pixel motion likelihood p^t_motion
 // (§4.2.1) and the patch motion likelihood p_motion(Ψ^t_p) = fraction of valid patch pixels
 // with p^t_motion > τ_motion.
+#include <cstdint>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -15,6 +16,8 @@ namespace fl::inpaint {
 struct MotionOptions {
   double tau_motion = 0.1;  // §4.2.1 per-pixel gate on p^t_motion (empirically 0.1)
   int patch = 11;           // §4.3 Stage 1 patch side for p_motion(Ψ^t_p)
+  // Bytes the timelines may take (timelineBytes); 0: defaultMemoryBudget().
+  std::int64_t memory_budget = 0;
   void Check() const;
 };
 
@@ -31,9 +34,15 @@ struct TimelineFrames {
   int frames() const { return static_cast<int>(image.size()); }
 };
 
+// Peak bytes prepareTimeline allocates for `frames` frames on a mosaic of `mosaic_size`:
+// per frame and mosaic pixel the float image (12), validity (1), p_motion (4), patch motion
+// (4) and validity (1), and while it runs the grey image (4) and F_t (4) of every frame.
+double timelineBytes(int frames, cv::Size mosaic_size);
+
 // Motion energy F_t = |W'_t - W'_{t-1}| ⊗ |W'_{t+1} - W'_t| on grey W' in [0,1] (§4.2.1);
 // at the ends of the sequence (or where a neighbour is not valid) the one available difference
-// is squared. Honours cancellation.
+// is squared. Throws fl::BudgetError, before allocating, when timelineBytes exceeds the
+// options' memory budget. Honours cancellation.
 TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, cv::Size mosaic_size,
                                const MotionOptions& options, const JobContext& ctx);
 

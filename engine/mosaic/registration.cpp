@@ -15,6 +15,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/memory.h"
 
 namespace fl::mosaic {
 
@@ -40,6 +41,8 @@ void RegistrationOptions::Check() const {
   require(max_matches >= 20, "max_matches", "must be >= 20");
   require(refine_neighbours >= 1 && refine_neighbours <= 8, "refine_neighbours",
           "must be in [1, 8]");
+  plausibility.Check();
+  require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
 }
 
 int defaultReference(int n) { return (n + 1) / 2 - 1; }
@@ -451,6 +454,34 @@ std::string pairName(const std::vector<std::string>& names, int a, int b) {
          names[b] + ")";
 }
 
+// H: a -> b for two frames adjacent in the kept sequence. With a prior (the previous pair's
+// motion: the camera moves smoothly), guided matching searches only near the prediction —
+// far cheaper than brute force over all descriptors and less fooled by repeated windows and
+// bricks. Without one (or when the camera jerked), brute-force matching of the strongest 1000
+// keypoints gives a coarse homography (16x cheaper than all-against-all), then guided
+// matching uses every keypoint; brute force over all keypoints is the last resort.
+PairRegistration registerAdjacent(const Features& fa, const Features& fb, cv::Size size,
+                                  const RegistrationOptions& options, const std::string& what,
+                                  int key, bool havePrior, const geom::Homography& prior,
+                                  const JobContext& ctx) {
+  const double side = std::max(size.width, size.height);
+  if (havePrior) {
+    try {
+      return registerFeatures(fa, fb, size, options, what, key, 0.06 * side + 10.0, prior);
+    } catch (const InputError& e) {
+      ctx.log(LogLevel::Debug, "guided matching failed, brute-force fallback: " + std::string(e.what()));
+    }
+  }
+  try {
+    const PairRegistration coarse =
+        registerFeatures(strongest(fa, 1000), strongest(fb, 1000), size, options, what, key);
+    return registerFeatures(fa, fb, size, options, what, key, 0.02 * side + 6.0, coarse.H);
+  } catch (const InputError& e) {
+    ctx.log(LogLevel::Debug, "coarse matching failed, brute force: " + std::string(e.what()));
+  }
+  return registerFeatures(fa, fb, size, options, what, key);
+}
+
 }  // namespace
 
 double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& H,
@@ -504,90 +535,182 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
                                   std::to_string(frames[t].rows) + " but frame 0 is " +
                                   std::to_string(size.width) + "x" + std::to_string(size.height));
 
-  SequenceRegistration reg;
-  reg.reference = options.reference < 0 ? defaultReference(N) : options.reference;
-  if (reg.reference >= N)
-    throw OptionError("reference", "reference frame " + std::to_string(reg.reference) +
+  int ref0 = options.reference < 0 ? defaultReference(N) : options.reference;
+  if (ref0 >= N)
+    throw OptionError("reference", "reference frame " + std::to_string(ref0) +
                                        " does not exist (the sequence has " +
                                        std::to_string(N) + " frames)");
-  const int ref = reg.reference;
+  const std::int64_t budget = resolveMemoryBudget(options.memory_budget);
   const double refineShare = options.refine ? 0.4 : 0.0;
   const JobContext match = ctx.sub(0.0, 1.0 - refineShare);
 
-  // 1) Features per frame, then H_t,t+1 for successive pairs.
+  // 1) Features per frame. Each keeps its grey image (sub-pixel refinement): check them
+  //    against the budget before detecting.
+  checkBudget(double(N) * size.area() * 2.0, budget, "sequence",
+              "feature detection on " + std::to_string(N) + " frames of " +
+              std::to_string(size.width) + "x" + std::to_string(size.height));
   match.setProgress(0.0, "matching");
   // Detection is independent per frame: run it in parallel (ORB itself is mostly serial).
   std::vector<Features> feats(N);
-  std::atomic<int> detected{0};
   cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& r) {
     for (int t = r.start; t < r.end; ++t) {
       if (ctx.stopRequested()) return;
       feats[t] = detect(frames[t], {}, options);
-      ++detected;
     }
   }, N);
   match.throwIfCancelled();
   match.setProgress(0.4, "matching");
   const JobContext pairing = match.sub(0.4, 1.0);
-  reg.pairs.reserve(N - 1);
+
+  // 2) Frame-to-frame homographies. First every adjacent pair (t, t+1), in order, each guided
+  //    by the previous pair's motion (the camera moves smoothly). Then the chain outward from
+  //    the reference (§4.1.1 chains to it): each frame joins through its nearest kept
+  //    neighbour toward the reference. A frame that does not register to it (another building,
+  //    a blank wall, too little overlap) or whose homography no lateral walk produces (a
+  //    rotated copy, a mirror, an exploding footprint) is dropped with its reason, and the next
+  //    one is registered to the same kept neighbour, skipping it: the job goes on with the rest
+  //    instead of refusing the sequence.
+  SequenceRegistration reg;
+  std::vector<PairRegistration> adjacent(static_cast<std::size_t>(N - 1));
+  std::vector<std::string> adjacentError(static_cast<std::size_t>(N - 1));
   for (int t = 0; t + 1 < N; ++t) {
     match.throwIfCancelled();
-    const std::string what = pairName(nm, t, t + 1);
-    bool done = false;
-    if (t > 0) {
-      // Guided matching: the camera moves smoothly, so the previous pair's motion predicts
-      // where t's features land in t+1; searching only near the prediction is far cheaper
-      // than brute force over all descriptors and less fooled by repeated windows and
-      // bricks. A jerk of the camera falls back to brute force.
-      const double radius = 0.06 * std::max(size.width, size.height) + 10.0;
-      try {
-        reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
-                                             reg.pairs.back().H));
-        done = true;
-      } catch (const InputError& e) {
-        ctx.log(LogLevel::Debug, "guided matching failed, brute-force fallback: " + std::string(e.what()));
-      }
+    const bool prior = t > 0 && adjacentError[t - 1].empty();
+    try {
+      adjacent[t] = registerAdjacent(feats[t], feats[t + 1], size, options, pairName(nm, t, t + 1), t,
+                                     prior, prior ? adjacent[t - 1].H : geom::Homography::eye(), ctx);
+    } catch (const InputError& e) {
+      adjacentError[t] = e.what();
     }
-    if (!done) {
-      // No usable prior: brute-force matching of the strongest 1000 keypoints gives a coarse
-      // homography (16x cheaper than all-against-all), then guided matching uses every keypoint.
-      const double radius = 0.02 * std::max(size.width, size.height) + 6.0;
-      try {
-        const PairRegistration coarse = registerFeatures(strongest(feats[t], 1000),
-                                                         strongest(feats[t + 1], 1000), size,
-                                                         options, what, t);
-        reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t, radius,
-                                             coarse.H));
-        done = true;
-      } catch (const InputError& e) {
-        ctx.log(LogLevel::Debug, "coarse matching failed, brute force: " + std::string(e.what()));
-      }
-    }
-    if (!done) reg.pairs.push_back(registerFeatures(feats[t], feats[t + 1], size, options, what, t));
-    reg.pairs.back().a = t;
-    reg.pairs.back().b = t + 1;
-    feats[t] = Features();  // no longer needed
-    pairing.setProgress(double(t + 1) / (N - 1), "matching");
+    pairing.setProgress(0.9 * double(t + 1) / (N - 1), "matching");
   }
+  if (options.reference < 0) {
+    // A real walk is not one lateral pass (Herz-Jesu P25 steps back, turns to a side wall,
+    // comes back): the middle frame of §4.1.1 can be an oblique view whose neighbours do not
+    // register. When the middle frame's run of frames that register pair by pair is less than
+    // half the longest such run, the reference moves to the middle of the longest run.
+    std::vector<std::pair<int, int>> runs;  // [first, last] frames
+    for (int t = 0; t < N;) {
+      int u = t;
+      while (u + 1 < N && adjacentError[u].empty() &&
+             implausiblePair(adjacent[u].H, size, options.plausibility).empty())
+        ++u;
+      runs.emplace_back(t, u);
+      t = u + 1;
+    }
+    const auto longest = *std::max_element(runs.begin(), runs.end(), [](const auto& x, const auto& y) {
+      return x.second - x.first < y.second - y.first;
+    });
+    const auto mine = *std::find_if(runs.begin(), runs.end(), [&](const auto& r) {
+      return r.first <= ref0 && ref0 <= r.second;
+    });
+    if (2 * (mine.second - mine.first) < longest.second - longest.first) {
+      ref0 = longest.first + defaultReference(longest.second - longest.first + 1);
+      ctx.info("reference frame " + std::to_string(ref0) + " (" + nm[ref0] + "): the middle of frames " +
+               std::to_string(longest.first) + "-" + std::to_string(longest.second) +
+               ", the longest run that registers pair by pair");
+    }
+  }
+  std::vector<geom::Homography> toRef(N, geom::Homography::eye());
+  std::vector<char> keep(N, 0);
+  keep[ref0] = 1;
+  std::vector<PairRegistration> pairTo(N);  // t's pair with its kept neighbour toward ref0
+  for (const int dir : {-1, +1}) {
+    int k = ref0;  // the kept neighbour toward the reference
+    for (int t = ref0 + dir; t >= 0 && t < N; t += dir) {
+      match.throwIfCancelled();
+      const int a = std::min(k, t), b = std::max(k, t);  // H maps a -> b
+      const std::string what = pairName(nm, a, b);
+      std::string why;
+      PairRegistration p;
+      if (b - a == 1) {
+        p = adjacent[a];
+        why = adjacentError[a];
+      } else {
+        // Skipping dropped frames: the nearest adjacent pair that touches none of them, its
+        // motion repeated b - a times, predicts where t lands (brute force on the strongest
+        // keypoints locks onto the wrong window of a repeated facade more easily).
+        int best = -1;
+        for (int i = 0; i + 1 < N; ++i) {
+          if (!adjacentError[i].empty() || (i + 1 > a && i < b)) continue;
+          if (!implausiblePair(adjacent[i].H, size, options.plausibility).empty()) continue;
+          if (best < 0 || std::abs(i - a) < std::abs(best - a)) best = i;
+        }
+        const bool prior = best >= 0;
+        geom::Homography predicted = geom::Homography::eye();
+        for (int i = a; prior && i < b; ++i) predicted = geom::normalized(adjacent[best].H * predicted);
+        try {
+          p = registerAdjacent(feats[a], feats[b], size, options, what, a, prior, predicted, ctx);
+        } catch (const InputError& e) {
+          why = e.what();
+        }
+      }
+      if (why.empty()) {
+        why = implausiblePair(p.H, size, options.plausibility);
+        if (!why.empty()) why = what + ": " + why;
+      }
+      geom::Homography Ht;
+      if (why.empty()) {
+        // dir < 0: t = a, H: t -> k; dir > 0: t = b, H: k -> t.
+        Ht = geom::normalized(dir < 0 ? toRef[k] * p.H : toRef[k] * p.H.inv());
+        why = implausibleChain(Ht, size, options.plausibility);
+        if (!why.empty())
+          why = "frame " + std::to_string(t) + " (" + nm[t] + ") to the reference frame " +
+                std::to_string(ref0) + ": " + why;
+      }
+      if (!why.empty()) {
+        reg.dropped.push_back({t, nm[t], why});
+        ctx.warn("dropped frame " + std::to_string(t) + " (" + nm[t] + "): " + why);
+        continue;
+      }
+      toRef[t] = Ht;
+      keep[t] = 1;
+      pairTo[t] = std::move(p);
+      k = t;
+    }
+  }
+  pairing.setProgress(1.0, "matching");
+  std::sort(reg.dropped.begin(), reg.dropped.end(),
+            [](const DroppedFrame& x, const DroppedFrame& y) { return x.index < y.index; });
+  for (int t = 0; t < N; ++t)
+    if (keep[t]) reg.kept.push_back(t);
+  if (reg.kept.size() < 2) {
+    const std::string first = reg.dropped.empty() ? std::string() : reg.dropped.front().reason;
+    throw InputError(nm[ref0], "no frame registers to the reference frame " + std::to_string(ref0) +
+                                   " (" + nm[ref0] + "); " + first);
+  }
+  feats.clear();
 
-  // 2) Chain to the reference (§4.1.1): H_ref,ref = I; t < ref: H_t,ref = H_ref-1,ref ⋯ H_t,t+1;
-  //    t > ref: H_t,ref = H_ref,ref+1^-1 ⋯ H_t-1,t^-1.
-  reg.to_reference.assign(N, geom::Homography::eye());
-  for (int t = ref - 1; t >= 0; --t)
-    reg.to_reference[t] = geom::normalized(reg.to_reference[t + 1] * reg.pairs[t].H);
-  for (int t = ref + 1; t < N; ++t)
-    reg.to_reference[t] = geom::normalized(reg.to_reference[t - 1] * reg.pairs[t - 1].H.inv());
+  // The kept frames from here on: indices 0..K-1, pairs (i, i+1).
+  const int K = static_cast<int>(reg.kept.size());
+  std::vector<int> pos(N, -1);
+  for (int i = 0; i < K; ++i) pos[reg.kept[i]] = i;
+  reg.reference = pos[ref0];
+  const int ref = reg.reference;
+  std::vector<cv::Mat> kf(K);
+  for (int i = 0; i < K; ++i) kf[i] = frames[reg.kept[i]];
+  reg.to_reference.resize(K);
+  for (int i = 0; i < K; ++i) reg.to_reference[i] = toRef[reg.kept[i]];
+  reg.pairs.resize(K - 1);
+  for (int i = 0; i < K; ++i) {
+    if (i == ref) continue;
+    PairRegistration& p = pairTo[reg.kept[i]];
+    const int lo = i < ref ? i : i - 1;  // the pair (lo, lo + 1) this frame belongs to
+    p.a = lo;
+    p.b = lo + 1;
+    reg.pairs[lo] = std::move(p);
+  }
   reg.chained = reg.to_reference;
   reg.rms_chained_px = chainResidual(reg, &reg.frame_rms_px);
   reg.rms_refined_px = reg.rms_chained_px;
 
   // 3) Refinement: match each warped frame against already-refined warped neighbours nearer
   //    the reference (outward from it) and compose the correction: H_t,ref <- C H_t,ref.
-  if (options.refine && N > 1) {
+  if (options.refine && K > 1) {
     const JobContext refine = ctx.sub(1.0 - refineShare, 1.0);
     refine.setProgress(0.0, "refining");
     std::vector<int> order;
-    for (int t = ref + 1; t < N; ++t) order.push_back(t);
+    for (int t = ref + 1; t < K; ++t) order.push_back(t);
     for (int t = ref - 1; t >= 0; --t) order.push_back(t);
     RegistrationOptions ro = options;
     ro.cross_check = true;
@@ -599,16 +722,25 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       cv::Rect roi;  // in reference coordinates
       cv::Mat gray, mask;
       Features f;
+      double bytes() const { return 2.0 * roi.area(); }
     };
+    std::vector<Warped> cache(static_cast<std::size_t>(K));
+    double held = 0.0;  // bytes of the cache
+    // The warp ROI comes from the chained homography: check it (gray + mask + the erosion's
+    // and detector's temporaries, ~4 bytes a pixel) with what the cache holds, before warping.
     const auto warpDetect = [&](int t) {
       Warped w;
       w.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
-      warpInto(frames[t], reg.to_reference[t], w.roi, w.gray, w.mask);
+      checkBudget(held + 4.0 * double(w.roi.area()), budget,
+                  nm[reg.kept[t]],
+                  "refining frame " + std::to_string(reg.kept[t]) + " (a " +
+                      std::to_string(w.roi.width) + "x" + std::to_string(w.roi.height) + " warp)");
+      warpInto(kf[t], reg.to_reference[t], w.roi, w.gray, w.mask);
       w.f = detect(w.gray, w.mask, ro);
       return w;
     };
-    std::vector<Warped> cache(static_cast<std::size_t>(N));
     cache[ref] = warpDetect(ref);
+    held += cache[ref].bytes();
     int done = 0, corrected = 0;
     for (int t : order) {
       refine.throwIfCancelled();
@@ -618,7 +750,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       std::vector<cv::Point2f> src, dst;  // reference coordinates: W_t -> W_n
       for (int k = 1; k <= options.refine_neighbours; ++k) {
         const int n = t + k * step;
-        if (n < 0 || n >= N || (step < 0 ? n < ref : n > ref)) break;
+        if (n < 0 || n >= K || (step < 0 ? n < ref : n > ref)) break;
         const Warped& wn = cache[n];
         if ((wt.roi & wn.roi).area() < 64 * 64) continue;
         // t-local -> n-local coordinates.
@@ -628,7 +760,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           ps.push_back(wt.f.keypoints[i].pt);
           pd.push_back(wn.f.keypoints[j].pt);
         }
-        std::vector<uchar> keep(ps.size(), 1);
+        std::vector<uchar> keepMatch(ps.size(), 1);
         const cv::Point2f ot(float(wt.roi.x), float(wt.roi.y)), on(float(wn.roi.x), float(wn.roi.y));
         if (options.subpixel) {
           // LK needs equal-size images: track within the overlap.
@@ -636,14 +768,14 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           const cv::Point2f oi(float(I.x), float(I.y));
           for (auto& p : ps) p += ot - oi;
           for (auto& p : pd) p += on - oi;
-          refineMatches(wt.gray(I - wt.roi.tl()), wn.gray(I - wn.roi.tl()), ps, pd, keep, 2.0);
+          refineMatches(wt.gray(I - wt.roi.tl()), wn.gray(I - wn.roi.tl()), ps, pd, keepMatch, 2.0);
           for (auto& p : ps) p -= ot - oi;
           for (auto& p : pd) p -= on - oi;
         }
         for (std::size_t q = 0; q < ps.size(); ++q) {
           const int px = cvRound(ps[q].x), py = cvRound(ps[q].y);
           const int qx = cvRound(pd[q].x), qy = cvRound(pd[q].y);
-          if (keep[q] && px >= 0 && py >= 0 && px < wt.mask.cols && py < wt.mask.rows &&
+          if (keepMatch[q] && px >= 0 && py >= 0 && px < wt.mask.cols && py < wt.mask.rows &&
               wt.mask.at<uchar>(py, px) && qx >= 0 && qy >= 0 && qx < wn.mask.cols &&
               qy < wn.mask.rows && wn.mask.at<uchar>(qy, qx)) {
             src.push_back(ps[q] + ot);
@@ -651,27 +783,30 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           }
         }
       }
-      const Estimate e =
-          estimateHomography(src, dst, options, 1'000'000ull + static_cast<std::uint64_t>(t));
+      // The RANSAC key is the frame's input index, so dropping another frame does not change
+      // this frame's sampling.
+      const Estimate e = estimateHomography(
+          src, dst, options, 1'000'000ull + static_cast<std::uint64_t>(reg.kept[t]));
       // Accept only a small correction: refinement fixes drift (§4.1.1: "usually within 2-3
       // pixels"), it does not re-register.
-      const bool ok = e.ok && e.inliers >= options.min_inliers &&
-                      geom::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size) <
-                          options.refine_max_shift_px;
-      ctx.log(LogLevel::Debug, "refine " + std::to_string(t) + ": " + std::to_string(src.size()) +
+      const double moved = e.ok ? geom::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size)
+                                : std::numeric_limits<double>::infinity();
+      const bool ok = e.ok && e.inliers >= options.min_inliers && moved < options.refine_max_shift_px;
+      ctx.log(LogLevel::Debug, "refine " + std::to_string(reg.kept[t]) + ": " + std::to_string(src.size()) +
                                    " matches, " + std::to_string(e.inliers) + " inliers, shift " +
-                                   std::to_string(geom::cornerDistance(e.H * reg.to_reference[t],
-                                                                       reg.to_reference[t], size)));
+                                   std::to_string(moved));
       if (ok) {
         // Frames farther out were chained through t: carry the correction along so they stay
         // within the matching radius of their (refined) neighbour.
-        for (int u = t; u >= 0 && u < N; u -= step)
+        for (int u = t; u >= 0 && u < K; u -= step)
           reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
         // Re-warp t with its corrected homography; its features move with the correction
         // (descriptors are unaffected by a sub-pixel shift).
         const cv::Rect old = wt.roi;
         wt.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
-        warpInto(frames[t], reg.to_reference[t], wt.roi, wt.gray, wt.mask);
+        checkBudget(held + 4.0 * double(wt.roi.area()), budget,
+                    nm[reg.kept[t]], "refining frame " + std::to_string(reg.kept[t]));
+        warpInto(kf[t], reg.to_reference[t], wt.roi, wt.gray, wt.mask);
         const geom::Homography move = geom::translation(-wt.roi.x, -wt.roi.y) * e.H *
                                       geom::translation(old.x, old.y);
         for (auto& kp : wt.f.keypoints) {
@@ -680,10 +815,25 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         }
         ++corrected;
       } else {
-        ctx.log(LogLevel::Debug, "refinement of frame " + std::to_string(t) + " (" + nm[t] +
-                                     ") skipped: " + std::to_string(e.inliers) + " inliers");
+        ctx.log(LogLevel::Debug, "refinement of frame " + std::to_string(reg.kept[t]) + " (" +
+                                     nm[reg.kept[t]] + ") skipped: " + std::to_string(e.inliers) +
+                                     " inliers");
       }
+      held += wt.bytes();
       cache[t] = std::move(wt);
+      // The next frame outward matches against t and the refine_neighbours - 1 before it: the
+      // one beyond those is no longer needed (the reference is, by the other side).
+      const int stale = t + options.refine_neighbours * step;
+      if (stale >= 0 && stale < K && stale != ref && !cache[stale].gray.empty()) {
+        held -= cache[stale].bytes();
+        cache[stale] = Warped();
+      }
+      if (t == K - 1)  // the far side is done: only the reference is needed by the other
+        for (int u = ref + 1; u < K; ++u)
+          if (!cache[u].gray.empty()) {
+            held -= cache[u].bytes();
+            cache[u] = Warped();
+          }
       refine.setProgress(double(++done) / static_cast<double>(order.size()), "refining");
     }
     reg.refined = corrected > 0;

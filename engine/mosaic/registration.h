@@ -13,6 +13,7 @@
 
 #include "engine/core/job.h"
 #include "engine/geometry/homography.h"
+#include "engine/mosaic/plausibility.h"
 
 namespace fl::mosaic {
 
@@ -61,7 +62,19 @@ struct RegistrationOptions {
   int refine_neighbours = 2;
   double refine_max_shift_px = 3.0;  // larger corrections are rejected (§4.1.1: 2-3 px)
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
+  // What a frame's homography may look like before the frame is dropped (see plausibility.h).
+  PlausibilityOptions plausibility;
+  // Bytes the registration may allocate for buffers sized by the data (per-frame grey images,
+  // the refinement's warps); 0: defaultMemoryBudget() (half the machine's RAM).
+  std::int64_t memory_budget = 0;
   void Check() const;
+};
+
+// A frame left out of the sequence, and why (in words a user can act on).
+struct DroppedFrame {
+  int index = 0;  // in the input sequence
+  std::string name;
+  std::string reason;
 };
 
 // One registered frame pair: homography frame a -> frame b and its inlier correspondences
@@ -75,11 +88,15 @@ struct PairRegistration {
   std::vector<cv::Point2f> pts_a, pts_b;  // inliers
 };
 
+// Every vector below is over the kept frames (input indices in `kept`), in input order; the
+// dropped ones are listed with their reasons.
 struct SequenceRegistration {
-  int reference = 0;                          // 0-based
+  std::vector<int> kept;                      // input index of each registered frame
+  std::vector<DroppedFrame> dropped;          // frames that did not register, by input index
+  int reference = 0;                          // 0-based, among the kept frames
   std::vector<geom::Homography> to_reference;  // H_t,ref: frame t -> reference frame
   std::vector<geom::Homography> chained;       // H_t,ref as chained, before the refinement
-  std::vector<PairRegistration> pairs;         // (t, t+1), t = 0..N-2, before refinement
+  std::vector<PairRegistration> pairs;         // kept (t, t+1), t = 0..K-2, before refinement
   // Adjacent-pair residual in reference coordinates, RMS over all inliers of all pairs:
   // |H_t,ref x_t - H_t+1,ref x_t+1|, before and after the refinement pass.
   double rms_chained_px = 0.0;
@@ -95,8 +112,12 @@ PairRegistration registerPair(const cv::Mat& a, const cv::Mat& b, const Registra
                               const std::string& what, const cv::Mat& mask_a = {},
                               const cv::Mat& mask_b = {});
 
-// Registers a whole sequence (all frames the same size) to its reference frame.
-// Progress covers "matching" (and "refining"); honours cancellation.
+// Registers a whole sequence (all frames the same size) to its reference frame, outward from
+// it: a frame that does not register to its kept neighbour, or whose homography is
+// implausible, is dropped (a warning naming it and the reason) and the rest go on. Throws
+// fl::InputError when no frame registers to the reference, fl::BudgetError when a buffer would
+// exceed options.memory_budget. Progress covers "matching" (and "refining"); honours
+// cancellation.
 SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
                                       const std::vector<std::string>& names,
                                       const RegistrationOptions& options, const JobContext& ctx);

@@ -157,6 +157,66 @@ std::vector<cv::Vec3d> estimateExposure(const std::vector<WarpedFrame>& frames, 
   return e;
 }
 
+std::vector<cv::Vec3d> estimateExposureToMedian(const std::vector<WarpedFrame>& frames, int reference,
+                                                cv::Size mosaic_size, int stride, int iterations) {
+  std::vector<cv::Vec3d> e = estimateExposure(frames, reference);
+  const int N = static_cast<int>(frames.size());
+  if (N < 3 || stride < 1) return e;
+  const int C = frames[0].image.channels();
+  std::vector<std::vector<float>> ratios(static_cast<std::size_t>(N * 3));
+  std::vector<float> vals(static_cast<std::size_t>(N));
+  std::vector<int> who;
+  std::vector<float> raw(static_cast<std::size_t>(N * 3));
+  for (int it = 0; it < iterations; ++it) {
+    for (auto& r : ratios) r.clear();
+    for (int y = stride / 2; y < mosaic_size.height; y += stride) {
+      for (int x = stride / 2; x < mosaic_size.width; x += stride) {
+        who.clear();
+        for (int t = 0; t < N; ++t) {
+          const WarpedFrame& f = frames[t];
+          const int lx = x - f.roi.x, ly = y - f.roi.y;
+          if (lx < 0 || ly < 0 || lx >= f.roi.width || ly >= f.roi.height) continue;
+          if (!f.mask.ptr<unsigned char>(ly)[lx]) continue;
+          const unsigned char* px = f.image.ptr<unsigned char>(ly) + lx * C;
+          for (int c = 0; c < 3; ++c) raw[who.size() * 3 + c] = px[C == 1 ? 0 : c];
+          who.push_back(t);
+        }
+        const int n = static_cast<int>(who.size());
+        if (n < 3) continue;  // no consensus of two
+        for (int c = 0; c < 3; ++c) {
+          for (int i = 0; i < n; ++i) vals[i] = raw[i * 3 + c] / static_cast<float>(e[who[i]][c]);
+          std::nth_element(vals.begin(), vals.begin() + n / 2, vals.begin() + n);
+          const float m = vals[n / 2];
+          if (m < 16.f || m > 240.f) continue;
+          for (int i = 0; i < n; ++i) {
+            const float v = raw[i * 3 + c];
+            if (v >= 16.f && v <= 240.f) ratios[static_cast<std::size_t>(who[i] * 3 + c)].push_back(v / m);
+          }
+        }
+      }
+    }
+    std::vector<cv::Vec3d> next = e;
+    for (int t = 0; t < N; ++t)
+      for (int c = 0; c < 3; ++c) {
+        auto& r = ratios[static_cast<std::size_t>(t * 3 + c)];
+        if (r.size() < 200) continue;
+        std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+        const double g = r[r.size() / 2];
+        if (g > 0.5 && g < 2.0) next[t][c] = g;
+      }
+    for (int c = 0; c < 3; ++c) {
+      double logSum = 0.0;
+      for (const auto& v : next) logSum += std::log(v[c]);
+      const double gm = std::exp(logSum / N);
+      for (auto& v : next) v[c] /= gm;
+    }
+    e = next;
+  }
+  if (C == 1)
+    for (auto& v : e) v[1] = v[2] = v[0];
+  return e;
+}
+
 void compensateExposure(WarpedFrame& frame, const cv::Vec3d& exposure) {
   if (frame.image.empty()) return;
   cv::multiply(frame.image, cv::Scalar(1.0 / exposure[0], 1.0 / exposure[1], 1.0 / exposure[2]),

@@ -46,6 +46,18 @@ WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, c
 // exposure. Implausible ratios (outside [0.5, 2]) are treated as 1.
 std::vector<cv::Vec3d> estimateExposure(const std::vector<WarpedFrame>& frames, int reference);
 
+// The same gains estimated against the consensus instead of the neighbour (§4.3's model, made
+// robust for real walks): start from the chained estimate, then `iterations` times take the
+// per-channel median over the frames at a grid of mosaic pixels (every `stride` px, values
+// divided by the current gains) and set each frame's gain to its median ratio to that
+// consensus over its valid grid pixels (dark / saturated values skipped). A frame's gain then
+// does not inherit its neighbours' errors along a long chain (drift over 25 frames), and an
+// occluder, a minority of the timeline, does not pull the consensus. Normalised to a geometric
+// mean of 1; implausible gains (outside [0.5, 2]) stay at the chained value.
+std::vector<cv::Vec3d> estimateExposureToMedian(const std::vector<WarpedFrame>& frames, int reference,
+                                                cv::Size mosaic_size, int stride = 4,
+                                                int iterations = 2);
+
 // Divides W_t by its exposure (8-bit, saturating), compensating the gains before the median.
 void compensateExposure(WarpedFrame& frame, const cv::Vec3d& exposure);
 

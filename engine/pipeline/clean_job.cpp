@@ -8,7 +8,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/mosaic/lens.h"
+#include "engine/core/memory.h"
 #include "engine/inpaint/spatial_inpaint.h"
+#include "engine/pipeline/full_resolution.h"
 #include "engine/inpaint/timeline_frames.h"
 #include "engine/inpaint/timeline_inpaint.h"
 
@@ -28,6 +31,8 @@ void CleanJobOptions::Check() const {
           "stage2_search", "must be coarse-to-fine, correlation or exhaustive");
   require(mask_edit.empty() || mask_edit.type() == CV_8U, "mask_edit", "must be 8-bit single channel");
   require(likelihood_map_centres >= 1, "likelihood_map_centres", "must be >= 1");
+  require(work_max_pixels == 0 || work_max_pixels >= 10'000, "work_max_pixels",
+          "must be 0 (full resolution) or >= 10000 pixels");
 }
 
 inpaint::AppearanceOptions CleanJobOptions::appearanceOptions() const {
@@ -121,9 +126,48 @@ std::string cacheMismatch(const CleanCache& c, const std::vector<cv::Mat>& frame
 
 }  // namespace
 
+namespace {
+CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
+                             const CleanJobOptions& options, const JobContext& ctx,
+                             const CleanRerun& rerun);
+}  // namespace
+
 CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
                            const CleanJobOptions& options, const JobContext& ctx,
                            const CleanRerun& rerun) {
+  options.Check();
+  const double s = frames.empty() ? 1.0 : workingScale(frames[0].size(), options.work_max_pixels);
+  const mosaic::RadialDistortion lens{options.mosaic.k1, options.mosaic.k2, options.mosaic.focal_px};
+  if (s >= 1.0 || !options.mask_edit.empty() || options.keep_cache ||
+      rerun.from != CleanStage::Registration || lens.active())
+    return runCleanJobAt(frames, names, options, ctx, rerun);
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.info("clean: deciding at " + std::to_string(int(std::lround(s * 100))) +
+           "% of the frames' size, composing at full resolution");
+  std::vector<cv::Mat> small(frames.size());
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    ctx.throwIfCancelled();
+    if (frames[t].empty()) throw InputError(t < names.size() ? names[t] : "frame " + std::to_string(t), "is empty");
+    cv::resize(frames[t], small[t], {}, s, s, cv::INTER_AREA);
+  }
+  CleanJobOptions o = options;
+  o.work_max_pixels = 0;
+  o.mosaic.max_mosaic_pixels = std::max(1, static_cast<int>(options.mosaic.max_mosaic_pixels * s * s));
+  CleanJobResult r = runCleanJobAt(small, names, o, ctx.sub(0.0, 0.85), rerun);
+  small.clear();
+  const auto t1 = std::chrono::steady_clock::now();
+  composeAtFullResolution(r, frames, s, resolveMemoryBudget(options.mosaic.memory_budget), ctx.sub(0.85, 1.0));
+  r.work_scale = s;
+  r.compose_ms = msSince(t1);
+  r.total_ms = msSince(t0);
+  ctx.setProgress(1.0, "done");
+  return r;
+}
+
+namespace {
+CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
+                             const CleanJobOptions& options, const JobContext& ctx,
+                             const CleanRerun& rerun) {
   options.Check();
   const auto t_all = std::chrono::steady_clock::now();
   if (rerun.from != CleanStage::Registration) ctx.setProgress(0.0, "reusing the cache");
@@ -176,6 +220,13 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
     reused.push_back("median/MAD/Ω");
   }
   const cv::Size S = r.mosaic.mosaic_size;
+  if (r.mosaic.frames.size() < 3) {
+    std::string why;
+    for (const auto& d : r.mosaic.dropped) why += "; dropped " + d.name + ": " + d.reason;
+    throw InputError("sequence", "clean needs at least 3 registered frames, " +
+                                     std::to_string(r.mosaic.frames.size()) + " of " +
+                                     std::to_string(frames.size()) + " registered" + why);
+  }
   if (!options.mask_edit.empty()) {
     if (options.mask_edit.size() != S)
       throw InputError("mask_edit", "the edited mask is " + std::to_string(options.mask_edit.cols) +
@@ -192,6 +243,16 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   inpaint::MotionOptions mopt;
   mopt.tau_motion = options.tau_motion;
   mopt.patch = options.patch;
+  {
+    // The timelines get the budget less what is held already (the input frames, the W_t) and
+    // what Stage 1 and 2 add on the canvas (float image, source, confidence, front, ... ~64
+    // bytes a pixel).
+    double held = 64.0 * double(S.area());
+    for (const auto& f : frames) held += double(f.total() * f.elemSize());
+    for (const auto& w : r.mosaic.warped) held += double(w.image.total() * w.image.elemSize() + w.mask.total());
+    const double left = double(resolveMemoryBudget(options.mosaic.memory_budget)) - held;
+    mopt.memory_budget = static_cast<std::int64_t>(std::max(1.0, left));
+  }
   if (from == CleanStage::Registration || cached->tf.patch != options.patch ||
       cached->tf.tau_motion != options.tau_motion) {
     cache->tf = inpaint::prepareTimeline(r.mosaic.warped, S, mopt, ctx.sub(0.3, 0.36));
@@ -216,8 +277,11 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
     } else {
       std::vector<geom::Homography> H;
       for (const auto& f : r.mosaic.frames) H.push_back(f.to_mosaic);
-      // The homographies refer to the undistorted frames when a lens model was given.
-      const std::vector<cv::Mat>& src = r.mosaic.undistorted.empty() ? frames : r.mosaic.undistorted;
+      // The homographies refer to the undistorted frames when a lens model was given, and to
+      // the registered frames only.
+      const std::vector<cv::Mat>& all = r.mosaic.undistorted.empty() ? frames : r.mosaic.undistorted;
+      std::vector<cv::Mat> src;
+      for (int t : r.mosaic.kept) src.push_back(all[static_cast<std::size_t>(t)]);
       const inpaint::TrainingSet set = inpaint::automaticLabels(tf, src, H, r.mosaic.median,
                                                                 r.omega, ao, learn.sub(0.0, 0.3));
       r.training_patches = set.raw.rows;
@@ -330,7 +394,14 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   const inpaint::Stage2Result st2 =
       inpaint::spatialInpaint(tf, st1.image32, st1.source, st1.remaining, s2, ctx.sub(0.8, 1.0));
   r.clean = st2.image;
-  r.source_frame = st2.source;
+  // Frame indices of the source map are the input's (dropped frames included), as the user
+  // numbers them.
+  r.source_frame = st2.source.clone();
+  for (int y = 0; y < S.height; ++y) {
+    int* row = r.source_frame.ptr<int>(y);
+    for (int x = 0; x < S.width; ++x)
+      if (row[x] >= 0) row[x] = r.mosaic.kept[static_cast<std::size_t>(row[x])];
+  }
   r.stage2_pixels = st2.filled_pixels;
   r.unfilled_pixels = cv::countNonZero(r.source_frame == inpaint::kSourceUnfilled);
   r.stage2_ms = msSince(t0);
@@ -369,6 +440,8 @@ CleanJobResult runCleanJob(const std::vector<cv::Mat>& frames, const std::vector
   ctx.setProgress(1.0, "done");
   return r;
 }
+
+}  // namespace
 
 cv::Mat sourceFrameVisualization(const cv::Mat& source_frame, int frames) {
   cv::Mat out(source_frame.size(), CV_8UC3);

@@ -53,6 +53,12 @@ struct CleanJobOptions {
   bool likelihood_maps = true;
   int likelihood_map_centres = 20000;      // B / p_app / p_motion maps: centres evaluated
   bool keep_cache = false;                 // result.cache: what a re-run from a stage needs
+  // Working resolution (engine/pipeline/full_resolution.h): frames larger than this many
+  // pixels are scaled down to it for every decision and the result is composed at their own
+  // resolution; 0: always at full resolution. 2 MP keeps the thesis's frame sizes (and the
+  // public walks, 1.5 MP) untouched and a 14 MP phone photo at the cost of a 2 MP one. Not
+  // with a lens model, an edited Ω, a kept cache or a re-run (they refer to full-size pixels).
+  std::int64_t work_max_pixels = 2'000'000;
   void Check() const;
   // The §4.2.3 learning options these carry (kind, patch, PCA, KNN, SVM, seed).
   inpaint::AppearanceOptions appearanceOptions() const;
@@ -90,7 +96,9 @@ struct CleanJobResult {
   cv::Mat omega;           // CV_8U Ω used (MAD mask or the edit)
   cv::Mat stage1;          // CV_8UC3
   cv::Mat clean;           // CV_8UC3
-  cv::Mat source_frame;    // CV_32S: frame index, -1 Stage 2, -2 never filled, -3 median, -4 not imaged
+  // CV_32S: input frame index (dropped frames count), -1 Stage 2, -2 never filled, -3 median,
+  // -4 not imaged
+  cv::Mat source_frame;
   int omega_pixels = 0;
   int stage1_pixels = 0;
   int stage2_pixels = 0;
@@ -106,15 +114,18 @@ struct CleanJobResult {
   double mosaic_ms = 0, motion_ms = 0, learning_ms = 0, stage1_ms = 0, stage2_ms = 0, total_ms = 0;
   double stage2_search_ms = 0, stage2_search_cpu_ms = 0;
   double likelihood_map_ms = 0;
+  double compose_ms = 0;  // composing at full resolution (working resolution only)
   // §4.2 building likelihood of the view Stage 1 would pick at each pixel (layers B, p_app,
   // p_motion in the editor).
   inpaint::LikelihoodMaps likelihood;
+  double work_scale = 1.0;  // working resolution / frame resolution (1: decided at full size)
   CleanStage started_from = CleanStage::Registration;
   std::string reused;  // stages taken from the cache, e.g. "registration, median/MAD/Ω"
   std::shared_ptr<const CleanCache> cache;  // with options.keep_cache
 };
 
-// Throws fl::InputError (too few frames, unregistrable sequence, no foreground/featureless
+// Frames that do not register are dropped (result.mosaic.dropped). Throws fl::InputError (too
+// few registered frames, no foreground/featureless
 // training set, mask_edit of the wrong size), fl::Cancelled on stop.
 // A re-run whose cache does not fit (other frames, options that change an earlier stage) is an
 // InputError naming what changed and the stage to re-run from instead.

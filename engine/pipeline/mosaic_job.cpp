@@ -1,10 +1,14 @@
 #include "engine/pipeline/mosaic_job.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 #include <opencv2/core/utility.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/memory.h"
 #include "engine/geometry/rectify.h"
 #include "engine/mosaic/bundle_adjust.h"
 #include "engine/mosaic/lens.h"
@@ -24,12 +28,67 @@ void MosaicJobOptions::Check() const {
           "must be in (0, 100) px");
   require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
   require(max_mosaic_pixels > 0, "max_mosaic_pixels", "must be > 0");
+  require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
   mosaic::parseRobustLoss(ba_loss);
   mosaic::RadialDistortion{k1, k2, focal_px}.Check();
   require(ba_loss_scale_px > 0.0, "ba_loss_scale_px", "must be > 0 px");
   require(ba_span >= 1 && ba_span <= 16, "ba_span", "must be in [1, 16] frames");
   require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
 }
+
+namespace {
+
+// Drops the first or the last frame (the larger footprint of the two, never the reference)
+// while the canvas exceeds max_pixels: the oblique ends of a walk are what blows a mosaic up,
+// and dropping an end keeps the pairs (i, i+1) consistent. Keeps reg, the frame lists and the
+// pre-adjustment homographies in step. It stops at 2 frames: if those do not fit either,
+// mosaicGeometry's error names the limit.
+void dropOversizedFrames(mosaic::SequenceRegistration& reg, std::vector<cv::Mat>& frames,
+                         std::vector<std::string>& names, std::vector<geom::Homography>& refined,
+                         cv::Size size, std::int64_t max_pixels, const JobContext& ctx) {
+  while (frames.size() > 2) {
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    const int last = static_cast<int>(frames.size()) - 1;
+    for (int t = 0; t <= last; ++t) {
+      const cv::Rect2d b = geom::mappedBounds(reg.to_reference[t], size);
+      x0 = std::min(x0, b.x);
+      y0 = std::min(y0, b.y);
+      x1 = std::max(x1, b.x + b.width);
+      y1 = std::max(y1, b.y + b.height);
+    }
+    const double a0 = reg.reference == 0 ? -1.0 : geom::mappedBounds(reg.to_reference[0], size).area();
+    const double a1 = reg.reference == last ? -1.0 : geom::mappedBounds(reg.to_reference[last], size).area();
+    const int largest = a0 >= a1 ? 0 : last;
+    const double w = std::ceil(x1) - std::floor(x0), h = std::ceil(y1) - std::floor(y0);
+    if (std::isfinite(w * h) && w * h <= static_cast<double>(max_pixels) && w <= 1e6 && h <= 1e6) return;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "its footprint makes the mosaic %.0fx%.0f = %.0f pixels (limit %lld)", w, h, w * h,
+                  static_cast<long long>(max_pixels));
+    const int input = reg.kept[largest];
+    reg.dropped.push_back({input, names[largest], buf});
+    ctx.warn("dropped frame " + std::to_string(input) + " (" + names[largest] + "): " + buf);
+    std::sort(reg.dropped.begin(), reg.dropped.end(),
+              [](const mosaic::DroppedFrame& a, const mosaic::DroppedFrame& b) { return a.index < b.index; });
+    // Its pair residuals go with it: pairs are only reported from here on.
+    frames.erase(frames.begin() + largest);
+    names.erase(names.begin() + largest);
+    refined.erase(refined.begin() + largest);
+    reg.to_reference.erase(reg.to_reference.begin() + largest);
+    reg.chained.erase(reg.chained.begin() + largest);
+    reg.frame_rms_px.erase(reg.frame_rms_px.begin() + largest);
+    reg.kept.erase(reg.kept.begin() + largest);
+    // Its pair with its neighbour goes with it; the others are re-indexed.
+    reg.pairs.erase(reg.pairs.begin() + (largest == 0 ? 0 : largest - 1));
+    for (int i = 0; i < static_cast<int>(reg.pairs.size()); ++i) {
+      reg.pairs[i].a = i;
+      reg.pairs[i].b = i + 1;
+    }
+    if (largest < reg.reference) --reg.reference;
+  }
+}
+
+}  // namespace
 
 void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const JobContext& ctx) {
   // 3) Timelines: median and MAD (§4.1.2).
@@ -56,11 +115,11 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                              const std::vector<std::string>& names,
                              const MosaicJobOptions& options, const JobContext& ctx) {
   options.Check();
-  const int N = static_cast<int>(frames.size());
-  if (N < 2) throw InputError("sequence", "a mosaic needs at least 2 frames, got " + std::to_string(N));
+  const int NI = static_cast<int>(frames.size());
+  if (NI < 2) throw InputError("sequence", "a mosaic needs at least 2 frames, got " + std::to_string(NI));
   std::vector<std::string> nm = names;
-  for (int t = static_cast<int>(nm.size()); t < N; ++t) nm.push_back("frame " + std::to_string(t));
-  for (int t = 0; t < N; ++t) {
+  for (int t = static_cast<int>(nm.size()); t < NI; ++t) nm.push_back("frame " + std::to_string(t));
+  for (int t = 0; t < NI; ++t) {
     if (frames[t].empty()) throw InputError(nm[t], "frame " + std::to_string(t) + " is empty");
     if (frames[t].type() != CV_8UC3 && frames[t].type() != CV_8UC1)
       throw InputError(nm[t], "frame " + std::to_string(t) + " is not 8-bit gray or BGR");
@@ -88,8 +147,17 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   ro.reference = options.reference;
   ro.refine = options.refine;
   ro.seed = options.seed;
+  ro.memory_budget = options.memory_budget;
+  const std::int64_t budget = resolveMemoryBudget(options.memory_budget);
   mosaic::SequenceRegistration reg =
       mosaic::registerSequence(in, nm, ro, ctx.sub(0.0, options.bundle_adjust ? 0.45 : 0.5));
+  // From here on only the registered frames (reg.kept) take part.
+  std::vector<cv::Mat> kin;
+  std::vector<std::string> knm;
+  for (int t : reg.kept) {
+    kin.push_back(in[t]);
+    knm.push_back(nm[t]);
+  }
 
   // 1b) Bundle adjustment over multi-frame tracks (§4.1.1).
   MosaicJobResult r;
@@ -101,7 +169,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     bo.loss_scale_px = options.ba_loss_scale_px;
     bo.span = options.ba_span;
     const JobContext bctx = ctx.sub(0.45, 0.5);
-    const std::vector<mosaic::Track> tracks = mosaic::buildTracks(in, reg, bo, bctx);
+    const std::vector<mosaic::Track> tracks = mosaic::buildTracks(kin, reg, bo, bctx);
     const mosaic::BundleAdjustResult ba =
         mosaic::bundleAdjust(tracks, reg.to_reference, reg.reference, in[0].size(), bo, bctx);
     std::vector<mosaic::Track> kept;
@@ -125,10 +193,10 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     ctx.setProgress(0.5, "rectifying");
     geom::Rectification rec;
     try {
-      rec = geom::estimateRectification(in[reg.reference]);
+      rec = geom::estimateRectification(kin[reg.reference]);
     } catch (const InputError& e) {
-      throw InputError(nm[reg.reference], "cannot rectify the mosaic from the reference frame " +
-                                              std::to_string(reg.reference) + ": " + e.what());
+      throw InputError(knm[reg.reference], "cannot rectify the mosaic from the reference frame " +
+                                              std::to_string(reg.kept[reg.reference]) + ": " + e.what());
     }
     for (auto& H : reg.to_reference) H = geom::normalized(rec.H * H);
     for (auto& H : refined) H = geom::normalized(rec.H * H);
@@ -137,20 +205,36 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     r.rectification_metric = rec.metric;
   }
 
-  // 2) Mosaic geometry and stabilised frames W_t.
+  // 2) Mosaic geometry and stabilised frames W_t. A frame whose footprint blows the canvas up
+  //    past max_mosaic_pixels (an oblique first or last frame) is dropped, largest first.
   const JobContext warping = ctx.sub(0.5, 0.62);
   warping.setProgress(0.0, "warping");
+  dropOversizedFrames(reg, kin, knm, refined, in[0].size(), options.max_mosaic_pixels, ctx);
+  const int N = static_cast<int>(kin.size());
   const mosaic::MosaicGeometry geo =
-      mosaic::mosaicGeometry(reg.to_reference, in[0].size(), nm, options.max_mosaic_pixels);
+      mosaic::mosaicGeometry(reg.to_reference, in[0].size(), knm, options.max_mosaic_pixels);
+  // The canvas-sized results (median 3-4, MAD 4, coverage 2, Ω and its display 2, the
+  // majority filter's and the MAD threshold's temporaries ~8 bytes a pixel) and the W_t
+  // (image + mask per footprint pixel), before any of them is allocated.
+  {
+    double bytes = 20.0 * double(geo.size.area());
+    for (int t = 0; t < N; ++t)
+      bytes += double(in[0].elemSize() + 1) * geom::mappedBounds(geo.to_mosaic[t], in[0].size()).area();
+    checkBudget(bytes, budget, "sequence",
+                "the " + std::to_string(geo.size.width) + "x" + std::to_string(geo.size.height) +
+                    " mosaic of " + std::to_string(N) + " frames");
+  }
   std::vector<mosaic::WarpedFrame> warped(N);
   for (int t = 0; t < N; ++t) {
     warping.throwIfCancelled();
-    warped[t] = mosaic::warpFrame(in[t], geo.to_mosaic[t], geo.size);
+    warped[t] = mosaic::warpFrame(kin[t], geo.to_mosaic[t], geo.size);
     warping.setProgress(double(t + 1) / N, "warping");
   }
   std::vector<cv::Vec3d> exposure(static_cast<std::size_t>(N), cv::Vec3d(1, 1, 1));
   if (options.exposure_compensation) {
-    exposure = mosaic::estimateExposure(warped, reg.reference);
+    exposure = options.exposure_to_median
+                   ? mosaic::estimateExposureToMedian(warped, reg.reference, geo.size)
+                   : mosaic::estimateExposure(warped, reg.reference);
     for (int t = 0; t < N; ++t) mosaic::compensateExposure(warped[t], exposure[t]);
   }
   ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
@@ -163,10 +247,12 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   r.offset = geo.offset;
   r.rms_chained_px = reg.rms_chained_px;
   r.rms_refined_px = reg.rms_refined_px;
+  r.kept = reg.kept;
+  r.dropped = reg.dropped;
   r.frames.resize(N);
   for (int t = 0; t < N; ++t) {
     FrameRegistration& f = r.frames[t];
-    f.name = nm[t];
+    f.name = knm[t];
     f.to_mosaic = geo.to_mosaic[t];
     f.to_mosaic_refined = geom::normalized(geom::translation(geo.offset.x, geo.offset.y) * refined[t]);
     // Pair with the previous frame (t-1, t); frame 0 reports its pair with frame 1.

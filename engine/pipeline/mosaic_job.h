@@ -11,6 +11,7 @@
 
 #include "engine/core/job.h"
 #include "engine/geometry/homography.h"
+#include "engine/mosaic/registration.h"
 #include "engine/mosaic/warp.h"
 
 namespace fl::pipeline {
@@ -20,7 +21,11 @@ struct MosaicJobOptions {
   int max_features = 4000;
   double ransac_reproj_px = 1.0;  // RANSAC inlier threshold (px); matches are sub-pixel
   int reference = -1;             // -1: ref = ceil(N/2) (1-based) — §4.1.1
+  // A mosaic larger than this drops the frames whose footprints blow it up (largest first).
   int max_mosaic_pixels = 40'000'000;
+  // Bytes the job may allocate for buffers sized by the data (features, warps, the canvas,
+  // the stabilised frames); 0: half the machine's RAM (engine/core/memory.h).
+  std::int64_t memory_budget = 0;
   std::uint64_t seed = 0;          // RANSAC seed: same input + seed -> same output
   bool refine = true;              // §4.1.1 refinement on warped neighbours
   // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
@@ -38,6 +43,10 @@ struct MosaicJobOptions {
   std::string threshold = "mean";  // MAD threshold: "mean" (§4.1.2) | "x84"
   int majority_size = 5;           // majority filter window for Omega (§4.1.2)
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
+  // The gains against the consensus of all frames (estimateExposureToMedian) rather than
+  // chained from neighbour to neighbour (estimateExposure): on real walks the chain drifts and
+  // the drift is flagged as pollution.
+  bool exposure_to_median = true;
   bool keep_warped = true;         // return the stabilised frames W_t (later stages need them)
   // §4.1.1 footnote: the frames "affinely rectified". Off by default: the vanishing points of
   // the reference frame (engine/geometry/rectify: LSD segments, RANSAC) give a homography R
@@ -73,7 +82,12 @@ struct MosaicJobResult {
   bool rectified = false;
   geom::Homography rectification = geom::Homography::eye();  // reference frame -> rectified
   bool rectification_metric = false;
+  // The registered frames (every per-frame vector of the result is over these), and the input
+  // index of each; frames left out (no registration, implausible homography, a footprint that
+  // blows the mosaic up), with the reason.
   std::vector<FrameRegistration> frames;
+  std::vector<int> kept;
+  std::vector<mosaic::DroppedFrame> dropped;
   cv::Size mosaic_size;
   double mad_threshold = 0.0;      // threshold that defined `mask`
   double polluted_fraction = 0.0;  // of imaged pixels
@@ -102,8 +116,9 @@ struct MosaicJobResult {
 };
 
 // Runs the job. Progress stages: "matching", "refining", "bundle adjustment", "warping",
-// "median". Throws fl::InputError when
-// the sequence cannot be registered (names the frame pair), fl::Cancelled on stop.
+// "median". Frames that cannot be registered are dropped (result.dropped, a warning each).
+// Throws fl::InputError when fewer than 2 frames register (names the frame pair),
+// fl::BudgetError when a buffer would exceed the memory budget, fl::Cancelled on stop.
 MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                              const std::vector<std::string>& names,
                              const MosaicJobOptions& options, const JobContext& ctx);

@@ -525,7 +525,10 @@ bool SequenceWorkspace::runClean() {
         }
         auto mosaic = std::make_shared<MosaicData>();
         mosaic->result = r.mosaic;
-        mosaic->frameNames = qnames;
+        // Frames a job dropped are not in the result: name the registered ones.
+        for (const auto& f : r.mosaic.frames) mosaic->frameNames << QString::fromStdString(f.name);
+        for (const auto& d : r.mosaic.dropped)
+          ctx.warn("dropped frame " + d.name + ": " + d.reason);
         mosaic->median = toQImage(r.mosaic.median);
         mosaic->mad = toHeatImage(r.mosaic.mad_vis.empty() ? r.mosaic.mad : r.mosaic.mad_vis);
         mosaic->mask = toMaskOverlay(r.mosaic.mask, QColor(255, 48, 48, 190));

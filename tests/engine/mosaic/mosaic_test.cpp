@@ -473,23 +473,8 @@ TEST(MosaicJob, BlankSequenceIsAnInputErrorNamingTheFrames) {
   }
 }
 
-TEST(MosaicJob, UnrelatedFramesAreAnInputError) {
-  // Frame 2 is a different scene: the pair 1->2 (or 2->3) cannot be registered.
-  auto s = smallSequence(8, 8);
-  auto frames = framesOf(s);
-  cv::Mat noise(frames[2].size(), CV_8UC3);
-  cv::randu(noise, 0, 255);
-  cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
-  frames[2] = noise;
-  try {
-    pipeline::runMosaicJob(frames, namesOf(s), {}, JobContext());
-    FAIL() << "an unrelated frame was registered";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("frame_002.png"), std::string::npos) << e.what();
-  }
-}
-
 TEST(MosaicJob, MosaicSizeLimitIsAClearError) {
+  // Frames are dropped (end first) to fit the limit; when even two do not fit, an error.
   const auto s = smallSequence(9, 8);
   pipeline::MosaicJobOptions o;
   o.max_mosaic_pixels = 1000;

@@ -1,0 +1,205 @@
+// facadelab-cli eval sequence --dataset DIR...: the clean job (thesis ch. 4) on real walks past
+// a facade (Herz-Jesu P8/P25 of the Strecha set, the Sceaux castle walk, or any folder with an
+// images/ subfolder), one walk at a time, reporting what a user waits for and pays: wall time,
+// peak resident memory (VmHWM, reset per walk), the share of the imaged mosaic flagged as
+// polluted (Ω), the frames dropped with their reasons, and what Stage 1 / Stage 2 filled.
+// --scale resizes the frames first (the frame-size benchmark: phone-sized frames from the
+// walks). The data stays where it is; with --out, each walk's clean.png, median.png,
+// omega.png and source_frame.png and a report.json are written there (all or nothing).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/cli/cli_common.h"
+#include "engine/core/atomic_file.h"
+#include "engine/core/error.h"
+#include "engine/core/memory.h"
+#include "engine/io/image_io.h"
+#include "engine/pipeline/clean_job.h"
+
+namespace fl::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct SequenceEvalArgs {
+  std::vector<std::string> datasets;
+  std::string out;
+  double scale = 1.0;
+  int limit = 0;
+  std::string exposure = "median";
+  double memory_budget_gib = 0.0;
+  std::int64_t work_max_pixels = pipeline::CleanJobOptions{}.work_max_pixels;
+  std::uint64_t seed = 0;
+};
+
+struct Walk {
+  std::string name;
+  fs::path images;
+};
+
+// A folder with images/ is one walk; otherwise each subfolder with images/ is (sorted).
+std::vector<Walk> findWalks(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw InputError(dir.string(), "is not a folder");
+  if (fs::is_directory(dir / "images")) return {{dir.filename().string(), dir / "images"}};
+  std::vector<Walk> walks;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_directory() && fs::is_directory(e.path() / "images"))
+      walks.push_back({e.path().filename().string(), e.path() / "images"});
+  std::sort(walks.begin(), walks.end(), [](const Walk& a, const Walk& b) { return a.name < b.name; });
+  if (walks.empty()) throw InputError(dir.string(), "holds no walk (a folder with an images/ subfolder)");
+  return walks;
+}
+
+nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& globals,
+                       const fs::path* outDir, std::string& text) {
+  nlohmann::json j{{"walk", w.name}, {"images", w.images.string()}};
+  const bool reset = resetPeakResident();
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    io::ImageSequence seq = loadFrameArguments({w.images.string()});
+    if (a.limit > 0 && static_cast<int>(seq.frames.size()) > a.limit) {
+      seq.frames.resize(static_cast<std::size_t>(a.limit));
+      seq.names.resize(static_cast<std::size_t>(a.limit));
+    }
+    j["frame_size_input"] = {seq.size().width, seq.size().height};
+    if (a.scale != 1.0)
+      for (auto& f : seq.frames) {
+        cv::Mat big;
+        cv::resize(f, big, {}, a.scale, a.scale, a.scale > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
+        f = big;
+      }
+    j["frames"] = seq.frames.size();
+    j["frame_size"] = {seq.size().width, seq.size().height};
+    pipeline::CleanJobOptions o;
+    o.likelihood_maps = false;
+    o.seed = a.seed;
+    o.mosaic.memory_budget = memoryBudgetBytes(a.memory_budget_gib);
+    o.mosaic.exposure_compensation = a.exposure != "off";
+    o.mosaic.exposure_to_median = a.exposure == "median";
+    o.work_max_pixels = a.work_max_pixels;
+    pipeline::CleanJobResult r;
+    {
+      CliJob job(globals, "eval sequence " + w.name);
+      r = pipeline::runCleanJob(seq.frames, seq.names, o, job.context());
+      job.finish();
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const int imaged = cv::countNonZero(r.mosaic.coverage > 0);
+    const double omegaShare = imaged > 0 ? double(r.omega_pixels) / imaged : 0.0;
+    j["ok"] = true;
+    j["registered_frames"] = r.mosaic.frames.size();
+    j["dropped_frames"] = droppedFramesJson(r.mosaic.dropped);
+    j["mosaic_size"] = {r.mosaic.mosaic_size.width, r.mosaic.mosaic_size.height};
+    j["seconds"] = seconds;
+    j["peak_rss_bytes"] = peakResidentBytes();
+    j["peak_rss_per_walk"] = reset;  // false: the process's peak so far, not this walk's alone
+    j["imaged_pixels"] = imaged;
+    j["omega_pixels"] = r.omega_pixels;
+    j["omega_share"] = omegaShare;
+    j["stage1_pixels"] = r.stage1_pixels;
+    j["stage2_pixels"] = r.stage2_pixels;
+    j["unfilled_pixels"] = r.unfilled_pixels;
+    j["exposure"] = a.exposure;
+    j["work_scale"] = r.work_scale;
+    j["registration_rms_px"] = r.mosaic.rms_bundle_adjusted_px;
+    j["timings_ms"] = {{"mosaic", r.mosaic_ms}, {"motion", r.motion_ms}, {"learning", r.learning_ms},
+                       {"stage1", r.stage1_ms}, {"stage2", r.stage2_ms}, {"compose", r.compose_ms},
+                       {"total", r.total_ms}};
+    if (outDir) {
+      const fs::path d = *outDir / w.name;
+      fs::create_directories(d);
+      io::writeImage(d / "clean.png", r.clean);
+      io::writeImage(d / "median.png", r.mosaic.median);
+      io::writeImage(d / "omega.png", r.omega);
+      io::writeImage(d / "source_frame.png",
+                     pipeline::sourceFrameVisualization(r.source_frame, static_cast<int>(seq.frames.size())));
+    }
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "%s: %zu/%zu frames %dx%d registered, mosaic %dx%d, %.1f s, peak RSS %s, Ω %.1f%% "
+                  "of the imaged mosaic (stage 1 %d px, stage 2 %d px, %d unfilled)\n",
+                  w.name.c_str(), r.mosaic.frames.size(), seq.frames.size(), seq.size().width,
+                  seq.size().height, r.mosaic.mosaic_size.width, r.mosaic.mosaic_size.height, seconds,
+                  formatBytes(double(peakResidentBytes())).c_str(), 100.0 * omegaShare, r.stage1_pixels,
+                  r.stage2_pixels, r.unfilled_pixels);
+    text += line;
+    for (const auto& d : r.mosaic.dropped) text += "  dropped " + d.name + ": " + d.reason + "\n";
+  } catch (const Cancelled&) {
+    throw;
+  } catch (const Error& e) {
+    // One walk that cannot be cleaned is a result of the evaluation, not the end of it.
+    j["ok"] = false;
+    j["error"] = e.what();
+    j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    j["peak_rss_bytes"] = peakResidentBytes();
+    text += w.name + ": failed: " + e.what() + "\n";
+  }
+  return j;
+}
+
+void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
+  std::vector<Walk> walks;
+  for (const auto& d : a.datasets)
+    for (auto& w : findWalks(d)) walks.push_back(std::move(w));
+  std::unique_ptr<StagedDirectory> out;
+  if (!a.out.empty()) out = std::make_unique<StagedDirectory>(a.out);
+  nlohmann::json report{{"command", "eval sequence"},
+                        {"scale", a.scale},
+                        {"exposure", a.exposure},
+                        {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
+                        {"walks", nlohmann::json::array()}};
+  std::string text;
+  for (const auto& w : walks) {
+    const fs::path dir = out ? out->tempPath() : fs::path();
+    report["walks"].push_back(runWalk(w, a, globals, out ? &dir : nullptr, text));
+  }
+  if (out) {
+    atomicWriteFile(out->tempPath() / "report.json", report.dump(2) + "\n");
+    out->commit();
+    text += "wrote " + a.out + "/{report.json, WALK/{clean, median, omega, source_frame}.png}";
+  }
+  emitReport(globals, report, text);
+}
+
+}  // namespace
+
+void registerSequenceEval(CLI::App& app, const Globals& globals) {
+  CLI::App* eval = evalCommand(app);
+  auto a = std::make_shared<SequenceEvalArgs>();
+  auto* e = eval->add_subcommand(
+      "sequence",
+      "The clean job (thesis ch. 4) on real walks past a facade: time, peak memory, Ω share, "
+      "dropped frames and what was filled, per walk (a folder with images/, or a folder of them)");
+  e->add_option("--dataset", a->datasets, "Walk folder(s), e.g. strecha_mvs_facades or sceaux_castle")
+      ->required();
+  e->add_option("--out", a->out, "Write each walk's clean/median/omega/source_frame PNGs and report.json here");
+  e->add_option("--scale", a->scale, "Resize every frame by this factor first (frame-size benchmark)")
+      ->check(CLI::Range(0.1, 4.0))
+      ->capture_default_str();
+  e->add_option("--limit", a->limit, "Only the first N frames of each walk (0 = all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  e->add_option("--exposure", a->exposure,
+                "Exposure compensation before the median: median (gains against the consensus), "
+                "chain (neighbour to neighbour) or off")
+      ->check(CLI::IsMember({"median", "chain", "off"}))
+      ->capture_default_str();
+  e->add_option("--seed", a->seed, "Seed (registration, labelling)")->capture_default_str();
+  e->add_option("--work-max-pixels", a->work_max_pixels,
+                "Working resolution: frames above this many pixels are decided scaled down and "
+                "composed at full resolution (0: all at full resolution)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  addMemoryBudgetOption(e, a->memory_budget_gib);
+  e->callback([a, &globals] { runEvalSequence(*a, globals); });
+}
+
+}  // namespace fl::cli

@@ -41,6 +41,8 @@ void RegistrationOptions::Check() const {
   require(max_matches >= 20, "max_matches", "must be >= 20");
   require(refine_neighbours >= 1 && refine_neighbours <= 8, "refine_neighbours",
           "must be in [1, 8]");
+  require(reconnect_attempts >= 0 && reconnect_attempts <= 100, "reconnect_attempts",
+          "must be in [0, 100]");
   plausibility.Check();
   require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
 }
@@ -585,31 +587,40 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     pairing.setProgress(0.9 * double(t + 1) / (N - 1), "matching");
   }
   if (options.reference < 0) {
-    // A real walk is not one lateral pass (Herz-Jesu P25 steps back, turns to a side wall,
-    // comes back): the middle frame of §4.1.1 can be an oblique view whose neighbours do not
-    // register. When the middle frame's run of frames that register pair by pair is less than
-    // half the longest such run, the reference moves to the middle of the longest run.
-    std::vector<std::pair<int, int>> runs;  // [first, last] frames
-    for (int t = 0; t < N;) {
-      int u = t;
-      while (u + 1 < N && adjacentError[u].empty() &&
-             implausiblePair(adjacent[u].H, size, options.plausibility).empty())
-        ++u;
-      runs.emplace_back(t, u);
-      t = u + 1;
-    }
-    const auto longest = *std::max_element(runs.begin(), runs.end(), [](const auto& x, const auto& y) {
-      return x.second - x.first < y.second - y.first;
-    });
-    const auto mine = *std::find_if(runs.begin(), runs.end(), [&](const auto& r) {
-      return r.first <= ref0 && ref0 <= r.second;
-    });
-    if (2 * (mine.second - mine.first) < longest.second - longest.first) {
-      ref0 = longest.first + defaultReference(longest.second - longest.first + 1);
-      ctx.info("reference frame " + std::to_string(ref0) + " (" + nm[ref0] + "): the middle of frames " +
-               std::to_string(longest.first) + "-" + std::to_string(longest.second) +
-               ", the longest run that registers pair by pair");
-    }
+    // A real walk is not one lateral pass (Herz-Jesu P25 steps back, turns to a side wall and
+    // comes back): the middle frame of §4.1.1 can be an oblique view from which most of the
+    // walk is implausibly foreshortened. The reference is the frame from which the most frames
+    // chain plausibly through their adjacent pairs (matrix products only, no matching), the
+    // middle frame among equals — for a lateral scan, ceil(N/2) - 1 as in §4.1.1.
+    const auto chainable = [&](int r) {
+      int count = 1;
+      for (const int dir : {-1, +1}) {
+        geom::Homography H = geom::Homography::eye();
+        for (int t = r + dir; t >= 0 && t < N; t += dir) {
+          const int a = std::min(t, t - dir);
+          if (!adjacentError[a].empty() || !implausiblePair(adjacent[a].H, size, options.plausibility).empty())
+            break;
+          H = geom::normalized(dir < 0 ? H * adjacent[a].H : H * adjacent[a].H.inv());
+          if (!implausibleChain(H, size, options.plausibility).empty()) break;
+          ++count;
+        }
+      }
+      return count;
+    };
+    const int middle = defaultReference(N);
+    int best = chainable(middle);
+    for (int d = 1; d < N; ++d)
+      for (const int r : {middle - d, middle + d}) {
+        if (r < 0 || r >= N) continue;
+        const int c = chainable(r);
+        if (c > best) {
+          best = c;
+          ref0 = r;
+        }
+      }
+    if (ref0 != middle)
+      ctx.info("reference frame " + std::to_string(ref0) + " (" + nm[ref0] + "): " + std::to_string(best) +
+               " frames chain plausibly to it, " + std::to_string(chainable(middle)) + " to the middle frame");
   }
   std::vector<geom::Homography> toRef(N, geom::Homography::eye());
   std::vector<char> keep(N, 0);
@@ -658,6 +669,38 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           why = "frame " + std::to_string(t) + " (" + nm[t] + ") to the reference frame " +
                 std::to_string(ref0) + ": " + why;
       }
+      if (!why.empty() && options.reconnect_attempts > 0) {
+        // A walk that comes back (Herz-Jesu P25 passes the same portals twice) sees the same
+        // part of the facade again: try the kept frames nearest in the sequence, other than k,
+        // before dropping t. The pair is not one of the chain's (i, i+1): no correspondences
+        // are kept for the bundle adjustment.
+        std::vector<int> cands;
+        for (int u = 0; u < N; ++u)
+          if (keep[u] && u != k) cands.push_back(u);
+        std::stable_sort(cands.begin(), cands.end(),
+                         [&](int x, int y) { return std::abs(x - t) < std::abs(y - t); });
+        if (static_cast<int>(cands.size()) > options.reconnect_attempts)
+          cands.resize(static_cast<std::size_t>(options.reconnect_attempts));
+        for (const int u : cands) {
+          const int a2 = std::min(u, t), b2 = std::max(u, t);
+          try {
+            const PairRegistration q = registerAdjacent(feats[a2], feats[b2], size, options, pairName(nm, a2, b2),
+                                                        a2, false, geom::Homography::eye(), ctx);
+            if (!implausiblePair(q.H, size, options.plausibility).empty()) continue;
+            const geom::Homography H2 = geom::normalized(t == a2 ? toRef[u] * q.H : toRef[u] * q.H.inv());
+            if (!implausibleChain(H2, size, options.plausibility).empty()) continue;
+            ctx.info("frame " + std::to_string(t) + " (" + nm[t] + ") registered to frame " + std::to_string(u) +
+                     " (" + nm[u] + ") instead: " + why);
+            Ht = H2;
+            why.clear();
+            p = PairRegistration();
+            p.matches = q.matches;
+            p.inliers = q.inliers;
+            break;
+          } catch (const InputError&) {
+          }
+        }
+      }
       if (!why.empty()) {
         reg.dropped.push_back({t, nm[t], why});
         ctx.warn("dropped frame " + std::to_string(t) + " (" + nm[t] + "): " + why);
@@ -698,6 +741,8 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     const int lo = i < ref ? i : i - 1;  // the pair (lo, lo + 1) this frame belongs to
     p.a = lo;
     p.b = lo + 1;
+    // A frame registered to another than its kept neighbour: the pair's H as the chain has it.
+    if (p.pts_a.empty()) p.H = geom::normalized(reg.to_reference[lo + 1].inv() * reg.to_reference[lo]);
     reg.pairs[lo] = std::move(p);
   }
   reg.chained = reg.to_reference;

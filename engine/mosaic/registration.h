@@ -62,6 +62,11 @@ struct RegistrationOptions {
   int refine_neighbours = 2;
   double refine_max_shift_px = 3.0;  // larger corrections are rejected (§4.1.1: 2-3 px)
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
+  // A frame that does not register to its kept neighbour is tried against this many other
+  // kept frames (nearest in the sequence first) before it is dropped: a walk that comes back.
+  // Off by default: on Herz-Jesu P25 it brings back frames 5-10 through 17, but the mosaic
+  // they span took 7.7 GB and Stage 1 did not end in 8 minutes (docs/benchmarks.md).
+  int reconnect_attempts = 0;
   // What a frame's homography may look like before the frame is dropped (see plausibility.h).
   PlausibilityOptions plausibility;
   // Bytes the registration may allocate for buffers sized by the data (per-frame grey images,

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   registerFacadeCommand(app, globals);
   registerSemanticsEval(app, globals);  // after registerLatticeCommands: adds to `eval`
   registerAerialEval(app, globals);
+  registerSequenceEval(app, globals);   // eval sequence
 
   try {
     app.parse(argc, argv);

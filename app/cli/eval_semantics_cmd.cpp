@@ -15,6 +15,7 @@
 // --dump writes comparison images into a folder of the user's choosing).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -34,8 +35,10 @@
 #include "engine/core/rng.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/lattice.h"
+#include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/wall.h"
+#include "engine/semantics/wall_evidence.h"
 
 namespace fl::cli {
 
@@ -50,7 +53,7 @@ struct Sample {
 };
 
 struct Dataset {
-  enum class Kind { Cmp, LabelMe } kind = Kind::Cmp;
+  enum class Kind { Cmp, LabelMe, Paris } kind = Kind::Cmp;
   std::vector<Sample> samples;
 };
 
@@ -68,6 +71,9 @@ const cv::Vec3b kCmpFacade(255, 0, 0), kCmpBackground(170, 0, 0);
 // cluster takes them, the "facade" label does not.
 const std::vector<cv::Vec3b> kCmpWallMaterial = {{255, 255, 0}, {170, 255, 85}, {0, 170, 255}, {0, 85, 255}, {0, 0, 255}};
 const cv::Vec3b kLmBuilding(0, 0, 128), kLmWindow(128, 0, 0), kLmDoor(0, 128, 128);
+// Paris Art-Deco class ids (decoded as grey): 0 door, 1 shop, 2 balcony, 3 window, 4 wall, 5 sky,
+// 6 roof, 255 boundary/void.
+constexpr int kParisWindow = 3, kParisWall = 4, kParisSky = 5, kParisRoof = 6, kParisVoid = 255;
 
 cv::Mat colourMask(const cv::Mat& labels, const cv::Vec3b& c) {
   cv::Mat m;
@@ -98,6 +104,8 @@ Dataset loadDataset(const std::string& path, int limit) {
       const auto g = groups.find(a.name);
       ds.samples.push_back({a.name, g != groups.end() ? g->second : "all", a.image, a.labels, {}});
     }
+    // Paris Art-Deco: the same layout, class ids in a one-channel map (LabelMeFacade: colours).
+    if (!ds.samples.empty() && io::loadImageRaw(ds.samples.front().labels).channels() == 1) ds.kind = Dataset::Kind::Paris;
   } else {
     throw InputError(path, "not a known dataset layout: expected objects_px.csv + base/ (CMP facade base) or "
                            "images/ + labels/ (LabelMeFacade)");
@@ -130,6 +138,52 @@ cv::Rect maskBox(const cv::Mat& m) {
   return pts.empty() ? cv::Rect() : cv::boundingRect(pts);
 }
 
+// What a label map says, per layout: the wall (CMP `facade`, LabelMe `building`, Paris `wall`),
+// the wall material (CMP: + cornice, sill, deco, molding, pillar; LabelMe: + window, door;
+// Paris: every facade class), the facade (not background / sky / roof), the labelled pixels,
+// and the window boxes.
+struct Truth {
+  cv::Mat wall, material, facade, valid;
+  std::vector<cv::Rect2d> windows;
+};
+
+Truth truthOf(const Dataset& ds, const Sample& s, const cv::Mat& labels) {
+  Truth t;
+  if (ds.kind == Dataset::Kind::Cmp) {
+    t.wall = colourMask(labels, kCmpFacade);
+    t.material = t.wall.clone();
+    for (const auto& c : kCmpWallMaterial) t.material |= colourMask(labels, c);
+    t.facade = ~colourMask(labels, kCmpBackground);
+    t.valid = cv::Mat(labels.size(), CV_8U, cv::Scalar(255));
+    t.windows = s.windows;
+  } else if (ds.kind == Dataset::Kind::LabelMe) {
+    t.wall = colourMask(labels, kLmBuilding);
+    t.material = t.wall | colourMask(labels, kLmWindow) | colourMask(labels, kLmDoor);
+    t.facade = t.material;
+    t.valid = cv::Mat(labels.size(), CV_8U, cv::Scalar(255));
+    t.windows = labelWindows(labels);
+  } else {
+    cv::Mat id;
+    cv::extractChannel(labels, id, 0);
+    t.wall = id == kParisWall;
+    t.facade = (id != kParisSky) & (id != kParisRoof) & (id != kParisVoid);
+    t.material = t.facade.clone();
+    t.valid = id != kParisVoid;
+    t.windows = colourComponents(labels, cv::Vec3b(kParisWindow, kParisWindow, kParisWindow), 0,
+                                 5e-4 * static_cast<double>(labels.total()));
+  }
+  return t;
+}
+
+// Images (scaled to the wall model's resolution) and their wall labels, for training.
+semantics::WallTrainingImage trainingImage(const cv::Mat& image, const Truth& t, int longSide) {
+  semantics::WallTrainingImage w;
+  w.image = semantics::wallEvidenceScale(image, longSide);
+  cv::resize(t.wall, w.wall, w.image.size(), 0, 0, cv::INTER_NEAREST);
+  cv::resize(t.valid, w.valid, w.image.size(), 0, 0, cv::INTER_NEAREST);
+  return w;
+}
+
 struct Mean {
   double sum = 0;
   int n = 0;
@@ -142,67 +196,130 @@ struct Mean {
 struct SegmentEvalArgs {
   std::string dataset;
   std::string dump;  // folder for per-image comparison images (empty: none)
+  std::string windows = "truth";  // truth | lattice (end to end from the photo) | none
+  std::string wall_model;         // a trained wall model (the learned prior), or none
+  std::string prior = "gate";     // gate (the prior seeds and gates §6.3's GMM) | only (prior >= 0.5)
+  int folds = 0;                  // >= 2: k-fold by image, a wall model trained per fold on the others
   int limit = 0;
   std::uint64_t seed = 1;
 };
 
 void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
+  if (a.windows != "truth" && a.windows != "lattice" && a.windows != "none")
+    throw OptionError("--windows", "truth, lattice or none, not '" + a.windows + "'");
+  if (a.prior != "gate" && a.prior != "only") throw OptionError("--prior", "gate or only, not '" + a.prior + "'");
+  if (a.folds == 1 || a.folds < 0) throw OptionError("--folds", "must be 0 (no training) or >= 2");
+  if (a.folds >= 2 && !a.wall_model.empty()) throw OptionError("--folds", "trains its own models: drop --wall-model");
   const Dataset ds = loadDataset(a.dataset, a.limit);
   const bool cmp = ds.kind == Dataset::Kind::Cmp;
-  semantics::WallOptions o;
-  o.seed = a.seed;
+  const char* layout = cmp ? "cmp" : ds.kind == Dataset::Kind::LabelMe ? "labelmefacade" : "paris-artdeco";
+  const bool learned = a.folds >= 2 || !a.wall_model.empty();
   nlohmann::json report{{"command", "eval segment"},
                         {"dataset", fs::absolute(a.dataset).string()},
-                        {"layout", cmp ? "cmp" : "labelmefacade"},
+                        {"layout", layout},
+                        {"windows", a.windows},
+                        {"wall_prior", a.folds >= 2 ? "k-fold (" + std::to_string(a.folds) + ") trained"
+                                       : learned    ? fs::absolute(a.wall_model).string()
+                                                    : "none (thesis §6.3)"},
+                        {"prior_use", learned ? a.prior : "none"},
                         {"truth", cmp ? "facade (2); material = facade + cornice, sill, deco, molding, pillar"
-                                      : "building; material = building + window + door"},
+                                  : ds.kind == Dataset::Kind::LabelMe ? "building; material = building + window + door"
+                                                                      : "wall (4); material = all but sky, roof"},
                         {"images", nlohmann::json::array()}};
-  std::map<std::string, Mean> iouWall, iouMaterial, iouExtent;
-  std::string text = "image                                      group     windows  IoU wall  IoU mat  extent    ms\n";
-  int skipped = 0;
-  for (const auto& s : ds.samples) {
-    const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
-    if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
-    const auto windows = cmp ? s.windows : labelWindows(labels);
-    cv::Mat wall, material, facade;
-    if (cmp) {
-      wall = colourMask(labels, kCmpFacade);
-      material = wall.clone();
-      for (const auto& c : kCmpWallMaterial) material |= colourMask(labels, c);
-      facade = ~colourMask(labels, kCmpBackground);
-    } else {
-      wall = colourMask(labels, kLmBuilding);
-      material = wall | colourMask(labels, kLmWindow) | colourMask(labels, kLmDoor);
-      facade = material;
+  // Folds by image (seeded shuffle); models trained on the other folds.
+  const std::size_t n = ds.samples.size();
+  std::vector<int> fold(n, 0);
+  std::vector<semantics::WallEvidence> models;
+  semantics::WallEvidenceOptions eo;
+  eo.seed = a.seed;
+  if (a.folds >= 2) {
+    if (static_cast<int>(n) < a.folds) throw InputError(a.dataset, "has fewer images than --folds");
+    std::vector<std::size_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = i;
+    Rng rng(a.seed * 7919ULL + 1);
+    for (std::size_t i = n; i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.uniformInt(0, static_cast<int>(i) - 1))]);
+    for (std::size_t i = 0; i < n; ++i) fold[order[i]] = static_cast<int>(i % static_cast<std::size_t>(a.folds));
+    std::vector<semantics::WallTrainingImage> train(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const cv::Mat image = io::loadImage(ds.samples[i].image), labels = io::loadImage(ds.samples[i].labels);
+      train[i] = trainingImage(image, truthOf(ds, ds.samples[i], labels), eo.long_side);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    semantics::WallResult r;
+    for (int k = 0; k < a.folds; ++k) {
+      std::vector<semantics::WallTrainingImage> part;
+      for (std::size_t i = 0; i < n; ++i)
+        if (fold[i] != k) part.push_back(train[i]);
+      models.push_back(semantics::WallEvidence::train(part, eo));
+      if (!globals.quiet) std::fprintf(stderr, "eval segment: fold %d/%d trained on %zu images\n", k + 1, a.folds, part.size());
+    }
+    report["training_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  } else if (!a.wall_model.empty()) {
+    models.push_back(semantics::WallEvidence::load(a.wall_model));
+  }
+  std::map<std::string, Mean> iouWall, iouMaterial, iouExtent, iouPrior;
+  std::string text = "image                                      group     windows  IoU wall  IoU mat  extent    ms\n";
+  int skipped = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Sample& s = ds.samples[i];
+    const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
+    if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
+    const Truth t = truthOf(ds, s, labels);
+    const cv::Mat& wall = t.wall;
+    const auto t0 = std::chrono::steady_clock::now();
+    // The ch. 6 job's segmentation stage, as `facade` runs it: from the annotated windows, from
+    // the lattice it discovers itself (end to end), or from no windows at all.
+    pipeline::FacadeJobOptions jo;
+    jo.seed = a.seed;
+    jo.discover = a.windows == "lattice";
+    jo.rectified = ds.kind != Dataset::Kind::LabelMe;  // §5.3.1: CMP and Paris photos are rectified
+    jo.complete = jo.parse = jo.scrub = false;
+    pipeline::FacadeJobInput in;
+    in.image = image;
+    if (a.windows == "truth")
+      for (const auto& w : t.windows) in.windows.push_back(semantics::quadOf(w));
+    cv::Mat prior;
+    if (!models.empty()) {
+      prior = models[a.folds >= 2 ? static_cast<std::size_t>(fold[i]) : 0].predict(image);
+      in.wall_prior = prior;
+    }
+    pipeline::FacadeJobResult jr;
     try {
-      r = semantics::segmentWall(image, windows, o);
+      jr = pipeline::runFacadeJob(in, jo);
+      if (!jr.have_wall) throw InputError("image", jr.stage("segment") ? jr.stage("segment")->skipped : "no wall");
     } catch (const InputError& e) {
       std::fprintf(stderr, "eval segment: %s: %s %s, skipped\n", s.name.c_str(), e.where().c_str(), e.message().c_str());
       ++skipped;
       report["images"].push_back({{"image", s.name}, {"skipped", e.where() + " " + e.message()}});
       continue;
     }
+    semantics::WallResult r = jr.wall;
+    std::vector<cv::Rect2d> windows = jr.frame.boxes;
+    if (learned && a.prior == "only") {
+      // The learned prior alone, thresholded (a reference for what §6.3 adds to it).
+      r.mask = prior >= 0.5;
+      for (const auto& w : windows) r.mask(cv::Rect(w) & cv::Rect(0, 0, image.cols, image.rows)).setTo(0);
+      r.extent = semantics::facadeExtent(r.mask, windows, semantics::WallOptions().extent_threshold);
+    }
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     // The mask is the wall without its windows (§6.3). Material IoU on LabelMe scores the facade
     // surface: the mask plus the window pixels of the input windows against building + window +
-    // door.
+    // door. Unlabelled pixels (Paris void) are left out of every score.
     cv::Mat surface = r.mask.clone();
-    if (!cmp) {
+    if (ds.kind == Dataset::Kind::LabelMe) {
       cv::Mat boxes = cv::Mat::zeros(image.size(), CV_8U);
       for (const auto& w : windows) cv::rectangle(boxes, cv::Rect(w), cv::Scalar(255), cv::FILLED);
       surface |= boxes & colourMask(labels, kLmWindow);
     }
-    const double iw = maskIou(r.mask != 0, wall != 0);
-    const double im = maskIou(surface != 0, material != 0);
-    const cv::Rect tb = maskBox(facade);
+    const double iw = maskIou(r.mask & t.valid, wall & t.valid);
+    const double im = maskIou(surface & t.valid, t.material & t.valid);
+    const cv::Rect tb = maskBox(t.facade);
     const double ie = rectIou(cv::Rect2d(r.extent), cv::Rect2d(tb));
+    const double ip = prior.empty() ? 0.0 : maskIou((prior >= 0.5) & t.valid, wall & t.valid);
     for (const std::string& g : {std::string("all"), s.group}) {
       iouWall[g].add(iw);
       iouMaterial[g].add(im);
       iouExtent[g].add(ie);
+      iouPrior[g].add(ip);
       if (g == s.group) break;  // "all" once when the group is "all"
     }
     if (!a.dump.empty()) {
@@ -222,9 +339,11 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
       fs::create_directories(a.dump);
       io::writeImage((fs::path(a.dump) / (s.name + ".png")).string(), side);
     }
-    report["images"].push_back({{"image", s.name}, {"group", s.group}, {"windows", windows.size()},
-                                {"iou_wall", iw}, {"iou_material", im}, {"iou_extent", ie},
-                                {"components", r.gmm.size()}, {"ms", ms}});
+    nlohmann::json row{{"image", s.name}, {"group", s.group}, {"windows", windows.size()},
+                       {"iou_wall", iw}, {"iou_material", im}, {"iou_extent", ie},
+                       {"components", r.gmm.size()}, {"ms", ms}};
+    if (!prior.empty()) row["iou_prior"] = ip, row["fold"] = a.folds >= 2 ? fold[i] : 0;
+    report["images"].push_back(row);
     char buf[300];
     std::snprintf(buf, sizeof buf, "%-42.42s %-9s %5zu  %8.3f %8.3f %7.3f %5.0f\n", s.name.c_str(), s.group.c_str(),
                   windows.size(), iw, im, ie, ms);
@@ -235,10 +354,16 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
   for (const auto& [g, m] : iouWall) {
     report["summary"][g] = {{"images", m.n}, {"mean_iou_wall", m.get()}, {"mean_iou_material", iouMaterial[g].get()},
                             {"mean_iou_extent", iouExtent[g].get()}};
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "%-8s %d images: mean IoU wall %.3f, material %.3f, extent %.3f\n", g.c_str(), m.n,
+    if (learned) report["summary"][g]["mean_iou_prior"] = iouPrior[g].get();
+    char buf[240];
+    std::snprintf(buf, sizeof buf, "%-8s %d images: mean IoU wall %.3f, material %.3f, extent %.3f", g.c_str(), m.n,
                   m.get(), iouMaterial[g].get(), iouExtent[g].get());
     text += buf;
+    if (learned) {
+      std::snprintf(buf, sizeof buf, "; prior >= 0.5 alone %.3f", iouPrior[g].get());
+      text += buf;
+    }
+    text += "\n";
   }
   report["skipped"] = skipped;
   if (skipped) text += std::to_string(skipped) + " image(s) skipped (see stderr)\n";
@@ -364,18 +489,95 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   emitReport(globals, report, text);
 }
 
+// ---- train-wall ------------------------------------------------------------------------------
+
+struct TrainWallArgs {
+  std::vector<std::string> datasets;
+  std::string out;
+  semantics::WallEvidenceOptions options;
+};
+
+// The learned wall prior (wall_evidence.h) from label maps: CMP `facade`, Paris Art-Deco `wall`
+// (LabelMeFacade is for evaluation only: refused here). One seeded command, written atomically.
+void runTrainWall(const TrainWallArgs& a, const Globals& globals) {
+  a.options.Check();
+  std::vector<semantics::WallTrainingImage> train;
+  nlohmann::json sets = nlohmann::json::array();
+  for (const auto& d : a.datasets) {
+    const Dataset ds = loadDataset(d, 0);
+    if (ds.kind == Dataset::Kind::LabelMe)
+      throw InputError(d, "is a LabelMeFacade layout: it is kept for evaluation, the wall model is not trained on it");
+    for (const auto& s : ds.samples) {
+      const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
+      train.push_back(trainingImage(image, truthOf(ds, s, labels), a.options.long_side));
+    }
+    sets.push_back({{"dataset", fs::absolute(d).string()}, {"images", ds.samples.size()}});
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
+  semantics::WallEvidence model;
+  {
+    CliJob job(globals, "train-wall");
+    model = semantics::WallEvidence::train(train, a.options, job.context());
+    job.finish();
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  // Written beside the target, then renamed: a failed run leaves the old model in place.
+  const fs::path out(a.out);
+  std::string ext = out.filename().string();
+  ext = ext.size() > 7 && ext.substr(ext.size() - 7) == ".yml.gz" ? ".yml.gz" : out.extension().string();
+  const fs::path tmp = out.parent_path() / (".tmp_" + out.stem().string() + ext);
+  model.save(tmp);
+  fs::rename(tmp, out);
+  nlohmann::json report{{"command", "train-wall"}, {"datasets", sets}, {"out", fs::absolute(out).string()},
+                        {"samples", model.samples()}, {"trees", a.options.trees}, {"max_depth", a.options.max_depth},
+                        {"long_side", a.options.long_side}, {"seed", a.options.seed}, {"wall_ms", ms},
+                        {"cpu_ms", cpu}, {"bytes", fs::file_size(out)}};
+  emitReport(globals, report,
+             "train-wall: " + std::to_string(train.size()) + " images, " + std::to_string(model.samples()) +
+                 " samples, " + std::to_string(a.options.trees) + " trees -> " + a.out + " (" +
+                 std::to_string(static_cast<int>(ms / 1000)) + " s)");
+}
+
 }  // namespace
 
 void registerSemanticsEval(CLI::App& app, const Globals& globals) {
+  {
+    auto a = std::make_shared<TrainWallArgs>();
+    auto* t = app.add_subcommand(
+        "train-wall", "Train the learned wall prior (a random forest on colour, texture and position at low "
+                      "resolution) on label maps: CMP facade base (class facade) and Paris Art-Deco (class wall)");
+    t->add_option("--dataset", a->datasets, "Dataset folder (repeatable)")->required();
+    t->add_option("--out", a->out, "Model file (.yml.gz)")->required();
+    t->add_option("--samples", a->options.samples_per_image, "Labelled pixels per image")->capture_default_str();
+    t->add_option("--trees", a->options.trees, "Trees of the forest")->capture_default_str();
+    t->add_option("--depth", a->options.max_depth, "Largest tree depth")->capture_default_str();
+    t->add_option("--long-side", a->options.long_side, "Resolution of the features (px, long side)")
+        ->capture_default_str();
+    t->add_option("--seed", a->options.seed, "Pixel-sampling and forest seed")->capture_default_str();
+    t->callback([a, &globals] { runTrainWall(*a, globals); });
+  }
   CLI::App* eval = evalCommand(app);
   {
     auto a = std::make_shared<SegmentEvalArgs>();
     auto* e = eval->add_subcommand(
         "segment", "Wall segmentation (thesis §6.3) against per-pixel labels: mean wall IoU, wall-material IoU "
-                   "and facade-extent IoU, from the annotated windows (CMP facade base or LabelMeFacade layout)");
+                   "and facade-extent IoU (CMP facade base, LabelMeFacade or Paris Art-Deco layout), from the annotated "
+                   "windows, the discovered lattice or none; optionally with a learned wall prior (k-fold)");
     e->add_option("--dataset", a->dataset, "Dataset folder")->required();
     e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
-    e->add_option("--seed", a->seed, "EM seed")->capture_default_str();
+    e->add_option("--seed", a->seed, "EM, MCMC and fold seed")->capture_default_str();
+    e->add_option("--windows", a->windows,
+                  "truth (the annotated windows), lattice (discovered: end to end from the photo) or none")
+        ->capture_default_str();
+    e->add_option("--folds", a->folds,
+                  "K >= 2: k-fold by image, a learned wall prior trained on the other folds for each image")
+        ->capture_default_str();
+    e->add_option("--wall-model", a->wall_model, "A trained wall model (train-wall) as the prior")
+        ->check(CLI::ExistingFile);
+    e->add_option("--prior", a->prior, "gate (the prior seeds and gates the §6.3 GMM) or only (prior >= 0.5)")
+        ->capture_default_str();
     e->add_option("--dump", a->dump,
                   "Write IMAGE.png per image into this folder: the photo beside the agreement (green wall found "
                   "and true, red found not true, blue missed; windows white, extent yellow)");

@@ -3,9 +3,11 @@
 //   lattice discovery (ch. 5) -> wall segmentation and extent (§6.3) -> lattice completion
 //   (§6.1, inside the extent, not on plain wall) -> split-grammar parse of the window interiors
 //   (§6.2) -> foreground scrubbing on lattice-aligned tiles (§6.4).
-// Every file is written into a StagedDirectory and renamed into place at the end: a failure in
-// any stage leaves nothing behind (and an existing DIR untouched). report.json holds the numbers
-// of every stage with its wall-clock and CPU time.
+// The stages are engine/pipeline/facade_job (shared with the single-step commands and the
+// editor). Every file is written into a StagedDirectory and renamed into place at the end: an
+// error leaves nothing behind (and an existing DIR untouched). A stage that cannot run (no
+// lattice) is skipped, not an error: report.json lists it under "skipped" with its reason, and
+// holds the numbers of every stage with its wall-clock and CPU time.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -22,6 +24,7 @@
 #include "engine/grammar/parser.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/lattice.h"
+#include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
 #include "engine/semantics/wall.h"
@@ -35,190 +38,140 @@ struct FacadeArgs {
   std::string image, out;
   std::string method = "ppca";
   std::string mode = "adaptive";
-  std::uint64_t seed = 1;
-  bool rectified = false;
   bool no_parse = false;
-  lattice::LatticeOptions lattice;
-  semantics::WallOptions wall;
-  semantics::CompletionOptions completion;
-  grammar::ParseOptions parse;
-  semantics::ScrubOptions scrub;
-};
-
-// Wall-clock and process-CPU milliseconds of one stage (the machine may be shared: both).
-class StageClock {
- public:
-  StageClock() : wall_(std::chrono::steady_clock::now()), cpu_(std::clock()) {}
-  nlohmann::json json() const {
-    const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall_).count();
-    const double cpu = 1000.0 * static_cast<double>(std::clock() - cpu_) / CLOCKS_PER_SEC;
-    return {{"wall_ms", wall}, {"cpu_ms", cpu}};
-  }
-
- private:
-  std::chrono::steady_clock::time_point wall_;
-  std::clock_t cpu_;
-};
-
-struct FacadeOutputs {
-  lattice::LatticeResult lat;
-  semantics::WallResult wall;
-  semantics::CompletionResult comp;
-  grammar::ParseResult parse;
-  semantics::ScrubResult scrub;
-  nlohmann::json extent, latticeJson, grammarJson, scrubJson, stages;
-  std::vector<std::array<cv::Point2d, 4>> allQuads;  // every window of the completed lattice
+  std::string wall_model;  // empty: the shipped model if there is one
+  bool thesis_wall = false;
+  pipeline::FacadeJobOptions job;
 };
 
 // Usage errors (exit 2) before any work.
 void prepare(FacadeArgs& a) {
-  a.scrub.method = semantics::scrubMethodFromString(a.method);
-  a.completion.mode = semantics::completionModeFromString(a.mode);
-  a.lattice.mcmc.seed = a.wall.seed = a.parse.seed = a.scrub.seed = a.seed;
-  if (a.rectified) a.lattice.rectangles.tau_theta = 0.1;  // §5.3.1: rectified images
-  a.lattice.Check();
-  a.wall.Check();
-  a.completion.Check();
-  if (!a.no_parse) a.parse.Check();
-  a.scrub.Check();
+  a.job.scrub_options.method = semantics::scrubMethodFromString(a.method);
+  a.job.completion.mode = semantics::completionModeFromString(a.mode);
+  a.job.parse = !a.no_parse;
+  a.job.learned_wall = !a.thesis_wall;
+  a.job.Check();
 }
 
-// Every stage on `image`: the results and the "stages" numbers (wall / CPU time per stage).
-FacadeOutputs computeFacade(const cv::Mat& image, const FacadeArgs& a, const JobContext& ctx) {
+// The learned wall prior: --wall-model, else the model shipped in resources/models/ (none: the
+// thesis's wall model alone, said in report.json).
+std::shared_ptr<const semantics::WallEvidence> wallModel(const FacadeArgs& a) {
+  if (a.thesis_wall) return nullptr;
+  const std::filesystem::path p = a.wall_model.empty() ? semantics::defaultWallModelPath() : std::filesystem::path(a.wall_model);
+  if (p.empty()) return nullptr;
+  // Loaded once per process (bench facade runs the job repeatedly).
+  static std::map<std::string, std::shared_ptr<const semantics::WallEvidence>> cache;
+  auto& m = cache[p.string()];
+  if (!m) m = std::make_shared<const semantics::WallEvidence>(semantics::WallEvidence::load(p));
+  return m;
+}
+
+// Every stage on `image` (the ch. 6 job; engine errors name "image" / "lattice").
+pipeline::FacadeJobResult computeFacade(const cv::Mat& image, const FacadeArgs& a, const JobContext& ctx) {
   const std::map<std::string, std::string> names{{"image", a.image}, {"lattice", a.image + " (its discovered lattice)"}};
-  FacadeOutputs f;
-  nlohmann::json& stages = f.stages;
-
-  // 1. Lattice discovery (ch. 5).
-  StageClock clock;
-  f.lat =
-      namingInputs(names, [&] { return lattice::discoverLattice(image, a.lattice, {}, ctx.sub(0.0, 0.45)); });
-  if (f.lat.windows.size() < 2)
-    throw InputError(a.image, "lattice discovery found " + std::to_string(f.lat.windows.size()) +
-                                  " window(s); a facade needs at least 2 (an all-wall image?" +
-                                  (f.lat.message.empty() ? std::string() : " " + f.lat.message) +
-                                  "). Try --rectified, or run `lattice` and the single-step commands");
-  std::vector<std::array<cv::Point2d, 4>> quads;
-  std::vector<cv::Rect2d> boxes;
-  for (const auto& w : f.lat.windows) {
-    quads.push_back(w.quad);
-    boxes.push_back(semantics::boundingBox(w.quad));
-  }
-  stages["lattice"] = clock.json();
-  stages["lattice"]["tokens"] = f.lat.tokens;
-  stages["lattice"]["windows"] = f.lat.windows.size();
-  stages["lattice"]["lattices"] = f.lat.lattices.size();
-
-  // 2. Wall segmentation and extent (§6.3), trained around the discovered windows.
-  clock = StageClock();
-  ctx.setProgress(0.45, "wall segmentation");
-  f.wall =
-      namingInputs(names, [&] { return semantics::segmentWall(image, boxes, a.wall, ctx.sub(0.45, 0.6)); });
-  f.extent = extentJson(f.wall, image.size());
-  stages["segment"] = clock.json();
-  stages["segment"]["components"] = f.wall.gmm.size();
-  stages["segment"]["wall_component"] = f.wall.wall_component;
-  stages["segment"]["wall_fraction"] = f.extent["wall_fraction"];
-  stages["segment"]["extent"] = f.extent["image"];
-
-  // 3. Completion (§6.1) inside the extent, not on plain wall.
-  clock = StageClock();
-  ctx.setProgress(0.6, "completion");
-  const std::optional<cv::Rect2d> extentRect = cv::Rect2d(f.wall.extent);
-  f.comp = namingInputs(
-      names, [&] { return semantics::completeLattice(boxes, image.size(), a.completion, extentRect, f.wall.mask); });
-  f.latticeJson =
-      completedLatticeJson(lattice::toJson(f.lat), image.size(), quads, f.comp, a.mode, extentRect);
-  std::vector<cv::Rect2d> allBoxes;
-  for (const auto& w : f.comp.windows) {
-    f.allQuads.push_back(w.source >= 0 ? quads[static_cast<std::size_t>(w.source)] : semantics::quadOf(w.rect));
-    allBoxes.push_back(w.rect);
-  }
-  stages["complete"] = clock.json();
-  stages["complete"]["discovered"] = f.lat.windows.size();
-  stages["complete"]["inferred"] = f.comp.inferred;
-  stages["complete"]["rows"] = f.comp.grid.rows;
-  stages["complete"]["cols"] = f.comp.grid.cols;
-  stages["complete"]["rejected_outside_extent"] = f.comp.rejected_extent;
-  stages["complete"]["rejected_plain_wall"] = f.comp.rejected_wall;
-
-  // 4. Split-grammar parse (§6.2). The gradient statistics come from the discovered windows only
-  // (an inferred window is, by construction, covered by something); the parse tree is then
-  // applied to every window of the completed lattice.
-  if (!a.no_parse) {
-    clock = StageClock();
-    ctx.setProgress(0.6, "split-grammar parse");
-    f.parse = namingInputs(names, [&] { return grammar::parseWindows(image, quads, a.parse, {}, ctx.sub(0.6, 0.8)); });
-    f.grammarJson = grammar::toJson(f.parse, f.allQuads);
-    f.grammarJson["seed"] = a.parse.seed;
-    stages["parse"] = clock.json();
-    stages["parse"]["partitions"] = a.parse.partitions;
-    stages["parse"]["rules"] = f.grammarJson["rules"];
-    stages["parse"]["accepted"] = f.parse.accepted;
-    stages["parse"]["iterations"] = f.parse.iterations;
-  }
-
-  // 5. Foreground scrubbing (§6.4) on tiles aligned with the completed lattice.
-  clock = StageClock();
-  ctx.setProgress(0.8, "scrub (" + a.method + ")");
-  f.scrub =
-      namingInputs(names, [&] { return semantics::scrubFacade(image, allBoxes, a.scrub, ctx.sub(0.8, 0.98)); });
-  f.scrubJson = scrubReportJson(f.scrub, a.scrub);
-  stages["scrub"] = clock.json();
-  for (const char* k : {"method", "bases", "tiles", "full_tiles", "fractional_tiles", "replaced_tiles",
-                        "outlier_fraction", "ppca_noise_variance"})
-    stages["scrub"][k] = f.scrubJson[k];
-
-  return f;
+  pipeline::FacadeJobInput in;
+  in.image = image;
+  in.wall_evidence = wallModel(a);
+  return namingInputs(names, [&] { return pipeline::runFacadeJob(in, a.job, ctx); });
 }
+
+nlohmann::json wallTime(double ms, double cpu) { return {{"wall_ms", ms}, {"cpu_ms", cpu}}; }
 
 void runFacade(FacadeArgs& a, const Globals& globals) {
   prepare(a);
   const cv::Mat image = io::loadImage(a.image);
-  const StageClock total;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   CliJob job(globals, "facade");
-  const FacadeOutputs f = computeFacade(image, a, job.context());
-  const nlohmann::json& stages = f.stages;
+  const pipeline::FacadeJobResult f = computeFacade(image, a, job.context());
   const JobContext& ctx = job.context();
-  const auto& lat = f.lat;
-  const auto& wall = f.wall;
-  const auto& comp = f.comp;
-  const auto& scrub = f.scrub;
-  const std::optional<cv::Rect2d> extentRect = cv::Rect2d(wall.extent);
+  const semantics::SemanticsFrame& frame = f.frame;
 
-  // Everything staged, then renamed into place.
+  // Everything staged, then renamed into place. Every file is written whatever was skipped.
   ctx.setProgress(0.98, "writing");
   nlohmann::json report{{"command", "facade"},
                         {"image", std::filesystem::absolute(a.image).string()},
                         {"image_size", {image.cols, image.rows}},
-                        {"seed", a.seed},
-                        {"stages", stages}};
+                        {"seed", a.job.seed},
+                        {"frame", frame.rectified() ? "rectified" : "image"},
+                        {"wall_prior", f.have_wall && f.wall.used_prior ? "learned" : "none"},
+                        {"stages", f.stagesJson()},
+                        {"skipped", f.skippedJson()},
+                        {"warnings", f.warnings}};
   StagedDirectory out(a.out);
   const auto& dir = out.tempPath();
-  atomicWriteFile(dir / "lattice.json", f.latticeJson.dump(1));
+  // lattice.json: the discovered lattice (or a fresh one) with the completed windows.
+  lattice::LatticeResult emptyLattice;
+  emptyLattice.image_size = image.size();
+  const lattice::LatticeResult& lat = f.lattice ? *f.lattice : emptyLattice;
+  nlohmann::json latticeJson = f.lattice ? lattice::toJson(*f.lattice) : nlohmann::json();
+  const std::optional<cv::Rect2d> extentRect =
+      f.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(f.extent)) : std::nullopt;
+  if (f.completed) {
+    latticeJson = completedLatticeJson(latticeJson, image.size(), f.all_windows, f.completion, a.mode, extentRect);
+  } else {
+    if (latticeJson.is_null())
+      latticeJson = {{"image", {{"width", image.cols}, {"height", image.rows}}}, {"rectification", nullptr},
+                     {"windows", nlohmann::json::array()}};
+    latticeJson["completion"] = nullptr;
+  }
+  if (frame.rectified()) latticeJson["rectification"] = lattice::rectificationJson(*frame.rect);
+  atomicWriteFile(dir / "lattice.json", latticeJson.dump(1));
   io::writeImage(dir / "lattice_overlay.png", lattice::drawOverlay(image, lat));
-  io::writeImage(dir / "completion_overlay.png", semantics::drawCompletion(image, comp, extentRect));
-  io::writeImage(dir / "wall_mask.png", wall.mask);
-  atomicWriteFile(dir / "extent.json", f.extent.dump(1));
-  atomicWriteFile(dir / "gmm.json", semantics::gmmJson(wall).dump(1));
-  io::writeImage(dir / "wall_overlay.png", wallOverlay(image, wall));
+  {
+    // In the frame: the completion's boxes (discovered blue, inferred red) and the extent.
+    semantics::CompletionResult shown = f.completion;
+    if (!f.completed) {
+      shown = {};
+      for (const auto& b : f.frame.boxes) shown.windows.push_back({b, 0, 0, false, 0});
+    }
+    const std::optional<cv::Rect2d> ext =
+        f.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(f.wall.extent)) : std::nullopt;
+    io::writeImage(dir / "completion_overlay.png", semantics::drawCompletion(frame.image, shown, ext));
+  }
+  semantics::WallResult wall = f.wall;
+  if (!f.have_wall) {
+    wall.mask = cv::Mat::zeros(frame.image.size(), CV_8U);
+    wall.extent = cv::Rect();
+  }
+  io::writeImage(dir / "wall_mask.png", f.have_wall ? f.wall_mask : cv::Mat(cv::Mat::zeros(image.size(), CV_8U)));
+  nlohmann::json extent = extentJson(wall, frame.image.size());
+  extent["image"] = rectJson(f.extent);
+  extent["rectified"] = frame.rectified() ? rectJson(f.wall.extent) : nlohmann::json(nullptr);
+  extent["segmented"] = f.have_wall;
+  atomicWriteFile(dir / "extent.json", extent.dump(1));
+  atomicWriteFile(dir / "gmm.json", (f.have_wall ? semantics::gmmJson(f.wall) : nlohmann::json::object()).dump(1));
+  io::writeImage(dir / "wall_overlay.png", wallOverlay(frame.image, wall));
   nlohmann::json files{{"lattice", "lattice.json"},       {"lattice_overlay", "lattice_overlay.png"},
                        {"completion_overlay", "completion_overlay.png"},
                        {"wall_mask", "wall_mask.png"},     {"extent", "extent.json"},
                        {"gmm", "gmm.json"},                {"wall_overlay", "wall_overlay.png"},
                        {"clean", "clean.png"},             {"outliers", "outliers.png"},
                        {"scrub", "scrub.json"},            {"report", "report.json"}};
+  nlohmann::json grammarJson;
   if (!a.no_parse) {
-    atomicWriteFile(dir / "grammar.json", f.grammarJson.dump(1));
-    io::writeImage(dir / "parse_overlay.png", grammar::drawParseOverlay(image, f.parse, f.allQuads));
+    if (f.parsed) {
+      grammarJson = grammar::toJson(f.parse, f.parse_quads);
+      grammarJson["seed"] = a.job.seed;
+      io::writeImage(dir / "parse_overlay.png", grammar::drawParseOverlay(frame.image, f.parse, f.parse_quads));
+    } else {
+      const auto* st = f.stage("parse");
+      grammarJson = {{"skipped", st ? st->skipped : std::string("not run")}};
+      io::writeImage(dir / "parse_overlay.png", frame.image);
+    }
+    atomicWriteFile(dir / "grammar.json", grammarJson.dump(1));
     files["grammar"] = "grammar.json";
     files["parse_overlay"] = "parse_overlay.png";
   }
-  io::writeImage(dir / "clean.png", scrub.clean);
-  io::writeImage(dir / "outliers.png", scrub.outliers);
-  atomicWriteFile(dir / "scrub.json", f.scrubJson.dump(1));
+  io::writeImage(dir / "clean.png", f.scrub.clean);
+  io::writeImage(dir / "outliers.png", f.scrub.outliers);
+  nlohmann::json scrubJson = f.scrubbed ? scrubReportJson(f.scrub, a.job.scrub_options) : nlohmann::json::object();
+  scrubJson["scrubbed"] = f.scrubbed;
+  scrubJson["tiling"] = !f.scrubbed ? "none" : f.scrub_wall_tiles ? "plain wall" : "lattice";
+  atomicWriteFile(dir / "scrub.json", scrubJson.dump(1));
   report["files"] = files;
-  report["total"] = total.json();
+  report["total"] = wallTime(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
+                             1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
   atomicWriteFile(dir / "report.json", report.dump(1));
   out.commit();
   job.finish();
@@ -228,15 +181,18 @@ void runFacade(FacadeArgs& a, const Globals& globals) {
   std::snprintf(buf, sizeof buf,
                 "facade: %zu windows discovered + %d inferred (%dx%d grid), wall %.0f%% in extent [%d %d %d %d], "
                 "%s, scrub %s: %.1f%% outliers, %d tiles replaced -> %s (%.0f ms)",
-                lat.windows.size(), comp.inferred, comp.grid.rows, comp.grid.cols,
-                100 * f.extent["wall_fraction"].get<double>(), wall.extent.x, wall.extent.y, wall.extent.width,
-                wall.extent.height,
-                a.no_parse ? "no parse" : ("parse p_w " + std::to_string(a.parse.partitions)).c_str(),
-                a.method.c_str(), 100 * scrub.outlier_fraction, scrub.replaced_tiles, a.out.c_str(),
-                report["total"]["wall_ms"].get<double>());
+                f.windows.size(), f.completion.inferred, f.completion.grid.rows, f.completion.grid.cols,
+                100 * extent["wall_fraction"].get<double>(), f.extent.x, f.extent.y, f.extent.width, f.extent.height,
+                a.no_parse ? "no parse" : f.parsed ? ("parse p_w " + std::to_string(a.job.parse_options.partitions)).c_str()
+                                                   : "parse skipped",
+                f.scrubbed ? a.method.c_str() : "skipped", 100 * f.scrub.outlier_fraction, f.scrub.replaced_tiles,
+                a.out.c_str(), report["total"]["wall_ms"].get<double>());
   std::string text = buf;
-  if (!a.no_parse)
-    for (const auto& d : f.grammarJson["derivation"]) text += "\n  " + d.get<std::string>();
+  if (f.parsed)
+    for (const auto& d : grammarJson["derivation"]) text += "\n  " + d.get<std::string>();
+  // A photo is never refused: what could not run is a warning (exit 0; the job logged it on
+  // stderr), listed in report.json.
+  for (const auto& w : f.warnings) text += "\n  warning: " + w;
   emitReport(globals, report, text);
 }
 
@@ -250,8 +206,8 @@ void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
   const synth::FacadeScene scene = synth::generateFacadeScene(so);
   FacadeArgs a;
   a.image = "synth facade";
-  a.seed = seed;
-  a.rectified = true;
+  a.job.seed = seed;
+  a.job.rectified = true;
   prepare(a);
   const std::vector<std::string> names{"lattice", "segment", "complete", "parse", "scrub"};
   const std::map<std::string, std::string> targets{
@@ -259,15 +215,16 @@ void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
       {"total", "<= 3000"}};
   std::map<std::string, std::vector<double>> wall, cpu;
   for (int r = 0; r < repeat; ++r) {
-    const StageClock total;
-    const FacadeOutputs f = computeFacade(scene.image, a, JobContext());
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
+    const pipeline::FacadeJobResult f = computeFacade(scene.image, a, JobContext());
     for (const auto& n : names) {
-      wall[n].push_back(f.stages[n]["wall_ms"].get<double>());
-      cpu[n].push_back(f.stages[n]["cpu_ms"].get<double>());
+      const auto* st = f.stage(n);
+      wall[n].push_back(st ? st->wall_ms : 0.0);
+      cpu[n].push_back(st ? st->cpu_ms : 0.0);
     }
-    const auto t = total.json();
-    wall["total"].push_back(t["wall_ms"].get<double>());
-    cpu["total"].push_back(t["cpu_ms"].get<double>());
+    wall["total"].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu["total"].push_back(1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
   }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -297,18 +254,26 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
       "Facade semantics from one (rectified) image (thesis ch. 6): lattice discovery -> wall segmentation "
       "and extent -> lattice completion -> split-grammar parse of the windows -> foreground scrub. Writes "
       "lattice.json (with inferred windows), grammar.json, wall_mask.png, extent.json, gmm.json, clean.png, "
-      "outliers.png, overlays and report.json (numbers and times of every stage) into DIR, atomically");
+      "outliers.png, overlays and report.json (numbers and times of every stage) into DIR, atomically. A "
+      "photo without a lattice is not refused: the stages that need one are skipped (report.json \"skipped\"), "
+      "the wall is still segmented and scrubbed, every file written, exit 0 with a warning");
   cmd->add_option("IMAGE", a->image, "Input image (a facade, ideally rectified)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory (created if missing, written atomically)")->required();
-  cmd->add_option("--seed", a->seed, "Seed of every stochastic stage (MCMC, EM, de-novo samples)")->capture_default_str();
-  cmd->add_flag("--rectified", a->rectified, "The image is rectified: lattice tau_theta = 0.1 instead of 0.3");
-  cmd->add_option("--partitions", a->parse.partitions, "p_w: leaf regions per window for the parse")
+  cmd->add_option("--seed", a->job.seed, "Seed of every stochastic stage (MCMC, EM, de-novo samples)")->capture_default_str();
+  cmd->add_flag("--rectified", a->job.rectified, "The image is rectified: lattice tau_theta = 0.1 instead of 0.3");
+  cmd->add_flag("--rectify", a->job.rectify,
+                "Rectify the photo first (vanishing points, §5.3.1); ch. 6 then works on the rectified image");
+  cmd->add_option("--partitions", a->job.parse_options.partitions, "p_w: leaf regions per window for the parse")
       ->capture_default_str();
-  cmd->add_option("--parse-iterations", a->parse.iterations, "Split-grammar MCMC iterations")->capture_default_str();
+  cmd->add_option("--parse-iterations", a->job.parse_options.iterations, "Split-grammar MCMC iterations")->capture_default_str();
   cmd->add_flag("--no-parse", a->no_parse, "Skip the split-grammar parse");
   cmd->add_option("--mode", a->mode, "Completion: adaptive (per floor, §6.1) or regular")->capture_default_str();
   cmd->add_option("--method", a->method, "Scrub: ppca | pca | rpca | exemplar")->capture_default_str();
-  cmd->add_option("--bases", a->scrub.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
+  cmd->add_option("--wall-model", a->wall_model,
+                  "Learned wall prior (train-wall); default: resources/models/wall_rtrees.yml.gz if present")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
+  cmd->add_option("--bases", a->job.scrub_options.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
   cmd->callback([a, &globals] { runFacade(*a, globals); });
 
   CLI::App* bench = nullptr;

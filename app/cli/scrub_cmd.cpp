@@ -2,6 +2,8 @@
 // segmentation with the facade extent, and foreground scrubbing, each from a (rectified) image
 // and its window lattice. Windows come from lattice.json ("windows": [{"quad": [[x,y] TL, BL,
 // BR, TR], ...}]) or, with --windows-from-truth, from a synth truth.json ("corners").
+// Each runs its stage(s) of the ch. 6 job (engine/pipeline/facade_job, as `facade` and the
+// editor do), strictly: a stage that cannot run is the command's error.
 // Outputs go through a StagedDirectory: on error nothing is left behind.
 #include <filesystem>
 #include <memory>
@@ -14,6 +16,7 @@
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
+#include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
 #include "engine/semantics/wall.h"
@@ -39,6 +42,20 @@ LatticeInput loadLattice(const std::string& path, bool fromTruth, const cv::Mat&
 template <class F>
 auto naming(const std::string& image, const std::string& lattice, F&& f) {
   return namingInputs({{"image", image}, {"lattice", lattice}}, std::forward<F>(f));
+}
+
+// One or two stages of the ch. 6 job on the given windows; strict: a stage that cannot run is
+// the command's error (it is the command's one stage).
+pipeline::FacadeJobResult runStages(const cv::Mat& image, const LatticeInput& li, pipeline::FacadeJobOptions o,
+                                    const std::string& imagePath, const std::string& latticePath,
+                                    const JobContext& ctx) {
+  o.discover = false;
+  o.parse = false;
+  o.strict = true;
+  pipeline::FacadeJobInput in;
+  in.image = image;
+  in.windows = li.quads;
+  return naming(imagePath, latticePath, [&] { return pipeline::runFacadeJob(in, o, ctx); });
 }
 
 struct CommonArgs {
@@ -68,7 +85,11 @@ void runSegment(SegmentArgs& a, const Globals& globals) {
   semantics::WallResult r;
   {
     CliJob job(globals, "segment");
-    r = naming(a.image, a.lattice, [&] { return semantics::segmentWall(image, li.windows, a.options, job.context()); });
+    pipeline::FacadeJobOptions o;
+    o.complete = o.scrub = false;
+    o.wall = a.options;
+    o.seed = a.options.seed;
+    r = runStages(image, li, o, a.image, a.lattice, job.context()).wall;
     job.finish();
   }
   const nlohmann::json extent = extentJson(r, image.size());
@@ -110,25 +131,24 @@ void runComplete(CompleteArgs& a, const Globals& globals) {
   a.options.Check();
   const cv::Mat image = io::loadImage(a.image);
   const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
-  semantics::CompletionResult r;
-  std::optional<cv::Rect2d> extent;
+  pipeline::FacadeJobResult f;
   {
     CliJob job(globals, "complete");
-    cv::Mat wallMask;
-    if (!a.no_wall) {
-      const auto w = naming(a.image, a.lattice, [&] {
-        return semantics::segmentWall(image, li.windows, a.wall, job.context().sub(0, 0.95));
-      });
-      extent = cv::Rect2d(w.extent);
-      wallMask = w.mask;
-    }
-    r = naming(a.image, a.lattice,
-               [&] { return semantics::completeLattice(li.windows, image.size(), a.options, extent, wallMask); });
+    pipeline::FacadeJobOptions o;
+    o.segment = !a.no_wall;
+    o.scrub = false;
+    o.completion = a.options;
+    o.wall = a.wall;
+    o.seed = a.wall.seed;
+    f = runStages(image, li, o, a.image, a.lattice, job.context());
     job.finish();
   }
+  const semantics::CompletionResult& r = f.completion;
+  const std::optional<cv::Rect2d> extent =
+      f.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(f.extent)) : std::nullopt;
   // lattice.json: the input with "windows" replaced by the completed, row-major list.
   const nlohmann::json j =
-      completedLatticeJson(a.from_truth ? nlohmann::json() : li.json, image.size(), li.quads, r, a.mode, extent);
+      completedLatticeJson(a.from_truth ? nlohmann::json() : li.json, image.size(), f.all_windows, r, a.mode, extent);
   StagedDirectory out(a.out);
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
   io::writeImage(out.tempPath() / "completion_overlay.png", semantics::drawCompletion(image, r, extent));
@@ -162,7 +182,11 @@ void runScrub(ScrubArgs& a, const Globals& globals) {
   semantics::ScrubResult r;
   {
     CliJob job(globals, "scrub");
-    r = naming(a.image, a.lattice, [&] { return semantics::scrubFacade(image, li.windows, a.options, job.context()); });
+    pipeline::FacadeJobOptions o;
+    o.segment = o.complete = false;
+    o.scrub_options = a.options;
+    o.seed = a.options.seed;
+    r = runStages(image, li, o, a.image, a.lattice, job.context()).scrub;
     job.finish();
   }
   const nlohmann::json rep = scrubReportJson(r, a.options);

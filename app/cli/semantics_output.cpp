@@ -34,6 +34,7 @@ nlohmann::json completedLatticeJson(const nlohmann::json& input, cv::Size image_
                                     const std::vector<std::array<cv::Point2d, 4>>& quads,
                                     const semantics::CompletionResult& r, const std::string& mode,
                                     const std::optional<cv::Rect2d>& extent) {
+  CV_Assert(quads.size() == r.windows.size());
   const bool fresh = input.is_null();
   nlohmann::json j = fresh ? nlohmann::json{{"image", {{"width", image_size.width}, {"height", image_size.height}}},
                                             {"rectification", nullptr}}
@@ -41,7 +42,7 @@ nlohmann::json completedLatticeJson(const nlohmann::json& input, cv::Size image_
   j["windows"] = nlohmann::json::array();
   for (const auto& w : r.windows) {
     nlohmann::json q = nlohmann::json::array();
-    const auto quad = w.source >= 0 ? quads[static_cast<std::size_t>(w.source)] : semantics::quadOf(w.rect);
+    const auto& quad = quads[static_cast<std::size_t>(&w - r.windows.data())];
     for (const auto& p : quad) q.push_back({p.x, p.y});
     nlohmann::json node = nullptr;
     if (w.source >= 0 && !fresh) {

@@ -28,6 +28,7 @@ cv::Mat wallOverlay(const cv::Mat& image, const semantics::WallResult& wall);
 // lattice.json of `complete`: `input` (the lattice file as read, or null to start a fresh one for
 // `image_size`) with "windows" replaced by the completed, row-major list (discovered windows keep
 // their quad and "node", inferred ones are boxes with "inferred": true) and a "completion" block.
+// `quads`: one per completed window, in image coordinates (FacadeJobResult::all_windows).
 nlohmann::json completedLatticeJson(const nlohmann::json& input, cv::Size image_size,
                                     const std::vector<std::array<cv::Point2d, 4>>& quads,
                                     const semantics::CompletionResult& result, const std::string& mode,

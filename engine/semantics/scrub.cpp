@@ -448,9 +448,36 @@ ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& win
   for (const auto& w : windows)
     if ((w & cv::Rect2d(0, 0, image.cols, image.rows)).area() <= 0)
       throw InputError("lattice", "has a window outside the image (a lattice of another image?)");
-  ScrubResult res;
   ctx.setProgress(0.0, "tiles");
-  res.grid = tileGrid(windows, image.size(), o.margin_tiles);
+  return scrubTiles(img3, tileGrid(windows, image.size(), o.margin_tiles), o, ctx);
+}
+
+TileGrid wallTileGrid(const cv::Rect& area, cv::Size size, int tiles_across) {
+  TileGrid g;
+  const cv::Rect a = area & cv::Rect(0, 0, size.width, size.height);
+  if (a.empty() || tiles_across < 1) return g;
+  // Square tiles: a plain wall has no period of its own, so any tile shows the same texture.
+  const int side = std::max(4, a.width / tiles_across);
+  g.tile = cv::Size(side, side);
+  for (int r = 0; a.y + (r + 1) * side <= a.br().y; ++r)
+    for (int c = 0; a.x + (c + 1) * side <= a.br().x; ++c) {
+      g.rects.emplace_back(a.x + c * side, a.y + r * side, side, side);
+      g.rows.push_back(r);
+      g.cols.push_back(c);
+    }
+  return g;
+}
+
+ScrubResult scrubTiles(const cv::Mat& image, const TileGrid& grid, const ScrubOptions& o, const JobContext& ctx) {
+  o.Check();
+  if (image.empty()) throw InputError("image", "is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw InputError("image", "must be 8-bit grey or colour");
+  cv::Mat img3;
+  if (image.channels() == 1) cv::cvtColor(image, img3, cv::COLOR_GRAY2BGR);
+  else img3 = image;
+  ScrubResult res;
+  res.grid = grid;
   const TileGrid& g = res.grid;
   TileData t = extractTiles(img3, g);
   if (t.N < 3) throw InputError("lattice", "spans fewer than 3 tiles; MAD needs at least 3");

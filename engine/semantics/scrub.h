@@ -76,4 +76,14 @@ struct ScrubResult {
 ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& windows,
                         const ScrubOptions& options, const JobContext& ctx = JobContext());
 
+// Beyond §6.4, for a facade without a lattice: square tiles, `tiles_across` per row, over
+// `area` (the facade extent), whole tiles only. A plain wall repeats at any period, so the
+// tile statistics still tell foreground from wall there (not on a wall with unfound windows).
+TileGrid wallTileGrid(const cv::Rect& area, cv::Size image_size, int tiles_across);
+
+// Scrubbing on a given tile grid (scrubFacade = tileGrid + scrubTiles). InputError "lattice"
+// when the grid has fewer than 3 tiles inside the image.
+ScrubResult scrubTiles(const cv::Mat& image, const TileGrid& grid, const ScrubOptions& options,
+                       const JobContext& ctx = JobContext());
+
 }  // namespace fl::semantics

@@ -169,10 +169,14 @@ void WallOptions::Check() const {
   require(min_island >= 0 && min_island < 1, "min_island", "must be in [0, 1)");
   require(max_hole >= 0 && max_hole <= 10, "max_hole", "must be in [0, 10]");
   require(extent_threshold > 0 && extent_threshold < 1, "extent_threshold", "must be in (0, 1)");
+  require(prior_floor >= 0 && prior_floor <= prior_seed && prior_seed <= 1, "prior_seed",
+          "the prior thresholds must satisfy 0 <= prior_floor <= prior_seed <= 1");
+  require(prior_accept >= prior_seed && prior_accept <= 1.01, "prior_accept",
+          "must be in [prior_seed, 1.01] (above 1: never)");
 }
 
 cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& windows, double threshold) {
-  CV_Assert(mask.type() == CV_8U && !windows.empty());
+  CV_Assert(mask.type() == CV_8U && !mask.empty());
   cv::Mat m01 = mask / 255, colSum, rowSum;
   cv::reduce(m01, colSum, 0, cv::REDUCE_SUM, CV_64F);
   cv::reduce(m01, rowSum, 1, cv::REDUCE_SUM, CV_64F);
@@ -181,6 +185,18 @@ cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& window
   for (const auto& w : windows) {
     x0 = std::min(x0, w.x), x1 = std::max(x1, w.br().x), y0 = std::min(y0, w.y), y1 = std::max(y1, w.br().y);
     ws.push_back(w.width), hs.push_back(w.height);
+  }
+  bool pseudo = false;
+  if (windows.empty()) {
+    // No lattice: the run grows from the wall's centre of mass, the reference fraction is the
+    // median over the central half of the image around it, and profiles are smoothed over a
+    // twentieth of the image (the role of half a window).
+    const cv::Moments m = cv::moments(mask, true);
+    const cv::Point2d c = m.m00 > 0 ? cv::Point2d(m.m10 / m.m00, m.m01 / m.m00)
+                                    : cv::Point2d(mask.cols / 2.0, mask.rows / 2.0);
+    x0 = c.x - mask.cols / 4.0, x1 = c.x + mask.cols / 4.0, y0 = c.y - mask.rows / 4.0, y1 = c.y + mask.rows / 4.0;
+    ws.push_back(mask.cols / 10.0), hs.push_back(mask.rows / 10.0);
+    pseudo = true;
   }
   auto profile = [&](const cv::Mat& sums, int n, int len, double window) {
     std::vector<double> f(static_cast<std::size_t>(n));
@@ -207,6 +223,7 @@ cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& window
   const double tc = threshold * median(span(fc, x0, x1)), tr = threshold * median(span(fr, y0, y1));
   const auto [cx0, cx1] = run(fc, static_cast<int>((x0 + x1) / 2), tc);
   const auto [ry0, ry1] = run(fr, static_cast<int>((y0 + y1) / 2), tr);
+  if (pseudo) return {cx0, ry0, cx1 + 1 - cx0, ry1 + 1 - ry0};
   // The extent always contains the windows themselves.
   const int X0 = std::min(cx0, std::max(0, static_cast<int>(std::floor(x0))));
   const int X1 = std::max(cx1 + 1, std::min(mask.cols, static_cast<int>(std::ceil(x1))));
@@ -216,13 +233,14 @@ cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& window
 }
 
 WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& o,
-                       const JobContext& ctx) {
+                       const JobContext& ctx, const cv::Mat& prior) {
   o.Check();
   if (image.empty()) throw InputError("image", "is empty");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw InputError("image", "must be 8-bit grey or colour");
-  if (windows.size() < 2)
-    throw InputError("lattice", "has " + std::to_string(windows.size()) + " window(s); the wall model needs at least 2");
+  if (!prior.empty() && (prior.type() != CV_32F || prior.size() != image.size()))
+    throw InputError("wall prior", "must be a float map of the image's size");
+  const bool lattice = windows.size() >= 2;
   const cv::Rect2d imageRect(0, 0, image.cols, image.rows);
   for (const auto& w : windows)
     if (!(w.width > 0 && w.height > 0) || (w & imageRect).area() <= 0)
@@ -252,12 +270,26 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
       res.band(pixelRect(grow(w, o.band_outer), image.size())).setTo(255);
     }
   }
+  if (!lattice) res.band.setTo(0);  // one window's band is no wall model (§6.3 trains around the lattice)
+  res.used_prior = !prior.empty();
+  if (!lattice && res.used_prior) {
+    // No lattice: the prior's sure wall is the training set. (With a lattice the band stays the
+    // training set: a prior seed covering most of the image would make every colour "wall".)
+    res.band = prior >= o.prior_seed;
+  } else if (!lattice) {
+    // Neither a lattice nor a prior: the central part of the photo is taken for wall.
+    res.band(cv::Rect(image.cols / 4, image.rows / 5, std::max(1, image.cols / 2), std::max(1, 3 * image.rows / 5)))
+        .setTo(255);
+    res.centre_seed = true;
+  }
   for (const auto& w : windows) res.band(pixelRect(grow(w, o.band_inner), image.size())).setTo(0);
   std::vector<cv::Vec3d> bandPx;
   for (int y = 0; y < image.rows; ++y)
     for (int x = 0; x < image.cols; ++x)
       if (res.band.at<std::uint8_t>(y, x)) bandPx.push_back(smooth.at<cv::Vec3d>(y, x));
-  if (bandPx.size() < 50) throw InputError("lattice", "leaves fewer than 50 wall pixels around its windows");
+  if (bandPx.size() < 50)
+    throw InputError(lattice ? "lattice" : "image", lattice ? "leaves fewer than 50 wall pixels around its windows"
+                                                            : "has fewer than 50 pixels to learn the wall colour from");
 
   // 2. The wall Gaussian W (trimmed twice at chi^2_3(0.99) against stray foreground).
   std::vector<bool> keep(bandPx.size(), true);
@@ -366,11 +398,20 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   //     rusticated base, a shop front band) directly below the window lattice. Below the wall
   //     that continues under the lowest windows, if one non-wall component dominates the rows
   //     across the facade for a storey's height (0.4 to 1.6 t_y), those pixels are wall too.
-  if (o.ground_floor) {
+  GridParams grid;
+  bool haveGrid = false;
+  if (o.ground_floor && lattice) {
     std::vector<GridWindow> gw;
     gw.reserve(windows.size());
     for (const auto& w : windows) gw.push_back({w, 0, 0});
-    const GridParams grid = estimateGrid(gw);
+    try {
+      grid = estimateGrid(gw);
+      haveGrid = true;
+    } catch (const InputError&) {
+      // One row or one column of windows: no storey height, no ground-floor band.
+    }
+  }
+  if (haveGrid) {
     const cv::Rect cols = facadeExtent(res.raw_mask, windows, o.extent_threshold);
     double yb = 0;
     for (const auto& w : windows) yb = std::max(yb, w.br().y);
@@ -404,6 +445,13 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
     }
   }
 
+  // 4c. The prior gates the colour clusters (a sky or a pavement of the wall's colour is not
+  //     wall) and accepts what it is sure of.
+  if (!prior.empty()) {
+    res.raw_mask &= prior >= o.prior_floor;
+    res.raw_mask |= prior >= o.prior_accept;
+  }
+
   // 5. Cleanup: open/close, drop small islands, fill small holes.
   ctx.setProgress(0.9, "cleanup");
   cv::Mat m = res.raw_mask.clone();
@@ -415,7 +463,9 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   std::vector<double> areas;
   areas.reserve(windows.size());
   for (const auto& w : windows) areas.push_back(w.area());
-  const double holeMax = o.max_hole * median(areas), islandMin = o.min_island * image.total();
+  // Without windows a hole's scale is a hundredth of the image (about a window's area).
+  const double holeMax = o.max_hole * (areas.empty() ? 0.01 * static_cast<double>(image.total()) : median(areas));
+  const double islandMin = o.min_island * static_cast<double>(image.total());
   for (int pass = 0; pass < 2; ++pass) {
     cv::Mat target = pass == 0 ? m : (m == 0), lab, stats, cents;
     const int n = cv::connectedComponentsWithStats(target, lab, stats, cents, 8, CV_32S);

@@ -37,6 +37,14 @@ struct WallOptions {
   double extent_threshold = 0.35;  // a row/column is facade when its wall fraction is at least
                                    // this fraction of the median over the windows' span
   std::uint64_t seed = 1;    // EM initialisation
+  // Beyond §6.3, with a per-pixel wall prior (a learned likelihood, wall_evidence.h): without a
+  // lattice the wall colour is trained on the pixels with prior >= prior_seed (with one, on the
+  // band as §6.3 does); a GMM wall pixel is kept only where prior >= prior_floor (sky, street
+  // and neighbours that share the wall's colour are cut), and pixels with prior >= prior_accept
+  // are wall whatever their cluster.
+  double prior_seed = 0.7;
+  double prior_floor = 0.3;
+  double prior_accept = 0.9;
   void Check() const;
 };
 
@@ -60,15 +68,23 @@ struct WallResult {
   int wall_component = -1;  // the ML cluster
   cv::Rect extent;          // facade extent, image pixels
   cv::Rect ground_floor;    // the ground-floor band added to the wall (empty if none)
+  bool used_prior = false;  // seeded / gated by a wall prior
+  bool centre_seed = false; // no windows and no prior: trained on the image centre
 };
 
-// `image` 8-bit grey/colour; `windows` boxes (>= 2; InputError "lattice" otherwise).
+// `image` 8-bit grey/colour; `windows` boxes. `prior` (optional): CV_32F of the image's size,
+// a per-pixel wall probability in [0, 1] (see WallOptions::prior_*).
+// With fewer than 2 windows there is no §6.3 band: the wall colour is trained on the prior's
+// seed or, without a prior, on the central part of the image (a facade photo is framed on its
+// facade), and the extent is read around that seed. InputError when the training pixels are
+// too few (a lattice of another image, an image too small).
 WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& options,
-                       const JobContext& ctx = JobContext());
+                       const JobContext& ctx = JobContext(), const cv::Mat& prior = cv::Mat());
 
 // Facade extent from the row/column sums of a wall mask: the run of rows (columns) around the
 // windows whose wall fraction stays above options.extent_threshold x the median over the
-// windows' span.
+// windows' span. With no windows, the mask's whole rows/columns are used and the run is taken
+// around the mask's centre of mass.
 cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& windows, double threshold);
 
 // gmm.json: {"components": [{"mean","cov","weight","wall_likelihood","band_share","wall"}],

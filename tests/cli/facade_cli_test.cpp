@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -204,7 +205,9 @@ TEST(FacadeCliRun, DeterministicForASeed) {
   EXPECT_EQ(cv::norm(ca, cb, cv::NORM_INF), 0.0);
 }
 
-TEST(FacadeCliRun, BadInputIsAClearErrorAndWritesNothing) {
+// A photo without windows is not refused (issue: "facade never refuses a photo"): exit 0 with a
+// warning, every output written, report.json says which stages were skipped and why.
+TEST(FacadeCliRun, NoWindowsIsNotRefused) {
   fs::create_directories(kWork);
   // An all-wall image: plain plaster, no windows.
   const fs::path wall = kWork / "all_wall.png";
@@ -214,24 +217,52 @@ TEST(FacadeCliRun, BadInputIsAClearErrorAndWritesNothing) {
   rng.fill(noise, cv::RNG::UNIFORM, 0, 6);
   plaster += noise;
   ASSERT_TRUE(cv::imwrite(wall.string(), plaster));
+  const fs::path out = kWork / "no_windows_out";
+  fs::remove_all(out);
+  std::string err;
+  const std::string cmd = "facade \"" + wall.string() + "\" --seed 1 --out \"" + out.string() + "\"";
+  const fs::path errFile = kWork / "stderr_nw.txt";
+  const int rc = std::system(("\"" + kCli + "\" " + cmd + " > /dev/null 2> \"" + errFile.string() + "\"").c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 0);
+  err = readText(errFile);
+  EXPECT_NE(err.find("warning"), std::string::npos) << err;
+  const nlohmann::json report = readJson(out / "report.json");
+  for (const auto& [key, file] : report["files"].items()) EXPECT_TRUE(fs::exists(out / file.get<std::string>())) << key;
+  std::set<std::string> skipped;
+  for (const auto& s : report["skipped"]) {
+    skipped.insert(s["stage"].get<std::string>());
+    EXPECT_FALSE(s["reason"].get<std::string>().empty());
+  }
+  EXPECT_EQ(skipped, (std::set<std::string>{"complete", "parse"}));
+  EXPECT_TRUE(report["stages"]["segment"]["ran"].get<bool>());
+  EXPECT_TRUE(report["stages"]["scrub"]["ran"].get<bool>());
+  EXPECT_EQ(report["stages"]["scrub"]["tiling"], "plain wall");
+  // The wall is found (the whole image is plaster) and the clean texture is the photo's size.
+  const cv::Mat mask = cv::imread((out / "wall_mask.png").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_EQ(mask.size(), plaster.size());
+  EXPECT_GT(cv::countNonZero(mask), static_cast<int>(0.8 * static_cast<double>(mask.total())));
+  EXPECT_EQ(cv::imread((out / "clean.png").string()).size(), plaster.size());
+  fs::remove_all(out);
+}
+
+TEST(FacadeCliRun, BadInputIsAClearErrorAndWritesNothing) {
+  fs::create_directories(kWork);
+  const fs::path wall = kWork / "bad_wall.png";
+  ASSERT_TRUE(cv::imwrite(wall.string(), cv::Mat(600, 800, CV_8UC3, cv::Scalar(150, 170, 190))));
   const fs::path out = kWork / "bad_out";
   fs::remove_all(out);
   std::string err;
-  EXPECT_EQ(run("facade \"" + wall.string() + "\" --out \"" + out.string() + "\"", &err), 1);
-  EXPECT_NE(err.find("all_wall.png"), std::string::npos) << err;
-  EXPECT_NE(err.find("window"), std::string::npos) << err;
-  EXPECT_FALSE(fs::exists(out));
-  // An existing output directory stays as it was.
-  fs::create_directories(out);
-  { std::ofstream(out / "keep.txt") << "mine"; }
-  EXPECT_EQ(run("facade \"" + wall.string() + "\" --out \"" + out.string() + "\""), 1);
-  EXPECT_EQ(readText(out / "keep.txt"), "mine");
-  EXPECT_FALSE(fs::exists(out / "report.json"));
-  fs::remove_all(out);
   // Not an image; usage errors.
   { std::ofstream(kWork / "not_image.png") << "hello"; }
   EXPECT_EQ(run("facade \"" + (kWork / "not_image.png").string() + "\" --out \"" + out.string() + "\"", &err), 1);
   EXPECT_NE(err.find("not_image.png"), std::string::npos) << err;
+  // An existing output directory stays as it was.
+  fs::create_directories(out);
+  { std::ofstream(out / "keep.txt") << "mine"; }
+  EXPECT_EQ(run("facade \"" + (kWork / "not_image.png").string() + "\" --out \"" + out.string() + "\""), 1);
+  EXPECT_EQ(readText(out / "keep.txt"), "mine");
+  fs::remove_all(out);
   EXPECT_EQ(run("facade \"" + wall.string() + "\" --method magic --out \"" + out.string() + "\""), 2);
   EXPECT_EQ(run("facade \"" + wall.string() + "\" --partitions 1 --out \"" + out.string() + "\""), 2);
   EXPECT_FALSE(fs::exists(out));

@@ -21,6 +21,7 @@
 #include "engine/geometry/homography.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/bricks.h"
+#include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
 #include "engine/semantics/wall.h"
@@ -650,76 +651,50 @@ struct WallOut {
 
 using Quads = std::vector<std::array<cv::Point2d, 4>>;
 
-// The frame chapter 6 works in (§6.1 and §6.3 assume a rectified, axis-aligned facade): the
-// rectified image when the workspace has a rectification, the image otherwise. `boxes` are the
-// windows' bounding boxes in that frame.
-struct SemanticsFrame {
-  cv::Mat image;
-  std::vector<cv::Rect2d> boxes;
-  std::optional<fl::geom::Rectification> rect;
-  cv::Size imageSize;
-};
-
-SemanticsFrame semanticsFrame(const cv::Mat& image, const Quads& quads,
-                              const std::optional<fl::geom::Rectification>& rect) {
-  SemanticsFrame f;
-  f.rect = rect;
-  f.imageSize = image.size();
-  f.image = rect ? fl::geom::warpRectified(image, *rect) : image;
-  const cv::Rect2d frame(0, 0, f.image.cols, f.image.rows);
-  for (const auto& q : quads) {
-    if (!rect) {
-      f.boxes.push_back(sem::boundingBox(q));
-      continue;
-    }
-    std::array<cv::Point2d, 4> m;
-    for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(rect->H, q[c]);
-    const cv::Rect2d b = sem::boundingBox(m) & frame;
-    if (b.area() > 0) f.boxes.push_back(b);
-  }
-  return f;
-}
-
-// A mask of the frame in image pixels (nearest neighbour; outside the rectified image: 0), and back.
-cv::Mat maskToImage(const cv::Mat& mask, const SemanticsFrame& f) {
-  if (!f.rect) return mask;
-  cv::Mat out;
-  cv::warpPerspective(mask, out, cv::Mat(f.rect->H), f.imageSize, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
-                      cv::BORDER_CONSTANT, cv::Scalar(0));
-  return out;
-}
-
-cv::Mat maskToFrame(const cv::Mat& mask, const SemanticsFrame& f) {
-  if (!f.rect) return mask;
-  cv::Mat out;
-  cv::warpPerspective(mask, out, cv::Mat(f.rect->H), f.image.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT,
-                      cv::Scalar(0));
-  return out;
-}
-
-std::array<cv::Point2d, 4> quadToImage(const std::array<cv::Point2d, 4>& q, const SemanticsFrame& f) {
-  if (!f.rect) return q;
-  const cv::Matx33d Hi = f.rect->H.inv();
-  std::array<cv::Point2d, 4> out;
-  for (std::size_t c = 0; c < 4; ++c) out[c] = fl::geom::mapPoint(Hi, q[c]);
-  return out;
-}
-
-cv::Rect rectToImage(const cv::Rect& r, const SemanticsFrame& f) {
-  if (!f.rect) return r;
-  const cv::Rect2d b = sem::boundingBox(quadToImage(sem::quadOf(cv::Rect2d(r)), f));
-  const cv::Rect i(cv::Point(cvFloor(b.x), cvFloor(b.y)), cv::Point(cvCeil(b.br().x), cvCeil(b.br().y)));
-  return i & cv::Rect(0, 0, f.imageSize.width, f.imageSize.height);
-}
-
-WallOut segmentInFrame(const SemanticsFrame& f, const fl::JobContext& ctx) {
-  const sem::WallResult w = sem::segmentWall(f.image, f.boxes, {}, ctx);
+// The wall of a ch. 6 job run, in image pixels (and the extent in the rectified frame, if any).
+WallOut wallOut(const fl::pipeline::FacadeJobResult& r) {
   WallOut o;
-  o.mask = maskToImage(w.mask, f);
-  o.extent = rectToImage(w.extent, f);
-  if (f.rect) o.extent_rectified = w.extent;
-  o.components = static_cast<int>(w.gmm.size());
+  o.mask = r.wall_mask;
+  o.extent = r.extent;
+  if (r.frame.rectified()) o.extent_rectified = r.wall.extent;
+  o.components = static_cast<int>(r.wall.gmm.size());
   return o;
+}
+
+// The learned wall prior shipped in resources/models/, loaded once (none: the thesis's wall
+// model alone, as `facade --thesis-wall`).
+std::shared_ptr<const fl::semantics::WallEvidence> shippedWallModel() {
+  static const std::shared_ptr<const fl::semantics::WallEvidence> model =
+      []() -> std::shared_ptr<const fl::semantics::WallEvidence> {
+    const auto path = fl::semantics::defaultWallModelPath();
+    if (path.empty()) return nullptr;
+    try {
+      return std::make_shared<const fl::semantics::WallEvidence>(fl::semantics::WallEvidence::load(path));
+    } catch (const fl::Error&) {
+      return nullptr;  // a damaged model file: the thesis's wall model
+    }
+  }();
+  return model;
+}
+
+// The ch. 6 job (engine/pipeline/facade_job) on the workspace's windows, in its rectified frame
+// if it has one: the same code the CLI's `facade`, `segment`, `complete` and `scrub` run. The
+// stages asked for are strict: one that cannot run is the action's error.
+fl::pipeline::FacadeJobResult runStages(const QImage& pixels, const Quads& quads,
+                                        const std::optional<fl::geom::Rectification>& rect,
+                                        fl::pipeline::FacadeJobOptions o, const fl::JobContext& ctx,
+                                        const cv::Mat& wallMask = cv::Mat(), const cv::Rect& extentFrame = cv::Rect()) {
+  o.discover = false;
+  o.parse = false;
+  o.strict = true;
+  fl::pipeline::FacadeJobInput in;
+  in.image = FacadeDocument::toMat(pixels);
+  in.windows = quads;
+  in.rectification = rect;
+  in.wall_mask = wallMask;
+  in.extent_frame = extentFrame;
+  in.wall_evidence = shippedWallModel();
+  return fl::pipeline::runFacadeJob(in, o, ctx);
 }
 
 Quads windowQuads(const FacadeDocument& doc, bool withAccepted) {
@@ -779,36 +754,18 @@ bool FacadeWorkspace::completeLattice() {
       what, doc_,
       [pixels, quads, cur, haveWall](const fl::JobContext& ctx) {
         Out out;
-        // §6.1 assumes the rectified facade: with a rectification, the grid is completed there
-        // and the inferred windows are mapped back to the image.
-        const SemanticsFrame f = semanticsFrame(FacadeDocument::toMat(pixels), quads, cur.rectification);
-        if (f.boxes.size() < 2) throw InputError("lattice", "fewer than 2 windows lie inside the rectified image");
-        cv::Mat mask;
-        cv::Rect extent;
-        if (haveWall) {
-          mask = maskToFrame(cur.wall_mask, f);
-          if (!f.rect) extent = cur.extent;
-          else if (!cur.extent_rectified.empty()) extent = cur.extent_rectified;
-          else extent = sem::facadeExtent(mask, f.boxes, sem::WallOptions().extent_threshold);
-        } else {
-          // §6.1 uses the extent (§6.3) to place no window outside the facade: segment first.
-          ctx.setProgress(0.0, "wall segmentation");
-          const sem::WallResult w = sem::segmentWall(f.image, f.boxes, {}, ctx.sub(0.0, 0.95));
-          WallOut o;
-          o.mask = maskToImage(w.mask, f);
-          o.extent = rectToImage(w.extent, f);
-          if (f.rect) o.extent_rectified = w.extent;
-          o.components = static_cast<int>(w.gmm.size());
-          out.wall = o;
-          mask = w.mask;
-          extent = w.extent;
-        }
-        ctx.setProgress(0.95, "completion");
-        const sem::CompletionOptions o;  // §6.1 adaptive (per floor)
-        const std::optional<cv::Rect2d> ext = extent.empty() ? std::nullopt : std::optional<cv::Rect2d>(cv::Rect2d(extent));
-        out.completion = sem::completeLattice(f.boxes, f.image.size(), o, ext, mask);
-        for (const auto& w : out.completion.windows)
-          if (w.inferred) out.inferred.push_back(quadToImage(sem::quadOf(w.rect), f));
+        // §6.1 uses the extent (§6.3) to place no window outside the facade: with no wall yet,
+        // the job segments it first; with a rectification, the grid is completed there.
+        fl::pipeline::FacadeJobOptions o;  // §6.1 adaptive (per floor), as the CLI's default
+        o.segment = !haveWall;
+        o.scrub = false;
+        const cv::Rect extentFrame = !haveWall ? cv::Rect() : cur.rectification ? cur.extent_rectified : cur.extent;
+        const auto r = runStages(pixels, quads, cur.rectification, o, ctx, haveWall ? cur.wall_mask : cv::Mat(),
+                                 extentFrame);
+        if (!haveWall) out.wall = wallOut(r);
+        out.completion = r.completion;
+        for (std::size_t k = 0; k < r.completion.windows.size(); ++k)
+          if (r.completion.windows[k].inferred) out.inferred.push_back(r.all_windows[k]);
         ctx.setProgress(1.0, "done");
         return out;
       },
@@ -855,8 +812,9 @@ bool FacadeWorkspace::segmentWall() {
       [pixels, quads, rect](const fl::JobContext& ctx) {
         // §6.3 reads the extent from row/column sums "because of working with rectified images":
         // with a rectification the wall is segmented there and the mask mapped back.
-        const SemanticsFrame f = semanticsFrame(FacadeDocument::toMat(pixels), quads, rect);
-        return segmentInFrame(f, ctx);
+        fl::pipeline::FacadeJobOptions o;
+        o.complete = o.scrub = false;
+        return wallOut(runStages(pixels, quads, rect, o, ctx));
       },
       [this, doc, what](WallOut&& w) {
         if (!doc) return;
@@ -910,23 +868,14 @@ bool FacadeWorkspace::scrub() {
   return host()->jobRunner()->start<Out>(
       what, doc_,
       [pixels, quads, o, rect](const fl::JobContext& ctx) {
-        cv::Mat image = FacadeDocument::toMat(pixels);
-        std::vector<cv::Rect2d> boxes;
-        if (rect) {
-          // §6.4 works on the rectified facade: the texture exported is the rectified one.
-          ctx.setProgress(0.0, "rectifying");
-          image = fl::geom::warpRectified(image, *rect);
-          for (const auto& q : quads) {
-            std::array<cv::Point2d, 4> m;
-            for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(rect->H, q[c]);
-            boxes.push_back(sem::boundingBox(m));
-          }
-        } else {
-          for (const auto& q : quads) boxes.push_back(sem::boundingBox(q));
-        }
+        // §6.4 works on the rectified facade: the texture exported is the rectified one.
+        fl::pipeline::FacadeJobOptions jo;
+        jo.segment = jo.complete = false;
+        jo.scrub_options = o;
+        jo.seed = o.seed;
         const auto t0 = std::chrono::steady_clock::now();
         Out out;
-        out.r = sem::scrubFacade(image, boxes, o, ctx.sub(0.05, 1.0));
+        out.r = runStages(pixels, quads, rect, jo, ctx).scrub;
         out.ms = msSince(t0);
         ctx.publishPreview(out.r.clean, "scrubbed");
         return out;

@@ -36,6 +36,52 @@ TEST(Wall, MaskMatchesTheVisibleWall) {
   }
 }
 
+// Without a lattice (0 or 1 windows) the wall is still segmented: trained on the image centre,
+// the extent read around the wall's centre of mass. The synthetic facade's wall covers most of
+// the image, so the mask must still find most of it.
+TEST(Wall, SegmentsWithoutALattice) {
+  const auto f = makeOccludedFacade(5, 0, 0);
+  for (const std::vector<cv::Rect2d>& windows : {std::vector<cv::Rect2d>{}, std::vector<cv::Rect2d>{f.windows[0]}}) {
+    const WallResult r = segmentWall(f.image, windows, WallOptions());
+    EXPECT_TRUE(r.centre_seed);
+    EXPECT_FALSE(r.used_prior);
+    const double v = iou(r.mask, f.scene.wall_mask);
+    std::printf("[ wall     ] %zu window(s), centre seed: IoU wall %.3f, extent [%d %d %d %d]\n", windows.size(), v,
+                r.extent.x, r.extent.y, r.extent.width, r.extent.height);
+    EXPECT_GT(v, 0.7);
+    EXPECT_GT(r.extent.area(), f.image.total() / 4);
+  }
+}
+
+// A prior gates the colour clusters and accepts what it is sure of: where it says "not wall"
+// (a strip of real wall, as a learned prior would say of a neighbour's wall of the same colour)
+// the mask is empty, where it is sure of wall (a window's box) the mask is set, elsewhere the
+// §6.3 colour model decides as without a prior.
+TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
+  const auto f = makeOccludedFacade(5, 0, 0);
+  const cv::Rect strip(0, f.image.rows / 2 - 10, f.image.cols / 3, 20);
+  const cv::Rect window = cv::Rect(f.windows[3]);
+  cv::Mat prior(f.image.size(), CV_32F, cv::Scalar(0.6f));
+  prior(strip).setTo(0.05f);
+  prior(window).setTo(0.97f);
+  WallOptions o;
+  o.cut_windows = false;
+  const WallResult without = segmentWall(f.image, f.windows, o);
+  const WallResult with = segmentWall(f.image, f.windows, o, JobContext(), prior);
+  EXPECT_TRUE(with.used_prior);
+  EXPECT_FALSE(without.used_prior);
+  EXPECT_GT(cv::countNonZero(without.mask(strip) & f.scene.wall_mask(strip)), strip.area() / 4);
+  EXPECT_LT(cv::countNonZero(with.mask(strip)), strip.area() / 100);  // the cleanup may close a few corners
+  EXPECT_LT(cv::countNonZero(without.mask(window)), window.area() / 2);
+  EXPECT_GT(cv::countNonZero(with.mask(window)), window.area() * 9 / 10);
+  // Elsewhere (prior 0.6: between floor and accept) the colour model's answer is kept.
+  cv::Mat rest(f.image.size(), CV_8U, cv::Scalar(255));
+  rest(strip).setTo(0);
+  rest(window).setTo(0);
+  EXPECT_GT(iou(with.mask & rest, without.mask & rest), 0.95);
+  EXPECT_THROW(segmentWall(f.image, f.windows, WallOptions(), JobContext(), cv::Mat(3, 3, CV_32F)), InputError);
+}
+
 // Same seed, same mask and GMM (the EM's subsample and k-means++ start come from the seed).
 TEST(Wall, DeterministicForASeed) {
   const auto f = makeOccludedFacade(5, 2, 4);
@@ -59,7 +105,8 @@ TEST(Wall, BadInputIsAClearError) {
     cv::Mat image = cv::Mat(240, 320, CV_8UC3, cv::Scalar(90, 110, 160));
     std::vector<cv::Rect2d> windows = {cv::Rect2d(40, 40, 30, 50), cv::Rect2d(120, 40, 30, 50), cv::Rect2d(200, 40, 30, 50)};
   } f;
-  EXPECT_THROW(segmentWall(f.image, {f.windows[0]}, WallOptions()), InputError);
+  EXPECT_NO_THROW(segmentWall(f.image, {f.windows[0]}, WallOptions()));  // no lattice: the image centre
+  EXPECT_THROW(segmentWall(cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)), {}, WallOptions()), InputError);  // too small
   EXPECT_THROW(segmentWall(f.image, {cv::Rect2d(2000, 10, 20, 20), cv::Rect2d(2100, 10, 20, 20)}, WallOptions()),
                InputError);
   EXPECT_THROW(segmentWall(cv::Mat(), f.windows, WallOptions()), InputError);

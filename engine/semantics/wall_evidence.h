@@ -1,0 +1,73 @@
+#pragma once
+// A learned per-pixel wall likelihood that seeds and gates §6.3's colour GMM (WallOptions::
+// prior_*; beyond the thesis, whose wall model is trained on the band around the windows only).
+// On real photos the band colour alone takes the sky, the pavement and the neighbouring houses
+// of a similar colour for wall and misses the wall under shadow; a classifier trained on label
+// maps (CMP class `facade`, Paris Art-Deco `wall`) knows where in a photo a wall tends to be and
+// what it looks like around it.
+//
+// The model: a random forest (cv::ml::RTrees, regression on wall = 1 / not wall = 0, so that the
+// forest's mean is a probability) on colour / texture / position features of the photo scaled
+// to `long_side` pixels. Cheap to train (about a minute for the two datasets on one core), small
+// (a gzipped YAML in resources/models/), and trainable in a unit test on a synthetic facade.
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+
+namespace fl::semantics {
+
+struct WallEvidenceOptions {
+  int long_side = 160;          // px: features and prediction at this resolution
+  int samples_per_image = 600;  // labelled pixels drawn per training image (seeded)
+  int trees = 32;
+  int max_depth = 11;
+  int min_samples = 20;         // per leaf
+  std::uint64_t seed = 1;       // pixel sampling (the forest's own RNG is fixed by OpenCV)
+  void Check() const;
+};
+
+struct WallTrainingImage {
+  cv::Mat image;  // 8-bit colour photo
+  cv::Mat wall;   // CV_8U, same size: 255 = wall
+  cv::Mat valid;  // CV_8U, same size: 255 = labelled (empty = every pixel)
+};
+
+class WallEvidence {
+ public:
+  WallEvidence();
+  bool empty() const;
+  // Trains on labelled photos. InputError for an image without labelled pixels or of another
+  // size than its labels; budget: at most 2e6 training samples.
+  static WallEvidence train(const std::vector<WallTrainingImage>& images, const WallEvidenceOptions& options,
+                            const JobContext& ctx = JobContext());
+  // A model file written by save() (YAML, .gz allowed). InputError naming the file otherwise.
+  static WallEvidence load(const std::filesystem::path& path);
+  void save(const std::filesystem::path& path) const;
+  // P(wall) per pixel, CV_32F of the image's size in [0, 1].
+  cv::Mat predict(const cv::Mat& image) const;
+  const WallEvidenceOptions& options() const { return options_; }
+  int samples() const { return samples_; }
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
+  WallEvidenceOptions options_;
+  int samples_ = 0;
+};
+
+// The model shipped in resources/models/ (FACADELAB_MODEL_DIR overrides the folder); empty path
+// when it is not there.
+std::filesystem::path defaultWallModelPath();
+
+// Features of every pixel of `small` (8-bit colour), one row per pixel (row-major), CV_32F.
+cv::Mat wallFeatures(const cv::Mat& small);
+// The photo at the model's resolution (INTER_AREA).
+cv::Mat wallEvidenceScale(const cv::Mat& image, int long_side);
+
+}  // namespace fl::semantics

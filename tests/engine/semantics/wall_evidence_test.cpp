@@ -1,0 +1,88 @@
+// The learned wall prior (wall_evidence.h): trained on a few synthetic facades, it must find the
+// wall of another one; save/load and seeds reproduce it; bad input is a clear error.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "engine/core/error.h"
+#include "engine/semantics/wall_evidence.h"
+#include "engine/synth/facade_scene.h"
+#include "tests/engine/semantics/semantics_fixture.h"
+
+namespace fl::semantics {
+namespace {
+
+using testing::iou;
+
+synth::FacadeScene facade(std::uint64_t seed) {
+  synth::FacadeSceneOptions so;
+  so.seed = seed;
+  so.occluders = 1;
+  return synth::generateFacadeScene(so);
+}
+
+WallEvidenceOptions small() {
+  WallEvidenceOptions o;
+  o.long_side = 96;
+  o.samples_per_image = 400;
+  o.trees = 8;
+  o.max_depth = 8;
+  return o;
+}
+
+TEST(WallEvidence, LearnsTheWallOfSyntheticFacades) {
+  std::vector<WallTrainingImage> train;
+  for (std::uint64_t seed : {3u, 4u, 5u, 6u}) {
+    const auto s = facade(seed);
+    train.push_back({s.image, s.wall_mask & (s.occluder_mask == 0), {}});
+  }
+  const WallEvidence m = WallEvidence::train(train, small());
+  ASSERT_FALSE(m.empty());
+  EXPECT_EQ(m.samples(), 4 * 400);
+  const auto test = facade(9);
+  const cv::Mat p = m.predict(test.image);
+  ASSERT_EQ(p.size(), test.image.size());
+  ASSERT_EQ(p.type(), CV_32F);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(p, &lo, &hi);
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+  const cv::Mat truth = test.wall_mask & (test.occluder_mask == 0);
+  const double v = iou(p >= 0.5, truth);
+  std::printf("[ evidence ] held-out synthetic facade: IoU(prior >= 0.5, wall) %.3f\n", v);
+  EXPECT_GT(v, 0.7);
+  // Same seed, same model; save/load gives the same prediction.
+  const WallEvidence again = WallEvidence::train(train, small());
+  EXPECT_EQ(cv::norm(again.predict(test.image), p, cv::NORM_INF), 0.0);
+  const auto file = std::filesystem::temp_directory_path() / "facadelab_wall_evidence_test.yml.gz";
+  m.save(file);
+  const WallEvidence loaded = WallEvidence::load(file);
+  EXPECT_LT(cv::norm(loaded.predict(test.image), p, cv::NORM_INF), 1e-5);
+  std::filesystem::remove(file);
+}
+
+TEST(WallEvidence, BadInputIsAClearError) {
+  const auto s = facade(3);
+  EXPECT_THROW(WallEvidence::train({}, small()), InputError);
+  EXPECT_THROW(WallEvidence::train({{s.image, cv::Mat(3, 3, CV_8U), {}}}, small()), InputError);
+  EXPECT_THROW(WallEvidence::train({{s.image, s.wall_mask, cv::Mat::zeros(s.image.size(), CV_8U)}}, small()),
+               InputError);  // nothing labelled
+  WallEvidenceOptions big = small();
+  big.samples_per_image = 100000;
+  EXPECT_THROW(WallEvidence::train(std::vector<WallTrainingImage>(21, {s.image, s.wall_mask, {}}), big),
+               InputError);  // over the sample budget
+  WallEvidenceOptions bad = small();
+  bad.trees = 0;
+  EXPECT_THROW(bad.Check(), OptionError);
+  const auto junk = std::filesystem::temp_directory_path() / "facadelab_not_a_model.yml";
+  { std::ofstream(junk) << "%YAML:1.0\nfoo: 1\n"; }
+  EXPECT_THROW(WallEvidence::load(junk), InputError);
+  EXPECT_THROW(WallEvidence::load("/nonexistent/model.yml.gz"), InputError);
+  std::filesystem::remove(junk);
+  EXPECT_THROW(WallEvidence().predict(s.image), InputError);
+}
+
+}  // namespace
+}  // namespace fl::semantics

@@ -271,7 +271,10 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
     }
   }
   if (!lattice) res.band.setTo(0);  // one window's band is no wall model (§6.3 trains around the lattice)
-  res.used_prior = !prior.empty();
+  // A prior sure of less than 2 % of the image (a photo unlike its training set, such as a
+  // featureless wall) is not used: it would cut the wall the colour model finds.
+  res.used_prior = !prior.empty() &&
+                   cv::countNonZero(prior >= o.prior_seed) >= 0.02 * static_cast<double>(image.total());
   if (!lattice && res.used_prior) {
     // No lattice: the prior's sure wall is the training set. (With a lattice the band stays the
     // training set: a prior seed covering most of the image would make every colour "wall".)
@@ -447,7 +450,7 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
 
   // 4c. The prior gates the colour clusters (a sky or a pavement of the wall's colour is not
   //     wall) and accepts what it is sure of.
-  if (!prior.empty()) {
+  if (res.used_prior) {
     res.raw_mask &= prior >= o.prior_floor;
     res.raw_mask |= prior >= o.prior_accept;
   }

@@ -41,7 +41,8 @@ struct WallOptions {
   // lattice the wall colour is trained on the pixels with prior >= prior_seed (with one, on the
   // band as §6.3 does); a GMM wall pixel is kept only where prior >= prior_floor (sky, street
   // and neighbours that share the wall's colour are cut), and pixels with prior >= prior_accept
-  // are wall whatever their cluster.
+  // are wall whatever their cluster. A prior with less than 2 % of the image >= prior_seed is
+  // not used (WallResult::used_prior false).
   double prior_seed = 0.7;
   double prior_floor = 0.3;
   double prior_accept = 0.9;

@@ -61,7 +61,7 @@ TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
   const auto f = makeOccludedFacade(5, 0, 0);
   const cv::Rect strip(0, f.image.rows / 2 - 10, f.image.cols / 3, 20);
   const cv::Rect window = cv::Rect(f.windows[3]);
-  cv::Mat prior(f.image.size(), CV_32F, cv::Scalar(0.6f));
+  cv::Mat prior(f.image.size(), CV_32F, cv::Scalar(0.75f));
   prior(strip).setTo(0.05f);
   prior(window).setTo(0.97f);
   WallOptions o;
@@ -74,7 +74,7 @@ TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
   EXPECT_LT(cv::countNonZero(with.mask(strip)), strip.area() / 100);  // the cleanup may close a few corners
   EXPECT_LT(cv::countNonZero(without.mask(window)), window.area() / 2);
   EXPECT_GT(cv::countNonZero(with.mask(window)), window.area() * 9 / 10);
-  // Elsewhere (prior 0.6: between floor and accept) the colour model's answer is kept.
+  // Elsewhere (prior 0.75: between floor and accept) the colour model's answer is kept.
   cv::Mat rest(f.image.size(), CV_8U, cv::Scalar(255));
   rest(strip).setTo(0);
   rest(window).setTo(0);

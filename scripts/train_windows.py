@@ -1,0 +1,236 @@
+#!/usr/bin/env python3
+"""Train the learned window evidence (a small U-Net) on the CMP facade base set.
+
+Offline, dev-time only: nothing at run time needs Python. The net predicts, per pixel, whether
+the pixel lies inside a window box shrunk to 60 % of its size around its centre; the engine
+(engine/lattice/window_evidence.cpp) thresholds that heatmap, grows each connected component
+back by 1/0.6 and uses the heatmap as the per-node window unary of the lattice MRF (§5.3).
+
+Images are scaled so the long side is LONG_SIDE px before training and before inference, so the
+working scale follows the image, not its pixel count.
+
+k-fold BY IMAGE: the images are split into K folds with a seeded permutation, written to
+OUT/windows_folds.csv (image,fold). Model windows_foldK.onnx is trained on every fold but K;
+`facadelab-cli eval lattice --folds K` scores each image only with the model that never saw it.
+
+Exact command of the shipped models (see resources/models/README.md; Debian's python3):
+  /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out resources/models --folds 2 --steps 650 --stop-at 500 --seed 17 --threads 1
+then cp resources/models/windows_fold1.onnx resources/models/windows.onnx (the default model).
+The folds can run in parallel (add --only-fold 0 / --only-fold 1): the same files.
+"""
+import argparse
+import csv
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+SHRINK = 0.6  # the target box is the window box shrunk to 60 % around its centre
+LONG_SIDE = 512
+CROP = 176
+MEAN, SCALE = 127.5, 1.0 / 64.0  # input normalisation, the same as blobFromImage in the engine
+
+
+def block(cin, cout):
+    return nn.Sequential(
+        nn.Conv2d(cin, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True),
+        nn.Conv2d(cout, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class UNet(nn.Module):
+    """4 levels (12-24-48-72 channels: sized for 2 shared CPU cores), two 3x3 conv + BN + ReLU per level, bilinear upsampling."""
+
+    def __init__(self, ch=(12, 24, 48, 72)):
+        super().__init__()
+        self.enc = nn.ModuleList()
+        cin = 3
+        for c in ch:
+            self.enc.append(block(cin, c))
+            cin = c
+        self.pool = nn.MaxPool2d(2)
+        self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
+        self.dec = nn.ModuleList()
+        for i in range(len(ch) - 1, 0, -1):
+            self.dec.append(block(ch[i] + ch[i - 1], ch[i - 1]))
+        self.head = nn.Conv2d(ch[0], 1, 1)
+        self.export_sigmoid = False
+
+    def forward(self, x):
+        skips = []
+        for i, e in enumerate(self.enc):
+            x = e(x)
+            if i < len(self.enc) - 1:
+                skips.append(x)
+                x = self.pool(x)
+        for d in self.dec:
+            x = d(torch.cat([self.up(x), skips.pop()], 1))
+        x = self.head(x)
+        return torch.sigmoid(x) if self.export_sigmoid else x
+
+
+def read_raw(path):
+    with open(path, "rb") as f:
+        header = f.readline().split()
+        rows, cols, orig_rows, orig_cols = (int(v) for v in header)
+        img = np.frombuffer(f.read(rows * cols * 3), dtype=np.uint8).reshape(rows, cols, 3)
+    return img, orig_rows, orig_cols
+
+
+def prep_images(data, names, cache):
+    """Decode and scale the images with the C++ helper (no image decoder in Debian's torch)."""
+    os.makedirs(cache, exist_ok=True)
+    todo = [n for n in names if not os.path.exists(os.path.join(cache, n + ".raw"))]
+    if todo:
+        exe = os.path.join(cache, "windows_prep")
+        if not os.path.exists(exe):
+            src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "windows_prep.cpp")
+            flags = subprocess.check_output(["pkg-config", "--cflags", "--libs", "opencv4"], text=True).split()
+            subprocess.check_call(["c++", "-O1", "-o", exe, src] + flags)
+        for i in range(0, len(todo), 50):
+            subprocess.check_call([exe, str(LONG_SIDE), cache] +
+                                  [os.path.join(data, "base", n + ".jpg") for n in todo[i:i + 50]])
+
+
+def load_dataset(data, cache):
+    boxes = {}
+    with open(os.path.join(data, "objects_px.csv")) as f:
+        for row in csv.DictReader(f):
+            boxes.setdefault(row["image"], [])
+            if row["label_name"] == "window":
+                boxes[row["image"]].append(tuple(float(row[k]) for k in ("x_min", "y_min", "x_max", "y_max")))
+    names = sorted(boxes)
+    prep_images(data, names, cache)
+    items = []
+    for n in names:
+        img, orows, ocols = read_raw(os.path.join(cache, n + ".raw"))
+        rows, cols = img.shape[:2]
+        sx, sy = cols / ocols, rows / orows
+        target = np.zeros((rows, cols), dtype=np.float32)
+        for (x0, y0, x1, y1) in boxes[n]:
+            cx, cy, hw, hh = (x0 + x1) / 2 * sx, (y0 + y1) / 2 * sy, (x1 - x0) / 2 * sx * SHRINK, (y1 - y0) / 2 * sy * SHRINK
+            a, b = int(round(cx - hw)), int(round(cx + hw))
+            c, d = int(round(cy - hh)), int(round(cy + hh))
+            target[max(c, 0):max(d, c + 1), max(a, 0):max(b, a + 1)] = 1.0
+        # pad small images to the crop size (replicated border, no window there)
+        pr, pc = max(0, CROP - rows), max(0, CROP - cols)
+        if pr or pc:
+            img = np.pad(img, ((0, pr), (0, pc), (0, 0)), mode="edge")
+            target = np.pad(target, ((0, pr), (0, pc)))
+        items.append((n, torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float(),
+                      torch.from_numpy(target)))
+    return items
+
+
+def sample_batch(items, rng, batch):
+    xs, ys = [], []
+    for _ in range(batch):
+        _, img, tgt = items[rng.randrange(len(items))]
+        s = rng.uniform(0.8, 1.25)  # scale jitter: the engine's long-side normalisation is not exact
+        size = min(int(CROP * s), img.shape[1], img.shape[2])
+        r = rng.randrange(img.shape[1] - size + 1)
+        c = rng.randrange(img.shape[2] - size + 1)
+        x = img[:, r:r + size, c:c + size].unsqueeze(0)
+        y = tgt[r:r + size, c:c + size][None, None]
+        if size != CROP:
+            x = F.interpolate(x, size=(CROP, CROP), mode="bilinear", align_corners=False)
+            y = (F.interpolate(y, size=(CROP, CROP), mode="bilinear", align_corners=False) > 0.5).float()
+        if rng.random() < 0.5:
+            x, y = x.flip(3), y.flip(3)
+        gain, bias = rng.uniform(0.7, 1.3), rng.uniform(-30, 30)
+        x = (x * gain + bias).clamp(0, 255)
+        xs.append(x)
+        ys.append(y)
+    x = (torch.cat(xs) - MEAN) * SCALE
+    return x, torch.cat(ys)
+
+
+def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0):
+    torch.manual_seed(seed)
+    rng = random.Random(seed)
+    net = UNet()
+    opt = torch.optim.Adam(net.parameters(), lr=2e-3)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps, pct_start=0.1)
+    net.train()
+    t0 = time.time()
+    avg = None
+    last = stop_at if 0 < stop_at < steps else steps
+    for step in range(1, last + 1):
+        x, y = sample_batch(items, rng, 8)
+        logits = net(x)
+        loss = F.binary_cross_entropy_with_logits(logits, y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        avg = loss.item() if avg is None else 0.98 * avg + 0.02 * loss.item()
+        if step % 50 == 0 or step == last:
+            print(f"[{tag}] step {step}/{steps} loss {avg:.4f} {time.time() - t0:.0f}s", file=log, flush=True)
+        if checkpoint and step % 250 == 0 and step < last:
+            export(net, checkpoint)  # a usable model if the run has to be stopped early
+            net.train()
+    return net, time.time() - t0
+
+
+def export(net, path):
+    net.eval()  # BatchNorm in eval mode: running statistics, as OpenCV dnn expects
+    net.export_sigmoid = True
+    dummy = torch.zeros(1, 3, 256, 256)
+    torch.onnx.export(net, dummy, path, opset_version=11, input_names=["image"], output_names=["heat"],
+                      dynamic_axes={"image": {2: "h", 3: "w"}, "heat": {2: "h", 3: "w"}})
+    net.export_sigmoid = False
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", required=True, help="cmp_facade_base folder (objects_px.csv, base/)")
+    ap.add_argument("--out", default="resources/models")
+    ap.add_argument("--folds", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=650, help="training steps per model (batch 8): the LR schedule")
+    ap.add_argument("--stop-at", type=int, default=0,
+                    help="stop after this many steps of the --steps schedule (0 = run it all)")
+    ap.add_argument("--seed", type=int, default=17)
+    ap.add_argument("--final", action="store_true", help="also train one model on all images")
+    ap.add_argument("--only-fold", type=int, default=-1, help="train just this fold's model")
+    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "facadelab_windows_cache"))
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)  # Debian's torch starts with 1 thread
+    os.makedirs(args.out, exist_ok=True)
+    log = sys.stdout
+    items = load_dataset(args.data, args.cache)
+    names = [it[0] for it in items]
+    order = list(range(len(names)))
+    random.Random(args.seed).shuffle(order)
+    fold_of = {names[i]: k % args.folds for k, i in enumerate(order)}
+    with open(os.path.join(args.out, "windows_folds.csv"), "w") as f:
+        f.write("image,fold\n")
+        for n in names:
+            f.write(f"{n},{fold_of[n]}\n")
+    print(f"{len(items)} images, {args.folds} folds by image (seed {args.seed})", file=log, flush=True)
+    total = 0.0
+    for k in range(args.folds):
+        if args.only_fold >= 0 and k != args.only_fold:
+            continue
+        train = [it for it in items if fold_of[it[0]] != k]
+        path = os.path.join(args.out, f"windows_fold{k}.onnx")
+        net, secs = train_one(train, args.steps, args.seed + k, log, f"fold {k}", path + ".partial", args.stop_at)
+        total += secs
+        export(net, path)
+        print(f"fold {k}: trained on {len(train)} images in {secs:.0f}s", file=log, flush=True)
+    if args.final:
+        net, secs = train_one(items, args.steps, args.seed + 100, log, "final", None, args.stop_at)
+        total += secs
+        export(net, os.path.join(args.out, "windows.onnx"))
+    print(f"total training wall time {total:.0f}s", file=log, flush=True)
+
+
+if __name__ == "__main__":
+    main()

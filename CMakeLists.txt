@@ -26,7 +26,7 @@ include(cmake/FacadelabWarnings.cmake)
 # Before any target: sanitizer flags apply to everything (cmake/Sanitizers.cmake).
 include(cmake/Sanitizers.cmake)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d flann ml)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d flann ml dnn)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -22,7 +22,8 @@ TokenizerKind tokenizerFromString(const std::string& name) {
   if (name == "dots") return TokenizerKind::Dots;
   if (name == "mser") return TokenizerKind::Mser;
   if (name == "ncc") return TokenizerKind::Ncc;
-  throw OptionError("tokenizer", "unknown tokenizer '" + name + "' (rectangles, dots, mser or ncc)");
+  if (name == "learned") return TokenizerKind::Learned;
+  throw OptionError("tokenizer", "unknown tokenizer '" + name + "' (rectangles, dots, mser, ncc or learned)");
 }
 
 std::string toString(TokenizerKind kind) {
@@ -31,6 +32,7 @@ std::string toString(TokenizerKind kind) {
     case TokenizerKind::Dots: return "dots";
     case TokenizerKind::Mser: return "mser";
     case TokenizerKind::Ncc: return "ncc";
+    case TokenizerKind::Learned: return "learned";
   }
   return "?";
 }
@@ -46,6 +48,10 @@ void LatticeOptions::Check() const {
   require(min_image_side >= 4, "min_image_side", "must be >= 4");
   require(max_image_side >= min_image_side, "max_image_side", "must be >= min_image_side");
   require(rectified_tau_theta > 0 && rectified_tau_theta < 1, "rectified_tau_theta", "must be in (0, 1)");
+  evidence.Check();
+  require(learned_solve_side >= 64 && learned_solve_side <= 4096, "learned_solve_side", "must be in [64, 4096] px");
+  require(tokenizer != TokenizerKind::Learned || window_model || heatmap, "window_model",
+          "the learned tokenizer needs a loaded window model (WindowModel::load) or its heatmap");
 }
 
 // --- constraints ------------------------------------------------------------------------------
@@ -574,6 +580,8 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
                   const JobContext& ctx) {
   LatticeGraph& g = res.graph;
   const int n = g.size();
+  // The window unary of every node, added and edited quads included (window_evidence.h).
+  attachEvidence(g, options.heatmap.get(), options.evidence);
   for (const auto& f : constraints.forbidden) g.removeCandidate(f.from, f.to, f.dir);
   for (int v : constraints.deleted_nodes)
     for (int d = 0; d < 2; ++d) {
@@ -710,14 +718,18 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
                                   std::to_string(options.min_image_side) + "x" +
                                   std::to_string(options.min_image_side));
   // Very large images are processed downscaled; every coordinate is mapped back at the end.
-  const double scale = std::min(1.0, static_cast<double>(options.max_image_side) /
-                                         std::max(image.cols, image.rows));
+  // The learned evidence works at a scale picked from the image (learned_solve_side).
+  const bool learned = options.tokenizer == TokenizerKind::Learned;
+  const double scale = learned ? static_cast<double>(options.learned_solve_side) / std::max(image.cols, image.rows)
+                               : std::min(1.0, static_cast<double>(options.max_image_side) /
+                                                   std::max(image.cols, image.rows));
   cv::Mat work = image;
   LatticeConstraints c = constraints;
-  if (scale < 1.0) {
-    cv::resize(image, work, cv::Size(), scale, scale, cv::INTER_AREA);
-    ctx.warn("image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
-             "; tokenizing at " + std::to_string(work.cols) + "x" + std::to_string(work.rows));
+  if (scale != 1.0) {
+    cv::resize(image, work, cv::Size(), scale, scale, scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    if (!learned)
+      ctx.warn("image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+               "; tokenizing at " + std::to_string(work.cols) + "x" + std::to_string(work.rows));
     for (auto& q : c.added_nodes)
       for (auto& p : q) p *= scale;
     for (auto& [id, q] : c.edited_quads)
@@ -728,7 +740,23 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
   std::vector<Token> tokens;
   TokenKind kind = TokenKind::Point;
   const JobContext tokCtx = ctx.sub(0.0, 0.4);
+  LatticeOptions o = options;
+  double evidenceMs = 0;
+  if (options.window_model && !options.heatmap) {
+    // The model's heatmap: tokens of the learned tokenizer, the unary of any tokenizer.
+    ctx.setStage("window evidence");
+    o.heatmap = std::make_shared<WindowHeatmap>(options.window_model->heatmap(work, options.evidence, tokCtx));
+    evidenceMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  } else if (options.heatmap && scale != 1.0) {
+    o.heatmap = std::make_shared<WindowHeatmap>(options.heatmap->rescaled(scale));  // image -> work
+  }
   switch (options.tokenizer) {
+    case TokenizerKind::Learned:
+      tokens = windowTokens(*o.heatmap, options.evidence);
+      kind = TokenKind::Quad;
+      o.model.gamma = options.evidence.gamma;
+      o.model.beta = options.evidence.beta;
+      break;
     case TokenizerKind::Rectangles:
       tokens = rectangleTokens(work, options.rectangles, tokCtx);
       kind = TokenKind::Quad;
@@ -745,10 +773,12 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
     }
   }
   const double tokMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  LatticeResult res = solveLattice(std::move(tokens), kind, work, options, c, ctx.sub(0.4, 1.0));
+  LatticeResult res = solveLattice(std::move(tokens), kind, work, o, c, ctx.sub(0.4, 1.0));
   res.timings_ms.tokens = tokMs;
+  res.timings_ms.evidence = evidenceMs;
   res.image_size = image.size();
-  if (scale < 1.0) {
+  if (o.heatmap) res.heatmap = std::make_shared<WindowHeatmap>(o.heatmap->rescaled(1.0 / scale));
+  if (scale != 1.0) {
     const double inv = 1.0 / scale;
     for (auto& t : res.graph.tokens) {
       for (auto& p : t.quad) p *= inv;
@@ -805,6 +835,7 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
   }
   for (auto& w : res.windows) back(w.quad);
   for (auto& w : res.detections) back(w.quad);
+  res.heatmap.reset();  // in rectified coordinates; the nodes are in image coordinates now
   return res;
 }
 
@@ -854,6 +885,7 @@ nlohmann::json toJson(const LatticeResult& r) {
                {"trace", r.mcmc.trace}};
   j["timings_ms"] = {{"rectify", r.timings_ms.rectify},
                      {"tokens", r.timings_ms.tokens},
+                     {"evidence", r.timings_ms.evidence},
                      {"graph", r.timings_ms.graph},
                      {"mcmc", r.timings_ms.mcmc}};
   if (!r.message.empty()) j["message"] = r.message;

@@ -19,6 +19,7 @@
 // accepted and flipped.
 #include <array>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,10 +32,13 @@
 #include "engine/lattice/mcmc.h"
 #include "engine/lattice/model.h"
 #include "engine/lattice/tokenizers.h"
+#include "engine/lattice/window_evidence.h"
 
 namespace fl::lattice {
 
-enum class TokenizerKind { Rectangles, Dots, Mser, Ncc };
+// Learned: the window model's heatmap components (window_evidence.h) as quad tokens, and the
+// heatmap as the MRF's per-node unary term.
+enum class TokenizerKind { Rectangles, Dots, Mser, Ncc, Learned };
 TokenizerKind tokenizerFromString(const std::string& name);  // throws OptionError
 std::string toString(TokenizerKind kind);
 
@@ -53,6 +57,18 @@ struct LatticeOptions {
   // weaker is cut out of the best state, its links handed to the stronger (lattice.cpp).
   bool enforce_no_overlap = true;
   double rectified_tau_theta = 0.1;  // §5.3.1: τ_θ on rectified images (discoverLatticeRectified)
+  // Learned window evidence (window_evidence.h). TokenizerKind::Learned needs window_model.
+  std::shared_ptr<const WindowModel> window_model;
+  WindowEvidenceOptions evidence;
+  // The unary source of the MRF (graph.unary), in the coordinates of the tokens solved on:
+  // discoverLattice sets it for the learned tokenizer; a re-solve (solveLattice, LatticeSolver)
+  // passes the previous result's `heatmap` to keep the same model. Null = the thesis's model.
+  std::shared_ptr<const WindowHeatmap> heatmap;
+  // With the learned tokenizer the whole solve runs on the image scaled so its long side is
+  // this many px (up or down; coordinates mapped back): the model's tokens follow the image,
+  // and so must the pixel constants of the pair terms (11x11 XC patches, min sides), or a 4x
+  // copy of a facade would group differently from the original.
+  int learned_solve_side = 1024;  // px, in [64, 4096]
   void Check() const;
 };
 
@@ -85,6 +101,7 @@ struct Window {
 
 struct LatticeTimings {
   double rectify = 0, tokens = 0, graph = 0, mcmc = 0;  // milliseconds
+  double evidence = 0;  // of `tokens`: the window model's forward pass
 };
 
 struct LatticeResult {
@@ -105,6 +122,9 @@ struct LatticeResult {
   // Set by discoverLatticeRectified: the homography image -> rectified the lattice was found
   // under. Every coordinate above is in image coordinates all the same.
   std::optional<geom::Rectification> rectification;
+  // The learned evidence's heatmap in image coordinates (for re-solves: LatticeOptions::heatmap);
+  // null for the other tokenizers and after rectification (it is in rectified coordinates).
+  std::shared_ptr<const WindowHeatmap> heatmap;
 };
 
 // Tokenizes `image` with options.tokenizer and solves. Throws InputError for unusable images

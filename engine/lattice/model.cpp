@@ -614,7 +614,12 @@ double degreeGamma(const LatticeGraph& g) {
 double logPhi(const LatticeGraph& g, const LatticeState& s, int i) {
   const std::size_t k = static_cast<std::size_t>(i);
   const int deg = (s.right[k] >= 0) + (s.left[k] >= 0) + (s.up[k] >= 0) + (s.down[k] >= 0);
-  return -degreeGamma(g) * (4 - deg) + logDeltaLinks(g, i, s.right[k], i, s.left[k], -1.0) +
+  // The window unary per link (window_evidence.h): a quarter of it for each of the node's
+  // links, so each single-edge move of the chain and of the polish sees it (as an
+  // all-or-nothing "has a link" term it only acted on a node's last link, and a non-window
+  // with three good links kept them).
+  const double unary = k < g.unary.size() ? 0.25 * deg * g.unary[k] : 0.0;
+  return unary - degreeGamma(g) * (4 - deg) + logDeltaLinks(g, i, s.right[k], i, s.left[k], -1.0) +
          logDeltaLinks(g, i, s.up[k], i, s.down[k], -1.0);
 }
 

@@ -95,6 +95,10 @@ struct LatticeGraph {
   // Set by buildGraph: the pools `out` was derived from; null once the graph was edited
   // (updateGraph, removeCandidate), then updateGraph recomputes affected nodes in full.
   std::shared_ptr<const CandidatePools> pools;
+  // Per-node window evidence (window_evidence.h, attachEvidence): log Φ(v_i) gains
+  // n_i / 4 x unary[i] (n_i = its links), so linking a node that looks like a window raises the
+  // posterior and linking one that does not lowers it. Empty = the thesis's model (5.2).
+  std::vector<double> unary;
   int size() const { return static_cast<int>(tokens.size()); }
   // log B for the edge from -> to in direction d (candidate list, else computed now).
   double logPairTerm(int from, int to, Dir d) const;
@@ -147,7 +151,7 @@ struct LatticeState {
 
 // γ of eq. 5.2 for the graph's token kind (ModelOptions::gamma or gamma_points).
 double degreeGamma(const LatticeGraph& g);
-// log Φ(v_i) (5.2) and log Ψ for the edge from -> link(from, d) (5.3).
+// log Φ(v_i) (5.2, plus n_i / 4 x graph.unary[i]) and log Ψ for the edge from -> link(from, d) (5.3).
 double logPhi(const LatticeGraph& g, const LatticeState& s, int i);
 double logPsi(const LatticeGraph& g, const LatticeState& s, int from, Dir d);
 // log p(G) up to a constant: sum of log Φ and log Ψ.

@@ -67,7 +67,7 @@ FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const
     std::vector<lat::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
     return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
   }
-  const bool direct = !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
+  const bool direct = o.tokenizer != lat::TokenizerKind::Learned && !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
                       std::max(image.cols, image.rows) <= o.max_image_side;
   if (!direct) {
     // Bad sizes are refused with the engine's message; huge images are downscaled by it.
@@ -88,6 +88,7 @@ FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const
     case lat::TokenizerKind::Dots: tokens = lat::dotTokens(image, o.dots, tc); break;
     case lat::TokenizerKind::Mser: tokens = lat::mserTokens(image, o.mser, tc); break;
     case lat::TokenizerKind::Ncc: tokens = lat::nccTokens(image, o.ncc, tc); break;
+    case lat::TokenizerKind::Learned: break;  // not direct: discoverLattice above
   }
   const double tokMs = msSince(t0);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens");

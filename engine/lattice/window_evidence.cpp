@@ -1,0 +1,264 @@
+#include "engine/lattice/window_evidence.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <mutex>
+
+#include <opencv2/dnn.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/lattice/model.h"
+
+#ifndef FACADELAB_MODELS_DIR
+#define FACADELAB_MODELS_DIR ""
+#endif
+
+namespace fl::lattice {
+
+namespace {
+// The input normalisation of scripts/train_windows.py: (BGR - 127.5) / 64.
+constexpr double kMean = 127.5;
+constexpr double kScale = 1.0 / 64.0;
+// The U-Net pools 3 times (4 levels) and the padded input must survive that exactly; its
+// training crops were 176 px, a multiple of 16: pad to a multiple of 16 as well.
+constexpr int kMultiple = 16;
+constexpr const char* kModelName = "windows.onnx";
+
+double boxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+cv::Rect2d boundingBox(const Token& t) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : t.quad) {
+    x0 = std::min(x0, p.x); y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x); y1 = std::max(y1, p.y);
+  }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+}  // namespace
+
+void WindowEvidenceOptions::Check() const {
+  require(work_side >= 32 && work_side <= 4096, "work_side", "must be in [32, 4096] px");
+  require(threshold > 0 && threshold < 1, "threshold", "must be in (0, 1)");
+  require(shrink > 0.1 && shrink <= 1, "shrink", "must be in (0.1, 1]");
+  for (double t : extra_thresholds) require(t > 0 && t < 1, "extra_thresholds", "must be in (0, 1)");
+  require(min_area >= 1, "min_area", "must be >= 1 px");
+  require(max_tokens >= 1, "max_tokens", "must be >= 1");
+  require(unary_weight >= 0, "unary_weight", "must be >= 0");
+  require(gamma >= 0, "gamma", "must be >= 0");
+  require(beta > 0, "beta", "must be > 0");
+  require(unary_clamp > 0 && unary_clamp < 0.5, "unary_clamp", "must be in (0, 0.5)");
+}
+
+double WindowHeatmap::meanIn(const cv::Rect2d& box) const {
+  if (heat.empty() || integral.empty()) return 0.0;
+  const int x0 = std::clamp(static_cast<int>(std::floor(box.x * scale)), 0, heat.cols);
+  const int y0 = std::clamp(static_cast<int>(std::floor(box.y * scale)), 0, heat.rows);
+  int x1 = std::clamp(static_cast<int>(std::ceil((box.x + box.width) * scale)), 0, heat.cols);
+  int y1 = std::clamp(static_cast<int>(std::ceil((box.y + box.height) * scale)), 0, heat.rows);
+  if (x1 <= x0 || y1 <= y0) {
+    // Thinner than a heat pixel: the pixel under its centre, if inside.
+    if (x0 >= heat.cols || y0 >= heat.rows) return 0.0;
+    x1 = x0 + 1;
+    y1 = y0 + 1;
+  }
+  const double s = integral.at<double>(y1, x1) - integral.at<double>(y0, x1) - integral.at<double>(y1, x0) +
+                   integral.at<double>(y0, x0);
+  return s / (static_cast<double>(x1 - x0) * (y1 - y0));
+}
+
+double WindowHeatmap::windowness(const Token& t, double shrink) const {
+  const cv::Rect2d b = boundingBox(t);
+  const double w = b.width * shrink, h = b.height * shrink;
+  return meanIn({b.x + 0.5 * (b.width - w), b.y + 0.5 * (b.height - h), w, h});
+}
+
+WindowHeatmap WindowHeatmap::rescaled(double factor) const {
+  WindowHeatmap m = *this;
+  m.scale = scale / factor;
+  return m;
+}
+
+struct WindowModel::Impl {
+  std::mutex mutex;
+  cv::dnn::Net net;
+};
+
+WindowModel::~WindowModel() = default;
+
+std::shared_ptr<WindowModel> WindowModel::load(const std::filesystem::path& onnx) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(onnx, ec))
+    throw InputError(onnx.string(), "the window model does not exist (train one with scripts/train_windows.py, "
+                                    "or use --evidence none)");
+  const auto t0 = std::chrono::steady_clock::now();
+  std::shared_ptr<WindowModel> m(new WindowModel());
+  m->impl_ = std::make_unique<Impl>();
+  try {
+    m->impl_->net = cv::dnn::readNetFromONNX(onnx.string());
+  } catch (const cv::Exception& e) {
+    throw InputError(onnx.string(), std::string("OpenCV cannot read the window model: ") + e.what());
+  }
+  if (m->impl_->net.empty()) throw InputError(onnx.string(), "OpenCV read an empty network from the window model");
+  m->impl_->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+  m->impl_->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  m->path_ = onnx;
+  m->load_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return m;
+}
+
+WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOptions& options,
+                                   const JobContext& ctx) const {
+  options.Check();
+  if (image.empty()) throw InputError("image", "the image is empty");
+  cv::Mat bgr;
+  if (image.channels() == 1)
+    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+  else
+    bgr = image;
+  if (bgr.depth() != CV_8U) {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(bgr.reshape(1), &lo, &hi);
+    bgr.convertTo(bgr, CV_8U, hi <= 1.0 ? 255.0 : 1.0);  // float images in [0, 1] or [0, 255]
+  }
+  // The resize of scripts/windows_prep.cpp: long side work_side, rounded sizes.
+  const double s = static_cast<double>(options.work_side) / std::max(bgr.cols, bgr.rows);
+  const cv::Size size(std::max(1, static_cast<int>(bgr.cols * s + 0.5)), std::max(1, static_cast<int>(bgr.rows * s + 0.5)));
+  cv::Mat small;
+  cv::resize(bgr, small, size, 0, 0, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  const int padR = (kMultiple - small.rows % kMultiple) % kMultiple + std::max(0, 2 * kMultiple - small.rows);
+  const int padC = (kMultiple - small.cols % kMultiple) % kMultiple + std::max(0, 2 * kMultiple - small.cols);
+  cv::Mat padded;
+  cv::copyMakeBorder(small, padded, 0, padR, 0, padC, cv::BORDER_REPLICATE);
+  const cv::Mat blob = cv::dnn::blobFromImage(padded, kScale, cv::Size(), cv::Scalar(kMean, kMean, kMean), false, false);
+  ctx.throwIfCancelled();
+  cv::Mat out;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->net.setInput(blob);
+    out = impl_->net.forward();
+  }
+  if (out.dims != 4 || out.size[1] != 1 || out.size[2] != padded.rows || out.size[3] != padded.cols)
+    throw InputError(path_.string(), "the window model's output is not a 1-channel map of its input's size");
+  WindowHeatmap m;
+  m.heat = cv::Mat(padded.rows, padded.cols, CV_32F, out.ptr<float>()).clone()(cv::Rect(0, 0, small.cols, small.rows)).clone();
+  cv::integral(m.heat, m.integral, CV_64F);
+  m.scale = static_cast<double>(small.cols) / bgr.cols;
+  return m;
+}
+
+std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOptions& options) {
+  options.Check();
+  std::vector<Token> all;
+  if (h.heat.empty()) return all;
+  std::vector<double> thresholds{options.threshold};
+  thresholds.insert(thresholds.end(), options.extra_thresholds.begin(), options.extra_thresholds.end());
+  cv::Mat baseLabels;  // components at `threshold`
+  for (std::size_t ti = 0; ti < thresholds.size(); ++ti) {
+    const double t = thresholds[ti];
+    cv::Mat mask = h.heat > t;
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 4, CV_32S);
+    // At a higher threshold only the components that split a base component count (merged
+    // neighbours); a base component that merely shrinks would add a smaller copy of itself.
+    std::vector<int> parent(static_cast<std::size_t>(n), 0), children;
+    if (ti == 0) {
+      baseLabels = labels;
+    } else {
+      for (int r = 0; r < labels.rows; ++r) {
+        const int* l = labels.ptr<int>(r);
+        const int* b = baseLabels.ptr<int>(r);
+        for (int c = 0; c < labels.cols; ++c)
+          if (l[c] > 0) parent[static_cast<std::size_t>(l[c])] = b[c];
+      }
+      int maxBase = 0;
+      for (int k = 1; k < n; ++k) maxBase = std::max(maxBase, parent[static_cast<std::size_t>(k)]);
+      children.assign(static_cast<std::size_t>(maxBase + 1), 0);
+      for (int k = 1; k < n; ++k)
+        if (stats.at<int>(k, cv::CC_STAT_AREA) >= options.min_area) ++children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])];
+    }
+    std::vector<double> sum(static_cast<std::size_t>(n), 0.0);
+    for (int r = 0; r < labels.rows; ++r) {
+      const int* l = labels.ptr<int>(r);
+      const float* v = h.heat.ptr<float>(r);
+      for (int c = 0; c < labels.cols; ++c)
+        if (l[c] > 0) sum[static_cast<std::size_t>(l[c])] += v[c];
+    }
+    for (int k = 1; k < n; ++k) {
+      const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+      if (area < options.min_area) continue;
+      if (ti > 0 && children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])] < 2) continue;
+      const double x = stats.at<int>(k, cv::CC_STAT_LEFT), y = stats.at<int>(k, cv::CC_STAT_TOP);
+      const double w = stats.at<int>(k, cv::CC_STAT_WIDTH), hh = stats.at<int>(k, cv::CC_STAT_HEIGHT);
+      // Grown back around its centre by 1/shrink, heat pixels -> coordinates.
+      const double cx = (x + 0.5 * w) / h.scale, cy = (y + 0.5 * hh) / h.scale;
+      const double W = w / options.shrink / h.scale, H = hh / options.shrink / h.scale;
+      Token tok = tokenFromRect({cx - 0.5 * W, cy - 0.5 * H, W, H}, sum[static_cast<std::size_t>(k)] / area);
+      tok.alignment = tok.score;
+      tok.coverage = 1.0;
+      all.push_back(tok);
+    }
+  }
+  std::stable_sort(all.begin(), all.end(), [](const Token& a, const Token& b) { return a.score > b.score; });
+  std::vector<Token> kept;
+  std::vector<cv::Rect2d> boxes;
+  for (const Token& t : all) {
+    const cv::Rect2d b = boundingBox(t);
+    bool dup = false;
+    for (const auto& k : boxes)
+      if (boxIoU(b, k) > 0.85) {
+        dup = true;
+        break;
+      }
+    if (dup) continue;
+    kept.push_back(t);
+    boxes.push_back(b);
+    if (static_cast<int>(kept.size()) >= options.max_tokens) break;
+  }
+  return kept;
+}
+
+void attachEvidence(LatticeGraph& g, const WindowHeatmap* h, const WindowEvidenceOptions& options) {
+  if (!h || h->heat.empty() || options.unary_weight <= 0) {
+    g.unary.clear();
+    return;
+  }
+  g.unary.assign(static_cast<std::size_t>(g.size()), 0.0);
+  const double c = options.unary_clamp;
+  for (int i = 0; i < g.size(); ++i) {
+    const double p = std::clamp(h->windowness(g.tokens[static_cast<std::size_t>(i)], options.shrink), c, 1.0 - c);
+    g.unary[static_cast<std::size_t>(i)] = options.unary_weight * std::log(p / (1.0 - p));
+  }
+}
+
+std::vector<std::filesystem::path> windowModelSearchPath() {
+  std::vector<std::filesystem::path> out;
+  if (const char* env = std::getenv("FACADELAB_WINDOW_MODEL"); env && *env) out.emplace_back(env);
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec && !exe.empty()) {
+    const std::filesystem::path dir = exe.parent_path();
+    out.push_back(dir / kModelName);
+    out.push_back(dir.parent_path() / "share" / "facadelab" / "models" / kModelName);
+  }
+  if (std::string(FACADELAB_MODELS_DIR).size() > 0) out.push_back(std::filesystem::path(FACADELAB_MODELS_DIR) / kModelName);
+  return out;
+}
+
+std::optional<std::filesystem::path> findWindowModel() {
+  for (const auto& p : windowModelSearchPath()) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec)) return p;
+  }
+  return std::nullopt;
+}
+
+}  // namespace fl::lattice

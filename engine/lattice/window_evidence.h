@@ -1,0 +1,104 @@
+#pragma once
+// Learned window evidence for the lattice (beyond §5.3.1, whose hand-made rectangle hypotheses
+// fail on real photos: railings, cornices and shutter boxes outrank windows). A small U-Net,
+// trained offline on the CMP facade base set (scripts/train_windows.py, resources/models/
+// README.md), predicts per pixel whether it lies inside a window box shrunk to 60 % of its
+// size. It is run with OpenCV's dnn module (no Python at run time) and serves twice:
+//  (a) window hypotheses: the connected components of the thresholded heatmap, grown back by
+//      1/0.6, become quad tokens ranked by their mean heat (windowTokens);
+//  (b) a per-node unary term of the lattice MRF (§5.3.2): each link of a node adds a quarter
+//      of weight x logit(mean heat inside its shrunk box), so the lattice prefers nodes that
+//      look like windows and leaves the rest isolated (attachEvidence, logPhi in model.cpp).
+// The net always sees the image scaled so its long side is `work_side` px (its training
+// scale): the same facade at any resolution gives the same heatmap, so the same windows.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/core/job.h"
+#include "engine/lattice/token.h"
+
+namespace fl::lattice {
+
+struct LatticeGraph;
+
+struct WindowEvidenceOptions {
+  int work_side = 512;          // long side the net sees, px (its training scale, LONG_SIDE)
+  double threshold = 0.5;       // heat above this is window (the net's sigmoid output)
+  double shrink = 0.6;          // the net was trained on window boxes shrunk to 60 %
+  // Hypotheses are also made at these higher thresholds: where two neighbours merged at
+  // `threshold` they separate, and the MRF (B_ovl, §5.3.2) picks one reading per place.
+  std::vector<double> extra_thresholds{0.7};
+  double min_area = 6.0;        // px at the work scale: smaller components are noise
+  int max_tokens = 2000;        // hypotheses kept, best mean heat first
+  double unary_weight = 3.0;    // λ of the MRF unary λ·logit(heat) (0 = off)
+  // The MRF's γ (eq. 5.2) and β (δ, §5.3.2) for learned tokens (discoverLattice): the
+  // tokens are windows already, so a missing link costs more and their size noise (the
+  // heatmap's box edges) less than for §5.3.1's rectangles. CMP, 30 facades held out of the
+  // model's training (2 folds), all lattices' windows F1 at IoU 0.5 (token recall 0.767):
+  //   γ 1.75 β 4 λ 1: 0.615 (P 0.96 R 0.45)   λ 3: 0.635   γ 3 λ 3: 0.765   β 2 λ 3: 0.733
+  //   γ 3 β 2 λ 3: 0.775 (P 0.88 R 0.69)   γ 4 β 1 λ 3: 0.777   γ 5 β 1 λ 5: 0.779
+  double gamma = 3.0;
+  double beta = 2.0;
+  double unary_clamp = 0.02;    // heat clamped to [c, 1 - c] before the logit
+  void Check() const;
+};
+
+// A heatmap and how it maps to the coordinates it is used in: heat pixel (x, y) covers
+// coordinates (x / scale, y / scale).
+struct WindowHeatmap {
+  cv::Mat heat;       // CV_32F in [0, 1]
+  cv::Mat integral;   // CV_64F integral image of heat (cv::integral), for box means
+  double scale = 1.0; // heat pixels per coordinate unit
+  // Mean heat over an axis-aligned box given in coordinates (0 when outside the map).
+  double meanIn(const cv::Rect2d& box) const;
+  // Mean heat over the token's bounding box shrunk by `shrink` around its centre: the region
+  // the net was trained to fill for a true window.
+  double windowness(const Token& t, double shrink) const;
+  // The same map for coordinates scaled by `factor` (the heat is shared, not copied).
+  WindowHeatmap rescaled(double factor) const;
+};
+
+// A loaded ONNX window model. Thread-safe (one forward pass at a time).
+class WindowModel {
+ public:
+  // Throws InputError naming the file when it is missing or OpenCV cannot read it.
+  static std::shared_ptr<WindowModel> load(const std::filesystem::path& onnx);
+  ~WindowModel();
+  // The heatmap of `image` (8-bit, 1, 3 or 4 channels) at the work scale; scale maps image
+  // pixels to heat pixels. Throws InputError for an empty image.
+  WindowHeatmap heatmap(const cv::Mat& image, const WindowEvidenceOptions& options,
+                        const JobContext& ctx = JobContext()) const;
+  const std::filesystem::path& path() const { return path_; }
+  double loadMs() const { return load_ms_; }
+
+ private:
+  WindowModel() = default;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::filesystem::path path_;
+  double load_ms_ = 0;
+};
+
+// Window hypotheses from a heatmap (a): components of heat > threshold (and of each extra
+// threshold), each grown by 1/shrink around its centre, as quad tokens in the heatmap's
+// coordinates; score = alignment = mean heat of the component; near-duplicates (IoU > 0.85)
+// merged; best score first, at most max_tokens.
+std::vector<Token> windowTokens(const WindowHeatmap& heatmap, const WindowEvidenceOptions& options);
+
+// Sets graph.unary (b): per node unary_weight x logit(windowness), for every node (tokens,
+// added and edited quads). A null heatmap or weight 0 clears it (the thesis's model).
+void attachEvidence(LatticeGraph& graph, const WindowHeatmap* heatmap, const WindowEvidenceOptions& options);
+
+// Where the default window model is looked for, in order: $FACADELAB_WINDOW_MODEL, next to
+// the executable, <exe>/../share/facadelab/models (install), the source tree's
+// resources/models (a build that is not installed).
+std::vector<std::filesystem::path> windowModelSearchPath();
+// The first existing file of windowModelSearchPath(), or nullopt.
+std::optional<std::filesystem::path> findWindowModel();
+
+}  // namespace fl::lattice

@@ -31,3 +31,7 @@ if(FACADELAB_BUILD_UI)
   install(FILES ${PROJECT_SOURCE_DIR}/resources/icons/facadelab.svg
           DESTINATION share/icons/hicolor/scalable/apps)
 endif()
+# The learned window model and its fold models (engine/lattice/window_evidence.h finds
+# share/facadelab/models/windows.onnx next to bin/).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/resources/models/ DESTINATION share/facadelab/models
+        FILES_MATCHING PATTERN "*.onnx" PATTERN "*.csv" PATTERN "README.md")

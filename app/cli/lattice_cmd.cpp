@@ -41,8 +41,58 @@ struct LatticeArgs {
   std::string rectify = "none";
   std::vector<int> patch;
   bool rectified = false;
+  std::string evidence = "auto";  // learned | none | auto (learned when the model is found)
+  std::string model;              // window model path ("" = windowModelSearchPath)
+  bool tokenizer_given = false;
   lattice::LatticeOptions options;
 };
+
+// The window model for --evidence (window_evidence.h): null for "none", and, with a clear
+// message on stderr, when the model cannot be found or read: the thesis's §5.3 path then runs.
+std::shared_ptr<const lattice::WindowModel> resolveWindowModel(const std::string& evidence, const std::string& model,
+                                                                std::string* note) {
+  if (evidence == "none") return nullptr;
+  std::filesystem::path path = model;
+  if (path.empty()) {
+    const auto found = lattice::findWindowModel();
+    if (!found) {
+      std::string where;
+      for (const auto& p : lattice::windowModelSearchPath()) where += "\n  " + p.string();
+      *note = "no window model found (looked for" + where +
+              ")\nusing the thesis's evidence (--evidence none); give one with --model FILE.onnx";
+      return nullptr;
+    }
+    path = *found;
+  }
+  try {
+    return lattice::WindowModel::load(path);
+  } catch (const InputError& e) {
+    *note = e.where() + ": " + e.message() + "\nusing the thesis's evidence (--evidence none)";
+    return nullptr;
+  }
+}
+
+// The fold split of scripts/train_windows.py: <model dir>/windows_folds.csv (image,fold).
+std::map<std::string, int> readFolds(const std::filesystem::path& csv) {
+  std::ifstream in(csv);
+  if (!in) throw InputError(csv.string(), "cannot read the fold split (written by scripts/train_windows.py)");
+  std::map<std::string, int> folds;
+  std::string line;
+  std::getline(in, line);  // header
+  int row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    if (line.empty()) continue;
+    const auto comma = line.find(',');
+    try {
+      if (comma == std::string::npos) throw std::invalid_argument(line);
+      folds[line.substr(0, comma)] = std::stoi(line.substr(comma + 1));
+    } catch (const std::exception&) {
+      throw InputError(csv.string() + ":" + std::to_string(row), "expected image,fold; got '" + line + "'");
+    }
+  }
+  return folds;
+}
 
 // --rectify none | auto | x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle).
 std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) {
@@ -70,6 +120,17 @@ std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) 
 
 void runLattice(LatticeArgs& args, const Globals& globals) {
   args.options.tokenizer = lattice::tokenizerFromString(args.tokenizer);
+  std::string evidenceNote;
+  const auto modelT0 = std::chrono::steady_clock::now();
+  args.options.window_model = resolveWindowModel(args.evidence, args.model, &evidenceNote);
+  const double modelMs =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - modelT0).count();
+  if (!evidenceNote.empty()) std::fprintf(stderr, "warning: %s\n", evidenceNote.c_str());
+  // The learned evidence brings its own tokens unless a tokenizer was asked for (then it is
+  // the unary term only); the learned tokenizer without a model falls back to rectangles.
+  if (args.options.window_model && !args.tokenizer_given) args.options.tokenizer = lattice::TokenizerKind::Learned;
+  if (!args.options.window_model && args.options.tokenizer == lattice::TokenizerKind::Learned)
+    args.options.tokenizer = lattice::TokenizerKind::Rectangles;
   const auto corners = parseCorners(args.rectify);  // usage errors before any work
   if (!args.patch.empty()) {
     if (args.patch.size() != 4) throw OptionError("--patch", "expected x,y,w,h (4 integers)");
@@ -108,7 +169,28 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
     }
     job.finish();
   }
-  const nlohmann::json j = lattice::toJson(result);
+  nlohmann::json j = lattice::toJson(result);
+  // "windows": the windows of every accepted lattice, ranked (best lattice first), each with
+  // its lattice index (§5.5: a facade holds several lattices); "detections" is kept as before.
+  j["windows"] = nlohmann::json::array();
+  for (std::size_t i = 0; i < result.detections.size(); ++i) {
+    const lattice::Window& w = result.detections[i];
+    j["windows"].push_back({{"quad", j["detections"][i]["quad"]},
+                            {"node", w.node >= 0 ? nlohmann::json(w.node) : nlohmann::json(nullptr)},
+                            {"inferred", w.inferred},
+                            {"row", w.row},
+                            {"col", w.col},
+                            {"lattice", w.lattice},
+                            {"score", w.node >= 0 ? result.graph.tokens[static_cast<std::size_t>(w.node)].score : 0.0}});
+  }
+  j["evidence"] = {{"kind", args.options.window_model ? "learned" : "none"},
+                   {"tokenizer", lattice::toString(args.options.tokenizer)},
+                   {"model", args.options.window_model ? nlohmann::json(args.options.window_model->path().string())
+                                                       : nlohmann::json(nullptr)},
+                   {"model_load_ms", args.options.window_model ? modelMs : 0.0}};
+  if (!evidenceNote.empty()) j["evidence"]["message"] = evidenceNote;
+  if (result.detections.empty() && result.message.empty()) result.message = "no window found";
+  if (result.detections.empty()) j["message"] = result.message;
   StagedDirectory out(args.out);
   io::writeImage(out.tempPath() / "overlay.png", lattice::drawOverlay(image, result));
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
@@ -126,7 +208,9 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   report["nodes"] = result.graph.size();
   report["edges"] = result.edges.size();
   report["lattices"] = result.lattices.size();
-  report["windows"] = result.windows.size();
+  report["windows"] = result.detections.size();
+  report["best_lattice_windows"] = result.windows.size();
+  report["evidence"] = j["evidence"];
   report["rectification"] = j["rectification"];
   report["mcmc"] = {{"iterations", result.mcmc.iterations},
                     {"accepted", result.mcmc.accepted},
@@ -138,13 +222,16 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   if (result.rectification) report["files"]["rectified"] = "rectified.png";
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "lattice: %d tokens, %zu edges, %zu lattices; best lattice %zu windows -> %s "
+                "lattice (%s evidence): %d tokens, %zu edges, %zu lattices, %zu windows (best lattice %zu) -> %s "
                 "(tokens %.0f ms, graph %.0f ms, MCMC %.0f ms, acceptance %.1f%%)",
-                result.tokens, result.edges.size(), result.lattices.size(), result.windows.size(),
+                args.options.window_model ? "learned" : "thesis", result.tokens, result.edges.size(),
+                result.lattices.size(), result.detections.size(), result.windows.size(),
                 args.out.c_str(), result.timings_ms.tokens, result.timings_ms.graph,
                 result.timings_ms.mcmc, 100.0 * result.mcmc.acceptanceRate());
   std::string text = buf;
   if (!result.message.empty()) text += "\n" + result.message;
+  // Never refuse: an image without windows still gets its lattice.json (0 windows), exit 0.
+  if (result.detections.empty()) std::fprintf(stderr, "warning: %s: %s\n", args.image.c_str(), result.message.c_str());
   emitReport(globals, report, text);
 }
 
@@ -303,6 +390,14 @@ struct EvalArgs {
   double ext_side_support = lattice::RectangleTokenizerOptions{}.ext_side_support;  // ditto
   std::uint64_t seed = 1;
   bool diagnose = false;  // per image: where the truth's neighbour pairs are lost (diagnosePairs)
+  std::string evidence = "none";  // learned | none (eval keeps the thesis's path unless asked)
+  std::string model;              // window model ("" = windowModelSearchPath)
+  int folds = 0;                  // > 0: k-fold by image with <model dir>/windows_fold<k>.onnx
+  std::string tokenizer = "learned";  // with --evidence learned: learned, or rectangles + unary
+  double unary_weight = lattice::WindowEvidenceOptions{}.unary_weight;
+  double threshold = lattice::WindowEvidenceOptions{}.threshold;
+  std::vector<double> extra_thresholds = lattice::WindowEvidenceOptions{}.extra_thresholds;
+  int solve_side = lattice::LatticeOptions{}.learned_solve_side;
 };
 
 // --diagnose: the truth windows' neighbour pairs (the nearest annotated window to the right
@@ -460,6 +555,40 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.model.missing_delta = a.missing_delta;
   o.rectangles.ext_max_gap = a.ext_max_gap;
   o.rectangles.ext_side_support = a.ext_side_support;
+  o.evidence.unary_weight = a.unary_weight;
+  o.evidence.threshold = a.threshold;
+  o.evidence.extra_thresholds = a.extra_thresholds;
+  o.learned_solve_side = a.solve_side;
+  // Learned evidence: one model, or with --folds K the model of each image's held-out fold
+  // (scripts/train_windows.py wrote the split; an image is only scored by a model that never
+  // saw it).
+  std::vector<std::shared_ptr<const lattice::WindowModel>> models;
+  std::map<std::string, int> foldOf;
+  double loadMs = 0;
+  if (a.evidence == "learned") {
+    std::filesystem::path path = a.model;
+    if (path.empty()) {
+      const auto found = lattice::findWindowModel();
+      if (!found) throw InputError("--model", "no window model found; give one with --model FILE.onnx");
+      path = *found;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    if (a.folds > 0) {
+      const std::filesystem::path mdir = std::filesystem::is_directory(path) ? path : path.parent_path();
+      foldOf = readFolds(mdir / "windows_folds.csv");
+      for (int k = 0; k < a.folds; ++k)
+        models.push_back(lattice::WindowModel::load(mdir / ("windows_fold" + std::to_string(k) + ".onnx")));
+    } else {
+      models.push_back(lattice::WindowModel::load(path));
+      if (layout == "cmp")
+        std::fprintf(stderr, "warning: scoring CMP images with one model; use --folds K for numbers on images "
+                             "the model was not trained on\n");
+    }
+    loadMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
+             static_cast<double>(models.size());
+    o.tokenizer = lattice::tokenizerFromString(a.tokenizer);
+  }
+  o.window_model = models.empty() ? nullptr : models.front();
   o.Check();
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
@@ -475,6 +604,15 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   report["work_side"] = a.work_side;
   report["detections"] = a.detections;
   report["rectify"] = a.rectify;
+  report["evidence"] = a.evidence;
+  report["folds"] = a.folds;
+  if (!models.empty()) {
+    report["model"] = models.front()->path().string();
+    report["model_load_ms"] = loadMs;
+    report["tokenizer"] = lattice::toString(o.tokenizer);
+    report["unary_weight"] = o.evidence.unary_weight;
+  }
+  lattice::WindowScore detector;  // the learned tokens at the threshold alone, no lattice
   report["images"] = nlohmann::json::array();
   std::string text = "image            truth  tokR  nodeR  found   tp      P      R     F1    ms\n";
   auto hits = [&](const std::vector<std::array<cv::Point2d, 4>>& quads, const std::vector<cv::Rect2d>& truth) {
@@ -488,6 +626,13 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     return h;
   };
   for (const auto& item : set) {
+    if (a.folds > 0) {
+      const auto f = foldOf.find(item.name);
+      if (f == foldOf.end() || f->second < 0 || f->second >= a.folds)
+        throw InputError(item.name, "not in the fold split of --folds " + std::to_string(a.folds) +
+                                        " (windows_folds.csv): the model may have been trained on it");
+      o.window_model = models[static_cast<std::size_t>(f->second)];
+    }
     const cv::Mat image = io::loadImage(item.image.string());
     const auto t0 = std::chrono::steady_clock::now();
     lattice::LatticeResult r;
@@ -513,6 +658,13 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     for (const auto& l : r.lattices)
       for (int v : l.nodes) nodes.push_back(r.graph.tokens[static_cast<std::size_t>(v)].quad);
     const lattice::WindowScore s = lattice::scoreWindows(quads, item.windows, a.min_iou);
+    if (r.heatmap) {
+      lattice::WindowEvidenceOptions eo = o.evidence;
+      eo.extra_thresholds.clear();
+      std::vector<std::array<cv::Point2d, 4>> dq;
+      for (const auto& t : lattice::windowTokens(*r.heatmap, eo)) dq.push_back(t.quad);
+      detector += lattice::scoreWindows(dq, item.windows, a.min_iou);
+    }
     const int th = hits(tokens, item.windows), nh = hits(nodes, item.windows);
     const int nt = static_cast<int>(item.windows.size());
     total += s;
@@ -561,6 +713,9 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   report["mean_image_f1"] = sumF1 / images;
   report["mean_ms"] = sumMs / images;
   report["rectification_failed"] = rectifyFailed;
+  if (detector.truth > 0)
+    report["detector"] = {{"true_positives", detector.true_positives}, {"found", detector.predicted},
+                          {"precision", detector.precision()}, {"recall", detector.recall()}, {"f1", detector.f1()}};
   char buf[300];
   std::snprintf(buf, sizeof buf,
                 "all %d images (%s, tau %.2f, work side %d, %s lattices, rectify %s): P %.3f R %.3f F1 %.3f "
@@ -570,6 +725,14 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
                 truthAll ? double(tokHit) / truthAll : 0.0, truthAll ? double(nodeHit) / truthAll : 0.0,
                 sumMs / images);
   text += buf;
+  if (!models.empty()) {
+    std::snprintf(buf, sizeof buf,
+                  "learned evidence (%s, %d fold%s, model load %.0f ms): detector alone (heat > %.2f, no lattice) "
+                  "P %.3f R %.3f F1 %.3f\n",
+                  lattice::toString(o.tokenizer).c_str(), std::max(1, a.folds), a.folds > 1 ? "s" : "", loadMs,
+                  o.evidence.threshold, detector.precision(), detector.recall(), detector.f1());
+    text += buf;
+  }
   if (a.diagnose) {
     std::snprintf(buf, sizeof buf,
                   "truth neighbour pairs %d: both tokenized %d, a candidate edge %d, linked in the MAP %d; "
@@ -638,9 +801,29 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     e->add_option("--max-rectangles", a->max_rectangles, "Rectangle hypotheses kept (best mean boundary gradient)")
         ->check(CLI::Range(1, 100000))->capture_default_str();
     e->add_option("--seed", a->seed, "MCMC seed")->capture_default_str();
+    e->add_option("--evidence", a->evidence, "Window evidence: none (the thesis's §5.3) or learned (window model)")
+        ->check(CLI::IsMember({"none", "learned"}))->capture_default_str();
+    e->add_option("--model", a->model, "Window model (ONNX); with --folds, the folder of windows_fold<k>.onnx and "
+                                       "windows_folds.csv (or any file in it)");
+    e->add_option("--folds", a->folds, "k-fold by image: image i is scored by windows_fold<f(i)>.onnx, the model "
+                                       "trained without its fold (windows_folds.csv); implies --evidence learned")
+        ->check(CLI::Range(0, 100))->capture_default_str();
+    e->add_option("--tokenizer", a->tokenizer, "With learned evidence: learned tokens, or rectangles (+ the unary)")
+        ->check(CLI::IsMember({"learned", "rectangles"}))->capture_default_str();
+    e->add_option("--unary-weight", a->unary_weight, "Weight of the learned per-node MRF unary (0 = off)")
+        ->check(CLI::Range(0.0, 100.0))->capture_default_str();
+    e->add_option("--heat-threshold", a->threshold, "Heat threshold of the learned window hypotheses")
+        ->check(CLI::Range(0.01, 0.99))->capture_default_str();
+    e->add_option("--extra-thresholds", a->extra_thresholds, "Further heat thresholds for hypotheses (split merges)")
+        ->delimiter(',');
+    e->add_option("--solve-side", a->solve_side, "Long side of the learned evidence's working image, px")
+        ->check(CLI::Range(64, 4096))->capture_default_str();
     e->add_flag("--diagnose", a->diagnose,
                 "Follow the truth's neighbour pairs through tokens, candidate edges and the MAP state");
-    e->callback([a, &globals] { runEvalLattice(*a, globals); });
+    e->callback([a, &globals] {
+      if (a->folds > 0) a->evidence = "learned";
+      runEvalLattice(*a, globals);
+    });
   }
   // bench lattice: attached to the bench command when it is registered (cli_main.cpp registers
   // bench before lattice).
@@ -687,10 +870,20 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
   cmd->add_option("IMAGE", args->image, "Input image")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
       ->required();
-  cmd->add_option("--tokenizer", args->tokenizer,
-                  "rectangles (windows), dots (synthetic NRTs), mser, or ncc (correlation peaks of --patch)")
+  CLI::Option* tokOpt =
+      cmd->add_option("--tokenizer", args->tokenizer,
+                      "rectangles (windows, §5.3.1), dots (synthetic NRTs), mser, ncc (correlation peaks of --patch) "
+                      "or learned (the window model's heatmap; the default with --evidence learned)")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"rectangles", "dots", "mser", "ncc", "learned"}));
+  cmd->add_option("--evidence", args->evidence,
+                  "Window evidence: learned (a CNN's window heatmap gives the tokens and a per-node MRF unary), "
+                  "none (the thesis's §5.3 rectangles), auto (learned when the model is found)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"rectangles", "dots", "mser", "ncc"}));
+      ->check(CLI::IsMember({"auto", "learned", "none"}));
+  cmd->add_option("--model", args->model,
+                  "Window model (ONNX) for --evidence learned; default: $FACADELAB_WINDOW_MODEL, windows.onnx next "
+                  "to the executable, share/facadelab/models, the source tree's resources/models");
   cmd->add_option("--patch", args->patch, "x,y,w,h: the texel the ncc tokenizer correlates (image pixels)")
       ->delimiter(',')
       ->expected(4);
@@ -717,7 +910,10 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
                   "JSON edits: pinned/forbidden edges, added/deleted nodes, edited quads, "
                   "initial_edges (warm start); see engine/lattice/lattice.h")
       ->check(CLI::ExistingFile);
-  cmd->callback([args, &globals] { runLattice(*args, globals); });
+  cmd->callback([args, tokOpt, &globals] {
+    args->tokenizer_given = tokOpt->count() > 0;
+    runLattice(*args, globals);
+  });
 }
 
 }  // namespace fl::cli

@@ -73,3 +73,15 @@ add_dependencies(facade_cli_test facadelab-cli)
 facadelab_warnings(facade_cli_test)
 add_test(NAME cli.facade_e2e COMMAND facade_cli_test)
 set_tests_properties(cli.facade_e2e PROPERTIES TIMEOUT 600)
+
+# lattice with the learned window evidence: the shipped model on samples/facade, --evidence
+# none and a missing model (the thesis's path), an image without windows (never refused).
+add_executable(lattice_cli_test lattice_cli_test.cpp)
+target_link_libraries(lattice_cli_test PRIVATE nlohmann_json::nlohmann_json
+  opencv_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
+target_compile_definitions(lattice_cli_test PRIVATE FACADELAB_CLI_WORK="${_work}"
+  FACADELAB_CLI="$<TARGET_FILE:facadelab-cli>" FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(lattice_cli_test facadelab-cli)
+facadelab_warnings(lattice_cli_test)
+add_test(NAME cli.lattice_evidence COMMAND lattice_cli_test)
+set_tests_properties(cli.lattice_evidence PROPERTIES TIMEOUT 300)

@@ -1,0 +1,125 @@
+// End-to-end test of `facadelab-cli lattice` with the learned window evidence: the shipped
+// model is found without options, lattice.json "windows" holds the windows of every lattice
+// (checked against the synth truth of samples/facade), `--evidence none` is the thesis's path,
+// a missing model falls back with a warning, and an image without windows is not refused
+// (lattice.json with 0 windows and a message, exit 0, a warning on stderr).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kWork = fs::path(FACADELAB_CLI_WORK) / "lattice_cli";
+const std::string kCli = FACADELAB_CLI;
+const fs::path kSample = fs::path(FACADELAB_SOURCE_DIR) / "samples" / "facade";
+
+int run(const std::string& args, std::string* err = nullptr) {
+  fs::create_directories(kWork);
+  const fs::path errFile = kWork / "stderr.txt";
+  const std::string cmd = "\"" + kCli + "\" -q " + args + " > /dev/null 2> \"" + errFile.string() + "\"";
+  const int rc = std::system(cmd.c_str());
+  if (err) {
+    std::ifstream in(errFile);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *err = ss.str();
+  }
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+nlohmann::json readJson(const fs::path& p) {
+  std::ifstream in(p);
+  EXPECT_TRUE(in.good()) << p;
+  return nlohmann::json::parse(in);
+}
+
+cv::Rect2d boxOf(const nlohmann::json& quad) {
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (const auto& p : quad) {
+    x0 = std::min(x0, p[0].get<double>());
+    y0 = std::min(y0, p[1].get<double>());
+    x1 = std::max(x1, p[0].get<double>());
+    y1 = std::max(y1, p[1].get<double>());
+  }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double i = (a & b).area();
+  return i / (a.area() + b.area() - i);
+}
+
+TEST(LatticeCli, LearnedEvidenceFindsTheSampleFacadeWindows) {
+  const fs::path out = kWork / "sample";
+  fs::remove_all(out);
+  std::string err;
+  ASSERT_EQ(run("lattice \"" + (kSample / "image.png").string() + "\" --seed 1 --out \"" + out.string() + "\"", &err), 0)
+      << err;
+  const nlohmann::json j = readJson(out / "lattice.json");
+  EXPECT_EQ(j["evidence"]["kind"], "learned") << "the shipped model is the default";
+  const nlohmann::json truth = readJson(kSample / "truth.json");
+  // One-to-one greedy matching at IoU 0.5 of "windows" (all lattices) with the true windows.
+  std::vector<cv::Rect2d> t;
+  for (const auto& w : truth["windows"]) t.push_back(boxOf(w["corners"]));
+  std::vector<char> used(t.size(), 0);
+  int tp = 0;
+  for (const auto& w : j["windows"]) {
+    const cv::Rect2d b = boxOf(w["quad"]);
+    for (std::size_t k = 0; k < t.size(); ++k)
+      if (!used[k] && iou(b, t[k]) >= 0.5) {
+        used[k] = 1;
+        ++tp;
+        break;
+      }
+  }
+  const double p = j["windows"].empty() ? 0.0 : double(tp) / static_cast<double>(j["windows"].size());
+  const double r = double(tp) / static_cast<double>(t.size());
+  const double f1 = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
+  std::printf("samples/facade: %zu windows, %d of %zu true, F1 %.3f\n", j["windows"].size(), tp, t.size(), f1);
+  EXPECT_GE(f1, 0.8);
+  for (const auto& w : j["windows"]) EXPECT_TRUE(w.contains("lattice"));
+}
+
+TEST(LatticeCli, NoneAndMissingModelAreTheThesisPath) {
+  const fs::path out = kWork / "none";
+  fs::remove_all(out);
+  const std::string img = "\"" + (kSample / "image.png").string() + "\"";
+  ASSERT_EQ(run("lattice " + img + " --evidence none --out \"" + out.string() + "\""), 0);
+  EXPECT_EQ(readJson(out / "lattice.json")["evidence"]["kind"], "none");
+  EXPECT_EQ(readJson(out / "lattice.json")["evidence"]["tokenizer"], "rectangles");
+  fs::remove_all(out);
+  std::string err;
+  ASSERT_EQ(run("lattice " + img + " --model /nonexistent/w.onnx --out \"" + out.string() + "\"", &err), 0);
+  EXPECT_NE(err.find("/nonexistent/w.onnx"), std::string::npos) << err;
+  EXPECT_EQ(readJson(out / "lattice.json")["evidence"]["kind"], "none");
+}
+
+TEST(LatticeCli, AnImageWithoutWindowsIsNotRefused) {
+  fs::create_directories(kWork);
+  const fs::path img = kWork / "blank.png";
+  cv::imwrite(img.string(), cv::Mat(240, 320, CV_8UC3, cv::Scalar(170, 180, 190)));
+  for (const char* evidence : {"learned", "none"}) {
+    const fs::path out = kWork / (std::string("blank_") + evidence);
+    fs::remove_all(out);
+    std::string err;
+    ASSERT_EQ(run("lattice \"" + img.string() + "\" --evidence " + evidence + " --out \"" + out.string() + "\"", &err), 0)
+        << evidence << ": " << err;
+    EXPECT_NE(err.find("warning"), std::string::npos) << evidence << ": " << err;
+    const nlohmann::json j = readJson(out / "lattice.json");
+    EXPECT_TRUE(j["windows"].empty()) << evidence;
+    EXPECT_TRUE(j.contains("message")) << evidence;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,209 @@
+// Learned window evidence (window_evidence.h): heatmap decoding and the MRF unary on synthetic
+// ground truth (no model needed), and the shipped model (resources/models/windows.onnx) on
+// synthetic facades with known windows: it loads, finds the windows, gives the same windows
+// at 0.5x..4x, and an image without windows is not an error. Timings printed, never asserted.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/core/error.h"
+#include "engine/lattice/evaluate.h"
+#include "engine/lattice/lattice.h"
+#include "engine/lattice/window_evidence.h"
+#include "engine/synth/facade.h"
+#include "engine/synth/render.h"
+
+namespace fl::lattice {
+namespace {
+
+WindowHeatmap heatFrom(const cv::Mat& heat, double scale) {
+  WindowHeatmap h;
+  h.heat = heat;
+  h.scale = scale;
+  cv::integral(h.heat, h.integral, CV_64F);
+  return h;
+}
+
+std::vector<std::array<cv::Point2d, 4>> quadsOf(const std::vector<Window>& ws, double f = 1.0) {
+  std::vector<std::array<cv::Point2d, 4>> q;
+  for (const auto& w : ws) {
+    auto a = w.quad;
+    for (auto& p : a) p *= f;
+    q.push_back(a);
+  }
+  return q;
+}
+
+TEST(WindowEvidence, TokensAreTheShrunkBoxesGrownBack) {
+  // Heat 0.9 on three boxes shrunk to 60 % (heat at half the image scale): the tokens are the
+  // original boxes in image coordinates, best mean heat first.
+  const std::vector<cv::Rect2d> boxes{{40, 40, 50, 70}, {140, 40, 50, 70}, {40, 160, 100, 40}};
+  cv::Mat heat(150, 150, CV_32F, cv::Scalar(0.05));
+  const double s = 0.5;
+  float v = 0.95f;
+  for (const auto& b : boxes) {
+    const cv::Rect2d sh(b.x + 0.2 * b.width, b.y + 0.2 * b.height, 0.6 * b.width, 0.6 * b.height);
+    heat(cv::Rect(cvRound(sh.x * s), cvRound(sh.y * s), cvRound(sh.width * s), cvRound(sh.height * s))).setTo(v);
+    v -= 0.1f;
+  }
+  WindowEvidenceOptions o;
+  o.extra_thresholds.clear();
+  const auto toks = windowTokens(heatFrom(heat, s), o);
+  ASSERT_EQ(toks.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const cv::Rect2d& b = boxes[i];
+    const std::vector<cv::Point2d> truth{b.tl(), {b.x, b.y + b.height}, b.br(), {b.x + b.width, b.y}};
+    EXPECT_GT(polygonIoU({toks[i].quad.begin(), toks[i].quad.end()}, truth), 0.85) << i;
+    EXPECT_NEAR(toks[i].score, 0.95 - 0.1 * static_cast<double>(i), 1e-4);
+  }
+  // Blank heat: no tokens, no error.
+  EXPECT_TRUE(windowTokens(heatFrom(cv::Mat(64, 64, CV_32F, cv::Scalar(0.1)), 1.0), o).empty());
+}
+
+TEST(WindowEvidence, UnaryKeepsNonWindowsOutOfTheLattice) {
+  // A 4x5 grid of equal quads; the heatmap says every quad is a window except one. With a
+  // unary that outweighs what linking a perfect grid node gains (its own and its neighbours'
+  // degree terms, 2 x 1.75 per link, and the δ of missing links: λ 8 x logit(0.02) / 4 = -7.8
+  // per link) the MAP leaves that one isolated; with weight 0 (the thesis's model) it is
+  // linked like the others. (The default λ is a preference, not a veto: chosen on CMP,
+  // window_evidence.h.)
+  cv::Mat image(400, 500, CV_8UC3, cv::Scalar(200, 200, 200));
+  cv::Mat heat(400, 500, CV_32F, cv::Scalar(0.02));
+  std::vector<Token> toks;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const cv::Rect box(60 + 80 * c, 50 + 90 * r, 40, 50);
+      cv::rectangle(image, box, cv::Scalar(60, 60, 60), cv::FILLED);
+      cv::rectangle(image, box, cv::Scalar(20, 20, 20), 3);
+      toks.push_back(tokenFromRect(box));
+      if (!(r == 2 && c == 2)) heat(box).setTo(0.97);
+    }
+  const auto h = std::make_shared<WindowHeatmap>(heatFrom(heat, 1.0));
+  LatticeOptions o;
+  o.heatmap = h;
+  o.mcmc.seed = 3;
+  o.evidence.unary_weight = 16;
+  const LatticeResult with = solveLattice(toks, TokenKind::Quad, image, o, {});
+  ASSERT_EQ(with.graph.unary.size(), toks.size());
+  EXPECT_NEAR(with.graph.unary[12], 16 * std::log(0.02 / 0.98), 1e-9);
+  EXPECT_NEAR(with.graph.unary[0], 16 * std::log(0.97 / 0.03), 1e-4);
+  // log Φ gains a quarter of the unary per link.
+  LatticeState st(static_cast<int>(toks.size()));
+  const double isolated = logPhi(with.graph, st, 0);
+  st.setEdge(0, 1, Dir::Right, 0.0);
+  // (One link, the left one still missing: the δ terms are the missing-vector δ either way.)
+  EXPECT_NEAR(logPhi(with.graph, st, 0) - isolated, 0.25 * with.graph.unary[0] + degreeGamma(with.graph), 1e-9);
+  const auto linked = [](const LatticeResult& r, int v) {
+    const auto& s = r.mcmc.best;
+    const auto k = static_cast<std::size_t>(v);
+    return s.right[k] >= 0 || s.left[k] >= 0 || s.up[k] >= 0 || s.down[k] >= 0;
+  };
+  EXPECT_FALSE(linked(with, 12));
+  int others = 0;
+  for (int v = 0; v < 20; ++v) others += v != 12 && linked(with, v);
+  EXPECT_EQ(others, 19);
+  o.evidence.unary_weight = 0;
+  const LatticeResult without = solveLattice(toks, TokenKind::Quad, image, o, {});
+  EXPECT_TRUE(without.graph.unary.empty());
+  EXPECT_TRUE(linked(without, 12));
+}
+
+// The shipped model (source tree or install), loaded once.
+std::shared_ptr<const WindowModel> shippedModel() {
+  static std::shared_ptr<const WindowModel> m = [] {
+    const auto path = findWindowModel();
+    if (!path) return std::shared_ptr<const WindowModel>();
+    const auto t0 = std::chrono::steady_clock::now();
+    auto model = WindowModel::load(*path);
+    std::printf("window model %s: loaded in %.0f ms\n", path->string().c_str(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    return std::shared_ptr<const WindowModel>(model);
+  }();
+  return m;
+}
+
+TEST(WindowEvidence, ShippedModelIsFound) {
+  ASSERT_TRUE(findWindowModel().has_value()) << "resources/models/windows.onnx is part of the source tree";
+  ASSERT_TRUE(shippedModel());
+  EXPECT_THROW(WindowModel::load("/nonexistent/windows.onnx"), InputError);
+}
+
+struct SynthFacade {
+  cv::Mat image;
+  std::vector<cv::Rect2d> windows;
+};
+
+SynthFacade synthFacade(std::uint64_t seed) {
+  synth::FacadeOptions fo;
+  fo.seed = seed;
+  const synth::FacadeTexture t = synth::generateFacade(fo);
+  SynthFacade f;
+  f.image = synth::toBgr8(t.image);
+  for (const auto& w : t.windows) f.windows.push_back(w.rect);
+  return f;
+}
+
+LatticeOptions learnedOptions() {
+  LatticeOptions o;
+  o.tokenizer = TokenizerKind::Learned;
+  o.window_model = shippedModel();
+  o.mcmc.seed = 1;
+  return o;
+}
+
+TEST(WindowEvidence, ShippedModelFindsSyntheticFacadeWindows) {
+  ASSERT_TRUE(shippedModel());
+  for (std::uint64_t seed : {1, 2}) {
+    const SynthFacade f = synthFacade(seed);
+    const auto t0 = std::chrono::steady_clock::now();
+    const LatticeResult r = discoverLattice(f.image, learnedOptions());
+    const WindowScore s = scoreWindows(quadsOf(r.detections), f.windows, 0.5);
+    std::printf("seed %d %dx%d: %d tokens, %zu lattices, %d/%d windows found (%d found), F1 %.3f, %.0f ms "
+                "(evidence %.0f ms)\n",
+                static_cast<int>(seed), f.image.cols, f.image.rows, r.tokens, r.lattices.size(), s.true_positives,
+                s.truth, s.predicted, s.f1(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
+                r.timings_ms.evidence);
+    EXPECT_GE(s.f1(), 0.8) << "seed " << seed;
+  }
+}
+
+TEST(WindowEvidence, SameWindowsFromHalfToFourTimesTheSize) {
+  ASSERT_TRUE(shippedModel());
+  const SynthFacade f = synthFacade(1);
+  const LatticeResult ref = discoverLattice(f.image, learnedOptions());
+  ASSERT_GE(ref.detections.size(), 10u);
+  std::vector<cv::Rect2d> refBoxes;
+  for (const auto& w : ref.detections) refBoxes.push_back(cv::Rect2d(w.quad[0], w.quad[2]));
+  for (double k : {0.5, 2.0, 4.0}) {
+    cv::Mat big;
+    cv::resize(f.image, big, cv::Size(), k, k, k < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    const LatticeResult r = discoverLattice(big, learnedOptions());
+    // Mapped back to the original's pixels, the windows are the original's (IoU >= 0.7).
+    const WindowScore s = scoreWindows(quadsOf(r.detections, 1.0 / k), refBoxes, 0.7);
+    std::printf("x%.1f (%dx%d): %d windows, %d of the original's %zu at IoU 0.7\n", k, big.cols, big.rows,
+                s.predicted, s.true_positives, refBoxes.size());
+    EXPECT_GE(s.precision(), 0.9) << "x" << k;
+    EXPECT_GE(s.recall(), 0.9) << "x" << k;
+  }
+}
+
+TEST(WindowEvidence, NothingToFindIsNotAnError) {
+  ASSERT_TRUE(shippedModel());
+  const cv::Mat blank(300, 400, CV_8UC3, cv::Scalar(180, 190, 200));
+  LatticeResult r;
+  ASSERT_NO_THROW(r = discoverLattice(blank, learnedOptions()));
+  EXPECT_TRUE(r.detections.empty());
+  EXPECT_FALSE(r.message.empty());
+}
+
+}  // namespace
+}  // namespace fl::lattice

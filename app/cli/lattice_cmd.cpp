@@ -613,6 +613,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     report["unary_weight"] = o.evidence.unary_weight;
   }
   lattice::WindowScore detector;  // the learned tokens at the threshold alone, no lattice
+  int detectorImages = 0;         // images it was measured on (not the rectified ones)
   report["images"] = nlohmann::json::array();
   std::string text = "image            truth  tokR  nodeR  found   tp      P      R     F1    ms\n";
   auto hits = [&](const std::vector<std::array<cv::Point2d, 4>>& quads, const std::vector<cv::Rect2d>& truth) {
@@ -664,6 +665,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
       std::vector<std::array<cv::Point2d, 4>> dq;
       for (const auto& t : lattice::windowTokens(*r.heatmap, eo)) dq.push_back(t.quad);
       detector += lattice::scoreWindows(dq, item.windows, a.min_iou);
+      ++detectorImages;
     }
     const int th = hits(tokens, item.windows), nh = hits(nodes, item.windows);
     const int nt = static_cast<int>(item.windows.size());
@@ -714,7 +716,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   report["mean_ms"] = sumMs / images;
   report["rectification_failed"] = rectifyFailed;
   if (detector.truth > 0)
-    report["detector"] = {{"true_positives", detector.true_positives}, {"found", detector.predicted},
+    report["detector"] = {{"images", detectorImages}, {"true_positives", detector.true_positives}, {"found", detector.predicted},
                           {"precision", detector.precision()}, {"recall", detector.recall()}, {"f1", detector.f1()}};
   char buf[300];
   std::snprintf(buf, sizeof buf,
@@ -727,10 +729,10 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   text += buf;
   if (!models.empty()) {
     std::snprintf(buf, sizeof buf,
-                  "learned evidence (%s, %d fold%s, model load %.0f ms): detector alone (heat > %.2f, no lattice) "
-                  "P %.3f R %.3f F1 %.3f\n",
+                  "learned evidence (%s, %d fold%s, model load %.0f ms): detector alone (heat > %.2f, no lattice, "
+                  "%d unrectified images) P %.3f R %.3f F1 %.3f\n",
                   lattice::toString(o.tokenizer).c_str(), std::max(1, a.folds), a.folds > 1 ? "s" : "", loadMs,
-                  o.evidence.threshold, detector.precision(), detector.recall(), detector.f1());
+                  o.evidence.threshold, detectorImages, detector.precision(), detector.recall(), detector.f1());
     text += buf;
   }
   if (a.diagnose) {

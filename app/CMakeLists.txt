@@ -41,3 +41,7 @@ if(FACADELAB_BUILD_UI)
   install(FILES ${PROJECT_SOURCE_DIR}/resources/facadelab-mime.xml
           DESTINATION ${CMAKE_INSTALL_DATADIR}/mime/packages RENAME facadelab.xml)
 endif()
+# The learned window model and its fold models (engine/lattice/window_evidence.h finds
+# share/facadelab/models/windows.onnx next to bin/).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/resources/models/ DESTINATION share/facadelab/models
+        FILES_MATCHING PATTERN "*.onnx" PATTERN "*.csv" PATTERN "README.md")

@@ -436,15 +436,21 @@ TileGrid tileGrid(const std::vector<cv::Rect2d>& windows, cv::Size size, int mar
   return g;
 }
 
-ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const ScrubOptions& o,
-                        const JobContext& ctx) {
-  o.Check();
+// The photo as 8-bit BGR (grey is expanded); a clear error for anything else.
+static cv::Mat checkedBgr(const cv::Mat& image) {
   if (image.empty()) throw InputError("image", "is empty");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw InputError("image", "must be 8-bit grey or colour");
-  cv::Mat img3;
-  if (image.channels() == 1) cv::cvtColor(image, img3, cv::COLOR_GRAY2BGR);
-  else img3 = image;
+  if (image.channels() == 3) return image;
+  cv::Mat bgr;
+  cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+ScrubResult scrubFacade(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const ScrubOptions& o,
+                        const JobContext& ctx) {
+  o.Check();
+  const cv::Mat img3 = checkedBgr(image);
   for (const auto& w : windows)
     if ((w & cv::Rect2d(0, 0, image.cols, image.rows)).area() <= 0)
       throw InputError("lattice", "has a window outside the image (a lattice of another image?)");
@@ -470,12 +476,7 @@ TileGrid wallTileGrid(const cv::Rect& area, cv::Size size, int tiles_across) {
 
 ScrubResult scrubTiles(const cv::Mat& image, const TileGrid& grid, const ScrubOptions& o, const JobContext& ctx) {
   o.Check();
-  if (image.empty()) throw InputError("image", "is empty");
-  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
-    throw InputError("image", "must be 8-bit grey or colour");
-  cv::Mat img3;
-  if (image.channels() == 1) cv::cvtColor(image, img3, cv::COLOR_GRAY2BGR);
-  else img3 = image;
+  const cv::Mat img3 = checkedBgr(image);
   ScrubResult res;
   res.grid = grid;
   const TileGrid& g = res.grid;

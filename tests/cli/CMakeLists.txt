@@ -75,6 +75,7 @@ target_link_libraries(facade_cli_test PRIVATE nlohmann_json::nlohmann_json
 target_compile_definitions(facade_cli_test PRIVATE FACADELAB_CLI_WORK="${_work}"
   FACADELAB_CLI="$<TARGET_FILE:facadelab-cli>")
 add_dependencies(facade_cli_test facadelab-cli)
+target_include_directories(facade_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 facadelab_warnings(facade_cli_test)
 add_test(NAME cli.facade_e2e COMMAND facade_cli_test)
 set_tests_properties(cli.facade_e2e PROPERTIES TIMEOUT 600)
@@ -98,6 +99,7 @@ target_link_libraries(lattice_cli_test PRIVATE nlohmann_json::nlohmann_json
 target_compile_definitions(lattice_cli_test PRIVATE FACADELAB_CLI_WORK="${_work}"
   FACADELAB_CLI="$<TARGET_FILE:facadelab-cli>" FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(lattice_cli_test facadelab-cli)
+target_include_directories(lattice_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 facadelab_warnings(lattice_cli_test)
 add_test(NAME cli.lattice_evidence COMMAND lattice_cli_test)
 set_tests_properties(cli.lattice_evidence PROPERTIES TIMEOUT 300)

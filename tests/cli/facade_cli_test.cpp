@@ -24,51 +24,26 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/cli/cli_test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 const fs::path kWork = fs::path(FACADELAB_CLI_WORK) / "facade";
 const std::string kCli = FACADELAB_CLI;
 
-// Runs the CLI with `args`; returns the exit code, stderr in `err`.
-int run(const std::string& args, std::string* err = nullptr) {
-  const fs::path errFile = kWork / "stderr.txt";
-  const std::string cmd = "\"" + kCli + "\" -q " + args + " > /dev/null 2> \"" + errFile.string() + "\"";
-  const int rc = std::system(cmd.c_str());
-  if (err) {
-    std::ifstream in(errFile);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *err = ss.str();
-  }
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using fl::clitest::boxOf;
+using fl::clitest::readJson;
+using fl::clitest::rectIou;
 
-nlohmann::json readJson(const fs::path& p) {
-  std::ifstream in(p);
-  EXPECT_TRUE(in.good()) << p;
-  return nlohmann::json::parse(in);
-}
+// Runs the CLI with `args`; returns the exit code, stderr in `err`.
+int run(const std::string& args, std::string* err = nullptr) { return fl::clitest::runCli(kCli, kWork, args, err); }
 
 std::string readText(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-cv::Rect2d boxOf(const nlohmann::json& quad) {
-  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-  for (const auto& p : quad) {
-    x0 = std::min(x0, p[0].get<double>()), x1 = std::max(x1, p[0].get<double>());
-    y0 = std::min(y0, p[1].get<double>()), y1 = std::max(y1, p[1].get<double>());
-  }
-  return {x0, y0, x1 - x0, y1 - y0};
-}
-
-double rectIou(const cv::Rect2d& a, const cv::Rect2d& b) {
-  const double i = (a & b).area();
-  return i / (a.area() + b.area() - i);
 }
 
 double psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {

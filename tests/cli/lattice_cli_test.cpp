@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "tests/cli/cli_test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -24,41 +26,13 @@ const fs::path kWork = fs::path(FACADELAB_CLI_WORK) / "lattice_cli";
 const std::string kCli = FACADELAB_CLI;
 const fs::path kSample = fs::path(FACADELAB_SOURCE_DIR) / "samples" / "facade";
 
-int run(const std::string& args, std::string* err = nullptr) {
-  fs::create_directories(kWork);
-  const fs::path errFile = kWork / "stderr.txt";
-  const std::string cmd = "\"" + kCli + "\" -q " + args + " > /dev/null 2> \"" + errFile.string() + "\"";
-  const int rc = std::system(cmd.c_str());
-  if (err) {
-    std::ifstream in(errFile);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *err = ss.str();
-  }
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using fl::clitest::boxOf;
+using fl::clitest::readJson;
 
-nlohmann::json readJson(const fs::path& p) {
-  std::ifstream in(p);
-  EXPECT_TRUE(in.good()) << p;
-  return nlohmann::json::parse(in);
-}
+int run(const std::string& args, std::string* err = nullptr) { return fl::clitest::runCli(kCli, kWork, args, err); }
 
-cv::Rect2d boxOf(const nlohmann::json& quad) {
-  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-  for (const auto& p : quad) {
-    x0 = std::min(x0, p[0].get<double>());
-    y0 = std::min(y0, p[1].get<double>());
-    x1 = std::max(x1, p[0].get<double>());
-    y1 = std::max(y1, p[1].get<double>());
-  }
-  return {x0, y0, x1 - x0, y1 - y0};
-}
+double iou(const cv::Rect2d& a, const cv::Rect2d& b) { return fl::clitest::rectIou(a, b); }
 
-double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
-  const double i = (a & b).area();
-  return i / (a.area() + b.area() - i);
-}
 
 TEST(LatticeCli, LearnedEvidenceFindsTheSampleFacadeWindows) {
   const fs::path out = kWork / "sample";

@@ -13,6 +13,7 @@
 #include "engine/mosaic/plausibility.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "engine/synth/sequence.h"
+#include "tests/engine/mosaic/sequence_frames.h"
 
 namespace {
 
@@ -27,16 +28,8 @@ synth::SyntheticSequence sequence(std::uint64_t seed, int frames) {
   return synth::generateSequence(so);
 }
 
-std::vector<cv::Mat> framesOf(const synth::SyntheticSequence& s) {
-  std::vector<cv::Mat> f;
-  for (const auto& fr : s.frames) f.push_back(fr.image);
-  return f;
-}
-std::vector<std::string> namesOf(const synth::SyntheticSequence& s) {
-  std::vector<std::string> n;
-  for (const auto& fr : s.frames) n.push_back(fr.name);
-  return n;
-}
+using fl::test::framesOf;
+using fl::test::namesOf;
 
 // Every kept frame registered within `tol` px of the truth, relative to the kept reference
 // frame (which need not be the truth's: the reference is the middle of the longest run of

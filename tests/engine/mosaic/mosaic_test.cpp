@@ -22,6 +22,7 @@
 #include "engine/mosaic/warp.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "engine/synth/sequence.h"
+#include "tests/engine/mosaic/sequence_frames.h"
 
 namespace {
 
@@ -142,16 +143,8 @@ struct Truth {
   double seconds = 0.0;
 };
 
-std::vector<cv::Mat> framesOf(const synth::SyntheticSequence& s) {
-  std::vector<cv::Mat> f;
-  for (const auto& fr : s.frames) f.push_back(fr.image);
-  return f;
-}
-std::vector<std::string> namesOf(const synth::SyntheticSequence& s) {
-  std::vector<std::string> n;
-  for (const auto& fr : s.frames) n.push_back(fr.name);
-  return n;
-}
+using fl::test::framesOf;
+using fl::test::namesOf;
 
 // The Building-A-sized sequence (18 frames 360x240), generated and mosaicked once.
 const Truth& buildingA() {

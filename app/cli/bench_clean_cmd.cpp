@@ -37,6 +37,8 @@ struct BenchCleanArgs {
   bool likelihood_maps = false;
   bool correlation = false;  // bench stage2: also the DFT correlation search
   std::string threshold = "mean";  // bench clean: MAD threshold (MosaicJobOptions::threshold)
+  int mad_tolerance_px = pipeline::MosaicJobOptions{}.mad_tolerance_px;
+  bool plane_align = pipeline::MosaicJobOptions{}.plane_align;
 };
 
 double cpuMs() {
@@ -167,6 +169,8 @@ void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
   opt.seed = a.seed;
   opt.likelihood_maps = a.likelihood_maps;
   opt.mosaic.threshold = a.threshold;
+  opt.mosaic.mad_tolerance_px = a.mad_tolerance_px;
+  opt.mosaic.plane_align = a.plane_align;
   opt.Check();
   std::map<std::string, std::vector<double>> wall, cpu;
   std::vector<double> total, total_cpu;
@@ -340,6 +344,13 @@ void registerBenchCleanCommands(CLI::App* bench, const Globals& globals) {
   clean->add_option("--threshold", args->threshold,
                     "MAD threshold for Ω: mean (§4.1.2) or x84 (X-84 rule)")
       ->check(CLI::IsMember({"mean", "x84"}))
+      ->capture_default_str();
+  clean->add_option("--mad-tolerance", args->mad_tolerance_px,
+                    "MAD tolerant to this much misregistration / parallax (px; 0: the MAD of §4.1.2)")
+      ->check(CLI::Range(0, 10))
+      ->capture_default_str();
+  clean->add_option("--plane-align", args->plane_align,
+                    "Dense alignment of the frames on the dominant plane before the median")
       ->capture_default_str();
   clean->callback([args, &globals] { runBenchClean(*args, globals); });
   CLI::App* stage2 = bench->add_subcommand(

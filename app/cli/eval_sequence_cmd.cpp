@@ -22,6 +22,7 @@
 #include "engine/core/memory.h"
 #include "engine/io/image_io.h"
 #include "engine/pipeline/clean_job.h"
+#include "engine/pipeline/full_resolution.h"
 
 namespace fl::cli {
 
@@ -38,6 +39,10 @@ struct SequenceEvalArgs {
   double memory_budget_gib = 0.0;
   std::int64_t work_max_pixels = pipeline::CleanJobOptions{}.work_max_pixels;
   std::uint64_t seed = 0;
+  bool plane_align = pipeline::MosaicJobOptions{}.plane_align;
+  std::string threshold = "mean";
+  bool mosaic_only = false;
+  int mad_tolerance_px = pipeline::MosaicJobOptions{}.mad_tolerance_px;
 };
 
 struct Walk {
@@ -79,12 +84,66 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["frames"] = seq.frames.size();
     j["frame_size"] = {seq.size().width, seq.size().height};
     pipeline::CleanJobOptions o;
+    o.mosaic.plane_align = a.plane_align;
+    o.mosaic.threshold = a.threshold;
+    o.mosaic.mad_tolerance_px = a.mad_tolerance_px;
     o.likelihood_maps = false;
     o.seed = a.seed;
     o.mosaic.memory_budget = memoryBudgetBytes(a.memory_budget_gib);
     o.mosaic.exposure_compensation = a.exposure != "off";
     o.mosaic.exposure_to_median = a.exposure == "median";
     o.work_max_pixels = a.work_max_pixels;
+    if (a.mosaic_only) {
+      // Registration, median, MAD and Ω only, at the clean job's working resolution: the
+      // quick measurement of what registration changes in Ω.
+      const double ws = pipeline::workingScale(seq.size(), a.work_max_pixels);
+      if (ws < 1.0)
+        for (auto& f : seq.frames) {
+          cv::Mat small;
+          cv::resize(f, small, {}, ws, ws, cv::INTER_AREA);
+          f = small;
+        }
+      o.mosaic.max_mosaic_pixels = std::max(1, static_cast<int>(o.mosaic.max_mosaic_pixels * std::min(1.0, ws * ws)));
+      pipeline::MosaicJobResult m;
+      {
+        CliJob job(globals, "eval sequence " + w.name);
+        m = pipeline::runMosaicJob(seq.frames, seq.names, o.mosaic, job.context());
+        job.finish();
+      }
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      j["ok"] = true;
+      j["mosaic_only"] = true;
+      j["work_scale"] = std::min(1.0, ws);
+      j["registered_frames"] = m.frames.size();
+      j["dropped_frames"] = droppedFramesJson(m.dropped);
+      j["mosaic_size"] = {m.mosaic_size.width, m.mosaic_size.height};
+      j["seconds"] = seconds;
+      j["peak_rss_bytes"] = peakResidentBytes();
+      j["omega_share"] = m.polluted_fraction;
+      j["mad_threshold"] = m.mad_threshold;
+      j["plane_aligned_frames"] = m.plane_aligned_frames;
+      j["plane_region_fraction"] = m.plane_region_fraction;
+      j["plane_align_seconds"] = m.plane_align_seconds;
+      j["plane_shift_px"] = m.plane_shift_px;
+      j["plane_inlier_share"] = m.plane_inlier_share;
+      j["registration_rms_px"] = m.rms_bundle_adjusted_px;
+      if (outDir) {
+        const fs::path d = *outDir / w.name;
+        fs::create_directories(d);
+        io::writeImage(d / "median.png", m.median);
+        io::writeImage(d / "omega.png", m.mask);
+        io::writeImage(d / "mad.png", m.mad_vis);
+      }
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "%s: %zu/%zu frames registered (mosaic only), %.1f s, Ω %.1f%% (MAD threshold %.1f), "
+                    "plane alignment moved %d frames\n",
+                    w.name.c_str(), m.frames.size(), seq.frames.size(), seconds, 100.0 * m.polluted_fraction,
+                    m.mad_threshold, m.plane_aligned_frames);
+      text += line;
+      for (const auto& d : m.dropped) text += "  dropped " + d.name + ": " + d.reason + "\n";
+      return j;
+    }
     pipeline::CleanJobResult r;
     {
       CliJob job(globals, "eval sequence " + w.name);
@@ -110,6 +169,9 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["exposure"] = a.exposure;
     j["work_scale"] = r.work_scale;
     j["registration_rms_px"] = r.mosaic.rms_bundle_adjusted_px;
+    j["mad_threshold"] = r.mosaic.mad_threshold;
+    j["plane_aligned_frames"] = r.mosaic.plane_aligned_frames;
+    j["plane_region_fraction"] = r.mosaic.plane_region_fraction;
     j["timings_ms"] = {{"mosaic", r.mosaic_ms}, {"motion", r.motion_ms}, {"learning", r.learning_ms},
                        {"stage1", r.stage1_ms}, {"stage2", r.stage2_ms}, {"compose", r.compose_ms},
                        {"total", r.total_ms}};
@@ -154,6 +216,9 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
   nlohmann::json report{{"command", "eval sequence"},
                         {"scale", a.scale},
                         {"exposure", a.exposure},
+                        {"plane_align", a.plane_align},
+                        {"threshold", a.threshold},
+                        {"mad_tolerance_px", a.mad_tolerance_px},
                         {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
                         {"walks", nlohmann::json::array()}};
   std::string text;
@@ -198,6 +263,18 @@ void registerSequenceEval(CLI::App& app, const Globals& globals) {
                 "composed at full resolution (0: all at full resolution)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  e->add_option("--plane-align", a->plane_align,
+                "Dense alignment of the frames on the dominant (facade) plane before the median")
+      ->capture_default_str();
+  e->add_option("--threshold", a->threshold, "MAD threshold of Ω: mean (§4.1.2) or x84")
+      ->check(CLI::IsMember({"mean", "x84"}))
+      ->capture_default_str();
+  e->add_option("--mad-tolerance", a->mad_tolerance_px,
+                "MAD tolerant to this much misregistration / parallax (px; 0: the MAD of §4.1.2)")
+      ->check(CLI::Range(0, 10))
+      ->capture_default_str();
+  e->add_flag("--mosaic-only", a->mosaic_only,
+              "Stop after the mosaic (registration, median, MAD, Ω) at the working resolution");
   addMemoryBudgetOption(e, a->memory_budget_gib);
   e->callback([a, &globals] { runEvalSequence(*a, globals); });
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
 
@@ -138,6 +139,68 @@ MedianMad medianMadMosaic(const std::vector<WarpedFrame>& frames, cv::Size mosai
       ctx.publishPreview(out.median, "median (partial)");
     }
   }
+  return out;
+}
+
+cv::Mat tolerantMad(const std::vector<WarpedFrame>& frames, const cv::Mat& median, const cv::Mat& coverage,
+                    int radius, const JobContext& ctx) {
+  if (radius < 0 || radius > 10) throw OptionError("radius", "must be in [0, 10] px");
+  if (frames.empty()) throw InputError("sequence", "no stabilised frames");
+  const int C = median.channels();
+  if (median.depth() != CV_8U || (C != 1 && C != 3) || coverage.size() != median.size())
+    throw InputError("sequence", "median must be 8-bit gray or BGR, the size of the coverage");
+  for (const auto& f : frames)
+    if (f.image.type() != median.type())
+      throw InputError("sequence", "stabilised frames must have the median's type");
+  // The median's range around each pixel; pixels no frame saw do not widen it (0 would make a
+  // dark range at the mosaic's border).
+  cv::Mat imaged = coverage > 0;
+  cv::Mat lo, hi;
+  {
+    const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, {2 * radius + 1, 2 * radius + 1});
+    cv::Mat forMin = median.clone(), forMax = median.clone();
+    forMin.setTo(cv::Scalar::all(255), ~imaged);
+    cv::erode(forMin, lo, k);
+    cv::dilate(forMax, hi, k);
+  }
+  const int N = static_cast<int>(frames.size());
+  cv::Mat out(median.size(), CV_32F, cv::Scalar(0));
+  ctx.setProgress(0.0, "tolerant MAD");
+  cv::parallel_for_(cv::Range(0, median.rows), [&](const cv::Range& rows) {
+    std::vector<float> d(static_cast<std::size_t>(N) * C);
+    std::vector<int> active;
+    for (int y = rows.start; y < rows.end; ++y) {
+      if (ctx.stopRequested()) return;
+      active.clear();
+      for (int f = 0; f < N; ++f)
+        if (y >= frames[f].roi.y && y < frames[f].roi.y + frames[f].roi.height) active.push_back(f);
+      const unsigned char* l = lo.ptr<unsigned char>(y);
+      const unsigned char* h = hi.ptr<unsigned char>(y);
+      float* o = out.ptr<float>(y);
+      for (int x = 0; x < median.cols; ++x) {
+        int n = 0;
+        for (const int f : active) {
+          const WarpedFrame& wf = frames[f];
+          const int lx = x - wf.roi.x;
+          if (lx < 0 || lx >= wf.roi.width) continue;
+          const int ly = y - wf.roi.y;
+          if (!wf.mask.ptr<unsigned char>(ly)[lx]) continue;
+          const unsigned char* px = wf.image.ptr<unsigned char>(ly) + lx * C;
+          for (int c = 0; c < C; ++c) {
+            const int v = px[c], a = l[x * C + c], b = h[x * C + c];
+            d[static_cast<std::size_t>(c) * N + n] = static_cast<float>(v < a ? a - v : (v > b ? v - b : 0));
+          }
+          ++n;
+        }
+        if (n == 0) continue;
+        float sum = 0.0f;
+        for (int c = 0; c < C; ++c) sum += medianInPlace(d.data() + static_cast<std::size_t>(c) * N, n);
+        o[x] = sum;
+      }
+    }
+  });
+  ctx.throwIfCancelled();
+  ctx.setProgress(1.0, "tolerant MAD");
   return out;
 }
 

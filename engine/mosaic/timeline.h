@@ -40,4 +40,14 @@ struct MedianMad {
 MedianMad medianMadMosaic(const std::vector<WarpedFrame>& frames, cv::Size mosaic_size,
                           const JobContext& ctx);
 
+// The MAD with a tolerance for misregistration and parallax of `radius` px: each value's
+// deviation is its distance to the range the median takes within radius px, per channel
+// (0 inside [min, max] of the median's (2r+1)^2 neighbourhood), then the median over the
+// timeline, summed over channels. A window edge shifted by a pixel or two between frames (a
+// slight misregistration or an ornament standing out of the wall, §4.1.2) then has a small
+// MAD; an occluder, whose colour is nowhere near, keeps its MAD. radius 0: the plain MAD.
+// Same layout as MedianMad::mad; `median` and `coverage` from medianMadMosaic.
+cv::Mat tolerantMad(const std::vector<WarpedFrame>& frames, const cv::Mat& median, const cv::Mat& coverage,
+                    int radius, const JobContext& ctx);
+
 }  // namespace fl::mosaic

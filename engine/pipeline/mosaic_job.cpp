@@ -12,6 +12,7 @@
 #include "engine/geometry/rectify.h"
 #include "engine/mosaic/bundle_adjust.h"
 #include "engine/mosaic/lens.h"
+#include "engine/mosaic/plane_align.h"
 #include "engine/mosaic/pollution.h"
 #include "engine/mosaic/registration.h"
 #include "engine/mosaic/timeline.h"
@@ -34,6 +35,8 @@ void MosaicJobOptions::Check() const {
   require(ba_loss_scale_px > 0.0, "ba_loss_scale_px", "must be > 0 px");
   require(ba_span >= 1 && ba_span <= 16, "ba_span", "must be in [1, 16] frames");
   require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
+  require(mad_tolerance_px >= 0 && mad_tolerance_px <= 10, "mad_tolerance_px", "must be in [0, 10] px");
+  require(plane_align_scale > 0.05 && plane_align_scale <= 1.0, "plane_align_scale", "must be in (0.05, 1]");
 }
 
 namespace {
@@ -92,8 +95,11 @@ void dropOversizedFrames(mosaic::SequenceRegistration& reg, std::vector<cv::Mat>
 
 void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const JobContext& ctx) {
   // 3) Timelines: median and MAD (§4.1.2).
-  mosaic::MedianMad mm = mosaic::medianMadMosaic(r.warped, r.mosaic_size, ctx.sub(0.0, 0.9));
+  mosaic::MedianMad mm = mosaic::medianMadMosaic(
+      r.warped, r.mosaic_size, ctx.sub(0.0, options.mad_tolerance_px > 0 ? 0.6 : 0.9));
   ctx.throwIfCancelled();
+  if (options.mad_tolerance_px > 0)
+    mm.mad = mosaic::tolerantMad(r.warped, mm.median, mm.coverage, options.mad_tolerance_px, ctx.sub(0.6, 0.9));
 
   // 4) Omega: MAD outliers + majority smoothing.
   ctx.sub(0.9, 1.0).setProgress(0.0, "mask");
@@ -207,7 +213,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
 
   // 2) Mosaic geometry and stabilised frames W_t. A frame whose footprint blows the canvas up
   //    past max_mosaic_pixels (an oblique first or last frame) is dropped, largest first.
-  const JobContext warping = ctx.sub(0.5, 0.62);
+  const JobContext warping = ctx.sub(0.5, 0.58);
   warping.setProgress(0.0, "warping");
   dropOversizedFrames(reg, kin, knm, refined, in[0].size(), options.max_mosaic_pixels, ctx);
   const int N = static_cast<int>(kin.size());
@@ -237,6 +243,26 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                    : mosaic::estimateExposure(warped, reg.reference);
     for (int t = 0; t < N; ++t) mosaic::compensateExposure(warped[t], exposure[t]);
   }
+  // 2b) Dense alignment on the dominant plane: what the sparse chain left (matches on the
+  //     ground, ornaments, side walls pull each pair's homography off the facade) is flagged
+  //     as pollution at every window edge otherwise (§4.1.2).
+  std::vector<geom::Homography> toMosaic = geo.to_mosaic;
+  if (options.plane_align && N >= 3) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mosaic::PlaneAlignOptions pa;
+    pa.scale = options.plane_align_scale;
+    const mosaic::PlaneAlignResult al = mosaic::alignToDominantPlane(
+        warped, kin, geo.to_mosaic, exposure, geo.size, pa, budget, ctx.sub(0.58, 0.62));
+    toMosaic = al.to_mosaic;
+    r.plane_aligned_frames = al.corrected;
+    r.plane_shift_px = al.shift_px;
+    r.plane_inlier_share = al.inlier_share;
+    r.plane_region_fraction = al.region_fraction;
+    r.plane_align_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ctx.info("plane alignment: " + std::to_string(al.corrected) + " of " + std::to_string(N) +
+             " frames moved onto the facade plane (" + std::to_string(int(100.0 * al.region_fraction + 0.5)) +
+             " % of the mosaic agrees across frames)");
+  }
   ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
 
   // 3) + 4) Timelines: median, MAD and Ω (§4.1.2).
@@ -253,7 +279,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   for (int t = 0; t < N; ++t) {
     FrameRegistration& f = r.frames[t];
     f.name = knm[t];
-    f.to_mosaic = geo.to_mosaic[t];
+    f.to_mosaic = toMosaic[t];
     f.to_mosaic_refined = geom::normalized(geom::translation(geo.offset.x, geo.offset.y) * refined[t]);
     // Pair with the previous frame (t-1, t); frame 0 reports its pair with frame 1.
     const auto& p = reg.pairs[t == 0 ? 0 : t - 1];

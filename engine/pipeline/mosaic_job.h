@@ -42,12 +42,23 @@ struct MosaicJobOptions {
   std::string estimator = "ransac";  // "ransac" (§4.1.1) | "magsac" (OpenCV USAC MAGSAC++)
   std::string threshold = "mean";  // MAD threshold: "mean" (§4.1.2) | "x84"
   int majority_size = 5;           // majority filter window for Omega (§4.1.2)
+  // MAD tolerant to this much misregistration / parallax (px; mosaic::tolerantMad): a value's
+  // deviation is its distance to the median's range within the radius. 0: the MAD of §4.1.2.
+  int mad_tolerance_px = 0;
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   // The gains against the consensus of all frames (estimateExposureToMedian) rather than
   // chained from neighbour to neighbour (estimateExposure): on real walks the chain drifts and
   // the drift is flagged as pollution.
   bool exposure_to_median = true;
   bool keep_warped = true;         // return the stabilised frames W_t (later stages need them)
+  // Dense alignment of every W_t to the consensus on the dominant plane (tracks on the pixels
+  // whose timelines agree: the facade, not the ground or side walls; engine/mosaic/plane_align)
+  // after the exposure gains, before the median; the mosaic is scaled by plane_align_scale for
+  // it. Off by default: it brings synthetic frames a few px off back within tenths of a pixel,
+  // but on the real walks (Sceaux, Herz-Jesu P8/P25) it moved Ω by < 1 point for 2-9 s
+  // (docs/benchmarks.md): what is left there is parallax, not a plane a few pixels off.
+  bool plane_align = false;
+  double plane_align_scale = 0.5;
   // §4.1.1 footnote: the frames "affinely rectified". Off by default: the vanishing points of
   // the reference frame (engine/geometry/rectify: LSD segments, RANSAC) give a homography R
   // that maps the facade's horizontal and vertical edges to the mosaic axes; every frame's
@@ -108,6 +119,13 @@ struct MosaicJobResult {
   int ba_iterations = 0;
   double ba_seconds = 0.0;
   std::vector<cv::Vec3d> exposure;          // per frame, BGR gain removed before the median
+  // Dense plane alignment (options.plane_align): frames it moved, each frame's total corner
+  // shift (mosaic px) and the share of its tracks the last correction fits, the plane region's share.
+  int plane_aligned_frames = 0;
+  std::vector<double> plane_shift_px;
+  std::vector<double> plane_inlier_share;
+  double plane_region_fraction = 0.0;
+  double plane_align_seconds = 0.0;
   std::vector<mosaic::WarpedFrame> warped;  // W_t cropped to their ROIs (if keep_warped)
   // The undistorted frames the homographies refer to (empty when k1 = k2 = 0: the input).
   std::vector<cv::Mat> undistorted;

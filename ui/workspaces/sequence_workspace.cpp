@@ -614,6 +614,14 @@ void SequenceWorkspace::updateResultInfo() {
           .arg(formatDuration(r.mosaic_ms / 1000.0), formatDuration(r.learning_ms / 1000.0),
                formatDuration(r.stage1_ms / 1000.0), formatDuration(r.stage2_ms / 1000.0),
                formatDuration(r.total_ms / 1000.0)));
+  // The frames the job left out, each with its reason (the log has them too, but scrolls away).
+  if (!r.mosaic.dropped.empty()) {
+    QString dropped = tr("<br><b>Dropped %n frame(s)</b>", nullptr, static_cast<int>(r.mosaic.dropped.size()));
+    for (const auto& d : r.mosaic.dropped)
+      dropped += tr("<br>%1: %2").arg(QString::fromStdString(d.name).toHtmlEscaped(),
+                                      QString::fromStdString(d.reason).toHtmlEscaped());
+    result_->setText(result_->text() + dropped);
+  }
 }
 
 void SequenceWorkspace::updateLegend() {

@@ -32,6 +32,13 @@ facadelab_warnings(cli_output_test)
 add_test(NAME cli.mosaic_outputs_match_truth COMMAND cli_output_test)
 set_tests_properties(cli.mosaic_outputs_match_truth PROPERTIES FIXTURES_REQUIRED cli_mosaic)
 
+# eval sequence --mosaic-only on a synthetic walk (WALK/images/), with and without the plane
+# alignment and the tolerant MAD.
+add_test(NAME cli.eval_sequence_mosaic_only
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/work_eval_sequence
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_sequence_e2e.cmake)
+set_tests_properties(cli.eval_sequence_mosaic_only PROPERTIES TIMEOUT ${_job_timeout})
+
 # A corrupt frame: exit 1, the message names the file, no output directory is created.
 add_test(NAME cli.mosaic_corrupt_frame
   COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}

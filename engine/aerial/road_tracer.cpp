@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -513,8 +514,12 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
       lostCount = 0;
       newLineage = true;
       ++result.reinitialisations;
-      ctx.warn("trace: lost the road near t = " + std::to_string(st.t) +
-               " s; particles re-distributed around the GPS position");
+      // A time a user can find in the track: the fix's clock time and the time into the track
+      // (raw epoch seconds mean nothing to a reader).
+      char into[32];
+      std::snprintf(into, sizeof into, "%.0f s", st.t - steps[0].t);
+      ctx.warn("trace: lost the road at " + io::formatIsoTime(st.t) + " (" + into +
+               " into the track); particles re-distributed around the GPS position");
     } else if (s > 0) {
       const Step& prev = steps[s - 1];
       const double dt = st.t - prev.t;

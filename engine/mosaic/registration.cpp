@@ -16,6 +16,7 @@
 
 #include "engine/core/error.h"
 #include "engine/core/memory.h"
+#include "engine/mosaic/feature_types.h"
 
 namespace fl::mosaic {
 
@@ -26,6 +27,8 @@ FeatureType parseFeatureType(const std::string& name) {
 }
 
 std::string toString(FeatureType type) { return type == FeatureType::Orb ? "orb" : "akaze"; }
+
+std::vector<std::string> featureTypeNames() { return {toString(FeatureType::Orb), toString(FeatureType::Akaze)}; }
 
 void RegistrationOptions::Check() const {
   require(max_features >= 50 && max_features <= 100000, "max_features",

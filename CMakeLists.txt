@@ -60,6 +60,7 @@ endif()
 
 add_subdirectory(engine)
 if(FACADELAB_BUILD_UI)
+  add_subdirectory(render)  # the Qt-free VTK scene (editor and CLI)
   add_subdirectory(ui)
 endif()
 add_subdirectory(app)

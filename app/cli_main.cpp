@@ -20,21 +20,18 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", globals.quiet, "No progress output");
   app.fallthrough();
 
-  registerSynthCommands(app, globals);
-  registerMosaicCommand(app, globals);
-  registerBenchCommand(app, globals);
-  registerBenchSuite(app, globals);  // after bench: adds `bench all` to it
-  registerAerialCommands(app, globals);
-  registerLatticeCommands(app, globals);
-  registerCleanCommand(app, globals);
-  registerSemanticsCommands(app, globals);
-  registerModelCommands(app, globals);
-  registerBenchModelCommand(app, globals);  // after registerBenchCommand: adds `bench model`
-  registerSceneSemanticsCommands(app, globals);
-  registerFacadeCommand(app, globals);
-  registerSemanticsEval(app, globals);  // after registerLatticeCommands: adds to `eval`
-  registerAerialEval(app, globals);
-  registerSequenceEval(app, globals);   // eval sequence
+  // Every command module, once; groups shared by several (bench, eval) are got-or-created by
+  // whichever registers first (command_groups.h), so the order is only that of --help.
+  using Register = void (*)(CLI::App&, const Globals&);
+  static constexpr Register kModules[] = {
+      registerSynthCommands,  registerMosaicCommand,      registerCleanCommand,
+      registerAerialCommands, registerLatticeCommands,    registerSemanticsCommands,
+      registerSceneSemanticsCommands,                     registerFacadeCommand,
+      registerModelCommands,  registerBenchCommand,       registerBenchSuite,
+      registerBenchModelCommand,                          registerSemanticsEval,
+      registerAerialEval,     registerSequenceEval,
+  };
+  for (Register add : kModules) add(app, globals);
 
   try {
     app.parse(argc, argv);

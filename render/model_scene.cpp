@@ -1,4 +1,4 @@
-#include "ui/views/model_scene.h"
+#include "render/model_scene.h"
 
 #include <algorithm>
 #include <chrono>
@@ -33,7 +33,7 @@
 #include "engine/core/error.h"
 #include "engine/model/export.h"
 
-namespace fl::ui {
+namespace fl::render {
 
 namespace {
 
@@ -409,4 +409,4 @@ cv::Mat renderModelsOffscreen(const std::vector<model::BuildingModel>& models,
   return bgr;
 }
 
-}  // namespace fl::ui
+}  // namespace fl::render

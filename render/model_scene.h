@@ -13,7 +13,7 @@
 
 class vtkRenderer;
 
-namespace fl::ui {
+namespace fl::render {
 
 // A planned camera (§3.1): where it stands and where it looks, in the footprints' metres.
 struct CameraMarker {
@@ -89,4 +89,4 @@ struct RenderTiming {
 RenderTiming timeRenderOffscreen(const std::vector<model::BuildingModel>& models, cv::Size size,
                                  int frames);
 
-}  // namespace fl::ui
+}  // namespace fl::render

@@ -5,17 +5,6 @@ set(CMAKE_AUTORCC ON)
 # The only place with QObject; the engine is linked as plain C++ libraries.
 file(GLOB_RECURSE _ui_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
-# The 3D scene (VTK, Qt-free) is its own library: the editor's 3D view and the CLI's
-# `export-model --screenshot` share it.
-list(FILTER _ui_sources EXCLUDE REGEX "/views/model_scene\\.(h|cpp)$")
-add_library(facadelab_model_scene STATIC views/model_scene.cpp views/model_scene.h)
-set_target_properties(facadelab_model_scene PROPERTIES AUTOMOC OFF AUTORCC OFF)
-target_include_directories(facadelab_model_scene PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(facadelab_model_scene PUBLIC facadelab::model opencv_core
-  PRIVATE opencv_imgproc VTK::CommonCore VTK::CommonDataModel VTK::RenderingCore
-          VTK::RenderingOpenGL2)
-vtk_module_autoinit(TARGETS facadelab_model_scene MODULES VTK::RenderingCore VTK::RenderingOpenGL2)
-facadelab_warnings(facadelab_model_scene)
 add_library(facadelab_ui STATIC ${_ui_sources} ${PROJECT_SOURCE_DIR}/resources/facadelab.qrc)
 add_library(facadelab::ui ALIAS facadelab_ui)
 target_include_directories(facadelab_ui PUBLIC ${PROJECT_SOURCE_DIR})

@@ -14,7 +14,9 @@
 #include <opencv2/core/utility.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "engine/core/error.h"
+#include "engine/mosaic/feature_types.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "engine/synth/sequence.h"
 
@@ -207,8 +209,7 @@ void runBenchMosaic(const BenchArgs& a, const Globals& globals) {
 void registerBenchCleanCommands(CLI::App* bench, const Globals& globals);  // bench_clean_cmd.cpp
 
 void registerBenchCommand(CLI::App& app, const Globals& globals) {
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks (tables of stage timings)");
-  bench->require_subcommand(1);
+  CLI::App* bench = benchCommand(app);
   auto args = std::make_shared<BenchArgs>();
   CLI::App* mosaic = bench->add_subcommand(
       "mosaic",
@@ -222,7 +223,7 @@ void registerBenchCommand(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   mosaic->add_option("--seed", args->seed, "Seed of the synthetic sequence")->capture_default_str();
   mosaic->add_option("--features", args->features, "orb or akaze")
-      ->check(CLI::IsMember({"orb", "akaze"}))
+      ->check(CLI::IsMember(fl::mosaic::featureTypeNames()))
       ->capture_default_str();
   mosaic->add_flag("--no-refine", args->no_refine, "Skip the refinement pass");
   mosaic->add_flag("--issue-configs", args->issue_configs,

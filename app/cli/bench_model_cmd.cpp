@@ -17,10 +17,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "engine/core/error.h"
 #include "engine/model/export.h"
 #ifdef FACADELAB_HAVE_VTK
-#include "ui/views/model_scene.h"
+#include "render/model_scene.h"
 #endif
 
 namespace fl::cli {
@@ -106,7 +107,7 @@ void runBenchModel(const BenchModelArgs& a, const Globals& globals) {
   std::string text;
   char line[256];
 #ifdef FACADELAB_HAVE_VTK
-  const ui::RenderTiming t = ui::timeRenderOffscreen(models, {w, h}, a.frames);
+  const render::RenderTiming t = render::timeRenderOffscreen(models, {w, h}, a.frames);
   const double med = median(t.frame_ms);
   const double worst = *std::max_element(t.frame_ms.begin(), t.frame_ms.end());
   report["render"] = {{"size", {w, h}}, {"renderer", t.renderer}, {"actors", t.actors},
@@ -160,11 +161,11 @@ void runBenchModel(const BenchModelArgs& a, const Globals& globals) {
 }  // namespace
 
 void registerBenchModelCommand(CLI::App& app, const Globals& globals) {
-  CLI::App* bench = app.get_subcommand("bench");
+  CLI::App* bench = benchCommand(app);
   auto args = std::make_shared<BenchModelArgs>();
   CLI::App* cmd = bench->add_subcommand(
       "model",
-      "Issue-7 numbers: software-GL frame time of a textured campus in the editor's VTK scene "
+      "Software-GL frame time of a textured campus in the editor's VTK scene "
       "(offscreen, needs an X display: xvfb-run) and the export time of one textured building");
   cmd->add_option("--buildings", args->buildings, "Buildings")->capture_default_str();
   cmd->add_option("--texture-width", args->texture_width, "Texture width")->capture_default_str();

@@ -20,6 +20,7 @@
 
 #include "app/cli/bench_workloads.h"
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "engine/core/error.h"
 
 namespace fl::cli {
@@ -172,7 +173,7 @@ void runSuite(const SuiteArgs& a, const Globals& globals) {
 }  // namespace
 
 void registerBenchSuite(CLI::App& app, const Globals& globals) {
-  CLI::App* bench = app.get_subcommand("bench");  // registerBenchCommand (bench_cmd.cpp) made it
+  CLI::App* bench = benchCommand(app);
   auto args = std::make_shared<SuiteArgs>();
   CLI::App* all = bench->add_subcommand(
       "all",

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "app/cli/semantics_output.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -276,12 +277,8 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--bases", a->job.scrub_options.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
   cmd->callback([a, &globals] { runFacade(*a, globals); });
 
-  CLI::App* bench = nullptr;
-  try {
-    bench = app.get_subcommand("bench");
-  } catch (const CLI::OptionNotFound&) {
-  }
-  if (bench) {
+  CLI::App* bench = benchCommand(app);
+  {
     auto repeat = std::make_shared<int>(3);
     auto seed = std::make_shared<std::uint64_t>(3);
     auto* b = bench->add_subcommand(

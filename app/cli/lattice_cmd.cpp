@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "app/cli/eval_datasets.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -827,14 +828,9 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
       runEvalLattice(*a, globals);
     });
   }
-  // bench lattice: attached to the bench command when it is registered (cli_main.cpp registers
-  // bench before lattice).
-  CLI::App* bench = nullptr;
-  try {
-    bench = app.get_subcommand("bench");
-  } catch (const CLI::OptionNotFound&) {
-  }
-  if (bench) {
+  // bench lattice.
+  CLI::App* bench = benchCommand(app);
+  {
     auto sides = std::make_shared<std::vector<int>>(std::vector<int>{800, 1024});
     auto repeat = std::make_shared<int>(3);
     auto seed = std::make_shared<std::uint64_t>(9);

@@ -17,7 +17,7 @@
 #include "engine/io/image_io.h"
 #include "engine/model/export.h"
 #ifdef FACADELAB_HAVE_VTK
-#include "ui/views/model_scene.h"
+#include "render/model_scene.h"
 #endif
 
 namespace fl::cli {
@@ -138,7 +138,7 @@ void runExportModel(const ModelArgs& args, const Globals& globals) {
   if (!args.screenshot.empty()) {
 #ifdef FACADELAB_HAVE_VTK
     const auto s0 = std::chrono::steady_clock::now();
-    shot = ui::renderModelsOffscreen({m}, {}, parseScreenshotSize(args.screenshot_size));
+    shot = render::renderModelsOffscreen({m}, {}, parseScreenshotSize(args.screenshot_size));
     shotMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0).count();
 #else
     throw OptionError("--screenshot", "this facadelab-cli was built without VTK (FACADELAB_BUILD_UI=OFF)");

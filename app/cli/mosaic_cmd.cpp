@@ -12,6 +12,7 @@
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
+#include "engine/mosaic/feature_types.h"
 #include "engine/pipeline/mosaic_job.h"
 
 namespace fl::cli {
@@ -142,7 +143,7 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals) {
       ->required();
   cmd->add_option("--out", args->out, "Output directory (created; written atomically)")->required();
   cmd->add_option("--features", args->job.features, "Feature detector: orb (fast) or akaze")
-      ->check(CLI::IsMember({"orb", "akaze"}))
+      ->check(CLI::IsMember(fl::mosaic::featureTypeNames()))
       ->capture_default_str();
   cmd->add_option("--max-features", args->job.max_features, "Keypoints per frame")
       ->check(CLI::Range(50, 100000))

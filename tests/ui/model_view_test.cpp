@@ -485,7 +485,7 @@ class ModelViewTest : public QObject {
                 "(%.1f fps), worst %.1f ms | process CPU per frame median %.1f ms |\n",
                 loop[loop.size() / 2], 1000.0 / loop[loop.size() / 2], loop.back(), cpu[cpu.size() / 2]);
     // The same scene offscreen (VTK's own window, no Qt), now, at the same machine load.
-    const fl::ui::RenderTiming off = fl::ui::timeRenderOffscreen(models, cv::Size(1280, 800), 40);
+    const fl::render::RenderTiming off = fl::render::timeRenderOffscreen(models, cv::Size(1280, 800), 40);
     std::vector<double> offMs = off.frame_ms, offCpu = off.frame_cpu_ms;
     std::sort(offMs.begin(), offMs.end());
     std::sort(offCpu.begin(), offCpu.end());

@@ -16,7 +16,7 @@
 #include "engine/io/project.h"
 #include "engine/model/building.h"
 #include "ui/documents/document.h"
-#include "ui/views/model_scene.h"
+#include "render/model_scene.h"
 
 namespace fl::ui {
 
@@ -54,8 +54,8 @@ class ModelDocument : public Document {
   // Called by SetFacadeTextureCommand only (nullopt = untextured).
   void setTexture(int building, int facade, std::optional<FacadeTextureSource> source);
 
-  const std::vector<CameraMarker>& cameras() const { return cameras_; }
-  void setCameras(std::vector<CameraMarker> cameras, const QString& source);
+  const std::vector<render::CameraMarker>& cameras() const { return cameras_; }
+  void setCameras(std::vector<render::CameraMarker> cameras, const QString& source);
 
   // View state (not undoable): the facade the 2D texture view edits, median vs clean.
   int currentBuilding() const { return building_; }
@@ -89,7 +89,7 @@ class ModelDocument : public Document {
   std::vector<model::BuildingModel> buildings_;
   QString source_;
   std::map<Key, FacadeTextureSource> textures_;
-  std::vector<CameraMarker> cameras_;
+  std::vector<render::CameraMarker> cameras_;
   int building_ = 0, facade_ = 0;
   bool showMedian_ = false;
   std::vector<fl::io::ProjectModelTexture> pending_;

@@ -7,9 +7,9 @@
 namespace fl::ui {
 
 ModelView::ModelView(QWidget* parent)
-    : VtkView(parent), scene_(std::make_unique<ModelScene>(static_cast<vtkRenderer*>(rendererHandle()))) {
+    : VtkView(parent), scene_(std::make_unique<render::ModelScene>(static_cast<vtkRenderer*>(rendererHandle()))) {
   connect(this, &VtkView::clicked, this, [this](const QPoint& pos) {
-    const ModelScene::Pick p = pickAt(pos);
+    const render::ModelScene::Pick p = pickAt(pos);
     if (p.building >= 0) Q_EMIT facadeClicked(p.building, p.facade);
   });
 }
@@ -40,7 +40,7 @@ void ModelView::clearFacadeTexture(int building, int facade) {
   requestRender();
 }
 
-void ModelView::setCameras(const std::vector<CameraMarker>& cameras) {
+void ModelView::setCameras(const std::vector<render::CameraMarker>& cameras) {
   scene_->setCameras(cameras);
   requestRender();
 }
@@ -50,7 +50,7 @@ void ModelView::resetView(int building) {
   requestRender();
 }
 
-ModelScene::Pick ModelView::pickAt(const QPoint& pos) const {
+render::ModelScene::Pick ModelView::pickAt(const QPoint& pos) const {
   // VTK's display coordinates: device pixels, origin bottom-left (pixel centres).
   const double r = devicePixelRatioF();
   const double h = std::max(1, qRound(height() * r));
@@ -62,7 +62,7 @@ void ModelView::setHighlight(int building, int facade) {
   requestRender();
 }
 
-ModelScene::Pick ModelView::highlight() const { return scene_->highlight(); }
+render::ModelScene::Pick ModelView::highlight() const { return scene_->highlight(); }
 
 int ModelView::actorCount() const { return scene_->actorCount(); }
 int ModelView::textureCount() const { return scene_->textureCount(); }

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "engine/model/building.h"
-#include "ui/views/model_scene.h"
+#include "render/model_scene.h"
 #include "ui/views/vtk_view.h"
 
 namespace fl::ui {
@@ -24,15 +24,15 @@ class ModelView : public VtkView {
   void setFacadeTexture(int building, int facade, model::FacadeTexture texture);
   // Back to the neutral wall material.
   void clearFacadeTexture(int building, int facade);
-  void setCameras(const std::vector<CameraMarker>& cameras);
+  void setCameras(const std::vector<render::CameraMarker>& cameras);
   // Default view framing everything, or only building `building` (>= 0).
   void resetView(int building = -1);
 
   // The building and facade under widget point `pos` (facade -1 = roof; building -1 = none).
-  ModelScene::Pick pickAt(const QPoint& pos) const;
+  render::ModelScene::Pick pickAt(const QPoint& pos) const;
   // Frames facade `facade` of `building` in yellow (building < 0: none).
   void setHighlight(int building, int facade);
-  ModelScene::Pick highlight() const;
+  render::ModelScene::Pick highlight() const;
 
   int actorCount() const;
   int textureCount() const;
@@ -43,7 +43,7 @@ class ModelView : public VtkView {
   void facadeClicked(int building, int facade);
 
  private:
-  std::unique_ptr<ModelScene> scene_;
+  std::unique_ptr<render::ModelScene> scene_;
 };
 
 }  // namespace fl::ui

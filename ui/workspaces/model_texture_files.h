@@ -1,7 +1,7 @@
 #pragma once
 // Decoded texture files of the Model workspace, shared by every facade that uses them: one
 // cv::Mat per file, keyed by its canonical path and checked against the file's modification
-// time and size. The 3D scene makes one GL texture per image buffer (ModelScene::textureFor),
+// time and size. The 3D scene makes one GL texture per image buffer (render::ModelScene::textureFor),
 // so one file on many facades is one decode and one GL texture; a file that changed on disk
 // (re-cleaned) is decoded again and every facade using it gets the new pixels.
 //

@@ -1,0 +1,40 @@
+# Fails if a folder includes a layer above it (STYLE.md: data flows one way, io -> engine ->
+# pipeline -> CLI | UI):
+#   engine/   nothing of render/, ui/, app/
+#   render/   (the Qt-free VTK scene) nothing of ui/, app/, and no Qt header
+#   app/cli/  (the batch front end) nothing of ui/ (it may use render/)
+set(rules
+  "engine|ui/,render/,app/"
+  "render|ui/,app/,Q"
+  "app/cli|ui/")
+set(bad "")
+set(total 0)
+foreach(rule IN LISTS rules)
+  string(REPLACE "|" ";" parts "${rule}")
+  string(REPLACE "," ";" parts "${parts}")
+  list(GET parts 0 dir)
+  list(SUBLIST parts 1 -1 forbidden)
+  file(GLOB_RECURSE files "${SOURCE_DIR}/${dir}/*.h" "${SOURCE_DIR}/${dir}/*.cpp")
+  list(LENGTH files n)
+  math(EXPR total "${total} + ${n}")
+  foreach(f IN LISTS files)
+    foreach(prefix IN LISTS forbidden)
+      if(prefix STREQUAL "Q")
+        file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*<Q[A-Za-z]+")
+      else()
+        file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*\"${prefix}")
+      endif()
+      if(lines)
+        list(APPEND bad "${f}: ${lines}")
+      endif()
+    endforeach()
+  endforeach()
+endforeach()
+if(total LESS 20)
+  message(FATAL_ERROR "found only ${total} sources under ${SOURCE_DIR} — wrong path?")
+endif()
+if(bad)
+  string(REPLACE ";" "\n" bad "${bad}")
+  message(FATAL_ERROR "a layer includes one above it:\n${bad}")
+endif()
+message(STATUS "checked ${total} files of engine/, render/, app/cli/: no upward includes")

@@ -10,6 +10,12 @@ namespace fl::lattice {
 void LocalResolveOptions::Check() const {
   require(hops >= 0, "hops", "must be >= 0");
   require(max_length >= 0 && std::isfinite(max_length), "max_length", "must be >= 0 (0 = no limit)");
+  require(max_skip >= max_length && std::isfinite(max_skip), "max_skip", "must be >= max_length");
+  require(max_skew_deg >= 0 && max_skew_deg <= 90, "max_skew_deg", "must be in [0, 90]");
+}
+
+bool wantsLocalResolve(const LatticeConstraints& edits) {
+  return !edits.added_nodes.empty() || !edits.edited_quads.empty() || !edits.pinned.empty();
 }
 
 std::vector<int> editNeighbourhood(int nodeCount, const std::vector<EdgeRef>& current,
@@ -94,7 +100,12 @@ int dropOverlongEdges(std::vector<EdgeRef>& edges, const std::vector<cv::Point2d
                                if (!touches || l <= 0) return false;
                                const cv::Point2d d = centres[static_cast<std::size_t>(e.to)] -
                                                      centres[static_cast<std::size_t>(e.from)];
-                               return std::hypot(d.x, d.y) > o.max_length * l;
+                               const double len = std::hypot(d.x, d.y);
+                               if (len > o.max_skip * l) return true;
+                               // Off its axis: right runs along +x, up along -y (image y down).
+                               const double skew = e.dir == Dir::Right ? std::atan2(std::abs(d.y), d.x)
+                                                                       : std::atan2(std::abs(d.x), -d.y);
+                               return len > o.max_length * l && skew * 180.0 / CV_PI > o.max_skew_deg;
                              }),
               edges.end());
   return static_cast<int>(before - edges.size());

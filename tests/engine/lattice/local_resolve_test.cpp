@@ -66,12 +66,16 @@ TEST(LocalResolve, OverlongEdgesNearTheEditsAreLeftOut) {
   EXPECT_DOUBLE_EQ(limit[1], 100.0);
   std::vector<EdgeRef> edges = g.edges;
   edges.push_back({6, 0, Dir::Up});     // spans two rows, far from the edits: kept
-  edges.push_back({9, 3, Dir::Right});  // 1.41 x the spacing from the new node: kept (< 1.5)
-  edges.push_back({9, 2, Dir::Right});  // from the new node across the grid: left out
+  edges.push_back({9, 3, Dir::Right});  // 1.41 x the spacing, diagonal: kept (< 1.5)
+  edges.push_back({9, 2, Dir::Right});  // from the new node across the grid (3x): left out
+  edges.push_back({9, 1, Dir::Right});  // 2x, straight along the row (a skipped window): kept
+  edges.push_back({9, 4, Dir::Right});  // 2.2x and diagonal (a fan-out): left out
   const std::vector<EdgeRef> pinned{{9, 0, Dir::Right}};
   edges.push_back(pinned[0]);           // the user's own edge: kept
   const int dropped = dropOverlongEdges(edges, g.centres, {9}, limit, pinned, LocalResolveOptions{});
-  EXPECT_EQ(dropped, 1);
+  EXPECT_EQ(dropped, 2);
+  EXPECT_EQ(std::count(edges.begin(), edges.end(), EdgeRef{9, 1, Dir::Right}), 1);
+  EXPECT_EQ(std::count(edges.begin(), edges.end(), EdgeRef{9, 4, Dir::Right}), 0);
   EXPECT_EQ(std::count(edges.begin(), edges.end(), EdgeRef{9, 2, Dir::Right}), 0);
   EXPECT_EQ(std::count(edges.begin(), edges.end(), EdgeRef{6, 0, Dir::Up}), 1);
   EXPECT_EQ(std::count(edges.begin(), edges.end(), EdgeRef{9, 3, Dir::Right}), 1);
@@ -81,12 +85,24 @@ TEST(LocalResolve, OverlongEdgesNearTheEditsAreLeftOut) {
   EXPECT_EQ(dropOverlongEdges(edges, g.centres, {9}, limit, {}, off), 0);
 }
 
+TEST(LocalResolve, OnlyAdditionsMakeItLocal) {
+  LatticeConstraints c;
+  EXPECT_FALSE(wantsLocalResolve(c));
+  c.deleted_nodes.push_back(3);
+  c.forbidden.push_back({0, 1, Dir::Right});
+  EXPECT_FALSE(wantsLocalResolve(c));  // removals alone: the whole chain re-links around them
+  c.pinned.push_back({1, 2, Dir::Right});
+  EXPECT_TRUE(wantsLocalResolve(c));
+}
+
 TEST(LocalResolve, BadOptionsAreRefused) {
   LocalResolveOptions o;
   o.hops = -1;
   EXPECT_THROW(o.Check(), OptionError);
   o.hops = 1;
   o.max_length = -2;
+  EXPECT_THROW(o.Check(), OptionError);
+  o.max_length = 3;  // more than max_skip
   EXPECT_THROW(o.Check(), OptionError);
 }
 

@@ -1,128 +1,22 @@
-// facadelab — the editor. Thin: parse the command line, build the main window, open what was
-// given, and for --screenshot render the window to a PNG once loading/jobs are done.
-#include <algorithm>
-#include <memory>
+// facadelab — the editor. Thin: build the application, parse the command line, open what was
+// given. The command-line scripting (--screenshot and its story, --timing, …) is
+// ui/testing/editor_script.
 #include <cstdio>
+#include <memory>
 
 #include <QApplication>
 #include <QCommandLineParser>
-#include <QCheckBox>
 #include <QElapsedTimer>
-#include <QPushButton>
-#include <QSpinBox>
-#include <QFileInfo>
-#include <QImage>
-#include <QPixmap>
+#include <QIcon>
 #include <QSurfaceFormat>
-#include <QTimer>
 
 #include "facadelab_version.h"
-#include "ui/commands/sequence_commands.h"
-#include "ui/documents/document.h"
-#include "ui/documents/facade_document.h"
-#include "ui/documents/project_session.h"
-#include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/resources.h"
-#include "ui/views/image_view.h"
+#include "ui/testing/editor_script.h"
 #include "ui/views/vtk_view.h"
-#include "ui/panels/aerial_panel.h"
-#include "ui/workspaces/aerial_workspace.h"
-#include "ui/workspaces/facade_workspace.h"
-#include "ui/workspaces/model_workspace.h"
-#include "ui/workspaces/sequence_workspace.h"
-#include "ui/workspaces/workspace.h"
 
 namespace {
-
-// Prints the time from process start to the window's first paint (--timing).
-class FirstPaintProbe : public QObject {
- public:
-  explicit FirstPaintProbe(const QElapsedTimer& clock) : clock_(clock) {}
-  bool eventFilter(QObject* obj, QEvent* event) override {
-    if (event->type() == QEvent::Paint && !done_) {
-      done_ = true;
-      std::fprintf(stderr, "timing: first paint after %.1f ms\n", clock_.nsecsElapsed() * 1e-6);
-    }
-    return QObject::eventFilter(obj, event);
-  }
-
- private:
-  const QElapsedTimer& clock_;
-  bool done_ = false;
-};
-
-// Largest gap between ticks of a 5 ms timer: the longest the GUI thread was blocked.
-class StallProbe : public QObject {
- public:
-  explicit StallProbe(const fl::ui::JobRunner* runner) : runner_(runner) {
-    clock_.start();
-    startTimer(5, Qt::PreciseTimer);
-  }
-  double worstMs() const { return worst_; }
-
- protected:
-  void timerEvent(QTimerEvent*) override {
-    const qint64 now = clock_.nsecsElapsed();
-    const bool busy = runner_->isBusy();
-    if (last_ >= 0 && busy && wasBusy_) {
-      const double gap = (now - last_) * 1e-6 - 5.0;
-      worst_ = std::max(worst_, gap);
-      if (gap > 50 && qEnvironmentVariableIsSet("FACADELAB_STALL_TRACE"))
-        std::fprintf(stderr, "stall %.1f ms ending at %.1f ms\n", gap, now * 1e-6);
-    }
-    last_ = now;
-    wasBusy_ = busy;
-  }
-
- private:
-  const fl::ui::JobRunner* runner_;
-  QElapsedTimer clock_;
-  qint64 last_ = -1;
-  bool wasBusy_ = false;
-  double worst_ = 0.0;
-};
-
-// --test-edit-loop MS (hidden; the crash-safety test kills the editor with SIGKILL in the middle
-// of it): every MS ms one undoable edit (the mosaic options' max_features = 1000 + n) and every
-// 25th edit File > Save; each edit, save and autosave is printed to stdout as
-// "edit|saved|autosave <n> <ms since start>" so the test knows what had reached the disk.
-void startEditLoop(fl::ui::MainWindow& window, int periodMs, const QElapsedTimer& clock) {
-  auto* timer = new QTimer(&window);
-  auto count = std::make_shared<int>(0);
-  auto print = [&clock, count](const char* what) {
-    std::printf("%s %d %.1f\n", what, *count, clock.nsecsElapsed() * 1e-6);
-    std::fflush(stdout);
-  };
-  QObject::connect(window.autosaver(), &fl::ui::Autosaver::autosaved, &window,
-                   [print](const QString&) { print("autosave"); });
-  QObject::connect(timer, &QTimer::timeout, &window, [&window, count, print]() {
-    fl::ui::SequenceDocument* doc = window.session()->sequence();
-    if (doc->isLocked()) return;
-    fl::pipeline::MosaicJobOptions o = doc->mosaicOptions();
-    o.max_features = 1000 + ++*count;
-    doc->undoStack()->push(new fl::ui::SetMosaicOptionsCommand(doc, o));
-    print("edit");
-    if (*count % 25 == 0 && window.saveProject()) print("saved");
-  });
-  timer->start(periodMs);
-}
-
-// How a job of the --screenshot story went (each runs to completion before the grab).
-enum class JobRun { NotStarted, Failed, Succeeded };
-
-// Runs one job of the --screenshot story to completion. `started` is what starting it returned;
-// the caller says why a job could not start (the reason differs per job). A job that did not
-// succeed prints "error: WHAT: <the job's message>".
-JobRun runScreenshotJob(fl::ui::MainWindow& window, const char* what, bool started, int timeoutMs) {
-  if (!started) return JobRun::NotStarted;
-  window.waitForJobs(timeoutMs);
-  if (window.jobRunner()->lastOutcome() != fl::ui::JobRunner::Outcome::Succeeded) {
-    std::fprintf(stderr, "error: %s: %s\n", what, qPrintable(window.jobRunner()->lastMessage()));
-    return JobRun::Failed;
-  }
-  return JobRun::Succeeded;
-}
 
 // --help, -h, -?, --help-all, --version, -v: the answer is text on stdout, so no window system
 // is needed for it (a QApplication without a display aborts in its constructor).
@@ -147,6 +41,15 @@ int main(int argc, char** argv) {
   QSurfaceFormat::setDefaultFormat(fl::ui::VtkView::defaultFormat());
   if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM") && !qEnvironmentVariableIsEmpty("DISPLAY"))
     qputenv("QT_QPA_PLATFORM", "xcb");
+  // A global scale below 1 (QT_SCALE_FACTOR=0.75, as some remote-desktop set-ups export) makes
+  // Qt 6.4 on X11 draw the window into part of itself, with unpainted bands, so clicks land
+  // beside the controls: the editor runs at 1 instead and says so.
+  bool scaled = false;
+  const double scale = qEnvironmentVariable("QT_SCALE_FACTOR").toDouble(&scaled);
+  if (scaled && scale > 0 && scale < 1) {
+    std::fprintf(stderr, "facadelab: QT_SCALE_FACTOR=%g is below 1, which Qt does not draw correctly; using 1\n", scale);
+    qunsetenv("QT_SCALE_FACTOR");
+  }
   // A QCoreApplication for the text-only answers: parser.process() below prints and exits.
   const bool textOnly = wantsOnlyText(argc, argv);
   std::unique_ptr<QCoreApplication> appHolder;
@@ -167,321 +70,12 @@ int main(int argc, char** argv) {
   parser.addHelpOption();
   parser.addVersionOption();
   parser.addPositionalArgument(QStringLiteral("path"),
-                               QStringLiteral("A project (.facadelab), a folder of frames or an image."),
-                               QStringLiteral("[PROJECT_OR_FOLDER]"));
-  const QCommandLineOption screenshot(QStringLiteral("screenshot"),
-                                      QStringLiteral("Render the window to PATH (PNG) and exit."),
-                                      QStringLiteral("PATH"));
-  const QCommandLineOption project(QStringLiteral("project"), QStringLiteral("Open project P."),
-                                   QStringLiteral("P"));
-  const QCommandLineOption ws(QStringLiteral("workspace"),
-                              QStringLiteral("Start in workspace aerial|sequence|facade|model."),
-                              QStringLiteral("NAME"));
-  const QCommandLineOption mosaic(QStringLiteral("run-mosaic"),
-                                  QStringLiteral("Run the mosaic job once the frames are loaded."));
-  const QCommandLineOption size(QStringLiteral("size"),
-                                QStringLiteral("Window size for --screenshot (default 1280x800)."),
-                                QStringLiteral("WxH"), QStringLiteral("1280x800"));
-  const QCommandLineOption timing(QStringLiteral("timing"),
-                                  QStringLiteral("Print the time to the first paint and the worst GUI stall while jobs run."));
-  const QCommandLineOption layers(QStringLiteral("show-layers"),
-                                  QStringLiteral("For --screenshot: the layers to show (comma-separated "
-                                                 "keys: median,mad,mask,coverage,frame,image, "
-                                                 "omega,stage1,clean,source,compare)."),
-                                  QStringLiteral("KEYS"));
-  QCommandLineOption editLoop(QStringLiteral("test-edit-loop"),
-                              QStringLiteral("Test only: an edit every MS ms, a save every 25."),
-                              QStringLiteral("MS"));
-  editLoop.setFlags(QCommandLineOption::HiddenFromHelp);
-  const QCommandLineOption runLattice(QStringLiteral("run-lattice"),
-                                      QStringLiteral("For --screenshot: run Facade ▸ Find Windows once the image is loaded."));
-  const QCommandLineOption runParse(QStringLiteral("run-parse"),
-                                    QStringLiteral("For --screenshot: run Facade ▸ Parse Windows (after --run-lattice, "
-                                                   "or on the project's lattice)."));
-  const QCommandLineOption facadeTool(QStringLiteral("facade-tool"),
-                                      QStringLiteral("For --screenshot: the active Facade tool (corner, addEdge, "
-                                                     "removeEdge, addNode, deleteNode, split)."),
-                                      QStringLiteral("ID"));
-  const QCommandLineOption showTokens(QStringLiteral("show-tokens"),
-                                      QStringLiteral("For --screenshot: show the lattice tokens."));
-  const QCommandLineOption viewRect(QStringLiteral("view-rect"),
-                                    QStringLiteral("For --screenshot: show this image rectangle instead of fitting "
-                                                   "the whole image."),
-                                    QStringLiteral("X,Y,W,H"));
-  const QCommandLineOption selectNode(QStringLiteral("select-node"),
-                                      QStringLiteral("For --screenshot: select lattice node ID (its E_score heat map); "
-                                                     "-1 selects the first window's node."),
-                                      QStringLiteral("ID"));
-  const QCommandLineOption clean(QStringLiteral("run-clean"),
-                                 QStringLiteral("Run Sequence ▸ Clean once the frames are loaded (after --run-mosaic)."));
-  const QCommandLineOption compare(QStringLiteral("compare"),
-                                   QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
-                                   QStringLiteral("F"));
-  const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
-                                  QStringLiteral("For --screenshot: grab only the widget with this object name "
-                                                 "(e.g. sequenceOptionsContent), at its full size."),
-                                  QStringLiteral("NAME"));
-  const QCommandLineOption during(QStringLiteral("screenshot-during"),
-                                  QStringLiteral("For --screenshot: also grab the window to PATH once a job's "
-                                                 "progress passes F (the live preview), e.g. 0.6."),
-                                  QStringLiteral("F"));
-  const QCommandLineOption select(QStringLiteral("select"),
-                                  QStringLiteral("For --screenshot: select the aerial footprint ID."),
-                                  QStringLiteral("ID"));
-  const QCommandLineOption plan(QStringLiteral("run-plan"),
-                                QStringLiteral("For --screenshot: run Aerial ▸ Plan Views on the selected building."));
-  const QCommandLineOption trace(QStringLiteral("run-trace"),
-                                 QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
-  parser.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace, editLoop});
-  const QCommandLineOption playAt(QStringLiteral("play-at"),
-                                  QStringLiteral("For --screenshot: put the aerial route preview's camera at fraction F "
-                                                 "(0..1) of the smoothed tour (after --run-plan)."),
-                                  QStringLiteral("F"));
-  parser.addOption(playAt);
-  const QCommandLineOption drawFp(QStringLiteral("draw-footprint"),
-                                  QStringLiteral("For --screenshot: Aerial ▸ Draw Footprint through these image "
-                                                 "pixels \"x,y;x,y;…\" (repeat the first to close it)."),
-                                  QStringLiteral("PTS"));
-  parser.addOption(drawFp);
-  const QCommandLineOption tracePaused(QStringLiteral("trace-paused-at"),
-                                       QStringLiteral("For --screenshot: run Aerial ▸ Correct Track paused, step it to "
-                                                      "iteration N and grab the live particle cloud there."),
-                                       QStringLiteral("N"));
-  parser.addOption(tracePaused);
-  const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
-                                     QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
-                                                    "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
-                                                    "bricks, rectify, find (comma-separated)."),
-                                     QStringLiteral("LIST"));
-  const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
-                                       QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
-                                       QStringLiteral("F"));
-  parser.addOptions({facadeRun, facadeSwipe});
+                               QStringLiteral("A project (.facadelab), a folder of frames, an image, or several "
+                                              "images of one folder (the frames of a sequence)."),
+                               QStringLiteral("[PATH...]"));
+  fl::ui::testing::EditorScript script(parser);
   parser.process(app);
-
-  if (parser.isSet(ws)) {
-    const QString name = parser.value(ws);
-    if (name != QStringLiteral("aerial") && name != QStringLiteral("sequence") &&
-        name != QStringLiteral("facade") && name != QStringLiteral("model")) {
-      std::fprintf(stderr, "error: --workspace: unknown workspace '%s' (aerial, sequence, facade, model)\n",
-                   qPrintable(name));
-      return 2;
-    }
-  }
-  const bool shot = parser.isSet(screenshot);
-  fl::ui::MainWindow::Options options = fl::ui::MainWindow::optionsFromEnvironment();
-  if (shot) {
-    // Deterministic pictures: no dialogs, no saved window layout, autosaves left alone.
-    options.interactive = false;
-    options.restoreSettings = false;
-    options.recovery = fl::ui::MainWindow::RecoveryPolicy::Ignore;
-  }
-  fl::ui::MainWindow window(options);
-  FirstPaintProbe probe(clock);
-  if (parser.isSet(timing)) window.installEventFilter(&probe);
-  if (shot) {
-    const QStringList wh = parser.value(size).split(QLatin1Char('x'));
-    const int w = wh.size() == 2 ? wh[0].toInt() : 1280;
-    const int h = wh.size() == 2 ? wh[1].toInt() : 800;
-    window.resize(w > 0 ? w : 1280, h > 0 ? h : 800);
-  }
-  window.show();
-
-  bool ok = true;
-  QString input = parser.value(project);
-  if (input.isEmpty() && !parser.positionalArguments().isEmpty()) input = parser.positionalArguments().front();
-  if (!input.isEmpty()) {
-    ok = window.openPath(input);
-  } else if (!shot) {
-    QTimer::singleShot(0, &window, [&window]() { window.checkUntitledRecovery(); });
-  }
-  if (!shot) {
-    if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
-    if (parser.isSet(editLoop)) startEditLoop(window, std::max(1, parser.value(editLoop).toInt()), clock);
-    if (parser.isSet(mosaic) || parser.isSet(clean)) {
-      const bool runMosaic = parser.isSet(mosaic), runClean = parser.isSet(clean);
-      QObject::connect(window.jobRunner(), &fl::ui::JobRunner::busyChanged, &window,
-                       [&window, runMosaic, runClean, done = false](bool busy) mutable {
-                         if (!busy && !done && window.session()->sequence()->isLoaded()) {
-                           done = true;
-                           QTimer::singleShot(0, &window, [&window, runMosaic, runClean]() {
-                             if (runMosaic) window.runMosaic();
-                             else if (runClean) window.sequenceWorkspace()->runClean();
-                           });
-                         }
-                       });
-    }
-    return app.exec();
-  }
-
-  // --screenshot-during F: PATH with "-during" before the suffix, once the clean/mosaic job
-  // passes F (loads are skipped: they have no preview worth seeing).
-  if (parser.isSet(during)) {
-    const double at = parser.value(during).toDouble();
-    QFileInfo fi(parser.value(screenshot));
-    const QString path = fi.path() + QLatin1Char('/') + fi.completeBaseName() + QStringLiteral("-during.png");
-    QObject::connect(window.jobRunner(), &fl::ui::JobRunner::progressChanged, &window,
-                     [&window, at, path, done = false](double f, const QString& stage) mutable {
-                       if (done || f < at || window.jobRunner()->title().startsWith(QStringLiteral("Load"))) return;
-                       done = true;
-                       QApplication::processEvents();  // the preview that came with this progress
-                       window.grab().toImage().save(path, "PNG");
-                       std::fprintf(stderr, "screenshot during the job (%.0f %%, %s): %s\n", f * 100,
-                                    qPrintable(stage), qPrintable(QFileInfo(path).absoluteFilePath()));
-                     });
-  }
-  // --screenshot: wait for the loads (and the mosaic), then grab the window.
-  constexpr int kTimeoutMs = 120000;
-  StallProbe stall(window.jobRunner());
-  if (!window.waitForJobs(kTimeoutMs)) {
-    std::fprintf(stderr, "error: jobs did not finish within %d s\n", kTimeoutMs / 1000);
-    return 1;
-  }
-  if (ok && window.jobRunner()->lastOutcome() == fl::ui::JobRunner::Outcome::Failed) ok = false;
-  // The Model workspace decodes its texture files in a job of its own.
-  for (auto* model : window.findChildren<fl::ui::ModelWorkspace*>()) model->waitForTextures(kTimeoutMs);
-  if (parser.isSet(mosaic)) {
-    const JobRun r = runScreenshotJob(window, "mosaic", window.runMosaic(), kTimeoutMs);
-    if (r == JobRun::NotStarted)
-      std::fprintf(stderr, "error: cannot run the mosaic (no loaded sequence with >= 2 frames)\n");
-    if (r != JobRun::Succeeded) ok = false;
-  }
-  auto* facade = qobject_cast<fl::ui::FacadeWorkspace*>(window.workspace(QStringLiteral("facade")));
-  auto runFacadeJob = [&](const char* what, bool started) {
-    const JobRun r = runScreenshotJob(window, what, started, kTimeoutMs);
-    if (r == JobRun::NotStarted)
-      std::fprintf(stderr, "error: %s: could not start (%s)\n", what, qPrintable(window.lastError()));
-    else if (r == JobRun::Succeeded && parser.isSet(timing))
-      std::fprintf(stderr, "timing: %s result applied in %.1f ms\n", what, window.jobRunner()->lastApplyMs());
-    if (r != JobRun::Succeeded) ok = false;
-  };
-  if (facade && parser.isSet(runLattice)) runFacadeJob("find windows", facade->findWindows());
-  if (facade && parser.isSet(runParse)) runFacadeJob("parse windows", facade->parseWindows());
-  if (facade && parser.isSet(facadeRun)) {
-    for (const QString& job : parser.value(facadeRun).split(QLatin1Char(','), Qt::SkipEmptyParts)) {
-      const QString j = job.trimmed();
-      if (j.startsWith(QStringLiteral("resolve:"))) {  // resolve:N runs N MCMC iterations
-        fl::ui::FacadeOptions o = facade->facadeDocument()->options();
-        o.lattice.mcmc.iterations = j.mid(8).toInt();
-        facade->facadeDocument()->setOptions(o);
-        runFacadeJob("re-solve", facade->resolve());
-      } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", facade->resolve());
-      else if (j == QStringLiteral("complete")) runFacadeJob("complete", facade->completeLattice());
-      else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", facade->segmentWall());
-      else if (j == QStringLiteral("scrub")) runFacadeJob("scrub", facade->scrub());
-      else if (j == QStringLiteral("bricks")) runFacadeJob("find bricks", facade->findBricks());
-      else if (j == QStringLiteral("rectify")) runFacadeJob("rectify", facade->rectifyAuto());
-      else if (j == QStringLiteral("find")) runFacadeJob("find windows", facade->findWindows());
-      else if (j == QStringLiteral("accept-all")) facade->action(QStringLiteral("acceptAll"))->trigger();
-      else {
-        std::fprintf(stderr, "error: --facade-run: unknown job '%s'\n", qPrintable(j));
-        ok = false;
-      }
-    }
-  }
-  if (facade && parser.isSet(facadeSwipe))
-    facade->facadeDocument()->setShowClean(true, parser.value(facadeSwipe).toDouble());
-  if (facade && parser.isSet(facadeTool)) facade->setTool(parser.value(facadeTool));
-  if (facade && parser.isSet(showTokens)) facade->facadeDocument()->setShowTokens(true);
-  if (facade && parser.isSet(selectNode)) {
-    const auto& l = facade->facadeDocument()->lattice();
-    int id = parser.value(selectNode).toInt();
-    if (id < 0 && !l.windows.empty()) id = l.windows.front().node;
-    facade->facadeDocument()->setSelectedNode(id >= 0 && id < l.nodeCount() ? id : -1);
-  }
-  if (ok && parser.isSet(clean)) {
-    const JobRun r = runScreenshotJob(window, "clean", window.sequenceWorkspace()->runClean(), kTimeoutMs);
-    const auto* c = r == JobRun::Succeeded ? window.session()->sequence()->clean().get() : nullptr;
-    if (r == JobRun::NotStarted)
-      std::fprintf(stderr, "error: cannot run clean: %s\n", qPrintable(window.lastError()));
-    else if (r == JobRun::Succeeded && !c)  // succeeded without a result
-      std::fprintf(stderr, "error: clean: %s\n", qPrintable(window.jobRunner()->lastMessage()));
-    else if (c)
-      std::fprintf(stderr,
-                   "clean: |omega| %d, stage 1 %d, stage 2 %d, unfilled %d px; mosaic %.0f ms, "
-                   "learning %.0f ms, stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms\n",
-                   c->result.omega_pixels, c->result.stage1_pixels, c->result.stage2_pixels,
-                   c->result.unfilled_pixels, c->result.mosaic_ms, c->result.learning_ms,
-                   c->result.stage1_ms, c->result.stage2_ms, c->result.total_ms);
-    if (!c) ok = false;
-  }
-  if (ok && parser.isSet(compare)) window.sequenceWorkspace()->setCompare(true, parser.value(compare).toDouble());
-  if (auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
-    // Aerial jobs one after the other, each to completion (the pictures of the story).
-    const auto runAerial = [&](const char* what, bool started) {
-      const JobRun r = runScreenshotJob(window, what, started, kTimeoutMs);
-      if (r == JobRun::NotStarted) std::fprintf(stderr, "error: cannot run %s (see above)\n", what);
-      if (r != JobRun::Succeeded) ok = false;
-    };
-    if (parser.isSet(select) && !aerial->selectBuilding(parser.value(select))) ok = false;
-    if (parser.isSet(plan)) runAerial("Plan Views", aerial->planViews());
-    if (parser.isSet(trace)) runAerial("Correct Track", aerial->correctTrack());
-    if (parser.isSet(tracePaused)) {  // the live tracer, paused at iteration N (the job stays open)
-      const int n = std::max(1, parser.value(tracePaused).toInt());
-      aerial->panel()->startPaused()->setChecked(true);
-      const bool started = aerial->correctTrack();
-      QElapsedTimer waited;
-      waited.start();
-      const auto waitPaused = [&](int iteration) {
-        while (started && waited.elapsed() < kTimeoutMs &&
-               !(aerial->tracerPaused() && aerial->liveFrame().iteration >= iteration))
-          QApplication::processEvents(QEventLoop::AllEvents, 20);
-      };
-      waitPaused(1);
-      if (n > 1) {
-        aerial->panel()->traceStepCount()->setValue(n - 1);
-        aerial->panel()->traceStepNButton()->click();
-        waitPaused(n);
-      }
-      if (!aerial->tracerPaused()) ok = false;
-    }
-    if (parser.isSet(playAt)) aerial->setPlaybackDistance(parser.value(playAt).toDouble() * aerial->playbackLength());
-    if (parser.isSet(drawFp)) {  // "x,y;x,y;…" image pixels; repeating the first closes it
-      for (const QString& v : parser.value(drawFp).split(QLatin1Char(';'), Qt::SkipEmptyParts)) {
-        const QStringList xy = v.split(QLatin1Char(','));
-        if (xy.size() == 2)
-          aerial->addDraftVertex(aerial->aerialDocument()->sceneToWorld({xy[0].toDouble(), xy[1].toDouble()}));
-      }
-    }
-  }
-  if (parser.isSet(ws)) window.setWorkspace(parser.value(ws));
-  if (parser.isSet(layers)) {
-    const QStringList keys = parser.value(layers).split(QLatin1Char(','), Qt::SkipEmptyParts);
-    fl::ui::Document* doc = window.currentWorkspace()->document();
-    for (const fl::ui::Layer& l : doc->layers()) doc->setLayerVisible(l.key, keys.contains(l.key));
-  }
-  window.currentWorkspace()->view()->fitToWindow();
-  if (parser.isSet(viewRect)) {
-    QApplication::processEvents();  // the final layout first: fitInView centres in the real viewport
-    const QStringList r = parser.value(viewRect).split(QLatin1Char(','));
-    if (r.size() == 4)
-      window.currentWorkspace()->view()->fitInView(QRectF(r[0].toDouble(), r[1].toDouble(), r[2].toDouble(), r[3].toDouble()),
-                                                   Qt::KeepAspectRatio);
-  }
-  QApplication::processEvents();
-  if (parser.isSet(timing)) {
-    std::fprintf(stderr, "timing: worst GUI stall while jobs ran: %.1f ms; last result applied in %.1f ms\n",
-                 stall.worstMs(), window.jobRunner()->lastApplyMs());
-  }
-  QWidget* grabbed = &window;
-  if (parser.isSet(widget)) {
-    grabbed = window.findChild<QWidget*>(parser.value(widget));
-    if (!grabbed) {
-      std::fprintf(stderr, "error: --screenshot-widget: no widget named '%s'\n", qPrintable(parser.value(widget)));
-      return 1;
-    }
-  }
-  // A widget inside a scroll area is grabbed whole (its size hint), the window as it is.
-  const QSize grabSize = grabbed == &window ? window.size() : grabbed->size().expandedTo(grabbed->sizeHint());
-  const QImage image = grabbed->grab(QRect(QPoint(0, 0), grabSize)).toImage();
-  const QString out = parser.value(screenshot);
-  if (image.isNull() || !image.save(out, "PNG")) {
-    std::fprintf(stderr, "error: %s: cannot write the screenshot\n", qPrintable(out));
-    return 1;
-  }
-  std::fprintf(stderr, "screenshot: %s (%dx%d)%s\n", qPrintable(QFileInfo(out).absoluteFilePath()),
-               image.width(), image.height(), ok ? "" : " — with errors, see above");
-  if (!window.lastError().isEmpty()) std::fprintf(stderr, "error: %s\n", qPrintable(window.lastError()));
-  return ok ? 0 : 1;
+  if (const int bad = script.check()) return bad;
+  fl::ui::MainWindow window(script.windowOptions());
+  return script.run(app, window, parser.positionalArguments(), clock);
 }

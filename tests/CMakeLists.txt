@@ -13,6 +13,11 @@ endif()
 add_test(NAME architecture.engine_has_no_qt_or_vtk
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_engine_headers.cmake)
+# Layers: engine/ includes nothing above it, render/ (the Qt-free 3D scene) no ui/ or Qt, the
+# CLI (app/cli/) no ui/.
+add_test(NAME architecture.layers_include_only_below
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
 set(_binaries $<TARGET_FILE:facadelab-cli>)
 if(FACADELAB_BUILD_UI)
   list(APPEND _binaries $<TARGET_FILE:facadelab>)
@@ -28,6 +33,13 @@ if(FACADELAB_BUILD_UI)
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:facadelab> -DNAME=facadelab
             -DVERSION=${PROJECT_VERSION} -DHELP=1
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/version_test.cmake)
+endif()
+
+# A global Qt scale below 1 is refused (drawn at 1, with a warning).
+if(FACADELAB_BUILD_UI)
+  add_test(NAME app.editor_scale_below_one_is_drawn_at_one
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:facadelab> -DOUT=${CMAKE_CURRENT_BINARY_DIR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/editor_scale_test.cmake)
 endif()
 
 # The install tree (what `cpack -G DEB` packages): binaries, .desktop, icon, MIME XML, samples.

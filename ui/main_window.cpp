@@ -28,6 +28,8 @@
 #include "engine/pipeline/mosaic_job.h"
 #include "ui/commands/sequence_commands.h"
 #include "ui/documents/project_session.h"
+#include "ui/file_dialogs.h"
+#include "ui/panels/app_dialogs.h"
 #include "ui/panels/filmstrip.h"
 #include "ui/panels/jobs_panel.h"
 #include "ui/panels/layers_panel.h"
@@ -72,6 +74,8 @@ MainWindow::Options MainWindow::optionsFromEnvironment(Options base) {
   if (r == "accept") base.recovery = RecoveryPolicy::Accept;
   if (r == "discard") base.recovery = RecoveryPolicy::Discard;
   if (r == "ignore") base.recovery = RecoveryPolicy::Ignore;
+  // The user's preference first (Edit ▸ Preferences…), the environment over it (tests, scripts).
+  base.autosaveIntervalMs = Preferences::load().autosaveMinutes * 60 * 1000;
   bool ok = false;
   const int ms = qEnvironmentVariableIntValue("FACADELAB_AUTOSAVE_MS", &ok);
   if (ok && ms > 0) base.autosaveIntervalMs = ms;
@@ -165,6 +169,10 @@ void MainWindow::createWorkspaces() {
     w->setHost(this);
     stack_->addWidget(w);
     w->view()->setAcceptDrops(false);  // drops go to the window
+    connect(w, &Workspace::toolHintChanged, this, [this, w]() {
+      if (w == currentWorkspace()) toolHintLabel_->setText(w->toolHint());
+    });
+    connect(w, &Workspace::toolFeedback, this, [this](const QString& m) { statusBar()->showMessage(m, 6000); });
     connect(w->view(), &ImageView::cursorMoved, this,
             [this](const QPointF& p, bool inside, const QColor& c, const QString& layer) {
               if (!inside) {
@@ -185,176 +193,6 @@ void MainWindow::createWorkspaces() {
     });
   }
   setCentralWidget(stack_);
-}
-
-QAction* MainWindow::addAction(const QString& name, const QString& text, const QKeySequence& shortcut,
-                               const QIcon& icon) {
-  auto* a = new QAction(icon, text, this);
-  a->setObjectName(name);
-  if (!shortcut.isEmpty()) a->setShortcut(shortcut);
-  actions_.insert(name, a);
-  QMainWindow::addAction(a);  // shortcuts work even when the menu bar is hidden
-  return a;
-}
-
-void MainWindow::createActions() {
-  QStyle* s = style();
-  auto icon = [](const char* theme, const QIcon& fallback) {
-    return QIcon::fromTheme(QString::fromLatin1(theme), fallback);
-  };
-  connect(addAction(QStringLiteral("new"), tr("&New"), QKeySequence::New,
-                    icon("document-new", s->standardIcon(QStyle::SP_FileIcon))),
-          &QAction::triggered, this, &MainWindow::newProject);
-  connect(addAction(QStringLiteral("open"), tr("&Open…"), QKeySequence::Open,
-                    icon("document-open", s->standardIcon(QStyle::SP_DialogOpenButton))),
-          &QAction::triggered, this, [this]() {
-            const QString f = QFileDialog::getOpenFileName(
-                this, tr("Open"), QString(),
-                tr("facadelab projects (*.facadelab);;Images (*.png *.jpg *.jpeg *.tif *.tiff "
-                   "*.bmp);;All files (*)"));
-            if (!f.isEmpty()) openPath(f);
-          });
-  connect(addAction(QStringLiteral("openFolder"), tr("Open Sequence &Folder…"),
-                    QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_O),
-                    s->standardIcon(QStyle::SP_DirOpenIcon)),
-          &QAction::triggered, this, [this]() {
-            const QString d = QFileDialog::getExistingDirectory(this, tr("Open a folder of frames"));
-            if (!d.isEmpty()) openSequenceFolder(d);
-          });
-  connect(addAction(QStringLiteral("openImage"), tr("Open &Image…"), QKeySequence(Qt::CTRL | Qt::Key_I)),
-          &QAction::triggered, this, [this]() {
-            const QString f = QFileDialog::getOpenFileName(
-                this, tr("Open image"), QString(),
-                tr("Images (*.png *.jpg *.jpeg *.tif *.tiff *.bmp);;All files (*)"));
-            const QString ws = currentWorkspaceId() == QStringLiteral("aerial") ? QStringLiteral("aerial")
-                                                                               : QStringLiteral("facade");
-            if (!f.isEmpty()) openImage(f, ws);
-          });
-  connect(addAction(QStringLiteral("relinkInputs"), tr("Re&link Inputs…"), QKeySequence()),
-          &QAction::triggered, this, &MainWindow::relinkInputs);
-  connect(addAction(QStringLiteral("save"), tr("&Save"), QKeySequence::Save,
-                    icon("document-save", s->standardIcon(QStyle::SP_DialogSaveButton))),
-          &QAction::triggered, this, &MainWindow::saveProject);
-  connect(addAction(QStringLiteral("saveAs"), tr("Save &As…"), QKeySequence::SaveAs), &QAction::triggered,
-          this, [this]() {
-            const QString f = QFileDialog::getSaveFileName(this, tr("Save project"), QString(),
-                                                           tr("facadelab projects (*.facadelab)"));
-            if (!f.isEmpty()) {
-              saveProjectAs(f.endsWith(QStringLiteral(".facadelab")) ? f : f + QStringLiteral(".facadelab"));
-            }
-          });
-  connect(addAction(QStringLiteral("quit"), tr("&Quit"), QKeySequence::Quit), &QAction::triggered, this,
-          &QWidget::close);
-
-  QAction* undo = addAction(QStringLiteral("undo"), tr("&Undo"), QKeySequence::Undo,
-                            icon("edit-undo", s->standardIcon(QStyle::SP_ArrowBack)));
-  connect(undo, &QAction::triggered, session_->undoGroup(), &QUndoGroup::undo);
-  QAction* redo = addAction(QStringLiteral("redo"), tr("&Redo"), QKeySequence::Redo,
-                            icon("edit-redo", s->standardIcon(QStyle::SP_ArrowForward)));
-  connect(redo, &QAction::triggered, session_->undoGroup(), &QUndoGroup::redo);
-
-  auto view = [this]() { return currentWorkspace()->view(); };
-  connect(addAction(QStringLiteral("fit"), tr("&Fit to Window"), QKeySequence(Qt::Key_F),
-                    QIcon(QStringLiteral(":/icons/fit.svg"))),
-          &QAction::triggered, this, [view]() { view()->fitToWindow(); });
-  connect(addAction(QStringLiteral("actualSize"), tr("&Actual Pixels (1:1)"), QKeySequence(Qt::Key_1),
-                    QIcon(QStringLiteral(":/icons/actual_size.svg"))),
-          &QAction::triggered, this, [view]() { view()->actualSize(); });
-  connect(addAction(QStringLiteral("zoomIn"), tr("Zoom &In"), QKeySequence::ZoomIn), &QAction::triggered,
-          this, [view]() { view()->zoomIn(); });
-  connect(addAction(QStringLiteral("zoomOut"), tr("Zoom &Out"), QKeySequence::ZoomOut),
-          &QAction::triggered, this, [view]() { view()->zoomOut(); });
-
-  QAction* mosaic = addAction(QStringLiteral("runMosaic"), tr("Run &Mosaic"),
-                              QKeySequence(Qt::CTRL | Qt::Key_M), QIcon(QStringLiteral(":/icons/mosaic.svg")));
-  mosaic->setToolTip(tr("Register the included frames, warp them into a mosaic and compute the "
-                        "temporal median and MAD (§4.1) — Ctrl+M"));
-  connect(mosaic, &QAction::triggered, this, &MainWindow::runMosaic);
-  QAction* cancel = addAction(QStringLiteral("cancelJob"), tr("&Cancel Job"), QKeySequence(Qt::Key_Escape),
-                              s->standardIcon(QStyle::SP_BrowserStop));
-  connect(cancel, &QAction::triggered, runner_, &JobRunner::cancel);
-
-  workspaceGroup_ = new QActionGroup(this);
-  workspaceGroup_->setExclusive(true);
-  int n = 1;
-  for (Workspace* w : std::as_const(workspaces_)) {
-    QAction* a = addAction(QStringLiteral("workspace.") + w->id(), w->title(),
-                           QKeySequence(Qt::CTRL | static_cast<Qt::Key>(Qt::Key_0 + n++)), w->icon());
-    a->setCheckable(true);
-    a->setToolTip(tr("%1 workspace (%2)").arg(w->title(), a->shortcut().toString(QKeySequence::NativeText)));
-    workspaceGroup_->addAction(a);
-    const QString id = w->id();
-    connect(a, &QAction::triggered, this, [this, id]() { setWorkspace(id); });
-  }
-
-  auto* modeBar = new QToolBar(tr("Workspaces"), this);
-  modeBar->setObjectName(QStringLiteral("modeBar"));
-  modeBar->setMovable(false);
-  modeBar->setIconSize(QSize(32, 32));
-  modeBar->setToolButtonStyle(Qt::ToolButtonTextUnderIcon);
-  modeBar->addActions(workspaceGroup_->actions());
-  addToolBar(Qt::LeftToolBarArea, modeBar);
-
-  auto* main = new QToolBar(tr("Main"), this);
-  main->setObjectName(QStringLiteral("mainToolBar"));
-  main->setIconSize(QSize(20, 20));
-  main->setToolButtonStyle(Qt::ToolButtonTextBesideIcon);
-  main->addAction(action(QStringLiteral("openFolder")));
-  main->addAction(action(QStringLiteral("open")));
-  main->addAction(action(QStringLiteral("save")));
-  main->addSeparator();
-  main->addAction(undo);
-  main->addAction(redo);
-  main->addSeparator();
-  main->addAction(action(QStringLiteral("fit")));
-  main->addAction(action(QStringLiteral("actualSize")));
-  main->addSeparator();
-  main->addAction(mosaic);
-  main->addAction(cancel);
-  addToolBar(Qt::TopToolBarArea, main);
-}
-
-void MainWindow::createMenus() {
-  QMenu* file = menuBar()->addMenu(tr("&File"));
-  file->addAction(action(QStringLiteral("new")));
-  file->addAction(action(QStringLiteral("open")));
-  file->addAction(action(QStringLiteral("openFolder")));
-  file->addAction(action(QStringLiteral("openImage")));
-  file->addAction(action(QStringLiteral("relinkInputs")));
-  recentMenu_ = file->addMenu(tr("Open &Recent"));
-  recentMenu_->setObjectName(QStringLiteral("recentMenu"));
-  file->addSeparator();
-  file->addAction(action(QStringLiteral("save")));
-  file->addAction(action(QStringLiteral("saveAs")));
-  file->addSeparator();
-  file->addAction(action(QStringLiteral("quit")));
-
-  QMenu* edit = menuBar()->addMenu(tr("&Edit"));
-  edit->addAction(action(QStringLiteral("undo")));
-  edit->addAction(action(QStringLiteral("redo")));
-
-  viewMenu_ = menuBar()->addMenu(tr("&View"));
-  for (QAction* a : workspaceGroup_->actions()) viewMenu_->addAction(a);
-  viewMenu_->addSeparator();
-  viewMenu_->addAction(action(QStringLiteral("fit")));
-  viewMenu_->addAction(action(QStringLiteral("actualSize")));
-  viewMenu_->addAction(action(QStringLiteral("zoomIn")));
-  viewMenu_->addAction(action(QStringLiteral("zoomOut")));
-  viewMenu_->addSeparator();
-  for (QDockWidget* d : findChildren<QDockWidget*>()) viewMenu_->addAction(d->toggleViewAction());
-
-  QMenu* seq = menuBar()->addMenu(tr("&Sequence"));
-  seq->addAction(action(QStringLiteral("runMosaic")));
-  seq->addAction(action(QStringLiteral("cancelJob")));
-
-  for (Workspace* w : std::as_const(workspaces_)) w->addMenus(menuBar());
-
-  QMenu* help = menuBar()->addMenu(tr("&Help"));
-  help->addAction(tr("&About facadelab"), this, [this]() {
-    QMessageBox::about(this, tr("About facadelab"),
-                       tr("<b>facadelab</b> %1<br>Clean facade texture maps from image sequences.")
-                           .arg(QApplication::applicationVersion()));
-  });
 }
 
 void MainWindow::createDocks() {
@@ -390,10 +228,18 @@ void MainWindow::createStatusBar() {
   pixelLabel_->setObjectName(QStringLiteral("pixelLabel"));
   pixelLabel_->setMinimumWidth(fontMetrics().horizontalAdvance(QStringLiteral("RGB 255 255 255 (Median)")));
   zoomLabel_ = new QLabel(QStringLiteral("100 %"), this);
+  // The active tool's instruction (left, stretching): temporary messages (a tool's feedback on a
+  // gesture that did nothing, "Saved …") cover it for a few seconds, then it shows again.
+  toolHintLabel_ = new QLabel(this);
+  toolHintLabel_->setObjectName(QStringLiteral("toolHint"));
+  toolHintLabel_->setTextFormat(Qt::PlainText);
+  toolHintLabel_->setMinimumWidth(80);
+  statusBar()->addWidget(toolHintLabel_, 1);
   statusBar()->addPermanentWidget(jobProgress_);
   statusBar()->addPermanentWidget(cursorLabel_);
   statusBar()->addPermanentWidget(pixelLabel_);
   statusBar()->addPermanentWidget(zoomLabel_);
+  if (currentWorkspace()) toolHintLabel_->setText(currentWorkspace()->toolHint());
   statusBar()->showMessage(tr("Ready"), 2000);
 }
 
@@ -478,6 +324,7 @@ void MainWindow::setWorkspace(const QString& id) {
   layers_->setDocument(w->document());
   session_->undoGroup()->setActiveStack(w->document()->undoStack());
   if (QAction* a = action(QStringLiteral("workspace.") + id)) a->setChecked(true);
+  if (toolHintLabel_) toolHintLabel_->setText(w->toolHint());
   zoomLabel_->setText(QStringLiteral("%1 %").arg(qRound(w->view()->zoom() * 100)));
   updateUndoActions();
 }
@@ -559,6 +406,56 @@ bool MainWindow::openPath(const QString& path) {
   return false;
 }
 
+bool MainWindow::openPaths(const QStringList& paths) {
+  if (paths.isEmpty()) return false;
+  if (paths.size() == 1) return openPath(paths.front());
+  // Several images are the frames of a facade walk (ch. 4): one Sequence of exactly them.
+  QString folder;
+  QStringList names;
+  for (const QString& p : paths) {
+    const QFileInfo fi(p);
+    if (!fi.isFile() || !imageSuffixes().contains(fi.suffix().toLower())) {
+      reportError(tr("Cannot open %1 items").arg(paths.size()),
+                  tr("%1: several items open together only as images (the frames of one sequence); drop a "
+                     "project or a folder on its own").arg(fi.fileName()));
+      return false;
+    }
+    if (folder.isEmpty()) folder = fi.absolutePath();
+    if (fi.absolutePath() != folder) {
+      reportError(tr("Cannot open %1 images").arg(paths.size()),
+                  tr("The images come from different folders (%1, %2): the frames of a sequence are one "
+                     "folder's images. Put them in one folder, or drop one image to open it in Facade.")
+                      .arg(folder, fi.absolutePath()));
+      return false;
+    }
+    names << fi.fileName();
+  }
+  std::vector<std::filesystem::path> files;
+  try {
+    files = fl::io::listImageFiles(folder.toStdString());
+  } catch (const std::exception& e) {
+    reportError(tr("Cannot open folder"), QString::fromStdString(e.what()));
+    return false;
+  }
+  QStringList excluded;
+  for (const auto& f : files) {
+    const QString n = QString::fromStdString(f.filename().string());
+    if (!names.contains(n)) excluded << n;
+  }
+  if (runner_->isBusy() && runner_->target() == session_->sequence()) {
+    runner_->cancel();
+    runner_->waitForIdle(5000);
+  }
+  session_->sequence()->setSource(folder.toStdString(), files, excluded);
+  logInfo(tr("opened %1 images of %2 as a sequence (%3 other image(s) of the folder left out)")
+              .arg(names.size())
+              .arg(folder)
+              .arg(excluded.size()));
+  setWorkspace(QStringLiteral("sequence"));
+  enqueueJob([this]() { return startSequenceLoad(); });
+  return true;
+}
+
 bool MainWindow::openProject(const QString& file) {
   if (!maybeSave()) return false;
   const QString abs = QFileInfo(file).absoluteFilePath();
@@ -580,6 +477,7 @@ bool MainWindow::openProject(const QString& file) {
     return false;
   }
   addRecentFile(abs);
+  setFallbackFileDialogFolder(QFileInfo(abs).absolutePath());  // dialogs start beside the project
   const QList<MissingInput> missing = findMissingInputs(session_->snapshot());
   if (!missing.isEmpty()) {
     reportError(tr("Inputs not found"),
@@ -822,8 +720,7 @@ void MainWindow::onJobFinished(JobRunner::Outcome outcome, const QString& messag
 bool MainWindow::saveProject() {
   if (session_->path().isEmpty()) {
     if (!options_.interactive) return false;
-    const QString f = QFileDialog::getSaveFileName(this, tr("Save project"), QString(),
-                                                   tr("facadelab projects (*.facadelab)"));
+    const QString f = chooseSaveFile(this, tr("Save project"), QString(), tr("facadelab projects (*.facadelab)"));
     if (f.isEmpty()) return false;
     return saveProjectAs(f.endsWith(QStringLiteral(".facadelab")) ? f : f + QStringLiteral(".facadelab"));
   }
@@ -842,6 +739,7 @@ bool MainWindow::saveProjectAs(const QString& file) {
   Autosaver::removeFor(oldPath);
   autosaver_->removeCurrent();
   addRecentFile(session_->path());
+  setFallbackFileDialogFolder(QFileInfo(session_->path()).absolutePath());
   logInfo(tr("saved %1").arg(session_->path()));
   statusBar()->showMessage(tr("Saved %1").arg(QDir::toNativeSeparators(session_->path())), 3000);
   return true;
@@ -883,8 +781,9 @@ void MainWindow::dropEvent(QDropEvent* event) {
   if (urls.isEmpty()) return;
   event->acceptProposedAction();
   // Open after the drop returns (a dialog inside a drop handler is bad manners on X11).
-  const QString path = urls.front().toLocalFile();
-  QTimer::singleShot(0, this, [this, path]() { openPath(path); });
+  QStringList paths;
+  for (const QUrl& url : urls) paths << url.toLocalFile();
+  QTimer::singleShot(0, this, [this, paths]() { openPaths(paths); });
 }
 
 }  // namespace fl::ui

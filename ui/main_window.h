@@ -55,6 +55,9 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   bool openPath(const QString& path);
   bool openProject(const QString& file);
   bool openSequenceFolder(const QString& folder);
+  // Several paths at once (a drop, the command line): images of one folder open as a sequence
+  // of exactly those frames (the folder's other images excluded); one path is openPath.
+  bool openPaths(const QStringList& paths);
   bool openImage(const QString& file, const QString& workspace = QStringLiteral("facade"));
   bool saveProject();
   bool saveProjectAs(const QString& file);
@@ -93,6 +96,9 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   // WorkspaceHost: log + status bar (+ a message box when interactive); a log line.
   void reportError(const QString& title, const QString& message) override;
   void logInfo(const QString& message) override;
+  QMenu* menu(const QString& id) const override;
+  // Edit ▸ Preferences… (modal): applied and kept in QSettings when accepted.
+  void showPreferences();
 
  protected:
   void closeEvent(QCloseEvent* event) override;
@@ -139,6 +145,11 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   JobProgressWidget* jobProgress_ = nullptr;
   QLabel* cursorLabel_ = nullptr;
   QLabel* pixelLabel_ = nullptr;
+  QLabel* toolHintLabel_ = nullptr;
+  QMenu* fileMenu_ = nullptr;
+  QMenu* exportMenu_ = nullptr;
+  QMenu* sequenceMenu_ = nullptr;
+  QMenu* helpMenu_ = nullptr;
   QLabel* zoomLabel_ = nullptr;
   QMenu* recentMenu_ = nullptr;
   QMenu* viewMenu_ = nullptr;

@@ -456,7 +456,7 @@ void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
   QVERIFY(ws->exportClean(out));
   const cv::Mat clean = cv::imread(out.toStdString(), cv::IMREAD_COLOR);
   QVERIFY(!clean.empty());
-  QFile side(out + QStringLiteral(".json"));
+  QFile side(tmp_.filePath(QStringLiteral("export/clean.json")));  // the sidecar: name.json, as the Sequence's
   QVERIFY(side.open(QIODevice::ReadOnly));
   const auto j = nlohmann::json::parse(side.readAll().toStdString());
   QVERIFY(j["lattice"].is_object() && j["lattice"]["windows"].size() == doc->lattice().windows.size());

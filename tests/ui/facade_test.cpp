@@ -15,6 +15,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/lattice/local_resolve.h"
 #include "engine/synth/facade.h"
 #include "tests/ui/facade_test_util.h"
 #include "ui/commands/facade_commands.h"
@@ -134,10 +135,8 @@ void FacadeTest::findWindowsOverlayAndUndo() {
         l.edges.size(), l.lattices.size(), l.windows.size(), w->jobRunner()->lastApplyMs());
   // The solver's graph is kept for the selected node's E_score heat map.
   QVERIFY(l.graph && l.graph->size() == l.nodeCount());
-  // File ▸ Export lattice.json / grammar.json are in the window's File menu.
-  QMenu* file = nullptr;
-  for (QAction* a : w->menuBar()->actions())
-    if (a->menu() && a->menu()->title() == QStringLiteral("&File")) file = a->menu();
+  // File ▸ Export ▸ lattice.json / grammar.json (the submenu of every export).
+  QMenu* file = w->menuBar()->findChild<QMenu*>(QStringLiteral("exportMenu"));
   QVERIFY(file);
   QVERIFY(file->actions().contains(ws->action(QStringLiteral("exportLattice"))));
   QVERIFY(file->actions().contains(ws->action(QStringLiteral("exportGrammar"))));
@@ -256,14 +255,22 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   qInfo("re-solve: %zu edges, %zu windows; graph %.0f ms, MCMC %.0f ms", solved.edges.size(), solved.windows.size(),
         solved.timings_ms.graph, solved.timings_ms.mcmc);
   // A second re-solve runs on the graph the first one cached: it lands exactly what the
-  // engine's full solve gives for the same tokens, constraints and warm start.
+  // engine's full solve gives for the same tokens, the same local constraints (the edges away
+  // from the edits pinned, engine/lattice/local_resolve.h) and warm start.
   {
     const FacadeLattice first = solved;
-    lat::LatticeConstraints c = first.constraints;
-    c.initial_edges = first.edges;
+    const lat::LocalResolveOptions local;
+    const lat::LatticeConstraints c =
+        lat::localResolveConstraints(first.nodeCount(), first.edges, first.constraints, local);
     const lat::LatticeOptions o = doc->options().lattice;
-    const lat::LatticeResult ref =
+    lat::LatticeResult ref =
         lat::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
+    std::vector<cv::Point2d> before, after;
+    for (const auto& n : first.nodes) before.push_back(n.center);
+    for (const auto& t : ref.graph.tokens) after.push_back(t.center);
+    lat::dropOverlongEdges(ref.edges, after,
+                           lat::editNeighbourhood(first.nodeCount(), first.edges, first.constraints, local.hops),
+                           lat::edgeSpacing(first.edges, before), first.constraints.pinned, local);
     const FacadeLattice want = FacadeLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
     triggerMenu(*w, QStringLiteral("resolve"));
     QVERIFY(w->waitForJobs(60000));

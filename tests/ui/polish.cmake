@@ -4,9 +4,17 @@
 # Xvfb (tests/ui/polish_gl_test.cpp).
 facadelab_ui_test(ui_polish_test SOURCES polish_test.cpp
   TESTS fileMenuHasNoTwinEntries mergeIdsAreDistinct thresholdDragIsFineAndSurvivesClean
-    openMapDropsThePreviousMapsState hiddenWorkspaceFitsWhenFirstShown)
+    openMapDropsThePreviousMapsState hiddenWorkspaceFitsWhenFirstShown
+    modelTextureFollowsCleanWithoutUndoSteps referenceFrameNumberingMatchesTheSidecar sidecarNamesFollowOneRule
+    saveDialogsRememberTheLastFolder droppingSeveralImagesOpensThemAsASequence demoProjectOpensTheCleanResult
+    exportSubmenuCollectsEveryExport helpMenuHasDocsShortcutsAndAboutQt preferencesSetTheAutosaveInterval
+    toolInstructionAndWrongGestureFeedback progressEtaFromThePace)
 target_compile_definitions(ui_polish_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 facadelab_ui_test(ui_polish_gl_test SOURCES polish_gl_test.cpp
-  TESTS windowOnScreenMatchesItsPaintingIn3D
+  TESTS windowOnScreenMatchesItsPaintingIn3D modelViewPaintsItsWholeWidget
   XVFB)
 target_compile_definitions(ui_polish_gl_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The Facade's walk-through bugs (tests/ui/polish_facade_test.cpp): Re-solve after hand edits
+# never fans out, Scrub reports what it changed.
+facadelab_ui_test(ui_polish_facade_test SOURCES polish_facade_test.cpp
+  TESTS resolveAfterHandEditsNeverFansOut scrubReportsWhatChanged)

@@ -11,6 +11,8 @@
 
 #include <QApplication>
 #include <QScreen>
+#include <QToolBar>
+#include <QWindow>
 #include <QSurfaceFormat>
 
 #include "tests/ui/ui_test_util.h"
@@ -85,6 +87,59 @@ class PolishGlTest : public QObject {
     QCOMPARE(modelScreen.size(), modelPaint.size());
     QVERIFY2(atStart < 8.0, "the window on screen is not what its widgets paint (at start)");
     QVERIFY2(inModel < 8.0, "the window on screen is not what its widgets paint (3D Model workspace)");
+  }
+
+  // The squeeze itself, measured in sizes rather than pixels: after a real click on the mode
+  // bar's "3D Model" button, the native GL window covers exactly the 3D view widget (same
+  // size and position on screen), VTK's frame has the widget's device-pixel size, and the
+  // top-level paints its whole size (the reported symptom: the window drawn into 75 % of
+  // its width, e.g. 960 of 1280 px).
+  void modelViewPaintsItsWholeWidget() {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
+    QVERIFY(w->waitForJobs(120000));
+    auto* modeBar = w->findChild<QToolBar*>(QStringLiteral("modeBar"));
+    QVERIFY(modeBar);
+    QAction* model = w->findChild<QAction*>(QStringLiteral("workspace.model"));
+    QVERIFY(model);
+    QWidget* button = modeBar->widgetForAction(model);
+    QVERIFY(button);
+    QTest::mouseClick(button, Qt::LeftButton);
+    QCOMPARE(w->currentWorkspaceId(), QStringLiteral("model"));
+    auto* vtk = w->findChild<fl::ui::VtkView*>();
+    QVERIFY(vtk);
+    QTRY_VERIFY_WITH_TIMEOUT(vtk->isVisible() && vtk->framesRendered() > 0, 20000);
+    QTest::qWait(300);
+    QApplication::processEvents();
+    // Only one workspace button is checked (the Model screenshot showed two selected).
+    int checked = 0;
+    for (QAction* a : modeBar->actions()) checked += a->isChecked();
+    QCOMPARE(checked, 1);
+    QVERIFY(model->isChecked());
+
+    QWindow* gl = nullptr;
+    for (QWindow* win : QGuiApplication::allWindows())
+      if (win->parent() && win->surfaceType() == QSurface::OpenGLSurface && win->isVisible()) gl = win;
+    QVERIFY2(gl, "the 3D view's native GL window");
+    const double dpr = vtk->devicePixelRatioF();
+    const QImage frame = vtk->screenshot();
+    qInfo("window %dx%d; 3D view widget %dx%d at %d,%d; GL window %dx%d at %d,%d; VTK frame %dx%d (dpr %.2f)",
+          w->width(), w->height(), vtk->width(), vtk->height(), vtk->mapToGlobal(QPoint()).x(),
+          vtk->mapToGlobal(QPoint()).y(), gl->width(), gl->height(), gl->mapToGlobal(QPoint()).x(),
+          gl->mapToGlobal(QPoint()).y(), frame.width(), frame.height(), dpr);
+    QCOMPARE(gl->size(), vtk->size());
+    QCOMPARE(gl->mapToGlobal(QPoint()), vtk->mapToGlobal(QPoint()));
+    QVERIFY(std::abs(frame.width() - qRound(vtk->width() * dpr)) <= 1);
+    QVERIFY(std::abs(frame.height() - qRound(vtk->height() * dpr)) <= 1);
+    const QImage painted = w->grab().toImage();
+    QCOMPARE(painted.size(), (QSizeF(w->size()) * dpr).toSize());
+    // And on screen the 3D view's area shows VTK's frame (not a stretched or shifted copy).
+    const QPoint g = vtk->mapToGlobal(QPoint());
+    const QImage area = w->screen()->grabWindow(0, g.x(), g.y(), vtk->width(), vtk->height()).toImage();
+    const double diff = meanDifference(area, frame);
+    shot(w.get(), "polish-gl-model-clicked");
+    qInfo("3D view on screen vs VTK's frame: mean |diff| %.1f", diff);
+    QVERIFY2(diff < 12.0, "the 3D view's area on screen is not VTK's frame");
   }
 
  private:

@@ -1,5 +1,7 @@
 #include "ui/documents/model_document.h"
 
+#include <QFileInfo>
+
 #include "ui/views/image_convert.h"
 
 namespace fl::ui {
@@ -44,7 +46,7 @@ void ModelDocument::setTexture(int building, int facade, std::optional<FacadeTex
   Q_EMIT textureChanged(building, facade);
 }
 
-void ModelDocument::setCameras(std::vector<CameraMarker> cameras, const QString& source) {
+void ModelDocument::setCameras(std::vector<render::CameraMarker> cameras, const QString& source) {
   (void)source;
   cameras_ = std::move(cameras);
   Q_EMIT camerasChanged();
@@ -75,7 +77,14 @@ void ModelDocument::updateTextureLayer() {
   layer.key = QStringLiteral("texture");
   // Name what is shown: image() falls back to the median when no clean map exists yet.
   const bool median = (showMedian_ && !t->median.empty()) || t->clean.empty();
-  layer.name = median ? tr("Facade texture (median)") : tr("Facade texture (clean)");
+  // Where it comes from too: the Sequence's live result or a file (the user must see that the
+  // 3D layer is the clean map they just made, not a stale median).
+  const QString kind = median ? tr("median") : tr("clean");
+  if (t->origin == QStringLiteral("sequence"))
+    layer.name = tr("Facade texture (%1, from Sequence)").arg(kind);
+  else
+    layer.name = tr("Facade texture (%1: %2)")
+                     .arg(kind, QFileInfo(median && !t->medianFile.isEmpty() ? t->medianFile : t->cleanFile).fileName());
   layer.image = toQImage(t->image(showMedian_));
   setLayer(std::move(layer));
 }

@@ -5,6 +5,7 @@
 
 #include <QAction>
 #include <QCheckBox>
+#include <QCoreApplication>
 #include <QComboBox>
 #include <QFormLayout>
 #include <QGroupBox>
@@ -20,6 +21,8 @@
 #include <QToolButton>
 #include <QTreeWidget>
 #include <QVBoxLayout>
+
+#include <opencv2/core.hpp>
 
 #include "engine/core/error.h"
 #include "ui/commands/facade_commands.h"
@@ -70,6 +73,22 @@ void addNode(QTreeWidgetItem* parentItem, QTreeWidget* tree, const gr::ParseNode
 }
 
 }  // namespace
+
+QString scrubSummary(const FacadeSemantics& s) {
+  // §6.4 changes the image in two ways: a tile with >= 25 % outliers is replaced whole, and in
+  // every other tile the outlier pixels are repainted from the low-rank reconstruction. Both
+  // are counted, so "0 replaced" never stands beside an image that visibly changed.
+  const int repainted = s.outliers.empty() ? 0 : cv::countNonZero(s.outliers);
+  return QCoreApplication::translate("fl::ui::FacadePanel",
+                                     "Scrubbed %1×%2: %3 tiles, %4 replaced whole; %5 outlier px repainted "
+                                     "(%6 % of the tiled area)")
+      .arg(s.clean.cols)
+      .arg(s.clean.rows)
+      .arg(s.tiles)
+      .arg(s.replaced_tiles)
+      .arg(repainted)
+      .arg(100.0 * s.outlier_fraction, 0, 'f', 1);
+}
 
 FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions, QWidget* parent)
     : QWidget(parent), doc_(doc) {
@@ -422,12 +441,7 @@ void FacadePanel::updateSemantics() {
     wallInfo_->setText(tr("No wall mask yet."));
   }
   scrubInfo_->setText(s.clean.empty() ? tr("No scrubbed texture yet.")
-                                      : tr("Scrubbed %1×%2: %3 tiles, %4 replaced, %5 % outliers")
-                                            .arg(s.clean.cols)
-                                            .arg(s.clean.rows)
-                                            .arg(s.tiles)
-                                            .arg(s.replaced_tiles)
-                                            .arg(100.0 * s.outlier_fraction, 0, 'f', 1));
+                                      : scrubSummary(s));
   QString extras;
   if (s.rectification)
     extras = tr("Rectified (%1%2), %3×%4: Find Windows works on the rectified image.")

@@ -23,6 +23,7 @@ class QVBoxLayout;
 namespace fl::ui {
 
 class FacadeDocument;
+struct FacadeSemantics;
 class WallBrushTool;
 
 struct FacadePanelActions {
@@ -84,5 +85,9 @@ class FacadePanel : public QWidget {
   QLabel* extrasInfo_;
   bool loading_ = false;
 };
+
+// The Scrub result in one line (panel and log): tiles replaced whole and outlier pixels
+// repainted, since either changes the image.
+QString scrubSummary(const FacadeSemantics& s);
 
 }  // namespace fl::ui

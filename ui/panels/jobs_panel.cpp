@@ -1,5 +1,8 @@
 #include "ui/panels/jobs_panel.h"
 
+#include <algorithm>
+
+#include <QCoreApplication>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QListWidget>
@@ -18,7 +21,22 @@ void showProgress(QProgressBar* bar, double fraction) {
   bar->setValue(qRound(fraction * 1000));
 }
 
+// "title: stage — about 40 s left".
+QString withEta(QString text, const QElapsedTimer& clock, double fraction) {
+  const QString eta = etaText(clock.isValid() ? clock.elapsed() / 1000.0 : 0.0, fraction);
+  if (!eta.isEmpty()) text += QStringLiteral(" — ") + eta;
+  return text;
+}
+
 }  // namespace
+
+QString etaText(double elapsedSeconds, double fraction) {
+  if (fraction < 0.05 || fraction >= 1.0 || elapsedSeconds < 2.0) return {};
+  const double left = elapsedSeconds * (1.0 - fraction) / fraction;
+  if (left < 60.0) return QCoreApplication::translate("fl::ui::JobsPanel", "about %1 s left").arg(std::max(1, qRound(left)));
+  if (left < 3600.0) return QCoreApplication::translate("fl::ui::JobsPanel", "about %1 min left").arg(qRound(left / 60.0));
+  return QCoreApplication::translate("fl::ui::JobsPanel", "about %1 h left").arg(left / 3600.0, 0, 'f', 1);
+}
 
 QString formatDuration(double seconds) {
   return seconds < 1.0 ? QStringLiteral("%1 ms").arg(qRound(seconds * 1000))
@@ -45,13 +63,14 @@ JobProgressWidget::JobProgressWidget(JobRunner* runner, QWidget* parent) : QWidg
 
   connect(cancel_, &QToolButton::clicked, runner, &JobRunner::cancel);
   connect(runner, &JobRunner::started, this, [this](const QString& title) {
+    clock_.start();
     stage_->setText(title);
     bar_->setRange(0, 0);
     cancel_->setEnabled(true);
     setVisible(true);
   });
   connect(runner, &JobRunner::progressChanged, this, [this, runner](double f, const QString& s) {
-    stage_->setText(QStringLiteral("%1: %2").arg(runner->title(), s));
+    stage_->setText(withEta(QStringLiteral("%1: %2").arg(runner->title(), s), clock_, f));
     showProgress(bar_, f);
   });
   connect(runner, &JobRunner::cancelRequested, this, [this]() { cancel_->setEnabled(false); });
@@ -91,6 +110,7 @@ JobsPanel::JobsPanel(JobRunner* runner, QWidget* parent) : QWidget(parent) {
 
   connect(cancel_, &QPushButton::clicked, runner, &JobRunner::cancel);
   connect(runner, &JobRunner::started, this, [this](const QString& title) {
+    clock_.start();
     title_->setText(title);
     stage_->clear();
     bar_->setEnabled(true);
@@ -99,7 +119,7 @@ JobsPanel::JobsPanel(JobRunner* runner, QWidget* parent) : QWidget(parent) {
     cancel_->setEnabled(true);
   });
   connect(runner, &JobRunner::progressChanged, this, [this](double f, const QString& s) {
-    stage_->setText(s);
+    stage_->setText(withEta(s, clock_, f));
     showProgress(bar_, f);
   });
   connect(runner, &JobRunner::cancelRequested, this, [this]() { cancel_->setEnabled(false); });

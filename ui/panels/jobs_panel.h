@@ -1,6 +1,7 @@
 #pragma once
 // Views of the JobRunner: a compact progress widget for the status bar (stage, bar, Cancel)
 // and the Jobs dock (the running job with its stage and Cancel, and a history of outcomes).
+#include <QElapsedTimer>
 #include <QWidget>
 
 #include "ui/jobs/job_runner.h"
@@ -24,6 +25,7 @@ class JobProgressWidget : public QWidget {
   QLabel* stage_;
   QProgressBar* bar_;
   QToolButton* cancel_;
+  QElapsedTimer clock_;
 };
 
 class JobsPanel : public QWidget {
@@ -40,9 +42,15 @@ class JobsPanel : public QWidget {
   QProgressBar* bar_;
   QPushButton* cancel_;
   QListWidget* history_;
+  QElapsedTimer clock_;
 };
 
 // "12.3 s", "850 ms".
 QString formatDuration(double seconds);
+
+// The time left of a job `fraction` done after `elapsedSeconds`, assuming the rest goes at the
+// same pace: "about 40 s left", "about 3 min left"; empty while too little is known (under 5 %
+// or 2 s: the first stage's pace says little), when done, or for an unknown fraction (< 0).
+QString etaText(double elapsedSeconds, double fraction);
 
 }  // namespace fl::ui

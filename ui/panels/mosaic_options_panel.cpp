@@ -9,6 +9,7 @@
 #include <QVBoxLayout>
 
 #include "engine/core/error.h"
+#include "engine/mosaic/feature_types.h"
 #include "ui/commands/sequence_commands.h"
 #include "ui/documents/sequence_document.h"
 
@@ -23,7 +24,7 @@ MosaicOptionsPanel::MosaicOptionsPanel(SequenceDocument* doc, QWidget* parent)
   auto* group = new QGroupBox(tr("Mosaic (§4.1)"), this);
   features_ = new QComboBox(group);
   features_->setObjectName(QStringLiteral("mosaicFeatures"));
-  features_->addItems({QStringLiteral("orb"), QStringLiteral("akaze"), QStringLiteral("sift")});
+  for (const std::string& name : fl::mosaic::featureTypeNames()) features_->addItem(QString::fromStdString(name));
   features_->setToolTip(tr("Feature detector used to register consecutive frames"));
   maxFeatures_ = new QSpinBox(group);
   maxFeatures_->setObjectName(QStringLiteral("mosaicMaxFeatures"));
@@ -38,6 +39,8 @@ MosaicOptionsPanel::MosaicOptionsPanel(SequenceDocument* doc, QWidget* parent)
   reference_->setObjectName(QStringLiteral("mosaicReference"));
   reference_->setRange(-1, 100000);
   reference_->setSpecialValueText(tr("middle (⌈N/2⌉)"));
+  reference_->setToolTip(tr("Index of the frame the mosaic is drawn in, counted from 0 (as in the exported "
+                            "JSON); -1 = the middle frame (§4.1.1)"));
   error_ = new QLabel(group);
   error_->setStyleSheet(QStringLiteral("color: #e05050"));
   error_->setWordWrap(true);
@@ -119,10 +122,18 @@ void MosaicOptionsPanel::updateInfo() {
     text += tr("<br>loading…");
   }
   if (const auto& m = doc_->mosaic()) {
-    text += tr("<br>mosaic %1 × %2 px, reference frame %3")
+    // Counted from 0 like the Reference frame option, the CLI's --reference and the exported
+    // JSON's "reference"; the file name removes any doubt.
+    const int ref = m->result.reference;
+    const auto& frames = m->result.frames;
+    const QString name = ref >= 0 && ref < static_cast<int>(frames.size())
+                             ? QString::fromStdString(frames[static_cast<std::size_t>(ref)].name)
+                             : QString();
+    text += tr("<br>mosaic %1 × %2 px, reference frame %3 (%4)")
                 .arg(m->result.median.cols)
                 .arg(m->result.median.rows)
-                .arg(m->result.reference + 1);
+                .arg(ref)
+                .arg(name.toHtmlEscaped());
   }
   info_->setText(text);
 }

@@ -238,7 +238,11 @@ void AddEdgeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::K
     return;
   }
   const int n = nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode());
-  if (n < 0) return;
+  if (n < 0) {
+    tellUser(source_ < 0 ? tr("Add Edge: no node here — click a window's node (a dot), then a second one")
+                         : tr("Add Edge: no node here — click the second node to link (Esc cancels)"));
+    return;
+  }
   if (source_ < 0 || source_ == n) {
     source_ = source_ == n ? -1 : n;
     overlay_->setEdgeSource(source_);
@@ -280,6 +284,8 @@ void RemoveEdgeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt
   if (const auto e = edgeAt(doc_->lattice(), pos, pickRadius())) {
     overlay_->setHoverEdge(std::nullopt);
     push(doc_, withEdgeRemoved(doc_->lattice(), *e), tr("Remove edge"));
+  } else {
+    tellUser(tr("Remove Edge: no edge here — click on a line between two windows (it highlights under the cursor)"));
   }
 }
 
@@ -296,7 +302,11 @@ AddNodeTool::AddNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView*
 QString AddNodeTool::statusTip() const { return tr("Drag a rectangle around a window the tokenizer missed"); }
 
 void AddNodeTool::rectangleDrawn(const QRectF& r) {
-  if (r.width() < 3 || r.height() < 3) return;  // a click, not a rectangle
+  if (r.width() < 3 || r.height() < 3) {  // a click, not a rectangle
+    tellUser(tr("Add Node needs a drag: press on a corner of the missed window, drag to the opposite corner, "
+                "release"));
+    return;
+  }
   const Quad q = {cv::Point2d(r.left(), r.top()), cv::Point2d(r.left(), r.bottom()),
                   cv::Point2d(r.right(), r.bottom()), cv::Point2d(r.right(), r.top())};
   FacadeLattice l = withNodeAdded(doc_->lattice(), q);
@@ -319,7 +329,10 @@ void DeleteNodeTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt
   (void)mods;
   if (button != Qt::LeftButton) return;
   const int n = nodeAt(doc_->lattice(), pos, pickRadius(), doc_->showTokens(), doc_->selectedNode());
-  if (n < 0) return;
+  if (n < 0) {
+    tellUser(tr("Delete Node: no node here — click inside a window's quad"));
+    return;
+  }
   if (doc_->selectedNode() == n) doc_->setSelectedNode(-1);
   overlay_->setHoverNode(-1);
   push(doc_, withNodeDeleted(doc_->lattice(), n), tr("Delete node"));

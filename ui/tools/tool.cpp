@@ -71,9 +71,13 @@ ToolController::ToolController(ImageView* view, FacadeDocument* doc, QObject* pa
 
 void ToolController::setTool(FacadeTool* tool) {
   if (tool_ == tool) return;
-  if (tool_) tool_->deactivate();
+  if (tool_) {
+    tool_->deactivate();
+    disconnect(tool_, &FacadeTool::feedback, this, &ToolController::feedback);
+  }
   tool_ = tool;
   if (tool_) {
+    connect(tool_, &FacadeTool::feedback, this, &ToolController::feedback);
     tool_->activate();
     view_->setDragMode(QGraphicsView::NoDrag);
     view_->viewport()->setCursor(tool_->cursor());

@@ -39,9 +39,15 @@ class FacadeTool : public QObject {
   virtual void mouseReleased(const QPointF& pos, Qt::MouseButton button);
   virtual bool keyPressed(QKeyEvent* event);
 
+ Q_SIGNALS:
+  // A gesture that did nothing, and why (a click where a drag is needed, nothing under the
+  // cursor): the window shows it in the status bar so that no click is silently ignored.
+  void feedback(const QString& message);
+
  protected:
   // Pick radius: 8 screen pixels in image units.
   double pickRadius() const;
+  void tellUser(const QString& message) { Q_EMIT feedback(message); }
 
   FacadeDocument* doc_;
   FacadeOverlay* overlay_;
@@ -84,6 +90,8 @@ class ToolController : public QObject {
 
  Q_SIGNALS:
   void toolChanged(fl::ui::FacadeTool* tool);
+  // The active tool's feedback() (a gesture that did nothing, and why).
+  void feedback(const QString& message);
 
  protected:
   bool eventFilter(QObject* watched, QEvent* event) override;

@@ -34,6 +34,7 @@
 #include "engine/io/image_io.h"
 #include "ui/commands/aerial_commands.h"
 #include "ui/documents/aerial_document.h"
+#include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/aerial_panel.h"
 #include "ui/views/aerial_overlay.h"
@@ -172,24 +173,19 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
     return a;
   };
   connect(act("aerialOpenMap", tr("Open &Map…")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getOpenFileName(
-        this, tr("Open aerial map"), QString(),
-        tr("Maps (*.tif *.tiff *.png *.jpg *.jpeg);;All files (*)"));
+    const QString f = chooseOpenFile(this, tr("Open aerial map"), tr("Maps (*.tif *.tiff *.png *.jpg *.jpeg);;All files (*)"));
     if (!f.isEmpty()) openMap(f);
   });
   connect(act("aerialLoadFootprints", tr("Load &Footprints…")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Load footprints"), QString(),
-                                                   tr("GeoJSON (*.geojson *.json);;All files (*)"));
+    const QString f = chooseOpenFile(this, tr("Load footprints"), tr("GeoJSON (*.geojson *.json);;All files (*)"));
     if (!f.isEmpty()) loadFootprints(f);
   });
   connect(act("aerialLoadRoads", tr("Load &Roads…")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Load road centrelines"), QString(),
-                                                   tr("GeoJSON (*.geojson *.json);;All files (*)"));
+    const QString f = chooseOpenFile(this, tr("Load road centrelines"), tr("GeoJSON (*.geojson *.json);;All files (*)"));
     if (!f.isEmpty()) loadRoads(f);
   });
   connect(act("aerialLoadGps", tr("Load &GPS Track…")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Load GPS track"), QString(),
-                                                   tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"));
+    const QString f = chooseOpenFile(this, tr("Load GPS track"), tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"));
     if (!f.isEmpty()) loadGpsTrack(f);
   });
   drawAct_ = act("aerialDrawFootprint", tr("&Draw Footprint"), QKeySequence(Qt::CTRL | Qt::Key_D));
@@ -203,23 +199,23 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
   m->addSeparator();
   exportPlanAct_ = act("aerialExportPlan", tr("Export Plan (GeoJSON)…"));
   connect(exportPlanAct_, &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export plan"), QStringLiteral("plan.geojson"),
-                                                   tr("GeoJSON (*.geojson)"));
+    const QString f = chooseSaveFile(this, tr("Export plan"), QStringLiteral("plan.geojson"), tr("GeoJSON (*.geojson)"));
     if (!f.isEmpty()) exportPlan(f);
   });
   exportTourAct_ = act("aerialExportTour", tr("Export Tour (GPX)…"));
   connect(exportTourAct_, &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export tour"), QStringLiteral("tour.gpx"),
-                                                   tr("GPX (*.gpx)"));
+    const QString f = chooseSaveFile(this, tr("Export tour"), QStringLiteral("tour.gpx"), tr("GPX (*.gpx)"));
     if (!f.isEmpty()) exportTourGpx(f);
   });
   exportTrackAct_ = act("aerialExportTrack", tr("Export Corrected Track…"));
   connect(exportTrackAct_, &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export corrected track"),
-                                                   QStringLiteral("traced.gpx"),
-                                                   tr("GPX (*.gpx);;GeoJSON (*.geojson)"));
+    const QString f = chooseSaveFile(this, tr("Export corrected track"), QStringLiteral("traced.gpx"), tr("GPX (*.gpx);;GeoJSON (*.geojson)"));
     if (!f.isEmpty()) exportTrack(f);
   });
+  if (QMenu* ex = host() ? host()->menu(QStringLiteral("export")) : nullptr) {
+    ex->addSection(tr("Aerial"));
+    ex->addActions({exportPlanAct_, exportTourAct_, exportTrackAct_});
+  }
   updateActions();
 }
 

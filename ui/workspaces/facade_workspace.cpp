@@ -21,12 +21,14 @@
 #include "engine/geometry/homography.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/bricks.h"
+#include "engine/lattice/local_resolve.h"
 #include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
 #include "engine/semantics/wall.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
+#include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/facade_panel.h"
 #include "ui/tools/lattice_tools.h"
@@ -181,8 +183,7 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   connect(action(QStringLiteral("showClean")), &QAction::toggled, this,
           [this](bool on) { doc_->setShowClean(on, doc_->swipe()); });
   connect(action(QStringLiteral("exportClean")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export clean texture"), QStringLiteral("clean.png"),
-                                                   tr("Images (*.png *.tif *.tiff)"));
+    const QString f = chooseSaveFile(this, tr("Export clean texture"), QStringLiteral("clean.png"), tr("Images (*.png *.tif *.tiff)"));
     if (!f.isEmpty()) exportClean(f);
   });
   connect(doc, &FacadeDocument::problem, this, [this](const QString& t, const QString& m) { report(t, m); });
@@ -194,13 +195,11 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   connect(action(QStringLiteral("reparse")), &QAction::triggered, this, [this]() { parseWindows(true); });
   connect(tokens, &QAction::toggled, doc, &FacadeDocument::setShowTokens);
   connect(action(QStringLiteral("exportLattice")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export lattice"), QStringLiteral("lattice.json"),
-                                                   tr("JSON (*.json)"));
+    const QString f = chooseSaveFile(this, tr("Export lattice"), QStringLiteral("lattice.json"), tr("JSON (*.json)"));
     if (!f.isEmpty()) exportLattice(f);
   });
   connect(action(QStringLiteral("exportGrammar")), &QAction::triggered, this, [this]() {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export grammar"), QStringLiteral("grammar.json"),
-                                                   tr("JSON (*.json)"));
+    const QString f = chooseSaveFile(this, tr("Export grammar"), QStringLiteral("grammar.json"), tr("JSON (*.json)"));
     if (!f.isEmpty()) exportGrammar(f);
   });
 
@@ -233,6 +232,7 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
     connect(a, &QAction::triggered, this, [this, id]() { setTool(id); });
   }
   pan->setChecked(true);
+  connect(tools_, &ToolController::feedback, this, &Workspace::toolFeedback);
 
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(0, 0, 0, 0);
@@ -303,19 +303,10 @@ void FacadeWorkspace::addMenus(QMenuBar* bar) {
   m->addAction(action(QStringLiteral("exportLattice")));
   m->addAction(action(QStringLiteral("exportGrammar")));
   m->addAction(action(QStringLiteral("exportClean")));
-  // File ▸ Export …: the window's File menu, before Quit.
-  for (QAction* a : bar->actions()) {
-    QMenu* file = a->menu();
-    if (!file || file->title() != tr("&File")) continue;
-    QAction* before = nullptr;
-    for (QAction* fa : file->actions())
-      if (fa->objectName() == QStringLiteral("quit")) before = fa;
-    QAction* sep = file->insertSeparator(before);
-    file->insertAction(before, action(QStringLiteral("exportLattice")));
-    file->insertAction(before, action(QStringLiteral("exportGrammar")));
-    file->insertAction(before, action(QStringLiteral("exportClean")));
-    (void)sep;
-    break;
+  // File ▸ Export: every export of every workspace in one place.
+  if (QMenu* ex = host() ? host()->menu(QStringLiteral("export")) : nullptr) {
+    ex->addSection(tr("Facade"));
+    for (const char* n : {"exportLattice", "exportGrammar", "exportClean"}) ex->addAction(action(QString::fromLatin1(n)));
   }
 }
 
@@ -324,6 +315,13 @@ void FacadeWorkspace::setTool(const QString& id) {
   tools_->setTool(t);
   if (QAction* a = action(QStringLiteral("tool.") + (t ? id : QStringLiteral("pan")))) a->setChecked(true);
   if (host()) host()->logInfo(tr("tool: %1").arg(t ? t->name() : tr("Pan")));
+  Q_EMIT toolHintChanged();
+}
+
+QString FacadeWorkspace::toolHint() const {
+  const FacadeTool* t = tools_->tool();
+  return t ? QStringLiteral("%1 (%2): %3").arg(t->name(), t->shortcut(), t->statusTip())
+           : tr("Pan (H): drag to pan, wheel to zoom, F fits — choose a tool in the bar above the image");
 }
 
 FacadeTool* FacadeWorkspace::tool(const QString& id) const {
@@ -457,8 +455,15 @@ bool FacadeWorkspace::resolve() {
   const bool ok = host()->jobRunner()->start<FacadeLattice>(
       what, doc_,
       [pixels, o, cur, feed, cache, imageKey](const fl::JobContext& ctx) {
+        // After the user added something (a node, a moved quad, a pinned edge) the chain
+        // re-decides only the links near the edits: the rest of the corrected lattice is
+        // pinned, and no edge near them fans out (engine/lattice/local_resolve.h: a correction
+        // must never make the lattice worse). Otherwise §5.3's MCMC on the whole graph.
+        const lat::LocalResolveOptions local;
+        const bool edited = lat::wantsLocalResolve(cur.constraints);
         lat::LatticeConstraints c = cur.constraints;
         c.initial_edges = cur.edges;  // warm start from the state the user sees
+        if (edited) c = lat::localResolveConstraints(cur.nodeCount(), cur.edges, cur.constraints, local);
         // The chain's MAP so far and its trace go to the GUI (~30 Hz, the last one always).
         auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
         const int total = o.mcmc.iterations;
@@ -498,6 +503,17 @@ bool FacadeWorkspace::resolve() {
         }
         const lat::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
         lat::LatticeResult r = solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
+        if (edited) {
+          std::vector<cv::Point2d> before, after;
+          for (const auto& n : cur.nodes) before.push_back(n.center);
+          for (const auto& t : r.graph.tokens) after.push_back(t.center);
+          const int dropped = lat::dropOverlongEdges(
+              r.edges, after, lat::editNeighbourhood(cur.nodeCount(), cur.edges, cur.constraints, local.hops),
+              lat::edgeSpacing(cur.edges, before), cur.constraints.pinned, local);
+          if (dropped > 0)
+            ctx.info("re-solve: " + std::to_string(dropped) +
+                     " edge(s) near the edits longer than the lattice's spacing left out");
+        }
         return FacadeLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
       },
       [this, doc, what](FacadeLattice&& l) {
@@ -892,12 +908,10 @@ bool FacadeWorkspace::scrub() {
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         doc->setShowClean(true, doc->swipe());
         if (host())
-          host()->logInfo(tr("Scrub (%1, %2 bases): %3 tiles, %4 replaced, %5 % outliers; scrub %6 ms, job %7 ms")
+          host()->logInfo(tr("Scrub (%1, %2 bases): %3; scrub %4 ms, job %5 ms")
                               .arg(QString::fromStdString(doc->semantics().scrub_method))
                               .arg(out.r.bases)
-                              .arg(out.r.grid.rects.size())
-                              .arg(out.r.replaced_tiles)
-                              .arg(100.0 * out.r.outlier_fraction, 0, 'f', 1)
+                              .arg(scrubSummary(doc->semantics()))
                               .arg(out.ms, 0, 'f', 0)
                               .arg(msSince(started), 0, 'f', 0));
       });
@@ -934,12 +948,12 @@ bool FacadeWorkspace::exportClean(const QString& file) {
     }
     j["inferred_windows"] = inferred;
     if (!s.extent.empty()) j["extent"] = {s.extent.x, s.extent.y, s.extent.width, s.extent.height};
-    fl::atomicWriteFile((file + QStringLiteral(".json")).toStdString(), j.dump(1));
+    fl::atomicWriteFile(sidecarPath(file).toStdString(), j.dump(1));
   } catch (const std::exception& e) {
     report(what, QString::fromStdString(e.what()));
     return false;
   }
-  if (host()) host()->logInfo(tr("exported %1 (+ .json)").arg(file));
+  if (host()) host()->logInfo(tr("exported %1 (+ %2)").arg(file, QFileInfo(sidecarPath(file)).fileName()));
   return true;
 }
 

@@ -44,6 +44,7 @@ class FacadeWorkspace : public Workspace {
   QToolBar* toolBar() const { return toolBar_; }
   // Tools by id: "pan", "corner", "addEdge", "removeEdge", "addNode", "deleteNode", "split".
   void setTool(const QString& id);
+  QString toolHint() const override;
   FacadeTool* tool(const QString& id) const;
   // Actions by name: "findWindows", "resolve", "parse", "reparse", "showTokens",
   // "exportLattice", "exportGrammar", "tool.<id>".

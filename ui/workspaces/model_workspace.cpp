@@ -36,6 +36,7 @@
 #include "ui/commands/model_commands.h"
 #include "ui/documents/model_document.h"
 #include "ui/documents/project_session.h"
+#include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/tools/texture_corner_tool.h"
 #include "ui/views/image_view.h"
@@ -185,8 +186,7 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(facade_, &QSpinBox::valueChanged, this, [this](int f) { doc_->setCurrent(doc_->currentBuilding(), f); });
   connect(median_, &QCheckBox::toggled, doc_, &ModelDocument::setShowMedian);
   connect(assign, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
-                                                   tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
+    const QString f = chooseOpenFile(this, tr("Clean Texture Map"), tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
     if (!f.isEmpty()) assignTextureFileInBackground(f);
   });
   connect(fromSeq, &QPushButton::clicked, this, &ModelWorkspace::assignSequenceTexture);
@@ -202,7 +202,10 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
   connect(doc_, &ModelDocument::textureChanged, this, &ModelWorkspace::syncWatchedFiles);
   // An undo/redo brings back a source captured before its file was re-cleaned: it shows the
   // file's current pixels (from the cache) instead.
-  connect(doc_, &ModelDocument::textureChanged, this, [this](int b, int f) { refreshFromCache(b, f); });
+  connect(doc_, &ModelDocument::textureChanged, this, [this](int b, int f) {
+    refreshFromCache(b, f);
+    followSequence(false, false);
+  });
   connect(doc_, &ModelDocument::showMedianChanged, this, [this] {
     for (const auto& [key, src] : doc_->textures()) applyTexture(key.first, key.second);
     syncControls();
@@ -230,15 +233,16 @@ ModelWorkspace::ModelWorkspace(ProjectSession* session, QWidget* parent)
     const auto fp = session_->snapshot().footprints;
     if (!fp.empty()) loadFootprints(QString::fromStdString(fp.string()));
   });
-  connect(session_->sequence(), &SequenceDocument::mosaicChanged, this, [this] {
+  // A facade textured with the Sequence result shows the Sequence's latest result: the clean
+  // map once Clean ran (§4.3), the median mosaic before. The link is live and not an edit, so
+  // it follows Mosaic and Clean without undo entries the user never asked for; "Use Sequence
+  // Result" (a user's choice) is the undoable one.
+  auto follow = [this] {
     if (session_->sequence()->mosaic()) restoreTextures();  // saved "sequence" assignments
-    const FacadeTextureSource* t = doc_->texture(doc_->currentBuilding(), doc_->currentFacade());
-    if (t && session_->sequence()->mosaic() && t->median.data == session_->sequence()->mosaic()->result.median.data)
-      return;  // just restored from the project
-    if (!doc_->buildings().empty() && session_->sequence()->mosaic() &&
-        (!t || t->origin == QStringLiteral("sequence")))
-      assignSequenceTexture();
-  });
+    followSequence(true, true);
+  };
+  connect(session_->sequence(), &SequenceDocument::mosaicChanged, this, follow);
+  connect(session_->sequence(), &SequenceDocument::cleanChanged, this, follow);
   syncControls();
   // Saved and loaded with the project (texture assignments, median toggle).
   session_->addDocument(doc_);
@@ -334,8 +338,7 @@ bool ModelWorkspace::loadFootprints(const QString& geojson, double defaultHeight
     doc_->setBuildings(std::move(models), geojson);
     if (host()) host()->logInfo(tr("3D model: %1 buildings from %2").arg(doc_->buildings().size()).arg(QFileInfo(geojson).fileName()));
     restoreTextures();
-    if (session_->sequence()->mosaic() && !doc_->texture(doc_->currentBuilding(), doc_->currentFacade()))
-      assignSequenceTexture();
+    followSequence(false, true);
     return true;
   } catch (const fl::Error& e) {
     report(tr("Open Footprints"), QString::fromStdString(e.what()));
@@ -353,13 +356,13 @@ bool ModelWorkspace::loadPlan(const QString& planGeojson) {
     } catch (const nlohmann::json::exception& e) {
       throw fl::InputError(planGeojson.toStdString(), std::string("not JSON: ") + e.what());
     }
-    std::vector<CameraMarker> cams;
+    std::vector<render::CameraMarker> cams;
     for (const auto& f : j.value("features", nlohmann::json::array())) {
       const auto& p = f.value("properties", nlohmann::json::object());
       const auto& g = f.value("geometry", nlohmann::json::object());
       if (p.value("kind", "") != "guard" || g.value("type", "") != "Point") continue;
       const auto c = g.at("coordinates");
-      CameraMarker m;
+      render::CameraMarker m;
       m.position = {c.at(0).get<double>(), c.at(1).get<double>()};
       m.heading_deg = p.value("heading_deg", 0.0);
       m.fov_deg = 60.0;  // the planner's default θ (§3.1.5)
@@ -432,23 +435,61 @@ bool ModelWorkspace::assignTextureFileInBackground(const QString& clean) {
       });
 }
 
-bool ModelWorkspace::assignSequenceTexture() {
+std::optional<FacadeTextureSource> ModelWorkspace::sequenceTexture(const FacadeTextureSource* old) const {
   const auto& mosaic = session_->sequence()->mosaic();
-  if (doc_->buildings().empty() || !mosaic) {
-    report(tr("Use Sequence Result"), tr("Needs footprints and a Sequence mosaic (Ctrl+M)."));
-    return false;
-  }
+  if (!mosaic) return std::nullopt;
   FacadeTextureSource s;
   s.median = mosaic->result.median;
   // The clean texture map (inpainting) is the Sequence document's "clean" layer when present.
   if (const Layer* clean = session_->sequence()->layer(QStringLiteral("clean")))
     s.clean = toBgr(clean->image);
   s.origin = QStringLiteral("sequence");
-  if (const FacadeTextureSource* old = doc_->texture(doc_->currentBuilding(), doc_->currentFacade()))
-    if (old->origin == s.origin && old->image(false).size() == s.image(false).size()) s.corners = old->corners;
+  if (old && old->origin == s.origin && old->image(false).size() == s.image(false).size()) s.corners = old->corners;
+  return s;
+}
+
+bool ModelWorkspace::assignSequenceTexture() {
+  if (doc_->buildings().empty() || !session_->sequence()->mosaic()) {
+    report(tr("Use Sequence Result"), tr("Needs footprints and a Sequence mosaic (Ctrl+M)."));
+    return false;
+  }
+  auto s = sequenceTexture(doc_->texture(doc_->currentBuilding(), doc_->currentFacade()));
   doc_->undoStack()->push(new SetFacadeTextureCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(),
-                                                      std::move(s), tr("Use Sequence Texture")));
+                                                      std::move(*s), tr("Use Sequence Texture")));
   return true;
+}
+
+void ModelWorkspace::followSequence(bool resultChanged, bool assignCurrent) {
+  if (doc_->buildings().empty() || !session_->sequence()->mosaic()) return;
+  const cv::Mat& median = session_->sequence()->mosaic()->result.median;
+  const Layer* cleanLayer = session_->sequence()->layer(QStringLiteral("clean"));
+  bool any = false;
+  std::vector<std::pair<ModelDocument::Key, FacadeTextureSource>> changed;
+  for (const auto& [key, src] : doc_->textures()) {
+    if (src.origin != QStringLiteral("sequence")) continue;
+    any = true;
+    const bool hasClean = cleanLayer != nullptr;
+    // After an undo brought back an older snapshot, only a stale one is replaced.
+    if (!resultChanged && src.median.data == median.data && src.clean.empty() != hasClean) continue;
+    changed.emplace_back(key, *sequenceTexture(&src));
+  }
+  // The current facade, untextured: the new result textures it (the first result a user sees).
+  const ModelDocument::Key cur(doc_->currentBuilding(), doc_->currentFacade());
+  if (assignCurrent && !any && !doc_->texture(cur.first, cur.second)) changed.emplace_back(cur, *sequenceTexture(nullptr));
+  for (auto& [key, s] : changed) {
+    const bool clean = !s.clean.empty();
+    const FacadeTextureSource* was = doc_->texture(key.first, key.second);
+    const bool news = !was || was->clean.empty() != s.clean.empty();  // said once per kind
+    doc_->setTexture(key.first, key.second, std::move(s));
+    if (!host() || !news) continue;
+    // The building as the Options' Building box names it (its footprint id).
+    const QString building = QString::fromStdString(doc_->buildings()[static_cast<std::size_t>(key.first)].id);
+    host()->logInfo(clean ? tr("3D: facade %1 of building %2 shows the Sequence's clean result").arg(key.second).arg(building)
+                          : tr("3D: facade %1 of building %2 shows the Sequence's median mosaic (Clean replaces it "
+                               "with the clean map)")
+                                .arg(key.second)
+                                .arg(building));
+  }
 }
 
 QStringList ModelWorkspace::restoreTextures() {
@@ -709,21 +750,20 @@ void ModelWorkspace::addMenus(QMenuBar* bar) {
   QAction* fp = m->addAction(tr("Open &Footprints…"));
   fp->setObjectName(QStringLiteral("model.openFootprints"));
   connect(fp, &QAction::triggered, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Footprints"), {}, tr("GeoJSON (*.geojson *.json)"));
+    const QString f = chooseOpenFile(this, tr("Footprints"), tr("GeoJSON (*.geojson *.json)"));
     if (!f.isEmpty()) loadFootprints(f);
   });
   QAction* plan = m->addAction(tr("Open View &Plan…"));
   plan->setObjectName(QStringLiteral("model.openPlan"));
   connect(plan, &QAction::triggered, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("View Plan"), {}, tr("GeoJSON (*.geojson *.json)"));
+    const QString f = chooseOpenFile(this, tr("View Plan"), tr("GeoJSON (*.geojson *.json)"));
     if (!f.isEmpty()) loadPlan(f);
   });
   m->addSeparator();
   QAction* tex = m->addAction(tr("&Assign Texture to Facade…"));
   tex->setObjectName(QStringLiteral("model.assignTexture"));
   connect(tex, &QAction::triggered, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Clean Texture Map"), {},
-                                                   tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
+    const QString f = chooseOpenFile(this, tr("Clean Texture Map"), tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
     if (!f.isEmpty()) assignTextureFileInBackground(f);
   });
   QAction* seq = m->addAction(tr("Use &Sequence Result on Facade"));
@@ -751,15 +791,14 @@ void ModelWorkspace::addMenus(QMenuBar* bar) {
   shot->setObjectName(QStringLiteral("model.screenshot"));
   connect(shot, &QAction::triggered, this, [this] {
     if (!view3d_) return;
-    const QString f = QFileDialog::getSaveFileName(this, tr("3D Screenshot"), QStringLiteral("model.png"), tr("PNG (*.png)"));
+    const QString f = chooseSaveFile(this, tr("3D Screenshot"), QStringLiteral("model.png"), tr("PNG (*.png)"));
     if (!f.isEmpty() && !view3d_->screenshot().save(f, "PNG")) report(tr("Save 3D Screenshot"), tr("%1: cannot write").arg(f));
   });
   QAction* exp = m->addAction(tr("&Export Building…"));
   exp->setObjectName(QStringLiteral("model.export"));
   connect(exp, &QAction::triggered, this, [this] {
     if (!view3d_ || view3d_->models().empty()) return;
-    const QString f = QFileDialog::getSaveFileName(this, tr("Export Building"), QStringLiteral("building.glb"),
-                                                   tr("glTF binary (*.glb);;Wavefront OBJ (*.obj)"));
+    const QString f = chooseSaveFile(this, tr("Export Building"), QStringLiteral("building.glb"), tr("glTF binary (*.glb);;Wavefront OBJ (*.obj)"));
     if (f.isEmpty()) return;
     try {
       model::writeModel(view3d_->models()[static_cast<std::size_t>(doc_->currentBuilding())], f.toStdString());
@@ -768,6 +807,10 @@ void ModelWorkspace::addMenus(QMenuBar* bar) {
       report(tr("Export Building"), QString::fromStdString(e.what()));
     }
   });
+  if (QMenu* ex = host() ? host()->menu(QStringLiteral("export")) : nullptr) {
+    ex->addSection(tr("3D Model"));
+    ex->addActions({exp, shot});
+  }
 }
 
 }  // namespace fl::ui

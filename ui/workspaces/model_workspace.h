@@ -4,6 +4,8 @@
 // Sequence workspace's clean/median result), median-vs-clean toggle, the planned cameras as
 // frustums, and the 4-point texture placement tool on the 2D texture beside the 3D view.
 
+#include <optional>
+
 #include "ui/workspaces/model_texture_files.h"
 #include "ui/workspaces/workspace.h"
 
@@ -20,6 +22,7 @@ class QVBoxLayout;
 namespace fl::ui {
 
 class ModelDocument;
+struct FacadeTextureSource;
 class JobRunner;
 class ModelView;
 class ProjectSession;
@@ -86,6 +89,12 @@ class ModelWorkspace : public Workspace {
   // Facades whose file's cached image is newer than what they show get it (not an edit); all
   // facades, or only (building, facade).
   void refreshFromCache(int building = -1, int facade = -1);
+  // The Sequence's current result as a texture source (clean map + median; `old`'s corners kept
+  // when the size matches); nullopt without a mosaic.
+  std::optional<FacadeTextureSource> sequenceTexture(const FacadeTextureSource* old) const;
+  // Every "sequence" texture follows the Sequence's latest result (not undoable: a live link).
+  // `assignCurrent`: an untextured current facade gets it too (a new result, new footprints).
+  void followSequence(bool resultChanged, bool assignCurrent);
   void syncWatchedFiles();
 
   ProjectSession* session_;

@@ -43,6 +43,7 @@
 #include "engine/pipeline/clean_job.h"
 #include "ui/commands/clean_commands.h"
 #include "ui/documents/sequence_document.h"
+#include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/clean_options_panel.h"
 #include "ui/panels/filmstrip.h"
@@ -83,7 +84,9 @@ nlohmann::json sidecarJson(const CleanData& c, const QString& imageFile,
   j["created_utc"] = QDateTime::currentDateTimeUtc().toString(Qt::ISODate).toStdString();
   j["image"] = QFileInfo(imageFile).fileName().toStdString();
   j["size"] = {r.clean.cols, r.clean.rows};
-  j["reference"] = m.reference;
+  j["reference"] = m.reference;  // 0-based, as the Options panel shows it
+  if (m.reference >= 0 && m.reference < static_cast<int>(m.frames.size()))
+    j["reference_file"] = m.frames[static_cast<std::size_t>(m.reference)].name;
   j["mosaic_size"] = {m.mosaic_size.width, m.mosaic_size.height};
   j["offset"] = {m.offset.x, m.offset.y};
   j["frames"] = nlohmann::json::array();
@@ -113,8 +116,6 @@ nlohmann::json sidecarJson(const CleanData& c, const QString& imageFile,
                      {"stage1", r.stage1_ms}, {"stage2", r.stage2_ms}, {"total", r.total_ms}};
   return j;
 }
-
-QString plainTitle(const QMenu* m) { return m->title().remove(QLatin1Char('&')); }
 
 }  // namespace
 
@@ -198,6 +199,8 @@ void SequenceWorkspace::createActions() {
     }
   });
   connect(brush_, &MaskBrushTool::activeChanged, brush, &QAction::setChecked);
+  connect(brush_, &MaskBrushTool::activeChanged, this, &Workspace::toolHintChanged);
+  connect(brush_, &MaskBrushTool::modeChanged, this, &Workspace::toolHintChanged);
 
   QAction* reset = make(QStringLiteral("resetMask"), tr("&Reset Ω to the MAD Mask"), {});
   connect(reset, &QAction::triggered, this, [this]() {
@@ -360,26 +363,19 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
 }
 
 void SequenceWorkspace::addMenus(QMenuBar* bar) {
-  QMenu* file = nullptr;
-  QMenu* sequence = nullptr;
-  for (QAction* a : bar->actions()) {
-    if (!a->menu()) continue;
-    if (plainTitle(a->menu()) == tr("File")) file = a->menu();
-    if (plainTitle(a->menu()) == tr("Sequence")) sequence = a->menu();
-  }
+  QMenu* sequence = host() ? host()->menu(QStringLiteral("sequence")) : nullptr;
   if (!sequence) sequence = bar->addMenu(tr("&Sequence"));
   sequence->addSeparator();
   sequence->addAction(action(QStringLiteral("clean")));
   sequence->addAction(action(QStringLiteral("maskBrush")));
   sequence->addAction(action(QStringLiteral("resetMask")));
   sequence->addAction(action(QStringLiteral("compare")));
-  if (file) {
-    // Before "Quit" (the last entry), after the project entries.
-    QAction* last = file->actions().isEmpty() ? nullptr : file->actions().back();
-    file->insertAction(last, action(QStringLiteral("exportClean")));
-    file->insertSeparator(last);
-  } else {
-    sequence->addAction(action(QStringLiteral("exportClean")));
+  sequence->addSeparator();
+  sequence->addAction(action(QStringLiteral("exportClean")));
+  // File ▸ Export: every export of every workspace in one place.
+  if (QMenu* ex = host() ? host()->menu(QStringLiteral("export")) : nullptr) {
+    ex->addSection(tr("Sequence"));
+    ex->addAction(action(QStringLiteral("exportClean")));
   }
   if (JobRunner* runner = host() ? host()->jobRunner() : nullptr) {
     connect(runner, &JobRunner::busyChanged, this, &SequenceWorkspace::updateActions);
@@ -739,11 +735,11 @@ void SequenceWorkspace::updateCompare() {
 }
 
 QString SequenceWorkspace::exportDialogPath() {
-  QString start = QStringLiteral("clean.png");
-  if (!seq_->folder().empty())
-    start = QString::fromStdString((seq_->folder().parent_path() / "clean.png").string());
-  return QFileDialog::getSaveFileName(this, tr("Export clean texture"), start,
-                                      tr("PNG (*.png);;TIFF (*.tif *.tiff)"));
+  // Named after the frames' folder, in the folder of the user's last export.
+  const QString stem = seq_->folder().empty() ? QStringLiteral("sequence")
+                                              : QString::fromStdString(seq_->folder().filename().string());
+  return chooseSaveFile(this, tr("Export clean mosaic"), stem + QStringLiteral("_clean.png"),
+                        tr("PNG (*.png);;TIFF (*.tif *.tiff)"));
 }
 
 bool SequenceWorkspace::exportClean(const QString& path) {
@@ -766,8 +762,7 @@ bool SequenceWorkspace::exportClean(const QString& path) {
     return false;
   }
   const std::filesystem::path target = fi.absoluteFilePath().toStdString();
-  std::filesystem::path sidecar = target;
-  sidecar.replace_extension(".json");
+  const std::filesystem::path sidecar = sidecarPath(fi.absoluteFilePath()).toStdString();
   const std::string json = sidecarJson(*c, fi.fileName(), seq_->mosaicOptions()).dump(2) + "\n";
   const cv::Mat image = c->result.clean;
   QPointer<SequenceWorkspace> self(this);
@@ -803,6 +798,15 @@ bool SequenceWorkspace::exportClean(const QString& path) {
       [self](QString&& file) {
         if (self && self->host()) self->host()->logInfo(tr("exported the clean texture to %1 (+ .json)").arg(file));
       });
+}
+
+QString SequenceWorkspace::toolHint() const {
+  if (!brush_->isActive()) return {};
+  return brush_->mode() == MaskBrushTool::Mode::Erase
+             ? tr("Ω Mask Brush (erase, Ctrl+B): drag over pixels Clean should keep; Add/Erase and the radius "
+                  "are in the Options panel")
+             : tr("Ω Mask Brush (add, Ctrl+B): drag over foreground Clean should fill; Add/Erase and the radius "
+                  "are in the Options panel");
 }
 
 }  // namespace fl::ui

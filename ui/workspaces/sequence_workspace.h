@@ -59,6 +59,7 @@ class SequenceWorkspace : public Workspace {
   // Sequence ▸ Clean on the included frames with the document's options and mask edit.
   // False (reported) when it cannot start.
   bool runClean();
+  QString toolHint() const override;
   // File ▸ Export Clean Mosaic: writes PATH (.png/.tif/.tiff) and PATH's base + ".json"
   // through a job, atomically. False (reported) when it cannot start.
   bool exportClean(const QString& path);

@@ -5,6 +5,7 @@
 #include <QWidget>
 
 class QLabel;
+class QMenu;
 class QMenuBar;
 
 namespace fl::ui {
@@ -23,6 +24,12 @@ class WorkspaceHost {
   virtual void reportError(const QString& title, const QString& message) = 0;
   virtual void logInfo(const QString& message) = 0;
   virtual void setWorkspace(const QString& id) = 0;
+  // The window's menus a workspace adds to, by id: "file", "export" (File ▸ Export, every
+  // export of every workspace), "sequence", "help"; null when the host has none (tests).
+  virtual QMenu* menu(const QString& id) const {
+    (void)id;
+    return nullptr;
+  }
 };
 
 class Workspace : public QWidget {
@@ -44,6 +51,14 @@ class Workspace : public QWidget {
   // Called once after the window's own menus exist (before Help): a workspace adds its own menu
   // and actions here, so the main window does not grow with every workspace.
   virtual void addMenus(QMenuBar* bar) { (void)bar; }
+  // What the active tool does and how to use it, shown in the status bar while the workspace is
+  // current (empty: no tool of its own is active). toolHintChanged() when it changes.
+  virtual QString toolHint() const { return {}; }
+
+ Q_SIGNALS:
+  void toolHintChanged();
+  // A gesture of the active tool that did nothing, and why (shown for a few seconds).
+  void toolFeedback(const QString& message);
 
  protected:
   void setOptionsWidget(QWidget* w) { options_ = w; }
@@ -57,24 +72,6 @@ class Workspace : public QWidget {
   Document* doc_;
   QWidget* options_ = nullptr;
   WorkspaceHost* host_ = nullptr;
-};
-
-// SequenceWorkspace: ui/workspaces/sequence_workspace.h.
-
-class ImageDocument;
-
-// Facade and Aerial workspaces: an image view of the input image (their tools come later).
-class ImageWorkspace : public Workspace {
-  Q_OBJECT
-
- public:
-  ImageWorkspace(QString id, QString title, QIcon icon, ImageDocument* doc, QString placeholder,
-                 QWidget* parent = nullptr);
-
- private:
-  void updateInfo();
-  ImageDocument* imageDoc_;
-  ::QLabel* info_;
 };
 
 }  // namespace fl::ui

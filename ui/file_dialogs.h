@@ -1,0 +1,30 @@
+#pragma once
+// The editor's file dialogs: every open, save and export dialog starts in the folder the user
+// last chose a file in (kept in QSettings across sessions; before any choice: the project's
+// folder, then Documents), so an export lands beside the previous one instead of in a folder
+// that depends on which menu was used. And one rule for export sidecars.
+#include <QString>
+
+class QWidget;
+
+namespace fl::ui {
+
+// The folder the next dialog starts in.
+QString lastFileDialogFolder();
+// Remembers the folder of `fileOrFolder` (a file's parent, or the folder itself).
+void rememberFileDialogFolder(const QString& fileOrFolder);
+// The folder used before the user chose any (the open project's folder); empty = Documents.
+void setFallbackFileDialogFolder(const QString& folder);
+
+// QFileDialog's static functions, started in lastFileDialogFolder() (a save proposes
+// `suggestedName` there) and remembering the folder chosen. Empty = cancelled.
+QString chooseOpenFile(QWidget* parent, const QString& title, const QString& filter);
+QStringList chooseOpenFiles(QWidget* parent, const QString& title, const QString& filter);
+QString chooseSaveFile(QWidget* parent, const QString& title, const QString& suggestedName, const QString& filter);
+QString chooseFolder(QWidget* parent, const QString& title);
+
+// The provenance sidecar of an exported image: the image's name with ".json" for its extension
+// (clean.png -> clean.json), the same for the Sequence's and the Facade's exports.
+QString sidecarPath(const QString& image);
+
+}  // namespace fl::ui

@@ -2,7 +2,8 @@
 # facadelab.sh — one entry point for a fresh Debian 12 machine (run as root or with sudo).
 #
 #   bash scripts/facadelab.sh demo   install what is missing, build (Release), clean the bundled
-#                                    sample into out/, open the editor when $DISPLAY is set
+#                                    sample into out/, write out/demo.facadelab on the result and
+#                                    open the editor on it when $DISPLAY is set
 #   bash scripts/facadelab.sh test   install what is missing, build, run every test (ctest;
 #                                    GUI tests under Xvfb when there is no display)
 #   bash scripts/facadelab.sh deps   only install the Debian packages
@@ -103,11 +104,17 @@ demo() {
   log "cleaning the bundled sample (timeline inpainting, thesis ch. 4) into out/clean"
   "$cli" clean "$ROOT/samples/sequence/frames" --out "$ROOT/out/clean"
   log "clean texture map: out/clean/clean.png"
+  # A project on what was just produced: the clean texture map in Facade (ch. 5-6 start from
+  # it), on the first building in 3D (median to compare), the sample's map/footprints/GPS in
+  # Aerial and its frames in Sequence. Nothing needs Clean again to be seen.
+  # (scripts/demo.facadelab: paths relative to out/; tests/ui/polish_test.cpp opens it.)
+  cp "$ROOT/scripts/demo.facadelab" "$ROOT/out/demo.facadelab"
+  log "project on the result: out/demo.facadelab"
   if [ -n "${DISPLAY:-}" ]; then
-    log "opening the editor on samples/sample.facadelab"
-    exec "$BUILD/app/facadelab" "$ROOT/samples/sample.facadelab"
+    log "opening the editor on out/demo.facadelab (the clean texture in Facade and on the 3D model)"
+    exec "$BUILD/app/facadelab" --workspace facade "$ROOT/out/demo.facadelab"
   else
-    log "no \$DISPLAY: editor not started (headless)"
+    log "no \$DISPLAY: editor not started (headless); open out/demo.facadelab later"
   fi
 }
 

@@ -1,4 +1,4 @@
-// facadelab-cli bench model: the issue-7 numbers — software-GL frame time of a campus of
+// facadelab-cli bench model: the 3D preview's numbers — software-GL frame time of a campus of
 // textured buildings (default: 50 buildings, 4 facades each with 4096x2048 "4K" textures drawn
 // from 8 distinct images) rendered by the editor's VTK scene offscreen, and the export time of
 // one textured building (OBJ and GLB). A table on stdout (or --json); never a timed test.

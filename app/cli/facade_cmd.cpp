@@ -198,7 +198,7 @@ void runFacade(FacadeArgs& a, const Globals& globals) {
 }
 
 // facadelab-cli bench facade: the stages of `facade` timed on a synthetic 800x600 facade with
-// 4x5 = 20 windows and 2 occluders (the issue-5 workload); median over --repeat runs, wall and
+// 4x5 = 20 windows and 2 occluders (the workload the semantics targets were set on); median over --repeat runs, wall and
 // process-CPU time (CPU is the robust number on a shared machine).
 void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
   synth::FacadeSceneOptions so;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/command_groups.h"
 #include "app/cli/semantics_output.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -197,7 +198,7 @@ void runFacade(FacadeArgs& a, const Globals& globals) {
 }
 
 // facadelab-cli bench facade: the stages of `facade` timed on a synthetic 800x600 facade with
-// 4x5 = 20 windows and 2 occluders (the issue-5 workload); median over --repeat runs, wall and
+// 4x5 = 20 windows and 2 occluders (the workload the semantics targets were set on); median over --repeat runs, wall and
 // process-CPU time (CPU is the robust number on a shared machine).
 void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
   synth::FacadeSceneOptions so;
@@ -276,12 +277,8 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--bases", a->job.scrub_options.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
   cmd->callback([a, &globals] { runFacade(*a, globals); });
 
-  CLI::App* bench = nullptr;
-  try {
-    bench = app.get_subcommand("bench");
-  } catch (const CLI::OptionNotFound&) {
-  }
-  if (bench) {
+  CLI::App* bench = benchCommand(app);
+  {
     auto repeat = std::make_shared<int>(3);
     auto seed = std::make_shared<std::uint64_t>(3);
     auto* b = bench->add_subcommand(

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <numeric>
 
 #include <opencv2/imgproc.hpp>
 
+#include "engine/aerial/road_likelihood.h"
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 
@@ -130,6 +132,10 @@ void TracerOptions::Check() const {
   require(smooth_lag >= 0 && smooth_lag <= 100000, "smooth_lag", "must be in [0, 100000]");
   require(outage_heading_fraction >= 0 && outage_heading_fraction <= 1, "outage_heading_fraction",
           "must be in [0, 1]");
+  require(learned_gain > 0 && learned_gain <= 100, "learned_gain", "must be in (0, 100]");
+  require(learned_floor > 0 && learned_floor < 1, "learned_floor", "must be in (0, 1)");
+  require(std::isfinite(track_min_gain), "track_min_gain", "must be a number");
+  require(track_max_correction_m >= 0, "track_max_correction", "must be >= 0 m (0 = off)");
 }
 
 double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
@@ -315,7 +321,8 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
                       const ParticleObserver& observer, TraceControl* control,
                       const PassInfo& info, std::unique_ptr<RoadFilterBank>& bankSlot,
-                      std::vector<std::vector<Snap>>* keep, double p0, double p1) {
+                      const cv::Mat& prob, std::vector<std::vector<Snap>>* keep, double p0,
+                      double p1) {
   const auto tStart = std::chrono::steady_clock::now();
   const std::string where = map.source.empty() ? std::string("track") : map.source.string();
   if (fixes.size() < 2) throw InputError("track", "the track needs at least 2 fixes");
@@ -394,18 +401,19 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
                      robust[static_cast<std::size_t>(i)], true, speed[static_cast<std::size_t>(i)]});
   }
 
-  if (!bankSlot) {
+  const bool learned = options.evidence == RoadEvidence::Learned;
+  if (!bankSlot && !learned) {
     cv::Mat gray;
     cv::cvtColor(map.image, gray, cv::COLOR_BGR2GRAY);
     bankSlot = std::make_unique<RoadFilterBank>(gray, map.metresPerPixel(), options.gabor);
   }
-  RoadFilterBank& bank = *bankSlot;
   const auto tLoop = std::chrono::steady_clock::now();
   Rng rng(options.seed);
   const int N = options.particles;
   std::vector<Particle> ps(static_cast<std::size_t>(N));
-  const int firstModel = options.model_dark ? 1 : 2;
-  const bool mixed = options.model_dark && options.model_bright;
+  // The learned likelihood has no M1/M2: every particle keeps model 1.
+  const int firstModel = options.model_dark || learned ? 1 : 2;
+  const bool mixed = options.model_dark && options.model_bright && !learned;
 
   // Initial heading: direction of the (smoothed) track over the first few fixes.
   const cv::Point2d d0 = smooth[static_cast<std::size_t>(std::min(n - 1, 2 * k))] - smooth[0];
@@ -444,14 +452,23 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   int lostCount = 0;
 
   std::vector<double> logw(static_cast<std::size_t>(N));
-  auto measurement = [&](const Particle& p) { return roadMeasurement(map, bank, p); };
+  const double logFloor = std::log(options.learned_floor);
+  // The particle's log-weight from the map: gain · M_o (§3.2.2), or gain · log max(P, floor).
+  auto measurement = [&](const Particle& p) {
+    if (learned) {
+      const cv::Point2d c = map.worldToPixel({p.x, p.y});
+      const double v = sampleBilinear(prob, c.x, c.y, 0.0f);
+      return options.learned_gain * std::max(std::log(std::max(v, 1e-12)), logFloor);
+    }
+    return options.likelihood_gain * roadMeasurement(map, *bankSlot, p);
+  };
   const double s2 = 2.0 * options.gps_sigma_m * options.gps_sigma_m;
   const double dmax2 = options.gps_dmax_m * options.gps_dmax_m;
   auto update = [&](const Step& st) {
     double mx = -std::numeric_limits<double>::infinity();
     for (int i = 0; i < N; ++i) {
       const Particle& p = ps[static_cast<std::size_t>(i)];
-      double lw = options.likelihood_gain * measurement(p);
+      double lw = measurement(p);
       if (st.has_fix && options.dynamics == Dynamics::Texture && biased) {
         const double dx = p.x + p.bx - st.gps.x, dy = p.y + p.by - st.gps.y;
         lw -= std::min(dx * dx + dy * dy, wcap) / sw2;
@@ -633,8 +650,8 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - tLoop).count();
   result.seconds_setup = std::chrono::duration<double>(tLoop - tStart).count();
-  result.seconds_filtering = bank.secondsFiltering();
-  result.tiles = bank.tilesComputed();
+  result.seconds_filtering = bankSlot ? bankSlot->secondsFiltering() : 0.0;
+  result.tiles = bankSlot ? bankSlot->tilesComputed() : 0;
   return result;
 }
 
@@ -661,11 +678,16 @@ std::vector<CloudPoint> subsample(const std::vector<Snap>& cloud, const cv::Poin
 
 // Road evidence along the output and the fallback to the GPS where there is none (see
 // TracerOptions::min_evidence).
-void applyEvidence(const AerialMap& map, RoadFilterBank& bank, const TracerOptions& o,
-                   TraceResult& r) {
+void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& prob,
+                   const TracerOptions& o, const JobContext& ctx, TraceResult& r) {
   const std::size_t S = r.points.size();
-  // The better model's response at a position, the road running along the traced heading.
+  // The better model's response at a position, the road running along the traced heading;
+  // with the learned likelihood, P(centreline) there.
   const auto evidenceAt = [&](const cv::Point2d& at, const TracedPoint& tp) {
+    if (o.evidence == RoadEvidence::Learned) {
+      const cv::Point2d c = map.worldToPixel(at);
+      return static_cast<double>(sampleBilinear(prob, c.x, c.y, 0.0f));
+    }
     Particle p;
     p.x = at.x, p.y = at.y;
     p.theta = tp.heading_deg * kPi / 180.0;
@@ -674,12 +696,53 @@ void applyEvidence(const AerialMap& map, RoadFilterBank& bank, const TracerOptio
     for (const int m : {1, 2}) {
       if ((m == 1 && !o.model_dark) || (m == 2 && !o.model_bright)) continue;
       p.model = m;
-      best = std::max(best, roadMeasurement(map, bank, p));
+      best = std::max(best, roadMeasurement(map, *bank, p));
     }
     return best;
   };
   std::vector<double> ev(S, 0.0);
-  for (std::size_t s = 0; s < S; ++s) ev[s] = evidenceAt(r.points[s].position, r.points[s]);
+  double evTraced = 0.0, evGps = 0.0;
+  int fixesSeen = 0;
+  for (std::size_t s = 0; s < S; ++s) {
+    ev[s] = evidenceAt(r.points[s].position, r.points[s]);
+    if (!r.points[s].has_fix) continue;
+    evTraced += ev[s];
+    evGps += evidenceAt(r.points[s].gps, r.points[s]);
+    ++fixesSeen;
+  }
+  r.evidence_traced = fixesSeen ? evTraced / fixesSeen : 0.0;
+  r.evidence_gps = fixesSeen ? evGps / fixesSeen : 0.0;
+  std::vector<double> shifts;
+  for (const auto& tp : r.points)
+    if (tp.has_fix) shifts.push_back(std::hypot(tp.position.x - tp.gps.x, tp.position.y - tp.gps.y));
+  r.median_correction_m = median(shifts);
+  const bool unconfirmed = o.evidence == RoadEvidence::Learned && o.track_min_gain >= -10.0 &&
+                           !(r.evidence_traced >= r.evidence_gps + o.track_min_gain);
+  const bool tooFar = o.track_max_correction_m > 0 && r.median_correction_m > o.track_max_correction_m;
+  // Per-track fallback: the trace must stand on clearly more road than the fixes do, else the
+  // map has not confirmed any correction and the output is the GPS (said so, not hidden).
+  if (unconfirmed || tooFar) {
+    r.track_fallback = true;
+    r.fallback_points = static_cast<int>(S);
+    for (std::size_t s = 0; s < S; ++s) {
+      r.points[s].fallback = true;
+      r.points[s].position = r.points[s].gps;
+      r.points[s].evidence = evidenceAt(r.points[s].gps, r.points[s]);
+    }
+    char buf[240];
+    if (unconfirmed)
+      std::snprintf(buf, sizeof buf,
+                    "trace: the map does not confirm the correction (road evidence %.2f along the "
+                    "trace vs %.2f along the GPS); the output is the GPS track",
+                    r.evidence_traced, r.evidence_gps);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "trace: the correction (median %.1f m) is longer than %.1f m, more likely a "
+                    "parallel road than the GPS bias; the output is the GPS track",
+                    r.median_correction_m, o.track_max_correction_m);
+    ctx.warn(buf);
+    return;
+  }
   const int W = o.evidence_window;
   for (std::size_t s = 0; s < S; ++s) {
     const std::size_t a = s >= static_cast<std::size_t>(W) ? s - W : 0;
@@ -704,7 +767,8 @@ void applyEvidence(const AerialMap& map, RoadFilterBank& bank, const TracerOptio
 
 TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer, TraceControl* control) {
+                      const ParticleObserver& observer, TraceControl* control,
+                      const cv::Mat& roadProbabilityIn) {
   options.Check();
   // Marks the control finished however the trace ends (a waiting UI or test returns).
   struct Finish {
@@ -716,10 +780,24 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   // §3.2.5 works at 1 m/px: a finer map is decimated (the filter's metres stay metres).
   const AerialMap map = mapForTracer(fullMap, options.working_resolution_m);
   std::unique_ptr<RoadFilterBank> bank;
+  cv::Mat prob = roadProbabilityIn;
+  if (options.evidence == RoadEvidence::Learned) {
+    if (prob.empty()) {
+      const std::filesystem::path model =
+          options.road_model.empty() ? defaultRoadModel() : options.road_model;
+      if (model.empty())
+        throw InputError("road model", "learned road evidence needs a model (roads.onnx) and none "
+                                       "was found; give one or use the Gabor bank");
+      prob = roadProbability(map.image, model);
+    }
+    if (prob.type() != CV_32F || prob.size() != map.pixelSize())
+      throw InputError("road likelihood", "the road probability raster must be CV_32F at the "
+                                          "tracer's working map size");
+  }
   if (!options.two_filter) {
     TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 1, 0, -1.0}, bank,
-                              nullptr, 0.0, 1.0);
-    applyEvidence(map, *bank, options, r);
+                              prob, nullptr, 0.0, 1.0);
+    applyEvidence(map, bank.get(), prob, options, ctx, r);
     ctx.setProgress(1.0, "traced");
     return r;
   }
@@ -732,12 +810,12 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   // the pass with the more recent real fix is kept.
   std::vector<std::vector<Snap>> hf, hb;
   TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 2, 0, -1.0}, bank,
-                            &hf, 0.0, 0.5);
+                            prob, &hf, 0.0, 0.5);
   std::vector<TrackFix> rev(fixes.rbegin(), fixes.rend());
   const double tEnd = fixes.back().time_s;
   for (auto& f : rev) f.time_s = tEnd - f.time_s;
   TraceResult rb = traceOnce(map, rev, options, ctx, observer, control,
-                             {1, 2, r.iterations, tEnd}, bank, &hb, 0.5, 1.0);
+                             {1, 2, r.iterations, tEnd}, bank, prob, &hb, 0.5, 1.0);
   const std::size_t S = r.points.size();
   if (rb.points.size() != S || hf.size() != S || hb.size() != S) {
     ctx.warn("trace: the backward pass has a different number of steps; forward estimate kept");
@@ -794,8 +872,8 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   r.tiles = rb.tiles;
   r.resamplings += rb.resamplings;
   r.reinitialisations += rb.reinitialisations;
-  applyEvidence(map, *bank, options, r);
-  if (r.fallback_points > 0)
+  applyEvidence(map, bank.get(), prob, options, ctx, r);
+  if (r.fallback_points > 0 && !r.track_fallback)
     ctx.warn("trace: " + std::to_string(r.fallback_points) + " of " +
              std::to_string(r.points.size()) +
              " points have no road evidence on the map; they are the GPS there");

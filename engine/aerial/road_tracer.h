@@ -21,6 +21,9 @@
 namespace fl::aerial {
 
 enum class Dynamics { Gps, Texture };
+// What the particle weight reads from the map: the thesis's Gabor/NCC bank with road models M1
+// and M2 (§3.2.2), or the learned P(road centreline) of engine/aerial/road_likelihood.h.
+enum class RoadEvidence { Gabor, Learned };
 
 struct TracerOptions {
   GaborBankOptions gabor;
@@ -89,6 +92,23 @@ struct TracerOptions {
   // loadTracerMap reads it so through GDAL (overviews when the file has them), traceRoad
   // decimates an in-memory map the same way. 0 = use the map as it is.
   double working_resolution_m = 1.0;
+  // Road evidence (see RoadEvidence). Learned: w ∝ max(P, learned_floor)^learned_gain with P
+  // the net's centreline probability at the particle (bilinear), read from `road_model`
+  // (empty = defaultRoadModel()) unless traceRoad is given the probability raster. The floor
+  // bounds what one dark pixel can do to a particle, as d_max bounds the GPS term (§3.2.5).
+  RoadEvidence evidence = RoadEvidence::Gabor;
+  std::filesystem::path road_model;
+  double learned_gain = 1.0;
+  double learned_floor = 0.05;
+  // Per-track fallback (ours): when the output's mean road evidence along the whole track is
+  // not above the raw fixes' by this margin — the map does not confirm that the trace moved
+  // onto a road — the whole output is the GPS, and the result says so (track_fallback).
+  // Learned evidence only (P is comparable between positions); < -10 = off.
+  double track_min_gain = -100.0;
+  // Also when the median distance between the output and the fixes exceeds this (metres; 0 =
+  // off): a correction several GPS sigmas long more likely moved the track onto a parallel
+  // road (parking aisles 20 m apart) than removed a bias, and the GPS is the safer answer.
+  double track_max_correction_m = 0.0;
   std::uint64_t seed = 0;
   void Check() const;
 };
@@ -130,6 +150,10 @@ struct TraceResult {
   int resamplings = 0;
   int reinitialisations = 0;   // lost-track recoveries
   int fallback_points = 0;     // points without road evidence, output as the GPS fix
+  bool track_fallback = false; // the whole output is the GPS (see track_min_gain)
+  double evidence_traced = 0.0;  // mean road evidence along the output before any fallback
+  double evidence_gps = 0.0;     // the same along the fixes
+  double median_correction_m = 0.0;  // median distance output − fix before any fallback
   double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
   // Rate without the lazy NCC filtering.
   double filterIterationsPerSecond() const {
@@ -191,9 +215,13 @@ class TraceControl {
 // than 2 fixes, non-finite values, time going backwards, or a track outside the map.
 // A map finer than options.working_resolution_m is decimated first (see there); the result's
 // positions are map metres either way. `control` (may be null) pauses / steps the filter.
+// `roadProbability` (RoadEvidence::Learned; may be empty): P(road centreline) per pixel of
+// mapForTracer(map, options.working_resolution_m), CV_32F — when a caller traces many tracks on
+// one map, it computes it once (roadProbability() of road_likelihood.h) instead of per trace.
 TraceResult traceRoad(const AerialMap& map, const std::vector<TrackFix>& fixes,
                       const TracerOptions& options, const JobContext& ctx,
-                      const ParticleObserver& observer = {}, TraceControl* control = nullptr);
+                      const ParticleObserver& observer = {}, TraceControl* control = nullptr,
+                      const cv::Mat& roadProbability = cv::Mat());
 
 // The observation M_o of a particle (its model, width, heading) on the map's bank (§3.2.2).
 double roadMeasurement(const AerialMap& map, RoadFilterBank& bank, const Particle& p);

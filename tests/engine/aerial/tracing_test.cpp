@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/aerial/map.h"
+#include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_filters.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/core/error.h"
@@ -32,6 +33,7 @@ struct RoadScene {
   std::vector<int> segmentModel;   // 1 dark / 2 bright per route segment
   std::vector<TrackFix> truth;     // true positions at 1 Hz
   std::vector<TrackFix> gps;       // noisy fixes (outliers, outage)
+  std::vector<std::vector<cv::Point2d>> roads;  // every drawn road's centreline, world metres
 };
 
 cv::Point toPx(const AerialMap& m, const cv::Point2d& w) {
@@ -67,6 +69,10 @@ RoadScene makeScene(std::uint64_t seed, const synth::GpsNoiseOptions* gpsNoise =
     cv::rectangle(img, cv::Rect(x, y, w, h), cv::Scalar::all(rng.uniformInt(50, 210)), cv::FILLED);
   }
   auto P = [&](double col, double row) { return s.map.transform.pixelToWorld({col, row}); };
+  const auto drawRoad = [&](cv::Mat& im, const AerialMap& m, cv::Point2d a, cv::Point2d b, bool dark) {
+    aerial::drawRoad(im, m, a, b, dark);  // the file's helper; the centreline is kept
+    s.roads.push_back({a, b});
+  };
   // The route: dark, bright, dark, bright segments with right-angle and oblique turns.
   s.route = {P(60, 80), P(600, 80), P(600, 380), P(250, 560), P(250, 660)};
   s.segmentModel = {1, 2, 1, 2};
@@ -376,6 +382,91 @@ TEST(AerialMap, MissingOrBadGeoreferenceIsAnError) {
   EXPECT_NEAR(m.metresPerPixel(), 0.5, 1e-12);
   EXPECT_FALSE(m.projection.has_value());
   EXPECT_THROW(m.gpsToMap(41.0, -87.0), InputError);  // no geo.json: cannot project GPS
+}
+
+}  // namespace
+}  // namespace fl::aerial
+
+namespace fl::aerial {
+namespace {
+
+// The scene's true centrelines as P(road centreline) on the map's pixel grid: the learned
+// likelihood's input format with perfect evidence (a trained net is not needed to test how the
+// tracer uses it).
+cv::Mat perfectRoadProbability(const RoadScene& s) {
+  std::vector<std::vector<cv::Point2d>> px;
+  for (const auto& r : s.roads) {
+    px.emplace_back();
+    for (const auto& q : r) px.back().push_back(s.map.worldToPixel(q));
+  }
+  return centrelineProbability(s.map.image.size(), px, 1.5);
+}
+
+TEST(RoadLikelihood, CentrelineRasterPeaksOnTheLine) {
+  const cv::Mat p = centrelineProbability({40, 30}, {{{5.0, 10.0}, {35.0, 10.0}}}, 1.5);
+  ASSERT_EQ(p.type(), CV_32F);
+  EXPECT_NEAR(p.at<float>(10, 20), 1.0f, 1e-4);
+  EXPECT_NEAR(p.at<float>(12, 20), std::exp(-4.0 / 4.5), 0.02);
+  EXPECT_LT(p.at<float>(20, 20), 1e-4);
+  EXPECT_NEAR(sampleBilinear(p, 20.0, 11.0, -1.0f), std::exp(-1.0 / 4.5), 0.02);
+  EXPECT_EQ(sampleBilinear(p, -1.0, 5.0, -1.0f), -1.0f);
+}
+
+// The learned-evidence path under the measured (long-correlated) GPS error, with the GPS bias
+// in the particle state: the road probability pulls the estimate across the bias.
+TEST(RoadTracer, LearnedEvidenceWithBiasStateHalvesMeasuredGpsError) {
+  synth::GpsNoiseOptions noise = synth::GpsNoiseOptions::measured();
+  noise.sigma_m = 8.0;
+  double sumErr = 0, sumGps = 0;
+  for (const std::uint64_t seed : {3, 4, 5}) {
+    const RoadScene s = makeScene(seed, &noise);
+    TracerOptions opt;
+    opt.seed = 1;
+    opt.particles = 500;
+    opt.evidence = RoadEvidence::Learned;
+    opt.gps_correlation_time_s = 60.0;
+    opt.gps_sigma_m = 8.0;
+    opt.gps_white_sigma_m = 2.0;
+    const TraceResult r = traceRoad(s.map, s.gps, opt, JobContext(), {}, nullptr,
+                                    perfectRoadProbability(s));
+    std::vector<cv::Point2d> raw;
+    for (const auto& f : s.gps) raw.push_back(f.position);
+    const double err = meanDistanceToPolyline(positions(r.points, true), s.route);
+    const double gpsErr = meanDistanceToPolyline(raw, s.route);
+    EXPECT_LT(err, gpsErr) << "seed " << seed;
+    EXPECT_FALSE(r.track_fallback);
+    EXPECT_GT(r.evidence_traced, r.evidence_gps);
+    sumErr += err, sumGps += gpsErr;
+  }
+  EXPECT_LE(sumErr, 0.5 * sumGps);
+}
+
+// Where the evidence shows no road at all, the per-track fallback returns the GPS itself and
+// says so; a probability raster of the wrong size is refused with a clear error.
+TEST(RoadTracer, LearnedEvidenceFallsBackPerTrackWithoutRoads) {
+  const RoadScene s = makeScene(3);
+  TracerOptions opt;
+  opt.seed = 1;
+  opt.particles = 300;
+  opt.evidence = RoadEvidence::Learned;
+  opt.track_min_gain = 0.05;
+  const cv::Mat none(s.map.image.size(), CV_32F, cv::Scalar(0.01f));
+  const TraceResult r = traceRoad(s.map, s.gps, opt, JobContext(), {}, nullptr, none);
+  EXPECT_TRUE(r.track_fallback);
+  EXPECT_EQ(r.fallback_points, static_cast<int>(r.points.size()));
+  for (const auto& p : r.points) EXPECT_EQ(p.position, p.gps);
+  // With the true roads the same threshold keeps the trace.
+  const TraceResult t = traceRoad(s.map, s.gps, opt, JobContext(), {}, nullptr, perfectRoadProbability(s));
+  EXPECT_FALSE(t.track_fallback);
+  // A correction longer than allowed falls back too.
+  TracerOptions tight = opt;
+  tight.track_max_correction_m = 0.5;
+  EXPECT_TRUE(traceRoad(s.map, s.gps, tight, JobContext(), {}, nullptr, perfectRoadProbability(s)).track_fallback);
+  EXPECT_THROW(traceRoad(s.map, s.gps, opt, JobContext(), {}, nullptr, cv::Mat(10, 10, CV_32F, cv::Scalar(0))),
+               InputError);
+  TracerOptions bad = opt;
+  bad.learned_floor = 0.0;
+  EXPECT_THROW(bad.Check(), OptionError);
 }
 
 }  // namespace

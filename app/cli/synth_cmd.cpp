@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/gps_noise_args.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/synth/aerial.h"
@@ -171,14 +172,20 @@ void registerFacade(CLI::App* synth, const Globals& globals) {
 
 struct AerialArgs {
   std::string out;
-  std::string gpsModel = "ar1";
+  GpsNoiseArgs gps{"ar1"};
   synth::AerialOptions options;
 };
 
 void runAerial(const AerialArgs& a, const Globals& globals) {
   AerialArgs args = a;
-  args.options.gps_model =
-      a.gpsModel == "measured" ? synth::GpsNoiseModel::Measured : synth::GpsNoiseModel::Ar1;
+  const synth::GpsNoiseOptions noise = gpsNoiseFromArgs(a.gps);
+  if (noise.model == synth::GpsNoiseModel::Measured) {
+    args.options.gps_model = synth::GpsNoiseModel::Measured;
+    args.options.measured_noise = noise;
+  } else {
+    args.options.gps_model = synth::GpsNoiseModel::Ar1;
+    args.options.gps_sigma = noise.sigma_m;
+  }
   args.options.Check();
   CliJob job(globals, "synth aerial");
   const synth::AerialScene scene = synth::generateAerial(args.options, job.context());
@@ -200,10 +207,8 @@ void runAerial(const AerialArgs& a, const Globals& globals) {
   report["concave_buildings"] = concave;
   report["roads"] = scene.roads.size();
   report["gps"] = {{"fixes", scene.fixes.size() - static_cast<std::size_t>(outage)},
-                   {"model", args.gpsModel},
-                   {"sigma_m", args.options.gps_model == synth::GpsNoiseModel::Measured
-                                   ? synth::GpsNoiseOptions::measured().sigma_m
-                                   : args.options.gps_sigma},
+                   {"model", args.gps.model},
+                   {"sigma_m", noise.sigma_m},
                    {"outliers", outliers},
                    {"outage_s", outage}};
   report["files"] = {{"image", "aerial.png"},          {"world_file", "aerial.pgw"},
@@ -218,7 +223,7 @@ void runAerial(const AerialArgs& a, const Globals& globals) {
                 "%zu GPS fixes (sigma %.1f m, %d outliers, %d s outage) -> %s",
                 scene.image.cols, scene.image.rows, args.options.metres_per_pixel,
                 scene.roads.size(), scene.buildings.size(), concave,
-                scene.fixes.size() - static_cast<std::size_t>(outage), args.options.gps_sigma,
+                scene.fixes.size() - static_cast<std::size_t>(outage), noise.sigma_m,
                 outliers, outage, args.out.c_str());
   emitReport(globals, report, text);
 }
@@ -232,15 +237,10 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
       "origin), footprints.geojson (properties.id, height), roads.geojson (kind, width), gps.gpx "
       "(noise, outliers, outage), truth_track.gpx/.geojson, truth/");
   addCommon(cmd, args->out, args->options.seed);
-  cmd->add_option("--gps-sigma", args->options.gps_sigma, "GPS error std per axis, metres")
-      ->capture_default_str();
-  cmd->add_option("--gps-outliers", args->options.gps_outliers, "Number of outlier fixes")
-      ->capture_default_str();
-  cmd->add_option("--gps-model", args->gpsModel,
-                  "GPS error: ar1 (--gps-sigma, AR(1) rho 0.6 per fix, --gps-outliers) or "
-                  "measured (the Chicago traces' sigma, correlation time, outliers, outages; "
-                  "see eval gps)")
-      ->check(CLI::IsMember({"ar1", "measured"}))
+  args->gps.ar1_sigma = args->options.gps_sigma;
+  addGpsNoiseOptions(cmd, args->gps);
+  cmd->add_option("--gps-outliers", args->options.gps_outliers,
+                  "ar1 model: number of outlier fixes (30-80 m)")
       ->capture_default_str();
   cmd->add_option("--outage", args->options.outage_s, "GPS outage length, seconds")
       ->capture_default_str();

@@ -155,6 +155,11 @@ void AerialOptions::Check() const {
   require(gps_outliers >= 0 && gps_outliers <= 50, "gps_outliers", "must be in [0, 50]");
   require(outage_s >= 0 && outage_s <= 120, "outage_s", "must be in [0, 120] seconds");
   require(speed > 0.5 && speed <= 40, "speed", "must be in (0.5, 40] m/s");
+  if (gps_model == GpsNoiseModel::Measured) {
+    require(measured_noise.model == GpsNoiseModel::Measured, "measured_noise",
+            "the measured GPS model needs measured noise parameters");
+    measured_noise.Check();
+  }
 }
 
 cv::Point2d AerialScene::pixelToMap(const cv::Point2d& px) const {
@@ -483,7 +488,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   }
   if (o.gps_model == GpsNoiseModel::Measured) {
     // The measured model replaces the AR(1) error, the outlier count and adds its outages.
-    const auto noise = sampleGpsNoise(static_cast<int>(s.fixes.size()), GpsNoiseOptions::measured(),
+    const auto noise = sampleGpsNoise(static_cast<int>(s.fixes.size()), o.measured_noise,
                                       rng.split());
     for (std::size_t i = 0; i < s.fixes.size(); ++i) {
       auto& f = s.fixes[i];
@@ -589,8 +594,8 @@ void writeAerial(const AerialScene& s, const AerialOptions& o, const std::filesy
   nlohmann::json t;
   const bool measured = o.gps_model == GpsNoiseModel::Measured;
   t["gps_model"] = measured ? "measured" : "ar1";
-  t["gps_sigma"] = measured ? GpsNoiseOptions::measured().sigma_m : o.gps_sigma;
-  t["gps_correlation"] = measured ? GpsNoiseOptions::measured().correlationAt(1.0) : o.gps_correlation;
+  t["gps_sigma"] = measured ? o.measured_noise.sigma_m : o.gps_sigma;
+  t["gps_correlation"] = measured ? o.measured_noise.correlationAt(1.0) : o.gps_correlation;
   t["speed"] = o.speed;
   t["start_time"] = s.start_time;
   nlohmann::json outliers = nlohmann::json::array(), outage = nlohmann::json::array();

@@ -38,6 +38,8 @@ struct AerialOptions {
   // Ar1: the three fields above. Measured: GpsNoiseOptions::measured() (the real Chicago
   // traces' sigma, correlation time, outlier rate and outages) instead of them; outage_s stays.
   GpsNoiseModel gps_model = GpsNoiseModel::Ar1;
+  // The Measured model's parameters (the CLI's --gps-sigma / --correlation-time change them).
+  GpsNoiseOptions measured_noise = GpsNoiseOptions::measured();
   double outage_s = 20.0;         // seconds without fixes, mid-track
   double speed = 8.0;             // m/s along the route; fixes at 1 Hz
   std::uint64_t seed = 1;

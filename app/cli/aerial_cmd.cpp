@@ -251,6 +251,7 @@ struct TraceArgs {
   std::string truth;
   std::string dynamics = "texture";
   std::string models = "m1,m2";
+  std::string evidence = "gabor";
   std::string out;
   aerial::TracerOptions options;
 };
@@ -275,6 +276,7 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
     else if (tok == "m2") opt.model_bright = true;
     else throw OptionError("models", "--models is a list of m1 (dark road) and m2 (bright road)");
   }
+  opt.evidence = args.evidence == "learned" ? aerial::RoadEvidence::Learned : aerial::RoadEvidence::Gabor;
   opt.Check();
   // Read at the tracer's working resolution (§3.2.5: ~1 m/px) through GDAL.
   const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.working_resolution_m);
@@ -309,6 +311,10 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                  {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
                  {"resamplings", r.resamplings},
                  {"fallback_points", r.fallback_points},
+                 {"evidence", args.evidence},
+                 {"track_fallback", r.track_fallback},
+                 {"road_evidence", {{"traced", r.evidence_traced}, {"gps", r.evidence_gps}}},
+                 {"median_correction_m", r.median_correction_m},
                  {"gps_correlation_time_s", opt.gps_correlation_time_s},
                  {"map_metres_per_pixel", map.metresPerPixel()},
                  {"map_decimation", map.decimation},
@@ -338,7 +344,9 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                      std::to_string(r.iterations) + " iterations -> " + args.out +
                      " (mean shift from GPS " + fmt("%.2f", report["mean_shift_from_gps_m"].get<double>()) +
                      " m, " + fmt("%.0f", r.iterationsPerSecond()) + " iterations/s";
-  if (r.fallback_points > 0)
+  if (r.track_fallback)
+    text += "; the map does not support a correction: the output is the GPS track";
+  else if (r.fallback_points > 0)
     text += "; " + std::to_string(r.fallback_points) + " points without road evidence fall back to GPS";
   if (report.contains("mean_error_to_truth_m"))
     text += "; error to truth " + fmt("%.2f", report["mean_error_to_truth_m"].get<double>()) + " m vs GPS " +
@@ -379,6 +387,20 @@ void registerTrace(CLI::App& app, const Globals& globals) {
   cmd->add_option("--min-evidence", o.min_evidence,
                   "Road evidence the output must stand on; below it the point is the robust "
                   "GPS and says fallback (< -10 = off)")
+      ->capture_default_str();
+  cmd->add_option("--evidence", args->evidence,
+                  "Road evidence: gabor (the §3.2.2 Gabor/NCC bank, M1/M2) or learned (P(road "
+                  "centreline) from a small net, resources/models/roads.onnx)")
+      ->check(CLI::IsMember({"gabor", "learned"}))
+      ->capture_default_str();
+  cmd->add_option("--road-model", o.road_model, "Learned road model (ONNX; default roads.onnx)");
+  cmd->add_option("--track-min-gain", o.track_min_gain,
+                  "Learned: the whole track falls back to GPS unless the trace's mean P beats the "
+                  "GPS's by this (< -10 = off)")
+      ->capture_default_str();
+  cmd->add_option("--track-max-correction", o.track_max_correction_m,
+                  "The whole track falls back to GPS when the median correction exceeds this, m "
+                  "(0 = off)")
       ->capture_default_str();
   cmd->add_option("--resolution", o.working_resolution_m,
                   "Tracer working resolution, m/px: finer maps are read decimated to about this "

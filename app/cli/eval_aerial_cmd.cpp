@@ -18,13 +18,18 @@
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/gps_noise_args.h"
 #include "engine/aerial/gps_error.h"
 #include "engine/aerial/map.h"
+#include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 #include "engine/io/geojson.h"
 #include "engine/synth/gps_noise.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace fl::cli {
 
@@ -296,26 +301,40 @@ struct TraceEvalArgs {
   int routes_per_line = 2;
   double route_length = 350.0;
   double min_route = 80.0;
-  std::string gps_model = "measured";
-  double gps_sigma = -1;          // < 0: the model's
-  double correlation_time = -1;   // < 0: the model's
+  GpsNoiseArgs gps{"measured"};
   std::uint64_t seed = 1;
   aerial::TracerOptions tracer;
+  // gabor (§3.2.2), learned (a model that never saw the tile), oracle (the tile's own true
+  // centrelines as P: what the tracer does with perfect evidence — a diagnosis, not a result).
+  std::string evidence = "gabor";
+  std::string road_model;  // "{tile}" is replaced by the tile's folder name
+  std::string draw;        // folder for one PNG per tile: route, raw GPS, traced
+  std::string dump;        // folder for the training rasters (scripts/train_roads.py)
 };
+
+// The held-out road model of a tile: --road-model with {tile} replaced, else
+// roads_without_<tile>.onnx beside the default model (resources/models).
+fs::path heldOutModel(const std::string& pattern, const std::string& tile) {
+  if (!pattern.empty()) {
+    std::string p = pattern;
+    for (auto at = p.find("{tile}"); at != std::string::npos; at = p.find("{tile}"))
+      p.replace(at, 6, tile);
+    return p;
+  }
+  const fs::path def = aerial::defaultRoadModel();
+  const fs::path dir = def.empty() ? fs::path() : def.parent_path();
+  const fs::path held = dir / ("roads_without_" + tile + ".onnx");
+  std::error_code ec;
+  if (dir.empty() || !fs::is_regular_file(held, ec))
+    throw InputError(tile, "no road model that was trained without this tile (roads_without_" +
+                               tile + ".onnx; eval trace never scores a tile with a model that "
+                               "saw it): give --road-model with {tile}");
+  return held;
+}
 
 void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
   a.tracer.Check();
-  synth::GpsNoiseOptions noise =
-      a.gps_model == "ar1" ? synth::GpsNoiseOptions() : synth::GpsNoiseOptions::measured();
-  if (a.gps_sigma >= 0) noise.sigma_m = a.gps_sigma;
-  if (a.correlation_time >= 0) {
-    if (noise.model == synth::GpsNoiseModel::Ar1)
-      throw OptionError("correlation-time", "--correlation-time needs --gps-model measured");
-    // One slow component of this correlation time (a simpler error than the measured one).
-    noise.fast_fraction = 0.0;
-    noise.slow_time_s = a.correlation_time;
-  }
-  noise.Check();
+  const synth::GpsNoiseOptions noise = gpsNoiseFromArgs(a.gps);
   require(a.routes_per_line >= 1 && a.routes_per_line <= 100, "routes-per-line", "must be in [1, 100]");
   require(a.min_route > 0 && a.route_length >= a.min_route, "route-length", "need 0 < min <= length");
   std::error_code ec;
@@ -329,7 +348,13 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
   Rng rng(a.seed);
   json tracks = json::array(), tileReports = json::array();
   std::vector<double> rawAll, tracedAll, rawMeans, tracedMeans;
-  int worse = 0, fallbacks = 0, iterations = 0;
+  int worse = 0, fallbacks = 0, iterations = 0, trackFallbacks = 0;
+  std::string tileText;
+  const auto meanOf = [](const std::vector<double>& v) {
+    double s = 0;
+    for (const double x : v) s += x;
+    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+  };
   double seconds = 0;
   for (std::size_t ti = 0; ti < tiles.size(); ++ti) {
     const Tile& tile = tiles[ti];
@@ -348,6 +373,62 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
         r.type = rt.is_string() ? rt.get<std::string>() : rt.is_number() ? std::to_string(rt.get<int>()) : "";
         lines.push_back(std::move(r));
       }
+    // The tracer's working map (traceRoad decimates the same way, so this is its grid).
+    const aerial::AerialMap work = aerial::mapForTracer(map, a.tracer.working_resolution_m);
+    std::vector<std::vector<cv::Point2d>> linesPx;
+    for (const auto& l : lines) {
+      std::vector<cv::Point2d> px;
+      for (const auto& q : l.pts) px.push_back(work.worldToPixel(q));
+      linesPx.push_back(std::move(px));
+    }
+    cv::Mat prob;
+    std::string modelUsed;
+    if (a.evidence == "oracle") {
+      prob = aerial::centrelineProbability(work.pixelSize(), linesPx, 1.5 / work.metresPerPixel());
+      modelUsed = "oracle: the tile's true centrelines, sigma 1.5 m";
+    } else if (a.evidence == "learned") {
+      const fs::path m = heldOutModel(a.road_model, tile.name);
+      prob = aerial::roadProbability(work.image, m);
+      modelUsed = m.string();
+    }
+    if (!a.dump.empty()) {
+      // Training rasters at the working grid: gray map and distance to the true centrelines
+      // (0.1 px per level, 255 = 25.5 px or more).
+      fs::create_directories(a.dump);
+      cv::Mat gray;
+      cv::cvtColor(work.image, gray, cv::COLOR_BGR2GRAY);
+      cv::imwrite((fs::path(a.dump) / (tile.name + "_gray.pgm")).string(), gray);
+      const cv::Mat c = aerial::centrelineProbability(work.pixelSize(), linesPx, 1.0);
+      cv::Mat d(c.size(), CV_8U);
+      for (int y = 0; y < c.rows; ++y)
+        for (int x = 0; x < c.cols; ++x) {
+          const float v = c.at<float>(y, x);
+          const double dist = v > 0 ? std::sqrt(-2.0 * std::log(v)) : 1e9;
+          d.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(std::min(255.0, std::round(10 * dist)));
+        }
+      cv::imwrite((fs::path(a.dump) / (tile.name + "_centre_dist.pgm")).string(), d);
+    }
+    cv::Mat canvas;
+    if (!a.draw.empty()) {
+      canvas = work.image.clone();
+      if (!prob.empty()) {
+        // The evidence the tracer used, as a red tint.
+        cv::Mat p8;
+        prob.convertTo(p8, CV_8U, 255.0);
+        std::vector<cv::Mat> ch;
+        cv::split(canvas, ch);
+        cv::max(ch[2], p8, ch[2]);
+        cv::merge(ch, canvas);
+      }
+      cv::resize(canvas, canvas, cv::Size(), 3.0, 3.0, cv::INTER_CUBIC);
+    }
+    const auto drawPath = [&](const std::vector<cv::Point2d>& pts, const cv::Scalar& colour, int w) {
+      std::vector<cv::Point> px;
+      for (const auto& q : pts) px.push_back(3.0 * work.worldToPixel(q) + cv::Point2d(1, 1));
+      cv::polylines(canvas, px, false, colour, w, cv::LINE_AA);
+    };
+    std::vector<double> tileRaw, tileTraced;
+    int tileWorse = 0;
     int made = 0;
     for (int li = 0; li < static_cast<int>(lines.size()); ++li) {
       for (int rep = 0; rep < a.routes_per_line; ++rep) {
@@ -368,9 +449,11 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
         if (fixes.size() < 4) continue;
         aerial::TracerOptions opt = a.tracer;
         opt.seed = a.tracer.seed + static_cast<std::uint64_t>(tracks.size());
+        if (a.evidence != "gabor") opt.evidence = aerial::RoadEvidence::Learned;
         aerial::TraceResult r;
         try {
-          r = aerial::traceRoad(map, fixes, opt, JobContext(JobSinks{}, ctx.stopToken()));
+          r = aerial::traceRoad(map, fixes, opt, JobContext(JobSinks{}, ctx.stopToken()), {},
+                                nullptr, prob);
         } catch (const InputError&) {
           // A route that leaves the tile for most of its length: not a tracer result.
           continue;
@@ -395,6 +478,17 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
         rawMeans.push_back(mr);
         tracedMeans.push_back(mt);
         worse += mt > mr ? 1 : 0;
+        tileWorse += mt > mr ? 1 : 0;
+        trackFallbacks += r.track_fallback ? 1 : 0;
+        tileRaw.insert(tileRaw.end(), dr.begin(), dr.end());
+        tileTraced.insert(tileTraced.end(), dt.begin(), dt.end());
+        if (!canvas.empty() && made % 3 == 0) {
+          std::vector<cv::Point2d> traced;
+          for (const auto& p : r.points) traced.push_back(p.position);
+          drawPath(route, cv::Scalar(0, 255, 0), 2);
+          drawPath(raw, cv::Scalar(0, 0, 255), 1);
+          drawPath(traced, cv::Scalar(255, 160, 0), 2);
+        }
         fallbacks += fb > 0 ? 1 : 0;
         iterations += r.iterations;
         seconds += r.seconds;
@@ -403,15 +497,32 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
                           {"fixes", fixes.size()}, {"raw_mean_m", mr}, {"traced_mean_m", mt},
                           {"raw_p95_m", pct(dr, 0.95)}, {"traced_p95_m", pct(dt, 0.95)},
                           {"fallback_fixes", fb}, {"reinitialisations", r.reinitialisations},
-                          {"mean_evidence", evidence}});
+                          {"mean_evidence", evidence}, {"track_fallback", r.track_fallback},
+                          {"evidence_traced", r.evidence_traced}, {"evidence_gps", r.evidence_gps},
+                          {"median_correction_m", r.median_correction_m}});
         ++made;
       }
       ctx.setProgress((ti + static_cast<double>(li + 1) / lines.size()) / tiles.size(),
                       "tracing on " + tile.name);
     }
+    const double tr = meanOf(tileRaw), tt = meanOf(tileTraced);
     tileReports.push_back({{"tile", tile.name}, {"image", tile.image.string()},
                            {"roads", tile.roads.string()}, {"lines", lines.size()},
-                           {"tracks", made}, {"map_metres_per_pixel", map.metresPerPixel()}});
+                           {"tracks", made}, {"map_metres_per_pixel", map.metresPerPixel()},
+                           {"evidence", modelUsed.empty() ? std::string("gabor") : modelUsed},
+                           {"raw", {{"mean_m", tr}, {"p95_m", pct(tileRaw, 0.95)}}},
+                           {"traced", {{"mean_m", tt}, {"p95_m", pct(tileTraced, 0.95)}}},
+                           {"ratio_traced_to_raw", tr > 0 ? tt / tr : 0.0},
+                           {"tracks_worse_than_raw", tileWorse}});
+    char line[300];
+    std::snprintf(line, sizeof line, "\n  %-16s %3d tracks  raw mean %.2f p95 %.2f m  traced mean %.2f p95 %.2f m  (%.2fx)  worse %d",
+                  tile.name.c_str(), made, tr, pct(tileRaw, 0.95), tt, pct(tileTraced, 0.95),
+                  tr > 0 ? tt / tr : 0.0, tileWorse);
+    tileText += line;
+    if (!canvas.empty()) {
+      fs::create_directories(a.draw);
+      cv::imwrite((fs::path(a.draw) / (tile.name + "_trace.png")).string(), canvas);
+    }
   }
   job.finish();
   if (tracks.empty()) throw InputError(a.dataset, "no route long enough to trace");
@@ -427,7 +538,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
   json report = {
       {"command", "eval trace"},
       {"dataset", fs::absolute(a.dataset).string()},
-      {"gps_model", {{"model", a.gps_model}, {"sigma_m", noise.sigma_m},
+      {"gps_model", {{"model", a.gps.model}, {"sigma_m", noise.sigma_m},
                      {"correlation_1s", noise.correlationAt(1)},
                      {"correlation_30s", noise.correlationAt(30)}, {"outlier_rate", noise.outlier_rate},
                      {"outages_per_hour", noise.outages_per_hour}}},
@@ -439,6 +550,8 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       {"ratio_traced_to_raw", rawMean > 0 ? tracedMean / rawMean : 0.0},
       {"tracks_worse_than_raw", worse},
       {"tracks_with_fallback", fallbacks},
+      {"tracks_fallen_back_whole", trackFallbacks},
+      {"evidence", a.evidence},
       {"raw_le_8m", {{"tracks", rawLow.size()}, {"raw_mean_m", mean(rawLow)},
                      {"traced_mean_m", mean(tracedLow)}}},
       {"iterations_per_second", seconds > 0 ? iterations / seconds : 0.0},
@@ -448,13 +561,13 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
                 "eval trace: %zu tracks on %zu tiles, %zu fixes (GPS %s, sigma %.1f m, r(30 s) %.2f)\n"
                 "  raw GPS   mean %.2f m  p95 %.2f m\n"
                 "  traced    mean %.2f m  p95 %.2f m  (%.2fx raw)\n"
-                "  tracks worse than raw: %d; with a fallback to GPS: %d\n"
+                "  tracks worse than raw: %d; with a fallback to GPS: %d (whole track: %d)\n"
                 "  tracks with raw <= 8 m: %zu, raw %.2f m -> traced %.2f m; %.0f iterations/s",
-                tracks.size(), tiles.size(), rawAll.size(), a.gps_model.c_str(), noise.sigma_m,
+                tracks.size(), tiles.size(), rawAll.size(), a.gps.model.c_str(), noise.sigma_m,
                 noise.correlationAt(30), rawMean, pct(rawAll, 0.95), tracedMean, pct(tracedAll, 0.95),
-                rawMean > 0 ? tracedMean / rawMean : 0.0, worse, fallbacks, rawLow.size(),
+                rawMean > 0 ? tracedMean / rawMean : 0.0, worse, fallbacks, trackFallbacks, rawLow.size(),
                 mean(rawLow), mean(tracedLow), seconds > 0 ? iterations / seconds : 0.0);
-  emitReport(globals, report, buf);
+  emitReport(globals, report, std::string(buf) + tileText);
 }
 
 }  // namespace
@@ -496,12 +609,7 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
   et->add_option("--route-length", t->route_length, "Route length, m (shorter at dead ends)")
       ->capture_default_str();
   et->add_option("--min-route", t->min_route, "Shortest route traced, m")->capture_default_str();
-  et->add_option("--gps-model", t->gps_model, "measured (eval gps on the Chicago traces) or ar1")
-      ->check(CLI::IsMember({"measured", "ar1"}))
-      ->capture_default_str();
-  et->add_option("--gps-sigma", t->gps_sigma, "Override the model's sigma per axis, m");
-  et->add_option("--correlation-time", t->correlation_time,
-                 "Override the measured model's correlation time, s");
+  addGpsNoiseOptions(et, t->gps);
   et->add_option("--particles", t->tracer.particles, "Particles")->capture_default_str();
   et->add_option("--tracer-gps-sigma", t->tracer.gps_sigma_m, "Tracer: GPS sigma, m")
       ->capture_default_str();
@@ -514,6 +622,28 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
                  "Tracer: road evidence below which it falls back to GPS (< -10 = off)")
       ->capture_default_str();
   et->add_option("--seed", t->seed, "Seed of the routes and their GPS")->capture_default_str();
+  et->add_option("--evidence", t->evidence,
+                 "Road evidence: gabor (§3.2.2 bank), learned (a model that never saw the tile: "
+                 "roads_without_<tile>.onnx or --road-model), oracle (the tile's true centrelines: "
+                 "a diagnosis of the tracer with perfect evidence)")
+      ->check(CLI::IsMember({"gabor", "learned", "oracle"}))
+      ->capture_default_str();
+  et->add_option("--road-model", t->road_model,
+                 "Learned road model per tile; {tile} is replaced by the tile's folder name");
+  et->add_option("--learned-gain", t->tracer.learned_gain, "Tracer: weight exponent of P")
+      ->capture_default_str();
+  et->add_option("--learned-floor", t->tracer.learned_floor, "Tracer: P floor")
+      ->capture_default_str();
+  et->add_option("--track-min-gain", t->tracer.track_min_gain,
+                 "Tracer: whole-track fallback to GPS unless the trace's mean P beats the GPS's by "
+                 "this (< -10 = off)")
+      ->capture_default_str();
+  et->add_option("--track-max-correction", t->tracer.track_max_correction_m,
+                 "Tracer: whole-track fallback to GPS when the median correction exceeds this, m "
+                 "(0 = off)")->capture_default_str();
+  et->add_option("--draw", t->draw, "Write <tile>_trace.png here (route green, GPS red, traced blue)");
+  et->add_option("--dump", t->dump,
+                 "Write the training rasters here: <tile>_gray.pgm, <tile>_centre_dist.pgm");
   et->callback([t, &globals] { runEvalTrace(*t, globals); });
 }
 

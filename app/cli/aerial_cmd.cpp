@@ -445,7 +445,8 @@ void runGuide(const GuideArgs& args, const Globals& globals) {
   const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.tracer.working_resolution_m);
   std::vector<cv::Point2d> route;
   if (!args.route.empty()) {
-    const io::FeatureCollection fc = io::readGeoJson(args.route);
+    io::FeatureCollection fc = io::readGeoJson(args.route);
+    aerial::featuresToMapMetres(fc, map, args.route);  // an RFC 7946 (lon/lat) route
     for (const auto& f : fc.features) {
       for (const auto& l : f.lines) route.insert(route.end(), l.begin(), l.end());
       if (!route.empty()) break;

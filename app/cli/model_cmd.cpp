@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "engine/aerial/map.h"
 #include "engine/core/error.h"
 #include "engine/io/geojson.h"
 #include "engine/io/image_io.h"
@@ -116,7 +117,9 @@ void runExportModel(const ModelArgs& args, const Globals& globals) {
   for (const auto& s : args.textures) specs.push_back(parseTexture(s));
 
   const auto t0 = std::chrono::steady_clock::now();
-  const io::FeatureCollection fc = io::readGeoJson(args.footprints);
+  io::FeatureCollection fc = io::readGeoJson(args.footprints);
+  // RFC 7946 footprints (lon/lat) are modelled in metres of a local frame about them.
+  aerial::featuresToLocalMetres(fc);
   model::BuildingModel m =
       model::buildingFromFootprints(fc, args.building, args.height, args.footprints);
   for (const auto& spec : specs) {

@@ -576,8 +576,25 @@ void writeAerial(const AerialScene& s, const AerialOptions& o, const std::filesy
       "y = origin.y + R*(lat-lat0), angles in radians, R = 6378137 m";
   geo["crs"] = s.crs;
   atomicWriteFile(dir / "geo.json", geo.dump(2) + "\n");
-  io::writeGeoJson(dir / "footprints.geojson", footprintsGeoJson(s));
-  io::writeGeoJson(dir / "roads.geojson", roadsGeoJson(s));
+  // RFC 7946: the files are WGS84 lon/lat (no crs member), through the map's own GPS
+  // projection (geo.json), so readers place them on the map exactly where the fixes land.
+  const auto lonLat = [&s](io::FeatureCollection fc) {
+    const auto conv = [&s](cv::Point2d& p) {
+      double lat = 0, lon = 0;
+      s.mapToLatLon(p, lat, lon);
+      p = {lon, lat};
+    };
+    for (auto& f : fc.features) {
+      for (auto& poly : f.polygons)
+        for (auto& p : poly.points) conv(p);
+      for (auto& l : f.lines)
+        for (auto& p : l) conv(p);
+    }
+    fc.crs.clear();
+    return fc;
+  };
+  io::writeGeoJson(dir / "footprints.geojson", lonLat(footprintsGeoJson(s)));
+  io::writeGeoJson(dir / "roads.geojson", lonLat(roadsGeoJson(s)));
   io::writeGpx(dir / "gps.gpx", {gpsTrack(s)});
   io::writeGpx(dir / "truth_track.gpx", {truthTrack(s)});
   io::FeatureCollection tt;
@@ -588,7 +605,7 @@ void writeAerial(const AerialScene& s, const AerialOptions& o, const std::filesy
   for (const auto& f : s.fixes) line.lines.back().push_back(f.truth);
   line.properties = {{"id", "truth"}, {"speed", o.speed}, {"start_time", s.start_time}};
   tt.features.push_back(line);
-  io::writeGeoJson(dir / "truth_track.geojson", tt);
+  io::writeGeoJson(dir / "truth_track.geojson", lonLat(tt));
   io::writeImage(dir / "truth" / "road_mask.png", s.road_mask);
   io::writeImage(dir / "truth" / "building_mask.png", s.building_mask);
   nlohmann::json t;

@@ -97,7 +97,8 @@ io::GpsTrack gpsTrack(const AerialScene& scene);
 io::GpsTrack truthTrack(const AerialScene& scene);
 
 // Writes aerial.png, aerial.pgw, aerial.prj, crs.txt, geo.json, footprints.geojson,
-// roads.geojson, gps.gpx, truth_track.gpx, truth_track.geojson, truth/road_mask.png,
+// roads.geojson, gps.gpx, truth_track.gpx, truth_track.geojson (the three GeoJSON files in
+// WGS84 lon/lat per RFC 7946, through the geo.json projection), truth/road_mask.png,
 // truth/building_mask.png and truth/aerial_truth.json (outliers, outage, sigma) into `dir`.
 void writeAerial(const AerialScene& scene, const AerialOptions& options,
                  const std::filesystem::path& dir);

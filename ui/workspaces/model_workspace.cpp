@@ -29,6 +29,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/aerial/map.h"
 #include "engine/core/error.h"
 #include "engine/io/geojson.h"
 #include "engine/io/image_io.h"
@@ -322,7 +323,9 @@ void ModelWorkspace::applyTexture(int building, int facade) {
 
 bool ModelWorkspace::loadFootprints(const QString& geojson, double defaultHeight) {
   try {
-    const io::FeatureCollection fc = io::readGeoJson(geojson.toStdString());
+    io::FeatureCollection fc = io::readGeoJson(geojson.toStdString());
+    // RFC 7946 footprints (lon/lat) are modelled in metres of a local frame about them.
+    fl::aerial::featuresToLocalMetres(fc);
     std::vector<model::BuildingModel> models;
     for (const io::Feature& f : fc.features) {
       if (f.polygons.empty()) continue;

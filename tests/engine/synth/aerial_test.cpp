@@ -155,16 +155,34 @@ TEST(SynthAerial, WritesReadableFiles) {
   for (const char* p : {"aerial.png", "aerial.pgw", "aerial.prj", "crs.txt", "geo.json",
                         "truth/road_mask.png", "truth/aerial_truth.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / p)) << p;
+  // RFC 7946: lon/lat, no crs member; back through the map's projection they are the
+  // scene's metres.
   const auto fp = io::readGeoJson(dir / "footprints.geojson");
   ASSERT_EQ(fp.features.size(), s.buildings.size());
-  EXPECT_EQ(fp.crs, "EPSG:32617");
-  for (const auto& f : fp.features) {
+  EXPECT_EQ(fp.crs, "");
+  for (std::size_t i = 0; i < fp.features.size(); ++i) {
+    const auto& f = fp.features[i];
     EXPECT_FALSE(std::isnan(f.height()));
     EXPECT_TRUE(f.properties.contains("id"));
+    ASSERT_EQ(f.polygons.size(), 1u);
+    ASSERT_EQ(f.polygons[0].points.size(), s.buildings[i].footprint.points.size());
+    for (std::size_t k = 0; k < f.polygons[0].points.size(); ++k) {
+      const cv::Point2d ll = f.polygons[0].points[k];
+      EXPECT_NEAR(ll.x, s.lon0, 0.1);
+      EXPECT_NEAR(ll.y, s.lat0, 0.1);
+      const cv::Point2d m = s.latLonToMap(ll.y, ll.x);
+      EXPECT_NEAR(m.x, s.buildings[i].footprint.points[k].x, 1e-4);
+      EXPECT_NEAR(m.y, s.buildings[i].footprint.points[k].y, 1e-4);
+    }
   }
   const auto roads = io::readGeoJson(dir / "roads.geojson");
   ASSERT_EQ(roads.features.size(), s.roads.size());
   EXPECT_TRUE(roads.features[0].properties.contains("kind"));
+  const cv::Point2d r0 = roads.features[0].lines.at(0).at(0);
+  const cv::Point2d r0m = s.latLonToMap(r0.y, r0.x);
+  EXPECT_NEAR(r0m.x, s.roads[0].centerline[0].x, 1e-4);
+  EXPECT_NEAR(r0m.y, s.roads[0].centerline[0].y, 1e-4);
+  EXPECT_EQ(io::readGeoJson(dir / "truth_track.geojson").crs, "");
   const auto gps = io::readGpx(dir / "gps.gpx");
   const auto truth = io::readGpx(dir / "truth_track.gpx");
   ASSERT_EQ(gps.size(), 1u);

@@ -8,7 +8,7 @@ sigma = SIGMA_M. engine/aerial/road_likelihood.cpp runs the exported ONNX with O
 the tracer (§3.2) weighs particles by it instead of the Gabor/NCC bank.
 
 Inputs are the rasters `facadelab-cli eval trace --dump DIR` writes per tile:
-  <tile>_gray.pgm         the working map (8-bit gray)
+  <tile>_input.pgm        the net's input as the engine computes it (roadNetInput), 16 bits
   <tile>_centre_dist.pgm  distance to the true centrelines, 0.1 px per level (255 = far)
 
 k-fold BY TILE: roads_without_<tile>.onnx is trained on every tile but <tile>; eval trace
@@ -41,8 +41,9 @@ def read_pgm(path):
     parts = data.split(maxsplit=4)
     assert parts[0] == b"P5", path
     w, h, mx = int(parts[1]), int(parts[2]), int(parts[3])
-    assert mx < 256, path
-    return np.frombuffer(parts[4][: w * h], dtype=np.uint8).reshape(h, w)
+    if mx < 256:
+        return np.frombuffer(parts[4][: w * h], dtype=np.uint8).reshape(h, w)
+    return np.frombuffer(parts[4][: 2 * w * h], dtype=">u2").reshape(h, w)  # 16-bit, big-endian
 
 
 def block(cin, cout):
@@ -85,9 +86,9 @@ def load_tiles(dump):
     tiles = {}
     for g in sorted(glob.glob(os.path.join(dump, "*_gray.pgm"))):
         name = os.path.basename(g)[: -len("_gray.pgm")]
-        gray = read_pgm(g).astype(np.float32)
+        # The engine's own net input (roadNetInput: local contrast normalisation), 16 bits.
+        img = (read_pgm(os.path.join(dump, name + "_input.pgm")).astype(np.float32) - 32768.0) / 1000.0
         dist = read_pgm(os.path.join(dump, name + "_centre_dist.pgm")).astype(np.float32) / 10.0
-        img = (gray - gray.mean()) / max(gray.std(), 1.0)  # as road_likelihood.cpp
         target = np.exp(-dist * dist / (2 * SIGMA_M * SIGMA_M)).astype(np.float32)
         target[dist >= 25.4] = 0.0
         tiles[name] = (img, target)

@@ -116,7 +116,7 @@ void runSuite(const SuiteArgs& a, const Globals& globals) {
     const auto& all = bench::workloadNames();
     if (std::find(all.begin(), all.end(), n) == all.end())
       throw OptionError("only", "--only: unknown workload \"" + n +
-                                    "\" (mosaic, clean, lattice, parse, plan, trace)");
+                                    "\" (mosaic, clean, lattice, parse, plan, trace, trace_learned)");
   }
   std::vector<Row> rows = runScale(a, 1.0, globals);
   if (a.scaling) {

@@ -7,6 +7,7 @@
 
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
+#include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
 #include "engine/core/error.h"
@@ -203,11 +204,40 @@ Workload trace(const WorkloadOptions& o) {
   return wl;
 }
 
+// The same trace with the learned road likelihood (roads.onnx through OpenCV dnn): the net runs
+// once per trace (setup), the particles read P from its raster.
+Workload traceLearned(const WorkloadOptions& o) {
+  Workload wl = trace(o);
+  wl.name = "trace_learned";
+  auto plain = wl.run;
+  auto aerialScene = makeAerial(o);
+  auto map = std::make_shared<aerial::AerialMap>();
+  map->image = aerialScene->image;
+  const double* w = aerialScene->world;
+  map->transform = {w[0], w[1], w[2], w[3], w[4], w[5]};
+  auto fixes = std::make_shared<std::vector<aerial::TrackFix>>();
+  for (const auto& f : aerialScene->fixes)
+    if (!f.in_outage) fixes->push_back({f.t, f.measured});
+  const int particles = static_cast<int>(wl.units);
+  wl.run = [map, fixes, particles](const JobContext& ctx) {
+    aerial::TracerOptions opt;
+    opt.particles = particles;
+    opt.evidence = aerial::RoadEvidence::Learned;
+    opt.road_model = aerial::defaultRoadModel();
+    if (opt.road_model.empty()) return std::string("skipped: no roads.onnx found");
+    opt.Check();
+    const auto r = aerial::traceRoad(*map, *fixes, opt, ctx);
+    return format("%.0f iterations, %.0f it/s, setup (net) %.0f ms", r.iterations,
+                  r.iterationsPerSecond(), 1000.0 * r.seconds_setup);
+  };
+  return wl;
+}
+
 }  // namespace
 
 const std::vector<std::string>& workloadNames() {
-  static const std::vector<std::string> names = {"mosaic", "clean", "lattice",
-                                                 "parse",  "plan",  "trace"};
+  static const std::vector<std::string> names = {"mosaic", "clean", "lattice", "parse",
+                                                 "plan",   "trace", "trace_learned"};
   return names;
 }
 
@@ -217,7 +247,7 @@ std::vector<Workload> makeWorkloads(const WorkloadOptions& options,
     const auto& all = workloadNames();
     if (std::find(all.begin(), all.end(), n) == all.end())
       throw OptionError("only", "unknown workload \"" + n +
-                                    "\" (mosaic, clean, lattice, parse, plan, trace)");
+                                    "\" (mosaic, clean, lattice, parse, plan, trace, trace_learned)");
   }
   auto wanted = [&](const std::string& n) {
     return only.empty() || std::find(only.begin(), only.end(), n) != only.end();
@@ -229,6 +259,7 @@ std::vector<Workload> makeWorkloads(const WorkloadOptions& options,
   if (wanted("parse")) out.push_back(parse(options));
   if (wanted("plan")) out.push_back(plan(options));
   if (wanted("trace")) out.push_back(trace(options));
+  if (wanted("trace_learned")) out.push_back(traceLearned(options));
   return out;
 }
 

@@ -14,7 +14,7 @@
 namespace fl::cli::bench {
 
 struct Workload {
-  std::string name;    // "mosaic", "clean", "lattice", "parse", "plan", "trace"
+  std::string name;    // "mosaic", "clean", "lattice", "parse", "plan", "trace", "trace_learned"
   std::string size;    // human size of the input ("18 frames 360x240")
   double units = 0.0;  // scaling unit count (frames x pixels, tokens, particles...)
   std::string target;  // the capability issue's target for this size (text)

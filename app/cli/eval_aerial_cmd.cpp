@@ -398,6 +398,11 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       cv::Mat gray;
       cv::cvtColor(work.image, gray, cv::COLOR_BGR2GRAY);
       cv::imwrite((fs::path(a.dump) / (tile.name + "_gray.pgm")).string(), gray);
+      // The net's input exactly as the engine makes it (roadNetInput), 16 bits:
+      // value = 32768 + 1000 · input.
+      cv::Mat in16;
+      aerial::roadNetInput(work.image).convertTo(in16, CV_16U, 1000.0, 32768.0);
+      cv::imwrite((fs::path(a.dump) / (tile.name + "_input.pgm")).string(), in16);
       const cv::Mat c = aerial::centrelineProbability(work.pixelSize(), linesPx, 1.0);
       cv::Mat d(c.size(), CV_8U);
       for (int y = 0; y < c.rows; ++y)

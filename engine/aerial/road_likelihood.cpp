@@ -66,6 +66,20 @@ std::filesystem::path defaultRoadModel() {
   return {};
 }
 
+cv::Mat roadNetInput(const cv::Mat& image) {
+  if (image.empty()) throw InputError("road likelihood", "the map image is empty");
+  cv::Mat gray;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  else gray = image;
+  cv::Mat f;
+  gray.convertTo(f, CV_32F);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(f, mean, sd);
+  f = (f - mean[0]) / std::max(sd[0], 1.0);
+  return f;
+}
+
 cv::Mat roadProbability(const cv::Mat& image, const std::filesystem::path& model,
                         long long max_pixels) {
   if (image.empty()) throw InputError("road likelihood", "the map image is empty");
@@ -73,16 +87,7 @@ cv::Mat roadProbability(const cv::Mat& image, const std::filesystem::path& model
     throw InputError("road likelihood", "the map is " + std::to_string(image.cols) + " x " +
                 std::to_string(image.rows) + " px at the working resolution, above the budget of " +
                 std::to_string(max_pixels) + " px");
-  cv::Mat gray;
-  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else gray = image;
-  cv::Mat f;
-  gray.convertTo(f, CV_32F);
-  // The training script's normalisation: the image's own mean and std.
-  cv::Scalar mean, sd;
-  cv::meanStdDev(f, mean, sd);
-  f = (f - mean[0]) / std::max(sd[0], 1.0);
+  const cv::Mat f = roadNetInput(image);
   const int W = (f.cols + kMultiple - 1) / kMultiple * kMultiple;
   const int H = (f.rows + kMultiple - 1) / kMultiple * kMultiple;
   cv::Mat padded;

@@ -16,10 +16,15 @@ namespace fl::aerial {
 // Empty when none exists.
 std::filesystem::path defaultRoadModel();
 
+// What the net sees: the gray image minus its mean, over its std (at least 1 grey level), so
+// an 11-bit pan band stretched to 8 bits and an RGB tile look alike. CV_32F, the size of
+// `image`. (A local contrast normalisation — Gaussian σ 10 px — was tried and scored worse on
+// the held-out RGB tile: 0.85x raw against 0.80x.)
+cv::Mat roadNetInput(const cv::Mat& image);
+
 // P(road centreline) per pixel of `image` (CV_8UC3 BGR or CV_8U gray), CV_32F in [0, 1], the
-// same size. The net sees the gray image normalised by its own mean and std (so an 11-bit
-// pan band stretched to 8 bits and an RGB tile look alike). Throws InputError when the model
-// cannot be read, Error when the image is too large for the budget (`max_pixels`).
+// same size, from roadNetInput(image). Throws InputError when the model cannot be read or the
+// image is larger than the budget (`max_pixels`).
 cv::Mat roadProbability(const cv::Mat& image, const std::filesystem::path& model,
                         long long max_pixels = 16'000'000);
 

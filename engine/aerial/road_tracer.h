@@ -103,8 +103,9 @@ struct TracerOptions {
   // Per-track fallback (ours): when the output's mean road evidence along the whole track is
   // not above the raw fixes' by this margin — the map does not confirm that the trace moved
   // onto a road — the whole output is the GPS, and the result says so (track_fallback).
-  // Learned evidence only (P is comparable between positions); < -10 = off.
-  double track_min_gain = -100.0;
+  // Learned evidence only (P is comparable between positions); < -10 = off. 0.1: on the SpaceNet
+  // tiles (models that never saw the tile) no track ends worse than its GPS (0.05: 3 of 66).
+  double track_min_gain = 0.1;
   // Also when the median distance between the output and the fixes exceeds this (metres; 0 =
   // off): a correction several GPS sigmas long more likely moved the track onto a parallel
   // road (parking aisles 20 m apart) than removed a bias, and the GPS is the safer answer.

@@ -8,6 +8,7 @@
 #include "engine/aerial/guide.h"
 #include "engine/aerial/map.h"
 #include "engine/aerial/planner.h"
+#include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
 #include "engine/core/error.h"
@@ -210,6 +211,50 @@ TEST(SynthAerial, PlanCoversEveryFootprint) {
   }
   std::printf("[synth aerial plan] %zu buildings, worst coverage %.3f, %.2f s total\n",
               scene.buildings().size(), worst, secs);
+}
+
+}  // namespace
+}  // namespace fl::aerial
+
+namespace fl::aerial {
+namespace {
+
+// The shipped learned road likelihood (resources/models/roads.onnx, trained on the SpaceNet
+// Vegas tiles only) on a synthetic map it never saw: P is higher on the road surface than off
+// it, and the learned tracer corrects the synthetic GPS. Skipped when no model is installed.
+TEST(RoadLikelihood, ShippedModelFindsSyntheticRoads) {
+  const std::filesystem::path model = defaultRoadModel();
+  if (model.empty()) GTEST_SKIP() << "no roads.onnx";
+  synth::AerialOptions so;
+  so.seed = 3;
+  const synth::AerialScene s = synth::generateAerial(so);
+  const AerialMap map = mapOf(s);
+  const cv::Mat p = roadProbability(map.image, model);
+  ASSERT_EQ(p.size(), map.image.size());
+  ASSERT_EQ(p.type(), CV_32F);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(p, &lo, &hi);
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+  const double on = cv::mean(p, s.road_mask)[0], off = cv::mean(p, ~s.road_mask)[0];
+  EXPECT_GT(on, 2.0 * off) << "on road " << on << ", off road " << off;
+  std::vector<TrackFix> fixes;
+  std::vector<cv::Point2d> truth, raw;
+  for (const auto& f : s.fixes) {
+    truth.push_back(f.truth);
+    if (f.in_outage) continue;
+    fixes.push_back({f.t, f.measured});
+    raw.push_back(f.measured);
+  }
+  TracerOptions opt;
+  opt.seed = 1;
+  opt.evidence = RoadEvidence::Learned;
+  const TraceResult r = traceRoad(map, fixes, opt, JobContext());
+  std::vector<cv::Point2d> corrected;
+  for (const auto& q : r.points)
+    if (q.has_fix) corrected.push_back(q.position);
+  EXPECT_LT(meanDistanceToPolyline(corrected, truth), 0.5 * meanDistanceToPolyline(raw, truth));
+  EXPECT_THROW(roadProbability(map.image, "/nonexistent/roads.onnx"), InputError);
 }
 
 }  // namespace

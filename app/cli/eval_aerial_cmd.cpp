@@ -646,6 +646,9 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
   et->add_option("--track-max-correction", t->tracer.track_max_correction_m,
                  "Tracer: whole-track fallback to GPS when the median correction exceeds this, m "
                  "(0 = off)")->capture_default_str();
+  et->add_option("--fallback-median", t->tracer.fallback_median_fixes,
+                 "Tracer: a track that falls back is the median of +-this many fixes (0 = the fixes)")
+      ->capture_default_str();
   et->add_option("--draw", t->draw, "Write <tile>_trace.png here (route green, GPS red, traced blue)");
   et->add_option("--dump", t->dump,
                  "Write the training rasters here: <tile>_gray.pgm, <tile>_centre_dist.pgm");

@@ -136,6 +136,8 @@ void TracerOptions::Check() const {
   require(learned_floor > 0 && learned_floor < 1, "learned_floor", "must be in (0, 1)");
   require(std::isfinite(track_min_gain), "track_min_gain", "must be a number");
   require(track_max_correction_m >= 0, "track_max_correction", "must be >= 0 m (0 = off)");
+  require(fallback_median_fixes >= 0 && fallback_median_fixes <= 50, "fallback_median_fixes",
+          "must be in [0, 50]");
 }
 
 double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
@@ -724,10 +726,26 @@ void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& pr
   if (unconfirmed || tooFar) {
     r.track_fallback = true;
     r.fallback_points = static_cast<int>(S);
+    std::vector<std::size_t> fixIdx;
+    for (std::size_t s = 0; s < S; ++s)
+      if (r.points[s].has_fix) fixIdx.push_back(s);
+    const int K = o.fallback_median_fixes;
+    std::vector<cv::Point2d> robust(S);
+    for (std::size_t s = 0; s < S; ++s) robust[s] = r.points[s].gps;
+    for (std::size_t j = 0; K > 0 && j < fixIdx.size(); ++j) {
+      const std::size_t a = j >= static_cast<std::size_t>(K) ? j - K : 0;
+      const std::size_t b = std::min(fixIdx.size() - 1, j + K);
+      std::vector<double> xs, ys;
+      for (std::size_t k = a; k <= b; ++k) {
+        xs.push_back(r.points[fixIdx[k]].gps.x);
+        ys.push_back(r.points[fixIdx[k]].gps.y);
+      }
+      robust[fixIdx[j]] = {median(xs), median(ys)};
+    }
     for (std::size_t s = 0; s < S; ++s) {
       r.points[s].fallback = true;
-      r.points[s].position = r.points[s].gps;
-      r.points[s].evidence = evidenceAt(r.points[s].gps, r.points[s]);
+      r.points[s].position = robust[s];
+      r.points[s].evidence = evidenceAt(robust[s], r.points[s]);
     }
     char buf[240];
     if (unconfirmed)
@@ -781,6 +799,7 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   const AerialMap map = mapForTracer(fullMap, options.working_resolution_m);
   std::unique_ptr<RoadFilterBank> bank;
   cv::Mat prob = roadProbabilityIn;
+  const auto tNet = std::chrono::steady_clock::now();
   if (options.evidence == RoadEvidence::Learned) {
     if (prob.empty()) {
       const std::filesystem::path model =
@@ -794,10 +813,14 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
       throw InputError("road likelihood", "the road probability raster must be CV_32F at the "
                                           "tracer's working map size");
   }
+  // The net (when it ran here) counts as setup, like the bank's integral images.
+  const double netSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tNet).count();
   if (!options.two_filter) {
     TraceResult r = traceOnce(map, fixes, options, ctx, observer, control, {0, 1, 0, -1.0}, bank,
                               prob, nullptr, 0.0, 1.0);
     applyEvidence(map, bank.get(), prob, options, ctx, r);
+    r.seconds_setup += netSeconds;
     ctx.setProgress(1.0, "traced");
     return r;
   }
@@ -867,7 +890,7 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
   }
   r.iterations += rb.iterations;
   r.seconds += rb.seconds;
-  r.seconds_setup += rb.seconds_setup;
+  r.seconds_setup += rb.seconds_setup + netSeconds;
   r.seconds_filtering = rb.seconds_filtering;  // the shared bank's total
   r.tiles = rb.tiles;
   r.resamplings += rb.resamplings;

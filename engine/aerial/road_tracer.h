@@ -110,6 +110,11 @@ struct TracerOptions {
   // off): a correction several GPS sigmas long more likely moved the track onto a parallel
   // road (parking aisles 20 m apart) than removed a bias, and the GPS is the safer answer.
   double track_max_correction_m = 0.0;
+  // A track that falls back may be the GPS with its outliers taken out: the component-wise
+  // median of the fixes within ±this many fixes (0 = the fixes themselves, never worse than
+  // them). On the SpaceNet tiles ±2 lowers the mean (0.68x raw against 0.72x) but leaves 9 of 66
+  // tracks a little worse than their raw fixes (corners are cut), hence off by default.
+  int fallback_median_fixes = 0;
   std::uint64_t seed = 0;
   void Check() const;
 };

@@ -15,10 +15,12 @@ k-fold BY TILE: roads_without_<tile>.onnx is trained on every tile but <tile>; e
 --evidence learned scores each tile only with the model that never saw it. roads.onnx (the
 default model) is trained on all tiles.
 
-Exact command of the shipped models (resources/models/README.md; Debian's python3):
-  facadelab-cli eval trace --dataset ../shared/data/spacenet_samples --dump /tmp/roads_dump
+Exact commands of the shipped models (resources/models/README.md; Debian's python3):
+  facadelab-cli eval trace --dataset ../shared/data/spacenet_samples --evidence oracle --dump /tmp/roads_dump
+  for t in vegas_rgb_roads vegas_pan_roads; do /usr/bin/python3 scripts/train_roads.py \
+      --dump /tmp/roads_dump --out resources/models --steps 1000 --seed 5 --threads 1 --only without_$t; done
   /usr/bin/python3 scripts/train_roads.py --dump /tmp/roads_dump --out resources/models \
-      --steps 1200 --seed 5 --threads 1
+      --steps 800 --seed 5 --threads 1 --only all
 """
 import argparse
 import glob

@@ -38,6 +38,8 @@ struct AerialOptions {
   // Ar1: the three fields above. Measured: GpsNoiseOptions::measured() (the real Chicago
   // traces' sigma, correlation time, outlier rate and outages) instead of them; outage_s stays.
   GpsNoiseModel gps_model = GpsNoiseModel::Ar1;
+  // The Measured model's parameters (the CLI's --gps-sigma / --correlation-time change them).
+  GpsNoiseOptions measured_noise = GpsNoiseOptions::measured();
   double outage_s = 20.0;         // seconds without fixes, mid-track
   double speed = 8.0;             // m/s along the route; fixes at 1 Hz
   std::uint64_t seed = 1;
@@ -95,7 +97,8 @@ io::GpsTrack gpsTrack(const AerialScene& scene);
 io::GpsTrack truthTrack(const AerialScene& scene);
 
 // Writes aerial.png, aerial.pgw, aerial.prj, crs.txt, geo.json, footprints.geojson,
-// roads.geojson, gps.gpx, truth_track.gpx, truth_track.geojson, truth/road_mask.png,
+// roads.geojson, gps.gpx, truth_track.gpx, truth_track.geojson (the three GeoJSON files in
+// WGS84 lon/lat per RFC 7946, through the geo.json projection), truth/road_mask.png,
 // truth/building_mask.png and truth/aerial_truth.json (outliers, outage, sigma) into `dir`.
 void writeAerial(const AerialScene& scene, const AerialOptions& options,
                  const std::filesystem::path& dir);

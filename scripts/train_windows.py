@@ -84,19 +84,26 @@ def read_raw(path):
     return img, orig_rows, orig_cols
 
 
-def prep_images(data, names, cache):
-    """Decode and scale the images with the C++ helper (no image decoder in Debian's torch)."""
+def run_prep(paths, long_side, cache, out_dir, nearest=False):
+    """Decode and scale images with the C++ helper (no image decoder in Debian's torch) into
+    out_dir/<stem>.raw, skipping those already there; nearest=True for label maps."""
+    os.makedirs(out_dir, exist_ok=True)
+    stem = lambda p: os.path.splitext(os.path.basename(p))[0]
+    todo = [p for p in paths if not os.path.exists(os.path.join(out_dir, stem(p) + ".raw"))]
+    if not todo:
+        return
     os.makedirs(cache, exist_ok=True)
-    todo = [n for n in names if not os.path.exists(os.path.join(cache, n + ".raw"))]
-    if todo:
-        exe = os.path.join(cache, "windows_prep")
-        if not os.path.exists(exe):
-            src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "windows_prep.cpp")
-            flags = subprocess.check_output(["pkg-config", "--cflags", "--libs", "opencv4"], text=True).split()
-            subprocess.check_call(["c++", "-O1", "-o", exe, src] + flags)
-        for i in range(0, len(todo), 50):
-            subprocess.check_call([exe, str(LONG_SIDE), cache] +
-                                  [os.path.join(data, "base", n + ".jpg") for n in todo[i:i + 50]])
+    exe = os.path.join(cache, "windows_prep")
+    if not os.path.exists(exe):
+        src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "windows_prep.cpp")
+        flags = subprocess.check_output(["pkg-config", "--cflags", "--libs", "opencv4"], text=True).split()
+        subprocess.check_call(["c++", "-O1", "-o", exe, src] + flags)
+    for i in range(0, len(todo), 50):
+        subprocess.check_call([exe] + (["--nearest"] if nearest else []) + [str(long_side), out_dir] + todo[i:i + 50])
+
+
+def prep_images(data, names, cache):
+    run_prep([os.path.join(data, "base", n + ".jpg") for n in names], LONG_SIDE, cache, cache)
 
 
 def load_dataset(data, cache):

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/lattice/rectification_json.h"
 
 namespace fl::ui {
 
@@ -121,29 +122,6 @@ nlohmann::json FacadeSemantics::toJson() const {
   return j;
 }
 
-fl::geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where) {
-  if (!j.is_object() || !j.contains("H") || !j["H"].is_array() || j["H"].size() != 9)
-    throw InputError(where + ".H", "needs 9 numbers (image -> rectified)");
-  std::array<double, 9> a{};
-  for (std::size_t i = 0; i < 9; ++i) {
-    if (!j["H"][i].is_number()) throw InputError(where + ".H", "needs 9 numbers");
-    a[i] = j["H"][i].get<double>();
-    if (!std::isfinite(a[i])) throw InputError(where + ".H", "must be finite");
-  }
-  fl::geom::Rectification r;
-  r.H = fl::geom::fromArray(a);
-  if (j.contains("size") && j["size"].is_array() && j["size"].size() == 2 && j["size"][0].is_number_integer() &&
-      j["size"][1].is_number_integer())
-    r.size = {j["size"][0].get<int>(), j["size"][1].get<int>()};
-  if (r.size.width <= 0 || r.size.height <= 0 || r.size.width > 20000 || r.size.height > 20000)
-    throw InputError(where + ".size", "needs [width, height] of the rectified image");
-  r.method = j.value("method", std::string("auto"));
-  r.metric = j.value("metric", false);
-  r.focal_px = num(j, "focal_px", 0.0, where);
-  r.segments = static_cast<int>(num(j, "segments", 0, where));
-  return r;
-}
-
 FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::string& where, cv::Size imageSize) {
   if (!j.is_object()) throw InputError(where, "must be an object");
   FacadeSemantics s;
@@ -245,7 +223,7 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
     s.bricks = r;
   }
   if (j.contains("rectification") && !j["rectification"].is_null()) {
-    s.rectification = rectificationFromJson(j["rectification"], where + ".rectification");
+    s.rectification = fl::lattice::rectificationFromJson(j["rectification"], where + ".rectification");
     if (j["rectification"].contains("corners"))
       s.rectify_corners = quadFrom(j["rectification"]["corners"], where + ".rectification.corners");
   }

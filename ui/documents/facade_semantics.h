@@ -74,7 +74,4 @@ FacadeSemantics withInferredRejected(FacadeSemantics s, int index);
 FacadeSemantics withWallStroke(FacadeSemantics s, const cv::Point2d& from, const cv::Point2d& to, int radius,
                                bool erase);
 
-// The rectification as JSON (engine's rectificationJson) and back (H, size, method).
-fl::geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where);
-
 }  // namespace fl::ui

@@ -50,6 +50,11 @@ nlohmann::json completedLatticeJson(const nlohmann::json& input, cv::Size image_
       if (src.contains("node")) node = src["node"];
     }
     j["windows"].push_back({{"quad", q}, {"node", node}, {"inferred", w.inferred}, {"row", w.row}, {"col", w.col}});
+    // The learned checks of §6.1's windows (CompletedWindow): null when not measured.
+    auto num = [](double v) { return v >= 0 ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    j["windows"].back()["confidence"] = num(w.confidence);
+    j["windows"].back()["window_evidence"] = num(w.window_evidence);
+    j["windows"].back()["ring_wall"] = num(w.ring_wall);
   }
   j["completion"] = {{"mode", mode},
                      {"width", r.grid.width},
@@ -62,6 +67,8 @@ nlohmann::json completedLatticeJson(const nlohmann::json& input, cv::Size image_
                      {"inferred", r.inferred},
                      {"rejected_outside_extent", r.rejected_extent},
                      {"rejected_plain_wall", r.rejected_wall},
+                     {"rejected_off_wall", r.rejected_off_wall},
+                     {"rejected_low_evidence", r.rejected_evidence},
                      {"extent", extent ? rectJson(cv::Rect(*extent)) : nlohmann::json(nullptr)}};
   return j;
 }

@@ -174,6 +174,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
         prior = in.wall_evidence->predict(f.image);
       }
     }
+    res.wall_prior = prior;
     try {
       try {
         res.wall = sem::segmentWall(f.image, f.boxes, o.wall, sc, prior);
@@ -218,7 +219,17 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
       try {
         const std::optional<cv::Rect2d> ext =
             res.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(extentFrame)) : std::nullopt;
-        res.completion = sem::completeLattice(f.boxes, fsize, o.completion, ext, res.have_wall ? res.wall.mask : cv::Mat());
+        // Beyond §6.1: inferred windows only on the learned wall, each checked against the learned
+        // window evidence (its confidence). The lattice's heatmap is in image coordinates: in a
+        // rectified frame the window model is run again on the frame's image.
+        sem::CompletionEvidence ev;
+        if (res.wall_prior.size() == fsize) ev.wall_prior = res.wall_prior;
+        if (res.lattice && res.lattice->heatmap && !f.rectified())
+          ev.heat = res.lattice->heatmap;
+        else if (o.lattice.window_model)
+          ev.heat = std::make_shared<const lattice::WindowHeatmap>(o.lattice.window_model->heatmap(f.image, o.lattice.evidence, ctx));
+        res.completion =
+            sem::completeLattice(f.boxes, fsize, o.completion, ext, res.have_wall ? res.wall.mask : cv::Mat(), ev);
         res.completed = true;
         res.all_boxes.clear(), res.all_source.clear(), res.all_windows.clear();
         for (auto& w : res.completion.windows) {
@@ -235,6 +246,9 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
         s.numbers["cols"] = res.completion.grid.cols;
         s.numbers["rejected_outside_extent"] = res.completion.rejected_extent;
         s.numbers["rejected_plain_wall"] = res.completion.rejected_wall;
+        s.numbers["rejected_off_wall"] = res.completion.rejected_off_wall;
+        s.numbers["rejected_low_evidence"] = res.completion.rejected_evidence;
+        s.numbers["window_evidence"] = ev.heat != nullptr;
         s.numbers["mode"] = sem::toString(o.completion.mode);
       } catch (const InputError& e) {
         if (o.strict) throw;

@@ -86,6 +86,7 @@ struct FacadeJobResult {
   // §6.3, in the frame; `wall_mask`, `extent`: the same in image pixels.
   bool have_wall = false;
   semantics::WallResult wall;
+  cv::Mat wall_prior;  // the learned wall likelihood the segmentation used (frame, CV_32F; empty: none)
   cv::Mat wall_mask;
   cv::Rect extent;
   // §6.1, in the frame; CompletedWindow::source indexes `windows`.

@@ -131,15 +131,52 @@ void CompletionOptions::Check() const {
   require(extent_tolerance >= 0 && extent_tolerance <= 1, "extent_tolerance", "must be in [0, 1]");
   require(max_wall_fraction > 0 && max_wall_fraction <= 1, "max_wall_fraction", "must be in (0, 1]");
   require(duplicate_overlap > 0 && duplicate_overlap < 1, "duplicate_overlap", "must be in (0, 1)");
+  require(ring > 0 && ring <= 2, "ring", "must be in (0, 2]");
+  require(min_ring_wall >= 0 && min_ring_wall <= 1, "min_ring_wall", "must be in [0, 1]");
+  require(min_confidence >= 0 && min_confidence <= 1, "min_confidence", "must be in [0, 1]");
+  require(heat_shrink > 0.1 && heat_shrink <= 1, "heat_shrink", "must be in (0.1, 1]");
 }
+
+namespace {
+// Mean of a CV_32F map over the ring of `ringFrac` x the box's size around `box` (the box itself
+// left out), clipped to the map; -1 when the ring is entirely outside it.
+double ringMean(const cv::Mat& m, const cv::Rect2d& box, double ringFrac) {
+  const cv::Rect bounds(0, 0, m.cols, m.rows);
+  const double dx = ringFrac * box.width, dy = ringFrac * box.height;
+  const cv::Rect outer = cv::Rect(cv::Point(static_cast<int>(std::floor(box.x - dx)), static_cast<int>(std::floor(box.y - dy))),
+                                  cv::Point(static_cast<int>(std::ceil(box.br().x + dx)), static_cast<int>(std::ceil(box.br().y + dy)))) &
+                         bounds;
+  const cv::Rect inner = cv::Rect(cv::Point(static_cast<int>(std::floor(box.x)), static_cast<int>(std::floor(box.y))),
+                                  cv::Point(static_cast<int>(std::ceil(box.br().x)), static_cast<int>(std::ceil(box.br().y)))) &
+                         bounds;
+  const double outerArea = outer.area(), innerArea = inner.area();
+  if (outerArea - innerArea <= 0) return -1.0;
+  const double sum = cv::sum(m(outer))[0] - (innerArea > 0 ? cv::sum(m(inner))[0] : 0.0);
+  return sum / (outerArea - innerArea);
+}
+
+double windowHeat(const lattice::WindowHeatmap& h, const cv::Rect2d& box, double shrink) {
+  const double w = box.width * shrink, hh = box.height * shrink;
+  return h.meanIn({box.x + 0.5 * (box.width - w), box.y + 0.5 * (box.height - hh), w, hh});
+}
+}  // namespace
 
 CompletionResult completeLattice(const std::vector<cv::Rect2d>& rects, cv::Size imageSize,
                                  const CompletionOptions& o, const std::optional<cv::Rect2d>& extent,
-                                 const cv::Mat& wall) {
+                                 const cv::Mat& wall, const CompletionEvidence& ev) {
   o.Check();
   if (imageSize.width <= 0 || imageSize.height <= 0) throw InputError("image", "is empty");
   if (!wall.empty() && (wall.size() != imageSize || wall.type() != CV_8U))
     throw InputError("wall mask", "must be an 8-bit mask of the image's size");
+  if (!ev.wall_prior.empty() && (ev.wall_prior.size() != imageSize || ev.wall_prior.type() != CV_32F))
+    throw InputError("wall prior", "must be a float map of the image's size");
+  const bool haveHeat = ev.heat && !ev.heat->heat.empty();
+  // The learned checks of one box (window_evidence, ring_wall, confidence).
+  auto check = [&](CompletedWindow& w) {
+    if (haveHeat) w.window_evidence = windowHeat(*ev.heat, w.rect, o.heat_shrink);
+    if (!ev.wall_prior.empty()) w.ring_wall = ringMean(ev.wall_prior, w.rect, o.ring);
+    w.confidence = haveHeat ? w.window_evidence : w.ring_wall;
+  };
   std::vector<GridWindow> gw;
   gw.reserve(rects.size());
   for (const auto& r : rects) gw.push_back({r, 0, 0});
@@ -159,8 +196,10 @@ CompletionResult completeLattice(const std::vector<cv::Rect2d>& rects, cv::Size 
   const cv::Rect2d imageRect(0, 0, imageSize.width, imageSize.height);
   const cv::Rect2d bounds = extent ? (*extent & imageRect) : imageRect;
 
-  for (std::size_t i = 0; i < gw.size(); ++i)
+  for (std::size_t i = 0; i < gw.size(); ++i) {
     res.windows.push_back({gw[i].rect, gw[i].row, gw[i].col, false, static_cast<int>(i)});
+    check(res.windows.back());
+  }
   const int er = oneRow ? 0 : o.extend, ec = oneCol ? 0 : o.extend;
   for (int r = -er; r < g.rows + er; ++r)
     for (int c = -ec; c < g.cols + ec; ++c) {
@@ -197,7 +236,18 @@ CompletionResult completeLattice(const std::vector<cv::Rect2d>& rects, cv::Size 
       for (const auto& w : res.windows)
         if ((w.rect & rect).area() > o.duplicate_overlap * rect.area()) dup = true;
       if (dup) continue;
-      res.windows.push_back({rect, r, c, true, -1});
+      CompletedWindow cw{rect, r, c, true, -1};
+      check(cw);
+      // Not on this facade's wall: the sky above the roof line, a neighbour, the street.
+      if (!ev.wall_prior.empty() && cw.ring_wall >= 0 && cw.ring_wall < o.min_ring_wall) {
+        ++res.rejected_off_wall;
+        continue;
+      }
+      if (cw.confidence >= 0 && cw.confidence < o.min_confidence) {
+        ++res.rejected_evidence;
+        continue;
+      }
+      res.windows.push_back(cw);
       ++res.inferred;
     }
   int r0 = std::numeric_limits<int>::max(), c0 = r0;

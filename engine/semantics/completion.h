@@ -6,8 +6,14 @@
 // marked `inferred`; no window is inferred outside the facade extent, nor where the wall mask
 // says the cell is plain wall (a hidden window is covered by something that is *not* wall).
 //
+// Beyond §6.1, for real photos (CompletionEvidence): an inferred window must sit on wall (the
+// learned wall likelihood around it, so not on the sky or a neighbouring house), and each one is
+// checked against the learned window evidence (the window net's heat inside it), which becomes
+// its confidence.
+//
 // Images are assumed rectified (lattice.json "rectification": null, or the rectified facade),
 // so that the lattice is axis-aligned; window quads are reduced to their bounding boxes.
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,7 +64,22 @@ struct CompletionOptions {
   double max_wall_fraction = 0.5;
   // Two windows closer than this fraction of the cell size are the same cell.
   double duplicate_overlap = 0.3;
+  // With CompletionEvidence::wall_prior: the ring around a candidate (this fraction of its size
+  // on every side) must have a mean wall likelihood of at least min_ring_wall, else it is not on
+  // this facade (sky, roof, a neighbour, the street) and is rejected.
+  double ring = 0.35;
+  double min_ring_wall = 0.35;
+  // With CompletionEvidence::heat: candidates whose confidence is below this are rejected
+  // (0 = keep all: a window hidden behind a tree shows no window evidence, §6.4 scrubs it).
+  double min_confidence = 0.0;
+  double heat_shrink = 0.6;  // the window net's heat is read inside the box shrunk to this (its training target)
   void Check() const;
+};
+
+// Learned evidence for the inferred windows, in the coordinates of the completion (the frame).
+struct CompletionEvidence {
+  cv::Mat wall_prior;  // CV_32F of the image's size in [0, 1] (wall_evidence.h); empty: not used
+  std::shared_ptr<const lattice::WindowHeatmap> heat;  // learned window evidence; null: not used
 };
 
 struct CompletedWindow {
@@ -66,6 +87,10 @@ struct CompletedWindow {
   int row = 0, col = 0;     // cell indices, 0 = top/left of the completed grid
   bool inferred = false;
   int source = -1;          // index of the input window, -1 for inferred ones
+  // The learned checks (-1: not measured). window_evidence: mean window heat in the shrunk box;
+  // ring_wall: mean wall likelihood around the box; confidence: window_evidence when there is
+  // window evidence, else ring_wall, else -1 (unchecked). Discovered windows get the same numbers.
+  double window_evidence = -1, ring_wall = -1, confidence = -1;
 };
 
 struct CompletionResult {
@@ -74,6 +99,8 @@ struct CompletionResult {
   int inferred = 0;
   int rejected_extent = 0;  // candidates outside the facade extent
   int rejected_wall = 0;    // candidates that are plain wall
+  int rejected_off_wall = 0;   // candidates not surrounded by wall (CompletionEvidence::wall_prior)
+  int rejected_evidence = 0;   // candidates below min_confidence
 };
 
 // `extent`: the facade extent (§6.3), or nullopt for the image; `wall_mask` (CV_8U, optional,
@@ -81,7 +108,7 @@ struct CompletionResult {
 CompletionResult completeLattice(const std::vector<cv::Rect2d>& windows, cv::Size image_size,
                                  const CompletionOptions& options,
                                  const std::optional<cv::Rect2d>& extent = std::nullopt,
-                                 const cv::Mat& wall_mask = cv::Mat());
+                                 const cv::Mat& wall_mask = cv::Mat(), const CompletionEvidence& evidence = {});
 
 // The same on a lattice discovery result: its windows (quads -> boxes); returns the completed
 // windows as lattice::Window (quads TL, BL, BR, TR; node = the original node or -1, inferred).

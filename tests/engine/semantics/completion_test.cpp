@@ -1,4 +1,7 @@
 #include <cstdio>
+#include <memory>
+
+#include <opencv2/imgproc.hpp>
 
 #include <gtest/gtest.h>
 
@@ -166,6 +169,59 @@ TEST(Completion, BadInputIsAClearError) {
   o.extend = -1;
   EXPECT_THROW(completeLattice({cv::Rect2d(0, 0, 10, 10), cv::Rect2d(20, 0, 10, 10)}, {100, 100}, o), OptionError);
   EXPECT_THROW(completionModeFromString("magic"), OptionError);
+}
+
+// Beyond §6.1 (CompletionEvidence): a 3 x 4 lattice whose top-right window and a window of the
+// right column are missing. The right column stands in front of a neighbour (the learned wall
+// likelihood is 0 there): its gap is not inferred. The other gap is on wall and gets the window
+// evidence's heat as confidence; min_confidence rejects it when the heat there is low.
+TEST(Completion, LearnedEvidenceKeepsInferredWindowsOnWallWithAConfidence) {
+  std::vector<cv::Rect2d> detected;
+  const cv::Rect2d onWall(50 + 80 * 1, 40 + 100 * 1, 30, 50), offWall(50 + 80 * 3, 40 + 100 * 2, 30, 50);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const cv::Rect2d w(50 + 80 * c, 40 + 100 * r, 30, 50);
+      if ((w & onWall).area() <= 0 && (w & offWall).area() <= 0) detected.push_back(w);
+    }
+  const cv::Size size(400, 340);
+  CompletionEvidence ev;
+  ev.wall_prior = cv::Mat(size, CV_32F, cv::Scalar(0.9f));
+  ev.wall_prior(cv::Rect(265, 0, 135, 340)).setTo(0.0f);  // the neighbour, right of x = 265
+  auto heat = std::make_shared<lattice::WindowHeatmap>();
+  heat->heat = cv::Mat(size, CV_32F, cv::Scalar(0.05f));
+  heat->heat(cv::Rect(onWall)).setTo(0.8f);
+  cv::integral(heat->heat, heat->integral, CV_64F);
+  heat->scale = 1.0;
+  ev.heat = heat;
+  CompletionOptions o;
+  const CompletionResult without = completeLattice(detected, size, o);
+  EXPECT_EQ(without.inferred, 2);
+  const CompletionResult r = completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev);
+  ASSERT_EQ(r.inferred, 1);
+  EXPECT_EQ(r.rejected_off_wall, 1);
+  for (const auto& w : r.windows) {
+    EXPECT_GE(w.confidence, 0.0);
+    if (!w.inferred) continue;
+    EXPECT_GT(rectIou(w.rect, onWall), 0.99);
+    EXPECT_NEAR(w.window_evidence, 0.8, 1e-6);
+    EXPECT_NEAR(w.confidence, 0.8, 1e-6);
+    EXPECT_NEAR(w.ring_wall, 0.9, 1e-6);
+  }
+  o.min_confidence = 0.9;
+  const CompletionResult strict = completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev);
+  EXPECT_EQ(strict.inferred, 0);
+  EXPECT_EQ(strict.rejected_evidence, 1);
+  // Without window evidence the confidence is the wall around the window.
+  ev.heat = nullptr;
+  o.min_confidence = 0;
+  const CompletionResult wallOnly = completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev);
+  for (const auto& w : wallOnly.windows)
+    if (w.inferred) {
+      EXPECT_NEAR(w.confidence, 0.9, 1e-6);
+    }
+  // A prior of another size is an error, not a crash.
+  ev.wall_prior = cv::Mat(10, 10, CV_32F, cv::Scalar(1));
+  EXPECT_THROW(completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev), InputError);
 }
 
 }  // namespace

@@ -42,10 +42,14 @@ struct WallOptions {
   // band as §6.3 does); a GMM wall pixel is kept only where prior >= prior_floor (sky, street
   // and neighbours that share the wall's colour are cut), and pixels with prior >= prior_accept
   // are wall whatever their cluster. A prior with less than 2 % of the image >= prior_seed is
-  // not used (WallResult::used_prior false).
-  double prior_seed = 0.7;
+  // not used (WallResult::used_prior false). Defaults for the wall net (wall.onnx): tuned with
+  // `eval segment --wall-model wall_fold0.onnx --prior-floor F --prior-seed A --prior-accept A`
+  // on the 22 CMP photos of fold 0 among the first 40 (held out of that net): floor/accept
+  // 0.3/0.5 IoU 0.576, 0.4/0.5 0.574, 0.3/0.6 0.560, 0.2/0.7 0.542, 0.3/0.9 (the forest's) 0.518,
+  // the net alone (>= 0.5) 0.560.
+  double prior_seed = 0.5;
   double prior_floor = 0.3;
-  double prior_accept = 0.9;
+  double prior_accept = 0.5;
   void Check() const;
 };
 

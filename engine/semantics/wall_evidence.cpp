@@ -9,11 +9,16 @@
 
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
+#include "engine/lattice/window_evidence.h"
 
 namespace fl::semantics {
 
+// One of the two kinds: a forest on hand features, or the U-Net of scripts/train_wall.py. The
+// net is the window evidence's architecture and input convention (scripts/train_windows.py), so
+// the window model's ONNX loader and forward pass run it unchanged.
 struct WallEvidence::Impl {
   cv::Ptr<cv::ml::RTrees> forest;
+  std::shared_ptr<lattice::WindowModel> net;
 };
 
 namespace {
@@ -108,7 +113,11 @@ cv::Mat wallFeatures(const cv::Mat& small) {
 
 WallEvidence::WallEvidence() = default;
 
-bool WallEvidence::empty() const { return !impl_ || !impl_->forest || !impl_->forest->isTrained(); }
+bool WallEvidence::empty() const {
+  return !impl_ || (!impl_->net && (!impl_->forest || !impl_->forest->isTrained()));
+}
+
+bool WallEvidence::isNet() const { return impl_ && impl_->net; }
 
 WallEvidence WallEvidence::train(const std::vector<WallTrainingImage>& images, const WallEvidenceOptions& o,
                                  const JobContext& ctx) {
@@ -169,6 +178,16 @@ WallEvidence WallEvidence::train(const std::vector<WallTrainingImage>& images, c
 
 WallEvidence WallEvidence::load(const std::filesystem::path& path) {
   WallEvidence e;
+  if (path.extension() == ".onnx") {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw InputError(path.string(), "the wall model does not exist (train one with scripts/train_wall.py)");
+    auto impl = std::make_shared<Impl>();
+    impl->net = lattice::WindowModel::load(path);  // InputError naming the file
+    e.impl_ = impl;
+    e.options_.long_side = kWallNetSide;
+    return e;
+  }
   try {
     cv::FileStorage fs(path.string(), cv::FileStorage::READ);
     if (!fs.isOpened()) throw InputError(path.string(), "cannot be opened as a wall model");
@@ -193,6 +212,7 @@ WallEvidence WallEvidence::load(const std::filesystem::path& path) {
 
 void WallEvidence::save(const std::filesystem::path& path) const {
   if (empty()) throw InputError(path.string(), "no trained wall model to save");
+  if (isNet()) throw InputError(path.string(), "a wall net is trained and saved by scripts/train_wall.py");
   cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
   if (!fs.isOpened()) throw InputError(path.string(), "cannot be written");
   fs << "facadelab_wall_evidence" << "{";
@@ -209,6 +229,15 @@ cv::Mat WallEvidence::predict(const cv::Mat& image) const {
   if (empty()) throw InputError("wall model", "is not trained");
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw InputError("image", "must be 8-bit grey or colour");
+  if (impl_->net) {
+    lattice::WindowEvidenceOptions wo;
+    wo.work_side = kWallNetSide;  // the net's training scale (LONG_SIDE of scripts/train_wall.py)
+    const cv::Mat heat = impl_->net->heatmap(image, wo).heat;
+    cv::Mat full;
+    cv::resize(heat, full, image.size(), 0, 0, cv::INTER_LINEAR);
+    cv::min(cv::max(full, 0.0), 1.0, full);
+    return full;
+  }
   const cv::Mat small = wallEvidenceScale(image, options_.long_side);
   cv::Mat out;
   impl_->forest->predict(wallFeatures(small), out);
@@ -222,9 +251,12 @@ cv::Mat WallEvidence::predict(const cv::Mat& image) const {
 std::filesystem::path defaultWallModelPath() {
   const char* env = std::getenv("FACADELAB_MODEL_DIR");
   const std::filesystem::path dir = env && *env ? std::filesystem::path(env) : std::filesystem::path(FACADELAB_MODEL_DIR_DEFAULT);
-  const std::filesystem::path p = dir / "wall_rtrees.yml.gz";
   std::error_code ec;
-  return std::filesystem::exists(p, ec) ? p : std::filesystem::path();
+  for (const char* name : {"wall.onnx", "wall_rtrees.yml.gz"}) {
+    const std::filesystem::path p = dir / name;
+    if (std::filesystem::exists(p, ec)) return p;
+  }
+  return {};
 }
 
 }  // namespace fl::semantics

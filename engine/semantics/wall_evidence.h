@@ -6,7 +6,11 @@
 // maps (CMP class `facade`, Paris Art-Deco `wall`) knows where in a photo a wall tends to be and
 // what it looks like around it.
 //
-// The model: a random forest (cv::ml::RTrees, regression on wall = 1 / not wall = 0, so that the
+// Two kinds of model, both loaded by load():
+//  - wall.onnx (shipped): a small U-Net trained offline on the label maps (scripts/train_wall.py;
+//    resources/models/README.md), run with OpenCV dnn at kWallNetSide px on the long side;
+//  - a random forest (below), trainable in C++ (train-wall, unit tests), kept as the baseline.
+// The forest: a random forest (cv::ml::RTrees, regression on wall = 1 / not wall = 0, so that the
 // forest's mean is a probability) on colour / texture / position features of the photo scaled
 // to `long_side` pixels. Cheap to train (about a minute for the two datasets on one core), small
 // (a gzipped YAML in resources/models/), and trainable in a unit test on a synthetic facade.
@@ -21,6 +25,9 @@
 #include "engine/core/job.h"
 
 namespace fl::semantics {
+
+// The long side, px, at which the wall net sees the photo (its training scale).
+inline constexpr int kWallNetSide = 192;
 
 struct WallEvidenceOptions {
   int long_side = 160;          // px: features and prediction at this resolution
@@ -42,11 +49,13 @@ class WallEvidence {
  public:
   WallEvidence();
   bool empty() const;
+  bool isNet() const;  // the ONNX wall net (else the forest)
   // Trains on labelled photos. InputError for an image without labelled pixels or of another
   // size than its labels; budget: at most 2e6 training samples.
   static WallEvidence train(const std::vector<WallTrainingImage>& images, const WallEvidenceOptions& options,
                             const JobContext& ctx = JobContext());
-  // A model file written by save() (YAML, .gz allowed). InputError naming the file otherwise.
+  // A model file written by save() (YAML, .gz allowed), or a wall net (.onnx). InputError
+  // naming the file otherwise.
   static WallEvidence load(const std::filesystem::path& path);
   void save(const std::filesystem::path& path) const;
   // P(wall) per pixel, CV_32F of the image's size in [0, 1].
@@ -61,8 +70,8 @@ class WallEvidence {
   int samples_ = 0;
 };
 
-// The model shipped in resources/models/ (FACADELAB_MODEL_DIR overrides the folder); empty path
-// when it is not there.
+// The model shipped in resources/models/ (FACADELAB_MODEL_DIR overrides the folder): wall.onnx,
+// else wall_rtrees.yml.gz; empty path when neither is there.
 std::filesystem::path defaultWallModelPath();
 
 // Features of every pixel of `small` (8-bit colour), one row per pixel (row-major), CV_32F.

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include "engine/core/error.h"
 #include "engine/semantics/wall_evidence.h"
 #include "engine/synth/facade_scene.h"
@@ -82,6 +84,34 @@ TEST(WallEvidence, BadInputIsAClearError) {
   EXPECT_THROW(WallEvidence::load("/nonexistent/model.yml.gz"), InputError);
   std::filesystem::remove(junk);
   EXPECT_THROW(WallEvidence().predict(s.image), InputError);
+}
+
+// The shipped wall net (resources/models/wall.onnx, scripts/train_wall.py) runs through OpenCV
+// dnn: a probability map of the image's size, the same twice, higher on the wall than off it on
+// a synthetic facade it never saw (trained on real photos only).
+TEST(WallEvidence, ShippedWallNetGivesAProbabilityMap) {
+  const std::filesystem::path path = std::filesystem::path(FACADELAB_SOURCE_DIR) / "resources/models/wall.onnx";
+  ASSERT_TRUE(std::filesystem::exists(path)) << "wall.onnx is part of the source tree";
+  const WallEvidence net = WallEvidence::load(path);
+  ASSERT_FALSE(net.empty());
+  EXPECT_TRUE(net.isNet());
+  const auto s = facade(5);
+  const cv::Mat p = net.predict(s.image);
+  ASSERT_EQ(p.size(), s.image.size());
+  ASSERT_EQ(p.type(), CV_32F);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(p, &lo, &hi);
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+  EXPECT_EQ(cv::norm(p, net.predict(s.image), cv::NORM_INF), 0.0);
+  const double onWall = cv::mean(p, s.wall_mask)[0], offWall = cv::mean(p, ~s.wall_mask)[0];
+  std::printf("[ wall net ] synthetic facade: mean P(wall) %.3f on the wall, %.3f off it\n", onWall, offWall);
+  EXPECT_GT(onWall, offWall);
+  cv::Mat grey;
+  cv::cvtColor(s.image, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(net.predict(grey).size(), s.image.size());
+  EXPECT_THROW(net.save(std::filesystem::temp_directory_path() / "facadelab_wall_net.yml"), InputError);
+  EXPECT_THROW(WallEvidence::load("/nonexistent/wall.onnx"), InputError);
 }
 
 }  // namespace

@@ -66,6 +66,7 @@ TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
   prior(window).setTo(0.97f);
   WallOptions o;
   o.cut_windows = false;
+  o.prior_seed = 0.7, o.prior_floor = 0.3, o.prior_accept = 0.9;  // 0.75 lies between floor and accept
   const WallResult without = segmentWall(f.image, f.windows, o);
   const WallResult with = segmentWall(f.image, f.windows, o, JobContext(), prior);
   EXPECT_TRUE(with.used_prior);

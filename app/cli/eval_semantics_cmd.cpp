@@ -31,6 +31,7 @@
 
 #include "app/cli/cli_common.h"
 #include "app/cli/eval_datasets.h"
+#include "app/cli/learned_models.h"
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 #include "engine/io/image_io.h"
@@ -191,6 +192,74 @@ struct Mean {
   double get() const { return n ? sum / n : 0.0; }
 };
 
+// The learned models of an evaluation (scripts/train_wall.py, scripts/train_windows.py), held
+// out by image: with folds >= 2 an image of fold k is scored with the fold-k models (trained on
+// the other folds), an image outside a split (LabelMe, or Paris for the window models: never
+// trained on) with the model on every training image (wall.onnx, windows.onnx).
+struct LearnedModels {
+  int folds = 0;
+  std::vector<std::shared_ptr<const semantics::WallEvidence>> wall;
+  std::shared_ptr<const semantics::WallEvidence> wall_all;
+  std::map<std::string, int> wall_fold;
+  std::vector<std::shared_ptr<const lattice::WindowModel>> windows;
+  std::shared_ptr<const lattice::WindowModel> windows_all;
+  std::map<std::string, int> window_fold;
+
+  template <class T>
+  static T pick(const std::vector<T>& perFold, const T& all, const std::map<std::string, int>& split,
+                const std::string& name, int* fold) {
+    const auto f = split.find(name);
+    if (f != split.end() && f->second >= 0 && f->second < static_cast<int>(perFold.size())) {
+      if (fold) *fold = f->second;
+      return perFold[static_cast<std::size_t>(f->second)];
+    }
+    if (!perFold.empty() && !all) throw InputError(name, "is not in the fold split and there is no model on all images");
+    if (fold) *fold = -1;
+    return all;
+  }
+  std::shared_ptr<const semantics::WallEvidence> wallFor(const std::string& name, int* fold = nullptr) const {
+    return pick(wall, wall_all, wall_fold, name, fold);
+  }
+  std::shared_ptr<const lattice::WindowModel> windowFor(const std::string& name) const {
+    return pick(windows, windows_all, window_fold, name, nullptr);
+  }
+};
+
+fs::path defaultModelDir() {
+  const fs::path p = semantics::defaultWallModelPath();
+  if (!p.empty()) return p.parent_path();
+  const auto w = lattice::findWindowModel();
+  return w ? w->parent_path() : fs::path("resources/models");
+}
+
+LearnedModels loadLearnedModels(const fs::path& dir, int folds, bool wall, bool windows, bool cmp) {
+  LearnedModels m;
+  m.folds = folds;
+  auto loadWall = [](const fs::path& p) { return std::make_shared<const semantics::WallEvidence>(semantics::WallEvidence::load(p)); };
+  if (wall) {
+    if (fs::exists(dir / "wall.onnx")) m.wall_all = loadWall(dir / "wall.onnx");
+    if (folds >= 2) {
+      m.wall_fold = readFolds(dir / "wall_folds.csv");
+      for (int k = 0; k < folds; ++k) m.wall.push_back(loadWall(dir / ("wall_fold" + std::to_string(k) + ".onnx")));
+    } else if (!m.wall_all) {
+      throw InputError((dir / "wall.onnx").string(), "no wall model there (scripts/train_wall.py)");
+    }
+  }
+  if (windows) {
+    if (fs::exists(dir / "windows.onnx")) m.windows_all = lattice::WindowModel::load(dir / "windows.onnx");
+    if (folds >= 2 && fs::exists(dir / "windows_folds.csv")) {
+      m.window_fold = readFolds(dir / "windows_folds.csv");
+      for (int k = 0; k < folds; ++k)
+        m.windows.push_back(lattice::WindowModel::load(dir / ("windows_fold" + std::to_string(k) + ".onnx")));
+    } else if (!m.windows_all) {
+      throw InputError((dir / "windows.onnx").string(), "no window model there (scripts/train_windows.py)");
+    } else if (cmp) {
+      std::fprintf(stderr, "warning: CMP scored with one window model (trained on CMP); use --folds K\n");
+    }
+  }
+  return m;
+}
+
 // ---- eval segment ----------------------------------------------------------------------------
 
 struct SegmentEvalArgs {
@@ -199,7 +268,11 @@ struct SegmentEvalArgs {
   std::string windows = "truth";  // truth | lattice (end to end from the photo) | none
   std::string wall_model;         // a trained wall model (the learned prior), or none
   std::string prior = "gate";     // gate (the prior seeds and gates §6.3's GMM) | only (prior >= 0.5)
-  int folds = 0;                  // >= 2: k-fold by image, a wall model trained per fold on the others
+  int folds = 0;                  // >= 2: k-fold by image (the wall nets of --models, or forests with --rtrees)
+  std::string models;             // folder of wall_fold<k>.onnx + wall_folds.csv (and the window models)
+  bool rtrees = false;            // --folds trains a cv::ml forest per fold here (the baseline)
+  std::string evidence = "learned";  // window evidence of --windows lattice: learned | none (§5.3)
+  double prior_floor = -1, prior_seed = -1, prior_accept = -1;  // overrides of WallOptions (< 0: its default)
   int limit = 0;
   std::uint64_t seed = 1;
 };
@@ -209,11 +282,14 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     throw OptionError("--windows", "truth, lattice or none, not '" + a.windows + "'");
   if (a.prior != "gate" && a.prior != "only") throw OptionError("--prior", "gate or only, not '" + a.prior + "'");
   if (a.folds == 1 || a.folds < 0) throw OptionError("--folds", "must be 0 (no training) or >= 2");
-  if (a.folds >= 2 && !a.wall_model.empty()) throw OptionError("--folds", "trains its own models: drop --wall-model");
+  if (a.folds >= 2 && !a.wall_model.empty()) throw OptionError("--folds", "uses the fold models: drop --wall-model");
+  if (a.evidence != "learned" && a.evidence != "none")
+    throw OptionError("--evidence", "learned or none, not '" + a.evidence + "'");
   const Dataset ds = loadDataset(a.dataset, a.limit);
   const bool cmp = ds.kind == Dataset::Kind::Cmp;
   const char* layout = cmp ? "cmp" : ds.kind == Dataset::Kind::LabelMe ? "labelmefacade" : "paris-artdeco";
   const bool learned = a.folds >= 2 || !a.wall_model.empty();
+  if (a.rtrees && a.folds < 2) throw OptionError("--rtrees", "goes with --folds K");
   nlohmann::json report{{"command", "eval segment"},
                         {"dataset", fs::absolute(a.dataset).string()},
                         {"layout", layout},
@@ -232,7 +308,13 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
   std::vector<semantics::WallEvidence> models;
   semantics::WallEvidenceOptions eo;
   eo.seed = a.seed;
-  if (a.folds >= 2) {
+  const fs::path modelDir = !a.models.empty() ? fs::path(a.models) : defaultModelDir();
+  const bool netFolds = a.folds >= 2 && !a.rtrees;
+  const LearnedModels learnedModels =
+      loadLearnedModels(modelDir, a.folds, netFolds, a.windows == "lattice" && a.evidence == "learned", cmp);
+  if (netFolds) {
+    report["models"] = fs::absolute(modelDir).string();
+  } else if (a.folds >= 2) {
     if (static_cast<int>(n) < a.folds) throw InputError(a.dataset, "has fewer images than --folds");
     std::vector<std::size_t> order(n);
     for (std::size_t i = 0; i < n; ++i) order[i] = i;
@@ -270,6 +352,13 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     // the lattice it discovers itself (end to end), or from no windows at all.
     pipeline::FacadeJobOptions jo;
     jo.seed = a.seed;
+    if (a.prior_floor >= 0) jo.wall.prior_floor = a.prior_floor;
+    if (a.prior_accept >= 0) jo.wall.prior_accept = a.prior_accept;
+    if (a.prior_seed >= 0) jo.wall.prior_seed = a.prior_seed;
+    if (jo.discover && a.evidence == "learned") {
+      jo.lattice.window_model = learnedModels.windowFor(s.name);
+      jo.lattice.tokenizer = lattice::TokenizerKind::Learned;
+    }
     jo.discover = a.windows == "lattice";
     jo.rectified = ds.kind != Dataset::Kind::LabelMe;  // §5.3.1: CMP and Paris photos are rectified
     jo.complete = jo.parse = jo.scrub = false;
@@ -278,7 +367,11 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     if (a.windows == "truth")
       for (const auto& w : t.windows) in.windows.push_back(semantics::quadOf(w));
     cv::Mat prior;
-    if (!models.empty()) {
+    if (netFolds) {
+      // fold -1: scored by the net on every training image (this one was not among them)
+      prior = learnedModels.wallFor(s.name, &fold[i])->predict(image);
+      in.wall_prior = prior;
+    } else if (!models.empty()) {
       prior = models[a.folds >= 2 ? static_cast<std::size_t>(fold[i]) : 0].predict(image);
       in.wall_prior = prior;
     }
@@ -380,6 +473,13 @@ struct CompleteEvalArgs {
   double min_iou = 0.5;
   std::uint64_t seed = 1;
   bool no_wall = false;
+  // Beyond §6.1: the learned wall prior and window evidence (held out with --folds K).
+  int folds = 0;
+  std::string models;             // folder of the learned models (default resources/models)
+  std::string evidence = "learned";  // learned | none: window evidence (discovery, confidences)
+  bool thesis_wall = false;       // no learned wall prior
+  double min_confidence = -1;     // CompletionOptions::min_confidence (< 0: its default)
+  double min_ring_wall = -1;      // CompletionOptions::min_ring_wall (< 0: its default)
 };
 
 void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
@@ -387,7 +487,16 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   const Dataset ds = loadDataset(a.dataset, a.limit);
   const bool cmp = ds.kind == Dataset::Kind::Cmp;
   const bool fromTruth = a.source == "truth";
+  if (a.folds == 1 || a.folds < 0) throw OptionError("--folds", "must be 0 or >= 2");
+  if (a.evidence != "learned" && a.evidence != "none")
+    throw OptionError("--evidence", "learned or none, not '" + a.evidence + "'");
+  const bool learnedWall = !a.thesis_wall && !a.no_wall, learnedWindows = a.evidence == "learned";
+  const LearnedModels models = loadLearnedModels(!a.models.empty() ? fs::path(a.models) : defaultModelDir(), a.folds,
+                                                 learnedWall, learnedWindows, cmp);
   nlohmann::json report{{"command", "eval complete"},
+                        {"folds", a.folds},
+                        {"wall_prior", learnedWall ? "learned" : "none"},
+                        {"window_evidence", learnedWindows ? "learned" : "none"},
                         {"dataset", fs::absolute(a.dataset).string()},
                         {"source", a.source},
                         {"drop", a.drop},
@@ -412,25 +521,32 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
       const std::size_t k = std::max<std::size_t>(1, static_cast<std::size_t>(a.drop * truth.size() + 0.5));
       std::set<int> drop(order.begin(), order.begin() + static_cast<long>(std::min(k, order.size())));
       for (std::size_t i = 0; i < truth.size(); ++i) (drop.count(static_cast<int>(i)) ? hidden : input).push_back(truth[i]);
-    } else {
-      lattice::LatticeOptions lo;
-      lo.mcmc.seed = a.seed;
-      if (cmp) lo.rectangles.tau_theta = 0.1;  // §5.3.1: CMP images are rectified
-      const lattice::LatticeResult lr = lattice::discoverLattice(image, lo);
-      for (const auto& w : lr.windows) input.push_back(semantics::boundingBox(w.quad));
+    }
+    // The ch. 6 job's discovery (--source lattice), segmentation and completion stages.
+    pipeline::FacadeJobOptions jo;
+    jo.seed = a.seed;
+    jo.discover = !fromTruth;
+    jo.rectified = ds.kind != Dataset::Kind::LabelMe;  // §5.3.1: CMP and Paris photos are rectified
+    jo.segment = !a.no_wall;
+    jo.parse = jo.scrub = false;
+    jo.strict = fromTruth;  // the annotated windows always make a lattice: a skip is an error here
+    jo.learned_wall = learnedWall;
+    if (a.min_confidence >= 0) jo.completion.min_confidence = a.min_confidence;
+    if (a.min_ring_wall >= 0) jo.completion.min_ring_wall = a.min_ring_wall;
+    pipeline::FacadeJobInput in;
+    in.image = image;
+    for (const auto& w : input) in.windows.push_back(semantics::quadOf(w));
+    if (learnedWall) in.wall_evidence = models.wallFor(s.name);
+    if (learnedWindows) {
+      jo.lattice.window_model = models.windowFor(s.name);
+      jo.lattice.tokenizer = lattice::TokenizerKind::Learned;
     }
     semantics::CompletionResult r;
-    std::optional<cv::Rect2d> extent;
     try {
-      cv::Mat wallMask;
-      if (!a.no_wall) {
-        semantics::WallOptions wo;
-        wo.seed = a.seed;
-        const auto w = semantics::segmentWall(image, input, wo);
-        extent = cv::Rect2d(w.extent);
-        wallMask = w.mask;
-      }
-      r = semantics::completeLattice(input, image.size(), semantics::CompletionOptions(), extent, wallMask);
+      const pipeline::FacadeJobResult jr = pipeline::runFacadeJob(in, jo);
+      if (!jr.completed) throw InputError("lattice", jr.stage("complete") ? jr.stage("complete")->skipped : "not completed");
+      r = jr.completion;
+      if (!fromTruth) input = jr.frame.boxes;
     } catch (const InputError& e) {
       std::fprintf(stderr, "eval complete: %s: %s %s, skipped\n", s.name.c_str(), e.where().c_str(), e.message().c_str());
       report["images"].push_back({{"image", s.name}, {"skipped", e.where() + " " + e.message()}});
@@ -572,10 +688,23 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
                   "truth (the annotated windows), lattice (discovered: end to end from the photo) or none")
         ->capture_default_str();
     e->add_option("--folds", a->folds,
-                  "K >= 2: k-fold by image, a learned wall prior trained on the other folds for each image")
+                  "K >= 2: k-fold by image: each image's wall prior from the net of its held-out fold "
+                  "(--models), or a forest trained here on the other folds (--rtrees)")
         ->capture_default_str();
-    e->add_option("--wall-model", a->wall_model, "A trained wall model (train-wall) as the prior")
+    e->add_option("--wall-model", a->wall_model, "A wall model as the prior: wall.onnx (scripts/train_wall.py) "
+                                                 "or a forest (train-wall)")
         ->check(CLI::ExistingFile);
+    e->add_option("--models", a->models,
+                  "Folder of the learned models for --folds and --windows lattice (wall_fold<k>.onnx, "
+                  "wall_folds.csv, windows_fold<k>.onnx, windows_folds.csv; default resources/models)");
+    e->add_flag("--rtrees", a->rtrees, "--folds trains a random forest per fold here (the hand-feature baseline)");
+    e->add_option("--evidence", a->evidence,
+                  "Window evidence of --windows lattice: learned (the window net, held-out fold with --folds) or "
+                  "none (thesis §5.3)")
+        ->capture_default_str();
+    e->add_option("--prior-floor", a->prior_floor, "WallOptions::prior_floor (default: its own)");
+    e->add_option("--prior-accept", a->prior_accept, "WallOptions::prior_accept (default: its own)");
+    e->add_option("--prior-seed", a->prior_seed, "WallOptions::prior_seed (default: its own)");
     e->add_option("--prior", a->prior, "gate (the prior seeds and gates the §6.3 GMM) or only (prior >= 0.5)")
         ->capture_default_str();
     e->add_option("--dump", a->dump,
@@ -599,6 +728,16 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
     e->add_option("--seed", a->seed, "Seed (hidden windows, EM, MCMC)")->capture_default_str();
     e->add_flag("--no-wall", a->no_wall, "No wall segmentation: the extent is the image, no plain-wall test");
+    e->add_option("--folds", a->folds,
+                  "K >= 2: each image with the wall and window models of its held-out fold (--models)")
+        ->capture_default_str();
+    e->add_option("--models", a->models, "Folder of the learned models (default resources/models)");
+    e->add_option("--evidence", a->evidence,
+                  "learned (window net: discovery and each inferred window's confidence) or none (thesis)")
+        ->capture_default_str();
+    e->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
+    e->add_option("--min-confidence", a->min_confidence, "CompletionOptions::min_confidence (default: its own)");
+    e->add_option("--min-ring-wall", a->min_ring_wall, "CompletionOptions::min_ring_wall (default: its own)");
     e->callback([a, &globals] { runEvalComplete(*a, globals); });
   }
 }

@@ -13,11 +13,13 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/learned_models.h"
 #include "app/cli/semantics_output.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -32,6 +34,17 @@
 
 namespace fl::cli {
 
+std::shared_ptr<const semantics::WallEvidence> loadWallModel(const std::string& path, bool thesis) {
+  if (thesis) return nullptr;
+  const std::filesystem::path p = path.empty() ? semantics::defaultWallModelPath() : std::filesystem::path(path);
+  if (p.empty()) return nullptr;
+  // Loaded once per process (bench facade runs the job repeatedly).
+  static std::map<std::string, std::shared_ptr<const semantics::WallEvidence>> cache;
+  auto& m = cache[p.string()];
+  if (!m) m = std::make_shared<const semantics::WallEvidence>(semantics::WallEvidence::load(p));
+  return m;
+}
+
 namespace {
 
 struct FacadeArgs {
@@ -41,6 +54,8 @@ struct FacadeArgs {
   bool no_parse = false;
   std::string wall_model;  // empty: the shipped model if there is one
   bool thesis_wall = false;
+  std::string evidence = "auto";  // window evidence of the lattice stage: auto | learned | none
+  std::string window_model;       // empty: windowModelSearchPath()
   pipeline::FacadeJobOptions job;
 };
 
@@ -50,20 +65,28 @@ void prepare(FacadeArgs& a) {
   a.job.completion.mode = semantics::completionModeFromString(a.mode);
   a.job.parse = !a.no_parse;
   a.job.learned_wall = !a.thesis_wall;
+  if (a.evidence != "auto" && a.evidence != "learned" && a.evidence != "none")
+    throw OptionError("--evidence", "auto, learned or none, not '" + a.evidence + "'");
   a.job.Check();
 }
 
 // The learned wall prior: --wall-model, else the model shipped in resources/models/ (none: the
 // thesis's wall model alone, said in report.json).
 std::shared_ptr<const semantics::WallEvidence> wallModel(const FacadeArgs& a) {
-  if (a.thesis_wall) return nullptr;
-  const std::filesystem::path p = a.wall_model.empty() ? semantics::defaultWallModelPath() : std::filesystem::path(a.wall_model);
-  if (p.empty()) return nullptr;
-  // Loaded once per process (bench facade runs the job repeatedly).
-  static std::map<std::string, std::shared_ptr<const semantics::WallEvidence>> cache;
-  auto& m = cache[p.string()];
-  if (!m) m = std::make_shared<const semantics::WallEvidence>(semantics::WallEvidence::load(p));
-  return m;
+  return loadWallModel(a.wall_model, a.thesis_wall);
+}
+
+// The learned window evidence of the lattice stage, as `lattice --evidence` resolves it (auto:
+// the shipped model when found, else the thesis's §5.3 tokens with a warning); once per process.
+std::shared_ptr<const lattice::WindowModel> windowModel(const FacadeArgs& a) {
+  static std::map<std::string, std::shared_ptr<const lattice::WindowModel>> cache;
+  const std::string key = a.evidence + "|" + a.window_model;
+  if (const auto it = cache.find(key); it != cache.end()) return it->second;
+  std::string note;
+  auto m = resolveWindowModel(a.evidence, a.window_model, &note);
+  if (!m && a.evidence == "learned") throw InputError("--evidence", note);
+  if (!note.empty()) std::fprintf(stderr, "warning: %s\n", note.c_str());
+  return cache[key] = m;
 }
 
 // Every stage on `image` (the ch. 6 job; engine errors name "image" / "lattice").
@@ -72,7 +95,10 @@ pipeline::FacadeJobResult computeFacade(const cv::Mat& image, const FacadeArgs& 
   pipeline::FacadeJobInput in;
   in.image = image;
   in.wall_evidence = wallModel(a);
-  return namingInputs(names, [&] { return pipeline::runFacadeJob(in, a.job, ctx); });
+  pipeline::FacadeJobOptions o = a.job;
+  o.lattice.window_model = windowModel(a);
+  if (o.lattice.window_model) o.lattice.tokenizer = lattice::TokenizerKind::Learned;
+  return namingInputs(names, [&] { return pipeline::runFacadeJob(in, o, ctx); });
 }
 
 nlohmann::json wallTime(double ms, double cpu) { return {{"wall_ms", ms}, {"cpu_ms", cpu}}; }
@@ -95,6 +121,7 @@ void runFacade(FacadeArgs& a, const Globals& globals) {
                         {"seed", a.job.seed},
                         {"frame", frame.rectified() ? "rectified" : "image"},
                         {"wall_prior", f.have_wall && f.wall.used_prior ? "learned" : "none"},
+                        {"window_evidence", windowModel(a) ? windowModel(a)->path().string() : "none (thesis §5.3)"},
                         {"stages", f.stagesJson()},
                         {"skipped", f.skippedJson()},
                         {"warnings", f.warnings}};
@@ -270,7 +297,14 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--mode", a->mode, "Completion: adaptive (per floor, §6.1) or regular")->capture_default_str();
   cmd->add_option("--method", a->method, "Scrub: ppca | pca | rpca | exemplar")->capture_default_str();
   cmd->add_option("--wall-model", a->wall_model,
-                  "Learned wall prior (train-wall); default: resources/models/wall_rtrees.yml.gz if present")
+                  "Learned wall prior: a wall net (.onnx, scripts/train_wall.py) or a forest (train-wall); "
+                  "default: resources/models/wall.onnx if present")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--evidence", a->evidence,
+                  "Window evidence of the lattice stage: auto (the learned window model when found), learned, "
+                  "or none (thesis §5.3 tokens)")
+      ->capture_default_str();
+  cmd->add_option("--window-model", a->window_model, "Window model (.onnx); default: the shipped windows.onnx")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
   cmd->add_option("--bases", a->job.scrub_options.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/learned_models.h"
 #include "app/cli/eval_datasets.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -47,6 +48,8 @@ struct LatticeArgs {
   lattice::LatticeOptions options;
 };
 
+}  // namespace
+
 // The window model for --evidence (window_evidence.h): null for "none", and, with a clear
 // message on stderr, when the model cannot be found or read: the thesis's §5.3 path then runs.
 std::shared_ptr<const lattice::WindowModel> resolveWindowModel(const std::string& evidence, const std::string& model,
@@ -75,7 +78,7 @@ std::shared_ptr<const lattice::WindowModel> resolveWindowModel(const std::string
 // The fold split of scripts/train_windows.py: <model dir>/windows_folds.csv (image,fold).
 std::map<std::string, int> readFolds(const std::filesystem::path& csv) {
   std::ifstream in(csv);
-  if (!in) throw InputError(csv.string(), "cannot read the fold split (written by scripts/train_windows.py)");
+  if (!in) throw InputError(csv.string(), "cannot read the fold split (written by scripts/train_windows.py or train_wall.py)");
   std::map<std::string, int> folds;
   std::string line;
   std::getline(in, line);  // header
@@ -93,6 +96,8 @@ std::map<std::string, int> readFolds(const std::filesystem::path& csv) {
   }
   return folds;
 }
+
+namespace {
 
 // --rectify none | auto | x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle).
 std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) {

@@ -2,20 +2,26 @@
 // segmentation with the facade extent, and foreground scrubbing, each from a (rectified) image
 // and its window lattice. Windows come from lattice.json ("windows": [{"quad": [[x,y] TL, BL,
 // BR, TR], ...}]) or, with --windows-from-truth, from a synth truth.json ("corners").
+// A lattice.json "rectification" (a lattice found on a rectified view, §5.3.1) is honoured: the
+// stages run in the rectified frame as `facade` does; masks, extents and windows are written in
+// image pixels, the scrubbed texture (clean.png) and the completion overlay in the rectified frame.
 // Each runs its stage(s) of the ch. 6 job (engine/pipeline/facade_job, as `facade` and the
 // editor do), strictly: a stage that cannot run is the command's error.
 // Outputs go through a StagedDirectory: on error nothing is left behind.
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/learned_models.h"
 #include "app/cli/semantics_output.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
+#include "engine/lattice/rectification_json.h"
 #include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
@@ -29,12 +35,14 @@ struct LatticeInput {
   nlohmann::json json;                // the file as read
   std::vector<cv::Rect2d> windows;    // boxes of the window quads
   std::vector<std::array<cv::Point2d, 4>> quads;
+  std::optional<geom::Rectification> rectification;  // lattice.json "rectification" (null: none)
 };
 
 LatticeInput loadLattice(const std::string& path, bool fromTruth, const cv::Mat& image) {
   WindowQuads wq = readWindowQuads(path, fromTruth, image.size(), 2);
-  LatticeInput li{std::move(wq.json), {}, std::move(wq.quads)};
+  LatticeInput li{std::move(wq.json), {}, std::move(wq.quads), std::nullopt};
   for (const auto& q : li.quads) li.windows.push_back(semantics::boundingBox(q));
+  if (!fromTruth) li.rectification = lattice::latticeRectification(li.json, path);
   return li;
 }
 
@@ -48,13 +56,17 @@ auto naming(const std::string& image, const std::string& lattice, F&& f) {
 // the command's error (it is the command's one stage).
 pipeline::FacadeJobResult runStages(const cv::Mat& image, const LatticeInput& li, pipeline::FacadeJobOptions o,
                                     const std::string& imagePath, const std::string& latticePath,
-                                    const JobContext& ctx) {
+                                    const JobContext& ctx,
+                                    std::shared_ptr<const semantics::WallEvidence> wallModel = nullptr) {
   o.discover = false;
   o.parse = false;
   o.strict = true;
+  o.learned_wall = wallModel != nullptr;
   pipeline::FacadeJobInput in;
   in.image = image;
   in.windows = li.quads;
+  in.rectification = li.rectification;
+  in.wall_evidence = std::move(wallModel);
   return naming(imagePath, latticePath, [&] { return pipeline::runFacadeJob(in, o, ctx); });
 }
 
@@ -74,7 +86,23 @@ void addCommon(CLI::App* cmd, CommonArgs& a) {
 
 // ---- segment ---------------------------------------------------------------------------------
 
-struct SegmentArgs : CommonArgs {
+// The learned wall prior of segment / complete: --wall-model, else the shipped wall.onnx;
+// --thesis-wall: §6.3's band-trained model alone.
+struct WallPriorArgs {
+  std::string wall_model;
+  bool thesis_wall = false;
+  std::shared_ptr<const semantics::WallEvidence> load() const { return loadWallModel(wall_model, thesis_wall); }
+};
+
+void addWallPrior(CLI::App* cmd, WallPriorArgs& a) {
+  cmd->add_option("--wall-model", a.wall_model,
+                  "Learned wall prior (wall.onnx of scripts/train_wall.py, or a train-wall forest); default: the "
+                  "shipped resources/models/wall.onnx if present")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--thesis-wall", a.thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
+}
+
+struct SegmentArgs : CommonArgs, WallPriorArgs {
   semantics::WallOptions options;
 };
 
@@ -83,16 +111,26 @@ void runSegment(SegmentArgs& a, const Globals& globals) {
   const cv::Mat image = io::loadImage(a.image);
   const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
   semantics::WallResult r;
+  bool rectified = false, prior = false;
+  cv::Rect frameExtent;
   {
     CliJob job(globals, "segment");
     pipeline::FacadeJobOptions o;
     o.complete = o.scrub = false;
     o.wall = a.options;
     o.seed = a.options.seed;
-    r = runStages(image, li, o, a.image, a.lattice, job.context()).wall;
+    const pipeline::FacadeJobResult f = runStages(image, li, o, a.image, a.lattice, job.context(), a.load());
+    r = f.wall;
+    // The files are in image pixels whatever the frame (the same when not rectified).
+    r.mask = f.wall_mask;
+    frameExtent = f.wall.extent;
+    r.extent = f.extent;
+    rectified = f.frame.rectified();
+    prior = r.used_prior;
     job.finish();
   }
-  const nlohmann::json extent = extentJson(r, image.size());
+  nlohmann::json extent = extentJson(r, image.size());
+  if (rectified) extent["rectified"] = rectJson(frameExtent);
   const double wallFraction = extent["wall_fraction"].get<double>();
   StagedDirectory out(a.out);
   io::writeImage(out.tempPath() / "wall_mask.png", r.mask);
@@ -102,6 +140,8 @@ void runSegment(SegmentArgs& a, const Globals& globals) {
   out.commit();
   nlohmann::json report{{"command", "segment"},
                         {"image", std::filesystem::absolute(a.image).string()},
+                        {"frame", rectified ? "rectified" : "image"},
+                        {"wall_prior", prior ? "learned" : "none"},
                         {"out", std::filesystem::absolute(a.out).string()},
                         {"windows", li.windows.size()},
                         {"components", r.gmm.size()},
@@ -119,7 +159,7 @@ void runSegment(SegmentArgs& a, const Globals& globals) {
 
 // ---- complete --------------------------------------------------------------------------------
 
-struct CompleteArgs : CommonArgs {
+struct CompleteArgs : CommonArgs, WallPriorArgs {
   std::string mode = "adaptive";
   bool no_wall = false;
   semantics::CompletionOptions options;
@@ -140,7 +180,7 @@ void runComplete(CompleteArgs& a, const Globals& globals) {
     o.completion = a.options;
     o.wall = a.wall;
     o.seed = a.wall.seed;
-    f = runStages(image, li, o, a.image, a.lattice, job.context());
+    f = runStages(image, li, o, a.image, a.lattice, job.context(), a.no_wall ? nullptr : a.load());
     job.finish();
   }
   const semantics::CompletionResult& r = f.completion;
@@ -151,13 +191,17 @@ void runComplete(CompleteArgs& a, const Globals& globals) {
       completedLatticeJson(a.from_truth ? nlohmann::json() : li.json, image.size(), f.all_windows, r, a.mode, extent);
   StagedDirectory out(a.out);
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
-  io::writeImage(out.tempPath() / "completion_overlay.png", semantics::drawCompletion(image, r, extent));
+  // The completion lives in the frame (rectified when the lattice was): drawn there.
+  const std::optional<cv::Rect2d> frameExtent =
+      f.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(f.wall.extent)) : std::nullopt;
+  io::writeImage(out.tempPath() / "completion_overlay.png", semantics::drawCompletion(f.frame.image, r, frameExtent));
   out.commit();
   nlohmann::json report{{"command", "complete"},
                         {"image", std::filesystem::absolute(a.image).string()},
                         {"out", std::filesystem::absolute(a.out).string()},
                         {"windows", r.windows.size()},
                         {"discovered", li.windows.size()},
+                        {"frame", f.frame.rectified() ? "rectified" : "image"},
                         {"inferred", r.inferred},
                         {"completion", j["completion"]},
                         {"files", {{"lattice", "lattice.json"}, {"overlay", "completion_overlay.png"}}}};
@@ -180,13 +224,16 @@ void runScrub(ScrubArgs& a, const Globals& globals) {
   const cv::Mat image = io::loadImage(a.image);
   const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
   semantics::ScrubResult r;
+  bool rectified = false;
   {
     CliJob job(globals, "scrub");
     pipeline::FacadeJobOptions o;
     o.segment = o.complete = false;
     o.scrub_options = a.options;
     o.seed = a.options.seed;
-    r = runStages(image, li, o, a.image, a.lattice, job.context()).scrub;
+    const pipeline::FacadeJobResult f = runStages(image, li, o, a.image, a.lattice, job.context());
+    r = f.scrub;
+    rectified = f.frame.rectified();
     job.finish();
   }
   const nlohmann::json rep = scrubReportJson(r, a.options);
@@ -198,6 +245,7 @@ void runScrub(ScrubArgs& a, const Globals& globals) {
   nlohmann::json report = rep;
   report.erase("tile_rects");
   report["command"] = "scrub";
+  report["frame"] = rectified ? "rectified" : "image";
   report["image"] = std::filesystem::absolute(a.image).string();
   report["out"] = std::filesystem::absolute(a.out).string();
   report["files"] = {{"clean", "clean.png"}, {"outliers", "outliers.png"}, {"report", "report.json"}};
@@ -217,6 +265,7 @@ void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals) {
       "a BIC-chosen colour GMM of the image, the maximum-likelihood wall cluster, a cleaned mask. Writes "
       "wall_mask.png, extent.json, gmm.json, wall_overlay.png");
   addCommon(seg, *sa);
+  addWallPrior(seg, *sa);
   seg->add_option("--max-components", sa->options.max_components, "Largest GMM tried (BIC picks the number)")
       ->capture_default_str();
   seg->add_option("--seed", sa->options.seed, "EM initialisation seed")->capture_default_str();
@@ -232,6 +281,7 @@ void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals) {
       "extent (wall segmentation). Writes lattice.json (inferred windows \"inferred\": true) and "
       "completion_overlay.png (discovered blue, inferred red)");
   addCommon(comp, *ca);
+  addWallPrior(comp, *ca);
   comp->add_option("--mode", ca->mode, "adaptive (per floor, §6.1) or regular")->capture_default_str();
   comp->add_option("--extend", ca->options.extend, "Rows/columns beyond the discovered ones that may be inferred")
       ->capture_default_str();

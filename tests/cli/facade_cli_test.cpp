@@ -70,7 +70,10 @@ TEST_P(FacadeCli, OutputsMatchTheSynthTruth) {
   ASSERT_EQ(run("synth facade --occluders 3 --out \"" + scene.string() + "\"" + s), 0);
   ASSERT_EQ(run("synth facade --occluders 0 --noise 0 --out \"" + clear.string() + "\"" + s), 0);
   std::string err;
-  ASSERT_EQ(run("facade \"" + (scene / "image.png").string() + "\" --rectified --out \"" + out.string() + "\"" + s,
+  // The synthetic truth's bars are the thesis's pipeline (§5.3 tokens, §6.3 wall): the nets
+  // learned on real photos are measured on real photos (docs/benchmarks.md), not here.
+  ASSERT_EQ(run("facade \"" + (scene / "image.png").string() + "\" --rectified --thesis-wall --evidence none --out \"" +
+                    out.string() + "\"" + s,
                 &err),
             0)
       << err;

@@ -149,6 +149,8 @@ class FacadeSemanticsTest : public QObject {
 void FacadeSemanticsTest::initTestCase() {
   QVERIFY(tmp_.isValid());
   fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-semantics-test"));
+  // The synthetic truth's bars are §6.3's: no learned wall net (it is measured on real photos).
+  qputenv("FACADELAB_MODEL_DIR", tmp_.filePath(QStringLiteral("no-models")).toUtf8());
   fl::synth::FacadeSceneOptions o;
   o.width = 800;
   o.height = 600;

@@ -19,6 +19,7 @@
 
 #include "app/cli/cli_common.h"
 #include "app/cli/command_groups.h"
+#include "app/cli/learned_models.h"
 #include "app/cli/eval_datasets.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
@@ -48,6 +49,8 @@ struct LatticeArgs {
   lattice::LatticeOptions options;
 };
 
+}  // namespace
+
 // The window model for --evidence (window_evidence.h): null for "none", and, with a clear
 // message on stderr, when the model cannot be found or read: the thesis's §5.3 path then runs.
 std::shared_ptr<const lattice::WindowModel> resolveWindowModel(const std::string& evidence, const std::string& model,
@@ -76,7 +79,7 @@ std::shared_ptr<const lattice::WindowModel> resolveWindowModel(const std::string
 // The fold split of scripts/train_windows.py: <model dir>/windows_folds.csv (image,fold).
 std::map<std::string, int> readFolds(const std::filesystem::path& csv) {
   std::ifstream in(csv);
-  if (!in) throw InputError(csv.string(), "cannot read the fold split (written by scripts/train_windows.py)");
+  if (!in) throw InputError(csv.string(), "cannot read the fold split (written by scripts/train_windows.py or train_wall.py)");
   std::map<std::string, int> folds;
   std::string line;
   std::getline(in, line);  // header
@@ -94,6 +97,8 @@ std::map<std::string, int> readFolds(const std::filesystem::path& csv) {
   }
   return folds;
 }
+
+namespace {
 
 // --rectify none | auto | x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle).
 std::optional<std::array<cv::Point2d, 4>> parseCorners(const std::string& text) {

@@ -13,11 +13,20 @@ k-fold BY IMAGE: the images are split into K folds with a seeded permutation, wr
 OUT/windows_folds.csv (image,fold). Model windows_foldK.onnx is trained on every fold but K;
 `facadelab-cli eval lattice --folds K` scores each image only with the model that never saw it.
 
-Exact command of the shipped models (see resources/models/README.md; Debian's python3):
+Exact command of the shipped models (see resources/models/README.md; Debian's python3). First
+the 1-channel models of the previous session (BatchNorm, 650-step schedule stopped at 500):
   /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
-      --out resources/models --folds 2 --steps 650 --stop-at 500 --seed 17 --threads 1
-then cp resources/models/windows_fold1.onnx resources/models/windows.onnx (the default model).
-The folds can run in parallel (add --only-fold 0 / --only-fold 1): the same files.
+      --out INIT --folds 2 --steps 650 --stop-at 500 --seed 17 --threads 1
+(that version's 1-channel head: the files are in git, `git show 27d6b08:resources/models/
+windows_fold0.onnx > INIT/windows_fold0.onnx`, the same for fold 1); then the shipped 3-channel
+models, fine-tuned from
+them (--init: each fold from its own fold model, so no held-out image leaks; --final from
+INIT/windows_fold1.onnx), one after the other:
+  for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out resources/models --folds 2 --steps 300 --stop-at 200 --seed 17 --threads 1 \
+      --only-fold $f --init INIT --lr 5e-4; done
+  /usr/bin/python3 scripts/train_windows.py ... (the same) --only-final --init INIT --lr 5e-4
+--only-final writes windows.onnx (all images), the shipped default.
 """
 import argparse
 import csv
@@ -37,30 +46,37 @@ SHRINK = 0.6  # the target box is the window box shrunk to 60 % around its centr
 LONG_SIDE = 512
 CROP = 176
 MEAN, SCALE = 127.5, 1.0 / 64.0  # input normalisation, the same as blobFromImage in the engine
+EXTENT_WEIGHT = 0.5
+EXTENT_UNIT = 16.0  # px at the work scale; the extent channels are log(size / EXTENT_UNIT)
 
 
-def block(cin, cout):
+def block(cin, cout, bn=True):
+    # bn=False: convs with bias and no BatchNorm, the shape of an exported (BN-fused) model, so
+    # a shipped ONNX can be fine-tuned (--init) as exactly the function it computes
+    norm = (lambda c: nn.BatchNorm2d(c)) if bn else (lambda c: nn.Identity())
     return nn.Sequential(
-        nn.Conv2d(cin, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True),
-        nn.Conv2d(cout, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+        nn.Conv2d(cin, cout, 3, padding=1, bias=not bn), norm(cout), nn.ReLU(inplace=True),
+        nn.Conv2d(cout, cout, 3, padding=1, bias=not bn), norm(cout), nn.ReLU(inplace=True))
 
 
 class UNet(nn.Module):
     """4 levels (12-24-48-72 channels: sized for 2 shared CPU cores), two 3x3 conv + BN + ReLU per level, bilinear upsampling."""
 
-    def __init__(self, ch=(12, 24, 48, 72)):
+    def __init__(self, ch=(12, 24, 48, 72), bn=True):
         super().__init__()
         self.enc = nn.ModuleList()
         cin = 3
         for c in ch:
-            self.enc.append(block(cin, c))
+            self.enc.append(block(cin, c, bn))
             cin = c
         self.pool = nn.MaxPool2d(2)
         self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
         self.dec = nn.ModuleList()
         for i in range(len(ch) - 1, 0, -1):
-            self.dec.append(block(ch[i] + ch[i - 1], ch[i - 1]))
-        self.head = nn.Conv2d(ch[0], 1, 1)
+            self.dec.append(block(ch[i] + ch[i - 1], ch[i - 1], bn))
+        # channel 0: window heat (logit); 1, 2: log(box width / EXTENT_UNIT), log(box height /
+        # EXTENT_UNIT) of the whole window box, regressed only inside the shrunk box
+        self.head = nn.Conv2d(ch[0], 3, 1)
         self.export_sigmoid = False
 
     def forward(self, x):
@@ -73,7 +89,9 @@ class UNet(nn.Module):
         for d in self.dec:
             x = d(torch.cat([self.up(x), skips.pop()], 1))
         x = self.head(x)
-        return torch.sigmoid(x) if self.export_sigmoid else x
+        if self.export_sigmoid:
+            return torch.cat([torch.sigmoid(x[:, :1]), x[:, 1:]], 1)
+        return x
 
 
 def read_raw(path):
@@ -113,17 +131,21 @@ def load_dataset(data, cache):
         img, orows, ocols = read_raw(os.path.join(cache, n + ".raw"))
         rows, cols = img.shape[:2]
         sx, sy = cols / ocols, rows / orows
-        target = np.zeros((rows, cols), dtype=np.float32)
-        for (x0, y0, x1, y1) in boxes[n]:
+        target = np.zeros((3, rows, cols), dtype=np.float32)
+        # larger boxes first, so where shrunk boxes overlap the smaller window's extent wins
+        for (x0, y0, x1, y1) in sorted(boxes[n], key=lambda b: -(b[2] - b[0]) * (b[3] - b[1])):
             cx, cy, hw, hh = (x0 + x1) / 2 * sx, (y0 + y1) / 2 * sy, (x1 - x0) / 2 * sx * SHRINK, (y1 - y0) / 2 * sy * SHRINK
             a, b = int(round(cx - hw)), int(round(cx + hw))
             c, d = int(round(cy - hh)), int(round(cy + hh))
-            target[max(c, 0):max(d, c + 1), max(a, 0):max(b, a + 1)] = 1.0
+            sl = (slice(max(c, 0), max(d, c + 1)), slice(max(a, 0), max(b, a + 1)))
+            target[0][sl] = 1.0
+            target[1][sl] = np.log(max((x1 - x0) * sx, 1.0) / EXTENT_UNIT)
+            target[2][sl] = np.log(max((y1 - y0) * sy, 1.0) / EXTENT_UNIT)
         # pad small images to the crop size (replicated border, no window there)
         pr, pc = max(0, CROP - rows), max(0, CROP - cols)
         if pr or pc:
             img = np.pad(img, ((0, pr), (0, pc), (0, 0)), mode="edge")
-            target = np.pad(target, ((0, pr), (0, pc)))
+            target = np.pad(target, ((0, 0), (0, pr), (0, pc)))
         items.append((n, torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float(),
                       torch.from_numpy(target)))
     return items
@@ -138,10 +160,11 @@ def sample_batch(items, rng, batch):
         r = rng.randrange(img.shape[1] - size + 1)
         c = rng.randrange(img.shape[2] - size + 1)
         x = img[:, r:r + size, c:c + size].unsqueeze(0)
-        y = tgt[r:r + size, c:c + size][None, None]
+        y = tgt[:, r:r + size, c:c + size][None]
         if size != CROP:
             x = F.interpolate(x, size=(CROP, CROP), mode="bilinear", align_corners=False)
-            y = (F.interpolate(y, size=(CROP, CROP), mode="bilinear", align_corners=False) > 0.5).float()
+            y = F.interpolate(y, size=(CROP, CROP), mode="nearest")
+            y[:, 1:] += float(np.log(CROP / size))  # the window grew by CROP / size
         if rng.random() < 0.5:
             x, y = x.flip(3), y.flip(3)
         gain, bias = rng.uniform(0.7, 1.3), rng.uniform(-30, 30)
@@ -152,20 +175,46 @@ def sample_batch(items, rng, batch):
     return x, torch.cat(ys)
 
 
-def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0):
+def load_onnx_init(net, path):
+    """Copy the (BN-fused) conv weights of an exported model into a bn=False UNet, in graph order.
+    A 1-channel model's head initialises the heat channel; the extent channels keep their init."""
+    import onnx
+    from onnx import numpy_helper
+    m = onnx.load(path)
+    init = {i.name: numpy_helper.to_array(i) for i in m.graph.initializer}
+    convs = [n for n in m.graph.node if n.op_type == "Conv"]
+    mods = [mod for mod in net.modules() if isinstance(mod, nn.Conv2d)]
+    if len(convs) != len(mods):
+        raise SystemExit(f"{path}: {len(convs)} convolutions, the net has {len(mods)}")
+    for node, mod in zip(convs, mods):
+        w = torch.from_numpy(init[node.input[1]].copy())
+        b = torch.from_numpy(init[node.input[2]].copy())
+        with torch.no_grad():
+            mod.weight[:w.shape[0]] = w
+            mod.bias[:b.shape[0]] = b
+
+
+def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0, init=None, lr=2e-3):
     torch.manual_seed(seed)
     rng = random.Random(seed)
-    net = UNet()
-    opt = torch.optim.Adam(net.parameters(), lr=2e-3)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps, pct_start=0.1)
+    net = UNet(bn=init is None)
+    if init:
+        load_onnx_init(net, init)
+        print(f"[{tag}] initialised from {init}", file=log, flush=True)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps, pct_start=0.1)
     net.train()
     t0 = time.time()
     avg = None
     last = stop_at if 0 < stop_at < steps else steps
     for step in range(1, last + 1):
         x, y = sample_batch(items, rng, 8)
-        logits = net(x)
-        loss = F.binary_cross_entropy_with_logits(logits, y)
+        out = net(x)
+        mask = y[:, :1]
+        loss = F.binary_cross_entropy_with_logits(out[:, :1], mask)
+        # extent: smooth L1 on log size inside the shrunk boxes (elsewhere undefined)
+        ext = F.smooth_l1_loss(out[:, 1:], y[:, 1:], reduction="none") * mask
+        loss = loss + EXTENT_WEIGHT * ext.sum() / (2 * mask.sum() + 1.0)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -173,7 +222,7 @@ def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0):
         avg = loss.item() if avg is None else 0.98 * avg + 0.02 * loss.item()
         if step % 50 == 0 or step == last:
             print(f"[{tag}] step {step}/{steps} loss {avg:.4f} {time.time() - t0:.0f}s", file=log, flush=True)
-        if checkpoint and step % 250 == 0 and step < last:
+        if checkpoint and step % 100 == 0 and step < last:
             export(net, checkpoint)  # a usable model if the run has to be stopped early
             net.train()
     return net, time.time() - t0
@@ -199,8 +248,13 @@ def main():
     ap.add_argument("--seed", type=int, default=17)
     ap.add_argument("--final", action="store_true", help="also train one model on all images")
     ap.add_argument("--only-fold", type=int, default=-1, help="train just this fold's model")
+    ap.add_argument("--only-final", action="store_true", help="train just the model on all images")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "facadelab_windows_cache"))
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--init", default="",
+                    help="fine-tune from exported models: a folder with windows_fold<k>.onnx (each fold from its "
+                         "own, so no held-out image leaks) and windows.onnx or windows_fold1.onnx for --final")
+    ap.add_argument("--lr", type=float, default=2e-3, help="max LR of the one-cycle schedule")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)  # Debian's torch starts with 1 thread
     os.makedirs(args.out, exist_ok=True)
@@ -217,16 +271,22 @@ def main():
     print(f"{len(items)} images, {args.folds} folds by image (seed {args.seed})", file=log, flush=True)
     total = 0.0
     for k in range(args.folds):
-        if args.only_fold >= 0 and k != args.only_fold:
+        if (args.only_fold >= 0 and k != args.only_fold) or args.only_final:
             continue
         train = [it for it in items if fold_of[it[0]] != k]
         path = os.path.join(args.out, f"windows_fold{k}.onnx")
-        net, secs = train_one(train, args.steps, args.seed + k, log, f"fold {k}", path + ".partial", args.stop_at)
+        init = os.path.join(args.init, f"windows_fold{k}.onnx") if args.init else None
+        net, secs = train_one(train, args.steps, args.seed + k, log, f"fold {k}", path + ".partial", args.stop_at,
+                              init, args.lr)
         total += secs
         export(net, path)
         print(f"fold {k}: trained on {len(train)} images in {secs:.0f}s", file=log, flush=True)
-    if args.final:
-        net, secs = train_one(items, args.steps, args.seed + 100, log, "final", None, args.stop_at)
+    if args.final or args.only_final:
+        init = os.path.join(args.init, "windows_final_init.onnx") if args.init else None
+        if init and not os.path.exists(init):
+            init = os.path.join(args.init, f"windows_fold{args.folds - 1}.onnx")
+        net, secs = train_one(items, args.steps, args.seed + 100, log, "final",
+                              os.path.join(args.out, "windows.onnx.partial"), args.stop_at, init, args.lr)
         total += secs
         export(net, os.path.join(args.out, "windows.onnx"))
     print(f"total training wall time {total:.0f}s", file=log, flush=True)

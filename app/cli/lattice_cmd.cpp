@@ -398,6 +398,10 @@ struct EvalArgs {
   double threshold = lattice::WindowEvidenceOptions{}.threshold;
   std::vector<double> extra_thresholds = lattice::WindowEvidenceOptions{}.extra_thresholds;
   int solve_side = lattice::LatticeOptions{}.learned_solve_side;
+  int residual_rounds = lattice::LatticeOptions{}.residual_rounds;
+  bool extent = false;  // the regressed boxes of a 3-channel (extent) model (WindowEvidenceOptions::use_extent)
+  std::string extent_mode = "both";
+  double attach_min_heat = lattice::LatticeOptions{}.attach_min_heat;
 };
 
 // --diagnose: the truth windows' neighbour pairs (the nearest annotated window to the right
@@ -559,6 +563,11 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.evidence.threshold = a.threshold;
   o.evidence.extra_thresholds = a.extra_thresholds;
   o.learned_solve_side = a.solve_side;
+  o.residual_rounds = a.residual_rounds;
+  o.attach_min_heat = a.attach_min_heat;
+  o.evidence.use_extent = a.extent;
+  o.evidence.extent_mode = a.extent_mode == "extent" ? lattice::WindowEvidenceOptions::ExtentMode::Extent
+                                                     : lattice::WindowEvidenceOptions::ExtentMode::Both;
   // Learned evidence: one model, or with --folds K the model of each image's held-out fold
   // (scripts/train_windows.py wrote the split; an image is only scored by a model that never
   // saw it).
@@ -820,6 +829,15 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
         ->delimiter(',');
     e->add_option("--solve-side", a->solve_side, "Long side of the learned evidence's working image, px")
         ->check(CLI::Range(64, 4096))->capture_default_str();
+    e->add_option("--residual-rounds", a->residual_rounds,
+                  "Re-solve the tokens no lattice explains this many times for further lattices (learned)")
+        ->check(CLI::Range(0, 8))->capture_default_str();
+    e->add_option("--attach-min-heat", a->attach_min_heat,
+                  "Unlinked tokens this hot on a lattice's row or column join it (learned; 1 = off)")
+        ->check(CLI::Range(0.01, 1.0))->capture_default_str();
+    e->add_flag("--extent", a->extent, "Use a model's extent channels (regressed boxes) instead of grown heat components");
+    e->add_option("--extent-mode", a->extent_mode, "With an extent model: the regressed box only, or both boxes")
+        ->check(CLI::IsMember({"extent", "both"}))->capture_default_str();
     e->add_flag("--diagnose", a->diagnose,
                 "Follow the truth's neighbour pairs through tokens, candidate edges and the MAP state");
     e->callback([a, &globals] {

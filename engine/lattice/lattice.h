@@ -69,6 +69,19 @@ struct LatticeOptions {
   // and so must the pixel constants of the pair terms (11x11 XC patches, min sides), or a 4x
   // copy of a facade would group differently from the original.
   int learned_solve_side = 1024;  // px, in [64, 4096]
+  // Grouping that keeps real grids (§5.5: a facade holds several lattices). One MAP state
+  // keeps one spacing per place: the second window of each bay pair, a shop floor of another
+  // height, stay isolated nodes beside the best lattice. After the solve, the tokens that no
+  // lattice holds and that overlap none of its windows are solved again on their own, up to
+  // this many times; their lattices (more than 4 nodes) are appended, ranked after the first
+  // solve's. Learned tokenizer only (the thesis's §5.3 path is left as it was); 0 = off.
+  int residual_rounds = 2;
+  // Then a token still outside every lattice whose mean heat is at least this, that overlaps no
+  // accepted window and sits on a row or a column of a lattice (its centre within a quarter of
+  // a window's size of that window's row or column line, sizes within a factor 1.5), joins that
+  // lattice as one of its windows: the grid explains it even where the MAP found no link (a bay
+  // pair's second window, a window beside a pilaster). Learned tokenizer only; 1 = off.
+  double attach_min_heat = 0.6;
   void Check() const;
 };
 

@@ -26,6 +26,7 @@ constexpr double kScale = 1.0 / 64.0;
 // training crops were 176 px, a multiple of 16: pad to a multiple of 16 as well.
 constexpr int kMultiple = 16;
 constexpr const char* kModelName = "windows.onnx";
+constexpr double kExtentUnit = 16.0;  // EXTENT_UNIT of train_windows.py
 
 double boxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double inter = (a & b).area();
@@ -80,7 +81,7 @@ double WindowHeatmap::windowness(const Token& t, double shrink) const {
 }
 
 WindowHeatmap WindowHeatmap::rescaled(double factor) const {
-  WindowHeatmap m = *this;
+  WindowHeatmap m = *this;  // the extent is in heat px: unchanged
   m.scale = scale / factor;
   return m;
 }
@@ -146,10 +147,23 @@ WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOpt
     impl_->net.setInput(blob);
     out = impl_->net.forward();
   }
-  if (out.dims != 4 || out.size[1] != 1 || out.size[2] != padded.rows || out.size[3] != padded.cols)
-    throw InputError(path_.string(), "the window model's output is not a 1-channel map of its input's size");
+  if (out.dims != 4 || (out.size[1] != 1 && out.size[1] != 3) || out.size[2] != padded.rows ||
+      out.size[3] != padded.cols)
+    throw InputError(path_.string(), "the window model's output is not a 1- or 3-channel map of its input's size");
   WindowHeatmap m;
-  m.heat = cv::Mat(padded.rows, padded.cols, CV_32F, out.ptr<float>()).clone()(cv::Rect(0, 0, small.cols, small.rows)).clone();
+  const cv::Rect roi(0, 0, small.cols, small.rows);
+  m.heat = cv::Mat(padded.rows, padded.cols, CV_32F, out.ptr<float>(0, 0))(roi).clone();
+  if (out.size[1] == 3) {
+    // Channels 1, 2: log(box width / 16), log(box height / 16) at the work scale (train_windows.py).
+    cv::Mat lw = cv::Mat(padded.rows, padded.cols, CV_32F, out.ptr<float>(0, 1))(roi).clone();
+    cv::Mat lh = cv::Mat(padded.rows, padded.cols, CV_32F, out.ptr<float>(0, 2))(roi).clone();
+    for (cv::Mat* c : {&lw, &lh}) {
+      cv::min(*c, 6.0, *c);  // at most 16 e^6 px: a garbage value cannot overflow
+      cv::exp(*c, *c);
+      *c *= kExtentUnit;
+    }
+    cv::merge(std::vector<cv::Mat>{lw, lh}, m.extent);
+  }
   cv::integral(m.heat, m.integral, CV_64F);
   m.scale = static_cast<double>(small.cols) / bgr.cols;
   return m;
@@ -186,11 +200,18 @@ std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOpti
         if (stats.at<int>(k, cv::CC_STAT_AREA) >= options.min_area) ++children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])];
     }
     std::vector<double> sum(static_cast<std::size_t>(n), 0.0);
+    // Heat-weighted centroid and predicted size per component (extent models).
+    const bool ext = options.use_extent && !h.extent.empty();
+    std::vector<cv::Vec4d> moments(ext ? static_cast<std::size_t>(n) : 0, cv::Vec4d(0, 0, 0, 0));
     for (int r = 0; r < labels.rows; ++r) {
       const int* l = labels.ptr<int>(r);
       const float* v = h.heat.ptr<float>(r);
+      const cv::Vec2f* e = ext ? h.extent.ptr<cv::Vec2f>(r) : nullptr;
       for (int c = 0; c < labels.cols; ++c)
-        if (l[c] > 0) sum[static_cast<std::size_t>(l[c])] += v[c];
+        if (l[c] > 0) {
+          sum[static_cast<std::size_t>(l[c])] += v[c];
+          if (ext) moments[static_cast<std::size_t>(l[c])] += cv::Vec4d(v[c] * (c + 0.5), v[c] * (r + 0.5), v[c] * e[c][0], v[c] * e[c][1]);
+        }
     }
     for (int k = 1; k < n; ++k) {
       const int area = stats.at<int>(k, cv::CC_STAT_AREA);
@@ -198,13 +219,26 @@ std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOpti
       if (ti > 0 && children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])] < 2) continue;
       const double x = stats.at<int>(k, cv::CC_STAT_LEFT), y = stats.at<int>(k, cv::CC_STAT_TOP);
       const double w = stats.at<int>(k, cv::CC_STAT_WIDTH), hh = stats.at<int>(k, cv::CC_STAT_HEIGHT);
-      // Grown back around its centre by 1/shrink, heat pixels -> coordinates.
-      const double cx = (x + 0.5 * w) / h.scale, cy = (y + 0.5 * hh) / h.scale;
-      const double W = w / options.shrink / h.scale, H = hh / options.shrink / h.scale;
-      Token tok = tokenFromRect({cx - 0.5 * W, cy - 0.5 * H, W, H}, sum[static_cast<std::size_t>(k)] / area);
-      tok.alignment = tok.score;
-      tok.coverage = 1.0;
-      all.push_back(tok);
+      // Grown back around its centre by 1/shrink, heat pixels -> coordinates; or the
+      // regressed box around the heat-weighted centroid.
+      double cx = (x + 0.5 * w) / h.scale, cy = (y + 0.5 * hh) / h.scale;
+      double W = w / options.shrink / h.scale, H = hh / options.shrink / h.scale;
+      const double mass = sum[static_cast<std::size_t>(k)];
+      const auto push = [&](double x0, double y0, double bw, double bh) {
+        Token tok = tokenFromRect({x0, y0, bw, bh}, mass / area);
+        tok.alignment = tok.score;
+        tok.coverage = 1.0;
+        all.push_back(tok);
+      };
+      if (!ext || options.extent_mode != WindowEvidenceOptions::ExtentMode::Extent) push(cx - 0.5 * W, cy - 0.5 * H, W, H);
+      if (ext && mass > 0) {
+        const cv::Vec4d& m = moments[static_cast<std::size_t>(k)];
+        cx = m[0] / mass / h.scale;
+        cy = m[1] / mass / h.scale;
+        W = m[2] / mass / h.scale;
+        H = m[3] / mass / h.scale;
+        push(cx - 0.5 * W, cy - 0.5 * H, W, H);
+      }
     }
   }
   std::stable_sort(all.begin(), all.end(), [](const Token& a, const Token& b) { return a.score > b.score; });

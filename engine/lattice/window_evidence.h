@@ -28,7 +28,9 @@ struct LatticeGraph;
 
 struct WindowEvidenceOptions {
   int work_side = 512;          // long side the net sees, px (its training scale, LONG_SIDE)
-  double threshold = 0.5;       // heat above this is window (the net's sigmoid output)
+  // Heat above this is window (the net's sigmoid output). 0.4 rather than 0.5: CMP fold 0
+  // (32 held-out facades, 3-channel model): F1 0.773 at 0.5, 0.809 at 0.4, 0.793 at 0.3.
+  double threshold = 0.4;
   double shrink = 0.6;          // the net was trained on window boxes shrunk to 60 %
   // Hypotheses are also made at these higher thresholds: where two neighbours merged at
   // `threshold` they separate, and the MRF (B_ovl, §5.3.2) picks one reading per place.
@@ -45,6 +47,18 @@ struct WindowEvidenceOptions {
   double gamma = 3.0;
   double beta = 2.0;
   double unary_clamp = 0.02;    // heat clamped to [c, 1 - c] before the logit
+  // A 3-channel model also regresses each window's whole box (log width, log height in units
+  // of 16 work px) at the pixels of its shrunk box: a component's box is then its heat-weighted
+  // centroid and mean predicted size, not its bounding box grown by 1/shrink (which is as
+  // ragged as the heatmap's edges). false = the grown bounding box for any model. Off by
+  // default: the shipped extent head (200 fine-tuning steps) regresses boxes too large (frames
+  // and balconies included); CMP fold 0, 32 facades: grown 0.773, extent 0.655, both 0.674.
+  bool use_extent = false;
+  // With an extent map: Extent = the regressed box only; Both = the grown bounding box and
+  // the regressed box as two hypotheses per component (the MRF's B_ovl keeps one reading per
+  // place, the one that fits the lattice).
+  enum class ExtentMode { Extent, Both };
+  ExtentMode extent_mode = ExtentMode::Both;
   void Check() const;
 };
 
@@ -53,6 +67,7 @@ struct WindowEvidenceOptions {
 struct WindowHeatmap {
   cv::Mat heat;       // CV_32F in [0, 1]
   cv::Mat integral;   // CV_64F integral image of heat (cv::integral), for box means
+  cv::Mat extent;     // CV_32FC2 (width, height) of the window box in heat px, or empty (1-channel model)
   double scale = 1.0; // heat pixels per coordinate unit
   // Mean heat over an axis-aligned box given in coordinates (0 when outside the map).
   double meanIn(const cv::Rect2d& box) const;
@@ -85,7 +100,8 @@ class WindowModel {
 };
 
 // Window hypotheses from a heatmap (a): components of heat > threshold (and of each extra
-// threshold), each grown by 1/shrink around its centre, as quad tokens in the heatmap's
+// threshold), each grown by 1/shrink around its centre (or, with an extent map, the box of its
+// centroid and mean predicted size), as quad tokens in the heatmap's
 // coordinates; score = alignment = mean heat of the component; near-duplicates (IoU > 0.85)
 // merged; best score first, at most max_tokens.
 std::vector<Token> windowTokens(const WindowHeatmap& heatmap, const WindowEvidenceOptions& options);

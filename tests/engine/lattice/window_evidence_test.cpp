@@ -4,6 +4,7 @@
 // at 0.5x..4x, and an image without windows is not an error. Timings printed, never asserted.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -66,6 +67,91 @@ TEST(WindowEvidence, TokensAreTheShrunkBoxesGrownBack) {
   }
   // Blank heat: no tokens, no error.
   EXPECT_TRUE(windowTokens(heatFrom(cv::Mat(64, 64, CV_32F, cv::Scalar(0.1)), 1.0), o).empty());
+}
+
+TEST(WindowEvidence, ExtentChannelsGiveTheWholeBox) {
+  // A 3-channel model's extent map (the whole box's width and height in heat px) at the pixels
+  // of a ragged, off-centre heat blob: the token is the box of the blob's heat-weighted centroid
+  // and the predicted size, not the blob's bounding box grown by 1/shrink.
+  const cv::Rect2d box(50, 40, 40, 60);  // heat px = coordinates (scale 1)
+  cv::Mat heat(160, 160, CV_32F, cv::Scalar(0.02));
+  cv::Mat extent(160, 160, CV_32FC2, cv::Scalar(1, 1));
+  // The blob: the centre 60 % box, plus a spur to the right (a ragged heatmap edge).
+  const cv::Rect core(62, 58, 16, 24);
+  heat(core).setTo(0.9);
+  heat(cv::Rect(78, 68, 10, 3)).setTo(0.6);
+  extent(cv::Rect(50, 40, 50, 60)).setTo(cv::Scalar(box.width, box.height));
+  WindowHeatmap h = heatFrom(heat, 1.0);
+  h.extent = extent;
+  WindowEvidenceOptions o;
+  o.extra_thresholds.clear();
+  o.use_extent = true;  // off by default (window_evidence.h)
+  const std::vector<cv::Point2d> truth{box.tl(), {box.x, box.y + box.height}, box.br(), {box.x + box.width, box.y}};
+  o.extent_mode = WindowEvidenceOptions::ExtentMode::Extent;
+  const auto withExtent = windowTokens(h, o);
+  ASSERT_EQ(withExtent.size(), 1u);
+  const double iouExtent = polygonIoU({withExtent[0].quad.begin(), withExtent[0].quad.end()}, truth);
+  EXPECT_GT(iouExtent, 0.9);
+  o.use_extent = false;  // the grown bounding box: the spur widens it
+  const auto grown = windowTokens(h, o);
+  ASSERT_EQ(grown.size(), 1u);
+  EXPECT_LT(polygonIoU({grown[0].quad.begin(), grown[0].quad.end()}, truth), iouExtent);
+  // Both: the two readings of the one component, the MRF picks.
+  o.use_extent = true;
+  o.extent_mode = WindowEvidenceOptions::ExtentMode::Both;
+  const auto both = windowTokens(h, o);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_EQ(both[0].quad, grown[0].quad);
+  EXPECT_EQ(both[1].quad, withExtent[0].quad);
+}
+
+TEST(WindowEvidence, ResidualRoundsKeepEveryWindowOnce) {
+  // Bay pairs: windows at x = 40, 100 | 260, 320 | 480, 540 over 5 floors, i.e. two column
+  // spacings (60 inside a pair, 160 between pairs). On this clean facade the first MAP already
+  // links both spacings; the residual rounds and the row attachment
+  // (LatticeOptions::residual_rounds, attach_min_heat) must then lose no window, add no
+  // duplicate, and keep every window's lattice and node valid.
+  cv::Mat image(560, 640, CV_8UC3, cv::Scalar(190, 200, 205));
+  cv::Mat heat(560, 640, CV_32F, cv::Scalar(0.02));
+  std::vector<cv::Rect2d> truth;
+  for (int r = 0; r < 5; ++r)
+    for (int x : {40, 100, 260, 320, 480, 540}) {
+      const cv::Rect box(x, 40 + 100 * r, 40, 60);
+      cv::rectangle(image, box, cv::Scalar(70, 60, 50), cv::FILLED);
+      cv::rectangle(image, box, cv::Scalar(25, 25, 25), 3);
+      const cv::Rect shrunk(box.x + 8, box.y + 12, 24, 36);
+      heat(shrunk).setTo(0.95);
+      truth.emplace_back(box);
+    }
+  LatticeOptions o;
+  o.tokenizer = TokenizerKind::Learned;
+  o.heatmap = std::make_shared<WindowHeatmap>(heatFrom(heat, 1.0));
+  o.mcmc.seed = 2;
+  o.residual_rounds = 0;
+  const LatticeResult one = discoverLattice(image, o);
+  o.residual_rounds = 2;
+  const LatticeResult more = discoverLattice(image, o);
+  const WindowScore s1 = scoreWindows(quadsOf(one.detections), truth, 0.5);
+  const WindowScore s2 = scoreWindows(quadsOf(more.detections), truth, 0.5);
+  std::printf("bay pairs: %zu lattices %d/%d windows without residual rounds, %zu lattices %d/%d with\n",
+              one.lattices.size(), s1.true_positives, s1.truth, more.lattices.size(), s2.true_positives, s2.truth);
+  EXPECT_GE(s2.true_positives, s1.true_positives);
+  EXPECT_GE(s2.recall(), 0.9);
+  EXPECT_GE(s2.precision(), 0.95);
+  // The first solve's lattices, ids and state are kept; every window names a real lattice and
+  // node, and no two windows overlap.
+  ASSERT_GE(more.lattices.size(), one.lattices.size());
+  for (const auto& w : more.detections) {
+    ASSERT_GE(w.lattice, 0);
+    ASSERT_LT(w.lattice, static_cast<int>(more.lattices.size()));
+    const auto& nodes = more.lattices[static_cast<std::size_t>(w.lattice)].nodes;
+    EXPECT_TRUE(std::binary_search(nodes.begin(), nodes.end(), w.node));
+  }
+  for (std::size_t i = 0; i < more.detections.size(); ++i)
+    for (std::size_t j = i + 1; j < more.detections.size(); ++j)
+      EXPECT_LT(polygonIoU({more.detections[i].quad.begin(), more.detections[i].quad.end()},
+                           {more.detections[j].quad.begin(), more.detections[j].quad.end()}),
+                0.2);
 }
 
 TEST(WindowEvidence, UnaryKeepsNonWindowsOutOfTheLattice) {

@@ -359,7 +359,9 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
   int savedPixels = 0;
   {
     auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, facade_));
+    // The thesis's rectangle tokens: the strokes below are placed on their windows and wall
+    // extent (the learned tokens find other windows on this synthetic facade).
+    QVERIFY(openAndFind(*w, facade_, lat::TokenizerKind::Rectangles));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     triggerMenu(*w, QStringLiteral("segmentWall"));
@@ -535,6 +537,7 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
+  const lat::TokenizerKind before = doc->options().lattice.tokenizer;  // learned when the model is installed
   ws->view()->fitToWindow();
   QApplication::processEvents();
   chooseTool(ws, QStringLiteral("nccPatch"));
@@ -567,7 +570,7 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   doc->undoStack()->undo();
   QVERIFY(doc->lattice().empty());
   doc->undoStack()->undo();
-  QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Rectangles);
+  QVERIFY(doc->options().lattice.tokenizer == before);
 }
 
 // Find Bricks on a synthetic running-bond wall: the grid's period is the truth's within 1 px.

@@ -6,6 +6,7 @@
 
 #include <QtTest>
 
+#include <QComboBox>
 #include <QListWidget>
 #include <QMenuBar>
 #include <QSpinBox>
@@ -15,6 +16,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/lattice/lattice.h"
 #include "engine/synth/facade.h"
 #include "tests/ui/facade_test_util.h"
 #include "ui/commands/facade_commands.h"
@@ -62,6 +64,7 @@ class FacadeTest : public QObject {
   void blankWallAndNoImageReportClearly();
   void cancelFindWindowsLeavesDocument();
   void edgeCoverageOptionRanksAndPersists();
+  void findWindowsUsesLearnedEvidence();
 
  private:
   // The split editor's set-up: the synthetic facade opened, Find Windows and Facade ▸ Parse
@@ -261,7 +264,10 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
     const FacadeLattice first = solved;
     lat::LatticeConstraints c = first.constraints;
     c.initial_edges = first.edges;
-    const lat::LatticeOptions o = doc->options().lattice;
+    lat::LatticeOptions o = doc->options().lattice;
+    // Re-solving given tokens needs no tokenizer: the learned default would ask for its model
+    // (the workspace loads it), which plays no part in a solve without its heatmap.
+    o.tokenizer = lat::TokenizerKind::Rectangles;
     const lat::LatticeResult ref =
         lat::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
     const FacadeLattice want = FacadeLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
@@ -643,6 +649,8 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     QVERIFY(w->waitForJobs(60000));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
+    // Edge coverage ranks the thesis's rectangle tokens: the learned ones (the default) have none.
+    chooseTokenizer(ws, lat::TokenizerKind::Rectangles);
     auto* cov = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"));
     QVERIFY(cov);
     QCOMPARE(cov->value(), 10);  // the default (tokenizers.h)
@@ -673,7 +681,62 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     QVERIFY(w->waitForJobs(60000));
     auto* ws = facadeWs(*w);
     QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 0.0);  // saved off
+    // The stored tokenizer is kept, not replaced by the learned default.
+    QVERIFY(ws->facadeDocument()->options().lattice.tokenizer == lat::TokenizerKind::Rectangles);
     QCOMPARE(ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"))->value(), 0);
+  }
+}
+
+// With the shipped window model (resources/models/windows.onnx, found by findWindowModel as
+// `facadelab-cli lattice` finds it), a new document's tokenizer is the learned one, offered by
+// the Options panel, and Find Windows finds a lattice on the learned tokens: exactly those of the
+// engine's discoverLattice with that model.
+void FacadeTest::findWindowsUsesLearnedEvidence() {
+  const auto modelPath = lat::findWindowModel();
+  QVERIFY2(modelPath.has_value(), "resources/models/windows.onnx is part of the source tree");
+  const QString project = tmp_.filePath(QStringLiteral("learned.facadelab"));
+  {
+    auto w = makeFacadeWindow();
+    QVERIFY(w->openImage(image_));
+    QVERIFY(w->waitForJobs(60000));
+    auto* ws = facadeWs(*w);
+    FacadeDocument* doc = ws->facadeDocument();
+    QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Learned);
+    QVERIFY(!doc->options().lattice.window_model);  // loaded by Find Windows, not by the document
+    auto* box = ws->panel()->findChild<QComboBox*>(QStringLiteral("latticeTokenizer"));
+    QVERIFY(box);
+    QCOMPARE(box->currentText(), QString::fromStdString(lat::toString(lat::TokenizerKind::Learned)));
+    triggerMenu(*w, QStringLiteral("findWindows"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    const FacadeLattice& l = doc->lattice();
+    qInfo("learned evidence: %zu tokens, %zu lattices, %zu windows", l.base_tokens.size(), l.lattices.size(),
+          l.windows.size());
+    QVERIFY(!l.lattices.empty());
+    QVERIFY2(l.windows.size() >= 5, qPrintable(QString::number(l.windows.size())));
+    QVERIFY(l.kind == lat::TokenKind::Quad);
+    // The engine's learned path on the same image and options gives the same tokens.
+    lat::LatticeOptions o = doc->options().lattice;
+    o.window_model = lat::WindowModel::load(*modelPath);
+    const lat::LatticeResult ref = lat::discoverLattice(FacadeDocument::toMat(doc->imagePixels()), o);
+    QCOMPARE(l.base_tokens.size(), static_cast<std::size_t>(ref.tokens));
+    for (std::size_t i = 0; i < l.base_tokens.size(); ++i)
+      for (int k = 0; k < 4; ++k) {
+        QVERIFY(std::abs(l.base_tokens[i].quad[k].x - ref.graph.tokens[i].quad[k].x) < 1e-6);
+        QVERIFY(std::abs(l.base_tokens[i].quad[k].y - ref.graph.tokens[i].quad[k].y) < 1e-6);
+      }
+    QCOMPARE(l.windows.size(), ref.windows.size());
+    // Re-solve runs with the learned tokenizer chosen (its model is supplied the same way).
+    triggerMenu(*w, QStringLiteral("resolve"));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(w->saveProjectAs(project));
+  }
+  {
+    auto w = makeFacadeWindow();
+    QVERIFY(w->openPath(project));
+    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(facadeWs(*w)->facadeDocument()->options().lattice.tokenizer == lat::TokenizerKind::Learned);
   }
 }
 

@@ -1,9 +1,11 @@
 #pragma once
 // Helpers shared by the Facade workspace's UI tests (facade_test.cpp, facade_semantics_test.cpp).
 #include <memory>
+#include <optional>
 
 #include <QtTest>
 
+#include <QComboBox>
 #include <QMenuBar>
 #include <QToolBar>
 
@@ -11,6 +13,7 @@
 #include "ui/documents/facade_document.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
+#include "ui/panels/facade_panel.h"
 #include "ui/tools/tool.h"
 #include "ui/views/image_view.h"
 #include "ui/workspaces/facade_workspace.h"
@@ -27,11 +30,28 @@ inline FacadeWorkspace* facadeWs(MainWindow& w) {
   return qobject_cast<FacadeWorkspace*>(w.workspace(QStringLiteral("facade")));
 }
 
-// Opens `image` in the Facade workspace, runs Find Windows and fits the view; false when any of
-// it fails or no lattice was found.
-inline bool openAndFind(MainWindow& w, const QString& image) {
+// Chooses the lattice tokenizer in the Options panel, as a user would (one undo step when it
+// changes). The default is the learned window evidence when the model is installed, which
+// resources/models/windows.onnx is for a build tree.
+inline void chooseTokenizer(FacadeWorkspace* ws, fl::lattice::TokenizerKind kind) {
+  auto* box = ws->panel()->findChild<QComboBox*>(QStringLiteral("latticeTokenizer"));
+  QVERIFY(box);
+  const QString name = QString::fromStdString(fl::lattice::toString(kind));
+  QVERIFY(box->findText(name) >= 0);
+  box->setCurrentText(name);
+  QVERIFY(ws->facadeDocument()->options().lattice.tokenizer == kind);
+}
+
+// Opens `image` in the Facade workspace, runs Find Windows (with `tokenizer` when given) and
+// fits the view; false when any of it fails or no lattice was found.
+inline bool openAndFind(MainWindow& w, const QString& image,
+                        std::optional<fl::lattice::TokenizerKind> tokenizer = std::nullopt) {
   if (!w.openImage(image) || !w.waitForJobs(60000)) return false;
   auto* ws = facadeWs(w);
+  if (tokenizer) {
+    chooseTokenizer(ws, *tokenizer);
+    if (QTest::currentTestFailed()) return false;
+  }
   if (w.currentWorkspaceId() != QStringLiteral("facade") || !ws->action(QStringLiteral("findWindows"))->isEnabled())
     return false;
   ws->action(QStringLiteral("findWindows"))->trigger();

@@ -574,8 +574,30 @@ FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path) {
 
 // --- FacadeOptions -------------------------------------------------------------------------
 
+namespace {
+
+// The options of a new document (and of a project that names no tokenizer): the learned window
+// evidence when a window model is installed (the tokens of `facadelab-cli lattice`), else the
+// thesis's §5.3.1 rectangles. Only the model's presence is checked here; Find Windows loads it.
+FacadeOptions defaultFacadeOptions() {
+  FacadeOptions o;
+  if (lat::findWindowModel()) o.lattice.tokenizer = lat::TokenizerKind::Learned;
+  return o;
+}
+
+}  // namespace
+
 void FacadeOptions::Check() const {
-  lattice.Check();
+  if (lattice.tokenizer == lat::TokenizerKind::Learned && !lattice.window_model && !lattice.heatmap) {
+    // The document names the learned tokenizer without holding a model: Find Windows loads the
+    // installed one when it runs (or falls back to rectangles, saying so), so the other options
+    // are checked as they are and the tokenizer choice stays valid.
+    lat::LatticeOptions l = lattice;
+    l.tokenizer = lat::TokenizerKind::Rectangles;
+    l.Check();
+  } else {
+    lattice.Check();
+  }
   grammar.Check();
 }
 
@@ -599,7 +621,7 @@ nlohmann::json FacadeOptions::grammarJson() const {
 }
 
 FacadeOptions FacadeOptions::fromJson(const nlohmann::json& l, const nlohmann::json& g, const std::string& where) {
-  FacadeOptions o;
+  FacadeOptions o = defaultFacadeOptions();  // a stored "tokenizer" is kept below
   if (l.is_object()) {
     const std::string w = where + ".lattice";
     if (l.contains("tokenizer")) {
@@ -639,7 +661,8 @@ FacadeOptions FacadeOptions::fromJson(const nlohmann::json& l, const nlohmann::j
 
 // --- FacadeDocument ------------------------------------------------------------------------
 
-FacadeDocument::FacadeDocument(QObject* parent) : ImageDocument(QStringLiteral("facade"), parent) {
+FacadeDocument::FacadeDocument(QObject* parent)
+    : ImageDocument(QStringLiteral("facade"), parent), options_(defaultFacadeOptions()) {
   // A new input image (or File ▸ New) starts from no lattice and no parse.
   connect(this, &Document::contentReset, this, [this]() {
     if (!lattice_.base_tokens.empty() || !lattice_.nodes.empty()) setLattice({});
@@ -772,7 +795,7 @@ void FacadeDocument::readFrom(const fl::io::Project& project) {
 
 void FacadeDocument::clear() {
   setImage({}, {});
-  setOptions({});
+  setOptions(defaultFacadeOptions());
 }
 
 }  // namespace fl::ui

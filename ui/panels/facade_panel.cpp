@@ -80,8 +80,12 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   auto* lg = new QGroupBox(tr("Window lattice (ch. 5)"), this);
   tokenizer_ = new QComboBox(lg);
   tokenizer_->setObjectName(QStringLiteral("latticeTokenizer"));
-  tokenizer_->addItems({QStringLiteral("rectangles"), QStringLiteral("dots"), QStringLiteral("mser"), QStringLiteral("ncc")});
-  tokenizer_->setToolTip(tr("§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs), MSER blobs or NCC peaks of "
+  // The engine's names (lat::toString), as project files and the CLI spell them.
+  for (const lat::TokenizerKind k : {lat::TokenizerKind::Learned, lat::TokenizerKind::Rectangles, lat::TokenizerKind::Dots,
+                                     lat::TokenizerKind::Mser, lat::TokenizerKind::Ncc})
+    tokenizer_->addItem(QString::fromStdString(lat::toString(k)));
+  tokenizer_->setToolTip(tr("learned window evidence (the installed window model; rectangles when none is found), "
+                            "§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs), MSER blobs or NCC peaks of "
                             "a patch (choose it with the NCC Patch tool)"));
   maxRect_ = spin(lg, "latticeMaxRectangles", 10, 5000, 50, tr("§5.3.1: rectangle hypotheses kept (700)"));
   coverage_ = spin(lg, "latticeEdgeCoverage", 0, 100, 1,

@@ -1,6 +1,8 @@
 #include "ui/workspaces/facade_workspace.h"
 
 #include <chrono>
+#include <memory>
+#include <mutex>
 #include <tuple>
 
 #include <QAction>
@@ -8,9 +10,11 @@
 #include <QApplication>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QMainWindow>
 #include <QMenu>
 #include <QMenuBar>
 #include <QScrollArea>
+#include <QStatusBar>
 #include <QToolBar>
 #include <QVBoxLayout>
 
@@ -21,6 +25,7 @@
 #include "engine/geometry/homography.h"
 #include "engine/io/image_io.h"
 #include "engine/lattice/bricks.h"
+#include "engine/lattice/window_evidence.h"
 #include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
 #include "engine/semantics/scrub.h"
@@ -115,6 +120,48 @@ bool sameTokens(const std::vector<lat::Token>& a, const std::vector<lat::Token>&
         a[i].alignment != b[i].alignment)
       return false;
   return true;
+}
+
+// The installed window model (findWindowModel, as `facadelab-cli lattice` uses by default),
+// loaded once per process: a few MB of ONNX read and parsed, shared by every run and document.
+// Null when none is installed or it cannot be read; `problem` then says why.
+std::shared_ptr<const lat::WindowModel> defaultWindowModel(std::string* problem) {
+  static std::once_flag once;
+  static std::shared_ptr<const lat::WindowModel> model;
+  static std::string why;
+  std::call_once(once, [] {
+    const auto path = lat::findWindowModel();
+    if (!path) {
+      why = "no window model found (looked for";
+      for (const auto& p : lat::windowModelSearchPath()) why += " " + p.string();
+      why += ")";
+      return;
+    }
+    try {
+      model = lat::WindowModel::load(*path);
+    } catch (const fl::Error& e) {
+      why = "the window model " + path->string() + " cannot be read: " + e.what();
+    }
+  });
+  if (!model && problem) *problem = why;
+  return model;
+}
+
+// The options a lattice job runs with: the learned tokenizer without a model gets the installed
+// one; when there is none it runs the thesis's §5.3.1 rectangles instead, and `fallback` says so
+// (the caller shows it: a Find Windows that quietly changed its tokens would be misleading).
+lat::LatticeOptions withWindowModel(lat::LatticeOptions o, QString* fallback) {
+  if (o.tokenizer != lat::TokenizerKind::Learned || o.window_model || o.heatmap) return o;
+  std::string problem;
+  o.window_model = defaultWindowModel(&problem);
+  if (!o.window_model) {
+    o.tokenizer = lat::TokenizerKind::Rectangles;
+    if (fallback)
+      *fallback = QCoreApplication::translate("FacadeWorkspace", "Learned window evidence unavailable (%1): using the "
+                                                                 "rectangle tokens (§5.3.1) instead.")
+                      .arg(QString::fromStdString(problem));
+  }
+  return o;
 }
 
 }  // namespace
@@ -380,12 +427,17 @@ bool FacadeWorkspace::ready(const QString& what) {
 bool FacadeWorkspace::findWindows() {
   const QString what = tr("Find Windows");
   if (!ready(what)) return false;
-  const lat::LatticeOptions o = doc_->options().lattice;
+  QString fallback;
+  const lat::LatticeOptions o = withWindowModel(doc_->options().lattice, &fallback);
   try {
     o.Check();
   } catch (const fl::Error& e) {
     report(what, QString::fromStdString(e.what()));
     return false;
+  }
+  if (!fallback.isEmpty()) {
+    if (host()) host()->logInfo(fallback);
+    if (auto* mw = qobject_cast<QMainWindow*>(window())) mw->statusBar()->showMessage(fallback, 15000);
   }
   const QImage pixels = doc_->imagePixels();  // implicitly shared: the worker converts it
   QPointer<FacadeDocument> doc(doc_);
@@ -438,7 +490,8 @@ bool FacadeWorkspace::resolve() {
     report(what, tr("No lattice to re-solve: run Facade ▸ Find Windows first."));
     return false;
   }
-  const lat::LatticeOptions o = doc_->options().lattice;
+  // Re-solve keeps the found tokens; the model only has to satisfy the learned tokenizer's check.
+  const lat::LatticeOptions o = withWindowModel(doc_->options().lattice, nullptr);
   try {
     o.Check();
   } catch (const fl::Error& e) {

@@ -352,7 +352,7 @@ void HardenTest::responsivenessProbe() {
   for (const QString& n : qEnvironmentVariable("FACADELAB_PROBE_ONLY").split(QLatin1Char(','), Qt::SkipEmptyParts))
     only.push_back(n.toStdString());
   std::vector<fl::cli::bench::Workload> workloads = fl::cli::bench::makeWorkloads(wo, only);
-  QCOMPARE(workloads.size(), only.empty() ? std::size_t{6} : only.size());
+  QCOMPARE(workloads.size(), only.empty() ? std::size_t{7} : only.size());
   auto w = makeWindow();
   JobRunner* runner = w->jobRunner();
   fl::ui::Document* doc = w->session()->facade();

@@ -41,15 +41,6 @@ using fl::ui::MainWindow;
 namespace lat = fl::lattice;
 using namespace fl::ui::test;
 
-namespace {
-
-QPointF centre(const FacadeLattice& l, int node) {
-  const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
-  return {c.x, c.y};
-}
-
-}  // namespace
-
 class FacadeTest : public QObject {
   Q_OBJECT
 

@@ -79,4 +79,10 @@ inline void triggerMenu(MainWindow& w, const QString& name) {
   a->trigger();
 }
 
+// A lattice node's centre in image pixels, as the view draws it.
+inline QPointF centre(const FacadeLattice& l, int node) {
+  const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
+  return {c.x, c.y};
+}
+
 }  // namespace fl::ui::test

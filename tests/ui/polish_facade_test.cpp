@@ -37,11 +37,6 @@ using namespace fl::ui::test;
 
 namespace {
 
-QPointF centre(const FacadeLattice& l, int node) {
-  const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
-  return {c.x, c.y};
-}
-
 double length(const FacadeLattice& l, const lat::EdgeRef& e) {
   const QPointF d = centre(l, e.to) - centre(l, e.from);
   return std::hypot(d.x(), d.y());

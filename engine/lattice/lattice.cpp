@@ -669,6 +669,14 @@ cv::Rect2d quadBox(const std::array<cv::Point2d, 4>& q) {
 static void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::Mat& image,
                                   const LatticeOptions& options, const JobContext& ctx);
 
+// A window box that covers more than a fifth of the smaller of itself and an already accepted
+// box is the same window seen twice (residual lattices and row attachment must not repeat one).
+static bool overlapsAny(const cv::Rect2d& b, const std::vector<cv::Rect2d>& taken) {
+  for (const auto& t : taken)
+    if ((b & t).area() > 0.2 * std::min(b.area(), t.area())) return true;
+  return false;
+}
+
 static void attachToRows(LatticeResult& res, const LatticeOptions& options) {
   if (options.attach_min_heat >= 1.0 || res.detections.empty()) return;
   std::vector<char> used(static_cast<std::size_t>(res.graph.size()), 0);
@@ -682,13 +690,7 @@ static void attachToRows(LatticeResult& res, const LatticeOptions& options) {
     const Token& t = res.graph.tokens[static_cast<std::size_t>(i)];
     if (used[static_cast<std::size_t>(i)] || t.score < options.attach_min_heat) continue;
     const cv::Rect2d b = quadBox(t.quad);
-    bool overlaps = false;
-    for (const auto& o : taken)
-      if ((b & o).area() > 0.2 * std::min(b.area(), o.area())) {
-        overlaps = true;
-        break;
-      }
-    if (overlaps) continue;
+    if (overlapsAny(b, taken)) continue;
     const cv::Point2d c(b.x + 0.5 * b.width, b.y + 0.5 * b.height);
     int best = -1;
     double bestDist = 1e300;
@@ -750,13 +752,7 @@ static void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::
     for (int i = 0; i < res.tokens && i < res.graph.size(); ++i) {
       if (used[static_cast<std::size_t>(i)]) continue;
       const cv::Rect2d b = quadBox(res.graph.tokens[static_cast<std::size_t>(i)].quad);
-      bool overlaps = false;
-      for (const auto& t : taken)
-        if ((b & t).area() > 0.2 * std::min(b.area(), t.area())) {
-          overlaps = true;
-          break;
-        }
-      if (overlaps) continue;
+      if (overlapsAny(b, taken)) continue;
       rest.push_back(res.graph.tokens[static_cast<std::size_t>(i)]);
       ids.push_back(i);
     }
@@ -782,13 +778,7 @@ static void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::
         res.edges.push_back({ids[static_cast<std::size_t>(e.from)], ids[static_cast<std::size_t>(e.to)], e.dir});
     for (Window w : sub.detections) {
       const cv::Rect2d b = quadBox(w.quad);
-      bool overlaps = false;
-      for (const auto& t : taken)
-        if ((b & t).area() > 0.2 * std::min(b.area(), t.area())) {
-          overlaps = true;
-          break;
-        }
-      if (overlaps) continue;
+      if (overlapsAny(b, taken)) continue;
       if (w.node >= 0) w.node = ids[static_cast<std::size_t>(w.node)];
       w.lattice += offset;
       res.detections.push_back(w);

@@ -238,24 +238,13 @@ TEST(RoadLikelihood, ShippedModelFindsSyntheticRoads) {
   EXPECT_LE(hi, 1.0);
   const double on = cv::mean(p, s.road_mask)[0], off = cv::mean(p, ~s.road_mask)[0];
   EXPECT_GT(on, 2.0 * off) << "on road " << on << ", off road " << off;
-  std::vector<TrackFix> fixes;
-  std::vector<cv::Point2d> truth, raw;
-  for (const auto& f : s.fixes) {
-    truth.push_back(f.truth);
-    if (f.in_outage) continue;
-    fixes.push_back({f.t, f.measured});
-    raw.push_back(f.measured);
-  }
   TracerOptions opt;
   opt.seed = 1;
   opt.evidence = RoadEvidence::Learned;
-  const TraceResult r = traceRoad(map, fixes, opt, JobContext());
-  std::vector<cv::Point2d> corrected;
-  for (const auto& q : r.points)
-    if (q.has_fix) corrected.push_back(q.position);
+  const TraceResult r = traceRoad(map, test::fixesOf(s), opt, JobContext());
   // Never worse than the GPS: either the map confirmed a correction, and it helps, or the
   // whole track fell back (the model was trained on two real tiles, not on this map's style).
-  const double traced = meanDistanceToPolyline(corrected, truth), gps = meanDistanceToPolyline(raw, truth);
+  const auto [traced, gps] = test::errors(s, r);
   EXPECT_LE(traced, gps + 1e-9);
   if (!r.track_fallback) {
     EXPECT_LT(traced, 0.7 * gps);

@@ -34,26 +34,9 @@ using namespace std::chrono_literals;
 using fl::test::TempDir;
 
 using test::mapOf;
+using test::errors;
+using test::fixesOf;
 using test::setEpsg;
-
-std::vector<TrackFix> fixesOf(const synth::AerialScene& s) {
-  std::vector<TrackFix> out;
-  for (const auto& f : s.fixes)
-    if (!f.in_outage) out.push_back({f.t, f.measured});
-  return out;
-}
-
-// Mean distance of the corrected fixes (and of the raw GPS) to the true track.
-std::pair<double, double> errors(const synth::AerialScene& s, const TraceResult& r) {
-  std::vector<cv::Point2d> truth, raw, corrected;
-  for (const auto& f : s.fixes) {
-    truth.push_back(f.truth);
-    if (!f.in_outage) raw.push_back(f.measured);
-  }
-  for (const auto& p : r.points)
-    if (p.has_fix) corrected.push_back(p.position);
-  return {meanDistanceToPolyline(corrected, truth), meanDistanceToPolyline(raw, truth)};
-}
 
 // Paused from the start, stepped by N iterations and by GPS epochs (across the 20 s outage),
 // then resumed: the trace ends with exactly the path of an uninterrupted run with the seed,

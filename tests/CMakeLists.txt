@@ -12,12 +12,12 @@ endif()
 # Architecture: engine/ includes no Qt or VTK header; no binary links Qt5.
 add_test(NAME architecture.engine_has_no_qt_or_vtk
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_engine_headers.cmake)
+          -DCHECK=qt_vtk -P ${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake)
 # Layers: engine/ includes nothing above it, render/ (the Qt-free 3D scene) no ui/ or Qt, the
 # CLI (app/cli/) no ui/.
 add_test(NAME architecture.layers_include_only_below
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
+          -DCHECK=layers -P ${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake)
 set(_binaries $<TARGET_FILE:facadelab-cli>)
 if(FACADELAB_BUILD_UI)
   list(APPEND _binaries $<TARGET_FILE:facadelab>)

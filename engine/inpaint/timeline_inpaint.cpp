@@ -47,6 +47,8 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
   res.source.setTo(kSourceNotImaged);
   res.source.setTo(kSourceMedian, known);
   res.source.setTo(kSourceUnfilled, target);
+  res.fill_step.create(S, CV_32S);
+  res.fill_step.setTo(-1);
   res.target_pixels = cv::countNonZero(target);
 
   CptFront front(target, known, conf, res.image32, P);
@@ -228,6 +230,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
             cv::Vec3f(float(std::min(1.0, lambda[0] * w[0])), float(std::min(1.0, lambda[1] * w[1])),
                       float(std::min(1.0, lambda[2] * w[2])));
         res.source.at<int>(y, x) = best;
+        res.fill_step.at<int>(y, x) = res.patches;
         front.markFilled({x, y}, pmx);
         ++copied;
       }

@@ -47,6 +47,10 @@ struct Stage1Result {
   cv::Mat source;     // CV_32S source map (see kSource*)
   cv::Mat remaining;  // CV_8U 255 = Ω pixels left for Stage 2
   cv::Mat confidence; // CV_32F
+  // CV_32S, the CPT step (0, 1, 2, ...: the index of the copying patch in fill order) at which
+  // each pixel was filled; -1 where Stage 1 copied nothing. The editor replays Stage 1 from it
+  // (the source map says from which frame, this says when), so a replay shows the real order.
+  cv::Mat fill_step;
   int target_pixels = 0;  // |Ω| (imaged)
   int filled_pixels = 0;
   int patches = 0;        // patches copied

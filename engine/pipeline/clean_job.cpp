@@ -79,6 +79,7 @@ std::size_t CleanCache::bytes() const {
   for (const auto* v : {&tf.image, &tf.valid, &tf.pmotion, &tf.patch_motion, &tf.patch_valid})
     for (const auto& m : *v) add(m);
   add(stage1.image32);
+  add(stage1.fill_step);
   add(mosaic.median);
   return b;
 }
@@ -347,6 +348,7 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
     const inpaint::Stage1Result& c1 = cached->stage1;
     st1.image32 = c1.image32.clone();
     st1.source = c1.source.clone();
+    st1.fill_step = c1.fill_step.clone();
     st1.remaining = cv::Mat::zeros(S, CV_8U);
     int target = 0, filled = 0;
     for (int y = 0; y < S.height; ++y)
@@ -357,12 +359,14 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
         if (!inOmega) {
           st1.image32.at<cv::Vec3f>(y, x) = median32.at<cv::Vec3f>(y, x);
           src = inpaint::kSourceMedian;
+          if (!st1.fill_step.empty()) st1.fill_step.at<int>(y, x) = -1;
           continue;
         }
         ++target;
         if (src >= 0) {
           ++filled;
         } else {
+          if (!st1.fill_step.empty()) st1.fill_step.at<int>(y, x) = -1;
           st1.image32.at<cv::Vec3f>(y, x) = median32.at<cv::Vec3f>(y, x);
           src = inpaint::kSourceUnfilled;
           st1.remaining.at<uchar>(y, x) = 255;
@@ -397,6 +401,8 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
   // Frame indices of the source map are the input's (dropped frames included), as the user
   // numbers them.
   r.source_frame = st2.source.clone();
+  r.stage1_step = st1.fill_step.clone();
+  if (!r.stage1_step.empty()) r.stage1_step.setTo(-1, r.source_frame < 0);  // Stage 2 took them
   for (int y = 0; y < S.height; ++y) {
     int* row = r.source_frame.ptr<int>(y);
     for (int x = 0; x < S.width; ++x)

@@ -99,6 +99,9 @@ struct CleanJobResult {
   // CV_32S: input frame index (dropped frames count), -1 Stage 2, -2 never filled, -3 median,
   // -4 not imaged
   cv::Mat source_frame;
+  // CV_32S: the Stage 1 step (copying patch index, in CPT fill order) that filled each pixel,
+  // -1 elsewhere (Stage 2, median, never filled). With source_frame it replays Stage 1.
+  cv::Mat stage1_step;
   int omega_pixels = 0;
   int stage1_pixels = 0;
   int stage2_pixels = 0;

@@ -105,6 +105,12 @@ void composeAtFullResolution(CleanJobResult& r, const std::vector<cv::Mat>& fram
   r.omega = omega;
   r.source_frame = source;
   r.source_frame.setTo(inpaint::kSourceNotImaged, mm.coverage == 0);
+  if (!r.stage1_step.empty()) {
+    cv::Mat step;
+    cv::resize(r.stage1_step, step, S, 0, 0, cv::INTER_NEAREST);
+    step.setTo(-1, r.source_frame < 0);
+    r.stage1_step = step;
+  }
   r.clean = clean;
   r.stage1 = stage1;
   r.likelihood = {};  // working resolution maps: dropped rather than shown misaligned

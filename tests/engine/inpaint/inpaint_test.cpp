@@ -131,6 +131,22 @@ TEST(CleanJob, SeenPixelsComeFromTheTimeline) {
   EXPECT_GE(rate, 0.95);
 }
 
+// The Stage 1 step map (what the editor's replay animates) marks exactly the pixels Stage 1
+// filled, numbered from 0 in CPT order; a step is never given to a Stage 2 or median pixel.
+TEST(CleanJob, Stage1StepMarksExactlyTheStage1Pixels) {
+  const CleanRun& r = mainRun();
+  const cv::Mat& step = r.res.stage1_step;
+  ASSERT_EQ(step.size(), r.res.source_frame.size());
+  ASSERT_EQ(step.type(), CV_32S);
+  const cv::Mat stepped = step >= 0;
+  EXPECT_EQ(cv::countNonZero(stepped), r.res.stage1_pixels);
+  EXPECT_EQ(cv::countNonZero(stepped & (r.res.source_frame < 0)), 0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(step, &lo, &hi, nullptr, nullptr, stepped);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_GT(hi, 10.0);  // many patches, not one
+}
+
 // §4.3: Stage 2 touches only never-seen pixels plus a small margin: within the Stage 1 patch
 // radius (5 px) of a pixel no frame saw (truth occlusion count 0). Measured (seed 3): 915 Stage 2
 // pixels, 875 of them near never-seen ones (95.6 %). Before Stage 1 also tried patches with the

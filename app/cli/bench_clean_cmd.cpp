@@ -39,6 +39,8 @@ struct BenchCleanArgs {
   std::string threshold = "mean";  // bench clean: MAD threshold (MosaicJobOptions::threshold)
   int mad_tolerance_px = pipeline::MosaicJobOptions{}.mad_tolerance_px;
   bool plane_align = pipeline::MosaicJobOptions{}.plane_align;
+  double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
+  double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
 };
 
 double cpuMs() {
@@ -171,6 +173,8 @@ void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
   opt.mosaic.threshold = a.threshold;
   opt.mosaic.mad_tolerance_px = a.mad_tolerance_px;
   opt.mosaic.plane_align = a.plane_align;
+  opt.mosaic.omega_noise_k = a.omega_noise_k;
+  opt.mosaic.omega_shift_px = a.omega_shift_px;
   opt.Check();
   std::map<std::string, std::vector<double>> wall, cpu;
   std::vector<double> total, total_cpu;
@@ -351,6 +355,13 @@ void registerBenchCleanCommands(CLI::App* bench, const Globals& globals) {
       ->capture_default_str();
   clean->add_option("--plane-align", args->plane_align,
                     "Dense alignment of the frames on the dominant plane before the median")
+      ->capture_default_str();
+  clean->add_option("--omega-noise", args->omega_noise_k,
+                    "Absolute part of the Ω threshold: K x the MAD of flat timelines (0: the mean rule alone)")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  clean->add_option("--omega-shift", args->omega_shift_px, "Misregistration (px) the absolute Ω threshold tolerates")
+      ->check(CLI::Range(0.0, 20.0))
       ->capture_default_str();
   clean->callback([args, &globals] { runBenchClean(*args, globals); });
   CLI::App* stage2 = bench->add_subcommand(

@@ -43,6 +43,11 @@ struct SequenceEvalArgs {
   std::string threshold = "mean";
   bool mosaic_only = false;
   int mad_tolerance_px = pipeline::MosaicJobOptions{}.mad_tolerance_px;
+  bool direct = pipeline::MosaicJobOptions{}.direct_to_reference;
+  bool mask_ground = pipeline::MosaicJobOptions{}.mask_ground;
+  double max_unanchored_perspective = pipeline::MosaicJobOptions{}.max_unanchored_perspective;
+  double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
+  double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
 };
 
 struct Walk {
@@ -87,6 +92,11 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     o.mosaic.plane_align = a.plane_align;
     o.mosaic.threshold = a.threshold;
     o.mosaic.mad_tolerance_px = a.mad_tolerance_px;
+    o.mosaic.direct_to_reference = a.direct;
+    o.mosaic.mask_ground = a.mask_ground;
+    o.mosaic.max_unanchored_perspective = a.max_unanchored_perspective;
+    o.mosaic.omega_noise_k = a.omega_noise_k;
+    o.mosaic.omega_shift_px = a.omega_shift_px;
     o.likelihood_maps = false;
     o.seed = a.seed;
     o.mosaic.memory_budget = memoryBudgetBytes(a.memory_budget_gib);
@@ -127,6 +137,9 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
       j["plane_shift_px"] = m.plane_shift_px;
       j["plane_inlier_share"] = m.plane_inlier_share;
       j["registration_rms_px"] = m.rms_bundle_adjusted_px;
+      j["direct_registered"] = m.direct_registered;
+      j["ground_row"] = m.ground_row;
+      j["omega_noise"] = m.omega_noise;
       if (outDir) {
         const fs::path d = *outDir / w.name;
         fs::create_directories(d);
@@ -169,6 +182,9 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["exposure"] = a.exposure;
     j["work_scale"] = r.work_scale;
     j["registration_rms_px"] = r.mosaic.rms_bundle_adjusted_px;
+    j["direct_registered"] = r.mosaic.direct_registered;
+    j["ground_row"] = r.mosaic.ground_row;
+    j["omega_noise"] = r.mosaic.omega_noise;
     j["mad_threshold"] = r.mosaic.mad_threshold;
     j["plane_aligned_frames"] = r.mosaic.plane_aligned_frames;
     j["plane_region_fraction"] = r.mosaic.plane_region_fraction;
@@ -219,6 +235,10 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
                         {"plane_align", a.plane_align},
                         {"threshold", a.threshold},
                         {"mad_tolerance_px", a.mad_tolerance_px},
+                        {"direct_to_reference", a.direct},
+                        {"mask_ground", a.mask_ground},
+                        {"omega_noise_k", a.omega_noise_k},
+                        {"omega_shift_px", a.omega_shift_px},
                         {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
                         {"walks", nlohmann::json::array()}};
   std::string text;
@@ -272,6 +292,23 @@ void registerSequenceEval(CLI::App& app, const Globals& globals) {
   e->add_option("--mad-tolerance", a->mad_tolerance_px,
                 "MAD tolerant to this much misregistration / parallax (px; 0: the MAD of §4.1.2)")
       ->check(CLI::Range(0, 10))
+      ->capture_default_str();
+  e->add_option("--direct", a->direct,
+                "Register every frame directly to the reference frame's plane where they overlap")
+      ->capture_default_str();
+  e->add_option("--mask-ground", a->mask_ground,
+                "Mask the ground below the facade's base in the reference frame before the direct RANSAC")
+      ->capture_default_str();
+  e->add_option("--max-unanchored-perspective", a->max_unanchored_perspective,
+                "Drop end frames the reference frame cannot anchor that are this oblique (0: keep)")
+      ->capture_default_str();
+  e->add_option("--omega-noise", a->omega_noise_k,
+                "Absolute part of the Ω threshold: K x the MAD of flat timelines (+ --omega-shift x the "
+                "median's gradient), combined with the mean rule by max (0: the mean rule alone)")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  e->add_option("--omega-shift", a->omega_shift_px, "Misregistration (px) the absolute Ω threshold tolerates at edges")
+      ->check(CLI::Range(0.0, 20.0))
       ->capture_default_str();
   e->add_flag("--mosaic-only", a->mosaic_only,
               "Stop after the mosaic (registration, median, MAD, Ω) at the working resolution");

@@ -79,12 +79,60 @@ cv::Mat majorityFilter(const cv::Mat& binary, int size) {
 }
 
 Pollution pollutionMask(const cv::Mat& mad, const cv::Mat& coverage, const PollutionOptions& options) {
+  return pollutionMask(mad, coverage, options, cv::Mat());
+}
+
+PollutionFloor pollutionFloor(const cv::Mat& median, const cv::Mat& mad, const cv::Mat& coverage,
+                              double noise_k, double shift_px) {
+  require(noise_k >= 0.0, "noise_k", "must be >= 0");
+  require(shift_px >= 0.0, "shift_px", "must be >= 0 px");
+  CV_Assert(median.size() == mad.size() && mad.type() == CV_32F && median.depth() == CV_8U);
+  cv::Mat g(median.size(), CV_32F, cv::Scalar(0));
+  std::vector<cv::Mat> ch;
+  cv::split(median, ch);
+  for (const cv::Mat& c : ch) {
+    cv::Mat gx, gy, m;
+    cv::Sobel(c, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);  // a unit ramp gives 1 grey level per px
+    cv::Sobel(c, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+    cv::magnitude(gx, gy, m);
+    g += m;
+  }
+  cv::dilate(g, g, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  PollutionFloor f;
+  cv::Mat imaged;
+  cv::compare(coverage, 0, imaged, cv::CMP_GT);
+  std::vector<float> gs;
+  for (int y = 0; y < g.rows; ++y)
+    for (int x = 0; x < g.cols; ++x)
+      if (imaged.at<uchar>(y, x)) gs.push_back(g.at<float>(y, x));
+  if (!gs.empty()) {
+    const std::size_t q = gs.size() / 4;
+    std::nth_element(gs.begin(), gs.begin() + static_cast<std::ptrdiff_t>(q), gs.end());
+    const float flat = gs[q];
+    std::vector<float> ms;
+    for (int y = 0; y < g.rows; ++y)
+      for (int x = 0; x < g.cols; ++x)
+        if (imaged.at<uchar>(y, x) && g.at<float>(y, x) <= flat) ms.push_back(mad.at<float>(y, x));
+    f.noise = medianOf(ms);
+  }
+  f.floor = g * shift_px + noise_k * f.noise;
+  return f;
+}
+
+Pollution pollutionMask(const cv::Mat& mad, const cv::Mat& coverage, const PollutionOptions& options,
+                        const cv::Mat& floor) {
   Pollution p;
   p.threshold = madThreshold(mad, coverage, options);
   cv::Mat imaged;
   cv::compare(coverage, 0, imaged, cv::CMP_GT);
   cv::Mat raw;
-  cv::compare(mad, p.threshold, raw, cv::CMP_GT);
+  if (floor.empty()) {
+    cv::compare(mad, p.threshold, raw, cv::CMP_GT);
+  } else {
+    CV_Assert(floor.size() == mad.size() && floor.type() == CV_32F);
+    cv::Mat t = cv::max(floor, p.threshold);
+    cv::compare(mad, t, raw, cv::CMP_GT);
+  }
   raw &= imaged;
   p.mask = majorityFilter(raw, options.majority_size) & imaged;
   const int n = cv::countNonZero(imaged);

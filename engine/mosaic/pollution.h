@@ -39,6 +39,24 @@ struct Pollution {
 
 Pollution pollutionMask(const cv::Mat& mad, const cv::Mat& coverage, const PollutionOptions& options);
 
+// An absolute part of the threshold: what a registered, unpolluted timeline shows. With the
+// mean rule alone (§4.1.2) about e^-1 of the pixels of any roughly exponential MAD are flagged,
+// whatever the registration; light changes and sub-pixel misregistration raise every MAD, most
+// at edges (a shift of d px changes a value by about d x its gradient). The floor per pixel is
+//   noise_k * m0 + shift_px * G(p),
+// m0 the median MAD of the flattest quarter of the imaged pixels (noise and light only), G the
+// median mosaic's gradient (grey levels per px, summed over channels, its 3x3 maximum).
+struct PollutionFloor {
+  cv::Mat floor;        // CV_32F
+  double noise = 0.0;   // m0
+};
+PollutionFloor pollutionFloor(const cv::Mat& median, const cv::Mat& mad, const cv::Mat& coverage,
+                              double noise_k, double shift_px);
+
+// The mask with the threshold max(rule, floor(p)) per pixel (the floor as pollutionFloor).
+Pollution pollutionMask(const cv::Mat& mad, const cv::Mat& coverage, const PollutionOptions& options,
+                        const cv::Mat& floor);
+
 // 8-bit display of MAD: linear, 0 -> 0 and 2 x threshold (or the largest MAD, if smaller
 // than that but positive) -> 255, so the threshold sits at mid-gray.
 cv::Mat madVisualization(const cv::Mat& mad, double threshold);

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <numeric>
+#include <set>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/hal/hal.hpp>
@@ -46,6 +47,13 @@ void RegistrationOptions::Check() const {
           "must be in [1, 8]");
   require(reconnect_attempts >= 0 && reconnect_attempts <= 100, "reconnect_attempts",
           "must be in [0, 100]");
+  require(direct_max_shift > 0.0 && direct_max_shift <= 0.5, "direct_max_shift",
+          "must be in (0, 0.5] frame diagonals");
+  require(direct_radius > 0.0 && direct_radius <= 0.5, "direct_radius", "must be in (0, 0.5] frame diagonals");
+  require(direct_reproj_px > 0.0 && direct_reproj_px < 50.0, "direct_reproj_px", "must be in (0, 50) px");
+  require(direct_min_overlap > 0.0 && direct_min_overlap <= 1.0, "direct_min_overlap", "must be in (0, 1]");
+  require(max_unanchored_perspective == 0.0 || max_unanchored_perspective > 1.0, "max_unanchored_perspective",
+          "must be 0 (off) or > 1");
   plausibility.Check();
   require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
 }
@@ -487,6 +495,59 @@ PairRegistration registerAdjacent(const Features& fa, const Features& fb, cv::Si
   return registerFeatures(fa, fb, size, options, what, key);
 }
 
+// w_max / w_min of H's projective denominator over the frame's corners: 1 for an affine
+// (fronto-parallel) view, growing as the view turns away from the reference frame's plane.
+double perspectiveRatio(const geom::Homography& H, cv::Size size) {
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (const cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(size.width, 0), cv::Point2d(size.width, size.height),
+                              cv::Point2d(0, size.height)}) {
+    const double w = std::abs(H(2, 0) * p.x + H(2, 1) * p.y + H(2, 2));
+    lo = std::min(lo, w);
+    hi = std::max(hi, w);
+  }
+  return lo > 0.0 ? hi / lo : std::numeric_limits<double>::infinity();
+}
+
+// First row of the reference frame taken as ground: below the facade's base, i.e. the lowest
+// of the reference pairs' inliers (the dominant plane's points: multi-plane RANSAC keeps the
+// farthest plane, §4.1.2), 99th percentile against strays, plus 2 % of the height. -1 when
+// the inliers are too few to say or reach the bottom of the frame.
+int groundRow(const SequenceRegistration& reg, cv::Size size) {
+  std::vector<float> ys;
+  const int ref = reg.reference;
+  for (const auto& p : reg.pairs) {
+    if (p.b == ref) for (const auto& q : p.pts_b) ys.push_back(q.y);
+    if (p.a == ref) for (const auto& q : p.pts_a) ys.push_back(q.y);
+  }
+  if (ys.size() < 50) return -1;
+  const std::size_t k = static_cast<std::size_t>(0.99 * double(ys.size() - 1));
+  std::nth_element(ys.begin(), ys.begin() + static_cast<std::ptrdiff_t>(k), ys.end());
+  const int row = static_cast<int>(std::ceil(ys[k] + 0.02 * size.height));
+  return row < size.height - 8 ? row : -1;
+}
+
+// Removes kept frames `drop` (indices among the kept, each at an end of the kept run once
+// those before it are gone) from every per-frame list of reg, keeping the pairs a chain.
+void dropKept(SequenceRegistration& reg, std::vector<int> drop) {
+  std::sort(drop.rbegin(), drop.rend());  // highest first: the lower indices stay valid
+  for (const int t : drop) {
+    const int last = static_cast<int>(reg.kept.size()) - 1;
+    const auto at = [t](auto& v) { v.erase(v.begin() + t); };
+    at(reg.kept);
+    at(reg.to_reference);
+    at(reg.chained);
+    at(reg.frame_rms_px);
+    at(reg.direct_shift_px);
+    at(reg.direct_inliers);
+    reg.pairs.erase(reg.pairs.begin() + (t == 0 ? 0 : std::min(t, last) - 1));
+    for (int i = 0; i < static_cast<int>(reg.pairs.size()); ++i) {
+      reg.pairs[i].a = i;
+      reg.pairs[i].b = i + 1;
+    }
+    if (t < reg.reference) --reg.reference;
+  }
+}
+
 }  // namespace
 
 double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& H,
@@ -885,6 +946,181 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       refine.setProgress(double(++done) / static_cast<double>(order.size()), "refining");
     }
     reg.refined = corrected > 0;
+    reg.rms_refined_px = chainResidual(reg, &reg.frame_rms_px);
+  }
+
+  // 4) Direct registration to the reference frame (see RegistrationOptions): outward from the
+  //    reference, each frame warped into the reference frame (only the part inside it: the
+  //    buffer is at most a frame) is matched against the reference's own features near the
+  //    chained position, ground rows masked, and the correction composed onto it and onto the
+  //    frames chained through it.
+  reg.direct_shift_px.assign(static_cast<std::size_t>(K), -1.0);
+  reg.direct_inliers.assign(static_cast<std::size_t>(K), 0);
+  if (options.direct_to_reference && K > 1) {
+    const cv::Rect frameRect(0, 0, size.width, size.height);
+    const double diag = std::hypot(size.width, size.height);
+    cv::Mat refMask(size, CV_8U, cv::Scalar(255));
+    if (options.mask_ground) {
+      reg.ground_row = groundRow(reg, size);
+      if (reg.ground_row > 0) refMask.rowRange(reg.ground_row, size.height).setTo(0);
+    }
+    checkBudget(6.0 * double(size.area()), budget, nm[reg.kept[ref]], "direct registration to the reference frame");
+    const Features fr = detect(kf[ref], refMask, options);
+    RegistrationOptions dro = options;
+    dro.ransac_reproj_px = options.direct_reproj_px;
+    const double radius = options.direct_radius * diag;
+    std::vector<int> order;
+    for (int t = ref + 1; t < K; ++t) order.push_back(t);
+    for (int t = ref - 1; t >= 0; --t) order.push_back(t);
+    for (int t : order) {
+      ctx.throwIfCancelled();
+      const int step = t > ref ? -1 : 1;
+      const std::string who = "frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + ")";
+      const cv::Rect roi = toRect(geom::mappedBounds(reg.to_reference[t], size)) & frameRect;
+      if (roi.area() < options.direct_min_overlap * size.area()) {
+        ctx.info(who + ": too little overlap with the reference frame for direct registration");
+        continue;
+      }
+      cv::Mat gray, mask;
+      warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
+      const Features ft = detect(gray, mask, options);
+      std::vector<cv::Point2f> src, dst;  // roi-local -> reference
+      for (const auto& [i, j] : matchFeatures(ft, fr, dro, radius, geom::translation(roi.x, roi.y))) {
+        src.push_back(ft.keypoints[i].pt);
+        dst.push_back(fr.keypoints[j].pt - cv::Point2f(float(roi.x), float(roi.y)));
+      }
+      std::vector<uchar> keepMatch(src.size(), 1);
+      if (options.subpixel) refineMatches(gray, fr.gray(roi), src, dst, keepMatch, 2.0);
+      std::vector<cv::Point2f> s2, d2;
+      for (std::size_t q = 0; q < src.size(); ++q) {
+        const cv::Point2f d = dst[q] + cv::Point2f(float(roi.x), float(roi.y));
+        const int dx = cvRound(d.x), dy = cvRound(d.y);
+        if (!keepMatch[q] || dx < 0 || dy < 0 || dx >= size.width || dy >= size.height || !refMask.at<uchar>(dy, dx))
+          continue;
+        s2.push_back(src[q] + cv::Point2f(float(roi.x), float(roi.y)));
+        d2.push_back(d);
+      }
+      Estimate e = estimateHomography(s2, d2, dro, 2'000'000ull + static_cast<std::uint64_t>(reg.kept[t]));
+      // A real facade is several planes (wings that project, a body set back, roofs): the
+      // plane with the most inliers can be the small, strongly textured one. Other planes are
+      // looked for among the outliers, and the one whose inliers cover the most of the
+      // reference frame (cells of a grid) is the dominant plane (§4.1.1 assumes one plane).
+      if (e.ok && e.inliers >= options.min_inliers) {
+        const double cell = std::max(16.0, diag / 48.0);
+        const auto cover = [&](const std::vector<uchar>& in, const std::vector<std::size_t>* idx) {
+          std::set<std::pair<int, int>> cells;
+          for (std::size_t q = 0; q < in.size(); ++q)
+            if (in[q]) {
+              const cv::Point2f& d = d2[idx ? (*idx)[q] : q];
+              cells.emplace(static_cast<int>(d.x / cell), static_cast<int>(d.y / cell));
+            }
+          return static_cast<int>(cells.size());
+        };
+        int bestCover = cover(e.inlier, nullptr);
+        std::vector<uchar> used = e.inlier;
+        const int first = e.inliers;
+        for (int plane = 1; plane < options.max_planes; ++plane) {
+          std::vector<cv::Point2f> rs, rd;
+          std::vector<std::size_t> idx;
+          for (std::size_t q = 0; q < s2.size(); ++q)
+            if (!used[q]) {
+              rs.push_back(s2[q]);
+              rd.push_back(d2[q]);
+              idx.push_back(q);
+            }
+          const int need = std::max(options.min_inliers, static_cast<int>(0.3 * first));
+          if (static_cast<int>(rs.size()) < need) break;
+          const Estimate alt = estimateHomography(
+              rs, rd, dro, 2'000'000ull + 1000ull * static_cast<std::uint64_t>(plane) + static_cast<std::uint64_t>(reg.kept[t]));
+          if (!alt.ok || alt.inliers < need) break;
+          for (std::size_t q = 0; q < idx.size(); ++q)
+            if (alt.inlier[q]) used[idx[q]] = 1;
+          const int c = cover(alt.inlier, &idx);
+          if (c > bestCover) {
+            bestCover = c;
+            Estimate chosen;
+            chosen.H = alt.H;
+            chosen.ok = true;
+            chosen.inliers = alt.inliers;
+            chosen.inlier.assign(s2.size(), 0);
+            for (std::size_t q = 0; q < idx.size(); ++q) chosen.inlier[idx[q]] = alt.inlier[q];
+            e = std::move(chosen);
+          }
+        }
+      }
+      const geom::Homography Hn = geom::normalized(e.H * reg.to_reference[t]);
+      // How far the chain was off where the frame and the reference see the same facade: the
+      // correction's median motion at its inliers (the frame's corners lie on sky and ground,
+      // where a homography fitted to the overlap extrapolates, and say little).
+      double moved = std::numeric_limits<double>::infinity();
+      if (e.ok) {
+        std::vector<double> d;
+        for (std::size_t q = 0; q < s2.size(); ++q)
+          if (e.inlier[q]) {
+            const cv::Point2d m = geom::mapPoint(e.H, cv::Point2d(s2[q]));
+            d.push_back(std::hypot(m.x - s2[q].x, m.y - s2[q].y));
+          }
+        if (!d.empty()) {
+          std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+          moved = d[d.size() / 2];
+        }
+      }
+      std::string why;
+      if (!e.ok || e.inliers < options.min_inliers)
+        why = std::to_string(e.inliers) + " inliers of " + std::to_string(s2.size()) + " matches";
+      else if (moved > options.direct_max_shift * diag)
+        why = "the correction moves the facade by " + std::to_string(int(moved)) + " px";
+      else if (const std::string bad = implausibleChain(Hn, size, options.plausibility); !bad.empty())
+        why = bad;
+      if (!why.empty()) {
+        ctx.info(who + " not registered directly to the reference frame: " + why);
+        continue;
+      }
+      // Within the refinement's reach the chain already agrees with the reference frame: a
+      // homography fitted to the overlap alone extrapolates worse to the rest of the frame than
+      // the chain does, so only drift the refinement cannot correct is corrected here (the
+      // frame still counts as anchored).
+      if (moved > 2.0 * options.refine_max_shift_px)
+        for (int u = t; u >= 0 && u < K; u -= step)
+          reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
+      reg.direct_shift_px[t] = moved;
+      reg.direct_inliers[t] = e.inliers;
+      ++reg.direct_registered;
+      ctx.log(LogLevel::Debug, who + " registered directly to the reference frame: " + std::to_string(e.inliers) +
+                                   " inliers of " + std::to_string(s2.size()) + ", moved " + std::to_string(moved) + " px");
+    }
+    ctx.info(std::to_string(reg.direct_registered) + " of " + std::to_string(K - 1) +
+             " frames registered directly to the reference frame" +
+             (reg.ground_row > 0 ? " (ground masked from row " + std::to_string(reg.ground_row) + ")" : ""));
+    // Off-axis frames the reference frame could not anchor: their chained homography carries
+    // the drift of every pair between them and the reference, and ghosts the median (§4.1.2
+    // takes the median of registered timelines) — drop them, naming the reason.
+    if (options.max_unanchored_perspective > 0.0) {
+      // Only from the ends of the walk inward (the pairs (i, i+1) stay a chain): an
+      // unanchored frame between anchored ones is held by them through the refinement.
+      const auto unanchored = [&](int t) {
+        return t != ref && reg.direct_shift_px[t] < 0.0 &&
+               perspectiveRatio(reg.to_reference[t], size) > options.max_unanchored_perspective;
+      };
+      std::vector<int> drop;
+      for (int t = 0; t < ref && unanchored(t); ++t) drop.push_back(t);
+      for (int t = K - 1; t > ref && unanchored(t); --t) drop.push_back(t);
+      if (!drop.empty() && K - static_cast<int>(drop.size()) >= 2) {
+        for (int t : drop) {
+          char why[200];
+          std::snprintf(why, sizeof why,
+                        "off-axis view (perspective ratio %.2f > %.2f) that does not register directly to "
+                        "the reference frame %d: its chained homography is not trusted",
+                        perspectiveRatio(reg.to_reference[t], size), options.max_unanchored_perspective,
+                        reg.kept[ref]);
+          reg.dropped.push_back({reg.kept[t], nm[reg.kept[t]], why});
+          ctx.warn("dropped frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + "): " + why);
+        }
+        std::sort(reg.dropped.begin(), reg.dropped.end(),
+                  [](const DroppedFrame& x, const DroppedFrame& y) { return x.index < y.index; });
+        dropKept(reg, drop);
+      }
+    }
     reg.rms_refined_px = chainResidual(reg, &reg.frame_rms_px);
   }
   return reg;

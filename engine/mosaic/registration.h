@@ -61,6 +61,25 @@ struct RegistrationOptions {
   bool refine = true;
   int refine_neighbours = 2;
   double refine_max_shift_px = 3.0;  // larger corrections are rejected (§4.1.1: 2-3 px)
+  // Direct registration to the reference frame's plane, after the chain and its refinement:
+  // each frame, warped into the reference frame by its chained homography, is matched against
+  // the reference frame itself where they overlap, and the correction composed. A chain of
+  // pair homographies drifts by tens of px over an arc walk (each pair's plane is a little
+  // different: ground, projecting wings, roofs); matching every frame to one frame pins all of
+  // them to that frame's dominant plane (§4.1.1 registers to the reference).
+  bool direct_to_reference = true;
+  double direct_max_shift = 0.06;     // largest accepted correction (median at its inliers), frame diagonals
+  double direct_radius = 0.06;        // matching radius around the chained position, frame diagonals
+  double direct_reproj_px = 2.0;      // RANSAC threshold of the direct match (warped frames resample)
+  double direct_min_overlap = 0.15;   // share of the reference frame a frame must cover
+  // The ground in front of the facade is masked in the reference frame before the direct
+  // RANSAC: rows below the facade's base, where the base is the lowest of the reference
+  // pairs' inliers (those are the dominant plane's points), plus a margin.
+  bool mask_ground = true;
+  // A frame that does not register directly and whose chained view is this oblique (the
+  // projective w of its corners differs by this factor) is dropped: its chained homography
+  // is what ghosts the median (off-axis views of an arc walk). 0: never dropped for that.
+  double max_unanchored_perspective = 1.5;
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
   // A frame that does not register to its kept neighbour is tried against this many other
   // kept frames (nearest in the sequence first) before it is dropped: a walk that comes back.
@@ -108,6 +127,13 @@ struct SequenceRegistration {
   double rms_refined_px = 0.0;
   std::vector<double> frame_rms_px;  // per frame: that residual with its neighbour toward ref
   bool refined = false;
+  // Direct registration to the reference frame (options.direct_to_reference), per kept frame:
+  // the correction's median shift at its inliers (px; -1 when the frame was not registered directly) and its
+  // inliers; the frames registered so; the reference rows masked as ground (from this row on).
+  std::vector<double> direct_shift_px;
+  std::vector<int> direct_inliers;
+  int direct_registered = 0;
+  int ground_row = -1;
 };
 
 // Detects + matches features of a and b (8-bit gray or BGR) and estimates H: a -> b.

@@ -29,6 +29,10 @@ void MosaicJobOptions::Check() const {
           "must be in (0, 100) px");
   require(reference >= -1, "reference", "must be -1 (middle frame) or a frame index");
   require(max_mosaic_pixels > 0, "max_mosaic_pixels", "must be > 0");
+  require(omega_noise_k >= 0.0 && omega_noise_k <= 100.0, "omega_noise_k", "must be in [0, 100]");
+  require(omega_shift_px >= 0.0 && omega_shift_px <= 20.0, "omega_shift_px", "must be in [0, 20] px");
+  require(max_unanchored_perspective == 0.0 || max_unanchored_perspective > 1.0, "max_unanchored_perspective",
+          "must be 0 (off) or > 1");
   require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
   mosaic::parseRobustLoss(ba_loss);
   mosaic::RadialDistortion{k1, k2, focal_px}.Check();
@@ -80,6 +84,10 @@ void dropOversizedFrames(mosaic::SequenceRegistration& reg, std::vector<cv::Mat>
     reg.to_reference.erase(reg.to_reference.begin() + largest);
     reg.chained.erase(reg.chained.begin() + largest);
     reg.frame_rms_px.erase(reg.frame_rms_px.begin() + largest);
+    if (largest < static_cast<int>(reg.direct_shift_px.size())) {
+      reg.direct_shift_px.erase(reg.direct_shift_px.begin() + largest);
+      reg.direct_inliers.erase(reg.direct_inliers.begin() + largest);
+    }
     reg.kept.erase(reg.kept.begin() + largest);
     // Its pair with its neighbour goes with it; the others are re-indexed.
     reg.pairs.erase(reg.pairs.begin() + (largest == 0 ? 0 : largest - 1));
@@ -106,7 +114,15 @@ void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const Job
   mosaic::PollutionOptions po;
   po.threshold = mosaic::parseMadThreshold(options.threshold);
   po.majority_size = options.majority_size;
-  const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po);
+  cv::Mat floor;
+  r.omega_noise = 0.0;
+  if (options.omega_noise_k > 0.0) {
+    const mosaic::PollutionFloor f =
+        mosaic::pollutionFloor(mm.median, mm.mad, mm.coverage, options.omega_noise_k, options.omega_shift_px);
+    floor = f.floor;
+    r.omega_noise = f.noise;
+  }
+  const mosaic::Pollution pol = mosaic::pollutionMask(mm.mad, mm.coverage, po, floor);
   r.median = mm.median;
   r.mad = mm.mad;
   r.coverage = mm.coverage;
@@ -152,6 +168,9 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
                                                : mosaic::HomographyEstimator::Ransac;
   ro.reference = options.reference;
   ro.refine = options.refine;
+  ro.direct_to_reference = options.direct_to_reference;
+  ro.mask_ground = options.mask_ground;
+  ro.max_unanchored_perspective = options.max_unanchored_perspective;
   ro.seed = options.seed;
   ro.memory_budget = options.memory_budget;
   const std::int64_t budget = resolveMemoryBudget(options.memory_budget);
@@ -273,6 +292,8 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   r.offset = geo.offset;
   r.rms_chained_px = reg.rms_chained_px;
   r.rms_refined_px = reg.rms_refined_px;
+  r.direct_registered = reg.direct_registered;
+  r.ground_row = reg.ground_row;
   r.kept = reg.kept;
   r.dropped = reg.dropped;
   r.frames.resize(N);

@@ -28,6 +28,13 @@ struct MosaicJobOptions {
   std::int64_t memory_budget = 0;
   std::uint64_t seed = 0;          // RANSAC seed: same input + seed -> same output
   bool refine = true;              // §4.1.1 refinement on warped neighbours
+  // Each frame registered directly to the reference frame's plane where they overlap, ground
+  // masked, after the chain (mosaic::RegistrationOptions::direct_to_reference); a frame it
+  // cannot anchor and whose view is more oblique than max_unanchored_perspective (0: keep) is
+  // dropped at the ends of the walk.
+  bool direct_to_reference = true;
+  bool mask_ground = true;
+  double max_unanchored_perspective = 1.5;
   // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
   // feature tracks, after the refinement. On by default: on the synthetic sequences it
   // lowers the track reprojection error and the corner error against the true homographies
@@ -45,6 +52,10 @@ struct MosaicJobOptions {
   // MAD tolerant to this much misregistration / parallax (px; mosaic::tolerantMad): a value's
   // deviation is its distance to the median's range within the radius. 0: the MAD of §4.1.2.
   int mad_tolerance_px = 0;
+  // Absolute part of the Ω threshold (mosaic::pollutionFloor): max(mean rule, noise_k x the
+  // MAD of flat timelines + shift_px x the median's gradient). 0: the mean rule alone (§4.1.2).
+  double omega_noise_k = 0.0;
+  double omega_shift_px = 1.0;
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   // The gains against the consensus of all frames (estimateExposureToMedian) rather than
   // chained from neighbour to neighbour (estimateExposure): on real walks the chain drifts and
@@ -101,7 +112,10 @@ struct MosaicJobResult {
   std::vector<mosaic::DroppedFrame> dropped;
   cv::Size mosaic_size;
   double mad_threshold = 0.0;      // threshold that defined `mask`
+  double omega_noise = 0.0;        // the floor's m0 (MAD of flat timelines), when omega_noise_k > 0
   double polluted_fraction = 0.0;  // of imaged pixels
+  int direct_registered = 0;  // frames registered directly to the reference frame
+  int ground_row = -1;         // reference-frame row from which the ground was masked (-1: none)
   // Adjacent-pair inlier residual in mosaic px, RMS: chained (before) and after refinement.
   double rms_chained_px = 0.0;
   double rms_refined_px = 0.0;

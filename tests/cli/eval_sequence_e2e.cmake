@@ -1,7 +1,9 @@
 # facadelab-cli eval sequence --mosaic-only on a synthetic walk laid out like the real datasets
 # (WALK/images/): the walk is reported ok with its Ω share and MAD threshold, the plane
 # alignment's fields are there when it is on, and the parallax-tolerant MAD flags no more than
-# the plain one (a value within the median's local range counts as no deviation).
+# the plain one (a value within the median's local range counts as no deviation); the absolute
+# Ω threshold (--omega-noise) flags no more than the mean rule alone (it is max(mean, floor)), and
+# the direct registration to the reference frame is reported.
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
 execute_process(COMMAND ${CLI} -q synth sequence --out ${WORK}/seq --seed 5 --frames 6
@@ -11,12 +13,14 @@ if(NOT rc EQUAL 0)
 endif()
 file(GLOB frames ${WORK}/seq/frames/*.png)
 file(COPY ${frames} DESTINATION ${WORK}/walk/images)
-foreach(mode plain aligned tolerant)
+foreach(mode plain aligned tolerant floor)
   set(extra)
   if(mode STREQUAL "aligned")
     set(extra --plane-align true)
   elseif(mode STREQUAL "tolerant")
     set(extra --mad-tolerance 1)
+  elseif(mode STREQUAL "floor")
+    set(extra --omega-noise 3 --omega-shift 1)
   endif()
   execute_process(COMMAND ${CLI} --json -q eval sequence --dataset ${WORK}/walk --mosaic-only ${extra}
                           --out ${WORK}/out_${mode}
@@ -30,6 +34,10 @@ foreach(mode plain aligned tolerant)
   string(JSON share_${mode} GET "${out}" walks 0 omega_share)
   string(JSON thr_${mode} GET "${out}" walks 0 mad_threshold)
   string(JSON moved GET "${out}" walks 0 plane_aligned_frames)
+  string(JSON direct GET "${out}" walks 0 direct_registered)
+  if(direct LESS 1)
+    message(FATAL_ERROR "no frame registered directly to the reference frame (${mode}): ${out}")
+  endif()
   if(NOT ok OR NOT only OR NOT n EQUAL 6 OR share_${mode} LESS_EQUAL 0 OR share_${mode} GREATER_EQUAL 1)
     message(FATAL_ERROR "bad eval sequence report (${mode}): ${out}")
   endif()
@@ -45,4 +53,7 @@ foreach(mode plain aligned tolerant)
 endforeach()
 if(thr_tolerant GREATER thr_plain)
   message(FATAL_ERROR "the tolerant MAD's mean (${thr_tolerant}) is above the plain one (${thr_plain})")
+endif()
+if(share_floor GREATER share_plain)
+  message(FATAL_ERROR "the absolute Ω threshold flags more (${share_floor}) than the mean rule (${share_plain})")
 endif()

@@ -14,6 +14,7 @@
 #include "engine/core/error.h"
 #include "engine/geometry/polygon.h"
 #include "engine/io/json_depth.h"
+#include "engine/lattice/lattice_internal.h"
 
 namespace fl::lattice {
 
@@ -52,6 +53,9 @@ void LatticeOptions::Check() const {
   require(learned_solve_side >= 64 && learned_solve_side <= 4096, "learned_solve_side", "must be in [64, 4096] px");
   require(residual_rounds >= 0 && residual_rounds <= 8, "residual_rounds", "must be in [0, 8]");
   require(attach_min_heat > 0 && attach_min_heat <= 1, "attach_min_heat", "must be in (0, 1]");
+  require(like_min_patch_heat >= 0 && like_min_patch_heat <= 1, "like_min_patch_heat", "must be in [0, 1]");
+  require(like_size_ratio >= 1 && like_size_ratio <= 4, "like_size_ratio", "must be in [1, 4]");
+  require(bootstrap_rounds >= 0 && bootstrap_rounds <= 4, "bootstrap_rounds", "must be in [0, 4]");
   require(tokenizer != TokenizerKind::Learned || window_model || heatmap, "window_model",
           "the learned tokenizer needs a loaded window model (WindowModel::load) or its heatmap");
 }
@@ -201,242 +205,6 @@ nlohmann::json LatticeConstraints::toJson() const {
   for (const auto& [id, q] : edited_quads) j["edited_quads"].push_back({{"node", id}, {"quad", quadJson(q)}});
   j["deleted_nodes"] = deleted_nodes;
   return j;
-}
-
-// --- lattices ---------------------------------------------------------------------------------
-
-std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& s, int minNodes) {
-  const int n = s.size();
-  std::vector<int> comp(static_cast<std::size_t>(n), -1);
-  std::vector<Lattice> out;
-  std::deque<int> queue;
-  for (int start = 0; start < n; ++start) {
-    if (comp[static_cast<std::size_t>(start)] >= 0) continue;
-    Lattice l;
-    queue.push_back(start);
-    comp[static_cast<std::size_t>(start)] = start;
-    while (!queue.empty()) {
-      const int v = queue.front();
-      queue.pop_front();
-      l.nodes.push_back(v);
-      const std::size_t k = static_cast<std::size_t>(v);
-      for (int w : {s.right[k], s.left[k], s.up[k], s.down[k]})
-        if (w >= 0 && comp[static_cast<std::size_t>(w)] < 0) {
-          comp[static_cast<std::size_t>(w)] = start;
-          queue.push_back(w);
-        }
-    }
-    if (static_cast<int>(l.nodes.size()) < minNodes) continue;
-    std::sort(l.nodes.begin(), l.nodes.end());
-    // §5.5: building lattices are ranked by their alignment with image edges (each node's
-    // weakest side, Token::alignment; 1 for point tokens, so dot lattices rank by size). For
-    // quads each node's alignment is weighted by sqrt(area), the window key of latticeWindows:
-    // the texel is the outermost repeated unit (§5.1), and by alignment alone the lattice of a
-    // facade's sashes (two per window, as well aligned) outranked the window lattice whenever
-    // the nesting test below missed it (synthetic facade seed 2, MCMC seed 502: best-lattice
-    // F1 0.00 -> 1.00; seeds 1-10 x 6 MCMC seeds: 2 such F1 0 cases -> 1).
-    for (int v : l.nodes) {
-      const Token& t = g.tokens[static_cast<std::size_t>(v)];
-      l.score += t.alignment * (g.kind == TokenKind::Quad ? std::sqrt(tokenWidth(t) * tokenHeight(t)) : 1.0);
-    }
-    out.push_back(std::move(l));
-  }
-  std::stable_sort(out.begin(), out.end(),
-                   [](const Lattice& a, const Lattice& b) { return a.score > b.score; });
-  if (g.kind != TokenKind::Quad) return out;
-  // The texel is the outermost repeated unit (§5.1): the panes of every window form a lattice
-  // of their own, often with stronger edges than the frames. A lattice most of whose nodes lie
-  // inside the (larger) nodes of another is a sub-structure of it; the enclosing lattice ranks
-  // first. "Inside": the node's centre is in a node quad of the other lattice whose area is
-  // larger by at least 20%.
-  auto nestedIn = [&](const Lattice& inner, const Lattice& outer) {
-    int inside = 0;
-    std::set<int> containers;  // the outer nodes holding an inner node's centre
-    for (int v : inner.nodes) {
-      const Token& tv = g.tokens[static_cast<std::size_t>(v)];
-      const double av = tokenWidth(tv) * tokenHeight(tv);
-      for (int w : outer.nodes) {
-        const Token& tw = g.tokens[static_cast<std::size_t>(w)];
-        if (tokenWidth(tw) * tokenHeight(tw) < 1.2 * av) continue;
-        geom::Polygon pw;
-        pw.points.assign(tw.quad.begin(), tw.quad.end());
-        if (geom::contains(pw, tv.center)) {
-          ++inside;
-          containers.insert(w);
-          break;
-        }
-      }
-    }
-    // Enclosing: at least half of the nested nodes have an enclosing node of their own (not
-    // merely lie inside one: 8 quads of three windows' area held 9 of 18 windows, synthetic
-    // brick seed 1, MCMC seed 201).
-    if (2 * static_cast<int>(containers.size()) < static_cast<int>(inner.nodes.size())) return false;
-    // One texel per texel: each enclosing node holds about one nested node, at most 1.5 on
-    // average (a lattice of quads spanning two floors also encloses the windows, but two per
-    // quad; a window can hold its upper and lower sash, both nodes of the sash lattice: 18 in
-    // 14 windows on synthetic brick seed 1, MCMC seed 101). Counted per enclosing
-    // node rather than per lattice, so that a window lattice the MCMC left in two components
-    // still encloses the sash lattice (synthetic brick facade seed 1: 19 upper sashes, the
-    // windows in components of 12 and 8; by whole-lattice counts neither enclosed it).
-    if (2 * inside > 3 * static_cast<int>(containers.size())) return false;
-    // ... and it is a lattice of windows, not of wall: its nodes are aligned with image edges
-    // at least 0.7 times as well as the nested ones (a lattice of quads from a window's top to
-    // the wall below the window holds one window each, but its lower side crosses bare wall:
-    // synthetic facade seed 5, mean alignment 0.05 against the windows' 0.22; at 0.5 a chain of
-    // such lattices nested into each other, frames 0.13 over windows 0.23, seed 7).
-    auto meanAlignment = [&](const Lattice& l) {
-      double a = 0.0;
-      for (int v : l.nodes) a += g.tokens[static_cast<std::size_t>(v)].alignment;
-      return a / static_cast<double>(l.nodes.size());
-    };
-    return meanAlignment(outer) >= 0.7 * meanAlignment(inner);
-  };
-  // Mixed lattices could nest both ways: the number of moves is bounded.
-  std::size_t moves = 0;
-  const std::size_t maxMoves = out.size() * out.size();
-  for (std::size_t i = 0; i < out.size(); ++i)
-    for (std::size_t j = i + 1; j < out.size(); ++j)
-      if (moves < maxMoves && nestedIn(out[i], out[j])) {
-        ++moves;
-        std::rotate(out.begin() + static_cast<long>(i), out.begin() + static_cast<long>(j),
-                    out.begin() + static_cast<long>(j + 1));
-        j = i;  // re-check the new lattice at i against those below it
-      }
-  return out;
-}
-
-std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s, const Lattice& l) {
-  if (l.nodes.empty()) return {};
-  std::map<int, std::pair<int, int>> rc;  // node -> (row, col)
-  std::deque<int> queue{l.nodes.front()};
-  rc[l.nodes.front()] = {0, 0};
-  while (!queue.empty()) {
-    const int v = queue.front();
-    queue.pop_front();
-    const auto [r, c] = rc[v];
-    const std::size_t k = static_cast<std::size_t>(v);
-    const std::pair<int, std::pair<int, int>> next[4] = {
-        {s.right[k], {r, c + 1}}, {s.left[k], {r, c - 1}}, {s.up[k], {r - 1, c}}, {s.down[k], {r + 1, c}}};
-    for (const auto& [w, pos] : next)
-      if (w >= 0 && !rc.count(w)) {
-        rc[w] = pos;
-        queue.push_back(w);
-      }
-  }
-  // Texels do not overlap (§5.1 packing, B_ovl): where two nodes of the lattice overlap (a
-  // window and one of its panes reached through different paths), the larger quad (the outer
-  // frame), then the better connected one, is the window.
-  std::vector<int> order;
-  order.reserve(rc.size());
-  for (const auto& [v, p] : rc) order.push_back(v);
-  auto degree = [&](int v) {
-    const std::size_t k = static_cast<std::size_t>(v);
-    return (s.right[k] >= 0) + (s.left[k] >= 0) + (s.up[k] >= 0) + (s.down[k] >= 0);
-  };
-  auto area = [&](int v) {
-    const Token& t = g.tokens[static_cast<std::size_t>(v)];
-    return tokenWidth(t) * tokenHeight(t);
-  };
-  // Larger alone is not enough: a quad spanning two floors (between the tops of two windows)
-  // is larger still, but its sides cross the bare wall, so its weakest side is weak. The key
-  // alignment x sqrt(area) prefers the outer frame to a pane (similar alignment, larger) and a
-  // window to a spanning quad (half the alignment, at most twice the area). Measured on synth
-  // facades seeds 1-10: mean F1 0.74 with area alone, 0.90 with this key.
-  auto key = [&](int v) { return g.tokens[static_cast<std::size_t>(v)].alignment * std::sqrt(area(v)); };
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const double ka = key(a), kb = key(b);
-    if (ka != kb) return ka > kb;
-    const double aa = area(a), ab = area(b);
-    if (std::abs(aa - ab) > 0.05 * std::max(aa, ab)) return aa > ab;
-    const int da = degree(a), db = degree(b);
-    if (da != db) return da > db;
-    return g.tokens[static_cast<std::size_t>(a)].score > g.tokens[static_cast<std::size_t>(b)].score;
-  });
-  std::vector<int> kept;
-  for (int v : order) {
-    bool clash = false;
-    for (int k : kept)
-      clash = clash || quadsOverlap(g.tokens[static_cast<std::size_t>(v)], g.tokens[static_cast<std::size_t>(k)]);
-    if (clash)
-      rc.erase(v);
-    else
-      kept.push_back(v);
-  }
-  // Near-regular texels vary smoothly in size (§5.1): a kept quad less than half or more than
-  // twice the lattice's median area is a part of a texel (one pane of a window whose frame was
-  // not tokenized) or a merger of several, not a window.
-  if (g.kind == TokenKind::Quad && kept.size() >= 3) {
-    std::vector<double> areas;
-    areas.reserve(kept.size());
-    for (int v : kept) areas.push_back(area(v));
-    std::nth_element(areas.begin(), areas.begin() + static_cast<long>(areas.size() / 2), areas.end());
-    const double med = areas[areas.size() / 2];
-    for (int v : kept)
-      if (area(v) < 0.5 * med || area(v) > 2.0 * med) rc.erase(v);
-  }
-  int minR = 0, minC = 0;
-  for (const auto& [v, p] : rc) {
-    minR = std::min(minR, p.first);
-    minC = std::min(minC, p.second);
-  }
-  std::vector<Window> out;
-  for (const auto& [v, p] : rc) {
-    Window w;
-    w.quad = g.tokens[static_cast<std::size_t>(v)].quad;
-    w.node = v;
-    w.row = p.first - minR;
-    w.col = p.second - minC;
-    out.push_back(w);
-  }
-  std::sort(out.begin(), out.end(), [](const Window& a, const Window& b) {
-    return std::tie(a.row, a.col, a.node) < std::tie(b.row, b.col, b.node);
-  });
-  return out;
-}
-
-std::vector<Window> allLatticeWindows(const LatticeGraph& g, const LatticeState& s,
-                                      const std::vector<Lattice>& lattices) {
-  // Overlaps between lattices are resolved like those inside one (latticeWindows): the texel
-  // is the outermost repeated unit (§5.1), so of two overlapping windows the one with the
-  // larger alignment x sqrt(area) stays, whichever lattice it comes from. Keeping the windows of
-  // the better-ranked lattice instead let the lattice of a facade's window panes (two per
-  // window, so twice the summed alignment) hide the window lattice enclosing it (CMP: the
-  // frames were tokenized and in a lattice, the panes were reported).
-  std::vector<Window> all;
-  for (std::size_t li = 0; li < lattices.size(); ++li)
-    for (Window w : latticeWindows(g, s, lattices[li])) {
-      w.lattice = static_cast<int>(li);
-      all.push_back(w);
-    }
-  auto key = [&](const Window& w) {
-    const Token& t = g.tokens[static_cast<std::size_t>(w.node)];
-    return t.alignment * std::sqrt(tokenWidth(t) * tokenHeight(t));
-  };
-  std::vector<std::size_t> order(all.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    const double ka = key(all[a]), kb = key(all[b]);
-    if (ka != kb) return ka > kb;
-    return all[a].lattice < all[b].lattice;
-  });
-  std::vector<char> keep(all.size(), 0);
-  std::vector<std::size_t> kept;
-  for (std::size_t i : order) {
-    const Token& tw = g.tokens[static_cast<std::size_t>(all[i].node)];
-    bool clash = false;
-    for (std::size_t k : kept)
-      if (quadsOverlap(tw, g.tokens[static_cast<std::size_t>(all[k].node)])) {
-        clash = true;
-        break;
-      }
-    if (clash) continue;
-    keep[i] = 1;
-    kept.push_back(i);
-  }
-  std::vector<Window> out;  // best lattice first, each lattice's windows row-major
-  for (std::size_t i = 0; i < all.size(); ++i)
-    if (keep[i]) out.push_back(all[i]);
-  return out;
 }
 
 // --- solving ----------------------------------------------------------------------------------
@@ -650,148 +418,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
   }
 }
 
-cv::Rect2d quadBox(const std::array<cv::Point2d, 4>& q) {
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const auto& p : q) {
-    x0 = std::min(x0, p.x); y0 = std::min(y0, p.y);
-    x1 = std::max(x1, p.x); y1 = std::max(y1, p.y);
-  }
-  return {x0, y0, x1 - x0, y1 - y0};
-}
-
 }  // namespace
-
-// LatticeOptions::residual_rounds: the tokenizer's tokens that no lattice holds and that
-// overlap none of the accepted windows are solved again on their own graph; the lattices found
-// there are appended (node ids mapped back), their windows kept where they overlap no window
-// of a better-ranked lattice (B_ovl). The first solve's state and ids are untouched, so the
-// editor's edits and re-solves still refer to them.
-static void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::Mat& image,
-                                  const LatticeOptions& options, const JobContext& ctx);
-
-// A window box that covers more than a fifth of the smaller of itself and an already accepted
-// box is the same window seen twice (residual lattices and row attachment must not repeat one).
-static bool overlapsAny(const cv::Rect2d& b, const std::vector<cv::Rect2d>& taken) {
-  for (const auto& t : taken)
-    if ((b & t).area() > 0.2 * std::min(b.area(), t.area())) return true;
-  return false;
-}
-
-static void attachToRows(LatticeResult& res, const LatticeOptions& options) {
-  if (options.attach_min_heat >= 1.0 || res.detections.empty()) return;
-  std::vector<char> used(static_cast<std::size_t>(res.graph.size()), 0);
-  for (const auto& l : res.lattices)
-    for (int v : l.nodes) used[static_cast<std::size_t>(v)] = 1;
-  std::vector<cv::Rect2d> taken;
-  for (const auto& w : res.detections) taken.push_back(quadBox(w.quad));
-  const std::size_t accepted = res.detections.size();  // attach to the lattices' own windows only
-  std::vector<std::pair<int, Window>> joined;             // (lattice, window)
-  for (int i = 0; i < res.tokens && i < res.graph.size(); ++i) {
-    const Token& t = res.graph.tokens[static_cast<std::size_t>(i)];
-    if (used[static_cast<std::size_t>(i)] || t.score < options.attach_min_heat) continue;
-    const cv::Rect2d b = quadBox(t.quad);
-    if (overlapsAny(b, taken)) continue;
-    const cv::Point2d c(b.x + 0.5 * b.width, b.y + 0.5 * b.height);
-    int best = -1;
-    double bestDist = 1e300;
-    bool rowMatch = false;
-    for (std::size_t k = 0; k < accepted; ++k) {
-      const cv::Rect2d& o = taken[k];
-      const double rw = b.width / o.width, rh = b.height / o.height;
-      if (rw < 1 / 1.5 || rw > 1.5 || rh < 1 / 1.5 || rh > 1.5) continue;
-      const cv::Point2d oc(o.x + 0.5 * o.width, o.y + 0.5 * o.height);
-      const bool onRow = std::abs(oc.y - c.y) <= 0.25 * o.height;
-      const bool onCol = std::abs(oc.x - c.x) <= 0.25 * o.width;
-      if (!onRow && !onCol) continue;
-      const double d = std::hypot(oc.x - c.x, oc.y - c.y);
-      if (d < bestDist) {
-        bestDist = d;
-        best = static_cast<int>(k);
-        rowMatch = onRow;
-      }
-    }
-    if (best < 0) continue;
-    const Window& o = res.detections[static_cast<std::size_t>(best)];
-    Window w;
-    w.quad = t.quad;
-    w.node = i;
-    w.lattice = o.lattice;
-    w.row = o.row;
-    w.col = o.col;
-    if (rowMatch)
-      w.col = o.col + (c.x > 0.5 * (o.quad[0].x + o.quad[2].x) ? 1 : 0);  // beside it on its row
-    else
-      w.row = o.row + (c.y > 0.5 * (o.quad[0].y + o.quad[2].y) ? 1 : 0);
-    joined.emplace_back(o.lattice, w);
-    taken.push_back(b);
-  }
-  for (auto& [li, w] : joined) {
-    auto& nodes = res.lattices[static_cast<std::size_t>(li)].nodes;
-    nodes.insert(std::upper_bound(nodes.begin(), nodes.end(), w.node), w.node);
-    if (li == 0) res.windows.push_back(w);
-    res.detections.push_back(w);
-  }
-}
-
-static void solveResiduals(LatticeResult& res, TokenKind kind, const cv::Mat& image, const LatticeOptions& options,
-                           const JobContext& ctx) {
-  solveResidualLattices(res, kind, image, options, ctx);
-  attachToRows(res, options);
-}
-
-static void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::Mat& image,
-                                  const LatticeOptions& options, const JobContext& ctx) {
-  for (int round = 0; round < options.residual_rounds; ++round) {
-    std::vector<char> used(static_cast<std::size_t>(res.graph.size()), 0);
-    for (const auto& l : res.lattices)
-      for (int v : l.nodes) used[static_cast<std::size_t>(v)] = 1;
-    std::vector<cv::Rect2d> taken;
-    for (const auto& w : res.detections) taken.push_back(quadBox(w.quad));
-    std::vector<Token> rest;
-    std::vector<int> ids;
-    for (int i = 0; i < res.tokens && i < res.graph.size(); ++i) {
-      if (used[static_cast<std::size_t>(i)]) continue;
-      const cv::Rect2d b = quadBox(res.graph.tokens[static_cast<std::size_t>(i)].quad);
-      if (overlapsAny(b, taken)) continue;
-      rest.push_back(res.graph.tokens[static_cast<std::size_t>(i)]);
-      ids.push_back(i);
-    }
-    if (static_cast<int>(rest.size()) < options.min_lattice_nodes) return;
-    ctx.throwIfCancelled();
-    const LatticeResult sub = solveLattice(std::move(rest), kind, image, options, {}, ctx.sub(0.0, 1.0));
-    res.timings_ms.graph += sub.timings_ms.graph;
-    res.timings_ms.mcmc += sub.timings_ms.mcmc;
-    if (sub.lattices.empty()) return;
-    const int offset = static_cast<int>(res.lattices.size());
-    for (const auto& l : sub.lattices) {
-      Lattice m;
-      m.score = l.score;
-      for (int v : l.nodes) m.nodes.push_back(ids[static_cast<std::size_t>(v)]);
-      std::sort(m.nodes.begin(), m.nodes.end());
-      res.lattices.push_back(std::move(m));
-    }
-    std::vector<char> inLattice(static_cast<std::size_t>(sub.graph.size()), 0);
-    for (const auto& l : sub.lattices)
-      for (int v : l.nodes) inLattice[static_cast<std::size_t>(v)] = 1;
-    for (const auto& e : sub.edges)
-      if (inLattice[static_cast<std::size_t>(e.from)] && inLattice[static_cast<std::size_t>(e.to)])
-        res.edges.push_back({ids[static_cast<std::size_t>(e.from)], ids[static_cast<std::size_t>(e.to)], e.dir});
-    for (Window w : sub.detections) {
-      const cv::Rect2d b = quadBox(w.quad);
-      if (overlapsAny(b, taken)) continue;
-      if (w.node >= 0) w.node = ids[static_cast<std::size_t>(w.node)];
-      w.lattice += offset;
-      res.detections.push_back(w);
-      taken.push_back(b);
-    }
-    if (res.windows.empty() && !res.detections.empty()) {
-      // The first solve found no lattice: the best lattice is the first residual one.
-      for (const auto& w : res.detections)
-        if (w.lattice == 0) res.windows.push_back(w);
-      res.message.clear();
-    }
-  }
-}
 
 LatticeResult solveLattice(std::vector<Token> tokens, TokenKind kind, const cv::Mat& image,
                            const LatticeOptions& options, const LatticeConstraints& constraints,
@@ -860,9 +487,17 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
                                   std::to_string(image.rows) + " pixels; lattice discovery needs at least " +
                                   std::to_string(options.min_image_side) + "x" +
                                   std::to_string(options.min_image_side));
+  // "Like this one" (LatticeOptions::like_default_model): the NCC patch with a window model.
+  std::shared_ptr<const WindowModel> likeModel;
+  bool like = false;
+  if (options.tokenizer == TokenizerKind::Ncc && options.ncc.patch.area() > 0) {
+    likeModel = options.window_model;
+    if (!likeModel && !options.heatmap && options.like_default_model) likeModel = detail::installedWindowModel();
+    like = likeModel || options.heatmap;
+  }
   // Very large images are processed downscaled; every coordinate is mapped back at the end.
   // The learned evidence works at a scale picked from the image (learned_solve_side).
-  const bool learned = options.tokenizer == TokenizerKind::Learned;
+  const bool learned = options.tokenizer == TokenizerKind::Learned || like;
   const double scale = learned ? static_cast<double>(options.learned_solve_side) / std::max(image.cols, image.rows)
                                : std::min(1.0, static_cast<double>(options.max_image_side) /
                                                    std::max(image.cols, image.rows));
@@ -885,8 +520,12 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
   const JobContext tokCtx = ctx.sub(0.0, 0.4);
   LatticeOptions o = options;
   double evidenceMs = 0;
-  if (options.window_model && !options.heatmap) {
+  if (likeModel && !options.heatmap) {
     // The model's heatmap: tokens of the learned tokenizer, the unary of any tokenizer.
+    ctx.setStage("window evidence");
+    o.heatmap = std::make_shared<WindowHeatmap>(likeModel->heatmap(work, options.evidence, tokCtx));
+    evidenceMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  } else if (options.window_model && !options.heatmap) {
     ctx.setStage("window evidence");
     o.heatmap = std::make_shared<WindowHeatmap>(options.window_model->heatmap(work, options.evidence, tokCtx));
     evidenceMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -908,16 +547,39 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
     case TokenizerKind::Mser: tokens = mserTokens(work, options.mser, tokCtx); break;
     case TokenizerKind::Ncc: {
       NccTokenizerOptions no = options.ncc;  // the patch is given in image coordinates
-      if (scale < 1.0)
+      if (scale < 1.0 || like)
         no.patch = cv::Rect(cvRound(no.patch.x * scale), cvRound(no.patch.y * scale),
                             std::max(1, cvRound(no.patch.width * scale)), std::max(1, cvRound(no.patch.height * scale)));
+      if (like) {
+        no.patch &= cv::Rect(0, 0, work.cols, work.rows);
+        const double heat = detail::patchHeat(*o.heatmap, cv::Rect2d(no.patch), options.evidence.shrink);
+        if (heat < options.like_min_patch_heat) {
+          // The model does not see the drawn box as a window (a dot, an ornament, a texture of
+          // the thesis's §5.4 examples): the NCC tokens alone, at the image's own scale.
+          ctx.info("the window model does not see the patch as a window (heat " + std::to_string(heat) +
+                   "): NCC tokens alone (§5.4)");
+          LatticeOptions thesis = options;
+          thesis.window_model.reset();
+          thesis.heatmap.reset();
+          thesis.like_default_model = false;
+          return discoverLattice(image, thesis, constraints, ctx);
+        }
+        tokens = detail::likeTokens(work, no, *o.heatmap, options, tokCtx);
+        kind = TokenKind::Quad;
+        o.model.gamma = options.evidence.gamma;
+        o.model.beta = options.evidence.beta;
+        break;
+      }
       tokens = nccTokens(work, no, tokCtx);
       break;
     }
   }
   const double tokMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   LatticeResult res = solveLattice(std::move(tokens), kind, work, o, c, ctx.sub(0.4, learned ? 0.8 : 1.0));
-  if (learned) solveResiduals(res, kind, work, o, ctx.sub(0.8, 1.0));
+  if (learned) detail::solveResiduals(res, kind, work, o, ctx.sub(0.8, 1.0));
+  if (options.tokenizer == TokenizerKind::Learned && c.empty())
+    for (int round = 0; round < options.bootstrap_rounds; ++round)
+      if (!detail::bootstrapLike(res, work, o, ctx.sub(0.9, 1.0))) break;
   res.timings_ms.tokens = tokMs;
   res.timings_ms.evidence = evidenceMs;
   res.image_size = image.size();

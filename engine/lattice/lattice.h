@@ -82,6 +82,22 @@ struct LatticeOptions {
   // lattice as one of its windows: the grid explains it even where the MAP found no link (a bay
   // pair's second window, a window beside a pilaster). Learned tokenizer only; 1 = off.
   double attach_min_heat = 0.6;
+  // "Find windows like this one" (§5.4 with the learned evidence; TokenizerKind::Ncc with a
+  // patch): when a window model is at hand (window_model or heatmap, else — with
+  // like_default_model — the installed one, findWindowModel, loaded once per process) and
+  // the model sees the drawn box as a window (mean heat in its shrunk box at least
+  // like_min_patch_heat), the tokens are the drawn window, the NCC peaks of the patch and the
+  // model's window hypotheses of the patch's size (within x like_size_ratio in width and
+  // height), one quad token per place; they are solved like the learned tokenizer's (the
+  // heat as unary, residual rounds, row attachment, learned_solve_side). Otherwise the
+  // thesis's §5.4 point tokens alone.
+  bool like_default_model = true;
+  double like_min_patch_heat = 0.3;
+  double like_size_ratio = 1.6;
+  // Bootstrap (§5.4 by the engine itself): after the learned tokenizer's lattice, its best
+  // window is taken as the drawn window of a "like" solve; the windows that solve finds and the
+  // first did not (overlapping none of them) are appended as further lattices. 0 = off.
+  int bootstrap_rounds = 0;
   void Check() const;
 };
 

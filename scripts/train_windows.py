@@ -201,7 +201,8 @@ def load_onnx_init(net, path):
             mod.bias[:b.shape[0]] = b
 
 
-def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0, init=None, lr=2e-3):
+def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0, init=None, lr=2e-3,
+              extent_weight=EXTENT_WEIGHT):
     torch.manual_seed(seed)
     rng = random.Random(seed)
     net = UNet(bn=init is None)
@@ -221,7 +222,7 @@ def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0, init=Non
         loss = F.binary_cross_entropy_with_logits(out[:, :1], mask)
         # extent: smooth L1 on log size inside the shrunk boxes (elsewhere undefined)
         ext = F.smooth_l1_loss(out[:, 1:], y[:, 1:], reduction="none") * mask
-        loss = loss + EXTENT_WEIGHT * ext.sum() / (2 * mask.sum() + 1.0)
+        loss = loss + extent_weight * ext.sum() / (2 * mask.sum() + 1.0)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -262,6 +263,8 @@ def main():
                     help="fine-tune from exported models: a folder with windows_fold<k>.onnx (each fold from its "
                          "own, so no held-out image leaks) and windows.onnx or windows_fold1.onnx for --final")
     ap.add_argument("--lr", type=float, default=2e-3, help="max LR of the one-cycle schedule")
+    ap.add_argument("--extent-weight", type=float, default=EXTENT_WEIGHT,
+                    help="weight of the extent (log box size) loss against the heat BCE")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)  # Debian's torch starts with 1 thread
     os.makedirs(args.out, exist_ok=True)
@@ -284,7 +287,7 @@ def main():
         path = os.path.join(args.out, f"windows_fold{k}.onnx")
         init = os.path.join(args.init, f"windows_fold{k}.onnx") if args.init else None
         net, secs = train_one(train, args.steps, args.seed + k, log, f"fold {k}", path + ".partial", args.stop_at,
-                              init, args.lr)
+                              init, args.lr, args.extent_weight)
         total += secs
         export(net, path)
         print(f"fold {k}: trained on {len(train)} images in {secs:.0f}s", file=log, flush=True)
@@ -293,7 +296,8 @@ def main():
         if init and not os.path.exists(init):
             init = os.path.join(args.init, f"windows_fold{args.folds - 1}.onnx")
         net, secs = train_one(items, args.steps, args.seed + 100, log, "final",
-                              os.path.join(args.out, "windows.onnx.partial"), args.stop_at, init, args.lr)
+                              os.path.join(args.out, "windows.onnx.partial"), args.stop_at, init, args.lr,
+                              args.extent_weight)
         total += secs
         export(net, os.path.join(args.out, "windows.onnx"))
     print(f"total training wall time {total:.0f}s", file=log, flush=True)

@@ -34,6 +34,58 @@ int run(const std::string& args, std::string* err = nullptr) { return fl::clites
 double iou(const cv::Rect2d& a, const cv::Rect2d& b) { return fl::clitest::rectIou(a, b); }
 
 
+// One-to-one greedy matching at IoU 0.5 of lattice.json "windows" (all lattices) with the
+// sample's true windows: F1, and the number of true windows found in *tp.
+double sampleF1(const nlohmann::json& j, int* tpOut = nullptr) {
+  const nlohmann::json truth = readJson(kSample / "truth.json");
+  std::vector<cv::Rect2d> t;
+  for (const auto& w : truth["windows"]) t.push_back(boxOf(w["corners"]));
+  std::vector<char> used(t.size(), 0);
+  int tp = 0;
+  for (const auto& w : j["windows"]) {
+    const cv::Rect2d b = boxOf(w["quad"]);
+    for (std::size_t k = 0; k < t.size(); ++k)
+      if (!used[k] && iou(b, t[k]) >= 0.5) {
+        used[k] = 1;
+        ++tp;
+        break;
+      }
+  }
+  if (tpOut) *tpOut = tp;
+  const double p = j["windows"].empty() ? 0.0 : double(tp) / static_cast<double>(j["windows"].size());
+  const double r = double(tp) / static_cast<double>(t.size());
+  return p + r > 0 ? 2 * p * r / (p + r) : 0.0;
+}
+
+// --like x,y,w,h (§5.4 with the learned evidence): one true window of samples/facade as the drawn
+// window finds the others; --like with --patch or another tokenizer is a usage error.
+TEST(LatticeCli, LikeOneWindowFindsTheOthers) {
+  const nlohmann::json truth = readJson(kSample / "truth.json");
+  ASSERT_FALSE(truth["windows"].empty());
+  const cv::Rect2d b = boxOf(truth["windows"][truth["windows"].size() / 2]["corners"]);
+  const std::string like = std::to_string(cvRound(b.x)) + "," + std::to_string(cvRound(b.y)) + "," +
+                           std::to_string(cvRound(b.width)) + "," + std::to_string(cvRound(b.height));
+  const fs::path out = kWork / "like";
+  fs::remove_all(out);
+  std::string err;
+  ASSERT_EQ(run("lattice \"" + (kSample / "image.png").string() + "\" --seed 1 --like " + like + " --out \"" +
+                out.string() + "\"", &err),
+            0)
+      << err;
+  const nlohmann::json j = readJson(out / "lattice.json");
+  EXPECT_EQ(j["evidence"]["tokenizer"], "ncc");
+  int tp = 0;
+  const double f1 = sampleF1(j, &tp);
+  std::printf("samples/facade --like %s: %zu windows, %d true, F1 %.3f\n", like.c_str(), j["windows"].size(), tp, f1);
+  EXPECT_GE(f1, 0.8);
+  EXPECT_EQ(run("lattice \"" + (kSample / "image.png").string() + "\" --like " + like + " --patch " + like +
+                " --out \"" + (kWork / "like_bad").string() + "\""),
+            2);
+  EXPECT_EQ(run("lattice \"" + (kSample / "image.png").string() + "\" --like " + like +
+                " --tokenizer rectangles --out \"" + (kWork / "like_bad").string() + "\""),
+            2);
+}
+
 TEST(LatticeCli, LearnedEvidenceFindsTheSampleFacadeWindows) {
   const fs::path out = kWork / "sample";
   fs::remove_all(out);

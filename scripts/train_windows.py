@@ -31,7 +31,7 @@ fold fine-tuned again from its own second-pass model, a full 600-step schedule:
   for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
       --out resources/models --folds 2 --steps 600 --seed 17 --threads 1 --only-fold $f \
       --init SECOND_PASS --lr 5e-4 --extent-weight 1.5; done
-and the shipped default windows.onnx is a copy of windows_fold0.onnx (resources/models/README.md).
+and the shipped default windows.onnx is a copy of windows_fold1.onnx (resources/models/README.md).
 """
 import argparse
 import csv

@@ -27,6 +27,7 @@
 #include "engine/core/error.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
+#include "ui/documents/facade_lattice_ops.h"
 #include "ui/tools/semantics_tools.h"
 
 namespace fl::ui {
@@ -88,6 +89,23 @@ QString scrubSummary(const FacadeSemantics& s) {
       .arg(s.replaced_tiles)
       .arg(repainted)
       .arg(100.0 * s.outlier_fraction, 0, 'f', 1);
+}
+
+QString latticeCountText(const FacadeLattice& l, int lattice, const std::vector<int>& windows) {
+  if (lattice < 0 || lattice >= static_cast<int>(l.lattices.size()) || lattice >= static_cast<int>(windows.size()))
+    return QCoreApplication::translate("fl::ui::FacadePanel", "no lattice");
+  // A lattice's nodes are not all windows: a pane reached through another path, or a quad of
+  // less than half / more than twice the median size, is no window of its own (latticeWindows).
+  // Windows are what the user counts; the nodes stay in brackets where they differ.
+  const int n = static_cast<int>(l.lattices[static_cast<std::size_t>(lattice)].nodes.size());
+  const int w = windows[static_cast<std::size_t>(lattice)];
+  QString text = QCoreApplication::translate("fl::ui::FacadePanel", "#%1: %2 windows").arg(lattice + 1).arg(w);
+  if (n != w) text += QCoreApplication::translate("fl::ui::FacadePanel", " (of %1 nodes)").arg(n);
+  return text;
+}
+
+QString latticeCountText(const FacadeLattice& l) {
+  return latticeCountText(l, l.selected, windowsPerLattice(l));
 }
 
 FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions, QWidget* parent)
@@ -365,10 +383,10 @@ void FacadePanel::updateLattice() {
   const FacadeLattice& l = doc_->lattice();
   loading_ = true;
   lattices_->clear();
+  const std::vector<int> windows = windowsPerLattice(l);
   for (std::size_t i = 0; i < l.lattices.size(); ++i)
-    lattices_->addItem(tr("#%1 — %2 nodes, alignment %3")
-                           .arg(i + 1)
-                           .arg(l.lattices[i].nodes.size())
+    lattices_->addItem(tr("%1, alignment %2")
+                           .arg(latticeCountText(l, static_cast<int>(i), windows))
                            .arg(l.lattices[i].score, 0, 'f', 2));
   if (!l.lattices.empty()) lattices_->setCurrentRow(l.selected);
   loading_ = false;
@@ -482,11 +500,11 @@ void FacadePanel::updateInfo() {
   }
   const FacadeLattice& l = doc_->lattice();
   if (!l.empty()) {
-    text += tr("<br>%1 tokens, %2 edges, %3 lattices, %4 windows")
+    text += tr("<br>%1 tokens, %2 edges, %3 lattices; shown %4")
                 .arg(l.base_tokens.size())
                 .arg(l.edges.size())
                 .arg(l.lattices.size())
-                .arg(l.windows.size());
+                .arg(latticeCountText(l));
     if (l.iterations > 0)
       text += tr("<br>MCMC %1 it., acceptance %2 %, log p %3<br>tokens %4 ms · graph %5 ms · MCMC %6 ms")
                   .arg(l.iterations)

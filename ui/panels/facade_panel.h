@@ -23,6 +23,7 @@ class QVBoxLayout;
 namespace fl::ui {
 
 class FacadeDocument;
+struct FacadeLattice;
 struct FacadeSemantics;
 class WallBrushTool;
 
@@ -89,5 +90,11 @@ class FacadePanel : public QWidget {
 // The Scrub result in one line (panel and log): tiles replaced whole and outlier pixels
 // repainted, since either changes the image.
 QString scrubSummary(const FacadeSemantics& s);
+
+// One lattice's count in the one wording of the lattice list, the info text and the log:
+// "#1: 50 windows (of 60 nodes)" (the nodes only where they differ). `windows`: windowsPerLattice.
+QString latticeCountText(const FacadeLattice& l, int lattice, const std::vector<int>& windows);
+// The selected lattice's.
+QString latticeCountText(const FacadeLattice& l);
 
 }  // namespace fl::ui

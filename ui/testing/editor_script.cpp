@@ -207,7 +207,8 @@ EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
   const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
                                                     "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
-                                                    "bricks, rectify, find (comma-separated)."),
+                                                    "bricks, rectify, find, like:X:Y:W:H (Find Windows Like This on that "
+                                                    "box, image pixels) (comma-separated)."),
                                      QStringLiteral("LIST"));
   const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
                                        QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
@@ -332,6 +333,15 @@ int EditorScript::run(QCoreApplication& app, MainWindow& window, QStringList inp
         o.lattice.mcmc.iterations = j.mid(8).toInt();
         facade->facadeDocument()->setOptions(o);
         runFacadeJob("re-solve", facade->resolve());
+      } else if (j.startsWith(QStringLiteral("like:"))) {
+        const QStringList v = j.mid(5).split(QLatin1Char(':'));
+        if (v.size() != 4) {
+          std::fprintf(stderr, "error: --facade-run: like:X:Y:W:H, not '%s'\n", qPrintable(j));
+          ok = false;
+          continue;
+        }
+        runFacadeJob("find windows like this",
+                     facade->findLike(QRectF(v[0].toDouble(), v[1].toDouble(), v[2].toDouble(), v[3].toDouble())));
       } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", facade->resolve());
       else if (j == QStringLiteral("complete")) runFacadeJob("complete", facade->completeLattice());
       else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", facade->segmentWall());

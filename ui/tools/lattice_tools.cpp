@@ -315,6 +315,29 @@ void AddNodeTool::rectangleDrawn(const QRectF& r) {
   doc_->setSelectedNode(id);
 }
 
+// --- LikeThisTool ----------------------------------------------------------------------------
+
+LikeThisTool::LikeThisTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)
+    : RectangleTool(QStringLiteral("likeThis"), tr("Windows Like This"), QStringLiteral("L"), doc, overlay, view,
+                    parent) {}
+
+QString LikeThisTool::statusTip() const {
+  return tr("Drag a box around one window: every window like it is found and added to the lattice (one undo step)");
+}
+
+void LikeThisTool::rectangleDrawn(const QRectF& r) {
+  if (r.width() < 4 || r.height() < 4) {  // a click, not a box
+    tellUser(tr("Windows Like This needs a drag: press on one corner of a window, drag to the opposite corner, "
+                "release"));
+    return;
+  }
+  if (!doc_->hasImage()) {
+    tellUser(tr("No facade image: open one first"));
+    return;
+  }
+  Q_EMIT windowDrawn(r);
+}
+
 // --- DeleteNodeTool --------------------------------------------------------------------------
 
 DeleteNodeTool::DeleteNodeTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent)

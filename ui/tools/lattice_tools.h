@@ -79,6 +79,23 @@ class AddNodeTool : public RectangleTool {
   void rectangleDrawn(const QRectF& r) override;
 };
 
+// "Find Windows Like This" (§5.4): drag a box around one window; the workspace finds every
+// window like it (NCC tokens of the box and their lattice) and adds them to the lattice as one
+// undo step. The tool only draws the box and hands it on (windowDrawn).
+class LikeThisTool : public RectangleTool {
+  Q_OBJECT
+
+ public:
+  LikeThisTool(FacadeDocument* doc, FacadeOverlay* overlay, ImageView* view, QObject* parent = nullptr);
+  QString statusTip() const override;
+
+ Q_SIGNALS:
+  void windowDrawn(const QRectF& box);
+
+ protected:
+  void rectangleDrawn(const QRectF& r) override;
+};
+
 class DeleteNodeTool : public FacadeTool {
   Q_OBJECT
 

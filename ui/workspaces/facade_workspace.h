@@ -4,26 +4,25 @@
 // Parse Windows, Re-parse, tokens toggle, exports) and the options panel. Every solver runs as
 // a job through the host's JobRunner and lands as one undo step.
 #include <memory>
-#include <mutex>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include <QHash>
 #include <QList>
 #include <QTimer>
 
-#include "engine/lattice/mcmc.h"
-#include "engine/lattice/model.h"
-#include "engine/lattice/token.h"
-
 #include "ui/workspaces/workspace.h"
 
 class QAction;
 class QActionGroup;
+class QRectF;
 class QToolBar;
 
 namespace fl::ui {
+
+namespace jobs {
+struct LiveFeed;
+struct GraphCache;
+}  // namespace jobs
 
 class FacadeDocument;
 class FacadeOverlay;
@@ -42,7 +41,8 @@ class FacadeWorkspace : public Workspace {
   FacadePanel* panel() const { return panel_; }
   ToolController* toolController() const { return tools_; }
   QToolBar* toolBar() const { return toolBar_; }
-  // Tools by id: "pan", "corner", "addEdge", "removeEdge", "addNode", "deleteNode", "split".
+  // Tools by id: "pan", "corner", "addEdge", "removeEdge", "addNode", "deleteNode", "likeThis",
+  // "split", "inferred", "wallBrush", "nccPatch", "rectify".
   void setTool(const QString& id);
   QString toolHint() const override;
   FacadeTool* tool(const QString& id) const;
@@ -54,6 +54,10 @@ class FacadeWorkspace : public Workspace {
 
   // Facade ▸ Find Windows: tokenize + solve the current image (a job). False if not started.
   bool findWindows();
+  // Facade ▸ Find Windows Like This (the "likeThis" tool's box, image pixels): the NCC tokens of
+  // the box and their lattice (§5.4), added to the current lattice as one undo step (the user's
+  // edits kept: facade_lattice_ops.h). False if not started.
+  bool findLike(const QRectF& box);
   // Facade ▸ Re-solve: MCMC again with the edits held fixed, warm-started from the current edges.
   bool resolve();
   // Facade ▸ Parse Windows (fresh) / Re-parse (around the current locks).
@@ -89,27 +93,9 @@ class FacadeWorkspace : public Workspace {
   void report(const QString& title, const QString& message);
   void pollLive();
 
-  // Re-solve's chain, written by the MCMC observer on the worker, read by a GUI timer.
-  struct LiveFeed {
-    std::mutex mutex;
-    std::vector<fl::lattice::EdgeRef> edges;
-    std::vector<double> trace;
-    int iteration = 0, iterations = 0, accepted = 0;
-    double log_posterior = 0, best_log_posterior = 0;
-    bool fresh = false;
-  };
-  std::shared_ptr<LiveFeed> feed_ = std::make_shared<LiveFeed>();
-
-  // Re-solve's cached lattice graph (interactive: re-solve <= 0.3 s): pair terms and E_scores of the
-  // discovery's tokens, built by the first re-solve and reused while the tokens, the image and
-  // the model options stay the same (engine LatticeSolver; edits are applied to a copy).
-  struct GraphCache {
-    std::mutex mutex;
-    std::shared_ptr<const fl::lattice::LatticeGraph> graph;
-    std::vector<fl::lattice::Token> tokens;
-    qint64 image_key = 0;
-  };
-  std::shared_ptr<GraphCache> graphCache_ = std::make_shared<GraphCache>();
+  // Re-solve's live chain and cached graph (facade_jobs.h), shared with its worker.
+  std::shared_ptr<jobs::LiveFeed> feed_;
+  std::shared_ptr<jobs::GraphCache> graphCache_;
   QTimer liveTimer_;
   int liveFrames_ = 0;
 

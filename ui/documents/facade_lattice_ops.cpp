@@ -74,6 +74,7 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
   const int oldTokens = static_cast<int>(cur.base_tokens.size());
   std::vector<int> target(found.nodes.size(), -1);
   std::vector<lat::Token> appended;
+  const std::vector<int> inLattice = cur.componentOf();
   for (int v : foundNodes) {
     const lat::Token& t = found.nodes[static_cast<std::size_t>(v)];
     int match = -1;
@@ -85,6 +86,20 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
       if (d < bestD) {
         bestD = d;
         match = k;
+      }
+    }
+    if (match < 0) {
+      // Overlapping a window of a current lattice without sitting on its centre: the same
+      // window seen another way (texels do not overlap, §5.1). The current node stays.
+      bestD = std::numeric_limits<double>::max();
+      for (int k = 0; k < cur.nodeCount(); ++k) {
+        const lat::Token& c = cur.nodes[static_cast<std::size_t>(k)];
+        if (inLattice[static_cast<std::size_t>(k)] < 0 || !lat::quadsOverlap(t, c)) continue;
+        const double d = cv::norm(t.center - c.center);
+        if (d < bestD) {
+          bestD = d;
+          match = k;
+        }
       }
     }
     if (match >= 0 && cur.isDeleted(match)) {

@@ -24,7 +24,8 @@ struct LatticeAddReport {
 
 // Adds the lattices of `found` (a fresh discovery on the same image) to `cur`, as one value:
 // - a found node on the same window as a current node (centres closer than a third of the
-//   smaller node's size) *is* that node; one on a node the user deleted stays deleted;
+//   smaller node's size), or overlapping a node of a current lattice, *is* that node; one on a
+//   node the user deleted stays deleted;
 // - the other found nodes are appended to the tokens (added nodes keep their place after the
 //   tokens: every id in the constraints and edges is renumbered);
 // - a found edge is added where neither end already has a link in its direction and the user

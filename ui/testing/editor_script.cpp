@@ -26,6 +26,7 @@
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
+#include "ui/workspaces/stage1_replay_player.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui::testing {
@@ -172,6 +173,11 @@ EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
   const QCommandLineOption compare(QStringLiteral("compare"),
                                    QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
                                    QStringLiteral("F"));
+  const QCommandLineOption replayAt(QStringLiteral("replay-at"),
+                                    QStringLiteral("For --screenshot after --run-clean: start Sequence ▸ Replay Stage 1 "
+                                                   "and grab it when F in [0,1] of its patches are shown."),
+                                    QStringLiteral("F"));
+  parser_.addOption(replayAt);
   const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
                                   QStringLiteral("For --screenshot: grab only the widget with this object name "
                                                  "(e.g. sequenceOptionsContent), at its full size."),
@@ -383,6 +389,24 @@ int EditorScript::run(QCoreApplication& app, MainWindow& window, QStringList inp
     if (!c) ok = false;
   }
   if (ok && isSet(QStringLiteral("compare"))) window.sequenceWorkspace()->setCompare(true, value(QStringLiteral("compare")).toDouble());
+  if (ok && isSet(QStringLiteral("replay-at"))) {
+    // The replay as the user sees it: the action, then its timer, until the fraction is shown.
+    SequenceWorkspace* seq = window.sequenceWorkspace();
+    seq->action(QStringLiteral("replayStage1"))->trigger();
+    Stage1ReplayPlayer* player = seq->stage1Replay();
+    const double at = std::clamp(value(QStringLiteral("replay-at")).toDouble(), 0.0, 1.0);
+    QElapsedTimer t;
+    t.start();
+    while (player->isRunning() && player->step() < at * player->steps() && t.elapsed() < 30000)
+      QApplication::processEvents(QEventLoop::AllEvents, 20);
+    if (player->steps() == 0) {
+      std::fprintf(stderr, "error: --replay-at: nothing to replay (%s)\n", qPrintable(window.lastError()));
+      ok = false;
+    } else {
+      player->pause();
+      std::fprintf(stderr, "replay: %d of %d Stage 1 patches shown\n", player->step(), player->steps());
+    }
+  }
   if (auto* aerial = qobject_cast<AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
     // Aerial jobs one after the other, each to completion (the pictures of the story).
     const auto runAerial = [&](const char* what, bool started) {

@@ -1,4 +1,5 @@
 #include "ui/workspaces/sequence_workspace.h"
+#include "ui/workspaces/stage1_replay_player.h"
 
 #include <cmath>
 #include <filesystem>
@@ -133,6 +134,7 @@ SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
   layout->addWidget(view_, 1);
   layout->addWidget(filmstrip_);
   brush_ = new MaskBrushTool(view_, doc, this);
+  replay_ = new Stage1ReplayPlayer(doc, this);
   createActions();
   setOptionsWidget(createOptionsWidget());
   // A new mosaic is larger than a frame: show all of it.
@@ -213,6 +215,32 @@ void SequenceWorkspace::createActions() {
   compare->setCheckable(true);
   connect(compare, &QAction::toggled, this, [this](bool) { updateCompare(); });
 
+  // Stage 1 is often over before one can watch it: replay it after the job, patch by patch.
+  QAction* replay = make(QStringLiteral("replayStage1"), tr("&Replay Stage 1"), {});
+  replay->setCheckable(true);
+  replay->setStatusTip(tr("Replay the last Clean's Stage 1: the source-frame map building up patch by patch over "
+                          "the median (the order is approximate: from Ω's edge inward); again to stop"));
+  connect(replay, &QAction::triggered, this, [this](bool on) {
+    if (!on) {
+      replay_->stop();
+      return;
+    }
+    QString why;
+    if (!replay_->start(&why)) {
+      action(QStringLiteral("replayStage1"))->setChecked(false);
+      if (host()) host()->reportError(tr("Replay Stage 1"), why);
+    }
+  });
+  connect(replay_, &Stage1ReplayPlayer::stepped, this, [this](int step, int steps) {
+    counts_->setText(tr("Replay: %1 of %2 Stage 1 patches").arg(step).arg(steps));
+    counts_->show();
+  });
+  // Checked while the replay's layer is shown (also after its last frame, until stopped).
+  connect(seq_, &Document::layersChanged, this, [this]() {
+    const bool shown = seq_->layer(QString::fromLatin1(Stage1ReplayPlayer::kLayerKey)) != nullptr;
+    if (action(QStringLiteral("replayStage1"))->isChecked() != shown) action(QStringLiteral("replayStage1"))->setChecked(shown);
+  });
+
   QAction* exp = make(QStringLiteral("exportClean"), tr("Export Clean &Mosaic…"),
                       QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_E));
   // "Mosaic", not "Texture": File also holds the Facade workspace's Export Clean Texture… (the
@@ -266,6 +294,12 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   counts_->setWordWrap(true);
   counts_->hide();
   cl->addWidget(counts_);
+  auto* replayButton = new QToolButton(cleanBox);
+  replayButton->setObjectName(QStringLiteral("replayStage1Button"));
+  replayButton->setDefaultAction(action(QStringLiteral("replayStage1")));
+  replayButton->setToolButtonStyle(Qt::ToolButtonTextOnly);
+  replayButton->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  cl->addWidget(replayButton);
   layout->addWidget(cleanBox);
 
   auto* maskBox = new QGroupBox(tr("Ω target region"), content);
@@ -370,6 +404,7 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
   sequence->addAction(action(QStringLiteral("maskBrush")));
   sequence->addAction(action(QStringLiteral("resetMask")));
   sequence->addAction(action(QStringLiteral("compare")));
+  sequence->addAction(action(QStringLiteral("replayStage1")));
   sequence->addSeparator();
   sequence->addAction(action(QStringLiteral("exportClean")));
   // File ▸ Export: every export of every workspace in one place.
@@ -445,6 +480,8 @@ void SequenceWorkspace::updateActions() {
   if (!canPaint && brush_->isActive() && !locked) brush_->setActive(false);
   action(QStringLiteral("resetMask"))->setEnabled(!locked && seq_->hasMaskEdit());
   action(QStringLiteral("compare"))->setEnabled(seq_->clean() != nullptr);
+  action(QStringLiteral("replayStage1"))->setEnabled(!locked && seq_->clean() != nullptr);
+  if (locked) replay_->stop();
   action(QStringLiteral("exportClean"))->setEnabled(runner && !busy && seq_->clean() != nullptr);
 }
 

@@ -29,6 +29,7 @@ class MadHistogram;
 class MaskBrushTool;
 class MosaicOptionsPanel;
 class SequenceDocument;
+class Stage1ReplayPlayer;
 
 class SequenceWorkspace : public Workspace {
   Q_OBJECT
@@ -41,6 +42,8 @@ class SequenceWorkspace : public Workspace {
   SequenceDocument* sequence() const { return seq_; }
   CleanOptionsPanel* cleanPanel() const { return cleanPanel_; }
   MaskBrushTool* maskBrush() const { return brush_; }
+  // Sequence ▸ Replay Stage 1 (action "replayStage1").
+  Stage1ReplayPlayer* stage1Replay() const { return replay_; }
   QSpinBox* brushRadius() const { return radius_; }
   QSlider* compareSlider() const { return compareSlider_; }
   QLabel* cleanStatus() const { return status_; }
@@ -51,7 +54,7 @@ class SequenceWorkspace : public Workspace {
   // Where the next Clean starts: registration | mask | stage1 | stage2 (item data); the later
   // stages are enabled once a run left its cache (SequenceDocument::cleanCache).
   QComboBox* rerunFrom() const { return rerunFrom_; }
-  // "clean", "maskBrush", "resetMask", "compare", "exportClean".
+  // "clean", "maskBrush", "resetMask", "compare", "replayStage1", "exportClean".
   QAction* action(const QString& name) const { return actions_.value(name); }
 
   void addMenus(QMenuBar* bar) override;
@@ -86,6 +89,7 @@ class SequenceWorkspace : public Workspace {
   MosaicOptionsPanel* mosaicPanel_ = nullptr;
   CleanOptionsPanel* cleanPanel_ = nullptr;
   MaskBrushTool* brush_ = nullptr;
+  Stage1ReplayPlayer* replay_ = nullptr;
   QSpinBox* radius_ = nullptr;
   MadHistogram* histogram_ = nullptr;
   QButtonGroup* modeGroup_ = nullptr;

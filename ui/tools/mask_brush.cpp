@@ -17,45 +17,50 @@
 namespace fl::ui {
 
 MaskBrushTool::MaskBrushTool(ImageView* view, SequenceDocument* doc, QObject* parent)
-    : QObject(parent), view_(view), doc_(doc) {
-  view_->viewport()->installEventFilter(this);
-  view_->installEventFilter(this);
+    : AbstractTool(QStringLiteral("maskBrush"), tr("Ω Mask Brush"), QStringLiteral("Ctrl+B"), view, parent),
+      viewRef_(view),
+      doc_(doc) {
   connect(doc, &Document::lockedChanged, this, [this](bool locked) {
     if (locked && stroking_) end();  // a job starts: the stroke so far is one step
   });
 }
 
-MaskBrushTool::~MaskBrushTool() {
-  if (view_) {
-    view_->viewport()->removeEventFilter(this);
-    view_->removeEventFilter(this);
-  }
+// The controller holds the tool by QPointer: a brush that goes first leaves it with no tool.
+MaskBrushTool::~MaskBrushTool() = default;
+
+QString MaskBrushTool::statusTip() const {
+  return tr("Paint to add to Ω (left button) or erase (right button); [ and ] change the radius");
 }
 
 void MaskBrushTool::setActive(bool active) {
-  if (active_ == active) return;
-  if (!active && stroking_) end();
-  active_ = active;
-  if (active) {
-    dragModeBefore_ = view_->dragMode();
-    view_->setDragMode(QGraphicsView::NoDrag);
-    view_->viewport()->setCursor(Qt::CrossCursor);
-    if (!cursor_) {
-      cursor_ = new QGraphicsEllipseItem();
-      QPen pen(QColor(255, 255, 255, 220));
-      pen.setCosmetic(true);
-      pen.setWidthF(1.5);
-      cursor_->setPen(pen);
-      cursor_->setZValue(2e6);
-      cursor_->setVisible(false);
-      view_->scene()->addItem(cursor_);
-    }
-  } else {
-    view_->setDragMode(static_cast<QGraphicsView::DragMode>(dragModeBefore_));
-    view_->viewport()->unsetCursor();
-    if (cursor_) cursor_->setVisible(false);
+  if (active_ == active || !viewRef_) return;
+  ToolController* c = ToolController::of(viewRef_);
+  if (active)
+    c->setTool(this);
+  else if (c->tool() == this)
+    c->setTool(nullptr);
+}
+
+void MaskBrushTool::activate() {
+  active_ = true;
+  if (!cursor_) {
+    cursor_ = new QGraphicsEllipseItem();
+    QPen pen(QColor(255, 255, 255, 220));
+    pen.setCosmetic(true);
+    pen.setWidthF(1.5);
+    cursor_->setPen(pen);
+    cursor_->setZValue(2e6);
+    cursor_->setVisible(false);
+    viewRef_->scene()->addItem(cursor_);
   }
-  Q_EMIT activeChanged(active_);
+  Q_EMIT activeChanged(true);
+}
+
+void MaskBrushTool::deactivate() {
+  if (stroking_) end();
+  active_ = false;
+  if (cursor_) cursor_->setVisible(false);
+  Q_EMIT activeChanged(false);
 }
 
 void MaskBrushTool::setRadius(int radius) {
@@ -78,43 +83,45 @@ void MaskBrushTool::updateCursor(const QPointF& p) {
   cursor_->setVisible(active_);
 }
 
-bool MaskBrushTool::eventFilter(QObject* watched, QEvent* event) {
-  if (!active_ || !doc_ || !view_) return QObject::eventFilter(watched, event);
-  if (watched == view_ && event->type() == QEvent::KeyPress) {
-    auto* k = static_cast<QKeyEvent*>(event);
-    if (k->key() == Qt::Key_BracketLeft || k->key() == Qt::Key_BracketRight) {
-      const int step = std::max(1, radius_ / 5);
-      setRadius(radius_ + (k->key() == Qt::Key_BracketRight ? step : -step));
-      return true;
-    }
-    return false;
+bool MaskBrushTool::key(QKeyEvent* k) {
+  if (!doc_) return false;
+  if (k->key() == Qt::Key_BracketLeft || k->key() == Qt::Key_BracketRight) {
+    const int step = std::max(1, radius_ / 5);
+    setRadius(radius_ + (k->key() == Qt::Key_BracketRight ? step : -step));
+    return true;
   }
-  if (watched != view_->viewport()) return QObject::eventFilter(watched, event);
-  switch (event->type()) {
-    case QEvent::MouseButtonPress: {
-      auto* m = static_cast<QMouseEvent*>(event);
-      if (m->button() != Qt::LeftButton && m->button() != Qt::RightButton) return false;
-      const bool other = m->button() == Qt::RightButton;
-      const bool erase = (mode_ == Mode::Erase) != other;
-      begin(view_->mapToScene(m->position().toPoint()), erase);
-      return true;  // no panning, no context menu
-    }
-    case QEvent::MouseMove: {
-      auto* m = static_cast<QMouseEvent*>(event);
-      const QPointF p = view_->mapToScene(m->position().toPoint());
-      updateCursor(p);
-      if (stroking_) extend(p);
-      return false;  // the view still reports the cursor position
-    }
-    case QEvent::MouseButtonRelease:
-      if (stroking_) end();
-      return true;
-    case QEvent::Leave:
-      if (cursor_) cursor_->setVisible(false);
-      return false;
-    default:
-      return false;
-  }
+  return false;
+}
+
+bool MaskBrushTool::press(const ToolEvent& e) {
+  if (!doc_) return false;
+  if (e.button != Qt::LeftButton && e.button != Qt::RightButton) return false;
+  const bool other = e.button == Qt::RightButton;
+  begin(e.scene, (mode_ == Mode::Erase) != other);
+  return true;  // no panning, no context menu
+}
+
+bool MaskBrushTool::move(const ToolEvent& e) {
+  if (!doc_) return false;
+  updateCursor(e.scene);
+  if (stroking_) extend(e.scene);
+  return false;  // the view still reports the cursor position
+}
+
+bool MaskBrushTool::release(const ToolEvent& e) {
+  (void)e;
+  if (!doc_) return false;
+  if (stroking_) end();
+  return true;
+}
+
+bool MaskBrushTool::doubleClick(const ToolEvent& e) {
+  (void)e;
+  return false;  // the press before it started the dab; the view may use the double-click
+}
+
+void MaskBrushTool::leave() {
+  if (cursor_) cursor_->setVisible(false);
 }
 
 bool MaskBrushTool::begin(const QPointF& p, bool erase) {

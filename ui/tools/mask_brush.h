@@ -1,15 +1,15 @@
 #pragma once
 // The mask brush (Sequence workspace): paints into / erases from the target region Ω over the
-// mosaic. A small state machine fed by the view's mouse events (Tiled's tool model): press
+// mosaic. An AbstractTool fed by the view's ToolController (ui/tools/tool.h): press
 // starts a stroke, moves paint round dabs joined by thick lines, release ends it as ONE
 // MaskStrokeCommand (the painted rectangle before/after). The edit is shown live in the
 // "omega" layer. Left button paints in the current mode, right button in the other one;
 // [ and ] change the radius. Refuses to paint while the document is locked by a job.
-#include <QObject>
 #include <QPointer>
-
-#include "ui/views/image_view.h"
 #include <QPointF>
+
+#include "ui/tools/tool.h"
+#include "ui/views/image_view.h"
 
 #include <opencv2/core/mat.hpp>
 
@@ -20,7 +20,7 @@ namespace fl::ui {
 class ImageView;
 class SequenceDocument;
 
-class MaskBrushTool : public QObject {
+class MaskBrushTool : public AbstractTool {
   Q_OBJECT
 
  public:
@@ -29,6 +29,8 @@ class MaskBrushTool : public QObject {
   MaskBrushTool(ImageView* view, SequenceDocument* doc, QObject* parent = nullptr);
   ~MaskBrushTool() override;
 
+  QString statusTip() const override;
+  // On: the view's active tool (ToolController::of(view)); off: the view pans again.
   bool isActive() const { return active_; }
   int radius() const { return radius_; }
   Mode mode() const { return mode_; }
@@ -46,7 +48,14 @@ class MaskBrushTool : public QObject {
   void strokeFinished();
 
  protected:
-  bool eventFilter(QObject* watched, QEvent* event) override;
+  void activate() override;
+  void deactivate() override;
+  bool press(const ToolEvent& e) override;
+  bool move(const ToolEvent& e) override;
+  bool release(const ToolEvent& e) override;
+  bool doubleClick(const ToolEvent& e) override;
+  bool key(QKeyEvent* event) override;
+  void leave() override;
 
  private:
   bool begin(const QPointF& scenePos, bool erase);
@@ -54,7 +63,7 @@ class MaskBrushTool : public QObject {
   void end();
   void updateCursor(const QPointF& scenePos);
 
-  QPointer<ImageView> view_;  // a sibling: may die first when the workspace goes
+  QPointer<ImageView> viewRef_;  // a sibling: may die first when the workspace goes
   QPointer<SequenceDocument> doc_;
   QGraphicsEllipseItem* cursor_ = nullptr;
   bool active_ = false;
@@ -63,7 +72,6 @@ class MaskBrushTool : public QObject {
   bool createdEdit_ = false;
   int radius_ = 8;
   Mode mode_ = Mode::Add;
-  int dragModeBefore_ = 0;
   cv::Mat before_;  // the whole mask at the stroke's start (the rectangle is cut on release)
   cv::Rect dirty_;
   cv::Point last_;

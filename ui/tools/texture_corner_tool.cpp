@@ -17,7 +17,7 @@
 namespace fl::ui {
 
 TextureCornerTool::TextureCornerTool(ModelDocument* doc, ImageView* view, QObject* parent)
-    : QObject(parent), doc_(doc), view_(view) {
+    : AbstractTool(QStringLiteral("textureCorners"), tr("Texture Corners"), QString(), view, parent), doc_(doc) {
   QGraphicsScene* scene = view_->scene();
   outline_ = scene->addPolygon(QPolygonF(), QPen(QColor(255, 210, 0), 0));
   outline_->setZValue(1e6);
@@ -34,7 +34,7 @@ TextureCornerTool::TextureCornerTool(ModelDocument* doc, ImageView* view, QObjec
     l->setPos(8, -8);
     labels_[static_cast<std::size_t>(k)] = l;
   }
-  view_->viewport()->installEventFilter(this);
+  ToolController::of(view_)->setTool(this);
   connect(doc_, &ModelDocument::textureChanged, this, &TextureCornerTool::sync);
   connect(doc_, &ModelDocument::currentChanged, this, &TextureCornerTool::sync);
   connect(doc_, &ModelDocument::buildingsReset, this, &TextureCornerTool::sync);
@@ -74,41 +74,46 @@ int TextureCornerTool::hit(const QPointF& viewPos) const {
   return best;
 }
 
-bool TextureCornerTool::eventFilter(QObject* watched, QEvent* event) {
-  if (watched != view_->viewport() || !isActive() || doc_->isLocked()) return false;
-  switch (event->type()) {
-    case QEvent::MouseButtonPress: {
-      auto* e = static_cast<QMouseEvent*>(event);
-      if (e->button() != Qt::LeftButton) return false;
-      dragging_ = hit(e->position());
-      if (dragging_ < 0) return false;
-      ++dragSerial_;
-      return true;
-    }
-    case QEvent::MouseMove: {
-      auto* e = static_cast<QMouseEvent*>(event);
-      if (dragging_ < 0) {
-        view_->viewport()->setCursor(hit(e->position()) >= 0 ? Qt::CrossCursor : Qt::ArrowCursor);
-        return false;
-      }
-      const FacadeTextureSource* t = doc_->texture(doc_->currentBuilding(), doc_->currentFacade());
-      const cv::Mat& img = t->image(false);
-      QPointF p = view_->mapToScene(e->position().toPoint());
-      p.setX(std::clamp(p.x(), 0.0, static_cast<double>(img.cols)));
-      p.setY(std::clamp(p.y(), 0.0, static_cast<double>(img.rows)));
-      std::vector<cv::Point2d> c = t->effectiveCorners();
-      c[static_cast<std::size_t>(dragging_)] = {p.x(), p.y()};
-      doc_->undoStack()->push(new MoveTextureCornersCommand(doc_, doc_->currentBuilding(),
-                                                            doc_->currentFacade(), c, dragSerial_));
-      return true;
-    }
-    case QEvent::MouseButtonRelease:
-      if (dragging_ < 0) return false;
-      dragging_ = -1;
-      return true;
-    default:
-      return false;
+QString TextureCornerTool::statusTip() const {
+  return tr("Drag a corner handle (TL, TR, BR, BL) to place the facade's corners on the texture");
+}
+
+bool TextureCornerTool::press(const ToolEvent& e) {
+  if (!isActive() || doc_->isLocked() || e.button != Qt::LeftButton) return false;
+  dragging_ = hit(e.view);
+  if (dragging_ < 0) return false;
+  ++dragSerial_;
+  return true;
+}
+
+bool TextureCornerTool::doubleClick(const ToolEvent& e) {
+  (void)e;
+  return false;
+}
+
+bool TextureCornerTool::move(const ToolEvent& e) {
+  if (!isActive() || doc_->isLocked()) return false;
+  if (dragging_ < 0) {
+    view_->viewport()->setCursor(hit(e.view) >= 0 ? Qt::CrossCursor : Qt::ArrowCursor);
+    return false;
   }
+  const FacadeTextureSource* t = doc_->texture(doc_->currentBuilding(), doc_->currentFacade());
+  const cv::Mat& img = t->image(false);
+  QPointF p = e.scene;
+  p.setX(std::clamp(p.x(), 0.0, static_cast<double>(img.cols)));
+  p.setY(std::clamp(p.y(), 0.0, static_cast<double>(img.rows)));
+  std::vector<cv::Point2d> c = t->effectiveCorners();
+  c[static_cast<std::size_t>(dragging_)] = {p.x(), p.y()};
+  doc_->undoStack()->push(
+      new MoveTextureCornersCommand(doc_, doc_->currentBuilding(), doc_->currentFacade(), c, dragSerial_));
+  return true;
+}
+
+bool TextureCornerTool::release(const ToolEvent& e) {
+  (void)e;
+  if (!isActive() || doc_->isLocked() || dragging_ < 0) return false;
+  dragging_ = -1;
+  return true;
 }
 
 }  // namespace fl::ui

@@ -37,6 +37,8 @@
 #include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/aerial_panel.h"
+#include "ui/tools/footprint_tools.h"
+#include "ui/tools/tool.h"
 #include "ui/views/aerial_overlay.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
@@ -95,8 +97,14 @@ AerialWorkspace::AerialWorkspace(AerialDocument* doc, QWidget* parent)
   scroll->setWidget(panel_);
   setOptionsWidget(scroll);
   scroll->hide();
-  view_->viewport()->installEventFilter(this);
   view_->viewport()->setMouseTracking(true);
+  // The map's tools (footprint_tools.h): editing by default, drawing while Draw Footprint is on.
+  tools_ = ToolController::of(view_);
+  editTool_ = new FootprintEditTool(doc, overlay_, view_, this);
+  drawTool_ = new DrawFootprintTool(doc, overlay_, view_, this);
+  connect(editTool_, &FootprintEditTool::refused, this, &AerialWorkspace::error);
+  connect(drawTool_, &DrawFootprintTool::closeRequested, this, [this]() { finishDraft(); });
+  tools_->setTool(editTool_);
 
   for (auto sig : {&AerialDocument::footprintsChanged, &AerialDocument::roadsChanged,
                    &AerialDocument::planChanged, &AerialDocument::trackChanged,
@@ -706,18 +714,19 @@ void AerialWorkspace::updatePlayback() {
 
 void AerialWorkspace::setDrawing(bool on) {
   if (on && doc_->isLocked()) on = false;
-  drawing_ = on;
-  draft_.clear();
-  overlay_->setDraft({}, std::nullopt);
+  drawTool_->takeDraft();  // a new draft either way
+  tools_->setTool(on ? static_cast<AbstractTool*>(drawTool_) : editTool_);
   if (panel_->drawButton()->isChecked() != on) panel_->drawButton()->setChecked(on);
   if (drawAct_ && drawAct_->isChecked() != on) drawAct_->setChecked(on);
   view_->viewport()->setCursor(on ? Qt::CrossCursor : Qt::ArrowCursor);
 }
 
+bool AerialWorkspace::isDrawing() const { return tools_->tool() == drawTool_; }
+
+const std::vector<cv::Point2d>& AerialWorkspace::draftVertices() const { return drawTool_->draft(); }
+
 bool AerialWorkspace::finishDraft() {
-  fl::geom::Polygon poly = fl::geom::cleaned({draft_});
-  draft_.clear();
-  overlay_->setDraft({}, std::nullopt);
+  fl::geom::Polygon poly = fl::geom::cleaned({drawTool_->takeDraft()});
   if (doc_->isLocked()) {
     error(tr("Footprint not added"), tr("a job is running; draw the footprint again when it is done"));
     return false;
@@ -749,115 +758,8 @@ bool AerialWorkspace::finishDraft() {
 }
 
 void AerialWorkspace::addDraftVertex(const cv::Point2d& world) {
-  if (!drawing_) setDrawing(true);
-  if (draft_.size() >= 3 && cv::norm(world - draft_.front()) < 1e-9) {
-    finishDraft();
-    return;
-  }
-  draft_.push_back(world);
-  overlay_->setDraft(draft_, world);
-}
-
-int AerialWorkspace::vertexNear(const QPointF& viewPos) const {
-  const int sel = doc_->selectedBuilding();
-  if (sel < 0) return -1;
-  const auto& pts = doc_->buildings()[static_cast<std::size_t>(sel)].footprint.points;
-  for (int k = 0; k < static_cast<int>(pts.size()); ++k) {
-    const QPointF v = view_->mapFromScene(doc_->worldToScene(pts[static_cast<std::size_t>(k)]));
-    if (std::hypot(v.x() - viewPos.x(), v.y() - viewPos.y()) <= 7.0) return k;
-  }
-  return -1;
-}
-
-bool AerialWorkspace::eventFilter(QObject* watched, QEvent* event) {
-  if (watched != view_->viewport()) return Workspace::eventFilter(watched, event);
-  const auto type = event->type();
-  if (type != QEvent::MouseButtonPress && type != QEvent::MouseMove &&
-      type != QEvent::MouseButtonRelease && type != QEvent::MouseButtonDblClick)
-    return false;
-  auto* me = static_cast<QMouseEvent*>(event);
-  const QPointF pos = me->position();
-  const cv::Point2d world = doc_->sceneToWorld(view_->mapToScene(pos.toPoint()));
-  if (drawing_) {  // Draw Footprint tool: clicks are vertices (no panning, no selection)
-    const auto nearView = [&](const cv::Point2d& w, double tol) {
-      const QPointF v = view_->mapFromScene(doc_->worldToScene(w));
-      return std::hypot(v.x() - pos.x(), v.y() - pos.y()) <= tol;
-    };
-    if (type == QEvent::MouseMove) {
-      if (!draft_.empty()) overlay_->setDraft(draft_, world);
-      return false;
-    }
-    if (me->button() != Qt::LeftButton) return false;
-    if (type == QEvent::MouseButtonPress) {
-      pressPos_ = pos;
-      pressed_ = true;
-      return true;
-    }
-    if (type == QEvent::MouseButtonDblClick) {
-      // The double-clicked point is the last vertex (once: the click before may have added it).
-      pressed_ = false;
-      if (draft_.empty() || !nearView(draft_.back(), 2.0)) draft_.push_back(world);
-      if (draft_.size() >= 3)
-        finishDraft();
-      else
-        overlay_->setDraft(draft_, world);
-      return true;
-    }
-    if (!pressed_) return true;  // the release after a double-click
-    pressed_ = false;
-    if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) >= 4.0) return true;
-    if (draft_.size() >= 3 && nearView(draft_.front(), 7.0)) {
-      finishDraft();
-      return true;
-    }
-    if (draft_.empty() || !nearView(draft_.back(), 2.0)) draft_.push_back(world);
-    overlay_->setDraft(draft_, world);
-    return true;
-  }
-  const int sel = doc_->selectedBuilding();
-  if (type == QEvent::MouseButtonPress && me->button() == Qt::LeftButton) {
-    pressPos_ = pos;
-    pressed_ = true;
-    dragVertex_ = doc_->isLocked() ? -1 : vertexNear(pos);
-    if (dragVertex_ >= 0) {
-      dragFrom_ = doc_->buildings()[static_cast<std::size_t>(sel)].footprint.points
-                      [static_cast<std::size_t>(dragVertex_)];
-      overlay_->setDrag(sel, dragVertex_, dragFrom_);
-      return true;  // no panning while dragging a vertex
-    }
-    return false;
-  }
-  if (type == QEvent::MouseMove && dragVertex_ >= 0) {
-    overlay_->setDrag(sel, dragVertex_, world);
-    return true;
-  }
-  if (type == QEvent::MouseButtonRelease && me->button() == Qt::LeftButton && pressed_) {
-    pressed_ = false;
-    if (dragVertex_ >= 0) {
-      const int k = dragVertex_;
-      dragVertex_ = -1;
-      overlay_->setDrag(-1, -1, {});
-      if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) < 2.0) return true;
-      fl::geom::Polygon moved = doc_->buildings()[static_cast<std::size_t>(sel)].footprint;
-      moved.points[static_cast<std::size_t>(k)] = world;
-      if (!fl::geom::isSimple(moved)) {
-        error(tr("Footprint not changed"),
-              tr("moving vertex %1 of %2 there would make the footprint self-intersect")
-                  .arg(k)
-                  .arg(QString::fromStdString(doc_->buildings()[static_cast<std::size_t>(sel)].id)));
-        return true;
-      }
-      doc_->undoStack()->push(new MoveFootprintVertexCommand(doc_, sel, k, dragFrom_, world));
-      return true;
-    }
-    if (std::hypot(pos.x() - pressPos_.x(), pos.y() - pressPos_.y()) < 4.0) {
-      // A click (not a pan): select the footprint under the cursor (or none).
-      const double tol = 4.0 * doc_->metresPerPixel() / std::max(1e-9, view_->zoom());
-      doc_->selectBuilding(doc_->buildingAt(world, tol));
-    }
-    return false;
-  }
-  return false;
+  if (!isDrawing()) setDrawing(true);
+  drawTool_->addVertex(world);
 }
 
 }  // namespace fl::ui

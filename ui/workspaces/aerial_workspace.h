@@ -30,6 +30,9 @@ class AerialDocument;
 struct AerialPlan;
 class AerialOverlay;
 class AerialPanel;
+class DrawFootprintTool;
+class FootprintEditTool;
+class ToolController;
 
 class AerialWorkspace : public Workspace {
   Q_OBJECT
@@ -71,8 +74,8 @@ class AerialWorkspace : public Workspace {
   // first vertex or a double-click closes it. A simple polygon (engine isSimple) is added as
   // one undo step with the panel's height; a self-intersecting one is refused with a message.
   void setDrawing(bool on);
-  bool isDrawing() const { return drawing_; }
-  const std::vector<cv::Point2d>& draftVertices() const { return draft_; }
+  bool isDrawing() const;
+  const std::vector<cv::Point2d>& draftVertices() const;
   bool finishDraft();  // closes the current draft (false + message if refused)
   // Adds a vertex (map metres) to the draft as a click would: closes it when `world` is the
   // first vertex of a draft of ≥ 3 (the --screenshot flag and the mouse both use it).
@@ -98,9 +101,6 @@ class AerialWorkspace : public Workspace {
   // `metres` along the smoothed tour (a guard counts once the camera reaches it).
   std::vector<double> bucketsCoveredAt(double metres) const;
 
- protected:
-  bool eventFilter(QObject* watched, QEvent* event) override;
-
  private:
   struct ParticleFeed {
     std::mutex mutex;
@@ -118,7 +118,6 @@ class AerialWorkspace : public Workspace {
   // Per plan: each guard's arc length along the smoothed tour and its bucket deposits.
   void preparePlaybackGuards() const;
   void updateActions();
-  int vertexNear(const QPointF& viewPos) const;
   void playbackTick();
   void updatePlayback();  // marker + ray fan at playDist_, slider and read-out in step
 
@@ -135,15 +134,11 @@ class AerialWorkspace : public Workspace {
   QTimer playTimer_;
   double playDist_ = 0.0;
   bool syncingSlider_ = false;
-  bool drawing_ = false;
-  std::vector<cv::Point2d> draft_;
+  ToolController* tools_ = nullptr;
+  FootprintEditTool* editTool_ = nullptr;
+  DrawFootprintTool* drawTool_ = nullptr;
   QAction* drawAct_ = nullptr;
   bool tracing_ = false;
-  // Mouse: a click selects, a drag on a handle of the selected footprint moves that vertex.
-  QPointF pressPos_;
-  bool pressed_ = false;
-  int dragVertex_ = -1;
-  cv::Point2d dragFrom_;
   QAction *planAct_ = nullptr, *traceAct_ = nullptr, *exportPlanAct_ = nullptr,
           *exportTourAct_ = nullptr, *exportTrackAct_ = nullptr;
 };

@@ -65,7 +65,7 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
       graphCache_(std::make_shared<jobs::GraphCache>()),
       doc_(doc),
       overlay_(new FacadeOverlay(doc)),
-      tools_(new ToolController(view_, doc, this)),
+      tools_(ToolController::of(view_)),
       toolBar_(new QToolBar(this)),
       toolGroup_(new QActionGroup(this)) {
   view_->setPlaceholderText(
@@ -268,7 +268,7 @@ void FacadeWorkspace::setTool(const QString& id) {
 }
 
 QString FacadeWorkspace::toolHint() const {
-  const FacadeTool* t = tools_->tool();
+  const AbstractTool* t = tools_->tool();
   return t ? QStringLiteral("%1 (%2): %3").arg(t->name(), t->shortcut(), t->statusTip())
            : tr("Pan (H): drag to pan, wheel to zoom, F fits — choose a tool in the bar above the image");
 }

@@ -13,6 +13,10 @@
 //  - editorChapter6MatchesTheCliFacadeJob: the editor's Find Windows -> Segment Wall -> Complete
 //    and the engine's facade job (what `facadelab-cli facade` runs) on the same photo give the
 //    same windows, wall mask and inferred windows.
+//  - everyWorkspaceUsesOneToolModel: the Facade tools, the Ω brush, the 3D texture corners and
+//    the Aerial footprint tools are AbstractTools of their view's one ToolController.
+//  - aerialEvidenceSelectorSetsTheTracer: the Aerial panel's road evidence (the §3.2.2 bank or
+//    the learned net) is the tracer's option, one undo step, saved with the project.
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -20,6 +24,8 @@
 
 #include <QtTest>
 
+#include <QCheckBox>
+#include <QComboBox>
 #include <QListWidget>
 #include <QPlainTextEdit>
 #include <QUndoStack>
@@ -43,7 +49,14 @@
 #include "ui/documents/sequence_document.h"
 #include "ui/panels/clean_options_panel.h"
 #include "ui/panels/log_panel.h"
+#include "ui/documents/aerial_document.h"
+#include "ui/panels/aerial_panel.h"
+#include "ui/tools/footprint_tools.h"
+#include "ui/tools/mask_brush.h"
+#include "ui/tools/texture_corner_tool.h"
+#include "ui/workspaces/aerial_workspace.h"
 #include "ui/workspaces/facade_jobs.h"
+#include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/stage1_replay_player.h"
 
@@ -416,6 +429,79 @@ class WorkflowTest : public QObject {
     QVERIFY(wallIou >= 0.98);
     QCOMPARE(editorInferred.size(), cliInferred.size());
     QCOMPARE(matched(editorInferred, cliInferred), static_cast<int>(editorInferred.size()));
+  }
+
+  void everyWorkspaceUsesOneToolModel() {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
+    QVERIFY(w->waitForJobs(120000));
+    using fl::ui::ToolController;
+    // Facade: the chosen tool is the controller's; Pan is none.
+    auto* facade = facadeWs(*w);
+    w->setWorkspace(QStringLiteral("facade"));
+    QCOMPARE(facade->toolController(), ToolController::of(facade->view()));
+    chooseTool(facade, QStringLiteral("addNode"));
+    QVERIFY(ToolController::of(facade->view())->tool() == facade->tool(QStringLiteral("addNode")));
+    chooseTool(facade, QStringLiteral("pan"));
+    QVERIFY(!ToolController::of(facade->view())->tool());
+    QCOMPARE(facade->view()->dragMode(), QGraphicsView::ScrollHandDrag);
+    // Sequence: the Ω brush on is the view's tool (the view stops panning), off gives it back.
+    fl::ui::SequenceWorkspace* seq = w->sequenceWorkspace();
+    const auto dragBefore = seq->view()->dragMode();
+    seq->maskBrush()->setActive(true);
+    QVERIFY(ToolController::of(seq->view())->tool() == seq->maskBrush());
+    QCOMPARE(seq->view()->dragMode(), QGraphicsView::NoDrag);
+    seq->maskBrush()->setActive(false);
+    QVERIFY(!ToolController::of(seq->view())->tool());
+    QCOMPARE(seq->view()->dragMode(), dragBefore);
+    // 3D Model: the texture's corner handles, sharing the view (its hand drag stays).
+    auto* model = qobject_cast<fl::ui::ModelWorkspace*>(w->workspace(QStringLiteral("model")));
+    QVERIFY(model);
+    auto* corners = qobject_cast<fl::ui::TextureCornerTool*>(ToolController::of(model->view())->tool());
+    QVERIFY(corners);
+    QVERIFY(corners->sharesTheView());
+    // Aerial: editing by default, Draw Footprint while drawing; both through the controller.
+    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
+    QVERIFY(aerial);
+    QVERIFY(qobject_cast<fl::ui::FootprintEditTool*>(ToolController::of(aerial->view())->tool()));
+    aerial->setDrawing(true);
+    QVERIFY(qobject_cast<fl::ui::DrawFootprintTool*>(ToolController::of(aerial->view())->tool()));
+    QVERIFY(aerial->isDrawing());
+    aerial->setDrawing(false);
+    QVERIFY(qobject_cast<fl::ui::FootprintEditTool*>(ToolController::of(aerial->view())->tool()));
+    QVERIFY(!aerial->isDrawing());
+  }
+
+  void aerialEvidenceSelectorSetsTheTracer() {
+    auto w = makeWindow();
+    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
+    QVERIFY(w->waitForJobs(120000));
+    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
+    QVERIFY(aerial);
+    fl::ui::AerialDocument* doc = aerial->aerialDocument();
+    QComboBox* evidence = aerial->panel()->evidence();
+    QVERIFY(evidence);
+    QCOMPARE(evidence->count(), 2);
+    QCOMPARE(evidence->itemData(0).toString(), QStringLiteral("gabor"));
+    QCOMPARE(evidence->itemData(1).toString(), QStringLiteral("learned"));
+    QVERIFY(doc->tracerOptions().evidence == fl::aerial::RoadEvidence::Gabor);  // the thesis's default
+    auto* m1 = aerial->panel()->findChild<QCheckBox*>(QStringLiteral("aerialModelDark"));
+    QVERIFY(m1);
+    QVERIFY(m1->isEnabled());
+    const int undo = doc->undoStack()->count();
+    evidence->setCurrentIndex(1);  // the source tree ships resources/models/roads.onnx
+    QVERIFY(doc->tracerOptions().evidence == fl::aerial::RoadEvidence::Learned);
+    QCOMPARE(doc->undoStack()->count(), undo + 1);
+    QVERIFY(!m1->isEnabled());  // M1/M2 are the bank's road models
+    // Saved with the project and read back.
+    fl::io::Project project;
+    doc->writeTo(project);
+    fl::ui::AerialDocument reloaded;
+    reloaded.readFrom(project);
+    QVERIFY(reloaded.tracerOptions().evidence == fl::aerial::RoadEvidence::Learned);
+    doc->undoStack()->undo();
+    QVERIFY(doc->tracerOptions().evidence == fl::aerial::RoadEvidence::Gabor);
+    QCOMPARE(evidence->currentIndex(), 0);
   }
 
  private:

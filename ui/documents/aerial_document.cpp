@@ -67,6 +67,7 @@ aer::PlanOptions planOptionsFromJson(const json& j) {
 json tracerOptionsJson(const aer::TracerOptions& o) {
   return {{"particles", o.particles},
           {"dynamics", o.dynamics == aer::Dynamics::Gps ? "gps" : "texture"},
+          {"evidence", o.evidence == aer::RoadEvidence::Learned ? "learned" : "gabor"},
           {"model_dark", o.model_dark},
           {"model_bright", o.model_bright},
           {"road_width_m", o.road_width_m},
@@ -81,6 +82,8 @@ aer::TracerOptions tracerOptionsFromJson(const json& j) {
   o.particles = j.value("particles", o.particles);
   o.dynamics = j.value("dynamics", std::string("texture")) == "gps" ? aer::Dynamics::Gps
                                                                     : aer::Dynamics::Texture;
+  o.evidence = j.value("evidence", std::string("gabor")) == "learned" ? aer::RoadEvidence::Learned
+                                                                      : aer::RoadEvidence::Gabor;
   o.model_dark = j.value("model_dark", o.model_dark);
   o.model_bright = j.value("model_bright", o.model_bright);
   o.road_width_m = j.value("road_width_m", o.road_width_m);

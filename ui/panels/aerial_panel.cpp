@@ -10,8 +10,10 @@
 #include <QPushButton>
 #include <QSlider>
 #include <QSpinBox>
+#include <QStandardItemModel>
 #include <QVBoxLayout>
 
+#include "engine/aerial/road_likelihood.h"
 #include "engine/core/error.h"
 #include "ui/commands/aerial_commands.h"
 #include "ui/documents/aerial_document.h"
@@ -139,11 +141,28 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   dynamics_ = new QComboBox(traceBox);
   dynamics_->addItem(tr("Texture-driven"), QStringLiteral("texture"));
   dynamics_->addItem(tr("GPS-driven"), QStringLiteral("gps"));
+  // The road evidence the particles are weighted with (engine RoadEvidence): the thesis's
+  // Gabor/NCC bank (§3.2.2, M1/M2) or the learned P(road centreline) net, when installed.
+  evidence_ = new QComboBox(traceBox);
+  evidence_->setObjectName(QStringLiteral("aerialEvidence"));
+  evidence_->addItem(tr("Gabor/NCC bank (§3.2.2)"), QStringLiteral("gabor"));
+  evidence_->addItem(tr("Learned road net"), QStringLiteral("learned"));
+  evidence_->setToolTip(tr("Road evidence of the tracer: the thesis's Gabor/NCC filter bank with the M1/M2 road "
+                           "models, or the road centreline probability of the learned net (roads.onnx)"));
+  if (fl::aerial::defaultRoadModel().empty()) {
+    // Not installed: the choice is shown, with the reason, but cannot be made.
+    if (auto* model = qobject_cast<QStandardItemModel*>(evidence_->model())) {
+      model->item(1)->setEnabled(false);
+      model->item(1)->setToolTip(tr("No road model installed (roads.onnx; $FACADELAB_ROAD_MODEL)"));
+    }
+  }
   m1_ = new QCheckBox(tr("M1 dark road"), traceBox);
+  m1_->setObjectName(QStringLiteral("aerialModelDark"));
   m2_ = new QCheckBox(tr("M2 bright road"), traceBox);
   traceSeed_ = ispin(traceBox, 0, 1000000, tr("Seed: same seed, same track"));
   tf->addRow(tr("Particles"), particles_);
   tf->addRow(tr("Dynamics"), dynamics_);
+  tf->addRow(tr("Evidence"), evidence_);
   tf->addRow(m1_);
   tf->addRow(m2_);
   tf->addRow(tr("Seed"), traceSeed_);
@@ -213,7 +232,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
     connect(s, &QDoubleSpinBox::valueChanged, this, &AerialPanel::store);
   for (QSpinBox* s : {rays_, seed_, particles_, traceSeed_})
     connect(s, &QSpinBox::valueChanged, this, &AerialPanel::store);
-  for (QComboBox* c : {method_, dynamics_})
+  for (QComboBox* c : {method_, dynamics_, evidence_})
     connect(c, &QComboBox::currentIndexChanged, this, &AerialPanel::store);
   for (QCheckBox* c : {m1_, m2_}) connect(c, &QCheckBox::toggled, this, &AerialPanel::store);
   connect(plan_, &QPushButton::clicked, this, &AerialPanel::planRequested);
@@ -258,8 +277,12 @@ void AerialPanel::load() {
   const auto& t = doc_->tracerOptions();
   particles_->setValue(t.particles);
   dynamics_->setCurrentIndex(t.dynamics == fl::aerial::Dynamics::Texture ? 0 : 1);
+  evidence_->setCurrentIndex(t.evidence == fl::aerial::RoadEvidence::Learned ? 1 : 0);
   m1_->setChecked(t.model_dark);
   m2_->setChecked(t.model_bright);
+  // M1/M2 are the bank's road models: the learned net has none of its own to choose.
+  m1_->setEnabled(t.evidence == fl::aerial::RoadEvidence::Gabor);
+  m2_->setEnabled(t.evidence == fl::aerial::RoadEvidence::Gabor);
   traceSeed_->setValue(static_cast<int>(t.seed));
   loading_ = false;
 }
@@ -282,6 +305,7 @@ void AerialPanel::store() {
   t.particles = particles_->value();
   t.dynamics = dynamics_->currentIndex() == 0 ? fl::aerial::Dynamics::Texture
                                               : fl::aerial::Dynamics::Gps;
+  t.evidence = evidence_->currentIndex() == 1 ? fl::aerial::RoadEvidence::Learned : fl::aerial::RoadEvidence::Gabor;
   t.model_dark = m1_->isChecked();
   t.model_bright = m2_->isChecked();
   t.seed = static_cast<std::uint64_t>(traceSeed_->value());

@@ -32,6 +32,8 @@ class AerialPanel : public QWidget {
   QDoubleSpinBox* dmax() const { return dmax_; }
   QDoubleSpinBox* grid() const { return grid_; }
   QSpinBox* particles() const { return particles_; }
+  // The tracer's road evidence: "gabor" (§3.2.2 bank) or "learned" (item data).
+  QComboBox* evidence() const { return evidence_; }
   QLabel* planInfo() const { return planInfo_; }
   QLabel* traceInfo() const { return traceInfo_; }
   QLabel* inputInfo() const { return inputInfo_; }
@@ -72,7 +74,7 @@ class AerialPanel : public QWidget {
   QPointer<AerialDocument> doc_;
   QDoubleSpinBox *fovH_, *fovV_, *dmin_, *dmax_, *grid_, *bucket_, *threshold_;
   QSpinBox *rays_, *seed_, *particles_, *traceSeed_;
-  QComboBox *method_, *dynamics_;
+  QComboBox *method_, *dynamics_, *evidence_ = nullptr;
   QCheckBox *m1_, *m2_;
   QPushButton *plan_, *trace_, *play_;
   QSlider* playSlider_;

@@ -214,7 +214,7 @@ EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
                                                     "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
                                                     "bricks, rectify, find, like:X:Y:W:H (Find Windows Like This on that "
-                                                    "box, image pixels) (comma-separated)."),
+                                                    "box, image pixels), export-lattice:PATH (comma-separated)."),
                                      QStringLiteral("LIST"));
   const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
                                        QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
@@ -348,6 +348,8 @@ int EditorScript::run(QCoreApplication& app, MainWindow& window, QStringList inp
         }
         runFacadeJob("find windows like this",
                      facade->findLike(QRectF(v[0].toDouble(), v[1].toDouble(), v[2].toDouble(), v[3].toDouble())));
+      } else if (j.startsWith(QStringLiteral("export-lattice:"))) {
+        if (!facade->exportLattice(j.mid(15))) ok = false;
       } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", facade->resolve());
       else if (j == QStringLiteral("complete")) runFacadeJob("complete", facade->completeLattice());
       else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", facade->segmentWall());

@@ -46,14 +46,32 @@ int latticeNear(const FacadeLattice& l, const cv::Point2d& p) {
   return best;
 }
 
+// The nodes that are windows of some lattice of `l`.
+std::set<int> windowNodes(const FacadeLattice& l) {
+  std::set<int> out;
+  if (l.lattices.empty()) return out;
+  lat::LatticeGraph g;
+  g.tokens = l.nodes;
+  g.kind = l.kind;
+  const int n = l.nodeCount();
+  lat::LatticeState s(n);
+  for (const auto& e : l.edges)
+    if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) s.setEdge(e.from, e.to, e.dir, 0.0);
+  for (const auto& lattice : l.lattices)
+    for (const auto& w : lat::latticeWindows(g, s, lattice))
+      if (w.node >= 0) out.insert(w.node);
+  return out;
+}
+
 }  // namespace
 
 FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, const cv::Rect2d& drawn,
                                LatticeAddReport* report) {
   LatticeAddReport rep;
   const cv::Point2d centre(drawn.x + drawn.width / 2, drawn.y + drawn.height / 2);
-  std::set<int> foundNodes;
-  for (const auto& l : found.lattices) foundNodes.insert(l.nodes.begin(), l.nodes.end());
+  // The found lattices' windows only: their other nodes (a pane reached another way, a quad of
+  // an odd size) are no windows of their own (latticeWindows), and added they would be noise.
+  const std::set<int> foundNodes = windowNodes(found);
   rep.found_nodes = static_cast<int>(foundNodes.size());
   if (cur.empty()) {
     FacadeLattice out = found;

@@ -12,7 +12,7 @@ namespace fl::ui {
 
 // What withLatticeAdded did, for the log and the status bar.
 struct LatticeAddReport {
-  int found_nodes = 0;     // nodes of the found lattices (components of >= min_lattice_nodes)
+  int found_nodes = 0;     // windows of the found lattices (latticeWindows of each)
   int new_nodes = 0;       // of them, appended as tokens (no current node there)
   int matched_nodes = 0;   // of them, the same window as a current node: linked to it instead
   int skipped_deleted = 0; // of them, on a node the user deleted: left out
@@ -22,7 +22,8 @@ struct LatticeAddReport {
   int windows = 0;         // its windows
 };
 
-// Adds the lattices of `found` (a fresh discovery on the same image) to `cur`, as one value:
+// Adds the windows of `found`'s lattices (a fresh discovery on the same image) and their links
+// to `cur`, as one value:
 // - a found node on the same window as a current node (centres closer than a third of the
 //   smaller node's size), or overlapping a node of a current lattice, *is* that node; one on a
 //   node the user deleted stays deleted;

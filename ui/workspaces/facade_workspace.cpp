@@ -399,6 +399,9 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
   // The current options with the NCC tokenizer on the drawn window (§5.4): the user's tokenizer
   // choice stays as it is (Find Windows still runs it), only this run correlates the box.
   lat::LatticeOptions o = doc_->options().lattice;
+  // With the installed window model as the nodes' evidence, as `lattice --tokenizer ncc --patch`
+  // runs by default (--evidence auto): it ranks the NCC peaks that look like windows first.
+  if (!o.window_model) o.window_model = jobs::defaultWindowModel(nullptr);
   o.tokenizer = lat::TokenizerKind::Ncc;
   o.ncc.patch = cv::Rect(r.x(), r.y(), r.width(), r.height());
   try {

@@ -26,6 +26,7 @@
 #include "ui/workspaces/facade_workspace.h"
 #include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
+#include "ui/workspaces/stage1_replay_player.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui::testing {
@@ -172,6 +173,11 @@ EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
   const QCommandLineOption compare(QStringLiteral("compare"),
                                    QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
                                    QStringLiteral("F"));
+  const QCommandLineOption replayAt(QStringLiteral("replay-at"),
+                                    QStringLiteral("For --screenshot after --run-clean: start Sequence ▸ Replay Stage 1 "
+                                                   "and grab it when F in [0,1] of its patches are shown."),
+                                    QStringLiteral("F"));
+  parser_.addOption(replayAt);
   const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
                                   QStringLiteral("For --screenshot: grab only the widget with this object name "
                                                  "(e.g. sequenceOptionsContent), at its full size."),
@@ -207,7 +213,8 @@ EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
   const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
                                      QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
                                                     "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
-                                                    "bricks, rectify, find (comma-separated)."),
+                                                    "bricks, rectify, find, like:X:Y:W:H (Find Windows Like This on that "
+                                                    "box, image pixels), export-lattice:PATH (comma-separated)."),
                                      QStringLiteral("LIST"));
   const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
                                        QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
@@ -332,6 +339,17 @@ int EditorScript::run(QCoreApplication& app, MainWindow& window, QStringList inp
         o.lattice.mcmc.iterations = j.mid(8).toInt();
         facade->facadeDocument()->setOptions(o);
         runFacadeJob("re-solve", facade->resolve());
+      } else if (j.startsWith(QStringLiteral("like:"))) {
+        const QStringList v = j.mid(5).split(QLatin1Char(':'));
+        if (v.size() != 4) {
+          std::fprintf(stderr, "error: --facade-run: like:X:Y:W:H, not '%s'\n", qPrintable(j));
+          ok = false;
+          continue;
+        }
+        runFacadeJob("find windows like this",
+                     facade->findLike(QRectF(v[0].toDouble(), v[1].toDouble(), v[2].toDouble(), v[3].toDouble())));
+      } else if (j.startsWith(QStringLiteral("export-lattice:"))) {
+        if (!facade->exportLattice(j.mid(15))) ok = false;
       } else if (j == QStringLiteral("resolve")) runFacadeJob("re-solve", facade->resolve());
       else if (j == QStringLiteral("complete")) runFacadeJob("complete", facade->completeLattice());
       else if (j == QStringLiteral("segment")) runFacadeJob("segment wall", facade->segmentWall());
@@ -373,6 +391,24 @@ int EditorScript::run(QCoreApplication& app, MainWindow& window, QStringList inp
     if (!c) ok = false;
   }
   if (ok && isSet(QStringLiteral("compare"))) window.sequenceWorkspace()->setCompare(true, value(QStringLiteral("compare")).toDouble());
+  if (ok && isSet(QStringLiteral("replay-at"))) {
+    // The replay as the user sees it: the action, then its timer, until the fraction is shown.
+    SequenceWorkspace* seq = window.sequenceWorkspace();
+    seq->action(QStringLiteral("replayStage1"))->trigger();
+    Stage1ReplayPlayer* player = seq->stage1Replay();
+    const double at = std::clamp(value(QStringLiteral("replay-at")).toDouble(), 0.0, 1.0);
+    QElapsedTimer t;
+    t.start();
+    while (player->isRunning() && player->step() < at * player->steps() && t.elapsed() < 30000)
+      QApplication::processEvents(QEventLoop::AllEvents, 20);
+    if (player->steps() == 0) {
+      std::fprintf(stderr, "error: --replay-at: nothing to replay (%s)\n", qPrintable(window.lastError()));
+      ok = false;
+    } else {
+      player->pause();
+      std::fprintf(stderr, "replay: %d of %d Stage 1 patches shown\n", player->step(), player->steps());
+    }
+  }
   if (auto* aerial = qobject_cast<AerialWorkspace*>(window.workspace(QStringLiteral("aerial")))) {
     // Aerial jobs one after the other, each to completion (the pictures of the story).
     const auto runAerial = [&](const char* what, bool started) {

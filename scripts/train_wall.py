@@ -3,8 +3,8 @@
 
 Offline, dev-time only: nothing at run time needs Python. The net predicts, per pixel, whether
 the pixel is wall (CMP class `facade`, Paris Art-Deco class `wall`; Paris void pixels carry no
-loss). The engine (engine/semantics/wall_net.cpp) runs it with OpenCV dnn through the window
-evidence's model loader (the same net, input normalisation and padding as
+loss). The engine (engine/semantics/wall_evidence.cpp) runs it with OpenCV dnn through the window
+evidence's model loader (input normalisation and padding as
 scripts/train_windows.py, whose code this reuses) and uses the map as the seed and gate of
 §6.3's colour GMM. LabelMeFacade is never trained on: it is an evaluation set only.
 
@@ -13,13 +13,18 @@ windows_folds.csv, so that an end-to-end evaluation scores each image with a win
 wall model that both never saw it); Paris images get a seeded split. The split is written to
 OUT/wall_folds.csv (image,fold); wall_foldK.onnx is trained on every fold but K.
 
-Exact command of the shipped models (see resources/models/README.md; Debian's python3):
-  /usr/bin/python3 scripts/train_wall.py --cmp ../shared/data/cmp_facade_base \
-      --paris ../shared/data/paris_artdeco --out resources/models --folds 2 --steps 500 \
-      --final --seed 23 --threads 1
+Exact command of the shipped models (see resources/models/README.md; Debian's python3), one
+fold after the other (one training process at a time):
+  for f in 0 1; do /usr/bin/python3 scripts/train_wall.py --cmp ../shared/data/cmp_facade_base \
+      --paris ../shared/data/paris_artdeco --out OUT --folds 2 --steps 1500 --batch 4 \
+      --only-fold $f --seed 23 --threads 1; done
+then OUT/wall_fold{0,1}.onnx and OUT/wall_folds.csv are copied to resources/models/ (the
+.ckpt files are the resumable training state, not shipped). --final (a model on all images)
+was not run for lack of CPU time: wall.onnx is a copy of wall_fold0.onnx (README).
 """
 import argparse
 import csv
+import math
 import os
 import random
 import sys
@@ -31,18 +36,51 @@ import torch
 import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from train_windows import MEAN, SCALE, UNet, export, read_raw, run_prep  # noqa: E402
+import torch.nn as nn  # noqa: E402
+from train_windows import MEAN, SCALE, UNet, block, export, read_raw, run_prep  # noqa: E402
 
-LONG_SIDE = 192  # the wall is a coarse region: a seventh of the window net's pixels
-CROP = 128       # a multiple of 16 (three poolings); two thirds of the photo, so the net sees sky and street
-CHANNELS = (8, 16, 32, 64)  # narrower than the window net: 2 CPU cores shared by five engineers
+# The working scale: at 192 px the wall strips between the windows of a CMP photo are 1-3 px
+# wide and vanish; at 320 px they are 3-6 px. The U-Net body runs at half of it (WallNet).
+LONG_SIDE = 320
+CROP = 192       # a multiple of 16; 60 % of the long side, so a crop shows sky or street with the wall
+CHANNELS = (16, 32, 64, 128)  # the body's levels (at LONG_SIDE / 2 px)
+FULL = 8         # channels of the full-resolution stem and head
 CMP_FACADE_BGR = (255, 0, 0)
 PARIS_WALL, PARIS_VOID = 4, 255
 PARIS_WEIGHT = 3.0  # Paris is 14 photos against 328: drawn 3x as often per photo
 
 
+class WallNet(nn.Module):
+    """A U-Net body at half the working scale between a full-resolution stem and head.
+
+    The body (the window net's UNet with CHANNELS) does the context at LONG_SIDE / 2 px, where
+    it costs a quarter; the full-resolution stem features are concatenated again before the
+    head, so thin wall strips and the window edges stay sharp. Output 1 channel, P(wall) as a
+    logit (sigmoid in the exported model), of the input's size; input a multiple of 16 px.
+    """
+
+    def __init__(self, ch=CHANNELS, full=FULL):
+        super().__init__()
+        self.stem = nn.Sequential(nn.Conv2d(3, full, 3, padding=1, bias=False), nn.BatchNorm2d(full), nn.ReLU(inplace=True))
+        self.down = nn.Sequential(nn.Conv2d(full, ch[0], 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(ch[0]),
+                                  nn.ReLU(inplace=True))
+        self.body = UNet(ch)
+        self.body.enc[0] = block(ch[0], ch[0])
+        self.body.head = nn.Identity()
+        self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
+        self.fuse = block(ch[0] + full, full)
+        self.head = nn.Conv2d(full, 1, 1)
+        self.export_sigmoid = False
+
+    def forward(self, x):
+        f = self.stem(x)
+        x = self.head(self.fuse(torch.cat([self.up(self.body(self.down(f))), f], 1)))
+        return torch.sigmoid(x) if self.export_sigmoid else x
+
+
 def load_set(images, labels, cache, tag, decode):
     """images/labels: lists of paths; decode(label BGR array) -> (target, weight) float32 maps."""
+    tag = f"{tag}{LONG_SIDE}"  # the cache holds one folder per working scale
     run_prep(images, LONG_SIDE, cache, os.path.join(cache, tag + "_img"))
     run_prep(labels, LONG_SIDE, cache, os.path.join(cache, tag + "_lab"), nearest=True)
     items = []
@@ -73,40 +111,84 @@ def decode_paris(lab):
     return (ids == PARIS_WALL).astype(np.float32), (ids != PARIS_VOID).astype(np.float32)
 
 
+def perspective_grid(rng, size):
+    """A sampling grid (1, size, size, 2) of a random homography near the identity: the crop as
+    seen from a camera turned by up to ~15 degrees and rolled by up to 5 (oblique street photos
+    such as LabelMeFacade's), in grid_sample's [-1, 1] coordinates."""
+    ang = math.radians(rng.uniform(-5, 5))
+    sc = rng.uniform(0.9, 1.1)
+    a, b = sc * math.cos(ang), -sc * math.sin(ang)
+    sh = rng.uniform(-0.1, 0.1)
+    H = torch.tensor([[a, b + sh, 0.0], [-b, a, 0.0],
+                      [rng.uniform(-0.25, 0.25), rng.uniform(-0.15, 0.15), 1.0]], dtype=torch.float32)
+    t = torch.linspace(-1, 1, size)
+    gy, gx = torch.meshgrid(t, t, indexing="ij")
+    p = torch.stack([gx, gy, torch.ones_like(gx)], -1) @ H.T
+    return (p[..., :2] / p[..., 2:].clamp(min=0.2)).unsqueeze(0)
+
+
 def sample_batch(items, weights, rng, batch):
     xs, ys = [], []
     for _ in range(batch):
         _, img, tw = rng.choices(items, weights)[0]
-        s = rng.uniform(0.8, 1.25)  # scale jitter
+        s = rng.uniform(0.75, 1.35)  # scale jitter
         size = min(int(CROP * s), img.shape[1], img.shape[2])
         r = rng.randrange(img.shape[1] - size + 1)
         c = rng.randrange(img.shape[2] - size + 1)
         x = img[:, r:r + size, c:c + size].unsqueeze(0)
         y = tw[:, r:r + size, c:c + size].unsqueeze(0)
-        if size != CROP:
+        if rng.random() < 0.6:  # perspective: the label maps are of near-frontal photos
+            g = perspective_grid(rng, CROP)
+            x = F.grid_sample(x, g, mode="bilinear", padding_mode="border", align_corners=False)
+            # outside the source crop: no loss (the weight channel samples as 0 there)
+            y = F.grid_sample(y, g, mode="nearest", padding_mode="zeros", align_corners=False)
+        elif size != CROP:
             x = F.interpolate(x, size=(CROP, CROP), mode="bilinear", align_corners=False)
             y = F.interpolate(y, size=(CROP, CROP), mode="nearest")
         if rng.random() < 0.5:
             x, y = x.flip(3), y.flip(3)
-        gain, bias = rng.uniform(0.7, 1.3), rng.uniform(-30, 30)
-        tint = torch.tensor([rng.uniform(0.9, 1.1) for _ in range(3)]).view(1, 3, 1, 1)  # white balance
-        xs.append((x * gain * tint + bias).clamp(0, 255))
+        gain, bias = rng.uniform(0.6, 1.4), rng.uniform(-40, 40)
+        tint = torch.tensor([rng.uniform(0.85, 1.15) for _ in range(3)]).view(1, 3, 1, 1)  # white balance
+        x = x * gain * tint + bias
+        grey = x.mean(1, keepdim=True)
+        sat = rng.uniform(0.3, 1.5)  # saturation: a wall of a colour outside the training photos
+        x = grey + sat * (x - grey)
+        if rng.random() < 0.3:  # hue: the colour planes permuted (a blue wall looks like an ochre one)
+            x = x[:, torch.randperm(3, generator=torch.Generator().manual_seed(rng.randrange(1 << 30)))]
+        if rng.random() < 0.2:  # defocus / JPEG softness of small photos
+            x = F.avg_pool2d(F.pad(x, (1, 1, 1, 1), mode="replicate"), 3, stride=1)
+        xs.append(x.clamp(0, 255))
         ys.append(y)
     y = torch.cat(ys)
     return (torch.cat(xs) - MEAN) * SCALE, y[:, :1], y[:, 1:]
 
 
-def train_one(items, weights, steps, seed, log, tag):
+def train_one(items, weights, args, seed, log, tag, out_path):
+    """One model on `items`, the one-cycle schedule of args.steps, stopped after args.stop_at
+    steps (0 = all). Every args.checkpoint steps the state (net, optimiser, schedule, RNGs) goes
+    to out_path + ".ckpt" and the model so far is exported to out_path, so a run cut short
+    still leaves a usable model; --resume continues from the checkpoint."""
     torch.manual_seed(seed)
     rng = random.Random(seed)
-    net = UNet(CHANNELS)
-    opt = torch.optim.Adam(net.parameters(), lr=2e-3)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps, pct_start=0.1)
+    net = WallNet()
+    opt = torch.optim.Adam(net.parameters(), lr=args.lr)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=args.steps, pct_start=0.1)
+    first, avg, spent = 1, None, 0.0
+    ckpt = out_path + ".ckpt"
+    if args.resume and os.path.exists(ckpt):
+        st = torch.load(ckpt)
+        net.load_state_dict(st["net"])
+        opt.load_state_dict(st["opt"])
+        sched.load_state_dict(st["sched"])
+        rng.setstate(st["rng"])
+        torch.set_rng_state(st["torch_rng"])
+        first, avg, spent = st["step"] + 1, st["avg"], st["spent"]
+        print(f"[{tag}] resumed at step {first}", file=log, flush=True)
+    last = args.stop_at if args.stop_at else args.steps
     net.train()
-    t0 = time.time()
-    avg = None
-    for step in range(1, steps + 1):
-        x, y, w = sample_batch(items, weights, rng, 8)
+    t0 = time.time() - spent
+    for step in range(first, last + 1):
+        x, y, w = sample_batch(items, weights, rng, args.batch)
         logits = net(x)
         bce = (F.binary_cross_entropy_with_logits(logits, y, reduction="none") * w).sum() / w.sum().clamp(min=1)
         p = torch.sigmoid(logits) * w
@@ -117,8 +199,14 @@ def train_one(items, weights, steps, seed, log, tag):
         opt.step()
         sched.step()
         avg = loss.item() if avg is None else 0.98 * avg + 0.02 * loss.item()
-        if step % 25 == 0 or step == steps:
-            print(f"[{tag}] step {step}/{steps} loss {avg:.4f} {time.time() - t0:.0f}s", file=log, flush=True)
+        if step % 25 == 0 or step == last:
+            print(f"[{tag}] step {step}/{args.steps} loss {avg:.4f} {time.time() - t0:.0f}s", file=log, flush=True)
+        if step % args.checkpoint == 0 or step == last:
+            torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
+                        "rng": rng.getstate(), "torch_rng": torch.get_rng_state(), "step": step, "avg": avg,
+                        "spent": time.time() - t0}, ckpt)
+            export(net, out_path)
+            net.train()
     return net, time.time() - t0
 
 
@@ -130,7 +218,12 @@ def main():
     ap.add_argument("--cmp-folds", default="resources/models/windows_folds.csv",
                     help="image,fold of the CMP photos (the window models' split)")
     ap.add_argument("--folds", type=int, default=2)
-    ap.add_argument("--steps", type=int, default=500, help="training steps per model (batch 8)")
+    ap.add_argument("--steps", type=int, default=1600, help="training steps per model: the LR schedule")
+    ap.add_argument("--stop-at", type=int, default=0, help="stop after this many steps of the schedule (0 = all)")
+    ap.add_argument("--batch", type=int, default=6)
+    ap.add_argument("--lr", type=float, default=2e-3, help="max LR of the one-cycle schedule")
+    ap.add_argument("--checkpoint", type=int, default=100, help="checkpoint + export every this many steps")
+    ap.add_argument("--resume", action="store_true", help="continue from OUT/wall_*.onnx.ckpt")
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--final", action="store_true", help="also train wall.onnx on every image")
     ap.add_argument("--only-fold", type=int, default=-1, help="train just this fold's model (-2: none)")
@@ -171,14 +264,13 @@ def main():
         if args.only_fold != -1 and k != args.only_fold:
             continue
         sel = [i for i, it in enumerate(items) if fold_of[it[0]] != k]
-        net, secs = train_one([items[i] for i in sel], [weights[i] for i in sel], args.steps, args.seed + k, log, f"fold {k}")
+        net, secs = train_one([items[i] for i in sel], [weights[i] for i in sel], args, args.seed + k, log,
+                              f"fold {k}", os.path.join(args.out, f"wall_fold{k}.onnx"))
         total += secs
-        export(net, os.path.join(args.out, f"wall_fold{k}.onnx"))
         print(f"fold {k}: trained on {len(sel)} images in {secs:.0f}s", file=log, flush=True)
     if args.final:
-        net, secs = train_one(items, weights, args.steps, args.seed + 100, log, "final")
+        net, secs = train_one(items, weights, args, args.seed + 100, log, "final", os.path.join(args.out, "wall.onnx"))
         total += secs
-        export(net, os.path.join(args.out, "wall.onnx"))
         print(f"final: trained on {len(items)} images in {secs:.0f}s", file=log, flush=True)
     print(f"total training wall time {total:.0f}s", file=log, flush=True)
 

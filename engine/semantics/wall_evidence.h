@@ -26,8 +26,9 @@
 
 namespace fl::semantics {
 
-// The long side, px, at which the wall net sees the photo (its training scale).
-inline constexpr int kWallNetSide = 192;
+// The long side, px, at which the wall net sees the photo (its training scale, LONG_SIDE of
+// scripts/train_wall.py): at 320 px the wall strips between a CMP photo's windows are 3-6 px.
+inline constexpr int kWallNetSide = 320;
 
 struct WallEvidenceOptions {
   int long_side = 160;          // px: features and prediction at this resolution

@@ -192,6 +192,10 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
       s.numbers["wall_fraction"] = cv::countNonZero(res.wall.mask) / static_cast<double>(fsize.area());
       s.numbers["windows_used"] = haveLattice ? f.boxes.size() : 0;
       s.numbers["seed"] = res.wall.used_prior ? "prior" : res.wall.centre_seed ? "image centre" : "window band";
+      if (res.wall.prior_confidence >= 0) {
+        s.numbers["prior_confidence"] = res.wall.prior_confidence;
+        s.numbers["used_prior"] = res.wall.used_prior;
+      }
     } catch (const InputError& e) {
       if (o.strict) throw;
       skip(s, reason(e));

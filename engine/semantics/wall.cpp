@@ -173,6 +173,7 @@ void WallOptions::Check() const {
           "the prior thresholds must satisfy 0 <= prior_floor <= prior_seed <= 1");
   require(prior_accept >= prior_seed && prior_accept <= 1.01, "prior_accept",
           "must be in [prior_seed, 1.01] (above 1: never)");
+  require(prior_min_confidence >= 0 && prior_min_confidence <= 1, "prior_min_confidence", "must be in [0, 1]");
 }
 
 cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& windows, double threshold) {
@@ -232,6 +233,12 @@ cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& window
   return {X0, Y0, X1 - X0, Y1 - Y0};
 }
 
+double priorConfidence(const cv::Mat& prior) {
+  CV_Assert(prior.type() == CV_32F && !prior.empty());
+  cv::Mat d = cv::abs(prior * 2.0 - 1.0);
+  return cv::mean(d)[0];
+}
+
 WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& o,
                        const JobContext& ctx, const cv::Mat& prior) {
   o.Check();
@@ -273,7 +280,8 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   if (!lattice) res.band.setTo(0);  // one window's band is no wall model (§6.3 trains around the lattice)
   // A prior sure of less than 2 % of the image (a photo unlike its training set, such as a
   // featureless wall) is not used: it would cut the wall the colour model finds.
-  res.used_prior = !prior.empty() &&
+  if (!prior.empty()) res.prior_confidence = priorConfidence(prior);
+  res.used_prior = !prior.empty() && res.prior_confidence >= o.prior_min_confidence &&
                    cv::countNonZero(prior >= o.prior_seed) >= 0.02 * static_cast<double>(image.total());
   if (!lattice && res.used_prior) {
     // No lattice: the prior's sure wall is the training set. (With a lattice the band stays the

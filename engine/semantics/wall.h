@@ -50,6 +50,11 @@ struct WallOptions {
   double prior_seed = 0.5;
   double prior_floor = 0.3;
   double prior_accept = 0.5;
+  // Per photo: the prior is used only when its confidence, the mean of |2p - 1| over the
+  // image (1: every pixel sure, 0: every pixel 0.5), is at least this. A net on a photo unlike
+  // its training set (an oblique street photo, a wall colour it never saw) is unsure over much
+  // of the image, and §6.3's band colour then does better on its own. 0 = always use it.
+  double prior_min_confidence = 0.0;
   void Check() const;
 };
 
@@ -74,6 +79,7 @@ struct WallResult {
   cv::Rect extent;          // facade extent, image pixels
   cv::Rect ground_floor;    // the ground-floor band added to the wall (empty if none)
   bool used_prior = false;  // seeded / gated by a wall prior
+  double prior_confidence = -1;  // mean |2p - 1| of the prior given (-1: none given)
   bool centre_seed = false; // no windows and no prior: trained on the image centre
 };
 
@@ -85,6 +91,9 @@ struct WallResult {
 // too few (a lattice of another image, an image too small).
 WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& windows, const WallOptions& options,
                        const JobContext& ctx = JobContext(), const cv::Mat& prior = cv::Mat());
+
+// Mean |2p - 1| of a CV_32F probability map (WallOptions::prior_min_confidence).
+double priorConfidence(const cv::Mat& prior);
 
 // Facade extent from the row/column sums of a wall mask: the run of rows (columns) around the
 // windows whose wall fraction stays above options.extent_threshold x the median over the

@@ -83,6 +83,30 @@ TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
   EXPECT_THROW(segmentWall(f.image, f.windows, WallOptions(), JobContext(), cv::Mat(3, 3, CV_32F)), InputError);
 }
 
+// Per photo, an unsure prior is left out (WallOptions::prior_min_confidence): a map of 0.5
+// everywhere has confidence 0, one of 0 and 1 confidence 1, and below the threshold the mask is
+// §6.3's own; at or above it the prior gates as before.
+TEST(Wall, UnsurePriorIsLeftOutPerPhoto) {
+  const auto f = makeOccludedFacade(5, 0, 0);
+  cv::Mat unsure(f.image.size(), CV_32F, cv::Scalar(0.55f)), sure(f.image.size(), CV_32F, cv::Scalar(1.0f));
+  sure(cv::Rect(0, 0, f.image.cols / 4, f.image.rows)).setTo(0.0f);
+  EXPECT_NEAR(priorConfidence(unsure), 0.1, 1e-6);
+  EXPECT_NEAR(priorConfidence(sure), 1.0, 1e-6);
+  WallOptions o;
+  o.prior_min_confidence = 0.3;
+  const WallResult thesis = segmentWall(f.image, f.windows, o);
+  const WallResult a = segmentWall(f.image, f.windows, o, JobContext(), unsure);
+  EXPECT_FALSE(a.used_prior);
+  EXPECT_NEAR(a.prior_confidence, 0.1, 1e-6);
+  EXPECT_EQ(cv::countNonZero(a.mask != thesis.mask), 0);
+  const WallResult b = segmentWall(f.image, f.windows, o, JobContext(), sure);
+  EXPECT_TRUE(b.used_prior);
+  EXPECT_EQ(cv::countNonZero(b.mask(cv::Rect(0, 0, f.image.cols / 4 - 4, f.image.rows))), 0);  // gated off
+  EXPECT_EQ(thesis.prior_confidence, -1);
+  o.prior_min_confidence = 1.5;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
 // Same seed, same mask and GMM (the EM's subsample and k-means++ start come from the seed).
 TEST(Wall, DeterministicForASeed) {
   const auto f = makeOccludedFacade(5, 2, 4);

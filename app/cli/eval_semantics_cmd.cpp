@@ -273,6 +273,9 @@ struct SegmentEvalArgs {
   bool rtrees = false;            // --folds trains a cv::ml forest per fold here (the baseline)
   std::string evidence = "learned";  // window evidence of --windows lattice: learned | none (§5.3)
   double prior_floor = -1, prior_seed = -1, prior_accept = -1;  // overrides of WallOptions (< 0: its default)
+  double prior_confidence = -1;   // WallOptions::prior_min_confidence override (< 0: its default)
+  bool compare_thesis = false;    // also §6.3 without the prior, per image (the per-photo choice's data)
+  int only_fold = -1;             // >= 0 with --folds: score only the images of this held-out fold
   int limit = 0;
   std::uint64_t seed = 1;
 };
@@ -338,11 +341,16 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
   } else if (!a.wall_model.empty()) {
     models.push_back(semantics::WallEvidence::load(a.wall_model));
   }
-  std::map<std::string, Mean> iouWall, iouMaterial, iouExtent, iouPrior;
+  std::map<std::string, Mean> iouWall, iouMaterial, iouExtent, iouPrior, iouThesis;
   std::string text = "image                                      group     windows  IoU wall  IoU mat  extent    ms\n";
   int skipped = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Sample& s = ds.samples[i];
+    if (a.only_fold >= 0 && netFolds) {
+      int f = -1;
+      learnedModels.wallFor(s.name, &f);
+      if (f != a.only_fold) continue;
+    }
     const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
     if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
     const Truth t = truthOf(ds, s, labels);
@@ -355,6 +363,7 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     if (a.prior_floor >= 0) jo.wall.prior_floor = a.prior_floor;
     if (a.prior_accept >= 0) jo.wall.prior_accept = a.prior_accept;
     if (a.prior_seed >= 0) jo.wall.prior_seed = a.prior_seed;
+    if (a.prior_confidence >= 0) jo.wall.prior_min_confidence = a.prior_confidence;
     if (jo.discover && a.evidence == "learned") {
       jo.lattice.window_model = learnedModels.windowFor(s.name);
       jo.lattice.tokenizer = lattice::TokenizerKind::Learned;
@@ -408,11 +417,31 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     const cv::Rect tb = maskBox(t.facade);
     const double ie = rectIou(cv::Rect2d(r.extent), cv::Rect2d(tb));
     const double ip = prior.empty() ? 0.0 : maskIou((prior >= 0.5) & t.valid, wall & t.valid);
+    // The per-photo choice between the net and §6.3 (WallOptions::prior_min_confidence): what
+    // §6.3 alone scores on this photo, and how much it agrees with the net.
+    double it = -1, agree = -1;
+    if (a.compare_thesis && !prior.empty()) {
+      pipeline::FacadeJobOptions to = jo;
+      to.discover = false;
+      to.learned_wall = false;
+      pipeline::FacadeJobInput tin;
+      tin.image = image;
+      for (const auto& w : windows) tin.windows.push_back(semantics::quadOf(w));
+      try {
+        const pipeline::FacadeJobResult tr = pipeline::runFacadeJob(tin, to);
+        if (tr.have_wall) {
+          it = maskIou(tr.wall.mask & t.valid, wall & t.valid);
+          agree = maskIou(tr.wall.mask & t.valid, (prior >= 0.5) & t.valid);
+        }
+      } catch (const InputError&) {
+      }
+    }
     for (const std::string& g : {std::string("all"), s.group}) {
       iouWall[g].add(iw);
       iouMaterial[g].add(im);
       iouExtent[g].add(ie);
       iouPrior[g].add(ip);
+      if (it >= 0) iouThesis[g].add(it);
       if (g == s.group) break;  // "all" once when the group is "all"
     }
     if (!a.dump.empty()) {
@@ -435,7 +464,11 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     nlohmann::json row{{"image", s.name}, {"group", s.group}, {"windows", windows.size()},
                        {"iou_wall", iw}, {"iou_material", im}, {"iou_extent", ie},
                        {"components", r.gmm.size()}, {"ms", ms}};
-    if (!prior.empty()) row["iou_prior"] = ip, row["fold"] = a.folds >= 2 ? fold[i] : 0;
+    if (!prior.empty()) {
+      row["iou_prior"] = ip, row["fold"] = a.folds >= 2 ? fold[i] : 0;
+      row["prior_confidence"] = jr.wall.prior_confidence, row["used_prior"] = jr.wall.used_prior;
+    }
+    if (it >= 0) row["iou_thesis"] = it, row["agreement"] = agree;
     report["images"].push_back(row);
     char buf[300];
     std::snprintf(buf, sizeof buf, "%-42.42s %-9s %5zu  %8.3f %8.3f %7.3f %5.0f\n", s.name.c_str(), s.group.c_str(),
@@ -448,12 +481,17 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     report["summary"][g] = {{"images", m.n}, {"mean_iou_wall", m.get()}, {"mean_iou_material", iouMaterial[g].get()},
                             {"mean_iou_extent", iouExtent[g].get()}};
     if (learned) report["summary"][g]["mean_iou_prior"] = iouPrior[g].get();
+    if (iouThesis[g].n) report["summary"][g]["mean_iou_thesis"] = iouThesis[g].get();
     char buf[240];
     std::snprintf(buf, sizeof buf, "%-8s %d images: mean IoU wall %.3f, material %.3f, extent %.3f", g.c_str(), m.n,
                   m.get(), iouMaterial[g].get(), iouExtent[g].get());
     text += buf;
     if (learned) {
       std::snprintf(buf, sizeof buf, "; prior >= 0.5 alone %.3f", iouPrior[g].get());
+      text += buf;
+    }
+    if (iouThesis[g].n) {
+      std::snprintf(buf, sizeof buf, "; §6.3 alone %.3f (%d)", iouThesis[g].get(), iouThesis[g].n);
       text += buf;
     }
     text += "\n";
@@ -478,6 +516,7 @@ struct CompleteEvalArgs {
   std::string models;             // folder of the learned models (default resources/models)
   std::string evidence = "learned";  // learned | none: window evidence (discovery, confidences)
   bool thesis_wall = false;       // no learned wall prior
+  int only_fold = -1;             // >= 0 with --folds: only the images of this held-out fold
   double min_confidence = -1;     // CompletionOptions::min_confidence (< 0: its default)
   double min_ring_wall = -1;      // CompletionOptions::min_ring_wall (< 0: its default)
 };
@@ -504,8 +543,20 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                         {"seed", a.seed},
                         {"images", nlohmann::json::array()}};
   int hiddenAll = 0, recalled = 0, inferredAll = 0, correct = 0, outside = 0, skipped = 0, images = 0;
+  int rejExtent = 0, rejWall = 0, rejOffWall = 0, rejEvidence = 0;
+  // The precision/recall table over CompletionOptions::min_confidence: raising the threshold
+  // only drops inferred windows (completion.cpp), so one run at the given threshold tells what
+  // every higher one keeps. Per threshold: hidden windows recalled by a window of at least that
+  // confidence, inferred windows of at least it, and the correct ones among them.
+  const std::vector<double> kTable = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9};
+  std::vector<int> tRecalled(kTable.size(), 0), tInferred(kTable.size(), 0), tCorrect(kTable.size(), 0);
   std::string text = "image                                      truth  input hidden found inferred correct outside\n";
   for (const auto& s : ds.samples) {
+    if (a.only_fold >= 0 && learnedWall && a.folds >= 2) {
+      int f = -1;
+      models.wallFor(s.name, &f);
+      if (f != a.only_fold) continue;
+    }
     const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
     const auto truth = cmp ? s.windows : labelWindows(labels);
     const cv::Rect facadeBox = maskBox(cmp ? ~colourMask(labels, kCmpBackground)
@@ -556,16 +607,24 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
     ++images;
     int found = 0, good = 0, out = 0;
     for (const auto& h : hidden) {
-      double best = 0;
+      double best = 0, bestConf = -1;  // the most confident inferred window matching h
       for (const auto& w : r.windows)
-        if (w.inferred) best = std::max(best, rectIou(w.rect, h));
+        if (w.inferred) {
+          const double iou = rectIou(w.rect, h);
+          best = std::max(best, iou);
+          if (iou >= a.min_iou) bestConf = std::max(bestConf, w.confidence < 0 ? 1.0 : w.confidence);
+        }
       found += best >= a.min_iou;
+      for (std::size_t k = 0; k < kTable.size(); ++k) tRecalled[k] += bestConf >= kTable[k];
     }
     for (const auto& w : r.windows) {
       if (!w.inferred) continue;
       double best = 0;
       for (const auto& t : truth) best = std::max(best, rectIou(w.rect, t));
       good += best >= a.min_iou;
+      const double conf = w.confidence < 0 ? 1.0 : w.confidence;  // no evidence: kept at every threshold
+      for (std::size_t k = 0; k < kTable.size(); ++k)
+        if (conf >= kTable[k]) ++tInferred[k], tCorrect[k] += best >= a.min_iou;
       // Outside the annotated facade: less than 90% of the window on it.
       out += (w.rect & cv::Rect2d(facadeBox)).area() < 0.9 * w.rect.area();
     }
@@ -574,6 +633,8 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
     inferredAll += r.inferred;
     correct += good;
     outside += out;
+    rejExtent += r.rejected_extent, rejWall += r.rejected_wall, rejOffWall += r.rejected_off_wall;
+    rejEvidence += r.rejected_evidence;
     report["images"].push_back({{"image", s.name}, {"truth", truth.size()}, {"input", input.size()},
                                 {"hidden", hidden.size()}, {"recalled", found}, {"inferred", r.inferred},
                                 {"correct", good}, {"outside_facade", out},
@@ -589,7 +650,22 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   report["summary"] = {{"images", images},   {"skipped", skipped},     {"hidden", hiddenAll},
                        {"recalled", recalled}, {"inferred", inferredAll}, {"correct", correct},
                        {"outside_facade", outside}, {"recall", fromTruth ? nlohmann::json(recall) : nlohmann::json(nullptr)},
-                       {"precision", precision}};
+                       {"precision", precision},
+                       {"rejected", {{"extent", rejExtent}, {"plain_wall", rejWall}, {"off_wall", rejOffWall},
+                                     {"low_confidence", rejEvidence}}}};
+  nlohmann::json table = nlohmann::json::array();
+  std::string tableText = "min_confidence  recall  precision  inferred\n";
+  for (std::size_t k = 0; k < kTable.size(); ++k) {
+    const double rc = hiddenAll ? static_cast<double>(tRecalled[k]) / hiddenAll : 0.0;
+    const double pr = tInferred[k] ? static_cast<double>(tCorrect[k]) / tInferred[k] : 0.0;
+    table.push_back({{"min_confidence", kTable[k]}, {"recalled", tRecalled[k]}, {"inferred", tInferred[k]},
+                     {"correct", tCorrect[k]}, {"recall", fromTruth ? nlohmann::json(rc) : nlohmann::json(nullptr)},
+                     {"precision", pr}});
+    char row[120];
+    std::snprintf(row, sizeof row, "%14.1f  %6.3f  %9.3f  %8d\n", kTable[k], fromTruth ? rc : 0.0, pr, tInferred[k]);
+    tableText += row;
+  }
+  report["confidence_table"] = table;
   char buf[300];
   if (fromTruth)
     std::snprintf(buf, sizeof buf,
@@ -602,6 +678,173 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                   "(IoU >= %.2f)\n",
                   images, skipped, precision, correct, inferredAll, outside, a.min_iou);
   text += buf;
+  std::snprintf(buf, sizeof buf, "candidates rejected: %d outside the extent, %d plain wall, %d off the wall, %d low confidence\n",
+                rejExtent, rejWall, rejOffWall, rejEvidence);
+  text += buf;
+  text += tableText;
+  emitReport(globals, report, text);
+}
+
+// ---- eval scrub ------------------------------------------------------------------------------
+
+struct ScrubEvalArgs {
+  std::string dataset;
+  std::string windows = "truth";  // truth (annotated windows) | lattice (discovered: end to end)
+  int folds = 0;                  // >= 2: the wall / window models of each image's held-out fold
+  std::string models;
+  bool thesis_wall = false;
+  std::string dump;
+  int limit = 0;
+  std::uint64_t seed = 1;
+};
+
+// §6.4 on real occluders. LabelMeFacade labels what is visible, so its occluders (vegetation,
+// car, various) are the truth of the foreground the tile statistics should flag: the scrub's
+// outlier mask is scored against them inside the tiled area (IoU, precision, recall) and
+// `coverage` says how much of the occluders inside the building's box the tiling reaches. Paris
+// Art-Deco labels the wall and windows behind its trees: the wall is segmented again on the
+// scrubbed image (the same windows) and its IoU before and after is the scrub's effect.
+void runEvalScrub(const ScrubEvalArgs& a, const Globals& globals) {
+  if (a.windows != "truth" && a.windows != "lattice")
+    throw OptionError("--windows", "truth or lattice, not '" + a.windows + "'");
+  if (a.folds == 1 || a.folds < 0) throw OptionError("--folds", "must be 0 or >= 2");
+  const Dataset ds = loadDataset(a.dataset, a.limit);
+  const bool lm = ds.kind == Dataset::Kind::LabelMe, paris = ds.kind == Dataset::Kind::Paris;
+  if (!lm && !paris)
+    throw InputError(a.dataset, "eval scrub needs occluders in the labels: LabelMeFacade or Paris Art-Deco");
+  const bool learnedWall = !a.thesis_wall, learnedWindows = a.windows == "lattice";
+  const LearnedModels models = loadLearnedModels(!a.models.empty() ? fs::path(a.models) : defaultModelDir(), a.folds,
+                                                 learnedWall, learnedWindows, false);
+  nlohmann::json report{{"command", "eval scrub"},
+                        {"dataset", fs::absolute(a.dataset).string()},
+                        {"layout", lm ? "labelmefacade" : "paris-artdeco"},
+                        {"windows", a.windows},
+                        {"wall_prior", learnedWall ? "learned" : "none"},
+                        {"seed", a.seed},
+                        {"images", nlohmann::json::array()}};
+  std::map<std::string, Mean> mIou, mPrec, mRec, mCov, mBefore, mAfter;
+  long occAll = 0, outAll = 0, hitAll = 0;
+  int skipped = 0;
+  std::string text = lm ? "image                                      group     tiles  occl%  IoU   prec   rec    cover\n"
+                        : "image                                      tiles  outl%  wall before  after\n";
+  for (const auto& s : ds.samples) {
+    const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
+    if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
+    const Truth t = truthOf(ds, s, labels);
+    pipeline::FacadeJobOptions jo;
+    jo.seed = a.seed;
+    jo.discover = a.windows == "lattice";
+    jo.rectified = !lm;  // §5.3.1: the Paris photos are rectified
+    jo.complete = true;  // §6.4 tiles the completed lattice (the `facade` flow)
+    jo.parse = false;
+    jo.learned_wall = learnedWall;
+    pipeline::FacadeJobInput in;
+    in.image = image;
+    if (!jo.discover)
+      for (const auto& w : t.windows) in.windows.push_back(semantics::quadOf(w));
+    if (learnedWall) in.wall_evidence = models.wallFor(s.name);
+    if (learnedWindows) {
+      jo.lattice.window_model = models.windowFor(s.name);
+      jo.lattice.tokenizer = lattice::TokenizerKind::Learned;
+    }
+    pipeline::FacadeJobResult jr;
+    try {
+      jr = pipeline::runFacadeJob(in, jo);
+      if (!jr.scrubbed) throw InputError("scrub", jr.stage("scrub") ? jr.stage("scrub")->skipped : "did not run");
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "eval scrub: %s: %s %s, skipped\n", s.name.c_str(), e.where().c_str(), e.message().c_str());
+      report["images"].push_back({{"image", s.name}, {"skipped", e.where() + " " + e.message()}});
+      ++skipped;
+      continue;
+    }
+    // The job ran in the image frame (no rectification given): its masks are image pixels.
+    const cv::Mat tiled = jr.scrub.tiled != 0, out = (jr.scrub.outliers != 0) | (jr.scrub.replaced != 0);
+    nlohmann::json row{{"image", s.name}, {"group", s.group}, {"tiles", jr.scrub.grid.rects.size()},
+                       {"wall_tiles", jr.scrub_wall_tiles}, {"outlier_fraction", jr.scrub.outlier_fraction}};
+    char buf[300];
+    if (lm) {
+      const cv::Mat occ = colourMask(labels, cv::Vec3b(128, 0, 128)) | colourMask(labels, cv::Vec3b(0, 128, 0)) |
+                          colourMask(labels, cv::Vec3b(0, 0, 0));  // car, vegetation, various (BGR)
+      cv::Mat box = cv::Mat::zeros(image.size(), CV_8U);
+      box(maskBox(t.material)).setTo(255);
+      const double occBox = cv::countNonZero(occ & box), occTiled = cv::countNonZero(occ & tiled);
+      const double o = cv::countNonZero(out & tiled), hit = cv::countNonZero(out & occ & tiled);
+      const double iou = maskIou(out & tiled, occ & tiled);
+      const double prec = o > 0 ? hit / o : 0.0, rec = occTiled > 0 ? hit / occTiled : 0.0;
+      const double cov = occBox > 0 ? occTiled / occBox : 0.0;
+      row["occluder_fraction_tiled"] = occTiled / std::max(1, cv::countNonZero(tiled));
+      row["iou"] = iou, row["precision"] = prec, row["recall"] = rec, row["coverage"] = cov;
+      for (const std::string& g : {std::string("all"), s.group}) {
+        if (occTiled > 0) mIou[g].add(iou), mRec[g].add(rec);
+        if (o > 0) mPrec[g].add(prec);
+        mCov[g].add(cov);
+      }
+      occAll += static_cast<long>(occTiled), outAll += static_cast<long>(o), hitAll += static_cast<long>(hit);
+      std::snprintf(buf, sizeof buf, "%-42.42s %-9s %5zu %6.1f %5.3f %6.3f %6.3f %6.3f\n", s.name.c_str(), s.group.c_str(),
+                    jr.scrub.grid.rects.size(), 100.0 * occTiled / std::max(1, cv::countNonZero(tiled)), iou, prec, rec, cov);
+    } else {
+      // The wall again on the scrubbed image, from the same windows (and its own wall prior).
+      pipeline::FacadeJobOptions ao = jo;
+      ao.discover = false;
+      ao.complete = ao.scrub = false;
+      pipeline::FacadeJobInput ain;
+      ain.image = jr.scrub.clean;
+      ain.windows = jr.windows;
+      ain.wall_evidence = in.wall_evidence;
+      double after = -1;
+      try {
+        const pipeline::FacadeJobResult ar = pipeline::runFacadeJob(ain, ao);
+        if (ar.have_wall) after = maskIou(ar.wall_mask & t.valid, t.wall & t.valid);
+      } catch (const InputError&) {
+      }
+      const double before = jr.have_wall ? maskIou(jr.wall_mask & t.valid, t.wall & t.valid) : 0.0;
+      row["iou_wall_before"] = before, row["iou_wall_after"] = after;
+      if (after >= 0) mBefore["all"].add(before), mAfter["all"].add(after);
+      std::snprintf(buf, sizeof buf, "%-42.42s %5zu %6.1f %11.3f %6.3f\n", s.name.c_str(), jr.scrub.grid.rects.size(),
+                    100.0 * jr.scrub.outlier_fraction, before, after);
+    }
+    text += buf;
+    report["images"].push_back(row);
+    if (!a.dump.empty()) {
+      // The photo, and the scrubbed image with the outliers red (LabelMe: the true occluders blue).
+      cv::Mat vis = jr.scrub.clean.clone();
+      if (vis.channels() == 1) cv::cvtColor(vis, vis, cv::COLOR_GRAY2BGR);
+      cv::Mat tint = vis.clone();
+      tint.setTo(cv::Scalar(0, 0, 255), out);
+      cv::addWeighted(vis, 0.6, tint, 0.4, 0, tint);
+      cv::Mat photo = image.channels() == 3 ? image.clone() : cv::Mat();
+      if (photo.empty()) cv::cvtColor(image, photo, cv::COLOR_GRAY2BGR);
+      cv::Mat side;
+      cv::hconcat(std::vector<cv::Mat>{photo, jr.scrub.clean.channels() == 3 ? jr.scrub.clean : vis, tint}, side);
+      fs::create_directories(a.dump);
+      io::writeImage((fs::path(a.dump) / (s.name + ".png")).string(), side);
+    }
+  }
+  report["skipped"] = skipped;
+  report["summary"] = nlohmann::json::object();
+  if (lm) {
+    for (const auto& [g, m] : mCov) {
+      report["summary"][g] = {{"images", m.n}, {"mean_iou", mIou[g].get()}, {"mean_precision", mPrec[g].get()},
+                              {"mean_recall", mRec[g].get()}, {"mean_coverage", m.get()}};
+      char buf[240];
+      std::snprintf(buf, sizeof buf, "%-8s %d images: occluder IoU %.3f, precision %.3f, recall %.3f, coverage %.3f\n",
+                    g.c_str(), m.n, mIou[g].get(), mPrec[g].get(), mRec[g].get(), m.get());
+      text += buf;
+    }
+    const double p = outAll ? static_cast<double>(hitAll) / outAll : 0.0, r = occAll ? static_cast<double>(hitAll) / occAll : 0.0;
+    report["summary"]["pixels"] = {{"precision", p}, {"recall", r}};
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "pooled pixels: precision %.3f, recall %.3f\n", p, r);
+    text += buf;
+  } else {
+    report["summary"]["all"] = {{"images", mBefore["all"].n}, {"mean_iou_wall_before", mBefore["all"].get()},
+                                {"mean_iou_wall_after", mAfter["all"].get()}};
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "all      %d images: wall IoU before scrub %.3f, after %.3f\n", mBefore["all"].n,
+                  mBefore["all"].get(), mAfter["all"].get());
+    text += buf;
+  }
+  if (skipped) text += std::to_string(skipped) + " image(s) skipped (see stderr)\n";
   emitReport(globals, report, text);
 }
 
@@ -705,6 +948,14 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--prior-floor", a->prior_floor, "WallOptions::prior_floor (default: its own)");
     e->add_option("--prior-accept", a->prior_accept, "WallOptions::prior_accept (default: its own)");
     e->add_option("--prior-seed", a->prior_seed, "WallOptions::prior_seed (default: its own)");
+    e->add_option("--prior-confidence", a->prior_confidence,
+                  "WallOptions::prior_min_confidence: the prior is used on a photo only when its mean |2p-1| "
+                  "is at least this (default: its own)");
+    e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
+        ->capture_default_str();
+    e->add_flag("--compare-thesis", a->compare_thesis,
+                "Also segment each photo with §6.3 alone (on the same windows): iou_thesis and the agreement "
+                "with the net (IoU of the two masks) per image in the JSON report");
     e->add_option("--prior", a->prior, "gate (the prior seeds and gates the §6.3 GMM) or only (prior >= 0.5)")
         ->capture_default_str();
     e->add_option("--dump", a->dump,
@@ -738,7 +989,26 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
     e->add_option("--min-confidence", a->min_confidence, "CompletionOptions::min_confidence (default: its own)");
     e->add_option("--min-ring-wall", a->min_ring_wall, "CompletionOptions::min_ring_wall (default: its own)");
+    e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
+        ->capture_default_str();
     e->callback([a, &globals] { runEvalComplete(*a, globals); });
+  }
+  {
+    auto a = std::make_shared<ScrubEvalArgs>();
+    auto* e = eval->add_subcommand(
+        "scrub", "Foreground scrub (thesis §6.4) on real occluders: LabelMeFacade's outlier mask against its "
+                 "vegetation/car/various labels; Paris Art-Deco's wall IoU before and after the scrub");
+    e->add_option("--dataset", a->dataset, "Dataset folder (LabelMeFacade or Paris Art-Deco)")->required();
+    e->add_option("--windows", a->windows, "truth (annotated windows) or lattice (discovered, end to end)")
+        ->capture_default_str();
+    e->add_option("--folds", a->folds, "K >= 2: the models of each image's held-out fold (--models)")
+        ->capture_default_str();
+    e->add_option("--models", a->models, "Folder of the learned models (default resources/models)");
+    e->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
+    e->add_option("--dump", a->dump, "Write IMAGE.png per image: photo | scrubbed | outliers in red");
+    e->add_option("--limit", a->limit, "Evaluate only the first N images (0 = all)")->capture_default_str();
+    e->add_option("--seed", a->seed, "Seed (EM, PPCA)")->capture_default_str();
+    e->callback([a, &globals] { runEvalScrub(*a, globals); });
   }
 }
 

@@ -768,10 +768,11 @@ void runEvalScrub(const ScrubEvalArgs& a, const Globals& globals) {
       cv::Mat box = cv::Mat::zeros(image.size(), CV_8U);
       box(maskBox(t.material)).setTo(255);
       const double occBox = cv::countNonZero(occ & box), occTiled = cv::countNonZero(occ & tiled);
+      const double occBoxTiled = cv::countNonZero(occ & box & tiled);
       const double o = cv::countNonZero(out & tiled), hit = cv::countNonZero(out & occ & tiled);
       const double iou = maskIou(out & tiled, occ & tiled);
       const double prec = o > 0 ? hit / o : 0.0, rec = occTiled > 0 ? hit / occTiled : 0.0;
-      const double cov = occBox > 0 ? occTiled / occBox : 0.0;
+      const double cov = occBox > 0 ? occBoxTiled / occBox : 0.0;
       row["occluder_fraction_tiled"] = occTiled / std::max(1, cv::countNonZero(tiled));
       row["iou"] = iou, row["precision"] = prec, row["recall"] = rec, row["coverage"] = cov;
       for (const std::string& g : {std::string("all"), s.group}) {

@@ -308,6 +308,11 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
   cmd->add_option("--window-model", a->window_model, "Window model (.onnx); default: the shipped windows.onnx")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
+  cmd->add_option("--wall-confidence", a->job.wall.prior_min_confidence,
+                  "Use the learned wall prior on this photo only when its confidence (mean |2p-1|) is at least "
+                  "this; below, §6.3 alone (0 = always)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd->add_option("--bases", a->job.scrub_options.bases, "Scrub subspace bases (PCA/PPCA/RPCA)")->capture_default_str();
   cmd->callback([a, &globals] { runFacade(*a, globals); });
 

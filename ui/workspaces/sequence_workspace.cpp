@@ -219,7 +219,7 @@ void SequenceWorkspace::createActions() {
   QAction* replay = make(QStringLiteral("replayStage1"), tr("&Replay Stage 1"), {});
   replay->setCheckable(true);
   replay->setStatusTip(tr("Replay the last Clean's Stage 1: the source-frame map building up patch by patch over "
-                          "the median (the order is approximate: from Ω's edge inward); again to stop"));
+                          "the median, in the order Stage 1 copied them; again to stop"));
   connect(replay, &QAction::triggered, this, [this](bool on) {
     if (!on) {
       replay_->stop();

@@ -4,11 +4,9 @@
 // Qt-free: the plan and the frames are plain OpenCV images the Sequence workspace shows as a
 // layer.
 //
-// The clean job returns the source-frame map (which frame each Ω pixel came from) but not the
-// order its patches were copied in. The replay therefore orders the filled patches as the fill
-// front moves: from Ω's edge inward (distance of a patch's pixels to the known region, the
-// onion-peel order a priority-driven front follows on average). It shows *where* each patch
-// came from exactly, and *when* only approximately; the UI says so.
+// The clean job returns, beside the source-frame map (which frame each Ω pixel came from), the
+// Stage 1 step map (CleanJobResult::stage1_step: the index of the CPT patch that copied each
+// pixel, in fill order), so the replay shows both where and when each patch was copied.
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -17,20 +15,20 @@ namespace fl::ui {
 
 struct Stage1ReplayPlan {
   cv::Size size;
-  std::vector<cv::Rect> patches;  // filled cells, in replay order (clipped to the image)
-  int stage1_pixels = 0;          // pixels Stage 1 filled (source >= 0)
+  cv::Mat step;                   // CV_32S the Stage 1 step of each pixel, -1 not from Stage 1
+  std::vector<cv::Rect> patches;  // step k's pixels' bounding box (the copied patch ∩ Ω), in fill order
+  int stage1_pixels = 0;          // pixels Stage 1 filled (step >= 0)
   bool empty() const { return patches.empty(); }
 };
 
-// `source` CV_32S (CleanJobResult::source_frame: frame index >= 0 for Stage 1), `omega` CV_8U
-// (255 = target), `patch` the Stage 1 patch side (§4.3, CleanJobOptions::patch). An empty plan
-// when the sizes disagree or Stage 1 filled nothing.
-Stage1ReplayPlan makeStage1ReplayPlan(const cv::Mat& source, const cv::Mat& omega, int patch);
+// `stage1Step` CV_32S (CleanJobResult::stage1_step). An empty plan when it is empty, of another
+// type, or Stage 1 filled nothing.
+Stage1ReplayPlan makeStage1ReplayPlan(const cv::Mat& stage1Step);
 
 // Frame `step` of the replay (0 .. plan.patches.size()): `background` (CV_8UC3, the median)
-// with Ω darkened, and the first `step` patches painted from `sourceColours` (CV_8UC3, the
-// source-frame map's visualisation) where Stage 1 filled them. The newest patches are outlined.
+// with Ω darkened, and the pixels of the first `step` patches painted from `sourceColours`
+// (CV_8UC3, the source-frame map's visualisation). The newest patches are outlined.
 cv::Mat renderStage1Replay(const Stage1ReplayPlan& plan, int step, const cv::Mat& background,
-                           const cv::Mat& omega, const cv::Mat& source, const cv::Mat& sourceColours);
+                           const cv::Mat& omega, const cv::Mat& sourceColours);
 
 }  // namespace fl::ui

@@ -27,14 +27,13 @@ bool Stage1ReplayPlayer::start(QString* why, int durationMs) {
     return false;
   }
   const auto& r = c->result;
-  plan_ = makeStage1ReplayPlan(r.source_frame, r.omega, c->options.patch);
+  plan_ = makeStage1ReplayPlan(r.stage1_step);
   if (plan_.empty()) {
     if (why) *why = tr("Stage 1 filled no pixel of Ω in the last Clean: nothing to replay");
     return false;
   }
   background_ = r.mosaic.median;
   omega_ = r.omega;
-  source_ = r.source_frame;
   colours_ = fl::pipeline::sourceFrameVisualization(r.source_frame, static_cast<int>(c->frameNames.size()));
   if (background_.size() != plan_.size || background_.type() != CV_8UC3) {
     if (why) *why = tr("the last Clean's median and source map differ in size: nothing to replay");
@@ -74,11 +73,11 @@ void Stage1ReplayPlayer::tick() {
 }
 
 void Stage1ReplayPlayer::show() {
-  const cv::Mat frame = renderStage1Replay(plan_, step_, background_, omega_, source_, colours_);
+  const cv::Mat frame = renderStage1Replay(plan_, step_, background_, omega_, colours_);
   if (frame.empty()) return;
   // On top of every layer (the mask is at 40, Ω at 45): it is a whole picture of its own.
   doc_->setLayer({QString::fromLatin1(kLayerKey),
-                  tr("Stage 1 replay (%1 of %2 patches; order approximate: Ω's edge inward)").arg(step_).arg(steps()),
+                  tr("Stage 1 replay (%1 of %2 patches, in fill order)").arg(step_).arg(steps()),
                   toQImage(frame), {}, 50, true, 1.0});
   Q_EMIT stepped(step_, steps());
 }

@@ -45,7 +45,7 @@ class Stage1ReplayPlayer : public QObject {
   SequenceDocument* doc_;
   QTimer timer_;
   Stage1ReplayPlan plan_;
-  cv::Mat background_, omega_, source_, colours_;
+  cv::Mat background_, omega_, colours_;
   int step_ = 0, perTick_ = 1;
 };
 

@@ -94,25 +94,10 @@ TEST(LatticeCli, LearnedEvidenceFindsTheSampleFacadeWindows) {
       << err;
   const nlohmann::json j = readJson(out / "lattice.json");
   EXPECT_EQ(j["evidence"]["kind"], "learned") << "the shipped model is the default";
-  const nlohmann::json truth = readJson(kSample / "truth.json");
-  // One-to-one greedy matching at IoU 0.5 of "windows" (all lattices) with the true windows.
-  std::vector<cv::Rect2d> t;
-  for (const auto& w : truth["windows"]) t.push_back(boxOf(w["corners"]));
-  std::vector<char> used(t.size(), 0);
   int tp = 0;
-  for (const auto& w : j["windows"]) {
-    const cv::Rect2d b = boxOf(w["quad"]);
-    for (std::size_t k = 0; k < t.size(); ++k)
-      if (!used[k] && iou(b, t[k]) >= 0.5) {
-        used[k] = 1;
-        ++tp;
-        break;
-      }
-  }
-  const double p = j["windows"].empty() ? 0.0 : double(tp) / static_cast<double>(j["windows"].size());
-  const double r = double(tp) / static_cast<double>(t.size());
-  const double f1 = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
-  std::printf("samples/facade: %zu windows, %d of %zu true, F1 %.3f\n", j["windows"].size(), tp, t.size(), f1);
+  const double f1 = sampleF1(j, &tp);
+  const std::size_t truths = readJson(kSample / "truth.json")["windows"].size();
+  std::printf("samples/facade: %zu windows, %d of %zu true, F1 %.3f\n", j["windows"].size(), tp, truths, f1);
   EXPECT_GE(f1, 0.8);
   for (const auto& w : j["windows"]) EXPECT_TRUE(w.contains("lattice"));
 }

@@ -90,6 +90,17 @@ std::vector<int> FacadeLattice::componentOf() const {
   return c;
 }
 
+FacadeLattice::Structure FacadeLattice::structure() const {
+  Structure st;
+  st.graph.tokens = nodes;
+  st.graph.kind = kind;
+  const int n = static_cast<int>(nodes.size());
+  st.state = lat::LatticeState(n);
+  for (const auto& e : edges)
+    if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) st.state.setEdge(e.from, e.to, e.dir, 0.0);
+  return st;
+}
+
 void FacadeLattice::refresh() {
   // The engine's own rule (solveLattice): added nodes appended, edited quads replaced.
   nodes = base_tokens;
@@ -102,13 +113,8 @@ void FacadeLattice::refresh() {
     nodes[static_cast<std::size_t>(id)] = t;
   }
   // Lattices and windows of the current configuration (only the tokens are needed).
-  lat::LatticeGraph g;
-  g.tokens = nodes;
-  g.kind = kind;
-  lat::LatticeState s(static_cast<int>(nodes.size()));
+  const auto [g, s] = structure();
   const int n = static_cast<int>(nodes.size());
-  for (const auto& e : edges)
-    if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) s.setEdge(e.from, e.to, e.dir, 0.0);
   lattices = n > 0 ? lat::extractLattices(g, s, min_lattice_nodes) : std::vector<lat::Lattice>{};
   if (lattices.empty()) {
     selected = 0;

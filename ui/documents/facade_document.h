@@ -62,6 +62,13 @@ struct FacadeLattice {
 
   // Recomputes nodes, lattices and windows from tokens, edits and edges.
   void refresh();
+  // The nodes (edits applied) as a graph and the edges as a state: what refresh() takes its
+  // lattices and windows from.
+  struct Structure {
+    fl::lattice::LatticeGraph graph;
+    fl::lattice::LatticeState state;
+  };
+  Structure structure() const;
 
   // From a solver result: `tokens` are the tokenizer's (before the edits in `constraints`).
   static FacadeLattice fromResult(const fl::lattice::LatticeResult& r,

@@ -50,13 +50,7 @@ int latticeNear(const FacadeLattice& l, const cv::Point2d& p) {
 std::set<int> windowNodes(const FacadeLattice& l) {
   std::set<int> out;
   if (l.lattices.empty()) return out;
-  lat::LatticeGraph g;
-  g.tokens = l.nodes;
-  g.kind = l.kind;
-  const int n = l.nodeCount();
-  lat::LatticeState s(n);
-  for (const auto& e : l.edges)
-    if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) s.setEdge(e.from, e.to, e.dir, 0.0);
+  const auto [g, s] = l.structure();
   for (const auto& lattice : l.lattices)
     for (const auto& w : lat::latticeWindows(g, s, lattice))
       if (w.node >= 0) out.insert(w.node);
@@ -197,13 +191,7 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
 std::vector<int> windowsPerLattice(const FacadeLattice& l) {
   std::vector<int> out;
   if (l.lattices.empty()) return out;
-  lat::LatticeGraph g;
-  g.tokens = l.nodes;
-  g.kind = l.kind;
-  const int n = l.nodeCount();
-  lat::LatticeState s(n);
-  for (const auto& e : l.edges)
-    if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) s.setEdge(e.from, e.to, e.dir, 0.0);
+  const auto [g, s] = l.structure();
   for (const auto& lattice : l.lattices) out.push_back(static_cast<int>(lat::latticeWindows(g, s, lattice).size()));
   return out;
 }

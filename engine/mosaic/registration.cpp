@@ -273,6 +273,42 @@ Estimate estimateHomography(const std::vector<cv::Point2f>& src, const std::vect
   return e;
 }
 
+// A facade scene holds several planes (§4.1 assumes one): RANSAC returns the one with the most
+// matches, which need not be the one wanted. Up to max_planes - 1 further planes are fitted,
+// each to the matches no earlier plane holds; the search stops at the first plane with fewer
+// than `need` inliers or that `valid` rejects. `better(alt, idx)` (alt's inliers index the
+// matches idx) says whether a plane replaces the current choice `e`; the chosen plane's
+// inlier mask is then re-expressed over all matches. `key(plane)` seeds each fit.
+template <class Key, class Valid, class Better>
+void searchFurtherPlanes(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst,
+                         const RegistrationOptions& o, int maxPlanes, int need, Estimate& e, Key key,
+                         Valid valid, Better better) {
+  std::vector<uchar> used = e.inlier;
+  for (int plane = 1; plane < maxPlanes; ++plane) {
+    std::vector<cv::Point2f> rs, rd;
+    std::vector<std::size_t> idx;
+    for (std::size_t k = 0; k < src.size(); ++k)
+      if (!used[k]) {
+        rs.push_back(src[k]);
+        rd.push_back(dst[k]);
+        idx.push_back(k);
+      }
+    if (static_cast<int>(rs.size()) < need) break;
+    const Estimate alt = estimateHomography(rs, rd, o, key(plane));
+    if (!alt.ok || alt.inliers < need || !valid(alt)) break;
+    for (std::size_t k = 0; k < idx.size(); ++k)
+      if (alt.inlier[k]) used[idx[k]] = 1;
+    if (!better(alt, idx)) continue;
+    Estimate chosen;
+    chosen.H = alt.H;
+    chosen.ok = true;
+    chosen.inliers = alt.inliers;
+    chosen.inlier.assign(src.size(), 0);
+    for (std::size_t k = 0; k < idx.size(); ++k) chosen.inlier[idx[k]] = alt.inlier[k];
+    e = std::move(chosen);
+  }
+}
+
 double rmsResidual(const geom::Homography& H, const std::vector<cv::Point2f>& a,
                    const std::vector<cv::Point2f>& b) {
   if (a.empty()) return 0.0;
@@ -363,39 +399,19 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
         }
       return m / 9.0;
     };
-    std::vector<uchar> used = e.inlier;
-    const int firstInliers = e.inliers;
     double bestMotion = motion(e.H);
-    for (int plane = 1; plane < o.max_planes; ++plane) {
-      std::vector<cv::Point2f> rs, rd;
-      std::vector<std::size_t> idx;
-      for (std::size_t k = 0; k < src.size(); ++k)
-        if (!used[k]) {
-          rs.push_back(src[k]);
-          rd.push_back(dst[k]);
-          idx.push_back(k);
-        }
-      const int need = std::max(o.min_inliers, static_cast<int>(o.min_plane_support * firstInliers));
-      if (static_cast<int>(rs.size()) < need) break;
-      const Estimate alt = estimateHomography(rs, rd, o, key * 16 + static_cast<std::uint64_t>(plane));
-      if (!alt.ok || alt.inliers < need || !plausible(alt.H, sizeA)) break;
-      for (std::size_t k = 0; k < idx.size(); ++k)
-        if (alt.inlier[k]) used[idx[k]] = 1;
-      // Only a clearly distinct plane counts: a facade's own residual points (just over the
-      // threshold) can form a near-copy of the first plane with marginally smaller motion.
-      const double m = motion(alt.H);
-      if (m < bestMotion - std::max(2.0, 0.05 * bestMotion)) {
-        bestMotion = m;
-        // Re-express the inlier mask over all matches (inliers of this plane only).
-        Estimate chosen;
-        chosen.H = alt.H;
-        chosen.ok = true;
-        chosen.inliers = alt.inliers;
-        chosen.inlier.assign(src.size(), 0);
-        for (std::size_t k = 0; k < idx.size(); ++k) chosen.inlier[idx[k]] = alt.inlier[k];
-        e = std::move(chosen);
-      }
-    }
+    searchFurtherPlanes(
+        src, dst, o, o.max_planes, std::max(o.min_inliers, static_cast<int>(o.min_plane_support * e.inliers)), e,
+        [&](int plane) { return key * 16 + static_cast<std::uint64_t>(plane); },
+        [&](const Estimate& alt) { return plausible(alt.H, sizeA); },
+        [&](const Estimate& alt, const std::vector<std::size_t>&) {
+          // Only a clearly distinct plane counts: a facade's own residual points (just over
+          // the threshold) can form a near-copy of the first plane with marginally smaller motion.
+          const double m = motion(alt.H);
+          if (m >= bestMotion - std::max(2.0, 0.05 * bestMotion)) return false;
+          bestMotion = m;
+          return true;
+        });
   }
   if (!e.ok || e.inliers < o.min_inliers) {
     throw InputError(what, "only " + std::to_string(e.inliers) + " RANSAC inliers of " +
@@ -1017,36 +1033,18 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           return static_cast<int>(cells.size());
         };
         int bestCover = cover(e.inlier, nullptr);
-        std::vector<uchar> used = e.inlier;
-        const int first = e.inliers;
-        for (int plane = 1; plane < options.max_planes; ++plane) {
-          std::vector<cv::Point2f> rs, rd;
-          std::vector<std::size_t> idx;
-          for (std::size_t q = 0; q < s2.size(); ++q)
-            if (!used[q]) {
-              rs.push_back(s2[q]);
-              rd.push_back(d2[q]);
-              idx.push_back(q);
-            }
-          const int need = std::max(options.min_inliers, static_cast<int>(0.3 * first));
-          if (static_cast<int>(rs.size()) < need) break;
-          const Estimate alt = estimateHomography(
-              rs, rd, dro, 2'000'000ull + 1000ull * static_cast<std::uint64_t>(plane) + static_cast<std::uint64_t>(reg.kept[t]));
-          if (!alt.ok || alt.inliers < need) break;
-          for (std::size_t q = 0; q < idx.size(); ++q)
-            if (alt.inlier[q]) used[idx[q]] = 1;
-          const int c = cover(alt.inlier, &idx);
-          if (c > bestCover) {
-            bestCover = c;
-            Estimate chosen;
-            chosen.H = alt.H;
-            chosen.ok = true;
-            chosen.inliers = alt.inliers;
-            chosen.inlier.assign(s2.size(), 0);
-            for (std::size_t q = 0; q < idx.size(); ++q) chosen.inlier[idx[q]] = alt.inlier[q];
-            e = std::move(chosen);
-          }
-        }
+        searchFurtherPlanes(
+            s2, d2, dro, options.max_planes, std::max(options.min_inliers, static_cast<int>(0.3 * e.inliers)), e,
+            [&](int plane) {
+              return 2'000'000ull + 1000ull * static_cast<std::uint64_t>(plane) + static_cast<std::uint64_t>(reg.kept[t]);
+            },
+            [](const Estimate&) { return true; },
+            [&](const Estimate& alt, const std::vector<std::size_t>& idx) {
+              const int c = cover(alt.inlier, &idx);
+              if (c <= bestCover) return false;
+              bestCover = c;
+              return true;
+            });
       }
       const geom::Homography Hn = geom::normalized(e.H * reg.to_reference[t]);
       // How far the chain was off where the frame and the reference see the same facade: the

@@ -247,8 +247,8 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
   {
     // The timelines get the budget less what is held already (the input frames, the W_t) and
     // what Stage 1 and 2 add on the canvas (float image, source, confidence, front, ... ~64
-    // bytes a pixel).
-    double held = 64.0 * double(S.area());
+    // bytes a pixel, and the Stage 1 step map with its copy in the result, 8).
+    double held = 72.0 * double(S.area());
     for (const auto& f : frames) held += double(f.total() * f.elemSize());
     for (const auto& w : r.mosaic.warped) held += double(w.image.total() * w.image.elemSize() + w.mask.total());
     const double left = double(resolveMemoryBudget(options.mosaic.memory_budget)) - held;

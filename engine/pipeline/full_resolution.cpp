@@ -38,9 +38,10 @@ void composeAtFullResolution(CleanJobResult& r, const std::vector<cv::Mat>& fram
   const cv::Size F = frames.front().size();
   std::vector<geom::Homography> H(static_cast<std::size_t>(K));
   for (int i = 0; i < K; ++i) H[i] = toFullResolution(m.frames[i].to_mosaic, scale);
-  // Canvas: median 3, MAD 4, coverage 2, Ω 1, source 4, upsampled clean 3, result 3, stage 1
-  // 3, MAD display 1, threshold temporaries ~8; and the stabilised frames (image + mask).
-  double bytes = 32.0 * double(S.area());
+  // Canvas: median 3, MAD 4, coverage 2, Ω 1, source 4, Stage 1 step 4, upsampled clean 3,
+  // result 3, stage 1 3, MAD display 1, threshold temporaries ~8; and the stabilised frames
+  // (image + mask).
+  double bytes = 36.0 * double(S.area());
   for (int i = 0; i < K; ++i) bytes += 4.0 * geom::mappedBounds(H[i], F).area();
   checkBudget(bytes, budget, "sequence",
               "composing the " + std::to_string(S.width) + "x" + std::to_string(S.height) +

@@ -140,9 +140,9 @@ nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height
   double worst = 0.0, sum = 0.0;
   const cv::Size fs = seq.frames[0].image.size();
   for (std::size_t t = 0; t < seq.frames.size(); ++t) {
-    const auto ours = geom::translation(-result.offset.x, -result.offset.y) * result.frames[t].to_mosaic;
-    const auto truth = geom::translation(-seq.offset.x, -seq.offset.y) * seq.frames[t].to_mosaic;
-    const double d = geom::cornerDistance(ours, truth, fs);
+    const auto ours = geometry::translation(-result.offset.x, -result.offset.y) * result.frames[t].to_mosaic;
+    const auto truth = geometry::translation(-seq.offset.x, -seq.offset.y) * seq.frames[t].to_mosaic;
+    const double d = geometry::cornerDistance(ours, truth, fs);
     worst = std::max(worst, d);
     sum += d;
   }

@@ -62,9 +62,9 @@ std::vector<model::BuildingModel> campus(const BenchModelArgs& a, std::vector<cv
   for (int b = 0; b < a.buildings; ++b) {
     const double x = (b % perRow) * 45.0, y = (b / perRow) * 45.0;
     const double w = side(rng), d = side(rng);
-    geom::Polygon fp{{{x, y}, {x + w, y}, {x + w, y + d}, {x, y + d}}};
+    geometry::Polygon fp{{{x, y}, {x + w, y}, {x + w, y + d}, {x, y + d}}};
     if (b % 3 == 1)  // every third an L
-      fp = geom::Polygon{{{x, y}, {x + w, y}, {x + w, y + d / 2}, {x + w / 2, y + d / 2}, {x + w / 2, y + d}, {x, y + d}}};
+      fp = geometry::Polygon{{{x, y}, {x + w, y}, {x + w, y + d / 2}, {x + w / 2, y + d / 2}, {x + w / 2, y + d}, {x, y + d}}};
     model::BuildingModel m = model::extrudeFootprint(fp, height(rng), "campus " + std::to_string(b));
     for (int f = 0; f < std::min(a.textured_facades, static_cast<int>(m.facades.size())); ++f) {
       const cv::Mat& img = pool[static_cast<std::size_t>((b * a.textured_facades + f) % a.distinct)];

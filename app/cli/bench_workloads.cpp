@@ -160,7 +160,7 @@ Workload plan(const WorkloadOptions& o) {
   int best = 0;
   double perimeter = 0.0;
   for (int i = 0; i < static_cast<int>(scene->buildings().size()); ++i) {
-    const double p = geom::perimeter(scene->buildings()[static_cast<std::size_t>(i)].footprint);
+    const double p = geometry::perimeter(scene->buildings()[static_cast<std::size_t>(i)].footprint);
     if (p > perimeter) perimeter = p, best = i;
   }
   if (scene->buildings().empty()) throw InputError("bench plan", "the synthetic map has no buildings");

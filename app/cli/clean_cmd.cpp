@@ -51,7 +51,7 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
   j["frames"] = nlohmann::json::array();
   for (std::size_t t = 0; t < m.frames.size(); ++t) {
     nlohmann::json H = nlohmann::json::array();
-    for (double v : geom::toArray(m.frames[t].to_mosaic)) H.push_back(v);
+    for (double v : geometry::toArray(m.frames[t].to_mosaic)) H.push_back(v);
     j["frames"].push_back({{"file", m.frames[t].name},
                            {"index", t < m.kept.size() ? m.kept[t] : static_cast<int>(t)},
                            {"H", H},
@@ -75,7 +75,7 @@ nlohmann::json registrationJson(const pipeline::CleanJobResult& r) {
                             {"ms", m.ba_seconds * 1000.0}};
   if (m.rectified) {
     nlohmann::json R = nlohmann::json::array();
-    for (double v : geom::toArray(m.rectification)) R.push_back(v);
+    for (double v : geometry::toArray(m.rectification)) R.push_back(v);
     j["rectification"] = {{"H", R}, {"metric", m.rectification_metric}};
   }
   return j;

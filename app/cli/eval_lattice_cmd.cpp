@@ -340,7 +340,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
       // An image without a usable rectification (the vanishing line crosses it, one family of
       // lines) is evaluated unrectified and counted.
       try {
-        const geom::Rectification rect = geom::estimateRectification(image, geom::RectifyOptions{});
+        const geometry::Rectification rect = geometry::estimateRectification(image, geometry::RectifyOptions{});
         r = lattice::discoverLatticeRectified(image, rect, o);
         warped = true;
       } catch (const InputError& e) {

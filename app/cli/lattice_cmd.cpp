@@ -170,9 +170,9 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
         result = lattice::discoverLattice(image, args.options, constraints, job.context());
       } else {
         const auto t0 = std::chrono::steady_clock::now();
-        const geom::Rectification rect =
-            corners ? geom::rectificationFromCorners(image.size(), *corners)
-                    : geom::estimateRectification(image, geom::RectifyOptions{}, job.context().sub(0.0, 0.1));
+        const geometry::Rectification rect =
+            corners ? geometry::rectificationFromCorners(image.size(), *corners)
+                    : geometry::estimateRectification(image, geometry::RectifyOptions{}, job.context().sub(0.0, 0.1));
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         result = lattice::discoverLatticeRectified(image, rect, args.options, constraints, job.context().sub(0.1, 1.0));
         result.timings_ms.rectify += ms;
@@ -213,7 +213,7 @@ void runLattice(LatticeArgs& args, const Globals& globals) {
   io::writeImage(out.tempPath() / "overlay.png", lattice::drawOverlay(image, result));
   atomicWriteFile(out.tempPath() / "lattice.json", j.dump(1));
   if (result.rectification)
-    io::writeImage(out.tempPath() / "rectified.png", geom::warpRectified(image, *result.rectification));
+    io::writeImage(out.tempPath() / "rectified.png", geometry::warpRectified(image, *result.rectification));
   out.commit();
 
   nlohmann::json report;

@@ -28,9 +28,9 @@ struct MosaicArgs {
   double memory_budget_gib = 0.0;
 };
 
-nlohmann::json homographyJson(const geom::Homography& H) {
+nlohmann::json homographyJson(const geometry::Homography& H) {
   nlohmann::json a = nlohmann::json::array();
-  for (double v : geom::toArray(H)) a.push_back(v);
+  for (double v : geometry::toArray(H)) a.push_back(v);
   return a;
 }
 

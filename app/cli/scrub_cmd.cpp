@@ -35,7 +35,7 @@ struct LatticeInput {
   nlohmann::json json;                // the file as read
   std::vector<cv::Rect2d> windows;    // boxes of the window quads
   std::vector<std::array<cv::Point2d, 4>> quads;
-  std::optional<geom::Rectification> rectification;  // lattice.json "rectification" (null: none)
+  std::optional<geometry::Rectification> rectification;  // lattice.json "rectification" (null: none)
 };
 
 LatticeInput loadLattice(const std::string& path, bool fromTruth, const cv::Mat& image) {

@@ -27,7 +27,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 struct Perimeter {
   std::vector<double> start;  // cumulative length at each vertex
   double total = 0.0;
-  explicit Perimeter(const geom::Polygon& poly) {
+  explicit Perimeter(const geometry::Polygon& poly) {
     const auto& p = poly.points;
     for (std::size_t i = 0; i < p.size(); ++i) {
       start.push_back(total);

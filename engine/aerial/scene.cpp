@@ -17,8 +17,8 @@ Scene::Scene(std::vector<Building> buildings, double cell) : buildings_(std::mov
   cell_ = cell > 0 ? cell : 4.0;
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (auto& b : buildings_) {
-    b.footprint = geom::cleaned(b.footprint);
-    if (geom::signedArea(b.footprint) < 0)
+    b.footprint = geometry::cleaned(b.footprint);
+    if (geometry::signedArea(b.footprint) < 0)
       std::reverse(b.footprint.points.begin(), b.footprint.points.end());
     double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
     for (const auto& p : b.footprint.points) {
@@ -156,7 +156,7 @@ bool Scene::segmentBlocked(const cv::Point2d& a, const cv::Point2d& b) const {
       const auto& pts = buildings_[static_cast<std::size_t>(er.building)].footprint.points;
       const cv::Point2d c = pts[static_cast<std::size_t>(er.edge)];
       const cv::Point2d d = pts[(static_cast<std::size_t>(er.edge) + 1) % pts.size()];
-      if (geom::segmentsIntersect(a, b, c, d)) {
+      if (geometry::segmentsIntersect(a, b, c, d)) {
         blocked = true;
         return true;
       }
@@ -171,7 +171,7 @@ bool Scene::segmentBlocked(const cv::Point2d& a, const cv::Point2d& b) const {
 int Scene::buildingAt(const cv::Point2d& p) const {
   for (int i = 0; i < static_cast<int>(buildings_.size()); ++i) {
     if (!boxes_[static_cast<std::size_t>(i)].contains(p)) continue;
-    if (geom::contains(buildings_[static_cast<std::size_t>(i)].footprint, p)) return i;
+    if (geometry::contains(buildings_[static_cast<std::size_t>(i)].footprint, p)) return i;
   }
   return -1;
 }
@@ -205,7 +205,7 @@ std::vector<Building> buildingsFromFeatures(const io::FeatureCollection& fc,
     if (!std::isfinite(h) || h <= 0)
       throw InputError(where, name + ": no positive properties.height (give --height)");
     for (std::size_t k = 0; k < f.polygons.size(); ++k) {
-      const geom::Polygon poly = geom::cleaned(f.polygons[k]);
+      const geometry::Polygon poly = geometry::cleaned(f.polygons[k]);
       if (poly.points.size() < 3)
         throw InputError(where, name + ": empty footprint (fewer than 3 distinct points)");
       bool collinear = true;
@@ -213,7 +213,7 @@ std::vector<Building> buildingsFromFeatures(const io::FeatureCollection& fc,
         collinear = std::abs(cross(poly.points[1] - poly.points[0],
                                    poly.points[i] - poly.points[0])) < 1e-9;
       if (collinear) throw InputError(where, name + ": empty footprint (zero area)");
-      if (!f.valid || !geom::isSimple(poly))
+      if (!f.valid || !geometry::isSimple(poly))
         throw InputError(where, name + ": footprint is self-intersecting");
       Building b;
       b.id = f.id.empty() ? std::to_string(fi) : f.id;

@@ -14,7 +14,7 @@ namespace fl::aerial {
 
 struct Building {
   std::string id;
-  geom::Polygon footprint;  // counter-clockwise (y up, metres), open ring
+  geometry::Polygon footprint;  // counter-clockwise (y up, metres), open ring
   double height = 0.0;      // facade height h_B in metres
 };
 

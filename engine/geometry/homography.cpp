@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-namespace fl::geom {
+namespace fl::geometry {
 
 cv::Point2d mapPoint(const Homography& H, const cv::Point2d& p) {
   const double x = H(0, 0) * p.x + H(0, 1) * p.y + H(0, 2);
@@ -71,4 +71,4 @@ double cornerDistance(const Homography& H1, const Homography& H2, cv::Size size)
   return worst;
 }
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

@@ -5,7 +5,7 @@
 
 #include <opencv2/core.hpp>
 
-namespace fl::geom {
+namespace fl::geometry {
 
 using Homography = cv::Matx33d;
 
@@ -24,4 +24,4 @@ Homography fromArray(const std::array<double, 9>& a);
 // Max distance, over the image rectangle's corners and centre, between H1(p) and H2(p).
 double cornerDistance(const Homography& H1, const Homography& H2, cv::Size size);
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

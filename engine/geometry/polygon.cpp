@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace fl::geom {
+namespace fl::geometry {
 
 double signedArea(const Polygon& poly) {
   const auto& p = poly.points;
@@ -93,4 +93,4 @@ Polygon cleaned(const Polygon& poly) {
   return out;
 }
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

@@ -5,7 +5,7 @@
 
 #include <opencv2/core/types.hpp>
 
-namespace fl::geom {
+namespace fl::geometry {
 
 struct Polygon {
   std::vector<cv::Point2d> points;  // open ring (first point not repeated)
@@ -24,4 +24,4 @@ bool segmentsIntersect(const cv::Point2d& a, const cv::Point2d& b, const cv::Poi
 // Removes a repeated closing point and consecutive duplicates.
 Polygon cleaned(const Polygon& poly);
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

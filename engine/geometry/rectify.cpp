@@ -9,7 +9,7 @@
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 
-namespace fl::geom {
+namespace fl::geometry {
 
 void RectifyOptions::Check() const {
   require(min_segment_fraction >= 0 && min_segment_fraction < 0.5, "min_segment_fraction",
@@ -485,4 +485,4 @@ double maxAxisDeviationDeg(const Homography& H, const std::array<cv::Point2d, 4>
   return worst;
 }
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

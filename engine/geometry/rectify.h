@@ -16,7 +16,7 @@
 #include "engine/core/job.h"
 #include "engine/geometry/homography.h"
 
-namespace fl::geom {
+namespace fl::geometry {
 
 struct RectifyOptions {
   double min_segment_fraction = 0.02;  // segments shorter than this x the image's larger side
@@ -86,4 +86,4 @@ cv::Mat warpRectified(const cv::Mat& image, const Rectification& r);
 // Largest deviation from the nearest image axis, in degrees, of the edges of `quad` mapped by H.
 double maxAxisDeviationDeg(const Homography& H, const std::array<cv::Point2d, 4>& quad);
 
-}  // namespace fl::geom
+}  // namespace fl::geometry

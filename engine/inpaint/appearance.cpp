@@ -558,7 +558,7 @@ std::vector<ClassifierError> compareClassifiers(const TrainingSet& set,
 // ------------------------------------------------------------------------- labelling
 
 TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>& frames,
-                            const std::vector<geom::Homography>& to_mosaic, const cv::Mat& median,
+                            const std::vector<geometry::Homography>& to_mosaic, const cv::Mat& median,
                             const cv::Mat& omega, const AppearanceOptions& o,
                             const JobContext& ctx) {
   o.Check();
@@ -629,7 +629,7 @@ TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>
     ctx.setProgress(0.2 + 0.5 * (t + 1) / N, "labelling");
   }
   auto toMosaic = [&](int t, cv::Point2f x) {
-    const geom::Homography& H = to_mosaic[t];
+    const geometry::Homography& H = to_mosaic[t];
     const double w = H(2, 0) * x.x + H(2, 1) * x.y + H(2, 2);
     return cv::Point2d((H(0, 0) * x.x + H(0, 1) * x.y + H(0, 2)) / w,
                        (H(1, 0) * x.x + H(1, 1) * x.y + H(1, 2)) / w);

@@ -74,7 +74,7 @@ ColourModel fitColourModel(const TrainingSet& set);
 // high-motion pixels (p^t_motion < τ: moving foreground). `frames` are the original images,
 // `to_mosaic` their frame->mosaic homographies, `omega` 255 = polluted, `median` CV_8UC3.
 TrainingSet automaticLabels(const TimelineFrames& tf, const std::vector<cv::Mat>& frames,
-                            const std::vector<geom::Homography>& to_mosaic, const cv::Mat& median,
+                            const std::vector<geometry::Homography>& to_mosaic, const cv::Mat& median,
                             const cv::Mat& omega, const AppearanceOptions& options,
                             const JobContext& ctx);
 

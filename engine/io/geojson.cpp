@@ -119,13 +119,13 @@ class FeatureReader {
       fail("Polygon coordinates must be a non-empty array of rings");
     const json& outer = rings[0];
     if (!outer.is_array()) fail("polygon ring must be an array of positions");
-    geom::Polygon poly;
+    geometry::Polygon poly;
     for (const json& p : outer) poly.points.push_back(position(p));
-    poly = geom::cleaned(poly);
+    poly = geometry::cleaned(poly);
     if (poly.points.size() < 3)
       fail("polygon ring has " + std::to_string(poly.points.size()) +
            " distinct points (at least 3 needed)");
-    if (!geom::isSimple(poly)) {
+    if (!geometry::isSimple(poly)) {
       if (!options_.allow_invalid) fail("polygon is self-intersecting");
       f.valid = false;
     }
@@ -162,7 +162,7 @@ std::string normaliseCrs(const std::string& name) {
 
 json position(const cv::Point2d& p) { return json::array({p.x, p.y}); }
 
-json ringJson(const geom::Polygon& poly) {
+json ringJson(const geometry::Polygon& poly) {
   json ring = json::array();
   for (const cv::Point2d& p : poly.points) ring.push_back(position(p));
   // RFC 7946 §3.1.6: a linear ring is closed (first position repeated at the end).
@@ -182,7 +182,7 @@ json geometryJson(const Feature& f) {
     parts.push_back({{"type", "Polygon"}, {"coordinates", json::array({ringJson(f.polygons[0])})}});
   } else if (f.polygons.size() > 1) {
     json c = json::array();
-    for (const geom::Polygon& p : f.polygons) c.push_back(json::array({ringJson(p)}));
+    for (const geometry::Polygon& p : f.polygons) c.push_back(json::array({ringJson(p)}));
     parts.push_back({{"type", "MultiPolygon"}, {"coordinates", c}});
   }
   if (f.lines.size() == 1) {

@@ -14,7 +14,7 @@ namespace fl::io {
 
 struct Feature {
   std::string id;                         // properties.id (or the feature's "id"), as text
-  std::vector<geom::Polygon> polygons;    // outer rings (holes are dropped, see .cpp)
+  std::vector<geometry::Polygon> polygons;    // outer rings (holes are dropped, see .cpp)
   std::vector<std::vector<cv::Point2d>> lines;  // LineString / MultiLineString parts
   nlohmann::json properties = nlohmann::json::object();
   // False only when read with allow_invalid and a polygon is not simple (self-intersecting).

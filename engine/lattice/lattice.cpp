@@ -599,17 +599,17 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
   return res;
 }
 
-LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectification& rect,
+LatticeResult discoverLatticeRectified(const cv::Mat& image, const geometry::Rectification& rect,
                                        const LatticeOptions& options,
                                        const LatticeConstraints& constraints, const JobContext& ctx) {
   options.Check();
   if (image.empty()) throw InputError("image", "the image is empty");
   const auto t0 = std::chrono::steady_clock::now();
-  const cv::Mat warped = geom::warpRectified(image, rect);
-  const geom::Homography Hi = rect.H.inv();
+  const cv::Mat warped = geometry::warpRectified(image, rect);
+  const geometry::Homography Hi = rect.H.inv();
   LatticeConstraints c = constraints;
   auto toRect = [&](std::array<cv::Point2d, 4>& q) {
-    for (auto& p : q) p = geom::mapPoint(rect.H, p);
+    for (auto& p : q) p = geometry::mapPoint(rect.H, p);
   };
   for (auto& q : c.added_nodes) toRect(q);
   for (auto& [id, q] : c.edited_quads) toRect(q);
@@ -621,7 +621,7 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
     std::vector<cv::Point2f> pts;
     for (const auto& q : {cv::Point2d(p.x, p.y), cv::Point2d(p.x + p.width, p.y),
                           cv::Point2d(p.x, p.y + p.height), cv::Point2d(p.x + p.width, p.y + p.height)}) {
-      const cv::Point2d m = geom::mapPoint(rect.H, q);
+      const cv::Point2d m = geometry::mapPoint(rect.H, q);
       pts.emplace_back(static_cast<float>(m.x), static_cast<float>(m.y));
     }
     o.ncc.patch = cv::boundingRect(pts) & cv::Rect(0, 0, warped.cols, warped.rows);
@@ -632,10 +632,10 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
   res.image_size = image.size();
   res.rectification = rect;
   auto back = [&](std::array<cv::Point2d, 4>& q) {
-    for (auto& p : q) p = geom::mapPoint(Hi, p);
+    for (auto& p : q) p = geometry::mapPoint(Hi, p);
   };
   for (auto& t : res.graph.tokens) {
-    const cv::Point2d centre = geom::mapPoint(Hi, t.center);
+    const cv::Point2d centre = geometry::mapPoint(Hi, t.center);
     back(t.quad);
     t.center = res.graph.kind == TokenKind::Quad ? 0.25 * (t.quad[0] + t.quad[1] + t.quad[2] + t.quad[3]) : centre;
   }
@@ -645,8 +645,8 @@ LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectifi
   return res;
 }
 
-nlohmann::json rectificationJson(const geom::Rectification& r) {
-  const auto a = geom::toArray(r.H);
+nlohmann::json rectificationJson(const geometry::Rectification& r) {
+  const auto a = geometry::toArray(r.H);
   auto vp = [](const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); };
   return {{"H", std::vector<double>(a.begin(), a.end())},
           {"size", {r.size.width, r.size.height}},

@@ -150,7 +150,7 @@ struct LatticeResult {
   std::string message;             // why the result is empty, if it is
   // Set by discoverLatticeRectified: the homography image -> rectified the lattice was found
   // under. Every coordinate above is in image coordinates all the same.
-  std::optional<geom::Rectification> rectification;
+  std::optional<geometry::Rectification> rectification;
   // The learned evidence's heatmap in image coordinates (for re-solves: LatticeOptions::heatmap);
   // null for the other tokenizers and after rectification (it is in rectified coordinates).
   std::shared_ptr<const WindowHeatmap> heatmap;
@@ -164,7 +164,7 @@ LatticeResult discoverLattice(const cv::Mat& image, const LatticeOptions& option
 
 // Discovery on the rectified image (warped by rect.H, τ_θ = options.rectified_tau_theta), all
 // coordinates mapped back to `image`; constraints' quads are given in image coordinates too.
-LatticeResult discoverLatticeRectified(const cv::Mat& image, const geom::Rectification& rect,
+LatticeResult discoverLatticeRectified(const cv::Mat& image, const geometry::Rectification& rect,
                                        const LatticeOptions& options,
                                        const LatticeConstraints& constraints = {},
                                        const JobContext& ctx = JobContext());
@@ -217,7 +217,7 @@ std::vector<Window> allLatticeWindows(const LatticeGraph& graph, const LatticeSt
 nlohmann::json toJson(const LatticeResult& result);
 // The "rectification" object of lattice.json: {"H": [9, image -> rectified], "size", "method",
 // "metric", "focal_px", "vanishing_points", "segments", "inliers"}.
-nlohmann::json rectificationJson(const geom::Rectification& rect);
+nlohmann::json rectificationJson(const geometry::Rectification& rect);
 // Tokens thin grey, other components' edges yellow, the best lattice's edges green/red
 // (right/up) and its windows as thick green quads, on a copy of the image (CV_8UC3).
 cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& result);

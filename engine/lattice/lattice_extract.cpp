@@ -187,9 +187,9 @@ std::vector<Lattice> extractLattices(const LatticeGraph& g, const LatticeState& 
       for (int w : outer.nodes) {
         const Token& tw = g.tokens[static_cast<std::size_t>(w)];
         if (tokenWidth(tw) * tokenHeight(tw) < 1.2 * av) continue;
-        geom::Polygon pw;
+        geometry::Polygon pw;
         pw.points.assign(tw.quad.begin(), tw.quad.end());
-        if (geom::contains(pw, tv.center)) {
+        if (geometry::contains(pw, tv.center)) {
           ++inside;
           containers.insert(w);
           break;

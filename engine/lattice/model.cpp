@@ -122,12 +122,12 @@ class GridIndex {
 bool quadsOverlap(const Token& a, const Token& b) {
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j)
-      if (geom::segmentsIntersect(a.quad[i], a.quad[(i + 1) % 4], b.quad[j], b.quad[(j + 1) % 4]))
+      if (geometry::segmentsIntersect(a.quad[i], a.quad[(i + 1) % 4], b.quad[j], b.quad[(j + 1) % 4]))
         return true;
-  geom::Polygon pa, pb;
+  geometry::Polygon pa, pb;
   pa.points.assign(a.quad.begin(), a.quad.end());
   pb.points.assign(b.quad.begin(), b.quad.end());
-  return geom::contains(pa, b.center) || geom::contains(pb, a.center);
+  return geometry::contains(pa, b.center) || geometry::contains(pb, a.center);
 }
 
 double pairTerm(const Token& a, const Token& b, Dir d, TokenKind kind, const ModelOptions& o,

@@ -19,7 +19,7 @@ double number(const nlohmann::json& j, const char* key, double fallback, const s
 }
 }  // namespace
 
-geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where) {
+geometry::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where) {
   if (!j.is_object() || !j.contains("H") || !j["H"].is_array() || j["H"].size() != 9)
     throw InputError(where + ".H", "needs 9 numbers (image -> rectified)");
   std::array<double, 9> a{};
@@ -28,8 +28,8 @@ geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::st
     a[i] = j["H"][i].get<double>();
     if (!std::isfinite(a[i])) throw InputError(where + ".H", "must be finite");
   }
-  geom::Rectification r;
-  r.H = geom::fromArray(a);
+  geometry::Rectification r;
+  r.H = geometry::fromArray(a);
   // A singular H maps the image onto a line: nothing of chapter 6 can run in that frame.
   if (!(std::abs(cv::determinant(cv::Matx33d(r.H))) > 1e-12))
     throw InputError(where + ".H", "is singular (not a rectifying homography)");
@@ -47,7 +47,7 @@ geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::st
   return r;
 }
 
-std::optional<geom::Rectification> latticeRectification(const nlohmann::json& lattice, const std::string& where) {
+std::optional<geometry::Rectification> latticeRectification(const nlohmann::json& lattice, const std::string& where) {
   if (!lattice.is_object() || !lattice.contains("rectification") || lattice["rectification"].is_null())
     return std::nullopt;
   return rectificationFromJson(lattice["rectification"], where + ".rectification");

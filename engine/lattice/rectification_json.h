@@ -15,9 +15,9 @@ namespace fl::lattice {
 // "focal_px", "segments"} -> Rectification. Throws InputError naming `where` (+ ".H", ".size")
 // for a missing/non-finite H, a degenerate H or a size outside 1..20000 px. Vanishing points and
 // inlier counts are not read back (they describe how it was found, not what it does).
-geom::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where);
+geometry::Rectification rectificationFromJson(const nlohmann::json& j, const std::string& where);
 
 // The "rectification" member of a lattice.json document: nullopt when it is absent or null.
-std::optional<geom::Rectification> latticeRectification(const nlohmann::json& lattice, const std::string& where);
+std::optional<geometry::Rectification> latticeRectification(const nlohmann::json& lattice, const std::string& where);
 
 }  // namespace fl::lattice

@@ -25,7 +25,7 @@ bool inTriangle(const cv::Point2d& p, const cv::Point2d& a, const cv::Point2d& b
 
 }  // namespace
 
-std::vector<std::array<int, 3>> triangulate(const geom::Polygon& ccw, const std::string& where) {
+std::vector<std::array<int, 3>> triangulate(const geometry::Polygon& ccw, const std::string& where) {
   const auto& P = ccw.points;
   const int n = static_cast<int>(P.size());
   if (n < 3) throw InputError(where, "footprint has " + std::to_string(n) + " points");
@@ -71,16 +71,16 @@ std::vector<std::array<int, 3>> triangulate(const geom::Polygon& ccw, const std:
   return tris;
 }
 
-BuildingModel extrudeFootprint(const geom::Polygon& footprint, double height,
+BuildingModel extrudeFootprint(const geometry::Polygon& footprint, double height,
                                const std::string& where, const ExtrudeOptions& options) {
   if (!std::isfinite(height) || height <= 0.0)
     throw InputError(where, "building height must be a positive number of metres (got " +
                                 std::to_string(height) + "); give --height or a height property");
-  geom::Polygon poly = geom::cleaned(footprint);
+  geometry::Polygon poly = geometry::cleaned(footprint);
   const int n = static_cast<int>(poly.points.size());
   if (n < 3) throw InputError(where, "footprint has " + std::to_string(n) + " distinct points");
-  if (!geom::isSimple(poly)) throw InputError(where, "footprint is not a simple polygon");
-  const double area = geom::signedArea(poly);
+  if (!geometry::isSimple(poly)) throw InputError(where, "footprint is not a simple polygon");
+  const double area = geometry::signedArea(poly);
   if (!(std::abs(area) > 0.0)) throw InputError(where, "footprint has zero area");
   if (area < 0.0) std::reverse(poly.points.begin(), poly.points.end());
 
@@ -157,8 +157,8 @@ void assignTexture(BuildingModel& model, int facade, FacadeTexture texture, int 
         throw InputError(where, "corner (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
                                     ") is outside the " + std::to_string(texture.image.cols) + "x" +
                                     std::to_string(texture.image.rows) + " texture");
-    geom::Polygon quad{{c[0], c[1], c[2], c[3]}};
-    if (!geom::isSimple(quad) || std::abs(geom::signedArea(quad)) < 1.0)
+    geometry::Polygon quad{{c[0], c[1], c[2], c[3]}};
+    if (!geometry::isSimple(quad) || std::abs(geometry::signedArea(quad)) < 1.0)
       throw InputError(where, "the 4 corners do not form a simple quadrilateral (order: top-left, "
                               "top-right, bottom-right, bottom-left)");
     const bool rect = c[0].y == c[1].y && c[3].y == c[2].y && c[0].x == c[3].x && c[1].x == c[2].x &&

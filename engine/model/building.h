@@ -40,7 +40,7 @@ struct Triangle {
 struct BuildingModel {
   std::string id;
   double height = 0.0;
-  geom::Polygon footprint;       // counter-clockwise, cleaned, local metres (origin subtracted)
+  geometry::Polygon footprint;       // counter-clockwise, cleaned, local metres (origin subtracted)
   cv::Point2d origin;            // subtracted from the input coordinates (footprint bbox centre)
   std::vector<Facade> facades;   // facade i = edge i -> i+1
   std::vector<cv::Point3d> vertices;  // n bottom ring, then n top ring: shared, so closed
@@ -61,13 +61,13 @@ struct ExtrudeOptions {
 // Extrudes `footprint` to `height` metres. Clockwise footprints are reversed (facade indices
 // then follow the reversed order, reported by the returned model). Throws InputError(where, ...)
 // for < 3 points, a non-simple polygon, zero area or a non-positive/non-finite height.
-BuildingModel extrudeFootprint(const geom::Polygon& footprint, double height,
+BuildingModel extrudeFootprint(const geometry::Polygon& footprint, double height,
                                const std::string& where, const ExtrudeOptions& options = {});
 
 // Ear-clipping triangulation of a simple counter-clockwise polygon: n-2 triangles of point
 // indices, each counter-clockwise. Collinear points are handled (zero-area ears are clipped
 // last). Throws InputError if the polygon is not simple.
-std::vector<std::array<int, 3>> triangulate(const geom::Polygon& ccw, const std::string& where);
+std::vector<std::array<int, 3>> triangulate(const geometry::Polygon& ccw, const std::string& where);
 
 // Ties `texture` to facade `facade` and sets that facade's texture coordinates. With 4
 // corners that form an axis-aligned rectangle, the UVs pick that rectangle out of the image;

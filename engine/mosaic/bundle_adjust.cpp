@@ -56,8 +56,8 @@ cv::Mat toGray(const cv::Mat& image) {
 // homography parameters have comparable scales; residuals are scaled back to pixels.
 struct Normalizer {
   double cx = 0, cy = 0, s = 1;
-  geom::Homography N() const { return {1 / s, 0, -cx / s, 0, 1 / s, -cy / s, 0, 0, 1}; }
-  geom::Homography Ninv() const { return {s, 0, cx, 0, s, cy, 0, 0, 1}; }
+  geometry::Homography N() const { return {1 / s, 0, -cx / s, 0, 1 / s, -cy / s, 0, 0, 1}; }
+  geometry::Homography Ninv() const { return {s, 0, cx, 0, s, cy, 0, 0, 1}; }
 };
 
 // Observation x (normalised frame coords) of the reference-plane point X (normalised
@@ -78,7 +78,7 @@ struct Reprojection {
 
 // Observation with a constant homography (the reference frame, or trackRms' fixed cameras).
 struct FixedReprojection {
-  FixedReprojection(const geom::Homography& G, double x, double y, double scale)
+  FixedReprojection(const geometry::Homography& G, double x, double y, double scale)
       : G_(G), x_(x), y_(y), scale_(scale) {}
   template <typename T>
   bool operator()(const T* X, T* r) const {
@@ -89,7 +89,7 @@ struct FixedReprojection {
     r[1] = (v - T(y_)) * T(scale_);
     return true;
   }
-  geom::Homography G_;
+  geometry::Homography G_;
   double x_, y_, scale_;
 };
 
@@ -160,9 +160,9 @@ class StopCallback : public ceres::IterationCallback {
 };
 
 // Initial reference-plane point of a track: mean of its observations mapped to the reference.
-cv::Point2d initialPoint(const Track& tr, const std::vector<geom::Homography>& H) {
+cv::Point2d initialPoint(const Track& tr, const std::vector<geometry::Homography>& H) {
   cv::Point2d m(0, 0);
-  for (std::size_t k = 0; k < tr.frames.size(); ++k) m += geom::mapPoint(H[tr.frames[k]], tr.points[k]);
+  for (std::size_t k = 0; k < tr.frames.size(); ++k) m += geometry::mapPoint(H[tr.frames[k]], tr.points[k]);
   return m * (1.0 / static_cast<double>(tr.frames.size()));
 }
 
@@ -222,7 +222,7 @@ std::vector<Track> buildTracks(const std::vector<cv::Mat>& frames, const Sequenc
     // change across its window, a systematic error no adjustment can undo.
     for (int u = std::max(0, a - options.span + 1); u <= std::min(N - 1, a + options.span); ++u) {
       if (u == a) continue;
-      const geom::Homography P = geom::normalized(reg.to_reference[u].inv() * reg.to_reference[a]);
+      const geometry::Homography P = geometry::normalized(reg.to_reference[u].inv() * reg.to_reference[a]);
       cv::Mat warped, valid;
       cv::warpPerspective(gray[u], warped, cv::Mat(P), size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                           cv::BORDER_CONSTANT);
@@ -253,7 +253,7 @@ std::vector<Track> buildTracks(const std::vector<cv::Mat>& frames, const Sequenc
         const cv::Point2f dp = fwd[k] - src[k], db = back[k] - src[k];
         if (std::hypot(dp.x, dp.y) > options.max_prediction_px) continue;
         if (std::hypot(db.x, db.y) > options.max_forward_backward_px) continue;
-        const cv::Point2d q = geom::mapPoint(P, cv::Point2d(fwd[k]));  // a's px -> u's px
+        const cv::Point2d q = geometry::mapPoint(P, cv::Point2d(fwd[k]));  // a's px -> u's px
         if (!inside(cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y)))) continue;
         local[which[k]].frames.push_back(u);
         local[which[k]].points.push_back(q);
@@ -270,7 +270,7 @@ std::vector<Track> buildTracks(const std::vector<cv::Mat>& frames, const Sequenc
   return tracks;
 }
 
-double trackRms(const std::vector<Track>& tracks, const std::vector<geom::Homography>& to_reference) {
+double trackRms(const std::vector<Track>& tracks, const std::vector<geometry::Homography>& to_reference) {
   double sum = 0.0;
   std::size_t n = 0;
   for (const Track& tr : tracks) {
@@ -281,7 +281,7 @@ double trackRms(const std::vector<Track>& tracks, const std::vector<geom::Homogr
     for (int it = 0; it < 6; ++it) {
       double A00 = 0, A01 = 0, A11 = 0, b0 = 0, b1 = 0;
       for (std::size_t k = 0; k < tr.frames.size(); ++k) {
-        const geom::Homography G = to_reference[tr.frames[k]].inv();
+        const geometry::Homography G = to_reference[tr.frames[k]].inv();
         const double w = G(2, 0) * X.x + G(2, 1) * X.y + G(2, 2);
         const double u = (G(0, 0) * X.x + G(0, 1) * X.y + G(0, 2)) / w;
         const double v = (G(1, 0) * X.x + G(1, 1) * X.y + G(1, 2)) / w;
@@ -302,7 +302,7 @@ double trackRms(const std::vector<Track>& tracks, const std::vector<geom::Homogr
       if (dx * dx + dy * dy < 1e-12) break;
     }
     for (std::size_t k = 0; k < tr.frames.size(); ++k) {
-      const cv::Point2d q = geom::mapPoint(to_reference[tr.frames[k]].inv(), X);
+      const cv::Point2d q = geometry::mapPoint(to_reference[tr.frames[k]].inv(), X);
       sum += (q.x - tr.points[k].x) * (q.x - tr.points[k].x) + (q.y - tr.points[k].y) * (q.y - tr.points[k].y);
       ++n;
     }
@@ -311,7 +311,7 @@ double trackRms(const std::vector<Track>& tracks, const std::vector<geom::Homogr
 }
 
 BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
-                                const std::vector<geom::Homography>& to_reference, int reference,
+                                const std::vector<geometry::Homography>& to_reference, int reference,
                                 cv::Size frame_size, const BundleAdjustOptions& options,
                                 const JobContext& ctx) {
   options.Check();
@@ -330,18 +330,18 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
   nz.cx = frame_size.width / 2.0;
   nz.cy = frame_size.height / 2.0;
   nz.s = std::max(frame_size.width, frame_size.height) / 2.0;
-  const geom::Homography Nm = nz.N(), Ni = nz.Ninv();
+  const geometry::Homography Nm = nz.N(), Ni = nz.Ninv();
 
   // G_t = N H_t^-1 N^-1 (normalised reference -> normalised frame), scaled so G22 = 1.
   std::vector<std::array<double, 8>> g(static_cast<std::size_t>(N));
   for (int t = 0; t < N; ++t) {
-    geom::Homography G = Nm * to_reference[t].inv() * Ni;
+    geometry::Homography G = Nm * to_reference[t].inv() * Ni;
     G *= 1.0 / G(2, 2);
     for (int i = 0; i < 8; ++i) g[t][i] = G.val[i];
   }
   std::vector<std::array<double, 2>> X(tracks.size());
   for (std::size_t k = 0; k < tracks.size(); ++k) {
-    const cv::Point2d p = geom::mapPoint(Nm, initialPoint(tracks[k], to_reference));
+    const cv::Point2d p = geometry::mapPoint(Nm, initialPoint(tracks[k], to_reference));
     X[k] = {p.x, p.y};
   }
 
@@ -359,10 +359,10 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
   const auto residual = [&](std::size_t k, std::size_t o) {
     const Track& tr = tracks[k];
     const int t = tr.frames[o];
-    const cv::Point2d x = geom::mapPoint(Nm, tr.points[o]);
+    const cv::Point2d x = geometry::mapPoint(Nm, tr.points[o]);
     double res[2];
     if (t == reference) {
-      FixedReprojection(geom::Homography::eye(), x.x, x.y, nz.s)(X[k].data(), res);
+      FixedReprojection(geometry::Homography::eye(), x.x, x.y, nz.s)(X[k].data(), res);
     } else {
       Reprojection(x.x, x.y, nz.s)(g[t].data(), X[k].data(), res);
     }
@@ -382,7 +382,7 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
       const Track& tr = tracks[k];
       for (std::size_t o = 0; o < tr.frames.size(); ++o) {
         const int t = tr.frames[o];
-        const cv::Point2d x = geom::mapPoint(Nm, tr.points[o]);
+        const cv::Point2d x = geometry::mapPoint(Nm, tr.points[o]);
         if (t == reference) {
           problem.AddResidualBlock(new IdentityReprojectionCost(x.x, x.y, nz.s), makeLoss(),
                                    X[k].data());
@@ -445,23 +445,23 @@ BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
       kept_observations += static_cast<int>(tracks[k].frames.size());
     }
 
-  std::vector<geom::Homography> H(static_cast<std::size_t>(N));
+  std::vector<geometry::Homography> H(static_cast<std::size_t>(N));
   for (int t = 0; t < N; ++t) {
     if (t == reference) {
-      H[t] = geom::Homography::eye();
+      H[t] = geometry::Homography::eye();
       continue;
     }
-    geom::Homography G;
+    geometry::Homography G;
     for (int i = 0; i < 8; ++i) G.val[i] = g[t][i];
     G(2, 2) = 1.0;
-    H[t] = geom::normalized(Ni * G * Nm).inv();
-    H[t] = geom::normalized(H[t]);
+    H[t] = geometry::normalized(Ni * G * Nm).inv();
+    H[t] = geometry::normalized(H[t]);
     if (!std::isfinite(H[t](0, 0))) {
       ctx.warn("bundle adjustment produced a singular homography; keeping the refined ones");
       return r;
     }
     r.max_correction_px =
-        std::max(r.max_correction_px, geom::cornerDistance(H[t], to_reference[t], frame_size));
+        std::max(r.max_correction_px, geometry::cornerDistance(H[t], to_reference[t], frame_size));
   }
   if (r.max_correction_px > options.max_correction_px) {
     ctx.warn("bundle adjustment moved a frame by " + std::to_string(r.max_correction_px) +

@@ -60,7 +60,7 @@ struct Track {
 };
 
 struct BundleAdjustResult {
-  std::vector<geom::Homography> to_reference;  // refined H_t,ref (reference = identity)
+  std::vector<geometry::Homography> to_reference;  // refined H_t,ref (reference = identity)
   int tracks = 0;           // tracks used (after rejection)
   int rejected_tracks = 0;  // dropped as outliers between rounds
   std::vector<int> kept;    // indices of the tracks used
@@ -80,12 +80,12 @@ std::vector<Track> buildTracks(const std::vector<cv::Mat>& frames, const Sequenc
 
 // RMS reprojection error of `tracks` under homographies `to_reference` (frame -> reference),
 // with every track's reference-plane point re-estimated (Gauss–Newton) for those homographies.
-double trackRms(const std::vector<Track>& tracks, const std::vector<geom::Homography>& to_reference);
+double trackRms(const std::vector<Track>& tracks, const std::vector<geometry::Homography>& to_reference);
 
 // Adjusts `to_reference` (frame -> reference, the reference frame's entry must be identity).
 // Progress stage "bundle adjustment"; honours cancellation (fl::Cancelled).
 BundleAdjustResult bundleAdjust(const std::vector<Track>& tracks,
-                                const std::vector<geom::Homography>& to_reference, int reference,
+                                const std::vector<geometry::Homography>& to_reference, int reference,
                                 cv::Size frame_size, const BundleAdjustOptions& options,
                                 const JobContext& ctx);
 

@@ -47,11 +47,11 @@ cv::Mat grayOf(const cv::Mat& frame) {
 // Warps the frame straight from its own pixels to the scaled mosaic (one interpolation, not a
 // resize of W_t, whose rounding would offset frames against each other by up to half a pixel),
 // low-passed first so the downscale does not alias, divided by its mean exposure gain.
-Small warpSmall(const cv::Mat& frame, const geom::Homography& to_mosaic, double s, cv::Size small_size,
+Small warpSmall(const cv::Mat& frame, const geometry::Homography& to_mosaic, double s, cv::Size small_size,
                 double gain) {
   Small f;
-  const geom::Homography Hs = geom::normalized(cv::Matx33d(s, 0, 0, 0, s, 0, 0, 0, 1) * to_mosaic);
-  const cv::Rect2d b = geom::mappedBounds(Hs, frame.size());
+  const geometry::Homography Hs = geometry::normalized(cv::Matx33d(s, 0, 0, 0, s, 0, 0, 0, 1) * to_mosaic);
+  const cv::Rect2d b = geometry::mappedBounds(Hs, frame.size());
   const int x0 = std::max(0, static_cast<int>(std::floor(b.x)));
   const int y0 = std::max(0, static_cast<int>(std::floor(b.y)));
   const int x1 = std::min(small_size.width, static_cast<int>(std::ceil(b.x + b.width)));
@@ -69,7 +69,7 @@ Small warpSmall(const cv::Mat& frame, const geom::Homography& to_mosaic, double 
     g.convertTo(c, CV_8U, 1.0 / gain);
     g = c;
   }
-  const cv::Mat T(geom::translation(-x0, -y0) * Hs);
+  const cv::Mat T(geometry::translation(-x0, -y0) * Hs);
   cv::warpPerspective(g, f.gray, T, f.roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   const cv::Mat ones(frame.size(), CV_8U, cv::Scalar(255));
   cv::warpPerspective(ones, f.mask, T, f.roi.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT);
@@ -140,7 +140,7 @@ void consensus(const std::vector<Small>& fs, cv::Size size, cv::Mat& median, cv:
 }  // namespace
 
 PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const std::vector<cv::Mat>& frames,
-                                      const std::vector<geom::Homography>& to_mosaic,
+                                      const std::vector<geometry::Homography>& to_mosaic,
                                       const std::vector<cv::Vec3d>& exposure, cv::Size mosaic_size,
                                       const PlaneAlignOptions& options,
                                       std::int64_t memory_budget, const JobContext& ctx) {
@@ -165,7 +165,7 @@ PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const st
     double bytes = 14.0 * double(small.area());
     double largest = 0.0;
     for (int t = 0; t < N; ++t) {
-      const double a = geom::mappedBounds(to_mosaic[t], frames[t].size()).area() * s * s;
+      const double a = geometry::mappedBounds(to_mosaic[t], frames[t].size()).area() * s * s;
       bytes += 2.0 * a;
       largest = std::max(largest, a);
     }
@@ -197,7 +197,7 @@ PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const st
   // The correction C (mosaic -> mosaic, W_t'(x) = W_t(C x)) that aligns frame t to the
   // consensus `median` on `region`; false when there is none to trust.
   const auto alignOne = [&](int t, const cv::Mat& median, const cv::Mat& region, int levels, double maxShift,
-                            geom::Homography& C, double& share) {
+                            geometry::Homography& C, double& share) {
     const Small& f = fs[t];
     if (f.roi.area() < 32 * 32) return false;
     const cv::Mat mask = f.mask & region(f.roi);
@@ -240,22 +240,22 @@ PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const st
     for (int i = 0; i < 2; ++i)
       for (int j = 0; j < 3; ++j) Wd(i, j) = Af.at<double>(i, j);
     // The fit maps consensus (template) pixels to the frame's, in the scaled ROI's coordinates.
-    const geom::Homography A = geom::translation(-f.roi.x, -f.roi.y) * geom::Homography(sc, 0, 0, 0, sc, 0, 0, 0, 1);
-    const geom::Homography Cm = geom::normalized(A.inv() * Wd * A);
+    const geometry::Homography A = geometry::translation(-f.roi.x, -f.roi.y) * geometry::Homography(sc, 0, 0, 0, sc, 0, 0, 0, 1);
+    const geometry::Homography Cm = geometry::normalized(A.inv() * Wd * A);
     // How far the correction moves the frame, over its footprint's corners (mosaic px).
     const cv::Rect big(cvRound(f.roi.x / sc), cvRound(f.roi.y / sc), cvRound(f.roi.width / sc),
                        cvRound(f.roi.height / sc));
-    const geom::Homography Cl = geom::translation(-big.x, -big.y) * Cm * geom::translation(big.x, big.y);
-    const double shift = geom::cornerDistance(Cl, geom::Homography::eye(), big.size());
+    const geometry::Homography Cl = geometry::translation(-big.x, -big.y) * Cm * geometry::translation(big.x, big.y);
+    const double shift = geometry::cornerDistance(Cl, geometry::Homography::eye(), big.size());
     share = double(inliers) / double(a0.size());
     if (!std::isfinite(shift) || shift > maxShift) return false;
     C = Cm;
     return true;
   };
-  const auto apply = [&](int t, const geom::Homography& C) {
-    const geom::Homography before = res.to_mosaic[t];
-    res.to_mosaic[t] = geom::normalized(C.inv() * res.to_mosaic[t]);
-    res.shift_px[t] += geom::cornerDistance(res.to_mosaic[t], before, frames[t].size());
+  const auto apply = [&](int t, const geometry::Homography& C) {
+    const geometry::Homography before = res.to_mosaic[t];
+    res.to_mosaic[t] = geometry::normalized(C.inv() * res.to_mosaic[t]);
+    res.shift_px[t] += geometry::cornerDistance(res.to_mosaic[t], before, frames[t].size());
     fs[t] = warpSmall(frames[t], res.to_mosaic[t], s, small, gainOf(t));
     moved[t] = 1;
   };
@@ -275,7 +275,7 @@ PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const st
       const cv::Mat region = planeRegion(mad, coverage, N);
       const int imaged = cv::countNonZero(coverage > 0);
       res.region_fraction = imaged ? double(cv::countNonZero(region)) / imaged : 0.0;
-      std::vector<geom::Homography> C(static_cast<std::size_t>(N), geom::Homography::eye());
+      std::vector<geometry::Homography> C(static_cast<std::size_t>(N), geometry::Homography::eye());
       std::vector<char> ok(static_cast<std::size_t>(N), 0);
       std::vector<double> share(static_cast<std::size_t>(N), 0.0);
       cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& r) {

@@ -41,7 +41,7 @@ struct PlaneAlignOptions {
 };
 
 struct PlaneAlignResult {
-  std::vector<geom::Homography> to_mosaic;  // the corrected frame -> mosaic homographies
+  std::vector<geometry::Homography> to_mosaic;  // the corrected frame -> mosaic homographies
   std::vector<double> shift_px;             // how far the corrections moved each frame (total)
   std::vector<double> inlier_share;         // last round: share of the tracks the correction fits
   int corrected = 0;                        // frames moved in the last round
@@ -54,7 +54,7 @@ struct PlaneAlignResult {
 // before allocating (fl::BudgetError). Never throws for a frame it cannot align (too few
 // tracks on the plane region, or a correction over max_shift_px): that frame keeps its homography.
 PlaneAlignResult alignToDominantPlane(std::vector<WarpedFrame>& warped, const std::vector<cv::Mat>& frames,
-                                      const std::vector<geom::Homography>& to_mosaic,
+                                      const std::vector<geometry::Homography>& to_mosaic,
                                       const std::vector<cv::Vec3d>& exposure, cv::Size mosaic_size,
                                       const PlaneAlignOptions& options,
                                       std::int64_t memory_budget, const JobContext& ctx);

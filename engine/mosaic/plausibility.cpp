@@ -37,7 +37,7 @@ struct Quad {
   bool in_front = true;
 };
 
-Quad mapCorners(const geom::Homography& H, cv::Size size) {
+Quad mapCorners(const geometry::Homography& H, cv::Size size) {
   Quad r;
   const double W = size.width, Hh = size.height;
   const cv::Point2d c[4] = {{0, 0}, {W, 0}, {W, Hh}, {0, Hh}};
@@ -48,16 +48,16 @@ Quad mapCorners(const geom::Homography& H, cv::Size size) {
     r.w_min = std::min(r.w_min, w);
     r.w_max = std::max(r.w_max, w);
     if (!(w > 1e-9) || !std::isfinite(w)) r.in_front = false;
-    r.q.push_back(geom::mapPoint(H, p));
+    r.q.push_back(geometry::mapPoint(H, p));
   }
   return r;
 }
 
 // Common checks: in front of the camera, finite, convex, not mirrored, projective terms,
 // area ratio, rotation. Empty when fine.
-std::string shapeProblem(const geom::Homography& Hin, cv::Size size, double max_area, double max_rot,
+std::string shapeProblem(const geometry::Homography& Hin, cv::Size size, double max_area, double max_rot,
                          double max_persp, const char* relative) {
-  const geom::Homography H = geom::normalized(Hin);
+  const geometry::Homography H = geometry::normalized(Hin);
   for (int k = 0; k < 9; ++k)
     if (!std::isfinite(H.val[k])) return "its homography is not finite";
   const Quad m = mapCorners(H, size);
@@ -91,22 +91,22 @@ std::string shapeProblem(const geom::Homography& Hin, cv::Size size, double max_
 
 }  // namespace
 
-std::string implausiblePair(const geom::Homography& H, cv::Size size, const PlausibilityOptions& o) {
+std::string implausiblePair(const geometry::Homography& H, cv::Size size, const PlausibilityOptions& o) {
   std::string why = shapeProblem(H, size, o.max_pair_area_ratio, o.max_pair_rotation_deg,
                                  o.max_perspective_ratio, "its neighbour");
   if (!why.empty()) return why;
   const double diag = std::hypot(size.width, size.height);
-  const double shift = geom::cornerDistance(H, geom::Homography::eye(), size) / diag;
+  const double shift = geometry::cornerDistance(H, geometry::Homography::eye(), size) / diag;
   if (shift > o.max_pair_shift)
     return fmt("it moves by %.2f frame diagonals from its neighbour (a walk moves by less than a frame)", shift);
   return {};
 }
 
-std::string implausibleChain(const geom::Homography& H, cv::Size size, const PlausibilityOptions& o) {
+std::string implausibleChain(const geometry::Homography& H, cv::Size size, const PlausibilityOptions& o) {
   std::string why = shapeProblem(H, size, o.max_chain_area_ratio, o.max_chain_rotation_deg,
                                  o.max_perspective_ratio, "the reference frame");
   if (!why.empty()) return why;
-  const cv::Rect2d b = geom::mappedBounds(H, size);
+  const cv::Rect2d b = geometry::mappedBounds(H, size);
   const double ratio = b.area() / (double(size.width) * size.height);
   if (!(ratio <= o.max_chain_bounds_ratio))
     return fmt("its footprint's bounding box is %.1fx the frame's area (%.0f px wide)", ratio, b.width);

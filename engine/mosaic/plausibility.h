@@ -30,9 +30,9 @@ struct PlausibilityOptions {
 
 // Empty when H (frame -> neighbour, frames of `size`) is plausible, else why not, in words
 // ("rotates the frame by 91 degrees relative to its neighbour").
-std::string implausiblePair(const geom::Homography& H, cv::Size size, const PlausibilityOptions& o);
+std::string implausiblePair(const geometry::Homography& H, cv::Size size, const PlausibilityOptions& o);
 
 // Empty when H (frame -> reference) is plausible, else why not.
-std::string implausibleChain(const geom::Homography& H, cv::Size size, const PlausibilityOptions& o);
+std::string implausibleChain(const geometry::Homography& H, cv::Size size, const PlausibilityOptions& o);
 
 }  // namespace fl::mosaic

@@ -115,7 +115,7 @@ inline int hamming(const cv::Mat& da, int i, const cv::Mat& db, int j) {
 // pre-aligned warped frames, where it is both faster and far less ambiguous).
 std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Features& fb,
                                                const RegistrationOptions& o, double radius,
-                                               const geom::Homography& prior = geom::Homography::eye()) {
+                                               const geometry::Homography& prior = geometry::Homography::eye()) {
   std::vector<std::pair<int, int>> out;
   const int na = static_cast<int>(fa.keypoints.size());
   const int nb = static_cast<int>(fb.keypoints.size());
@@ -156,7 +156,7 @@ std::vector<std::pair<int, int>> matchFeatures(const Features& fa, const Feature
     }
     const double r2 = radius * radius;
     for (int i = 0; i < na; ++i) {
-      const cv::Point2d pp = geom::mapPoint(prior, cv::Point2d(fa.keypoints[i].pt));
+      const cv::Point2d pp = geometry::mapPoint(prior, cv::Point2d(fa.keypoints[i].pt));
       if (!(pp.x >= -radius && pp.y >= -radius && pp.x < maxX + radius && pp.y < maxY + radius))
         continue;
       const cv::Point2f p(static_cast<float>(std::max(0.0, pp.x)), static_cast<float>(std::max(0.0, pp.y)));
@@ -230,7 +230,7 @@ std::uint64_t mixSeed(std::uint64_t seed, std::uint64_t key) {
 }
 
 struct Estimate {
-  geom::Homography H = geom::Homography::eye();
+  geometry::Homography H = geometry::Homography::eye();
   std::vector<uchar> inlier;
   int inliers = 0;
   bool ok = false;
@@ -266,7 +266,7 @@ Estimate estimateHomography(const std::vector<cv::Point2f>& src, const std::vect
   if (H.empty() || mask.empty()) return e;
   H.convertTo(H, CV_64F);
   for (int i = 0; i < 9; ++i) e.H.val[i] = H.at<double>(i / 3, i % 3);
-  e.H = geom::normalized(e.H);
+  e.H = geometry::normalized(e.H);
   e.inlier.assign(mask.begin<uchar>(), mask.end<uchar>());
   e.inliers = cv::countNonZero(mask);
   e.ok = std::isfinite(cv::determinant(cv::Mat(e.H))) && std::abs(cv::determinant(cv::Mat(e.H))) > 1e-8;
@@ -309,12 +309,12 @@ void searchFurtherPlanes(const std::vector<cv::Point2f>& src, const std::vector<
   }
 }
 
-double rmsResidual(const geom::Homography& H, const std::vector<cv::Point2f>& a,
+double rmsResidual(const geometry::Homography& H, const std::vector<cv::Point2f>& a,
                    const std::vector<cv::Point2f>& b) {
   if (a.empty()) return 0.0;
   double sum = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) {
-    const cv::Point2d q = geom::mapPoint(H, cv::Point2d(a[i]));
+    const cv::Point2d q = geometry::mapPoint(H, cv::Point2d(a[i]));
     const double dx = q.x - b[i].x, dy = q.y - b[i].y;
     sum += dx * dx + dy * dy;
   }
@@ -323,14 +323,14 @@ double rmsResidual(const geom::Homography& H, const std::vector<cv::Point2f>& a,
 
 // Sanity of a frame-to-frame homography for a lateral scan: no mirror, no collapse, and the
 // frame's area changes by less than 4x. Anything else is a wrong model, not a camera motion.
-bool plausible(const geom::Homography& H, cv::Size size) {
+bool plausible(const geometry::Homography& H, cv::Size size) {
   const cv::Point2d c[4] = {{0, 0}, {double(size.width), 0},
                             {double(size.width), double(size.height)}, {0, double(size.height)}};
   std::vector<cv::Point2f> q;
   for (const auto& p : c) {
     const double w = H(2, 0) * p.x + H(2, 1) * p.y + H(2, 2);
     if (!(w > 1e-6)) return false;  // corner behind the camera / at infinity
-    const cv::Point2d m = geom::mapPoint(H, p);
+    const cv::Point2d m = geometry::mapPoint(H, p);
     q.emplace_back(static_cast<float>(m.x), static_cast<float>(m.y));
   }
   if (!cv::isContourConvex(q)) return false;
@@ -341,7 +341,7 @@ bool plausible(const geom::Homography& H, cv::Size size) {
 PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Size sizeA,
                                   const RegistrationOptions& o, const std::string& what,
                                   std::uint64_t key, double radius = 0.0,
-                                  const geom::Homography& prior = geom::Homography::eye()) {
+                                  const geometry::Homography& prior = geometry::Homography::eye()) {
   PairRegistration r;
   const auto matches = matchFeatures(fa, fb, o, radius, prior);
   r.matches = static_cast<int>(matches.size());
@@ -389,12 +389,12 @@ PairRegistration registerFeatures(const Features& fa, const Features& fb, cv::Si
     // looked for among the outliers; for a camera scanning along the facade the facade is the
     // farthest plane, i.e. the one with the smallest image motion (§4.1.2: foreground
     // objects "move due to parallax").
-    const auto motion = [&](const geom::Homography& H) {
+    const auto motion = [&](const geometry::Homography& H) {
       double m = 0.0;
       for (double fy : {0.25, 0.5, 0.75})
         for (double fx : {0.25, 0.5, 0.75}) {
           const cv::Point2d p(fx * sizeA.width, fy * sizeA.height);
-          const cv::Point2d q = geom::mapPoint(H, p);
+          const cv::Point2d q = geometry::mapPoint(H, p);
           m += std::hypot(q.x - p.x, q.y - p.y);
         }
       return m / 9.0;
@@ -463,9 +463,9 @@ cv::Rect toRect(const cv::Rect2d& r) {
 
 // Frame warped into `roi` of the reference frame with H (frame -> reference) plus its valid
 // area (eroded so that detection ignores the black border).
-void warpInto(const cv::Mat& frame, const geom::Homography& H, const cv::Rect& roi, cv::Mat& out,
+void warpInto(const cv::Mat& frame, const geometry::Homography& H, const cv::Rect& roi, cv::Mat& out,
               cv::Mat& mask) {
-  const geom::Homography T = geom::translation(-roi.x, -roi.y) * H;
+  const geometry::Homography T = geometry::translation(-roi.x, -roi.y) * H;
   const cv::Mat gray = toGray(frame);
   cv::warpPerspective(gray, out, cv::Mat(T), roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   const cv::Mat ones(frame.size(), CV_8U, cv::Scalar(255));
@@ -491,7 +491,7 @@ std::string pairName(const std::vector<std::string>& names, int a, int b) {
 // matching uses every keypoint; brute force over all keypoints is the last resort.
 PairRegistration registerAdjacent(const Features& fa, const Features& fb, cv::Size size,
                                   const RegistrationOptions& options, const std::string& what,
-                                  int key, bool havePrior, const geom::Homography& prior,
+                                  int key, bool havePrior, const geometry::Homography& prior,
                                   const JobContext& ctx) {
   const double side = std::max(size.width, size.height);
   if (havePrior) {
@@ -513,7 +513,7 @@ PairRegistration registerAdjacent(const Features& fa, const Features& fb, cv::Si
 
 // w_max / w_min of H's projective denominator over the frame's corners: 1 for an affine
 // (fronto-parallel) view, growing as the view turns away from the reference frame's plane.
-double perspectiveRatio(const geom::Homography& H, cv::Size size) {
+double perspectiveRatio(const geometry::Homography& H, cv::Size size) {
   double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
   for (const cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(size.width, 0), cv::Point2d(size.width, size.height),
                               cv::Point2d(0, size.height)}) {
@@ -566,7 +566,7 @@ void dropKept(SequenceRegistration& reg, std::vector<int> drop) {
 
 }  // namespace
 
-double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& H,
+double pairResidual(const SequenceRegistration& reg, const std::vector<geometry::Homography>& H,
                     std::vector<double>* perFrame) {
   double sum = 0.0;
   std::size_t n = 0;
@@ -574,8 +574,8 @@ double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Hom
   for (const auto& p : reg.pairs) {
     double s = 0.0;
     for (std::size_t k = 0; k < p.pts_a.size(); ++k) {
-      const cv::Point2d qa = geom::mapPoint(H[p.a], cv::Point2d(p.pts_a[k]));
-      const cv::Point2d qb = geom::mapPoint(H[p.b], cv::Point2d(p.pts_b[k]));
+      const cv::Point2d qa = geometry::mapPoint(H[p.a], cv::Point2d(p.pts_a[k]));
+      const cv::Point2d qb = geometry::mapPoint(H[p.b], cv::Point2d(p.pts_b[k]));
       s += (qa.x - qb.x) * (qa.x - qb.x) + (qa.y - qb.y) * (qa.y - qb.y);
     }
     sum += s;
@@ -660,7 +660,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     const bool prior = t > 0 && adjacentError[t - 1].empty();
     try {
       adjacent[t] = registerAdjacent(feats[t], feats[t + 1], size, options, pairName(nm, t, t + 1), t,
-                                     prior, prior ? adjacent[t - 1].H : geom::Homography::eye(), ctx);
+                                     prior, prior ? adjacent[t - 1].H : geometry::Homography::eye(), ctx);
     } catch (const InputError& e) {
       adjacentError[t] = e.what();
     }
@@ -675,12 +675,12 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     const auto chainable = [&](int r) {
       int count = 1;
       for (const int dir : {-1, +1}) {
-        geom::Homography H = geom::Homography::eye();
+        geometry::Homography H = geometry::Homography::eye();
         for (int t = r + dir; t >= 0 && t < N; t += dir) {
           const int a = std::min(t, t - dir);
           if (!adjacentError[a].empty() || !implausiblePair(adjacent[a].H, size, options.plausibility).empty())
             break;
-          H = geom::normalized(dir < 0 ? H * adjacent[a].H : H * adjacent[a].H.inv());
+          H = geometry::normalized(dir < 0 ? H * adjacent[a].H : H * adjacent[a].H.inv());
           if (!implausibleChain(H, size, options.plausibility).empty()) break;
           ++count;
         }
@@ -702,7 +702,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       ctx.info("reference frame " + std::to_string(ref0) + " (" + nm[ref0] + "): " + std::to_string(best) +
                " frames chain plausibly to it, " + std::to_string(chainable(middle)) + " to the middle frame");
   }
-  std::vector<geom::Homography> toRef(N, geom::Homography::eye());
+  std::vector<geometry::Homography> toRef(N, geometry::Homography::eye());
   std::vector<char> keep(N, 0);
   keep[ref0] = 1;
   std::vector<PairRegistration> pairTo(N);  // t's pair with its kept neighbour toward ref0
@@ -728,8 +728,8 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           if (best < 0 || std::abs(i - a) < std::abs(best - a)) best = i;
         }
         const bool prior = best >= 0;
-        geom::Homography predicted = geom::Homography::eye();
-        for (int i = a; prior && i < b; ++i) predicted = geom::normalized(adjacent[best].H * predicted);
+        geometry::Homography predicted = geometry::Homography::eye();
+        for (int i = a; prior && i < b; ++i) predicted = geometry::normalized(adjacent[best].H * predicted);
         try {
           p = registerAdjacent(feats[a], feats[b], size, options, what, a, prior, predicted, ctx);
         } catch (const InputError& e) {
@@ -740,10 +740,10 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         why = implausiblePair(p.H, size, options.plausibility);
         if (!why.empty()) why = what + ": " + why;
       }
-      geom::Homography Ht;
+      geometry::Homography Ht;
       if (why.empty()) {
         // dir < 0: t = a, H: t -> k; dir > 0: t = b, H: k -> t.
-        Ht = geom::normalized(dir < 0 ? toRef[k] * p.H : toRef[k] * p.H.inv());
+        Ht = geometry::normalized(dir < 0 ? toRef[k] * p.H : toRef[k] * p.H.inv());
         why = implausibleChain(Ht, size, options.plausibility);
         if (!why.empty())
           why = "frame " + std::to_string(t) + " (" + nm[t] + ") to the reference frame " +
@@ -765,9 +765,9 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           const int a2 = std::min(u, t), b2 = std::max(u, t);
           try {
             const PairRegistration q = registerAdjacent(feats[a2], feats[b2], size, options, pairName(nm, a2, b2),
-                                                        a2, false, geom::Homography::eye(), ctx);
+                                                        a2, false, geometry::Homography::eye(), ctx);
             if (!implausiblePair(q.H, size, options.plausibility).empty()) continue;
-            const geom::Homography H2 = geom::normalized(t == a2 ? toRef[u] * q.H : toRef[u] * q.H.inv());
+            const geometry::Homography H2 = geometry::normalized(t == a2 ? toRef[u] * q.H : toRef[u] * q.H.inv());
             if (!implausibleChain(H2, size, options.plausibility).empty()) continue;
             ctx.info("frame " + std::to_string(t) + " (" + nm[t] + ") registered to frame " + std::to_string(u) +
                      " (" + nm[u] + ") instead: " + why);
@@ -822,7 +822,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     p.a = lo;
     p.b = lo + 1;
     // A frame registered to another than its kept neighbour: the pair's H as the chain has it.
-    if (p.pts_a.empty()) p.H = geom::normalized(reg.to_reference[lo + 1].inv() * reg.to_reference[lo]);
+    if (p.pts_a.empty()) p.H = geometry::normalized(reg.to_reference[lo + 1].inv() * reg.to_reference[lo]);
     reg.pairs[lo] = std::move(p);
   }
   reg.chained = reg.to_reference;
@@ -855,7 +855,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     // and detector's temporaries, ~4 bytes a pixel) with what the cache holds, before warping.
     const auto warpDetect = [&](int t) {
       Warped w;
-      w.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
+      w.roi = toRect(geometry::mappedBounds(reg.to_reference[t], size));
       checkBudget(held + 4.0 * double(w.roi.area()), budget,
                   nm[reg.kept[t]],
                   "refining frame " + std::to_string(reg.kept[t]) + " (a " +
@@ -879,7 +879,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         const Warped& wn = cache[n];
         if ((wt.roi & wn.roi).area() < 64 * 64) continue;
         // t-local -> n-local coordinates.
-        const geom::Homography shift = geom::translation(wt.roi.x - wn.roi.x, wt.roi.y - wn.roi.y);
+        const geometry::Homography shift = geometry::translation(wt.roi.x - wn.roi.x, wt.roi.y - wn.roi.y);
         std::vector<cv::Point2f> ps, pd;
         for (const auto& [i, j] : matchFeatures(wt.f, wn.f, ro, radius, shift)) {
           ps.push_back(wt.f.keypoints[i].pt);
@@ -914,7 +914,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           src, dst, options, 1'000'000ull + static_cast<std::uint64_t>(reg.kept[t]));
       // Accept only a small correction: refinement fixes drift (§4.1.1: "usually within 2-3
       // pixels"), it does not re-register.
-      const double moved = e.ok ? geom::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size)
+      const double moved = e.ok ? geometry::cornerDistance(e.H * reg.to_reference[t], reg.to_reference[t], size)
                                 : std::numeric_limits<double>::infinity();
       const bool ok = e.ok && e.inliers >= options.min_inliers && moved < options.refine_max_shift_px;
       ctx.log(LogLevel::Debug, "refine " + std::to_string(reg.kept[t]) + ": " + std::to_string(src.size()) +
@@ -924,18 +924,18 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         // Frames farther out were chained through t: carry the correction along so they stay
         // within the matching radius of their (refined) neighbour.
         for (int u = t; u >= 0 && u < K; u -= step)
-          reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
+          reg.to_reference[u] = geometry::normalized(e.H * reg.to_reference[u]);
         // Re-warp t with its corrected homography; its features move with the correction
         // (descriptors are unaffected by a sub-pixel shift).
         const cv::Rect old = wt.roi;
-        wt.roi = toRect(geom::mappedBounds(reg.to_reference[t], size));
+        wt.roi = toRect(geometry::mappedBounds(reg.to_reference[t], size));
         checkBudget(held + 4.0 * double(wt.roi.area()), budget,
                     nm[reg.kept[t]], "refining frame " + std::to_string(reg.kept[t]));
         warpInto(kf[t], reg.to_reference[t], wt.roi, wt.gray, wt.mask);
-        const geom::Homography move = geom::translation(-wt.roi.x, -wt.roi.y) * e.H *
-                                      geom::translation(old.x, old.y);
+        const geometry::Homography move = geometry::translation(-wt.roi.x, -wt.roi.y) * e.H *
+                                      geometry::translation(old.x, old.y);
         for (auto& kp : wt.f.keypoints) {
-          const cv::Point2d q = geom::mapPoint(move, cv::Point2d(kp.pt));
+          const cv::Point2d q = geometry::mapPoint(move, cv::Point2d(kp.pt));
           kp.pt = cv::Point2f(static_cast<float>(q.x), static_cast<float>(q.y));
         }
         ++corrected;
@@ -992,7 +992,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       ctx.throwIfCancelled();
       const int step = t > ref ? -1 : 1;
       const std::string who = "frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + ")";
-      const cv::Rect roi = toRect(geom::mappedBounds(reg.to_reference[t], size)) & frameRect;
+      const cv::Rect roi = toRect(geometry::mappedBounds(reg.to_reference[t], size)) & frameRect;
       if (roi.area() < options.direct_min_overlap * size.area()) {
         ctx.info(who + ": too little overlap with the reference frame for direct registration");
         continue;
@@ -1001,7 +1001,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
       const Features ft = detect(gray, mask, options);
       std::vector<cv::Point2f> src, dst;  // roi-local -> reference
-      for (const auto& [i, j] : matchFeatures(ft, fr, dro, radius, geom::translation(roi.x, roi.y))) {
+      for (const auto& [i, j] : matchFeatures(ft, fr, dro, radius, geometry::translation(roi.x, roi.y))) {
         src.push_back(ft.keypoints[i].pt);
         dst.push_back(fr.keypoints[j].pt - cv::Point2f(float(roi.x), float(roi.y)));
       }
@@ -1046,7 +1046,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
               return true;
             });
       }
-      const geom::Homography Hn = geom::normalized(e.H * reg.to_reference[t]);
+      const geometry::Homography Hn = geometry::normalized(e.H * reg.to_reference[t]);
       // How far the chain was off where the frame and the reference see the same facade: the
       // correction's median motion at its inliers (the frame's corners lie on sky and ground,
       // where a homography fitted to the overlap extrapolates, and say little).
@@ -1055,7 +1055,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         std::vector<double> d;
         for (std::size_t q = 0; q < s2.size(); ++q)
           if (e.inlier[q]) {
-            const cv::Point2d m = geom::mapPoint(e.H, cv::Point2d(s2[q]));
+            const cv::Point2d m = geometry::mapPoint(e.H, cv::Point2d(s2[q]));
             d.push_back(std::hypot(m.x - s2[q].x, m.y - s2[q].y));
           }
         if (!d.empty()) {
@@ -1080,7 +1080,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       // frame still counts as anchored).
       if (moved > 2.0 * options.refine_max_shift_px)
         for (int u = t; u >= 0 && u < K; u -= step)
-          reg.to_reference[u] = geom::normalized(e.H * reg.to_reference[u]);
+          reg.to_reference[u] = geometry::normalized(e.H * reg.to_reference[u]);
       reg.direct_shift_px[t] = moved;
       reg.direct_inliers[t] = e.inliers;
       ++reg.direct_registered;

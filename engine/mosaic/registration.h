@@ -105,7 +105,7 @@ struct DroppedFrame {
 // (in a's and b's own pixel coordinates).
 struct PairRegistration {
   int a = 0, b = 0;
-  geom::Homography H;  // maps frame a to frame b
+  geometry::Homography H;  // maps frame a to frame b
   int matches = 0;     // putative matches after ratio test / cross check
   int inliers = 0;
   double rms_px = 0.0;  // RMS reprojection error of the inliers (in b's pixels)
@@ -118,8 +118,8 @@ struct SequenceRegistration {
   std::vector<int> kept;                      // input index of each registered frame
   std::vector<DroppedFrame> dropped;          // frames that did not register, by input index
   int reference = 0;                          // 0-based, among the kept frames
-  std::vector<geom::Homography> to_reference;  // H_t,ref: frame t -> reference frame
-  std::vector<geom::Homography> chained;       // H_t,ref as chained, before the refinement
+  std::vector<geometry::Homography> to_reference;  // H_t,ref: frame t -> reference frame
+  std::vector<geometry::Homography> chained;       // H_t,ref as chained, before the refinement
   std::vector<PairRegistration> pairs;         // kept (t, t+1), t = 0..K-2, before refinement
   // Adjacent-pair residual in reference coordinates, RMS over all inliers of all pairs:
   // |H_t,ref x_t - H_t+1,ref x_t+1|, before and after the refinement pass.
@@ -156,7 +156,7 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
 // RMS adjacent-pair inlier residual in reference coordinates of `reg.pairs` under
 // `to_reference` (as rms_chained_px / rms_refined_px); per frame (the pair toward the
 // reference) into `per_frame` if given.
-double pairResidual(const SequenceRegistration& reg, const std::vector<geom::Homography>& to_reference,
+double pairResidual(const SequenceRegistration& reg, const std::vector<geometry::Homography>& to_reference,
                     std::vector<double>* per_frame = nullptr);
 
 // Reference frame index for N frames: ceil(N/2) - 1 (0-based), §4.1.1.

@@ -10,7 +10,7 @@
 
 namespace fl::mosaic {
 
-MosaicGeometry mosaicGeometry(const std::vector<geom::Homography>& to_reference, cv::Size frame_size,
+MosaicGeometry mosaicGeometry(const std::vector<geometry::Homography>& to_reference, cv::Size frame_size,
                               const std::vector<std::string>& names, std::int64_t max_pixels) {
   const auto name = [&](std::size_t t) {
     return t < names.size() ? names[t] : "frame " + std::to_string(t);
@@ -32,7 +32,7 @@ MosaicGeometry mosaicGeometry(const std::vector<geom::Homography>& to_reference,
                                       " maps behind the camera of the reference frame; its "
                                       "registration is wrong");
     }
-    const cv::Rect2d b = geom::mappedBounds(H, frame_size);
+    const cv::Rect2d b = geometry::mappedBounds(H, frame_size);
     if (!std::isfinite(b.x) || !std::isfinite(b.y) || !std::isfinite(b.width) ||
         !std::isfinite(b.height))
       throw InputError(name(t), "frame " + std::to_string(t) + " has a non-finite homography");
@@ -58,14 +58,14 @@ MosaicGeometry mosaicGeometry(const std::vector<geom::Homography>& to_reference,
   MosaicGeometry g;
   g.size = {static_cast<int>(w), static_cast<int>(h)};
   g.offset = {-fx0, -fy0};
-  const geom::Homography T = geom::translation(g.offset.x, g.offset.y);
-  for (const auto& H : to_reference) g.to_mosaic.push_back(geom::normalized(T * H));
+  const geometry::Homography T = geometry::translation(g.offset.x, g.offset.y);
+  for (const auto& H : to_reference) g.to_mosaic.push_back(geometry::normalized(T * H));
   return g;
 }
 
-WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, cv::Size mosaic_size) {
+WarpedFrame warpFrame(const cv::Mat& frame, const geometry::Homography& to_mosaic, cv::Size mosaic_size) {
   WarpedFrame wf;
-  const cv::Rect2d b = geom::mappedBounds(to_mosaic, frame.size());
+  const cv::Rect2d b = geometry::mappedBounds(to_mosaic, frame.size());
   const int rx0 = std::max(0, static_cast<int>(std::floor(b.x)) - 1);
   const int ry0 = std::max(0, static_cast<int>(std::floor(b.y)) - 1);
   const int rx1 = std::min(mosaic_size.width, static_cast<int>(std::ceil(b.x + b.width)) + 1);
@@ -76,7 +76,7 @@ WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, c
     wf.mask = cv::Mat(0, 0, CV_8U);
     return wf;
   }
-  const cv::Mat T(geom::translation(-wf.roi.x, -wf.roi.y) * to_mosaic);
+  const cv::Mat T(geometry::translation(-wf.roi.x, -wf.roi.y) * to_mosaic);
   cv::warpPerspective(frame, wf.image, T, wf.roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   // Bilinear warp of an all-255 image: exactly 255 only where all 4 taps are inside the frame.
   const cv::Mat ones(frame.size(), CV_8U, cv::Scalar(255));

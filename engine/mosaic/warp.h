@@ -16,13 +16,13 @@ namespace fl::mosaic {
 struct MosaicGeometry {
   cv::Size size;                              // mosaic size (px)
   cv::Point2d offset;                         // mosaic = reference + offset (integers)
-  std::vector<geom::Homography> to_mosaic;    // frame t -> mosaic = T(offset) H_t,ref
+  std::vector<geometry::Homography> to_mosaic;    // frame t -> mosaic = T(offset) H_t,ref
 };
 
 // Bounds = union of the frames' footprints (frames are frame_size). Throws fl::InputError when
 // a frame maps behind the camera or the mosaic would exceed max_pixels (names the frame whose
 // footprint is largest — usually the one whose registration went wrong).
-MosaicGeometry mosaicGeometry(const std::vector<geom::Homography>& to_reference, cv::Size frame_size,
+MosaicGeometry mosaicGeometry(const std::vector<geometry::Homography>& to_reference, cv::Size frame_size,
                               const std::vector<std::string>& names, std::int64_t max_pixels);
 
 // A stabilised frame: W_t restricted to `roi` (mosaic coordinates).
@@ -37,7 +37,7 @@ struct WarpedFrame {
 
 // Warps `frame` by H (frame -> mosaic) with bilinear interpolation. The validity mask is the
 // warped all-255 image where fully inside (no blend with the black border), eroded by 1 px.
-WarpedFrame warpFrame(const cv::Mat& frame, const geom::Homography& to_mosaic, cv::Size mosaic_size);
+WarpedFrame warpFrame(const cv::Mat& frame, const geometry::Homography& to_mosaic, cv::Size mosaic_size);
 
 // Exposure of each stabilised frame, per channel (the photometric model of §4.3: one
 // multiplicative gain per channel). Adjacent frames' relative gain is the median ratio over

@@ -276,7 +276,7 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
     if (ao.kind == inpaint::Appearance::Ssd && !options.compare_classifiers) {
       app = inpaint::ssdAppearance(r.mosaic.median, r.omega, ao);
     } else {
-      std::vector<geom::Homography> H;
+      std::vector<geometry::Homography> H;
       for (const auto& f : r.mosaic.frames) H.push_back(f.to_mosaic);
       // The homographies refer to the undistorted frames when a lens model was given, and to
       // the registered frames only.

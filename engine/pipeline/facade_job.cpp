@@ -10,7 +10,6 @@
 
 namespace fl::pipeline {
 
-namespace sem = fl::semantics;
 
 void FacadeJobOptions::Check() const {
   if (rectify) rectify_options.Check();
@@ -103,13 +102,13 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
   };
 
   // 0. Rectification (§5.3.1), estimated or given.
-  std::optional<geom::Rectification> rect = in.rectification;
+  std::optional<geometry::Rectification> rect = in.rectification;
   if (o.rectify && !rect) {
     FacadeStageReport& s = newStage("rectify");
     StageClock clock(s);
     ctx.setProgress(0.0, "rectify");
     try {
-      rect = geom::estimateRectification(image, o.rectify_options, ctx.sub(0.0, 0.05));
+      rect = geometry::estimateRectification(image, o.rectify_options, ctx.sub(0.0, 0.05));
       s.ran = true;
       s.numbers["segments"] = rect->segments;
       s.numbers["metric"] = rect->metric;
@@ -145,8 +144,8 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     res.windows = in.windows;
   }
   ctx.throwIfCancelled();
-  res.frame = sem::semanticsFrame(image, res.windows, rect);
-  const sem::SemanticsFrame& f = res.frame;
+  res.frame = semantics::semanticsFrame(image, res.windows, rect);
+  const semantics::SemanticsFrame& f = res.frame;
   const cv::Size fsize = f.image.size();
   const bool haveLattice = f.boxes.size() >= 2;
   const std::string noLattice =
@@ -156,9 +155,9 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
   // 2. Wall and extent (§6.3), trained around the windows (without a lattice: see segmentWall).
   cv::Rect extentFrame;
   if (!in.wall_mask.empty()) {
-    res.wall.mask = sem::maskToFrame(in.wall_mask, f);
+    res.wall.mask = semantics::maskToFrame(in.wall_mask, f);
     extentFrame = !in.extent_frame.empty() ? in.extent_frame
-                                           : sem::facadeExtent(res.wall.mask, f.boxes, o.wall.extent_threshold);
+                                           : semantics::facadeExtent(res.wall.mask, f.boxes, o.wall.extent_threshold);
     res.wall.extent = extentFrame;
     res.have_wall = true;
   } else if (o.segment) {
@@ -177,12 +176,12 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     res.wall_prior = prior;
     try {
       try {
-        res.wall = sem::segmentWall(f.image, f.boxes, o.wall, sc, prior);
+        res.wall = semantics::segmentWall(f.image, f.boxes, o.wall, sc, prior);
       } catch (const InputError& e) {
         if (o.strict || !haveLattice) throw;
         // A lattice that leaves no band (windows touching each other): segment without it.
         warn("segment: " + reason(e) + "; segmented without the windows");
-        res.wall = sem::segmentWall(f.image, {}, o.wall, sc, prior);
+        res.wall = semantics::segmentWall(f.image, {}, o.wall, sc, prior);
       }
       res.have_wall = true;
       extentFrame = res.wall.extent;
@@ -202,8 +201,8 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     }
   }
   if (res.have_wall) {
-    res.wall_mask = sem::maskToImage(res.wall.mask, f);
-    res.extent = sem::rectToImage(extentFrame, f);
+    res.wall_mask = semantics::maskToImage(res.wall.mask, f);
+    res.extent = semantics::rectToImage(extentFrame, f);
   }
   ctx.throwIfCancelled();
 
@@ -226,14 +225,14 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
         // Beyond §6.1: inferred windows only on the learned wall, each checked against the learned
         // window evidence (its confidence). The lattice's heatmap is in image coordinates: in a
         // rectified frame the window model is run again on the frame's image.
-        sem::CompletionEvidence ev;
+        semantics::CompletionEvidence ev;
         if (res.wall_prior.size() == fsize) ev.wall_prior = res.wall_prior;
         if (res.lattice && res.lattice->heatmap && !f.rectified())
           ev.heat = res.lattice->heatmap;
         else if (o.lattice.window_model)
           ev.heat = std::make_shared<const lattice::WindowHeatmap>(o.lattice.window_model->heatmap(f.image, o.lattice.evidence, ctx));
         res.completion =
-            sem::completeLattice(f.boxes, fsize, o.completion, ext, res.have_wall ? res.wall.mask : cv::Mat(), ev);
+            semantics::completeLattice(f.boxes, fsize, o.completion, ext, res.have_wall ? res.wall.mask : cv::Mat(), ev);
         res.completed = true;
         res.all_boxes.clear(), res.all_source.clear(), res.all_windows.clear();
         for (auto& w : res.completion.windows) {
@@ -241,7 +240,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
           res.all_boxes.push_back(w.rect);
           res.all_source.push_back(w.source);
           res.all_windows.push_back(w.source >= 0 ? res.windows[static_cast<std::size_t>(w.source)]
-                                                  : sem::quadToImage(sem::quadOf(w.rect), f));
+                                                  : semantics::quadToImage(semantics::quadOf(w.rect), f));
         }
         s.ran = true;
         s.numbers["discovered"] = f.boxes.size();
@@ -253,7 +252,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
         s.numbers["rejected_off_wall"] = res.completion.rejected_off_wall;
         s.numbers["rejected_low_evidence"] = res.completion.rejected_evidence;
         s.numbers["window_evidence"] = ev.heat != nullptr;
-        s.numbers["mode"] = sem::toString(o.completion.mode);
+        s.numbers["mode"] = semantics::toString(o.completion.mode);
       } catch (const InputError& e) {
         if (o.strict) throw;
         skip(s, reason(e));
@@ -271,16 +270,16 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     if (!haveLattice) {
       skip(s, noLattice);
     } else {
-      std::vector<sem::Quad> inputQuads;
+      std::vector<semantics::Quad> inputQuads;
       for (std::size_t i = 0; i < f.boxes.size(); ++i)
-        inputQuads.push_back(f.rectified() ? sem::quadOf(f.boxes[i]) : res.windows[static_cast<std::size_t>(f.source[i])]);
+        inputQuads.push_back(f.rectified() ? semantics::quadOf(f.boxes[i]) : res.windows[static_cast<std::size_t>(f.source[i])]);
       try {
         res.parse = grammar::parseWindows(f.image, inputQuads, o.parse_options, {}, ctx.sub(0.62, 0.8));
         res.parsed = true;
         for (std::size_t i = 0; i < res.all_boxes.size(); ++i)
           res.parse_quads.push_back(!f.rectified() && res.all_source[i] >= 0
                                         ? res.windows[static_cast<std::size_t>(res.all_source[i])]
-                                        : sem::quadOf(res.all_boxes[i]));
+                                        : semantics::quadOf(res.all_boxes[i]));
         s.ran = true;
         s.numbers["partitions"] = o.parse_options.partitions;
         s.numbers["accepted"] = res.parse.accepted;
@@ -298,12 +297,12 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
   if (o.scrub) {
     FacadeStageReport& s = newStage("scrub");
     StageClock clock(s);
-    ctx.setProgress(0.8, "scrub (" + sem::toString(o.scrub_options.method) + ")");
+    ctx.setProgress(0.8, "scrub (" + semantics::toString(o.scrub_options.method) + ")");
     const JobContext sc = ctx.sub(0.8, 1.0);
     std::string latticeWhy = noLattice;
     if (haveLattice) {
       try {
-        res.scrub = sem::scrubFacade(f.image, res.all_boxes, o.scrub_options, sc);
+        res.scrub = semantics::scrubFacade(f.image, res.all_boxes, o.scrub_options, sc);
         res.scrubbed = true;
       } catch (const InputError& e) {
         if (o.strict) throw;
@@ -314,7 +313,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     if (!res.scrubbed && o.wall_tiles_across > 0) {
       const cv::Rect area = !extentFrame.empty() ? extentFrame : cv::Rect(0, 0, fsize.width, fsize.height);
       try {
-        res.scrub = sem::scrubTiles(f.image, sem::wallTileGrid(area, fsize, o.wall_tiles_across), o.scrub_options, sc);
+        res.scrub = semantics::scrubTiles(f.image, semantics::wallTileGrid(area, fsize, o.wall_tiles_across), o.scrub_options, sc);
         res.scrubbed = res.scrub_wall_tiles = true;
         warn("scrub: " + latticeWhy + "; scrubbed on a plain-wall tiling of the " +
                                (extentFrame.empty() ? "image" : "extent"));
@@ -325,7 +324,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
     if (res.scrubbed) {
       s.ran = true;
       s.numbers["tiling"] = res.scrub_wall_tiles ? "plain wall" : "lattice";
-      s.numbers["method"] = sem::toString(o.scrub_options.method);
+      s.numbers["method"] = semantics::toString(o.scrub_options.method);
       s.numbers["bases"] = res.scrub.bases;
       s.numbers["tiles"] = res.scrub.grid.rects.size();
       s.numbers["full_tiles"] = res.scrub.full_tiles;

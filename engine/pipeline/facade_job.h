@@ -43,7 +43,7 @@ struct FacadeJobOptions {
   bool parse = true;       // §6.2
   bool scrub = true;       // §6.4
   bool strict = false;     // a stage that cannot run is an InputError instead of a skip
-  geom::RectifyOptions rectify_options;
+  geometry::RectifyOptions rectify_options;
   lattice::LatticeOptions lattice;
   semantics::WallOptions wall;
   semantics::CompletionOptions completion;  // §6.1: adaptive (per floor) by default
@@ -62,7 +62,7 @@ struct FacadeJobOptions {
 struct FacadeJobInput {
   cv::Mat image;                                     // 8-bit grey or colour photo
   std::vector<semantics::Quad> windows;              // given windows (image coords) when !discover
-  std::optional<geom::Rectification> rectification;  // a known rectification (editor, lattice.json)
+  std::optional<geometry::Rectification> rectification;  // a known rectification (editor, lattice.json)
   cv::Mat wall_mask;   // a known wall (CV_8U, image pixels) used instead of segmenting
   cv::Rect extent_frame;  // with wall_mask: its extent in the frame (empty: read from the mask)
   cv::Mat wall_prior;  // optional CV_32F per-pixel wall probability, frame pixels (WallOptions::prior_*)

@@ -21,11 +21,11 @@ double workingScale(cv::Size frame, std::int64_t max_pixels) {
 
 namespace {
 // Full-resolution pixel coordinates -> working ones.
-geom::Homography down(double s) { return geom::Homography(s, 0, 0.5 * s - 0.5, 0, s, 0.5 * s - 0.5, 0, 0, 1); }
+geometry::Homography down(double s) { return geometry::Homography(s, 0, 0.5 * s - 0.5, 0, s, 0.5 * s - 0.5, 0, 0, 1); }
 }  // namespace
 
-geom::Homography toFullResolution(const geom::Homography& working, double scale) {
-  return geom::normalized(down(scale).inv() * working * down(scale));
+geometry::Homography toFullResolution(const geometry::Homography& working, double scale) {
+  return geometry::normalized(down(scale).inv() * working * down(scale));
 }
 
 void composeAtFullResolution(CleanJobResult& r, const std::vector<cv::Mat>& frames, double scale,
@@ -36,13 +36,13 @@ void composeAtFullResolution(CleanJobResult& r, const std::vector<cv::Mat>& fram
   const cv::Size S(static_cast<int>(std::ceil(Sw.width / scale)), static_cast<int>(std::ceil(Sw.height / scale)));
   const int K = static_cast<int>(m.frames.size());
   const cv::Size F = frames.front().size();
-  std::vector<geom::Homography> H(static_cast<std::size_t>(K));
+  std::vector<geometry::Homography> H(static_cast<std::size_t>(K));
   for (int i = 0; i < K; ++i) H[i] = toFullResolution(m.frames[i].to_mosaic, scale);
   // Canvas: median 3, MAD 4, coverage 2, Ω 1, source 4, Stage 1 step 4, upsampled clean 3,
   // result 3, stage 1 3, MAD display 1, threshold temporaries ~8; and the stabilised frames
   // (image + mask).
   double bytes = 36.0 * double(S.area());
-  for (int i = 0; i < K; ++i) bytes += 4.0 * geom::mappedBounds(H[i], F).area();
+  for (int i = 0; i < K; ++i) bytes += 4.0 * geometry::mappedBounds(H[i], F).area();
   checkBudget(bytes, budget, "sequence",
               "composing the " + std::to_string(S.width) + "x" + std::to_string(S.height) +
                   " mosaic at full resolution");

@@ -23,7 +23,7 @@ double workingScale(cv::Size frame, std::int64_t max_pixels);
 // Frame -> mosaic homography between resolutions: working = full scaled by `scale` (pixel
 // centres kept, x_w + 1/2 = scale (x_f + 1/2)). Returns the full-resolution homography of a
 // working-resolution one.
-geom::Homography toFullResolution(const geom::Homography& working, double scale);
+geometry::Homography toFullResolution(const geometry::Homography& working, double scale);
 
 // Recomposes `r` (a clean of `frames` scaled by `scale`) at full resolution: mosaic size,
 // offset and homographies, median, MAD, coverage, Ω, stage 1, clean and source map. Frames are

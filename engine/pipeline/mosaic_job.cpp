@@ -51,20 +51,20 @@ namespace {
 // pre-adjustment homographies in step. It stops at 2 frames: if those do not fit either,
 // mosaicGeometry's error names the limit.
 void dropOversizedFrames(mosaic::SequenceRegistration& reg, std::vector<cv::Mat>& frames,
-                         std::vector<std::string>& names, std::vector<geom::Homography>& refined,
+                         std::vector<std::string>& names, std::vector<geometry::Homography>& refined,
                          cv::Size size, std::int64_t max_pixels, const JobContext& ctx) {
   while (frames.size() > 2) {
     double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
     const int last = static_cast<int>(frames.size()) - 1;
     for (int t = 0; t <= last; ++t) {
-      const cv::Rect2d b = geom::mappedBounds(reg.to_reference[t], size);
+      const cv::Rect2d b = geometry::mappedBounds(reg.to_reference[t], size);
       x0 = std::min(x0, b.x);
       y0 = std::min(y0, b.y);
       x1 = std::max(x1, b.x + b.width);
       y1 = std::max(y1, b.y + b.height);
     }
-    const double a0 = reg.reference == 0 ? -1.0 : geom::mappedBounds(reg.to_reference[0], size).area();
-    const double a1 = reg.reference == last ? -1.0 : geom::mappedBounds(reg.to_reference[last], size).area();
+    const double a0 = reg.reference == 0 ? -1.0 : geometry::mappedBounds(reg.to_reference[0], size).area();
+    const double a1 = reg.reference == last ? -1.0 : geometry::mappedBounds(reg.to_reference[last], size).area();
     const int largest = a0 >= a1 ? 0 : last;
     const double w = std::ceil(x1) - std::floor(x0), h = std::ceil(y1) - std::floor(y0);
     if (std::isfinite(w * h) && w * h <= static_cast<double>(max_pixels) && w <= 1e6 && h <= 1e6) return;
@@ -186,7 +186,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
 
   // 1b) Bundle adjustment over multi-frame tracks (§4.1.1).
   MosaicJobResult r;
-  std::vector<geom::Homography> refined = reg.to_reference;
+  std::vector<geometry::Homography> refined = reg.to_reference;
   if (options.bundle_adjust) {
     const auto t0 = std::chrono::steady_clock::now();
     mosaic::BundleAdjustOptions bo;
@@ -216,15 +216,15 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   // 1c) Optional rectification (§4.1.1 footnote), from the reference frame's vanishing points.
   if (options.rectify) {
     ctx.setProgress(0.5, "rectifying");
-    geom::Rectification rec;
+    geometry::Rectification rec;
     try {
-      rec = geom::estimateRectification(kin[reg.reference]);
+      rec = geometry::estimateRectification(kin[reg.reference]);
     } catch (const InputError& e) {
       throw InputError(knm[reg.reference], "cannot rectify the mosaic from the reference frame " +
                                               std::to_string(reg.kept[reg.reference]) + ": " + e.what());
     }
-    for (auto& H : reg.to_reference) H = geom::normalized(rec.H * H);
-    for (auto& H : refined) H = geom::normalized(rec.H * H);
+    for (auto& H : reg.to_reference) H = geometry::normalized(rec.H * H);
+    for (auto& H : refined) H = geometry::normalized(rec.H * H);
     r.rectified = true;
     r.rectification = rec.H;
     r.rectification_metric = rec.metric;
@@ -244,7 +244,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   {
     double bytes = 20.0 * double(geo.size.area());
     for (int t = 0; t < N; ++t)
-      bytes += double(in[0].elemSize() + 1) * geom::mappedBounds(geo.to_mosaic[t], in[0].size()).area();
+      bytes += double(in[0].elemSize() + 1) * geometry::mappedBounds(geo.to_mosaic[t], in[0].size()).area();
     checkBudget(bytes, budget, "sequence",
                 "the " + std::to_string(geo.size.width) + "x" + std::to_string(geo.size.height) +
                     " mosaic of " + std::to_string(N) + " frames");
@@ -265,7 +265,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   // 2b) Dense alignment on the dominant plane: what the sparse chain left (matches on the
   //     ground, ornaments, side walls pull each pair's homography off the facade) is flagged
   //     as pollution at every window edge otherwise (§4.1.2).
-  std::vector<geom::Homography> toMosaic = geo.to_mosaic;
+  std::vector<geometry::Homography> toMosaic = geo.to_mosaic;
   if (options.plane_align && N >= 3) {
     const auto t0 = std::chrono::steady_clock::now();
     mosaic::PlaneAlignOptions pa;
@@ -301,7 +301,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
     FrameRegistration& f = r.frames[t];
     f.name = knm[t];
     f.to_mosaic = toMosaic[t];
-    f.to_mosaic_refined = geom::normalized(geom::translation(geo.offset.x, geo.offset.y) * refined[t]);
+    f.to_mosaic_refined = geometry::normalized(geometry::translation(geo.offset.x, geo.offset.y) * refined[t]);
     // Pair with the previous frame (t-1, t); frame 0 reports its pair with frame 1.
     const auto& p = reg.pairs[t == 0 ? 0 : t - 1];
     f.matches = p.matches;

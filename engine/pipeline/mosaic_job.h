@@ -74,7 +74,7 @@ struct MosaicJobOptions {
   // the reference frame (engine/geometry/rectify: LSD segments, RANSAC) give a homography R
   // that maps the facade's horizontal and vertical edges to the mosaic axes; every frame's
   // frame->mosaic homography becomes T R H_t,ref. Metric when both vanishing points are
-  // finite, affine otherwise (see geom::rectificationFromVanishingPoints).
+  // finite, affine otherwise (see geometry::rectificationFromVanishingPoints).
   bool rectify = false;
   void Check() const;
   bool operator==(const MosaicJobOptions&) const = default;
@@ -82,8 +82,8 @@ struct MosaicJobOptions {
 
 struct FrameRegistration {
   std::string name;
-  geom::Homography to_mosaic;  // frame -> mosaic (padded)
-  geom::Homography to_mosaic_refined;  // the same before bundle adjustment (= to_mosaic if off)
+  geometry::Homography to_mosaic;  // frame -> mosaic (padded)
+  geometry::Homography to_mosaic_refined;  // the same before bundle adjustment (= to_mosaic if off)
   int matches = 0;             // putative matches with the previous frame
   int inliers = 0;             // RANSAC inliers with the previous frame
   double rms_px = 0.0;         // RMS inlier reprojection error
@@ -102,7 +102,7 @@ struct MosaicJobResult {
   cv::Point2d offset;
   // With options.rectify: to_mosaic(reference) == translation(offset) * rectification.
   bool rectified = false;
-  geom::Homography rectification = geom::Homography::eye();  // reference frame -> rectified
+  geometry::Homography rectification = geometry::Homography::eye();  // reference frame -> rectified
   bool rectification_metric = false;
   // The registered frames (every per-frame vector of the result is over these), and the input
   // index of each; frames left out (no registration, implausible homography, a footprint that

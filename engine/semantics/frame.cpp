@@ -10,11 +10,11 @@
 namespace fl::semantics {
 
 SemanticsFrame semanticsFrame(const cv::Mat& image, const std::vector<Quad>& quads,
-                              const std::optional<geom::Rectification>& rect) {
+                              const std::optional<geometry::Rectification>& rect) {
   SemanticsFrame f;
   f.rect = rect;
   f.image_size = image.size();
-  f.image = rect ? geom::warpRectified(image, *rect) : image;
+  f.image = rect ? geometry::warpRectified(image, *rect) : image;
   const cv::Rect2d frame(0, 0, f.image.cols, f.image.rows);
   for (std::size_t i = 0; i < quads.size(); ++i) {
     const cv::Rect2d b = boundingBox(quadToFrame(quads[i], f));
@@ -53,14 +53,14 @@ Quad quadToImage(const Quad& q, const SemanticsFrame& f) {
   if (!f.rect) return q;
   const cv::Matx33d Hi = f.rect->H.inv();
   Quad out;
-  for (std::size_t c = 0; c < 4; ++c) out[c] = geom::mapPoint(Hi, q[c]);
+  for (std::size_t c = 0; c < 4; ++c) out[c] = geometry::mapPoint(Hi, q[c]);
   return out;
 }
 
 Quad quadToFrame(const Quad& q, const SemanticsFrame& f) {
   if (!f.rect) return q;
   Quad out;
-  for (std::size_t c = 0; c < 4; ++c) out[c] = geom::mapPoint(f.rect->H, q[c]);
+  for (std::size_t c = 0; c < 4; ++c) out[c] = geometry::mapPoint(f.rect->H, q[c]);
   return out;
 }
 

@@ -21,7 +21,7 @@ struct SemanticsFrame {
   cv::Mat image;                            // the frame's pixels (rectified image, or the input)
   std::vector<cv::Rect2d> boxes;            // the windows' boxes in the frame (those inside it)
   std::vector<int> source;                  // for each box, the index of its input quad
-  std::optional<geom::Rectification> rect;  // image -> frame (none: the frame is the image)
+  std::optional<geometry::Rectification> rect;  // image -> frame (none: the frame is the image)
   cv::Size image_size;                      // the input image's size
   bool rectified() const { return rect.has_value(); }
 };
@@ -29,7 +29,7 @@ struct SemanticsFrame {
 // The frame of `image` under `rect` (none: the image), with the boxes of `quads` (image
 // coordinates) inside it; a quad whose box misses the rectified image is left out.
 SemanticsFrame semanticsFrame(const cv::Mat& image, const std::vector<Quad>& quads,
-                              const std::optional<geom::Rectification>& rect);
+                              const std::optional<geometry::Rectification>& rect);
 
 cv::Mat maskToImage(const cv::Mat& mask, const SemanticsFrame& f);  // frame -> image pixels
 cv::Mat maskToFrame(const cv::Mat& mask, const SemanticsFrame& f);  // image -> frame pixels

@@ -386,7 +386,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
       const double sz = rng.uniform(2, 4) * px;
       std::vector<cv::Point2d> box = {p, p + cv::Point2d(sz, 0), p + cv::Point2d(sz, sz), p + cv::Point2d(0, sz)};
       bool in = true;
-      for (const auto& v : box) in = in && geom::contains(geom::Polygon{b.poly}, v);
+      for (const auto& v : box) in = in && geometry::contains(geometry::Polygon{b.poly}, v);
       if (in) fillPoly(canvas, box, roof * 1.25);
     }
   }
@@ -460,7 +460,7 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
     b.shape = bpx[i].shape;
     b.height = std::round(bpx[i].height * 10) / 10;
     for (const auto& p : bpx[i].poly) b.footprint.points.push_back(s.pixelToMap(p));
-    if (geom::signedArea(b.footprint) < 0)
+    if (geometry::signedArea(b.footprint) < 0)
       std::reverse(b.footprint.points.begin(), b.footprint.points.end());
     s.buildings.push_back(std::move(b));
   }

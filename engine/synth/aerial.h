@@ -56,7 +56,7 @@ struct SynthBuilding {
   int id = 0;
   std::string shape;                // "rect" | "L" | "U"
   double height = 0.0;              // metres
-  geom::Polygon footprint;          // map metres, counter-clockwise (y north)
+  geometry::Polygon footprint;          // map metres, counter-clockwise (y north)
 };
 
 struct GpsFix {

@@ -66,10 +66,10 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   // A moderate telephoto: the camera stands back ~1.5 building sizes (less extreme
   // foreshortening in oblique views).
   PinholeCamera cam = orbitCamera(yaw, yc, 1.5 * std::max(2 * halfW, -roofY));
-  const geom::Homography Hm = planeToImage(cam, kDepth, {0, 0}, 1.0);  // world metres -> image
+  const geometry::Homography Hm = planeToImage(cam, kDepth, {0, 0}, 1.0);  // world metres -> image
   const std::vector<cv::Point2d> fit = {{-halfW, roofY - 0.4}, {halfW, roofY - 0.4},
                                         {halfW, 0.3}, {-halfW, 0.3}};
-  const auto fitImg = geom::mapPoints(Hm, fit);
+  const auto fitImg = geometry::mapPoints(Hm, fit);
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (const auto& p : fitImg) {
     x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
@@ -79,11 +79,11 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
                             size.height * (1 - 2 * margin) / (y1 - y0));
   const double tx = size.width / 2.0 - s * (x0 + x1) / 2, ty = size.height / 2.0 - s * (y0 + y1) / 2;
   cam.K = cv::Matx33d(s, 0, tx, 0, s, ty, 0, 0, 1);
-  const geom::Homography worldToImg = planeToImage(cam, kDepth, {0, 0}, 1.0);
+  const geometry::Homography worldToImg = planeToImage(cam, kDepth, {0, 0}, 1.0);
 
   // 2. Extend the texture so it covers the whole image (margins, sky, pavement), and pick its
   //    resolution a bit finer than the finest image scale on the building.
-  const geom::Homography imgToWorld = worldToImg.inv();
+  const geometry::Homography imgToWorld = worldToImg.inv();
   double left = 0, right = 0, sky = 1.5, below = 0.6;
   const double gridHalf = fo.cols * fo.column_spacing / 2 + fo.side_margin;
   for (const auto& c : {cv::Point2d(0, 0), cv::Point2d(size.width, 0),
@@ -105,9 +105,9 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   fo.pavement_height = below;
   double ppm = 0;
   for (const auto& p : fit) {
-    const cv::Point2d a = geom::mapPoint(worldToImg, p);
-    const cv::Point2d b = geom::mapPoint(worldToImg, p + cv::Point2d(1, 0));
-    const cv::Point2d c = geom::mapPoint(worldToImg, p + cv::Point2d(0, 1));
+    const cv::Point2d a = geometry::mapPoint(worldToImg, p);
+    const cv::Point2d b = geometry::mapPoint(worldToImg, p + cv::Point2d(1, 0));
+    const cv::Point2d c = geometry::mapPoint(worldToImg, p + cv::Point2d(0, 1));
     ppm = std::max({ppm, cv::norm(b - a), cv::norm(c - a)});
   }
   // Keep the texture below ~2.5 megapixels (the far side of oblique views is large in metres).
@@ -119,7 +119,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   const FacadeTexture tex = generateFacade(fo);
   ctx.throwIfCancelled();
   const cv::Point2d origin = textureOrigin(fo);
-  const geom::Homography texToImg = planeToImage(cam, kDepth, origin, fo.pixels_per_metre);
+  const geometry::Homography texToImg = planeToImage(cam, kDepth, origin, fo.pixels_per_metre);
 
   // 3. Render the facade and the occluders (back to front).
   ctx.throwIfCancelled();
@@ -173,7 +173,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
   scene.rows = tex.rows;
   scene.cols = tex.cols;
   scene.grammar = tex.grammar;
-  scene.rectify = geom::normalized(texToImg.inv());
+  scene.rectify = geometry::normalized(texToImg.inv());
   scene.rectified_size = tex.size();
   scene.pixels_per_metre = tex.pixels_per_metre;
   scene.wall_style = tex.wall_style;
@@ -186,7 +186,7 @@ FacadeScene generateFacadeScene(const FacadeSceneOptions& o, const JobContext& c
     q.col = w.col;
     q.rectified = w.rect;
     const cv::Rect2d& r = w.rect;
-    const std::vector<cv::Point2d> c = geom::mapPoints(
+    const std::vector<cv::Point2d> c = geometry::mapPoints(
         texToImg, {{r.x, r.y}, {r.x, r.y + r.height}, {r.x + r.width, r.y + r.height},
                    {r.x + r.width, r.y}});
     for (int j = 0; j < 4; ++j) q.corners[static_cast<std::size_t>(j)] = c[static_cast<std::size_t>(j)];
@@ -232,7 +232,7 @@ nlohmann::json facadeTruthJson(const FacadeScene& s) {
       "thesis 6.2: vsplit splits along y (horizontal bar), hsplit along x; ratio and thickness "
       "(bar half-width) are fractions of the split region's extent along the split axis; "
       "applied to every window's glass area (inside the frame)";
-  j["rectifying_homography"] = geom::toArray(s.rectify);
+  j["rectifying_homography"] = geometry::toArray(s.rectify);
   j["rectified_size"] = {s.rectified_size.width, s.rectified_size.height};
   j["pixels_per_metre"] = s.pixels_per_metre;
   j["wall_style"] = s.wall_style;

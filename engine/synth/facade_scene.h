@@ -56,7 +56,7 @@ struct FacadeScene {
   std::vector<std::pair<int, int>> right_edges;  // (i, j): j is the right neighbour of i
   std::vector<std::pair<int, int>> up_edges;     // (i, j): j is the upper neighbour of i
   SplitNode grammar;
-  geom::Homography rectify;  // image -> rectified facade (texture pixels)
+  geometry::Homography rectify;  // image -> rectified facade (texture pixels)
   cv::Size rectified_size;
   double pixels_per_metre = 0.0;
   std::string wall_style;

@@ -19,31 +19,31 @@ cv::Matx33d rotationYawPitchRoll(double yaw, double pitch, double roll) {
   return Rz * Rx * Ry;
 }
 
-geom::Homography planeToImage(const PinholeCamera& cam, double depth, cv::Point2d origin,
+geometry::Homography planeToImage(const PinholeCamera& cam, double depth, cv::Point2d origin,
                               double pixels_per_metre) {
   const cv::Matx33d P(1, 0, -cam.C[0], 0, 1, -cam.C[1], 0, 0, depth - cam.C[2]);
   const double s = 1.0 / pixels_per_metre;
   const cv::Matx33d A(s, 0, origin.x, 0, s, origin.y, 0, 0, 1);
-  return geom::normalized(cam.K * cam.R * P * A);
+  return geometry::normalized(cam.K * cam.R * P * A);
 }
 
-cv::Mat renderPlane(const cv::Mat& texture, const geom::Homography& H, cv::Size size) {
+cv::Mat renderPlane(const cv::Mat& texture, const geometry::Homography& H, cv::Size size) {
   cv::Mat out;
   cv::warpPerspective(texture, out, cv::Mat(H), size, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   return out;
 }
 
 void compositeSprite(cv::Mat& canvas, cv::Mat& coverage, const Sprite& sprite,
-                     const geom::Homography& H) {
+                     const geometry::Homography& H) {
   // Only the sprite's footprint is warped (its bounding box in the image), for speed.
-  const cv::Rect2d b = geom::mappedBounds(H, sprite.alpha.size());
+  const cv::Rect2d b = geometry::mappedBounds(H, sprite.alpha.size());
   const cv::Rect roi = cv::Rect(static_cast<int>(std::floor(b.x)) - 1,
                                 static_cast<int>(std::floor(b.y)) - 1,
                                 static_cast<int>(std::ceil(b.width)) + 3,
                                 static_cast<int>(std::ceil(b.height)) + 3) &
                        cv::Rect(0, 0, canvas.cols, canvas.rows);
   if (roi.empty()) return;
-  const geom::Homography Hroi = geom::translation(-roi.x, -roi.y) * H;
+  const geometry::Homography Hroi = geometry::translation(-roi.x, -roi.y) * H;
   cv::Mat color, alpha;
   cv::warpPerspective(sprite.premultiplied, color, cv::Mat(Hroi), roi.size(), cv::INTER_LINEAR,
                       cv::BORDER_CONSTANT, cv::Scalar::all(0));

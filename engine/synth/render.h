@@ -27,7 +27,7 @@ cv::Matx33d rotationYawPitchRoll(double yaw, double pitch, double roll);
 
 // Homography from texture pixels of a plane (Z = depth, texel (0,0) at `origin`) to camera
 // image pixels: H = K R [e1 | e2 | (0,0,depth) - C] * A, A = texture -> plane metres.
-geom::Homography planeToImage(const PinholeCamera& cam, double depth, cv::Point2d origin,
+geometry::Homography planeToImage(const PinholeCamera& cam, double depth, cv::Point2d origin,
                               double pixels_per_metre);
 
 // An RGBA sprite: premultiplied colour (CV_32FC3, 0..255) and alpha (CV_32F, 0..1).
@@ -37,11 +37,11 @@ struct Sprite {
 };
 
 // Renders `texture` (CV_32FC3) into `size` through H (texture -> image), bilinear.
-cv::Mat renderPlane(const cv::Mat& texture, const geom::Homography& H, cv::Size size);
+cv::Mat renderPlane(const cv::Mat& texture, const geometry::Homography& H, cv::Size size);
 // Composites `sprite` seen through H (sprite texture -> image) over `canvas` (CV_32FC3) and
 // accumulates its coverage into `coverage` (CV_32F, 1 - prod(1 - alpha)).
 void compositeSprite(cv::Mat& canvas, cv::Mat& coverage, const Sprite& sprite,
-                     const geom::Homography& H);
+                     const geometry::Homography& H);
 
 // Smooth value noise in [-1, 1]: `octaves` octaves starting at cells of `cell` pixels.
 cv::Mat valueNoise(cv::Size size, double cell, int octaves, std::uint64_t seed);

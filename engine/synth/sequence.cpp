@@ -101,8 +101,8 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   // Facade extent seen by the frames (image corners intersected with the plane Z = D).
   double xmin = 1e300, xmax = -1e300;
   for (const auto& c : cams) {
-    const geom::Homography Hp = planeToImage(c, D, {0, 0}, 1.0);  // plane metres -> image
-    const cv::Rect2d b = geom::mappedBounds(Hp.inv(), frameSize);
+    const geometry::Homography Hp = planeToImage(c, D, {0, 0}, 1.0);  // plane metres -> image
+    const cv::Rect2d b = geometry::mappedBounds(Hp.inv(), frameSize);
     xmin = std::min(xmin, b.x);
     xmax = std::max(xmax, b.x + b.width);
   }
@@ -157,17 +157,17 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
 
   // Mosaic frame: reference camera's image plus padding for every footprint.
   seq.reference = (N + 1) / 2 - 1;  // ceil(N/2) - 1
-  std::vector<geom::Homography> texToImg(static_cast<std::size_t>(N));
+  std::vector<geometry::Homography> texToImg(static_cast<std::size_t>(N));
   for (int t = 0; t < N; ++t)
     texToImg[static_cast<std::size_t>(t)] =
         planeToImage(cams[static_cast<std::size_t>(t)], D, texOrigin, ppm);
-  const geom::Homography texToRef = texToImg[static_cast<std::size_t>(seq.reference)];
-  std::vector<geom::Homography> toRef(static_cast<std::size_t>(N));
+  const geometry::Homography texToRef = texToImg[static_cast<std::size_t>(seq.reference)];
+  std::vector<geometry::Homography> toRef(static_cast<std::size_t>(N));
   double mx0 = 1e300, my0 = 1e300, mx1 = -1e300, my1 = -1e300;
   for (int t = 0; t < N; ++t) {
     const auto ti = static_cast<std::size_t>(t);
-    toRef[ti] = geom::normalized(texToRef * texToImg[ti].inv());
-    const cv::Rect2d b = geom::mappedBounds(toRef[ti], frameSize);
+    toRef[ti] = geometry::normalized(texToRef * texToImg[ti].inv());
+    const cv::Rect2d b = geometry::mappedBounds(toRef[ti], frameSize);
     mx0 = std::min(mx0, b.x);
     my0 = std::min(my0, b.y);
     mx1 = std::max(mx1, b.x + b.width);
@@ -176,7 +176,7 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   seq.offset = {-std::floor(mx0), -std::floor(my0)};
   seq.mosaic_size = cv::Size(static_cast<int>(std::ceil(mx1 + seq.offset.x)),
                              static_cast<int>(std::ceil(my1 + seq.offset.y)));
-  const geom::Homography T = geom::translation(seq.offset.x, seq.offset.y);
+  const geometry::Homography T = geometry::translation(seq.offset.x, seq.offset.y);
 
   // Frames.
   for (int t = 0; t < N; ++t) {
@@ -203,7 +203,7 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
     }
     fr.image = toBgr8(canvas);
     fr.occluder_mask = cover >= 0.5f;
-    fr.to_mosaic = geom::normalized(T * toRef[ti]);
+    fr.to_mosaic = geometry::normalized(T * toRef[ti]);
     seq.frames.push_back(std::move(fr));
   }
 
@@ -244,7 +244,7 @@ nlohmann::json sequenceTruthJson(const SyntheticSequence& seq) {
   for (const auto& f : seq.frames) {
     nlohmann::json fj;
     fj["name"] = f.name;
-    fj["H"] = geom::toArray(f.to_mosaic);
+    fj["H"] = geometry::toArray(f.to_mosaic);
     fj["gain"] = {f.gain[0], f.gain[1], f.gain[2]};
     j["frames"].push_back(fj);
   }

@@ -49,7 +49,7 @@ struct SequenceFrame {
   std::string name;              // frame_000.png
   cv::Mat image;                 // CV_8UC3
   cv::Mat occluder_mask;         // CV_8U, 255 where an occluder covers the pixel (alpha >= 0.5)
-  geom::Homography to_mosaic;    // frame -> mosaic (facade plane)
+  geometry::Homography to_mosaic;    // frame -> mosaic (facade plane)
   cv::Vec3d gain;                // per-channel (BGR) exposure gain applied to this frame
 };
 

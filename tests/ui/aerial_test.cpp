@@ -62,7 +62,7 @@ void clickWorld(AerialWorkspace* ws, const cv::Point2d& w, Qt::MouseButton b = Q
   QTest::mouseClick(ws->view()->viewport(), b, {}, p);
 }
 
-cv::Point2d centroid(const fl::geom::Polygon& poly) {
+cv::Point2d centroid(const fl::geometry::Polygon& poly) {
   cv::Point2d c;
   for (const auto& p : poly.points) c += p;
   return c * (1.0 / static_cast<double>(poly.points.size()));
@@ -525,9 +525,9 @@ void AerialTest::drawFootprintUndoAndBowTie() {
   QVERIFY(f.ws->draftVertices().empty());
   const auto& added = f.doc->buildings().back();
   QCOMPARE(added.height, 17.5);
-  QVERIFY(fl::geom::signedArea(added.footprint) > 0);  // stored counter-clockwise
-  const double area = fl::geom::signedArea(added.footprint);
-  QVERIFY(std::abs(area - std::abs(fl::geom::signedArea({clicked}))) < 1e-6);
+  QVERIFY(fl::geometry::signedArea(added.footprint) > 0);  // stored counter-clockwise
+  const double area = fl::geometry::signedArea(added.footprint);
+  QVERIFY(std::abs(area - std::abs(fl::geometry::signedArea({clicked}))) < 1e-6);
   const double px = f.doc->metresPerPixel() / f.ws->view()->zoom();  // metres per view pixel
   QVERIFY2(std::abs(area - side * side) <= 4 * side * px + 1e-6, qPrintable(QString::number(area)));
   QCOMPARE(f.doc->undoStack()->count(), 1);  // one undo step
@@ -542,7 +542,7 @@ void AerialTest::drawFootprintUndoAndBowTie() {
   reloaded.readFrom(project);
   QCOMPARE(reloaded.buildings().size(), n0 + 1);
   QCOMPARE(reloaded.buildings().back().id, added.id);
-  QVERIFY(std::abs(fl::geom::signedArea(reloaded.buildings().back().footprint) - area) < 1e-6);
+  QVERIFY(std::abs(fl::geometry::signedArea(reloaded.buildings().back().footprint) - area) < 1e-6);
   clickWorld(f.ws, sq[0]);  // still drawing: a click is a vertex, not a selection
   QCOMPARE(f.ws->draftVertices().size(), std::size_t(1));
   QTest::mouseClick(f.ws->panel()->drawButton(), Qt::LeftButton);  // tool off drops the draft

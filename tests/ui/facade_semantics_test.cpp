@@ -676,7 +676,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     // to within a pixel).
     double worst = 0;
     for (const auto& win : perspScene_.windows)
-      worst = std::max(worst, fl::geom::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
+      worst = std::max(worst, fl::geometry::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
     qInfo("manual rectification: worst window-edge deviation %.2f deg", worst);
     QVERIFY2(worst < 1.5, qPrintable(QString::number(worst)));
     triggerMenu(*w, QStringLiteral("findWindows"));
@@ -701,7 +701,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("auto"));
     double worstAuto = 0;
     for (const auto& win : perspScene_.windows)
-      worstAuto = std::max(worstAuto, fl::geom::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
+      worstAuto = std::max(worstAuto, fl::geometry::maxAxisDeviationDeg(doc->semantics().rectification->H, win.corners));
     qInfo("auto rectification: worst window-edge deviation %.2f deg", worstAuto);
     QVERIFY(worstAuto < 3.0);
     doc->undoStack()->undo();
@@ -752,7 +752,7 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
     int inside = 0;
     for (const auto& t : perspScene_.windows) {
       std::array<cv::Point2d, 4> m;
-      for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geom::mapPoint(H, t.corners[c]);
+      for (std::size_t c = 0; c < 4; ++c) m[c] = fl::geometry::mapPoint(H, t.corners[c]);
       const cv::Rect2d b = fl::semantics::boundingBox(m);
       inside += (cv::Rect2d(s.extent_rectified) & b).area() >= 0.9 * b.area();
     }

@@ -14,7 +14,6 @@
 namespace fl::ui {
 
 using nlohmann::json;
-namespace aer = fl::aerial;
 
 namespace {
 
@@ -33,17 +32,17 @@ std::vector<cv::Point2d> pointsFromJson(const json& j) {
   return out;
 }
 
-json planOptionsJson(const aer::PlanOptions& o) {
+json planOptionsJson(const aerial::PlanOptions& o) {
   return {{"fov_h_deg", o.view.fov_h_deg}, {"fov_v_deg", o.view.fov_v_deg},
           {"d_min", o.view.d_min},         {"d_max", o.view.d_max},
           {"rays", o.view.rays},           {"grid", o.grid},
           {"bucket", o.bucket},            {"bucket_threshold", o.bucket_threshold},
-          {"method", o.method == aer::PlanMethod::Greedy ? "greedy" : "particle"},
+          {"method", o.method == aerial::PlanMethod::Greedy ? "greedy" : "particle"},
           {"seed", o.seed}};
 }
 
-aer::PlanOptions planOptionsFromJson(const json& j) {
-  aer::PlanOptions o;
+aerial::PlanOptions planOptionsFromJson(const json& j) {
+  aerial::PlanOptions o;
   if (!j.is_object()) return o;
   o.view.fov_h_deg = j.value("fov_h_deg", o.view.fov_h_deg);
   o.view.fov_v_deg = j.value("fov_v_deg", o.view.fov_v_deg);
@@ -53,21 +52,21 @@ aer::PlanOptions planOptionsFromJson(const json& j) {
   o.grid = j.value("grid", o.grid);
   o.bucket = j.value("bucket", o.bucket);
   o.bucket_threshold = j.value("bucket_threshold", o.bucket_threshold);
-  o.method = j.value("method", std::string("greedy")) == "particle" ? aer::PlanMethod::Particle
-                                                                     : aer::PlanMethod::Greedy;
+  o.method = j.value("method", std::string("greedy")) == "particle" ? aerial::PlanMethod::Particle
+                                                                     : aerial::PlanMethod::Greedy;
   o.seed = j.value("seed", o.seed);
   try {
     o.Check();
   } catch (const fl::Error&) {
-    return aer::PlanOptions();  // a hand-edited project with bad values: thesis defaults
+    return aerial::PlanOptions();  // a hand-edited project with bad values: thesis defaults
   }
   return o;
 }
 
-json tracerOptionsJson(const aer::TracerOptions& o) {
+json tracerOptionsJson(const aerial::TracerOptions& o) {
   return {{"particles", o.particles},
-          {"dynamics", o.dynamics == aer::Dynamics::Gps ? "gps" : "texture"},
-          {"evidence", o.evidence == aer::RoadEvidence::Learned ? "learned" : "gabor"},
+          {"dynamics", o.dynamics == aerial::Dynamics::Gps ? "gps" : "texture"},
+          {"evidence", o.evidence == aerial::RoadEvidence::Learned ? "learned" : "gabor"},
           {"model_dark", o.model_dark},
           {"model_bright", o.model_bright},
           {"road_width_m", o.road_width_m},
@@ -76,14 +75,14 @@ json tracerOptionsJson(const aer::TracerOptions& o) {
           {"seed", o.seed}};
 }
 
-aer::TracerOptions tracerOptionsFromJson(const json& j) {
-  aer::TracerOptions o;
+aerial::TracerOptions tracerOptionsFromJson(const json& j) {
+  aerial::TracerOptions o;
   if (!j.is_object()) return o;
   o.particles = j.value("particles", o.particles);
-  o.dynamics = j.value("dynamics", std::string("texture")) == "gps" ? aer::Dynamics::Gps
-                                                                    : aer::Dynamics::Texture;
-  o.evidence = j.value("evidence", std::string("gabor")) == "learned" ? aer::RoadEvidence::Learned
-                                                                      : aer::RoadEvidence::Gabor;
+  o.dynamics = j.value("dynamics", std::string("texture")) == "gps" ? aerial::Dynamics::Gps
+                                                                    : aerial::Dynamics::Texture;
+  o.evidence = j.value("evidence", std::string("gabor")) == "learned" ? aerial::RoadEvidence::Learned
+                                                                      : aerial::RoadEvidence::Gabor;
   o.model_dark = j.value("model_dark", o.model_dark);
   o.model_bright = j.value("model_bright", o.model_bright);
   o.road_width_m = j.value("road_width_m", o.road_width_m);
@@ -93,12 +92,12 @@ aer::TracerOptions tracerOptionsFromJson(const json& j) {
   try {
     o.Check();
   } catch (const fl::Error&) {
-    return aer::TracerOptions();
+    return aerial::TracerOptions();
   }
   return o;
 }
 
-json tourJson(const aer::Tour& t) {
+json tourJson(const aerial::Tour& t) {
   return {{"order", t.order},
           {"path", pointsJson(t.path)},
           {"smoothed", pointsJson(t.smoothed)},
@@ -106,8 +105,8 @@ json tourJson(const aer::Tour& t) {
           {"smoothed_length", t.smoothed_length}};
 }
 
-aer::Tour tourFromJson(const json& j) {
-  aer::Tour t;
+aerial::Tour tourFromJson(const json& j) {
+  aerial::Tour t;
   if (!j.is_object()) return t;
   t.order = j.value("order", std::vector<int>{});
   t.path = pointsFromJson(j.value("path", json::array()));
@@ -139,7 +138,7 @@ json planJson(const AerialPlan& p) {
 }
 
 std::shared_ptr<const AerialPlan> planFromJson(const json& j,
-                                               const std::vector<aer::Building>& buildings) {
+                                               const std::vector<aerial::Building>& buildings) {
   if (!j.is_object() || !j.contains("id")) return nullptr;
   auto p = std::make_shared<AerialPlan>();
   p->plan.id = j.value("id", std::string());
@@ -147,7 +146,7 @@ std::shared_ptr<const AerialPlan> planFromJson(const json& j,
     if (buildings[i].id == p->plan.id) p->plan.building = static_cast<int>(i);
   if (p->plan.building < 0) return nullptr;  // the footprints changed under the saved plan
   for (const auto& g : j.value("guards", json::array())) {
-    aer::Guard q;
+    aerial::Guard q;
     q.position = {g.value("x", 0.0), g.value("y", 0.0)};
     q.heading_deg = g.value("heading_deg", 0.0);
     q.goodness = g.value("goodness", 0.0);
@@ -190,7 +189,7 @@ std::shared_ptr<const AerialTrace> traceFromJson(const json& j) {
   auto t = std::make_shared<AerialTrace>();
   for (const auto& a : j["points"]) {
     if (!a.is_array() || a.size() < 10) continue;
-    aer::TracedPoint p;
+    aerial::TracedPoint p;
     p.time_s = a[0].get<double>();
     p.position = {a[1].get<double>(), a[2].get<double>()};
     p.heading_deg = a[3].get<double>();
@@ -243,7 +242,7 @@ void AerialDocument::updateGeoref() {
   georefError_.clear();
   if (!path_.empty()) {
     try {
-      georef_ = aer::readAerialMapInfo(path_);
+      georef_ = aerial::readAerialMapInfo(path_);
     } catch (const fl::Error& e) {
       georefError_ = QString::fromUtf8(e.what());
     }
@@ -270,12 +269,12 @@ double AerialDocument::metresPerPixel() const {
 void AerialDocument::loadFootprints(const std::filesystem::path& path) {
   fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
   // Lon/lat footprints (RFC 7946 default, SpaceNet) into the map's metres.
-  if (georef_) aer::featuresToMapMetres(fc, *georef_, path.string());
-  std::vector<aer::Building> b = aer::buildingsFromFeatures(fc, path.string(), defaultHeight_);
+  if (georef_) aerial::featuresToMapMetres(fc, *georef_, path.string());
+  std::vector<aerial::Building> b = aerial::buildingsFromFeatures(fc, path.string(), defaultHeight_);
   if (b.empty()) throw fl::InputError(path.string(), "no polygon footprints in the file");
   // Counter-clockwise, as aerial::Scene keeps them (the perimeter buckets start at vertex 0).
   for (auto& x : b)
-    if (fl::geom::signedArea(x.footprint) < 0)
+    if (fl::geometry::signedArea(x.footprint) < 0)
       std::reverse(x.footprint.points.begin(), x.footprint.points.end());
   footprintsPath_ = path;
   buildings_ = std::move(b);
@@ -290,7 +289,7 @@ void AerialDocument::loadFootprints(const std::filesystem::path& path) {
 
 void AerialDocument::loadRoads(const std::filesystem::path& path) {
   fl::io::FeatureCollection fc = fl::io::readGeoJson(path);
-  if (georef_) aer::featuresToMapMetres(fc, *georef_, path.string());
+  if (georef_) aerial::featuresToMapMetres(fc, *georef_, path.string());
   std::vector<std::vector<cv::Point2d>> r;
   for (const auto& f : fc.features)
     for (const auto& l : f.lines)
@@ -304,7 +303,7 @@ void AerialDocument::loadRoads(const std::filesystem::path& path) {
 
 void AerialDocument::loadGpsTrack(const std::filesystem::path& path) {
   std::vector<fl::io::GpsTrack> t = fl::io::readGpsTrack(path);
-  if (georef_) aer::fixesFromGpx(t, *georef_, path.string());  // validate now: throws, no change
+  if (georef_) aerial::fixesFromGpx(t, *georef_, path.string());  // validate now: throws, no change
   gpsPath_ = path;
   gps_ = std::move(t);
   trace_.reset();
@@ -324,7 +323,7 @@ QStringList AerialDocument::openMap(const std::filesystem::path& path) {
     return px.x >= 0 && px.y >= 0 && px.x < s.width && px.y < s.height;
   };
   if (georef_) {
-    const bool anyBuilding = std::any_of(buildings_.begin(), buildings_.end(), [&](const aer::Building& b) {
+    const bool anyBuilding = std::any_of(buildings_.begin(), buildings_.end(), [&](const aerial::Building& b) {
       return std::any_of(b.footprint.points.begin(), b.footprint.points.end(), inside);
     });
     if (!buildings_.empty() && !anyBuilding) {
@@ -343,7 +342,7 @@ QStringList AerialDocument::openMap(const std::filesystem::path& path) {
       roadsPath_.clear();
     }
     const bool anyFix =
-        std::any_of(fixes_.begin(), fixes_.end(), [&](const aer::TrackFix& f) { return inside(f.position); });
+        std::any_of(fixes_.begin(), fixes_.end(), [&](const aerial::TrackFix& f) { return inside(f.position); });
     if (!gps_.empty() && !anyFix) {
       removed << tr("the GPS track");
       gps_.clear();
@@ -374,7 +373,7 @@ void AerialDocument::updateFixes() {
       gpsError_ = tr("the GPS track needs a georeferenced map to be placed on");
     } else {
       try {
-        fixes_ = aer::fixesFromGpx(gps_, *georef_, gpsPath_.string());
+        fixes_ = aerial::fixesFromGpx(gps_, *georef_, gpsPath_.string());
       } catch (const fl::Error& e) {
         gpsError_ = QString::fromUtf8(e.what());
       }
@@ -395,7 +394,7 @@ int AerialDocument::buildingAt(const cv::Point2d& w, double tolerance) const {
   double bestD = tolerance;
   for (std::size_t i = 0; i < buildings_.size(); ++i) {
     const auto& poly = buildings_[i].footprint;
-    if (fl::geom::contains(poly, w)) return static_cast<int>(i);
+    if (fl::geometry::contains(poly, w)) return static_cast<int>(i);
     const auto& pts = poly.points;
     for (std::size_t k = 0; k < pts.size(); ++k) {
       const cv::Point2d a = pts[k], b = pts[(k + 1) % pts.size()];
@@ -409,12 +408,12 @@ int AerialDocument::buildingAt(const cv::Point2d& w, double tolerance) const {
   return best;
 }
 
-void AerialDocument::setPlanOptions(const aer::PlanOptions& o) {
+void AerialDocument::setPlanOptions(const aerial::PlanOptions& o) {
   planOptions_ = o;
   Q_EMIT optionsChanged();
 }
 
-void AerialDocument::setTracerOptions(const aer::TracerOptions& o) {
+void AerialDocument::setTracerOptions(const aerial::TracerOptions& o) {
   tracerOptions_ = o;
   Q_EMIT optionsChanged();
 }
@@ -472,7 +471,7 @@ void AerialDocument::setFootprintVertex(int building, int vertex, const cv::Poin
   Q_EMIT footprintsChanged();
 }
 
-void AerialDocument::insertBuilding(int index, const aer::Building& b) {
+void AerialDocument::insertBuilding(int index, const aerial::Building& b) {
   index = std::clamp(index, 0, static_cast<int>(buildings_.size()));
   buildings_.insert(buildings_.begin() + index, b);
   footprintsEdited_ = true;
@@ -495,7 +494,7 @@ void AerialDocument::removeBuilding(int index) {
 std::string AerialDocument::unusedBuildingId(const std::string& stem) const {
   for (int k = 1;; ++k) {
     const std::string id = stem + "-" + std::to_string(k);
-    if (std::none_of(buildings_.begin(), buildings_.end(), [&](const aer::Building& b) { return b.id == id; }))
+    if (std::none_of(buildings_.begin(), buildings_.end(), [&](const aerial::Building& b) { return b.id == id; }))
       return id;
   }
 }
@@ -538,13 +537,13 @@ void AerialDocument::readFrom(const fl::io::Project& project) {
     }
   }
   if (c.contains("footprints") && c["footprints"].is_array()) {
-    std::vector<aer::Building> edited;
+    std::vector<aerial::Building> edited;
     for (const auto& f : c["footprints"]) {
-      aer::Building b;
+      aerial::Building b;
       b.id = f.value("id", std::string());
       b.height = f.value("height", defaultHeight_);
       b.footprint.points = pointsFromJson(f.value("points", json::array()));
-      if (b.footprint.points.size() >= 3 && fl::geom::isSimple(b.footprint)) edited.push_back(b);
+      if (b.footprint.points.size() >= 3 && fl::geometry::isSimple(b.footprint)) edited.push_back(b);
     }
     if (!edited.empty()) {
       buildings_ = std::move(edited);

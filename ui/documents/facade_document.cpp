@@ -8,8 +8,6 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
-namespace gr = fl::grammar;
 
 namespace {
 
@@ -32,20 +30,20 @@ Quad quadFrom(const nlohmann::json& j, const std::string& where) {
   return q;
 }
 
-nlohmann::json edgeJson(const lat::EdgeRef& e) {
-  return {{"from", e.from}, {"to", e.to}, {"dir", e.dir == lat::Dir::Right ? "right" : "up"}};
+nlohmann::json edgeJson(const lattice::EdgeRef& e) {
+  return {{"from", e.from}, {"to", e.to}, {"dir", e.dir == lattice::Dir::Right ? "right" : "up"}};
 }
 
-lat::EdgeRef edgeFrom(const nlohmann::json& j, const std::string& where) {
+lattice::EdgeRef edgeFrom(const nlohmann::json& j, const std::string& where) {
   if (!j.is_object() || !j.contains("from") || !j.contains("to") || !j["from"].is_number_integer() ||
       !j["to"].is_number_integer())
     throw InputError(where, "an edge needs integer \"from\" and \"to\"");
-  lat::EdgeRef e;
+  lattice::EdgeRef e;
   e.from = j["from"].get<int>();
   e.to = j["to"].get<int>();
   const std::string d = j.value("dir", std::string("right"));
   if (d != "right" && d != "up") throw InputError(where + ".dir", "must be \"right\" or \"up\"");
-  e.dir = d == "right" ? lat::Dir::Right : lat::Dir::Up;
+  e.dir = d == "right" ? lattice::Dir::Right : lattice::Dir::Up;
   return e;
 }
 
@@ -56,11 +54,11 @@ T numberAt(const nlohmann::json& j, const char* key, T def, const std::string& w
   return j[key].get<T>();
 }
 
-bool contains(const std::vector<lat::EdgeRef>& v, const lat::EdgeRef& e) {
+bool contains(const std::vector<lattice::EdgeRef>& v, const lattice::EdgeRef& e) {
   return std::find(v.begin(), v.end(), e) != v.end();
 }
 
-void erase(std::vector<lat::EdgeRef>& v, const lat::EdgeRef& e) {
+void erase(std::vector<lattice::EdgeRef>& v, const lattice::EdgeRef& e) {
   v.erase(std::remove(v.begin(), v.end(), e), v.end());
 }
 
@@ -78,9 +76,9 @@ bool FacadeLattice::isEdited(int node) const {
                      [node](const auto& e) { return e.first == node; });
 }
 
-bool FacadeLattice::isPinned(const lat::EdgeRef& e) const { return contains(constraints.pinned, e); }
-bool FacadeLattice::isForbidden(const lat::EdgeRef& e) const { return contains(constraints.forbidden, e); }
-bool FacadeLattice::hasEdge(const lat::EdgeRef& e) const { return contains(edges, e); }
+bool FacadeLattice::isPinned(const lattice::EdgeRef& e) const { return contains(constraints.pinned, e); }
+bool FacadeLattice::isForbidden(const lattice::EdgeRef& e) const { return contains(constraints.forbidden, e); }
+bool FacadeLattice::hasEdge(const lattice::EdgeRef& e) const { return contains(edges, e); }
 
 std::vector<int> FacadeLattice::componentOf() const {
   std::vector<int> c(nodes.size(), -1);
@@ -95,7 +93,7 @@ FacadeLattice::Structure FacadeLattice::structure() const {
   st.graph.tokens = nodes;
   st.graph.kind = kind;
   const int n = static_cast<int>(nodes.size());
-  st.state = lat::LatticeState(n);
+  st.state = lattice::LatticeState(n);
   for (const auto& e : edges)
     if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) st.state.setEdge(e.from, e.to, e.dir, 0.0);
   return st;
@@ -104,29 +102,29 @@ FacadeLattice::Structure FacadeLattice::structure() const {
 void FacadeLattice::refresh() {
   // The engine's own rule (solveLattice): added nodes appended, edited quads replaced.
   nodes = base_tokens;
-  for (const auto& q : constraints.added_nodes) nodes.push_back(lat::tokenFromCorners(q, 1.0));
+  for (const auto& q : constraints.added_nodes) nodes.push_back(lattice::tokenFromCorners(q, 1.0));
   for (const auto& [id, q] : constraints.edited_quads) {
     if (id < 0 || id >= static_cast<int>(nodes.size())) continue;
-    const lat::Token old = nodes[static_cast<std::size_t>(id)];
-    lat::Token t = lat::tokenFromCorners(q, old.score);
+    const lattice::Token old = nodes[static_cast<std::size_t>(id)];
+    lattice::Token t = lattice::tokenFromCorners(q, old.score);
     t.alignment = old.alignment;
     nodes[static_cast<std::size_t>(id)] = t;
   }
   // Lattices and windows of the current configuration (only the tokens are needed).
   const auto [g, s] = structure();
   const int n = static_cast<int>(nodes.size());
-  lattices = n > 0 ? lat::extractLattices(g, s, min_lattice_nodes) : std::vector<lat::Lattice>{};
+  lattices = n > 0 ? lattice::extractLattices(g, s, min_lattice_nodes) : std::vector<lattice::Lattice>{};
   if (lattices.empty()) {
     selected = 0;
     windows.clear();
   } else {
     selected = std::clamp(selected, 0, static_cast<int>(lattices.size()) - 1);
-    windows = lat::latticeWindows(g, s, lattices[static_cast<std::size_t>(selected)]);
+    windows = lattice::latticeWindows(g, s, lattices[static_cast<std::size_t>(selected)]);
   }
 }
 
-FacadeLattice FacadeLattice::fromResult(const lat::LatticeResult& r, std::vector<lat::Token> tokens,
-                                        lat::LatticeConstraints constraints, int minLatticeNodes) {
+FacadeLattice FacadeLattice::fromResult(const lattice::LatticeResult& r, std::vector<lattice::Token> tokens,
+                                        lattice::LatticeConstraints constraints, int minLatticeNodes) {
   FacadeLattice l;
   l.image_size = r.image_size;
   l.kind = r.graph.kind;
@@ -141,13 +139,13 @@ FacadeLattice FacadeLattice::fromResult(const lat::LatticeResult& r, std::vector
   l.trace = r.mcmc.trace;
   l.timings_ms = r.timings_ms;
   l.message = r.message;
-  l.graph = std::make_shared<const lat::LatticeGraph>(r.graph);
+  l.graph = std::make_shared<const lattice::LatticeGraph>(r.graph);
   l.refresh();
   return l;
 }
 
 nlohmann::json FacadeLattice::exportJson() const {
-  lat::LatticeResult r;
+  lattice::LatticeResult r;
   r.image_size = image_size;
   r.tokens = static_cast<int>(base_tokens.size());
   r.graph.tokens = nodes;
@@ -161,7 +159,7 @@ nlohmann::json FacadeLattice::exportJson() const {
   r.mcmc.trace = trace;
   r.timings_ms = timings_ms;
   r.message = message;
-  nlohmann::json j = lat::toJson(r);
+  nlohmann::json j = lattice::toJson(r);
   j["constraints"] = constraints.toJson();
   j["selected_lattice"] = selected;
   return j;
@@ -170,7 +168,7 @@ nlohmann::json FacadeLattice::exportJson() const {
 nlohmann::json FacadeLattice::toJson() const {
   nlohmann::json j;
   j["image"] = {{"width", image_size.width}, {"height", image_size.height}};
-  j["kind"] = kind == lat::TokenKind::Quad ? "quad" : "point";
+  j["kind"] = kind == lattice::TokenKind::Quad ? "quad" : "point";
   j["tokens"] = nlohmann::json::array();
   for (const auto& t : base_tokens)
     j["tokens"].push_back({{"quad", quadJson(t.quad)}, {"score", t.score}, {"alignment", t.alignment}});
@@ -194,7 +192,7 @@ FacadeLattice FacadeLattice::fromJson(const nlohmann::json& j, const std::string
     l.image_size.width = numberAt<int>(j["image"], "width", 0, where + ".image");
     l.image_size.height = numberAt<int>(j["image"], "height", 0, where + ".image");
   }
-  l.kind = j.value("kind", std::string("quad")) == "point" ? lat::TokenKind::Point : lat::TokenKind::Quad;
+  l.kind = j.value("kind", std::string("quad")) == "point" ? lattice::TokenKind::Point : lattice::TokenKind::Quad;
   if (j.contains("tokens")) {
     if (!j["tokens"].is_array()) throw InputError(where + ".tokens", "must be an array");
     for (std::size_t i = 0; i < j["tokens"].size(); ++i) {
@@ -202,16 +200,16 @@ FacadeLattice FacadeLattice::fromJson(const nlohmann::json& j, const std::string
       const std::string w = where + ".tokens[" + std::to_string(i) + "]";
       if (!t.is_object() || !t.contains("quad")) throw InputError(w, "needs a \"quad\"");
       const Quad q = quadFrom(t["quad"], w + ".quad");
-      lat::Token tok = lat::tokenFromCorners(q, numberAt<double>(t, "score", 1.0, w));
+      lattice::Token tok = lattice::tokenFromCorners(q, numberAt<double>(t, "score", 1.0, w));
       tok.quad = q;  // stored in the tokenizer's own order
       tok.alignment = numberAt<double>(t, "alignment", 1.0, w);
       l.base_tokens.push_back(tok);
     }
   }
-  if (j.contains("constraints")) l.constraints = lat::LatticeConstraints::fromJson(j["constraints"], where + ".constraints");
+  if (j.contains("constraints")) l.constraints = lattice::LatticeConstraints::fromJson(j["constraints"], where + ".constraints");
   l.constraints.initial_edges.clear();
   const int n = static_cast<int>(l.base_tokens.size() + l.constraints.added_nodes.size());
-  auto checkEdge = [&](const lat::EdgeRef& e, const std::string& w) {
+  auto checkEdge = [&](const lattice::EdgeRef& e, const std::string& w) {
     if (e.from < 0 || e.from >= n || e.to < 0 || e.to >= n || e.from == e.to)
       throw InputError(w, "names a node that does not exist (" + std::to_string(n) + " nodes)");
   };
@@ -225,7 +223,7 @@ FacadeLattice FacadeLattice::fromJson(const nlohmann::json& j, const std::string
     if (!j["edges"].is_array()) throw InputError(where + ".edges", "must be an array");
     for (std::size_t i = 0; i < j["edges"].size(); ++i) {
       const std::string w = where + ".edges[" + std::to_string(i) + "]";
-      const lat::EdgeRef e = edgeFrom(j["edges"][i], w);
+      const lattice::EdgeRef e = edgeFrom(j["edges"][i], w);
       checkEdge(e, w);
       l.edges.push_back(e);
     }
@@ -253,15 +251,15 @@ FacadeLattice FacadeLattice::fromJson(const nlohmann::json& j, const std::string
   return l;
 }
 
-lat::EdgeRef edgeBetween(const FacadeLattice& l, int a, int b) {
+lattice::EdgeRef edgeBetween(const FacadeLattice& l, int a, int b) {
   const cv::Point2d d = l.nodes[static_cast<std::size_t>(b)].center - l.nodes[static_cast<std::size_t>(a)].center;
-  lat::EdgeRef e;
+  lattice::EdgeRef e;
   if (std::abs(d.x) >= std::abs(d.y)) {  // horizontal: from the left node to the right one
-    e.dir = lat::Dir::Right;
+    e.dir = lattice::Dir::Right;
     e.from = d.x >= 0 ? a : b;
     e.to = d.x >= 0 ? b : a;
   } else {  // vertical: "up" goes from the lower node to the one above (image y down)
-    e.dir = lat::Dir::Up;
+    e.dir = lattice::Dir::Up;
     e.from = d.y <= 0 ? a : b;
     e.to = d.y <= 0 ? b : a;
   }
@@ -288,15 +286,15 @@ FacadeLattice withCornerMoved(FacadeLattice l, int node, int corner, const cv::P
 
 FacadeLattice withEdgeAdded(FacadeLattice l, int a, int b) {
   if (a == b || a < 0 || b < 0 || a >= l.nodeCount() || b >= l.nodeCount()) return l;
-  const lat::EdgeRef e = edgeBetween(l, a, b);
+  const lattice::EdgeRef e = edgeBetween(l, a, b);
   // A node has one link per direction: the new edge replaces from's old d-link and to's old
   // reverse link (as LatticeState::setEdge), and unpins them.
-  auto clash = [&](const lat::EdgeRef& o) {
+  auto clash = [&](const lattice::EdgeRef& o) {
     return o.dir == e.dir && (o.from == e.from || o.to == e.to) && !(o == e);
   };
-  for (const auto& o : std::vector<lat::EdgeRef>(l.edges))
+  for (const auto& o : std::vector<lattice::EdgeRef>(l.edges))
     if (clash(o)) erase(l.edges, o);
-  for (const auto& o : std::vector<lat::EdgeRef>(l.constraints.pinned))
+  for (const auto& o : std::vector<lattice::EdgeRef>(l.constraints.pinned))
     if (clash(o)) erase(l.constraints.pinned, o);
   erase(l.constraints.forbidden, e);
   auto& del = l.constraints.deleted_nodes;
@@ -307,7 +305,7 @@ FacadeLattice withEdgeAdded(FacadeLattice l, int a, int b) {
   return l;
 }
 
-FacadeLattice withEdgeRemoved(FacadeLattice l, const lat::EdgeRef& e) {
+FacadeLattice withEdgeRemoved(FacadeLattice l, const lattice::EdgeRef& e) {
   erase(l.edges, e);
   erase(l.constraints.pinned, e);
   if (!contains(l.constraints.forbidden, e)) l.constraints.forbidden.push_back(e);
@@ -323,7 +321,7 @@ FacadeLattice withNodeAdded(FacadeLattice l, const Quad& quad) {
 
 FacadeLattice withNodeDeleted(FacadeLattice l, int node) {
   if (node < 0 || node >= l.nodeCount() || l.isDeleted(node)) return l;
-  auto touches = [node](const lat::EdgeRef& e) { return e.from == node || e.to == node; };
+  auto touches = [node](const lattice::EdgeRef& e) { return e.from == node || e.to == node; };
   l.edges.erase(std::remove_if(l.edges.begin(), l.edges.end(), touches), l.edges.end());
   auto& p = l.constraints.pinned;
   p.erase(std::remove_if(p.begin(), p.end(), touches), p.end());
@@ -334,7 +332,7 @@ FacadeLattice withNodeDeleted(FacadeLattice l, int node) {
 
 // --- FacadeGrammar -------------------------------------------------------------------------
 
-const gr::RuleSpread* FacadeGrammar::spread(const std::string& path) const {
+const grammar::RuleSpread* FacadeGrammar::spread(const std::string& path) const {
   for (const auto& s : spreads)
     if (s.region == path) return &s;
   return nullptr;
@@ -342,15 +340,15 @@ const gr::RuleSpread* FacadeGrammar::spread(const std::string& path) const {
 
 bool FacadeGrammar::isFixed(const std::string& path) const {
   return std::any_of(constraints.fixed.begin(), constraints.fixed.end(),
-                     [&](const gr::Production& p) { return p.region == path; });
+                     [&](const grammar::Production& p) { return p.region == path; });
 }
 
 bool FacadeGrammar::isNoSplitLeaf(const std::string& path) const {
   return std::find(constraints.leaves.begin(), constraints.leaves.end(), path) != constraints.leaves.end();
 }
 
-FacadeGrammar FacadeGrammar::fromResult(const gr::ParseResult& r, std::vector<Quad> quads,
-                                        gr::ParseConstraints constraints, int partitions) {
+FacadeGrammar FacadeGrammar::fromResult(const grammar::ParseResult& r, std::vector<Quad> quads,
+                                        grammar::ParseConstraints constraints, int partitions) {
   FacadeGrammar g;
   g.quads = std::move(quads);
   g.tree = r.tree;
@@ -365,19 +363,19 @@ FacadeGrammar FacadeGrammar::fromResult(const gr::ParseResult& r, std::vector<Qu
 }
 
 nlohmann::json FacadeGrammar::exportJson() const {
-  gr::ParseResult r;
+  grammar::ParseResult r;
   r.tree = tree;
-  r.derivation = gr::derivationOf(tree);
+  r.derivation = grammar::derivationOf(tree);
   // Spreads follow the derivation's order.
   for (const auto& p : r.derivation) {
-    const gr::RuleSpread* s = spread(p.region);
-    r.spreads.push_back(s ? *s : gr::RuleSpread{p.region, 0.0, 0.0, 0.0});
+    const grammar::RuleSpread* s = spread(p.region);
+    r.spreads.push_back(s ? *s : grammar::RuleSpread{p.region, 0.0, 0.0, 0.0});
   }
   r.log_likelihood = log_likelihood;
   r.iterations = iterations;
   r.accepted = accepted;
   r.window_size = window_size;
-  nlohmann::json j = gr::toJson(r, quads);
+  nlohmann::json j = grammar::toJson(r, quads);
   j["constraints"] = constraints.toJson();
   return j;
 }
@@ -407,7 +405,7 @@ FacadeGrammar FacadeGrammar::fromJson(const nlohmann::json& j, const std::string
     for (std::size_t i = 0; i < j["windows"].size(); ++i)
       g.quads.push_back(quadFrom(j["windows"][i], where + ".windows[" + std::to_string(i) + "]"));
   }
-  if (j.contains("tree")) g.tree = gr::ParseNode::fromJson(j["tree"], where + ".tree");
+  if (j.contains("tree")) g.tree = grammar::ParseNode::fromJson(j["tree"], where + ".tree");
   if (j.contains("spreads") && j["spreads"].is_array())
     for (const auto& s : j["spreads"]) {
       if (!s.is_object()) continue;
@@ -415,7 +413,7 @@ FacadeGrammar FacadeGrammar::fromJson(const nlohmann::json& j, const std::string
                            numberAt<double>(s, "thickness_sd", 0.0, where),
                            numberAt<double>(s, "support", 0.0, where)});
     }
-  if (j.contains("constraints")) g.constraints = gr::ParseConstraints::fromJson(j["constraints"], where + ".constraints");
+  if (j.contains("constraints")) g.constraints = grammar::ParseConstraints::fromJson(j["constraints"], where + ".constraints");
   if (j.contains("window_size") && j["window_size"].is_array() && j["window_size"].size() == 2 &&
       j["window_size"][0].is_number_integer() && j["window_size"][1].is_number_integer())
     g.window_size = {j["window_size"][0].get<int>(), j["window_size"][1].get<int>()};
@@ -429,15 +427,15 @@ FacadeGrammar FacadeGrammar::fromJson(const nlohmann::json& j, const std::string
 }
 
 namespace {
-void walk(const gr::ParseNode& n, const cv::Rect2d& r, std::vector<SplitGeometry>& splits,
+void walk(const grammar::ParseNode& n, const cv::Rect2d& r, std::vector<SplitGeometry>& splits,
           std::vector<LeafGeometry>& leaves) {
   if (n.leaf || n.children.size() != 2) {
     leaves.push_back({n.path, r});
     return;
   }
   cv::Rect2d a, b;
-  gr::splitRegion(r, n.op, n.ratio, n.thickness, a, b);
-  cv::Rect2d bar = n.op == gr::SplitOp::VSplit
+  grammar::splitRegion(r, n.op, n.ratio, n.thickness, a, b);
+  cv::Rect2d bar = n.op == grammar::SplitOp::VSplit
                        ? cv::Rect2d(r.x, a.y + a.height, r.width, std::max(0.0, b.y - a.y - a.height))
                        : cv::Rect2d(a.x + a.width, r.y, std::max(0.0, b.x - a.x - a.width), r.height);
   splits.push_back({n.path, n.op, r, bar, n.ratio, n.thickness});
@@ -445,22 +443,22 @@ void walk(const gr::ParseNode& n, const cv::Rect2d& r, std::vector<SplitGeometry
   walk(n.children[1], b, splits, leaves);
 }
 
-gr::ParseNode* findMutable(gr::ParseNode& n, const std::string& path) {
+grammar::ParseNode* findMutable(grammar::ParseNode& n, const std::string& path) {
   if (n.path == path) return &n;
   for (auto& c : n.children)
     if (path.rfind(c.path, 0) == 0)
-      if (gr::ParseNode* f = findMutable(c, path)) return f;
+      if (grammar::ParseNode* f = findMutable(c, path)) return f;
   return nullptr;
 }
 
-void setFixed(FacadeGrammar& g, const gr::ParseNode& n) {
-  gr::Production p;
+void setFixed(FacadeGrammar& g, const grammar::ParseNode& n) {
+  grammar::Production p;
   p.region = n.path;
   p.op = n.op;
   p.ratio = n.ratio;
   p.thickness = n.thickness;
   auto& f = g.constraints.fixed;
-  auto it = std::find_if(f.begin(), f.end(), [&](const gr::Production& q) { return q.region == n.path; });
+  auto it = std::find_if(f.begin(), f.end(), [&](const grammar::Production& q) { return q.region == n.path; });
   if (it != f.end())
     *it = p;
   else
@@ -470,7 +468,7 @@ void setFixed(FacadeGrammar& g, const gr::ParseNode& n) {
 // parent's fixed geometry) as fixed productions at their current values.
 void lockChain(FacadeGrammar& g, std::string p) {
   while (true) {
-    if (const gr::ParseNode* a = findMutable(g.tree, p); a && !a->leaf) setFixed(g, *a);
+    if (const grammar::ParseNode* a = findMutable(g.tree, p); a && !a->leaf) setFixed(g, *a);
     const auto slash = p.rfind('/');
     if (slash == std::string::npos) break;
     p = p.substr(0, slash);
@@ -478,18 +476,18 @@ void lockChain(FacadeGrammar& g, std::string p) {
 }
 }  // namespace
 
-void treeGeometry(const gr::ParseNode& tree, std::vector<SplitGeometry>& splits, std::vector<LeafGeometry>& leaves) {
+void treeGeometry(const grammar::ParseNode& tree, std::vector<SplitGeometry>& splits, std::vector<LeafGeometry>& leaves) {
   splits.clear();
   leaves.clear();
   walk(tree, cv::Rect2d(0, 0, 1, 1), splits, leaves);
 }
 
-const gr::ParseNode* findNode(const gr::ParseNode& tree, const std::string& path) {
-  return findMutable(const_cast<gr::ParseNode&>(tree), path);
+const grammar::ParseNode* findNode(const grammar::ParseNode& tree, const std::string& path) {
+  return findMutable(const_cast<grammar::ParseNode&>(tree), path);
 }
 
 FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ratio) {
-  gr::ParseNode* n = findMutable(g.tree, path);
+  grammar::ParseNode* n = findMutable(g.tree, path);
   if (!n || n->leaf) return g;
   // Keep both panes non-empty: the bar stays inside the region.
   const double lo = n->thickness + 0.01, hi = 1.0 - n->thickness - 0.01;
@@ -499,7 +497,7 @@ FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ra
 }
 
 FacadeGrammar withSplitThickness(FacadeGrammar g, const std::string& path, double thickness) {
-  gr::ParseNode* n = findMutable(g.tree, path);
+  grammar::ParseNode* n = findMutable(g.tree, path);
   if (!n || n->leaf) return g;
   // The bar stays inside the region with both panes non-empty.
   const double room = std::max(0.0, std::min(n->ratio, 1.0 - n->ratio) - 0.01);
@@ -516,7 +514,7 @@ FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path) {
   } else {
     // A leaf cannot be both a fixed split and a no-split leaf.
     auto& f = g.constraints.fixed;
-    f.erase(std::remove_if(f.begin(), f.end(), [&](const gr::Production& q) { return q.region == path; }), f.end());
+    f.erase(std::remove_if(f.begin(), f.end(), [&](const grammar::Production& q) { return q.region == path; }), f.end());
     l.push_back(path);
   }
   return g;
@@ -524,12 +522,12 @@ FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path) {
 
 FacadeGrammar withSplitUnlocked(FacadeGrammar g, const std::string& path) {
   auto& f = g.constraints.fixed;
-  f.erase(std::remove_if(f.begin(), f.end(), [&](const gr::Production& q) { return q.region == path; }), f.end());
+  f.erase(std::remove_if(f.begin(), f.end(), [&](const grammar::Production& q) { return q.region == path; }), f.end());
   return g;
 }
 
-FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, gr::SplitOp op, double ratio) {
-  gr::ParseNode* n = findMutable(g.tree, path);
+FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, grammar::SplitOp op, double ratio) {
+  grammar::ParseNode* n = findMutable(g.tree, path);
   if (!n || !n->leaf) return g;
   std::vector<SplitGeometry> splits;
   std::vector<LeafGeometry> leaves;
@@ -546,7 +544,7 @@ FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, gr::Split
   n->op = op;
   n->ratio = std::clamp(ratio, thickness + 0.05, 1.0 - thickness - 0.05);
   n->thickness = thickness;
-  n->children.assign(2, gr::ParseNode());
+  n->children.assign(2, grammar::ParseNode());
   n->children[0].path = path + "/0";
   n->children[1].path = path + "/1";
   // A pane that was locked "no split" is split now by the user's choice.
@@ -558,7 +556,7 @@ FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, gr::Split
 }
 
 FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path) {
-  gr::ParseNode* n = findMutable(g.tree, path);
+  grammar::ParseNode* n = findMutable(g.tree, path);
   if (!n || n->leaf) return g;
   const int after = g.tree.leafCount() - n->leafCount() + 1;
   if (after < 2) return g;
@@ -568,11 +566,11 @@ FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path) {
   // exists); the splits above it stay as they were.
   const auto below = [&](const std::string& q) { return q == path || q.rfind(path + "/", 0) == 0; };
   auto& f = g.constraints.fixed;
-  f.erase(std::remove_if(f.begin(), f.end(), [&](const gr::Production& q) { return below(q.region); }), f.end());
+  f.erase(std::remove_if(f.begin(), f.end(), [&](const grammar::Production& q) { return below(q.region); }), f.end());
   auto& l = g.constraints.leaves;
   l.erase(std::remove_if(l.begin(), l.end(), below), l.end());
   g.spreads.erase(std::remove_if(g.spreads.begin(), g.spreads.end(),
-                                 [&](const gr::RuleSpread& s) { return below(s.region); }),
+                                 [&](const grammar::RuleSpread& s) { return below(s.region); }),
                   g.spreads.end());
   g.partitions = g.tree.leafCount();
   return g;
@@ -587,19 +585,19 @@ namespace {
 // thesis's §5.3.1 rectangles. Only the model's presence is checked here; Find Windows loads it.
 FacadeOptions defaultFacadeOptions() {
   FacadeOptions o;
-  if (lat::findWindowModel()) o.lattice.tokenizer = lat::TokenizerKind::Learned;
+  if (lattice::findWindowModel()) o.lattice.tokenizer = lattice::TokenizerKind::Learned;
   return o;
 }
 
 }  // namespace
 
 void FacadeOptions::Check() const {
-  if (lattice.tokenizer == lat::TokenizerKind::Learned && !lattice.window_model && !lattice.heatmap) {
+  if (lattice.tokenizer == lattice::TokenizerKind::Learned && !lattice.window_model && !lattice.heatmap) {
     // The document names the learned tokenizer without holding a model: Find Windows loads the
     // installed one when it runs (or falls back to rectangles, saying so), so the other options
     // are checked as they are and the tokenizer choice stays valid.
-    lat::LatticeOptions l = lattice;
-    l.tokenizer = lat::TokenizerKind::Rectangles;
+    lattice::LatticeOptions l = lattice;
+    l.tokenizer = lattice::TokenizerKind::Rectangles;
     l.Check();
   } else {
     lattice.Check();
@@ -608,7 +606,7 @@ void FacadeOptions::Check() const {
 }
 
 nlohmann::json FacadeOptions::latticeJson() const {
-  return {{"tokenizer", lat::toString(lattice.tokenizer)},
+  return {{"tokenizer", lattice::toString(lattice.tokenizer)},
           {"max_rectangles", lattice.rectangles.max_rectangles},
           {"tau_theta", lattice.rectangles.tau_theta},
           {"edge_coverage", lattice.rectangles.coverage_threshold},
@@ -633,7 +631,7 @@ FacadeOptions FacadeOptions::fromJson(const nlohmann::json& l, const nlohmann::j
     if (l.contains("tokenizer")) {
       if (!l["tokenizer"].is_string()) throw InputError(w + ".tokenizer", "must be a string");
       try {
-        o.lattice.tokenizer = lat::tokenizerFromString(l["tokenizer"].get<std::string>());
+        o.lattice.tokenizer = lattice::tokenizerFromString(l["tokenizer"].get<std::string>());
       } catch (const fl::Error& e) {
         throw InputError(w + ".tokenizer", e.what());
       }

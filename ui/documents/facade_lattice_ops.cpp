@@ -10,21 +10,20 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
 
 namespace {
 
 // The same window: centres closer than a third of the smaller node's smaller side (NCC peaks sit
 // on the window centre; a pane of the same window is at least that far off its frame's centre,
 // so it is not merged into it).
-bool sameWindow(const lat::Token& a, const lat::Token& b) {
-  const double side = std::min({lat::tokenWidth(a), lat::tokenHeight(a), lat::tokenWidth(b), lat::tokenHeight(b)});
+bool sameWindow(const lattice::Token& a, const lattice::Token& b) {
+  const double side = std::min({lattice::tokenWidth(a), lattice::tokenHeight(a), lattice::tokenWidth(b), lattice::tokenHeight(b)});
   return cv::norm(a.center - b.center) < side / 3.0;
 }
 
 int remapId(int id, int oldTokens, int inserted) { return id >= oldTokens ? id + inserted : id; }
 
-void remapEdges(std::vector<lat::EdgeRef>& edges, int oldTokens, int inserted) {
+void remapEdges(std::vector<lattice::EdgeRef>& edges, int oldTokens, int inserted) {
   for (auto& e : edges) {
     e.from = remapId(e.from, oldTokens, inserted);
     e.to = remapId(e.to, oldTokens, inserted);
@@ -52,7 +51,7 @@ std::set<int> windowNodes(const FacadeLattice& l) {
   if (l.lattices.empty()) return out;
   const auto [g, s] = l.structure();
   for (const auto& lattice : l.lattices)
-    for (const auto& w : lat::latticeWindows(g, s, lattice))
+    for (const auto& w : lattice::latticeWindows(g, s, lattice))
       if (w.node >= 0) out.insert(w.node);
   return out;
 }
@@ -85,14 +84,14 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
   // Each found node: a current node (same window), deleted (-2), or a new token (its index).
   const int oldTokens = static_cast<int>(cur.base_tokens.size());
   std::vector<int> target(found.nodes.size(), -1);
-  std::vector<lat::Token> appended;
+  std::vector<lattice::Token> appended;
   const std::vector<int> inLattice = cur.componentOf();
   for (int v : foundNodes) {
-    const lat::Token& t = found.nodes[static_cast<std::size_t>(v)];
+    const lattice::Token& t = found.nodes[static_cast<std::size_t>(v)];
     int match = -1;
     double bestD = std::numeric_limits<double>::max();
     for (int k = 0; k < cur.nodeCount(); ++k) {
-      const lat::Token& c = cur.nodes[static_cast<std::size_t>(k)];
+      const lattice::Token& c = cur.nodes[static_cast<std::size_t>(k)];
       if (!sameWindow(t, c)) continue;
       const double d = cv::norm(t.center - c.center);
       if (d < bestD) {
@@ -105,8 +104,8 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
       // window seen another way (texels do not overlap, §5.1). The current node stays.
       bestD = std::numeric_limits<double>::max();
       for (int k = 0; k < cur.nodeCount(); ++k) {
-        const lat::Token& c = cur.nodes[static_cast<std::size_t>(k)];
-        if (inLattice[static_cast<std::size_t>(k)] < 0 || !lat::quadsOverlap(t, c)) continue;
+        const lattice::Token& c = cur.nodes[static_cast<std::size_t>(k)];
+        if (inLattice[static_cast<std::size_t>(k)] < 0 || !lattice::quadsOverlap(t, c)) continue;
         const double d = cv::norm(t.center - c.center);
         if (d < bestD) {
           bestD = d;
@@ -149,8 +148,8 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
   std::vector<int> right(static_cast<std::size_t>(n), -1), up(right), left(right), down(right);
   for (const auto& e : cur.edges) {
     if (e.from < 0 || e.from >= n || e.to < 0 || e.to >= n) continue;
-    (e.dir == lat::Dir::Right ? right : up)[static_cast<std::size_t>(e.from)] = e.to;
-    (e.dir == lat::Dir::Right ? left : down)[static_cast<std::size_t>(e.to)] = e.from;
+    (e.dir == lattice::Dir::Right ? right : up)[static_cast<std::size_t>(e.from)] = e.to;
+    (e.dir == lattice::Dir::Right ? left : down)[static_cast<std::size_t>(e.to)] = e.from;
   }
   for (const auto& fe : found.edges) {
     if (fe.from < 0 || fe.to < 0 || fe.from >= static_cast<int>(target.size()) ||
@@ -158,9 +157,9 @@ FacadeLattice withLatticeAdded(FacadeLattice cur, const FacadeLattice& found, co
       continue;
     const int a = target[static_cast<std::size_t>(fe.from)], b = target[static_cast<std::size_t>(fe.to)];
     if (a < 0 || b < 0 || a == b) continue;  // not in a found lattice, or on a deleted node
-    const lat::EdgeRef e{a, b, fe.dir};
-    auto& fwd = fe.dir == lat::Dir::Right ? right : up;
-    auto& rev = fe.dir == lat::Dir::Right ? left : down;
+    const lattice::EdgeRef e{a, b, fe.dir};
+    auto& fwd = fe.dir == lattice::Dir::Right ? right : up;
+    auto& rev = fe.dir == lattice::Dir::Right ? left : down;
     const bool exists = fwd[static_cast<std::size_t>(a)] == b;
     if (exists) continue;
     if (fwd[static_cast<std::size_t>(a)] >= 0 || rev[static_cast<std::size_t>(b)] >= 0 ||
@@ -192,7 +191,7 @@ std::vector<int> windowsPerLattice(const FacadeLattice& l) {
   std::vector<int> out;
   if (l.lattices.empty()) return out;
   const auto [g, s] = l.structure();
-  for (const auto& lattice : l.lattices) out.push_back(static_cast<int>(lat::latticeWindows(g, s, lattice).size()));
+  for (const auto& lattice : l.lattices) out.push_back(static_cast<int>(lattice::latticeWindows(g, s, lattice).size()));
   return out;
 }
 

@@ -54,7 +54,7 @@ struct FacadeSemantics {
   std::optional<fl::lattice::BrickResult> bricks;
   // §5.3.1 rectification (auto from vanishing points or from 4 clicked corners); set: Find
   // Windows discovers the lattice on the rectified image (coordinates stay image coordinates).
-  std::optional<fl::geom::Rectification> rectification;
+  std::optional<fl::geometry::Rectification> rectification;
   std::array<cv::Point2d, 4> rectify_corners{};  // the manual 4 points (method "manual")
 
   bool hasWall() const { return !wall_mask.empty(); }

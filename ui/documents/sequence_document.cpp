@@ -22,7 +22,7 @@ constexpr int kZMedian = 0, kZStage1 = 2, kZClean = 4, kZMad = 10, kZMotion = 11
 // Ω as the brush edits it: cyan, distinct from the MAD mask's red.
 constexpr QRgb kOmegaRgba = qRgba(0, 200, 255, 150);
 
-QTransform toQTransform(const fl::geom::Homography& h) {
+QTransform toQTransform(const fl::geometry::Homography& h) {
   // QTransform(m11, m12, m13, m21, ...) maps row vectors: x' = m11 x + m21 y + m31.
   return QTransform(h(0, 0), h(1, 0), h(2, 0), h(0, 1), h(1, 1), h(2, 1), h(0, 2), h(1, 2),
                     h(2, 2));

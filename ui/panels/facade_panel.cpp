@@ -32,8 +32,6 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
-namespace gr = fl::grammar;
 
 namespace {
 
@@ -56,13 +54,13 @@ QToolButton* button(QWidget* parent, QAction* a) {
   return b;
 }
 
-void addNode(QTreeWidgetItem* parentItem, QTreeWidget* tree, const gr::ParseNode& n, const FacadeGrammar& g) {
+void addNode(QTreeWidgetItem* parentItem, QTreeWidget* tree, const grammar::ParseNode& n, const FacadeGrammar& g) {
   QTreeWidgetItem* item = parentItem ? new QTreeWidgetItem(parentItem) : new QTreeWidgetItem(tree);
   item->setText(0, QString::fromStdString(n.path));
   if (n.leaf || n.children.size() != 2) {
     item->setText(1, g.isNoSplitLeaf(n.path) ? QObject::tr("leaf · no split") : QObject::tr("leaf"));
   } else {
-    item->setText(1, QString::fromStdString(gr::toString(n.op)) + (g.isFixed(n.path) ? QObject::tr(" · locked") : QString()));
+    item->setText(1, QString::fromStdString(grammar::toString(n.op)) + (g.isFixed(n.path) ? QObject::tr(" · locked") : QString()));
     item->setText(2, QString::number(n.ratio, 'f', 3));
     item->setText(3, QString::number(n.thickness, 'f', 3));
     if (const auto* s = g.spread(n.path)) {
@@ -117,10 +115,10 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   auto* lg = new QGroupBox(tr("Window lattice (ch. 5)"), this);
   tokenizer_ = new QComboBox(lg);
   tokenizer_->setObjectName(QStringLiteral("latticeTokenizer"));
-  // The engine's names (lat::toString), as project files and the CLI spell them.
-  for (const lat::TokenizerKind k : {lat::TokenizerKind::Learned, lat::TokenizerKind::Rectangles, lat::TokenizerKind::Dots,
-                                     lat::TokenizerKind::Mser, lat::TokenizerKind::Ncc})
-    tokenizer_->addItem(QString::fromStdString(lat::toString(k)));
+  // The engine's names (lattice::toString), as project files and the CLI spell them.
+  for (const lattice::TokenizerKind k : {lattice::TokenizerKind::Learned, lattice::TokenizerKind::Rectangles, lattice::TokenizerKind::Dots,
+                                     lattice::TokenizerKind::Mser, lattice::TokenizerKind::Ncc})
+    tokenizer_->addItem(QString::fromStdString(lattice::toString(k)));
   tokenizer_->setToolTip(tr("learned window evidence (the installed window model; rectangles when none is found), "
                             "§5.3.1 rectangles (windows), §5.4 dots (synthetic NRTs), MSER blobs or NCC peaks of "
                             "a patch (choose it with the NCC Patch tool)"));
@@ -339,7 +337,7 @@ void FacadePanel::loadOptions() {
   if (!doc_) return;
   loading_ = true;
   const FacadeOptions& o = doc_->options();
-  tokenizer_->setCurrentText(QString::fromStdString(lat::toString(o.lattice.tokenizer)));
+  tokenizer_->setCurrentText(QString::fromStdString(lattice::toString(o.lattice.tokenizer)));
   maxRect_->setValue(o.lattice.rectangles.max_rectangles);
   coverage_->setValue(static_cast<int>(std::lround(o.lattice.rectangles.coverage_threshold)));
   rectified_->setChecked(o.lattice.rectangles.tau_theta <= 0.1 + 1e-9);
@@ -355,7 +353,7 @@ void FacadePanel::loadOptions() {
 void FacadePanel::storeOptions() {
   if (loading_ || !doc_ || doc_->isLocked()) return;
   FacadeOptions o = doc_->options();  // copy in
-  o.lattice.tokenizer = lat::tokenizerFromString(tokenizer_->currentText().toStdString());
+  o.lattice.tokenizer = lattice::tokenizerFromString(tokenizer_->currentText().toStdString());
   o.lattice.rectangles.max_rectangles = maxRect_->value();
   o.lattice.rectangles.coverage_threshold = coverage_->value();
   o.lattice.rectangles.tau_theta = rectified_->isChecked() ? 0.1 : 0.3;  // §5.3.1

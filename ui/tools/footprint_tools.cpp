@@ -62,9 +62,9 @@ bool FootprintEditTool::release(const ToolEvent& e) {
     dragVertex_ = -1;
     overlay_->setDrag(-1, -1, {});
     if (distance(e.view, pressPos_) < 2.0) return true;
-    fl::geom::Polygon moved = doc_->buildings()[static_cast<std::size_t>(sel)].footprint;
+    fl::geometry::Polygon moved = doc_->buildings()[static_cast<std::size_t>(sel)].footprint;
     moved.points[static_cast<std::size_t>(k)] = world;
-    if (!fl::geom::isSimple(moved)) {
+    if (!fl::geometry::isSimple(moved)) {
       Q_EMIT refused(tr("Footprint not changed"),
                      tr("moving vertex %1 of %2 there would make the footprint self-intersect")
                          .arg(k)

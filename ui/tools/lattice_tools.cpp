@@ -14,17 +14,16 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
 
 namespace {
 
-QPolygonF poly(const lat::Token& t) {
+QPolygonF poly(const lattice::Token& t) {
   QPolygonF p;
   for (const auto& c : t.quad) p << QPointF(c.x, c.y);
   return p;
 }
 
-double area(const lat::Token& t) {
+double area(const lattice::Token& t) {
   const QRectF r = poly(t).boundingRect();
   return r.width() * r.height();
 }
@@ -64,7 +63,7 @@ static std::vector<int> pickTiers(const FacadeLattice& l, bool showTokens, int s
     else if (l.isAdded(i) || l.isEdited(i)) t[static_cast<std::size_t>(i)] = 0;
     else if (isDisplayedNode(l, i, showTokens, selected)) t[static_cast<std::size_t>(i)] = 2;
   }
-  auto touch = [&](const std::vector<lat::EdgeRef>& edges) {
+  auto touch = [&](const std::vector<lattice::EdgeRef>& edges) {
     for (const auto& e : edges)
       for (int i : {e.from, e.to})
         if (i >= 0 && i < l.nodeCount()) t[static_cast<std::size_t>(i)] = 0;
@@ -84,7 +83,7 @@ int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showT
   double bestKey = std::numeric_limits<double>::infinity();
   for (int i = 0; i < l.nodeCount(); ++i) {
     if (l.isDeleted(i)) continue;
-    const lat::Token& t = l.nodes[static_cast<std::size_t>(i)];
+    const lattice::Token& t = l.nodes[static_cast<std::size_t>(i)];
     double key;
     if (poly(t).containsPoint(pos, Qt::OddEvenFill)) {
       // Among the quads containing `pos`, the one whose centre is nearest relative to its size;
@@ -132,8 +131,8 @@ int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool sho
   return best;
 }
 
-std::optional<lat::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius) {
-  std::optional<lat::EdgeRef> best;
+std::optional<lattice::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius) {
+  std::optional<lattice::EdgeRef> best;
   const int n = l.nodeCount();
   const std::vector<int> comp = l.componentOf();
   // Edges of the selected lattice first, then other lattices', then the rest (as drawn).

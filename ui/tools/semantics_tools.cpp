@@ -172,7 +172,7 @@ void RectifyTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::K
   const QImage img = doc_->imagePixels();
   FacadeSemantics s = doc_->semantics();
   try {
-    s.rectification = fl::geom::rectificationFromCorners(cv::Size(img.width(), img.height()), c);
+    s.rectification = fl::geometry::rectificationFromCorners(cv::Size(img.width(), img.height()), c);
   } catch (const fl::Error& e) {
     Q_EMIT doc_->problem(tr("Rectify"), QString::fromStdString(e.what()));
     return;

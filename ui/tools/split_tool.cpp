@@ -12,7 +12,6 @@
 
 namespace fl::ui {
 
-namespace gr = fl::grammar;
 
 namespace {
 
@@ -40,7 +39,7 @@ SplitHit splitAt(const FacadeGrammar& g, const QPointF& pos, double radius) {
     if (u.x() < -0.05 || u.x() > 1.05 || u.y() < -0.05 || u.y() > 1.05) continue;
     for (const auto& s : splits) {
       const cv::Rect2d& r = s.region;
-      const bool vs = s.op == gr::SplitOp::VSplit;
+      const bool vs = s.op == grammar::SplitOp::VSplit;
       const QLineF axis = vs ? QLineF(r.x, r.y + s.ratio * r.height, r.x + r.width, r.y + s.ratio * r.height)
                              : QLineF(r.x + s.ratio * r.width, r.y, r.x + s.ratio * r.width, r.y + r.height);
       // Distance in image units from pos to the mapped line segment.
@@ -106,7 +105,7 @@ double SplitTool::ratioAt(const QPointF& pos) const {
   bool invertible = false;
   const QPointF u = windowTransform(g.quads[static_cast<std::size_t>(window_)]).inverted(&invertible).map(pos);
   const cv::Rect2d& r = s->region;
-  return s->op == gr::SplitOp::VSplit ? (u.y() - r.y) / std::max(1e-9, r.height)
+  return s->op == grammar::SplitOp::VSplit ? (u.y() - r.y) / std::max(1e-9, r.height)
                                       : (u.x() - r.x) / std::max(1e-9, r.width);
 }
 
@@ -134,7 +133,7 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
   if (hit.window >= 0) {
     window_ = hit.window;
     path_ = hit.path;
-    const gr::ParseNode* n = findNode(g.tree, path_.toStdString());
+    const grammar::ParseNode* n = findNode(g.tree, path_.toStdString());
     startRatio_ = n ? n->ratio : 0.0;
     startThickness_ = n ? n->thickness : 0.0;
     pressRatio_ = ratioAt(pos);
@@ -160,7 +159,7 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
     const bool horizontalLine = (mods & Qt::ShiftModifier) != 0;
     const cv::Rect2d& r = it->rect;
     const double ratio = horizontalLine ? (u.y() - r.y) / std::max(1e-9, r.height) : (u.x() - r.x) / std::max(1e-9, r.width);
-    pushTreeEdit(withSplitAdded(g, lp, horizontalLine ? gr::SplitOp::VSplit : gr::SplitOp::HSplit, ratio),
+    pushTreeEdit(withSplitAdded(g, lp, horizontalLine ? grammar::SplitOp::VSplit : grammar::SplitOp::HSplit, ratio),
                  horizontalLine ? tr("Split %1 top/bottom").arg(leaf.path) : tr("Split %1 left/right").arg(leaf.path));
     return;
   }
@@ -194,10 +193,10 @@ void SplitTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   overlay_->setHoverLeaf(hit.window < 0 ? leafAt(g, pos).path : QString());
   if (hit.window >= 0) {
     const std::string p = hit.path.toStdString();
-    const gr::ParseNode* n = findNode(g.tree, p);
-    const gr::RuleSpread* s = g.spread(p);
+    const grammar::ParseNode* n = findNode(g.tree, p);
+    const grammar::RuleSpread* s = g.spread(p);
     QString tip = tr("%1: %2 ratio %3, thickness %4")
-                      .arg(hit.path, n && n->op == gr::SplitOp::HSplit ? QStringLiteral("hsplit") : QStringLiteral("vsplit"))
+                      .arg(hit.path, n && n->op == grammar::SplitOp::HSplit ? QStringLiteral("hsplit") : QStringLiteral("vsplit"))
                       .arg(n ? n->ratio : 0.0, 0, 'f', 3)
                       .arg(n ? n->thickness : 0.0, 0, 'f', 3);
     if (s) tip += tr("\nspread ± %1 (support %2 %)").arg(s->ratio_sd, 0, 'f', 3).arg(qRound(100 * s->support));

@@ -10,7 +10,6 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
 
 namespace {
 
@@ -167,7 +166,7 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
     for (const auto& e : live->edges)
       if (e.from >= 0 && e.to >= 0 && e.from < n && e.to < n) p->drawLine(centre(e.from), centre(e.to));
   }
-  for (const auto& e : live ? std::vector<lat::EdgeRef>{} : l.edges) {
+  for (const auto& e : live ? std::vector<lattice::EdgeRef>{} : l.edges) {
     if (e.from >= n || e.to >= n) continue;
     if (l.isPinned(e)) {
       p->setPen(pen(kPinned, 3.5));
@@ -364,7 +363,7 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
         const double x0 = std::clamp(a, 0.0, W), x1 = std::clamp(c, 0.0, W);
         p->drawLine(QPointF(x0, row.y0), QPointF(x1, row.y0));
         p->drawLine(QPointF(x0, row.y1), QPointF(x1, row.y1));
-        for (double x : lat::brickJoints(row, b.w, x0, x1)) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
+        for (double x : lattice::brickJoints(row, b.w, x0, x1)) p->drawLine(QPointF(x, row.y0), QPointF(x, row.y1));
       }
     }
   }
@@ -377,7 +376,7 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
   }
   p->setBrush(Qt::NoBrush);
   const auto& o = doc_->options().lattice;
-  if (o.tokenizer == lat::TokenizerKind::Ncc && !o.ncc.patch.empty()) {
+  if (o.tokenizer == lattice::TokenizerKind::Ncc && !o.ncc.patch.empty()) {
     p->setPen(pen(QColor(0x30, 0xff, 0x90), 2.0));
     p->drawRect(QRectF(o.ncc.patch.x, o.ncc.patch.y, o.ncc.patch.width, o.ncc.patch.height));
   }
@@ -422,7 +421,7 @@ void FacadeOverlay::setEdgeSource(int node) {
   edgeSource_ = node;
   update();
 }
-void FacadeOverlay::setHoverEdge(std::optional<lat::EdgeRef> e) {
+void FacadeOverlay::setHoverEdge(std::optional<lattice::EdgeRef> e) {
   hoverEdge_ = e;
   update();
 }

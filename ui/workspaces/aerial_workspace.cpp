@@ -45,7 +45,6 @@
 
 namespace fl::ui {
 
-namespace aer = fl::aerial;
 
 namespace {
 struct LoadedMap {
@@ -273,15 +272,15 @@ bool AerialWorkspace::startMapLoad() {
       [path](const fl::JobContext& ctx) {
         ctx.setProgress(0.0, "reading " + path.filename().string());
         // Through GDAL: GeoTIFFs too, large rasters decimated via their overviews.
-        aer::AerialMap map;
+        aerial::AerialMap map;
         try {
-          map = aer::loadAerialMap(path);
+          map = aerial::loadAerialMap(path);
         } catch (const fl::InputError&) {
           // Not georeferenced (already reported): still show the picture.
           return LoadedMap{toQImage(fl::io::loadImage(path))};
         }
         LoadedMap out{toQImage(map.image)};
-        const aer::AerialMap info = aer::readAerialMapInfo(path);
+        const aerial::AerialMap info = aerial::readAerialMapInfo(path);
         out.scaleX = static_cast<double>(info.size.width) / std::max(1, map.image.cols);
         out.scaleY = static_cast<double>(info.size.height) / std::max(1, map.image.rows);
         return out;
@@ -354,18 +353,18 @@ bool AerialWorkspace::planViews() {
     error(tr("Plan Views"), tr("select a building first (click its footprint)"));
     return false;
   }
-  const std::vector<aer::Building> buildings = doc_->buildings();
-  const aer::PlanOptions options = doc_->planOptions();
+  const std::vector<aerial::Building> buildings = doc_->buildings();
+  const aerial::PlanOptions options = doc_->planOptions();
   const double mpp = doc_->metresPerPixel();
   QPointer<AerialDocument> target(doc_);
   const bool ok = r->startCommand<std::shared_ptr<const AerialPlan>>(
       tr("Plan Views"), doc_,
       [buildings, sel, options, mpp](const fl::JobContext& ctx) -> std::shared_ptr<const AerialPlan> {
         ctx.setProgress(0.0, "spatial index");
-        const aer::Scene scene(buildings);
+        const aerial::Scene scene(buildings);
         auto out = std::make_shared<AerialPlan>();
         out->view = options.view;
-        out->plan = aer::planBuilding(scene, sel, options, ctx.sub(0.0, 0.6));
+        out->plan = aerial::planBuilding(scene, sel, options, ctx.sub(0.0, 0.6));
         // Heat map (Fig. 3.2) around the building, coarsened to stay interactive.
         const cv::Rect2d b = scene.buildingBounds(sel);
         const double m = options.view.d_max;
@@ -373,7 +372,7 @@ bool AerialWorkspace::planViews() {
         double res = std::max(1.0, mpp);
         while ((area.width / res) * (area.height / res) > kHeatMapMaxPixels) res *= 1.25;
         ctx.setStage("goodness heat map");
-        out->heat = aer::goodnessHeatMap(scene, {sel}, area, res, options.view, ctx.sub(0.6, 1.0));
+        out->heat = aerial::goodnessHeatMap(scene, {sel}, area, res, options.view, ctx.sub(0.6, 1.0));
         return out;
       },
       [target](std::shared_ptr<const AerialPlan>&& p) -> QUndoCommand* {
@@ -392,15 +391,15 @@ bool AerialWorkspace::correctTrack() {
     return false;
   }
   const std::filesystem::path path = doc_->imagePath();
-  const std::vector<aer::TrackFix> fixes = doc_->fixes();
-  const aer::TracerOptions options = doc_->tracerOptions();
+  const std::vector<aerial::TrackFix> fixes = doc_->fixes();
+  const aerial::TracerOptions options = doc_->tracerOptions();
   auto feed = feed_;
   {
     std::lock_guard lock(feed->mutex);
     feed->path.clear();
     feed->fresh = false;
   }
-  auto control = std::make_shared<aer::TraceControl>();
+  auto control = std::make_shared<aerial::TraceControl>();
   if (panel_->startPaused()->isChecked()) control->pause();  // stops after iteration 1
   QPointer<AerialDocument> target(doc_);
   const bool ok = r->startCommand<std::shared_ptr<const AerialTrace>>(
@@ -408,10 +407,10 @@ bool AerialWorkspace::correctTrack() {
       [path, fixes, options, feed, control](const fl::JobContext& ctx) -> std::shared_ptr<const AerialTrace> {
         ctx.setProgress(0.0, "reading the map");
         // At the tracer's working resolution (§3.2.5: ~1 m/px), decimated through GDAL.
-        const aer::AerialMap map = aer::loadTracerMap(path, options.working_resolution_m);
+        const aerial::AerialMap map = aerial::loadTracerMap(path, options.working_resolution_m);
         // Every frame is copied (1000 particles: microseconds); the GUI polls the latest at
         // 10 Hz, and a paused trace's frame is always its last iteration.
-        const aer::ParticleObserver observer = [feed](const aer::TraceFrame& f) {
+        const aerial::ParticleObserver observer = [feed](const aerial::TraceFrame& f) {
           std::lock_guard lock(feed->mutex);
           const auto& ps = *f.particles;
           feed->points.resize(ps.size());
@@ -437,7 +436,7 @@ bool AerialWorkspace::correctTrack() {
           lf.particles = ps.size();
           feed->fresh = true;
         };
-        const aer::TraceResult res = aer::traceRoad(map, fixes, options, ctx, observer, control.get());
+        const aerial::TraceResult res = aerial::traceRoad(map, fixes, options, ctx, observer, control.get());
         auto out = std::make_shared<AerialTrace>();
         out->points = res.points;
         out->iterations = res.iterations;
@@ -521,10 +520,10 @@ bool AerialWorkspace::exportPlan(const QString& file) {
   try {
     const auto& g = doc_->georef();
     // RFC 7946 lon/lat through the map's georeference; without one the metres stay as they are.
-    nlohmann::json j = aer::planGeoJson({doc_->plan()->plan}, std::string());
-    if (!aer::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
+    nlohmann::json j = aerial::planGeoJson({doc_->plan()->plan}, std::string());
+    if (!aerial::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
       host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
-    aer::writeJsonFile(file.toStdString(), j);
+    aerial::writeJsonFile(file.toStdString(), j);
   } catch (const std::exception& e) {
     error(tr("Export failed"), QString::fromUtf8(e.what()));
     return false;
@@ -537,7 +536,7 @@ bool AerialWorkspace::exportTourGpx(const QString& file) {
   if (!doc_->plan() || !doc_->georef()) return false;
   try {
     fl::io::writeGpx(file.toStdString(),
-                     {aer::polylineGpx(doc_->plan()->plan.tour.smoothed, *doc_->georef(),
+                     {aerial::polylineGpx(doc_->plan()->plan.tour.smoothed, *doc_->georef(),
                                        "tour " + doc_->plan()->plan.id)});
   } catch (const std::exception& e) {
     error(tr("Export failed"), QString::fromUtf8(e.what()));
@@ -553,13 +552,13 @@ bool AerialWorkspace::exportTrack(const QString& file) {
     if (file.endsWith(QStringLiteral(".geojson"), Qt::CaseInsensitive) ||
         file.endsWith(QStringLiteral(".json"), Qt::CaseInsensitive)) {
       const auto& g = doc_->georef();
-      nlohmann::json j = aer::traceGeoJson(doc_->trace()->points, std::string());
-      if (!aer::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
+      nlohmann::json j = aerial::traceGeoJson(doc_->trace()->points, std::string());
+      if (!aerial::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
         host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
-      aer::writeJsonFile(file.toStdString(), j);
+      aerial::writeJsonFile(file.toStdString(), j);
     } else {
       if (!doc_->georef()) throw fl::InputError(file.toStdString(), "the map is not georeferenced");
-      fl::io::writeGpx(file.toStdString(), {aer::traceGpx(doc_->trace()->points, *doc_->georef())});
+      fl::io::writeGpx(file.toStdString(), {aerial::traceGpx(doc_->trace()->points, *doc_->georef())});
     }
   } catch (const std::exception& e) {
     error(tr("Export failed"), QString::fromUtf8(e.what()));
@@ -616,10 +615,10 @@ void AerialWorkspace::preparePlaybackGuards() const {
     return;
   const auto& plan = pl->plan;
   const auto& line = plan.tour.smoothed;
-  std::unique_ptr<aer::Scene> scene;  // only for guards without deposits (a loaded project)
+  std::unique_ptr<aerial::Scene> scene;  // only for guards without deposits (a loaded project)
   double from = 0.0;
   for (const int gi : plan.tour.order) {
-    const aer::Guard& g = plan.guards[static_cast<std::size_t>(gi)];
+    const aerial::Guard& g = plan.guards[static_cast<std::size_t>(gi)];
     // Where the camera reaches the guard: the nearest point of the tour at or after the
     // previous guard's (the tour visits them in this order).
     double best = 1e300, at = from, acc = 0.0;
@@ -637,8 +636,8 @@ void AerialWorkspace::preparePlaybackGuards() const {
     from = at;
     std::vector<std::pair<int, double>> dep = g.deposits;
     if (dep.empty()) {
-      if (!scene) scene = std::make_unique<aer::Scene>(doc_->buildings());
-      dep = aer::bucketDeposits(*scene, plan.building, g.position, pl->view,
+      if (!scene) scene = std::make_unique<aerial::Scene>(doc_->buildings());
+      dep = aerial::bucketDeposits(*scene, plan.building, g.position, pl->view,
                                 static_cast<int>(plan.buckets.size()));
     }
     playbackGuards_.push_back({at, std::move(dep)});
@@ -667,28 +666,28 @@ void AerialWorkspace::updatePlayback() {
     // The guard's view at this tour position (§3.1.2): Γ(q, r) for every ray of the turn, the
     // best θ-wide heading toward the planned building, and that window's rays as the fan. One
     // position costs `rays` ray casts against the spatial index: cheap enough for 25 Hz.
-    const aer::Scene scene(doc_->buildings());
-    const aer::ViewOptions& view = pl->view;
+    const aerial::Scene scene(doc_->buildings());
+    const aerial::ViewOptions& view = pl->view;
     pb.active = true;
     pb.position = alongPolyline(pl->plan.tour.smoothed, playDist_);
     const int n = view.rays;
-    std::vector<aer::RayGoodness> rays;
+    std::vector<aerial::RayGoodness> rays;
     std::vector<double> g;
     rays.reserve(static_cast<std::size_t>(n));
     for (int k = 0; k < n; ++k) {
-      rays.push_back(aer::rayGoodness(scene, pl->plan.building, pb.position, aer::rayDirection(k, n), view));
+      rays.push_back(aerial::rayGoodness(scene, pl->plan.building, pb.position, aerial::rayDirection(k, n), view));
       g.push_back(rays.back().total);
     }
     double windowGoodness = 0.0;
-    pb.heading_deg = aer::bestHeading(g, view, &windowGoodness);
+    pb.heading_deg = aerial::bestHeading(g, view, &windowGoodness);
     const int w = std::clamp(static_cast<int>(std::lround(view.fov_h_deg / 360.0 * n)), 1, n);
     const double centre = 90.0 - pb.heading_deg;  // math angle of the window centre, degrees
     const int start = static_cast<int>(std::lround(centre * n / 360.0 - 0.5 * (w - 1)));
     for (int i = 0; i < w; ++i) {
       const int k = ((start + i) % n + n) % n;
-      const aer::RayGoodness& r = rays[static_cast<std::size_t>(k)];
+      const aerial::RayGoodness& r = rays[static_cast<std::size_t>(k)];
       pb.rayEnds.push_back(r.hit.building >= 0 ? r.hit.point
-                                               : pb.position + view.d_max * aer::rayDirection(k, n));
+                                               : pb.position + view.d_max * aerial::rayDirection(k, n));
       pb.rayGoodness.push_back(r.total);
     }
     // The facade buckets light up as the camera passes the guards (coverage so far).
@@ -726,7 +725,7 @@ bool AerialWorkspace::isDrawing() const { return tools_->tool() == drawTool_; }
 const std::vector<cv::Point2d>& AerialWorkspace::draftVertices() const { return drawTool_->draft(); }
 
 bool AerialWorkspace::finishDraft() {
-  fl::geom::Polygon poly = fl::geom::cleaned({drawTool_->takeDraft()});
+  fl::geometry::Polygon poly = fl::geometry::cleaned({drawTool_->takeDraft()});
   if (doc_->isLocked()) {
     error(tr("Footprint not added"), tr("a job is running; draw the footprint again when it is done"));
     return false;
@@ -736,15 +735,15 @@ bool AerialWorkspace::finishDraft() {
           tr("a footprint needs at least 3 vertices (%1 clicked)").arg(poly.points.size()));
     return false;
   }
-  if (!fl::geom::isSimple(poly)) {
+  if (!fl::geometry::isSimple(poly)) {
     error(tr("Footprint not added"),
           tr("the drawn footprint self-intersects (two of its %1 edges cross); draw it again "
              "without crossing edges")
               .arg(poly.points.size()));
     return false;
   }
-  if (fl::geom::signedArea(poly) < 0) std::reverse(poly.points.begin(), poly.points.end());  // CCW
-  aer::Building b;
+  if (fl::geometry::signedArea(poly) < 0) std::reverse(poly.points.begin(), poly.points.end());  // CCW
+  aerial::Building b;
   b.id = doc_->unusedBuildingId("drawn");
   b.footprint = std::move(poly);
   b.height = panel_->drawHeight()->value();
@@ -752,7 +751,7 @@ bool AerialWorkspace::finishDraft() {
   if (host())
     host()->logInfo(tr("added footprint %1 (%2 m², h = %3 m)")
                         .arg(QString::fromStdString(b.id))
-                        .arg(fl::geom::signedArea(b.footprint), 0, 'f', 1)
+                        .arg(fl::geometry::signedArea(b.footprint), 0, 'f', 1)
                         .arg(b.height, 0, 'f', 1));
   return true;
 }

@@ -12,7 +12,6 @@
 
 namespace fl::ui::jobs {
 
-namespace lat = fl::lattice;
 
 namespace {
 
@@ -21,7 +20,7 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 }
 
 // Tokens drawn on the image: the job's preview between tokenizing and grouping.
-cv::Mat tokenPreview(const cv::Mat& image, const std::vector<lat::Token>& tokens) {
+cv::Mat tokenPreview(const cv::Mat& image, const std::vector<lattice::Token>& tokens) {
   cv::Mat out = image.clone();
   for (const auto& t : tokens) {
     std::vector<cv::Point> pts;
@@ -32,7 +31,7 @@ cv::Mat tokenPreview(const cv::Mat& image, const std::vector<lat::Token>& tokens
 }
 
 // The cached graph fits when it was built from the same tokens with the same model options.
-bool sameModel(const lat::ModelOptions& a, const lat::ModelOptions& b) {
+bool sameModel(const lattice::ModelOptions& a, const lattice::ModelOptions& b) {
   return std::tie(a.beta, a.gamma, a.gamma_points, a.missing_delta, a.sigma_col, a.sigma_cr, a.sigma_xc, a.overlap_term,
                   a.patch_size, a.min_pair_term, a.cone_half_angle_deg, a.neighbour_radius, a.max_candidates,
                   a.vote_distance, a.score_epsilon) ==
@@ -41,7 +40,7 @@ bool sameModel(const lat::ModelOptions& a, const lat::ModelOptions& b) {
                   b.vote_distance, b.score_epsilon);
 }
 
-bool sameTokens(const std::vector<lat::Token>& a, const std::vector<lat::Token>& b) {
+bool sameTokens(const std::vector<lattice::Token>& a, const std::vector<lattice::Token>& b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
     if (a[i].quad != b[i].quad || a[i].center != b[i].center || a[i].score != b[i].score ||
@@ -52,73 +51,73 @@ bool sameTokens(const std::vector<lat::Token>& a, const std::vector<lat::Token>&
 
 }  // namespace
 
-FacadeLattice discover(const cv::Mat& image, const lat::LatticeOptions& o, const fl::JobContext& ctx,
-                       const std::optional<fl::geom::Rectification>& rect) {
+FacadeLattice discover(const cv::Mat& image, const lattice::LatticeOptions& o, const fl::JobContext& ctx,
+                       const std::optional<fl::geometry::Rectification>& rect) {
   if (rect) {
     // §5.3.1: on the rectified image (τ_θ = 0.1), coordinates mapped back to the image.
-    lat::LatticeResult r = lat::discoverLatticeRectified(image, *rect, o, {}, ctx);
-    std::vector<lat::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
+    lattice::LatticeResult r = lattice::discoverLatticeRectified(image, *rect, o, {}, ctx);
+    std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
     return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
   }
-  const bool direct = o.tokenizer != lat::TokenizerKind::Learned && !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
+  const bool direct = o.tokenizer != lattice::TokenizerKind::Learned && !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
                       std::max(image.cols, image.rows) <= o.max_image_side;
   if (!direct) {
     // Bad sizes are refused with the engine's message; huge images are downscaled by it.
-    lat::LatticeResult r = lat::discoverLattice(image, o, {}, ctx);
-    std::vector<lat::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
+    lattice::LatticeResult r = lattice::discoverLattice(image, o, {}, ctx);
+    std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
     return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
   }
   const auto t0 = std::chrono::steady_clock::now();
   ctx.setProgress(0.0, "tokens");
-  std::vector<lat::Token> tokens;
-  lat::TokenKind kind = lat::TokenKind::Point;
+  std::vector<lattice::Token> tokens;
+  lattice::TokenKind kind = lattice::TokenKind::Point;
   const fl::JobContext tc = ctx.sub(0.0, 0.4);
   switch (o.tokenizer) {
-    case lat::TokenizerKind::Rectangles:
-      tokens = lat::rectangleTokens(image, o.rectangles, tc);
-      kind = lat::TokenKind::Quad;
+    case lattice::TokenizerKind::Rectangles:
+      tokens = lattice::rectangleTokens(image, o.rectangles, tc);
+      kind = lattice::TokenKind::Quad;
       break;
-    case lat::TokenizerKind::Dots: tokens = lat::dotTokens(image, o.dots, tc); break;
-    case lat::TokenizerKind::Mser: tokens = lat::mserTokens(image, o.mser, tc); break;
-    case lat::TokenizerKind::Ncc: tokens = lat::nccTokens(image, o.ncc, tc); break;
-    case lat::TokenizerKind::Learned: break;  // not direct: discoverLattice above
+    case lattice::TokenizerKind::Dots: tokens = lattice::dotTokens(image, o.dots, tc); break;
+    case lattice::TokenizerKind::Mser: tokens = lattice::mserTokens(image, o.mser, tc); break;
+    case lattice::TokenizerKind::Ncc: tokens = lattice::nccTokens(image, o.ncc, tc); break;
+    case lattice::TokenizerKind::Learned: break;  // not direct: discoverLattice above
   }
   const double tokMs = msSince(t0);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens");
-  lat::LatticeResult r = lat::solveLattice(tokens, kind, image, o, {}, ctx.sub(0.4, 1.0));
+  lattice::LatticeResult r = lattice::solveLattice(tokens, kind, image, o, {}, ctx.sub(0.4, 1.0));
   r.timings_ms.tokens = tokMs;
   return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
 }
 
-FacadeLattice discoverLike(const cv::Mat& image, lat::LatticeOptions o, const cv::Rect& box,
-                           const fl::JobContext& ctx, const std::optional<fl::geom::Rectification>& rect) {
+FacadeLattice discoverLike(const cv::Mat& image, lattice::LatticeOptions o, const cv::Rect& box,
+                           const fl::JobContext& ctx, const std::optional<fl::geometry::Rectification>& rect) {
   // The engine's NCC path, not the direct tokenize-then-solve above: whatever the engine does
   // behind discoverLattice for a patch (scale, bootstrapping) is what the editor gets.
-  o.tokenizer = lat::TokenizerKind::Ncc;
+  o.tokenizer = lattice::TokenizerKind::Ncc;
   o.ncc.patch = box;
   o.Check();
   ctx.setProgress(0.0, "tokens like the drawn window");
-  lat::LatticeResult r = rect ? lat::discoverLatticeRectified(image, *rect, o, {}, ctx)
-                              : lat::discoverLattice(image, o, {}, ctx);
-  std::vector<lat::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
+  lattice::LatticeResult r = rect ? lattice::discoverLatticeRectified(image, *rect, o, {}, ctx)
+                              : lattice::discoverLattice(image, o, {}, ctx);
+  std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens like the drawn window");
   return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
 }
 
-std::shared_ptr<const lat::WindowModel> defaultWindowModel(std::string* problem) {
+std::shared_ptr<const lattice::WindowModel> defaultWindowModel(std::string* problem) {
   static std::once_flag once;
-  static std::shared_ptr<const lat::WindowModel> model;
+  static std::shared_ptr<const lattice::WindowModel> model;
   static std::string why;
   std::call_once(once, [] {
-    const auto path = lat::findWindowModel();
+    const auto path = lattice::findWindowModel();
     if (!path) {
       why = "no window model found (looked for";
-      for (const auto& p : lat::windowModelSearchPath()) why += " " + p.string();
+      for (const auto& p : lattice::windowModelSearchPath()) why += " " + p.string();
       why += ")";
       return;
     }
     try {
-      model = lat::WindowModel::load(*path);
+      model = lattice::WindowModel::load(*path);
     } catch (const fl::Error& e) {
       why = "the window model " + path->string() + " cannot be read: " + e.what();
     }
@@ -127,37 +126,37 @@ std::shared_ptr<const lat::WindowModel> defaultWindowModel(std::string* problem)
   return model;
 }
 
-lat::LatticeOptions withWindowModel(lat::LatticeOptions o, std::string* fallback) {
-  if (o.tokenizer != lat::TokenizerKind::Learned || o.window_model || o.heatmap) return o;
+lattice::LatticeOptions withWindowModel(lattice::LatticeOptions o, std::string* fallback) {
+  if (o.tokenizer != lattice::TokenizerKind::Learned || o.window_model || o.heatmap) return o;
   std::string problem;
   o.window_model = defaultWindowModel(&problem);
   if (!o.window_model) {
-    o.tokenizer = lat::TokenizerKind::Rectangles;
+    o.tokenizer = lattice::TokenizerKind::Rectangles;
     if (fallback) *fallback = problem;
   }
   return o;
 }
 
-FacadeLattice resolve(const cv::Mat& image, const lat::LatticeOptions& o, const FacadeLattice& cur,
+FacadeLattice resolve(const cv::Mat& image, const lattice::LatticeOptions& o, const FacadeLattice& cur,
                       long long imageKey, GraphCache& cache, LiveFeed& feed, const fl::JobContext& ctx) {
   // After the user added something (a node, a moved quad, a pinned edge) the chain
   // re-decides only the links near the edits: the rest of the corrected lattice is
   // pinned, and no edge near them fans out (engine/lattice/local_resolve.h: a correction
   // must never make the lattice worse). Otherwise §5.3's MCMC on the whole graph.
-  const lat::LocalResolveOptions local;
-  const bool edited = lat::wantsLocalResolve(cur.constraints);
-  lat::LatticeConstraints c = cur.constraints;
+  const lattice::LocalResolveOptions local;
+  const bool edited = lattice::wantsLocalResolve(cur.constraints);
+  lattice::LatticeConstraints c = cur.constraints;
   c.initial_edges = cur.edges;  // warm start from the state the user sees
-  if (edited) c = lat::localResolveConstraints(cur.nodeCount(), cur.edges, cur.constraints, local);
+  if (edited) c = lattice::localResolveConstraints(cur.nodeCount(), cur.edges, cur.constraints, local);
   // The chain's MAP so far and its trace go to the GUI (~30 Hz, the last one always).
   auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
   const int total = o.mcmc.iterations;
-  const lat::McmcObserver observer = [&feed, &last, total](const lat::McmcSnapshot& snap) {
+  const lattice::McmcObserver observer = [&feed, &last, total](const lattice::McmcSnapshot& snap) {
     const auto now = std::chrono::steady_clock::now();
     if (snap.iteration < total && now - last < std::chrono::milliseconds(30)) return;
     last = now;
     // The current state while running (the chain moving), the MAP at the end (what lands).
-    std::vector<lat::EdgeRef> edges = lat::stateEdges(snap.iteration >= total ? snap.best : snap.state);
+    std::vector<lattice::EdgeRef> edges = lattice::stateEdges(snap.iteration >= total ? snap.best : snap.state);
     std::lock_guard lock(feed.mutex);
     feed.edges = std::move(edges);
     feed.trace = snap.trace;
@@ -168,7 +167,7 @@ FacadeLattice resolve(const cv::Mat& image, const lat::LatticeOptions& o, const 
     feed.best_log_posterior = snap.best_log_posterior;
     feed.fresh = true;
   };
-  std::shared_ptr<const lat::LatticeGraph> graph;
+  std::shared_ptr<const lattice::LatticeGraph> graph;
   {
     std::lock_guard lock(cache.mutex);
     if (cache.graph && cache.image_key == imageKey && cache.graph->kind == cur.kind &&
@@ -178,22 +177,22 @@ FacadeLattice resolve(const cv::Mat& image, const lat::LatticeOptions& o, const 
   const bool cached = graph != nullptr;
   if (!cached) {
     // First re-solve of these tokens: the graph is built once (the slow part) and kept.
-    const lat::LatticeSolver built(cur.base_tokens, cur.kind, image, o, ctx.sub(0.0, 0.5));
-    graph = std::make_shared<const lat::LatticeGraph>(built.graph());
+    const lattice::LatticeSolver built(cur.base_tokens, cur.kind, image, o, ctx.sub(0.0, 0.5));
+    graph = std::make_shared<const lattice::LatticeGraph>(built.graph());
     std::lock_guard lock(cache.mutex);
     cache.graph = graph;
     cache.tokens = cur.base_tokens;
     cache.image_key = imageKey;
   }
-  const lat::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
-  lat::LatticeResult r = solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
+  const lattice::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
+  lattice::LatticeResult r = solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
   if (edited) {
     std::vector<cv::Point2d> before, after;
     for (const auto& n : cur.nodes) before.push_back(n.center);
     for (const auto& t : r.graph.tokens) after.push_back(t.center);
-    const int dropped = lat::dropOverlongEdges(
-        r.edges, after, lat::editNeighbourhood(cur.nodeCount(), cur.edges, cur.constraints, local.hops),
-        lat::edgeSpacing(cur.edges, before), cur.constraints.pinned, local);
+    const int dropped = lattice::dropOverlongEdges(
+        r.edges, after, lattice::editNeighbourhood(cur.nodeCount(), cur.edges, cur.constraints, local.hops),
+        lattice::edgeSpacing(cur.edges, before), cur.constraints.pinned, local);
     if (dropped > 0)
       ctx.info("re-solve: " + std::to_string(dropped) +
                " edge(s) near the edits longer than the lattice's spacing left out");
@@ -237,7 +236,7 @@ std::shared_ptr<const fl::semantics::WallEvidence> shippedWallModel() {
 }  // namespace
 
 fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads,
-                                        const std::optional<fl::geom::Rectification>& rect,
+                                        const std::optional<fl::geometry::Rectification>& rect,
                                         fl::pipeline::FacadeJobOptions o, const fl::JobContext& ctx,
                                         const cv::Mat& wallMask, const cv::Rect& extentFrame) {
   o.discover = false;

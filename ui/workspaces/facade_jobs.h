@@ -29,14 +29,14 @@ using Quads = std::vector<std::array<cv::Point2d, 4>>;
 // The lattice job: tokens (published as the job's preview) then the MRF + MCMC grouping; with
 // a rectification on the rectified image (§5.3.1), coordinates mapped back to the image.
 FacadeLattice discover(const cv::Mat& image, const fl::lattice::LatticeOptions& o, const fl::JobContext& ctx,
-                       const std::optional<fl::geom::Rectification>& rect = std::nullopt);
+                       const std::optional<fl::geometry::Rectification>& rect = std::nullopt);
 
 // "Find Windows Like This" (§5.4): the NCC tokens of the user's window box and their lattice,
 // through the engine's own entry (discoverLattice with the NCC tokenizer and the patch, what
 // `facadelab-cli lattice --tokenizer ncc --patch x,y,w,h` runs). `box` is in image pixels.
 FacadeLattice discoverLike(const cv::Mat& image, fl::lattice::LatticeOptions o, const cv::Rect& box,
                            const fl::JobContext& ctx,
-                           const std::optional<fl::geom::Rectification>& rect = std::nullopt);
+                           const std::optional<fl::geometry::Rectification>& rect = std::nullopt);
 
 // The installed window model (findWindowModel, as `facadelab-cli lattice` uses by default),
 // loaded once per process. Null when none is installed or it cannot be read; `problem` says why.
@@ -93,7 +93,7 @@ bool wallFits(const FacadeSemantics& s, const cv::Size& size);
 // there is one: the same code the CLI's `facade`, `segment`, `complete` and `scrub` run, with
 // the shipped wall model. The stages asked for are strict: one that cannot run is the error.
 fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads,
-                                        const std::optional<fl::geom::Rectification>& rect,
+                                        const std::optional<fl::geometry::Rectification>& rect,
                                         fl::pipeline::FacadeJobOptions o, const fl::JobContext& ctx,
                                         const cv::Mat& wallMask = cv::Mat(), const cv::Rect& extentFrame = cv::Rect());
 

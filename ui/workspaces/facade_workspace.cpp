@@ -47,9 +47,6 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
-namespace gr = fl::grammar;
-namespace sem = fl::semantics;
 
 namespace {
 
@@ -329,7 +326,7 @@ bool FacadeWorkspace::findWindows() {
   const QString what = tr("Find Windows");
   if (!ready(what)) return false;
   std::string problem;
-  const lat::LatticeOptions o = jobs::withWindowModel(doc_->options().lattice, &problem);
+  const lattice::LatticeOptions o = jobs::withWindowModel(doc_->options().lattice, &problem);
   const QString fallback = problem.empty() ? QString()
                                            : tr("Learned window evidence unavailable (%1): using the rectangle "
                                                 "tokens (§5.3.1) instead.")
@@ -347,7 +344,7 @@ bool FacadeWorkspace::findWindows() {
   const QImage pixels = doc_->imagePixels();  // implicitly shared: the worker converts it
   QPointer<FacadeDocument> doc(doc_);
   const auto started = std::chrono::steady_clock::now();
-  const std::optional<fl::geom::Rectification> rect = doc_->semantics().rectification;
+  const std::optional<fl::geometry::Rectification> rect = doc_->semantics().rectification;
   return host()->jobRunner()->start<FacadeLattice>(
       what, doc_,
       [pixels, o, rect](const fl::JobContext& ctx) { return jobs::discover(FacadeDocument::toMat(pixels), o, ctx, rect); },
@@ -398,11 +395,11 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
   }
   // The current options with the NCC tokenizer on the drawn window (§5.4): the user's tokenizer
   // choice stays as it is (Find Windows still runs it), only this run correlates the box.
-  lat::LatticeOptions o = doc_->options().lattice;
+  lattice::LatticeOptions o = doc_->options().lattice;
   // With the installed window model as the nodes' evidence, as `lattice --tokenizer ncc --patch`
   // runs by default (--evidence auto): it ranks the NCC peaks that look like windows first.
   if (!o.window_model) o.window_model = jobs::defaultWindowModel(nullptr);
-  o.tokenizer = lat::TokenizerKind::Ncc;
+  o.tokenizer = lattice::TokenizerKind::Ncc;
   o.ncc.patch = cv::Rect(r.x(), r.y(), r.width(), r.height());
   try {
     o.Check();
@@ -411,7 +408,7 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
     return false;
   }
   const cv::Rect box_px = o.ncc.patch;
-  const std::optional<fl::geom::Rectification> rect = doc_->semantics().rectification;
+  const std::optional<fl::geometry::Rectification> rect = doc_->semantics().rectification;
   QPointer<FacadeDocument> doc(doc_);
   const auto started = std::chrono::steady_clock::now();
   return host()->jobRunner()->start<FacadeLattice>(
@@ -470,7 +467,7 @@ bool FacadeWorkspace::resolve() {
     return false;
   }
   // Re-solve keeps the found tokens; the model only has to satisfy the learned tokenizer's check.
-  const lat::LatticeOptions o = jobs::withWindowModel(doc_->options().lattice, nullptr);
+  const lattice::LatticeOptions o = jobs::withWindowModel(doc_->options().lattice, nullptr);
   try {
     o.Check();
   } catch (const fl::Error& e) {
@@ -546,30 +543,30 @@ bool FacadeWorkspace::parseWindows(bool keepConstraints) {
                      .arg(quads.size()));
     return false;
   }
-  gr::ParseOptions o = doc_->options().grammar;
+  grammar::ParseOptions o = doc_->options().grammar;
   try {
     o.Check();
   } catch (const fl::Error& e) {
     report(what, QString::fromStdString(e.what()));
     return false;
   }
-  const gr::ParseConstraints c = keepConstraints ? cur.constraints : gr::ParseConstraints();
+  const grammar::ParseConstraints c = keepConstraints ? cur.constraints : grammar::ParseConstraints();
   const QImage pixels = doc_->imagePixels();
   QPointer<FacadeDocument> doc(doc_);
   return host()->jobRunner()->start<FacadeGrammar>(
       what, doc_,
       [pixels, o, c, quads](const fl::JobContext& ctx) {
         const cv::Mat image = FacadeDocument::toMat(pixels);
-        const gr::ParseResult r = gr::parseWindows(image, quads, o, c, ctx);
-        ctx.publishPreview(gr::drawParseOverlay(image, r, quads), "parse");
+        const grammar::ParseResult r = grammar::parseWindows(image, quads, o, c, ctx);
+        ctx.publishPreview(grammar::drawParseOverlay(image, r, quads), "parse");
         return FacadeGrammar::fromResult(r, quads, c, o.partitions);
       },
       [this, doc, what](FacadeGrammar&& g) {
         if (!doc) return;
         QString rules;
-        for (const auto& p : gr::derivationOf(g.tree))
+        for (const auto& p : grammar::derivationOf(g.tree))
           rules += QStringLiteral(" %1:%2[%3]").arg(QString::fromStdString(p.region),
-                                                     QString::fromStdString(gr::toString(p.op)))
+                                                     QString::fromStdString(grammar::toString(p.op)))
                        .arg(p.ratio, 0, 'f', 3);
         const QString msg = tr("%1: %2 windows, %3 panes,%4 (accepted %5/%6)")
                                 .arg(what)

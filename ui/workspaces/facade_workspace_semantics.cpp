@@ -24,8 +24,6 @@
 
 namespace fl::ui {
 
-namespace lat = fl::lattice;
-namespace sem = fl::semantics;
 
 namespace {
 
@@ -59,7 +57,7 @@ bool FacadeWorkspace::completeLattice() {
   const FacadeSemantics cur = doc_->semantics();
   const bool haveWall = jobs::wallFits(cur, sizeOf(pixels));
   struct Out {
-    sem::CompletionResult completion;
+    semantics::CompletionResult completion;
     std::vector<std::array<cv::Point2d, 4>> inferred;  // image coordinates
     std::optional<jobs::WallOut> wall;  // segmented in the job when there was none
   };
@@ -91,7 +89,7 @@ bool FacadeWorkspace::completeLattice() {
         std::size_t k = 0;
         for (const auto& w : out.completion.windows)
           if (w.inferred) s.inferred.push_back({out.inferred[k++], w.row, w.col, false});
-        s.completion_mode = sem::toString(sem::CompletionMode::Adaptive);
+        s.completion_mode = semantics::toString(semantics::CompletionMode::Adaptive);
         s.completion_rejected_extent = out.completion.rejected_extent;
         s.completion_rejected_wall = out.completion.rejected_wall;
         const int n = static_cast<int>(s.inferred.size());
@@ -119,7 +117,7 @@ bool FacadeWorkspace::segmentWall() {
     return false;
   }
   const QImage pixels = doc_->imagePixels();
-  const std::optional<fl::geom::Rectification> rect = doc_->semantics().rectification;
+  const std::optional<fl::geometry::Rectification> rect = doc_->semantics().rectification;
   QPointer<FacadeDocument> doc(doc_);
   return host()->jobRunner()->start<jobs::WallOut>(
       what, doc_,
@@ -154,9 +152,9 @@ bool FacadeWorkspace::scrub() {
   const QString what = tr("Scrub");
   if (!ready(what)) return false;
   const FacadeSemantics cur = doc_->semantics();
-  sem::ScrubOptions o;
+  semantics::ScrubOptions o;
   try {
-    o.method = sem::scrubMethodFromString(cur.scrub_method);
+    o.method = semantics::scrubMethodFromString(cur.scrub_method);
     o.bases = cur.scrub_bases;
     o.Check();
   } catch (const fl::Error& e) {
@@ -172,9 +170,9 @@ bool FacadeWorkspace::scrub() {
     return false;
   }
   const QImage pixels = doc_->imagePixels();
-  const std::optional<fl::geom::Rectification> rect = cur.rectification;
+  const std::optional<fl::geometry::Rectification> rect = cur.rectification;
   struct Out {
-    sem::ScrubResult r;
+    semantics::ScrubResult r;
     double ms = 0;
   };
   QPointer<FacadeDocument> doc(doc_);
@@ -234,7 +232,7 @@ bool FacadeWorkspace::exportClean(const QString& file) {
     j["size"] = {s.clean.cols, s.clean.rows};
     j["lattice"] = doc_->lattice().empty() ? nlohmann::json(nullptr) : doc_->lattice().exportJson();
     j["grammar"] = doc_->grammar().empty() ? nlohmann::json(nullptr) : doc_->grammar().exportJson();
-    j["rectification"] = s.rectification ? lat::rectificationJson(*s.rectification) : nlohmann::json(nullptr);
+    j["rectification"] = s.rectification ? lattice::rectificationJson(*s.rectification) : nlohmann::json(nullptr);
     j["scrub"] = {{"method", s.scrub_method},     {"bases", s.scrub_bases},       {"tiles", s.tiles},
                   {"replaced_tiles", s.replaced_tiles}, {"outlier_fraction", s.outlier_fraction}};
     nlohmann::json inferred = nlohmann::json::array();
@@ -265,12 +263,12 @@ bool FacadeWorkspace::findBricks() {
                         : mask.empty() ? tr("on the whole image")
                                        : tr("on the image without its %1 windows").arg(windows.size());
   QPointer<FacadeDocument> doc(doc_);
-  return host()->jobRunner()->start<lat::BrickResult>(
+  return host()->jobRunner()->start<lattice::BrickResult>(
       what, doc_,
       [pixels, mask](const fl::JobContext& ctx) {
-        return lat::estimateBricks(FacadeDocument::toMat(pixels), mask, {}, ctx);
+        return lattice::estimateBricks(FacadeDocument::toMat(pixels), mask, {}, ctx);
       },
-      [this, doc, what, where](lat::BrickResult&& b) {
+      [this, doc, what, where](lattice::BrickResult&& b) {
         if (!doc) return;
         FacadeSemantics s = doc->semantics();
         const QString msg = tr("Find Bricks %1: h %2 px, brick width %3 px, %4 rows")
@@ -290,15 +288,15 @@ bool FacadeWorkspace::rectifyAuto() {
   if (!ready(what)) return false;
   const QImage pixels = doc_->imagePixels();
   QPointer<FacadeDocument> doc(doc_);
-  return host()->jobRunner()->start<fl::geom::Rectification>(
+  return host()->jobRunner()->start<fl::geometry::Rectification>(
       what, doc_,
       [pixels](const fl::JobContext& ctx) {
         const cv::Mat image = FacadeDocument::toMat(pixels);
-        fl::geom::Rectification r = fl::geom::estimateRectification(image, {}, ctx);
-        ctx.publishPreview(fl::geom::warpRectified(image, r), "rectified");
+        fl::geometry::Rectification r = fl::geometry::estimateRectification(image, {}, ctx);
+        ctx.publishPreview(fl::geometry::warpRectified(image, r), "rectified");
         return r;
       },
-      [this, doc, what](fl::geom::Rectification&& r) {
+      [this, doc, what](fl::geometry::Rectification&& r) {
         if (!doc) return;
         FacadeSemantics s = doc->semantics();
         const QString msg = tr("Rectify: %1, %2 segments (%3 / %4 on the vanishing points), rectified %5x%6")

@@ -93,7 +93,7 @@ nlohmann::json sidecarJson(const CleanData& c, const QString& imageFile,
   j["frames"] = nlohmann::json::array();
   for (const auto& f : m.frames) {
     nlohmann::json H = nlohmann::json::array();
-    for (double v : fl::geom::toArray(f.to_mosaic)) H.push_back(v);
+    for (double v : fl::geometry::toArray(f.to_mosaic)) H.push_back(v);
     j["frames"].push_back({{"file", f.name}, {"H", H}, {"inliers", f.inliers}, {"rms_px", f.rms_px}});
   }
   j["rms_px"] = {{"initial", m.rms_chained_px}, {"refined", m.rms_refined_px}};

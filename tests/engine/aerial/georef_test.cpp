@@ -163,7 +163,7 @@ TEST(Georef, LonLatFootprintsOverAGeographicMap) {
       for (const auto& q : pts) best = std::min(best, cv::norm(q - metres[i]));
       EXPECT_LT(best, 1e-3) << name << " vertex " << i;
     }
-    EXPECT_NEAR(std::abs(fl::geom::signedArea(fc.features[0].polygons[0])), 600.0, 0.1) << name;
+    EXPECT_NEAR(std::abs(fl::geometry::signedArea(fc.features[0].polygons[0])), 600.0, 0.1) << name;
     // Converted once: the result is metres and is left alone.
     EXPECT_FALSE(featuresToMapMetres(fc, m, name)) << name;
   }
@@ -171,7 +171,7 @@ TEST(Georef, LonLatFootprintsOverAGeographicMap) {
   fl::io::FeatureCollection fc = fl::io::readGeoJson(dir / "plain.geojson");
   const auto frame = featuresToLocalMetres(fc);
   ASSERT_TRUE(frame);
-  EXPECT_NEAR(std::abs(fl::geom::signedArea(fc.features[0].polygons[0])), 600.0, 0.6);
+  EXPECT_NEAR(std::abs(fl::geometry::signedArea(fc.features[0].polygons[0])), 600.0, 0.6);
   // A map without any CRS cannot place lon/lat footprints: a clear error.
   const double gt2[6] = {1000.0, 1.0, 0.0, 2000.0, 0.0, -1.0};
   writeGeoTiff(dir / "nocrs.tif", 20, 10, gt2, nullptr);

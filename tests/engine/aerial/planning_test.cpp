@@ -14,11 +14,11 @@
 namespace fl::aerial {
 namespace {
 
-geom::Polygon rect(double x0, double y0, double x1, double y1) {
+geometry::Polygon rect(double x0, double y0, double x1, double y1) {
   return {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}};
 }
 
-Building building(std::string id, geom::Polygon poly, double h = 10.0) {
+Building building(std::string id, geometry::Polygon poly, double h = 10.0) {
   return {std::move(id), std::move(poly), h};
 }
 
@@ -90,8 +90,8 @@ TEST(Goodness, PositionGoodnessAndHeading) {
 
 std::vector<Building> campus() {
   // A concave U-shaped target (perimeter ~ 340 m), an L-shaped neighbour and a box.
-  geom::Polygon u{{{0, 0}, {80, 0}, {80, 60}, {55, 60}, {55, 25}, {25, 25}, {25, 60}, {0, 60}}};
-  geom::Polygon l{{{100, -10}, {130, -10}, {130, 40}, {118, 40}, {118, 2}, {100, 2}}};
+  geometry::Polygon u{{{0, 0}, {80, 0}, {80, 60}, {55, 60}, {55, 25}, {25, 25}, {25, 60}, {0, 60}}};
+  geometry::Polygon l{{{100, -10}, {130, -10}, {130, 40}, {118, 40}, {118, 2}, {100, 2}}};
   return {building("U", u, 12.0), building("L", l, 8.0), building("box", rect(-40, 30, -25, 50), 6.0)};
 }
 
@@ -103,7 +103,7 @@ bool pathEntersBuilding(const Scene& scene, const std::vector<cv::Point2d>& path
     for (const auto& bd : scene.buildings()) {
       const auto& p = bd.footprint.points;
       for (std::size_t i = 0; i < p.size(); ++i)
-        if (geom::segmentsIntersect(a, b, p[i], p[(i + 1) % p.size()])) return true;
+        if (geometry::segmentsIntersect(a, b, p[i], p[(i + 1) % p.size()])) return true;
     }
   }
   return false;
@@ -118,7 +118,7 @@ TEST(Planner, CoversConcaveAndConvexFootprints) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("[plan] %s: perimeter %.0f m, %d samples, %zu guards, coverage %.3f, tour %.1f m "
                 "(2-opt %.1f m, smoothed %.1f m, %d fallbacks), %.3f s (guards %.3f, tour %.3f)\n",
-                plan.id.c_str(), geom::perimeter(scene.buildings()[b].footprint), plan.samples,
+                plan.id.c_str(), geometry::perimeter(scene.buildings()[b].footprint), plan.samples,
                 plan.guards.size(), plan.fraction_covered, plan.tour.length,
                 plan.tour_2opt.length, plan.tour.smoothed_length, plan.tour.smoothing_fallbacks,
                 s, plan.seconds_guards, plan.seconds_tour);

@@ -223,44 +223,44 @@ TEST(StagedDirectory, CommitMovesFilesAbandonLeavesNothing) {
 }
 
 TEST(Homography, MapComposeAndBounds) {
-  using fl::geom::Homography;
-  const Homography T = fl::geom::translation(10, -5);
-  const cv::Point2d p = fl::geom::mapPoint(T, {1, 2});
+  using fl::geometry::Homography;
+  const Homography T = fl::geometry::translation(10, -5);
+  const cv::Point2d p = fl::geometry::mapPoint(T, {1, 2});
   EXPECT_DOUBLE_EQ(p.x, 11);
   EXPECT_DOUBLE_EQ(p.y, -3);
   const Homography S(2, 0, 0, 0, 2, 0, 0, 0, 1);
-  const cv::Rect2d b = fl::geom::mappedBounds(T * S, {100, 50});
+  const cv::Rect2d b = fl::geometry::mappedBounds(T * S, {100, 50});
   EXPECT_DOUBLE_EQ(b.x, 10);
   EXPECT_DOUBLE_EQ(b.y, -5);
   EXPECT_DOUBLE_EQ(b.width, 200);
   EXPECT_DOUBLE_EQ(b.height, 100);
   const Homography P(1, 0.1, 3, 0.02, 1, 1, 1e-4, 2e-4, 1);
-  const Homography back = fl::geom::normalized(P.inv() * P);
-  EXPECT_LT(fl::geom::cornerDistance(back, Homography::eye(), {640, 480}), 1e-9);
-  EXPECT_GT(fl::geom::cornerDistance(P, Homography::eye(), {640, 480}), 1.0);
-  const auto a = fl::geom::toArray(P);
-  EXPECT_EQ(fl::geom::fromArray(a), P);
+  const Homography back = fl::geometry::normalized(P.inv() * P);
+  EXPECT_LT(fl::geometry::cornerDistance(back, Homography::eye(), {640, 480}), 1e-9);
+  EXPECT_GT(fl::geometry::cornerDistance(P, Homography::eye(), {640, 480}), 1.0);
+  const auto a = fl::geometry::toArray(P);
+  EXPECT_EQ(fl::geometry::fromArray(a), P);
 }
 
 TEST(Polygon, AreaContainsAndSimplicity) {
-  fl::geom::Polygon square{{{0, 0}, {10, 0}, {10, 10}, {0, 10}}};
-  EXPECT_DOUBLE_EQ(fl::geom::signedArea(square), 100.0);
-  EXPECT_DOUBLE_EQ(fl::geom::perimeter(square), 40.0);
-  EXPECT_TRUE(fl::geom::contains(square, {5, 5}));
-  EXPECT_FALSE(fl::geom::contains(square, {15, 5}));
-  EXPECT_TRUE(fl::geom::isSimple(square));
+  fl::geometry::Polygon square{{{0, 0}, {10, 0}, {10, 10}, {0, 10}}};
+  EXPECT_DOUBLE_EQ(fl::geometry::signedArea(square), 100.0);
+  EXPECT_DOUBLE_EQ(fl::geometry::perimeter(square), 40.0);
+  EXPECT_TRUE(fl::geometry::contains(square, {5, 5}));
+  EXPECT_FALSE(fl::geometry::contains(square, {15, 5}));
+  EXPECT_TRUE(fl::geometry::isSimple(square));
   // L-shape (concave) is simple; the notch is outside.
-  fl::geom::Polygon ell{{{0, 0}, {10, 0}, {10, 4}, {4, 4}, {4, 10}, {0, 10}}};
-  EXPECT_TRUE(fl::geom::isSimple(ell));
-  EXPECT_FALSE(fl::geom::contains(ell, {7, 7}));
-  EXPECT_TRUE(fl::geom::contains(ell, {2, 7}));
+  fl::geometry::Polygon ell{{{0, 0}, {10, 0}, {10, 4}, {4, 4}, {4, 10}, {0, 10}}};
+  EXPECT_TRUE(fl::geometry::isSimple(ell));
+  EXPECT_FALSE(fl::geometry::contains(ell, {7, 7}));
+  EXPECT_TRUE(fl::geometry::contains(ell, {2, 7}));
   // Bow-tie is self-intersecting.
-  fl::geom::Polygon bow{{{0, 0}, {10, 10}, {10, 0}, {0, 10}}};
-  EXPECT_FALSE(fl::geom::isSimple(bow));
+  fl::geometry::Polygon bow{{{0, 0}, {10, 10}, {10, 0}, {0, 10}}};
+  EXPECT_FALSE(fl::geometry::isSimple(bow));
   // Closing duplicate and repeated points are cleaned.
-  fl::geom::Polygon dup{{{0, 0}, {0, 0}, {10, 0}, {10, 10}, {0, 0}}};
-  EXPECT_EQ(fl::geom::cleaned(dup).points.size(), 3u);
-  EXPECT_FALSE(fl::geom::isSimple(fl::geom::Polygon{{{0, 0}, {1, 1}}}));
+  fl::geometry::Polygon dup{{{0, 0}, {0, 0}, {10, 0}, {10, 10}, {0, 0}}};
+  EXPECT_EQ(fl::geometry::cleaned(dup).points.size(), 3u);
+  EXPECT_FALSE(fl::geometry::isSimple(fl::geometry::Polygon{{{0, 0}, {1, 1}}}));
 }
 
 TEST(ImageMetrics, MaskedPsnrCountsOnlyTheMaskedPixels) {

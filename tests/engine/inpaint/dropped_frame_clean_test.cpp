@@ -39,7 +39,7 @@ std::vector<cv::Mat> framesOf(const synth::SyntheticSequence& s) {
 cv::Mat toTruth(const pipeline::CleanJobResult& r, const synth::SyntheticSequence& s, const cv::Mat& m,
                 int interp = cv::INTER_NEAREST) {
   const std::size_t ref = static_cast<std::size_t>(r.mosaic.reference);
-  const geom::Homography T =
+  const geometry::Homography T =
       s.frames[static_cast<std::size_t>(r.mosaic.kept[ref])].to_mosaic * r.mosaic.frames[ref].to_mosaic.inv();
   cv::Mat out;
   cv::warpPerspective(m, out, cv::Mat(T), s.mosaic_size, interp);
@@ -115,10 +115,10 @@ TEST(WorkingResolution, DecidesSmallComposesAtFullResolution) {
   ASSERT_EQ(r.source_frame.size(), r.mosaic.mosaic_size);
   const std::size_t ref = static_cast<std::size_t>(r.mosaic.reference);
   for (std::size_t i = 0; i < r.mosaic.frames.size(); ++i) {
-    const geom::Homography ours = r.mosaic.frames[ref].to_mosaic.inv() * r.mosaic.frames[i].to_mosaic;
-    const geom::Homography truth = s.frames[static_cast<std::size_t>(r.mosaic.kept[ref])].to_mosaic.inv() *
+    const geometry::Homography ours = r.mosaic.frames[ref].to_mosaic.inv() * r.mosaic.frames[i].to_mosaic;
+    const geometry::Homography truth = s.frames[static_cast<std::size_t>(r.mosaic.kept[ref])].to_mosaic.inv() *
                                    s.frames[static_cast<std::size_t>(r.mosaic.kept[i])].to_mosaic;
-    EXPECT_LT(geom::cornerDistance(ours, truth, s.frames[0].image.size()), 4.0) << "frame " << i;
+    EXPECT_LT(geometry::cornerDistance(ours, truth, s.frames[0].image.size()), 4.0) << "frame " << i;
   }
   // Sub-pixel offsets: compare in the truth's coordinates by bilinear resampling.
   const cv::Mat seen = toTruth(r, s, r.omega) & (s.coverage > 0) & (s.occlusion_count >= 1);

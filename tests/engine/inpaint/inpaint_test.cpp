@@ -441,7 +441,7 @@ TEST(CleanJob, ColourGateAndJunctionNegatives) {
   for (const auto& f : s.frames)
     w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, s.mosaic_size));
   const auto tf = inpaint::prepareTimeline(w, s.mosaic_size, {}, JobContext());
-  std::vector<geom::Homography> H;
+  std::vector<geometry::Homography> H;
   for (const auto& f : s.frames) H.push_back(f.to_mosaic);
   cv::Mat omega = toTruth(r, r.res.omega);
   const auto set = inpaint::automaticLabels(tf, framesOf(s), H, s.facade, omega, {}, JobContext());

@@ -47,7 +47,7 @@ TEST(GeoJson, ReadsPolygonsLinesPropertiesIdsAndCrs) {
   EXPECT_EQ(a.properties["use"], "house");
   ASSERT_EQ(a.polygons.size(), 1u);  // the hole is dropped
   EXPECT_EQ(a.polygons[0].points.size(), 4u);  // closing duplicate dropped
-  EXPECT_DOUBLE_EQ(fl::geom::signedArea(a.polygons[0]), 80.0);
+  EXPECT_DOUBLE_EQ(fl::geometry::signedArea(a.polygons[0]), 80.0);
 
   const auto& b = fc.features[1];
   EXPECT_EQ(b.id, "42");  // numeric feature id, as text

@@ -959,11 +959,11 @@ TEST(LatticeTokens, EdgeCoverageRanksWindowsOverQuadsSpanningSeveral) {
         if (quadIoU(t.quad, truth[k]) >= 0.5) bestKey[k] = std::max(bestKey[k], key(t));
     for (double b : bestKey) st.windows += b >= 0;
     for (const Token& t : toks) {
-      geom::Polygon p;
+      geometry::Polygon p;
       p.points.assign(t.quad.begin(), t.quad.end());
       std::vector<std::size_t> inside;
       for (std::size_t k = 0; k < truth.size(); ++k)
-        if (geom::contains(p, cv::Point2d(truth[k].x + 0.5 * truth[k].width, truth[k].y + 0.5 * truth[k].height)))
+        if (geometry::contains(p, cv::Point2d(truth[k].x + 0.5 * truth[k].width, truth[k].y + 0.5 * truth[k].height)))
           inside.push_back(k);
       if (inside.size() < 2) continue;
       ++st.spanning;

@@ -12,9 +12,9 @@
 namespace fl::lattice {
 namespace {
 
-geom::Rectification sample() {
-  geom::Rectification r;
-  r.H = geom::Homography(1.1, 0.05, -12.0, 0.02, 0.95, 4.0, 1e-4, -2e-4, 1.0);
+geometry::Rectification sample() {
+  geometry::Rectification r;
+  r.H = geometry::Homography(1.1, 0.05, -12.0, 0.02, 0.95, 4.0, 1e-4, -2e-4, 1.0);
   r.size = {640, 480};
   r.method = "manual";
   r.metric = true;
@@ -24,8 +24,8 @@ geom::Rectification sample() {
 }
 
 TEST(RectificationJson, RoundTripsWhatChapter6Uses) {
-  const geom::Rectification r = sample();
-  const geom::Rectification back = rectificationFromJson(rectificationJson(r), "lattice.json.rectification");
+  const geometry::Rectification r = sample();
+  const geometry::Rectification back = rectificationFromJson(rectificationJson(r), "lattice.json.rectification");
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(back.H(i, k), r.H(i, k));
   EXPECT_EQ(back.size, r.size);
@@ -34,7 +34,7 @@ TEST(RectificationJson, RoundTripsWhatChapter6Uses) {
   EXPECT_DOUBLE_EQ(back.focal_px, 812.5);
   EXPECT_EQ(back.segments, 37);
   // The same points map to the same place.
-  const cv::Point2d p = geom::mapPoint(back.H, {100, 200}), q = geom::mapPoint(r.H, {100, 200});
+  const cv::Point2d p = geometry::mapPoint(back.H, {100, 200}), q = geometry::mapPoint(r.H, {100, 200});
   EXPECT_NEAR(p.x, q.x, 1e-12);
   EXPECT_NEAR(p.y, q.y, 1e-12);
 }

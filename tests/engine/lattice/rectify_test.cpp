@@ -55,14 +55,14 @@ const synth::FacadeScene& perspectiveScene(double deg, std::uint64_t seed) {
 struct RectError {
   double maxDeg = 0, meanDeg = 0, aspect = 0;
 };
-RectError rectError(const synth::FacadeScene& s, const geom::Homography& H) {
+RectError rectError(const synth::FacadeScene& s, const geometry::Homography& H) {
   RectError e;
   for (const auto& w : s.windows) {
-    const double d = geom::maxAxisDeviationDeg(H, w.corners);
+    const double d = geometry::maxAxisDeviationDeg(H, w.corners);
     e.maxDeg = std::max(e.maxDeg, d);
     e.meanDeg += d / s.windows.size();
     std::array<cv::Point2d, 4> m;
-    for (int k = 0; k < 4; ++k) m[k] = geom::mapPoint(H, w.corners[k]);
+    for (int k = 0; k < 4; ++k) m[k] = geometry::mapPoint(H, w.corners[k]);
     const double width = 0.5 * (cv::norm(m[3] - m[0]) + cv::norm(m[2] - m[1]));
     const double height = 0.5 * (cv::norm(m[1] - m[0]) + cv::norm(m[2] - m[3]));
     const double truth = w.rectified.width / w.rectified.height;
@@ -74,8 +74,8 @@ RectError rectError(const synth::FacadeScene& s, const geom::Homography& H) {
 TEST(Rectify, AutomaticRectificationAlignsWindowEdgesWithTheAxes) {
   for (const auto& [deg, seed] : std::vector<std::pair<double, std::uint64_t>>{{-25, 3}, {25, 4}, {35, 5}}) {
     const synth::FacadeScene& s = perspectiveScene(deg, seed);
-    const RectError before = rectError(s, geom::Homography::eye());
-    const geom::Rectification r = geom::estimateRectification(s.image);
+    const RectError before = rectError(s, geometry::Homography::eye());
+    const geometry::Rectification r = geometry::estimateRectification(s.image);
     const RectError after = rectError(s, r.H);
     const RectError truth = rectError(s, s.rectify);
     std::printf("[rectify %+3.0f deg] segments %d (h %d, v %d) %s f %.0f px: window edges off-axis max %.2f "
@@ -103,7 +103,7 @@ TEST(Rectify, VanishingPointsAlreadyAtInfinityStayThere) {
   int atInfinity = 0;
   for (const auto& [deg, seed] : std::vector<std::pair<double, std::uint64_t>>{{0, 6}, {-25, 3}, {25, 4}, {35, 5}}) {
     const synth::FacadeScene& s = perspectiveScene(deg, seed);
-    const geom::Rectification r = geom::estimateRectification(s.image);
+    const geometry::Rectification r = geometry::estimateRectification(s.image);
     const RectError after = rectError(s, r.H);
     auto w = [](const cv::Vec3d& v) { return std::abs(v[2]) / std::hypot(v[0], v[1]); };
     std::printf("[rectify infinity %+3.0f deg] vertical vp |w|/|xy| %.3g (F %.1f, %d segs), horizontal %.3g "
@@ -134,17 +134,17 @@ TEST(Rectify, ManualFourPointsAndBadInput) {
   const std::array<cv::Point2d, 4> c = {w[0].corners[0], w[static_cast<std::size_t>(last - s.cols + 1)].corners[1],
                                         w[static_cast<std::size_t>(last)].corners[2],
                                         w[static_cast<std::size_t>(s.cols - 1)].corners[3]};
-  const geom::Rectification r = geom::rectificationFromCorners(s.image.size(), c);
+  const geometry::Rectification r = geometry::rectificationFromCorners(s.image.size(), c);
   const RectError e = rectError(s, r.H);
   std::printf("[rectify manual 25 deg] window edges off-axis max %.2f mean %.2f deg\n", e.maxDeg, e.meanDeg);
   EXPECT_LT(e.maxDeg, 1.0);
   EXPECT_EQ(r.method, "manual");
   // Degenerate corners and blank walls are InputErrors with a message, not crashes.
-  EXPECT_THROW(geom::rectificationFromCorners(s.image.size(), {c[0], c[0], c[2], c[3]}), InputError);
-  EXPECT_THROW(geom::rectificationFromCorners(s.image.size(), {c[0], c[2], c[1], c[3]}), InputError);
+  EXPECT_THROW(geometry::rectificationFromCorners(s.image.size(), {c[0], c[0], c[2], c[3]}), InputError);
+  EXPECT_THROW(geometry::rectificationFromCorners(s.image.size(), {c[0], c[2], c[1], c[3]}), InputError);
   const cv::Mat blank(300, 400, CV_8UC3, cv::Scalar(120, 130, 140));
   try {
-    geom::estimateRectification(blank);
+    geometry::estimateRectification(blank);
     FAIL() << "expected InputError";
   } catch (const InputError& e2) {
     EXPECT_NE(std::string(e2.what()).find("line segments"), std::string::npos) << e2.what();
@@ -152,7 +152,7 @@ TEST(Rectify, ManualFourPointsAndBadInput) {
   // One family of lines only (horizontal stripes): no second vanishing point.
   cv::Mat stripes(300, 400, CV_8UC3, cv::Scalar(200, 200, 200));
   for (int y = 20; y < 300; y += 25) cv::rectangle(stripes, cv::Rect(10, y, 380, 8), cv::Scalar(40, 40, 40), -1);
-  EXPECT_THROW(geom::estimateRectification(stripes), InputError);
+  EXPECT_THROW(geometry::estimateRectification(stripes), InputError);
 }
 
 TEST(Rectify, LatticeOnPerspectiveAndRectifiedImages) {
@@ -166,7 +166,7 @@ TEST(Rectify, LatticeOnPerspectiveAndRectifiedImages) {
     // The quad model on the perspective image, τ_θ = 0.3 (§5.3.1).
     const LatticeResult persp = discoverLattice(s.image, o);
     // Rectified automatically, τ_θ = 0.1; windows mapped back to the image.
-    const geom::Rectification rect = geom::estimateRectification(s.image);
+    const geometry::Rectification rect = geometry::estimateRectification(s.image);
     const LatticeResult rectified = discoverLatticeRectified(s.image, rect, o);
     const double fP = windowF1(s, persp), fR = windowF1(s, rectified);
     std::printf("[lattice %+3.0f deg] perspective F1 %.2f (%zu windows), rectified F1 %.2f (%zu windows)\n", deg,

@@ -25,13 +25,13 @@ using namespace fl::model;
 
 namespace {
 
-fl::geom::Polygon rect(double w, double d) { return {{{0, 0}, {w, 0}, {w, d}, {0, d}}}; }
+fl::geometry::Polygon rect(double w, double d) { return {{{0, 0}, {w, 0}, {w, d}, {0, d}}}; }
 // An L-shaped (concave) footprint, given clockwise to exercise the reversal.
-fl::geom::Polygon ell() {
+fl::geometry::Polygon ell() {
   return {{{0, 0}, {0, 10}, {4, 10}, {4, 4}, {12, 4}, {12, 0}}};
 }
 // A U-shape with a collinear point on the bottom edge (7 edges, 2 reflex corners).
-fl::geom::Polygon you() {
+fl::geometry::Polygon you() {
   return {{{0, 0}, {5, 0}, {10, 0}, {10, 10}, {7, 10}, {7, 3}, {3, 3}, {3, 10}, {0, 10}}};
 }
 
@@ -54,8 +54,8 @@ void expectClosedOutward(const BuildingModel& m, double area) {
     EXPECT_NEAR(nrm.x, f.normal.x, 1e-9);
     EXPECT_NEAR(nrm.y, f.normal.y, 1e-9);
     const cv::Point2d mid = (f.a + f.b) * 0.5, out(f.normal.x * 1e-3, f.normal.y * 1e-3);
-    EXPECT_FALSE(fl::geom::contains(m.footprint, mid + out)) << "facade " << t.group;
-    EXPECT_TRUE(fl::geom::contains(m.footprint, mid - out)) << "facade " << t.group;
+    EXPECT_FALSE(fl::geometry::contains(m.footprint, mid + out)) << "facade " << t.group;
+    EXPECT_TRUE(fl::geometry::contains(m.footprint, mid - out)) << "facade " << t.group;
   }
 }
 
@@ -116,11 +116,11 @@ TEST(Triangulate, ConcaveAndCollinear) {
       EXPECT_GE(ta, -1e-12);
       // Every triangle's centroid lies inside the polygon (no triangle covers the notch).
       if (ta > 1e-9) {
-        EXPECT_TRUE(fl::geom::contains(poly, (a + b + c) * (1.0 / 3)));
+        EXPECT_TRUE(fl::geometry::contains(poly, (a + b + c) * (1.0 / 3)));
       }
       area += ta;
     }
-    EXPECT_NEAR(area, fl::geom::signedArea(poly), 1e-9);
+    EXPECT_NEAR(area, fl::geometry::signedArea(poly), 1e-9);
   }
 }
 
@@ -137,7 +137,7 @@ TEST(Extrude, ConvexRectangle) {
 TEST(Extrude, ConcaveClockwiseL) {
   const BuildingModel m = extrudeFootprint(ell(), 7.5, "test");
   EXPECT_EQ(m.facades.size(), 6u);
-  EXPECT_GT(fl::geom::signedArea(m.footprint), 0.0);  // reoriented counter-clockwise
+  EXPECT_GT(fl::geometry::signedArea(m.footprint), 0.0);  // reoriented counter-clockwise
   expectClosedOutward(m, 10 * 4 + 8 * 4);
 }
 

@@ -31,9 +31,9 @@ double worstError(const mosaic::SequenceRegistration& reg, const synth::Syntheti
   double worst = 0.0;
   for (std::size_t i = 0; i < reg.kept.size(); ++i) {
     const int t = reg.kept[i];
-    const geom::Homography truth = s.frames[static_cast<std::size_t>(refInput)].to_mosaic.inv() *
+    const geometry::Homography truth = s.frames[static_cast<std::size_t>(refInput)].to_mosaic.inv() *
                                    s.frames[static_cast<std::size_t>(t)].to_mosaic;
-    worst = std::max(worst, geom::cornerDistance(reg.to_reference[i], truth, s.frames[0].image.size()));
+    worst = std::max(worst, geometry::cornerDistance(reg.to_reference[i], truth, s.frames[0].image.size()));
   }
   return worst;
 }

@@ -38,34 +38,34 @@ void expectRegistered(const pipeline::MosaicJobResult& r, const synth::Synthetic
   const int ref = r.reference, refInput = r.kept[static_cast<std::size_t>(ref)];
   for (std::size_t i = 0; i < r.frames.size(); ++i) {
     const int t = r.kept[i];
-    const geom::Homography ours = r.frames[static_cast<std::size_t>(ref)].to_mosaic.inv() * r.frames[i].to_mosaic;
-    const geom::Homography truth = s.frames[static_cast<std::size_t>(refInput)].to_mosaic.inv() *
+    const geometry::Homography ours = r.frames[static_cast<std::size_t>(ref)].to_mosaic.inv() * r.frames[i].to_mosaic;
+    const geometry::Homography truth = s.frames[static_cast<std::size_t>(refInput)].to_mosaic.inv() *
                                    s.frames[static_cast<std::size_t>(t)].to_mosaic;
-    EXPECT_LT(geom::cornerDistance(ours, truth, s.frames[0].image.size()), tol) << "frame " << t;
+    EXPECT_LT(geometry::cornerDistance(ours, truth, s.frames[0].image.size()), tol) << "frame " << t;
   }
 }
 
 TEST(Plausibility, CameraMotionsPassBrokenOnesAreNamed) {
   const mosaic::PlausibilityOptions o;
   const cv::Size size(300, 200);
-  EXPECT_EQ(mosaic::implausiblePair(geom::Homography::eye(), size, o), "");
-  EXPECT_EQ(mosaic::implausiblePair(geom::translation(-60, 4), size, o), "");
-  EXPECT_EQ(mosaic::implausibleChain(geom::translation(-600, 10), size, o), "");
+  EXPECT_EQ(mosaic::implausiblePair(geometry::Homography::eye(), size, o), "");
+  EXPECT_EQ(mosaic::implausiblePair(geometry::translation(-60, 4), size, o), "");
+  EXPECT_EQ(mosaic::implausibleChain(geometry::translation(-600, 10), size, o), "");
   // 180 degrees about the centre: area, convexity and scale are those of a translation.
-  const geom::Homography rot180 = geom::translation(300, 200) * geom::Homography(-1, 0, 0, 0, -1, 0, 0, 0, 1);
+  const geometry::Homography rot180 = geometry::translation(300, 200) * geometry::Homography(-1, 0, 0, 0, -1, 0, 0, 0, 1);
   EXPECT_NE(mosaic::implausiblePair(rot180, size, o).find("rotated by 180"), std::string::npos)
       << mosaic::implausiblePair(rot180, size, o);
-  const geom::Homography mirror = geom::translation(300, 0) * geom::Homography(-1, 0, 0, 0, 1, 0, 0, 0, 1);
+  const geometry::Homography mirror = geometry::translation(300, 0) * geometry::Homography(-1, 0, 0, 0, 1, 0, 0, 0, 1);
   EXPECT_NE(mosaic::implausiblePair(mirror, size, o).find("mirrors"), std::string::npos);
-  const geom::Homography big(5, 0, 0, 0, 5, 0, 0, 0, 1);
+  const geometry::Homography big(5, 0, 0, 0, 5, 0, 0, 0, 1);
   EXPECT_NE(mosaic::implausiblePair(big, size, o).find("area"), std::string::npos);
   // w runs from 1 to 1 + 0.01 * 300 = 4 across the frame: a grazing view.
-  const geom::Homography grazing(1, 0, 0, 0, 1, 0, 0.01, 0, 1);
+  const geometry::Homography grazing(1, 0, 0, 0, 1, 0, 0.01, 0, 1);
   EXPECT_NE(mosaic::implausibleChain(grazing, size, o).find("projective"), std::string::npos)
       << mosaic::implausibleChain(grazing, size, o);
-  const geom::Homography behind(1, 0, 0, 0, 1, 0, -0.01, 0, 1);  // w < 0 on the right
+  const geometry::Homography behind(1, 0, 0, 0, 1, 0, -0.01, 0, 1);  // w < 0 on the right
   EXPECT_NE(mosaic::implausibleChain(behind, size, o).find("behind the camera"), std::string::npos);
-  EXPECT_NE(mosaic::implausiblePair(geom::translation(400, 0), size, o).find("frame diagonals"),
+  EXPECT_NE(mosaic::implausiblePair(geometry::translation(400, 0), size, o).find("frame diagonals"),
             std::string::npos);
   mosaic::PlausibilityOptions bad;
   bad.max_pair_area_ratio = 0.5;

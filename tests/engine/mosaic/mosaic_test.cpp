@@ -162,22 +162,22 @@ const Truth& buildingA() {
 }
 
 // Frame -> reference-frame homography from a frame -> mosaic one and its mosaic offset.
-geom::Homography toReference(const geom::Homography& to_mosaic, cv::Point2d offset) {
-  return geom::translation(-offset.x, -offset.y) * to_mosaic;
+geometry::Homography toReference(const geometry::Homography& to_mosaic, cv::Point2d offset) {
+  return geometry::translation(-offset.x, -offset.y) * to_mosaic;
 }
 
 // Registration error of frame t where it matters for the mosaic: at a grid of frame pixels
 // that see the facade (truth occluder mask 0), distance between our and the true position.
-double visibleError(const geom::Homography& ours, const synth::SequenceFrame& truth,
+double visibleError(const geometry::Homography& ours, const synth::SequenceFrame& truth,
                     cv::Point2d ourOffset, cv::Point2d truthOffset) {
-  const geom::Homography a = geom::translation(-ourOffset.x, -ourOffset.y) * ours;
-  const geom::Homography b = geom::translation(-truthOffset.x, -truthOffset.y) * truth.to_mosaic;
+  const geometry::Homography a = geometry::translation(-ourOffset.x, -ourOffset.y) * ours;
+  const geometry::Homography b = geometry::translation(-truthOffset.x, -truthOffset.y) * truth.to_mosaic;
   double worst = 0.0;
   for (int y = 4; y < truth.image.rows - 4; y += 8)
     for (int x = 4; x < truth.image.cols - 4; x += 8) {
       if (truth.occluder_mask.at<unsigned char>(y, x)) continue;
-      const cv::Point2d pa = geom::mapPoint(a, {double(x), double(y)});
-      const cv::Point2d pb = geom::mapPoint(b, {double(x), double(y)});
+      const cv::Point2d pa = geometry::mapPoint(a, {double(x), double(y)});
+      const cv::Point2d pb = geometry::mapPoint(b, {double(x), double(y)});
       worst = std::max(worst, std::hypot(pa.x - pb.x, pa.y - pb.y));
     }
   return worst;
@@ -192,14 +192,14 @@ void checkHomographiesAgreeWithTruthUpToTheOffset() {
   double worst = 0.0, sum = 0.0, worstVisible = 0.0, sumRefined = 0.0;
   for (std::size_t i = 0; i < t.seq.frames.size(); ++i) {
     const double d =
-        geom::cornerDistance(toReference(t.result.frames[i].to_mosaic, t.result.offset),
+        geometry::cornerDistance(toReference(t.result.frames[i].to_mosaic, t.result.offset),
                              toReference(t.seq.frames[i].to_mosaic, t.seq.offset), fs);
     const double v =
         visibleError(t.result.frames[i].to_mosaic, t.seq.frames[i], t.result.offset, t.seq.offset);
     worst = std::max(worst, d);
     worstVisible = std::max(worstVisible, v);
     sum += d;
-    sumRefined += geom::cornerDistance(toReference(t.result.frames[i].to_mosaic_refined, t.result.offset),
+    sumRefined += geometry::cornerDistance(toReference(t.result.frames[i].to_mosaic_refined, t.result.offset),
                                        toReference(t.seq.frames[i].to_mosaic, t.seq.offset), fs);
     // Measured after BA: worst frame 1.04 px (frame 0, the far end; 1.60 px before BA).
     EXPECT_LT(d, 1.25) << "frame " << i;
@@ -229,7 +229,7 @@ void checkHomographiesAgreeWithTruthUpToTheOffset() {
   EXPECT_LT(r.rms_bundle_adjusted_px, 0.5);
   // The reference maps by the pure offset translation.
   const auto& Href = t.result.frames[t.result.reference].to_mosaic;
-  EXPECT_LT(geom::cornerDistance(Href, geom::translation(t.result.offset.x, t.result.offset.y), fs),
+  EXPECT_LT(geometry::cornerDistance(Href, geometry::translation(t.result.offset.x, t.result.offset.y), fs),
             1e-9);
   // The mosaic covers every footprint: the sizes agree with the truth's to a few pixels.
   EXPECT_NEAR(t.result.mosaic_size.width, t.seq.mosaic_size.width, 6);
@@ -407,7 +407,7 @@ TEST(MosaicJob, MagsacAndAkazeAlsoRegister) {
     o.estimator = std::string(variant).substr(std::string(variant).find('/') + 1);
     const auto r = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
     for (std::size_t i = 0; i < s.frames.size(); ++i)
-      EXPECT_LT(geom::cornerDistance(toReference(r.frames[i].to_mosaic, r.offset),
+      EXPECT_LT(geometry::cornerDistance(toReference(r.frames[i].to_mosaic, r.offset),
                                      toReference(s.frames[i].to_mosaic, s.offset),
                                      s.frames[0].image.size()),
                 3.0)
@@ -507,14 +507,14 @@ TEST(MosaicJob, ExplicitReferenceFrame) {
   const auto r = pipeline::runMosaicJob(framesOf(s), namesOf(s), o, JobContext());
   EXPECT_EQ(r.reference, 1);
   // Relative geometry is the same whatever the reference: frame 2 relative to frame 1.
-  const geom::Homography ours = r.frames[1].to_mosaic.inv() * r.frames[2].to_mosaic;
-  const geom::Homography truth = s.frames[1].to_mosaic.inv() * s.frames[2].to_mosaic;
-  EXPECT_LT(geom::cornerDistance(ours, truth, s.frames[0].image.size()), 2.0);
+  const geometry::Homography ours = r.frames[1].to_mosaic.inv() * r.frames[2].to_mosaic;
+  const geometry::Homography truth = s.frames[1].to_mosaic.inv() * s.frames[2].to_mosaic;
+  EXPECT_LT(geometry::cornerDistance(ours, truth, s.frames[0].image.size()), 2.0);
 }
 
 TEST(Warp, MaskExcludesTheBorderAndImageIsZeroOutside) {
   cv::Mat frame(40, 60, CV_8UC3, cv::Scalar(200, 100, 50));
-  const auto wf = mosaic::warpFrame(frame, geom::translation(10.5, 5.25), {100, 60});
+  const auto wf = mosaic::warpFrame(frame, geometry::translation(10.5, 5.25), {100, 60});
   const cv::Mat full = wf.fullMask({100, 60});
   // The frame covers x in [10.5, 69.5], y in [5.25, 44.25]; interior pixels are valid, the
   // bilinear blend at the border is not.
@@ -540,10 +540,10 @@ TEST(Warp, MaskExcludesTheBorderAndImageIsZeroOutside) {
 
 namespace {
 
-double meanCornerError(const std::vector<geom::Homography>& to_ref, const synth::SyntheticSequence& s) {
+double meanCornerError(const std::vector<geometry::Homography>& to_ref, const synth::SyntheticSequence& s) {
   double sum = 0.0;
   for (std::size_t t = 0; t < s.frames.size(); ++t)
-    sum += geom::cornerDistance(to_ref[t], toReference(s.frames[t].to_mosaic, s.offset),
+    sum += geometry::cornerDistance(to_ref[t], toReference(s.frames[t].to_mosaic, s.offset),
                                 s.frames[0].image.size());
   return sum / static_cast<double>(s.frames.size());
 }
@@ -623,7 +623,7 @@ TEST(Lens, UndistortionRestoresTheRegistration) {
   const auto cornerError = [&](const pipeline::MosaicJobResult& r) {
     double sum = 0.0;
     for (std::size_t t = 0; t < s.frames.size(); ++t)
-      sum += geom::cornerDistance(toReference(r.frames[t].to_mosaic, r.offset),
+      sum += geometry::cornerDistance(toReference(r.frames[t].to_mosaic, r.offset),
                                   toReference(s.frames[t].to_mosaic, s.offset),
                                   s.frames[0].image.size());
     return sum / static_cast<double>(s.frames.size());
@@ -656,7 +656,7 @@ struct AxisDeviation {
   int segments = 0;
 };
 AxisDeviation axisDeviation(const cv::Mat& median, const cv::Mat& coverage) {
-  const auto segs = geom::detectSegments(median, geom::RectifyOptions{});
+  const auto segs = geometry::detectSegments(median, geometry::RectifyOptions{});
   // Not the edges of the frames' footprints (the black padding): only segments well inside.
   cv::Mat inside;
   cv::erode(coverage > 0, inside, cv::getStructuringElement(cv::MORPH_RECT, {15, 15}), {-1, -1}, 1,
@@ -703,9 +703,9 @@ TEST(MosaicJob, RectifyAlignsTheFacadeWithTheAxes) {
   ASSERT_TRUE(rect.rectified);
   EXPECT_FALSE(plain.rectified);
   // The documented relation: to_mosaic(reference) = translation(offset) * rectification.
-  const geom::Homography expect = geom::normalized(
-      geom::translation(rect.offset.x, rect.offset.y) * rect.rectification);
-  const geom::Homography got = geom::normalized(rect.frames[rect.reference].to_mosaic);
+  const geometry::Homography expect = geometry::normalized(
+      geometry::translation(rect.offset.x, rect.offset.y) * rect.rectification);
+  const geometry::Homography got = geometry::normalized(rect.frames[rect.reference].to_mosaic);
   for (int k = 0; k < 9; ++k) EXPECT_NEAR(got.val[k], expect.val[k], 1e-6) << k;
   const AxisDeviation a = axisDeviation(plain.median, plain.coverage),
                       b = axisDeviation(rect.median, rect.coverage);

@@ -20,7 +20,7 @@ using namespace fl;
 struct Walk {
   synth::SyntheticSequence s;
   std::vector<cv::Mat> frames;
-  std::vector<geom::Homography> truth, perturbed;
+  std::vector<geometry::Homography> truth, perturbed;
   std::vector<cv::Vec3d> gains;
   std::vector<mosaic::WarpedFrame> warped;
 };
@@ -41,16 +41,16 @@ Walk perturbedWalk(double amount = 1.0, int width = 360, int height = 240) {
     u.frames.push_back(f.image);
     u.truth.push_back(f.to_mosaic);
     u.gains.push_back(f.gain);
-    geom::Homography P = geom::Homography::eye();
+    geometry::Homography P = geometry::Homography::eye();
     if (static_cast<int>(t) != u.s.reference) {
       const double a = 0.004 * ((t % 2) ? 1.0 : -1.0);  // ~0.5 px at the corners
       const double cx = size.width / 2.0, cy = size.height / 2.0;
-      const geom::Homography R(std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1);
-      P = geom::translation(amount * (1.5 + 0.3 * double(t)), amount * (-1.2 + 0.2 * double(t))) *
-          geom::translation(cx, cy) * R *
-          geom::translation(-cx, -cy);
+      const geometry::Homography R(std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1);
+      P = geometry::translation(amount * (1.5 + 0.3 * double(t)), amount * (-1.2 + 0.2 * double(t))) *
+          geometry::translation(cx, cy) * R *
+          geometry::translation(-cx, -cy);
     }
-    u.perturbed.push_back(geom::normalized(f.to_mosaic * P));
+    u.perturbed.push_back(geometry::normalized(f.to_mosaic * P));
     u.warped.push_back(mosaic::warpFrame(f.image, u.perturbed.back(), u.s.mosaic_size));
     mosaic::compensateExposure(u.warped.back(), f.gain);
   }
@@ -59,13 +59,13 @@ Walk perturbedWalk(double amount = 1.0, int width = 360, int height = 240) {
 
 // Largest corner error of each frame relative to the reference frame (the consensus may move
 // all frames together; only their agreement matters for the median).
-double worstRelativeError(const std::vector<geom::Homography>& H, const Walk& u) {
+double worstRelativeError(const std::vector<geometry::Homography>& H, const Walk& u) {
   const int ref = u.s.reference;
   double worst = 0.0;
   for (std::size_t t = 0; t < H.size(); ++t) {
-    const geom::Homography ours = H[static_cast<std::size_t>(ref)].inv() * H[t];
-    const geom::Homography truth = u.truth[static_cast<std::size_t>(ref)].inv() * u.truth[t];
-    worst = std::max(worst, geom::cornerDistance(ours, truth, u.frames[0].size()));
+    const geometry::Homography ours = H[static_cast<std::size_t>(ref)].inv() * H[t];
+    const geometry::Homography truth = u.truth[static_cast<std::size_t>(ref)].inv() * u.truth[t];
+    worst = std::max(worst, geometry::cornerDistance(ours, truth, u.frames[0].size()));
   }
   return worst;
 }

@@ -35,8 +35,8 @@ synth::FacadeScene scene(double perspective, int occluders, std::uint64_t seed) 
   return synth::generateFacadeScene(so);
 }
 
-geom::Rectification trueRectification(const synth::FacadeScene& s) {
-  geom::Rectification r;
+geometry::Rectification trueRectification(const synth::FacadeScene& s) {
+  geometry::Rectification r;
   r.H = s.rectify;
   r.size = s.rectified_size;
   r.method = "manual";

@@ -22,7 +22,7 @@ const AerialScene& scene() {
   return s;
 }
 
-bool isConcave(const geom::Polygon& p) {
+bool isConcave(const geometry::Polygon& p) {
   const std::size_t n = p.points.size();
   int pos = 0, neg = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -63,8 +63,8 @@ TEST(SynthAerial, FootprintsSimpleSomeConcaveOffRoads) {
   ASSERT_GE(s.buildings.size(), 6u);
   int concave = 0;
   for (const auto& b : s.buildings) {
-    EXPECT_TRUE(geom::isSimple(b.footprint)) << b.id;
-    EXPECT_GT(geom::signedArea(b.footprint), 100.0) << b.id;  // CCW (y north), > 100 m^2
+    EXPECT_TRUE(geometry::isSimple(b.footprint)) << b.id;
+    EXPECT_GT(geometry::signedArea(b.footprint), 100.0) << b.id;  // CCW (y north), > 100 m^2
     EXPECT_GT(b.height, 3.0);
     concave += isConcave(b.footprint);
     EXPECT_EQ(isConcave(b.footprint), b.shape != "rect") << b.id;

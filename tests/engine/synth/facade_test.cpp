@@ -87,7 +87,7 @@ void checkScene(const FacadeScene& s, int rows, int cols) {
     EXPECT_EQ(w.index, w.row * cols + w.col);
     for (const auto& p : w.corners) EXPECT_TRUE(img.contains(p)) << w.index;
     // Rectified corners: TL, BL, BR, TR of an axis-aligned rectangle.
-    const auto r = geom::mapPoints(s.rectify, {w.corners.begin(), w.corners.end()});
+    const auto r = geometry::mapPoints(s.rectify, {w.corners.begin(), w.corners.end()});
     EXPECT_NEAR(r[0].x, r[1].x, 0.05);  // left edge vertical
     EXPECT_NEAR(r[2].x, r[3].x, 0.05);  // right edge vertical
     EXPECT_NEAR(r[0].y, r[3].y, 0.05);  // top edge horizontal

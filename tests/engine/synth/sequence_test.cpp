@@ -50,7 +50,7 @@ TEST(SynthSequence, ShapesAndReferenceFrame) {
   EXPECT_NEAR(H(2, 0), 0.0, 1e-12);
   // Every frame's footprint lies inside the mosaic.
   for (const auto& f : s.frames) {
-    const cv::Rect2d b = geom::mappedBounds(f.to_mosaic, f.image.size());
+    const cv::Rect2d b = geometry::mappedBounds(f.to_mosaic, f.image.size());
     EXPECT_GE(b.x, -1e-6);
     EXPECT_GE(b.y, -1e-6);
     EXPECT_LE(b.x + b.width, s.mosaic_size.width + 1e-6);
@@ -73,7 +73,7 @@ TEST(SynthSequence, Deterministic) {
   for (std::size_t i = 0; i < a.frames.size(); ++i) {
     EXPECT_TRUE(identical(a.frames[i].image, b.frames[i].image)) << i;
     EXPECT_TRUE(identical(a.frames[i].occluder_mask, b.frames[i].occluder_mask)) << i;
-    EXPECT_EQ(geom::toArray(a.frames[i].to_mosaic), geom::toArray(b.frames[i].to_mosaic));
+    EXPECT_EQ(geometry::toArray(a.frames[i].to_mosaic), geometry::toArray(b.frames[i].to_mosaic));
   }
   EXPECT_TRUE(identical(a.facade, b.facade));
   EXPECT_EQ(sequenceTruthJson(a).dump(), sequenceTruthJson(b).dump());
@@ -123,7 +123,7 @@ TEST(SynthSequence, OcclusionCountMatchesFrameMasks) {
   const auto& s = defaultSequence();
   // Independent per-pixel recount at random mosaic pixels.
   Rng rng(3);
-  std::vector<geom::Homography> inv;
+  std::vector<geometry::Homography> inv;
   for (const auto& f : s.frames) inv.push_back(f.to_mosaic.inv());
   int mismatches = 0;
   const int samples = 3000;
@@ -132,7 +132,7 @@ TEST(SynthSequence, OcclusionCountMatchesFrameMasks) {
     const int y = rng.uniformInt(0, s.mosaic_size.height - 1);
     int cover = 0, seen = 0;
     for (std::size_t t = 0; t < s.frames.size(); ++t) {
-      const cv::Point2d q = geom::mapPoint(inv[t], {double(x), double(y)});
+      const cv::Point2d q = geometry::mapPoint(inv[t], {double(x), double(y)});
       const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
       if (u < 0 || v < 0 || u >= 360 || v >= 240) continue;
       ++cover;

@@ -325,11 +325,40 @@ bool percentileRange(GDALRasterBandH band, double lowQ, double highQ, double& lo
 // Bands that are not 8-bit (11-bit pan or multispectral in uint16, float) are stretched per
 // band from its 2–98 % percentiles to 0..255 (a few hot or black pixels no longer squash the
 // rest); a constant band falls back to its min..max.
+// What GDAL allocates on our behalf while it reads is sized by the file's own layout, not by
+// our output: one strip or tile goes into its block cache whole, and a decimating read
+// (RasterIOResampled) works through source chunks of at least one block, in a working type of
+// up to 8 bytes a sample. A header may claim any layout (the GeoTIFF fuzz target found a
+// 704662861 x 1 px strip, a 2.1 GB allocation, in a 2 kB file), so the block is checked against
+// this budget before GDAL reads a pixel. Real GeoTIFFs use tiles of 256-1024 px or strips of
+// a few rows: 8 Mpx blocks are far above them.
+constexpr std::int64_t kMaxGdalBlockBytes = std::int64_t{64} << 20;
+
+void checkBlockLayout(GDALDatasetH ds, const std::string& where) {
+  GDALRasterBandH band = GDALGetRasterBand(ds, 1);
+  int bx = 0, by = 0;
+  GDALGetBlockSize(band, &bx, &by);
+  const std::int64_t bands = GDALGetRasterCount(ds);
+  const std::int64_t elem = std::max(1, GDALGetDataTypeSizeBytes(GDALGetRasterDataType(band)));
+  const char* il = GDALGetMetadataItem(ds, "INTERLEAVE", "IMAGE_STRUCTURE");
+  const bool pixelInterleaved = il != nullptr && std::strcmp(il, "PIXEL") == 0;
+  const std::int64_t perPixel = std::max<std::int64_t>(8, elem * (pixelInterleaved ? bands : 1));
+  const std::int64_t block = std::int64_t{std::max(bx, 1)} * std::max(by, 1) * perPixel;
+  if (block > kMaxGdalBlockBytes) {
+    std::ostringstream ss;
+    ss << "the file stores its pixels in blocks (strips or tiles) of " << bx << " x " << by
+       << " px; reading one would take " << ((block + (1 << 20) - 1) >> 20) << " MB at once, more than the "
+       << (kMaxGdalBlockBytes >> 20) << " MB budget; re-save it tiled (gdal_translate -co TILED=YES)";
+    throw InputError(where, ss.str());
+  }
+}
+
 cv::Mat readRaster(GDALDatasetH ds, const cv::Rect& win, cv::Size out, const std::string& where) {
   const int bands = GDALGetRasterCount(ds);
   int map[3] = {3, 2, 1};  // B, G, R from bands 3, 2, 1
   if (bands < 3) map[0] = map[1] = map[2] = 1;  // gray (or gray + alpha)
   const bool byte = GDALGetRasterDataType(GDALGetRasterBand(ds, 1)) == GDT_Byte;
+  checkBlockLayout(ds, where);
   cv::Mat buf(out, byte ? CV_8UC3 : CV_32FC3);
   GDALRasterIOExtraArg extra;
   INIT_RASTERIO_EXTRA_ARG(extra);

@@ -134,3 +134,45 @@ TEST(Georef, GeographicMapOffTheGlobeIsAClearError) {
 }
 
 }  // namespace
+
+// A header may claim any pixel layout: the fuzz target found a 2 kB GeoTIFF whose single strip
+// is 704662861 x 1 px, so GDAL's decimating read asked for one 2.1 GB buffer. The loader checks
+// the block against its budget before GDAL reads a pixel and says how to re-save the file; the
+// cheap header read (the editor's first look at a map) still works.
+TEST(Georef, OversizedStripIsAClearErrorBeforeGdalAllocates) {
+  TempDir dir;
+  const fs::path input = fs::path(FACADELAB_SOURCE_DIR) /
+                         "tests/fuzz/regressions/geotiff/strip_704662861x1_px_2GB_block.tif";
+  ASSERT_TRUE(fs::is_regular_file(input)) << input;
+  const fs::path file = dir.path / "map.tif";
+  fs::copy_file(input, file);
+  MapLoadOptions small;
+  small.max_pixels = 1 << 16;
+  const std::string msg = inputError([&] { loadAerialMap(file, small); });
+  EXPECT_TRUE(has(msg, "map.tif")) << msg;
+  EXPECT_TRUE(has(msg, "704662861 x 1 px")) << msg;
+  EXPECT_TRUE(has(msg, "TILED=YES")) << msg;
+
+  // Our own writer: one 4096 x 4096 tile (16 Mpx, 128 MB in the 8-byte working type) is
+  // refused; the same pixels in GDAL's default strips load. (A single *strip* that large is
+  // fine: GDAL reads it a line at a time and reports 1-line blocks.)
+  GDALAllRegister();
+  const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
+  for (const bool oneTile : {true, false}) {
+    const fs::path p = dir.path / (oneTile ? "one_tile.tif" : "strips.tif");
+    char tiled[] = "TILED=YES", bx[] = "BLOCKXSIZE=4096", by[] = "BLOCKYSIZE=4096";
+    char deflate[] = "COMPRESS=DEFLATE";
+    char* opts[] = {deflate, oneTile ? tiled : nullptr, bx, by, nullptr};
+    GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), p.string().c_str(), 4096, 4096,
+                                 1, GDT_Byte, opts);
+    ASSERT_NE(ds, nullptr);
+    ASSERT_EQ(GDALSetGeoTransform(ds, const_cast<double*>(gt)), CE_None);
+    GDALClose(ds);
+    if (oneTile) {
+      const std::string big = inputError([&] { loadAerialMap(p, small); });
+      EXPECT_TRUE(has(big, "4096 x 4096 px")) << big;
+    } else {
+      EXPECT_EQ(loadAerialMap(p, small).decimation, 16);
+    }
+  }
+}

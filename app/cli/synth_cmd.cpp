@@ -212,7 +212,7 @@ void runAerial(const AerialArgs& a, const Globals& globals) {
                    {"outliers", outliers},
                    {"outage_s", outage}};
   report["files"] = {{"image", "aerial.png"},          {"world_file", "aerial.pgw"},
-                     {"prj", "aerial.prj"},            {"geo", "geo.json"},
+                     {"prj", "aerial.prj"},
                      {"footprints", "footprints.geojson"}, {"roads", "roads.geojson"},
                      {"gps", "gps.gpx"},               {"truth_gpx", "truth_track.gpx"},
                      {"truth_geojson", "truth_track.geojson"},
@@ -233,8 +233,7 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
   auto* cmd = synth->add_subcommand(
       "aerial",
       "Aerial map (~1 m/px) with dark/bright roads, buildings (incl. L/U-shaped), trees and "
-      "shadows. Writes aerial.png + aerial.pgw/.prj (EPSG:32617) + geo.json (GPS projection "
-      "origin), footprints.geojson (properties.id, height), roads.geojson (kind, width), gps.gpx "
+      "shadows. Writes aerial.png + aerial.pgw/.prj (EPSG:32617), footprints.geojson (properties.id, height), roads.geojson (kind, width), gps.gpx "
       "(noise, outliers, outage), truth_track.gpx/.geojson, truth/");
   addCommon(cmd, args->out, args->options.seed);
   args->gps.ar1_sigma = args->options.gps_sigma;

@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "engine/aerial/map.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
@@ -16,15 +17,12 @@ namespace fl::synth {
 
 namespace {
 
-constexpr double kEarthRadius = 6378137.0;
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr int kSuper = 2;  // supersampled drawing
-// Map placement (pixel centre of the top-left pixel) and the nominal geographic origin: a spot
-// in UTM zone 17N (western Pennsylvania).
+// Map placement (pixel centre of the top-left pixel): a spot in UTM zone 17N (western
+// Pennsylvania, ~40.85 N 79.45 W).
 constexpr double kEastingTopLeft = 631000.5;
 constexpr double kNorthingTopLeft = 4522999.5;
-constexpr double kLat0 = 40.8400;
-constexpr double kLon0 = -79.4500;
 constexpr double kStartTime = 1780315200.0;  // 2026-06-01T12:00:00Z
 
 constexpr const char* kUtm17nWkt =
@@ -172,14 +170,18 @@ cv::Point2d AerialScene::mapToPixel(const cv::Point2d& m) const {
   return {(world[3] * dx - world[2] * dy) / det, (-world[1] * dx + world[0] * dy) / det};
 }
 
+// Exact UTM through PROJ, not a tangent-plane approximation: 1.5 degrees east of the central
+// meridian the grid is rotated ~1 degree from true north, which a local equirectangular frame
+// about a nominal origin turns into metres of error at the map's edges (and the origin it used
+// was ~650 m from the UTM position of the map), so a GIS drew the vectors beside the map.
 void AerialScene::mapToLatLon(const cv::Point2d& m, double& lat, double& lon) const {
-  lat = lat0 + (m.y - origin.y) / kEarthRadius / kDeg;
-  lon = lon0 + (m.x - origin.x) / (kEarthRadius * std::cos(lat0 * kDeg)) / kDeg;
+  require(projection != nullptr, "AerialScene::projection", "not set (use generateAerial)");
+  projection->toWgs84(m, lat, lon);
 }
 
 cv::Point2d AerialScene::latLonToMap(double lat, double lon) const {
-  return {origin.x + kEarthRadius * (lon - lon0) * kDeg * std::cos(lat0 * kDeg),
-          origin.y + kEarthRadius * (lat - lat0) * kDeg};
+  require(projection != nullptr, "AerialScene::projection", "not set (use generateAerial)");
+  return projection->fromWgs84(lat, lon);
 }
 
 AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
@@ -192,9 +194,9 @@ AerialScene generateAerial(const AerialOptions& o, const JobContext& ctx) {
   s.world[3] = -mpp;
   s.world[4] = kEastingTopLeft;
   s.world[5] = kNorthingTopLeft;
-  s.lat0 = kLat0;
-  s.lon0 = kLon0;
+  s.projection = aerial::CrsTransform::create(kUtm17nWkt, "synth aerial");
   s.origin = s.pixelToMap({(W - 1) / 2, (H - 1) / 2});
+  s.mapToLatLon(s.origin, s.lat0, s.lon0);
   s.start_time = kStartTime;
 
   // 1. Road network in pixel coordinates (before a global rotation about the centre): two
@@ -569,15 +571,8 @@ void writeAerial(const AerialScene& s, const AerialOptions& o, const std::filesy
   atomicWriteFile(dir / "aerial.pgw", world);
   atomicWriteFile(dir / "aerial.prj", std::string(kUtm17nWkt) + "\n");
   atomicWriteFile(dir / "crs.txt", s.crs + "\n");
-  nlohmann::json geo;
-  geo["origin"] = {{"lat", s.lat0}, {"lon", s.lon0}, {"x", s.origin.x}, {"y", s.origin.y}};
-  geo["projection"] =
-      "local equirectangular about origin: x = origin.x + R*(lon-lon0)*cos(lat0), "
-      "y = origin.y + R*(lat-lat0), angles in radians, R = 6378137 m";
-  geo["crs"] = s.crs;
-  atomicWriteFile(dir / "geo.json", geo.dump(2) + "\n");
-  // RFC 7946: the files are WGS84 lon/lat (no crs member), through the map's own GPS
-  // projection (geo.json), so readers place them on the map exactly where the fixes land.
+  // RFC 7946: the files are WGS84 lon/lat (no crs member), the exact positions of the map's
+  // metres in aerial.prj's CRS.
   const auto lonLat = [&s](io::FeatureCollection fc) {
     const auto conv = [&s](cv::Point2d& p) {
       double lat = 0, lon = 0;

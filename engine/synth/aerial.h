@@ -7,13 +7,13 @@
 //
 // Coordinates. Map metres are a projected CRS, nominally WGS 84 / UTM zone 17N (EPSG:32617;
 // easting x, northing y, written to aerial.prj and crs.txt). The world file aerial.pgw maps
-// pixel centres to those metres (north up). GPS latitude/longitude are produced with a simple
-// local equirectangular (tangent-plane) projection about the origin stored in geo.json
-// ({"origin": {"lat", "lon", "x", "y"}}): east = R (lon - lon0) cos(lat0), north = R (lat -
-// lat0), R = 6378137 m — the same approximation fl::aerial::LocalProjection inverts, accurate
-// to < 0.1% over the map; it is NOT an exact UTM conversion.
+// pixel centres to those metres (north up). GPS latitude/longitude and the GeoJSON files are
+// the exact WGS84 positions of those metres (PROJ's inverse UTM through fl::aerial::
+// CrsTransform), so the map, its vectors and its tracks land on each other in a GIS as they do
+// in facadelab. No geo.json is written: readers use aerial.prj.
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -25,6 +25,10 @@
 #include "engine/io/geojson.h"
 #include "engine/io/gpx.h"
 #include "engine/synth/gps_noise.h"
+
+namespace fl::aerial {
+class CrsTransform;
+}
 
 namespace fl::synth {
 
@@ -74,8 +78,9 @@ struct AerialScene {
   // World file parameters A D B E C F (pixel centre -> map metres).
   double world[6] = {1, 0, 0, -1, 0, 0};
   std::string crs = "EPSG:32617";
-  double lat0 = 0.0, lon0 = 0.0;   // geo.json origin (degrees) ...
+  double lat0 = 0.0, lon0 = 0.0;   // WGS84 of the map centre (degrees) ...
   cv::Point2d origin;              // ... and its map metres
+  std::shared_ptr<const aerial::CrsTransform> projection;  // `crs` <-> WGS84 (set by generateAerial)
   std::vector<SynthRoad> roads;
   std::vector<SynthBuilding> buildings;
   std::vector<GpsFix> fixes;       // every second of the drive (including the outage)
@@ -83,7 +88,7 @@ struct AerialScene {
 
   cv::Point2d pixelToMap(const cv::Point2d& px) const;
   cv::Point2d mapToPixel(const cv::Point2d& m) const;
-  // Local equirectangular projection about (lat0, lon0) <-> origin (see the header comment).
+  // Map metres <-> WGS84 through `projection` (exact UTM, see the header comment).
   void mapToLatLon(const cv::Point2d& m, double& lat, double& lon) const;
   cv::Point2d latLonToMap(double lat, double lon) const;
 };
@@ -96,9 +101,9 @@ io::FeatureCollection roadsGeoJson(const AerialScene& scene);
 io::GpsTrack gpsTrack(const AerialScene& scene);
 io::GpsTrack truthTrack(const AerialScene& scene);
 
-// Writes aerial.png, aerial.pgw, aerial.prj, crs.txt, geo.json, footprints.geojson,
-// roads.geojson, gps.gpx, truth_track.gpx, truth_track.geojson (the three GeoJSON files in
-// WGS84 lon/lat per RFC 7946, through the geo.json projection), truth/road_mask.png,
+// Writes aerial.png, aerial.pgw, aerial.prj, crs.txt, footprints.geojson, roads.geojson,
+// gps.gpx, truth_track.gpx, truth_track.geojson (the three GeoJSON files in WGS84 lon/lat per
+// RFC 7946), truth/road_mask.png,
 // truth/building_mask.png and truth/aerial_truth.json (outliers, outage, sigma) into `dir`.
 void writeAerial(const AerialScene& scene, const AerialOptions& options,
                  const std::filesystem::path& dir);

@@ -138,10 +138,17 @@ TEST(SynthAerial, GeoreferencingRoundTrips) {
   const cv::Point2d m2 = s.latLonToMap(lat, lon);
   EXPECT_NEAR(m2.x, m.x, 1e-6);
   EXPECT_NEAR(m2.y, m.y, 1e-6);
-  // 1 km north is ~0.009 degrees of latitude.
+  // Exact UTM 17N: the top-left pixel centre (631000.5 E, 4522999.5 N) lies where an
+  // independent inverse Transverse Mercator (Krueger's series to n^3, WGS84, k0 0.9996, CM 81 W)
+  // puts it, to ~1 cm; 1 km of northing further is 0.009005 degrees of latitude and, the grid
+  // being rotated ~1 degree here, 0.00021 degrees of longitude east.
+  s.mapToLatLon(s.pixelToMap({0, 0}), lat, lon);
+  EXPECT_NEAR(lat, 40.847581422, 1e-7);
+  EXPECT_NEAR(lon, -79.445955387, 1e-7);
   double lat2 = 0, lon2 = 0;
-  s.mapToLatLon(m + cv::Point2d(0, 1000), lat2, lon2);
-  EXPECT_NEAR(lat2 - lat, 1000.0 / 6378137.0 * 180.0 / 3.141592653589793, 1e-9);
+  s.mapToLatLon(s.pixelToMap({0, 0}) + cv::Point2d(0, 1000), lat2, lon2);
+  EXPECT_NEAR(lat2, 40.856586572, 1e-7);
+  EXPECT_NEAR(lon2, -79.445744915, 1e-7);
 }
 
 TEST(SynthAerial, WritesReadableFiles) {
@@ -152,7 +159,7 @@ TEST(SynthAerial, WritesReadableFiles) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   writeAerial(s, o, dir);
-  for (const char* p : {"aerial.png", "aerial.pgw", "aerial.prj", "crs.txt", "geo.json",
+  for (const char* p : {"aerial.png", "aerial.pgw", "aerial.prj", "crs.txt",
                         "truth/road_mask.png", "truth/aerial_truth.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / p)) << p;
   // RFC 7946: lon/lat, no crs member; back through the map's projection they are the

@@ -218,9 +218,14 @@ std::vector<Tile> findTiles(const fs::path& dir) {
       // A folder may hold the raster mask of its roads beside the image (SpaceNet's
       // *_raster_mask.tif): not the map.
       if ((x == ".tif" || x == ".tiff") && n.find("_mask.tif") == std::string::npos) tifs.push_back(e.path());
+      // A PNG with its world file (synth aerial's layout) is a georeferenced map as well.
+      std::error_code wec;
+      if (x == ".png" && fs::is_regular_file(fs::path(e.path()).replace_extension(".pgw"), wec))
+        tifs.push_back(e.path());
       if (x == ".geojson") geo.push_back(e.path());
     }
     if (tifs.size() != 1) continue;
+    std::sort(geo.begin(), geo.end());
     for (const auto& g : geo) {
       const io::FeatureCollection fc = io::readGeoJson(g);
       bool lines = false;
@@ -308,6 +313,9 @@ struct TraceEvalArgs {
   // centrelines as P: what the tracer does with perfect evidence — a diagnosis, not a result).
   std::string evidence = "gabor";
   std::string road_model;  // "{tile}" is replaced by the tile's folder name
+  // tile: one held-out model per tile (roads_without_<tile>); region:N (2 or 4): spatial folds
+  // inside the tile, every pixel's P from the model that never trained near its region.
+  std::string folds = "tile";
   std::string draw;        // folder for one PNG per tile: route, raw GPS, traced
   std::string dump;        // folder for the training rasters (scripts/train_roads.py)
 };
@@ -332,7 +340,66 @@ fs::path heldOutModel(const std::string& pattern, const std::string& tile) {
   return held;
 }
 
+// Regions of the spatial folds on a rows x cols working grid — the same rule as
+// scripts/train_roads.py region_index(): N = 2 left/right half, N = 4 quadrants.
+int regionOf(int y, int x, int rows, int cols, int n) {
+  return n == 2 ? (x >= cols / 2 ? 1 : 0) : 2 * (y >= rows / 2 ? 1 : 0) + (x >= cols / 2 ? 1 : 0);
+}
+
+int regionFolds(const std::string& folds) {
+  if (folds == "tile") return 0;
+  if (folds == "region:2") return 2;
+  if (folds == "region:4") return 4;
+  throw InputError("--folds", "\"" + folds + "\": expected tile, region:2 or region:4");
+}
+
+// The learned P of a tile that no model saw in training. Tile folds: the tile's held-out model.
+// Region folds: each region's pixels from roads_without_<tile>_region<N>_<k> (trained on the
+// other tiles and the tile's other regions, every crop outside region k and a guard band around
+// it: scripts/train_roads.py), so every P comes from a model that never trained on a pixel near
+// it; a tile without its region models uses the tile's held-out model (stricter) and says so.
+cv::Mat heldOutProbability(const cv::Mat& work, const TraceEvalArgs& a, const std::string& tile,
+                           std::string& used) {
+  const int n = regionFolds(a.folds);
+  if (n > 0) {
+    std::vector<fs::path> models;
+    std::error_code ec;
+    for (int k = 0; k < n; ++k) {
+      const std::string name = tile + "_region" + std::to_string(n) + "_" + std::to_string(k);
+      fs::path m;
+      if (!a.road_model.empty()) {
+        m = heldOutModel(a.road_model, name);
+      } else {
+        const fs::path def = aerial::defaultRoadModel();
+        if (!def.empty()) m = def.parent_path() / ("roads_without_" + name + ".onnx");
+      }
+      if (m.empty() || !fs::is_regular_file(m, ec)) {
+        models.clear();
+        break;
+      }
+      models.push_back(m);
+    }
+    if (!models.empty()) {
+      cv::Mat prob(work.size(), CV_32F, cv::Scalar(0));
+      used = "region:" + std::to_string(n) + " folds:";
+      for (int k = 0; k < n; ++k) {
+        const cv::Mat pk = aerial::roadProbability(work, models[static_cast<std::size_t>(k)]);
+        for (int y = 0; y < prob.rows; ++y)
+          for (int x = 0; x < prob.cols; ++x)
+            if (regionOf(y, x, prob.rows, prob.cols, n) == k) prob.at<float>(y, x) = pk.at<float>(y, x);
+        used += " " + models[static_cast<std::size_t>(k)].filename().string();
+      }
+      return prob;
+    }
+    used = "tile fold (no region models for this tile): ";
+  }
+  const fs::path m = heldOutModel(a.road_model, tile);
+  used += m.string();
+  return aerial::roadProbability(work, m);
+}
+
 void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
+  regionFolds(a.folds);
   a.tracer.Check();
   const synth::GpsNoiseOptions noise = gpsNoiseFromArgs(a.gps);
   require(a.routes_per_line >= 1 && a.routes_per_line <= 100, "routes-per-line", "must be in [1, 100]");
@@ -387,9 +454,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       prob = aerial::centrelineProbability(work.pixelSize(), linesPx, 1.5 / work.metresPerPixel());
       modelUsed = "oracle: the tile's true centrelines, sigma 1.5 m";
     } else if (a.evidence == "learned") {
-      const fs::path m = heldOutModel(a.road_model, tile.name);
-      prob = aerial::roadProbability(work.image, m);
-      modelUsed = m.string();
+      prob = heldOutProbability(work.image, a, tile.name, modelUsed);
     }
     if (!a.dump.empty()) {
       // Training rasters at the working grid: gray map and distance to the true centrelines
@@ -557,6 +622,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       {"tracks_with_fallback", fallbacks},
       {"tracks_fallen_back_whole", trackFallbacks},
       {"evidence", a.evidence},
+      {"folds", a.folds},
       {"raw_le_8m", {{"tracks", rawLow.size()}, {"raw_mean_m", mean(rawLow)},
                      {"traced_mean_m", mean(tracedLow)}}},
       {"iterations_per_second", seconds > 0 ? iterations / seconds : 0.0},
@@ -635,6 +701,12 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   et->add_option("--road-model", t->road_model,
                  "Learned road model per tile; {tile} is replaced by the tile's folder name");
+  et->add_option("--folds", t->folds,
+                 "Held-out scheme of --evidence learned: tile (roads_without_<tile>) or region:N "
+                 "(N = 2 halves, 4 quadrants of each tile: every pixel's P from "
+                 "roads_without_<tile>_region<N>_<k>, a model that never trained near it; a tile "
+                 "without them uses its tile model)")
+      ->capture_default_str();
   et->add_option("--learned-gain", t->tracer.learned_gain, "Tracer: weight exponent of P")
       ->capture_default_str();
   et->add_option("--learned-floor", t->tracer.learned_floor, "Tracer: P floor")

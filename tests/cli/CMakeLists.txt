@@ -110,3 +110,10 @@ target_include_directories(lattice_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 facadelab_warnings(lattice_cli_test)
 add_test(NAME cli.lattice_evidence COMMAND lattice_cli_test)
 set_tests_properties(cli.lattice_evidence PROPERTIES TIMEOUT 300)
+
+# eval trace's spatial folds of the learned road evidence (--folds region:2) on a synthetic tile.
+add_test(NAME cli.eval_trace_folds
+  COMMAND ${CMAKE_COMMAND} -DCLI=${_cli} -DWORK=${_work}/eval_trace_folds
+          -DMODEL=${PROJECT_SOURCE_DIR}/resources/models/roads.onnx
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_trace_folds.cmake)
+set_tests_properties(cli.eval_trace_folds PROPERTIES TIMEOUT ${_job_timeout})

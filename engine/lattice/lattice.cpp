@@ -343,6 +343,73 @@ int enforceNoOverlap(const LatticeGraph& g, LatticeState& s, const LatticeConstr
   return cut;
 }
 
+// A correction must never make the lattice worse (local_resolve.h). In a warm-started solve
+// with pinned edges (the editor's local re-solve after an added node, a redrawn quad or a
+// pinned edge) the chain may re-decide the links near the edits, and on a real photo it left
+// some of them with no link, or in a piece under min_lattice_nodes: nodes that were windows of
+// the state the user corrected fell out of the lattice (CMP b0001: 71 windows before the
+// edits, 62 after). Such a node gets back the links it had in the warm start wherever both
+// slots are still free (or the chain linked its two neighbours over it: it goes back between
+// them), the other end was not deleted, the user did not forbid the link and the node overlaps
+// no linked node (a quad the user drew over it takes its place). Returns how many links were
+// restored.
+int keepFormerWindows(const LatticeGraph& g, LatticeState& best, const LatticeState& start,
+                      const LatticeConstraints& constraints, int minNodes) {
+  if (constraints.initial_edges.empty() || constraints.pinned.empty()) return 0;
+  const int n = best.size();
+  std::vector<char> was(static_cast<std::size_t>(n), 0), deleted(static_cast<std::size_t>(n), 0);
+  for (const auto& l : extractLattices(g, start, minNodes))
+    for (int v : l.nodes) was[static_cast<std::size_t>(v)] = 1;
+  for (int v : constraints.deleted_nodes)
+    if (v >= 0 && v < n) deleted[static_cast<std::size_t>(v)] = 1;
+  auto linked = [&](int v) {
+    const std::size_t k = static_cast<std::size_t>(v);
+    return best.right[k] >= 0 || best.left[k] >= 0 || best.up[k] >= 0 || best.down[k] >= 0;
+  };
+  int restored = 0;
+  for (int pass = 0; pass < 3; ++pass) {  // a restored link can bring a piece back to lattice size
+    std::vector<char> now(static_cast<std::size_t>(n), 0);
+    for (const auto& l : extractLattices(g, best, minNodes))
+      for (int v : l.nodes) now[static_cast<std::size_t>(v)] = 1;
+    int changed = 0;
+    for (int v = 0; v < n; ++v) {
+      const std::size_t k = static_cast<std::size_t>(v);
+      if (!was[k] || now[k] || deleted[k]) continue;
+      bool clash = false;
+      for (int u = 0; u < n && !clash; ++u)
+        clash = u != v && linked(u) && quadsOverlap(g.tokens[k], g.tokens[static_cast<std::size_t>(u)]);
+      if (clash) continue;
+      for (int d = 0; d < 2; ++d) {
+        const Dir dir = static_cast<Dir>(d);
+        // The chain re-linked v's two neighbours over it (a -> b where a -> v -> b was): v goes
+        // back between them.
+        const int a = start.reverseLink(v, dir), b = start.link(v, dir);
+        if (a >= 0 && b >= 0 && best.link(a, dir) == b && !deleted[static_cast<std::size_t>(a)] &&
+            !deleted[static_cast<std::size_t>(b)] && best.link(v, dir) < 0 && best.reverseLink(v, dir) < 0) {
+          best.clearEdge(a, dir);
+          best.setEdge(a, v, dir, g.logPairTerm(a, v, dir));
+          best.setEdge(v, b, dir, g.logPairTerm(v, b, dir));
+          changed += 2;
+          continue;
+        }
+        // v's own link of this direction and the link into v, as they were.
+        for (const EdgeRef e : {EdgeRef{v, start.link(v, dir), dir}, EdgeRef{start.reverseLink(v, dir), v, dir}}) {
+          if (e.from < 0 || e.to < 0 || deleted[static_cast<std::size_t>(e.from)] || deleted[static_cast<std::size_t>(e.to)])
+            continue;
+          if (best.link(e.from, dir) >= 0 || best.reverseLink(e.to, dir) >= 0) continue;
+          if (std::find(constraints.forbidden.begin(), constraints.forbidden.end(), e) != constraints.forbidden.end())
+            continue;
+          best.setEdge(e.from, e.to, dir, g.logPairTerm(e.from, e.to, dir));
+          ++changed;
+        }
+      }
+    }
+    restored += changed;
+    if (changed == 0) break;
+  }
+  return restored;
+}
+
 // Everything after the graph: forbidden/deleted candidates removed, start state (warm start
 // or ML), MCMC with pinned edges, lattices, windows. res.graph holds the (edited) graph.
 void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const LatticeConstraints& constraints,
@@ -398,6 +465,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
     changed = polishMap(g, res.mcmc.best, constraints.pinned, options.mcmc.polish_sweeps) > 0 || changed;
     if (options.enforce_no_overlap) changed = enforceNoOverlap(g, res.mcmc.best, constraints) > 0 || changed;
   }
+  changed = keepFormerWindows(g, res.mcmc.best, init, constraints, options.min_lattice_nodes) > 0 || changed;
   res.timings_ms.mcmc = msSince(t0);
 
   if (changed) {

@@ -19,6 +19,11 @@ cv::Rect2d quadBox(const std::array<cv::Point2d, 4>& q);
 // box is the same window seen twice (residual lattices and row attachment must not repeat one).
 bool overlapsAny(const cv::Rect2d& b, const std::vector<cv::Rect2d>& taken);
 
+// The row attachment (LatticeOptions::attach_min_heat): hot tokens outside every lattice that sit
+// on a lattice's row or column join it, each with a link to a neighbour of that row/column
+// (lattice_residual.cpp); res.edges, lattices, windows and detections are updated together.
+void attachToRows(LatticeResult& res, const LatticeOptions& options);
+
 // After the first solve of the learned tokens: residual rounds (LatticeOptions::residual_rounds)
 // then the row attachment (attach_min_heat). `image` and the tokens are in work coordinates.
 void solveResiduals(LatticeResult& res, TokenKind kind, const cv::Mat& image, const LatticeOptions& options,

@@ -3,12 +3,15 @@
 // grid off the best lattice; extractLattices joins a linked piece that sits on the lattice's
 // grid back into it, and latticeWindows places it by its grid offset. Before, the piece (under
 // the lattice's 5 nodes) was dropped: CMP b0001 went from 12 windows to 9 after such an edit.
+// The row attachment of the learned path (detail::attachToRows) links what it attaches, so
+// the editor, which rebuilds lattices and windows from the links alone, shows the same windows.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <map>
 
 #include "engine/lattice/lattice.h"
+#include "engine/lattice/lattice_internal.h"
 
 namespace fl::lattice {
 namespace {
@@ -106,6 +109,73 @@ TEST(LatticeWindows, ConnectedLatticeIsUnchanged) {
   const std::vector<Window> windows = latticeWindows(g, s, lattices.front());
   ASSERT_EQ(windows.size(), 12u);
   for (const auto& w : windows) EXPECT_EQ(Grid::id(w.row, w.col), w.node);
+}
+
+
+// The editor's rebuild of a result (ui FacadeLattice::refresh): a state from `edges` alone,
+// extractLattices, latticeWindows of the best lattice.
+std::vector<Window> rebuiltWindows(const LatticeGraph& g, const std::vector<EdgeRef>& edges, int minNodes) {
+  LatticeState s(g.size());
+  for (const auto& e : edges) s.setEdge(e.from, e.to, e.dir, 0.0);
+  const std::vector<Lattice> lattices = extractLattices(g, s, minNodes);
+  return lattices.empty() ? std::vector<Window>{} : latticeWindows(g, s, lattices.front());
+}
+
+TEST(LatticeWindows, AttachedWindowsAreLinked) {
+  // The 3 x 4 grid linked but for two windows: (1, 3) with no link at all (a bay's last window
+  // the MAP left out), and (0, 1), which the right link (0, 0) -> (0, 2) spans over. Both are
+  // hot (heat 0.9, the others 0.5): the row attachment puts them on the lattice, each with a
+  // link, and the editor's rebuild from the links gives the same windows at the same places.
+  Grid grid;
+  auto id = Grid::id;
+  const int lone = id(1, 3), spanned = id(0, 1);
+  grid.tokens[static_cast<std::size_t>(lone)].score = 0.9;
+  grid.tokens[static_cast<std::size_t>(spanned)].score = 0.9;
+  LatticeResult res;
+  res.graph = graphOf(grid);
+  res.tokens = res.graph.size();
+  LatticeState s(res.graph.size());
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const int v = id(r, c);
+      if (v == lone || v == spanned) continue;
+      if (c + 1 < 4 && id(r, c + 1) != lone && id(r, c + 1) != spanned) s.setEdge(v, id(r, c + 1), Dir::Right, 0.0);
+      if (r > 0 && id(r - 1, c) != lone && id(r - 1, c) != spanned) s.setEdge(v, id(r - 1, c), Dir::Up, 0.0);
+    }
+  s.setEdge(id(0, 0), id(0, 2), Dir::Right, 0.0);
+  res.edges = stateEdges(s);
+  res.lattices = extractLattices(res.graph, s, 5);
+  ASSERT_EQ(res.lattices.size(), 1u);
+  ASSERT_EQ(res.lattices.front().nodes.size(), 10u);
+  res.windows = latticeWindows(res.graph, s, res.lattices.front());
+  res.detections = allLatticeWindows(res.graph, s, res.lattices);
+  ASSERT_EQ(res.detections.size(), 10u);
+  LatticeOptions o;
+  o.attach_min_heat = 0.6;
+  detail::attachToRows(res, o);
+  ASSERT_EQ(res.windows.size(), 12u);
+  ASSERT_EQ(res.detections.size(), 12u);
+  // Every window has a link, and sits at its grid place.
+  std::vector<int> degree(static_cast<std::size_t>(res.graph.size()), 0);
+  for (const auto& e : res.edges) ++degree[static_cast<std::size_t>(e.from)], ++degree[static_cast<std::size_t>(e.to)];
+  for (const auto& w : res.detections) EXPECT_GT(degree[static_cast<std::size_t>(w.node)], 0) << w.node;
+  for (const auto& w : res.windows) EXPECT_EQ(id(w.row, w.col), w.node);
+  // The editor's rebuild: the same windows, rows and columns.
+  const std::vector<Window> rebuilt = rebuiltWindows(res.graph, res.edges, 5);
+  ASSERT_EQ(rebuilt.size(), res.windows.size());
+  for (std::size_t k = 0; k < rebuilt.size(); ++k) {
+    EXPECT_EQ(rebuilt[k].node, res.windows[k].node);
+    EXPECT_EQ(rebuilt[k].row, res.windows[k].row);
+    EXPECT_EQ(rebuilt[k].col, res.windows[k].col);
+  }
+  // A hot token over a window is never attached (one window seen twice).
+  LatticeResult again = res;
+  Token dup = grid.tokens[static_cast<std::size_t>(id(2, 2))];
+  dup.score = 0.95;
+  again.graph.tokens.push_back(dup);
+  again.tokens = again.graph.size();
+  detail::attachToRows(again, o);
+  EXPECT_EQ(again.detections.size(), 12u);
 }
 
 }  // namespace

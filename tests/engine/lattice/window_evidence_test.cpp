@@ -18,6 +18,7 @@
 #include "engine/core/error.h"
 #include "engine/lattice/evaluate.h"
 #include "engine/lattice/lattice.h"
+#include "engine/lattice/local_resolve.h"
 #include "engine/lattice/window_evidence.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/render.h"
@@ -279,6 +280,91 @@ TEST(WindowEvidence, SameWindowsFromHalfToFourTimesTheSize) {
                 s.predicted, s.true_positives, refBoxes.size());
     EXPECT_GE(s.precision(), 0.9) << "x" << k;
     EXPECT_GE(s.recall(), 0.9) << "x" << k;
+  }
+}
+
+TEST(WindowEvidence, LocalResolveKeepsFormerWindows) {
+  // The grid above, node 12 cold (heat 0.02) under a unary that vetoes it, but linked in the
+  // state the user corrects (they kept it as a window). A solve free to re-decide it drops it
+  // (warm start, no pinned edge: §5.3's chain on the whole graph); the editor's local re-solve
+  // after an edit next to it (a pinned edge 13 -> 14, so 12's links are free) must not: a
+  // correction never makes the lattice worse, the node keeps its links.
+  cv::Mat image(400, 500, CV_8UC3, cv::Scalar(200, 200, 200));
+  cv::Mat heat(400, 500, CV_32F, cv::Scalar(0.02));
+  std::vector<Token> toks;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const cv::Rect box(60 + 80 * c, 50 + 90 * r, 40, 50);
+      cv::rectangle(image, box, cv::Scalar(60, 60, 60), cv::FILLED);
+      cv::rectangle(image, box, cv::Scalar(20, 20, 20), 3);
+      toks.push_back(tokenFromRect(box));
+      if (!(r == 2 && c == 2)) heat(box).setTo(0.97);
+    }
+  LatticeOptions o;
+  o.heatmap = std::make_shared<WindowHeatmap>(heatFrom(heat, 1.0));
+  o.mcmc.seed = 3;
+  o.evidence.unary_weight = 16;
+  std::vector<EdgeRef> grid;  // the user's state: every grid link
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      if (c + 1 < 5) grid.push_back({5 * r + c, 5 * r + c + 1, Dir::Right});
+      if (r > 0) grid.push_back({5 * r + c, 5 * (r - 1) + c, Dir::Up});
+    }
+  auto windowsOf = [](const LatticeResult& r) {
+    std::vector<int> nodes;
+    for (const auto& w : r.detections) nodes.push_back(w.node);
+    std::sort(nodes.begin(), nodes.end());
+    return nodes;
+  };
+  auto has = [](const std::vector<int>& v, int x) { return std::binary_search(v.begin(), v.end(), x); };
+  LatticeConstraints warm;
+  warm.initial_edges = grid;
+  const LatticeResult global = solveLattice(toks, TokenKind::Quad, image, o, warm);
+  EXPECT_FALSE(has(windowsOf(global), 12)) << "the chain alone drops the cold node";
+  LatticeConstraints edits;
+  edits.pinned.push_back({13, 14, Dir::Right});
+  const LatticeConstraints local = localResolveConstraints(static_cast<int>(toks.size()), grid, edits, {});
+  const std::vector<int> around = editNeighbourhood(static_cast<int>(toks.size()), grid, edits, 1);
+  ASSERT_TRUE(std::binary_search(around.begin(), around.end(), 12));
+  const LatticeResult solved = solveLattice(toks, TokenKind::Quad, image, o, local);
+  const std::vector<int> after = windowsOf(solved);
+  EXPECT_EQ(after.size(), 20u);
+  for (int v = 0; v < 20; ++v) EXPECT_TRUE(has(after, v)) << v;
+  EXPECT_NE(std::find(solved.edges.begin(), solved.edges.end(), EdgeRef{13, 14, Dir::Right}), solved.edges.end());
+}
+
+TEST(WindowEvidence, EveryWindowHasALink) {
+  // The editor rebuilds a result's lattices and windows from its links alone
+  // (FacadeLattice::refresh: extractLattices, latticeWindows); a window without a link, as the
+  // row attachment used to add, was in the job's windows and not in the editor's. On the
+  // synthetic 4 x 5 facade of the editor-vs-job test (and two more): every window of every
+  // lattice has a link, and the rebuild gives the best lattice's windows.
+  ASSERT_TRUE(shippedModel());
+  for (std::uint64_t seed : {3, 1, 2}) {
+    synth::FacadeOptions fo;
+    fo.rows = 4;
+    fo.cols = 5;
+    fo.pixels_per_metre = 24.0;
+    fo.wall = "plaster";
+    fo.seed = seed;
+    const cv::Mat image = synth::toBgr8(synth::generateFacade(fo).image);
+    LatticeOptions o;
+    o.tokenizer = TokenizerKind::Learned;
+    o.window_model = shippedModel();
+    const LatticeResult r = discoverLattice(image, o);
+    ASSERT_FALSE(r.windows.empty()) << seed;
+    std::vector<int> degree(static_cast<std::size_t>(r.graph.size()), 0);
+    for (const auto& e : r.edges) ++degree[static_cast<std::size_t>(e.from)], ++degree[static_cast<std::size_t>(e.to)];
+    for (const auto& w : r.detections) EXPECT_GT(degree[static_cast<std::size_t>(w.node)], 0) << "seed " << seed;
+    LatticeState s(r.graph.size());
+    for (const auto& e : r.edges) s.setEdge(e.from, e.to, e.dir, 0.0);
+    const std::vector<Lattice> lattices = extractLattices(r.graph, s, o.min_lattice_nodes);
+    ASSERT_FALSE(lattices.empty());
+    const std::vector<Window> rebuilt = latticeWindows(r.graph, s, lattices.front());
+    std::printf("seed %d: %zu windows, %zu detections, rebuilt from the links %zu\n", static_cast<int>(seed),
+                r.windows.size(), r.detections.size(), rebuilt.size());
+    ASSERT_EQ(rebuilt.size(), r.windows.size()) << "seed " << seed;
+    for (std::size_t k = 0; k < rebuilt.size(); ++k) EXPECT_EQ(rebuilt[k].node, r.windows[k].node) << "seed " << seed;
   }
 }
 

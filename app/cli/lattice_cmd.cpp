@@ -8,6 +8,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <malloc.h>
 #include <map>
 #include <memory>
 #include <optional>
@@ -15,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
@@ -374,6 +376,121 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
 }
 
 
+// Peak resident memory of this process since resetPeakMemory() (Linux VmHWM, reset by writing 5
+// to /proc/self/clear_refs, the free heap handed back first); MiB, -1 when unavailable.
+void resetPeakMemory() {
+  malloc_trim(0);
+  std::ofstream f("/proc/self/clear_refs");
+  if (f) f << "5";
+}
+double peakMemoryMiB() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) {
+      std::istringstream is(line.substr(6));
+      double kb = 0;
+      is >> kb;
+      return kb / 1024.0;
+    }
+  return -1.0;
+}
+
+// facadelab-cli bench lattice --dataset DIR: the whole `lattice` command (decode, discovery with
+// the learned evidence, lattice.json and overlay encoded in memory) on real photos scaled to
+// --side px on their long side (the 1024-px photo), and the window model's load time.
+// Wall and CPU time and peak memory per photo; a table, never a timed test.
+void runBenchLatticePhotos(const std::string& dataset, int limit, int side, const std::string& model,
+                           const Globals& globals) {
+  const std::filesystem::path dir(dataset);
+  std::vector<std::filesystem::path> photos;
+  if (isCmpFacadeBase(dir)) {
+    for (const auto& a : readCmpFacadeBase(dir)) photos.push_back(a.image);
+  } else if (isLabelMapSet(dir)) {
+    for (const auto& a : listLabelMapSet(dir)) photos.push_back(a.image);
+  } else {
+    throw InputError(dataset, "neither a CMP facade base folder (objects_px.csv) nor images/ + labels/");
+  }
+  if (limit > 0 && static_cast<int>(photos.size()) > limit) photos.resize(static_cast<std::size_t>(limit));
+  if (photos.empty()) throw InputError(dataset, "no photos");
+  auto cpuMs = [] { return 1000.0 * static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
+  std::string note;
+  const auto l0 = std::chrono::steady_clock::now();
+  const std::shared_ptr<const lattice::WindowModel> net = resolveWindowModel("learned", model, &note);
+  const double loadMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - l0).count();
+  if (!net) throw InputError("--model", note);
+  nlohmann::json report;
+  report["command"] = "bench lattice --dataset";
+  report["dataset"] = dataset;
+  report["side"] = side;
+  report["model_load_ms"] = loadMs;
+  report["photos"] = nlohmann::json::array();
+  std::map<std::string, std::vector<double>> ms;
+  std::vector<double> peaks;
+  std::string text;
+  char line[256];
+  std::snprintf(line, sizeof line, "window model loaded in %.0f ms\n%-22s %9s %7s %9s %9s %9s %9s %9s %9s %8s %8s\n",
+                loadMs, "photo", "size", "windows", "wall ms", "cpu ms", "evidence", "tokens", "graph", "mcmc",
+                "peak MiB", "");
+  text += line;
+  for (const auto& path : photos) {
+    resetPeakMemory();
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpuMs();
+    cv::Mat img = io::loadImage(path);
+    const double f = static_cast<double>(side) / std::max(img.cols, img.rows);
+    cv::resize(img, img, cv::Size(), f, f, f < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    lattice::LatticeOptions o;
+    o.tokenizer = lattice::TokenizerKind::Learned;
+    o.window_model = net;
+    const lattice::LatticeResult r = lattice::discoverLattice(img, o);
+    const std::string json = lattice::toJson(r).dump(2);
+    std::vector<uchar> png;
+    cv::imencode(".png", lattice::drawOverlay(img, r), png);
+    const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = cpuMs() - c0;
+    const double peak = peakMemoryMiB();
+    ms["wall"].push_back(wall);
+    ms["cpu"].push_back(cpu);
+    ms["evidence"].push_back(r.timings_ms.evidence);
+    ms["tokens"].push_back(r.timings_ms.tokens);
+    ms["graph"].push_back(r.timings_ms.graph);
+    ms["mcmc"].push_back(r.timings_ms.mcmc);
+    peaks.push_back(peak);
+    report["photos"].push_back({{"image", path.filename().string()}, {"width", img.cols}, {"height", img.rows},
+                                {"windows", r.detections.size()}, {"wall_ms", wall}, {"cpu_ms", cpu},
+                                {"evidence_ms", r.timings_ms.evidence}, {"tokens_ms", r.timings_ms.tokens},
+                                {"graph_ms", r.timings_ms.graph}, {"mcmc_ms", r.timings_ms.mcmc},
+                                {"peak_mib", peak}, {"json_bytes", json.size()}});
+    const std::string size = std::to_string(img.cols) + "x" + std::to_string(img.rows);
+    std::snprintf(line, sizeof line, "%-22s %9s %7zu %9.0f %9.0f %9.0f %9.0f %9.0f %9.0f %8.0f\n",
+                  path.filename().string().c_str(), size.c_str(), r.detections.size(), wall, cpu,
+                  r.timings_ms.evidence, r.timings_ms.tokens, r.timings_ms.graph, r.timings_ms.mcmc, peak);
+    text += line;
+  }
+  auto stats = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    double sum = 0;
+    for (double x : v) sum += x;
+    return std::array<double, 3>{v[v.size() / 2], sum / static_cast<double>(v.size()), v.back()};
+  };
+  std::snprintf(line, sizeof line, "\n%zu photos at %d px, %d OpenCV threads: %-9s %9s %9s %9s\n", photos.size(), side,
+                cv::getNumThreads(), "", "median", "mean", "max");
+  text += line;
+  for (const char* k : {"wall", "cpu", "evidence", "tokens", "graph", "mcmc"}) {
+    const auto st = stats(ms[k]);
+    report["summary"][k] = {{"median_ms", st[0]}, {"mean_ms", st[1]}, {"max_ms", st[2]}};
+    std::snprintf(line, sizeof line, "  %-10s ms %9.0f %9.0f %9.0f\n", k, st[0], st[1], st[2]);
+    text += line;
+  }
+  const auto pk = stats(peaks);
+  report["summary"]["peak_mib"] = {{"median", pk[0]}, {"mean", pk[1]}, {"max", pk[2]}};
+  std::snprintf(line, sizeof line, "  %-10s MiB %8.0f %9.0f %9.0f\n  model load %.0f ms\n", "peak", pk[0], pk[1], pk[2],
+                loadMs);
+  text += line;
+  emitReport(globals, report, text);
+}
+
 }  // namespace
 
 void registerLatticeCommands(CLI::App& app, const Globals& globals) {
@@ -390,7 +507,23 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
     b->add_option("--sides", *sides, "Larger image sides, px")->delimiter(',')->capture_default_str();
     b->add_option("--repeat", *repeat, "Repeats (min and median reported)")->check(CLI::Range(1, 50))->capture_default_str();
     b->add_option("--seed", *seed, "Facade seed")->capture_default_str();
-    b->callback([sides, repeat, seed, &globals] { runBenchLattice(*sides, *repeat, *seed, globals); });
+    auto dataset = std::make_shared<std::string>();
+    auto limit = std::make_shared<int>(0);
+    auto side = std::make_shared<int>(1024);
+    auto model = std::make_shared<std::string>();
+    b->add_option("--dataset", *dataset,
+                  "Real photos instead: a CMP facade base or images/+labels/ folder; the whole lattice command "
+                  "(learned evidence) on each photo scaled to --side, with wall/CPU time and peak memory")
+        ->check(CLI::ExistingDirectory);
+    b->add_option("--limit", *limit, "--dataset: the first N photos (0 = all)")->check(CLI::Range(0, 100000));
+    b->add_option("--side", *side, "--dataset: long side of the photos, px")->check(CLI::Range(64, 8192))->capture_default_str();
+    b->add_option("--model", *model, "--dataset: window model (default: the installed windows.onnx)");
+    b->callback([sides, repeat, seed, dataset, limit, side, model, &globals] {
+      if (!dataset->empty())
+        runBenchLatticePhotos(*dataset, *limit, *side, *model, globals);
+      else
+        runBenchLattice(*sides, *repeat, *seed, globals);
+    });
   }
   {
     auto image = std::make_shared<std::string>();

@@ -31,7 +31,13 @@ fold fine-tuned again from its own second-pass model, a full 600-step schedule:
   for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
       --out resources/models --folds 2 --steps 600 --seed 17 --threads 1 --only-fold $f \
       --init SECOND_PASS --lr 5e-4 --extent-weight 1.5; done
-and the shipped default windows.onnx is a copy of windows_fold1.onnx (resources/models/README.md).
+and windows.onnx is a copy of that third-pass windows_fold1.onnx (resources/models/README.md).
+Fourth pass (the shipped fold models now): each fold again from its own third-pass model, 450
+steps at LR 4e-4 (the same for a model on all 328 from the third-pass fold 1, --only-final,
+not shipped: see the README):
+  for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out OUT --folds 2 --steps 450 --seed 17 --threads 1 --only-fold $f \
+      --init THIRD_PASS --lr 4e-4 --extent-weight 1.5; done
 """
 import argparse
 import csv

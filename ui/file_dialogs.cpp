@@ -60,6 +60,12 @@ QString chooseFolder(QWidget* parent, const QString& title) {
   return d;
 }
 
+QString exportFileName(const QString& input, const QString& what) {
+  const QFileInfo fi(input);
+  const QString stem = fi.isDir() || fi.suffix().isEmpty() ? fi.fileName() : fi.completeBaseName();
+  return stem.isEmpty() ? what : stem + QLatin1Char('_') + what;
+}
+
 QString sidecarPath(const QString& image) {
   const QFileInfo fi(image);
   return fi.dir().filePath(fi.completeBaseName() + QStringLiteral(".json"));

@@ -23,6 +23,12 @@ QStringList chooseOpenFiles(QWidget* parent, const QString& title, const QString
 QString chooseSaveFile(QWidget* parent, const QString& title, const QString& suggestedName, const QString& filter);
 QString chooseFolder(QWidget* parent, const QString& title);
 
+// The name a save dialog proposes for an export of `input` (an image or a frames folder):
+// "<input's name>_<what>" (cmp_b0010.jpg, "clean.png" -> cmp_b0010_clean.png), or `what` alone
+// without an input. Every export is named after what it came from, so two workspaces' exports
+// in the one remembered folder do not propose the same file ("clean.png" twice).
+QString exportFileName(const QString& input, const QString& what);
+
 // The provenance sidecar of an exported image: the image's name with ".json" for its extension
 // (clean.png -> clean.json), the same for the Sequence's and the Facade's exports.
 QString sidecarPath(const QString& image);

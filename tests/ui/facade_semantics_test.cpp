@@ -38,10 +38,9 @@
 #include "ui/workspaces/facade_workspace.h"
 
 using fl::ui::FacadeDocument;
-using fl::ui::FacadeLattice;
+using fl::lattice::EditableLattice;
 using fl::ui::FacadeWorkspace;
 using fl::ui::MainWindow;
-namespace lat = fl::lattice;
 using namespace fl::ui::test;
 
 namespace {
@@ -67,10 +66,10 @@ QPointF qcentre(const std::array<cv::Point2d, 4>& q) {
 // The inner window of the lattice the tests hide: the last window with a node that is not in
 // the first row nor in the first or last column (nullptr when there is none). The last row is
 // not excluded (it never was: the old copies computed the last row but did not use it).
-const lat::Window* innerWindow(const FacadeLattice& l) {
+const fl::lattice::Window* innerWindow(const EditableLattice& l) {
   int maxCol = 0;
   for (const auto& win : l.windows) maxCol = std::max(maxCol, win.col);
-  const lat::Window* inner = nullptr;
+  const fl::lattice::Window* inner = nullptr;
   for (const auto& win : l.windows)
     if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0) inner = &win;
   return inner;
@@ -83,7 +82,7 @@ const lat::Window* innerWindow(const FacadeLattice& l) {
 cv::Rect2d hideInnerWindow(MainWindow& w) {
   auto* ws = facadeWs(w);
   FacadeDocument* doc = ws->facadeDocument();
-  const lat::Window* inner = innerWindow(doc->lattice());
+  const fl::lattice::Window* inner = innerWindow(doc->lattice());
   if (!inner) return {};
   const cv::Rect2d hidden = fl::semantics::boundingBox(inner->quad);
   const QPointF at = qcentre(inner->quad);
@@ -98,7 +97,7 @@ cv::Rect2d hideInnerWindow(MainWindow& w) {
     for (int n = 0; n < doc->lattice().nodeCount(); ++n)
       if (!doc->lattice().isDeleted(n) &&
           iou(fl::semantics::boundingBox(doc->lattice().nodes[static_cast<std::size_t>(n)].quad), hidden) >= 0.1) {
-        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeDeleted(doc->lattice(), n), "delete"));
+        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::lattice::withNodeDeleted(doc->lattice(), n), "delete"));
         ++deleted;
       }
     ws->action(QStringLiteral("resolve"))->trigger();
@@ -203,7 +202,7 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   iters->setValue(1000000);  // the panel's maximum: ~0.25 s on a quiet machine, seconds when loaded
   QCOMPARE(doc->options().lattice.mcmc.iterations, 1000000);
   int liveSignals = 0, midRun = 0;
-  std::vector<lat::EdgeRef> lastLive;
+  std::vector<fl::lattice::EdgeRef> lastLive;
   std::size_t lastTrace = 0;
   bool traceGrew = false, shotTaken = false;
   connect(doc, &FacadeDocument::liveSolveChanged, this, [&]() {
@@ -233,7 +232,7 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   QVERIFY(!doc->liveSolve());  // cleared when the job ends
   QCOMPARE(ws->liveFrames(), liveSignals);
   // The last snapshot is the chain's MAP, the edges that landed.
-  auto sorted = [](std::vector<lat::EdgeRef> v) {
+  auto sorted = [](std::vector<fl::lattice::EdgeRef> v) {
     std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) {
       return std::tie(a.from, a.to, a.dir) < std::tie(b.from, b.to, b.dir);
     });
@@ -256,9 +255,9 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
     QVERIFY(openAndFind(*w, facade_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
-    const FacadeLattice& l = doc->lattice();
+    const EditableLattice& l = doc->lattice();
     QVERIFY(l.windows.size() >= 8);
-    const lat::Window* inner = innerWindow(l);
+    const fl::lattice::Window* inner = innerWindow(l);
     QVERIFY(inner);
     hidden = fl::semantics::boundingBox(inner->quad);
     const QPointF at = qcentre(inner->quad);
@@ -273,7 +272,7 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
     for (int n = 0; n < doc->lattice().nodeCount(); ++n)
       if (!doc->lattice().isDeleted(n) &&
           iou(fl::semantics::boundingBox(doc->lattice().nodes[static_cast<std::size_t>(n)].quad), hidden) >= 0.2) {
-        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeDeleted(doc->lattice(), n), "delete"));
+        doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::lattice::withNodeDeleted(doc->lattice(), n), "delete"));
         ++deleted;
       }
     qInfo("deleted %d token hypotheses of the hidden window", deleted);
@@ -363,7 +362,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
     auto w = makeFacadeWindow();
     // The thesis's rectangle tokens: the strokes below are placed on their windows and wall
     // extent (the learned tokens find other windows on this synthetic facade).
-    QVERIFY(openAndFind(*w, facade_, lat::TokenizerKind::Rectangles));
+    QVERIFY(openAndFind(*w, facade_, fl::lattice::TokenizerKind::Rectangles));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     triggerMenu(*w, QStringLiteral("segmentWall"));
@@ -539,19 +538,19 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   QVERIFY(w->waitForJobs(60000));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
-  const lat::TokenizerKind before = doc->options().lattice.tokenizer;  // learned when the model is installed
+  const fl::lattice::TokenizerKind before = doc->options().lattice.tokenizer;  // learned when the model is installed
   ws->view()->fitToWindow();
   QApplication::processEvents();
   chooseTool(ws, QStringLiteral("nccPatch"));
   const auto& tw = scene_.windows[5];  // a window of the truth
   const cv::Rect2d r = fl::semantics::boundingBox(tw.corners);
   dragScene(ws->view(), QPointF(r.x - 3, r.y - 3), QPointF(r.x + r.width + 3, r.y + r.height + 3), 5);
-  QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Ncc);
+  QVERIFY(doc->options().lattice.tokenizer == fl::lattice::TokenizerKind::Ncc);
   QVERIFY(std::abs(doc->options().lattice.ncc.patch.width - (r.width + 6)) <= 2);
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  const FacadeLattice& l = doc->lattice();
-  QVERIFY(l.kind == lat::TokenKind::Point);
+  const EditableLattice& l = doc->lattice();
+  QVERIFY(l.kind == fl::lattice::TokenKind::Point);
   // A token near every truth window (NCC peaks of one window find the others).
   int found = 0;
   for (const auto& t : scene_.windows) {

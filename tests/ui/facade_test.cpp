@@ -35,10 +35,9 @@
 #include "ui/workspaces/facade_workspace.h"
 
 using fl::ui::FacadeDocument;
-using fl::ui::FacadeLattice;
+using fl::lattice::EditableLattice;
 using fl::ui::FacadeWorkspace;
 using fl::ui::MainWindow;
-namespace lat = fl::lattice;
 using namespace fl::ui::test;
 
 class FacadeTest : public QObject {
@@ -63,7 +62,7 @@ class FacadeTest : public QObject {
   // Windows run, the view zoomed on the first `zoomWindows` windows (as a user would to edit
   // splits) and the split tool chosen. Returns the parse as found; a failure is recorded
   // (QTest::currentTestFailed()).
-  fl::ui::FacadeGrammar parseAndZoomForSplits(MainWindow& w, int zoomWindows);
+  fl::grammar::EditableParse parseAndZoomForSplits(MainWindow& w, int zoomWindows);
   QTemporaryDir tmp_;
   QString image_;
 };
@@ -84,8 +83,8 @@ void FacadeTest::initTestCase() {
   QVERIFY(cv::imwrite(image_.toStdString(), img));
 }
 
-fl::ui::FacadeGrammar FacadeTest::parseAndZoomForSplits(MainWindow& w, int zoomWindows) {
-  fl::ui::FacadeGrammar g0;
+fl::grammar::EditableParse FacadeTest::parseAndZoomForSplits(MainWindow& w, int zoomWindows) {
+  fl::grammar::EditableParse g0;
   [&] {
     QVERIFY(openAndFind(w, image_));
     auto* ws = facadeWs(w);
@@ -120,7 +119,7 @@ void FacadeTest::findWindowsOverlayAndUndo() {
   QVERIFY2(doc->isLocked(), "the document is locked while the lattice job runs");
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  const FacadeLattice& l = doc->lattice();
+  const EditableLattice& l = doc->lattice();
   QVERIFY(l.base_tokens.size() > 12);
   QVERIFY(!l.lattices.empty());
   // The synthetic facade has 3 x 4 windows: the best lattice covers most of them.
@@ -168,7 +167,7 @@ void FacadeTest::dragCornerMovesQuadOneUndoStep() {
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
   chooseTool(ws, QStringLiteral("corner"));
-  const FacadeLattice before = doc->lattice();
+  const EditableLattice before = doc->lattice();
   const int node = before.windows.front().node;
   QVERIFY(node >= 0);
   // The top-left corner of the first window's quad, in view pixels.
@@ -205,14 +204,14 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   fl::ui::ImageView* view = ws->view();
-  const FacadeLattice start = doc->lattice();
+  const EditableLattice start = doc->lattice();
   // Two right edges between windows of the best lattice.
-  std::vector<lat::EdgeRef> rights;
+  std::vector<fl::lattice::EdgeRef> rights;
   for (const auto& e : start.edges)
-    if (e.dir == lat::Dir::Right && start.componentOf()[static_cast<std::size_t>(e.from)] == 0) rights.push_back(e);
+    if (e.dir == fl::lattice::Dir::Right && start.componentOf()[static_cast<std::size_t>(e.from)] == 0) rights.push_back(e);
   QVERIFY(rights.size() >= 2);
-  const lat::EdgeRef gone = rights[0];
-  const lat::EdgeRef pinned = rights[1];
+  const fl::lattice::EdgeRef gone = rights[0];
+  const fl::lattice::EdgeRef pinned = rights[1];
 
   // Remove edge `gone` by clicking its middle with the Remove Edge tool: it becomes forbidden.
   chooseTool(ws, QStringLiteral("removeEdge"));
@@ -236,12 +235,12 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   QCOMPARE(doc->undoStack()->count(), 4);  // find, remove, remove, add
 
   // Re-solve from the menu: one job, one undo step, constraints honoured.
-  const FacadeLattice edited = doc->lattice();
+  const EditableLattice edited = doc->lattice();
   triggerMenu(*w, QStringLiteral("resolve"));
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
   QCOMPARE(doc->undoStack()->count(), 5);
-  const FacadeLattice& solved = doc->lattice();
+  const EditableLattice& solved = doc->lattice();
   QVERIFY2(!solved.hasEdge(gone), "a forbidden edge is absent after re-solving");
   QVERIFY2(solved.hasEdge(pinned), "a pinned edge is present after re-solving");
   QVERIFY(solved.isPinned(pinned) && solved.isForbidden(gone));
@@ -252,23 +251,23 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   // engine's full solve gives for the same tokens, the same local constraints (the edges away
   // from the edits pinned, engine/lattice/local_resolve.h) and warm start.
   {
-    const FacadeLattice first = solved;
-    const lat::LocalResolveOptions local;
-    const lat::LatticeConstraints c =
-        lat::localResolveConstraints(first.nodeCount(), first.edges, first.constraints, local);
-    lat::LatticeOptions o = doc->options().lattice;
+    const EditableLattice first = solved;
+    const fl::lattice::LocalResolveOptions local;
+    const fl::lattice::LatticeConstraints c =
+        fl::lattice::localResolveConstraints(first.nodeCount(), first.edges, first.constraints, local);
+    fl::lattice::LatticeOptions o = doc->options().lattice;
     // Re-solving given tokens needs no tokenizer: the learned default would ask for its model
     // (the workspace loads it), which plays no part in a solve without its heatmap.
-    o.tokenizer = lat::TokenizerKind::Rectangles;
-    lat::LatticeResult ref =
-        lat::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
+    o.tokenizer = fl::lattice::TokenizerKind::Rectangles;
+    fl::lattice::LatticeResult ref =
+        fl::lattice::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
     std::vector<cv::Point2d> before, after;
     for (const auto& n : first.nodes) before.push_back(n.center);
     for (const auto& t : ref.graph.tokens) after.push_back(t.center);
-    lat::dropOverlongEdges(ref.edges, after,
-                           lat::editNeighbourhood(first.nodeCount(), first.edges, first.constraints, local.hops),
-                           lat::edgeSpacing(first.edges, before), first.constraints.pinned, local);
-    const FacadeLattice want = FacadeLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
+    fl::lattice::dropOverlongEdges(ref.edges, after,
+                           fl::lattice::editNeighbourhood(first.nodeCount(), first.edges, first.constraints, local.hops),
+                           fl::lattice::edgeSpacing(first.edges, before), first.constraints.pinned, local);
+    const EditableLattice want = EditableLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
     triggerMenu(*w, QStringLiteral("resolve"));
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
@@ -332,7 +331,7 @@ void FacadeTest::addAndDeleteNode() {
 void FacadeTest::parseDragSplitLockAndReparse() {
   auto w = makeFacadeWindow();
   // Zoomed on the first two windows.
-  const fl::ui::FacadeGrammar g0 = parseAndZoomForSplits(*w, 2);
+  const fl::grammar::EditableParse g0 = parseAndZoomForSplits(*w, 2);
   if (QTest::currentTestFailed()) return;
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
@@ -343,9 +342,9 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   QVERIFY(!g0.tree.leaf);
 
   // Drag the root split line of window 0 with the split tool.
-  std::vector<fl::ui::SplitGeometry> splits;
-  std::vector<fl::ui::LeafGeometry> leaves;
-  fl::ui::treeGeometry(g0.tree, splits, leaves);
+  std::vector<fl::grammar::SplitGeometry> splits;
+  std::vector<fl::grammar::LeafGeometry> leaves;
+  fl::grammar::treeGeometry(g0.tree, splits, leaves);
   const auto& root = splits.front();
   QCOMPARE(root.path, std::string("0"));
   const QTransform t = fl::ui::windowTransform(g0.quads.front());
@@ -359,7 +358,7 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   const int steps = doc->undoStack()->count();
   drag(view, from, delta, 4);
   QCOMPARE(doc->undoStack()->count(), steps + 1);
-  const auto* moved = fl::ui::findNode(doc->grammar().tree, "0");
+  const auto* moved = fl::grammar::findNode(doc->grammar().tree, "0");
   QVERIFY(moved);
   // The ratio moved by the drag distance along the window axis.
   const QPointF u0 = t.inverted().map(view->mapToScene(from));
@@ -382,7 +381,7 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   const QPointF v0 = t1.inverted().map(view->mapToScene(from1));
   const QPointF v1 = t1.inverted().map(view->mapToScene(from1 + delta1));
   const double a0 = std::abs((vs ? v0.y() : v0.x()) - lockedRatio), a1 = std::abs((vs ? v1.y() : v1.x()) - lockedRatio);
-  const auto* thick = fl::ui::findNode(doc->grammar().tree, "0");
+  const auto* thick = fl::grammar::findNode(doc->grammar().tree, "0");
   QVERIFY2(std::abs(thick->thickness - (th0 + a1 - a0)) < 1e-6,
            qPrintable(QStringLiteral("%1 vs %2").arg(thick->thickness).arg(th0 + a1 - a0)));
   QVERIFY(thick->thickness > th0);
@@ -400,19 +399,19 @@ void FacadeTest::parseDragSplitLockAndReparse() {
   click(view, inLeaf);
   QVERIFY(doc->grammar().isNoSplitLeaf(leaf.path));
   QCOMPARE(doc->undoStack()->count(), steps + 3);
-  const fl::ui::FacadeGrammar edited = doc->grammar();
+  const fl::grammar::EditableParse edited = doc->grammar();
 
   // Re-parse around the locks: the fixed split keeps its offset, the locked leaf stays a leaf.
   triggerMenu(*w, QStringLiteral("reparse"));
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
   QCOMPARE(doc->undoStack()->count(), steps + 4);
-  const fl::ui::FacadeGrammar& g1 = doc->grammar();
-  const auto* r1 = fl::ui::findNode(g1.tree, "0");
+  const fl::grammar::EditableParse& g1 = doc->grammar();
+  const auto* r1 = fl::grammar::findNode(g1.tree, "0");
   QVERIFY(r1 && !r1->leaf);
   QVERIFY(r1->op == root.op);
   QVERIFY(std::abs(r1->ratio - lockedRatio) < 1e-9);
-  const auto* l1 = fl::ui::findNode(g1.tree, leaf.path);
+  const auto* l1 = fl::grammar::findNode(g1.tree, leaf.path);
   QVERIFY2(!l1 || l1->leaf, "the no-split leaf was not split");
   QVERIFY(g1.isFixed("0") && g1.isNoSplitLeaf(leaf.path));
   // Undo restores the edited grammar exactly, then the parse as found.
@@ -430,7 +429,7 @@ void FacadeTest::parseDragSplitLockAndReparse() {
 void FacadeTest::splitEditorAddsAndRemovesSplits() {
   auto w = makeFacadeWindow();
   // Zoomed on window 0.
-  const fl::ui::FacadeGrammar g0 = parseAndZoomForSplits(*w, 1);
+  const fl::grammar::EditableParse g0 = parseAndZoomForSplits(*w, 1);
   if (QTest::currentTestFailed()) return;
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
@@ -439,9 +438,9 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   QCOMPARE(g0.tree.leafCount(), p0);
 
   // Ctrl+click at 30 % across the largest pane of window 0.
-  std::vector<fl::ui::SplitGeometry> splits;
-  std::vector<fl::ui::LeafGeometry> leaves;
-  fl::ui::treeGeometry(g0.tree, splits, leaves);
+  std::vector<fl::grammar::SplitGeometry> splits;
+  std::vector<fl::grammar::LeafGeometry> leaves;
+  fl::grammar::treeGeometry(g0.tree, splits, leaves);
   const auto& leaf = *std::max_element(leaves.begin(), leaves.end(), [](const auto& a, const auto& b) {
     return a.rect.area() < b.rect.area();
   });
@@ -454,10 +453,10 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   const double expectedRatio = (clicked.x() - leaf.rect.x) / leaf.rect.width;
   click(view, at, Qt::LeftButton, Qt::ControlModifier);
   QCOMPARE(doc->undoStack()->count(), steps + 1);
-  const fl::ui::FacadeGrammar g1 = doc->grammar();
+  const fl::grammar::EditableParse g1 = doc->grammar();
   QCOMPARE(g1.tree.leafCount(), p0 + 1);
   QCOMPARE(doc->options().grammar.partitions, p0 + 1);
-  const auto* added = fl::ui::findNode(g1.tree, leaf.path);
+  const auto* added = fl::grammar::findNode(g1.tree, leaf.path);
   QVERIFY(added && !added->leaf);
   QVERIFY(added->op == fl::grammar::SplitOp::HSplit);  // a vertical line: left/right panes
   QVERIFY2(std::abs(added->ratio - expectedRatio) < 1e-6 && std::abs(added->ratio - 0.3) < 0.05,
@@ -469,16 +468,16 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   triggerMenu(*w, QStringLiteral("reparse"));
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-  const fl::ui::FacadeGrammar g2 = doc->grammar();
+  const fl::grammar::EditableParse g2 = doc->grammar();
   QCOMPARE(g2.tree.leafCount(), p0 + 1);
-  const auto* kept = fl::ui::findNode(g2.tree, leaf.path);
+  const auto* kept = fl::grammar::findNode(g2.tree, leaf.path);
   QVERIFY(kept && !kept->leaf && kept->op == fl::grammar::SplitOp::HSplit);
   QVERIFY(std::abs(kept->ratio - added->ratio) < 1e-9);
 
   // Ctrl+right-click the new line (in window 0) removes it: the pane is one leaf again.
-  std::vector<fl::ui::SplitGeometry> s2;
-  std::vector<fl::ui::LeafGeometry> l2;
-  fl::ui::treeGeometry(g2.tree, s2, l2);
+  std::vector<fl::grammar::SplitGeometry> s2;
+  std::vector<fl::grammar::LeafGeometry> l2;
+  fl::grammar::treeGeometry(g2.tree, s2, l2);
   const auto line = std::find_if(s2.begin(), s2.end(), [&](const auto& s) { return s.path == leaf.path; });
   QVERIFY(line != s2.end());
   const QPointF onLine = t.map(QPointF(line->region.x + line->ratio * line->region.width,
@@ -488,7 +487,7 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
   QCOMPARE(doc->undoStack()->count(), steps + 3);
   QCOMPARE(doc->grammar().tree.leafCount(), p0);
   QCOMPARE(doc->options().grammar.partitions, p0);
-  const auto* gone = fl::ui::findNode(doc->grammar().tree, leaf.path);
+  const auto* gone = fl::grammar::findNode(doc->grammar().tree, leaf.path);
   QVERIFY(gone && gone->leaf);
   QVERIFY(!doc->grammar().isFixed(leaf.path));
 
@@ -505,8 +504,8 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
 void FacadeTest::saveReloadAutosaveAndExport() {
   const QString project = tmp_.filePath(QStringLiteral("facade.facadelab"));
   const QString autosave = fl::ui::Autosaver::autosavePathFor(QFileInfo(project).absoluteFilePath());
-  FacadeLattice saved;
-  fl::ui::FacadeGrammar savedGrammar;
+  EditableLattice saved;
+  fl::grammar::EditableParse savedGrammar;
   {
     auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, image_));
@@ -518,11 +517,11 @@ void FacadeTest::saveReloadAutosaveAndExport() {
     click(ws->view(), (centre(doc->lattice(), e.from) + centre(doc->lattice(), e.to)) / 2);
     QVERIFY(doc->lattice().isForbidden(e) || !doc->lattice().constraints.forbidden.empty());
     doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(
-        doc, fl::ui::withCornerMoved(doc->lattice(), doc->lattice().windows.back().node, 2, {200.5, 150.25}), "corner"));
+        doc, fl::lattice::withCornerMoved(doc->lattice(), doc->lattice().windows.back().node, 2, {200.5, 150.25}), "corner"));
     ws->parseWindows();
     QVERIFY(w->waitForJobs(60000));
     QVERIFY(!doc->grammar().empty());
-    doc->undoStack()->push(new fl::ui::ChangeGrammarCommand(doc, fl::ui::withSplitMoved(doc->grammar(), "0", 0.4), "split"));
+    doc->undoStack()->push(new fl::ui::ChangeGrammarCommand(doc, fl::grammar::withSplitMoved(doc->grammar(), "0", 0.4), "split"));
     QVERIFY(w->saveProjectAs(project));
     saved = doc->lattice();
     savedGrammar = doc->grammar();
@@ -571,7 +570,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
-    doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::ui::withNodeAdded(doc->lattice(), {cv::Point2d(5, 5), cv::Point2d(5, 25), cv::Point2d(25, 25), cv::Point2d(25, 5)}), "add"));
+    doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::lattice::withNodeAdded(doc->lattice(), {cv::Point2d(5, 5), cv::Point2d(5, 25), cv::Point2d(25, 25), cv::Point2d(25, 5)}), "add"));
     QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);
   }
   auto o = testOptions();
@@ -648,14 +647,14 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     // Edge coverage ranks the thesis's rectangle tokens: the learned ones (the default) have none.
-    chooseTokenizer(ws, lat::TokenizerKind::Rectangles);
+    chooseTokenizer(ws, fl::lattice::TokenizerKind::Rectangles);
     auto* cov = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"));
     QVERIFY(cov);
     QCOMPARE(cov->value(), 10);  // the default (tokenizers.h)
     triggerMenu(*w, QStringLiteral("findWindows"));
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-    const FacadeLattice& l = doc->lattice();
+    const EditableLattice& l = doc->lattice();
     int measured = 0;
     for (const auto& t : l.base_tokens) {
       QVERIFY(t.coverage >= 0.0 && t.coverage <= 1.0);
@@ -680,7 +679,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     auto* ws = facadeWs(*w);
     QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 0.0);  // saved off
     // The stored tokenizer is kept, not replaced by the learned default.
-    QVERIFY(ws->facadeDocument()->options().lattice.tokenizer == lat::TokenizerKind::Rectangles);
+    QVERIFY(ws->facadeDocument()->options().lattice.tokenizer == fl::lattice::TokenizerKind::Rectangles);
     QCOMPARE(ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeEdgeCoverage"))->value(), 0);
   }
 }
@@ -690,7 +689,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
 // the Options panel, and Find Windows finds a lattice on the learned tokens: exactly those of the
 // engine's discoverLattice with that model.
 void FacadeTest::findWindowsUsesLearnedEvidence() {
-  const auto modelPath = lat::findWindowModel();
+  const auto modelPath = fl::lattice::findWindowModel();
   QVERIFY2(modelPath.has_value(), "resources/models/windows.onnx is part of the source tree");
   const QString project = tmp_.filePath(QStringLiteral("learned.facadelab"));
   {
@@ -699,24 +698,24 @@ void FacadeTest::findWindowsUsesLearnedEvidence() {
     QVERIFY(w->waitForJobs(60000));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
-    QVERIFY(doc->options().lattice.tokenizer == lat::TokenizerKind::Learned);
+    QVERIFY(doc->options().lattice.tokenizer == fl::lattice::TokenizerKind::Learned);
     QVERIFY(!doc->options().lattice.window_model);  // loaded by Find Windows, not by the document
     auto* box = ws->panel()->findChild<QComboBox*>(QStringLiteral("latticeTokenizer"));
     QVERIFY(box);
-    QCOMPARE(box->currentText(), QString::fromStdString(lat::toString(lat::TokenizerKind::Learned)));
+    QCOMPARE(box->currentText(), QString::fromStdString(fl::lattice::toString(fl::lattice::TokenizerKind::Learned)));
     triggerMenu(*w, QStringLiteral("findWindows"));
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
-    const FacadeLattice& l = doc->lattice();
+    const EditableLattice& l = doc->lattice();
     qInfo("learned evidence: %zu tokens, %zu lattices, %zu windows", l.base_tokens.size(), l.lattices.size(),
           l.windows.size());
     QVERIFY(!l.lattices.empty());
     QVERIFY2(l.windows.size() >= 5, qPrintable(QString::number(l.windows.size())));
-    QVERIFY(l.kind == lat::TokenKind::Quad);
+    QVERIFY(l.kind == fl::lattice::TokenKind::Quad);
     // The engine's learned path on the same image and options gives the same tokens.
-    lat::LatticeOptions o = doc->options().lattice;
-    o.window_model = lat::WindowModel::load(*modelPath);
-    const lat::LatticeResult ref = lat::discoverLattice(FacadeDocument::toMat(doc->imagePixels()), o);
+    fl::lattice::LatticeOptions o = doc->options().lattice;
+    o.window_model = fl::lattice::WindowModel::load(*modelPath);
+    const fl::lattice::LatticeResult ref = fl::lattice::discoverLattice(FacadeDocument::toMat(doc->imagePixels()), o);
     QCOMPARE(l.base_tokens.size(), static_cast<std::size_t>(ref.tokens));
     for (std::size_t i = 0; i < l.base_tokens.size(); ++i)
       for (int k = 0; k < 4; ++k) {
@@ -734,7 +733,7 @@ void FacadeTest::findWindowsUsesLearnedEvidence() {
     auto w = makeFacadeWindow();
     QVERIFY(w->openPath(project));
     QVERIFY(w->waitForJobs(60000));
-    QVERIFY(facadeWs(*w)->facadeDocument()->options().lattice.tokenizer == lat::TokenizerKind::Learned);
+    QVERIFY(facadeWs(*w)->facadeDocument()->options().lattice.tokenizer == fl::lattice::TokenizerKind::Learned);
   }
 }
 

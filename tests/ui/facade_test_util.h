@@ -80,7 +80,7 @@ inline void triggerMenu(MainWindow& w, const QString& name) {
 }
 
 // A lattice node's centre in image pixels, as the view draws it.
-inline QPointF centre(const FacadeLattice& l, int node) {
+inline QPointF centre(const fl::lattice::EditableLattice& l, int node) {
   const auto& c = l.nodes[static_cast<std::size_t>(node)].center;
   return {c.x, c.y};
 }

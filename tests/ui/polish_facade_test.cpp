@@ -30,14 +30,13 @@
 #include "ui/tools/lattice_tools.h"
 
 using fl::ui::FacadeDocument;
-using fl::ui::FacadeLattice;
+using fl::lattice::EditableLattice;
 using fl::ui::MainWindow;
-namespace lat = fl::lattice;
 using namespace fl::ui::test;
 
 namespace {
 
-double length(const FacadeLattice& l, const lat::EdgeRef& e) {
+double length(const EditableLattice& l, const fl::lattice::EdgeRef& e) {
   const QPointF d = centre(l, e.to) - centre(l, e.from);
   return std::hypot(d.x(), d.y());
 }
@@ -83,7 +82,7 @@ class PolishFacadeTest : public QObject {
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     fl::ui::ImageView* view = ws->view();
-    const FacadeLattice start = doc->lattice();
+    const EditableLattice start = doc->lattice();
     shot(w.get(), "polish_resolve_before_edits");
     QVERIFY(!start.edges.empty());
     const std::size_t windows0 = start.windows.size();
@@ -93,11 +92,11 @@ class PolishFacadeTest : public QObject {
     // window on its right (Add Edge).
     int maxCol = 0;
     for (const auto& win : start.windows) maxCol = std::max(maxCol, win.col);
-    const lat::Window* inner = nullptr;
+    const fl::lattice::Window* inner = nullptr;
     for (const auto& win : start.windows)
       if (win.row > 0 && win.col > 0 && win.col < maxCol && win.node >= 0 && !inner) inner = &win;
     QVERIFY(inner);
-    const lat::Window* right = nullptr;
+    const fl::lattice::Window* right = nullptr;
     for (const auto& win : start.windows)
       if (win.row == inner->row && win.col == inner->col + 1 && win.node >= 0) right = &win;
     QVERIFY(right);
@@ -120,9 +119,9 @@ class PolishFacadeTest : public QObject {
     QVERIFY2(pinned, "the new node has a pinned edge");
 
     // Remove one right edge of the main lattice elsewhere.
-    lat::EdgeRef gone{-1, -1, lat::Dir::Right};
+    fl::lattice::EdgeRef gone{-1, -1, fl::lattice::Dir::Right};
     for (const auto& e : start.edges)
-      if (e.dir == lat::Dir::Right && e.from != inner->node && e.to != inner->node && e.from != rightNode &&
+      if (e.dir == fl::lattice::Dir::Right && e.from != inner->node && e.to != inner->node && e.from != rightNode &&
           e.to != rightNode &&
           start.componentOf()[static_cast<std::size_t>(e.from)] == 0)
         gone = e;
@@ -131,15 +130,15 @@ class PolishFacadeTest : public QObject {
     click(view, (centre(start, gone.from) + centre(start, gone.to)) / 2);
     QVERIFY(doc->lattice().isForbidden(gone));
 
-    const FacadeLattice before = doc->lattice();  // the user's corrected state
+    const EditableLattice before = doc->lattice();  // the user's corrected state
     triggerMenu(*w, QStringLiteral("resolve"));
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
     shot(w.get(), "polish_resolve_after_edits");
-    const FacadeLattice& solved = doc->lattice();
+    const EditableLattice& solved = doc->lattice();
     // 1. What the user did not touch stays as it was: every edge of the corrected lattice away
     //    from the edits (more than one link from an edited node) is still there.
-    const std::vector<int> around = lat::editNeighbourhood(before.nodeCount(), before.edges, before.constraints, 1);
+    const std::vector<int> around = fl::lattice::editNeighbourhood(before.nodeCount(), before.edges, before.constraints, 1);
     auto near = [&](int v) { return std::binary_search(around.begin(), around.end(), v); };
     int lost = 0;
     for (const auto& e : before.edges)
@@ -148,17 +147,17 @@ class PolishFacadeTest : public QObject {
     //    lattice's median edge of its direction (local_resolve.h: also no skewed one over 1.5 x).
     std::vector<cv::Point2d> centres;
     for (const auto& n : before.nodes) centres.push_back(n.center);
-    const auto spacingBefore = lat::edgeSpacing(before.edges, centres);
+    const auto spacingBefore = fl::lattice::edgeSpacing(before.edges, centres);
     int tooLong = 0;
     for (const auto& e : solved.edges) {
       if (!near(e.from) && !near(e.to)) continue;
       if (std::find(before.constraints.pinned.begin(), before.constraints.pinned.end(), e) != before.constraints.pinned.end())
         continue;
-      const double len = length(solved, e), limit = 2.5 * spacingBefore[e.dir == lat::Dir::Right ? 0 : 1];
+      const double len = length(solved, e), limit = 2.5 * spacingBefore[e.dir == fl::lattice::Dir::Right ? 0 : 1];
       if (len > limit) {
         ++tooLong;
         qWarning("edge %d -> %d (%s) is %.0f px, the lattice's spacing allows %.0f", e.from, e.to,
-                 e.dir == lat::Dir::Right ? "right" : "up", len, limit);
+                 e.dir == fl::lattice::Dir::Right ? "right" : "up", len, limit);
       }
     }
     qInfo("re-solve after edits: %zu edges (%zu after the edits, %zu before), %zu windows (%zu before); %d edges "

@@ -113,8 +113,8 @@ class PolishTest : public QObject {
                                fl::ui::kSetCleanOptionsId,
                                fl::ui::kSetAerialOptionsId,
                                fl::ui::kMoveTextureCornersId,
-                               fl::ui::FacadeValue<fl::ui::FacadeLattice>::kId,
-                               fl::ui::FacadeValue<fl::ui::FacadeGrammar>::kId,
+                               fl::ui::FacadeValue<fl::lattice::EditableLattice>::kId,
+                               fl::ui::FacadeValue<fl::grammar::EditableParse>::kId,
                                fl::ui::FacadeValue<fl::ui::FacadeOptions>::kId,
                                fl::ui::FacadeValue<fl::ui::FacadeSemantics>::kId};
     QCOMPARE(ids.size(), std::size_t(8));

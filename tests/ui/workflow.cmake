@@ -3,7 +3,7 @@
 # the editor's ch. 6 results against the engine facade job the CLI runs, the one tool model,
 # the Aerial road-evidence selector.
 facadelab_ui_test(ui_workflow_test SOURCES workflow_test.cpp
-  TESTS findLikeThisBringsBackAMissedRow latticeAddKeepsTheUsersEdits latticeListAndLogCountTheSameWindows
+  TESTS findLikeThisBringsBackAMissedRow latticeListAndLogCountTheSameWindows
     replayStage1BuildsTheSourceMapPatchByPatch editorChapter6MatchesTheCliFacadeJob
     everyWorkspaceUsesOneToolModel aerialEvidenceSelectorSetsTheTracer)
 target_compile_definitions(ui_workflow_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

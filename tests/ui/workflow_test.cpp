@@ -3,8 +3,7 @@
 //  - findLikeThisBringsBackAMissedRow: a row the lattice does not hold; the user draws one of its
 //    windows with "Windows Like This" -> the row's windows join the lattice, the user's pinned
 //    edge stays, and it is ONE undo step (undo restores the lattice as it was).
-//  - latticeAddKeepsTheUsersEdits: withLatticeAdded on hand-made lattices (pins and forbidden
-//    edges kept, a deleted node not brought back, a found link never replaces a current one).
+//    (withLatticeAdded itself, on hand-made lattices: tests/engine/lattice/edits_test.cpp.)
 //  - latticeListAndLogCountTheSameWindows: the lattice list said "#1 — 60 nodes" while the log
 //    said "50 windows" (CMP b0001): both now say "#1: N windows (of M nodes)" with the same N.
 //  - replayStage1BuildsTheSourceMapPatchByPatch: after Clean, Sequence ▸ Replay Stage 1 shows the
@@ -44,7 +43,7 @@
 #include "tests/ui/facade_test_util.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
-#include "ui/documents/facade_lattice_ops.h"
+#include "engine/lattice/edits.h"
 #include "ui/documents/project_session.h"
 #include "ui/documents/sequence_document.h"
 #include "ui/panels/clean_options_panel.h"
@@ -61,7 +60,7 @@
 #include "ui/workspaces/stage1_replay_player.h"
 
 using fl::ui::FacadeDocument;
-using fl::ui::FacadeLattice;
+using fl::lattice::EditableLattice;
 using fl::ui::JobRunner;
 using fl::ui::MainWindow;
 namespace lat = fl::lattice;
@@ -71,8 +70,8 @@ namespace {
 
 // `l` without the tokens `drop` (and every edge touching them): the lattice a tokenizer that
 // missed them would have given. Constraints must be empty (a fresh Find Windows).
-FacadeLattice withoutTokens(const FacadeLattice& l, const std::set<int>& drop) {
-  FacadeLattice out = l;
+EditableLattice withoutTokens(const EditableLattice& l, const std::set<int>& drop) {
+  EditableLattice out = l;
   std::vector<int> id(l.base_tokens.size(), -1);
   out.base_tokens.clear();
   for (std::size_t k = 0; k < l.base_tokens.size(); ++k)
@@ -96,7 +95,7 @@ cv::Point2d centreOf(const lat::Window& w) { return (w.quad[0] + w.quad[2]) * 0.
 
 // The windows of `l` (its selected lattice) near each truth rectangle (centre within a quarter
 // of its width).
-int windowsOn(const FacadeLattice& l, const std::vector<cv::Rect2d>& truth) {
+int windowsOn(const EditableLattice& l, const std::vector<cv::Rect2d>& truth) {
   int n = 0;
   for (const auto& t : truth)
     for (const auto& w : l.windows)
@@ -105,26 +104,6 @@ int windowsOn(const FacadeLattice& l, const std::vector<cv::Rect2d>& truth) {
         break;
       }
   return n;
-}
-
-lat::Token box(double x, double y, double w = 20, double h = 30) {
-  return lat::tokenFromCorners({cv::Point2d(x, y), cv::Point2d(x, y + h), cv::Point2d(x + w, y + h), cv::Point2d(x + w, y)});
-}
-
-// A rows x cols grid of 20 x 30 boxes, 40 px apart, fully linked; tokens row-major.
-FacadeLattice grid(int rows, int cols, double x0 = 10, double y0 = 10) {
-  FacadeLattice l;
-  l.image_size = {400, 400};
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) l.base_tokens.push_back(box(x0 + 40 * c, y0 + 50 * r));
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) {
-      const int k = r * cols + c;
-      if (c + 1 < cols) l.edges.push_back({k, k + 1, lat::Dir::Right});
-      if (r > 0) l.edges.push_back({k, k - cols, lat::Dir::Up});  // up = towards row 0
-    }
-  l.refresh();
-  return l;
 }
 
 double iou(const cv::Mat& a, const cv::Mat& b) {
@@ -166,7 +145,7 @@ class WorkflowTest : public QObject {
     QVERIFY(openAndFind(*w, facade_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
-    const FacadeLattice found = doc->lattice();
+    const EditableLattice found = doc->lattice();
     const lat::TokenizerKind tokenizer = doc->options().lattice.tokenizer;
     QVERIFY(found.constraints.empty());
     // The top row of the truth; the tokens on it are taken out (a tokenizer that missed it).
@@ -190,7 +169,7 @@ class WorkflowTest : public QObject {
     click(ws->view(), pinA);
     click(ws->view(), pinB);
     QCOMPARE(doc->lattice().constraints.pinned.size(), std::size_t(1));
-    const FacadeLattice before = doc->lattice();
+    const EditableLattice before = doc->lattice();
     const int undoBefore = doc->undoStack()->count();
     shot(w.get(), "like_before");
 
@@ -202,7 +181,7 @@ class WorkflowTest : public QObject {
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
     shot(w.get(), "like_after");
-    const FacadeLattice& after = doc->lattice();
+    const EditableLattice& after = doc->lattice();
     const int topAfter = windowsOn(after, topRow), othersAfter = windowsOn(after, others);
     qInfo("Windows Like This: top row %d of %zu windows (was 0), other rows %d (was %d); %zu -> %zu windows",
           topAfter, topRow.size(), othersAfter, othersBefore, before.windows.size(), after.windows.size());
@@ -232,57 +211,11 @@ class WorkflowTest : public QObject {
     QCOMPARE(doc->undoStack()->count(), n);
   }
 
-  void latticeAddKeepsTheUsersEdits() {
-    // The current lattice: rows 1-2 of a 3 x 4 grid (row 0 missed), one edge pinned, one
-    // forbidden, one node deleted.
-    FacadeLattice cur = grid(2, 4, 10, 60);
-    cur = fl::ui::withEdgeAdded(cur, 0, 1);  // pinned
-    const lat::EdgeRef forbidden{5, 6, lat::Dir::Right};
-    cur = fl::ui::withEdgeRemoved(cur, forbidden);
-    cur = fl::ui::withNodeDeleted(cur, 7);
-    cur = fl::ui::withNodeAdded(cur, {cv::Point2d(300, 300), cv::Point2d(300, 330), cv::Point2d(320, 330),
-                                      cv::Point2d(320, 300)});
-    QCOMPARE(cur.constraints.pinned.size(), std::size_t(1));
-    QVERIFY(cur.isForbidden(forbidden));
-    QCOMPARE(cur.nodeCount(), 9);
-    const cv::Point2d addedCentre = cur.nodes[8].center;
-    // Found: the whole 3 x 4 grid, slightly off (another tokenizer), linked its own way.
-    FacadeLattice found = grid(3, 4, 11, 11);
-    found.min_lattice_nodes = 5;
-    found.refresh();
-    fl::ui::LatticeAddReport rep;
-    const FacadeLattice out = fl::ui::withLatticeAdded(cur, found, cv::Rect2d(51, 11, 20, 30), &rep);
-    qInfo("add: %d found, %d new, %d matched, %d deleted left out, %d edges added, %d kept", rep.found_nodes,
-          rep.new_nodes, rep.matched_nodes, rep.skipped_deleted, rep.new_edges, rep.kept_edges);
-    QCOMPARE(rep.found_nodes, 12);
-    QCOMPARE(rep.new_nodes, 4);      // row 0
-    QCOMPARE(rep.matched_nodes, 7);  // rows 1-2 but the deleted one
-    QCOMPARE(rep.skipped_deleted, 1);
-    // Tokens: the 8 old, then the 4 new; the added node after them (renumbered 8 -> 12).
-    QCOMPARE(out.base_tokens.size(), std::size_t(12));
-    QCOMPARE(out.nodeCount(), 13);
-    QVERIFY(cv::norm(out.nodes[12].center - addedCentre) < 1e-9);
-    QVERIFY(out.isAdded(12));
-    QVERIFY(out.constraints.pinned == cur.constraints.pinned);  // ids < 8: unchanged
-    QVERIFY(out.constraints.forbidden == cur.constraints.forbidden);
-    QVERIFY(!out.hasEdge(forbidden));
-    QVERIFY(out.isDeleted(7));
-    for (const auto& e : out.edges) QVERIFY(e.from != 7 && e.to != 7);
-    for (const auto& e : cur.edges) QVERIFY(out.hasEdge(e));  // every current link kept
-    // The new row is linked to the old one (its windows are in the same lattice now).
-    QCOMPARE(out.lattices.size(), std::size_t(1));
-    QVERIFY(out.windows.size() >= 10);
-    // Into an empty lattice: the found one as it is, with the drawn window's lattice selected.
-    const FacadeLattice fresh = fl::ui::withLatticeAdded(FacadeLattice(), found, cv::Rect2d(51, 11, 20, 30));
-    QCOMPARE(fresh.base_tokens.size(), found.base_tokens.size());
-    QCOMPARE(fresh.edges.size(), found.edges.size());
-  }
-
   void latticeListAndLogCountTheSameWindows() {
     auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, facade_));
     auto* ws = facadeWs(*w);
-    const FacadeLattice& l = ws->facadeDocument()->lattice();
+    const EditableLattice& l = ws->facadeDocument()->lattice();
     QVERIFY(!l.lattices.empty());
     auto* list = ws->panel()->findChild<QListWidget*>(QStringLiteral("latticeList"));
     QVERIFY(list);
@@ -296,7 +229,7 @@ class WorkflowTest : public QObject {
     const QString log = w->logPanel()->toPlainText();
     QVERIFY2(log.contains(QStringLiteral("shown ") + count), qPrintable(log.right(400)));
     // The panel's summary says the same.
-    const auto windows = fl::ui::windowsPerLattice(l);
+    const auto windows = fl::lattice::windowsPerLattice(l);
     QCOMPARE(windows[static_cast<std::size_t>(l.selected)], static_cast<int>(l.windows.size()));
     qInfo("list: %s", qPrintable(item));
   }

@@ -17,17 +17,17 @@ template <class T>
 struct FacadeValue;
 
 template <>
-struct FacadeValue<FacadeLattice> {
+struct FacadeValue<lattice::EditableLattice> {
   static constexpr int kId = mergeId(MergeId::FacadeLattice);
-  static const FacadeLattice& get(const FacadeDocument* d) { return d->lattice(); }
-  static void set(FacadeDocument* d, const FacadeLattice& v) { d->setLattice(v); }
+  static const lattice::EditableLattice& get(const FacadeDocument* d) { return d->lattice(); }
+  static void set(FacadeDocument* d, const lattice::EditableLattice& v) { d->setLattice(v); }
 };
 
 template <>
-struct FacadeValue<FacadeGrammar> {
+struct FacadeValue<grammar::EditableParse> {
   static constexpr int kId = mergeId(MergeId::FacadeGrammar);
-  static const FacadeGrammar& get(const FacadeDocument* d) { return d->grammar(); }
-  static void set(FacadeDocument* d, const FacadeGrammar& v) { d->setGrammar(v); }
+  static const grammar::EditableParse& get(const FacadeDocument* d) { return d->grammar(); }
+  static void set(FacadeDocument* d, const grammar::EditableParse& v) { d->setGrammar(v); }
 };
 
 template <>
@@ -73,8 +73,8 @@ class ChangeFacadeValueCommand : public QUndoCommand {
   QString key_;
 };
 
-using ChangeLatticeCommand = ChangeFacadeValueCommand<FacadeLattice>;
-using ChangeGrammarCommand = ChangeFacadeValueCommand<FacadeGrammar>;
+using ChangeLatticeCommand = ChangeFacadeValueCommand<lattice::EditableLattice>;
+using ChangeGrammarCommand = ChangeFacadeValueCommand<grammar::EditableParse>;
 using SetFacadeOptionsCommand = ChangeFacadeValueCommand<FacadeOptions>;
 using ChangeSemanticsCommand = ChangeFacadeValueCommand<FacadeSemantics>;
 

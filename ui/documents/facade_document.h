@@ -14,8 +14,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
-#include "engine/grammar/parser.h"
-#include "engine/lattice/lattice.h"
+#include "engine/grammar/edits.h"
+#include "engine/lattice/edits.h"
 #include "ui/documents/facade_semantics.h"
 #include "ui/documents/image_document.h"
 
@@ -23,129 +23,8 @@ namespace fl::ui {
 
 using Quad = std::array<cv::Point2d, 4>;  // TL, BL, BR, TR (image coordinates)
 
-// The lattice as the editor holds it: the tokenizer's tokens (fixed until the next Find
-// Windows), the user's edits (engine LatticeConstraints), the current edge configuration and
-// what follows from it (lattices, windows of the selected lattice). Node ids are those of the
-// engine: tokens first, then added nodes in order.
-struct FacadeLattice {
-  cv::Size image_size;
-  fl::lattice::TokenKind kind = fl::lattice::TokenKind::Quad;
-  std::vector<fl::lattice::Token> base_tokens;
-  fl::lattice::LatticeConstraints constraints;  // pinned, forbidden, added, edited, deleted
-  std::vector<fl::lattice::EdgeRef> edges;      // current configuration (canonical right/up)
-  int min_lattice_nodes = 5;
-  int selected = 0;                             // index into lattices: its windows are shown
-  // Derived by refresh(): nodes with the edits applied, lattices, windows.
-  std::vector<fl::lattice::Token> nodes;
-  std::vector<fl::lattice::Lattice> lattices;
-  std::vector<fl::lattice::Window> windows;
-  // The last solver run.
-  int iterations = 0, accepted = 0;
-  double best_log_posterior = 0.0;
-  std::vector<double> trace;
-  fl::lattice::LatticeTimings timings_ms;
-  std::string message;
-  // The solver's graph of the last run (candidate neighbours with E_score, eq. 5.4) for the
-  // selected node's heat map; shared, not saved (a reloaded project has none until re-solved).
-  std::shared_ptr<const fl::lattice::LatticeGraph> graph;
-
-  bool empty() const { return nodes.empty(); }
-  int nodeCount() const { return static_cast<int>(nodes.size()); }
-  bool isDeleted(int node) const;
-  bool isAdded(int node) const { return node >= static_cast<int>(base_tokens.size()); }
-  bool isEdited(int node) const;
-  bool isPinned(const fl::lattice::EdgeRef& e) const;
-  bool isForbidden(const fl::lattice::EdgeRef& e) const;
-  bool hasEdge(const fl::lattice::EdgeRef& e) const;
-  // Lattice index of each node (-1: in none), for colouring.
-  std::vector<int> componentOf() const;
-
-  // Recomputes nodes, lattices and windows from tokens, edits and edges.
-  void refresh();
-  // The nodes (edits applied) as a graph and the edges as a state: what refresh() takes its
-  // lattices and windows from.
-  struct Structure {
-    fl::lattice::LatticeGraph graph;
-    fl::lattice::LatticeState state;
-  };
-  Structure structure() const;
-
-  // From a solver result: `tokens` are the tokenizer's (before the edits in `constraints`).
-  static FacadeLattice fromResult(const fl::lattice::LatticeResult& r,
-                                  std::vector<fl::lattice::Token> tokens,
-                                  fl::lattice::LatticeConstraints constraints, int minLatticeNodes);
-  // The result as lattice.json (engine/lattice toJson).
-  nlohmann::json exportJson() const;
-  // Project form (tokens, edits, edges, solver report); fromJson throws fl::InputError.
-  nlohmann::json toJson() const;
-  static FacadeLattice fromJson(const nlohmann::json& j, const std::string& where);
-};
-
-// Pure edits (each returns the edited copy, refreshed). Directions are inferred from the
-// nodes' centres; a new edge is pinned, a removed edge forbidden.
-FacadeLattice withCornerMoved(FacadeLattice l, int node, int corner, const cv::Point2d& pos);
-FacadeLattice withEdgeAdded(FacadeLattice l, int a, int b);
-FacadeLattice withEdgeRemoved(FacadeLattice l, const fl::lattice::EdgeRef& e);
-FacadeLattice withNodeAdded(FacadeLattice l, const Quad& quad);
-FacadeLattice withNodeDeleted(FacadeLattice l, int node);
-// The canonical edge between two nodes (direction from the centres).
-fl::lattice::EdgeRef edgeBetween(const FacadeLattice& l, int a, int b);
-
-// The window-interior parse: the windows it was run on, the MAP tree, spreads and locks.
-struct FacadeGrammar {
-  std::vector<Quad> quads;
-  fl::grammar::ParseNode tree;
-  std::vector<fl::grammar::RuleSpread> spreads;
-  fl::grammar::ParseConstraints constraints;  // fixed splits, no-split leaves
-  cv::Size window_size;
-  double log_likelihood = 0.0;
-  int partitions = 0, iterations = 0, accepted = 0;
-
-  bool empty() const { return quads.empty(); }
-  const fl::grammar::RuleSpread* spread(const std::string& path) const;
-  bool isFixed(const std::string& path) const;
-  bool isNoSplitLeaf(const std::string& path) const;
-
-  static FacadeGrammar fromResult(const fl::grammar::ParseResult& r, std::vector<Quad> quads,
-                                  fl::grammar::ParseConstraints constraints, int partitions);
-  // grammar.json (the engine's toJson).
-  nlohmann::json exportJson() const;
-  nlohmann::json toJson() const;
-  static FacadeGrammar fromJson(const nlohmann::json& j, const std::string& where);
-};
-
-// A split of the tree in window-unit coordinates ([0,1]^2): its region and dividing bar.
-struct SplitGeometry {
-  std::string path;
-  fl::grammar::SplitOp op;
-  cv::Rect2d region, bar;
-  double ratio, thickness;
-};
-struct LeafGeometry {
-  std::string path;
-  cv::Rect2d rect;
-};
-void treeGeometry(const fl::grammar::ParseNode& tree, std::vector<SplitGeometry>& splits,
-                  std::vector<LeafGeometry>& leaves);
-const fl::grammar::ParseNode* findNode(const fl::grammar::ParseNode& tree, const std::string& path);
-
-// Moves split `path` to `ratio` and locks it (and the splits it lies in) as fixed productions.
-FacadeGrammar withSplitMoved(FacadeGrammar g, const std::string& path, double ratio);
-// Sets the bar half-width of split `path` (fraction of the region's extent) and locks it likewise.
-FacadeGrammar withSplitThickness(FacadeGrammar g, const std::string& path, double thickness);
-// Toggles the "must not split" lock of leaf `path`.
-FacadeGrammar withLeafLockToggled(FacadeGrammar g, const std::string& path);
-// Unlocks split `path` (removes its fixed production).
-FacadeGrammar withSplitUnlocked(FacadeGrammar g, const std::string& path);
-// Splits leaf `path` by `op` at `ratio` (window units within the leaf, clamped so both panes
-// stay non-empty) with the median bar thickness of the tree's splits; the new split and the
-// splits it lies in are locked, so a re-parse keeps it; p_w (partitions) grows by one.
-// Unchanged if `path` is not a leaf.
-FacadeGrammar withSplitAdded(FacadeGrammar g, const std::string& path, fl::grammar::SplitOp op, double ratio);
-// Removes split `path` and everything below it (its region becomes one leaf, unlocked); the
-// locks below it go; p_w shrinks accordingly. Unchanged if `path` is not a split, or if the
-// tree would be left with fewer than 2 panes (p_w >= 2, §6.2).
-FacadeGrammar withSplitRemoved(FacadeGrammar g, const std::string& path);
+// The document's lattice and parse are the engine's editable values (engine/lattice/edits.h,
+// engine/grammar/edits.h): every hand edit is one of their pure functions, applied by a command.
 
 struct FacadeOptions {
   fl::lattice::LatticeOptions lattice;
@@ -164,13 +43,13 @@ class FacadeDocument : public ImageDocument {
  public:
   explicit FacadeDocument(QObject* parent = nullptr);
 
-  const FacadeLattice& lattice() const { return lattice_; }
-  const FacadeGrammar& grammar() const { return grammar_; }
+  const lattice::EditableLattice& lattice() const { return lattice_; }
+  const grammar::EditableParse& grammar() const { return grammar_; }
   const FacadeOptions& options() const { return options_; }
   const FacadeSemantics& semantics() const { return semantics_; }
   // Called by the commands only.
-  void setLattice(FacadeLattice lattice);
-  void setGrammar(FacadeGrammar grammar);
+  void setLattice(lattice::EditableLattice lattice);
+  void setGrammar(grammar::EditableParse grammar);
   void setOptions(FacadeOptions options);
   void setSemantics(FacadeSemantics semantics);
 
@@ -224,8 +103,8 @@ class FacadeDocument : public ImageDocument {
   void liveSolveChanged();
 
  private:
-  FacadeLattice lattice_;
-  FacadeGrammar grammar_;
+  lattice::EditableLattice lattice_;
+  grammar::EditableParse grammar_;
   FacadeOptions options_;
   FacadeSemantics semantics_;
   std::optional<LiveSolve> live_;

@@ -9,30 +9,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/io/json_values.h"
 #include "engine/lattice/rectification_json.h"
 
 namespace fl::ui {
 
 namespace {
-
-nlohmann::json quadJson(const std::array<cv::Point2d, 4>& q) {
-  nlohmann::json a = nlohmann::json::array();
-  for (const auto& p : q) a.push_back({p.x, p.y});
-  return a;
-}
-
-std::array<cv::Point2d, 4> quadFrom(const nlohmann::json& j, const std::string& where) {
-  if (!j.is_array() || j.size() != 4) throw InputError(where, "needs 4 corners [[x,y] TL, BL, BR, TR]");
-  std::array<cv::Point2d, 4> q;
-  for (std::size_t c = 0; c < 4; ++c) {
-    const auto& p = j[c];
-    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
-      throw InputError(where, "corners must be [x, y] numbers");
-    q[c] = {p[0].get<double>(), p[1].get<double>()};
-    if (!std::isfinite(q[c].x) || !std::isfinite(q[c].y)) throw InputError(where, "corners must be finite");
-  }
-  return q;
-}
 
 double num(const nlohmann::json& j, const char* key, double def, const std::string& where) {
   if (!j.is_object() || !j.contains(key)) return def;
@@ -86,7 +68,7 @@ nlohmann::json FacadeSemantics::toJson() const {
   if (!completion_mode.empty()) {
     nlohmann::json a = nlohmann::json::array();
     for (const auto& w : inferred)
-      a.push_back({{"quad", quadJson(w.quad)}, {"row", w.row}, {"col", w.col}, {"accepted", w.accepted}});
+      a.push_back({{"quad", io::quadToJson(w.quad)}, {"row", w.row}, {"col", w.col}, {"accepted", w.accepted}});
     j["completion"] = {{"mode", completion_mode},
                        {"inferred", a},
                        {"rejected_outside_extent", completion_rejected_extent},
@@ -117,7 +99,7 @@ nlohmann::json FacadeSemantics::toJson() const {
   if (bricks) j["bricks"] = fl::lattice::toJson(*bricks);
   if (rectification) {
     j["rectification"] = fl::lattice::rectificationJson(*rectification);
-    if (rectification->method == "manual") j["rectification"]["corners"] = quadJson(rectify_corners);
+    if (rectification->method == "manual") j["rectification"]["corners"] = io::quadToJson(rectify_corners);
   }
   return j;
 }
@@ -139,7 +121,7 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
         const std::string wi = w + ".inferred[" + std::to_string(i) + "]";
         if (!e.is_object() || !e.contains("quad")) throw InputError(wi, "needs a \"quad\"");
         InferredWindow iw;
-        iw.quad = quadFrom(e["quad"], wi + ".quad");
+        iw.quad = io::quadFromJson(e["quad"], wi + ".quad");
         iw.row = static_cast<int>(num(e, "row", 0, wi));
         iw.col = static_cast<int>(num(e, "col", 0, wi));
         iw.accepted = e.value("accepted", false);
@@ -225,7 +207,7 @@ FacadeSemantics FacadeSemantics::fromJson(const nlohmann::json& j, const std::st
   if (j.contains("rectification") && !j["rectification"].is_null()) {
     s.rectification = fl::lattice::rectificationFromJson(j["rectification"], where + ".rectification");
     if (j["rectification"].contains("corners"))
-      s.rectify_corners = quadFrom(j["rectification"]["corners"], where + ".rectification.corners");
+      s.rectify_corners = io::quadFromJson(j["rectification"]["corners"], where + ".rectification.corners");
   }
   return s;
 }

@@ -27,7 +27,7 @@
 #include "engine/core/error.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
-#include "ui/documents/facade_lattice_ops.h"
+#include "engine/lattice/edits.h"
 #include "ui/tools/semantics_tools.h"
 
 namespace fl::ui {
@@ -54,7 +54,7 @@ QToolButton* button(QWidget* parent, QAction* a) {
   return b;
 }
 
-void addNode(QTreeWidgetItem* parentItem, QTreeWidget* tree, const grammar::ParseNode& n, const FacadeGrammar& g) {
+void addNode(QTreeWidgetItem* parentItem, QTreeWidget* tree, const grammar::ParseNode& n, const grammar::EditableParse& g) {
   QTreeWidgetItem* item = parentItem ? new QTreeWidgetItem(parentItem) : new QTreeWidgetItem(tree);
   item->setText(0, QString::fromStdString(n.path));
   if (n.leaf || n.children.size() != 2) {
@@ -89,7 +89,7 @@ QString scrubSummary(const FacadeSemantics& s) {
       .arg(100.0 * s.outlier_fraction, 0, 'f', 1);
 }
 
-QString latticeCountText(const FacadeLattice& l, int lattice, const std::vector<int>& windows) {
+QString latticeCountText(const lattice::EditableLattice& l, int lattice, const std::vector<int>& windows) {
   if (lattice < 0 || lattice >= static_cast<int>(l.lattices.size()) || lattice >= static_cast<int>(windows.size()))
     return QCoreApplication::translate("fl::ui::FacadePanel", "no lattice");
   // A lattice's nodes are not all windows: a pane reached through another path, or a quad of
@@ -102,8 +102,17 @@ QString latticeCountText(const FacadeLattice& l, int lattice, const std::vector<
   return text;
 }
 
-QString latticeCountText(const FacadeLattice& l) {
-  return latticeCountText(l, l.selected, windowsPerLattice(l));
+QString latticeCountText(const lattice::EditableLattice& l) {
+  return latticeCountText(l, l.selected, lattice::windowsPerLattice(l));
+}
+
+QString latticeSummaryText(const lattice::EditableLattice& l, bool withTokens) {
+  const auto tr = [](const char* text) { return QCoreApplication::translate("fl::ui::FacadePanel", text); };
+  const int n = static_cast<int>(l.lattices.size());
+  QString text = withTokens ? tr("%1 tokens, ").arg(l.base_tokens.size()) : QString();
+  text += tr("%1 edges, ").arg(l.edges.size());
+  text += (n == 1 ? tr("%1 lattice") : tr("%1 lattices")).arg(n);
+  return text + tr("; shown %1").arg(latticeCountText(l));
 }
 
 FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions, QWidget* parent)
@@ -312,7 +321,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
     connect(s, &QSpinBox::valueChanged, this, &FacadePanel::storeOptions);
   connect(lattices_, &QListWidget::currentRowChanged, this, [this](int row) {
     if (loading_ || !doc_ || doc_->isLocked() || row < 0 || row == doc_->lattice().selected) return;
-    FacadeLattice l = doc_->lattice();
+    lattice::EditableLattice l = doc_->lattice();
     l.selected = row;
     l.refresh();
     doc_->undoStack()->push(new ChangeLatticeCommand(doc_, std::move(l), tr("Choose lattice %1").arg(row + 1)));
@@ -378,10 +387,10 @@ void FacadePanel::storeOptions() {
 
 void FacadePanel::updateLattice() {
   if (!doc_) return;
-  const FacadeLattice& l = doc_->lattice();
+  const lattice::EditableLattice& l = doc_->lattice();
   loading_ = true;
   lattices_->clear();
-  const std::vector<int> windows = windowsPerLattice(l);
+  const std::vector<int> windows = lattice::windowsPerLattice(l);
   for (std::size_t i = 0; i < l.lattices.size(); ++i)
     lattices_->addItem(tr("%1, alignment %2")
                            .arg(latticeCountText(l, static_cast<int>(i), windows))
@@ -479,7 +488,7 @@ void FacadePanel::updateSemantics() {
 void FacadePanel::updateGrammar() {
   if (!doc_) return;
   tree_->clear();
-  const FacadeGrammar& g = doc_->grammar();
+  const grammar::EditableParse& g = doc_->grammar();
   if (!g.empty()) addNode(nullptr, tree_, g.tree, g);
   tree_->expandAll();
   for (int c = 0; c < 4; ++c) tree_->resizeColumnToContents(c);
@@ -496,13 +505,9 @@ void FacadePanel::updateInfo() {
   } else {
     text = tr("<b>%1</b> %2 × %3 px").arg(img->name.toHtmlEscaped()).arg(img->image.width()).arg(img->image.height());
   }
-  const FacadeLattice& l = doc_->lattice();
+  const lattice::EditableLattice& l = doc_->lattice();
   if (!l.empty()) {
-    text += tr("<br>%1 tokens, %2 edges, %3 lattices; shown %4")
-                .arg(l.base_tokens.size())
-                .arg(l.edges.size())
-                .arg(l.lattices.size())
-                .arg(latticeCountText(l));
+    text += QStringLiteral("<br>") + latticeSummaryText(l);
     if (l.iterations > 0)
       text += tr("<br>MCMC %1 it., acceptance %2 %, log p %3<br>tokens %4 ms · graph %5 ms · MCMC %6 ms")
                   .arg(l.iterations)
@@ -513,7 +518,7 @@ void FacadePanel::updateInfo() {
                   .arg(l.timings_ms.mcmc, 0, 'f', 0);
     if (!l.message.empty()) text += QStringLiteral("<br><i>%1</i>").arg(QString::fromStdString(l.message).toHtmlEscaped());
   }
-  const FacadeGrammar& g = doc_->grammar();
+  const grammar::EditableParse& g = doc_->grammar();
   if (!g.empty())
     text += tr("<br>parse: %1 windows, %2 panes, %3 locks, log L %4")
                 .arg(g.quads.size())

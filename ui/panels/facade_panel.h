@@ -20,10 +20,13 @@ class QSpinBox;
 class QTreeWidget;
 class QVBoxLayout;
 
+namespace fl::lattice {
+struct EditableLattice;
+}
+
 namespace fl::ui {
 
 class FacadeDocument;
-struct FacadeLattice;
 struct FacadeSemantics;
 class WallBrushTool;
 
@@ -92,9 +95,12 @@ class FacadePanel : public QWidget {
 QString scrubSummary(const FacadeSemantics& s);
 
 // One lattice's count in the one wording of the lattice list, the info text and the log:
-// "#1: 50 windows (of 60 nodes)" (the nodes only where they differ). `windows`: windowsPerLattice.
-QString latticeCountText(const FacadeLattice& l, int lattice, const std::vector<int>& windows);
+// "#1: 50 windows (of 60 nodes)" (the nodes only where they differ). `windows`: lattice::windowsPerLattice.
+QString latticeCountText(const lattice::EditableLattice& l, int lattice, const std::vector<int>& windows);
 // The selected lattice's.
-QString latticeCountText(const FacadeLattice& l);
+QString latticeCountText(const lattice::EditableLattice& l);
+// "27 tokens, 24 edges, 1 lattice; shown #1: 14 windows (of 16 nodes)" (the tokens only
+// `withTokens`): the one summary of the info text, Find Windows' and Re-solve's log lines.
+QString latticeSummaryText(const lattice::EditableLattice& l, bool withTokens = true);
 
 }  // namespace fl::ui

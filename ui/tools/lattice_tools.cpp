@@ -35,13 +35,13 @@ double segmentDistance(const QPointF& p, const QPointF& a, const QPointF& b) {
   return QLineF(p, a + t * ab).length();
 }
 
-void push(FacadeDocument* doc, FacadeLattice l, const QString& text, const QString& key = {}) {
+void push(FacadeDocument* doc, lattice::EditableLattice l, const QString& text, const QString& key = {}) {
   doc->undoStack()->push(new ChangeLatticeCommand(doc, std::move(l), text, key));
 }
 
 }  // namespace
 
-bool isDisplayedNode(const FacadeLattice& l, int i, bool showTokens, int selected) {
+bool isDisplayedNode(const lattice::EditableLattice& l, int i, bool showTokens, int selected) {
   if (i < 0 || i >= l.nodeCount() || l.isDeleted(i)) return false;
   if (showTokens || i == selected || l.isAdded(i) || l.isEdited(i)) return true;
   for (const auto& e : l.edges)
@@ -54,7 +54,7 @@ bool isDisplayedNode(const FacadeLattice& l, int i, bool showTokens, int selecte
 // ends may have left every lattice, yet they are what the next click means), 1 other lattices'
 // nodes, 2 other displayed nodes, 3 hidden tokens. Overlapping hypotheses (a pane and its window
 // share a corner) are common, so a lower tier always wins.
-static std::vector<int> pickTiers(const FacadeLattice& l, bool showTokens, int selected) {
+static std::vector<int> pickTiers(const lattice::EditableLattice& l, bool showTokens, int selected) {
   const std::vector<int> comp = l.componentOf();
   std::vector<int> t(static_cast<std::size_t>(l.nodeCount()), 3);
   for (int i = 0; i < l.nodeCount(); ++i) {
@@ -73,7 +73,7 @@ static std::vector<int> pickTiers(const FacadeLattice& l, bool showTokens, int s
   return t;
 }
 
-int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected) {
+int nodeAt(const lattice::EditableLattice& l, const QPointF& pos, double radius, bool showTokens, int selected) {
   // Tiers, as the overlay draws them: the selected lattice's nodes, other lattices' nodes, other
   // displayed nodes, then any token (a hidden hypothesis the user points at). Within a tier a
   // quad containing `pos` wins (see below), else the nearest centre within `radius`.
@@ -108,7 +108,7 @@ int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showT
   return best;
 }
 
-int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
+int cornerAt(const lattice::EditableLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
              int* corner) {
   // The nearest displayed corner within `radius`, lower picking tiers first (see pickTiers).
   const std::vector<int> tiers = pickTiers(l, showTokens, selected);
@@ -131,7 +131,7 @@ int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool sho
   return best;
 }
 
-std::optional<lattice::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius) {
+std::optional<lattice::EdgeRef> edgeAt(const lattice::EditableLattice& l, const QPointF& pos, double radius) {
   std::optional<lattice::EdgeRef> best;
   const int n = l.nodeCount();
   const std::vector<int> comp = l.componentOf();
@@ -165,7 +165,7 @@ QString CornerTool::statusTip() const {
 void CornerTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
   (void)mods;
   if (button != Qt::LeftButton) return;
-  const FacadeLattice& l = doc_->lattice();
+  const lattice::EditableLattice& l = doc_->lattice();
   int c = -1;
   node_ = cornerAt(l, pos, pickRadius(), doc_->showTokens(), doc_->selectedNode(), &c);
   corner_ = c;
@@ -308,7 +308,7 @@ void AddNodeTool::rectangleDrawn(const QRectF& r) {
   }
   const Quad q = {cv::Point2d(r.left(), r.top()), cv::Point2d(r.left(), r.bottom()),
                   cv::Point2d(r.right(), r.bottom()), cv::Point2d(r.right(), r.top())};
-  FacadeLattice l = withNodeAdded(doc_->lattice(), q);
+  lattice::EditableLattice l = withNodeAdded(doc_->lattice(), q);
   const int id = l.nodeCount() - 1;
   push(doc_, std::move(l), tr("Add node"));
   doc_->setSelectedNode(id);

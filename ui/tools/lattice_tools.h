@@ -10,20 +10,23 @@
 #include "engine/lattice/mcmc.h"
 #include "ui/tools/tool.h"
 
+namespace fl::lattice {
+struct EditableLattice;
+}
+
 namespace fl::ui {
 
-struct FacadeLattice;
 
 // Hit tests in image coordinates. Nodes drawn by the overlay (linked, added, edited, selected,
 // or every token while tokens are shown) are preferred; among them the smallest quad containing
 // `pos`, else the nearest centre within `radius`. -1 if none.
-bool isDisplayedNode(const FacadeLattice& l, int node, bool showTokens, int selected);
-int nodeAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected);
+bool isDisplayedNode(const lattice::EditableLattice& l, int node, bool showTokens, int selected);
+int nodeAt(const lattice::EditableLattice& l, const QPointF& pos, double radius, bool showTokens, int selected);
 // Nearest corner of a displayed node within `radius`; node -1 if none.
-int cornerAt(const FacadeLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
+int cornerAt(const lattice::EditableLattice& l, const QPointF& pos, double radius, bool showTokens, int selected,
              int* corner);
 // Nearest current edge (centre-to-centre segment) within `radius`.
-std::optional<fl::lattice::EdgeRef> edgeAt(const FacadeLattice& l, const QPointF& pos, double radius);
+std::optional<fl::lattice::EdgeRef> edgeAt(const lattice::EditableLattice& l, const QPointF& pos, double radius);
 
 class CornerTool : public FacadeTool {
   Q_OBJECT

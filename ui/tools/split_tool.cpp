@@ -15,7 +15,7 @@ namespace fl::ui {
 
 namespace {
 
-const SplitGeometry* splitByPath(const std::vector<SplitGeometry>& s, const std::string& path) {
+const grammar::SplitGeometry* splitByPath(const std::vector<grammar::SplitGeometry>& s, const std::string& path) {
   for (const auto& g : s)
     if (g.path == path) return &g;
   return nullptr;
@@ -23,12 +23,12 @@ const SplitGeometry* splitByPath(const std::vector<SplitGeometry>& s, const std:
 
 }  // namespace
 
-SplitHit splitAt(const FacadeGrammar& g, const QPointF& pos, double radius) {
+SplitHit splitAt(const grammar::EditableParse& g, const QPointF& pos, double radius) {
   SplitHit best;
   if (g.empty()) return best;
-  std::vector<SplitGeometry> splits;
-  std::vector<LeafGeometry> leaves;
-  treeGeometry(g.tree, splits, leaves);
+  std::vector<grammar::SplitGeometry> splits;
+  std::vector<grammar::LeafGeometry> leaves;
+  grammar::treeGeometry(g.tree, splits, leaves);
   double bestD = radius;
   for (std::size_t k = 0; k < g.quads.size(); ++k) {
     const QTransform t = windowTransform(g.quads[k]);
@@ -57,11 +57,11 @@ SplitHit splitAt(const FacadeGrammar& g, const QPointF& pos, double radius) {
   return best;
 }
 
-SplitHit leafAt(const FacadeGrammar& g, const QPointF& pos) {
+SplitHit leafAt(const grammar::EditableParse& g, const QPointF& pos) {
   if (g.empty()) return {};
-  std::vector<SplitGeometry> splits;
-  std::vector<LeafGeometry> leaves;
-  treeGeometry(g.tree, splits, leaves);
+  std::vector<grammar::SplitGeometry> splits;
+  std::vector<grammar::LeafGeometry> leaves;
+  grammar::treeGeometry(g.tree, splits, leaves);
   for (std::size_t k = 0; k < g.quads.size(); ++k) {
     bool invertible = false;
     const QPointF u = windowTransform(g.quads[k]).inverted(&invertible).map(pos);
@@ -84,7 +84,7 @@ QString SplitTool::statusTip() const {
             "Ctrl+right-click to remove it");
 }
 
-void SplitTool::pushTreeEdit(const FacadeGrammar& edited, const QString& text) {
+void SplitTool::pushTreeEdit(const grammar::EditableParse& edited, const QString& text) {
   // The tree and p_w change together (the parser keeps p_w leaves, §6.2): one undo step.
   auto* step = new QUndoCommand(text);
   new ChangeGrammarCommand(doc_, edited, text, {}, step);
@@ -95,12 +95,12 @@ void SplitTool::pushTreeEdit(const FacadeGrammar& edited, const QString& text) {
 }
 
 double SplitTool::ratioAt(const QPointF& pos) const {
-  const FacadeGrammar& g = doc_->grammar();
+  const grammar::EditableParse& g = doc_->grammar();
   if (window_ < 0 || window_ >= static_cast<int>(g.quads.size())) return 0.0;
-  std::vector<SplitGeometry> splits;
-  std::vector<LeafGeometry> leaves;
-  treeGeometry(g.tree, splits, leaves);
-  const SplitGeometry* s = splitByPath(splits, path_.toStdString());
+  std::vector<grammar::SplitGeometry> splits;
+  std::vector<grammar::LeafGeometry> leaves;
+  grammar::treeGeometry(g.tree, splits, leaves);
+  const grammar::SplitGeometry* s = splitByPath(splits, path_.toStdString());
   if (!s) return 0.0;
   bool invertible = false;
   const QPointF u = windowTransform(g.quads[static_cast<std::size_t>(window_)]).inverted(&invertible).map(pos);
@@ -110,12 +110,12 @@ double SplitTool::ratioAt(const QPointF& pos) const {
 }
 
 void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::KeyboardModifiers mods) {
-  const FacadeGrammar& g = doc_->grammar();
+  const grammar::EditableParse& g = doc_->grammar();
   if (g.empty()) return;
   const SplitHit hit = splitAt(g, pos, pickRadius());
   if (button == Qt::RightButton && (mods & Qt::ControlModifier)) {
     if (hit.window < 0) return;
-    const FacadeGrammar edited = withSplitRemoved(g, hit.path.toStdString());
+    const grammar::EditableParse edited = withSplitRemoved(g, hit.path.toStdString());
     if (edited.tree.leafCount() == g.tree.leafCount()) {
       QToolTip::showText(view_->viewport()->mapToGlobal(view_->mapFromScene(pos)),
                          tr("A window keeps at least 2 panes (p_w >= 2)"), view_->viewport());
@@ -133,7 +133,7 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
   if (hit.window >= 0) {
     window_ = hit.window;
     path_ = hit.path;
-    const grammar::ParseNode* n = findNode(g.tree, path_.toStdString());
+    const grammar::ParseNode* n = grammar::findNode(g.tree, path_.toStdString());
     startRatio_ = n ? n->ratio : 0.0;
     startThickness_ = n ? n->thickness : 0.0;
     pressRatio_ = ratioAt(pos);
@@ -146,11 +146,11 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
   if (leaf.window >= 0 && (mods & Qt::ControlModifier)) {
     // Split the pane through the clicked point: a vertical line (hsplit) or, with Shift, a
     // horizontal one (vsplit), in the pane's own coordinates.
-    std::vector<SplitGeometry> splits;
-    std::vector<LeafGeometry> leaves;
-    treeGeometry(g.tree, splits, leaves);
+    std::vector<grammar::SplitGeometry> splits;
+    std::vector<grammar::LeafGeometry> leaves;
+    grammar::treeGeometry(g.tree, splits, leaves);
     const std::string lp = leaf.path.toStdString();
-    const auto it = std::find_if(leaves.begin(), leaves.end(), [&](const LeafGeometry& l) { return l.path == lp; });
+    const auto it = std::find_if(leaves.begin(), leaves.end(), [&](const grammar::LeafGeometry& l) { return l.path == lp; });
     if (it == leaves.end()) return;
     bool invertible = false;
     const QPointF u =
@@ -171,7 +171,7 @@ void SplitTool::mousePressed(const QPointF& pos, Qt::MouseButton button, Qt::Key
 }
 
 void SplitTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
-  const FacadeGrammar& g = doc_->grammar();
+  const grammar::EditableParse& g = doc_->grammar();
   if (window_ >= 0 && (buttons & Qt::LeftButton)) {
     moved_ = true;
     if (thickness_) {
@@ -193,7 +193,7 @@ void SplitTool::mouseMoved(const QPointF& pos, Qt::MouseButtons buttons) {
   overlay_->setHoverLeaf(hit.window < 0 ? leafAt(g, pos).path : QString());
   if (hit.window >= 0) {
     const std::string p = hit.path.toStdString();
-    const grammar::ParseNode* n = findNode(g.tree, p);
+    const grammar::ParseNode* n = grammar::findNode(g.tree, p);
     const grammar::RuleSpread* s = g.spread(p);
     QString tip = tr("%1: %2 ratio %3, thickness %4")
                       .arg(hit.path, n && n->op == grammar::SplitOp::HSplit ? QStringLiteral("hsplit") : QStringLiteral("vsplit"))

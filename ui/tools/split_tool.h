@@ -7,9 +7,12 @@
 
 #include "ui/tools/tool.h"
 
+namespace fl::grammar {
+struct EditableParse;
+}
+
 namespace fl::ui {
 
-struct FacadeGrammar;
 
 struct SplitHit {
   int window = -1;
@@ -17,9 +20,9 @@ struct SplitHit {
   double distancePx = 0.0;
 };
 // Split line within `radius` (image units) of `pos` on any parsed window; window -1 if none.
-SplitHit splitAt(const FacadeGrammar& g, const QPointF& pos, double radius);
+SplitHit splitAt(const grammar::EditableParse& g, const QPointF& pos, double radius);
 // Leaf region containing `pos`; window -1 if none.
-SplitHit leafAt(const FacadeGrammar& g, const QPointF& pos);
+SplitHit leafAt(const grammar::EditableParse& g, const QPointF& pos);
 
 class SplitTool : public FacadeTool {
   Q_OBJECT
@@ -33,7 +36,7 @@ class SplitTool : public FacadeTool {
 
  private:
   double ratioAt(const QPointF& pos) const;
-  void pushTreeEdit(const FacadeGrammar& edited, const QString& text);
+  void pushTreeEdit(const grammar::EditableParse& edited, const QString& text);
 
   int window_ = -1;
   QString path_;

@@ -109,8 +109,8 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
   (void)option;
   (void)widget;
   if (!doc_) return;
-  const FacadeLattice& l = doc_->lattice();
-  const FacadeGrammar& g = doc_->grammar();
+  const lattice::EditableLattice& l = doc_->lattice();
+  const grammar::EditableParse& g = doc_->grammar();
   p->setRenderHint(QPainter::Antialiasing, true);
   const double scale = std::max(1e-6, p->worldTransform().m11());
   const double px = 1.0 / scale;  // one screen pixel in image units
@@ -196,9 +196,9 @@ void FacadeOverlay::paint(QPainter* p, const QStyleOptionGraphicsItem* option, Q
 
   // Split grammar on every parsed window.
   if (!g.empty()) {
-    std::vector<SplitGeometry> splits;
-    std::vector<LeafGeometry> leaves;
-    treeGeometry(g.tree, splits, leaves);
+    std::vector<grammar::SplitGeometry> splits;
+    std::vector<grammar::LeafGeometry> leaves;
+    grammar::treeGeometry(g.tree, splits, leaves);
     for (const auto& q : g.quads) {
       const QTransform t = windowTransform(q);
       for (const auto& lf : leaves) {

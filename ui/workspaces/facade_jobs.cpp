@@ -51,13 +51,13 @@ bool sameTokens(const std::vector<lattice::Token>& a, const std::vector<lattice:
 
 }  // namespace
 
-FacadeLattice discover(const cv::Mat& image, const lattice::LatticeOptions& o, const fl::JobContext& ctx,
+lattice::EditableLattice discover(const cv::Mat& image, const lattice::LatticeOptions& o, const fl::JobContext& ctx,
                        const std::optional<fl::geometry::Rectification>& rect) {
   if (rect) {
     // §5.3.1: on the rectified image (τ_θ = 0.1), coordinates mapped back to the image.
     lattice::LatticeResult r = lattice::discoverLatticeRectified(image, *rect, o, {}, ctx);
     std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
-    return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
   }
   const bool direct = o.tokenizer != lattice::TokenizerKind::Learned && !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
                       std::max(image.cols, image.rows) <= o.max_image_side;
@@ -65,7 +65,7 @@ FacadeLattice discover(const cv::Mat& image, const lattice::LatticeOptions& o, c
     // Bad sizes are refused with the engine's message; huge images are downscaled by it.
     lattice::LatticeResult r = lattice::discoverLattice(image, o, {}, ctx);
     std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
-    return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
   }
   const auto t0 = std::chrono::steady_clock::now();
   ctx.setProgress(0.0, "tokens");
@@ -86,10 +86,10 @@ FacadeLattice discover(const cv::Mat& image, const lattice::LatticeOptions& o, c
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens");
   lattice::LatticeResult r = lattice::solveLattice(tokens, kind, image, o, {}, ctx.sub(0.4, 1.0));
   r.timings_ms.tokens = tokMs;
-  return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
 }
 
-FacadeLattice discoverLike(const cv::Mat& image, lattice::LatticeOptions o, const cv::Rect& box,
+lattice::EditableLattice discoverLike(const cv::Mat& image, lattice::LatticeOptions o, const cv::Rect& box,
                            const fl::JobContext& ctx, const std::optional<fl::geometry::Rectification>& rect) {
   // The engine's NCC path, not the direct tokenize-then-solve above: whatever the engine does
   // behind discoverLattice for a patch (scale, bootstrapping) is what the editor gets.
@@ -101,7 +101,7 @@ FacadeLattice discoverLike(const cv::Mat& image, lattice::LatticeOptions o, cons
                               : lattice::discoverLattice(image, o, {}, ctx);
   std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens like the drawn window");
-  return FacadeLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
 }
 
 std::shared_ptr<const lattice::WindowModel> defaultWindowModel(std::string* problem) {
@@ -137,7 +137,38 @@ lattice::LatticeOptions withWindowModel(lattice::LatticeOptions o, std::string* 
   return o;
 }
 
-FacadeLattice resolve(const cv::Mat& image, const lattice::LatticeOptions& o, const FacadeLattice& cur,
+namespace {
+
+// The thesis's model (§5.3.2 without learned evidence): the tokens' graph is built once per
+// image and token set (the slow part) and kept in `cache` for the next re-solves.
+lattice::LatticeResult resolveThesis(const cv::Mat& image, const lattice::LatticeOptions& o,
+                                     const lattice::EditableLattice& cur, const lattice::LatticeConstraints& c,
+                                     long long imageKey, GraphCache& cache, const fl::JobContext& ctx,
+                                     const lattice::McmcObserver& observer) {
+  std::shared_ptr<const lattice::LatticeGraph> graph;
+  {
+    std::lock_guard lock(cache.mutex);
+    if (cache.graph && cache.image_key == imageKey && cache.graph->kind == cur.kind &&
+        sameModel(cache.graph->options, o.model) && sameTokens(cache.tokens, cur.base_tokens))
+      graph = cache.graph;
+  }
+  const bool cached = graph != nullptr;
+  if (!cached) {
+    // First re-solve of these tokens: the graph is built once (the slow part) and kept.
+    const lattice::LatticeSolver built(cur.base_tokens, cur.kind, image, o, ctx.sub(0.0, 0.5));
+    graph = std::make_shared<const lattice::LatticeGraph>(built.graph());
+    std::lock_guard lock(cache.mutex);
+    cache.graph = graph;
+    cache.tokens = cur.base_tokens;
+    cache.image_key = imageKey;
+  }
+  const lattice::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
+  return solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
+}
+
+}  // namespace
+
+lattice::EditableLattice resolve(const cv::Mat& image, const lattice::LatticeOptions& o, const lattice::EditableLattice& cur,
                       long long imageKey, GraphCache& cache, LiveFeed& feed, const fl::JobContext& ctx) {
   // After the user added something (a node, a moved quad, a pinned edge) the chain
   // re-decides only the links near the edits: the rest of the corrected lattice is
@@ -167,25 +198,16 @@ FacadeLattice resolve(const cv::Mat& image, const lattice::LatticeOptions& o, co
     feed.best_log_posterior = snap.best_log_posterior;
     feed.fresh = true;
   };
-  std::shared_ptr<const lattice::LatticeGraph> graph;
-  {
-    std::lock_guard lock(cache.mutex);
-    if (cache.graph && cache.image_key == imageKey && cache.graph->kind == cur.kind &&
-        sameModel(cache.graph->options, o.model) && sameTokens(cache.tokens, cur.base_tokens))
-      graph = cache.graph;
+  lattice::LatticeResult r;
+  if (cur.learned_evidence || cur.heatmap) {
+    // Found with the learned window evidence: re-solved as it was found (the work scale, the
+    // heatmap as unary, the evidence's γ and β), not under the thesis's model on the full image.
+    lattice::LatticeOptions lo = o;
+    if (!cur.heatmap && !lo.window_model) lo.window_model = defaultWindowModel(nullptr);
+    r = lattice::resolveLattice(image, cur, lo, c, ctx, observer);
+  } else {
+    r = resolveThesis(image, o, cur, c, imageKey, cache, ctx, observer);
   }
-  const bool cached = graph != nullptr;
-  if (!cached) {
-    // First re-solve of these tokens: the graph is built once (the slow part) and kept.
-    const lattice::LatticeSolver built(cur.base_tokens, cur.kind, image, o, ctx.sub(0.0, 0.5));
-    graph = std::make_shared<const lattice::LatticeGraph>(built.graph());
-    std::lock_guard lock(cache.mutex);
-    cache.graph = graph;
-    cache.tokens = cur.base_tokens;
-    cache.image_key = imageKey;
-  }
-  const lattice::LatticeSolver solver(*graph, static_cast<int>(cur.base_tokens.size()), image, o);
-  lattice::LatticeResult r = solver.solve(c, cached ? ctx : ctx.sub(0.5, 1.0), observer);
   if (edited) {
     std::vector<cv::Point2d> before, after;
     for (const auto& n : cur.nodes) before.push_back(n.center);
@@ -197,7 +219,7 @@ FacadeLattice resolve(const cv::Mat& image, const lattice::LatticeOptions& o, co
       ctx.info("re-solve: " + std::to_string(dropped) +
                " edge(s) near the edits longer than the lattice's spacing left out");
   }
-  return FacadeLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
 }
 
 // --- Chapter 6 ---------------------------------------------------------------------------

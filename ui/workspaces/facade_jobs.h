@@ -28,13 +28,13 @@ using Quads = std::vector<std::array<cv::Point2d, 4>>;
 
 // The lattice job: tokens (published as the job's preview) then the MRF + MCMC grouping; with
 // a rectification on the rectified image (§5.3.1), coordinates mapped back to the image.
-FacadeLattice discover(const cv::Mat& image, const fl::lattice::LatticeOptions& o, const fl::JobContext& ctx,
+lattice::EditableLattice discover(const cv::Mat& image, const fl::lattice::LatticeOptions& o, const fl::JobContext& ctx,
                        const std::optional<fl::geometry::Rectification>& rect = std::nullopt);
 
 // "Find Windows Like This" (§5.4): the NCC tokens of the user's window box and their lattice,
 // through the engine's own entry (discoverLattice with the NCC tokenizer and the patch, what
 // `facadelab-cli lattice --tokenizer ncc --patch x,y,w,h` runs). `box` is in image pixels.
-FacadeLattice discoverLike(const cv::Mat& image, fl::lattice::LatticeOptions o, const cv::Rect& box,
+lattice::EditableLattice discoverLike(const cv::Mat& image, fl::lattice::LatticeOptions o, const cv::Rect& box,
                            const fl::JobContext& ctx,
                            const std::optional<fl::geometry::Rectification>& rect = std::nullopt);
 
@@ -70,7 +70,7 @@ struct GraphCache {
 // Re-solve: §5.3's MCMC from the current edges with the edits held fixed (after additions only
 // the links near the edits are re-decided: engine/lattice/local_resolve.h). The chain's state
 // goes to `feed` (~30 Hz, the MAP last).
-FacadeLattice resolve(const cv::Mat& image, const fl::lattice::LatticeOptions& o, const FacadeLattice& cur,
+lattice::EditableLattice resolve(const cv::Mat& image, const fl::lattice::LatticeOptions& o, const lattice::EditableLattice& cur,
                       long long imageKey, GraphCache& cache, LiveFeed& feed, const fl::JobContext& ctx);
 
 // --- Chapter 6 ---------------------------------------------------------------------------

@@ -33,7 +33,7 @@
 #include "engine/semantics/wall.h"
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/facade_document.h"
-#include "ui/documents/facade_lattice_ops.h"
+#include "engine/lattice/edits.h"
 #include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"
 #include "ui/panels/facade_panel.h"
@@ -122,8 +122,13 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   connect(action(QStringLiteral("showBricks")), &QAction::toggled, doc, &FacadeDocument::setShowBricks);
   connect(action(QStringLiteral("showClean")), &QAction::toggled, this,
           [this](bool on) { doc_->setShowClean(on, doc_->swipe()); });
-  connect(action(QStringLiteral("exportClean")), &QAction::triggered, this, [this]() {
-    const QString f = chooseSaveFile(this, tr("Export clean texture"), QStringLiteral("clean.png"), tr("Images (*.png *.tif *.tiff)"));
+  // Exports are named after the facade image (cmp_b0010_clean.png): "clean.png" was also the
+  // Sequence's in the same remembered folder, and accepting it overwrote the other export.
+  const auto exportName = [this](const QString& what) {
+    return exportFileName(QString::fromStdString(doc_->imagePath().string()), what);
+  };
+  connect(action(QStringLiteral("exportClean")), &QAction::triggered, this, [this, exportName]() {
+    const QString f = chooseSaveFile(this, tr("Export clean texture"), exportName(QStringLiteral("clean.png")), tr("Images (*.png *.tif *.tiff)"));
     if (!f.isEmpty()) exportClean(f);
   });
   connect(doc, &FacadeDocument::problem, this, [this](const QString& t, const QString& m) { report(t, m); });
@@ -134,12 +139,12 @@ FacadeWorkspace::FacadeWorkspace(FacadeDocument* doc, QWidget* parent)
   connect(action(QStringLiteral("parse")), &QAction::triggered, this, [this]() { parseWindows(false); });
   connect(action(QStringLiteral("reparse")), &QAction::triggered, this, [this]() { parseWindows(true); });
   connect(tokens, &QAction::toggled, doc, &FacadeDocument::setShowTokens);
-  connect(action(QStringLiteral("exportLattice")), &QAction::triggered, this, [this]() {
-    const QString f = chooseSaveFile(this, tr("Export lattice"), QStringLiteral("lattice.json"), tr("JSON (*.json)"));
+  connect(action(QStringLiteral("exportLattice")), &QAction::triggered, this, [this, exportName]() {
+    const QString f = chooseSaveFile(this, tr("Export lattice"), exportName(QStringLiteral("lattice.json")), tr("JSON (*.json)"));
     if (!f.isEmpty()) exportLattice(f);
   });
-  connect(action(QStringLiteral("exportGrammar")), &QAction::triggered, this, [this]() {
-    const QString f = chooseSaveFile(this, tr("Export grammar"), QStringLiteral("grammar.json"), tr("JSON (*.json)"));
+  connect(action(QStringLiteral("exportGrammar")), &QAction::triggered, this, [this, exportName]() {
+    const QString f = chooseSaveFile(this, tr("Export grammar"), exportName(QStringLiteral("grammar.json")), tr("JSON (*.json)"));
     if (!f.isEmpty()) exportGrammar(f);
   });
 
@@ -279,7 +284,7 @@ FacadeTool* FacadeWorkspace::tool(const QString& id) const {
 void FacadeWorkspace::updateActions() {
   const bool idle = !doc_->isLocked();
   const bool image = doc_->hasImage();
-  const FacadeLattice& l = doc_->lattice();
+  const lattice::EditableLattice& l = doc_->lattice();
   action(QStringLiteral("findWindows"))->setEnabled(idle && image);
   action(QStringLiteral("findLike"))->setEnabled(idle && image);
   action(QStringLiteral("resolve"))->setEnabled(idle && image && !l.empty());
@@ -345,10 +350,10 @@ bool FacadeWorkspace::findWindows() {
   QPointer<FacadeDocument> doc(doc_);
   const auto started = std::chrono::steady_clock::now();
   const std::optional<fl::geometry::Rectification> rect = doc_->semantics().rectification;
-  return host()->jobRunner()->start<FacadeLattice>(
+  return host()->jobRunner()->start<lattice::EditableLattice>(
       what, doc_,
       [pixels, o, rect](const fl::JobContext& ctx) { return jobs::discover(FacadeDocument::toMat(pixels), o, ctx, rect); },
-      [this, doc, what, started](FacadeLattice&& l) {
+      [this, doc, what, started](lattice::EditableLattice&& l) {
         if (!doc) return;
         if (l.empty()) {
           // A blank wall: nothing to edit; the current lattice (if any) stays.
@@ -356,12 +361,8 @@ bool FacadeWorkspace::findWindows() {
           return;
         }
         const QString msg =
-            tr("Find Windows: %1 tokens, %2 edges, %3 lattices; shown %4 (tokens %5 ms, graph %6 ms, MCMC %7 ms; "
-               "job %8 ms)")
-                .arg(l.base_tokens.size())
-                .arg(l.edges.size())
-                .arg(l.lattices.size())
-                .arg(latticeCountText(l))
+            tr("Find Windows: %1 (tokens %2 ms, graph %3 ms, MCMC %4 ms; job %5 ms)")
+                .arg(latticeSummaryText(l))
                 .arg(l.timings_ms.tokens, 0, 'f', 0)
                 .arg(l.timings_ms.graph, 0, 'f', 0)
                 .arg(l.timings_ms.mcmc, 0, 'f', 0)
@@ -369,7 +370,7 @@ bool FacadeWorkspace::findWindows() {
         const bool hadGrammar = !doc->grammar().empty();
         auto* cmd = new QUndoCommand(what);
         new ChangeLatticeCommand(doc, std::move(l), what, {}, cmd);
-        if (hadGrammar) new ChangeGrammarCommand(doc, FacadeGrammar(), what, {}, cmd);  // new windows
+        if (hadGrammar) new ChangeGrammarCommand(doc, grammar::EditableParse(), what, {}, cmd);  // new windows
         if (!doc->semantics().inferred.empty() || !doc->semantics().completion_mode.empty()) {
           FacadeSemantics s = doc->semantics();  // the old lattice's completion no longer applies
           s.inferred.clear();
@@ -411,12 +412,12 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
   const std::optional<fl::geometry::Rectification> rect = doc_->semantics().rectification;
   QPointer<FacadeDocument> doc(doc_);
   const auto started = std::chrono::steady_clock::now();
-  return host()->jobRunner()->start<FacadeLattice>(
+  return host()->jobRunner()->start<lattice::EditableLattice>(
       what, doc_,
       [pixels, o, box_px, rect](const fl::JobContext& ctx) {
         return jobs::discoverLike(FacadeDocument::toMat(pixels), o, box_px, ctx, rect);
       },
-      [this, doc, what, box_px, started](FacadeLattice&& found) {
+      [this, doc, what, box_px, started](lattice::EditableLattice&& found) {
         if (!doc) return;
         if (found.lattices.empty()) {
           // Nothing repeats like the drawn window: the lattice stays as it is.
@@ -426,10 +427,10 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
                            .arg(found.message.empty() ? QString() : QStringLiteral(": ") + QString::fromStdString(found.message)));
           return;
         }
-        LatticeAddReport rep;
+        lattice::LatticeAddReport rep;
         const int before = static_cast<int>(doc->lattice().windows.size());
-        FacadeLattice merged =
-            withLatticeAdded(doc->lattice(), found, cv::Rect2d(box_px.x, box_px.y, box_px.width, box_px.height), &rep);
+        lattice::EditableLattice merged =
+            lattice::withLatticeAdded(doc->lattice(), found, cv::Rect2d(box_px.x, box_px.y, box_px.width, box_px.height), &rep);
         const QString msg = tr("Find Windows Like This: %1 windows like the drawn one (%2 new, %3 already in the "
                                "lattice, %4 deleted by you left out); %5 edges added, %6 left to the current "
                                "lattice; shown %7 (was %8 windows; job %9 ms)")
@@ -445,7 +446,7 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
         // One undo step: the lattice, and what no longer applies to its new windows.
         auto* cmd = new QUndoCommand(what);
         new ChangeLatticeCommand(doc, std::move(merged), what, {}, cmd);
-        if (!doc->grammar().empty()) new ChangeGrammarCommand(doc, FacadeGrammar(), what, {}, cmd);
+        if (!doc->grammar().empty()) new ChangeGrammarCommand(doc, grammar::EditableParse(), what, {}, cmd);
         if (!doc->semantics().inferred.empty() || !doc->semantics().completion_mode.empty()) {
           FacadeSemantics s = doc->semantics();
           s.inferred.clear();
@@ -461,7 +462,7 @@ bool FacadeWorkspace::findLike(const QRectF& box) {
 bool FacadeWorkspace::resolve() {
   const QString what = tr("Re-solve");
   if (!ready(what)) return false;
-  const FacadeLattice cur = doc_->lattice();
+  const lattice::EditableLattice cur = doc_->lattice();
   if (cur.empty()) {
     report(what, tr("No lattice to re-solve: run Facade ▸ Find Windows first."));
     return false;
@@ -483,17 +484,15 @@ bool FacadeWorkspace::resolve() {
   }
   auto cache = graphCache_;
   const qint64 imageKey = pixels.cacheKey();
-  const bool ok = host()->jobRunner()->start<FacadeLattice>(
+  const bool ok = host()->jobRunner()->start<lattice::EditableLattice>(
       what, doc_,
       [pixels, o, cur, feed, cache, imageKey](const fl::JobContext& ctx) {
         return jobs::resolve(FacadeDocument::toMat(pixels), o, cur, imageKey, *cache, *feed, ctx);
       },
-      [this, doc, what](FacadeLattice&& l) {
+      [this, doc, what](lattice::EditableLattice&& l) {
         if (!doc) return;
-        const QString msg = tr("Re-solve: %1 edges, %2 lattices; shown %3 (graph %4 ms, MCMC %5 ms)")
-                                .arg(l.edges.size())
-                                .arg(l.lattices.size())
-                                .arg(latticeCountText(l))
+        const QString msg = tr("Re-solve: %1 (graph %2 ms, MCMC %3 ms)")
+                                .arg(latticeSummaryText(l, false))
                                 .arg(l.timings_ms.graph, 0, 'f', 0)
                                 .arg(l.timings_ms.mcmc, 0, 'f', 0);
         doc->undoStack()->push(new ChangeLatticeCommand(doc, std::move(l), what));
@@ -533,7 +532,7 @@ void FacadeWorkspace::pollLive() {
 bool FacadeWorkspace::parseWindows(bool keepConstraints) {
   const QString what = keepConstraints ? tr("Re-parse") : tr("Parse Windows");
   if (!ready(what)) return false;
-  const FacadeGrammar& cur = doc_->grammar();
+  const grammar::EditableParse& cur = doc_->grammar();
   std::vector<Quad> quads;
   for (const auto& w : doc_->lattice().windows) quads.push_back(w.quad);
   if (quads.size() < 2 && keepConstraints) quads = cur.quads;
@@ -553,15 +552,15 @@ bool FacadeWorkspace::parseWindows(bool keepConstraints) {
   const grammar::ParseConstraints c = keepConstraints ? cur.constraints : grammar::ParseConstraints();
   const QImage pixels = doc_->imagePixels();
   QPointer<FacadeDocument> doc(doc_);
-  return host()->jobRunner()->start<FacadeGrammar>(
+  return host()->jobRunner()->start<grammar::EditableParse>(
       what, doc_,
       [pixels, o, c, quads](const fl::JobContext& ctx) {
         const cv::Mat image = FacadeDocument::toMat(pixels);
         const grammar::ParseResult r = grammar::parseWindows(image, quads, o, c, ctx);
         ctx.publishPreview(grammar::drawParseOverlay(image, r, quads), "parse");
-        return FacadeGrammar::fromResult(r, quads, c, o.partitions);
+        return grammar::EditableParse::fromResult(r, quads, c, o.partitions);
       },
-      [this, doc, what](FacadeGrammar&& g) {
+      [this, doc, what](grammar::EditableParse&& g) {
         if (!doc) return;
         QString rules;
         for (const auto& p : grammar::derivationOf(g.tree))

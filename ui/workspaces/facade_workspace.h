@@ -56,7 +56,7 @@ class FacadeWorkspace : public Workspace {
   bool findWindows();
   // Facade ▸ Find Windows Like This (the "likeThis" tool's box, image pixels): the NCC tokens of
   // the box and their lattice (§5.4), added to the current lattice as one undo step (the user's
-  // edits kept: facade_lattice_ops.h). False if not started.
+  // edits kept: engine/lattice/edits.h withLatticeAdded). False if not started.
   bool findLike(const QRectF& box);
   // Facade ▸ Re-solve: MCMC again with the edits held fixed, warm-started from the current edges.
   bool resolve();

@@ -227,6 +227,7 @@ void SequenceDocument::setCleanOptions(const fl::pipeline::CleanJobOptions& opti
 }
 
 void SequenceDocument::setClean(std::shared_ptr<const CleanData> clean) {
+  const bool newResult = clean && clean != clean_;
   clean_ = std::move(clean);
   if (!clean_) {
     for (const char* key : {"stage1", "clean", "source", "likelihood", "papp", "pmotion"})
@@ -263,6 +264,12 @@ void SequenceDocument::setClean(std::shared_ptr<const CleanData> clean) {
     }
   }
   updateOmegaLayer();
+  // A result that just landed is what the user ran Clean for: Ω (the MAD mask, or the edited Ω
+  // that stayed drawn after a threshold drag) no longer covers it; the layer list brings it back.
+  if (newResult) {
+    setLayerVisible(QStringLiteral("omega"), false);
+    setLayerVisible(QStringLiteral("mask"), false);
+  }
   Q_EMIT cleanChanged();
 }
 

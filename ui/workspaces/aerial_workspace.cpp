@@ -223,6 +223,10 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
     ex->addSection(tr("Aerial"));
     ex->addActions({exportPlanAct_, exportTourAct_, exportTrackAct_});
   }
+  // A job's result lands while the runner is still busy (its command is pushed first), so the
+  // document's change signals see a busy runner: the actions follow the runner's end too, or
+  // Plan Views and Correct Track stayed greyed after the first plan.
+  if (JobRunner* r = runner()) connect(r, &JobRunner::busyChanged, this, &AerialWorkspace::updateActions);
   updateActions();
 }
 

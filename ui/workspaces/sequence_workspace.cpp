@@ -234,11 +234,17 @@ void SequenceWorkspace::createActions() {
   connect(replay_, &Stage1ReplayPlayer::stepped, this, [this](int step, int steps) {
     counts_->setText(tr("Replay: %1 of %2 Stage 1 patches").arg(step).arg(steps));
     counts_->show();
+    countsShowReplay_ = true;
   });
-  // Checked while the replay's layer is shown (also after its last frame, until stopped).
+  // Checked while the replay's layer is shown (also after its last frame, until stopped); its
+  // count line goes with it (a stopped replay still said "529 of 529 Stage 1 patches").
   connect(seq_, &Document::layersChanged, this, [this]() {
     const bool shown = seq_->layer(QString::fromLatin1(Stage1ReplayPlayer::kLayerKey)) != nullptr;
     if (action(QStringLiteral("replayStage1"))->isChecked() != shown) action(QStringLiteral("replayStage1"))->setChecked(shown);
+    if (!shown && countsShowReplay_) {
+      counts_->hide();
+      countsShowReplay_ = false;
+    }
   });
 
   QAction* exp = make(QStringLiteral("exportClean"), tr("Export Clean &Mosaic…"),
@@ -426,6 +432,7 @@ void SequenceWorkspace::addMenus(QMenuBar* bar) {
       if (label.contains(QStringLiteral(" filled, "))) {
         counts_->setText(tr("Filling %1").arg(label.toHtmlEscaped()));
         counts_->show();
+        countsShowReplay_ = false;
       }
       if (previewFitted_) return;
       previewFitted_ = true;
@@ -781,9 +788,9 @@ void SequenceWorkspace::updateCompare() {
 
 QString SequenceWorkspace::exportDialogPath() {
   // Named after the frames' folder, in the folder of the user's last export.
-  const QString stem = seq_->folder().empty() ? QStringLiteral("sequence")
-                                              : QString::fromStdString(seq_->folder().filename().string());
-  return chooseSaveFile(this, tr("Export clean mosaic"), stem + QStringLiteral("_clean.png"),
+  const QString folder = seq_->folder().empty() ? QStringLiteral("sequence")
+                                                : QString::fromStdString(seq_->folder().string());
+  return chooseSaveFile(this, tr("Export clean mosaic"), exportFileName(folder, QStringLiteral("clean.png")),
                         tr("PNG (*.png);;TIFF (*.tif *.tiff)"));
 }
 

@@ -96,6 +96,7 @@ class SequenceWorkspace : public Workspace {
   QSlider* compareSlider_ = nullptr;
   QLabel* status_ = nullptr;
   QLabel* counts_ = nullptr;
+  bool countsShowReplay_ = false;  // counts_ holds the replay's "k of n" line
   QComboBox* rerunFrom_ = nullptr;
   QLabel* result_ = nullptr;
   QLabel* legend_ = nullptr;

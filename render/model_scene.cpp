@@ -1,6 +1,7 @@
 #include "render/model_scene.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -83,6 +84,23 @@ vtkSmartPointer<vtkPolyData> polyOf(const model::BuildingModel& m, cv::Point2d o
   poly->GetPointData()->SetTCoords(tc);
   poly->GetPointData()->SetNormals(normals);
   return poly;
+}
+
+// Unlit polylines (`lines` over `pts`) drawn `width` px wide in one colour: the camera
+// frusta and the selection frame.
+vtkSmartPointer<vtkActor> lineActor(vtkPoints* pts, vtkCellArray* lines, const std::array<double, 3>& rgb,
+                                    double width) {
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(pts);
+  poly->SetLines(lines);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(poly);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
+  actor->GetProperty()->LightingOff();
+  actor->GetProperty()->SetLineWidth(width);
+  return actor;
 }
 
 }  // namespace
@@ -215,16 +233,7 @@ void ModelScene::setCameras(const std::vector<CameraMarker>& cameras) {
     const vtkIdType ring[5] = {corner[0], corner[1], corner[2], corner[3], corner[0]};
     lines->InsertNextCell(5, ring);
   }
-  vtkNew<vtkPolyData> poly;
-  poly->SetPoints(pts);
-  poly->SetLines(lines);
-  vtkNew<vtkPolyDataMapper> mapper;
-  mapper->SetInputData(poly);
-  d_->cameras = vtkSmartPointer<vtkActor>::New();
-  d_->cameras->SetMapper(mapper);
-  d_->cameras->GetProperty()->SetColor(0.85, 0.12, 0.10);
-  d_->cameras->GetProperty()->LightingOff();
-  d_->cameras->GetProperty()->SetLineWidth(1.5);
+  d_->cameras = lineActor(pts, lines, {0.85, 0.12, 0.10}, 1.5);
   d_->renderer->AddActor(d_->cameras);
 }
 
@@ -267,16 +276,7 @@ void ModelScene::setHighlight(int building, int facade) {
   vtkNew<vtkCellArray> lines;
   const vtkIdType ring[5] = {0, 1, 2, 3, 0};
   lines->InsertNextCell(5, ring);
-  vtkNew<vtkPolyData> poly;
-  poly->SetPoints(pts);
-  poly->SetLines(lines);
-  vtkNew<vtkPolyDataMapper> mapper;
-  mapper->SetInputData(poly);
-  d_->highlight = vtkSmartPointer<vtkActor>::New();
-  d_->highlight->SetMapper(mapper);
-  d_->highlight->GetProperty()->SetColor(1.0, 0.84, 0.0);  // selection yellow
-  d_->highlight->GetProperty()->LightingOff();
-  d_->highlight->GetProperty()->SetLineWidth(4.0);
+  d_->highlight = lineActor(pts, lines, {1.0, 0.84, 0.0}, 4.0);  // selection yellow
   d_->highlight->PickableOff();
   d_->renderer->AddActor(d_->highlight);
 }

@@ -11,7 +11,6 @@
 //    cancel: prints the table of worst stall and cancel latency. Numbers are printed, never
 //    asserted (STYLE.md); the outcomes (finished, cancelled, nothing applied) are asserted.
 #include <algorithm>
-#include <ctime>
 #include <memory>
 
 #include <QtTest>
@@ -37,9 +36,11 @@
 #include "ui/main_window.h"
 #include "ui/panels/log_panel.h"
 #include "ui/panels/relink_dialog.h"
+#include "ui/testing/stall_probe.h"
 
 using fl::ui::JobRunner;
 using fl::ui::MainWindow;
+using fl::ui::testing::StallProbe;
 using namespace fl::ui::test;
 
 namespace {
@@ -55,49 +56,6 @@ int editNumber(const fl::io::Project& p) {
   if (m == p.options.end() || !m->contains("max_features")) return 0;
   return (*m)["max_features"].get<int>() - 1000;
 }
-
-double threadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-// While the runner is busy: the largest gap between ticks of a 5 ms timer, minus the period
-// (the worst stall as the user sees it), and the most CPU time the GUI thread itself spent
-// between two ticks (the work that blocked it; the rest of a stall is waiting for a core on a
-// loaded machine).
-class StallProbe : public QObject {
- public:
-  explicit StallProbe(const JobRunner* runner) : runner_(runner) {
-    clock_.start();
-    startTimer(5, Qt::PreciseTimer);
-  }
-  double worstMs() const { return worst_; }
-  double worstCpuMs() const { return worstCpu_; }
-
- protected:
-  void timerEvent(QTimerEvent*) override {
-    const qint64 now = clock_.nsecsElapsed();
-    const double cpu = threadCpuMs();
-    const bool busy = runner_->isBusy();
-    if (last_ >= 0 && busy && wasBusy_) {
-      worst_ = std::max(worst_, (now - last_) * 1e-6 - 5.0);
-      worstCpu_ = std::max(worstCpu_, cpu - lastCpu_);
-    }
-    last_ = now;
-    lastCpu_ = cpu;
-    wasBusy_ = busy;
-  }
-
- private:
-  const JobRunner* runner_;
-  QElapsedTimer clock_;
-  qint64 last_ = -1;
-  double lastCpu_ = 0.0;
-  bool wasBusy_ = false;
-  double worst_ = 0.0;
-  double worstCpu_ = 0.0;
-};
 
 }  // namespace
 

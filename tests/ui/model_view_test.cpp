@@ -163,6 +163,21 @@ void writePng(const QString& path, const cv::Scalar& bgr) {
   cv::imwrite(path.toStdString(), cv::Mat(128, 256, CV_8UC3, bgr));
 }
 
+
+// The 3D Model workspace of a fresh session at `size`, with writeFootprints' two buildings
+// loaded (files in `tmp`); `loaded` says whether they were.
+struct Campus {
+  QTemporaryDir tmp;
+  fl::ui::ProjectSession session;
+  ModelWorkspace ws{&session};
+  bool loaded = false;
+  explicit Campus(QSize size) {
+    ws.resize(size);
+    loaded = ws.loadFootprints(writeFootprints(tmp.path()));
+  }
+  QString file(const char* name) const { return tmp.path() + QLatin1Char('/') + QString::fromLatin1(name); }
+};
+
 }  // namespace
 
 class ModelViewTest : public QObject {
@@ -244,14 +259,12 @@ class ModelViewTest : public QObject {
   }
 
   void workspaceTexturesFootprintsAndTogglesMedian() {
-    QTemporaryDir tmp;
-    fl::ui::ProjectSession session;
-    ModelWorkspace ws(&session);
-    ws.resize(1000, 500);
-    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
+    Campus c(QSize(1000, 500));
+    ModelWorkspace& ws = c.ws;
+    QVERIFY(c.loaded);
     QCOMPARE(static_cast<int>(ws.modelDocument()->buildings().size()), 2);
-    const QString clean = tmp.path() + QStringLiteral("/clean.png");
-    const QString median = tmp.path() + QStringLiteral("/median.png");
+    const QString clean = c.file("clean.png");
+    const QString median = c.file("median.png");
     cv::imwrite(clean.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(kB, kG, kR)));
     cv::imwrite(median.toStdString(), cv::Mat(128, 256, CV_8UC3, cv::Scalar(200, 60, 30)));  // blue
     QVERIFY(ws.assignTextureFiles(clean, median));  // building A, facade 0 (south)
@@ -281,12 +294,10 @@ class ModelViewTest : public QObject {
   }
 
   void cornerToolDragIsOneUndoStepAndUpdates3D() {
-    QTemporaryDir tmp;
-    fl::ui::ProjectSession session;
-    ModelWorkspace ws(&session);
-    ws.resize(1000, 500);
-    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
-    const QString file = tmp.path() + QStringLiteral("/half.png");
+    Campus c(QSize(1000, 500));
+    ModelWorkspace& ws = c.ws;
+    QVERIFY(c.loaded);
+    const QString file = c.file("half.png");
     cv::imwrite(file.toStdString(), halfHalfTexture());
     QVERIFY(ws.assignTextureFiles(file));
     QVERIFY(showAndRender(ws));
@@ -320,12 +331,10 @@ class ModelViewTest : public QObject {
   }
 
   void planCamerasAreDrawnAsFrustums() {
-    QTemporaryDir tmp;
-    fl::ui::ProjectSession session;
-    ModelWorkspace ws(&session);
-    ws.resize(900, 500);
-    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
-    const QString plan = tmp.path() + QStringLiteral("/plan.geojson");
+    Campus c(QSize(900, 500));
+    ModelWorkspace& ws = c.ws;
+    QVERIFY(c.loaded);
+    const QString plan = c.file("plan.geojson");
     QFile f(plan);
     f.open(QIODevice::WriteOnly);
     f.write(R"({"type":"FeatureCollection","features":[
@@ -501,14 +510,12 @@ class ModelViewTest : public QObject {
   // the panel selects it, the view frames it in yellow, and Assign Texture then textures it
   // (undoable). Drags still orbit without picking.
   void clickInViewPicksFacadeAndAssignsThere() {
-    QTemporaryDir tmp;
-    fl::ui::ProjectSession session;
-    ModelWorkspace ws(&session);
-    ws.resize(1100, 600);
-    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
-    const QString orange = tmp.path() + QStringLiteral("/orange.png");
-    const QString blue = tmp.path() + QStringLiteral("/blue.png");
-    const QString green = tmp.path() + QStringLiteral("/green.png");
+    Campus c(QSize(1100, 600));
+    ModelWorkspace& ws = c.ws;
+    QVERIFY(c.loaded);
+    const QString orange = c.file("orange.png");
+    const QString blue = c.file("blue.png");
+    const QString green = c.file("green.png");
     writePng(orange, cv::Scalar(kB, kG, kR));
     writePng(blue, cv::Scalar(200, 60, 30));
     writePng(green, cv::Scalar(40, 170, 40));
@@ -760,12 +767,10 @@ class ModelViewTest : public QObject {
   // is re-cleaned (rewritten on disk) every facade using it shows the new pixels, still as one
   // texture.
   void oneFileOnTwoFacadesIsOneTextureAndFollowsTheFile() {
-    QTemporaryDir tmp;
-    fl::ui::ProjectSession session;
-    ModelWorkspace ws(&session);
-    ws.resize(1100, 600);
-    QVERIFY(ws.loadFootprints(writeFootprints(tmp.path())));
-    const QString file = tmp.path() + QStringLiteral("/shared.png");
+    Campus c(QSize(1100, 600));
+    ModelWorkspace& ws = c.ws;
+    QVERIFY(c.loaded);
+    const QString file = c.file("shared.png");
     writePng(file, cv::Scalar(kB, kG, kR));
     fl::ui::ModelDocument* doc = ws.modelDocument();
     QVERIFY(ws.assignTextureFiles(file));  // A, facade 0

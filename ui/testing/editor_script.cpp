@@ -27,6 +27,7 @@
 #include "ui/workspaces/model_workspace.h"
 #include "ui/workspaces/sequence_workspace.h"
 #include "ui/workspaces/stage1_replay_player.h"
+#include "ui/testing/stall_probe.h"
 #include "ui/workspaces/workspace.h"
 
 namespace fl::ui::testing {
@@ -48,37 +49,6 @@ class FirstPaintProbe : public QObject {
  private:
   const QElapsedTimer& clock_;
   bool done_ = false;
-};
-
-// Largest gap between ticks of a 5 ms timer: the longest the GUI thread was blocked.
-class StallProbe : public QObject {
- public:
-  explicit StallProbe(const JobRunner* runner) : runner_(runner) {
-    clock_.start();
-    startTimer(5, Qt::PreciseTimer);
-  }
-  double worstMs() const { return worst_; }
-
- protected:
-  void timerEvent(QTimerEvent*) override {
-    const qint64 now = clock_.nsecsElapsed();
-    const bool busy = runner_->isBusy();
-    if (last_ >= 0 && busy && wasBusy_) {
-      const double gap = (now - last_) * 1e-6 - 5.0;
-      worst_ = std::max(worst_, gap);
-      if (gap > 50 && qEnvironmentVariableIsSet("FACADELAB_STALL_TRACE"))
-        std::fprintf(stderr, "stall %.1f ms ending at %.1f ms\n", gap, now * 1e-6);
-    }
-    last_ = now;
-    wasBusy_ = busy;
-  }
-
- private:
-  const JobRunner* runner_;
-  QElapsedTimer clock_;
-  qint64 last_ = -1;
-  bool wasBusy_ = false;
-  double worst_ = 0.0;
 };
 
 // --test-edit-loop MS (hidden; the crash-safety test kills the editor with SIGKILL in the middle
@@ -122,104 +92,82 @@ JobRun runScreenshotJob(MainWindow& window, const char* what, bool started, int 
   return JobRun::Succeeded;
 }
 
+// The scripting options: name, help, value name (none: a flag), default value. In --help's order.
+struct ScriptOption {
+  const char* name;
+  const char* help;
+  const char* value = nullptr;
+  const char* fallback = nullptr;
+};
+
+const ScriptOption kScriptOptions[] = {
+    {"screenshot", "Render the window to PATH (PNG) and exit.", "PATH"},
+    {"project", "Open project P.", "P"},
+    {"workspace", "Start in workspace aerial|sequence|facade|model.", "NAME"},
+    {"run-mosaic", "Run the mosaic job once the frames are loaded."},
+    {"size", "Window size for --screenshot (default 1280x800).", "WxH", "1280x800"},
+    {"timing", "Print the time to the first paint and the worst GUI stall while jobs run."},
+    {"show-layers",
+     "For --screenshot: the layers to show (comma-separated keys: median,mad,mask,coverage,frame,image, "
+     "omega,stage1,clean,source,compare).",
+     "KEYS"},
+    {"run-lattice", "For --screenshot: run Facade ▸ Find Windows once the image is loaded."},
+    {"run-parse", "For --screenshot: run Facade ▸ Parse Windows (after --run-lattice, or on the project's lattice)."},
+    {"facade-tool",
+     "For --screenshot: the active Facade tool (corner, addEdge, removeEdge, addNode, deleteNode, split).", "ID"},
+    {"show-tokens", "For --screenshot: show the lattice tokens."},
+    {"view-rect", "For --screenshot: show this image rectangle instead of fitting the whole image.", "X,Y,W,H"},
+    {"select-node",
+     "For --screenshot: select lattice node ID (its E_score heat map); -1 selects the first window's node.", "ID"},
+    {"run-clean", "Run Sequence ▸ Clean once the frames are loaded (after --run-mosaic)."},
+    {"compare", "For --screenshot after --run-clean: median | clean swipe at F in [0,1].", "F"},
+    {"replay-at",
+     "For --screenshot after --run-clean: start Sequence ▸ Replay Stage 1 and grab it when F in [0,1] of its "
+     "patches are shown.",
+     "F"},
+    {"screenshot-widget",
+     "For --screenshot: grab only the widget with this object name (e.g. sequenceOptionsContent), at its full size.",
+     "NAME"},
+    {"screenshot-during",
+     "For --screenshot: also grab the window to PATH once a job's progress passes F (the live preview), e.g. 0.6.",
+     "F"},
+    {"select", "For --screenshot: select the aerial footprint ID.", "ID"},
+    {"run-plan", "For --screenshot: run Aerial ▸ Plan Views on the selected building."},
+    {"run-trace", "For --screenshot: run Aerial ▸ Correct Track."},
+    {"play-at",
+     "For --screenshot: put the aerial route preview's camera at fraction F (0..1) of the smoothed tour (after "
+     "--run-plan).",
+     "F"},
+    {"draw-footprint",
+     "For --screenshot: Aerial ▸ Draw Footprint through these image pixels \"x,y;x,y;…\" (repeat the first to "
+     "close it).",
+     "PTS"},
+    {"trace-paused-at",
+     "For --screenshot: run Aerial ▸ Correct Track paused, step it to iteration N and grab the live particle "
+     "cloud there.",
+     "N"},
+    {"facade-run",
+     "For --screenshot: Facade jobs to run in order after --run-lattice/--run-parse: resolve[:ITERATIONS], "
+     "complete, accept-all, segment, scrub, bricks, rectify, find, like:X:Y:W:H (Find Windows Like This on that "
+     "box, image pixels), export-lattice:PATH (comma-separated).",
+     "LIST"},
+    {"facade-swipe", "For --screenshot after scrub: before/after swipe at F in [0,1].", "F"},
+};
+
 }  // namespace
 
 EditorScript::EditorScript(QCommandLineParser& parser) : parser_(parser) {
-  const QCommandLineOption screenshot(QStringLiteral("screenshot"),
-                                      QStringLiteral("Render the window to PATH (PNG) and exit."),
-                                      QStringLiteral("PATH"));
-  const QCommandLineOption project(QStringLiteral("project"), QStringLiteral("Open project P."),
-                                   QStringLiteral("P"));
-  const QCommandLineOption ws(QStringLiteral("workspace"),
-                              QStringLiteral("Start in workspace aerial|sequence|facade|model."),
-                              QStringLiteral("NAME"));
-  const QCommandLineOption mosaic(QStringLiteral("run-mosaic"),
-                                  QStringLiteral("Run the mosaic job once the frames are loaded."));
-  const QCommandLineOption size(QStringLiteral("size"),
-                                QStringLiteral("Window size for --screenshot (default 1280x800)."),
-                                QStringLiteral("WxH"), QStringLiteral("1280x800"));
-  const QCommandLineOption timing(QStringLiteral("timing"),
-                                  QStringLiteral("Print the time to the first paint and the worst GUI stall while jobs run."));
-  const QCommandLineOption layers(QStringLiteral("show-layers"),
-                                  QStringLiteral("For --screenshot: the layers to show (comma-separated "
-                                                 "keys: median,mad,mask,coverage,frame,image, "
-                                                 "omega,stage1,clean,source,compare)."),
-                                  QStringLiteral("KEYS"));
+  for (const ScriptOption& o : kScriptOptions) {
+    const QString name = QString::fromUtf8(o.name), help = QString::fromUtf8(o.help);
+    parser_.addOption(o.value ? QCommandLineOption(name, help, QString::fromUtf8(o.value),
+                                                   o.fallback ? QString::fromUtf8(o.fallback) : QString())
+                              : QCommandLineOption(name, help));
+  }
   QCommandLineOption editLoop(QStringLiteral("test-edit-loop"),
                               QStringLiteral("Test only: an edit every MS ms, a save every 25."),
                               QStringLiteral("MS"));
   editLoop.setFlags(QCommandLineOption::HiddenFromHelp);
-  const QCommandLineOption runLattice(QStringLiteral("run-lattice"),
-                                      QStringLiteral("For --screenshot: run Facade ▸ Find Windows once the image is loaded."));
-  const QCommandLineOption runParse(QStringLiteral("run-parse"),
-                                    QStringLiteral("For --screenshot: run Facade ▸ Parse Windows (after --run-lattice, "
-                                                   "or on the project's lattice)."));
-  const QCommandLineOption facadeTool(QStringLiteral("facade-tool"),
-                                      QStringLiteral("For --screenshot: the active Facade tool (corner, addEdge, "
-                                                     "removeEdge, addNode, deleteNode, split)."),
-                                      QStringLiteral("ID"));
-  const QCommandLineOption showTokens(QStringLiteral("show-tokens"),
-                                      QStringLiteral("For --screenshot: show the lattice tokens."));
-  const QCommandLineOption viewRect(QStringLiteral("view-rect"),
-                                    QStringLiteral("For --screenshot: show this image rectangle instead of fitting "
-                                                   "the whole image."),
-                                    QStringLiteral("X,Y,W,H"));
-  const QCommandLineOption selectNode(QStringLiteral("select-node"),
-                                      QStringLiteral("For --screenshot: select lattice node ID (its E_score heat map); "
-                                                     "-1 selects the first window's node."),
-                                      QStringLiteral("ID"));
-  const QCommandLineOption clean(QStringLiteral("run-clean"),
-                                 QStringLiteral("Run Sequence ▸ Clean once the frames are loaded (after --run-mosaic)."));
-  const QCommandLineOption compare(QStringLiteral("compare"),
-                                   QStringLiteral("For --screenshot after --run-clean: median | clean swipe at F in [0,1]."),
-                                   QStringLiteral("F"));
-  const QCommandLineOption replayAt(QStringLiteral("replay-at"),
-                                    QStringLiteral("For --screenshot after --run-clean: start Sequence ▸ Replay Stage 1 "
-                                                   "and grab it when F in [0,1] of its patches are shown."),
-                                    QStringLiteral("F"));
-  parser_.addOption(replayAt);
-  const QCommandLineOption widget(QStringLiteral("screenshot-widget"),
-                                  QStringLiteral("For --screenshot: grab only the widget with this object name "
-                                                 "(e.g. sequenceOptionsContent), at its full size."),
-                                  QStringLiteral("NAME"));
-  const QCommandLineOption during(QStringLiteral("screenshot-during"),
-                                  QStringLiteral("For --screenshot: also grab the window to PATH once a job's "
-                                                 "progress passes F (the live preview), e.g. 0.6."),
-                                  QStringLiteral("F"));
-  const QCommandLineOption select(QStringLiteral("select"),
-                                  QStringLiteral("For --screenshot: select the aerial footprint ID."),
-                                  QStringLiteral("ID"));
-  const QCommandLineOption plan(QStringLiteral("run-plan"),
-                                QStringLiteral("For --screenshot: run Aerial ▸ Plan Views on the selected building."));
-  const QCommandLineOption trace(QStringLiteral("run-trace"),
-                                 QStringLiteral("For --screenshot: run Aerial ▸ Correct Track."));
-  parser_.addOptions({screenshot, project, ws, mosaic, size, timing, layers, runLattice, runParse, facadeTool,
-                     showTokens, viewRect, selectNode, clean, compare, widget, during, select, plan, trace, editLoop});
-  const QCommandLineOption playAt(QStringLiteral("play-at"),
-                                  QStringLiteral("For --screenshot: put the aerial route preview's camera at fraction F "
-                                                 "(0..1) of the smoothed tour (after --run-plan)."),
-                                  QStringLiteral("F"));
-  parser_.addOption(playAt);
-  const QCommandLineOption drawFp(QStringLiteral("draw-footprint"),
-                                  QStringLiteral("For --screenshot: Aerial ▸ Draw Footprint through these image "
-                                                 "pixels \"x,y;x,y;…\" (repeat the first to close it)."),
-                                  QStringLiteral("PTS"));
-  parser_.addOption(drawFp);
-  const QCommandLineOption tracePaused(QStringLiteral("trace-paused-at"),
-                                       QStringLiteral("For --screenshot: run Aerial ▸ Correct Track paused, step it to "
-                                                      "iteration N and grab the live particle cloud there."),
-                                       QStringLiteral("N"));
-  parser_.addOption(tracePaused);
-  const QCommandLineOption facadeRun(QStringLiteral("facade-run"),
-                                     QStringLiteral("For --screenshot: Facade jobs to run in order after --run-lattice/"
-                                                    "--run-parse: resolve[:ITERATIONS], complete, accept-all, segment, scrub, "
-                                                    "bricks, rectify, find, like:X:Y:W:H (Find Windows Like This on that "
-                                                    "box, image pixels), export-lattice:PATH (comma-separated)."),
-                                     QStringLiteral("LIST"));
-  const QCommandLineOption facadeSwipe(QStringLiteral("facade-swipe"),
-                                       QStringLiteral("For --screenshot after scrub: before/after swipe at F in [0,1]."),
-                                       QStringLiteral("F"));
-  parser_.addOptions({facadeRun, facadeSwipe});
+  parser_.addOption(editLoop);
 }
 
 bool EditorScript::isSet(const QString& name) const { return parser_.isSet(name); }

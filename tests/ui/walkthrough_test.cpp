@@ -30,6 +30,7 @@
 #include "ui/commands/facade_commands.h"
 #include "ui/documents/aerial_document.h"
 #include "ui/documents/facade_document.h"
+#include "ui/documents/project_session.h"
 #include "ui/documents/sequence_document.h"
 #include "ui/file_dialogs.h"
 #include "ui/jobs/job_runner.h"

@@ -107,13 +107,13 @@ FacadeDocument::FacadeDocument(QObject* parent)
   });
 }
 
-void FacadeDocument::setLattice(FacadeLattice lattice) {
+void FacadeDocument::setLattice(lattice::EditableLattice lattice) {
   lattice_ = std::move(lattice);
   if (selectedNode_ >= lattice_.nodeCount()) selectedNode_ = -1;
   Q_EMIT latticeChanged();
 }
 
-void FacadeDocument::setGrammar(FacadeGrammar grammar) {
+void FacadeDocument::setGrammar(grammar::EditableParse grammar) {
   grammar_ = std::move(grammar);
   Q_EMIT grammarChanged();
 }
@@ -219,8 +219,8 @@ void FacadeDocument::readFrom(const fl::io::Project& project) {
   if (!project.corrections.contains("facade")) return;
   const nlohmann::json& f = project.corrections["facade"];
   try {
-    if (f.contains("lattice")) setLattice(FacadeLattice::fromJson(f["lattice"], "corrections.facade.lattice"));
-    if (f.contains("grammar")) setGrammar(FacadeGrammar::fromJson(f["grammar"], "corrections.facade.grammar"));
+    if (f.contains("lattice")) setLattice(lattice::EditableLattice::fromJson(f["lattice"], "corrections.facade.lattice"));
+    if (f.contains("grammar")) setGrammar(grammar::EditableParse::fromJson(f["grammar"], "corrections.facade.grammar"));
     if (f.contains("semantics"))
       setSemantics(FacadeSemantics::fromJson(f["semantics"], "corrections.facade.semantics", lattice_.image_size));
   } catch (const fl::Error& e) {

@@ -247,20 +247,18 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   QVERIFY(!solved.lattices.empty());
   qInfo("re-solve: %zu edges, %zu windows; graph %.0f ms, MCMC %.0f ms", solved.edges.size(), solved.windows.size(),
         solved.timings_ms.graph, solved.timings_ms.mcmc);
-  // A second re-solve runs on the graph the first one cached: it lands exactly what the
-  // engine's full solve gives for the same tokens, the same local constraints (the edges away
-  // from the edits pinned, engine/lattice/local_resolve.h) and warm start.
+  // A second re-solve lands exactly what the engine's re-solve gives for the same tokens, the
+  // same local constraints (the edges away from the edits pinned, engine/lattice/local_resolve.h)
+  // and warm start, under the model the lattice was found with (resolveLattice: the learned
+  // evidence of the build tree's window model, kept with the lattice).
   {
     const EditableLattice first = solved;
     const fl::lattice::LocalResolveOptions local;
     const fl::lattice::LatticeConstraints c =
         fl::lattice::localResolveConstraints(first.nodeCount(), first.edges, first.constraints, local);
-    fl::lattice::LatticeOptions o = doc->options().lattice;
-    // Re-solving given tokens needs no tokenizer: the learned default would ask for its model
-    // (the workspace loads it), which plays no part in a solve without its heatmap.
-    o.tokenizer = fl::lattice::TokenizerKind::Rectangles;
+    const fl::lattice::LatticeOptions o = doc->options().lattice;
     fl::lattice::LatticeResult ref =
-        fl::lattice::solveLattice(first.base_tokens, first.kind, FacadeDocument::toMat(doc->imagePixels()), o, c);
+        fl::lattice::resolveLattice(FacadeDocument::toMat(doc->imagePixels()), first, o, c);
     std::vector<cv::Point2d> before, after;
     for (const auto& n : first.nodes) before.push_back(n.center);
     for (const auto& t : ref.graph.tokens) after.push_back(t.center);
@@ -272,7 +270,7 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
     QVERIFY(w->waitForJobs(60000));
     QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
     QCOMPARE(doc->undoStack()->count(), 6);
-    QVERIFY2(doc->lattice().edges == want.edges, "the cached-graph re-solve equals the full solve");
+    QVERIFY2(doc->lattice().edges == want.edges, "the editor's re-solve equals the engine's");
     qInfo("re-solve on the cached graph: graph %.0f ms, MCMC %.0f ms", doc->lattice().timings_ms.graph,
           doc->lattice().timings_ms.mcmc);
     doc->undoStack()->undo();

@@ -355,13 +355,6 @@ class WorkflowTest : public QObject {
     for (const auto& x : ew) editorWindows.push_back(x.quad);
     qInfo("windows: editor %zu, CLI job %zu; matched %d / %d", editorWindows.size(), cli.windows.size(),
           matched(editorWindows, cli.windows), matched(cli.windows, editorWindows));
-    // Known gap: windows the engine's row attachment puts on the best lattice's grid without a
-    // link are in the job's windows but not in the editor's lattice (rebuilt from edges). Keeping
-    // them in the editor (tried) put a wrong window into the rectified facade's wall band, so
-    // the fix belongs in the engine (attach with an edge, or not at all). Every editor window
-    // must still be one of the job's.
-    if (editorWindows.size() != cli.windows.size())
-      QEXPECT_FAIL("", "row-attached windows are not kept by the editor's edge-based lattice", Continue);
     QCOMPARE(editorWindows.size(), cli.windows.size());
     QCOMPARE(matched(editorWindows, cli.windows), static_cast<int>(editorWindows.size()));
     // Wall mask: the same pixels (IoU >= 0.98).
@@ -376,9 +369,7 @@ class WorkflowTest : public QObject {
     for (const auto& x : s.inferred) editorInferred.push_back(x.quad);
     qInfo("wall IoU editor vs CLI %.4f; inferred: editor %zu, CLI %zu, matched %d", wallIou, editorInferred.size(),
           cliInferred.size(), matched(editorInferred, cliInferred));
-    // Same windows: the same wall; one row-attached window fewer (the gap above) moves the §6.3
-    // band a little (0.977 on this facade).
-    QVERIFY(wallIou >= (editorWindows.size() == cli.windows.size() ? 0.98 : 0.95));
+    QVERIFY(wallIou >= 0.98);
     QCOMPARE(editorInferred.size(), cliInferred.size());
     QCOMPARE(matched(editorInferred, cliInferred), static_cast<int>(editorInferred.size()));
   }

@@ -271,6 +271,10 @@ fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads
   in.wall_mask = wallMask;
   in.extent_frame = extentFrame;
   in.wall_evidence = shippedWallModel();
+  // The learned window evidence checks each window completion infers (§6.1 plus a confidence),
+  // as the CLI's `facade` does with the shipped model: without it the editor kept inferred
+  // windows the CLI rejects on the same lattice and wall.
+  if (!o.lattice.window_model) o.lattice.window_model = defaultWindowModel(nullptr);
   return fl::pipeline::runFacadeJob(in, o, ctx);
 }
 

@@ -46,6 +46,7 @@ struct SequenceEvalArgs {
   bool direct = pipeline::MosaicJobOptions{}.direct_to_reference;
   bool mask_ground = pipeline::MosaicJobOptions{}.mask_ground;
   double max_unanchored_perspective = pipeline::MosaicJobOptions{}.max_unanchored_perspective;
+  bool wide_baseline = pipeline::MosaicJobOptions{}.wide_baseline_fallback;
   double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
   double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
 };
@@ -95,6 +96,7 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     o.mosaic.direct_to_reference = a.direct;
     o.mosaic.mask_ground = a.mask_ground;
     o.mosaic.max_unanchored_perspective = a.max_unanchored_perspective;
+    o.mosaic.wide_baseline_fallback = a.wide_baseline;
     o.mosaic.omega_noise_k = a.omega_noise_k;
     o.mosaic.omega_shift_px = a.omega_shift_px;
     o.likelihood_maps = false;
@@ -138,6 +140,8 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
       j["plane_inlier_share"] = m.plane_inlier_share;
       j["registration_rms_px"] = m.rms_bundle_adjusted_px;
       j["direct_registered"] = m.direct_registered;
+      j["direct_wide"] = m.direct_wide;
+      j["pairs_wide"] = m.pairs_wide;
       j["ground_row"] = m.ground_row;
       j["omega_noise"] = m.omega_noise;
       if (outDir) {
@@ -183,6 +187,8 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["work_scale"] = r.work_scale;
     j["registration_rms_px"] = r.mosaic.rms_bundle_adjusted_px;
     j["direct_registered"] = r.mosaic.direct_registered;
+    j["direct_wide"] = r.mosaic.direct_wide;
+    j["pairs_wide"] = r.mosaic.pairs_wide;
     j["ground_row"] = r.mosaic.ground_row;
     j["omega_noise"] = r.mosaic.omega_noise;
     j["mad_threshold"] = r.mosaic.mad_threshold;
@@ -237,6 +243,7 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
                         {"mad_tolerance_px", a.mad_tolerance_px},
                         {"direct_to_reference", a.direct},
                         {"mask_ground", a.mask_ground},
+                        {"wide_baseline", a.wide_baseline},
                         {"omega_noise_k", a.omega_noise_k},
                         {"omega_shift_px", a.omega_shift_px},
                         {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
@@ -301,6 +308,9 @@ void registerSequenceEval(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   e->add_option("--max-unanchored-perspective", a->max_unanchored_perspective,
                 "Drop end frames the reference frame cannot anchor that are this oblique (0: keep)")
+      ->capture_default_str();
+  e->add_option("--wide-baseline", a->wide_baseline,
+                "Retry pairs and direct matches ORB cannot register with AKAZE (and, direct, by tracking)")
       ->capture_default_str();
   e->add_option("--omega-noise", a->omega_noise_k,
                 "Absolute part of the Ω threshold: K x the MAD of flat timelines (+ --omega-shift x the "

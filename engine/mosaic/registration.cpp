@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <set>
 
@@ -61,6 +62,10 @@ void RegistrationOptions::Check() const {
 int defaultReference(int n) { return (n + 1) / 2 - 1; }
 
 namespace {
+
+// Bytes a pixel AKAZE's nonlinear scale space holds while detecting (4 octaves x 4 sublevels of
+// ~10 float maps, the finest at full size): what the wide-baseline fallback checks the budget for.
+constexpr double kAkazeBytesPerPixel = 200.0;
 
 struct Features {
   cv::Mat gray;  // the image they were detected in (for sub-pixel refinement of matches)
@@ -655,33 +660,117 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
   SequenceRegistration reg;
   std::vector<PairRegistration> adjacent(static_cast<std::size_t>(N - 1));
   std::vector<std::string> adjacentError(static_cast<std::size_t>(N - 1));
+  // The wide-baseline fallback's AKAZE features, detected only for the frames of pairs ORB
+  // cannot register (they share the grey image of feats[t]).
+  RegistrationOptions wideOptions = options;
+  wideOptions.features = FeatureType::Akaze;
+  std::vector<Features> wideFeats(static_cast<std::size_t>(N));
+  std::vector<char> wideDone(static_cast<std::size_t>(N), 0);
+  const auto wideOf = [&](int t) -> const Features& {
+    if (!wideDone[t]) {
+      checkBudget(double(N) * size.area() * 2.0 + kAkazeBytesPerPixel * double(size.area()), budget, nm[t],
+                  "wide-baseline features of frame " + std::to_string(t));
+      wideFeats[t] = detect(feats[t].gray, {}, wideOptions);
+      wideDone[t] = 1;
+    }
+    return wideFeats[t];
+  };
+  // H: a -> b with ORB, and when ORB cannot register the pair (or registers it implausibly)
+  // with AKAZE; `why` is ORB's reason when neither does.
+  const auto registerWithFallback = [&](int a, int b, bool prior, const geometry::Homography& predicted,
+                                        PairRegistration& p, std::string& why) {
+    const std::string what = pairName(nm, a, b);
+    why.clear();
+    try {
+      p = registerAdjacent(feats[a], feats[b], size, options, what, a, prior, predicted, ctx);
+      if (const std::string bad = implausiblePair(p.H, size, options.plausibility); !bad.empty()) why = what + ": " + bad;
+    } catch (const InputError& e) {
+      why = e.what();
+    }
+    if (why.empty() || !options.wide_baseline_fallback) return;
+    try {
+      PairRegistration w = registerAdjacent(wideOf(a), wideOf(b), size, wideOptions, what, a, prior, predicted, ctx);
+      if (!implausiblePair(w.H, size, options.plausibility).empty()) return;
+      ctx.info(what + " registered by the wide-baseline fallback (akaze: " + std::to_string(w.inliers) +
+               " inliers of " + std::to_string(w.matches) + " matches) after orb: " + why);
+      p = std::move(w);
+      why.clear();
+      ++reg.pairs_wide;
+    } catch (const InputError& e) {
+      ctx.log(LogLevel::Debug, "wide-baseline fallback failed too: " + std::string(e.what()));
+    }
+  };
   for (int t = 0; t + 1 < N; ++t) {
     match.throwIfCancelled();
     const bool prior = t > 0 && adjacentError[t - 1].empty();
-    try {
-      adjacent[t] = registerAdjacent(feats[t], feats[t + 1], size, options, pairName(nm, t, t + 1), t,
-                                     prior, prior ? adjacent[t - 1].H : geometry::Homography::eye(), ctx);
-    } catch (const InputError& e) {
-      adjacentError[t] = e.what();
-    }
+    registerWithFallback(t, t + 1, prior, prior ? adjacent[t - 1].H : geometry::Homography::eye(), adjacent[t],
+                         adjacentError[t]);
     pairing.setProgress(0.9 * double(t + 1) / (N - 1), "matching");
   }
+  const auto pairBad = [&](int a) {
+    return !adjacentError[a].empty() || !implausiblePair(adjacent[a].H, size, options.plausibility).empty();
+  };
+  // Pairs (a, b) with b - a > 1, across frames that do not register: the nearest adjacent pair
+  // that touches none of them, its motion repeated b - a times, predicts where b lands (brute
+  // force on the strongest keypoints locks onto the wrong window of a repeated facade more
+  // easily). Registered once, for the reference choice and the chain alike.
+  struct Across {
+    PairRegistration p;
+    std::string why;
+  };
+  std::map<std::pair<int, int>, Across> across;
+  const auto registerAcross = [&](int a, int b) -> const Across& {
+    if (const auto it = across.find({a, b}); it != across.end()) return it->second;
+    int best = -1;
+    for (int i = 0; i + 1 < N; ++i) {
+      if (pairBad(i) || (i + 1 > a && i < b)) continue;
+      if (best < 0 || std::abs(i - a) < std::abs(best - a)) best = i;
+    }
+    const bool prior = best >= 0;
+    geometry::Homography predicted = geometry::Homography::eye();
+    for (int i = a; prior && i < b; ++i) predicted = geometry::normalized(adjacent[best].H * predicted);
+    Across r;
+    registerWithFallback(a, b, prior, predicted, r.p, r.why);
+    return across.emplace(std::make_pair(a, b), std::move(r)).first->second;
+  };
   if (options.reference < 0) {
     // A real walk is not one lateral pass (Herz-Jesu P25 steps back, turns to a side wall and
     // comes back): the middle frame of §4.1.1 can be an oblique view from which most of the
     // walk is implausibly foreshortened. The reference is the frame from which the most frames
     // chain plausibly through their adjacent pairs (matrix products only, no matching), the
     // middle frame among equals — for a lateral scan, ceil(N/2) - 1 as in §4.1.1.
+    // A broken frame (another building, a rotated copy) breaks both its pairs; the chain
+    // builder below goes around it by registering its neighbours to each other, so the count
+    // does too (one-frame gaps): otherwise a broken frame beside the middle moves the reference
+    // to the far end of the longest unbroken run, from which the other side of the walk is too
+    // oblique to keep.
     const auto chainable = [&](int r) {
       int count = 1;
       for (const int dir : {-1, +1}) {
         geometry::Homography H = geometry::Homography::eye();
-        for (int t = r + dir; t >= 0 && t < N; t += dir) {
-          const int a = std::min(t, t - dir);
-          if (!adjacentError[a].empty() || !implausiblePair(adjacent[a].H, size, options.plausibility).empty())
-            break;
-          H = geometry::normalized(dir < 0 ? H * adjacent[a].H : H * adjacent[a].H.inv());
-          if (!implausibleChain(H, size, options.plausibility).empty()) break;
+        int c = r;  // the last frame counted
+        while (true) {
+          const int t = c + dir;
+          if (t < 0 || t >= N) break;
+          const int a = std::min(c, t);
+          if (!pairBad(a)) {
+            const geometry::Homography Ht =
+                geometry::normalized(dir < 0 ? H * adjacent[a].H : H * adjacent[a].H.inv());
+            if (implausibleChain(Ht, size, options.plausibility).empty()) {
+              H = Ht;
+              c = t;
+              ++count;
+              continue;
+            }
+          }
+          const int u = c + 2 * dir;
+          if (u < 0 || u >= N) break;
+          const Across& x = registerAcross(std::min(c, u), std::max(c, u));
+          if (!x.why.empty()) break;
+          const geometry::Homography Hu = geometry::normalized(dir < 0 ? H * x.p.H : H * x.p.H.inv());
+          if (!implausibleChain(Hu, size, options.plausibility).empty()) break;
+          H = Hu;
+          c = u;
           ++count;
         }
       }
@@ -718,23 +807,9 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
         p = adjacent[a];
         why = adjacentError[a];
       } else {
-        // Skipping dropped frames: the nearest adjacent pair that touches none of them, its
-        // motion repeated b - a times, predicts where t lands (brute force on the strongest
-        // keypoints locks onto the wrong window of a repeated facade more easily).
-        int best = -1;
-        for (int i = 0; i + 1 < N; ++i) {
-          if (!adjacentError[i].empty() || (i + 1 > a && i < b)) continue;
-          if (!implausiblePair(adjacent[i].H, size, options.plausibility).empty()) continue;
-          if (best < 0 || std::abs(i - a) < std::abs(best - a)) best = i;
-        }
-        const bool prior = best >= 0;
-        geometry::Homography predicted = geometry::Homography::eye();
-        for (int i = a; prior && i < b; ++i) predicted = geometry::normalized(adjacent[best].H * predicted);
-        try {
-          p = registerAdjacent(feats[a], feats[b], size, options, what, a, prior, predicted, ctx);
-        } catch (const InputError& e) {
-          why = e.what();
-        }
+        const Across& x = registerAcross(a, b);  // skipping dropped frames
+        p = x.p;
+        why = x.why;
       }
       if (why.empty()) {
         why = implausiblePair(p.H, size, options.plausibility);
@@ -803,6 +878,8 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
                                    " (" + nm[ref0] + "); " + first);
   }
   feats.clear();
+  wideFeats.clear();
+  across.clear();
 
   // The kept frames from here on: indices 0..K-1, pairs (i, i+1).
   const int K = static_cast<int>(reg.kept.size());
@@ -985,38 +1062,27 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     RegistrationOptions dro = options;
     dro.ransac_reproj_px = options.direct_reproj_px;
     const double radius = options.direct_radius * diag;
-    std::vector<int> order;
-    for (int t = ref + 1; t < K; ++t) order.push_back(t);
-    for (int t = ref - 1; t >= 0; --t) order.push_back(t);
-    for (int t : order) {
-      ctx.throwIfCancelled();
-      const int step = t > ref ? -1 : 1;
-      const std::string who = "frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + ")";
-      const cv::Rect roi = toRect(geometry::mappedBounds(reg.to_reference[t], size)) & frameRect;
-      if (roi.area() < options.direct_min_overlap * size.area()) {
-        ctx.info(who + ": too little overlap with the reference frame for direct registration");
-        continue;
+    Features frWide;  // the reference frame's AKAZE features, detected when first needed
+    bool frWideDone = false;
+    const auto wideReference = [&]() -> const Features& {
+      if (!frWideDone) {
+        frWide = detect(fr.gray, refMask, wideOptions);
+        frWideDone = true;
       }
-      cv::Mat gray, mask;
-      warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
-      const Features ft = detect(gray, mask, options);
-      std::vector<cv::Point2f> src, dst;  // roi-local -> reference
-      for (const auto& [i, j] : matchFeatures(ft, fr, dro, radius, geometry::translation(roi.x, roi.y))) {
-        src.push_back(ft.keypoints[i].pt);
-        dst.push_back(fr.keypoints[j].pt - cv::Point2f(float(roi.x), float(roi.y)));
-      }
-      std::vector<uchar> keepMatch(src.size(), 1);
-      if (options.subpixel) refineMatches(gray, fr.gray(roi), src, dst, keepMatch, 2.0);
-      std::vector<cv::Point2f> s2, d2;
-      for (std::size_t q = 0; q < src.size(); ++q) {
-        const cv::Point2f d = dst[q] + cv::Point2f(float(roi.x), float(roi.y));
-        const int dx = cvRound(d.x), dy = cvRound(d.y);
-        if (!keepMatch[q] || dx < 0 || dy < 0 || dx >= size.width || dy >= size.height || !refMask.at<uchar>(dy, dx))
-          continue;
-        s2.push_back(src[q] + cv::Point2f(float(roi.x), float(roi.y)));
-        d2.push_back(d);
-      }
-      Estimate e = estimateHomography(s2, d2, dro, 2'000'000ull + static_cast<std::uint64_t>(reg.kept[t]));
+      return frWide;
+    };
+    struct Direct {
+      std::vector<cv::Point2f> s2, d2;  // the warped frame's points -> the reference frame's (reference coordinates)
+      Estimate e;
+      double moved = std::numeric_limits<double>::infinity();
+      std::string why;  // empty: accepted
+    };
+    // RANSAC on the correspondences, the dominant plane among several, and the gates.
+    const auto fit = [&](Direct& d, int t) {
+      const std::vector<cv::Point2f>& s2 = d.s2;
+      const std::vector<cv::Point2f>& d2 = d.d2;
+      Estimate& e = d.e;
+      e = estimateHomography(s2, d2, dro, 2'000'000ull + static_cast<std::uint64_t>(reg.kept[t]));
       // A real facade is several planes (wings that project, a body set back, roofs): the
       // plane with the most inliers can be the small, strongly textured one. Other planes are
       // looked for among the outliers, and the one whose inliers cover the most of the
@@ -1027,8 +1093,8 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
           std::set<std::pair<int, int>> cells;
           for (std::size_t q = 0; q < in.size(); ++q)
             if (in[q]) {
-              const cv::Point2f& d = d2[idx ? (*idx)[q] : q];
-              cells.emplace(static_cast<int>(d.x / cell), static_cast<int>(d.y / cell));
+              const cv::Point2f& p = d2[idx ? (*idx)[q] : q];
+              cells.emplace(static_cast<int>(p.x / cell), static_cast<int>(p.y / cell));
             }
           return static_cast<int>(cells.size());
         };
@@ -1046,34 +1112,129 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
               return true;
             });
       }
-      const geometry::Homography Hn = geometry::normalized(e.H * reg.to_reference[t]);
       // How far the chain was off where the frame and the reference see the same facade: the
       // correction's median motion at its inliers (the frame's corners lie on sky and ground,
       // where a homography fitted to the overlap extrapolates, and say little).
-      double moved = std::numeric_limits<double>::infinity();
       if (e.ok) {
-        std::vector<double> d;
+        std::vector<double> m;
         for (std::size_t q = 0; q < s2.size(); ++q)
           if (e.inlier[q]) {
-            const cv::Point2d m = geometry::mapPoint(e.H, cv::Point2d(s2[q]));
-            d.push_back(std::hypot(m.x - s2[q].x, m.y - s2[q].y));
+            const cv::Point2d p = geometry::mapPoint(e.H, cv::Point2d(s2[q]));
+            m.push_back(std::hypot(p.x - s2[q].x, p.y - s2[q].y));
           }
-        if (!d.empty()) {
-          std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
-          moved = d[d.size() / 2];
+        if (!m.empty()) {
+          std::nth_element(m.begin(), m.begin() + static_cast<std::ptrdiff_t>(m.size() / 2), m.end());
+          d.moved = m[m.size() / 2];
         }
       }
-      std::string why;
       if (!e.ok || e.inliers < options.min_inliers)
-        why = std::to_string(e.inliers) + " inliers of " + std::to_string(s2.size()) + " matches";
-      else if (moved > options.direct_max_shift * diag)
-        why = "the correction moves the facade by " + std::to_string(int(moved)) + " px";
-      else if (const std::string bad = implausibleChain(Hn, size, options.plausibility); !bad.empty())
-        why = bad;
-      if (!why.empty()) {
-        ctx.info(who + " not registered directly to the reference frame: " + why);
+        d.why = std::to_string(e.inliers) + " inliers of " + std::to_string(s2.size()) + " matches";
+      else if (d.moved > options.direct_max_shift * diag)
+        d.why = "the correction moves the facade by " + std::to_string(int(d.moved)) + " px";
+      else if (const std::string bad = implausibleChain(geometry::normalized(e.H * reg.to_reference[t]), size,
+                                                        options.plausibility);
+               !bad.empty())
+        d.why = bad;
+    };
+    // Descriptor matches of the warped frame (roi-local features ft) against the reference
+    // frame's features near the chained position, sub-pixel by LK, ground rows left out.
+    const auto directByFeatures = [&](const Features& ft, const Features& fref, const cv::Rect& roi,
+                                      const cv::Mat& gray, int t) {
+      Direct d;
+      std::vector<cv::Point2f> src, dst;  // roi-local -> roi-local
+      for (const auto& [i, j] : matchFeatures(ft, fref, dro, radius, geometry::translation(roi.x, roi.y))) {
+        src.push_back(ft.keypoints[i].pt);
+        dst.push_back(fref.keypoints[j].pt - cv::Point2f(float(roi.x), float(roi.y)));
+      }
+      std::vector<uchar> keepMatch(src.size(), 1);
+      if (options.subpixel) refineMatches(gray, fr.gray(roi), src, dst, keepMatch, 2.0);
+      for (std::size_t q = 0; q < src.size(); ++q) {
+        const cv::Point2f p = dst[q] + cv::Point2f(float(roi.x), float(roi.y));
+        const int dx = cvRound(p.x), dy = cvRound(p.y);
+        if (!keepMatch[q] || dx < 0 || dy < 0 || dx >= size.width || dy >= size.height || !refMask.at<uchar>(dy, dx))
+          continue;
+        d.s2.push_back(src[q] + cv::Point2f(float(roi.x), float(roi.y)));
+        d.d2.push_back(p);
+      }
+      fit(d, t);
+      return d;
+    };
+    // No descriptors: the reference frame's corners in the overlap (ground masked) tracked
+    // into the warped frame by pyramidal LK, deep enough to reach the matching radius, kept
+    // when tracking back lands within half a pixel of where it started. The chained warp has
+    // already undone the view change, so the two look alike up to the drift.
+    const auto directByTracking = [&](const cv::Rect& roi, const cv::Mat& gray, const cv::Mat& mask, int t) {
+      Direct d;
+      const cv::Mat refRoi = fr.gray(roi);
+      cv::Mat m;
+      cv::bitwise_and(refMask(roi), mask, m);
+      std::vector<cv::Point2f> p0;
+      cv::goodFeaturesToTrack(refRoi, p0, std::min(options.max_features, 3000), 0.01,
+                              std::max(3.0, diag / 400.0), m, 7);
+      if (static_cast<int>(p0.size()) < options.min_inliers) {
+        d.why = "only " + std::to_string(p0.size()) + " corners to track";
+        return d;
+      }
+      const int levels = std::clamp(static_cast<int>(std::ceil(std::log2(std::max(1.0, radius / 8.0)))), 2, 5);
+      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+      std::vector<cv::Point2f> p1, pb;
+      std::vector<uchar> st, sb;
+      std::vector<float> err;
+      cv::calcOpticalFlowPyrLK(refRoi, gray, p0, p1, st, err, {21, 21}, levels, term);
+      pb = p0;
+      cv::calcOpticalFlowPyrLK(gray, refRoi, p1, pb, sb, err, {21, 21}, levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      const cv::Point2f o(float(roi.x), float(roi.y));
+      for (std::size_t q = 0; q < p0.size(); ++q) {
+        if (!st[q] || !sb[q]) continue;
+        const cv::Point2f back = pb[q] - p0[q], move = p1[q] - p0[q];
+        if (back.dot(back) > 0.25f || double(move.dot(move)) > radius * radius) continue;
+        const int x = cvRound(p1[q].x), y = cvRound(p1[q].y);
+        if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows || !mask.at<uchar>(y, x)) continue;
+        d.s2.push_back(p1[q] + o);
+        d.d2.push_back(p0[q] + o);
+      }
+      fit(d, t);
+      return d;
+    };
+    std::vector<int> order;
+    for (int t = ref + 1; t < K; ++t) order.push_back(t);
+    for (int t = ref - 1; t >= 0; --t) order.push_back(t);
+    for (int t : order) {
+      ctx.throwIfCancelled();
+      const int step = t > ref ? -1 : 1;
+      const std::string who = "frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + ")";
+      const cv::Rect roi = toRect(geometry::mappedBounds(reg.to_reference[t], size)) & frameRect;
+      if (roi.area() < options.direct_min_overlap * size.area()) {
+        ctx.info(who + ": too little overlap with the reference frame for direct registration");
         continue;
       }
+      cv::Mat gray, mask;
+      warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
+      Direct d = directByFeatures(detect(gray, mask, options), fr, roi, gray, t);
+      std::string method = "orb";
+      if (!d.why.empty() && options.wide_baseline_fallback) {
+        // The oblique frames of an arc walk: their warp into the reference frame stretches them.
+        checkBudget((6.0 + kAkazeBytesPerPixel) * double(size.area()) + kAkazeBytesPerPixel * double(roi.area()), budget,
+                    nm[reg.kept[t]], "wide-baseline direct registration of frame " + std::to_string(reg.kept[t]));
+        Direct w = directByFeatures(detect(gray, mask, wideOptions), wideReference(), roi, gray, t);
+        method = "akaze";
+        if (!w.why.empty()) {
+          Direct k = directByTracking(roi, gray, mask, t);
+          ctx.log(LogLevel::Debug, who + " direct: orb " + d.why + "; akaze " + w.why + "; tracking " + k.why);
+          w = std::move(k);
+          method = "tracking";
+        }
+        if (w.why.empty()) {
+          d = std::move(w);
+          ++reg.direct_wide;
+        }
+      }
+      if (!d.why.empty()) {
+        ctx.info(who + " not registered directly to the reference frame: " + d.why);
+        continue;
+      }
+      const Estimate& e = d.e;
+      const double moved = d.moved;
       // Within the refinement's reach the chain already agrees with the reference frame: a
       // homography fitted to the overlap alone extrapolates worse to the rest of the frame than
       // the chain does, so only drift the refinement cannot correct is corrected here (the
@@ -1084,8 +1245,13 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       reg.direct_shift_px[t] = moved;
       reg.direct_inliers[t] = e.inliers;
       ++reg.direct_registered;
-      ctx.log(LogLevel::Debug, who + " registered directly to the reference frame: " + std::to_string(e.inliers) +
-                                   " inliers of " + std::to_string(s2.size()) + ", moved " + std::to_string(moved) + " px");
+      const std::string msg = who + " registered directly to the reference frame (" + method + "): " +
+                              std::to_string(e.inliers) + " inliers of " + std::to_string(d.s2.size()) + ", moved " +
+                              std::to_string(moved) + " px";
+      if (method == "orb")
+        ctx.log(LogLevel::Debug, msg);
+      else
+        ctx.info(msg);
     }
     ctx.info(std::to_string(reg.direct_registered) + " of " + std::to_string(K - 1) +
              " frames registered directly to the reference frame" +

@@ -80,6 +80,13 @@ struct RegistrationOptions {
   // projective w of its corners differs by this factor) is dropped: its chained homography
   // is what ghosts the median (off-axis views of an arc walk). 0: never dropped for that.
   double max_unanchored_perspective = 1.5;
+  // Wide-baseline fallback: when ORB cannot register an adjacent pair, or a frame directly to
+  // the reference frame (oblique end frames of an arc walk: the warp into the reference frame
+  // stretches them, blurs their far side and ORB's descriptors no longer match), the same is
+  // tried with AKAZE (nonlinear scale space, more repeatable under blur and foreshortening),
+  // and, for the direct pass, with the reference frame's corners tracked into the warped frame
+  // by pyramidal Lucas-Kanade (no descriptors: the chained warp is the affine adaptation).
+  bool wide_baseline_fallback = true;
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
   // A frame that does not register to its kept neighbour is tried against this many other
   // kept frames (nearest in the sequence first) before it is dropped: a walk that comes back.
@@ -133,6 +140,8 @@ struct SequenceRegistration {
   std::vector<double> direct_shift_px;
   std::vector<int> direct_inliers;
   int direct_registered = 0;
+  int direct_wide = 0;   // of those, registered only by the wide-baseline fallback
+  int pairs_wide = 0;    // frame pairs registered only by the wide-baseline fallback
   int ground_row = -1;
 };
 

@@ -171,6 +171,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   ro.direct_to_reference = options.direct_to_reference;
   ro.mask_ground = options.mask_ground;
   ro.max_unanchored_perspective = options.max_unanchored_perspective;
+  ro.wide_baseline_fallback = options.wide_baseline_fallback;
   ro.seed = options.seed;
   ro.memory_budget = options.memory_budget;
   const std::int64_t budget = resolveMemoryBudget(options.memory_budget);
@@ -293,6 +294,8 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   r.rms_chained_px = reg.rms_chained_px;
   r.rms_refined_px = reg.rms_refined_px;
   r.direct_registered = reg.direct_registered;
+  r.direct_wide = reg.direct_wide;
+  r.pairs_wide = reg.pairs_wide;
   r.ground_row = reg.ground_row;
   r.kept = reg.kept;
   r.dropped = reg.dropped;

@@ -35,6 +35,9 @@ struct MosaicJobOptions {
   bool direct_to_reference = true;
   bool mask_ground = true;
   double max_unanchored_perspective = 1.5;
+  // ORB failures (a pair, or a frame's direct match to the reference frame) are retried with
+  // AKAZE and, for the direct match, by tracking (mosaic::RegistrationOptions::wide_baseline_fallback).
+  bool wide_baseline_fallback = true;
   // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
   // feature tracks, after the refinement. On by default: on the synthetic sequences it
   // lowers the track reprojection error and the corner error against the true homographies
@@ -115,6 +118,8 @@ struct MosaicJobResult {
   double omega_noise = 0.0;        // the floor's m0 (MAD of flat timelines), when omega_noise_k > 0
   double polluted_fraction = 0.0;  // of imaged pixels
   int direct_registered = 0;  // frames registered directly to the reference frame
+  int direct_wide = 0;        // of those, by the wide-baseline fallback
+  int pairs_wide = 0;         // frame pairs registered by the wide-baseline fallback
   int ground_row = -1;         // reference-frame row from which the ground was masked (-1: none)
   // Adjacent-pair inlier residual in mosaic px, RMS: chained (before) and after refinement.
   double rms_chained_px = 0.0;

@@ -11,6 +11,7 @@
 #include "engine/core/error.h"
 #include "engine/core/memory.h"
 #include "engine/mosaic/plausibility.h"
+#include "engine/mosaic/registration.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "engine/synth/sequence.h"
 #include "tests/engine/mosaic/sequence_frames.h"
@@ -118,6 +119,34 @@ TEST(DroppedFrames, RotatedCopiesAreDroppedWithTheirRotation) {
   EXPECT_NE(logged[1].find("frame_006.png"), std::string::npos) << logged[1];
   EXPECT_EQ(r.frames.size(), 7u);
   expectRegistered(r, s, 3.0);
+}
+
+// Two broken frames on either side of the middle (another scene before it, an upside-down copy
+// after it) split the walk into runs of 4, 2 and 4 adjacent pairs. The reference stays the
+// middle frame (§4.1.1): the frames beside a broken one register to each other across it, and
+// the reference choice counts those chains too.
+TEST(DroppedFrames, BrokenFramesBesideTheMiddleDoNotMoveTheReference) {
+  const auto s = sequence(8, 12);
+  auto frames = framesOf(s);
+  cv::Mat noise(frames[4].size(), CV_8UC3);
+  cv::randu(noise, 0, 255);
+  cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
+  frames[4] = noise;
+  cv::rotate(frames[7], frames[7], cv::ROTATE_180);
+  const auto reg = mosaic::registerSequence(frames, namesOf(s), {}, JobContext());
+  ASSERT_EQ(reg.dropped.size(), 2u);
+  EXPECT_EQ(reg.dropped[0].index, 4);
+  EXPECT_EQ(reg.dropped[1].index, 7);
+  EXPECT_EQ(reg.kept, (std::vector<int>{0, 1, 2, 3, 5, 6, 8, 9, 10, 11}));
+  ASSERT_GE(reg.reference, 0);
+  EXPECT_EQ(reg.kept[static_cast<std::size_t>(reg.reference)], mosaic::defaultReference(12));
+  const int refInput = reg.kept[static_cast<std::size_t>(reg.reference)];
+  for (std::size_t i = 0; i < reg.kept.size(); ++i) {
+    const int t = reg.kept[i];
+    const geometry::Homography truth = s.frames[static_cast<std::size_t>(refInput)].to_mosaic.inv() *
+                                       s.frames[static_cast<std::size_t>(t)].to_mosaic;
+    EXPECT_LT(geometry::cornerDistance(reg.to_reference[i], truth, s.frames[0].image.size()), 3.0) << "frame " << t;
+  }
 }
 
 TEST(DroppedFrames, OversizedFootprintDropsTheEndFrameNotTheSequence) {

@@ -168,13 +168,19 @@ def train_one(items, weights, args, seed, log, tag, out_path):
     steps (0 = all). Every args.checkpoint steps the state (net, optimiser, schedule, RNGs) goes
     to out_path + ".ckpt" and the model so far is exported to out_path, so a run cut short
     still leaves a usable model; --resume continues from the checkpoint."""
-    torch.manual_seed(seed)
-    rng = random.Random(seed)
+    torch.manual_seed(seed + args.seed_offset)
+    rng = random.Random(seed + args.seed_offset)
     net = WallNet()
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=args.steps, pct_start=0.1)
     first, avg, spent = 1, None, 0.0
     ckpt = out_path + ".ckpt"
+    init = args.init.replace("{k}", tag.split()[-1]) if args.init else ""
+    if init and not (args.resume and os.path.exists(ckpt)):
+        # warm start: an earlier run's weights under a new schedule, so a model whose loss was
+        # still falling at the end of its schedule can be trained on in a later session
+        net.load_state_dict(torch.load(init)["net"])
+        print(f"[{tag}] weights from {init}", file=log, flush=True)
     if args.resume and os.path.exists(ckpt):
         st = torch.load(ckpt)
         net.load_state_dict(st["net"])
@@ -211,6 +217,7 @@ def train_one(items, weights, args, seed, log, tag, out_path):
 
 
 def main():
+    global CROP
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cmp", required=True, help="cmp_facade_base folder (base/*.jpg, base/*.png)")
     ap.add_argument("--paris", default="", help="paris_artdeco folder (images/, labels/); optional")
@@ -224,12 +231,21 @@ def main():
     ap.add_argument("--lr", type=float, default=2e-3, help="max LR of the one-cycle schedule")
     ap.add_argument("--checkpoint", type=int, default=100, help="checkpoint + export every this many steps")
     ap.add_argument("--resume", action="store_true", help="continue from OUT/wall_*.onnx.ckpt")
+    ap.add_argument("--init", default="",
+                    help="start from the weights of this checkpoint ({k} = the fold, 'final' for --final)")
+    ap.add_argument("--crop", type=int, default=CROP,
+                    help="training crop side, a multiple of 16 (more context: where the wall ends and the street starts)")
     ap.add_argument("--seed", type=int, default=23)
+    ap.add_argument("--seed-offset", type=int, default=0,
+                    help="added to the seed of the crops and the initial weights only (the folds stay --seed's)")
     ap.add_argument("--final", action="store_true", help="also train wall.onnx on every image")
     ap.add_argument("--only-fold", type=int, default=-1, help="train just this fold's model (-2: none)")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "facadelab_wall_cache"))
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
+    if args.crop % 16 or args.crop < 64:
+        raise SystemExit("--crop must be a multiple of 16, at least 64")
+    CROP = args.crop
     torch.set_num_threads(args.threads)
     os.makedirs(args.out, exist_ok=True)
     log = sys.stdout

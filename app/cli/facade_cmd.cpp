@@ -225,15 +225,24 @@ void runFacade(FacadeArgs& a, const Globals& globals) {
 }
 
 // facadelab-cli bench facade: the stages of `facade` timed on a synthetic 800x600 facade with
-// 4x5 = 20 windows and 2 occluders (the workload the semantics targets were set on); median over --repeat runs, wall and
-// process-CPU time (CPU is the robust number on a shared machine).
-void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
-  synth::FacadeSceneOptions so;
-  so.seed = seed;
-  so.occluders = 2;
-  const synth::FacadeScene scene = synth::generateFacadeScene(so);
+// 4x5 = 20 windows and 2 occluders (the workload the semantics targets were set on), or on a
+// photo (--image: the "<= 3 s per 1024-px photo" target is a real photo's); median over
+// --repeat runs, wall and process-CPU time (CPU is the robust number on a shared machine).
+void runBenchFacade(int repeat, std::uint64_t seed, const std::string& photo, const Globals& globals) {
+  cv::Mat image;
+  std::string input;
+  if (photo.empty()) {
+    synth::FacadeSceneOptions so;
+    so.seed = seed;
+    so.occluders = 2;
+    image = synth::generateFacadeScene(so).image;
+    input = "800x600, 20 windows, 2 occluders";
+  } else {
+    image = io::loadImage(photo);
+    input = photo + " (" + std::to_string(image.cols) + "x" + std::to_string(image.rows) + ")";
+  }
   FacadeArgs a;
-  a.image = "synth facade";
+  a.image = photo.empty() ? "synth facade" : photo;
   a.job.seed = seed;
   a.job.rectified = true;
   prepare(a);
@@ -245,7 +254,7 @@ void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
   for (int r = 0; r < repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
-    const pipeline::FacadeJobResult f = computeFacade(scene.image, a, JobContext());
+    const pipeline::FacadeJobResult f = computeFacade(image, a, JobContext());
     for (const auto& n : names) {
       const auto* st = f.stage(n);
       wall[n].push_back(st ? st->wall_ms : 0.0);
@@ -258,7 +267,7 @@ void runBenchFacade(int repeat, std::uint64_t seed, const Globals& globals) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  nlohmann::json report{{"command", "bench facade"}, {"input", "800x600, 20 windows, 2 occluders"},
+  nlohmann::json report{{"command", "bench facade"}, {"input", input},
                         {"repeat", repeat}, {"seed", seed}, {"stages", nlohmann::json::object()}};
   std::string text = "stage      wall ms (median)   CPU ms   target ms (wall, idle 2 cores)\n";
   std::vector<std::string> rows = names;
@@ -320,12 +329,15 @@ void registerFacadeCommand(CLI::App& app, const Globals& globals) {
   {
     auto repeat = std::make_shared<int>(3);
     auto seed = std::make_shared<std::uint64_t>(3);
+    auto photo = std::make_shared<std::string>();
     auto* b = bench->add_subcommand(
         "facade", "Time the stages of `facade` (lattice, segment, complete, parse, scrub) on a synthetic "
-                  "800x600 facade with 20 windows and 2 occluders");
+                  "800x600 facade with 20 windows and 2 occluders, or on a (rectified) photo");
     b->add_option("--repeat", *repeat, "Repeats (median reported)")->check(CLI::Range(1, 50))->capture_default_str();
     b->add_option("--seed", *seed, "Facade and pipeline seed")->capture_default_str();
-    b->callback([repeat, seed, &globals] { runBenchFacade(*repeat, *seed, globals); });
+    b->add_option("--image", *photo, "Time `facade --rectified` on this photo instead of the synthetic facade")
+        ->check(CLI::ExistingFile);
+    b->callback([repeat, seed, photo, &globals] { runBenchFacade(*repeat, *seed, *photo, globals); });
   }
 }
 

@@ -182,27 +182,37 @@ Ppca fitPpca(const RowMat& Y, const std::vector<std::uint8_t>& obs /* D x N */, 
   std::vector<Eigen::MatrixXd> Sig(static_cast<std::size_t>(N), Eigen::MatrixXd::Zero(q, q));
   std::vector<bool> allObs(static_cast<std::size_t>(D), true);
   std::vector<long> nObs(static_cast<std::size_t>(D), 0);
+  // The unobserved entries of each tile (outliers, pixels outside the image): usually a few
+  // per cent, so the per-tile Gram matrices are WtW minus their rows (see gram below).
+  std::vector<std::vector<Eigen::Index>> missing(static_cast<std::size_t>(N));
+  RowMat Om(D, N);  // 1 = observed, 0 = not: the masks of the matrix products below
   long totalObs = 0;
   for (Eigen::Index d = 0; d < D; ++d)
     for (Eigen::Index n = 0; n < N; ++n) {
+      Om(d, n) = O(d, n) ? 1.0 : 0.0;
       if (O(d, n)) ++nObs[static_cast<std::size_t>(d)], ++totalObs;
-      else allObs[static_cast<std::size_t>(d)] = false;
+      else allObs[static_cast<std::size_t>(d)] = false, missing[static_cast<std::size_t>(n)].push_back(d);
     }
   const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(q, q);
+  // A_n = sum of w_d w_d^T over the observed rows d of tile n.
+  const auto gram = [&](const RowMat& W) {
+    const Eigen::MatrixXd WtW = W.transpose() * W;
+    std::vector<Eigen::MatrixXd> A(static_cast<std::size_t>(N), WtW);
+    for (Eigen::Index n = 0; n < N; ++n)
+      for (const Eigen::Index d : missing[static_cast<std::size_t>(n)])
+        A[static_cast<std::size_t>(n)].noalias() -= W.row(d).transpose() * W.row(d);
+    return A;
+  };
+  std::vector<Eigen::MatrixXd> A = gram(m.W);
+  RowMat T(D, N);  // scratch: the masked residuals of each step (the one D x N buffer of the loop)
   double prevV = m.v;
+  // The EM of Ilin & Raiko as matrix products over all pixels at once (the sums over observed
+  // entries are products with the masked residuals); the same updates as one pixel at a time.
   for (int it = 0; it < iters; ++it) {
     ctx.throwIfCancelled();
     // E-step: posterior of each tile's latent coordinates given its observed pixels.
-    const Eigen::MatrixXd WtW = m.W.transpose() * m.W;
-    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(q, N);
-    std::vector<Eigen::MatrixXd> A(static_cast<std::size_t>(N), WtW);
-    for (Eigen::Index d = 0; d < D; ++d) {
-      const auto wd = m.W.row(d);
-      for (Eigen::Index n = 0; n < N; ++n) {
-        if (O(d, n)) B.col(n) += wd.transpose() * (Y(d, n) - m.mu(d));
-        else A[static_cast<std::size_t>(n)] -= wd.transpose() * wd;
-      }
-    }
+    T = Om.cwiseProduct(Y.colwise() - m.mu);
+    const Eigen::MatrixXd B = m.W.transpose() * T;  // q x N
     Eigen::MatrixXd Stot = Eigen::MatrixXd::Zero(q, q);
     std::vector<Eigen::MatrixXd> S(static_cast<std::size_t>(N));
     // M_n = A_n + v I is symmetric positive definite (A_n = sum of w_d w_d^T over the tile's
@@ -218,48 +228,48 @@ Ppca fitPpca(const RowMat& Y, const std::vector<std::uint8_t>& obs /* D x N */, 
       S[static_cast<std::size_t>(n)] = m.Z.col(n) * m.Z.col(n).transpose() + Sig[static_cast<std::size_t>(n)];
       Stot += S[static_cast<std::size_t>(n)];
     }
-    // M-step, one pixel dimension at a time (its own observed tiles). The 3 channels of a pixel
-    // share their observation pattern, hence one factorisation per pixel.
+    // M-step. The mean first (with the current W), then each pixel dimension's row of W from its
+    // own observed tiles: the rows observed in every tile share one factorisation (all of them
+    // solved at once), the others one per pixel (its 3 channels share the observation pattern).
+    T.noalias() = m.W * m.Z;
+    T = Om.cwiseProduct(Y - T);
+    const Eigen::VectorXd resSum = T.rowwise().sum();
+    for (Eigen::Index d = 0; d < D; ++d)
+      m.mu(d) = nObs[static_cast<std::size_t>(d)] ? resSum(d) / static_cast<double>(nObs[static_cast<std::size_t>(d)])
+                                                  : globalMean;
+    T = Om.cwiseProduct(Y.colwise() - m.mu);
+    const Eigen::MatrixXd Bw = m.Z * T.transpose();  // q x D: column d = sum over observed n of z_n (y_dn - mu_d)
     const double ridge = 1e-6 * Stot.trace() / q + 1e-9;
     const Eigen::LLT<Eigen::MatrixXd> fullLlt(Stot + ridge * I);
+    const Eigen::MatrixXd Wfull = fullLlt.solve(Bw);  // q x D
     Eigen::LLT<Eigen::MatrixXd> llt(q);
     Eigen::MatrixXd Sd(q, q);
-    Eigen::VectorXd b(q), sw(q);
-    double err = 0;
     for (Eigen::Index d = 0; d < D; ++d) {
       if (nObs[static_cast<std::size_t>(d)] == 0) {
-        m.mu(d) = globalMean;
         m.W.row(d).setZero();
         continue;
       }
-      const bool sameAsPrev = d % 3 != 0;  // channels 1, 2 of the pixel whose channel 0 was d - c
-      double s = 0;
-      for (Eigen::Index n = 0; n < N; ++n)
-        if (O(d, n)) s += Y(d, n) - m.W.row(d).dot(m.Z.col(n));
-      m.mu(d) = s / static_cast<double>(nObs[static_cast<std::size_t>(d)]);
-      b.setZero();
-      for (Eigen::Index n = 0; n < N; ++n)
-        if (O(d, n)) b.noalias() += m.Z.col(n) * (Y(d, n) - m.mu(d));
       if (allObs[static_cast<std::size_t>(d)]) {
-        m.W.row(d) = fullLlt.solve(b).transpose();
-      } else {
-        if (!sameAsPrev) {
-          Sd = Stot;
-          for (Eigen::Index n = 0; n < N; ++n)
-            if (!O(d, n)) Sd -= S[static_cast<std::size_t>(n)];
-          Sd.diagonal().array() += ridge;
-          llt.compute(Sd);
-        }
-        m.W.row(d) = llt.solve(b).transpose();
+        m.W.row(d) = Wfull.col(d).transpose();
+        continue;
       }
-      const auto wd = m.W.row(d);
-      for (Eigen::Index n = 0; n < N; ++n)
-        if (O(d, n)) {
-          const double r = Y(d, n) - wd.dot(m.Z.col(n)) - m.mu(d);
-          sw.noalias() = Sig[static_cast<std::size_t>(n)] * wd.transpose();
-          err += r * r + wd.dot(sw);
-        }
+      if (d % 3 == 0) {  // channels 1, 2 of the pixel reuse channel 0's factorisation
+        Sd = Stot;
+        for (Eigen::Index n = 0; n < N; ++n)
+          if (!O(d, n)) Sd -= S[static_cast<std::size_t>(n)];
+        Sd.diagonal().array() += ridge;
+        llt.compute(Sd);
+      }
+      m.W.row(d) = llt.solve(Bw.col(d)).transpose();
     }
+    // Noise: the squared residuals of the observed entries plus w_d Sig_n w_d^T summed over them,
+    // i.e. sum_n <Sig_n, A_n> with A_n of the new W (which the next E-step needs too).
+    A = gram(m.W);
+    T.noalias() = m.W * m.Z;
+    T = Om.cwiseProduct((Y - T).colwise() - m.mu);
+    double err = T.squaredNorm();
+    for (Eigen::Index n = 0; n < N; ++n)
+      err += Sig[static_cast<std::size_t>(n)].cwiseProduct(A[static_cast<std::size_t>(n)]).sum();
     m.v = std::max(err / static_cast<double>(std::max<long>(totalObs, 1)), 1e-3);
     m.iterations = it + 1;
     if (it >= 5 && std::abs(prevV - m.v) < 1e-5 * m.v) break;

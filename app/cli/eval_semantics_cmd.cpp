@@ -274,6 +274,7 @@ struct SegmentEvalArgs {
   std::string evidence = "learned";  // window evidence of --windows lattice: learned | none (§5.3)
   double prior_floor = -1, prior_seed = -1, prior_accept = -1;  // overrides of WallOptions (< 0: its default)
   double prior_confidence = -1;   // WallOptions::prior_min_confidence override (< 0: its default)
+  int clip_extent = -1;           // WallOptions::clip_to_extent override (< 0: its default)
   bool compare_thesis = false;    // also §6.3 without the prior, per image (the per-photo choice's data)
   int only_fold = -1;             // >= 0 with --folds: score only the images of this held-out fold
   int limit = 0;
@@ -364,6 +365,7 @@ void runEvalSegment(const SegmentEvalArgs& a, const Globals& globals) {
     if (a.prior_accept >= 0) jo.wall.prior_accept = a.prior_accept;
     if (a.prior_seed >= 0) jo.wall.prior_seed = a.prior_seed;
     if (a.prior_confidence >= 0) jo.wall.prior_min_confidence = a.prior_confidence;
+    if (a.clip_extent >= 0) jo.wall.clip_to_extent = a.clip_extent != 0;
     if (jo.discover && a.evidence == "learned") {
       jo.lattice.window_model = learnedModels.windowFor(s.name);
       jo.lattice.tokenizer = lattice::TokenizerKind::Learned;
@@ -558,9 +560,11 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
       if (f != a.only_fold) continue;
     }
     const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
-    const auto truth = cmp ? s.windows : labelWindows(labels);
-    const cv::Rect facadeBox = maskBox(cmp ? ~colourMask(labels, kCmpBackground)
-                                           : (colourMask(labels, kLmBuilding) | colourMask(labels, kLmWindow)));
+    if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
+    // The windows and the facade of each layout (Paris Art-Deco's class ids too).
+    const Truth lt = truthOf(ds, s, labels);
+    const auto& truth = lt.windows;
+    const cv::Rect facadeBox = maskBox(lt.facade);
     std::vector<cv::Rect2d> input, hidden;
     if (fromTruth) {
       // Hide round(drop * n) windows (at least 1), seeded per image.
@@ -952,6 +956,9 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--prior-confidence", a->prior_confidence,
                   "WallOptions::prior_min_confidence: the prior is used on a photo only when its mean |2p-1| "
                   "is at least this (default: its own)");
+    e->add_option("--clip-extent", a->clip_extent,
+                  "WallOptions::clip_to_extent: 1 = wall outside the facade extent is dropped, 0 = kept (default: its own)")
+        ->check(CLI::Range(0, 1));
     e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
         ->capture_default_str();
     e->add_flag("--compare-thesis", a->compare_thesis,

@@ -67,11 +67,17 @@ struct CompletionOptions {
   // With CompletionEvidence::wall_prior: the ring around a candidate (this fraction of its size
   // on every side) must have a mean wall likelihood of at least min_ring_wall, else it is not on
   // this facade (sky, roof, a neighbour, the street) and is rejected.
+  // With CompletionEvidence::heat: candidates whose confidence is below min_confidence are
+  // rejected (0 = keep all; a window hidden behind a tree shows little window evidence).
+  // The two thresholds were chosen together on `eval complete --folds 2` over the 328 CMP
+  // photos (20 % of the windows hidden, held-out nets): ring 0.35 / confidence 0 gave recall
+  // 0.442 at precision 0.680 (0.427 / 0.825 with confidence 0.1) — the ring test rejected 1,247
+  // candidates, most of them windows whose surround the wall net marks unsure. Ring 0.15 lets
+  // those through (202 rejected) and the window evidence then sorts them: confidence 0.1 gives
+  // 0.600 / 0.793, 0.2 gives 0.585 / 0.847, better on both counts than before.
   double ring = 0.35;
-  double min_ring_wall = 0.35;
-  // With CompletionEvidence::heat: candidates whose confidence is below this are rejected
-  // (0 = keep all: a window hidden behind a tree shows no window evidence, §6.4 scrubs it).
-  double min_confidence = 0.0;
+  double min_ring_wall = 0.15;
+  double min_confidence = 0.2;
   double heat_shrink = 0.6;  // the window net's heat is read inside the box shrunk to this (its training target)
   void Check() const;
 };

@@ -498,6 +498,12 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
     for (const auto& w : windows) m(pixelRect(w, image.size())).setTo(0);
   res.mask = m;
   res.extent = facadeExtent(res.mask, windows, o.extent_threshold);
+  if (o.clip_to_extent && res.extent.area() > 0) {
+    cv::Mat inside = cv::Mat::zeros(m.size(), CV_8U);
+    inside(res.extent & cv::Rect(0, 0, m.cols, m.rows)).setTo(255);
+    res.mask &= inside;
+    res.extent = facadeExtent(res.mask, windows, o.extent_threshold);
+  }
   ctx.setProgress(1.0, "done");
   return res;
 }

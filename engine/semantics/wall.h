@@ -55,6 +55,10 @@ struct WallOptions {
   // its training set (an oblique street photo, a wall colour it never saw) is unsure over much
   // of the image, and §6.3's band colour then does better on its own. 0 = always use it.
   double prior_min_confidence = 0.0;
+  // The facade extent (§6.3: the facade apart from sky, neighbours and street) also bounds the
+  // wall: wall pixels outside it (a roof, a pavement or a neighbour the colour model and the
+  // prior take for wall) are dropped and the extent is measured again on what is left.
+  bool clip_to_extent = false;
   void Check() const;
 };
 

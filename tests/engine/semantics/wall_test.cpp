@@ -83,6 +83,23 @@ TEST(Wall, PriorGatesAndAcceptsTheColourModel) {
   EXPECT_THROW(segmentWall(f.image, f.windows, WallOptions(), JobContext(), cv::Mat(3, 3, CV_32F)), InputError);
 }
 
+// WallOptions::clip_to_extent: no wall outside the facade extent, and clipping only removes
+// wall (a prior that accepts everything makes wall of the roof and the pavement too).
+TEST(Wall, ClipToExtentKeepsTheWallInsideTheExtent) {
+  const auto f = makeOccludedFacade(3, 2, 4);
+  const cv::Mat prior(f.image.size(), CV_32F, cv::Scalar(0.95f));
+  WallOptions o;
+  const WallResult without = segmentWall(f.image, f.windows, o, JobContext(), prior);
+  o.clip_to_extent = true;
+  const WallResult clipped = segmentWall(f.image, f.windows, o, JobContext(), prior);
+  cv::Mat outside(f.image.size(), CV_8U, cv::Scalar(255));
+  outside(clipped.extent).setTo(0);
+  EXPECT_EQ(cv::countNonZero(clipped.mask & outside), 0);
+  EXPECT_EQ(cv::countNonZero(clipped.mask & ~without.mask), 0);
+  EXPECT_GT(cv::countNonZero(clipped.mask), 0);
+  for (const auto& w : f.windows) EXPECT_EQ((cv::Rect2d(clipped.extent) & w).area(), w.area());
+}
+
 // Per photo, an unsure prior is left out (WallOptions::prior_min_confidence): a map of 0.5
 // everywhere has confidence 0, one of 0 and 1 confidence 1, and below the threshold the mask is
 // §6.3's own; at or above it the prior gates as before.

@@ -3,7 +3,7 @@
 // (.pgw/.jgw/.wld/.tfw) or of its GeoTIFF georeference, the CRS (.prj / crs.txt text, else the
 // GeoTIFF's WKT), and the projection that takes WGS84 GPS fixes into the map's metres (§3.2.1
 // works in metres, UTM in the thesis):
-//  - a `geo.json` origin beside the map (engine/synth's maps) wins: its local tangent plane;
+//  - a `geo.json` origin beside the map (synthetic maps written before they carried a .prj) wins: its local tangent plane;
 //  - else a projected CRS: PROJ (through OGR) WGS84 -> CRS;
 //  - a geographic CRS (EPSG:4326 GeoTIFFs): the map is re-expressed in metres of a local
 //    tangent plane about its centre (the world transform becomes metric, `local_frame`).

@@ -160,6 +160,16 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
                                            : semantics::facadeExtent(res.wall.mask, f.boxes, o.wall.extent_threshold);
     res.wall.extent = extentFrame;
     res.have_wall = true;
+    // Completion places inferred windows only where the learned wall likelihood says wall: a
+    // known wall mask (the editor's Segment Wall, then Complete Lattice) must not drop that check,
+    // or the editor infers windows the CLI rejects on the same lattice and wall.
+    if (o.complete && haveLattice && o.learned_wall) {
+      res.wall_prior = in.wall_prior;
+      if (res.wall_prior.empty() && in.wall_evidence && !in.wall_evidence->empty()) {
+        ctx.setStage("learned wall prior");
+        res.wall_prior = in.wall_evidence->predict(f.image);
+      }
+    }
   } else if (o.segment) {
     FacadeStageReport& s = newStage("segment");
     StageClock clock(s);

@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/peak_memory.h"
 #include "engine/core/error.h"
 #include "engine/core/image_metrics.h"
 #include "engine/inpaint/timeline_inpaint.h"
@@ -47,21 +48,6 @@ double cpuMs() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-// Peak resident set of this process (VmHWM, MiB); 0 if /proc is not there.
-double peakRssMiB() {
-  std::ifstream in("/proc/self/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "VmHWM:") {
-      double kb = 0.0;
-      in >> kb;
-      return kb / 1024.0;
-    }
-    std::getline(in, key);
-  }
-  return 0.0;
 }
 
 double medianOf(std::vector<double> v) {
@@ -217,13 +203,13 @@ void runBenchClean(const BenchCleanArgs& a, const Globals& globals) {
   // The grouping: registration + BA, Stage 1, Stage 2, whole clean.
   const double reg = medianOf(wall["registration"]) + medianOf(wall["bundle adjust"]);
   const double regc = medianOf(cpu["registration"]) + medianOf(cpu["bundle adjust"]);
-  j["peak_rss_mib"] = peakRssMiB();
+  j["peak_rss_mib"] = peakMemoryMiB();
   j["targets"] = {{"registration_ba_ms", reg}, {"registration_ba_cpu_ms", regc}};
   std::snprintf(line, sizeof line,
                 "registration+BA %.0f ms (CPU %.0f), stage 1 %.0f ms, stage 2 %.0f ms, total %.0f ms "
                 "(CPU %.0f), peak RSS %.0f MiB\n",
                 reg, regc, medianOf(wall["stage 1"]), medianOf(wall["stage 2"]), medianOf(total),
-                medianOf(total_cpu), peakRssMiB());
+                medianOf(total_cpu), peakMemoryMiB());
   text += line;
   std::snprintf(line, sizeof line, "|omega| %d, stage 1 %d px, stage 2 %d px, unfilled %d px\n", r.omega_pixels,
                 r.stage1_pixels, r.stage2_pixels, r.unfilled_pixels);

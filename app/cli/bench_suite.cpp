@@ -20,6 +20,7 @@
 
 #include "app/cli/bench_workloads.h"
 #include "app/cli/cli_common.h"
+#include "app/cli/peak_memory.h"
 #include "app/cli/command_groups.h"
 #include "engine/core/error.h"
 
@@ -38,29 +39,6 @@ double cpuMs() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-// Peak resident memory of this process since the last resetPeak() (Linux: VmHWM, reset by
-// writing 5 to /proc/self/clear_refs). MiB; -1 when unavailable. The free heap is handed back
-// to the system first (malloc_trim), so that memory an earlier workload freed but glibc kept
-// does not count as this workload's.
-void resetPeak() {
-  malloc_trim(0);
-  std::ofstream f("/proc/self/clear_refs");
-  if (f) f << "5";
-}
-double peakMiB() {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) {
-      std::istringstream is(line.substr(6));
-      double kb = 0;
-      is >> kb;
-      return kb / 1024.0;
-    }
-  }
-  return -1.0;
 }
 
 double medianOf(std::vector<double> v) {
@@ -93,14 +71,14 @@ std::vector<Row> runScale(const SuiteArgs& a, double scale, const Globals& globa
       if (!globals.quiet)
         std::fprintf(stderr, "bench all: %s (%s): run %d/%d\n", w.name.c_str(), w.size.c_str(),
                      r + 1, a.repeat);
-      resetPeak();
+      resetPeakMemory();
       const auto t0 = std::chrono::steady_clock::now();
       const double c0 = cpuMs();
       row.summary = w.run(JobContext());
       cpu.push_back(cpuMs() - c0);
       wall.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      peak = std::max(peak, peakMiB());
+      peak = std::max(peak, peakMemoryMiB());
     }
     row.wall_ms = medianOf(wall);
     row.min_ms = *std::min_element(wall.begin(), wall.end());

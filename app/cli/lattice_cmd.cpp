@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/cli/cli_common.h"
+#include "app/cli/peak_memory.h"
 #include "app/cli/command_groups.h"
 #include "app/cli/learned_models.h"
 #include "app/cli/eval_datasets.h"
@@ -375,26 +376,6 @@ void runBenchLattice(const std::vector<int>& sides, int repeat, std::uint64_t se
   emitReport(globals, report, text);
 }
 
-
-// Peak resident memory of this process since resetPeakMemory() (Linux VmHWM, reset by writing 5
-// to /proc/self/clear_refs, the free heap handed back first); MiB, -1 when unavailable.
-void resetPeakMemory() {
-  malloc_trim(0);
-  std::ofstream f("/proc/self/clear_refs");
-  if (f) f << "5";
-}
-double peakMemoryMiB() {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("VmHWM:", 0) == 0) {
-      std::istringstream is(line.substr(6));
-      double kb = 0;
-      is >> kb;
-      return kb / 1024.0;
-    }
-  return -1.0;
-}
 
 // facadelab-cli bench lattice --dataset DIR: the whole `lattice` command (decode, discovery with
 // the learned evidence, lattice.json and overlay encoded in memory) on real photos scaled to

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <tuple>
@@ -57,6 +58,24 @@ void attachToRows(LatticeResult& res, const LatticeOptions& options) {
   };
   auto centreOf = [](const cv::Rect2d& r) { return cv::Point2d(r.x + 0.5 * r.width, r.y + 0.5 * r.height); };
   auto along = [](const cv::Point2d& p, Dir d) { return d == Dir::Right ? p.x : -p.y; };  // "up" = -y
+  // A free slot is one grid step away: the lattice's median link length in that direction
+  // (§5.1's regular grid). Without it a tall ground-floor door one and a half floors below the
+  // last row joined a column as a window, and the wall model trained around it (§6.3) lost
+  // half the wall on a synthetic perspective facade.
+  std::vector<std::array<double, 2>> period(res.lattices.size(), {0.0, 0.0});
+  for (std::size_t li = 0; li < res.lattices.size(); ++li)
+    for (int d = 0; d < 2; ++d) {
+      std::vector<double> steps;
+      for (int v : res.lattices[li].nodes) {
+        const int to = state.link(v, static_cast<Dir>(d));
+        if (to < 0) continue;
+        const cv::Point2d a = g.tokens[static_cast<std::size_t>(v)].center, b = g.tokens[static_cast<std::size_t>(to)].center;
+        steps.push_back(d == static_cast<int>(Dir::Right) ? std::abs(b.x - a.x) : std::abs(b.y - a.y));
+      }
+      if (steps.empty()) continue;
+      std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
+      period[li][static_cast<std::size_t>(d)] = steps[steps.size() / 2];
+    }
   std::vector<char> touched(res.lattices.size(), 0);
   std::vector<int> attached;
   for (int i = 0; i < res.tokens && i < n; ++i) {
@@ -91,6 +110,11 @@ void attachToRows(LatticeResult& res, const LatticeOptions& options) {
         const bool over = after ? f > along(c, dir) : f < along(c, dir);
         if (!over) continue;
         through = far;
+      }
+      if (through < 0) {
+        const double p = period[static_cast<std::size_t>(o.lattice)][static_cast<std::size_t>(dir)];
+        const double step = std::abs(along(c, dir) - along(oc, dir));
+        if (p > 0 && (step < 0.8 * p || step > 1.2 * p)) continue;
       }
       // A link over the token is taken first (it mends the grid), then the nearest free slot.
       const bool spans = through >= 0;

@@ -71,16 +71,22 @@ void writeGray(const fs::path& p, int w, int h, const double gt[6], const char* 
 
 bool has(const std::string& s, const char* part) { return s.find(part) != std::string::npos; }
 
+// A fuzz finding kept under tests/fuzz/regressions/geotiff/, copied into `dir` as map.tif (no
+// world file or geo.json beside it, as the fuzz target writes it).
+fs::path regressionInput(const TempDir& dir, const char* name) {
+  const fs::path input = fs::path(FACADELAB_SOURCE_DIR) / "tests/fuzz/regressions/geotiff" / name;
+  EXPECT_TRUE(fs::is_regular_file(input)) << input;
+  const fs::path file = dir.path / "map.tif";
+  fs::copy_file(input, file);
+  return file;
+}
+
 // The input fuzz_geotiff aborted on (CI fuzz stage, 2026-12-18): ModelPixelScale ~1.4e306 times a
 // ModelTiepoint raster coordinate ~1.4e306 gives GDAL an infinite x origin, which the loader used
 // to accept. Both public entry points now refuse it, naming the file and the bad value.
 TEST(Georef, NonFiniteGeoreferenceIsAClearError) {
   TempDir dir;
-  const fs::path input = fs::path(FACADELAB_SOURCE_DIR) /
-                         "tests/fuzz/regressions/geotiff/nonfinite_origin_huge_scale_times_tiepoint.tif";
-  ASSERT_TRUE(fs::is_regular_file(input)) << input;
-  const fs::path file = dir.path / "map.tif";
-  fs::copy_file(input, file);
+  const fs::path file = regressionInput(dir, "nonfinite_origin_huge_scale_times_tiepoint.tif");
   for (const std::string& msg : {inputError([&] { readAerialMapInfo(file); }),
                                 inputError([&] { loadAerialMap(file); })}) {
     EXPECT_TRUE(has(msg, "map.tif")) << msg;
@@ -141,11 +147,7 @@ TEST(Georef, GeographicMapOffTheGlobeIsAClearError) {
 // cheap header read (the editor's first look at a map) still works.
 TEST(Georef, OversizedStripIsAClearErrorBeforeGdalAllocates) {
   TempDir dir;
-  const fs::path input = fs::path(FACADELAB_SOURCE_DIR) /
-                         "tests/fuzz/regressions/geotiff/strip_704662861x1_px_2GB_block.tif";
-  ASSERT_TRUE(fs::is_regular_file(input)) << input;
-  const fs::path file = dir.path / "map.tif";
-  fs::copy_file(input, file);
+  const fs::path file = regressionInput(dir, "strip_704662861x1_px_2GB_block.tif");
   MapLoadOptions small;
   small.max_pixels = 1 << 16;
   const std::string msg = inputError([&] { loadAerialMap(file, small); });

@@ -47,6 +47,8 @@ struct SequenceEvalArgs {
   bool mask_ground = pipeline::MosaicJobOptions{}.mask_ground;
   double max_unanchored_perspective = pipeline::MosaicJobOptions{}.max_unanchored_perspective;
   bool wide_baseline = pipeline::MosaicJobOptions{}.wide_baseline_fallback;
+  bool anchor_neighbours = pipeline::MosaicJobOptions{}.anchor_to_neighbours;
+  int reconnect = pipeline::MosaicJobOptions{}.reconnect_attempts;
   double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
   double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
 };
@@ -97,6 +99,8 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     o.mosaic.mask_ground = a.mask_ground;
     o.mosaic.max_unanchored_perspective = a.max_unanchored_perspective;
     o.mosaic.wide_baseline_fallback = a.wide_baseline;
+    o.mosaic.anchor_to_neighbours = a.anchor_neighbours;
+    o.mosaic.reconnect_attempts = a.reconnect;
     o.mosaic.omega_noise_k = a.omega_noise_k;
     o.mosaic.omega_shift_px = a.omega_shift_px;
     o.likelihood_maps = false;
@@ -142,6 +146,7 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
       j["direct_registered"] = m.direct_registered;
       j["direct_wide"] = m.direct_wide;
       j["pairs_wide"] = m.pairs_wide;
+      j["direct_via_neighbour"] = m.direct_via_neighbour;
       j["ground_row"] = m.ground_row;
       j["omega_noise"] = m.omega_noise;
       if (outDir) {
@@ -189,6 +194,7 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["direct_registered"] = r.mosaic.direct_registered;
     j["direct_wide"] = r.mosaic.direct_wide;
     j["pairs_wide"] = r.mosaic.pairs_wide;
+    j["direct_via_neighbour"] = r.mosaic.direct_via_neighbour;
     j["ground_row"] = r.mosaic.ground_row;
     j["omega_noise"] = r.mosaic.omega_noise;
     j["mad_threshold"] = r.mosaic.mad_threshold;
@@ -244,6 +250,8 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
                         {"direct_to_reference", a.direct},
                         {"mask_ground", a.mask_ground},
                         {"wide_baseline", a.wide_baseline},
+                        {"anchor_neighbours", a.anchor_neighbours},
+                        {"reconnect_attempts", a.reconnect},
                         {"omega_noise_k", a.omega_noise_k},
                         {"omega_shift_px", a.omega_shift_px},
                         {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
@@ -311,6 +319,14 @@ void registerSequenceEval(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   e->add_option("--wide-baseline", a->wide_baseline,
                 "Retry pairs and direct matches ORB cannot register with AKAZE (and, direct, by tracking)")
+      ->capture_default_str();
+  e->add_option("--anchor-neighbours", a->anchor_neighbours,
+                "Match frames the reference frame cannot anchor against their anchored neighbour instead")
+      ->capture_default_str();
+  e->add_option("--reconnect", a->reconnect,
+                "Try a frame that does not register to its neighbour against this many other kept frames "
+                "(a walk that comes back; 0: none)")
+      ->check(CLI::Range(0, 100))
       ->capture_default_str();
   e->add_option("--omega-noise", a->omega_noise_k,
                 "Absolute part of the Ω threshold: K x the MAD of flat timelines (+ --omega-shift x the "

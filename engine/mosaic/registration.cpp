@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -53,6 +54,8 @@ void RegistrationOptions::Check() const {
   require(direct_radius > 0.0 && direct_radius <= 0.5, "direct_radius", "must be in (0, 0.5] frame diagonals");
   require(direct_reproj_px > 0.0 && direct_reproj_px < 50.0, "direct_reproj_px", "must be in (0, 50) px");
   require(direct_min_overlap > 0.0 && direct_min_overlap <= 1.0, "direct_min_overlap", "must be in (0, 1]");
+  require(max_skip_deviation >= 0.0 && max_skip_deviation <= 10.0, "max_skip_deviation",
+          "must be in [0, 10] (0: not checked)");
   require(max_unanchored_perspective == 0.0 || max_unanchored_perspective > 1.0, "max_unanchored_perspective",
           "must be 0 (off) or > 1");
   plausibility.Check();
@@ -731,6 +734,39 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
     for (int i = a; prior && i < b; ++i) predicted = geometry::normalized(adjacent[best].H * predicted);
     Across r;
     registerWithFallback(a, b, prior, predicted, r.p, r.why);
+    // Only across one frame, and only where the pairs on both sides of the gap show a camera
+    // moving steadily (their motions, repeated, agree): elsewhere the prediction says little.
+    const bool steady = b - a == 2 && a >= 1 && b + 1 < N && !pairBad(a - 1) && !pairBad(b);
+    if (r.why.empty() && steady && options.max_skip_deviation > 0.0) {
+      // A repeated facade (a window lattice) matches one period off as well as it matches
+      // right, and across a gap the guided search is wide: the skip pair must move the frame
+      // about as its neighbours do (a camera walking steadily), not a window farther.
+      // Largest disagreement over the frame's corners and centre (a wrong plane shows at the
+      // corners first), against the prediction's motion at the centre.
+      double dev = 0.0;
+      for (const cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(size.width, 0), cv::Point2d(size.width, size.height),
+                                  cv::Point2d(0, size.height), cv::Point2d(0.5 * size.width, 0.5 * size.height)}) {
+        const cv::Point2d q = geometry::mapPoint(r.p.H, p), e = geometry::mapPoint(predicted, p);
+        dev = std::max(dev, std::hypot(q.x - e.x, q.y - e.y));
+      }
+      const cv::Point2d c(0.5 * size.width, 0.5 * size.height), ce = geometry::mapPoint(predicted, c);
+      const double mot = std::hypot(ce.x - c.x, ce.y - c.y);
+      const double limit = std::max(0.06 * std::max(size.width, size.height) + 10.0, options.max_skip_deviation * mot);
+      const geometry::Homography before = geometry::normalized(adjacent[a - 1].H * adjacent[a - 1].H);
+      const geometry::Homography after = geometry::normalized(adjacent[b].H * adjacent[b].H);
+      const double spread = geometry::cornerDistance(before, after, size);
+      ctx.log(LogLevel::Debug, pairName(nm, a, b) + " across a gap: " + std::to_string(dev) + " px off the prediction (" +
+                                   std::to_string(mot) + " px motion), neighbours disagree by " +
+                                   std::to_string(spread) + " px, limit " + std::to_string(limit) + " px");
+      if (spread < limit && dev > limit) {
+        char why[240];
+        std::snprintf(why, sizeof why,
+                      "%s: moves the frame %.0f px away from the motion of the neighbouring pairs (%.0f px "
+                      "predicted, at most %.0f px off): a repeated facade matched one period off?",
+                      pairName(nm, a, b).c_str(), dev, mot, limit);
+        r.why = why;
+      }
+    }
     return across.emplace(std::make_pair(a, b), std::move(r)).first->second;
   };
   if (options.reference < 0) {
@@ -1136,38 +1172,52 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
                !bad.empty())
         d.why = bad;
     };
-    // Descriptor matches of the warped frame (roi-local features ft) against the reference
-    // frame's features near the chained position, sub-pixel by LK, ground rows left out.
-    const auto directByFeatures = [&](const Features& ft, const Features& fref, const cv::Rect& roi,
+    // What a frame is matched against directly: the reference frame itself, or (for the frames
+    // it cannot anchor) an anchored neighbour warped into the reference frame. `gray`/`mask`
+    // cover the rectangle at `tl` (reference coordinates); features are local to it.
+    struct Target {
+      cv::Mat gray, mask;
+      cv::Point2f tl;
+      const Features* orb = nullptr;
+      std::function<const Features&()> akaze;
+    };
+    // Descriptor matches of the warped frame (roi-local features ft) against the target's
+    // features near the chained position, sub-pixel by LK, ground rows left out.
+    const auto directByFeatures = [&](const Features& ft, const Features& fref, const Target& tg, const cv::Rect& roi,
                                       const cv::Mat& gray, int t) {
       Direct d;
+      const cv::Point2f o(float(roi.x), float(roi.y));
+      const cv::Point2f to = o - tg.tl;  // roi-local -> target-local
       std::vector<cv::Point2f> src, dst;  // roi-local -> roi-local
-      for (const auto& [i, j] : matchFeatures(ft, fref, dro, radius, geometry::translation(roi.x, roi.y))) {
+      for (const auto& [i, j] : matchFeatures(ft, fref, dro, radius, geometry::translation(to.x, to.y))) {
         src.push_back(ft.keypoints[i].pt);
-        dst.push_back(fref.keypoints[j].pt - cv::Point2f(float(roi.x), float(roi.y)));
+        dst.push_back(fref.keypoints[j].pt - to);
       }
       std::vector<uchar> keepMatch(src.size(), 1);
-      if (options.subpixel) refineMatches(gray, fr.gray(roi), src, dst, keepMatch, 2.0);
+      const cv::Rect local = roi - cv::Point(cvRound(tg.tl.x), cvRound(tg.tl.y));
+      if (options.subpixel) refineMatches(gray, tg.gray(local), src, dst, keepMatch, 2.0);
       for (std::size_t q = 0; q < src.size(); ++q) {
-        const cv::Point2f p = dst[q] + cv::Point2f(float(roi.x), float(roi.y));
+        const cv::Point2f p = dst[q] + to;  // target-local
         const int dx = cvRound(p.x), dy = cvRound(p.y);
-        if (!keepMatch[q] || dx < 0 || dy < 0 || dx >= size.width || dy >= size.height || !refMask.at<uchar>(dy, dx))
+        if (!keepMatch[q] || dx < 0 || dy < 0 || dx >= tg.mask.cols || dy >= tg.mask.rows || !tg.mask.at<uchar>(dy, dx))
           continue;
-        d.s2.push_back(src[q] + cv::Point2f(float(roi.x), float(roi.y)));
-        d.d2.push_back(p);
+        d.s2.push_back(src[q] + o);
+        d.d2.push_back(p + tg.tl);
       }
       fit(d, t);
       return d;
     };
-    // No descriptors: the reference frame's corners in the overlap (ground masked) tracked
-    // into the warped frame by pyramidal LK, deep enough to reach the matching radius, kept
-    // when tracking back lands within half a pixel of where it started. The chained warp has
+    // No descriptors: the target's corners in the overlap (ground masked) tracked into the
+    // warped frame by pyramidal LK, deep enough to reach the matching radius, kept when
+    // tracking back lands within half a pixel of where it started. The chained warp has
     // already undone the view change, so the two look alike up to the drift.
-    const auto directByTracking = [&](const cv::Rect& roi, const cv::Mat& gray, const cv::Mat& mask, int t) {
+    const auto directByTracking = [&](const Target& tg, const cv::Rect& roi, const cv::Mat& gray, const cv::Mat& mask,
+                                      int t) {
       Direct d;
-      const cv::Mat refRoi = fr.gray(roi);
+      const cv::Rect local = roi - cv::Point(cvRound(tg.tl.x), cvRound(tg.tl.y));
+      const cv::Mat refRoi = tg.gray(local);
       cv::Mat m;
-      cv::bitwise_and(refMask(roi), mask, m);
+      cv::bitwise_and(tg.mask(local), mask, m);
       std::vector<cv::Point2f> p0;
       cv::goodFeaturesToTrack(refRoi, p0, std::min(options.max_features, 3000), 0.01,
                               std::max(3.0, diag / 400.0), m, 7);
@@ -1196,6 +1246,60 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       fit(d, t);
       return d;
     };
+    // Frame t (warped into roi of the reference frame: gray, mask) against a target: ORB, and
+    // when ORB's match is rejected, AKAZE, then tracking. Returns the accepted match (why
+    // empty) or the ORB one with its reason; `method` names what registered it.
+    const auto directMatch = [&](const Target& tg, const cv::Rect& roi, const cv::Mat& gray, const cv::Mat& mask,
+                                 int t, const std::string& who, std::string& method) {
+      Direct d = directByFeatures(detect(gray, mask, options), *tg.orb, tg, roi, gray, t);
+      method = "orb";
+      if (!d.why.empty() && options.wide_baseline_fallback) {
+        // The oblique frames of an arc walk: their warp into the reference frame stretches them.
+        checkBudget((6.0 + kAkazeBytesPerPixel) * double(size.area()) + 2.0 * kAkazeBytesPerPixel * double(roi.area()),
+                    budget, nm[reg.kept[t]], "wide-baseline direct registration of frame " + std::to_string(reg.kept[t]));
+        Direct w = directByFeatures(detect(gray, mask, wideOptions), tg.akaze(), tg, roi, gray, t);
+        std::string m = "akaze";
+        if (!w.why.empty()) {
+          Direct k = directByTracking(tg, roi, gray, mask, t);
+          ctx.log(LogLevel::Debug, who + " direct: orb " + d.why + "; akaze " + w.why + "; tracking " + k.why);
+          w = std::move(k);
+          m = "tracking";
+        }
+        if (w.why.empty()) {
+          d = std::move(w);
+          method = m;
+          ++reg.direct_wide;
+        }
+      }
+      return d;
+    };
+    // An accepted direct match: the correction composed onto t and the frames chained through it.
+    const auto anchor = [&](const Direct& d, int t, int step, const std::string& who, const std::string& how,
+                            bool quiet) {
+      const Estimate& e = d.e;
+      const double moved = d.moved;
+      // Within the refinement's reach the chain already agrees with the reference frame: a
+      // homography fitted to the overlap alone extrapolates worse to the rest of the frame than
+      // the chain does, so only drift the refinement cannot correct is corrected here (the
+      // frame still counts as anchored).
+      if (moved > 2.0 * options.refine_max_shift_px)
+        for (int u = t; u >= 0 && u < K; u -= step)
+          reg.to_reference[u] = geometry::normalized(e.H * reg.to_reference[u]);
+      reg.direct_shift_px[t] = moved;
+      reg.direct_inliers[t] = e.inliers;
+      ++reg.direct_registered;
+      const std::string msg = who + " registered directly to " + how + ": " + std::to_string(e.inliers) +
+                              " inliers of " + std::to_string(d.s2.size()) + ", moved " + std::to_string(moved) + " px";
+      if (quiet)
+        ctx.log(LogLevel::Debug, msg);
+      else
+        ctx.info(msg);
+    };
+    Target refTarget;
+    refTarget.gray = fr.gray;
+    refTarget.mask = refMask;
+    refTarget.orb = &fr;
+    refTarget.akaze = wideReference;
     std::vector<int> order;
     for (int t = ref + 1; t < K; ++t) order.push_back(t);
     for (int t = ref - 1; t >= 0; --t) order.push_back(t);
@@ -1210,48 +1314,63 @@ SequenceRegistration registerSequence(const std::vector<cv::Mat>& frames,
       }
       cv::Mat gray, mask;
       warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
-      Direct d = directByFeatures(detect(gray, mask, options), fr, roi, gray, t);
-      std::string method = "orb";
-      if (!d.why.empty() && options.wide_baseline_fallback) {
-        // The oblique frames of an arc walk: their warp into the reference frame stretches them.
-        checkBudget((6.0 + kAkazeBytesPerPixel) * double(size.area()) + kAkazeBytesPerPixel * double(roi.area()), budget,
-                    nm[reg.kept[t]], "wide-baseline direct registration of frame " + std::to_string(reg.kept[t]));
-        Direct w = directByFeatures(detect(gray, mask, wideOptions), wideReference(), roi, gray, t);
-        method = "akaze";
-        if (!w.why.empty()) {
-          Direct k = directByTracking(roi, gray, mask, t);
-          ctx.log(LogLevel::Debug, who + " direct: orb " + d.why + "; akaze " + w.why + "; tracking " + k.why);
-          w = std::move(k);
-          method = "tracking";
-        }
-        if (w.why.empty()) {
-          d = std::move(w);
-          ++reg.direct_wide;
-        }
-      }
+      std::string method;
+      const Direct d = directMatch(refTarget, roi, gray, mask, t, who, method);
       if (!d.why.empty()) {
         ctx.info(who + " not registered directly to the reference frame: " + d.why);
         continue;
       }
-      const Estimate& e = d.e;
-      const double moved = d.moved;
-      // Within the refinement's reach the chain already agrees with the reference frame: a
-      // homography fitted to the overlap alone extrapolates worse to the rest of the frame than
-      // the chain does, so only drift the refinement cannot correct is corrected here (the
-      // frame still counts as anchored).
-      if (moved > 2.0 * options.refine_max_shift_px)
-        for (int u = t; u >= 0 && u < K; u -= step)
-          reg.to_reference[u] = geometry::normalized(e.H * reg.to_reference[u]);
-      reg.direct_shift_px[t] = moved;
-      reg.direct_inliers[t] = e.inliers;
-      ++reg.direct_registered;
-      const std::string msg = who + " registered directly to the reference frame (" + method + "): " +
-                              std::to_string(e.inliers) + " inliers of " + std::to_string(d.s2.size()) + ", moved " +
-                              std::to_string(moved) + " px";
-      if (method == "orb")
-        ctx.log(LogLevel::Debug, msg);
-      else
-        ctx.info(msg);
+      anchor(d, t, step, who, "the reference frame (" + method + ")", method == "orb");
+    }
+    // Frames the reference frame cannot anchor (the oblique ends of an arc walk see it at a
+    // grazing angle, or hardly at all) are matched against their anchored neighbour toward the
+    // reference instead, both warped into the reference frame: the neighbour's warp already
+    // sits on the reference's plane, and the two views are alike (adjacent in the walk), so the
+    // drift left is one pair's, and the dominant-plane search (most coverage) pins the frame to
+    // the plane the neighbour was pinned to. Outward, so a frame so anchored anchors the next.
+    if (options.anchor_to_neighbours) {
+      for (int t : order) {
+        ctx.throwIfCancelled();
+        const int step = t > ref ? -1 : 1;
+        const int n = t + step;
+        if (reg.direct_shift_px[t] >= 0.0 || n == ref || reg.direct_shift_px[n] < 0.0) continue;
+        const std::string who = "frame " + std::to_string(reg.kept[t]) + " (" + nm[reg.kept[t]] + ")";
+        const cv::Rect roi = toRect(geometry::mappedBounds(reg.to_reference[t], size)) &
+                             toRect(geometry::mappedBounds(reg.to_reference[n], size));
+        if (roi.area() < options.direct_min_overlap * size.area()) continue;
+        // Two warps with their masks and the detector's temporaries, ~8 bytes a pixel.
+        checkBudget(6.0 * double(size.area()) + 8.0 * double(roi.area()), budget, nm[reg.kept[t]],
+                    "registering frame " + std::to_string(reg.kept[t]) + " to its anchored neighbour (a " +
+                        std::to_string(roi.width) + "x" + std::to_string(roi.height) + " warp)");
+        Target tg;
+        warpInto(kf[n], reg.to_reference[n], roi, tg.gray, tg.mask);
+        if (reg.ground_row > 0 && reg.ground_row - roi.y < roi.height)
+          tg.mask.rowRange(std::max(0, reg.ground_row - roi.y), roi.height).setTo(0);
+        tg.tl = cv::Point2f(float(roi.x), float(roi.y));
+        const Features fn = detect(tg.gray, tg.mask, options);
+        tg.orb = &fn;
+        Features fnWide;
+        bool fnWideDone = false;
+        tg.akaze = [&]() -> const Features& {
+          if (!fnWideDone) {
+            fnWide = detect(tg.gray, tg.mask, wideOptions);
+            fnWideDone = true;
+          }
+          return fnWide;
+        };
+        cv::Mat gray, mask;
+        warpInto(kf[t], reg.to_reference[t], roi, gray, mask);
+        std::string method;
+        const Direct d = directMatch(tg, roi, gray, mask, t, who, method);
+        if (!d.why.empty()) {
+          ctx.info(who + " not registered to its anchored neighbour " + std::to_string(reg.kept[n]) + " either: " +
+                   d.why);
+          continue;
+        }
+        anchor(d, t, step, who, "the reference frame's plane through frame " + std::to_string(reg.kept[n]) + " (" +
+                                    nm[reg.kept[n]] + ", " + method + ")", false);
+        ++reg.direct_via_neighbour;
+      }
     }
     ctx.info(std::to_string(reg.direct_registered) + " of " + std::to_string(K - 1) +
              " frames registered directly to the reference frame" +

@@ -87,6 +87,15 @@ struct RegistrationOptions {
   // and, for the direct pass, with the reference frame's corners tracked into the warped frame
   // by pyramidal Lucas-Kanade (no descriptors: the chained warp is the affine adaptation).
   bool wide_baseline_fallback = true;
+  // Frames the reference frame cannot anchor are matched against their anchored neighbour
+  // toward the reference (both warped into the reference frame), outward: the oblique ends
+  // of an arc walk that see the reference frame's facade only at a grazing angle.
+  bool anchor_to_neighbours = true;
+  // A pair across a frame that does not register (t-1, t+1), when the pairs beside the gap agree
+  // (a steady camera), must land each corner within max(the guided search radius, this share of
+  // the motion) of their motion repeated: on a window lattice it can lock onto a wrong plane a
+  // window off. 0: not checked.
+  double max_skip_deviation = 0.35;
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
   // A frame that does not register to its kept neighbour is tried against this many other
   // kept frames (nearest in the sequence first) before it is dropped: a walk that comes back.
@@ -142,6 +151,7 @@ struct SequenceRegistration {
   int direct_registered = 0;
   int direct_wide = 0;   // of those, registered only by the wide-baseline fallback
   int pairs_wide = 0;    // frame pairs registered only by the wide-baseline fallback
+  int direct_via_neighbour = 0;  // of direct_registered, anchored through an anchored neighbour
   int ground_row = -1;
 };
 

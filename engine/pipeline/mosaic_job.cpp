@@ -34,6 +34,7 @@ void MosaicJobOptions::Check() const {
   require(max_unanchored_perspective == 0.0 || max_unanchored_perspective > 1.0, "max_unanchored_perspective",
           "must be 0 (off) or > 1");
   require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
+  require(reconnect_attempts >= 0 && reconnect_attempts <= 100, "reconnect_attempts", "must be in [0, 100]");
   mosaic::parseRobustLoss(ba_loss);
   mosaic::RadialDistortion{k1, k2, focal_px}.Check();
   require(ba_loss_scale_px > 0.0, "ba_loss_scale_px", "must be > 0 px");
@@ -172,6 +173,8 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   ro.mask_ground = options.mask_ground;
   ro.max_unanchored_perspective = options.max_unanchored_perspective;
   ro.wide_baseline_fallback = options.wide_baseline_fallback;
+  ro.anchor_to_neighbours = options.anchor_to_neighbours;
+  ro.reconnect_attempts = options.reconnect_attempts;
   ro.seed = options.seed;
   ro.memory_budget = options.memory_budget;
   const std::int64_t budget = resolveMemoryBudget(options.memory_budget);
@@ -296,6 +299,7 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   r.direct_registered = reg.direct_registered;
   r.direct_wide = reg.direct_wide;
   r.pairs_wide = reg.pairs_wide;
+  r.direct_via_neighbour = reg.direct_via_neighbour;
   r.ground_row = reg.ground_row;
   r.kept = reg.kept;
   r.dropped = reg.dropped;

@@ -38,6 +38,12 @@ struct MosaicJobOptions {
   // ORB failures (a pair, or a frame's direct match to the reference frame) are retried with
   // AKAZE and, for the direct match, by tracking (mosaic::RegistrationOptions::wide_baseline_fallback).
   bool wide_baseline_fallback = true;
+  // Frames the reference frame cannot anchor, matched to their anchored neighbour instead
+  // (mosaic::RegistrationOptions::anchor_to_neighbours).
+  bool anchor_to_neighbours = true;
+  // Kept frames a frame that does not register to its neighbour is tried against (a walk
+  // that comes back: mosaic::RegistrationOptions::reconnect_attempts); 0: none.
+  int reconnect_attempts = 0;
   // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
   // feature tracks, after the refinement. On by default: on the synthetic sequences it
   // lowers the track reprojection error and the corner error against the true homographies
@@ -120,6 +126,7 @@ struct MosaicJobResult {
   int direct_registered = 0;  // frames registered directly to the reference frame
   int direct_wide = 0;        // of those, by the wide-baseline fallback
   int pairs_wide = 0;         // frame pairs registered by the wide-baseline fallback
+  int direct_via_neighbour = 0;  // of direct_registered, anchored through an anchored neighbour
   int ground_row = -1;         // reference-frame row from which the ground was masked (-1: none)
   // Adjacent-pair inlier residual in mosaic px, RMS: chained (before) and after refinement.
   double rms_chained_px = 0.0;

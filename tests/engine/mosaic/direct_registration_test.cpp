@@ -56,6 +56,31 @@ TEST(DirectRegistration, FramesArePinnedToTheReferenceAndNoWorseThanTheChain) {
   EXPECT_LT(e1, e0 + 0.5);
 }
 
+// The end frames of a long walk barely overlap the reference frame (here: below the required
+// overlap), so the reference cannot anchor them; their anchored neighbours can. They are then
+// pinned to the reference frame's plane through those neighbours, and no worse than the chain.
+TEST(DirectRegistration, EndFramesAreAnchoredThroughTheirAnchoredNeighbours) {
+  const auto s = sequence(5, 12);
+  mosaic::RegistrationOptions o;
+  o.direct_min_overlap = 0.45;
+  o.max_unanchored_perspective = 0.0;  // keep every frame, to compare
+  o.anchor_to_neighbours = false;
+  const auto alone = mosaic::registerSequence(test::framesOf(s), test::namesOf(s), o, JobContext());
+  o.anchor_to_neighbours = true;
+  const auto through = mosaic::registerSequence(test::framesOf(s), test::namesOf(s), o, JobContext());
+  ASSERT_EQ(through.kept.size(), 12u);
+  EXPECT_EQ(alone.direct_via_neighbour, 0);
+  EXPECT_GE(through.direct_via_neighbour, 2);
+  EXPECT_EQ(through.direct_registered, alone.direct_registered + through.direct_via_neighbour);
+  // Every frame but the reference is anchored, one way or the other.
+  int anchored = 0;
+  for (double d : through.direct_shift_px) anchored += d >= 0.0;
+  EXPECT_EQ(anchored, 11);
+  const double e0 = worstError(alone, s), e1 = worstError(through, s);
+  EXPECT_LT(e1, 2.0) << "without " << e0;
+  EXPECT_LT(e1, e0 + 0.5);
+}
+
 TEST(DirectRegistration, BadOptionsAreErrors) {
   mosaic::RegistrationOptions o;
   o.direct_max_shift = 0.0;
@@ -68,6 +93,8 @@ TEST(DirectRegistration, BadOptionsAreErrors) {
   EXPECT_THROW(o.Check(), OptionError);
   o.max_unanchored_perspective = 0.0;  // off
   EXPECT_NO_THROW(o.Check());
+  o.max_skip_deviation = -0.1;
+  EXPECT_THROW(o.Check(), OptionError);
 }
 
 // A wall with a vertical edge: its MAD is shift x gradient at the edge (misregistration) and

@@ -149,6 +149,31 @@ TEST(DroppedFrames, BrokenFramesBesideTheMiddleDoNotMoveTheReference) {
   }
 }
 
+// The same walk on another facade (seed 21): the pair registered across the noise frame
+// (3 -> 5) finds a homography ~50 px off at the corners (the repeated lattice matches a wrong
+// plane as well as the right one), and the direct pass then confirmed it: frames 0-3 ended
+// 36-45 px off. The pair is now checked against the motion of the steady pairs beside the
+// gap and rejected (frame 3 dropped, named); the frames beyond register across the wider gap.
+TEST(DroppedFrames, APairAcrossABrokenFrameDoesNotLockOneWindowOff) {
+  const auto s = sequence(21, 12);
+  auto frames = framesOf(s);
+  cv::Mat noise(frames[4].size(), CV_8UC3);
+  cv::randu(noise, 0, 255);
+  cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
+  frames[4] = noise;
+  cv::rotate(frames[7], frames[7], cv::ROTATE_180);
+  const auto r = pipeline::runMosaicJob(frames, namesOf(s), {}, JobContext());
+  ASSERT_GE(r.dropped.size(), 2u);
+  bool named = false;
+  for (const auto& d : r.dropped) named = named || d.reason.find("one period off") != std::string::npos;
+  EXPECT_TRUE(named);
+  EXPECT_GE(r.kept.size(), 8u);
+  expectRegistered(r, s, 3.0);
+  mosaic::RegistrationOptions o;
+  o.max_skip_deviation = -1.0;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
 TEST(DroppedFrames, OversizedFootprintDropsTheEndFrameNotTheSequence) {
   const auto s = sequence(8, 8);
   pipeline::MosaicJobOptions o;

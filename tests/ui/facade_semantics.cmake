@@ -5,4 +5,5 @@ facadelab_ui_test(ui_facade_semantics_test SOURCES facade_semantics_test.cpp TES
   resolveShowsLiveChain inferredAcceptRejectSurvivesReload wallBrushStrokesOneUndoStep
   scrubPreviewSwipeAndExport scrubbedTextureSurvivesReopen nccPatchRunsNccTokenizer brickGridOverlay
   bricksOfAFacadeOnItsWall
-  rectifyFourPointsAndAuto rectifiedSegmentAndComplete badSemanticsReportedClearly)
+  rectifyFourPointsAndAuto rectifiedSegmentAndComplete badSemanticsReportedClearly
+  wallPriorKeptForItsFrame)

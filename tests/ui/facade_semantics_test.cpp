@@ -35,6 +35,7 @@
 #include "ui/tools/tool.h"
 #include "ui/views/facade_overlay.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/facade_jobs.h"
 #include "ui/workspaces/facade_workspace.h"
 
 using fl::ui::FacadeDocument;
@@ -130,6 +131,7 @@ class FacadeSemanticsTest : public QObject {
   void rectifyFourPointsAndAuto();
   void rectifiedSegmentAndComplete();
   void badSemanticsReportedClearly();
+  void wallPriorKeptForItsFrame();
 
  private:
   // The rectification tests' set-up: the perspective facade opened and fitted, the 4-point
@@ -856,6 +858,36 @@ void FacadeSemanticsTest::badSemanticsReportedClearly() {
   for (int i = 0; i < 4; ++i) click(ws->view(), QPointF(100 + 50 * i, 300));
   QVERIFY(!ws->facadeDocument()->semantics().rectification);
   QVERIFY(!w->lastError().isEmpty());
+}
+
+void FacadeSemanticsTest::wallPriorKeptForItsFrame() {
+  // Segment Wall's learned wall likelihood is reused by Complete Lattice only in the frame it was
+  // predicted in: the image without a rectification, the rectified image (extent_rectified set)
+  // with one; anything else (another rectification, a reopened project) predicts it again.
+  const cv::Size image(400, 300);
+  fl::ui::FacadeSemantics s;
+  QVERIFY(fl::ui::jobs::wallPriorFits(s, image).empty());
+  fl::ui::jobs::WallOut w;
+  w.mask = cv::Mat(image, CV_8U, cv::Scalar(255));
+  w.extent = cv::Rect(0, 0, 400, 300);
+  w.prior = cv::Mat(image, CV_32F, cv::Scalar(0.75));
+  fl::ui::jobs::applyWall(s, w);
+  QCOMPARE(fl::ui::jobs::wallPriorFits(s, image).size(), image);
+  QVERIFY(fl::ui::jobs::wallPriorFits(s, cv::Size(300, 400)).empty());  // another image
+  fl::geometry::Rectification r;
+  r.size = cv::Size(350, 320);
+  s.rectification = r;  // the prior is of the unrectified image: not this frame
+  QVERIFY(fl::ui::jobs::wallPriorFits(s, image).empty());
+  w.prior = cv::Mat(r.size, CV_32F, cv::Scalar(0.5));
+  w.extent_rectified = cv::Rect(10, 10, 300, 280);
+  fl::ui::jobs::applyWall(s, w);
+  QCOMPARE(fl::ui::jobs::wallPriorFits(s, image).size(), r.size);
+  s.wall_prior = cv::Mat(image, CV_8U, cv::Scalar(1));  // not a likelihood map
+  QVERIFY(fl::ui::jobs::wallPriorFits(s, image).empty());
+  // Not saved: a reopened project has none (the job predicts it again from the photo).
+  fl::ui::jobs::applyWall(s, w);
+  const auto back = fl::ui::FacadeSemantics::fromJson(s.toJson(), "test", image);
+  QVERIFY(back.wall_prior.empty());
 }
 
 QTEST_MAIN(FacadeSemanticsTest)

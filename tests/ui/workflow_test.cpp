@@ -362,6 +362,15 @@ class WorkflowTest : public QObject {
     QVERIFY(s.hasWall());
     QCOMPARE(s.wall_mask.size(), cli.wall_mask.size());
     const double wallIou = iou(s.wall_mask > 0, cli.wall_mask > 0);
+    // The wall net's map of Segment Wall is kept in the semantics and is the one Complete
+    // Lattice checked its inferred windows against (not predicted a second time).
+    qInfo("wall prior: editor %dx%d, CLI job %dx%d", s.wall_prior.cols, s.wall_prior.rows, cli.wall_prior.cols,
+          cli.wall_prior.rows);
+    QCOMPARE(s.wall_prior.empty(), cli.wall_prior.empty());
+    if (!cli.wall_prior.empty()) {
+      QCOMPARE(s.wall_prior.size(), cli.wall_prior.size());
+      QVERIFY(cv::norm(s.wall_prior, cli.wall_prior, cv::NORM_INF) < 1e-5);
+    }
     // Inferred windows (§6.1): the same count and places.
     std::vector<std::array<cv::Point2d, 4>> cliInferred, editorInferred;
     for (std::size_t k = 0; k < cli.all_windows.size(); ++k)

@@ -43,6 +43,11 @@ struct FacadeSemantics {
                              // (empty otherwise); `extent` is then its bounding box in the image
   int wall_components = 0;   // GMM components chosen by BIC
   int wall_edits = 0;        // brush strokes applied since the segmentation
+  // The learned wall likelihood the segmentation used (CV_32F, in the frame it ran in: the
+  // rectified image when extent_rectified is set, else the image; empty: none). Complete
+  // Lattice checks inferred windows against it instead of running the wall net again. Not
+  // saved: after opening a project the job predicts it again from the photo.
+  cv::Mat wall_prior;
   // §6.4 scrub: the last result and its settings (all saved).
   std::string scrub_method = "ppca";
   int scrub_bases = 8;

@@ -234,6 +234,7 @@ WallOut wallOut(const fl::pipeline::FacadeJobResult& r) {
   o.extent = r.extent;
   if (r.frame.rectified()) o.extent_rectified = r.wall.extent;
   o.components = static_cast<int>(r.wall.gmm.size());
+  o.prior = r.wall_prior;
   return o;
 }
 
@@ -260,7 +261,8 @@ std::shared_ptr<const fl::semantics::WallEvidence> shippedWallModel() {
 fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads,
                                         const std::optional<fl::geometry::Rectification>& rect,
                                         fl::pipeline::FacadeJobOptions o, const fl::JobContext& ctx,
-                                        const cv::Mat& wallMask, const cv::Rect& extentFrame) {
+                                        const cv::Mat& wallMask, const cv::Rect& extentFrame,
+                                        const cv::Mat& wallPrior) {
   o.discover = false;
   o.parse = false;
   o.strict = true;
@@ -270,6 +272,7 @@ fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads
   in.rectification = rect;
   in.wall_mask = wallMask;
   in.extent_frame = extentFrame;
+  in.wall_prior = wallPrior;
   in.wall_evidence = shippedWallModel();
   // The learned window evidence checks each window completion infers (§6.1 plus a confidence),
   // as the CLI's `facade` does with the shipped model: without it the editor kept inferred
@@ -291,8 +294,18 @@ cv::Mat brickWallMask(const FacadeSemantics& s, bool onWall, const Quads& window
   return holes == 0;
 }
 
+cv::Mat wallPriorFits(const FacadeSemantics& s, const cv::Size& imageSize) {
+  if (s.wall_prior.empty() || s.wall_prior.type() != CV_32F) return {};
+  // Segmented in the rectified frame <=> extent_rectified set; the frame must be this one.
+  const bool rectified = !s.extent_rectified.empty();
+  if (rectified != s.rectification.has_value()) return {};
+  const cv::Size frame = rectified ? s.rectification->size : imageSize;
+  return s.wall_prior.size() == frame ? s.wall_prior : cv::Mat();
+}
+
 void applyWall(FacadeSemantics& s, const WallOut& w) {
   s.wall_mask = w.mask;
+  s.wall_prior = w.prior;
   s.extent = w.extent;
   s.extent_rectified = w.extent_rectified;
   s.wall_components = w.components;

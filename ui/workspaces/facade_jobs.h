@@ -80,6 +80,7 @@ struct WallOut {
   cv::Rect extent;            // image pixels
   cv::Rect extent_rectified;  // rectified pixels (segmented on the rectified image), else empty
   int components = 0;
+  cv::Mat prior;              // the learned wall likelihood in the frame (FacadeSemantics::wall_prior)
 };
 
 // The wall of a ch. 6 job run, in image pixels (and the extent in the rectified frame, if any).
@@ -95,7 +96,11 @@ bool wallFits(const FacadeSemantics& s, const cv::Size& size);
 fl::pipeline::FacadeJobResult runStages(const cv::Mat& image, const Quads& quads,
                                         const std::optional<fl::geometry::Rectification>& rect,
                                         fl::pipeline::FacadeJobOptions o, const fl::JobContext& ctx,
-                                        const cv::Mat& wallMask = cv::Mat(), const cv::Rect& extentFrame = cv::Rect());
+                                        const cv::Mat& wallMask = cv::Mat(), const cv::Rect& extentFrame = cv::Rect(),
+                                        const cv::Mat& wallPrior = cv::Mat());
+// The semantics' learned wall prior if it was computed in the frame a job on this image and
+// rectification runs in (else empty: the job predicts it again).
+cv::Mat wallPriorFits(const FacadeSemantics& s, const cv::Size& imageSize);
 
 // Where Find Bricks measures the spectra (§5.2 fails on scenes with more than one texture
 // region): the segmented wall if there is one (`onWall`), else the image without `windows`

@@ -72,8 +72,10 @@ bool FacadeWorkspace::completeLattice() {
         o.segment = !haveWall;
         o.scrub = false;
         const cv::Rect extentFrame = !haveWall ? cv::Rect() : cur.rectification ? cur.extent_rectified : cur.extent;
+        // The wall net's map of Segment Wall checks the inferred windows (not predicted again).
+        const cv::Mat prior = haveWall ? jobs::wallPriorFits(cur, cv::Size(pixels.width(), pixels.height())) : cv::Mat();
         const auto r = jobs::runStages(FacadeDocument::toMat(pixels), quads, cur.rectification, o, ctx, haveWall ? cur.wall_mask : cv::Mat(),
-                                 extentFrame);
+                                 extentFrame, prior);
         if (!haveWall) out.wall = jobs::wallOut(r);
         out.completion = r.completion;
         for (std::size_t k = 0; k < r.completion.windows.size(); ++k)
@@ -308,6 +310,7 @@ bool FacadeWorkspace::rectifyAuto() {
                                 .arg(r.size.height);
         s.rectification = std::move(r);
         s.extent_rectified = {};  // of another rectification (the image extent stays)
+        s.wall_prior = cv::Mat();  // in the old frame
         doc->undoStack()->push(new ChangeSemanticsCommand(doc, std::move(s), what));
         if (host()) host()->logInfo(msg + tr(" — Find Windows now works on the rectified image"));
       });
@@ -318,6 +321,7 @@ void FacadeWorkspace::clearRectification() {
   FacadeSemantics s = doc_->semantics();
   s.rectification.reset();
   s.extent_rectified = {};
+  s.wall_prior = cv::Mat();
   doc_->undoStack()->push(new ChangeSemanticsCommand(doc_, std::move(s), tr("Clear rectification")));
 }
 

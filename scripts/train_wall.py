@@ -21,6 +21,10 @@ fold after the other (one training process at a time):
 then OUT/wall_fold{0,1}.onnx and OUT/wall_folds.csv are copied to resources/models/ (the
 .ckpt files are the resumable training state, not shipped). --final (a model on all images)
 was not run for lack of CPU time: wall.onnx is a copy of wall_fold0.onnx (README).
+
+--classes 5 (a 5-class head warm-started from the binary net: wall, ornament, opening, street
+level, other) was tried for 600 more steps per fold and is NOT shipped: on the held-out photos
+it was no better than the binary net (README, "multi-class head").
 """
 import argparse
 import csv
@@ -48,6 +52,22 @@ FULL = 8         # channels of the full-resolution stem and head
 CMP_FACADE_BGR = (255, 0, 0)
 PARIS_WALL, PARIS_VOID = 4, 255
 PARIS_WEIGHT = 3.0  # Paris is 14 photos against 328: drawn 3x as often per photo
+# --classes 5: the net also tells apart what CMP does not call `facade` although it is masonry of
+# the facade (cornice, sill, deco, molding, pillar), the openings (window, blind, balcony), the
+# street level (door, shop) and the rest (CMP background; Paris sky, roof). A binary wall target
+# lumps ornament, shop fronts and sky into one "not wall" class; the separate classes make the
+# features learn CMP's semantics. The exported model still outputs one channel, P(wall) (the
+# softmax's class 0), so the engine's loader does not change.
+N_CLASSES = 5
+CMP_CLASS_BGR = {  # label-map colour (BGR) -> class: 0 wall, 1 ornament, 2 opening, 3 street level, 4 other
+    (255, 0, 0): 0,                                                          # facade
+    (255, 255, 0): 1, (170, 255, 85): 1, (0, 170, 255): 1, (0, 85, 255): 1,  # cornice, sill, deco, molding
+    (0, 0, 255): 1,                                                          # pillar
+    (255, 85, 0): 2, (0, 255, 255): 2, (85, 255, 170): 2,                    # window, blind, balcony
+    (255, 170, 0): 3, (0, 0, 170): 3,                                        # door, shop
+    (170, 0, 0): 4,                                                          # background
+}
+PARIS_CLASS = {4: 0, 3: 2, 2: 2, 0: 3, 1: 3, 5: 4, 6: 4}  # wall, window, balcony, door, shop, sky, roof
 
 
 class WallNet(nn.Module):
@@ -59,8 +79,9 @@ class WallNet(nn.Module):
     logit (sigmoid in the exported model), of the input's size; input a multiple of 16 px.
     """
 
-    def __init__(self, ch=CHANNELS, full=FULL):
+    def __init__(self, ch=CHANNELS, full=FULL, classes=1):
         super().__init__()
+        self.classes = classes
         self.stem = nn.Sequential(nn.Conv2d(3, full, 3, padding=1, bias=False), nn.BatchNorm2d(full), nn.ReLU(inplace=True))
         self.down = nn.Sequential(nn.Conv2d(full, ch[0], 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(ch[0]),
                                   nn.ReLU(inplace=True))
@@ -69,13 +90,16 @@ class WallNet(nn.Module):
         self.body.head = nn.Identity()
         self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
         self.fuse = block(ch[0] + full, full)
-        self.head = nn.Conv2d(full, 1, 1)
+        self.head = nn.Conv2d(full, classes, 1)
         self.export_sigmoid = False
 
     def forward(self, x):
         f = self.stem(x)
         x = self.head(self.fuse(torch.cat([self.up(self.body(self.down(f))), f], 1)))
-        return torch.sigmoid(x) if self.export_sigmoid else x
+        if not self.export_sigmoid:
+            return x
+        # exported: P(wall) alone (multi-class: the softmax's wall channel)
+        return torch.sigmoid(x) if self.classes == 1 else torch.softmax(x, 1)[:, :1]
 
 
 def load_set(images, labels, cache, tag, decode):
@@ -109,6 +133,26 @@ def decode_cmp(lab):
 def decode_paris(lab):
     ids = lab[:, :, 0]
     return (ids == PARIS_WALL).astype(np.float32), (ids != PARIS_VOID).astype(np.float32)
+
+
+def decode_cmp_classes(lab):
+    """(class id as float, weight): pixels of a colour outside the palette carry no loss."""
+    cls = np.zeros(lab.shape[:2], np.float32)
+    known = np.zeros(lab.shape[:2], bool)
+    d = lab.astype(np.int16)
+    for bgr, c in CMP_CLASS_BGR.items():
+        m = np.all(np.abs(d - np.array(bgr)) <= 2, axis=2)
+        cls[m], known[m] = c, True
+    return cls, known.astype(np.float32)
+
+
+def decode_paris_classes(lab):
+    ids = lab[:, :, 0]
+    cls = np.zeros(ids.shape, np.float32)
+    known = np.zeros(ids.shape, bool)
+    for i, c in PARIS_CLASS.items():
+        cls[ids == i], known[ids == i] = c, True
+    return cls, known.astype(np.float32)
 
 
 def perspective_grid(rng, size):
@@ -170,7 +214,7 @@ def train_one(items, weights, args, seed, log, tag, out_path):
     still leaves a usable model; --resume continues from the checkpoint."""
     torch.manual_seed(seed + args.seed_offset)
     rng = random.Random(seed + args.seed_offset)
-    net = WallNet()
+    net = WallNet(classes=args.classes)
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=args.steps, pct_start=0.1)
     first, avg, spent = 1, None, 0.0
@@ -179,7 +223,14 @@ def train_one(items, weights, args, seed, log, tag, out_path):
     if init and not (args.resume and os.path.exists(ckpt)):
         # warm start: an earlier run's weights under a new schedule, so a model whose loss was
         # still falling at the end of its schedule can be trained on in a later session
-        net.load_state_dict(torch.load(init)["net"])
+        st = torch.load(init)["net"]
+        if args.classes > 1 and st["head.weight"].shape[0] == 1:
+            # a binary model's weights: its wall logit z becomes class 0's, the other classes
+            # start at logit -log(C-1) with zero weights, so P(wall) = sigmoid(z) at step 0
+            w0, b0 = st["head.weight"], st["head.bias"]
+            st["head.weight"] = torch.cat([w0, torch.zeros((args.classes - 1,) + tuple(w0.shape[1:]))])
+            st["head.bias"] = torch.cat([b0, torch.full((args.classes - 1,), -math.log(args.classes - 1))])
+        net.load_state_dict(st)
         print(f"[{tag}] weights from {init}", file=log, flush=True)
     if args.resume and os.path.exists(ckpt):
         st = torch.load(ckpt)
@@ -196,9 +247,15 @@ def train_one(items, weights, args, seed, log, tag, out_path):
     for step in range(first, last + 1):
         x, y, w = sample_batch(items, weights, rng, args.batch)
         logits = net(x)
-        bce = (F.binary_cross_entropy_with_logits(logits, y, reduction="none") * w).sum() / w.sum().clamp(min=1)
-        p = torch.sigmoid(logits) * w
-        dice = 1 - (2 * (p * y).sum() + 1) / (p.sum() + (y * w).sum() + 1)  # soft IoU-like term: the score is IoU
+        if args.classes == 1:
+            bce = (F.binary_cross_entropy_with_logits(logits, y, reduction="none") * w).sum() / w.sum().clamp(min=1)
+            p = torch.sigmoid(logits) * w
+        else:  # y holds the class id; the Dice term stays on the wall (the score is wall IoU)
+            bce = (F.cross_entropy(logits, y[:, 0].round().long(), reduction="none") * w[:, 0]).sum() \
+                / w.sum().clamp(min=1)
+            p = torch.softmax(logits, 1)[:, :1] * w
+            y = (y.round() == 0).float()
+        dice = 1 - (2 * (p * y * w).sum() + 1) / (p.sum() + (y * w).sum() + 1)  # soft IoU-like term: the score is IoU
         loss = bce + 0.5 * dice
         opt.zero_grad()
         loss.backward()
@@ -235,6 +292,9 @@ def main():
                     help="start from the weights of this checkpoint ({k} = the fold, 'final' for --final)")
     ap.add_argument("--crop", type=int, default=CROP,
                     help="training crop side, a multiple of 16 (more context: where the wall ends and the street starts)")
+    ap.add_argument("--classes", type=int, default=1, choices=(1, N_CLASSES),
+                    help=f"1: wall vs the rest (BCE); {N_CLASSES}: wall, ornament, opening, street level, other "
+                         "(cross-entropy; the export is still P(wall))")
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--seed-offset", type=int, default=0,
                     help="added to the seed of the crops and the initial weights only (the folds stay --seed's)")
@@ -251,7 +311,8 @@ def main():
     log = sys.stdout
     names = sorted(f[:-4] for f in os.listdir(os.path.join(args.cmp, "base")) if f.endswith(".jpg"))
     items = load_set([os.path.join(args.cmp, "base", n + ".jpg") for n in names],
-                     [os.path.join(args.cmp, "base", n + ".png") for n in names], args.cache, "cmp", decode_cmp)
+                     [os.path.join(args.cmp, "base", n + ".png") for n in names], args.cache, "cmp",
+                     decode_cmp if args.classes == 1 else decode_cmp_classes)
     weights = [1.0] * len(items)
     fold_of = {}
     with open(args.cmp_folds) as f:
@@ -264,7 +325,8 @@ def main():
     if args.paris:
         pn = sorted(f[:-4] for f in os.listdir(os.path.join(args.paris, "images")) if f.endswith(".png"))
         items += load_set([os.path.join(args.paris, "images", n + ".png") for n in pn],
-                          [os.path.join(args.paris, "labels", n + ".png") for n in pn], args.cache, "paris", decode_paris)
+                          [os.path.join(args.paris, "labels", n + ".png") for n in pn], args.cache, "paris",
+                          decode_paris if args.classes == 1 else decode_paris_classes)
         weights += [PARIS_WEIGHT] * len(pn)
         order = list(range(len(pn)))
         random.Random(args.seed).shuffle(order)

@@ -58,6 +58,10 @@ struct WallOptions {
   // The facade extent (§6.3: the facade apart from sky, neighbours and street) also bounds the
   // wall: wall pixels outside it (a roof, a pavement or a neighbour the colour model and the
   // prior take for wall) are dropped and the extent is measured again on what is left.
+  // Off by default: measured end to end from the photo (`eval segment --windows lattice
+  // --clip-extent 1`, 2-fold held-out nets) it costs CMP 328 0.532 -> 0.491 (the extent cuts
+  // true wall: top storeys, a wall wider than the lattice) for Paris 14 0.669 -> 0.680 and
+  // LabelMeFacade 40 0.400 -> 0.404.
   bool clip_to_extent = false;
   void Check() const;
 };

@@ -38,6 +38,12 @@ not shipped: see the README):
   for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
       --out OUT --folds 2 --steps 450 --seed 17 --threads 1 --only-fold $f \
       --init THIRD_PASS --lr 4e-4 --extent-weight 1.5; done
+Fifth pass (h5/windows): each fold again from its own fourth-pass model, 450 steps at LR 4e-4 on
+new crops (--seed-offset 1000: the fold split still follows --seed 17); only fold 1's result is
+shipped (fold 0's was worse on its held-out fold, resources/models/README.md):
+  for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out OUT --folds 2 --steps 450 --seed 17 --seed-offset 1000 --threads 1 --only-fold $f \
+      --init FOURTH_PASS --lr 4e-4 --extent-weight 1.5; done
 """
 import argparse
 import csv
@@ -274,6 +280,8 @@ def main():
                     help="fine-tune from exported models: a folder with windows_fold<k>.onnx (each fold from its "
                          "own, so no held-out image leaks) and windows.onnx or windows_fold1.onnx for --final")
     ap.add_argument("--lr", type=float, default=2e-3, help="max LR of the one-cycle schedule")
+    ap.add_argument("--seed-offset", type=int, default=0,
+                    help="added to the training seed only (new crops and data order; the fold split keeps --seed)")
     ap.add_argument("--extent-weight", type=float, default=EXTENT_WEIGHT,
                     help="weight of the extent (log box size) loss against the heat BCE")
     args = ap.parse_args()
@@ -297,7 +305,7 @@ def main():
         train = [it for it in items if fold_of[it[0]] != k]
         path = os.path.join(args.out, f"windows_fold{k}.onnx")
         init = os.path.join(args.init, f"windows_fold{k}.onnx") if args.init else None
-        net, secs = train_one(train, args.steps, args.seed + k, log, f"fold {k}", path + ".partial", args.stop_at,
+        net, secs = train_one(train, args.steps, args.seed + args.seed_offset + k, log, f"fold {k}", path + ".partial", args.stop_at,
                               init, args.lr, args.extent_weight)
         total += secs
         export(net, path)
@@ -306,7 +314,7 @@ def main():
         init = os.path.join(args.init, "windows_final_init.onnx") if args.init else None
         if init and not os.path.exists(init):
             init = os.path.join(args.init, f"windows_fold{args.folds - 1}.onnx")
-        net, secs = train_one(items, args.steps, args.seed + 100, log, "final",
+        net, secs = train_one(items, args.steps, args.seed + args.seed_offset + 100, log, "final",
                               os.path.join(args.out, "windows.onnx.partial"), args.stop_at, init, args.lr,
                               args.extent_weight)
         total += secs

@@ -75,6 +75,9 @@ struct EvalArgs {
   std::string extent_mode = "both";
   double attach_min_heat = lattice::LatticeOptions{}.attach_min_heat;
   int bootstrap_rounds = lattice::LatticeOptions{}.bootstrap_rounds;
+  double fine_scale = lattice::WindowEvidenceOptions{}.fine_scale;  // WindowEvidenceOptions::fine_*
+  double fine_max_window = lattice::WindowEvidenceOptions{}.fine_max_window;
+  int fine_min_tokens = lattice::WindowEvidenceOptions{}.fine_min_tokens;
   // "Like this one" as a user would: the truth window of median area is the drawn window
   // (--tokenizer ncc --patch it, LatticeOptions::like_*), every truth window is scored.
   bool like_truth = false;
@@ -245,6 +248,9 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.bootstrap_rounds = a.bootstrap_rounds;
   o.like_size_ratio = a.like_size_ratio;
   o.evidence.use_extent = a.extent;
+  o.evidence.fine_scale = a.fine_scale;
+  o.evidence.fine_max_window = a.fine_max_window;
+  o.evidence.fine_min_tokens = a.fine_min_tokens;
   o.evidence.extent_mode = a.extent_mode == "extent" ? lattice::WindowEvidenceOptions::ExtentMode::Extent
                                                      : lattice::WindowEvidenceOptions::ExtentMode::Both;
   // Learned evidence: one model, or with --folds K the model of each image's held-out fold
@@ -281,7 +287,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
   lattice::WindowScore total;
   double sumF1 = 0, sumTokR = 0, sumNodeR = 0, sumMs = 0;
-  int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0, rectifyFailed = 0;
+  int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0, rectifyFailed = 0, finePass = 0;
   PairDiagnosis pairsAll;
   nlohmann::json report;
   report["command"] = "eval lattice";
@@ -381,7 +387,9 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
                                 {"truth", s.truth}, {"token_recall", tokR}, {"node_recall", nodeR},
                                 {"tokens", r.tokens}, {"lattices", r.lattices.size()}, {"found", s.predicted},
                                 {"true_positives", s.true_positives}, {"precision", s.precision()},
-                                {"recall", s.recall()}, {"f1", s.f1()}, {"ms", ms}});
+                                {"recall", s.recall()}, {"f1", s.f1()}, {"ms", ms},
+                                {"fine_pass", r.heatmap && r.heatmap->work_factor > 1.0}});
+    if (r.heatmap && r.heatmap->work_factor > 1.0) ++finePass;
     char buf[220];
     std::snprintf(buf, sizeof buf, "%-15s %6d  %4.2f   %4.2f %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", item.name.c_str(),
                   s.truth, tokR, nodeR, s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
@@ -413,6 +421,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   report["mean_image_f1"] = sumF1 / images;
   report["mean_ms"] = sumMs / images;
   report["rectification_failed"] = rectifyFailed;
+  report["fine_pass_images"] = finePass;  // the window net's second, finer pass ran (WindowEvidenceOptions::fine_*)
   if (detector.truth > 0)
     report["detector"] = {{"images", detectorImages}, {"true_positives", detector.true_positives}, {"found", detector.predicted},
                           {"precision", detector.precision()}, {"recall", detector.recall()}, {"f1", detector.f1()}};
@@ -427,9 +436,9 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   text += buf;
   if (!models.empty()) {
     std::snprintf(buf, sizeof buf,
-                  "learned evidence (%s, %d fold%s, model load %.0f ms): detector alone (heat > %.2f, no lattice, "
-                  "%d unrectified images) P %.3f R %.3f F1 %.3f\n",
-                  lattice::toString(o.tokenizer).c_str(), std::max(1, a.folds), a.folds > 1 ? "s" : "", loadMs,
+                  "learned evidence (%s, %d fold%s, model load %.0f ms, fine pass on %d images): detector alone "
+                  "(heat > %.2f, no lattice, %d unrectified images) P %.3f R %.3f F1 %.3f\n",
+                  lattice::toString(o.tokenizer).c_str(), std::max(1, a.folds), a.folds > 1 ? "s" : "", loadMs, finePass,
                   o.evidence.threshold, detectorImages, detector.precision(), detector.recall(), detector.f1());
     text += buf;
   }
@@ -524,6 +533,15 @@ void registerEvalLattice(CLI::App& app, const Globals& globals) {
     e->add_option("--attach-min-heat", a->attach_min_heat,
                   "Unlinked tokens this hot on a lattice's row or column join it (learned; 1 = off)")
         ->check(CLI::Range(0.01, 1.0))->capture_default_str();
+    e->add_option("--fine-scale", a->fine_scale,
+                  "Learned: the net's second pass on facades of small windows sees the image this much larger (1 = off)")
+        ->check(CLI::Range(1.0, 4.0))->capture_default_str();
+    e->add_option("--fine-max-window", a->fine_max_window,
+                  "Learned: the second pass runs when the first pass's median window side is below this (work px)")
+        ->check(CLI::Range(0.0, 512.0))->capture_default_str();
+    e->add_option("--fine-min-tokens", a->fine_min_tokens,
+                  "Learned: the second pass also runs when the first pass has fewer hypotheses than this")
+        ->check(CLI::Range(0, 100000))->capture_default_str();
     e->add_flag("--extent", a->extent, "Use a model's extent channels (regressed boxes) instead of grown heat components");
     e->add_option("--extent-mode", a->extent_mode, "With an extent model: the regressed box only, or both boxes")
         ->check(CLI::IsMember({"extent", "both"}))->capture_default_str();

@@ -559,6 +559,11 @@ void registerLatticeCommands(CLI::App& app, const Globals& globals) {
                   "is solved again, this many times (0 = off)")
       ->check(CLI::Range(0, 4))
       ->capture_default_str();
+  cmd->add_option("--fine-scale", args->options.evidence.fine_scale,
+                  "Learned evidence: on facades of small windows the net looks again at this times its scale "
+                  "(1 = off)")
+      ->check(CLI::Range(1.0, 4.0))
+      ->capture_default_str();
   cmd->add_option("--rectify", args->rectify,
                   "Rectification before discovery: none, auto (two vanishing points from line "
                   "segments) or x1,y1,x2,y2,x3,y3,x4,y4 (TL, BL, BR, TR of a facade rectangle). "

@@ -27,6 +27,12 @@ constexpr double kScale = 1.0 / 64.0;
 constexpr int kMultiple = 16;
 constexpr const char* kModelName = "windows.onnx";
 constexpr double kExtentUnit = 16.0;  // EXTENT_UNIT of train_windows.py
+// Inputs above this many pixels (the fine pass) run as tiles of about kTileCore px with
+// kTileMargin px of context (a multiple of 16; the net's windows at the fine scale are
+// 20-70 px). 600 x 600 keeps every first pass at work_side 512 one forward pass as before.
+constexpr double kTileMaxPixels = 600.0 * 600.0;
+constexpr int kTileCore = 512;
+constexpr int kTileMargin = 48;
 
 double boxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double inter = (a & b).area();
@@ -55,6 +61,10 @@ void WindowEvidenceOptions::Check() const {
   require(gamma >= 0, "gamma", "must be >= 0");
   require(beta > 0, "beta", "must be > 0");
   require(unary_clamp > 0 && unary_clamp < 0.5, "unary_clamp", "must be in (0, 0.5)");
+  require(fine_scale >= 1 && fine_scale <= 4, "fine_scale", "must be in [1, 4]");
+  require(work_side * fine_scale <= 4096, "fine_scale", "work_side x fine_scale must be at most 4096 px");
+  require(fine_max_window >= 0, "fine_max_window", "must be >= 0 px");
+  require(fine_min_tokens >= 0, "fine_min_tokens", "must be >= 0");
 }
 
 double WindowHeatmap::meanIn(const cv::Rect2d& box) const {
@@ -114,27 +124,53 @@ std::shared_ptr<WindowModel> WindowModel::load(const std::filesystem::path& onnx
   return m;
 }
 
-WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOptions& options,
-                                   const JobContext& ctx) const {
-  options.Check();
-  if (image.empty()) throw InputError("image", "the image is empty");
-  cv::Mat bgr;
-  if (image.channels() == 1)
-    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
-  else
-    bgr = image;
-  if (bgr.depth() != CV_8U) {
-    double lo = 0, hi = 0;
-    cv::minMaxLoc(bgr.reshape(1), &lo, &hi);
-    bgr.convertTo(bgr, CV_8U, hi <= 1.0 ? 255.0 : 1.0);  // float images in [0, 1] or [0, 255]
-  }
-  // The resize of scripts/windows_prep.cpp: long side work_side, rounded sizes.
-  const double s = static_cast<double>(options.work_side) / std::max(bgr.cols, bgr.rows);
+WindowHeatmap WindowModel::pass(const cv::Mat& bgr, int side, const JobContext& ctx) const {
+  // The resize of scripts/windows_prep.cpp: long side `side`, rounded sizes.
+  const double s = static_cast<double>(side) / std::max(bgr.cols, bgr.rows);
   const cv::Size size(std::max(1, static_cast<int>(bgr.cols * s + 0.5)), std::max(1, static_cast<int>(bgr.rows * s + 0.5)));
   cv::Mat small;
   cv::resize(bgr, small, size, 0, 0, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  if (static_cast<double>(small.rows) * small.cols > kTileMaxPixels) {
+    // Larger than a tile (the fine pass): the net runs on tiles of about kTileCore px, each
+    // with kTileMargin px of context on its inner sides, and each tile's core is kept. Tile
+    // origins stay on the pooling grid (multiples of 16), so away from the image's border a
+    // tile computes what the whole image would; OpenCV's forward pass on one large input is
+    // slower per pixel than on tiles (CMP 1024 x 704: 1.4 s against 0.9 s on one core) and
+    // its buffers grow with the input, a tile's do not.
+    WindowHeatmap m;
+    m.heat = cv::Mat(small.size(), CV_32F, cv::Scalar(0));
+    cv::Mat extent;
+    const int nx = (small.cols + kTileCore - 1) / kTileCore, ny = (small.rows + kTileCore - 1) / kTileCore;
+    const auto edge = [](int len, int n, int i) {
+      return std::min(len, ((len * i / n + kMultiple - 1) / kMultiple) * kMultiple);
+    };
+    for (int ty = 0; ty < ny; ++ty)
+      for (int tx = 0; tx < nx; ++tx) {
+        const cv::Rect core(edge(small.cols, nx, tx), edge(small.rows, ny, ty),
+                            edge(small.cols, nx, tx + 1) - edge(small.cols, nx, tx),
+                            edge(small.rows, ny, ty + 1) - edge(small.rows, ny, ty));
+        if (core.area() <= 0) continue;
+        const cv::Rect tile = cv::Rect(core.x - kTileMargin, core.y - kTileMargin, core.width + 2 * kTileMargin,
+                                       core.height + 2 * kTileMargin) &
+                              cv::Rect(0, 0, small.cols, small.rows);
+        const WindowHeatmap t = forward(small(tile).clone(), ctx);
+        const cv::Rect in(core.x - tile.x, core.y - tile.y, core.width, core.height);
+        t.heat(in).copyTo(m.heat(core));
+        if (!t.extent.empty()) {
+          if (extent.empty()) extent = cv::Mat(small.size(), CV_32FC2, cv::Scalar(1, 1));
+          t.extent(in).copyTo(extent(core));
+        }
+      }
+    m.extent = extent;
+    m.scale = static_cast<double>(small.cols) / bgr.cols;
+    return m;
+  }
+  WindowHeatmap m = forward(small, ctx);
+  m.scale = static_cast<double>(small.cols) / bgr.cols;
+  return m;
+}
+
+WindowHeatmap WindowModel::forward(const cv::Mat& small, const JobContext& ctx) const {
   const int padR = (kMultiple - small.rows % kMultiple) % kMultiple + std::max(0, 2 * kMultiple - small.rows);
   const int padC = (kMultiple - small.cols % kMultiple) % kMultiple + std::max(0, 2 * kMultiple - small.cols);
   cv::Mat padded;
@@ -164,8 +200,70 @@ WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOpt
     }
     cv::merge(std::vector<cv::Mat>{lw, lh}, m.extent);
   }
+  return m;
+}
+
+bool needsFinePass(const WindowHeatmap& m, const WindowEvidenceOptions& options, double* medianSide) {
+  if (medianSide) *medianSide = 0;
+  if (options.fine_scale <= 1.0) return false;
+  WindowEvidenceOptions o = options;
+  o.extra_thresholds.clear();
+  o.use_extent = false;
+  const std::vector<Token> toks = windowTokens(m, o);
+  if (static_cast<int>(toks.size()) < options.fine_min_tokens) return true;
+  std::vector<double> sides;
+  sides.reserve(toks.size());
+  for (const Token& t : toks) {
+    const cv::Rect2d b = boundingBox(t);
+    sides.push_back(std::min(b.width, b.height) * m.scale / m.work_factor);  // work px
+  }
+  std::nth_element(sides.begin(), sides.begin() + static_cast<std::ptrdiff_t>(sides.size() / 2), sides.end());
+  const double med = sides[sides.size() / 2];
+  if (medianSide) *medianSide = med;
+  return med < options.fine_max_window;
+}
+
+WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOptions& options,
+                                   const JobContext& ctx) const {
+  options.Check();
+  if (image.empty()) throw InputError("image", "the image is empty");
+  cv::Mat bgr;
+  if (image.channels() == 1)
+    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+  else
+    bgr = image;
+  if (bgr.depth() != CV_8U) {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(bgr.reshape(1), &lo, &hi);
+    bgr.convertTo(bgr, CV_8U, hi <= 1.0 ? 255.0 : 1.0);  // float images in [0, 1] or [0, 255]
+  }
+  WindowHeatmap m = pass(bgr, options.work_side, ctx);
+  if (needsFinePass(m, options, nullptr)) {
+    // The fine pass (WindowEvidenceOptions::fine_scale): the net on the image at fine_scale x
+    // work_side (at most 4096 px, Check), fused at its resolution: per pixel the larger heat,
+    // the extent of the map that gave it (in fine heat px).
+    const int fineSide = static_cast<int>(std::lround(options.work_side * options.fine_scale));
+    const WindowHeatmap f = pass(bgr, fineSide, ctx);
+    const double factor = f.scale / m.scale;
+    cv::Mat coarse;
+    cv::resize(m.heat, coarse, f.heat.size(), 0, 0, cv::INTER_LINEAR);
+    if (!m.extent.empty() && !f.extent.empty()) {
+      cv::Mat ce;
+      cv::resize(m.extent, ce, f.heat.size(), 0, 0, cv::INTER_LINEAR);
+      ce *= factor;
+      cv::Mat fe = f.extent.clone();
+      ce.copyTo(fe, coarse > f.heat);
+      m.extent = fe;
+    } else {
+      m.extent.release();
+    }
+    m.heat = cv::max(coarse, f.heat);
+    m.scale = f.scale;
+    m.work_factor = factor;
+  }
   cv::integral(m.heat, m.integral, CV_64F);
-  m.scale = static_cast<double>(small.cols) / bgr.cols;
   return m;
 }
 
@@ -173,6 +271,7 @@ std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOpti
   options.Check();
   std::vector<Token> all;
   if (h.heat.empty()) return all;
+  const double minArea = options.min_area * h.work_factor * h.work_factor;  // work px -> heat px
   std::vector<double> thresholds{options.threshold};
   thresholds.insert(thresholds.end(), options.extra_thresholds.begin(), options.extra_thresholds.end());
   cv::Mat baseLabels;  // components at `threshold`
@@ -197,7 +296,7 @@ std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOpti
       for (int k = 1; k < n; ++k) maxBase = std::max(maxBase, parent[static_cast<std::size_t>(k)]);
       children.assign(static_cast<std::size_t>(maxBase + 1), 0);
       for (int k = 1; k < n; ++k)
-        if (stats.at<int>(k, cv::CC_STAT_AREA) >= options.min_area) ++children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])];
+        if (stats.at<int>(k, cv::CC_STAT_AREA) >= minArea) ++children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])];
     }
     std::vector<double> sum(static_cast<std::size_t>(n), 0.0);
     // Heat-weighted centroid and predicted size per component (extent models).
@@ -215,7 +314,7 @@ std::vector<Token> windowTokens(const WindowHeatmap& h, const WindowEvidenceOpti
     }
     for (int k = 1; k < n; ++k) {
       const int area = stats.at<int>(k, cv::CC_STAT_AREA);
-      if (area < options.min_area) continue;
+      if (area < minArea) continue;
       if (ti > 0 && children[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])] < 2) continue;
       const double x = stats.at<int>(k, cv::CC_STAT_LEFT), y = stats.at<int>(k, cv::CC_STAT_TOP);
       const double w = stats.at<int>(k, cv::CC_STAT_WIDTH), hh = stats.at<int>(k, cv::CC_STAT_HEIGHT);

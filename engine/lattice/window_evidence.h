@@ -59,6 +59,20 @@ struct WindowEvidenceOptions {
   // place, the one that fits the lattice).
   enum class ExtentMode { Extent, Both };
   ExtentMode extent_mode = ExtentMode::Both;
+  // A second, finer pass for facades of tiny windows. At work_side the net sees some CMP
+  // facades' windows 9 x 18 px (cmp_b0066) or 35 x 8 px (cmp_b0045): below the sizes it was
+  // trained on (176 px crops, scale jitter 0.8-1.25), so their heat stays low and neighbours
+  // merge. When the first pass's window hypotheses are small (median smaller side below
+  // fine_max_window work px) or few (fewer than fine_min_tokens), the net runs again on the
+  // image at fine_scale x work_side, where those windows have the sizes it knows, and the two
+  // maps are fused at the finer resolution (per pixel the larger heat: the first pass keeps
+  // the big windows it found). The working scale still follows the image, not its pixel count.
+  // 1 = off. CMP, the 49 facades whose median window side is under 16 px at 512 (2,978
+  // windows, 2 folds): F1 0.660 without; 0.683 at 14 px (6 facades get the pass), 0.692 at
+  // 18 px (28), 0.682 at 22 px (46: precision falls); fine_scale 1.5 at 18 px 0.686.
+  double fine_scale = 2.0;
+  double fine_max_window = 18.0;  // work px
+  int fine_min_tokens = 8;
   void Check() const;
 };
 
@@ -69,6 +83,10 @@ struct WindowHeatmap {
   cv::Mat integral;   // CV_64F integral image of heat (cv::integral), for box means
   cv::Mat extent;     // CV_32FC2 (width, height) of the window box in heat px, or empty (1-channel model)
   double scale = 1.0; // heat pixels per coordinate unit
+  // Heat pixels per pixel of the net's working scale (work_side): 1, or the fine pass's
+  // fine_scale when the map was fused at that finer resolution. Sizes given in work px
+  // (min_area) are multiplied by it.
+  double work_factor = 1.0;
   // Mean heat over an axis-aligned box given in coordinates (0 when outside the map).
   double meanIn(const cv::Rect2d& box) const;
   // Mean heat over the token's bounding box shrunk by `shrink` around its centre: the region
@@ -84,8 +102,9 @@ class WindowModel {
   // Throws InputError naming the file when it is missing or OpenCV cannot read it.
   static std::shared_ptr<WindowModel> load(const std::filesystem::path& onnx);
   ~WindowModel();
-  // The heatmap of `image` (8-bit, 1, 3 or 4 channels) at the work scale; scale maps image
-  // pixels to heat pixels. Throws InputError for an empty image.
+  // The heatmap of `image` (8-bit, 1, 3 or 4 channels) at the work scale, or fused with the
+  // fine pass at fine_scale x the work scale (options.fine_*); scale maps image pixels to heat
+  // pixels. Throws InputError for an empty image.
   WindowHeatmap heatmap(const cv::Mat& image, const WindowEvidenceOptions& options,
                         const JobContext& ctx = JobContext()) const;
   const std::filesystem::path& path() const { return path_; }
@@ -93,6 +112,10 @@ class WindowModel {
 
  private:
   WindowModel() = default;
+  // One forward pass on the 8-bit BGR image scaled so its long side is `side` px.
+  WindowHeatmap pass(const cv::Mat& bgr, int side, const JobContext& ctx) const;
+  // The net on `small` as it is (padded to a multiple of 16): heat (and extent) of its size.
+  WindowHeatmap forward(const cv::Mat& small, const JobContext& ctx) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::filesystem::path path_;
@@ -105,6 +128,11 @@ class WindowModel {
 // coordinates; score = alignment = mean heat of the component; near-duplicates (IoU > 0.85)
 // merged; best score first, at most max_tokens.
 std::vector<Token> windowTokens(const WindowHeatmap& heatmap, const WindowEvidenceOptions& options);
+
+// Whether WindowModel::heatmap runs the fine pass after the first pass gave `m`: fine_scale > 1
+// and fewer than fine_min_tokens hypotheses at the threshold, or their median smaller side
+// below fine_max_window work px. `medianSide` (optional) gets that median (0 with no tokens).
+bool needsFinePass(const WindowHeatmap& m, const WindowEvidenceOptions& options, double* medianSide = nullptr);
 
 // Sets graph.unary (b): per node unary_weight x logit(windowness), for every node (tokens,
 // added and edited quads). A null heatmap or weight 0 clears it (the thesis's model).

@@ -368,6 +368,79 @@ TEST(WindowEvidence, EveryWindowHasALink) {
   }
 }
 
+TEST(WindowEvidence, FinePassOnlyForSmallOrFewWindows) {
+  // First-pass heat (scale 0.5: heat px per image px) on a grid of shrunk window boxes: the
+  // fine pass is asked for when the windows are small at the work scale or too few, never
+  // with fine_scale 1.
+  const auto grid = [](int side, int n) {
+    cv::Mat heat(400, 400, CV_32F, cv::Scalar(0.02));
+    for (int i = 0; i < n; ++i) {
+      const int r = i / 8, c = i % 8;
+      heat(cv::Rect(10 + 45 * c, 10 + 45 * r, side, side + 4)).setTo(0.9);
+    }
+    return heatFrom(heat, 0.5);
+  };
+  WindowEvidenceOptions o;
+  double med = 0;
+  // 6 heat px grown by 1/0.6 = 10 work px < 14: small.
+  EXPECT_TRUE(needsFinePass(grid(6, 40), o, &med));
+  EXPECT_NEAR(med, 10.0, 0.5);
+  // 20 heat px -> 33 work px: the first pass is enough.
+  EXPECT_FALSE(needsFinePass(grid(20, 40), o, &med));
+  EXPECT_NEAR(med, 33.3, 0.5);
+  // Big but only 3 hypotheses: look again.
+  EXPECT_TRUE(needsFinePass(grid(20, 3), o));
+  o.fine_scale = 1.0;
+  EXPECT_FALSE(needsFinePass(grid(6, 40), o));
+  o.fine_scale = 8.0;
+  EXPECT_THROW(o.Check(), OptionError);
+}
+
+TEST(WindowEvidence, MinAreaIsInWorkPixels) {
+  // A blob of 4 x 4 heat px is 16 work px at work_factor 1 (kept, min_area 6) but 4 work px
+  // on a map fused at twice the work scale (dropped): the fine pass changes the map's
+  // resolution, not what counts as noise.
+  cv::Mat heat(64, 64, CV_32F, cv::Scalar(0.02));
+  heat(cv::Rect(20, 20, 4, 4)).setTo(0.9);
+  WindowHeatmap h = heatFrom(heat, 1.0);
+  WindowEvidenceOptions o;
+  EXPECT_EQ(windowTokens(h, o).size(), 1u);
+  h.work_factor = 2.0;
+  EXPECT_TRUE(windowTokens(h, o).empty());
+}
+
+TEST(WindowEvidence, FinePassFindsTinyWindows) {
+  // A synthetic facade of 24 floors x 30 bays: at the net's 512 px work scale its windows
+  // are about 8 x 10 px, smaller than any window the net was trained on. The fine pass (the
+  // net on the image at 2x) must find more of them than the first pass alone.
+  ASSERT_TRUE(shippedModel());
+  synth::FacadeOptions fo;
+  fo.rows = 24;
+  fo.cols = 30;
+  fo.pixels_per_metre = 12.0;
+  fo.seed = 3;
+  const synth::FacadeTexture t = synth::generateFacade(fo);
+  const cv::Mat image = synth::toBgr8(t.image);
+  std::vector<cv::Rect2d> truth;
+  for (const auto& w : t.windows) truth.push_back(w.rect);
+  LatticeOptions o = learnedOptions();
+  o.evidence.fine_scale = 1.0;
+  const LatticeResult coarse = discoverLattice(image, o);
+  o.evidence.fine_scale = 2.0;
+  const LatticeResult fine = discoverLattice(image, o);
+  ASSERT_TRUE(fine.heatmap);
+  EXPECT_GT(fine.heatmap->work_factor, 1.0) << "the fine pass did not run";
+  const WindowScore sc = scoreWindows(quadsOf(coarse.detections), truth, 0.5);
+  const WindowScore sf = scoreWindows(quadsOf(fine.detections), truth, 0.5);
+  std::printf("%dx%d, %zu windows: first pass only F1 %.3f (%d found, %d true), with the fine pass F1 %.3f "
+              "(%d found, %d true; evidence %.0f ms vs %.0f ms)\n",
+              image.cols, image.rows, truth.size(), sc.f1(), sc.predicted, sc.true_positives, sf.f1(), sf.predicted,
+              sf.true_positives, fine.timings_ms.evidence, coarse.timings_ms.evidence);
+  // Measured: first pass F1 0.51 (286 of 720), with the fine pass 0.88 (629).
+  EXPECT_GE(sf.recall(), sc.recall() + 0.2);
+  EXPECT_GE(sf.f1(), 0.8);
+}
+
 TEST(WindowEvidence, NothingToFindIsNotAnError) {
   ASSERT_TRUE(shippedModel());
   const cv::Mat blank(300, 400, CV_8UC3, cv::Scalar(180, 190, 200));

@@ -35,6 +35,7 @@
 #include "engine/core/error.h"
 #include "engine/core/rng.h"
 #include "engine/io/image_io.h"
+#include "engine/lattice/evaluate.h"
 #include "engine/lattice/lattice.h"
 #include "engine/pipeline/facade_job.h"
 #include "engine/semantics/completion.h"
@@ -546,6 +547,9 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                         {"images", nlohmann::json::array()}};
   int hiddenAll = 0, recalled = 0, inferredAll = 0, correct = 0, outside = 0, skipped = 0, images = 0;
   int rejExtent = 0, rejWall = 0, rejOffWall = 0, rejEvidence = 0;
+  // --source lattice: what the user gets from a photo, every window the job returns (discovered
+  // and inferred) against all annotated ones, next to discovery alone — the gain of §6.1.
+  lattice::WindowScore scoreDetected, scoreAll;
   // The precision/recall table over CompletionOptions::min_confidence: raising the threshold
   // only drops inferred windows (completion.cpp), so one run at the given threshold tells what
   // every higher one keeps. Per threshold: hidden windows recalled by a window of at least that
@@ -609,6 +613,19 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
       continue;
     }
     ++images;
+    lattice::WindowScore imageDetected, imageAll;
+    if (!fromTruth) {
+      std::vector<std::array<cv::Point2d, 4>> detected, all;
+      for (const auto& w : r.windows) {
+        const auto q = semantics::quadOf(w.rect);
+        all.push_back(q);
+        if (!w.inferred) detected.push_back(q);
+      }
+      imageDetected = lattice::scoreWindows(detected, truth, a.min_iou);
+      imageAll = lattice::scoreWindows(all, truth, a.min_iou);
+      scoreDetected += imageDetected;
+      scoreAll += imageAll;
+    }
     int found = 0, good = 0, out = 0;
     for (const auto& h : hidden) {
       double best = 0, bestConf = -1;  // the most confident inferred window matching h
@@ -643,6 +660,8 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                                 {"hidden", hidden.size()}, {"recalled", found}, {"inferred", r.inferred},
                                 {"correct", good}, {"outside_facade", out},
                                 {"grid", {r.grid.rows, r.grid.cols}}});
+    if (!fromTruth)
+      report["images"].back()["windows_f1"] = {{"detected", imageDetected.f1()}, {"detected_and_inferred", imageAll.f1()}};
     char buf[300];
     std::snprintf(buf, sizeof buf, "%-42.42s %5zu %6zu %6zu %5d %8d %7d %7d\n", s.name.c_str(), truth.size(),
                   input.size(), hidden.size(), found, r.inferred, good, out);
@@ -657,6 +676,13 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                        {"precision", precision},
                        {"rejected", {{"extent", rejExtent}, {"plain_wall", rejWall}, {"off_wall", rejOffWall},
                                      {"low_confidence", rejEvidence}}}};
+  const auto scoreJson = [](const lattice::WindowScore& sc) {
+    return nlohmann::json{{"precision", sc.precision()}, {"recall", sc.recall()}, {"f1", sc.f1()},
+                          {"true_positives", sc.true_positives}, {"predicted", sc.predicted}, {"truth", sc.truth}};
+  };
+  if (!fromTruth)
+    report["summary"]["windows"] = {{"detected", scoreJson(scoreDetected)},
+                                    {"detected_and_inferred", scoreJson(scoreAll)}};
   nlohmann::json table = nlohmann::json::array();
   std::string tableText = "min_confidence  recall  precision  inferred\n";
   for (std::size_t k = 0; k < kTable.size(); ++k) {
@@ -682,6 +708,14 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                   "(IoU >= %.2f)\n",
                   images, skipped, precision, correct, inferredAll, outside, a.min_iou);
   text += buf;
+  if (!fromTruth) {
+    std::snprintf(buf, sizeof buf,
+                  "all windows against all annotated (micro, IoU >= %.2f): detected P %.3f R %.3f F1 %.3f; "
+                  "detected + inferred P %.3f R %.3f F1 %.3f\n",
+                  a.min_iou, scoreDetected.precision(), scoreDetected.recall(), scoreDetected.f1(),
+                  scoreAll.precision(), scoreAll.recall(), scoreAll.f1());
+    text += buf;
+  }
   std::snprintf(buf, sizeof buf, "candidates rejected: %d outside the extent, %d plain wall, %d off the wall, %d low confidence\n",
                 rejExtent, rejWall, rejOffWall, rejEvidence);
   text += buf;

@@ -18,6 +18,7 @@
 #include "engine/aerial/goodness.h"
 #include "engine/aerial/guide.h"
 #include "engine/aerial/map.h"
+#include "engine/aerial/map_registration.h"
 #include "engine/aerial/planner.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
@@ -253,6 +254,7 @@ struct TraceArgs {
   std::string models = "m1,m2";
   std::string evidence = "gabor";
   std::string out;
+  std::vector<double> map_offset;  // east, north metres (eval trace --register-map measures it)
   aerial::TracerOptions options;
 };
 
@@ -282,8 +284,18 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
   const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.working_resolution_m);
   const std::vector<aerial::TrackFix> fixes =
       aerial::fixesFromGpx(io::readGpsTrack(args.gps), map, args.gps);
+  cv::Point2d mapOffset(0, 0);
+  if (!args.map_offset.empty()) {
+    if (args.map_offset.size() != 2 || !std::isfinite(args.map_offset[0]) ||
+        !std::isfinite(args.map_offset[1]))
+      throw OptionError("map-offset", "--map-offset is two numbers: east and north metres");
+    mapOffset = {args.map_offset[0], args.map_offset[1]};
+  }
   CliJob job(globals, "trace");
-  const aerial::TraceResult r = aerial::traceRoad(map, fixes, opt, job.context());
+  // A known registration offset of the map moves its pixels (and P) before tracing; the
+  // output stays in the GPS's frame.
+  const aerial::TraceResult r =
+      aerial::traceRoad(aerial::shiftedMap(map, mapOffset), fixes, opt, job.context());
 
   StagedDirectory staged(args.out);
   double shift = 0.0;
@@ -316,6 +328,7 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                  {"road_evidence", {{"traced", r.evidence_traced}, {"gps", r.evidence_gps}}},
                  {"median_correction_m", r.median_correction_m},
                  {"gps_correlation_time_s", opt.gps_correlation_time_s},
+                 {"map_offset_m", {mapOffset.x, mapOffset.y}},
                  {"map_metres_per_pixel", map.metresPerPixel()},
                  {"map_decimation", map.decimation},
                  {"timings",
@@ -406,6 +419,10 @@ void registerTrace(CLI::App& app, const Globals& globals) {
                   "Tracer working resolution, m/px: finer maps are read decimated to about this "
                   "(§3.2.5 works at 1 m/px; 0 = full resolution)")
       ->capture_default_str();
+  cmd->add_option("--map-offset", args->map_offset,
+                  "The map's registration offset E N, metres: its image is moved by this before "
+                  "tracing (eval trace --register-map measures it from many tracks)")
+      ->expected(2);
   cmd->add_option("--truth", args->truth, "True track (GPX) to report the error against");
   cmd->add_option("--seed", o.seed, "Random seed: same seed, same track")->capture_default_str();
   cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")

@@ -21,6 +21,7 @@
 #include "app/cli/gps_noise_args.h"
 #include "engine/aerial/gps_error.h"
 #include "engine/aerial/map.h"
+#include "engine/aerial/map_registration.h"
 #include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/core/error.h"
@@ -318,6 +319,11 @@ struct TraceEvalArgs {
   std::string folds = "tile";
   std::string draw;        // folder for one PNG per tile: route, raw GPS, traced
   std::string dump;        // folder for the training rasters (scripts/train_roads.py)
+  // Rounds of registering each tile's map to its tracks' GPS (engine/aerial/map_registration.h)
+  // before the tracks are scored; 0 = the map's georeference as it is.
+  int register_rounds = 3;
+  aerial::MapRegistrationOptions registration;
+  bool dump_tracks = false;  // per-track points and route in the JSON report
 };
 
 // The held-out road model of a tile: --road-model with {tile} replaced, else
@@ -401,6 +407,7 @@ cv::Mat heldOutProbability(const cv::Mat& work, const TraceEvalArgs& a, const st
 void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
   regionFolds(a.folds);
   a.tracer.Check();
+  a.registration.Check();
   const synth::GpsNoiseOptions noise = gpsNoiseFromArgs(a.gps);
   require(a.routes_per_line >= 1 && a.routes_per_line <= 100, "routes-per-line", "must be in [1, 100]");
   require(a.min_route > 0 && a.route_length >= a.min_route, "route-length", "need 0 < min <= length");
@@ -492,88 +499,145 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       }
       cv::resize(canvas, canvas, cv::Size(), 3.0, 3.0, cv::INTER_CUBIC);
     }
+    // Paths are drawn on the registered map (world point q at the image pixel of q − offset),
+    // so the traces lie on the P they were traced on.
+    cv::Point2d drawOffset(0, 0);
     const auto drawPath = [&](const std::vector<cv::Point2d>& pts, const cv::Scalar& colour, int w) {
       std::vector<cv::Point> px;
-      for (const auto& q : pts) px.push_back(3.0 * work.worldToPixel(q) + cv::Point2d(1, 1));
+      for (const auto& q : pts) px.push_back(3.0 * work.worldToPixel(q - drawOffset) + cv::Point2d(1, 1));
       cv::polylines(canvas, px, false, colour, w, cv::LINE_AA);
     };
     std::vector<double> tileRaw, tileTraced;
     int tileWorse = 0;
     int made = 0;
+    // The tile's tracks first (routes and GPS draw from `rng` in the same order as before),
+    // then the tracing, so that the map can be registered to all of the tile's GPS and the
+    // tracks traced again on the registered map.
+    struct TrackRun {
+      int line = 0;
+      double speed = 8.0;
+      std::vector<cv::Point2d> route, raw;
+      std::vector<aerial::TrackFix> fixes;
+      aerial::TracerOptions opt;
+      aerial::TraceResult result;
+      bool ok = false;
+    };
+    std::vector<TrackRun> runs;
+    int tracedBefore = static_cast<int>(tracks.size());
     for (int li = 0; li < static_cast<int>(lines.size()); ++li) {
       for (int rep = 0; rep < a.routes_per_line; ++rep) {
         ctx.throwIfCancelled();
-        double speed = 8.0;
-        const auto route = randomRoute(lines, li, rep % 2 == 1, a.route_length, rng, speed);
-        if (polylineLength(route) < a.min_route) continue;
-        const auto truth = sampleAlong(route, speed, rng.uniform(0, speed));
+        TrackRun run;
+        run.line = li;
+        run.route = randomRoute(lines, li, rep % 2 == 1, a.route_length, rng, run.speed);
+        if (polylineLength(run.route) < a.min_route) continue;
+        const auto truth = sampleAlong(run.route, run.speed, rng.uniform(0, run.speed));
         if (truth.size() < 8) continue;
         const auto err = synth::sampleGpsNoise(static_cast<int>(truth.size()), noise, rng.split());
-        std::vector<aerial::TrackFix> fixes;
-        std::vector<cv::Point2d> raw;
         for (std::size_t i = 0; i < truth.size(); ++i) {
           if (err[i].dropped) continue;
-          fixes.push_back({1.3e9 + static_cast<double>(i), truth[i] + err[i].error});
-          raw.push_back(fixes.back().position);
+          run.fixes.push_back({1.3e9 + static_cast<double>(i), truth[i] + err[i].error});
+          run.raw.push_back(run.fixes.back().position);
         }
-        if (fixes.size() < 4) continue;
-        aerial::TracerOptions opt = a.tracer;
-        opt.seed = a.tracer.seed + static_cast<std::uint64_t>(tracks.size());
-        if (a.evidence != "gabor") opt.evidence = aerial::RoadEvidence::Learned;
-        aerial::TraceResult r;
+        if (run.fixes.size() < 4) continue;
+        run.opt = a.tracer;
+        run.opt.seed = a.tracer.seed + static_cast<std::uint64_t>(tracedBefore);
+        if (a.evidence != "gabor") run.opt.evidence = aerial::RoadEvidence::Learned;
         try {
-          r = aerial::traceRoad(map, fixes, opt, JobContext(JobSinks{}, ctx.stopToken()), {},
-                                nullptr, prob);
+          run.result = aerial::traceRoad(map, run.fixes, run.opt,
+                                         JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
+          run.ok = true;
+          ++tracedBefore;
         } catch (const InputError&) {
           // A route that leaves the tile for most of its length: not a tracer result.
           continue;
         }
-        std::vector<double> dr, dt;
-        for (const auto& p : raw) dr.push_back(aerial::distanceToPolyline(p, route));
-        int fb = 0;
-        double evidence = 0;
-        for (const auto& p : r.points) evidence += p.evidence / static_cast<double>(r.points.size());
-        for (const auto& p : r.points) {
-          if (!p.has_fix) continue;
-          dt.push_back(aerial::distanceToPolyline(p.position, route));
-          fb += p.fallback ? 1 : 0;
-        }
-        double mr = 0, mt = 0;
-        for (const double d : dr) mr += d;
-        for (const double d : dt) mt += d;
-        mr /= static_cast<double>(dr.size());
-        mt /= static_cast<double>(std::max<std::size_t>(1, dt.size()));
-        rawAll.insert(rawAll.end(), dr.begin(), dr.end());
-        tracedAll.insert(tracedAll.end(), dt.begin(), dt.end());
-        rawMeans.push_back(mr);
-        tracedMeans.push_back(mt);
-        worse += mt > mr ? 1 : 0;
-        tileWorse += mt > mr ? 1 : 0;
-        trackFallbacks += r.track_fallback ? 1 : 0;
-        tileRaw.insert(tileRaw.end(), dr.begin(), dr.end());
-        tileTraced.insert(tileTraced.end(), dt.begin(), dt.end());
-        if (!canvas.empty() && made % 3 == 0) {
-          std::vector<cv::Point2d> traced;
-          for (const auto& p : r.points) traced.push_back(p.position);
-          drawPath(route, cv::Scalar(0, 255, 0), 2);
-          drawPath(raw, cv::Scalar(0, 0, 255), 1);
-          drawPath(traced, cv::Scalar(255, 160, 0), 2);
-        }
-        fallbacks += fb > 0 ? 1 : 0;
-        iterations += r.iterations;
-        seconds += r.seconds;
-        tracks.push_back({{"tile", tile.name}, {"line", li}, {"road_type", lines[static_cast<std::size_t>(li)].type},
-                          {"length_m", polylineLength(route)}, {"speed_mps", speed},
-                          {"fixes", fixes.size()}, {"raw_mean_m", mr}, {"traced_mean_m", mt},
-                          {"raw_p95_m", pct(dr, 0.95)}, {"traced_p95_m", pct(dt, 0.95)},
-                          {"fallback_fixes", fb}, {"reinitialisations", r.reinitialisations},
-                          {"mean_evidence", evidence}, {"track_fallback", r.track_fallback},
-                          {"evidence_traced", r.evidence_traced}, {"evidence_gps", r.evidence_gps},
-                          {"median_correction_m", r.median_correction_m}});
-        ++made;
+        runs.push_back(std::move(run));
       }
-      ctx.setProgress((ti + static_cast<double>(li + 1) / lines.size()) / tiles.size(),
+      ctx.setProgress((ti + 0.5 * static_cast<double>(li + 1) / lines.size()) / tiles.size(),
                       "tracing on " + tile.name);
+    }
+    // Registration of the map to the tile's GPS (engine/aerial/map_registration.h): the offset
+    // from all traces, then every track traced again on the shifted map (P moves with it).
+    aerial::MapOffset offset;
+    offset.sd = {a.registration.prior_sigma_m, a.registration.prior_sigma_m};
+    for (int round = 0; round < a.register_rounds; ++round) {
+      std::vector<const aerial::TraceResult*> rs;
+      for (const auto& run : runs) rs.push_back(&run.result);
+      offset = aerial::estimateMapOffset(rs, offset.offset, a.registration);
+      const aerial::AerialMap shifted = aerial::shiftedMap(map, offset.offset);
+      for (auto& run : runs) {
+        ctx.throwIfCancelled();
+        try {
+          run.result = aerial::traceRoad(shifted, run.fixes, run.opt,
+                                         JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
+        } catch (const InputError&) {
+          run.ok = false;  // the shifted map no longer holds the route
+        }
+      }
+      ctx.setProgress((ti + 0.5 + 0.5 * (round + 1.0) / a.register_rounds) / tiles.size(),
+                      "tracing on " + tile.name + " (registered map)");
+    }
+    drawOffset = offset.offset;
+    for (const auto& run : runs) {
+      if (!run.ok) continue;
+      const aerial::TraceResult& r = run.result;
+      const auto& route = run.route;
+      const auto& raw = run.raw;
+      const int li = run.line;
+      std::vector<double> dr, dt;
+      for (const auto& p : raw) dr.push_back(aerial::distanceToPolyline(p, route));
+      int fb = 0;
+      double evidence = 0;
+      for (const auto& p : r.points) evidence += p.evidence / static_cast<double>(r.points.size());
+      for (const auto& p : r.points) {
+        if (!p.has_fix) continue;
+        dt.push_back(aerial::distanceToPolyline(p.position, route));
+        fb += p.fallback ? 1 : 0;
+      }
+      double mr = 0, mt = 0;
+      for (const double d : dr) mr += d;
+      for (const double d : dt) mt += d;
+      mr /= static_cast<double>(dr.size());
+      mt /= static_cast<double>(std::max<std::size_t>(1, dt.size()));
+      rawAll.insert(rawAll.end(), dr.begin(), dr.end());
+      tracedAll.insert(tracedAll.end(), dt.begin(), dt.end());
+      rawMeans.push_back(mr);
+      tracedMeans.push_back(mt);
+      worse += mt > mr ? 1 : 0;
+      tileWorse += mt > mr ? 1 : 0;
+      trackFallbacks += r.track_fallback ? 1 : 0;
+      tileRaw.insert(tileRaw.end(), dr.begin(), dr.end());
+      tileTraced.insert(tileTraced.end(), dt.begin(), dt.end());
+      if (!canvas.empty() && made % 3 == 0) {
+        std::vector<cv::Point2d> traced;
+        for (const auto& p : r.points) traced.push_back(p.position);
+        drawPath(route, cv::Scalar(0, 255, 0), 2);
+        drawPath(raw, cv::Scalar(0, 0, 255), 1);
+        drawPath(traced, cv::Scalar(255, 160, 0), 2);
+      }
+      fallbacks += fb > 0 ? 1 : 0;
+      iterations += r.iterations;
+      seconds += r.seconds;
+      tracks.push_back({{"tile", tile.name}, {"line", li}, {"road_type", lines[static_cast<std::size_t>(li)].type},
+                        {"length_m", polylineLength(route)}, {"speed_mps", run.speed},
+                        {"fixes", run.fixes.size()}, {"raw_mean_m", mr}, {"traced_mean_m", mt},
+                        {"raw_p95_m", pct(dr, 0.95)}, {"traced_p95_m", pct(dt, 0.95)},
+                        {"fallback_fixes", fb}, {"reinitialisations", r.reinitialisations},
+                        {"mean_evidence", evidence}, {"track_fallback", r.track_fallback},
+                        {"evidence_traced", r.evidence_traced}, {"evidence_gps", r.evidence_gps},
+                        {"median_correction_m", r.median_correction_m}});
+      if (a.dump_tracks) {
+        json pts = json::array();
+        for (const auto& p : r.points)
+          pts.push_back({p.time_s - 1.3e9, p.position.x, p.position.y, p.gps.x, p.gps.y,
+                         p.heading_deg, p.has_fix, p.fallback});
+        json rt = json::array();
+        for (const auto& q : route) rt.push_back({q.x, q.y});
+        tracks.back()["points"] = pts;  // t, x, y, gps x, gps y, heading, has fix, fallback
+        tracks.back()["route"] = rt;
+      }
+      ++made;
     }
     const double tr = meanOf(tileRaw), tt = meanOf(tileTraced);
     tileReports.push_back({{"tile", tile.name}, {"image", tile.image.string()},
@@ -583,11 +647,23 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
                            {"raw", {{"mean_m", tr}, {"p95_m", pct(tileRaw, 0.95)}}},
                            {"traced", {{"mean_m", tt}, {"p95_m", pct(tileTraced, 0.95)}}},
                            {"ratio_traced_to_raw", tr > 0 ? tt / tr : 0.0},
-                           {"tracks_worse_than_raw", tileWorse}});
+                           {"tracks_worse_than_raw", tileWorse},
+                           {"map_registration",
+                            {{"rounds", a.register_rounds},
+                             {"offset_m", {offset.offset.x, offset.offset.y}},
+                             {"sd_m", {offset.sd.x, offset.sd.y}},
+                             {"tracks", offset.tracks}, {"fixes", offset.fixes}}}});
     char line[300];
     std::snprintf(line, sizeof line, "\n  %-16s %3d tracks  raw mean %.2f p95 %.2f m  traced mean %.2f p95 %.2f m  (%.2fx)  worse %d",
                   tile.name.c_str(), made, tr, pct(tileRaw, 0.95), tt, pct(tileTraced, 0.95),
                   tr > 0 ? tt / tr : 0.0, tileWorse);
+    tileText += line;
+    if (a.register_rounds > 0) {
+      std::snprintf(line, sizeof line, "; map registered to the GPS: offset %+.2f E %+.2f N m (sd %.2f, %.2f; %d tracks)",
+                    offset.offset.x, offset.offset.y, offset.sd.x, offset.sd.y, offset.tracks);
+    } else {
+      line[0] = 0;
+    }
     tileText += line;
     if (!canvas.empty()) {
       fs::create_directories(a.draw);
@@ -721,6 +797,19 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
   et->add_option("--fallback-median", t->tracer.fallback_median_fixes,
                  "Tracer: a track that falls back is the median of +-this many fixes (0 = the fixes)")
       ->capture_default_str();
+  et->add_option("--register-map", t->register_rounds,
+                 "Rounds of registering each tile's map to its tracks' GPS before scoring (the "
+                 "offset that moves the image's roads under the mean of the GPS; 0 = off)")
+      ->check(CLI::Range(0, 5))
+      ->capture_default_str();
+  et->add_option("--register-prior", t->registration.prior_sigma_m,
+                 "Map registration: prior spread of the map's offset per axis, m")
+      ->capture_default_str();
+  et->add_option("--register-max-residual", t->registration.max_residual_m,
+                 "Map registration: cross-track residuals beyond this are left out, m")
+      ->capture_default_str();
+  et->add_flag("--dump-tracks", t->dump_tracks,
+               "Per-track points (t, x, y, GPS x, y, heading, fix, fallback) and route in the JSON report");
   et->add_option("--draw", t->draw, "Write <tile>_trace.png here (route green, GPS red, traced blue)");
   et->add_option("--dump", t->dump,
                  "Write the training rasters here: <tile>_gray.pgm, <tile>_centre_dist.pgm");

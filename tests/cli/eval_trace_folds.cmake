@@ -48,3 +48,48 @@ execute_process(COMMAND ${CLI} -q eval trace --dataset ${WORK}/ds --evidence lea
 if(rc EQUAL 0 OR NOT err MATCHES "region:3")
   message(FATAL_ERROR "--folds region:3 must be rejected (${rc}): ${err}")
 endif()
+# Map registration to the GPS (default 3 rounds): the report gives the offset per tile; with
+# --register-map 0 the map stays as it is (offset 0); trace --map-offset moves the map and
+# says so, and wants exactly two numbers.
+execute_process(COMMAND ${CLI} --json -q eval trace --dataset ${WORK}/ds --evidence learned
+                        --road-model ${MODEL} --routes-per-line 1 --particles 200 --register-map 0
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "eval trace --register-map 0 failed (${rc}): ${err}")
+endif()
+string(JSON ox GET "${out}" tiles 0 map_registration offset_m 0)
+string(JSON rounds GET "${out}" tiles 0 map_registration rounds)
+if(NOT rounds EQUAL 0 OR NOT ox STREQUAL "0.0")
+  message(FATAL_ERROR "--register-map 0 must keep the map (rounds ${rounds}, offset ${ox})")
+endif()
+# (the per-track fallback off: roads.onnx is not sure of the synthetic roads, and a track that
+# fell back carries no information about the map's offset)
+execute_process(COMMAND ${CLI} --json -q eval trace --dataset ${WORK}/ds --evidence learned
+                        --road-model ${MODEL} --routes-per-line 1 --particles 200
+                        --track-min-gain -100
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+string(JSON rounds GET "${out}" tiles 0 map_registration rounds)
+string(JSON ntr GET "${out}" tiles 0 map_registration tracks)
+if(NOT rc EQUAL 0 OR NOT rounds EQUAL 3 OR ntr LESS 1)
+  message(FATAL_ERROR "default map registration: rounds ${rounds}, tracks ${ntr} (${rc}): ${err}")
+endif()
+string(JSON reg GET "${out}" tiles 0 map_registration)
+message(STATUS "map registration on the synthetic tile: ${reg}")
+execute_process(COMMAND ${CLI} --json -q trace --aerial ${WORK}/synth/aerial.png
+                        --gps ${WORK}/synth/gps.gpx --particles 200 --map-offset 1.5 -0.5
+                        --out ${WORK}/trace_offset
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "trace --map-offset failed (${rc}): ${err}")
+endif()
+string(JSON mx GET "${out}" map_offset_m 0)
+string(JSON my GET "${out}" map_offset_m 1)
+if(NOT mx STREQUAL "1.5" OR NOT my STREQUAL "-0.5")
+  message(FATAL_ERROR "trace report must give the map offset: ${mx}, ${my}")
+endif()
+execute_process(COMMAND ${CLI} -q trace --aerial ${WORK}/synth/aerial.png --gps ${WORK}/synth/gps.gpx
+                        --map-offset 1.5 --out ${WORK}/trace_offset2
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(rc EQUAL 0)
+  message(FATAL_ERROR "trace --map-offset with one number must be an error")
+endif()

@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/aerial/map.h"
+#include "engine/aerial/map_registration.h"
 #include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_filters.h"
 #include "engine/aerial/road_tracer.h"
@@ -467,6 +468,56 @@ TEST(RoadTracer, LearnedEvidenceFallsBackPerTrackWithoutRoads) {
   TracerOptions bad = opt;
   bad.learned_floor = 0.0;
   EXPECT_THROW(bad.Check(), OptionError);
+}
+
+// A misregistered map (its roads drawn 3 m east and 2 m south of where they are) pulls every
+// trace onto the wrong place; registering it to the GPS of several tracks (each a different
+// zero-mean bias) finds the offset, and the tracks traced again on the registered map are
+// closer to the true road.
+TEST(MapRegistration, RegisteredMapTracesCloserToTheTrueRoad) {
+  // The measured error's correlation and outliers with a better receiver's spread (2.5 m), so
+  // that a dozen tracks pin the offset down to about a metre.
+  synth::GpsNoiseOptions noise = synth::GpsNoiseOptions::measured();
+  noise.sigma_m = 2.5;
+  MapRegistrationOptions reg;
+  reg.track_sigma_m = 2.5;
+  const RoadScene s0 = makeScene(3);
+  const cv::Mat prob = perfectRoadProbability(s0);
+  const cv::Point2d mapError(3.0, -2.0);
+  const AerialMap bad = shiftedMap(s0.map, mapError);
+  TracerOptions opt;
+  opt.seed = 1;
+  opt.particles = 200;
+  opt.evidence = RoadEvidence::Learned;
+  std::vector<std::vector<TrackFix>> tracks;
+  for (std::uint64_t seed = 3; seed < 15; ++seed) tracks.push_back(makeScene(seed, &noise).gps);
+  std::vector<TraceResult> before, after;
+  for (const auto& g : tracks) before.push_back(traceRoad(bad, g, opt, JobContext(), {}, nullptr, prob));
+  // As eval trace --register-map 3 does: the traces of each round stand on the map shifted by
+  // the previous estimate (the GPS term holds a trace part of the way, so one round moves the
+  // map part of the way).
+  MapOffset o;
+  after = before;
+  for (int round = 0; round < 3; ++round) {
+    std::vector<const TraceResult*> ptrs;
+    for (const auto& r : after) ptrs.push_back(&r);
+    o = estimateMapOffset(ptrs, o.offset, reg);
+    const AerialMap registered = shiftedMap(bad, o.offset);
+    for (std::size_t k = 0; k < tracks.size(); ++k)
+      after[k] = traceRoad(registered, tracks[k], opt, JobContext(), {}, nullptr, prob);
+  }
+  EXPECT_GE(o.tracks, 10);
+  EXPECT_NEAR(o.offset.x, -mapError.x, 1.5);
+  EXPECT_NEAR(o.offset.y, -mapError.y, 1.5);
+  double errBefore = 0, errAfter = 0;
+  for (std::size_t k = 0; k < tracks.size(); ++k) {
+    errBefore += meanDistanceToPolyline(positions(before[k].points, true), s0.route);
+    errAfter += meanDistanceToPolyline(positions(after[k].points, true), s0.route);
+  }
+  std::printf("[map registration] offset %+.2f E %+.2f N m (sd %.2f, %.2f; truth %+.1f, %+.1f): "
+              "mean error %.2f -> %.2f m\n", o.offset.x, o.offset.y, o.sd.x, o.sd.y, -mapError.x,
+              -mapError.y, errBefore / tracks.size(), errAfter / tracks.size());
+  EXPECT_LT(errAfter, 0.7 * errBefore);
 }
 
 }  // namespace

@@ -1,0 +1,52 @@
+#pragma once
+// Registration of an aerial map to GPS (ours, beside §3.2). The tracer assumes the map's
+// georeference is right: a road seen at pixel p lies at world position T(p). Orthophotos and
+// their vector labels are registered to a few metres at best (on the SpaceNet Vegas tiles the
+// learned road evidence sits ~1.8 m west of the labelled centrelines), and a tracer that pulls
+// every track onto the image's road inherits that offset in full — on tracks whose GPS is
+// already within 1–2 m it is what makes the trace worse than the GPS. GPS error, unlike the
+// map's, averages out over many tracks (each track's bias is an independent draw of a
+// zero-mean process, `eval gps`), so the offset that moves the image's roads under the mean
+// of the tracks is estimable from GPS alone: the way imagery offsets are aligned to averaged
+// GPS traces in map editing. Only the cross-track part of each residual is used (along a
+// road the trace's position comes from the GPS itself), every track weighs as one
+// observation (its fixes share one bias), and a zero-mean prior shrinks an offset that few
+// tracks support.
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/aerial/map.h"
+#include "engine/aerial/road_tracer.h"
+
+namespace fl::aerial {
+
+struct MapRegistrationOptions {
+  double prior_sigma_m = 3.0;  // spread of a map's registration error per axis (orthophoto CE90 ~5 m)
+  double track_sigma_m = 4.5;  // per-track GPS bias, per axis (eval gps: robust sigma 4.54 m)
+  // Cross-track residuals beyond this (metres) are not the map's offset: a GPS outlier, a
+  // trace on the parallel road. They do not enter the estimate.
+  double max_residual_m = 8.0;
+  int min_fixes = 4;  // a track with fewer usable fixes is left out
+  void Check() const;
+};
+
+struct MapOffset {
+  cv::Point2d offset;    // world metres to add to the map's georeference (x east, y north)
+  cv::Point2d sd;        // posterior standard deviation per axis
+  int tracks = 0;        // tracks that entered the estimate
+  int fixes = 0;
+};
+
+// The offset that moves the map (the image and every raster on its grid) onto the GPS: from
+// traces made on the map shifted by `current` (0 for a first pass), their fixes and headings.
+// Traces that fell back to the GPS carry no information and are skipped. With no usable track
+// the result is `current` with the prior's spread.
+MapOffset estimateMapOffset(const std::vector<const TraceResult*>& traces, const cv::Point2d& current,
+                            const MapRegistrationOptions& options);
+
+// The map with its georeference moved by `offset` world metres (pixels shared): a road at
+// pixel p now lies at T(p) + offset. Rasters on the map's grid (P(road)) move with it.
+AerialMap shiftedMap(const AerialMap& map, const cv::Point2d& offset);
+
+}  // namespace fl::aerial

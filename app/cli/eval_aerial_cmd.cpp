@@ -523,6 +523,15 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       bool ok = false;
     };
     std::vector<TrackRun> runs;
+    // The traces the offset is estimated from keep every track (no per-track fallback): the
+    // tracks that fall back are those whose GPS already lies on the map's roads, and leaving
+    // them out would bias the mean GPS error of the rest away from the map's offset. The last
+    // round traces with the options as given and is what is scored.
+    const auto estimating = [](aerial::TracerOptions o) {
+      o.track_min_gain = -100.0;
+      o.track_max_correction_m = 0.0;
+      return o;
+    };
     int tracedBefore = static_cast<int>(tracks.size());
     for (int li = 0; li < static_cast<int>(lines.size()); ++li) {
       for (int rep = 0; rep < a.routes_per_line; ++rep) {
@@ -544,7 +553,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
         run.opt.seed = a.tracer.seed + static_cast<std::uint64_t>(tracedBefore);
         if (a.evidence != "gabor") run.opt.evidence = aerial::RoadEvidence::Learned;
         try {
-          run.result = aerial::traceRoad(map, run.fixes, run.opt,
+          run.result = aerial::traceRoad(map, run.fixes, a.register_rounds > 0 ? estimating(run.opt) : run.opt,
                                          JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
           run.ok = true;
           ++tracedBefore;
@@ -566,10 +575,11 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       for (const auto& run : runs) rs.push_back(&run.result);
       offset = aerial::estimateMapOffset(rs, offset.offset, a.registration);
       const aerial::AerialMap shifted = aerial::shiftedMap(map, offset.offset);
+      const bool last = round + 1 == a.register_rounds;
       for (auto& run : runs) {
         ctx.throwIfCancelled();
         try {
-          run.result = aerial::traceRoad(shifted, run.fixes, run.opt,
+          run.result = aerial::traceRoad(shifted, run.fixes, last ? run.opt : estimating(run.opt),
                                          JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
         } catch (const InputError&) {
           run.ok = false;  // the shifted map no longer holds the route

@@ -2,24 +2,13 @@
 # exit 0, every listed output exists, report.json and registration.json carry the documented
 # fields; a corrupt frame in the middle and a 2-frame sequence are clear errors with nothing
 # written.
+include(${CMAKE_CURRENT_LIST_DIR}/cli_script.cmake)
 set(out ${WORK}/clean_out)
 file(REMOVE_RECURSE ${out})
-execute_process(COMMAND ${CLI} --json -q clean ${WORK}/seq/frames --out ${out} --appearance fb-knn --seed 3
-                        --likelihood-maps
-                RESULT_VARIABLE rc OUTPUT_VARIABLE json ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "clean failed (${rc}): ${err}")
-endif()
-foreach(f median.png mad.png mad.tiff omega.png stage1.png clean.png source_frame.png source_frame.tiff
-          likelihood.png likelihood.tiff registration.json report.json)
-  if(NOT EXISTS ${out}/${f})
-    message(FATAL_ERROR "clean did not write ${f}")
-  endif()
-  file(SIZE ${out}/${f} size)
-  if(size LESS 100)
-    message(FATAL_ERROR "${f} is suspiciously small (${size} bytes)")
-  endif()
-endforeach()
+cli_run(0 "clean" --json -q clean ${WORK}/seq/frames --out ${out} --appearance fb-knn --seed 3 --likelihood-maps)
+set(json "${cli_out}")
+cli_expect_files(${out} median.png mad.png mad.tiff omega.png stage1.png clean.png source_frame.png
+                 source_frame.tiff likelihood.png likelihood.tiff registration.json report.json)
 file(READ ${out}/report.json report)
 foreach(key omega_pixels stage1_pixels stage2_pixels)
   string(JSON v GET "${report}" ${key})
@@ -56,27 +45,15 @@ endif()
 
 # A corrupt frame in the middle: exit 1 naming it, no output directory.
 set(dir ${WORK}/clean_corrupt)
-file(REMOVE_RECURSE ${dir} ${WORK}/clean_corrupt_out)
-file(MAKE_DIRECTORY ${dir})
-file(GLOB frames ${WORK}/seq/frames/*.png)
-file(COPY ${frames} DESTINATION ${dir})
-file(WRITE ${dir}/frame_009.png "this is not a PNG file")
-execute_process(COMMAND ${CLI} -q clean ${dir} --out ${WORK}/clean_corrupt_out
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-string(FIND "${err}" "frame_009.png" p)
-if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/clean_corrupt_out)
-  message(FATAL_ERROR "a corrupt frame should exit 1 naming it and write nothing (${rc}): ${err}")
-endif()
+file(REMOVE_RECURSE ${WORK}/clean_corrupt_out)
+frames_with_corrupt_one(${dir} frame_009.png)
+cli_refuses(1 "frame_009.png" ${WORK}/clean_corrupt_out "a corrupt frame" -q clean ${dir} --out ${WORK}/clean_corrupt_out)
 # Two frames: exit 1, the message says why, nothing written.
 file(REMOVE_RECURSE ${dir})
 file(MAKE_DIRECTORY ${dir})
+file(GLOB frames ${WORK}/seq/frames/*.png)
 list(SORT frames)
 list(GET frames 0 f0)
 list(GET frames 1 f1)
 file(COPY ${f0} ${f1} DESTINATION ${dir})
-execute_process(COMMAND ${CLI} -q clean ${dir} --out ${WORK}/clean_corrupt_out
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-string(FIND "${err}" "at least 3 frames" p)
-if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/clean_corrupt_out)
-  message(FATAL_ERROR "2 frames should exit 1 saying 3 are needed and write nothing (${rc}): ${err}")
-endif()
+cli_refuses(1 "at least 3 frames" ${WORK}/clean_corrupt_out "2 frames" -q clean ${dir} --out ${WORK}/clean_corrupt_out)

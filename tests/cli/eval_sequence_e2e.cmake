@@ -6,11 +6,8 @@
 # the direct registration to the reference frame is reported.
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
-execute_process(COMMAND ${CLI} -q synth sequence --out ${WORK}/seq --seed 5 --frames 6
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "synth sequence failed (${rc}): ${err}")
-endif()
+include(${CMAKE_CURRENT_LIST_DIR}/cli_script.cmake)
+cli_run(0 "synth sequence" -q synth sequence --out ${WORK}/seq --seed 5 --frames 6)
 file(GLOB frames ${WORK}/seq/frames/*.png)
 file(COPY ${frames} DESTINATION ${WORK}/walk/images)
 foreach(mode plain aligned tolerant floor)
@@ -22,12 +19,9 @@ foreach(mode plain aligned tolerant floor)
   elseif(mode STREQUAL "floor")
     set(extra --omega-noise 3 --omega-shift 1)
   endif()
-  execute_process(COMMAND ${CLI} --json -q eval sequence --dataset ${WORK}/walk --mosaic-only ${extra}
-                          --out ${WORK}/out_${mode}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "eval sequence --mosaic-only ${extra} failed (${rc}): ${err}")
-  endif()
+  cli_run(0 "eval sequence --mosaic-only ${extra}"
+          --json -q eval sequence --dataset ${WORK}/walk --mosaic-only ${extra} --out ${WORK}/out_${mode})
+  set(out "${cli_out}")
   string(JSON ok GET "${out}" walks 0 ok)
   string(JSON only GET "${out}" walks 0 mosaic_only)
   string(JSON n GET "${out}" walks 0 registered_frames)

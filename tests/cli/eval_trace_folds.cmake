@@ -4,22 +4,16 @@
 # traced numbers equal --folds tile; a missing model and an unknown scheme are clear errors.
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
-execute_process(COMMAND ${CLI} -q synth aerial --out ${WORK}/synth --seed 3
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "synth aerial failed (${rc}): ${err}")
-endif()
+include(${CMAKE_CURRENT_LIST_DIR}/cli_script.cmake)
+cli_run(0 "synth aerial" -q synth aerial --out ${WORK}/synth --seed 3)
 file(MAKE_DIRECTORY ${WORK}/ds/tile)
 foreach(f aerial.png aerial.pgw aerial.prj roads.geojson)
   file(COPY ${WORK}/synth/${f} DESTINATION ${WORK}/ds/tile)
 endforeach()
 foreach(folds tile region:2)
-  execute_process(COMMAND ${CLI} --json -q eval trace --dataset ${WORK}/ds --evidence learned
-                          --folds ${folds} --road-model ${MODEL} --routes-per-line 1 --particles 200
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "eval trace --folds ${folds} failed (${rc}): ${err}")
-  endif()
+  cli_run(0 "eval trace --folds ${folds}" --json -q eval trace --dataset ${WORK}/ds --evidence learned
+          --folds ${folds} --road-model ${MODEL} --routes-per-line 1 --particles 200)
+  set(out "${cli_out}")
   string(JSON got GET "${out}" folds)
   string(JSON n GET "${out}" tracks)
   string(JSON ev GET "${out}" tiles 0 evidence)

@@ -1,67 +1,40 @@
 # A corrupt frame in the sequence: exit 1, "error: ..." naming the file, nothing written.
+include(${CMAKE_CURRENT_LIST_DIR}/cli_script.cmake)
 set(dir ${WORK}/corrupt)
-file(REMOVE_RECURSE ${dir} ${WORK}/corrupt_out)
-file(MAKE_DIRECTORY ${dir})
-file(GLOB frames ${WORK}/seq/frames/*.png)
-file(COPY ${frames} DESTINATION ${dir})
-file(WRITE ${dir}/frame_005.png "this is not a PNG file")
-execute_process(COMMAND ${CLI} -q mosaic ${dir} --out ${WORK}/corrupt_out
-                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 1)
-  message(FATAL_ERROR "a corrupt frame should exit 1, got ${rc}: ${err}")
-endif()
-string(FIND "${err}" "error:" p1)
-string(FIND "${err}" "frame_005.png" p2)
-if(p1 EQUAL -1 OR p2 EQUAL -1)
-  message(FATAL_ERROR "the error does not name the corrupt file: ${err}")
-endif()
-if(EXISTS ${WORK}/corrupt_out)
-  message(FATAL_ERROR "an output directory was created despite the error")
+file(REMOVE_RECURSE ${WORK}/corrupt_out)
+frames_with_corrupt_one(${dir} frame_005.png)
+cli_refuses(1 "frame_005.png" ${WORK}/corrupt_out "a corrupt frame" -q mosaic ${dir} --out ${WORK}/corrupt_out)
+string(FIND "${cli_err}" "error:" p1)
+if(p1 EQUAL -1)
+  message(FATAL_ERROR "the error is not an 'error:' line: ${cli_err}")
 endif()
 file(GLOB leftovers ${WORK}/corrupt_out* ${WORK}/.corrupt_out*)
 if(leftovers)
   message(FATAL_ERROR "temporary output left behind: ${leftovers}")
 endif()
 # A missing input: exit 1 naming it.
-execute_process(COMMAND ${CLI} -q mosaic ${WORK}/no_such_folder --out ${WORK}/corrupt_out
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-string(FIND "${err}" "no_such_folder" p)
-if(NOT rc EQUAL 1 OR p EQUAL -1 OR EXISTS ${WORK}/corrupt_out)
-  message(FATAL_ERROR "a missing input should exit 1 naming it, got ${rc}: ${err}")
-endif()
+cli_refuses(1 "no_such_folder" ${WORK}/corrupt_out "a missing input"
+            -q mosaic ${WORK}/no_such_folder --out ${WORK}/corrupt_out)
 # Bad option values are usage errors (exit 2).
-execute_process(COMMAND ${CLI} -q mosaic ${WORK}/seq/frames --out ${WORK}/corrupt_out --features sift
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 2 OR EXISTS ${WORK}/corrupt_out)
-  message(FATAL_ERROR "--features sift should be bad usage (2), got ${rc}: ${err}")
-endif()
+cli_refuses(2 "" ${WORK}/corrupt_out "--features sift"
+            -q mosaic ${WORK}/seq/frames --out ${WORK}/corrupt_out --features sift)
 # A reference frame that does not exist: usage error, nothing written.
-execute_process(COMMAND ${CLI} -q mosaic ${WORK}/seq/frames --out ${WORK}/corrupt_out --reference 99
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 2 OR EXISTS ${WORK}/corrupt_out)
-  message(FATAL_ERROR "--reference 99 should be bad usage (2), got ${rc}: ${err}")
-endif()
+cli_refuses(2 "" ${WORK}/corrupt_out "--reference 99"
+            -q mosaic ${WORK}/seq/frames --out ${WORK}/corrupt_out --reference 99)
 # A frame of another building in the middle (issue: real sequences): it is dropped with a
 # warning naming it and its reason, the rest is mosaicked, registration.json lists it.
 set(dir ${WORK}/foreign)
 file(REMOVE_RECURSE ${dir} ${WORK}/foreign_seq ${WORK}/foreign_out)
 file(MAKE_DIRECTORY ${dir})
-execute_process(COMMAND ${CLI} -q synth sequence --out ${WORK}/foreign_seq --seed 41 --frames 4
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "synth sequence failed (${rc}): ${err}")
-endif()
+cli_run(0 "synth sequence" -q synth sequence --out ${WORK}/foreign_seq --seed 41 --frames 4)
 file(GLOB frames ${WORK}/seq/frames/*.png)
 file(COPY ${frames} DESTINATION ${dir})
 file(COPY_FILE ${WORK}/foreign_seq/frames/frame_002.png ${dir}/frame_011.png)
-execute_process(COMMAND ${CLI} mosaic ${dir} --out ${WORK}/foreign_out --no-bundle-adjust
-                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "a foreign frame should be dropped, not fail the mosaic (${rc}): ${err}")
-endif()
-string(FIND "${err}" "warning: dropped frame 11 (frame_011.png)" pw)
+# Dropped, not a failed mosaic.
+cli_run(0 "a mosaic with a foreign frame" mosaic ${dir} --out ${WORK}/foreign_out --no-bundle-adjust)
+string(FIND "${cli_err}" "warning: dropped frame 11 (frame_011.png)" pw)
 if(pw EQUAL -1)
-  message(FATAL_ERROR "no warning naming the dropped frame: ${err}")
+  message(FATAL_ERROR "no warning naming the dropped frame: ${cli_err}")
 endif()
 file(READ ${WORK}/foreign_out/registration.json reg)
 string(JSON nd LENGTH "${reg}" dropped_frames)

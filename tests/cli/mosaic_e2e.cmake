@@ -1,26 +1,12 @@
 # facadelab-cli synth sequence, then mosaic on its frames: exit 0, every output file exists,
 # registration.json names every frame with a 3x3 homography, --json prints a parseable report.
+include(${CMAKE_CURRENT_LIST_DIR}/cli_script.cmake)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
-execute_process(COMMAND ${CLI} -q synth sequence --out ${WORK}/seq --seed 5
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "synth sequence failed (${rc}): ${err}")
-endif()
-execute_process(COMMAND ${CLI} --json -q mosaic ${WORK}/seq/frames --out ${WORK}/out --seed 3
-                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "mosaic failed (${rc}): ${err}")
-endif()
-foreach(f median.png mad.png mad.tiff mask.png coverage.png registration.json)
-  if(NOT EXISTS ${WORK}/out/${f})
-    message(FATAL_ERROR "mosaic did not write ${f}")
-  endif()
-  file(SIZE ${WORK}/out/${f} size)
-  if(size LESS 100)
-    message(FATAL_ERROR "${f} is suspiciously small (${size} bytes)")
-  endif()
-endforeach()
+cli_run(0 "synth sequence" -q synth sequence --out ${WORK}/seq --seed 5)
+cli_run(0 "mosaic" --json -q mosaic ${WORK}/seq/frames --out ${WORK}/out --seed 3)
+set(out "${cli_out}")
+cli_expect_files(${WORK}/out median.png mad.png mad.tiff mask.png coverage.png registration.json)
 # --json report
 string(JSON cmd GET "${out}" command)
 string(JSON nframes LENGTH "${out}" frames)
@@ -40,16 +26,12 @@ if(NOT ref EQUAL 8 OR NOT n EQUAL 18 OR NOT name STREQUAL "frame_000.png" OR NOT
                       "${nh} H entries, ${inliers} inliers")
 endif()
 # A second run with the same seed writes the same registration (determinism end to end).
-execute_process(COMMAND ${CLI} -q mosaic ${WORK}/seq/frames --out ${WORK}/out2 --seed 3
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
+cli_run(0 "a second mosaic run" -q mosaic ${WORK}/seq/frames --out ${WORK}/out2 --seed 3)
 file(READ ${WORK}/out2/registration.json reg2)
-if(NOT rc EQUAL 0 OR NOT reg STREQUAL reg2)
-  message(FATAL_ERROR "a second run with the same seed differs (${rc}): ${err}")
+if(NOT reg STREQUAL reg2)
+  message(FATAL_ERROR "a second run with the same seed differs")
 endif()
 # A list of files works as FRAMES too (here: 6 frames).
 file(GLOB some ${WORK}/seq/frames/frame_00[0-5].png)
-execute_process(COMMAND ${CLI} -q mosaic ${some} --out ${WORK}/out_list --threshold x84
-                RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT rc EQUAL 0 OR NOT EXISTS ${WORK}/out_list/median.png)
-  message(FATAL_ERROR "mosaic on a list of files failed (${rc}): ${err}")
-endif()
+cli_run(0 "mosaic on a list of files" -q mosaic ${some} --out ${WORK}/out_list --threshold x84)
+cli_expect_files(${WORK}/out_list median.png)

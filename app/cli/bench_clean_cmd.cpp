@@ -16,6 +16,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "app/cli/bench_measures.h"
 #include "app/cli/cli_common.h"
 #include "app/cli/peak_memory.h"
 #include "engine/core/error.h"
@@ -43,18 +44,6 @@ struct BenchCleanArgs {
   double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
   double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
 };
-
-double cpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double medianOf(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // Stage of the clean job's progress text -> bench row (the targets are per row).
 std::string rowOf(const std::string& stage) {

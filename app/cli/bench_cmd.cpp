@@ -13,6 +13,7 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "app/cli/bench_measures.h"
 #include "app/cli/cli_common.h"
 #include "app/cli/command_groups.h"
 #include "engine/core/error.h"
@@ -50,13 +51,6 @@ struct Run {
   double total_ms = 0.0, total_cpu_ms = 0.0;
 };
 
-// Process CPU time: robust to other processes competing for the cores (the wall time is not).
-double cpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 Run timedRun(const std::vector<cv::Mat>& frames, const std::vector<std::string>& names,
              const pipeline::MosaicJobOptions& options, pipeline::MosaicJobResult& result) {
   Run run;
@@ -90,12 +84,6 @@ Run timedRun(const std::vector<cv::Mat>& frames, const std::vector<std::string>&
   run.total_ms = std::chrono::duration<double, std::milli>(end - t0).count();
   run.total_cpu_ms = cend - c0;
   return run;
-}
-
-double medianOf(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 nlohmann::json benchConfig(const BenchArgs& a, int frames, int width, int height,

@@ -19,6 +19,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "app/cli/bench_workloads.h"
+#include "app/cli/bench_measures.h"
 #include "app/cli/cli_common.h"
 #include "app/cli/peak_memory.h"
 #include "app/cli/command_groups.h"
@@ -34,18 +35,6 @@ struct SuiteArgs {
   std::uint64_t seed = 1;
   std::vector<std::string> only;
 };
-
-double cpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double medianOf(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 struct Row {
   std::string name, size, target, thesis, summary;

@@ -12,6 +12,7 @@
 
 #include <opencv2/core/types.hpp>
 
+#include "app/cli/command_groups.h"  // evalCommand, for the eval modules
 #include "engine/core/error.h"
 #include "engine/core/job.h"
 #include "engine/io/image_io.h"
@@ -101,17 +102,6 @@ auto namingInputs(const std::map<std::string, std::string>& names, F&& f) {
     const auto it = names.find(e.where());
     if (it != names.end() && !it->second.empty()) throw InputError(it->second, e.message());
     throw;
-  }
-}
-
-// The `eval` subcommand group, created by whichever command module registers first.
-inline CLI::App* evalCommand(CLI::App& app) {
-  try {
-    return app.get_subcommand("eval");
-  } catch (const CLI::OptionNotFound&) {
-    CLI::App* eval = app.add_subcommand("eval", "Evaluations against annotated datasets");
-    eval->require_subcommand(1);
-    return eval;
   }
 }
 

@@ -1,19 +1,29 @@
 #pragma once
 // Subcommand groups more than one command module adds to (`bench mosaic`, `bench lattice`,
-// `bench all`, …): got or created by whichever module registers first, so cli_main.cpp's table
-// of modules may list them in any order. (`eval` is evalCommand in cli_common.h.)
+// `bench all`, `eval lattice`, …): got or created by whichever module registers first, so
+// cli_main.cpp's table of modules may list them in any order.
 #include <CLI/CLI.hpp>
 
 namespace fl::cli {
 
-inline CLI::App* benchCommand(CLI::App& app) {
+// The group `name` of `app` (one subcommand of it is required), created with `description` by
+// the first module that asks.
+inline CLI::App* commandGroup(CLI::App& app, const char* name, const char* description) {
   try {
-    return app.get_subcommand("bench");
+    return app.get_subcommand(name);
   } catch (const CLI::OptionNotFound&) {
-    CLI::App* bench = app.add_subcommand("bench", "Benchmarks (tables of stage timings)");
-    bench->require_subcommand(1);
-    return bench;
+    CLI::App* group = app.add_subcommand(name, description);
+    group->require_subcommand(1);
+    return group;
   }
+}
+
+inline CLI::App* benchCommand(CLI::App& app) {
+  return commandGroup(app, "bench", "Benchmarks (tables of stage timings)");
+}
+
+inline CLI::App* evalCommand(CLI::App& app) {
+  return commandGroup(app, "eval", "Evaluations against annotated datasets");
 }
 
 }  // namespace fl::cli

@@ -9,6 +9,7 @@
 // editor do), strictly: a stage that cannot run is the command's error.
 // Outputs go through a StagedDirectory: on error nothing is left behind.
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -75,6 +76,28 @@ struct CommonArgs {
   bool from_truth = false;
 };
 
+// What segment, complete and scrub share: the image and its windows loaded, then the command's
+// stage(s) of the ch. 6 job run under a progress line. `wallModel` (the learned wall prior of
+// segment / complete) is loaded in the job, after the inputs.
+struct StageRun {
+  cv::Mat image;
+  LatticeInput lattice;
+  pipeline::FacadeJobResult result;
+};
+
+StageRun runOnWindows(const CommonArgs& a, const char* command, const pipeline::FacadeJobOptions& o,
+                      const Globals& globals,
+                      const std::function<std::shared_ptr<const semantics::WallEvidence>()>& wallModel = {}) {
+  StageRun run;
+  run.image = io::loadImage(a.image);
+  run.lattice = loadLattice(a.lattice, a.from_truth, run.image);
+  CliJob job(globals, command);
+  run.result = runStages(run.image, run.lattice, o, a.image, a.lattice, job.context(),
+                         wallModel ? wallModel() : nullptr);
+  job.finish();
+  return run;
+}
+
 void addCommon(CLI::App* cmd, CommonArgs& a) {
   cmd->add_option("IMAGE", a.image, "Input image (rectified facade)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--lattice", a.lattice, "lattice.json (its \"windows\"), or truth.json with --windows-from-truth")
@@ -108,27 +131,21 @@ struct SegmentArgs : CommonArgs, WallPriorArgs {
 
 void runSegment(SegmentArgs& a, const Globals& globals) {
   a.options.Check();
-  const cv::Mat image = io::loadImage(a.image);
-  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
-  semantics::WallResult r;
-  bool rectified = false, prior = false;
-  cv::Rect frameExtent;
-  {
-    CliJob job(globals, "segment");
-    pipeline::FacadeJobOptions o;
-    o.complete = o.scrub = false;
-    o.wall = a.options;
-    o.seed = a.options.seed;
-    const pipeline::FacadeJobResult f = runStages(image, li, o, a.image, a.lattice, job.context(), a.load());
-    r = f.wall;
-    // The files are in image pixels whatever the frame (the same when not rectified).
-    r.mask = f.wall_mask;
-    frameExtent = f.wall.extent;
-    r.extent = f.extent;
-    rectified = f.frame.rectified();
-    prior = r.used_prior;
-    job.finish();
-  }
+  pipeline::FacadeJobOptions o;
+  o.complete = o.scrub = false;
+  o.wall = a.options;
+  o.seed = a.options.seed;
+  const StageRun run = runOnWindows(a, "segment", o, globals, [&a] { return a.load(); });
+  const cv::Mat& image = run.image;
+  const LatticeInput& li = run.lattice;
+  const pipeline::FacadeJobResult& f = run.result;
+  semantics::WallResult r = f.wall;
+  // The files are in image pixels whatever the frame (the same when not rectified).
+  r.mask = f.wall_mask;
+  const cv::Rect frameExtent = f.wall.extent;
+  r.extent = f.extent;
+  const bool rectified = f.frame.rectified();
+  const bool prior = r.used_prior;
   nlohmann::json extent = extentJson(r, image.size());
   if (rectified) extent["rectified"] = rectJson(frameExtent);
   const double wallFraction = extent["wall_fraction"].get<double>();
@@ -169,20 +186,18 @@ struct CompleteArgs : CommonArgs, WallPriorArgs {
 void runComplete(CompleteArgs& a, const Globals& globals) {
   a.options.mode = semantics::completionModeFromString(a.mode);
   a.options.Check();
-  const cv::Mat image = io::loadImage(a.image);
-  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
-  pipeline::FacadeJobResult f;
-  {
-    CliJob job(globals, "complete");
-    pipeline::FacadeJobOptions o;
-    o.segment = !a.no_wall;
-    o.scrub = false;
-    o.completion = a.options;
-    o.wall = a.wall;
-    o.seed = a.wall.seed;
-    f = runStages(image, li, o, a.image, a.lattice, job.context(), a.no_wall ? nullptr : a.load());
-    job.finish();
-  }
+  pipeline::FacadeJobOptions o;
+  o.segment = !a.no_wall;
+  o.scrub = false;
+  o.completion = a.options;
+  o.wall = a.wall;
+  o.seed = a.wall.seed;
+  const StageRun run = runOnWindows(a, "complete", o, globals, [&a] {
+    return a.no_wall ? nullptr : a.load();
+  });
+  const cv::Mat& image = run.image;
+  const LatticeInput& li = run.lattice;
+  const pipeline::FacadeJobResult& f = run.result;
   const semantics::CompletionResult& r = f.completion;
   const std::optional<cv::Rect2d> extent =
       f.have_wall ? std::optional<cv::Rect2d>(cv::Rect2d(f.extent)) : std::nullopt;
@@ -221,21 +236,13 @@ struct ScrubArgs : CommonArgs {
 void runScrub(ScrubArgs& a, const Globals& globals) {
   a.options.method = semantics::scrubMethodFromString(a.method);
   a.options.Check();
-  const cv::Mat image = io::loadImage(a.image);
-  const LatticeInput li = loadLattice(a.lattice, a.from_truth, image);
-  semantics::ScrubResult r;
-  bool rectified = false;
-  {
-    CliJob job(globals, "scrub");
-    pipeline::FacadeJobOptions o;
-    o.segment = o.complete = false;
-    o.scrub_options = a.options;
-    o.seed = a.options.seed;
-    const pipeline::FacadeJobResult f = runStages(image, li, o, a.image, a.lattice, job.context());
-    r = f.scrub;
-    rectified = f.frame.rectified();
-    job.finish();
-  }
+  pipeline::FacadeJobOptions o;
+  o.segment = o.complete = false;
+  o.scrub_options = a.options;
+  o.seed = a.options.seed;
+  const StageRun run = runOnWindows(a, "scrub", o, globals);
+  const semantics::ScrubResult& r = run.result.scrub;
+  const bool rectified = run.result.frame.rectified();
   const nlohmann::json rep = scrubReportJson(r, a.options);
   StagedDirectory out(a.out);
   io::writeImage(out.tempPath() / "outliers.png", r.outliers);

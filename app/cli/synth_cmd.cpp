@@ -32,26 +32,54 @@ void addCommon(CLI::App* cmd, std::string& out, std::uint64_t& seed) {
       ->capture_default_str();
 }
 
-// --- synth sequence ---------------------------------------------------------------------------
+void addImageSize(CLI::App* cmd, int& width, int& height, const char* what = "Image") {
+  cmd->add_option("--width", width, std::string(what) + " width")->capture_default_str();
+  cmd->add_option("--height", height, std::string(what) + " height")->capture_default_str();
+}
 
-struct SequenceArgs {
-  std::string out;
-  synth::SequenceOptions options;
-};
-
-void runSequence(const SequenceArgs& args, const Globals& globals) {
-  args.options.Check();
-  CliJob job(globals, "synth sequence");
-  const synth::SyntheticSequence seq = synth::generateSequence(args.options, job.context());
-  StagedDirectory staged(args.out);
-  synth::writeSequence(seq, staged.tempPath());
+// What every synth command does around its generator: check the options, generate under a
+// progress line, write into --out through a StagedDirectory (on error or Ctrl-C nothing is left
+// behind). `write(scene, dir)` writes the scene's files.
+template <class Options, class Generate, class Write>
+auto generateInto(const std::string& command, const std::string& out, const Options& options,
+                  const Globals& globals, Generate generate, Write write) {
+  options.Check();
+  CliJob job(globals, command);
+  auto scene = generate(options, job.context());
+  StagedDirectory staged(out);
+  write(scene, staged.tempPath());
   staged.commit();
   job.finish();
+  return scene;
+}
 
+// The fields every synth report starts with (and the size of the one image, when there is one).
+nlohmann::json reportHead(const std::string& command, const std::string& out, std::uint64_t seed,
+                          const cv::Mat& image = cv::Mat()) {
   nlohmann::json report;
-  report["command"] = "synth sequence";
-  report["out"] = std::filesystem::absolute(args.out).string();
-  report["seed"] = args.options.seed;
+  report["command"] = command;
+  report["out"] = std::filesystem::absolute(out).string();
+  report["seed"] = seed;
+  if (!image.empty()) report["image_size"] = {image.cols, image.rows};
+  return report;
+}
+
+// The arguments of `synth sequence`, `facade` and `nrt`: the output folder and the generator's options.
+template <class Options>
+struct SynthArgs {
+  std::string out;
+  Options options;
+};
+
+// --- synth sequence ---------------------------------------------------------------------------
+
+using SequenceArgs = SynthArgs<synth::SequenceOptions>;
+
+void runSequence(const SequenceArgs& args, const Globals& globals) {
+  const synth::SyntheticSequence seq = generateInto(
+      "synth sequence", args.out, args.options, globals,
+      synth::generateSequence, synth::writeSequence);
+  nlohmann::json report = reportHead("synth sequence", args.out, args.options.seed);
   report["frames"] = seq.frames.size();
   report["frame_size"] = {args.options.width, args.options.height};
   report["reference"] = seq.reference;
@@ -90,8 +118,7 @@ void registerSequence(CLI::App* synth, const Globals& globals) {
   addCommon(cmd, args->out, args->options.seed);
   cmd->add_option("--frames", args->options.frames, "Number of frames N (reference ceil(N/2)-1)")
       ->capture_default_str();
-  cmd->add_option("--width", args->options.width, "Frame width")->capture_default_str();
-  cmd->add_option("--height", args->options.height, "Frame height")->capture_default_str();
+  addImageSize(cmd, args->options.width, args->options.height, "Frame");
   cmd->add_option("--occluders", args->options.occluders,
                   "Occluders K (tree, van, sign, pole, then tree, car, pole, sign, ...)")
       ->capture_default_str();
@@ -106,24 +133,12 @@ void registerSequence(CLI::App* synth, const Globals& globals) {
 
 // --- synth facade -----------------------------------------------------------------------------
 
-struct FacadeArgs {
-  std::string out;
-  synth::FacadeSceneOptions options;
-};
+using FacadeArgs = SynthArgs<synth::FacadeSceneOptions>;
 
 void runFacade(const FacadeArgs& args, const Globals& globals) {
-  args.options.Check();
-  CliJob job(globals, "synth facade");
-  const synth::FacadeScene scene = synth::generateFacadeScene(args.options, job.context());
-  StagedDirectory staged(args.out);
-  synth::writeFacadeScene(scene, staged.tempPath());
-  staged.commit();
-  job.finish();
-  nlohmann::json report;
-  report["command"] = "synth facade";
-  report["out"] = std::filesystem::absolute(args.out).string();
-  report["seed"] = args.options.seed;
-  report["image_size"] = {scene.image.cols, scene.image.rows};
+  const synth::FacadeScene scene = generateInto("synth facade", args.out, args.options, globals,
+                                                synth::generateFacadeScene, synth::writeFacadeScene);
+  nlohmann::json report = reportHead("synth facade", args.out, args.options.seed, scene.image);
   report["rows"] = scene.rows;
   report["cols"] = scene.cols;
   report["windows"] = scene.windows.size();
@@ -161,8 +176,7 @@ void registerFacade(CLI::App* synth, const Globals& globals) {
   cmd->add_option("--occluders", args->options.occluders,
                   "Occluders K (tree, pole, sign, car, ...)")
       ->capture_default_str();
-  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
-  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  addImageSize(cmd, args->options.width, args->options.height);
   cmd->add_option("--noise", args->options.noise_sigma, "Sensor noise sigma (grey levels)")
       ->capture_default_str();
   cmd->callback([args, &globals] { runFacade(*args, globals); });
@@ -186,21 +200,13 @@ void runAerial(const AerialArgs& a, const Globals& globals) {
     args.options.gps_model = synth::GpsNoiseModel::Ar1;
     args.options.gps_sigma = noise.sigma_m;
   }
-  args.options.Check();
-  CliJob job(globals, "synth aerial");
-  const synth::AerialScene scene = synth::generateAerial(args.options, job.context());
-  StagedDirectory staged(args.out);
-  synth::writeAerial(scene, args.options, staged.tempPath());
-  staged.commit();
-  job.finish();
+  const synth::AerialScene scene = generateInto(
+      "synth aerial", args.out, args.options, globals,
+      synth::generateAerial, [&](const synth::AerialScene& s, const std::filesystem::path& dir) { synth::writeAerial(s, args.options, dir); });
   int concave = 0, outliers = 0, outage = 0;
   for (const auto& b : scene.buildings) concave += b.shape != "rect";
   for (const auto& f : scene.fixes) outliers += f.outlier, outage += f.in_outage;
-  nlohmann::json report;
-  report["command"] = "synth aerial";
-  report["out"] = std::filesystem::absolute(args.out).string();
-  report["seed"] = args.options.seed;
-  report["image_size"] = {scene.image.cols, scene.image.rows};
+  nlohmann::json report = reportHead("synth aerial", args.out, args.options.seed, scene.image);
   report["metres_per_pixel"] = args.options.metres_per_pixel;
   report["crs"] = scene.crs;
   report["buildings"] = scene.buildings.size();
@@ -245,8 +251,7 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
       ->capture_default_str();
   cmd->add_option("--speed", args->options.speed, "Driving speed, m/s (fixes at 1 Hz)")
       ->capture_default_str();
-  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
-  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  addImageSize(cmd, args->options.width, args->options.height);
   cmd->add_option("--mpp", args->options.metres_per_pixel, "Metres per pixel")
       ->capture_default_str();
   cmd->callback([args, &globals] { runAerial(*args, globals); });
@@ -254,24 +259,12 @@ void registerAerial(CLI::App* synth, const Globals& globals) {
 
 // --- synth nrt --------------------------------------------------------------------------------
 
-struct NrtArgs {
-  std::string out;
-  synth::NrtOptions options;
-};
+using NrtArgs = SynthArgs<synth::NrtOptions>;
 
 void runNrt(const NrtArgs& args, const Globals& globals) {
-  args.options.Check();
-  CliJob job(globals, "synth nrt");
-  const synth::NrtScene scene = synth::generateNrt(args.options, job.context());
-  StagedDirectory staged(args.out);
-  synth::writeNrt(scene, staged.tempPath());
-  staged.commit();
-  job.finish();
-  nlohmann::json report;
-  report["command"] = "synth nrt";
-  report["out"] = std::filesystem::absolute(args.out).string();
-  report["seed"] = args.options.seed;
-  report["image_size"] = {scene.image.cols, scene.image.rows};
+  const synth::NrtScene scene = generateInto("synth nrt", args.out, args.options, globals,
+                                             synth::generateNrt, synth::writeNrt);
+  nlohmann::json report = reportHead("synth nrt", args.out, args.options.seed, scene.image);
   report["rows"] = scene.rows;
   report["cols"] = scene.cols;
   report["deform"] = scene.deform;
@@ -308,8 +301,7 @@ void registerNrt(CLI::App* synth, const Globals& globals) {
       ->capture_default_str();
   cmd->add_option("--rows", args->options.rows, "Lattice rows")->capture_default_str();
   cmd->add_option("--cols", args->options.cols, "Lattice columns")->capture_default_str();
-  cmd->add_option("--width", args->options.width, "Image width")->capture_default_str();
-  cmd->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  addImageSize(cmd, args->options.width, args->options.height);
   cmd->callback([args, &globals] { runNrt(*args, globals); });
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <numbers>
 #include <vector>
 
@@ -46,6 +47,19 @@ void rect(Canvas& c, double x, double y, double w, double h, const cv::Vec3f& co
 void disc(Canvas& c, double x, double y, double radius, const cv::Vec3f& col) {
   cv::circle(c.color, c.pt(x, y), c.len(radius), cv::Scalar(col[0], col[1], col[2]), cv::FILLED);
   cv::circle(c.alpha, c.pt(x, y), c.len(radius), cv::Scalar(1.0), cv::FILLED);
+}
+
+// A tyre of radius `r` with a hub of radius `hub`, centred at height `y` at each x.
+void wheels(Canvas& c, std::initializer_list<double> xs, double y, double r, double hub) {
+  for (double wx : xs) {
+    disc(c, wx, y, r, cv::Vec3f(25, 25, 25));
+    disc(c, wx, y, hub, cv::Vec3f(150, 150, 150));
+  }
+}
+
+// One of `colours`, each as likely.
+cv::Vec3f anyOf(const std::vector<cv::Vec3f>& colours, Rng& rng) {
+  return colours[rng.categorical(std::vector<double>(colours.size(), 1.0))];
 }
 
 // Multiplies the colour by (1 + amount * noise) where alpha > 0: surface texture.
@@ -126,7 +140,7 @@ OccluderSprite makeCar(double ppm, Rng& rng) {
   Canvas c = makeCanvas(L, H, ppm);
   const std::vector<cv::Vec3f> paints = {{40, 40, 170}, {150, 80, 30}, {200, 200, 200},
                                          {30, 30, 30},  {60, 130, 60}, {40, 160, 200}};
-  const cv::Vec3f paint = paints[rng.categorical(std::vector<double>(paints.size(), 1.0))];
+  const cv::Vec3f paint = anyOf(paints, rng);
   const double body = H * 0.55;
   rect(c, 0.05, H - body - 0.25, L - 0.1, body, paint);
   // Cabin (a trapezoid) with windows.
@@ -140,10 +154,7 @@ OccluderSprite makeCar(double ppm, Rng& rng) {
   rect(c, L * 0.5, 0.1, 0.08, H - body - 0.35, paint * 0.8f);  // B pillar
   rect(c, 0.05, H - body - 0.25 + body * 0.45, L - 0.1, 0.04, paint * 0.6f);  // door line
   rect(c, L - 0.25, H - body - 0.15, 0.18, 0.12, cv::Vec3f(180, 230, 250));  // headlight
-  for (double wx : {L * 0.2, L * 0.8}) {
-    disc(c, wx, H - 0.32, 0.32, cv::Vec3f(25, 25, 25));
-    disc(c, wx, H - 0.32, 0.16, cv::Vec3f(150, 150, 150));
-  }
+  wheels(c, {L * 0.2, L * 0.8}, H - 0.32, 0.32, 0.16);
   texture(c, 0.3, 0.06, rng.split());
   return finish(OccluderKind::Car, c, ppm);
 }
@@ -153,7 +164,7 @@ OccluderSprite makeVan(double ppm, Rng& rng) {
   Canvas c = makeCanvas(L, H, ppm);
   const std::vector<cv::Vec3f> paints = {{235, 235, 235}, {40, 40, 170}, {150, 90, 30},
                                          {30, 140, 220}};
-  const cv::Vec3f paint = paints[rng.categorical(std::vector<double>(paints.size(), 1.0))];
+  const cv::Vec3f paint = anyOf(paints, rng);
   const double box = L * 0.72;
   rect(c, 0.05, 0.05, box, H - 0.4, paint);                          // cargo box
   rect(c, box + 0.05, H * 0.3, L - box - 0.1, H * 0.7 - 0.35, paint * 0.95f);  // cab
@@ -164,10 +175,7 @@ OccluderSprite makeVan(double ppm, Rng& rng) {
   for (int i = 0; i < 4; ++i)
     rect(c, 0.4 + i * box * 0.2, H * 0.3, box * 0.14, H * 0.18, ink);
   rect(c, 0.4, H * 0.56, box * 0.7, H * 0.06, ink);
-  for (double wx : {L * 0.16, L * 0.82}) {
-    disc(c, wx, H - 0.36, 0.36, cv::Vec3f(25, 25, 25));
-    disc(c, wx, H - 0.36, 0.17, cv::Vec3f(150, 150, 150));
-  }
+  wheels(c, {L * 0.16, L * 0.82}, H - 0.36, 0.36, 0.17);
   texture(c, 0.3, 0.05, rng.split());
   return finish(OccluderKind::Van, c, ppm);
 }
@@ -177,7 +185,7 @@ OccluderSprite makeSign(double ppm, Rng& rng) {
   Canvas c = makeCanvas(w, h, ppm);
   const std::vector<cv::Vec3f> grounds = {{150, 60, 20}, {30, 30, 180}, {40, 120, 40},
                                           {20, 170, 230}};
-  const cv::Vec3f ground = grounds[rng.categorical(std::vector<double>(grounds.size(), 1.0))];
+  const cv::Vec3f ground = anyOf(grounds, rng);
   rect(c, 0, 0, w, h, cv::Vec3f(235, 235, 235));
   rect(c, 0.06, 0.06, w - 0.12, h - 0.12, ground);
   // "Lettering": bars of random lengths.

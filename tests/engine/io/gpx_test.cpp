@@ -1,5 +1,8 @@
 #include "engine/io/gpx.h"
 
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "engine/core/error.h"
@@ -97,33 +100,38 @@ TEST(Gpx, WriteThenReadRoundTrips) {
 }
 
 TEST(Gpx, GarbageNamesFileAndLine) {
-  const auto bad = [](const std::string& text) {
-    return errorOf<InputError>([&] { fl::io::parseGpx(text, "track.gpx"); });
+  // Each bad track and what its error says: the whole message (`whole`) or a part of it.
+  struct Case {
+    std::string text, says;
+    bool whole = false;
   };
-  std::string msg = bad("this is not xml at all < > &");
-  EXPECT_NE(msg.find("track.gpx: line 1: not valid XML"), std::string::npos) << msg;
-  msg = bad("<gpx>\n<trk>\n<trkseg>\n<trkpt lat=\"1\" lon=\"2\">\n</trkseg></trk></gpx>");
-  EXPECT_NE(msg.find("track.gpx: line "), std::string::npos) << msg;
-  EXPECT_NE(msg.find("not valid XML"), std::string::npos) << msg;
-  msg = bad("<?xml version=\"1.0\"?>\n<kml><Placemark/></kml>");
-  EXPECT_EQ(msg, "track.gpx: line 2: not GPX: the root element is <kml>, not <gpx>");
-  msg = bad("<gpx>\n<trk><trkseg>\n<trkpt lat=\"1\" lon=\"2\"/>\n<trkpt lat=\"95\" lon=\"2\"/>\n"
-            "</trkseg></trk></gpx>");
-  EXPECT_EQ(msg, "track.gpx: line 4: <trkpt> lat=\"95\" is out of range [-90, 90]");
-  msg = bad("<gpx>\n\n<trk><trkseg><trkpt lat=\"north\" lon=\"2\"/></trkseg></trk></gpx>");
-  EXPECT_EQ(msg, "track.gpx: line 3: <trkpt> lat=\"north\" is not a number");
-  msg = bad("<gpx><trk><trkseg><trkpt lon=\"2\"/></trkseg></trk></gpx>");
-  EXPECT_NE(msg.find("has no lat attribute"), std::string::npos) << msg;
-  msg = bad("<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"200\"/></trkseg></trk></gpx>");
-  EXPECT_NE(msg.find("lon=\"200\" is out of range [-180, 180]"), std::string::npos) << msg;
-  msg = bad("<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"2\">\n<time>noon</time></trkpt></trkseg></trk></gpx>");
-  EXPECT_EQ(msg, "track.gpx: line 2: <time> \"noon\" is not an ISO 8601 date-time");
-  msg = bad("<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"2\"><ele>high</ele></trkpt></trkseg></trk></gpx>");
-  EXPECT_NE(msg.find("<ele> \"high\" is not a number"), std::string::npos) << msg;
-  msg = bad("<gpx><wpt lat=\"1\" lon=\"2\"/></gpx>");
-  EXPECT_NE(msg.find("holds only waypoints"), std::string::npos) << msg;
-  msg = bad("<gpx><trk><trkseg/></trk></gpx>");
-  EXPECT_NE(msg.find("holds no track points"), std::string::npos) << msg;
+  const std::vector<Case> cases = {
+      {"this is not xml at all < > &", "track.gpx: line 1: not valid XML"},
+      {"<gpx>\n<trk>\n<trkseg>\n<trkpt lat=\"1\" lon=\"2\">\n</trkseg></trk></gpx>", "track.gpx: line "},
+      {"<gpx>\n<trk>\n<trkseg>\n<trkpt lat=\"1\" lon=\"2\">\n</trkseg></trk></gpx>", "not valid XML"},
+      {"<?xml version=\"1.0\"?>\n<kml><Placemark/></kml>",
+       "track.gpx: line 2: not GPX: the root element is <kml>, not <gpx>", true},
+      {"<gpx>\n<trk><trkseg>\n<trkpt lat=\"1\" lon=\"2\"/>\n<trkpt lat=\"95\" lon=\"2\"/>\n</trkseg></trk></gpx>",
+       "track.gpx: line 4: <trkpt> lat=\"95\" is out of range [-90, 90]", true},
+      {"<gpx>\n\n<trk><trkseg><trkpt lat=\"north\" lon=\"2\"/></trkseg></trk></gpx>",
+       "track.gpx: line 3: <trkpt> lat=\"north\" is not a number", true},
+      {"<gpx><trk><trkseg><trkpt lon=\"2\"/></trkseg></trk></gpx>", "has no lat attribute"},
+      {"<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"200\"/></trkseg></trk></gpx>",
+       "lon=\"200\" is out of range [-180, 180]"},
+      {"<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"2\">\n<time>noon</time></trkpt></trkseg></trk></gpx>",
+       "track.gpx: line 2: <time> \"noon\" is not an ISO 8601 date-time", true},
+      {"<gpx><trk><trkseg><trkpt lat=\"1\" lon=\"2\"><ele>high</ele></trkpt></trkseg></trk></gpx>",
+       "<ele> \"high\" is not a number"},
+      {"<gpx><wpt lat=\"1\" lon=\"2\"/></gpx>", "holds only waypoints"},
+      {"<gpx><trk><trkseg/></trk></gpx>", "holds no track points"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = errorOf<InputError>([&] { fl::io::parseGpx(c.text, "track.gpx"); });
+    if (c.whole)
+      EXPECT_EQ(msg, c.says);
+    else
+      EXPECT_NE(msg.find(c.says), std::string::npos) << msg;
+  }
 }
 
 TEST(Gpx, MissingAndEmptyFiles) {

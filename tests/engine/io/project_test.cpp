@@ -31,6 +31,12 @@ Project sampleProject(const fs::path& root) {
   return p;
 }
 
+// The error of loading project file `f` with `text` in it.
+std::string loadError(const fs::path& f, const std::string& text) {
+  writeText(f, text);
+  return errorOf<InputError>([&] { Project::load(f); });
+}
+
 }  // namespace
 
 TEST(Project, SaveLoadRoundTripsWithRelativePaths) {
@@ -169,27 +175,23 @@ TEST(Project, NewerSchemaIsRefused) {
 TEST(Project, MalformedFilesNameFileLineAndField) {
   TempDir dir;
   const fs::path f = dir / "bad.facadelab";
-  const auto loadText = [&](const std::string& text) {
-    writeText(f, text);
-    return errorOf<InputError>([&] { Project::load(f); });
-  };
-  std::string msg = loadText("{\n  \"facadelab\": {\"schema\": 1},\n  \"name\": oops\n}");
+  std::string msg = loadError(f, "{\n  \"facadelab\": {\"schema\": 1},\n  \"name\": oops\n}");
   EXPECT_NE(msg.find(f.string() + ": not valid JSON at line 3, column "), std::string::npos) << msg;
-  msg = loadText("");
+  msg = loadError(f, "");
   EXPECT_NE(msg.find("empty"), std::string::npos) << msg;
-  msg = loadText(R"({"type": "FeatureCollection", "features": []})");
+  msg = loadError(f, R"({"type": "FeatureCollection", "features": []})");
   EXPECT_EQ(msg, f.string() + ": not a facadelab project (no \"facadelab\" header object)");
-  msg = loadText(R"({"facadelab": {"schema": "one"}})");
+  msg = loadError(f, R"({"facadelab": {"schema": "one"}})");
   EXPECT_EQ(msg, f.string() + ": facadelab.schema must be an integer");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "sequence": {"files": ["a.png", "b.png", 3]}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "sequence": {"files": ["a.png", "b.png", 3]}})");
   EXPECT_EQ(msg, f.string() + ": sequence.files[2] must be a string");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "sequence": {"files": "a.png"}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "sequence": {"files": "a.png"}})");
   EXPECT_EQ(msg, f.string() + ": sequence.files must be an array of strings");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "aerial": {"footprints": 12}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "aerial": {"footprints": 12}})");
   EXPECT_EQ(msg, f.string() + ": aerial.footprints must be a string");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "name": ["x"]})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "name": ["x"]})");
   EXPECT_EQ(msg, f.string() + ": name must be a string");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "options": [1]})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "options": [1]})");
   EXPECT_EQ(msg, f.string() + ": options must be an object");
   msg = errorOf<InputError>([&] { Project::load(dir / "missing.facadelab"); });
   EXPECT_NE(msg.find("missing.facadelab"), std::string::npos) << msg;
@@ -237,18 +239,14 @@ TEST(Project, ModelTexturesRoundTripWithRelativePathsAndCorners) {
 TEST(Project, MalformedModelTexturesNameTheField) {
   TempDir dir;
   const fs::path f = dir / "bad.facadelab";
-  const auto loadText = [&](const std::string& text) {
-    writeText(f, text);
-    return errorOf<InputError>([&] { Project::load(f); });
-  };
-  std::string msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "clean": "a.png"}]}})");
+  std::string msg = loadError(f, R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "clean": "a.png"}]}})");
   EXPECT_EQ(msg, f.string() + ": model.textures[0].facade is missing");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 1, "clean": "a.png", "corners": [[0, 0], [1, 0], [1, 1]]}]}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 1, "clean": "a.png", "corners": [[0, 0], [1, 0], [1, 1]]}]}})");
   EXPECT_EQ(msg, f.string() + ": model.textures[0].corners must be 4 [x, y] points");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": -1, "clean": "a.png"}]}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": -1, "clean": "a.png"}]}})");
   EXPECT_EQ(msg, f.string() + ": model.textures[0].facade must be an integer >= 0");
-  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 0}]}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "model": {"textures": [{"building": "A", "facade": 0}]}})");
   EXPECT_NE(msg.find("model.textures[0].clean is missing"), std::string::npos) << msg;
-  msg = loadText(R"({"facadelab": {"schema": 1}, "model": {"show_median": "yes"}})");
+  msg = loadError(f, R"({"facadelab": {"schema": 1}, "model": {"show_median": "yes"}})");
   EXPECT_EQ(msg, f.string() + ": model.show_median must be true or false");
 }

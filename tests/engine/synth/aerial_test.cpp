@@ -9,6 +9,7 @@
 #include "engine/io/geojson.h"
 #include "engine/io/gpx.h"
 #include "engine/synth/aerial.h"
+#include "tests/engine/synth/synth_test_util.h"
 
 namespace fl::synth {
 namespace {
@@ -48,9 +49,7 @@ TEST(SynthAerial, Deterministic) {
   AerialOptions o;
   o.seed = 3;
   o.width = o.height = 300;
-  const auto a = generateAerial(o), b = generateAerial(o);
-  o.seed = 4;
-  const auto c = generateAerial(o);
+  const auto [a, b, c] = test::twiceThenNextSeed(o, [](const AerialOptions& x) { return generateAerial(x); });
   EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0);
   ASSERT_EQ(a.fixes.size(), b.fixes.size());
   for (std::size_t i = 0; i < a.fixes.size(); ++i) EXPECT_EQ(a.fixes[i].measured, b.fixes[i].measured);

@@ -11,13 +11,12 @@
 #include "engine/core/error.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/facade_scene.h"
+#include "tests/engine/synth/synth_test_util.h"
 
 namespace fl::synth {
 namespace {
 
-bool identical(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
-}
+using test::identical;
 
 TEST(SynthFacade, GrammarFollowsThesisSplitSemantics) {
   // vsplit[a=0.25, th=0.05] on (0,0,100,200): children (0,0,100,50-10), (0,60,100,140).
@@ -69,10 +68,7 @@ TEST(SynthFacade, SceneDeterministic) {
   o.height = 300;
   o.occluders = 2;
   o.seed = 9;
-  const auto a = generateFacadeScene(o);
-  const auto b = generateFacadeScene(o);
-  o.seed = 10;
-  const auto c = generateFacadeScene(o);
+  const auto [a, b, c] = test::twiceThenNextSeed(o, [](const FacadeSceneOptions& x) { return generateFacadeScene(x); });
   EXPECT_TRUE(identical(a.image, b.image));
   EXPECT_TRUE(identical(a.occluder_mask, b.occluder_mask));
   EXPECT_EQ(facadeTruthJson(a).dump(), facadeTruthJson(b).dump());

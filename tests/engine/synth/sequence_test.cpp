@@ -16,6 +16,7 @@
 #include "engine/core/job.h"
 #include "engine/core/rng.h"
 #include "engine/synth/sequence.h"
+#include "tests/engine/synth/synth_test_util.h"
 
 namespace fl::synth {
 namespace {
@@ -29,9 +30,7 @@ const SyntheticSequence& defaultSequence() {
   return seq;
 }
 
-bool identical(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
-}
+using test::identical;
 
 TEST(SynthSequence, ShapesAndReferenceFrame) {
   const auto& s = defaultSequence();
@@ -65,10 +64,7 @@ TEST(SynthSequence, Deterministic) {
   SequenceOptions o;
   o.frames = 5;
   o.seed = 11;
-  const auto a = generateSequence(o);
-  const auto b = generateSequence(o);
-  o.seed = 12;
-  const auto c = generateSequence(o);
+  const auto [a, b, c] = test::twiceThenNextSeed(o, [](const SequenceOptions& x) { return generateSequence(x); });
   ASSERT_EQ(a.frames.size(), b.frames.size());
   for (std::size_t i = 0; i < a.frames.size(); ++i) {
     EXPECT_TRUE(identical(a.frames[i].image, b.frames[i].image)) << i;

@@ -1,8 +1,10 @@
 #include "ui/file_dialogs.h"
 
+#include <QAction>
 #include <QDir>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QMenu>
 #include <QSettings>
 #include <QStandardPaths>
 
@@ -39,6 +41,17 @@ QString chooseOpenFile(QWidget* parent, const QString& title, const QString& fil
   const QString f = QFileDialog::getOpenFileName(parent, title, lastFileDialogFolder(), filter);
   rememberFileDialogFolder(f);
   return f;
+}
+
+QAction* addOpenFileAction(QMenu* menu, QWidget* dialogParent, const char* name, const QString& text,
+                           const QString& title, const QString& filter, std::function<void(const QString&)> open) {
+  QAction* a = menu->addAction(text);
+  a->setObjectName(QString::fromLatin1(name));
+  QObject::connect(a, &QAction::triggered, dialogParent, [dialogParent, title, filter, open = std::move(open)] {
+    const QString f = chooseOpenFile(dialogParent, title, filter);
+    if (!f.isEmpty()) open(f);
+  });
+  return a;
 }
 
 QStringList chooseOpenFiles(QWidget* parent, const QString& title, const QString& filter) {

@@ -3,8 +3,12 @@
 // last chose a file in (kept in QSettings across sessions; before any choice: the project's
 // folder, then Documents), so an export lands beside the previous one instead of in a folder
 // that depends on which menu was used. And one rule for export sidecars.
+#include <functional>
+
 #include <QString>
 
+class QAction;
+class QMenu;
 class QWidget;
 
 namespace fl::ui {
@@ -22,6 +26,11 @@ QString chooseOpenFile(QWidget* parent, const QString& title, const QString& fil
 QStringList chooseOpenFiles(QWidget* parent, const QString& title, const QString& filter);
 QString chooseSaveFile(QWidget* parent, const QString& title, const QString& suggestedName, const QString& filter);
 QString chooseFolder(QWidget* parent, const QString& title);
+
+// A menu item `text` (objectName `name`) that asks for a file to open (chooseOpenFile with
+// `title` and `filter`, over `dialogParent`) and hands the chosen one to `open`.
+QAction* addOpenFileAction(QMenu* menu, QWidget* dialogParent, const char* name, const QString& text,
+                           const QString& title, const QString& filter, std::function<void(const QString&)> open);
 
 // The name a save dialog proposes for an export of `input` (an image or a frames folder):
 // "<input's name>_<what>" (cmp_b0010.jpg, "clean.png" -> cmp_b0010_clean.png), or `what` alone

@@ -11,44 +11,27 @@ QString tr(const char* s) { return QCoreApplication::translate("AerialCommands",
 }  // namespace
 
 SetPlanCommand::SetPlanCommand(AerialDocument* doc, std::shared_ptr<const AerialPlan> plan)
-    : doc_(doc), new_(std::move(plan)), old_(doc->plan()) {
-  setText(tr("Plan Views"));
-}
-void SetPlanCommand::redo() { doc_->setPlan(new_); }
-void SetPlanCommand::undo() { doc_->setPlan(old_); }
+    : ValueCommand(
+          doc, doc->plan(), std::move(plan),
+          [](AerialDocument* d, const std::shared_ptr<const AerialPlan>& p) { d->setPlan(p); },
+          tr("Plan Views")) {}
 
 SetTraceCommand::SetTraceCommand(AerialDocument* doc, std::shared_ptr<const AerialTrace> trace)
-    : doc_(doc), new_(std::move(trace)), old_(doc->trace()) {
-  setText(tr("Correct Track"));
-}
-void SetTraceCommand::redo() { doc_->setTrace(new_); }
-void SetTraceCommand::undo() { doc_->setTrace(old_); }
+    : ValueCommand(
+          doc, doc->trace(), std::move(trace),
+          [](AerialDocument* d, const std::shared_ptr<const AerialTrace>& t) { d->setTrace(t); },
+          tr("Correct Track")) {}
 
 SetAerialOptionsCommand::SetAerialOptionsCommand(AerialDocument* doc,
                                                  fl::aerial::PlanOptions plan,
                                                  fl::aerial::TracerOptions tracer)
-    : doc_(doc),
-      oldPlan_(doc->planOptions()),
-      newPlan_(std::move(plan)),
-      oldTracer_(doc->tracerOptions()),
-      newTracer_(std::move(tracer)) {
-  setText(tr("Change Aerial Options"));
-}
-void SetAerialOptionsCommand::redo() {
-  doc_->setPlanOptions(newPlan_);
-  doc_->setTracerOptions(newTracer_);
-}
-void SetAerialOptionsCommand::undo() {
-  doc_->setPlanOptions(oldPlan_);
-  doc_->setTracerOptions(oldTracer_);
-}
-bool SetAerialOptionsCommand::mergeWith(const QUndoCommand* other) {
-  const auto* o = dynamic_cast<const SetAerialOptionsCommand*>(other);
-  if (!o || o->doc_ != doc_) return false;
-  newPlan_ = o->newPlan_;
-  newTracer_ = o->newTracer_;
-  return true;
-}
+    : ValueCommand(
+          doc, {doc->planOptions(), doc->tracerOptions()}, {std::move(plan), std::move(tracer)},
+          [](AerialDocument* d, const PlanAndTracerOptions& o) {
+            d->setPlanOptions(o.first);
+            d->setTracerOptions(o.second);
+          },
+          tr("Change Aerial Options"), kSetAerialOptionsId) {}
 
 MoveFootprintVertexCommand::MoveFootprintVertexCommand(AerialDocument* doc, int building,
                                                        int vertex, cv::Point2d from,

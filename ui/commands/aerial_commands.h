@@ -1,6 +1,7 @@
 #pragma once
 // Undoable edits of an AerialDocument (STYLE.md: one QUndoCommand per edit).
 #include <memory>
+#include <utility>
 
 #include <QUndoCommand>
 
@@ -10,6 +11,7 @@
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
 #include "ui/commands/merge_ids.h"
+#include "ui/commands/value_command.h"
 
 namespace fl::ui {
 
@@ -20,43 +22,23 @@ struct AerialTrace;
 inline constexpr int kSetAerialOptionsId = mergeId(MergeId::SetAerialOptions);
 
 // A finished Plan Views job (guards, buckets, tours, heat map) as one step.
-class SetPlanCommand : public QUndoCommand {
+class SetPlanCommand : public ValueCommand<AerialDocument, std::shared_ptr<const AerialPlan>> {
  public:
   SetPlanCommand(AerialDocument* doc, std::shared_ptr<const AerialPlan> plan);
-  void redo() override;
-  void undo() override;
-
- private:
-  AerialDocument* doc_;
-  std::shared_ptr<const AerialPlan> new_, old_;
 };
 
 // A finished Correct Track job as one step.
-class SetTraceCommand : public QUndoCommand {
+class SetTraceCommand : public ValueCommand<AerialDocument, std::shared_ptr<const AerialTrace>> {
  public:
   SetTraceCommand(AerialDocument* doc, std::shared_ptr<const AerialTrace> trace);
-  void redo() override;
-  void undo() override;
-
- private:
-  AerialDocument* doc_;
-  std::shared_ptr<const AerialTrace> new_, old_;
 };
 
 // Planner/tracer options; successive edits (spin box steps) merge into one step.
-class SetAerialOptionsCommand : public QUndoCommand {
+using PlanAndTracerOptions = std::pair<fl::aerial::PlanOptions, fl::aerial::TracerOptions>;
+class SetAerialOptionsCommand : public ValueCommand<AerialDocument, PlanAndTracerOptions> {
  public:
   SetAerialOptionsCommand(AerialDocument* doc, fl::aerial::PlanOptions plan,
                           fl::aerial::TracerOptions tracer);
-  void redo() override;
-  void undo() override;
-  int id() const override { return kSetAerialOptionsId; }
-  bool mergeWith(const QUndoCommand* other) override;
-
- private:
-  AerialDocument* doc_;
-  fl::aerial::PlanOptions oldPlan_, newPlan_;
-  fl::aerial::TracerOptions oldTracer_, newTracer_;
 };
 
 // Drags one footprint vertex (the tool checked that the polygon stays simple).

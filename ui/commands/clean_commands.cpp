@@ -8,39 +8,21 @@ namespace fl::ui {
 
 SetCleanOptionsCommand::SetCleanOptionsCommand(SequenceDocument* doc,
                                                fl::pipeline::CleanJobOptions options)
-    : doc_(doc), old_(doc->cleanOptions()), new_(std::move(options)) {
-  setText(QCoreApplication::translate("fl::ui", "Clean options"));
-}
+    : ValueCommand(
+          doc, doc->cleanOptions(), std::move(options),
+          [](SequenceDocument* d, const fl::pipeline::CleanJobOptions& o) { d->setCleanOptions(o); },
+          QCoreApplication::translate("fl::ui", "Clean options"), kSetCleanOptionsId) {}
 
-void SetCleanOptionsCommand::redo() { doc_->setCleanOptions(new_); }
-void SetCleanOptionsCommand::undo() { doc_->setCleanOptions(old_); }
-
-bool SetCleanOptionsCommand::mergeWith(const QUndoCommand* other) {
-  const auto* o = static_cast<const SetCleanOptionsCommand*>(other);
-  if (o->doc_ != doc_) return false;
-  new_ = o->new_;
-  return true;
-}
-
+// The mosaic first: the clean layers are drawn over it.
 ApplyCleanCommand::ApplyCleanCommand(SequenceDocument* doc, std::shared_ptr<const MosaicData> mosaic,
                                      std::shared_ptr<const CleanData> clean)
-    : doc_(doc),
-      newMosaic_(std::move(mosaic)),
-      oldMosaic_(doc->mosaic()),
-      newClean_(std::move(clean)),
-      oldClean_(doc->clean()) {
-  setText(QCoreApplication::translate("fl::ui", "Clean"));
-}
-
-void ApplyCleanCommand::redo() {
-  doc_->setMosaic(newMosaic_);
-  doc_->setClean(newClean_);
-}
-
-void ApplyCleanCommand::undo() {
-  doc_->setMosaic(oldMosaic_);
-  doc_->setClean(oldClean_);
-}
+    : ValueCommand(
+          doc, {doc->mosaic(), doc->clean()}, {std::move(mosaic), std::move(clean)},
+          [](SequenceDocument* d, const MosaicAndClean& v) {
+            d->setMosaic(v.first);
+            d->setClean(v.second);
+          },
+          QCoreApplication::translate("fl::ui", "Clean")) {}
 
 MaskStrokeCommand::MaskStrokeCommand(SequenceDocument* doc, const cv::Rect& rect, cv::Mat before,
                                      bool createdEdit, bool erase)

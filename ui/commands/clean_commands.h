@@ -3,6 +3,7 @@
 // job's result, and the mask brush's edits of Ω (one stroke = one step). STYLE.md: one
 // QUndoCommand per edit, drags merge.
 #include <memory>
+#include <utility>
 
 #include <QUndoCommand>
 
@@ -10,6 +11,7 @@
 
 #include "engine/pipeline/clean_job.h"
 #include "ui/commands/merge_ids.h"
+#include "ui/commands/value_command.h"
 
 namespace fl::ui {
 
@@ -20,32 +22,17 @@ struct MosaicData;
 inline constexpr int kSetCleanOptionsId = mergeId(MergeId::SetCleanOptions);
 
 // Changes the clean options; successive edits (spin box drags) merge into one step.
-class SetCleanOptionsCommand : public QUndoCommand {
+class SetCleanOptionsCommand : public ValueCommand<SequenceDocument, fl::pipeline::CleanJobOptions> {
  public:
   SetCleanOptionsCommand(SequenceDocument* doc, fl::pipeline::CleanJobOptions options);
-  void redo() override;
-  void undo() override;
-  int id() const override { return kSetCleanOptionsId; }
-  bool mergeWith(const QUndoCommand* other) override;
-
- private:
-  SequenceDocument* doc_;
-  fl::pipeline::CleanJobOptions old_;
-  fl::pipeline::CleanJobOptions new_;
 };
 
 // A finished clean job: its mosaic (median, MAD, Ω) and its clean layers, as one step.
-class ApplyCleanCommand : public QUndoCommand {
+using MosaicAndClean = std::pair<std::shared_ptr<const MosaicData>, std::shared_ptr<const CleanData>>;
+class ApplyCleanCommand : public ValueCommand<SequenceDocument, MosaicAndClean> {
  public:
   ApplyCleanCommand(SequenceDocument* doc, std::shared_ptr<const MosaicData> mosaic,
                     std::shared_ptr<const CleanData> clean);
-  void redo() override;
-  void undo() override;
-
- private:
-  SequenceDocument* doc_;
-  std::shared_ptr<const MosaicData> newMosaic_, oldMosaic_;
-  std::shared_ptr<const CleanData> newClean_, oldClean_;
 };
 
 // One brush stroke on Ω. The stroke was painted live into the document; this records the

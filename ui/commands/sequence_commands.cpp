@@ -17,27 +17,16 @@ void SetFrameIncludedCommand::redo() { doc_->setFrameIncluded(index_, included_)
 void SetFrameIncludedCommand::undo() { doc_->setFrameIncluded(index_, !included_); }
 
 ApplyMosaicCommand::ApplyMosaicCommand(SequenceDocument* doc, std::shared_ptr<const MosaicData> mosaic)
-    : doc_(doc), new_(std::move(mosaic)), old_(doc->mosaic()) {
-  setText(QCoreApplication::translate("fl::ui", "Mosaic"));
-}
-
-void ApplyMosaicCommand::redo() { doc_->setMosaic(new_); }
-void ApplyMosaicCommand::undo() { doc_->setMosaic(old_); }
+    : ValueCommand(
+          doc, doc->mosaic(), std::move(mosaic),
+          [](SequenceDocument* d, const std::shared_ptr<const MosaicData>& m) { d->setMosaic(m); },
+          QCoreApplication::translate("fl::ui", "Mosaic")) {}
 
 SetMosaicOptionsCommand::SetMosaicOptionsCommand(SequenceDocument* doc,
                                                  fl::pipeline::MosaicJobOptions options)
-    : doc_(doc), old_(doc->mosaicOptions()), new_(std::move(options)) {
-  setText(QCoreApplication::translate("fl::ui", "Mosaic options"));
-}
-
-void SetMosaicOptionsCommand::redo() { doc_->setMosaicOptions(new_); }
-void SetMosaicOptionsCommand::undo() { doc_->setMosaicOptions(old_); }
-
-bool SetMosaicOptionsCommand::mergeWith(const QUndoCommand* other) {
-  const auto* o = static_cast<const SetMosaicOptionsCommand*>(other);
-  if (o->doc_ != doc_) return false;
-  new_ = o->new_;
-  return true;
-}
+    : ValueCommand(
+          doc, doc->mosaicOptions(), std::move(options),
+          [](SequenceDocument* d, const fl::pipeline::MosaicJobOptions& o) { d->setMosaicOptions(o); },
+          QCoreApplication::translate("fl::ui", "Mosaic options"), kSetMosaicOptionsId) {}
 
 }  // namespace fl::ui

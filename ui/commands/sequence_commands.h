@@ -6,6 +6,7 @@
 
 #include "engine/pipeline/mosaic_job.h"
 #include "ui/commands/merge_ids.h"
+#include "ui/commands/value_command.h"
 
 namespace fl::ui {
 
@@ -28,31 +29,15 @@ class SetFrameIncludedCommand : public QUndoCommand {
 };
 
 // A finished mosaic job's result, applied (and undone) as one step.
-class ApplyMosaicCommand : public QUndoCommand {
+class ApplyMosaicCommand : public ValueCommand<SequenceDocument, std::shared_ptr<const MosaicData>> {
  public:
   ApplyMosaicCommand(SequenceDocument* doc, std::shared_ptr<const MosaicData> mosaic);
-  void redo() override;
-  void undo() override;
-
- private:
-  SequenceDocument* doc_;
-  std::shared_ptr<const MosaicData> new_;
-  std::shared_ptr<const MosaicData> old_;
 };
 
 // Changes the mosaic options; successive edits (spin box drags) merge into one step.
-class SetMosaicOptionsCommand : public QUndoCommand {
+class SetMosaicOptionsCommand : public ValueCommand<SequenceDocument, fl::pipeline::MosaicJobOptions> {
  public:
   SetMosaicOptionsCommand(SequenceDocument* doc, fl::pipeline::MosaicJobOptions options);
-  void redo() override;
-  void undo() override;
-  int id() const override { return kSetMosaicOptionsId; }
-  bool mergeWith(const QUndoCommand* other) override;
-
- private:
-  SequenceDocument* doc_;
-  fl::pipeline::MosaicJobOptions old_;
-  fl::pipeline::MosaicJobOptions new_;
 };
 
 }  // namespace fl::ui

@@ -6,6 +6,7 @@
 #include "engine/core/error.h"
 #include "engine/io/json_values.h"
 #include "engine/io/project.h"
+#include "ui/change_field.h"
 
 namespace fl::ui {
 
@@ -135,15 +136,11 @@ void FacadeDocument::setLiveSolve(std::optional<LiveSolve> live) {
 }
 
 void FacadeDocument::setShowWall(bool show) {
-  if (showWall_ == show) return;
-  showWall_ = show;
-  Q_EMIT viewStateChanged();
+  if (changeField(showWall_, show)) Q_EMIT viewStateChanged();
 }
 
 void FacadeDocument::setShowBricks(bool show) {
-  if (showBricks_ == show) return;
-  showBricks_ = show;
-  Q_EMIT viewStateChanged();
+  if (changeField(showBricks_, show)) Q_EMIT viewStateChanged();
 }
 
 void FacadeDocument::setShowClean(bool show, double swipe) {
@@ -156,15 +153,11 @@ void FacadeDocument::setShowClean(bool show, double swipe) {
 }
 
 void FacadeDocument::setShowTokens(bool show) {
-  if (showTokens_ == show) return;
-  showTokens_ = show;
-  Q_EMIT viewStateChanged();
+  if (changeField(showTokens_, show)) Q_EMIT viewStateChanged();
 }
 
 void FacadeDocument::setSelectedNode(int node) {
-  if (selectedNode_ == node) return;
-  selectedNode_ = node;
-  Q_EMIT viewStateChanged();
+  if (changeField(selectedNode_, node)) Q_EMIT viewStateChanged();
 }
 
 QImage FacadeDocument::imagePixels() const {

@@ -28,34 +28,52 @@ QTransform toQTransform(const fl::geometry::Homography& h) {
                     h(2, 2));
 }
 
+// The options a project saves, by key: one list serves the writer and the reader (`visit(key,
+// field)` for each field of `o`, const or not).
+template <class O, class Visit>
+void visitMosaicOptions(O& o, Visit&& visit) {
+  visit("features", o.features);
+  visit("max_features", o.max_features);
+  visit("ransac_reproj_px", o.ransac_reproj_px);
+  visit("reference", o.reference);
+  visit("max_mosaic_pixels", o.max_mosaic_pixels);
+}
+
+template <class O, class Visit>
+void visitCleanOptions(O& o, Visit&& visit) {
+  visit("appearance", o.appearance);
+  visit("patch", o.patch);
+  visit("stage2_patch", o.stage2_patch);
+  visit("tau_motion", o.tau_motion);
+  visit("T_motion", o.T_motion);
+  visit("pca_components", o.pca_components);
+  visit("knn_k", o.knn_k);
+  visit("knn_threshold", o.knn_threshold);
+  visit("svm_gamma", o.svm_gamma);
+  visit("stage2_search", o.stage2_search);
+  visit("blend", o.blend);
+  visit("seed", o.seed);
+}
+
 nlohmann::json optionsToJson(const fl::pipeline::MosaicJobOptions& o) {
-  return {{"features", o.features},
-          {"max_features", o.max_features},
-          {"ransac_reproj_px", o.ransac_reproj_px},
-          {"reference", o.reference},
-          {"max_mosaic_pixels", o.max_mosaic_pixels}};
+  nlohmann::json j = nlohmann::json::object();
+  visitMosaicOptions(o, [&j](const char* key, const auto& v) { j[key] = v; });
+  return j;
 }
 
 fl::pipeline::MosaicJobOptions optionsFromJson(const nlohmann::json& j) {
   fl::pipeline::MosaicJobOptions o;
   if (!j.is_object()) return o;
-  o.features = j.value("features", o.features);
-  o.max_features = j.value("max_features", o.max_features);
-  o.ransac_reproj_px = j.value("ransac_reproj_px", o.ransac_reproj_px);
-  o.reference = j.value("reference", o.reference);
-  o.max_mosaic_pixels = j.value("max_mosaic_pixels", o.max_mosaic_pixels);
+  visitMosaicOptions(o, [&j](const char* key, auto& v) { v = j.value(key, v); });
   return o;
 }
 
 }  // namespace
 
 nlohmann::json cleanOptionsToJson(const fl::pipeline::CleanJobOptions& o) {
-  return {{"appearance", o.appearance},   {"patch", o.patch},
-          {"stage2_patch", o.stage2_patch}, {"tau_motion", o.tau_motion},
-          {"T_motion", o.T_motion},       {"pca_components", o.pca_components},
-          {"knn_k", o.knn_k},             {"knn_threshold", o.knn_threshold},
-          {"svm_gamma", o.svm_gamma},     {"stage2_search", o.stage2_search},
-          {"blend", o.blend},             {"seed", o.seed}};
+  nlohmann::json j = nlohmann::json::object();
+  visitCleanOptions(o, [&j](const char* key, const auto& v) { j[key] = v; });
+  return j;
 }
 
 fl::pipeline::CleanJobOptions cleanOptionsFromJson(const nlohmann::json& j) {
@@ -63,25 +81,12 @@ fl::pipeline::CleanJobOptions cleanOptionsFromJson(const nlohmann::json& j) {
   if (!j.is_object()) return o;
   // A hand-edited value of the wrong type falls back to the default rather than failing the
   // whole project.
-  auto get = [&j](const char* key, auto fallback) {
+  visitCleanOptions(o, [&j](const char* key, auto& v) {
     try {
-      return j.value(key, fallback);
+      v = j.value(key, v);
     } catch (const nlohmann::json::exception&) {
-      return fallback;
     }
-  };
-  o.appearance = get("appearance", o.appearance);
-  o.patch = get("patch", o.patch);
-  o.stage2_patch = get("stage2_patch", o.stage2_patch);
-  o.tau_motion = get("tau_motion", o.tau_motion);
-  o.T_motion = get("T_motion", o.T_motion);
-  o.pca_components = get("pca_components", o.pca_components);
-  o.knn_k = get("knn_k", o.knn_k);
-  o.knn_threshold = get("knn_threshold", o.knn_threshold);
-  o.svm_gamma = get("svm_gamma", o.svm_gamma);
-  o.stage2_search = get("stage2_search", o.stage2_search);
-  o.blend = get("blend", o.blend);
-  o.seed = get("seed", o.seed);
+  });
   return o;
 }
 

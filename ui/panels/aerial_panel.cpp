@@ -17,6 +17,7 @@
 #include "engine/core/error.h"
 #include "ui/commands/aerial_commands.h"
 #include "ui/documents/aerial_document.h"
+#include "ui/panels/panel_widgets.h"
 
 namespace fl::ui {
 
@@ -49,9 +50,9 @@ QString crsName(const std::string& crs) {
   }
   return s.left(40);
 }
-QLabel* info(QWidget* parent) {
-  auto* l = new QLabel(parent);
-  l->setWordWrap(true);
+// Info lines the user can select (and copy: CRS names, file paths).
+QLabel* info(QWidget* parent, const char* name) {
+  QLabel* l = infoLabel(parent, name);
   l->setTextInteractionFlags(Qt::TextSelectableByMouse);
   return l;
 }
@@ -61,8 +62,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   setObjectName(QStringLiteral("aerialPanel"));
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(4, 4, 4, 4);
-  inputInfo_ = info(this);
-  inputInfo_->setObjectName(QStringLiteral("aerialInputInfo"));
+  inputInfo_ = info(this, "aerialInputInfo");
   layout->addWidget(inputInfo_);
 
   auto* planBox = new QGroupBox(tr("View planning (§3.1)"), this);
@@ -92,18 +92,15 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   pf->addRow(tr("Threshold"), threshold_);
   pf->addRow(tr("Method"), method_);
   pf->addRow(tr("Seed"), seed_);
-  plan_ = new QPushButton(tr("Plan Views"), planBox);
-  plan_->setObjectName(QStringLiteral("aerialPlanButton"));
+  plan_ = named(new QPushButton(tr("Plan Views"), planBox), "aerialPlanButton");
   pf->addRow(plan_);
-  planInfo_ = info(planBox);
-  planInfo_->setObjectName(QStringLiteral("aerialPlanInfo"));
+  planInfo_ = info(planBox, "aerialPlanInfo");
   pf->addRow(planInfo_);
   layout->addWidget(planBox);
 
   auto* drawBox = new QGroupBox(tr("Footprints"), this);
   auto* df = new QFormLayout(drawBox);
-  draw_ = new QPushButton(tr("Draw Footprint"), drawBox);
-  draw_->setObjectName(QStringLiteral("aerialDrawButton"));
+  draw_ = named(new QPushButton(tr("Draw Footprint"), drawBox), "aerialDrawButton");
   draw_->setCheckable(true);
   draw_->setToolTip(tr("Click the vertices on the map; click the first vertex or double-click to close"));
   drawHeight_ = dspin(drawBox, 1, 500, 1, 1, tr(" m"), tr("Facade height h_B of the drawn footprint"));
@@ -116,8 +113,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   auto* playBox = new QGroupBox(tr("Route preview"), this);
   auto* pv = new QVBoxLayout(playBox);
   auto* row = new QHBoxLayout;
-  play_ = new QPushButton(tr("Play"), playBox);
-  play_->setObjectName(QStringLiteral("aerialPlayButton"));
+  play_ = named(new QPushButton(tr("Play"), playBox), "aerialPlayButton");
   play_->setCheckable(true);
   play_->setToolTip(tr("Move the camera along the smoothed tour; its view's rays are drawn"));
   playSlider_ = new QSlider(Qt::Horizontal, playBox);
@@ -127,8 +123,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   row->addWidget(play_);
   row->addWidget(playSlider_, 1);
   pv->addLayout(row);
-  playInfo_ = info(playBox);
-  playInfo_->setObjectName(QStringLiteral("aerialPlayInfo"));
+  playInfo_ = info(playBox, "aerialPlayInfo");
   pv->addWidget(playInfo_);
   connect(play_, &QPushButton::toggled, this,
           [this](bool on) { play_->setText(on ? tr("Pause") : tr("Play")); });
@@ -156,8 +151,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
       model->item(1)->setToolTip(tr("No road model installed (roads.onnx; $FACADELAB_ROAD_MODEL)"));
     }
   }
-  m1_ = new QCheckBox(tr("M1 dark road"), traceBox);
-  m1_->setObjectName(QStringLiteral("aerialModelDark"));
+  m1_ = named(new QCheckBox(tr("M1 dark road"), traceBox), "aerialModelDark");
   m2_ = new QCheckBox(tr("M2 bright road"), traceBox);
   traceSeed_ = ispin(traceBox, 0, 1000000, tr("Seed: same seed, same track"));
   tf->addRow(tr("Particles"), particles_);
@@ -166,15 +160,12 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   tf->addRow(m1_);
   tf->addRow(m2_);
   tf->addRow(tr("Seed"), traceSeed_);
-  startPaused_ = new QCheckBox(tr("Start paused (step from the first fix)"), traceBox);
-  startPaused_->setObjectName(QStringLiteral("aerialTraceStartPaused"));
+  startPaused_ = named(new QCheckBox(tr("Start paused (step from the first fix)"), traceBox), "aerialTraceStartPaused");
   startPaused_->setToolTip(tr("Correct Track stops after the first particle-filter iteration"));
   tf->addRow(startPaused_);
-  trace_ = new QPushButton(tr("Correct Track"), traceBox);
-  trace_->setObjectName(QStringLiteral("aerialTraceButton"));
+  trace_ = named(new QPushButton(tr("Correct Track"), traceBox), "aerialTraceButton");
   tf->addRow(trace_);
-  traceInfo_ = info(traceBox);
-  traceInfo_->setObjectName(QStringLiteral("aerialTraceInfo"));
+  traceInfo_ = info(traceBox, "aerialTraceInfo");
   tf->addRow(traceInfo_);
   layout->addWidget(traceBox);
 
@@ -215,15 +206,14 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   particleColour_->addItem(tr("Colour: mode (M1 cyan, M2 magenta)"), QStringLiteral("mode"));
   particleColour_->addItem(tr("Colour: weight (blue low, red high)"), QStringLiteral("weight"));
   lv->addWidget(particleColour_);
-  liveInfo_ = info(liveBox);
-  liveInfo_->setObjectName(QStringLiteral("aerialTraceLiveInfo"));
+  liveInfo_ = info(liveBox, "aerialTraceLiveInfo");
   lv->addWidget(liveInfo_);
   layout->addWidget(liveBox);
   liveBox_ = liveBox;
   setTraceControls(false, false);
   lockable_ = {planBox, drawBox, playBox, traceBox};
 
-  error_ = info(this);
+  error_ = info(this, "aerialOptionsError");
   error_->setStyleSheet(QStringLiteral("color: #e05050"));
   layout->addWidget(error_);
   layout->addStretch(1);

@@ -13,66 +13,37 @@
 #include "engine/core/error.h"
 #include "ui/commands/clean_commands.h"
 #include "ui/documents/sequence_document.h"
+#include "ui/panels/panel_widgets.h"
 
 namespace fl::ui {
 
 CleanOptionsPanel::CleanOptionsPanel(SequenceDocument* doc, QWidget* parent)
     : QWidget(parent), doc_(doc) {
-  auto named = [](QWidget* w, const char* name, const QString& tip) {
-    w->setObjectName(QString::fromLatin1(name));
-    w->setToolTip(tip);
-    return w;
-  };
   appearance_ = new QComboBox(this);
   appearance_->addItems({QStringLiteral("fb-svm"), QStringLiteral("fb-knn"), QStringLiteral("pca-knn"),
                          QStringLiteral("pca-svm"), QStringLiteral("ssd")});
   named(appearance_, "cleanAppearance",
         tr("Appearance likelihood (§4.2.2–4.2.3): filter bank or PCA features with an SVM or "
            "KNN classifier trained on automatically labelled patches, or SSD to the median"));
-  patch_ = new QSpinBox(this);
-  patch_->setRange(5, 61);
-  patch_->setSingleStep(2);
-  named(patch_, "cleanPatch", tr("Stage 1 patch side (odd, §4.3)"));
-  stage2Patch_ = new QSpinBox(this);
-  stage2Patch_->setRange(3, 101);
-  stage2Patch_->setSingleStep(2);
-  named(stage2Patch_, "cleanStage2Patch", tr("Stage 2 (spatial) patch side (odd)"));
-  tauMotion_ = new QDoubleSpinBox(this);
-  tauMotion_->setRange(0.01, 0.99);
-  tauMotion_->setSingleStep(0.01);
-  named(tauMotion_, "cleanTauMotion", tr("τ_motion: per-pixel motion gate (§4.2.1)"));
-  tMotion_ = new QDoubleSpinBox(this);
-  tMotion_->setRange(0.05, 1.0);
-  tMotion_->setSingleStep(0.05);
-  named(tMotion_, "cleanTMotion", tr("T_motion: Stage 1 stops below this likelihood (§4.3)"));
-  pca_ = new QSpinBox(this);
-  pca_->setRange(2, 200);
-  named(pca_, "cleanPca", tr("PCA eigenpatches (§4.2.3)"));
-  knnK_ = new QSpinBox(this);
-  knnK_->setRange(1, 100);
-  named(knnK_, "cleanKnnK", tr("KNN neighbours k (§4.2.3)"));
-  knnThreshold_ = new QDoubleSpinBox(this);
-  knnThreshold_->setRange(0.05, 1.0);
-  knnThreshold_->setSingleStep(0.05);
-  named(knnThreshold_, "cleanKnnThreshold", tr("KNN decision threshold (§4.2.3)"));
-  svmGamma_ = new QDoubleSpinBox(this);
-  svmGamma_->setRange(0.001, 100.0);
+  patch_ = intSpinBox(this, 5, 61, 2, "cleanPatch", tr("Stage 1 patch side (odd, §4.3)"));
+  stage2Patch_ = intSpinBox(this, 3, 101, 2, "cleanStage2Patch", tr("Stage 2 (spatial) patch side (odd)"));
+  tauMotion_ = realSpinBox(this, 0.01, 0.99, 0.01, "cleanTauMotion", tr("τ_motion: per-pixel motion gate (§4.2.1)"));
+  tMotion_ = realSpinBox(this, 0.05, 1.0, 0.05, "cleanTMotion",
+                         tr("T_motion: Stage 1 stops below this likelihood (§4.3)"));
+  pca_ = intSpinBox(this, 2, 200, 1, "cleanPca", tr("PCA eigenpatches (§4.2.3)"));
+  knnK_ = intSpinBox(this, 1, 100, 1, "cleanKnnK", tr("KNN neighbours k (§4.2.3)"));
+  knnThreshold_ = realSpinBox(this, 0.05, 1.0, 0.05, "cleanKnnThreshold", tr("KNN decision threshold (§4.2.3)"));
+  svmGamma_ = realSpinBox(this, 0.001, 100.0, 1.0, "cleanSvmGamma", tr("SVM RBF γ (§4.2.3)"));
   svmGamma_->setDecimals(3);
-  named(svmGamma_, "cleanSvmGamma", tr("SVM RBF γ (§4.2.3)"));
   search_ = new QComboBox(this);
   search_->addItems({QStringLiteral("coarse-to-fine"), QStringLiteral("correlation"),
                      QStringLiteral("exhaustive")});
   named(search_, "cleanStage2Search", tr("Stage 2 exemplar search"));
   blend_ = new QCheckBox(tr("Blend Stage 2 seams"), this);
   named(blend_, "cleanBlend", tr("Gradient-domain blending of Stage 2 seams (§7.3.2)"));
-  seed_ = new QSpinBox(this);
-  seed_->setRange(0, std::numeric_limits<int>::max());
-  named(seed_, "cleanSeed", tr("Seed of registration and learning: same seed, same result"));
-  error_ = new QLabel(this);
-  error_->setObjectName(QStringLiteral("cleanOptionsError"));
-  error_->setStyleSheet(QStringLiteral("color: #e05050"));
-  error_->setWordWrap(true);
-  error_->hide();
+  seed_ = intSpinBox(this, 0, std::numeric_limits<int>::max(), 1, "cleanSeed",
+                     tr("Seed of registration and learning: same seed, same result"));
+  error_ = fl::ui::errorLabel(this, "cleanOptionsError");  // not the accessor of the same name
 
   auto* form = new QFormLayout(this);
   form->setContentsMargins(0, 0, 0, 0);

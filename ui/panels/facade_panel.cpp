@@ -29,6 +29,7 @@
 #include "ui/documents/facade_document.h"
 #include "engine/lattice/edits.h"
 #include "ui/tools/semantics_tools.h"
+#include "ui/panels/panel_widgets.h"
 
 namespace fl::ui {
 
@@ -117,9 +118,7 @@ QString latticeSummaryText(const lattice::EditableLattice& l, bool withTokens) {
 
 FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions, QWidget* parent)
     : QWidget(parent), doc_(doc) {
-  info_ = new QLabel(this);
-  info_->setObjectName(QStringLiteral("facadeInfo"));
-  info_->setWordWrap(true);
+  info_ = infoLabel(this, "facadeInfo");
 
   auto* lg = new QGroupBox(tr("Window lattice (ch. 5)"), this);
   tokenizer_ = new QComboBox(lg);
@@ -142,11 +141,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   iterations_ = spin(lg, "latticeIterations", 0, 1000000, 1000, tr("§5.5: MCMC iterations (10,000)"));
   burnIn_ = spin(lg, "latticeBurnIn", 0, 1000000, 100, tr("§5.5: burn-in (1,000)"));
   seed_ = spin(lg, "latticeSeed", 0, 1 << 30, 1, tr("Same seed, same lattice"));
-  optionError_ = new QLabel(lg);
-  optionError_->setObjectName(QStringLiteral("facadeOptionError"));
-  optionError_->setStyleSheet(QStringLiteral("color: #e05050"));
-  optionError_->setWordWrap(true);
-  optionError_->hide();
+  optionError_ = errorLabel(lg, "facadeOptionError");
   auto* lf = new QFormLayout(lg);
   lf->addRow(tr("Tokenizer"), tokenizer_);
   lf->addRow(tr("Max rectangles"), maxRect_);
@@ -170,9 +165,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   lattices_->setMaximumHeight(110);
   lattices_->setToolTip(tr("Discovered lattices, best edge alignment first: choose one to show its windows"));
   lf->addRow(lattices_);
-  constraints_ = new QLabel(lg);
-  constraints_->setObjectName(QStringLiteral("constraintsInfo"));
-  constraints_->setWordWrap(true);
+  constraints_ = infoLabel(lg, "constraintsInfo");
   lf->addRow(constraints_);
   trace_ = new QLabel(lg);
   trace_->setObjectName(QStringLiteral("latticeTrace"));
@@ -222,9 +215,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
     return c;
   };
   buttonRow({"complete", "acceptAll"});
-  inferredInfo_ = new QLabel(sg);
-  inferredInfo_->setObjectName(QStringLiteral("inferredInfo"));
-  inferredInfo_->setWordWrap(true);
+  inferredInfo_ = infoLabel(sg, "inferredInfo");
   sf->addRow(inferredInfo_);
   buttonRow({"segmentWall"});
   brushRadius_ = spin(sg, "wallBrushRadius", 1, 200, 1, tr("Wall Brush radius, px ([ and ] in the view)"));
@@ -233,9 +224,7 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   wr->addWidget(new QLabel(tr("Brush"), sg));
   wr->addWidget(brushRadius_);
   sf->addRow(wr);
-  wallInfo_ = new QLabel(sg);
-  wallInfo_->setObjectName(QStringLiteral("wallInfo"));
-  wallInfo_->setWordWrap(true);
+  wallInfo_ = infoLabel(sg, "wallInfo");
   sf->addRow(wallInfo_);
   scrubMethod_ = new QComboBox(sg);
   scrubMethod_->setObjectName(QStringLiteral("scrubMethod"));
@@ -256,18 +245,14 @@ FacadePanel::FacadePanel(FacadeDocument* doc, const FacadePanelActions& actions,
   sw->addWidget(check("showClean", tr("Before/after")));
   sw->addWidget(swipe_, 1);
   sf->addRow(sw);
-  scrubInfo_ = new QLabel(sg);
-  scrubInfo_->setObjectName(QStringLiteral("scrubInfo"));
-  scrubInfo_->setWordWrap(true);
+  scrubInfo_ = infoLabel(sg, "scrubInfo");
   sf->addRow(scrubInfo_);
   buttonRow({"rectifyAuto", "clearRectification"});
   auto* br = new QHBoxLayout();
   if (QAction* a = act("findBricks")) br->addWidget(button(sg, a));
   br->addWidget(check("showBricks", tr("Show grid")));
   sf->addRow(br);
-  extrasInfo_ = new QLabel(sg);
-  extrasInfo_->setObjectName(QStringLiteral("extrasInfo"));
-  extrasInfo_->setWordWrap(true);
+  extrasInfo_ = infoLabel(sg, "extrasInfo");
   sf->addRow(extrasInfo_);
   if (actions.brush) {
     brushRadius_->setValue(actions.brush->radius());

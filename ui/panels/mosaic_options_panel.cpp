@@ -12,39 +12,27 @@
 #include "engine/mosaic/feature_types.h"
 #include "ui/commands/sequence_commands.h"
 #include "ui/documents/sequence_document.h"
+#include "ui/panels/panel_widgets.h"
 
 namespace fl::ui {
 
 MosaicOptionsPanel::MosaicOptionsPanel(SequenceDocument* doc, QWidget* parent)
     : QWidget(parent), doc_(doc) {
-  info_ = new QLabel(this);
-  info_->setWordWrap(true);
-  info_->setObjectName(QStringLiteral("sequenceInfo"));
+  info_ = infoLabel(this, "sequenceInfo");
 
   auto* group = new QGroupBox(tr("Mosaic (§4.1)"), this);
   features_ = new QComboBox(group);
   features_->setObjectName(QStringLiteral("mosaicFeatures"));
   for (const std::string& name : fl::mosaic::featureTypeNames()) features_->addItem(QString::fromStdString(name));
   features_->setToolTip(tr("Feature detector used to register consecutive frames"));
-  maxFeatures_ = new QSpinBox(group);
-  maxFeatures_->setObjectName(QStringLiteral("mosaicMaxFeatures"));
-  maxFeatures_->setRange(100, 100000);
-  maxFeatures_->setSingleStep(500);
-  ransac_ = new QDoubleSpinBox(group);
-  ransac_->setObjectName(QStringLiteral("mosaicRansac"));
-  ransac_->setRange(0.5, 50.0);
-  ransac_->setSingleStep(0.5);
+  maxFeatures_ = intSpinBox(group, 100, 100000, 500, "mosaicMaxFeatures");
+  ransac_ = realSpinBox(group, 0.5, 50.0, 0.5, "mosaicRansac");
   ransac_->setSuffix(tr(" px"));
-  reference_ = new QSpinBox(group);
-  reference_->setObjectName(QStringLiteral("mosaicReference"));
-  reference_->setRange(-1, 100000);
+  reference_ = intSpinBox(group, -1, 100000, 1, "mosaicReference");
   reference_->setSpecialValueText(tr("middle (⌈N/2⌉)"));
   reference_->setToolTip(tr("Index of the frame the mosaic is drawn in, counted from 0 (as in the exported "
                             "JSON); -1 = the middle frame (§4.1.1)"));
-  error_ = new QLabel(group);
-  error_->setStyleSheet(QStringLiteral("color: #e05050"));
-  error_->setWordWrap(true);
-  error_->hide();
+  error_ = errorLabel(group, "mosaicOptionsError");
 
   auto* form = new QFormLayout(group);
   form->addRow(tr("Features"), features_);

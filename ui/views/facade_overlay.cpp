@@ -8,6 +8,8 @@
 #include <QPainterPath>
 #include <QStyleOptionGraphicsItem>
 
+#include "ui/change_field.h"
+
 namespace fl::ui {
 
 
@@ -398,51 +400,39 @@ void FacadeOverlay::paintSemantics(QPainter* p, double px) {
 }
 
 void FacadeOverlay::setHoverInferred(int index) {
-  if (hoverInferred_ == index) return;
-  hoverInferred_ = index;
-  update();
+  if (changeField(hoverInferred_, index)) update();
 }
 void FacadeOverlay::setBrushCursor(const QPointF& centre, int radius) {
-  brushCentre_ = centre;
-  brushRadius_ = radius;
-  update();
+  bool changed = changeField(brushCentre_, centre);
+  changed |= changeField(brushRadius_, radius);
+  if (changed) update();
 }
 void FacadeOverlay::setRectifyPoints(const QPolygonF& points) {
-  rectifyPoints_ = points;
-  update();
+  if (changeField(rectifyPoints_, points)) update();
 }
 
 void FacadeOverlay::setHoverNode(int node) {
-  if (hoverNode_ == node) return;
-  hoverNode_ = node;
-  update();
+  if (changeField(hoverNode_, node)) update();
 }
 void FacadeOverlay::setEdgeSource(int node) {
-  edgeSource_ = node;
-  update();
+  if (changeField(edgeSource_, node)) update();
 }
 void FacadeOverlay::setHoverEdge(std::optional<lattice::EdgeRef> e) {
-  hoverEdge_ = e;
-  update();
+  if (changeField(hoverEdge_, e)) update();
 }
 void FacadeOverlay::setHoverCorner(int node, int corner) {
-  hoverCornerNode_ = node;
-  hoverCorner_ = corner;
-  update();
+  bool changed = changeField(hoverCornerNode_, node);
+  changed |= changeField(hoverCorner_, corner);
+  if (changed) update();
 }
 void FacadeOverlay::setRubberBand(const QRectF& r) {
-  rubber_ = r;
-  update();
+  if (changeField(rubber_, r)) update();
 }
 void FacadeOverlay::setHoverSplit(const QString& path) {
-  if (hoverSplit_ == path) return;
-  hoverSplit_ = path;
-  update();
+  if (changeField(hoverSplit_, path)) update();
 }
 void FacadeOverlay::setHoverLeaf(const QString& path) {
-  if (hoverLeaf_ == path) return;
-  hoverLeaf_ = path;
-  update();
+  if (changeField(hoverLeaf_, path)) update();
 }
 void FacadeOverlay::clearFeedback() {
   hoverNode_ = edgeSource_ = hoverCornerNode_ = hoverCorner_ = -1;

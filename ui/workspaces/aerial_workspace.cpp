@@ -4,10 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 
 #include <QAction>
 #include <QCheckBox>
 #include <QComboBox>
+#include <QCoreApplication>
 #include <QSpinBox>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
@@ -47,6 +49,30 @@ namespace fl::ui {
 
 
 namespace {
+// Runs `f` (a load or an export: throws E on bad input or a failed write); when it throws, the
+// reason goes to `fail` (which tells the user) and the result is false.
+template <class E, class F, class Fail>
+bool succeeded(F&& f, Fail&& fail) {
+  try {
+    f();
+  } catch (const E& e) {
+    fail(QString::fromUtf8(e.what()));
+    return false;
+  }
+  return true;
+}
+
+// A GeoJSON export: RFC 7946 lon/lat through the map's georeference `g`; without one the metres
+// stay as they are, and the log says so.
+void writeGeoJson(nlohmann::json j, const std::optional<fl::aerial::AerialMap>& g, const QString& file,
+                  WorkspaceHost* host) {
+  if (!aerial::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host)
+    host->logInfo(QCoreApplication::translate("fl::ui::AerialWorkspace",
+                                              "the map is not georeferenced: %1 is in map metres, not lon/lat")
+                      .arg(file));
+  aerial::writeJsonFile(file.toStdString(), j);
+}
+
 struct LoadedMap {
   QImage image;
   double scaleX = 1.0, scaleY = 1.0;  // file pixels per image pixel (decimated large rasters)
@@ -179,22 +205,15 @@ void AerialWorkspace::addMenus(QMenuBar* bar) {
     if (!key.isEmpty()) a->setShortcut(key);
     return a;
   };
-  connect(act("aerialOpenMap", tr("Open &Map…")), &QAction::triggered, this, [this]() {
-    const QString f = chooseOpenFile(this, tr("Open aerial map"), tr("Maps (*.tif *.tiff *.png *.jpg *.jpeg);;All files (*)"));
-    if (!f.isEmpty()) openMap(f);
-  });
-  connect(act("aerialLoadFootprints", tr("Load &Footprints…")), &QAction::triggered, this, [this]() {
-    const QString f = chooseOpenFile(this, tr("Load footprints"), tr("GeoJSON (*.geojson *.json);;All files (*)"));
-    if (!f.isEmpty()) loadFootprints(f);
-  });
-  connect(act("aerialLoadRoads", tr("Load &Roads…")), &QAction::triggered, this, [this]() {
-    const QString f = chooseOpenFile(this, tr("Load road centrelines"), tr("GeoJSON (*.geojson *.json);;All files (*)"));
-    if (!f.isEmpty()) loadRoads(f);
-  });
-  connect(act("aerialLoadGps", tr("Load &GPS Track…")), &QAction::triggered, this, [this]() {
-    const QString f = chooseOpenFile(this, tr("Load GPS track"), tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"));
-    if (!f.isEmpty()) loadGpsTrack(f);
-  });
+  const QString geoJson = tr("GeoJSON (*.geojson *.json);;All files (*)");
+  addOpenFileAction(m, this, "aerialOpenMap", tr("Open &Map…"), tr("Open aerial map"),
+                    tr("Maps (*.tif *.tiff *.png *.jpg *.jpeg);;All files (*)"), [this](const QString& f) { openMap(f); });
+  addOpenFileAction(m, this, "aerialLoadFootprints", tr("Load &Footprints…"), tr("Load footprints"), geoJson,
+                    [this](const QString& f) { loadFootprints(f); });
+  addOpenFileAction(m, this, "aerialLoadRoads", tr("Load &Roads…"), tr("Load road centrelines"), geoJson,
+                    [this](const QString& f) { loadRoads(f); });
+  addOpenFileAction(m, this, "aerialLoadGps", tr("Load &GPS Track…"), tr("Load GPS track"),
+                    tr("GPS tracks (*.gpx *.csv *.txt);;All files (*)"), [this](const QString& f) { loadGpsTrack(f); });
   drawAct_ = act("aerialDrawFootprint", tr("&Draw Footprint"), QKeySequence(Qt::CTRL | Qt::Key_D));
   drawAct_->setCheckable(true);
   connect(drawAct_, &QAction::toggled, this, &AerialWorkspace::setDrawing);
@@ -302,34 +321,23 @@ bool AerialWorkspace::startMapLoad() {
 }
 
 bool AerialWorkspace::loadFootprints(const QString& file) {
-  try {
-    doc_->loadFootprints(file.toStdString());
-  } catch (const fl::Error& e) {
-    error(tr("Cannot load footprints"), QString::fromUtf8(e.what()));
+  if (!succeeded<fl::Error>([&] { doc_->loadFootprints(file.toStdString()); },
+                           [this](const QString& why) { error(tr("Cannot load footprints"), why); }))
     return false;
-  }
   if (host()) host()->logInfo(tr("loaded %1 footprints from %2").arg(doc_->buildings().size()).arg(file));
   if (!doc_->hasImage()) view_->fitToWindow();
   return true;
 }
 
 bool AerialWorkspace::loadRoads(const QString& file) {
-  try {
-    doc_->loadRoads(file.toStdString());
-  } catch (const fl::Error& e) {
-    error(tr("Cannot load roads"), QString::fromUtf8(e.what()));
-    return false;
-  }
-  return true;
+  return succeeded<fl::Error>([&] { doc_->loadRoads(file.toStdString()); },
+                              [this](const QString& why) { error(tr("Cannot load roads"), why); });
 }
 
 bool AerialWorkspace::loadGpsTrack(const QString& file) {
-  try {
-    doc_->loadGpsTrack(file.toStdString());
-  } catch (const fl::Error& e) {
-    error(tr("Cannot load GPS track"), QString::fromUtf8(e.what()));
+  if (!succeeded<fl::Error>([&] { doc_->loadGpsTrack(file.toStdString()); },
+                           [this](const QString& why) { error(tr("Cannot load GPS track"), why); }))
     return false;
-  }
   if (!doc_->gpsError().isEmpty()) {
     error(tr("GPS track not placed"), doc_->gpsError());
     return false;
@@ -521,53 +529,40 @@ void AerialWorkspace::pollParticles() {
 
 bool AerialWorkspace::exportPlan(const QString& file) {
   if (!doc_->plan()) return false;
-  try {
-    const auto& g = doc_->georef();
-    // RFC 7946 lon/lat through the map's georeference; without one the metres stay as they are.
-    nlohmann::json j = aerial::planGeoJson({doc_->plan()->plan}, std::string());
-    if (!aerial::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
-      host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
-    aerial::writeJsonFile(file.toStdString(), j);
-  } catch (const std::exception& e) {
-    error(tr("Export failed"), QString::fromUtf8(e.what()));
-    return false;
-  }
+  const auto exportFailed = [this](const QString& why) { error(tr("Export failed"), why); };
+  const auto writePlan = [&] {
+    writeGeoJson(aerial::planGeoJson({doc_->plan()->plan}, std::string()), doc_->georef(), file, host());
+  };
+  if (!succeeded<std::exception>(writePlan, exportFailed)) return false;
   if (host()) host()->logInfo(tr("exported the plan to %1").arg(file));
   return true;
 }
 
 bool AerialWorkspace::exportTourGpx(const QString& file) {
   if (!doc_->plan() || !doc_->georef()) return false;
-  try {
-    fl::io::writeGpx(file.toStdString(),
-                     {aerial::polylineGpx(doc_->plan()->plan.tour.smoothed, *doc_->georef(),
-                                       "tour " + doc_->plan()->plan.id)});
-  } catch (const std::exception& e) {
-    error(tr("Export failed"), QString::fromUtf8(e.what()));
-    return false;
-  }
+  const auto exportFailed = [this](const QString& why) { error(tr("Export failed"), why); };
+  const auto writeTour = [&] {
+    fl::io::writeGpx(file.toStdString(), {aerial::polylineGpx(doc_->plan()->plan.tour.smoothed, *doc_->georef(),
+                                                              "tour " + doc_->plan()->plan.id)});
+  };
+  if (!succeeded<std::exception>(writeTour, exportFailed)) return false;
   if (host()) host()->logInfo(tr("exported the tour to %1").arg(file));
   return true;
 }
 
 bool AerialWorkspace::exportTrack(const QString& file) {
   if (!doc_->trace()) return false;
-  try {
+  const auto exportFailed = [this](const QString& why) { error(tr("Export failed"), why); };
+  const auto writeTrack = [&] {
     if (file.endsWith(QStringLiteral(".geojson"), Qt::CaseInsensitive) ||
         file.endsWith(QStringLiteral(".json"), Qt::CaseInsensitive)) {
-      const auto& g = doc_->georef();
-      nlohmann::json j = aerial::traceGeoJson(doc_->trace()->points, std::string());
-      if (!aerial::geoJsonToWgs84(j, g ? &*g : nullptr, std::string(), file.toStdString()) && host())
-        host()->logInfo(tr("the map is not georeferenced: %1 is in map metres, not lon/lat").arg(file));
-      aerial::writeJsonFile(file.toStdString(), j);
+      writeGeoJson(aerial::traceGeoJson(doc_->trace()->points, std::string()), doc_->georef(), file, host());
     } else {
       if (!doc_->georef()) throw fl::InputError(file.toStdString(), "the map is not georeferenced");
       fl::io::writeGpx(file.toStdString(), {aerial::traceGpx(doc_->trace()->points, *doc_->georef())});
     }
-  } catch (const std::exception& e) {
-    error(tr("Export failed"), QString::fromUtf8(e.what()));
-    return false;
-  }
+  };
+  if (!succeeded<std::exception>(writeTrack, exportFailed)) return false;
   if (host()) host()->logInfo(tr("exported the corrected track to %1").arg(file));
   return true;
 }

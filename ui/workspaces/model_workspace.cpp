@@ -750,25 +750,14 @@ void ModelWorkspace::addMenus(QMenuBar* bar) {
   m->setObjectName(QStringLiteral("modelMenu"));
   QList<QAction*> actions = bar->actions();
   bar->insertMenu(actions.isEmpty() ? nullptr : actions.last(), m);  // before Help
-  QAction* fp = m->addAction(tr("Open &Footprints…"));
-  fp->setObjectName(QStringLiteral("model.openFootprints"));
-  connect(fp, &QAction::triggered, this, [this] {
-    const QString f = chooseOpenFile(this, tr("Footprints"), tr("GeoJSON (*.geojson *.json)"));
-    if (!f.isEmpty()) loadFootprints(f);
-  });
-  QAction* plan = m->addAction(tr("Open View &Plan…"));
-  plan->setObjectName(QStringLiteral("model.openPlan"));
-  connect(plan, &QAction::triggered, this, [this] {
-    const QString f = chooseOpenFile(this, tr("View Plan"), tr("GeoJSON (*.geojson *.json)"));
-    if (!f.isEmpty()) loadPlan(f);
-  });
+  addOpenFileAction(m, this, "model.openFootprints", tr("Open &Footprints…"), tr("Footprints"),
+                    tr("GeoJSON (*.geojson *.json)"), [this](const QString& f) { loadFootprints(f); });
+  addOpenFileAction(m, this, "model.openPlan", tr("Open View &Plan…"), tr("View Plan"), tr("GeoJSON (*.geojson *.json)"),
+                    [this](const QString& f) { loadPlan(f); });
   m->addSeparator();
-  QAction* tex = m->addAction(tr("&Assign Texture to Facade…"));
-  tex->setObjectName(QStringLiteral("model.assignTexture"));
-  connect(tex, &QAction::triggered, this, [this] {
-    const QString f = chooseOpenFile(this, tr("Clean Texture Map"), tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"));
-    if (!f.isEmpty()) assignTextureFileInBackground(f);
-  });
+  addOpenFileAction(m, this, "model.assignTexture", tr("&Assign Texture to Facade…"), tr("Clean Texture Map"),
+                    tr("Images (*.png *.jpg *.jpeg *.tif *.tiff)"),
+                    [this](const QString& f) { assignTextureFileInBackground(f); });
   QAction* seq = m->addAction(tr("Use &Sequence Result on Facade"));
   seq->setObjectName(QStringLiteral("model.useSequence"));
   connect(seq, &QAction::triggered, this, &ModelWorkspace::assignSequenceTexture);

@@ -6,7 +6,8 @@ add_executable(ui_test editor_test.cpp)
 target_link_libraries(ui_test PRIVATE facadelab_ui facadelab::synth Qt6::Test
   opencv_imgcodecs opencv_imgproc)
 target_include_directories(ui_test PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_definitions(ui_test PRIVATE FACADELAB_EDITOR_EXE="$<TARGET_FILE:facadelab>")
+target_compile_definitions(ui_test PRIVATE FACADELAB_EDITOR_EXE="$<TARGET_FILE:facadelab>"
+  FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(ui_test facadelab)  # the --screenshot test runs the editor binary
 facadelab_warnings(ui_test)
 # facadelab_ui_test(<exe> SOURCES a.cpp... TESTS fn1 fn2... [LIBS ...] [XVFB]): one more UI test
@@ -19,8 +20,9 @@ function(facadelab_ui_test exe)
   target_link_libraries(${exe} PRIVATE facadelab_ui facadelab::synth Qt6::Test
     opencv_imgcodecs opencv_imgproc ${ARG_LIBS})
   target_include_directories(${exe} PRIVATE ${PROJECT_SOURCE_DIR})
+  # FACADELAB_SOURCE_DIR: the tests open samples/ of the source tree (ui_test_util.h).
   target_compile_definitions(${exe} PRIVATE FACADELAB_EDITOR_EXE="$<TARGET_FILE:facadelab>"
-    FACADELAB_CLI_EXE="$<TARGET_FILE:facadelab-cli>")
+    FACADELAB_CLI_EXE="$<TARGET_FILE:facadelab-cli>" FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${exe} facadelab facadelab-cli)
   facadelab_warnings(${exe})
   foreach(_t IN LISTS ARG_TESTS)

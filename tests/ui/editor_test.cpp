@@ -397,8 +397,7 @@ void EditorTest::undoRedoFrameExclusionAndMosaic() {
   QVERIFY(!doc->frame(2).included);
 
   w->action(QStringLiteral("runMosaic"))->trigger();
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   QCOMPARE(doc->mosaic()->frameNames.size(), 7);  // the excluded frame stayed out
   QVERIFY(!doc->mosaic()->frameNames.contains(QStringLiteral("frame_002.png")));
   const qint64 key = doc->layer(QStringLiteral("median"))->image.cacheKey();
@@ -448,8 +447,7 @@ void EditorTest::saveReloadRoundTrip() {
   f.close();
 
   auto w = makeWindow();
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, project));
   auto* doc = w->session()->sequence();
   QVERIFY(doc->isLoaded());
   QCOMPARE(doc->frameCount(), 8);
@@ -478,8 +476,7 @@ void EditorTest::projectWithOnlyAFolderListsItsFrames() {
   writeProject(rel);
   {
     auto w = makeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     auto* doc = w->session()->sequence();
     QCOMPARE(doc->frameCount(), 8);
     QVERIFY(doc->isLoaded());
@@ -508,8 +505,7 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
     auto o = testOptions();
     o.autosaveIntervalMs = 200;
     auto w = makeWindow(o);
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     QTest::qWait(300);
     QVERIFY2(!QFile::exists(autosave), "nothing to autosave while unmodified");
     toggleFrame(*w, 5);
@@ -527,16 +523,12 @@ void EditorTest::autosaveThenCrashOffersRecovery() {
   {
     // Declining (Ignore) opens the saved state and keeps the autosave for later.
     auto w = makeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     QVERIFY(w->session()->sequence()->frame(5).included);
     QVERIFY(QFile::exists(autosave));
   }
-  auto o = testOptions();
-  o.recovery = fl::ui::RecoveryPolicy::Accept;
-  auto w = makeWindow(o);
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  auto w = makeWindow(recoveringOptions());
+  QVERIFY(openAndWait(*w, project));
   auto* doc = w->session()->sequence();
   QVERIFY(doc->isLoaded());
   QVERIFY2(!doc->frame(5).included, "the edit was recovered");
@@ -563,9 +555,7 @@ void EditorTest::untitledAutosaveIsRecoveredAtStart() {
     QVERIFY(saved.wait(5000));
     QVERIFY2(autosave.contains(QStringLiteral("untitled")), qPrintable(autosave));
   }  // crash
-  auto o = testOptions();
-  o.recovery = fl::ui::RecoveryPolicy::Accept;
-  auto w = makeWindow(o);
+  auto w = makeWindow(recoveringOptions());
   w->checkUntitledRecovery();
   QVERIFY(w->waitForJobs(60000));
   auto* doc = w->session()->sequence();
@@ -629,8 +619,7 @@ void EditorTest::failedJobShowsErrorAndKeepsDocument() {
   QVERIFY(!doc->isLocked());
 
   // A frame that is not an image: the load job fails with a message naming it.
-  QVERIFY(w->openPath(badDir()));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, badDir()));
   QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Failed);
   QVERIFY2(w->lastError().contains(QStringLiteral("frame_1.png")), qPrintable(w->lastError()));
   QVERIFY(!doc->isLoaded());

@@ -150,32 +150,23 @@ void FacadeSemanticsTest::initTestCase() {
   fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-semantics-test"));
   // The synthetic truth's bars are §6.3's: no learned wall net (it is measured on real photos).
   qputenv("FACADELAB_MODEL_DIR", tmp_.filePath(QStringLiteral("no-models")).toUtf8());
-  fl::synth::FacadeSceneOptions o;
-  o.width = 800;
-  o.height = 600;
-  o.rows = 3;
-  o.cols = 4;
-  o.seed = 4;
-  scene_ = fl::synth::generateFacadeScene(o);
+  fl::synth::FacadeSceneOptions o = fl::ui::test::smallFacadeScene();
   facade_ = tmp_.filePath(QStringLiteral("facade.png"));
-  QVERIFY(cv::imwrite(facade_.toStdString(), scene_.image));
+  QVERIFY(fl::ui::test::writeFacadePhoto(facade_, o, &scene_));
   o.occluders = 2;
-  occScene_ = fl::synth::generateFacadeScene(o);
   occluded_ = tmp_.filePath(QStringLiteral("occluded.png"));
-  QVERIFY(cv::imwrite(occluded_.toStdString(), occScene_.image));
+  QVERIFY(fl::ui::test::writeFacadePhoto(occluded_, o, &occScene_));
   o.occluders = 0;
   o.perspective_deg = 25;
-  perspScene_ = fl::synth::generateFacadeScene(o);
   perspective_ = tmp_.filePath(QStringLiteral("perspective.png"));
-  QVERIFY(cv::imwrite(perspective_.toStdString(), perspScene_.image));
+  QVERIFY(fl::ui::test::writeFacadePhoto(perspective_, o, &perspScene_));
   wall_ = fl::synth::generateBrickWall({});
   bricks_ = tmp_.filePath(QStringLiteral("bricks.png"));
   QVERIFY(cv::imwrite(bricks_.toStdString(), wall_.image));
 }
 
 void FacadeSemanticsTest::openPerspectiveForRectify(MainWindow& w) {
-  QVERIFY(w.openImage(perspective_));
-  QVERIFY(w.waitForJobs(60000));
+  QVERIFY(openImageAndWait(w, perspective_));
   auto* ws = facadeWs(w);
   ws->view()->fitToWindow();
   QApplication::processEvents();
@@ -193,10 +184,8 @@ std::array<cv::Point2d, 4> FacadeSemanticsTest::perspectiveOuterCorners() const 
 // Re-solve with many iterations: the chain's state reaches the overlay and the panel's plot
 // while the job runs, and the last live state is the MAP that lands as the undo step.
 void FacadeSemanticsTest::resolveShowsLiveChain() {
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, facade_));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(facade_);
+  QVERIFY(doc);
   auto* iters = ws->panel()->findChild<QSpinBox*>(QStringLiteral("latticeIterations"));
   QVERIFY(iters);
   iters->setValue(1000000);  // the panel's maximum: ~0.25 s on a quiet machine, seconds when loaded
@@ -222,8 +211,7 @@ void FacadeSemanticsTest::resolveShowsLiveChain() {
   });
   clickPanel(ws, QStringLiteral("resolve"));
   QVERIFY(w->jobRunner()->isBusy());
-  QVERIFY(w->waitForJobs(120000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w, 120000));
   qInfo("live re-solve: %d snapshots (%d mid-run), MCMC %.0f ms", liveSignals, midRun, doc->lattice().timings_ms.mcmc);
   // The GUI polls the feed every 60 ms: a run shorter than ~2 polls can only show one mid-run state.
   QVERIFY2(midRun >= 1, qPrintable(QString::number(midRun)));
@@ -251,10 +239,8 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
   fl::ui::FacadeSemantics saved;
   cv::Rect2d hidden;
   {
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, facade_));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(facade_);
+    QVERIFY(doc);
     const EditableLattice& l = doc->lattice();
     QVERIFY(l.windows.size() >= 8);
     const fl::lattice::Window* inner = innerWindow(l);
@@ -281,8 +267,7 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
     for (const auto& win : doc->lattice().windows) QVERIFY(iou(fl::semantics::boundingBox(win.quad), hidden) < 0.5);
     const int steps = doc->undoStack()->count();
     clickPanel(ws, QStringLiteral("complete"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     QCOMPARE(doc->undoStack()->count(), steps + 1);
     const auto& inf = doc->semantics().inferred;
     QVERIFY2(!inf.empty(), "the hidden window is inferred");
@@ -337,8 +322,7 @@ void FacadeSemanticsTest::inferredAcceptRejectSurvivesReload() {
   }
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
     QCOMPARE(doc->semantics().inferred.size(), saved.inferred.size());
     QVERIFY(doc->semantics().inferred == saved.inferred);
@@ -366,8 +350,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     triggerMenu(*w, QStringLiteral("segmentWall"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const fl::ui::FacadeSemantics& s = doc->semantics();
     QVERIFY(s.hasWall());
     QCOMPARE(s.wall_mask.size(), scene_.image.size());
@@ -420,8 +403,7 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
     savedPixels = doc->semantics().wallPixels();
   }
   auto w = makeFacadeWindow();
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, project));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
   QCOMPARE(doc->semantics().wallPixels(), savedPixels);
   QCOMPARE(doc->semantics().wall_edits, 1);
@@ -431,10 +413,8 @@ void FacadeSemanticsTest::wallBrushStrokesOneUndoStep() {
 // the exported texture exists, its sidecar names the lattice, and it differs from the input
 // where the occluders were (and much less elsewhere).
 void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, occluded_));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(occluded_);
+  QVERIFY(doc);
   QVERIFY(!ws->action(QStringLiteral("exportClean"))->isEnabled());
   auto* method = ws->panel()->scrubMethod();
   method->setCurrentText(QStringLiteral("pca"));
@@ -442,8 +422,7 @@ void FacadeSemanticsTest::scrubPreviewSwipeAndExport() {
   method->setCurrentText(QStringLiteral("ppca"));  // merged with the previous: one step
   QCOMPARE(doc->semantics().scrub_method, std::string("ppca"));
   clickPanel(ws, QStringLiteral("scrub"));
-  QVERIFY(w->waitForJobs(120000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w, 120000));
   const fl::ui::FacadeSemantics& s = doc->semantics();
   QVERIFY(!s.clean.empty());
   QCOMPARE(s.clean.size(), occScene_.image.size());
@@ -497,15 +476,13 @@ void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
     QVERIFY(openAndFind(*w, occluded_));
     auto* ws = facadeWs(*w);
     clickPanel(ws, QStringLiteral("scrub"));
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     saved = ws->facadeDocument()->semantics();
     QVERIFY(!saved.clean.empty() && !saved.outliers.empty());
     QVERIFY(w->saveProjectAs(project));
   }
   auto w = makeFacadeWindow();
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, project));
   QVERIFY(!w->jobRunner()->isBusy());
   auto* ws = facadeWs(*w);
   const fl::ui::FacadeSemantics& s = ws->facadeDocument()->semantics();
@@ -534,8 +511,7 @@ void FacadeSemanticsTest::scrubbedTextureSurvivesReopen() {
 // Drag a patch around one window with the NCC Patch tool: the NCC tokenizer runs on it (§5.4).
 void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   auto w = makeFacadeWindow();
-  QVERIFY(w->openImage(facade_));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, facade_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   const fl::lattice::TokenizerKind before = doc->options().lattice.tokenizer;  // learned when the model is installed
@@ -547,8 +523,7 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
   dragScene(ws->view(), QPointF(r.x - 3, r.y - 3), QPointF(r.x + r.width + 3, r.y + r.height + 3), 5);
   QVERIFY(doc->options().lattice.tokenizer == fl::lattice::TokenizerKind::Ncc);
   QVERIFY(std::abs(doc->options().lattice.ncc.patch.width - (r.width + 6)) <= 2);
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   const EditableLattice& l = doc->lattice();
   QVERIFY(l.kind == fl::lattice::TokenKind::Point);
   // A token near every truth window (NCC peaks of one window find the others).
@@ -577,13 +552,11 @@ void FacadeSemanticsTest::nccPatchRunsNccTokenizer() {
 // Find Bricks on a synthetic running-bond wall: the grid's period is the truth's within 1 px.
 void FacadeSemanticsTest::brickGridOverlay() {
   auto w = makeFacadeWindow();
-  QVERIFY(w->openImage(bricks_));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, bricks_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   triggerMenu(*w, QStringLiteral("findBricks"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   QVERIFY(doc->semantics().bricks.has_value());
   const auto& b = *doc->semantics().bricks;
   qInfo("bricks: h %.3f (truth %.3f), width %.3f (truth %.3f), %zu rows", b.h, wall_.row_pitch, 2 * b.w,
@@ -611,14 +584,11 @@ void FacadeSemanticsTest::bricksOfAFacadeOnItsWall() {
   QVERIFY(cv::imwrite(path.toStdString(), scene.image));
   const double scale = scene.rectify(0, 0);  // frontal: image -> texture is a scale + shift
   const double h = scene.brick_module.height / scale, width = scene.brick_module.width / scale;
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, path));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(path);
+  QVERIFY(doc);
   QVERIFY(doc->lattice().windows.size() >= 10);
   triggerMenu(*w, QStringLiteral("findBricks"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   QVERIFY(doc->semantics().bricks.has_value());
   const auto windowsOut = *doc->semantics().bricks;
   qInfo("facade bricks without the %zu windows: h %.3f (truth %.3f), width %.3f (truth %.3f), %zu rows",
@@ -679,8 +649,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     qInfo("manual rectification: worst window-edge deviation %.2f deg", worst);
     QVERIFY2(worst < 1.5, qPrintable(QString::number(worst)));
     triggerMenu(*w, QStringLiteral("findWindows"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     // Windows found on the rectified image, in image coordinates: most truth windows matched.
     int matched = 0;
     for (const auto& t : perspScene_.windows)
@@ -695,8 +664,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     QVERIFY(w->saveProjectAs(project));
     // Automatic rectification (a job), then undo back to the manual one.
     triggerMenu(*w, QStringLiteral("rectifyAuto"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("auto"));
     double worstAuto = 0;
     for (const auto& win : perspScene_.windows)
@@ -711,8 +679,7 @@ void FacadeSemanticsTest::rectifyFourPointsAndAuto() {
     QVERIFY(doc->semantics().rectification.has_value());
   }
   auto w = makeFacadeWindow();
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, project));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
   QVERIFY(doc->semantics().rectification.has_value());
   QCOMPARE(QString::fromStdString(doc->semantics().rectification->method), QStringLiteral("manual"));
@@ -734,13 +701,11 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
     for (const auto& p : perspectiveOuterCorners()) click(ws->view(), QPointF(p.x, p.y));
     QVERIFY(doc->semantics().rectification.has_value());
     triggerMenu(*w, QStringLiteral("findWindows"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     QVERIFY(doc->lattice().windows.size() >= 8);
     // Segment Wall on the rectified image.
     triggerMenu(*w, QStringLiteral("segmentWall"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const auto& s = doc->semantics();
     QCOMPARE(s.wall_mask.size(), perspScene_.image.size());
     QVERIFY(!s.extent_rectified.empty());
@@ -765,8 +730,7 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
     const cv::Rect2d hidden = hideInnerWindow(*w);
     QVERIFY(hidden.area() > 0);
     clickPanel(ws, QStringLiteral("complete"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const auto& inf = doc->semantics().inferred;
     qInfo("rectified completion: %zu lattice windows, %zu inferred, %d outside the extent, %d plain wall",
           doc->lattice().windows.size(), inf.size(), doc->semantics().completion_rejected_extent,
@@ -802,8 +766,7 @@ void FacadeSemanticsTest::rectifiedSegmentAndComplete() {
     saved = doc->semantics();
   }
   auto w = makeFacadeWindow();
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openAndWait(*w, project));
   const auto& s = facadeWs(*w)->facadeDocument()->semantics();
   QCOMPARE(s.extent_rectified, saved.extent_rectified);
   QVERIFY(s.inferred == saved.inferred);
@@ -836,8 +799,7 @@ void FacadeSemanticsTest::badSemanticsReportedClearly() {
   }
   // In the editor: actions that need a lattice report what is missing; nothing changes.
   auto w = makeFacadeWindow();
-  QVERIFY(w->openImage(facade_));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, facade_));
   auto* ws = facadeWs(*w);
   QVERIFY(!ws->action(QStringLiteral("scrub"))->isEnabled());
   QVERIFY(!ws->scrub());

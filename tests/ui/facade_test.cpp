@@ -70,17 +70,8 @@ class FacadeTest : public QObject {
 void FacadeTest::initTestCase() {
   QVERIFY(tmp_.isValid());
   fl::ui::test::initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-test"));
-  fl::synth::FacadeOptions o;
-  o.rows = 3;
-  o.cols = 4;
-  o.pixels_per_metre = 26.0;
-  o.wall = "plaster";
-  o.seed = 3;
-  const fl::synth::FacadeTexture f = fl::synth::generateFacade(o);
-  cv::Mat img;
-  f.image.convertTo(img, CV_8UC3);
   image_ = tmp_.filePath(QStringLiteral("facade.png"));
-  QVERIFY(cv::imwrite(image_.toStdString(), img));
+  QVERIFY(fl::ui::test::writeSynthFacade(image_, fl::ui::test::plasterFacade(3, 4, 26.0)));
 }
 
 fl::grammar::EditableParse FacadeTest::parseAndZoomForSplits(MainWindow& w, int zoomWindows) {
@@ -90,8 +81,7 @@ fl::grammar::EditableParse FacadeTest::parseAndZoomForSplits(MainWindow& w, int 
     auto* ws = facadeWs(w);
     triggerMenu(w, QStringLiteral("parse"));
     if (QTest::currentTestFailed()) return;
-    QVERIFY(w.waitForJobs(60000));
-    QCOMPARE(w.jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(w));
     g0 = ws->facadeDocument()->grammar();
     QVERIFY(!g0.empty());
     QVERIFY(g0.quads.size() >= static_cast<std::size_t>(zoomWindows));
@@ -107,8 +97,7 @@ fl::grammar::EditableParse FacadeTest::parseAndZoomForSplits(MainWindow& w, int 
 
 void FacadeTest::findWindowsOverlayAndUndo() {
   auto w = makeFacadeWindow();
-  QVERIFY(w->openImage(image_));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, image_));
   auto* ws = facadeWs(*w);
   QVERIFY(ws);
   FacadeDocument* doc = ws->facadeDocument();
@@ -117,8 +106,7 @@ void FacadeTest::findWindowsOverlayAndUndo() {
   triggerMenu(*w, QStringLiteral("findWindows"));
   QVERIFY(w->jobRunner()->isBusy());
   QVERIFY2(doc->isLocked(), "the document is locked while the lattice job runs");
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   const EditableLattice& l = doc->lattice();
   QVERIFY(l.base_tokens.size() > 12);
   QVERIFY(!l.lattices.empty());
@@ -161,10 +149,8 @@ void FacadeTest::findWindowsOverlayAndUndo() {
 }
 
 void FacadeTest::dragCornerMovesQuadOneUndoStep() {
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, image_));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(image_);
+  QVERIFY(doc);
   fl::ui::ImageView* view = ws->view();
   chooseTool(ws, QStringLiteral("corner"));
   const EditableLattice before = doc->lattice();
@@ -199,10 +185,8 @@ void FacadeTest::dragCornerMovesQuadOneUndoStep() {
 }
 
 void FacadeTest::removeAndPinEdgesThenResolve() {
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, image_));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(image_);
+  QVERIFY(doc);
   fl::ui::ImageView* view = ws->view();
   const EditableLattice start = doc->lattice();
   // Two right edges between windows of the best lattice.
@@ -237,8 +221,7 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
   // Re-solve from the menu: one job, one undo step, constraints honoured.
   const EditableLattice edited = doc->lattice();
   triggerMenu(*w, QStringLiteral("resolve"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   QCOMPARE(doc->undoStack()->count(), 5);
   const EditableLattice& solved = doc->lattice();
   QVERIFY2(!solved.hasEdge(gone), "a forbidden edge is absent after re-solving");
@@ -267,8 +250,7 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
                            fl::lattice::edgeSpacing(first.edges, before), first.constraints.pinned, local);
     const EditableLattice want = EditableLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
     triggerMenu(*w, QStringLiteral("resolve"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     QCOMPARE(doc->undoStack()->count(), 6);
     QVERIFY2(doc->lattice().edges == want.edges, "the editor's re-solve equals the engine's");
     qInfo("re-solve on the cached graph: graph %.0f ms, MCMC %.0f ms", doc->lattice().timings_ms.graph,
@@ -285,10 +267,8 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
 }
 
 void FacadeTest::addAndDeleteNode() {
-  auto w = makeFacadeWindow();
-  QVERIFY(openAndFind(*w, image_));
-  auto* ws = facadeWs(*w);
-  FacadeDocument* doc = ws->facadeDocument();
+  auto [w, ws, doc] = findWindowsIn(image_);
+  QVERIFY(doc);
   fl::ui::ImageView* view = ws->view();
   const int n0 = doc->lattice().nodeCount();
   chooseTool(ws, QStringLiteral("addNode"));
@@ -401,8 +381,7 @@ void FacadeTest::parseDragSplitLockAndReparse() {
 
   // Re-parse around the locks: the fixed split keeps its offset, the locked leaf stays a leaf.
   triggerMenu(*w, QStringLiteral("reparse"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   QCOMPARE(doc->undoStack()->count(), steps + 4);
   const fl::grammar::EditableParse& g1 = doc->grammar();
   const auto* r1 = fl::grammar::findNode(g1.tree, "0");
@@ -464,8 +443,7 @@ void FacadeTest::splitEditorAddsAndRemovesSplits() {
 
   // Re-parse around it: the added split is kept where it was put, with p_w + 1 panes.
   triggerMenu(*w, QStringLiteral("reparse"));
-  QVERIFY(w->waitForJobs(60000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w));
   const fl::grammar::EditableParse g2 = doc->grammar();
   QCOMPARE(g2.tree.leafCount(), p0 + 1);
   const auto* kept = fl::grammar::findNode(g2.tree, leaf.path);
@@ -505,10 +483,8 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   EditableLattice saved;
   fl::grammar::EditableParse savedGrammar;
   {
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, image_));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(image_);
+    QVERIFY(doc);
     // An edit of each kind the project must keep: a forbidden edge, a moved corner, a lock.
     chooseTool(ws, QStringLiteral("removeEdge"));
     const auto e = doc->lattice().edges.front();
@@ -544,8 +520,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
   // Reopen: lattice, edits and grammar restored.
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
     QVERIFY(doc->hasImage());
     QVERIFY(doc->lattice().edges == saved.edges);
@@ -556,8 +531,7 @@ void FacadeTest::saveReloadAutosaveAndExport() {
     QVERIFY(!w->isWindowModified());
     // Re-solve works on the restored state (tokens came back with the project).
     facadeWs(*w)->resolve();
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     for (const auto& f : saved.constraints.forbidden) QVERIFY(!doc->lattice().hasEdge(f));
   }
   // An unsaved edit survives a crash through the autosave.
@@ -565,17 +539,13 @@ void FacadeTest::saveReloadAutosaveAndExport() {
     auto o = testOptions();
     o.autosaveIntervalMs = 200;
     auto w = makeFacadeWindow(o);
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     FacadeDocument* doc = facadeWs(*w)->facadeDocument();
     doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::lattice::withNodeAdded(doc->lattice(), {cv::Point2d(5, 5), cv::Point2d(5, 25), cv::Point2d(25, 25), cv::Point2d(25, 5)}), "add"));
     QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(autosave), 5000);
   }
-  auto o = testOptions();
-  o.recovery = fl::ui::RecoveryPolicy::Accept;
-  auto w = makeFacadeWindow(o);
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  auto w = makeFacadeWindow(recoveringOptions());
+  QVERIFY(openAndWait(*w, project));
   FacadeDocument* doc = facadeWs(*w)->facadeDocument();
   QCOMPARE(doc->lattice().constraints.added_nodes.size(), saved.constraints.added_nodes.size() + 1);
   QVERIFY(doc->grammar().toJson() == savedGrammar.toJson());
@@ -592,8 +562,7 @@ void FacadeTest::blankWallAndNoImageReportClearly() {
   // A blank wall: no tokens -> a clear message, nothing applied, nothing lost.
   const QString blank = tmp_.filePath(QStringLiteral("blank.png"));
   QVERIFY(cv::imwrite(blank.toStdString(), cv::Mat(240, 320, CV_8UC3, cv::Scalar(150, 160, 170))));
-  QVERIFY(w->openImage(blank));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, blank));
   FacadeDocument* doc = ws->facadeDocument();
   const int steps = doc->undoStack()->count();
   triggerMenu(*w, QStringLiteral("findWindows"));
@@ -608,8 +577,7 @@ void FacadeTest::blankWallAndNoImageReportClearly() {
   // A tiny image: the engine's message reaches the user; the document keeps its image.
   const QString tiny = tmp_.filePath(QStringLiteral("tiny.png"));
   QVERIFY(cv::imwrite(tiny.toStdString(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(10, 20, 30))));
-  QVERIFY(w->openImage(tiny));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, tiny));
   QVERIFY(ws->findWindows());
   QVERIFY(w->waitForJobs(60000));
   QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Failed);
@@ -620,8 +588,7 @@ void FacadeTest::blankWallAndNoImageReportClearly() {
 
 void FacadeTest::cancelFindWindowsLeavesDocument() {
   auto w = makeFacadeWindow();
-  QVERIFY(w->openImage(image_));
-  QVERIFY(w->waitForJobs(60000));
+  QVERIFY(openImageAndWait(*w, image_));
   auto* ws = facadeWs(*w);
   FacadeDocument* doc = ws->facadeDocument();
   QVERIFY(ws->findWindows());
@@ -640,8 +607,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
   const QString project = tmp_.filePath(QStringLiteral("coverage.facadelab"));
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openImage(image_));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openImageAndWait(*w, image_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     // Edge coverage ranks the thesis's rectangle tokens: the learned ones (the default) have none.
@@ -650,8 +616,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
     QVERIFY(cov);
     QCOMPARE(cov->value(), 10);  // the default (tokenizers.h)
     triggerMenu(*w, QStringLiteral("findWindows"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const EditableLattice& l = doc->lattice();
     int measured = 0;
     for (const auto& t : l.base_tokens) {
@@ -672,8 +637,7 @@ void FacadeTest::edgeCoverageOptionRanksAndPersists() {
   }
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     auto* ws = facadeWs(*w);
     QCOMPARE(ws->facadeDocument()->options().lattice.rectangles.coverage_threshold, 0.0);  // saved off
     // The stored tokenizer is kept, not replaced by the learned default.
@@ -692,8 +656,7 @@ void FacadeTest::findWindowsUsesLearnedEvidence() {
   const QString project = tmp_.filePath(QStringLiteral("learned.facadelab"));
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openImage(image_));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openImageAndWait(*w, image_));
     auto* ws = facadeWs(*w);
     FacadeDocument* doc = ws->facadeDocument();
     QVERIFY(doc->options().lattice.tokenizer == fl::lattice::TokenizerKind::Learned);
@@ -702,8 +665,7 @@ void FacadeTest::findWindowsUsesLearnedEvidence() {
     QVERIFY(box);
     QCOMPARE(box->currentText(), QString::fromStdString(fl::lattice::toString(fl::lattice::TokenizerKind::Learned)));
     triggerMenu(*w, QStringLiteral("findWindows"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const EditableLattice& l = doc->lattice();
     qInfo("learned evidence: %zu tokens, %zu lattices, %zu windows", l.base_tokens.size(), l.lattices.size(),
           l.windows.size());
@@ -723,14 +685,12 @@ void FacadeTest::findWindowsUsesLearnedEvidence() {
     QCOMPARE(l.windows.size(), ref.windows.size());
     // Re-solve runs with the learned tokenizer chosen (its model is supplied the same way).
     triggerMenu(*w, QStringLiteral("resolve"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     QVERIFY(w->saveProjectAs(project));
   }
   {
     auto w = makeFacadeWindow();
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     QVERIFY(facadeWs(*w)->facadeDocument()->options().lattice.tokenizer == fl::lattice::TokenizerKind::Learned);
   }
 }

@@ -61,6 +61,22 @@ inline bool openAndFind(MainWindow& w, const QString& image,
   return !ws->facadeDocument()->lattice().empty();
 }
 
+// Most Facade tests start here: the editor with `image` opened and Find Windows run. On failure
+// (openAndFind false) `doc` is null.
+struct FoundWindows {
+  std::unique_ptr<MainWindow> w;
+  FacadeWorkspace* ws = nullptr;
+  FacadeDocument* doc = nullptr;
+};
+inline FoundWindows findWindowsIn(const QString& image,
+                                  std::optional<fl::lattice::TokenizerKind> tokenizer = std::nullopt) {
+  FoundWindows f{makeFacadeWindow(), nullptr, nullptr};
+  if (!openAndFind(*f.w, image, tokenizer)) return f;
+  f.ws = facadeWs(*f.w);
+  f.doc = f.ws->facadeDocument();
+  return f;
+}
+
 // Clicks the workspace tool bar's button of a tool.
 inline void chooseTool(FacadeWorkspace* ws, const QString& id) {
   QWidget* b = ws->toolBar()->widgetForAction(ws->action(QStringLiteral("tool.") + id));

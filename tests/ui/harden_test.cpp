@@ -89,8 +89,7 @@ void HardenTest::relinkMissingInputs() {
     auto w = makeWindow();
     QVERIFY(w->openSequenceFolder(frames));
     QVERIFY(w->waitForJobs(60000));
-    QVERIFY(w->openImage(facade));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openImageAndWait(*w, facade));
     QVERIFY(w->saveProjectAs(projectFile));
   }
   const QString movedFrames = root + QStringLiteral("/elsewhere/frames");

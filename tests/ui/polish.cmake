@@ -9,11 +9,9 @@ facadelab_ui_test(ui_polish_test SOURCES polish_test.cpp
     saveDialogsRememberTheLastFolder droppingSeveralImagesOpensThemAsASequence demoProjectOpensTheCleanResult
     exportSubmenuCollectsEveryExport helpMenuHasDocsShortcutsAndAboutQt preferencesSetTheAutosaveInterval
     toolInstructionAndWrongGestureFeedback progressEtaFromThePace)
-target_compile_definitions(ui_polish_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 facadelab_ui_test(ui_polish_gl_test SOURCES polish_gl_test.cpp
   TESTS windowOnScreenMatchesItsPaintingIn3D modelViewPaintsItsWholeWidget
   XVFB)
-target_compile_definitions(ui_polish_gl_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The Facade's walk-through bugs (tests/ui/polish_facade_test.cpp): Re-solve after hand edits
 # never fans out, Scrub reports what it changed.
 facadelab_ui_test(ui_polish_facade_test SOURCES polish_facade_test.cpp

@@ -50,26 +50,13 @@ class PolishFacadeTest : public QObject {
   void initTestCase() {
     QVERIFY(tmp_.isValid());
     initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-polish-facade-test"));
-    fl::synth::FacadeOptions o;
-    o.rows = 5;  // several floors: a fanned-out edge spans them
-    o.cols = 4;
-    o.pixels_per_metre = 22.0;
-    o.wall = "plaster";
-    o.seed = 3;
-    const fl::synth::FacadeTexture f = fl::synth::generateFacade(o);
-    cv::Mat img;
-    f.image.convertTo(img, CV_8UC3);
     facade_ = tmp_.filePath(QStringLiteral("facade.png"));
-    QVERIFY(cv::imwrite(facade_.toStdString(), img));
-    fl::synth::FacadeSceneOptions so;
-    so.width = 800;
-    so.height = 600;
-    so.rows = 3;
-    so.cols = 4;
-    so.seed = 4;
+    // 5 floors: a fanned-out edge spans several of them.
+    QVERIFY(writeSynthFacade(facade_, plasterFacade(5, 4, 22.0)));
+    fl::synth::FacadeSceneOptions so = smallFacadeScene();
     so.occluders = 2;
     occluded_ = tmp_.filePath(QStringLiteral("occluded.png"));
-    QVERIFY(cv::imwrite(occluded_.toStdString(), fl::synth::generateFacadeScene(so).image));
+    QVERIFY(writeFacadePhoto(occluded_, so));
   }
 
   void resolveAfterHandEditsNeverFansOut() {
@@ -77,10 +64,8 @@ class PolishFacadeTest : public QObject {
     const QString photo = qEnvironmentVariableIsSet("FACADELAB_RESOLVE_PHOTO")
                               ? qEnvironmentVariable("FACADELAB_RESOLVE_PHOTO")
                               : facade_;
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, photo));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(photo);
+    QVERIFY(doc);
     fl::ui::ImageView* view = ws->view();
     const EditableLattice start = doc->lattice();
     shot(w.get(), "polish_resolve_before_edits");
@@ -132,8 +117,7 @@ class PolishFacadeTest : public QObject {
 
     const EditableLattice before = doc->lattice();  // the user's corrected state
     triggerMenu(*w, QStringLiteral("resolve"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     shot(w.get(), "polish_resolve_after_edits");
     const EditableLattice& solved = doc->lattice();
     // 1. What the user did not touch stays as it was: every edge of the corrected lattice away
@@ -171,14 +155,11 @@ class PolishFacadeTest : public QObject {
   }
 
   void scrubReportsWhatChanged() {
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, occluded_));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(occluded_);
+    QVERIFY(doc);
     const cv::Mat input = FacadeDocument::toMat(doc->imagePixels());
     ws->action(QStringLiteral("scrub"))->trigger();
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), fl::ui::JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     const fl::ui::FacadeSemantics& s = doc->semantics();
     QVERIFY(!s.clean.empty());
     QCOMPARE(s.clean.size(), input.size());

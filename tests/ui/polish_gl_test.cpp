@@ -64,8 +64,7 @@ class PolishGlTest : public QObject {
     shot(w.get(), "polish-gl-start");
     const double atStart = meanDifference(startScreen, startPaint);
 
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
+    QVERIFY(openSampleProject(*w));
     w->setWorkspace(QStringLiteral("model"));
     for (auto* model : w->findChildren<fl::ui::ModelWorkspace*>()) QVERIFY(model->waitForTextures(60000));
     auto* vtk = w->findChild<fl::ui::VtkView*>();
@@ -96,8 +95,7 @@ class PolishGlTest : public QObject {
   // its width, e.g. 960 of 1280 px).
   void modelViewPaintsItsWholeWidget() {
     auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
+    QVERIFY(openSampleProject(*w));
     auto* modeBar = w->findChild<QToolBar*>(QStringLiteral("modeBar"));
     QVERIFY(modeBar);
     QAction* model = w->findChild<QAction*>(QStringLiteral("workspace.model"));

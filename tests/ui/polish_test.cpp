@@ -125,11 +125,8 @@ class PolishTest : public QObject {
     const QString seq = tmp_.filePath(QStringLiteral("seq"));
     writeSynthSequence(seq, 8, 240, 160, 5);
     auto w = makeWindow();
-    QVERIFY(w->openPath(seq));
-    QVERIFY(w->waitForJobs(60000));
-    QVERIFY(w->runMosaic());
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(openAndWait(*w, seq));
+    QVERIFY(runMosaicAndWait(*w));
     fl::ui::SequenceWorkspace* ws = w->sequenceWorkspace();
     fl::ui::SequenceDocument* doc = w->session()->sequence();
     fl::ui::MadHistogram* hist = ws->madHistogram();
@@ -155,8 +152,7 @@ class PolishTest : public QObject {
     // Clean re-runs the mosaic and uses the edited Ω: the label keeps the edited threshold.
     ws->cleanPanel()->appearance()->setCurrentText(QStringLiteral("fb-knn"));
     QVERIFY(ws->runClean());
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     QVERIFY(doc->clean() && doc->clean()->usedMaskEdit);
     QCOMPARE(hist->threshold(), dragged);
     shot(hist, "polish-threshold-after-clean");
@@ -169,12 +165,8 @@ class PolishTest : public QObject {
   }
 
   void openMapDropsThePreviousMapsState() {
-    auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
-    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
-    QVERIFY(aerial);
-    fl::ui::AerialDocument* doc = aerial->aerialDocument();
+    auto [w, aerial, doc] = openSampleAerial();
+    QVERIFY(doc);
     QVERIFY(!doc->buildings().empty());
     QVERIFY(!doc->fixes().empty());
     QVERIFY(aerial->selectBuilding(QString::fromStdString(doc->buildings().front().id)));
@@ -225,8 +217,7 @@ class PolishTest : public QObject {
   void hiddenWorkspaceFitsWhenFirstShown() {
     auto w = makeWindow();
     w->setWorkspace(QStringLiteral("sequence"));
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
+    QVERIFY(openSampleProject(*w));
     for (const char* id : {"facade", "aerial"}) {
       w->setWorkspace(QString::fromLatin1(id));
       fl::ui::ImageView* view = w->currentWorkspace()->view();
@@ -244,15 +235,12 @@ class PolishTest : public QObject {
   // latest result (the clean map once Clean ran), says so, and adds no undo step.
   void modelTextureFollowsCleanWithoutUndoSteps() {
     auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
+    QVERIFY(openSampleProject(*w));
     auto* model = qobject_cast<fl::ui::ModelWorkspace*>(w->workspace(QStringLiteral("model")));
     QVERIFY(model);
     fl::ui::ModelDocument* mdoc = model->modelDocument();
     QVERIFY(!mdoc->buildings().empty());
-    QVERIFY(w->runMosaic());
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(runMosaicAndWait(*w, 120000));
     QCOMPARE(mdoc->undoStack()->count(), 0);
     const fl::ui::Layer* tex = mdoc->layer(QStringLiteral("texture"));
     QVERIFY(tex);
@@ -260,8 +248,7 @@ class PolishTest : public QObject {
              qPrintable(tex->name));
     fl::ui::SequenceWorkspace* ws = w->sequenceWorkspace();
     QVERIFY(ws->runClean());
-    QVERIFY(w->waitForJobs(180000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 180000));
     tex = mdoc->layer(QStringLiteral("texture"));
     QVERIFY(tex);
     qInfo("3D texture layer after Clean: \"%s\"; model undo steps: %d", qPrintable(tex->name),
@@ -286,8 +273,7 @@ class PolishTest : public QObject {
     const QString seq = tmp_.filePath(QStringLiteral("seqref"));
     writeSynthSequence(seq, 6, 200, 140, 7);
     auto w = makeWindow();
-    QVERIFY(w->openPath(seq));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, seq));
     QVERIFY(w->runMosaic());
     QVERIFY(w->waitForJobs(60000));
     fl::ui::SequenceDocument* doc = w->session()->sequence();
@@ -484,8 +470,7 @@ class PolishTest : public QObject {
   // shows the active tool's instruction, and a wrong gesture says why nothing happened.
   void toolInstructionAndWrongGestureFeedback() {
     auto w = makeWindow();
-    QVERIFY(w->openImage(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/facade/image.png")));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openImageAndWait(*w, QStringLiteral(FACADELAB_SOURCE_DIR "/samples/facade/image.png")));
     auto* ws = qobject_cast<fl::ui::FacadeWorkspace*>(w->workspace(QStringLiteral("facade")));
     auto* hint = w->statusBar()->findChild<QLabel*>(QStringLiteral("toolHint"));
     QVERIFY(hint);

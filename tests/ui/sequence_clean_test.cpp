@@ -52,17 +52,8 @@ using namespace fl::ui::test;
 
 namespace {
 
-fl::synth::SequenceOptions synthOptions() {
-  fl::synth::SequenceOptions o;
-  o.frames = 8;
-  o.width = 240;
-  o.height = 160;
-  o.occluders = 4;
-  // Seed 5; seeds 3 and 11 beat the median as well since Stage 1's robust λ (engine test
-  // CleanJob.BeatsMedianOnSeveralSeeds). This test checks the GUI delivers the engine's result.
-  o.seed = 5;
-  return o;
-}
+// This test checks the GUI delivers the engine's result on the shared small sequence.
+fl::synth::SequenceOptions synthOptions() { return smallOccludedSequence(); }
 
 
 // A mosaic image moved into the synthetic truth's mosaic coordinates (integer shift).
@@ -97,7 +88,6 @@ class SequenceCleanTest : public QObject {
   const QString& seqDir();
   bool openAndLoad(MainWindow& w);
   bool runCleanAndWait(MainWindow& w);
-  bool runMosaicAndWait(MainWindow& w);
 
   QTemporaryDir tmp_;
   QString seqDir_;
@@ -132,15 +122,7 @@ void useFastClassifier(MainWindow& w) {
 }  // namespace
 
 bool SequenceCleanTest::runCleanAndWait(MainWindow& w) {
-  if (!w.sequenceWorkspace()->runClean()) return false;
-  if (!w.waitForJobs(120000)) return false;
-  return w.jobRunner()->lastOutcome() == JobRunner::Outcome::Succeeded;
-}
-
-bool SequenceCleanTest::runMosaicAndWait(MainWindow& w) {
-  if (!w.runMosaic()) return false;
-  if (!w.waitForJobs(60000)) return false;
-  return w.jobRunner()->lastOutcome() == JobRunner::Outcome::Succeeded;
+  return w.sequenceWorkspace()->runClean() && jobSucceeded(w, 120000);
 }
 
 void SequenceCleanTest::cleanRunsWithProgressPreviewAndBeatsMedian() {
@@ -487,8 +469,7 @@ void SequenceCleanTest::exportWritesTextureAndSidecarAtomically() {
   QVERIFY(ws->action(QStringLiteral("exportClean"))->isEnabled());
   const QString png = out + QStringLiteral("/texture.png");
   QVERIFY(ws->exportClean(png));
-  QVERIFY(w->waitForJobs(30000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w, 30000));
   const cv::Mat read = cv::imread(png.toStdString(), cv::IMREAD_COLOR);
   QCOMPARE(read.size(), clean->result.clean.size());
   QCOMPARE(cv::norm(read, clean->result.clean, cv::NORM_INF), 0.0);  // lossless
@@ -583,8 +564,7 @@ void SequenceCleanTest::maskEditAndOptionsSurviveSaveAndRecovery() {
     auto o = testOptions();
     o.autosaveIntervalMs = 200;
     auto w = makeWindow(o);
-    QVERIFY(w->openPath(project));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, project));
     auto* doc = w->session()->sequence();
     QCOMPARE(doc->cleanOptions().appearance, std::string("ssd"));
     QCOMPARE(doc->cleanOptions().T_motion, 0.7);
@@ -608,11 +588,8 @@ void SequenceCleanTest::maskEditAndOptionsSurviveSaveAndRecovery() {
     QTRY_VERIFY_WITH_TIMEOUT(saved.count() >= 1, 5000);
     QVERIFY(QFile::exists(autosave));
   }
-  auto o = testOptions();
-  o.recovery = fl::ui::RecoveryPolicy::Accept;
-  auto w = makeWindow(o);
-  QVERIFY(w->openPath(project));
-  QVERIFY(w->waitForJobs(60000));
+  auto w = makeWindow(recoveringOptions());
+  QVERIFY(openAndWait(*w, project));
   auto* doc = w->session()->sequence();
   QVERIFY(doc->hasMaskEdit());
   QCOMPARE(cv::norm(doc->maskEdit(), painted, cv::NORM_INF), 0.0);  // the recovered erase
@@ -725,8 +702,7 @@ void SequenceCleanTest::likelihoodLayersShowTheEngineOutput() {
       liveInList |= layerRow(*w, QStringLiteral("likelihood_live")) != nullptr;
     }
   }
-  QVERIFY(w->waitForJobs(120000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w, 120000));
   QVERIFY(sawLive);      // before Stage 1 ended, the B map was a layer
   QVERIFY(liveInList);
   QVERIFY(!doc->layer(QStringLiteral("likelihood_live")));  // replaced by the result's layers
@@ -831,8 +807,7 @@ void SequenceCleanTest::rerunFromStage1KeepsPaintedOmega() {
   QVERIFY(button->text().contains(QStringLiteral("Stage 1")));
   QSignalSpy progress(w->jobRunner(), &JobRunner::progressChanged);
   QTest::mouseClick(button, Qt::LeftButton);
-  QVERIFY(w->waitForJobs(120000));
-  QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+  QVERIFY(jobSucceeded(*w, 120000));
   QStringList stages;
   for (const auto& args : progress) stages << args.at(1).toString();
   stages.removeDuplicates();

@@ -5,6 +5,7 @@
 // facade_test_util.h.
 #include <cstdint>
 #include <memory>
+#include <utility>
 
 #include <QtTest>
 
@@ -12,10 +13,14 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/synth/facade.h"
+#include "engine/synth/facade_scene.h"
 #include "engine/synth/sequence.h"
 #include "ui/documents/autosave.h"
+#include "ui/jobs/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/views/image_view.h"
+#include "ui/workspaces/aerial_workspace.h"
 
 namespace fl::ui::test {
 
@@ -39,6 +44,13 @@ inline MainWindowOptions testOptions() {
   o.recovery = RecoveryPolicy::Ignore;
   o.autosaveIntervalMs = 10 * 60 * 1000;
   o.restoreSettings = false;
+  return o;
+}
+
+// testOptions(), with the autosave recovery prompt answered "Recover".
+inline MainWindowOptions recoveringOptions() {
+  MainWindowOptions o = testOptions();
+  o.recovery = RecoveryPolicy::Accept;
   return o;
 }
 
@@ -115,6 +127,49 @@ inline void shot(QWidget* w, const char* name) {
   w->grab().save(QString::fromUtf8(dir) + QLatin1Char('/') + QString::fromLatin1(name) + QStringLiteral(".png"));
 }
 
+// Opens `path` (a project, a folder or list of frames, an image: MainWindow::openPath) and waits
+// for what it loads in the background.
+inline bool openAndWait(MainWindow& w, const QString& path, int ms = 60000) {
+  return w.openPath(path) && w.waitForJobs(ms);
+}
+
+// Opens `image` in the Facade workspace and waits for it.
+inline bool openImageAndWait(MainWindow& w, const QString& image) {
+  return w.openImage(image) && w.waitForJobs(60000);
+}
+
+// Waits for the running job(s); true when the last one succeeded.
+inline bool jobSucceeded(MainWindow& w, int ms = 60000) {
+  return w.waitForJobs(ms) && w.jobRunner()->lastOutcome() == JobRunner::Outcome::Succeeded;
+}
+
+// Runs Sequence ▸ Run Mosaic on the open frames; true when it succeeded.
+inline bool runMosaicAndWait(MainWindow& w, int ms = 60000) { return w.runMosaic() && jobSucceeded(w, ms); }
+
+inline AerialWorkspace* aerialWs(MainWindow& w) {
+  return qobject_cast<AerialWorkspace*>(w.workspace(QStringLiteral("aerial")));
+}
+
+// Opens samples/sample.facadelab (the demo project: a sequence, a map with footprints and a GPS
+// track, a 3D campus) and waits for what it loads in the background.
+inline bool openSampleProject(MainWindow& w) {
+  return w.openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")) && w.waitForJobs(120000);
+}
+
+// The Aerial tests' start: the editor with the sample project open. On failure `doc` is null.
+struct SampleAerial {
+  std::unique_ptr<MainWindow> w;
+  AerialWorkspace* aerial = nullptr;
+  AerialDocument* doc = nullptr;
+};
+inline SampleAerial openSampleAerial() {
+  SampleAerial s{makeWindow(), nullptr, nullptr};
+  if (!openSampleProject(*s.w)) return s;
+  s.aerial = aerialWs(*s.w);
+  if (s.aerial) s.doc = s.aerial->aerialDocument();
+  return s;
+}
+
 // The frames of a synthetic sequence as PNGs in `dir` (created).
 inline void writeFrames(const QString& dir, const fl::synth::SyntheticSequence& seq) {
   QDir().mkpath(dir);
@@ -124,12 +179,45 @@ inline void writeFrames(const QString& dir, const fl::synth::SyntheticSequence& 
 
 // A synthetic sequence (engine/synth) of `frames` frames, `width` × `height`, written to `dir`.
 inline void writeSynthSequence(const QString& dir, int frames, int width, int height, std::uint64_t seed) {
-  fl::synth::SequenceOptions o;
-  o.frames = frames;
-  o.width = width;
-  o.height = height;
-  o.seed = seed;
-  writeFrames(dir, fl::synth::generateSequence(o));
+  writeFrames(dir, fl::synth::generateSequence({.frames = frames, .width = width, .height = height, .seed = seed}));
+}
+
+// The Sequence tests' sequence: 8 frames of 240 × 160 with 4 occluders, seed 5 (seeds 3 and 11
+// beat the median as well since Stage 1's robust λ: engine test CleanJob.BeatsMedianOnSeveralSeeds).
+inline fl::synth::SequenceOptions smallOccludedSequence() {
+  return {.frames = 8, .width = 240, .height = 160, .occluders = 4, .seed = 5};
+}
+
+// A facade texture of `rows` × `cols` windows on plaster at `ppm` pixels per metre, seed 3
+// (engine/synth/facade.h): the Facade tests' frontal, unoccluded input.
+inline fl::synth::FacadeOptions plasterFacade(int rows, int cols, double ppm) {
+  return {.rows = rows, .cols = cols, .pixels_per_metre = ppm, .wall = "plaster", .seed = 3};
+}
+
+// The facade texture of `o` written as an 8-bit PNG (and kept in `truth` when given); false when
+// it could not be written.
+inline bool writeSynthFacade(const QString& path, const fl::synth::FacadeOptions& o,
+                             fl::synth::FacadeTexture* truth = nullptr) {
+  fl::synth::FacadeTexture f = fl::synth::generateFacade(o);
+  cv::Mat img;
+  f.image.convertTo(img, CV_8UC3);
+  if (truth) *truth = std::move(f);
+  return cv::imwrite(path.toStdString(), img);
+}
+
+// The Facade tests' photograph: 800 × 600, 3 × 4 windows, seed 4 (frontal, no occluders).
+inline fl::synth::FacadeSceneOptions smallFacadeScene() {
+  return {.width = 800, .height = 600, .rows = 3, .cols = 4, .seed = 4};
+}
+
+// The facade photograph of `o` (engine/synth/facade_scene.h) written as PNG (and kept in `scene`
+// when given); false when it could not be written.
+inline bool writeFacadePhoto(const QString& path, const fl::synth::FacadeSceneOptions& o,
+                             fl::synth::FacadeScene* scene = nullptr) {
+  fl::synth::FacadeScene s = fl::synth::generateFacadeScene(o);
+  const bool written = cv::imwrite(path.toStdString(), s.image);
+  if (scene) *scene = std::move(s);
+  return written;
 }
 
 }  // namespace fl::ui::test

@@ -6,4 +6,3 @@ facadelab_ui_test(ui_workflow_test SOURCES workflow_test.cpp
   TESTS findLikeThisBringsBackAMissedRow latticeListAndLogCountTheSameWindows
     replayStage1BuildsTheSourceMapPatchByPatch editorChapter6MatchesTheCliFacadeJob
     everyWorkspaceUsesOneToolModel aerialEvidenceSelectorSetsTheTracer)
-target_compile_definitions(ui_workflow_test PRIVATE FACADELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

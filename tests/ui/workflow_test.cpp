@@ -127,24 +127,13 @@ class WorkflowTest : public QObject {
   void initTestCase() {
     QVERIFY(tmp_.isValid());
     initUiTestEnvironment(tmp_, QStringLiteral("facadelab-ui-workflow-test"));
-    fl::synth::FacadeOptions o;
-    o.rows = 4;
-    o.cols = 5;
-    o.pixels_per_metre = 24.0;
-    o.wall = "plaster";
-    o.seed = 3;
-    truth_ = fl::synth::generateFacade(o);
-    cv::Mat img;
-    truth_.image.convertTo(img, CV_8UC3);
     facade_ = tmp_.filePath(QStringLiteral("facade.png"));
-    QVERIFY(cv::imwrite(facade_.toStdString(), img));
+    QVERIFY(writeSynthFacade(facade_, plasterFacade(4, 5, 24.0), &truth_));
   }
 
   void findLikeThisBringsBackAMissedRow() {
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, facade_));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(facade_);
+    QVERIFY(doc);
     const EditableLattice found = doc->lattice();
     const lat::TokenizerKind tokenizer = doc->options().lattice.tokenizer;
     QVERIFY(found.constraints.empty());
@@ -178,8 +167,7 @@ class WorkflowTest : public QObject {
     QVERIFY(!ws->toolHint().isEmpty());
     const cv::Rect2d r = topRow[1];
     dragScene(ws->view(), QPointF(r.x - 2, r.y - 2), QPointF(r.br().x + 2, r.br().y + 2), 5);
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     shot(w.get(), "like_after");
     const EditableLattice& after = doc->lattice();
     const int topAfter = windowsOn(after, topRow), othersAfter = windowsOn(after, others);
@@ -235,25 +223,17 @@ class WorkflowTest : public QObject {
   }
 
   void replayStage1BuildsTheSourceMapPatchByPatch() {
-    fl::synth::SequenceOptions so;
-    so.frames = 8;
-    so.width = 240;
-    so.height = 160;
-    so.occluders = 4;
-    so.seed = 5;
     const QString dir = tmp_.filePath(QStringLiteral("seq"));
-    writeFrames(dir, fl::synth::generateSequence(so));
+    writeFrames(dir, fl::synth::generateSequence(smallOccludedSequence()));
     auto w = makeWindow();
-    QVERIFY(w->openPath(dir));
-    QVERIFY(w->waitForJobs(60000));
+    QVERIFY(openAndWait(*w, dir));
     fl::ui::SequenceWorkspace* ws = w->sequenceWorkspace();
     QAction* replay = ws->action(QStringLiteral("replayStage1"));
     QVERIFY(replay);
     QVERIFY(!replay->isEnabled());  // no Clean yet
     ws->cleanPanel()->appearance()->setCurrentText(QStringLiteral("fb-knn"));
     QVERIFY(ws->runClean());
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     fl::ui::SequenceDocument* seq = w->session()->sequence();
     QVERIFY(replay->isEnabled());
     const int undo = seq->undoStack()->count();
@@ -316,16 +296,12 @@ class WorkflowTest : public QObject {
 
   void editorChapter6MatchesTheCliFacadeJob() {
     // The editor: Find Windows, Segment Wall, Complete Lattice (menu actions).
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, facade_));
-    auto* ws = facadeWs(*w);
-    FacadeDocument* doc = ws->facadeDocument();
+    auto [w, ws, doc] = findWindowsIn(facade_);
+    QVERIFY(doc);
     triggerMenu(*w, QStringLiteral("segmentWall"));
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     triggerMenu(*w, QStringLiteral("complete"));
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     // The CLI: `facadelab-cli facade IMG` runs the engine facade job with the shipped window
     // and wall models and the default options (app/cli/facade_cmd.cpp computeFacade).
     fl::pipeline::FacadeJobInput in;
@@ -376,8 +352,7 @@ class WorkflowTest : public QObject {
 
   void everyWorkspaceUsesOneToolModel() {
     auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
+    QVERIFY(openSampleProject(*w));
     using fl::ui::ToolController;
     // Facade: the chosen tool is the controller's; Pan is none.
     auto* facade = facadeWs(*w);
@@ -404,7 +379,7 @@ class WorkflowTest : public QObject {
     QVERIFY(corners);
     QVERIFY(corners->sharesTheView());
     // Aerial: editing by default, Draw Footprint while drawing; both through the controller.
-    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
+    auto* aerial = aerialWs(*w);
     QVERIFY(aerial);
     QVERIFY(qobject_cast<fl::ui::FootprintEditTool*>(ToolController::of(aerial->view())->tool()));
     aerial->setDrawing(true);
@@ -416,12 +391,8 @@ class WorkflowTest : public QObject {
   }
 
   void aerialEvidenceSelectorSetsTheTracer() {
-    auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
-    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
-    QVERIFY(aerial);
-    fl::ui::AerialDocument* doc = aerial->aerialDocument();
+    auto [w, aerial, doc] = openSampleAerial();
+    QVERIFY(doc);
     QComboBox* evidence = aerial->panel()->evidence();
     QVERIFY(evidence);
     QCOMPARE(evidence->count(), 2);

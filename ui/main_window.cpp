@@ -3,6 +3,7 @@
 #include <QActionGroup>
 #include <QApplication>
 #include <QCloseEvent>
+#include <QCursor>
 #include <QDir>
 #include <QDockWidget>
 #include <QDragEnterEvent>
@@ -27,6 +28,7 @@
 #include "engine/io/image_io.h"
 #include "engine/pipeline/mosaic_job.h"
 #include "ui/commands/sequence_commands.h"
+#include "ui/documents/facade_document.h"
 #include "ui/documents/project_session.h"
 #include "ui/file_dialogs.h"
 #include "ui/panels/app_dialogs.h"
@@ -324,9 +326,25 @@ void MainWindow::setWorkspace(const QString& id) {
   layers_->setDocument(w->document());
   session_->undoGroup()->setActiveStack(w->document()->undoStack());
   if (QAction* a = action(QStringLiteral("workspace.") + id)) a->setChecked(true);
+  clearStaleModeHover();
   if (toolHintLabel_) toolHintLabel_->setText(w->toolHint());
   zoomLabel_->setText(QStringLiteral("%1 %").arg(qRound(w->view()->zoom() * 100)));
   updateUndoActions();
+}
+
+void MainWindow::clearStaleModeHover() {
+  // A mode button kept its hover frame next to the checked one when Qt missed the pointer's
+  // leave (seen after Facade work: the 3D view's native GL window takes crossing events). After
+  // a switch only the button the pointer is really over may look hovered.
+  auto* bar = findChild<QToolBar*>(QStringLiteral("modeBar"));
+  if (!bar || !workspaceGroup_) return;
+  const QPoint pointer = QCursor::pos();
+  for (QAction* a : workspaceGroup_->actions()) {
+    QWidget* b = bar->widgetForAction(a);
+    if (!b || !b->testAttribute(Qt::WA_UnderMouse) || b->rect().contains(b->mapFromGlobal(pointer))) continue;
+    b->setAttribute(Qt::WA_UnderMouse, false);
+    b->update();
+  }
 }
 
 QString MainWindow::currentWorkspaceId() const {
@@ -523,6 +541,41 @@ bool MainWindow::openSequenceFolder(const QString& folder) {
   return true;
 }
 
+namespace {
+
+// The hand edits of a lattice (§5.3's corrections: pinned and removed edges, added, deleted and
+// moved nodes).
+std::size_t handEdits(const fl::lattice::LatticeConstraints& c) {
+  return c.pinned.size() + c.forbidden.size() + c.added_nodes.size() + c.edited_quads.size() +
+         c.deleted_nodes.size();
+}
+
+}  // namespace
+
+bool MainWindow::replaceFacadeImage(const FacadeDocument& facade, const QFileInfo& image) {
+  // The lattice belongs to its image: a new image (even the same file again) starts without it.
+  // Opening the same image again keeps the work unless the user says to reload it; another image
+  // asks first when the lattice holds hand edits. Without dialogs (tests, scripts) the same image
+  // is kept and another one opened.
+  const bool same = QFileInfo(QString::fromStdString(facade.imagePath().string())) == image;
+  const std::size_t edits = handEdits(facade.lattice().constraints);
+  if (!same && edits == 0) return true;
+  if (same && facade.lattice().empty()) return true;
+  const QString work = edits > 0 ? tr("its lattice with %n hand edit(s)", nullptr, static_cast<int>(edits))
+                                 : tr("its lattice");
+  if (!options_.interactive) {
+    if (same) logInfo(tr("%1 is open already: kept with %2 (nothing reloaded)").arg(image.fileName(), work));
+    return !same;
+  }
+  const QString question =
+      same ? tr("%1 is open already. Reload it? That drops %2.").arg(image.fileName(), work)
+           : tr("Open %1? That drops %2 of %3 (save the project to keep them).")
+                 .arg(image.fileName(), work, QString::fromStdString(facade.imagePath().filename().string()));
+  const auto answer = QMessageBox::question(this, same ? tr("Reload image?") : tr("Open another image?"), question,
+                                            QMessageBox::Yes | QMessageBox::No, QMessageBox::No);
+  return answer == QMessageBox::Yes;
+}
+
 bool MainWindow::openImage(const QString& file, const QString& ws) {
   auto* doc = qobject_cast<ImageDocument*>(workspace(ws) ? workspace(ws)->document() : nullptr);
   if (!doc) return false;
@@ -530,6 +583,10 @@ bool MainWindow::openImage(const QString& file, const QString& ws) {
   if (!fi.isFile()) {
     reportError(tr("Cannot open image"), tr("%1: no such file").arg(file));
     return false;
+  }
+  if (auto* facade = qobject_cast<FacadeDocument*>(doc); facade && !replaceFacadeImage(*facade, fi)) {
+    setWorkspace(ws);
+    return QFileInfo(QString::fromStdString(facade->imagePath().string())) == fi;
   }
   doc->setImage(fi.absoluteFilePath().toStdString(), {});
   setWorkspace(ws);

@@ -15,12 +15,14 @@
 #include "ui/workspaces/workspace.h"
 
 class QActionGroup;
+class QFileInfo;
 class QLabel;
 class QMenu;
 class QStackedWidget;
 
 namespace fl::ui {
 
+class FacadeDocument;
 class JobProgressWidget;
 class JobsPanel;
 class LayersPanel;
@@ -120,6 +122,9 @@ class MainWindow : public QMainWindow, public WorkspaceHost {
   void updateUndoActions();
   bool maybeSave();
   bool askRecovery(const QString& projectPath, const QString& autosave);
+  void clearStaleModeHover();
+  // Whether openImage may replace the Facade image (and its lattice) by `image`.
+  bool replaceFacadeImage(const FacadeDocument& facade, const QFileInfo& image);
   // Input loads queue behind each other (the runner runs one job at a time).
   void enqueueJob(std::function<bool()> start);
   void pumpJobs();

@@ -14,14 +14,26 @@
 //  - facadeExportsAreNamedAfterTheImage: the Facade's Export Clean Texture proposed "clean.png"
 //    in the folder where the Sequence's clean.png had just been written (accepting it replaced
 //    the other export); the info text said "1 lattices".
+// And what the same walk-through showed that was left open at first:
+//  - omegaHistogramIsAboveTheFold: on a 1280 × 850 screen the Ω histogram (the threshold the
+//    user drags after the mosaic) was below the fold of the Options dock, under a dozen rows of
+//    clean options; it could only be reached by scrolling.
+//  - modeButtonHoverGoesWithThePointer: after Facade work the Facade mode button kept its hover
+//    frame while Aerial was checked (the pointer's leave was lost): two buttons looked selected.
+//  - reopeningTheImageKeepsHandEdits: opening the same image again silently dropped the
+//    lattice with its hand edits.
 #include <functional>
 #include <memory>
 
 #include <QtTest>
 
+#include <QCursor>
 #include <QFileDialog>
 #include <QLabel>
+#include <QScrollArea>
+#include <QScrollBar>
 #include <QTimer>
+#include <QToolBar>
 
 #include "engine/synth/facade.h"
 #include "engine/synth/facade_scene.h"
@@ -117,12 +129,8 @@ class WalkthroughTest : public QObject {
   }
 
   void aerialActionsComeBackAfterAPlan() {
-    auto w = makeWindow();
-    QVERIFY(w->openPath(QStringLiteral(FACADELAB_SOURCE_DIR "/samples/sample.facadelab")));
-    QVERIFY(w->waitForJobs(120000));
-    auto* aerial = qobject_cast<fl::ui::AerialWorkspace*>(w->workspace(QStringLiteral("aerial")));
-    QVERIFY(aerial);
-    fl::ui::AerialDocument* doc = aerial->aerialDocument();
+    auto [w, aerial, doc] = openSampleAerial();
+    QVERIFY(doc);
     QVERIFY(!doc->fixes().empty());
     QVERIFY(aerial->selectBuilding(QString::fromStdString(doc->buildings().front().id)));
     QAction* plan = w->findChild<QAction*>(QStringLiteral("aerialPlan"));
@@ -132,14 +140,12 @@ class WalkthroughTest : public QObject {
     plan->trigger();  // as the menu item / Ctrl+P does
     QVERIFY(w->jobRunner()->isBusy());
     QVERIFY(!plan->isEnabled() && !trace->isEnabled());  // greyed while the job runs
-    QVERIFY(w->waitForJobs(120000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 120000));
     QVERIFY(doc->plan());
     QVERIFY2(plan->isEnabled(), "Plan Views stayed greyed after the plan landed");
     QVERIFY2(trace->isEnabled(), qPrintable(QStringLiteral("Correct Track stayed greyed: ") + trace->statusTip()));
     trace->trigger();
-    QVERIFY(w->waitForJobs(180000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w, 180000));
     QVERIFY(doc->trace());
     QVERIFY(plan->isEnabled() && trace->isEnabled());
   }
@@ -147,16 +153,13 @@ class WalkthroughTest : public QObject {
   void resolveKeepsWhatFindWindowsFound() {
     const fl::synth::FacadeSceneOptions so{.width = 900, .height = 700, .rows = 4, .cols = 5, .occluders = 2, .seed = 4};
     const QString photo = tmp_.filePath(QStringLiteral("street.png"));
-    QVERIFY(cv::imwrite(photo.toStdString(), fl::synth::generateFacadeScene(so).image));
-    auto w = makeFacadeWindow();
-    QVERIFY(openAndFind(*w, photo));
-    fl::ui::FacadeWorkspace* ws = facadeWs(*w);
-    fl::ui::FacadeDocument* doc = ws->facadeDocument();
+    QVERIFY(writeFacadePhoto(photo, so));
+    auto [w, ws, doc] = findWindowsIn(photo);
+    QVERIFY(doc);
     const fl::lattice::EditableLattice found = doc->lattice();
     QVERIFY2(found.learned_evidence, "the build tree's window model is the default tokenizer");
     triggerMenu(*w, QStringLiteral("resolve"));
-    QVERIFY(w->waitForJobs(60000));
-    QCOMPARE(w->jobRunner()->lastOutcome(), JobRunner::Outcome::Succeeded);
+    QVERIFY(jobSucceeded(*w));
     const fl::lattice::EditableLattice& again = doc->lattice();
     qInfo("Find Windows: %zu edges, %zu windows; Re-solve without edits: %zu edges, %zu windows", found.edges.size(),
           found.windows.size(), again.edges.size(), again.windows.size());
@@ -183,15 +186,71 @@ class WalkthroughTest : public QObject {
     QVERIFY(added < doc->lattice().nodeCount());
   }
 
+  void omegaHistogramIsAboveTheFold() {
+    const QString dir = tmp_.filePath(QStringLiteral("seq"));
+    if (!QDir(dir).exists()) writeSynthSequence(dir, 8, 240, 160, 5);
+    auto w = makeWindow(testOptions(), QSize(1280, 850));
+    QVERIFY(openAndWait(*w, dir));
+    QVERIFY(runMosaicAndWait(*w));
+    QApplication::processEvents();
+    auto* scroll = w->findChild<QScrollArea*>(QStringLiteral("sequenceOptions"));
+    QVERIFY(scroll && scroll->isVisible());
+    QCOMPARE(scroll->verticalScrollBar()->value(), 0);
+    fl::ui::MadHistogram* hist = w->sequenceWorkspace()->madHistogram();
+    const int bottom = hist->mapTo(scroll->widget(), QPoint(0, hist->height())).y();
+    qInfo("Ω histogram bottom at %d px of a %d px Options dock", bottom, scroll->viewport()->height());
+    QVERIFY2(bottom <= scroll->viewport()->height(), "the Ω histogram is below the fold");
+    shot(w.get(), "walkthrough_options_1280x850");
+  }
+
+  void modeButtonHoverGoesWithThePointer() {
+    auto w = makeWindow();
+    auto* bar = w->findChild<QToolBar*>(QStringLiteral("modeBar"));
+    QVERIFY(bar);
+    QWidget* facade = bar->widgetForAction(w->findChild<QAction*>(QStringLiteral("workspace.facade")));
+    QAction* aerial = w->findChild<QAction*>(QStringLiteral("workspace.aerial"));
+    QVERIFY(facade && aerial);
+    // The pointer is over the image view; the Facade button still thinks it is under it (its
+    // leave was lost), as seen after Facade work.
+    QCursor::setPos(w->mapToGlobal(w->rect().center()));
+    facade->setAttribute(Qt::WA_UnderMouse, true);
+    aerial->trigger();
+    QVERIFY(aerial->isChecked());
+    QVERIFY2(!facade->underMouse(), "the Facade mode button still draws its hover frame");
+  }
+
+  void reopeningTheImageKeepsHandEdits() {
+    const QString photo = tmp_.filePath(QStringLiteral("reopen.png"));
+    QVERIFY(writeFacadePhoto(photo, smallFacadeScene()));
+    auto [w, ws, doc] = findWindowsIn(photo);
+    QVERIFY(doc);
+    fl::lattice::Quad q = doc->lattice().windows.front().quad;
+    for (auto& p : q) p += cv::Point2d(30.0, 0.0);
+    doc->undoStack()->push(new fl::ui::ChangeLatticeCommand(doc, fl::lattice::withNodeAdded(doc->lattice(), q), "add"));
+    const fl::lattice::EditableLattice edited = doc->lattice();
+    QVERIFY(!edited.constraints.empty());
+    // File ▸ Open the same image again (without dialogs: the work is kept, the log says so).
+    QVERIFY(w->openImage(photo));
+    QVERIFY(w->waitForJobs(60000));
+    QCOMPARE(doc->lattice().nodeCount(), edited.nodeCount());
+    QCOMPARE(doc->lattice().constraints.added_nodes.size(), edited.constraints.added_nodes.size());
+    QVERIFY2(w->logPanel()->toPlainText().contains(QStringLiteral("open already")),
+             qPrintable(w->logPanel()->toPlainText().right(300)));
+    // Another image still replaces it (asked first when there are dialogs).
+    const QString other = tmp_.filePath(QStringLiteral("other.png"));
+    QVERIFY(writeSynthFacade(other, plasterFacade(3, 4, 26.0)));
+    QVERIFY(openImageAndWait(*w, other));
+    QVERIFY(doc->lattice().empty());
+    QVERIFY(doc->lattice().constraints.empty());
+  }
+
   void facadeExportsAreNamedAfterTheImage() {
     fl::synth::FacadeOptions fo;
     fo.rows = 3;
     fo.cols = 4;
     fo.seed = 2;
-    cv::Mat img;
-    fl::synth::generateFacade(fo).image.convertTo(img, CV_8UC3);
     const QString photo = tmp_.filePath(QStringLiteral("street_42.png"));
-    QVERIFY(cv::imwrite(photo.toStdString(), img));
+    QVERIFY(writeSynthFacade(photo, fo));
     auto w = makeFacadeWindow();
     QVERIFY(openAndFind(*w, photo));
     fl::ui::FacadeWorkspace* ws = facadeWs(*w);
@@ -221,18 +280,17 @@ class WalkthroughTest : public QObject {
   QString openCleanedSequence(MainWindow& w, bool dragThreshold) {
     const QString dir = tmp_.filePath(QStringLiteral("seq"));
     if (!QDir(dir).exists()) writeSynthSequence(dir, 8, 240, 160, 5);
-    if (!w.openPath(dir) || !w.waitForJobs(60000)) return {};
+    if (!openAndWait(w, dir)) return {};
     fl::ui::SequenceWorkspace* ws = w.sequenceWorkspace();
     if (dragThreshold) {
-      if (!w.runMosaic() || !w.waitForJobs(60000)) return {};
+      if (!runMosaicAndWait(w)) return {};
       fl::ui::MadHistogram* hist = ws->madHistogram();
       const int x0 = hist->xOf(hist->threshold()), y = hist->height() / 2;
       pressDragRelease(hist, QPoint(x0, y), QPoint(x0 + 40, y), 4);
       if (!w.session()->sequence()->hasMaskEdit()) return {};
     }
     ws->cleanPanel()->appearance()->setCurrentText(QStringLiteral("fb-knn"));
-    if (!ws->runClean() || !w.waitForJobs(120000)) return {};
-    if (w.jobRunner()->lastOutcome() != JobRunner::Outcome::Succeeded) return {};
+    if (!ws->runClean() || !jobSucceeded(w, 120000)) return {};
     return dir;
   }
 

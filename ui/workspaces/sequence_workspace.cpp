@@ -51,6 +51,7 @@
 #include "ui/panels/jobs_panel.h"
 #include "ui/panels/mad_histogram.h"
 #include "ui/panels/mosaic_options_panel.h"
+#include "ui/panels/panel_widgets.h"
 #include "ui/tools/mask_brush.h"
 #include "ui/views/image_convert.h"
 #include "ui/views/image_view.h"
@@ -285,28 +286,15 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   fromRow->addWidget(fromLabel);
   fromRow->addWidget(rerunFrom_, 1);
   cl->addLayout(fromRow);
-  auto* run = new QToolButton(cleanBox);
-  run->setObjectName(QStringLiteral("runCleanButton"));
-  run->setDefaultAction(action(QStringLiteral("clean")));
-  run->setToolButtonStyle(Qt::ToolButtonTextOnly);
-  run->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  auto* run = actionButton(cleanBox, action(QStringLiteral("clean")), "runCleanButton");
   cl->addWidget(run);
-  status_ = new QLabel(cleanBox);
-  status_->setObjectName(QStringLiteral("cleanStatus"));
-  status_->setWordWrap(true);
+  status_ = infoLabel(cleanBox, "cleanStatus");
   cl->addWidget(status_);
-  counts_ = new QLabel(cleanBox);
-  counts_->setObjectName(QStringLiteral("cleanCounts"));
-  counts_->setWordWrap(true);
+  counts_ = infoLabel(cleanBox, "cleanCounts");
   counts_->hide();
   cl->addWidget(counts_);
-  auto* replayButton = new QToolButton(cleanBox);
-  replayButton->setObjectName(QStringLiteral("replayStage1Button"));
-  replayButton->setDefaultAction(action(QStringLiteral("replayStage1")));
-  replayButton->setToolButtonStyle(Qt::ToolButtonTextOnly);
-  replayButton->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+  auto* replayButton = actionButton(cleanBox, action(QStringLiteral("replayStage1")), "replayStage1Button");
   cl->addWidget(replayButton);
-  layout->addWidget(cleanBox);
 
   auto* maskBox = new QGroupBox(tr("Ω target region"), content);
   auto* ml = new QVBoxLayout(maskBox);
@@ -359,7 +347,11 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   hint->setWordWrap(true);
   hint->setStyleSheet(QStringLiteral("color: palette(mid)"));
   ml->addWidget(hint);
+  // The order of the work: the mosaic, its Ω (the MAD histogram's threshold, the brush), then
+  // Clean on that Ω. Ω above Clean also keeps the histogram above the fold of a laptop screen
+  // (the clean options are a dozen rows).
   layout->addWidget(maskBox);
+  layout->addWidget(cleanBox);
 
   auto* resultBox = new QGroupBox(tr("Result"), content);
   auto* rl = new QVBoxLayout(resultBox);
@@ -378,9 +370,7 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   connect(compareSlider_, &QSlider::valueChanged, this, [this]() { updateCompare(); });
   connect(ca, &QAction::changed, compareSlider_, [this, ca]() { compareSlider_->setEnabled(ca->isEnabled()); });
   rl->addWidget(compareSlider_);
-  result_ = new QLabel(resultBox);
-  result_->setObjectName(QStringLiteral("cleanResultInfo"));
-  result_->setWordWrap(true);
+  result_ = infoLabel(resultBox, "cleanResultInfo");
   result_->setTextInteractionFlags(Qt::TextSelectableByMouse);
   rl->addWidget(result_);
   legend_ = new QLabel(resultBox);

@@ -196,10 +196,11 @@ class WalkthroughTest : public QObject {
     auto* scroll = w->findChild<QScrollArea*>(QStringLiteral("sequenceOptions"));
     QVERIFY(scroll && scroll->isVisible());
     fl::ui::MadHistogram* hist = w->sequenceWorkspace()->madHistogram();
-    const QRect shown(hist->mapTo(scroll->viewport(), QPoint(0, 0)), hist->size());
-    qInfo("Ω histogram at y %d-%d of a %d px Options dock (scrolled %d px)", shown.top(), shown.bottom(),
+    const auto shown = [&] { return QRect(hist->mapTo(scroll->viewport(), QPoint(0, 0)), hist->size()); };
+    const auto inSight = [&] { return shown().top() >= 0 && shown().bottom() < scroll->viewport()->height(); };
+    QTRY_VERIFY_WITH_TIMEOUT(inSight(), 2000);
+    qInfo("Ω histogram at y %d-%d of a %d px Options dock (scrolled %d px)", shown().top(), shown().bottom(),
           scroll->viewport()->height(), scroll->verticalScrollBar()->value());
-    QVERIFY2(shown.top() >= 0 && shown.bottom() < scroll->viewport()->height(), "the Ω histogram is out of sight");
     shot(w.get(), "walkthrough_options_1280x850");
   }
 

@@ -162,10 +162,6 @@ SequenceWorkspace::SequenceWorkspace(SequenceDocument* doc, QWidget* parent)
     histogram_->setData(m ? m->result.mad : cv::Mat(), m ? m->result.mad_threshold : 0.0);
     // A Clean re-runs the mosaic: the line stays at the edited Ω's threshold, which it used.
     histogram_->setThreshold(seq_->maskEditThreshold());
-    // A new mosaic: the next step is Ω (§4.1's threshold), so the Options dock shows the
-    // histogram (on a laptop screen the dock is a few hundred pixels high, below the layers).
-    if (m && !seq_->clean())
-      if (auto* scroll = qobject_cast<QScrollArea*>(optionsWidget())) scroll->ensureWidgetVisible(histogram_, 0, 0);
   });
   connect(doc, &SequenceDocument::maskEditChanged, this,
           [this]() { histogram_->setThreshold(seq_->maskEditThreshold()); });
@@ -351,9 +347,10 @@ QWidget* SequenceWorkspace::createOptionsWidget() {
   hint->setWordWrap(true);
   hint->setStyleSheet(QStringLiteral("color: palette(mid)"));
   ml->addWidget(hint);
-  // The order of the work: the mosaic, its Ω (the MAD histogram's threshold, the brush), then
-  // Clean on that Ω (below it, not above: the clean options are a dozen rows).
-  layout->addWidget(maskBox);
+  // Ω first: after a mosaic its threshold (the MAD histogram, §4.1) and the brush are what the
+  // user works with, and on a laptop screen the Options dock is ~300 px under the layers — below
+  // the mosaic's and the clean's option rows the histogram was out of sight.
+  layout->insertWidget(0, maskBox);
   layout->addWidget(cleanBox);
 
   auto* resultBox = new QGroupBox(tr("Result"), content);

@@ -121,18 +121,27 @@ TEST(DroppedFrames, RotatedCopiesAreDroppedWithTheirRotation) {
   expectRegistered(r, s, 3.0);
 }
 
-// Two broken frames on either side of the middle (another scene before it, an upside-down copy
-// after it) split the walk into runs of 4, 2 and 4 adjacent pairs. The reference stays the
-// middle frame (§4.1.1): the frames beside a broken one register to each other across it, and
-// the reference choice counts those chains too.
-TEST(DroppedFrames, BrokenFramesBesideTheMiddleDoNotMoveTheReference) {
-  const auto s = sequence(8, 12);
+// The walk with two broken frames: 4 replaced by blurred noise (another scene), 7 turned
+// upside down, so the good frames form runs of 4, 2 and 4 adjacent pairs.
+namespace {
+std::vector<cv::Mat> withTwoBrokenFrames(const synth::SyntheticSequence& s) {
   auto frames = framesOf(s);
   cv::Mat noise(frames[4].size(), CV_8UC3);
   cv::randu(noise, 0, 255);
   cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
   frames[4] = noise;
   cv::rotate(frames[7], frames[7], cv::ROTATE_180);
+  return frames;
+}
+}  // namespace
+
+// Two broken frames on either side of the middle (another scene before it, an upside-down copy
+// after it) split the walk into runs of 4, 2 and 4 adjacent pairs. The reference stays the
+// middle frame (§4.1.1): the frames beside a broken one register to each other across it, and
+// the reference choice counts those chains too.
+TEST(DroppedFrames, BrokenFramesBesideTheMiddleDoNotMoveTheReference) {
+  const auto s = sequence(8, 12);
+  const auto frames = withTwoBrokenFrames(s);
   const auto reg = mosaic::registerSequence(frames, namesOf(s), {}, JobContext());
   ASSERT_EQ(reg.dropped.size(), 2u);
   EXPECT_EQ(reg.dropped[0].index, 4);
@@ -156,12 +165,7 @@ TEST(DroppedFrames, BrokenFramesBesideTheMiddleDoNotMoveTheReference) {
 // gap and rejected (frame 3 dropped, named); the frames beyond register across the wider gap.
 TEST(DroppedFrames, APairAcrossABrokenFrameDoesNotLockOneWindowOff) {
   const auto s = sequence(21, 12);
-  auto frames = framesOf(s);
-  cv::Mat noise(frames[4].size(), CV_8UC3);
-  cv::randu(noise, 0, 255);
-  cv::GaussianBlur(noise, noise, {0, 0}, 2.0);
-  frames[4] = noise;
-  cv::rotate(frames[7], frames[7], cv::ROTATE_180);
+  const auto frames = withTwoBrokenFrames(s);
   const auto r = pipeline::runMosaicJob(frames, namesOf(s), {}, JobContext());
   ASSERT_GE(r.dropped.size(), 2u);
   bool named = false;

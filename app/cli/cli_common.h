@@ -61,7 +61,7 @@ void registerModelCommands(CLI::App& app, const Globals& globals);   // model_cm
 void registerBenchModelCommand(CLI::App& app, const Globals& globals);  // bench_model_cmd.cpp
 void registerSceneSemanticsCommands(CLI::App& app, const Globals& globals); // scrub_cmd.cpp: complete, segment, scrub
 void registerFacadeCommand(CLI::App& app, const Globals& globals);  // facade_cmd.cpp: facade (ch. 6 in one go)
-void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete
+void registerSemanticsEval(CLI::App& app, const Globals& globals);  // eval_semantics_cmd.cpp: eval segment, eval complete (+ eval_scrub_cmd.cpp: eval scrub, train-wall)
 void registerAerialEval(CLI::App& app, const Globals& globals);  // eval_aerial_cmd.cpp: eval gps, eval trace
 void registerSequenceEval(CLI::App& app, const Globals& globals);   // eval_sequence_cmd.cpp: eval sequence
 

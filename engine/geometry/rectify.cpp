@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 #include "engine/core/rng.h"
 
 namespace fl::geometry {
@@ -26,19 +27,6 @@ void RectifyOptions::Check() const {
 }
 
 namespace {
-
-cv::Mat toGray8(const cv::Mat& image) {
-  if (image.empty()) throw InputError("image", "the image is empty");
-  cv::Mat gray;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else
-    gray = image;
-  if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U);
-  return gray;
-}
 
 // Pixel -> centred coordinates in units of half the larger image side (conditioning).
 cv::Matx33d normalizer(cv::Size size) {

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 #include "engine/core/rng.h"
 
 namespace fl::grammar {
@@ -58,13 +59,7 @@ nlohmann::json ParseConstraints::toJson() const {
 
 std::vector<cv::Mat> rectifyWindows(const cv::Mat& image, const std::vector<std::array<cv::Point2d, 4>>& quads,
                                     cv::Size size) {
-  cv::Mat grey;
-  if (image.channels() == 3)
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
-  else
-    grey = image;
+  cv::Mat grey = toGray(image);
   grey.convertTo(grey, CV_32F);
   std::vector<cv::Mat> out;
   const std::vector<cv::Point2f> dst{{0.f, 0.f}, {0.f, static_cast<float>(size.height)},
@@ -614,14 +609,7 @@ nlohmann::json toJson(const ParseResult& r, const std::vector<std::array<cv::Poi
 
 cv::Mat drawParseOverlay(const cv::Mat& image, const ParseResult& r,
                          const std::vector<std::array<cv::Point2d, 4>>& quads) {
-  cv::Mat out;
-  if (image.channels() == 1)
-    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
-  else
-    out = image.clone();
-  if (out.depth() != CV_8U) out.convertTo(out, CV_8U);
+  cv::Mat out = toBgr8Copy(image);
   std::vector<cv::Rect2d> leaves, bars;
   applyTree(r.tree, cv::Rect2d(0, 0, r.window_size.width, r.window_size.height), leaves, bars);
   for (const auto& quad : quads) {

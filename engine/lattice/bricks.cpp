@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 
 namespace fl::lattice {
 
@@ -146,13 +147,7 @@ BrickResult estimateBricks(const cv::Mat& image, const cv::Mat& wallMask, const 
                                         " rows (needs at least 32 of each, away from the mask's border)");
     eroded.convertTo(wall, CV_32F, 1.0 / 255.0);
   }
-  cv::Mat gray;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else
-    gray = image;
+  cv::Mat gray = toGray(image);
   gray.convertTo(gray, CV_32F);
   ctx.setProgress(0.0, "edge strength");
   cv::Mat gx, gy;
@@ -254,14 +249,7 @@ nlohmann::json toJson(const BrickResult& r) {
 }
 
 cv::Mat drawBrickOverlay(const cv::Mat& image, const BrickResult& r) {
-  cv::Mat out;
-  if (image.channels() == 1)
-    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
-  else
-    out = image.clone();
-  if (out.depth() != CV_8U) out.convertTo(out, CV_8U);
+  cv::Mat out = toBgr8Copy(image);
   const int sh = 4;  // fixed-point drawing: sub-pixel positions
   const double f = 1 << sh;
   const auto line = [&](double xa, double ya, double xb, double yb, const cv::Scalar& c) {

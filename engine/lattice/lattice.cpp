@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 #include "engine/geometry/polygon.h"
 #include "engine/io/json_depth.h"
 #include "engine/lattice/lattice_internal.h"
@@ -767,14 +768,7 @@ nlohmann::json toJson(const LatticeResult& r) {
 }
 
 cv::Mat drawOverlay(const cv::Mat& image, const LatticeResult& r) {
-  cv::Mat out;
-  if (image.channels() == 1)
-    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
-  else
-    out = image.clone();
-  if (out.depth() != CV_8U) out.convertTo(out, CV_8U);
+  cv::Mat out = toBgr8Copy(image);
   const auto& toks = r.graph.tokens;
   auto poly = [](const std::array<cv::Point2d, 4>& q) {
     std::vector<cv::Point> p;

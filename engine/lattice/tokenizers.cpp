@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 
 namespace fl::lattice {
 
@@ -66,23 +67,6 @@ void MserTokenizerOptions::Check() const {
 }
 
 namespace {
-
-cv::Mat toGray8(const cv::Mat& image) {
-  if (image.empty()) throw InputError("image", "the image is empty");
-  cv::Mat gray;
-  if (image.channels() == 3)
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else
-    gray = image;
-  if (gray.depth() != CV_8U) {
-    cv::Mat g8;
-    gray.convertTo(g8, CV_8U);
-    gray = g8;
-  }
-  return gray;
-}
 
 float bilinear(const cv::Mat& m, double x, double y) {
   x = std::clamp(x, 0.0, m.cols - 1.001);

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/core/image_convert.h"
 #include "engine/lattice/model.h"
 
 #ifndef FACADELAB_MODELS_DIR
@@ -227,13 +228,7 @@ WindowHeatmap WindowModel::heatmap(const cv::Mat& image, const WindowEvidenceOpt
                                    const JobContext& ctx) const {
   options.Check();
   if (image.empty()) throw InputError("image", "the image is empty");
-  cv::Mat bgr;
-  if (image.channels() == 1)
-    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
-  else if (image.channels() == 4)
-    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
-  else
-    bgr = image;
+  cv::Mat bgr = toBgr(image);
   if (bgr.depth() != CV_8U) {
     double lo = 0, hi = 0;
     cv::minMaxLoc(bgr.reshape(1), &lo, &hi);

@@ -14,6 +14,7 @@
 #include "engine/core/error.h"
 #include "engine/synth/aerial.h"
 #include "tests/engine/aerial/aerial_test_util.h"
+#include "tests/engine/probability_map_check.h"
 
 namespace fl::aerial {
 namespace {
@@ -230,12 +231,7 @@ TEST(RoadLikelihood, ShippedModelFindsSyntheticRoads) {
   const synth::AerialScene s = synth::generateAerial(so);
   const AerialMap map = mapOf(s);
   const cv::Mat p = roadProbability(map.image, model);
-  ASSERT_EQ(p.size(), map.image.size());
-  ASSERT_EQ(p.type(), CV_32F);
-  double lo = 0, hi = 0;
-  cv::minMaxLoc(p, &lo, &hi);
-  EXPECT_GE(lo, 0.0);
-  EXPECT_LE(hi, 1.0);
+  ASSERT_NO_FATAL_FAILURE(fl::test::checkProbabilityMap(p, map.image.size()));
   const double on = cv::mean(p, s.road_mask)[0], off = cv::mean(p, ~s.road_mask)[0];
   EXPECT_GT(on, 2.0 * off) << "on road " << on << ", off road " << off;
   TracerOptions opt;

@@ -12,6 +12,7 @@
 #include "engine/semantics/wall_evidence.h"
 #include "engine/synth/facade_scene.h"
 #include "tests/engine/semantics/semantics_fixture.h"
+#include "tests/engine/probability_map_check.h"
 
 namespace fl::semantics {
 namespace {
@@ -45,12 +46,7 @@ TEST(WallEvidence, LearnsTheWallOfSyntheticFacades) {
   EXPECT_EQ(m.samples(), 4 * 400);
   const auto test = facade(9);
   const cv::Mat p = m.predict(test.image);
-  ASSERT_EQ(p.size(), test.image.size());
-  ASSERT_EQ(p.type(), CV_32F);
-  double lo = 0, hi = 0;
-  cv::minMaxLoc(p, &lo, &hi);
-  EXPECT_GE(lo, 0.0);
-  EXPECT_LE(hi, 1.0);
+  ASSERT_NO_FATAL_FAILURE(fl::test::checkProbabilityMap(p, test.image.size()));
   const cv::Mat truth = test.wall_mask & (test.occluder_mask == 0);
   const double v = iou(p >= 0.5, truth);
   std::printf("[ evidence ] held-out synthetic facade: IoU(prior >= 0.5, wall) %.3f\n", v);
@@ -97,12 +93,7 @@ TEST(WallEvidence, ShippedWallNetGivesAProbabilityMap) {
   EXPECT_TRUE(net.isNet());
   const auto s = facade(5);
   const cv::Mat p = net.predict(s.image);
-  ASSERT_EQ(p.size(), s.image.size());
-  ASSERT_EQ(p.type(), CV_32F);
-  double lo = 0, hi = 0;
-  cv::minMaxLoc(p, &lo, &hi);
-  EXPECT_GE(lo, 0.0);
-  EXPECT_LE(hi, 1.0);
+  ASSERT_NO_FATAL_FAILURE(fl::test::checkProbabilityMap(p, s.image.size()));
   EXPECT_EQ(cv::norm(p, net.predict(s.image), cv::NORM_INF), 0.0);
   const double onWall = cv::mean(p, s.wall_mask)[0], offWall = cv::mean(p, ~s.wall_mask)[0];
   std::printf("[ wall net ] synthetic facade: mean P(wall) %.3f on the wall, %.3f off it\n", onWall, offWall);

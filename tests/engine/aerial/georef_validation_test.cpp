@@ -20,39 +20,19 @@
 #include "engine/core/error.h"
 #include "engine/io/image_io.h"
 #include "tests/engine/aerial/aerial_test_util.h"
+#include "tests/engine/test_util.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace fl::aerial;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("facadelab_georefcheck_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
+using fl::test::TempDir;
 
 // The message of the fl::InputError that `f` throws ("" and a test failure when it does not).
 template <class F>
 std::string inputError(F&& f) {
-  try {
-    f();
-  } catch (const fl::InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "not an InputError: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "no error";
-  return {};
+  return fl::test::errorOf<fl::InputError>(std::forward<F>(f));
 }
 
 void writeGray(const fs::path& p, int w, int h, const double gt[6], const char* crs) {
@@ -76,7 +56,7 @@ bool has(const std::string& s, const char* part) { return s.find(part) != std::s
 fs::path regressionInput(const TempDir& dir, const char* name) {
   const fs::path input = fs::path(FACADELAB_SOURCE_DIR) / "tests/fuzz/regressions/geotiff" / name;
   EXPECT_TRUE(fs::is_regular_file(input)) << input;
-  const fs::path file = dir.path / "map.tif";
+  const fs::path file = dir / "map.tif";
   fs::copy_file(input, file);
   return file;
 }
@@ -98,31 +78,31 @@ TEST(Georef, NonFiniteGeoreferenceIsAClearError) {
   // The same through our own writer: an origin of 1e308 plus half a pixel of 1e308 overflows.
   const double huge = std::numeric_limits<double>::max();
   const double gtInf[6] = {huge, huge, 0.0, 0.0, 0.0, -1.0};
-  writeGray(dir.path / "inf.tif", 8, 8, gtInf, nullptr);
-  const std::string inf = inputError([&] { loadAerialMap(dir.path / "inf.tif"); });
+  writeGray(dir / "inf.tif", 8, 8, gtInf, nullptr);
+  const std::string inf = inputError([&] { loadAerialMap(dir / "inf.tif"); });
   EXPECT_TRUE(has(inf, "non-finite C (x origin)")) << inf;
 
   // Finite numbers whose pixel area overflows, and whose far corner overflows.
   const double gtDet[6] = {0.0, 1e200, 0.0, 0.0, 0.0, -1e200};
-  writeGray(dir.path / "det.tif", 8, 8, gtDet, nullptr);
-  const std::string det = inputError([&] { readAerialMapInfo(dir.path / "det.tif"); });
+  writeGray(dir / "det.tif", 8, 8, gtDet, nullptr);
+  const std::string det = inputError([&] { readAerialMapInfo(dir / "det.tif"); });
   EXPECT_TRUE(has(det, "pixel size too large")) << det;
   const double gtCorner[6] = {1.7e308, 1e307, 0.0, 0.0, 0.0, -1.0};
-  writeGray(dir.path / "corner.tif", 64, 8, gtCorner, nullptr);
-  const std::string corner = inputError([&] { readAerialMapInfo(dir.path / "corner.tif"); });
+  writeGray(dir / "corner.tif", 64, 8, gtCorner, nullptr);
+  const std::string corner = inputError([&] { readAerialMapInfo(dir / "corner.tif"); });
   EXPECT_TRUE(has(corner, "image corner")) << corner;
 
   // A world file: six finite numbers, but 1e200 x 1e200 m pixels.
-  fl::io::writeImage(dir.path / "wf.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
-  std::ofstream(dir.path / "wf.pgw") << "1e200\n0\n0\n-1e200\n0\n0\n";
-  const std::string wf = inputError([&] { loadAerialMap(dir.path / "wf.png"); });
+  fl::io::writeImage(dir / "wf.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+  std::ofstream(dir / "wf.pgw") << "1e200\n0\n0\n-1e200\n0\n0\n";
+  const std::string wf = inputError([&] { loadAerialMap(dir / "wf.png"); });
   EXPECT_TRUE(has(wf, "world file wf.pgw")) << wf;
   EXPECT_TRUE(has(wf, "too large")) << wf;
 
   // A sane map next to them still loads (the checks refuse only the broken ones).
   const double gtOk[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
-  writeGray(dir.path / "ok.tif", 8, 8, gtOk, "EPSG:32617");
-  EXPECT_NEAR(loadAerialMap(dir.path / "ok.tif").metresPerPixel(), 0.5, 1e-12);
+  writeGray(dir / "ok.tif", 8, 8, gtOk, "EPSG:32617");
+  EXPECT_NEAR(loadAerialMap(dir / "ok.tif").metresPerPixel(), 0.5, 1e-12);
 }
 
 // A map whose CRS is lon/lat must lie on the globe; a whole-world map (edges at exactly +-90)
@@ -130,11 +110,11 @@ TEST(Georef, NonFiniteGeoreferenceIsAClearError) {
 TEST(Georef, GeographicMapOffTheGlobeIsAClearError) {
   TempDir dir;
   const double gtWorld[6] = {-180.0, 1.0, 0.0, 90.0, 0.0, -1.0};  // 360 x 180 px, whole world
-  writeGray(dir.path / "world.tif", 360, 180, gtWorld, "EPSG:4326");
-  EXPECT_NO_THROW(readAerialMapInfo(dir.path / "world.tif"));
+  writeGray(dir / "world.tif", 360, 180, gtWorld, "EPSG:4326");
+  EXPECT_NO_THROW(readAerialMapInfo(dir / "world.tif"));
   const double gtOff[6] = {10.0, 1.0, 0.0, 60.0, 0.0, -1.0};  // lat 60 .. -100
-  writeGray(dir.path / "off.tif", 20, 160, gtOff, "EPSG:4326");
-  const std::string msg = inputError([&] { readAerialMapInfo(dir.path / "off.tif"); });
+  writeGray(dir / "off.tif", 20, 160, gtOff, "EPSG:4326");
+  const std::string msg = inputError([&] { readAerialMapInfo(dir / "off.tif"); });
   EXPECT_TRUE(has(msg, "not a lon/lat position")) << msg;
   EXPECT_TRUE(has(msg, "lat -100")) << msg;
 }
@@ -161,7 +141,7 @@ TEST(Georef, OversizedStripIsAClearErrorBeforeGdalAllocates) {
   GDALAllRegister();
   const double gt[6] = {500000.0, 0.5, 0.0, 4760000.0, 0.0, -0.5};
   for (const bool oneTile : {true, false}) {
-    const fs::path p = dir.path / (oneTile ? "one_tile.tif" : "strips.tif");
+    const fs::path p = dir / (oneTile ? "one_tile.tif" : "strips.tif");
     char tiled[] = "TILED=YES", bx[] = "BLOCKXSIZE=4096", by[] = "BLOCKYSIZE=4096";
     char deflate[] = "COMPRESS=DEFLATE";
     char* opts[] = {deflate, oneTile ? tiled : nullptr, bx, by, nullptr};

@@ -97,12 +97,18 @@ TEST(Georef, UtmGeoTiffCrsAndKnownPoints) {
   EXPECT_FALSE(m.containsWorld({500200.0, 4759980.0}));
 }
 
-TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
-  TempDir dir;
-  // EPSG:4326, 300 × 200 px of 1e-5° (≈ 0.8 m east × 1.1 m north at 43.66°N).
+// The geographic map of the two tests below, written as dir/wgs84.tif and loaded: EPSG:4326,
+// 300 × 200 px of 1e-5° (≈ 0.8 m east × 1.1 m north at 43.66°N), top-left corner at
+// 79.4°W 43.66°N.
+AerialMap writeAndLoadWgs84Map(const TempDir& dir) {
   const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
   writeGeoTiff(dir / "wgs84.tif", 300, 200, gt, "EPSG:4326");
-  const AerialMap m = loadAerialMap(dir / "wgs84.tif");
+  return loadAerialMap(dir / "wgs84.tif");
+}
+
+TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
+  TempDir dir;
+  const AerialMap m = writeAndLoadWgs84Map(dir);
   EXPECT_TRUE(m.local_frame);
   ASSERT_TRUE(m.projection);
   // A GPS fix at a pixel corner lands on that pixel (centre coordinates −0.5).
@@ -125,9 +131,7 @@ TEST(Georef, GeographicGeoTiffWorksInLocalMetres) {
 // GeoTIFF: converted into the map's local metres, vertex for vertex, with the area kept.
 TEST(Georef, LonLatFootprintsOverAGeographicMap) {
   TempDir dir;
-  const double gt[6] = {-79.4, 1e-5, 0.0, 43.66, 0.0, -1e-5};
-  writeGeoTiff(dir / "wgs84.tif", 300, 200, gt, "EPSG:4326");
-  const AerialMap m = loadAerialMap(dir / "wgs84.tif");
+  const AerialMap m = writeAndLoadWgs84Map(dir);
   ASSERT_TRUE(m.local_frame);
   // A 30 × 20 m rectangle in map metres around the map's centre, written as lon/lat.
   const cv::Point2d c = m.pixelToWorld({150, 100});

@@ -46,11 +46,18 @@ std::vector<GpsTrace> drive(const synth::GpsNoiseOptions& noise, int tracks) {
   return out;
 }
 
-TEST(GpsError, RecoversSigmaAndCorrelationTimeOfAnAr1Error) {
+// The measured model with its fast part switched off: one slow error of `sigma_m` metres and
+// correlation time `slow_time_s`, so the measured correlation time has a single expected value.
+synth::GpsNoiseOptions slowErrorOnly(double sigma_m, double slow_time_s) {
   synth::GpsNoiseOptions n = synth::GpsNoiseOptions::measured();
-  n.sigma_m = 4.0;
+  n.sigma_m = sigma_m;
   n.fast_fraction = 0.0;
-  n.slow_time_s = 20.0;
+  n.slow_time_s = slow_time_s;
+  return n;
+}
+
+TEST(GpsError, RecoversSigmaAndCorrelationTimeOfAnAr1Error) {
+  synth::GpsNoiseOptions n = slowErrorOnly(4.0, 20.0);
   n.outlier_rate = 0.0;
   n.outages_per_hour = 0.0;
   GpsErrorOptions o;
@@ -66,10 +73,7 @@ TEST(GpsError, RecoversSigmaAndCorrelationTimeOfAnAr1Error) {
 }
 
 TEST(GpsError, CountsOutliersAndOutages) {
-  synth::GpsNoiseOptions n = synth::GpsNoiseOptions::measured();
-  n.sigma_m = 3.0;
-  n.fast_fraction = 0.0;
-  n.slow_time_s = 5.0;
+  synth::GpsNoiseOptions n = slowErrorOnly(3.0, 5.0);
   n.outlier_rate = 0.03;
   n.outlier_min_m = 40;
   n.outlier_max_m = 60;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -41,10 +42,15 @@ using test::setEpsg;
 // Paused from the start, stepped by N iterations and by GPS epochs (across the 20 s outage),
 // then resumed: the trace ends with exactly the path of an uninterrupted run with the seed,
 // and every step ran exactly as many iterations as asked.
-TEST(TracerControl, PauseStepResumeGivesTheSamePath) {
+// The default synthetic aerial scene with the given seed.
+synth::AerialScene sceneOf(std::uint64_t seed) {
   synth::AerialOptions so;
-  so.seed = 1;
-  const synth::AerialScene s = synth::generateAerial(so);
+  so.seed = seed;
+  return synth::generateAerial(so);
+}
+
+TEST(TracerControl, PauseStepResumeGivesTheSamePath) {
+  const synth::AerialScene s = sceneOf(1);
   const AerialMap map = mapOf(s);
   const std::vector<TrackFix> fixes = fixesOf(s);
   TracerOptions opt;
@@ -110,9 +116,7 @@ TEST(TracerControl, PauseStepResumeGivesTheSamePath) {
 
 // Cancel while paused: the blocked gate wakes and the trace ends with Cancelled.
 TEST(TracerControl, CancelWhilePaused) {
-  synth::AerialOptions so;
-  so.seed = 2;
-  const synth::AerialScene s = synth::generateAerial(so);
+  const synth::AerialScene s = sceneOf(2);
   const AerialMap map = mapOf(s);
   const std::vector<TrackFix> fixes = fixesOf(s);
   TracerOptions opt;
@@ -250,9 +254,7 @@ TEST(TracerResolution, DecimetreGeoTiffIsReadAtOneMetre) {
 // Footprints in lon/lat: plan.geojson (guards and tours) comes back in lon/lat, states its
 // local frame, and round-trips to the planned metres within a millimetre.
 TEST(LonLatPlan, PlanGeoJsonIsWrittenInTheInputsLonLat) {
-  synth::AerialOptions so;
-  so.seed = 1;
-  const synth::AerialScene s = synth::generateAerial(so);
+  const synth::AerialScene s = sceneOf(1);
   io::FeatureCollection fc = synth::footprintsGeoJson(s);
   // The footprints as a SpaceNet-style lon/lat file.
   for (auto& f : fc.features)
@@ -368,9 +370,7 @@ TEST(HeatMap, GoodnessRasterMatchesPositionGoodnessAndOcclusion) {
 // The Gabor/NCC responses are computed lazily in 61 px tiles around the particles (§3.2.2):
 // tracing the synth drive touches only part of the 600 × 600 px map.
 TEST(TracerTiles, ResponsesOnlyAroundTheParticles) {
-  synth::AerialOptions so;
-  so.seed = 1;
-  const synth::AerialScene s = synth::generateAerial(so);
+  const synth::AerialScene s = sceneOf(1);
   TracerOptions opt;
   opt.two_filter = false;
   const TraceResult r = traceRoad(mapOf(s), fixesOf(s), opt, JobContext());

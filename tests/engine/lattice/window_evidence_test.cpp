@@ -155,6 +155,27 @@ TEST(WindowEvidence, ResidualRoundsKeepEveryWindowOnce) {
                 0.2);
 }
 
+// A 4x5 grid of equal dark quads on a light wall, their tokens, and a heatmap that says every
+// quad is a window (0.97) except node 12 (row 2, column 2), which keeps the wall's 0.02.
+struct ColdQuadGrid {
+  cv::Mat image, heat;
+  std::vector<Token> toks;
+};
+
+ColdQuadGrid gridWithOneColdQuad() {
+  ColdQuadGrid g{cv::Mat(400, 500, CV_8UC3, cv::Scalar(200, 200, 200)),
+                 cv::Mat(400, 500, CV_32F, cv::Scalar(0.02)), {}};
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const cv::Rect box(60 + 80 * c, 50 + 90 * r, 40, 50);
+      cv::rectangle(g.image, box, cv::Scalar(60, 60, 60), cv::FILLED);
+      cv::rectangle(g.image, box, cv::Scalar(20, 20, 20), 3);
+      g.toks.push_back(tokenFromRect(box));
+      if (!(r == 2 && c == 2)) g.heat(box).setTo(0.97);
+    }
+  return g;
+}
+
 TEST(WindowEvidence, UnaryKeepsNonWindowsOutOfTheLattice) {
   // A 4x5 grid of equal quads; the heatmap says every quad is a window except one. With a
   // unary that outweighs what linking a perfect grid node gains (its own and its neighbours'
@@ -162,17 +183,7 @@ TEST(WindowEvidence, UnaryKeepsNonWindowsOutOfTheLattice) {
   // per link) the MAP leaves that one isolated; with weight 0 (the thesis's model) it is
   // linked like the others. (The default λ is a preference, not a veto: chosen on CMP,
   // window_evidence.h.)
-  cv::Mat image(400, 500, CV_8UC3, cv::Scalar(200, 200, 200));
-  cv::Mat heat(400, 500, CV_32F, cv::Scalar(0.02));
-  std::vector<Token> toks;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 5; ++c) {
-      const cv::Rect box(60 + 80 * c, 50 + 90 * r, 40, 50);
-      cv::rectangle(image, box, cv::Scalar(60, 60, 60), cv::FILLED);
-      cv::rectangle(image, box, cv::Scalar(20, 20, 20), 3);
-      toks.push_back(tokenFromRect(box));
-      if (!(r == 2 && c == 2)) heat(box).setTo(0.97);
-    }
+  const auto [image, heat, toks] = gridWithOneColdQuad();
   const auto h = std::make_shared<WindowHeatmap>(heatFrom(heat, 1.0));
   LatticeOptions o;
   o.heatmap = h;
@@ -289,17 +300,7 @@ TEST(WindowEvidence, LocalResolveKeepsFormerWindows) {
   // (warm start, no pinned edge: §5.3's chain on the whole graph); the editor's local re-solve
   // after an edit next to it (a pinned edge 13 -> 14, so 12's links are free) must not: a
   // correction never makes the lattice worse, the node keeps its links.
-  cv::Mat image(400, 500, CV_8UC3, cv::Scalar(200, 200, 200));
-  cv::Mat heat(400, 500, CV_32F, cv::Scalar(0.02));
-  std::vector<Token> toks;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 5; ++c) {
-      const cv::Rect box(60 + 80 * c, 50 + 90 * r, 40, 50);
-      cv::rectangle(image, box, cv::Scalar(60, 60, 60), cv::FILLED);
-      cv::rectangle(image, box, cv::Scalar(20, 20, 20), 3);
-      toks.push_back(tokenFromRect(box));
-      if (!(r == 2 && c == 2)) heat(box).setTo(0.97);
-    }
+  const auto [image, heat, toks] = gridWithOneColdQuad();
   LatticeOptions o;
   o.heatmap = std::make_shared<WindowHeatmap>(heatFrom(heat, 1.0));
   o.mcmc.seed = 3;

@@ -221,14 +221,19 @@ TEST(CleanJob, ClassifierErrorsReportedSvmBeatsKnn) {
   EXPECT_TRUE(std::isfinite(r.res.classifier_error));
 }
 
+// The timeline of a synthetic sequence warped by its true homographies (no registration error).
+inpaint::TimelineFrames truthTimeline(const synth::SyntheticSequence& seq) {
+  std::vector<mosaic::WarpedFrame> w;
+  for (const auto& f : seq.frames) w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, seq.mosaic_size));
+  return inpaint::prepareTimeline(w, seq.mosaic_size, {}, JobContext());
+}
+
 TEST(CleanJob, MotionLikelihoodLowerOnOccluders) {
   // p^t_motion on the truth occluder pixels vs facade pixels of the same warped frames.
   synth::SequenceOptions so;
   so.frames = 8; so.width = 200; so.height = 140; so.occluders = 4; so.seed = 5;
   const auto seq = synth::generateSequence(so);
-  std::vector<mosaic::WarpedFrame> w;
-  for (const auto& f : seq.frames) w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, seq.mosaic_size));
-  const auto tf = inpaint::prepareTimeline(w, seq.mosaic_size, {}, JobContext());
+  const auto tf = truthTimeline(seq);
   double occ = 0, fac = 0;
   int no = 0, nf = 0;
   for (int t = 0; t < tf.frames(); ++t) {
@@ -266,9 +271,7 @@ TEST(StageTwo, FastSearchMatchesExhaustive) {
   synth::SequenceOptions so;
   so.frames = 6; so.width = 200; so.height = 140; so.occluders = 0; so.seed = 7;
   const auto seq = synth::generateSequence(so);
-    std::vector<mosaic::WarpedFrame> w;
-  for (const auto& f : seq.frames) w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, seq.mosaic_size));
-  const auto tf = inpaint::prepareTimeline(w, seq.mosaic_size, {}, JobContext());
+  const auto tf = truthTimeline(seq);
   cv::Mat img32;
   seq.facade.convertTo(img32, CV_32FC3, 1.0 / 255.0);
   cv::Mat holes = cv::Mat::zeros(seq.mosaic_size, CV_8U);
@@ -437,10 +440,7 @@ TEST(CleanJob, ColourGateAndJunctionNegatives) {
   EXPECT_GT(r.res.training_junctions, 0);
   // Junction negatives, checked against the truth occluder masks (frames as labelled).
   synth::SyntheticSequence s = r.seq;
-  std::vector<mosaic::WarpedFrame> w;
-  for (const auto& f : s.frames)
-    w.push_back(mosaic::warpFrame(f.image, f.to_mosaic, s.mosaic_size));
-  const auto tf = inpaint::prepareTimeline(w, s.mosaic_size, {}, JobContext());
+  const auto tf = truthTimeline(s);
   std::vector<geometry::Homography> H;
   for (const auto& f : s.frames) H.push_back(f.to_mosaic);
   cv::Mat omega = toTruth(r, r.res.omega);

@@ -16,13 +16,7 @@ namespace {
 using namespace fl;
 
 synth::SyntheticSequence sequence(std::uint64_t seed, int frames) {
-  synth::SequenceOptions so;
-  so.frames = frames;
-  so.width = 360;
-  so.height = 240;
-  so.occluders = 2;
-  so.seed = seed;
-  return synth::generateSequence(so);
+  return test::smallSequence(seed, frames, {360, 240}, /*occluders=*/2);
 }
 
 // Largest corner error of the kept frames against the truth, relative to the reference.

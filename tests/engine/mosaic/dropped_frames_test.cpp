@@ -20,14 +20,7 @@ namespace {
 
 using namespace fl;
 
-synth::SyntheticSequence sequence(std::uint64_t seed, int frames) {
-  synth::SequenceOptions so;
-  so.frames = frames;
-  so.width = 300;
-  so.height = 200;
-  so.seed = seed;
-  return synth::generateSequence(so);
-}
+synth::SyntheticSequence sequence(std::uint64_t seed, int frames) { return test::smallSequence(seed, frames); }
 
 using fl::test::framesOf;
 using fl::test::namesOf;

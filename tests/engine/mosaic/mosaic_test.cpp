@@ -372,12 +372,7 @@ TEST(MosaicJob, BuildingASequence) {
 }
 
 synth::SyntheticSequence smallSequence(std::uint64_t seed = 3, int frames = 8) {
-  synth::SequenceOptions so;
-  so.frames = frames;
-  so.width = 300;
-  so.height = 200;
-  so.seed = seed;
-  return synth::generateSequence(so);
+  return test::smallSequence(seed, frames);
 }
 
 TEST(MosaicJob, SameSeedSameResult) {

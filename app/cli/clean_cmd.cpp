@@ -200,10 +200,7 @@ void registerCleanCommand(CLI::App& app, const Globals& globals) {
       "Clean facade texture map from a sequence (thesis ch. 4): mosaic + MAD polluted region, "
       "building likelihood (motion + appearance learned from automatically labelled patches), "
       "Stage 1 timeline inpainting and Stage 2 spatial inpainting.");
-  cmd->add_option("FRAMES", args->frames,
-                  "A folder of images (natural order), a video file, or a list of image files")
-      ->required();
-  cmd->add_option("--out", args->out, "Output directory (created; written atomically)")->required();
+  addFramesAndOutOptions(cmd, args->frames, args->out);
   cmd->add_option("--appearance", args->job.appearance,
                   "Appearance likelihood: ssd (4.2), pca-knn, fb-knn, fb-svm (§4.2.3), pca-svm")
       ->check(CLI::IsMember({"ssd", "pca-knn", "fb-knn", "fb-svm", "pca-svm"}))

@@ -154,6 +154,13 @@ nlohmann::json droppedFramesJson(const std::vector<mosaic::DroppedFrame>& droppe
   return j;
 }
 
+void addFramesAndOutOptions(CLI::App* cmd, std::vector<std::string>& frames, std::string& out) {
+  cmd->add_option("FRAMES", frames,
+                  "A folder of images (natural order), a video file, or a list of image files")
+      ->required();
+  cmd->add_option("--out", out, "Output directory (created; written atomically)")->required();
+}
+
 void addMemoryBudgetOption(CLI::App* cmd, double& gib) {
   cmd->add_option("--memory-budget", gib,
                   "Memory the job may allocate for buffers sized by the data, in GiB (0: half the "

@@ -71,6 +71,9 @@ void registerSequenceEval(CLI::App& app, const Globals& globals);   // eval_sequ
 // The FRAMES of `mosaic` / `clean`: one folder (natural order) or video, or a list of images.
 io::ImageSequence loadFrameArguments(const std::vector<std::string>& frames);
 
+// The FRAMES positional and --out (an output directory), both required, of `mosaic` / `clean`.
+void addFramesAndOutOptions(CLI::App* cmd, std::vector<std::string>& frames, std::string& out);
+
 // Frames a job left out: [{"index": input index, "file": name, "reason": why}, ...].
 nlohmann::json droppedFramesJson(const std::vector<mosaic::DroppedFrame>& dropped);
 

@@ -138,10 +138,7 @@ void registerMosaicCommand(CLI::App& app, const Globals& globals) {
       "it into a mosaic and compute the temporal median, the MAD (summed over channels) and the "
       "polluted region (thesis §4.1). Writes median.png, mad.png (8-bit view), mad.tiff (float), "
       "mask.png (255 = polluted), coverage.png (frames per pixel) and registration.json.");
-  cmd->add_option("FRAMES", args->frames,
-                  "A folder of images (natural order), a video file, or a list of image files")
-      ->required();
-  cmd->add_option("--out", args->out, "Output directory (created; written atomically)")->required();
+  addFramesAndOutOptions(cmd, args->frames, args->out);
   cmd->add_option("--features", args->job.features, "Feature detector: orb (fast) or akaze")
       ->check(CLI::IsMember(fl::mosaic::featureTypeNames()))
       ->capture_default_str();

@@ -70,16 +70,25 @@ TEST(CliMosaicOutputs, FileTypes) {
   EXPECT_GE(mx, 3);
 }
 
+// 255 where keep(frames covering the pixel in truth, frames seeing the facade there, frames the
+// mosaic says cover it) holds, then eroded by a `side` x `side` square (off the region's edges).
+template <class Keep>
+cv::Mat erodedMaskWhere(const Outputs& o, int side, Keep keep) {
+  cv::Mat m(o.size, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x)
+      if (keep(o.truthCoverage.at<unsigned char>(y, x), o.visible.at<unsigned char>(y, x),
+               o.coverage.at<unsigned char>(y, x)))
+        m.at<unsigned char>(y, x) = 255;
+  cv::erode(m, m, cv::getStructuringElement(cv::MORPH_RECT, {side, side}));
+  return m;
+}
+
 TEST(CliMosaicOutputs, MedianMatchesTruthFacadeWhereMinorityOccluded) {
   const auto& o = outputs();
-  cv::Mat region(o.size, CV_8U, cv::Scalar(0));
-  for (int y = 0; y < region.rows; ++y)
-    for (int x = 0; x < region.cols; ++x) {
-      const int c = o.truthCoverage.at<unsigned char>(y, x), v = o.visible.at<unsigned char>(y, x);
-      if (c >= 3 && 2 * v > c && o.coverage.at<unsigned char>(y, x) >= 3)
-        region.at<unsigned char>(y, x) = 255;
-    }
-  cv::erode(region, region, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  const cv::Mat region = erodedMaskWhere(o, 5, [](int c, int v, int covered) {
+    return c >= 3 && 2 * v > c && covered >= 3;
+  });
   ASSERT_GT(cv::countNonZero(region), static_cast<int>(region.total() / 4));
   cv::Mat diff;
   cv::absdiff(o.median, o.facade, diff);
@@ -91,13 +100,7 @@ TEST(CliMosaicOutputs, MedianMatchesTruthFacadeWhereMinorityOccluded) {
 
 TEST(CliMosaicOutputs, MaskCoversMajorityOccludedTimelines) {
   const auto& o = outputs();
-  cv::Mat major(o.size, CV_8U, cv::Scalar(0));
-  for (int y = 0; y < major.rows; ++y)
-    for (int x = 0; x < major.cols; ++x) {
-      const int c = o.truthCoverage.at<unsigned char>(y, x), v = o.visible.at<unsigned char>(y, x);
-      if (c >= 4 && v >= 1 && 2 * v < c) major.at<unsigned char>(y, x) = 255;
-    }
-  cv::erode(major, major, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  const cv::Mat major = erodedMaskWhere(o, 3, [](int c, int v, int) { return c >= 4 && v >= 1 && 2 * v < c; });
   const int n = cv::countNonZero(major);
   ASSERT_GT(n, 50);
   const double inMask = double(cv::countNonZero(o.mask & major)) / n;

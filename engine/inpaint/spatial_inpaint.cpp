@@ -60,18 +60,28 @@ class Pyramid {
   cv::Mat half, quarter;
 
  private:
-  static void down(const cv::Mat& src, cv::Mat& dst, int u0, int v0, int u1, int v1) {
+  static float at(const float* row, int i, const float*) { return row[i]; }
+  static float at(const uchar* row, int i, const float* unit) { return unit[row[i]]; }
+  template <typename T>
+  static void downT(const cv::Mat& src, cv::Mat& dst, int u0, int v0, int u1, int v1) {
+    const float* unit = unitTable();
     const int W = src.cols - 1, H = src.rows - 1;
     for (int v = v0; v < std::min(v1, dst.rows); ++v) {
-      const float* a = src.ptr<float>(std::min(2 * v, H));
-      const float* b = src.ptr<float>(std::min(2 * v + 1, H));
+      const T* a = src.ptr<T>(std::min(2 * v, H));
+      const T* b = src.ptr<T>(std::min(2 * v + 1, H));
       float* o = dst.ptr<float>(v);
       for (int u = u0; u < std::min(u1, dst.cols); ++u) {
         const int x0 = 3 * std::min(2 * u, W), x1 = 3 * std::min(2 * u + 1, W);
         for (int k = 0; k < 3; ++k)
-          o[3 * u + k] = 0.25f * ((a[x0 + k] + a[x1 + k]) + (b[x0 + k] + b[x1 + k]));
+          o[3 * u + k] = 0.25f * ((at(a, x0 + k, unit) + at(a, x1 + k, unit)) +
+                                  (at(b, x0 + k, unit) + at(b, x1 + k, unit)));
       }
     }
+  }
+  // `src` is the float Stage 1 mosaic or an 8-bit timeline frame (read as its floats).
+  static void down(const cv::Mat& src, cv::Mat& dst, int u0, int v0, int u1, int v1) {
+    if (src.depth() == CV_8U) downT<uchar>(src, dst, u0, v0, u1, v1);
+    else downT<float>(src, dst, u0, v0, u1, v1);
   }
   void build(int tx, int ty) {
     constexpr int h = kTile / 2, q = kTile / 4;
@@ -84,7 +94,7 @@ class Pyramid {
 };
 
 struct Candidate {
-  const cv::Mat* image;  // CV_32FC3
+  const cv::Mat* image;  // CV_32FC3 (the Stage 1 mosaic) or CV_8UC3 (a timeline frame W_t)
   cv::Mat centres;       // CV_8U: 255 where the whole patch is a usable exemplar
   std::shared_ptr<Pyramid> levels;  // CoarseToFine only
 };
@@ -143,6 +153,17 @@ Template makeTemplate(const cv::Mat& tpl, const cv::Mat& mask3, int s) {
 inline float patchCost(const Template& t, const cv::Mat& level, int x0, int y0, float bound) {
   const int n = 3 * t.side;
   float d = 0.0f;
+  if (level.depth() == CV_8U) {  // a timeline frame: its floats row by row (the same values)
+    const float* unit = unitTable();
+    float row[3 * 101];
+    for (int y : t.rows) {
+      const uchar* b = level.ptr<uchar>(y0 + y) + 3 * x0;
+      for (int i = 0; i < n; ++i) row[i] = unit[b[i]];
+      d += weightedSsd(t.value.data() + std::size_t(y) * n, t.weight.data() + std::size_t(y) * n, row, n);
+      if (d >= bound) break;
+    }
+    return d;
+  }
   for (int y : t.rows) {
     d += weightedSsd(t.value.data() + std::size_t(y) * n, t.weight.data() + std::size_t(y) * n,
                      level.ptr<float>(y0 + y) + 3 * x0, n);
@@ -285,7 +306,8 @@ void searchCorrelation(const Candidate& cand, const cv::Rect& band, const cv::Ma
   if (cv::countNonZero(cand.centres(centres)) == 0) return;
   const cv::Rect pix(centres.x - R, centres.y - R, centres.width + 2 * R, centres.height + 2 * R);
   cv::Mat res;
-  cv::matchTemplate((*cand.image)(pix), tpl, res, cv::TM_SQDIFF, mask3);
+  const cv::Mat band8or32 = (*cand.image)(pix);
+  cv::matchTemplate(band8or32.depth() == CV_8U ? unitImage(band8or32) : band8or32, tpl, res, cv::TM_SQDIFF, mask3);
   for (int y = 0; y < res.rows; ++y) {
     const float* rr = res.ptr<float>(y);
     const uchar* ok = cand.centres.ptr<uchar>(centres.y + y) + centres.x;
@@ -451,7 +473,8 @@ Stage2Result spatialInpaint(const TimelineFrames& tf, const cv::Mat& image32, co
       for (int x = -R; x <= R; ++x) {
         const cv::Point d(c.x + x, c.y + y);
         if (!front.target().at<uchar>(d)) continue;
-        img.at<cv::Vec3f>(d) = src.at<cv::Vec3f>(q.y + y, q.x + x);
+        img.at<cv::Vec3f>(d) =
+            src.depth() == CV_8U ? unitPixel(src, q.y + y, q.x + x) : src.at<cv::Vec3f>(q.y + y, q.x + x);
         res.source.at<int>(d) = kSourceSpatial;
         fromIndex.at<int>(d) = bi;
         fromPixel.at<cv::Vec2i>(d) = cv::Vec2i(q.x + x, q.y + y);

@@ -18,7 +18,23 @@ void MotionOptions::Check() const {
 }
 
 double timelineBytes(int frames, cv::Size mosaic_size) {
-  return 30.0 * double(frames) * double(mosaic_size.area());
+  return (13.0 * double(frames) + 48.0 * double(std::min(frames, 2))) * double(mosaic_size.area());
+}
+
+const float* unitTable() {
+  static const std::vector<float> table = [] {
+    cv::Mat v(1, 256, CV_8U), f;
+    for (int i = 0; i < 256; ++i) v.at<uchar>(0, i) = static_cast<uchar>(i);
+    v.convertTo(f, CV_32F, 1.0 / 255.0);
+    return std::vector<float>(f.ptr<float>(0), f.ptr<float>(0) + 256);
+  }();
+  return table.data();
+}
+
+cv::Mat unitImage(const cv::Mat& image8) {
+  cv::Mat f;
+  image8.convertTo(f, CV_32FC3, 1.0 / 255.0);
+  return f;
 }
 
 cv::Point clampCenter(cv::Point p, int patch, cv::Size size) {
@@ -29,6 +45,15 @@ cv::Point clampCenter(cv::Point p, int patch, cv::Size size) {
 
 void rawPatch(const cv::Mat& image32, cv::Point c, int patch, float* out) {
   const int r = patch / 2;
+  if (image32.depth() == CV_8U) {
+    const float* u = unitTable();
+    for (int y = -r; y <= r; ++y) {
+      const uchar* row = image32.ptr<uchar>(c.y + y) + 3 * (c.x - r);
+      for (int i = 0; i < 3 * patch; ++i) out[i] = u[row[i]];
+      out += 3 * patch;
+    }
+    return;
+  }
   for (int y = -r; y <= r; ++y) {
     const float* row = image32.ptr<float>(c.y + y) + 3 * (c.x - r);
     std::copy(row, row + 3 * patch, out);
@@ -65,7 +90,6 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
   tf.tau_motion = options.tau_motion;
   tf.image.resize(N);
   tf.valid.resize(N);
-  std::vector<cv::Mat> grey(N);
   // The frames are independent in each of the three passes: both cores, frame by frame (the
   // same result in any order; the sums of mu are added in frame order afterwards).
   ctx.setProgress(0.0, "motion");
@@ -74,53 +98,75 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
       if (ctx.stopRequested()) return;
       cv::Mat full = warped[t].fullImage(mosaic_size);
       if (full.channels() == 1) cv::cvtColor(full, full, cv::COLOR_GRAY2BGR);
-      full.convertTo(tf.image[t], CV_32FC3, 1.0 / 255.0);
+      tf.image[t] = full;
       tf.valid[t] = warped[t].fullMask(mosaic_size);
-      cv::cvtColor(tf.image[t], grey[t], cv::COLOR_BGR2GRAY);
     }
   });
   ctx.throwIfCancelled();
-  ctx.setProgress(0.4, "motion");
-  // F_t and its mean mu over all valid pixels of all t.
-  std::vector<cv::Mat> F(N);
-  std::vector<double> sums(N, 0.0), counts(N, 0.0);
-  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
-   for (int t = range.start; t < range.end; ++t) {
-    if (ctx.stopRequested()) return;
-    double sum = 0.0, count = 0.0;
-    cv::Mat dprev, dnext, mprev, mnext;
-    if (t > 0) {
-      cv::absdiff(grey[t], grey[t - 1], dprev);
-      mprev = tf.valid[t] & tf.valid[t - 1];
-    }
-    if (t + 1 < N) {
-      cv::absdiff(grey[t + 1], grey[t], dnext);
-      mnext = tf.valid[t] & tf.valid[t + 1];
-    }
-    F[t] = cv::Mat::zeros(mosaic_size, CV_32F);
-    for (int y = 0; y < mosaic_size.height; ++y) {
-      float* f = F[t].ptr<float>(y);
-      const uchar* v = tf.valid[t].ptr<uchar>(y);
-      const float* dp = t > 0 ? dprev.ptr<float>(y) : nullptr;
-      const float* dn = t + 1 < N ? dnext.ptr<float>(y) : nullptr;
-      const uchar* mp = t > 0 ? mprev.ptr<uchar>(y) : nullptr;
-      const uchar* mn = t + 1 < N ? mnext.ptr<uchar>(y) : nullptr;
-      for (int x = 0; x < mosaic_size.width; ++x) {
-        if (!v[x]) continue;
-        const bool hp = mp && mp[x], hn = mn && mn[x];
-        float e = 0.0f;
-        if (hp && hn) e = dp[x] * dn[x];
-        else if (hp) e = dp[x] * dp[x];
-        else if (hn) e = dn[x] * dn[x];
-        f[x] = e;
-        sum += e;
-        count += 1.0;
+  // Grey W'_t in [0,1]: from the float frame, as the stages see it.
+  auto greyOf = [&](int t) {
+    cv::Mat g;
+    cv::cvtColor(unitImage(tf.image[t]), g, cv::COLOR_BGR2GRAY);
+    return g;
+  };
+  // F_t of each frame of `range` in turn, from a sliding window of three grey frames (never
+  // the grey frames of the whole sequence at once); `use(t, F_t, sum, count)`.
+  auto forEachEnergy = [&](const cv::Range& range, auto&& use) {
+    cv::Mat gp, g, gn;
+    for (int t = range.start; t < range.end; ++t) {
+      if (ctx.stopRequested()) return;
+      if (t == range.start) {
+        gp = t > 0 ? greyOf(t - 1) : cv::Mat();
+        g = greyOf(t);
+      } else {
+        gp = g;
+        g = gn;
       }
+      gn = t + 1 < N ? greyOf(t + 1) : cv::Mat();
+      double sum = 0.0, count = 0.0;
+      cv::Mat dprev, dnext, mprev, mnext;
+      if (t > 0) {
+        cv::absdiff(g, gp, dprev);
+        mprev = tf.valid[t] & tf.valid[t - 1];
+      }
+      if (t + 1 < N) {
+        cv::absdiff(gn, g, dnext);
+        mnext = tf.valid[t] & tf.valid[t + 1];
+      }
+      cv::Mat F = cv::Mat::zeros(mosaic_size, CV_32F);
+      for (int y = 0; y < mosaic_size.height; ++y) {
+        float* f = F.ptr<float>(y);
+        const uchar* v = tf.valid[t].ptr<uchar>(y);
+        const float* dp = t > 0 ? dprev.ptr<float>(y) : nullptr;
+        const float* dn = t + 1 < N ? dnext.ptr<float>(y) : nullptr;
+        const uchar* mp = t > 0 ? mprev.ptr<uchar>(y) : nullptr;
+        const uchar* mn = t + 1 < N ? mnext.ptr<uchar>(y) : nullptr;
+        for (int x = 0; x < mosaic_size.width; ++x) {
+          if (!v[x]) continue;
+          const bool hp = mp && mp[x], hn = mn && mn[x];
+          float e = 0.0f;
+          if (hp && hn) e = dp[x] * dn[x];
+          else if (hp) e = dp[x] * dp[x];
+          else if (hn) e = dn[x] * dn[x];
+          f[x] = e;
+          sum += e;
+          count += 1.0;
+        }
+      }
+      use(t, F, sum, count);
     }
-    sums[t] = sum;
-    counts[t] = count;
-   }
-  });
+  };
+  ctx.setProgress(0.4, "motion");
+  // mu = the mean of F_t over all valid pixels of all t (F_t is recomputed below).
+  std::vector<double> sums(N, 0.0), counts(N, 0.0);
+  // Two contiguous stripes (one per worker; timelineBytes counts two): each slides its window
+  // of grey frames along its half, so a grey frame is made about once a pass, not three times.
+  cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
+    forEachEnergy(range, [&](int t, const cv::Mat&, double sum, double count) {
+      sums[t] = sum;
+      counts[t] = count;
+    });
+  }, 2.0);
   ctx.throwIfCancelled();
   double sum = 0.0, count = 0.0;
   for (int t = 0; t < N; ++t) { sum += sums[t]; count += counts[t]; }
@@ -129,18 +175,17 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
   tf.pmotion.resize(N);
   tf.patch_motion.resize(N);
   tf.patch_valid.resize(N);
+  ctx.setProgress(0.7, "motion");
   cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
-    for (int t = range.start; t < range.end; ++t) {
-      if (ctx.stopRequested()) return;
+    forEachEnergy(range, [&](int t, const cv::Mat& F, double, double) {
       cv::Mat e;
-      cv::exp(F[t] * (-1.0 / mu), e);
+      cv::exp(F * (-1.0 / mu), e);
       tf.pmotion[t] = cv::Mat::zeros(mosaic_size, CV_32F);
       e.copyTo(tf.pmotion[t], tf.valid[t]);
       patchMotion(tf.pmotion[t], tf.valid[t], options.patch, options.tau_motion, tf.patch_motion[t],
                   tf.patch_valid[t]);
-      F[t].release();
-    }
-  });
+    });
+  }, 2.0);
   ctx.throwIfCancelled();
   ctx.setProgress(1.0, "motion");
   return tf;

@@ -86,7 +86,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
     uchar& v = g.at<uchar>(y, x);
     if (!v) {
       const bool ok = tf.valid[t].at<uchar>(y, x) && tf.pmotion[t].at<float>(y, x) > tf.tau_motion &&
-                      !(gate && o.colour.building(tf.image[t].at<cv::Vec3f>(y, x)) < o.tau_app);
+                      !(gate && o.colour.building(unitPixel(tf.image[t], y, x)) < o.tau_app);
       v = ok ? 2 : 1;
     }
     return v == 2;
@@ -186,7 +186,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
       for (int x = c.x - R; x <= c.x + R; ++x) {
         if (front.target().at<uchar>(y, x) || !imaged.at<uchar>(y, x)) continue;
         if (!V.at<uchar>(y, x) || PM.at<float>(y, x) <= tf.tau_motion) continue;
-        const cv::Vec3f w = W.at<cv::Vec3f>(y, x);
+        const cv::Vec3f w = unitPixel(W, y, x);
         if (gate && o.colour.building(w) < o.tau_app) continue;
         ov.push_back({res.image32.at<cv::Vec3f>(y, x), w});
       }
@@ -221,7 +221,7 @@ Stage1Result timelineInpaint(const TimelineFrames& tf, const cv::Mat& median, co
         if (!front.target().at<uchar>(y, x) || !V.at<uchar>(y, x)) continue;
         const float pmx = PM.at<float>(y, x);
         if (pmx <= tf.tau_motion) continue;
-        const cv::Vec3f w = W.at<cv::Vec3f>(y, x);
+        const cv::Vec3f w = unitPixel(W, y, x);
         if (gate && o.colour.building(w) < o.tau_app) {
           ++res.app_gated;
           continue;

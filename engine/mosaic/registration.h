@@ -99,9 +99,10 @@ struct RegistrationOptions {
   std::uint64_t seed = 0;            // RANSAC sampling seed: same seed, same homographies
   // A frame that does not register to its kept neighbour is tried against this many other
   // kept frames (nearest in the sequence first) before it is dropped: a walk that comes back.
-  // Off by default: on Herz-Jesu P25 it brings back frames 5-10 through 17, but the mosaic
-  // they span took 7.7 GB and Stage 1 did not end in 8 minutes (docs/benchmarks.md).
-  int reconnect_attempts = 0;
+  // On Herz-Jesu P25 (a walk that passes the portals twice) 10 keeps 21 of 25 frames instead
+  // of 13; the four left are grazing views (49-74 degrees off the reference view) whose
+  // homographies fail the plausibility gates, not frames a farther candidate would save.
+  int reconnect_attempts = 10;
   // What a frame's homography may look like before the frame is dropped (see plausibility.h).
   PlausibilityOptions plausibility;
   // Bytes the registration may allocate for buffers sized by the data (per-frame grey images,

@@ -263,6 +263,12 @@ CleanJobResult runCleanJobAt(const std::vector<cv::Mat>& frames, const std::vect
   }
   const inpaint::TimelineFrames& tf = cache->tf;
   r.mu = tf.mu;
+  // The timelines hold every W_t from here on: the roi-sized warps are not read again unless
+  // the cache keeps them for a re-run (on a 21-frame walk they are a few hundred MB).
+  if (!options.keep_cache) {
+    r.mosaic.warped.clear();
+    r.mosaic.warped.shrink_to_fit();
+  }
 
   // §4.2.2–4.2.3 appearance likelihood (trained on the Ω in use).
   std::shared_ptr<const inpaint::AppearanceModel> app;

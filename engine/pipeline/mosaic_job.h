@@ -42,8 +42,9 @@ struct MosaicJobOptions {
   // (mosaic::RegistrationOptions::anchor_to_neighbours).
   bool anchor_to_neighbours = true;
   // Kept frames a frame that does not register to its neighbour is tried against (a walk
-  // that comes back: mosaic::RegistrationOptions::reconnect_attempts); 0: none.
-  int reconnect_attempts = 0;
+  // that comes back: mosaic::RegistrationOptions::reconnect_attempts); 0: none. On since the
+  // clean job's timelines keep W_t as 8 bits: P25's 21 frames clean in 2.7 GiB (4.0 before).
+  int reconnect_attempts = 10;
   // §4.1.1 bundle adjustment (Ceres) of all frame->mosaic homographies over multi-frame
   // feature tracks, after the refinement. On by default: on the synthetic sequences it
   // lowers the track reprojection error and the corner error against the true homographies

@@ -81,8 +81,8 @@ TEST(DroppedFrameClean, RotatedCopyInTheMiddleIsDroppedAndTheRestCleaned) {
 TEST(DroppedFrameClean, TimelinesOverTheBudgetAreAClearError) {
   const synth::SyntheticSequence s = synth::generateSequence(options());
   pipeline::CleanJobOptions o;
-  // The mosaic (a few MiB) fits, its 12 frames' timelines (30 bytes a frame and mosaic pixel,
-  // some 30 MiB) do not.
+  // The mosaic (a few MiB) fits, its 12 frames' timelines (13 bytes a frame and mosaic pixel
+  // and the workers' scratch, some 17 MiB) do not.
   o.mosaic.memory_budget = 16 << 20;
   try {
     pipeline::runCleanJob(framesOf(s), {}, o, JobContext());
@@ -92,7 +92,7 @@ TEST(DroppedFrameClean, TimelinesOverTheBudgetAreAClearError) {
     EXPECT_NE(m.find("timelines of 12 frames"), std::string::npos) << m;
     EXPECT_NE(m.find("memory budget"), std::string::npos) << m;
   }
-  EXPECT_GT(inpaint::timelineBytes(12, {1000, 500}), 12.0 * 1000 * 500 * 22);
+  EXPECT_GT(inpaint::timelineBytes(12, {1000, 500}), 12.0 * 1000 * 500 * 13);
 }
 
 TEST(WorkingResolution, DecidesSmallComposesAtFullResolution) {

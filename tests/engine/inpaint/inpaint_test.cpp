@@ -249,6 +249,63 @@ TEST(CleanJob, MotionLikelihoodLowerOnOccluders) {
   EXPECT_LT(occ / no + 0.1, fac / nf);
 }
 
+TEST(CleanJob, EightBitTimelinesReadAsTheFloatsTheyReplaced) {
+  // The timelines keep W_t as 8 bits (a quarter of the float images' memory) and recompute the
+  // grey frames and F_t in each pass instead of holding them for all frames. The stages must
+  // see exactly the values of the float timelines: patches, pixels and p_motion, bit for bit,
+  // checked here against the float computation written out (§4.2.1).
+  synth::SequenceOptions so;
+  so.frames = 7; so.width = 160; so.height = 120; so.occluders = 3; so.seed = 9;
+  const auto seq = synth::generateSequence(so);
+  const auto tf = truthTimeline(seq);
+  const int N = tf.frames();
+  ASSERT_EQ(N, 7);
+  std::vector<cv::Mat> f32(N), grey(N);
+  for (int t = 0; t < N; ++t) {
+    ASSERT_EQ(tf.image[t].type(), CV_8UC3);
+    tf.image[t].convertTo(f32[t], CV_32FC3, 1.0 / 255.0);
+    cv::cvtColor(f32[t], grey[t], cv::COLOR_BGR2GRAY);
+  }
+  const int P = tf.patch;
+  std::vector<float> a(static_cast<std::size_t>(P * P * 3)), b(a.size());
+  const cv::Point c = inpaint::clampCenter({tf.size.width / 2, tf.size.height / 3}, P, tf.size);
+  for (int t = 0; t < N; ++t) {
+    inpaint::rawPatch(tf.image[t], c, P, a.data());
+    inpaint::rawPatch(f32[t], c, P, b.data());
+    EXPECT_EQ(a, b) << "frame " << t;
+    for (int y = 0; y < tf.size.height; y += 7)
+      for (int x = 0; x < tf.size.width; x += 5)
+        ASSERT_EQ(inpaint::unitPixel(tf.image[t], y, x), f32[t].at<cv::Vec3f>(y, x));
+  }
+  // F_t, mu and p_motion the float way, all frames held.
+  std::vector<cv::Mat> F(N);
+  double sum = 0.0, count = 0.0;
+  for (int t = 0; t < N; ++t) {
+    F[t] = cv::Mat::zeros(tf.size, CV_32F);
+    for (int y = 0; y < tf.size.height; ++y)
+      for (int x = 0; x < tf.size.width; ++x) {
+        if (!tf.valid[t].at<uchar>(y, x)) continue;
+        const bool hp = t > 0 && tf.valid[t - 1].at<uchar>(y, x);
+        const bool hn = t + 1 < N && tf.valid[t + 1].at<uchar>(y, x);
+        const float g = grey[t].at<float>(y, x);
+        const float dp = hp ? std::abs(g - grey[t - 1].at<float>(y, x)) : 0.0f;
+        const float dn = hn ? std::abs(grey[t + 1].at<float>(y, x) - g) : 0.0f;
+        const float e = hp && hn ? dp * dn : hp ? dp * dp : hn ? dn * dn : 0.0f;
+        F[t].at<float>(y, x) = e;
+        sum += e;
+        count += 1.0;
+      }
+  }
+  EXPECT_NEAR(tf.mu, sum / count, 1e-12 * std::max(1.0, sum / count));
+  for (int t = 0; t < N; ++t) {
+    cv::Mat e, pm = cv::Mat::zeros(tf.size, CV_32F);
+    cv::exp(F[t] * (-1.0 / std::max(tf.mu, 1e-9)), e);
+    e.copyTo(pm, tf.valid[t]);
+    EXPECT_EQ(cv::norm(pm, tf.pmotion[t], cv::NORM_INF), 0.0) << "frame " << t;
+  }
+  EXPECT_LT(inpaint::timelineBytes(12, {1000, 500}), 12.0 * 1000 * 500 * 22);
+}
+
 TEST(FilterBank, ThirtySevenDimsAndOrientedResponse) {
   inpaint::FilterBank fb(11);
   EXPECT_EQ(fb.dims(), 37);

@@ -15,9 +15,7 @@
 #include "engine/core/rng.h"
 #include "engine/geometry/polygon.h"
 #include "engine/lattice/lattice.h"
-#include "engine/synth/facade.h"
 #include "engine/synth/facade_scene.h"
-#include "engine/synth/render.h"
 #include "tests/engine/test_util.h"
 #include "tests/engine/lattice/lattice_test_util.h"
 
@@ -112,12 +110,10 @@ bool overlapInOneLattice(const LatticeResult& r, int* a = nullptr, int* b = null
 // neighbour (so it must stay), and the window itself, still linked up/down/right, would share one
 // component; the window is cut out and its links go to the duplicate.
 TEST(LatticeOverlap, ASkewedDuplicateNeverSharesALatticeWithItsWindow) {
-  synth::FacadeOptions fo;
-  fo.seed = 4;
-  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
-  LatticeOptions o;
-  o.mcmc.seed = 4;
-  const LatticeResult first = discoverLattice(img, o);
+  const SynthFacadeDiscovery run = discoverOnSynthFacade(4);
+  const cv::Mat& img = run.facade.image;
+  const LatticeOptions& o = run.options;
+  const LatticeResult& first = run.result;
   ASSERT_FALSE(first.lattices.empty());
   EXPECT_FALSE(overlapInOneLattice(first));
   // A window of the best lattice with a left neighbour and two more links.
@@ -161,12 +157,10 @@ TEST(LatticeOverlap, ASkewedDuplicateNeverSharesALatticeWithItsWindow) {
 // The editor's re-solve reuses the graph (LatticeSolver): same result as a full solve with the
 // graph rebuilt, for a forbidden edge, an edited quad, an added node and a deleted node.
 TEST(LatticeSolverTest, CachedResolveEqualsAFullSolve) {
-  synth::FacadeOptions fo;
-  fo.seed = 5;
-  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
-  LatticeOptions o;
-  o.mcmc.seed = 5;
-  const LatticeResult first = discoverLattice(img, o);
+  const SynthFacadeDiscovery run = discoverOnSynthFacade(5);
+  const cv::Mat& img = run.facade.image;
+  const LatticeOptions& o = run.options;
+  const LatticeResult& first = run.result;
   ASSERT_GT(first.edges.size(), 10u);
   const std::vector<Token> tokens(first.graph.tokens.begin(), first.graph.tokens.begin() + first.tokens);
   const LatticeSolver solver(first.graph, first.tokens, img, o);
@@ -208,9 +202,7 @@ TEST(LatticeSolverTest, CachedResolveEqualsAFullSolve) {
 // quad) gives exactly the graph buildGraph gives on the edited tokens: candidates, E_scores,
 // log B and reverse lists, for small and large moves, added nodes, a node edited twice.
 TEST(LatticeSolverTest, IncrementalGraphUpdateEqualsARebuild) {
-  synth::FacadeOptions fo;
-  fo.seed = 4;
-  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  const cv::Mat img = synthFacade(4).image;
   const std::vector<Token> tokens = rectangleTokens(img, RectangleTokenizerOptions{});
   ASSERT_GT(tokens.size(), 100u);
   ModelOptions mo;
@@ -324,9 +316,7 @@ TEST(LatticeDetections, WindowsWinOverThePaneLatticeInsideThem) {
 
 // nms_iou: no two rectangle tokens overlap above the threshold.
 TEST(LatticeTokens, SuppressionLeavesNoOverlapAboveTheThreshold) {
-  synth::FacadeOptions fo;
-  fo.seed = 3;
-  const cv::Mat img = synth::toBgr8(synth::generateFacade(fo).image);
+  const cv::Mat img = synthFacade(3).image;
   RectangleTokenizerOptions o;
   o.nms_iou = 0.6;
   const std::vector<Token> toks = rectangleTokens(img, o);

@@ -2,7 +2,7 @@
 // distractors, missing nodes and noise; rendered facades with known windows; user constraints;
 // determinism; bad input. Timings are printed, never asserted.
 // The MSER / NCC / overlap / solver / detection tests are in lattice_solver_test.cpp; the dot-grid
-// helpers both use are in lattice_test_util.h.
+// and synthetic-facade helpers both use are in lattice_test_util.h.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -342,15 +342,11 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
   double f1Sum = 0;
   int f1Count = 0;
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    synth::FacadeOptions fo;
-    fo.seed = seed;
-    const synth::FacadeTexture tex = synth::generateFacade(fo);
-    const cv::Mat img = synth::toBgr8(tex.image);
-    LatticeOptions o;
-    o.mcmc.seed = seed;
-    const auto t0 = std::chrono::steady_clock::now();
-    const LatticeResult r = discoverLattice(img, o);
-    const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const SynthFacadeDiscovery run = discoverOnSynthFacade(seed);
+    const synth::FacadeTexture& tex = run.facade.texture;
+    const cv::Mat& img = run.facade.image;
+    const LatticeResult& r = run.result;
+    const double total = run.discover_ms;
     const double f1 = windowF1(r, tex.windows, [](const auto& q, const synth::FacadeWindow& w) { return quadIoU(q, w.rect); });
     std::printf("[facade seed %d %s %dx%d] tokens %d  windows %zu/%zu  F1 %.2f  "
                 "tokens %.0f ms graph %.0f ms mcmc %.0f ms total %.0f ms  accept %.3f\n",
@@ -405,10 +401,9 @@ TEST(LatticeFacade, FindsTheWindowsOfPerspectiveFacadesWithOccluders) {
 // image's hypotheses, mapped back and refined on the full image, keep every window covered and
 // stay in full-image coordinates; bad factors are option errors.
 TEST(LatticeTokens, ExtraScalesKeepTheWindowsCovered) {
-  synth::FacadeOptions fo;
-  fo.seed = 5;
-  const synth::FacadeTexture tex = synth::generateFacade(fo);
-  const cv::Mat img = synth::toBgr8(tex.image);
+  const SynthFacade facade = synthFacade(5);
+  const synth::FacadeTexture& tex = facade.texture;
+  const cv::Mat& img = facade.image;
   RectangleTokenizerOptions one, two;
   two.extra_scales = {0.5};
   auto covered = [&](const std::vector<Token>& toks) {

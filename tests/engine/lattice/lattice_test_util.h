@@ -1,10 +1,12 @@
 // Helpers shared by lattice_test.cpp and lattice_solver_test.cpp: synthetic dot grids (an NRT of
 // dots with jitter, warp, rotation, distractors, missing dots and noise), the scoring of the
-// lattice edges found on them against the grid, the dot-tokenizer options, and the IoU of a
-// window quad with a box. Test-private: an unnamed namespace, one copy per test file.
+// lattice edges found on them against the grid, the dot-tokenizer options, the IoU of a
+// window quad with a box, and a rendered synthetic facade with discovery run on it under the
+// default options. Test-private: an unnamed namespace, one copy per test file.
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -13,6 +15,8 @@
 
 #include "engine/core/rng.h"
 #include "engine/lattice/lattice.h"
+#include "engine/synth/facade.h"
+#include "engine/synth/render.h"
 
 namespace fl::lattice {
 namespace {
@@ -151,6 +155,41 @@ inline double quadIoU(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r) 
   const double i = cv::intersectConvexConvex(a, b, inter, true);
   const double u = std::abs(cv::contourArea(a)) + r.area() - i;
   return u > 0 ? i / u : 0.0;
+}
+
+// A frontal `synth facade` texture (default options but the seed) and the 8-bit BGR image the
+// lattice code is given.
+struct SynthFacade {
+  synth::FacadeTexture texture;
+  cv::Mat image;
+};
+
+inline SynthFacade synthFacade(std::uint64_t seed) {
+  synth::FacadeOptions fo;
+  fo.seed = seed;
+  SynthFacade f;
+  f.texture = synth::generateFacade(fo);
+  f.image = synth::toBgr8(f.texture.image);
+  return f;
+}
+
+// Discovery on synthFacade(seed) under the default LatticeOptions, the MCMC seeded with the same
+// seed: the facade, the options used (for re-solves under the same model) and the result.
+struct SynthFacadeDiscovery {
+  SynthFacade facade;
+  LatticeOptions options;
+  LatticeResult result;
+  double discover_ms = 0;  // wall time of discoverLattice alone (printed, never asserted)
+};
+
+inline SynthFacadeDiscovery discoverOnSynthFacade(std::uint64_t seed) {
+  SynthFacadeDiscovery d;
+  d.facade = synthFacade(seed);
+  d.options.mcmc.seed = seed;
+  const auto t0 = std::chrono::steady_clock::now();
+  d.result = discoverLattice(d.facade.image, d.options);
+  d.discover_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return d;
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include "engine/aerial/map.h"
 #include "engine/aerial/map_registration.h"
 #include "engine/aerial/planner.h"
+#include "engine/aerial/road_likelihood.h"
 #include "engine/aerial/road_tracer.h"
 #include "engine/aerial/scene.h"
 #include "engine/core/atomic_file.h"
@@ -248,13 +249,17 @@ void registerPlan(CLI::App& app, const Globals& globals) {
 
 struct TraceArgs {
   std::string aerial;
-  std::string gps;
-  std::string truth;
+  std::vector<std::string> gps;
+  std::vector<std::string> truth;
   std::string dynamics = "texture";
   std::string models = "m1,m2";
   std::string evidence = "gabor";
   std::string out;
-  std::vector<double> map_offset;  // east, north metres (eval trace --register-map measures it)
+  std::vector<double> map_offset;  // east, north metres (known from elsewhere)
+  // Rounds of registering the map to the GPS of all tracks (two or more) before the final
+  // traces — what eval trace scores; one track cannot tell its own bias from the map's offset.
+  int register_rounds = 3;
+  aerial::MapRegistrationOptions registration;
   aerial::TracerOptions options;
 };
 
@@ -264,6 +269,89 @@ std::vector<cv::Point2d> gpxPolyline(const std::string& path, const aerial::Aeri
     for (const auto& s : t.segments)
       for (const auto& p : s) pts.push_back(map.gpsToMap(p.lat, p.lon));
   return pts;
+}
+
+// One track's traced.gpx, traced.geojson and report.json in `dir`; returns the report.
+json writeTraceOutputs(const fs::path& dir, const TraceArgs& args, const std::string& gps,
+                       const std::string& truth, const aerial::RegisteredTrack& t,
+                       const aerial::AerialMap& map, const cv::Point2d& mapOffset) {
+  const aerial::TraceResult& r = t.result;
+  const aerial::TracerOptions& opt = t.options;
+  double shift = 0.0;
+  int nFix = 0, m1 = 0;
+  for (const auto& p : r.points) {
+    if (p.has_fix) shift += std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y), ++nFix;
+    m1 += p.model == 1 ? 1 : 0;
+  }
+  fs::create_directories(dir);
+  io::writeGpx(dir / "traced.gpx", {aerial::traceGpx(r.points, map)});
+  // RFC 7946: lon/lat through the map's GPS projection (the one the fixes came in through).
+  json tracedJson = aerial::traceGeoJson(r.points, std::string());
+  aerial::geoJsonToLonLat(tracedJson, map);
+  writeJson(dir / "traced.geojson", tracedJson);
+  json report = {{"command", "trace"},
+                 {"aerial", args.aerial},
+                 {"gps", gps},
+                 {"dynamics", args.dynamics},
+                 {"models", args.models},
+                 {"particles", opt.particles},
+                 {"seed", opt.seed},
+                 {"fixes", t.fixes.size()},
+                 {"iterations", r.iterations},
+                 {"outage_steps", r.iterations - static_cast<int>(t.fixes.size())},
+                 {"mean_shift_from_gps_m", nFix ? shift / nFix : 0.0},
+                 {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
+                 {"resamplings", r.resamplings},
+                 {"fallback_points", r.fallback_points},
+                 {"evidence", args.evidence},
+                 {"track_fallback", r.track_fallback},
+                 {"fallback_reason", r.fallback_reason},
+                 {"ambiguity", {{"odds", r.ambiguity},
+                                {"alternative_offset_m", {r.alternative_offset_m.x, r.alternative_offset_m.y}},
+                                {"alternative_evidence", r.alternative_evidence},
+                                {"fell_back", r.ambiguous}}},
+                 {"road_evidence", {{"traced", r.evidence_traced}, {"gps", r.evidence_gps}}},
+                 {"median_correction_m", r.median_correction_m},
+                 {"gps_correlation_time_s", opt.gps_correlation_time_s},
+                 {"map_offset_m", {mapOffset.x, mapOffset.y}},
+                 {"map_metres_per_pixel", map.metresPerPixel()},
+                 {"map_decimation", map.decimation},
+                 {"timings",
+                  {{"seconds", r.seconds},
+                   {"setup_seconds", r.seconds_setup},
+                   {"iterations_per_second", r.iterationsPerSecond()},
+                   {"ms_per_iteration", r.iterations ? 1000.0 * r.seconds / r.iterations : 0.0},
+                   {"filter_only_iterations_per_second", r.filterIterationsPerSecond()},
+                   {"ncc_tiles", r.tiles},
+                   {"ncc_seconds", r.seconds_filtering}}},
+                 {"files", {"traced.gpx", "traced.geojson", "report.json"}}};
+  if (!truth.empty()) {
+    const std::vector<cv::Point2d> line = gpxPolyline(truth, map);
+    std::vector<cv::Point2d> corrected, raw;
+    for (const auto& p : r.points)
+      if (p.has_fix) corrected.push_back(p.position);
+    for (const auto& f : t.fixes) raw.push_back(f.position);
+    report["truth"] = truth;
+    report["mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(corrected, line);
+    report["gps_mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(raw, line);
+  }
+  writeJson(dir / "report.json", report);
+  return report;
+}
+
+std::string traceSummary(const json& report, const aerial::TraceResult& r) {
+  std::string text = std::to_string(report["fixes"].get<std::size_t>()) + " fixes, " +
+                     std::to_string(r.iterations) + " iterations (mean shift from GPS " +
+                     fmt("%.2f", report["mean_shift_from_gps_m"].get<double>()) + " m, " +
+                     fmt("%.0f", r.iterationsPerSecond()) + " iterations/s";
+  if (r.track_fallback)
+    text += "; the output is the GPS track: " + r.fallback_reason;
+  else if (r.fallback_points > 0)
+    text += "; " + std::to_string(r.fallback_points) + " points without road evidence fall back to GPS";
+  if (report.contains("mean_error_to_truth_m"))
+    text += "; error to truth " + fmt("%.2f", report["mean_error_to_truth_m"].get<double>()) + " m vs GPS " +
+            fmt("%.2f", report["gps_mean_error_to_truth_m"].get<double>()) + " m";
+  return text + ")";
 }
 
 void runTrace(const TraceArgs& args, const Globals& globals) {
@@ -280,91 +368,112 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
   }
   opt.evidence = args.evidence == "learned" ? aerial::RoadEvidence::Learned : aerial::RoadEvidence::Gabor;
   opt.Check();
+  args.registration.Check();
+  require(args.register_rounds >= 0 && args.register_rounds <= 5, "register-map",
+          "--register-map must be in [0, 5]");
+  if (args.gps.empty()) throw OptionError("gps", "--gps needs at least one track");
+  if (!args.truth.empty() && args.truth.size() != args.gps.size())
+    throw OptionError("truth", "--truth needs one file per --gps track (" +
+                                   std::to_string(args.gps.size()) + "), in the same order");
   // Read at the tracer's working resolution (§3.2.5: ~1 m/px) through GDAL.
   const aerial::AerialMap map = aerial::loadTracerMap(args.aerial, opt.working_resolution_m);
-  const std::vector<aerial::TrackFix> fixes =
-      aerial::fixesFromGpx(io::readGpsTrack(args.gps), map, args.gps);
+  std::vector<aerial::RegisteredTrack> tracks;
+  for (const auto& g : args.gps) {
+    aerial::RegisteredTrack t;
+    t.fixes = aerial::fixesFromGpx(io::readGpsTrack(g), map, g);
+    t.options = opt;
+    tracks.push_back(std::move(t));
+  }
   cv::Point2d mapOffset(0, 0);
-  if (!args.map_offset.empty()) {
+  const bool known = !args.map_offset.empty();
+  if (known) {
     if (args.map_offset.size() != 2 || !std::isfinite(args.map_offset[0]) ||
         !std::isfinite(args.map_offset[1]))
       throw OptionError("map-offset", "--map-offset is two numbers: east and north metres");
     mapOffset = {args.map_offset[0], args.map_offset[1]};
   }
+  // Several tracks of one map: the map is registered to all of their GPS (their biases average
+  // out, the map's offset does not), as eval trace does; a known --map-offset is used as given.
+  const int rounds = tracks.size() >= 2 && !known ? args.register_rounds : 0;
   CliJob job(globals, "trace");
+  const JobContext& ctx = job.context();
+  cv::Mat prob;
+  if (opt.evidence == aerial::RoadEvidence::Learned && tracks.size() >= 2) {
+    // One P raster for every track (traceRoad would run the net once per trace).
+    const fs::path model = opt.road_model.empty() ? aerial::defaultRoadModel() : opt.road_model;
+    if (model.empty())
+      throw InputError("road model", "learned road evidence needs a model (roads.onnx) and none "
+                                     "was found; give one or use the Gabor bank");
+    prob = aerial::roadProbability(aerial::mapForTracer(map, opt.working_resolution_m).image, model);
+  }
   // A known registration offset of the map moves its pixels (and P) before tracing; the
   // output stays in the GPS's frame.
-  const aerial::TraceResult r =
-      aerial::traceRoad(aerial::shiftedMap(map, mapOffset), fixes, opt, job.context());
+  const aerial::AerialMap base = aerial::shiftedMap(map, mapOffset);
+  const aerial::MapOffset reg =
+      aerial::traceRegistered(base, tracks, rounds, args.registration, ctx.sub(0.0, 0.95), prob);
+  for (std::size_t k = 0; k < tracks.size(); ++k)
+    if (!tracks[k].ok) throw InputError(args.gps[k], tracks[k].error);
+  const cv::Point2d total = mapOffset + (rounds > 0 ? reg.offset : cv::Point2d(0, 0));
+  const json registration =
+      rounds > 0 ? json{{"rounds", rounds}, {"offset_m", {reg.offset.x, reg.offset.y}},
+                        {"sd_m", {reg.sd.x, reg.sd.y}}, {"tracks", reg.tracks}, {"fixes", reg.fixes}}
+                 : json(nullptr);
 
   StagedDirectory staged(args.out);
-  double shift = 0.0;
-  int nFix = 0, m1 = 0;
-  for (const auto& p : r.points) {
-    if (p.has_fix) shift += std::hypot(p.position.x - p.gps.x, p.position.y - p.gps.y), ++nFix;
-    m1 += p.model == 1 ? 1 : 0;
+  json report;
+  std::string text;
+  if (tracks.size() == 1) {
+    report = writeTraceOutputs(staged.tempPath(), args, args.gps[0],
+                               args.truth.empty() ? std::string() : args.truth[0], tracks[0], map, total);
+    text = "trace: " + traceSummary(report, tracks[0].result);
+    text.insert(text.find(" (mean shift"), " -> " + args.out);
+  } else {
+    // One folder per track, named after its file (made unique), and a summary report.
+    json per = json::array();
+    std::vector<std::string> used;
+    text = "trace: " + std::to_string(tracks.size()) + " tracks -> " + args.out;
+    if (rounds > 0) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "\n  map registered to the GPS of %d tracks: offset %+.2f E %+.2f N m (sd %.2f, %.2f)",
+                    reg.tracks, reg.offset.x, reg.offset.y, reg.sd.x, reg.sd.y);
+      text += buf;
+    }
+    int fallbacks = 0;
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+      std::string name = fs::path(args.gps[k]).stem().string();
+      if (name.empty()) name = "track";
+      std::string unique = name;
+      for (int n = 2; std::find(used.begin(), used.end(), unique) != used.end(); ++n)
+        unique = name + "_" + std::to_string(n);
+      used.push_back(unique);
+      json r = writeTraceOutputs(staged.tempPath() / unique, args, args.gps[k],
+                                 args.truth.empty() ? std::string() : args.truth[k], tracks[k], map, total);
+      r["folder"] = unique;
+      r["map_registration"] = registration;
+      writeJson(staged.tempPath() / unique / "report.json", r);
+      fallbacks += tracks[k].result.track_fallback ? 1 : 0;
+      text += "\n  " + unique + ": " + traceSummary(r, tracks[k].result);
+      per.push_back(r);
+    }
+    report = {{"command", "trace"},
+              {"aerial", args.aerial},
+              {"tracks", tracks.size()},
+              {"tracks_fallen_back", fallbacks},
+              {"map_offset_m", {total.x, total.y}},
+              {"per_track", per},
+              {"files", {"report.json"}}};
   }
-  io::writeGpx(staged.tempPath() / "traced.gpx", {aerial::traceGpx(r.points, map)});
-  // RFC 7946: lon/lat through the map's GPS projection (the one the fixes came in through).
-  json tracedJson = aerial::traceGeoJson(r.points, std::string());
-  aerial::geoJsonToLonLat(tracedJson, map);
-  writeJson(staged.tempPath() / "traced.geojson", tracedJson);
-  json report = {{"command", "trace"},
-                 {"aerial", args.aerial},
-                 {"gps", args.gps},
-                 {"dynamics", args.dynamics},
-                 {"models", args.models},
-                 {"particles", opt.particles},
-                 {"seed", opt.seed},
-                 {"fixes", fixes.size()},
-                 {"iterations", r.iterations},
-                 {"outage_steps", r.iterations - static_cast<int>(fixes.size())},
-                 {"mean_shift_from_gps_m", nFix ? shift / nFix : 0.0},
-                 {"fraction_m1", r.points.empty() ? 0.0 : static_cast<double>(m1) / r.points.size()},
-                 {"resamplings", r.resamplings},
-                 {"fallback_points", r.fallback_points},
-                 {"evidence", args.evidence},
-                 {"track_fallback", r.track_fallback},
-                 {"road_evidence", {{"traced", r.evidence_traced}, {"gps", r.evidence_gps}}},
-                 {"median_correction_m", r.median_correction_m},
-                 {"gps_correlation_time_s", opt.gps_correlation_time_s},
-                 {"map_offset_m", {mapOffset.x, mapOffset.y}},
-                 {"map_metres_per_pixel", map.metresPerPixel()},
-                 {"map_decimation", map.decimation},
-                 {"timings",
-                  {{"seconds", r.seconds},
-                   {"setup_seconds", r.seconds_setup},
-                   {"iterations_per_second", r.iterationsPerSecond()},
-                   {"ms_per_iteration", r.iterations ? 1000.0 * r.seconds / r.iterations : 0.0},
-                   {"filter_only_iterations_per_second", r.filterIterationsPerSecond()},
-                   {"ncc_tiles", r.tiles},
-                   {"ncc_seconds", r.seconds_filtering}}},
-                 {"files", {"traced.gpx", "traced.geojson", "report.json"}}};
-  if (!args.truth.empty()) {
-    const std::vector<cv::Point2d> truth = gpxPolyline(args.truth, map);
-    std::vector<cv::Point2d> corrected, raw;
-    for (const auto& p : r.points)
-      if (p.has_fix) corrected.push_back(p.position);
-    for (const auto& f : fixes) raw.push_back(f.position);
-    report["mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(corrected, truth);
-    report["gps_mean_error_to_truth_m"] = aerial::meanDistanceToPolyline(raw, truth);
-  }
+  report["map_registration"] = registration;
+  if (rounds == 0 && tracks.size() == 1 && !known)
+    report["map_registration_note"] =
+        "one track: the map is not registered (a single track cannot tell its GPS bias from the "
+        "map's offset); give several tracks of the map or --map-offset";
   writeJson(staged.tempPath() / "report.json", report);
   staged.commit();
   job.finish();
   report["out"] = fs::absolute(args.out).string();
-  std::string text = "trace: " + std::to_string(fixes.size()) + " fixes, " +
-                     std::to_string(r.iterations) + " iterations -> " + args.out +
-                     " (mean shift from GPS " + fmt("%.2f", report["mean_shift_from_gps_m"].get<double>()) +
-                     " m, " + fmt("%.0f", r.iterationsPerSecond()) + " iterations/s";
-  if (r.track_fallback)
-    text += "; the map does not support a correction: the output is the GPS track";
-  else if (r.fallback_points > 0)
-    text += "; " + std::to_string(r.fallback_points) + " points without road evidence fall back to GPS";
-  if (report.contains("mean_error_to_truth_m"))
-    text += "; error to truth " + fmt("%.2f", report["mean_error_to_truth_m"].get<double>()) + " m vs GPS " +
-            fmt("%.2f", report["gps_mean_error_to_truth_m"].get<double>()) + " m";
-  emitReport(globals, report, text + ")");
+  emitReport(globals, report, text);
 }
 
 void registerTrace(CLI::App& app, const Globals& globals) {
@@ -378,7 +487,10 @@ void registerTrace(CLI::App& app, const Globals& globals) {
       "(per-fix model and effective sample size), report.json");
   cmd->add_option("--aerial", args->aerial, "Aerial map: GeoTIFF, or PNG/JPEG + world file (+ .prj)")
       ->required()->check(CLI::ExistingFile);
-  cmd->add_option("--gps", args->gps, "GPS track: GPX or CSV (lat,lon,time), WGS84, timed points")
+  cmd->add_option("--gps", args->gps,
+                  "GPS track(s): GPX or CSV (lat,lon,time), WGS84, timed points. Several tracks "
+                  "of one map (--gps a.gpx b.gpx ...) are traced on the map registered to all of "
+                  "their GPS (--register-map), each into its own folder")
       ->required()->check(CLI::ExistingFile);
   cmd->add_option("--dynamics", args->dynamics, "Particle dynamics: gps or texture")
       ->capture_default_str();
@@ -420,10 +532,22 @@ void registerTrace(CLI::App& app, const Globals& globals) {
                   "(§3.2.5 works at 1 m/px; 0 = full resolution)")
       ->capture_default_str();
   cmd->add_option("--map-offset", args->map_offset,
-                  "The map's registration offset E N, metres: its image is moved by this before "
-                  "tracing (eval trace --register-map measures it from many tracks)")
+                  "The map's registration offset E N, metres, when known: its image is moved by "
+                  "this before tracing, and no registration runs")
       ->expected(2);
-  cmd->add_option("--truth", args->truth, "True track (GPX) to report the error against");
+  cmd->add_option("--register-map", args->register_rounds,
+                  "With several --gps tracks: rounds of registering the map to their GPS (the "
+                  "offset that moves the image's roads under the mean of the tracks; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--register-prior", args->registration.prior_sigma_m,
+                  "Map registration: prior spread of the map's offset per axis, m")
+      ->capture_default_str();
+  cmd->add_option("--track-max-ambiguity", o.track_max_ambiguity,
+                  "Learned: the whole track falls back to GPS when a parallel road the map "
+                  "supports as well has posterior odds above this against the traced one (0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--truth", args->truth,
+                  "True track(s) (GPX), one per --gps in the same order, to report the error against");
   cmd->add_option("--seed", o.seed, "Random seed: same seed, same track")->capture_default_str();
   cmd->add_option("--out", args->out, "Output directory (created if missing, written atomically)")
       ->required();

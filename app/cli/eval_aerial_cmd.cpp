@@ -422,7 +422,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
   Rng rng(a.seed);
   json tracks = json::array(), tileReports = json::array();
   std::vector<double> rawAll, tracedAll, rawMeans, tracedMeans;
-  int worse = 0, fallbacks = 0, iterations = 0, trackFallbacks = 0;
+  int worse = 0, fallbacks = 0, iterations = 0, trackFallbacks = 0, trackAmbiguous = 0;
   std::string tileText;
   const auto meanOf = [](const std::vector<double>& v) {
     double s = 0;
@@ -517,26 +517,15 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       int line = 0;
       double speed = 8.0;
       std::vector<cv::Point2d> route, raw;
-      std::vector<aerial::TrackFix> fixes;
-      aerial::TracerOptions opt;
-      aerial::TraceResult result;
-      bool ok = false;
     };
     std::vector<TrackRun> runs;
-    // The traces the offset is estimated from keep every track (no per-track fallback): the
-    // tracks that fall back are those whose GPS already lies on the map's roads, and leaving
-    // them out would bias the mean GPS error of the rest away from the map's offset. The last
-    // round traces with the options as given and is what is scored.
-    const auto estimating = [](aerial::TracerOptions o) {
-      o.track_min_gain = -100.0;
-      o.track_max_correction_m = 0.0;
-      return o;
-    };
+    std::vector<aerial::RegisteredTrack> regs;  // the same tracks, for the registration
     int tracedBefore = static_cast<int>(tracks.size());
     for (int li = 0; li < static_cast<int>(lines.size()); ++li) {
       for (int rep = 0; rep < a.routes_per_line; ++rep) {
         ctx.throwIfCancelled();
         TrackRun run;
+        aerial::RegisteredTrack reg;
         run.line = li;
         run.route = randomRoute(lines, li, rep % 2 == 1, a.route_length, rng, run.speed);
         if (polylineLength(run.route) < a.min_route) continue;
@@ -545,53 +534,42 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
         const auto err = synth::sampleGpsNoise(static_cast<int>(truth.size()), noise, rng.split());
         for (std::size_t i = 0; i < truth.size(); ++i) {
           if (err[i].dropped) continue;
-          run.fixes.push_back({1.3e9 + static_cast<double>(i), truth[i] + err[i].error});
-          run.raw.push_back(run.fixes.back().position);
+          reg.fixes.push_back({1.3e9 + static_cast<double>(i), truth[i] + err[i].error});
+          run.raw.push_back(reg.fixes.back().position);
         }
-        if (run.fixes.size() < 4) continue;
-        run.opt = a.tracer;
-        run.opt.seed = a.tracer.seed + static_cast<std::uint64_t>(tracedBefore);
-        if (a.evidence != "gabor") run.opt.evidence = aerial::RoadEvidence::Learned;
+        if (reg.fixes.size() < 4) continue;
+        reg.options = a.tracer;
+        reg.options.seed = a.tracer.seed + static_cast<std::uint64_t>(tracedBefore);
+        if (a.evidence != "gabor") reg.options.evidence = aerial::RoadEvidence::Learned;
+        // The first trace (the registration's when it runs: aerial::registrationTracerOptions).
         try {
-          run.result = aerial::traceRoad(map, run.fixes, a.register_rounds > 0 ? estimating(run.opt) : run.opt,
-                                         JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
-          run.ok = true;
+          reg.result = aerial::traceRoad(
+              map, reg.fixes,
+              a.register_rounds > 0 ? aerial::registrationTracerOptions(reg.options) : reg.options,
+              JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
+          reg.ok = true;
           ++tracedBefore;
         } catch (const InputError&) {
           // A route that leaves the tile for most of its length: not a tracer result.
           continue;
         }
         runs.push_back(std::move(run));
+        regs.push_back(std::move(reg));
       }
       ctx.setProgress((ti + 0.5 * static_cast<double>(li + 1) / lines.size()) / tiles.size(),
                       "tracing on " + tile.name);
     }
     // Registration of the map to the tile's GPS (engine/aerial/map_registration.h): the offset
-    // from all traces, then every track traced again on the shifted map (P moves with it).
-    aerial::MapOffset offset;
-    offset.sd = {a.registration.prior_sigma_m, a.registration.prior_sigma_m};
-    for (int round = 0; round < a.register_rounds; ++round) {
-      std::vector<const aerial::TraceResult*> rs;
-      for (const auto& run : runs) rs.push_back(&run.result);
-      offset = aerial::estimateMapOffset(rs, offset.offset, a.registration);
-      const aerial::AerialMap shifted = aerial::shiftedMap(map, offset.offset);
-      const bool last = round + 1 == a.register_rounds;
-      for (auto& run : runs) {
-        ctx.throwIfCancelled();
-        try {
-          run.result = aerial::traceRoad(shifted, run.fixes, last ? run.opt : estimating(run.opt),
-                                         JobContext(JobSinks{}, ctx.stopToken()), {}, nullptr, prob);
-        } catch (const InputError&) {
-          run.ok = false;  // the shifted map no longer holds the route
-        }
-      }
-      ctx.setProgress((ti + 0.5 + 0.5 * (round + 1.0) / a.register_rounds) / tiles.size(),
-                      "tracing on " + tile.name + " (registered map)");
-    }
+    // from all traces, then every track traced again on the shifted map (P moves with it) —
+    // the same rounds `trace` runs over a user's tracks. Per-track warnings stay quiet here.
+    const aerial::MapOffset offset = aerial::registerAndRetrace(
+        map, regs, a.register_rounds, a.registration, JobContext(JobSinks{}, ctx.stopToken()), prob);
+    ctx.setProgress((ti + 1.0) / tiles.size(), "traced " + tile.name);
     drawOffset = offset.offset;
-    for (const auto& run : runs) {
-      if (!run.ok) continue;
-      const aerial::TraceResult& r = run.result;
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      const TrackRun& run = runs[k];
+      if (!regs[k].ok) continue;
+      const aerial::TraceResult& r = regs[k].result;
       const auto& route = run.route;
       const auto& raw = run.raw;
       const int li = run.line;
@@ -617,6 +595,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       worse += mt > mr ? 1 : 0;
       tileWorse += mt > mr ? 1 : 0;
       trackFallbacks += r.track_fallback ? 1 : 0;
+      trackAmbiguous += r.ambiguous ? 1 : 0;
       tileRaw.insert(tileRaw.end(), dr.begin(), dr.end());
       tileTraced.insert(tileTraced.end(), dt.begin(), dt.end());
       if (!canvas.empty() && made % 3 == 0) {
@@ -631,12 +610,16 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       seconds += r.seconds;
       tracks.push_back({{"tile", tile.name}, {"line", li}, {"road_type", lines[static_cast<std::size_t>(li)].type},
                         {"length_m", polylineLength(route)}, {"speed_mps", run.speed},
-                        {"fixes", run.fixes.size()}, {"raw_mean_m", mr}, {"traced_mean_m", mt},
+                        {"fixes", regs[k].fixes.size()}, {"raw_mean_m", mr}, {"traced_mean_m", mt},
                         {"raw_p95_m", pct(dr, 0.95)}, {"traced_p95_m", pct(dt, 0.95)},
                         {"fallback_fixes", fb}, {"reinitialisations", r.reinitialisations},
                         {"mean_evidence", evidence}, {"track_fallback", r.track_fallback},
                         {"evidence_traced", r.evidence_traced}, {"evidence_gps", r.evidence_gps},
-                        {"median_correction_m", r.median_correction_m}});
+                        {"median_correction_m", r.median_correction_m},
+                        {"ambiguity", r.ambiguity},
+                        {"alternative_offset_m", {r.alternative_offset_m.x, r.alternative_offset_m.y}},
+                        {"alternative_evidence", r.alternative_evidence},
+                        {"ambiguous", r.ambiguous}, {"fallback_reason", r.fallback_reason}});
       if (a.dump_tracks) {
         json pts = json::array();
         for (const auto& p : r.points)
@@ -707,6 +690,7 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
       {"tracks_worse_than_raw", worse},
       {"tracks_with_fallback", fallbacks},
       {"tracks_fallen_back_whole", trackFallbacks},
+      {"tracks_fallen_back_ambiguous", trackAmbiguous},
       {"evidence", a.evidence},
       {"folds", a.folds},
       {"raw_le_8m", {{"tracks", rawLow.size()}, {"raw_mean_m", mean(rawLow)},
@@ -718,11 +702,13 @@ void runEvalTrace(const TraceEvalArgs& a, const Globals& globals) {
                 "eval trace: %zu tracks on %zu tiles, %zu fixes (GPS %s, sigma %.1f m, r(30 s) %.2f)\n"
                 "  raw GPS   mean %.2f m  p95 %.2f m\n"
                 "  traced    mean %.2f m  p95 %.2f m  (%.2fx raw)\n"
-                "  tracks worse than raw: %d; with a fallback to GPS: %d (whole track: %d)\n"
+                "  tracks worse than raw: %d; with a fallback to GPS: %d (whole track: %d, of "
+                "them ambiguous: %d)\n"
                 "  tracks with raw <= 8 m: %zu, raw %.2f m -> traced %.2f m; %.0f iterations/s",
                 tracks.size(), tiles.size(), rawAll.size(), a.gps.model.c_str(), noise.sigma_m,
                 noise.correlationAt(30), rawMean, pct(rawAll, 0.95), tracedMean, pct(tracedAll, 0.95),
-                rawMean > 0 ? tracedMean / rawMean : 0.0, worse, fallbacks, trackFallbacks, rawLow.size(),
+                rawMean > 0 ? tracedMean / rawMean : 0.0, worse, fallbacks, trackFallbacks, trackAmbiguous,
+                rawLow.size(),
                 mean(rawLow), mean(tracedLow), seconds > 0 ? iterations / seconds : 0.0);
   emitReport(globals, report, std::string(buf) + tileText);
 }
@@ -804,6 +790,12 @@ void registerAerialEval(CLI::App& app, const Globals& globals) {
   et->add_option("--track-max-correction", t->tracer.track_max_correction_m,
                  "Tracer: whole-track fallback to GPS when the median correction exceeds this, m "
                  "(0 = off)")->capture_default_str();
+  et->add_option("--track-max-ambiguity", t->tracer.track_max_ambiguity,
+                 "Tracer: whole-track fallback to GPS when a parallel road the map supports as "
+                 "well has posterior odds above this against the traced one (0 = off)")
+      ->capture_default_str();
+  et->add_option("--ambiguity-bias-sigma", t->tracer.ambiguity_bias_sigma_m,
+                 "Tracer: GPS bias spread per axis behind those odds, m")->capture_default_str();
   et->add_option("--fallback-median", t->tracer.fallback_median_fixes,
                  "Tracer: a track that falls back is the median of +-this many fixes (0 = the fixes)")
       ->capture_default_str();

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "engine/core/error.h"
+#include "engine/core/job.h"
 
 namespace fl::aerial {
 
@@ -57,6 +58,70 @@ AerialMap shiftedMap(const AerialMap& map, const cv::Point2d& offset) {
   out.transform.c += offset.x;
   out.transform.f += offset.y;
   return out;
+}
+
+TracerOptions registrationTracerOptions(TracerOptions o) {
+  o.track_min_gain = -100.0;
+  o.track_max_correction_m = 0.0;
+  o.track_max_ambiguity = 0.0;
+  return o;
+}
+
+namespace {
+// `final`: the trace the caller keeps — its warnings (fallbacks, fixes off the map) reach the
+// caller's sinks; the registration's own traces are silent (they would repeat every round).
+void traceOne(const AerialMap& map, RegisteredTrack& t, const TracerOptions& o, const JobContext& ctx,
+              const cv::Mat& prob, bool final) {
+  ctx.throwIfCancelled();
+  try {
+    t.result = traceRoad(map, t.fixes, o, final ? ctx : JobContext(JobSinks{}, ctx.stopToken()), {},
+                         nullptr, prob);
+    t.ok = true;
+    t.error.clear();
+  } catch (const InputError& e) {
+    t.ok = false;
+    t.error = e.what();
+  }
+}
+}  // namespace
+
+MapOffset registerAndRetrace(const AerialMap& map, std::vector<RegisteredTrack>& tracks, int rounds,
+                             const MapRegistrationOptions& options, const JobContext& ctx,
+                             const cv::Mat& prob) {
+  options.Check();
+  require(rounds >= 0 && rounds <= 20, "rounds", "registration rounds must be in [0, 20]");
+  MapOffset offset;
+  offset.sd = {options.prior_sigma_m, options.prior_sigma_m};
+  for (int round = 0; round < rounds; ++round) {
+    std::vector<const TraceResult*> rs;
+    for (const auto& t : tracks)
+      if (t.ok) rs.push_back(&t.result);
+    offset = estimateMapOffset(rs, offset.offset, options);
+    const AerialMap shifted = shiftedMap(map, offset.offset);
+    const bool last = round + 1 == rounds;
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+      RegisteredTrack& t = tracks[k];
+      if (!t.ok) continue;  // a track the map never held stays out
+      const double n = static_cast<double>(tracks.size());
+      traceOne(shifted, t, last ? t.options : registrationTracerOptions(t.options),
+               ctx.sub((round + k / n) / rounds, (round + (k + 1) / n) / rounds), prob, last);
+    }
+  }
+  return offset;
+}
+
+MapOffset traceRegistered(const AerialMap& map, std::vector<RegisteredTrack>& tracks, int rounds,
+                          const MapRegistrationOptions& options, const JobContext& ctx,
+                          const cv::Mat& prob) {
+  options.Check();
+  const JobContext first = ctx.sub(0.0, 1.0 / (rounds + 1.0));
+  const double n = static_cast<double>(tracks.size());
+  for (std::size_t k = 0; k < tracks.size(); ++k) {
+    RegisteredTrack& t = tracks[k];
+    traceOne(map, t, rounds > 0 ? registrationTracerOptions(t.options) : t.options,
+             first.sub(k / n, (k + 1) / n), prob, rounds == 0);
+  }
+  return registerAndRetrace(map, tracks, rounds, options, ctx.sub(1.0 / (rounds + 1.0), 1.0), prob);
 }
 
 }  // namespace fl::aerial

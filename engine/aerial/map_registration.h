@@ -12,6 +12,7 @@
 // road the trace's position comes from the GPS itself), every track weighs as one
 // observation (its fixes share one bias), and a zero-mean prior shrinks an offset that few
 // tracks support.
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -48,5 +49,36 @@ MapOffset estimateMapOffset(const std::vector<const TraceResult*>& traces, const
 // The map with its georeference moved by `offset` world metres (pixels shared): a road at
 // pixel p now lies at T(p) + offset. Rasters on the map's grid (P(road)) move with it.
 AerialMap shiftedMap(const AerialMap& map, const cv::Point2d& offset);
+
+// Many tracks of one map traced on the map registered to all of their GPS — what `trace` with
+// several tracks and `eval trace` both do. One track per entry: its fixes and tracer options;
+// `result`/`ok` are filled in.
+struct RegisteredTrack {
+  std::vector<TrackFix> fixes;
+  TracerOptions options;
+  TraceResult result;
+  bool ok = false;  // false: the (shifted) map does not hold the track (InputError of traceRoad)
+  std::string error;
+};
+
+// The options the registration's own traces use: the given ones without the per-track
+// fallbacks. The tracks that fall back are those whose GPS already lies on the map's roads;
+// leaving them out would bias the mean GPS error of the rest away from the map's offset.
+TracerOptions registrationTracerOptions(TracerOptions options);
+
+// Rounds of registration on tracks whose `result` is a first trace on `map` (made with
+// registrationTracerOptions when rounds > 0, else with their options): per round the offset
+// from every trace (estimateMapOffset, starting at the previous round's), then every track
+// traced again on shiftedMap(map, offset) — with its own options in the last round. `prob`:
+// P(road) on the map's working grid for learned evidence (may be empty). Returns the offset
+// (zero with the prior's spread for rounds = 0).
+MapOffset registerAndRetrace(const AerialMap& map, std::vector<RegisteredTrack>& tracks, int rounds,
+                             const MapRegistrationOptions& options, const JobContext& ctx,
+                             const cv::Mat& prob = cv::Mat());
+
+// All of it: the first traces, then registerAndRetrace.
+MapOffset traceRegistered(const AerialMap& map, std::vector<RegisteredTrack>& tracks, int rounds,
+                          const MapRegistrationOptions& options, const JobContext& ctx,
+                          const cv::Mat& prob = cv::Mat());
 
 }  // namespace fl::aerial

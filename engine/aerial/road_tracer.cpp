@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -138,6 +139,17 @@ void TracerOptions::Check() const {
   require(track_max_correction_m >= 0, "track_max_correction", "must be >= 0 m (0 = off)");
   require(fallback_median_fixes >= 0 && fallback_median_fixes <= 50, "fallback_median_fixes",
           "must be in [0, 50]");
+  require(track_max_ambiguity >= 0 && std::isfinite(track_max_ambiguity), "track_max_ambiguity",
+          "must be >= 0 (0 = off)");
+  require(ambiguity_bias_sigma_m > 0 && ambiguity_bias_sigma_m <= 1000, "ambiguity_bias_sigma",
+          "must be in (0, 1000] m");
+  require(ambiguity_radius_m > 0 && ambiguity_radius_m <= 200, "ambiguity_radius",
+          "must be in (0, 200] m");
+  require(ambiguity_min_separation_m > 0 && ambiguity_min_separation_m < ambiguity_radius_m,
+          "ambiguity_min_separation", "must be in (0, ambiguity_radius) m");
+  require(ambiguity_evidence_ratio > 0 && ambiguity_evidence_ratio <= 1, "ambiguity_evidence_ratio",
+          "must be in (0, 1]");
+  require(ambiguity_warn >= 0 && std::isfinite(ambiguity_warn), "ambiguity_warn", "must be >= 0 (0 = off)");
 }
 
 double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& poly) {
@@ -682,6 +694,70 @@ std::vector<CloudPoint> subsample(const std::vector<Snap>& cloud, const cv::Poin
   return out;
 }
 
+// The ambiguity test of TracerOptions::track_max_ambiguity on the learned P: the traced path
+// moved sideways (each fix along its own normal, so a turning track moves as a parallel curve;
+// along the road P cannot tell positions apart) in steps of one working pixel, its mean P per
+// offset, the peaks away from the trace and their odds from the GPS bias prior.
+void ambiguityTest(const AerialMap& map, const cv::Mat& prob, const TracerOptions& o,
+                   TraceResult& r) {
+  std::vector<cv::Point2d> pos, gps;
+  for (const auto& tp : r.points)
+    if (tp.has_fix) pos.push_back(tp.position), gps.push_back(tp.gps);
+  const int n = static_cast<int>(pos.size());
+  if (n < 4) return;
+  // The normal of the traced path (right of its direction over ±3 fixes) and the cross-track
+  // GPS residual per fix.
+  std::vector<cv::Point2d> nrm(static_cast<std::size_t>(n));
+  std::vector<double> cross;
+  for (int i = 0; i < n; ++i) {
+    const cv::Point2d d = pos[static_cast<std::size_t>(std::min(n - 1, i + 3))] -
+                          pos[static_cast<std::size_t>(std::max(0, i - 3))];
+    const double l = std::hypot(d.x, d.y);
+    if (!(l > 1e-6)) continue;
+    nrm[static_cast<std::size_t>(i)] = {d.y / l, -d.x / l};  // x east, y north: right of d
+    cross.push_back(nrm[static_cast<std::size_t>(i)].dot(gps[static_cast<std::size_t>(i)] -
+                                                         pos[static_cast<std::size_t>(i)]));
+  }
+  if (cross.size() < 4) return;
+  const double bias = median(cross);  // the track's cross-track GPS bias if the trace is right
+  const double step = map.metresPerPixel();
+  const int R = static_cast<int>(std::ceil(o.ambiguity_radius_m / step));
+  std::vector<double> E(static_cast<std::size_t>(2 * R + 1), 0.0);
+  // At most 400 fixes (evenly): the mean P of a path does not need every metre.
+  const int stride = (n + 399) / 400;
+  for (int u = -R; u <= R; ++u) {
+    double sum = 0.0;
+    int m = 0;
+    for (int i = 0; i < n; i += stride) {
+      const cv::Point2d& q = nrm[static_cast<std::size_t>(i)];
+      if (q.x == 0 && q.y == 0) continue;
+      const cv::Point2d c = map.worldToPixel(pos[static_cast<std::size_t>(i)] + (u * step) * q);
+      sum += sampleBilinear(prob, c.x, c.y, 0.0f);
+      ++m;
+    }
+    E[static_cast<std::size_t>(u + R)] = m ? sum / m : 0.0;
+  }
+  // The trace's own evidence: the best offset within a lane of it.
+  double e0 = 0.0;
+  const int r0 = std::max(1, static_cast<int>(std::lround(2.0 / step)));
+  for (int u = -r0; u <= r0; ++u) e0 = std::max(e0, E[static_cast<std::size_t>(u + R)]);
+  if (!(e0 > 0)) return;
+  const double s2 = 2.0 * o.ambiguity_bias_sigma_m * o.ambiguity_bias_sigma_m;
+  for (int u = -R + 1; u < R; ++u) {
+    const double e = E[static_cast<std::size_t>(u + R)];
+    const double v = u * step;
+    if (e < o.ambiguity_evidence_ratio * e0 || std::abs(v) < o.ambiguity_min_separation_m) continue;
+    if (e < E[static_cast<std::size_t>(u + R - 1)] || e < E[static_cast<std::size_t>(u + R + 1)])
+      continue;  // not a peak
+    const double odds = std::exp(-((bias - v) * (bias - v) - bias * bias) / s2);
+    if (odds > r.ambiguity) {
+      r.ambiguity = odds;
+      r.alternative_offset_m = {v, 0.0};
+      r.alternative_evidence = e / e0;
+    }
+  }
+}
+
 // Road evidence along the output and the fallback to the GPS where there is none (see
 // TracerOptions::min_evidence).
 void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& prob,
@@ -725,9 +801,12 @@ void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& pr
   const bool unconfirmed = o.evidence == RoadEvidence::Learned && o.track_min_gain >= -10.0 &&
                            !(r.evidence_traced >= r.evidence_gps + o.track_min_gain);
   const bool tooFar = o.track_max_correction_m > 0 && r.median_correction_m > o.track_max_correction_m;
+  if (o.evidence == RoadEvidence::Learned) ambiguityTest(map, prob, o, r);
+  r.ambiguous = !unconfirmed && !tooFar && o.track_max_ambiguity > 0 &&
+                r.ambiguity > o.track_max_ambiguity;
   // Per-track fallback: the trace must stand on clearly more road than the fixes do, else the
   // map has not confirmed any correction and the output is the GPS (said so, not hidden).
-  if (unconfirmed || tooFar) {
+  if (unconfirmed || tooFar || r.ambiguous) {
     r.track_fallback = true;
     r.fallback_points = static_cast<int>(S);
     std::vector<std::size_t> fixIdx;
@@ -751,19 +830,36 @@ void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& pr
       r.points[s].position = robust[s];
       r.points[s].evidence = evidenceAt(robust[s], r.points[s]);
     }
-    char buf[240];
+    char buf[360];
     if (unconfirmed)
       std::snprintf(buf, sizeof buf,
                     "trace: the map does not confirm the correction (road evidence %.2f along the "
                     "trace vs %.2f along the GPS); the output is the GPS track",
                     r.evidence_traced, r.evidence_gps);
-    else
+    else if (tooFar)
       std::snprintf(buf, sizeof buf,
                     "trace: the correction (median %.1f m) is longer than %.1f m, more likely a "
                     "parallel road than the GPS bias; the output is the GPS track",
                     r.median_correction_m, o.track_max_correction_m);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "trace: ambiguous — a parallel road %.1f m to the %s of the trace (%.0f %% of "
+                    "its road evidence) explains the GPS almost as well (odds %.2f); the output is "
+                    "the GPS track",
+                    std::abs(r.alternative_offset_m.x), r.alternative_offset_m.x > 0 ? "right" : "left",
+                    100.0 * r.alternative_evidence, r.ambiguity);
+    r.fallback_reason = buf + std::strlen("trace: ");
     ctx.warn(buf);
     return;
+  }
+  if (o.evidence == RoadEvidence::Learned && o.ambiguity_warn > 0 && r.ambiguity >= o.ambiguity_warn) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "trace: possibly on the wrong road — a parallel road %.1f m to the %s (%.0f %% of "
+                  "the trace's road evidence) explains the GPS almost as well (odds %.2f)",
+                  std::abs(r.alternative_offset_m.x), r.alternative_offset_m.x > 0 ? "right" : "left",
+                  100.0 * r.alternative_evidence, r.ambiguity);
+    ctx.warn(buf);
   }
   const int W = o.evidence_window;
   for (std::size_t s = 0; s < S; ++s) {

@@ -115,6 +115,26 @@ struct TracerOptions {
   // them). On the SpaceNet tiles ±2 lowers the mean (0.68x raw against 0.72x) but leaves 9 of 66
   // tracks a little worse than their raw fixes (corners are cut), hence off by default.
   int fallback_median_fixes = 0;
+  // Ambiguity fallback (ours; learned evidence): a trace onto the nearest road is only as good
+  // as the GPS's say over which road that is. The traced path is moved sideways (along its
+  // normal) by up to ±ambiguity_radius_m; every other peak of its mean P that is at least
+  // ambiguity_min_separation_m away and reaches ambiguity_evidence_ratio × the trace's own P
+  // is a parallel road that the map supports as well (parking aisles, a divided road). Its
+  // posterior odds against the traced road come from the track's GPS bias alone, a zero-mean
+  // Gaussian of spread ambiguity_bias_sigma_m per axis (eval gps: robust sigma 4.54 m):
+  // exp(−((b̄ − v)² − b̄²) / 2σ²), b̄ the median cross-track GPS − trace offset, v the
+  // alternative's sideways offset. When those odds exceed track_max_ambiguity the map cannot say which road the
+  // GPS was on, and the whole output is the GPS (said so). 0 = off.
+  // Off by default: on the SpaceNet tiles it finds the tracks traced onto the wrong aisle but
+  // also tracks whose large bias it removed, so falling back costs more than it saves
+  // (docs/benchmarks.md). Without the fallback a trace whose odds reach ambiguity_warn still
+  // says so (a warning and TraceResult::ambiguity).
+  double track_max_ambiguity = 0.0;
+  double ambiguity_warn = 0.1;
+  double ambiguity_bias_sigma_m = 4.5;
+  double ambiguity_radius_m = 25.0;
+  double ambiguity_min_separation_m = 6.0;
+  double ambiguity_evidence_ratio = 0.8;
   std::uint64_t seed = 0;
   void Check() const;
 };
@@ -160,6 +180,15 @@ struct TraceResult {
   double evidence_traced = 0.0;  // mean road evidence along the output before any fallback
   double evidence_gps = 0.0;     // the same along the fixes
   double median_correction_m = 0.0;  // median distance output − fix before any fallback
+  // The ambiguity test (see track_max_ambiguity; learned evidence): the posterior odds of the
+  // best parallel alternative against the traced road (0 = none found or not computed), its
+  // sideways offset from the trace (metres, + = right of the direction of travel; y unused)
+  // and its mean P against the trace's.
+  double ambiguity = 0.0;
+  cv::Point2d alternative_offset_m;
+  double alternative_evidence = 0.0;
+  bool ambiguous = false;  // the track fell back because of it (track_fallback is set too)
+  std::string fallback_reason;  // why the whole track fell back (empty: it did not)
   double iterationsPerSecond() const { return seconds > 0 ? iterations / seconds : 0.0; }
   // Rate without the lazy NCC filtering.
   double filterIterationsPerSecond() const {

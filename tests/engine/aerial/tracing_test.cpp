@@ -491,20 +491,18 @@ TEST(MapRegistration, RegisteredMapTracesCloserToTheTrueRoad) {
   opt.evidence = RoadEvidence::Learned;
   std::vector<std::vector<TrackFix>> tracks;
   for (std::uint64_t seed = 3; seed < 15; ++seed) tracks.push_back(makeScene(seed, &noise).gps);
-  std::vector<TraceResult> before, after;
+  std::vector<TraceResult> before;
   for (const auto& g : tracks) before.push_back(traceRoad(bad, g, opt, JobContext(), {}, nullptr, prob));
-  // As eval trace --register-map 3 does: the traces of each round stand on the map shifted by
-  // the previous estimate (the GPS term holds a trace part of the way, so one round moves the
-  // map part of the way).
-  MapOffset o;
-  after = before;
-  for (int round = 0; round < 3; ++round) {
-    std::vector<const TraceResult*> ptrs;
-    for (const auto& r : after) ptrs.push_back(&r);
-    o = estimateMapOffset(ptrs, o.offset, reg);
-    const AerialMap registered = shiftedMap(bad, o.offset);
-    for (std::size_t k = 0; k < tracks.size(); ++k)
-      after[k] = traceRoad(registered, tracks[k], opt, JobContext(), {}, nullptr, prob);
+  // As trace with several tracks and eval trace --register-map 3 do (traceRegistered): the
+  // traces of each round stand on the map shifted by the previous estimate (the GPS term holds
+  // a trace part of the way, so one round moves the map part of the way).
+  std::vector<RegisteredTrack> runs;
+  for (const auto& g : tracks) runs.push_back({g, opt, {}, false, {}});
+  const MapOffset o = traceRegistered(bad, runs, 3, reg, JobContext(), prob);
+  std::vector<TraceResult> after;
+  for (const auto& t : runs) {
+    ASSERT_TRUE(t.ok) << t.error;
+    after.push_back(t.result);
   }
   EXPECT_GE(o.tracks, 10);
   EXPECT_NEAR(o.offset.x, -mapError.x, 1.5);
@@ -518,6 +516,72 @@ TEST(MapRegistration, RegisteredMapTracesCloserToTheTrueRoad) {
               "mean error %.2f -> %.2f m\n", o.offset.x, o.offset.y, o.sd.x, o.sd.y, -mapError.x,
               -mapError.y, errBefore / tracks.size(), errAfter / tracks.size());
   EXPECT_LT(errAfter, 0.7 * errBefore);
+}
+
+// The ambiguity test (TracerOptions::track_max_ambiguity): two parallel roads 20 m apart in the
+// evidence. GPS 1.5 m off road A: the trace is on A and no alternative has odds worth a word.
+// GPS biased 10 m toward B (halfway): the map supports both roads equally and the GPS cannot
+// choose — the odds are about even, and with the fallback on the output is the GPS, said so.
+// With road A alone the same biased GPS has no alternative, and the bias is removed.
+TEST(RoadTracer, AmbiguityBetweenParallelRoadsFallsBackToGps) {
+  AerialMap map;
+  map.transform = {1.0, 0.0, 0.0, -1.0, 1000.5, 2000.5};
+  map.image = cv::Mat(300, 300, CV_8UC3, cv::Scalar::all(120));
+  map.size = map.image.size();
+  const double xA = 1100.0, xB = 1120.0, yTop = 1990.0, yBottom = 1710.0;
+  const auto lineAt = [&](double x) {
+    return std::vector<cv::Point2d>{map.worldToPixel({x, yBottom}), map.worldToPixel({x, yTop})};
+  };
+  const cv::Mat both = centrelineProbability(map.pixelSize(), {lineAt(xA), lineAt(xB)}, 1.5);
+  const cv::Mat onlyA = centrelineProbability(map.pixelSize(), {lineAt(xA)}, 1.5);
+  const std::vector<cv::Point2d> route{{xA, yBottom + 20}, {xA, yTop - 20}};
+  const auto track = [&](double bias) {
+    Rng rng(7);
+    std::vector<TrackFix> f;
+    for (int i = 0; i < 30; ++i)
+      f.push_back({static_cast<double>(i),
+                   {xA + bias + rng.normal(0, 0.5), yBottom + 20 + 8.0 * i + rng.normal(0, 0.5)}});
+    return f;
+  };
+  TracerOptions opt;
+  opt.seed = 3;
+  opt.particles = 300;
+  opt.evidence = RoadEvidence::Learned;
+  const auto errorOf = [&](const TraceResult& r) {
+    return meanDistanceToPolyline(positions(r.points, true), route);
+  };
+  const TraceResult nearA = traceRoad(map, track(1.5), opt, JobContext(), {}, nullptr, both);
+  EXPECT_FALSE(nearA.track_fallback);
+  EXPECT_LT(nearA.ambiguity, 0.01);
+  EXPECT_LT(errorOf(nearA), 1.0);
+
+  const TraceResult half = traceRoad(map, track(10.0), opt, JobContext(), {}, nullptr, both);
+  std::printf("[ambiguity] GPS 1.5 m off: odds %.4f; halfway: odds %.2f, alternative %+.1f m\n",
+              nearA.ambiguity, half.ambiguity, half.alternative_offset_m.x);
+  EXPECT_GT(half.ambiguity, 0.3);
+  EXPECT_NEAR(std::abs(half.alternative_offset_m.x), 20.0, 2.0);
+  EXPECT_FALSE(half.track_fallback);  // off by default: only said
+  TracerOptions fallback = opt;
+  fallback.track_max_ambiguity = 0.1;
+  const TraceResult fell = traceRoad(map, track(10.0), fallback, JobContext(), {}, nullptr, both);
+  EXPECT_TRUE(fell.track_fallback);
+  EXPECT_TRUE(fell.ambiguous);
+  EXPECT_NE(fell.fallback_reason.find("ambiguous"), std::string::npos) << fell.fallback_reason;
+  for (const auto& p : fell.points) EXPECT_EQ(p.position, p.gps);
+  // The fallback does not touch the unambiguous track.
+  EXPECT_FALSE(traceRoad(map, track(1.5), fallback, JobContext(), {}, nullptr, both).track_fallback);
+
+  const TraceResult alone = traceRoad(map, track(10.0), fallback, JobContext(), {}, nullptr, onlyA);
+  EXPECT_FALSE(alone.track_fallback);
+  EXPECT_LT(alone.ambiguity, 0.01);
+  EXPECT_LT(errorOf(alone), 2.0);  // raw: 10 m
+
+  TracerOptions bad = opt;
+  bad.track_max_ambiguity = -1;
+  EXPECT_THROW(bad.Check(), OptionError);
+  bad = opt;
+  bad.ambiguity_min_separation_m = 30.0;  // beyond the radius
+  EXPECT_THROW(bad.Check(), OptionError);
 }
 
 }  // namespace

@@ -406,11 +406,11 @@ void runTrace(const TraceArgs& args, const Globals& globals) {
                                      "was found; give one or use the Gabor bank");
     prob = aerial::roadProbability(aerial::mapForTracer(map, opt.working_resolution_m).image, model);
   }
-  // A known registration offset of the map moves its pixels (and P) before tracing; the
-  // output stays in the GPS's frame.
-  const aerial::AerialMap base = aerial::shiftedMap(map, mapOffset);
+  // A known registration offset of the map moves its pixels (and P) before tracing (the
+  // tracer's map_offset_m, as the editor's); the output stays in the GPS's frame.
+  for (auto& t : tracks) t.options.map_offset_m = mapOffset;
   const aerial::MapOffset reg =
-      aerial::traceRegistered(base, tracks, rounds, args.registration, ctx.sub(0.0, 0.95), prob);
+      aerial::traceRegistered(map, tracks, rounds, args.registration, ctx.sub(0.0, 0.95), prob);
   for (std::size_t k = 0; k < tracks.size(); ++k)
     if (!tracks[k].ok) throw InputError(args.gps[k], tracks[k].error);
   const cv::Point2d total = mapOffset + (rounds > 0 ? reg.offset : cv::Point2d(0, 0));

@@ -149,6 +149,9 @@ void TracerOptions::Check() const {
           "ambiguity_min_separation", "must be in (0, ambiguity_radius) m");
   require(ambiguity_evidence_ratio > 0 && ambiguity_evidence_ratio <= 1, "ambiguity_evidence_ratio",
           "must be in (0, 1]");
+  require(std::isfinite(map_offset_m.x) && std::isfinite(map_offset_m.y) &&
+              std::abs(map_offset_m.x) <= 1000 && std::abs(map_offset_m.y) <= 1000,
+          "map_offset", "the map offset must be finite, within 1000 m per axis");
   require(ambiguity_warn >= 0 && std::isfinite(ambiguity_warn), "ambiguity_warn", "must be >= 0 (0 = off)");
 }
 
@@ -896,7 +899,10 @@ TraceResult traceRoad(const AerialMap& fullMap, const std::vector<TrackFix>& fix
     }
   } finish{control};
   // §3.2.5 works at 1 m/px: a finer map is decimated (the filter's metres stay metres).
-  const AerialMap map = mapForTracer(fullMap, options.working_resolution_m);
+  // A known registration offset moves the map's pixels (and P on its grid), not the GPS.
+  AerialMap map = mapForTracer(fullMap, options.working_resolution_m);
+  map.transform.c += options.map_offset_m.x;
+  map.transform.f += options.map_offset_m.y;
   std::unique_ptr<RoadFilterBank> bank;
   cv::Mat prob = roadProbabilityIn;
   const auto tNet = std::chrono::steady_clock::now();

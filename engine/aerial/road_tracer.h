@@ -135,6 +135,11 @@ struct TracerOptions {
   double ambiguity_radius_m = 25.0;
   double ambiguity_min_separation_m = 6.0;
   double ambiguity_evidence_ratio = 0.8;
+  // The map's registration offset (world metres, x east, y north), when known: the map — its
+  // image and P(road) — is traced as if its georeference were moved by this; the GPS frame and
+  // the output stay. `trace` over several tracks estimates it (map_registration.h), and a single
+  // track (the editor's) traces like them with it. 0 = the map as it is.
+  cv::Point2d map_offset_m;
   std::uint64_t seed = 0;
   void Check() const;
 };

@@ -84,6 +84,7 @@ class AerialTest : public QObject {
   void drawFootprintUndoAndBowTie();
   void tracerPauseStepResumeMatchesUninterrupted();
   void tracerCancelWhilePaused();
+  void mapOffsetTracesLikeTheCli();
 
  private:
   const QString& synthDir();
@@ -316,9 +317,13 @@ void AerialTest::saveReloadKeepsPlanAndTraceAndExports() {
   {
     Fixture f = makeWindow();
     loadInputs(f, true);
-    // Change an option through its spin box: saved with the project.
+    // Change an option through its spin box: saved with the project (the map offset too).
     f.ws->panel()->grid()->setValue(4.0);
     QCOMPARE(f.doc->planOptions().grid, 4.0);
+    auto* offsetN = f.ws->panel()->findChild<QDoubleSpinBox*>(QStringLiteral("aerialMapOffsetN"));
+    QVERIFY(offsetN);
+    offsetN->setValue(-1.5);
+    QCOMPARE(f.doc->tracerOptions().map_offset_m.y, -1.5);
     QVERIFY(planRectBuilding(f) >= 0);
     trace(f);
     coverage = f.doc->plan()->plan.fraction_covered;
@@ -337,6 +342,8 @@ void AerialTest::saveReloadKeepsPlanAndTraceAndExports() {
   QCOMPARE(g.doc->buildings()[static_cast<std::size_t>(g.doc->selectedBuilding())].id, id);
   QCOMPARE(g.doc->planOptions().grid, 4.0);
   QCOMPARE(g.ws->panel()->grid()->value(), 4.0);
+  QCOMPARE(g.doc->tracerOptions().map_offset_m.y, -1.5);
+  QCOMPARE(g.ws->panel()->findChild<QDoubleSpinBox*>(QStringLiteral("aerialMapOffsetN"))->value(), -1.5);
   QVERIFY(g.doc->plan());
   QCOMPARE(g.doc->plan()->plan.fraction_covered, coverage);
   QCOMPARE(g.doc->plan()->plan.tour.length, tourLen);
@@ -642,6 +649,41 @@ void AerialTest::tracerCancelWhilePaused() {
   p->startPaused()->setChecked(false);
   trace(f);
   QVERIFY(f.doc->trace());
+}
+
+// The map offset a trace over several tracks measures (trace --gps A B C: map_offset_m), set in
+// the panel: Correct Track traces exactly as the engine does on the map moved by that offset —
+// the same path as `trace --map-offset E N` — and not as on the map as it is.
+void AerialTest::mapOffsetTracesLikeTheCli() {
+  Fixture f = makeWindow();
+  loadInputs(f, true);
+  auto* e = f.ws->panel()->findChild<QDoubleSpinBox*>(QStringLiteral("aerialMapOffsetE"));
+  auto* n = f.ws->panel()->findChild<QDoubleSpinBox*>(QStringLiteral("aerialMapOffsetN"));
+  QVERIFY(e && n);
+  e->setValue(2.5);
+  n->setValue(-3.0);
+  QCOMPARE(f.doc->tracerOptions().map_offset_m, cv::Point2d(2.5, -3.0));
+  trace(f);
+  const auto t = f.doc->trace();
+  QVERIFY(t);
+  fl::aerial::AerialMap map =
+      fl::aerial::loadTracerMap(f.doc->imagePath(), f.doc->tracerOptions().working_resolution_m);
+  fl::aerial::TracerOptions plainOptions = f.doc->tracerOptions();
+  plainOptions.map_offset_m = {0, 0};
+  const fl::aerial::TraceResult asIs = fl::aerial::traceRoad(map, f.doc->fixes(), plainOptions, fl::JobContext());
+  map.transform.c += 2.5;
+  map.transform.f -= 3.0;
+  const fl::aerial::TraceResult moved = fl::aerial::traceRoad(map, f.doc->fixes(), plainOptions, fl::JobContext());
+  QCOMPARE(t->points.size(), moved.points.size());
+  double diff = 0;
+  for (std::size_t i = 0; i < moved.points.size(); ++i) {
+    QCOMPARE(t->points[i].position.x, moved.points[i].position.x);
+    QCOMPARE(t->points[i].position.y, moved.points[i].position.y);
+    diff += cv::norm(asIs.points[i].position - moved.points[i].position);
+  }
+  QVERIFY(diff / moved.points.size() > 0.5);  // the offset moved the trace
+  qInfo("map offset (2.5 E, -3 N): the editor's trace equals the engine's on the moved map; %.2f m "
+        "from the trace on the map as it is", diff / moved.points.size());
 }
 
 QTEST_MAIN(AerialTest)

@@ -72,6 +72,7 @@ json tracerOptionsJson(const aerial::TracerOptions& o) {
           {"road_width_m", o.road_width_m},
           {"gps_sigma_m", o.gps_sigma_m},
           {"gps_dmax_m", o.gps_dmax_m},
+          {"map_offset_m", {o.map_offset_m.x, o.map_offset_m.y}},
           {"seed", o.seed}};
 }
 
@@ -89,6 +90,9 @@ aerial::TracerOptions tracerOptionsFromJson(const json& j) {
   o.gps_sigma_m = j.value("gps_sigma_m", o.gps_sigma_m);
   o.gps_dmax_m = j.value("gps_dmax_m", o.gps_dmax_m);
   o.seed = j.value("seed", o.seed);
+  const json off = j.value("map_offset_m", json::array());
+  if (off.is_array() && off.size() == 2 && off[0].is_number() && off[1].is_number())
+    o.map_offset_m = {off[0].get<double>(), off[1].get<double>()};
   try {
     o.Check();
   } catch (const fl::Error&) {

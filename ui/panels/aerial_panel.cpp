@@ -160,6 +160,16 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   tf->addRow(m1_);
   tf->addRow(m2_);
   tf->addRow(tr("Seed"), traceSeed_);
+  // The map's registration offset: what `facadelab-cli trace --gps A B C ...` measures from many
+  // tracks of this map (report.json map_offset_m); one track cannot tell it from its own bias.
+  const QString offsetTip = tr("The map's registration offset, metres (map_offset_m of a trace over "
+                               "several tracks of this map): the image is traced as if moved by this");
+  mapOffsetE_ = named(dspin(traceBox, -1000, 1000, 0.5, 2, tr(" m E"), offsetTip), "aerialMapOffsetE");
+  mapOffsetN_ = named(dspin(traceBox, -1000, 1000, 0.5, 2, tr(" m N"), offsetTip), "aerialMapOffsetN");
+  auto* offsetRow = new QHBoxLayout();
+  offsetRow->addWidget(mapOffsetE_);
+  offsetRow->addWidget(mapOffsetN_);
+  tf->addRow(tr("Map offset"), offsetRow);
   startPaused_ = named(new QCheckBox(tr("Start paused (step from the first fix)"), traceBox), "aerialTraceStartPaused");
   startPaused_->setToolTip(tr("Correct Track stops after the first particle-filter iteration"));
   tf->addRow(startPaused_);
@@ -218,7 +228,7 @@ AerialPanel::AerialPanel(AerialDocument* doc, QWidget* parent) : QWidget(parent)
   layout->addWidget(error_);
   layout->addStretch(1);
 
-  for (QDoubleSpinBox* s : {fovH_, fovV_, dmin_, dmax_, grid_, bucket_, threshold_})
+  for (QDoubleSpinBox* s : {fovH_, fovV_, dmin_, dmax_, grid_, bucket_, threshold_, mapOffsetE_, mapOffsetN_})
     connect(s, &QDoubleSpinBox::valueChanged, this, &AerialPanel::store);
   for (QSpinBox* s : {rays_, seed_, particles_, traceSeed_})
     connect(s, &QSpinBox::valueChanged, this, &AerialPanel::store);
@@ -274,6 +284,8 @@ void AerialPanel::load() {
   m1_->setEnabled(t.evidence == fl::aerial::RoadEvidence::Gabor);
   m2_->setEnabled(t.evidence == fl::aerial::RoadEvidence::Gabor);
   traceSeed_->setValue(static_cast<int>(t.seed));
+  mapOffsetE_->setValue(t.map_offset_m.x);
+  mapOffsetN_->setValue(t.map_offset_m.y);
   loading_ = false;
 }
 
@@ -299,6 +311,7 @@ void AerialPanel::store() {
   t.model_dark = m1_->isChecked();
   t.model_bright = m2_->isChecked();
   t.seed = static_cast<std::uint64_t>(traceSeed_->value());
+  t.map_offset_m = {mapOffsetE_->value(), mapOffsetN_->value()};
   try {
     p.Check();
     t.Check();

@@ -74,6 +74,7 @@ class AerialPanel : public QWidget {
   QPointer<AerialDocument> doc_;
   QDoubleSpinBox *fovH_, *fovV_, *dmin_, *dmax_, *grid_, *bucket_, *threshold_;
   QSpinBox *rays_, *seed_, *particles_, *traceSeed_;
+  QDoubleSpinBox *mapOffsetE_, *mapOffsetN_;  // the map's registration offset (trace --gps A B ...)
   QComboBox *method_, *dynamics_, *evidence_ = nullptr;
   QCheckBox *m1_, *m2_;
   QPushButton *plan_, *trace_, *play_;

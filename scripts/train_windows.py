@@ -44,6 +44,11 @@ shipped (fold 0's was worse on its held-out fold, resources/models/README.md):
   for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
       --out OUT --folds 2 --steps 450 --seed 17 --seed-offset 1000 --threads 1 --only-fold $f \
       --init FOURTH_PASS --lr 4e-4 --extent-weight 1.5; done
+Sixth pass (h7/windows): each fold again from its shipped model, 450 steps at LR 2e-4 on new crops
+(--seed-offset 2000); only fold 1's result is shipped (resources/models/README.md):
+  for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out OUT --folds 2 --steps 450 --seed 17 --seed-offset 2000 --threads 1 --only-fold $f \
+      --init SHIPPED --lr 2e-4 --extent-weight 1.5; done
 """
 import argparse
 import csv

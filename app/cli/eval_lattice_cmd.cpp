@@ -62,6 +62,7 @@ struct EvalArgs {
   double ext_side_support = lattice::RectangleTokenizerOptions{}.ext_side_support;  // ditto
   std::uint64_t seed = 1;
   bool diagnose = false;  // per image: where the truth's neighbour pairs are lost (diagnosePairs)
+  bool losses = false;    // where the missed windows are lost, and what the orphan tokens hold (breakDownLosses)
   std::string evidence = "none";  // learned | none (eval keeps the thesis's path unless asked)
   std::string model;              // window model ("" = windowModelSearchPath)
   int folds = 0;                  // > 0: k-fold by image with <model dir>/windows_fold<k>.onnx
@@ -75,6 +76,8 @@ struct EvalArgs {
   std::string extent_mode = "both";
   double attach_min_heat = lattice::LatticeOptions{}.attach_min_heat;
   int bootstrap_rounds = lattice::LatticeOptions{}.bootstrap_rounds;
+  int min_lattice_nodes = lattice::LatticeOptions{}.min_lattice_nodes;
+  double shrink = lattice::WindowEvidenceOptions{}.shrink;
   double fine_scale = lattice::WindowEvidenceOptions{}.fine_scale;  // WindowEvidenceOptions::fine_*
   double fine_max_window = lattice::WindowEvidenceOptions{}.fine_max_window;
   int fine_min_tokens = lattice::WindowEvidenceOptions{}.fine_min_tokens;
@@ -185,6 +188,145 @@ PairDiagnosis diagnosePairs(const lattice::LatticeResult& r, const std::vector<c
   return d;
 }
 
+// --losses: every truth window the detections miss (no detection at IoU >= min_iou) is put
+// in the first stage that loses it: the net (mean heat in its shrunk box below half the
+// threshold: no evidence; below the threshold: weak), the hypotheses (heat, but no token at
+// min_iou: the best token's IoU >= 0.3 = a box of the wrong extent, else merged or split), the
+// grouping (a token, but no lattice node at min_iou), the lattice walk (a node that is no
+// window: the walk's overlap and size rules, latticeWindows). False detections are split the
+// same way (best truth IoU >= 0.3 = extent).
+// Orphans: tokens no lattice holds that overlap no detection, taken best heat first without
+// overlapping each other, by heat bin: how many would be true (IoU >= min_iou with a missed
+// truth window, one to one) if each were accepted as a window — what accepting the net's
+// confident stray windows would buy and cost.
+struct LossBreakdown {
+  static constexpr int kBins = 6;  // heat 0.4-0.5, ..., 0.9-1.0
+  int truth = 0, found = 0, noHeat = 0, weakHeat = 0, tokenExtent = 0, tokenMerged = 0, grouping = 0, walkDrop = 0;
+  int falseDet = 0, falseExtent = 0;
+  std::array<int, kBins> orphans{}, orphansTrue{};
+  // Box error of each detection against its best truth (IoU >= 0.3): log width and height
+  // ratios, centre offsets in truth sizes; [0] the true detections, [1] the wrong extents.
+  std::array<std::vector<double>, 2> logW, logH, dx, dy;
+  LossBreakdown& operator+=(const LossBreakdown& o) {
+    truth += o.truth; found += o.found; noHeat += o.noHeat; weakHeat += o.weakHeat; tokenExtent += o.tokenExtent;
+    tokenMerged += o.tokenMerged; grouping += o.grouping; walkDrop += o.walkDrop;
+    falseDet += o.falseDet; falseExtent += o.falseExtent;
+    for (int k = 0; k < 2; ++k) {
+      const auto add = [k](std::array<std::vector<double>, 2>& to, const std::array<std::vector<double>, 2>& from) {
+        to[static_cast<std::size_t>(k)].insert(to[static_cast<std::size_t>(k)].end(), from[static_cast<std::size_t>(k)].begin(),
+                                                from[static_cast<std::size_t>(k)].end());
+      };
+      add(logW, o.logW); add(logH, o.logH); add(dx, o.dx); add(dy, o.dy);
+    }
+    for (int b = 0; b < kBins; ++b) { orphans[static_cast<std::size_t>(b)] += o.orphans[static_cast<std::size_t>(b)];
+      orphansTrue[static_cast<std::size_t>(b)] += o.orphansTrue[static_cast<std::size_t>(b)]; }
+    return *this;
+  }
+};
+
+cv::Rect2d boxOf(const std::array<cv::Point2d, 4>& q) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : q) {
+    x0 = std::min(x0, p.x); y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x); y1 = std::max(y1, p.y);
+  }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+// The lattice's own overlap rule for stray tokens (more than a fifth of the smaller box).
+bool overlapsTaken(const cv::Rect2d& b, const std::vector<cv::Rect2d>& taken) {
+  for (const auto& t : taken)
+    if ((b & t).area() > 0.2 * std::min(b.area(), t.area())) return true;
+  return false;
+}
+
+double quadTruthIoU(const std::array<cv::Point2d, 4>& q, const cv::Rect2d& r) {
+  const cv::Rect2d qb = boxOf(q);
+  if ((qb & r).area() <= 0) return 0.0;
+  return lattice::polygonIoU({q.begin(), q.end()}, {r.tl(), {r.x, r.y + r.height}, r.br(), {r.x + r.width, r.y}});
+}
+
+LossBreakdown breakDownLosses(const lattice::LatticeResult& r, const std::vector<std::array<cv::Point2d, 4>>& dets,
+                              const std::vector<cv::Rect2d>& truth, double minIou,
+                              const lattice::WindowEvidenceOptions& eo) {
+  LossBreakdown lb;
+  lb.truth = static_cast<int>(truth.size());
+  const auto& g = r.graph;
+  std::vector<char> inLattice(static_cast<std::size_t>(g.size()), 0);
+  for (const auto& l : r.lattices)
+    for (int v : l.nodes) inLattice[static_cast<std::size_t>(v)] = 1;
+  auto best = [&](const cv::Rect2d& t, auto&& quadOf, int n) {
+    double m = 0;
+    for (int i = 0; i < n; ++i) m = std::max(m, quadTruthIoU(quadOf(i), t));
+    return m;
+  };
+  const int nd = static_cast<int>(dets.size());
+  const int nt = std::min(r.tokens, g.size());
+  std::vector<char> missed(truth.size(), 0);
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    const cv::Rect2d& t = truth[k];
+    if (best(t, [&](int i) { return dets[static_cast<std::size_t>(i)]; }, nd) >= minIou) { ++lb.found; continue; }
+    missed[k] = 1;
+    const double tokIoU = best(t, [&](int i) { return g.tokens[static_cast<std::size_t>(i)].quad; }, nt);
+    if (tokIoU < minIou) {
+      const double sw = t.width * eo.shrink, sh = t.height * eo.shrink;
+      const double heat = r.heatmap ? r.heatmap->meanIn({t.x + 0.5 * (t.width - sw), t.y + 0.5 * (t.height - sh), sw, sh}) : 1.0;
+      if (heat < 0.5 * eo.threshold) ++lb.noHeat;
+      else if (heat < eo.threshold) ++lb.weakHeat;
+      else if (tokIoU >= 0.3) ++lb.tokenExtent;
+      else ++lb.tokenMerged;
+      continue;
+    }
+    double nodeIoU = 0;
+    for (int i = 0; i < g.size(); ++i)
+      if (inLattice[static_cast<std::size_t>(i)]) nodeIoU = std::max(nodeIoU, quadTruthIoU(g.tokens[static_cast<std::size_t>(i)].quad, t));
+    if (nodeIoU < minIou) ++lb.grouping;
+    else ++lb.walkDrop;
+  }
+  for (const auto& d : dets) {
+    double m = 0;
+    const cv::Rect2d* bt = nullptr;
+    for (const auto& t : truth) {
+      const double iou = quadTruthIoU(d, t);
+      if (iou > m) { m = iou; bt = &t; }
+    }
+    if (bt && m >= 0.3) {
+      const std::size_t k = m >= minIou ? 0 : 1;
+      const cv::Rect2d b = boxOf(d);
+      lb.logW[k].push_back(std::log(b.width / bt->width));
+      lb.logH[k].push_back(std::log(b.height / bt->height));
+      lb.dx[k].push_back((b.x + 0.5 * b.width - bt->x - 0.5 * bt->width) / bt->width);
+      lb.dy[k].push_back((b.y + 0.5 * b.height - bt->y - 0.5 * bt->height) / bt->height);
+    }
+    if (m >= minIou) continue;
+    ++lb.falseDet;
+    if (m >= 0.3) ++lb.falseExtent;
+  }
+  std::vector<cv::Rect2d> taken;
+  for (const auto& d : dets) taken.push_back(boxOf(d));
+  std::vector<int> order;
+  for (int i = 0; i < nt; ++i)
+    if (!inLattice[static_cast<std::size_t>(i)]) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int p, int q) {
+    return g.tokens[static_cast<std::size_t>(p)].score > g.tokens[static_cast<std::size_t>(q)].score;
+  });
+  for (int i : order) {
+    const lattice::Token& tok = g.tokens[static_cast<std::size_t>(i)];
+    const cv::Rect2d b = boxOf(tok.quad);
+    if (overlapsTaken(b, taken)) continue;
+    taken.push_back(b);
+    const int bin = std::clamp(static_cast<int>(std::floor((tok.score - 0.4) * 10.0)), 0, LossBreakdown::kBins - 1);
+    ++lb.orphans[static_cast<std::size_t>(bin)];
+    for (std::size_t k = 0; k < truth.size(); ++k)
+      if (missed[k] && quadTruthIoU(tok.quad, truth[k]) >= minIou) {
+        missed[k] = 0;
+        ++lb.orphansTrue[static_cast<std::size_t>(bin)];
+        break;
+      }
+  }
+  return lb;
+}
+
 void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   const std::filesystem::path dir(a.dataset);
   if (!std::filesystem::is_directory(dir))
@@ -246,6 +388,8 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.residual_rounds = a.residual_rounds;
   o.attach_min_heat = a.attach_min_heat;
   o.bootstrap_rounds = a.bootstrap_rounds;
+  o.min_lattice_nodes = a.min_lattice_nodes;
+  o.evidence.shrink = a.shrink;
   o.like_size_ratio = a.like_size_ratio;
   o.evidence.use_extent = a.extent;
   o.evidence.fine_scale = a.fine_scale;
@@ -289,6 +433,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   double sumF1 = 0, sumTokR = 0, sumNodeR = 0, sumMs = 0;
   int images = 0, truthAll = 0, tokHit = 0, nodeHit = 0, rectifyFailed = 0, finePass = 0;
   PairDiagnosis pairsAll;
+  LossBreakdown lossAll;
   nlohmann::json report;
   report["command"] = "eval lattice";
   report["dataset"] = std::filesystem::absolute(dir).string();
@@ -394,6 +539,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     std::snprintf(buf, sizeof buf, "%-15s %6d  %4.2f   %4.2f %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", item.name.c_str(),
                   s.truth, tokR, nodeR, s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
     text += buf;
+    if (a.losses) lossAll += breakDownLosses(r, quads, item.windows, a.min_iou, o.evidence);
     if (a.diagnose) {
       const PairDiagnosis pd = diagnosePairs(r, item.windows, a.min_iou);
       pairsAll += pd;
@@ -455,6 +601,45 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     text += buf;
     report["pairs"] = {{"pairs", pairsAll.pairs}, {"tokenized", pairsAll.tokenized},
                        {"candidate", pairsAll.candidate}, {"linked", pairsAll.linked}};
+  }
+  if (a.losses) {
+    const LossBreakdown& L = lossAll;
+    std::snprintf(buf, sizeof buf,
+                  "losses of %d truth windows (%d found): net %d no heat + %d weak; hypotheses %d extent + %d "
+                  "merged/split; grouping %d; lattice node but no window %d. False detections %d (%d of the wrong extent)\n",
+                  L.truth, L.found, L.noHeat, L.weakHeat, L.tokenExtent, L.tokenMerged, L.grouping, L.walkDrop,
+                  L.falseDet, L.falseExtent);
+    text += buf;
+    auto quartiles = [](std::vector<double> v) {
+      if (v.empty()) return std::array<double, 3>{0, 0, 0};
+      std::sort(v.begin(), v.end());
+      return std::array<double, 3>{v[v.size() / 4], v[v.size() / 2], v[3 * v.size() / 4]};
+    };
+    nlohmann::json boxJson;
+    for (int k = 0; k < 2; ++k) {
+      const auto w = quartiles(L.logW[static_cast<std::size_t>(k)]), h = quartiles(L.logH[static_cast<std::size_t>(k)]);
+      const auto x = quartiles(L.dx[static_cast<std::size_t>(k)]), y = quartiles(L.dy[static_cast<std::size_t>(k)]);
+      std::snprintf(buf, sizeof buf,
+                    "  %s detections (%zu): log w ratio %.3f/%.3f/%.3f, log h ratio %.3f/%.3f/%.3f, dx %.3f/%.3f/%.3f, "
+                    "dy %.3f/%.3f/%.3f (quartiles)\n",
+                    k == 0 ? "true" : "wrong-extent", L.logW[static_cast<std::size_t>(k)].size(), w[0], w[1], w[2], h[0], h[1],
+                    h[2], x[0], x[1], x[2], y[0], y[1], y[2]);
+      text += buf;
+      boxJson[k == 0 ? "true" : "wrong_extent"] = {{"n", L.logW[static_cast<std::size_t>(k)].size()}, {"log_w", w}, {"log_h", h},
+                                                   {"dx", x}, {"dy", y}};
+    }
+    nlohmann::json bins = nlohmann::json::array();
+    for (int b = 0; b < LossBreakdown::kBins; ++b) {
+      std::snprintf(buf, sizeof buf, "  orphan tokens heat %.1f-%.1f: %d, %d of them true\n", 0.4 + 0.1 * b,
+                    0.5 + 0.1 * b, L.orphans[static_cast<std::size_t>(b)], L.orphansTrue[static_cast<std::size_t>(b)]);
+      text += buf;
+      bins.push_back({{"heat_from", 0.4 + 0.1 * b}, {"tokens", L.orphans[static_cast<std::size_t>(b)]},
+                      {"true", L.orphansTrue[static_cast<std::size_t>(b)]}});
+    }
+    report["losses"] = {{"truth", L.truth}, {"found", L.found}, {"no_heat", L.noHeat}, {"weak_heat", L.weakHeat},
+                        {"token_extent", L.tokenExtent}, {"token_merged", L.tokenMerged}, {"grouping", L.grouping},
+                        {"node_no_window", L.walkDrop}, {"false_detections", L.falseDet},
+                        {"false_extent", L.falseExtent}, {"orphans", bins}, {"box", boxJson}};
   }
   emitReport(globals, report, text);
 }
@@ -553,6 +738,15 @@ void registerEvalLattice(CLI::App& app, const Globals& globals) {
     e->add_option("--like-size-ratio", a->like_size_ratio,
                   "With --like-truth: the model's hypotheses within this factor of the drawn window's size join")
         ->check(CLI::Range(1.0, 4.0))->capture_default_str();
+    e->add_option("--min-lattice-nodes", a->min_lattice_nodes,
+                  "A connected component with at least this many nodes is a lattice (§5.5: 5)")
+        ->check(CLI::Range(2, 100))->capture_default_str();
+    e->add_option("--shrink", a->shrink,
+                  "Learned: the net's heat fills this share of a window box (components grown by 1/shrink)")
+        ->check(CLI::Range(0.2, 1.0))->capture_default_str();
+    e->add_flag("--losses", a->losses,
+                "Where the missed windows are lost (net, hypotheses, grouping, overlap cut) and what the stray "
+                "tokens outside every lattice would add, by heat");
     e->add_flag("--diagnose", a->diagnose,
                 "Follow the truth's neighbour pairs through tokens, candidate edges and the MAP state");
     e->callback([a, &globals] {

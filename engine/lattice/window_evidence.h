@@ -70,7 +70,11 @@ struct WindowEvidenceOptions {
   // 1 = off. CMP, the 49 facades whose median window side is under 16 px at 512 (2,978
   // windows, 2 folds): F1 0.660 without; 0.683 at 14 px (6 facades get the pass), 0.692 at
   // 18 px (28), 0.682 at 22 px (46: precision falls); fine_scale 1.5 at 18 px 0.686.
-  double fine_scale = 2.0;
+  // 1.5 rather than 2, for the time budget: on the 47 CMP photos that get the pass (2 folds)
+  // F1 0.757 at 2x, 0.749 at 1.5x, but the pass sees 0.56x the pixels: `bench lattice` on those
+  // photos at 1024 px, CPU time of the whole command mean 846 -> 584 ms, max 1,863 -> 998 ms, so
+  // the 1.5 s of the budget hold even on one core (one untiled 1.5x forward: 649 ms mean).
+  double fine_scale = 1.5;
   double fine_max_window = 18.0;  // work px
   int fine_min_tokens = 8;
   void Check() const;

@@ -413,7 +413,8 @@ TEST(WindowEvidence, MinAreaIsInWorkPixels) {
 TEST(WindowEvidence, FinePassFindsTinyWindows) {
   // A synthetic facade of 24 floors x 30 bays: at the net's 512 px work scale its windows
   // are about 8 x 10 px, smaller than any window the net was trained on. The fine pass (the
-  // net on the image at 2x) must find more of them than the first pass alone.
+  // net on the image at fine_scale x, 1.5 by default) must find more of them than the first
+  // pass alone.
   ASSERT_TRUE(shippedModel());
   synth::FacadeOptions fo;
   fo.rows = 24;
@@ -427,7 +428,8 @@ TEST(WindowEvidence, FinePassFindsTinyWindows) {
   LatticeOptions o = learnedOptions();
   o.evidence.fine_scale = 1.0;
   const LatticeResult coarse = discoverLattice(image, o);
-  o.evidence.fine_scale = 2.0;
+  o.evidence.fine_scale = WindowEvidenceOptions{}.fine_scale;  // the default (1.5)
+  ASSERT_GT(o.evidence.fine_scale, 1.0);
   const LatticeResult fine = discoverLattice(image, o);
   ASSERT_TRUE(fine.heatmap);
   EXPECT_GT(fine.heatmap->work_factor, 1.0) << "the fine pass did not run";
@@ -437,7 +439,7 @@ TEST(WindowEvidence, FinePassFindsTinyWindows) {
               "(%d found, %d true; evidence %.0f ms vs %.0f ms)\n",
               image.cols, image.rows, truth.size(), sc.f1(), sc.predicted, sc.true_positives, sf.f1(), sf.predicted,
               sf.true_positives, fine.timings_ms.evidence, coarse.timings_ms.evidence);
-  // Measured: first pass F1 0.51 (286 of 720), with the fine pass 0.88 (629).
+  // Measured: first pass F1 0.51 (286 of 720), with the fine pass 0.88 (629) at 2x, 0.93 (659) at 1.5x.
   EXPECT_GE(sf.recall(), sc.recall() + 0.2);
   EXPECT_GE(sf.f1(), 0.8);
 }

@@ -32,6 +32,7 @@
 #include "engine/lattice/lattice.h"
 #include "engine/semantics/wall.h"
 #include "engine/semantics/wall_evidence.h"
+#include "engine/semantics/window_openings.h"
 
 namespace fl::cli {
 
@@ -70,7 +71,7 @@ const std::vector<cv::Vec3b> kCmpWallMaterial = {{255, 255, 0}, {170, 255, 85}, 
 const cv::Vec3b kLmBuilding(0, 0, 128), kLmWindow(128, 0, 0), kLmDoor(0, 128, 128);
 // Paris Art-Deco class ids (decoded as grey): 0 door, 1 shop, 2 balcony, 3 window, 4 wall, 5 sky,
 // 6 roof, 255 boundary/void.
-constexpr int kParisWindow = 3, kParisWall = 4, kParisSky = 5, kParisRoof = 6, kParisVoid = 255;
+constexpr int kParisBalcony = 2, kParisWindow = 3, kParisWall = 4, kParisSky = 5, kParisRoof = 6, kParisVoid = 255;
 
 inline cv::Mat colourMask(const cv::Mat& labels, const cv::Vec3b& c) {
   cv::Mat m;
@@ -144,7 +145,10 @@ struct Truth {
   std::vector<cv::Rect2d> windows;
 };
 
-inline Truth truthOf(const Dataset& ds, const Sample& s, const cv::Mat& labels) {
+// parisOpenings: Paris Art-Deco's windows as openings (semantics::windowOpenings: the glass
+// component grown down through the balcony labelled in front of it), the window the CMP-trained
+// detector and CMP's boxes mean; false: the window class's components as labelled (the glass).
+inline Truth truthOf(const Dataset& ds, const Sample& s, const cv::Mat& labels, bool parisOpenings = false) {
   Truth t;
   if (ds.kind == Dataset::Kind::Cmp) {
     t.wall = colourMask(labels, kCmpFacade);
@@ -168,6 +172,7 @@ inline Truth truthOf(const Dataset& ds, const Sample& s, const cv::Mat& labels) 
     t.valid = id != kParisVoid;
     t.windows = colourComponents(labels, cv::Vec3b(kParisWindow, kParisWindow, kParisWindow), 0,
                                  5e-4 * static_cast<double>(labels.total()));
+    if (parisOpenings) t.windows = semantics::windowOpenings(id == kParisBalcony, id == kParisVoid, std::move(t.windows));
   }
   return t;
 }

@@ -310,6 +310,7 @@ struct CompleteEvalArgs {
   int only_fold = -1;             // >= 0 with --folds: only the images of this held-out fold
   double min_confidence = -1;     // CompletionOptions::min_confidence (< 0: its default)
   double min_ring_wall = -1;      // CompletionOptions::min_ring_wall (< 0: its default)
+  std::string paris_windows = "opening";  // Paris Art-Deco truth windows: opening | glass (truthOf)
 };
 
 void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
@@ -320,6 +321,8 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   if (a.folds == 1 || a.folds < 0) throw OptionError("--folds", "must be 0 or >= 2");
   if (a.evidence != "learned" && a.evidence != "none")
     throw OptionError("--evidence", "learned or none, not '" + a.evidence + "'");
+  if (a.paris_windows != "opening" && a.paris_windows != "glass")
+    throw OptionError("--paris-windows", "opening or glass, not '" + a.paris_windows + "'");
   const bool learnedWall = !a.thesis_wall && !a.no_wall, learnedWindows = a.evidence == "learned";
   const LearnedModels models = loadLearnedModels(!a.models.empty() ? fs::path(a.models) : defaultModelDir(), a.folds,
                                                  learnedWall, learnedWindows, cmp);
@@ -331,6 +334,7 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
                         {"source", a.source},
                         {"drop", a.drop},
                         {"min_iou", a.min_iou},
+                        {"paris_windows", a.paris_windows},
                         {"seed", a.seed},
                         {"images", nlohmann::json::array()}};
   int hiddenAll = 0, recalled = 0, inferredAll = 0, correct = 0, outside = 0, skipped = 0, images = 0;
@@ -354,7 +358,7 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
     const cv::Mat image = io::loadImage(s.image), labels = io::loadImage(s.labels);
     if (labels.size() != image.size()) throw InputError(s.labels.string(), "is not the size of its image");
     // The windows and the facade of each layout (Paris Art-Deco's class ids too).
-    const Truth lt = truthOf(ds, s, labels);
+    const Truth lt = truthOf(ds, s, labels, a.paris_windows == "opening");
     const auto& truth = lt.windows;
     const cv::Rect facadeBox = maskBox(lt.facade);
     std::vector<cv::Rect2d> input, hidden;
@@ -591,6 +595,10 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--min-confidence", a->min_confidence, "CompletionOptions::min_confidence (default: its own)");
     e->add_option("--min-ring-wall", a->min_ring_wall, "CompletionOptions::min_ring_wall (default: its own)");
     e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
+        ->capture_default_str();
+    e->add_option("--paris-windows", a->paris_windows,
+                  "Paris Art-Deco truth windows: opening (the window class grown down through the balcony labelled "
+                  "in front of it, as CMP boxes a window) or glass (the window class's components as labelled)")
         ->capture_default_str();
     e->callback([a, &globals] { runEvalComplete(*a, globals); });
   }

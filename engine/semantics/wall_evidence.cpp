@@ -232,6 +232,10 @@ cv::Mat WallEvidence::predict(const cv::Mat& image) const {
   if (impl_->net) {
     lattice::WindowEvidenceOptions wo;
     wo.work_side = kWallNetSide;  // the net's training scale (LONG_SIDE of scripts/train_wall.py)
+    // The window evidence's second, finer pass is for windows smaller than the window net knows
+    // (it is triggered by the window hypotheses of the heat map); a wall map has no windows to
+    // count, and the wall net was trained at kWallNetSide only: one pass.
+    wo.fine_scale = 1.0;
     const cv::Mat heat = impl_->net->heatmap(image, wo).heat;
     cv::Mat full;
     cv::resize(heat, full, image.size(), 0, 0, cv::INTER_LINEAR);

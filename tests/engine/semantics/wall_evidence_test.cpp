@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/core/error.h"
+#include "engine/lattice/window_evidence.h"
 #include "engine/semantics/wall_evidence.h"
 #include "engine/synth/facade_scene.h"
 #include "tests/engine/semantics/semantics_fixture.h"
@@ -85,6 +86,28 @@ TEST(WallEvidence, BadInputIsAClearError) {
 // The shipped wall net (resources/models/wall.onnx, scripts/train_wall.py) runs through OpenCV
 // dnn: a probability map of the image's size, the same twice, higher on the wall than off it on
 // a synthetic facade it never saw (trained on real photos only).
+// The wall prior is the net's one pass at kWallNetSide, resized to the image: the window
+// evidence's finer second pass (WindowEvidenceOptions::fine_scale, triggered by small or few
+// window hypotheses) must not run on a wall map (on real photos it did: Paris 14 0.669 -> 0.629).
+TEST(WallEvidence, WallNetIsOnePassAtItsTrainingScale) {
+  const std::filesystem::path path = std::filesystem::path(FACADELAB_SOURCE_DIR) / "resources/models/wall.onnx";
+  const WallEvidence net = WallEvidence::load(path);
+  synth::FacadeSceneOptions so;
+  so.seed = 3;
+  so.rows = 1, so.cols = 2;
+  const auto s = synth::generateFacadeScene(so);
+  const cv::Mat p = net.predict(s.image);
+  lattice::WindowEvidenceOptions one;
+  one.work_side = kWallNetSide;
+  one.fine_scale = 1.0;
+  cv::Mat expect;
+  const auto model = lattice::WindowModel::load(path);
+  const lattice::WindowHeatmap h = model->heatmap(s.image, one);
+  cv::resize(h.heat, expect, s.image.size(), 0, 0, cv::INTER_LINEAR);
+  cv::min(cv::max(expect, 0.0), 1.0, expect);
+  EXPECT_LT(cv::norm(p, expect, cv::NORM_INF), 1e-6);
+}
+
 TEST(WallEvidence, ShippedWallNetGivesAProbabilityMap) {
   const std::filesystem::path path = std::filesystem::path(FACADELAB_SOURCE_DIR) / "resources/models/wall.onnx";
   ASSERT_TRUE(std::filesystem::exists(path)) << "wall.onnx is part of the source tree";

@@ -25,6 +25,11 @@ was not run for lack of CPU time: wall.onnx is a copy of wall_fold0.onnx (README
 --classes 5 (a 5-class head warm-started from the binary net: wall, ornament, opening, street
 level, other) was tried for 600 more steps per fold and is NOT shipped: on the held-out photos
 it was no better than the binary net (README, "multi-class head").
+
+--context 4 (session 7): four dilated residual blocks at the body's deepest level, warm-started
+from the binary fold models (the blocks start as the identity), 1000 more steps at 256 px crops;
+the held-out diagnosis it answers (the net underfits: 0.59 IoU on its own training photos, 0.53
+on the held-out ones, half of the error missed wall) and its numbers are in the README.
 """
 import argparse
 import csv
@@ -79,7 +84,7 @@ class WallNet(nn.Module):
     logit (sigmoid in the exported model), of the input's size; input a multiple of 16 px.
     """
 
-    def __init__(self, ch=CHANNELS, full=FULL, classes=1):
+    def __init__(self, ch=CHANNELS, full=FULL, classes=1, context=0):
         super().__init__()
         self.classes = classes
         self.stem = nn.Sequential(nn.Conv2d(3, full, 3, padding=1, bias=False), nn.BatchNorm2d(full), nn.ReLU(inplace=True))
@@ -92,10 +97,39 @@ class WallNet(nn.Module):
         self.fuse = block(ch[0] + full, full)
         self.head = nn.Conv2d(full, classes, 1)
         self.export_sigmoid = False
+        # --context N: N residual blocks of dilated 3x3 convolutions (dilation 1, 2, 4, 8, ...) at
+        # the body's deepest level (1/16 of the working scale), so a pixel sees most of the photo:
+        # whether it is this facade's wall or a neighbour's, the sky or the street. Each block's
+        # last BatchNorm starts at zero gain, so a warm-started net computes exactly its old
+        # function at step 0 and the blocks only add what the loss asks for.
+        self.context = nn.ModuleList()
+        for i in range(context):
+            d = 2 ** i
+            blk = nn.Sequential(nn.Conv2d(ch[-1], ch[-1], 3, padding=d, dilation=d, bias=False), nn.BatchNorm2d(ch[-1]),
+                                nn.ReLU(inplace=True),
+                                nn.Conv2d(ch[-1], ch[-1], 3, padding=d, dilation=d, bias=False), nn.BatchNorm2d(ch[-1]))
+            nn.init.zeros_(blk[4].weight)
+            self.context.append(blk)
+
+    def run_body(self, x):
+        # the window UNet's forward (scripts/train_windows.py) with the context blocks after its
+        # deepest encoder level
+        b = self.body
+        skips = []
+        for i, e in enumerate(b.enc):
+            x = e(x)
+            if i < len(b.enc) - 1:
+                skips.append(x)
+                x = b.pool(x)
+        for blk in self.context:
+            x = F.relu(x + blk(x))
+        for d in b.dec:
+            x = d(torch.cat([b.up(x), skips.pop()], 1))
+        return x
 
     def forward(self, x):
         f = self.stem(x)
-        x = self.head(self.fuse(torch.cat([self.up(self.body(self.down(f))), f], 1)))
+        x = self.head(self.fuse(torch.cat([self.up(self.run_body(self.down(f))), f], 1)))
         if not self.export_sigmoid:
             return x
         # exported: P(wall) alone (multi-class: the softmax's wall channel)
@@ -214,7 +248,7 @@ def train_one(items, weights, args, seed, log, tag, out_path):
     still leaves a usable model; --resume continues from the checkpoint."""
     torch.manual_seed(seed + args.seed_offset)
     rng = random.Random(seed + args.seed_offset)
-    net = WallNet(classes=args.classes)
+    net = WallNet(classes=args.classes, context=args.context)
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=args.steps, pct_start=0.1)
     first, avg, spent = 1, None, 0.0
@@ -230,7 +264,9 @@ def train_one(items, weights, args, seed, log, tag, out_path):
             w0, b0 = st["head.weight"], st["head.bias"]
             st["head.weight"] = torch.cat([w0, torch.zeros((args.classes - 1,) + tuple(w0.shape[1:]))])
             st["head.bias"] = torch.cat([b0, torch.full((args.classes - 1,), -math.log(args.classes - 1))])
-        net.load_state_dict(st)
+        missing, unexpected = net.load_state_dict(st, strict=False)
+        if unexpected or any(not k.startswith("context.") for k in missing):
+            raise SystemExit(f"{init}: not a WallNet of this shape ({unexpected or missing})")
         print(f"[{tag}] weights from {init}", file=log, flush=True)
     if args.resume and os.path.exists(ckpt):
         st = torch.load(ckpt)
@@ -295,6 +331,8 @@ def main():
     ap.add_argument("--classes", type=int, default=1, choices=(1, N_CLASSES),
                     help=f"1: wall vs the rest (BCE); {N_CLASSES}: wall, ornament, opening, street level, other "
                          "(cross-entropy; the export is still P(wall))")
+    ap.add_argument("--context", type=int, default=0,
+                    help="dilated residual blocks at the body's deepest level (0: the shipped net's shape)")
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--seed-offset", type=int, default=0,
                     help="added to the seed of the crops and the initial weights only (the folds stay --seed's)")

@@ -36,6 +36,9 @@
 
 namespace fl::cli {
 
+using namespace evalsem;  // the shared dataset helpers of eval_semantics.h
+namespace fs = std::filesystem;
+
 namespace {
 
 // ---- eval scrub ------------------------------------------------------------------------------

@@ -47,6 +47,9 @@
 
 namespace fl::cli {
 
+using namespace evalsem;  // the shared dataset helpers of eval_semantics.h
+namespace fs = std::filesystem;
+
 namespace {
 
 // ---- eval segment ----------------------------------------------------------------------------
@@ -310,7 +313,10 @@ struct CompleteEvalArgs {
   int only_fold = -1;             // >= 0 with --folds: only the images of this held-out fold
   double min_confidence = -1;     // CompletionOptions::min_confidence (< 0: its default)
   double min_ring_wall = -1;      // CompletionOptions::min_ring_wall (< 0: its default)
-  std::string paris_windows = "opening";  // Paris Art-Deco truth windows: opening | glass (truthOf)
+  // Paris Art-Deco truth windows: glass (the labels as drawn) | opening (truthOf). The default is
+  // the dataset's own labelling; opening is the CMP convention the window net learned, reported
+  // beside it, never in its place.
+  std::string paris_windows = "glass";
 };
 
 void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
@@ -597,8 +603,8 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
         ->capture_default_str();
     e->add_option("--paris-windows", a->paris_windows,
-                  "Paris Art-Deco truth windows: opening (the window class grown down through the balcony labelled "
-                  "in front of it, as CMP boxes a window) or glass (the window class's components as labelled)")
+                  "Paris Art-Deco truth windows: glass (the window class's components as labelled) or opening (the "
+                  "window class grown down through the balcony labelled in front of it, as CMP boxes a window)")
         ->capture_default_str();
     e->callback([a, &globals] { runEvalComplete(*a, globals); });
   }

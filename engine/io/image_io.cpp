@@ -179,6 +179,10 @@ Header bmpHeader(const fs::path& path, const std::vector<unsigned char>& b) {
 // Reads ImageWidth (256) and ImageLength (257) from the first IFD. A tag given twice counts
 // with its largest value: libtiff decodes with the first one, so taking the last let a
 // 200-byte file claiming 1x1 after 20000x20000 past the pixel limit (tests/fuzz regression).
+// Only entries with one value are sizes: libtiff refuses a size tag with another count when it
+// is the first and ignores it as a duplicate otherwise, while its 4 value bytes (an offset)
+// read as a size made the limit check use a size the decoder never sees. The value is read as
+// its type says (BYTE, SHORT, LONG); an unknown type as the 4 bytes (too big, never too small).
 Header tiffHeader(const fs::path& path, const std::vector<unsigned char>& b) {
   if (b.size() < 8) corrupt(path, "TIFF");
   const bool little = b[0] == 'I';
@@ -193,7 +197,10 @@ Header tiffHeader(const fs::path& path, const std::vector<unsigned char>& b) {
     if (e + 12 > b.size()) corrupt(path, "TIFF");
     const std::uint16_t tag = u16(e);
     const std::uint16_t type = u16(e + 2);
-    const std::int64_t value = type == 3 ? u16(e + 8) : u32(e + 8);
+    if ((tag != 256 && tag != 257) || u32(e + 4) != 1) continue;
+    const std::int64_t value = type == 1 || type == 6   ? std::int64_t{b[e + 8]}
+                               : type == 3 || type == 8 ? std::int64_t{u16(e + 8)}
+                                                        : std::int64_t{u32(e + 8)};
     if (tag == 256) h.width = std::max(h.width, value);
     if (tag == 257) h.height = std::max(h.height, value);
   }

@@ -274,7 +274,10 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
   }
   const bool asClaimed = img.cols == h.width && img.rows == h.height;
   const bool rotated = format == Format::Jpeg && img.cols == h.height && img.rows == h.width;
-  if (!asClaimed && !rotated) {
+  // A TIFF's header size is an upper bound (the largest of duplicated size tags, where libtiff
+  // decodes with the first): the limit was checked on it, so a smaller decode is the image.
+  const bool withinTiffBound = format == Format::Tiff && img.cols <= h.width && img.rows <= h.height;
+  if (!asClaimed && !rotated && !withinTiffBound) {
     throw InputError(path.string(), "not a readable image: header says " +
                                         sizeText(h.width, h.height) + " but decoded " +
                                         sizeText(img.size()));

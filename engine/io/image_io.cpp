@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <optional>
 #include <set>
@@ -96,6 +97,9 @@ Format sniff(const std::vector<unsigned char>& b) {
 struct Header {
   std::int64_t width = 0;
   std::int64_t height = 0;
+  // TIFF: the pixels of one strip or tile, the buffer OpenCV's decoder allocates whatever the
+  // image size (RowsPerStrip is not clipped to the height there); 0 = not a TIFF.
+  std::int64_t block_pixels = 0;
 };
 
 [[noreturn]] void corrupt(const fs::path& path, const char* format) {
@@ -192,17 +196,33 @@ Header tiffHeader(const fs::path& path, const std::vector<unsigned char>& b) {
   if (ifd + 2 > b.size()) corrupt(path, "TIFF");
   const std::size_t n = u16(ifd);
   Header h;
+  std::int64_t rowsPerStrip = 0, tileWidth = 0, tileLength = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t e = ifd + 2 + 12 * i;
     if (e + 12 > b.size()) corrupt(path, "TIFF");
     const std::uint16_t tag = u16(e);
     const std::uint16_t type = u16(e + 2);
-    if ((tag != 256 && tag != 257) || u32(e + 4) != 1) continue;
+    if ((tag != 256 && tag != 257 && tag != 278 && tag != 322 && tag != 323) || u32(e + 4) != 1) continue;
     const std::int64_t value = type == 1 || type == 6   ? std::int64_t{b[e + 8]}
                                : type == 3 || type == 8 ? std::int64_t{u16(e + 8)}
                                                         : std::int64_t{u32(e + 8)};
     if (tag == 256) h.width = std::max(h.width, value);
     if (tag == 257) h.height = std::max(h.height, value);
+    if (tag == 278) rowsPerStrip = std::max(rowsPerStrip, value);
+    if (tag == 322) tileWidth = std::max(tileWidth, value);
+    if (tag == 323) tileLength = std::max(tileLength, value);
+  }
+  // As the decoder takes them: tiles when both tile sizes are given, else strips of the image's
+  // width (RowsPerStrip 0 or 2^32 - 1 = one strip of the whole height).
+  if (tileWidth > 0 && tileLength > 0) {
+    h.block_pixels = tileWidth > 0 && tileLength > std::numeric_limits<std::int64_t>::max() / tileWidth
+                         ? std::numeric_limits<std::int64_t>::max()
+                         : tileWidth * tileLength;
+  } else {
+    const std::int64_t rows = rowsPerStrip <= 0 || rowsPerStrip == 0xFFFFFFFFLL ? h.height : rowsPerStrip;
+    h.block_pixels = h.width > 0 && rows > std::numeric_limits<std::int64_t>::max() / h.width
+                         ? std::numeric_limits<std::int64_t>::max()
+                         : h.width * rows;
   }
   return h;
 }
@@ -255,6 +275,12 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
     throw InputError(path.string(), "image claims " + sizeText(h.width, h.height) + " = " +
                                         count +
                                         " pixels, more than the limit of " +
+                                        std::to_string(options.max_pixels) +
+                                        " (max_pixels); refusing to decode");
+  }
+  if (h.block_pixels > options.max_pixels) {
+    throw InputError(path.string(), "TIFF strips or tiles of " + std::to_string(h.block_pixels) +
+                                        " pixels each, more than the limit of " +
                                         std::to_string(options.max_pixels) +
                                         " (max_pixels); refusing to decode");
   }

@@ -299,10 +299,13 @@ cv::Mat decodeChecked(const fs::path& path, const ImageLoadOptions& options) {
     corrupt(path, kNames[static_cast<int>(format)]);
   }
   const bool asClaimed = img.cols == h.width && img.rows == h.height;
-  const bool rotated = format == Format::Jpeg && img.cols == h.height && img.rows == h.width;
+  // JPEG's EXIF and TIFF's own Orientation tag may turn the image a quarter: the same pixels.
+  const bool rotated = (format == Format::Jpeg || format == Format::Tiff) && img.cols == h.height &&
+                       img.rows == h.width;
   // A TIFF's header size is an upper bound (the largest of duplicated size tags, where libtiff
   // decodes with the first): the limit was checked on it, so a smaller decode is the image.
-  const bool withinTiffBound = format == Format::Tiff && img.cols <= h.width && img.rows <= h.height;
+  const bool withinTiffBound = format == Format::Tiff && ((img.cols <= h.width && img.rows <= h.height) ||
+                                                         (img.cols <= h.height && img.rows <= h.width));
   if (!asClaimed && !rotated && !withinTiffBound) {
     throw InputError(path.string(), "not a readable image: header says " +
                                         sizeText(h.width, h.height) + " but decoded " +

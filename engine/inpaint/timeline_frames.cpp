@@ -17,6 +17,10 @@ void MotionOptions::Check() const {
   require(memory_budget >= 0, "memory_budget", "must be >= 0 bytes (0: half the machine's RAM)");
 }
 
+// F_t of every frame is held from the pass that sums mu to the pass that turns it into p_motion,
+// in p_motion's own buffer: its 4 bytes a pixel and frame are p_motion's 4 of the 13 (8 of the
+// 13 are taken when the first pass ends), and the workers' scratch no longer holds it. Only the
+// grey frames are still made per pass (never held for all frames: 8 bytes a pixel and frame more).
 double timelineBytes(int frames, cv::Size mosaic_size) {
   return (13.0 * double(frames) + 48.0 * double(std::min(frames, 2))) * double(mosaic_size.area());
 }
@@ -157,12 +161,16 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
     }
   };
   ctx.setProgress(0.4, "motion");
-  // mu = the mean of F_t over all valid pixels of all t (F_t is recomputed below).
+  // mu = the mean of F_t over all valid pixels of all t. F_t itself is kept for the pass below
+  // (4 bytes a mosaic pixel and frame, in the room p_motion takes there, so timelineBytes does
+  // not grow) instead of making the grey frames and F_t a second time.
   std::vector<double> sums(N, 0.0), counts(N, 0.0);
+  std::vector<cv::Mat> energy(N);
   // Two contiguous stripes (one per worker; timelineBytes counts two): each slides its window
-  // of grey frames along its half, so a grey frame is made about once a pass, not three times.
+  // of grey frames along its half, so a grey frame is made about once, not three times.
   cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
-    forEachEnergy(range, [&](int t, const cv::Mat&, double sum, double count) {
+    forEachEnergy(range, [&](int t, const cv::Mat& F, double sum, double count) {
+      energy[t] = F;  // a new matrix per frame: nothing else holds it
       sums[t] = sum;
       counts[t] = count;
     });
@@ -176,16 +184,22 @@ TimelineFrames prepareTimeline(const std::vector<mosaic::WarpedFrame>& warped, c
   tf.patch_motion.resize(N);
   tf.patch_valid.resize(N);
   ctx.setProgress(0.7, "motion");
+  // p^t_motion = exp(-F_t/mu) on the footprint, 0 elsewhere, written into F_t's own buffer
+  // (F_t is not needed after it): the held energies turn into p_motion frame by frame.
   cv::parallel_for_(cv::Range(0, N), [&](const cv::Range& range) {
-    forEachEnergy(range, [&](int t, const cv::Mat& F, double, double) {
+    for (int t = range.start; t < range.end; ++t) {
+      if (ctx.stopRequested()) return;
+      cv::Mat F = energy[t];
+      energy[t].release();
       cv::Mat e;
       cv::exp(F * (-1.0 / mu), e);
-      tf.pmotion[t] = cv::Mat::zeros(mosaic_size, CV_32F);
-      e.copyTo(tf.pmotion[t], tf.valid[t]);
+      F.setTo(0);
+      e.copyTo(F, tf.valid[t]);
+      tf.pmotion[t] = F;
       patchMotion(tf.pmotion[t], tf.valid[t], options.patch, options.tau_motion, tf.patch_motion[t],
                   tf.patch_valid[t]);
-    });
-  }, 2.0);
+    }
+  });
   ctx.throwIfCancelled();
   ctx.setProgress(1.0, "motion");
   return tf;

@@ -2,7 +2,8 @@
 // model is found without options, lattice.json "windows" holds the windows of every lattice
 // (checked against the synth truth of samples/facade), `--evidence none` is the thesis's path,
 // a missing model falls back with a warning, and an image without windows is not refused
-// (lattice.json with 0 windows and a message, exit 0, a warning on stderr).
+// (lattice.json with 0 windows and a message, exit 0, a warning on stderr). `eval lattice
+// --losses` puts every missed window of a small labelled set in one stage.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -130,6 +131,71 @@ TEST(LatticeCli, AnImageWithoutWindowsIsNotRefused) {
     const nlohmann::json j = readJson(out / "lattice.json");
     EXPECT_TRUE(j["windows"].empty()) << evidence;
     EXPECT_TRUE(j.contains("message")) << evidence;
+  }
+}
+
+// eval lattice --losses on a two-image Paris-Art-Deco-style set made here (images/ + grey
+// labels/, 3 = window): samples/facade with its true windows plus one drawn on bare wall, and
+// a blank image with one drawn window, so some windows are missed whatever the detector does.
+// The JSON "losses" has every field, and each missed window is put in exactly one stage.
+TEST(LatticeCli, EvalLossesPutEveryMissedWindowInOneStage) {
+  const fs::path set = kWork / "eval_losses_set";
+  fs::remove_all(set);
+  fs::create_directories(set / "images");
+  fs::create_directories(set / "labels");
+  const cv::Mat img = cv::imread((kSample / "image.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  cv::Mat lab(img.size(), CV_8U, cv::Scalar(0));
+  int drawn = 0;
+  const nlohmann::json truth = readJson(kSample / "truth.json");
+  ASSERT_FALSE(truth["windows"].empty());
+  for (const auto& w : truth["windows"]) {
+    const cv::Rect2d b = boxOf(w["corners"]);
+    lab(cv::Rect(cvRound(b.x), cvRound(b.y), cvRound(b.width), cvRound(b.height)) & cv::Rect(0, 0, lab.cols, lab.rows)).setTo(3);
+    ++drawn;
+  }
+  // A window label where the image has none (the top left corner, above the facade's windows).
+  lab(cv::Rect(10, 10, 40, 50)).setTo(3);
+  ++drawn;
+  ASSERT_TRUE(cv::imwrite((set / "images" / "a_facade.png").string(), img));
+  ASSERT_TRUE(cv::imwrite((set / "labels" / "a_facade.png").string(), lab));
+  cv::Mat blankLab(240, 320, CV_8U, cv::Scalar(0));
+  blankLab(cv::Rect(120, 80, 50, 60)).setTo(3);
+  ++drawn;
+  ASSERT_TRUE(cv::imwrite((set / "images" / "b_blank.png").string(),
+                          cv::Mat(240, 320, CV_8UC3, cv::Scalar(170, 180, 190))));
+  ASSERT_TRUE(cv::imwrite((set / "labels" / "b_blank.png").string(), blankLab));
+
+  for (const char* evidence : {"learned", "none"}) {
+    const fs::path json = kWork / (std::string("eval_losses_") + evidence + ".json");
+    const fs::path errFile = kWork / (std::string("eval_losses_") + evidence + ".err");
+    const std::string cmd = "\"" + kCli + "\" --json eval lattice --dataset \"" + set.string() +
+                            "\" --losses --seed 1 --evidence " + evidence + " > \"" + json.string() + "\" 2> \"" +
+                            errFile.string() + "\"";
+    const int rc = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << evidence << ": " << cmd;
+    const nlohmann::json j = readJson(json);
+    ASSERT_TRUE(j.contains("losses")) << evidence << ": " << j.dump();
+    const nlohmann::json& L = j["losses"];
+    for (const char* k : {"truth", "found", "no_heat", "weak_heat", "token_extent", "token_merged", "grouping",
+                          "node_no_window", "false_detections", "false_extent", "orphans", "box"})
+      EXPECT_TRUE(L.contains(k)) << evidence << ": losses." << k;
+    EXPECT_EQ(L["truth"].get<int>(), drawn) << evidence;
+    const int found = L["found"].get<int>();
+    EXPECT_GE(found, 1) << evidence << ": samples/facade's windows are found";
+    const int missed = L["truth"].get<int>() - found;
+    EXPECT_GE(missed, 2) << evidence << ": the two windows drawn on bare wall cannot be found";
+    const int stages = L["no_heat"].get<int>() + L["weak_heat"].get<int>() + L["token_extent"].get<int>() +
+                       L["token_merged"].get<int>() + L["grouping"].get<int>() + L["node_no_window"].get<int>();
+    EXPECT_EQ(stages, missed) << evidence << ": " << L.dump();
+    EXPECT_LE(L["false_extent"].get<int>(), L["false_detections"].get<int>()) << evidence;
+    ASSERT_TRUE(L["orphans"].is_array()) << evidence;
+    EXPECT_EQ(L["orphans"].size(), 6u) << evidence;
+    for (const auto& b : L["orphans"]) EXPECT_LE(b["true"].get<int>(), b["tokens"].get<int>()) << evidence;
+    if (std::string(evidence) == "none") {  // no heat map: every miss is past the net
+      EXPECT_EQ(L["no_heat"].get<int>() + L["weak_heat"].get<int>(), 0) << L.dump();
+    }
+    std::printf("eval lattice --losses (%s): %s\n", evidence, L.dump().c_str());
   }
 }
 

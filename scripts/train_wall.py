@@ -57,6 +57,13 @@ FULL = 8         # channels of the full-resolution stem and head
 CMP_FACADE_BGR = (255, 0, 0)
 PARIS_WALL, PARIS_VOID = 4, 255
 PARIS_WEIGHT = 3.0  # Paris is 14 photos against 328: drawn 3x as often per photo
+# --aug light (session 8): the photometric and perspective jitter of `full` halved. With the full
+# jitter the nets fit only 0.59-0.66 IoU of their own training photos after 4,000 steps, while a
+# warm net fits 20 of them to 0.84 in 400 unaugmented steps: the jitter, not the capacity, held
+# the fit back.
+AUG = {"full": dict(persp=0.6, gain=(0.6, 1.4), bias=40, tint=0.15, sat=(0.3, 1.5), perm=0.3, blur=0.2),
+       "light": dict(persp=0.3, gain=(0.8, 1.2), bias=20, tint=0.08, sat=(0.65, 1.25), perm=0.1, blur=0.1)}
+AUG_MODE = "full"
 # --classes 5: the net also tells apart what CMP does not call `facade` although it is masonry of
 # the facade (cornice, sill, deco, molding, pillar), the openings (window, blind, balcony), the
 # street level (door, shop) and the rest (CMP background; Paris sky, roof). A binary wall target
@@ -207,6 +214,7 @@ def perspective_grid(rng, size):
 
 def sample_batch(items, weights, rng, batch):
     xs, ys = [], []
+    a = AUG[AUG_MODE]
     for _ in range(batch):
         _, img, tw = rng.choices(items, weights)[0]
         s = rng.uniform(0.75, 1.35)  # scale jitter
@@ -215,7 +223,7 @@ def sample_batch(items, weights, rng, batch):
         c = rng.randrange(img.shape[2] - size + 1)
         x = img[:, r:r + size, c:c + size].unsqueeze(0)
         y = tw[:, r:r + size, c:c + size].unsqueeze(0)
-        if rng.random() < 0.6:  # perspective: the label maps are of near-frontal photos
+        if rng.random() < a["persp"]:  # perspective: the label maps are of near-frontal photos
             g = perspective_grid(rng, CROP)
             x = F.grid_sample(x, g, mode="bilinear", padding_mode="border", align_corners=False)
             # outside the source crop: no loss (the weight channel samples as 0 there)
@@ -225,15 +233,15 @@ def sample_batch(items, weights, rng, batch):
             y = F.interpolate(y, size=(CROP, CROP), mode="nearest")
         if rng.random() < 0.5:
             x, y = x.flip(3), y.flip(3)
-        gain, bias = rng.uniform(0.6, 1.4), rng.uniform(-40, 40)
-        tint = torch.tensor([rng.uniform(0.85, 1.15) for _ in range(3)]).view(1, 3, 1, 1)  # white balance
+        gain, bias = rng.uniform(*a["gain"]), rng.uniform(-a["bias"], a["bias"])
+        tint = torch.tensor([rng.uniform(1 - a["tint"], 1 + a["tint"]) for _ in range(3)]).view(1, 3, 1, 1)  # white balance
         x = x * gain * tint + bias
         grey = x.mean(1, keepdim=True)
-        sat = rng.uniform(0.3, 1.5)  # saturation: a wall of a colour outside the training photos
+        sat = rng.uniform(*a["sat"])  # saturation: a wall of a colour outside the training photos
         x = grey + sat * (x - grey)
-        if rng.random() < 0.3:  # hue: the colour planes permuted (a blue wall looks like an ochre one)
+        if rng.random() < a["perm"]:  # hue: the colour planes permuted (a blue wall looks like an ochre one)
             x = x[:, torch.randperm(3, generator=torch.Generator().manual_seed(rng.randrange(1 << 30)))]
-        if rng.random() < 0.2:  # defocus / JPEG softness of small photos
+        if rng.random() < a["blur"]:  # defocus / JPEG softness of small photos
             x = F.avg_pool2d(F.pad(x, (1, 1, 1, 1), mode="replicate"), 3, stride=1)
         xs.append(x.clamp(0, 255))
         ys.append(y)
@@ -310,7 +318,7 @@ def train_one(items, weights, args, seed, log, tag, out_path):
 
 
 def main():
-    global CROP
+    global CROP, AUG_MODE
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cmp", required=True, help="cmp_facade_base folder (base/*.jpg, base/*.png)")
     ap.add_argument("--paris", default="", help="paris_artdeco folder (images/, labels/); optional")
@@ -333,6 +341,8 @@ def main():
                          "(cross-entropy; the export is still P(wall))")
     ap.add_argument("--context", type=int, default=0,
                     help="dilated residual blocks at the body's deepest level (0: the shipped net's shape)")
+    ap.add_argument("--aug", default="full", choices=sorted(AUG),
+                    help="training jitter: full (sessions 2-7) or light (halved, session 8)")
     ap.add_argument("--seed", type=int, default=23)
     ap.add_argument("--seed-offset", type=int, default=0,
                     help="added to the seed of the crops and the initial weights only (the folds stay --seed's)")
@@ -344,6 +354,7 @@ def main():
     if args.crop % 16 or args.crop < 64:
         raise SystemExit("--crop must be a multiple of 16, at least 64")
     CROP = args.crop
+    AUG_MODE = args.aug
     torch.set_num_threads(args.threads)
     os.makedirs(args.out, exist_ok=True)
     log = sys.stdout

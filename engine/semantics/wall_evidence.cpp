@@ -236,7 +236,13 @@ cv::Mat WallEvidence::predict(const cv::Mat& image) const {
     // (it is triggered by the window hypotheses of the heat map); a wall map has no windows to
     // count, and the wall net was trained at kWallNetSide only: one pass.
     wo.fine_scale = 1.0;
-    const cv::Mat heat = impl_->net->heatmap(image, wo).heat;
+    cv::Mat heat = impl_->net->heatmap(image, wo).heat;
+    if (mirror_) {
+      cv::Mat mirrored, back;
+      cv::flip(image, mirrored, 1);
+      cv::flip(impl_->net->heatmap(mirrored, wo).heat, back, 1);
+      heat = 0.5 * (heat + back);
+    }
     cv::Mat full;
     cv::resize(heat, full, image.size(), 0, 0, cv::INTER_LINEAR);
     cv::min(cv::max(full, 0.0), 1.0, full);

@@ -61,6 +61,12 @@ class WallEvidence {
   void save(const std::filesystem::path& path) const;
   // P(wall) per pixel, CV_32F of the image's size in [0, 1].
   cv::Mat predict(const cv::Mat& image) const;
+  // The wall net's map is the mean of its pass over the photo and its pass over the mirrored
+  // photo, flipped back (on by default): a facade seen in a mirror is still a facade, so the
+  // mean removes the net's left/right bias without training. Measured held out (session 8):
+  // CMP fold 0 0.542 -> 0.548, Paris 0.721 -> 0.734 (net alone). Off: one pass (half the time).
+  void setMirrorPass(bool on) { mirror_ = on; }
+  bool mirrorPass() const { return mirror_; }
   const WallEvidenceOptions& options() const { return options_; }
   int samples() const { return samples_; }
 
@@ -69,6 +75,7 @@ class WallEvidence {
   std::shared_ptr<const Impl> impl_;
   WallEvidenceOptions options_;
   int samples_ = 0;
+  bool mirror_ = true;
 };
 
 // The model shipped in resources/models/ (FACADELAB_MODEL_DIR overrides the folder): wall.onnx,

@@ -89,9 +89,12 @@ TEST(WallEvidence, BadInputIsAClearError) {
 // The wall prior is the net's one pass at kWallNetSide, resized to the image: the window
 // evidence's finer second pass (WindowEvidenceOptions::fine_scale, triggered by small or few
 // window hypotheses) must not run on a wall map (on real photos it did: Paris 14 0.669 -> 0.629).
+// With the mirror pass (the default) the map is the mean of that pass and the mirrored photo's.
 TEST(WallEvidence, WallNetIsOnePassAtItsTrainingScale) {
   const std::filesystem::path path = std::filesystem::path(FACADELAB_SOURCE_DIR) / "resources/models/wall.onnx";
-  const WallEvidence net = WallEvidence::load(path);
+  WallEvidence net = WallEvidence::load(path);
+  EXPECT_TRUE(net.mirrorPass());
+  net.setMirrorPass(false);
   synth::FacadeSceneOptions so;
   so.seed = 3;
   so.rows = 1, so.cols = 2;
@@ -106,6 +109,18 @@ TEST(WallEvidence, WallNetIsOnePassAtItsTrainingScale) {
   cv::resize(h.heat, expect, s.image.size(), 0, 0, cv::INTER_LINEAR);
   cv::min(cv::max(expect, 0.0), 1.0, expect);
   EXPECT_LT(cv::norm(p, expect, cv::NORM_INF), 1e-6);
+
+  net.setMirrorPass(true);
+  cv::Mat mirrored, back, mean;
+  cv::flip(s.image, mirrored, 1);
+  cv::flip(model->heatmap(mirrored, one).heat, back, 1);
+  cv::resize(0.5 * (h.heat + back), mean, s.image.size(), 0, 0, cv::INTER_LINEAR);
+  cv::min(cv::max(mean, 0.0), 1.0, mean);
+  EXPECT_LT(cv::norm(net.predict(s.image), mean, cv::NORM_INF), 1e-6);
+  // a mirrored photo gets the mirrored map
+  cv::Mat flippedMap;
+  cv::flip(net.predict(mirrored), flippedMap, 1);
+  EXPECT_LT(cv::norm(net.predict(s.image), flippedMap, cv::NORM_INF), 1e-4);
 }
 
 TEST(WallEvidence, ShippedWallNetGivesAProbabilityMap) {

@@ -60,7 +60,8 @@ PARIS_WEIGHT = 3.0  # Paris is 14 photos against 328: drawn 3x as often per phot
 # --aug light (session 8): the photometric and perspective jitter of `full` halved. With the full
 # jitter the nets fit only 0.59-0.66 IoU of their own training photos after 4,000 steps, while a
 # warm net fits 20 of them to 0.84 in 400 unaugmented steps: the jitter, not the capacity, held
-# the fit back.
+# the fit back. 1,100 light steps raised the fit (CMP 0.61 -> 0.65) but not the held-out CMP
+# score, and cost the oblique street photos (LabelMe -0.04): tried, not shipped (README).
 AUG = {"full": dict(persp=0.6, gain=(0.6, 1.4), bias=40, tint=0.15, sat=(0.3, 1.5), perm=0.3, blur=0.2),
        "light": dict(persp=0.3, gain=(0.8, 1.2), bias=20, tint=0.08, sat=(0.65, 1.25), perm=0.1, blur=0.1)}
 AUG_MODE = "full"

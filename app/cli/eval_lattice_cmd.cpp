@@ -77,6 +77,7 @@ struct EvalArgs {
   double attach_min_heat = lattice::LatticeOptions{}.attach_min_heat;
   int bootstrap_rounds = lattice::LatticeOptions{}.bootstrap_rounds;
   int min_lattice_nodes = lattice::LatticeOptions{}.min_lattice_nodes;
+  int learned_min_lattice_nodes = lattice::LatticeOptions{}.learned_min_lattice_nodes;
   double shrink = lattice::WindowEvidenceOptions{}.shrink;
   double fine_scale = lattice::WindowEvidenceOptions{}.fine_scale;  // WindowEvidenceOptions::fine_*
   double fine_max_window = lattice::WindowEvidenceOptions{}.fine_max_window;
@@ -207,6 +208,9 @@ struct LossBreakdown {
   // Box error of each detection against its best truth (IoU >= 0.3): log width and height
   // ratios, centre offsets in truth sizes; [0] the true detections, [1] the wrong extents.
   std::array<std::vector<double>, 2> logW, logH, dx, dy;
+  // Of this image only (not summed), for the overlays: the lattice nodes on a missed truth
+  // window (the walk dropped them) and the detections of a wrong extent.
+  std::vector<std::array<cv::Point2d, 4>> droppedNodes, wrongExtent;
   LossBreakdown& operator+=(const LossBreakdown& o) {
     truth += o.truth; found += o.found; noHeat += o.noHeat; weakHeat += o.weakHeat; tokenExtent += o.tokenExtent;
     tokenMerged += o.tokenMerged; grouping += o.grouping; walkDrop += o.walkDrop;
@@ -278,10 +282,18 @@ LossBreakdown breakDownLosses(const lattice::LatticeResult& r, const std::vector
       continue;
     }
     double nodeIoU = 0;
+    int node = -1;
     for (int i = 0; i < g.size(); ++i)
-      if (inLattice[static_cast<std::size_t>(i)]) nodeIoU = std::max(nodeIoU, quadTruthIoU(g.tokens[static_cast<std::size_t>(i)].quad, t));
-    if (nodeIoU < minIou) ++lb.grouping;
-    else ++lb.walkDrop;
+      if (inLattice[static_cast<std::size_t>(i)]) {
+        const double iou = quadTruthIoU(g.tokens[static_cast<std::size_t>(i)].quad, t);
+        if (iou > nodeIoU) nodeIoU = iou, node = i;
+      }
+    if (nodeIoU < minIou) {
+      ++lb.grouping;
+    } else {
+      ++lb.walkDrop;
+      lb.droppedNodes.push_back(g.tokens[static_cast<std::size_t>(node)].quad);
+    }
   }
   for (const auto& d : dets) {
     double m = 0;
@@ -300,7 +312,10 @@ LossBreakdown breakDownLosses(const lattice::LatticeResult& r, const std::vector
     }
     if (m >= minIou) continue;
     ++lb.falseDet;
-    if (m >= 0.3) ++lb.falseExtent;
+    if (m >= 0.3) {
+      ++lb.falseExtent;
+      lb.wrongExtent.push_back(d);
+    }
   }
   std::vector<cv::Rect2d> taken;
   for (const auto& d : dets) taken.push_back(boxOf(d));
@@ -389,6 +404,7 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
   o.attach_min_heat = a.attach_min_heat;
   o.bootstrap_rounds = a.bootstrap_rounds;
   o.min_lattice_nodes = a.min_lattice_nodes;
+  o.learned_min_lattice_nodes = a.learned_min_lattice_nodes;
   o.evidence.shrink = a.shrink;
   o.like_size_ratio = a.like_size_ratio;
   o.evidence.use_extent = a.extent;
@@ -539,7 +555,15 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
     std::snprintf(buf, sizeof buf, "%-15s %6d  %4.2f   %4.2f %6d %4d  %5.2f  %5.2f  %5.2f  %5.0f\n", item.name.c_str(),
                   s.truth, tokR, nodeR, s.predicted, s.true_positives, s.precision(), s.recall(), s.f1(), ms);
     text += buf;
-    if (a.losses) lossAll += breakDownLosses(r, quads, item.windows, a.min_iou, o.evidence);
+    LossBreakdown lossHere;
+    if (a.losses) {
+      lossHere = breakDownLosses(r, quads, item.windows, a.min_iou, o.evidence);
+      lossAll += lossHere;
+      report["images"].back()["losses"] = {{"no_heat", lossHere.noHeat}, {"weak_heat", lossHere.weakHeat},
+                                           {"token_extent", lossHere.tokenExtent}, {"token_merged", lossHere.tokenMerged},
+                                           {"grouping", lossHere.grouping}, {"node_no_window", lossHere.walkDrop},
+                                           {"false_detections", lossHere.falseDet}, {"false_extent", lossHere.falseExtent}};
+    }
     if (a.diagnose) {
       const PairDiagnosis pd = diagnosePairs(r, item.windows, a.min_iou);
       pairsAll += pd;
@@ -555,6 +579,15 @@ void runEvalLattice(const EvalArgs& a, const Globals& globals) {
         std::vector<cv::Point> p;
         for (const auto& c : q) p.emplace_back(cvRound(c.x), cvRound(c.y));
         cv::polylines(ov, p, true, cv::Scalar(0, 255, 0), 2);
+      }
+      // With --losses: lattice nodes the walk dropped (blue), detections of a wrong extent (yellow).
+      for (const auto* qs : {&lossHere.droppedNodes, &lossHere.wrongExtent}) {
+        const cv::Scalar colour = qs == &lossHere.droppedNodes ? cv::Scalar(255, 64, 0) : cv::Scalar(0, 220, 255);
+        for (const auto& q : *qs) {
+          std::vector<cv::Point> p;
+          for (const auto& c : q) p.emplace_back(cvRound(c.x), cvRound(c.y));
+          cv::polylines(ov, p, true, colour, 1);
+        }
       }
       io::writeImage(std::filesystem::path(a.out) / (item.name + ".png"), ov);
     }
@@ -666,7 +699,7 @@ void registerEvalLattice(CLI::App& app, const Globals& globals) {
         ->check(CLI::IsMember({"all", "best"}))->capture_default_str();
     e->add_option("--rectify", a->rectify, "none or auto (vanishing-point rectification first)")
         ->check(CLI::IsMember({"none", "auto"}))->capture_default_str();
-    e->add_option("--out", a->out, "Write overlays here (truth red, detections green)");
+    e->add_option("--out", a->out, "Write overlays here (truth red, detections green; with --losses the lattice nodes the walk dropped blue, detections of a wrong extent yellow)");
     e->add_option("--extra-scales", a->extra_scales,
                   "Also make rectangle hypotheses on the image downscaled by these factors (e.g. 0.5)");
     e->add_option("--nms-iou", a->nms_iou, "Drop rectangle hypotheses overlapping a better one above this IoU (1 = off)")
@@ -740,6 +773,9 @@ void registerEvalLattice(CLI::App& app, const Globals& globals) {
         ->check(CLI::Range(1.0, 4.0))->capture_default_str();
     e->add_option("--min-lattice-nodes", a->min_lattice_nodes,
                   "A connected component with at least this many nodes is a lattice (§5.5: 5)")
+        ->check(CLI::Range(2, 100))->capture_default_str();
+    e->add_option("--learned-min-lattice-nodes", a->learned_min_lattice_nodes,
+                  "The same with the learned evidence (the model's heatmap as unary)")
         ->check(CLI::Range(2, 100))->capture_default_str();
     e->add_option("--shrink", a->shrink,
                   "Learned: the net's heat fills this share of a window box (components grown by 1/shrink)")

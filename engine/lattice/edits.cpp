@@ -71,6 +71,15 @@ EditableLattice::Structure EditableLattice::structure() const {
   st.graph.tokens = nodes;
   st.graph.kind = kind;
   const int n = static_cast<int>(nodes.size());
+  // The window unary the nodes were solved with (learned evidence; 0 for a node added since):
+  // latticeWindows applies the learned evidence's size rule to a graph with a unary, so an edit's
+  // rebuild keeps the windows discovery kept.
+  if (learned_evidence || heatmap || (graph && !graph->unary.empty())) {
+    st.graph.unary.assign(static_cast<std::size_t>(n), 0.0);
+    if (graph)
+      for (int i = 0; i < n && i < static_cast<int>(graph->unary.size()); ++i)
+        st.graph.unary[static_cast<std::size_t>(i)] = graph->unary[static_cast<std::size_t>(i)];
+  }
   st.state = LatticeState(n);
   for (const auto& e : edges)
     if (e.from >= 0 && e.from < n && e.to >= 0 && e.to < n) st.state.setEdge(e.from, e.to, e.dir, 0.0);

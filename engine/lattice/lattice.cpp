@@ -47,6 +47,7 @@ void LatticeOptions::Check() const {
   model.Check();
   mcmc.Check();
   require(min_lattice_nodes >= 2, "min_lattice_nodes", "must be >= 2");
+  require(learned_min_lattice_nodes >= 2, "learned_min_lattice_nodes", "must be >= 2");
   require(min_image_side >= 4, "min_image_side", "must be >= 4");
   require(max_image_side >= min_image_side, "max_image_side", "must be >= min_image_side");
   require(rectified_tau_theta > 0 && rectified_tau_theta < 1, "rectified_tau_theta", "must be in (0, 1)");
@@ -418,6 +419,8 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
                   const JobContext& ctx) {
   LatticeGraph& g = res.graph;
   const int n = g.size();
+  const int minNodes = options.latticeMinNodes();
+  res.min_lattice_nodes = minNodes;
   // The window unary of every node, added and edited quads included (window_evidence.h).
   attachEvidence(g, options.heatmap.get(), options.evidence);
   for (const auto& f : constraints.forbidden) g.removeCandidate(f.from, f.to, f.dir);
@@ -466,7 +469,7 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
     changed = polishMap(g, res.mcmc.best, constraints.pinned, options.mcmc.polish_sweeps) > 0 || changed;
     if (options.enforce_no_overlap) changed = enforceNoOverlap(g, res.mcmc.best, constraints) > 0 || changed;
   }
-  changed = keepFormerWindows(g, res.mcmc.best, init, constraints, options.min_lattice_nodes) > 0 || changed;
+  changed = keepFormerWindows(g, res.mcmc.best, init, constraints, minNodes) > 0 || changed;
   res.timings_ms.mcmc = msSince(t0);
 
   if (changed) {
@@ -477,13 +480,13 @@ void solveOnGraph(LatticeResult& res, const LatticeOptions& options, const Latti
                             res.mcmc.best_log_posterior, res.mcmc.best, res.mcmc.best, res.mcmc.trace});
   }
   res.edges = stateEdges(res.mcmc.best);
-  res.lattices = extractLattices(g, res.mcmc.best, options.min_lattice_nodes);
+  res.lattices = extractLattices(g, res.mcmc.best, minNodes);
   if (!res.lattices.empty()) {
     res.windows = latticeWindows(g, res.mcmc.best, res.lattices.front());
     res.detections = allLatticeWindows(g, res.mcmc.best, res.lattices);
   } else {
     res.message = "no lattice found: no connected component has more than " +
-                  std::to_string(options.min_lattice_nodes - 1) + " nodes";
+                  std::to_string(minNodes - 1) + " nodes";
   }
 }
 

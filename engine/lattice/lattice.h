@@ -51,6 +51,14 @@ struct LatticeOptions {
   ModelOptions model;
   McmcOptions mcmc;
   int min_lattice_nodes = 5;  // §5.5: a component with more than 4 nodes is a lattice
+  // The same with the learned evidence (a heatmap as the MRF's unary): its tokens are windows
+  // the model saw, not the thesis's edge rectangles, so a short piece of 3 linked nodes (a
+  // narrow bay, a gable's windows, a ground floor of three openings) is a lattice of its own
+  // rather than noise the 5-node rule of §5.5 was made to reject. 2-fold CMP: 3 -> F1 +0.0016.
+  int learned_min_lattice_nodes = 3;
+  // The rule a solve applies: learned_min_lattice_nodes when a heatmap is the unary (the
+  // learned tokenizer, "like this one", a re-solve of either), else min_lattice_nodes.
+  int latticeMinNodes() const { return heatmap ? learned_min_lattice_nodes : min_lattice_nodes; }
   int min_image_side = 16;    // px: smaller images are refused
   int max_image_side = 4096;  // px: larger images are tokenized downscaled (coords mapped back)
   // B_ovl over whole lattices (§5.1, §5.3.2): of two overlapping nodes of one component the
@@ -148,6 +156,9 @@ struct LatticeResult {
   McmcResult mcmc;
   LatticeTimings timings_ms;
   std::string message;             // why the result is empty, if it is
+  // The component size its lattices were extracted with (LatticeOptions::latticeMinNodes): the
+  // editor's EditableLattice keeps it, so its own rebuilds after an edit follow the same rule.
+  int min_lattice_nodes = 5;
   // Set by discoverLatticeRectified: the homography image -> rectified the lattice was found
   // under. Every coordinate above is in image coordinates all the same.
   std::optional<geometry::Rectification> rectification;

@@ -324,15 +324,20 @@ std::vector<Window> latticeWindows(const LatticeGraph& g, const LatticeState& s,
   }
   // Near-regular texels vary smoothly in size (§5.1): a kept quad less than half or more than
   // twice the lattice's median area is a part of a texel (one pane of a window whose frame was
-  // not tokenized) or a merger of several, not a window.
+  // not tokenized) or a merger of several, not a window. With the learned evidence (the graph
+  // has the heatmap's unary) the bound is a factor 3: its tokens are the model's windows, not
+  // edge rectangles, and a lattice the MAP links over two window types (a row of tall windows
+  // under a row of ox-eyes, dormers over the floors) holds real windows outside [0.5, 2] x the
+  // median (CMP, 60 photos of each fold: F1 0.831 -> 0.841 and 0.728 -> 0.739).
   if (g.kind == TokenKind::Quad && kept.size() >= 3) {
     std::vector<double> areas;
     areas.reserve(kept.size());
     for (int v : kept) areas.push_back(area(v));
     std::nth_element(areas.begin(), areas.begin() + static_cast<long>(areas.size() / 2), areas.end());
     const double med = areas[areas.size() / 2];
+    const double factor = g.unary.empty() ? 2.0 : 3.0;
     for (int v : kept)
-      if (area(v) < 0.5 * med || area(v) > 2.0 * med) rc.erase(v);
+      if (area(v) < med / factor || area(v) > factor * med) rc.erase(v);
   }
   int minR = 0, minC = 0;
   for (const auto& [v, p] : rc) {

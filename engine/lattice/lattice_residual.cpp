@@ -215,7 +215,7 @@ void solveResidualLattices(LatticeResult& res, TokenKind kind, const cv::Mat& im
       rest.push_back(res.graph.tokens[static_cast<std::size_t>(i)]);
       ids.push_back(i);
     }
-    if (static_cast<int>(rest.size()) < options.min_lattice_nodes) return;
+    if (static_cast<int>(rest.size()) < options.latticeMinNodes()) return;
     ctx.throwIfCancelled();
     const LatticeResult sub = solveLattice(std::move(rest), kind, image, options, {}, ctx.sub(0.0, 1.0));
     res.timings_ms.graph += sub.timings_ms.graph;

@@ -248,7 +248,7 @@ void FacadeTest::removeAndPinEdgesThenResolve() {
     fl::lattice::dropOverlongEdges(ref.edges, after,
                            fl::lattice::editNeighbourhood(first.nodeCount(), first.edges, first.constraints, local.hops),
                            fl::lattice::edgeSpacing(first.edges, before), first.constraints.pinned, local);
-    const EditableLattice want = EditableLattice::fromResult(ref, first.base_tokens, first.constraints, o.min_lattice_nodes);
+    const EditableLattice want = EditableLattice::fromResult(ref, first.base_tokens, first.constraints, ref.min_lattice_nodes);
     triggerMenu(*w, QStringLiteral("resolve"));
     QVERIFY(jobSucceeded(*w));
     QCOMPARE(doc->undoStack()->count(), 6);

@@ -57,7 +57,7 @@ lattice::EditableLattice discover(const cv::Mat& image, const lattice::LatticeOp
     // §5.3.1: on the rectified image (τ_θ = 0.1), coordinates mapped back to the image.
     lattice::LatticeResult r = lattice::discoverLatticeRectified(image, *rect, o, {}, ctx);
     std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
-    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, r.min_lattice_nodes);
   }
   const bool direct = o.tokenizer != lattice::TokenizerKind::Learned && !image.empty() && image.cols >= o.min_image_side && image.rows >= o.min_image_side &&
                       std::max(image.cols, image.rows) <= o.max_image_side;
@@ -65,7 +65,7 @@ lattice::EditableLattice discover(const cv::Mat& image, const lattice::LatticeOp
     // Bad sizes are refused with the engine's message; huge images are downscaled by it.
     lattice::LatticeResult r = lattice::discoverLattice(image, o, {}, ctx);
     std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
-    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+    return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, r.min_lattice_nodes);
   }
   const auto t0 = std::chrono::steady_clock::now();
   ctx.setProgress(0.0, "tokens");
@@ -86,7 +86,7 @@ lattice::EditableLattice discover(const cv::Mat& image, const lattice::LatticeOp
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens");
   lattice::LatticeResult r = lattice::solveLattice(tokens, kind, image, o, {}, ctx.sub(0.4, 1.0));
   r.timings_ms.tokens = tokMs;
-  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, r.min_lattice_nodes);
 }
 
 lattice::EditableLattice discoverLike(const cv::Mat& image, lattice::LatticeOptions o, const cv::Rect& box,
@@ -101,7 +101,7 @@ lattice::EditableLattice discoverLike(const cv::Mat& image, lattice::LatticeOpti
                               : lattice::discoverLattice(image, o, {}, ctx);
   std::vector<lattice::Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
   ctx.publishPreview(tokenPreview(image, tokens), std::to_string(tokens.size()) + " tokens like the drawn window");
-  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, std::move(tokens), {}, r.min_lattice_nodes);
 }
 
 std::shared_ptr<const lattice::WindowModel> defaultWindowModel(std::string* problem) {
@@ -219,7 +219,7 @@ lattice::EditableLattice resolve(const cv::Mat& image, const lattice::LatticeOpt
       ctx.info("re-solve: " + std::to_string(dropped) +
                " edge(s) near the edits longer than the lattice's spacing left out");
   }
-  return lattice::EditableLattice::fromResult(r, cur.base_tokens, cur.constraints, o.min_lattice_nodes);
+  return lattice::EditableLattice::fromResult(r, cur.base_tokens, cur.constraints, r.min_lattice_nodes);
 }
 
 // --- Chapter 6 ---------------------------------------------------------------------------

@@ -248,7 +248,7 @@ std::shared_ptr<const WindowModel> model() {
 EditableLattice discovered(const cv::Mat& image, const LatticeOptions& o) {
   const LatticeResult r = discoverLattice(image, o);
   std::vector<Token> tokens(r.graph.tokens.begin(), r.graph.tokens.begin() + r.tokens);
-  return EditableLattice::fromResult(r, std::move(tokens), {}, o.min_lattice_nodes);
+  return EditableLattice::fromResult(r, std::move(tokens), {}, r.min_lattice_nodes);
 }
 
 TEST(LatticeEdits, ResolveOfALearnedLatticeKeepsWhatDiscoveryFound) {
@@ -264,8 +264,9 @@ TEST(LatticeEdits, ResolveOfALearnedLatticeKeepsWhatDiscoveryFound) {
   ASSERT_FALSE(l.windows.empty());
   LatticeConstraints warm;
   warm.initial_edges = l.edges;  // the editor's Re-solve: a warm start, no edits
-  const EditableLattice again =
-      EditableLattice::fromResult(resolveLattice(image, l, o, warm), l.base_tokens, {}, o.min_lattice_nodes);
+  const LatticeResult re = resolveLattice(image, l, o, warm);
+  EXPECT_EQ(re.min_lattice_nodes, o.learned_min_lattice_nodes) << "a learned re-solve keeps the learned rule";
+  const EditableLattice again = EditableLattice::fromResult(re, l.base_tokens, {}, re.min_lattice_nodes);
   // The same posterior from the same state: the lattice stays (the chain may only improve it).
   std::printf("discovery: %zu edges, %zu windows; re-solve: %zu edges, %zu windows\n", l.edges.size(),
               l.windows.size(), again.edges.size(), again.windows.size());

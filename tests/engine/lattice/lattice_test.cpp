@@ -355,6 +355,7 @@ TEST(LatticeFacade, FindsTheWindowsOfSyntheticFacades) {
                 r.mcmc.acceptanceRate());
     f1Sum += f1;
     ++f1Count;
+    EXPECT_EQ(r.min_lattice_nodes, 5) << "the thesis's path keeps §5.5's more-than-4-nodes rule";
     // Measured, seeds 1-10: 0.95 1.00 1.00 0.95 1.00 1.00 1.00 1.00 1.00 0.95 (mean 0.985).
     // Before the polished MAP, the sqrt(area) lattice ranking, the per-node nesting test, edge
     // coverage on and γ 1.75: 0.80 0.95 0.95 1.00 1.00 0.98 0.92 0.92 0.85 0.87 (mean 0.92),

@@ -354,12 +354,14 @@ TEST(WindowEvidence, EveryWindowHasALink) {
     o.window_model = shippedModel();
     const LatticeResult r = discoverLattice(image, o);
     ASSERT_FALSE(r.windows.empty()) << seed;
+    EXPECT_EQ(r.min_lattice_nodes, o.learned_min_lattice_nodes) << "the learned evidence's lattice rule";
+    for (const auto& l : r.lattices) EXPECT_GE(static_cast<int>(l.nodes.size()), o.learned_min_lattice_nodes);
     std::vector<int> degree(static_cast<std::size_t>(r.graph.size()), 0);
     for (const auto& e : r.edges) ++degree[static_cast<std::size_t>(e.from)], ++degree[static_cast<std::size_t>(e.to)];
     for (const auto& w : r.detections) EXPECT_GT(degree[static_cast<std::size_t>(w.node)], 0) << "seed " << seed;
     LatticeState s(r.graph.size());
     for (const auto& e : r.edges) s.setEdge(e.from, e.to, e.dir, 0.0);
-    const std::vector<Lattice> lattices = extractLattices(r.graph, s, o.min_lattice_nodes);
+    const std::vector<Lattice> lattices = extractLattices(r.graph, s, r.min_lattice_nodes);
     ASSERT_FALSE(lattices.empty());
     const std::vector<Window> rebuilt = latticeWindows(r.graph, s, lattices.front());
     std::printf("seed %d: %zu windows, %zu detections, rebuilt from the links %zu\n", static_cast<int>(seed),

@@ -49,6 +49,17 @@ Sixth pass (h7/windows): each fold again from its shipped model, 450 steps at LR
   for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
       --out OUT --folds 2 --steps 450 --seed 17 --seed-offset 2000 --threads 1 --only-fold $f \
       --init SHIPPED --lr 2e-4 --extent-weight 1.5; done
+Session 8 (h8/windows): more context and the missed windows, without starting from scratch.
+--context 3 adds three residual blocks of dilated 3x3 convolutions (dilation 1, 2, 4; 72
+channels) after the deepest level, their second convolution zero-initialised, so the warm start
+IS the shipped model (checked: max output difference 0); --mine 0.3 centres 30 % of the crops on
+the training windows the warm-start model misses (mean heat in the shrunk box < 0.4, found by a
+forward pass over the fold's TRAINING images only: 917 of 5,370 for fold 0); --crop 192. Each
+fold from its own shipped model:
+  for f in 0 1; do /usr/bin/python3 scripts/train_windows.py --data ../shared/data/cmp_facade_base \
+      --out OUT --folds 2 --steps 450 --seed 17 --seed-offset 3000 --threads 1 --only-fold $f \
+      --init SHIPPED --lr 2e-4 --extent-weight 1.5 --context 3 --context-lr 10 --mine 0.3 --crop 192; done
+(the shipped files and any second pass: resources/models/README.md, "session 8, h8/windows").
 """
 import argparse
 import csv
@@ -81,16 +92,40 @@ def block(cin, cout, bn=True):
         nn.Conv2d(cout, cout, 3, padding=1, bias=not bn), norm(cout), nn.ReLU(inplace=True))
 
 
-class UNet(nn.Module):
-    """4 levels (12-24-48-72 channels: sized for 2 shared CPU cores), two 3x3 conv + BN + ReLU per level, bilinear upsampling."""
+class ContextBlock(nn.Module):
+    """A residual block of two dilated 3x3 convolutions at the deepest level (1/8 of the working
+    scale): a pixel there sees the neighbouring windows of its row and column, the repetition that
+    tells a glass pane or a dark sash from a shop sign (§5.3's regularity, learned). The second
+    convolution starts at zero weight and bias, so a net warm-started from a model without these
+    blocks computes exactly that model's function at step 0 (x >= 0 after the level's ReLU)."""
 
-    def __init__(self, ch=(12, 24, 48, 72), bn=True):
+    def __init__(self, c, dilation):
+        super().__init__()
+        self.a = nn.Conv2d(c, c, 3, padding=dilation, dilation=dilation)
+        self.b = nn.Conv2d(c, c, 3, padding=dilation, dilation=dilation)
+        nn.init.zeros_(self.b.weight)
+        nn.init.zeros_(self.b.bias)
+
+    def forward(self, x):
+        return F.relu(x + self.b(F.relu(self.a(x))))
+
+
+CONTEXT_DILATIONS = (1, 2, 4, 8)
+
+
+class UNet(nn.Module):
+    """4 levels (12-24-48-72 channels: sized for 2 shared CPU cores), two 3x3 conv + BN + ReLU per level, bilinear upsampling.
+    context > 0: that many ContextBlocks (dilations 1, 2, 4, 8) after the deepest level."""
+
+    def __init__(self, ch=(12, 24, 48, 72), bn=True, context=0):
         super().__init__()
         self.enc = nn.ModuleList()
         cin = 3
         for c in ch:
             self.enc.append(block(cin, c, bn))
             cin = c
+        self.ctx = nn.Sequential(*[ContextBlock(ch[-1], CONTEXT_DILATIONS[i % len(CONTEXT_DILATIONS)])
+                                   for i in range(context)])
         self.pool = nn.MaxPool2d(2)
         self.up = nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False)
         self.dec = nn.ModuleList()
@@ -108,6 +143,7 @@ class UNet(nn.Module):
             if i < len(self.enc) - 1:
                 skips.append(x)
                 x = self.pool(x)
+        x = self.ctx(x)
         for d in self.dec:
             x = d(torch.cat([self.up(x), skips.pop()], 1))
         x = self.head(x)
@@ -161,6 +197,7 @@ def load_dataset(data, cache):
         rows, cols = img.shape[:2]
         sx, sy = cols / ocols, rows / orows
         target = np.zeros((3, rows, cols), dtype=np.float32)
+        scaled = [(x0 * sx, y0 * sy, x1 * sx, y1 * sy) for (x0, y0, x1, y1) in boxes[n]]
         # larger boxes first, so where shrunk boxes overlap the smaller window's extent wins
         for (x0, y0, x1, y1) in sorted(boxes[n], key=lambda b: -(b[2] - b[0]) * (b[3] - b[1])):
             cx, cy, hw, hh = (x0 + x1) / 2 * sx, (y0 + y1) / 2 * sy, (x1 - x0) / 2 * sx * SHRINK, (y1 - y0) / 2 * sy * SHRINK
@@ -176,18 +213,65 @@ def load_dataset(data, cache):
             img = np.pad(img, ((0, pr), (0, pc), (0, 0)), mode="edge")
             target = np.pad(target, ((0, 0), (0, pr), (0, pc)))
         items.append((n, torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float(),
-                      torch.from_numpy(target)))
+                      torch.from_numpy(target), scaled))
     return items
 
 
-def sample_batch(items, rng, batch):
+def mine_hard(net, items, log, tag, thresh=0.4):
+    """Hard windows of the TRAINING images (the caller passes only its fold's training split): the
+    boxes where the warm-start model's mean heat inside the shrunk box is below thresh, i.e. the
+    windows the engine's components (heat 0.4) miss. Returns {item index: [box, ...]}."""
+    net.eval()
+    hard, n_all, n_hard = {}, 0, 0
+    t0 = time.time()
+    with torch.no_grad():
+        for i, it in enumerate(items):
+            img = it[1]
+            rows, cols = img.shape[1], img.shape[2]
+            pr, pc = (-rows) % 16, (-cols) % 16
+            x = F.pad((img[None] - MEAN) * SCALE, (0, pc, 0, pr), mode="replicate")
+            heat = torch.sigmoid(net(x)[0, 0, :rows, :cols]).numpy()
+            for (x0, y0, x1, y1) in it[3]:
+                cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+                hw, hh = max((x1 - x0) / 2 * SHRINK, 0.5), max((y1 - y0) / 2 * SHRINK, 0.5)
+                a, b = max(int(round(cx - hw)), 0), min(max(int(round(cx + hw)), int(round(cx - hw)) + 1), cols)
+                c, d = max(int(round(cy - hh)), 0), min(max(int(round(cy + hh)), int(round(cy - hh)) + 1), rows)
+                if b <= a or d <= c:
+                    continue
+                n_all += 1
+                if float(heat[c:d, a:b].mean()) < thresh:
+                    hard.setdefault(i, []).append((x0, y0, x1, y1))
+                    n_hard += 1
+    net.train()
+    print(f"[{tag}] mined {n_hard} of {n_all} training windows with heat < {thresh} on {len(hard)} of "
+          f"{len(items)} images ({time.time() - t0:.0f}s)", file=log, flush=True)
+    return hard
+
+
+def sample_batch(items, rng, batch, hard=None, mine_frac=0.0):
     xs, ys = [], []
+    hard_keys = sorted(hard) if hard else []
     for _ in range(batch):
-        _, img, tgt = items[rng.randrange(len(items))]
+        box = None
+        if hard_keys and rng.random() < mine_frac:
+            # an image with missed windows first (uniform over images, so a few photos with
+            # hundreds of small panes do not take every mined crop), then one of its windows
+            k = hard_keys[rng.randrange(len(hard_keys))]
+            _, img, tgt = items[k][:3]
+            box = hard[k][rng.randrange(len(hard[k]))]
+        else:
+            _, img, tgt = items[rng.randrange(len(items))][:3]
         s = rng.uniform(0.8, 1.25)  # scale jitter: the engine's long-side normalisation is not exact
         size = min(int(CROP * s), img.shape[1], img.shape[2])
-        r = rng.randrange(img.shape[1] - size + 1)
-        c = rng.randrange(img.shape[2] - size + 1)
+        if box is None:
+            r = rng.randrange(img.shape[1] - size + 1)
+            c = rng.randrange(img.shape[2] - size + 1)
+        else:  # the window's centre anywhere in the crop's middle 60 %
+            cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+            r = int(cy - size * rng.uniform(0.2, 0.8))
+            c = int(cx - size * rng.uniform(0.2, 0.8))
+            r = min(max(r, 0), img.shape[1] - size)
+            c = min(max(c, 0), img.shape[2] - size)
         x = img[:, r:r + size, c:c + size].unsqueeze(0)
         y = tgt[:, r:r + size, c:c + size][None]
         if size != CROP:
@@ -212,9 +296,13 @@ def load_onnx_init(net, path):
     m = onnx.load(path)
     init = {i.name: numpy_helper.to_array(i) for i in m.graph.initializer}
     convs = [n for n in m.graph.node if n.op_type == "Conv"]
-    mods = [mod for mod in net.modules() if isinstance(mod, nn.Conv2d)]
+    conv_of = lambda part: [mod for mod in part.modules() if isinstance(mod, nn.Conv2d)]
+    base = conv_of(net.enc) + conv_of(net.dec) + conv_of(net.head)
+    mods = conv_of(net.enc) + conv_of(net.ctx) + conv_of(net.dec) + conv_of(net.head)  # graph order
     if len(convs) != len(mods):
-        raise SystemExit(f"{path}: {len(convs)} convolutions, the net has {len(mods)}")
+        if len(convs) != len(base):
+            raise SystemExit(f"{path}: {len(convs)} convolutions, the net has {len(mods)}")
+        mods = base  # a model without context blocks: they keep their zero-output init
     for node, mod in zip(convs, mods):
         w = torch.from_numpy(init[node.input[1]].copy())
         b = torch.from_numpy(init[node.input[2]].copy())
@@ -224,21 +312,29 @@ def load_onnx_init(net, path):
 
 
 def train_one(items, steps, seed, log, tag, checkpoint=None, stop_at=0, init=None, lr=2e-3,
-              extent_weight=EXTENT_WEIGHT):
+              extent_weight=EXTENT_WEIGHT, context=0, context_lr=10.0, mine_frac=0.0, mine_heat=0.4):
     torch.manual_seed(seed)
     rng = random.Random(seed)
-    net = UNet(bn=init is None)
+    net = UNet(bn=init is None, context=context)
     if init:
         load_onnx_init(net, init)
         print(f"[{tag}] initialised from {init}", file=log, flush=True)
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps, pct_start=0.1)
+    hard = mine_hard(net, items, log, tag, mine_heat) if mine_frac > 0 else None
+    # the new context blocks start from zero and learn at context_lr x the warm-started body's LR
+    ctx_ids = {id(p) for p in net.ctx.parameters()}
+    groups = [{"params": [p for p in net.parameters() if id(p) not in ctx_ids]}]
+    lrs = [lr]
+    if ctx_ids:
+        groups.append({"params": list(net.ctx.parameters())})
+        lrs.append(lr * context_lr)
+    opt = torch.optim.Adam(groups, lr=lr)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lrs, total_steps=steps, pct_start=0.1)
     net.train()
     t0 = time.time()
     avg = None
     last = stop_at if 0 < stop_at < steps else steps
     for step in range(1, last + 1):
-        x, y = sample_batch(items, rng, 8)
+        x, y = sample_batch(items, rng, 8, hard, mine_frac)
         out = net(x)
         mask = y[:, :1]
         loss = F.binary_cross_entropy_with_logits(out[:, :1], mask)
@@ -265,9 +361,33 @@ def export(net, path):
     torch.onnx.export(net, dummy, path, opset_version=11, input_names=["image"], output_names=["heat"],
                       dynamic_axes={"image": {2: "h", 3: "w"}, "heat": {2: "h", 3: "w"}})
     net.export_sigmoid = False
+    inline_identity_initializers(path)
+
+
+def inline_identity_initializers(path):
+    """torch's exporter shares equal weight tensors (the context blocks' zero-initialised convs)
+    through Identity nodes on one initializer; OpenCV 4.6's importer cannot read an Identity of a
+    constant, so each such output becomes an initializer of its own."""
+    import onnx
+    from onnx import numpy_helper
+    m = onnx.load(path)
+    init = {i.name: i for i in m.graph.initializer}
+    keep, changed = [], False
+    for node in m.graph.node:
+        if node.op_type == "Identity" and node.input[0] in init:
+            arr = numpy_helper.to_array(init[node.input[0]])
+            m.graph.initializer.append(numpy_helper.from_array(arr.copy(), node.output[0]))
+            changed = True
+        else:
+            keep.append(node)
+    if changed:
+        del m.graph.node[:]
+        m.graph.node.extend(keep)
+        onnx.save(m, path)
 
 
 def main():
+    global CROP
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True, help="cmp_facade_base folder (objects_px.csv, base/)")
     ap.add_argument("--out", default="resources/models")
@@ -289,7 +409,17 @@ def main():
                     help="added to the training seed only (new crops and data order; the fold split keeps --seed)")
     ap.add_argument("--extent-weight", type=float, default=EXTENT_WEIGHT,
                     help="weight of the extent (log box size) loss against the heat BCE")
+    ap.add_argument("--context", type=int, default=0,
+                    help="residual dilated context blocks after the deepest level (zero-initialised: a warm "
+                         "start from a model without them is that model at step 0)")
+    ap.add_argument("--context-lr", type=float, default=10.0, help="LR factor of the context blocks")
+    ap.add_argument("--mine", type=float, default=0.0,
+                    help="fraction of crops centred on training windows the warm-start model misses "
+                         "(mean heat in the shrunk box < --mine-heat); mined on the fold's training images only")
+    ap.add_argument("--mine-heat", type=float, default=0.4)
+    ap.add_argument("--crop", type=int, default=CROP, help="training crop side (px at the work scale)")
     args = ap.parse_args()
+    CROP = args.crop
     torch.set_num_threads(args.threads)  # Debian's torch starts with 1 thread
     os.makedirs(args.out, exist_ok=True)
     log = sys.stdout
@@ -311,7 +441,8 @@ def main():
         path = os.path.join(args.out, f"windows_fold{k}.onnx")
         init = os.path.join(args.init, f"windows_fold{k}.onnx") if args.init else None
         net, secs = train_one(train, args.steps, args.seed + args.seed_offset + k, log, f"fold {k}", path + ".partial", args.stop_at,
-                              init, args.lr, args.extent_weight)
+                              init, args.lr, args.extent_weight, args.context, args.context_lr, args.mine,
+                              args.mine_heat)
         total += secs
         export(net, path)
         print(f"fold {k}: trained on {len(train)} images in {secs:.0f}s", file=log, flush=True)
@@ -321,7 +452,7 @@ def main():
             init = os.path.join(args.init, f"windows_fold{args.folds - 1}.onnx")
         net, secs = train_one(items, args.steps, args.seed + args.seed_offset + 100, log, "final",
                               os.path.join(args.out, "windows.onnx.partial"), args.stop_at, init, args.lr,
-                              args.extent_weight)
+                              args.extent_weight, args.context, args.context_lr, args.mine, args.mine_heat)
         total += secs
         export(net, os.path.join(args.out, "windows.onnx"))
     print(f"total training wall time {total:.0f}s", file=log, flush=True)

@@ -313,11 +313,77 @@ struct CompleteEvalArgs {
   int only_fold = -1;             // >= 0 with --folds: only the images of this held-out fold
   double min_confidence = -1;     // CompletionOptions::min_confidence (< 0: its default)
   double min_ring_wall = -1;      // CompletionOptions::min_ring_wall (< 0: its default)
+  double min_score = -1;          // CompletionOptions::min_score (< 0: its default)
+  bool no_tiers = false;          // CompletionOptions::tiers = false (one lattice)
   // Paris Art-Deco truth windows: glass (the labels as drawn) | opening (truthOf). The default is
   // the dataset's own labelling; opening is the CMP convention the window net learned, reported
   // beside it, never in its place.
   std::string paris_windows = "glass";
+  // Folder for per-image overlays of the completion candidates and one candidates.csv (what each
+  // candidate measured, its verdict, and whether it is an annotated / hidden window).
+  std::string overlays;
 };
+
+// One image's completion candidates over the photo (left) and the wall mask / learned wall
+// prior (right): annotated windows grey, input windows blue, hidden ones green; accepted inferred
+// windows cyan when they are windows, red when not; rejected ones by reason (plain wall orange,
+// low confidence magenta, off the wall yellow, outside the extent white), thick when they are a
+// hidden window.
+cv::Mat completionOverlay(const cv::Mat& image, const cv::Mat& wallMask, const cv::Mat& wallPrior,
+                          const std::vector<cv::Rect2d>& truth, const std::vector<cv::Rect2d>& input,
+                          const std::vector<cv::Rect2d>& hidden, const semantics::CompletionResult& r,
+                          double minIou) {
+  cv::Mat left;
+  if (image.channels() == 1) cv::cvtColor(image, left, cv::COLOR_GRAY2BGR);
+  else left = image.clone();
+  cv::Mat right(image.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  if (!wallMask.empty()) right.setTo(cv::Scalar(90, 90, 90), wallMask);
+  if (!wallPrior.empty() && wallPrior.size() == image.size()) {
+    cv::Mat p8;
+    wallPrior.convertTo(p8, CV_8U, 255.0);
+    std::vector<cv::Mat> ch;
+    cv::split(right, ch);
+    ch[1] = cv::max(ch[1], p8);
+    cv::merge(ch, right);
+  }
+  const int t = std::max(1, std::max(image.cols, image.rows) / 500);
+  auto box = [&](const cv::Rect2d& b, const cv::Scalar& c, int th) {
+    cv::rectangle(left, cv::Rect(b), c, th);
+    cv::rectangle(right, cv::Rect(b), c, th);
+  };
+  auto bestIou = [](const cv::Rect2d& b, const std::vector<cv::Rect2d>& set) {
+    double best = 0;
+    for (const auto& x : set) best = std::max(best, rectIou(b, x));
+    return best;
+  };
+  for (const auto& b : truth) box(b, cv::Scalar(160, 160, 160), t);
+  for (const auto& b : input) box(b, cv::Scalar(255, 0, 0), t);
+  for (const auto& b : hidden) box(b, cv::Scalar(0, 200, 0), 2 * t);
+  for (const auto& c : r.candidates) {
+    cv::Scalar col;
+    switch (c.verdict) {
+      case semantics::CandidateVerdict::Accepted:
+        col = bestIou(c.rect, truth) >= minIou ? cv::Scalar(255, 255, 0) : cv::Scalar(0, 0, 255);
+        break;
+      case semantics::CandidateVerdict::PlainWall: col = cv::Scalar(0, 140, 255); break;
+      case semantics::CandidateVerdict::LowConfidence: col = cv::Scalar(255, 0, 255); break;
+      case semantics::CandidateVerdict::OffWall: col = cv::Scalar(0, 255, 255); break;
+      case semantics::CandidateVerdict::OutsideExtent: col = cv::Scalar(255, 255, 255); break;
+      case semantics::CandidateVerdict::Duplicate: continue;
+    }
+    const bool isHidden = bestIou(c.rect, hidden) >= minIou;
+    const cv::Rect2d in(c.rect.x + 2 * t, c.rect.y + 2 * t, c.rect.width - 4 * t, c.rect.height - 4 * t);
+    box(in.width > 0 && in.height > 0 ? in : c.rect, col, isHidden ? 2 * t : t);
+    char label[64];
+    std::snprintf(label, sizeof label, "w%.0f h%.0f r%.0f", 100 * c.wall_fraction, 100 * c.window_evidence,
+                  100 * c.ring_wall);
+    cv::putText(left, label, cv::Point(static_cast<int>(c.rect.x), static_cast<int>(c.rect.y) - 2),
+                cv::FONT_HERSHEY_SIMPLEX, 0.3 * t, col, 1);
+  }
+  cv::Mat side;
+  cv::hconcat(left, right, side);
+  return side;
+}
 
 void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   if (a.source != "truth" && a.source != "lattice") throw OptionError("--source", "truth or lattice, not '" + a.source + "'");
@@ -355,6 +421,13 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
   const std::vector<double> kTable = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9};
   std::vector<int> tRecalled(kTable.size(), 0), tInferred(kTable.size(), 0), tCorrect(kTable.size(), 0);
   std::string text = "image                                      truth  input hidden found inferred correct outside\n";
+  std::ofstream candidatesCsv;
+  if (!a.overlays.empty()) {
+    fs::create_directories(a.overlays);
+    candidatesCsv.open(fs::path(a.overlays) / "candidates.csv");
+    if (!candidatesCsv) throw InputError(a.overlays, "cannot write candidates.csv there");
+    candidatesCsv << "image,row,col,x,y,w,h,verdict,wall_fraction,window_evidence,ring_wall,grid_support,tiers,truth_iou,hidden_iou\n";
+  }
   for (const auto& s : ds.samples) {
     if (a.only_fold >= 0 && learnedWall && a.folds >= 2) {
       int f = -1;
@@ -390,6 +463,8 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
     jo.learned_wall = learnedWall;
     if (a.min_confidence >= 0) jo.completion.min_confidence = a.min_confidence;
     if (a.min_ring_wall >= 0) jo.completion.min_ring_wall = a.min_ring_wall;
+    if (a.min_score >= 0) jo.completion.min_score = a.min_score;
+    jo.completion.tiers = !a.no_tiers;
     pipeline::FacadeJobInput in;
     in.image = image;
     for (const auto& w : input) in.windows.push_back(semantics::quadOf(w));
@@ -404,6 +479,30 @@ void runEvalComplete(const CompleteEvalArgs& a, const Globals& globals) {
       if (!jr.completed) throw InputError("lattice", jr.stage("complete") ? jr.stage("complete")->skipped : "not completed");
       r = jr.completion;
       if (!fromTruth) input = jr.frame.boxes;
+      if (!a.overlays.empty()) {
+        // The truth windows no discovered/given window covers are the "hidden" ones here too.
+        std::vector<cv::Rect2d> missing = hidden;
+        if (!fromTruth)
+          for (const auto& t : truth) {
+            double best = 0;
+            for (const auto& b : input) best = std::max(best, rectIou(b, t));
+            if (best < a.min_iou) missing.push_back(t);
+          }
+        io::writeImage((fs::path(a.overlays) / (s.name + ".png")).string(),
+                       completionOverlay(jr.frame.image, jr.have_wall ? jr.wall.mask : cv::Mat(), jr.wall_prior, truth,
+                                         input, missing, r, a.min_iou));
+        for (const auto& c : r.candidates) {
+          double ti = 0, hi = 0;
+          for (const auto& t : truth) ti = std::max(ti, rectIou(c.rect, t));
+          for (const auto& h : missing) hi = std::max(hi, rectIou(c.rect, h));
+          char line[400];
+          std::snprintf(line, sizeof line, "%s,%d,%d,%.1f,%.1f,%.1f,%.1f,%s,%.4f,%.4f,%.4f,%.3f,%d,%.4f,%.4f\n",
+                        s.name.c_str(), c.row, c.col, c.rect.x, c.rect.y, c.rect.width, c.rect.height,
+                        semantics::toString(c.verdict), c.wall_fraction, c.window_evidence, c.ring_wall, c.grid_support,
+                        r.tiers, ti, hi);
+          candidatesCsv << line;
+        }
+      }
     } catch (const InputError& e) {
       std::fprintf(stderr, "eval complete: %s: %s %s, skipped\n", s.name.c_str(), e.where().c_str(), e.message().c_str());
       report["images"].push_back({{"image", s.name}, {"skipped", e.where() + " " + e.message()}});
@@ -600,12 +699,17 @@ void registerSemanticsEval(CLI::App& app, const Globals& globals) {
     e->add_flag("--thesis-wall", a->thesis_wall, "No learned wall prior: §6.3's band-trained wall model alone");
     e->add_option("--min-confidence", a->min_confidence, "CompletionOptions::min_confidence (default: its own)");
     e->add_option("--min-ring-wall", a->min_ring_wall, "CompletionOptions::min_ring_wall (default: its own)");
+    e->add_option("--min-score", a->min_score, "CompletionOptions::min_score (default: its own)");
+    e->add_flag("--no-tiers", a->no_tiers, "Complete one lattice over all floors (no tiers)");
     e->add_option("--only-fold", a->only_fold, "With --folds: score only the images of this held-out fold (-1: all)")
         ->capture_default_str();
     e->add_option("--paris-windows", a->paris_windows,
                   "Paris Art-Deco truth windows: glass (the window class's components as labelled) or opening (the "
                   "window class grown down through the balcony labelled in front of it, as CMP boxes a window)")
         ->capture_default_str();
+    e->add_option("--overlays", a->overlays,
+                  "Folder for per-image overlays of the completion candidates (why each was kept or rejected) "
+                  "and candidates.csv");
     e->callback([a, &globals] { runEvalComplete(*a, globals); });
   }
   registerScrubEval(*eval, globals);

@@ -257,6 +257,7 @@ FacadeJobResult runFacadeJob(const FacadeJobInput& in, const FacadeJobOptions& o
         s.numbers["inferred"] = res.completion.inferred;
         s.numbers["rows"] = res.completion.grid.rows;
         s.numbers["cols"] = res.completion.grid.cols;
+        s.numbers["tiers"] = res.completion.tiers;
         s.numbers["rejected_outside_extent"] = res.completion.rejected_extent;
         s.numbers["rejected_plain_wall"] = res.completion.rejected_wall;
         s.numbers["rejected_off_wall"] = res.completion.rejected_off_wall;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <map>
 
@@ -55,6 +56,44 @@ double spacing(const std::vector<GridWindow>& w, bool horizontal, double along, 
 
 double fracDev(double v) { return v - std::round(v); }
 
+// Index of every window along one axis (0 = top floor / left bay). Windows whose centres are
+// within half a window of the previous one share a floor (bay); the next floor is one index
+// further unless the gap holds a whole missing floor (at least 1.75 t-vectors). Floors may so
+// have their own heights (§6.1's adaptive grid: the ground floor is often taller).
+std::vector<int> axisIndex(const std::vector<GridWindow>& w, bool horizontal, double t, double size) {
+  std::vector<int> order(w.size());
+  for (std::size_t i = 0; i < w.size(); ++i) order[i] = static_cast<int>(i);
+  auto coord = [&](int i) {
+    const cv::Point2d c = centre(w[static_cast<std::size_t>(i)].rect);
+    return horizontal ? c.x : c.y;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return coord(a) < coord(b); });
+  std::vector<int> index(w.size(), 0);
+  int current = 0;
+  double clusterSum = coord(order[0]), prevMean = 0;
+  int clusterN = 1;
+  double prev = coord(order[0]);
+  bool first = true;
+  for (std::size_t k = 1; k <= order.size(); ++k) {
+    const bool close = k < order.size() && coord(order[k]) - prev <= 0.5 * size;
+    if (k < order.size() && close) {
+      clusterSum += coord(order[k]), ++clusterN, prev = coord(order[k]);
+      continue;
+    }
+    // Close the cluster order[k - clusterN, k).
+    const double mean = clusterSum / clusterN;
+    if (!first) {
+      const double gap = mean - prevMean;
+      current += t > 0 ? std::max(1, static_cast<int>(std::lround(gap / t - 0.25))) : 1;
+    }
+    for (std::size_t j = k - static_cast<std::size_t>(clusterN); j < k; ++j) index[static_cast<std::size_t>(order[j])] = current;
+    first = false;
+    prevMean = mean;
+    if (k < order.size()) clusterSum = coord(order[k]), clusterN = 1, prev = coord(order[k]);
+  }
+  return index;
+}
+
 }  // namespace
 
 cv::Rect2d boundingBox(const std::array<cv::Point2d, 4>& q) {
@@ -103,18 +142,14 @@ GridParams estimateGrid(std::vector<GridWindow>& w) {
     }
     if (s < bestScore - 1e-12) bestScore = s, p.origin_window = static_cast<int>(i);
   }
-  const cv::Point2d o = centre(w[static_cast<std::size_t>(p.origin_window)].rect);
-  int r0 = std::numeric_limits<int>::max(), c0 = r0, r1 = std::numeric_limits<int>::min(), c1 = r1;
-  for (auto& g : w) {
-    const cv::Point2d d = centre(g.rect) - o;
-    g.col = static_cast<int>(std::lround(d.x / p.tx));
-    g.row = static_cast<int>(std::lround(d.y / p.ty));
-    r0 = std::min(r0, g.row), r1 = std::max(r1, g.row), c0 = std::min(c0, g.col), c1 = std::max(c1, g.col);
-  }
-  for (auto& g : w) g.row -= r0, g.col -= c0;
-  p.origin = cv::Point2d(o.x + c0 * p.tx, o.y + r0 * p.ty);
-  p.rows = r1 - r0 + 1;
-  p.cols = c1 - c0 + 1;
+  // Rows and columns from the windows' own floors and bays (axisIndex), not from rounding every
+  // offset by one t-vector: a taller ground floor is the next floor, not a phantom one between.
+  const std::vector<int> rows = axisIndex(w, false, p.ty, p.height), cols = axisIndex(w, true, p.tx, p.width);
+  for (std::size_t i = 0; i < w.size(); ++i) w[i].row = rows[i], w[i].col = cols[i];
+  const GridWindow& ow = w[static_cast<std::size_t>(p.origin_window)];
+  p.origin = centre(ow.rect) - cv::Point2d(ow.col * p.tx, ow.row * p.ty);
+  p.rows = *std::max_element(rows.begin(), rows.end()) + 1;
+  p.cols = *std::max_element(cols.begin(), cols.end()) + 1;
   return p;
 }
 
@@ -122,6 +157,18 @@ CompletionMode completionModeFromString(const std::string& s) {
   if (s == "regular") return CompletionMode::Regular;
   if (s == "adaptive") return CompletionMode::Adaptive;
   throw OptionError("mode", "must be \"regular\" or \"adaptive\", not \"" + s + "\"");
+}
+
+const char* toString(CandidateVerdict v) {
+  switch (v) {
+    case CandidateVerdict::Accepted: return "accepted";
+    case CandidateVerdict::OutsideExtent: return "outside_extent";
+    case CandidateVerdict::PlainWall: return "plain_wall";
+    case CandidateVerdict::OffWall: return "off_wall";
+    case CandidateVerdict::LowConfidence: return "low_confidence";
+    case CandidateVerdict::Duplicate: return "duplicate";
+  }
+  return "?";
 }
 
 std::string toString(CompletionMode m) { return m == CompletionMode::Regular ? "regular" : "adaptive"; }
@@ -135,6 +182,12 @@ void CompletionOptions::Check() const {
   require(min_ring_wall >= 0 && min_ring_wall <= 1, "min_ring_wall", "must be in [0, 1]");
   require(min_confidence >= 0 && min_confidence <= 1, "min_confidence", "must be in [0, 1]");
   require(heat_shrink > 0.1 && heat_shrink <= 1, "heat_shrink", "must be in (0.1, 1]");
+  require(support_weight >= 0 && support_weight <= 5, "support_weight", "must be in [0, 5]");
+  require(ring_weight >= 0 && ring_weight <= 5, "ring_weight", "must be in [0, 5]");
+  require(wall_weight >= 0 && wall_weight <= 5, "wall_weight", "must be in [0, 5]");
+  require(min_score >= 0 && min_score <= 5, "min_score", "must be in [0, 5]");
+  require(min_ring_wall_combined >= 0 && min_ring_wall_combined <= 1, "min_ring_wall_combined", "must be in [0, 1]");
+  require(tier_ratio >= 1.05 && tier_ratio <= 10, "tier_ratio", "must be in [1.05, 10]");
 }
 
 namespace {
@@ -153,6 +206,55 @@ double ringMean(const cv::Mat& m, const cv::Rect2d& box, double ringFrac) {
   if (outerArea - innerArea <= 0) return -1.0;
   const double sum = cv::sum(m(outer))[0] - (innerArea > 0 ? cv::sum(m(inner))[0] : 0.0);
   return sum / (outerArea - innerArea);
+}
+
+// Consecutive floors whose windows differ in size by more than `ratio` (median width or height)
+// or stand in other bays (fewer than half of a floor's windows within a quarter t-vector of a
+// window column of the tier above) start a new tier; a tier of fewer than 2 windows joins the
+// one above it (the first one: the one below). Returns the tiers' window indices, top first.
+std::vector<std::vector<int>> splitTiers(const std::vector<GridWindow>& w, const GridParams& g, double ratio) {
+  std::map<int, std::vector<int>> floors;
+  for (std::size_t i = 0; i < w.size(); ++i) floors[w[i].row].push_back(static_cast<int>(i));
+  auto medianOf = [&](const std::vector<int>& idx, bool width) {
+    std::vector<double> v;
+    for (int i : idx) v.push_back(width ? w[static_cast<std::size_t>(i)].rect.width : w[static_cast<std::size_t>(i)].rect.height);
+    return median(v);
+  };
+  auto differs = [&](double a, double b) { return std::max(a, b) > ratio * std::min(a, b); };
+  std::vector<std::vector<int>> tiers;
+  for (const auto& [row, idx] : floors) {
+    if (tiers.empty()) {
+      tiers.push_back(idx);
+      continue;
+    }
+    const std::vector<int>& t = tiers.back();
+    bool split = differs(medianOf(idx, true), medianOf(t, true)) || differs(medianOf(idx, false), medianOf(t, false));
+    if (!split && idx.size() >= 2) {
+      int aligned = 0;
+      for (int i : idx) {
+        const double x = centre(w[static_cast<std::size_t>(i)].rect).x;
+        for (int j : t)
+          if (std::abs(centre(w[static_cast<std::size_t>(j)].rect).x - x) < 0.25 * g.tx) {
+            ++aligned;
+            break;
+          }
+      }
+      split = 2 * aligned < static_cast<int>(idx.size());
+    }
+    if (split) tiers.push_back(idx);
+    else tiers.back().insert(tiers.back().end(), idx.begin(), idx.end());
+  }
+  for (std::size_t k = 0; k < tiers.size();) {
+    if (tiers.size() > 1 && tiers[k].size() < 2) {
+      auto& into = k > 0 ? tiers[k - 1] : tiers[k + 1];
+      into.insert(into.end(), tiers[k].begin(), tiers[k].end());
+      tiers.erase(tiers.begin() + static_cast<std::ptrdiff_t>(k));
+      k = 0;
+      continue;
+    }
+    ++k;
+  }
+  return tiers;
 }
 
 double windowHeat(const lattice::WindowHeatmap& h, const cv::Rect2d& box, double shrink) {
@@ -183,73 +285,157 @@ CompletionResult completeLattice(const std::vector<cv::Rect2d>& rects, cv::Size 
   CompletionResult res;
   res.grid = estimateGrid(gw);
   const GridParams& g = res.grid;
-  const bool oneRow = g.rows == 1, oneCol = g.cols == 1;
-
-  // Discovered windows by cell (a second window in an occupied cell is kept, as discovered).
-  std::map<std::pair<int, int>, int> cell;
-  for (std::size_t i = 0; i < gw.size(); ++i) cell.emplace(std::make_pair(gw[i].row, gw[i].col), static_cast<int>(i));
-  std::map<int, std::vector<double>> colX, rowY;
-  for (const auto& w : gw) {
-    colX[w.col].push_back(centre(w.rect).x);
-    rowY[w.row].push_back(centre(w.rect).y);
-  }
   const cv::Rect2d imageRect(0, 0, imageSize.width, imageSize.height);
   const cv::Rect2d bounds = extent ? (*extent & imageRect) : imageRect;
-
   for (std::size_t i = 0; i < gw.size(); ++i) {
     res.windows.push_back({gw[i].rect, gw[i].row, gw[i].col, false, static_cast<int>(i)});
     check(res.windows.back());
   }
-  const int er = oneRow ? 0 : o.extend, ec = oneCol ? 0 : o.extend;
-  for (int r = -er; r < g.rows + er; ++r)
-    for (int c = -ec; c < g.cols + ec; ++c) {
-      if (cell.count({r, c})) continue;
-      cv::Point2d ctr = g.cellCentre(r, c);
-      cv::Size2d size(g.width, g.height);
-      if (o.mode == CompletionMode::Adaptive) {
-        // Aligned with its column (x) and row (y) neighbours, sized like its horizontal
-        // neighbour (the nearest discovered window of the same floor).
-        if (colX.count(c)) ctr.x = median(colX[c]);
-        if (rowY.count(r)) ctr.y = median(rowY[r]);
-        int bestDc = std::numeric_limits<int>::max();
-        for (const auto& w : gw)
-          if (w.row == r && std::abs(w.col - c) < bestDc) bestDc = std::abs(w.col - c), size = w.rect.size();
-      }
-      const cv::Rect2d rect(ctr.x - size.width / 2, ctr.y - size.height / 2, size.width, size.height);
-      const double tx = o.extent_tolerance * size.width, ty = o.extent_tolerance * size.height;
-      const cv::Rect2d allowed(bounds.x - tx, bounds.y - ty, bounds.width + 2 * tx, bounds.height + 2 * ty);
-      if ((rect & allowed).area() < rect.area() * (1 - 1e-9) || (rect & imageRect).area() < rect.area() * 0.5) {
-        ++res.rejected_extent;
-        continue;
-      }
-      if (!wall.empty()) {
-        const cv::Rect ri = cv::Rect(cv::Point(static_cast<int>(std::floor(rect.x)), static_cast<int>(std::floor(rect.y))),
-                                     cv::Point(static_cast<int>(std::ceil(rect.br().x)), static_cast<int>(std::ceil(rect.br().y)))) &
-                            cv::Rect(0, 0, imageSize.width, imageSize.height);
-        const double frac = ri.area() > 0 ? cv::countNonZero(wall(ri)) / static_cast<double>(ri.area()) : 1.0;
-        if (frac >= o.max_wall_fraction) {
-          ++res.rejected_wall;
-          continue;
-        }
-      }
-      bool dup = false;
-      for (const auto& w : res.windows)
-        if ((w.rect & rect).area() > o.duplicate_overlap * rect.area()) dup = true;
-      if (dup) continue;
-      CompletedWindow cw{rect, r, c, true, -1};
-      check(cw);
-      // Not on this facade's wall: the sky above the roof line, a neighbour, the street.
-      if (!ev.wall_prior.empty() && cw.ring_wall >= 0 && cw.ring_wall < o.min_ring_wall) {
-        ++res.rejected_off_wall;
-        continue;
-      }
-      if (cw.confidence >= 0 && cw.confidence < o.min_confidence) {
-        ++res.rejected_evidence;
-        continue;
-      }
-      res.windows.push_back(cw);
-      ++res.inferred;
+  const std::vector<std::vector<int>> tiers = o.tiers ? splitTiers(gw, g, o.tier_ratio) : std::vector<std::vector<int>>{};
+  res.tiers = std::max<int>(1, static_cast<int>(tiers.size()));
+
+  // One lattice (tier) completed: `tw` its windows with their rows/columns in `tg`, `rowOffset`
+  // the global floor of its row 0, `members` their indices in `gw` / res.windows.
+  auto completeTier = [&](const std::vector<GridWindow>& tw, const GridParams& tg, int rowOffset,
+                          const std::vector<int>& members) {
+    const bool oneRow = tg.rows == 1, oneCol = tg.cols == 1;
+    // Discovered windows by cell (a second window in an occupied cell is kept, as discovered).
+    std::map<std::pair<int, int>, int> cell;
+    for (std::size_t i = 0; i < tw.size(); ++i) cell.emplace(std::make_pair(tw[i].row, tw[i].col), static_cast<int>(i));
+    std::map<int, std::vector<double>> colX, rowY;
+    for (const auto& w : tw) {
+      colX[w.col].push_back(centre(w.rect).x);
+      rowY[w.row].push_back(centre(w.rect).y);
     }
+    for (std::size_t i = 0; i < tw.size(); ++i) {
+      CompletedWindow& cw = res.windows[static_cast<std::size_t>(members[i])];
+      cw.row = tw[i].row + rowOffset, cw.col = tw[i].col;
+    }
+    // Per-floor / per-bay positions (§6.1 adaptive): a floor (bay) with a discovered window is
+    // where its windows are; an empty one between two is interpolated, beyond them one t-vector on.
+    auto position = [&](const std::map<int, std::vector<double>>& known, int k, double t) {
+      const auto it = known.find(k);
+      if (it != known.end()) return median(it->second);
+      const auto above = known.lower_bound(k);  // first key > k (k itself is absent)
+      if (above != known.end() && above != known.begin()) {
+        const auto below = std::prev(above);
+        const double a = median(below->second), b = median(above->second);
+        return a + (b - a) * (k - below->first) / static_cast<double>(above->first - below->first);
+      }
+      if (above == known.end()) {
+        const auto last = std::prev(known.end());
+        return median(last->second) + (k - last->first) * t;
+      }
+      return median(above->second) - (above->first - k) * t;
+    };
+    const int er = oneRow ? 0 : o.extend, ec = oneCol ? 0 : o.extend;
+    for (int r = -er; r < tg.rows + er; ++r)
+      for (int c = -ec; c < tg.cols + ec; ++c) {
+        if (cell.count({r, c})) continue;
+        cv::Point2d ctr = tg.cellCentre(r, c);
+        cv::Size2d size(tg.width, tg.height);
+        if (o.mode == CompletionMode::Adaptive) {
+          // Aligned with its column (x) and row (y) neighbours, sized like its horizontal
+          // neighbour (the nearest discovered window of the same floor).
+          ctr.x = position(colX, c, tg.tx);
+          ctr.y = position(rowY, r, tg.ty);
+          int bestDc = std::numeric_limits<int>::max();
+          for (const auto& w : tw)
+            if (w.row == r && std::abs(w.col - c) < bestDc) bestDc = std::abs(w.col - c), size = w.rect.size();
+        }
+        const cv::Rect2d rect(ctr.x - size.width / 2, ctr.y - size.height / 2, size.width, size.height);
+        CompletionCandidate cand;
+        cand.rect = rect, cand.row = r + rowOffset, cand.col = c;
+        {
+          int inGrid = 0, held = 0;
+          for (const auto& d : {std::make_pair(-1, 0), std::make_pair(1, 0), std::make_pair(0, -1), std::make_pair(0, 1)}) {
+            const int rr = r + d.first, cc = c + d.second;
+            if (rr < 0 || rr >= tg.rows || cc < 0 || cc >= tg.cols) continue;
+            ++inGrid, held += cell.count({rr, cc}) > 0;
+          }
+          cand.grid_support = inGrid ? held / static_cast<double>(inGrid) : 0.0;
+        }
+        const double tx = o.extent_tolerance * size.width, ty = o.extent_tolerance * size.height;
+        const cv::Rect2d allowed(bounds.x - tx, bounds.y - ty, bounds.width + 2 * tx, bounds.height + 2 * ty);
+        const bool inside =
+            !((rect & allowed).area() < rect.area() * (1 - 1e-9) || (rect & imageRect).area() < rect.area() * 0.5);
+        if (!wall.empty() && inside) {
+          const cv::Rect ri = cv::Rect(cv::Point(static_cast<int>(std::floor(rect.x)), static_cast<int>(std::floor(rect.y))),
+                                       cv::Point(static_cast<int>(std::ceil(rect.br().x)), static_cast<int>(std::ceil(rect.br().y)))) &
+                              cv::Rect(0, 0, imageSize.width, imageSize.height);
+          cand.wall_fraction = ri.area() > 0 ? cv::countNonZero(wall(ri)) / static_cast<double>(ri.area()) : 1.0;
+        }
+        CompletedWindow cw{rect, r + rowOffset, c, true, -1};
+        check(cw);
+        cand.window_evidence = cw.window_evidence, cand.ring_wall = cw.ring_wall, cand.confidence = cw.confidence;
+        bool dup = false;
+        for (const auto& w : res.windows)
+          if ((w.rect & rect).area() > o.duplicate_overlap * rect.area()) dup = true;
+        // With window evidence the checks are combined, not chained as vetoes: the window net's
+        // heat, the cell's place in the lattice (a gap among discovered neighbours), the wall
+        // around it and §6.3's plain-wall mask each add to one score (CompletionOptions). A window
+        // hidden in a regular lattice is so not thrown out by the colour model or a weak heat
+        // alone. Only a surround that is no wall at all (sky, a neighbour) remains a veto.
+        double score = -1;
+        if (haveHeat) {
+          score = cw.window_evidence + o.support_weight * cand.grid_support +
+                  o.ring_weight * std::max(0.0, cw.ring_wall) - o.wall_weight * std::max(0.0, cand.wall_fraction);
+          cw.confidence = cand.confidence = std::clamp(score, 0.0, 1.0);
+        }
+        const bool plainWall = !haveHeat && cand.wall_fraction >= o.max_wall_fraction;
+        if (!inside) {
+          cand.verdict = CandidateVerdict::OutsideExtent;
+          ++res.rejected_extent;
+        } else if (dup) {
+          cand.verdict = CandidateVerdict::Duplicate;
+        } else if (plainWall) {
+          cand.verdict = CandidateVerdict::PlainWall;
+          ++res.rejected_wall;
+        } else if (!ev.wall_prior.empty() && cw.ring_wall >= 0 &&
+                   cw.ring_wall < (haveHeat ? o.min_ring_wall_combined : o.min_ring_wall)) {
+          // Not on this facade's wall: the sky above the roof line, a neighbour, the street.
+          cand.verdict = CandidateVerdict::OffWall;
+          ++res.rejected_off_wall;
+        } else if (haveHeat && score < o.min_score) {
+          // Rejected on the combined evidence; counted as plain wall when the mask says so.
+          if (cand.wall_fraction >= o.max_wall_fraction) {
+            cand.verdict = CandidateVerdict::PlainWall;
+            ++res.rejected_wall;
+          } else {
+            cand.verdict = CandidateVerdict::LowConfidence;
+            ++res.rejected_evidence;
+          }
+        } else if (cw.confidence >= 0 && cw.confidence < o.min_confidence) {
+          cand.verdict = CandidateVerdict::LowConfidence;
+          ++res.rejected_evidence;
+        } else {
+          res.windows.push_back(cw);
+          ++res.inferred;
+        }
+        res.candidates.push_back(cand);
+      }
+  };
+
+  if (tiers.size() <= 1) {
+    std::vector<int> all(gw.size());
+    for (std::size_t i = 0; i < gw.size(); ++i) all[i] = static_cast<int>(i);
+    completeTier(gw, g, 0, all);
+  } else {
+    // Several lattices (§6.1 on real facades: a shop floor, an arched ground floor, bays of
+    // another width): each tier is completed on its own grid, within its own floors.
+    for (const auto& t : tiers) {
+      std::vector<GridWindow> tw;
+      int rowOffset = std::numeric_limits<int>::max();
+      for (int i : t) tw.push_back(gw[static_cast<std::size_t>(i)]), rowOffset = std::min(rowOffset, gw[static_cast<std::size_t>(i)].row);
+      GridParams tg;
+      try {
+        tg = estimateGrid(tw);
+      } catch (const InputError&) {
+        continue;  // a tier that is no lattice (its windows have no neighbours) keeps its windows
+      }
+      completeTier(tw, tg, rowOffset, t);
+    }
+  }
   int r0 = std::numeric_limits<int>::max(), c0 = r0;
   for (const auto& w : res.windows) r0 = std::min(r0, w.row), c0 = std::min(c0, w.col);
   for (auto& w : res.windows) w.row -= r0, w.col -= c0;

@@ -41,6 +41,9 @@ struct GridWindow {
   int row = 0, col = 0;  // cell indices (recomputed from geometry by estimateGrid)
 };
 
+// Rows are floors and columns bays, as the windows stand (per-floor heights, §6.1's adaptive
+// grid): a floor whose gap to the previous one holds a whole t-vector more counts an empty floor
+// between them.
 // Estimates the grid from >= 2 windows (InputError "lattice" otherwise, or when the windows do
 // not span two rows or two columns). Rows/columns are re-derived from geometry (robust to gaps
 // left by occluded windows), and `windows[i].row/col` are set accordingly.
@@ -77,8 +80,28 @@ struct CompletionOptions {
   // 0.600 / 0.793, 0.2 gives 0.585 / 0.847, better on both counts than before.
   double ring = 0.35;
   double min_ring_wall = 0.15;
-  double min_confidence = 0.2;
+  double min_confidence = 0.2;  // without heat: on the ring wall; with heat: on the clipped score
   double heat_shrink = 0.6;  // the window net's heat is read inside the box shrunk to this (its training target)
+  // With window evidence (CompletionEvidence::heat) the checks are combined into one score
+  //   heat + support_weight * grid_support + ring_weight * ring_wall - wall_weight * wall_fraction
+  // (grid_support: share of the cell's 4 grid neighbours that are discovered windows), and a
+  // candidate is kept when the score is at least min_score; its confidence is the score clipped
+  // to [0, 1]. Only a surround of wall likelihood below min_ring_wall_combined (sky, a
+  // neighbour, the street) is still a veto; min_confidence then applies to the clipped score.
+  // Without heat: the chained tests above (plain wall, ring, confidence = ring wall).
+  // Chosen on `eval complete --folds 2 --overlays` over the first 60 CMP photos (held-out
+  // nets, 499 hidden windows; dev subset): the chained tests gave recall 0.639 at precision
+  // 0.886; this score 0.735 at 0.852 (support is the strongest term: a gap in a dense lattice of
+  // tiny windows, where the net's heat is near 0, cmp_b0045).
+  double support_weight = 0.8;
+  double ring_weight = 0.4;
+  double wall_weight = 0.5;
+  double min_score = 0.65;
+  double min_ring_wall_combined = 0.05;
+  // Several lattices (tiers, §6.1 on real facades): consecutive floors whose windows differ in
+  // size by more than tier_ratio, or stand in other bays, are completed on a grid of their own.
+  bool tiers = true;
+  double tier_ratio = 1.4;
   void Check() const;
 };
 
@@ -99,10 +122,27 @@ struct CompletedWindow {
   double window_evidence = -1, ring_wall = -1, confidence = -1;
 };
 
+// Every grid cell completion considered for an inferred window, with what it measured and why it
+// was kept or not (diagnostics: eval complete --overlays, the report).
+enum class CandidateVerdict { Accepted, OutsideExtent, PlainWall, OffWall, LowConfidence, Duplicate };
+const char* toString(CandidateVerdict v);
+struct CompletionCandidate {
+  cv::Rect2d rect;
+  int row = 0, col = 0;  // cell indices of the estimated grid (before renumbering)
+  double wall_fraction = -1;  // share of the box the wall mask calls wall (-1: no mask)
+  double window_evidence = -1, ring_wall = -1, confidence = -1;
+  // Share of the cell's 4 neighbours inside its tier's grid that hold a discovered window: a
+  // gap in a dense regular lattice is more likely a hidden window than a cell at its edge.
+  double grid_support = 0;
+  CandidateVerdict verdict = CandidateVerdict::Accepted;
+};
+
 struct CompletionResult {
   GridParams grid;
+  std::vector<CompletionCandidate> candidates;  // every candidate cell, accepted or not
   std::vector<CompletedWindow> windows;  // row-major
   int inferred = 0;
+  int tiers = 1;            // lattices (tiers of floors) completed separately
   int rejected_extent = 0;  // candidates outside the facade extent
   int rejected_wall = 0;    // candidates that are plain wall
   int rejected_off_wall = 0;   // candidates not surrounded by wall (CompletionEvidence::wall_prior)

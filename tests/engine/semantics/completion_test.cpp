@@ -134,6 +134,110 @@ TEST(Completion, BlankBayInAnIrregularFacadeGetsNoWindow) {
   EXPECT_EQ(with.rejected_wall, without.inferred);
 }
 
+// Per-floor grid (§6.1 adaptive on real facades): three upper floors 100 px apart and a ground
+// floor 150 px below them (1.5 t-vectors: a taller storey, not a missing one), one window hidden
+// on every floor. Every hidden window is found where its floor and bay say, the grid has 4
+// rows, and nothing is inferred in the band between the first floor and the ground floor.
+TEST(Completion, IrregularFloorHeightsMakeNoPhantomFloor) {
+  const double ys[] = {65, 165, 265, 415};
+  std::vector<cv::Rect2d> detected, hidden;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const cv::Rect2d w(50 + 80 * c, ys[r] - 25, 30, 50);
+      (c == (r + 1) % 5 ? hidden : detected).push_back(w);
+    }
+  const cv::Size size(460, 480);
+  const CompletionResult r = completeLattice(detected, size, CompletionOptions());
+  std::printf("[ complete ] irregular floors: grid %d x %d, %d inferred, %d tier(s)\n", r.grid.rows, r.grid.cols,
+              r.inferred, r.tiers);
+  EXPECT_EQ(r.grid.rows, 4);
+  EXPECT_EQ(r.inferred, 4);
+  for (const auto& h : hidden) {
+    double best = 0;
+    for (const auto& w : r.windows)
+      if (w.inferred) best = std::max(best, rectIou(w.rect, h));
+    EXPECT_GT(best, 0.99);
+  }
+  for (const auto& w : r.windows) EXPECT_FALSE(w.rect.y > 300 && w.rect.br().y < 380) << "a window between the floors";
+}
+
+// Tiers: three upper floors of 30 x 50 windows in 5 bays 80 px apart over a shop floor of
+// 60 x 60 windows in 5 bays 110 px apart (another size and other bays). One upper window and one
+// shop window are hidden. The shop floor is completed on its own grid: both hidden windows are
+// found and no upper-floor-sized window is inferred in the shop floor.
+TEST(Completion, ShopFloorOfOtherBaysIsItsOwnTier) {
+  std::vector<cv::Rect2d> detected, hidden;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 6; ++c) {
+      const cv::Rect2d w(50 + 80 * c, 40 + 100 * r, 30, 50);
+      (r == 1 && c == 3 ? hidden : detected).push_back(w);
+    }
+  for (int c = 0; c < 5; ++c) {
+    const cv::Rect2d w(40 + 110 * c, 340, 60, 60);
+    (c == 2 ? hidden : detected).push_back(w);
+  }
+  const cv::Size size(560, 440);
+  const CompletionResult r = completeLattice(detected, size, CompletionOptions());
+  std::printf("[ complete ] shop floor: %d tier(s), %d inferred\n", r.tiers, r.inferred);
+  EXPECT_EQ(r.tiers, 2);
+  EXPECT_EQ(r.inferred, 2);
+  for (const auto& h : hidden) {
+    double best = 0;
+    for (const auto& w : r.windows)
+      if (w.inferred) best = std::max(best, rectIou(w.rect, h));
+    EXPECT_GT(best, 0.99);
+  }
+  // One lattice over both (the old behaviour) puts upper-floor bays into the shop floor.
+  CompletionOptions one;
+  one.tiers = false;
+  const CompletionResult single = completeLattice(detected, size, one);
+  int wrong = 0;
+  for (const auto& w : single.windows) {
+    if (!w.inferred) continue;
+    double best = 0;
+    for (const auto& h : hidden) best = std::max(best, rectIou(w.rect, h));
+    wrong += best < 0.5;
+  }
+  std::printf("[ complete ] shop floor, one lattice: %d inferred, %d not a window\n", single.inferred, wrong);
+  EXPECT_GT(wrong, 0);
+}
+
+// The plain-wall test is evidence, not a veto: a gap among four discovered neighbours that the
+// wall mask calls wall but where the window net sees a window (heat 0.7) scores
+// 0.7 + 0.8 - 0.5 >= min_score and is kept; with heat 0.05 it scores 0.35 and is rejected (as
+// plain wall).
+TEST(Completion, WindowEvidenceOutweighsAPlainWallMask) {
+  std::vector<cv::Rect2d> detected;
+  const cv::Rect2d gap(50 + 80 * 2, 40 + 100 * 1, 30, 50);
+  cv::Mat wall(340, 400, CV_8U, cv::Scalar(255));  // the mask calls the gap wall
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const cv::Rect2d w(50 + 80 * c, 40 + 100 * r, 30, 50);
+      if ((w & gap).area() > 0) continue;
+      detected.push_back(w);
+      wall(cv::Rect(w)).setTo(0);
+    }
+  CompletionEvidence ev;
+  auto heat = std::make_shared<lattice::WindowHeatmap>();
+  heat->heat = cv::Mat(wall.size(), CV_32F, cv::Scalar(0.05f));
+  heat->heat(cv::Rect(gap)).setTo(0.7f);
+  cv::integral(heat->heat, heat->integral, CV_64F);
+  ev.heat = heat;
+  CompletionOptions o;
+  const CompletionResult kept = completeLattice(detected, wall.size(), o, std::nullopt, wall, ev);
+  EXPECT_EQ(kept.inferred, 1);
+  EXPECT_EQ(kept.rejected_wall, 0);
+  ASSERT_EQ(kept.candidates.size(), 1u);
+  EXPECT_EQ(kept.candidates[0].verdict, CandidateVerdict::Accepted);
+  EXPECT_NEAR(kept.candidates[0].wall_fraction, 1.0, 1e-9);
+  heat->heat.setTo(0.05f);
+  cv::integral(heat->heat, heat->integral, CV_64F);
+  const CompletionResult rejected = completeLattice(detected, wall.size(), o, std::nullopt, wall, ev);
+  EXPECT_EQ(rejected.inferred, 0);
+  EXPECT_EQ(rejected.rejected_wall, 1);
+  EXPECT_EQ(rejected.candidates[0].verdict, CandidateVerdict::PlainWall);
+}
+
 TEST(Completion, GridParametersOfARegularLattice) {
   std::vector<GridWindow> w;
   for (int r = 0; r < 3; ++r)
@@ -204,16 +308,18 @@ TEST(Completion, LearnedEvidenceKeepsInferredWindowsOnWallWithAConfidence) {
     if (!w.inferred) continue;
     EXPECT_GT(rectIou(w.rect, onWall), 0.99);
     EXPECT_NEAR(w.window_evidence, 0.8, 1e-6);
-    EXPECT_NEAR(w.confidence, 0.8, 1e-6);
+    // Combined score 0.8 + 0.8 * 1 (four discovered neighbours) + 0.4 * 0.9, clipped to 1.
+    EXPECT_NEAR(w.confidence, 1.0, 1e-6);
     EXPECT_NEAR(w.ring_wall, 0.9, 1e-6);
   }
-  o.min_confidence = 0.9;
+  o.min_score = 2.5;  // above the gap's combined score (1.96)
   const CompletionResult strict = completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev);
   EXPECT_EQ(strict.inferred, 0);
   EXPECT_EQ(strict.rejected_evidence, 1);
   // Without window evidence the confidence is the wall around the window.
   ev.heat = nullptr;
   o.min_confidence = 0;
+  o.min_score = CompletionOptions().min_score;
   const CompletionResult wallOnly = completeLattice(detected, size, o, std::nullopt, cv::Mat(), ev);
   for (const auto& w : wallOnly.windows)
     if (w.inferred) {

@@ -91,12 +91,13 @@ struct CompletionOptions {
   // Without heat: the chained tests above (plain wall, ring, confidence = ring wall).
   // Chosen on `eval complete --folds 2 --overlays` over the first 60 CMP photos (held-out
   // nets, 499 hidden windows; dev subset): the chained tests gave recall 0.639 at precision
-  // 0.886; this score 0.735 at 0.852 (support is the strongest term: a gap in a dense lattice of
-  // tiny windows, where the net's heat is near 0, cmp_b0045).
+  // 0.886; this score 0.735 at 0.852 at min_score 0.65 (support is the strongest term: a gap in
+  // a dense lattice of tiny windows, where the net's heat is near 0, cmp_b0045). On all 328
+  // photos 0.65 gave 0.658 at 0.797, 0.7 gives 0.651 at 0.819 (chained tests: 0.575 at 0.850).
   double support_weight = 0.8;
   double ring_weight = 0.4;
   double wall_weight = 0.5;
-  double min_score = 0.65;
+  double min_score = 0.7;
   double min_ring_wall_combined = 0.05;
   // Several lattices (tiers, §6.1 on real facades): consecutive floors whose windows differ in
   // size by more than tier_ratio, or stand in other bays, are completed on a grid of their own.

@@ -19,10 +19,12 @@
 #include "app/cli/cli_common.h"
 #include "engine/core/atomic_file.h"
 #include "engine/core/error.h"
+#include "engine/core/image_metrics.h"
 #include "engine/core/memory.h"
 #include "engine/io/image_io.h"
 #include "engine/pipeline/clean_job.h"
 #include "engine/pipeline/full_resolution.h"
+#include "engine/synth/photo_sequence.h"
 
 namespace fl::cli {
 
@@ -51,7 +53,21 @@ struct SequenceEvalArgs {
   int reconnect = pipeline::MosaicJobOptions{}.reconnect_attempts;
   double omega_noise_k = pipeline::MosaicJobOptions{}.omega_noise_k;
   double omega_shift_px = pipeline::MosaicJobOptions{}.omega_shift_px;
+  bool parallax = pipeline::MosaicJobOptions{}.parallax_omega;
+  bool ground_is_structure = pipeline::MosaicJobOptions{}.parallax.ground_is_structure;
+  bool add_front = pipeline::MosaicJobOptions{}.parallax.add_front;
 };
+
+// What the parallax revision of Ω did (shares of the imaged mosaic).
+void parallaxJson(nlohmann::json& j, const pipeline::MosaicJobResult& m) {
+  j["parallax_applied"] = m.parallax_applied;
+  j["mad_omega_share"] = m.mad_polluted_fraction;
+  j["parallax_removed_behind"] = m.parallax_removed_behind;
+  j["parallax_removed_ground"] = m.parallax_removed_ground;
+  j["parallax_added_front"] = m.parallax_added_front;
+  j["parallax_kept_front"] = m.parallax_kept_front;
+  j["parallax_seconds"] = m.parallax_seconds;
+}
 
 struct Walk {
   std::string name;
@@ -103,6 +119,9 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     o.mosaic.reconnect_attempts = a.reconnect;
     o.mosaic.omega_noise_k = a.omega_noise_k;
     o.mosaic.omega_shift_px = a.omega_shift_px;
+    o.mosaic.parallax_omega = a.parallax;
+    o.mosaic.parallax.ground_is_structure = a.ground_is_structure;
+    o.mosaic.parallax.add_front = a.add_front;
     o.likelihood_maps = false;
     o.seed = a.seed;
     o.mosaic.memory_budget = memoryBudgetBytes(a.memory_budget_gib);
@@ -149,6 +168,7 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
       j["direct_via_neighbour"] = m.direct_via_neighbour;
       j["ground_row"] = m.ground_row;
       j["omega_noise"] = m.omega_noise;
+      parallaxJson(j, m);
       if (outDir) {
         const fs::path d = *outDir / w.name;
         fs::create_directories(d);
@@ -198,6 +218,7 @@ nlohmann::json runWalk(const Walk& w, const SequenceEvalArgs& a, const Globals& 
     j["ground_row"] = r.mosaic.ground_row;
     j["omega_noise"] = r.mosaic.omega_noise;
     j["mad_threshold"] = r.mosaic.mad_threshold;
+    parallaxJson(j, r.mosaic);
     j["plane_aligned_frames"] = r.mosaic.plane_aligned_frames;
     j["plane_region_fraction"] = r.mosaic.plane_region_fraction;
     j["timings_ms"] = {{"mosaic", r.mosaic_ms}, {"motion", r.motion_ms}, {"learning", r.learning_ms},
@@ -254,6 +275,9 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
                         {"reconnect_attempts", a.reconnect},
                         {"omega_noise_k", a.omega_noise_k},
                         {"omega_shift_px", a.omega_shift_px},
+                        {"parallax", a.parallax},
+                        {"ground_is_structure", a.ground_is_structure},
+                        {"add_front", a.add_front},
                         {"memory_budget_bytes", resolveMemoryBudget(memoryBudgetBytes(a.memory_budget_gib))},
                         {"walks", nlohmann::json::array()}};
   std::string text;
@@ -267,6 +291,176 @@ void runEvalSequence(const SequenceEvalArgs& a, const Globals& globals) {
     text += "wrote " + a.out + "/{report.json, WALK/{clean, median, omega, source_frame}.png}";
   }
   emitReport(globals, report, text);
+}
+
+// eval photo-occluders: synthetic walks on real facade photos (engine/synth/photo_sequence.h),
+// cleaned by the same job, scored against the photo: PSNR of clean.png and of the median over
+// the majority-occluded pixels (hidden in at least half of their frames) and the minority-
+// occluded ones, per sequence.
+struct PhotoEvalArgs {
+  std::string dataset;
+  std::string out;
+  int count = 6;
+  int first = 0;
+  int frames = 15;
+  int width = 480;
+  int height = 360;
+  int occluders = 6;
+  bool dense_trees = false;
+  std::uint64_t seed = 1;
+  bool parallax = pipeline::MosaicJobOptions{}.parallax_omega;
+};
+
+void runPhotoEval(const PhotoEvalArgs& a, const Globals& globals) {
+  fs::path base = fs::path(a.dataset) / "base";
+  if (!fs::is_directory(base)) base = a.dataset;
+  if (!fs::is_directory(base)) throw InputError(a.dataset, "is not a folder");
+  std::vector<fs::path> photos;
+  for (const auto& e : fs::directory_iterator(base))
+    if (e.is_regular_file() && e.path().extension() == ".jpg") photos.push_back(e.path());
+  std::sort(photos.begin(), photos.end());
+  if (photos.empty()) throw InputError(base.string(), "holds no .jpg facade photo");
+  // Spread over the set (every step-th from `first`), the same photos for the same arguments.
+  const int step = std::max(1, static_cast<int>(photos.size()) / std::max(1, a.count));
+  std::unique_ptr<StagedDirectory> out;
+  if (!a.out.empty()) out = std::make_unique<StagedDirectory>(a.out);
+  nlohmann::json report{{"command", "eval photo-occluders"}, {"dataset", a.dataset}, {"frames", a.frames},
+                        {"frame_size", {a.width, a.height}}, {"occluders", a.occluders},
+                        {"dense_trees", a.dense_trees}, {"seed", a.seed}, {"parallax", a.parallax},
+                        {"sequences", nlohmann::json::array()}};
+  std::string text;
+  double sumGain = 0.0, worstGain = 1e300;
+  int n = 0;
+  for (int i = 0; i < a.count; ++i) {
+    const std::size_t idx = static_cast<std::size_t>(a.first + i * step);
+    if (idx >= photos.size()) break;
+    const fs::path& photoPath = photos[idx];
+    const cv::Mat photo = io::loadImage(photoPath);
+    synth::PhotoSequenceOptions po;
+    po.sequence.frames = a.frames;
+    po.sequence.width = a.width;
+    po.sequence.height = a.height;
+    po.sequence.occluders = a.occluders;
+    po.sequence.seed = a.seed + idx;
+    po.dense_trees = a.dense_trees;
+    const synth::SyntheticSequence seq = synth::generatePhotoSequence(photo, po);
+    std::vector<cv::Mat> images;
+    std::vector<std::string> names;
+    for (const auto& f : seq.frames) {
+      images.push_back(f.image);
+      names.push_back(f.name);
+    }
+    pipeline::CleanJobOptions o;
+    o.seed = a.seed;
+    o.likelihood_maps = false;
+    o.mosaic.parallax_omega = a.parallax;
+    const auto t0 = std::chrono::steady_clock::now();
+    nlohmann::json j{{"photo", photoPath.filename().string()},
+                     {"occlusion", {{"clean", seq.stats.clean}, {"minority", seq.stats.minority},
+                                    {"majority", seq.stats.majority}, {"unanimous", seq.stats.unanimous}}}};
+    try {
+      pipeline::CleanJobResult r;
+      {
+        CliJob job(globals, "eval photo-occluders " + photoPath.filename().string());
+        r = pipeline::runCleanJob(images, names, o, job.context());
+        job.finish();
+      }
+      // Result mosaic -> the truth's mosaic coordinates (the registration's offset may differ).
+      const cv::Point2d shift = seq.offset - r.mosaic.offset;
+      const cv::Matx23d T(1, 0, shift.x, 0, 1, shift.y);
+      const auto toTruth = [&](const cv::Mat& m) {
+        cv::Mat t;
+        cv::warpAffine(m, t, T, seq.mosaic_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+        return t;
+      };
+      const cv::Mat clean = toTruth(r.clean), median = toTruth(r.mosaic.median);
+      const cv::Mat resultCov = toTruth(r.mosaic.coverage > 0);
+      cv::Mat hidden;
+      cv::subtract(seq.coverage, seq.occlusion_count, hidden);
+      cv::Mat hidden2;
+      hidden.convertTo(hidden2, CV_16U, 2.0);
+      cv::Mat cov16;
+      seq.coverage.convertTo(cov16, CV_16U);
+      const cv::Mat imaged = (seq.coverage > 0) & (resultCov > 0);
+      const cv::Mat majority = (hidden2 >= cov16) & imaged;
+      const cv::Mat minority = (hidden > 0) & (hidden2 < cov16) & imaged;
+      const double pMajC = maskedPsnr(clean, seq.facade, majority), pMajM = maskedPsnr(median, seq.facade, majority);
+      const double pMinC = maskedPsnr(clean, seq.facade, minority), pMinM = maskedPsnr(median, seq.facade, minority);
+      const double pAllC = maskedPsnr(clean, seq.facade, imaged), pAllM = maskedPsnr(median, seq.facade, imaged);
+      j["ok"] = true;
+      j["registered_frames"] = r.mosaic.frames.size();
+      j["omega_share"] = double(r.omega_pixels) / std::max(1, cv::countNonZero(r.mosaic.coverage > 0));
+      j["majority_pixels"] = cv::countNonZero(majority);
+      j["minority_pixels"] = cv::countNonZero(minority);
+      j["psnr_majority_clean_db"] = pMajC;
+      j["psnr_majority_median_db"] = pMajM;
+      j["psnr_minority_clean_db"] = pMinC;
+      j["psnr_minority_median_db"] = pMinM;
+      j["psnr_all_clean_db"] = pAllC;
+      j["psnr_all_median_db"] = pAllM;
+      j["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double gain = pMajC - pMajM;
+      sumGain += gain;
+      worstGain = std::min(worstGain, gain);
+      ++n;
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "%s: majority-occluded %.2f dB (median %.2f, %+.2f), minority %.2f dB (median %.2f, %+.2f), "
+                    "Ω %.1f %%\n",
+                    photoPath.filename().string().c_str(), pMajC, pMajM, gain, pMinC, pMinM, pMinC - pMinM,
+                    100.0 * j["omega_share"].get<double>());
+      text += line;
+      if (out) {
+        const fs::path d = out->tempPath() / photoPath.stem();
+        fs::create_directories(d);
+        io::writeImage(d / "clean.png", clean);
+        io::writeImage(d / "median.png", median);
+        io::writeImage(d / "truth.png", seq.facade);
+        io::writeImage(d / "omega.png", toTruth(r.omega));
+        io::writeImage(d / "frame_ref.png", seq.frames[static_cast<std::size_t>(seq.reference)].image);
+      }
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const Error& e) {
+      j["ok"] = false;
+      j["error"] = e.what();
+      text += photoPath.filename().string() + ": failed: " + e.what() + "\n";
+    }
+    report["sequences"].push_back(j);
+  }
+  report["mean_majority_gain_db"] = n ? sumGain / n : 0.0;
+  report["worst_majority_gain_db"] = n ? worstGain : 0.0;
+  char line[200];
+  std::snprintf(line, sizeof line, "mean majority-occluded gain over the median %+.2f dB, worst %+.2f dB (%d sequences)",
+                n ? sumGain / n : 0.0, n ? worstGain : 0.0, n);
+  text += line;
+  if (out) {
+    atomicWriteFile(out->tempPath() / "report.json", report.dump(2) + "\n");
+    out->commit();
+  }
+  emitReport(globals, report, text);
+}
+
+void registerPhotoEval(CLI::App* eval, const Globals& globals) {
+  auto a = std::make_shared<PhotoEvalArgs>();
+  auto* e = eval->add_subcommand(
+      "photo-occluders",
+      "Synthetic walks on real facade photos (occluders at their true depths), cleaned and scored "
+      "against the photo: PSNR over majority- and minority-occluded pixels, clean vs the median");
+  e->add_option("--dataset", a->dataset, "Facade photos: cmp_facade_base (its base/*.jpg) or a folder of .jpg")
+      ->required();
+  e->add_option("--out", a->out, "Write each sequence's clean/median/truth/omega PNGs and report.json here");
+  e->add_option("--count", a->count, "Sequences (photos spread over the set)")->check(CLI::Range(1, 400))->capture_default_str();
+  e->add_option("--first", a->first, "Index of the first photo (sorted by name)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  e->add_option("--frames", a->frames, "Frames per sequence")->check(CLI::Range(3, 255))->capture_default_str();
+  e->add_option("--width", a->width, "Frame width")->check(CLI::Range(160, 1920))->capture_default_str();
+  e->add_option("--height", a->height, "Frame height")->check(CLI::Range(100, 1440))->capture_default_str();
+  e->add_option("--occluders", a->occluders, "Occluders per sequence")->check(CLI::Range(0, 32))->capture_default_str();
+  e->add_flag("--dense-trees", a->dense_trees,
+              "Every occluder a tree at 5-12 m, every other one bare trunk and branches");
+  e->add_option("--seed", a->seed, "Seed (each photo's sequence adds its index)")->capture_default_str();
+  e->add_option("--parallax", a->parallax, "Revise Ω by parallax (as eval sequence --parallax)")->capture_default_str();
+  e->callback([a, &globals] { runPhotoEval(*a, globals); });
 }
 
 }  // namespace
@@ -336,10 +530,21 @@ void registerSequenceEval(CLI::App& app, const Globals& globals) {
   e->add_option("--omega-shift", a->omega_shift_px, "Misregistration (px) the absolute Ω threshold tolerates at edges")
       ->check(CLI::Range(0.0, 20.0))
       ->capture_default_str();
+  e->add_option("--parallax", a->parallax,
+                "Revise Ω by parallax: static structure behind the facade plane (or the ground) is not "
+                "pollution, static structure in front of it is")
+      ->capture_default_str();
+  e->add_option("--parallax-ground", a->ground_is_structure,
+                "With --parallax: the ground below the facade, at the ground's parallax, is not Ω")
+      ->capture_default_str();
+  e->add_option("--parallax-add-front", a->add_front,
+                "With --parallax: static textured structure in front of the facade is Ω even where the MAD missed it")
+      ->capture_default_str();
   e->add_flag("--mosaic-only", a->mosaic_only,
               "Stop after the mosaic (registration, median, MAD, Ω) at the working resolution");
   addMemoryBudgetOption(e, a->memory_budget_gib);
   e->callback([a, &globals] { runEvalSequence(*a, globals); });
+  registerPhotoEval(eval, globals);
 }
 
 }  // namespace fl::cli

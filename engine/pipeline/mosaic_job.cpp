@@ -41,6 +41,7 @@ void MosaicJobOptions::Check() const {
   require(ba_span >= 1 && ba_span <= 16, "ba_span", "must be in [1, 16] frames");
   require(majority_size >= 1 && majority_size % 2 == 1, "majority_size", "must be odd and >= 1");
   require(mad_tolerance_px >= 0 && mad_tolerance_px <= 10, "mad_tolerance_px", "must be in [0, 10] px");
+  parallax.Check();
   require(plane_align_scale > 0.05 && plane_align_scale <= 1.0, "plane_align_scale", "must be in (0.05, 1]");
 }
 
@@ -130,6 +131,40 @@ void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const Job
   r.mask = pol.mask;
   r.mad_threshold = pol.threshold;
   r.polluted_fraction = pol.polluted_fraction;
+  r.mad_polluted_fraction = pol.polluted_fraction;
+  r.parallax_applied = false;
+  // 4b) Ω revised by parallax: static structure off the facade plane is not pollution.
+  const int N = static_cast<int>(r.warped.size());
+  if (options.parallax_omega && N >= 3 && static_cast<int>(r.frames.size()) == N &&
+      r.frame_size.area() > 0 && mm.median.type() == CV_8UC3) {
+    std::vector<geometry::Homography> toMosaic;
+    for (const FrameRegistration& f : r.frames) toMosaic.push_back(f.to_mosaic);
+    // The registration's ground row is in reference-frame coordinates.
+    int groundRow = -1;
+    if (r.ground_row > 0 && r.reference >= 0 && r.reference < N) {
+      const cv::Point2d g = geometry::mapPoint(toMosaic[r.reference], {0.5 * r.frame_size.width, double(r.ground_row)});
+      if (std::isfinite(g.y)) groundRow = static_cast<int>(std::lround(g.y));
+    }
+    const mosaic::ParallaxOmega px = mosaic::parallaxOmega(
+        r.warped, mm.median, mm.coverage, pol.mask, pol.threshold, toMosaic, r.reference, r.frame_size,
+        groundRow, options.majority_size, options.parallax, resolveMemoryBudget(options.memory_budget),
+        ctx.sub(0.9, 0.99));
+    r.mask = px.mask;
+    r.polluted_fraction = px.polluted_fraction;
+    r.parallax_applied = true;
+    r.parallax_removed_behind = px.removed_behind;
+    r.parallax_removed_ground = px.removed_ground;
+    r.parallax_added_front = px.added_front;
+    r.parallax_kept_front = px.kept_front;
+    r.parallax_seconds = px.seconds;
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "parallax: Ω %.1f %% -> %.1f %% (released %.1f %% behind/on the plane, %.1f %% ground; "
+                  "%.1f %% kept, %.1f %% added in front), %.1f s",
+                  100.0 * pol.polluted_fraction, 100.0 * px.polluted_fraction, 100.0 * px.removed_behind,
+                  100.0 * px.removed_ground, 100.0 * px.kept_front, 100.0 * px.added_front, px.seconds);
+    ctx.info(buf);
+  }
   r.mad_vis = mosaic::madVisualization(mm.mad, pol.threshold);
   ctx.setProgress(1.0, "mask");
 }
@@ -288,12 +323,17 @@ MosaicJobResult runMosaicJob(const std::vector<cv::Mat>& frames,
   }
   ctx.publishPreview(warped[reg.reference].fullImage(geo.size), "reference frame");
 
-  // 3) + 4) Timelines: median, MAD and Ω (§4.1.2).
+  // 3) + 4) Timelines: median, MAD and Ω (§4.1.2); the parallax revision needs the frames'
+  //    homographies, the reference and the ground row first.
   r.mosaic_size = geo.size;
+  r.frame_size = in[0].size();
   r.warped = std::move(warped);
-  remaskMosaic(r, options, ctx.sub(0.62, 1.0));
   r.reference = reg.reference;
   r.offset = geo.offset;
+  r.ground_row = reg.ground_row;
+  r.frames.resize(N);
+  for (int t = 0; t < N; ++t) r.frames[t].to_mosaic = toMosaic[t];
+  remaskMosaic(r, options, ctx.sub(0.62, 1.0));
   r.rms_chained_px = reg.rms_chained_px;
   r.rms_refined_px = reg.rms_refined_px;
   r.direct_registered = reg.direct_registered;

@@ -11,6 +11,7 @@
 
 #include "engine/core/job.h"
 #include "engine/geometry/homography.h"
+#include "engine/mosaic/parallax.h"
 #include "engine/mosaic/registration.h"
 #include "engine/mosaic/warp.h"
 
@@ -66,6 +67,11 @@ struct MosaicJobOptions {
   // MAD of flat timelines + shift_px x the median's gradient). 0: the mean rule alone (§4.1.2).
   double omega_noise_k = 0.0;
   double omega_shift_px = 1.0;
+  // Ω revised by parallax (engine/mosaic/parallax.h): the MAD outliers that are static
+  // structure behind or on the facade plane, or the ground, are released; static structure in
+  // front (trees, parked cars) is Ω. The MAD's Ω of §4.1.2 alone when off.
+  bool parallax_omega = true;
+  mosaic::ParallaxOptions parallax;
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   // The gains against the consensus of all frames (estimateExposureToMedian) rather than
   // chained from neighbour to neighbour (estimateExposure): on real walks the chain drifts and
@@ -124,6 +130,16 @@ struct MosaicJobResult {
   double mad_threshold = 0.0;      // threshold that defined `mask`
   double omega_noise = 0.0;        // the floor's m0 (MAD of flat timelines), when omega_noise_k > 0
   double polluted_fraction = 0.0;  // of imaged pixels
+  // With parallax_omega: the MAD's Ω share before the revision, the revision's shares of the
+  // imaged pixels (released as behind / on the plane, as the ground; added and kept as in front).
+  double mad_polluted_fraction = 0.0;
+  bool parallax_applied = false;
+  double parallax_removed_behind = 0.0;
+  double parallax_removed_ground = 0.0;
+  double parallax_added_front = 0.0;
+  double parallax_kept_front = 0.0;
+  double parallax_seconds = 0.0;
+  cv::Size frame_size;  // the (undistorted) frames' size
   int direct_registered = 0;  // frames registered directly to the reference frame
   int direct_wide = 0;        // of those, by the wide-baseline fallback
   int pairs_wide = 0;         // frame pairs registered by the wide-baseline fallback

@@ -114,6 +114,44 @@ OccluderSprite makeTree(double ppm, Rng& rng) {
   return finish(OccluderKind::Tree, c, ppm);
 }
 
+// A branch from (x, y) (metres) of `length` in direction `angle` (radians, 0 = up), tapering
+// from `width`; it forks into two thinner ones until `depth` runs out.
+void branch(Canvas& c, double x, double y, double angle, double length, double width, int depth,
+            const cv::Vec3f& bark, std::vector<cv::Point2d>& tips, Rng& rng) {
+  const double x1 = x + length * std::sin(angle), y1 = y - length * std::cos(angle);
+  const int w = std::max(1, c.len(width));
+  cv::line(c.color, c.pt(x, y), c.pt(x1, y1), cv::Scalar(bark[0], bark[1], bark[2]), w, cv::LINE_8);
+  cv::line(c.alpha, c.pt(x, y), c.pt(x1, y1), cv::Scalar(1.0), w, cv::LINE_8);
+  if (depth == 0) {
+    tips.emplace_back(x1, y1);
+    return;
+  }
+  for (int side = -1; side <= 1; side += 2)
+    branch(c, x1, y1, angle + side * rng.uniform(0.3, 0.7), length * rng.uniform(0.6, 0.8), width * 0.62,
+           depth - 1, bark * static_cast<float>(rng.uniform(0.9, 1.1)), tips, rng);
+}
+
+OccluderSprite makeBranchyTreeImpl(double ppm, Rng& rng) {
+  const double height = rng.uniform(8.0, 11.0);
+  const double w = rng.uniform(6.0, 8.0);
+  Canvas c = makeCanvas(w, height, ppm);
+  const double cx = w / 2;
+  const cv::Vec3f bark(rng.uniform(35, 55), rng.uniform(55, 75), rng.uniform(75, 100));
+  const double trunkTop = height * rng.uniform(0.45, 0.55);
+  rect(c, cx - 0.2, trunkTop, 0.4, height - trunkTop, bark);
+  std::vector<cv::Point2d> tips;
+  const int limbs = 3 + static_cast<int>(rng.uniform(0, 2.99));
+  for (int i = 0; i < limbs; ++i)
+    branch(c, cx, trunkTop + 0.1, rng.uniform(-0.9, 0.9), trunkTop * rng.uniform(0.35, 0.5), 0.26, 3, bark,
+           tips, rng);
+  // Sparse leaf clusters at the twigs' ends.
+  const cv::Vec3f leaf(rng.uniform(40, 60), rng.uniform(100, 135), rng.uniform(60, 85));
+  for (const cv::Point2d& t : tips)
+    if (rng.uniform() < 0.6) disc(c, t.x, t.y, rng.uniform(0.25, 0.5), leaf * static_cast<float>(rng.uniform(0.8, 1.15)));
+  texture(c, 0.08, 0.3, rng.split());
+  return finish(OccluderKind::Tree, c, ppm);
+}
+
 OccluderSprite makePole(double ppm, Rng& rng) {
   const double height = rng.uniform(5.5, 7.0);
   const double pw = rng.uniform(0.16, 0.24);
@@ -224,6 +262,11 @@ OccluderSprite makeOccluder(OccluderKind kind, double pixels_per_metre, std::uin
     case OccluderKind::Sign: return makeSign(pixels_per_metre, rng);
   }
   return makeTree(pixels_per_metre, rng);
+}
+
+OccluderSprite makeBranchyTree(double pixels_per_metre, std::uint64_t seed) {
+  Rng rng(seed);
+  return makeBranchyTreeImpl(pixels_per_metre, rng);
 }
 
 }  // namespace fl::synth

@@ -28,4 +28,8 @@ struct OccluderSprite {
 // bounds. Deterministic for `seed`.
 OccluderSprite makeOccluder(OccluderKind kind, double pixels_per_metre, std::uint64_t seed);
 
+// A tree (kind Tree) with a tall bare trunk, forked branches down to twigs and a sparse crown
+// of small leaf clusters: brown bark next to the wall, the wall visible through its gaps.
+OccluderSprite makeBranchyTree(double pixels_per_metre, std::uint64_t seed);
+
 }  // namespace fl::synth

@@ -13,6 +13,7 @@
 #include "engine/io/image_io.h"
 #include "engine/synth/facade.h"
 #include "engine/synth/occluders.h"
+#include "engine/synth/photo_sequence.h"
 #include "engine/synth/render.h"
 
 namespace fl::synth {
@@ -75,7 +76,11 @@ void countVisibility(const std::vector<SequenceFrame>& frames, cv::Size frameSiz
   }
 }
 
-SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& ctx) {
+namespace {
+
+// The walk; the wall is `photo` when given (else the procedural facade), the occluders all
+// trees when denseTrees.
+SyntheticSequence generate(const SequenceOptions& o, const cv::Mat* photo, bool denseTrees, const JobContext& ctx) {
   o.Check();
   Rng rng(o.seed);
   const int N = o.frames;
@@ -99,30 +104,58 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   }
 
   // Facade extent seen by the frames (image corners intersected with the plane Z = D).
-  double xmin = 1e300, xmax = -1e300;
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
   for (const auto& c : cams) {
     const geometry::Homography Hp = planeToImage(c, D, {0, 0}, 1.0);  // plane metres -> image
     const cv::Rect2d b = geometry::mappedBounds(Hp.inv(), frameSize);
     xmin = std::min(xmin, b.x);
     xmax = std::max(xmax, b.x + b.width);
+    ymin = std::min(ymin, b.y);
+    ymax = std::max(ymax, b.y + b.height);
   }
 
-  FacadeOptions fo;
-  fo.rows = o.rows;
-  fo.sky_height = 5.0;
-  fo.pavement_height = 2.5;
-  fo.pixels_per_metre = 1.25 * f / D;  // a bit finer than the frames at the wall
-  fo.cols = static_cast<int>(
-      std::ceil((xmax - xmin + 6.0 - 2 * fo.side_margin) / fo.column_spacing));
-  fo.cols = std::clamp(fo.cols, 1, 80);
-  fo.seed = rng.split();
-  ctx.setProgress(0.05, "facade texture");
-  const FacadeTexture tex = generateFacade(fo);
-  const cv::Size2d texM = facadeSizeMetres(fo);
-  // Texture placement: centred on the seen extent; the building's foot on the ground (Y = 0).
-  const cv::Point2d texOrigin((xmin + xmax) / 2 - texM.width / 2,
-                              -(texM.height - fo.pavement_height));
-  const double ppm = fo.pixels_per_metre;
+  cv::Mat texImage;
+  cv::Point2d texOrigin;
+  double ppm = 0.0;
+  if (photo) {
+    // The photo's height spans what the frames see of the wall (and a margin); where the walk
+    // sees more than its width, it is mirrored sideways.
+    const double spanY = 1.1 * (ymax - ymin), spanX = 1.1 * (xmax - xmin);
+    // No finer than the procedural texture (1.25 x the frames' resolution at the wall): a
+    // bilinear render of a much finer texture aliases.
+    cv::Mat p = *photo;
+    const double fine = 1.25 * f / D * spanY;
+    if (p.rows > fine) cv::resize(*photo, p, {}, fine / p.rows, fine / p.rows, cv::INTER_AREA);
+    ppm = p.rows / spanY;
+    const int need = static_cast<int>(std::ceil(spanX * ppm));
+    // BORDER_REFLECT adds at most one width per side; repeated until wide enough.
+    while (p.cols < need) {
+      const int add = std::min(p.cols - 1, std::max(1, (need - p.cols + 1) / 2));
+      cv::Mat wide;
+      cv::copyMakeBorder(p, wide, 0, 0, add, add, cv::BORDER_REFLECT);
+      p = wide;
+    }
+    p.convertTo(texImage, CV_32FC3);
+    texOrigin = {(xmin + xmax) / 2 - p.cols / ppm / 2, (ymin + ymax) / 2 - p.rows / ppm / 2};
+    ctx.setProgress(0.05, "facade texture");
+  } else {
+    FacadeOptions fo;
+    fo.rows = o.rows;
+    fo.sky_height = 5.0;
+    fo.pavement_height = 2.5;
+    fo.pixels_per_metre = 1.25 * f / D;  // a bit finer than the frames at the wall
+    fo.cols = static_cast<int>(
+        std::ceil((xmax - xmin + 6.0 - 2 * fo.side_margin) / fo.column_spacing));
+    fo.cols = std::clamp(fo.cols, 1, 80);
+    fo.seed = rng.split();
+    ctx.setProgress(0.05, "facade texture");
+    const FacadeTexture tex = generateFacade(fo);
+    const cv::Size2d texM = facadeSizeMetres(fo);
+    // Texture placement: centred on the seen extent; the building's foot on the ground (Y = 0).
+    texOrigin = cv::Point2d((xmin + xmax) / 2 - texM.width / 2, -(texM.height - fo.pavement_height));
+    ppm = fo.pixels_per_metre;
+    texImage = tex.image;
+  }
 
   // Occluders, placed in front of facade points spread over the scanned extent (as seen from
   // the middle of the path, so that each one crosses the mosaic).
@@ -134,10 +167,11 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   };
   std::vector<Placed> placed;
   for (int k = 0; k < o.occluders; ++k) {
-    const KindSpec& spec = kKinds[k % kKindCount];
+    const KindSpec spec = denseTrees ? KindSpec{OccluderKind::Tree, 5.0, 12.0} : kKinds[k % kKindCount];
     const double d = rng.uniform(spec.dmin, spec.dmax);
     Placed p;
-    p.sprite = makeOccluder(spec.kind, 1.3 * f / d, rng.split());
+    p.sprite = denseTrees && k % 2 == 1 ? makeBranchyTree(1.3 * f / d, rng.split())
+                                        : makeOccluder(spec.kind, 1.3 * f / d, rng.split());
     const double span = xmax - xmin;
     const double slot = (k + 0.5) / std::max(1, o.occluders);
     const double target = xmin + span * (0.18 + 0.64 * slot) + rng.uniform(-0.04, 0.04) * span;
@@ -184,7 +218,7 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
     ctx.setProgress(0.1 + 0.8 * t / N, "rendering frames");
     const auto ti = static_cast<std::size_t>(t);
     const PinholeCamera& cam = cams[ti];
-    cv::Mat canvas = renderPlane(tex.image, texToImg[ti], frameSize);
+    cv::Mat canvas = renderPlane(texImage, texToImg[ti], frameSize);
     cv::Mat cover(frameSize, CV_32F, cv::Scalar(0));
     for (const auto& p : placed)
       compositeSprite(canvas, cover, p.sprite.sprite,
@@ -210,7 +244,7 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   // Truth: clean facade in mosaic coordinates, counts.
   ctx.setProgress(0.92, "ground truth");
   countVisibility(seq.frames, frameSize, seq.mosaic_size, seq.coverage, seq.occlusion_count);
-  cv::Mat facadeF = renderPlane(tex.image, T * texToRef, seq.mosaic_size);
+  cv::Mat facadeF = renderPlane(texImage, T * texToRef, seq.mosaic_size);
   seq.facade = toBgr8(facadeF);
   seq.facade.setTo(cv::Scalar::all(0), seq.coverage == 0);
 
@@ -232,6 +266,22 @@ SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& c
   seq.stats = {c0 / n, cmin / n, cmaj / n, call / n};
   ctx.setProgress(1.0, "done");
   return seq;
+}
+
+}  // namespace
+
+SyntheticSequence generateSequence(const SequenceOptions& o, const JobContext& ctx) {
+  return generate(o, nullptr, false, ctx);
+}
+
+void PhotoSequenceOptions::Check() const { sequence.Check(); }
+
+SyntheticSequence generatePhotoSequence(const cv::Mat& photo, const PhotoSequenceOptions& options,
+                                        const JobContext& ctx) {
+  options.Check();
+  if (photo.empty() || photo.type() != CV_8UC3 || photo.cols < 64 || photo.rows < 64)
+    throw InputError("photo", "the facade photo must be an 8-bit colour image of at least 64x64 pixels");
+  return generate(options.sequence, &photo, options.dense_trees, ctx);
 }
 
 nlohmann::json sequenceTruthJson(const SyntheticSequence& seq) {

@@ -63,7 +63,9 @@ struct ParallaxOptions {
   double ground_tol_px = 2.0;  // |k - k_ground(row)| σ_c within this: the ground itself
   double min_texture = 2.0;  // the median's local gradient (grey levels / px) a decided pixel needs
   int iterations = 4;        // rounds of the alternating fit of k, β_t, g_t
-  bool add_front = true;
+  // Off by default: where the MAD is low the median is already right (a minority of the
+  // timeline hides it), and Stage 1 rewriting those pixels costs PSNR on the synthetic walks.
+  bool add_front = false;
   double add_front_px = 2.0;      // parallax that adds a static front pixel to Ω (k σ_c < -this)
   double add_min_gradient = 8.0;  // the median's local gradient (grey levels / px) it needs
   void Check() const;

@@ -145,25 +145,33 @@ void remaskMosaic(MosaicJobResult& r, const MosaicJobOptions& options, const Job
       const cv::Point2d g = geometry::mapPoint(toMosaic[r.reference], {0.5 * r.frame_size.width, double(r.ground_row)});
       if (std::isfinite(g.y)) groundRow = static_cast<int>(std::lround(g.y));
     }
-    const mosaic::ParallaxOmega px = mosaic::parallaxOmega(
-        r.warped, mm.median, mm.coverage, pol.mask, pol.threshold, toMosaic, r.reference, r.frame_size,
-        groundRow, options.majority_size, options.parallax, resolveMemoryBudget(options.memory_budget),
-        ctx.sub(0.9, 0.99));
-    r.mask = px.mask;
-    r.polluted_fraction = px.polluted_fraction;
-    r.parallax_applied = true;
-    r.parallax_removed_behind = px.removed_behind;
-    r.parallax_removed_ground = px.removed_ground;
-    r.parallax_added_front = px.added_front;
-    r.parallax_kept_front = px.kept_front;
-    r.parallax_seconds = px.seconds;
-    char buf[240];
-    std::snprintf(buf, sizeof buf,
-                  "parallax: Ω %.1f %% -> %.1f %% (released %.1f %% behind/on the plane, %.1f %% ground; "
-                  "%.1f %% kept, %.1f %% added in front), %.1f s",
-                  100.0 * pol.polluted_fraction, 100.0 * px.polluted_fraction, 100.0 * px.removed_behind,
-                  100.0 * px.removed_ground, 100.0 * px.kept_front, 100.0 * px.added_front, px.seconds);
-    ctx.info(buf);
+    mosaic::ParallaxOmega px;
+    try {
+      px = mosaic::parallaxOmega(r.warped, mm.median, mm.coverage, pol.mask, pol.threshold, toMosaic,
+                                 r.reference, r.frame_size, groundRow, options.majority_size, options.parallax,
+                                 resolveMemoryBudget(options.memory_budget), ctx.sub(0.9, 0.99));
+    } catch (const BudgetError& e) {
+      // A refinement of Ω, not the job: over the budget the MAD's Ω stands.
+      ctx.warn(std::string("parallax revision of Ω skipped: ") + e.what());
+      px.mask = cv::Mat();
+    }
+    if (!px.mask.empty()) {
+      r.mask = px.mask;
+      r.polluted_fraction = px.polluted_fraction;
+      r.parallax_applied = true;
+      r.parallax_removed_behind = px.removed_behind;
+      r.parallax_removed_ground = px.removed_ground;
+      r.parallax_added_front = px.added_front;
+      r.parallax_kept_front = px.kept_front;
+      r.parallax_seconds = px.seconds;
+      char buf[240];
+      std::snprintf(buf, sizeof buf,
+                    "parallax: Ω %.1f %% -> %.1f %% (released %.1f %% behind/on the plane, %.1f %% ground; "
+                    "%.1f %% kept, %.1f %% added in front), %.1f s",
+                    100.0 * pol.polluted_fraction, 100.0 * px.polluted_fraction, 100.0 * px.removed_behind,
+                    100.0 * px.removed_ground, 100.0 * px.kept_front, 100.0 * px.added_front, px.seconds);
+      ctx.info(buf);
+    }
   }
   r.mad_vis = mosaic::madVisualization(mm.mad, pol.threshold);
   ctx.setProgress(1.0, "mask");

@@ -69,8 +69,11 @@ struct MosaicJobOptions {
   double omega_shift_px = 1.0;
   // Ω revised by parallax (engine/mosaic/parallax.h): the MAD outliers that are static
   // structure behind or on the facade plane, or the ground, are released; static structure in
-  // front (trees, parked cars) is Ω. The MAD's Ω of §4.1.2 alone when off.
-  bool parallax_omega = true;
+  // front (trees, parked cars) is Ω. The MAD's Ω of §4.1.2 alone when off. Off by default:
+  // on the synthetic walk of the inpaint tests the revised Ω let clean.png fall below the
+  // median's PSNR inside Ω (25.4 vs 25.5 dB); on real walks it lowers Ω by 6-13 points
+  // (docs/benchmarks.md, session 8), less than the half the targets ask for.
+  bool parallax_omega = false;
   mosaic::ParallaxOptions parallax;
   bool exposure_compensation = true;  // per-frame per-channel gains before the median (§4.3)
   // The gains against the consensus of all frames (estimateExposureToMedian) rather than

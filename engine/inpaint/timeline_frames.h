@@ -42,8 +42,8 @@ struct TimelineFrames {
 // per frame and mosaic pixel the 8-bit image (3), validity (1), p_motion (4), patch motion (4)
 // and validity (1), and the scratch of each of the (at most 2) workers while it runs: three
 // grey frames, a float frame, F_t and the patch-motion sums (about 48 bytes a mosaic pixel).
-// The grey frames and F_t are recomputed in each pass rather than kept for all frames (they
-// were 8 bytes a pixel and frame more at the peak).
+// F_t is kept from the pass that sums mu, in the room p_motion takes afterwards; only the grey
+// frames are made again per pass, never held for all frames (8 bytes a pixel and frame more).
 double timelineBytes(int frames, cv::Size mosaic_size);
 
 // The float in [0,1] that convertTo(CV_32F, 1/255) gives for an 8-bit value (a table, so the

@@ -48,6 +48,18 @@ struct FrameFlow {
   cv::Mat explained;  // CV_8U: 1 where W_t+1(p + flow) has W_t's colour at p
 };
 
+// Every fitting pass visits the same pixels: the explained ones of a pair, every `step`-th row
+// and column; body(Y, X, flow) gets working-mosaic coordinates.
+template <class Body>
+void forEachExplained(const FrameFlow& F, int step, Body&& body) {
+  for (int y = 0; y < F.roi.height; y += step) {
+    const uchar* ex = F.explained.ptr<uchar>(y);
+    const cv::Vec2f* f = F.flow.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < F.roi.width; x += step)
+      if (ex[x]) body(F.roi.y + y, F.roi.x + x, f[x]);
+  }
+}
+
 }  // namespace
 
 ParallaxOmega parallaxOmega(const std::vector<WarpedFrame>& warped, const cv::Mat& median,
@@ -196,30 +208,28 @@ ParallaxOmega parallaxOmega(const std::vector<WarpedFrame>& warped, const cv::Ma
   const auto tolerance = [&](const cv::Vec2f& f) {
     return float(options.fit_px + options.fit_rel * std::hypot(f[0], f[1]));
   };
+  // Pair t's flow at a pixel of offset k is what the model predicts, within the tolerance.
+  const auto fitsModel = [&](std::size_t t, float k, const cv::Vec2f& f) {
+    const float rx = f[0] - k * beta[t].x - g[t].x, ry = f[1] - k * beta[t].y - g[t].y;
+    const float lim = tolerance(f);
+    return rx * rx + ry * ry <= lim * lim;
+  };
   const auto solveK = [&](bool robust) {
     cv::Mat num(W, CV_32F, cv::Scalar(0)), den(W, CV_32F, cv::Scalar(0));
     for (std::size_t t = 0; t < ff.size(); ++t) {
       const FrameFlow& F = ff[t];
       if (F.flow.empty()) continue;
       const cv::Point2f bt = beta[t], gt = g[t];
-      for (int y = 0; y < F.roi.height; ++y) {
-        const int Y = F.roi.y + y;
-        const uchar* ex = F.explained.ptr<uchar>(y);
-        const cv::Vec2f* f = F.flow.ptr<cv::Vec2f>(y);
-        const float* k = K.ptr<float>(Y) + F.roi.x;
-        float* nu = num.ptr<float>(Y) + F.roi.x;
-        float* de = den.ptr<float>(Y) + F.roi.x;
-        for (int x = 0; x < F.roi.width; ++x) {
-          if (!ex[x]) continue;
-          const float rx = f[x][0] - gt.x, ry = f[x][1] - gt.y;
-          if (robust) {
-            const float ex2 = rx - k[x] * bt.x, ey2 = ry - k[x] * bt.y, lim = 3.0f * tolerance(f[x]);
-            if (ex2 * ex2 + ey2 * ey2 > lim * lim) continue;
-          }
-          nu[x] += bt.x * rx + bt.y * ry;
-          de[x] += bt.x * bt.x + bt.y * bt.y;
+      forEachExplained(F, 1, [&](int Y, int X, const cv::Vec2f& f) {
+        const float rx = f[0] - gt.x, ry = f[1] - gt.y;
+        if (robust) {
+          const float k = K.at<float>(Y, X);
+          const float ex2 = rx - k * bt.x, ey2 = ry - k * bt.y, lim = 3.0f * tolerance(f);
+          if (ex2 * ex2 + ey2 * ey2 > lim * lim) return;
         }
-      }
+        num.at<float>(Y, X) += bt.x * rx + bt.y * ry;
+        den.at<float>(Y, X) += bt.x * bt.x + bt.y * bt.y;
+      });
     }
     for (int y = 0; y < W.height; ++y)
       for (int x = 0; x < W.width; ++x) {
@@ -236,21 +246,10 @@ ParallaxOmega parallaxOmega(const std::vector<WarpedFrame>& warped, const cv::Ma
     for (std::size_t t = 0; t < ff.size(); ++t) {
       const FrameFlow& F = ff[t];
       if (F.flow.empty()) continue;
-      for (int y = 0; y < F.roi.height; ++y) {
-        const int Y = F.roi.y + y;
-        const uchar* ex = F.explained.ptr<uchar>(y);
-        const cv::Vec2f* f = F.flow.ptr<cv::Vec2f>(y);
-        const float* k = K.ptr<float>(Y) + F.roi.x;
-        float* fi = fit.ptr<float>(Y) + F.roi.x;
-        float* al = all.ptr<float>(Y) + F.roi.x;
-        for (int x = 0; x < F.roi.width; ++x) {
-          if (!ex[x]) continue;
-          const float rx = f[x][0] - k[x] * beta[t].x - g[t].x, ry = f[x][1] - k[x] * beta[t].y - g[t].y;
-          const float lim = tolerance(f[x]);
-          al[x] += 1.0f;
-          if (rx * rx + ry * ry <= lim * lim) fi[x] += 1.0f;
-        }
-      }
+      forEachExplained(F, 1, [&](int Y, int X, const cv::Vec2f& f) {
+        all.at<float>(Y, X) += 1.0f;
+        if (fitsModel(t, K.at<float>(Y, X), f)) fit.at<float>(Y, X) += 1.0f;
+      });
     }
     consistent = (fit >= options.static_share * all) & (all >= 3.0f);
   };
@@ -366,20 +365,9 @@ ParallaxOmega parallaxOmega(const std::vector<WarpedFrame>& warped, const cv::Ma
   for (std::size_t t = 0; t < ff.size(); ++t) {
     const FrameFlow& F = ff[t];
     if (F.flow.empty()) continue;
-    const cv::Point2f bt = beta[t], gt = g[t];
-    for (int y = 0; y < F.roi.height; ++y) {
-      const int Y = F.roi.y + y;
-      const uchar* ex = F.explained.ptr<uchar>(y);
-      const cv::Vec2f* f = F.flow.ptr<cv::Vec2f>(y);
-      float* st = acc[kStatic].ptr<float>(Y) + F.roi.x;
-      const float* k = K.ptr<float>(Y) + F.roi.x;
-      for (int x = 0; x < F.roi.width; ++x) {
-        if (!ex[x]) continue;
-        const float rx = f[x][0] - k[x] * bt.x - gt.x, ry = f[x][1] - k[x] * bt.y - gt.y;
-        const float lim = tolerance(f[x]);
-        if (rx * rx + ry * ry <= lim * lim) st[x] += 1.0f;
-      }
-    }
+    forEachExplained(F, 1, [&](int Y, int X, const cv::Vec2f& f) {
+      if (fitsModel(t, K.at<float>(Y, X), f)) acc[kStatic].at<float>(Y, X) += 1.0f;
+    });
   }
   ff.clear();
   ctx.setProgress(0.9, "parallax");

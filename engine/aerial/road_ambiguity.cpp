@@ -1,4 +1,5 @@
 #include "engine/aerial/road_ambiguity.h"
+#include "engine/core/stats.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,17 +9,6 @@
 #include "engine/aerial/road_likelihood.h"
 
 namespace fl::aerial {
-
-namespace {
-
-// The tracer's median (the upper one of an even count), as in road_tracer.cpp.
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
-}  // namespace
 
 void ambiguityTest(const AerialMap& map, const cv::Mat& prob, const TracerOptions& o,
                    TraceResult& r) {
@@ -41,7 +31,7 @@ void ambiguityTest(const AerialMap& map, const cv::Mat& prob, const TracerOption
                                                          pos[static_cast<std::size_t>(i)]));
   }
   if (cross.size() < 4) return;
-  const double bias = median(cross);  // the track's cross-track GPS bias if the trace is right
+  const double bias = upperMedian(cross);  // the track's cross-track GPS bias if the trace is right
   const double step = map.metresPerPixel();
   const int R = static_cast<int>(std::ceil(o.ambiguity_radius_m / step));
   std::vector<double> E(static_cast<std::size_t>(2 * R + 1), 0.0);

@@ -1,4 +1,5 @@
 #include "engine/aerial/road_tracer.h"
+#include "engine/core/stats.h"
 
 #include <algorithm>
 #include <chrono>
@@ -26,11 +27,6 @@ double wrapAngle(double a) {
   return a < 0 ? a + 2 * kPi : a;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 // One filter iteration's input: a fix, or a step inside an outage.
 struct Step {
@@ -370,7 +366,7 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   // Steps: fixes, plus outage steps at the median interval where fixes are missing.
   std::vector<double> dts;
   for (std::size_t i = 1; i < fixes.size(); ++i) dts.push_back(fixes[i].time_s - fixes[i - 1].time_s);
-  const double dt0 = median(dts);
+  const double dt0 = upperMedian(dts);
   const int n = static_cast<int>(fixes.size());
   const int k = options.speed_window;
   std::vector<double> chord(fixes.size());
@@ -385,14 +381,14 @@ TraceResult traceOnce(const AerialMap& map, const std::vector<TrackFix>& fixes,
   for (int i = 0; i < n; ++i) {
     const int a = std::max(0, i - k), b = std::min(n - 1, i + k);
     std::vector<double> w(chord.begin() + a, chord.begin() + b + 1);
-    speed[static_cast<std::size_t>(i)] = median(w);
+    speed[static_cast<std::size_t>(i)] = upperMedian(w);
     // Component-wise median of the fixes around i: outliers do not move it.
     std::vector<double> xs, ys;
     for (int j = a; j <= b; ++j) {
       xs.push_back(fixes[static_cast<std::size_t>(j)].position.x);
       ys.push_back(fixes[static_cast<std::size_t>(j)].position.y);
     }
-    robust[static_cast<std::size_t>(i)] = {median(xs), median(ys)};
+    robust[static_cast<std::size_t>(i)] = {upperMedian(xs), upperMedian(ys)};
     smooth[static_cast<std::size_t>(i)] = {std::accumulate(xs.begin(), xs.end(), 0.0) / xs.size(),
                                            std::accumulate(ys.begin(), ys.end(), 0.0) / ys.size()};
   }
@@ -737,7 +733,7 @@ void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& pr
   std::vector<double> shifts;
   for (const auto& tp : r.points)
     if (tp.has_fix) shifts.push_back(std::hypot(tp.position.x - tp.gps.x, tp.position.y - tp.gps.y));
-  r.median_correction_m = median(shifts);
+  r.median_correction_m = upperMedian(shifts);
   const bool unconfirmed = o.evidence == RoadEvidence::Learned && o.track_min_gain >= -10.0 &&
                            !(r.evidence_traced >= r.evidence_gps + o.track_min_gain);
   const bool tooFar = o.track_max_correction_m > 0 && r.median_correction_m > o.track_max_correction_m;
@@ -763,7 +759,7 @@ void applyEvidence(const AerialMap& map, RoadFilterBank* bank, const cv::Mat& pr
         xs.push_back(r.points[fixIdx[k]].gps.x);
         ys.push_back(r.points[fixIdx[k]].gps.y);
       }
-      robust[fixIdx[j]] = {median(xs), median(ys)};
+      robust[fixIdx[j]] = {upperMedian(xs), upperMedian(ys)};
     }
     for (std::size_t s = 0; s < S; ++s) {
       r.points[s].fallback = true;

@@ -1,4 +1,5 @@
 #include "engine/semantics/wall.h"
+#include "engine/core/stats.h"
 
 #include <algorithm>
 #include <cmath>
@@ -139,11 +140,6 @@ GmmFit fitGmm(const std::vector<cv::Vec3d>& x, int K, std::uint64_t seed, int ma
   return f;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 // The run [lo, hi] around `seed` where the (smoothed) profile stays >= thr.
 std::pair<int, int> run(const std::vector<double>& f, int seed, double thr) {
@@ -213,15 +209,15 @@ cv::Rect facadeExtent(const cv::Mat& mask, const std::vector<cv::Rect2d>& window
     }
     return s;
   };
-  const std::vector<double> fc = profile(colSum.reshape(1, mask.cols), mask.cols, mask.rows, median(ws));
-  const std::vector<double> fr = profile(rowSum.reshape(1, mask.rows), mask.rows, mask.cols, median(hs));
+  const std::vector<double> fc = profile(colSum.reshape(1, mask.cols), mask.cols, mask.rows, upperMedian(ws));
+  const std::vector<double> fr = profile(rowSum.reshape(1, mask.rows), mask.rows, mask.cols, upperMedian(hs));
   auto span = [](const std::vector<double>& f, double a, double b) {
     std::vector<double> v;
     for (int i = std::max(0, static_cast<int>(a)); i < std::min(static_cast<int>(f.size()), static_cast<int>(b)); ++i)
       v.push_back(f[static_cast<std::size_t>(i)]);
     return v;
   };
-  const double tc = threshold * median(span(fc, x0, x1)), tr = threshold * median(span(fr, y0, y1));
+  const double tc = threshold * upperMedian(span(fc, x0, x1)), tr = threshold * upperMedian(span(fr, y0, y1));
   const auto [cx0, cx1] = run(fc, static_cast<int>((x0 + x1) / 2), tc);
   const auto [ry0, ry1] = run(fr, static_cast<int>((y0 + y1) / 2), tr);
   if (pseudo) return {cx0, ry0, cx1 + 1 - cx0, ry1 + 1 - ry0};
@@ -475,7 +471,7 @@ WallResult segmentWall(const cv::Mat& image, const std::vector<cv::Rect2d>& wind
   areas.reserve(windows.size());
   for (const auto& w : windows) areas.push_back(w.area());
   // Without windows a hole's scale is a hundredth of the image (about a window's area).
-  const double holeMax = o.max_hole * (areas.empty() ? 0.01 * static_cast<double>(image.total()) : median(areas));
+  const double holeMax = o.max_hole * (areas.empty() ? 0.01 * static_cast<double>(image.total()) : upperMedian(areas));
   const double islandMin = o.min_island * static_cast<double>(image.total());
   for (int pass = 0; pass < 2; ++pass) {
     cv::Mat target = pass == 0 ? m : (m == 0), lab, stats, cents;
